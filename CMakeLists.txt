@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.25)
+project(blurmatch VERSION 0.1.0 LANGUAGES C CXX)
+
+# blurmatch: blur-aware marker estimation and compositing for GigE camera rigs.
+# One library per folder, explicit link dependencies (see docs/architecture.md):
+#
+#   config      Status/Expected, logging, YAML config, PNG and atomic file I/O (lowest layer)
+#   marker      the marker of shared/specs/marker.md: geometry, ID code, printer
+#   session     the session folder of shared/specs/session-format.md: reader, writer
+#   estimation  detection, edge fits, PSF, pose, diagnosis   (never acquisition or render)
+#   hw_sim      the simulated rig: brute-force renderer, scenes (never estimation)
+#   acquisition cameras (Aravis) and triggers (libgpiod)  the only code with arv.h / gpiod.h
+#   render      GLFW/OpenGL compositing                    the only code with GL
+#   apps        the `blurmatch` command line, thin verbs
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(BLURMATCH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(BLURMATCH_BUILD_TESTS "Build the tests" ON)
+option(BLURMATCH_BUILD_BENCH "Build the benchmarks" ON)
+
+if(BLURMATCH_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+include(cmake/Blurmatch.cmake)
+
+find_package(PkgConfig REQUIRED)
+find_package(Threads REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d aruco)
+find_package(Ceres 2 REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(PNG REQUIRED)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+pkg_check_modules(GPIOD REQUIRED IMPORTED_TARGET libgpiod)
+find_package(glfw3 3.3 REQUIRED)
+pkg_check_modules(EPOXY REQUIRED IMPORTED_TARGET epoxy)
+
+add_subdirectory(config)
+add_subdirectory(marker)
+add_subdirectory(session)
+add_subdirectory(estimation)
+add_subdirectory(hw_sim)
+add_subdirectory(acquisition)
+add_subdirectory(render)
+add_subdirectory(apps)
+
+if(BLURMATCH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(BLURMATCH_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

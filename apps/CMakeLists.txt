@@ -1,0 +1,9 @@
+# The `blurmatch` executable: one file per verb (verb_*.cpp), registered with
+# BLURMATCH_REGISTER_VERB; linked directly (not through a library) so that the
+# registrations are never dropped by the linker.
+file(GLOB BLURMATCH_VERB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/verb_*.cpp)
+add_executable(blurmatch main.cpp ${BLURMATCH_VERB_SOURCES})
+target_compile_options(blurmatch PRIVATE -Wall -Wextra)
+target_link_libraries(blurmatch PRIVATE
+  blurmatch::config blurmatch::marker blurmatch::session blurmatch::estimation
+  blurmatch::hw_sim blurmatch::acquisition blurmatch::render CLI11::CLI11)

@@ -1,0 +1,77 @@
+// blurmatch: blur-aware marker estimation for GigE camera rigs.
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <mutex>
+#include <unistd.h>
+
+#include "apps/verb.h"
+#include "config/log.h"
+
+namespace blurmatch::app {
+namespace {
+std::vector<VerbFactory>& registry() {
+  static std::vector<VerbFactory> factories;
+  return factories;
+}
+}  // namespace
+
+bool registerVerb(VerbFactory factory) {
+  registry().push_back(factory);
+  return true;
+}
+
+std::vector<std::unique_ptr<Verb>> makeAllVerbs() {
+  std::vector<std::unique_ptr<Verb>> verbs;
+  for (VerbFactory f : registry()) verbs.push_back(f());
+  std::stable_sort(verbs.begin(), verbs.end(), [](const auto& a, const auto& b) {
+    return a->order() != b->order() ? a->order() < b->order() : a->name() < b->name();
+  });
+  return verbs;
+}
+
+int reportError(std::string_view verb, const Status& status) {
+  std::cerr << "blurmatch " << verb << ": error: " << status.message() << "\n";
+  return status.exitCode();
+}
+
+bool stderrIsTty() { return ::isatty(STDERR_FILENO) == 1; }
+
+}  // namespace blurmatch::app
+
+int main(int argc, char** argv) {
+  using namespace blurmatch::app;
+  CLI::App app{
+      "blurmatch: measures a camera's defocus and motion blur from a printed marker in each\n"
+      "frame, and the marker's pose free of blur bias, for fixed lab rigs with GigE cameras.\n"
+      "Logging: BLURMATCH_LOG=info (or e.g. \"warn,Sim:debug\"); levels trace debug info warn error.",
+      "blurmatch"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", std::string("blurmatch 0.1.0"));
+  app.footer("Run `blurmatch <verb> --help` for a verb's options.\n"
+             "Exit codes: 0 success, 1 the work failed, 2 bad usage or bad input.");
+
+  auto verbs = makeAllVerbs();
+  Verb* chosen = nullptr;
+  for (auto& verb : verbs) {
+    CLI::App* sub = app.add_subcommand(verb->name(), verb->summary());
+    verb->configure(*sub);
+    Verb* raw = verb.get();
+    sub->callback([&chosen, raw] { chosen = raw; });
+  }
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return kExitUsage;
+  }
+  if (!chosen) return kExitUsage;
+  return chosen->run();
+}

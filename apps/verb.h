@@ -1,0 +1,58 @@
+// The `blurmatch <verb>` front end: each verb is one file in apps/ with one
+// registration line, so adding a verb touches nothing else.
+//
+//   class InfoVerb : public Verb { ... };
+//   BLURMATCH_REGISTER_VERB(InfoVerb);
+//
+// Verbs are thin: parse options, call a library, print. Exit codes:
+// 0 success, 1 the work failed, 2 bad usage or bad input.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "config/status.h"
+
+namespace blurmatch::app {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailed = 1;
+inline constexpr int kExitUsage = 2;
+
+class Verb {
+ public:
+  virtual ~Verb() = default;
+  // The word after `blurmatch`.
+  virtual std::string name() const = 0;
+  // One line for `blurmatch --help`.
+  virtual std::string summary() const = 0;
+  // Where it is listed in `blurmatch --help` (lower first).
+  virtual int order() const { return 100; }
+  // Adds the verb's options and a longer description to its subcommand.
+  virtual void configure(CLI::App& command) = 0;
+  // Runs after a successful parse; returns the process exit code.
+  virtual int run() = 0;
+};
+
+using VerbFactory = std::unique_ptr<Verb> (*)();
+
+bool registerVerb(VerbFactory factory);
+std::vector<std::unique_ptr<Verb>> makeAllVerbs();
+
+// Prints "blurmatch <verb>: error: <message>" to stderr and returns the status's exit code.
+int reportError(std::string_view verb, const Status& status);
+
+// True when stderr is a terminal (progress lines are only drawn there).
+bool stderrIsTty();
+
+}  // namespace blurmatch::app
+
+#define BLURMATCH_REGISTER_VERB(Class)                                                   \
+  namespace {                                                                            \
+  const bool kRegistered##Class = ::blurmatch::app::registerVerb(                        \
+      []() -> std::unique_ptr<::blurmatch::app::Verb> { return std::make_unique<Class>(); }); \
+  }

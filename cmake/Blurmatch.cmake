@@ -1,0 +1,24 @@
+# blurmatch_add_library(NAME SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# One static library per top-level folder, named blurmatch_<NAME>, aliased blurmatch::<NAME>.
+# Includes are rooted at the repository: #include "config/status.h".
+function(blurmatch_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(blurmatch_${name} STATIC ${ARG_SOURCES})
+  add_library(blurmatch::${name} ALIAS blurmatch_${name})
+  target_include_directories(blurmatch_${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(blurmatch_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  target_compile_options(blurmatch_${name} PRIVATE -Wall -Wextra -Wpedantic)
+endfunction()
+
+# blurmatch_embed_text(OUT_CPP SYMBOL FILE): compiles FILE's bytes into a C++ source
+# defining `extern const std::string_view SYMBOL;` (embedded default configs, scenes).
+function(blurmatch_embed_text out_var symbol file)
+  set(out ${CMAKE_CURRENT_BINARY_DIR}/embed_${symbol}.cpp)
+  add_custom_command(
+    OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -DIN=${file} -DOUT=${out} -DSYMBOL=${symbol}
+            -P ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
+    DEPENDS ${file} ${PROJECT_SOURCE_DIR}/cmake/EmbedText.cmake
+    COMMENT "Embedding ${file}")
+  set(${out_var} ${out} PARENT_SCOPE)
+endfunction()

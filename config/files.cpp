@@ -1,0 +1,216 @@
+#include "config/files.h"
+
+#include <fcntl.h>
+#include <png.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <csetjmp>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <vector>
+
+namespace blurmatch {
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string errnoText() { return std::strerror(errno); }
+
+fs::path temporaryBeside(const fs::path& path) {
+  static thread_local std::mt19937_64 rng(std::random_device{}());
+  char suffix[32];
+  std::snprintf(suffix, sizeof(suffix), ".tmp%08llx", static_cast<unsigned long long>(rng() & 0xffffffffULL));
+  fs::path tmp = path;
+  tmp += suffix;
+  return tmp;
+}
+
+// Closes, fsyncs and renames `tmp` to `path`; removes `tmp` on any failure.
+Status commitTemporary(int fd, const fs::path& tmp, const fs::path& path, Durability durability) {
+  if (durability == Durability::kSync && ::fsync(fd) != 0) {
+    Status s = ioError(path.string() + ": fsync failed: " + errnoText());
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return s;
+  }
+  if (::close(fd) != 0) {
+    Status s = ioError(path.string() + ": close failed: " + errnoText());
+    ::unlink(tmp.c_str());
+    return s;
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    Status s = ioError(path.string() + ": rename failed: " + errnoText());
+    ::unlink(tmp.c_str());
+    return s;
+  }
+  return Status::ok();
+}
+
+Status writeAll(int fd, const void* data, size_t size, const fs::path& path) {
+  const char* p = static_cast<const char*>(data);
+  while (size > 0) {
+    ssize_t n = ::write(fd, p, size);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return ioError(path.string() + ": write failed: " + errnoText());
+    }
+    p += n;
+    size -= static_cast<size_t>(n);
+  }
+  return Status::ok();
+}
+
+struct PngMemoryWriter {
+  std::vector<unsigned char> bytes;
+};
+
+void pngWriteToVector(png_structp png, png_bytep data, png_size_t length) {
+  auto* w = static_cast<PngMemoryWriter*>(png_get_io_ptr(png));
+  w->bytes.insert(w->bytes.end(), data, data + length);
+}
+void pngFlushNothing(png_structp) {}
+
+struct PngError {
+  std::string message;
+};
+void pngErrorHandler(png_structp png, png_const_charp msg) {
+  auto* err = static_cast<PngError*>(png_get_error_ptr(png));
+  if (err) err->message = msg ? msg : "unknown libpng error";
+  png_longjmp(png, 1);
+}
+void pngWarningHandler(png_structp, png_const_charp) {}
+
+struct FileCloser {
+  void operator()(FILE* f) const {
+    if (f) std::fclose(f);
+  }
+};
+
+}  // namespace
+
+Status writeFileAtomic(const fs::path& path, std::string_view contents, Durability durability) {
+  fs::path tmp = temporaryBeside(path);
+  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) return ioError(path.string() + ": cannot create: " + errnoText());
+  if (Status s = writeAll(fd, contents.data(), contents.size(), path); !s) {
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    return s;
+  }
+  return commitTemporary(fd, tmp, path, durability);
+}
+
+Expected<std::string> readFile(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return notFound(path.string() + ": no such file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return ioError(path.string() + ": cannot open for reading");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return ioError(path.string() + ": read failed");
+  return ss.str();
+}
+
+Expected<PngInfo> readPngInfo(const fs::path& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return notFound(path.string() + ": no such file");
+  std::unique_ptr<FILE, FileCloser> f(std::fopen(path.c_str(), "rb"));
+  if (!f) return ioError(path.string() + ": cannot open: " + errnoText());
+  unsigned char header[33];
+  size_t n = std::fread(header, 1, sizeof(header), f.get());
+  static const unsigned char kSig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (n < sizeof(header) || std::memcmp(header, kSig, 8) != 0 || std::memcmp(header + 12, "IHDR", 4) != 0)
+    return invalidArgument(path.string() + ": not a PNG file");
+  auto be32 = [&](int off) {
+    return (uint32_t(header[off]) << 24) | (uint32_t(header[off + 1]) << 16) | (uint32_t(header[off + 2]) << 8) |
+           uint32_t(header[off + 3]);
+  };
+  PngInfo info;
+  info.width = static_cast<int>(be32(16));
+  info.height = static_cast<int>(be32(20));
+  info.bitDepth = header[24];
+  switch (header[25]) {
+    case 0: info.channels = 1; break;
+    case 2: info.channels = 3; break;
+    case 3: info.channels = 3; break;  // palette, expands to RGB
+    case 4: info.channels = 2; break;
+    case 6: info.channels = 4; break;
+    default: return invalidArgument(path.string() + ": PNG colour type " + std::to_string(header[25]) + " is invalid");
+  }
+  return info;
+}
+
+Expected<cv::Mat> readPngGray(const fs::path& path) {
+  BM_ASSIGN_OR_RETURN(PngInfo info, readPngInfo(path));
+  if (info.channels != 1)
+    return invalidArgument(path.string() + ": PNG has " + std::to_string(info.channels) +
+                           " channels; frames must be grayscale");
+  std::unique_ptr<FILE, FileCloser> f(std::fopen(path.c_str(), "rb"));
+  if (!f) return ioError(path.string() + ": cannot open: " + errnoText());
+
+  PngError err;
+  png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &err, pngErrorHandler, pngWarningHandler);
+  if (!png) return internalError("png_create_read_struct failed");
+  png_infop pinfo = png_create_info_struct(png);
+  cv::Mat image;
+  std::vector<png_bytep> rows;
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_read_struct(&png, &pinfo, nullptr);
+    return invalidArgument(path.string() + ": corrupt PNG: " + err.message);
+  }
+  png_init_io(png, f.get());
+  png_read_info(png, pinfo);
+  int depth = png_get_bit_depth(png, pinfo);
+  if (depth < 8) png_set_expand_gray_1_2_4_to_8(png);
+  if (depth == 16) png_set_swap(png);  // to host (little-endian) order
+  png_read_update_info(png, pinfo);
+  image.create(info.height, info.width, depth == 16 ? CV_16UC1 : CV_8UC1);
+  rows.resize(static_cast<size_t>(info.height));
+  for (int y = 0; y < info.height; ++y) rows[static_cast<size_t>(y)] = image.ptr<png_byte>(y);
+  png_read_image(png, rows.data());
+  png_read_end(png, nullptr);
+  png_destroy_read_struct(&png, &pinfo, nullptr);
+  return image;
+}
+
+Status writePngGray(const fs::path& path, const cv::Mat& image, const PngWriteOptions& options) {
+  if (image.empty() || (image.type() != CV_8UC1 && image.type() != CV_16UC1))
+    return invalidArgument(path.string() + ": only 8-bit or 16-bit single-channel images are written as PNG");
+  PngMemoryWriter writer;
+  writer.bytes.reserve(image.total() * image.elemSize() / 2 + 1024);
+  PngError err;
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &err, pngErrorHandler, pngWarningHandler);
+  if (!png) return internalError("png_create_write_struct failed");
+  png_infop pinfo = png_create_info_struct(png);
+  std::vector<png_bytep> rows;
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &pinfo);
+    return ioError(path.string() + ": PNG encoding failed: " + err.message);
+  }
+  png_set_write_fn(png, &writer, pngWriteToVector, pngFlushNothing);
+  int depth = image.depth() == CV_16U ? 16 : 8;
+  png_set_IHDR(png, pinfo, static_cast<png_uint_32>(image.cols), static_cast<png_uint_32>(image.rows), depth,
+               PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_compression_level(png, options.compressionLevel);
+  if (options.compressionLevel <= 2) png_set_filter(png, 0, PNG_FILTER_SUB);
+  if (options.dotsPerInch > 0) {
+    auto ppm = static_cast<png_uint_32>(options.dotsPerInch / 0.0254 + 0.5);
+    png_set_pHYs(png, pinfo, ppm, ppm, PNG_RESOLUTION_METER);
+  }
+  png_write_info(png, pinfo);
+  if (depth == 16) png_set_swap(png);
+  rows.resize(static_cast<size_t>(image.rows));
+  for (int y = 0; y < image.rows; ++y) rows[static_cast<size_t>(y)] = const_cast<png_bytep>(image.ptr<png_byte>(y));
+  png_write_image(png, rows.data());
+  png_write_end(png, pinfo);
+  png_destroy_write_struct(&png, &pinfo);
+  return writeFileAtomic(path, std::string_view(reinterpret_cast<const char*>(writer.bytes.data()), writer.bytes.size()),
+                         options.durability);
+}
+
+}  // namespace blurmatch

@@ -1,0 +1,178 @@
+// The session folder of shared/specs/session-format.md (version 1): what one
+// capture run records and what every offline command reads.
+//
+//   <session>/session.json   the whole session (camera, marker, source)
+//   <session>/frames.jsonl   one JSON object a line, one line a frame
+//   <session>/frames/        one PNG a frame
+//   <session>/truth.jsonl    ground truth (simulated sessions only)
+//
+// Readers validate precisely and tolerate unknown fields (kept in `extra` and
+// written back unchanged). Writers never leave a half-written file: session.json
+// is written by write-then-rename, and a frame's line is appended and flushed
+// only after its image is complete, so a session killed at any moment reads up
+// to its last complete frame.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core/mat.hpp>
+
+#include "config/status.h"
+
+namespace blurmatch::session {
+
+inline constexpr const char* kFormat = "blurmatch.session/1";
+
+// Pinhole intrinsics in pixels (pixel centres at integer coordinates) and
+// OpenCV's distortion (k1, k2, p1, p2, k3).
+struct Intrinsics {
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  std::array<double, 5> distortion{};  // all zeros: none known
+};
+
+struct CameraInfo {
+  int width = 0;
+  int height = 0;
+  std::string pixelFormat = "Mono8";
+  int bitDepth = 8;  // significant bits; values stored unscaled
+  std::optional<Intrinsics> intrinsics;  // absent: uncalibrated camera (no pose)
+  nlohmann::json extra = nlohmann::json::object();  // fields this version does not know
+};
+
+struct MarkerInfo {
+  std::optional<double> sizeM;  // side of the black body, metres
+  std::optional<int> id;        // expected ID; absent: taken from detection
+  nlohmann::json extra = nlohmann::json::object();
+};
+
+struct SessionInfo {
+  std::string format = kFormat;
+  std::string source;  // "aravis:<device id>", "hw_sim:<scene>", ...
+  CameraInfo camera;
+  std::optional<MarkerInfo> marker;
+  nlohmann::json extra = nlohmann::json::object();  // e.g. "stream_stats", "rig"
+};
+
+struct FrameRecord {
+  int64_t index = 0;
+  std::optional<std::string> file;  // relative to the session folder; absent when missing
+  std::optional<int64_t> timestampNs;
+  std::optional<double> exposureUs;
+  std::optional<double> gainDb;
+  std::optional<int64_t> triggerIndex;
+  std::string status = "ok";  // ok, incomplete, missing, timeout, ...
+  nlohmann::json extra = nlohmann::json::object();
+};
+
+struct TruthRecord {
+  int64_t index = 0;
+  double rPx = 0, lPx = 0, thetaRad = 0;
+  std::array<double, 3> rvec{}, tvec{};
+  nlohmann::json effects = nlohmann::json::object();  // {"name": {params}}; {} for none
+  std::optional<double> exposureUs;
+  nlohmann::json extra = nlohmann::json::object();
+};
+
+// JSON conversion, exactly the keys of the spec. The parsers return
+// InvalidArgument naming `where` (e.g. "frames.jsonl line 17") and the field.
+nlohmann::json toJson(const SessionInfo& info);
+nlohmann::json toJson(const FrameRecord& frame);
+nlohmann::json toJson(const TruthRecord& truth);
+Expected<SessionInfo> sessionInfoFromJson(const nlohmann::json& j, const std::string& where);
+Expected<FrameRecord> frameFromJson(const nlohmann::json& j, const std::string& where);
+Expected<TruthRecord> truthFromJson(const nlohmann::json& j, const std::string& where);
+
+// blurmatch's name for frame i: "frames/%06d.png".
+std::string frameFileName(int64_t index);
+
+struct ReadOptions {
+  // Also open every frame's PNG header and check size and bit depth (slower;
+  // `blurmatch info` does it). Without it images are checked when loaded.
+  bool checkImages = false;
+};
+
+class SessionReader {
+ public:
+  // Reads and validates session.json, frames.jsonl and truth.jsonl (if present).
+  // Errors (InvalidArgument / NotFound / Unsupported) name the file and the line or
+  // field: "session.json: missing", "frames.jsonl line 17: not JSON: ...",
+  // "session.json: format \"blurmatch.session/9\" is not known (this build reads
+  // blurmatch.session/1)". A last line cut short (no newline, not JSON: a writer
+  // killed mid-line) is dropped with a warning, not an error.
+  static Expected<SessionReader> open(const std::filesystem::path& dir, const ReadOptions& options = {});
+
+  const std::filesystem::path& dir() const { return dir_; }
+  const SessionInfo& info() const { return info_; }
+  const std::vector<FrameRecord>& frames() const { return frames_; }
+  // Ground truth by frame index order as in the file; empty if no truth.jsonl.
+  const std::vector<TruthRecord>& truth() const { return truth_; }
+  bool hasTruth() const { return hasTruth_; }
+  // Truth for frame `index`, or nullptr.
+  const TruthRecord* truthFor(int64_t index) const;
+  // Non-fatal findings (a cut last line, unknown status words, ...).
+  const std::vector<std::string>& warnings() const { return warnings_; }
+
+  // Loads a frame's image (CV_8UC1 or CV_16UC1) and checks it against
+  // session.json: size equal, bit_depth not above the PNG's. NotFound naming the
+  // file if it is missing; InvalidArgument if it has no file (status missing).
+  Expected<cv::Mat> loadImage(const FrameRecord& frame) const;
+
+ private:
+  std::filesystem::path dir_;
+  SessionInfo info_;
+  std::vector<FrameRecord> frames_;
+  std::vector<TruthRecord> truth_;
+  bool hasTruth_ = false;
+  std::vector<std::string> warnings_;
+};
+
+struct WriteOptions {
+  bool overwrite = false;     // false: an existing non-empty folder is an error
+  int pngCompression = 1;     // zlib level for frames
+  bool syncEachFrame = false; // fsync every image and line (power-cut safe, slower)
+};
+
+class SessionWriter {
+ public:
+  // Creates `dir` (and frames/), writes session.json atomically. InvalidArgument
+  // if `dir` exists and is not empty (unless options.overwrite).
+  static Expected<std::unique_ptr<SessionWriter>> create(const std::filesystem::path& dir, const SessionInfo& info,
+                                                         const WriteOptions& options = {});
+  ~SessionWriter();
+  SessionWriter(const SessionWriter&) = delete;
+  SessionWriter& operator=(const SessionWriter&) = delete;
+
+  // Writes the image (if given) to frames/%06d.png completely, then appends the
+  // frame's line to frames.jsonl and flushes it. If `image` is null the record is
+  // written as it is (a missing frame: no file). Sets record.file if unset.
+  // Checks the image against session.json's size and bit depth.
+  Status writeFrame(FrameRecord record, const cv::Mat* image);
+  // Appends one line to truth.jsonl and flushes it.
+  Status writeTruth(const TruthRecord& truth);
+  // Rewrites session.json atomically (e.g. stream statistics at the end).
+  Status updateInfo(const SessionInfo& info);
+  const SessionInfo& info() const { return info_; }
+  const std::filesystem::path& dir() const { return dir_; }
+  int64_t framesWritten() const { return framesWritten_; }
+  Status close();
+
+ private:
+  SessionWriter() = default;
+  Status appendLine(FILE* f, const nlohmann::json& j, const char* what);
+  std::filesystem::path dir_;
+  SessionInfo info_;
+  WriteOptions options_;
+  FILE* frames_ = nullptr;
+  FILE* truth_ = nullptr;
+  int64_t framesWritten_ = 0;
+};
+
+}  // namespace blurmatch::session

@@ -1,0 +1,43 @@
+# GoogleTest under CTest. One executable per test file; the folder gives the label:
+#   tests/unit/*.cpp         label unit         (fast, no processes, no display)
+#   tests/integration/*.cpp  label integration  (the blurmatch binary, servers on loopback, Xvfb, Chromium)
+#   tests/hardware/*.cpp     label hardware     (a real rig; exits 77 = skipped where there is none)
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(BLURMATCH_ALL_LIBS
+  blurmatch::config blurmatch::marker blurmatch::session blurmatch::estimation
+  blurmatch::hw_sim blurmatch::acquisition blurmatch::render)
+
+add_library(blurmatch_test_support STATIC support/test_support.cpp)
+target_include_directories(blurmatch_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(blurmatch_test_support PUBLIC GTest::gtest blurmatch::config)
+target_compile_definitions(blurmatch_test_support PUBLIC
+  BLURMATCH_BINARY="$<TARGET_FILE:blurmatch>"
+  BLURMATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  BLURMATCH_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+
+function(blurmatch_add_test_folder folder label)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/test_*.cpp)
+  foreach(src ${sources})
+    get_filename_component(name ${src} NAME_WE)
+    set(target ${label}_${name})
+    add_executable(${target} ${src})
+    target_link_libraries(${target} PRIVATE ${BLURMATCH_ALL_LIBS} blurmatch_test_support GTest::gtest_main GTest::gmock)
+    set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    if(label STREQUAL "hardware")
+      # Whole executable: it exits 77 (skipped) with a message where there is no rig.
+      add_test(NAME ${target} COMMAND ${target})
+      set_tests_properties(${target} PROPERTIES LABELS hardware SKIP_RETURN_CODE 77)
+    else()
+      if(label STREQUAL "integration")
+        add_dependencies(${target} blurmatch)
+      endif()
+      gtest_discover_tests(${target} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+    endif()
+  endforeach()
+endfunction()
+
+blurmatch_add_test_folder(unit unit)
+blurmatch_add_test_folder(integration integration)
+blurmatch_add_test_folder(hardware hardware)
