@@ -1,4 +1,6 @@
-# No sources yet: the library arrives with its issue. Declared so that the link graph is fixed.
-add_library(blurmatch_acquisition INTERFACE)
-add_library(blurmatch::acquisition ALIAS blurmatch_acquisition)
-target_link_libraries(blurmatch_acquisition INTERFACE blurmatch::config)
+# acquisition: cameras and triggers. aravis/ is the only code that includes arv.h,
+# gpio/ the only code that includes gpiod.h; both are private to this library.
+blurmatch_add_library(acquisition
+  SOURCES aravis/discovery.cpp gpio/gpio_probe.cpp
+  PUBLIC_DEPS blurmatch::config
+  PRIVATE_DEPS PkgConfig::ARAVIS PkgConfig::GPIOD)

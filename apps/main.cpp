@@ -56,6 +56,12 @@ int main(int argc, char** argv) {
   for (auto& verb : verbs) {
     CLI::App* sub = app.add_subcommand(verb->name(), verb->summary());
     verb->configure(*sub);
+    // A verb's long description (set in configure) is shown below its options;
+    // the one-line summary stays in `blurmatch --help`'s list.
+    if (std::string longText = sub->get_description(); longText != verb->summary()) {
+      sub->description(verb->summary());
+      sub->footer("\n" + longText);
+    }
     Verb* raw = verb.get();
     sub->callback([&chosen, raw] { chosen = raw; });
   }

@@ -2,7 +2,7 @@
 // registration line, so adding a verb touches nothing else.
 //
 //   class InfoVerb : public Verb { ... };
-//   BLURMATCH_REGISTER_VERB(InfoVerb);
+//   BLURMATCH_REGISTER_VERB(InfoVerb)   // inside the same namespace as the class
 //
 // Verbs are thin: parse options, call a library, print. Exit codes:
 // 0 success, 1 the work failed, 2 bad usage or bad input.

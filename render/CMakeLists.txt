@@ -1,4 +1,5 @@
-# No sources yet: the library arrives with its issue. Declared so that the link graph is fixed.
-add_library(blurmatch_render INTERFACE)
-add_library(blurmatch::render ALIAS blurmatch_render)
-target_link_libraries(blurmatch_render INTERFACE blurmatch::config)
+# render: the only code that includes GL or GLFW. Draws, never fits.
+blurmatch_add_library(render
+  SOURCES gl_probe.cpp
+  PUBLIC_DEPS blurmatch::config
+  PRIVATE_DEPS glfw PkgConfig::EPOXY)

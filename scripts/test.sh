@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# The whole test suite, from a fresh clone: installs what is missing, builds the
+# release tree (build/) and runs every test (unit, integration, hardware: the
+# hardware tests report "skipped" where there is no rig) under a virtual X
+# display; then builds the unit tests with AddressSanitizer + UBSan (build-asan/)
+# and runs them.
+#
+#   scripts/test.sh              everything
+#   SKIP_SANITIZERS=1 scripts/test.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+start=$(date +%s)
+scripts/bootstrap.sh
+
+# GigE Vision on loopback needs larger socket buffers (shared/guide/environment.md, trap 1).
+if [[ -w /proc/sys/net/core/rmem_max ]]; then
+  sysctl -qw net.core.rmem_max=67108864 net.core.rmem_default=16777216 || true
+fi
+
+echo "test: release suite (unit, integration, hardware) under Xvfb"
+xvfb-run -a -s "-screen 0 1280x1024x24" \
+  ctest --test-dir build --output-on-failure -j 2 --timeout 600
+
+if [[ -z "${SKIP_SANITIZERS:-}" ]]; then
+  echo "test: unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/)"
+  if [[ ! -f build-asan/build.ninja ]]; then
+    cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBLURMATCH_SANITIZE=ON \
+      -DBLURMATCH_BUILD_BENCH=OFF >/dev/null
+  fi
+  # Only the unit test executables (and what they link).
+  targets=$(cmake --build build-asan --target help | sed -n 's/^\(unit_test_[A-Za-z0-9_]*\):.*/\1/p' | tr '\n' ' ')
+  cmake --build build-asan -j "$(nproc)" --target $targets
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --test-dir build-asan -L unit --output-on-failure -j 2 --timeout 900
+fi
+echo "test: all passed in $(( $(date +%s) - start )) s"
