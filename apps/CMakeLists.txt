@@ -7,3 +7,6 @@ target_compile_options(blurmatch PRIVATE -Wall -Wextra)
 target_link_libraries(blurmatch PRIVATE
   blurmatch::config blurmatch::marker blurmatch::session blurmatch::estimation
   blurmatch::hw_sim blurmatch::acquisition blurmatch::render CLI11::CLI11)
+if(TARGET blurmatch::sim_camera)
+  target_link_libraries(blurmatch PRIVATE blurmatch::sim_camera)
+endif()

@@ -8,6 +8,9 @@ include(GoogleTest)
 set(BLURMATCH_ALL_LIBS
   blurmatch::config blurmatch::marker blurmatch::session blurmatch::estimation
   blurmatch::hw_sim blurmatch::acquisition blurmatch::render)
+if(TARGET blurmatch::sim_camera)
+  list(APPEND BLURMATCH_ALL_LIBS blurmatch::sim_camera)
+endif()
 
 add_library(blurmatch_test_support STATIC support/test_support.cpp)
 target_include_directories(blurmatch_test_support PUBLIC ${PROJECT_SOURCE_DIR})
