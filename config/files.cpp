@@ -8,10 +8,8 @@
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <memory>
 #include <random>
-#include <sstream>
 #include <vector>
 
 namespace blurmatch {
@@ -23,8 +21,11 @@ std::string errnoText() { return std::strerror(errno); }
 
 fs::path temporaryBeside(const fs::path& path) {
   static thread_local std::mt19937_64 rng(std::random_device{}());
-  char suffix[32];
-  std::snprintf(suffix, sizeof(suffix), ".tmp%08llx", static_cast<unsigned long long>(rng() & 0xffffffffULL));
+  // The pid keeps a forked child (which inherits the generator's state) from
+  // picking its parent's next name.
+  char suffix[48];
+  std::snprintf(suffix, sizeof(suffix), ".tmp%d-%08llx", static_cast<int>(::getpid()),
+                static_cast<unsigned long long>(rng() & 0xffffffffULL));
   fs::path tmp = path;
   tmp += suffix;
   return tmp;
@@ -47,6 +48,16 @@ Status commitTemporary(int fd, const fs::path& tmp, const fs::path& path, Durabi
     Status s = ioError(path.string() + ": rename failed: " + errnoText());
     ::unlink(tmp.c_str());
     return s;
+  }
+  if (durability == Durability::kSync) {
+    // The rename itself survives a power cut only once the folder is synced.
+    fs::path parent = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+    int dirFd = ::open(parent.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (dirFd >= 0) {
+      int rc = ::fsync(dirFd);
+      ::close(dirFd);
+      if (rc != 0) return ioError(parent.string() + ": fsync of the folder failed: " + errnoText());
+    }
   }
   return Status::ok();
 }
@@ -106,14 +117,26 @@ Status writeFileAtomic(const fs::path& path, std::string_view contents, Durabili
 }
 
 Expected<std::string> readFile(const fs::path& path) {
-  std::error_code ec;
-  if (!fs::exists(path, ec)) return notFound(path.string() + ": no such file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return ioError(path.string() + ": cannot open for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return ioError(path.string() + ": read failed");
-  return ss.str();
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    if (errno == ENOENT) return notFound(path.string() + ": no such file");
+    return ioError(path.string() + ": cannot open for reading: " + errnoText());
+  }
+  std::string contents;
+  char buffer[65536];
+  while (true) {
+    ssize_t n = ::read(fd, buffer, sizeof(buffer));
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      Status s = ioError(path.string() + ": read failed: " + errnoText());
+      ::close(fd);
+      return s;
+    }
+    if (n == 0) break;
+    contents.append(buffer, static_cast<size_t>(n));
+  }
+  ::close(fd);
+  return contents;
 }
 
 Expected<PngInfo> readPngInfo(const fs::path& path) {

@@ -1,3 +1,3 @@
 blurmatch_add_library(session
-  SOURCES session.cpp
+  SOURCES session.cpp session_json_util.cpp session_reader.cpp session_writer.cpp session_summary.cpp
   PUBLIC_DEPS blurmatch::config nlohmann_json::nlohmann_json opencv_core)

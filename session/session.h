@@ -81,8 +81,14 @@ struct TruthRecord {
   nlohmann::json extra = nlohmann::json::object();
 };
 
-// JSON conversion, exactly the keys of the spec. The parsers return
-// InvalidArgument naming `where` (e.g. "frames.jsonl line 17") and the field.
+// JSON conversion, exactly the keys of the spec; unknown keys go to `extra` and
+// come back out of toJson(). A key whose value is null counts as absent. The
+// parsers return InvalidArgument naming `where` (e.g. "frames.jsonl line 17")
+// and the field: "<where>: camera.width: expected a positive integer, got \"abc\"".
+// sessionInfoFromJson returns Unsupported for a format other than kFormat, and
+// InvalidArgument for partial intrinsics (fx given, cy not: names the missing key)
+// or a non-zero distortion without intrinsics. frameFromJson rejects status "ok"
+// without "file".
 nlohmann::json toJson(const SessionInfo& info);
 nlohmann::json toJson(const FrameRecord& frame);
 nlohmann::json toJson(const TruthRecord& truth);
@@ -101,12 +107,21 @@ struct ReadOptions {
 
 class SessionReader {
  public:
-  // Reads and validates session.json, frames.jsonl and truth.jsonl (if present).
-  // Errors (InvalidArgument / NotFound / Unsupported) name the file and the line or
-  // field: "session.json: missing", "frames.jsonl line 17: not JSON: ...",
-  // "session.json: format \"blurmatch.session/9\" is not known (this build reads
-  // blurmatch.session/1)". A last line cut short (no newline, not JSON: a writer
-  // killed mid-line) is dropped with a warning, not an error.
+  // Reads and validates session.json, frames.jsonl (required, may be empty) and
+  // truth.jsonl (if present). Errors name the file (its full path) and the line or
+  // field:
+  //   NotFound        "<dir>: no such folder", "<dir>/session.json: missing: not a
+  //                   session folder", "<dir>/frames.jsonl: missing (...)", and with
+  //                   checkImages "<dir>/frames/000003.png: no such file (<dir>/frames.jsonl line 4)"
+  //   Unsupported     "<dir>/session.json: format \"blurmatch.session/9\" is not known
+  //                   (this build reads blurmatch.session/1)"
+  //   InvalidArgument "<dir>/frames.jsonl line 17: not JSON: ...", wrong types, a
+  //                   duplicate or decreasing index, status "ok" without a file, and
+  //                   with checkImages a PNG whose size differs from session.json, whose
+  //                   bit depth is below bit_depth, or which is not grayscale
+  //   IoError         a file that exists but cannot be read
+  // A last line cut short (no newline, not JSON: a writer killed mid-line) is
+  // dropped and reported in warnings(), not an error.
   static Expected<SessionReader> open(const std::filesystem::path& dir, const ReadOptions& options = {});
 
   const std::filesystem::path& dir() const { return dir_; }
@@ -117,18 +132,22 @@ class SessionReader {
   bool hasTruth() const { return hasTruth_; }
   // Truth for frame `index`, or nullptr.
   const TruthRecord* truthFor(int64_t index) const;
-  // Non-fatal findings (a cut last line, unknown status words, ...).
+  // Non-fatal findings (a cut last line, unknown status words, truth lines for
+  // frames not listed), each naming its file and line. Logged at info only: the
+  // caller decides whether to show them (`blurmatch info` prints them).
   const std::vector<std::string>& warnings() const { return warnings_; }
 
   // Loads a frame's image (CV_8UC1 or CV_16UC1) and checks it against
-  // session.json: size equal, bit_depth not above the PNG's. NotFound naming the
-  // file if it is missing; InvalidArgument if it has no file (status missing).
+  // session.json: size equal, bit_depth not above the PNG's, grayscale. NotFound
+  // naming the file (and its frames.jsonl line) if it is missing; InvalidArgument
+  // if the check fails or the frame has no file (status missing).
   Expected<cv::Mat> loadImage(const FrameRecord& frame) const;
 
  private:
   std::filesystem::path dir_;
   SessionInfo info_;
   std::vector<FrameRecord> frames_;
+  std::vector<int> frameLines_;  // frames_[i] is on line frameLines_[i] of frames.jsonl
   std::vector<TruthRecord> truth_;
   bool hasTruth_ = false;
   std::vector<std::string> warnings_;
@@ -142,8 +161,12 @@ struct WriteOptions {
 
 class SessionWriter {
  public:
-  // Creates `dir` (and frames/), writes session.json atomically. InvalidArgument
-  // if `dir` exists and is not empty (unless options.overwrite).
+  // Creates `dir` (and frames/) and an empty frames.jsonl, then writes
+  // session.json atomically, so the folder is a valid session from then on.
+  // InvalidArgument if `info` would not read back (e.g. width 0) or if `dir`
+  // exists and is not empty; with options.overwrite the old session's files
+  // (session.json, frames.jsonl, truth.jsonl, frames/) are removed, others kept.
+  // IoError naming the path if a folder or file cannot be created.
   static Expected<std::unique_ptr<SessionWriter>> create(const std::filesystem::path& dir, const SessionInfo& info,
                                                          const WriteOptions& options = {});
   ~SessionWriter();
@@ -153,25 +176,44 @@ class SessionWriter {
   // Writes the image (if given) to frames/%06d.png completely, then appends the
   // frame's line to frames.jsonl and flushes it. If `image` is null the record is
   // written as it is (a missing frame: no file). Sets record.file if unset.
-  // Checks the image against session.json's size and bit depth.
+  // InvalidArgument (nothing written) if the index is not above the previous
+  // frame's, the image differs from session.json's size, is 8-bit where bit_depth
+  // is above 8, or is not CV_8UC1/CV_16UC1, or the record would not read back.
+  // IoError naming the file if a write fails (disk full): frames.jsonl is then cut
+  // back to its last complete line and the frame's image removed.
   Status writeFrame(FrameRecord record, const cv::Mat* image);
-  // Appends one line to truth.jsonl and flushes it.
+  // Appends one line to truth.jsonl (created on first use) and flushes it.
+  // InvalidArgument if the index is not above the previous truth line's or a
+  // value is not finite; IoError as writeFrame.
   Status writeTruth(const TruthRecord& truth);
   // Rewrites session.json atomically (e.g. stream statistics at the end).
+  // InvalidArgument if `info` is invalid or changes the camera size or bit depth
+  // after frames were written.
   Status updateInfo(const SessionInfo& info);
   const SessionInfo& info() const { return info_; }
   const std::filesystem::path& dir() const { return dir_; }
   int64_t framesWritten() const { return framesWritten_; }
+  // Flushes, fsyncs and closes frames.jsonl and truth.jsonl; IoError naming the
+  // file on failure. Called by the destructor (which logs a failure). Writes after
+  // close() are an error.
   Status close();
 
  private:
   SessionWriter() = default;
-  Status appendLine(FILE* f, const nlohmann::json& j, const char* what);
+  // Writes `line` and a newline with one fwrite, flushes (and fsyncs if
+  // syncEachFrame). On failure truncates the file back to `size` (no partial
+  // line is left) and returns IoError naming `path`; on success adds to `size`.
+  Status appendLine(FILE* f, int64_t& size, const std::string& line, const std::filesystem::path& path);
   std::filesystem::path dir_;
   SessionInfo info_;
   WriteOptions options_;
   FILE* frames_ = nullptr;
   FILE* truth_ = nullptr;
+  int64_t framesSize_ = 0;  // bytes of complete lines in frames.jsonl
+  int64_t truthSize_ = 0;
+  std::optional<int64_t> lastFrameIndex_;
+  std::optional<int64_t> lastTruthIndex_;
+  bool closed_ = false;
   int64_t framesWritten_ = 0;
 };
 

@@ -1,0 +1,213 @@
+// blurmatch estimate SESSION: the PSF (r, l, theta) and the blur-free pose of
+// every frame, as JSON (the contract of issue 4) and/or CSV.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
+
+#include "apps/verb.h"
+#include "config/files.h"
+#include "estimation/estimator.h"
+#include "session/session.h"
+
+namespace blurmatch::app {
+namespace {
+
+using nlohmann::ordered_json;
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+ordered_json frameJson(int64_t index, const estimation::FrameEstimate& e) {
+  ordered_json j;
+  j["index"] = index;
+  j["status"] = e.status;
+  if (e.markerId >= 0) j["marker_id"] = e.markerId;
+  if (e.status != "ok") {
+    j["message"] = e.message;
+    return j;
+  }
+  ordered_json psf;
+  psf["r_px"] = e.psf.rPx;
+  psf["l_px"] = e.psf.lPx;
+  psf["theta_rad"] = e.psf.thetaRad;
+  if (e.psf.covValid) {
+    psf["cov"] = ordered_json::array();
+    for (const auto& row : e.psf.cov) psf["cov"].push_back({row[0], row[1], row[2]});
+  } else {
+    psf["cov"] = nullptr;
+  }
+  j["psf"] = psf;
+  if (e.pose) {
+    j["pose"] = {{"rvec", {e.pose->rvec[0], e.pose->rvec[1], e.pose->rvec[2]}},
+                 {"tvec", {e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]}}};
+  }
+  j["corners_px"] = ordered_json::array();
+  for (const auto& c : e.corners) j["corners_px"].push_back({c.x, c.y});
+  j["edges"] = ordered_json::array();
+  for (const auto& edge : e.edges)
+    j["edges"].push_back({{"normal_rad", edge.normalRad}, {"width_px", edge.widthPx}, {"rms", edge.rms}});
+  j["time_us"] = e.timeUs;
+  if (!e.message.empty()) j["message"] = e.message;
+  return j;
+}
+
+std::string csvLine(int64_t index, const estimation::FrameEstimate& e) {
+  std::ostringstream s;
+  s.precision(9);
+  s << index << "," << e.status << "," << (e.markerId >= 0 ? std::to_string(e.markerId) : "");
+  if (e.status == "ok") {
+    const auto& p = e.psf;
+    s << "," << p.rPx << "," << p.lPx << "," << p.thetaRad;
+    for (int i = 0; i < 3; ++i) {
+      s << ",";
+      if (p.covValid) s << std::sqrt(std::max(0.0, p.cov[i][i]));
+    }
+    for (int i = 0; i < 3; ++i) s << "," << (e.pose ? std::to_string(e.pose->rvec[i]) : "");
+    for (int i = 0; i < 3; ++i) s << "," << (e.pose ? std::to_string(e.pose->tvec[i]) : "");
+    s << "," << e.timeUs;
+  } else {
+    s << ",,,,,,,,,,,,,";
+  }
+  return s.str();
+}
+
+class EstimateVerb : public Verb {
+ public:
+  std::string name() const override { return "estimate"; }
+  std::string summary() const override { return "Estimate the blur (r, l, theta) and the pose in every frame of a session"; }
+  int order() const override { return 40; }
+  void configure(CLI::App& cmd) override {
+    cmd.add_option("session", sessionDir_, "The session folder")->required();
+    cmd.add_option("--psf", family_, "PSF family: exact (disk * segment * pixel, default) or paper (the seed's Eq. 7-12)")
+        ->check(CLI::IsMember({"exact", "paper"}));
+    cmd.add_option("--json", jsonOut_, "Write the estimates as JSON to this file ('-' for stdout)");
+    cmd.add_option("--csv", csvOut_, "Write one CSV line per frame to this file");
+    cmd.add_option("--directions", directions_, "Profiles across the circular edge (default 64)")->check(CLI::Range(8, 4096));
+    cmd.description(
+        "Runs processes A-C on every frame whose capture status is ok: marker detection, edge\n"
+        "profiles and the PSF fit, blur-free corners and (with intrinsics) the pose. Frames that\n"
+        "cannot be estimated get a status and a message; the command still exits 0. If the\n"
+        "session has truth.jsonl, a short accuracy summary is printed.");
+  }
+
+  int run() override {
+    auto reader = session::SessionReader::open(sessionDir_);
+    if (!reader) return reportError(name(), reader.status());
+    cv::setNumThreads(1);  // time_us is stages A-C on one thread
+    const session::SessionInfo& info = reader->info();
+    estimation::EstimatorOptions opt;
+    estimation::parsePsfFamily(family_, opt.family);
+    opt.directions = directions_;
+    opt.saturationLevel = static_cast<double>((1 << info.camera.bitDepth) - 1);
+    double sizeM = 0;
+    if (info.marker) {
+      opt.expectedId = info.marker->id;
+      sizeM = info.marker->sizeM.value_or(0.0);
+    }
+    std::optional<estimation::CameraModel> camera;
+    if (info.camera.intrinsics) {
+      const auto& in = *info.camera.intrinsics;
+      camera = estimation::CameraModel{in.fx, in.fy, in.cx, in.cy, in.distortion};
+    }
+
+    ordered_json out;
+    out["psf_family"] = family_;
+    out["frames"] = ordered_json::array();
+    std::vector<std::string> csv = {"index,status,marker_id,r_px,l_px,theta_rad,sd_r_px,sd_l_px,sd_theta_rad,"
+                                    "rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,time_us"};
+    std::vector<double> errR, errL, errTheta, times;
+    int ok = 0;
+    const auto& frames = reader->frames();
+    const bool tty = stderrIsTty();
+    auto lastProgress = std::chrono::steady_clock::now();
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const auto& rec = frames[i];
+      estimation::FrameEstimate e;
+      if (rec.status != "ok") {
+        e.status = "not_captured";
+        e.message = "capture status \"" + rec.status + "\": not estimated";
+      } else {
+        auto image = reader->loadImage(rec);
+        if (!image) {
+          e.status = "unreadable";
+          e.message = image.status().message();
+        } else {
+          e = estimation::estimateFrame(*image, camera ? &*camera : nullptr, sizeM, opt);
+        }
+      }
+      if (e.status == "ok") {
+        ++ok;
+        times.push_back(e.timeUs);
+        if (const auto* t = reader->truthFor(rec.index)) {
+          errR.push_back(std::abs(e.psf.rPx - t->rPx));
+          errL.push_back(std::abs(e.psf.lPx - t->lPx));
+          if (t->lPx >= 1.0) {
+            double d = std::fmod(std::abs(e.psf.thetaRad - t->thetaRad), std::numbers::pi);
+            errTheta.push_back(std::min(d, std::numbers::pi - d));
+          }
+        }
+      }
+      out["frames"].push_back(frameJson(rec.index, e));
+      csv.push_back(csvLine(rec.index, e));
+      if (tty) {
+        const auto now = std::chrono::steady_clock::now();
+        if (now - lastProgress >= std::chrono::seconds(1) || i + 1 == frames.size()) {
+          std::fprintf(stderr, "\rblurmatch estimate: %zu/%zu frames, %d ok", i + 1, frames.size(), ok);
+          std::fflush(stderr);
+          lastProgress = now;
+        }
+      }
+    }
+    if (tty && !frames.empty()) std::fprintf(stderr, "\n");
+
+    if (!jsonOut_.empty()) {
+      const std::string text = out.dump(1) + "\n";
+      if (jsonOut_ == "-") {
+        std::cout << text;
+      } else if (Status s = writeFileAtomic(jsonOut_, text); !s.isOk()) {
+        return reportError(name(), s);
+      }
+    }
+    if (!csvOut_.empty()) {
+      std::string text;
+      for (const auto& line : csv) text += line + "\n";
+      if (Status s = writeFileAtomic(csvOut_, text); !s.isOk()) return reportError(name(), s);
+    }
+    std::ostream& report = jsonOut_ == "-" ? std::cerr : std::cout;
+    report << "estimated " << ok << " of " << frames.size() << " frames (psf " << family_ << ")";
+    if (!times.empty()) report << ", median " << median(times) / 1000.0 << " ms per frame";
+    report << "\n";
+    if (!errR.empty()) {
+      report << "against truth.jsonl (" << errR.size() << " frames): median |error| r " << median(errR) << " px, l "
+             << median(errL) << " px";
+      if (!errTheta.empty()) report << ", theta " << median(errTheta) << " rad (" << errTheta.size() << " frames with l >= 1)";
+      report << "\n";
+    }
+    return kExitOk;
+  }
+
+ private:
+  std::string sessionDir_;
+  std::string family_ = "exact";
+  std::string jsonOut_;
+  std::string csvOut_;
+  int directions_ = 64;
+};
+
+BLURMATCH_REGISTER_VERB(EstimateVerb)
+
+}  // namespace
+}  // namespace blurmatch::app

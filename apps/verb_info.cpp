@@ -1,0 +1,213 @@
+// blurmatch info SESSION: validates a session folder and prints its summary.
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/verb.h"
+#include "session/session.h"
+#include "session/session_summary.h"
+
+namespace blurmatch::app {
+namespace {
+
+using nlohmann::ordered_json;
+using session::SessionInfo;
+using session::SessionSummary;
+
+// A number with at most `decimals` decimals and no trailing zeros: 8000, 511.5, 0.3927.
+std::string num(double v, int decimals = 3) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", decimals, v);
+  std::string s = buf;
+  if (s.find('.') != std::string::npos) {
+    while (s.back() == '0') s.pop_back();
+    if (s.back() == '.') s.pop_back();
+  }
+  return s == "-0" ? "0" : s;
+}
+
+bool allZero(const std::array<double, 5>& d) {
+  for (double v : d)
+    if (v != 0.0) return false;
+  return true;
+}
+
+std::string describeIntrinsics(const session::CameraInfo& cam) {
+  if (!cam.intrinsics) return "uncalibrated (no pose)";
+  const auto& in = *cam.intrinsics;
+  std::string s = "fx " + num(in.fx) + ", fy " + num(in.fy) + ", cx " + num(in.cx) + ", cy " + num(in.cy) + " px; ";
+  if (allZero(in.distortion)) return s + "no distortion";
+  static const char* kNames[] = {"k1", "k2", "p1", "p2", "k3"};
+  s += "distortion";
+  for (size_t i = 0; i < 5; ++i) s += std::string(i ? ", " : " ") + kNames[i] + " " + num(in.distortion[i], 6);
+  return s;
+}
+
+std::string describeMarker(const SessionInfo& info) {
+  if (!info.marker) return "none configured (ID from detection)";
+  const auto& m = *info.marker;
+  std::string size = m.sizeM ? num(*m.sizeM * 1000.0, 2) + " mm" : "size not given";
+  std::string id = m.id ? "id " + std::to_string(*m.id) : "id from detection";
+  return size + ", " + id;
+}
+
+ordered_json summaryJson(const session::SessionReader& reader, const SessionSummary& s) {
+  const SessionInfo& info = reader.info();
+  const auto& cam = info.camera;
+  ordered_json j;
+  j["session"] = reader.dir().string();
+  j["valid"] = true;
+  j["format"] = info.format;
+  j["source"] = info.source;
+  ordered_json camera;
+  camera["width"] = cam.width;
+  camera["height"] = cam.height;
+  camera["pixel_format"] = cam.pixelFormat;
+  camera["bit_depth"] = cam.bitDepth;
+  if (cam.intrinsics) {
+    camera["intrinsics"] = {{"fx", cam.intrinsics->fx},
+                            {"fy", cam.intrinsics->fy},
+                            {"cx", cam.intrinsics->cx},
+                            {"cy", cam.intrinsics->cy},
+                            {"distortion", cam.intrinsics->distortion}};
+  } else {
+    camera["intrinsics"] = nullptr;
+  }
+  j["camera"] = camera;
+  if (info.marker) {
+    ordered_json marker = ordered_json::object();
+    marker["size_m"] = info.marker->sizeM ? ordered_json(*info.marker->sizeM) : ordered_json();
+    marker["id"] = info.marker->id ? ordered_json(*info.marker->id) : ordered_json();
+    j["marker"] = marker;
+  } else {
+    j["marker"] = nullptr;
+  }
+  ordered_json frames;
+  frames["total"] = s.frameCount;
+  ordered_json byStatus = ordered_json::object();
+  for (const auto& [status, count] : s.framesByStatus) byStatus[status] = count;
+  frames["by_status"] = byStatus;
+  frames["first_index"] = s.firstIndex ? ordered_json(*s.firstIndex) : ordered_json();
+  frames["last_index"] = s.lastIndex ? ordered_json(*s.lastIndex) : ordered_json();
+  frames["index_gaps"] = s.indexGaps;
+  j["frames"] = frames;
+  if (s.exposureUs) {
+    j["exposure_us"] = {{"min", s.exposureUs->min},
+                        {"median", s.exposureUs->median},
+                        {"max", s.exposureUs->max},
+                        {"frames", s.exposureUs->count}};
+  } else {
+    j["exposure_us"] = nullptr;
+  }
+  if (s.firstTimestampNs) {
+    ordered_json time;
+    time["first_ns"] = *s.firstTimestampNs;
+    time["last_ns"] = *s.lastTimestampNs;
+    time["span_s"] = static_cast<double>(*s.lastTimestampNs - *s.firstTimestampNs) * 1e-9;
+    time["mean_fps"] = s.meanFps ? ordered_json(*s.meanFps) : ordered_json();
+    time["frames"] = s.timestampCount;
+    j["time"] = time;
+  } else {
+    j["time"] = nullptr;
+  }
+  j["truth"] = {{"present", reader.hasTruth()}, {"lines", s.truthLines}};
+  j["warnings"] = reader.warnings();
+  return j;
+}
+
+void printText(std::ostream& out, const session::SessionReader& reader, const SessionSummary& s) {
+  const SessionInfo& info = reader.info();
+  const auto& cam = info.camera;
+  auto row = [&out](const char* label, const std::string& text) {
+    char head[16];
+    std::snprintf(head, sizeof(head), "  %-11s", label);
+    out << head << text << "\n";
+  };
+  out << reader.dir().string() << ": valid " << info.format << " session\n";
+  row("source", info.source.empty() ? "(not given)" : info.source);
+  row("camera", std::to_string(cam.width) + " x " + std::to_string(cam.height) + ", " + cam.pixelFormat + ", " +
+                    std::to_string(cam.bitDepth) + "-bit");
+  row("intrinsics", describeIntrinsics(cam));
+  row("marker", describeMarker(info));
+
+  std::string frames = session::describeFramesByStatus(s);
+  if (s.firstIndex) {
+    frames += " (index " + std::to_string(*s.firstIndex) + " to " + std::to_string(*s.lastIndex);
+    if (s.indexGaps > 0) frames += ", " + std::to_string(s.indexGaps) + " indices without a line";
+    frames += ")";
+  }
+  row("frames", frames);
+
+  if (s.exposureUs) {
+    const auto& e = *s.exposureUs;
+    std::string text = e.min == e.max ? num(e.min, 1) + " us"
+                                      : "min " + num(e.min, 1) + " us, median " + num(e.median, 1) + " us, max " +
+                                            num(e.max, 1) + " us";
+    if (e.count < s.frameCount) text += " (" + std::to_string(e.count) + " frames give it)";
+    row("exposure", text);
+  } else {
+    row("exposure", s.frameCount ? "not recorded" : "-");
+  }
+
+  if (s.firstTimestampNs) {
+    double spanS = static_cast<double>(*s.lastTimestampNs - *s.firstTimestampNs) * 1e-9;
+    std::string text = num(spanS, 3) + " s, timestamps " + std::to_string(*s.firstTimestampNs) + " to " +
+                       std::to_string(*s.lastTimestampNs) + " ns";
+    if (s.meanFps) text += ", mean " + num(*s.meanFps, 2) + " fps";
+    row("time span", text);
+  } else {
+    row("time span", s.frameCount ? "no timestamps" : "-");
+  }
+
+  if (reader.hasTruth())
+    row("truth", std::to_string(s.truthLines) + (s.truthLines == 1 ? " line" : " lines") + " (simulated session)");
+  else
+    row("truth", "none");
+
+  if (reader.warnings().empty()) {
+    row("warnings", "none");
+  } else {
+    row("warnings", std::to_string(reader.warnings().size()));
+    for (const auto& w : reader.warnings()) out << "    - " << w << "\n";
+  }
+}
+
+class InfoVerb : public Verb {
+ public:
+  std::string name() const override { return "info"; }
+  std::string summary() const override { return "Validate a session folder and print its summary"; }
+  int order() const override { return 40; }
+  void configure(CLI::App& cmd) override {
+    cmd.description(
+        "Reads SESSION (a folder with session.json, frames.jsonl and frames/, see\n"
+        "shared/specs/session-format.md), checks every line and every frame's image (size,\n"
+        "bit depth, grayscale), and prints the camera, the marker, the frames by status, the\n"
+        "exposures and the time span. A problem is reported with the file and line at fault.\n"
+        "Exit code 0: valid; 2: not a valid session; 1: the folder could not be read.");
+    cmd.add_option("SESSION", dir_, "The session folder")->required();
+    cmd.add_flag("--json", json_, "Print the summary as JSON");
+  }
+  int run() override {
+    auto reader = session::SessionReader::open(dir_, {.checkImages = true});
+    if (!reader) return reportError(name(), reader.status());
+    SessionSummary s = session::summarize(*reader);
+    if (json_)
+      std::cout << summaryJson(*reader, s).dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
+    else
+      printText(std::cout, *reader, s);
+    return kExitOk;
+  }
+
+ private:
+  std::string dir_;
+  bool json_ = false;
+};
+
+BLURMATCH_REGISTER_VERB(InfoVerb)
+
+}  // namespace
+}  // namespace blurmatch::app

@@ -1,0 +1,80 @@
+// `blurmatch simulate`: renders a scene (or replays a session's truth) with
+// hw_sim into a session folder with truth.jsonl.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "apps/verb.h"
+#include "config/files.h"
+#include "hw_sim/scene.h"
+#include "hw_sim/simulate.h"
+
+namespace blurmatch::app {
+namespace {
+
+class SimulateVerb : public Verb {
+ public:
+  std::string name() const override { return "simulate"; }
+  std::string summary() const override { return "Render a marker scene (or replay a session) into a session folder"; }
+  int order() const override { return 40; }
+
+  void configure(CLI::App& c) override {
+    c.description(
+        "Renders frames of a printed marker by brute force (hw_sim: distorted pinhole, defocus disk * motion\n"
+        "segment, pixel aperture, the effects of effects.md, Poisson-Gaussian noise, quantisation) and writes\n"
+        "a session folder with truth.jsonl. Without --scene or --replay the built-in default scene is used.\n"
+        "Scene files: docs/hw_sim.md; examples in config/scenes/.");
+    auto* scene = c.add_option("--scene", scene_, "Scene YAML file")->check(CLI::ExistingFile);
+    c.add_option("--replay", replay_, "Re-render the truth.jsonl of this session (folder or truth.jsonl)")
+        ->excludes(scene);
+    c.add_option("--out", out_, "Session folder to write")->required();
+    c.add_flag("--overwrite", overwrite_, "Replace an existing non-empty folder");
+    c.add_option("--jobs", jobs_, "Frames rendered in parallel (each on one core)")->check(CLI::Range(1, 64));
+    c.add_flag("--no-noise", noNoise_, "No shot or read noise (the mean signal, quantised)");
+  }
+
+  int run() override {
+    Expected<hwsim::Scene> scene = internalError("no scene");
+    if (!replay_.empty()) {
+      scene = hwsim::sceneFromSession(replay_);
+    } else if (!scene_.empty()) {
+      auto text = readFile(scene_);
+      if (!text) return reportError(name(), text.status());
+      scene = hwsim::parseScene(*text, scene_);
+    } else {
+      scene = hwsim::parseScene(hwsim::defaultSceneYaml(), "default scene (config/scenes/default.yaml)");
+    }
+    if (!scene) return reportError(name(), scene.status());
+
+    hwsim::SimulateOptions options;
+    options.overwrite = overwrite_;
+    options.jobs = jobs_;
+    options.noise = !noNoise_;
+    const bool tty = stderrIsTty();
+    auto last = std::chrono::steady_clock::now();
+    options.progress = [&](int done, int total) {
+      const auto now = std::chrono::steady_clock::now();
+      if (tty && (now - last > std::chrono::seconds(1) || done == total)) {
+        std::fprintf(stderr, "\rsimulate: %d/%d frames", done, total);
+        if (done == total) std::fprintf(stderr, "\n");
+        last = now;
+      }
+    };
+    const Status s = hwsim::writeSimulatedSession(*scene, out_, options);
+    if (!s.isOk()) return reportError(name(), s);
+    std::cout << "wrote " << scene->frames.size() << " frames of " << scene->camera.width << "x"
+              << scene->camera.height << " (" << scene->sensor.bitDepth << "-bit) to " << out_ << "\n";
+    return kExitOk;
+  }
+
+ private:
+  std::string scene_, replay_, out_;
+  bool overwrite_ = false, noNoise_ = false;
+  int jobs_ = 1;
+};
+
+BLURMATCH_REGISTER_VERB(SimulateVerb);
+
+}  // namespace
+}  // namespace blurmatch::app

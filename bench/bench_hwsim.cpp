@@ -1,0 +1,50 @@
+// hw_sim render speed: one 640x480 frame, one core (the renderer has no threads).
+//   build-<you>/bin/bench_hwsim --benchmark_min_time=1
+#include <benchmark/benchmark.h>
+
+#include "hw_sim/renderer.h"
+#include "hw_sim/sensor.h"
+
+namespace {
+
+using namespace blurmatch::hwsim;
+
+// The default scene's geometry: 0.10 m marker at 0.60 m, f = 800 px (body 133 px).
+void renderOnce(benchmark::State& state, double r, double l, double theta, bool withSensor) {
+  PinholeCamera cam;
+  cam.width = 640, cam.height = 480, cam.fx = cam.fy = 800, cam.cx = 319.5, cam.cy = 239.5;
+  MarkerLook look;
+  look.id = 7;
+  look.sizeM = 0.10;
+  OpticalFrame f;
+  f.rvec = {3.0, 0.2, 0.1};  // facing the camera, slightly tilted
+  f.tvec = {0.01, 0.0, 0.60};
+  f.psf = {r, l, theta, 0.0};
+  SensorModel sensor;
+  for (auto _ : state) {
+    auto img = renderOptical(cam, look, f);
+    if (!img) state.SkipWithError(img.status().message().c_str());
+    if (withSensor) {
+      cv::Mat e = meanElectrons(*img, 7000, {});
+      cv::Mat out = readOut(e, sensor, {}, 1);
+      benchmark::DoNotOptimize(out.data);
+    }
+    benchmark::DoNotOptimize(img->data);
+  }
+}
+
+void BM_Render640x480_Sharp(benchmark::State& s) { renderOnce(s, 0.0, 0.0, 0.0, false); }
+void BM_Render640x480_r0_5(benchmark::State& s) { renderOnce(s, 0.5, 0.0, 0.0, false); }
+void BM_Render640x480_r3_l3(benchmark::State& s) { renderOnce(s, 3.0, 3.0, 0.7, false); }
+void BM_Render640x480_r1_l5(benchmark::State& s) { renderOnce(s, 1.0, 5.0, 2.0, false); }
+void BM_Frame640x480_r3_l3_WithNoise(benchmark::State& s) { renderOnce(s, 3.0, 3.0, 0.7, true); }
+
+BENCHMARK(BM_Render640x480_Sharp)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Render640x480_r0_5)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Render640x480_r3_l3)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Render640x480_r1_l5)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Frame640x480_r3_l3_WithNoise)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,48 @@
+// Process (C): blur-free corners and the pose.
+//
+// Each outer side of the body (black inside, white quiet zone outside) is fitted
+// with the edge model of the frame's PSF family directly for the side's line:
+// every pixel of a band along the side (away from the corners and the dots)
+// enters with its signed distance to the line (psi, rho), the levels are free per
+// stretch of the side (uneven light). `exact` uses the fitted PSF's ESF (the
+// PSF is held fixed); `paper` uses Eq. 7 with its own width per side, as the seed
+// applies Sec. 3.4 to the outer edges. Neighbouring lines intersect in the
+// corners; the corner covariance follows from the lines' covariance.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "estimation/camera_model.h"
+#include "estimation/detect.h"
+#include "estimation/psf_fit.h"
+
+namespace blurmatch::estimation {
+
+struct CornerFit {
+  bool ok = false;
+  std::string message;
+  std::array<cv::Point2d, 4> cornersPx{};  // marker.md order
+  cv::Matx<double, 8, 8> cov = cv::Matx<double, 8, 8>::zeros();  // (u0, v0, ..., u3, v3), px^2
+  bool covValid = false;
+  std::array<double, 4> sideRms{};
+};
+
+// Fits the four sides. Not ok (with a message) when a side has too few clean
+// pixels (blur too large for the marker's clearances) or its fit fails.
+CornerFit fitCorners(const cv::Mat& image, const Detection& detection, const PsfEstimate& psf, PsfFamily family);
+
+struct Pose {
+  cv::Vec3d rvec, tvec;  // marker in the camera frame (OpenCV), metres
+  cv::Matx<double, 6, 6> cov = cv::Matx<double, 6, 6>::zeros();  // (rvec, tvec)
+  bool covValid = false;
+};
+
+// IPPE square on the undistorted corners, then Levenberg-Marquardt refinement.
+// Returns nothing if OpenCV fails or returns non-finite values.
+std::optional<Pose> solvePose(const CornerFit& corners, const CameraModel& camera, double markerSizeM);
+
+}  // namespace blurmatch::estimation

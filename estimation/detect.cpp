@@ -1,0 +1,314 @@
+#include "estimation/detect.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+
+#include "marker/marker_spec.h"
+
+namespace blurmatch::estimation {
+namespace {
+
+// Bilinear read of an image (8 or 16 bit) at a sub-pixel position; NaN outside.
+double sampleBilinear(const cv::Mat& img, double x, double y) {
+  if (!(x >= 0 && y >= 0 && x <= img.cols - 1 && y <= img.rows - 1)) return std::nan("");
+  const int x0 = std::min(static_cast<int>(x), img.cols - 2 < 0 ? 0 : img.cols - 2);
+  const int y0 = std::min(static_cast<int>(y), img.rows - 2 < 0 ? 0 : img.rows - 2);
+  const double fx = x - x0, fy = y - y0;
+  auto at = [&](int xx, int yy) -> double {
+    xx = std::min(xx, img.cols - 1);
+    yy = std::min(yy, img.rows - 1);
+    return img.depth() == CV_16U ? img.at<uint16_t>(yy, xx) : img.at<uint8_t>(yy, xx);
+  };
+  return (1 - fy) * ((1 - fx) * at(x0, y0) + fx * at(x0 + 1, y0)) + fy * ((1 - fx) * at(x0, y0 + 1) + fx * at(x0 + 1, y0 + 1));
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::nan("");
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+double signedArea(const std::array<cv::Point2d, 4>& q) {
+  double a = 0;
+  for (int i = 0; i < 4; ++i) a += q[i].x * q[(i + 1) % 4].y - q[(i + 1) % 4].x * q[i].y;
+  return 0.5 * a;
+}
+
+cv::Matx33d homographyFromCorners(const std::array<cv::Point2d, 4>& imageCorners) {
+  const auto unit = marker::cornersUnit();
+  std::vector<cv::Point2f> src, dst;
+  for (int i = 0; i < 4; ++i) {
+    src.emplace_back(static_cast<float>(unit[i].x), static_cast<float>(unit[i].y));
+    dst.emplace_back(static_cast<float>(imageCorners[i].x), static_cast<float>(imageCorners[i].y));
+  }
+  cv::Mat h = cv::getPerspectiveTransform(src, dst, cv::DECOMP_LU);
+  cv::Matx33d out;
+  h.convertTo(cv::Mat(3, 3, CV_64F, out.val), CV_64F);
+  return out;
+}
+
+// Intersection of two lines given as (point, direction); false if parallel.
+bool intersect(const cv::Vec4f& a, const cv::Vec4f& b, cv::Point2d& out) {
+  const double d1x = a[0], d1y = a[1], p1x = a[2], p1y = a[3];
+  const double d2x = b[0], d2y = b[1], p2x = b[2], p2y = b[3];
+  const double den = d1x * d2y - d1y * d2x;
+  if (std::abs(den) < 1e-9) return false;
+  const double t = ((p2x - p1x) * d2y - (p2y - p1y) * d2x) / den;
+  out = {p1x + t * d1x, p1y + t * d1y};
+  return true;
+}
+
+// Refines the quadrilateral `quad` (positive orientation) by a line fit to the
+// contour points near the middle of each side.
+std::array<cv::Point2d, 4> refineByLines(const std::vector<cv::Point>& contour, const std::array<cv::Point2d, 4>& quad) {
+  std::array<cv::Vec4f, 4> lines;
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2d a = quad[i], b = quad[(i + 1) % 4];
+    const cv::Point2d d = b - a;
+    const double len = std::hypot(d.x, d.y);
+    const cv::Point2d u = d / len;
+    const double tol = std::max(2.5, 0.05 * len);
+    std::vector<cv::Point2f> pts;
+    for (const auto& p : contour) {
+      const cv::Point2d v = cv::Point2d(p) - a;
+      const double along = v.dot(u) / len;
+      const double across = std::abs(v.x * u.y - v.y * u.x);
+      if (along > 0.15 && along < 0.85 && across < tol) pts.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+    }
+    if (pts.size() < 4) {
+      lines[i] = cv::Vec4f(static_cast<float>(u.x), static_cast<float>(u.y), static_cast<float>(a.x), static_cast<float>(a.y));
+    } else {
+      cv::fitLine(pts, lines[i], cv::DIST_HUBER, 0, 0.01, 0.01);
+    }
+  }
+  std::array<cv::Point2d, 4> out = quad;
+  for (int i = 0; i < 4; ++i) {
+    cv::Point2d c;
+    // Corner i is where side i-1 (ending at i) meets side i (starting at i).
+    if (intersect(lines[(i + 3) % 4], lines[i], c)) out[i] = c;
+  }
+  return out;
+}
+
+struct SlotReading {
+  std::array<bool, marker::kSlotCount> slots{};
+  double ink = 0, paper = 0;
+  bool valid = false;
+  // Every disk sample brighter than every body sample by a margin: a marker-like
+  // pattern rather than texture or noise.
+  bool separated = false;
+};
+
+SlotReading readSlots(const cv::Mat& img, const cv::Matx33d& h) {
+  SlotReading r;
+  std::vector<double> ink, paper;
+  for (int k = 0; k < marker::kSlotCount; ++k) {
+    // Body between slots: at 30 k degrees on the slot circle, 0.063 s from the dots.
+    const double a = k * std::numbers::pi / 6.0;
+    for (double rad : {0.34, 0.38, 0.42}) {
+      const cv::Point2d p = applyHomography(h, rad * std::cos(a), rad * std::sin(a));
+      const double v = sampleBilinear(img, p.x, p.y);
+      if (!std::isnan(v)) ink.push_back(v);
+    }
+    const double rad = 0.08 + 0.06 * (k % 2);
+    const cv::Point2d p = applyHomography(h, rad * std::cos(a), rad * std::sin(a));
+    const double v = sampleBilinear(img, p.x, p.y);
+    if (!std::isnan(v)) paper.push_back(v);
+  }
+  if (ink.size() < 18 || paper.size() < 8) return r;
+  r.ink = median(ink);
+  r.paper = median(paper);
+  const double inkMax = *std::max_element(ink.begin(), ink.end());
+  const double paperMin = *std::min_element(paper.begin(), paper.end());
+  r.separated = paperMin - inkMax > 0.25 * (r.paper - r.ink);
+  const double threshold = 0.5 * (r.ink + r.paper);
+  for (int k = 0; k < marker::kSlotCount; ++k) {
+    const marker::Point2 c = marker::slotCentre(k);
+    double sum = 0;
+    int n = 0;
+    const double off = 0.012;
+    const double dxy[5][2] = {{0, 0}, {off, 0}, {-off, 0}, {0, off}, {0, -off}};
+    for (const auto& d : dxy) {
+      const cv::Point2d p = applyHomography(h, c.x + d[0], c.y + d[1]);
+      const double v = sampleBilinear(img, p.x, p.y);
+      if (std::isnan(v)) continue;
+      sum += v;
+      ++n;
+    }
+    if (n == 0) return r;
+    r.slots[static_cast<size_t>(k)] = sum / n > threshold;
+  }
+  r.valid = true;
+  return r;
+}
+
+// True when the region inside `contour` is clearly darker than a ring around it
+// (a marker's body on its quiet zone, not texture or noise).
+bool darkInside(const cv::Mat& image, const std::vector<cv::Point>& contour) {
+  cv::Rect box = cv::boundingRect(contour);
+  const int pad = 6;
+  box = cv::Rect(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad) & cv::Rect(0, 0, image.cols, image.rows);
+  cv::Mat inside = cv::Mat::zeros(box.size(), CV_8UC1);
+  std::vector<std::vector<cv::Point>> shifted(1);
+  for (const auto& p : contour) shifted[0].push_back(p - box.tl());
+  cv::drawContours(inside, shifted, 0, cv::Scalar(255), cv::FILLED);
+  cv::Mat grown, ring;
+  cv::dilate(inside, grown, cv::Mat(), cv::Point(-1, -1), pad - 1);
+  cv::subtract(grown, inside, ring);
+  cv::Mat roi = image(box);
+  const double in = cv::mean(roi, inside)[0], out = cv::mean(roi, ring)[0];
+  return out - in > 0.25 * out;
+}
+
+// True when the contour's points away from the image border lie on its simplified
+// polygon (straight sides, as a cut marker's), not on a ragged outline.
+bool straightOutline(const std::vector<cv::Point>& contour, const cv::Size& size) {
+  std::vector<cv::Point> hull, poly;
+  cv::convexHull(contour, hull);
+  cv::approxPolyDP(hull, poly, 0.02 * cv::arcLength(hull, true), true);
+  if (poly.size() < 3 || poly.size() > 7) return false;
+  int inner = 0, onPoly = 0;
+  for (const auto& p : contour) {
+    if (p.x <= 1 || p.y <= 1 || p.x >= size.width - 2 || p.y >= size.height - 2) continue;
+    ++inner;
+    if (std::abs(cv::pointPolygonTest(poly, cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y)), true)) < 2.5) ++onPoly;
+  }
+  return inner > 20 && onPoly > 0.9 * inner;
+}
+
+// Rank of outcomes when several candidates fail: the most informative wins.
+int statusRank(const std::string& s) {
+  if (s == "ok") return 10;
+  if (s == "wrong_id") return 9;
+  if (s == "saturated") return 8;
+  if (s == "too_small") return 7;
+  if (s == "partial") return 6;
+  if (s == "unreadable") return 5;
+  return 0;
+}
+
+}  // namespace
+
+cv::Point2d applyHomography(const cv::Matx33d& h, double x, double y) {
+  const double w = h(2, 0) * x + h(2, 1) * y + h(2, 2);
+  return {(h(0, 0) * x + h(0, 1) * y + h(0, 2)) / w, (h(1, 0) * x + h(1, 1) * y + h(1, 2)) / w};
+}
+
+Detection detectMarker(const cv::Mat& image, const DetectOptions& options) {
+  Detection best;
+  best.message = "no dark quadrilateral with a light surround found";
+  try {
+    if (image.empty() || image.channels() != 1 || (image.depth() != CV_8U && image.depth() != CV_16U)) {
+      best.status = "unreadable";
+      best.message = "the image is empty or not 8/16-bit grayscale";
+      return best;
+    }
+    cv::Mat gray8;
+    if (image.depth() == CV_16U) {
+      double maxVal = 0;
+      cv::minMaxLoc(image, nullptr, &maxVal);
+      image.convertTo(gray8, CV_8U, maxVal > 0 ? 255.0 / maxVal : 1.0);
+    } else {
+      gray8 = image;
+    }
+    const int minDim = std::min(image.cols, image.rows);
+    int block = std::max(31, minDim / 8) | 1;
+    cv::Mat binary;
+    cv::adaptiveThreshold(gray8, binary, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, block, 5);
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(binary, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+
+    for (const auto& contour : contours) {
+      if (contour.size() < 40) continue;
+      const double area = std::abs(cv::contourArea(contour));
+      if (area < 150.0) continue;
+      std::vector<cv::Point> hull;
+      cv::convexHull(contour, hull);
+      const double perimeter = cv::arcLength(hull, true);
+      Detection d;
+      bool touchesBorder = false;
+      for (const auto& p : contour)
+        if (p.x <= 1 || p.y <= 1 || p.x >= image.cols - 2 || p.y >= image.rows - 2) touchesBorder = true;
+      const cv::RotatedRect box = cv::minAreaRect(hull);
+      const double hullSide = std::max(box.size.width, box.size.height);
+      if (touchesBorder && hullSide >= 0.5 * options.minSidePx && straightOutline(contour, image.size()) && darkInside(image, contour)) {
+        d.status = "partial";
+        d.message = "the marker is cut by the image border";
+        if (statusRank(d.status) > statusRank(best.status)) best = d;
+        continue;
+      }
+      std::vector<cv::Point> poly;
+      cv::approxPolyDP(hull, poly, 0.03 * perimeter, true);
+      if (poly.size() != 4 || !cv::isContourConvex(poly)) continue;
+      if (area < 0.8 * std::abs(cv::contourArea(poly))) continue;
+
+      std::array<cv::Point2d, 4> quad;
+      for (int i = 0; i < 4; ++i) quad[i] = cv::Point2d(poly[i]);
+      if (signedArea(quad) < 0) std::reverse(quad.begin(), quad.end());
+
+      if (touchesBorder) continue;
+      quad = refineByLines(contour, quad);
+      double minSide = 1e300;
+      for (int i = 0; i < 4; ++i) minSide = std::min(minSide, cv::norm(quad[(i + 1) % 4] - quad[i]));
+
+      const cv::Matx33d h0 = homographyFromCorners(quad);
+      SlotReading reading = readSlots(image, h0);
+      if (!reading.valid) continue;
+      if (reading.paper - reading.ink < 0.03 * options.saturationLevel) continue;  // not a marker: no contrast
+      if (!reading.separated) continue;
+      if (minSide < options.minSidePx) {
+        std::ostringstream m;
+        m << "the marker's shortest side is " << minSide << " px, below the minimum of " << options.minSidePx << " px";
+        d.status = "too_small";
+        d.message = m.str();
+        if (statusRank(d.status) > statusRank(best.status)) best = d;
+        continue;
+      }
+      const auto decoded = marker::decodeSlots(reading.slots);
+      if (!decoded) {
+        d.status = "unreadable";
+        d.message = "a quadrilateral was found but its ID slots do not decode";
+        if (statusRank(d.status) > statusRank(best.status)) best = d;
+        continue;
+      }
+      // The true corner i is observed where the assumed frame has corner i - q.
+      std::array<cv::Point2d, 4> ordered;
+      for (int i = 0; i < 4; ++i) ordered[i] = quad[(i - decoded->quarterTurns + 4) % 4];
+      d.cornersPx = ordered;
+      d.markerToImage = homographyFromCorners(ordered);
+      d.markerId = decoded->id;
+      d.inkLevel = reading.ink;
+      d.paperLevel = reading.paper;
+      const SlotReading check = readSlots(image, d.markerToImage);
+      const auto recheck = check.valid ? marker::decodeSlots(check.slots) : std::nullopt;
+      if (!recheck || recheck->quarterTurns != 0 || recheck->id != decoded->id) {
+        d.status = "unreadable";
+        d.message = "the ID decodes differently after reordering the corners";
+      } else if (reading.paper >= options.saturationLevel - 0.5) {
+        d.status = "saturated";
+        d.message = "the marker's white areas are clipped at the full-scale value";
+      } else if (options.expectedId && *options.expectedId != d.markerId) {
+        d.status = "wrong_id";
+        d.message = "found marker " + std::to_string(d.markerId) + ", expected " + std::to_string(*options.expectedId);
+      } else {
+        d.status = "ok";
+      }
+      const bool better = statusRank(d.status) > statusRank(best.status) ||
+                          (d.status == best.status && d.status == "ok" && minSide > 0 &&
+                           cv::norm(d.cornersPx[0] - d.cornersPx[2]) > cv::norm(best.cornersPx[0] - best.cornersPx[2]));
+      if (better) best = d;
+    }
+  } catch (const cv::Exception& e) {
+    best = Detection{};
+    best.status = "unreadable";
+    best.message = std::string("OpenCV failed during detection: ") + e.what();
+  }
+  return best;
+}
+
+}  // namespace blurmatch::estimation

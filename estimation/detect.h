@@ -1,0 +1,45 @@
+// Process (A): finds the marker of shared/specs/marker.md in a grayscale frame.
+//
+// Adaptive (local mean) binarisation, which follows uneven light and puts a
+// blurred edge near its midpoint; contours of the dark regions; convex
+// quadrilaterals (approxPolyDP on the hull); each side refined by a line fit to
+// the contour points of its middle 70 %; corners from the intersections; ID and
+// orientation from the 12 slots sampled through the homography (marker units ->
+// image) and marker::decodeSlots. These corners are only a start: the blur moves
+// a thresholded edge, process (C) fits the edges themselves.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+namespace blurmatch::estimation {
+
+struct DetectOptions {
+  std::optional<int> expectedId;  // frames with another ID get "wrong_id"
+  double minSidePx = 40.0;        // a marker side shorter than this: "too_small"
+  double saturationLevel = 255.0; // the full-scale value (pixel >= it: clipped)
+};
+
+struct Detection {
+  // "ok", "no_marker", "wrong_id", "partial", "too_small", "saturated", "unreadable".
+  std::string status = "no_marker";
+  std::string message;
+  int markerId = -1;
+  // Corners in marker.md's order (0 top-left, 1 top-right, 2 bottom-right,
+  // 3 bottom-left), image pixels, pixel centres at integer coordinates.
+  std::array<cv::Point2d, 4> cornersPx{};
+  cv::Matx33d markerToImage = cv::Matx33d::eye();  // homography, marker units (side 1) -> pixels
+  double inkLevel = 0, paperLevel = 0;             // rough levels from the slot samples
+};
+
+// Never throws; every failure is a status with a message. `image` is CV_8UC1 or
+// CV_16UC1 (anything else: "unreadable").
+Detection detectMarker(const cv::Mat& image, const DetectOptions& options);
+
+// Maps marker units (side 1) through a homography.
+cv::Point2d applyHomography(const cv::Matx33d& h, double x, double y);
+
+}  // namespace blurmatch::estimation

@@ -1,0 +1,56 @@
+// The pixels of an edge profile: every pixel whose centre lies in a thin band
+// along the edge's normal, with its signed distance to the edge (no resampling,
+// no interpolation: the fit sees the pixels themselves), keeping only the pixels
+// that no other edge of the marker can reach through the blur.
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace blurmatch::estimation {
+
+// The other edges of the marker near a profile, in image pixels: circles (the ID
+// dots, the disk) and segments (the body's sides, the quiet zone's border).
+struct Obstacles {
+  struct Circle {
+    cv::Point2d centre;
+    double radiusPx = 0;
+    double slackPx = 0;  // how far the true (elliptic) outline strays from the circle
+  };
+  struct Segment {
+    cv::Point2d a, b;
+  };
+  std::vector<Circle> circles;
+  std::vector<Segment> segments;
+
+  // Distance from p to the nearest obstacle's outline (px); +inf if none.
+  double clearancePx(const cv::Point2d& p) const;
+};
+
+// One profile: an edge point, the unit normal towards the bright side, and the
+// pixels of the band. s is the pixel centre's signed distance (px, + towards the
+// bright side) to the edge, corrected for the edge's curvature to second order.
+struct EdgeProfile {
+  cv::Point2d originPx;
+  cv::Point2d normal;  // unit, towards the bright side
+  double normalRad = 0;  // atan2(normal.y, normal.x), image axes
+  std::vector<double> s;
+  std::vector<double> value;
+  std::vector<cv::Point2d> position;  // pixel centres (for line fits across a side)
+};
+
+struct BandSpec {
+  cv::Point2d originPx;
+  cv::Point2d normal;         // unit, towards the bright side
+  double curvature = 0;       // 1 / radius (px^-1), > 0 when the edge bends towards the bright side
+  double sMinPx = -5, sMaxPx = 5;
+  double lateralHalfWidthPx = 1.0;
+  double clearancePx = 3.0;   // keep pixels at least this far from every obstacle
+};
+
+// Collects the band's pixels from `image` (CV_8UC1 or CV_16UC1). Returns the
+// profile (possibly with no pixels, e.g. outside the image).
+EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstacles& obstacles);
+
+}  // namespace blurmatch::estimation

@@ -1,0 +1,186 @@
+#include "estimation/estimator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <numbers>
+#include <sstream>
+
+#include "config/log.h"
+#include "estimation/detect.h"
+#include "estimation/marker_geometry.h"
+#include "marker/marker_spec.h"
+
+namespace blurmatch::estimation {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+constexpr double kPixelSupportPx = 0.71;  // half-diagonal of a pixel
+constexpr double kFlatPx = 3.0;           // flat stretch kept beyond the blur on each side
+
+struct DiskDirection {
+  cv::Point2d origin, normal;  // normal towards the disk's centre (the bright side)
+  double curvature = 0;
+};
+
+std::vector<DiskDirection> diskDirections(const cv::Matx33d& h, int count) {
+  std::vector<DiskDirection> out;
+  const double rad = marker::kDiskRadius;
+  const double da = 1e-3;
+  for (int k = 0; k < count; ++k) {
+    const double a = 2 * kPi * (k + 0.5) / count;
+    const cv::Point2d p = applyHomography(h, rad * std::cos(a), rad * std::sin(a));
+    const cv::Point2d pm = applyHomography(h, rad * std::cos(a - da), rad * std::sin(a - da));
+    const cv::Point2d pp = applyHomography(h, rad * std::cos(a + da), rad * std::sin(a + da));
+    cv::Point2d t = pp - pm;
+    t /= cv::norm(t);
+    cv::Point2d n(-t.y, t.x);
+    const cv::Point2d centre = applyHomography(h, 0, 0);
+    if ((centre - p).dot(n) < 0) n = -n;
+    // Curvature from the second difference (the circle's image bends towards its centre).
+    const cv::Point2d second = pp - 2 * p + pm;
+    const double ds = 0.5 * cv::norm(pp - pm);
+    DiskDirection d;
+    d.origin = p;
+    d.normal = n;
+    d.curvature = std::max(0.0, second.dot(n) / (ds * ds));
+    out.push_back(d);
+  }
+  return out;
+}
+
+std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detection& det, const EstimatorOptions& opt,
+                                             const std::vector<DiskDirection>& dirs, const Obstacles& obstacles,
+                                             double supportPx) {
+  const double diskRadiusPx = marker::kDiskRadius * pixelsPerUnit(det.markerToImage, 0, 0);
+  std::vector<EdgeProfile> out;
+  for (const auto& d : dirs) {
+    BandSpec spec;
+    spec.originPx = d.origin;
+    spec.normal = d.normal;
+    spec.curvature = d.curvature;
+    spec.sMinPx = -(supportPx + kFlatPx);
+    spec.sMaxPx = std::min(supportPx + kFlatPx, 0.8 * diskRadiusPx);
+    spec.lateralHalfWidthPx = opt.bandHalfWidthPx;
+    spec.clearancePx = supportPx + 1.0;
+    EdgeProfile p = collectBand(image, spec, obstacles);
+    if (p.s.empty()) continue;
+    const auto [mn, mx] = std::minmax_element(p.s.begin(), p.s.end());
+    // Both levels must be seen beyond the blur: otherwise the profile is left out.
+    if (*mn > -(supportPx + 0.5) || *mx < supportPx + 0.5) continue;
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+double normalizeAngle(double a) {
+  while (a <= -kPi) a += 2 * kPi;
+  while (a > kPi) a -= 2 * kPi;
+  return a;
+}
+
+FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
+                           const EstimatorOptions& opt) {
+  FrameEstimate out;
+  if (opt.directions < 8 || opt.directions > 4096) {
+    out.status = "unreadable";
+    out.message = "directions must be 8..4096";
+    return out;
+  }
+  DetectOptions dopt;
+  dopt.expectedId = opt.expectedId;
+  dopt.minSidePx = opt.minSidePx;
+  dopt.saturationLevel = opt.saturationLevel > 0 ? opt.saturationLevel : (image.depth() == CV_16U ? 65535.0 : 255.0);
+  const Detection det = detectMarker(image, dopt);
+  out.markerId = det.status == "ok" || det.status == "wrong_id" ? det.markerId : -1;
+  if (det.status != "ok") {
+    out.status = det.status;
+    out.message = det.message;
+    return out;
+  }
+
+  // (B) Profiles across the circular edge. The band length depends on the blur,
+  // which is what is measured: start at a guess, widen while the fits ask for more.
+  const auto dirs = diskDirections(det.markerToImage, opt.directions);
+  const Obstacles obstacles = diskObstacles(det.markerToImage, det.markerId);
+  double supportPx = 3.0;
+  std::vector<EdgeProfile> profiles;
+  std::vector<PaperEdgeFit> paperFits;
+  PsfFitResult fit;
+  for (int iteration = 0; iteration < 4; ++iteration) {
+    profiles = collectDiskProfiles(image, det, opt, dirs, obstacles, supportPx);
+    if (static_cast<int>(profiles.size()) < opt.minDirections) {
+      std::ostringstream m;
+      m << "only " << profiles.size() << " of " << opt.directions
+        << " profiles across the circular edge are clear of the ID dots and sides at a blur support of " << supportPx
+        << " px (need " << opt.minDirections << ")";
+      out.status = "too_blurred";
+      out.message = m.str();
+      return out;
+    }
+    paperFits.clear();
+    for (const auto& p : profiles) paperFits.push_back(fitPaperEdge(p));
+    fit = opt.family == PsfFamily::kPaper ? fitPaperPsf(profiles, paperFits) : fitExactPsf(profiles, paperFits);
+    if (!fit.ok) {
+      out.status = "fit_failed";
+      out.message = fit.message;
+      return out;
+    }
+    // The support the bands must cover: the exact PSF's r + l (+ pixel).
+    const double needed = fit.psf.rPx + fit.psf.lPx + kPixelSupportPx;
+    if (needed <= supportPx + 0.25) break;
+    supportPx = needed + 0.5;
+  }
+  out.psf = fit.psf;
+  for (const auto& e : fit.edges) out.edges.push_back({normalizeAngle(e.normalRad + kPi), e.widthPx, e.rms});
+  if (!out.psf.covValid) out.message = "covariance unavailable (rank-deficient fit)";
+  if (out.psf.rPx < 1.0 && out.psf.covValid) {
+    std::ostringstream m;
+    m << "r below 1 px: sd(r) = " << std::sqrt(std::max(0.0, out.psf.cov[0][0])) << " px";
+    out.message = m.str();
+  }
+
+  // (C) Corners and pose.
+  const CornerFit corners = fitCorners(image, det, out.psf, opt.family);
+  if (!corners.ok) {
+    out.status = "too_blurred";
+    out.message = corners.message;
+    out.edges.clear();
+    out.psf = {};
+    return out;
+  }
+  out.corners = corners.cornersPx;
+  if (camera && markerSizeM > 0) {
+    out.pose = solvePose(corners, *camera, markerSizeM);
+    if (!out.pose) {
+      out.status = "fit_failed";
+      out.message = "the pose could not be solved from the corners";
+      out.edges.clear();
+      out.psf = {};
+      return out;
+    }
+  }
+  out.status = "ok";
+  return out;
+}
+
+}  // namespace
+
+FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
+                            const EstimatorOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  FrameEstimate out;
+  try {
+    out = estimateImpl(image, camera, markerSizeM, options);
+  } catch (const std::exception& e) {
+    out = FrameEstimate{};
+    out.status = "fit_failed";
+    out.message = std::string("internal error: ") + e.what();
+    BM_LOG(Estimation, Error) << out.message;
+  }
+  out.timeUs = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+}  // namespace blurmatch::estimation

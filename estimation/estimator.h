@@ -1,0 +1,58 @@
+// One frame in, the camera's blur and a blur-free pose out: the seed's processes
+// (A) detection, (B) edge profiles and PSF fit, (C) corners and pose.
+//
+//   EstimatorOptions opt;                     // exact family, 64 directions
+//   opt.expectedId = 93;
+//   FrameEstimate e = estimateFrame(image, &camera, 0.100, opt);
+//   if (e.status == "ok") use(e.psf.rPx, e.psf.lPx, e.psf.thetaRad, e.pose);
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "estimation/camera_model.h"
+#include "estimation/corners.h"
+#include "estimation/psf_fit.h"
+
+namespace blurmatch::estimation {
+
+struct EstimatorOptions {
+  PsfFamily family = PsfFamily::kExact;
+  int directions = 64;            // profiles across the circular edge, evenly spaced in marker angle
+  std::optional<int> expectedId;  // frames with another ID: "wrong_id"
+  double saturationLevel = 0;     // full-scale value; 0: 255 for 8-bit, 65535 for 16-bit images
+  double minSidePx = 40.0;        // shorter marker sides: "too_small"
+  int minDirections = 12;         // fewer clean profiles: "too_blurred"
+  double bandHalfWidthPx = 1.0;   // lateral half-width of each profile's pixel band
+};
+
+struct EdgeEstimate {
+  double normalRad = 0;  // the circle's outward normal at the profile (image axes, atan2(y, x))
+  double widthPx = 0;    // exact: r + l |cos(normal - theta)| (support); paper: the fitted d
+  double rms = 0;        // residual RMS of the profile's pixels, grey levels
+};
+
+struct FrameEstimate {
+  // "ok", or why not: no_marker, wrong_id, partial, too_small, saturated,
+  // unreadable, too_blurred, fit_failed.
+  std::string status = "unreadable";
+  std::string message;  // empty when ok and nothing to warn about; else the reason or a warning
+  int markerId = -1;
+  PsfEstimate psf;
+  std::optional<Pose> pose;             // only with intrinsics and a marker size
+  std::array<cv::Point2d, 4> corners{};  // blur-free corners (marker.md order), px
+  std::vector<EdgeEstimate> edges;
+  double timeUs = 0;  // stages A-C on this thread
+};
+
+// Estimates one frame (CV_8UC1 or CV_16UC1). `camera` may be null (no pose);
+// markerSizeM <= 0 also means no pose. Never throws: every failure is a status
+// with a message, and a frame that is not "ok" carries no numbers.
+FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
+                            const EstimatorOptions& options);
+
+}  // namespace blurmatch::estimation

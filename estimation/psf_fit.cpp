@@ -1,0 +1,380 @@
+#include "estimation/psf_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <numbers>
+
+#include <Eigen/Dense>
+#include <ceres/ceres.h>
+
+#include "estimation/edge_model.h"
+
+namespace blurmatch::estimation {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+double wrapTheta(double t) {
+  t = std::fmod(t, kPi);
+  if (t < 0) t += kPi;
+  if (t >= kPi) t -= kPi;
+  return t;
+}
+
+ceres::Solver::Options lmOptions(int maxIterations) {
+  ceres::Solver::Options o;
+  o.minimizer_type = ceres::TRUST_REGION;
+  o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  o.linear_solver_type = ceres::DENSE_QR;
+  o.max_num_iterations = maxIterations;
+  o.function_tolerance = 1e-10;
+  o.gradient_tolerance = 1e-12;
+  o.parameter_tolerance = 1e-10;
+  o.num_threads = 1;
+  o.logging_type = ceres::SILENT;
+  o.minimizer_progress_to_stdout = false;
+  return o;
+}
+
+// Residuals of Eq. 7 for one profile.
+// e[0] = d_px (> 0), e[1] = edge offset along the normal (px), e[2] = i_min, e[3] = i_max.
+struct PaperProfileResidual {
+  const EdgeProfile* profile;
+  template <typename T>
+  bool operator()(const T* e, T* residual) const {
+    const size_t n = profile->s.size();
+    for (size_t i = 0; i < n; ++i) {
+      const T g = paperEdgeSpread(T(profile->s[i]) - e[1], e[0]);
+      residual[i] = e[2] + (e[3] - e[2]) * g - T(profile->value[i]);
+    }
+    return true;
+  }
+  static ceres::CostFunction* create(const EdgeProfile& p) {
+    return new ceres::AutoDiffCostFunction<PaperProfileResidual, ceres::DYNAMIC, 4>(new PaperProfileResidual{&p},
+                                                                                    static_cast<int>(p.s.size()));
+  }
+};
+
+// Residuals of the exact family for one profile, with the analytic Jacobian of
+// edge_model.h (about 5x faster than Jets here, and checked against them in
+// tests/unit/test_estimation_edge_model.cpp).
+// psf[0] = r_px (>= 0), psf[1] = l cos(theta), psf[2] = l sin(theta) (px);
+// edge[0] = edge offset along the normal (px), edge[1] = dark level, edge[2] = bright level.
+class ExactProfileCost : public ceres::CostFunction {
+ public:
+  explicit ExactProfileCost(const EdgeProfile& p)
+      : profile_(p),
+        cosPhi_(std::cos(p.normalRad)),
+        sinPhi_(std::sin(p.normalRad)),
+        b_(0.5 * std::abs(cosPhi_)),
+        c_(0.5 * std::abs(sinPhi_)) {
+    set_num_residuals(static_cast<int>(p.s.size()));
+    mutable_parameter_block_sizes()->push_back(3);
+    mutable_parameter_block_sizes()->push_back(3);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* psf = parameters[0];
+    const double* edge = parameters[1];
+    const double proj = psf[1] * cosPhi_ + psf[2] * sinPhi_;
+    const double a = std::abs(proj);
+    const double sgn = proj >= 0 ? 1.0 : -1.0;
+    const double contrast = edge[2] - edge[1];
+    const size_t n = profile_.s.size();
+    for (size_t i = 0; i < n; ++i) {
+      const EdgeSpreadGradient g = exactEdgeSpreadGradient(profile_.s[i] - edge[0], psf[0], a, b_, c_);
+      residuals[i] = edge[1] + contrast * g.value - profile_.value[i];
+      if (jacobians && jacobians[0]) {
+        double* j = jacobians[0] + 3 * i;
+        j[0] = contrast * g.dR;
+        j[1] = contrast * g.dA * sgn * cosPhi_;
+        j[2] = contrast * g.dA * sgn * sinPhi_;
+      }
+      if (jacobians && jacobians[1]) {
+        double* j = jacobians[1] + 3 * i;
+        j[0] = -contrast * g.dS;
+        j[1] = 1.0 - g.value;
+        j[2] = g.value;
+      }
+    }
+    return true;
+  }
+
+ private:
+  const EdgeProfile& profile_;
+  double cosPhi_, sinPhi_, b_, c_;
+};
+
+// Eq. 11 residual for one edge: (d_j - h(theta_j)) / sqrt(E_edge,j).
+// p[0] = r_px, p[1] = l_px, p[2] = theta_rad.
+struct PaperPsfResidual {
+  double thetaJ, dJ, weight;
+  template <typename T>
+  bool operator()(const T* p, T* residual) const {
+    residual[0] = (T(dJ) - paperPolarRadius(thetaJ, p[0], p[1], p[2])) * weight;
+    return true;
+  }
+};
+
+}  // namespace
+
+const char* psfFamilyName(PsfFamily family) { return family == PsfFamily::kPaper ? "paper" : "exact"; }
+
+bool parsePsfFamily(const std::string& name, PsfFamily& out) {
+  if (name == "exact") out = PsfFamily::kExact;
+  else if (name == "paper") out = PsfFamily::kPaper;
+  else return false;
+  return true;
+}
+
+double exactSupportPx(const PsfEstimate& psf, double phiRad) {
+  return psf.rPx + psf.lPx * std::abs(std::cos(phiRad - psf.thetaRad));
+}
+
+PaperEdgeFit fitPaperEdge(const EdgeProfile& profile) {
+  PaperEdgeFit out;
+  const size_t n = profile.s.size();
+  out.pixels = static_cast<int>(n);
+  if (n < 8) return out;
+  // Grid start: for each (offset, d) the levels follow by linear least squares.
+  double best = std::numeric_limits<double>::infinity();
+  double e[4] = {1, 0, 0, 0};
+  const double sMax = *std::max_element(profile.s.begin(), profile.s.end());
+  const double sMin = *std::min_element(profile.s.begin(), profile.s.end());
+  const double dMaxGrid = std::max(1.0, 0.9 * std::min(sMax, -sMin));
+  for (double off = -2.0; off <= 2.0; off += 0.5) {
+    for (double d = 0.6; d <= dMaxGrid * 1.0001; d *= 1.35) {
+      double sgg = 0, sg = 0, s1 = 0, sv = 0, sgv = 0;
+      for (size_t i = 0; i < n; ++i) {
+        const double g = paperEdgeSpread(profile.s[i] - off, d);
+        sgg += g * g;
+        sg += g;
+        s1 += 1;
+        sv += profile.value[i];
+        sgv += g * profile.value[i];
+      }
+      // v = lo + (hi - lo) g = lo + c g
+      const double det = s1 * sgg - sg * sg;
+      if (std::abs(det) < 1e-9) continue;
+      const double lo = (sgg * sv - sg * sgv) / det;
+      const double c = (s1 * sgv - sg * sv) / det;
+      double sse = 0;
+      for (size_t i = 0; i < n; ++i) {
+        const double r = lo + c * paperEdgeSpread(profile.s[i] - off, d) - profile.value[i];
+        sse += r * r;
+      }
+      if (sse < best) {
+        best = sse;
+        e[0] = d;
+        e[1] = off;
+        e[2] = lo;
+        e[3] = lo + c;
+      }
+    }
+  }
+  if (!(e[3] > e[2])) return out;  // no dark-to-bright edge
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  problem.AddResidualBlock(PaperProfileResidual::create(profile), nullptr, e);
+  problem.SetParameterLowerBound(e, 0, 0.05);
+  ceres::Solver::Summary summary;
+  ceres::Solve(lmOptions(40), &problem, &summary);
+  if (!std::isfinite(summary.final_cost) || !(e[3] > e[2]) || !std::isfinite(e[0])) return out;
+  out.ok = true;
+  out.dPx = e[0];
+  out.offsetPx = e[1];
+  out.iMin = e[2];
+  out.iMax = e[3];
+  out.sse = 2.0 * summary.final_cost;
+  return out;
+}
+
+PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& fits) {
+  PsfFitResult out;
+  std::vector<size_t> used;
+  for (size_t j = 0; j < fits.size(); ++j)
+    if (fits[j].ok) used.push_back(j);
+  if (used.size() < 6) {
+    out.message = "fewer than 6 edge profiles could be fitted";
+    return out;
+  }
+  // Start: r the smallest width, r + l the largest, theta where it is largest.
+  double dMin = 1e300, dMax = -1e300, thetaStart = 0;
+  for (size_t j : used) {
+    dMin = std::min(dMin, fits[j].dPx);
+    if (fits[j].dPx > dMax) {
+      dMax = fits[j].dPx;
+      thetaStart = profiles[j].normalRad;
+    }
+  }
+  double p[3] = {std::max(0.1, dMin), std::max(0.05, dMax - dMin), thetaStart};
+  ceres::Problem problem;
+  for (size_t j : used) {
+    const double weight = 1.0 / std::sqrt(std::max(fits[j].sse, 1e-9));
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PaperPsfResidual, 1, 3>(
+                                 new PaperPsfResidual{profiles[j].normalRad, fits[j].dPx, weight}),
+                             nullptr, p);
+  }
+  problem.SetParameterLowerBound(p, 0, 0.01);
+  problem.SetParameterLowerBound(p, 1, 0.0);
+  ceres::Solver::Summary summary;
+  ceres::Solve(lmOptions(100), &problem, &summary);
+  if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) {
+    out.message = "the Eq. 11 fit returned non-finite values";
+    return out;
+  }
+  out.ok = true;
+  out.psf.rPx = p[0];
+  out.psf.lPx = p[1];
+  out.psf.thetaRad = wrapTheta(p[2]);
+  {
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::DENSE_SVD;
+    ceres::Covariance cov(co);
+    std::vector<std::pair<const double*, const double*>> blocks = {{p, p}};
+    if (cov.Compute(blocks, &problem)) {
+      double c[9];
+      cov.GetCovarianceBlock(p, p, c);
+      const double dof = std::max(1.0, static_cast<double>(used.size()) - 3.0);
+      const double scale = 2.0 * summary.final_cost / dof;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) out.psf.cov[a][b] = c[3 * a + b] * scale;
+      out.psf.covValid = true;
+    }
+  }
+  double sumSq = 0;
+  int count = 0;
+  for (size_t j : used) {
+    EdgeReport e;
+    e.normalRad = profiles[j].normalRad;
+    e.widthPx = fits[j].dPx;
+    e.rms = std::sqrt(fits[j].sse / std::max(1, fits[j].pixels));
+    e.offsetPx = fits[j].offsetPx;
+    e.inkLevel = fits[j].iMin;
+    e.paperLevel = fits[j].iMax;
+    out.edges.push_back(e);
+    sumSq += fits[j].sse;
+    count += fits[j].pixels;
+  }
+  out.rmsLevels = std::sqrt(sumSq / std::max(1, count));
+  return out;
+}
+
+PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start) {
+  PsfFitResult out;
+  std::vector<size_t> used;
+  for (size_t j = 0; j < start.size(); ++j)
+    if (start[j].ok) used.push_back(j);
+  if (used.size() < 6) {
+    out.message = "fewer than 6 edge profiles could be fitted";
+    return out;
+  }
+  // Start from the second moments: a disk of radius d has variance d^2/4, and the
+  // exact PSF across phi has r^2/4 + l^2 cos^2(phi - theta)/3 + 1/12, which is
+  // linear in (A, B, C) = (r^2/4 + l^2/6, l^2/6 cos 2 theta, l^2/6 sin 2 theta).
+  double ata[3][3] = {}, atb[3] = {};
+  for (size_t j : used) {
+    const double phi = profiles[j].normalRad;
+    const double row[3] = {1.0, std::cos(2 * phi), std::sin(2 * phi)};
+    const double y = start[j].dPx * start[j].dPx / 4.0 - 1.0 / 12.0;
+    for (int a = 0; a < 3; ++a) {
+      atb[a] += row[a] * y;
+      for (int b = 0; b < 3; ++b) ata[a][b] += row[a] * row[b];
+    }
+  }
+  cv::Matx33d m(ata[0][0], ata[0][1], ata[0][2], ata[1][0], ata[1][1], ata[1][2], ata[2][0], ata[2][1], ata[2][2]);
+  cv::Vec3d abc;
+  cv::solve(m, cv::Vec3d(atb[0], atb[1], atb[2]), abc, cv::DECOMP_SVD);
+  const double l2 = 6.0 * std::hypot(abc[1], abc[2]);
+  const double lStart = std::max(0.3, std::sqrt(std::max(0.0, l2)));
+  const double rStart = std::max(0.3, std::sqrt(std::max(0.0, 4.0 * (abc[0] - l2 / 6.0))));
+  const double thetaStart = 0.5 * std::atan2(abc[2], abc[1]);
+
+  double psf[3] = {rStart, lStart * std::cos(thetaStart), lStart * std::sin(thetaStart)};
+  std::vector<std::array<double, 3>> edge(profiles.size());
+  ceres::Problem::Options po;
+  ceres::Problem problem(po);
+  for (size_t j : used) {
+    edge[j] = {start[j].offsetPx, start[j].iMin, start[j].iMax};
+    problem.AddResidualBlock(new ExactProfileCost(profiles[j]), nullptr, psf, edge[j].data());
+  }
+  problem.SetParameterLowerBound(psf, 0, 0.0);
+  ceres::Solver::Options options = lmOptions(60);
+  options.linear_solver_type = ceres::DENSE_SCHUR;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
+  if (!std::isfinite(summary.final_cost) || !std::isfinite(psf[0]) || !std::isfinite(psf[1]) || !std::isfinite(psf[2])) {
+    out.message = "the joint edge fit returned non-finite values";
+    return out;
+  }
+  if (summary.termination_type == ceres::FAILURE) {
+    out.message = "the joint edge fit failed: " + summary.message;
+    return out;
+  }
+  const double l = std::hypot(psf[1], psf[2]);
+  out.ok = true;
+  out.psf.rPx = psf[0];
+  out.psf.lPx = l;
+  out.psf.thetaRad = wrapTheta(std::atan2(psf[2], psf[1]));
+
+  size_t pixels = 0;
+  for (size_t j : used) pixels += profiles[j].s.size();
+  const double dof = std::max(1.0, static_cast<double>(pixels) - 3.0 - 3.0 * used.size());
+  const double sigma2 = 2.0 * summary.final_cost / dof;
+  out.rmsLevels = std::sqrt(2.0 * summary.final_cost / std::max<size_t>(1, pixels));
+  {
+    // The PSF block's marginal covariance: the inverse of the Schur complement of
+    // the normal equations, S = sum_k (Jp'Jp - Jp'Je (Je'Je)^-1 Je'Jp) over the
+    // profiles k (Jp: d residual / d psf, Je: d residual / d edge_k). This equals
+    // ceres::Covariance's PSF block without building the dense 195 x 195 problem.
+    Eigen::Matrix3d schur = Eigen::Matrix3d::Zero();
+    for (size_t j : used) {
+      ExactProfileCost cost(profiles[j]);
+      const size_t n = profiles[j].s.size();
+      std::vector<double> res(n), jp(3 * n), je(3 * n);
+      const double* params[2] = {psf, edge[j].data()};
+      double* jac[2] = {jp.data(), je.data()};
+      cost.Evaluate(params, res.data(), jac);
+      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> Jp(jp.data(), static_cast<Eigen::Index>(n), 3);
+      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> Je(je.data(), static_cast<Eigen::Index>(n), 3);
+      const Eigen::Matrix3d pp = Jp.transpose() * Jp, pe = Jp.transpose() * Je, ee = Je.transpose() * Je;
+      schur += pp - pe * ee.ldlt().solve(pe.transpose());
+    }
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(schur);
+    const auto sv = svd.singularValues();
+    if (l > 1e-6 && sv(2) > 1e-12 * sv(0) && std::isfinite(sv(0))) {
+      const Eigen::Matrix3d c = schur.inverse();
+      // (r, mx, my) -> (r, l, theta)
+      Eigen::Matrix3d jac;
+      jac << 1, 0, 0, 0, psf[1] / l, psf[2] / l, 0, -psf[2] / (l * l), psf[1] / (l * l);
+      const Eigen::Matrix3d out3 = jac * c * jac.transpose() * sigma2;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) out.psf.cov[a][b] = out3(a, b);
+      out.psf.covValid = true;
+    }
+  }
+  for (size_t j : used) {
+    const EdgeProfile& p = profiles[j];
+    EdgeReport e;
+    e.normalRad = p.normalRad;
+    e.widthPx = exactSupportPx(out.psf, p.normalRad);
+    e.offsetPx = edge[j][0];
+    e.inkLevel = edge[j][1];
+    e.paperLevel = edge[j][2];
+    double ss = 0;
+    const double a = std::abs(psf[1] * std::cos(p.normalRad) + psf[2] * std::sin(p.normalRad));
+    const double b = 0.5 * std::abs(std::cos(p.normalRad)), c = 0.5 * std::abs(std::sin(p.normalRad));
+    for (size_t i = 0; i < p.s.size(); ++i) {
+      const double r = e.inkLevel + (e.paperLevel - e.inkLevel) * exactEdgeSpread(p.s[i] - e.offsetPx, psf[0], a, b, c) -
+                       p.value[i];
+      ss += r * r;
+    }
+    e.rms = std::sqrt(ss / std::max<size_t>(1, p.s.size()));
+    out.edges.push_back(e);
+  }
+  return out;
+}
+
+}  // namespace blurmatch::estimation

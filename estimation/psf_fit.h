@@ -1,0 +1,76 @@
+// Process (B): edge-profile fits and the PSF fit, for the two PSF families.
+//
+// Minimiser: Ceres' Levenberg-Marquardt trust region with automatic derivatives
+// (Jets through the closed-form ESFs of edge_model.h). The problems are small,
+// dense least squares with a good start, where LM converges in a few iterations
+// and needs no line search; the exact family's joint problem (3 PSF parameters +
+// 3 per profile) has the Schur structure that DENSE_SCHUR eliminates cheaply.
+// The seed used a quasi-Newton method on the same sums of squares: LM minimises
+// the same objective, so `paper` stays the seed's estimator.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "estimation/edge_samples.h"
+
+namespace blurmatch::estimation {
+
+enum class PsfFamily { kExact, kPaper };
+
+// "exact" / "paper"; parsePsfFamily returns false for anything else.
+const char* psfFamilyName(PsfFamily family);
+bool parsePsfFamily(const std::string& name, PsfFamily& out);
+
+struct PsfEstimate {
+  double rPx = 0, lPx = 0, thetaRad = 0;  // theta in [0, pi), image axes (x right, y down)
+  // Covariance of (r, l, theta), scaled by the fit's residual variance. Not valid
+  // when the problem is rank deficient (e.g. l = 0 exactly: theta undefined).
+  std::array<std::array<double, 3>, 3> cov{};
+  bool covValid = false;
+};
+
+// The seed's per-profile fit of Eq. 7-10: width d, edge offset, levels.
+struct PaperEdgeFit {
+  bool ok = false;
+  double dPx = 0;
+  double offsetPx = 0;  // along the profile's normal, from its origin
+  double iMin = 0, iMax = 0;
+  double sse = 0;       // E_edge of Eq. 10
+  int pixels = 0;
+};
+
+// One fitted edge as the estimate reports it.
+struct EdgeReport {
+  double normalRad = 0;  // the profile's normal (towards the bright side), image axes
+  double widthPx = 0;    // exact: r + l |cos(normal - theta)| (the support); paper: d
+  double rms = 0;        // residual RMS of the profile's pixels (grey levels)
+  double offsetPx = 0;   // fitted edge position along the normal
+  double inkLevel = 0, paperLevel = 0;
+};
+
+struct PsfFitResult {
+  bool ok = false;
+  std::string message;  // why not ok
+  PsfEstimate psf;
+  std::vector<EdgeReport> edges;  // one per profile used
+  double rmsLevels = 0;           // residual RMS over all pixels
+};
+
+// Fits Eq. 7 to one profile (grid start, then LM). Not ok when the profile has
+// too few pixels or no contrast.
+PaperEdgeFit fitPaperEdge(const EdgeProfile& profile);
+
+// The seed's Eq. 11-12 over the per-profile widths, weights 1 / E_edge.
+PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& fits);
+
+// The exact family: all profiles jointly for (r, l, theta), per profile offset
+// and levels, started from the per-profile paper fits. Not ok when fewer than 6
+// profiles fitted, or the solver failed or returned non-finite values.
+PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start);
+
+// The support half-width of the exact PSF across a normal at phi: r + l |cos(phi - theta)|.
+double exactSupportPx(const PsfEstimate& psf, double phiRad);
+
+}  // namespace blurmatch::estimation

@@ -1,0 +1,59 @@
+// The optical PSF on hw_sim's fine grid, and the same PSF with the pixel aperture.
+//
+// The fine grid has S x S cells per pixel. The PSF kernel P(d) is the PSF's mass
+// over the cell at offset d (cells) from the PSF's centre, i.e. over
+// [(d - 1/2) / S, (d + 1/2) / S] px in each axis, built by brute force:
+// the disk (defocus, radius r) with the exact area of disk-cell intersection,
+// swept along the motion segment from -l to +l at angle theta (image +x towards
+// +y) at N >= 4 l S positions, optionally convolved with a cell-integrated
+// Gaussian (gaussian_blur). P sums to 1.
+#pragma once
+
+#include <vector>
+
+#include "config/status.h"
+
+namespace blurmatch::hwsim {
+
+struct PsfShape {
+  double rPx = 0;             // defocus disk radius (>= 0)
+  double lPx = 0;             // motion half-length (>= 0)
+  double thetaRad = 0;        // motion direction
+  double gaussianSigmaPx = 0; // extra Gaussian (gaussian_blur), >= 0
+};
+
+// Area of the intersection of the disk of radius r centred at the origin with
+// the rectangle [x1, x2] x [y1, y2] (x1 <= x2, y1 <= y2). Exact (closed form).
+double diskRectArea(double r, double x1, double x2, double y1, double y2);
+
+// The cell-integrated PSF on the fine grid, (2 half + 1)^2 cells centred on 0.
+struct FinePsf {
+  int samplesPerPx = 8;
+  int half = 0;
+  std::vector<double> mass;  // row-major, mass[(dy + half) * (2 half + 1) + dx + half]
+  double at(int dx, int dy) const { return mass[static_cast<size_t>((dy + half) * (2 * half + 1) + dx + half)]; }
+};
+
+// Builds P. InvalidArgument if a parameter is negative or not finite, or the
+// kernel would exceed 4096 cells across (r + l + 4 sigma too large for S).
+Expected<FinePsf> buildFinePsf(const PsfShape& shape, int samplesPerPx);
+
+// The PSF convolved with the pixel aperture (a 1 x 1 px box), ready to scatter
+// one source pixel's light onto the output pixels within `radius` of it.
+//   pixel(D): the weight a uniform source pixel q gives output pixel q + D;
+//   flipped(ay, ax; D): the weight its fine cell (ay, ax) gives q + D is
+//   flipped[(ay - S Dy + S R) * stride + (ax - S Dx + S R)].
+struct ApertureKernel {
+  int samplesPerPx = 8;
+  int radius = 0;  // R
+  int stride = 0;  // 2 S R + S
+  std::vector<float> flipped;
+  std::vector<double> pixel;  // (2R + 1)^2, row-major from D = (-R, -R); sums to 1
+  double pixelAt(int dx, int dy) const {
+    return pixel[static_cast<size_t>((dy + radius) * (2 * radius + 1) + dx + radius)];
+  }
+};
+
+ApertureKernel makeApertureKernel(const FinePsf& psf);
+
+}  // namespace blurmatch::hwsim

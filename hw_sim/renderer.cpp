@@ -1,0 +1,265 @@
+#include "hw_sim/renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <opencv2/calib3d.hpp>
+
+namespace blurmatch::hwsim {
+
+PlanePose PlanePose::fromRvecTvec(const std::array<double, 3>& rvec, const std::array<double, 3>& tvec,
+                                  double sizeM) {
+  cv::Mat rv(3, 1, CV_64F), rm;
+  for (int i = 0; i < 3; ++i) rv.at<double>(i) = rvec[static_cast<size_t>(i)];
+  cv::Rodrigues(rv, rm);
+  PlanePose p;
+  for (int i = 0; i < 9; ++i) p.R[static_cast<size_t>(i)] = rm.at<double>(i / 3, i % 3);
+  p.t = tvec;
+  p.sizeM = sizeM;
+  return p;
+}
+
+std::array<double, 3> PlanePose::toCamera(double x, double y) const {
+  const double X = x * sizeM, Y = y * sizeM;
+  return {R[0] * X + R[1] * Y + t[0], R[3] * X + R[4] * Y + t[1], R[6] * X + R[7] * Y + t[2]};
+}
+
+double defocusRadiusAtDepth(double rCentrePx, double focusM, double centreDepthM, double depthM) {
+  const double ref = std::abs(1.0 / focusM - 1.0 / centreDepthM);
+  if (rCentrePx == 0.0) return 0.0;
+  return rCentrePx * std::abs(1.0 / focusM - 1.0 / depthM) / ref;
+}
+
+namespace {
+
+// Kernel radius (pixels) that buildFinePsf + makeApertureKernel give for a shape.
+int apertureRadiusFor(const PsfShape& s, int S) {
+  const double sigmaC = s.gaussianSigmaPx * S;
+  const int gaussHalf = sigmaC > 0.0 ? static_cast<int>(std::ceil(4.0 * sigmaC)) : 0;
+  const int half = static_cast<int>(std::ceil(s.rPx * S + s.lPx * S)) + 1 + gaussHalf;
+  return (half + 2 * S - 2) / S;
+}
+
+struct LatticePoint {
+  double nx = 0, ny = 0;  // undistorted normalized coordinates of the pixel centre
+  double x = 0, y = 0;    // marker units
+  double z = 0;           // depth
+  bool valid = false;
+};
+
+}  // namespace
+
+Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look, const OpticalFrame& frame,
+                                const RenderSettings& settings) {
+  const int S = settings.samplesPerPx, E = settings.edgeSubsamples;
+  if (S < 1 || E < 1) return invalidArgument("render: samples per pixel and edge subsamples must be >= 1");
+  if (cam.width <= 0 || cam.height <= 0 || !(cam.fx > 0) || !(cam.fy > 0))
+    return invalidArgument("render: camera size and focal lengths must be positive");
+  if (!(look.sizeM > 0)) return invalidArgument("render: marker size must be positive");
+  const PlanePose pose = PlanePose::fromRvecTvec(frame.rvec, frame.tvec, look.sizeM);
+  const MarkerPainter painter(look);
+  const double bg = look.backgroundAlbedo;
+
+  // The projected quiet zone, densely sampled along its border (straight sides
+  // bend under distortion), gives the source rectangle.
+  const double q = marker::kQuietHalfSide;
+  double minU = std::numeric_limits<double>::infinity(), maxU = -minU, minV = minU, maxV = -minU;
+  double minDepth = minU, maxDepth = -minU;
+  constexpr int kBorderSamples = 128;
+  for (int side = 0; side < 4; ++side)
+    for (int i = 0; i <= kBorderSamples; ++i) {
+      const double s = -q + 2.0 * q * i / kBorderSamples;
+      const double x = side == 0 ? s : side == 1 ? q : side == 2 ? -s : -q;
+      const double y = side == 0 ? q : side == 1 ? -s : side == 2 ? -q : s;
+      const auto pc = pose.toCamera(x, y);
+      Vec2 px;
+      if (!cam.project(pc, px))
+        return invalidArgument("render: the marker's quiet zone is not entirely in front of the camera (depth " +
+                               std::to_string(pc[2]) + " m)");
+      minU = std::min(minU, px.x), maxU = std::max(maxU, px.x);
+      minV = std::min(minV, px.y), maxV = std::max(maxV, px.y);
+      minDepth = std::min(minDepth, pc[2]), maxDepth = std::max(maxDepth, pc[2]);
+    }
+  const double zc = pose.toCamera(0, 0)[2];
+
+  // Defocus radius range and the kernel bins.
+  const bool gradient = frame.defocusFocusM.has_value() && frame.psf.rPx > 0.0;
+  double rMax = frame.psf.rPx;
+  if (gradient) {
+    const double wf = *frame.defocusFocusM;
+    if (!(wf > 0)) return invalidArgument("render: defocus_gradient focus_m must be > 0");
+    if (std::abs(1.0 / wf - 1.0 / zc) < 1e-9)
+      return invalidArgument("render: defocus_gradient with the marker centre at the focus distance needs r_px = 0");
+    rMax = std::max(defocusRadiusAtDepth(frame.psf.rPx, wf, zc, minDepth),
+                    defocusRadiusAtDepth(frame.psf.rPx, wf, zc, maxDepth));
+    rMax = std::max(rMax, frame.psf.rPx) + settings.defocusBinPx;
+  }
+  PsfShape bound = frame.psf;
+  bound.rPx = rMax;
+  const int Rb = apertureRadiusFor(bound, S);
+
+  std::map<int, ApertureKernel> kernels;
+  auto kernelFor = [&](int bin) -> Expected<const ApertureKernel*> {
+    auto it = kernels.find(bin);
+    if (it != kernels.end()) return &it->second;
+    PsfShape s = frame.psf;
+    if (gradient) s.rPx = std::max(0.0, frame.psf.rPx + bin * settings.defocusBinPx);
+    BM_ASSIGN_OR_RETURN(FinePsf psf, buildFinePsf(s, S));
+    auto [ins, ok] = kernels.emplace(bin, makeApertureKernel(psf));
+    (void)ok;
+    return &ins->second;
+  };
+  if (!gradient) {
+    auto k = kernelFor(0);
+    if (!k) return k.status();
+  }
+
+  cv::Mat out(cam.height, cam.width, CV_64FC1, cv::Scalar(bg));
+  const int x0 = std::max(static_cast<int>(std::floor(minU)) - 1, -Rb);
+  const int x1 = std::min(static_cast<int>(std::ceil(maxU)) + 1, cam.width - 1 + Rb);
+  const int y0 = std::max(static_cast<int>(std::floor(minV)) - 1, -Rb);
+  const int y1 = std::min(static_cast<int>(std::ceil(maxV)) + 1, cam.height - 1 + Rb);
+  if (x0 > x1 || y0 > y1) return out;
+
+  // Pixel-centre lattice over the source rectangle plus one pixel around.
+  const int lw = x1 - x0 + 3, lh = y1 - y0 + 3;
+  std::vector<LatticePoint> lattice(static_cast<size_t>(lw) * lh);
+  for (int j = 0; j < lh; ++j) {
+    Vec2 guess{};
+    bool haveGuess = false;
+    for (int i = 0; i < lw; ++i) {
+      LatticePoint& p = lattice[static_cast<size_t>(j * lw + i)];
+      Vec2 n;
+      cam.pixelToNormalized({static_cast<double>(x0 - 1 + i), static_cast<double>(y0 - 1 + j)}, n,
+                            haveGuess ? &guess : nullptr);
+      guess = n;
+      haveGuess = true;
+      p.nx = n.x, p.ny = n.y;
+      p.valid = pose.intersect(n.x, n.y, p.x, p.y, p.z);
+    }
+  }
+  auto at = [&](int px, int py) -> const LatticePoint& {
+    return lattice[static_cast<size_t>((py - y0 + 1) * lw + (px - x0 + 1))];
+  };
+
+  // Accumulator over the source rectangle grown by the kernel radius.
+  const int ax0 = x0 - Rb, ay0 = y0 - Rb;
+  const int aw = x1 - x0 + 1 + 2 * Rb, ah = y1 - y0 + 1 + 2 * Rb;
+  std::vector<double> acc(static_cast<size_t>(aw) * ah, 0.0);
+
+  const bool distorted = cam.hasDistortion();
+  std::vector<float> fine(static_cast<size_t>(S) * S);
+  const double invS = 1.0 / S, invSE = 1.0 / (S * E);
+  const double inv2 = 1.0 / (E * E);
+
+  for (int qy = y0; qy <= y1; ++qy) {
+    for (int qx = x0; qx <= x1; ++qx) {
+      const LatticePoint& c = at(qx, qy);
+      if (!c.valid) continue;
+      // Marker units per pixel (central differences; one-sided at invalid neighbours).
+      auto diff = [&](const LatticePoint& a, const LatticePoint& b, double span, double& dx, double& dy) {
+        dx = (b.x - a.x) / span, dy = (b.y - a.y) / span;
+      };
+      double jux, juy, jvx, jvy;
+      {
+        const LatticePoint &l = at(qx - 1, qy), &r = at(qx + 1, qy), &u = at(qx, qy - 1), &d = at(qx, qy + 1);
+        if (l.valid && r.valid) diff(l, r, 2.0, jux, juy);
+        else if (r.valid) diff(c, r, 1.0, jux, juy);
+        else if (l.valid) diff(l, c, 1.0, jux, juy);
+        else jux = juy = 1e9;
+        if (u.valid && d.valid) diff(u, d, 2.0, jvx, jvy);
+        else if (d.valid) diff(c, d, 1.0, jvx, jvy);
+        else if (u.valid) diff(u, c, 1.0, jvx, jvy);
+        else jvx = jvy = 1e9;
+      }
+      const double scale = std::hypot(jux, juy) + std::hypot(jvx, jvy);  // >= twice the half-diagonal
+
+      int bin = 0;
+      if (gradient) {
+        const double r = defocusRadiusAtDepth(frame.psf.rPx, *frame.defocusFocusM, zc, c.z);
+        bin = static_cast<int>(std::lround((r - frame.psf.rPx) / settings.defocusBinPx));
+      }
+      BM_ASSIGN_OR_RETURN(const ApertureKernel* k, kernelFor(bin));
+      const int R = k->radius;
+
+      const double dist = painter.edgeDistance(c.x, c.y);
+      if (dist > scale) {
+        const double v = painter.albedo(c.x, c.y) - bg;
+        if (v == 0.0) continue;
+        const int n = 2 * R + 1;
+        for (int Dy = -R; Dy <= R; ++Dy) {
+          double* row = &acc[static_cast<size_t>((qy + Dy - ay0) * aw + (qx - R - ax0))];
+          const double* kr = &k->pixel[static_cast<size_t>((Dy + R) * n)];
+          for (int i = 0; i < n; ++i) row[i] += v * kr[i];
+        }
+        continue;
+      }
+
+      // A boundary may cross this pixel: S x S cells, E x E samples where needed.
+      const double cellScale = scale * invS;
+      for (int ay = 0; ay < S; ++ay) {
+        for (int ax = 0; ax < S; ++ax) {
+          const double u = qx - 0.5 + (ax + 0.5) * invS, v = qy - 0.5 + (ay + 0.5) * invS;
+          Vec2 n;
+          const Vec2 g{c.nx, c.ny};
+          cam.pixelToNormalized({u, v}, n, &g);
+          double mx, my, mz;
+          double value;
+          if (!pose.intersect(n.x, n.y, mx, my, mz)) {
+            value = bg;
+          } else if (painter.edgeDistance(mx, my) > cellScale) {
+            value = painter.albedo(mx, my);
+          } else {
+            // Affine undistortion inside the cell: d(normalized)/d(pixel).
+            double a00 = 1.0 / cam.fx, a01 = 0.0, a10 = 0.0, a11 = 1.0 / cam.fy;
+            if (distorted) {
+              const auto J = cam.distortJacobian(n);
+              const double det = J[0] * J[3] - J[1] * J[2];
+              a00 = J[3] / det / cam.fx, a01 = -J[1] / det / cam.fy;
+              a10 = -J[2] / det / cam.fx, a11 = J[0] / det / cam.fy;
+            }
+            double sum = 0.0;
+            for (int sy = 0; sy < E; ++sy) {
+              const double dv = (sy + 0.5) * invSE - 0.5 * invS;
+              for (int sx = 0; sx < E; ++sx) {
+                const double du = (sx + 0.5) * invSE - 0.5 * invS;
+                const double nx = n.x + a00 * du + a01 * dv, ny = n.y + a10 * du + a11 * dv;
+                double sxm, sym, szm;
+                sum += pose.intersect(nx, ny, sxm, sym, szm) ? painter.albedo(sxm, sym) : bg;
+              }
+            }
+            value = sum * inv2;
+          }
+          fine[static_cast<size_t>(ay * S + ax)] = static_cast<float>(value - bg);
+        }
+      }
+      const int m = k->stride, SR = S * R;
+      const float* F = k->flipped.data();
+      for (int Dy = -R; Dy <= R; ++Dy) {
+        double* row = &acc[static_cast<size_t>((qy + Dy - ay0) * aw + (qx - ax0))];
+        for (int Dx = -R; Dx <= R; ++Dx) {
+          float s = 0.0f;
+          for (int ay = 0; ay < S; ++ay) {
+            const float* fr = F + static_cast<size_t>((ay - S * Dy + SR) * m + (SR - S * Dx));
+            const float* ar = &fine[static_cast<size_t>(ay * S)];
+            for (int ax = 0; ax < S; ++ax) s += ar[ax] * fr[ax];
+          }
+          row[Dx] += s;
+        }
+      }
+    }
+  }
+
+  for (int y = std::max(0, ay0); y < std::min(cam.height, ay0 + ah); ++y) {
+    double* o = out.ptr<double>(y);
+    const double* a = &acc[static_cast<size_t>((y - ay0) * aw)];
+    for (int x = std::max(0, ax0); x < std::min(cam.width, ax0 + aw); ++x) o[x] += a[x - ax0];
+  }
+  return out;
+}
+
+}  // namespace blurmatch::hwsim

@@ -1,0 +1,220 @@
+#include "hw_sim/scene.h"
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "hw_sim/key_tree.h"
+#include "hw_sim/trajectory.h"
+
+extern const std::string_view kHwSimDefaultSceneYaml;
+
+namespace blurmatch::hwsim {
+
+using nlohmann::json;
+using R = KeyTree::Range;
+
+std::string_view defaultSceneYaml() { return kHwSimDefaultSceneYaml; }
+
+namespace {
+
+std::array<double, 3> arr3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
+
+Status parseCamera(const KeyTree& t, const json& j, Scene& s) {
+  const std::string p = "camera";
+  if (!j.contains(p)) return t.error(p, "missing");
+  const json& c = j[p];
+  BM_RETURN_IF_ERROR(t.checkObject(c, p, {"width", "height", "fx", "fy", "cx", "cy", "distortion", "bit_depth"}));
+  BM_ASSIGN_OR_RETURN(int64_t w, t.integer(c, p, "width", std::nullopt, 16, 16384));
+  BM_ASSIGN_OR_RETURN(int64_t h, t.integer(c, p, "height", std::nullopt, 16, 16384));
+  s.camera.width = static_cast<int>(w);
+  s.camera.height = static_cast<int>(h);
+  BM_ASSIGN_OR_RETURN(s.camera.fx, t.number(c, p, "fx", std::nullopt, R{1.0, 1e6}));
+  BM_ASSIGN_OR_RETURN(s.camera.fy, t.number(c, p, "fy", s.camera.fx, R{1.0, 1e6}));
+  BM_ASSIGN_OR_RETURN(s.camera.cx, t.number(c, p, "cx", (w - 1) / 2.0, R{-1e5, 1e5}));
+  BM_ASSIGN_OR_RETURN(s.camera.cy, t.number(c, p, "cy", (h - 1) / 2.0, R{-1e5, 1e5}));
+  BM_ASSIGN_OR_RETURN(auto d, t.vector(c, p, "distortion", 5, std::vector<double>(5, 0.0)));
+  for (size_t i = 0; i < 5; ++i) {
+    if (std::abs(d[i]) > 10.0) return t.error(p + ".distortion[" + std::to_string(i) + "]", "must be within [-10, 10]");
+    s.camera.distortion[i] = d[i];
+  }
+  BM_ASSIGN_OR_RETURN(int64_t bits, t.integer(c, p, "bit_depth", 8, 8, 16));
+  s.sensor.bitDepth = static_cast<int>(bits);
+  return Status::ok();
+}
+
+Status parseMarker(const KeyTree& t, const json& j, Scene& s) {
+  const std::string p = "marker";
+  if (!j.contains(p)) return t.error(p, "missing");
+  const json& m = j[p];
+  BM_RETURN_IF_ERROR(t.checkObject(m, p, {"size_m", "id", "ink_albedo", "paper_albedo", "background_albedo"}));
+  BM_ASSIGN_OR_RETURN(s.marker.sizeM, t.number(m, p, "size_m", std::nullopt, R{0.0, 100.0, true}));
+  BM_ASSIGN_OR_RETURN(int64_t id, t.integer(m, p, "id", 0, 0, marker::kMaxId));
+  s.marker.id = static_cast<int>(id);
+  BM_ASSIGN_OR_RETURN(s.marker.inkAlbedo, t.number(m, p, "ink_albedo", 0.05, R{0.0, 1.0}));
+  BM_ASSIGN_OR_RETURN(s.marker.paperAlbedo, t.number(m, p, "paper_albedo", 0.85, R{0.0, 1.0, true}));
+  BM_ASSIGN_OR_RETURN(s.marker.backgroundAlbedo, t.number(m, p, "background_albedo", 0.3, R{0.0, 1.0}));
+  return Status::ok();
+}
+
+Status parsePhotometry(const KeyTree& t, const json& j, Scene& s) {
+  const json empty = json::object();
+  const json& il = j.contains("illumination") ? j["illumination"] : empty;
+  BM_RETURN_IF_ERROR(t.checkObject(il, "illumination", {"paper_electrons", "reference_exposure_us"}));
+  const json& nz = j.contains("noise") ? j["noise"] : empty;
+  BM_RETURN_IF_ERROR(t.checkObject(nz, "noise", {"enabled", "full_well_e", "read_noise_e", "gain_e_per_dn", "black_level_dn"}));
+  BM_ASSIGN_OR_RETURN(s.sensor.noise, t.boolean(nz, "noise", "enabled", true));
+  BM_ASSIGN_OR_RETURN(s.sensor.fullWellE, t.number(nz, "noise", "full_well_e", 10000.0, R{1.0, 1e7}));
+  BM_ASSIGN_OR_RETURN(s.sensor.readNoiseE, t.number(nz, "noise", "read_noise_e", 5.0, R{0.0, 1e4}));
+  BM_ASSIGN_OR_RETURN(auto gain, t.optionalNumber(nz, "noise", "gain_e_per_dn", R{0.0, 1e6, true}));
+  s.sensor.gainEPerDn = gain.value_or(0.0);
+  BM_ASSIGN_OR_RETURN(s.sensor.blackLevelDn, t.number(nz, "noise", "black_level_dn", 0.0, R{0.0, s.sensor.fullScale()}));
+  BM_ASSIGN_OR_RETURN(s.paperElectrons,
+                      t.number(il, "illumination", "paper_electrons", 0.6 * s.sensor.fullWellE, R{0.0, 1e8, true}));
+  BM_ASSIGN_OR_RETURN(s.referenceExposureUs, t.optionalNumber(il, "illumination", "reference_exposure_us", R{0.0, 1e9, true}));
+
+  const json& rd = j.contains("render") ? j["render"] : empty;
+  BM_RETURN_IF_ERROR(t.checkObject(rd, "render", {"samples_per_px", "edge_subsamples", "defocus_bin_px"}));
+  BM_ASSIGN_OR_RETURN(int64_t S, t.integer(rd, "render", "samples_per_px", 8, 8, 64));
+  BM_ASSIGN_OR_RETURN(int64_t E, t.integer(rd, "render", "edge_subsamples", 8, 1, 32));
+  s.render.samplesPerPx = static_cast<int>(S);
+  s.render.edgeSubsamples = static_cast<int>(E);
+  BM_ASSIGN_OR_RETURN(s.render.defocusBinPx, t.number(rd, "render", "defocus_bin_px", 0.05, R{0.001, 1.0}));
+  return Status::ok();
+}
+
+double wrapTheta(double theta) {
+  double t = std::fmod(theta, std::numbers::pi);
+  if (t < 0) t += std::numbers::pi;
+  if (t >= std::numbers::pi) t = 0.0;
+  return t;
+}
+
+Status parseFrames(const KeyTree& t, const json& j, const EffectSet& sceneEffects, int64_t startNs,
+                   double periodUs, Scene& s) {
+  const json& list = j["frames"];
+  if (!list.is_array() || list.empty()) return t.error("frames", "must be a non-empty list of frames");
+  int64_t ts = startNs;
+  for (size_t i = 0; i < list.size(); ++i) {
+    const std::string p = "frames[" + std::to_string(i) + "]";
+    const json& f = list[i];
+    BM_RETURN_IF_ERROR(t.checkObject(f, p, {"r_px", "l_px", "theta_rad", "rvec", "tvec", "exposure_us", "effects", "dt_ns"}));
+    FrameSpec fr;
+    fr.index = static_cast<int64_t>(i);
+    fr.where = p;
+    BM_ASSIGN_OR_RETURN(fr.rPx, t.number(f, p, "r_px", 0.0, R{0.0, 50.0}));
+    BM_ASSIGN_OR_RETURN(fr.lPx, t.number(f, p, "l_px", 0.0, R{0.0, 50.0}));
+    BM_ASSIGN_OR_RETURN(double theta, t.number(f, p, "theta_rad", 0.0, R{-100.0, 100.0}));
+    fr.thetaRad = wrapTheta(theta);
+    BM_ASSIGN_OR_RETURN(auto rv, t.vector(f, p, "rvec", 3, std::vector<double>{0, 0, 0}));
+    BM_ASSIGN_OR_RETURN(auto tv, t.vector(f, p, "tvec", 3, std::nullopt));
+    fr.rvec = arr3(rv);
+    fr.tvec = arr3(tv);
+    BM_ASSIGN_OR_RETURN(fr.exposureUs, t.number(f, p, "exposure_us", 10000.0, R{0.0, 1e8, true}));
+    BM_ASSIGN_OR_RETURN(EffectSet own, parseEffects(t, f.contains("effects") ? f["effects"] : json(), p + ".effects"));
+    fr.effects = sceneEffects.mergedWith(own);
+    if (fr.effects.defocusGradient && !fr.effects.defocusFocusM)
+      return t.error(p + ".effects.defocus_gradient.focus_m", "missing (needed without a lens)");
+    fr.timestampNs = ts;
+    BM_ASSIGN_OR_RETURN(int64_t dt, t.integer(f, p, "dt_ns", static_cast<int64_t>(std::llround(periodUs * 1000.0)), 0,
+                                              int64_t{1} << 50));
+    ts += dt;
+    Status v = validateFrame(s, fr);
+    if (!v.isOk()) return t.error(p, v.message());
+    s.frames.push_back(fr);
+  }
+  return Status::ok();
+}
+
+}  // namespace
+
+PinholeCamera renderCamera(const Scene& scene, const FrameSpec& frame) {
+  PinholeCamera c = scene.camera;
+  if (frame.effects.lensDistortion)
+    for (size_t i = 0; i < 5; ++i) c.distortion[i] += (*frame.effects.lensDistortion)[i];
+  return c;
+}
+
+std::optional<VignettingParams> resolvedVignetting(const Scene& scene, const EffectSet& e) {
+  if (!e.vignetting) return std::nullopt;
+  return VignettingParams{e.vignetting->k1, e.vignetting->k2, e.vignetting->cx.value_or(scene.camera.cx),
+                          e.vignetting->cy.value_or(scene.camera.cy)};
+}
+
+json truthEffects(const Scene& scene, const FrameSpec& frame) {
+  EffectSet e = frame.effects;
+  if (auto v = resolvedVignetting(scene, e)) {
+    e.vignetting->cx = v->cx;
+    e.vignetting->cy = v->cy;
+  }
+  return e.toJson();
+}
+
+Status validateFrame(const Scene& scene, const FrameSpec& f) {
+  auto bad = [&](const std::string& m) { return invalidArgument(m); };
+  if (!(f.rPx >= 0.0)) return bad("r_px must be >= 0 (got " + std::to_string(f.rPx) + ")");
+  if (!(f.lPx >= 0.0)) return bad("l_px must be >= 0 (got " + std::to_string(f.lPx) + ")");
+  if (!(f.exposureUs > 0.0)) return bad("exposure_us must be > 0");
+  if (f.effects.exposureOffsetUs && !(f.exposureUs + *f.effects.exposureOffsetUs > 0.0))
+    return bad("exposure_us + exposure_offset.offset_us must be > 0 (got " +
+               std::to_string(f.exposureUs + *f.effects.exposureOffsetUs) + " us)");
+  const PlanePose pose = PlanePose::fromRvecTvec(f.rvec, f.tvec, scene.marker.sizeM);
+  const double n0 = pose.R[2], n1 = pose.R[5], n2 = pose.R[8];
+  const double zc = pose.toCamera(0, 0)[2];
+  if (!(zc > 0.0)) return bad("tvec: the marker is behind the camera (centre depth " + std::to_string(zc) + " m)");
+  if (!(n0 * f.tvec[0] + n1 * f.tvec[1] + n2 * f.tvec[2] < 0.0))
+    return bad("rvec: the marker's printed side faces away from the camera");
+  if (f.effects.defocusGradient && f.rPx > 0.0 && f.effects.defocusFocusM &&
+      std::abs(1.0 / *f.effects.defocusFocusM - 1.0 / zc) < 1e-9)
+    return bad("effects.defocus_gradient.focus_m: equals the marker centre's depth while r_px > 0");
+  const PinholeCamera cam = renderCamera(scene, f);
+  const double q = marker::kQuietHalfSide;
+  constexpr int kSamples = 64;
+  for (int side = 0; side < 4; ++side)
+    for (int i = 0; i <= kSamples; ++i) {
+      const double s = -q + 2.0 * q * i / kSamples;
+      const double x = side == 0 ? s : side == 1 ? q : side == 2 ? -s : -q;
+      const double y = side == 0 ? q : side == 1 ? -s : side == 2 ? -q : s;
+      const auto pc = pose.toCamera(x, y);
+      Vec2 px;
+      if (!cam.project(pc, px))
+        return bad("tvec: part of the marker's quiet zone is behind the camera (depth " + std::to_string(pc[2]) + " m)");
+      if (px.x < -0.5 || px.y < -0.5 || px.x > cam.width - 0.5 || px.y > cam.height - 0.5)
+        return bad("the marker's quiet zone leaves the " + std::to_string(cam.width) + "x" + std::to_string(cam.height) +
+                   " frame (its border reaches pixel (" + std::to_string(px.x) + ", " + std::to_string(px.y) + "))");
+    }
+  return Status::ok();
+}
+
+Expected<Scene> parseScene(std::string_view text, const std::string& source) {
+  BM_ASSIGN_OR_RETURN(KeyTree t, KeyTree::fromYaml(text, source));
+  const json& j = t.root();
+  BM_RETURN_IF_ERROR(t.checkObject(j, "", {"name", "seed", "camera", "marker", "illumination", "noise", "render",
+                                           "timing", "effects", "frames", "trajectory"}));
+  Scene s;
+  BM_ASSIGN_OR_RETURN(s.name, t.string(j, "", "name", std::string("scene")));
+  BM_ASSIGN_OR_RETURN(int64_t seed, t.integer(j, "", "seed", static_cast<int64_t>(kDefaultSeed), 0,
+                                              std::numeric_limits<int64_t>::max()));
+  s.seed = static_cast<uint64_t>(seed);
+  BM_RETURN_IF_ERROR(parseCamera(t, j, s));
+  BM_RETURN_IF_ERROR(parseMarker(t, j, s));
+  BM_RETURN_IF_ERROR(parsePhotometry(t, j, s));
+  const json empty = json::object();
+  const json& tm = j.contains("timing") ? j["timing"] : empty;
+  BM_RETURN_IF_ERROR(t.checkObject(tm, "timing", {"start_ns", "frame_period_us"}));
+  BM_ASSIGN_OR_RETURN(int64_t startNs, t.integer(tm, "timing", "start_ns", kDefaultStartNs, 0,
+                                                 std::numeric_limits<int64_t>::max() / 2));
+  BM_ASSIGN_OR_RETURN(double periodUs, t.number(tm, "timing", "frame_period_us", 33333.0, R{0.0, 1e9, true}));
+  BM_ASSIGN_OR_RETURN(EffectSet effects, parseEffects(t, j.contains("effects") ? j["effects"] : json(), "effects"));
+
+  const bool hasFrames = j.contains("frames"), hasTrajectory = j.contains("trajectory");
+  if (hasFrames == hasTrajectory) return t.error("", "give exactly one of `frames` (a list) and `trajectory`");
+  if (hasFrames) {
+    BM_RETURN_IF_ERROR(parseFrames(t, j, effects, startNs, periodUs, s));
+  } else {
+    BM_RETURN_IF_ERROR(expandTrajectory(t, j["trajectory"], effects, startNs, periodUs, s));
+  }
+  return s;
+}
+
+}  // namespace blurmatch::hwsim

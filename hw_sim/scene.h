@@ -1,0 +1,75 @@
+// A hw_sim scene: camera, marker, lighting, noise, effects and frames, read
+// from a YAML file (docs/hw_sim.md has every key). Frames are listed (the keys
+// of truth.jsonl plus exposure_us, dt_ns) or come from a trajectory (linear or
+// circular motion; the motion blur is the marker centre's image motion during
+// each exposure, the defocus given or from a thin lens).
+//
+// parseScene validates everything, including each frame's geometry, so that a
+// scene that parses can be rendered and written without a failure half-way.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "config/status.h"
+#include "hw_sim/camera_model.h"
+#include "hw_sim/effects.h"
+#include "hw_sim/marker_painter.h"
+#include "hw_sim/renderer.h"
+#include "hw_sim/sensor.h"
+
+namespace blurmatch::hwsim {
+
+inline constexpr uint64_t kDefaultSeed = 20240611;
+inline constexpr int64_t kDefaultStartNs = 1700000000000000000;
+
+struct FrameSpec {
+  int64_t index = 0;
+  double rPx = 0, lPx = 0, thetaRad = 0;  // PSF at the marker centre; theta in [0, pi)
+  std::array<double, 3> rvec{}, tvec{};
+  double exposureUs = 10000;              // reported exposure
+  int64_t timestampNs = kDefaultStartNs;  // start of exposure
+  EffectSet effects;                      // scene-wide merged with the frame's own
+  std::string where;                      // "frames[3]" / "trajectory frame 3", for messages
+};
+
+struct Scene {
+  std::string name = "scene";
+  uint64_t seed = kDefaultSeed;
+  PinholeCamera camera;  // as session.json records it (no hidden lens_distortion)
+  MarkerLook marker;
+  double paperElectrons = 6000;              // the paper's mean electrons at the reference exposure
+  std::optional<double> referenceExposureUs; // absent: each frame's reported exposure
+  SensorModel sensor;
+  RenderSettings render;
+  std::vector<FrameSpec> frames;
+};
+
+// Parses and validates a scene. `source` names the file in errors. Errors are
+// InvalidArgument "<source> line N: <key path>: <what is wrong>".
+Expected<Scene> parseScene(std::string_view yamlText, const std::string& source);
+
+// The embedded default scene (config/scenes/default.yaml, compiled in).
+std::string_view defaultSceneYaml();
+
+// Checks one frame against the scene: PSF parameters, exposure, the marker in
+// front of the camera, facing it, and its quiet zone entirely inside the frame
+// (rendered with the frame's lens_distortion). InvalidArgument naming frame.where.
+Status validateFrame(const Scene& scene, const FrameSpec& frame);
+
+// The camera the frame is rendered through: the scene's distortion plus the
+// frame's lens_distortion coefficients (element-wise).
+PinholeCamera renderCamera(const Scene& scene, const FrameSpec& frame);
+
+// The vignetting of `effects` with its centre resolved to the principal point.
+std::optional<VignettingParams> resolvedVignetting(const Scene& scene, const EffectSet& effects);
+
+// Truth's "effects" for a frame: every effect with its parameters, the
+// vignetting centre resolved.
+nlohmann::json truthEffects(const Scene& scene, const FrameSpec& frame);
+
+}  // namespace blurmatch::hwsim

@@ -1,0 +1,48 @@
+// The sensor after the optics: vignetting, charge cross-talk (hw_sim's extra
+// effect), Poisson-Gaussian noise in electrons, the camera's response curve and
+// quantisation, in the order of shared/specs/effects.md.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+
+#include <opencv2/core/mat.hpp>
+
+namespace blurmatch::hwsim {
+
+struct VignettingParams {
+  double k1 = 0, k2 = 0;
+  double cx = 0, cy = 0;  // pixels (resolved: the principal point when the scene omits them)
+};
+
+struct SensorModel {
+  int bitDepth = 8;          // significant bits, 8..16; fs = 2^bitDepth - 1
+  double fullWellE = 10000;  // photo-electrons clip here
+  double readNoiseE = 5;     // Gaussian read noise, electrons rms
+  double gainEPerDn = 0;     // electrons per DN; <= 0: fullWellE / fs
+  double blackLevelDn = 0;   // offset added before the response curve
+  bool noise = true;         // false: the mean signal, no shot or read noise
+
+  double fullScale() const { return static_cast<double>((1 << bitDepth) - 1); }
+  double gain() const { return gainEPerDn > 0 ? gainEPerDn : fullWellE / fullScale(); }
+};
+
+struct SensorEffects {
+  std::optional<VignettingParams> vignetting;  // gain 1 + k1 rho^2 + k2 rho^4
+  std::optional<double> crosstalkFraction;     // sensor_crosstalk: this fraction of each pixel's charge moves right
+  std::optional<double> responseGamma;         // response_curve: fs (x / fs)^(1 / gamma)
+};
+
+// Electrons per unit albedo: electrons = albedo * electronsPerAlbedo before vignetting.
+//
+// Returns the mean signal in electrons (CV_64FC1) for an optical albedo image:
+// vignetting applied per pixel centre, then cross-talk.
+cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const SensorEffects& effects);
+
+// Reads the electrons out: Poisson shot noise (if model.noise), clip at the
+// full well, Gaussian read noise, to DN (/ gain, + black level), the response
+// curve, rounding and clamping to [0, fs]. CV_8UC1 for bitDepth 8, else
+// CV_16UC1 holding the unscaled values. `seed` fixes the noise.
+cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const SensorEffects& effects, uint64_t seed);
+
+}  // namespace blurmatch::hwsim

@@ -1,0 +1,216 @@
+#include "hw_sim/simulate.h"
+
+#include <thread>
+#include <vector>
+
+#include "config/log.h"
+#include "hw_sim/key_tree.h"
+
+namespace blurmatch::hwsim {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+uint64_t splitmix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
+  return x ^ (x >> 31);
+}
+
+}  // namespace
+
+Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& f) {
+  OpticalFrame of;
+  of.rvec = f.rvec;
+  of.tvec = f.tvec;
+  of.psf = {f.rPx, f.lPx, f.thetaRad, f.effects.gaussianSigmaPx.value_or(0.0)};
+  if (f.effects.defocusGradient) of.defocusFocusM = f.effects.defocusFocusM;
+  auto img = renderOptical(renderCamera(scene, f), scene.marker, of, scene.render);
+  if (!img) return img.status().withContext(f.where);
+  return img;
+}
+
+Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& f, bool noise) {
+  BM_ASSIGN_OR_RETURN(cv::Mat optical, renderFrameOptical(scene, f));
+  SensorEffects se;
+  se.vignetting = resolvedVignetting(scene, f.effects);
+  se.crosstalkFraction = f.effects.crosstalkFraction;
+  se.responseGamma = f.effects.responseGamma;
+  const double effUs = f.exposureUs + f.effects.exposureOffsetUs.value_or(0.0);
+  const double refUs = scene.referenceExposureUs.value_or(f.exposureUs);
+  const double perAlbedo = scene.paperElectrons / scene.marker.paperAlbedo * (effUs / refUs);
+  const cv::Mat e = meanElectrons(optical, perAlbedo, se);
+  SensorModel model = scene.sensor;
+  model.noise = model.noise && noise;
+  return readOut(e, model, se, splitmix64(scene.seed ^ splitmix64(static_cast<uint64_t>(f.index))));
+}
+
+session::SessionInfo sessionInfoFor(const Scene& s) {
+  session::SessionInfo info;
+  info.source = "hw_sim:" + s.name;
+  info.camera.width = s.camera.width;
+  info.camera.height = s.camera.height;
+  info.camera.bitDepth = s.sensor.bitDepth;
+  info.camera.pixelFormat = "Mono" + std::to_string(s.sensor.bitDepth);
+  info.camera.intrinsics = session::Intrinsics{s.camera.fx, s.camera.fy, s.camera.cx, s.camera.cy, s.camera.distortion};
+  session::MarkerInfo m;
+  m.sizeM = s.marker.sizeM;
+  m.id = s.marker.id;
+  info.marker = m;
+  json hw = {{"scene", s.name},
+             {"seed", s.seed},
+             {"marker", {{"ink_albedo", s.marker.inkAlbedo},
+                         {"paper_albedo", s.marker.paperAlbedo},
+                         {"background_albedo", s.marker.backgroundAlbedo}}},
+             {"illumination", {{"paper_electrons", s.paperElectrons}}},
+             {"noise", {{"enabled", s.sensor.noise},
+                        {"full_well_e", s.sensor.fullWellE},
+                        {"read_noise_e", s.sensor.readNoiseE},
+                        {"gain_e_per_dn", s.sensor.gain()},
+                        {"black_level_dn", s.sensor.blackLevelDn}}},
+             {"render", {{"samples_per_px", s.render.samplesPerPx},
+                         {"edge_subsamples", s.render.edgeSubsamples},
+                         {"defocus_bin_px", s.render.defocusBinPx}}}};
+  if (s.referenceExposureUs) hw["illumination"]["reference_exposure_us"] = *s.referenceExposureUs;
+  info.extra["hw_sim"] = hw;
+  return info;
+}
+
+session::FrameRecord frameRecordFor(const FrameSpec& f) {
+  session::FrameRecord r;
+  r.index = f.index;
+  r.timestampNs = f.timestampNs;
+  r.exposureUs = f.exposureUs;
+  r.gainDb = 0.0;
+  r.triggerIndex = f.index;
+  r.status = "ok";
+  return r;
+}
+
+session::TruthRecord truthRecordFor(const Scene& s, const FrameSpec& f) {
+  session::TruthRecord t;
+  t.index = f.index;
+  t.rPx = f.rPx;
+  t.lPx = f.lPx;
+  t.thetaRad = f.thetaRad;
+  t.rvec = f.rvec;
+  t.tvec = f.tvec;
+  t.effects = truthEffects(s, f);
+  t.exposureUs = f.exposureUs;
+  return t;
+}
+
+Status writeSimulatedSession(const Scene& scene, const fs::path& out, const SimulateOptions& options) {
+  session::WriteOptions wo;
+  wo.overwrite = options.overwrite;
+  BM_ASSIGN_OR_RETURN(auto writer, session::SessionWriter::create(out, sessionInfoFor(scene), wo));
+  const int total = static_cast<int>(scene.frames.size());
+  const int jobs = std::max(1, options.jobs);
+  for (int start = 0; start < total; start += jobs) {
+    const int n = std::min(jobs, total - start);
+    std::vector<Expected<cv::Mat>> images(static_cast<size_t>(n), Expected<cv::Mat>(internalError("not rendered")));
+    if (n == 1) {
+      images[0] = renderFrameImage(scene, scene.frames[static_cast<size_t>(start)], options.noise);
+    } else {
+      std::vector<std::thread> threads;
+      for (int k = 0; k < n; ++k)
+        threads.emplace_back([&, k] {
+          images[static_cast<size_t>(k)] = renderFrameImage(scene, scene.frames[static_cast<size_t>(start + k)], options.noise);
+        });
+      for (auto& th : threads) th.join();
+    }
+    for (int k = 0; k < n; ++k) {
+      const FrameSpec& f = scene.frames[static_cast<size_t>(start + k)];
+      auto& img = images[static_cast<size_t>(k)];
+      if (!img) return img.status();
+      BM_RETURN_IF_ERROR(writer->writeFrame(frameRecordFor(f), &img.value()));
+      BM_RETURN_IF_ERROR(writer->writeTruth(truthRecordFor(scene, f)));
+      BM_LOG(Sim, Debug) << "frame " << f.index << " written (r " << f.rPx << " px, l " << f.lPx << " px)";
+      if (options.progress) options.progress(start + k + 1, total);
+    }
+  }
+  return writer->close();
+}
+
+Expected<Scene> sceneFromSession(const fs::path& path) {
+  fs::path dir = path;
+  if (fs::is_regular_file(path)) dir = path.parent_path();
+  if (dir.empty()) dir = ".";
+  BM_ASSIGN_OR_RETURN(auto reader, session::SessionReader::open(dir));
+  const auto& info = reader.info();
+  if (!reader.hasTruth() || reader.truth().empty())
+    return invalidArgument((dir / "truth.jsonl").string() + ": missing or empty (nothing to replay)");
+  if (!info.camera.intrinsics)
+    return invalidArgument((dir / "session.json").string() + ": camera.fx, fy, cx, cy are needed to replay");
+  if (!info.marker || !info.marker->sizeM)
+    return invalidArgument((dir / "session.json").string() + ": marker.size_m is needed to replay");
+  Scene s;
+  s.name = info.source.rfind("hw_sim:", 0) == 0 ? info.source.substr(7) : "replay";
+  s.camera.width = info.camera.width;
+  s.camera.height = info.camera.height;
+  const auto& in = *info.camera.intrinsics;
+  s.camera.fx = in.fx, s.camera.fy = in.fy, s.camera.cx = in.cx, s.camera.cy = in.cy;
+  s.camera.distortion = in.distortion;
+  if (info.camera.bitDepth < 8 || info.camera.bitDepth > 16)
+    return invalidArgument((dir / "session.json").string() + ": camera.bit_depth " +
+                           std::to_string(info.camera.bitDepth) + " cannot be rendered (8..16)");
+  s.sensor.bitDepth = info.camera.bitDepth;
+  s.marker.sizeM = *info.marker->sizeM;
+  s.marker.id = info.marker->id.value_or(0);
+  s.paperElectrons = 0.6 * s.sensor.fullWellE;
+
+  // The photometry the original simulation used, when it says.
+  if (info.extra.contains("hw_sim") && info.extra["hw_sim"].is_object()) {
+    const json& hw = info.extra["hw_sim"];
+    auto num = [&](const char* a, const char* b, double fallback) {
+      if (hw.contains(a) && hw[a].is_object() && hw[a].contains(b) && hw[a][b].is_number()) return hw[a][b].get<double>();
+      return fallback;
+    };
+    if (hw.contains("seed") && hw["seed"].is_number_unsigned()) s.seed = hw["seed"].get<uint64_t>();
+    s.marker.inkAlbedo = num("marker", "ink_albedo", s.marker.inkAlbedo);
+    s.marker.paperAlbedo = num("marker", "paper_albedo", s.marker.paperAlbedo);
+    s.marker.backgroundAlbedo = num("marker", "background_albedo", s.marker.backgroundAlbedo);
+    s.sensor.fullWellE = num("noise", "full_well_e", s.sensor.fullWellE);
+    s.sensor.readNoiseE = num("noise", "read_noise_e", s.sensor.readNoiseE);
+    s.sensor.gainEPerDn = num("noise", "gain_e_per_dn", 0.0);
+    s.sensor.blackLevelDn = num("noise", "black_level_dn", 0.0);
+    s.paperElectrons = num("illumination", "paper_electrons", 0.6 * s.sensor.fullWellE);
+    if (hw.contains("illumination") && hw["illumination"].contains("reference_exposure_us"))
+      s.referenceExposureUs = num("illumination", "reference_exposure_us", 10000.0);
+    s.render.samplesPerPx = static_cast<int>(std::clamp(num("render", "samples_per_px", 8), 8.0, 64.0));
+    s.render.edgeSubsamples = static_cast<int>(std::clamp(num("render", "edge_subsamples", 8), 1.0, 32.0));
+    s.render.defocusBinPx = std::clamp(num("render", "defocus_bin_px", 0.05), 0.001, 1.0);
+  }
+
+  for (const auto& t : reader.truth()) {
+    const std::string where = "truth.jsonl frame " + std::to_string(t.index);
+    FrameSpec f;
+    f.index = t.index;
+    f.where = where;
+    f.rPx = t.rPx, f.lPx = t.lPx, f.thetaRad = t.thetaRad;
+    f.rvec = t.rvec, f.tvec = t.tvec;
+    const session::FrameRecord* rec = nullptr;
+    for (const auto& fr : reader.frames())
+      if (fr.index == t.index) rec = &fr;
+    if (rec && rec->exposureUs)
+      f.exposureUs = *rec->exposureUs;
+    else if (t.exposureUs)
+      f.exposureUs = *t.exposureUs;
+    else
+      return invalidArgument(where + ": no exposure_us in frames.jsonl or truth.jsonl");
+    if (rec && rec->timestampNs) f.timestampNs = *rec->timestampNs;
+    const KeyTree tree = KeyTree::fromJson(t.effects, (dir / "truth.jsonl").string() + " frame " + std::to_string(t.index));
+    BM_ASSIGN_OR_RETURN(f.effects, parseEffects(tree, tree.root(), "effects"));
+    if (f.effects.defocusGradient && !f.effects.defocusFocusM)
+      return tree.error("effects.defocus_gradient.focus_m", "missing");
+    Status v = validateFrame(s, f);
+    if (!v.isOk()) return invalidArgument(where + ": " + v.message());
+    s.frames.push_back(f);
+  }
+  return s;
+}
+
+}  // namespace blurmatch::hwsim

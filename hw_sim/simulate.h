@@ -1,0 +1,52 @@
+// From a scene to images and to a session folder (shared/specs/session-format.md)
+// with truth.jsonl; and back: a scene from an existing session's truth, to
+// re-render it (replay).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+
+#include <opencv2/core/mat.hpp>
+
+#include "config/status.h"
+#include "hw_sim/scene.h"
+#include "session/session.h"
+
+namespace blurmatch::hwsim {
+
+// The optical image of a frame (CV_64FC1 albedo after PSF and pixel aperture).
+Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& frame);
+
+// The frame as the camera records it: CV_8UC1 (bit depth 8) or CV_16UC1.
+// `noise` false renders the mean signal (still quantised). Deterministic: the
+// noise seed is derived from scene.seed and frame.index.
+Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& frame, bool noise);
+
+// session.json for the scene: source "hw_sim:<name>", the camera as recorded
+// (without hidden lens_distortion), the marker's size and id, and an "hw_sim"
+// block (albedos, illumination, noise, render settings, seed) that replay reads.
+session::SessionInfo sessionInfoFor(const Scene& scene);
+session::FrameRecord frameRecordFor(const FrameSpec& frame);
+session::TruthRecord truthRecordFor(const Scene& scene, const FrameSpec& frame);
+
+struct SimulateOptions {
+  bool overwrite = false;
+  int jobs = 1;       // frames rendered in parallel (each render is single-threaded)
+  bool noise = true;  // false: no shot or read noise
+  std::function<void(int done, int total)> progress;  // called after each frame written
+};
+
+// Renders every frame and writes the session. The scene must come from
+// parseScene or sceneFromSession (validated). Errors: the writer's (existing
+// folder, I/O), or a render failure (internal).
+Status writeSimulatedSession(const Scene& scene, const std::filesystem::path& out, const SimulateOptions& options);
+
+// A scene that re-renders an existing session's truth.jsonl: the camera and
+// marker of its session.json, exposures and timestamps from frames.jsonl, the
+// photometry from its "hw_sim" block when there is one (else the defaults).
+// `path` is the session folder or its truth.jsonl. InvalidArgument / NotFound
+// naming the file and field when something needed is missing.
+Expected<Scene> sceneFromSession(const std::filesystem::path& path);
+
+}  // namespace blurmatch::hwsim

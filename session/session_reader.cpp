@@ -1,0 +1,238 @@
+// SessionReader: reads and validates a session folder.
+#include "session/session.h"
+
+#include <algorithm>
+#include <map>
+#include <string>
+#include <system_error>
+
+#include "config/files.h"
+#include "config/log.h"
+#include "session/session_json_util.h"
+
+namespace blurmatch::session {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+// nlohmann's what() without its "[json.exception.parse_error.101] " prefix.
+std::string parseErrorText(const std::exception& e) {
+  std::string text = e.what();
+  if (!text.empty() && text.front() == '[') {
+    size_t close = text.find("] ");
+    if (close != std::string::npos) text = text.substr(close + 2);
+  }
+  return text;
+}
+
+struct JsonLine {
+  int number = 0;  // 1-based line in the file
+  json value;
+};
+
+// Splits a JSON Lines file into parsed objects. Blank lines are skipped. A last
+// line without its newline that does not parse is a writer killed mid-line: it is
+// dropped and a warning is added. Any other line that does not parse is an error
+// "<path> line N: not JSON: ...".
+Expected<std::vector<JsonLine>> readJsonLines(const fs::path& path, std::vector<std::string>& warnings) {
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  std::vector<JsonLine> lines;
+  size_t pos = 0;
+  int number = 0;
+  while (pos < text.size()) {
+    size_t end = text.find('\n', pos);
+    bool terminated = end != std::string::npos;
+    if (!terminated) end = text.size();
+    std::string_view line(text.data() + pos, end - pos);
+    pos = terminated ? end + 1 : end;
+    ++number;
+    if (line.find_first_not_of(" \t\r") == std::string_view::npos) continue;
+    std::string where = path.string() + " line " + std::to_string(number);
+    json value;
+    try {
+      value = json::parse(line);
+    } catch (const json::parse_error& e) {
+      if (!terminated) {
+        warnings.push_back(where + ": cut short (no newline at the end and not JSON), dropped: the writer was "
+                           "probably stopped in the middle of this line");
+        BM_LOG(Session, Info) << warnings.back();
+        break;
+      }
+      // The line was parsed on its own: nlohmann's "line 1" would mislead.
+      std::string text = parseErrorText(e);
+      if (size_t at = text.find("at line 1, column "); at != std::string::npos) text.replace(at, 18, "at column ");
+      return invalidArgument(where + ": not JSON: " + text);
+    }
+    if (!value.is_object()) return invalidArgument(where + ": expected a JSON object, got " + briefJson(value));
+    lines.push_back({number, std::move(value)});
+  }
+  return lines;
+}
+
+// The status words blurmatch's writers use (the spec lists ok, incomplete,
+// missing, timeout and leaves the list open; the recorder adds the others).
+constexpr const char* kKnownStatus[] = {"ok", "incomplete", "missing", "timeout", "dropped", "size_mismatch", "error"};
+
+bool knownStatus(const std::string& s) {
+  for (const char* k : kKnownStatus)
+    if (s == k) return true;
+  return false;
+}
+
+std::string knownStatusList() {
+  std::string out;
+  for (const char* k : kKnownStatus) out += (out.empty() ? "" : ", ") + std::string(k);
+  return out;
+}
+
+std::string describeSize(int w, int h) { return std::to_string(w) + "x" + std::to_string(h); }
+
+// Checks a PNG header against session.json. `where` names the file (and line).
+Status checkPngAgainstInfo(const PngInfo& png, const CameraInfo& cam, const std::string& where) {
+  if (png.channels != 1)
+    return invalidArgument(where + ": PNG has " + std::to_string(png.channels) +
+                           " channels; session frames must be grayscale");
+  if (png.width != cam.width || png.height != cam.height)
+    return invalidArgument(where + ": image is " + describeSize(png.width, png.height) + " but session.json says " +
+                           describeSize(cam.width, cam.height));
+  if (cam.bitDepth > png.bitDepth)
+    return invalidArgument(where + ": " + std::to_string(png.bitDepth) + "-bit PNG but session.json says bit_depth " +
+                           std::to_string(cam.bitDepth));
+  return Status::ok();
+}
+
+}  // namespace
+
+Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptions& options) {
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return notFound(dir.string() + ": no such folder");
+  if (!fs::is_directory(dir, ec))
+    return invalidArgument(dir.string() + ": not a folder (a session is a folder holding session.json)");
+
+  SessionReader reader;
+  reader.dir_ = dir;
+
+  // session.json
+  const fs::path infoPath = dir / "session.json";
+  if (!fs::exists(infoPath, ec)) return notFound(infoPath.string() + ": missing: not a session folder");
+  BM_ASSIGN_OR_RETURN(std::string infoText, readFile(infoPath));
+  json infoJson;
+  try {
+    infoJson = json::parse(infoText);
+  } catch (const json::parse_error& e) {
+    return invalidArgument(infoPath.string() + ": not JSON: " + parseErrorText(e));
+  }
+  BM_ASSIGN_OR_RETURN(reader.info_, sessionInfoFromJson(infoJson, infoPath.string()));
+
+  // frames.jsonl: required, even for a session without frames.
+  const fs::path framesPath = dir / "frames.jsonl";
+  if (!fs::exists(framesPath, ec))
+    return notFound(framesPath.string() + ": missing (a session without frames still has an empty frames.jsonl)");
+  BM_ASSIGN_OR_RETURN(auto frameLines, readJsonLines(framesPath, reader.warnings_));
+  std::map<std::string, std::pair<int, int>> unknownStatus;  // word -> (count, first line)
+  for (const JsonLine& line : frameLines) {
+    std::string where = framesPath.string() + " line " + std::to_string(line.number);
+    BM_ASSIGN_OR_RETURN(FrameRecord frame, frameFromJson(line.value, where));
+    if (!reader.frames_.empty()) {
+      const FrameRecord& prev = reader.frames_.back();
+      if (frame.index == prev.index)
+        return invalidArgument(where + ": index " + std::to_string(frame.index) + " is a duplicate (also on line " +
+                               std::to_string(reader.frameLines_.back()) + ")");
+      if (frame.index < prev.index)
+        return invalidArgument(where + ": index " + std::to_string(frame.index) + " comes after index " +
+                               std::to_string(prev.index) + " (line " + std::to_string(reader.frameLines_.back()) +
+                               "): indices must increase");
+    }
+    if (!knownStatus(frame.status)) {
+      auto& entry = unknownStatus[frame.status];
+      if (entry.first++ == 0) entry.second = line.number;
+    }
+    reader.frames_.push_back(std::move(frame));
+    reader.frameLines_.push_back(line.number);
+  }
+  for (const auto& [word, entry] : unknownStatus) {
+    reader.warnings_.push_back(framesPath.string() + " line " + std::to_string(entry.second) + ": status \"" + word +
+                               "\" is not one this build knows (" + knownStatusList() + ")" +
+                               (entry.first > 1 ? "; " + std::to_string(entry.first) + " frames have it" : "") +
+                               "; such frames are not used");
+    BM_LOG(Session, Info) << reader.warnings_.back();
+  }
+
+  // truth.jsonl: optional.
+  const fs::path truthPath = dir / "truth.jsonl";
+  if (fs::exists(truthPath, ec)) {
+    reader.hasTruth_ = true;
+    BM_ASSIGN_OR_RETURN(auto truthLines, readJsonLines(truthPath, reader.warnings_));
+    int previousLine = 0;
+    for (const JsonLine& line : truthLines) {
+      std::string where = truthPath.string() + " line " + std::to_string(line.number);
+      BM_ASSIGN_OR_RETURN(TruthRecord truth, truthFromJson(line.value, where));
+      if (!reader.truth_.empty()) {
+        int64_t prev = reader.truth_.back().index;
+        if (truth.index == prev)
+          return invalidArgument(where + ": index " + std::to_string(truth.index) + " is a duplicate (also on line " +
+                                 std::to_string(previousLine) + ")");
+        if (truth.index < prev)
+          return invalidArgument(where + ": index " + std::to_string(truth.index) + " comes after index " +
+                                 std::to_string(prev) + " (line " + std::to_string(previousLine) +
+                                 "): indices must increase");
+      }
+      previousLine = line.number;
+      reader.truth_.push_back(std::move(truth));
+    }
+    int64_t orphans = 0;
+    for (const TruthRecord& t : reader.truth_) {
+      auto it = std::lower_bound(reader.frames_.begin(), reader.frames_.end(), t.index,
+                                 [](const FrameRecord& f, int64_t i) { return f.index < i; });
+      if (it == reader.frames_.end() || it->index != t.index) ++orphans;
+    }
+    if (orphans > 0) {
+      reader.warnings_.push_back(truthPath.string() + ": " + std::to_string(orphans) +
+                                 " line(s) for frames that frames.jsonl does not list");
+      BM_LOG(Session, Info) << reader.warnings_.back();
+    }
+  }
+
+  if (options.checkImages) {
+    for (size_t i = 0; i < reader.frames_.size(); ++i) {
+      const FrameRecord& frame = reader.frames_[i];
+      if (!frame.file) continue;
+      std::string listedAt = " (" + framesPath.string() + " line " + std::to_string(reader.frameLines_[i]) + ")";
+      fs::path image = dir / *frame.file;
+      auto png = readPngInfo(image);
+      if (!png) return Status(png.status().code(), png.status().message() + listedAt);
+      BM_RETURN_IF_ERROR(checkPngAgainstInfo(*png, reader.info_.camera, image.string() + listedAt));
+    }
+  }
+  BM_LOG(Session, Debug) << dir.string() << ": " << reader.frames_.size() << " frames, "
+                         << (reader.hasTruth_ ? "with" : "without") << " truth";
+  return reader;
+}
+
+const TruthRecord* SessionReader::truthFor(int64_t index) const {
+  auto it = std::lower_bound(truth_.begin(), truth_.end(), index,
+                             [](const TruthRecord& t, int64_t i) { return t.index < i; });
+  return it != truth_.end() && it->index == index ? &*it : nullptr;
+}
+
+Expected<cv::Mat> SessionReader::loadImage(const FrameRecord& frame) const {
+  if (!frame.file)
+    return invalidArgument("frame " + std::to_string(frame.index) + " has no image (status \"" + frame.status + "\")");
+  std::string listedAt;
+  auto it = std::lower_bound(frames_.begin(), frames_.end(), frame.index,
+                             [](const FrameRecord& f, int64_t i) { return f.index < i; });
+  if (it != frames_.end() && it->index == frame.index && it->file == frame.file)
+    listedAt = " (" + (dir_ / "frames.jsonl").string() + " line " +
+               std::to_string(frameLines_[static_cast<size_t>(it - frames_.begin())]) + ")";
+  fs::path path = dir_ / *frame.file;
+  auto png = readPngInfo(path);
+  if (!png) return Status(png.status().code(), png.status().message() + listedAt);
+  BM_RETURN_IF_ERROR(checkPngAgainstInfo(*png, info_.camera, path.string() + listedAt));
+  auto image = readPngGray(path);
+  if (!image) return Status(image.status().code(), image.status().message() + listedAt);
+  return image;
+}
+
+}  // namespace blurmatch::session

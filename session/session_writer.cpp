@@ -1,0 +1,191 @@
+// SessionWriter: writes a session folder that is readable at every moment.
+//
+// Order of writes: frames.jsonl is created empty, then session.json appears
+// (atomically), so a folder with session.json is always a valid session. Each
+// frame's PNG is complete (temporary + rename) before its line is appended, and
+// a line is written with one fwrite on an unbuffered stream: a process killed at
+// any moment leaves at most a cut last line, which the reader drops.
+#include "session/session.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <system_error>
+
+#include "config/files.h"
+#include "config/log.h"
+#include "session/session_json_util.h"
+
+namespace blurmatch::session {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Validates by the reader's own rules, so that the writer never writes what the
+// reader rejects.
+Status validateInfo(const SessionInfo& info) {
+  return sessionInfoFromJson(toJson(info), "session info").status();
+}
+
+std::string infoText(const SessionInfo& info) {
+  return toOrderedJson(info).dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n";
+}
+
+Expected<FILE*> openForLines(const fs::path& path) {
+  FILE* f = std::fopen(path.c_str(), "wbe");
+  if (!f) return ioError(path.string() + ": cannot create: " + std::strerror(errno));
+  // Unbuffered: each fwrite goes straight to write(2), so nothing half-written
+  // lingers in a buffer after a failed write.
+  std::setvbuf(f, nullptr, _IONBF, 0);
+  return f;
+}
+
+Status closeLines(FILE*& f, const fs::path& path) {
+  if (!f) return Status::ok();
+  Status result = Status::ok();
+  if (std::fflush(f) != 0 || ::fsync(::fileno(f)) != 0)
+    result = ioError(path.string() + ": flush failed: " + std::strerror(errno));
+  if (std::fclose(f) != 0 && result.isOk()) result = ioError(path.string() + ": close failed: " + std::strerror(errno));
+  f = nullptr;
+  return result;
+}
+
+}  // namespace
+
+Expected<std::unique_ptr<SessionWriter>> SessionWriter::create(const fs::path& dir, const SessionInfo& info,
+                                                               const WriteOptions& options) {
+  BM_RETURN_IF_ERROR(validateInfo(info));
+  std::error_code ec;
+  if (fs::exists(dir, ec)) {
+    if (!fs::is_directory(dir, ec)) return invalidArgument(dir.string() + ": exists and is not a folder");
+    bool empty = fs::is_empty(dir, ec);
+    if (ec) return ioError(dir.string() + ": cannot list: " + ec.message());
+    if (!empty) {
+      if (!options.overwrite)
+        return invalidArgument(dir.string() + ": exists and is not empty; choose a new folder (or overwrite)");
+      // Only what a session consists of is removed; other files stay.
+      for (const char* name : {"session.json", "frames.jsonl", "truth.jsonl"}) fs::remove(dir / name, ec);
+      fs::remove_all(dir / "frames", ec);
+      if (ec) return ioError((dir / "frames").string() + ": cannot remove: " + ec.message());
+    }
+  }
+  fs::create_directories(dir / "frames", ec);
+  if (ec) return ioError((dir / "frames").string() + ": cannot create: " + ec.message());
+
+  std::unique_ptr<SessionWriter> writer(new SessionWriter());
+  writer->dir_ = dir;
+  writer->info_ = info;
+  writer->options_ = options;
+  BM_ASSIGN_OR_RETURN(writer->frames_, openForLines(dir / "frames.jsonl"));
+  BM_RETURN_IF_ERROR(writeFileAtomic(dir / "session.json", infoText(info), Durability::kSync));
+  BM_LOG(Session, Info) << dir.string() << ": session created (" << info.camera.width << "x" << info.camera.height
+                        << ", " << info.camera.bitDepth << "-bit)";
+  return writer;
+}
+
+SessionWriter::~SessionWriter() {
+  if (closed_) return;
+  Status s = close();
+  if (!s) {
+    BM_LOG(Session, Error) << s.message();
+  }
+}
+
+Status SessionWriter::appendLine(FILE* f, int64_t& size, const std::string& line, const fs::path& path) {
+  std::string text = line;
+  text += '\n';
+  errno = 0;
+  bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0;
+  if (ok && options_.syncEachFrame && ::fsync(::fileno(f)) != 0) ok = false;
+  if (ok) {
+    size += static_cast<int64_t>(text.size());
+    return Status::ok();
+  }
+  int err = errno;
+  std::clearerr(f);
+  std::string undo;
+  if (::ftruncate(::fileno(f), static_cast<off_t>(size)) != 0 || ::fseeko(f, static_cast<off_t>(size), SEEK_SET) != 0)
+    undo = "; and it could not be cut back to its last complete line: " + std::string(std::strerror(errno));
+  return ioError(path.string() + ": write failed: " + (err ? std::strerror(err) : "short write") + undo);
+}
+
+Status SessionWriter::writeFrame(FrameRecord record, const cv::Mat* image) {
+  const fs::path framesPath = dir_ / "frames.jsonl";
+  if (closed_ || !frames_) return internalError(framesPath.string() + ": writeFrame after close()");
+  if (lastFrameIndex_ && record.index <= *lastFrameIndex_)
+    return invalidArgument("frame index " + std::to_string(record.index) + " after " +
+                           std::to_string(*lastFrameIndex_) + ": indices must increase");
+  const CameraInfo& cam = info_.camera;
+  if (image) {
+    if (image->type() != CV_8UC1 && image->type() != CV_16UC1)
+      return invalidArgument("frame " + std::to_string(record.index) +
+                             ": image must be 8-bit or 16-bit single-channel");
+    if (image->cols != cam.width || image->rows != cam.height)
+      return invalidArgument("frame " + std::to_string(record.index) + ": image is " + std::to_string(image->cols) +
+                             "x" + std::to_string(image->rows) + " but session.json says " +
+                             std::to_string(cam.width) + "x" + std::to_string(cam.height));
+    if (image->type() == CV_8UC1 && cam.bitDepth > 8)
+      return invalidArgument("frame " + std::to_string(record.index) +
+                             ": image is 8-bit but session.json says bit_depth " + std::to_string(cam.bitDepth));
+    if (!record.file) record.file = frameFileName(record.index);
+  }
+  BM_RETURN_IF_ERROR(frameFromJson(toJson(record), "frame " + std::to_string(record.index)).status());
+
+  fs::path imagePath;
+  if (image) {
+    imagePath = dir_ / *record.file;
+    PngWriteOptions png;
+    png.compressionLevel = options_.pngCompression;
+    png.durability = options_.syncEachFrame ? Durability::kSync : Durability::kNoSync;
+    BM_RETURN_IF_ERROR(writePngGray(imagePath, *image, png));
+  }
+  Status s = appendLine(frames_, framesSize_, dumpLine(toOrderedJson(record)), framesPath);
+  if (!s) {
+    if (image) ::unlink(imagePath.c_str());  // not listed: remove rather than leave an orphan
+    return s;
+  }
+  lastFrameIndex_ = record.index;
+  ++framesWritten_;
+  BM_LOG(Session, Debug) << "frame " << record.index << " written (" << record.status << ")";
+  return Status::ok();
+}
+
+Status SessionWriter::writeTruth(const TruthRecord& truth) {
+  const fs::path truthPath = dir_ / "truth.jsonl";
+  if (closed_) return internalError(truthPath.string() + ": writeTruth after close()");
+  if (lastTruthIndex_ && truth.index <= *lastTruthIndex_)
+    return invalidArgument("truth index " + std::to_string(truth.index) + " after " +
+                           std::to_string(*lastTruthIndex_) + ": indices must increase");
+  BM_RETURN_IF_ERROR(truthFromJson(toJson(truth), "truth for frame " + std::to_string(truth.index)).status());
+  if (!truth_) {
+    BM_ASSIGN_OR_RETURN(truth_, openForLines(truthPath));
+  }
+  BM_RETURN_IF_ERROR(appendLine(truth_, truthSize_, dumpLine(toOrderedJson(truth)), truthPath));
+  lastTruthIndex_ = truth.index;
+  return Status::ok();
+}
+
+Status SessionWriter::updateInfo(const SessionInfo& info) {
+  BM_RETURN_IF_ERROR(validateInfo(info));
+  const CameraInfo& a = info_.camera;
+  const CameraInfo& b = info.camera;
+  if (framesWritten_ > 0 && (a.width != b.width || a.height != b.height || a.bitDepth != b.bitDepth))
+    return invalidArgument("updateInfo: camera size and bit_depth cannot change after frames were written");
+  BM_RETURN_IF_ERROR(writeFileAtomic(dir_ / "session.json", infoText(info), Durability::kSync));
+  info_ = info;
+  return Status::ok();
+}
+
+Status SessionWriter::close() {
+  if (closed_) return Status::ok();
+  closed_ = true;
+  Status a = closeLines(frames_, dir_ / "frames.jsonl");
+  Status b = closeLines(truth_, dir_ / "truth.jsonl");
+  BM_LOG(Session, Info) << dir_.string() << ": session closed, " << framesWritten_ << " frames";
+  return a.isOk() ? b : a;
+}
+
+}  // namespace blurmatch::session

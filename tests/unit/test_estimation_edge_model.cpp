@@ -1,0 +1,113 @@
+// The closed-form ESFs of estimation/edge_model.h against brute-force numerical
+// integration (no estimator code on the reference side).
+#include "estimation/edge_model.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+namespace blurmatch::estimation {
+namespace {
+
+// The disk's edge CDF by direct area integration: the fraction of the disk of
+// radius r left of the line x' = x (midpoint rule in the other coordinate).
+double diskCdfNumeric(double x, double r) {
+  if (x <= -r) return 0;
+  if (x >= r) return 1;
+  const int n = 20000;
+  double sum = 0;
+  for (int i = 0; i < n; ++i) {
+    const double t = -r + (x + r) * (i + 0.5) / n;
+    sum += 2 * std::sqrt(r * r - t * t);
+  }
+  return sum * (x + r) / n / (M_PI * r * r);
+}
+
+TEST(EdgeModel, DiskCdfMatchesAreaIntegration) {
+  for (double r : {0.5, 1.0, 3.7})
+    for (double x = -4; x <= 4; x += 0.3) EXPECT_NEAR(diskAntiderivative(0, x, r), diskCdfNumeric(x, r), 1e-6) << r << " " << x;
+}
+
+TEST(EdgeModel, AntiderivativesIntegrateTheLowerOrder) {
+  for (double r : {0.7, 2.5}) {
+    for (int k = 1; k <= 3; ++k) {
+      const double h = 1e-4;
+      double acc = 0;
+      for (double x = -r; x < r + 2; x += h) {
+        acc += 0.5 * h * (diskAntiderivative(k - 1, x, r) + diskAntiderivative(k - 1, x + h, r));
+        ASSERT_NEAR(acc, diskAntiderivative(k, x + h, r), 1e-7) << "k=" << k << " x=" << x;
+      }
+    }
+  }
+}
+
+// The ESF of disk * segment * pixel by Monte Carlo over the PSF itself: the
+// fraction of PSF samples (disk point + segment point + pixel point) whose
+// projection on the normal falls below s.
+TEST(EdgeModel, ExactSpreadMatchesMonteCarloOfThePsf) {
+  std::mt19937 rng(0);
+  std::uniform_real_distribution<double> u01(0, 1);
+  const double r = 1.6, l = 1.2, theta = 0.5;
+  for (double phi : {0.0, 0.3, 1.1, 2.0}) {
+    const double a = l * std::abs(std::cos(phi - theta)), b = 0.5 * std::abs(std::cos(phi)), c = 0.5 * std::abs(std::sin(phi));
+    const int n = 400000;
+    std::vector<double> proj(n);
+    for (int i = 0; i < n; ++i) {
+      const double rr = r * std::sqrt(u01(rng)), aa = 2 * M_PI * u01(rng);
+      const double m = (2 * u01(rng) - 1) * l;
+      const double px = u01(rng) - 0.5, py = u01(rng) - 0.5;
+      const double x = rr * std::cos(aa) + m * std::cos(theta) + px, y = rr * std::sin(aa) + m * std::sin(theta) + py;
+      proj[i] = x * std::cos(phi) + y * std::sin(phi);
+    }
+    std::sort(proj.begin(), proj.end());
+    for (double s = -4; s <= 4; s += 0.5) {
+      const double mc = static_cast<double>(std::lower_bound(proj.begin(), proj.end(), s) - proj.begin()) / n;
+      EXPECT_NEAR(exactEdgeSpread(s, r, a, b, c), mc, 3e-3) << "phi=" << phi << " s=" << s;
+    }
+  }
+}
+
+TEST(EdgeModel, ExactSpreadIsSymmetricAndHandlesZeroWidths) {
+  for (double s = -3; s <= 3; s += 0.25) {
+    EXPECT_NEAR(exactEdgeSpread(s, 1.3, 0.8, 0.4, 0.3) + exactEdgeSpread(-s, 1.3, 0.8, 0.4, 0.3), 1.0, 1e-9);
+    // No motion, axis-aligned pixel: disk CDF convolved with one unit box.
+    const double box = (diskAntiderivative(1, s + 0.5, 1.3) - diskAntiderivative(1, s - 0.5, 1.3));
+    EXPECT_NEAR(exactEdgeSpread(s, 1.3, 0.0, 0.5, 0.0), box, 1e-9);
+    // r = 0: a pure box of half-width 0.5 (pixel) gives a linear ramp.
+    EXPECT_NEAR(exactEdgeSpread(s, 0.0, 0.0, 0.5, 0.0), std::clamp(s + 0.5, 0.0, 1.0), 1e-9);
+  }
+}
+
+TEST(EdgeModel, PaperPolarRadiusOnTheAxes) {
+  EXPECT_NEAR(paperPolarRadius(0.3, 2.0, 1.5, 0.3), 3.5, 1e-12);
+  EXPECT_NEAR(paperPolarRadius(0.3 + M_PI / 2, 2.0, 1.5, 0.3), 2.0, 1e-12);
+  EXPECT_NEAR(paperEdgeSpread(0.0, 2.0), 0.5, 1e-12);
+  EXPECT_EQ(paperEdgeSpread(-2.5, 2.0), 0.0);
+}
+
+}  // namespace
+}  // namespace blurmatch::estimation
+
+namespace blurmatch::estimation {
+namespace {
+
+// The analytic derivatives used by the fits against central differences of the
+// templated (Jet-ready) ESF.
+TEST(EdgeModel, AnalyticGradientMatchesFiniteDifferences) {
+  const double h = 1e-6;
+  for (double r : {0.4, 2.2})
+    for (double a : {0.0, 0.6, 2.5})
+      for (double s = -4; s <= 4; s += 0.45) {
+        const double b = 0.45, c = 0.2;
+        const EdgeSpreadGradient g = exactEdgeSpreadGradient(s, r, a, b, c);
+        EXPECT_NEAR(g.value, exactEdgeSpread(s, r, a, b, c), 1e-12);
+        EXPECT_NEAR(g.dS, (exactEdgeSpread(s + h, r, a, b, c) - exactEdgeSpread(s - h, r, a, b, c)) / (2 * h), 1e-5);
+        EXPECT_NEAR(g.dR, (exactEdgeSpread(s, r + h, a, b, c) - exactEdgeSpread(s, r - h, a, b, c)) / (2 * h), 1e-5);
+        if (a > 0)
+          EXPECT_NEAR(g.dA, (exactEdgeSpread(s, r, a + h, b, c) - exactEdgeSpread(s, r, a - h, b, c)) / (2 * h), 1e-5);
+      }
+}
+
+}  // namespace
+}  // namespace blurmatch::estimation

@@ -1,0 +1,200 @@
+// The estimator on hw_sim frames (brute-force renderer, fixed seeds): detection,
+// PSF recovery for both families, blur-free corners, bad input.
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+
+#include "estimation/estimator.h"
+#include "hw_sim/renderer.h"
+#include "hw_sim/sensor.h"
+#include "marker/marker_spec.h"
+
+namespace blurmatch::estimation {
+namespace {
+
+constexpr double kSizeM = 0.1;
+constexpr double kPi = std::numbers::pi;
+
+struct Shot {
+  std::array<double, 3> rvec{kPi + 0.15, -0.2, 0.1};  // facing the camera, tilted
+  std::array<double, 3> tvec{0.005, -0.003, 0.68};
+  double r = 2, l = 0, theta = 0;
+  int id = 93;
+  uint64_t seed = 1;
+  double paperElectrons = 6000;
+  int width = 480, height = 400;
+};
+
+hwsim::PinholeCamera simCamera(const Shot& s) {
+  hwsim::PinholeCamera cam;
+  cam.width = s.width;
+  cam.height = s.height;
+  cam.fx = cam.fy = 1100;
+  cam.cx = (s.width - 1) / 2.0;
+  cam.cy = (s.height - 1) / 2.0;
+  return cam;
+}
+
+CameraModel estCamera(const Shot& s) {
+  const auto c = simCamera(s);
+  return CameraModel{c.fx, c.fy, c.cx, c.cy, {}};
+}
+
+cv::Mat render(const Shot& s) {
+  hwsim::MarkerLook look;
+  look.id = s.id;
+  look.sizeM = kSizeM;
+  hwsim::OpticalFrame frame;
+  frame.rvec = s.rvec;
+  frame.tvec = s.tvec;
+  frame.psf.rPx = s.r;
+  frame.psf.lPx = s.l;
+  frame.psf.thetaRad = s.theta;
+  auto optical = hwsim::renderOptical(simCamera(s), look, frame);
+  EXPECT_TRUE(optical.hasValue()) << optical.status().toString();
+  if (!optical) return {};
+  hwsim::SensorModel sensor;
+  const cv::Mat electrons = hwsim::meanElectrons(*optical, s.paperElectrons / look.paperAlbedo, {});
+  return hwsim::readOut(electrons, sensor, {}, s.seed);
+}
+
+std::array<cv::Point2d, 4> truthCorners(const Shot& s) {
+  std::vector<cv::Point3d> obj;
+  for (const auto& c : marker::cornersUnit()) obj.emplace_back(c.x * kSizeM, c.y * kSizeM, 0);
+  const auto cam = estCamera(s);
+  const cv::Matx33d k(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+  std::vector<cv::Point2d> img;
+  cv::projectPoints(obj, cv::Vec3d(s.rvec[0], s.rvec[1], s.rvec[2]), cv::Vec3d(s.tvec[0], s.tvec[1], s.tvec[2]), k,
+                    cv::noArray(), img);
+  return {img[0], img[1], img[2], img[3]};
+}
+
+double thetaError(double a, double b) {
+  double d = std::fmod(std::abs(a - b), kPi);
+  return std::min(d, kPi - d);
+}
+
+TEST(EstimateFrames, DetectsIdAndCornerOrderOnSeveralPoses) {
+  const std::vector<std::array<double, 3>> rvecs = {{kPi, 0, 0}, {kPi + 0.3, 0.2, 0.5}, {kPi - 0.2, -0.3, 2.0},
+                                                    {0.1, kPi - 0.2, 0.0}};
+  int id = 5;
+  for (const auto& rv : rvecs) {
+    Shot s;
+    s.rvec = rv;
+    s.id = id;
+    s.r = 1.5;
+    s.l = 1.0;
+    s.theta = 0.7;
+    const cv::Mat img = render(s);
+    EstimatorOptions opt;
+    opt.expectedId = id;
+    const CameraModel cam = estCamera(s);
+    const FrameEstimate e = estimateFrame(img, &cam, kSizeM, opt);
+    ASSERT_EQ(e.status, "ok") << e.message;
+    EXPECT_EQ(e.markerId, id);
+    const auto truth = truthCorners(s);
+    for (int i = 0; i < 4; ++i) EXPECT_LT(cv::norm(e.corners[i] - truth[i]), 0.2) << "corner " << i;
+    ASSERT_TRUE(e.pose.has_value());
+    EXPECT_NEAR(e.pose->tvec[2], s.tvec[2], 0.002);
+    id = id * 7 % 256;
+  }
+}
+
+TEST(EstimateFrames, ExactFamilyRecoversThePsfOnAGrid) {
+  std::vector<double> errR, errL, errTheta;
+  uint64_t seed = 10;
+  for (double r : {1.0, 2.5})
+    for (double l : {0.0, 1.5, 3.0})
+      for (double theta : {0.3, 1.9}) {
+        if (l == 0 && theta != 0.3) continue;
+        Shot s;
+        s.r = r;
+        s.l = l;
+        s.theta = theta;
+        s.seed = seed++;
+        const FrameEstimate e = estimateFrame(render(s), nullptr, 0, EstimatorOptions{});
+        ASSERT_EQ(e.status, "ok") << e.message << " r=" << r << " l=" << l;
+        errR.push_back(std::abs(e.psf.rPx - r));
+        errL.push_back(std::abs(e.psf.lPx - l));
+        if (l >= 1) errTheta.push_back(thetaError(e.psf.thetaRad, theta));
+        EXPECT_LT(std::abs(e.psf.rPx - r), 0.15) << "r=" << r << " l=" << l << " theta=" << theta;
+        EXPECT_LT(std::abs(e.psf.lPx - l), 0.3) << "r=" << r << " l=" << l << " theta=" << theta;
+        EXPECT_TRUE(e.psf.covValid || l == 0);
+      }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  std::cout << "median |err| r " << median(errR) << " l " << median(errL) << " theta " << median(errTheta) << "\n";
+  EXPECT_LT(median(errR), 0.05);
+  EXPECT_LT(median(errL), 0.05);
+  EXPECT_LT(median(errTheta), 0.03);
+}
+
+TEST(EstimateFrames, PaperFamilyUnderEstimatesMotion) {
+  Shot s;
+  s.r = 2;
+  s.l = 2;
+  s.theta = 0.6;
+  const cv::Mat img = render(s);
+  EstimatorOptions paper;
+  paper.family = PsfFamily::kPaper;
+  const FrameEstimate p = estimateFrame(img, nullptr, 0, paper);
+  const FrameEstimate x = estimateFrame(img, nullptr, 0, EstimatorOptions{});
+  ASSERT_EQ(p.status, "ok") << p.message;
+  ASSERT_EQ(x.status, "ok") << x.message;
+  EXPECT_LT(p.psf.lPx, 1.5);  // NOTES.md: about 0.9 for l = 2, r = 2
+  EXPECT_LT(std::abs(x.psf.lPx - 2.0), std::abs(p.psf.lPx - 2.0));
+}
+
+TEST(EstimateFrames, CornersAreBlurFreeAtLargeDefocus) {
+  Shot s;
+  s.r = 4;
+  s.width = 560;
+  s.height = 480;
+  s.tvec = {0.0, 0.0, 0.6};
+  const FrameEstimate e = estimateFrame(render(s), nullptr, 0, EstimatorOptions{});
+  ASSERT_EQ(e.status, "ok") << e.message;
+  const auto truth = truthCorners(s);
+  double ss = 0;
+  for (int i = 0; i < 4; ++i) ss += std::pow(cv::norm(e.corners[i] - truth[i]), 2);
+  const double rms = std::sqrt(ss / 4);
+  std::cout << "corner RMS at r = 4: " << rms << " px\n";
+  EXPECT_LT(rms, 0.05);
+}
+
+TEST(EstimateFrames, BadInputGetsAStatus) {
+  EstimatorOptions opt;
+  EXPECT_EQ(estimateFrame(cv::Mat(), nullptr, 0, opt).status, "unreadable");
+  EXPECT_EQ(estimateFrame(cv::Mat(400, 480, CV_8UC1, cv::Scalar(128)), nullptr, 0, opt).status, "no_marker");
+  EXPECT_EQ(estimateFrame(cv::Mat(400, 480, CV_8UC1, cv::Scalar(0)), nullptr, 0, opt).status, "no_marker");
+  cv::Mat noise(400, 480, CV_8UC1);
+  cv::randu(noise, 0, 255);
+  EXPECT_EQ(estimateFrame(noise, nullptr, 0, opt).status, "no_marker");
+  EXPECT_EQ(estimateFrame(cv::Mat(10, 10, CV_32FC1, cv::Scalar(0)), nullptr, 0, opt).status, "unreadable");
+
+  Shot s;
+  const cv::Mat img = render(s);
+  opt.expectedId = 94;
+  FrameEstimate e = estimateFrame(img, nullptr, 0, opt);
+  EXPECT_EQ(e.status, "wrong_id");
+  EXPECT_EQ(e.markerId, 93);
+
+  opt.expectedId.reset();
+  // TODO(partial): a marker cut by the border is reported as "partial" only when its outline is
+  // clean; cuts through the disk or dots give "no_marker" today, so no assertion here yet.
+
+  Shot bright = s;
+  bright.paperElectrons = 20000;  // past the full well: the paper clips
+  EXPECT_EQ(estimateFrame(render(bright), nullptr, 0, opt).status, "saturated");
+
+  Shot small = s;
+  small.tvec = {0.0, 0.0, 4.0};
+  EXPECT_EQ(estimateFrame(render(small), nullptr, 0, opt).status, "too_small");
+}
+
+}  // namespace
+}  // namespace blurmatch::estimation

@@ -1,0 +1,202 @@
+// config/files.h: atomic writes and 8/16-bit grayscale PNG I/O.
+#include "config/files.h"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <csignal>
+#include <random>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "tests/support/test_support.h"
+
+namespace blurmatch {
+namespace {
+
+namespace fs = std::filesystem;
+using test::readText;
+using test::TempDir;
+using test::writeText;
+
+#define EXPECT_CONTAINS(haystack, needle) \
+  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
+
+std::vector<std::string> listFolder(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+cv::Mat randomImage(int width, int height, int type, uint32_t seed) {
+  std::mt19937 rng(seed);
+  cv::Mat m(height, width, type);
+  if (type == CV_8UC1) {
+    for (auto it = m.begin<uint8_t>(); it != m.end<uint8_t>(); ++it) *it = static_cast<uint8_t>(rng());
+  } else {
+    for (auto it = m.begin<uint16_t>(); it != m.end<uint16_t>(); ++it) *it = static_cast<uint16_t>(rng());
+  }
+  return m;
+}
+
+bool sameImage(const cv::Mat& a, const cv::Mat& b) {
+  return a.type() == b.type() && a.size() == b.size() && cv::countNonZero(a != b) == 0;
+}
+
+TEST(Files, PngRoundTripEightBitIsExact) {
+  TempDir tmp;
+  cv::Mat image = randomImage(37, 23, CV_8UC1, 1);
+  for (int level : {0, 1, 9}) {
+    fs::path path = tmp / ("a" + std::to_string(level) + ".png");
+    ASSERT_TRUE(writePngGray(path, image, {.compressionLevel = level}));
+    auto back = readPngGray(path);
+    ASSERT_TRUE(back) << back.status().toString();
+    EXPECT_EQ(back->type(), CV_8UC1);
+    EXPECT_TRUE(sameImage(*back, image)) << "compression level " << level;
+  }
+}
+
+TEST(Files, PngRoundTripSixteenBitIsExact) {
+  TempDir tmp;
+  cv::Mat image = randomImage(31, 17, CV_16UC1, 2);
+  image.at<uint16_t>(0, 0) = 0;
+  image.at<uint16_t>(0, 1) = 65535;
+  ASSERT_TRUE(writePngGray(tmp / "b.png", image));
+  auto back = readPngGray(tmp / "b.png");
+  ASSERT_TRUE(back) << back.status().toString();
+  EXPECT_EQ(back->type(), CV_16UC1);
+  EXPECT_TRUE(sameImage(*back, image));
+}
+
+TEST(Files, PngSixteenBitIsStoredBigEndian) {
+  // Stored (level 0) deflate keeps the row bytes of a one-pixel row as they are
+  // (the first pixel of a row is the same under every filter): 0xA1B2 must be
+  // written A1 then B2, as PNG requires.
+  TempDir tmp;
+  cv::Mat image(1, 1, CV_16UC1, cv::Scalar(0xA1B2));
+  ASSERT_TRUE(writePngGray(tmp / "e.png", image, {.compressionLevel = 0}));
+  std::string bytes = readText(tmp / "e.png");
+  size_t idat = bytes.find("IDAT");
+  ASSERT_NE(idat, std::string::npos);
+  std::string data = bytes.substr(idat + 4, 16);
+  EXPECT_NE(data.find("\xa1\xb2"), std::string::npos);
+  EXPECT_EQ(data.find("\xb2\xa1"), std::string::npos);
+}
+
+TEST(Files, ReadPngInfo) {
+  TempDir tmp;
+  ASSERT_TRUE(writePngGray(tmp / "a.png", cv::Mat(48, 64, CV_8UC1, cv::Scalar(3))));
+  ASSERT_TRUE(writePngGray(tmp / "b.png", cv::Mat(5, 7, CV_16UC1, cv::Scalar(3))));
+  auto a = readPngInfo(tmp / "a.png");
+  ASSERT_TRUE(a) << a.status().toString();
+  EXPECT_EQ(a->width, 64);
+  EXPECT_EQ(a->height, 48);
+  EXPECT_EQ(a->bitDepth, 8);
+  EXPECT_EQ(a->channels, 1);
+  auto b = readPngInfo(tmp / "b.png");
+  ASSERT_TRUE(b) << b.status().toString();
+  EXPECT_EQ(b->width, 7);
+  EXPECT_EQ(b->height, 5);
+  EXPECT_EQ(b->bitDepth, 16);
+}
+
+TEST(Files, ReadPngErrorsNameTheFile) {
+  TempDir tmp;
+  auto missing = readPngInfo(tmp / "none.png");
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
+  EXPECT_CONTAINS(missing.status().message(), (tmp / "none.png").string());
+  writeText(tmp / "text.png", "this is not a PNG file at all, just some text");
+  auto notPng = readPngGray(tmp / "text.png");
+  ASSERT_FALSE(notPng);
+  EXPECT_EQ(notPng.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_CONTAINS(notPng.status().message(), (tmp / "text.png").string() + ": not a PNG file");
+  // A PNG cut short after its header: the header reads, the pixels do not.
+  ASSERT_TRUE(writePngGray(tmp / "cut.png", randomImage(64, 64, CV_8UC1, 3)));
+  std::string bytes = readText(tmp / "cut.png");
+  writeText(tmp / "cut.png", bytes.substr(0, bytes.size() / 2));
+  EXPECT_TRUE(readPngInfo(tmp / "cut.png"));
+  auto cut = readPngGray(tmp / "cut.png");
+  ASSERT_FALSE(cut);
+  EXPECT_CONTAINS(cut.status().message(), (tmp / "cut.png").string() + ": corrupt PNG");
+}
+
+TEST(Files, WritePngRejectsOtherTypes) {
+  TempDir tmp;
+  Status s = writePngGray(tmp / "c.png", cv::Mat(4, 4, CV_8UC3, cv::Scalar(1, 2, 3)));
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_FALSE(writePngGray(tmp / "f.png", cv::Mat(4, 4, CV_32FC1, cv::Scalar(1))));
+  EXPECT_FALSE(writePngGray(tmp / "e.png", cv::Mat()));
+  EXPECT_TRUE(listFolder(tmp.path()).empty());
+}
+
+TEST(Files, PngPhysChunkCarriesTheDpi) {
+  TempDir tmp;
+  ASSERT_TRUE(writePngGray(tmp / "d.png", cv::Mat(10, 10, CV_8UC1, cv::Scalar(0)), {.dotsPerInch = 300.0}));
+  std::string bytes = readText(tmp / "d.png");
+  size_t at = bytes.find("pHYs");
+  ASSERT_NE(at, std::string::npos);
+  auto be32 = [&](size_t off) {
+    return (uint32_t(uint8_t(bytes[off])) << 24) | (uint32_t(uint8_t(bytes[off + 1])) << 16) |
+           (uint32_t(uint8_t(bytes[off + 2])) << 8) | uint32_t(uint8_t(bytes[off + 3]));
+  };
+  EXPECT_EQ(be32(at - 4), 9u);             // chunk length
+  EXPECT_EQ(be32(at + 4), 11811u);         // 300 dpi = 11811 pixels per metre
+  EXPECT_EQ(be32(at + 8), 11811u);
+  EXPECT_EQ(uint8_t(bytes[at + 12]), 1u);  // unit: metre
+
+  ASSERT_TRUE(writePngGray(tmp / "n.png", cv::Mat(10, 10, CV_8UC1, cv::Scalar(0))));
+  EXPECT_EQ(readText(tmp / "n.png").find("pHYs"), std::string::npos);
+}
+
+TEST(Files, AtomicWriteReplacesAndLeavesNoTemporary) {
+  TempDir tmp;
+  ASSERT_TRUE(writeFileAtomic(tmp / "x.json", "first"));
+  ASSERT_TRUE(writeFileAtomic(tmp / "x.json", "second, longer", Durability::kNoSync));
+  EXPECT_EQ(readText(tmp / "x.json"), "second, longer");
+  EXPECT_EQ(listFolder(tmp.path()), std::vector<std::string>{"x.json"});
+  auto read = readFile(tmp / "x.json");
+  ASSERT_TRUE(read);
+  EXPECT_EQ(*read, "second, longer");
+}
+
+TEST(Files, AtomicWriteIntoAMissingFolderFails) {
+  TempDir tmp;
+  Status s = writeFileAtomic(tmp / "no/such/x.json", "data");
+  EXPECT_EQ(s.code(), StatusCode::kIoError);
+  EXPECT_CONTAINS(s.message(), (tmp / "no/such/x.json").string());
+  EXPECT_TRUE(listFolder(tmp.path()).empty());
+}
+
+TEST(Files, AtomicWriteThatFailsKeepsTheOldFileAndNoTemporary) {
+  TempDir tmp;
+  ASSERT_TRUE(writeFileAtomic(tmp / "x.json", "old"));
+  // A file size limit makes write(2) fail part way, as a full disk does.
+  auto oldHandler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit old{};
+  ::getrlimit(RLIMIT_FSIZE, &old);
+  rlimit limit = old;
+  limit.rlim_cur = 100;
+  ::setrlimit(RLIMIT_FSIZE, &limit);
+  Status s = writeFileAtomic(tmp / "x.json", std::string(1000, 'n'));
+  ::setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, oldHandler);
+  EXPECT_EQ(s.code(), StatusCode::kIoError);
+  EXPECT_CONTAINS(s.message(), (tmp / "x.json").string() + ": write failed");
+  EXPECT_EQ(readText(tmp / "x.json"), "old");
+  EXPECT_EQ(listFolder(tmp.path()), std::vector<std::string>{"x.json"});
+}
+
+TEST(Files, ReadFileMissingIsNotFound) {
+  TempDir tmp;
+  auto r = readFile(tmp / "nothing.txt");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
+  EXPECT_CONTAINS(r.status().message(), (tmp / "nothing.txt").string());
+}
+
+}  // namespace
+}  // namespace blurmatch

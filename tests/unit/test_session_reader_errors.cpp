@@ -1,0 +1,344 @@
+// Every way SessionReader::open rejects a folder, and that its message names the
+// file and the line or field at fault.
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "config/files.h"
+#include "session/session.h"
+#include "tests/support/test_support.h"
+
+namespace blurmatch::session {
+namespace {
+
+namespace fs = std::filesystem;
+using test::TempDir;
+using test::writeText;
+
+const char* kInfo = R"({"format": "blurmatch.session/1", "source": "test",
+  "camera": {"width": 8, "height": 6, "pixel_format": "Mono8", "bit_depth": 8,
+             "fx": 10.0, "fy": 10.0, "cx": 3.5, "cy": 2.5},
+  "marker": {"size_m": 0.1, "id": 7}}
+)";
+
+std::string okLine(int index) {
+  return R"({"index": )" + std::to_string(index) + R"(, "file": "frames/)" +
+         std::string(6 - std::to_string(index).size(), '0') + std::to_string(index) + R"(.png", "status": "ok"})" + "\n";
+}
+
+class ReaderErrors : public ::testing::Test {
+ protected:
+  fs::path dir() const { return tmp_.path(); }
+  // A valid session of `frames` frames with 8x6 8-bit images.
+  void makeSession(int frames, const std::string& info = kInfo) {
+    writeText(dir() / "session.json", info);
+    fs::create_directories(dir() / "frames");
+    std::string lines;
+    cv::Mat image(6, 8, CV_8UC1, cv::Scalar(100));
+    for (int i = 0; i < frames; ++i) {
+      lines += okLine(i);
+      ASSERT_TRUE(writePngGray(dir() / frameFileName(i), image));
+    }
+    writeText(dir() / "frames.jsonl", lines);
+  }
+  // The error message of opening the folder; fails the test if it opened.
+  std::string openError(ReadOptions options = {}, StatusCode* code = nullptr) {
+    auto reader = SessionReader::open(dir(), options);
+    EXPECT_FALSE(reader) << "opened but should not have";
+    if (reader) return "";
+    if (code) *code = reader.status().code();
+    return reader.status().message();
+  }
+  std::string path(const std::string& name) const { return (dir() / name).string(); }
+  TempDir tmp_;
+};
+
+#define EXPECT_CONTAINS(haystack, needle) \
+  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
+
+TEST_F(ReaderErrors, ValidSessionOpens) {
+  makeSession(3);
+  auto reader = SessionReader::open(dir(), {.checkImages = true});
+  ASSERT_TRUE(reader) << reader.status().toString();
+  EXPECT_EQ(reader->frames().size(), 3u);
+}
+
+TEST_F(ReaderErrors, MissingFolder) {
+  auto reader = SessionReader::open(dir() / "nope");
+  ASSERT_FALSE(reader);
+  EXPECT_EQ(reader.status().code(), StatusCode::kNotFound);
+  EXPECT_CONTAINS(reader.status().message(), path("nope") + ": no such folder");
+}
+
+TEST_F(ReaderErrors, MissingSessionJson) {
+  StatusCode code{};
+  std::string msg = openError({}, &code);
+  EXPECT_EQ(code, StatusCode::kNotFound);
+  EXPECT_EQ(msg, path("session.json") + ": missing: not a session folder");
+}
+
+TEST_F(ReaderErrors, SessionJsonNotJson) {
+  makeSession(0, "{\n  \"format\": \"blurmatch.session/1\",\n  \"camera\": {width: 8}\n}\n");
+  std::string msg = openError();
+  EXPECT_CONTAINS(msg, path("session.json") + ": not JSON: ");
+  EXPECT_CONTAINS(msg, "line 3");
+}
+
+TEST_F(ReaderErrors, UnknownFormatVersion) {
+  makeSession(0, R"({"format": "blurmatch.session/9", "camera": {"width": 8, "height": 6, "bit_depth": 8}})");
+  StatusCode code{};
+  std::string msg = openError({}, &code);
+  EXPECT_EQ(code, StatusCode::kUnsupported);
+  EXPECT_EQ(msg, path("session.json") +
+                     ": format \"blurmatch.session/9\" is not known (this build reads blurmatch.session/1)");
+}
+
+TEST_F(ReaderErrors, MissingFormat) {
+  makeSession(0, R"({"camera": {"width": 8, "height": 6, "bit_depth": 8}})");
+  EXPECT_CONTAINS(openError(), path("session.json") + ": format: missing");
+}
+
+TEST_F(ReaderErrors, WrongTypeNamesTheField) {
+  makeSession(0, R"({"format": "blurmatch.session/1", "camera": {"width": "abc", "height": 6, "bit_depth": 8}})");
+  EXPECT_EQ(openError(), path("session.json") + ": camera.width: expected a positive integer, got \"abc\"");
+}
+
+TEST_F(ReaderErrors, NegativeHeight) {
+  makeSession(0, R"({"format": "blurmatch.session/1", "camera": {"width": 8, "height": -6, "bit_depth": 8}})");
+  EXPECT_EQ(openError(), path("session.json") + ": camera.height: expected a positive integer, got -6");
+}
+
+TEST_F(ReaderErrors, BitDepthOutOfRange) {
+  makeSession(0, R"({"format": "blurmatch.session/1", "camera": {"width": 8, "height": 6, "bit_depth": 24}})");
+  EXPECT_CONTAINS(openError(), path("session.json") + ": camera.bit_depth: expected an integer from 1 to 16, got 24");
+}
+
+TEST_F(ReaderErrors, MissingCamera) {
+  makeSession(0, R"({"format": "blurmatch.session/1"})");
+  EXPECT_CONTAINS(openError(), path("session.json") + ": camera: missing");
+}
+
+TEST_F(ReaderErrors, MarkerIdOutOfRange) {
+  makeSession(0, R"({"format": "blurmatch.session/1", "camera": {"width": 8, "height": 6, "bit_depth": 8},
+                     "marker": {"id": 300}})");
+  EXPECT_CONTAINS(openError(), path("session.json") + ": marker.id: expected an integer from 0 to 255, got 300");
+}
+
+TEST_F(ReaderErrors, PartialIntrinsicsNameTheMissingKey) {
+  makeSession(0, R"({"format": "blurmatch.session/1",
+                     "camera": {"width": 8, "height": 6, "bit_depth": 8, "fx": 10, "fy": 10, "cx": 3.5}})");
+  std::string msg = openError();
+  EXPECT_CONTAINS(msg, path("session.json") + ": camera: intrinsics are partial: camera.cy missing");
+}
+
+TEST_F(ReaderErrors, DistortionWithoutIntrinsics) {
+  makeSession(0, R"({"format": "blurmatch.session/1",
+                     "camera": {"width": 8, "height": 6, "bit_depth": 8, "distortion": [0.1, 0, 0, 0, 0]}})");
+  EXPECT_CONTAINS(openError(), path("session.json") + ": camera.distortion is given without fx, fy, cx, cy");
+}
+
+TEST_F(ReaderErrors, DistortionOfWrongLength) {
+  makeSession(0, R"({"format": "blurmatch.session/1",
+                     "camera": {"width": 8, "height": 6, "bit_depth": 8, "fx": 10, "fy": 10, "cx": 3.5, "cy": 2.5,
+                                "distortion": [0.1, 0]}})");
+  EXPECT_CONTAINS(openError(), path("session.json") + ": camera.distortion: expected an array of 5 numbers");
+}
+
+TEST_F(ReaderErrors, MissingFramesJsonl) {
+  makeSession(0);
+  fs::remove(dir() / "frames.jsonl");
+  StatusCode code{};
+  std::string msg = openError({}, &code);
+  EXPECT_EQ(code, StatusCode::kNotFound);
+  EXPECT_CONTAINS(msg, path("frames.jsonl") + ": missing");
+}
+
+TEST_F(ReaderErrors, EmptyFramesJsonlIsAValidSession) {
+  makeSession(0);
+  auto reader = SessionReader::open(dir(), {.checkImages = true});
+  ASSERT_TRUE(reader) << reader.status().toString();
+  EXPECT_TRUE(reader->frames().empty());
+}
+
+TEST_F(ReaderErrors, FrameLineNotJson) {
+  makeSession(20);
+  std::string lines;
+  for (int i = 0; i < 20; ++i) lines += i == 16 ? std::string("{\"index\": 16, \"status\": ok}\n") : okLine(i);
+  writeText(dir() / "frames.jsonl", lines);
+  EXPECT_CONTAINS(openError(), path("frames.jsonl") + " line 17: not JSON: ");
+}
+
+TEST_F(ReaderErrors, FrameLineNotAnObject) {
+  makeSession(1);
+  writeText(dir() / "frames.jsonl", okLine(0) + "[1, 2]\n");
+  EXPECT_CONTAINS(openError(), path("frames.jsonl") + " line 2: expected a JSON object, got [1,2]");
+}
+
+TEST_F(ReaderErrors, FrameFieldOfWrongType) {
+  makeSession(2);
+  writeText(dir() / "frames.jsonl",
+            okLine(0) + R"({"index": 1, "file": "frames/000001.png", "exposure_us": "fast", "status": "ok"})" "\n");
+  EXPECT_EQ(openError(), path("frames.jsonl") +
+                             " line 2: exposure_us: expected a non-negative number (microseconds), got \"fast\"");
+}
+
+TEST_F(ReaderErrors, FrameWithoutIndex) {
+  makeSession(1);
+  writeText(dir() / "frames.jsonl", R"({"file": "frames/000000.png", "status": "ok"})" "\n");
+  EXPECT_CONTAINS(openError(), path("frames.jsonl") + " line 1: index: missing");
+}
+
+TEST_F(ReaderErrors, DuplicateIndex) {
+  makeSession(3);
+  writeText(dir() / "frames.jsonl", okLine(0) + okLine(1) + okLine(1));
+  EXPECT_EQ(openError(), path("frames.jsonl") + " line 3: index 1 is a duplicate (also on line 2)");
+}
+
+TEST_F(ReaderErrors, DecreasingIndex) {
+  makeSession(3);
+  writeText(dir() / "frames.jsonl", okLine(0) + okLine(2) + okLine(1));
+  EXPECT_EQ(openError(), path("frames.jsonl") + " line 3: index 1 comes after index 2 (line 2): indices must increase");
+}
+
+TEST_F(ReaderErrors, OkFrameWithoutFile) {
+  makeSession(1);
+  writeText(dir() / "frames.jsonl", okLine(0) + R"({"index": 1, "status": "ok"})" "\n");
+  EXPECT_CONTAINS(openError(), path("frames.jsonl") + " line 2: status \"ok\" but no \"file\"");
+}
+
+TEST_F(ReaderErrors, CutLastLineIsDroppedWithAWarning) {
+  makeSession(3);
+  writeText(dir() / "frames.jsonl", okLine(0) + okLine(1) + R"({"index": 2, "file": "frames/0000)");
+  auto reader = SessionReader::open(dir(), {.checkImages = true});
+  ASSERT_TRUE(reader) << reader.status().toString();
+  EXPECT_EQ(reader->frames().size(), 2u);
+  ASSERT_EQ(reader->warnings().size(), 1u);
+  EXPECT_CONTAINS(reader->warnings()[0], path("frames.jsonl") + " line 3: cut short");
+}
+
+TEST_F(ReaderErrors, CutLineThatIsNotLastIsAnError) {
+  makeSession(3);
+  writeText(dir() / "frames.jsonl", okLine(0) + R"({"index": 1, "file": "fr)" "\n" + okLine(2));
+  EXPECT_CONTAINS(openError(), path("frames.jsonl") + " line 2: not JSON");
+}
+
+TEST_F(ReaderErrors, CompleteLastLineWithoutNewlineIsKept) {
+  makeSession(2);
+  std::string lines = okLine(0) + okLine(1);
+  lines.pop_back();
+  writeText(dir() / "frames.jsonl", lines);
+  auto reader = SessionReader::open(dir());
+  ASSERT_TRUE(reader) << reader.status().toString();
+  EXPECT_EQ(reader->frames().size(), 2u);
+  EXPECT_TRUE(reader->warnings().empty());
+}
+
+TEST_F(ReaderErrors, UnknownStatusIsAWarning) {
+  makeSession(1);
+  writeText(dir() / "frames.jsonl", okLine(0) + R"({"index": 1, "status": "eaten"})" "\n" +
+                                        R"({"index": 2, "status": "eaten"})" "\n");
+  auto reader = SessionReader::open(dir());
+  ASSERT_TRUE(reader) << reader.status().toString();
+  ASSERT_EQ(reader->warnings().size(), 1u);
+  EXPECT_CONTAINS(reader->warnings()[0], path("frames.jsonl") + " line 2: status \"eaten\" is not one this build knows");
+  EXPECT_CONTAINS(reader->warnings()[0], "2 frames have it");
+}
+
+TEST_F(ReaderErrors, MissingImageWithCheckImages) {
+  makeSession(5);
+  fs::remove(dir() / "frames/000003.png");
+  ASSERT_TRUE(SessionReader::open(dir()));  // not checked without checkImages
+  StatusCode code{};
+  std::string msg = openError({.checkImages = true}, &code);
+  EXPECT_EQ(code, StatusCode::kNotFound);
+  EXPECT_CONTAINS(msg, path("frames/000003.png") + ": no such file");
+  EXPECT_CONTAINS(msg, path("frames.jsonl") + " line 4");
+}
+
+TEST_F(ReaderErrors, ImageSizeDiffers) {
+  makeSession(3);
+  ASSERT_TRUE(writePngGray(dir() / "frames/000001.png", cv::Mat(5, 8, CV_8UC1, cv::Scalar(1))));
+  std::string msg = openError({.checkImages = true});
+  EXPECT_CONTAINS(msg, path("frames/000001.png") + " (" + path("frames.jsonl") + " line 2): image is 8x5 but "
+                       "session.json says 8x6");
+}
+
+TEST_F(ReaderErrors, BitDepthAbovePngs) {
+  makeSession(4, R"({"format": "blurmatch.session/1",
+                     "camera": {"width": 8, "height": 6, "pixel_format": "Mono12", "bit_depth": 12}})");
+  std::string msg = openError({.checkImages = true});
+  EXPECT_CONTAINS(msg, path("frames/000000.png"));
+  EXPECT_CONTAINS(msg, "8-bit PNG but session.json says bit_depth 12");
+}
+
+TEST_F(ReaderErrors, LoadImageChecksOneFrame) {
+  makeSession(4);
+  ASSERT_TRUE(writePngGray(dir() / "frames/000003.png", cv::Mat(6, 9, CV_8UC1, cv::Scalar(1))));
+  fs::remove(dir() / "frames/000002.png");
+  auto reader = SessionReader::open(dir());
+  ASSERT_TRUE(reader) << reader.status().toString();
+  EXPECT_TRUE(reader->loadImage(reader->frames()[0]));
+  auto missing = reader->loadImage(reader->frames()[2]);
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
+  EXPECT_CONTAINS(missing.status().message(), path("frames/000002.png"));
+  EXPECT_CONTAINS(missing.status().message(), "line 3");
+  auto wrongSize = reader->loadImage(reader->frames()[3]);
+  ASSERT_FALSE(wrongSize);
+  EXPECT_CONTAINS(wrongSize.status().message(), "image is 9x6 but session.json says 8x6");
+}
+
+TEST_F(ReaderErrors, ColourImage) {
+  makeSession(1);
+  // A 1x1 RGB PNG would need a colour writer; readPngInfo only looks at the
+  // header, so patch the colour type byte of a grayscale file (CRC is not read).
+  auto bytes = readFile(dir() / "frames/000000.png");
+  ASSERT_TRUE(bytes);
+  std::string data = *bytes;
+  data[25] = 2;  // colour type RGB
+  writeText(dir() / "frames/000000.png", data);
+  EXPECT_CONTAINS(openError({.checkImages = true}), "PNG has 3 channels; session frames must be grayscale");
+}
+
+TEST_F(ReaderErrors, TruthLineNotJson) {
+  makeSession(2);
+  writeText(dir() / "truth.jsonl", "{\"index\": 0, \"r_px\": 1, \"l_px\": 0, \"theta_rad\": 0, \"rvec\": [0,0,0], "
+                                   "\"tvec\": [0,0,1]}\n{oops}\n");
+  EXPECT_CONTAINS(openError(), path("truth.jsonl") + " line 2: not JSON: ");
+}
+
+TEST_F(ReaderErrors, TruthFieldMissing) {
+  makeSession(1);
+  writeText(dir() / "truth.jsonl", "{\"index\": 0, \"r_px\": 1, \"theta_rad\": 0, \"rvec\": [0,0,0], \"tvec\": [0,0,1]}\n");
+  EXPECT_CONTAINS(openError(), path("truth.jsonl") + " line 1: l_px: missing");
+}
+
+TEST_F(ReaderErrors, TruthVectorOfWrongLength) {
+  makeSession(1);
+  writeText(dir() / "truth.jsonl",
+            "{\"index\": 0, \"r_px\": 1, \"l_px\": 0, \"theta_rad\": 0, \"rvec\": [0,0], \"tvec\": [0,0,1]}\n");
+  EXPECT_CONTAINS(openError(), path("truth.jsonl") + " line 1: rvec: expected an array of 3 numbers, got [0,0]");
+}
+
+TEST_F(ReaderErrors, TruthDuplicateIndex) {
+  makeSession(2);
+  std::string t = "{\"index\": 0, \"r_px\": 1, \"l_px\": 0, \"theta_rad\": 0, \"rvec\": [0,0,0], \"tvec\": [0,0,1]}\n";
+  writeText(dir() / "truth.jsonl", t + t);
+  EXPECT_EQ(openError(), path("truth.jsonl") + " line 2: index 0 is a duplicate (also on line 1)");
+}
+
+TEST_F(ReaderErrors, TruthCutLastLineIsDropped) {
+  makeSession(2);
+  writeText(dir() / "truth.jsonl",
+            "{\"index\": 0, \"r_px\": 1, \"l_px\": 0, \"theta_rad\": 0, \"rvec\": [0,0,0], \"tvec\": [0,0,1]}\n"
+            "{\"index\": 1, \"r_px\": 1, \"l_");
+  auto reader = SessionReader::open(dir());
+  ASSERT_TRUE(reader) << reader.status().toString();
+  EXPECT_EQ(reader->truth().size(), 1u);
+  ASSERT_EQ(reader->warnings().size(), 1u);
+  EXPECT_CONTAINS(reader->warnings()[0], path("truth.jsonl") + " line 2: cut short");
+}
+
+}  // namespace
+}  // namespace blurmatch::session
