@@ -39,8 +39,9 @@ bool stderrIsTty() { return ::isatty(STDERR_FILENO) == 1; }
 
 }  // namespace blurmatch::app
 
-int main(int argc, char** argv) {
-  using namespace blurmatch::app;
+namespace blurmatch::app {
+
+int runCommandLine(const std::vector<std::string>& args) {
   CLI::App app{
       "blurmatch: measures a camera's defocus and motion blur from a printed marker in each\n"
       "frame, and the marker's pose free of blur bias, for fixed lab rigs with GigE cameras.\n"
@@ -67,7 +68,8 @@ int main(int argc, char** argv) {
   }
 
   try {
-    app.parse(argc, argv);
+    std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes them last first
+    app.parse(reversed);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::CallForAllHelp& e) {
@@ -80,4 +82,11 @@ int main(int argc, char** argv) {
   }
   if (!chosen) return kExitUsage;
   return chosen->run();
+}
+
+}  // namespace blurmatch::app
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  return blurmatch::app::runCommandLine(args);
 }

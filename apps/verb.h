@@ -46,6 +46,11 @@ std::vector<std::unique_ptr<Verb>> makeAllVerbs();
 // Prints "blurmatch <verb>: error: <message>" to stderr and returns the status's exit code.
 int reportError(std::string_view verb, const Status& status);
 
+// Runs `blurmatch ARGS...` in this process (ARGS without the program name) and
+// returns its exit code: verbs that chain other verbs (demo) call the same code
+// a user's command line would.
+int runCommandLine(const std::vector<std::string>& args);
+
 // True when stderr is a terminal (progress lines are only drawn there).
 bool stderrIsTty();
 

@@ -1,4 +1,12 @@
+# The lowest layer: Status/Expected, logging, file and PNG I/O, and the YAML
+# configuration (camera, rig, model) with its defaults compiled in.
+blurmatch_embed_text(BLURMATCH_DEFAULT_CAMERA_CPP blurmatchDefaultCameraYaml ${CMAKE_CURRENT_SOURCE_DIR}/defaults/camera.yaml)
+blurmatch_embed_text(BLURMATCH_DEFAULT_RIG_CPP blurmatchDefaultRigYaml ${CMAKE_CURRENT_SOURCE_DIR}/defaults/rig.yaml)
+blurmatch_embed_text(BLURMATCH_DEFAULT_MODEL_CPP blurmatchDefaultModelYaml ${CMAKE_CURRENT_SOURCE_DIR}/defaults/model.yaml)
+
 blurmatch_add_library(config
   SOURCES status.cpp log.cpp files.cpp
+          config_text.cpp config_reader.cpp config_names.cpp config_load.cpp config_write.cpp config_validate.cpp
+          ${BLURMATCH_DEFAULT_CAMERA_CPP} ${BLURMATCH_DEFAULT_RIG_CPP} ${BLURMATCH_DEFAULT_MODEL_CPP}
   PUBLIC_DEPS Threads::Threads opencv_core
-  PRIVATE_DEPS PNG::PNG)
+  PRIVATE_DEPS PNG::PNG yaml-cpp)

@@ -8,7 +8,7 @@
 set -euo pipefail
 
 PACKAGES=(
-  build-essential cmake pkg-config ninja-build
+  build-essential cmake pkg-config ninja-build iproute2
   # acquisition: GenICam / GigE Vision, GPIO
   libaravis-dev aravis-tools aravis-tools-cli libusb-1.0-0-dev
   libgpiod-dev gpiod

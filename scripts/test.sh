@@ -16,6 +16,13 @@ scripts/bootstrap.sh
 if [[ -w /proc/sys/net/core/rmem_max ]]; then
   sysctl -qw net.core.rmem_max=67108864 net.core.rmem_default=16777216 || true
 fi
+# One simulated GigE camera per loopback address (trap 2); Aravis serves a camera only on
+# an address an interface holds, so give lo the ones the tests use (all of 127/8 is loopback).
+if [[ $(id -u) -eq 0 ]] && command -v ip >/dev/null; then
+  for a in 127.0.0.2 127.0.0.21 127.0.0.22 127.0.0.23 127.0.0.31 127.0.0.32; do
+    ip addr show dev lo | grep -q "inet $a/" || ip addr add "$a/8" dev lo 2>/dev/null || true
+  done
+fi
 
 echo "test: release suite (unit, integration, hardware) under Xvfb"
 xvfb-run -a -s "-screen 0 1280x1024x24" \

@@ -1,0 +1,130 @@
+// `blurmatch config show|check`: the effective configuration, and validating a file.
+#include <filesystem>
+#include <iostream>
+
+#include "apps/verb.h"
+#include "config/config.h"
+
+namespace blurmatch::app {
+namespace {
+
+enum class Kind { kRig, kCamera, kModel };
+
+std::optional<Kind> kindFromName(const std::string& s) {
+  if (s == "rig") return Kind::kRig;
+  if (s == "camera") return Kind::kCamera;
+  if (s == "model") return Kind::kModel;
+  return std::nullopt;
+}
+
+// A document loaded (defaults merged with the file, if any), validated and written back.
+struct Checked {
+  ValidationResult validation;
+  std::string yaml;
+};
+
+template <typename Config>
+Expected<Checked> check(Expected<Config> loaded) {
+  if (!loaded) return loaded.status();
+  Checked out;
+  out.validation = validate(*loaded);
+  out.yaml = toYaml(*loaded);
+  return out;
+}
+
+Expected<Checked> loadAndCheck(Kind kind, const std::string& file) {
+  switch (kind) {
+    case Kind::kRig:
+      return check(file.empty() ? Expected<RigConfig>(defaultRigConfig()) : loadRigConfig(file));
+    case Kind::kCamera:
+      return check(file.empty() ? Expected<CameraConfig>(defaultCameraConfig()) : loadCameraConfig(file));
+    case Kind::kModel:
+      return check(file.empty() ? Expected<ModelConfig>(defaultModelConfig()) : loadModelConfig(file));
+  }
+  return internalError("unknown configuration kind");
+}
+
+class ConfigVerb : public Verb {
+ public:
+  std::string name() const override { return "config"; }
+  std::string summary() const override { return "Show the effective configuration, or check a file"; }
+  int order() const override { return 20; }
+
+  void configure(CLI::App& cmd) override {
+    cmd.description(
+        "The configuration has three YAML documents, each with defaults built in: rig (the camera\n"
+        "section, the trigger line and rate, the marker, the output folder), camera and model.\n"
+        "A file overrides the defaults key by key; unknown keys are errors. Validation may adjust\n"
+        "values (saying what and why) or find them invalid (naming the key and its range).\n"
+        "Examples: blurmatch config show camera\n"
+        "          blurmatch config check my_rig.yaml --kind rig");
+    cmd.require_subcommand(1);
+    show_ = cmd.add_subcommand("show", "Print the effective configuration (defaults merged with FILE) as YAML");
+    show_->add_option("kind", showKind_, "rig, camera or model (default rig); a lone FILE is a rig file");
+    show_->add_option("file", showFile_, "A YAML file to merge over the defaults");
+    show_->footer("Adjustments that validation made are listed on stderr; stdout stays YAML.\n"
+                  "Example: blurmatch config show rig my_rig.yaml > effective.yaml");
+    check_ = cmd.add_subcommand("check", "Validate a file: exit 0 if valid or adjusted, 2 if invalid");
+    check_->add_option("file", checkFile_, "The YAML file")->required();
+    check_->add_option("--kind", checkKind_, "rig, camera or model (default: the file's name, else rig)")
+        ->check(CLI::IsMember({"rig", "camera", "model"}));
+  }
+
+  int run() override {
+    if (show_->parsed()) return runShow();
+    return runCheck();
+  }
+
+ private:
+  int runShow() {
+    Kind kind = Kind::kRig;
+    std::string file = showFile_;
+    if (!showKind_.empty()) {
+      if (auto k = kindFromName(showKind_)) {
+        kind = *k;
+      } else if (file.empty()) {
+        file = showKind_;  // `config show FILE`: a rig file
+      } else {
+        return reportError("config show",
+                           invalidArgument("\"" + showKind_ + "\" is not a kind: use rig, camera or model"));
+      }
+    }
+    auto checked = loadAndCheck(kind, file);
+    if (!checked) return reportError("config show", checked.status());
+    if (!checked->validation.usable()) return reportError("config show", checked->validation.toStatus());
+    for (const auto& m : checked->validation.messages) std::cerr << "adjusted: " << m.toString() << "\n";
+    std::cout << "# blurmatch " << (kind == Kind::kRig ? "rig" : kind == Kind::kCamera ? "camera" : "model")
+              << " configuration: " << (file.empty() ? "the built-in defaults" : "defaults merged with " + file)
+              << "\n"
+              << checked->yaml;
+    return kExitOk;
+  }
+
+  int runCheck() {
+    Kind kind = Kind::kRig;
+    if (!checkKind_.empty()) {
+      kind = *kindFromName(checkKind_);
+    } else if (auto k = kindFromName(std::filesystem::path(checkFile_).stem().string())) {
+      kind = *k;
+    }
+    auto checked = loadAndCheck(kind, checkFile_);
+    if (!checked) return reportError("config check", checked.status());
+    const ValidationResult& v = checked->validation;
+    for (const auto& m : v.messages)
+      std::cerr << (m.kind == ValidationState::kInvalid ? "invalid: " : "adjusted: ") << m.toString() << "\n";
+    std::cout << checkFile_ << ": " << validationStateName(v.state) << "\n";
+    return v.usable() ? kExitOk : kExitUsage;
+  }
+
+  CLI::App* show_ = nullptr;
+  CLI::App* check_ = nullptr;
+  std::string showKind_;
+  std::string showFile_;
+  std::string checkFile_;
+  std::string checkKind_;
+};
+
+BLURMATCH_REGISTER_VERB(ConfigVerb)
+
+}  // namespace
+}  // namespace blurmatch::app
