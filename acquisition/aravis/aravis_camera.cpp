@@ -1,0 +1,434 @@
+// The Aravis camera backend: GenICam cameras (GigE Vision, USB3 Vision) through
+// Aravis 0.8. With discovery.cpp, the only code of acquisition/ that includes arv.h.
+//
+// Threads: Aravis' own stream thread receives packets into a pool of buffers;
+// our stream thread pops completed buffers, copies the image into an owned
+// cv::Mat, returns the buffer to the pool at once and hands the frame to the
+// sink (which must not block). The same thread watches for a camera gone
+// silent and probes it with a short GVCP read (gvcp_probe.h).
+#include <arv.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstring>
+#include <mutex>
+#include <thread>
+
+#include "acquisition/aravis/feature_setter.h"
+#include "acquisition/aravis/gvcp_probe.h"
+#include "acquisition/camera.h"
+#include "config/log.h"
+
+namespace blurmatch::acquisition {
+namespace {
+
+using aravis::FeatureSetter;
+using aravis::fromGError;
+
+int64_t realtimeNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+constexpr int kBufferCount = 32;
+constexpr int kSocketBufferBytes = 8 << 20;
+constexpr int kSilenceBeforeProbeMs = 400;
+
+class AravisCamera final : public CameraBackend {
+ public:
+  static Expected<std::unique_ptr<CameraBackend>> open(const std::string& deviceId);
+  ~AravisCamera() override {
+    stop();
+    if (!camera_) return;
+    if (lostReported_) {
+      // Aravis tears a device down with GVCP writes (leave control) that each
+      // retry for ~2.5 s against a dead camera: do it off the caller's thread.
+      std::thread([cam = camera_] { g_object_unref(cam); }).detach();
+    } else {
+      g_object_unref(camera_);
+    }
+  }
+
+  const CameraIdentity& identity() const override { return identity_; }
+  Expected<ConfigureResult> configure(const CameraRequest& request) override;
+  Expected<CameraSettings> settings() override;
+  Status start(FrameSink frames, ErrorSink onError) override;
+  void stop() override;
+  StreamStats stats() const override;
+  Status softwareTrigger() override;
+
+ private:
+  AravisCamera() = default;
+  void streamLoop();
+  Frame toFrame(ArvBuffer* buffer);
+  void reportLost(const Status& status);
+  static void onControlLost(ArvDevice*, gpointer self) {
+    static_cast<AravisCamera*>(self)->reportLost(deviceError("camera control lost (Aravis heartbeat)"));
+  }
+
+  ArvCamera* camera_ = nullptr;
+  ArvDevice* device_ = nullptr;
+  ArvStream* stream_ = nullptr;
+  ArvChunkParser* chunkParser_ = nullptr;
+  bool isGv_ = false;
+  CameraIdentity identity_;
+  CameraSettings settings_;
+  std::optional<double> exposureInForceUs_;
+  std::optional<double> gainInForceDb_;
+  FrameSink frames_;
+  ErrorSink onError_;
+  std::thread thread_;
+  std::atomic<bool> running_{false};
+  std::atomic<bool> lostReported_{false};
+  gulong controlLostHandler_ = 0;
+  mutable std::mutex statsMutex_;
+  StreamStats lastStats_;
+};
+
+std::string orEmpty(const char* s) { return s ? s : ""; }
+
+Expected<std::unique_ptr<CameraBackend>> AravisCamera::open(const std::string& deviceId) {
+  GError* error = nullptr;
+  ArvCamera* cam = arv_camera_new(deviceId.empty() ? nullptr : deviceId.c_str(), &error);
+  if (!cam) {
+    std::string why = error && error->message ? error->message : "not found";
+    if (error) g_error_free(error);
+    arv_update_device_list();
+    std::string there;
+    for (unsigned i = 0; i < arv_get_n_devices(); ++i)
+      there += (i ? ", " : "") + orEmpty(arv_get_device_id(i)) + " (" + orEmpty(arv_get_device_address(i)) + ")";
+    std::string what = deviceId.empty() ? "no camera found" : "camera \"" + deviceId + "\" not found";
+    return notFound(what + " (" + why + "); cameras in reach: " + (there.empty() ? "none" : there) +
+                    " (`blurmatch cameras` lists them)");
+  }
+  std::unique_ptr<AravisCamera> self(new AravisCamera());
+  self->camera_ = cam;
+  self->device_ = arv_camera_get_device(cam);
+  self->isGv_ = arv_camera_is_gv_device(cam);
+  auto& id = self->identity_;
+  id.vendor = orEmpty(arv_camera_get_vendor_name(cam, nullptr));
+  id.model = orEmpty(arv_camera_get_model_name(cam, nullptr));
+  id.serial = orEmpty(arv_camera_get_device_serial_number(cam, nullptr));
+  if (self->isGv_) {
+    GSocketAddress* a = arv_gv_device_get_device_address(ARV_GV_DEVICE(self->device_));
+    if (a) {
+      gchar* s = g_inet_address_to_string(g_inet_socket_address_get_address(G_INET_SOCKET_ADDRESS(a)));
+      id.address = orEmpty(s);
+      g_free(s);
+    }
+  }
+  id.deviceId = deviceId;
+  if (id.deviceId.empty() || id.deviceId == id.address) {
+    // Name it as `blurmatch cameras` does.
+    arv_update_device_list();
+    for (unsigned i = 0; i < arv_get_n_devices(); ++i)
+      if (!id.address.empty() && orEmpty(arv_get_device_address(i)) == id.address) id.deviceId = orEmpty(arv_get_device_id(i));
+    if (id.deviceId.empty()) id.deviceId = id.vendor + "-" + id.model + "-" + id.serial;
+  }
+  BM_LOG(Acquisition, Info) << "opened " << id.deviceId << " (" << id.vendor << " " << id.model << ", serial "
+                            << id.serial << (id.address.empty() ? "" : ", " + id.address) << ")";
+  auto current = self->settings();
+  if (!current) return current.status();
+  self->settings_ = *current;
+  self->exposureInForceUs_ = current->exposureUs;
+  self->gainInForceDb_ = current->gainDb;
+  return std::unique_ptr<CameraBackend>(std::move(self));
+}
+
+Expected<CameraSettings> AravisCamera::settings() {
+  FeatureSetter f(device_);
+  CameraSettings s;
+  s.pixelFormat = f.getEnum("PixelFormat").value_or("");
+  s.bitDepth = monoBitDepth(s.pixelFormat);
+  s.width = static_cast<int>(f.getInteger("Width").value_or(0));
+  s.height = static_cast<int>(f.getInteger("Height").value_or(0));
+  s.offsetX = static_cast<int>(f.getInteger("OffsetX").value_or(0));
+  s.offsetY = static_cast<int>(f.getInteger("OffsetY").value_or(0));
+  s.exposureUs = f.getFloat("ExposureTime");
+  if (!s.exposureUs) s.exposureUs = f.getFloat("ExposureTimeAbs");
+  s.gainDb = f.getFloat("Gain");
+  if (!s.gainDb) {
+    // GainRaw is in vendor units; only 0 is known to mean 0 dB.
+    auto raw = f.getInteger("GainRaw");
+    if (raw && *raw == 0) s.gainDb = 0.0;
+  }
+  s.frameRateHz = f.getFloat("AcquisitionFrameRate");
+  if (!s.frameRateHz) s.frameRateHz = f.getFloat("AcquisitionFrameRateAbs");
+  if (f.has("TriggerSelector")) (void)f.setEnum("TriggerSelector", "FrameStart");
+  s.triggered = f.getEnum("TriggerMode").value_or("Off") == "On";
+  s.triggerSource = f.getEnum("TriggerSource").value_or("");
+  s.triggerActivation = f.getEnum("TriggerActivation").value_or("");
+  s.chunkExposure = chunkParser_ != nullptr;
+  if (s.width <= 0 || s.height <= 0) return deviceError("camera " + identity_.deviceId + " reports no Width/Height");
+  return s;
+}
+
+Expected<ConfigureResult> AravisCamera::configure(const CameraRequest& r) {
+  if (running_) return internalError("configure() while acquiring");
+  FeatureSetter f(device_);
+  if (r.pixelFormat) {
+    if (monoBitDepth(*r.pixelFormat) == 0) return invalidArgument("pixel format " + *r.pixelFormat + " is not a mono format");
+    BM_RETURN_IF_ERROR(f.setEnum("PixelFormat", *r.pixelFormat));
+  }
+  // Offsets first to 0 so that any width/height fits, then the ROI.
+  auto setInt = [&f](const char* name, long long v) { return f.setInteger(name, v).status(); };
+  if ((r.offsetX || r.width) && f.has("OffsetX")) BM_RETURN_IF_ERROR(setInt("OffsetX", 0));
+  if ((r.offsetY || r.height) && f.has("OffsetY")) BM_RETURN_IF_ERROR(setInt("OffsetY", 0));
+  if (r.width && *r.width > 0) BM_RETURN_IF_ERROR(setInt("Width", *r.width));
+  if (r.height && *r.height > 0) BM_RETURN_IF_ERROR(setInt("Height", *r.height));
+  if (r.offsetX && *r.offsetX > 0) BM_RETURN_IF_ERROR(setInt("OffsetX", *r.offsetX));
+  if (r.offsetY && *r.offsetY > 0) BM_RETURN_IF_ERROR(setInt("OffsetY", *r.offsetY));
+
+  if (r.exposureUs) {
+    if (f.has("ExposureAuto")) (void)f.setEnum("ExposureAuto", "Off");
+    const char* name = f.has("ExposureTime") ? "ExposureTime" : f.has("ExposureTimeAbs") ? "ExposureTimeAbs" : nullptr;
+    if (!name) return deviceError("camera has neither ExposureTime nor ExposureTimeAbs");
+    BM_ASSIGN_OR_RETURN(auto e, f.setFloat(name, *r.exposureUs, "us"));
+    (void)e;
+  }
+  if (r.gainDb) {
+    if (f.has("GainAuto")) (void)f.setEnum("GainAuto", "Off");
+    if (f.has("GainSelector")) (void)f.setEnum("GainSelector", "All");
+    if (f.has("Gain")) {
+      BM_ASSIGN_OR_RETURN(auto g, f.setFloat("Gain", *r.gainDb, "dB"));
+      (void)g;
+    } else if (f.has("GainRaw")) {
+      long long raw = static_cast<long long>(std::llround(*r.gainDb));
+      BM_ASSIGN_OR_RETURN(auto g, f.setInteger("GainRaw", raw));
+      if (*r.gainDb != 0.0)
+        f.adjustments().push_back("Gain: the camera has only GainRaw (vendor units, not dB): set GainRaw=" +
+                                  std::to_string(g) + "; gain_db is recorded as unknown");
+    } else {
+      f.adjustments().push_back("Gain: the camera has no Gain or GainRaw feature; gain left as it is");
+    }
+  }
+  if (r.trigger) {
+    if (f.has("TriggerSelector")) BM_RETURN_IF_ERROR(f.setEnum("TriggerSelector", "FrameStart"));
+    if (r.trigger->enabled) {
+      BM_RETURN_IF_ERROR(f.setEnum("TriggerSource", r.trigger->source));
+      if (f.has("TriggerActivation")) {
+        Status s = f.setEnum("TriggerActivation", r.trigger->activation);
+        if (!s) return s;
+      }
+      BM_RETURN_IF_ERROR(f.setEnum("TriggerMode", "On"));
+    } else if (f.has("TriggerMode")) {
+      BM_RETURN_IF_ERROR(f.setEnum("TriggerMode", "Off"));
+    }
+  }
+  // The free-run rate, written as a feature: arv_camera_set_frame_rate() would
+  // also turn TriggerMode off (environment.md trap 6).
+  if (r.frameRateHz && *r.frameRateHz > 0 && !(r.trigger && r.trigger->enabled)) {
+    if (f.has("AcquisitionFrameRateEnable")) (void)f.setBool("AcquisitionFrameRateEnable", true);
+    const char* name = f.has("AcquisitionFrameRate")      ? "AcquisitionFrameRate"
+                       : f.has("AcquisitionFrameRateAbs") ? "AcquisitionFrameRateAbs"
+                                                          : nullptr;
+    if (name) {
+      BM_ASSIGN_OR_RETURN(auto fr, f.setFloat(name, *r.frameRateHz, "Hz"));
+      (void)fr;
+    } else {
+      f.adjustments().push_back("AcquisitionFrameRate: not offered by the camera; it runs at its own rate");
+    }
+  }
+  if (isGv_ && r.packetSize && *r.packetSize > 0) {
+    GError* error = nullptr;
+    arv_gv_device_set_packet_size(ARV_GV_DEVICE(device_), *r.packetSize, &error);
+    if (error) return fromGError(error, "cannot set the packet size to " + std::to_string(*r.packetSize));
+  }
+  // Exposure metadata per frame: chunk ExposureTime where the camera has it.
+  if (!chunkParser_ && f.has("ChunkModeActive") && f.has("ChunkSelector")) {
+    Status a = f.setBool("ChunkModeActive", true);
+    Status b = a ? f.setEnum("ChunkSelector", "ExposureTime") : a;
+    Status c = b ? f.setBool("ChunkEnable", true) : b;
+    if (c) chunkParser_ = arv_camera_create_chunk_parser(camera_);
+    else BM_LOG(Acquisition, Info) << "no chunk ExposureTime: " << c.message();
+  }
+  ConfigureResult result;
+  BM_ASSIGN_OR_RETURN(result.settings, settings());
+  result.adjustments = f.adjustments();
+  for (const auto& a : result.adjustments) BM_LOG(Acquisition, Warn) << identity_.deviceId << ": " << a;
+  settings_ = result.settings;
+  exposureInForceUs_ = settings_.exposureUs;
+  gainInForceDb_ = settings_.gainDb;
+  return result;
+}
+
+Status AravisCamera::start(FrameSink frames, ErrorSink onError) {
+  if (running_) return internalError("start() twice");
+  GError* error = nullptr;
+  if (isGv_ && identity_.address.rfind("127.", 0) == 0) {
+    // Loopback delivers nothing through the packet socket (environment.md trap 1).
+    arv_gv_device_set_stream_options(ARV_GV_DEVICE(device_), ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
+  }
+  stream_ = arv_camera_create_stream(camera_, nullptr, nullptr, &error);
+  if (!stream_) return fromGError(error, "cannot create the stream of " + identity_.deviceId);
+  if (isGv_) {
+    g_object_set(stream_, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED, "socket-buffer-size", kSocketBufferBytes,
+                 "packet-resend", ARV_GV_STREAM_PACKET_RESEND_ALWAYS, nullptr);
+  }
+  guint payload = arv_camera_get_payload(camera_, &error);
+  if (error) return fromGError(error, "cannot read PayloadSize");
+  for (int i = 0; i < kBufferCount; ++i) arv_stream_push_buffer(stream_, arv_buffer_new(payload, nullptr));
+  if (arv_camera_is_feature_available(camera_, "AcquisitionMode", nullptr))
+    arv_camera_set_acquisition_mode(camera_, ARV_ACQUISITION_MODE_CONTINUOUS, nullptr);
+  frames_ = std::move(frames);
+  onError_ = std::move(onError);
+  lostReported_ = false;
+  controlLostHandler_ = g_signal_connect(device_, "control-lost", G_CALLBACK(&AravisCamera::onControlLost), this);
+  arv_camera_start_acquisition(camera_, &error);
+  if (error) {
+    g_signal_handler_disconnect(device_, controlLostHandler_);
+    controlLostHandler_ = 0;
+    g_clear_object(&stream_);
+    return fromGError(error, "cannot start acquisition on " + identity_.deviceId);
+  }
+  running_ = true;
+  thread_ = std::thread([this] { streamLoop(); });
+  BM_LOG(Acquisition, Info) << identity_.deviceId << ": acquisition started (" << settings_.width << "x"
+                            << settings_.height << " " << settings_.pixelFormat << ", "
+                            << (settings_.triggered ? "triggered on " + settings_.triggerSource : "free run") << ")";
+  return Status::ok();
+}
+
+void AravisCamera::reportLost(const Status& status) {
+  if (lostReported_.exchange(true)) return;
+  BM_LOG(Acquisition, Error) << identity_.deviceId << ": " << status.message();
+  running_ = false;
+  if (onError_) onError_(status);
+}
+
+void AravisCamera::streamLoop() {
+  using Clock = std::chrono::steady_clock;
+  auto lastActivity = Clock::now();
+  while (running_) {
+    ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream_, 100000);
+    if (buffer) {
+      lastActivity = Clock::now();
+      Frame frame = toFrame(buffer);
+      arv_stream_push_buffer(stream_, buffer);
+      if (frames_) frames_(std::move(frame));
+      continue;
+    }
+    if (Clock::now() - lastActivity > std::chrono::milliseconds(kSilenceBeforeProbeMs) && isGv_ &&
+        !identity_.address.empty()) {
+      if (!aravis::gvcpAnswers(identity_.address, 150, 3)) {
+        reportLost(deviceError("camera " + identity_.deviceId + " at " + identity_.address +
+                               " stopped answering (no frame and no GVCP reply for " +
+                               std::to_string(std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() -
+                                                                                                    lastActivity)
+                                                  .count()) +
+                               " ms)"));
+        break;
+      }
+      lastActivity = Clock::now();
+    }
+  }
+}
+
+Frame AravisCamera::toFrame(ArvBuffer* buffer) {
+  Frame f;
+  f.meta.frameId = arv_buffer_get_frame_id(buffer);
+  f.meta.cameraTimestampNs = static_cast<int64_t>(arv_buffer_get_timestamp(buffer));
+  f.meta.systemTimestampNs = static_cast<int64_t>(arv_buffer_get_system_timestamp(buffer));
+  if (f.meta.systemTimestampNs == 0) f.meta.systemTimestampNs = realtimeNs();
+  f.meta.exposureUs = exposureInForceUs_;
+  f.meta.gainDb = gainInForceDb_;
+  switch (arv_buffer_get_status(buffer)) {
+    case ARV_BUFFER_STATUS_SUCCESS: f.meta.bufferStatus = BufferStatus::kOk; break;
+    case ARV_BUFFER_STATUS_MISSING_PACKETS:
+    case ARV_BUFFER_STATUS_ABORTED: f.meta.bufferStatus = BufferStatus::kIncomplete; break;
+    case ARV_BUFFER_STATUS_TIMEOUT: f.meta.bufferStatus = BufferStatus::kTimeout; break;
+    case ARV_BUFFER_STATUS_SIZE_MISMATCH: f.meta.bufferStatus = BufferStatus::kSizeMismatch; break;
+    default: f.meta.bufferStatus = BufferStatus::kError; break;
+  }
+  if (f.meta.bufferStatus != BufferStatus::kOk) return f;
+  if (chunkParser_ && arv_buffer_has_chunks(buffer)) {
+    GError* error = nullptr;
+    double e = arv_chunk_parser_get_float_value(chunkParser_, buffer, "ChunkExposureTime", &error);
+    if (error) g_error_free(error);
+    else {
+      f.meta.exposureUs = e;
+      f.meta.exposureFromChunk = true;
+    }
+  }
+  size_t size = 0;
+  const void* data = arv_buffer_get_image_data(buffer, &size);
+  int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
+  ArvPixelFormat pf = arv_buffer_get_image_pixel_format(buffer);
+  int bytesPerPixel = (pf == ARV_PIXEL_FORMAT_MONO_8) ? 1
+                      : (pf == ARV_PIXEL_FORMAT_MONO_10 || pf == ARV_PIXEL_FORMAT_MONO_12 ||
+                         pf == ARV_PIXEL_FORMAT_MONO_16)
+                          ? 2
+                          : 0;
+  if (!data || w <= 0 || h <= 0 || bytesPerPixel == 0 || size < static_cast<size_t>(w) * h * bytesPerPixel) {
+    f.meta.bufferStatus = bytesPerPixel == 0 ? BufferStatus::kError : BufferStatus::kSizeMismatch;
+    return f;
+  }
+  cv::Mat view(h, w, bytesPerPixel == 1 ? CV_8UC1 : CV_16UC1, const_cast<void*>(data));
+  f.image = view.clone();
+  return f;
+}
+
+void AravisCamera::stop() {
+  bool wasRunning = running_.exchange(false);
+  if (thread_.joinable()) thread_.join();
+  if (stream_) {
+    if (wasRunning || !lostReported_) {
+      GError* error = nullptr;
+      arv_camera_stop_acquisition(camera_, &error);
+      if (error) {
+        BM_LOG(Acquisition, Warn) << identity_.deviceId << ": AcquisitionStop failed: " << error->message;
+        g_error_free(error);
+      }
+    }
+    {
+      std::lock_guard<std::mutex> lock(statsMutex_);
+      lastStats_ = stats();
+    }
+    if (controlLostHandler_) g_signal_handler_disconnect(device_, controlLostHandler_);
+    controlLostHandler_ = 0;
+    if (lostReported_) {
+      std::thread([s = stream_] { g_object_unref(s); }).detach();  // as in the destructor
+      stream_ = nullptr;
+    } else {
+      g_clear_object(&stream_);
+    }
+    BM_LOG(Acquisition, Info) << identity_.deviceId << ": acquisition stopped";
+  }
+}
+
+StreamStats AravisCamera::stats() const {
+  if (!stream_) {
+    std::lock_guard<std::mutex> lock(statsMutex_);
+    return lastStats_;
+  }
+  auto get = [this](const char* name) { return arv_stream_get_info_uint64_by_name(stream_, name); };
+  StreamStats s;
+  s.completed = get("n_completed_buffers");
+  s.failures = get("n_failures");
+  s.underruns = get("n_underruns");
+  s.timeouts = get("n_timeouts");
+  s.missingFrames = get("n_missing_frames");
+  if (isGv_) {
+    s.missingPackets = get("n_missing_packets");
+    s.resendRequests = get("n_resend_requests");
+    s.resentPackets = get("n_resent_packets");
+    s.receivedPackets = get("n_received_packets");
+    s.transferredBytes = get("n_transferred_bytes");
+  }
+  return s;
+}
+
+Status AravisCamera::softwareTrigger() {
+  GError* error = nullptr;
+  arv_camera_software_trigger(camera_, &error);
+  if (error) return fromGError(error, "TriggerSoftware failed");
+  return Status::ok();
+}
+
+}  // namespace
+
+Expected<std::unique_ptr<CameraBackend>> openAravisCamera(const std::string& deviceId) {
+  return AravisCamera::open(deviceId);
+}
+
+}  // namespace blurmatch::acquisition

@@ -1,0 +1,82 @@
+#include "acquisition/calibration.h"
+
+#include <fstream>
+#include <sstream>
+#include <vector>
+
+#include <yaml-cpp/yaml.h>
+
+namespace blurmatch::acquisition {
+namespace {
+
+// The numbers of a matrix node: {data: [...]} or a plain sequence.
+bool numbers(const YAML::Node& n, std::vector<double>& out) {
+  YAML::Node seq = n.IsMap() ? n["data"] : n;
+  if (!seq || !seq.IsSequence()) return false;
+  out.clear();
+  for (const auto& v : seq) out.push_back(v.as<double>());
+  return true;
+}
+
+}  // namespace
+
+Expected<session::Intrinsics> loadIntrinsics(const std::filesystem::path& path, int expectWidth, int expectHeight) {
+  const std::string name = path.string();
+  std::ifstream in(path);
+  if (!in) return notFound(name + ": calibration file not found");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string s = text.str();
+  // OpenCV writes a "%YAML:1.0" directive that yaml-cpp does not take.
+  if (s.rfind("%YAML:", 0) == 0) s = s.substr(s.find('\n') + 1);
+  try {
+    YAML::Node root = YAML::Load(s);
+    if (!root.IsMap()) return invalidArgument(name + ": not a calibration file (not a YAML map)");
+    std::vector<double> k, d;
+    const char* kKey = root["camera_matrix"] ? "camera_matrix" : root["K"] ? "K" : root["k"] ? "k" : nullptr;
+    const char* dKey = root["distortion_coefficients"] ? "distortion_coefficients"
+                       : root["D"]                     ? "D"
+                       : root["d"]                     ? "d"
+                                                       : nullptr;
+    if (!kKey)
+      return invalidArgument(name + ": no camera_matrix (OpenCV or ROS camera_info) and no K (CameraInfo)");
+    if (!numbers(root[kKey], k) || k.size() != 9)
+      return invalidArgument(name + ": " + kKey + " is not a 3x3 matrix (" + std::to_string(k.size()) + " values)");
+    if (dKey && !numbers(root[dKey], d)) return invalidArgument(name + ": " + dKey + " is not a list of numbers");
+    if (root["distortion_model"]) {
+      std::string model = root["distortion_model"].as<std::string>();
+      if (model != "plumb_bob" && model != "radtan")
+        return unsupported(name + ": distortion_model " + model + " is not OpenCV's (k1, k2, p1, p2, k3)");
+    }
+    if (!d.empty() && d.size() < 4)
+      return invalidArgument(name + ": " + dKey + " has " + std::to_string(d.size()) + " values, need 4 or 5");
+    if (d.size() > 5) {
+      bool extraZero = true;
+      for (size_t i = 5; i < d.size(); ++i) extraZero = extraZero && d[i] == 0.0;
+      if (!extraZero)
+        return unsupported(name + ": " + std::to_string(d.size()) +
+                           " distortion coefficients (rational/thin-prism model); session.json holds k1 k2 p1 p2 k3");
+    }
+    int w = 0, h = 0;
+    for (const char* key : {"image_width", "width"})
+      if (root[key]) w = root[key].as<int>();
+    for (const char* key : {"image_height", "height"})
+      if (root[key]) h = root[key].as<int>();
+    if (expectWidth > 0 && expectHeight > 0 && w > 0 && h > 0 && (w != expectWidth || h != expectHeight))
+      return invalidArgument(name + ": calibrated for " + std::to_string(w) + "x" + std::to_string(h) +
+                             " images, but the camera delivers " + std::to_string(expectWidth) + "x" +
+                             std::to_string(expectHeight));
+    if (k[0] <= 0 || k[4] <= 0) return invalidArgument(name + ": " + kKey + " has a focal length <= 0");
+    session::Intrinsics out;
+    out.fx = k[0];
+    out.fy = k[4];
+    out.cx = k[2];
+    out.cy = k[5];
+    for (size_t i = 0; i < d.size() && i < 5; ++i) out.distortion[i] = d[i];
+    return out;
+  } catch (const YAML::Exception& e) {
+    return invalidArgument(name + " line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
+}
+
+}  // namespace blurmatch::acquisition

@@ -1,0 +1,409 @@
+#include "acquisition/capture.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <mutex>
+#include <thread>
+
+#include "acquisition/trigger_matcher.h"
+#include "config/log.h"
+
+namespace blurmatch::acquisition {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+int64_t realtimeNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// Frames from the stream thread to the writer; never blocks the producer.
+class FrameQueue {
+ public:
+  explicit FrameQueue(size_t capacity) : capacity_(capacity) {}
+  void push(Frame&& f) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (items_.size() >= capacity_) {
+      // No room: keep the metadata so the frame still gets its line.
+      f.image.release();
+      f.meta.bufferStatus = BufferStatus::kError;
+      dropped_.push_back(f.meta);
+    } else {
+      items_.push_back(std::move(f));
+    }
+    cv_.notify_one();
+  }
+  // Waits up to `timeout` for a frame or a dropped frame's metadata.
+  bool pop(Frame& out, bool& wasDropped, std::chrono::milliseconds timeout) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait_for(lock, timeout, [this] { return !items_.empty() || !dropped_.empty(); });
+    // Keep arrival order between kept and dropped frames by system timestamp.
+    bool haveItem = !items_.empty(), haveDrop = !dropped_.empty();
+    if (!haveItem && !haveDrop) return false;
+    if (haveDrop && (!haveItem || dropped_.front().systemTimestampNs < items_.front().meta.systemTimestampNs)) {
+      out = Frame{dropped_.front(), {}};
+      dropped_.pop_front();
+      wasDropped = true;
+      return true;
+    }
+    out = std::move(items_.front());
+    items_.pop_front();
+    wasDropped = false;
+    return true;
+  }
+
+ private:
+  size_t capacity_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<Frame> items_;
+  std::deque<FrameMeta> dropped_;
+};
+
+struct LatencyAccumulator {
+  int64_t n = 0;
+  double sum = 0, sumSq = 0, lo = 0, hi = 0;
+  void add(double us) {
+    if (n == 0) lo = hi = us;
+    lo = std::min(lo, us);
+    hi = std::max(hi, us);
+    ++n;
+    sum += us;
+    sumSq += us * us;
+  }
+  LatencyStats stats() const {
+    LatencyStats s;
+    s.count = n;
+    if (n == 0) return s;
+    s.meanUs = sum / n;
+    s.stddevUs = std::sqrt(std::max(0.0, sumSq / n - s.meanUs * s.meanUs));
+    s.minUs = lo;
+    s.maxUs = hi;
+    return s;
+  }
+};
+
+StreamStats add(StreamStats a, const StreamStats& b) {
+  a.completed += b.completed;
+  a.failures += b.failures;
+  a.underruns += b.underruns;
+  a.timeouts += b.timeouts;
+  a.missingFrames += b.missingFrames;
+  a.missingPackets += b.missingPackets;
+  a.resendRequests += b.resendRequests;
+  a.resentPackets += b.resentPackets;
+  a.receivedPackets += b.receivedPackets;
+  a.transferredBytes += b.transferredBytes;
+  return a;
+}
+
+nlohmann::json latencyJson(const LatencyStats& s) {
+  return {{"count", s.count}, {"mean_us", s.meanUs}, {"stddev_us", s.stddevUs}, {"min_us", s.minUs}, {"max_us", s.maxUs}};
+}
+
+// A trigger with no frame is missing after maxTriggerLatencyNs, and never
+// sooner than 10 trigger periods.
+TriggerMatcher::Options matcherOptions(const CaptureOptions& o) {
+  TriggerMatcher::Options m;
+  m.periodNs = o.triggerRateHz > 0 ? static_cast<int64_t>(1e9 / o.triggerRateHz) : 1000000000;
+  m.missingAfterNs = std::max<int64_t>(o.maxTriggerLatencyNs, 10 * m.periodNs);
+  return m;
+}
+
+class Runner {
+ public:
+  Runner(std::unique_ptr<CameraBackend>& camera, TriggerBackend* trigger, session::SessionWriter& writer,
+         const CaptureOptions& options)
+      : camera_(camera), trigger_(trigger), writer_(writer), options_(options), queue_(options.queueCapacity),
+        matcher_(matcherOptions(options)) {}
+
+  Expected<CaptureReport> run();
+
+ private:
+  Status startCamera();
+  bool limitReached() const { return options_.maxFrames > 0 && report_.lines >= options_.maxFrames; }
+  // Writes one line (and its image); false once the capture must stop.
+  bool writeLine(session::FrameRecord record, const cv::Mat* image);
+  bool writeMissing(const std::vector<TriggerEdge>& edges, const char* status);
+  bool handleFrame(Frame& frame, bool dropped);
+  void pullTriggers() {
+    if (trigger_) matcher_.add(trigger_->takeEdges());
+  }
+  void progress(bool force);
+
+  std::unique_ptr<CameraBackend>& camera_;
+  TriggerBackend* trigger_;
+  session::SessionWriter& writer_;
+  const CaptureOptions& options_;
+  FrameQueue queue_;
+  TriggerMatcher matcher_;
+  CaptureReport report_;
+  std::mutex errorMutex_;
+  std::optional<Status> cameraLost_;
+  StreamStats previousStats_;
+  std::optional<uint64_t> lastFrameId_;
+  Clock::time_point start_;
+  Clock::time_point lastProgress_;
+  std::deque<std::pair<Clock::time_point, int64_t>> okHistory_;
+  LatencyAccumulator toArrival_, toCamera_;
+  bool reconnecting_ = false;
+};
+
+Status Runner::startCamera() {
+  lastFrameId_.reset();
+  return camera_->start([this](Frame&& f) { queue_.push(std::move(f)); },
+                        [this](const Status& s) {
+                          std::lock_guard<std::mutex> lock(errorMutex_);
+                          if (!cameraLost_) cameraLost_ = s;
+                        });
+}
+
+bool Runner::writeLine(session::FrameRecord record, const cv::Mat* image) {
+  if (limitReached()) return false;
+  record.index = report_.lines;
+  Status s = writer_.writeFrame(record, image);
+  if (!s) {
+    report_.writeError = s.withContext("frame " + std::to_string(record.index) + " not written; the session holds frames 0.." +
+                                       std::to_string(record.index - 1));
+    BM_LOG(Acquisition, Error) << report_.writeError.message();
+    return false;
+  }
+  ++report_.lines;
+  if (record.status == "ok") {
+    ++report_.ok;
+    okHistory_.emplace_back(Clock::now(), report_.ok);
+  } else if (record.status == "incomplete") {
+    ++report_.incomplete;
+  } else if (record.status == "missing") {
+    ++report_.missing;
+  } else if (record.status == "dropped") {
+    ++report_.dropped;
+  } else {
+    ++report_.otherStatus;
+  }
+  return !limitReached();
+}
+
+bool Runner::writeMissing(const std::vector<TriggerEdge>& edges, const char* status) {
+  for (const auto& e : edges) {
+    session::FrameRecord r;
+    r.status = status;
+    r.triggerIndex = e.index;
+    r.extra["trigger_timestamp_ns"] = e.timestampNs;
+    if (!writeLine(r, nullptr)) return false;
+  }
+  return true;
+}
+
+bool Runner::handleFrame(Frame& frame, bool dropped) {
+  const FrameMeta& m = frame.meta;
+  session::FrameRecord r;
+  r.timestampNs = m.cameraTimestampNs;
+  r.exposureUs = m.exposureUs;
+  r.gainDb = m.gainDb;
+  r.status = dropped ? "dropped" : bufferStatusWord(m.bufferStatus);
+  r.extra["frame_id"] = m.frameId;
+  r.extra["system_timestamp_ns"] = m.systemTimestampNs;
+  if (m.exposureUs) r.extra["exposure_source"] = m.exposureFromChunk ? "chunk" : "feature";
+  if (trigger_) {
+    pullTriggers();
+    // Matched on the start of exposure (the camera's timestamp), not on arrival.
+    auto match = matcher_.match(m.cameraTimestampNs, m.systemTimestampNs);
+    if (!writeMissing(match.missing, "missing")) return false;
+    if (match.trigger) {
+      ++report_.triggersMatched;
+      r.triggerIndex = match.trigger->index;
+      r.extra["trigger_timestamp_ns"] = match.trigger->timestampNs;
+      r.extra["matched_by"] = match.byCameraClock ? "camera_timestamp" : "arrival";
+      toArrival_.add((m.systemTimestampNs - match.trigger->timestampNs) / 1e3);
+      if (match.byCameraClock && matcher_.clockModel() == TriggerMatcher::ClockModel::kHost)
+        toCamera_.add((m.cameraTimestampNs - match.trigger->timestampNs) / 1e3);
+    } else {
+      ++report_.untriggeredFrames;
+      r.extra["untriggered"] = true;
+    }
+  } else if (lastFrameId_ && m.frameId != 0) {
+    // Free run: frames the camera numbered but that never arrived get lines.
+    // GigE Vision block ids are 16 bits, wrap and skip 0.
+    uint64_t expected = *lastFrameId_ + 1;
+    if (expected > 65535 && *lastFrameId_ <= 65535) expected = 1;
+    if (m.frameId > expected && m.frameId - expected < 1000) {
+      for (uint64_t id = expected; id < m.frameId; ++id) {
+        session::FrameRecord gap;
+        gap.status = "missing";
+        gap.extra["frame_id"] = id;
+        if (!writeLine(gap, nullptr)) return false;
+      }
+    }
+  }
+  if (m.frameId != 0) lastFrameId_ = m.frameId;
+  bool ok = r.status == "ok" && !frame.image.empty();
+  return writeLine(r, ok ? &frame.image : nullptr);
+}
+
+void Runner::progress(bool force) {
+  auto now = Clock::now();
+  if (!options_.onProgress || (!force && now - lastProgress_ < std::chrono::milliseconds(250))) return;
+  lastProgress_ = now;
+  while (!okHistory_.empty() && now - okHistory_.front().first > std::chrono::seconds(1)) okHistory_.pop_front();
+  CaptureProgress p;
+  p.lines = report_.lines;
+  p.ok = report_.ok;
+  p.lost = report_.lines - report_.ok;
+  p.elapsedS = std::chrono::duration<double>(now - start_).count();
+  p.fps = okHistory_.empty() ? 0.0 : static_cast<double>(okHistory_.size()) / std::min(1.0, std::max(1e-3, p.elapsedS));
+  p.reconnecting = reconnecting_;
+  options_.onProgress(p);
+}
+
+Expected<CaptureReport> Runner::run() {
+  BM_RETURN_IF_ERROR(startCamera());
+  start_ = lastProgress_ = Clock::now();
+  if (trigger_) {
+    Status s = trigger_->start(options_.triggerRateHz, options_.triggerWidthUs);
+    if (!s) {
+      camera_->stop();
+      return s;
+    }
+  }
+  auto elapsed = [this] { return std::chrono::duration<double>(Clock::now() - start_).count(); };
+  bool stop = false;
+  Clock::time_point nextReopen{};
+  while (!stop) {
+    if (options_.stopRequested && options_.stopRequested()) {
+      report_.stoppedByUser = true;
+      break;
+    }
+    if (options_.durationS > 0 && elapsed() >= options_.durationS) break;
+    Frame frame;
+    bool dropped = false;
+    if (queue_.pop(frame, dropped, std::chrono::milliseconds(20))) {
+      if (!handleFrame(frame, dropped)) break;
+      progress(false);
+      continue;
+    }
+    // Quiet: triggers with no frame for too long are missing.
+    pullTriggers();
+    if (!writeMissing(matcher_.expire(realtimeNs()), "missing")) break;
+    std::optional<Status> lost;
+    {
+      std::lock_guard<std::mutex> lock(errorMutex_);
+      lost = cameraLost_;
+    }
+    if (lost && !reconnecting_) {
+      camera_->stop();
+      previousStats_ = add(previousStats_, camera_->stats());
+      if (!options_.reopen) {
+        report_.cameraError = *lost;
+        stop = true;
+        break;
+      }
+      BM_LOG(Acquisition, Warn) << lost->message() << "; reconnecting";
+      reconnecting_ = true;
+      camera_.reset();
+      nextReopen = Clock::now();
+    }
+    if (reconnecting_ && Clock::now() >= nextReopen) {
+      auto cam = options_.reopen();
+      if (cam) {
+        camera_ = std::move(*cam);
+        {
+          std::lock_guard<std::mutex> lock(errorMutex_);
+          cameraLost_.reset();
+        }
+        Status s = startCamera();
+        if (s) {
+          matcher_.resetClock();  // the camera may have restarted its clock
+          reconnecting_ = false;
+          ++report_.reconnects;
+          BM_LOG(Acquisition, Warn) << "camera " << camera_->identity().deviceId << " is back; capture resumed";
+        } else {
+          BM_LOG(Acquisition, Info) << "restart failed: " << s.message();
+          camera_.reset();
+        }
+      }
+      nextReopen = Clock::now() + std::chrono::milliseconds(500);
+    }
+    progress(false);
+  }
+  // Stop: no new triggers. Drain: the frames of the last triggers are still
+  // on their way (a loaded machine delays them by much more than a period);
+  // wait for them until every trigger is resolved, each trigger waiting at
+  // most its own missingAfterNs, before the rest are declared missing.
+  if (trigger_) trigger_->stop();
+  pullTriggers();
+  bool canWrite = report_.writeError.isOk() && !limitReached();
+  const auto drainUntil = Clock::now() + std::chrono::nanoseconds(matcherOptions(options_).missingAfterNs);
+  if (camera_ && !reconnecting_ && report_.cameraError.isOk()) {
+    while (canWrite && trigger_ && matcher_.pending() > 0 && Clock::now() < drainUntil) {
+      Frame frame;
+      bool dropped = false;
+      if (queue_.pop(frame, dropped, std::chrono::milliseconds(10))) {
+        canWrite = handleFrame(frame, dropped);
+      } else {
+        std::lock_guard<std::mutex> lock(errorMutex_);
+        if (cameraLost_) break;  // nothing more will come
+      }
+      if (canWrite) canWrite = writeMissing(matcher_.expire(realtimeNs()), "missing");
+    }
+    camera_->stop();
+  }
+  // What is still queued arrived before the camera stopped: record it.
+  Frame frame;
+  bool dropped = false;
+  while (queue_.pop(frame, dropped, std::chrono::milliseconds(0))) {
+    if (canWrite) canWrite = handleFrame(frame, dropped);
+    else ++report_.discardedAfterStop;
+  }
+  pullTriggers();
+  if (canWrite) canWrite = writeMissing(matcher_.takeAll(), "missing");
+  report_.stream = camera_ ? add(previousStats_, camera_->stats()) : previousStats_;
+  report_.triggersFired = trigger_ ? trigger_->edgesFired() : 0;
+  report_.triggerToArrival = toArrival_.stats();
+  report_.triggerToCameraTimestamp = toCamera_.stats();
+  report_.elapsedS = elapsed();
+  progress(true);
+  return report_;
+}
+
+}  // namespace
+
+nlohmann::json CaptureReport::toJson() const {
+  nlohmann::json j;
+  j["completed"] = stream.completed;
+  j["failures"] = stream.failures;
+  j["underruns"] = stream.underruns;
+  j["timeouts"] = stream.timeouts;
+  j["missing_frames"] = stream.missingFrames;
+  j["missing_packets"] = stream.missingPackets;
+  j["resend_requests"] = stream.resendRequests;
+  j["resent_packets"] = stream.resentPackets;
+  j["received_packets"] = stream.receivedPackets;
+  j["transferred_bytes"] = stream.transferredBytes;
+  j["lines"] = {{"total", lines}, {"ok", ok}, {"incomplete", incomplete}, {"missing", missing},
+                {"dropped", dropped}, {"other", otherStatus}};
+  j["triggers"] = {{"fired", triggersFired}, {"matched", triggersMatched}, {"untriggered_frames", untriggeredFrames}};
+  j["latency"] = {{"trigger_to_arrival", latencyJson(triggerToArrival)},
+                  {"trigger_to_camera_timestamp", latencyJson(triggerToCameraTimestamp)}};
+  j["discarded_after_stop"] = discardedAfterStop;
+  j["reconnects"] = reconnects;
+  j["elapsed_s"] = elapsedS;
+  j["stopped_by"] = !writeError.isOk() ? "write_error" : !cameraError.isOk() ? "camera_lost" : stoppedByUser ? "user" : "limit";
+  if (!cameraError.isOk()) j["camera_error"] = cameraError.message();
+  if (!writeError.isOk()) j["write_error"] = writeError.message();
+  return j;
+}
+
+Expected<CaptureReport> runCapture(std::unique_ptr<CameraBackend>& camera, TriggerBackend* trigger,
+                                   session::SessionWriter& writer, const CaptureOptions& options) {
+  if (!camera) return internalError("runCapture without a camera");
+  Runner runner(camera, trigger, writer, options);
+  return runner.run();
+}
+
+}  // namespace blurmatch::acquisition

@@ -1,0 +1,89 @@
+// A capture run: camera (and trigger) into a session folder, with nothing lost
+// without a trace.
+//
+// Threads: the camera's stream thread hands each frame to a bounded queue and
+// returns at once (it never waits for the disk); runCapture's thread (the
+// caller's) is the writer: it matches frames to trigger edges, writes PNGs and
+// frames.jsonl lines through session::SessionWriter, and decides when to stop.
+// Every line has the next index: a frame the queue had no room for is a line
+// with status "dropped", a trigger that found no frame a line with status
+// "missing", a frame that came incomplete a line with its buffer status.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "acquisition/camera.h"
+#include "acquisition/trigger.h"
+#include "config/status.h"
+#include "session/session.h"
+
+namespace blurmatch::acquisition {
+
+struct CaptureProgress {
+  int64_t lines = 0;  // frames.jsonl lines written
+  int64_t ok = 0;
+  int64_t lost = 0;   // lines that are not ok
+  double elapsedS = 0;
+  double fps = 0;     // ok frames per second over the last second
+  bool reconnecting = false;
+};
+
+struct CaptureOptions {
+  int64_t maxFrames = 0;   // stop after this many lines (0: no limit)
+  double durationS = 0;    // stop after this long (0: no limit)
+  // Trigger pulses (when a trigger is given).
+  double triggerRateHz = 30;
+  double triggerWidthUs = 100;
+  // A trigger with no frame after this long (and at least 10 trigger periods)
+  // is missing; at the end, the capture waits this long at most for the frames
+  // still in flight (acquisition/trigger_matcher.h has the matching rule).
+  int64_t maxTriggerLatencyNs = 1000000000;
+  size_t queueCapacity = 128;  // frames waiting for the disk
+  // Polled by the writer loop; true stops the capture cleanly (Ctrl-C).
+  std::function<bool()> stopRequested;
+  // Called about 4 times a second from the writer loop (a live line on a TTY).
+  std::function<void(const CaptureProgress&)> onProgress;
+  // With it, a lost camera is reopened (and reconfigured) by calling this every
+  // 0.5 s until it succeeds or the capture ends; triggers fired meanwhile are
+  // missing. Without it, a lost camera ends the capture.
+  std::function<Expected<std::unique_ptr<CameraBackend>>()> reopen;
+};
+
+struct LatencyStats {
+  int64_t count = 0;
+  double meanUs = 0, stddevUs = 0, minUs = 0, maxUs = 0;
+};
+
+struct CaptureReport {
+  int64_t lines = 0, ok = 0, incomplete = 0, missing = 0, dropped = 0, otherStatus = 0;
+  int64_t triggersFired = 0, triggersMatched = 0;
+  int64_t untriggeredFrames = 0;    // frames no trigger explains (while triggering)
+  int64_t discardedAfterStop = 0;   // frames that came after --frames N lines were written
+  int64_t reconnects = 0;
+  double elapsedS = 0;
+  StreamStats stream;               // summed over reconnects
+  // Trigger edge -> first packet at the host; and -> the camera's timestamp
+  // (start of exposure) where the camera's clock is the host's (fake cameras,
+  // PTP-synchronised ones), else count 0.
+  LatencyStats triggerToArrival, triggerToCameraTimestamp;
+  bool stoppedByUser = false;
+  Status cameraError;  // the camera was lost (and not reopened)
+  Status writeError;   // the disk refused a frame (full disk): the capture stopped there
+  // The "stream_stats" object session.json gets.
+  nlohmann::json toJson() const;
+};
+
+// Runs the capture until maxFrames lines, durationS, stopRequested, a lost
+// camera (without reopen) or a write error. The session stays valid in every
+// case; the report says why it stopped. Errors returned (not in the report)
+// are only those that prevent starting: the camera or trigger failing to start.
+Expected<CaptureReport> runCapture(std::unique_ptr<CameraBackend>& camera, TriggerBackend* trigger,
+                                   session::SessionWriter& writer, const CaptureOptions& options);
+
+}  // namespace blurmatch::acquisition

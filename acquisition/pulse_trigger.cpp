@@ -1,0 +1,106 @@
+#include "acquisition/pulse_trigger.h"
+
+#include <time.h>
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "config/log.h"
+
+namespace blurmatch::acquisition {
+namespace {
+int64_t nowNs(clockid_t clock) {
+  timespec ts{};
+  clock_gettime(clock, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+void sleepUntil(int64_t monotonicNs) {
+  timespec ts{};
+  ts.tv_sec = monotonicNs / 1000000000LL;
+  ts.tv_nsec = monotonicNs % 1000000000LL;
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+}  // namespace
+
+PulseTrigger::~PulseTrigger() { stopPulses(); }
+
+Status PulseTrigger::start(double rateHz, double widthUs) {
+  if (running_) return internalError("trigger started twice");
+  if (!(rateHz > 0)) return invalidArgument("trigger rate " + std::to_string(rateHz) + " Hz is not positive");
+  double periodUs = 1e6 / rateHz;
+  if (!(widthUs > 0) || widthUs >= periodUs) {
+    std::ostringstream s;
+    s << "trigger pulse width " << widthUs << " us is not in (0, " << periodUs << ") us (the period at " << rateHz
+      << " Hz)";
+    return invalidArgument(s.str());
+  }
+  running_ = true;
+  thread_ = std::thread([this, rateHz, widthUs] { loop(rateHz, widthUs); });
+  BM_LOG(Trigger, Info) << name() << ": pulsing at " << rateHz << " Hz, " << widthUs << " us wide";
+  return Status::ok();
+}
+
+void PulseTrigger::stopPulses() {
+  running_ = false;
+  if (thread_.joinable()) thread_.join();
+}
+
+void PulseTrigger::stop() { stopPulses(); }
+
+void PulseTrigger::loop(double rateHz, double widthUs) {
+  const int64_t periodNs = static_cast<int64_t>(std::llround(1e9 / rateHz));
+  const int64_t widthNs = static_cast<int64_t>(std::llround(widthUs * 1e3));
+  int64_t next = nowNs(CLOCK_MONOTONIC) + 1000000;  // first edge in 1 ms
+  for (int64_t k = 0; running_; ++k) {
+    sleepUntil(next);
+    if (!running_) break;
+    int64_t t = nowNs(CLOCK_REALTIME);
+    // Recorded before the line moves, so that a reader never sees a frame of
+    // this edge before the edge itself.
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      edges_.push_back({k, t});
+    }
+    fired_ = k + 1;
+    Status s = setLevel(true, k, t);
+    if (!s) {
+      BM_LOG(Trigger, Error) << name() << ": " << s.message() << "; pulses stopped";
+      break;
+    }
+    sleepUntil(next + widthNs);
+    s = setLevel(false, k, nowNs(CLOCK_REALTIME));
+    if (!s) {
+      BM_LOG(Trigger, Error) << name() << ": " << s.message() << "; pulses stopped";
+      break;
+    }
+    next += periodNs;
+    // If we fell behind by more than a period (a stalled machine), skip ahead
+    // instead of firing a burst.
+    int64_t now = nowNs(CLOCK_MONOTONIC);
+    if (now > next + periodNs) next += ((now - next) / periodNs) * periodNs;
+  }
+  finish();
+}
+
+std::vector<TriggerEdge> PulseTrigger::takeEdges() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<TriggerEdge> out;
+  out.swap(edges_);
+  return out;
+}
+
+std::vector<StrobePulse> PulseTrigger::takeStrobes() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  std::vector<StrobePulse> out;
+  out.swap(strobes_);
+  return out;
+}
+
+void PulseTrigger::addStrobe(StrobePulse p) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  strobes_.push_back(p);
+}
+
+}  // namespace blurmatch::acquisition

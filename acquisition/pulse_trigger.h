@@ -1,0 +1,44 @@
+// A TriggerBackend that makes its pulses on a thread of its own with absolute
+// CLOCK_MONOTONIC deadlines (no drift), timestamping each rising edge with
+// CLOCK_REALTIME. A backend only says how to drive its line (setLevel).
+#pragma once
+
+#include <atomic>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "acquisition/trigger.h"
+
+namespace blurmatch::acquisition {
+
+class PulseTrigger : public TriggerBackend {
+ public:
+  ~PulseTrigger() override;
+  Status start(double rateHz, double widthUs) override;
+  void stop() override;
+  std::vector<TriggerEdge> takeEdges() override;
+  std::vector<StrobePulse> takeStrobes() override;
+  int64_t edgesFired() const override { return fired_.load(); }
+
+ protected:
+  // Drives the line; `edgeIndex` counts rising edges, `timestampNs` is the
+  // CLOCK_REALTIME of the edge. An error stops the pulses (logged once).
+  virtual Status setLevel(bool high, int64_t edgeIndex, int64_t timestampNs) = 0;
+  // Called from the pulse thread after stop was asked, to leave the line low.
+  virtual void finish() {}
+  void addStrobe(StrobePulse p);
+  // Subclasses with a destructor of their own must call this first in it.
+  void stopPulses();
+
+ private:
+  void loop(double rateHz, double widthUs);
+  std::thread thread_;
+  std::atomic<bool> running_{false};
+  std::atomic<int64_t> fired_{0};
+  std::mutex mutex_;
+  std::vector<TriggerEdge> edges_;
+  std::vector<StrobePulse> strobes_;
+};
+
+}  // namespace blurmatch::acquisition

@@ -1,0 +1,69 @@
+// The trigger interface: pulses on an output line at a rate and width, each
+// rising edge timestamped (host CLOCK_REALTIME, the clock FrameMeta's
+// systemTimestampNs uses), and optionally the camera's strobe / ExposureActive
+// output read back on an input line.
+//
+// Backends: "gpiod" (libgpiod v1, acquisition/gpio/, the only code with gpiod.h)
+// and "sim" (acquisition/sim/: the simulated GPIO line, a UDP "wire" on loopback
+// to the simulated camera's Line1, see hw_sim/camera/trigger_wire.h).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "config/status.h"
+
+namespace blurmatch::acquisition {
+
+struct TriggerEdge {
+  int64_t index = 0;        // 0, 1, 2 ... in firing order
+  int64_t timestampNs = 0;  // CLOCK_REALTIME of the rising edge
+};
+
+// One exposure read back on the strobe line (rising to falling edge).
+struct StrobePulse {
+  int64_t startNs = 0;
+  int64_t lengthNs = 0;
+};
+
+struct TriggerOptions {
+  std::string backend = "sim";  // "gpiod" | "sim"
+  // gpiod: the chip (a path such as /dev/gpiochip0, or a chip name or label)
+  // and the output line offset; strobeLine: an input line, read with edge events.
+  std::string chip = "/dev/gpiochip0";
+  int line = 0;
+  std::optional<int> strobeLine;
+  // sim: where the simulated camera listens for edges ("127.0.0.2"); the port
+  // is the wire's (hw_sim/camera/trigger_wire.h) unless set.
+  std::string simAddress = "127.0.0.2";
+  int simPort = 0;
+};
+
+class TriggerBackend {
+ public:
+  virtual ~TriggerBackend() = default;
+  virtual std::string name() const = 0;
+  // Starts pulsing: a rising edge every 1/rateHz seconds, held high widthUs.
+  // InvalidArgument if the rate is not positive or the width is not shorter
+  // than the period; DeviceError if the line cannot be driven.
+  virtual Status start(double rateHz, double widthUs) = 0;
+  // Stops pulsing (the line is left low) and joins the pulse thread. Safe twice.
+  virtual void stop() = 0;
+  // Edges fired since the last call (moves them out), in order.
+  virtual std::vector<TriggerEdge> takeEdges() = 0;
+  // Strobe pulses read back since the last call; empty without a strobe line.
+  virtual std::vector<StrobePulse> takeStrobes() = 0;
+  // Total edges fired since start.
+  virtual int64_t edgesFired() const = 0;
+};
+
+// Creates a trigger backend. For gpiod: NotFound "no GPIO chip /dev/gpiochip0:
+// <reason>" where the chip is not there, DeviceError if the line is busy or out
+// of range; for sim: IoError if the socket cannot be made. InvalidArgument for
+// an unknown backend name.
+Expected<std::unique_ptr<TriggerBackend>> createTrigger(const TriggerOptions& options);
+
+}  // namespace blurmatch::acquisition

@@ -1,0 +1,274 @@
+#include "hw_sim/camera/sim_camera.h"
+
+#include <arpa/inet.h>
+#include <arv.h>
+#include <ifaddrs.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string_view>
+#include <time.h>
+
+#include <opencv2/core.hpp>
+
+#include "config/log.h"
+#include "hw_sim/camera/trigger_wire.h"
+
+extern const std::string_view kSimCameraXml;  // sim_camera.xml, embedded
+
+namespace blurmatch::hwsim {
+namespace {
+
+// The fake engine's registers (arvfakecamera.h) and ours (sim_camera.xml).
+constexpr guint32 kRegWidth = ARV_FAKE_CAMERA_REGISTER_WIDTH;
+constexpr guint32 kRegHeight = ARV_FAKE_CAMERA_REGISTER_HEIGHT;
+constexpr guint32 kRegSensorWidth = ARV_FAKE_CAMERA_REGISTER_SENSOR_WIDTH;
+constexpr guint32 kRegSensorHeight = ARV_FAKE_CAMERA_REGISTER_SENSOR_HEIGHT;
+constexpr guint32 kRegExposureUs = ARV_FAKE_CAMERA_REGISTER_EXPOSURE_TIME_US;
+constexpr guint32 kRegFramePeriodUs = ARV_FAKE_CAMERA_REGISTER_ACQUISITION_FRAME_PERIOD_US;
+constexpr guint32 kRegTriggerMode = ARV_FAKE_CAMERA_REGISTER_TRIGGER_MODE;
+constexpr guint32 kRegEngineTriggerSource = ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOURCE;  // 1 = software
+constexpr guint32 kRegTriggerActivation = ARV_FAKE_CAMERA_REGISTER_TRIGGER_ACTIVATION;
+constexpr guint32 kRegEngineTriggerSoftware = ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOFTWARE;
+constexpr guint32 kRegGainCentiDb = ARV_FAKE_CAMERA_REGISTER_GAIN_RAW;
+constexpr guint32 kRegTriggerSource = 0x400;    // 1 = Line1, 2 = Software
+constexpr guint32 kRegTriggerSoftware = 0x404;  // our TriggerSoftware command
+constexpr guint32 kSourceLine1 = 1, kSourceSoftware = 2;
+// GigE Vision bootstrap strings (arvgvcpprivate.h, not installed).
+constexpr guint32 kManufacturerOffset = 0x48, kModelOffset = 0x68, kSerialOffset = 0xd8;
+
+ArvFakeCamera* fakeOf(void* p) { return static_cast<ArvFakeCamera*>(p); }
+
+guint32 reg(void* fake, guint32 address) {
+  guint32 v = 0;
+  arv_fake_camera_read_register(fakeOf(fake), address, &v);
+  return v;
+}
+void setReg(void* fake, guint32 address, guint32 value) { arv_fake_camera_write_register(fakeOf(fake), address, value); }
+void setString(void* fake, guint32 address, const std::string& s, size_t size) {
+  std::string padded = s.substr(0, size - 1);
+  padded.resize(size, '\0');
+  arv_fake_camera_write_memory(fakeOf(fake), address, static_cast<guint32>(size), padded.data());
+}
+
+}  // namespace
+
+Status checkServableAddress(const std::string& address) {
+  in_addr want{};
+  if (inet_pton(AF_INET, address.c_str(), &want) != 1) return invalidArgument("\"" + address + "\" is not an IPv4 address");
+  ifaddrs* list = nullptr;
+  if (getifaddrs(&list) != 0) return ioError(std::string("cannot list network interfaces: ") + std::strerror(errno));
+  bool found = false;
+  for (ifaddrs* i = list; i; i = i->ifa_next)
+    if (i->ifa_addr && i->ifa_addr->sa_family == AF_INET &&
+        reinterpret_cast<sockaddr_in*>(i->ifa_addr)->sin_addr.s_addr == want.s_addr)
+      found = true;
+  freeifaddrs(list);
+  if (!found)
+    return unavailable(address + " is not an address of a network interface here; Aravis serves a camera only on one "
+                       "(add it, as root: `ip addr add " + address + "/8 dev lo`)");
+  return Status::ok();
+}
+
+Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSource> source,
+                                                      const SimCameraOptions& options) {
+  if (!source) return internalError("SimCamera::start without a frame source");
+  if (options.triggerPollHz < 1000)
+    return invalidArgument("trigger poll " + std::to_string(options.triggerPollHz) + " Hz: at least 1000 Hz");
+  BM_RETURN_IF_ERROR(checkServableAddress(options.address));
+  std::unique_ptr<SimCamera> self(new SimCamera());
+  self->options_ = options;
+  if (self->options_.wirePort <= 0) self->options_.wirePort = kTriggerWirePort;
+  self->cache_ = std::make_unique<FrameCache>(std::move(source));
+  FrameSource& src = self->cache_->source();
+  BM_RETURN_IF_ERROR(self->cache_->prerender(options.prerenderExposuresUs));
+
+  // The simulated GPIO wire: bound first, so that a clash fails before Aravis starts.
+  self->wireFd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  sockaddr_in at{};
+  at.sin_family = AF_INET;
+  at.sin_port = htons(static_cast<uint16_t>(self->options_.wirePort));
+  inet_pton(AF_INET, options.address.c_str(), &at.sin_addr);
+  if (self->wireFd_ < 0 || ::bind(self->wireFd_, reinterpret_cast<sockaddr*>(&at), sizeof at) != 0)
+    return ioError("cannot bind the trigger wire " + options.address + ":" + std::to_string(self->options_.wirePort) +
+                   ": " + std::strerror(errno) + " (another simulated camera on this address?)");
+
+  char path[] = "/tmp/blurmatch-simcam-XXXXXX.xml";
+  int fd = mkstemps(path, 4);
+  if (fd < 0) return ioError(std::string("cannot write the GenICam XML: ") + std::strerror(errno));
+  bool written = ::write(fd, kSimCameraXml.data(), kSimCameraXml.size()) == static_cast<ssize_t>(kSimCameraXml.size());
+  ::close(fd);
+  self->xmlPath_ = path;
+  if (!written) return ioError(std::string("cannot write the GenICam XML to ") + path);
+
+  ArvGvFakeCamera* gv = arv_gv_fake_camera_new_full(options.address.c_str(), options.serial.c_str(), path);
+  if (!gv || !arv_gv_fake_camera_is_running(gv)) {
+    if (gv) g_object_unref(gv);
+    return unavailable("Aravis cannot serve a camera on " + options.address +
+                       " (is another camera there? one camera per address)");
+  }
+  self->gvCamera_ = gv;
+  ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(gv);
+  self->fakeCamera_ = fake;
+  if (options.lostPacketRatio > 0) g_object_set(gv, "gvsp-lost-packet-ratio", options.lostPacketRatio, nullptr);
+
+  setString(fake, kManufacturerOffset, "Blurmatch", 32);
+  setString(fake, kModelOffset, "SimCam", 32);
+  setString(fake, kSerialOffset, options.serial, 16);
+  setReg(fake, kRegSensorWidth, static_cast<guint32>(src.width()));
+  setReg(fake, kRegSensorHeight, static_cast<guint32>(src.height()));
+  setReg(fake, kRegWidth, static_cast<guint32>(src.width()));
+  setReg(fake, kRegHeight, static_cast<guint32>(src.height()));
+  setReg(fake, ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT, src.bitDepth() > 8 ? ARV_PIXEL_FORMAT_MONO_16 : ARV_PIXEL_FORMAT_MONO_8);
+  setReg(fake, kRegExposureUs, static_cast<guint32>(std::lround(src.nativeExposureUs())));
+  setReg(fake, kRegGainCentiDb, 0);
+  setReg(fake, kRegFramePeriodUs, static_cast<guint32>(std::lround(1e6 / std::max(0.1, options.frameRateHz))));
+  setReg(fake, kRegTriggerMode, 0);
+  setReg(fake, kRegEngineTriggerSource, 1);  // the engine fires on its software trigger; we drive it
+  setReg(fake, kRegTriggerSource, kSourceLine1);
+  setReg(fake, kRegTriggerActivation, 0);
+  arv_fake_camera_set_trigger_frequency(fake, options.triggerPollHz);
+  arv_fake_camera_set_fill_pattern(
+      fake,
+      [](ArvBuffer* b, void* d, guint32 e, guint32 g, ArvPixelFormat f) { SimCamera::fill(b, d, e, g, f); },
+      self.get());
+
+  self->running_ = true;
+  self->wireThread_ = std::thread([p = self.get()] { p->wireLoop(); });
+  BM_LOG(Sim, Info) << "simulated camera " << self->deviceId() << " on " << options.address << " serving "
+                    << src.describe() << " (" << src.width() << "x" << src.height() << ", " << src.frameCount()
+                    << " frames), Line1 wire on UDP " << self->options_.wirePort;
+  return self;
+}
+
+SimCamera::~SimCamera() {
+  running_ = false;
+  if (wireThread_.joinable()) wireThread_.join();
+  if (gvCamera_) {
+    // Finalizing stops and joins the engine's thread, the fill callback's caller.
+    g_object_unref(static_cast<ArvGvFakeCamera*>(gvCamera_));
+  }
+  if (wireFd_ >= 0) ::close(wireFd_);
+  if (!xmlPath_.empty()) std::remove(xmlPath_.c_str());
+}
+
+SimCameraStats SimCamera::stats() const {
+  SimCameraStats s;
+  s.framesServed = served_;
+  s.edgesReceived = edges_;
+  s.triggersAccepted = accepted_;
+  s.triggersOverrun = overrun_;
+  s.framesUntriggered = untriggered_;
+  s.renders = cache_ ? cache_->renders() : 0;
+  s.serveErrors = serveErrors_;
+  return s;
+}
+
+std::vector<int64_t> SimCamera::servedTriggerIndices() const {
+  std::lock_guard<std::mutex> lock(armedMutex_);
+  return servedTriggers_;
+}
+
+namespace {
+int64_t realtimeNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+}  // namespace
+
+// The Line1 input and the TriggerSoftware command, applied to the engine.
+// The engine's trigger register is set only when it is clear, and each time
+// it is set one entry is armed: the engine clears it when it starts a frame,
+// and that frame (fill) takes the oldest entry.
+void SimCamera::wireLoop() {
+  pollfd p{wireFd_, POLLIN, 0};
+  auto arm = [this](int64_t edgeIndex, int64_t atNs) {
+    if (reg(fakeCamera_, kRegEngineTriggerSoftware) == 1) {
+      ++overrun_;  // the previous trigger has not started its frame: ignored
+      return;
+    }
+    {
+      std::lock_guard<std::mutex> lock(armedMutex_);
+      armed_.push_back({edgeIndex, atNs});
+    }
+    setReg(fakeCamera_, kRegEngineTriggerSoftware, 1);
+    ++accepted_;
+  };
+  while (running_) {
+    int n = ::poll(&p, 1, 1);
+    if (reg(fakeCamera_, kRegTriggerSoftware) == 1) {
+      setReg(fakeCamera_, kRegTriggerSoftware, 0);
+      if (reg(fakeCamera_, kRegTriggerMode) == 1 && reg(fakeCamera_, kRegTriggerSource) == kSourceSoftware)
+        arm(-1, realtimeNs());
+    }
+    if (n <= 0) continue;
+    unsigned char d[64];
+    ssize_t got;
+    while ((got = ::recv(wireFd_, d, sizeof d, MSG_DONTWAIT)) > 0) {
+      auto edge = decodeWireEdge(d, got);
+      if (!edge || edge->line != 1) continue;
+      ++edges_;
+      bool wantRising = reg(fakeCamera_, kRegTriggerActivation) == 0;
+      if (edge->rising != wantRising) continue;
+      if (reg(fakeCamera_, kRegTriggerMode) != 1 || reg(fakeCamera_, kRegTriggerSource) != kSourceLine1) continue;
+      // Latched at the instant of the edge, as trigger hardware does.
+      arm(edge->index, edge->timestampNs);
+    }
+  }
+}
+
+// Runs on the fake engine's thread for every frame. arv_buffer_get_data reports
+// size 0 here (environment.md trap 5): the size comes from the image's
+// width, height and pixel format, which the engine has set.
+void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32_t gainCentiDb, uint32_t pixelFormat) {
+  auto* buffer = static_cast<ArvBuffer*>(bufferPtr);
+  auto* self = static_cast<SimCamera*>(selfPtr);
+  if (!self) return;
+  {
+    // The trigger this frame answers: its timestamp is the start of exposure.
+    std::lock_guard<std::mutex> lock(self->armedMutex_);
+    if (reg(self->fakeCamera_, kRegTriggerMode) != 1) self->armed_.clear();
+    if (self->armed_.empty()) {
+      ++self->untriggered_;
+    } else {
+      const Armed a = self->armed_.front();
+      self->armed_.pop_front();
+      self->servedTriggers_.push_back(a.edgeIndex);
+      arv_buffer_set_timestamp(buffer, static_cast<guint64>(a.atNs));
+    }
+  }
+  const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
+  const int x0 = arv_buffer_get_image_x(buffer), y0 = arv_buffer_get_image_y(buffer);
+  const int bytes = pixelFormat == ARV_PIXEL_FORMAT_MONO_16 ? 2 : 1;
+  size_t ignored = 0;
+  auto* data = static_cast<unsigned char*>(const_cast<void*>(arv_buffer_get_data(buffer, &ignored)));
+  if (!data || w <= 0 || h <= 0) return;
+  cv::Mat out(h, w, bytes == 2 ? CV_16UC1 : CV_8UC1, data);
+  const int64_t k = self->served_++;
+  FrameSource& src = self->cache_->source();
+  auto img = self->cache_->get(static_cast<int>(k % src.frameCount()), std::max<uint32_t>(exposureUs, 1));
+  if (!img) {
+    ++self->serveErrors_;
+    BM_LOG(Sim, Error) << "frame " << k << ": " << img.status().message() << "; served black";
+    out.setTo(0);
+    return;
+  }
+  cv::Mat full = *img;
+  // Mono16 of an 8-bit source spans the range; Mono8 of a 16-bit source keeps the top bits.
+  if (full.depth() == CV_8U && bytes == 2) full.convertTo(full, CV_16U, 257.0);
+  else if (full.depth() == CV_16U && bytes == 1) full.convertTo(full, CV_8U, 1.0 / 257.0);
+  if (gainCentiDb > 0) full.convertTo(full, full.depth(), std::pow(10.0, gainCentiDb / 2000.0));
+  out.setTo(0);
+  cv::Rect roi = cv::Rect(x0, y0, w, h) & cv::Rect(0, 0, full.cols, full.rows);
+  if (roi.area() > 0) full(roi).copyTo(out(cv::Rect(roi.x - x0, roi.y - y0, roi.width, roi.height)));
+}
+
+}  // namespace blurmatch::hwsim

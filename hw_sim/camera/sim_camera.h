@@ -1,0 +1,111 @@
+// The simulated GigE Vision camera: a FrameSource (hw_sim's renderer, or a test
+// pattern) served on loopback through Aravis' fake GV camera with our own
+// GenICam XML (sim_camera.xml: SFNC ExposureTime, Gain, TriggerMode,
+// TriggerSource {Line1, Software}, TriggerActivation, AcquisitionFrameRate,
+// Width/Height/Offset, PixelFormat Mono8/Mono16), so that capture runs the
+// production path: Aravis discovery, GVCP control, GVSP stream.
+//
+// Line1 is wired to the simulated GPIO output (acquisition's "sim" trigger):
+// each edge is a UDP datagram to <address>:kTriggerWirePort (trigger_wire.h).
+// A matching edge while TriggerMode=On and TriggerSource=Line1 sets the fake
+// engine's software trigger, which it polls at triggerPollHz.
+//
+// Like a camera whose trigger input is latched by hardware, the frame's
+// timestamp is its start of exposure: the instant of the edge that caused it
+// (the wire carries it), whatever the scheduling delay of the threads that
+// simulate the camera; the clock is CLOCK_REALTIME, as Aravis' fake cameras
+// use. An edge that comes while the previous one has not yet started its
+// frame is ignored (overrun), as a busy camera ignores it. The camera keeps the
+// truth of what it did (which edge each frame answered) for tests.
+//
+// Aravis binds the camera to an address of a network interface: 127.0.0.1, or
+// an alias such as 127.0.0.2 added with `ip addr add 127.0.0.2/8 dev lo` (root).
+// One camera per address (both would bind port 3956).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "config/status.h"
+#include "hw_sim/camera/frame_source.h"
+
+namespace blurmatch::hwsim {
+
+struct SimCameraOptions {
+  std::string address = "127.0.0.2";
+  std::string serial = "SIM01";   // device ID "Blurmatch-SimCam-<serial>"
+  double triggerPollHz = 2000;    // the fake engine's software-trigger poll (>= 1000)
+  double frameRateHz = 30;        // initial free-run rate
+  double lostPacketRatio = 0;     // GVSP packets dropped on purpose (0..1)
+  int wirePort = 0;               // 0: kTriggerWirePort
+  // Exposures to render every frame at before serving (the renderer is slow;
+  // an exposure first asked for while streaming stalls the stream once).
+  std::vector<double> prerenderExposuresUs;
+};
+
+struct SimCameraStats {
+  int64_t framesServed = 0;
+  int64_t edgesReceived = 0;      // wire datagrams on Line1
+  int64_t triggersAccepted = 0;   // edges (and TriggerSoftware commands) that armed a frame
+  int64_t triggersOverrun = 0;    // edges ignored: the previous trigger had not yet started its frame
+  int64_t framesUntriggered = 0;  // frames no trigger armed (free run)
+  int64_t renders = 0;            // frames rendered into the cache
+  int64_t serveErrors = 0;        // frames served black because rendering failed
+};
+
+class SimCamera {
+ public:
+  // Starts serving. IoError if the XML cannot be written or the wire socket not
+  // bound; Unavailable if Aravis cannot serve on the address (not an interface
+  // address, or another camera holds it), with the `ip addr` hint.
+  static Expected<std::unique_ptr<SimCamera>> start(std::unique_ptr<FrameSource> source,
+                                                    const SimCameraOptions& options = {});
+  ~SimCamera();  // stops serving
+  SimCamera(const SimCamera&) = delete;
+  SimCamera& operator=(const SimCamera&) = delete;
+
+  std::string deviceId() const { return "Blurmatch-SimCam-" + options_.serial; }
+  const std::string& address() const { return options_.address; }
+  const SimCameraOptions& options() const { return options_; }
+  FrameCache& cache() { return *cache_; }
+  SimCameraStats stats() const;
+  // The wire edge index each triggered frame answered, in serving order
+  // (-1 for a TriggerSoftware command). The camera side's truth for tests.
+  std::vector<int64_t> servedTriggerIndices() const;
+
+ private:
+  SimCamera() = default;
+  void wireLoop();
+  static void fill(void* buffer, void* self, uint32_t exposureUs, uint32_t gainCentiDb, uint32_t pixelFormat);
+
+  SimCameraOptions options_;
+  std::unique_ptr<FrameCache> cache_;
+  void* gvCamera_ = nullptr;    // ArvGvFakeCamera*
+  void* fakeCamera_ = nullptr;  // ArvFakeCamera* (owned by gvCamera_)
+  std::string xmlPath_;
+  int wireFd_ = -1;
+  std::thread wireThread_;
+  std::atomic<bool> running_{false};
+  std::atomic<int64_t> served_{0}, edges_{0}, accepted_{0}, overrun_{0}, untriggered_{0}, serveErrors_{0};
+  // Triggers armed and not yet served, oldest first: one per time the engine's
+  // trigger went from clear to set, so that each engine frame takes its own.
+  struct Armed {
+    int64_t edgeIndex;  // -1: TriggerSoftware
+    int64_t atNs;       // CLOCK_REALTIME of the edge (the start of exposure)
+  };
+  mutable std::mutex armedMutex_;
+  std::deque<Armed> armed_;
+  std::vector<int64_t> servedTriggers_;
+};
+
+// Where `address` can serve: Ok if it is an address of a network interface
+// here; Unavailable with the `ip addr add` hint otherwise.
+Status checkServableAddress(const std::string& address);
+
+}  // namespace blurmatch::hwsim

@@ -1,0 +1,56 @@
+// The simulated GPIO wire between the simulated trigger (acquisition's "sim"
+// trigger backend, the output line) and the simulated camera's Line1 input:
+// one UDP datagram on loopback per edge. Header-only, no dependencies, so that
+// both sides share one definition of the format.
+//
+// Datagram (24 bytes, little endian):
+//   0  char[4]  magic "BMTW"
+//   4  uint8    version (1)
+//   5  uint8    level after the edge: 1 = rising, 0 = falling
+//   6  uint16   line (1 for Line1)
+//   8  int64    edge index (rising edges counted from 0)
+//  16  int64    CLOCK_REALTIME of the edge, ns
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <optional>
+
+namespace blurmatch::hwsim {
+
+// The UDP port the simulated camera listens on for edges (on its own address).
+inline constexpr int kTriggerWirePort = 39561;
+inline constexpr int kTriggerWireDatagramSize = 24;
+
+struct WireEdge {
+  bool rising = true;
+  uint16_t line = 1;
+  int64_t index = 0;
+  int64_t timestampNs = 0;
+};
+
+inline void encodeWireEdge(const WireEdge& e, unsigned char out[kTriggerWireDatagramSize]) {
+  std::memcpy(out, "BMTW", 4);
+  out[4] = 1;
+  out[5] = e.rising ? 1 : 0;
+  out[6] = static_cast<unsigned char>(e.line & 0xff);
+  out[7] = static_cast<unsigned char>(e.line >> 8);
+  for (int i = 0; i < 8; ++i) out[8 + i] = static_cast<unsigned char>(static_cast<uint64_t>(e.index) >> (8 * i));
+  for (int i = 0; i < 8; ++i) out[16 + i] = static_cast<unsigned char>(static_cast<uint64_t>(e.timestampNs) >> (8 * i));
+}
+
+// The edge, or nothing if the datagram is not one of ours.
+inline std::optional<WireEdge> decodeWireEdge(const unsigned char* data, long size) {
+  if (size != kTriggerWireDatagramSize || std::memcmp(data, "BMTW", 4) != 0 || data[4] != 1) return std::nullopt;
+  WireEdge e;
+  e.rising = data[5] != 0;
+  e.line = static_cast<uint16_t>(data[6] | (data[7] << 8));
+  uint64_t index = 0, ts = 0;
+  for (int i = 0; i < 8; ++i) index |= static_cast<uint64_t>(data[8 + i]) << (8 * i);
+  for (int i = 0; i < 8; ++i) ts |= static_cast<uint64_t>(data[16 + i]) << (8 * i);
+  e.index = static_cast<int64_t>(index);
+  e.timestampNs = static_cast<int64_t>(ts);
+  return e;
+}
+
+}  // namespace blurmatch::hwsim

@@ -1,0 +1,222 @@
+// `blurmatch capture` against cameras in other processes: the stock Aravis
+// fake camera (a camera we did not write) and `blurmatch sim-camera`, killed
+// mid-capture.
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <sys/socket.h>
+
+#include "session/session.h"
+#include "tests/integration/test_capture_support.h"
+
+namespace blurmatch {
+namespace test {
+
+bool waitForCamera(const std::string& address, double timeoutS) {
+  // GVCP discovery straight to the address (what Aravis does), every 100 ms.
+  auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeoutS);
+  while (std::chrono::steady_clock::now() < until) {
+    int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_port = htons(3956);
+    inet_pton(AF_INET, address.c_str(), &to.sin_addr);
+    unsigned char cmd[8] = {0x42, 0x11, 0x00, 0x02, 0x00, 0x00, 0x00, 0x01};
+    ::sendto(fd, cmd, sizeof cmd, 0, reinterpret_cast<sockaddr*>(&to), sizeof to);
+    pollfd p{fd, POLLIN, 0};
+    bool ok = ::poll(&p, 1, 100) > 0;
+    ::close(fd);
+    if (ok) return true;
+  }
+  return false;
+}
+
+}  // namespace test
+namespace {
+
+TEST(CaptureCli, RecordsTheStockFakeCamera) {
+  if (!test::programExists("arv-fake-gv-camera-0.8")) GTEST_SKIP() << "arv-fake-gv-camera-0.8 not installed (aravis-tools)";
+  const std::string address = "127.0.0.31";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child fake({"arv-fake-gv-camera-0.8", "-i", address, "-s", "GV31"});
+  ASSERT_TRUE(fake.started());
+  ASSERT_TRUE(test::waitForCamera(address, 5));
+  test::TempDir dir;
+  auto r = test::runBlurmatch({"capture", "--camera", "Aravis-Fake-GV31", "--frames", "50", "--out", (dir / "s").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  auto s = session::SessionReader::open(dir / "s", {true});
+  ASSERT_TRUE(s.hasValue()) << s.status().message();
+  EXPECT_EQ(s->info().source, "aravis:Aravis-Fake-GV31");
+  EXPECT_FALSE(s->info().camera.intrinsics);
+  ASSERT_TRUE(s->info().extra.contains("stream_stats"));
+  EXPECT_GE(s->info().extra["stream_stats"]["completed"].get<int64_t>(), 50);
+  ASSERT_EQ(s->frames().size(), 50u);
+  for (size_t i = 0; i < 50; ++i) {
+    const auto& f = s->frames()[i];
+    EXPECT_EQ(f.index, static_cast<int64_t>(i));
+    ASSERT_TRUE(f.exposureUs);  // the stock camera's ExposureTimeAbs
+    EXPECT_GT(*f.exposureUs, 0);
+    if (i > 0 && f.timestampNs && s->frames()[i - 1].timestampNs) EXPECT_GT(*f.timestampNs, *s->frames()[i - 1].timestampNs);
+  }
+}
+
+TEST(CaptureCli, CameraKilledMidCaptureEndsWithinTwoSecondsWithAValidSession) {
+  const std::string address = "127.0.0.32";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "320x240", "--address", address, "--serial", "SIMK32",
+                   "--prerender-exposure", "2000"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml",
+                  "camera:\n  device_id: Blurmatch-SimCam-SIMK32\n  width: 320\n  height: 240\n  exposure_us: 2000\n"
+                  "  trigger: {mode: on, source: Line1}\ntrigger: {backend: sim, rate_hz: 30, pulse_width_us: 100}\n");
+  std::thread killer([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    sim.kill(SIGKILL);
+  });
+  auto t0 = std::chrono::steady_clock::now();
+  auto r = test::runBlurmatch({"capture", "--rig", (dir / "rig.yaml").string(), "--duration", "20", "--out",
+                               (dir / "s").string()});
+  double tookS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  killer.join();
+  EXPECT_EQ(r.exitCode, 1) << r.err;
+  EXPECT_NE(r.err.find("stopped answering"), std::string::npos) << r.err;
+  // The detection delay the backend measured: last sign of life -> error.
+  std::string err = r.err;
+  auto at = err.find("reply for ");
+  ASSERT_NE(at, std::string::npos) << err;
+  int silentMs = std::stoi(err.substr(at + 10));
+  EXPECT_LT(silentMs, 2000) << err;
+  std::printf("camera loss reported after %d ms of silence; the capture process ended %.2f s after the kill\n",
+              silentMs, tookS - 1.5);
+  auto s = session::SessionReader::open(dir / "s", {true});
+  ASSERT_TRUE(s.hasValue()) << s.status().message();
+  ASSERT_GT(s->frames().size(), 10u);
+  int64_t ok = 0, missing = 0;
+  for (size_t i = 0; i < s->frames().size(); ++i) {
+    const auto& f = s->frames()[i];
+    EXPECT_EQ(f.index, static_cast<int64_t>(i));
+    ASSERT_TRUE(f.triggerIndex) << "line " << i;
+    EXPECT_EQ(*f.triggerIndex, static_cast<int64_t>(i)) << "every trigger has its line, in order";
+    if (f.status == "ok") {
+      ++ok;
+      EXPECT_TRUE(s->loadImage(f).hasValue());
+    }
+    if (f.status == "missing") {
+      ++missing;
+      EXPECT_FALSE(f.file);
+    }
+  }
+  EXPECT_GT(ok, 10);
+  EXPECT_GT(missing, 0) << "triggers after the kill are recorded as missing";
+  EXPECT_EQ(s->info().extra["stream_stats"]["stopped_by"], "camera_lost");
+}
+
+// Every line of a triggered session answers trigger i on line i; returns the
+// trigger timestamps of the ok lines.
+std::vector<int64_t> checkTriggerLines(const session::SessionReader& s) {
+  std::vector<int64_t> okTriggerNs;
+  for (size_t i = 0; i < s.frames().size(); ++i) {
+    const auto& f = s.frames()[i];
+    EXPECT_EQ(f.index, static_cast<int64_t>(i));
+    if (!f.triggerIndex) {
+      ADD_FAILURE() << "line " << i << " (" << f.status << ") has no trigger_index";
+      continue;
+    }
+    EXPECT_EQ(*f.triggerIndex, static_cast<int64_t>(i)) << "every trigger has its line, in order";
+    if (f.status == "ok" && f.extra.contains("trigger_timestamp_ns"))
+      okTriggerNs.push_back(f.extra["trigger_timestamp_ns"].get<int64_t>());
+  }
+  return okTriggerNs;
+}
+
+int64_t realtimeNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+TEST(CaptureCli, ReconnectResumesWhenTheCameraComesBack) {
+  const std::string address = "127.0.0.33";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  const std::vector<std::string> simArgs = {BLURMATCH_BINARY, "sim-camera", "--pattern", "320x240", "--address",
+                                            address, "--serial", "SIMR33", "--prerender-exposure", "2000"};
+  auto sim = std::make_unique<test::Child>(simArgs);
+  ASSERT_TRUE(sim->started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml",
+                  "camera:\n  device_id: Blurmatch-SimCam-SIMR33\n  width: 320\n  height: 240\n  exposure_us: 2000\n"
+                  "  trigger: {mode: on, source: Line1}\ntrigger: {backend: sim, rate_hz: 30, pulse_width_us: 100}\n");
+  int64_t restartedNs = 0;
+  bool restarted = false;
+  std::thread chaos([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    sim->kill(SIGKILL);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+    sim = std::make_unique<test::Child>(simArgs);
+    restarted = sim->started() && test::waitForCamera(address, 10);
+    restartedNs = realtimeNowNs();
+  });
+  auto r = test::runBlurmatch({"capture", "--rig", (dir / "rig.yaml").string(), "--duration", "7", "--reconnect",
+                               "--out", (dir / "s").string()});
+  chaos.join();
+  ASSERT_TRUE(restarted);
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  auto s = session::SessionReader::open(dir / "s", {true});
+  ASSERT_TRUE(s.hasValue()) << s.status().message();
+  const auto& stats = s->info().extra["stream_stats"];
+  EXPECT_GE(stats["reconnects"].get<int64_t>(), 1) << stats.dump();
+  EXPECT_EQ(stats["stopped_by"], "limit");
+  auto okTriggers = checkTriggerLines(*s);
+  int64_t before = 0, after = 0, missing = 0;
+  for (int64_t t : okTriggers) (t < restartedNs ? before : after) += 1;
+  for (const auto& f : s->frames()) missing += f.status == "missing" ? 1 : 0;
+  EXPECT_GT(before, 10) << "frames before the kill";
+  EXPECT_GT(after, 10) << "capture resumed: frames after the camera came back";
+  EXPECT_GT(missing, 0) << "triggers while the camera was away are missing";
+  std::printf("reconnect: %lld ok frames before the kill, %lld after the restart, %lld missing\n", (long long)before,
+              (long long)after, (long long)missing);
+}
+
+TEST(CaptureCli, AFullDiskStopsTheCaptureWithAValidSession) {
+  const std::string address = "127.0.0.34";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  if (!test::programExists("prlimit")) GTEST_SKIP() << "prlimit (util-linux) not installed";
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "320x240", "--address", address, "--serial", "SIMD34",
+                   "--prerender-exposure", "2000"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  test::TempDir dir;
+  // RLIMIT_FSIZE: a write past 20 kB fails with EFBIG, as on a full disk
+  // (SIGXFSZ ignored, as the shell's trap leaves it across exec).
+  const std::string cmd = std::string("trap '' XFSZ; exec prlimit --fsize=20000 ") + BLURMATCH_BINARY +
+                          " capture --camera Blurmatch-SimCam-SIMD34 --frames 2000 --out " + (dir / "s").string();
+  auto r = test::runProgram({"sh", "-c", cmd});
+  EXPECT_EQ(r.exitCode, 1) << r.err;
+  EXPECT_NE(r.err.find("not written"), std::string::npos) << r.err;
+  auto s = session::SessionReader::open(dir / "s", {true});
+  ASSERT_TRUE(s.hasValue()) << s.status().message();
+  ASSERT_GT(s->frames().size(), 5u);
+  EXPECT_LT(s->frames().size(), 2000u);
+  for (size_t i = 0; i < s->frames().size(); ++i) {
+    const auto& f = s->frames()[i];
+    EXPECT_EQ(f.index, static_cast<int64_t>(i));
+    if (f.status == "ok") EXPECT_TRUE(s->loadImage(f).hasValue()) << "line " << i;
+  }
+  std::printf("full disk: stopped after %zu lines: %s\n", s->frames().size(), r.err.c_str());
+}
+
+}  // namespace
+}  // namespace blurmatch

@@ -1,0 +1,69 @@
+// Helpers for the acquisition integration tests: a loopback address per test
+// (Aravis serves one camera per address, and tests run in parallel), and a
+// background process that a test can kill.
+#pragma once
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "hw_sim/camera/sim_camera.h"
+#include "tests/support/test_support.h"
+
+extern char** environ;
+
+namespace blurmatch::test {
+
+// Ok if `address` can serve a camera; adds it to lo when it is missing and we
+// may (root: `ip addr add A/8 dev lo`, harmless, all of 127/8 is loopback).
+// Returns the reason otherwise (the test then skips).
+inline std::string prepareLoopbackAddress(const std::string& address) {
+  if (hwsim::checkServableAddress(address)) return "";
+  if (::geteuid() == 0) runProgram({"ip", "addr", "add", address + "/8", "dev", "lo"});
+  Status s = hwsim::checkServableAddress(address);
+  return s ? "" : s.message();
+}
+
+inline bool programExists(const std::string& name) {
+  return runProgram({"sh", "-c", "command -v " + name + " >/dev/null"}).exitCode == 0;
+}
+
+// A child process, killed (SIGKILL) when the object dies.
+class Child {
+ public:
+  explicit Child(const std::vector<std::string>& argv) {
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    if (posix_spawnp(&pid_, args[0], &actions, nullptr, args.data(), environ) != 0) pid_ = -1;
+    posix_spawn_file_actions_destroy(&actions);
+  }
+  ~Child() { kill(SIGKILL); }
+  bool started() const { return pid_ > 0; }
+  void kill(int sig) {
+    if (pid_ <= 0) return;
+    ::kill(pid_, sig);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+    pid_ = -1;
+  }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+// Waits until `deviceIdOrAddress` answers discovery (the camera is up), at most `timeoutS`.
+bool waitForCamera(const std::string& address, double timeoutS);
+
+}  // namespace blurmatch::test
