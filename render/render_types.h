@@ -1,0 +1,50 @@
+// The plain data the compositor works with: the camera, the marker's pose, the
+// PSF to draw with, and the photometry of the frame. render/ keeps its own
+// copies of these (no estimation/ or hw_sim/ types) so that it draws, never fits.
+#pragma once
+
+#include <array>
+
+#include <opencv2/core.hpp>
+
+namespace blurmatch::render {
+
+// Pinhole intrinsics in pixels, pixel centres at integer coordinates
+// (session-format.md), OpenCV's distortion (k1, k2, p1, p2, k3).
+struct RenderCamera {
+  int width = 0;
+  int height = 0;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  std::array<double, 5> distortion{};  // all zeros: none
+
+  bool hasDistortion() const {
+    for (double d : distortion)
+      if (d != 0.0) return true;
+    return false;
+  }
+};
+
+// The marker in the camera frame (OpenCV conventions: x right, y down, z forward).
+struct MarkerPose {
+  cv::Vec3d rvec, tvec;   // marker -> camera, metres
+  double markerSizeM = 0; // side of the black body: one marker unit
+};
+
+// The PSF families of the estimator (estimation/psf_fit.h), by the same names.
+enum class PsfKind {
+  kExact,  // disk(r) * segment(-l..+l at theta)
+  kPaper,  // the seed's Eq. 5: uniform ellipse, semi-axes r + l (along theta) and r
+};
+
+struct BlurSpec {
+  PsfKind kind = PsfKind::kExact;
+  double rPx = 0, lPx = 0, thetaRad = 0;  // theta from image +x towards +y (y down)
+};
+
+// The real marker's levels in the frame (DN), which the twin and the cube take.
+struct Photometry {
+  double inkLevel = 20;
+  double paperLevel = 220;
+};
+
+}  // namespace blurmatch::render

@@ -1,0 +1,131 @@
+// `blurmatch composite`: one PNG per frame with the session frame's name and
+// size plus contact.png; the CPU path without a display (said once); frames
+// that cannot be composited copied through; clear errors for bad objects.
+#include <cstdlib>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+
+#include "config/files.h"
+#include "session/session.h"
+#include "tests/support/test_support.h"
+
+namespace blurmatch {
+namespace {
+
+namespace fs = std::filesystem;
+using test::runBlurmatch;
+
+class CompositeCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir("blurmatch-composite");
+    const auto r = runBlurmatch({"simulate", "--out", (dir_->path() / "sess").string(), "--jobs", "2"});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static fs::path session() { return dir_->path() / "sess"; }
+  static test::TempDir* dir_;
+};
+test::TempDir* CompositeCli::dir_ = nullptr;
+
+TEST_F(CompositeCli, WritesEveryFrameAndAContactSheet) {
+  const fs::path out = dir_->path() / "twin";
+  const auto r = runBlurmatch({"composite", session().string(), "--object", "twin", "--out", out.string(), "--cpu"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("composited"), std::string::npos) << r.out;
+  auto reader = session::SessionReader::open(session());
+  ASSERT_TRUE(reader.hasValue());
+  int changed = 0;
+  for (const auto& f : reader->frames()) {
+    const fs::path p = out / fs::path(*f.file).filename();
+    auto written = readPngGray(p);
+    ASSERT_TRUE(written.hasValue()) << p;
+    auto original = reader->loadImage(f);
+    ASSERT_TRUE(original.hasValue());
+    EXPECT_EQ(written->size(), original->size());
+    EXPECT_EQ(written->type(), original->type());
+    if (cv::norm(*written, *original, cv::NORM_INF) > 50) ++changed;
+  }
+  EXPECT_GE(changed, static_cast<int>(reader->frames().size()) - 2);  // a frame or two may not estimate
+  EXPECT_TRUE(fs::exists(out / "contact.png"));
+}
+
+TEST_F(CompositeCli, WithoutADisplayUsesTheCpuPathAndSaysSoOnce) {
+  const char* old = std::getenv("DISPLAY");
+  const std::string saved = old ? old : "";
+  unsetenv("DISPLAY");
+  const fs::path out = dir_->path() / "nodisplay";
+  const auto r = runBlurmatch({"composite", session().string(), "--object", "cube", "--blur", "none", "--out", out.string()});
+  if (!saved.empty()) setenv("DISPLAY", saved.c_str(), 1);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const size_t first = r.err.find("using the CPU path");
+  ASSERT_NE(first, std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("using the CPU path", first + 1), std::string::npos);
+  EXPECT_NE(r.out.find("CPU"), std::string::npos);
+}
+
+TEST_F(CompositeCli, TakesAnEstimateFileAndCopiesFramesItCannotUse) {
+  const fs::path est = dir_->path() / "est.json";
+  // One frame estimated ok, the other marked not ok.
+  test::writeText(est,
+                  "{\"psf_family\": \"paper\", \"frames\": [{\"index\": 0, \"status\": \"ok\", \"marker_id\": 7,"
+                  " \"psf\": {\"r_px\": 1.0, \"l_px\": 0.5, \"theta_rad\": 0.2},"
+                  " \"pose\": {\"rvec\": [3.1416, 0, 0], \"tvec\": [0, 0, 0.6]},"
+                  " \"corners_px\": [[253.0, 173.0], [386.0, 173.0], [386.0, 306.0], [253.0, 306.0]]},"
+                  " {\"index\": 1, \"status\": \"no_marker\", \"message\": \"none found\"}]}");
+  const fs::path out = dir_->path() / "fromfile";
+  const auto r = runBlurmatch({"composite", session().string(), "--object", "twin:-1.6,0", "--estimate", est.string(),
+                               "--out", out.string(), "--cpu", "--noise", "none"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("frame 1: estimate no_marker"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("frame 2: estimate no_estimate"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("psf paper"), std::string::npos) << r.out;
+  auto reader = session::SessionReader::open(session());
+  ASSERT_TRUE(reader.hasValue());
+  auto copied = readPngGray(out / "000001.png");
+  auto original = reader->loadImage(reader->frames()[1]);
+  ASSERT_TRUE(copied.hasValue() && original.hasValue());
+  EXPECT_EQ(cv::norm(*copied, *original, cv::NORM_INF), 0.0);
+  auto drawn = readPngGray(out / "000000.png");
+  auto first = reader->loadImage(reader->frames()[0]);
+  ASSERT_TRUE(drawn.hasValue() && first.hasValue());
+  EXPECT_GT(cv::norm(*drawn, *first, cv::NORM_INF), 50.0);
+  // --psf contradicting the file's family is bad usage.
+  const auto clash = runBlurmatch({"composite", session().string(), "--object", "twin", "--estimate", est.string(),
+                                   "--psf", "exact", "--out", out.string(), "--cpu"});
+  EXPECT_EQ(clash.exitCode, 2);
+  EXPECT_NE(clash.err.find("paper"), std::string::npos) << clash.err;
+}
+
+TEST_F(CompositeCli, BadObjectsAreUsageErrorsNamingTheProblem) {
+  const fs::path out = dir_->path() / "bad";
+  auto r = runBlurmatch({"composite", session().string(), "--object", "sphere", "--out", out.string(), "--cpu"});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("sphere"), std::string::npos) << r.err;
+  const fs::path obj = dir_->path() / "broken.obj";
+  test::writeText(obj, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+  r = runBlurmatch({"composite", session().string(), "--object", obj.string(), "--out", out.string(), "--cpu"});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("broken.obj line 4"), std::string::npos) << r.err;
+}
+
+TEST_F(CompositeCli, DrawsAnObjMesh) {
+  const fs::path obj = dir_->path() / "pyramid.obj";
+  test::writeText(obj,
+                  "v 1.1 -0.4 0\nv 1.9 -0.4 0\nv 1.9 0.4 0\nv 1.1 0.4 0\nv 1.5 0 0.8\n"
+                  "f 1 2 5\nf 2 3 5\nf 3 4 5\nf 4 1 5\nf 4 3 2 1\n");
+  const fs::path out = dir_->path() / "mesh";
+  const auto r = runBlurmatch({"composite", session().string(), "--object", obj.string(), "--out", out.string(), "--cpu"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("pyramid.obj"), std::string::npos) << r.out;
+  auto drawn = readPngGray(out / "000000.png");
+  ASSERT_TRUE(drawn.hasValue());
+}
+
+}  // namespace
+}  // namespace blurmatch

@@ -1,0 +1,139 @@
+// The realism check (issue 7, item 6): hw_sim renders the marker (frame A, with
+// noise) and, as the "real twin", the same marker moved by the twin's offset in
+// its own plane (frame B, without noise): physically the same as a second
+// printed marker there. blurmatch estimates frame A, composites the virtual
+// twin over it with the estimated blur and without, and both are compared with
+// B over the twin's quiet zone. Goal: RMS with blur <= 1.5 sigma (the frame's
+// noise on the paper plateau), without blur >= twice that.
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "config/files.h"
+#include "estimation/estimator.h"
+#include "hw_sim/scene.h"
+#include "hw_sim/simulate.h"
+#include "render/compositor.h"
+#include "render/frame_levels.h"
+
+namespace blurmatch {
+namespace {
+
+constexpr double kDx = 1.6;
+constexpr double kSizeM = 0.1;
+
+struct Psf {
+  double r, l, theta;
+};
+
+std::string sceneYaml(const cv::Vec3d& rvec, const cv::Vec3d& tvecA, const cv::Vec3d& tvecB, const Psf& p) {
+  std::ostringstream s;
+  s.precision(12);
+  auto frame = [&](const cv::Vec3d& t) {
+    s << "  - {r_px: " << p.r << ", l_px: " << p.l << ", theta_rad: " << p.theta << ", rvec: [" << rvec[0] << ", "
+      << rvec[1] << ", " << rvec[2] << "], tvec: [" << t[0] << ", " << t[1] << ", " << t[2]
+      << "], exposure_us: 8000}\n";
+  };
+  s << "name: realism\nseed: 7\n"
+       "camera: {width: 1024, height: 768, fx: 900.0, fy: 900.0, cx: 511.5, cy: 383.5, distortion: [0, 0, 0, 0, 0], "
+       "bit_depth: 8}\n"
+       "marker: {size_m: 0.10, id: 7, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}\n"
+       "illumination: {paper_electrons: 6000, reference_exposure_us: 8000}\n"
+       "noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}\n"
+       "frames:\n";
+  frame(tvecA);
+  frame(tvecB);
+  return s.str();
+}
+
+struct Outcome {
+  double rmsBlur = 0, rmsSharp = 0, sigma = 0;
+};
+
+Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, const std::string& tag) {
+  cv::Matx33d R;
+  cv::Rodrigues(rvec, R);
+  const cv::Vec3d tvecB = tvecA + R * cv::Vec3d(kDx * kSizeM, 0, 0);
+  auto scene = hwsim::parseScene(sceneYaml(rvec, tvecA, tvecB, psf), "realism scene");
+  EXPECT_TRUE(scene.hasValue()) << scene.status().message();
+  if (!scene) return {};
+  auto a = hwsim::renderFrameImage(*scene, scene->frames[0], true);
+  auto b = hwsim::renderFrameImage(*scene, scene->frames[1], false);
+  EXPECT_TRUE(a.hasValue() && b.hasValue());
+  if (!a || !b) return {};
+
+  estimation::EstimatorOptions opt;
+  opt.expectedId = 7;
+  const estimation::CameraModel cam{900, 900, 511.5, 383.5, {}};
+  const estimation::FrameEstimate e = estimation::estimateFrame(*a, &cam, kSizeM, opt);
+  EXPECT_EQ(e.status, "ok") << e.message;
+  if (e.status != "ok" || !e.pose) return {};
+  auto levels = render::measureMarkerLevels(*a, e.corners, e.psf.rPx + e.psf.lPx);
+  EXPECT_TRUE(levels.hasValue()) << levels.status().message();
+  if (!levels) return {};
+
+  const render::RenderCamera rcam{1024, 768, 900, 900, 511.5, 383.5, {}};
+  render::CompositeRequest req{rcam, {e.pose->rvec, e.pose->tvec, kSizeM},
+                               {render::PsfKind::kExact, e.psf.rPx, e.psf.lPx, e.psf.thetaRad}, *levels};
+  const render::VirtualObject twin = render::makeTwin(kDx, 0, 7);
+  render::CompositeOptions withBlur, sharp;
+  sharp.blur = false;
+  auto c1 = render::compositeFrame(*a, 255, twin, req, withBlur, nullptr);
+  auto c0 = render::compositeFrame(*a, 255, twin, req, sharp, nullptr);
+  EXPECT_TRUE(c1.hasValue() && c0.hasValue());
+  if (!c1 || !c0) return {};
+
+  // The twin's quiet zone, through the true pose.
+  std::vector<cv::Point3d> q;
+  for (auto [x, y] : {std::pair{-0.75, 0.75}, {0.75, 0.75}, {0.75, -0.75}, {-0.75, -0.75}})
+    q.emplace_back((kDx + x) * kSizeM, y * kSizeM, 0);
+  std::vector<cv::Point2d> px;
+  cv::projectPoints(q, rvec, tvecA, cv::Matx33d(900, 0, 511.5, 0, 900, 383.5, 0, 0, 1), cv::noArray(), px);
+  std::vector<cv::Point> poly;
+  for (const auto& p : px) poly.emplace_back(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
+  cv::Mat mask = cv::Mat::zeros(768, 1024, CV_8UC1);
+  cv::fillConvexPoly(mask, poly, cv::Scalar(255));
+  auto rms = [&](const cv::Mat& img) {
+    cv::Mat d;
+    cv::absdiff(img, *b, d);
+    d.convertTo(d, CV_64F);
+    d = d.mul(d);
+    return std::sqrt(cv::mean(d, mask)[0]);
+  };
+  Outcome o{rms(c1->image), rms(c0->image), levels->paperSigma};
+  std::cout << "[realism " << tag << "] truth r " << psf.r << " l " << psf.l << " theta " << psf.theta << "; estimated r "
+            << e.psf.rPx << " l " << e.psf.lPx << " theta " << e.psf.thetaRad << "; noise sigma " << o.sigma
+            << " (ink " << levels->inkSigma << ") DN; RMS vs real twin: with blur " << o.rmsBlur << " DN ("
+            << o.rmsBlur / o.sigma << " sigma), without " << o.rmsSharp << " DN (" << o.rmsSharp / o.sigma
+            << " sigma)\n";
+  if (const char* dir = std::getenv("BLURMATCH_REALISM_OUT")) {
+    // Side by side: the real twin | blurred virtual twin | sharp virtual twin, cropped to the twin.
+    const cv::Rect box = cv::boundingRect(poly) & cv::Rect(0, 0, 1024, 768);
+    cv::Mat row;
+    cv::hconcat(std::vector<cv::Mat>{(*b)(box), c1->image(box), c0->image(box)}, row);
+    (void)writePngGray(std::string(dir) + "/realism_" + tag + ".png", row);
+  }
+  return o;
+}
+
+TEST(CompositeRealism, EstimatedBlurMatchesTheRealTwin) {
+  const Outcome o = runCheck({2.0, 3.0, 0.5}, {3.0, 0.15, 0.1}, {-0.09, 0.0, 0.7}, "motion");
+  ASSERT_GT(o.sigma, 0.0);
+  EXPECT_LE(o.rmsBlur, 1.5 * o.sigma);
+  EXPECT_GE(o.rmsSharp, 2.0 * 1.5 * o.sigma);
+}
+
+TEST(CompositeRealism, DefocusOnly) {
+  const Outcome o = runCheck({3.0, 0.0, 0.0}, {3.1416, -0.1, 0.0}, {-0.09, 0.01, 0.65}, "defocus");
+  ASSERT_GT(o.sigma, 0.0);
+  EXPECT_LE(o.rmsBlur, 1.5 * o.sigma);
+  EXPECT_GE(o.rmsSharp, 2.0 * 1.5 * o.sigma);
+}
+
+}  // namespace
+}  // namespace blurmatch
