@@ -4,3 +4,29 @@ find_package(benchmark REQUIRED)
 add_executable(bench_hwsim bench_hwsim.cpp)
 target_link_libraries(bench_hwsim PRIVATE blurmatch::hw_sim benchmark::benchmark)
 set_target_properties(bench_hwsim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+# The estimation benchmarks (docs/benchmarks-estimation.md): plain programs that
+# print markdown tables.
+find_package(apriltag REQUIRED)
+add_library(blurmatch_estimation_bench_support STATIC estimation_bench_support.cpp)
+target_include_directories(blurmatch_estimation_bench_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(blurmatch_estimation_bench_support PUBLIC blurmatch::config blurmatch::hw_sim
+                      blurmatch::session blurmatch::estimation)
+add_executable(bench_fig6 fig6.cpp)
+add_executable(bench_fig5 fig5.cpp)
+add_executable(bench_estimation_timing timing.cpp)
+target_link_libraries(bench_fig5 PRIVATE apriltag::apriltag opencv_aruco)
+target_link_libraries(bench_estimation_timing PRIVATE opencv_aruco)
+foreach(t bench_fig6 bench_fig5 bench_estimation_timing)
+  target_link_libraries(${t} PRIVATE blurmatch_estimation_bench_support)
+  target_compile_options(${t} PRIVATE -Wno-deprecated-enum-enum-conversion)
+  set_target_properties(${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+endforeach()
+
+add_executable(bench_render bench_render.cpp)
+target_link_libraries(bench_render PRIVATE blurmatch::render benchmark::benchmark)
+set_target_properties(bench_render PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+add_executable(bench_diagnose bench_diagnose.cpp)
+target_link_libraries(bench_diagnose PRIVATE blurmatch::estimation blurmatch::hw_sim benchmark::benchmark)
+set_target_properties(bench_diagnose PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -41,6 +41,49 @@ struct SideResidual {
   }
 };
 
+// The exact family's side residuals with the analytic Jacobian of edge_model.h
+// (the PSF is fixed here, so only s depends on the line): same residuals as
+// SideResidual, several times faster than its Jets.
+// Parameter blocks: line (psi, rho, d: d unused, its column zero) and levels (dark, bright).
+class ExactSideCost : public ceres::CostFunction {
+ public:
+  ExactSideCost(const EdgeProfile& chunk, cv::Point2d mid, double r, double a, double b, double c)
+      : chunk_(chunk), mid_(mid), r_(r), a_(a), b_(b), c_(c) {
+    set_num_residuals(static_cast<int>(chunk.value.size()));
+    mutable_parameter_block_sizes()->push_back(3);
+    mutable_parameter_block_sizes()->push_back(2);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* line = parameters[0];
+    const double* levels = parameters[1];
+    const double nx = std::cos(line[0]), ny = std::sin(line[0]);
+    const double contrast = levels[1] - levels[0];
+    for (size_t i = 0; i < chunk_.value.size(); ++i) {
+      const double dx = chunk_.position[i].x - mid_.x, dy = chunk_.position[i].y - mid_.y;
+      const double s = nx * dx + ny * dy - line[1];
+      const EdgeSpreadGradient g = exactEdgeSpreadGradient(s, r_, a_, b_, c_);
+      residuals[i] = levels[0] + contrast * g.value - chunk_.value[i];
+      if (jacobians && jacobians[0]) {
+        double* j = jacobians[0] + 3 * i;
+        j[0] = contrast * g.dS * (-ny * dx + nx * dy);
+        j[1] = -contrast * g.dS;
+        j[2] = 0.0;
+      }
+      if (jacobians && jacobians[1]) {
+        double* j = jacobians[1] + 2 * i;
+        j[0] = 1.0 - g.value;
+        j[1] = g.value;
+      }
+    }
+    return true;
+  }
+
+ private:
+  const EdgeProfile& chunk_;
+  cv::Point2d mid_;
+  double r_, a_, b_, c_;
+};
+
 struct SideLine {
   double psi = 0, rho = 0;
   cv::Point2d mid;
@@ -122,12 +165,17 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
         }
         if (sMin > -support || sMax < support) continue;  // the edge is not crossed cleanly
         levels[k] = {det.inkLevel, det.paperLevel};
-        auto* f = new SideResidual{&ch, mid, family == PsfFamily::kPaper, psf.rPx,
-                                   psf.lPx * std::abs(std::cos(phi - psf.thetaRad)), 0.5 * std::abs(std::cos(phi)),
-                                   0.5 * std::abs(std::sin(phi))};
-        problem.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<SideResidual, ceres::DYNAMIC, 3, 2>(f, static_cast<int>(ch.value.size())),
-            nullptr, line, levels[k].data());
+        const double aSide = psf.lPx * std::abs(std::cos(phi - psf.thetaRad));
+        const double bSide = 0.5 * std::abs(std::cos(phi)), cSide = 0.5 * std::abs(std::sin(phi));
+        if (family == PsfFamily::kExact) {
+          problem.AddResidualBlock(new ExactSideCost(ch, mid, psf.rPx, aSide, bSide, cSide), nullptr, line,
+                                   levels[k].data());
+        } else {
+          auto* f = new SideResidual{&ch, mid, true, psf.rPx, aSide, bSide, cSide};
+          problem.AddResidualBlock(
+              new ceres::AutoDiffCostFunction<SideResidual, ceres::DYNAMIC, 3, 2>(f, static_cast<int>(ch.value.size())),
+              nullptr, line, levels[k].data());
+        }
         ++usedChunks;
         pixels += ch.value.size();
       }
@@ -143,9 +191,11 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       ceres::Solver::Options o;
       o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
       o.linear_solver_type = ceres::DENSE_SCHUR;
-      o.max_num_iterations = 40;
-      o.function_tolerance = 1e-10;
-      o.parameter_tolerance = 1e-10;
+      // The line starts within about a pixel; a relative change of 1e-8 in the
+      // parameters is 1e-6 px on the corners, far below their noise.
+      o.max_num_iterations = 25;
+      o.function_tolerance = 1e-9;
+      o.parameter_tolerance = 1e-8;
       o.num_threads = 1;
       o.logging_type = ceres::SILENT;
       ceres::Solver::Summary summary;

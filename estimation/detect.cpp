@@ -65,7 +65,11 @@ bool intersect(const cv::Vec4f& a, const cv::Vec4f& b, cv::Point2d& out) {
 
 // Refines the quadrilateral `quad` (positive orientation) by a line fit to the
 // contour points near the middle of each side.
-std::array<cv::Point2d, 4> refineByLines(const std::vector<cv::Point>& contour, const std::array<cv::Point2d, 4>& quad) {
+// `scale` maps the contour's pixels to the frame's: x -> scale x + (scale - 1) / 2
+// (the contour may come from a downscaled copy).
+std::array<cv::Point2d, 4> refineByLines(const std::vector<cv::Point>& contour, const std::array<cv::Point2d, 4>& quad,
+                                         double scale) {
+  const double off = 0.5 * (scale - 1.0);
   std::array<cv::Vec4f, 4> lines;
   for (int i = 0; i < 4; ++i) {
     const cv::Point2d a = quad[i], b = quad[(i + 1) % 4];
@@ -74,8 +78,9 @@ std::array<cv::Point2d, 4> refineByLines(const std::vector<cv::Point>& contour, 
     const cv::Point2d u = d / len;
     const double tol = std::max(2.5, 0.05 * len);
     std::vector<cv::Point2f> pts;
-    for (const auto& p : contour) {
-      const cv::Point2d v = cv::Point2d(p) - a;
+    for (const auto& pi : contour) {
+      const cv::Point2d p(scale * pi.x + off, scale * pi.y + off);
+      const cv::Point2d v = p - a;
       const double along = v.dot(u) / len;
       const double across = std::abs(v.x * u.y - v.y * u.x);
       if (along > 0.15 && along < 0.85 && across < tol) pts.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
@@ -216,27 +221,35 @@ Detection detectMarker(const cv::Mat& image, const DetectOptions& options) {
     } else {
       gray8 = image;
     }
-    const int minDim = std::min(image.cols, image.rows);
-    int block = std::max(31, minDim / 8) | 1;
+    // In frames of 600 px and more (across the short side), candidates come from a
+    // half-resolution copy (a quarter of the pixels to binarise and trace); their
+    // corners are mapped back and refined at full resolution by the line fits, and
+    // process (C) fits the edges themselves.
+    const int scale = std::min(image.cols, image.rows) >= 600 ? 2 : 1;
+    cv::Mat small = gray8;
+    if (scale > 1) cv::resize(gray8, small, cv::Size(gray8.cols / scale, gray8.rows / scale), 0, 0, cv::INTER_AREA);
+    const int minDim = std::min(small.cols, small.rows);
+    int block = std::max(31 / scale, minDim / 8) | 1;
     cv::Mat binary;
-    cv::adaptiveThreshold(gray8, binary, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, block, 5);
+    cv::adaptiveThreshold(small, binary, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, block, 5);
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(binary, contours, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+    const double full = scale, fullOff = 0.5 * (scale - 1);
 
     for (const auto& contour : contours) {
-      if (contour.size() < 40) continue;
+      if (static_cast<double>(contour.size()) < 40.0 / scale) continue;
       const double area = std::abs(cv::contourArea(contour));
-      if (area < 150.0) continue;
+      if (area < 150.0 / (scale * scale)) continue;
       std::vector<cv::Point> hull;
       cv::convexHull(contour, hull);
       const double perimeter = cv::arcLength(hull, true);
       Detection d;
       bool touchesBorder = false;
       for (const auto& p : contour)
-        if (p.x <= 1 || p.y <= 1 || p.x >= image.cols - 2 || p.y >= image.rows - 2) touchesBorder = true;
+        if (p.x <= 1 || p.y <= 1 || p.x >= small.cols - 2 || p.y >= small.rows - 2) touchesBorder = true;
       const cv::RotatedRect box = cv::minAreaRect(hull);
-      const double hullSide = std::max(box.size.width, box.size.height);
-      if (touchesBorder && hullSide >= 0.5 * options.minSidePx && straightOutline(contour, image.size()) && darkInside(image, contour)) {
+      const double hullSide = full * std::max(box.size.width, box.size.height);
+      if (touchesBorder && hullSide >= 0.5 * options.minSidePx && straightOutline(contour, small.size()) && darkInside(small, contour)) {
         d.status = "partial";
         d.message = "the marker is cut by the image border";
         if (statusRank(d.status) > statusRank(best.status)) best = d;
@@ -248,11 +261,11 @@ Detection detectMarker(const cv::Mat& image, const DetectOptions& options) {
       if (area < 0.8 * std::abs(cv::contourArea(poly))) continue;
 
       std::array<cv::Point2d, 4> quad;
-      for (int i = 0; i < 4; ++i) quad[i] = cv::Point2d(poly[i]);
+      for (int i = 0; i < 4; ++i) quad[i] = cv::Point2d(full * poly[i].x + fullOff, full * poly[i].y + fullOff);
       if (signedArea(quad) < 0) std::reverse(quad.begin(), quad.end());
 
       if (touchesBorder) continue;
-      quad = refineByLines(contour, quad);
+      quad = refineByLines(contour, quad, full);
       double minSide = 1e300;
       for (int i = 0; i < 4; ++i) minSide = std::min(minSide, cv::norm(quad[(i + 1) % 4] - quad[i]));
 

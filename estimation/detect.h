@@ -1,7 +1,8 @@
 // Process (A): finds the marker of shared/specs/marker.md in a grayscale frame.
 //
 // Adaptive (local mean) binarisation, which follows uneven light and puts a
-// blurred edge near its midpoint; contours of the dark regions; convex
+// blurred edge near its midpoint (on a half-resolution copy in frames of 600 px
+// and more across, the contour points mapped back to full resolution); contours of the dark regions; convex
 // quadrilaterals (approxPolyDP on the hull); each side refined by a line fit to
 // the contour points of its middle 70 %; corners from the intersections; ID and
 // orientation from the 12 slots sampled through the homography (marker units ->

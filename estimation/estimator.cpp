@@ -1,7 +1,7 @@
 #include "estimation/estimator.h"
 
 #include <algorithm>
-#include <chrono>
+#include <ctime>
 #include <cmath>
 #include <exception>
 #include <numbers>
@@ -16,6 +16,14 @@ namespace blurmatch::estimation {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
+
+// This thread's CPU time in microseconds (other threads and processes on a
+// shared machine do not inflate it).
+double threadCpuUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
+}
 constexpr double kPixelSupportPx = 0.71;  // half-diagonal of a pixel
 constexpr double kFlatPx = 3.0;           // flat stretch kept beyond the blur on each side
 
@@ -83,6 +91,7 @@ double normalizeAngle(double a) {
 FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
                            const EstimatorOptions& opt) {
   FrameEstimate out;
+  double t0 = threadCpuUs();
   if (opt.directions < 8 || opt.directions > 4096) {
     out.status = "unreadable";
     out.message = "directions must be 8..4096";
@@ -93,6 +102,11 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   dopt.minSidePx = opt.minSidePx;
   dopt.saturationLevel = opt.saturationLevel > 0 ? opt.saturationLevel : (image.depth() == CV_16U ? 65535.0 : 255.0);
   const Detection det = detectMarker(image, dopt);
+  {
+    const double t = threadCpuUs();
+    out.detectUs = t - t0;
+    t0 = t;
+  }
   out.markerId = det.status == "ok" || det.status == "wrong_id" ? det.markerId : -1;
   if (det.status != "ok") {
     out.status = det.status;
@@ -108,7 +122,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   std::vector<EdgeProfile> profiles;
   std::vector<PaperEdgeFit> paperFits;
   PsfFitResult fit;
-  for (int iteration = 0; iteration < 4; ++iteration) {
+  for (int iteration = 0; iteration < 6; ++iteration) {
     profiles = collectDiskProfiles(image, det, opt, dirs, obstacles, supportPx);
     if (static_cast<int>(profiles.size()) < opt.minDirections) {
       std::ostringstream m;
@@ -121,6 +135,14 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     }
     paperFits.clear();
     for (const auto& p : profiles) paperFits.push_back(fitPaperEdge(p));
+    // The bands too short for the blur: widen them before the (costly) joint fit.
+    if (opt.family == PsfFamily::kExact && iteration < 4) {
+      const double quick = momentSupportPx(profiles, paperFits);
+      if (std::isfinite(quick) && quick > supportPx + 0.25) {
+        supportPx = quick + 0.5;
+        continue;
+      }
+    }
     fit = opt.family == PsfFamily::kPaper ? fitPaperPsf(profiles, paperFits) : fitExactPsf(profiles, paperFits);
     if (!fit.ok) {
       out.status = "fit_failed";
@@ -139,6 +161,12 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     std::ostringstream m;
     m << "r below 1 px: sd(r) = " << std::sqrt(std::max(0.0, out.psf.cov[0][0])) << " px";
     out.message = m.str();
+  }
+
+  {
+    const double t = threadCpuUs();
+    out.psfUs = t - t0;
+    t0 = t;
   }
 
   // (C) Corners and pose.
@@ -161,6 +189,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
       return out;
     }
   }
+  out.cornersUs = threadCpuUs() - t0;
   out.status = "ok";
   return out;
 }
@@ -169,7 +198,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
 
 FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
                             const EstimatorOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
+  const double start = threadCpuUs();
   FrameEstimate out;
   try {
     out = estimateImpl(image, camera, markerSizeM, options);
@@ -179,7 +208,7 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
     out.message = std::string("internal error: ") + e.what();
     BM_LOG(Estimation, Error) << out.message;
   }
-  out.timeUs = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+  out.timeUs = threadCpuUs() - start;
   return out;
 }
 

@@ -46,7 +46,11 @@ struct FrameEstimate {
   std::optional<Pose> pose;             // only with intrinsics and a marker size
   std::array<cv::Point2d, 4> corners{};  // blur-free corners (marker.md order), px
   std::vector<EdgeEstimate> edges;
-  double timeUs = 0;  // stages A-C on this thread
+  double timeUs = 0;  // stages A-C, this thread's CPU time (CLOCK_THREAD_CPUTIME_ID), microseconds
+  // The same split by stage (thread CPU time, microseconds): (A) detection,
+  // (B) edge profiles and the PSF fit, (C) corners and pose. A stage that did
+  // not run (an earlier one failed) is 0.
+  double detectUs = 0, psfUs = 0, cornersUs = 0;
 };
 
 // Estimates one frame (CV_8UC1 or CV_16UC1). `camera` may be null (no pose);

@@ -38,25 +38,6 @@ ceres::Solver::Options lmOptions(int maxIterations) {
   return o;
 }
 
-// Residuals of Eq. 7 for one profile.
-// e[0] = d_px (> 0), e[1] = edge offset along the normal (px), e[2] = i_min, e[3] = i_max.
-struct PaperProfileResidual {
-  const EdgeProfile* profile;
-  template <typename T>
-  bool operator()(const T* e, T* residual) const {
-    const size_t n = profile->s.size();
-    for (size_t i = 0; i < n; ++i) {
-      const T g = paperEdgeSpread(T(profile->s[i]) - e[1], e[0]);
-      residual[i] = e[2] + (e[3] - e[2]) * g - T(profile->value[i]);
-    }
-    return true;
-  }
-  static ceres::CostFunction* create(const EdgeProfile& p) {
-    return new ceres::AutoDiffCostFunction<PaperProfileResidual, ceres::DYNAMIC, 4>(new PaperProfileResidual{&p},
-                                                                                    static_cast<int>(p.s.size()));
-  }
-};
-
 // Residuals of the exact family for one profile, with the analytic Jacobian of
 // edge_model.h (about 5x faster than Jets here, and checked against them in
 // tests/unit/test_estimation_edge_model.cpp).
@@ -117,6 +98,65 @@ struct PaperPsfResidual {
   }
 };
 
+// Sum of squares of Eq. 7's residuals for one profile at e (r_i = i_min + (i_max - i_min) g((s_i - offset) / d) - v_i),
+// and, when `jtj` is given, the normal equations J'J and J'r (analytic derivatives:
+// g'(t) = 2 sqrt(1 - t^2) / pi).
+double paperEdgeNormalEquations(const EdgeProfile& p, const double e[4], Eigen::Matrix4d* jtj, Eigen::Vector4d* jtr) {
+  double sse = 0;
+  if (jtj) jtj->setZero(), jtr->setZero();
+  const double invD = 1.0 / e[0], contrast = e[3] - e[2];
+  for (size_t i = 0; i < p.s.size(); ++i) {
+    const double t = (p.s[i] - e[1]) * invD;
+    double g, dg = 0;
+    if (t <= -1.0) g = 0.0;
+    else if (t >= 1.0) g = 1.0;
+    else {
+      const double w = std::sqrt(1.0 - t * t);
+      g = 0.5 + (t * w + std::asin(t)) / kPi;
+      dg = 2.0 * w / kPi;
+    }
+    const double r = e[2] + contrast * g - p.value[i];
+    sse += r * r;
+    if (jtj) {
+      const Eigen::Vector4d j(-contrast * dg * t * invD, -contrast * dg * invD, 1.0 - g, g);
+      jtj->selfadjointView<Eigen::Upper>().rankUpdate(j);
+      *jtr += j * r;
+    }
+  }
+  if (jtj) *jtj = jtj->selfadjointView<Eigen::Upper>();
+  return sse;
+}
+
+// Levenberg-Marquardt on Eq. 7 for one profile (4 parameters, d >= 0.05): the same
+// minimiser as Ceres' LM, without its per-problem overhead (a tenth of the time
+// for these 30-100 residual problems). Returns the final sum of squares; e is updated.
+double levenbergMarquardtPaperEdge(const EdgeProfile& p, double e[4], int maxIterations) {
+  Eigen::Matrix4d jtj;
+  Eigen::Vector4d jtr;
+  double sse = paperEdgeNormalEquations(p, e, &jtj, &jtr);
+  double lambda = 1e-4;
+  for (int it = 0; it < maxIterations && std::isfinite(sse); ++it) {
+    Eigen::Matrix4d a = jtj;
+    for (int k = 0; k < 4; ++k) a(k, k) += lambda * std::max(jtj(k, k), 1e-12);
+    const Eigen::Vector4d step = a.ldlt().solve(-jtr);
+    double trial[4];
+    for (int k = 0; k < 4; ++k) trial[k] = e[k] + step(k);
+    trial[0] = std::max(trial[0], 0.05);
+    const double trialSse = paperEdgeNormalEquations(p, trial, nullptr, nullptr);
+    if (std::isfinite(trialSse) && trialSse <= sse) {
+      const double decrease = sse - trialSse;
+      std::copy(trial, trial + 4, e);
+      sse = paperEdgeNormalEquations(p, e, &jtj, &jtr);
+      lambda = std::max(lambda * 0.3, 1e-9);
+      if (decrease <= 1e-10 * sse || step.norm() < 1e-10) break;
+    } else {
+      lambda *= 10;
+      if (lambda > 1e8) break;
+    }
+  }
+  return sse;
+}
+
 }  // namespace
 
 const char* psfFamilyName(PsfFamily family) { return family == PsfFamily::kPaper ? "paper" : "exact"; }
@@ -143,6 +183,8 @@ PaperEdgeFit fitPaperEdge(const EdgeProfile& profile) {
   const double sMax = *std::max_element(profile.s.begin(), profile.s.end());
   const double sMin = *std::min_element(profile.s.begin(), profile.s.end());
   const double dMaxGrid = std::max(1.0, 0.9 * std::min(sMax, -sMin));
+  double svv = 0;
+  for (size_t i = 0; i < n; ++i) svv += profile.value[i] * profile.value[i];
   for (double off = -2.0; off <= 2.0; off += 0.5) {
     for (double d = 0.6; d <= dMaxGrid * 1.0001; d *= 1.35) {
       double sgg = 0, sg = 0, s1 = 0, sv = 0, sgv = 0;
@@ -159,11 +201,8 @@ PaperEdgeFit fitPaperEdge(const EdgeProfile& profile) {
       if (std::abs(det) < 1e-9) continue;
       const double lo = (sgg * sv - sg * sgv) / det;
       const double c = (s1 * sgv - sg * sv) / det;
-      double sse = 0;
-      for (size_t i = 0; i < n; ++i) {
-        const double r = lo + c * paperEdgeSpread(profile.s[i] - off, d) - profile.value[i];
-        sse += r * r;
-      }
+      // The least-squares residual from the normal equations (no second pass).
+      const double sse = svv - lo * sv - c * sgv;
       if (sse < best) {
         best = sse;
         e[0] = d;
@@ -174,20 +213,14 @@ PaperEdgeFit fitPaperEdge(const EdgeProfile& profile) {
     }
   }
   if (!(e[3] > e[2])) return out;  // no dark-to-bright edge
-  ceres::Problem::Options po;
-  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  problem.AddResidualBlock(PaperProfileResidual::create(profile), nullptr, e);
-  problem.SetParameterLowerBound(e, 0, 0.05);
-  ceres::Solver::Summary summary;
-  ceres::Solve(lmOptions(40), &problem, &summary);
-  if (!std::isfinite(summary.final_cost) || !(e[3] > e[2]) || !std::isfinite(e[0])) return out;
+  const double sse = levenbergMarquardtPaperEdge(profile, e, 40);
+  if (!std::isfinite(sse) || !(e[3] > e[2]) || !std::isfinite(e[0])) return out;
   out.ok = true;
   out.dPx = e[0];
   out.offsetPx = e[1];
   out.iMin = e[2];
   out.iMax = e[3];
-  out.sse = 2.0 * summary.final_cost;
+  out.sse = sse;
   return out;
 }
 
@@ -262,18 +295,15 @@ PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   return out;
 }
 
-PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start) {
-  PsfFitResult out;
-  std::vector<size_t> used;
-  for (size_t j = 0; j < start.size(); ++j)
-    if (start[j].ok) used.push_back(j);
-  if (used.size() < 6) {
-    out.message = "fewer than 6 edge profiles could be fitted";
-    return out;
-  }
-  // Start from the second moments: a disk of radius d has variance d^2/4, and the
-  // exact PSF across phi has r^2/4 + l^2 cos^2(phi - theta)/3 + 1/12, which is
-  // linear in (A, B, C) = (r^2/4 + l^2/6, l^2/6 cos 2 theta, l^2/6 sin 2 theta).
+namespace {
+struct MomentStart {
+  double r = 0, l = 0, theta = 0;
+};
+// Start from the second moments: a disk of radius d has variance d^2/4, and the
+// exact PSF across phi has r^2/4 + l^2 cos^2(phi - theta)/3 + 1/12, which is
+// linear in (A, B, C) = (r^2/4 + l^2/6, l^2/6 cos 2 theta, l^2/6 sin 2 theta).
+MomentStart momentStart(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start,
+                        const std::vector<size_t>& used) {
   double ata[3][3] = {}, atb[3] = {};
   for (size_t j : used) {
     const double phi = profiles[j].normalRad;
@@ -288,10 +318,34 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   cv::Vec3d abc;
   cv::solve(m, cv::Vec3d(atb[0], atb[1], atb[2]), abc, cv::DECOMP_SVD);
   const double l2 = 6.0 * std::hypot(abc[1], abc[2]);
-  const double lStart = std::max(0.3, std::sqrt(std::max(0.0, l2)));
-  const double rStart = std::max(0.3, std::sqrt(std::max(0.0, 4.0 * (abc[0] - l2 / 6.0))));
-  const double thetaStart = 0.5 * std::atan2(abc[2], abc[1]);
+  MomentStart ms;
+  ms.l = std::max(0.3, std::sqrt(std::max(0.0, l2)));
+  ms.r = std::max(0.3, std::sqrt(std::max(0.0, 4.0 * (abc[0] - l2 / 6.0))));
+  ms.theta = 0.5 * std::atan2(abc[2], abc[1]);
+  return ms;
+}
+}  // namespace
 
+double momentSupportPx(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& fits) {
+  std::vector<size_t> used;
+  for (size_t j = 0; j < fits.size(); ++j)
+    if (fits[j].ok) used.push_back(j);
+  if (used.size() < 6) return std::nan("");
+  const MomentStart ms = momentStart(profiles, fits, used);
+  return ms.r + ms.l + 0.71;
+}
+
+PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start) {
+  PsfFitResult out;
+  std::vector<size_t> used;
+  for (size_t j = 0; j < start.size(); ++j)
+    if (start[j].ok) used.push_back(j);
+  if (used.size() < 6) {
+    out.message = "fewer than 6 edge profiles could be fitted";
+    return out;
+  }
+  const MomentStart ms = momentStart(profiles, start, used);
+  const double rStart = ms.r, lStart = ms.l, thetaStart = ms.theta;
   double psf[3] = {rStart, lStart * std::cos(thetaStart), lStart * std::sin(thetaStart)};
   std::vector<std::array<double, 3>> edge(profiles.size());
   ceres::Problem::Options po;

@@ -1,10 +1,12 @@
 // Process (B): edge-profile fits and the PSF fit, for the two PSF families.
 //
-// Minimiser: Ceres' Levenberg-Marquardt trust region with automatic derivatives
-// (Jets through the closed-form ESFs of edge_model.h). The problems are small,
-// dense least squares with a good start, where LM converges in a few iterations
-// and needs no line search; the exact family's joint problem (3 PSF parameters +
-// 3 per profile) has the Schur structure that DENSE_SCHUR eliminates cheaply.
+// Minimiser: Levenberg-Marquardt throughout. The problems are small, dense least
+// squares with a good start, where LM converges in a few iterations and needs no
+// line search. The per-profile paper fits (4 parameters) use a hand-written LM
+// with analytic derivatives (Ceres' per-problem overhead dominated them); the
+// exact family's joint problem (3 PSF parameters + 3 per profile) uses Ceres' LM
+// with the analytic Jacobian of edge_model.h and DENSE_SCHUR, which eliminates
+// the per-profile blocks cheaply; Eq. 11 uses Ceres' LM with Jets.
 // The seed used a quasi-Newton method on the same sums of squares: LM minimises
 // the same objective, so `paper` stays the seed's estimator.
 #pragma once
@@ -69,6 +71,11 @@ PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::ve
 // and levels, started from the per-profile paper fits. Not ok when fewer than 6
 // profiles fitted, or the solver failed or returned non-finite values.
 PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start);
+
+// A quick estimate of the exact PSF's largest support r + l + 0.71 px (pixel)
+// from the per-profile paper widths' second moments (the start of fitExactPsf),
+// to size the profiles' bands before the joint fit. NaN with fewer than 6 fits.
+double momentSupportPx(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& fits);
 
 // The support half-width of the exact PSF across a normal at phi: r + l |cos(phi - theta)|.
 double exactSupportPx(const PsfEstimate& psf, double phiRad);

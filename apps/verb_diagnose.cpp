@@ -1,0 +1,136 @@
+// blurmatch diagnose SESSION: the image-formation model against the session's
+// pixels: where it fails, which physical effect is missing, the error ladder;
+// JSON (the contract of issue 5) and a self-contained HTML report.
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/verb.h"
+#include "config/files.h"
+#include "estimation/diagnose/diagnose.h"
+#include "estimation/diagnose/report.h"
+#include "estimation/model/effect.h"
+#include "session/session.h"
+
+namespace blurmatch::app {
+namespace {
+
+// "+a,+b" or "a,b" -> {"a", "b"}; InvalidArgument naming a bad item.
+Expected<std::vector<std::string>> parseEffectList(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream s(text);
+  std::string item;
+  while (std::getline(s, item, ',')) {
+    if (!item.empty() && item[0] == '+') item = item.substr(1);
+    if (item.empty()) return invalidArgument("--effects: empty effect name in \"" + text + "\"");
+    auto e = estimation::model::EffectRegistry::instance().make(item);
+    if (!e) return invalidArgument("--effects: " + e.status().message());
+    out.push_back(item);
+  }
+  return out;
+}
+
+class DiagnoseVerb : public Verb {
+ public:
+  std::string name() const override { return "diagnose"; }
+  std::string summary() const override {
+    return "Fit the image-formation model over a session, show where it fails and name the missing effect";
+  }
+  int order() const override { return 45; }
+  void configure(CLI::App& cmd) override {
+    cmd.add_option("session", sessionDir_, "The session folder (needs intrinsics and the marker's size)")->required();
+    cmd.add_option("--effects", effects_, "Effects to add to the base model: +name[,+name] (see docs/diagnose.md)");
+    cmd.add_option("--motion", motion_, "frame: motion free per frame (default); exposure: l from the image velocity "
+                                        "and the reported exposure")
+        ->check(CLI::IsMember({"frame", "exposure"}));
+    cmd.add_option("--json", jsonOut_, "Write the diagnosis as JSON to this file ('-' for stdout)");
+    cmd.add_option("--report", reportDir_, "Write the HTML report to DIR/index.html");
+    cmd.add_flag("--no-candidates", noCandidates_, "Fit the model only; try no candidate effect");
+    cmd.description(
+        "Fits the model (defocus, motion, pixel_aperture, photometry, plus --effects) to the pixels\n"
+        "around the marker in every usable frame, with the noise measured on the marker's plateaus\n"
+        "and held fixed, then refits with each effect not in the model and names the missing one\n"
+        "(delta BIC and the share of the excess chi2 it removes), or none, or says the residuals\n"
+        "stay unexplained. Exit 0 whatever the verdict; 1 if nothing could be fitted; 2 bad input.");
+  }
+
+  int run() override {
+    auto added = parseEffectList(effects_);
+    if (!added) return reportError(name(), added.status());
+    auto reader = session::SessionReader::open(sessionDir_);
+    if (!reader) return reportError(name(), reader.status());
+    const session::SessionInfo& info = reader->info();
+    if (!info.camera.intrinsics)
+      return reportError(name(), invalidArgument(sessionDir_ + "/session.json: camera.intrinsics: needed for the pose"));
+    if (!info.marker || !info.marker->sizeM)
+      return reportError(name(), invalidArgument(sessionDir_ + "/session.json: marker.size_m: needed for the pose"));
+    estimation::diagnose::InputSession in;
+    const auto& k = *info.camera.intrinsics;
+    in.camera = estimation::CameraModel{k.fx, k.fy, k.cx, k.cy, k.distortion};
+    in.width = info.camera.width, in.height = info.camera.height, in.bitDepth = info.camera.bitDepth;
+    in.markerSizeM = *info.marker->sizeM;
+    in.markerId = info.marker->id;
+    for (const auto& rec : reader->frames()) {
+      if (rec.status != "ok") continue;
+      auto image = reader->loadImage(rec);
+      if (!image) {
+        std::cerr << "blurmatch diagnose: warning: frame " << rec.index << ": " << image.status().message() << "\n";
+        continue;
+      }
+      in.frames.push_back({rec.index, *image, rec.exposureUs.value_or(0.0), rec.timestampNs.value_or(0)});
+    }
+    estimation::diagnose::DiagnoseOptions opt;
+    opt.addedEffects = *added;
+    opt.motionFromExposure = motion_ == "exposure";
+    opt.candidates = !noCandidates_;
+    auto result = estimation::diagnose::diagnoseSession(in, opt);
+    if (!result) {
+      const bool usage = result.status().code() == StatusCode::kInvalidArgument &&
+                         result.status().message().rfind("no frame could be used", 0) != 0;
+      if (usage) return reportError(name(), result.status());
+      std::cerr << "blurmatch diagnose: error: " << result.status().message() << "\n";
+      return kExitFailed;
+    }
+    const auto j = estimation::diagnose::toJson(*result);
+    if (!jsonOut_.empty()) {
+      const std::string text = j.dump(1) + "\n";
+      if (jsonOut_ == "-") {
+        std::cout << text;
+      } else if (Status s = writeFileAtomic(jsonOut_, text); !s.isOk()) {
+        return reportError(name(), s);
+      }
+    }
+    if (!reportDir_.empty()) {
+      if (Status s = estimation::diagnose::writeHtmlReport(*result, reportDir_, sessionDir_); !s.isOk())
+        return reportError(name(), s);
+    }
+    std::ostream& out = jsonOut_ == "-" ? std::cerr : std::cout;
+    out << "model:";
+    for (const auto& m : result->model) out << " " << m;
+    out << "\nchi2/dof " << result->fit.chi2Dof << ", rms " << result->fit.rmsDn << " DN over " << result->fit.residualCount
+        << " pixels (noise sigma " << result->noiseSigmaMidDn << " DN at mid-grey)\n";
+    for (const auto& c : result->candidates)
+      out << "  candidate " << c.effect << ": delta BIC " << c.deltaBic << ", chi2/dof after " << c.chi2DofAfter
+          << ", removes " << 100 * c.excessRemoved << " % of the excess\n";
+    out << "verdict: missing effect "
+        << (result->verdict.missingEffect ? *result->verdict.missingEffect : std::string("none"))
+        << (result->verdict.unexplained ? "; residuals unexplained" : "") << "\n";
+    return kExitOk;
+  }
+
+ private:
+  std::string sessionDir_;
+  std::string effects_;
+  std::string motion_ = "frame";
+  std::string jsonOut_;
+  std::string reportDir_;
+  bool noCandidates_ = false;
+};
+
+BLURMATCH_REGISTER_VERB(DiagnoseVerb)
+
+}  // namespace
+}  // namespace blurmatch::app

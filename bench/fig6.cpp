@@ -1,0 +1,123 @@
+// The seed's Fig. 6 on hw_sim frames: PSF error over the grid r 0.5..4.5 (step 0.5),
+// l 0..4.5 (step 0.5), theta k pi/8 (k = 0..7), a 160 px marker on 1024x768, noise on,
+// fixed seed; `paper` and `exact` side by side. Prints markdown tables.
+//   build-bench/bin/bench_fig6 [--session DIR] [--jobs N]
+// DIR (default build-bench/fig6_session) is rendered once and reused.
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "bench/estimation_bench_support.h"
+#include "estimation/estimator.h"
+#include "session/session.h"
+
+using namespace blurmatch;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+struct Errors {
+  std::vector<double> r, l, theta, rSigned, lSigned;
+  int failed = 0;
+};
+
+std::string fmt(double v, int digits = 3) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", digits, v);
+  return b;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string dir = "build-bench/fig6_session";
+  int jobs = 2;
+  for (int i = 1; i + 1 < argc; ++i) {
+    if (!std::strcmp(argv[i], "--session")) dir = argv[++i];
+    else if (!std::strcmp(argv[i], "--jobs")) jobs = std::atoi(argv[++i]);
+  }
+  if (Status s = bench::ensureSession(bench::fig6SceneYaml(), dir, jobs); !s.isOk()) {
+    std::cerr << s.toString() << "\n";
+    return 1;
+  }
+  auto reader = session::SessionReader::open(dir);
+  if (!reader) {
+    std::cerr << reader.status().toString() << "\n";
+    return 1;
+  }
+  std::map<std::string, Errors> all;
+  // By true r and by true l: signed and absolute errors per family.
+  std::map<std::string, std::map<double, Errors>> byR, byL;
+  std::map<std::string, std::vector<double>> times;
+  for (const auto& frame : reader->frames()) {
+    const auto* truth = reader->truthFor(frame.index);
+    auto image = reader->loadImage(frame);
+    if (!truth || !image) continue;
+    for (auto family : {estimation::PsfFamily::kPaper, estimation::PsfFamily::kExact}) {
+      const std::string name = estimation::psfFamilyName(family);
+      estimation::EstimatorOptions opt;
+      opt.family = family;
+      opt.expectedId = 93;
+      const auto e = estimation::estimateFrame(*image, nullptr, 0, opt);
+      times[name].push_back(e.timeUs);
+      Errors* sets[3] = {&all[name], &byR[name][truth->rPx], &byL[name][truth->lPx]};
+      for (Errors* s : sets) {
+        if (e.status != "ok") {
+          ++s->failed;
+          continue;
+        }
+        s->rSigned.push_back(e.psf.rPx - truth->rPx);
+        s->lSigned.push_back(e.psf.lPx - truth->lPx);
+        s->r.push_back(std::abs(e.psf.rPx - truth->rPx));
+        s->l.push_back(std::abs(e.psf.lPx - truth->lPx));
+        if (truth->lPx >= 1.0) s->theta.push_back(bench::thetaError(e.psf.thetaRad, truth->thetaRad));
+      }
+    }
+  }
+  const size_t n = reader->frames().size();
+  std::cout << "### Fig. 6 grid: " << n << " hw_sim frames (1024x768, 160 px marker, noise on, seed 6061)\n\n";
+  std::cout << "| | seed (paper's Fig. 6) | `paper` median abs | `paper` p95 abs | `exact` median abs | `exact` p95 abs | "
+               "goal (`exact`, median) |\n|---|---|---|---|---|---|---|\n";
+  auto& P = all["paper"];
+  auto& X = all["exact"];
+  std::cout << "| r (px) | +0.5 bias | " << fmt(bench::median(P.r)) << " | " << fmt(bench::quantile(P.r, 0.95)) << " | "
+            << fmt(bench::median(X.r)) << " | " << fmt(bench::quantile(X.r, 0.95)) << " | <= 0.05 |\n";
+  std::cout << "| l (px) | -0.5 bias | " << fmt(bench::median(P.l)) << " | " << fmt(bench::quantile(P.l, 0.95)) << " | "
+            << fmt(bench::median(X.l)) << " | " << fmt(bench::quantile(X.l, 0.95)) << " | <= 0.05 |\n";
+  std::cout << "| theta (rad), l >= 1 | within +-0.24 | " << fmt(bench::median(P.theta)) << " | "
+            << fmt(bench::quantile(P.theta, 0.95)) << " | " << fmt(bench::median(X.theta)) << " | "
+            << fmt(bench::quantile(X.theta, 0.95)) << " | <= 0.03 |\n";
+  std::cout << "| median signed r, l error | +0.5, -0.5 | " << fmt(bench::median(P.rSigned)) << ", "
+            << fmt(bench::median(P.lSigned)) << " | | " << fmt(bench::median(X.rSigned)) << ", "
+            << fmt(bench::median(X.lSigned)) << " | | |\n";
+  std::cout << "| frames not ok | | " << P.failed << " of " << n << " | | " << X.failed << " of " << n << " | | |\n\n";
+
+  auto table = [&](const char* title, std::map<std::string, std::map<double, Errors>>& by) {
+    std::cout << "By true " << title
+              << " (median signed error; abs p95 in brackets; theta over l >= 1):\n\n| " << title
+              << " | paper r | paper l | paper theta | exact r | exact l | exact theta | exact not ok |\n"
+                 "|---|---|---|---|---|---|---|---|\n";
+    for (auto& [v, xe] : by["exact"]) {
+      auto& pe = by["paper"][v];
+      auto cell = [](const std::vector<double>& s, const std::vector<double>& a) {
+        return fmt(bench::median(s), 2) + " (" + fmt(bench::quantile(a, 0.95), 2) + ")";
+      };
+      std::cout << "| " << fmt(v, 1) << " | " << cell(pe.rSigned, pe.r) << " | " << cell(pe.lSigned, pe.l) << " | "
+                << fmt(bench::median(pe.theta), 3) << " | " << cell(xe.rSigned, xe.r) << " | "
+                << cell(xe.lSigned, xe.l) << " | " << fmt(bench::median(xe.theta), 3) << " | " << xe.failed << " |\n";
+    }
+    std::cout << "\n";
+  };
+  table("r", byR);
+  table("l", byL);
+  std::cout << "Estimate time (thread CPU, median over frames): paper " << fmt(bench::median(times["paper"]) / 1000, 1)
+            << " ms, exact " << fmt(bench::median(times["exact"]) / 1000, 1) << " ms\n";
+  return 0;
+}

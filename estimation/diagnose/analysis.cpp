@@ -1,0 +1,223 @@
+#include "estimation/diagnose/analysis.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+
+#include <Eigen/Dense>
+
+namespace blurmatch::estimation::diagnose {
+namespace {
+
+using model::ForwardModel;
+using model::PixelKind;
+
+constexpr int kDiskSectors = 16;
+constexpr int kSideStretches = 8;
+
+struct PixelGeometry {
+  double s = 0, phi = 0, depth = 0, mx = 0, my = 0;
+  bool ok = false;
+};
+
+// The pixel's signed distance to its edge and the normal's angle, from the
+// frame's pose and the intrinsics (for plots and scores; the fit uses the model's own).
+PixelGeometry geometryOf(const model::ModelCamera& cam, const double* pose, const model::ModelPixel& px) {
+  PixelGeometry g;
+  double mx, my, d, mxu, myu, mxv, myv, d1;
+  const double* dist = cam.distortion.data();
+  if (!ForwardModel::markerPoint(cam, dist, pose, px.u, px.v, mx, my, d)) return g;
+  g.mx = mx, g.my = my, g.depth = d, g.ok = true;
+  if (px.kind == PixelKind::kInk || px.kind == PixelKind::kPaper) return g;
+  if (!ForwardModel::markerPoint(cam, dist, pose, px.u + 0.5, px.v, mxu, myu, d1) ||
+      !ForwardModel::markerPoint(cam, dist, pose, px.u, px.v + 0.5, mxv, myv, d1))
+    return g;
+  const double j00 = (mxu - mx) * 2, j01 = (mxv - mx) * 2, j10 = (myu - my) * 2, j11 = (myv - my) * 2;
+  double dm, n0, n1;
+  switch (px.kind) {
+    case PixelKind::kSide0: dm = my - 0.5, n0 = 0, n1 = 1; break;
+    case PixelKind::kSide1: dm = mx - 0.5, n0 = 1, n1 = 0; break;
+    case PixelKind::kSide2: dm = -0.5 - my, n0 = 0, n1 = -1; break;
+    case PixelKind::kSide3: dm = -0.5 - mx, n0 = -1, n1 = 0; break;
+    default: {
+      const double rho = std::hypot(mx, my) + 1e-12;
+      dm = marker::kDiskRadius - rho, n0 = -mx / rho, n1 = -my / rho;
+    }
+  }
+  const double gx = j00 * n0 + j10 * n1, gy = j01 * n0 + j11 * n1;
+  g.s = dm / std::hypot(gx, gy);
+  g.phi = std::atan2(gy, gx);
+  return g;
+}
+
+// The frame's PSF (r, l, theta) from its block, by effect name.
+void framePsf(const ForwardModel& model, const std::vector<double>& block, double& r, double& l, double& theta) {
+  r = l = theta = 0;
+  const int d = model.effectIndex("defocus"), m = model.effectIndex("motion");
+  if (d >= 0 && model.frameOffset(d) >= 0) r = block[model.frameOffset(d)];
+  if (m >= 0 && model.frameOffset(m) >= 0) l = block[model.frameOffset(m)], theta = block[model.frameOffset(m) + 1];
+}
+
+double zScore(double projection, double norm2) { return norm2 > 0 ? projection / std::sqrt(norm2) : 0.0; }
+
+}  // namespace
+
+ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelCamera& cam,
+                                  const std::vector<FitFrame>& frames, const SessionFit& fit) {
+  ResidualAnalysis out;
+  double asymP = 0, asymN = 0, tailSum = 0, hP = 0, hN = 0;
+  int64_t tailN = 0;
+  std::vector<double> curvatureT, levelT;
+  struct Group {
+    EdgeProfileResidual p;
+    double sumZ2 = 0, widthP = 0, shiftP = 0, depth = 0;
+    int n = 0;
+  };
+  std::vector<Group> all;
+  std::vector<std::pair<double, double>> widthDepth;  // (depth - centre, width proxy), weights via n
+  std::vector<double> widthW;
+  std::vector<std::pair<double, size_t>> frameChi2;
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const auto& frame = frames[f];
+    const auto& block = fit.params.frames[f];
+    double r, l, theta;
+    framePsf(model, block, r, l, theta);
+    std::map<std::pair<int, int>, Group> groups;
+    std::map<int, std::pair<double, int>> levelBins;
+    int u0 = 1 << 30, v0 = 1 << 30, u1 = -1, v1 = -1;
+    double chi2 = 0;
+    for (const auto& px : frame.pixels) u0 = std::min(u0, px.u), v0 = std::min(v0, px.v), u1 = std::max(u1, px.u),
+                                         v1 = std::max(v1, px.v);
+    ResidualImage img;
+    img.frame = f, img.frameIndex = frame.index;
+    if (u1 >= 0) {
+      img.u0 = u0, img.v0 = v0, img.width = u1 - u0 + 1, img.height = v1 - v0 + 1;
+      img.z.assign(static_cast<size_t>(img.width) * img.height, std::nanf(""));
+    }
+    for (size_t i = 0; i < frame.pixels.size(); ++i) {
+      const auto& px = frame.pixels[i];
+      const double res = fit.residualsDn[f][i];
+      const double z = res / px.sigma;
+      chi2 += z * z;
+      img.z[static_cast<size_t>(px.v - v0) * img.width + (px.u - u0)] = static_cast<float>(z);
+      const PixelGeometry g = geometryOf(cam, block.data(), px);
+      if (!g.ok) continue;
+      if (px.kind == PixelKind::kInk || px.kind == PixelKind::kPaper) {
+        const int bin = static_cast<int>(std::floor((std::atan2(g.my, g.mx) + M_PI) / (2 * M_PI) * 8)) % 8 +
+                        (px.kind == PixelKind::kInk ? 0 : 8);
+        levelBins[bin].first += z, levelBins[bin].second += 1;
+        continue;
+      }
+      const double support = r + l * std::abs(std::cos(g.phi - theta)) +
+                             0.5 * (std::abs(std::cos(g.phi)) + std::abs(std::sin(g.phi)));
+      const double sc = std::max(support, 0.5);
+      const double u = g.s / sc;
+      if (std::abs(u) < 1) {
+        const double bump = 1 - std::abs(u);
+        asymP += z * bump, asymN += bump * bump;
+        const double hs = std::cos(g.phi) * (u > 0 ? 1 : -1);
+        hP += z * hs, hN += hs * hs;
+      } else if (std::abs(g.s) < support + 2.5) {
+        tailSum += z * z, ++tailN;
+      }
+      int key, sector;
+      if (px.kind == PixelKind::kDisk) {
+        key = 4;
+        sector = static_cast<int>(std::floor((std::atan2(g.my, g.mx) + M_PI) / (2 * M_PI) * kDiskSectors)) %
+                 kDiskSectors;
+      } else {
+        key = static_cast<int>(px.kind);
+        const double along = (key == 0 || key == 2) ? g.mx : g.my;
+        sector = std::clamp(static_cast<int>(std::floor((along + 0.5) * kSideStretches)), 0, kSideStretches - 1);
+      }
+      Group& gr = groups[{key, sector}];
+      gr.p.frame = f, gr.p.frameIndex = frame.index;
+      gr.p.edge = key == 4 ? "disk" : "side" + std::to_string(key);
+      gr.p.sector = sector;
+      gr.sumZ2 += z * z;
+      ++gr.n;
+      gr.p.normalRad += g.phi;  // averaged below (sectors are narrow)
+      gr.depth += g.depth - block[5];
+      if (std::abs(u) < 1) {
+        gr.widthP += -z * (u > 0 ? 1 : -1);
+        gr.shiftP += z;
+      }
+      gr.p.points.push_back({g.s, px.value, fit.predictedDn[f][i]});
+    }
+    frameChi2.push_back({chi2 / std::max<size_t>(1, frame.pixels.size()), f});
+    out.images.push_back(std::move(img));
+    // Side curvature: a parabola through the stretches' edge shifts, per side.
+    for (int side = 0; side < 4; ++side) {
+      std::vector<double> xs, ys, ws;
+      for (int k = 0; k < kSideStretches; ++k) {
+        const auto it = groups.find({side, k});
+        if (it == groups.end() || it->second.n < 5) continue;
+        xs.push_back((k + 0.5) / kSideStretches * 2 - 1);
+        ys.push_back(it->second.shiftP / it->second.n);
+        ws.push_back(it->second.n);
+      }
+      if (xs.size() < 5) continue;
+      Eigen::MatrixXd a(xs.size(), 3);
+      Eigen::VectorXd b(xs.size());
+      for (size_t k = 0; k < xs.size(); ++k) {
+        const double w = std::sqrt(ws[k]);
+        a(k, 0) = w, a(k, 1) = w * xs[k], a(k, 2) = w * xs[k] * xs[k], b(k) = w * ys[k];
+      }
+      const Eigen::MatrixXd ata = a.transpose() * a;
+      const Eigen::VectorXd c = ata.ldlt().solve(a.transpose() * b);
+      const double var = ata.inverse()(2, 2);
+      curvatureT.push_back(c(2) / std::sqrt(std::max(var, 1e-12)));
+    }
+    for (const auto& [bin, sn] : levelBins)
+      if (sn.second >= 10) levelT.push_back(sn.first / std::sqrt(sn.second));
+    for (auto& [key, gr] : groups) {
+      if (gr.n == 0) continue;
+      gr.p.chi2PerPixel = gr.sumZ2 / gr.n;
+      gr.p.normalRad /= gr.n;
+      gr.p.widthChangePx = gr.widthP / gr.n;
+      gr.p.shiftPx = gr.shiftP / gr.n;
+      gr.depth /= gr.n;
+      std::sort(gr.p.points.begin(), gr.p.points.end(),
+                [](const ProfilePoint& x, const ProfilePoint& y) { return x.sPx < y.sPx; });
+      widthDepth.push_back({gr.depth, gr.widthP / gr.n});
+      widthW.push_back(gr.n);
+      all.push_back(std::move(gr));
+    }
+  }
+  // Width against depth: the slope's z-score (weighted least squares).
+  if (widthDepth.size() >= 3) {
+    double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (size_t k = 0; k < widthDepth.size(); ++k) {
+      const double w = widthW[k];
+      const double x = widthDepth[k].first, y = widthDepth[k].second;
+      sw += w, sx += w * x, sy += w * y, sxx += w * x * x, sxy += w * x * y;
+    }
+    const double det = sw * sxx - sx * sx;
+    if (det > 0) {
+      const double slope = (sw * sxy - sx * sy) / det;
+      // Each group's proxy has variance ~1 / n (z units): slope variance sw / det.
+      out.scores.widthVsPosition = std::abs(slope) / std::sqrt(sw / det);
+    }
+  }
+  auto rmsOf = [](const std::vector<double>& t) {
+    if (t.empty()) return 0.0;
+    double s = 0;
+    for (double x : t) s += x * x;
+    return std::sqrt(s / t.size());
+  };
+  out.scores.profileAsymmetry = std::abs(zScore(asymP, asymN));
+  out.scores.tailExcess = tailN > 0 ? (tailSum - tailN) / std::sqrt(2.0 * tailN) : 0;
+  out.scores.sideCurvature = rmsOf(curvatureT);
+  out.scores.levelVariation = rmsOf(levelT);
+  out.scores.horizontalAsymmetry = std::abs(zScore(hP, hN));
+  std::sort(all.begin(), all.end(), [](const Group& a, const Group& b) { return a.p.chi2PerPixel > b.p.chi2PerPixel; });
+  for (auto& g : all) out.profiles.push_back(std::move(g.p));
+  std::sort(frameChi2.begin(), frameChi2.end(), std::greater<>());
+  std::vector<ResidualImage> sorted;
+  for (const auto& [c, f] : frameChi2) sorted.push_back(std::move(out.images[f]));
+  out.images = std::move(sorted);
+  return out;
+}
+
+}  // namespace blurmatch::estimation::diagnose

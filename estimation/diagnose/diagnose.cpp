@@ -1,0 +1,337 @@
+#include "estimation/diagnose/diagnose.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include "config/log.h"
+#include "estimation/estimator.h"
+#include "estimation/model/pixel_selection.h"
+
+namespace blurmatch::estimation::diagnose {
+namespace {
+
+using model::ForwardModel;
+
+struct Prepared {
+  model::ModelCamera cam;
+  std::vector<FitFrame> frames;
+  ModelParams start;  // base model layout
+  std::vector<size_t> frameOfInput;
+  std::vector<model::PlateauNoise> plateaus;
+};
+
+double medianOf(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// Image velocity of the marker centre (px / us) from neighbouring poses and timestamps.
+void tieMotion(const model::ModelCamera& cam, std::vector<FitFrame>& frames, const std::vector<int64_t>& tNs,
+               const ModelParams& start) {
+  std::vector<cv::Point2d> centre;
+  for (const auto& b : start.frames) centre.emplace_back(cam.fx * b[3] / b[5] + cam.cx, cam.fy * b[4] / b[5] + cam.cy);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const size_t a = i > 0 ? i - 1 : i, b = i + 1 < frames.size() ? i + 1 : i;
+    const double dtUs = (tNs[b] - tNs[a]) * 1e-3;
+    if (a == b || dtUs <= 0) continue;
+    const cv::Point2d v = (centre[b] - centre[a]) / dtUs;
+    frames[i].context.motionFromExposure = true;
+    frames[i].context.speedPxPerUs = std::hypot(v.x, v.y);
+    double dir = std::atan2(v.y, v.x);
+    if (dir < 0) dir += M_PI;
+    if (dir >= M_PI) dir -= M_PI;
+    frames[i].context.velocityRad = dir;
+  }
+}
+
+Expected<Prepared> prepare(const InputSession& session, const DiagnoseOptions& options,
+                           std::vector<FrameDiagnosis>& diag) {
+  Prepared p;
+  p.cam.width = session.width, p.cam.height = session.height;
+  p.cam.fx = session.camera.fx, p.cam.fy = session.camera.fy, p.cam.cx = session.camera.cx,
+  p.cam.cy = session.camera.cy;
+  p.cam.distortion = session.camera.distortion;
+  p.cam.fullScale = std::pow(2.0, session.bitDepth) - 1;
+  p.cam.markerSizeM = session.markerSizeM;
+  if (!(session.markerSizeM > 0) || !(session.camera.fx > 0))
+    return invalidArgument("diagnose needs the camera's intrinsics and the marker's size (session.json)");
+  EstimatorOptions eo;
+  eo.expectedId = session.markerId;
+  eo.saturationLevel = p.cam.fullScale;
+  int markerId = -1;
+  std::vector<int64_t> tNs;
+  std::ostringstream statuses;
+  for (size_t i = 0; i < session.frames.size(); ++i) {
+    const auto& in = session.frames[i];
+    FrameDiagnosis d;
+    d.index = in.index;
+    const FrameEstimate e = estimateFrame(in.image, &session.camera, session.markerSizeM, eo);
+    d.status = e.status;
+    d.message = e.message;
+    if (e.status == "ok" && !e.pose) d.status = "no_pose", d.message = "the estimator returned no pose";
+    if (d.status == "ok" && markerId >= 0 && e.markerId != markerId)
+      d.status = "wrong_id", d.message = "another marker than the session's first";
+    if (d.status != "ok") {
+      statuses << " " << in.index << ":" << d.status;
+      diag.push_back(d);
+      continue;
+    }
+    markerId = e.markerId;
+    p.cam.markerId = markerId;
+    for (const auto& edge : e.edges) d.measuredWidths.push_back({edge.normalRad, edge.widthPx});
+    const std::array<double, 6> pose{e.pose->rvec[0], e.pose->rvec[1], e.pose->rvec[2],
+                                     e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]};
+    auto px = model::selectPixels(in.image, p.cam, pose, e.psf.rPx + e.psf.lPx);
+    if (px.pixels.size() < 200 || px.ink.pairs < 20 || px.paper.pairs < 20) {
+      d.status = "too_few_pixels";
+      d.message = "fewer than 200 model pixels or no flat plateaus (marker too small or too blurred)";
+      statuses << " " << in.index << ":" << d.status;
+      diag.push_back(d);
+      continue;
+    }
+    // Frame block of the base model: pose, r, l, theta, ink, paper.
+    p.start.frames.push_back({pose[0], pose[1], pose[2], pose[3], pose[4], pose[5], e.psf.rPx, e.psf.lPx,
+                              e.psf.thetaRad, px.ink.meanDn, px.paper.meanDn});
+    p.plateaus.push_back(px.ink);
+    p.plateaus.push_back(px.paper);
+    FitFrame ff;
+    ff.index = in.index;
+    ff.context.exposureUs = in.exposureUs;
+    ff.pixels = std::move(px.pixels);
+    p.frames.push_back(std::move(ff));
+    p.frameOfInput.push_back(diag.size());
+    tNs.push_back(in.timestampNs);
+    d.lMeasuredPx = e.psf.lPx;
+    diag.push_back(d);
+  }
+  if (p.frames.empty()) return invalidArgument("no frame could be used (index:status):" + statuses.str());
+  if (options.motionFromExposure) {
+    if (p.frames.size() < 2) return invalidArgument("--motion exposure needs at least two usable frames");
+    for (size_t i = 0; i < p.frames.size(); ++i)
+      if (!(p.frames[i].context.exposureUs > 0) || tNs[i] == 0)
+        return invalidArgument("--motion exposure: frame " + std::to_string(p.frames[i].index) +
+                               " has no exposure_us or timestamp_ns");
+    tieMotion(p.cam, p.frames, tNs, p.start);
+  }
+  return p;
+}
+
+// Fits `model` from `start` (in `startModel`'s layout); each session effect
+// new to the model is tried from each of its starting points, the best kept.
+SessionFit fitFrom(const ForwardModel& model, const ForwardModel& startModel, const ModelParams& start,
+                   const Prepared& p, const DiagnoseOptions& options, double typicalDepthM) {
+  ModelParams s0 = startParams(model, startModel, start);
+  std::vector<ModelParams> starts{s0};
+  for (size_t i = 0; i < model.effects().size(); ++i) {
+    const int b = model.sessionBlock(i);
+    if (b < 0 || startModel.effectIndex(model.effects()[i]->name()) >= 0) continue;
+    const auto alternatives = model.effects()[i]->starts(typicalDepthM);
+    for (size_t k = 0; k < alternatives.size(); ++k) {
+      if (k == 0) {
+        starts[0].session[b] = alternatives[0];
+        continue;
+      }
+      ModelParams alt = starts[0];
+      alt.session[b] = alternatives[k];
+      starts.push_back(alt);
+    }
+  }
+  SessionFit best;
+  bool have = false;
+  for (const auto& s : starts) {
+    SessionFit f = fitSession(model, p.cam, p.frames, s, options.fit);
+    if (!have || f.chi2 < best.chi2) best = std::move(f), have = true;
+  }
+  return best;
+}
+
+std::vector<std::pair<std::string, std::vector<std::tuple<std::string, double, double>>>> paramTable(
+    const ForwardModel& model, const SessionFit& fit) {
+  std::vector<std::pair<std::string, std::vector<std::tuple<std::string, double, double>>>> out;
+  for (size_t i = 0; i < model.effects().size(); ++i) {
+    const auto& e = *model.effects()[i];
+    const auto specs = e.params();
+    std::vector<std::tuple<std::string, double, double>> rows;
+    for (size_t k = 0; k < specs.size(); ++k) {
+      if (model.sessionBlock(i) >= 0) {
+        const int b = model.sessionBlock(i);
+        rows.emplace_back(specs[k].name, fit.params.session[b][k], fit.sigmas.session[b][k]);
+      } else if (model.frameOffset(i) >= 0) {
+        std::vector<double> v, s;
+        for (size_t f = 0; f < fit.params.frames.size(); ++f) {
+          v.push_back(fit.params.frames[f][model.frameOffset(i) + k]);
+          s.push_back(fit.sigmas.frames[f][model.frameOffset(i) + k]);
+        }
+        rows.emplace_back(specs[k].name, medianOf(v), medianOf(s));  // per frame: the medians
+      }
+    }
+    out.push_back({e.name(), rows});
+  }
+  return out;
+}
+
+}  // namespace
+
+Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const DiagnoseOptions& options) {
+  DiagnoseResult result;
+  result.motionFromExposure = options.motionFromExposure;
+  // Validate the model before the (slow) per-frame estimates.
+  for (const auto& name : options.addedEffects) {
+    BM_ASSIGN_OR_RETURN(auto e, model::EffectRegistry::instance().make(name));
+    if (e->base()) return invalidArgument("effect \"" + name + "\" is in the base model already");
+    if (e->needsExposureMotion() && !options.motionFromExposure)
+      return invalidArgument("effect \"" + name + "\" needs --motion exposure");
+  }
+  BM_ASSIGN_OR_RETURN(ForwardModel base, ForwardModel::create({}));
+  BM_ASSIGN_OR_RETURN(ForwardModel full, ForwardModel::create(options.addedEffects));
+  using Clock = std::chrono::steady_clock;
+  auto seconds = [](Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); };
+  auto t0 = Clock::now();
+  std::vector<FrameDiagnosis> diag;
+  BM_ASSIGN_OR_RETURN(Prepared p, prepare(session, options, diag));
+  result.estimateSeconds = seconds(t0);
+  t0 = Clock::now();
+  result.fullScale = p.cam.fullScale;
+  BM_ASSIGN_OR_RETURN(result.noise, model::measureNoise(p.plateaus));
+  result.noiseSigmaMidDn = result.noise.sigmaDn(0.5 * p.cam.fullScale);
+  std::vector<double> depths;
+  for (const auto& b : p.start.frames) depths.push_back(b[5]);
+  const double typicalDepth = medianOf(depths);
+
+  // The base model: sigmas from the start, fit, sigmas from the fit (held fixed from here), refit.
+  assignSigmas(base, p.cam, result.noise, p.start, p.frames);
+  SessionFit baseFit = fitSession(base, p.cam, p.frames, p.start, options.fit);
+  assignSigmas(base, p.cam, result.noise, baseFit.params, p.frames);
+  baseFit = fitSession(base, p.cam, p.frames, baseFit.params, options.fit);
+  result.ladder.push_back({"base", base.names(), baseFit.chi2Dof, baseFit.rmsDn});
+
+  // The requested model, one added effect at a time (the error ladder).
+  SessionFit fit = baseFit;
+  const ForwardModel* prevModel = &base;
+  std::vector<ForwardModel> steps;
+  steps.reserve(options.addedEffects.size());
+  for (size_t k = 0; k < options.addedEffects.size(); ++k) {
+    std::vector<std::string> names(options.addedEffects.begin(), options.addedEffects.begin() + k + 1);
+    BM_ASSIGN_OR_RETURN(ForwardModel m, ForwardModel::create(names));
+    steps.push_back(std::move(m));
+    fit = fitFrom(steps.back(), *prevModel, fit.params, p, options, typicalDepth);
+    prevModel = &steps.back();
+    result.ladder.push_back({"+" + options.addedEffects[k], steps.back().names(), fit.chi2Dof, fit.rmsDn});
+  }
+  const ForwardModel& model = steps.empty() ? base : steps.back();
+  result.model = model.names();
+  result.fit = fit;
+  result.params = paramTable(model, fit);
+  result.analysis = analyseResiduals(model, p.cam, p.frames, fit);
+
+  result.fitSeconds = seconds(t0);
+  t0 = Clock::now();
+  // Candidates: every registered effect not in the model.
+  DiagnoseOptions candidateOptions = options;
+  candidateOptions.fit.maxIterations = options.candidateIterations;
+  if (options.candidates) {
+    std::set<std::string> inModel(result.model.begin(), result.model.end());
+    const double dof0 = static_cast<double>(fit.residualCount - fit.parameterCount);
+    const double excess0 = fit.chi2 - dof0;
+    for (const auto& name : model::EffectRegistry::instance().names()) {
+      if (inModel.count(name) ||
+          std::find(options.skipCandidates.begin(), options.skipCandidates.end(), name) != options.skipCandidates.end())
+        continue;
+      auto probe = model::EffectRegistry::instance().make(name);
+      if (!probe || (*probe)->base() || (*probe)->params().empty()) continue;
+      if ((*probe)->needsExposureMotion() && !options.motionFromExposure) continue;
+      std::vector<std::string> names(options.addedEffects);
+      names.push_back(name);
+      auto cm = ForwardModel::create(names);
+      if (!cm) continue;
+      const SessionFit cf = fitFrom(*cm, model, fit.params, p, candidateOptions, typicalDepth);
+      CandidateResult c;
+      c.effect = name;
+      c.converged = cf.converged;
+      c.deltaBic = cf.bic - fit.bic;
+      c.chi2DofAfter = cf.chi2Dof;
+      c.excessRemoved = excess0 > 0 ? (fit.chi2 - cf.chi2) / excess0 : 0.0;
+      const int idx = cm->effectIndex(name);
+      const auto specs = (*probe)->params();
+      for (size_t k = 0; k < specs.size(); ++k) {
+        c.paramNames.push_back(specs[k].name);
+        c.values.push_back(cf.params.session[cm->sessionBlock(idx)][k]);
+        c.sigmas.push_back(cf.sigmas.session[cm->sessionBlock(idx)][k]);
+      }
+      BM_LOG(Diagnose, Info) << "candidate " << name << ": delta BIC " << c.deltaBic << ", chi2/dof "
+                             << c.chi2DofAfter;
+      result.candidates.push_back(std::move(c));
+    }
+    std::sort(result.candidates.begin(), result.candidates.end(),
+              [](const CandidateResult& a, const CandidateResult& b) { return a.deltaBic < b.deltaBic; });
+  }
+
+  result.candidatesSeconds = seconds(t0);
+  // The verdict.
+  const double dof = std::max(1.0, static_cast<double>(fit.residualCount - fit.parameterCount));
+  const CandidateResult* named = nullptr;
+  for (const auto& c : result.candidates) {
+    if (c.deltaBic <= kVerdictDeltaBic && c.excessRemoved >= kVerdictExcessFraction &&
+        fit.chi2Dof - c.chi2DofAfter >= kVerdictMinChi2DofDrop) {
+      named = &c;
+      break;
+    }
+  }
+  double after = fit.chi2Dof;
+  std::ostringstream why;
+  if (named) {
+    result.verdict.missingEffect = named->effect;
+    after = named->chi2DofAfter;
+    why << named->effect << ": delta BIC " << named->deltaBic << ", removes " << 100 * named->excessRemoved
+        << " % of the excess chi2, chi2/dof " << fit.chi2Dof << " -> " << after;
+    std::vector<std::string> names(result.model.begin() + base.effects().size(), result.model.end());
+    result.ladder.push_back({"+" + named->effect + " (verdict)", {}, named->chi2DofAfter, 0});
+    result.ladder.back().model = result.model;
+    result.ladder.back().model.push_back(named->effect);
+  } else {
+    why << "no candidate passes delta BIC <= " << kVerdictDeltaBic << " with >= " << 100 * kVerdictExcessFraction
+        << " % of the excess chi2 removed";
+  }
+  const double excess = (after - 1.0) * dof;
+  result.verdict.unexplained = after > kUnexplainedChi2Dof && excess > kUnexplainedSigmas * std::sqrt(2 * dof);
+  if (result.verdict.unexplained) why << "; residuals remain unexplained (chi2/dof " << after << ")";
+  result.verdict.reason = why.str();
+
+  // Per frame.
+  const int motion = model.effectIndex("motion");
+  for (size_t f = 0; f < p.frames.size(); ++f) {
+    FrameDiagnosis& d = diag[p.frameOfInput[f]];
+    double c2 = 0, ss = 0;
+    for (size_t i = 0; i < p.frames[f].pixels.size(); ++i) {
+      const double r = fit.residualsDn[f][i];
+      c2 += std::pow(r / p.frames[f].pixels[i].sigma, 2), ss += r * r;
+    }
+    const double n = static_cast<double>(p.frames[f].pixels.size());
+    d.pixels = static_cast<int>(n);
+    d.chi2Dof = c2 / std::max(1.0, n - model.frameParamCount());
+    d.rmsDn = std::sqrt(ss / std::max(1.0, n));
+    for (size_t i = 0; i < model.effects().size(); ++i) {
+      if (model.frameOffset(i) < 0) continue;
+      const auto specs = model.effects()[i]->params();
+      for (size_t k = 0; k < specs.size(); ++k)
+        d.params.push_back({specs[k].name, fit.params.frames[f][model.frameOffset(i) + k]});
+    }
+    if (options.motionFromExposure && motion >= 0) {
+      const auto& c = p.frames[f].context;
+      double offset = 0;
+      const int eo = model.effectIndex("exposure_offset");
+      if (eo >= 0) offset = fit.params.session[model.sessionBlock(eo)][0];
+      d.lPredictedPx = c.speedPxPerUs * (c.exposureUs + offset) * 0.5;
+    } else {
+      d.lMeasuredPx = std::nan("");
+    }
+  }
+  result.frames = std::move(diag);
+  return result;
+}
+
+}  // namespace blurmatch::estimation::diagnose

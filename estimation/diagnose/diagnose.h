@@ -1,0 +1,119 @@
+// `blurmatch diagnose`: the model against the measurement over a session. Fits
+// the model (the base effects plus any added ones) to every usable frame,
+// shows where it fails (residuals per pixel, per edge profile, per direction,
+// per position), tries each effect not in the model as a candidate, and names
+// the missing one, or none, or says the residuals stay unexplained.
+//
+// Verdict rules (docs/diagnose.md has the why):
+//   a candidate is named when  delta BIC <= kVerdictDeltaBic          (strong evidence)
+//                         and  it removes >= kVerdictExcessFraction of the excess chi2 (chi2 - dof)
+//                         and  it lowers chi2/dof by >= kVerdictMinChi2DofDrop   (a material change);
+//   the best such candidate (lowest delta BIC) is the missing effect;
+//   "unexplained" when chi2/dof after it (or of the model, if none is named) is
+//   above kUnexplainedChi2Dof (above the model's own approximation error, which
+//   gives 1.00..1.03 on clean simulated data) and its excess is above
+//   kUnexplainedSigmas standard deviations of a chi2 with that dof.
+//   kCompleteChi2Dof (1.1) is the bar a completed model must reach.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "config/status.h"
+#include "estimation/camera_model.h"
+#include "estimation/diagnose/analysis.h"
+#include "estimation/diagnose/session_fit.h"
+
+namespace blurmatch::estimation::diagnose {
+
+inline constexpr double kVerdictDeltaBic = -10.0;
+inline constexpr double kVerdictExcessFraction = 0.5;
+inline constexpr double kVerdictMinChi2DofDrop = 0.02;
+inline constexpr double kCompleteChi2Dof = 1.1;
+inline constexpr double kUnexplainedChi2Dof = 1.05;
+inline constexpr double kUnexplainedSigmas = 5.0;
+
+struct InputFrame {
+  int64_t index = 0;
+  cv::Mat image;            // CV_8UC1 or CV_16UC1
+  double exposureUs = 0;    // 0: unknown
+  int64_t timestampNs = 0;  // 0: unknown
+};
+
+struct InputSession {
+  CameraModel camera;
+  int width = 0, height = 0;
+  int bitDepth = 8;
+  double markerSizeM = 0;
+  std::optional<int> markerId;
+  std::vector<InputFrame> frames;
+};
+
+struct DiagnoseOptions {
+  std::vector<std::string> addedEffects;  // --effects +a,+b (registry names)
+  bool motionFromExposure = false;        // --motion exposure
+  bool candidates = true;                 // try every effect not in the model
+  std::vector<std::string> skipCandidates;  // registered effects not to try
+  FitOptions fit;
+  int candidateIterations = 25;           // LM iterations of a candidate's refit (started from the model's fit)
+};
+
+struct CandidateResult {
+  std::string effect;
+  bool converged = false;
+  double deltaBic = 0;
+  double chi2DofAfter = 0;
+  double excessRemoved = 0;  // (chi2 without - chi2 with) / (chi2 without - dof without)
+  std::vector<std::string> paramNames;
+  std::vector<double> values, sigmas;
+};
+
+struct LadderStep {
+  std::string label;  // "base", "+response_curve", ...
+  std::vector<std::string> model;
+  double chi2Dof = 0, rmsDn = 0;
+};
+
+struct FrameDiagnosis {
+  int64_t index = 0;
+  std::string status;  // "ok" (fitted) or the estimator's status
+  std::string message;
+  int pixels = 0;
+  double chi2Dof = 0, rmsDn = 0;
+  std::vector<std::pair<std::string, double>> params;  // frame-scope parameters, by "effect.param"
+  double lMeasuredPx = std::nan(""), lPredictedPx = std::nan("");  // --motion exposure
+  std::vector<std::pair<double, double>> measuredWidths;  // estimator: (normal angle, width)
+};
+
+struct Verdict {
+  std::optional<std::string> missingEffect;
+  bool unexplained = false;
+  std::string reason;
+};
+
+struct DiagnoseResult {
+  std::vector<std::string> model;
+  model::NoiseModel noise;
+  double noiseSigmaMidDn = 0;
+  SessionFit fit;  // of the model
+  std::vector<std::pair<std::string, std::vector<std::tuple<std::string, double, double>>>> params;  // effect -> (param, value, sigma)
+  std::vector<CandidateResult> candidates;  // best (lowest delta BIC) first
+  Verdict verdict;
+  std::vector<LadderStep> ladder;
+  std::vector<FrameDiagnosis> frames;
+  ResidualAnalysis analysis;  // of the model's residuals
+  bool motionFromExposure = false;
+  double fullScale = 255;
+  double estimateSeconds = 0, fitSeconds = 0, candidatesSeconds = 0;  // wall time of the stages
+};
+
+// Runs the diagnosis. InvalidArgument for an unknown or duplicate effect, for
+// --motion exposure without timestamps and exposures, or when no frame is usable
+// (the message lists the frames' statuses).
+Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const DiagnoseOptions& options);
+
+}  // namespace blurmatch::estimation::diagnose

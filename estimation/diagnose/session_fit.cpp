@@ -1,0 +1,263 @@
+#include "estimation/diagnose/session_fit.h"
+
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include <Eigen/Dense>
+#include <ceres/ceres.h>
+
+#include "config/log.h"
+
+namespace blurmatch::estimation::diagnose {
+namespace {
+
+using model::ForwardModel;
+using model::ModelCamera;
+
+// One residual block per frame: every selected pixel of the frame.
+// params[0] = the frame block (pose rvec, tvec, then the frame-scope effects'
+// parameters), params[1..] = the session blocks in model order.
+struct FrameResidual {
+  const ForwardModel* model;
+  const ModelCamera* cam;
+  const FitFrame* frame;
+  int sessionBlocks;
+  template <typename T>
+  bool operator()(T const* const* params, T* residuals) const {
+    const T* session[32];
+    for (int b = 0; b < sessionBlocks; ++b) session[b] = params[1 + b];
+    const auto state = model->prepare(*cam, frame->context, params[0], session);
+    for (size_t i = 0; i < frame->pixels.size(); ++i) {
+      const auto& px = frame->pixels[i];
+      residuals[i] = (T(px.value) - model->predict(*cam, state, px)) / px.sigma;
+    }
+    return true;
+  }
+};
+
+ceres::CostFunction* makeCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame) {
+  auto* cost = new ceres::DynamicAutoDiffCostFunction<FrameResidual, model::kJetStride>(
+      new FrameResidual{&model, &cam, &frame, model.sessionBlockCount()});
+  cost->AddParameterBlock(model.frameParamCount());
+  for (size_t i = 0; i < model.effects().size(); ++i)
+    if (model.sessionBlock(i) >= 0) cost->AddParameterBlock(static_cast<int>(model.effects()[i]->params().size()));
+  cost->SetNumResiduals(static_cast<int>(frame.pixels.size()));
+  return cost;
+}
+
+// Bounds and fixed parameters of a frame block.
+void constrainFrame(const ForwardModel& model, const FitFrame& frame, ceres::Problem& problem, double* block) {
+  std::vector<int> fixed;
+  for (size_t i = 0; i < model.effects().size(); ++i) {
+    const int off = model.frameOffset(i);
+    if (off < 0) continue;
+    const auto specs = model.effects()[i]->params();
+    for (size_t k = 0; k < specs.size(); ++k) {
+      if (specs[k].lower > -1e8) problem.SetParameterLowerBound(block, off + static_cast<int>(k), specs[k].lower);
+      if (specs[k].upper < 1e8) problem.SetParameterUpperBound(block, off + static_cast<int>(k), specs[k].upper);
+    }
+    if (model.effects()[i]->name() == "motion" && frame.context.motionFromExposure) {
+      fixed.push_back(off);
+      fixed.push_back(off + 1);
+    }
+  }
+  if (!fixed.empty()) problem.SetManifold(block, new ceres::SubsetManifold(model.frameParamCount(), fixed));
+}
+
+std::vector<int> fixedFrameParams(const ForwardModel& model, const FitFrame& frame) {
+  std::vector<int> fixed;
+  if (!frame.context.motionFromExposure) return fixed;
+  for (size_t i = 0; i < model.effects().size(); ++i)
+    if (model.effects()[i]->name() == "motion" && model.frameOffset(i) >= 0)
+      fixed = {model.frameOffset(i), model.frameOffset(i) + 1};
+  return fixed;
+}
+
+bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, std::string& message) {
+  ceres::Solver::Options so;
+  so.linear_solver_type = schur ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
+  so.max_num_iterations = options.maxIterations;
+  so.num_threads = schur ? options.threads : 1;
+  so.function_tolerance = 1e-7;
+  so.parameter_tolerance = 1e-8;
+  so.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  message = summary.message;
+  return summary.IsSolutionUsable() && summary.termination_type != ceres::NO_CONVERGENCE;
+}
+
+}  // namespace
+
+std::vector<double> predictFrame(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame,
+                                 const ModelParams& params, size_t f) {
+  const double* session[32];
+  for (int b = 0; b < model.sessionBlockCount(); ++b) session[b] = params.session[b].data();
+  std::vector<double> out;
+  out.reserve(frame.pixels.size());
+  const auto state = model.prepare(cam, frame.context, params.frames[f].data(), session);
+  for (const auto& px : frame.pixels) out.push_back(model.predict(cam, state, px));
+  return out;
+}
+
+ModelParams startParams(const ForwardModel& model, const ForwardModel& previousModel, const ModelParams& previous) {
+  ModelParams p;
+  for (const auto& prevFrame : previous.frames) {
+    std::vector<double> block(model.frameParamCount(), 0.0);
+    std::copy(prevFrame.begin(), prevFrame.begin() + model::kPoseParams, block.begin());
+    for (size_t i = 0; i < model.effects().size(); ++i) {
+      const int off = model.frameOffset(i);
+      if (off < 0) continue;
+      const auto start = model::startValues(*model.effects()[i]);
+      const int j = previousModel.effectIndex(model.effects()[i]->name());
+      for (size_t k = 0; k < start.size(); ++k)
+        block[off + k] = (j >= 0 && previousModel.frameOffset(j) >= 0) ? prevFrame[previousModel.frameOffset(j) + k]
+                                                                        : start[k];
+    }
+    p.frames.push_back(block);
+  }
+  for (size_t i = 0; i < model.effects().size(); ++i) {
+    if (model.sessionBlock(i) < 0) continue;
+    const int j = previousModel.effectIndex(model.effects()[i]->name());
+    if (j >= 0 && previousModel.sessionBlock(j) >= 0)
+      p.session.push_back(previous.session[previousModel.sessionBlock(j)]);
+    else
+      p.session.push_back(model::startValues(*model.effects()[i]));
+  }
+  return p;
+}
+
+void assignSigmas(const ForwardModel& model, const ModelCamera& cam, const model::NoiseModel& noise,
+                  const ModelParams& params, std::vector<FitFrame>& frames) {
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const auto pred = predictFrame(model, cam, frames[f], params, f);
+    for (size_t i = 0; i < pred.size(); ++i) frames[f].pixels[i].sigma = noise.sigmaDn(pred[i]);
+  }
+}
+
+SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
+                      const ModelParams& start, const FitOptions& options) {
+  SessionFit fit;
+  fit.params = start;
+  const int nb = model.sessionBlockCount();
+  bool ok = true;
+  ceres::Problem::Options po;
+  po.enable_fast_removal = false;
+  if (nb > 0) {
+    ceres::Problem problem(po);
+    for (size_t f = 0; f < frames.size(); ++f) {
+      std::vector<double*> blocks{fit.params.frames[f].data()};
+      for (auto& s : fit.params.session) blocks.push_back(s.data());
+      problem.AddResidualBlock(makeCost(model, cam, frames[f]), nullptr, blocks);
+      constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
+    }
+    for (size_t i = 0; i < model.effects().size(); ++i) {
+      const int b = model.sessionBlock(i);
+      if (b < 0) continue;
+      const auto specs = model.effects()[i]->params();
+      for (size_t k = 0; k < specs.size(); ++k) {
+        problem.SetParameterLowerBound(fit.params.session[b].data(), static_cast<int>(k), specs[k].lower);
+        problem.SetParameterUpperBound(fit.params.session[b].data(), static_cast<int>(k), specs[k].upper);
+      }
+    }
+    ok = solve(problem, options, true, fit.message);
+  } else {
+    // Independent frames: one small problem each, on `threads` threads.
+    std::vector<std::string> messages(frames.size());
+    std::vector<char> oks(frames.size(), 1);
+    auto work = [&](size_t first) {
+      for (size_t f = first; f < frames.size(); f += std::max(1, options.threads)) {
+        ceres::Problem problem(po);
+        problem.AddResidualBlock(makeCost(model, cam, frames[f]), nullptr, fit.params.frames[f].data());
+        constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
+        oks[f] = solve(problem, options, false, messages[f]);
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < options.threads; ++t) pool.emplace_back(work, t);
+    work(0);
+    for (auto& t : pool) t.join();
+    for (size_t f = 0; f < frames.size(); ++f)
+      if (!oks[f]) ok = false, fit.message = "frame " + std::to_string(frames[f].index) + ": " + messages[f];
+    if (ok) fit.message = "converged";
+  }
+  fit.converged = ok;
+
+  // Residuals, chi2, curvature for the uncertainties (Schur complement on the session blocks).
+  int sessionCount = 0;
+  for (const auto& s : fit.params.session) sessionCount += static_cast<int>(s.size());
+  Eigen::MatrixXd schur = Eigen::MatrixXd::Zero(sessionCount, sessionCount);
+  fit.sigmas = fit.params;
+  double sumSq = 0;
+  int freeCount = sessionCount;
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const auto pred = predictFrame(model, cam, frames[f], fit.params, f);
+    std::vector<double> res(pred.size());
+    for (size_t i = 0; i < pred.size(); ++i) {
+      res[i] = frames[f].pixels[i].value - pred[i];
+      const double z = res[i] / frames[f].pixels[i].sigma;
+      fit.chi2 += z * z;
+      sumSq += res[i] * res[i];
+    }
+    fit.residualCount += static_cast<int64_t>(pred.size());
+    fit.residualsDn.push_back(std::move(res));
+    fit.predictedDn.push_back(pred);
+    const auto fixed = fixedFrameParams(model, frames[f]);
+    const int pf = model.frameParamCount();
+    freeCount += pf - static_cast<int>(fixed.size());
+    // Jacobians of this frame's block.
+    std::unique_ptr<ceres::CostFunction> cost(makeCost(model, cam, frames[f]));
+    const size_t n = frames[f].pixels.size();
+    std::vector<const double*> blocks{fit.params.frames[f].data()};
+    for (const auto& s : fit.params.session) blocks.push_back(s.data());
+    std::vector<std::vector<double>> jac(blocks.size());
+    std::vector<double*> jacPtr;
+    jac[0].resize(n * pf);
+    jacPtr.push_back(jac[0].data());
+    for (size_t b = 0; b < fit.params.session.size(); ++b) {
+      jac[b + 1].resize(n * fit.params.session[b].size());
+      jacPtr.push_back(jac[b + 1].data());
+    }
+    std::vector<double> r(n);
+    if (!cost->Evaluate(blocks.data(), r.data(), jacPtr.data())) continue;
+    Eigen::MatrixXd jf = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        jac[0].data(), static_cast<Eigen::Index>(n), pf);
+    for (int k : fixed) jf.col(k).setZero();
+    Eigen::MatrixXd js(static_cast<Eigen::Index>(n), sessionCount);
+    int col = 0;
+    for (size_t b = 0; b < fit.params.session.size(); ++b) {
+      const int w = static_cast<int>(fit.params.session[b].size());
+      js.middleCols(col, w) = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+          jac[b + 1].data(), static_cast<Eigen::Index>(n), w);
+      col += w;
+    }
+    Eigen::MatrixXd hff = jf.transpose() * jf;
+    hff.diagonal().array() += 1e-12 * (1.0 + hff.diagonal().array());
+    const Eigen::MatrixXd hffInv = hff.completeOrthogonalDecomposition().pseudoInverse();
+    for (int k = 0; k < pf; ++k) fit.sigmas.frames[f][k] = std::sqrt(std::max(0.0, hffInv(k, k)));
+    if (sessionCount > 0) {
+      const Eigen::MatrixXd hfs = jf.transpose() * js;
+      schur += js.transpose() * js - hfs.transpose() * hffInv * hfs;
+    }
+  }
+  fit.parameterCount = freeCount;
+  const double dof = std::max<double>(1.0, static_cast<double>(fit.residualCount - freeCount));
+  fit.chi2Dof = fit.chi2 / dof;
+  fit.rmsDn = fit.residualCount > 0 ? std::sqrt(sumSq / fit.residualCount) : 0;
+  fit.bic = fit.chi2 + freeCount * std::log(std::max<double>(2.0, static_cast<double>(fit.residualCount)));
+  const double scale = std::sqrt(std::max(1.0, fit.chi2Dof));
+  for (auto& fs : fit.sigmas.frames)
+    for (double& s : fs) s *= scale;
+  if (sessionCount > 0) {
+    const Eigen::MatrixXd cov = schur.completeOrthogonalDecomposition().pseudoInverse();
+    int k = 0;
+    for (auto& block : fit.sigmas.session)
+      for (double& s : block) s = std::sqrt(std::max(0.0, cov(k, k))) * scale, ++k;
+  }
+  BM_LOG(Fit, Debug) << "session fit (" << fit.residualCount << " px, " << freeCount << " params): chi2/dof "
+                     << fit.chi2Dof << ", " << fit.message;
+  return fit;
+}
+
+}  // namespace blurmatch::estimation::diagnose

@@ -1,0 +1,70 @@
+// The fit over a session: per-frame parameters (pose, PSF, levels) and the
+// session-wide parameters of the model's effects, jointly, with Ceres.
+//
+// Residual of pixel i: (observed - predicted) / sigma_i, sigma_i from the
+// measured noise model at the starting prediction, held fixed. Minimiser:
+// Levenberg-Marquardt with automatic derivatives (Jets through the forward
+// model); with session parameters one problem whose frame blocks the Schur
+// complement eliminates (DENSE_SCHUR), without them one small problem a frame.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "estimation/model/forward_model.h"
+#include "estimation/model/noise_model.h"
+
+namespace blurmatch::estimation::diagnose {
+
+struct FitFrame {
+  int64_t index = 0;
+  model::FrameContext context;
+  std::vector<model::ModelPixel> pixels;
+};
+
+// Parameter values of one model: frame blocks (model.frameParamCount() each)
+// and session blocks (one per session-scope effect with parameters).
+struct ModelParams {
+  std::vector<std::vector<double>> frames;
+  std::vector<std::vector<double>> session;
+};
+
+struct FitOptions {
+  int maxIterations = 40;
+  int threads = 2;
+};
+
+struct SessionFit {
+  bool converged = false;
+  std::string message;
+  ModelParams params;
+  ModelParams sigmas;  // 1-sigma, from the Gauss-Newton curvature (scaled up by chi2/dof when > 1)
+  double chi2 = 0;
+  int64_t residualCount = 0;
+  int parameterCount = 0;  // free parameters
+  double chi2Dof = 0;
+  double rmsDn = 0;
+  double bic = 0;  // chi2 + k ln N (Gaussian likelihood with the measured noise)
+  std::vector<std::vector<double>> residualsDn;  // per frame, per pixel: observed - predicted
+  std::vector<std::vector<double>> predictedDn;
+};
+
+// Starting values for `model`: the frame blocks from `previous` (another
+// model's, mapped by effect and parameter name), the rest from each effect's start values.
+ModelParams startParams(const model::ForwardModel& model, const model::ForwardModel& previousModel,
+                        const ModelParams& previous);
+
+// Sets each pixel's sigma from the noise model at the prediction of `params`.
+void assignSigmas(const model::ForwardModel& model, const model::ModelCamera& cam, const model::NoiseModel& noise,
+                  const ModelParams& params, std::vector<FitFrame>& frames);
+
+// Fits; a fit that does not converge is an outcome (converged false, message),
+// not an error.
+SessionFit fitSession(const model::ForwardModel& model, const model::ModelCamera& cam,
+                      const std::vector<FitFrame>& frames, const ModelParams& start, const FitOptions& options = {});
+
+// Predictions (DN) of every pixel of frame f.
+std::vector<double> predictFrame(const model::ForwardModel& model, const model::ModelCamera& cam,
+                                 const FitFrame& frame, const ModelParams& params, size_t f);
+
+}  // namespace blurmatch::estimation::diagnose

@@ -1,0 +1,211 @@
+// The image-formation model as named effects (shared/specs/effects.md): the
+// plugin interface every effect implements, built in or a user's own.
+//
+// An effect is one class in one file. It declares its name, its parameters
+// (names, units, bounds, neutral values) and whether they are per frame or per
+// session, and contributes to the prediction through hooks, each called at its
+// place in the order of image formation:
+//
+//   distortion  (lens)      adds to OpenCV's (k1, k2, p1, p2, k3) of the session's intrinsics
+//   psf         (optics)    sets or changes the local PSF: r, l, theta, pixel box, extra Gaussian variance
+//   linear      (signal)    maps the edge spread E (0 dark .. 1 bright) to a linear signal (DN)
+//   gain        (sensor)    multiplies the linear signal (a field over the image)
+//   taps        (sensor)    mixes the linear signal of neighbouring pixels (charge cross-talk ...)
+//   response    (camera)    maps the linear signal to the output DN (non-linear response)
+//
+// The hooks are templates in the effect class (one body for double and for the
+// Ceres Jets the fit differentiates with): derive from EffectBase<YourClass> and
+// define only the hooks you need, as `template <typename T> void psfT(...) const`.
+//
+// Checklist: adding an effect (built in or your own)
+//   1. Write one file with one class deriving from EffectBase<Class>: name(),
+//      params() (each ParamSpec with unit, bounds, neutral value and a step for
+//      finite differences), scope(), and the hooks it contributes (templates).
+//      At its neutral parameters the effect must change nothing.
+//   2. Add one registration line after the class: BLURMATCH_REGISTER_EFFECT(Class)
+//      (inside an anonymous namespace of your own namespace).
+//   3. Built in: add the file to EFFECT_SOURCES in estimation/CMakeLists.txt.
+//      A user's own: compile the file into your program (not into a static
+//      library nobody references) and link blurmatch::estimation_effects.
+//   4. Run the generic test (tests/unit/test_model_effects.cpp): it finds the
+//      new effect in the registry and checks derivatives against finite
+//      differences, the neutral parameters and the JSON round trip.
+//   5. `blurmatch diagnose SESSION --effects +yourname` fits it; a built-in
+//      session-scope effect is also tried as a candidate automatically.
+#pragma once
+
+#include <cmath>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <ceres/jet.h>
+#include <nlohmann/json.hpp>
+
+#include "config/status.h"
+
+namespace blurmatch::estimation::model {
+
+// The Jet type the session fit differentiates with (ceres::DynamicAutoDiffCostFunction's stride).
+inline constexpr int kJetStride = 16;
+using Jet = ceres::Jet<double, kJetStride>;
+
+enum class Scope {
+  kFrame,    // one value per frame (the PSF, the levels)
+  kSession,  // one value for the whole session (response, vignetting, ...)
+};
+
+struct ParamSpec {
+  std::string name;  // as in effects.md: "r_px", "gamma", "k1"
+  std::string unit;  // "px", "rad", "DN", "us", "m", "" (dimensionless)
+  double lower = -1e9, upper = 1e9;
+  double neutral = 0;  // the value at which the effect changes nothing
+  double step = 1e-4;  // a good finite-difference step (for the generic test)
+  double initial = std::nan("");  // start of a fit; NaN: the neutral value
+};
+
+// Where the pixel's light comes from (inputs of the psf hook).
+template <typename T>
+struct PsfContext {
+  T depthM = T(1);        // camera-frame depth of the marker point seen at the pixel
+  T centreDepthM = T(1);  // depth of the marker centre
+  double exposureUs = 0;  // the frame's reported exposure (0 when unknown)
+  bool motionFromExposure = false;  // --motion exposure: l from the image velocity
+  double speedPxPerUs = 0;          // the marker centre's image speed (motionFromExposure)
+  double velocityRad = 0;           // its direction, image axes
+};
+
+// The local PSF at the pixel: defocus * motion * pixel box * Gaussian.
+template <typename T>
+struct PsfState {
+  T rPx = T(0);
+  T lPx = T(0);
+  T thetaRad = T(0);
+  bool pixelAperture = false;
+  T gaussVarPx2 = T(0);
+};
+
+// Where the pixel is (inputs of the gain hook).
+struct PixelContext {
+  double u = 0, v = 0;  // pixel centre (integer coordinates)
+  int width = 0, height = 0;
+  double cx = 0, cy = 0;  // principal point
+  double fullScale = 255;
+};
+
+// One tap of a neighbour mix: the linear signal at (u + du, v + dv) times weight.
+template <typename T>
+struct Tap {
+  int du = 0, dv = 0;
+  T weight = T(0);
+};
+
+class Effect {
+ public:
+  virtual ~Effect() = default;
+  virtual std::string name() const = 0;
+  virtual std::string description() const = 0;
+  virtual std::vector<ParamSpec> params() const = 0;
+  virtual Scope scope() const { return Scope::kSession; }
+  // True for the effects of the base model (always on).
+  virtual bool base() const { return false; }
+  // True when the effect only makes sense with --motion exposure.
+  virtual bool needsExposureMotion() const { return false; }
+  // True when the effect has a `distortion` hook (the model then undistorts every pixel).
+  virtual bool distorts() const { return false; }
+  // Starting points for a fit (each a full parameter vector), given the marker's
+  // typical depth; the fit keeps the best. Default: the initial/neutral values.
+  virtual std::vector<std::vector<double>> starts(double typicalDepthM) const;
+
+  // The hooks, for double and for Jet (implemented by EffectBase from the templates).
+  virtual void distortion(const double* p, double* coeffs) const = 0;
+  virtual void distortion(const Jet* p, Jet* coeffs) const = 0;
+  virtual void psf(const double* p, const PsfContext<double>& c, PsfState<double>& s) const = 0;
+  virtual void psf(const Jet* p, const PsfContext<Jet>& c, PsfState<Jet>& s) const = 0;
+  // Returns true when it set `value` (photometry); others leave it.
+  virtual bool linear(const double* p, const double& edgeSpread, double& value) const = 0;
+  virtual bool linear(const Jet* p, const Jet& edgeSpread, Jet& value) const = 0;
+  virtual void gain(const double* p, const PixelContext& c, double& value) const = 0;
+  virtual void gain(const Jet* p, const PixelContext& c, Jet& value) const = 0;
+  // Appends taps; an effect with none appends nothing (the pixel keeps weight 1).
+  virtual bool taps(const double* p, std::vector<Tap<double>>& out) const = 0;
+  virtual bool taps(const Jet* p, std::vector<Tap<Jet>>& out) const = 0;
+  virtual void response(const double* p, double fullScale, double& value) const = 0;
+  virtual void response(const Jet* p, double fullScale, Jet& value) const = 0;
+};
+
+// Implements Effect's virtual hooks from the Derived class's templates; the
+// defaults here change nothing.
+template <typename Derived>
+class EffectBase : public Effect {
+ public:
+  template <typename T>
+  void distortionT(const T*, T*) const {}
+  template <typename T>
+  void psfT(const T*, const PsfContext<T>&, PsfState<T>&) const {}
+  template <typename T>
+  bool linearT(const T*, const T&, T&) const {
+    return false;
+  }
+  template <typename T>
+  void gainT(const T*, const PixelContext&, T&) const {}
+  template <typename T>
+  bool tapsT(const T*, std::vector<Tap<T>>&) const {
+    return false;
+  }
+  template <typename T>
+  void responseT(const T*, double, T&) const {}
+
+  void distortion(const double* p, double* c) const final { self().distortionT(p, c); }
+  void distortion(const Jet* p, Jet* c) const final { self().distortionT(p, c); }
+  void psf(const double* p, const PsfContext<double>& c, PsfState<double>& s) const final { self().psfT(p, c, s); }
+  void psf(const Jet* p, const PsfContext<Jet>& c, PsfState<Jet>& s) const final { self().psfT(p, c, s); }
+  bool linear(const double* p, const double& e, double& v) const final { return self().linearT(p, e, v); }
+  bool linear(const Jet* p, const Jet& e, Jet& v) const final { return self().linearT(p, e, v); }
+  void gain(const double* p, const PixelContext& c, double& v) const final { self().gainT(p, c, v); }
+  void gain(const Jet* p, const PixelContext& c, Jet& v) const final { self().gainT(p, c, v); }
+  bool taps(const double* p, std::vector<Tap<double>>& o) const final { return self().tapsT(p, o); }
+  bool taps(const Jet* p, std::vector<Tap<Jet>>& o) const final { return self().tapsT(p, o); }
+  void response(const double* p, double fs, double& v) const final { self().responseT(p, fs, v); }
+  void response(const Jet* p, double fs, Jet& v) const final { self().responseT(p, fs, v); }
+
+ private:
+  const Derived& self() const { return static_cast<const Derived&>(*this); }
+};
+
+using EffectFactory = std::function<std::unique_ptr<Effect>()>;
+
+// The registry of effects by name (built in and plugins alike).
+class EffectRegistry {
+ public:
+  static EffectRegistry& instance();
+  // Returns false (and keeps the first) if `name` is already registered.
+  bool add(const std::string& name, EffectFactory factory);
+  // A new instance of the effect, or NotFound naming the known effects.
+  Expected<std::unique_ptr<Effect>> make(const std::string& name) const;
+  std::vector<std::string> names() const;  // sorted
+
+ private:
+  std::map<std::string, EffectFactory> factories_;
+};
+
+// The names of the base model (effects.md), in order.
+const std::vector<std::string>& baseEffectNames();
+
+// {"param": value, ...} for an effect's parameter values; and back (missing
+// keys: InvalidArgument naming the effect and key; unknown keys too).
+nlohmann::json paramsToJson(const Effect& effect, const std::vector<double>& values);
+Expected<std::vector<double>> paramsFromJson(const Effect& effect, const nlohmann::json& j);
+
+// Neutral (or initial) values of an effect's parameters.
+std::vector<double> startValues(const Effect& effect);
+
+}  // namespace blurmatch::estimation::model
+
+#define BLURMATCH_REGISTER_EFFECT(Class)                                                     \
+  const bool kEffectRegistered##Class = ::blurmatch::estimation::model::EffectRegistry::instance().add( \
+      Class().name(), []() -> std::unique_ptr<::blurmatch::estimation::model::Effect> {        \
+        return std::make_unique<Class>();                                                      \
+      });

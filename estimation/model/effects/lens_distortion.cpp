@@ -1,0 +1,29 @@
+// Effect `lens_distortion` (shared/specs/effects.md): radial and tangential distortion not in the session's intrinsics: OpenCV's (k1, k2, p1, p2, k3), added to the intrinsics' coefficients.
+// Checklist for adding an effect: estimation/model/effect.h.
+#include <cmath>
+
+#include "estimation/model/effect.h"
+
+namespace blurmatch::estimation::model {
+namespace {
+
+class LensDistortion : public EffectBase<LensDistortion> {
+ public:
+  std::string name() const override { return "lens_distortion"; }
+  std::string description() const override { return "extra OpenCV distortion (k1, k2, p1, p2, k3)"; }
+  std::vector<ParamSpec> params() const override {
+    return {{"k1", "", -2.0, 2.0, 0.0, 1e-6}, {"k2", "", -5.0, 5.0, 0.0, 1e-6}, {"p1", "", -0.1, 0.1, 0.0, 1e-7},
+            {"p2", "", -0.1, 0.1, 0.0, 1e-7}, {"k3", "", -10.0, 10.0, 0.0, 1e-6}};
+  }
+  bool distorts() const override { return true; }
+  // p[0..4] = k1, k2, p1, p2, k3 (added to the session's)
+  template <typename T>
+  void distortionT(const T* p, T* coeffs) const {
+    for (int i = 0; i < 5; ++i) coeffs[i] = coeffs[i] + p[i];
+  }
+};
+
+BLURMATCH_REGISTER_EFFECT(LensDistortion)
+
+}  // namespace
+}  // namespace blurmatch::estimation::model

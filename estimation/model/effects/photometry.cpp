@@ -1,0 +1,30 @@
+// Effect `photometry` (shared/specs/effects.md): the ink's and the paper's linear levels per frame (DN); the noise is measured, not fitted (estimation/model/noise_model.h).
+// Checklist for adding an effect: estimation/model/effect.h.
+#include <cmath>
+
+#include "estimation/model/effect.h"
+
+namespace blurmatch::estimation::model {
+namespace {
+
+class Photometry : public EffectBase<Photometry> {
+ public:
+  std::string name() const override { return "photometry"; }
+  std::string description() const override { return "ink and paper levels per frame; Poisson-Gaussian noise per session"; }
+  std::vector<ParamSpec> params() const override {
+    return {{"ink_dn", "DN", -1e5, 1e6, 0.0, 1e-3}, {"paper_dn", "DN", -1e5, 1e6, 1.0, 1e-3}};
+  }
+  Scope scope() const override { return Scope::kFrame; }
+  bool base() const override { return true; }
+  // p[0] = ink_dn, p[1] = paper_dn; value = ink + (paper - ink) * E.
+  template <typename T>
+  bool linearT(const T* p, const T& e, T& value) const {
+    value = p[0] + (p[1] - p[0]) * e;
+    return true;
+  }
+};
+
+BLURMATCH_REGISTER_EFFECT(Photometry)
+
+}  // namespace
+}  // namespace blurmatch::estimation::model

@@ -1,0 +1,25 @@
+// Effect `pixel_aperture` (shared/specs/effects.md): the sensor integrates over the pixel's 1 x 1 px area (fill factor 1); no parameters.
+// Checklist for adding an effect: estimation/model/effect.h.
+#include <cmath>
+
+#include "estimation/model/effect.h"
+
+namespace blurmatch::estimation::model {
+namespace {
+
+class PixelAperture : public EffectBase<PixelAperture> {
+ public:
+  std::string name() const override { return "pixel_aperture"; }
+  std::string description() const override { return "integration over the 1 x 1 px pixel area"; }
+  std::vector<ParamSpec> params() const override { return {}; }
+  bool base() const override { return true; }
+  template <typename T>
+  void psfT(const T*, const PsfContext<T>&, PsfState<T>& s) const {
+    s.pixelAperture = true;
+  }
+};
+
+BLURMATCH_REGISTER_EFFECT(PixelAperture)
+
+}  // namespace
+}  // namespace blurmatch::estimation::model

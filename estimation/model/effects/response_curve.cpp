@@ -1,0 +1,27 @@
+// Effect `response_curve` (shared/specs/effects.md): the camera's non-linear response, output = fs (x / fs)^(1 / gamma).
+// Checklist for adding an effect: estimation/model/effect.h.
+#include <cmath>
+
+#include "estimation/model/effect.h"
+
+namespace blurmatch::estimation::model {
+namespace {
+
+class ResponseCurve : public EffectBase<ResponseCurve> {
+ public:
+  std::string name() const override { return "response_curve"; }
+  std::string description() const override { return "output = fs (x / fs)^(1/gamma)"; }
+  std::vector<ParamSpec> params() const override { return {{"gamma", "", 0.2, 5.0, 1.0, 1e-5}}; }
+  // p[0] = gamma (> 0). Signals at or below 0 stay 0 (a tiny floor keeps pow differentiable).
+  template <typename T>
+  void responseT(const T* p, double fs, T& value) const {
+    using std::pow;
+    const T x = value < T(1e-6) ? T(1e-6) : value;
+    value = T(fs) * pow(x / fs, T(1.0) / p[0]);
+  }
+};
+
+BLURMATCH_REGISTER_EFFECT(ResponseCurve)
+
+}  // namespace
+}  // namespace blurmatch::estimation::model

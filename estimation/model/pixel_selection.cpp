@@ -1,0 +1,115 @@
+#include "estimation/model/pixel_selection.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace blurmatch::estimation::model {
+namespace {
+
+constexpr int8_t kExcluded = 100;
+
+double pixelAt(const cv::Mat& im, int u, int v) {
+  return im.depth() == CV_8U ? im.at<uint8_t>(v, u) : im.at<uint16_t>(v, u);
+}
+
+// Distance (marker units) from p to the segment a-b.
+double segmentDistance(double px, double py, double ax, double ay, double bx, double by) {
+  const double dx = bx - ax, dy = by - ay;
+  double t = ((px - ax) * dx + (py - ay) * dy) / (dx * dx + dy * dy);
+  t = std::clamp(t, 0.0, 1.0);
+  return std::hypot(px - ax - t * dx, py - ay - t * dy);
+}
+
+}  // namespace
+
+FramePixels selectPixels(const cv::Mat& image, const ModelCamera& cam, const std::array<double, 6>& pose,
+                         double reachPx, const SelectionOptions& options) {
+  FramePixels out;
+  if (image.empty() || (image.type() != CV_8UC1 && image.type() != CV_16UC1)) return out;
+  const double band = std::max(0.0, reachPx) + 0.71 + options.extraPx;
+  const double* dist = cam.distortion.data();
+  const double* p = pose.data();
+  // Bounding box of the quiet zone: scan the image for pixels whose ray lands in it
+  // (cheap enough at these sizes and exact under distortion), from a coarse grid.
+  int u0 = image.cols, u1 = -1, v0 = image.rows, v1 = -1;
+  for (int v = 0; v < image.rows; v += 4)
+    for (int u = 0; u < image.cols; u += 4) {
+      double mx, my, d;
+      if (!ForwardModel::markerPoint(cam, dist, p, u, v, mx, my, d)) continue;
+      if (std::max(std::abs(mx), std::abs(my)) < marker::kQuietHalfSide) {
+        u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+      }
+    }
+  if (u1 < 0) return out;
+  u0 = std::max(1, u0 - 4), v0 = std::max(1, v0 - 4), u1 = std::min(image.cols - 2, u1 + 4),
+  v1 = std::min(image.rows - 2, v1 + 4);
+  const auto slots = marker::slotsForId(cam.markerId);
+  std::vector<marker::Point2> dots;
+  for (int k = 0; k < marker::kSlotCount; ++k)
+    if (slots[k]) dots.push_back(marker::slotCentre(k));
+  const double fs = cam.fullScale;
+  cv::Mat kinds(v1 - v0 + 1, u1 - u0 + 1, CV_8SC1, cv::Scalar(kExcluded));
+  for (int v = v0; v <= v1; ++v)
+    for (int u = u0; u <= u1; ++u) {
+      double mx, my, d, mxu, myu, mxv, myv;
+      if (!ForwardModel::markerPoint(cam, dist, p, u, v, mx, my, d) ||
+          !ForwardModel::markerPoint(cam, dist, p, u + 0.5, v, mxu, myu, d) ||
+          !ForwardModel::markerPoint(cam, dist, p, u, v + 0.5, mxv, myv, d))
+        continue;
+      // Pixels per marker unit, the smaller of the two axes' scales (a generous band).
+      const double j00 = (mxu - mx) * 2, j01 = (mxv - mx) * 2, j10 = (myu - my) * 2, j11 = (myv - my) * 2;
+      const double unitsPerPx = std::max(std::hypot(j00, j10), std::hypot(j01, j11));
+      const double bandUnits = band * unitsPerPx;
+      const double m = std::max(std::abs(mx), std::abs(my));
+      if (m > marker::kQuietHalfSide - bandUnits) continue;  // quiet zone's border or beyond
+      bool nearDot = false;
+      for (const auto& c : dots)
+        nearDot = nearDot || std::abs(std::hypot(mx - c.x, my - c.y) - marker::kDotRadius) < bandUnits ||
+                  std::hypot(mx - c.x, my - c.y) < marker::kDotRadius;
+      if (nearDot) continue;
+      const double h = marker::kBodyHalfSide;
+      const double ds[5] = {segmentDistance(mx, my, -h, h, h, h), segmentDistance(mx, my, h, h, h, -h),
+                            segmentDistance(mx, my, h, -h, -h, -h), segmentDistance(mx, my, -h, -h, -h, h),
+                            std::abs(std::hypot(mx, my) - marker::kDiskRadius)};
+      int near = 0, which = -1;
+      for (int i = 0; i < 5; ++i)
+        if (ds[i] < bandUnits) ++near, which = i;
+      if (near > 1) continue;
+      const double value = pixelAt(image, u, v);
+      if (value >= fs) continue;
+      int8_t kind;
+      if (near == 1) {
+        kind = static_cast<int8_t>(which);
+      } else {
+        kind = marker::paintAt(cam.markerId, mx, my) == marker::Paint::kBlack ? int8_t(PixelKind::kInk)
+                                                                                : int8_t(PixelKind::kPaper);
+      }
+      kinds.at<int8_t>(v - v0, u - u0) = kind;
+    }
+  double sums[2][3] = {};  // ink, paper: pairs, sum of means, sum of squared differences
+  for (int v = v0; v <= v1; ++v)
+    for (int u = u0; u <= u1; ++u) {
+      const int8_t k = kinds.at<int8_t>(v - v0, u - u0);
+      if (k == kExcluded) continue;
+      const auto kind = static_cast<PixelKind>(k);
+      const bool plateau = kind == PixelKind::kInk || kind == PixelKind::kPaper;
+      const double value = pixelAt(image, u, v);
+      if (plateau && v < v1 && kinds.at<int8_t>(v + 1 - v0, u - u0) == k) {
+        const double below = pixelAt(image, u, v + 1);
+        double* s = sums[kind == PixelKind::kInk ? 0 : 1];
+        s[0] += 1, s[1] += 0.5 * (value + below), s[2] += (value - below) * (value - below);
+      }
+      if (plateau && (u % options.plateauStride != 0 || v % options.plateauStride != 0)) continue;
+      out.pixels.push_back({u, v, kind, value, 1.0});
+    }
+  PlateauNoise* targets[2] = {&out.ink, &out.paper};
+  for (int i = 0; i < 2; ++i)
+    if (sums[i][0] > 0) {
+      targets[i]->pairs = static_cast<int>(sums[i][0]);
+      targets[i]->meanDn = sums[i][1] / sums[i][0];
+      targets[i]->varianceDn2 = sums[i][2] / (2 * sums[i][0]);
+    }
+  return out;
+}
+
+}  // namespace blurmatch::estimation::model

@@ -1,0 +1,87 @@
+// Small hw_sim sessions (in memory) for the diagnose tests: 320x240, a few
+// frames, fixed seeds, rendered by hw_sim's brute-force renderer with one
+// hidden effect.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <optional>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "estimation/diagnose/diagnose.h"
+#include "hw_sim/renderer.h"
+#include "hw_sim/sensor.h"
+
+namespace blurmatch::testing {
+
+struct HiddenEffects {
+  std::optional<double> gamma;                     // response_curve
+  std::optional<std::array<double, 2>> vignetting; // k1, k2
+  std::optional<double> focusM;                    // defocus_gradient
+  std::optional<double> sigmaPx;                   // gaussian_blur
+  std::optional<std::array<double, 5>> distortion; // lens_distortion
+  std::optional<double> crosstalk;                 // sensor_crosstalk (outside the vocabulary)
+};
+
+struct SimShot {
+  std::array<double, 3> rvec, tvec;
+  double r, l, theta;
+};
+
+inline std::vector<SimShot> defaultShots(int variant) {
+  constexpr double pi = std::numbers::pi;
+  std::vector<SimShot> all = {
+      {{pi + 0.25, 0.15, 0.1}, {0.004, -0.002, 0.50}, 1.5, 1.0, 0.6},
+      {{pi - 0.2, -0.25, 0.6}, {-0.008, 0.004, 0.52}, 2.5, 0.5, 2.0},
+      {{pi + 0.1, 0.3, -0.3}, {0.010, 0.006, 0.49}, 1.0, 2.0, 1.2},
+      {{pi - 0.3, 0.1, 1.2}, {-0.004, -0.006, 0.51}, 2.0, 1.5, 0.2},
+  };
+  std::vector<SimShot> out;
+  for (int i = 0; i < 3; ++i) out.push_back(all[(i + variant) % all.size()]);
+  return out;
+}
+
+inline estimation::diagnose::InputSession renderSession(const HiddenEffects& fx, const std::vector<SimShot>& shots,
+                                                        uint64_t seed, int width = 320, int height = 240) {
+  hwsim::PinholeCamera cam;
+  cam.width = width, cam.height = height;
+  cam.fx = cam.fy = 500 * width / 320.0;
+  cam.cx = (width - 1) / 2.0, cam.cy = (height - 1) / 2.0;
+  hwsim::PinholeCamera renderCam = cam;
+  if (fx.distortion) renderCam.distortion = *fx.distortion;
+  hwsim::MarkerLook look;
+  look.id = 93;
+  look.sizeM = 0.1;
+  estimation::diagnose::InputSession s;
+  s.camera = {cam.fx, cam.fy, cam.cx, cam.cy, {}};
+  s.width = width, s.height = height, s.bitDepth = 8, s.markerSizeM = 0.1, s.markerId = 93;
+  int64_t index = 0;
+  for (const auto& shot : shots) {
+    hwsim::OpticalFrame of;
+    of.rvec = shot.rvec, of.tvec = shot.tvec;
+    of.psf.rPx = shot.r, of.psf.lPx = shot.l, of.psf.thetaRad = shot.theta;
+    if (fx.sigmaPx) of.psf.gaussianSigmaPx = *fx.sigmaPx;
+    if (fx.focusM) of.defocusFocusM = *fx.focusM;
+    auto optical = hwsim::renderOptical(renderCam, look, of);
+    EXPECT_TRUE(optical.hasValue()) << optical.status().toString();
+    if (!optical) continue;
+    hwsim::SensorEffects se;
+    if (fx.vignetting) se.vignetting = hwsim::VignettingParams{(*fx.vignetting)[0], (*fx.vignetting)[1], cam.cx, cam.cy};
+    se.crosstalkFraction = fx.crosstalk;
+    se.responseGamma = fx.gamma;
+    hwsim::SensorModel sensor;
+    const cv::Mat e = hwsim::meanElectrons(*optical, 6000 / look.paperAlbedo, se);
+    estimation::diagnose::InputFrame f;
+    f.index = index++;
+    f.image = hwsim::readOut(e, sensor, se, seed + 7919 * f.index);
+    f.exposureUs = 8000;
+    f.timestampNs = 1700000000000000000 + f.index * 33333000;
+    s.frames.push_back(std::move(f));
+  }
+  return s;
+}
+
+}  // namespace blurmatch::testing

@@ -1,0 +1,157 @@
+// The one generic test over every registered effect (built in or plugin):
+// parameters round-trip through JSON, neutral parameters change nothing, and
+// the Jet derivatives of the prediction agree with finite differences.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "estimation/model/effect.h"
+#include "estimation/model/forward_model.h"
+#include "estimation/model/pixel_selection.h"
+#include "tests/support/diagnose_support.h"
+
+namespace blurmatch::estimation::model {
+namespace {
+
+struct Fixture {
+  ModelCamera cam;
+  std::array<double, 6> pose{};
+  std::vector<ModelPixel> pixels;  // a sample of every kind
+};
+
+const Fixture& fixture() {
+  static const Fixture f = [] {
+    Fixture x;
+    const auto shots = testing::defaultShots(0);
+    const auto s = testing::renderSession({}, {shots[0]}, 11);
+    x.cam.width = s.width, x.cam.height = s.height, x.cam.fx = s.camera.fx, x.cam.fy = s.camera.fy;
+    x.cam.cx = s.camera.cx, x.cam.cy = s.camera.cy, x.cam.markerSizeM = 0.1, x.cam.markerId = 93;
+    x.pose = {shots[0].rvec[0], shots[0].rvec[1], shots[0].rvec[2], shots[0].tvec[0], shots[0].tvec[1], shots[0].tvec[2]};
+    const auto all = selectPixels(s.frames[0].image, x.cam, x.pose, 3.0);
+    std::array<int, 7> perKind{};
+    for (const auto& px : all.pixels) {
+      int& n = perKind[static_cast<int>(px.kind) + 2];
+      if (n < 12 && (px.u + px.v) % 3 == 0) ++n, x.pixels.push_back(px);
+    }
+    return x;
+  }();
+  return f;
+}
+
+// Parameters of `model`: the frame block and session blocks, each effect at
+// `at` (its start values unless overridden).
+struct Params {
+  std::vector<double> frame;
+  std::vector<std::vector<double>> session;
+};
+
+Params paramsOf(const ForwardModel& m, const std::array<double, 6>& pose) {
+  Params p;
+  p.frame.assign(m.frameParamCount(), 0.0);
+  std::copy(pose.begin(), pose.end(), p.frame.begin());
+  for (size_t i = 0; i < m.effects().size(); ++i) {
+    auto v = startValues(*m.effects()[i]);
+    const std::string n = m.effects()[i]->name();
+    if (n == "defocus") v = {1.6};
+    if (n == "motion") v = {1.2, 0.7};
+    if (n == "photometry") v = {10.0, 150.0};
+    if (m.frameOffset(i) >= 0) std::copy(v.begin(), v.end(), p.frame.begin() + m.frameOffset(i));
+    if (m.sessionBlock(i) >= 0) p.session.push_back(v);
+  }
+  return p;
+}
+
+double predict(const ForwardModel& m, const Params& p, const ModelPixel& px) {
+  std::vector<const double*> s;
+  for (const auto& b : p.session) s.push_back(b.data());
+  return m.predict(fixture().cam, FrameContext{}, p.frame.data(), s.data(), px);
+}
+
+class EveryEffect : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EveryEffect, ParametersRoundTrip) {
+  auto e = EffectRegistry::instance().make(GetParam());
+  ASSERT_TRUE(e.hasValue());
+  std::vector<double> values;
+  for (size_t k = 0; k < (*e)->params().size(); ++k) values.push_back(0.125 * (k + 1));
+  const auto back = paramsFromJson(**e, paramsToJson(**e, values));
+  ASSERT_TRUE(back.hasValue()) << back.status().toString();
+  EXPECT_EQ(*back, values);
+  for (const auto& s : (*e)->params()) {
+    EXPECT_FALSE(s.name.empty());
+    EXPECT_LE(s.lower, s.neutral);
+    EXPECT_GE(s.upper, s.neutral);
+    EXPECT_GT(s.step, 0);
+  }
+  nlohmann::json bad = paramsToJson(**e, values);
+  bad["no_such_param"] = 1;
+  EXPECT_FALSE(paramsFromJson(**e, bad).hasValue());
+}
+
+TEST_P(EveryEffect, NeutralParametersChangeNothing) {
+  auto e = EffectRegistry::instance().make(GetParam());
+  ASSERT_TRUE(e.hasValue());
+  if ((*e)->base()) GTEST_SKIP() << GetParam() << " is part of the base model";
+  auto base = ForwardModel::create({});
+  auto with = ForwardModel::create({GetParam()});
+  ASSERT_TRUE(base.hasValue() && with.hasValue());
+  Params pb = paramsOf(*base, fixture().pose), pw = paramsOf(*with, fixture().pose);
+  const int idx = with->effectIndex(GetParam());
+  std::vector<double> neutral;
+  for (const auto& s : (*e)->params()) neutral.push_back(s.neutral);
+  if (with->sessionBlock(idx) >= 0) pw.session[with->sessionBlock(idx)] = neutral;
+  ASSERT_GT(fixture().pixels.size(), 40u);
+  for (const auto& px : fixture().pixels) EXPECT_NEAR(predict(*with, pw, px), predict(*base, pb, px), 1e-9);
+}
+
+TEST_P(EveryEffect, DerivativesMatchFiniteDifferences) {
+  auto e = EffectRegistry::instance().make(GetParam());
+  ASSERT_TRUE(e.hasValue());
+  std::vector<std::string> extra;
+  if (!(*e)->base()) extra.push_back(GetParam());
+  auto m = ForwardModel::create(extra);
+  ASSERT_TRUE(m.hasValue());
+  const Params p = paramsOf(*m, fixture().pose);
+  const int idx = m->effectIndex(GetParam());
+  const auto specs = (*e)->params();
+  // (block, index) of each of the effect's parameters and of the pose's.
+  std::vector<std::tuple<int, int, double>> targets;  // block -1 = frame
+  for (size_t k = 0; k < specs.size(); ++k) {
+    if (m->frameOffset(idx) >= 0) targets.emplace_back(-1, m->frameOffset(idx) + static_cast<int>(k), specs[k].step);
+    else targets.emplace_back(m->sessionBlock(idx), static_cast<int>(k), specs[k].step);
+  }
+  for (int k = 0; k < kPoseParams; ++k) targets.emplace_back(-1, k, k < 3 ? 1e-6 : 1e-7);
+  int nonZero = 0;
+  for (const auto& [block, k, step] : targets) {
+    // Jets: seed the one parameter.
+    std::vector<Jet> frame(p.frame.size());
+    for (size_t i = 0; i < frame.size(); ++i) frame[i] = Jet(p.frame[i]);
+    std::vector<std::vector<Jet>> session;
+    for (const auto& b : p.session) {
+      session.emplace_back();
+      for (double v : b) session.back().push_back(Jet(v));
+    }
+    if (block < 0) frame[k].v[0] = 1; else session[block][k].v[0] = 1;
+    std::vector<const Jet*> sp;
+    for (const auto& b : session) sp.push_back(b.data());
+    for (const auto& px : fixture().pixels) {
+      const Jet j = m->predict(fixture().cam, FrameContext{}, frame.data(), sp.data(), px);
+      Params plus = p, minus = p;
+      if (block < 0) plus.frame[k] += step, minus.frame[k] -= step;
+      else plus.session[block][k] += step, minus.session[block][k] -= step;
+      const double fd = (predict(*m, plus, px) - predict(*m, minus, px)) / (2 * step);
+      EXPECT_NEAR(j.v[0], fd, 2e-3 * std::abs(fd) + 2e-4 * (1 + std::abs(j.a)) )
+          << GetParam() << " param " << k << " (block " << block << ") at pixel " << px.u << "," << px.v << " kind "
+          << int(px.kind);
+      EXPECT_NEAR(j.a, predict(*m, p, px), 1e-9);
+      if (std::abs(j.v[0]) > 1e-6) ++nonZero;
+    }
+  }
+  if (!specs.empty()) EXPECT_GT(nonZero, 0) << "no parameter of " << GetParam() << " changes any prediction";
+}
+
+INSTANTIATE_TEST_SUITE_P(Registry, EveryEffect, ::testing::ValuesIn(EffectRegistry::instance().names()),
+                         [](const ::testing::TestParamInfo<std::string>& info) { return info.param; });
+
+}  // namespace
+}  // namespace blurmatch::estimation::model
