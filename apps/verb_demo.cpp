@@ -1,20 +1,78 @@
 // blurmatch demo: the fullest job that works end to end, on the simulated rig.
 //
-// It chains the same verbs a user would type, in this process, so that the demo
-// exercises exactly the code paths of the real commands. It grows as features land.
+// It starts the simulated GigE Vision camera in this process, then chains the
+// same verbs a user would type (capture, info, estimate, composite, diagnose),
+// so that the demo runs exactly the code paths of the real commands.
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
+#include <sstream>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "apps/verb.h"
+#include "config/files.h"
+#include "hw_sim/camera/frame_source.h"
+#include "hw_sim/camera/sim_camera.h"
+#include "hw_sim/scene.h"
 
 namespace blurmatch::app {
 namespace {
 namespace fs = std::filesystem;
 
 constexpr const char* kDemoStamp = ".blurmatch-demo";
+
+struct Step {
+  std::string title;  // empty: continues the previous step
+  std::vector<std::string> args;
+};
+
+// "100", "0.1", "8000": the shortest text that reads back as the same number.
+std::string formatNumber(double v) {
+  std::ostringstream out;
+  out << std::setprecision(12) << v;
+  return out.str();
+}
+
+// An OpenCV calibration file for the scene's camera: what a lab would have from
+// cv::calibrateCamera, named by the rig file.
+Status writeCalibration(const hwsim::Scene& scene, const fs::path& path) {
+  try {
+    cv::FileStorage fsOut(path.string(), cv::FileStorage::WRITE);
+    if (!fsOut.isOpened()) return ioError(path.string() + ": cannot write");
+    const auto& c = scene.camera;
+    fsOut << "image_width" << c.width << "image_height" << c.height;
+    fsOut << "camera_matrix" << (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+    fsOut << "distortion_coefficients" << cv::Mat(1, 5, CV_64F, const_cast<double*>(c.distortion.data())).clone();
+  } catch (const cv::Exception& e) {
+    return ioError(path.string() + ": " + e.what());
+  }
+  return Status::ok();
+}
+
+std::string rigYaml(const std::string& deviceId, const hwsim::Scene& scene, double rateHz) {
+  return "# Written by blurmatch demo: the simulated rig.\n"
+         "camera:\n"
+         "  device_id: " + deviceId + "\n"
+         "  calibration: calibration.yaml\n"
+         "  width: " + std::to_string(scene.camera.width) + "\n"
+         "  height: " + std::to_string(scene.camera.height) + "\n"
+         "  exposure_us: " + formatNumber(scene.frames.front().exposureUs) + "\n"
+         "  trigger:\n"
+         "    mode: on\n"
+         "    source: Line1\n"
+         "trigger:\n"
+         "  backend: sim\n"
+         "  rate_hz: " + formatNumber(rateHz) + "\n"
+         "  pulse_width_us: 100\n"
+         "marker:\n"
+         "  size_m: " + formatNumber(scene.marker.sizeM) + "\n"
+         "  id: " + std::to_string(scene.marker.id) + "\n";
+}
 
 class DemoVerb : public Verb {
  public:
@@ -24,17 +82,23 @@ class DemoVerb : public Verb {
   void configure(CLI::App& cmd) override {
     cmd.description(
         "Runs the simulated rig from end to end and leaves every product in one folder:\n"
-        "  1. marker/     the marker, printable (SVG in millimetres) and as PNG    (blurmatch marker)\n"
-        "  2. session/    a capture session rendered by hw_sim, with truth.jsonl   (blurmatch simulate)\n"
-        "  3.             the session validated and summarised                     (blurmatch info)\n"
-        "  4. estimate.*  defocus, motion blur and blur-free pose per frame,\n"
-        "                 compared with the truth                                  (blurmatch estimate)\n"
-        "Each step prints the command that does it alone. Running the demo again replaces\n"
-        "the folder only if an earlier demo made it.");
+        "  1. marker/       the marker, printable (SVG in millimetres) and as PNG     (blurmatch marker)\n"
+        "  2. capture/      a triggered capture session: hw_sim's camera served over GigE Vision\n"
+        "                   on loopback, fired by the simulated trigger line            (blurmatch capture)\n"
+        "  3.               the session validated and summarised                      (blurmatch info)\n"
+        "  4. estimate.*    defocus, motion blur and blur-free pose per frame          (blurmatch estimate)\n"
+        "  5. composite/    a virtual twin of the marker drawn with the same blur      (blurmatch composite)\n"
+        "  6. truth/        the same scene rendered straight to a session with its truth, and the\n"
+        "                   estimator's error against that truth                       (blurmatch simulate)\n"
+        "Each step prints the command that does it alone. The simulated camera needs a loopback\n"
+        "address it can serve on (127.0.0.2, added as root with `ip addr add 127.0.0.2/8 dev lo`,\n"
+        "or 127.0.0.1); without one, step 2 is skipped with the reason. Running the demo again\n"
+        "replaces the folder only if an earlier demo made it.");
     cmd.add_option("--out", out_, "Folder for everything the demo makes")->capture_default_str();
     cmd.add_option("--scene", scene_, "Scene file for the simulated rig (default: the embedded scene, "
                                       "config/scenes/default.yaml)")
         ->check(CLI::ExistingFile);
+    cmd.add_option("--frames", frames_, "Frames to capture")->capture_default_str()->check(CLI::Range(1, 10000));
     cmd.add_option("--jobs", jobs_, "Frames rendered in parallel")->capture_default_str()->check(CLI::Range(1, 64));
   }
 
@@ -52,51 +116,147 @@ class DemoVerb : public Verb {
     if (ec) return reportError(name(), ioError(out_.string() + ": cannot create: " + ec.message()));
     std::ofstream(out_ / kDemoStamp) << "made by blurmatch demo\n";
 
-    const std::string session = (out_ / "session").string();
-    std::vector<std::string> simulate = {"simulate", "--out", session, "--jobs", std::to_string(jobs_)};
-    if (!scene_.empty()) simulate.insert(simulate.begin() + 1, {"--scene", scene_});
-
-    const std::vector<Step> steps = {
-        {"Printing the marker (id 7, the scene's marker; 100 mm body)",
-         {"marker", "--id", "7", "--size-mm", "100", "--out", (out_ / "marker" / "marker-7.svg").string()}},
-        {"", {"marker", "--id", "7", "--size-mm", "100", "--dpi", "300", "--out",
-              (out_ / "marker" / "marker-7.png").string()}},
-        {"Rendering a capture session on the simulated rig (hw_sim)", simulate},
-        {"Reading the session back and validating every frame", {"info", session}},
-        {"Estimating blur and pose in every frame",
-         {"estimate", session, "--json", (out_ / "estimate.json").string(), "--csv",
-          (out_ / "estimate.csv").string()}},
-    };
-    int shown = 0;
-    const int total = 4;
-    for (const auto& step : steps) {
-      if (!step.title.empty()) std::cout << "\n[" << ++shown << "/" << total << "] " << step.title << "\n";
-      std::cout << "  $ blurmatch";
-      for (const auto& a : step.args) std::cout << " " << a;
-      std::cout << "\n" << std::flush;
-      int rc = runCommandLine(step.args);
-      std::cout << std::flush;
-      if (rc != kExitOk) {
-        std::cerr << "blurmatch demo: error: step `blurmatch " << step.args.front() << "` failed (exit " << rc
-                  << "); the products so far are in " << out_.string() << "\n";
-        return kExitFailed;
-      }
+    std::string sceneText, sceneName = "the embedded default scene";
+    if (scene_.empty()) {
+      sceneText = std::string(hwsim::defaultSceneYaml());
+    } else {
+      auto t = readFile(scene_);
+      if (!t) return reportError(name(), t.status());
+      sceneText = *t;
+      sceneName = scene_;
     }
+    auto scene = hwsim::parseScene(sceneText, scene_.empty() ? "default scene" : scene_);
+    if (!scene) return reportError(name(), scene.status());
+    const std::string id = std::to_string(scene->marker.id);
+    const std::string sizeMm = formatNumber(scene->marker.sizeM * 1000.0);
+
+    step("Printing the marker (id " + id + ", the scene's marker)");
+    if (int rc = runStep({"marker", "--id", id, "--size-mm", sizeMm, "--out",
+                          (out_ / "marker" / ("marker-" + id + ".svg")).string()});
+        rc != kExitOk)
+      return rc;
+    if (int rc = runStep({"marker", "--id", id, "--size-mm", sizeMm, "--dpi", "300", "--out",
+                          (out_ / "marker" / ("marker-" + id + ".png")).string()});
+        rc != kExitOk)
+      return rc;
+
+    step("Triggered capture from the simulated GigE Vision camera (" + sceneName + ")");
+    const fs::path captured = out_ / "capture";
+    bool haveCapture = false;
+    if (int rc = capture(*scene, captured, &haveCapture); rc != kExitOk) return rc;
+
+    const fs::path truthSession = out_ / "truth";
+    const fs::path session = haveCapture ? captured : truthSession;
+    if (!haveCapture) {
+      std::cout << "  (rendering the scene straight to a session instead)\n";
+      if (int rc = simulate(truthSession); rc != kExitOk) return rc;
+    }
+
+    step("Reading the session back and validating every frame");
+    if (int rc = runStep({"info", session.string()}); rc != kExitOk) return rc;
+
+    step("Estimating blur and pose in every frame");
+    if (int rc = runStep({"estimate", session.string(), "--json", (out_ / "estimate.json").string(), "--csv",
+                          (out_ / "estimate.csv").string()});
+        rc != kExitOk)
+      return rc;
+
+    step("Compositing a virtual twin of the marker with the estimated blur");
+    if (int rc = runStep({"composite", session.string(), "--object", "twin", "--estimate",
+                          (out_ / "estimate.json").string(), "--out", (out_ / "composite").string()});
+        rc != kExitOk)
+      return rc;
+
+    step("The estimator against the simulator's truth");
+    if (haveCapture) {
+      if (int rc = simulate(truthSession); rc != kExitOk) return rc;
+    }
+    if (int rc = runStep({"estimate", truthSession.string(), "--json", (out_ / "truth-estimate.json").string()});
+        rc != kExitOk)
+      return rc;
+
     std::cout << "\nDone. Everything is in " << out_.string() << "/:\n"
-              << "  marker/marker-7.svg   print it at 100% scale: the black square is 100 mm\n"
-              << "  session/              the session folder (session.json, frames.jsonl, frames/, truth.jsonl)\n"
-              << "  estimate.json         per-frame r, l, theta with covariance, pose, corners (estimate.csv too)\n";
+              << "  marker/marker-" << id << ".svg   print it at 100% scale (the black square is " << sizeMm
+              << " mm)\n"
+              << (haveCapture ? "  capture/              the triggered capture session (rig/ holds its rig.yaml and "
+                                "calibration.yaml)\n"
+                              : "")
+              << "  estimate.json         per-frame r, l, theta with covariance, pose, corners (estimate.csv too)\n"
+              << "  composite/contact.png the frames with the blurred virtual twin\n"
+              << "  truth/                the scene rendered with truth.jsonl; truth-estimate.json\n";
     return kExitOk;
   }
 
  private:
-  struct Step {
-    std::string title;
-    std::vector<std::string> args;
-  };
+  void step(const std::string& title) { std::cout << "\n[" << ++shown_ << "/6] " << title << "\n"; }
+
+  int runStep(const std::vector<std::string>& args) {
+    std::cout << "  $ blurmatch";
+    for (const auto& a : args) std::cout << " " << a;
+    std::cout << "\n" << std::flush;
+    int rc = runCommandLine(args);
+    std::cout << std::flush;
+    if (rc != kExitOk)
+      std::cerr << "blurmatch demo: error: step `blurmatch " << args.front() << "` failed (exit " << rc
+                << "); the products so far are in " << out_.string() << "\n";
+    return rc == kExitOk ? kExitOk : kExitFailed;
+  }
+
+  int simulate(const fs::path& dir) {
+    std::vector<std::string> args = {"simulate", "--out", dir.string(), "--jobs", std::to_string(jobs_)};
+    if (!scene_.empty()) args.insert(args.begin() + 1, {"--scene", scene_});
+    return runStep(args);
+  }
+
+  // Serves the scene on a loopback address and captures from it with the sim
+  // trigger, through the `capture` verb. *captured false: no address to serve on.
+  int capture(const hwsim::Scene& scene, const fs::path& dir, bool* captured) {
+    std::string address;
+    std::string why;
+    for (const char* a : {"127.0.0.2", "127.0.0.1"}) {
+      Status s = hwsim::checkServableAddress(a);
+      if (s) {
+        address = a;
+        break;
+      }
+      why += (why.empty() ? "" : "; ") + s.message();
+    }
+    if (address.empty()) {
+      std::cout << "  skipped: the simulated camera has no loopback address to serve on (" << why << ")\n";
+      return kExitOk;
+    }
+    auto source = hwsim::SceneFrameSource::create(scene, true);
+    if (!source) return reportError(name(), source.status());
+    hwsim::SimCameraOptions options;
+    options.address = address;
+    options.serial = "DEMO";
+    std::cout << "  serving Blurmatch-SimCam-DEMO on " << address << " (rendering the scene's frames first)\n"
+              << std::flush;
+    auto camera = hwsim::SimCamera::start(std::move(*source), options);
+    if (!camera) {
+      std::cout << "  skipped: " << camera.status().message() << "\n";
+      return kExitOk;
+    }
+    if (Status s = (*camera)->cache().prerender({scene.frames.front().exposureUs}); !s)
+      return reportError(name(), s);
+
+    const fs::path rigDir = out_ / "rig";
+    fs::create_directories(rigDir);
+    if (Status s = writeCalibration(scene, rigDir / "calibration.yaml"); !s) return reportError(name(), s);
+    if (Status s = writeFileAtomic(rigDir / "rig.yaml", rigYaml((*camera)->deviceId(), scene, 10.0)); !s)
+      return reportError(name(), s);
+    int rc = runStep({"capture", "--rig", (rigDir / "rig.yaml").string(), "--frames", std::to_string(frames_),
+                      "--out", dir.string()});
+    if (rc != kExitOk) return rc;
+    *captured = true;
+    return kExitOk;
+  }
+
   fs::path out_ = "demo-out";
   std::string scene_;
+  int frames_ = 12;
   int jobs_ = 2;
+  int shown_ = 0;
 };
 
 BLURMATCH_REGISTER_VERB(DemoVerb)
