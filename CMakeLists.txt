@@ -29,6 +29,11 @@ option(BLURMATCH_BUILD_BENCH "Build the benchmarks" ON)
 if(BLURMATCH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen turns its aligned malloc into a hand-made one under ASan (__SANITIZE_ADDRESS__),
+  # while Debian's libceres was built without: template instantiations of both kinds
+  # then meet at link time and one frees what the other allocated. glibc's malloc is
+  # aligned enough for Eigen here, so keep the plain allocator in our code too.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 include(cmake/Blurmatch.cmake)
