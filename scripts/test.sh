@@ -31,8 +31,10 @@ xvfb-run -a -s "-screen 0 1280x1024x24" \
 if [[ -z "${SKIP_SANITIZERS:-}" ]]; then
   echo "test: unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/)"
   if [[ ! -f build-asan/build.ninja ]]; then
-    cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBLURMATCH_SANITIZE=ON \
-      -DBLURMATCH_BUILD_BENCH=OFF >/dev/null
+    # -O1 -g1: quick to build, line numbers in the sanitizers' stack traces, asserts on.
+    cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" \
+      -DBLURMATCH_SANITIZE=ON -DBLURMATCH_BUILD_BENCH=OFF >/dev/null
   fi
   # Only the unit test executables (and what they link).
   targets=$(cmake --build build-asan --target help | sed -n 's/^\(unit_test_[A-Za-z0-9_]*\):.*/\1/p' | tr '\n' ' ')
