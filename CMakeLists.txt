@@ -25,6 +25,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(BLURMATCH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(BLURMATCH_BUILD_TESTS "Build the tests" ON)
 option(BLURMATCH_BUILD_BENCH "Build the benchmarks" ON)
+option(BLURMATCH_PCH "Precompile the heavy third-party headers (CLI11, GoogleTest)" ON)
 
 if(BLURMATCH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

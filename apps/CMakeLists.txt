@@ -10,3 +10,7 @@ target_link_libraries(blurmatch PRIVATE
 if(TARGET blurmatch::sim_camera)
   target_link_libraries(blurmatch PRIVATE blurmatch::sim_camera)
 endif()
+# CLI11 is header-only and costs about 6 s in every verb: parse it once.
+if(BLURMATCH_PCH)
+  target_precompile_headers(blurmatch PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <opencv2/core.hpp>)
+endif()

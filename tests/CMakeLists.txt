@@ -28,6 +28,17 @@ function(blurmatch_add_test_folder folder label)
     add_executable(${target} ${src})
     target_link_libraries(${target} PRIVATE ${BLURMATCH_ALL_LIBS} blurmatch_test_support GTest::gtest_main GTest::gmock)
     set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    # Every test executable has the same flags: GoogleTest and OpenCV's core are
+    # parsed once, in the first one, and reused.
+    if(BLURMATCH_PCH)
+      get_property(pch_owner GLOBAL PROPERTY BLURMATCH_TEST_PCH_OWNER)
+      if(pch_owner)
+        target_precompile_headers(${target} REUSE_FROM ${pch_owner})
+      else()
+        target_precompile_headers(${target} PRIVATE <gtest/gtest.h> <gmock/gmock.h> <opencv2/core.hpp> <string> <vector>)
+        set_property(GLOBAL PROPERTY BLURMATCH_TEST_PCH_OWNER ${target})
+      endif()
+    endif()
     if(label STREQUAL "hardware")
       # Whole executable: it exits 77 (skipped) with a message where there is no rig.
       add_test(NAME ${target} COMMAND ${target})
