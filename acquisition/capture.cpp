@@ -174,6 +174,7 @@ bool Runner::writeLine(session::FrameRecord record, const cv::Mat* image) {
     return false;
   }
   ++report_.lines;
+  if (image && options_.onFrameWritten) options_.onFrameWritten(record, *image);
   if (record.status == "ok") {
     ++report_.ok;
     okHistory_.emplace_back(Clock::now(), report_.ok);

@@ -49,6 +49,11 @@ struct CaptureOptions {
   std::function<bool()> stopRequested;
   // Called about 4 times a second from the writer loop (a live line on a TTY).
   std::function<void(const CaptureProgress&)> onProgress;
+  // Called from the writer loop after each frame with an image is on disk (its
+  // line written), for a live view. It must return at once (hand the frame to
+  // another thread and let that thread skip what it cannot keep up with): the
+  // writer waits for it. `image` stays valid after the call (cv::Mat shares it).
+  std::function<void(const session::FrameRecord&, const cv::Mat& image)> onFrameWritten;
   // With it, a lost camera is reopened (and reconfigured) by calling this every
   // 0.5 s until it succeeds or the capture ends; triggers fired meanwhile are
   // missing. Without it, a lost camera ends the capture.

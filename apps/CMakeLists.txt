@@ -2,7 +2,9 @@
 # BLURMATCH_REGISTER_VERB; linked directly (not through a library) so that the
 # registrations are never dropped by the linker.
 file(GLOB BLURMATCH_VERB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/verb_*.cpp)
-add_executable(blurmatch main.cpp ${BLURMATCH_VERB_SOURCES})
+# Shared by several verbs.
+set(BLURMATCH_APP_SOURCES capture_job.cpp sim_rig.cpp frame_composite.cpp live_view.cpp)
+add_executable(blurmatch main.cpp ${BLURMATCH_APP_SOURCES} ${BLURMATCH_VERB_SOURCES})
 target_compile_options(blurmatch PRIVATE -Wall -Wextra)
 target_link_libraries(blurmatch PRIVATE
   blurmatch::config blurmatch::marker blurmatch::session blurmatch::estimation

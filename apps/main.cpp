@@ -1,8 +1,10 @@
 // blurmatch: blur-aware marker estimation for GigE camera rigs.
 #include <algorithm>
 #include <cstdio>
+#include <iomanip>
 #include <iostream>
 #include <mutex>
+#include <sstream>
 #include <unistd.h>
 
 #include "apps/verb.h"
@@ -36,6 +38,12 @@ int reportError(std::string_view verb, const Status& status) {
 }
 
 bool stderrIsTty() { return ::isatty(STDERR_FILENO) == 1; }
+
+std::string formatNumber(double v) {
+  std::ostringstream out;
+  out << std::setprecision(12) << v;
+  return out.str();
+}
 
 }  // namespace blurmatch::app
 

@@ -54,6 +54,9 @@ int runCommandLine(const std::vector<std::string>& args);
 // True when stderr is a terminal (progress lines are only drawn there).
 bool stderrIsTty();
 
+// "100", "0.1", "8000": the shortest text that reads back as the same number.
+std::string formatNumber(double v);
+
 }  // namespace blurmatch::app
 
 #define BLURMATCH_REGISTER_VERB(Class)                                                   \

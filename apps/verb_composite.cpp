@@ -12,84 +12,19 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "apps/frame_composite.h"
 #include "apps/verb.h"
 #include "config/files.h"
-#include "estimation/estimator.h"
 #include "render/compositor.h"
 #include "render/gl_compositor.h"
-#include "render/objects.h"
 #include "session/session.h"
 
 namespace blurmatch::app {
 namespace {
 
 namespace fs = std::filesystem;
-
-// What the compositor needs of one frame's estimate.
-struct FrameFacts {
-  std::string status = "unreadable";
-  std::string message;
-  int markerId = -1;
-  render::BlurSpec blur;
-  std::optional<render::MarkerPose> pose;
-  std::array<cv::Point2d, 4> corners{};
-};
-
-FrameFacts fromEstimate(const estimation::FrameEstimate& e, double sizeM, render::PsfKind kind) {
-  FrameFacts f;
-  f.status = e.status;
-  f.message = e.message;
-  f.markerId = e.markerId;
-  f.blur = {kind, e.psf.rPx, e.psf.lPx, e.psf.thetaRad};
-  if (e.pose) f.pose = render::MarkerPose{e.pose->rvec, e.pose->tvec, sizeM};
-  f.corners = e.corners;
-  return f;
-}
-
-// `blurmatch estimate --json` output: {"psf_family", "frames": [{index, status, psf, pose, corners_px}]}.
-Expected<std::map<int64_t, FrameFacts>> readEstimates(const std::string& path, double sizeM, std::string& family) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
-  std::map<int64_t, FrameFacts> out;
-  try {
-    const auto j = nlohmann::json::parse(text);
-    if (j.contains("psf_family")) family = j.at("psf_family").get<std::string>();
-    if (family != "exact" && family != "paper")
-      return invalidArgument(path + ": psf_family \"" + family + "\" is not exact or paper");
-    const render::PsfKind kind = family == "paper" ? render::PsfKind::kPaper : render::PsfKind::kExact;
-    const auto& frames = j.at("frames");
-    for (size_t i = 0; i < frames.size(); ++i) {
-      const auto& fj = frames[i];
-      const std::string where = path + ": frames[" + std::to_string(i) + "]";
-      FrameFacts f;
-      f.status = fj.at("status").get<std::string>();
-      f.message = fj.value("message", "");
-      f.markerId = fj.value("marker_id", -1);
-      if (f.status == "ok") {
-        const auto& psf = fj.at("psf");
-        f.blur = {kind, psf.at("r_px").get<double>(), psf.at("l_px").get<double>(), psf.at("theta_rad").get<double>()};
-        if (fj.contains("pose")) {
-          const auto r = fj.at("pose").at("rvec").get<std::vector<double>>();
-          const auto t = fj.at("pose").at("tvec").get<std::vector<double>>();
-          if (r.size() != 3 || t.size() != 3) return invalidArgument(where + ".pose: rvec and tvec need 3 numbers");
-          f.pose = render::MarkerPose{{r[0], r[1], r[2]}, {t[0], t[1], t[2]}, sizeM};
-        }
-        const auto c = fj.at("corners_px").get<std::vector<std::vector<double>>>();
-        if (c.size() != 4) return invalidArgument(where + ".corners_px: expected 4 corners");
-        for (size_t k = 0; k < 4; ++k) {
-          if (c[k].size() != 2) return invalidArgument(where + ".corners_px: a corner is [x, y]");
-          f.corners[k] = {c[k][0], c[k][1]};
-        }
-      }
-      out[fj.at("index").get<int64_t>()] = f;
-    }
-  } catch (const nlohmann::json::exception& e) {
-    return invalidArgument(path + ": not `blurmatch estimate --json` output: " + e.what());
-  }
-  return out;
-}
 
 class CompositeVerb : public Verb {
  public:
@@ -109,12 +44,22 @@ class CompositeVerb : public Verb {
     cmd.add_flag("--cpu", cpu_, "Use the CPU reference path even where OpenGL is available");
     cmd.add_option("--noise", noise_, "match (default: add noise like the frame's over the object) or none")
         ->check(CLI::IsMember({"match", "none"}));
+    cmd.add_option("--model", modelPath_, "`blurmatch diagnose --json` output: match the response curve and "
+                                          "vignetting it fitted")
+        ->check(CLI::ExistingFile);
+    cmd.add_option("--response", response_, "match (default, with --model) or none")
+        ->check(CLI::IsMember({"match", "none"}));
+    cmd.add_option("--vignetting", vignetting_, "match (default, with --model) or none")
+        ->check(CLI::IsMember({"match", "none"}));
     cmd.add_option("--samples", samples_, "Samples per pixel along each axis (default 4)")->check(CLI::Range(1, 16));
     cmd.description(
         "For every frame: the estimate (run here, or read from --estimate), the real marker's ink and\n"
         "paper levels and noise measured on its flat plateaus, then the object drawn at the estimated\n"
         "pose with the session's intrinsics, blurred with the estimated PSF of the same family, and\n"
         "composited over the frame. Frames that cannot be composited are copied through with a note.\n"
+        "Beyond blur: --noise match adds noise like the frame's; with --model (the diagnosis of this\n"
+        "session's camera) the object is composited through the fitted response curve and lit by the\n"
+        "fitted vignetting, each switchable (--response, --vignetting).\n"
         "Without an X display (or with --cpu) the CPU path is used. OBJ coordinates are marker units.");
   }
 
@@ -122,23 +67,13 @@ class CompositeVerb : public Verb {
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
     const session::SessionInfo& info = reader->info();
-    if (!info.camera.intrinsics)
-      return reportError(name(), invalidArgument(sessionDir_ + "/session.json: camera has no intrinsics (fx, fy, cx, "
-                                                               "cy): a virtual object needs a pose"));
-    if (!info.marker || !info.marker->sizeM)
-      return reportError(name(), invalidArgument(sessionDir_ + "/session.json: marker.size_m is missing: a virtual "
-                                                               "object needs the marker's size"));
-    const double sizeM = *info.marker->sizeM;
-    const auto& in = *info.camera.intrinsics;
-    const render::RenderCamera camera{info.camera.width, info.camera.height, in.fx, in.fy, in.cx, in.cy, in.distortion};
-    const double fullScale = static_cast<double>((1 << info.camera.bitDepth) - 1);
-    auto object = render::makeObject(object_, info.marker->id.value_or(0));
-    if (!object) return reportError(name(), object.status());
 
+    auto setup = makeFrameCompositor(info, sessionDir_, object_, render::PsfKind::kExact);
+    if (!setup) return reportError(name(), setup.status());
     std::optional<std::map<int64_t, FrameFacts>> given;
     if (!estimatePath_.empty()) {
       std::string fileFamily = "exact";
-      auto e = readEstimates(estimatePath_, sizeM, fileFamily);
+      auto e = readEstimateFile(estimatePath_, setup->sizeM, fileFamily);
       if (!e) return reportError(name(), e.status());
       if (psfOption_->count() > 0 && fileFamily != family_)
         return reportError(name(), invalidArgument("--psf " + family_ + " but " + estimatePath_ +
@@ -146,12 +81,10 @@ class CompositeVerb : public Verb {
       family_ = fileFamily;
       given = std::move(*e);
     }
-    const render::PsfKind kind = family_ == "paper" ? render::PsfKind::kPaper : render::PsfKind::kExact;
-    estimation::EstimatorOptions opt;
-    opt.family = kind == render::PsfKind::kPaper ? estimation::PsfFamily::kPaper : estimation::PsfFamily::kExact;
-    opt.saturationLevel = fullScale;
-    if (info.marker->id) opt.expectedId = info.marker->id;
-    const estimation::CameraModel estCamera{in.fx, in.fy, in.cx, in.cy, in.distortion};
+    if (family_ == "paper") {
+      setup->kind = render::PsfKind::kPaper;
+      setup->estimator.family = estimation::PsfFamily::kPaper;
+    }
 
     std::error_code ec;
     fs::create_directories(outDir_, ec);
@@ -166,11 +99,20 @@ class CompositeVerb : public Verb {
         std::cerr << "blurmatch composite: no OpenGL (" << g.status().message() << "): using the CPU path\n";
       }
     }
+    setup->gl = gl.get();
+    setup->options.blur = blur_ == "estimated";
+    setup->options.samplesPerPx = samples_;
+    setup->options.matchNoise = noise_ == "match";
+    std::string beyond;
+    if (!modelPath_.empty()) {
+      auto used = useModelFile(modelPath_, response_ == "match", vignetting_ == "match", *setup);
+      if (!used) return reportError(name(), used.status());
+      beyond = used->empty() ? "" : ", " + *used;
+      if (used->empty())
+        std::cerr << "blurmatch composite: " << modelPath_
+                  << " has no response curve or vignetting (or they are switched off): blur and noise only\n";
+    }
 
-    render::CompositeOptions copt;
-    copt.blur = blur_ == "estimated";
-    copt.samplesPerPx = samples_;
-    copt.matchNoise = noise_ == "match";
     std::vector<cv::Mat> thumbs;
     int composited = 0, copied = 0;
     const auto& frames = reader->frames();
@@ -195,44 +137,23 @@ class CompositeVerb : public Verb {
       if (rec.status != "ok") {
         why = "capture status \"" + rec.status + "\"";
       } else {
-        FrameFacts facts;
+        FrameFacts missing;
+        const FrameFacts* facts = nullptr;
         if (given) {
           auto it = given->find(rec.index);
           if (it == given->end()) {
-            facts.status = "no_estimate";
-            facts.message = estimatePath_ + " has no line for this frame";
+            missing.status = "no_estimate";
+            missing.message = estimatePath_ + " has no line for this frame";
+            facts = &missing;
           } else {
-            facts = it->second;
-          }
-        } else {
-          facts = fromEstimate(estimation::estimateFrame(*image, &estCamera, sizeM, opt), sizeM, kind);
-        }
-        if (facts.status != "ok") {
-          why = "estimate " + facts.status + (facts.message.empty() ? "" : " (" + facts.message + ")");
-        } else if (!facts.pose) {
-          why = "the estimate has no pose";
-        } else {
-          auto levels = render::measureMarkerLevels(*image, facts.corners, facts.blur.rPx + facts.blur.lPx);
-          if (!levels) {
-            why = levels.status().message();
-          } else {
-            render::VirtualObject obj = *object;
-            if (obj.name == "twin" && facts.markerId >= 0) obj.twinId = facts.markerId;  // same ID as the real one
-            render::CompositeRequest req{camera, *facts.pose, facts.blur, *levels};
-            copt.noiseSeed = static_cast<uint64_t>(rec.index) * 0x9E3779B97F4A7C15ull + 1;
-            auto result = render::compositeFrame(*image, fullScale, obj, req, copt, gl.get());
-            if (!result && gl) {
-              note("GL path failed (" + result.status().message() + "): this frame on the CPU path");
-              result = render::compositeFrame(*image, fullScale, obj, req, copt, nullptr);
-            }
-            if (result) {
-              out = result->image;
-              ++composited;
-            } else {
-              why = result.status().message();
-            }
+            facts = &it->second;
           }
         }
+        FrameComposite done = compositeOneFrame(*setup, *image, rec.index, facts);
+        if (!done.glFailure.empty()) note("GL path failed (" + done.glFailure + "): this frame on the CPU path");
+        why = done.why;
+        out = done.image;
+        if (why.empty()) ++composited;
       }
       if (!why.empty()) {
         note(why + ": copied through");
@@ -253,10 +174,10 @@ class CompositeVerb : public Verb {
       }
     }
     if (tty && !frames.empty()) std::fprintf(stderr, "\n");
-    const cv::Mat sheet = render::contactSheet(thumbs, fullScale, 4, 320);
+    const cv::Mat sheet = render::contactSheet(thumbs, setup->fullScale, 4, 320);
     if (Status s = writePngGray(fs::path(outDir_) / "contact.png", sheet); !s.isOk()) return reportError(name(), s);
-    std::cout << "composited " << composited << " of " << frames.size() << " frames (" << object->name << ", blur "
-              << blur_ << (copt.blur ? ", psf " + family_ : "") << ", noise " << noise_ << ", "
+    std::cout << "composited " << composited << " of " << frames.size() << " frames (" << setup->object.name
+              << ", blur " << blur_ << (setup->options.blur ? ", psf " + family_ : "") << ", noise " << noise_ << beyond << ", "
               << (gl ? "GL on " + gl->info().renderer : std::string("CPU")) << ")";
     if (copied > 0) std::cout << ", " << copied << " copied through";
     std::cout << " -> " << outDir_ << "\n";
@@ -274,6 +195,9 @@ class CompositeVerb : public Verb {
   bool cpu_ = false;
   std::string noise_ = "match";
   int samples_ = 4;
+  std::string modelPath_;
+  std::string response_ = "match";
+  std::string vignetting_ = "match";
 };
 
 BLURMATCH_REGISTER_VERB(CompositeVerb)

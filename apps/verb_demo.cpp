@@ -12,12 +12,9 @@
 #include <string>
 #include <vector>
 
-#include <opencv2/core.hpp>
-
+#include "apps/sim_rig.h"
 #include "apps/verb.h"
 #include "config/files.h"
-#include "hw_sim/camera/frame_source.h"
-#include "hw_sim/camera/sim_camera.h"
 #include "hw_sim/scene.h"
 
 namespace blurmatch::app {
@@ -30,49 +27,6 @@ struct Step {
   std::string title;  // empty: continues the previous step
   std::vector<std::string> args;
 };
-
-// "100", "0.1", "8000": the shortest text that reads back as the same number.
-std::string formatNumber(double v) {
-  std::ostringstream out;
-  out << std::setprecision(12) << v;
-  return out.str();
-}
-
-// An OpenCV calibration file for the scene's camera: what a lab would have from
-// cv::calibrateCamera, named by the rig file.
-Status writeCalibration(const hwsim::Scene& scene, const fs::path& path) {
-  try {
-    cv::FileStorage fsOut(path.string(), cv::FileStorage::WRITE);
-    if (!fsOut.isOpened()) return ioError(path.string() + ": cannot write");
-    const auto& c = scene.camera;
-    fsOut << "image_width" << c.width << "image_height" << c.height;
-    fsOut << "camera_matrix" << (cv::Mat_<double>(3, 3) << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
-    fsOut << "distortion_coefficients" << cv::Mat(1, 5, CV_64F, const_cast<double*>(c.distortion.data())).clone();
-  } catch (const cv::Exception& e) {
-    return ioError(path.string() + ": " + e.what());
-  }
-  return Status::ok();
-}
-
-std::string rigYaml(const std::string& deviceId, const hwsim::Scene& scene, double rateHz) {
-  return "# Written by blurmatch demo: the simulated rig.\n"
-         "camera:\n"
-         "  device_id: " + deviceId + "\n"
-         "  calibration: calibration.yaml\n"
-         "  width: " + std::to_string(scene.camera.width) + "\n"
-         "  height: " + std::to_string(scene.camera.height) + "\n"
-         "  exposure_us: " + formatNumber(scene.frames.front().exposureUs) + "\n"
-         "  trigger:\n"
-         "    mode: on\n"
-         "    source: Line1\n"
-         "trigger:\n"
-         "  backend: sim\n"
-         "  rate_hz: " + formatNumber(rateHz) + "\n"
-         "  pulse_width_us: 100\n"
-         "marker:\n"
-         "  size_m: " + formatNumber(scene.marker.sizeM) + "\n"
-         "  id: " + std::to_string(scene.marker.id) + "\n";
-}
 
 class DemoVerb : public Verb {
  public:
@@ -88,7 +42,8 @@ class DemoVerb : public Verb {
         "  3.               the session validated and summarised                      (blurmatch info)\n"
         "  4. estimate.*    defocus, motion blur and blur-free pose per frame          (blurmatch estimate)\n"
         "  5. composite/    a virtual twin of the marker drawn with the same blur      (blurmatch composite)\n"
-        "  6. truth/        the same scene rendered straight to a session with its truth, and the\n"
+        "  6. live/         the live rig headless: capture, estimate, composite at once (blurmatch run)\n"
+        "  7. truth/        the same scene rendered straight to a session with its truth, and the\n"
         "                   estimator's error against that truth                       (blurmatch simulate)\n"
         "Each step prints the command that does it alone. The simulated camera needs a loopback\n"
         "address it can serve on (127.0.0.2, added as root with `ip addr add 127.0.0.2/8 dev lo`,\n"
@@ -116,16 +71,8 @@ class DemoVerb : public Verb {
     if (ec) return reportError(name(), ioError(out_.string() + ": cannot create: " + ec.message()));
     std::ofstream(out_ / kDemoStamp) << "made by blurmatch demo\n";
 
-    std::string sceneText, sceneName = "the embedded default scene";
-    if (scene_.empty()) {
-      sceneText = std::string(hwsim::defaultSceneYaml());
-    } else {
-      auto t = readFile(scene_);
-      if (!t) return reportError(name(), t.status());
-      sceneText = *t;
-      sceneName = scene_;
-    }
-    auto scene = hwsim::parseScene(sceneText, scene_.empty() ? "default scene" : scene_);
+    const std::string sceneName = scene_.empty() ? "the embedded default scene" : scene_;
+    auto scene = loadSceneOrDefault(scene_);
     if (!scene) return reportError(name(), scene.status());
     const std::string id = std::to_string(scene->marker.id);
     const std::string sizeMm = formatNumber(scene->marker.sizeM * 1000.0);
@@ -167,6 +114,16 @@ class DemoVerb : public Verb {
         rc != kExitOk)
       return rc;
 
+    step("Live: capture, estimate and composite at once, headless");
+    if (haveCapture) {
+      if (int rc = runStep({"run", "--sim", scene_.empty() ? "default" : scene_, "--frames", std::to_string(frames_),
+                            "--headless", "--out", (out_ / "live").string()});
+          rc != kExitOk)
+        return rc;
+    } else {
+      std::cout << "  skipped: it needs the simulated camera, which has no address to serve on\n";
+    }
+
     step("The estimator against the simulator's truth");
     if (haveCapture) {
       if (int rc = simulate(truthSession); rc != kExitOk) return rc;
@@ -183,12 +140,15 @@ class DemoVerb : public Verb {
                               : "")
               << "  estimate.json         per-frame r, l, theta with covariance, pose, corners (estimate.csv too)\n"
               << "  composite/contact.png the frames with the blurred virtual twin\n"
+              << (haveCapture ? "  live/live/            the live view's frames (overlay: PSF, fit status); live/session the "
+                                "session it recorded\n"
+                              : "")
               << "  truth/                the scene rendered with truth.jsonl; truth-estimate.json\n";
     return kExitOk;
   }
 
  private:
-  void step(const std::string& title) { std::cout << "\n[" << ++shown_ << "/6] " << title << "\n"; }
+  void step(const std::string& title) { std::cout << "\n[" << ++shown_ << "/7] " << title << "\n"; }
 
   int runStep(const std::vector<std::string>& args) {
     std::cout << "  $ blurmatch";
@@ -211,42 +171,14 @@ class DemoVerb : public Verb {
   // Serves the scene on a loopback address and captures from it with the sim
   // trigger, through the `capture` verb. *captured false: no address to serve on.
   int capture(const hwsim::Scene& scene, const fs::path& dir, bool* captured) {
-    std::string address;
-    std::string why;
-    for (const char* a : {"127.0.0.2", "127.0.0.1"}) {
-      Status s = hwsim::checkServableAddress(a);
-      if (s) {
-        address = a;
-        break;
-      }
-      why += (why.empty() ? "" : "; ") + s.message();
-    }
-    if (address.empty()) {
-      std::cout << "  skipped: the simulated camera has no loopback address to serve on (" << why << ")\n";
+    auto rig = startSimRig(scene, out_ / "rig", 10.0, "DEMO", std::cout);
+    if (!rig) {
+      if (rig.status().code() != StatusCode::kUnavailable) return reportError(name(), rig.status());
+      std::cout << "  skipped: " << rig.status().message() << "\n";
       return kExitOk;
     }
-    auto source = hwsim::SceneFrameSource::create(scene, true);
-    if (!source) return reportError(name(), source.status());
-    hwsim::SimCameraOptions options;
-    options.address = address;
-    options.serial = "DEMO";
-    std::cout << "  serving Blurmatch-SimCam-DEMO on " << address << " (rendering the scene's frames first)\n"
-              << std::flush;
-    auto camera = hwsim::SimCamera::start(std::move(*source), options);
-    if (!camera) {
-      std::cout << "  skipped: " << camera.status().message() << "\n";
-      return kExitOk;
-    }
-    if (Status s = (*camera)->cache().prerender({scene.frames.front().exposureUs}); !s)
-      return reportError(name(), s);
-
-    const fs::path rigDir = out_ / "rig";
-    fs::create_directories(rigDir);
-    if (Status s = writeCalibration(scene, rigDir / "calibration.yaml"); !s) return reportError(name(), s);
-    if (Status s = writeFileAtomic(rigDir / "rig.yaml", rigYaml((*camera)->deviceId(), scene, 10.0)); !s)
-      return reportError(name(), s);
-    int rc = runStep({"capture", "--rig", (rigDir / "rig.yaml").string(), "--frames", std::to_string(frames_),
-                      "--out", dir.string()});
+    int rc = runStep({"capture", "--rig", rig->rigFile.string(), "--frames", std::to_string(frames_), "--out",
+                      dir.string()});
     if (rc != kExitOk) return rc;
     *captured = true;
     return kExitOk;

@@ -201,9 +201,10 @@ Expected<cv::Mat> readPngGray(const fs::path& path) {
   return image;
 }
 
-Status writePngGray(const fs::path& path, const cv::Mat& image, const PngWriteOptions& options) {
-  if (image.empty() || (image.type() != CV_8UC1 && image.type() != CV_16UC1))
-    return invalidArgument(path.string() + ": only 8-bit or 16-bit single-channel images are written as PNG");
+namespace {
+
+// CV_8UC1, CV_16UC1 (grey) or CV_8UC3 (BGR), checked by the callers.
+Status writePng(const fs::path& path, const cv::Mat& image, const PngWriteOptions& options) {
   PngMemoryWriter writer;
   writer.bytes.reserve(image.total() * image.elemSize() / 2 + 1024);
   PngError err;
@@ -217,8 +218,9 @@ Status writePngGray(const fs::path& path, const cv::Mat& image, const PngWriteOp
   }
   png_set_write_fn(png, &writer, pngWriteToVector, pngFlushNothing);
   int depth = image.depth() == CV_16U ? 16 : 8;
+  const bool colour = image.channels() == 3;
   png_set_IHDR(png, pinfo, static_cast<png_uint_32>(image.cols), static_cast<png_uint_32>(image.rows), depth,
-               PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+               colour ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_set_compression_level(png, options.compressionLevel);
   if (options.compressionLevel <= 2) png_set_filter(png, 0, PNG_FILTER_SUB);
   if (options.dotsPerInch > 0) {
@@ -227,6 +229,7 @@ Status writePngGray(const fs::path& path, const cv::Mat& image, const PngWriteOp
   }
   png_write_info(png, pinfo);
   if (depth == 16) png_set_swap(png);
+  if (colour) png_set_bgr(png);
   rows.resize(static_cast<size_t>(image.rows));
   for (int y = 0; y < image.rows; ++y) rows[static_cast<size_t>(y)] = const_cast<png_bytep>(image.ptr<png_byte>(y));
   png_write_image(png, rows.data());
@@ -234,6 +237,20 @@ Status writePngGray(const fs::path& path, const cv::Mat& image, const PngWriteOp
   png_destroy_write_struct(&png, &pinfo);
   return writeFileAtomic(path, std::string_view(reinterpret_cast<const char*>(writer.bytes.data()), writer.bytes.size()),
                          options.durability);
+}
+
+}  // namespace
+
+Status writePngGray(const fs::path& path, const cv::Mat& image, const PngWriteOptions& options) {
+  if (image.empty() || (image.type() != CV_8UC1 && image.type() != CV_16UC1))
+    return invalidArgument(path.string() + ": only 8-bit or 16-bit single-channel images are written as PNG");
+  return writePng(path, image, options);
+}
+
+Status writePngBgr(const fs::path& path, const cv::Mat& image, const PngWriteOptions& options) {
+  if (image.empty() || image.type() != CV_8UC3)
+    return invalidArgument(path.string() + ": a colour PNG is written from an 8-bit BGR image");
+  return writePng(path, image, options);
 }
 
 }  // namespace blurmatch

@@ -50,5 +50,8 @@ struct PngWriteOptions {
 // to `path` atomically (temporary file + rename). Any other type is InvalidArgument.
 Status writePngGray(const std::filesystem::path& path, const cv::Mat& image,
                     const PngWriteOptions& options = {});
+// The same for a CV_8UC3 BGR image (OpenCV's order), written as RGB: pictures
+// for people (live views, reports), never session frames.
+Status writePngBgr(const std::filesystem::path& path, const cv::Mat& image, const PngWriteOptions& options = {});
 
 }  // namespace blurmatch

@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <ctime>
 #include <cmath>
+#include <cstdint>
 #include <exception>
+#include <vector>
 #include <numbers>
 #include <sstream>
 
@@ -86,6 +88,27 @@ double normalizeAngle(double a) {
   while (a <= -kPi) a += 2 * kPi;
   while (a > kPi) a -= 2 * kPi;
   return a;
+}
+
+// The frame in the camera's linear signal, 16 bits: 65535 (y / fs)^gamma.
+cv::Mat linearised(const cv::Mat& image, double saturationLevel, double gamma) {
+  const bool eight = image.depth() == CV_8U;
+  const double fs = saturationLevel > 0 ? saturationLevel : (eight ? 255.0 : 65535.0);
+  std::vector<uint16_t> lut(eight ? 256 : 65536);
+  for (size_t v = 0; v < lut.size(); ++v)
+    lut[v] = static_cast<uint16_t>(std::lround(65535.0 * std::pow(std::min(1.0, v / fs), gamma)));
+  cv::Mat out(image.size(), CV_16UC1);
+  for (int y = 0; y < image.rows; ++y) {
+    uint16_t* o = out.ptr<uint16_t>(y);
+    if (eight) {
+      const uint8_t* p = image.ptr<uint8_t>(y);
+      for (int x = 0; x < image.cols; ++x) o[x] = lut[p[x]];
+    } else {
+      const uint16_t* p = image.ptr<uint16_t>(y);
+      for (int x = 0; x < image.cols; ++x) o[x] = lut[p[x]];
+    }
+  }
+  return out;
 }
 
 FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
@@ -201,7 +224,21 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
   const double start = threadCpuUs();
   FrameEstimate out;
   try {
-    out = estimateImpl(image, camera, markerSizeM, options);
+    if (options.responseGamma && *options.responseGamma != 1.0 && !image.empty() &&
+        (image.type() == CV_8UC1 || image.type() == CV_16UC1)) {
+      if (!(*options.responseGamma > 0)) {
+        out.status = "unreadable";
+        out.message = "responseGamma must be > 0";
+      } else {
+        EstimatorOptions linearOptions = options;
+        linearOptions.responseGamma.reset();
+        linearOptions.saturationLevel = 65535.0;
+        out = estimateImpl(linearised(image, options.saturationLevel, *options.responseGamma), camera, markerSizeM,
+                           linearOptions);
+      }
+    } else {
+      out = estimateImpl(image, camera, markerSizeM, options);
+    }
   } catch (const std::exception& e) {
     out = FrameEstimate{};
     out.status = "fit_failed";

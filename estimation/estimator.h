@@ -28,6 +28,12 @@ struct EstimatorOptions {
   double minSidePx = 40.0;        // shorter marker sides: "too_small"
   int minDirections = 12;         // fewer clean profiles: "too_blurred"
   double bandHalfWidthPx = 1.0;   // lateral half-width of each profile's pixel band
+  // The camera's response curve where it is known (effects.md's response_curve:
+  // output = fs (x / fs)^(1 / gamma), e.g. from `blurmatch diagnose`). The
+  // frame is then linearised first (a lookup table into 16 bits), so that the
+  // blurred edges are the symmetric ones the edge model describes; without it a
+  // gamma skews every edge towards the dark side and biases widths and corners.
+  std::optional<double> responseGamma;
 };
 
 struct EdgeEstimate {

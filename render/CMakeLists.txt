@@ -2,7 +2,7 @@
 # marker/ (geometry) and OpenCV, never estimation/ or hw_sim/.
 blurmatch_add_library(render
   SOURCES gl_probe.cpp projection.cpp objects.cpp blur_kernel.cpp prepared_object.cpp cpu_compositor.cpp
-          frame_levels.cpp gl_compositor.cpp compositor.cpp
+          frame_levels.cpp gl_compositor.cpp compositor.cpp glfw_library.cpp gl_shader.cpp live_window.cpp
   PUBLIC_DEPS blurmatch::config blurmatch::marker opencv_core opencv_imgproc opencv_calib3d
   PRIVATE_DEPS glfw PkgConfig::EPOXY)
 # OpenCV 4.6's headers mix enum types, which C++20 warns about.

@@ -9,16 +9,14 @@
 
 #include "config/log.h"
 #include "marker/marker_spec.h"
+#include "render/gl_shader.h"
+#include "render/glfw_library.h"
 #include "render/projection.h"
 
 namespace blurmatch::render {
 namespace {
 
-std::string g_glfwError;
 constexpr int kFloatsPerVertex = 18;
-void onGlfwError(int code, const char* description) {
-  g_glfwError = std::to_string(code) + ": " + (description ? description : "");
-}
 
 // Vertex: camera-frame position (metres), then constant over the primitive:
 // (material, shade, shape) and its plane (origin o, the dual edges a1 and a2 with
@@ -154,45 +152,6 @@ void main() {
 }
 )";
 
-Expected<GLuint> compile(GLenum type, const char* source, const char* what) {
-  GLuint s = glCreateShader(type);
-  glShaderSource(s, 1, &source, nullptr);
-  glCompileShader(s);
-  GLint ok = 0;
-  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
-  if (!ok) {
-    char log[4096] = {};
-    glGetShaderInfoLog(s, sizeof log, nullptr, log);
-    glDeleteShader(s);
-    return internalError(std::string("GL: the ") + what + " shader does not compile: " + log);
-  }
-  return s;
-}
-
-Expected<GLuint> link(const char* vs, const char* fs, const char* what) {
-  BM_ASSIGN_OR_RETURN(GLuint v, compile(GL_VERTEX_SHADER, vs, what));
-  auto f = compile(GL_FRAGMENT_SHADER, fs, what);
-  if (!f) {
-    glDeleteShader(v);
-    return f.status();
-  }
-  GLuint p = glCreateProgram();
-  glAttachShader(p, v);
-  glAttachShader(p, *f);
-  glLinkProgram(p);
-  glDeleteShader(v);
-  glDeleteShader(*f);
-  GLint ok = 0;
-  glGetProgramiv(p, GL_LINK_STATUS, &ok);
-  if (!ok) {
-    char log[4096] = {};
-    glGetProgramInfoLog(p, sizeof log, nullptr, log);
-    glDeleteProgram(p);
-    return internalError(std::string("GL: the ") + what + " program does not link: " + log);
-  }
-  return p;
-}
-
 GLuint makeTexture(GLenum internalFormat, int w, int h, GLenum format, const void* data) {
   GLuint t = 0;
   glGenTextures(1, &t);
@@ -249,6 +208,8 @@ Status glErrors(const char* stage) {
 }  // namespace
 
 struct GlCompositor::Gl {
+  explicit Gl(detail::GlfwLibrary g) : glfw(std::move(g)) {}
+  detail::GlfwLibrary glfw;  // declared first: released last, after the window
   GLFWwindow* window = nullptr;
   GLuint scene = 0, downsample = 0, blur = 0, composite = 0;
   GLuint emptyVao = 0, sceneVao = 0, sceneVbo = 0;
@@ -262,29 +223,23 @@ struct GlCompositor::Gl {
       if (sceneVao) glDeleteVertexArrays(1, &sceneVao);
       if (emptyVao) glDeleteVertexArrays(1, &emptyVao);
       glfwDestroyWindow(window);
-      glfwTerminate();
     }
   }
 };
 
 Expected<std::unique_ptr<GlCompositor>> GlCompositor::create() {
-  const char* display = std::getenv("DISPLAY");
-  if (!display || !*display)
-    return unavailable("no X display: DISPLAY is not set (run under `xvfb-run -a` on a machine without one)");
-  glfwSetErrorCallback(onGlfwError);
-  if (!glfwInit()) return unavailable("GLFW cannot start on display " + std::string(display) + ": " + g_glfwError);
+  BM_ASSIGN_OR_RETURN(detail::GlfwLibrary glfw, detail::GlfwLibrary::acquire());
   std::unique_ptr<GlCompositor> c(new GlCompositor());
-  c->gl_ = std::make_unique<Gl>();
+  c->gl_ = std::make_unique<Gl>(std::move(glfw));
   glfwWindowHint(GLFW_VISIBLE, GLFW_FALSE);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 3);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 3);
   glfwWindowHint(GLFW_OPENGL_PROFILE, GLFW_OPENGL_CORE_PROFILE);
   glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
   c->gl_->window = glfwCreateWindow(16, 16, "blurmatch compositor", nullptr, nullptr);
-  if (!c->gl_->window) {
-    glfwTerminate();
-    return unavailable("no OpenGL 3.3 core context on display " + std::string(display) + ": " + g_glfwError);
-  }
+  if (!c->gl_->window)
+    return unavailable("no OpenGL 3.3 core context on display " + detail::GlfwLibrary::display() + ": " +
+                       detail::GlfwLibrary::lastError());
   glfwMakeContextCurrent(c->gl_->window);
   auto str = [](GLenum n) {
     const GLubyte* s = glGetString(n);
@@ -295,10 +250,10 @@ Expected<std::unique_ptr<GlCompositor>> GlCompositor::create() {
   c->info_.renderer = str(GL_RENDERER);
   c->info_.version = str(GL_VERSION);
   Gl& g = *c->gl_;
-  BM_ASSIGN_OR_RETURN(g.scene, link(kSceneVs, kSceneFs, "scene"));
-  BM_ASSIGN_OR_RETURN(g.downsample, link(kFullscreenVs, kDownsampleFs, "downsample"));
-  BM_ASSIGN_OR_RETURN(g.blur, link(kFullscreenVs, kBlurFs, "blur"));
-  BM_ASSIGN_OR_RETURN(g.composite, link(kFullscreenVs, kCompositeFs, "composite"));
+  BM_ASSIGN_OR_RETURN(g.scene, detail::linkProgram(kSceneVs, kSceneFs, "scene"));
+  BM_ASSIGN_OR_RETURN(g.downsample, detail::linkProgram(kFullscreenVs, kDownsampleFs, "downsample"));
+  BM_ASSIGN_OR_RETURN(g.blur, detail::linkProgram(kFullscreenVs, kBlurFs, "blur"));
+  BM_ASSIGN_OR_RETURN(g.composite, detail::linkProgram(kFullscreenVs, kCompositeFs, "composite"));
   glGenVertexArrays(1, &g.emptyVao);
   glGenVertexArrays(1, &g.sceneVao);
   glGenBuffers(1, &g.sceneVbo);

@@ -6,7 +6,7 @@
 // same steps and numbers as cpu_compositor.h; the two agree to 1 DN (tested).
 //
 // Not thread-safe: one GlCompositor per thread, and no probeOpenGl() call
-// while one is alive (probeOpenGl terminates GLFW).
+// while one is alive on another thread (GLFW is main-thread only).
 #pragma once
 
 #include <memory>

@@ -127,5 +127,44 @@ TEST_F(CompositeCli, DrawsAnObjMesh) {
   ASSERT_TRUE(drawn.hasValue());
 }
 
+TEST_F(CompositeCli, AModelFileMatchesItsResponseCurveAndVignettingEachSwitchable) {
+  // What `blurmatch diagnose --json` writes about a camera with a response curve and vignetting.
+  const fs::path model = dir_->path() / "diagnosis.json";
+  test::writeText(model, R"({"model": ["defocus", "motion", "pixel_aperture", "photometry", "response_curve",
+    "vignetting"], "params": {"response_curve": {"gamma": 1.8, "gamma_sigma": 0.01},
+    "vignetting": {"k1": -0.2, "k1_sigma": 0.01, "k2": 0.0, "k2_sigma": 0.01}}})");
+  const fs::path plain = dir_->path() / "m-plain", both = dir_->path() / "m-both", resp = dir_->path() / "m-resp";
+  const std::vector<std::string> base = {"composite", session().string(), "--object", "twin", "--cpu", "--noise", "none"};
+  auto with = [&](std::vector<std::string> extra, const fs::path& out) {
+    std::vector<std::string> args = base;
+    args.insert(args.end(), extra.begin(), extra.end());
+    args.insert(args.end(), {"--out", out.string()});
+    return runBlurmatch(args);
+  };
+  const auto r0 = with({}, plain);
+  const auto r1 = with({"--model", model.string()}, both);
+  const auto r2 = with({"--model", model.string(), "--vignetting", "none"}, resp);
+  ASSERT_EQ(r0.exitCode, 0) << r0.err;
+  ASSERT_EQ(r1.exitCode, 0) << r1.err;
+  ASSERT_EQ(r2.exitCode, 0) << r2.err;
+  EXPECT_NE(r1.out.find("response_curve gamma 1.8"), std::string::npos) << r1.out;
+  EXPECT_NE(r1.out.find("vignetting k1 -0.2"), std::string::npos) << r1.out;
+  EXPECT_NE(r2.out.find("response_curve gamma 1.8"), std::string::npos) << r2.out;
+  EXPECT_EQ(r2.out.find("vignetting k1"), std::string::npos) << r2.out;
+  // The three differ where the object is.
+  auto reader = session::SessionReader::open(session());
+  ASSERT_TRUE(reader.hasValue());
+  const auto name = fs::path(*reader->frames().front().file).filename();
+  auto a = readPngGray(plain / name), b = readPngGray(both / name), c = readPngGray(resp / name);
+  ASSERT_TRUE(a.hasValue() && b.hasValue() && c.hasValue());
+  EXPECT_GT(cv::norm(*a, *b, cv::NORM_L1), 1000.0);
+  EXPECT_GT(cv::norm(*b, *c, cv::NORM_L1), 100.0);
+
+  test::writeText(dir_->path() / "bad.json", "{\"frames\": []}");
+  const auto bad = with({"--model", (dir_->path() / "bad.json").string()}, dir_->path() / "m-bad");
+  EXPECT_EQ(bad.exitCode, 2);
+  EXPECT_NE(bad.err.find("bad.json: not `blurmatch diagnose --json` output"), std::string::npos) << bad.err;
+}
+
 }  // namespace
 }  // namespace blurmatch

@@ -7,6 +7,7 @@
 // noise on the paper plateau), without blur >= twice that.
 #include <cmath>
 #include <cstdlib>
+#include <optional>
 #include <iostream>
 #include <sstream>
 
@@ -31,7 +32,9 @@ struct Psf {
   double r, l, theta;
 };
 
-std::string sceneYaml(const cv::Vec3d& rvec, const cv::Vec3d& tvecA, const cv::Vec3d& tvecB, const Psf& p) {
+// `effects`: a scene-wide effects line ("" for none), e.g. "effects: {response_curve: {gamma: 2.2}}\n".
+std::string sceneYaml(const cv::Vec3d& rvec, const cv::Vec3d& tvecA, const cv::Vec3d& tvecB, const Psf& p,
+                      const std::string& effects = "") {
   std::ostringstream s;
   s.precision(12);
   auto frame = [&](const cv::Vec3d& t) {
@@ -45,7 +48,7 @@ std::string sceneYaml(const cv::Vec3d& rvec, const cv::Vec3d& tvecA, const cv::V
        "marker: {size_m: 0.10, id: 7, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}\n"
        "illumination: {paper_electrons: 6000, reference_exposure_us: 8000}\n"
        "noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}\n"
-       "frames:\n";
+    << effects << "frames:\n";
   frame(tvecA);
   frame(tvecB);
   return s.str();
@@ -53,13 +56,23 @@ std::string sceneYaml(const cv::Vec3d& rvec, const cv::Vec3d& tvecA, const cv::V
 
 struct Outcome {
   double rmsBlur = 0, rmsSharp = 0, sigma = 0;
+  double rmsMatched = 0;  // with blur and the model's response curve and vignetting (when given)
 };
 
-Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, const std::string& tag) {
+// What the model knows beyond blur (as `blurmatch diagnose` fits it), for the
+// scenes that have it.
+struct Beyond {
+  std::string sceneEffects;
+  std::optional<double> gamma;
+  std::optional<render::VignettingField> vignetting;
+};
+
+Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, const std::string& tag,
+                 const Beyond& beyond = {}) {
   cv::Matx33d R;
   cv::Rodrigues(rvec, R);
   const cv::Vec3d tvecB = tvecA + R * cv::Vec3d(kDx * kSizeM, 0, 0);
-  auto scene = hwsim::parseScene(sceneYaml(rvec, tvecA, tvecB, psf), "realism scene");
+  auto scene = hwsim::parseScene(sceneYaml(rvec, tvecA, tvecB, psf, beyond.sceneEffects), "realism scene");
   EXPECT_TRUE(scene.hasValue()) << scene.status().message();
   if (!scene) return {};
   auto a = hwsim::renderFrameImage(*scene, scene->frames[0], true);
@@ -70,6 +83,7 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
   estimation::EstimatorOptions opt;
   opt.expectedId = 7;
   const estimation::CameraModel cam{900, 900, 511.5, 383.5, {}};
+  opt.responseGamma = beyond.gamma;  // a known response: the estimate on the linearised frame
   const estimation::FrameEstimate e = estimation::estimateFrame(*a, &cam, kSizeM, opt);
   EXPECT_EQ(e.status, "ok") << e.message;
   if (e.status != "ok" || !e.pose) return {};
@@ -87,6 +101,12 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
   auto c0 = render::compositeFrame(*a, 255, twin, req, sharp, nullptr);
   EXPECT_TRUE(c1.hasValue() && c0.hasValue());
   if (!c1 || !c0) return {};
+  render::CompositeOptions matched;
+  matched.responseGamma = beyond.gamma;
+  matched.vignetting = beyond.vignetting;
+  auto c2 = render::compositeFrame(*a, 255, twin, req, matched, nullptr);
+  EXPECT_TRUE(c2.hasValue()) << c2.status().message();
+  if (!c2) return {};
 
   // The twin's quiet zone, through the true pose.
   std::vector<cv::Point3d> q;
@@ -105,17 +125,23 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
     d = d.mul(d);
     return std::sqrt(cv::mean(d, mask)[0]);
   };
-  Outcome o{rms(c1->image), rms(c0->image), levels->paperSigma};
+  Outcome o{rms(c1->image), rms(c0->image), levels->paperSigma, rms(c2->image)};
   std::cout << "[realism " << tag << "] truth r " << psf.r << " l " << psf.l << " theta " << psf.theta << "; estimated r "
             << e.psf.rPx << " l " << e.psf.lPx << " theta " << e.psf.thetaRad << "; noise sigma " << o.sigma
             << " (ink " << levels->inkSigma << ") DN; RMS vs real twin: with blur " << o.rmsBlur << " DN ("
             << o.rmsBlur / o.sigma << " sigma), without " << o.rmsSharp << " DN (" << o.rmsSharp / o.sigma
-            << " sigma)\n";
+            << " sigma)";
+  if (beyond.gamma || beyond.vignetting)
+    std::cout << ", with blur, response and vignetting matched " << o.rmsMatched << " DN (" << o.rmsMatched / o.sigma
+              << " sigma)";
+  std::cout << "\n";
   if (const char* dir = std::getenv("BLURMATCH_REALISM_OUT")) {
     // Side by side: the real twin | blurred virtual twin | sharp virtual twin, cropped to the twin.
     const cv::Rect box = cv::boundingRect(poly) & cv::Rect(0, 0, 1024, 768);
     cv::Mat row;
-    cv::hconcat(std::vector<cv::Mat>{(*b)(box), c1->image(box), c0->image(box)}, row);
+    std::vector<cv::Mat> tiles{(*b)(box), c1->image(box), c0->image(box)};
+    if (beyond.gamma || beyond.vignetting) tiles.insert(tiles.begin() + 1, c2->image(box));
+    cv::hconcat(tiles, row);
     (void)writePngGray(std::string(dir) + "/realism_" + tag + ".png", row);
   }
   return o;
@@ -133,6 +159,22 @@ TEST(CompositeRealism, DefocusOnly) {
   ASSERT_GT(o.sigma, 0.0);
   EXPECT_LE(o.rmsBlur, 1.5 * o.sigma);
   EXPECT_GE(o.rmsSharp, 2.0 * 1.5 * o.sigma);
+}
+
+// Beyond blur: the camera has a response curve and vignetting, which the model
+// knows (the values `blurmatch diagnose --add response_curve --add vignetting`
+// fits). Composited in the linear signal and lit by the vignetting field, the
+// twin matches the real one; with blur alone its edges and levels are off.
+TEST(CompositeRealism, ResponseCurveAndVignettingMatchedWhenTheModelKnowsThem) {
+  Beyond beyond;
+  beyond.sceneEffects = "effects: {response_curve: {gamma: 2.2}, vignetting: {k1: -0.3, k2: 0.05}}\n";
+  beyond.gamma = 2.2;
+  beyond.vignetting = render::VignettingField{-0.3, 0.05, 511.5, 383.5};
+  // The twin well off the marker towards the image corner, where the fall-off differs.
+  const Outcome o = runCheck({2.0, 2.0, 0.3}, {3.0, 0.15, 0.1}, {-0.16, -0.12, 0.7}, "beyond", beyond);
+  ASSERT_GT(o.sigma, 0.0);
+  EXPECT_LE(o.rmsMatched, 1.5 * o.sigma);
+  EXPECT_LT(o.rmsMatched, 0.7 * o.rmsBlur);
 }
 
 }  // namespace

@@ -1,0 +1,134 @@
+#include "apps/capture_job.h"
+
+#include <iostream>
+
+#include "acquisition/calibration.h"
+#include "apps/verb.h"
+
+namespace blurmatch::app {
+namespace {
+
+acquisition::CameraRequest requestFrom(const CameraConfig& c) {
+  acquisition::CameraRequest r;
+  r.pixelFormat = std::string(pixelFormatName(c.pixelFormat));
+  if (c.width > 0) r.width = c.width;
+  if (c.height > 0) r.height = c.height;
+  r.offsetX = c.offsetX;
+  r.offsetY = c.offsetY;
+  if (c.exposureUs > 0) r.exposureUs = c.exposureUs;
+  r.gainDb = c.gainDb;
+  if (c.frameRateHz > 0) r.frameRateHz = c.frameRateHz;
+  if (c.packetSize > 0) r.packetSize = c.packetSize;
+  acquisition::CameraRequest::Trigger t;
+  t.enabled = c.trigger.enabled;
+  t.source = c.trigger.source;
+  t.activation = std::string(triggerActivationName(c.trigger.activation));
+  r.trigger = t;
+  return r;
+}
+
+Expected<std::unique_ptr<acquisition::CameraBackend>> openConfigured(
+    const std::string& deviceId, const std::optional<acquisition::CameraRequest>& request) {
+  BM_ASSIGN_OR_RETURN(auto cam, acquisition::openCamera("aravis", deviceId));
+  if (request) {
+    BM_ASSIGN_OR_RETURN(auto applied, cam->configure(*request));
+    for (const auto& a : applied.adjustments) std::cerr << "camera adjusted: " << a << "\n";
+  }
+  return cam;
+}
+
+}  // namespace
+
+Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
+  CaptureJob job;
+  if (!args.rigPath.empty()) {
+    BM_ASSIGN_OR_RETURN(RigConfig loaded, loadRigConfig(args.rigPath));
+    ValidationResult v = validate(loaded);
+    for (const auto& m : v.messages) std::cerr << m.toString() << "\n";
+    if (!v.usable()) return v.toStatus();
+    job.rig = loaded;
+  }
+  const auto& rig = job.rig;
+  std::string deviceId = !args.deviceId.empty() ? args.deviceId : rig ? rig->camera.deviceId : "";
+  std::optional<acquisition::CameraRequest> request;
+  if (rig) request = requestFrom(rig->camera);
+
+  BM_ASSIGN_OR_RETURN(job.camera, openConfigured(deviceId, request));
+  deviceId = job.camera->identity().deviceId;  // reopen the same camera
+  BM_ASSIGN_OR_RETURN(auto settings, job.camera->settings());
+  if (settings.bitDepth == 0)
+    return unsupported("camera pixel format " + settings.pixelFormat +
+                       " is not mono (Mono8/10/12/16); set camera.pixel_format");
+
+  session::SessionInfo info;
+  info.source = "aravis:" + deviceId;
+  info.camera.width = settings.width;
+  info.camera.height = settings.height;
+  info.camera.pixelFormat = settings.pixelFormat;
+  info.camera.bitDepth = settings.bitDepth;
+  if (rig && !rig->camera.calibration.empty()) {
+    BM_ASSIGN_OR_RETURN(info.camera.intrinsics,
+                        acquisition::loadIntrinsics(rig->camera.calibration, settings.width, settings.height));
+  }
+  if (rig) {
+    session::MarkerInfo marker;
+    marker.sizeM = rig->marker.sizeM;
+    marker.id = rig->marker.id;
+    info.marker = marker;
+  }
+  const auto& id = job.camera->identity();
+  info.extra["acquisition"] = {{"device_id", id.deviceId}, {"vendor", id.vendor}, {"model", id.model},
+                               {"serial", id.serial}, {"address", id.address}, {"triggered", settings.triggered},
+                               {"trigger_source", settings.triggerSource}};
+  if (settings.exposureUs) info.extra["acquisition"]["exposure_us"] = *settings.exposureUs;
+
+  if (rig && settings.triggered && rig->trigger.backend != TriggerBackend::kNone) {
+    acquisition::TriggerOptions t;
+    t.backend = std::string(triggerBackendName(rig->trigger.backend));
+    t.chip = rig->trigger.chip;
+    t.line = rig->trigger.line;
+    t.strobeLine = rig->trigger.strobeLine;
+    t.simAddress = id.address.empty() ? "127.0.0.2" : id.address;
+    BM_ASSIGN_OR_RETURN(job.trigger, acquisition::createTrigger(t));
+    job.options.triggerRateHz = rig->trigger.rateHz;
+    job.options.triggerWidthUs = rig->trigger.pulseWidthUs;
+    info.extra["acquisition"]["trigger"] = {{"backend", t.backend}, {"rate_hz", job.options.triggerRateHz},
+                                            {"pulse_width_us", job.options.triggerWidthUs}};
+  }
+
+  session::WriteOptions w;
+  w.overwrite = args.overwrite;
+  if (rig) w.pngCompression = rig->output.pngCompression;
+  BM_ASSIGN_OR_RETURN(job.writer, session::SessionWriter::create(args.outDir, info, w));
+
+  job.options.maxFrames = args.frames;
+  job.options.durationS = args.durationS;
+  if (args.reconnect) job.options.reopen = [deviceId, request] { return openConfigured(deviceId, request); };
+  return job;
+}
+
+int runCaptureJob(std::string_view verb, CaptureJob& job, std::ostream& out) {
+  auto report = acquisition::runCapture(job.camera, job.trigger.get(), *job.writer, job.options);
+  if (!report) {
+    (void)job.writer->close();
+    return reportError(verb, report.status());
+  }
+  session::SessionInfo info = job.writer->info();
+  info.extra["stream_stats"] = report->toJson();
+  Status s = job.writer->updateInfo(info);
+  Status c = job.writer->close();
+  out << job.writer->dir().string() << ": " << report->lines << " frames (" << report->ok << " ok, "
+      << report->incomplete << " incomplete, " << report->missing << " missing, " << report->dropped
+      << " dropped) in " << report->elapsedS << " s";
+  if (job.trigger) out << "; " << report->triggersFired << " triggers, " << report->triggersMatched << " matched";
+  out << "\n";
+  if (!report->writeError.isOk()) return reportError(verb, report->writeError);
+  if (!report->cameraError.isOk())
+    return reportError(verb, report->cameraError.withContext("capture stopped; the session holds " +
+                                                              std::to_string(report->lines) + " frames"));
+  if (!s) return reportError(verb, s);
+  if (!c) return reportError(verb, c);
+  return kExitOk;
+}
+
+}  // namespace blurmatch::app

@@ -1,0 +1,171 @@
+#include "apps/frame_composite.h"
+
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/verb.h"
+#include "config/files.h"
+#include "render/frame_levels.h"
+
+namespace blurmatch::app {
+
+FrameFacts factsFromEstimate(const estimation::FrameEstimate& e, double sizeM, render::PsfKind kind) {
+  FrameFacts f;
+  f.status = e.status;
+  f.message = e.message;
+  f.markerId = e.markerId;
+  f.blur = {kind, e.psf.rPx, e.psf.lPx, e.psf.thetaRad};
+  if (e.pose) f.pose = render::MarkerPose{e.pose->rvec, e.pose->tvec, sizeM};
+  f.corners = e.corners;
+  f.timeUs = e.timeUs;
+  return f;
+}
+
+Expected<std::map<int64_t, FrameFacts>> readEstimateFile(const std::string& path, double sizeM, std::string& family) {
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  std::map<int64_t, FrameFacts> out;
+  try {
+    const auto j = nlohmann::json::parse(text);
+    if (j.contains("psf_family")) family = j.at("psf_family").get<std::string>();
+    if (family != "exact" && family != "paper")
+      return invalidArgument(path + ": psf_family \"" + family + "\" is not exact or paper");
+    const render::PsfKind kind = family == "paper" ? render::PsfKind::kPaper : render::PsfKind::kExact;
+    const auto& frames = j.at("frames");
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const auto& fj = frames[i];
+      const std::string where = path + ": frames[" + std::to_string(i) + "]";
+      FrameFacts f;
+      f.status = fj.at("status").get<std::string>();
+      f.message = fj.value("message", "");
+      f.markerId = fj.value("marker_id", -1);
+      if (f.status == "ok") {
+        const auto& psf = fj.at("psf");
+        f.blur = {kind, psf.at("r_px").get<double>(), psf.at("l_px").get<double>(), psf.at("theta_rad").get<double>()};
+        if (fj.contains("pose")) {
+          const auto r = fj.at("pose").at("rvec").get<std::vector<double>>();
+          const auto t = fj.at("pose").at("tvec").get<std::vector<double>>();
+          if (r.size() != 3 || t.size() != 3) return invalidArgument(where + ".pose: rvec and tvec need 3 numbers");
+          f.pose = render::MarkerPose{{r[0], r[1], r[2]}, {t[0], t[1], t[2]}, sizeM};
+        }
+        const auto c = fj.at("corners_px").get<std::vector<std::vector<double>>>();
+        if (c.size() != 4) return invalidArgument(where + ".corners_px: expected 4 corners");
+        for (size_t k = 0; k < 4; ++k) {
+          if (c[k].size() != 2) return invalidArgument(where + ".corners_px: a corner is [x, y]");
+          f.corners[k] = {c[k][0], c[k][1]};
+        }
+      }
+      out[fj.at("index").get<int64_t>()] = f;
+    }
+  } catch (const nlohmann::json::exception& e) {
+    return invalidArgument(path + ": not `blurmatch estimate --json` output: " + e.what());
+  }
+  return out;
+}
+
+Expected<FrameCompositor> makeFrameCompositor(const session::SessionInfo& info, const std::string& sessionDir,
+                                              const std::string& objectSpec, render::PsfKind kind) {
+  if (!info.camera.intrinsics)
+    return invalidArgument(sessionDir + "/session.json: camera has no intrinsics (fx, fy, cx, cy): a virtual "
+                                        "object needs a pose");
+  if (!info.marker || !info.marker->sizeM)
+    return invalidArgument(sessionDir + "/session.json: marker.size_m is missing: a virtual object needs the "
+                                        "marker's size");
+  FrameCompositor c;
+  const auto& in = *info.camera.intrinsics;
+  c.camera = render::RenderCamera{info.camera.width, info.camera.height, in.fx, in.fy, in.cx, in.cy, in.distortion};
+  c.estimationCamera = estimation::CameraModel{in.fx, in.fy, in.cx, in.cy, in.distortion};
+  c.sizeM = *info.marker->sizeM;
+  c.fullScale = static_cast<double>((1 << info.camera.bitDepth) - 1);
+  BM_ASSIGN_OR_RETURN(c.object, render::makeObject(objectSpec, info.marker->id.value_or(0)));
+  c.kind = kind;
+  c.estimator.family = kind == render::PsfKind::kPaper ? estimation::PsfFamily::kPaper : estimation::PsfFamily::kExact;
+  c.estimator.saturationLevel = c.fullScale;
+  if (info.marker->id) c.estimator.expectedId = info.marker->id;
+  return c;
+}
+
+Expected<FrameCompositor> makeLiveCompositor(const session::SessionInfo& info, const std::string& sessionDir,
+                                             const std::string& objectSpec, render::PsfKind kind) {
+  if (info.camera.intrinsics && info.marker && info.marker->sizeM)
+    return makeFrameCompositor(info, sessionDir, objectSpec, kind);
+  FrameCompositor c;
+  c.hasPose = false;
+  c.sizeM = info.marker && info.marker->sizeM ? *info.marker->sizeM : 0.0;
+  c.fullScale = static_cast<double>((1 << info.camera.bitDepth) - 1);
+  c.kind = kind;
+  c.estimator.family = kind == render::PsfKind::kPaper ? estimation::PsfFamily::kPaper : estimation::PsfFamily::kExact;
+  c.estimator.saturationLevel = c.fullScale;
+  if (info.marker && info.marker->id) c.estimator.expectedId = info.marker->id;
+  return c;
+}
+
+Expected<std::string> useModelFile(const std::string& path, bool response, bool vignetting, FrameCompositor& setup) {
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  std::string used;
+  try {
+    const auto j = nlohmann::json::parse(text);
+    if (!j.contains("params") || !j.contains("model"))
+      return invalidArgument(path + ": not `blurmatch diagnose --json` output (no \"model\" and \"params\")");
+    const auto& params = j.at("params");
+    if (response && params.contains("response_curve")) {
+      const double gamma = params.at("response_curve").at("gamma").get<double>();
+      if (!(gamma > 0)) return invalidArgument(path + ": params.response_curve.gamma must be > 0");
+      setup.options.responseGamma = gamma;
+      setup.estimator.responseGamma = gamma;  // and the estimate on the linearised frame
+      used += "response_curve gamma " + formatNumber(gamma);
+    }
+    if (vignetting && params.contains("vignetting")) {
+      const auto& v = params.at("vignetting");
+      render::VignettingField field{v.at("k1").get<double>(), v.value("k2", 0.0), setup.camera.cx, setup.camera.cy};
+      setup.options.vignetting = field;
+      used += std::string(used.empty() ? "" : ", ") + "vignetting k1 " + formatNumber(field.k1) + " k2 " +
+              formatNumber(field.k2);
+    }
+  } catch (const nlohmann::json::exception& e) {
+    return invalidArgument(path + ": not `blurmatch diagnose --json` output: " + e.what());
+  }
+  return used;
+}
+
+FrameComposite compositeOneFrame(const FrameCompositor& setup, const cv::Mat& image, int64_t index,
+                                 const FrameFacts* given) {
+  FrameComposite out;
+  out.image = image;
+  out.facts = given ? *given
+                    : factsFromEstimate(estimation::estimateFrame(image, setup.hasPose ? &setup.estimationCamera : nullptr,
+                                                                  setup.sizeM, setup.estimator),
+                                        setup.sizeM, setup.kind);
+  const FrameFacts& facts = out.facts;
+  if (facts.status != "ok") {
+    out.why = "estimate " + facts.status + (facts.message.empty() ? "" : " (" + facts.message + ")");
+    return out;
+  }
+  if (!facts.pose) {
+    out.why = "the estimate has no pose";
+    return out;
+  }
+  auto levels = render::measureMarkerLevels(image, facts.corners, facts.blur.rPx + facts.blur.lPx);
+  if (!levels) {
+    out.why = levels.status().message();
+    return out;
+  }
+  render::VirtualObject obj = setup.object;
+  if (obj.name == "twin" && facts.markerId >= 0) obj.twinId = facts.markerId;  // same ID as the real one
+  render::CompositeRequest req{setup.camera, *facts.pose, facts.blur, *levels};
+  render::CompositeOptions copt = setup.options;
+  copt.noiseSeed = static_cast<uint64_t>(index) * 0x9E3779B97F4A7C15ull + 1;
+  auto result = render::compositeFrame(image, setup.fullScale, obj, req, copt, setup.gl);
+  if (!result && setup.gl) {
+    out.glFailure = result.status().message();
+    result = render::compositeFrame(image, setup.fullScale, obj, req, copt, nullptr);
+  }
+  if (!result) {
+    out.why = result.status().message();
+    return out;
+  }
+  out.image = result->image;
+  return out;
+}
+
+}  // namespace blurmatch::app

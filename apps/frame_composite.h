@@ -1,0 +1,88 @@
+// One frame's process D for the command line (`blurmatch composite`, `blurmatch run`):
+// the estimate (run here or given), the real marker's levels measured in the
+// frame, and the virtual object drawn at the estimated pose with the estimated
+// blur over the frame, on the GL path when there is one.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "config/status.h"
+#include "estimation/camera_model.h"
+#include "estimation/estimator.h"
+#include "render/compositor.h"
+#include "render/gl_compositor.h"
+#include "render/objects.h"
+#include "session/session.h"
+
+namespace blurmatch::app {
+
+// What the compositor needs of one frame's estimate.
+struct FrameFacts {
+  std::string status = "unreadable";
+  std::string message;
+  int markerId = -1;
+  render::BlurSpec blur;
+  std::optional<render::MarkerPose> pose;
+  std::array<cv::Point2d, 4> corners{};
+  double timeUs = 0;  // the estimate's stages A-C (0 when read from a file)
+};
+
+FrameFacts factsFromEstimate(const estimation::FrameEstimate& e, double sizeM, render::PsfKind kind);
+
+// `blurmatch estimate --json` output: {"psf_family", "frames": [{index, status,
+// psf, pose, corners_px}]}, by frame index. `family` is set from the file's
+// psf_family. InvalidArgument naming the file and the frame at fault.
+Expected<std::map<int64_t, FrameFacts>> readEstimateFile(const std::string& path, double sizeM, std::string& family);
+
+// Per session: the cameras, the object, the PSF family and the options.
+struct FrameCompositor {
+  render::RenderCamera camera;
+  estimation::CameraModel estimationCamera;
+  double sizeM = 0;
+  double fullScale = 255;
+  render::VirtualObject object;
+  render::PsfKind kind = render::PsfKind::kExact;
+  estimation::EstimatorOptions estimator;
+  render::CompositeOptions options;
+  render::GlCompositor* gl = nullptr;  // null: the CPU path
+  bool hasPose = true;  // false: no intrinsics or marker size (estimate only)
+};
+
+// From session.json: InvalidArgument (naming session.json and the field) when
+// the camera has no intrinsics or the marker no size; makeObject's errors for
+// `objectSpec` (cube, twin[:DX,DY], FILE.obj).
+Expected<FrameCompositor> makeFrameCompositor(const session::SessionInfo& info, const std::string& sessionDir,
+                                              const std::string& objectSpec, render::PsfKind kind);
+// The same for a live view, which also runs without a pose: a session without
+// intrinsics or marker size gets the estimator alone (PSF, no pose, no object;
+// hasPose false) instead of an error.
+Expected<FrameCompositor> makeLiveCompositor(const session::SessionInfo& info, const std::string& sessionDir,
+                                             const std::string& objectSpec, render::PsfKind kind);
+
+// What the model knows beyond blur, from `blurmatch diagnose --json` output:
+// params.response_curve.gamma and params.vignetting.{k1,k2} (about the
+// principal point), where the diagnosed model holds them. Sets them in
+// setup.options when `response` / `vignetting` ask for them (the response
+// also in setup.estimator: the frame is estimated linearised); returns what was
+// found and used, e.g. "response_curve gamma 2.2, vignetting k1 -0.3 k2 0".
+// InvalidArgument naming the file when it is not diagnose output.
+Expected<std::string> useModelFile(const std::string& path, bool response, bool vignetting, FrameCompositor& setup);
+
+struct FrameComposite {
+  FrameFacts facts;
+  cv::Mat image;    // the composited frame, or the frame itself when `why` is set
+  std::string why;  // empty: composited; else why the frame was copied through
+  std::string glFailure;  // the GL path failed and the CPU path drew this frame
+};
+
+// `given`: the frame's estimate from a file; null: estimated here.
+FrameComposite compositeOneFrame(const FrameCompositor& setup, const cv::Mat& image, int64_t index,
+                                 const FrameFacts* given);
+
+}  // namespace blurmatch::app

@@ -1,0 +1,54 @@
+// The live view of `blurmatch run`: a one-frame mailbox between the capture's
+// writer and the live loop (the writer never waits: a frame the live loop has
+// not taken yet is replaced by the newer one and counted as skipped), and the
+// overlay the live loop draws: the composited frame in colour with the
+// marker's corners, the PSF's shape magnified, and the fit's status.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include <opencv2/core.hpp>
+
+#include "apps/frame_composite.h"
+
+namespace blurmatch::app {
+
+class FrameMailbox {
+ public:
+  struct Item {
+    int64_t index = 0;
+    cv::Mat image;
+  };
+  // Never blocks for longer than a lock: replaces a frame not taken yet.
+  void put(int64_t index, const cv::Mat& image);
+  // The newest frame, waiting up to `wait` for one; nullopt when none came.
+  std::optional<Item> take(std::chrono::milliseconds wait);
+  int64_t offered() const;
+  int64_t skipped() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::condition_variable ready_;
+  std::optional<Item> slot_;
+  int64_t offered_ = 0, skipped_ = 0;
+};
+
+struct LiveCounters {
+  int64_t shown = 0;     // frames the live loop drew
+  int64_t skipped = 0;   // frames it could not keep up with (they are in the session)
+  int64_t captured = 0;  // frames with an image written to the session so far
+  double loopMs = 0;     // the last frame's estimate + composite + draw
+};
+
+// An 8-bit BGR picture of `composite` (grey frames of any bit depth, scaled by
+// fullScale) with the overlay. `family` is "exact" (the PSF's support: a disk
+// swept along the motion segment) or "paper" (the seed's ellipse).
+cv::Mat drawLiveOverlay(const FrameComposite& composite, double fullScale, int64_t index, const std::string& family,
+                        const LiveCounters& counters);
+
+}  // namespace blurmatch::app

@@ -1,0 +1,257 @@
+// blurmatch run: the live rig. Acquisition, estimation and compositing at once:
+// the capture records every frame into a session (as `blurmatch capture`), and
+// the live loop draws the newest recorded frame with the virtual object at the
+// estimated pose and blur, the PSF's shape and the fit's status, in a window or
+// (--headless) into PNGs. The live loop takes frames from a one-frame mailbox:
+// what it cannot keep up with is skipped for display, never lost from the session.
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/capture_job.h"
+#include "apps/frame_composite.h"
+#include "apps/live_view.h"
+#include "apps/sim_rig.h"
+#include "apps/verb.h"
+#include "config/files.h"
+#include "render/gl_compositor.h"
+#include "render/live_window.h"
+
+namespace blurmatch::app {
+namespace {
+namespace fs = std::filesystem;
+
+std::atomic<bool> gStop{false};
+void onSignal(int) {
+  gStop = true;
+  signal(SIGINT, SIG_DFL);  // a second Ctrl-C kills
+}
+
+std::string defaultOut() {
+  std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  localtime_r(&t, &tm);
+  char buf[64];
+  std::strftime(buf, sizeof buf, "run-%Y%m%d-%H%M%S", &tm);
+  return buf;
+}
+
+class RunVerb : public Verb {
+ public:
+  std::string name() const override { return "run"; }
+  std::string summary() const override { return "Live: capture, estimate and composite at once (window or headless)"; }
+  int order() const override { return 35; }
+  void configure(CLI::App& cmd) override {
+    cmd.description(
+        "Captures from the rig (--rig) or from the simulated rig (--sim: hw_sim's camera served over GigE\n"
+        "Vision on loopback, fired by the simulated trigger) into OUT/session, exactly as `blurmatch capture`,\n"
+        "and shows the newest recorded frame live with the virtual object drawn at the estimated pose and\n"
+        "blur, the PSF's shape (magnified, at the marker's centre) and the fit's status. Frames the live view\n"
+        "cannot keep up with are skipped for display, never lost from the session.\n"
+        "  window     (default) a GLFW window; Esc, q or closing it stops the capture\n"
+        "  --headless no window: each displayed frame is written to OUT/live/NNNNNN.png\n"
+        "Either way OUT/live.jsonl has a line per displayed frame (index, status, PSF, timings).\n"
+        "Without intrinsics in the rig file the live view shows the PSF only (no pose, no object).\n"
+        "Runs until --frames/--duration, Ctrl-C, or the window is closed.\n"
+        "Example: blurmatch run --sim default --frames 60 --headless --out live-demo");
+    auto* rig = cmd.add_option("--rig", rig_, "Rig YAML (`blurmatch config show rig`)")->check(CLI::ExistingFile);
+    auto* sim = cmd.add_option("--sim", sim_, "Scene YAML for the simulated rig, or `default` (the embedded scene)");
+    rig->excludes(sim);
+    auto* frames = cmd.add_option("--frames", frames_, "Stop after N frame lines")->check(CLI::PositiveNumber);
+    auto* duration = cmd.add_option("--duration", durationS_, "Stop after S seconds")->check(CLI::PositiveNumber);
+    frames->excludes(duration);
+    cmd.add_option("--out", out_, "Folder for session/, live/ and live.jsonl (default run-DATE-TIME)");
+    cmd.add_flag("--headless", headless_, "No window: write the displayed frames to OUT/live/");
+    cmd.add_option("--object", object_, "cube, twin (default), twin:DX,DY, cube:DX,DY or FILE.obj")
+        ->capture_default_str();
+    cmd.add_option("--psf", family_, "PSF family: exact (default) or paper")->check(CLI::IsMember({"exact", "paper"}));
+    cmd.add_option("--blur", blur_, "estimated (default) or none")->check(CLI::IsMember({"estimated", "none"}));
+    rateSet_ = cmd.add_option("--rate", rateHz_, "--sim only: trigger rate of the simulated rig, Hz")
+        ->capture_default_str()
+        ->check(CLI::Range(0.1, 1000.0));
+    cmd.add_option("--address", address_, "--sim only: loopback address to serve the simulated camera on "
+                                          "(default 127.0.0.2, else 127.0.0.1)");
+    cmd.add_option("--model", modelPath_, "`blurmatch diagnose --json` output of this camera: match its response "
+                                          "curve and vignetting")
+        ->check(CLI::ExistingFile);
+    cmd.add_flag("--cpu", cpu_, "Composite on the CPU path even where OpenGL is available");
+    cmd.add_flag("--overwrite", overwrite_, "Replace an existing OUT/session");
+  }
+
+  int run() override {
+    if (rig_.empty() && sim_.empty()) return reportError(name(), invalidArgument("give --rig RIG.yaml or --sim SCENE"));
+    if (!rig_.empty() && (!address_.empty() || rateSet_->count() > 0))
+      return reportError(name(), invalidArgument("--address and --rate are for --sim; the rig file sets them"));
+    if (!modelPath_.empty()) {  // a bad file is an error before anything is recorded
+      FrameCompositor probe;
+      if (auto used = useModelFile(modelPath_, true, true, probe); !used) return reportError(name(), used.status());
+    }
+    if (out_.empty()) out_ = defaultOut();
+    const fs::path out(out_);
+
+    std::optional<SimRig> simRig;
+    int viewW = 1024, viewH = 768;
+    std::optional<hwsim::Scene> scene;
+    if (!sim_.empty()) {
+      auto s = loadSceneOrDefault(sim_ == "default" ? "" : sim_);
+      if (!s) return reportError(name(), s.status());
+      scene = std::move(*s);
+      viewW = scene->camera.width;
+      viewH = scene->camera.height;
+    }
+
+    // The window first: without a display, say so before anything is recorded.
+    std::unique_ptr<render::LiveWindow> window;
+    if (!headless_) {
+      auto w = render::LiveWindow::open("blurmatch run", viewW, viewH);
+      if (!w)
+        return reportError(name(), w.status().withContext("no live window (use --headless --out DIR on a machine "
+                                                          "without a display)"));
+      window = std::move(*w);
+    }
+
+    std::string rigFile = rig_;
+    if (scene) {
+      auto started = address_.empty() ? startSimRig(*scene, out / "rig", rateHz_, "RUN", std::cout)
+                                      : startSimRig(*scene, out / "rig", rateHz_, "RUN", std::cout, {address_});
+      if (!started) return reportError(name(), started.status());
+      simRig = std::move(*started);
+      rigFile = simRig->rigFile.string();
+    }
+
+    CaptureRequestArgs args;
+    args.rigPath = rigFile;
+    args.outDir = (out / "session").string();
+    args.frames = frames_;
+    args.durationS = durationS_;
+    args.overwrite = overwrite_;
+    auto job = prepareCapture(args);
+    if (!job) return reportError(name(), job.status());
+
+    const render::PsfKind kind = family_ == "paper" ? render::PsfKind::kPaper : render::PsfKind::kExact;
+    auto setup = makeLiveCompositor(job->writer->info(), args.outDir, object_, kind);
+    if (!setup) return reportError(name(), setup.status());
+    if (!setup->hasPose)
+      std::cerr << "blurmatch run: the rig has no calibration or marker size: the live view shows the PSF only\n";
+    std::unique_ptr<render::GlCompositor> gl;
+    if (!cpu_ && setup->hasPose) {
+      auto g = render::GlCompositor::create();
+      if (g)
+        gl = std::move(*g);
+      else
+        std::cerr << "blurmatch run: no OpenGL (" << g.status().message() << "): compositing on the CPU path\n";
+    }
+    setup->gl = gl.get();
+    setup->options.blur = blur_ == "estimated";
+    setup->options.matchNoise = true;
+    if (!modelPath_.empty() && setup->hasPose) {
+      auto used = useModelFile(modelPath_, true, true, *setup);
+      if (!used) return reportError(name(), used.status());
+      if (!used->empty()) std::cout << "live: matching the model's " << *used << "\n";
+    }
+
+    std::error_code ec;
+    if (headless_) fs::create_directories(out / "live", ec);
+    if (ec) return reportError(name(), ioError((out / "live").string() + ": cannot create: " + ec.message()));
+    std::ofstream liveLog(out / "live.jsonl", std::ios::trunc);
+    if (!liveLog) return reportError(name(), ioError((out / "live.jsonl").string() + ": cannot write"));
+
+    FrameMailbox mailbox;
+    std::atomic<bool> windowClosed{false}, captureDone{false};
+    job->options.onFrameWritten = [&mailbox](const session::FrameRecord& r, const cv::Mat& image) {
+      mailbox.put(r.index, image);
+    };
+    job->options.stopRequested = [&] { return gStop.load() || windowClosed.load(); };
+    struct sigaction sa{};
+    sa.sa_handler = onSignal;
+    sigaction(SIGINT, &sa, nullptr);
+    sigaction(SIGTERM, &sa, nullptr);
+
+    std::cout << "live: " << (window ? "window (Esc or q stops)" : "headless, frames in " + (out / "live").string())
+              << "; session in " << args.outDir << "\n"
+              << std::flush;
+    int captureRc = kExitOk;
+    std::thread capture([&] {
+      captureRc = runCaptureJob(name(), *job, std::cout);
+      captureDone = true;
+    });
+
+    LiveCounters counters;
+    int64_t composited = 0;
+    Status liveError;
+    while (true) {
+      if (window && window->closeRequested()) windowClosed = true;
+      const bool finished = captureDone.load();  // read before take: no frame comes after it
+      auto item = mailbox.take(std::chrono::milliseconds(20));
+      if (!item) {
+        if (finished) break;
+        continue;
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      FrameComposite done = compositeOneFrame(*setup, item->image, item->index, nullptr);
+      if (done.why.empty()) ++composited;
+      ++counters.shown;
+      counters.skipped = mailbox.skipped();
+      counters.captured = mailbox.offered();
+      cv::Mat picture = drawLiveOverlay(done, setup->fullScale, item->index, family_, counters);
+      if (window) {
+        liveError = window->show(picture);
+      } else {
+        char file[32];
+        std::snprintf(file, sizeof file, "%06lld.png", static_cast<long long>(item->index));
+        liveError = writePngBgr(out / "live" / file, picture, {1, 0.0, Durability::kNoSync});
+      }
+      counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      nlohmann::json line = {{"index", item->index}, {"status", done.facts.status},
+                             {"composited", done.why.empty()}, {"time_us", done.facts.timeUs},
+                             {"loop_ms", counters.loopMs}};
+      if (done.facts.status == "ok")
+        line["psf"] = {{"r_px", done.facts.blur.rPx}, {"l_px", done.facts.blur.lPx},
+                       {"theta_rad", done.facts.blur.thetaRad}};
+      if (!done.why.empty()) line["message"] = done.why;
+      liveLog << line.dump() << "\n" << std::flush;
+      if (!liveError.isOk()) {
+        std::cerr << "blurmatch run: live view stopped: " << liveError.message() << " (the capture goes on)\n";
+        window.reset();
+        // Keep taking frames so the counts stay right, without drawing.
+        while (!captureDone.load()) (void)mailbox.take(std::chrono::milliseconds(50));
+        break;
+      }
+    }
+    capture.join();
+    counters.skipped = mailbox.skipped();
+    std::cout << "live: shown " << counters.shown << " of " << mailbox.offered() << " recorded frames ("
+              << counters.skipped << " skipped for display, all in the session), " << composited
+              << " with the object" << (gl ? " (GL on " + gl->info().renderer + ")" : setup->hasPose ? " (CPU)" : "")
+              << "; " << (out / "live.jsonl").string() << "\n";
+    return captureRc;
+  }
+
+ private:
+  std::string rig_, sim_, out_, address_, modelPath_;
+  int64_t frames_ = 0;
+  double durationS_ = 0;
+  bool headless_ = false, cpu_ = false, overwrite_ = false;
+  std::string object_ = "twin";
+  std::string family_ = "exact";
+  std::string blur_ = "estimated";
+  double rateHz_ = 10;
+  CLI::Option* rateSet_ = nullptr;
+};
+
+BLURMATCH_REGISTER_VERB(RunVerb)
+
+}  // namespace
+}  // namespace blurmatch::app
