@@ -1,5 +1,6 @@
 #include "bench/estimation_bench_support.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <numbers>
 #include <sstream>
@@ -9,7 +10,7 @@
 
 namespace blurmatch::bench {
 
-std::string fig6SceneYaml() {
+std::string fig6SceneYaml(int every) {
   std::ostringstream y;
   y << "name: fig6\nseed: 6061\n"
     << "camera: {width: 1024, height: 768, fx: 1100.0, fy: 1100.0, cx: 511.5, cy: 383.5, distortion: [0, 0, 0, 0, 0], "
@@ -19,10 +20,12 @@ std::string fig6SceneYaml() {
     << "noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}\n"
     << "frames:\n";
   y.precision(17);
+  int index = 0;
   for (int ir = 1; ir <= 9; ++ir)
     for (int il = 0; il <= 9; ++il)
       for (int k = 0; k < 8; ++k)
-        y << "  - {r_px: " << 0.5 * ir << ", l_px: " << 0.5 * il << ", theta_rad: " << k * std::numbers::pi / 8
+        if (index++ % std::max(1, every) == 0)
+          y << "  - {r_px: " << 0.5 * ir << ", l_px: " << 0.5 * il << ", theta_rad: " << k * std::numbers::pi / 8
           << ", rvec: [3.2616, -0.08, 0.3], tvec: [0.01, -0.005, 0.6875], exposure_us: 8000}\n";
   return y.str();
 }

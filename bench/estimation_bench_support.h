@@ -40,7 +40,7 @@ Status ensureSession(const std::string& yaml, const std::filesystem::path& dir, 
 // The Fig. 6 grid scene: r 0.5..4.5 step 0.5, l 0..4.5 step 0.5, theta k pi/8
 // (k = 0..7), 1024x768, f = 1100 px, a 0.10 m marker (ID 93) at 0.6875 m (160 px),
 // slightly tilted, noise on, seed 6061. Frame index = ((ir - 1) * 10 + il) * 8 + k.
-std::string fig6SceneYaml();
+std::string fig6SceneYaml(int every = 1);  // every: only every N-th frame of the grid
 
 // Smallest difference of two directions modulo pi (rad).
 inline double thetaError(double a, double b) {

@@ -2,10 +2,12 @@
 // and PSF fit, C corners and pose), next to cv::aruco::detectMarkers (DICT_4X4_50,
 // default parameters, cv::setNumThreads(1)) on the same frames: best of 5 per
 // frame, median over frames. Thread CPU time (CLOCK_THREAD_CPUTIME_ID), since the
-// machine is shared. Frames: every 9th of the Fig. 6 grid session (80 frames).
+// machine is shared. Frames: every 9th of the Fig. 6 grid session (80 frames;
+// without that session, those 80 frames are rendered into their own, once).
 //   build-bench/bin/bench_estimation_timing [--session DIR] [--every N] [--family exact|paper]
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <vector>
 
@@ -19,7 +21,7 @@
 using namespace blurmatch;
 
 int main(int argc, char** argv) {
-  std::string dir = "build-bench/fig6_session", family = "exact";
+  std::string dir, family = "exact";
   int every = 9;
   for (int i = 1; i + 1 < argc; ++i) {
     if (!std::strcmp(argv[i], "--session")) dir = argv[++i];
@@ -27,7 +29,19 @@ int main(int argc, char** argv) {
     else if (!std::strcmp(argv[i], "--family")) family = argv[++i];
   }
   cv::setNumThreads(1);
-  if (Status s = bench::ensureSession(bench::fig6SceneYaml(), dir, 2); !s.isOk()) {
+  // The Fig. 6 session when it is there (bench_fig6 renders it, 9 min); else
+  // only the frames timed here, rendered once into their own session.
+  size_t step = static_cast<size_t>(every);
+  std::string yaml = bench::fig6SceneYaml();
+  if (dir.empty()) {
+    dir = "build-bench/fig6_session";
+    if (!std::filesystem::exists(dir + "/session.json")) {
+      dir = "build-bench/fig6_every" + std::to_string(every) + "_session";
+      yaml = bench::fig6SceneYaml(every);
+      step = 1;
+    }
+  }
+  if (Status s = bench::ensureSession(yaml, dir, 2); !s.isOk()) {
     std::cerr << s.toString() << "\n";
     return 1;
   }
@@ -45,7 +59,7 @@ int main(int argc, char** argv) {
   auto params = cv::aruco::DetectorParameters::create();
   std::vector<double> tA, tB, tC, tTotal, tAruco;
   int notOk = 0, frames = 0;
-  for (size_t i = 0; i < reader->frames().size(); i += static_cast<size_t>(every)) {
+  for (size_t i = 0; i < reader->frames().size(); i += step) {
     auto image = reader->loadImage(reader->frames()[i]);
     if (!image) continue;
     ++frames;

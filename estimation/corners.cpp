@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <vector>
 
+#include <Eigen/Dense>
 #include <ceres/ceres.h>
 #include <opencv2/calib3d.hpp>
 
 #include "estimation/edge_model.h"
+#include "estimation/esf_table.h"
 #include "estimation/marker_geometry.h"
 #include "marker/marker_spec.h"
 
@@ -41,14 +44,14 @@ struct SideResidual {
   }
 };
 
-// The exact family's side residuals with the analytic Jacobian of edge_model.h
-// (the PSF is fixed here, so only s depends on the line): same residuals as
-// SideResidual, several times faster than its Jets.
+// The exact family's side residuals with the analytic Jacobian (the PSF is
+// fixed here, so only s depends on the line): the side's ESF tabulated once
+// (esf_table.h) and read back for every pixel and iteration.
 // Parameter blocks: line (psi, rho, d: d unused, its column zero) and levels (dark, bright).
 class ExactSideCost : public ceres::CostFunction {
  public:
-  ExactSideCost(const EdgeProfile& chunk, cv::Point2d mid, double r, double a, double b, double c)
-      : chunk_(chunk), mid_(mid), r_(r), a_(a), b_(b), c_(c) {
+  ExactSideCost(const EdgeProfile& chunk, cv::Point2d mid, const EsfTable& esf)
+      : chunk_(chunk), mid_(mid), esf_(esf) {
     set_num_residuals(static_cast<int>(chunk.value.size()));
     mutable_parameter_block_sizes()->push_back(3);
     mutable_parameter_block_sizes()->push_back(2);
@@ -61,18 +64,19 @@ class ExactSideCost : public ceres::CostFunction {
     for (size_t i = 0; i < chunk_.value.size(); ++i) {
       const double dx = chunk_.position[i].x - mid_.x, dy = chunk_.position[i].y - mid_.y;
       const double s = nx * dx + ny * dy - line[1];
-      const EdgeSpreadGradient g = exactEdgeSpreadGradient(s, r_, a_, b_, c_);
-      residuals[i] = levels[0] + contrast * g.value - chunk_.value[i];
+      double e, dS;
+      esf_.eval(s, e, dS);
+      residuals[i] = levels[0] + contrast * e - chunk_.value[i];
       if (jacobians && jacobians[0]) {
         double* j = jacobians[0] + 3 * i;
-        j[0] = contrast * g.dS * (-ny * dx + nx * dy);
-        j[1] = -contrast * g.dS;
+        j[0] = contrast * dS * (-ny * dx + nx * dy);
+        j[1] = -contrast * dS;
         j[2] = 0.0;
       }
       if (jacobians && jacobians[1]) {
         double* j = jacobians[1] + 2 * i;
-        j[0] = 1.0 - g.value;
-        j[1] = g.value;
+        j[0] = 1.0 - e;
+        j[1] = e;
       }
     }
     return true;
@@ -81,7 +85,7 @@ class ExactSideCost : public ceres::CostFunction {
  private:
   const EdgeProfile& chunk_;
   cv::Point2d mid_;
-  double r_, a_, b_, c_;
+  const EsfTable& esf_;
 };
 
 struct SideLine {
@@ -151,8 +155,15 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
         chunks[k].s.push_back(band.s[i]);
       }
       double line[3] = {phi, 0.0, std::max(0.5, support - 0.71)};
+      const double aSide = psf.lPx * std::abs(std::cos(phi - psf.thetaRad));
+      const double bSide = 0.5 * std::abs(std::cos(phi)), cSide = 0.5 * std::abs(std::sin(phi));
+      // The line's normal stays within a few mrad of phi in the fit: the pixel
+      // box's projection, and so the ESF, is that of phi.
+      std::optional<EsfTable> esf;
+      if (family == PsfFamily::kExact) esf.emplace(psf.rPx, aSide, bSide, cSide);
       std::array<std::array<double, 2>, kChunksPerSide> levels;
       ceres::Problem problem;
+      std::vector<std::pair<const ceres::CostFunction*, double*>> blocks;  // owned by problem
       int usedChunks = 0;
       size_t pixels = 0;
       for (int k = 0; k < kChunksPerSide; ++k) {
@@ -165,17 +176,15 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
         }
         if (sMin > -support || sMax < support) continue;  // the edge is not crossed cleanly
         levels[k] = {det.inkLevel, det.paperLevel};
-        const double aSide = psf.lPx * std::abs(std::cos(phi - psf.thetaRad));
-        const double bSide = 0.5 * std::abs(std::cos(phi)), cSide = 0.5 * std::abs(std::sin(phi));
+        ceres::CostFunction* cost = nullptr;
         if (family == PsfFamily::kExact) {
-          problem.AddResidualBlock(new ExactSideCost(ch, mid, psf.rPx, aSide, bSide, cSide), nullptr, line,
-                                   levels[k].data());
+          cost = new ExactSideCost(ch, mid, *esf);
         } else {
           auto* f = new SideResidual{&ch, mid, true, psf.rPx, aSide, bSide, cSide};
-          problem.AddResidualBlock(
-              new ceres::AutoDiffCostFunction<SideResidual, ceres::DYNAMIC, 3, 2>(f, static_cast<int>(ch.value.size())),
-              nullptr, line, levels[k].data());
+          cost = new ceres::AutoDiffCostFunction<SideResidual, ceres::DYNAMIC, 3, 2>(f, static_cast<int>(ch.value.size()));
         }
+        problem.AddResidualBlock(cost, nullptr, line, levels[k].data());
+        blocks.emplace_back(cost, levels[k].data());
         ++usedChunks;
         pixels += ch.value.size();
       }
@@ -210,19 +219,37 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       sl.mid = mid;
       sl.rms = std::sqrt(2.0 * summary.final_cost / std::max<size_t>(1, pixels));
       out.sideRms[side] = sl.rms;
-      ceres::Covariance::Options co;
-      co.algorithm_type = ceres::DENSE_SVD;
-      co.null_space_rank = family == PsfFamily::kExact ? -1 : 0;
-      ceres::Covariance cov(co);
-      std::vector<std::pair<const double*, const double*>> blocks = {{line, line}};
-      if (cov.Compute(blocks, &problem)) {
-        double c[9];
-        cov.GetCovarianceBlockInTangentSpace(line, line, c);
-        const double dof = std::max(1.0, static_cast<double>(pixels) - 3.0 - 2.0 * usedChunks);
-        const double s2 = 2.0 * summary.final_cost / dof;
-        const int stride = family == PsfFamily::kExact ? 2 : 3;
-        sl.cov = cv::Matx22d(c[0], c[1], c[stride], c[stride + 1]) * s2;
-        sl.covValid = true;
+      // The line's marginal covariance: the inverse of the Schur complement of the
+      // normal equations, S = sum_k (Jl'Jl - Jl'Je (Je'Je)^-1 Je'Jl) over the
+      // stretches k (Jl: d residual / d line, Je: d residual / d levels_k), which is
+      // what ceres::Covariance gives for the line block, without the SVD of the
+      // dense Jacobian of thousands of rows (most of this stage's time).
+      {
+        const int m = family == PsfFamily::kExact ? 2 : 3;  // exact: d is held
+        Eigen::Matrix3d schur = Eigen::Matrix3d::Zero();
+        for (const auto& [cost, lv] : blocks) {
+          const int n = cost->num_residuals();
+          std::vector<double> res(static_cast<size_t>(n)), jl(3 * static_cast<size_t>(n)), je(2 * static_cast<size_t>(n));
+          const double* params[2] = {line, lv};
+          double* jac[2] = {jl.data(), je.data()};
+          if (!cost->Evaluate(params, res.data(), jac)) continue;
+          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> Jl(jl.data(), n, 3);
+          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>> Je(je.data(), n, 2);
+          const Eigen::Matrix3d ll = Jl.transpose() * Jl;
+          const Eigen::Matrix<double, 3, 2> le = Jl.transpose() * Je;
+          const Eigen::Matrix2d ee = Je.transpose() * Je;
+          schur += ll - le * ee.ldlt().solve(le.transpose());
+        }
+        const Eigen::MatrixXd sm = schur.topLeftCorner(m, m);
+        Eigen::JacobiSVD<Eigen::MatrixXd> svd(sm);
+        const auto sv = svd.singularValues();
+        if (sv(m - 1) > 1e-12 * sv(0) && std::isfinite(sv(0))) {
+          const Eigen::MatrixXd c = sm.inverse();
+          const double dof = std::max(1.0, static_cast<double>(pixels) - 3.0 - 2.0 * usedChunks);
+          const double s2 = 2.0 * summary.final_cost / dof;
+          sl.cov = cv::Matx22d(c(0, 0), c(0, 1), c(1, 0), c(1, 1)) * s2;
+          sl.covValid = true;
+        }
       }
     }
     // Corner i where side i-1 meets side i.

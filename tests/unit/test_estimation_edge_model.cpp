@@ -1,8 +1,10 @@
 // The closed-form ESFs of estimation/edge_model.h against brute-force numerical
 // integration (no estimator code on the reference side).
 #include "estimation/edge_model.h"
+#include "estimation/esf_table.h"
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -107,6 +109,33 @@ TEST(EdgeModel, AnalyticGradientMatchesFiniteDifferences) {
         if (a > 0)
           EXPECT_NEAR(g.dA, (exactEdgeSpread(s, r, a + h, b, c) - exactEdgeSpread(s, r, a - h, b, c)) / (2 * h), 1e-5);
       }
+}
+
+// The tabulated ESF of the corner fits against the closed form, over PSFs and
+// edge directions like the ones the fits meet (axis-aligned sides included,
+// where one pixel box is nearly zero wide).
+TEST(EdgeModel, TabulatedEsfMatchesTheClosedForm) {
+  std::mt19937 rng(20261213);
+  std::uniform_real_distribution<double> ur(0.0, 5.0), ua(0.0, 4.5), uphi(0.0, M_PI);
+  double worstValue = 0, worstSlope = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    double r = ur(rng), a = ua(rng), phi = uphi(rng);
+    if (trial % 10 == 0) phi = 0.0005 * trial;  // sides nearly along the pixel grid
+    if (trial % 7 == 0) a = 0.0;                // no motion across this side
+    const double b = 0.5 * std::abs(std::cos(phi)), c = 0.5 * std::abs(std::sin(phi));
+    const EsfTable table(r, a, b, c);
+    const double support = r + a + b + c;
+    for (double s = -support - 0.5; s <= support + 0.5; s += 0.0137) {
+      const EdgeSpreadGradient g = exactEdgeSpreadGradient(s, r, a, b, c);
+      double v, d;
+      table.eval(s, v, d);
+      worstValue = std::max(worstValue, std::abs(v - g.value));
+      worstSlope = std::max(worstSlope, std::abs(d - g.dS));
+    }
+  }
+  std::printf("tabulated ESF: worst |error| %.2e of the contrast, slope %.2e per px\n", worstValue, worstSlope);
+  EXPECT_LT(worstValue, 1e-6);
+  EXPECT_LT(worstSlope, 1e-3);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // The estimator on hw_sim frames (brute-force renderer, fixed seeds): detection,
 // PSF recovery for both families, blur-free corners, bad input.
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 
@@ -43,7 +44,7 @@ CameraModel estCamera(const Shot& s) {
   return CameraModel{c.fx, c.fy, c.cx, c.cy, {}};
 }
 
-cv::Mat render(const Shot& s) {
+cv::Mat render(const Shot& s, const hwsim::SensorEffects& effects = {}) {
   hwsim::MarkerLook look;
   look.id = s.id;
   look.sizeM = kSizeM;
@@ -58,7 +59,7 @@ cv::Mat render(const Shot& s) {
   if (!optical) return {};
   hwsim::SensorModel sensor;
   const cv::Mat electrons = hwsim::meanElectrons(*optical, s.paperElectrons / look.paperAlbedo, {});
-  return hwsim::readOut(electrons, sensor, {}, s.seed);
+  return hwsim::readOut(electrons, sensor, effects, s.seed);
 }
 
 std::array<cv::Point2d, 4> truthCorners(const Shot& s) {
@@ -148,6 +149,79 @@ TEST(EstimateFrames, PaperFamilyUnderEstimatesMotion) {
   ASSERT_EQ(x.status, "ok") << x.message;
   EXPECT_LT(p.psf.lPx, 1.5);  // NOTES.md: about 0.9 for l = 2, r = 2
   EXPECT_LT(std::abs(x.psf.lPx - 2.0), std::abs(p.psf.lPx - 2.0));
+}
+
+// A camera with a response curve (gamma 2.2): its blurred edges are skewed and
+// the linear edge model reads biased widths; told the gamma, the estimator
+// linearises the frame first and is back to its accuracy.
+TEST(EstimateFrames, AKnownResponseCurveIsLinearisedFirst) {
+  Shot s;
+  s.r = 2.5;
+  s.l = 2;
+  s.theta = 0.6;
+  hwsim::SensorEffects effects;
+  effects.responseGamma = 2.2;
+  const cv::Mat img = render(s, effects);
+  const CameraModel cam = estCamera(s);
+  const FrameEstimate raw = estimateFrame(img, &cam, kSizeM, EstimatorOptions{});
+  EstimatorOptions told;
+  told.responseGamma = 2.2;
+  const FrameEstimate lin = estimateFrame(img, &cam, kSizeM, told);
+  ASSERT_EQ(raw.status, "ok") << raw.message;
+  ASSERT_EQ(lin.status, "ok") << lin.message;
+  const auto truth = truthCorners(s);
+  double rawCorner = 0, linCorner = 0;
+  for (int i = 0; i < 4; ++i) {
+    rawCorner = std::max(rawCorner, cv::norm(raw.corners[i] - truth[i]));
+    linCorner = std::max(linCorner, cv::norm(lin.corners[i] - truth[i]));
+  }
+  std::printf("gamma 2.2: raw r %.3f l %.3f corners %.3f px; linearised r %.3f l %.3f corners %.3f px\n", raw.psf.rPx,
+              raw.psf.lPx, rawCorner, lin.psf.rPx, lin.psf.lPx, linCorner);
+  EXPECT_NEAR(lin.psf.rPx, 2.5, 0.05);
+  EXPECT_NEAR(lin.psf.lPx, 2.0, 0.05);
+  EXPECT_LT(linCorner, 0.05);
+  EXPECT_GT(std::abs(raw.psf.rPx - 2.5) + std::abs(raw.psf.lPx - 2.0) + rawCorner,
+            3 * (std::abs(lin.psf.rPx - 2.5) + std::abs(lin.psf.lPx - 2.0) + linCorner));
+}
+
+// The pose covariance (from the corners' covariance, from the side fits) says
+// how much the pose scatters with the noise: over 12 noise seeds of one shot,
+// the empirical sd of tvec x and z against the reported one.
+TEST(EstimateFrames, PoseCovarianceMatchesTheScatterOverNoise) {
+  Shot s;
+  s.r = 2;
+  s.l = 1.5;
+  s.theta = 0.4;
+  const CameraModel cam = estCamera(s);
+  std::vector<double> tx, tz, sdX, sdZ;
+  for (uint64_t seed = 1; seed <= 12; ++seed) {
+    s.seed = seed;
+    const FrameEstimate e = estimateFrame(render(s), &cam, kSizeM, EstimatorOptions{});
+    ASSERT_EQ(e.status, "ok") << e.message;
+    ASSERT_TRUE(e.pose && e.pose->covValid);
+    tx.push_back(e.pose->tvec[0]);
+    tz.push_back(e.pose->tvec[2]);
+    sdX.push_back(std::sqrt(e.pose->cov(3, 3)));
+    sdZ.push_back(std::sqrt(e.pose->cov(5, 5)));
+  }
+  auto sd = [](const std::vector<double>& v) {
+    double m = 0, q = 0;
+    for (double x : v) m += x / v.size();
+    for (double x : v) q += (x - m) * (x - m) / (v.size() - 1);
+    return std::sqrt(q);
+  };
+  auto mean = [](const std::vector<double>& v) {
+    double m = 0;
+    for (double x : v) m += x / v.size();
+    return m;
+  };
+  const double ratioX = sd(tx) / mean(sdX), ratioZ = sd(tz) / mean(sdZ);
+  std::printf("pose scatter / reported sd: tvec x %.2f (%.2e m), z %.2f (%.2e m)\n", ratioX, sd(tx), ratioZ, sd(tz));
+  // 12 samples: the sample sd is within about +-40 % of the true one (95 %).
+  EXPECT_GT(ratioX, 0.55);
+  EXPECT_LT(ratioX, 1.6);
+  EXPECT_GT(ratioZ, 0.55);
+  EXPECT_LT(ratioZ, 1.6);
 }
 
 TEST(EstimateFrames, CornersAreBlurFreeAtLargeDefocus) {

@@ -1,0 +1,50 @@
+// The exact family's edge spread function for one fixed PSF across one edge
+// direction, tabulated: where the PSF is held (the corner fits of stage C fit
+// only the line and the levels), E(s) and dE/ds are sampled once on a fine
+// grid and read back by cubic Hermite interpolation (value and slope exact at
+// the nodes). One closed-form evaluation costs 16 asin/sqrt pairs; a lookup
+// costs a few multiplies. The interpolation error is below 1e-6 of the contrast
+// at the default step (tests/unit/test_estimation_edge_model.cpp).
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+namespace blurmatch::estimation {
+
+class EsfTable {
+ public:
+  // The ESF of edge_model.h's exactEdgeSpreadGradient(s, r, a, b, c).
+  EsfTable(double r, double a, double b, double c, double stepPx = 1.0 / 128.0);
+
+  // E (0 dark .. 1 bright) and dE/ds at signed distance s (px).
+  void eval(double s, double& value, double& slope) const {
+    if (s <= lo_) {
+      value = 0.0;
+      slope = 0.0;
+      return;
+    }
+    if (s >= hi_) {
+      value = 1.0;
+      slope = 0.0;
+      return;
+    }
+    const double x = (s - lo_) * invStep_;
+    std::size_t i = static_cast<std::size_t>(x);
+    if (i + 1 >= value_.size()) i = value_.size() - 2;
+    const double t = x - static_cast<double>(i);
+    const double t2 = t * t, t3 = t2 * t;
+    const double v0 = value_[i], v1 = value_[i + 1];
+    const double m0 = slope_[i] * step_, m1 = slope_[i + 1] * step_;
+    value = (2 * t3 - 3 * t2 + 1) * v0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * v1 + (t3 - t2) * m1;
+    slope = ((6 * t2 - 6 * t) * v0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * v1 + (3 * t2 - 2 * t) * m1) *
+            invStep_;
+  }
+  double supportPx() const { return hi_; }
+
+ private:
+  double lo_ = 0, hi_ = 0, step_ = 0, invStep_ = 0;
+  std::vector<double> value_, slope_;
+};
+
+}  // namespace blurmatch::estimation
