@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <optional>
 #include <vector>
 
 #include <Eigen/Dense>
-#include <ceres/ceres.h>
 #include <opencv2/calib3d.hpp>
 
 #include "estimation/edge_model.h"
@@ -19,74 +19,151 @@ namespace {
 
 constexpr int kChunksPerSide = 8;
 
-// Residuals of one stretch of a side.
-// line[0] = psi (normal angle towards the bright side, rad), line[1] = rho (px),
-// line[2] = d (px; paper family only, held constant for exact);
-// levels[0] = dark, levels[1] = bright.
-// The pixel's signed distance is s = n(psi) . (x - mid) - rho.
-struct SideResidual {
-  const EdgeProfile* chunk;
+// One side's fit: the line (psi, the normal's angle towards the bright side;
+// rho, its offset from `mid` along that normal, px; for the paper family also d,
+// the disk ESF's radius) shared by the stretches of the side, and each
+// stretch's own dark and bright levels. The pixel's signed distance is
+// s = n(psi) . (x - mid) - rho. The exact family holds the PSF (its ESF
+// tabulated); the paper family fits d. Levenberg-Marquardt written out with the
+// levels eliminated (the normal equations' Schur complement on the line):
+// m + 2K unknowns in a block-arrow pattern, for which Ceres' general machinery
+// cost more than the model itself.
+struct SideProblem {
+  std::vector<const EdgeProfile*> chunks;
   cv::Point2d mid;
-  bool paper;
-  double r, a, b, c;  // exact: the PSF across this side, fixed
-  template <typename T>
-  bool operator()(const T* line, const T* levels, T* residual) const {
-    using std::cos;
-    using std::sin;
-    const T nx = cos(line[0]), ny = sin(line[0]);
-    for (size_t i = 0; i < chunk->value.size(); ++i) {
-      const cv::Point2d& p = chunk->position[i];
-      const T s = nx * (p.x - mid.x) + ny * (p.y - mid.y) - line[1];
-      const T e = paper ? paperEdgeSpread(s, line[2]) : exactEdgeSpread(s, T(r), T(a), b, c);
-      residual[i] = levels[0] + (levels[1] - levels[0]) * e - T(chunk->value[i]);
-    }
-    return true;
-  }
-};
+  const EsfTable* esf = nullptr;  // exact family; null: paper family
+  int m() const { return esf ? 2 : 3; }
 
-// The exact family's side residuals with the analytic Jacobian (the PSF is
-// fixed here, so only s depends on the line): the side's ESF tabulated once
-// (esf_table.h) and read back for every pixel and iteration.
-// Parameter blocks: line (psi, rho, d: d unused, its column zero) and levels (dark, bright).
-class ExactSideCost : public ceres::CostFunction {
- public:
-  ExactSideCost(const EdgeProfile& chunk, cv::Point2d mid, const EsfTable& esf)
-      : chunk_(chunk), mid_(mid), esf_(esf) {
-    set_num_residuals(static_cast<int>(chunk.value.size()));
-    mutable_parameter_block_sizes()->push_back(3);
-    mutable_parameter_block_sizes()->push_back(2);
+  // E and its derivatives by s and (paper) d at one pixel.
+  void spread(double sPx, double d, double& e, double& dS, double& dD) const {
+    dD = 0;
+    if (esf) {
+      esf->eval(sPx, e, dS);
+      return;
+    }
+    const double t = sPx / d;
+    if (t <= -1.0 || t >= 1.0) {
+      e = t >= 1.0 ? 1.0 : 0.0;
+      dS = 0;
+      return;
+    }
+    e = paperEdgeSpread(sPx, d);
+    const double g = 2.0 * std::sqrt(1.0 - t * t) / std::numbers::pi;  // dg/dt
+    dS = g / d;
+    dD = -g * t / d;
   }
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    const double* line = parameters[0];
-    const double* levels = parameters[1];
+
+  // Half the sum of squared residuals; with `normal`, the pieces of the normal
+  // equations: the line block, the line-levels and levels blocks per stretch,
+  // and the gradients.
+  struct Normal {
+    Eigen::Matrix3d ll = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d gl = Eigen::Vector3d::Zero();
+    std::vector<Eigen::Matrix<double, 3, 2>> le;
+    std::vector<Eigen::Matrix2d> ee;
+    std::vector<Eigen::Vector2d> ge;
+  };
+  double evaluate(const double* line, const std::vector<std::array<double, 2>>& levels, Normal* normal) const {
     const double nx = std::cos(line[0]), ny = std::sin(line[0]);
-    const double contrast = levels[1] - levels[0];
-    for (size_t i = 0; i < chunk_.value.size(); ++i) {
-      const double dx = chunk_.position[i].x - mid_.x, dy = chunk_.position[i].y - mid_.y;
-      const double s = nx * dx + ny * dy - line[1];
-      double e, dS;
-      esf_.eval(s, e, dS);
-      residuals[i] = levels[0] + contrast * e - chunk_.value[i];
-      if (jacobians && jacobians[0]) {
-        double* j = jacobians[0] + 3 * i;
-        j[0] = contrast * dS * (-ny * dx + nx * dy);
-        j[1] = -contrast * dS;
-        j[2] = 0.0;
-      }
-      if (jacobians && jacobians[1]) {
-        double* j = jacobians[1] + 2 * i;
-        j[0] = 1.0 - e;
-        j[1] = e;
+    double cost = 0;
+    if (normal) {
+      *normal = Normal{};
+      normal->le.assign(chunks.size(), Eigen::Matrix<double, 3, 2>::Zero());
+      normal->ee.assign(chunks.size(), Eigen::Matrix2d::Zero());
+      normal->ge.assign(chunks.size(), Eigen::Vector2d::Zero());
+    }
+    for (size_t k = 0; k < chunks.size(); ++k) {
+      const EdgeProfile& ch = *chunks[k];
+      const double lo = levels[k][0], contrast = levels[k][1] - levels[k][0];
+      for (size_t i = 0; i < ch.value.size(); ++i) {
+        const double dx = ch.position[i].x - mid.x, dy = ch.position[i].y - mid.y;
+        const double sPx = nx * dx + ny * dy - line[1];
+        double e, dS, dD;
+        spread(sPx, line[2], e, dS, dD);
+        const double r = lo + contrast * e - ch.value[i];
+        cost += 0.5 * r * r;
+        if (!normal) continue;
+        const Eigen::Vector3d jl(contrast * dS * (-ny * dx + nx * dy), -contrast * dS, contrast * dD);
+        const Eigen::Vector2d je(1.0 - e, e);
+        normal->ll.noalias() += jl * jl.transpose();
+        normal->gl += jl * r;
+        normal->le[k].noalias() += jl * je.transpose();
+        normal->ee[k].noalias() += je * je.transpose();
+        normal->ge[k] += je * r;
       }
     }
-    return true;
+    return cost;
   }
 
- private:
-  const EdgeProfile& chunk_;
-  cv::Point2d mid_;
-  const EsfTable& esf_;
+  // The line block of the Schur complement of the (damped) normal equations,
+  // and the reduced gradient.
+  void reduce(const Normal& n, double lambda, Eigen::MatrixXd& schur, Eigen::VectorXd& g,
+              std::vector<Eigen::Matrix2d>& eeInv) const {
+    const int mm = m();
+    schur = n.ll.topLeftCorner(mm, mm);
+    for (int i = 0; i < mm; ++i) schur(i, i) += lambda * std::max(n.ll(i, i), 1e-12);
+    g = n.gl.head(mm);
+    eeInv.resize(chunks.size());
+    for (size_t k = 0; k < chunks.size(); ++k) {
+      Eigen::Matrix2d ee = n.ee[k];
+      for (int i = 0; i < 2; ++i) ee(i, i) += lambda * std::max(n.ee[k](i, i), 1e-12);
+      eeInv[k] = ee.inverse();
+      const Eigen::MatrixXd le = n.le[k].topRows(mm);
+      schur -= le * eeInv[k] * le.transpose();
+      g -= le * eeInv[k] * n.ge[k];
+    }
+  }
 };
+
+struct SideFit {
+  bool ok = false;
+  double cost = 0;
+  Eigen::MatrixXd schur;  // undamped, at the solution: the line's information / sigma^2
+};
+
+SideFit solveSide(const SideProblem& p, double* line, std::vector<std::array<double, 2>>& levels) {
+  SideFit out;
+  const int mm = p.m();
+  double lambda = 1e-4;
+  SideProblem::Normal n;
+  double cost = p.evaluate(line, levels, &n);
+  Eigen::MatrixXd schur;
+  Eigen::VectorXd g;
+  std::vector<Eigen::Matrix2d> eeInv;
+  // The line starts within about a pixel; 25 iterations as the Ceres version had.
+  for (int iter = 0; iter < 25; ++iter) {
+    p.reduce(n, lambda, schur, g, eeInv);
+    const Eigen::VectorXd dl = -schur.ldlt().solve(g);
+    if (!dl.allFinite()) break;
+    double trial[3] = {line[0], line[1], line[2]};
+    for (int i = 0; i < mm; ++i) trial[i] += dl(i);
+    if (mm == 3) trial[2] = std::max(0.05, trial[2]);
+    std::vector<std::array<double, 2>> trialLevels = levels;
+    for (size_t k = 0; k < p.chunks.size(); ++k) {
+      const Eigen::Vector2d de = -eeInv[k] * (n.ge[k] + n.le[k].topRows(mm).transpose() * dl);
+      trialLevels[k][0] += de(0);
+      trialLevels[k][1] += de(1);
+    }
+    const double trialCost = p.evaluate(trial, trialLevels, nullptr);
+    if (std::isfinite(trialCost) && trialCost < cost) {
+      const double drop = cost - trialCost;
+      std::copy(trial, trial + 3, line);
+      levels = trialLevels;
+      cost = p.evaluate(line, levels, &n);
+      lambda = std::max(lambda / 3.0, 1e-12);
+      // 1e-8 in psi is 1e-6 px along a side; the cost change as Ceres' tolerance.
+      if (drop <= 1e-9 * cost || (std::abs(dl(0)) < 1e-8 && std::abs(dl(1)) < 1e-6)) break;
+    } else {
+      lambda *= 4.0;
+      if (lambda > 1e8) break;
+    }
+  }
+  if (!std::isfinite(cost) || !std::isfinite(line[0]) || !std::isfinite(line[1])) return out;
+  p.reduce(n, 0.0, out.schur, g, eeInv);
+  out.cost = cost;
+  out.ok = true;
+  return out;
+}
 
 struct SideLine {
   double psi = 0, rho = 0;
@@ -161,55 +238,31 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       // box's projection, and so the ESF, is that of phi.
       std::optional<EsfTable> esf;
       if (family == PsfFamily::kExact) esf.emplace(psf.rPx, aSide, bSide, cSide);
-      std::array<std::array<double, 2>, kChunksPerSide> levels;
-      ceres::Problem problem;
-      std::vector<std::pair<const ceres::CostFunction*, double*>> blocks;  // owned by problem
-      int usedChunks = 0;
+      SideProblem problem;
+      problem.mid = mid;
+      problem.esf = esf ? &*esf : nullptr;
+      std::vector<std::array<double, 2>> levels;
       size_t pixels = 0;
       for (int k = 0; k < kChunksPerSide; ++k) {
         const EdgeProfile& ch = chunks[k];
         if (ch.value.size() < 12) continue;
         double sMin = 1e300, sMax = -1e300;
-        for (double s : ch.s) {
-          sMin = std::min(sMin, s);
-          sMax = std::max(sMax, s);
+        for (double sv : ch.s) {
+          sMin = std::min(sMin, sv);
+          sMax = std::max(sMax, sv);
         }
         if (sMin > -support || sMax < support) continue;  // the edge is not crossed cleanly
-        levels[k] = {det.inkLevel, det.paperLevel};
-        ceres::CostFunction* cost = nullptr;
-        if (family == PsfFamily::kExact) {
-          cost = new ExactSideCost(ch, mid, *esf);
-        } else {
-          auto* f = new SideResidual{&ch, mid, true, psf.rPx, aSide, bSide, cSide};
-          cost = new ceres::AutoDiffCostFunction<SideResidual, ceres::DYNAMIC, 3, 2>(f, static_cast<int>(ch.value.size()));
-        }
-        problem.AddResidualBlock(cost, nullptr, line, levels[k].data());
-        blocks.emplace_back(cost, levels[k].data());
-        ++usedChunks;
+        problem.chunks.push_back(&ch);
+        levels.push_back({det.inkLevel, det.paperLevel});
         pixels += ch.value.size();
       }
+      const int usedChunks = static_cast<int>(problem.chunks.size());
       if (usedChunks < 2) {
         out.message = "side " + std::to_string(side) + " has too few clean pixels (blur too large for the clearances)";
         return out;
       }
-      if (family == PsfFamily::kExact) {
-        problem.SetManifold(line, new ceres::SubsetManifold(3, {2}));
-      } else {
-        problem.SetParameterLowerBound(line, 2, 0.05);
-      }
-      ceres::Solver::Options o;
-      o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-      o.linear_solver_type = ceres::DENSE_SCHUR;
-      // The line starts within about a pixel; a relative change of 1e-8 in the
-      // parameters is 1e-6 px on the corners, far below their noise.
-      o.max_num_iterations = 25;
-      o.function_tolerance = 1e-9;
-      o.parameter_tolerance = 1e-8;
-      o.num_threads = 1;
-      o.logging_type = ceres::SILENT;
-      ceres::Solver::Summary summary;
-      ceres::Solve(o, &problem, &summary);
-      if (!std::isfinite(line[0]) || !std::isfinite(line[1]) || summary.termination_type == ceres::FAILURE) {
+      const SideFit fit = solveSide(problem, line, levels);
+      if (!fit.ok) {
         out.message = "the line fit of side " + std::to_string(side) + " failed";
         return out;
       }
@@ -217,39 +270,20 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       sl.psi = line[0];
       sl.rho = line[1];
       sl.mid = mid;
-      sl.rms = std::sqrt(2.0 * summary.final_cost / std::max<size_t>(1, pixels));
+      sl.rms = std::sqrt(2.0 * fit.cost / std::max<size_t>(1, pixels));
       out.sideRms[side] = sl.rms;
-      // The line's marginal covariance: the inverse of the Schur complement of the
-      // normal equations, S = sum_k (Jl'Jl - Jl'Je (Je'Je)^-1 Je'Jl) over the
-      // stretches k (Jl: d residual / d line, Je: d residual / d levels_k), which is
-      // what ceres::Covariance gives for the line block, without the SVD of the
-      // dense Jacobian of thousands of rows (most of this stage's time).
-      {
-        const int m = family == PsfFamily::kExact ? 2 : 3;  // exact: d is held
-        Eigen::Matrix3d schur = Eigen::Matrix3d::Zero();
-        for (const auto& [cost, lv] : blocks) {
-          const int n = cost->num_residuals();
-          std::vector<double> res(static_cast<size_t>(n)), jl(3 * static_cast<size_t>(n)), je(2 * static_cast<size_t>(n));
-          const double* params[2] = {line, lv};
-          double* jac[2] = {jl.data(), je.data()};
-          if (!cost->Evaluate(params, res.data(), jac)) continue;
-          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> Jl(jl.data(), n, 3);
-          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>> Je(je.data(), n, 2);
-          const Eigen::Matrix3d ll = Jl.transpose() * Jl;
-          const Eigen::Matrix<double, 3, 2> le = Jl.transpose() * Je;
-          const Eigen::Matrix2d ee = Je.transpose() * Je;
-          schur += ll - le * ee.ldlt().solve(le.transpose());
-        }
-        const Eigen::MatrixXd sm = schur.topLeftCorner(m, m);
-        Eigen::JacobiSVD<Eigen::MatrixXd> svd(sm);
-        const auto sv = svd.singularValues();
-        if (sv(m - 1) > 1e-12 * sv(0) && std::isfinite(sv(0))) {
-          const Eigen::MatrixXd c = sm.inverse();
-          const double dof = std::max(1.0, static_cast<double>(pixels) - 3.0 - 2.0 * usedChunks);
-          const double s2 = 2.0 * summary.final_cost / dof;
-          sl.cov = cv::Matx22d(c(0, 0), c(0, 1), c(1, 0), c(1, 1)) * s2;
-          sl.covValid = true;
-        }
+      // The line's marginal covariance: sigma^2 times the inverse of the Schur
+      // complement on the line (the levels eliminated), as ceres::Covariance
+      // would give for the line block.
+      const int mm = problem.m();
+      Eigen::JacobiSVD<Eigen::MatrixXd> svd(fit.schur);
+      const auto sv = svd.singularValues();
+      if (sv(mm - 1) > 1e-12 * sv(0) && std::isfinite(sv(0))) {
+        const Eigen::MatrixXd c = fit.schur.inverse();
+        const double dof = std::max(1.0, static_cast<double>(pixels) - mm - 2.0 * usedChunks);
+        const double s2 = 2.0 * fit.cost / dof;
+        sl.cov = cv::Matx22d(c(0, 0), c(0, 1), c(1, 0), c(1, 1)) * s2;
+        sl.covValid = true;
       }
     }
     // Corner i where side i-1 meets side i.

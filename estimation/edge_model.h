@@ -132,9 +132,48 @@ struct EdgeSpreadGradient {
   double dA = 0;     // dE/da (0 when a is below kMinBoxHalfWidthPx)
 };
 
+namespace detail {
+// unitDiskAntiderivative for k and k - 1 (k = 1..3) at once, sharing the
+// square root and the arcsine (the fits' hot path).
+inline void unitDiskAntiderivativePair(int k, double u, double& fk, double& fkm1) {
+  const double w = std::sqrt(1.0 - u * u);
+  const double as = std::asin(u);
+  const double ip = 1.0 / std::numbers::pi;
+  const double u2 = u * u;
+  const double g0 = 0.5 + (u * w + as) * ip;
+  const double g1 = u * 0.5 + (u * as + w * (2.0 + u2) / 3.0) * ip;
+  if (k == 1) {
+    fk = g1;
+    fkm1 = g0;
+    return;
+  }
+  const double g2 = u2 * 0.25 + 1.0 / 16.0 + (as * (4.0 * u2 + 1.0) / 8.0 + u * w * (13.0 + 2.0 * u2) / 24.0) * ip;
+  if (k == 2) {
+    fk = g2;
+    fkm1 = g1;
+    return;
+  }
+  const double w2 = w * w, w3 = w2 * w;
+  fk = u2 * u / 12.0 + u / 16.0 +
+       ((4.0 * u2 * u + 3.0 * u) / 24.0 * as + w * (4.0 * u2 + 17.0) / 72.0 - 5.0 / 24.0 * w3 + w3 * w2 / 60.0) * ip;
+  fkm1 = g2;
+}
+}  // namespace detail
+
+// F_k and F_(k-1) of diskAntiderivative (k = 1..3) and dF_k/dr, in one go.
 inline void diskAntiderivativePair(int k, double x, double r, double& fk, double& fkm1, double& dfkdr) {
-  fk = diskAntiderivative(k, x, r);
-  fkm1 = diskAntiderivative(k - 1, x, r);
+  const double u = r > 1e-9 ? x / r : 0.0;
+  if (x > -r && x < r && r >= 1e-9 && u > -1.0 + 1e-12) {
+    double gk, gkm1;
+    detail::unitDiskAntiderivativePair(k, u, gk, gkm1);
+    double scale = 1.0;  // r^(k-1)
+    for (int i = 1; i < k; ++i) scale *= r;
+    fk = scale * r * gk;
+    fkm1 = scale * gkm1;
+  } else {
+    fk = diskAntiderivative(k, x, r);
+    fkm1 = diskAntiderivative(k - 1, x, r);
+  }
   if (r > 1e-6) {
     dfkdr = (k * fk - x * fkm1) / r;
   } else {

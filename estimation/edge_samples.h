@@ -26,6 +26,11 @@ struct Obstacles {
 
   // Distance from p to the nearest obstacle's outline (px); +inf if none.
   double clearancePx(const cv::Point2d& p) const;
+  // clearancePx(p) >= clearance, without square roots (the bands' hot loop).
+  bool isClear(const cv::Point2d& p, double clearance) const;
+  // Only the obstacles that come within `clearance` of some point of the box
+  // [x0, x1] x [y0, y1]: for points in the box, isClear answers the same.
+  Obstacles near(double x0, double y0, double x1, double y1, double clearance) const;
 };
 
 // One profile: an edge point, the unit normal towards the bright side, and the

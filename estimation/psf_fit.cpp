@@ -41,7 +41,9 @@ ceres::Solver::Options lmOptions(int maxIterations) {
 // Residuals of the exact family for one profile, with the analytic Jacobian of
 // edge_model.h (about 5x faster than Jets here, and checked against them in
 // tests/unit/test_estimation_edge_model.cpp).
-// psf[0] = r_px (>= 0), psf[1] = l cos(theta), psf[2] = l sin(theta) (px);
+// psf[0] = +-r_px (the model uses |psf[0]|: r >= 0 without a bound, whose
+// projected line searches cost a third more evaluations), psf[1] = l cos(theta),
+// psf[2] = l sin(theta) (px);
 // edge[0] = edge offset along the normal (px), edge[1] = dark level, edge[2] = bright level.
 class ExactProfileCost : public ceres::CostFunction {
  public:
@@ -62,13 +64,14 @@ class ExactProfileCost : public ceres::CostFunction {
     const double a = std::abs(proj);
     const double sgn = proj >= 0 ? 1.0 : -1.0;
     const double contrast = edge[2] - edge[1];
+    const double r = std::abs(psf[0]), rSign = psf[0] >= 0 ? 1.0 : -1.0;
     const size_t n = profile_.s.size();
     for (size_t i = 0; i < n; ++i) {
-      const EdgeSpreadGradient g = exactEdgeSpreadGradient(profile_.s[i] - edge[0], psf[0], a, b_, c_);
+      const EdgeSpreadGradient g = exactEdgeSpreadGradient(profile_.s[i] - edge[0], r, a, b_, c_);
       residuals[i] = edge[1] + contrast * g.value - profile_.value[i];
       if (jacobians && jacobians[0]) {
         double* j = jacobians[0] + 3 * i;
-        j[0] = contrast * g.dR;
+        j[0] = contrast * g.dR * rSign;
         j[1] = contrast * g.dA * sgn * cosPhi_;
         j[2] = contrast * g.dA * sgn * sinPhi_;
       }
@@ -354,7 +357,6 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
     edge[j] = {start[j].offsetPx, start[j].iMin, start[j].iMax};
     problem.AddResidualBlock(new ExactProfileCost(profiles[j]), nullptr, psf, edge[j].data());
   }
-  problem.SetParameterLowerBound(psf, 0, 0.0);
   ceres::Solver::Options options = lmOptions(60);
   options.linear_solver_type = ceres::DENSE_SCHUR;
   ceres::Solver::Summary summary;
@@ -369,6 +371,7 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   }
   const double l = std::hypot(psf[1], psf[2]);
   out.ok = true;
+  psf[0] = std::abs(psf[0]);  // the same model (see ExactProfileCost)
   out.psf.rPx = psf[0];
   out.psf.lPx = l;
   out.psf.thetaRad = wrapTheta(std::atan2(psf[2], psf[1]));
