@@ -117,7 +117,7 @@ Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSourc
   self->gvCamera_ = gv;
   ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(gv);
   self->fakeCamera_ = fake;
-  if (options.lostPacketRatio > 0) g_object_set(gv, "gvsp-lost-packet-ratio", options.lostPacketRatio, nullptr);
+  if (options.lostPacketRatio > 0) g_object_set(gv, "gvsp-lost-ratio", options.lostPacketRatio, nullptr);  // the property of Aravis 0.8
 
   setString(fake, kManufacturerOffset, "Blurmatch", 32);
   setString(fake, kModelOffset, "SimCam", 32);

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -216,6 +217,83 @@ TEST(CaptureCli, AFullDiskStopsTheCaptureWithAValidSession) {
     if (f.status == "ok") EXPECT_TRUE(s->loadImage(f).hasValue()) << "line " << i;
   }
   std::printf("full disk: stopped after %zu lines: %s\n", s->frames().size(), r.err.c_str());
+}
+
+// The fake engine cannot resend, so with 1 % of its packets dropped the figure
+// is the accounting: every frame it sent is a line (ok, or incomplete with its
+// buffer status), the indices contiguous, no frame id skipped without a
+// `missing` line, and the session's stream statistics agreeing with the lines.
+//
+// DISABLED: it fails, and what it found is open in issue 6. With 1 % loss on
+// 320x240 at 50 fps, Aravis hands over some timed-out buffers with frame_id 0
+// (their leader lost) and the free-run gap filling then writes `missing` lines
+// for ids that later arrive, or none for ids skipped around a 0: 200 lines of
+// 71 ok, 65 timeout, 64 missing where the camera sent about 136 frames. The fix
+// is a reorder window on frame ids before lines are written.
+TEST(CaptureCli, DISABLED_DroppedPacketsAreAccountedFrameByFrame) {
+  const std::string address = "127.0.0.43";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "320x240", "--address", address, "--serial", "SIML43",
+                   "--lost-packets", "0.01", "--prerender-exposure", "2000"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml",
+                  "camera:\n  device_id: Blurmatch-SimCam-SIML43\n  width: 320\n  height: 240\n  exposure_us: 2000\n"
+                  "  frame_rate_hz: 50\n  trigger: {mode: off}\ntrigger: {backend: none}\n");
+  auto r = test::runBlurmatch({"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "200", "--out",
+                               (dir / "s").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  auto s = session::SessionReader::open(dir / "s", {true});
+  ASSERT_TRUE(s.hasValue()) << s.status().message();
+  ASSERT_EQ(s->frames().size(), 200u);
+  // A frame that lost packets ends as `incomplete` or, when Aravis gave up
+  // waiting for the resent packets (the fake cannot resend), as `timeout`.
+  int64_t ok = 0, incomplete = 0, timeout = 0, missing = 0;
+  std::optional<int64_t> lastId;
+  for (size_t i = 0; i < s->frames().size(); ++i) {
+    const auto& f = s->frames()[i];
+    EXPECT_EQ(f.index, static_cast<int64_t>(i));
+    ASSERT_TRUE(f.extra.contains("frame_id")) << "line " << i;
+    const int64_t id = f.extra["frame_id"].get<int64_t>();
+    // GigE Vision block ids are 16 bits and skip 0 when they wrap.
+    if (lastId) EXPECT_EQ(id, *lastId == 65535 ? 1 : *lastId + 1) << "line " << i << ": a frame id skipped without a line";
+    lastId = id;
+    if (f.status == "ok") {
+      ++ok;
+      EXPECT_TRUE(s->loadImage(f).hasValue());
+    } else if (f.status == "incomplete" || f.status == "timeout") {
+      ++(f.status == "timeout" ? timeout : incomplete);
+      EXPECT_FALSE(f.file) << "a frame that lost packets keeps no image";
+    } else if (f.status == "missing") {
+      ++missing;
+    } else {
+      ADD_FAILURE() << "line " << i << ": status " << f.status;
+    }
+  }
+  const auto& st = s->info().extra["stream_stats"];
+  std::printf("1 %% packets dropped, 200 lines: %lld ok, %lld incomplete, %lld timeout, %lld missing; stream: "
+              "completed %lld, failures %lld, timeouts %lld, missing packets %lld, resend requests %lld, "
+              "discarded after stop %lld\n",
+              (long long)ok, (long long)incomplete, (long long)timeout, (long long)missing,
+              (long long)st["completed"].get<int64_t>(), (long long)st["failures"].get<int64_t>(),
+              (long long)st["timeouts"].get<int64_t>(), (long long)st["missing_packets"].get<int64_t>(),
+              (long long)st["resend_requests"].get<int64_t>(), (long long)st["discarded_after_stop"].get<int64_t>());
+  EXPECT_GT(ok, 20);
+  EXPECT_GT(incomplete + timeout, 5) << "at 1 % of about 55 packets a frame, a good part of the frames lose one";
+  EXPECT_EQ(st["lines"]["ok"].get<int64_t>(), ok);
+  EXPECT_EQ(st["lines"]["incomplete"].get<int64_t>(), incomplete);
+  EXPECT_EQ(st["lines"]["other"].get<int64_t>(), timeout);
+  EXPECT_EQ(st["lines"]["missing"].get<int64_t>(), missing);
+  // Aravis' own counts agree with the lines: the frames it completed are the ok
+  // lines, those it gave up on the timeout lines (less any after the stop).
+  const int64_t discarded = st["discarded_after_stop"].get<int64_t>();
+  EXPECT_LE(st["completed"].get<int64_t>() - ok, discarded) << st.dump();
+  EXPECT_GE(st["completed"].get<int64_t>(), ok) << st.dump();
+  EXPECT_LE(std::abs(st["timeouts"].get<int64_t>() - timeout), discarded) << st.dump();
+  EXPECT_GT(st["missing_packets"].get<int64_t>(), 0);
+  EXPECT_GT(st["resend_requests"].get<int64_t>(), 0) << "packet resend is enabled (the fake cannot answer it)";
 }
 
 }  // namespace
