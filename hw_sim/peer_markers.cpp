@@ -163,27 +163,10 @@ Expected<cv::Mat> renderGridMarkerOptical(const PinholeCamera& cam, const GridMa
           fine[static_cast<size_t>(ay * S + ax)] = static_cast<float>(value - bg);
         }
       }
-      const int m = k.stride, SR = S * R;
-      const float* F = k.flipped.data();
-      for (int Dy = -R; Dy <= R; ++Dy) {
-        double* row = &acc[static_cast<size_t>((qy + Dy - ay0) * aw + (qx - ax0))];
-        for (int Dx = -R; Dx <= R; ++Dx) {
-          float s = 0.0f;
-          for (int ay = 0; ay < S; ++ay) {
-            const float* fr = F + static_cast<size_t>((ay - S * Dy + SR) * m + (SR - S * Dx));
-            const float* ar = &fine[static_cast<size_t>(ay * S)];
-            for (int ax = 0; ax < S; ++ax) s += ar[ax] * fr[ax];
-          }
-          row[Dx] += s;
-        }
-      }
+      k.scatterFineCells(fine.data(), qx, qy, acc.data(), ax0, ay0, aw);
     }
   }
-  for (int y = std::max(0, ay0); y < std::min(cam.height, ay0 + ah); ++y) {
-    double* o = out.ptr<double>(y);
-    const double* a = &acc[static_cast<size_t>((y - ay0) * aw)];
-    for (int x = std::max(0, ax0); x < std::min(cam.width, ax0 + aw); ++x) o[x] += a[x - ax0];
-  }
+  addAccumulator(acc, ax0, ay0, aw, ah, out);
   return out;
 }
 

@@ -226,4 +226,12 @@ ApertureKernel makeApertureKernel(const FinePsf& psf) {
   return k;
 }
 
+void addAccumulator(const std::vector<double>& acc, int ax0, int ay0, int aw, int ah, cv::Mat& out) {
+  for (int y = std::max(0, ay0); y < std::min(out.rows, ay0 + ah); ++y) {
+    double* o = out.ptr<double>(y);
+    const double* a = &acc[static_cast<size_t>((y - ay0) * aw)];
+    for (int x = std::max(0, ax0); x < std::min(out.cols, ax0 + aw); ++x) o[x] += a[x - ax0];
+  }
+}
+
 }  // namespace blurmatch::hwsim

@@ -11,6 +11,8 @@
 
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "config/status.h"
 
 namespace blurmatch::hwsim {
@@ -52,7 +54,30 @@ struct ApertureKernel {
   double pixelAt(int dx, int dy) const {
     return pixel[static_cast<size_t>((dy + radius) * (2 * radius + 1) + dx + radius)];
   }
+  // Scatters the S x S fine cells of source pixel (qx, qy) (`fine`, row-major)
+  // onto the output pixels within R of it, in the accumulator `acc` whose rows
+  // are `aw` wide and start at (ax0, ay0).
+  void scatterFineCells(const float* fine, int qx, int qy, double* acc, int ax0, int ay0, int aw) const {
+    const int S = samplesPerPx, R = radius, SR = S * R;
+    const float* F = flipped.data();
+    for (int Dy = -R; Dy <= R; ++Dy) {
+      double* row = acc + static_cast<size_t>((qy + Dy - ay0) * aw + (qx - ax0));
+      for (int Dx = -R; Dx <= R; ++Dx) {
+        float s = 0.0f;
+        for (int ay = 0; ay < S; ++ay) {
+          const float* fr = F + static_cast<size_t>((ay - S * Dy + SR) * stride + (SR - S * Dx));
+          const float* ar = fine + static_cast<size_t>(ay * S);
+          for (int ax = 0; ax < S; ++ax) s += ar[ax] * fr[ax];
+        }
+        row[Dx] += s;
+      }
+    }
+  }
 };
+
+// Adds the accumulator (rows `aw` wide from (ax0, ay0), `ah` rows) to the
+// CV_64FC1 image `out` where they overlap.
+void addAccumulator(const std::vector<double>& acc, int ax0, int ay0, int aw, int ah, cv::Mat& out);
 
 ApertureKernel makeApertureKernel(const FinePsf& psf);
 
