@@ -41,9 +41,11 @@ class DemoVerb : public Verb {
         "                   on loopback, fired by the simulated trigger line            (blurmatch capture)\n"
         "  3.               the session validated and summarised                      (blurmatch info)\n"
         "  4. estimate.*    defocus, motion blur and blur-free pose per frame          (blurmatch estimate)\n"
-        "  5. composite/    a virtual twin of the marker drawn with the same blur      (blurmatch composite)\n"
-        "  6. live/         the live rig headless: capture, estimate, composite at once (blurmatch run)\n"
-        "  7. truth/        the same scene rendered straight to a session with its truth, and the\n"
+        "  5. diagnosis/    the model against the pixels: where it fails, which effect is missing,\n"
+        "                   an HTML report (diagnosis/index.html)                     (blurmatch diagnose)\n"
+        "  6. composite/    a virtual twin of the marker drawn with the same blur      (blurmatch composite)\n"
+        "  7. live/         the live rig headless: capture, estimate, composite at once (blurmatch run)\n"
+        "  8. truth/        the same scene rendered straight to a session with its truth, and the\n"
         "                   estimator's error against that truth                       (blurmatch simulate)\n"
         "Each step prints the command that does it alone. The simulated camera needs a loopback\n"
         "address it can serve on (127.0.0.2, added as root with `ip addr add 127.0.0.2/8 dev lo`,\n"
@@ -108,6 +110,12 @@ class DemoVerb : public Verb {
         rc != kExitOk)
       return rc;
 
+    step("Diagnosing the image-formation model against the frames (about a minute)");
+    if (int rc = runStep({"diagnose", session.string(), "--report", (out_ / "diagnosis").string(), "--json",
+                          (out_ / "diagnosis.json").string()});
+        rc != kExitOk)
+      return rc;
+
     step("Compositing a virtual twin of the marker with the estimated blur");
     if (int rc = runStep({"composite", session.string(), "--object", "twin", "--estimate",
                           (out_ / "estimate.json").string(), "--out", (out_ / "composite").string()});
@@ -139,6 +147,7 @@ class DemoVerb : public Verb {
                                 "calibration.yaml)\n"
                               : "")
               << "  estimate.json         per-frame r, l, theta with covariance, pose, corners (estimate.csv too)\n"
+              << "  diagnosis/index.html  the model against the measurements (open it in a browser)\n"
               << "  composite/contact.png the frames with the blurred virtual twin\n"
               << (haveCapture ? "  live/live/            the live view's frames (overlay: PSF, fit status); live/session the "
                                 "session it recorded\n"
@@ -148,7 +157,7 @@ class DemoVerb : public Verb {
   }
 
  private:
-  void step(const std::string& title) { std::cout << "\n[" << ++shown_ << "/7] " << title << "\n"; }
+  void step(const std::string& title) { std::cout << "\n[" << ++shown_ << "/8] " << title << "\n"; }
 
   int runStep(const std::vector<std::string>& args) {
     std::cout << "  $ blurmatch";
