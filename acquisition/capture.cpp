@@ -134,6 +134,17 @@ class Runner {
   void pullTriggers() {
     if (trigger_) matcher_.add(trigger_->takeEdges());
   }
+  // Free run: the frames the camera numbered but that have not arrived. A
+  // frame that lost packets can arrive after later ones (Aravis holds it for
+  // the resends), so a skipped id waits kGapWait before it becomes a
+  // `missing` line, and a late frame fills its gap instead.
+  // Returns the frame's id: the reported one, or for a failed buffer whose
+  // reported id is stale (a reused buffer whose leader packet was lost keeps
+  // the id and timestamp of its previous frame; a fresh one has 0) the oldest
+  // id still waiting, else the one after the newest: the frame it most likely
+  // was (the line keeps the reported id as frame_id_reported).
+  uint64_t noteFreeRunFrameId(uint64_t id, bool complete);
+  bool flushGaps(bool all);
   void progress(bool force);
 
   std::unique_ptr<CameraBackend>& camera_;
@@ -146,7 +157,8 @@ class Runner {
   std::mutex errorMutex_;
   std::optional<Status> cameraLost_;
   StreamStats previousStats_;
-  std::optional<uint64_t> lastFrameId_;
+  std::optional<uint64_t> lastFrameId_;  // the highest frame id seen (wrap-aware)
+  std::deque<std::pair<uint64_t, Clock::time_point>> pendingGaps_;
   Clock::time_point start_;
   Clock::time_point lastProgress_;
   std::deque<std::pair<Clock::time_point, int64_t>> okHistory_;
@@ -201,6 +213,60 @@ bool Runner::writeMissing(const std::vector<TriggerEdge>& edges, const char* sta
   return true;
 }
 
+// GigE Vision block ids are 16 bits, wrap and skip 0; extended (64-bit) ids do not wrap.
+// How far `id` is ahead of `last`: 1 for the next frame, 0 for the same, and
+// negative for an older one.
+int64_t frameIdAhead(uint64_t last, uint64_t id) {
+  if (last > 65535 || id > 65535) return static_cast<int64_t>(id) - static_cast<int64_t>(last);
+  const int64_t d = (static_cast<int64_t>(id) - static_cast<int64_t>(last) + 65535) % 65535;
+  return d < 32768 ? d : d - 65535;
+}
+
+uint64_t nextFrameId(uint64_t id) { return id == 65535 ? 1 : id + 1; }
+
+constexpr auto kGapWait = std::chrono::seconds(2);
+
+uint64_t Runner::noteFreeRunFrameId(uint64_t id, bool complete) {
+  for (auto it = pendingGaps_.begin(); it != pendingGaps_.end(); ++it) {
+    if (it->first == id && id != 0) {  // a late frame: it fills its own gap
+      pendingGaps_.erase(it);
+      return id;
+    }
+  }
+  const int64_t ahead = lastFrameId_ && id != 0 ? frameIdAhead(*lastFrameId_, id) : 1;
+  if (id == 0 || ahead <= 0) {
+    // Not ahead of the newest frame and not awaited: a repeated or stale id.
+    if (!complete && !pendingGaps_.empty()) {
+      const uint64_t filled = pendingGaps_.front().first;
+      pendingGaps_.pop_front();
+      return filled;
+    }
+    if (!complete && lastFrameId_) {  // in order: the frame after the newest
+      lastFrameId_ = nextFrameId(*lastFrameId_);
+      return *lastFrameId_;
+    }
+    return id;
+  }
+  if (lastFrameId_ && ahead < 1000) {
+    const auto now = Clock::now();
+    for (uint64_t g = nextFrameId(*lastFrameId_); g != id; g = nextFrameId(g)) pendingGaps_.emplace_back(g, now);
+  }
+  lastFrameId_ = id;
+  return id;
+}
+
+bool Runner::flushGaps(bool all) {
+  const auto now = Clock::now();
+  while (!pendingGaps_.empty() && (all || now - pendingGaps_.front().second >= kGapWait)) {
+    session::FrameRecord gap;
+    gap.status = "missing";
+    gap.extra["frame_id"] = pendingGaps_.front().first;
+    pendingGaps_.pop_front();
+    if (!writeLine(gap, nullptr)) return false;
+  }
+  return true;
+}
+
 bool Runner::handleFrame(Frame& frame, bool dropped) {
   const FrameMeta& m = frame.meta;
   session::FrameRecord r;
@@ -228,21 +294,13 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
       ++report_.untriggeredFrames;
       r.extra["untriggered"] = true;
     }
-  } else if (lastFrameId_ && m.frameId != 0) {
-    // Free run: frames the camera numbered but that never arrived get lines.
-    // GigE Vision block ids are 16 bits, wrap and skip 0.
-    uint64_t expected = *lastFrameId_ + 1;
-    if (expected > 65535 && *lastFrameId_ <= 65535) expected = 1;
-    if (m.frameId > expected && m.frameId - expected < 1000) {
-      for (uint64_t id = expected; id < m.frameId; ++id) {
-        session::FrameRecord gap;
-        gap.status = "missing";
-        gap.extra["frame_id"] = id;
-        if (!writeLine(gap, nullptr)) return false;
-      }
+  } else {
+    const uint64_t id = noteFreeRunFrameId(m.frameId, r.status == "ok");
+    if (id != m.frameId) {
+      r.extra["frame_id"] = id;
+      r.extra["frame_id_reported"] = m.frameId;
     }
   }
-  if (m.frameId != 0) lastFrameId_ = m.frameId;
   bool ok = r.status == "ok" && !frame.image.empty();
   return writeLine(r, ok ? &frame.image : nullptr);
 }
@@ -284,10 +342,11 @@ Expected<CaptureReport> Runner::run() {
     Frame frame;
     bool dropped = false;
     if (queue_.pop(frame, dropped, std::chrono::milliseconds(20))) {
-      if (!handleFrame(frame, dropped)) break;
+      if (!handleFrame(frame, dropped) || !flushGaps(false)) break;
       progress(false);
       continue;
     }
+    if (!flushGaps(false)) break;
     // Quiet: triggers with no frame for too long are missing.
     pullTriggers();
     if (!writeMissing(matcher_.expire(realtimeNs()), "missing")) break;
@@ -299,6 +358,7 @@ Expected<CaptureReport> Runner::run() {
     if (lost && !reconnecting_) {
       camera_->stop();
       previousStats_ = add(previousStats_, camera_->stats());
+      if (!flushGaps(true)) break;  // those frames will not come: a new camera numbers afresh
       if (!options_.reopen) {
         report_.cameraError = *lost;
         stop = true;
@@ -363,6 +423,7 @@ Expected<CaptureReport> Runner::run() {
   }
   pullTriggers();
   if (canWrite) canWrite = writeMissing(matcher_.takeAll(), "missing");
+  if (canWrite) canWrite = flushGaps(true);
   report_.stream = camera_ ? add(previousStats_, camera_->stats()) : previousStats_;
   report_.triggersFired = trigger_ ? trigger_->edgesFired() : 0;
   report_.triggerToArrival = toArrival_.stats();

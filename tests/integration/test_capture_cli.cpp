@@ -2,9 +2,11 @@
 // fake camera (a camera we did not write) and `blurmatch sim-camera`, killed
 // mid-capture.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <optional>
+#include <set>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -224,13 +226,10 @@ TEST(CaptureCli, AFullDiskStopsTheCaptureWithAValidSession) {
 // buffer status), the indices contiguous, no frame id skipped without a
 // `missing` line, and the session's stream statistics agreeing with the lines.
 //
-// DISABLED: it fails, and what it found is open in issue 6. With 1 % loss on
-// 320x240 at 50 fps, Aravis hands over some timed-out buffers with frame_id 0
-// (their leader lost) and the free-run gap filling then writes `missing` lines
-// for ids that later arrive, or none for ids skipped around a 0: 200 lines of
-// 71 ok, 65 timeout, 64 missing where the camera sent about 136 frames. The fix
-// is a reorder window on frame ids before lines are written.
-TEST(CaptureCli, DISABLED_DroppedPacketsAreAccountedFrameByFrame) {
+// A frame that lost packets can arrive after later ones (Aravis holds it while
+// it asks for resends), so lines are in arrival order and a skipped id becomes
+// a `missing` line only when it has not come within 2 s.
+TEST(CaptureCli, DroppedPacketsAreAccountedFrameByFrame) {
   const std::string address = "127.0.0.43";
   std::string skip = test::prepareLoopbackAddress(address);
   if (!skip.empty()) GTEST_SKIP() << skip;
@@ -251,15 +250,20 @@ TEST(CaptureCli, DISABLED_DroppedPacketsAreAccountedFrameByFrame) {
   // A frame that lost packets ends as `incomplete` or, when Aravis gave up
   // waiting for the resent packets (the fake cannot resend), as `timeout`.
   int64_t ok = 0, incomplete = 0, timeout = 0, missing = 0;
-  std::optional<int64_t> lastId;
+  // Each frame id once; together a contiguous run (GigE Vision block ids are
+  // 16 bits and skip 0 when they wrap: unwrapped here).
+  std::set<int64_t> ids;
+  std::optional<int64_t> previous;  // unwrapped
   for (size_t i = 0; i < s->frames().size(); ++i) {
     const auto& f = s->frames()[i];
     EXPECT_EQ(f.index, static_cast<int64_t>(i));
     ASSERT_TRUE(f.extra.contains("frame_id")) << "line " << i;
-    const int64_t id = f.extra["frame_id"].get<int64_t>();
-    // GigE Vision block ids are 16 bits and skip 0 when they wrap.
-    if (lastId) EXPECT_EQ(id, *lastId == 65535 ? 1 : *lastId + 1) << "line " << i << ": a frame id skipped without a line";
-    lastId = id;
+    int64_t id = f.extra["frame_id"].get<int64_t>();
+    EXPECT_NE(id, 0) << "line " << i;
+    // The unwrapped id nearest to the previous line's (ids repeat every 65535).
+    if (previous) id += 65535 * static_cast<int64_t>(std::llround(static_cast<double>(*previous - id) / 65535.0));
+    previous = id;
+    EXPECT_TRUE(ids.insert(id).second) << "line " << i << ": frame id " << id << " twice";
     if (f.status == "ok") {
       ++ok;
       EXPECT_TRUE(s->loadImage(f).hasValue());
@@ -272,6 +276,8 @@ TEST(CaptureCli, DISABLED_DroppedPacketsAreAccountedFrameByFrame) {
       ADD_FAILURE() << "line " << i << ": status " << f.status;
     }
   }
+  ASSERT_FALSE(ids.empty());
+  EXPECT_EQ(*ids.rbegin() - *ids.begin() + 1, static_cast<int64_t>(ids.size())) << "a frame id skipped without a line";
   const auto& st = s->info().extra["stream_stats"];
   std::printf("1 %% packets dropped, 200 lines: %lld ok, %lld incomplete, %lld timeout, %lld missing; stream: "
               "completed %lld, failures %lld, timeouts %lld, missing packets %lld, resend requests %lld, "
@@ -287,11 +293,16 @@ TEST(CaptureCli, DISABLED_DroppedPacketsAreAccountedFrameByFrame) {
   EXPECT_EQ(st["lines"]["other"].get<int64_t>(), timeout);
   EXPECT_EQ(st["lines"]["missing"].get<int64_t>(), missing);
   // Aravis' own counts agree with the lines: the frames it completed are the ok
-  // lines, those it gave up on the timeout lines (less any after the stop).
+  // lines, those it gave up on the timeout lines, but for the frames its stream
+  // finished after the 200th line was written and before it was stopped (the
+  // ones taken from the queue are counted as discarded; a few more are still
+  // in Aravis' own output queue, at most its buffer pool of 16).
   const int64_t discarded = st["discarded_after_stop"].get<int64_t>();
-  EXPECT_LE(st["completed"].get<int64_t>() - ok, discarded) << st.dump();
+  const int64_t afterStop = st["completed"].get<int64_t>() + st["timeouts"].get<int64_t>() - ok - timeout;
+  EXPECT_GE(afterStop, discarded) << st.dump();
+  EXPECT_LE(afterStop, discarded + 16) << st.dump();
   EXPECT_GE(st["completed"].get<int64_t>(), ok) << st.dump();
-  EXPECT_LE(std::abs(st["timeouts"].get<int64_t>() - timeout), discarded) << st.dump();
+  EXPECT_GE(st["timeouts"].get<int64_t>(), timeout) << st.dump();
   EXPECT_GT(st["missing_packets"].get<int64_t>(), 0);
   EXPECT_GT(st["resend_requests"].get<int64_t>(), 0) << "packet resend is enabled (the fake cannot answer it)";
 }
