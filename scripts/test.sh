@@ -2,8 +2,8 @@
 # The whole test suite, from a fresh clone: installs what is missing, builds the
 # release tree (build/) and runs every test (unit, integration, hardware: the
 # hardware tests report "skipped" where there is no rig) under a virtual X
-# display; then builds the unit tests with AddressSanitizer + UBSan (build-asan/)
-# and runs them.
+# display; meanwhile builds the unit tests with AddressSanitizer + UBSan
+# (build-asan/, at the lowest priority), then runs them.
 #
 #   scripts/test.sh              everything
 #   SKIP_SANITIZERS=1 scripts/test.sh
@@ -24,22 +24,40 @@ if [[ $(id -u) -eq 0 ]] && command -v ip >/dev/null; then
   done
 fi
 
+# The sanitizer build (build-asan/, only the unit test executables and what
+# they link) runs at the lowest priority beside the release tests, which wait
+# on cameras, triggers and timers much of the time: it takes only the CPU they
+# leave, so the tests see no extra load.
+asan_pid=""
+if [[ -z "${SKIP_SANITIZERS:-}" ]]; then
+  if [[ ! -f build-asan/build.ninja ]]; then
+    # -O1 -g1: quick to build, quick enough to run, line numbers in the
+    # sanitizers' stack traces, asserts on.
+    cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1" \
+      -DBLURMATCH_SANITIZE=ON -DBLURMATCH_BUILD_BENCH=OFF >/dev/null
+  fi
+  targets=$(cmake --build build-asan --target help | sed -n 's/^\(unit_test_[A-Za-z0-9_]*\):.*/\1/p' | tr '\n' ' ')
+  echo "test: building the sanitizer unit tests in the background (build-asan/build.log)"
+  nice -n 19 ninja -C build-asan -j "$(nproc)" $targets >build-asan/build.log 2>&1 &
+  asan_pid=$!
+  trap '[[ -n "$asan_pid" ]] && kill "$asan_pid" 2>/dev/null || true' EXIT
+fi
+
 echo "test: release suite (unit, integration, hardware) under Xvfb"
 xvfb-run -a -s "-screen 0 1280x1024x24" \
   ctest --test-dir build --output-on-failure -j 2 --timeout 600
 
-if [[ -z "${SKIP_SANITIZERS:-}" ]]; then
+if [[ -n "$asan_pid" ]]; then
   echo "test: unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/)"
-  if [[ ! -f build-asan/build.ninja ]]; then
-    # -O0 -g1: the quickest to build (a third less than -O1), line numbers in the
-    # sanitizers' stack traces, asserts on.
-    cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O0 -g1" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O0 -g1" \
-      -DBLURMATCH_SANITIZE=ON -DBLURMATCH_BUILD_BENCH=OFF >/dev/null
+  if ! wait "$asan_pid"; then
+    asan_pid=""
+    tail -n 60 build-asan/build.log
+    echo "test: the sanitizer build failed (build-asan/build.log)" >&2
+    exit 1
   fi
-  # Only the unit test executables (and what they link).
-  targets=$(cmake --build build-asan --target help | sed -n 's/^\(unit_test_[A-Za-z0-9_]*\):.*/\1/p' | tr '\n' ' ')
-  cmake --build build-asan -j "$(nproc)" --target $targets
+  asan_pid=""
+  tail -n 1 build-asan/build.log
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan -L unit --output-on-failure -j 2 --timeout 900
 fi
