@@ -7,6 +7,7 @@
 namespace blurmatch::render::detail {
 namespace {
 int g_holders = 0;
+bool g_initialised = false;
 std::string g_lastError;
 void onGlfwError(int code, const char* description) {
   g_lastError = std::to_string(code) + ": " + (description ? description : "");
@@ -19,7 +20,11 @@ Expected<GlfwLibrary> GlfwLibrary::acquire() {
     if (!d || !*d)
       return unavailable("no X display: DISPLAY is not set (run under `xvfb-run -a` on a machine without one)");
     glfwSetErrorCallback(onGlfwError);
-    if (!glfwInit()) return unavailable("GLFW cannot start on display " + display() + ": " + g_lastError);
+    if (!g_initialised) {
+      if (!glfwInit()) return unavailable("GLFW cannot start on display " + display() + ": " + g_lastError);
+      g_initialised = true;
+      std::atexit([] { glfwTerminate(); });
+    }
   }
   ++g_holders;
   return GlfwLibrary();
@@ -37,7 +42,11 @@ GlfwLibrary& GlfwLibrary::operator=(GlfwLibrary&& other) noexcept {
 void GlfwLibrary::release() {
   if (!held_) return;
   held_ = false;
-  if (--g_holders == 0) glfwTerminate();
+  --g_holders;
+  // GLFW stays initialised (one X connection) until the process exits: closing
+  // the last connection makes a server such as Xvfb reset, and a glfwInit
+  // right after that can fail to open the display (seen as a flaky skip of
+  // the GL tests: probe, terminate, then create).
 }
 
 std::string GlfwLibrary::lastError() { return g_lastError; }

@@ -1,7 +1,8 @@
 // GLFW is one global library: glfwInit and glfwTerminate are not counted, and
 // glfwTerminate destroys every window. Every part of render that opens a GLFW
 // window (the probe, the compositor's hidden window, the live window) holds a
-// GlfwLibrary while it has one, and the last holder out terminates GLFW.
+// GlfwLibrary while it has one. GLFW is initialised by the first holder and
+// terminated at exit, never in between (see glfw_library.cpp).
 // Internal to render/. Main thread only, as GLFW itself.
 #pragma once
 

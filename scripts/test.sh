@@ -45,7 +45,7 @@ if [[ -z "${SKIP_SANITIZERS:-}" ]]; then
 fi
 
 echo "test: release suite (unit, integration, hardware) under Xvfb"
-xvfb-run -a -s "-screen 0 1280x1024x24" \
+xvfb-run -a -s "-screen 0 1280x1024x24 -noreset" \
   ctest --test-dir build --output-on-failure -j 2 --timeout 600
 
 if [[ -n "$asan_pid" ]]; then
