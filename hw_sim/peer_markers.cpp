@@ -131,12 +131,7 @@ Expected<cv::Mat> renderGridMarkerOptical(const PinholeCamera& cam, const GridMa
       if (painter.edgeDistance(cxm, cym) > scale) {
         const double v = painter.albedo(cxm, cym) - bg;
         if (v == 0.0) continue;
-        const int n = 2 * R + 1;
-        for (int Dy = -R; Dy <= R; ++Dy) {
-          double* row = &acc[static_cast<size_t>((qy + Dy - ay0) * aw + (qx - R - ax0))];
-          const double* kr = &k.pixel[static_cast<size_t>((Dy + R) * n)];
-          for (int i = 0; i < n; ++i) row[i] += v * kr[i];
-        }
+        k.scatterUniform(v, qx, qy, acc.data(), ax0, ay0, aw);
         continue;
       }
       const double cellScale = scale * invS;

@@ -54,6 +54,16 @@ struct ApertureKernel {
   double pixelAt(int dx, int dy) const {
     return pixel[static_cast<size_t>((dy + radius) * (2 * radius + 1) + dx + radius)];
   }
+  // Scatters a uniform source pixel (qx, qy) of value v (no edge crosses it)
+  // through `pixel`, into the accumulator as below.
+  void scatterUniform(double v, int qx, int qy, double* acc, int ax0, int ay0, int aw) const {
+    const int R = radius, n = 2 * R + 1;
+    for (int Dy = -R; Dy <= R; ++Dy) {
+      double* row = acc + static_cast<size_t>((qy + Dy - ay0) * aw + (qx - R - ax0));
+      const double* kr = &pixel[static_cast<size_t>((Dy + R) * n)];
+      for (int i = 0; i < n; ++i) row[i] += v * kr[i];
+    }
+  }
   // Scatters the S x S fine cells of source pixel (qx, qy) (`fine`, row-major)
   // onto the output pixels within R of it, in the accumulator `acc` whose rows
   // are `aw` wide and start at (ax0, ay0).

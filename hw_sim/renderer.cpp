@@ -184,18 +184,12 @@ Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look
         bin = static_cast<int>(std::lround((r - frame.psf.rPx) / settings.defocusBinPx));
       }
       BM_ASSIGN_OR_RETURN(const ApertureKernel* k, kernelFor(bin));
-      const int R = k->radius;
 
       const double dist = painter.edgeDistance(c.x, c.y);
       if (dist > scale) {
         const double v = painter.albedo(c.x, c.y) - bg;
         if (v == 0.0) continue;
-        const int n = 2 * R + 1;
-        for (int Dy = -R; Dy <= R; ++Dy) {
-          double* row = &acc[static_cast<size_t>((qy + Dy - ay0) * aw + (qx - R - ax0))];
-          const double* kr = &k->pixel[static_cast<size_t>((Dy + R) * n)];
-          for (int i = 0; i < n; ++i) row[i] += v * kr[i];
-        }
+        (*k).scatterUniform(v, qx, qy, acc.data(), ax0, ay0, aw);
         continue;
       }
 
