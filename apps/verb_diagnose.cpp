@@ -49,6 +49,10 @@ class DiagnoseVerb : public Verb {
     cmd.add_option("--json", jsonOut_, "Write the diagnosis as JSON to this file ('-' for stdout)");
     cmd.add_option("--report", reportDir_, "Write the HTML report to DIR/index.html");
     cmd.add_flag("--no-candidates", noCandidates_, "Fit the model only; try no candidate effect");
+    cmd.add_option("--candidate-frames", candidateFrames_,
+                   "Refit and compare the candidates on N frames spread over the session (0: all)")
+        ->default_val(12)
+        ->check(CLI::NonNegativeNumber);
     cmd.description(
         "Fits the model (defocus, motion, pixel_aperture, photometry, plus --effects) to the pixels\n"
         "around the marker in every usable frame, with the noise measured on the marker's plateaus\n"
@@ -86,6 +90,7 @@ class DiagnoseVerb : public Verb {
     opt.addedEffects = *added;
     opt.motionFromExposure = motion_ == "exposure";
     opt.candidates = !noCandidates_;
+    opt.candidateFrames = candidateFrames_;
     auto result = estimation::diagnose::diagnoseSession(in, opt);
     if (!result) {
       const bool usage = result.status().code() == StatusCode::kInvalidArgument &&
@@ -128,6 +133,7 @@ class DiagnoseVerb : public Verb {
   std::string jsonOut_;
   std::string reportDir_;
   bool noCandidates_ = false;
+  int candidateFrames_ = 12;
 };
 
 BLURMATCH_REGISTER_VERB(DiagnoseVerb)

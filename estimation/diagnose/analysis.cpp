@@ -25,29 +25,12 @@ struct PixelGeometry {
 // frame's pose and the intrinsics (for plots and scores; the fit uses the model's own).
 PixelGeometry geometryOf(const model::ModelCamera& cam, const double* pose, const model::ModelPixel& px) {
   PixelGeometry g;
-  double mx, my, d, mxu, myu, mxv, myv, d1;
-  const double* dist = cam.distortion.data();
-  if (!ForwardModel::markerPoint(cam, dist, pose, px.u, px.v, mx, my, d)) return g;
-  g.mx = mx, g.my = my, g.depth = d, g.ok = true;
+  ForwardModel::PixelRay<double> ray;
+  if (!ForwardModel::pixelRay(cam, pose, px.u, px.v, ray)) return g;
+  g.mx = ray.mx, g.my = ray.my, g.depth = ray.depth, g.ok = true;
   if (px.kind == PixelKind::kInk || px.kind == PixelKind::kPaper) return g;
-  if (!ForwardModel::markerPoint(cam, dist, pose, px.u + 0.5, px.v, mxu, myu, d1) ||
-      !ForwardModel::markerPoint(cam, dist, pose, px.u, px.v + 0.5, mxv, myv, d1))
-    return g;
-  const double j00 = (mxu - mx) * 2, j01 = (mxv - mx) * 2, j10 = (myu - my) * 2, j11 = (myv - my) * 2;
-  double dm, n0, n1;
-  switch (px.kind) {
-    case PixelKind::kSide0: dm = my - 0.5, n0 = 0, n1 = 1; break;
-    case PixelKind::kSide1: dm = mx - 0.5, n0 = 1, n1 = 0; break;
-    case PixelKind::kSide2: dm = -0.5 - my, n0 = 0, n1 = -1; break;
-    case PixelKind::kSide3: dm = -0.5 - mx, n0 = -1, n1 = 0; break;
-    default: {
-      const double rho = std::hypot(mx, my) + 1e-12;
-      dm = marker::kDiskRadius - rho, n0 = -mx / rho, n1 = -my / rho;
-    }
-  }
-  const double gx = j00 * n0 + j10 * n1, gy = j01 * n0 + j11 * n1;
-  g.s = dm / std::hypot(gx, gy);
-  g.phi = std::atan2(gy, gx);
+  double kappa;
+  ForwardModel::edgeDistance(ray, px.kind, g.s, g.phi, kappa);
   return g;
 }
 

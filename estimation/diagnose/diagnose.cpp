@@ -149,6 +149,19 @@ SessionFit fitFrom(const ForwardModel& model, const ForwardModel& startModel, co
   return best;
 }
 
+// The frames the candidates are compared on: all of them, or `limit` spread
+// evenly over the session (first and last included).
+std::vector<size_t> candidateFrameIndices(size_t count, int limit) {
+  std::vector<size_t> out;
+  if (limit <= 0 || count <= static_cast<size_t>(limit)) {
+    for (size_t i = 0; i < count; ++i) out.push_back(i);
+    return out;
+  }
+  for (int i = 0; i < limit; ++i)
+    out.push_back(static_cast<size_t>(std::llround(static_cast<double>(i) * (count - 1) / (limit - 1))));
+  return out;
+}
+
 std::vector<std::pair<std::string, std::vector<std::tuple<std::string, double, double>>>> paramTable(
     const ForwardModel& model, const SessionFit& fit) {
   std::vector<std::pair<std::string, std::vector<std::tuple<std::string, double, double>>>> out;
@@ -230,13 +243,32 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
 
   result.fitSeconds = seconds(t0);
   t0 = Clock::now();
-  // Candidates: every registered effect not in the model.
+  // Candidates: every registered effect not in the model, each refit jointly
+  // with the frames of `subset` (all, or options.candidateFrames spread over the
+  // session) and compared with the model on the same frames.
   DiagnoseOptions candidateOptions = options;
   candidateOptions.fit.maxIterations = options.candidateIterations;
   if (options.candidates) {
     std::set<std::string> inModel(result.model.begin(), result.model.end());
-    const double dof0 = static_cast<double>(fit.residualCount - fit.parameterCount);
-    const double excess0 = fit.chi2 - dof0;
+    Prepared subset;
+    subset.cam = p.cam;
+    ModelParams subsetParams;
+    subsetParams.session = fit.params.session;
+    for (size_t f : candidateFrameIndices(p.frames.size(), options.candidateFrames)) {
+      subset.frames.push_back(p.frames[f]);
+      subsetParams.frames.push_back(fit.params.frames[f]);
+    }
+    // The model on the subset, as fitted (no iteration: its chi2, counts and BIC there).
+    FitOptions evaluateOnly = options.fit;
+    evaluateOnly.maxIterations = 0;
+    const SessionFit base0 = subset.frames.size() == p.frames.size()
+                                 ? fit
+                                 : fitSession(model, p.cam, subset.frames, subsetParams, evaluateOnly);
+    result.candidateFrames = static_cast<int>(subset.frames.size());
+    result.candidateBaseChi2Dof = base0.chi2Dof;
+    const double dof0 = static_cast<double>(base0.residualCount - base0.parameterCount);
+    result.candidateBaseDof = dof0;
+    const double excess0 = base0.chi2 - dof0;
     for (const auto& name : model::EffectRegistry::instance().names()) {
       if (inModel.count(name) ||
           std::find(options.skipCandidates.begin(), options.skipCandidates.end(), name) != options.skipCandidates.end())
@@ -248,19 +280,25 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       names.push_back(name);
       auto cm = ForwardModel::create(names);
       if (!cm) continue;
-      const SessionFit cf = fitFrom(*cm, model, fit.params, p, candidateOptions, typicalDepth);
+      const SessionFit cf = fitFrom(*cm, model, base0.params, subset, candidateOptions, typicalDepth);
+      const int idx = cm->effectIndex(name);
+      const auto specs = (*probe)->params();
       CandidateResult c;
       c.effect = name;
       c.converged = cf.converged;
-      c.deltaBic = cf.bic - fit.bic;
-      c.chi2DofAfter = cf.chi2Dof;
-      c.excessRemoved = excess0 > 0 ? (fit.chi2 - cf.chi2) / excess0 : 0.0;
-      const int idx = cm->effectIndex(name);
-      const auto specs = (*probe)->params();
-      for (size_t k = 0; k < specs.size(); ++k) {
-        c.paramNames.push_back(specs[k].name);
-        c.values.push_back(cf.params.session[cm->sessionBlock(idx)][k]);
-        c.sigmas.push_back(cf.sigmas.session[cm->sessionBlock(idx)][k]);
+      // The model is nested in the candidate (at its neutral values the effect
+      // changes nothing): a refit that stopped above the model's chi2 (a slow
+      // approach to a neutral bound) is replaced by the neutral point.
+      const bool neutralBetter = cf.chi2 > base0.chi2;
+      const double chi2 = neutralBetter ? base0.chi2 : cf.chi2;
+      const int k = cf.parameterCount - base0.parameterCount;
+      c.deltaBic = chi2 - base0.chi2 + k * std::log(std::max<double>(2.0, static_cast<double>(base0.residualCount)));
+      c.chi2DofAfter = chi2 / std::max(1.0, static_cast<double>(cf.residualCount - cf.parameterCount));
+      c.excessRemoved = excess0 > 0 ? (base0.chi2 - chi2) / excess0 : 0.0;
+      for (size_t j = 0; j < specs.size(); ++j) {
+        c.paramNames.push_back(specs[j].name);
+        c.values.push_back(neutralBetter ? specs[j].neutral : cf.params.session[cm->sessionBlock(idx)][j]);
+        c.sigmas.push_back(cf.sigmas.session[cm->sessionBlock(idx)][j]);
       }
       BM_LOG(Diagnose, Info) << "candidate " << name << ": delta BIC " << c.deltaBic << ", chi2/dof "
                              << c.chi2DofAfter;
@@ -272,11 +310,11 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
 
   result.candidatesSeconds = seconds(t0);
   // The verdict.
-  const double dof = std::max(1.0, static_cast<double>(fit.residualCount - fit.parameterCount));
+  double dof = std::max(1.0, static_cast<double>(fit.residualCount - fit.parameterCount));
   const CandidateResult* named = nullptr;
   for (const auto& c : result.candidates) {
     if (c.deltaBic <= kVerdictDeltaBic && c.excessRemoved >= kVerdictExcessFraction &&
-        fit.chi2Dof - c.chi2DofAfter >= kVerdictMinChi2DofDrop) {
+        result.candidateBaseChi2Dof - c.chi2DofAfter >= kVerdictMinChi2DofDrop) {
       named = &c;
       break;
     }
@@ -286,10 +324,16 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   if (named) {
     result.verdict.missingEffect = named->effect;
     after = named->chi2DofAfter;
+    dof = std::max(1.0, result.candidateBaseDof);
     why << named->effect << ": delta BIC " << named->deltaBic << ", removes " << 100 * named->excessRemoved
-        << " % of the excess chi2, chi2/dof " << fit.chi2Dof << " -> " << after;
+        << " % of the excess chi2, chi2/dof " << result.candidateBaseChi2Dof << " -> " << after;
+    if (result.candidateFrames < static_cast<int>(p.frames.size()))
+      why << " (on " << result.candidateFrames << " of " << p.frames.size() << " frames)";
     std::vector<std::string> names(result.model.begin() + base.effects().size(), result.model.end());
-    result.ladder.push_back({"+" + named->effect + " (verdict)", {}, named->chi2DofAfter, 0});
+    std::string label = "+" + named->effect + " (verdict";
+    if (result.candidateFrames < static_cast<int>(p.frames.size()))
+      label += ", " + std::to_string(result.candidateFrames) + " frames";
+    result.ladder.push_back({label + ")", {}, named->chi2DofAfter, 0});
     result.ladder.back().model = result.model;
     result.ladder.back().model.push_back(named->effect);
   } else {

@@ -60,6 +60,10 @@ struct DiagnoseOptions {
   std::vector<std::string> skipCandidates;  // registered effects not to try
   FitOptions fit;
   int candidateIterations = 25;           // LM iterations of a candidate's refit (started from the model's fit)
+  // Candidates are refit and compared on this many frames spread evenly over
+  // the session (all frames when it has no more; 0: always all). Their cost is
+  // a joint fit over these frames each, so it no longer grows with the session.
+  int candidateFrames = 12;
 };
 
 struct CandidateResult {
@@ -102,6 +106,9 @@ struct DiagnoseResult {
   SessionFit fit;  // of the model
   std::vector<std::pair<std::string, std::vector<std::tuple<std::string, double, double>>>> params;  // effect -> (param, value, sigma)
   std::vector<CandidateResult> candidates;  // best (lowest delta BIC) first
+  int candidateFrames = 0;                  // frames the candidates were compared on
+  double candidateBaseChi2Dof = 0;          // the model's chi2/dof on those frames
+  double candidateBaseDof = 0;              // and its degrees of freedom there
   Verdict verdict;
   std::vector<LadderStep> ladder;
   std::vector<FrameDiagnosis> frames;

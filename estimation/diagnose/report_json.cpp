@@ -38,6 +38,7 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
                      {"params", p}, {"excess_removed", num(c.excessRemoved)}, {"converged", c.converged}});
   }
   j["candidates"] = cands;
+  j["candidate_frames"] = r.candidateFrames;
   j["verdict"] = {{"missing_effect", r.verdict.missingEffect ? J(*r.verdict.missingEffect) : J()},
                   {"unexplained", r.verdict.unexplained},
                   {"reason", r.verdict.reason}};

@@ -74,7 +74,7 @@ std::vector<int> fixedFrameParams(const ForwardModel& model, const FitFrame& fra
   return fixed;
 }
 
-bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, std::string& message) {
+bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, std::string& message, int& iterations) {
   ceres::Solver::Options so;
   so.linear_solver_type = schur ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
   so.max_num_iterations = options.maxIterations;
@@ -85,6 +85,7 @@ bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, std::
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   message = summary.message;
+  iterations = static_cast<int>(summary.iterations.size());
   return summary.IsSolutionUsable() && summary.termination_type != ceres::NO_CONVERGENCE;
 }
 
@@ -161,17 +162,18 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
         problem.SetParameterUpperBound(fit.params.session[b].data(), static_cast<int>(k), specs[k].upper);
       }
     }
-    ok = solve(problem, options, true, fit.message);
+    ok = solve(problem, options, true, fit.message, fit.iterations);
   } else {
     // Independent frames: one small problem each, on `threads` threads.
     std::vector<std::string> messages(frames.size());
     std::vector<char> oks(frames.size(), 1);
+    std::vector<int> iterations(frames.size(), 0);
     auto work = [&](size_t first) {
       for (size_t f = first; f < frames.size(); f += std::max(1, options.threads)) {
         ceres::Problem problem(po);
         problem.AddResidualBlock(makeCost(model, cam, frames[f]), nullptr, fit.params.frames[f].data());
         constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
-        oks[f] = solve(problem, options, false, messages[f]);
+        oks[f] = solve(problem, options, false, messages[f], iterations[f]);
       }
     };
     std::vector<std::thread> pool;
@@ -181,6 +183,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     for (size_t f = 0; f < frames.size(); ++f)
       if (!oks[f]) ok = false, fit.message = "frame " + std::to_string(frames[f].index) + ": " + messages[f];
     if (ok) fit.message = "converged";
+    for (int n : iterations) fit.iterations = std::max(fit.iterations, n);
   }
   fit.converged = ok;
 
@@ -255,8 +258,8 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     for (auto& block : fit.sigmas.session)
       for (double& s : block) s = std::sqrt(std::max(0.0, cov(k, k))) * scale, ++k;
   }
-  BM_LOG(Fit, Debug) << "session fit (" << fit.residualCount << " px, " << freeCount << " params): chi2/dof "
-                     << fit.chi2Dof << ", " << fit.message;
+  BM_LOG(Fit, Debug) << "session fit (" << fit.residualCount << " px, " << freeCount << " params, "
+                     << fit.iterations << " iterations): chi2/dof " << fit.chi2Dof << ", " << fit.message;
   return fit;
 }
 

@@ -37,6 +37,7 @@ struct FitOptions {
 struct SessionFit {
   bool converged = false;
   std::string message;
+  int iterations = 0;  // LM iterations (independent frames: the most any frame took)
   ModelParams params;
   ModelParams sigmas;  // 1-sigma, from the Gauss-Newton curvature (scaled up by chi2/dof when > 1)
   double chi2 = 0;

@@ -7,11 +7,12 @@
 //   2. the pixel was assigned one edge of the marker when it was selected (one of
 //      the body's four sides or the circular edge) or a plateau (ink, paper);
 //      its signed distance s to that edge, in pixels, is the marker-plane
-//      distance over the gradient's length through the local Jacobian (finite
-//      differences of step 0.5 px, exact for the homography to 1e-4), the
+//      distance over the gradient's length through the local Jacobian (the
+//      plane map's exact derivative, chained with the undistortion's), the
 //      normal's image angle phi comes from the same gradient;
 //   3. the local PSF (the `psf` hooks: r, l, theta, pixel box, Gaussian) gives
-//      the closed-form ESF of edge_model.h along the normal: disk * segment *
+//      the closed-form ESF of edge_model.h along the normal (for Jets its
+//      closed-form gradient lifted onto the lanes): disk * segment *
 //      pixel box exactly for a straight edge; a Gaussian by 10-point
 //      Gauss-Hermite quadrature over s; a curved edge (the circle, curvature
 //      kappa in the image) by shifting s by -kappa * sigma_t^2 / 2, sigma_t^2
@@ -66,6 +67,15 @@ struct FrameContext {
   double speedPxPerUs = 0, velocityRad = 0;
 };
 
+namespace detail {
+inline double valueOf(double x) { return x; }
+template <int N>
+double valueOf(const ceres::Jet<double, N>& x) {
+  return x.a;
+}
+
+}  // namespace detail
+
 // The pose block: rvec (3), tvec (3), metres, marker -> camera.
 inline constexpr int kPoseParams = 6;
 
@@ -99,9 +109,10 @@ class ForwardModel {
   struct FrameState {
     const T* frame = nullptr;
     FrameContext context;
-    T R[9];  // row-major, camera <- marker
-    T dist[5];
-    bool undistort = false;
+    T H[9];                // the plane map (planeMap)
+    bool planeOk = false;  // false: the marker plane is seen edge-on (every pixel predicts 0)
+    T dist[5];             // the distortion with the effects' `distortion` hooks applied
+    bool fittedDistortion = false;  // an effect distorts: undistort in T
     std::array<const T*, 32> ep{};
     std::vector<Tap<T>> taps;
     bool mixed = false;
@@ -111,20 +122,55 @@ class ForwardModel {
   template <typename T>
   T predict(const ModelCamera& cam, const FrameState<T>& state, const ModelPixel& px) const;
 
-  // The marker point seen at pixel (u, v) (marker units) and its depth (m);
-  // false if the ray misses the plane. `undistort` false skips the undistortion
-  // (all coefficients zero, none fitted).
+  // What a pixel sees: the marker point (marker units), its depth (m) and the
+  // derivative of the marker point with respect to the pixel.
   template <typename T>
-  static bool markerPoint(const ModelCamera& cam, const T* dist, const T* pose, double u, double v, T& mx, T& my,
-                          T& depth, bool undistort = true);
+  struct PixelRay {
+    T mx, my, depth;
+    T J[4];  // dmx/du, dmx/dv, dmy/du, dmy/dv
+  };
+
+  // The plane map of a pose (R row-major camera <- marker, t in metres): the
+  // inverse of [S r1, S r2, t], S the marker's size, which takes normalised
+  // undistorted camera coordinates (x, y, 1) to (mx, my, 1) / depth. False when
+  // the plane is seen edge-on.
+  template <typename T>
+  static bool planeMap(const ModelCamera& cam, const T* R, const T* t, T* H);
+
+  // Normalised undistorted coordinates of pixel (u, v) and their derivative D
+  // with respect to (u, v) (row-major). `undistort` false: the pinhole only.
+  // OpenCV's fixed-point undistortion (as cv::undistortPoints), 12 iterations,
+  // then one Newton step; D is the inverse of the distortion's Jacobian there.
+  template <typename T>
+  static void undistortPixel(const ModelCamera& cam, const T* dist, bool undistort, double u, double v, T& x, T& y,
+                             T* D);
+
+  // The ray of a pixel through the plane map; false if it misses the plane (behind the camera).
+  template <typename T, typename X>
+  static bool rayThrough(const T* H, const X& x, const X& y, const X* D, PixelRay<T>& ray);
+
+  // The signed distance (px, positive towards the paper) from the pixel to an
+  // edge of the marker, the image angle of the edge's normal and the edge's
+  // image curvature (0 for the straight sides).
+  template <typename T>
+  static void edgeDistance(const PixelRay<T>& ray, PixelKind kind, T& s, T& phi, T& kappaPx);
+
+  // The marker point seen at pixel (u, v) (marker units) and its depth (m);
+  // false if the ray misses the plane (double, for selection and analysis).
+  static bool pixelRay(const ModelCamera& cam, const double* pose, double u, double v, PixelRay<double>& ray);
+  static bool markerPoint(const ModelCamera& cam, const double* pose, double u, double v, double& mx, double& my,
+                          double& depth) {
+    PixelRay<double> ray;
+    if (!pixelRay(cam, pose, u, v, ray)) return false;
+    mx = ray.mx, my = ray.my, depth = ray.depth;
+    return true;
+  }
 
  private:
   template <typename T>
   T linearAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind) const;
-  // markerPoint with the rotation already computed.
   template <typename T>
-  static bool castRay(const ModelCamera& cam, const T* dist, bool undistort, const T* R, const T* t, double u,
-                      double v, T& mx, T& my, T& depth);
+  bool rayAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelRay<T>& ray) const;
   std::vector<std::shared_ptr<const Effect>> effects_;
   std::vector<int> frameOffset_, sessionBlock_;
   int frameCount_ = kPoseParams;
@@ -135,39 +181,146 @@ class ForwardModel {
 // Implementation (templates).
 
 template <typename T>
-bool ForwardModel::castRay(const ModelCamera& cam, const T* dist, bool undistort, const T* R, const T* t, double u,
-                           double v, T& mx, T& my, T& depth) {
+bool ForwardModel::planeMap(const ModelCamera& cam, const T* R, const T* t, T* H) {
+  const double S = cam.markerSizeM;
+  // M = [S r1, S r2, t]; H = M^-1 by the adjugate.
+  const T m00 = S * R[0], m01 = S * R[1], m02 = t[0];
+  const T m10 = S * R[3], m11 = S * R[4], m12 = t[1];
+  const T m20 = S * R[6], m21 = S * R[7], m22 = t[2];
+  const T c00 = m11 * m22 - m12 * m21, c01 = m02 * m21 - m01 * m22, c02 = m01 * m12 - m02 * m11;
+  const T det = m00 * c00 + m10 * c01 + m20 * c02;
+  using std::abs;
+  if (!(abs(det) > T(1e-12))) return false;
+  const T inv = T(1.0) / det;
+  H[0] = c00 * inv, H[1] = c01 * inv, H[2] = c02 * inv;
+  H[3] = (m12 * m20 - m10 * m22) * inv, H[4] = (m00 * m22 - m02 * m20) * inv, H[5] = (m02 * m10 - m00 * m12) * inv;
+  H[6] = (m10 * m21 - m11 * m20) * inv, H[7] = (m01 * m20 - m00 * m21) * inv, H[8] = (m00 * m11 - m01 * m10) * inv;
+  return true;
+}
+
+namespace detail {
+// OpenCV's distortion (k1, k2, p1, p2, k3) of a normalised point, and its
+// Jacobian d(xd, yd) / d(x, y) (row-major).
+template <typename T, typename X>
+void distortPoint(const T* k, const X& x, const X& y, T& xd, T& yd) {
+  const X r2 = x * x + y * y;
+  const T radial = T(1.0) + k[0] * r2 + k[1] * r2 * r2 + k[4] * r2 * r2 * r2;
+  xd = x * radial + T(2.0) * k[2] * x * y + k[3] * (r2 + T(2.0) * x * x);
+  yd = y * radial + k[2] * (r2 + T(2.0) * y * y) + T(2.0) * k[3] * x * y;
+}
+template <typename T>
+void distortionJacobian(const T* k, const T& x, const T& y, T* A) {
+  const T r2 = x * x + y * y;
+  const T radial = T(1.0) + k[0] * r2 + k[1] * r2 * r2 + k[4] * r2 * r2 * r2;
+  const T dRadial = k[0] + T(2.0) * k[1] * r2 + T(3.0) * k[4] * r2 * r2;  // d radial / d r2
+  A[0] = radial + T(2.0) * x * x * dRadial + T(2.0) * k[2] * y + T(6.0) * k[3] * x;
+  A[1] = T(2.0) * x * y * dRadial + T(2.0) * k[2] * x + T(2.0) * k[3] * y;
+  A[2] = A[1];
+  A[3] = radial + T(2.0) * y * y * dRadial + T(6.0) * k[2] * y + T(2.0) * k[3] * x;
+}
+}  // namespace detail
+
+template <typename T>
+void ForwardModel::undistortPixel(const ModelCamera& cam, const T* dist, bool undistort, double u, double v, T& x,
+                                  T& y, T* D) {
   const double xd = (u - cam.cx) / cam.fx, yd = (v - cam.cy) / cam.fy;
-  T x = T(xd), y = T(yd);
-  if (undistort) {
-    // OpenCV's fixed-point undistortion (as cv::undistortPoints), 12 iterations.
-    for (int it = 0; it < 12; ++it) {
-      const T r2 = x * x + y * y;
-      const T radial = T(1.0) + dist[0] * r2 + dist[1] * r2 * r2 + dist[4] * r2 * r2 * r2;
-      const T dx = T(2.0) * dist[2] * x * y + dist[3] * (r2 + T(2.0) * x * x);
-      const T dy = dist[2] * (r2 + T(2.0) * y * y) + T(2.0) * dist[3] * x * y;
-      x = (T(xd) - dx) / radial;
-      y = (T(yd) - dy) / radial;
-    }
+  if (!undistort) {
+    x = T(xd), y = T(yd);
+    D[0] = T(1.0 / cam.fx), D[1] = T(0.0), D[2] = T(0.0), D[3] = T(1.0 / cam.fy);
+    return;
   }
-  const T n0 = R[2], n1 = R[5], n2 = R[8];
-  const T nd = n0 * x + n1 * y + n2;
-  if (nd == T(0.0)) return false;
-  const T s = (n0 * t[0] + n1 * t[1] + n2 * t[2]) / nd;
-  if (!(s > T(0.0))) return false;
-  const T px = s * x - t[0], py = s * y - t[1], pz = s - t[2];
-  mx = (R[0] * px + R[3] * py + R[6] * pz) / cam.markerSizeM;
-  my = (R[1] * px + R[4] * py + R[7] * pz) / cam.markerSizeM;
-  depth = s;
+  // The fixed point in double, then one Newton step in T: the derivatives with
+  // respect to fitted coefficients come from the implicit function theorem
+  // (A^-1 times the distortion's), not from differentiating every iteration.
+  double k[5];
+  for (int i = 0; i < 5; ++i) k[i] = detail::valueOf(dist[i]);
+  double x0 = xd, y0 = yd;
+  for (int it = 0; it < 12; ++it) {
+    const double r2 = x0 * x0 + y0 * y0;
+    const double radial = 1.0 + k[0] * r2 + k[1] * r2 * r2 + k[4] * r2 * r2 * r2;
+    const double dx = 2.0 * k[2] * x0 * y0 + k[3] * (r2 + 2.0 * x0 * x0);
+    const double dy = k[2] * (r2 + 2.0 * y0 * y0) + 2.0 * k[3] * x0 * y0;
+    x0 = (xd - dx) / radial;
+    y0 = (yd - dy) / radial;
+  }
+  double A0[4];
+  detail::distortionJacobian(k, x0, y0, A0);
+  const double ia = 1.0 / (A0[0] * A0[3] - A0[1] * A0[2]);
+  T fx, fy;
+  detail::distortPoint(dist, x0, y0, fx, fy);
+  const T ex = T(xd) - fx, ey = T(yd) - fy;
+  x = T(x0) + (A0[3] * ex - A0[1] * ey) * ia;
+  y = T(y0) + (A0[0] * ey - A0[2] * ex) * ia;
+  // D = A^-1 diag(1/fx, 1/fy), A at the undistorted point.
+  T A[4];
+  detail::distortionJacobian(dist, x, y, A);
+  const T inv = T(1.0) / (A[0] * A[3] - A[1] * A[2]);
+  D[0] = A[3] * inv / cam.fx, D[1] = -A[1] * inv / cam.fy;
+  D[2] = -A[2] * inv / cam.fx, D[3] = A[0] * inv / cam.fy;
+}
+
+template <typename T, typename X>
+bool ForwardModel::rayThrough(const T* H, const X& x, const X& y, const X* D, PixelRay<T>& ray) {
+  const T q0 = H[0] * x + H[1] * y + H[2];
+  const T q1 = H[3] * x + H[4] * y + H[5];
+  const T q2 = H[6] * x + H[7] * y + H[8];
+  if (!(q2 > T(0.0))) return false;
+  const T w = T(1.0) / q2;
+  ray.mx = q0 * w, ray.my = q1 * w, ray.depth = w;
+  // d(mx, my) / d(x, y), then chained with D.
+  const T ax = (H[0] - ray.mx * H[6]) * w, ay = (H[1] - ray.mx * H[7]) * w;
+  const T bx = (H[3] - ray.my * H[6]) * w, by = (H[4] - ray.my * H[7]) * w;
+  ray.J[0] = ax * D[0] + ay * D[2], ray.J[1] = ax * D[1] + ay * D[3];
+  ray.J[2] = bx * D[0] + by * D[2], ray.J[3] = bx * D[1] + by * D[3];
   return true;
 }
 
 template <typename T>
-bool ForwardModel::markerPoint(const ModelCamera& cam, const T* dist, const T* pose, double u, double v, T& mx,
-                               T& my, T& depth, bool undistort) {
-  T R[9];
+void ForwardModel::edgeDistance(const PixelRay<T>& ray, PixelKind kind, T& s, T& phi, T& kappaPx) {
+  using std::abs;
+  using std::atan2;
+  using std::sqrt;
+  const T &mx = ray.mx, &my = ray.my;
+  const T &j00 = ray.J[0], &j01 = ray.J[1], &j10 = ray.J[2], &j11 = ray.J[3];
+  T dm, n0, n1;
+  bool curved = false;
+  switch (kind) {
+    case PixelKind::kSide0: dm = my - 0.5; n0 = T(0.0); n1 = T(1.0); break;
+    case PixelKind::kSide1: dm = mx - 0.5; n0 = T(1.0); n1 = T(0.0); break;
+    case PixelKind::kSide2: dm = T(-0.5) - my; n0 = T(0.0); n1 = T(-1.0); break;
+    case PixelKind::kSide3: dm = T(-0.5) - mx; n0 = T(-1.0); n1 = T(0.0); break;
+    default: {
+      const T rho = sqrt(mx * mx + my * my) + 1e-12;
+      dm = T(marker::kDiskRadius) - rho;
+      n0 = -mx / rho;
+      n1 = -my / rho;
+      curved = true;
+    }
+  }
+  const T gx = j00 * n0 + j10 * n1, gy = j01 * n0 + j11 * n1;
+  s = dm / sqrt(gx * gx + gy * gy);
+  phi = atan2(gy, gx);
+  kappaPx = T(0.0);
+  if (curved) {
+    // Image curvature: kappa |det A| / |A t|^3 with A = J^-1, t the marker tangent.
+    const T det = j00 * j11 - j01 * j10;
+    const T t0 = -n1, t1 = n0;
+    const T at0 = (j11 * t0 - j01 * t1) / det, at1 = (-j10 * t0 + j00 * t1) / det;
+    const T at = sqrt(at0 * at0 + at1 * at1);
+    kappaPx = (1.0 / marker::kDiskRadius) / (abs(det) * at * at * at);
+  }
+}
+
+inline bool ForwardModel::pixelRay(const ModelCamera& cam, const double* pose, double u, double v,
+                                   PixelRay<double>& ray) {
+  double R[9], H[9];
   ceres::AngleAxisToRotationMatrix(pose, ceres::RowMajorAdapter3x3(R));
-  return castRay(cam, dist, undistort, R, pose + 3, u, v, mx, my, depth);
+  if (!planeMap(cam, R, pose + 3, H)) return false;
+  bool undistort = false;
+  for (double k : cam.distortion) undistort = undistort || k != 0.0;
+  double x, y, D[4];
+  undistortPixel(cam, cam.distortion.data(), undistort, u, v, x, y, D);
+  return rayThrough(H, x, y, D, ray);
 }
 
 namespace detail {
@@ -177,95 +330,107 @@ inline constexpr std::array<double, 5> kGhX = {0.3429013272237046, 1.03661082978
 inline constexpr std::array<double, 5> kGhW = {0.6108626337353258, 0.2401386110823147, 0.03387439445548106,
                                                0.0013436457467812327, 7.640432855232621e-06};
 
+// A value with its partial derivatives with respect to up to four inputs, as
+// the input's type: for double the value, for a Jet the chain rule onto its lanes.
+inline double lift(double value, const double (&)[4], const double* const (&)[4]) { return value; }
+template <int N>
+ceres::Jet<double, N> lift(double value, const double (&d)[4], const ceres::Jet<double, N>* const (&in)[4]) {
+  ceres::Jet<double, N> out(value);
+  for (int i = 0; i < 4; ++i)
+    if (in[i] && d[i] != 0.0) out.v += d[i] * in[i]->v;
+  return out;
+}
+
+// The ESF of the local PSF at signed distance s (disk r * segment a * pixel box
+// * Gaussian), from edge_model.h's closed form and its gradient.
 template <typename T>
 T esf(const T& s, const PsfState<T>& p, double phi, const T& a) {
   const double b = p.pixelAperture ? std::abs(std::cos(phi)) * 0.5 : 0.0;
   const double c = p.pixelAperture ? std::abs(std::sin(phi)) * 0.5 : 0.0;
-  const T r = p.rPx < T(0.0) ? T(0.0) : p.rPx;
-  if (!(p.gaussVarPx2 > T(1e-8))) return exactEdgeSpread(s, r, a, b, c);
-  using std::sqrt;
-  const T k = sqrt(T(2.0) * p.gaussVarPx2);
-  T sum = T(0.0);
-  for (size_t i = 0; i < kGhX.size(); ++i)
-    sum = sum + kGhW[i] * (exactEdgeSpread(T(s + k * kGhX[i]), r, a, b, c) +
-                           exactEdgeSpread(T(s - k * kGhX[i]), r, a, b, c));
-  return sum * (1.0 / std::sqrt(M_PI));
+  const bool rPositive = valueOf(p.rPx) > 0.0;
+  const double r = rPositive ? valueOf(p.rPx) : 0.0;
+  const double sv = valueOf(s), av = valueOf(a), var = valueOf(p.gaussVarPx2);
+  double d[4] = {0, 0, 0, 0};  // dE/ds, dE/dr, dE/da, dE/dvar
+  double value;
+  if (!(var > 1e-8)) {
+    const EdgeSpreadGradient g = exactEdgeSpreadGradient(sv, r, av, b, c);
+    value = g.value, d[0] = g.dS, d[1] = g.dR, d[2] = g.dA;
+  } else {
+    // 10-point Gauss-Hermite quadrature over s; dE/dvar = dE/dk / k, k = sqrt(2 var).
+    const double k = std::sqrt(2.0 * var);
+    double sum = 0, dk = 0;
+    for (size_t i = 0; i < kGhX.size(); ++i) {
+      const EdgeSpreadGradient gp = exactEdgeSpreadGradient(sv + k * kGhX[i], r, av, b, c);
+      const EdgeSpreadGradient gm = exactEdgeSpreadGradient(sv - k * kGhX[i], r, av, b, c);
+      sum += kGhW[i] * (gp.value + gm.value);
+      d[0] += kGhW[i] * (gp.dS + gm.dS);
+      d[1] += kGhW[i] * (gp.dR + gm.dR);
+      d[2] += kGhW[i] * (gp.dA + gm.dA);
+      dk += kGhW[i] * kGhX[i] * (gp.dS - gm.dS);
+    }
+    const double norm = 1.0 / std::sqrt(M_PI);
+    value = sum * norm;
+    for (double& x : d) x *= norm;
+    d[3] = dk * norm / k;
+  }
+  const T* const in[4] = {&s, rPositive ? &p.rPx : nullptr, &a, &p.gaussVarPx2};
+  return lift(value, d, in);
 }
 
-inline double valueOf(double x) { return x; }
-template <int N>
-double valueOf(const ceres::Jet<double, N>& x) {
-  return x.a;
-}
 }  // namespace detail
+
+template <typename T>
+bool ForwardModel::rayAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelRay<T>& ray) const {
+  if (!st.planeOk) return false;
+  if (st.fittedDistortion) {
+    T x, y, D[4];
+    undistortPixel(cam, st.dist, true, u, v, x, y, D);
+    return rayThrough(st.H, x, y, D, ray);
+  }
+  // The calibration's distortion (or none) is a constant: undistort in double.
+  bool undistort = false;
+  for (double k : cam.distortion) undistort = undistort || k != 0.0;
+  double x, y, D[4];
+  undistortPixel(cam, cam.distortion.data(), undistort, u, v, x, y, D);
+  return rayThrough(st.H, x, y, D, ray);
+}
 
 template <typename T>
 T ForwardModel::linearAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind) const {
   using std::abs;
-  using std::atan2;
   using std::cos;
   using std::sin;
-  using std::sqrt;
   const T* frame = st.frame;
   const auto& ep = st.ep;
   const FrameContext& fc = st.context;
-  T mx, my, depth;
-  if (!castRay(cam, st.dist, st.undistort, st.R, frame + 3, u, v, mx, my, depth)) return T(0.0);
-  PsfContext<T> pc;
-  pc.depthM = depth;
-  pc.centreDepthM = frame[5];
-  pc.exposureUs = fc.exposureUs;
-  pc.motionFromExposure = fc.motionFromExposure;
-  pc.speedPxPerUs = fc.speedPxPerUs;
-  pc.velocityRad = fc.velocityRad;
-  PsfState<T> psf;
-  for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->psf(ep[i], pc, psf);
-
   T e;
   if (kind == PixelKind::kInk) {
     e = T(0.0);
   } else if (kind == PixelKind::kPaper) {
     e = T(1.0);
   } else {
-    constexpr double h = 0.5;
-    T mxu, myu, mxv, myv, d1, d2;
-    if (!castRay(cam, st.dist, st.undistort, st.R, frame + 3, u + h, v, mxu, myu, d1) ||
-        !castRay(cam, st.dist, st.undistort, st.R, frame + 3, u, v + h, mxv, myv, d2))
-      return T(0.0);
-    const T j00 = (mxu - mx) / h, j01 = (mxv - mx) / h, j10 = (myu - my) / h, j11 = (myv - my) / h;
-    T dm, n0, n1, kappaM = T(0.0);
-    switch (kind) {
-      case PixelKind::kSide0: dm = my - 0.5; n0 = T(0.0); n1 = T(1.0); break;
-      case PixelKind::kSide1: dm = mx - 0.5; n0 = T(1.0); n1 = T(0.0); break;
-      case PixelKind::kSide2: dm = T(-0.5) - my; n0 = T(0.0); n1 = T(-1.0); break;
-      case PixelKind::kSide3: dm = T(-0.5) - mx; n0 = T(-1.0); n1 = T(0.0); break;
-      default: {
-        const T rho = sqrt(mx * mx + my * my) + 1e-12;
-        dm = T(marker::kDiskRadius) - rho;
-        n0 = -mx / rho;
-        n1 = -my / rho;
-        kappaM = T(1.0 / marker::kDiskRadius);
-      }
-    }
-    const T gx = j00 * n0 + j10 * n1, gy = j01 * n0 + j11 * n1;
-    const T gn = sqrt(gx * gx + gy * gy);
-    T s = dm / gn;
-    const T phiT = atan2(gy, gx);
-    const double phi = detail::valueOf(phiT);
-    if (kappaM != T(0.0)) {
-      // Image curvature: kappa |det A| / |A t|^3 with A = J^-1, t the marker tangent.
-      const T det = j00 * j11 - j01 * j10;
-      const T t0 = -n1, t1 = n0;
-      const T at0 = (j11 * t0 - j01 * t1) / det, at1 = (-j10 * t0 + j00 * t1) / det;
-      const T at = sqrt(at0 * at0 + at1 * at1);
-      const T kappaPx = kappaM / (abs(det) * at * at * at);
+    PixelRay<T> ray;
+    if (!rayAt(cam, st, u, v, ray)) return T(0.0);
+    PsfContext<T> pc;
+    pc.depthM = ray.depth;
+    pc.centreDepthM = frame[5];
+    pc.exposureUs = fc.exposureUs;
+    pc.motionFromExposure = fc.motionFromExposure;
+    pc.speedPxPerUs = fc.speedPxPerUs;
+    pc.velocityRad = fc.velocityRad;
+    PsfState<T> psf;
+    for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->psf(ep[i], pc, psf);
+    T s, phiT, kappaPx;
+    edgeDistance(ray, kind, s, phiT, kappaPx);
+    if (kind == PixelKind::kDisk) {
+      // First order in the curvature: s shifts by -kappa sigma_t^2 / 2.
       const T sn = sin(phiT - psf.thetaRad);
       const T varT = psf.rPx * psf.rPx * 0.25 + psf.lPx * psf.lPx * sn * sn / 3.0 +
                      T(psf.pixelAperture ? 1.0 / 12.0 : 0.0) + psf.gaussVarPx2;
       s = s - kappaPx * varT * 0.5;
     }
     const T a = psf.lPx * abs(cos(phiT - psf.thetaRad));
-    e = detail::esf(s, psf, phi, a);
+    e = detail::esf(s, psf, detail::valueOf(phiT), a);
   }
   T value = e;
   for (size_t i = 0; i < effects_.size(); ++i)
@@ -292,9 +457,10 @@ ForwardModel::FrameState<T> ForwardModel::prepare(const ModelCamera& cam, const 
   }
   for (int i = 0; i < 5; ++i) st.dist[i] = T(cam.distortion[i]);
   for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->distortion(st.ep[i], st.dist);
-  for (int i = 0; i < 5; ++i) st.undistort = st.undistort || cam.distortion[i] != 0.0;
-  for (const auto& e : effects_) st.undistort = st.undistort || e->distorts();
-  ceres::AngleAxisToRotationMatrix(frame, ceres::RowMajorAdapter3x3(st.R));
+  for (const auto& e : effects_) st.fittedDistortion = st.fittedDistortion || e->distorts();
+  T R[9];
+  ceres::AngleAxisToRotationMatrix(frame, ceres::RowMajorAdapter3x3(R));
+  st.planeOk = planeMap(cam, R, frame + 3, st.H);
   for (size_t i = 0; i < effects_.size(); ++i) st.mixed = effects_[i]->taps(st.ep[i], st.taps) || st.mixed;
   return st;
 }

@@ -27,16 +27,25 @@ FramePixels selectPixels(const cv::Mat& image, const ModelCamera& cam, const std
   FramePixels out;
   if (image.empty() || (image.type() != CV_8UC1 && image.type() != CV_16UC1)) return out;
   const double band = std::max(0.0, reachPx) + 0.71 + options.extraPx;
-  const double* dist = cam.distortion.data();
-  const double* p = pose.data();
+  // The pose's plane map once; each pixel is then a few multiplications.
+  double R[9], H[9];
+  ceres::AngleAxisToRotationMatrix(pose.data(), ceres::RowMajorAdapter3x3(R));
+  if (!ForwardModel::planeMap(cam, R, pose.data() + 3, H)) return out;
+  bool undistort = false;
+  for (double k : cam.distortion) undistort = undistort || k != 0.0;
+  auto rayOf = [&](double u, double v, ForwardModel::PixelRay<double>& ray) {
+    double x, y, D[4];
+    ForwardModel::undistortPixel(cam, cam.distortion.data(), undistort, u, v, x, y, D);
+    return ForwardModel::rayThrough(H, x, y, D, ray);
+  };
   // Bounding box of the quiet zone: scan the image for pixels whose ray lands in it
   // (cheap enough at these sizes and exact under distortion), from a coarse grid.
   int u0 = image.cols, u1 = -1, v0 = image.rows, v1 = -1;
   for (int v = 0; v < image.rows; v += 4)
     for (int u = 0; u < image.cols; u += 4) {
-      double mx, my, d;
-      if (!ForwardModel::markerPoint(cam, dist, p, u, v, mx, my, d)) continue;
-      if (std::max(std::abs(mx), std::abs(my)) < marker::kQuietHalfSide) {
+      ForwardModel::PixelRay<double> ray;
+      if (!rayOf(u, v, ray)) continue;
+      if (std::max(std::abs(ray.mx), std::abs(ray.my)) < marker::kQuietHalfSide) {
         u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
       }
     }
@@ -51,14 +60,11 @@ FramePixels selectPixels(const cv::Mat& image, const ModelCamera& cam, const std
   cv::Mat kinds(v1 - v0 + 1, u1 - u0 + 1, CV_8SC1, cv::Scalar(kExcluded));
   for (int v = v0; v <= v1; ++v)
     for (int u = u0; u <= u1; ++u) {
-      double mx, my, d, mxu, myu, mxv, myv;
-      if (!ForwardModel::markerPoint(cam, dist, p, u, v, mx, my, d) ||
-          !ForwardModel::markerPoint(cam, dist, p, u + 0.5, v, mxu, myu, d) ||
-          !ForwardModel::markerPoint(cam, dist, p, u, v + 0.5, mxv, myv, d))
-        continue;
-      // Pixels per marker unit, the smaller of the two axes' scales (a generous band).
-      const double j00 = (mxu - mx) * 2, j01 = (mxv - mx) * 2, j10 = (myu - my) * 2, j11 = (myv - my) * 2;
-      const double unitsPerPx = std::max(std::hypot(j00, j10), std::hypot(j01, j11));
+      ForwardModel::PixelRay<double> ray;
+      if (!rayOf(u, v, ray)) continue;
+      const double mx = ray.mx, my = ray.my;
+      // Marker units per pixel, the larger of the two axes' scales (a generous band).
+      const double unitsPerPx = std::max(std::hypot(ray.J[0], ray.J[2]), std::hypot(ray.J[1], ray.J[3]));
       const double bandUnits = band * unitsPerPx;
       const double m = std::max(std::abs(mx), std::abs(my));
       if (m > marker::kQuietHalfSide - bandUnits) continue;  // quiet zone's border or beyond
