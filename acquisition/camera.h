@@ -11,6 +11,7 @@
 // hand the frame to another thread (acquisition/capture.h does).
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -23,6 +24,12 @@
 #include "config/status.h"
 
 namespace blurmatch::acquisition {
+
+// The host's CLOCK_REALTIME now, in ns since the epoch (FrameMeta::systemTimestampNs).
+inline int64_t realtimeNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
 
 // Why a buffer is (not) usable; "ok" and "incomplete" are session status words.
 enum class BufferStatus {

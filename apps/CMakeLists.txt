@@ -3,7 +3,7 @@
 # registrations are never dropped by the linker.
 file(GLOB BLURMATCH_VERB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/verb_*.cpp)
 # Shared by several verbs.
-set(BLURMATCH_APP_SOURCES capture_job.cpp sim_rig.cpp frame_composite.cpp live_view.cpp)
+set(BLURMATCH_APP_SOURCES capture_job.cpp sim_rig.cpp frame_composite.cpp live_view.cpp stop_signal.cpp)
 add_executable(blurmatch main.cpp ${BLURMATCH_APP_SOURCES} ${BLURMATCH_VERB_SOURCES})
 target_compile_options(blurmatch PRIVATE -Wall -Wextra)
 target_link_libraries(blurmatch PRIVATE
@@ -12,6 +12,10 @@ target_link_libraries(blurmatch PRIVATE
 if(TARGET blurmatch::sim_camera)
   target_link_libraries(blurmatch PRIVATE blurmatch::sim_camera)
 endif()
+# The verbs share their heavy headers (CLI11, nlohmann/json, OpenCV, the
+# libraries' APIs): compiled a few to a translation unit they cost about a third
+# of the CPU time (names in the verbs' anonymous namespaces must be unique).
+set_target_properties(blurmatch PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 5)
 # CLI11 is header-only and costs about 6 s in every verb: parse it once.
 if(BLURMATCH_PCH)
   target_precompile_headers(blurmatch PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <opencv2/core.hpp>)

@@ -1,21 +1,15 @@
 // blurmatch capture: a camera (triggered or free run) into a session folder.
-#include <signal.h>
 
 #include <atomic>
 #include <cstdio>
 #include <iostream>
 
 #include "apps/capture_job.h"
+#include "apps/stop_signal.h"
 #include "apps/verb.h"
 
 namespace blurmatch::app {
 namespace {
-
-std::atomic<bool> gStop{false};
-void onSignal(int) {
-  gStop = true;
-  signal(SIGINT, SIG_DFL);  // a second Ctrl-C kills
-}
 
 class CaptureVerb : public Verb {
  public:
@@ -54,17 +48,14 @@ class CaptureVerb : public Verb {
     auto job = prepareCapture(args);
     if (!job) return reportError(name(), job.status());
 
-    job->options.stopRequested = [] { return gStop.load(); };
+    job->options.stopRequested = [] { return stopRequested(); };
     const bool tty = stderrIsTty();
     if (tty)
       job->options.onProgress = [](const acquisition::CaptureProgress& p) {
         std::fprintf(stderr, "\r%8lld frames  %8lld ok  %6lld lost  %6.1f fps  %6.1f s%s", (long long)p.lines,
                      (long long)p.ok, (long long)p.lost, p.fps, p.elapsedS, p.reconnecting ? "  reconnecting" : "");
       };
-    struct sigaction sa{};
-    sa.sa_handler = onSignal;
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    installStopSignals();
     const int rc = runCaptureJob(name(), *job, std::cout);
     if (tty) std::fprintf(stderr, "\n");
     return rc;

@@ -4,7 +4,6 @@
 // estimated pose and blur, the PSF's shape and the fit's status, in a window or
 // (--headless) into PNGs. The live loop takes frames from a one-frame mailbox:
 // what it cannot keep up with is skipped for display, never lost from the session.
-#include <signal.h>
 
 #include <atomic>
 #include <chrono>
@@ -24,6 +23,7 @@
 #include "apps/frame_composite.h"
 #include "apps/live_view.h"
 #include "apps/sim_rig.h"
+#include "apps/stop_signal.h"
 #include "apps/verb.h"
 #include "config/files.h"
 #include "render/gl_compositor.h"
@@ -32,12 +32,6 @@
 namespace blurmatch::app {
 namespace {
 namespace fs = std::filesystem;
-
-std::atomic<bool> gStop{false};
-void onSignal(int) {
-  gStop = true;
-  signal(SIGINT, SIG_DFL);  // a second Ctrl-C kills
-}
 
 std::string defaultOut() {
   std::time_t t = std::time(nullptr);
@@ -173,11 +167,8 @@ class RunVerb : public Verb {
     job->options.onFrameWritten = [&mailbox](const session::FrameRecord& r, const cv::Mat& image) {
       mailbox.put(r.index, image);
     };
-    job->options.stopRequested = [&] { return gStop.load() || windowClosed.load(); };
-    struct sigaction sa{};
-    sa.sa_handler = onSignal;
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    job->options.stopRequested = [&] { return stopRequested() || windowClosed.load(); };
+    installStopSignals();
 
     std::cout << "live: " << (window ? "window (Esc or q stops)" : "headless, frames in " + (out / "live").string())
               << "; session in " << args.outDir << "\n"

@@ -1,11 +1,11 @@
 // blurmatch sim-camera: serve the simulated GigE Vision camera until SIGINT/SIGTERM.
-#include <signal.h>
 
 #include <atomic>
 #include <chrono>
 #include <iostream>
 #include <thread>
 
+#include "apps/stop_signal.h"
 #include "apps/verb.h"
 #include "config/files.h"
 #include "hw_sim/camera/sim_camera.h"
@@ -13,9 +13,6 @@
 
 namespace blurmatch::app {
 namespace {
-
-std::atomic<bool> gStop{false};
-void onSignal(int) { gStop = true; }
 
 class SimCameraVerb : public Verb {
  public:
@@ -71,12 +68,9 @@ class SimCameraVerb : public Verb {
       Status s = (*cam)->cache().prerender({native});
       if (!s) return reportError(name(), s);
     }
-    struct sigaction sa{};
-    sa.sa_handler = onSignal;
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
+    installStopSignals(false);
     std::cout << "serving " << (*cam)->deviceId() << " on " << (*cam)->address() << " (Ctrl-C stops)" << std::endl;
-    while (!gStop) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    while (!stopRequested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     auto st = (*cam)->stats();
     std::cout << "served " << st.framesServed << " frames, " << st.triggersAccepted << " triggers ("
               << st.triggersOverrun << " overrun), " << st.renders << " renders" << std::endl;

@@ -8,6 +8,10 @@ function(blurmatch_add_library name)
   target_include_directories(blurmatch_${name} PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(blurmatch_${name} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   target_compile_options(blurmatch_${name} PRIVATE -Wall -Wextra -Wpedantic)
+  # A few sources to a translation unit: the libraries' heavy headers (OpenCV,
+  # Ceres, Eigen, nlohmann/json) are parsed once per batch. Names in a file's
+  # anonymous namespace must be unique within its library.
+  set_target_properties(blurmatch_${name} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 4)
 endfunction()
 
 # blurmatch_embed_text(OUT_CPP SYMBOL FILE): compiles FILE's bytes into a C++ source

@@ -17,7 +17,6 @@
 namespace blurmatch::estimation {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 
 // This thread's CPU time in microseconds (other threads and processes on a
 // shared machine do not inflate it).
@@ -39,7 +38,7 @@ std::vector<DiskDirection> diskDirections(const cv::Matx33d& h, int count) {
   const double rad = marker::kDiskRadius;
   const double da = 1e-3;
   for (int k = 0; k < count; ++k) {
-    const double a = 2 * kPi * (k + 0.5) / count;
+    const double a = 2 * std::numbers::pi * (k + 0.5) / count;
     const cv::Point2d p = applyHomography(h, rad * std::cos(a), rad * std::sin(a));
     const cv::Point2d pm = applyHomography(h, rad * std::cos(a - da), rad * std::sin(a - da));
     const cv::Point2d pp = applyHomography(h, rad * std::cos(a + da), rad * std::sin(a + da));
@@ -85,8 +84,8 @@ std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detecti
 }
 
 double normalizeAngle(double a) {
-  while (a <= -kPi) a += 2 * kPi;
-  while (a > kPi) a -= 2 * kPi;
+  while (a <= -std::numbers::pi) a += 2 * std::numbers::pi;
+  while (a > std::numbers::pi) a -= 2 * std::numbers::pi;
   return a;
 }
 
@@ -178,7 +177,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     supportPx = needed + 0.5;
   }
   out.psf = fit.psf;
-  for (const auto& e : fit.edges) out.edges.push_back({normalizeAngle(e.normalRad + kPi), e.widthPx, e.rms});
+  for (const auto& e : fit.edges) out.edges.push_back({normalizeAngle(e.normalRad + std::numbers::pi), e.widthPx, e.rms});
   if (!out.psf.covValid) out.message = "covariance unavailable (rank-deficient fit)";
   if (out.psf.rPx < 1.0 && out.psf.covValid) {
     std::ostringstream m;

@@ -7,3 +7,6 @@ blurmatch_add_library(render
   PRIVATE_DEPS glfw PkgConfig::EPOXY)
 # OpenCV 4.6's headers mix enum types, which C++20 warns about.
 target_compile_options(blurmatch_render PRIVATE -Wno-deprecated-enum-enum-conversion)
+# GL comes from libepoxy only (included first where GL is used): GLFW must not
+# pull in the system's GL/gl.h (it would also break the unity batches).
+target_compile_definitions(blurmatch_render PRIVATE GLFW_INCLUDE_NONE)

@@ -24,11 +24,7 @@ namespace {
 
 using aravis::FeatureSetter;
 using aravis::fromGError;
-
-int64_t realtimeNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
+using aravis::orEmpty;
 
 constexpr int kBufferCount = 32;
 constexpr int kSocketBufferBytes = 8 << 20;
@@ -84,8 +80,6 @@ class AravisCamera final : public CameraBackend {
   mutable std::mutex statsMutex_;
   StreamStats lastStats_;
 };
-
-std::string orEmpty(const char* s) { return s ? s : ""; }
 
 Expected<std::unique_ptr<CameraBackend>> AravisCamera::open(const std::string& deviceId) {
   GError* error = nullptr;

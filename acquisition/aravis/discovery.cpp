@@ -6,12 +6,12 @@
 
 #include <string>
 
+#include "acquisition/aravis/feature_setter.h"
 #include "config/log.h"
 
 namespace blurmatch::acquisition {
-namespace {
-std::string orEmpty(const char* s) { return s ? s : ""; }
-}  // namespace
+
+using aravis::orEmpty;
 
 std::string aravisVersion() {
   return std::to_string(arv_get_major_version()) + "." + std::to_string(arv_get_minor_version()) + "." +

@@ -13,6 +13,9 @@
 
 namespace blurmatch::acquisition::aravis {
 
+// Aravis returns NULL for strings a device does not have.
+inline std::string orEmpty(const char* s) { return s ? s : ""; }
+
 class FeatureSetter {
  public:
   explicit FeatureSetter(ArvDevice* device) : device_(device) {}
