@@ -29,14 +29,19 @@ double medianOf(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-// Image velocity of the marker centre (px / us) from neighbouring poses and timestamps.
+// Image velocity of the marker centre (px / us) from neighbouring poses and
+// timestamps. A blurred frame's pose is the marker's mid-exposure pose, and
+// timestamp_ns is the start of exposure: the pose's time is the timestamp plus
+// half the exposure (a constant exposure offset shifts every frame alike and
+// cancels in the differences).
 void tieMotion(const model::ModelCamera& cam, std::vector<FitFrame>& frames, const std::vector<int64_t>& tNs,
                const ModelParams& start) {
   std::vector<cv::Point2d> centre;
   for (const auto& b : start.frames) centre.emplace_back(cam.fx * b[3] / b[5] + cam.cx, cam.fy * b[4] / b[5] + cam.cy);
+  auto poseTimeUs = [&](size_t i) { return (tNs[i] - tNs[0]) * 1e-3 + 0.5 * frames[i].context.exposureUs; };
   for (size_t i = 0; i < frames.size(); ++i) {
     const size_t a = i > 0 ? i - 1 : i, b = i + 1 < frames.size() ? i + 1 : i;
-    const double dtUs = (tNs[b] - tNs[a]) * 1e-3;
+    const double dtUs = poseTimeUs(b) - poseTimeUs(a);
     if (a == b || dtUs <= 0) continue;
     const cv::Point2d v = (centre[b] - centre[a]) / dtUs;
     frames[i].context.motionFromExposure = true;
@@ -236,6 +241,18 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
     result.ladder.push_back({"+" + options.addedEffects[k], steps.back().names(), fit.chi2Dof, fit.rmsDn});
   }
   const ForwardModel& model = steps.empty() ? base : steps.back();
+  // With a non-linear response in the model, the noise is defined in the linear
+  // signal (measured on the plateaus through the fitted response), then refit.
+  if (hasResponse(model, p.cam, fit.params)) {
+    auto linearNoise = assignSigmasThroughResponse(model, p.cam, p.plateaus, fit.params, p.frames);
+    if (linearNoise) {
+      result.noiseLinear = *linearNoise;
+      fit = fitSession(model, p.cam, p.frames, fit.params, options.fit);
+      result.ladder.back().chi2Dof = fit.chi2Dof, result.ladder.back().rmsDn = fit.rmsDn;
+    } else {
+      BM_LOG(Diagnose, Warn) << "noise through the response: " << linearNoise.status().message();
+    }
+  }
   result.model = model.names();
   result.fit = fit;
   result.params = paramTable(model, fit);
@@ -280,21 +297,31 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       names.push_back(name);
       auto cm = ForwardModel::create(names);
       if (!cm) continue;
-      const SessionFit cf = fitFrom(*cm, model, base0.params, subset, candidateOptions, typicalDepth);
+      SessionFit cf = fitFrom(*cm, model, base0.params, subset, candidateOptions, typicalDepth);
+      // A candidate that brings a response: its noise through that response, refit.
+      if (!result.noiseLinear && hasResponse(*cm, p.cam, cf.params)) {
+        std::vector<FitFrame> frames = subset.frames;
+        if (assignSigmasThroughResponse(*cm, p.cam, p.plateaus, cf.params, frames))
+          cf = fitSession(*cm, p.cam, frames, cf.params, candidateOptions.fit);
+      }
       const int idx = cm->effectIndex(name);
       const auto specs = (*probe)->params();
       CandidateResult c;
       c.effect = name;
       c.converged = cf.converged;
-      // The model is nested in the candidate (at its neutral values the effect
-      // changes nothing): a refit that stopped above the model's chi2 (a slow
-      // approach to a neutral bound) is replaced by the neutral point.
-      const bool neutralBetter = cf.chi2 > base0.chi2;
+      // Compared by -2 ln L = chi2 + sum ln sigma^2 (the sigmas differ when the
+      // candidate brings a response). The model is nested in the candidate (at
+      // its neutral values the effect changes nothing): a refit that stopped
+      // above the model (a slow approach to a neutral bound) is replaced by the
+      // neutral point.
+      const double l0 = base0.chi2 + base0.logVarSum;
+      const bool neutralBetter = cf.chi2 + cf.logVarSum > l0;
+      const double l1 = neutralBetter ? l0 : cf.chi2 + cf.logVarSum;
       const double chi2 = neutralBetter ? base0.chi2 : cf.chi2;
       const int k = cf.parameterCount - base0.parameterCount;
-      c.deltaBic = chi2 - base0.chi2 + k * std::log(std::max<double>(2.0, static_cast<double>(base0.residualCount)));
+      c.deltaBic = l1 - l0 + k * std::log(std::max<double>(2.0, static_cast<double>(base0.residualCount)));
       c.chi2DofAfter = chi2 / std::max(1.0, static_cast<double>(cf.residualCount - cf.parameterCount));
-      c.excessRemoved = excess0 > 0 ? (base0.chi2 - chi2) / excess0 : 0.0;
+      c.excessRemoved = excess0 > 0 ? (l0 - l1) / excess0 : 0.0;
       for (size_t j = 0; j < specs.size(); ++j) {
         c.paramNames.push_back(specs[j].name);
         c.values.push_back(neutralBetter ? specs[j].neutral : cf.params.session[cm->sessionBlock(idx)][j]);

@@ -101,7 +101,8 @@ struct Verdict {
 
 struct DiagnoseResult {
   std::vector<std::string> model;
-  model::NoiseModel noise;
+  model::NoiseModel noise;                       // measured on the plateaus, output signal
+  std::optional<model::NoiseModel> noiseLinear;  // in the linear signal, when the model has a response
   double noiseSigmaMidDn = 0;
   SessionFit fit;  // of the model
   std::vector<std::pair<std::string, std::vector<std::tuple<std::string, double, double>>>> params;  // effect -> (param, value, sigma)

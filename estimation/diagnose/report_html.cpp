@@ -124,7 +124,11 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
   for (const auto& m : r.model) o << esc(m) << " ";
   o << "</p><p>noise: read " << fmt(r.noise.readDn) << " DN, shot " << fmt(r.noise.shotDn2PerDn)
     << " DN^2/DN (sigma at mid-grey " << fmt(r.noiseSigmaMidDn) << " DN, from " << r.noise.samples
-    << " plateau pairs); chi2/dof <b>" << fmt(r.fit.chi2Dof) << "</b>, rms " << fmt(r.fit.rmsDn) << " DN over "
+    << " plateau pairs)";
+  if (r.noiseLinear)
+    o << "; through the fitted response, in the linear signal: read " << fmt(r.noiseLinear->readDn) << " DN, shot "
+      << fmt(r.noiseLinear->shotDn2PerDn) << " DN^2/DN";
+  o << "; chi2/dof <b>" << fmt(r.fit.chi2Dof) << "</b>, rms " << fmt(r.fit.rmsDn) << " DN over "
     << r.fit.residualCount << " pixels, " << r.fit.parameterCount << " parameters</p>";
   o << "<table><tr><th>effect</th><th>parameter</th><th>value</th><th>sigma</th></tr>";
   for (const auto& [e, rows] : r.params)

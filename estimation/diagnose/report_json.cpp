@@ -15,6 +15,8 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
   j["model"] = r.model;
   j["noise"] = {{"read_dn", r.noise.readDn}, {"shot_dn2_per_dn", r.noise.shotDn2PerDn}};
   j["noise_sigma_dn"] = r.noiseSigmaMidDn;
+  if (r.noiseLinear)
+    j["noise_linear"] = {{"read_dn", r.noiseLinear->readDn}, {"shot_dn2_per_dn", r.noiseLinear->shotDn2PerDn}};
   j["chi2_dof"] = r.fit.chi2Dof;
   j["rms_dn"] = r.fit.rmsDn;
   J params = J::object();

@@ -137,6 +137,73 @@ void assignSigmas(const ForwardModel& model, const ModelCamera& cam, const model
   }
 }
 
+namespace {
+model::ForwardModel::FrameState<double> stateOf(const ForwardModel& model, const ModelCamera& cam,
+                                                const FitFrame& frame, const ModelParams& params, size_t f,
+                                                const double** session) {
+  for (int b = 0; b < model.sessionBlockCount(); ++b) session[b] = params.session[b].data();
+  return model.prepare(cam, frame.context, params.frames[f].data(), session);
+}
+}  // namespace
+
+bool hasResponse(const ForwardModel& model, const ModelCamera& cam, const ModelParams& params) {
+  if (params.frames.empty()) return false;
+  const double* session[32];
+  const FitFrame none;
+  const auto st = stateOf(model, cam, none, params, 0, session);
+  for (double x : {0.1, 0.3, 0.5, 0.7, 0.9})
+    if (std::abs(model.respond(cam, st, x * cam.fullScale) - x * cam.fullScale) > 1e-6 * cam.fullScale) return true;
+  return false;
+}
+
+Expected<model::NoiseModel> assignSigmasThroughResponse(const ForwardModel& model, const ModelCamera& cam,
+                                                        const std::vector<model::PlateauNoise>& plateaus,
+                                                        const ModelParams& params, std::vector<FitFrame>& frames) {
+  if (frames.empty() || params.frames.empty()) return invalidArgument("no frame to assign noise to");
+  const double* session[32];
+  const double fs = cam.fullScale;
+  const FitFrame none;
+  const auto st0 = stateOf(model, cam, none, params, 0, session);
+  auto f = [&](double x) { return model.respond(cam, st0, x); };
+  const double h = 1e-4 * fs;
+  auto slope = [&](double x) {
+    const double a = std::max(x - h, 2e-6), b = a + 2 * h;
+    return (f(b) - f(a)) / (b - a);
+  };
+  // x = f^-1(y) by bisection (responses are increasing).
+  auto inverse = [&](double y) {
+    double lo = 0, hi = fs;
+    for (int k = 0; k < 8 && f(hi) < y; ++k) hi *= 2;
+    for (int k = 0; k < 60; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (f(mid) < y ? lo : hi) = mid;
+    }
+    return 0.5 * (lo + hi);
+  };
+  std::vector<model::PlateauNoise> linear;
+  for (const auto& pl : plateaus) {
+    if (pl.pairs <= 0) continue;
+    model::PlateauNoise q = pl;
+    q.meanDn = inverse(pl.meanDn);
+    const double d = slope(q.meanDn);
+    if (!(d > 0)) return invalidArgument("the fitted response is not increasing at the plateau level " +
+                                         std::to_string(pl.meanDn) + " DN");
+    q.varianceDn2 = pl.varianceDn2 / (d * d);
+    linear.push_back(q);
+  }
+  BM_ASSIGN_OR_RETURN(model::NoiseModel noise, model::measureNoise(linear));
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const auto st = stateOf(model, cam, frames[i], params, i, session);
+    for (auto& px : frames[i].pixels) {
+      const double x = model.predictLinear(cam, st, px);
+      const double d = slope(std::max(x, 0.0));
+      const double var = d * d * std::max(0.0, noise.readDn * noise.readDn + noise.shotDn2PerDn * std::max(0.0, x));
+      px.sigma = std::sqrt(std::max(1.0 / 12.0, var));
+    }
+  }
+  return noise;
+}
+
 SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
                       const ModelParams& start, const FitOptions& options) {
   SessionFit fit;
@@ -201,6 +268,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
       res[i] = frames[f].pixels[i].value - pred[i];
       const double z = res[i] / frames[f].pixels[i].sigma;
       fit.chi2 += z * z;
+      fit.logVarSum += 2.0 * std::log(frames[f].pixels[i].sigma);
       sumSq += res[i] * res[i];
     }
     fit.residualCount += static_cast<int64_t>(pred.size());
@@ -248,7 +316,8 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
   const double dof = std::max<double>(1.0, static_cast<double>(fit.residualCount - freeCount));
   fit.chi2Dof = fit.chi2 / dof;
   fit.rmsDn = fit.residualCount > 0 ? std::sqrt(sumSq / fit.residualCount) : 0;
-  fit.bic = fit.chi2 + freeCount * std::log(std::max<double>(2.0, static_cast<double>(fit.residualCount)));
+  fit.bic = fit.chi2 + fit.logVarSum +
+            freeCount * std::log(std::max<double>(2.0, static_cast<double>(fit.residualCount)));
   const double scale = std::sqrt(std::max(1.0, fit.chi2Dof));
   for (auto& fs : fit.sigmas.frames)
     for (double& s : fs) s *= scale;

@@ -45,7 +45,8 @@ struct SessionFit {
   int parameterCount = 0;  // free parameters
   double chi2Dof = 0;
   double rmsDn = 0;
-  double bic = 0;  // chi2 + k ln N (Gaussian likelihood with the measured noise)
+  double logVarSum = 0;  // sum of ln sigma_i^2 (the Gaussian likelihood's normalisation)
+  double bic = 0;  // -2 ln L + k ln N = chi2 + logVarSum + k ln N (Gaussian likelihood with the measured noise)
   std::vector<std::vector<double>> residualsDn;  // per frame, per pixel: observed - predicted
   std::vector<std::vector<double>> predictedDn;
 };
@@ -58,6 +59,23 @@ ModelParams startParams(const model::ForwardModel& model, const model::ForwardMo
 // Sets each pixel's sigma from the noise model at the prediction of `params`.
 void assignSigmas(const model::ForwardModel& model, const model::ModelCamera& cam, const model::NoiseModel& noise,
                   const ModelParams& params, std::vector<FitFrame>& frames);
+
+// True when the model's `response` hooks, at `params`, change the signal (a
+// non-linear camera response is in the model and away from its neutral values).
+bool hasResponse(const model::ForwardModel& model, const model::ModelCamera& cam, const ModelParams& params);
+
+// The noise in the linear signal, for a model with a response: each plateau's
+// measured output level y and variance are taken back through the fitted
+// response f (x = f^-1(y), variance / f'(x)^2), the Poisson-Gaussian line is
+// measured there, and each pixel gets sigma^2 = f'(x)^2 (read^2 + shot x) at
+// its predicted linear signal x (never below the quantisation floor). Still
+// measured on the plateaus, never fitted to the residuals; returns the linear
+// noise model. The response is taken from the first frame (responses are
+// session-wide).
+Expected<model::NoiseModel> assignSigmasThroughResponse(const model::ForwardModel& model,
+                                                        const model::ModelCamera& cam,
+                                                        const std::vector<model::PlateauNoise>& plateaus,
+                                                        const ModelParams& params, std::vector<FitFrame>& frames);
 
 // Fits; a fit that does not converge is an outcome (converged false, message),
 // not an error.

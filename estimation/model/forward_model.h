@@ -121,6 +121,12 @@ class ForwardModel {
   FrameState<T> prepare(const ModelCamera& cam, const FrameContext& fc, const T* frame, const T* const* session) const;
   template <typename T>
   T predict(const ModelCamera& cam, const FrameState<T>& state, const ModelPixel& px) const;
+  // The same split at the `response` hooks: the linear signal (DN) of the
+  // pixel, and the response applied to a linear value.
+  template <typename T>
+  T predictLinear(const ModelCamera& cam, const FrameState<T>& state, const ModelPixel& px) const;
+  template <typename T>
+  T respond(const ModelCamera& cam, const FrameState<T>& state, T linear) const;
 
   // What a pixel sees: the marker point (marker units), its depth (m) and the
   // derivative of the marker point with respect to the pixel.
@@ -466,16 +472,22 @@ ForwardModel::FrameState<T> ForwardModel::prepare(const ModelCamera& cam, const 
 }
 
 template <typename T>
-T ForwardModel::predict(const ModelCamera& cam, const FrameState<T>& st, const ModelPixel& px) const {
-  T value;
-  if (!st.mixed) {
-    value = linearAt(cam, st, px.u, px.v, px.kind);
-  } else {
-    value = T(0.0);
-    for (const auto& tap : st.taps) value = value + tap.weight * linearAt(cam, st, px.u + tap.du, px.v + tap.dv, px.kind);
-  }
+T ForwardModel::predictLinear(const ModelCamera& cam, const FrameState<T>& st, const ModelPixel& px) const {
+  if (!st.mixed) return linearAt(cam, st, px.u, px.v, px.kind);
+  T value = T(0.0);
+  for (const auto& tap : st.taps) value = value + tap.weight * linearAt(cam, st, px.u + tap.du, px.v + tap.dv, px.kind);
+  return value;
+}
+
+template <typename T>
+T ForwardModel::respond(const ModelCamera& cam, const FrameState<T>& st, T value) const {
   for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->response(st.ep[i], cam.fullScale, value);
   return value;
+}
+
+template <typename T>
+T ForwardModel::predict(const ModelCamera& cam, const FrameState<T>& st, const ModelPixel& px) const {
+  return respond(cam, st, predictLinear(cam, st, px));
 }
 
 template <typename T>

@@ -60,7 +60,7 @@ TEST_F(DiagnoseCli, NamesTheHiddenResponseCurveAndRendersTheReport) {
   EXPECT_NEAR(j["candidates"][0]["params"]["gamma"].get<double>(), 1.6, 0.15);
   EXPECT_EQ(j["verdict"]["missing_effect"], "response_curve");
   // Whether anything is left unexplained after response_curve is checked in
-  // DISABLED_NothingIsLeftUnexplainedAfterTheResponseCurve below (a known gap).
+  // NothingIsLeftUnexplainedAfterTheResponseCurve below (a known gap).
   EXPECT_EQ(j["frames"].size(), 3u);
 
   const std::filesystem::path html = std::filesystem::path(report) / "index.html";
@@ -89,6 +89,11 @@ TEST_F(DiagnoseCli, AddingTheEffectCompletesTheModel) {
   EXPECT_LE(j["chi2_dof"].get<double>(), 1.1);
   EXPECT_NEAR(j["params"]["response_curve"]["gamma"].get<double>(), 1.6, 0.15);
   EXPECT_TRUE(j["verdict"]["missing_effect"].is_null());
+  EXPECT_EQ(j["verdict"]["unexplained"], false) << j["verdict"]["reason"];
+  // The noise through the fitted response: the linear signal's shot term is positive
+  // (in the output signal the dark plateau is the noisier one under gamma > 1).
+  ASSERT_TRUE(j.contains("noise_linear"));
+  EXPECT_GT(j["noise_linear"]["shot_dn2_per_dn"].get<double>(), 0.0);
   ASSERT_GE(j["ladder"].size(), 2u);
   EXPECT_LT(j["ladder"][1]["chi2_dof"].get<double>(), j["ladder"][0]["chi2_dof"].get<double>());
 }
@@ -104,19 +109,23 @@ TEST_F(DiagnoseCli, BadUsageExitsTwo) {
   EXPECT_EQ(r.exitCode, 2);
 }
 
-// TODO(noise-through-response): on this scene (gamma 1.6) chi2/dof after
-// +response_curve is 1.056, just above the "unexplained" threshold of 1.05: the
-// noise is measured in the output signal (read + shot * level, fitted to the
-// ink and paper plateaus) and not propagated through the fitted response, so
-// the edge band's variances are slightly off. Enable when the noise model is
-// defined in the linear signal. See docs/diagnose.md.
-TEST_F(DiagnoseCli, DISABLED_NothingIsLeftUnexplainedAfterTheResponseCurve) {
+// hw_sim adds the noise in electrons, before the response: measured in the
+// output signal alone (a line through the ink and paper plateaus) the edge
+// band's variances were off, and chi2/dof after +response_curve stayed at 1.056,
+// above the "unexplained" rule (1.05). With the noise taken through the fitted
+// response into the linear signal nothing is left unexplained, and the linear
+// noise line has a positive shot term, as a sensor's must.
+TEST_F(DiagnoseCli, NothingIsLeftUnexplainedAfterTheResponseCurve) {
   const auto json = (*dir_ / "d2.json").string();
   const auto r = runBlurmatch({"diagnose", (*dir_ / "s").string(), "--json", json});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto j = nlohmann::json::parse(test::readText(json));
   EXPECT_EQ(j["verdict"]["missing_effect"], "response_curve");
-  EXPECT_EQ(j["verdict"]["unexplained"], false);
+  EXPECT_EQ(j["verdict"]["unexplained"], false) << j["verdict"]["reason"];
+  ASSERT_TRUE(j["candidates"][0].contains("chi2_dof_after"));
+  EXPECT_LE(j["candidates"][0]["chi2_dof_after"].get<double>(), 1.05);
+  // The model of this run has no response: its own noise stays in the output signal.
+  EXPECT_FALSE(j.contains("noise_linear"));
 }
 
 }  // namespace
