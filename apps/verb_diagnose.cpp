@@ -1,6 +1,7 @@
 // blurmatch diagnose SESSION: the image-formation model against the session's
 // pixels: where it fails, which physical effect is missing, the error ladder;
 // JSON (the contract of issue 5) and a self-contained HTML report.
+#include <cstdio>
 #include <iostream>
 #include <sstream>
 #include <string>
@@ -58,7 +59,9 @@ class DiagnoseVerb : public Verb {
         "around the marker in every usable frame, with the noise measured on the marker's plateaus\n"
         "and held fixed, then refits with each effect not in the model and names the missing one\n"
         "(delta BIC and the share of the excess chi2 it removes), or none, or says the residuals\n"
-        "stay unexplained. Exit 0 whatever the verdict; 1 if nothing could be fitted; 2 bad input.");
+        "stay unexplained. The candidates are refit on --candidate-frames frames spread over the\n"
+        "session. Exit 0 whatever the verdict; 1 if nothing could be fitted; 2 bad input.\n"
+        "Example: blurmatch diagnose S --report S-diagnosis --json S-diagnosis.json");
   }
 
   int run() override {
@@ -91,7 +94,14 @@ class DiagnoseVerb : public Verb {
     opt.motionFromExposure = motion_ == "exposure";
     opt.candidates = !noCandidates_;
     opt.candidateFrames = candidateFrames_;
+    // Progress on stderr for a person watching (a line rewritten in place).
+    const bool tty = stderrIsTty();
+    if (tty)
+      opt.progress = [](const std::string& step, int done, int total) {
+        std::fprintf(stderr, "\r\033[K%s %d/%d", step.c_str(), done + 1, total);
+      };
     auto result = estimation::diagnose::diagnoseSession(in, opt);
+    if (tty) std::fprintf(stderr, "\r\033[K");
     if (!result) {
       const bool usage = result.status().code() == StatusCode::kInvalidArgument &&
                          result.status().message().rfind("no frame could be used", 0) != 0;
@@ -117,6 +127,10 @@ class DiagnoseVerb : public Verb {
     for (const auto& m : result->model) out << " " << m;
     out << "\nchi2/dof " << result->fit.chi2Dof << ", rms " << result->fit.rmsDn << " DN over " << result->fit.residualCount
         << " pixels (noise sigma " << result->noiseSigmaMidDn << " DN at mid-grey)\n";
+    const size_t fitted = result->fit.residualsDn.size();
+    if (!result->candidates.empty() && static_cast<size_t>(result->candidateFrames) < fitted)
+      out << "candidates compared on " << result->candidateFrames << " of " << fitted
+          << " frames spread over the session (the model's chi2/dof there " << result->candidateBaseChi2Dof << ")\n";
     for (const auto& c : result->candidates)
       out << "  candidate " << c.effect << ": delta BIC " << c.deltaBic << ", chi2/dof after " << c.chi2DofAfter
           << ", removes " << 100 * c.excessRemoved << " % of the excess\n";

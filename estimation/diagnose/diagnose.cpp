@@ -71,6 +71,7 @@ Expected<Prepared> prepare(const InputSession& session, const DiagnoseOptions& o
   std::vector<int64_t> tNs;
   std::ostringstream statuses;
   for (size_t i = 0; i < session.frames.size(); ++i) {
+    if (options.progress) options.progress("estimating frames", static_cast<int>(i), static_cast<int>(session.frames.size()));
     const auto& in = session.frames[i];
     FrameDiagnosis d;
     d.index = in.index;
@@ -221,6 +222,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   const double typicalDepth = medianOf(depths);
 
   // The base model: sigmas from the start, fit, sigmas from the fit (held fixed from here), refit.
+  if (options.progress) options.progress("fitting the model", 0, 1);
   assignSigmas(base, p.cam, result.noise, p.start, p.frames);
   SessionFit baseFit = fitSession(base, p.cam, p.frames, p.start, options.fit);
   assignSigmas(base, p.cam, result.noise, baseFit.params, p.frames);
@@ -286,6 +288,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
     const double dof0 = static_cast<double>(base0.residualCount - base0.parameterCount);
     result.candidateBaseDof = dof0;
     const double excess0 = base0.chi2 - dof0;
+    std::vector<std::string> tried;
     for (const auto& name : model::EffectRegistry::instance().names()) {
       if (inModel.count(name) ||
           std::find(options.skipCandidates.begin(), options.skipCandidates.end(), name) != options.skipCandidates.end())
@@ -293,10 +296,16 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       auto probe = model::EffectRegistry::instance().make(name);
       if (!probe || (*probe)->base() || (*probe)->params().empty()) continue;
       if ((*probe)->needsExposureMotion() && !options.motionFromExposure) continue;
+      tried.push_back(name);
+    }
+    for (size_t t = 0; t < tried.size(); ++t) {
+      const std::string& name = tried[t];
+      if (options.progress) options.progress("candidate " + name, static_cast<int>(t), static_cast<int>(tried.size()));
+      auto probe = model::EffectRegistry::instance().make(name);
       std::vector<std::string> names(options.addedEffects);
       names.push_back(name);
       auto cm = ForwardModel::create(names);
-      if (!cm) continue;
+      if (!cm || !probe) continue;
       SessionFit cf = fitFrom(*cm, model, base0.params, subset, candidateOptions, typicalDepth);
       // A candidate that brings a response: its noise through that response, refit.
       if (!result.noiseLinear && hasResponse(*cm, p.cam, cf.params)) {

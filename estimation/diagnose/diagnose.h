@@ -17,6 +17,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -64,6 +65,9 @@ struct DiagnoseOptions {
   // the session (all frames when it has no more; 0: always all). Their cost is
   // a joint fit over these frames each, so it no longer grows with the session.
   int candidateFrames = 12;
+  // Called at each step of the work (estimating frame i of n, fitting, trying
+  // candidate k of m), from the calling thread; may be empty.
+  std::function<void(const std::string& step, int done, int total)> progress;
 };
 
 struct CandidateResult {

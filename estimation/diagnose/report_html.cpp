@@ -150,7 +150,11 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
     }
     o << "</table>" << plot(s, "step (see table)", "chi2/dof");
   }
-  o << "<h2>Candidates</h2><table><tr><th>effect</th><th>delta BIC</th><th>chi2/dof after</th><th>excess removed</th>"
+  o << "<h2>Candidates</h2>";
+  if (!r.candidates.empty() && static_cast<size_t>(r.candidateFrames) < r.fit.residualsDn.size())
+    o << "<p>Each refit and compared on " << r.candidateFrames << " of " << r.fit.residualsDn.size()
+      << " frames spread over the session (the model's chi2/dof there " << fmt(r.candidateBaseChi2Dof) << ").</p>";
+  o << "<table><tr><th>effect</th><th>delta BIC</th><th>chi2/dof after</th><th>excess removed</th>"
     << "<th>parameters</th></tr>";
   for (const auto& c : r.candidates) {
     o << "<tr><td style='text-align:left'>" << esc(c.effect) << "</td><td>" << fmt(c.deltaBic, 6) << "</td><td>"

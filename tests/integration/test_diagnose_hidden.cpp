@@ -3,7 +3,9 @@
 // session with none gets no verdict, the effect outside the vocabulary
 // (hw_sim's sensor_crosstalk) is reported unexplained, and with the named
 // effect added chi2/dof is at most 1.1.
+#include <algorithm>
 #include <iostream>
+#include <tuple>
 
 #include "tests/support/diagnose_support.h"
 
@@ -16,9 +18,27 @@ DiagnoseResult run(const HiddenEffects& fx, int variant, uint64_t seed, std::vec
   const auto s = testing::renderSession(fx, testing::defaultShots(variant), seed);
   DiagnoseOptions opt;
   opt.addedEffects = std::move(added);
+  std::vector<std::tuple<std::string, int, int>> steps;
+  opt.progress = [&](const std::string& step, int done, int total) { steps.emplace_back(step, done, total); };
   auto r = diagnoseSession(s, opt);
   EXPECT_TRUE(r.hasValue()) << r.status().toString();
   if (!r) return {};
+  // Progress: every frame estimated, then the fit, then each candidate once, in order.
+  size_t estimating = 0, candidates = 0;
+  for (const auto& [step, done, total] : steps) {
+    if (step == "estimating frames") {
+      EXPECT_EQ(done, static_cast<int>(estimating++));
+      EXPECT_EQ(total, static_cast<int>(s.frames.size()));
+    } else if (step.rfind("candidate ", 0) == 0) {
+      EXPECT_EQ(done, static_cast<int>(candidates++));
+      const std::string effect = step.substr(10);
+      EXPECT_TRUE(std::any_of(r->candidates.begin(), r->candidates.end(),
+                              [&](const CandidateResult& c) { return c.effect == effect; }))
+          << effect;
+    }
+  }
+  EXPECT_EQ(estimating, s.frames.size());
+  EXPECT_EQ(candidates, r->candidates.size());
   std::cout << "model chi2/dof " << r->fit.chi2Dof << " noise read " << r->noise.readDn << " shot "
             << r->noise.shotDn2PerDn << " verdict " << (r->verdict.missingEffect ? *r->verdict.missingEffect : "none")
             << (r->verdict.unexplained ? " unexplained" : "") << "\n";
