@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <set>
 #include <sstream>
 
@@ -288,7 +289,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
     const double dof0 = static_cast<double>(base0.residualCount - base0.parameterCount);
     result.candidateBaseDof = dof0;
     const double excess0 = base0.chi2 - dof0;
-    std::vector<std::string> tried;
+    std::vector<std::unique_ptr<model::Effect>> tried;
     for (const auto& name : model::EffectRegistry::instance().names()) {
       if (inModel.count(name) ||
           std::find(options.skipCandidates.begin(), options.skipCandidates.end(), name) != options.skipCandidates.end())
@@ -296,16 +297,15 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       auto probe = model::EffectRegistry::instance().make(name);
       if (!probe || (*probe)->base() || (*probe)->params().empty()) continue;
       if ((*probe)->needsExposureMotion() && !options.motionFromExposure) continue;
-      tried.push_back(name);
+      tried.push_back(std::move(*probe));
     }
     for (size_t t = 0; t < tried.size(); ++t) {
-      const std::string& name = tried[t];
+      const std::string name = tried[t]->name();
       if (options.progress) options.progress("candidate " + name, static_cast<int>(t), static_cast<int>(tried.size()));
-      auto probe = model::EffectRegistry::instance().make(name);
       std::vector<std::string> names(options.addedEffects);
       names.push_back(name);
       auto cm = ForwardModel::create(names);
-      if (!cm || !probe) continue;
+      if (!cm) continue;
       SessionFit cf = fitFrom(*cm, model, base0.params, subset, candidateOptions, typicalDepth);
       // A candidate that brings a response: its noise through that response, refit.
       if (!result.noiseLinear && hasResponse(*cm, p.cam, cf.params)) {
@@ -314,7 +314,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
           cf = fitSession(*cm, p.cam, frames, cf.params, candidateOptions.fit);
       }
       const int idx = cm->effectIndex(name);
-      const auto specs = (*probe)->params();
+      const auto specs = tried[t]->params();
       CandidateResult c;
       c.effect = name;
       c.converged = cf.converged;
@@ -365,7 +365,6 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
         << " % of the excess chi2, chi2/dof " << result.candidateBaseChi2Dof << " -> " << after;
     if (result.candidateFrames < static_cast<int>(p.frames.size()))
       why << " (on " << result.candidateFrames << " of " << p.frames.size() << " frames)";
-    std::vector<std::string> names(result.model.begin() + base.effects().size(), result.model.end());
     std::string label = "+" + named->effect + " (verdict";
     if (result.candidateFrames < static_cast<int>(p.frames.size()))
       label += ", " + std::to_string(result.candidateFrames) + " frames";

@@ -91,13 +91,22 @@ bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, std::
 
 }  // namespace
 
+namespace {
+// The model's per-frame state in double at `params` (`session`: 32 pointers the state refers to).
+model::ForwardModel::FrameState<double> stateOf(const ForwardModel& model, const ModelCamera& cam,
+                                                const FitFrame& frame, const ModelParams& params, size_t f,
+                                                const double** session) {
+  for (int b = 0; b < model.sessionBlockCount(); ++b) session[b] = params.session[b].data();
+  return model.prepare(cam, frame.context, params.frames[f].data(), session);
+}
+}  // namespace
+
 std::vector<double> predictFrame(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame,
                                  const ModelParams& params, size_t f) {
   const double* session[32];
-  for (int b = 0; b < model.sessionBlockCount(); ++b) session[b] = params.session[b].data();
   std::vector<double> out;
   out.reserve(frame.pixels.size());
-  const auto state = model.prepare(cam, frame.context, params.frames[f].data(), session);
+  const auto state = stateOf(model, cam, frame, params, f, session);
   for (const auto& px : frame.pixels) out.push_back(model.predict(cam, state, px));
   return out;
 }
@@ -136,15 +145,6 @@ void assignSigmas(const ForwardModel& model, const ModelCamera& cam, const model
     for (size_t i = 0; i < pred.size(); ++i) frames[f].pixels[i].sigma = noise.sigmaDn(pred[i]);
   }
 }
-
-namespace {
-model::ForwardModel::FrameState<double> stateOf(const ForwardModel& model, const ModelCamera& cam,
-                                                const FitFrame& frame, const ModelParams& params, size_t f,
-                                                const double** session) {
-  for (int b = 0; b < model.sessionBlockCount(); ++b) session[b] = params.session[b].data();
-  return model.prepare(cam, frame.context, params.frames[f].data(), session);
-}
-}  // namespace
 
 bool hasResponse(const ForwardModel& model, const ModelCamera& cam, const ModelParams& params) {
   if (params.frames.empty()) return false;
