@@ -1,11 +1,13 @@
 #include "estimation/diagnose/diagnose.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <memory>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "config/log.h"
 #include "estimation/estimator.h"
@@ -68,15 +70,52 @@ Expected<Prepared> prepare(const InputSession& session, const DiagnoseOptions& o
   EstimatorOptions eo;
   eo.expectedId = session.markerId;
   eo.saturationLevel = p.cam.fullScale;
+  // The estimates and the pixel selection, frame by frame on options.fit.threads
+  // threads (each frame's dots from its own decoded ID; a frame of another
+  // marker is rejected below); progress from the calling thread.
+  struct Estimated {
+    FrameEstimate e;
+    model::FramePixels px;
+  };
+  const size_t n = session.frames.size();
+  std::vector<Estimated> estimated(n);
+  std::atomic<size_t> next{0}, finished{0};
+  size_t reported = 0;  // progress: every frame once, in order, from the calling thread
+  auto report = [&](size_t upTo) {
+    for (; reported < upTo; ++reported)
+      if (options.progress) options.progress("estimating frames", static_cast<int>(reported), static_cast<int>(n));
+  };
+  auto work = [&](bool reports) {
+    for (size_t i; (i = next++) < n;) {
+      const auto& in = session.frames[i];
+      Estimated& w = estimated[i];
+      w.e = estimateFrame(in.image, &session.camera, session.markerSizeM, eo);
+      if (w.e.status == "ok" && w.e.pose) {
+        model::ModelCamera cam = p.cam;
+        cam.markerId = w.e.markerId;
+        const std::array<double, 6> pose{w.e.pose->rvec[0], w.e.pose->rvec[1], w.e.pose->rvec[2],
+                                         w.e.pose->tvec[0], w.e.pose->tvec[1], w.e.pose->tvec[2]};
+        w.px = model::selectPixels(in.image, cam, pose, w.e.psf.rPx + w.e.psf.lPx);
+      }
+      const size_t done = ++finished;
+      if (reports) report(done);
+    }
+  };
+  {
+    std::vector<std::thread> pool;
+    for (int t = 1; t < options.fit.threads; ++t) pool.emplace_back(work, false);
+    work(true);
+    for (auto& t : pool) t.join();
+    report(n);
+  }
   int markerId = -1;
   std::vector<int64_t> tNs;
   std::ostringstream statuses;
-  for (size_t i = 0; i < session.frames.size(); ++i) {
-    if (options.progress) options.progress("estimating frames", static_cast<int>(i), static_cast<int>(session.frames.size()));
+  for (size_t i = 0; i < n; ++i) {
     const auto& in = session.frames[i];
     FrameDiagnosis d;
     d.index = in.index;
-    const FrameEstimate e = estimateFrame(in.image, &session.camera, session.markerSizeM, eo);
+    const FrameEstimate& e = estimated[i].e;
     d.status = e.status;
     d.message = e.message;
     if (e.status == "ok" && !e.pose) d.status = "no_pose", d.message = "the estimator returned no pose";
@@ -92,7 +131,7 @@ Expected<Prepared> prepare(const InputSession& session, const DiagnoseOptions& o
     for (const auto& edge : e.edges) d.measuredWidths.push_back({edge.normalRad, edge.widthPx});
     const std::array<double, 6> pose{e.pose->rvec[0], e.pose->rvec[1], e.pose->rvec[2],
                                      e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]};
-    auto px = model::selectPixels(in.image, p.cam, pose, e.psf.rPx + e.psf.lPx);
+    model::FramePixels& px = estimated[i].px;
     if (px.pixels.size() < 200 || px.ink.pairs < 20 || px.paper.pairs < 20) {
       d.status = "too_few_pixels";
       d.message = "fewer than 200 model pixels or no flat plateaus (marker too small or too blurred)";
