@@ -47,6 +47,12 @@ struct ModelCamera {
   double fullScale = 255;
   double markerSizeM = 0.1;
   int markerId = 0;
+  // True when the calibration has any distortion coefficient (pixels are undistorted).
+  bool distorted() const {
+    for (double k : distortion)
+      if (k != 0.0) return true;
+    return false;
+  }
 };
 
 // What each pixel shows: one of the body's sides (0: top y = +0.5, 1: right,
@@ -113,6 +119,7 @@ class ForwardModel {
     bool planeOk = false;  // false: the marker plane is seen edge-on (every pixel predicts 0)
     T dist[5];             // the distortion with the effects' `distortion` hooks applied
     bool fittedDistortion = false;  // an effect distorts: undistort in T
+    bool calibratedDistortion = false;  // the calibration distorts (and no effect does): undistort in double
     std::array<const T*, 32> ep{};
     std::vector<Tap<T>> taps;
     bool mixed = false;
@@ -322,10 +329,8 @@ inline bool ForwardModel::pixelRay(const ModelCamera& cam, const double* pose, d
   double R[9], H[9];
   ceres::AngleAxisToRotationMatrix(pose, ceres::RowMajorAdapter3x3(R));
   if (!planeMap(cam, R, pose + 3, H)) return false;
-  bool undistort = false;
-  for (double k : cam.distortion) undistort = undistort || k != 0.0;
   double x, y, D[4];
-  undistortPixel(cam, cam.distortion.data(), undistort, u, v, x, y, D);
+  undistortPixel(cam, cam.distortion.data(), cam.distorted(), u, v, x, y, D);
   return rayThrough(H, x, y, D, ray);
 }
 
@@ -394,10 +399,8 @@ bool ForwardModel::rayAt(const ModelCamera& cam, const FrameState<T>& st, int u,
     return rayThrough(st.H, x, y, D, ray);
   }
   // The calibration's distortion (or none) is a constant: undistort in double.
-  bool undistort = false;
-  for (double k : cam.distortion) undistort = undistort || k != 0.0;
   double x, y, D[4];
-  undistortPixel(cam, cam.distortion.data(), undistort, u, v, x, y, D);
+  undistortPixel(cam, cam.distortion.data(), st.calibratedDistortion, u, v, x, y, D);
   return rayThrough(st.H, x, y, D, ray);
 }
 
@@ -464,6 +467,7 @@ ForwardModel::FrameState<T> ForwardModel::prepare(const ModelCamera& cam, const 
   for (int i = 0; i < 5; ++i) st.dist[i] = T(cam.distortion[i]);
   for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->distortion(st.ep[i], st.dist);
   for (const auto& e : effects_) st.fittedDistortion = st.fittedDistortion || e->distorts();
+  st.calibratedDistortion = cam.distorted();
   T R[9];
   ceres::AngleAxisToRotationMatrix(frame, ceres::RowMajorAdapter3x3(R));
   st.planeOk = planeMap(cam, R, frame + 3, st.H);

@@ -31,8 +31,7 @@ FramePixels selectPixels(const cv::Mat& image, const ModelCamera& cam, const std
   double R[9], H[9];
   ceres::AngleAxisToRotationMatrix(pose.data(), ceres::RowMajorAdapter3x3(R));
   if (!ForwardModel::planeMap(cam, R, pose.data() + 3, H)) return out;
-  bool undistort = false;
-  for (double k : cam.distortion) undistort = undistort || k != 0.0;
+  const bool undistort = cam.distorted();
   auto rayOf = [&](double u, double v, ForwardModel::PixelRay<double>& ray) {
     double x, y, D[4];
     ForwardModel::undistortPixel(cam, cam.distortion.data(), undistort, u, v, x, y, D);
