@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <thread>
 
 #include <Eigen/Dense>
@@ -36,14 +37,58 @@ struct FrameResidual {
   }
 };
 
+// The frame's residuals and Jacobian: values in double; derivatives from the
+// model's linearization (Jets over the pose for the geometry only), or, where
+// the model needs them (a fitted distortion, taps), Jets over every parameter.
+class FrameCost final : public ceres::CostFunction {
+ public:
+  FrameCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame)
+      : model_(model), cam_(cam), frame_(frame) {
+    auto* generic = new ceres::DynamicAutoDiffCostFunction<FrameResidual, model::kJetStride>(
+        new FrameResidual{&model, &cam, &frame, model.sessionBlockCount()});
+    generic->AddParameterBlock(model.frameParamCount());
+    for (int b = 0; b < model.sessionBlockCount(); ++b) generic->AddParameterBlock(model.sessionBlockSize(b));
+    generic->SetNumResiduals(static_cast<int>(frame.pixels.size()));
+    generic_.reset(generic);
+    *mutable_parameter_block_sizes() = generic_->parameter_block_sizes();
+    set_num_residuals(generic_->num_residuals());
+  }
+
+  bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override {
+    if (!jacobians) return FrameResidual{&model_, &cam_, &frame_, model_.sessionBlockCount()}(params, residuals);
+    ForwardModel::Linearization lin;
+    if (!model_.linearize(cam_, frame_.context, params[0], params + 1, lin))
+      return generic_->Evaluate(params, residuals, jacobians);
+    const int nf = model_.frameParamCount(), nb = model_.sessionBlockCount();
+    std::vector<double> dFrame(nf);
+    std::vector<std::vector<double>> dSession(nb);
+    std::vector<double*> dSessionPtr(nb, nullptr);
+    for (int b = 0; b < nb; ++b)
+      if (jacobians[1 + b]) dSession[b].resize(model_.sessionBlockSize(b)), dSessionPtr[b] = dSession[b].data();
+    for (size_t i = 0; i < frame_.pixels.size(); ++i) {
+      const auto& px = frame_.pixels[i];
+      const double inv = 1.0 / px.sigma;
+      residuals[i] = (px.value - model_.predictWithDerivatives(cam_, lin, px, dFrame.data(), dSessionPtr.data())) * inv;
+      if (jacobians[0])
+        for (int k = 0; k < nf; ++k) jacobians[0][i * nf + k] = -dFrame[k] * inv;
+      for (int b = 0; b < nb; ++b)
+        if (jacobians[1 + b]) {
+          const int w = model_.sessionBlockSize(b);
+          for (int j = 0; j < w; ++j) jacobians[1 + b][i * w + j] = -dSession[b][j] * inv;
+        }
+    }
+    return true;
+  }
+
+ private:
+  const ForwardModel& model_;
+  const ModelCamera& cam_;
+  const FitFrame& frame_;
+  std::unique_ptr<ceres::CostFunction> generic_;
+};
+
 ceres::CostFunction* makeCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame) {
-  auto* cost = new ceres::DynamicAutoDiffCostFunction<FrameResidual, model::kJetStride>(
-      new FrameResidual{&model, &cam, &frame, model.sessionBlockCount()});
-  cost->AddParameterBlock(model.frameParamCount());
-  for (size_t i = 0; i < model.effects().size(); ++i)
-    if (model.sessionBlock(i) >= 0) cost->AddParameterBlock(static_cast<int>(model.effects()[i]->params().size()));
-  cost->SetNumResiduals(static_cast<int>(frame.pixels.size()));
-  return cost;
+  return new FrameCost(model, cam, frame);
 }
 
 // Bounds and fixed parameters of a frame block.
@@ -82,6 +127,10 @@ bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, std::
   so.function_tolerance = 1e-7;
   so.parameter_tolerance = 1e-8;
   so.logging_type = ceres::SILENT;
+  // With bounds, Ceres follows every step with a projected Armijo line search;
+  // cubic interpolation would evaluate the Jacobian there (one more a step),
+  // quadratic needs only the cost.
+  so.line_search_interpolation_type = ceres::QUADRATIC;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   message = summary.message;

@@ -3,8 +3,10 @@
 //
 // Residual of pixel i: (observed - predicted) / sigma_i, sigma_i from the
 // measured noise model at the starting prediction, held fixed. Minimiser:
-// Levenberg-Marquardt with automatic derivatives (Jets through the forward
-// model); with session parameters one problem whose frame blocks the Schur
+// Levenberg-Marquardt; derivatives from the forward model's linearization
+// (Jets over the pose for each pixel's geometry, then over the other
+// parameters; Jets over every parameter where an effect distorts or mixes
+// taps); with session parameters one problem whose frame blocks the Schur
 // complement eliminates (DENSE_SCHUR), without them one small problem a frame.
 #pragma once
 

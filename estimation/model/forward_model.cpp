@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <set>
 
+#include <ceres/rotation.h>
+
 namespace blurmatch::estimation::model {
 
 Expected<ForwardModel> ForwardModel::create(const std::vector<std::string>& extra) {
@@ -24,10 +26,12 @@ Expected<ForwardModel> ForwardModel::create(const std::vector<std::string>& extr
     } else if (n > 0) {
       m.frameOffset_.push_back(-1);
       m.sessionBlock_.push_back(m.sessionBlocks_++);
+      m.sessionSize_.push_back(n);
     } else {
       m.frameOffset_.push_back(-1);
       m.sessionBlock_.push_back(-1);
     }
+    m.distorts_ = m.distorts_ || effect->distorts();
     m.effects_.push_back(std::shared_ptr<const Effect>(std::move(effect)));
   }
   return m;
@@ -37,6 +41,77 @@ std::vector<std::string> ForwardModel::names() const {
   std::vector<std::string> out;
   for (const auto& e : effects_) out.push_back(e->name());
   return out;
+}
+
+bool ForwardModel::linearize(const ModelCamera& cam, const FrameContext& fc, const double* frame,
+                             const double* const* session, Linearization& out) const {
+  if (distorts_) return false;
+  int lanes = kGeometryLanes + frameCount_ - kPoseParams;
+  for (int n : sessionSize_) lanes += n;
+  if (lanes > kJetStride) return false;
+  // Local lanes: the geometry, the frame block after the pose, the session blocks.
+  out.frame.resize(frameCount_);
+  for (int k = 0; k < frameCount_; ++k)
+    out.frame[k] = k < kPoseParams ? Jet(frame[k]) : Jet(frame[k], kGeometryLanes + k - kPoseParams);
+  int lane = kGeometryLanes + frameCount_ - kPoseParams;
+  out.session.resize(sessionBlocks_);
+  out.sessionLane.resize(sessionBlocks_);
+  for (int b = 0; b < sessionBlocks_; ++b) {
+    out.sessionLane[b] = lane;
+    out.session[b].resize(sessionSize_[b]);
+    for (int j = 0; j < sessionSize_[b]; ++j) out.session[b][j] = Jet(session[b][j], lane++);
+    out.sessionPtr[b] = out.session[b].data();
+  }
+  out.state = prepare<Jet>(cam, fc, out.frame.data(), out.sessionPtr.data());
+  if (out.state.mixed) return false;
+  PoseJet pose[kPoseParams], R[9];
+  for (int k = 0; k < kPoseParams; ++k) pose[k] = PoseJet(frame[k], k);
+  ceres::AngleAxisToRotationMatrix(pose, ceres::RowMajorAdapter3x3(R));
+  out.state.planeOk = planeMap(cam, R, pose + 3, out.H);
+  return true;
+}
+
+double ForwardModel::predictWithDerivatives(const ModelCamera& cam, const Linearization& lin, const ModelPixel& px,
+                                            double* dFrame, double* const* dSession) const {
+  const FrameState<Jet>& st = lin.state;
+  Jet value(0.0);
+  PixelRay<PoseJet> ray;
+  Geometry<PoseJet> g6{};
+  const bool plateau = px.kind == PixelKind::kInk || px.kind == PixelKind::kPaper;
+  bool seen = plateau;
+  if (!plateau && st.planeOk) {
+    double x, y, D[4];
+    undistortPixel(cam, cam.distortion.data(), st.calibratedDistortion, px.u, px.v, x, y, D);
+    if (rayThrough(lin.H, x, y, D, ray)) {
+      seen = true;
+      edgeDistance(ray, px.kind, g6.s, g6.phi, g6.kappaPx);
+    }
+  }
+  if (seen) {
+    Geometry<Jet> g{};
+    if (!plateau) {
+      g.s = Jet(g6.s.a, 0);
+      g.phi = Jet(g6.phi.a, 1);
+      g.kappaPx = Jet(g6.kappaPx.a, 2);
+      g.depth = Jet(ray.depth.a, 3);
+      g.centreDepth = Jet(lin.frame[5].a, 4);
+    }
+    value = linearFrom(cam, st, px.u, px.v, px.kind, g);
+  }
+  value = respond(cam, st, value);
+  // The chain rule: the pose through the geometry, the rest lane by lane.
+  for (int k = 0; k < kPoseParams; ++k) dFrame[k] = 0.0;
+  if (seen && !plateau) {
+    const auto& v = value.v;
+    for (int k = 0; k < kPoseParams; ++k)
+      dFrame[k] = v[0] * g6.s.v[k] + v[1] * g6.phi.v[k] + v[2] * g6.kappaPx.v[k] + v[3] * ray.depth.v[k];
+    dFrame[5] += v[4];
+  }
+  for (int k = kPoseParams; k < frameCount_; ++k) dFrame[k] = value.v[kGeometryLanes + k - kPoseParams];
+  for (int b = 0; b < sessionBlocks_; ++b)
+    if (dSession[b])
+      for (int j = 0; j < sessionSize_[b]; ++j) dSession[b][j] = value.v[lin.sessionLane[b] + j];
+  return value.a;
 }
 
 int ForwardModel::effectIndex(const std::string& name) const {

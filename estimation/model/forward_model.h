@@ -135,6 +135,36 @@ class ForwardModel {
   template <typename T>
   T respond(const ModelCamera& cam, const FrameState<T>& state, T linear) const;
 
+  // The prediction with its derivatives for the session fit's Jacobian, without
+  // Jets over the pose: the pose reaches a pixel only through its geometry (s,
+  // phi, kappa, the depth seen and the centre's depth). The geometry is computed
+  // in Jets over the pose's six parameters, the rest in Jets whose lanes are
+  // those five quantities and the other parameters; the chain rule joins them.
+  // About twice as fast as Jets over every parameter all the way.
+  using PoseJet = ceres::Jet<double, kPoseParams>;
+  static constexpr int kGeometryLanes = 5;  // s, phi, kappa, depth, centre depth
+  struct Linearization {
+    Linearization() = default;
+    Linearization(const Linearization&) = delete;
+    Linearization& operator=(const Linearization&) = delete;
+    FrameState<Jet> state;                  // over the local lanes (refers to frame and session below)
+    std::vector<Jet> frame;                 // the frame block: the pose as values, the rest seeded
+    std::vector<std::vector<Jet>> session;  // seeded
+    std::array<const Jet*, 32> sessionPtr{};
+    PoseJet H[9];                           // the plane map over the pose
+    std::vector<int> sessionLane;           // first lane of each session block
+  };
+  // Fills `out` (in place: it refers to itself) at the parameters' values. False
+  // when the model needs the generic Jets: an effect distorts or mixes taps, or
+  // the parameters other than the pose, plus five, exceed kJetStride.
+  bool linearize(const ModelCamera& cam, const FrameContext& fc, const double* frame, const double* const* session,
+                 Linearization& out) const;
+  // The prediction of px; dFrame[frameParamCount()] and dSession[b][size of
+  // block b] receive its derivatives (a null dSession[b] is skipped).
+  double predictWithDerivatives(const ModelCamera& cam, const Linearization& lin, const ModelPixel& px,
+                                double* dFrame, double* const* dSession) const;
+  int sessionBlockSize(int b) const { return sessionSize_[b]; }
+
   // What a pixel sees: the marker point (marker units), its depth (m) and the
   // derivative of the marker point with respect to the pixel.
   template <typename T>
@@ -182,12 +212,22 @@ class ForwardModel {
  private:
   template <typename T>
   T linearAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind) const;
+  // The linear signal from the pixel's geometry (unused for the plateaus).
+  template <typename T>
+  struct Geometry {
+    T s, phi, kappaPx, depth, centreDepth;
+  };
+  template <typename T>
+  T linearFrom(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind,
+               const Geometry<T>& g) const;
   template <typename T>
   bool rayAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelRay<T>& ray) const;
   std::vector<std::shared_ptr<const Effect>> effects_;
   std::vector<int> frameOffset_, sessionBlock_;
   int frameCount_ = kPoseParams;
   int sessionBlocks_ = 0;
+  std::vector<int> sessionSize_;
+  bool distorts_ = false;
 };
 
 // ---------------------------------------------------------------------------
@@ -406,10 +446,23 @@ bool ForwardModel::rayAt(const ModelCamera& cam, const FrameState<T>& st, int u,
 
 template <typename T>
 T ForwardModel::linearAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind) const {
+  Geometry<T> g{};
+  if (kind != PixelKind::kInk && kind != PixelKind::kPaper) {
+    PixelRay<T> ray;
+    if (!rayAt(cam, st, u, v, ray)) return T(0.0);
+    edgeDistance(ray, kind, g.s, g.phi, g.kappaPx);
+    g.depth = ray.depth;
+    g.centreDepth = st.frame[5];
+  }
+  return linearFrom(cam, st, u, v, kind, g);
+}
+
+template <typename T>
+T ForwardModel::linearFrom(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind,
+                           const Geometry<T>& g) const {
   using std::abs;
   using std::cos;
   using std::sin;
-  const T* frame = st.frame;
   const auto& ep = st.ep;
   const FrameContext& fc = st.context;
   T e;
@@ -418,28 +471,25 @@ T ForwardModel::linearAt(const ModelCamera& cam, const FrameState<T>& st, int u,
   } else if (kind == PixelKind::kPaper) {
     e = T(1.0);
   } else {
-    PixelRay<T> ray;
-    if (!rayAt(cam, st, u, v, ray)) return T(0.0);
     PsfContext<T> pc;
-    pc.depthM = ray.depth;
-    pc.centreDepthM = frame[5];
+    pc.depthM = g.depth;
+    pc.centreDepthM = g.centreDepth;
     pc.exposureUs = fc.exposureUs;
     pc.motionFromExposure = fc.motionFromExposure;
     pc.speedPxPerUs = fc.speedPxPerUs;
     pc.velocityRad = fc.velocityRad;
     PsfState<T> psf;
     for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->psf(ep[i], pc, psf);
-    T s, phiT, kappaPx;
-    edgeDistance(ray, kind, s, phiT, kappaPx);
+    T s = g.s;
     if (kind == PixelKind::kDisk) {
       // First order in the curvature: s shifts by -kappa sigma_t^2 / 2.
-      const T sn = sin(phiT - psf.thetaRad);
+      const T sn = sin(g.phi - psf.thetaRad);
       const T varT = psf.rPx * psf.rPx * 0.25 + psf.lPx * psf.lPx * sn * sn / 3.0 +
                      T(psf.pixelAperture ? 1.0 / 12.0 : 0.0) + psf.gaussVarPx2;
-      s = s - kappaPx * varT * 0.5;
+      s = s - g.kappaPx * varT * 0.5;
     }
-    const T a = psf.lPx * abs(cos(phiT - psf.thetaRad));
-    e = detail::esf(s, psf, detail::valueOf(phiT), a);
+    const T a = psf.lPx * abs(cos(g.phi - psf.thetaRad));
+    e = detail::esf(s, psf, detail::valueOf(g.phi), a);
   }
   T value = e;
   for (size_t i = 0; i < effects_.size(); ++i)

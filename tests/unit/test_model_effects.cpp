@@ -150,6 +150,56 @@ TEST_P(EveryEffect, DerivativesMatchFiniteDifferences) {
   if (!specs.empty()) EXPECT_GT(nonZero, 0) << "no parameter of " << GetParam() << " changes any prediction";
 }
 
+// The session fit's fast derivatives (ForwardModel::linearize) against Jets
+// over every parameter, one seeded lane at a time.
+TEST_P(EveryEffect, LinearizationMatchesJets) {
+  auto e = EffectRegistry::instance().make(GetParam());
+  ASSERT_TRUE(e.hasValue());
+  std::vector<std::string> extra;
+  if (!(*e)->base()) extra.push_back(GetParam());
+  auto m = ForwardModel::create(extra);
+  ASSERT_TRUE(m.hasValue());
+  const Params p = paramsOf(*m, fixture().pose);
+  std::vector<const double*> sp;
+  for (const auto& b : p.session) sp.push_back(b.data());
+  FrameContext fc;  // an exposure-tied motion for the effects that need one
+  if ((*e)->needsExposureMotion()) fc = {8000.0, true, 2e-4, 0.4};
+  ForwardModel::Linearization lin;
+  if (!m->linearize(fixture().cam, fc, p.frame.data(), sp.data(), lin)) {
+    EXPECT_TRUE((*e)->distorts()) << GetParam() << " is left to the generic Jets without a reason";
+    GTEST_SKIP() << GetParam() << " distorts: the generic Jets";
+  }
+  const int nf = m->frameParamCount();
+  std::vector<double> dFrame(nf);
+  std::vector<std::vector<double>> dSession;
+  std::vector<double*> dSessionPtr;
+  for (int b = 0; b < m->sessionBlockCount(); ++b) dSession.emplace_back(m->sessionBlockSize(b));
+  for (auto& d : dSession) dSessionPtr.push_back(d.data());
+  for (const auto& px : fixture().pixels) {
+    const double value = m->predictWithDerivatives(fixture().cam, lin, px, dFrame.data(), dSessionPtr.data());
+    std::vector<const double*> sd;
+    for (const auto& b : p.session) sd.push_back(b.data());
+    EXPECT_NEAR(value, m->predict(fixture().cam, fc, p.frame.data(), sd.data(), px), 1e-9 * (1 + std::abs(value)));
+    // Every parameter, seeded alone.
+    for (int block = -1; block < m->sessionBlockCount(); ++block) {
+      const int n = block < 0 ? nf : m->sessionBlockSize(block);
+      for (int k = 0; k < n; ++k) {
+        std::vector<Jet> frame(p.frame.begin(), p.frame.end());
+        std::vector<std::vector<Jet>> session;
+        for (const auto& b : p.session) session.emplace_back(b.begin(), b.end());
+        (block < 0 ? frame[k] : session[block][k]).v[0] = 1;
+        std::vector<const Jet*> sj;
+        for (const auto& b : session) sj.push_back(b.data());
+        const Jet j = m->predict(fixture().cam, fc, frame.data(), sj.data(), px);
+        const double fast = block < 0 ? dFrame[k] : dSession[block][k];
+        EXPECT_NEAR(fast, j.v[0], 1e-7 * (1 + std::abs(j.v[0])))
+            << GetParam() << " block " << block << " param " << k << " at pixel " << px.u << "," << px.v << " kind "
+            << int(px.kind);
+      }
+    }
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Registry, EveryEffect, ::testing::ValuesIn(EffectRegistry::instance().names()),
                          [](const ::testing::TestParamInfo<std::string>& info) { return info.param; });
 
