@@ -55,7 +55,22 @@ class FrameCost final : public ceres::CostFunction {
   }
 
   bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override {
-    if (!jacobians) return FrameResidual{&model_, &cam_, &frame_, model_.sessionBlockCount()}(params, residuals);
+    if (!jacobians) {
+      // The bounded LM's line search and its step evaluate the same point in
+      // turn: the second time comes from the cache.
+      const size_t n = frame_.pixels.size();
+      std::vector<double> at;
+      for (size_t b = 0; b < parameter_block_sizes().size(); ++b)
+        at.insert(at.end(), params[b], params[b] + parameter_block_sizes()[b]);
+      if (at == cachedAt_ && cachedResiduals_.size() == n) {
+        std::copy(cachedResiduals_.begin(), cachedResiduals_.end(), residuals);
+        return true;
+      }
+      if (!FrameResidual{&model_, &cam_, &frame_, model_.sessionBlockCount()}(params, residuals)) return false;
+      cachedAt_ = std::move(at);
+      cachedResiduals_.assign(residuals, residuals + n);
+      return true;
+    }
     ForwardModel::Linearization lin;
     if (!model_.linearize(cam_, frame_.context, params[0], params + 1, lin))
       return generic_->Evaluate(params, residuals, jacobians);
@@ -85,6 +100,8 @@ class FrameCost final : public ceres::CostFunction {
   const ModelCamera& cam_;
   const FitFrame& frame_;
   std::unique_ptr<ceres::CostFunction> generic_;
+  // The last residual-only evaluation (one thread evaluates a residual block at a time).
+  mutable std::vector<double> cachedAt_, cachedResiduals_;
 };
 
 ceres::CostFunction* makeCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame) {

@@ -31,7 +31,6 @@ Expected<ForwardModel> ForwardModel::create(const std::vector<std::string>& extr
       m.frameOffset_.push_back(-1);
       m.sessionBlock_.push_back(-1);
     }
-    m.distorts_ = m.distorts_ || effect->distorts();
     m.effects_.push_back(std::shared_ptr<const Effect>(std::move(effect)));
   }
   return m;
@@ -45,7 +44,6 @@ std::vector<std::string> ForwardModel::names() const {
 
 bool ForwardModel::linearize(const ModelCamera& cam, const FrameContext& fc, const double* frame,
                              const double* const* session, Linearization& out) const {
-  if (distorts_) return false;
   int lanes = kGeometryLanes + frameCount_ - kPoseParams;
   for (int n : sessionSize_) lanes += n;
   if (lanes > kJetStride) return false;
@@ -64,28 +62,49 @@ bool ForwardModel::linearize(const ModelCamera& cam, const FrameContext& fc, con
   }
   out.state = prepare<Jet>(cam, fc, out.frame.data(), out.sessionPtr.data());
   if (out.state.mixed) return false;
-  PoseJet pose[kPoseParams], R[9];
-  for (int k = 0; k < kPoseParams; ++k) pose[k] = PoseJet(frame[k], k);
-  ceres::AngleAxisToRotationMatrix(pose, ceres::RowMajorAdapter3x3(R));
-  out.state.planeOk = planeMap(cam, R, pose + 3, out.H);
+  out.fittedDistortion = out.state.fittedDistortion;
+  if (out.fittedDistortion) {
+    LensJet pose[kPoseParams], R[9];
+    for (int k = 0; k < kPoseParams; ++k) pose[k] = LensJet(frame[k], k);
+    ceres::AngleAxisToRotationMatrix(pose, ceres::RowMajorAdapter3x3(R));
+    out.state.planeOk = planeMap(cam, R, pose + 3, out.lensH);
+    for (int i = 0; i < 5; ++i) out.lensDist[i] = LensJet(out.state.dist[i].a, kPoseParams + i);
+  } else {
+    PoseJet pose[kPoseParams], R[9];
+    for (int k = 0; k < kPoseParams; ++k) pose[k] = PoseJet(frame[k], k);
+    ceres::AngleAxisToRotationMatrix(pose, ceres::RowMajorAdapter3x3(R));
+    out.state.planeOk = planeMap(cam, R, pose + 3, out.H);
+  }
   return true;
 }
 
 double ForwardModel::predictWithDerivatives(const ModelCamera& cam, const Linearization& lin, const ModelPixel& px,
                                             double* dFrame, double* const* dSession) const {
+  return lin.fittedDistortion ? predictWithDerivativesIn(cam, lin, lin.lensH, lin.lensDist, px, dFrame, dSession)
+                              : predictWithDerivativesIn<PoseJet>(cam, lin, lin.H, nullptr, px, dFrame, dSession);
+}
+
+template <typename G>
+double ForwardModel::predictWithDerivativesIn(const ModelCamera& cam, const Linearization& lin, const G* H,
+                                              const G* dist, const ModelPixel& px, double* dFrame,
+                                              double* const* dSession) const {
   const FrameState<Jet>& st = lin.state;
   Jet value(0.0);
-  PixelRay<PoseJet> ray;
-  Geometry<PoseJet> g6{};
+  PixelRay<G> ray;
+  Geometry<G> g6{};
   const bool plateau = px.kind == PixelKind::kInk || px.kind == PixelKind::kPaper;
   bool seen = plateau;
   if (!plateau && st.planeOk) {
-    double x, y, D[4];
-    undistortPixel(cam, cam.distortion.data(), st.calibratedDistortion, px.u, px.v, x, y, D);
-    if (rayThrough(lin.H, x, y, D, ray)) {
-      seen = true;
-      edgeDistance(ray, px.kind, g6.s, g6.phi, g6.kappaPx);
+    if (dist) {
+      G x, y, D[4];
+      undistortPixel(cam, dist, true, px.u, px.v, x, y, D);
+      seen = rayThrough(H, x, y, D, ray);
+    } else {
+      double x, y, D[4];
+      undistortPixel(cam, cam.distortion.data(), st.calibratedDistortion, px.u, px.v, x, y, D);
+      seen = rayThrough(H, x, y, D, ray);
     }
+    if (seen) edgeDistance(ray, px.kind, g6.s, g6.phi, g6.kappaPx);
   }
   if (seen) {
     Geometry<Jet> g{};
@@ -99,18 +118,31 @@ double ForwardModel::predictWithDerivatives(const ModelCamera& cam, const Linear
     value = linearFrom(cam, st, px.u, px.v, px.kind, g);
   }
   value = respond(cam, st, value);
-  // The chain rule: the pose through the geometry, the rest lane by lane.
-  for (int k = 0; k < kPoseParams; ++k) dFrame[k] = 0.0;
-  if (seen && !plateau) {
-    const auto& v = value.v;
-    for (int k = 0; k < kPoseParams; ++k)
-      dFrame[k] = v[0] * g6.s.v[k] + v[1] * g6.phi.v[k] + v[2] * g6.kappaPx.v[k] + v[3] * ray.depth.v[k];
-    dFrame[5] += v[4];
-  }
-  for (int k = kPoseParams; k < frameCount_; ++k) dFrame[k] = value.v[kGeometryLanes + k - kPoseParams];
+  // The chain rule: the pose (and a fitted distortion) through the geometry, the rest lane by lane.
+  const auto& v = value.v;
+  for (int k = kPoseParams; k < frameCount_; ++k) dFrame[k] = v[kGeometryLanes + k - kPoseParams];
   for (int b = 0; b < sessionBlocks_; ++b)
     if (dSession[b])
-      for (int j = 0; j < sessionSize_[b]; ++j) dSession[b][j] = value.v[lin.sessionLane[b] + j];
+      for (int j = 0; j < sessionSize_[b]; ++j) dSession[b][j] = v[lin.sessionLane[b] + j];
+  for (int k = 0; k < kPoseParams; ++k) dFrame[k] = 0.0;
+  if (seen && !plateau) {
+    auto through = [&](int k) {
+      return v[0] * g6.s.v[k] + v[1] * g6.phi.v[k] + v[2] * g6.kappaPx.v[k] + v[3] * ray.depth.v[k];
+    };
+    for (int k = 0; k < kPoseParams; ++k) dFrame[k] = through(k);
+    dFrame[5] += v[4];
+    if (dist) {
+      // Each coefficient's derivative, then onto the session parameters it comes from.
+      for (int i = 0; i < 5; ++i) {
+        const double dc = through(kPoseParams + i);
+        if (dc == 0.0) continue;
+        const auto& dd = st.dist[i].v;
+        for (int b = 0; b < sessionBlocks_; ++b)
+          if (dSession[b])
+            for (int j = 0; j < sessionSize_[b]; ++j) dSession[b][j] += dc * dd[lin.sessionLane[b] + j];
+      }
+    }
+  }
   return value.a;
 }
 

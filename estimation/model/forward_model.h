@@ -140,8 +140,10 @@ class ForwardModel {
   // phi, kappa, the depth seen and the centre's depth). The geometry is computed
   // in Jets over the pose's six parameters, the rest in Jets whose lanes are
   // those five quantities and the other parameters; the chain rule joins them.
-  // About twice as fast as Jets over every parameter all the way.
+  // A fitted distortion joins the pose in the geometry's Jets (LensJet), and
+  // its coefficients' derivatives go on to the session parameters they come from.
   using PoseJet = ceres::Jet<double, kPoseParams>;
+  using LensJet = ceres::Jet<double, kPoseParams + 5>;  // the pose and a fitted distortion's coefficients
   static constexpr int kGeometryLanes = 5;  // s, phi, kappa, depth, centre depth
   struct Linearization {
     Linearization() = default;
@@ -152,11 +154,13 @@ class ForwardModel {
     std::vector<std::vector<Jet>> session;  // seeded
     std::array<const Jet*, 32> sessionPtr{};
     PoseJet H[9];                           // the plane map over the pose
+    bool fittedDistortion = false;          // an effect distorts: the geometry in LensJets
+    LensJet lensH[9], lensDist[5];          // the plane map and the distortion over the pose and coefficients
     std::vector<int> sessionLane;           // first lane of each session block
   };
   // Fills `out` (in place: it refers to itself) at the parameters' values. False
-  // when the model needs the generic Jets: an effect distorts or mixes taps, or
-  // the parameters other than the pose, plus five, exceed kJetStride.
+  // when the model needs the generic Jets: an effect mixes taps, or the
+  // parameters other than the pose, plus five, exceed kJetStride.
   bool linearize(const ModelCamera& cam, const FrameContext& fc, const double* frame, const double* const* session,
                  Linearization& out) const;
   // The prediction of px; dFrame[frameParamCount()] and dSession[b][size of
@@ -220,6 +224,9 @@ class ForwardModel {
   template <typename T>
   T linearFrom(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind,
                const Geometry<T>& g) const;
+  template <typename G>
+  double predictWithDerivativesIn(const ModelCamera& cam, const Linearization& lin, const G* H, const G* dist,
+                                  const ModelPixel& px, double* dFrame, double* const* dSession) const;
   template <typename T>
   bool rayAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelRay<T>& ray) const;
   std::vector<std::shared_ptr<const Effect>> effects_;
@@ -227,7 +234,6 @@ class ForwardModel {
   int frameCount_ = kPoseParams;
   int sessionBlocks_ = 0;
   std::vector<int> sessionSize_;
-  bool distorts_ = false;
 };
 
 // ---------------------------------------------------------------------------

@@ -166,8 +166,8 @@ TEST_P(EveryEffect, LinearizationMatchesJets) {
   if ((*e)->needsExposureMotion()) fc = {8000.0, true, 2e-4, 0.4};
   ForwardModel::Linearization lin;
   if (!m->linearize(fixture().cam, fc, p.frame.data(), sp.data(), lin)) {
-    EXPECT_TRUE((*e)->distorts()) << GetParam() << " is left to the generic Jets without a reason";
-    GTEST_SKIP() << GetParam() << " distorts: the generic Jets";
+    EXPECT_TRUE(lin.state.mixed) << GetParam() << " is left to the generic Jets without a reason";
+    GTEST_SKIP() << GetParam() << " mixes taps: the generic Jets";
   }
   const int nf = m->frameParamCount();
   std::vector<double> dFrame(nf);
