@@ -60,7 +60,7 @@ class DiagnoseVerb : public Verb {
         "and held fixed, then refits with each effect not in the model and names the missing one\n"
         "(delta BIC and the share of the excess chi2 it removes), or none, or says the residuals\n"
         "stay unexplained. The candidates are refit on --candidate-frames frames spread over the\n"
-        "session. Exit 0 whatever the verdict; 1 if nothing could be fitted; 2 bad input.\n"
+        "session, each screened with 10 iterations, the best one then to convergence. Exit 0 whatever the verdict; 1 if nothing could be fitted; 2 bad input.\n"
         "Example: blurmatch diagnose S --report S-diagnosis --json S-diagnosis.json");
   }
 
@@ -133,7 +133,8 @@ class DiagnoseVerb : public Verb {
           << " frames spread over the session (the model's chi2/dof there " << result->candidateBaseChi2Dof << ")\n";
     for (const auto& c : result->candidates)
       out << "  candidate " << c.effect << ": delta BIC " << c.deltaBic << ", chi2/dof after " << c.chi2DofAfter
-          << ", removes " << 100 * c.excessRemoved << " % of the excess\n";
+          << ", removes " << 100 * c.excessRemoved << " % of the excess"
+          << (c.converged ? "" : " (screened: " + std::to_string(c.iterations) + " iterations)") << "\n";
     out << "verdict: missing effect "
         << (result->verdict.missingEffect ? *result->verdict.missingEffect : std::string("none"))
         << (result->verdict.unexplained ? "; residuals unexplained" : "") << "\n";

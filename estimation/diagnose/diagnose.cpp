@@ -263,9 +263,9 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
 
   // The base model: sigmas from the start, fit, sigmas from the fit (held fixed from here), refit.
   if (options.progress) options.progress("fitting the model", 0, 1);
-  assignSigmas(base, p.cam, result.noise, p.start, p.frames);
+  assignSigmas(base, p.cam, result.noise, p.start, p.frames, options.fit.threads);
   SessionFit baseFit = fitSession(base, p.cam, p.frames, p.start, options.fit);
-  assignSigmas(base, p.cam, result.noise, baseFit.params, p.frames);
+  assignSigmas(base, p.cam, result.noise, baseFit.params, p.frames, options.fit.threads);
   baseFit = fitSession(base, p.cam, p.frames, baseFit.params, options.fit);
   result.ladder.push_back({"base", base.names(), baseFit.chi2Dof, baseFit.rmsDn});
 
@@ -338,6 +338,48 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       if ((*probe)->needsExposureMotion() && !options.motionFromExposure) continue;
       tried.push_back(std::move(*probe));
     }
+    // Each candidate is screened with at most options.candidateScreenIterations
+    // iterations (a refit can only lower its chi2, so a screened delta BIC is an
+    // upper bound); the best one, if the screen stopped it, goes on to
+    // convergence (up to options.candidateIterations in all).
+    struct Tried {
+      ForwardModel model;
+      std::vector<FitFrame> frames;  // set when the candidate's noise goes through its response
+      SessionFit fit;
+      int iterations = 0;  // over the refits so far
+      bool complete = false;  // every refit of the chain converged
+    };
+    std::vector<std::unique_ptr<Tried>> fits(tried.size());
+    const double l0 = base0.chi2 + base0.logVarSum;
+    const double lnN = std::log(std::max<double>(2.0, static_cast<double>(base0.residualCount)));
+    auto score = [&](const Tried& t) {
+      const double l1 = std::min(l0, t.fit.chi2 + t.fit.logVarSum);
+      return l1 - l0 + (t.fit.parameterCount - base0.parameterCount) * lnN;
+    };
+    // A refit from the effect's starts (`from` null) or on from `from`; a
+    // candidate that brings a response then has its noise taken through that
+    // response, and is refit with it.
+    auto refit = [&](Tried& tr, const ModelParams* from, const FitOptions& fo) {
+      DiagnoseOptions o = candidateOptions;
+      o.fit = fo;
+      tr.fit = from ? fitSession(tr.model, p.cam, subset.frames, *from, fo)
+                    : fitFrom(tr.model, model, base0.params, subset, o, typicalDepth);
+      tr.iterations += tr.fit.iterations;
+      tr.complete = tr.fit.converged;
+      tr.frames.clear();
+      if (!result.noiseLinear && hasResponse(tr.model, p.cam, tr.fit.params)) {
+        tr.frames = subset.frames;
+        if (assignSigmasThroughResponse(tr.model, p.cam, p.plateaus, tr.fit.params, tr.frames)) {
+          tr.fit = fitSession(tr.model, p.cam, tr.frames, tr.fit.params, fo);
+          tr.iterations += tr.fit.iterations;
+          tr.complete = tr.complete && tr.fit.converged;
+        } else {
+          tr.frames.clear();
+        }
+      }
+    };
+    FitOptions screen = candidateOptions.fit;
+    screen.maxIterations = std::min(options.candidateScreenIterations, options.candidateIterations);
     for (size_t t = 0; t < tried.size(); ++t) {
       const std::string name = tried[t]->name();
       if (options.progress) options.progress("candidate " + name, static_cast<int>(t), static_cast<int>(tried.size()));
@@ -345,38 +387,48 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       names.push_back(name);
       auto cm = ForwardModel::create(names);
       if (!cm) continue;
-      SessionFit cf = fitFrom(*cm, model, base0.params, subset, candidateOptions, typicalDepth);
-      // A candidate that brings a response: its noise through that response, refit.
-      if (!result.noiseLinear && hasResponse(*cm, p.cam, cf.params)) {
-        std::vector<FitFrame> frames = subset.frames;
-        if (assignSigmasThroughResponse(*cm, p.cam, p.plateaus, cf.params, frames))
-          cf = fitSession(*cm, p.cam, frames, cf.params, candidateOptions.fit);
-      }
-      const int idx = cm->effectIndex(name);
+      fits[t] = std::make_unique<Tried>(Tried{std::move(*cm), {}, {}, 0, false});
+      refit(*fits[t], nullptr, screen);
+    }
+    size_t best = fits.size();
+    for (size_t t = 0; t < fits.size(); ++t)
+      if (fits[t] && (best == fits.size() || score(*fits[t]) < score(*fits[best]))) best = t;
+    if (best < fits.size() && !fits[best]->complete && options.candidateIterations > screen.maxIterations) {
+      // On to convergence from where the screen stopped (with the model's noise
+      // again; a response's noise is then taken at the converged response).
+      const ModelParams from = fits[best]->fit.params;
+      refit(*fits[best], &from, candidateOptions.fit);
+    }
+    for (size_t t = 0; t < fits.size(); ++t) {
+      if (!fits[t]) continue;
+      const std::string name = tried[t]->name();
+      const ForwardModel& cmodel = fits[t]->model;
+      const SessionFit& cf = fits[t]->fit;
+      const int idx = cmodel.effectIndex(name);
       const auto specs = tried[t]->params();
       CandidateResult c;
       c.effect = name;
-      c.converged = cf.converged;
+      c.converged = fits[t]->complete;
+      c.iterations = fits[t]->iterations;
       // Compared by -2 ln L = chi2 + sum ln sigma^2 (the sigmas differ when the
       // candidate brings a response). The model is nested in the candidate (at
       // its neutral values the effect changes nothing): a refit that stopped
       // above the model (a slow approach to a neutral bound) is replaced by the
       // neutral point.
-      const double l0 = base0.chi2 + base0.logVarSum;
       const bool neutralBetter = cf.chi2 + cf.logVarSum > l0;
       const double l1 = neutralBetter ? l0 : cf.chi2 + cf.logVarSum;
       const double chi2 = neutralBetter ? base0.chi2 : cf.chi2;
-      const int k = cf.parameterCount - base0.parameterCount;
-      c.deltaBic = l1 - l0 + k * std::log(std::max<double>(2.0, static_cast<double>(base0.residualCount)));
+      c.deltaBic = score(*fits[t]);
       c.chi2DofAfter = chi2 / std::max(1.0, static_cast<double>(cf.residualCount - cf.parameterCount));
       c.excessRemoved = excess0 > 0 ? (l0 - l1) / excess0 : 0.0;
       for (size_t j = 0; j < specs.size(); ++j) {
         c.paramNames.push_back(specs[j].name);
-        c.values.push_back(neutralBetter ? specs[j].neutral : cf.params.session[cm->sessionBlock(idx)][j]);
-        c.sigmas.push_back(cf.sigmas.session[cm->sessionBlock(idx)][j]);
+        c.values.push_back(neutralBetter ? specs[j].neutral : cf.params.session[cmodel.sessionBlock(idx)][j]);
+        c.sigmas.push_back(cf.sigmas.session[cmodel.sessionBlock(idx)][j]);
       }
       BM_LOG(Diagnose, Info) << "candidate " << name << ": delta BIC " << c.deltaBic << ", chi2/dof "
-                             << c.chi2DofAfter;
+                             << c.chi2DofAfter << " (" << c.iterations << " iterations"
+                             << (c.converged ? "" : ", not converged") << ")";
       result.candidates.push_back(std::move(c));
     }
     std::sort(result.candidates.begin(), result.candidates.end(),

@@ -154,14 +154,16 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
   if (!r.candidates.empty() && static_cast<size_t>(r.candidateFrames) < r.fit.residualsDn.size())
     o << "<p>Each refit and compared on " << r.candidateFrames << " of " << r.fit.residualsDn.size()
       << " frames spread over the session (the model's chi2/dof there " << fmt(r.candidateBaseChi2Dof) << ").</p>";
+  o << "<p>Each candidate is screened with a short refit (at most 10 iterations; a refit can only lower its "
+       "chi2, so a screened delta BIC is an upper bound); the best one is then refit to convergence.</p>";
   o << "<table><tr><th>effect</th><th>delta BIC</th><th>chi2/dof after</th><th>excess removed</th>"
-    << "<th>parameters</th></tr>";
+    << "<th>parameters</th><th>refit</th></tr>";
   for (const auto& c : r.candidates) {
     o << "<tr><td style='text-align:left'>" << esc(c.effect) << "</td><td>" << fmt(c.deltaBic, 6) << "</td><td>"
       << fmt(c.chi2DofAfter) << "</td><td>" << fmt(100 * c.excessRemoved, 3) << " %</td><td style='text-align:left'>";
     for (size_t k = 0; k < c.paramNames.size(); ++k)
       o << esc(c.paramNames[k]) << " = " << fmt(c.values[k], 5) << " &plusmn; " << fmt(c.sigmas[k], 2) << " ";
-    o << "</td></tr>";
+    o << "</td><td>" << c.iterations << " iterations" << (c.converged ? "" : ", screened") << "</td></tr>";
   }
   o << "</table>";
   const auto& sc = r.analysis.scores;

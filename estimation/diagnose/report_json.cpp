@@ -37,7 +37,8 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
       p[c.paramNames[k] + "_sigma"] = num(c.sigmas[k]);
     }
     cands.push_back({{"effect", c.effect}, {"delta_bic", num(c.deltaBic)}, {"chi2_dof_after", num(c.chi2DofAfter)},
-                     {"params", p}, {"excess_removed", num(c.excessRemoved)}, {"converged", c.converged}});
+                     {"params", p}, {"excess_removed", num(c.excessRemoved)}, {"converged", c.converged},
+                     {"iterations", c.iterations}});
   }
   j["candidates"] = cands;
   j["candidate_frames"] = r.candidateFrames;

@@ -1,6 +1,7 @@
 #include "estimation/diagnose/session_fit.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <memory>
 #include <thread>
@@ -15,6 +16,19 @@ namespace {
 
 using model::ForwardModel;
 using model::ModelCamera;
+
+// f(i) for i in [0, n) on `threads` threads (each index once, in any order).
+template <typename F>
+void parallelFor(size_t n, int threads, F&& f) {
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t i; (i = next++) < n;) f(i);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads && static_cast<size_t>(t) < n; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+}
 
 // One residual block per frame: every selected pixel of the frame.
 // params[0] = the frame block (pose rvec, tvec, then the frame-scope effects'
@@ -205,11 +219,11 @@ ModelParams startParams(const ForwardModel& model, const ForwardModel& previousM
 }
 
 void assignSigmas(const ForwardModel& model, const ModelCamera& cam, const model::NoiseModel& noise,
-                  const ModelParams& params, std::vector<FitFrame>& frames) {
-  for (size_t f = 0; f < frames.size(); ++f) {
+                  const ModelParams& params, std::vector<FitFrame>& frames, int threads) {
+  parallelFor(frames.size(), threads, [&](size_t f) {
     const auto pred = predictFrame(model, cam, frames[f], params, f);
     for (size_t i = 0; i < pred.size(); ++i) frames[f].pixels[i].sigma = noise.sigmaDn(pred[i]);
-  }
+  });
 }
 
 bool hasResponse(const ForwardModel& model, const ModelCamera& cam, const ModelParams& params) {
@@ -301,18 +315,12 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     std::vector<std::string> messages(frames.size());
     std::vector<char> oks(frames.size(), 1);
     std::vector<int> iterations(frames.size(), 0);
-    auto work = [&](size_t first) {
-      for (size_t f = first; f < frames.size(); f += std::max(1, options.threads)) {
-        ceres::Problem problem(po);
-        problem.AddResidualBlock(makeCost(model, cam, frames[f]), nullptr, fit.params.frames[f].data());
-        constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
-        oks[f] = solve(problem, options, false, messages[f], iterations[f]);
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < options.threads; ++t) pool.emplace_back(work, t);
-    work(0);
-    for (auto& t : pool) t.join();
+    parallelFor(frames.size(), options.threads, [&](size_t f) {
+      ceres::Problem problem(po);
+      problem.AddResidualBlock(makeCost(model, cam, frames[f]), nullptr, fit.params.frames[f].data());
+      constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
+      oks[f] = solve(problem, options, false, messages[f], iterations[f]);
+    });
     for (size_t f = 0; f < frames.size(); ++f)
       if (!oks[f]) ok = false, fit.message = "frame " + std::to_string(frames[f].index) + ": " + messages[f];
     if (ok) fit.message = "converged";
@@ -320,32 +328,26 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
   }
   fit.converged = ok;
 
-  // Residuals, chi2, curvature for the uncertainties (Schur complement on the session blocks).
+  // Residuals, chi2, curvature for the uncertainties (Schur complement on the
+  // session blocks): each frame on its own (on `threads` threads), then summed.
   int sessionCount = 0;
   for (const auto& s : fit.params.session) sessionCount += static_cast<int>(s.size());
-  Eigen::MatrixXd schur = Eigen::MatrixXd::Zero(sessionCount, sessionCount);
+  struct FrameTotals {
+    double chi2 = 0, logVarSum = 0, sumSq = 0;
+    int free = 0;
+    Eigen::MatrixXd schur;
+  };
+  std::vector<FrameTotals> totals(frames.size());
   fit.sigmas = fit.params;
-  double sumSq = 0;
-  int freeCount = sessionCount;
-  for (size_t f = 0; f < frames.size(); ++f) {
-    const auto pred = predictFrame(model, cam, frames[f], fit.params, f);
-    std::vector<double> res(pred.size());
-    for (size_t i = 0; i < pred.size(); ++i) {
-      res[i] = frames[f].pixels[i].value - pred[i];
-      const double z = res[i] / frames[f].pixels[i].sigma;
-      fit.chi2 += z * z;
-      fit.logVarSum += 2.0 * std::log(frames[f].pixels[i].sigma);
-      sumSq += res[i] * res[i];
-    }
-    fit.residualCount += static_cast<int64_t>(pred.size());
-    fit.residualsDn.push_back(std::move(res));
-    fit.predictedDn.push_back(pred);
-    const auto fixed = fixedFrameParams(model, frames[f]);
-    const int pf = model.frameParamCount();
-    freeCount += pf - static_cast<int>(fixed.size());
-    // Jacobians of this frame's block.
+  fit.residualsDn.resize(frames.size());
+  fit.predictedDn.resize(frames.size());
+  const int pf = model.frameParamCount();
+  parallelFor(frames.size(), options.threads, [&](size_t f) {
+    FrameTotals& t = totals[f];
+    const auto& pixels = frames[f].pixels;
+    const size_t n = pixels.size();
+    // The residuals and Jacobians at the fit.
     std::unique_ptr<ceres::CostFunction> cost(makeCost(model, cam, frames[f]));
-    const size_t n = frames[f].pixels.size();
     std::vector<const double*> blocks{fit.params.frames[f].data()};
     for (const auto& s : fit.params.session) blocks.push_back(s.data());
     std::vector<std::vector<double>> jac(blocks.size());
@@ -357,7 +359,26 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
       jacPtr.push_back(jac[b + 1].data());
     }
     std::vector<double> r(n);
-    if (!cost->Evaluate(blocks.data(), r.data(), jacPtr.data())) continue;
+    const bool evaluated = cost->Evaluate(blocks.data(), r.data(), jacPtr.data());
+    std::vector<double>& res = fit.residualsDn[f];
+    std::vector<double>& pred = fit.predictedDn[f];
+    if (evaluated) {
+      res.resize(n), pred.resize(n);
+      for (size_t i = 0; i < n; ++i) res[i] = r[i] * pixels[i].sigma, pred[i] = pixels[i].value - res[i];
+    } else {
+      pred = predictFrame(model, cam, frames[f], fit.params, f);
+      res.resize(n);
+      for (size_t i = 0; i < n; ++i) res[i] = pixels[i].value - pred[i];
+    }
+    for (size_t i = 0; i < n; ++i) {
+      const double z = res[i] / pixels[i].sigma;
+      t.chi2 += z * z;
+      t.logVarSum += 2.0 * std::log(pixels[i].sigma);
+      t.sumSq += res[i] * res[i];
+    }
+    const auto fixed = fixedFrameParams(model, frames[f]);
+    t.free = pf - static_cast<int>(fixed.size());
+    if (!evaluated) return;
     Eigen::MatrixXd jf = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
         jac[0].data(), static_cast<Eigen::Index>(n), pf);
     for (int k : fixed) jf.col(k).setZero();
@@ -375,8 +396,17 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     for (int k = 0; k < pf; ++k) fit.sigmas.frames[f][k] = std::sqrt(std::max(0.0, hffInv(k, k)));
     if (sessionCount > 0) {
       const Eigen::MatrixXd hfs = jf.transpose() * js;
-      schur += js.transpose() * js - hfs.transpose() * hffInv * hfs;
+      t.schur = js.transpose() * js - hfs.transpose() * hffInv * hfs;
     }
+  });
+  Eigen::MatrixXd schur = Eigen::MatrixXd::Zero(sessionCount, sessionCount);
+  double sumSq = 0;
+  int freeCount = sessionCount;
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const FrameTotals& t = totals[f];
+    fit.chi2 += t.chi2, fit.logVarSum += t.logVarSum, sumSq += t.sumSq, freeCount += t.free;
+    fit.residualCount += static_cast<int64_t>(frames[f].pixels.size());
+    if (t.schur.size() > 0) schur += t.schur;
   }
   fit.parameterCount = freeCount;
   const double dof = std::max<double>(1.0, static_cast<double>(fit.residualCount - freeCount));

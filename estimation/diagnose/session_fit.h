@@ -60,7 +60,7 @@ ModelParams startParams(const model::ForwardModel& model, const model::ForwardMo
 
 // Sets each pixel's sigma from the noise model at the prediction of `params`.
 void assignSigmas(const model::ForwardModel& model, const model::ModelCamera& cam, const model::NoiseModel& noise,
-                  const ModelParams& params, std::vector<FitFrame>& frames);
+                  const ModelParams& params, std::vector<FitFrame>& frames, int threads = 2);
 
 // True when the model's `response` hooks, at `params`, change the signal (a
 // non-linear camera response is in the model and away from its neutral values).

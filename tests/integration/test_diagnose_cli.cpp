@@ -58,6 +58,9 @@ TEST_F(DiagnoseCli, NamesTheHiddenResponseCurveAndRendersTheReport) {
   for (size_t k = 1; k < j["candidates"].size(); ++k)
     EXPECT_LE(j["candidates"][k - 1]["delta_bic"].get<double>(), j["candidates"][k]["delta_bic"].get<double>());
   EXPECT_NEAR(j["candidates"][0]["params"]["gamma"].get<double>(), 1.6, 0.15);
+  // Every candidate says how far its refit went; the best one was refit to convergence.
+  for (const auto& c : j["candidates"]) EXPECT_GT(c["iterations"].get<int>(), 0) << c.dump();
+  EXPECT_TRUE(j["candidates"][0]["converged"].get<bool>());
   EXPECT_EQ(j["verdict"]["missing_effect"], "response_curve");
   // Whether anything is left unexplained after response_curve is checked in
   // NothingIsLeftUnexplainedAfterTheResponseCurve below (a known gap).

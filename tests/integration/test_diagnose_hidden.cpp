@@ -79,6 +79,8 @@ TEST_P(HiddenEffect, IsNamedAndAddingItCompletesTheModel) {
   ASSERT_FALSE(r.candidates.empty());
   EXPECT_EQ(r.candidates.front().effect, c.effect);
   EXPECT_LE(r.candidates.front().chi2DofAfter, 1.1);
+  // The named candidate was refit to convergence, not only screened.
+  EXPECT_TRUE(r.candidates.front().converged) << r.candidates.front().iterations << " iterations";
   EXPECT_FALSE(r.verdict.unexplained) << r.verdict.reason;
 }
 
