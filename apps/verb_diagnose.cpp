@@ -134,7 +134,10 @@ class DiagnoseVerb : public Verb {
     for (const auto& c : result->candidates)
       out << "  candidate " << c.effect << ": delta BIC " << c.deltaBic << ", chi2/dof after " << c.chi2DofAfter
           << ", removes " << 100 * c.excessRemoved << " % of the excess"
-          << (c.converged ? "" : " (screened: " + std::to_string(c.iterations) + " iterations)") << "\n";
+          << (c.converged ? ""
+              : c.screened ? " (screened: " + std::to_string(c.iterations) + " iterations)"
+                           : " (stopped at " + std::to_string(c.iterations) + " iterations)")
+          << "\n";
     out << "verdict: missing effect "
         << (result->verdict.missingEffect ? *result->verdict.missingEffect : std::string("none"))
         << (result->verdict.unexplained ? "; residuals unexplained" : "") << "\n";

@@ -3,12 +3,19 @@
 // and the model fit alone. Rendering the session is set-up, not timed.
 //
 //   bench_diagnose --benchmark_min_time=1x   (one iteration each; frames via BM_DIAG_FRAMES, default 100)
+//
+// BM_PixelResidual / BM_PixelJacobian: one thread, the base model on the first
+// frame's fitted pixels at the true pose and PSF, per pixel (items/s): the
+// prediction in double (a residual) and with its derivatives (a Jacobian row,
+// ForwardModel::predictWithDerivatives), the costs every fit multiplies.
 #include <cstdlib>
 #include <numbers>
 
 #include <benchmark/benchmark.h>
 
 #include "estimation/diagnose/diagnose.h"
+#include "estimation/model/forward_model.h"
+#include "estimation/model/pixel_selection.h"
 #include "hw_sim/renderer.h"
 #include "hw_sim/sensor.h"
 
@@ -77,5 +84,58 @@ void BM_DiagnoseModelOnly(benchmark::State& state) {
 BENCHMARK(BM_DiagnoseModelOnly)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 }  // namespace
+
+struct PixelSet {
+  estimation::model::ForwardModel model;
+  estimation::model::ModelCamera cam;
+  std::vector<estimation::model::ModelPixel> pixels;
+  std::vector<double> frame;
+};
+
+const PixelSet& pixelSet() {
+  static const PixelSet p = [] {
+    const auto& s = session();
+    auto m = estimation::model::ForwardModel::create({});
+    PixelSet x{std::move(*m), {}, {}, {}};
+    x.cam.width = s.width, x.cam.height = s.height, x.cam.fx = s.camera.fx, x.cam.fy = s.camera.fy;
+    x.cam.cx = s.camera.cx, x.cam.cy = s.camera.cy, x.cam.markerSizeM = s.markerSizeM, x.cam.markerId = s.markerId.value_or(93);
+    // Frame 0 of the session: a = 0.
+    const std::array<double, 6> pose{std::numbers::pi + 0.25, 0.0, 0.0, 0.01, 0.0, 0.5};
+    const double r = 1.0 + 1.5 * 0.5, l = 0.3 + 1.5;
+    x.pixels = estimation::model::selectPixels(s.frames.front().image, x.cam, pose, r + l).pixels;
+    x.frame = {pose[0], pose[1], pose[2], pose[3], pose[4], pose[5], r, l, 0.0, 10.0, 200.0};
+    return x;
+  }();
+  return p;
+}
+
+void BM_PixelResidual(benchmark::State& state) {
+  const auto& p = pixelSet();
+  const estimation::model::FrameContext fc;
+  for (auto _ : state) {
+    const auto st = p.model.prepare<double>(p.cam, fc, p.frame.data(), nullptr);
+    double sum = 0;
+    for (const auto& px : p.pixels) sum += p.model.predict(p.cam, st, px);
+    benchmark::DoNotOptimize(sum);
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * p.pixels.size()));
+  state.counters["pixels"] = static_cast<double>(p.pixels.size());
+}
+BENCHMARK(BM_PixelResidual)->Unit(benchmark::kMillisecond);
+
+void BM_PixelJacobian(benchmark::State& state) {
+  const auto& p = pixelSet();
+  const estimation::model::FrameContext fc;
+  std::vector<double> d(p.frame.size());
+  for (auto _ : state) {
+    estimation::model::ForwardModel::Linearization lin;
+    if (!p.model.linearize(p.cam, fc, p.frame.data(), nullptr, lin)) state.SkipWithError("not linearizable");
+    double sum = 0;
+    for (const auto& px : p.pixels) sum += p.model.predictWithDerivatives(p.cam, lin, px, d.data(), nullptr) + d[0];
+    benchmark::DoNotOptimize(sum);
+  }
+  state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * p.pixels.size()));
+}
+BENCHMARK(BM_PixelJacobian)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -348,6 +348,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       SessionFit fit;
       int iterations = 0;  // over the refits so far
       bool complete = false;  // every refit of the chain converged
+      bool continued = false;  // refit on after the screen
     };
     std::vector<std::unique_ptr<Tried>> fits(tried.size());
     const double l0 = base0.chi2 + base0.logVarSum;
@@ -387,7 +388,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       names.push_back(name);
       auto cm = ForwardModel::create(names);
       if (!cm) continue;
-      fits[t] = std::make_unique<Tried>(Tried{std::move(*cm), {}, {}, 0, false});
+      fits[t] = std::make_unique<Tried>(Tried{std::move(*cm), {}, {}, 0, false, false});
       refit(*fits[t], nullptr, screen);
     }
     size_t best = fits.size();
@@ -397,7 +398,10 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       // On to convergence from where the screen stopped (with the model's noise
       // again; a response's noise is then taken at the converged response).
       const ModelParams from = fits[best]->fit.params;
-      refit(*fits[best], &from, candidateOptions.fit);
+      FitOptions rest = candidateOptions.fit;
+      rest.maxIterations = options.candidateIterations - screen.maxIterations;
+      refit(*fits[best], &from, rest);
+      fits[best]->continued = true;
     }
     for (size_t t = 0; t < fits.size(); ++t) {
       if (!fits[t]) continue;
@@ -409,6 +413,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       CandidateResult c;
       c.effect = name;
       c.converged = fits[t]->complete;
+      c.screened = !fits[t]->complete && !fits[t]->continued;
       c.iterations = fits[t]->iterations;
       // Compared by -2 ln L = chi2 + sum ln sigma^2 (the sigmas differ when the
       // candidate brings a response). The model is nested in the candidate (at
@@ -428,7 +433,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       }
       BM_LOG(Diagnose, Info) << "candidate " << name << ": delta BIC " << c.deltaBic << ", chi2/dof "
                              << c.chi2DofAfter << " (" << c.iterations << " iterations"
-                             << (c.converged ? "" : ", not converged") << ")";
+                             << (c.converged ? "" : c.screened ? ", screened" : ", at the iteration cap") << ")";
       result.candidates.push_back(std::move(c));
     }
     std::sort(result.candidates.begin(), result.candidates.end(),

@@ -78,6 +78,7 @@ struct CandidateResult {
   std::string effect;
   bool converged = false;
   int iterations = 0;  // LM iterations of its refit (screened ones stop at candidateScreenIterations)
+  bool screened = false;  // stopped by the screen (not the best after it), not converged
   double deltaBic = 0;
   double chi2DofAfter = 0;
   double excessRemoved = 0;  // (chi2 without - chi2 with) / (chi2 without - dof without)

@@ -163,7 +163,8 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
       << fmt(c.chi2DofAfter) << "</td><td>" << fmt(100 * c.excessRemoved, 3) << " %</td><td style='text-align:left'>";
     for (size_t k = 0; k < c.paramNames.size(); ++k)
       o << esc(c.paramNames[k]) << " = " << fmt(c.values[k], 5) << " &plusmn; " << fmt(c.sigmas[k], 2) << " ";
-    o << "</td><td>" << c.iterations << " iterations" << (c.converged ? "" : ", screened") << "</td></tr>";
+    o << "</td><td>" << c.iterations << " iterations"
+      << (c.converged ? "" : c.screened ? ", screened" : ", stopped at the cap") << "</td></tr>";
   }
   o << "</table>";
   const auto& sc = r.analysis.scores;

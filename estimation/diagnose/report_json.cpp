@@ -38,7 +38,7 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
     }
     cands.push_back({{"effect", c.effect}, {"delta_bic", num(c.deltaBic)}, {"chi2_dof_after", num(c.chi2DofAfter)},
                      {"params", p}, {"excess_removed", num(c.excessRemoved)}, {"converged", c.converged},
-                     {"iterations", c.iterations}});
+                     {"iterations", c.iterations}, {"screened", c.screened}});
   }
   j["candidates"] = cands;
   j["candidate_frames"] = r.candidateFrames;

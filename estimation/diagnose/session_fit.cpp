@@ -54,10 +54,16 @@ struct FrameResidual {
 // The frame's residuals and Jacobian: values in double; derivatives from the
 // model's linearization (Jets over the pose for the geometry only), or, where
 // the model needs them (a fitted distortion, taps), Jets over every parameter.
+//
+// `threads` > 1 splits the frame's pixels between threads (each residual and
+// Jacobian row is written by one of them, so the result does not depend on the
+// split): the joint fits run Ceres itself on one thread, whose multithreaded
+// sums over residual blocks come out in whatever order the threads finish and
+// so made a fit's path (and a candidate's iterations) vary from run to run.
 class FrameCost final : public ceres::CostFunction {
  public:
-  FrameCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame)
-      : model_(model), cam_(cam), frame_(frame) {
+  FrameCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, int threads)
+      : model_(model), cam_(cam), frame_(frame), threads_(std::max(1, threads)) {
     auto* generic = new ceres::DynamicAutoDiffCostFunction<FrameResidual, model::kJetStride>(
         new FrameResidual{&model, &cam, &frame, model.sessionBlockCount()});
     generic->AddParameterBlock(model.frameParamCount());
@@ -69,10 +75,11 @@ class FrameCost final : public ceres::CostFunction {
   }
 
   bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override {
+    const size_t n = frame_.pixels.size();
+    const int nb = model_.sessionBlockCount();
     if (!jacobians) {
       // The bounded LM's line search and its step evaluate the same point in
       // turn: the second time comes from the cache.
-      const size_t n = frame_.pixels.size();
       std::vector<double> at;
       for (size_t b = 0; b < parameter_block_sizes().size(); ++b)
         at.insert(at.end(), params[b], params[b] + parameter_block_sizes()[b]);
@@ -80,7 +87,15 @@ class FrameCost final : public ceres::CostFunction {
         std::copy(cachedResiduals_.begin(), cachedResiduals_.end(), residuals);
         return true;
       }
-      if (!FrameResidual{&model_, &cam_, &frame_, model_.sessionBlockCount()}(params, residuals)) return false;
+      const double* session[32];
+      for (int b = 0; b < nb; ++b) session[b] = params[1 + b];
+      const auto state = model_.prepare(cam_, frame_.context, params[0], session);
+      forChunks(n, [&](size_t first, size_t last) {
+        for (size_t i = first; i < last; ++i) {
+          const auto& px = frame_.pixels[i];
+          residuals[i] = (px.value - model_.predict(cam_, state, px)) / px.sigma;
+        }
+      });
       cachedAt_ = std::move(at);
       cachedResiduals_.assign(residuals, residuals + n);
       return true;
@@ -88,38 +103,53 @@ class FrameCost final : public ceres::CostFunction {
     ForwardModel::Linearization lin;
     if (!model_.linearize(cam_, frame_.context, params[0], params + 1, lin))
       return generic_->Evaluate(params, residuals, jacobians);
-    const int nf = model_.frameParamCount(), nb = model_.sessionBlockCount();
-    std::vector<double> dFrame(nf);
-    std::vector<std::vector<double>> dSession(nb);
-    std::vector<double*> dSessionPtr(nb, nullptr);
-    for (int b = 0; b < nb; ++b)
-      if (jacobians[1 + b]) dSession[b].resize(model_.sessionBlockSize(b)), dSessionPtr[b] = dSession[b].data();
-    for (size_t i = 0; i < frame_.pixels.size(); ++i) {
-      const auto& px = frame_.pixels[i];
-      const double inv = 1.0 / px.sigma;
-      residuals[i] = (px.value - model_.predictWithDerivatives(cam_, lin, px, dFrame.data(), dSessionPtr.data())) * inv;
-      if (jacobians[0])
-        for (int k = 0; k < nf; ++k) jacobians[0][i * nf + k] = -dFrame[k] * inv;
+    const int nf = model_.frameParamCount();
+    forChunks(n, [&](size_t first, size_t last) {
+      std::vector<double> dFrame(nf);
+      std::vector<std::vector<double>> dSession(nb);
+      std::vector<double*> dSessionPtr(nb, nullptr);
       for (int b = 0; b < nb; ++b)
-        if (jacobians[1 + b]) {
-          const int w = model_.sessionBlockSize(b);
-          for (int j = 0; j < w; ++j) jacobians[1 + b][i * w + j] = -dSession[b][j] * inv;
-        }
-    }
+        if (jacobians[1 + b]) dSession[b].resize(model_.sessionBlockSize(b)), dSessionPtr[b] = dSession[b].data();
+      for (size_t i = first; i < last; ++i) {
+        const auto& px = frame_.pixels[i];
+        const double inv = 1.0 / px.sigma;
+        residuals[i] =
+            (px.value - model_.predictWithDerivatives(cam_, lin, px, dFrame.data(), dSessionPtr.data())) * inv;
+        if (jacobians[0])
+          for (int k = 0; k < nf; ++k) jacobians[0][i * nf + k] = -dFrame[k] * inv;
+        for (int b = 0; b < nb; ++b)
+          if (jacobians[1 + b]) {
+            const int w = model_.sessionBlockSize(b);
+            for (int j = 0; j < w; ++j) jacobians[1 + b][i * w + j] = -dSession[b][j] * inv;
+          }
+      }
+    });
     return true;
   }
 
  private:
+  // f(first, last) over [0, n) in threads_ contiguous chunks.
+  template <typename F>
+  void forChunks(size_t n, F&& f) const {
+    const size_t chunks = n < 4096 ? 1 : static_cast<size_t>(threads_);
+    std::vector<std::thread> pool;
+    for (size_t c = 1; c < chunks; ++c) pool.emplace_back([&, c] { f(n * c / chunks, n * (c + 1) / chunks); });
+    f(0, n / chunks);
+    for (auto& t : pool) t.join();
+  }
+
   const ForwardModel& model_;
   const ModelCamera& cam_;
   const FitFrame& frame_;
+  int threads_;
   std::unique_ptr<ceres::CostFunction> generic_;
   // The last residual-only evaluation (one thread evaluates a residual block at a time).
   mutable std::vector<double> cachedAt_, cachedResiduals_;
 };
 
-ceres::CostFunction* makeCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame) {
-  return new FrameCost(model, cam, frame);
+ceres::CostFunction* makeCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame,
+                              int threads = 1) {
+  return new FrameCost(model, cam, frame, threads);
 }
 
 // Bounds and fixed parameters of a frame block.
@@ -154,7 +184,7 @@ bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, std::
   ceres::Solver::Options so;
   so.linear_solver_type = schur ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
   so.max_num_iterations = options.maxIterations;
-  so.num_threads = schur ? options.threads : 1;
+  so.num_threads = 1;  // the frames' pixels are split between threads instead (FrameCost)
   so.function_tolerance = 1e-7;
   so.parameter_tolerance = 1e-8;
   so.logging_type = ceres::SILENT;
@@ -297,7 +327,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     for (size_t f = 0; f < frames.size(); ++f) {
       std::vector<double*> blocks{fit.params.frames[f].data()};
       for (auto& s : fit.params.session) blocks.push_back(s.data());
-      problem.AddResidualBlock(makeCost(model, cam, frames[f]), nullptr, blocks);
+      problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads), nullptr, blocks);
       constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
     }
     for (size_t i = 0; i < model.effects().size(); ++i) {

@@ -341,22 +341,24 @@ void ForwardModel::edgeDistance(const PixelRay<T>& ray, PixelKind kind, T& s, T&
   using std::sqrt;
   const T &mx = ray.mx, &my = ray.my;
   const T &j00 = ray.J[0], &j01 = ray.J[1], &j10 = ray.J[2], &j11 = ray.J[3];
-  T dm, n0, n1;
+  // The marker-plane normal: constant on the sides (gx, gy picked from J), the radial one on the disk.
+  T dm, gx, gy, n0, n1;
   bool curved = false;
   switch (kind) {
-    case PixelKind::kSide0: dm = my - 0.5; n0 = T(0.0); n1 = T(1.0); break;
-    case PixelKind::kSide1: dm = mx - 0.5; n0 = T(1.0); n1 = T(0.0); break;
-    case PixelKind::kSide2: dm = T(-0.5) - my; n0 = T(0.0); n1 = T(-1.0); break;
-    case PixelKind::kSide3: dm = T(-0.5) - mx; n0 = T(-1.0); n1 = T(0.0); break;
+    case PixelKind::kSide0: dm = my - 0.5; gx = j10; gy = j11; break;
+    case PixelKind::kSide1: dm = mx - 0.5; gx = j00; gy = j01; break;
+    case PixelKind::kSide2: dm = T(-0.5) - my; gx = -j10; gy = -j11; break;
+    case PixelKind::kSide3: dm = T(-0.5) - mx; gx = -j00; gy = -j01; break;
     default: {
       const T rho = sqrt(mx * mx + my * my) + 1e-12;
       dm = T(marker::kDiskRadius) - rho;
       n0 = -mx / rho;
       n1 = -my / rho;
+      gx = j00 * n0 + j10 * n1;
+      gy = j01 * n0 + j11 * n1;
       curved = true;
     }
   }
-  const T gx = j00 * n0 + j10 * n1, gy = j01 * n0 + j11 * n1;
   s = dm / sqrt(gx * gx + gy * gy);
   phi = atan2(gy, gx);
   kappaPx = T(0.0);

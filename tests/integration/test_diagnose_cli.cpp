@@ -60,6 +60,7 @@ TEST_F(DiagnoseCli, NamesTheHiddenResponseCurveAndRendersTheReport) {
   EXPECT_NEAR(j["candidates"][0]["params"]["gamma"].get<double>(), 1.6, 0.15);
   // Every candidate says how far its refit went; the best one was refit to convergence.
   for (const auto& c : j["candidates"]) EXPECT_GT(c["iterations"].get<int>(), 0) << c.dump();
+  EXPECT_FALSE(j["candidates"][0]["screened"].get<bool>());
   EXPECT_TRUE(j["candidates"][0]["converged"].get<bool>());
   EXPECT_EQ(j["verdict"]["missing_effect"], "response_curve");
   // Whether anything is left unexplained after response_curve is checked in

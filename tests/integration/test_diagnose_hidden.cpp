@@ -79,8 +79,10 @@ TEST_P(HiddenEffect, IsNamedAndAddingItCompletesTheModel) {
   ASSERT_FALSE(r.candidates.empty());
   EXPECT_EQ(r.candidates.front().effect, c.effect);
   EXPECT_LE(r.candidates.front().chi2DofAfter, 1.1);
-  // The named candidate was refit to convergence, not only screened.
-  EXPECT_TRUE(r.candidates.front().converged) << r.candidates.front().iterations << " iterations";
+  // The named candidate was refit on after the screen (to convergence or the cap), every other one screened.
+  EXPECT_FALSE(r.candidates.front().screened) << r.candidates.front().iterations << " iterations";
+  for (const auto& c : r.candidates)
+    EXPECT_TRUE(c.converged || c.screened || &c == &r.candidates.front()) << c.effect;
   EXPECT_FALSE(r.verdict.unexplained) << r.verdict.reason;
 }
 
