@@ -60,9 +60,17 @@ struct FrameResidual {
 // split): the joint fits run Ceres itself on one thread, whose multithreaded
 // sums over residual blocks come out in whatever order the threads finish and
 // so made a fit's path (and a candidate's iterations) vary from run to run.
+//
+// `compress`: the frame's n residuals reach Ceres as the P + 1 rows of the QR
+// factor of [J | r] (P the block's parameters): [R, Q^T r; 0, rho]. The cost
+// (|Q^T r|^2 + rho^2 = |r|^2) and the Gauss-Newton model (|R d + Q^T r|^2 + rho^2
+// = |J d + r|^2 for every step d) are the same, so the fit is; Ceres's linear
+// algebra then works on P + 1 rows a frame instead of thousands. Residual-only
+// evaluations return the cost alone (|r| in the first row), all that Ceres
+// takes from them.
 class FrameCost final : public ceres::CostFunction {
  public:
-  FrameCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, int threads)
+  FrameCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, int threads, bool compress)
       : model_(model), cam_(cam), frame_(frame), threads_(std::max(1, threads)) {
     auto* generic = new ceres::DynamicAutoDiffCostFunction<FrameResidual, model::kJetStride>(
         new FrameResidual{&model, &cam, &frame, model.sessionBlockCount()});
@@ -71,7 +79,10 @@ class FrameCost final : public ceres::CostFunction {
     generic->SetNumResiduals(static_cast<int>(frame.pixels.size()));
     generic_.reset(generic);
     *mutable_parameter_block_sizes() = generic_->parameter_block_sizes();
-    set_num_residuals(generic_->num_residuals());
+    params_ = 0;
+    for (int32_t w : parameter_block_sizes()) params_ += w;
+    compressed_ = compress && frame.pixels.size() > static_cast<size_t>(params_ + 1);
+    set_num_residuals(compressed_ ? params_ + 1 : generic_->num_residuals());
   }
 
   bool Evaluate(double const* const* params, double* residuals, double** jacobians) const override {
@@ -83,23 +94,33 @@ class FrameCost final : public ceres::CostFunction {
       std::vector<double> at;
       for (size_t b = 0; b < parameter_block_sizes().size(); ++b)
         at.insert(at.end(), params[b], params[b] + parameter_block_sizes()[b]);
-      if (at == cachedAt_ && cachedResiduals_.size() == n) {
+      const size_t out = static_cast<size_t>(num_residuals());
+      if (at == cachedAt_ && cachedResiduals_.size() == out) {
         std::copy(cachedResiduals_.begin(), cachedResiduals_.end(), residuals);
         return true;
       }
       const double* session[32];
       for (int b = 0; b < nb; ++b) session[b] = params[1 + b];
       const auto state = model_.prepare(cam_, frame_.context, params[0], session);
+      std::vector<double> full(compressed_ ? n : 0);
+      double* r = compressed_ ? full.data() : residuals;
       forChunks(n, [&](size_t first, size_t last) {
         for (size_t i = first; i < last; ++i) {
           const auto& px = frame_.pixels[i];
-          residuals[i] = (px.value - model_.predict(cam_, state, px)) / px.sigma;
+          r[i] = (px.value - model_.predict(cam_, state, px)) / px.sigma;
         }
       });
+      if (compressed_) {
+        double sum = 0;
+        for (double x : full) sum += x * x;
+        std::fill(residuals, residuals + out, 0.0);
+        residuals[0] = std::sqrt(sum);
+      }
       cachedAt_ = std::move(at);
-      cachedResiduals_.assign(residuals, residuals + n);
+      cachedResiduals_.assign(residuals, residuals + out);
       return true;
     }
+    if (compressed_) return evaluateCompressed(params, residuals, jacobians);
     ForwardModel::Linearization lin;
     if (!model_.linearize(cam_, frame_.context, params[0], params + 1, lin))
       return generic_->Evaluate(params, residuals, jacobians);
@@ -128,6 +149,41 @@ class FrameCost final : public ceres::CostFunction {
   }
 
  private:
+  // The full residuals and Jacobian (every block), then the QR factor of [J | r].
+  bool evaluateCompressed(double const* const* params, double* residuals, double** jacobians) const {
+    const size_t n = frame_.pixels.size();
+    const int P = params_;
+    std::vector<double> r(n), jac(n * static_cast<size_t>(P));
+    std::vector<double*> blockJac;
+    std::vector<std::vector<double>> blocks(parameter_block_sizes().size());
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      blocks[b].resize(n * parameter_block_sizes()[b]);
+      blockJac.push_back(blocks[b].data());
+    }
+    FrameCost full(model_, cam_, frame_, threads_, false);
+    if (!full.Evaluate(params, r.data(), blockJac.data())) return false;
+    Eigen::MatrixXd a(static_cast<Eigen::Index>(n), P + 1);
+    int col = 0;
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      const int w = parameter_block_sizes()[b];
+      a.middleCols(col, w) = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+          blocks[b].data(), static_cast<Eigen::Index>(n), w);
+      col += w;
+    }
+    a.col(P) = Eigen::Map<const Eigen::VectorXd>(r.data(), static_cast<Eigen::Index>(n));
+    Eigen::HouseholderQR<Eigen::Ref<Eigen::MatrixXd>> qr(a);  // in place: a holds R above the diagonal
+    for (int k = 0; k <= P; ++k) residuals[k] = a(k, P);
+    col = 0;
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      const int w = parameter_block_sizes()[b];
+      if (jacobians[b])
+        for (int k = 0; k <= P; ++k)
+          for (int j = 0; j < w; ++j) jacobians[b][k * w + j] = k <= col + j && k < P ? a(k, col + j) : 0.0;
+      col += w;
+    }
+    return true;
+  }
+
   // f(first, last) over [0, n) in threads_ contiguous chunks.
   template <typename F>
   void forChunks(size_t n, F&& f) const {
@@ -142,14 +198,17 @@ class FrameCost final : public ceres::CostFunction {
   const ModelCamera& cam_;
   const FitFrame& frame_;
   int threads_;
+  int params_ = 0;
+  bool compressed_ = false;
   std::unique_ptr<ceres::CostFunction> generic_;
   // The last residual-only evaluation (one thread evaluates a residual block at a time).
   mutable std::vector<double> cachedAt_, cachedResiduals_;
 };
 
+// The cost of a frame: compressed for the solver, per pixel for the residuals and uncertainties.
 ceres::CostFunction* makeCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame,
-                              int threads = 1) {
-  return new FrameCost(model, cam, frame, threads);
+                              int threads = 1, bool compress = false) {
+  return new FrameCost(model, cam, frame, threads, compress);
 }
 
 // Bounds and fixed parameters of a frame block.
@@ -327,7 +386,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     for (size_t f = 0; f < frames.size(); ++f) {
       std::vector<double*> blocks{fit.params.frames[f].data()};
       for (auto& s : fit.params.session) blocks.push_back(s.data());
-      problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads), nullptr, blocks);
+      problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads, true), nullptr, blocks);
       constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
     }
     for (size_t i = 0; i < model.effects().size(); ++i) {
@@ -347,7 +406,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     std::vector<int> iterations(frames.size(), 0);
     parallelFor(frames.size(), options.threads, [&](size_t f) {
       ceres::Problem problem(po);
-      problem.AddResidualBlock(makeCost(model, cam, frames[f]), nullptr, fit.params.frames[f].data());
+      problem.AddResidualBlock(makeCost(model, cam, frames[f], 1, true), nullptr, fit.params.frames[f].data());
       constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
       oks[f] = solve(problem, options, false, messages[f], iterations[f]);
     });
