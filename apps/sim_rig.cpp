@@ -1,5 +1,7 @@
 #include "apps/sim_rig.h"
 
+#include <unistd.h>
+
 #include <iomanip>
 #include <ostream>
 #include <sstream>
@@ -76,8 +78,10 @@ Expected<SimRig> startSimRig(const hwsim::Scene& scene, const fs::path& rigDir, 
   BM_ASSIGN_OR_RETURN(auto source, hwsim::SceneFrameSource::create(scene, true));
   hwsim::SimCameraOptions options;
   options.address = address;
-  options.serial = serial;
-  log << "  serving Blurmatch-SimCam-" << serial << " on " << address << " (rendering the scene's "
+  // The process id in the serial: two simulated rigs at once (two `run --sim`,
+  // or a demo beside one) must not find each other's camera by its device id.
+  options.serial = serial + "-" + std::to_string(::getpid());
+  log << "  serving Blurmatch-SimCam-" << options.serial << " on " << address << " (rendering the scene's "
       << scene.frames.size() << " frames first)\n"
       << std::flush;
   SimRig rig;

@@ -25,7 +25,7 @@ struct SimRig {
 };
 
 // Serves `scene` on the first of `addresses` that can be served (by default
-// 127.0.0.2, then 127.0.0.1) as Blurmatch-SimCam-<serial>, renders its frames at the
+// 127.0.0.2, then 127.0.0.1) as Blurmatch-SimCam-<serial>-<pid>, renders its frames at the
 // scene's first exposure (this takes a while; said on `log`), and writes the
 // rig file for it: the camera triggered on Line1 by the sim trigger at rateHz.
 // Unavailable (with each address's reason) when no address can be served or

@@ -61,6 +61,13 @@ Params paramsOf(const ForwardModel& m, const std::array<double, 6>& pose) {
   return p;
 }
 
+// The base model, plus the effect unless it is part of it.
+Expected<ForwardModel> modelWith(const Effect& e) {
+  std::vector<std::string> extra;
+  if (!e.base()) extra.push_back(e.name());
+  return ForwardModel::create(extra);
+}
+
 double predict(const ForwardModel& m, const Params& p, const ModelPixel& px) {
   std::vector<const double*> s;
   for (const auto& b : p.session) s.push_back(b.data());
@@ -107,9 +114,7 @@ TEST_P(EveryEffect, NeutralParametersChangeNothing) {
 TEST_P(EveryEffect, DerivativesMatchFiniteDifferences) {
   auto e = EffectRegistry::instance().make(GetParam());
   ASSERT_TRUE(e.hasValue());
-  std::vector<std::string> extra;
-  if (!(*e)->base()) extra.push_back(GetParam());
-  auto m = ForwardModel::create(extra);
+  auto m = modelWith(**e);
   ASSERT_TRUE(m.hasValue());
   const Params p = paramsOf(*m, fixture().pose);
   const int idx = m->effectIndex(GetParam());
@@ -155,9 +160,7 @@ TEST_P(EveryEffect, DerivativesMatchFiniteDifferences) {
 TEST_P(EveryEffect, LinearizationMatchesJets) {
   auto e = EffectRegistry::instance().make(GetParam());
   ASSERT_TRUE(e.hasValue());
-  std::vector<std::string> extra;
-  if (!(*e)->base()) extra.push_back(GetParam());
-  auto m = ForwardModel::create(extra);
+  auto m = modelWith(**e);
   ASSERT_TRUE(m.hasValue());
   const Params p = paramsOf(*m, fixture().pose);
   std::vector<const double*> sp;
