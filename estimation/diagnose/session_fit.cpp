@@ -120,7 +120,14 @@ class FrameCost final : public ceres::CostFunction {
       cachedResiduals_.assign(residuals, residuals + out);
       return true;
     }
-    if (compressed_) return evaluateCompressed(params, residuals, jacobians);
+    return compressed_ ? evaluateCompressed(params, residuals, jacobians) : evaluatePixels(params, residuals, jacobians);
+  }
+
+ private:
+  // Every pixel's residual and Jacobian row (all requested blocks).
+  bool evaluatePixels(double const* const* params, double* residuals, double** jacobians) const {
+    const size_t n = frame_.pixels.size();
+    const int nb = model_.sessionBlockCount();
     ForwardModel::Linearization lin;
     if (!model_.linearize(cam_, frame_.context, params[0], params + 1, lin))
       return generic_->Evaluate(params, residuals, jacobians);
@@ -148,20 +155,18 @@ class FrameCost final : public ceres::CostFunction {
     return true;
   }
 
- private:
   // The full residuals and Jacobian (every block), then the QR factor of [J | r].
   bool evaluateCompressed(double const* const* params, double* residuals, double** jacobians) const {
     const size_t n = frame_.pixels.size();
     const int P = params_;
-    std::vector<double> r(n), jac(n * static_cast<size_t>(P));
+    std::vector<double> r(n);
     std::vector<double*> blockJac;
     std::vector<std::vector<double>> blocks(parameter_block_sizes().size());
     for (size_t b = 0; b < blocks.size(); ++b) {
       blocks[b].resize(n * parameter_block_sizes()[b]);
       blockJac.push_back(blocks[b].data());
     }
-    FrameCost full(model_, cam_, frame_, threads_, false);
-    if (!full.Evaluate(params, r.data(), blockJac.data())) return false;
+    if (!evaluatePixels(params, r.data(), blockJac.data())) return false;
     Eigen::MatrixXd a(static_cast<Eigen::Index>(n), P + 1);
     int col = 0;
     for (size_t b = 0; b < blocks.size(); ++b) {
