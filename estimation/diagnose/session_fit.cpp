@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <memory>
+#include <sstream>
 #include <thread>
 
 #include <Eigen/Dense>
@@ -61,17 +62,34 @@ struct FrameResidual {
 // sums over residual blocks come out in whatever order the threads finish and
 // so made a fit's path (and a candidate's iterations) vary from run to run.
 //
-// `compress`: the frame's n residuals reach Ceres as the P + 1 rows of the QR
-// factor of [J | r] (P the block's parameters): [R, Q^T r; 0, rho]. The cost
-// (|Q^T r|^2 + rho^2 = |r|^2) and the Gauss-Newton model (|R d + Q^T r|^2 + rho^2
-// = |J d + r|^2 for every step d) are the same, so the fit is; Ceres's linear
-// algebra then works on P + 1 rows a frame instead of thousands. Residual-only
+// `compress`: the frame's n residuals reach Ceres as the P + 1 rows of a square
+// root F of the Gram matrix G = [J | r]^T [J | r] (P the block's parameters):
+// F^T F = G, from G's eigendecomposition after scaling its diagonal to 1. The
+// cost (|F e|^2 = |r|^2, e the last unit vector) and the Gauss-Newton model
+// (|F (d, 1)|^2 = |J d + r|^2 for every step d) are the same, so the fit is;
+// Ceres's linear algebra then works on P + 1 rows a frame instead of thousands
+// (its Schur and normal-equation solvers form J^T J anyway). Residual-only
 // evaluations return the cost alone (|r| in the first row), all that Ceres
 // takes from them.
+//
+// `gram` (optional): receives G and the parameters at every Jacobian
+// evaluation, so that the uncertainties after the fit need no Jacobian of their own.
+struct FrameGram {
+  std::vector<double> at;  // the parameter blocks, concatenated
+  Eigen::MatrixXd g;       // [J | r]^T [J | r], J = d residual / d parameters (every block)
+};
+
+std::vector<double> concatenated(double const* const* params, const std::vector<int32_t>& sizes) {
+  std::vector<double> at;
+  for (size_t b = 0; b < sizes.size(); ++b) at.insert(at.end(), params[b], params[b] + sizes[b]);
+  return at;
+}
+
 class FrameCost final : public ceres::CostFunction {
  public:
-  FrameCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, int threads, bool compress)
-      : model_(model), cam_(cam), frame_(frame), threads_(std::max(1, threads)) {
+  FrameCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, int threads, bool compress,
+            FrameGram* gram = nullptr)
+      : model_(model), cam_(cam), frame_(frame), threads_(std::max(1, threads)), gram_(gram) {
     auto* generic = new ceres::DynamicAutoDiffCostFunction<FrameResidual, model::kJetStride>(
         new FrameResidual{&model, &cam, &frame, model.sessionBlockCount()});
     generic->AddParameterBlock(model.frameParamCount());
@@ -91,9 +109,7 @@ class FrameCost final : public ceres::CostFunction {
     if (!jacobians) {
       // The bounded LM's line search and its step evaluate the same point in
       // turn: the second time comes from the cache.
-      std::vector<double> at;
-      for (size_t b = 0; b < parameter_block_sizes().size(); ++b)
-        at.insert(at.end(), params[b], params[b] + parameter_block_sizes()[b]);
+      std::vector<double> at = concatenated(params, parameter_block_sizes());
       const size_t out = static_cast<size_t>(num_residuals());
       if (at == cachedAt_ && cachedResiduals_.size() == out) {
         std::copy(cachedResiduals_.begin(), cachedResiduals_.end(), residuals);
@@ -121,6 +137,35 @@ class FrameCost final : public ceres::CostFunction {
       return true;
     }
     return compressed_ ? evaluateCompressed(params, residuals, jacobians) : evaluatePixels(params, residuals, jacobians);
+  }
+
+  // G = [J | r]^T [J | r] at `params` (every block); false if the model cannot be evaluated there.
+  bool gramAt(double const* const* params, Eigen::MatrixXd& g) const {
+    const size_t n = frame_.pixels.size();
+    const int P = params_;
+    std::vector<double> r(n);
+    std::vector<double*> blockJac;
+    std::vector<std::vector<double>> blocks(parameter_block_sizes().size());
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      blocks[b].resize(n * parameter_block_sizes()[b]);
+      blockJac.push_back(blocks[b].data());
+    }
+    if (!evaluatePixels(params, r.data(), blockJac.data())) return false;
+    Eigen::MatrixXd a(static_cast<Eigen::Index>(n), P + 1);
+    int col = 0;
+    for (size_t b = 0; b < blocks.size(); ++b) {
+      const int w = parameter_block_sizes()[b];
+      a.middleCols(col, w) = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+          blocks[b].data(), static_cast<Eigen::Index>(n), w);
+      col += w;
+    }
+    a.col(P) = Eigen::Map<const Eigen::VectorXd>(r.data(), static_cast<Eigen::Index>(n));
+    g = Eigen::MatrixXd::Zero(P + 1, P + 1);
+    g.selfadjointView<Eigen::Lower>().rankUpdate(a.transpose());
+    for (int i = 0; i <= P; ++i)
+      for (int j = i + 1; j <= P; ++j) g(i, j) = g(j, i);
+    if (gram_) gram_->at = concatenated(params, parameter_block_sizes()), gram_->g = g;
+    return true;
   }
 
  private:
@@ -155,35 +200,27 @@ class FrameCost final : public ceres::CostFunction {
     return true;
   }
 
-  // The full residuals and Jacobian (every block), then the QR factor of [J | r].
+  // The Gram matrix of [J | r], then its square root F (F^T F = G): the
+  // diagonal scaled to 1 (exact in the scaling), G_s = V diag(lambda) V^T, F = diag(sqrt lambda) V^T D.
   bool evaluateCompressed(double const* const* params, double* residuals, double** jacobians) const {
-    const size_t n = frame_.pixels.size();
     const int P = params_;
-    std::vector<double> r(n);
-    std::vector<double*> blockJac;
-    std::vector<std::vector<double>> blocks(parameter_block_sizes().size());
-    for (size_t b = 0; b < blocks.size(); ++b) {
-      blocks[b].resize(n * parameter_block_sizes()[b]);
-      blockJac.push_back(blocks[b].data());
-    }
-    if (!evaluatePixels(params, r.data(), blockJac.data())) return false;
-    Eigen::MatrixXd a(static_cast<Eigen::Index>(n), P + 1);
+    Eigen::MatrixXd g;
+    if (!gramAt(params, g)) return false;
+    Eigen::VectorXd d = g.diagonal().cwiseMax(0.0).cwiseSqrt();
+    for (Eigen::Index k = 0; k <= P; ++k)
+      if (!(d(k) > 0)) d(k) = 1.0;
+    const Eigen::MatrixXd gs = d.cwiseInverse().asDiagonal() * g * d.cwiseInverse().asDiagonal();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(gs);
+    if (es.info() != Eigen::Success) return false;
+    const Eigen::MatrixXd f =
+        es.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal() * es.eigenvectors().transpose() * d.asDiagonal();
+    for (int k = 0; k <= P; ++k) residuals[k] = f(k, P);
     int col = 0;
-    for (size_t b = 0; b < blocks.size(); ++b) {
-      const int w = parameter_block_sizes()[b];
-      a.middleCols(col, w) = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-          blocks[b].data(), static_cast<Eigen::Index>(n), w);
-      col += w;
-    }
-    a.col(P) = Eigen::Map<const Eigen::VectorXd>(r.data(), static_cast<Eigen::Index>(n));
-    Eigen::HouseholderQR<Eigen::Ref<Eigen::MatrixXd>> qr(a);  // in place: a holds R above the diagonal
-    for (int k = 0; k <= P; ++k) residuals[k] = a(k, P);
-    col = 0;
-    for (size_t b = 0; b < blocks.size(); ++b) {
+    for (size_t b = 0; b < parameter_block_sizes().size(); ++b) {
       const int w = parameter_block_sizes()[b];
       if (jacobians[b])
         for (int k = 0; k <= P; ++k)
-          for (int j = 0; j < w; ++j) jacobians[b][k * w + j] = k <= col + j && k < P ? a(k, col + j) : 0.0;
+          for (int j = 0; j < w; ++j) jacobians[b][k * w + j] = f(k, col + j);
       col += w;
     }
     return true;
@@ -205,15 +242,16 @@ class FrameCost final : public ceres::CostFunction {
   int threads_;
   int params_ = 0;
   bool compressed_ = false;
+  FrameGram* gram_;
   std::unique_ptr<ceres::CostFunction> generic_;
   // The last residual-only evaluation (one thread evaluates a residual block at a time).
   mutable std::vector<double> cachedAt_, cachedResiduals_;
 };
 
 // The cost of a frame: compressed for the solver, per pixel for the residuals and uncertainties.
-ceres::CostFunction* makeCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame,
-                              int threads = 1, bool compress = false) {
-  return new FrameCost(model, cam, frame, threads, compress);
+FrameCost* makeCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, int threads = 1,
+                    bool compress = false, FrameGram* gram = nullptr) {
+  return new FrameCost(model, cam, frame, threads, compress, gram);
 }
 
 // Bounds and fixed parameters of a frame block.
@@ -244,8 +282,35 @@ std::vector<int> fixedFrameParams(const ForwardModel& model, const FitFrame& fra
   return fixed;
 }
 
-bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, std::string& message, int& iterations) {
+// Stops the fit once a step lowers chi2 by less than `tolerance` times the
+// reduced chi2 (at least 1): the parameters then move by a small fraction of
+// their uncertainty (sigmas scale with the square root of the reduced chi2),
+// where a relative tolerance on the cost would go on for a misspecified
+// model's large chi2.
+class Chi2Tolerance final : public ceres::IterationCallback {
+ public:
+  Chi2Tolerance(double tolerance, double dof) : tolerance_(tolerance), dof_(std::max(1.0, dof)) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& it) override {
+    if (it.iteration == 0 || !it.step_is_successful) return ceres::SOLVER_CONTINUE;
+    const double reduced = std::max(1.0, 2.0 * it.cost / dof_);
+    if (!(2.0 * it.cost_change < tolerance_ * reduced)) return ceres::SOLVER_CONTINUE;
+    std::ostringstream m;
+    m << "chi2 tolerance reached: the last step lowered chi2 by " << 2.0 * it.cost_change << " (< "
+      << tolerance_ << " x chi2/dof " << reduced << ")";
+    message = m.str();
+    return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+  }
+  std::string message;  // set when it stopped the fit
+
+ private:
+  double tolerance_, dof_;
+};
+
+bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, double dof, std::string& message,
+           int& iterations) {
   ceres::Solver::Options so;
+  Chi2Tolerance chi2Tolerance(options.chi2Tolerance, dof);
+  if (options.chi2Tolerance > 0) so.callbacks.push_back(&chi2Tolerance);
   so.linear_solver_type = schur ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
   so.max_num_iterations = options.maxIterations;
   so.num_threads = 1;  // the frames' pixels are split between threads instead (FrameCost)
@@ -258,8 +323,21 @@ bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, std::
   so.line_search_interpolation_type = ceres::QUADRATIC;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
-  message = summary.message;
+  message = chi2Tolerance.message.empty() ? summary.message : chi2Tolerance.message;
   iterations = static_cast<int>(summary.iterations.size());
+  BM_LOG(Fit, Trace) << "solve: " << summary.num_successful_steps << " + " << summary.num_unsuccessful_steps
+                     << " steps, " << summary.num_jacobian_evaluations << " jacobians ("
+                     << summary.jacobian_evaluation_time_in_seconds << " s), " << summary.num_residual_evaluations
+                     << " residuals (" << summary.residual_evaluation_time_in_seconds << " s), linear solver "
+                     << summary.linear_solver_time_in_seconds << " s, total " << summary.total_time_in_seconds
+                     << " s";
+  if (logEnabled(LogCategory::kFit, LogLevel::kTrace))
+    for (const auto& it : summary.iterations) {
+      BM_LOG(Fit, Trace) << "  it " << it.iteration << " cost " << it.cost << " change " << it.cost_change
+                         << " rel " << it.relative_decrease << " step " << it.step_norm << " radius "
+                         << it.trust_region_radius << " ls " << it.line_search_iterations
+                         << (it.step_is_successful ? "" : " rejected");
+    }
   return summary.IsSolutionUsable() && summary.termination_type != ceres::NO_CONVERGENCE;
 }
 
@@ -383,6 +461,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
   SessionFit fit;
   fit.params = start;
   const int nb = model.sessionBlockCount();
+  std::vector<FrameGram> grams(frames.size());  // at each frame's last Jacobian
   bool ok = true;
   ceres::Problem::Options po;
   po.enable_fast_removal = false;
@@ -391,7 +470,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     for (size_t f = 0; f < frames.size(); ++f) {
       std::vector<double*> blocks{fit.params.frames[f].data()};
       for (auto& s : fit.params.session) blocks.push_back(s.data());
-      problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads, true), nullptr, blocks);
+      problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads, true, &grams[f]), nullptr, blocks);
       constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
     }
     for (size_t i = 0; i < model.effects().size(); ++i) {
@@ -403,7 +482,10 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
         problem.SetParameterUpperBound(fit.params.session[b].data(), static_cast<int>(k), specs[k].upper);
       }
     }
-    ok = solve(problem, options, true, fit.message, fit.iterations);
+    double dof = -static_cast<double>(model.frameParamCount()) * static_cast<double>(frames.size());
+    for (const auto& f : frames) dof += static_cast<double>(f.pixels.size());
+    for (const auto& b : fit.params.session) dof -= static_cast<double>(b.size());
+    ok = solve(problem, options, true, dof, fit.message, fit.iterations);
   } else {
     // Independent frames: one small problem each, on `threads` threads.
     std::vector<std::string> messages(frames.size());
@@ -411,9 +493,11 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     std::vector<int> iterations(frames.size(), 0);
     parallelFor(frames.size(), options.threads, [&](size_t f) {
       ceres::Problem problem(po);
-      problem.AddResidualBlock(makeCost(model, cam, frames[f], 1, true), nullptr, fit.params.frames[f].data());
+      problem.AddResidualBlock(makeCost(model, cam, frames[f], 1, true, &grams[f]), nullptr,
+                               fit.params.frames[f].data());
       constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
-      oks[f] = solve(problem, options, false, messages[f], iterations[f]);
+      const double dof = static_cast<double>(frames[f].pixels.size()) - model.frameParamCount();
+      oks[f] = solve(problem, options, false, dof, messages[f], iterations[f]);
     });
     for (size_t f = 0; f < frames.size(); ++f)
       if (!oks[f]) ok = false, fit.message = "frame " + std::to_string(frames[f].index) + ": " + messages[f];
@@ -440,30 +524,25 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     FrameTotals& t = totals[f];
     const auto& pixels = frames[f].pixels;
     const size_t n = pixels.size();
-    // The residuals and Jacobians at the fit.
-    std::unique_ptr<ceres::CostFunction> cost(makeCost(model, cam, frames[f]));
+    // The residuals at the fit; the Gram matrix of [J | r] from the solver's
+    // last Jacobian when that was at the fit (else evaluated here).
     std::vector<const double*> blocks{fit.params.frames[f].data()};
     for (const auto& s : fit.params.session) blocks.push_back(s.data());
-    std::vector<std::vector<double>> jac(blocks.size());
-    std::vector<double*> jacPtr;
-    jac[0].resize(n * pf);
-    jacPtr.push_back(jac[0].data());
-    for (size_t b = 0; b < fit.params.session.size(); ++b) {
-      jac[b + 1].resize(n * fit.params.session[b].size());
-      jacPtr.push_back(jac[b + 1].data());
+    std::vector<int32_t> sizes{pf};
+    for (const auto& s : fit.params.session) sizes.push_back(static_cast<int32_t>(s.size()));
+    Eigen::MatrixXd g;
+    bool evaluated = false;
+    if (!grams[f].at.empty() && grams[f].at == concatenated(blocks.data(), sizes)) {
+      g = grams[f].g, evaluated = true;
+    } else {
+      std::unique_ptr<FrameCost> cost(makeCost(model, cam, frames[f]));
+      evaluated = cost->gramAt(blocks.data(), g);
     }
-    std::vector<double> r(n);
-    const bool evaluated = cost->Evaluate(blocks.data(), r.data(), jacPtr.data());
     std::vector<double>& res = fit.residualsDn[f];
     std::vector<double>& pred = fit.predictedDn[f];
-    if (evaluated) {
-      res.resize(n), pred.resize(n);
-      for (size_t i = 0; i < n; ++i) res[i] = r[i] * pixels[i].sigma, pred[i] = pixels[i].value - res[i];
-    } else {
-      pred = predictFrame(model, cam, frames[f], fit.params, f);
-      res.resize(n);
-      for (size_t i = 0; i < n; ++i) res[i] = pixels[i].value - pred[i];
-    }
+    pred = predictFrame(model, cam, frames[f], fit.params, f);
+    res.resize(n);
+    for (size_t i = 0; i < n; ++i) res[i] = pixels[i].value - pred[i];
     for (size_t i = 0; i < n; ++i) {
       const double z = res[i] / pixels[i].sigma;
       t.chi2 += z * z;
@@ -473,25 +552,15 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     const auto fixed = fixedFrameParams(model, frames[f]);
     t.free = pf - static_cast<int>(fixed.size());
     if (!evaluated) return;
-    Eigen::MatrixXd jf = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-        jac[0].data(), static_cast<Eigen::Index>(n), pf);
-    for (int k : fixed) jf.col(k).setZero();
-    Eigen::MatrixXd js(static_cast<Eigen::Index>(n), sessionCount);
-    int col = 0;
-    for (size_t b = 0; b < fit.params.session.size(); ++b) {
-      const int w = static_cast<int>(fit.params.session[b].size());
-      js.middleCols(col, w) = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-          jac[b + 1].data(), static_cast<Eigen::Index>(n), w);
-      col += w;
-    }
-    Eigen::MatrixXd hff = jf.transpose() * jf;
+    // J^T J by blocks: the frame's (fixed parameters' rows and columns zeroed), the session's.
+    Eigen::MatrixXd hff = g.topLeftCorner(pf, pf);
+    Eigen::MatrixXd hfs = g.block(0, pf, pf, sessionCount);
+    for (int k : fixed) hff.row(k).setZero(), hff.col(k).setZero(), hfs.row(k).setZero();
     hff.diagonal().array() += 1e-12 * (1.0 + hff.diagonal().array());
     const Eigen::MatrixXd hffInv = hff.completeOrthogonalDecomposition().pseudoInverse();
     for (int k = 0; k < pf; ++k) fit.sigmas.frames[f][k] = std::sqrt(std::max(0.0, hffInv(k, k)));
-    if (sessionCount > 0) {
-      const Eigen::MatrixXd hfs = jf.transpose() * js;
-      t.schur = js.transpose() * js - hfs.transpose() * hffInv * hfs;
-    }
+    if (sessionCount > 0)
+      t.schur = g.block(pf, pf, sessionCount, sessionCount) - hfs.transpose() * hffInv * hfs;
   });
   Eigen::MatrixXd schur = Eigen::MatrixXd::Zero(sessionCount, sessionCount);
   double sumSq = 0;

@@ -34,6 +34,9 @@ struct ModelParams {
 struct FitOptions {
   int maxIterations = 40;
   int threads = 2;
+  // A fit stops once a step lowers chi2 by less than this times the reduced
+  // chi2 (at least 1), or by less than 1e-7 of the cost; 0: the latter only.
+  double chi2Tolerance = 0.05;
 };
 
 struct SessionFit {
