@@ -60,7 +60,8 @@ class DiagnoseVerb : public Verb {
         "and held fixed, then refits with each effect not in the model and names the missing one\n"
         "(delta BIC and the share of the excess chi2 it removes), or none, or says the residuals\n"
         "stay unexplained. The candidates are refit on --candidate-frames frames spread over the\n"
-        "session, each screened with 10 iterations, the best one then to convergence.\n"
+        "session, each screened with 4 iterations, the best two on to 10, the best one then to\n"
+        "convergence.\n"
         "Exit 0 whatever the verdict; 1 if nothing could be fitted; 2 bad input.\n"
         "Example: blurmatch diagnose S --report S-diagnosis --json S-diagnosis.json");
   }

@@ -166,6 +166,12 @@ Expected<Prepared> prepare(const InputSession& session, const DiagnoseOptions& o
   return p;
 }
 
+// Starts of a new effect screened by a short fit each (beyond kFittedStarts, by their chi2 at the start).
+constexpr size_t kFittedStarts = 2;
+constexpr int kStartScreenIterations = 4;
+
+std::vector<size_t> candidateFrameIndices(size_t count, int limit);
+
 // Fits `model` from `start` (in `startModel`'s layout); each session effect
 // new to the model is tried from each of its starting points, the best kept.
 SessionFit fitFrom(const ForwardModel& model, const ForwardModel& startModel, const ModelParams& start,
@@ -186,13 +192,59 @@ SessionFit fitFrom(const ForwardModel& model, const ForwardModel& startModel, co
       starts.push_back(alt);
     }
   }
-  SessionFit best;
-  bool have = false;
-  for (const auto& s : starts) {
-    SessionFit f = fitSession(model, p.cam, p.frames, s, options.fit);
-    if (!have || f.chi2 < best.chi2) best = std::move(f), have = true;
+  // A start with a new response keeps the plateaus' output levels.
+  for (auto& s : starts) matchOutputLevels(model, startModel, start, p.cam, s);
+  if (starts.size() == 1) return fitSession(model, p.cam, p.frames, starts[0], options.fit);
+  // Several starts: each screened on at most 12 frames spread over the session
+  // (beyond kFittedStarts, by the chi2 at the start; those by kStartScreenIterations
+  // iterations of a fit), then the best one fitted on every frame.
+  const std::vector<size_t> picked = candidateFrameIndices(p.frames.size(), 12);
+  const bool allFrames = picked.size() == p.frames.size();
+  std::vector<FitFrame> frames;
+  for (size_t f : picked) frames.push_back(p.frames[f]);
+  auto subsetOf = [&](const ModelParams& m) {
+    ModelParams sub;
+    sub.session = m.session;
+    for (size_t f : picked) sub.frames.push_back(m.frames[f]);
+    return sub;
+  };
+  if (starts.size() > kFittedStarts) {
+    std::vector<std::pair<double, size_t>> order;
+    for (size_t i = 0; i < starts.size(); ++i)
+      order.emplace_back(chi2At(model, p.cam, frames, subsetOf(starts[i]), options.fit.threads), i);
+    std::sort(order.begin(), order.end());
+    for (const auto& [c, i] : order) {
+      std::ostringstream v;
+      for (const auto& b : starts[i].session)
+        for (double x : b) v << " " << x;
+      BM_LOG(Fit, Debug) << "start (session parameters" << v.str() << "): chi2 " << c;
+    }
+    std::vector<ModelParams> kept;
+    for (size_t k = 0; k < kFittedStarts; ++k) kept.push_back(std::move(starts[order[k].second]));
+    starts = std::move(kept);
   }
-  return best;
+  FitOptions screen = options.fit;
+  screen.maxIterations = std::min(kStartScreenIterations, options.fit.maxIterations);
+  SessionFit best;
+  size_t bestStart = 0;
+  for (size_t i = 0; i < starts.size(); ++i) {
+    SessionFit f = fitSession(model, p.cam, frames, subsetOf(starts[i]), screen);
+    if (i == 0 || f.chi2 < best.chi2) best = std::move(f), bestStart = i;
+  }
+  FitOptions rest = options.fit;
+  rest.maxIterations = options.fit.maxIterations - (allFrames ? screen.maxIterations : 0);
+  if (allFrames) {
+    if (best.converged || rest.maxIterations <= 0) return best;
+    const int before = best.iterations;
+    SessionFit f = fitSession(model, p.cam, p.frames, best.params, rest);
+    f.iterations += before;
+    return f;
+  }
+  // Every frame from the best start's screened session parameters (the levels through its response).
+  ModelParams full = starts[bestStart];
+  full.session = best.params.session;
+  matchOutputLevels(model, startModel, start, p.cam, full);
+  return fitSessionFramesFirst(model, p.cam, p.frames, full, rest);
 }
 
 // The frames the candidates are compared on: all of them, or `limit` spread
@@ -289,7 +341,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
     auto linearNoise = assignSigmasThroughResponse(model, p.cam, p.plateaus, fit.params, p.frames);
     if (linearNoise) {
       result.noiseLinear = *linearNoise;
-      fit = fitSession(model, p.cam, p.frames, fit.params, options.fit);
+      fit = fitSessionFramesFirst(model, p.cam, p.frames, fit.params, options.fit);
       result.ladder.back().chi2Dof = fit.chi2Dof, result.ladder.back().rmsDn = fit.rmsDn;
     } else {
       BM_LOG(Diagnose, Warn) << "noise through the response: " << linearNoise.status().message();
@@ -338,17 +390,16 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       if ((*probe)->needsExposureMotion() && !options.motionFromExposure) continue;
       tried.push_back(std::move(*probe));
     }
-    // Each candidate is screened with at most options.candidateScreenIterations
-    // iterations (a refit can only lower its chi2, so a screened delta BIC is an
-    // upper bound); the best one, if the screen stopped it, goes on to
-    // convergence (up to options.candidateIterations in all).
+    // Each candidate is screened with a few iterations (a refit can only lower
+    // its chi2, so a screened delta BIC is an upper bound); the best ones, where
+    // a screen stopped them, go on (rounds below).
     struct Tried {
       ForwardModel model;
       std::vector<FitFrame> frames;  // set when the candidate's noise goes through its response
       SessionFit fit;
       int iterations = 0;  // over the refits so far
       bool complete = false;  // every refit of the chain converged
-      bool continued = false;  // refit on after the screen
+      bool continued = false;  // in the last round
     };
     std::vector<std::unique_ptr<Tried>> fits(tried.size());
     const double l0 = base0.chi2 + base0.logVarSum;
@@ -379,29 +430,51 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
         }
       }
     };
-    FitOptions screen = candidateOptions.fit;
-    screen.maxIterations = std::min(options.candidateScreenIterations, options.candidateIterations);
-    for (size_t t = 0; t < tried.size(); ++t) {
-      const std::string name = tried[t]->name();
-      if (options.progress) options.progress("candidate " + name, static_cast<int>(t), static_cast<int>(tried.size()));
-      std::vector<std::string> names(options.addedEffects);
-      names.push_back(name);
-      auto cm = ForwardModel::create(names);
-      if (!cm) continue;
-      fits[t] = std::make_unique<Tried>(Tried{std::move(*cm), {}, {}, 0, false, false});
-      refit(*fits[t], nullptr, screen);
-    }
-    size_t best = fits.size();
-    for (size_t t = 0; t < fits.size(); ++t)
-      if (fits[t] && (best == fits.size() || score(*fits[t]) < score(*fits[best]))) best = t;
-    if (best < fits.size() && !fits[best]->complete && options.candidateIterations > screen.maxIterations) {
-      // On to convergence from where the screen stopped (with the model's noise
-      // again; a response's noise is then taken at the converged response).
-      const ModelParams from = fits[best]->fit.params;
-      FitOptions rest = candidateOptions.fit;
-      rest.maxIterations = options.candidateIterations - screen.maxIterations;
-      refit(*fits[best], &from, rest);
-      fits[best]->continued = true;
+    // Screening rounds: every candidate up to the first screen's iterations,
+    // the best candidateSecondScreenKeep on to the second screen's, the best
+    // one on to candidateIterations (each refit on from where it stopped, with
+    // the model's noise again; a response's noise is then taken at the new response).
+    struct Round {
+      size_t keep;
+      int cap;
+    };
+    const std::vector<Round> rounds = {{tried.size(), options.candidateScreenIterations},
+                                       {static_cast<size_t>(std::max(1, options.candidateSecondScreenKeep)),
+                                        options.candidateSecondScreenIterations},
+                                       {1, options.candidateIterations}};
+    int done = 0;  // iterations given to every candidate still in the running
+    for (size_t k = 0; k < rounds.size(); ++k) {
+      const int cap = std::min(rounds[k].cap, options.candidateIterations);
+      if (cap <= done) continue;
+      FitOptions fo = candidateOptions.fit;
+      fo.maxIterations = cap - done;
+      if (done == 0) {
+        for (size_t t = 0; t < tried.size(); ++t) {
+          const std::string name = tried[t]->name();
+          if (options.progress)
+            options.progress("candidate " + name, static_cast<int>(t), static_cast<int>(tried.size()));
+          std::vector<std::string> names(options.addedEffects);
+          names.push_back(name);
+          auto cm = ForwardModel::create(names);
+          if (!cm) continue;
+          fits[t] = std::make_unique<Tried>(Tried{std::move(*cm), {}, {}, 0, false, false});
+          refit(*fits[t], nullptr, fo);
+        }
+      } else {
+        std::vector<size_t> order;
+        for (size_t t = 0; t < fits.size(); ++t)
+          if (fits[t]) order.push_back(t);
+        std::stable_sort(order.begin(), order.end(),
+                         [&](size_t a, size_t b) { return score(*fits[a]) < score(*fits[b]); });
+        order.resize(std::min(order.size(), rounds[k].keep));
+        for (size_t t : order) {
+          fits[t]->continued = k + 1 == rounds.size();
+          if (fits[t]->complete) continue;
+          const ModelParams from = fits[t]->fit.params;
+          refit(*fits[t], &from, fo);
+        }
+      }
+      done = cap;
     }
     for (size_t t = 0; t < fits.size(); ++t) {
       if (!fits[t]) continue;

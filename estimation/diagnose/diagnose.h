@@ -61,10 +61,14 @@ struct DiagnoseOptions {
   std::vector<std::string> skipCandidates;  // registered effects not to try
   FitOptions fit;
   int candidateIterations = 25;           // LM iterations of a candidate's refit (started from the model's fit)
-  // Every candidate is first screened with at most this many iterations; only
-  // the best one goes on to candidateIterations (a screen can only overstate a
-  // candidate's delta BIC, never understate it).
-  int candidateScreenIterations = 10;
+  // Screening: every candidate is first refit with at most
+  // candidateScreenIterations iterations, the best candidateSecondScreenKeep go
+  // on to candidateSecondScreenIterations, and only the best one to
+  // candidateIterations (a screen can only overstate a candidate's delta BIC,
+  // never understate it).
+  int candidateScreenIterations = 4;
+  int candidateSecondScreenKeep = 2;
+  int candidateSecondScreenIterations = 10;
   // Candidates are refit and compared on this many frames spread evenly over
   // the session (all frames when it has no more; 0: always all). Their cost is
   // a joint fit over these frames each, so it no longer grows with the session.
@@ -77,8 +81,8 @@ struct DiagnoseOptions {
 struct CandidateResult {
   std::string effect;
   bool converged = false;
-  int iterations = 0;  // LM iterations of its refit (screened ones stop at candidateScreenIterations)
-  bool screened = false;  // stopped by the screen (not the best after it), not converged
+  int iterations = 0;  // LM iterations of its refits (screened ones stop at a screen's iterations)
+  bool screened = false;  // stopped by a screen (not the best after it), not converged
   double deltaBic = 0;
   double chi2DofAfter = 0;
   double excessRemoved = 0;  // (chi2 without - chi2 with) / (chi2 without - dof without)

@@ -321,6 +321,11 @@ bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, doubl
   // cubic interpolation would evaluate the Jacobian there (one more a step),
   // quadratic needs only the cost.
   so.line_search_interpolation_type = ceres::QUADRATIC;
+  // and at most two of its step sizes: a poor LM step is then rejected (and the
+  // trust region shrunk) instead of backtracked on for up to 20 cost
+  // evaluations (75 for 7 steps of the lens_distortion candidate, twice the
+  // time of its Jacobians); with one or none the bounded fits stall.
+  so.max_num_line_search_step_size_iterations = 2;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   message = chi2Tolerance.message.empty() ? summary.message : chi2Tolerance.message;
@@ -408,6 +413,50 @@ bool hasResponse(const ForwardModel& model, const ModelCamera& cam, const ModelP
   return false;
 }
 
+void matchOutputLevels(const ForwardModel& model, const ForwardModel& previousModel, const ModelParams& previous,
+                       const ModelCamera& cam, ModelParams& params) {
+  if (params.frames.size() != previous.frames.size()) return;
+  if (!hasResponse(model, cam, params) && !hasResponse(previousModel, cam, previous)) return;
+  const int now = model.frameOffset(model.effectIndex("photometry"));
+  const int before = previousModel.frameOffset(previousModel.effectIndex("photometry"));
+  if (now < 0 || before < 0) return;
+  const double fs = cam.fullScale;
+  const FitFrame none;
+  for (size_t f = 0; f < params.frames.size(); ++f) {
+    const double* session[32];
+    const double* previousSession[32];
+    const auto st = stateOf(model, cam, none, params, f, session);
+    const auto prev = stateOf(previousModel, cam, none, previous, f, previousSession);
+    for (int k = 0; k < 2; ++k) {
+      const double y = previousModel.respond(cam, prev, previous.frames[f][before + k]);
+      // x = f^-1(y) by bisection (responses are increasing); levels at or below zero stay.
+      if (!(y > model.respond(cam, st, 0.0))) continue;
+      double lo = 0, hi = fs;
+      for (int i = 0; i < 8 && model.respond(cam, st, hi) < y; ++i) hi *= 2;
+      for (int i = 0; i < 60; ++i) {
+        const double mid = 0.5 * (lo + hi);
+        (model.respond(cam, st, mid) < y ? lo : hi) = mid;
+      }
+      params.frames[f][now + k] = 0.5 * (lo + hi);
+    }
+  }
+}
+
+double chi2At(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
+              const ModelParams& params, int threads) {
+  std::vector<double> chi2(frames.size(), 0.0);
+  parallelFor(frames.size(), threads, [&](size_t f) {
+    const auto pred = predictFrame(model, cam, frames[f], params, f);
+    for (size_t i = 0; i < pred.size(); ++i) {
+      const double z = (frames[f].pixels[i].value - pred[i]) / frames[f].pixels[i].sigma;
+      chi2[f] += z * z;
+    }
+  });
+  double sum = 0;
+  for (double c : chi2) sum += c;
+  return sum;
+}
+
 Expected<model::NoiseModel> assignSigmasThroughResponse(const ForwardModel& model, const ModelCamera& cam,
                                                         const std::vector<model::PlateauNoise>& plateaus,
                                                         const ModelParams& params, std::vector<FitFrame>& frames) {
@@ -465,7 +514,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
   bool ok = true;
   ceres::Problem::Options po;
   po.enable_fast_removal = false;
-  if (nb > 0) {
+  if (nb > 0 && !options.holdSession) {
     ceres::Problem problem(po);
     for (size_t f = 0; f < frames.size(); ++f) {
       std::vector<double*> blocks{fit.params.frames[f].data()};
@@ -485,7 +534,10 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     double dof = -static_cast<double>(model.frameParamCount()) * static_cast<double>(frames.size());
     for (const auto& f : frames) dof += static_cast<double>(f.pixels.size());
     for (const auto& b : fit.params.session) dof -= static_cast<double>(b.size());
-    ok = solve(problem, options, true, dof, fit.message, fit.iterations);
+    // The tolerance per frame, as in the frames' own fits.
+    FitOptions joint = options;
+    joint.chi2Tolerance *= static_cast<double>(frames.size());
+    ok = solve(problem, joint, true, dof, fit.message, fit.iterations);
   } else {
     // Independent frames: one small problem each, on `threads` threads.
     std::vector<std::string> messages(frames.size());
@@ -493,8 +545,11 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     std::vector<int> iterations(frames.size(), 0);
     parallelFor(frames.size(), options.threads, [&](size_t f) {
       ceres::Problem problem(po);
-      problem.AddResidualBlock(makeCost(model, cam, frames[f], 1, true, &grams[f]), nullptr,
-                               fit.params.frames[f].data());
+      std::vector<std::vector<double>> session = fit.params.session;  // held: a copy each
+      std::vector<double*> blocks{fit.params.frames[f].data()};
+      for (auto& b : session) blocks.push_back(b.data());
+      problem.AddResidualBlock(makeCost(model, cam, frames[f], 1, true, &grams[f]), nullptr, blocks);
+      for (auto& b : session) problem.SetParameterBlockConstant(b.data());
       constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
       const double dof = static_cast<double>(frames[f].pixels.size()) - model.frameParamCount();
       oks[f] = solve(problem, options, false, dof, messages[f], iterations[f]);
@@ -588,6 +643,21 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
   }
   BM_LOG(Fit, Debug) << "session fit (" << fit.residualCount << " px, " << freeCount << " params, "
                      << fit.iterations << " iterations): chi2/dof " << fit.chi2Dof << ", " << fit.message;
+  return fit;
+}
+
+}  // namespace blurmatch::estimation::diagnose
+
+namespace blurmatch::estimation::diagnose {
+
+SessionFit fitSessionFramesFirst(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
+                                 const ModelParams& start, const FitOptions& options) {
+  if (model.sessionBlockCount() == 0) return fitSession(model, cam, frames, start, options);
+  FitOptions held = options;
+  held.holdSession = true;
+  const SessionFit first = fitSession(model, cam, frames, start, held);
+  SessionFit fit = fitSession(model, cam, frames, first.params, options);
+  fit.iterations += first.iterations;
   return fit;
 }
 

@@ -35,9 +35,13 @@ struct FitOptions {
   int maxIterations = 40;
   int threads = 2;
   // A fit stops once a step lowers chi2 by less than this times the reduced
-  // chi2 (at least 1), or by less than 1e-7 of the cost; 0: the latter only.
+  // chi2 (at least 1) per frame, or by less than 1e-7 of the cost; 0: the latter only.
   double chi2Tolerance = 0.05;
+  // The session parameters held at their start: each frame fitted on its own
+  // (a cheap first pass before a joint fit; they are still given uncertainties).
+  bool holdSession = false;
 };
+
 
 struct SessionFit {
   bool converged = false;
@@ -82,10 +86,29 @@ Expected<model::NoiseModel> assignSigmasThroughResponse(const model::ForwardMode
                                                         const std::vector<model::PlateauNoise>& plateaus,
                                                         const ModelParams& params, std::vector<FitFrame>& frames);
 
+// Maps the photometry levels of `params` (in `model`'s layout) so that the
+// model's output at each frame's ink and paper levels is the previous model's
+// at `previous` (same frames): a start with a new or changed response then
+// keeps the plateaus where they were fitted, and only the edges' shape
+// changes. Unchanged where neither model has a response.
+void matchOutputLevels(const model::ForwardModel& model, const model::ForwardModel& previousModel,
+                       const ModelParams& previous, const model::ModelCamera& cam, ModelParams& params);
+
+// chi2 of `model` at `params` over `frames` (the residuals alone, no fit).
+double chi2At(const model::ForwardModel& model, const model::ModelCamera& cam, const std::vector<FitFrame>& frames,
+              const ModelParams& params, int threads = 2);
+
 // Fits; a fit that does not converge is an outcome (converged false, message),
 // not an error.
 SessionFit fitSession(const model::ForwardModel& model, const model::ModelCamera& cam,
                       const std::vector<FitFrame>& frames, const ModelParams& start, const FitOptions& options = {});
+
+// A joint fit that first fits each frame with the session parameters held
+// (frames far from their optimum would otherwise hold every step of the joint
+// fit back), then all together; a plain fit without session parameters.
+SessionFit fitSessionFramesFirst(const model::ForwardModel& model, const model::ModelCamera& cam,
+                                 const std::vector<FitFrame>& frames, const ModelParams& start,
+                                 const FitOptions& options = {});
 
 // Predictions (DN) of every pixel of frame f.
 std::vector<double> predictFrame(const model::ForwardModel& model, const model::ModelCamera& cam,
