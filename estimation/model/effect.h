@@ -116,7 +116,9 @@ class Effect {
   // True when the effect has a `distortion` hook (the model then undistorts every pixel).
   virtual bool distorts() const { return false; }
   // Starting points for a fit (each a full parameter vector), given the marker's
-  // typical depth; the fit keeps the best. Default: the initial/neutral values.
+  // typical depth; the first is the default. Beyond two, the two with the lowest
+  // chi2 at the start are screened by a short fit, and the best is fitted.
+  // Default: the initial/neutral values.
   virtual std::vector<std::vector<double>> starts(double typicalDepthM) const;
 
   // The hooks, for double and for Jet (implemented by EffectBase from the templates).
