@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <sstream>
 #include <thread>
@@ -17,6 +18,7 @@ namespace {
 
 using model::ForwardModel;
 using model::ModelCamera;
+using model::kPoseParams;
 
 // f(i) for i in [0, n) on `threads` threads (each index once, in any order).
 template <typename F>
@@ -212,8 +214,13 @@ class FrameCost final : public ceres::CostFunction {
     const Eigen::MatrixXd gs = d.cwiseInverse().asDiagonal() * g * d.cwiseInverse().asDiagonal();
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(gs);
     if (es.info() != Eigen::Success) return false;
-    const Eigen::MatrixXd f =
+    Eigen::MatrixXd f =
         es.eigenvalues().cwiseMax(0.0).cwiseSqrt().asDiagonal() * es.eigenvectors().transpose() * d.asDiagonal();
+    // A parameter the pixels do not see (theta at l = 0) keeps an exactly zero
+    // column: the decomposition's roundoff (1e-8 after the square root) would
+    // otherwise give it a spurious curvature, and the solver steps of 70.
+    for (Eigen::Index k = 0; k < P; ++k)
+      if (!(g(k, k) > 0)) f.col(k).setZero();
     for (int k = 0; k <= P; ++k) residuals[k] = f(k, P);
     int col = 0;
     for (size_t b = 0; b < parameter_block_sizes().size(); ++b) {
@@ -283,20 +290,29 @@ std::vector<int> fixedFrameParams(const ForwardModel& model, const FitFrame& fra
 }
 
 // Stops the fit once a step lowers chi2 by less than `tolerance` times the
-// reduced chi2 (at least 1): the parameters then move by a small fraction of
+// reduced chi2 (at least 1), or once a full Gauss-Newton step from the current
+// point would (`decrement`, NaN when unknown; it ignores the bounds, so it can
+// only overstate what is left): the parameters then move by a small fraction of
 // their uncertainty (sigmas scale with the square root of the reduced chi2),
 // where a relative tolerance on the cost would go on for a misspecified
-// model's large chi2.
+// model's large chi2, and the last step's confirmation costs a Jacobian.
 class Chi2Tolerance final : public ceres::IterationCallback {
  public:
-  Chi2Tolerance(double tolerance, double dof) : tolerance_(tolerance), dof_(std::max(1.0, dof)) {}
+  Chi2Tolerance(double tolerance, double dof, std::function<double()> decrement)
+      : tolerance_(tolerance), dof_(std::max(1.0, dof)), decrement_(std::move(decrement)) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& it) override {
-    if (it.iteration == 0 || !it.step_is_successful) return ceres::SOLVER_CONTINUE;
+    if (!it.step_is_successful) return ceres::SOLVER_CONTINUE;
     const double reduced = std::max(1.0, 2.0 * it.cost / dof_);
-    if (!(2.0 * it.cost_change < tolerance_ * reduced)) return ceres::SOLVER_CONTINUE;
+    const double bar = tolerance_ * reduced;
     std::ostringstream m;
-    m << "chi2 tolerance reached: the last step lowered chi2 by " << 2.0 * it.cost_change << " (< "
-      << tolerance_ << " x chi2/dof " << reduced << ")";
+    if (it.iteration > 0 && 2.0 * it.cost_change < bar) {
+      m << "chi2 tolerance reached: the last step lowered chi2 by " << 2.0 * it.cost_change;
+    } else if (const double d = decrement_ ? decrement_() : std::nan(""); d < bar) {
+      m << "chi2 tolerance reached: a Gauss-Newton step would lower chi2 by " << d;
+    } else {
+      return ceres::SOLVER_CONTINUE;
+    }
+    m << " (< " << tolerance_ << " x chi2/dof " << reduced << ")";
     message = m.str();
     return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
   }
@@ -304,12 +320,58 @@ class Chi2Tolerance final : public ceres::IterationCallback {
 
  private:
   double tolerance_, dof_;
+  std::function<double()> decrement_;
 };
 
-bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, double dof, std::string& message,
-           int& iterations) {
+// The chi2 decrease of a full Gauss-Newton step, from the frames' Gram
+// matrices (each at the current point): the frame blocks less their fixed
+// parameters, and the session blocks (their Schur complement) unless held.
+// NaN when a frame has none.
+double gaussNewtonDecrement(const ForwardModel& model, const FitFrame* frames, const FrameGram* grams, size_t count,
+                            bool sessionFree) {
+  const int pf = model.frameParamCount();
+  std::vector<double> lower(pf, -1e300), upper(pf, 1e300);
+  for (size_t i = 0; i < model.effects().size(); ++i) {
+    const int off = model.frameOffset(i);
+    if (off < 0) continue;
+    const auto specs = model.effects()[i]->params();
+    for (size_t k = 0; k < specs.size(); ++k) lower[off + k] = specs[k].lower, upper[off + k] = specs[k].upper;
+  }
+  Eigen::MatrixXd schur;
+  Eigen::VectorXd rhs;
+  double dec = 0;
+  for (size_t f = 0; f < count; ++f) {
+    const Eigen::MatrixXd& g = grams[f].g;
+    if (grams[f].at.empty() || g.rows() < pf + 1) return std::nan("");
+    const int P = static_cast<int>(g.rows()) - 1, S = P - pf;
+    Eigen::MatrixXd hff = g.topLeftCorner(pf, pf);
+    Eigen::VectorXd gf = g.block(0, P, pf, 1);
+    Eigen::MatrixXd hfs = g.block(0, pf, pf, S);
+    auto drop = [&](int k) { hff.row(k).setZero(), hff.col(k).setZero(), gf(k) = 0, hfs.row(k).setZero(); };
+    for (int k : fixedFrameParams(model, frames[f])) drop(k);
+    // A parameter at its bound that the step would push beyond it is held there (the active set).
+    {
+      const Eigen::VectorXd step = -hff.completeOrthogonalDecomposition().solve(gf);
+      for (int k = kPoseParams; k < pf; ++k) {
+        const double x = grams[f].at[k], tol = 1e-9 * (1.0 + std::abs(x));
+        if ((x <= lower[k] + tol && step(k) < 0) || (x >= upper[k] - tol && step(k) > 0)) drop(k);
+      }
+    }
+    const auto cod = hff.completeOrthogonalDecomposition();
+    dec += gf.dot(cod.solve(gf));
+    if (!sessionFree || S == 0) continue;
+    if (schur.size() == 0) schur = Eigen::MatrixXd::Zero(S, S), rhs = Eigen::VectorXd::Zero(S);
+    schur += g.block(pf, pf, S, S) - hfs.transpose() * cod.solve(hfs);
+    rhs += g.block(pf, P, S, 1) - hfs.transpose() * cod.solve(gf);
+  }
+  if (schur.size() > 0) dec += rhs.dot(schur.completeOrthogonalDecomposition().solve(rhs));
+  return dec;
+}
+
+bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, double dof,
+           const std::function<double()>& decrement, std::string& message, int& iterations) {
   ceres::Solver::Options so;
-  Chi2Tolerance chi2Tolerance(options.chi2Tolerance, dof);
+  Chi2Tolerance chi2Tolerance(options.chi2Tolerance, dof, decrement);
   if (options.chi2Tolerance > 0) so.callbacks.push_back(&chi2Tolerance);
   so.linear_solver_type = schur ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
   so.max_num_iterations = options.maxIterations;
@@ -537,7 +599,10 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     // The tolerance per frame, as in the frames' own fits.
     FitOptions joint = options;
     joint.chi2Tolerance *= static_cast<double>(frames.size());
-    ok = solve(problem, joint, true, dof, fit.message, fit.iterations);
+    const auto decrement = [&] {
+      return gaussNewtonDecrement(model, frames.data(), grams.data(), frames.size(), true);
+    };
+    ok = solve(problem, joint, true, dof, decrement, fit.message, fit.iterations);
   } else {
     // Independent frames: one small problem each, on `threads` threads.
     std::vector<std::string> messages(frames.size());
@@ -552,7 +617,10 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
       for (auto& b : session) problem.SetParameterBlockConstant(b.data());
       constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
       const double dof = static_cast<double>(frames[f].pixels.size()) - model.frameParamCount();
-      oks[f] = solve(problem, options, false, dof, messages[f], iterations[f]);
+      const auto decrement = [&, f] {
+        return gaussNewtonDecrement(model, &frames[f], &grams[f], 1, false);
+      };
+      oks[f] = solve(problem, options, false, dof, decrement, messages[f], iterations[f]);
     });
     for (size_t f = 0; f < frames.size(); ++f)
       if (!oks[f]) ok = false, fit.message = "frame " + std::to_string(frames[f].index) + ": " + messages[f];
