@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include <Eigen/Dense>
+#include <ceres/rotation.h>
 
 namespace blurmatch::estimation::diagnose {
 namespace {
@@ -23,10 +24,26 @@ struct PixelGeometry {
 
 // The pixel's signed distance to its edge and the normal's angle, from the
 // frame's pose and the intrinsics (for plots and scores; the fit uses the model's own).
-PixelGeometry geometryOf(const model::ModelCamera& cam, const double* pose, const model::ModelPixel& px) {
+// A frame's plane map (once a frame; each pixel is then a few multiplications).
+struct PlaneMap {
+  bool ok = false;
+  double H[9];
+};
+PlaneMap planeMapOf(const model::ModelCamera& cam, const double* pose) {
+  PlaneMap m;
+  double R[9];
+  ceres::AngleAxisToRotationMatrix(pose, ceres::RowMajorAdapter3x3(R));
+  m.ok = ForwardModel::planeMap(cam, R, pose + 3, m.H);
+  return m;
+}
+
+PixelGeometry geometryOf(const model::ModelCamera& cam, const PlaneMap& map, const model::ModelPixel& px) {
   PixelGeometry g;
+  if (!map.ok) return g;
   ForwardModel::PixelRay<double> ray;
-  if (!ForwardModel::pixelRay(cam, pose, px.u, px.v, ray)) return g;
+  double x, y, D[4];
+  ForwardModel::undistortPixel(cam, cam.distortion.data(), cam.distorted(), px.u, px.v, x, y, D);
+  if (!ForwardModel::rayThrough(map.H, x, y, D, ray)) return g;
   g.mx = ray.mx, g.my = ray.my, g.depth = ray.depth, g.ok = true;
   if (px.kind == PixelKind::kInk || px.kind == PixelKind::kPaper) return g;
   double kappa;
@@ -66,6 +83,7 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
     const auto& block = fit.params.frames[f];
     double r, l, theta;
     framePsf(model, block, r, l, theta);
+    const PlaneMap map = planeMapOf(cam, block.data());
     std::map<std::pair<int, int>, Group> groups;
     std::map<int, std::pair<double, int>> levelBins;
     int u0 = 1 << 30, v0 = 1 << 30, u1 = -1, v1 = -1;
@@ -84,7 +102,7 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
       const double z = res / px.sigma;
       chi2 += z * z;
       img.z[static_cast<size_t>(px.v - v0) * img.width + (px.u - u0)] = static_cast<float>(z);
-      const PixelGeometry g = geometryOf(cam, block.data(), px);
+      const PixelGeometry g = geometryOf(cam, map, px);
       if (!g.ok) continue;
       if (px.kind == PixelKind::kInk || px.kind == PixelKind::kPaper) {
         const int bin = static_cast<int>(std::floor((std::atan2(g.my, g.mx) + M_PI) / (2 * M_PI) * 8)) % 8 +

@@ -350,7 +350,11 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   result.model = model.names();
   result.fit = fit;
   result.params = paramTable(model, fit);
-  result.analysis = analyseResiduals(model, p.cam, p.frames, fit);
+  {
+    const auto ta = Clock::now();
+    result.analysis = analyseResiduals(model, p.cam, p.frames, fit);
+    BM_LOG(Diagnose, Debug) << "residual analysis: " << seconds(ta) << " s";
+  }
 
   result.fitSeconds = seconds(t0);
   t0 = Clock::now();

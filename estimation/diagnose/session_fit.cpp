@@ -1,6 +1,7 @@
 #include "estimation/diagnose/session_fit.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <functional>
@@ -110,13 +111,15 @@ class FrameCost final : public ceres::CostFunction {
     const int nb = model_.sessionBlockCount();
     if (!jacobians) {
       // The bounded LM's line search and its step evaluate the same point in
-      // turn: the second time comes from the cache.
+      // turn (the full step again after a failed search, so the last two are
+      // kept): the second time comes from the cache.
       std::vector<double> at = concatenated(params, parameter_block_sizes());
       const size_t out = static_cast<size_t>(num_residuals());
-      if (at == cachedAt_ && cachedResiduals_.size() == out) {
-        std::copy(cachedResiduals_.begin(), cachedResiduals_.end(), residuals);
-        return true;
-      }
+      for (const auto& c : cache_)
+        if (at == c.at && c.residuals.size() == out) {
+          std::copy(c.residuals.begin(), c.residuals.end(), residuals);
+          return true;
+        }
       const double* session[32];
       for (int b = 0; b < nb; ++b) session[b] = params[1 + b];
       const auto state = model_.prepare(cam_, frame_.context, params[0], session);
@@ -134,8 +137,9 @@ class FrameCost final : public ceres::CostFunction {
         std::fill(residuals, residuals + out, 0.0);
         residuals[0] = std::sqrt(sum);
       }
-      cachedAt_ = std::move(at);
-      cachedResiduals_.assign(residuals, residuals + out);
+      auto& slot = cache_[next_++ % cache_.size()];
+      slot.at = std::move(at);
+      slot.residuals.assign(residuals, residuals + out);
       return true;
     }
     return compressed_ ? evaluateCompressed(params, residuals, jacobians) : evaluatePixels(params, residuals, jacobians);
@@ -251,8 +255,12 @@ class FrameCost final : public ceres::CostFunction {
   bool compressed_ = false;
   FrameGram* gram_;
   std::unique_ptr<ceres::CostFunction> generic_;
-  // The last residual-only evaluation (one thread evaluates a residual block at a time).
-  mutable std::vector<double> cachedAt_, cachedResiduals_;
+  // The last two residual-only evaluations (one thread evaluates a residual block at a time).
+  struct Cached {
+    std::vector<double> at, residuals;
+  };
+  mutable std::array<Cached, 2> cache_;
+  mutable size_t next_ = 0;
 };
 
 // The cost of a frame: compressed for the solver, per pixel for the residuals and uncertainties.
