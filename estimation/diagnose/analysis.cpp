@@ -1,9 +1,11 @@
 #include "estimation/diagnose/analysis.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <thread>
 
 #include <Eigen/Dense>
 #include <ceres/rotation.h>
@@ -64,7 +66,7 @@ double zScore(double projection, double norm2) { return norm2 > 0 ? projection /
 }  // namespace
 
 ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelCamera& cam,
-                                  const std::vector<FitFrame>& frames, const SessionFit& fit) {
+                                  const std::vector<FitFrame>& frames, const SessionFit& fit, int threads) {
   ResidualAnalysis out;
   double asymP = 0, asymN = 0, tailSum = 0, hP = 0, hN = 0;
   int64_t tailN = 0;
@@ -78,7 +80,25 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
   std::vector<std::pair<double, double>> widthDepth;  // (depth - centre, width proxy), weights via n
   std::vector<double> widthW;
   std::vector<std::pair<double, size_t>> frameChi2;
-  for (size_t f = 0; f < frames.size(); ++f) {
+  // Each frame on its own (on `threads` threads), then merged in frame order.
+  struct Part {
+    double asymP = 0, asymN = 0, tailSum = 0, hP = 0, hN = 0;
+    int64_t tailN = 0;
+    std::vector<double> curvatureT, levelT;
+    std::vector<Group> all;
+    std::vector<std::pair<double, double>> widthDepth;
+    std::vector<double> widthW;
+    double chi2PerPixel = 0;
+    ResidualImage img;
+  };
+  std::vector<Part> parts(frames.size());
+  auto analyseFrame = [&](size_t f) {  // the totals' names, bound to the frame's part
+    Part& part = parts[f];
+    double &asymP = part.asymP, &asymN = part.asymN, &tailSum = part.tailSum, &hP = part.hP, &hN = part.hN;
+    int64_t& tailN = part.tailN;
+    auto &curvatureT = part.curvatureT, &levelT = part.levelT, &widthW = part.widthW;
+    auto& all = part.all;
+    auto& widthDepth = part.widthDepth;
     const auto& frame = frames[f];
     const auto& block = fit.params.frames[f];
     double r, l, theta;
@@ -146,8 +166,8 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
       }
       gr.p.points.push_back({g.s, px.value, fit.predictedDn[f][i]});
     }
-    frameChi2.push_back({chi2 / std::max<size_t>(1, frame.pixels.size()), f});
-    out.images.push_back(std::move(img));
+    part.chi2PerPixel = chi2 / std::max<size_t>(1, frame.pixels.size());
+    part.img = std::move(img);
     // Side curvature: a parabola through the stretches' edge shifts, per side.
     for (int side = 0; side < 4; ++side) {
       std::vector<double> xs, ys, ws;
@@ -185,6 +205,28 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
       widthW.push_back(gr.n);
       all.push_back(std::move(gr));
     }
+    };
+  {
+    std::atomic<size_t> next{0};
+    auto work = [&] {
+      for (size_t f; (f = next++) < frames.size();) analyseFrame(f);
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+  }
+  for (size_t f = 0; f < frames.size(); ++f) {
+    Part& part = parts[f];
+    asymP += part.asymP, asymN += part.asymN, tailSum += part.tailSum, hP += part.hP, hN += part.hN;
+    tailN += part.tailN;
+    curvatureT.insert(curvatureT.end(), part.curvatureT.begin(), part.curvatureT.end());
+    levelT.insert(levelT.end(), part.levelT.begin(), part.levelT.end());
+    widthDepth.insert(widthDepth.end(), part.widthDepth.begin(), part.widthDepth.end());
+    widthW.insert(widthW.end(), part.widthW.begin(), part.widthW.end());
+    for (auto& g : part.all) all.push_back(std::move(g));
+    frameChi2.push_back({part.chi2PerPixel, f});
+    out.images.push_back(std::move(part.img));
   }
   // Width against depth: the slope's z-score (weighted least squares).
   if (widthDepth.size() >= 3) {

@@ -52,8 +52,9 @@ struct ResidualAnalysis {
   StructureScores scores;
 };
 
-// Analyses a fit of `model` over `frames`.
+// Analyses a fit of `model` over `frames` (frame by frame on `threads` threads;
+// the result does not depend on them).
 ResidualAnalysis analyseResiduals(const model::ForwardModel& model, const model::ModelCamera& cam,
-                                  const std::vector<FitFrame>& frames, const SessionFit& fit);
+                                  const std::vector<FitFrame>& frames, const SessionFit& fit, int threads = 2);
 
 }  // namespace blurmatch::estimation::diagnose

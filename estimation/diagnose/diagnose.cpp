@@ -352,7 +352,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   result.params = paramTable(model, fit);
   {
     const auto ta = Clock::now();
-    result.analysis = analyseResiduals(model, p.cam, p.frames, fit);
+    result.analysis = analyseResiduals(model, p.cam, p.frames, fit, options.fit.threads);
     BM_LOG(Diagnose, Debug) << "residual analysis: " << seconds(ta) << " s";
   }
 
