@@ -418,7 +418,10 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
     auto refit = [&](Tried& tr, const ModelParams* from, const FitOptions& fo) {
       DiagnoseOptions o = candidateOptions;
       o.fit = fo;
-      tr.fit = from ? fitSession(tr.model, p.cam, subset.frames, *from, fo)
+      // Going on: from the trust region where the last refit ended.
+      FitOptions on = fo;
+      on.initialTrustRegionRadius = tr.fit.trustRegionRadius;
+      tr.fit = from ? fitSession(tr.model, p.cam, subset.frames, *from, on)
                     : fitFrom(tr.model, model, base0.params, subset, o, typicalDepth);
       tr.iterations += tr.fit.iterations;
       tr.complete = tr.fit.converged;
@@ -426,7 +429,8 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       if (!result.noiseLinear && hasResponse(tr.model, p.cam, tr.fit.params)) {
         tr.frames = subset.frames;
         if (assignSigmasThroughResponse(tr.model, p.cam, p.plateaus, tr.fit.params, tr.frames)) {
-          tr.fit = fitSession(tr.model, p.cam, tr.frames, tr.fit.params, fo);
+          on.initialTrustRegionRadius = tr.fit.trustRegionRadius;
+          tr.fit = fitSession(tr.model, p.cam, tr.frames, tr.fit.params, on);
           tr.iterations += tr.fit.iterations;
           tr.complete = tr.complete && tr.fit.converged;
         } else {

@@ -377,12 +377,13 @@ double gaussNewtonDecrement(const ForwardModel& model, const FitFrame* frames, c
 }
 
 bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, double dof,
-           const std::function<double()>& decrement, std::string& message, int& iterations) {
+           const std::function<double()>& decrement, std::string& message, int& iterations, double& radius) {
   ceres::Solver::Options so;
   Chi2Tolerance chi2Tolerance(options.chi2Tolerance, dof, decrement);
   if (options.chi2Tolerance > 0) so.callbacks.push_back(&chi2Tolerance);
   so.linear_solver_type = schur ? ceres::DENSE_SCHUR : ceres::DENSE_QR;
   so.max_num_iterations = options.maxIterations;
+  if (options.initialTrustRegionRadius > 0) so.initial_trust_region_radius = options.initialTrustRegionRadius;
   so.num_threads = 1;  // the frames' pixels are split between threads instead (FrameCost)
   so.function_tolerance = 1e-7;
   so.parameter_tolerance = 1e-8;
@@ -400,6 +401,7 @@ bool solve(ceres::Problem& problem, const FitOptions& options, bool schur, doubl
   ceres::Solve(so, &problem, &summary);
   message = chi2Tolerance.message.empty() ? summary.message : chi2Tolerance.message;
   iterations = static_cast<int>(summary.iterations.size());
+  radius = summary.iterations.empty() ? 0.0 : summary.iterations.back().trust_region_radius;
   BM_LOG(Fit, Trace) << "solve: " << summary.num_successful_steps << " + " << summary.num_unsuccessful_steps
                      << " steps, " << summary.num_jacobian_evaluations << " jacobians ("
                      << summary.jacobian_evaluation_time_in_seconds << " s), " << summary.num_residual_evaluations
@@ -610,7 +612,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     const auto decrement = [&] {
       return gaussNewtonDecrement(model, frames.data(), grams.data(), frames.size(), true);
     };
-    ok = solve(problem, joint, true, dof, decrement, fit.message, fit.iterations);
+    ok = solve(problem, joint, true, dof, decrement, fit.message, fit.iterations, fit.trustRegionRadius);
   } else {
     // Independent frames: one small problem each, on `threads` threads.
     std::vector<std::string> messages(frames.size());
@@ -628,7 +630,8 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
       const auto decrement = [&, f] {
         return gaussNewtonDecrement(model, &frames[f], &grams[f], 1, false);
       };
-      oks[f] = solve(problem, options, false, dof, decrement, messages[f], iterations[f]);
+      double radius = 0;  // per frame: not kept
+      oks[f] = solve(problem, options, false, dof, decrement, messages[f], iterations[f], radius);
     });
     for (size_t f = 0; f < frames.size(); ++f)
       if (!oks[f]) ok = false, fit.message = "frame " + std::to_string(frames[f].index) + ": " + messages[f];

@@ -40,6 +40,9 @@ struct FitOptions {
   // The session parameters held at their start: each frame fitted on its own
   // (a cheap first pass before a joint fit; they are still given uncertainties).
   bool holdSession = false;
+  // The LM trust region's starting radius (0: Ceres's default): a fit that goes
+  // on from another starts from where that one ended (SessionFit::trustRegionRadius).
+  double initialTrustRegionRadius = 0;
 };
 
 
@@ -47,6 +50,7 @@ struct SessionFit {
   bool converged = false;
   std::string message;
   int iterations = 0;  // LM iterations (independent frames: the most any frame took)
+  double trustRegionRadius = 0;  // at the end of a joint fit (0 for independent frames)
   ModelParams params;
   ModelParams sigmas;  // 1-sigma, from the Gauss-Newton curvature (scaled up by chi2/dof when > 1)
   double chi2 = 0;
