@@ -12,12 +12,13 @@ double pixelAt(const cv::Mat& im, int u, int v) {
   return im.depth() == CV_8U ? im.at<uint8_t>(v, u) : im.at<uint16_t>(v, u);
 }
 
-// Distance (marker units) from p to the segment a-b.
-double segmentDistance(double px, double py, double ax, double ay, double bx, double by) {
+// Squared distance (marker units) from p to the segment a-b.
+double segmentDistance2(double px, double py, double ax, double ay, double bx, double by) {
   const double dx = bx - ax, dy = by - ay;
   double t = ((px - ax) * dx + (py - ay) * dy) / (dx * dx + dy * dy);
   t = std::clamp(t, 0.0, 1.0);
-  return std::hypot(px - ax - t * dx, py - ay - t * dy);
+  const double ex = px - ax - t * dx, ey = py - ay - t * dy;
+  return ex * ex + ey * ey;
 }
 
 }  // namespace
@@ -63,27 +64,34 @@ FramePixels selectPixels(const cv::Mat& image, const ModelCamera& cam, const std
       if (!rayOf(u, v, ray)) continue;
       const double mx = ray.mx, my = ray.my;
       // Marker units per pixel, the larger of the two axes' scales (a generous band).
-      const double unitsPerPx = std::max(std::hypot(ray.J[0], ray.J[2]), std::hypot(ray.J[1], ray.J[3]));
-      const double bandUnits = band * unitsPerPx;
+      // Distances are compared squared (this loop sees every pixel of the quiet zone).
+      const double unitsPerPx = std::sqrt(std::max(ray.J[0] * ray.J[0] + ray.J[2] * ray.J[2],
+                                                   ray.J[1] * ray.J[1] + ray.J[3] * ray.J[3]));
+      const double bandUnits = band * unitsPerPx, band2 = bandUnits * bandUnits;
       const double m = std::max(std::abs(mx), std::abs(my));
       if (m > marker::kQuietHalfSide - bandUnits) continue;  // quiet zone's border or beyond
+      // Within the band of a dot's rim, or inside the dot: closer than its radius plus the band.
+      const double dotReach2 = (marker::kDotRadius + bandUnits) * (marker::kDotRadius + bandUnits);
       bool nearDot = false;
       for (const auto& c : dots)
-        nearDot = nearDot || std::abs(std::hypot(mx - c.x, my - c.y) - marker::kDotRadius) < bandUnits ||
-                  std::hypot(mx - c.x, my - c.y) < marker::kDotRadius;
+        nearDot = nearDot || (mx - c.x) * (mx - c.x) + (my - c.y) * (my - c.y) < dotReach2;
       if (nearDot) continue;
       const double h = marker::kBodyHalfSide;
-      const double ds[5] = {segmentDistance(mx, my, -h, h, h, h), segmentDistance(mx, my, h, h, h, -h),
-                            segmentDistance(mx, my, h, -h, -h, -h), segmentDistance(mx, my, -h, -h, -h, h),
-                            std::abs(std::hypot(mx, my) - marker::kDiskRadius)};
-      int near = 0, which = -1;
+      const double rho2 = mx * mx + my * my;
+      const double diskIn = std::max(0.0, marker::kDiskRadius - bandUnits), diskOut = marker::kDiskRadius + bandUnits;
+      const bool near[5] = {segmentDistance2(mx, my, -h, h, h, h) < band2,
+                            segmentDistance2(mx, my, h, h, h, -h) < band2,
+                            segmentDistance2(mx, my, h, -h, -h, -h) < band2,
+                            segmentDistance2(mx, my, -h, -h, -h, h) < band2,
+                            (diskIn <= 0 || rho2 > diskIn * diskIn) && rho2 < diskOut * diskOut};
+      int nearCount = 0, which = -1;
       for (int i = 0; i < 5; ++i)
-        if (ds[i] < bandUnits) ++near, which = i;
-      if (near > 1) continue;
+        if (near[i]) ++nearCount, which = i;
+      if (nearCount > 1) continue;
       const double value = pixelAt(image, u, v);
       if (value >= fs) continue;
       int8_t kind;
-      if (near == 1) {
+      if (nearCount == 1) {
         kind = static_cast<int8_t>(which);
       } else {
         kind = marker::paintAt(cam.markerId, mx, my) == marker::Paint::kBlack ? int8_t(PixelKind::kInk)
