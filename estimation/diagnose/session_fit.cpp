@@ -237,13 +237,23 @@ class FrameCost final : public ceres::CostFunction {
     return true;
   }
 
-  // f(first, last) over [0, n) in threads_ contiguous chunks.
+  // f(first, last) over [0, n) in blocks of 512 taken in turn by threads_
+  // threads (edge pixels cost several times a plateau's, and halves of a frame
+  // hold different shares of them).
   template <typename F>
   void forChunks(size_t n, F&& f) const {
-    const size_t chunks = n < 4096 ? 1 : static_cast<size_t>(threads_);
+    constexpr size_t kBlock = 512;
+    if (n < 4096 || threads_ < 2) {
+      f(0, n);
+      return;
+    }
+    std::atomic<size_t> next{0};
+    auto work = [&] {
+      for (size_t b; (b = next++) * kBlock < n;) f(b * kBlock, std::min(n, (b + 1) * kBlock));
+    };
     std::vector<std::thread> pool;
-    for (size_t c = 1; c < chunks; ++c) pool.emplace_back([&, c] { f(n * c / chunks, n * (c + 1) / chunks); });
-    f(0, n / chunks);
+    for (int t = 1; t < threads_; ++t) pool.emplace_back(work);
+    work();
     for (auto& t : pool) t.join();
   }
 
