@@ -91,7 +91,7 @@ double ForwardModel::predictWithDerivativesIn(const ModelCamera& cam, const Line
   const FrameState<Jet>& st = lin.state;
   Jet value(0.0);
   PixelRay<G> ray;
-  Geometry<G> g6{};
+  Geometry<G> g6;
   const bool plateau = px.kind == PixelKind::kInk || px.kind == PixelKind::kPaper;
   bool seen = plateau;
   if (!plateau && st.planeOk) {
@@ -107,15 +107,10 @@ double ForwardModel::predictWithDerivativesIn(const ModelCamera& cam, const Line
     if (seen) edgeDistance(ray, px.kind, g6.s, g6.phi, g6.kappaPx);
   }
   if (seen) {
-    Geometry<Jet> g{};
-    if (!plateau) {
-      g.s = Jet(g6.s.a, 0);
-      g.phi = Jet(g6.phi.a, 1);
-      g.kappaPx = Jet(g6.kappaPx.a, 2);
-      g.depth = Jet(ray.depth.a, 3);
-      g.centreDepth = Jet(lin.frame[5].a, 4);
-    }
-    value = linearFrom(cam, st, px.u, px.v, px.kind, g);
+    value = plateau ? linearFrom(cam, st, px.u, px.v, px.kind, Geometry<Jet>())
+                    : linearFrom(cam, st, px.u, px.v, px.kind,
+                                 Geometry<Jet>{Jet(g6.s.a, 0), Jet(g6.phi.a, 1), Jet(g6.kappaPx.a, 2),
+                                               Jet(ray.depth.a, 3), Jet(lin.frame[5].a, 4)});
   }
   value = respond(cam, st, value);
   // The chain rule: the pose (and a fitted distortion) through the geometry, the rest lane by lane.

@@ -219,7 +219,9 @@ class ForwardModel {
   // The linear signal from the pixel's geometry (unused for the plateaus).
   template <typename T>
   struct Geometry {
-    T s, phi, kappaPx, depth, centreDepth;
+    // Initialised member by member: `Geometry<Jet> g{}` would also clear the
+    // whole struct first (a memset of the Jets' lanes, a fifth of a Jacobian row's time).
+    T s = T(0), phi = T(0), kappaPx = T(0), depth = T(0), centreDepth = T(0);
   };
   template <typename T>
   T linearFrom(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind,
@@ -454,7 +456,7 @@ bool ForwardModel::rayAt(const ModelCamera& cam, const FrameState<T>& st, int u,
 
 template <typename T>
 T ForwardModel::linearAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind) const {
-  Geometry<T> g{};
+  Geometry<T> g;
   if (kind != PixelKind::kInk && kind != PixelKind::kPaper) {
     PixelRay<T> ray;
     if (!rayAt(cam, st, u, v, ray)) return T(0.0);
