@@ -479,6 +479,17 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
         std::stable_sort(order.begin(), order.end(),
                          [&](size_t a, size_t b) { return score(*fits[a]) < score(*fits[b]); });
         order.resize(std::min(order.size(), rounds[k].keep));
+        // A candidate that could not overtake the leader even if its refit
+        // made the model complete (chi2 down to dof - 5 sqrt(2 dof)) is not refined.
+        auto couldLead = [&](size_t t) {
+          if (t == order.front()) return true;
+          const SessionFit& cf = fits[t]->fit;
+          const double dof = static_cast<double>(cf.residualCount - cf.parameterCount);
+          const double floor = std::max(0.0, dof - 5.0 * std::sqrt(2.0 * dof));
+          const double best = std::min(l0, floor + cf.logVarSum) - l0 + (cf.parameterCount - base0.parameterCount) * lnN;
+          return best < score(*fits[order.front()]);
+        };
+        order.erase(std::remove_if(order.begin(), order.end(), [&](size_t t) { return !couldLead(t); }), order.end());
         for (size_t t : order) {
           fits[t]->continued = k + 1 == rounds.size();
           if (fits[t]->complete) continue;
