@@ -309,8 +309,8 @@ std::vector<int> fixedFrameParams(const ForwardModel& model, const FitFrame& fra
 
 // Stops the fit once a step lowers chi2 by less than `tolerance` times the
 // reduced chi2 (at least 1), or once a full Gauss-Newton step from the current
-// point would (`decrement`, NaN when unknown; it ignores the bounds, so it can
-// only overstate what is left): the parameters then move by a small fraction of
+// point would (`decrement`, NaN when unknown; a frame parameter at a bound that
+// the step would push beyond it is held there): the parameters then move by a small fraction of
 // their uncertainty (sigmas scale with the square root of the reduced chi2),
 // where a relative tolerance on the cost would go on for a misspecified
 // model's large chi2, and the last step's confirmation costs a Jacobian.
@@ -499,8 +499,9 @@ void matchOutputLevels(const ForwardModel& model, const ForwardModel& previousMo
                        const ModelCamera& cam, ModelParams& params) {
   if (params.frames.size() != previous.frames.size()) return;
   if (!hasResponse(model, cam, params) && !hasResponse(previousModel, cam, previous)) return;
-  const int now = model.frameOffset(model.effectIndex("photometry"));
-  const int before = previousModel.frameOffset(previousModel.effectIndex("photometry"));
+  const int i = model.effectIndex("photometry"), j = previousModel.effectIndex("photometry");
+  if (i < 0 || j < 0) return;
+  const int now = model.frameOffset(i), before = previousModel.frameOffset(j);
   if (now < 0 || before < 0) return;
   const double fs = cam.fullScale;
   const FitFrame none;
