@@ -154,8 +154,9 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
   if (!r.candidates.empty() && static_cast<size_t>(r.candidateFrames) < r.fit.residualsDn.size())
     o << "<p>Each refit and compared on " << r.candidateFrames << " of " << r.fit.residualsDn.size()
       << " frames spread over the session (the model's chi2/dof there " << fmt(r.candidateBaseChi2Dof) << ").</p>";
-  o << "<p>Each candidate is screened with a short refit (at most 10 iterations; a refit can only lower its "
-       "chi2, so a screened delta BIC is an upper bound); the best one is then refit to convergence.</p>";
+  o << "<p>Each candidate is first screened with a short refit, and the best ones go on in rounds (a refit can "
+       "only lower its chi2, so a screened delta BIC is an upper bound); the best one is refit to convergence. "
+       "The last column gives each candidate's iterations.</p>";
   o << "<table><tr><th>effect</th><th>delta BIC</th><th>chi2/dof after</th><th>excess removed</th>"
     << "<th>parameters</th><th>refit</th></tr>";
   for (const auto& c : r.candidates) {
