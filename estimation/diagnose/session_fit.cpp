@@ -495,6 +495,20 @@ bool hasResponse(const ForwardModel& model, const ModelCamera& cam, const ModelP
   return false;
 }
 
+namespace {
+// x = f^-1(y) for an increasing response f, by bisection from [0, fs] (widened up to 2^8 fs).
+template <typename F>
+double inverseOf(const F& f, double y, double fs) {
+  double lo = 0, hi = fs;
+  for (int k = 0; k < 8 && f(hi) < y; ++k) hi *= 2;
+  for (int k = 0; k < 60; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (f(mid) < y ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+}  // namespace
+
 void matchOutputLevels(const ForwardModel& model, const ForwardModel& previousModel, const ModelParams& previous,
                        const ModelCamera& cam, ModelParams& params) {
   if (params.frames.size() != previous.frames.size()) return;
@@ -512,15 +526,10 @@ void matchOutputLevels(const ForwardModel& model, const ForwardModel& previousMo
     const auto prev = stateOf(previousModel, cam, none, previous, f, previousSession);
     for (int k = 0; k < 2; ++k) {
       const double y = previousModel.respond(cam, prev, previous.frames[f][before + k]);
-      // x = f^-1(y) by bisection (responses are increasing); levels at or below zero stay.
-      if (!(y > model.respond(cam, st, 0.0))) continue;
-      double lo = 0, hi = fs;
-      for (int i = 0; i < 8 && model.respond(cam, st, hi) < y; ++i) hi *= 2;
-      for (int i = 0; i < 60; ++i) {
-        const double mid = 0.5 * (lo + hi);
-        (model.respond(cam, st, mid) < y ? lo : hi) = mid;
-      }
-      params.frames[f][now + k] = 0.5 * (lo + hi);
+      // Levels at or below the response of zero stay.
+      auto response = [&](double x) { return model.respond(cam, st, x); };
+      if (!(y > response(0.0))) continue;
+      params.frames[f][now + k] = inverseOf(response, y, fs);
     }
   }
 }
@@ -555,15 +564,7 @@ Expected<model::NoiseModel> assignSigmasThroughResponse(const ForwardModel& mode
     return (f(b) - f(a)) / (b - a);
   };
   // x = f^-1(y) by bisection (responses are increasing).
-  auto inverse = [&](double y) {
-    double lo = 0, hi = fs;
-    for (int k = 0; k < 8 && f(hi) < y; ++k) hi *= 2;
-    for (int k = 0; k < 60; ++k) {
-      const double mid = 0.5 * (lo + hi);
-      (f(mid) < y ? lo : hi) = mid;
-    }
-    return 0.5 * (lo + hi);
-  };
+  auto inverse = [&](double y) { return inverseOf(f, y, fs); };
   std::vector<model::PlateauNoise> linear;
   for (const auto& pl : plateaus) {
     if (pl.pairs <= 0) continue;
