@@ -62,6 +62,13 @@ bool ForwardModel::linearize(const ModelCamera& cam, const FrameContext& fc, con
   }
   out.state = prepare<Jet>(cam, fc, out.frame.data(), out.sessionPtr.data());
   if (out.state.mixed) return false;
+  out.frameValue.assign(frame, frame + frameCount_);
+  out.sessionValue.resize(sessionBlocks_);
+  for (int b = 0; b < sessionBlocks_; ++b) {
+    out.sessionValue[b].assign(session[b], session[b] + sessionSize_[b]);
+    out.sessionValuePtr[b] = out.sessionValue[b].data();
+  }
+  out.valueState = prepare<double>(cam, fc, out.frameValue.data(), out.sessionValuePtr.data());
   out.fittedDistortion = out.state.fittedDistortion;
   if (out.fittedDistortion) {
     LensJet pose[kPoseParams], R[9];
@@ -92,7 +99,11 @@ double ForwardModel::predictWithDerivativesIn(const ModelCamera& cam, const Line
   Jet value(0.0);
   PixelRay<G> ray;
   Geometry<G> g6;
-  const bool plateau = px.kind == PixelKind::kInk || px.kind == PixelKind::kPaper;
+  bool plateau = px.kind == PixelKind::kInk || px.kind == PixelKind::kPaper;
+  PixelKind kind = px.kind;
+  bool bright = false;
+  if (!plateau && st.planeOk && beyondPsf(cam, lin.valueState, px, bright))
+    plateau = true, kind = bright ? PixelKind::kPaper : PixelKind::kInk;
   bool seen = plateau;
   if (!plateau && st.planeOk) {
     if (dist) {
@@ -107,7 +118,7 @@ double ForwardModel::predictWithDerivativesIn(const ModelCamera& cam, const Line
     if (seen) edgeDistance(ray, px.kind, g6.s, g6.phi, g6.kappaPx);
   }
   if (seen) {
-    value = plateau ? linearFrom(cam, st, px.u, px.v, px.kind, Geometry<Jet>())
+    value = plateau ? linearFrom(cam, st, px.u, px.v, kind, Geometry<Jet>())
                     : linearFrom(cam, st, px.u, px.v, px.kind,
                                  Geometry<Jet>{Jet(g6.s.a, 0), Jet(g6.phi.a, 1), Jet(g6.kappaPx.a, 2),
                                                Jet(ray.depth.a, 3), Jet(lin.frame[5].a, 4)});
@@ -139,6 +150,36 @@ double ForwardModel::predictWithDerivativesIn(const ModelCamera& cam, const Line
     }
   }
   return value.a;
+}
+
+bool ForwardModel::beyondPsf(const ModelCamera& cam, const FrameState<double>& st, const ModelPixel& px,
+                             bool& bright) const {
+  PixelRay<double> ray;
+  if (!rayAt(cam, st, px.u, px.v, ray)) return false;
+  double s, phi, kappaPx;
+  edgeDistance(ray, px.kind, s, phi, kappaPx);
+  // The PSF and the ESF's arguments exactly as linearFrom and detail::esf take them.
+  PsfContext<double> pc;
+  pc.depthM = ray.depth;
+  pc.centreDepthM = st.frame[5];
+  pc.exposureUs = st.context.exposureUs;
+  pc.motionFromExposure = st.context.motionFromExposure;
+  pc.speedPxPerUs = st.context.speedPxPerUs;
+  pc.velocityRad = st.context.velocityRad;
+  PsfState<double> psf;
+  for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->psf(st.ep[i], pc, psf);
+  if (px.kind == PixelKind::kDisk) {
+    const double sn = std::sin(phi - psf.thetaRad);
+    const double varT = psf.rPx * psf.rPx * 0.25 + psf.lPx * psf.lPx * sn * sn / 3.0 +
+                        (psf.pixelAperture ? 1.0 / 12.0 : 0.0) + psf.gaussVarPx2;
+    s -= kappaPx * varT * 0.5;
+  }
+  double support = std::max(psf.rPx, 0.0) + psf.lPx * std::abs(std::cos(phi - psf.thetaRad));
+  if (psf.pixelAperture) support += 0.5 * (std::abs(std::cos(phi)) + std::abs(std::sin(phi)));
+  if (psf.gaussVarPx2 > 1e-8) support += std::sqrt(2.0 * psf.gaussVarPx2) * detail::kGhX.back();
+  if (!(std::abs(s) > support + kBeyondMarginPx)) return false;
+  bright = s > 0;
+  return true;
 }
 
 int ForwardModel::effectIndex(const std::string& name) const {

@@ -157,6 +157,13 @@ class ForwardModel {
     bool fittedDistortion = false;          // an effect distorts: the geometry in LensJets
     LensJet lensH[9], lensDist[5];          // the plane map and the distortion over the pose and coefficients
     std::vector<int> sessionLane;           // first lane of each session block
+    // The same state in double at the values: a pixel beyond its PSF's reach
+    // (the ESF exactly 0 or 1, every derivative but the levels' exactly 0) is
+    // found from it and predicted as a plateau, without the geometry's Jets.
+    FrameState<double> valueState;
+    std::vector<double> frameValue;
+    std::vector<std::vector<double>> sessionValue;
+    std::array<const double*, 32> sessionValuePtr{};
   };
   // Fills `out` (in place: it refers to itself) at the parameters' values. False
   // when the model needs the generic Jets: an effect mixes taps, or the
@@ -168,6 +175,14 @@ class ForwardModel {
   double predictWithDerivatives(const ModelCamera& cam, const Linearization& lin, const ModelPixel& px,
                                 double* dFrame, double* const* dSession) const;
   int sessionBlockSize(int b) const { return sessionSize_[b]; }
+  // True when px (an edge pixel) lies beyond the reach of its local PSF by more
+  // than kBeyondMarginPx: the ESF there is exactly 1 (`bright`) or 0 and
+  // depends on neither the geometry nor the PSF (the disk * segment * box has
+  // compact support, and the Gaussian's quadrature nodes reach 3.44 k), so
+  // predictWithDerivatives predicts it as a plateau, without the geometry's Jets.
+  // (A quarter to a half of the band's pixels.)
+  static constexpr double kBeyondMarginPx = 1e-6;
+  bool beyondPsf(const ModelCamera& cam, const FrameState<double>& st, const ModelPixel& px, bool& bright) const;
 
   // What a pixel sees: the marker point (marker units), its depth (m) and the
   // derivative of the marker point with respect to the pixel.

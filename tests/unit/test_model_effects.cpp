@@ -178,7 +178,11 @@ TEST_P(EveryEffect, LinearizationMatchesJets) {
   std::vector<double*> dSessionPtr;
   for (int b = 0; b < m->sessionBlockCount(); ++b) dSession.emplace_back(m->sessionBlockSize(b));
   for (auto& d : dSession) dSessionPtr.push_back(d.data());
+  int beyond = 0, within = 0;  // edge pixels beyond the PSF's reach (predicted as plateaus) and within it
   for (const auto& px : fixture().pixels) {
+    bool bright = false;
+    if (px.kind != PixelKind::kInk && px.kind != PixelKind::kPaper)
+      ++(m->beyondPsf(fixture().cam, lin.valueState, px, bright) ? beyond : within);
     const double value = m->predictWithDerivatives(fixture().cam, lin, px, dFrame.data(), dSessionPtr.data());
     std::vector<const double*> sd;
     for (const auto& b : p.session) sd.push_back(b.data());
@@ -201,6 +205,9 @@ TEST_P(EveryEffect, LinearizationMatchesJets) {
       }
     }
   }
+  // Both paths of predictWithDerivatives were checked.
+  EXPECT_GT(beyond, 0) << GetParam();
+  EXPECT_GT(within, 0) << GetParam();
 }
 
 INSTANTIATE_TEST_SUITE_P(Registry, EveryEffect, ::testing::ValuesIn(EffectRegistry::instance().names()),
