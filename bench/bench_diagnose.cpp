@@ -135,6 +135,19 @@ void BM_PixelJacobian(benchmark::State& state) {
     benchmark::DoNotOptimize(sum);
   }
   state.SetItemsProcessed(static_cast<int64_t>(state.iterations() * p.pixels.size()));
+  // How the pixels divide: plateaus, band pixels beyond the PSF's reach (predicted as plateaus), the rest.
+  estimation::model::ForwardModel::Linearization lin;
+  if (p.model.linearize(p.cam, fc, p.frame.data(), nullptr, lin)) {
+    int plateau = 0, beyond = 0;
+    for (const auto& px : p.pixels) {
+      bool bright = false;
+      if (px.kind == estimation::model::PixelKind::kInk || px.kind == estimation::model::PixelKind::kPaper) ++plateau;
+      else if (p.model.beyondPsf(p.cam, lin.valueState, px, bright)) ++beyond;
+    }
+    state.counters["plateau"] = plateau;
+    state.counters["beyond_psf"] = beyond;
+    state.counters["edge"] = static_cast<double>(p.pixels.size()) - plateau - beyond;
+  }
 }
 BENCHMARK(BM_PixelJacobian)->Unit(benchmark::kMillisecond);
 

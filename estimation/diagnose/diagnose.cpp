@@ -313,16 +313,17 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   for (const auto& b : p.start.frames) depths.push_back(b[5]);
   const double typicalDepth = medianOf(depths);
 
-  // The base model: sigmas from the start, one LM step (most of the way from
-  // the estimates: a fifth of the cost, against a thousandth for the next),
-  // sigmas from there (held fixed from here), fit.
+  // The base model: sigmas from the start, one LM step a frame (most of the
+  // way from the estimates: a fifth of the cost, against a thousandth for the
+  // next), sigmas from there (held fixed from here), fit.
   if (options.progress) options.progress("fitting the model", 0, 1);
   assignSigmas(base, p.cam, result.noise, p.start, p.frames, options.fit.threads);
-  FitOptions first = options.fit;
-  first.maxIterations = std::min(1, options.fit.maxIterations);
-  SessionFit baseFit = fitSession(base, p.cam, p.frames, p.start, first);
-  assignSigmas(base, p.cam, result.noise, baseFit.params, p.frames, options.fit.threads);
-  baseFit = fitSession(base, p.cam, p.frames, baseFit.params, options.fit);
+  ModelParams stepped = p.start;
+  if (options.fit.maxIterations > 0) {
+    stepped = stepFrames(base, p.cam, p.frames, p.start, options.fit.threads);
+    assignSigmas(base, p.cam, result.noise, stepped, p.frames, options.fit.threads);
+  }
+  SessionFit baseFit = fitSession(base, p.cam, p.frames, stepped, options.fit);
   result.ladder.push_back({"base", base.names(), baseFit.chi2Dof, baseFit.rmsDn});
 
   // The requested model, one added effect at a time (the error ladder).

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <functional>
 #include <memory>
+#include <limits>
 #include <sstream>
 #include <thread>
 
@@ -532,6 +533,50 @@ void matchOutputLevels(const ForwardModel& model, const ForwardModel& previousMo
       params.frames[f][now + k] = inverseOf(response, y, fs);
     }
   }
+}
+
+ModelParams stepFrames(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
+                       const ModelParams& start, int threads) {
+  ModelParams out = start;
+  const int pf = model.frameParamCount();
+  std::vector<double> lower(pf, -std::numeric_limits<double>::infinity());
+  std::vector<double> upper(pf, std::numeric_limits<double>::infinity());
+  for (size_t i = 0; i < model.effects().size(); ++i) {
+    const int off = model.frameOffset(i);
+    if (off < 0) continue;
+    const auto specs = model.effects()[i]->params();
+    for (size_t k = 0; k < specs.size(); ++k) lower[off + k] = specs[k].lower, upper[off + k] = specs[k].upper;
+  }
+  parallelFor(frames.size(), threads, [&](size_t f) {
+    std::vector<const double*> blocks{start.frames[f].data()};
+    for (const auto& b : start.session) blocks.push_back(b.data());
+    std::unique_ptr<FrameCost> cost(makeCost(model, cam, frames[f]));
+    Eigen::MatrixXd g;
+    if (!cost->gramAt(blocks.data(), g)) return;
+    const Eigen::Index P = g.rows() - 1;
+    // (J^T J + diag(J^T J) / radius) delta = -J^T r, the frame block alone (the
+    // session's held); Ceres's diagonal floor and first radius.
+    Eigen::MatrixXd a = g.topLeftCorner(pf, pf);
+    Eigen::VectorXd b = -g.col(P).head(pf);
+    const double radius = ceres::Solver::Options().initial_trust_region_radius;
+    for (int k = 0; k < pf; ++k) a(k, k) += std::clamp(a(k, k), 1e-6, 1e32) / radius;
+    for (int k : fixedFrameParams(model, frames[f])) a.row(k).setZero(), a.col(k).setZero(), a(k, k) = 1, b(k) = 0;
+    const Eigen::VectorXd delta = a.ldlt().solve(b);
+    if (!delta.allFinite()) return;
+    std::vector<double> stepped = start.frames[f];
+    for (int k = 0; k < pf; ++k) stepped[k] = std::clamp(stepped[k] + delta(k), lower[k], upper[k]);
+    ModelParams one;
+    one.frames = {stepped};
+    one.session = start.session;
+    const auto pred = predictFrame(model, cam, frames[f], one, 0);
+    double chi2 = 0;
+    for (size_t i = 0; i < pred.size(); ++i) {
+      const double z = (frames[f].pixels[i].value - pred[i]) / frames[f].pixels[i].sigma;
+      chi2 += z * z;
+    }
+    if (chi2 < g(P, P)) out.frames[f] = std::move(stepped);
+  });
+  return out;
 }
 
 double chi2At(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,

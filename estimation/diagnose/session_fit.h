@@ -98,6 +98,14 @@ Expected<model::NoiseModel> assignSigmasThroughResponse(const model::ForwardMode
 void matchOutputLevels(const model::ForwardModel& model, const model::ForwardModel& previousModel,
                        const ModelParams& previous, const model::ModelCamera& cam, ModelParams& params);
 
+// One Levenberg-Marquardt step for each frame from `start` (the session
+// parameters held), the step Ceres's first iteration takes (its first trust
+// region, the bounds by projection), kept where it lowers the frame's chi2:
+// one Jacobian and one residual evaluation a frame, where one iteration of
+// fitSession takes two of each and the fit's statistics.
+ModelParams stepFrames(const model::ForwardModel& model, const model::ModelCamera& cam,
+                       const std::vector<FitFrame>& frames, const ModelParams& start, int threads = 2);
+
 // chi2 of `model` at `params` over `frames` (the residuals alone, no fit).
 double chi2At(const model::ForwardModel& model, const model::ModelCamera& cam, const std::vector<FitFrame>& frames,
               const ModelParams& params, int threads = 2);
