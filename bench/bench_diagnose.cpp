@@ -14,6 +14,7 @@
 #include <benchmark/benchmark.h>
 
 #include "estimation/diagnose/diagnose.h"
+#include "estimation/estimator.h"
 #include "estimation/model/forward_model.h"
 #include "estimation/model/pixel_selection.h"
 #include "hw_sim/renderer.h"
@@ -150,5 +151,30 @@ void BM_PixelJacobian(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_PixelJacobian)->Unit(benchmark::kMillisecond);
+
+// The pixel selection of one frame (part of the estimates' time).
+void BM_SelectPixels(benchmark::State& state) {
+  const auto& p = pixelSet();
+  const auto& s = session();
+  const std::array<double, 6> pose{p.frame[0], p.frame[1], p.frame[2], p.frame[3], p.frame[4], p.frame[5]};
+  for (auto _ : state) {
+    auto px = estimation::model::selectPixels(s.frames.front().image, p.cam, pose, p.frame[6] + p.frame[7]);
+    benchmark::DoNotOptimize(px.pixels.data());
+  }
+}
+BENCHMARK(BM_SelectPixels)->Unit(benchmark::kMillisecond);
+
+// The estimates of one frame (estimateFrame: detection, edges, PSF, corners, pose).
+void BM_EstimateFrame(benchmark::State& state) {
+  const auto& s = session();
+  estimation::EstimatorOptions eo;
+  eo.expectedId = s.markerId;
+  eo.saturationLevel = 255;
+  for (auto _ : state) {
+    auto e = estimation::estimateFrame(s.frames.front().image, &s.camera, s.markerSizeM, eo);
+    benchmark::DoNotOptimize(e.status.data());
+  }
+}
+BENCHMARK(BM_EstimateFrame)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

@@ -1,5 +1,6 @@
 #include "marker/marker_spec.h"
 
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -8,8 +9,16 @@ namespace blurmatch::marker {
 double slotAngleRad(int k) { return (kSlotFirstAngleDeg + kSlotStepDeg * k) * std::numbers::pi / 180.0; }
 
 Point2 slotCentre(int k) {
-  double a = slotAngleRad(k);
-  return {kSlotCircleRadius * std::cos(a), kSlotCircleRadius * std::sin(a)};
+  // Computed once (paintAt asks for every dot at every point it paints).
+  static const std::array<Point2, kSlotCount> kCentres = [] {
+    std::array<Point2, kSlotCount> c{};
+    for (int i = 0; i < kSlotCount; ++i) {
+      const double a = slotAngleRad(i);
+      c[static_cast<size_t>(i)] = {kSlotCircleRadius * std::cos(a), kSlotCircleRadius * std::sin(a)};
+    }
+    return c;
+  }();
+  return kCentres[static_cast<size_t>(k)];
 }
 
 std::array<bool, kSlotCount> slotsForId(int id) {

@@ -12,13 +12,11 @@ double pixelAt(const cv::Mat& im, int u, int v) {
   return im.depth() == CV_8U ? im.at<uint8_t>(v, u) : im.at<uint16_t>(v, u);
 }
 
-// Squared distance (marker units) from p to the segment a-b.
-double segmentDistance2(double px, double py, double ax, double ay, double bx, double by) {
-  const double dx = bx - ax, dy = by - ay;
-  double t = ((px - ax) * dx + (py - ay) * dy) / (dx * dx + dy * dy);
-  t = std::clamp(t, 0.0, 1.0);
-  const double ex = px - ax - t * dx, ey = py - ay - t * dy;
-  return ex * ex + ey * ey;
+// Squared distance (marker units) from (along, across) to the segment from
+// (-h, at) to (h, at) of a side parallel to an axis.
+double sideDistance2(double along, double across, double h, double at) {
+  const double a = std::max(0.0, std::abs(along) - h), b = across - at;
+  return a * a + b * b;
 }
 
 }  // namespace
@@ -38,18 +36,39 @@ FramePixels selectPixels(const cv::Mat& image, const ModelCamera& cam, const std
     ForwardModel::undistortPixel(cam, cam.distortion.data(), undistort, u, v, x, y, D);
     return ForwardModel::rayThrough(H, x, y, D, ray);
   };
-  // Bounding box of the quiet zone: scan the image for pixels whose ray lands in it
-  // (cheap enough at these sizes and exact under distortion), from a coarse grid.
+  // Bounding box of the quiet zone. Without distortion, that of its four
+  // corners' images (a square's image is a quadrilateral) when all are in front
+  // of the camera; else scan the image for pixels whose ray lands in it (exact
+  // under distortion), from a coarse grid.
   int u0 = image.cols, u1 = -1, v0 = image.rows, v1 = -1;
-  for (int v = 0; v < image.rows; v += 4)
-    for (int u = 0; u < image.cols; u += 4) {
-      ForwardModel::PixelRay<double> ray;
-      if (!rayOf(u, v, ray)) continue;
-      if (std::max(std::abs(ray.mx), std::abs(ray.my)) < marker::kQuietHalfSide) {
-        u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
-      }
+  bool cornersSeen = !undistort;
+  for (int k = 0; k < 4 && cornersSeen; ++k) {
+    const double q = marker::kQuietHalfSide, mx = (k & 1) ? q : -q, my = (k & 2) ? q : -q;
+    // Camera point: R [S mx, S my, 0] + t.
+    const double S = cam.markerSizeM;
+    const double x = S * (R[0] * mx + R[1] * my) + pose[3], y = S * (R[3] * mx + R[4] * my) + pose[4],
+                 z = S * (R[6] * mx + R[7] * my) + pose[5];
+    if (!(z > 1e-9)) {
+      cornersSeen = false;
+      break;
     }
-  if (u1 < 0) return out;
+    // Clamped before the conversion (a corner near the camera's plane projects far out).
+    const double u = std::clamp(cam.fx * x / z + cam.cx, -1e6, 1e6), v = std::clamp(cam.fy * y / z + cam.cy, -1e6, 1e6);
+    u0 = std::min(u0, static_cast<int>(std::floor(u))), u1 = std::max(u1, static_cast<int>(std::ceil(u)));
+    v0 = std::min(v0, static_cast<int>(std::floor(v))), v1 = std::max(v1, static_cast<int>(std::ceil(v)));
+  }
+  if (!cornersSeen) {
+    u0 = image.cols, u1 = -1, v0 = image.rows, v1 = -1;
+    for (int v = 0; v < image.rows; v += 4)
+      for (int u = 0; u < image.cols; u += 4) {
+        ForwardModel::PixelRay<double> ray;
+        if (!rayOf(u, v, ray)) continue;
+        if (std::max(std::abs(ray.mx), std::abs(ray.my)) < marker::kQuietHalfSide) {
+          u0 = std::min(u0, u), u1 = std::max(u1, u), v0 = std::min(v0, v), v1 = std::max(v1, v);
+        }
+      }
+  }
+  if (u1 < 0 || v1 < 0 || u0 >= image.cols || v0 >= image.rows) return out;
   u0 = std::max(1, u0 - 4), v0 = std::max(1, v0 - 4), u1 = std::min(image.cols - 2, u1 + 4),
   v1 = std::min(image.rows - 2, v1 + 4);
   const auto slots = marker::slotsForId(cam.markerId);
@@ -79,10 +98,8 @@ FramePixels selectPixels(const cv::Mat& image, const ModelCamera& cam, const std
       const double h = marker::kBodyHalfSide;
       const double rho2 = mx * mx + my * my;
       const double diskIn = std::max(0.0, marker::kDiskRadius - bandUnits), diskOut = marker::kDiskRadius + bandUnits;
-      const bool near[5] = {segmentDistance2(mx, my, -h, h, h, h) < band2,
-                            segmentDistance2(mx, my, h, h, h, -h) < band2,
-                            segmentDistance2(mx, my, h, -h, -h, -h) < band2,
-                            segmentDistance2(mx, my, -h, -h, -h, h) < band2,
+      const bool near[5] = {sideDistance2(mx, my, h, h) < band2, sideDistance2(my, mx, h, h) < band2,
+                            sideDistance2(mx, my, h, -h) < band2, sideDistance2(my, mx, h, -h) < band2,
                             (diskIn <= 0 || rho2 > diskIn * diskIn) && rho2 < diskOut * diskOut};
       int nearCount = 0, which = -1;
       for (int i = 0; i < 5; ++i)
@@ -94,8 +111,9 @@ FramePixels selectPixels(const cv::Mat& image, const ModelCamera& cam, const std
       if (nearCount == 1) {
         kind = static_cast<int8_t>(which);
       } else {
-        kind = marker::paintAt(cam.markerId, mx, my) == marker::Paint::kBlack ? int8_t(PixelKind::kInk)
-                                                                                : int8_t(PixelKind::kPaper);
+        // marker::paintAt, knowing that the pixel is in no dot: ink on the body outside the disk.
+        const bool ink = std::abs(mx) <= h && std::abs(my) <= h && rho2 > marker::kDiskRadius * marker::kDiskRadius;
+        kind = ink ? int8_t(PixelKind::kInk) : int8_t(PixelKind::kPaper);
       }
       kinds.at<int8_t>(v - v0, u - u0) = kind;
     }
