@@ -168,7 +168,7 @@ Expected<Prepared> prepare(const InputSession& session, const DiagnoseOptions& o
 
 // Starts of a new effect screened by a short fit each (beyond kFittedStarts, by their chi2 at the start).
 constexpr size_t kFittedStarts = 2;
-constexpr int kStartScreenIterations = 4;
+constexpr int kStartScreenIterations = 2;
 
 std::vector<size_t> candidateFrameIndices(size_t count, int limit);
 
@@ -236,6 +236,7 @@ SessionFit fitFrom(const ForwardModel& model, const ForwardModel& startModel, co
   if (allFrames) {
     if (best.converged || rest.maxIterations <= 0) return best;
     const int before = best.iterations;
+    rest.initialTrustRegionRadius = best.trustRegionRadius;  // on from where the screen stopped
     SessionFit f = fitSession(model, p.cam, p.frames, best.params, rest);
     f.iterations += before;
     return f;
