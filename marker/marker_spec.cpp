@@ -18,7 +18,7 @@ Point2 slotCentre(int k) {
     }
     return c;
   }();
-  return kCentres[static_cast<size_t>(k)];
+  return kCentres.at(static_cast<size_t>(k));
 }
 
 std::array<bool, kSlotCount> slotsForId(int id) {
