@@ -33,6 +33,7 @@ struct Series {
   std::vector<std::pair<double, double>> pts;
   std::string colour;
   bool line = false;
+  bool markers = false;  // a line's points marked too (a line of one point draws nothing)
   std::string label;
 };
 
@@ -73,7 +74,12 @@ std::string plot(const std::vector<Series>& series, const std::string& xLabel, c
       for (const auto& [x, y] : s.pts)
         if (std::isfinite(x) && std::isfinite(y)) o << X(x) << "," << Y(y) << " ";
       o << "'/>";
-    } else {
+    }
+    if (s.line && s.markers) {
+      for (const auto& [x, y] : s.pts)
+        if (std::isfinite(x) && std::isfinite(y))
+          o << "<circle cx='" << X(x) << "' cy='" << Y(y) << "' r='3' fill='" << s.colour << "'/>";
+    } else if (!s.line) {
       for (const auto& [x, y] : s.pts)
         if (std::isfinite(x) && std::isfinite(y))
           o << "<circle cx='" << X(x) << "' cy='" << Y(y) << "' r='1.6' fill='" << s.colour << "'/>";
@@ -142,6 +148,7 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
     std::vector<Series> s(1);
     s[0].colour = "#c33";
     s[0].line = true;
+    s[0].markers = true;
     o << "<table><tr><th>step</th><th>chi2/dof</th></tr>";
     for (size_t k = 0; k < r.ladder.size(); ++k) {
       o << "<tr><td style='text-align:left'>" << esc(r.ladder[k].label) << "</td><td>" << fmt(r.ladder[k].chi2Dof)

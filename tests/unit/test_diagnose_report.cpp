@@ -1,0 +1,37 @@
+// The HTML report's error ladder: every step is drawn, also when the model has
+// only its base step (a line of one point draws nothing on its own).
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "estimation/diagnose/report.h"
+
+namespace blurmatch::estimation::diagnose {
+namespace {
+
+// The SVG of the section headed `title`, up to the next heading.
+std::string section(const std::string& page, const std::string& title) {
+  const size_t a = page.find("<h2>" + title + "</h2>");
+  if (a == std::string::npos) return "";
+  const size_t b = page.find("<h2>", a + 4);
+  return page.substr(a, b == std::string::npos ? std::string::npos : b - a);
+}
+
+size_t count(const std::string& s, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = s.find(what); at != std::string::npos; at = s.find(what, at + 1)) ++n;
+  return n;
+}
+
+TEST(DiagnoseReport, TheErrorLadderMarksEveryStep) {
+  for (size_t steps : {1u, 3u}) {
+    DiagnoseResult r;
+    for (size_t k = 0; k < steps; ++k) r.ladder.push_back({k == 0 ? "base" : "+step", {}, 3.0 - k, 1.0});
+    const std::string ladder = section(htmlReport(r, "t"), "Error ladder");
+    ASSERT_FALSE(ladder.empty());
+    EXPECT_EQ(count(ladder, "<circle"), steps) << ladder;
+  }
+}
+
+}  // namespace
+}  // namespace blurmatch::estimation::diagnose
