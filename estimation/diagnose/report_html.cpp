@@ -33,8 +33,8 @@ struct Series {
   std::vector<std::pair<double, double>> pts;
   std::string colour;
   bool line = false;
-  bool markers = false;  // a line's points marked too (a line of one point draws nothing)
   std::string label;
+  bool markers = false;  // a line's points marked too (a line of one point draws nothing)
 };
 
 std::string plot(const std::vector<Series>& series, const std::string& xLabel, const std::string& yLabel,
