@@ -156,18 +156,13 @@ bool ForwardModel::beyondPsf(const ModelCamera& cam, const FrameState<double>& s
                              bool& bright) const {
   PixelRay<double> ray;
   if (!rayAt(cam, st, px.u, px.v, ray)) return false;
-  double s, phi, kappaPx;
-  edgeDistance(ray, px.kind, s, phi, kappaPx);
+  double s, gx, gy, kappaPx;
+  edgeGradient(ray, px.kind, s, gx, gy, kappaPx);
   // The PSF and the ESF's arguments exactly as linearFrom and detail::esf take them.
-  PsfContext<double> pc;
-  pc.depthM = ray.depth;
-  pc.centreDepthM = st.frame[5];
-  pc.exposureUs = st.context.exposureUs;
-  pc.motionFromExposure = st.context.motionFromExposure;
-  pc.speedPxPerUs = st.context.speedPxPerUs;
-  pc.velocityRad = st.context.velocityRad;
-  PsfState<double> psf;
-  for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->psf(st.ep[i], pc, psf);
+  const PsfState<double> psf = psfAt(st, ray.depth, st.frame[5]);
+  const Reach bound = reachBound(psf, px.kind, s, kappaPx, bright);
+  if (bound != Reach::kUndecided) return bound == Reach::kBeyond;
+  const double phi = std::atan2(gy, gx);
   if (px.kind == PixelKind::kDisk) {
     const double sn = std::sin(phi - psf.thetaRad);
     const double varT = psf.rPx * psf.rPx * 0.25 + psf.lPx * psf.lPx * sn * sn / 3.0 +
@@ -180,6 +175,35 @@ bool ForwardModel::beyondPsf(const ModelCamera& cam, const FrameState<double>& s
   if (!(std::abs(s) > support + kBeyondMarginPx)) return false;
   bright = s > 0;
   return true;
+}
+
+ForwardModel::Reach ForwardModel::reachBound(const PsfState<double>& psf, PixelKind kind, double s, double kappaPx,
+                                             bool& bright) {
+  // Over every angle: |cos(phi - theta)| and sin^2 in [0, 1], |cos phi| + |sin phi| in [1, sqrt 2].
+  // The slack covers the exact test's roundoff (the sums in another order).
+  constexpr double kSlack = 1e-9;
+  // l |cos(phi - theta)| lies between 0 and l (l < 0 only from a negative exposure offset).
+  double reachLo = std::max(psf.rPx, 0.0) + std::min(psf.lPx, 0.0), reachHi = std::max(psf.rPx, 0.0) + std::max(psf.lPx, 0.0);
+  if (psf.pixelAperture) reachLo += 0.5, reachHi += 0.5 * std::sqrt(2.0);
+  if (psf.gaussVarPx2 > 1e-8) {
+    const double g = std::sqrt(2.0 * psf.gaussVarPx2) * detail::kGhX.back();
+    reachLo += g, reachHi += g;
+  }
+  double sLo = s, sHi = s;  // the shifted s over every angle
+  if (kind == PixelKind::kDisk) {
+    const double varLo = psf.rPx * psf.rPx * 0.25 + (psf.pixelAperture ? 1.0 / 12.0 : 0.0) + psf.gaussVarPx2;
+    const double varHi = varLo + psf.lPx * psf.lPx / 3.0;
+    const double a = s - kappaPx * varLo * 0.5, b = s - kappaPx * varHi * 0.5;
+    sLo = std::min(a, b), sHi = std::max(a, b);
+  }
+  const double beyond = reachHi + kBeyondMarginPx + kSlack * (1.0 + reachHi);
+  if (sLo > beyond || sHi < -beyond) {
+    bright = sLo > beyond;
+    return Reach::kBeyond;
+  }
+  const double within = reachLo + kBeyondMarginPx - kSlack * (1.0 + reachLo);
+  if (std::max(std::abs(sLo), std::abs(sHi)) <= within) return Reach::kWithin;
+  return Reach::kUndecided;
 }
 
 int ForwardModel::effectIndex(const std::string& name) const {

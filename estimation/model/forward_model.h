@@ -28,6 +28,7 @@
 #include <cmath>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <ceres/rotation.h>
@@ -216,6 +217,10 @@ class ForwardModel {
   // image curvature (0 for the straight sides).
   template <typename T>
   static void edgeDistance(const PixelRay<T>& ray, PixelKind kind, T& s, T& phi, T& kappaPx);
+  // The same without the angle: s, the normal's image direction (gx, gy), not
+  // normalised (phi = atan2(gy, gx)), and the curvature.
+  template <typename T>
+  static void edgeGradient(const PixelRay<T>& ray, PixelKind kind, T& s, T& gx, T& gy, T& kappaPx);
 
   // The marker point seen at pixel (u, v) (marker units) and its depth (m);
   // false if the ray misses the plane (double, for selection and analysis).
@@ -241,6 +246,22 @@ class ForwardModel {
   template <typename T>
   T linearFrom(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind,
                const Geometry<T>& g) const;
+  // The local PSF (the `psf` hooks) at a marker point of that depth.
+  template <typename T>
+  PsfState<T> psfAt(const FrameState<T>& st, const T& depth, const T& centreDepth) const;
+  // The edge spread of an edge pixel at (s, phi, kappa) under the local PSF.
+  template <typename T>
+  static T edgeSpread(PixelKind kind, const T& s, const T& phi, const T& kappaPx, const PsfState<T>& psf);
+  // The `linear` and `gain` hooks on the edge spread e.
+  template <typename T>
+  T photometry(const ModelCamera& cam, const FrameState<T>& st, int u, int v, const T& e) const;
+  // beyondPsf's test bounded over every angle of the edge's normal, without
+  // the angle: |s| (shifted on the disk) beyond the PSF's reach in every
+  // direction (kBeyond, `bright` set), within it in every direction
+  // (kWithin), or either (kUndecided: the angle decides). Exact: kBeyond and
+  // kWithin only where beyondPsf's own test gives that answer.
+  enum class Reach { kWithin, kBeyond, kUndecided };
+  static Reach reachBound(const PsfState<double>& psf, PixelKind kind, double s, double kappaPx, bool& bright);
   template <typename G>
   double predictWithDerivativesIn(const ModelCamera& cam, const Linearization& lin, const G* H, const G* dist,
                                   const ModelPixel& px, double* dFrame, double* const* dSession) const;
@@ -353,13 +374,20 @@ bool ForwardModel::rayThrough(const T* H, const X& x, const X& y, const X* D, Pi
 
 template <typename T>
 void ForwardModel::edgeDistance(const PixelRay<T>& ray, PixelKind kind, T& s, T& phi, T& kappaPx) {
-  using std::abs;
   using std::atan2;
+  T gx, gy;
+  edgeGradient(ray, kind, s, gx, gy, kappaPx);
+  phi = atan2(gy, gx);
+}
+
+template <typename T>
+void ForwardModel::edgeGradient(const PixelRay<T>& ray, PixelKind kind, T& s, T& gx, T& gy, T& kappaPx) {
+  using std::abs;
   using std::sqrt;
   const T &mx = ray.mx, &my = ray.my;
   const T &j00 = ray.J[0], &j01 = ray.J[1], &j10 = ray.J[2], &j11 = ray.J[3];
   // The marker-plane normal: constant on the sides (gx, gy picked from J), the radial one on the disk.
-  T dm, gx, gy, n0, n1;
+  T dm, n0, n1;
   bool curved = false;
   switch (kind) {
     case PixelKind::kSide0: dm = my - 0.5; gx = j10; gy = j11; break;
@@ -377,7 +405,6 @@ void ForwardModel::edgeDistance(const PixelRay<T>& ray, PixelKind kind, T& s, T&
     }
   }
   s = dm / sqrt(gx * gx + gy * gy);
-  phi = atan2(gy, gx);
   kappaPx = T(0.0);
   if (curved) {
     // Image curvature: kappa |det A| / |A t|^3 with A = J^-1, t the marker tangent.
@@ -471,57 +498,70 @@ bool ForwardModel::rayAt(const ModelCamera& cam, const FrameState<T>& st, int u,
 
 template <typename T>
 T ForwardModel::linearAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind) const {
-  Geometry<T> g;
-  if (kind != PixelKind::kInk && kind != PixelKind::kPaper) {
-    PixelRay<T> ray;
-    if (!rayAt(cam, st, u, v, ray)) return T(0.0);
-    edgeDistance(ray, kind, g.s, g.phi, g.kappaPx);
-    g.depth = ray.depth;
-    g.centreDepth = st.frame[5];
+  if (kind == PixelKind::kInk || kind == PixelKind::kPaper) return linearFrom(cam, st, u, v, kind, Geometry<T>());
+  PixelRay<T> ray;
+  if (!rayAt(cam, st, u, v, ray)) return T(0.0);
+  T s, gx, gy, kappaPx;
+  edgeGradient(ray, kind, s, gx, gy, kappaPx);
+  const PsfState<T> psf = psfAt(st, ray.depth, st.frame[5]);
+  if constexpr (std::is_same_v<T, double>) {
+    // Beyond the PSF's reach in every direction: the ESF is 0 or 1 whatever
+    // the angle (a residual's most frequent edge pixel: no arctangent, no ESF).
+    bool bright = false;
+    if (reachBound(psf, kind, s, kappaPx, bright) == Reach::kBeyond) return photometry(cam, st, u, v, T(bright ? 1.0 : 0.0));
   }
-  return linearFrom(cam, st, u, v, kind, g);
+  using std::atan2;
+  return photometry(cam, st, u, v, edgeSpread(kind, s, T(atan2(gy, gx)), kappaPx, psf));
 }
 
 template <typename T>
-T ForwardModel::linearFrom(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind,
-                           const Geometry<T>& g) const {
+PsfState<T> ForwardModel::psfAt(const FrameState<T>& st, const T& depth, const T& centreDepth) const {
+  PsfContext<T> pc;
+  pc.depthM = depth;
+  pc.centreDepthM = centreDepth;
+  pc.exposureUs = st.context.exposureUs;
+  pc.motionFromExposure = st.context.motionFromExposure;
+  pc.speedPxPerUs = st.context.speedPxPerUs;
+  pc.velocityRad = st.context.velocityRad;
+  PsfState<T> psf;
+  for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->psf(st.ep[i], pc, psf);
+  return psf;
+}
+
+template <typename T>
+T ForwardModel::edgeSpread(PixelKind kind, const T& s, const T& phi, const T& kappaPx, const PsfState<T>& psf) {
   using std::abs;
   using std::cos;
   using std::sin;
-  const auto& ep = st.ep;
-  const FrameContext& fc = st.context;
-  T e;
-  if (kind == PixelKind::kInk) {
-    e = T(0.0);
-  } else if (kind == PixelKind::kPaper) {
-    e = T(1.0);
-  } else {
-    PsfContext<T> pc;
-    pc.depthM = g.depth;
-    pc.centreDepthM = g.centreDepth;
-    pc.exposureUs = fc.exposureUs;
-    pc.motionFromExposure = fc.motionFromExposure;
-    pc.speedPxPerUs = fc.speedPxPerUs;
-    pc.velocityRad = fc.velocityRad;
-    PsfState<T> psf;
-    for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->psf(ep[i], pc, psf);
-    T s = g.s;
-    if (kind == PixelKind::kDisk) {
-      // First order in the curvature: s shifts by -kappa sigma_t^2 / 2.
-      const T sn = sin(g.phi - psf.thetaRad);
-      const T varT = psf.rPx * psf.rPx * 0.25 + psf.lPx * psf.lPx * sn * sn / 3.0 +
-                     T(psf.pixelAperture ? 1.0 / 12.0 : 0.0) + psf.gaussVarPx2;
-      s = s - g.kappaPx * varT * 0.5;
-    }
-    const T a = psf.lPx * abs(cos(g.phi - psf.thetaRad));
-    e = detail::esf(s, psf, detail::valueOf(g.phi), a);
+  T shifted = s;
+  if (kind == PixelKind::kDisk) {
+    // First order in the curvature: s shifts by -kappa sigma_t^2 / 2.
+    const T sn = sin(phi - psf.thetaRad);
+    const T varT = psf.rPx * psf.rPx * 0.25 + psf.lPx * psf.lPx * sn * sn / 3.0 +
+                   T(psf.pixelAperture ? 1.0 / 12.0 : 0.0) + psf.gaussVarPx2;
+    shifted = s - kappaPx * varT * 0.5;
   }
+  const T a = psf.lPx * abs(cos(phi - psf.thetaRad));
+  return detail::esf(shifted, psf, detail::valueOf(phi), a);
+}
+
+template <typename T>
+T ForwardModel::photometry(const ModelCamera& cam, const FrameState<T>& st, int u, int v, const T& e) const {
+  const auto& ep = st.ep;
   T value = e;
   for (size_t i = 0; i < effects_.size(); ++i)
     if (effects_[i]->linear(ep[i], e, value)) break;
   PixelContext xc{double(u), double(v), cam.width, cam.height, cam.cx, cam.cy, cam.fullScale};
   for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->gain(ep[i], xc, value);
   return value;
+}
+
+template <typename T>
+T ForwardModel::linearFrom(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelKind kind,
+                           const Geometry<T>& g) const {
+  if (kind == PixelKind::kInk) return photometry(cam, st, u, v, T(0.0));
+  if (kind == PixelKind::kPaper) return photometry(cam, st, u, v, T(1.0));
+  return photometry(cam, st, u, v, edgeSpread(kind, g.s, g.phi, g.kappaPx, psfAt(st, g.depth, g.centreDepth)));
 }
 
 template <typename T>
