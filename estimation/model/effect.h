@@ -39,6 +39,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <ceres/jet.h>
@@ -121,6 +122,11 @@ class Effect {
   // Default: the initial/neutral values.
   virtual std::vector<std::vector<double>> starts(double typicalDepthM) const;
 
+  // The per-pixel hooks the effect defines (EffectBase: the templates it
+  // declares itself): the forward model calls only those.
+  enum Hook : unsigned { kPsfHook = 1, kLinearHook = 2, kGainHook = 4, kResponseHook = 8 };
+  virtual unsigned hooks() const = 0;
+
   // The hooks, for double and for Jet (implemented by EffectBase from the templates).
   virtual void distortion(const double* p, double* coeffs) const = 0;
   virtual void distortion(const Jet* p, Jet* coeffs) const = 0;
@@ -172,6 +178,20 @@ class EffectBase : public Effect {
   bool taps(const Jet* p, std::vector<Tap<Jet>>& o) const final { return self().tapsT(p, o); }
   void response(const double* p, double fs, double& v) const final { self().responseT(p, fs, v); }
   void response(const Jet* p, double fs, Jet& v) const final { self().responseT(p, fs, v); }
+
+  unsigned hooks() const final {
+    // A hook the Derived class declares has Derived's member type, a default EffectBase's.
+    using B = EffectBase;
+    unsigned h = 0;
+    if (!std::is_same_v<decltype(&Derived::template psfT<double>), decltype(&B::template psfT<double>)>) h |= kPsfHook;
+    if (!std::is_same_v<decltype(&Derived::template linearT<double>), decltype(&B::template linearT<double>)>)
+      h |= kLinearHook;
+    if (!std::is_same_v<decltype(&Derived::template gainT<double>), decltype(&B::template gainT<double>)>)
+      h |= kGainHook;
+    if (!std::is_same_v<decltype(&Derived::template responseT<double>), decltype(&B::template responseT<double>)>)
+      h |= kResponseHook;
+    return h;
+  }
 
  private:
   const Derived& self() const { return static_cast<const Derived&>(*this); }

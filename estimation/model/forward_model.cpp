@@ -31,6 +31,12 @@ Expected<ForwardModel> ForwardModel::create(const std::vector<std::string>& extr
       m.frameOffset_.push_back(-1);
       m.sessionBlock_.push_back(-1);
     }
+    const unsigned hooks = effect->hooks();
+    const int index = static_cast<int>(m.effects_.size());
+    if (hooks & Effect::kPsfHook) m.psfHooks_.push_back(index);
+    if (hooks & Effect::kLinearHook) m.linearHooks_.push_back(index);
+    if (hooks & Effect::kGainHook) m.gainHooks_.push_back(index);
+    if (hooks & Effect::kResponseHook) m.responseHooks_.push_back(index);
     m.effects_.push_back(std::shared_ptr<const Effect>(std::move(effect)));
   }
   return m;

@@ -269,6 +269,7 @@ class ForwardModel {
   bool rayAt(const ModelCamera& cam, const FrameState<T>& st, int u, int v, PixelRay<T>& ray) const;
   std::vector<std::shared_ptr<const Effect>> effects_;
   std::vector<int> frameOffset_, sessionBlock_;
+  std::vector<int> psfHooks_, linearHooks_, gainHooks_, responseHooks_;  // the effects with each per-pixel hook
   int frameCount_ = kPoseParams;
   int sessionBlocks_ = 0;
   std::vector<int> sessionSize_;
@@ -524,7 +525,7 @@ PsfState<T> ForwardModel::psfAt(const FrameState<T>& st, const T& depth, const T
   pc.speedPxPerUs = st.context.speedPxPerUs;
   pc.velocityRad = st.context.velocityRad;
   PsfState<T> psf;
-  for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->psf(st.ep[i], pc, psf);
+  for (int i : psfHooks_) effects_[i]->psf(st.ep[i], pc, psf);
   return psf;
 }
 
@@ -549,10 +550,10 @@ template <typename T>
 T ForwardModel::photometry(const ModelCamera& cam, const FrameState<T>& st, int u, int v, const T& e) const {
   const auto& ep = st.ep;
   T value = e;
-  for (size_t i = 0; i < effects_.size(); ++i)
+  for (int i : linearHooks_)
     if (effects_[i]->linear(ep[i], e, value)) break;
   PixelContext xc{double(u), double(v), cam.width, cam.height, cam.cx, cam.cy, cam.fullScale};
-  for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->gain(ep[i], xc, value);
+  for (int i : gainHooks_) effects_[i]->gain(ep[i], xc, value);
   return value;
 }
 
@@ -600,7 +601,7 @@ T ForwardModel::predictLinear(const ModelCamera& cam, const FrameState<T>& st, c
 
 template <typename T>
 T ForwardModel::respond(const ModelCamera& cam, const FrameState<T>& st, T value) const {
-  for (size_t i = 0; i < effects_.size(); ++i) effects_[i]->response(st.ep[i], cam.fullScale, value);
+  for (int i : responseHooks_) effects_[i]->response(st.ep[i], cam.fullScale, value);
   return value;
 }
 

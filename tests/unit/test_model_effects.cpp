@@ -68,10 +68,15 @@ Expected<ForwardModel> modelWith(const Effect& e) {
   return ForwardModel::create(extra);
 }
 
-double predict(const ForwardModel& m, const Params& p, const ModelPixel& px) {
+double predict(const ForwardModel& m, const Params& p, const ModelPixel& px, const FrameContext& fc = {}) {
   std::vector<const double*> s;
   for (const auto& b : p.session) s.push_back(b.data());
-  return m.predict(fixture().cam, FrameContext{}, p.frame.data(), s.data(), px);
+  return m.predict(fixture().cam, fc, p.frame.data(), s.data(), px);
+}
+
+// An exposure-tied motion for the effects that need one, else none.
+FrameContext contextFor(const Effect& e) {
+  return e.needsExposureMotion() ? FrameContext{8000.0, true, 2e-4, 0.4} : FrameContext{};
 }
 
 class EveryEffect : public ::testing::TestWithParam<std::string> {};
@@ -119,6 +124,7 @@ TEST_P(EveryEffect, DerivativesMatchFiniteDifferences) {
   const Params p = paramsOf(*m, fixture().pose);
   const int idx = m->effectIndex(GetParam());
   const auto specs = (*e)->params();
+  const FrameContext fc = contextFor(**e);
   // (block, index) of each of the effect's parameters and of the pose's.
   std::vector<std::tuple<int, int, double>> targets;  // block -1 = frame
   for (size_t k = 0; k < specs.size(); ++k) {
@@ -126,8 +132,9 @@ TEST_P(EveryEffect, DerivativesMatchFiniteDifferences) {
     else targets.emplace_back(m->sessionBlock(idx), static_cast<int>(k), specs[k].step);
   }
   for (int k = 0; k < kPoseParams; ++k) targets.emplace_back(-1, k, k < 3 ? 1e-6 : 1e-7);
-  int nonZero = 0;
-  for (const auto& [block, k, step] : targets) {
+  int nonZero = 0;  // derivatives of the effect's own parameters that are not zero
+  for (size_t t = 0; t < targets.size(); ++t) {
+    const auto& [block, k, step] = targets[t];
     // Jets: seed the one parameter.
     std::vector<Jet> frame(p.frame.size());
     for (size_t i = 0; i < frame.size(); ++i) frame[i] = Jet(p.frame[i]);
@@ -140,16 +147,16 @@ TEST_P(EveryEffect, DerivativesMatchFiniteDifferences) {
     std::vector<const Jet*> sp;
     for (const auto& b : session) sp.push_back(b.data());
     for (const auto& px : fixture().pixels) {
-      const Jet j = m->predict(fixture().cam, FrameContext{}, frame.data(), sp.data(), px);
+      const Jet j = m->predict(fixture().cam, fc, frame.data(), sp.data(), px);
       Params plus = p, minus = p;
       if (block < 0) plus.frame[k] += step, minus.frame[k] -= step;
       else plus.session[block][k] += step, minus.session[block][k] -= step;
-      const double fd = (predict(*m, plus, px) - predict(*m, minus, px)) / (2 * step);
+      const double fd = (predict(*m, plus, px, fc) - predict(*m, minus, px, fc)) / (2 * step);
       EXPECT_NEAR(j.v[0], fd, 2e-3 * std::abs(fd) + 2e-4 * (1 + std::abs(j.a)) )
           << GetParam() << " param " << k << " (block " << block << ") at pixel " << px.u << "," << px.v << " kind "
           << int(px.kind);
-      EXPECT_NEAR(j.a, predict(*m, p, px), 1e-9);
-      if (std::abs(j.v[0]) > 1e-6) ++nonZero;
+      EXPECT_NEAR(j.a, predict(*m, p, px, fc), 1e-9);
+      if (t < specs.size() && std::abs(j.v[0]) > 1e-6) ++nonZero;
     }
   }
   if (!specs.empty()) EXPECT_GT(nonZero, 0) << "no parameter of " << GetParam() << " changes any prediction";
@@ -165,8 +172,7 @@ TEST_P(EveryEffect, LinearizationMatchesJets) {
   const Params p = paramsOf(*m, fixture().pose);
   std::vector<const double*> sp;
   for (const auto& b : p.session) sp.push_back(b.data());
-  FrameContext fc;  // an exposure-tied motion for the effects that need one
-  if ((*e)->needsExposureMotion()) fc = {8000.0, true, 2e-4, 0.4};
+  const FrameContext fc = contextFor(**e);
   ForwardModel::Linearization lin;
   if (!m->linearize(fixture().cam, fc, p.frame.data(), sp.data(), lin)) {
     EXPECT_TRUE(lin.state.mixed) << GetParam() << " is left to the generic Jets without a reason";
