@@ -15,7 +15,9 @@
 //
 // The hooks are templates in the effect class (one body for double and for the
 // Ceres Jets the fit differentiates with): derive from EffectBase<YourClass> and
-// define only the hooks you need, as `template <typename T> void psfT(...) const`.
+// define only the hooks you need, as `template <typename T> void psfT(...) const`
+// (EffectBase finds which ones the class declares: the per-pixel hooks of the
+// others are not called at all).
 //
 // Checklist: adding an effect (built in or your own)
 //   1. Write one file with one class deriving from EffectBase<Class>: name(),
