@@ -45,8 +45,15 @@ std::string plot(const std::vector<Series>& series, const std::string& xLabel, c
       if (std::isfinite(x) && std::isfinite(y)) x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y),
                                                 y1 = std::max(y1, y);
   if (x0 > x1) return "<p>(no data)</p>";
-  if (x1 - x0 < 1e-9) x1 = x0 + 1;
-  if (y1 - y0 < 1e-9) y1 = y0 + 1;
+  // A degenerate range (one point, or all equal) is widened around its value, which then sits mid-plot.
+  auto widen = [](double& lo, double& hi) {
+    if (hi - lo >= 1e-9) return;
+    const double half = std::max(0.5, 0.1 * std::abs(lo));
+    const double mid = 0.5 * (lo + hi);
+    lo = mid - half, hi = mid + half;
+  };
+  widen(x0, x1);
+  widen(y0, y1);
   const double pad = 0.05 * (y1 - y0);
   y0 -= pad, y1 += pad;
   const int ml = 50, mb = 34, mt = 10, mr = 10;
@@ -75,14 +82,11 @@ std::string plot(const std::vector<Series>& series, const std::string& xLabel, c
         if (std::isfinite(x) && std::isfinite(y)) o << X(x) << "," << Y(y) << " ";
       o << "'/>";
     }
-    if (s.line && s.markers) {
+    if (!s.line || s.markers) {  // a scatter's dots, or a line's markers (larger)
+      const char* radius = s.line ? "3" : "1.6";
       for (const auto& [x, y] : s.pts)
         if (std::isfinite(x) && std::isfinite(y))
-          o << "<circle cx='" << X(x) << "' cy='" << Y(y) << "' r='3' fill='" << s.colour << "'/>";
-    } else if (!s.line) {
-      for (const auto& [x, y] : s.pts)
-        if (std::isfinite(x) && std::isfinite(y))
-          o << "<circle cx='" << X(x) << "' cy='" << Y(y) << "' r='1.6' fill='" << s.colour << "'/>";
+          o << "<circle cx='" << X(x) << "' cy='" << Y(y) << "' r='" << radius << "' fill='" << s.colour << "'/>";
     }
     if (!s.label.empty())
       o << "<text x='" << ml + 6 << "' y='" << mt + 12 + 12 * legend++ << "' font-size='10' fill='" << s.colour

@@ -1,5 +1,7 @@
 // The HTML report's error ladder: every step is drawn, also when the model has
-// only its base step (a line of one point draws nothing on its own).
+// only its base step (a line of one point draws nothing on its own), and a
+// single step sits in the middle of its plot.
+#include <cmath>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -31,6 +33,25 @@ TEST(DiagnoseReport, TheErrorLadderMarksEveryStep) {
     ASSERT_FALSE(ladder.empty());
     EXPECT_EQ(count(ladder, "<circle"), steps) << ladder;
   }
+}
+
+// The number after `key='` in s (from `from`), NaN if absent.
+double attribute(const std::string& s, const std::string& key, size_t from = 0) {
+  const size_t a = s.find(key + "='", from);
+  return a == std::string::npos ? std::nan("") : std::stod(s.substr(a + key.size() + 2));
+}
+
+TEST(DiagnoseReport, AOnePointLadderSitsMidPlot) {
+  DiagnoseResult r;
+  r.ladder.push_back({"base", {}, 18.3, 2.0});
+  const std::string ladder = section(htmlReport(r, "t"), "Error ladder");
+  const size_t rect = ladder.find("<rect"), circle = ladder.find("<circle");
+  ASSERT_NE(rect, std::string::npos);
+  ASSERT_NE(circle, std::string::npos);
+  const double x = attribute(ladder, "x", rect), y = attribute(ladder, "y", rect);
+  const double w = attribute(ladder, "width", rect), h = attribute(ladder, "height", rect);
+  EXPECT_NEAR(attribute(ladder, "cx", circle), x + w / 2, 1.0) << ladder;
+  EXPECT_NEAR(attribute(ladder, "cy", circle), y + h / 2, 1.0) << ladder;
 }
 
 }  // namespace
