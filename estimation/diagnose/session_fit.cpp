@@ -451,6 +451,20 @@ std::vector<double> predictFrame(const ForwardModel& model, const ModelCamera& c
   return out;
 }
 
+namespace {
+// Frame f's chi2 at `params` (the pixels' sigmas as assigned).
+double frameChi2(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, const ModelParams& params,
+                 size_t f) {
+  const auto pred = predictFrame(model, cam, frame, params, f);
+  double chi2 = 0;
+  for (size_t i = 0; i < pred.size(); ++i) {
+    const double z = (frame.pixels[i].value - pred[i]) / frame.pixels[i].sigma;
+    chi2 += z * z;
+  }
+  return chi2;
+}
+}  // namespace
+
 ModelParams startParams(const ForwardModel& model, const ForwardModel& previousModel, const ModelParams& previous) {
   ModelParams p;
   for (const auto& prevFrame : previous.frames) {
@@ -568,13 +582,7 @@ ModelParams stepFrames(const ForwardModel& model, const ModelCamera& cam, const 
     ModelParams one;
     one.frames = {stepped};
     one.session = start.session;
-    const auto pred = predictFrame(model, cam, frames[f], one, 0);
-    double chi2 = 0;
-    for (size_t i = 0; i < pred.size(); ++i) {
-      const double z = (frames[f].pixels[i].value - pred[i]) / frames[f].pixels[i].sigma;
-      chi2 += z * z;
-    }
-    if (chi2 < g(P, P)) out.frames[f] = std::move(stepped);
+    if (frameChi2(model, cam, frames[f], one, 0) < g(P, P)) out.frames[f] = std::move(stepped);
   });
   return out;
 }
@@ -582,13 +590,7 @@ ModelParams stepFrames(const ForwardModel& model, const ModelCamera& cam, const 
 double chi2At(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
               const ModelParams& params, int threads) {
   std::vector<double> chi2(frames.size(), 0.0);
-  parallelFor(frames.size(), threads, [&](size_t f) {
-    const auto pred = predictFrame(model, cam, frames[f], params, f);
-    for (size_t i = 0; i < pred.size(); ++i) {
-      const double z = (frames[f].pixels[i].value - pred[i]) / frames[f].pixels[i].sigma;
-      chi2[f] += z * z;
-    }
-  });
+  parallelFor(frames.size(), threads, [&](size_t f) { chi2[f] = frameChi2(model, cam, frames[f], params, f); });
   double sum = 0;
   for (double c : chi2) sum += c;
   return sum;
