@@ -373,18 +373,10 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
     std::set<std::string> inModel(result.model.begin(), result.model.end());
     Prepared subset;
     subset.cam = p.cam;
-    ModelParams subsetParams;
-    subsetParams.session = fit.params.session;
-    for (size_t f : candidateFrameIndices(p.frames.size(), options.candidateFrames)) {
-      subset.frames.push_back(p.frames[f]);
-      subsetParams.frames.push_back(fit.params.frames[f]);
-    }
-    // The model on the subset, as fitted (no iteration: its chi2, counts and BIC there).
-    FitOptions evaluateOnly = options.fit;
-    evaluateOnly.maxIterations = 0;
-    const SessionFit base0 = subset.frames.size() == p.frames.size()
-                                 ? fit
-                                 : fitSession(model, p.cam, subset.frames, subsetParams, evaluateOnly);
+    const std::vector<size_t> picked = candidateFrameIndices(p.frames.size(), options.candidateFrames);
+    for (size_t f : picked) subset.frames.push_back(p.frames[f]);
+    // The model on the subset, as fitted (its chi2, counts and BIC there).
+    const SessionFit base0 = subset.frames.size() == p.frames.size() ? fit : restrictFit(model, p.frames, fit, picked);
     result.candidateFrames = static_cast<int>(subset.frames.size());
     result.candidateBaseChi2Dof = base0.chi2Dof;
     const double dof0 = static_cast<double>(base0.residualCount - base0.parameterCount);

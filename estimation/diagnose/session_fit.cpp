@@ -788,6 +788,41 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
 
 namespace blurmatch::estimation::diagnose {
 
+SessionFit restrictFit(const ForwardModel& model, const std::vector<FitFrame>& frames, const SessionFit& fit,
+                       const std::vector<size_t>& picked) {
+  SessionFit out;
+  out.converged = fit.converged;
+  out.message = "the fit restricted to " + std::to_string(picked.size()) + " frames";
+  out.params.session = fit.params.session;
+  out.sigmas.session = fit.sigmas.session;
+  int freeCount = 0;
+  for (const auto& b : fit.params.session) freeCount += static_cast<int>(b.size());
+  double sumSq = 0;
+  for (size_t f : picked) {
+    out.params.frames.push_back(fit.params.frames.at(f));
+    out.sigmas.frames.push_back(fit.sigmas.frames.at(f));
+    out.residualsDn.push_back(fit.residualsDn.at(f));
+    out.predictedDn.push_back(fit.predictedDn.at(f));
+    const auto& pixels = frames.at(f).pixels;
+    const auto& res = fit.residualsDn[f];
+    for (size_t i = 0; i < pixels.size(); ++i) {
+      const double z = res[i] / pixels[i].sigma;
+      out.chi2 += z * z;
+      out.logVarSum += 2.0 * std::log(pixels[i].sigma);
+      sumSq += res[i] * res[i];
+    }
+    out.residualCount += static_cast<int64_t>(pixels.size());
+    freeCount += model.frameParamCount() - static_cast<int>(fixedFrameParams(model, frames[f]).size());
+  }
+  out.parameterCount = freeCount;
+  const double dof = std::max<double>(1.0, static_cast<double>(out.residualCount - freeCount));
+  out.chi2Dof = out.chi2 / dof;
+  out.rmsDn = out.residualCount > 0 ? std::sqrt(sumSq / out.residualCount) : 0;
+  out.bic = out.chi2 + out.logVarSum +
+            freeCount * std::log(std::max<double>(2.0, static_cast<double>(out.residualCount)));
+  return out;
+}
+
 SessionFit fitSessionFramesFirst(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
                                  const ModelParams& start, const FitOptions& options) {
   if (model.sessionBlockCount() == 0) return fitSession(model, cam, frames, start, options);

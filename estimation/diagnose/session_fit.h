@@ -64,6 +64,13 @@ struct SessionFit {
   std::vector<std::vector<double>> predictedDn;
 };
 
+// `fit` (of `model` over `frames`) restricted to the frames `picked`: their
+// parameters, residuals and the statistics over their pixels (chi2, counts,
+// BIC), exactly as a fit of those frames that takes no step would give them,
+// without its Jacobians. The sigmas are the whole fit's.
+SessionFit restrictFit(const model::ForwardModel& model, const std::vector<FitFrame>& frames, const SessionFit& fit,
+                       const std::vector<size_t>& picked);
+
 // Starting values for `model`: the frame blocks from `previous` (another
 // model's, mapped by effect and parameter name), the rest from each effect's start values.
 ModelParams startParams(const model::ForwardModel& model, const model::ForwardModel& previousModel,
