@@ -316,13 +316,13 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
 
   // The base model: sigmas from the start, one LM step a frame (most of the
   // way from the estimates: a fifth of the cost, against a thousandth for the
-  // next), sigmas from there (held fixed from here), fit.
+  // next), sigmas from there (held fixed from here; from the predictions the
+  // step was judged by), fit.
   if (options.progress) options.progress("fitting the model", 0, 1);
   assignSigmas(base, p.cam, result.noise, p.start, p.frames, options.fit.threads);
   ModelParams stepped = p.start;
   if (options.fit.maxIterations > 0) {
-    stepped = stepFrames(base, p.cam, p.frames, p.start, options.fit.threads);
-    assignSigmas(base, p.cam, result.noise, stepped, p.frames, options.fit.threads);
+    stepped = stepFrames(base, p.cam, p.frames, p.start, options.fit.threads, &result.noise);
   }
   SessionFit baseFit = fitSession(base, p.cam, p.frames, stepped, options.fit);
   result.ladder.push_back({"base", base.names(), baseFit.chi2Dof, baseFit.rmsDn});

@@ -452,10 +452,8 @@ std::vector<double> predictFrame(const ForwardModel& model, const ModelCamera& c
 }
 
 namespace {
-// Frame f's chi2 at `params` (the pixels' sigmas as assigned).
-double frameChi2(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, const ModelParams& params,
-                 size_t f) {
-  const auto pred = predictFrame(model, cam, frame, params, f);
+// A frame's chi2 for the predictions `pred` (the pixels' sigmas as assigned).
+double chi2Of(const FitFrame& frame, const std::vector<double>& pred) {
   double chi2 = 0;
   for (size_t i = 0; i < pred.size(); ++i) {
     const double z = (frame.pixels[i].value - pred[i]) / frame.pixels[i].sigma;
@@ -549,8 +547,8 @@ void matchOutputLevels(const ForwardModel& model, const ForwardModel& previousMo
   }
 }
 
-ModelParams stepFrames(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
-                       const ModelParams& start, int threads) {
+ModelParams stepFrames(const ForwardModel& model, const ModelCamera& cam, std::vector<FitFrame>& frames,
+                       const ModelParams& start, int threads, const model::NoiseModel* noise) {
   ModelParams out = start;
   const int pf = model.frameParamCount();
   std::vector<double> lower(pf, -std::numeric_limits<double>::infinity());
@@ -582,7 +580,11 @@ ModelParams stepFrames(const ForwardModel& model, const ModelCamera& cam, const 
     ModelParams one;
     one.frames = {stepped};
     one.session = start.session;
-    if (frameChi2(model, cam, frames[f], one, 0) < g(P, P)) out.frames[f] = std::move(stepped);
+    const auto pred = predictFrame(model, cam, frames[f], one, 0);
+    if (!(chi2Of(frames[f], pred) < g(P, P))) return;  // the sigmas at the start stay
+    out.frames[f] = std::move(stepped);
+    if (noise)
+      for (size_t i = 0; i < pred.size(); ++i) frames[f].pixels[i].sigma = noise->sigmaDn(pred[i]);
   });
   return out;
 }
@@ -590,7 +592,8 @@ ModelParams stepFrames(const ForwardModel& model, const ModelCamera& cam, const 
 double chi2At(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
               const ModelParams& params, int threads) {
   std::vector<double> chi2(frames.size(), 0.0);
-  parallelFor(frames.size(), threads, [&](size_t f) { chi2[f] = frameChi2(model, cam, frames[f], params, f); });
+  parallelFor(frames.size(), threads,
+              [&](size_t f) { chi2[f] = chi2Of(frames[f], predictFrame(model, cam, frames[f], params, f)); });
   double sum = 0;
   for (double c : chi2) sum += c;
   return sum;

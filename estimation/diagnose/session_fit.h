@@ -109,9 +109,12 @@ void matchOutputLevels(const model::ForwardModel& model, const model::ForwardMod
 // parameters held), the step Ceres's first iteration takes (its first trust
 // region, the bounds by projection), kept where it lowers the frame's chi2:
 // one Jacobian and one residual evaluation a frame, where one iteration of
-// fitSession takes two of each and the fit's statistics.
+// fitSession takes two of each and the fit's statistics. Then, with `noise`,
+// each pixel's sigma is assigned at the parameters returned (as assignSigmas
+// would, from the predictions the step was judged by).
 ModelParams stepFrames(const model::ForwardModel& model, const model::ModelCamera& cam,
-                       const std::vector<FitFrame>& frames, const ModelParams& start, int threads = 2);
+                       std::vector<FitFrame>& frames, const ModelParams& start, int threads = 2,
+                       const model::NoiseModel* noise = nullptr);
 
 // chi2 of `model` at `params` over `frames` (the residuals alone, no fit).
 double chi2At(const model::ForwardModel& model, const model::ModelCamera& cam, const std::vector<FitFrame>& frames,
