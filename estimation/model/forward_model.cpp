@@ -189,7 +189,8 @@ ForwardModel::Reach ForwardModel::reachBound(const PsfState<double>& psf, PixelK
   // The slack covers the exact test's roundoff (the sums in another order).
   constexpr double kSlack = 1e-9;
   // l |cos(phi - theta)| lies between 0 and l (l < 0 only from a negative exposure offset).
-  double reachLo = std::max(psf.rPx, 0.0) + std::min(psf.lPx, 0.0), reachHi = std::max(psf.rPx, 0.0) + std::max(psf.lPx, 0.0);
+  const double r = std::max(psf.rPx, 0.0);
+  double reachLo = r + std::min(psf.lPx, 0.0), reachHi = r + std::max(psf.lPx, 0.0);
   if (psf.pixelAperture) reachLo += 0.5, reachHi += 0.5 * std::sqrt(2.0);
   if (psf.gaussVarPx2 > 1e-8) {
     const double g = std::sqrt(2.0 * psf.gaussVarPx2) * detail::kGhX.back();

@@ -180,8 +180,9 @@ class ForwardModel {
   // than kBeyondMarginPx: the ESF there is exactly 1 (`bright`) or 0 and
   // depends on neither the geometry nor the PSF (the disk * segment * box has
   // compact support, and the Gaussian's quadrature nodes reach 3.44 k), so
-  // predictWithDerivatives predicts it as a plateau, without the geometry's Jets.
-  // (A quarter to a half of the band's pixels.)
+  // predictWithDerivatives predicts it as a plateau, without the geometry's Jets
+  // (and the residuals, in double, where reachBound decides it without the
+  // angle). A quarter to a half of the band's pixels.
   static constexpr double kBeyondMarginPx = 1e-6;
   bool beyondPsf(const ModelCamera& cam, const FrameState<double>& st, const ModelPixel& px, bool& bright) const;
 
@@ -509,7 +510,8 @@ T ForwardModel::linearAt(const ModelCamera& cam, const FrameState<T>& st, int u,
     // Beyond the PSF's reach in every direction: the ESF is 0 or 1 whatever
     // the angle (a residual's most frequent edge pixel: no arctangent, no ESF).
     bool bright = false;
-    if (reachBound(psf, kind, s, kappaPx, bright) == Reach::kBeyond) return photometry(cam, st, u, v, T(bright ? 1.0 : 0.0));
+    if (reachBound(psf, kind, s, kappaPx, bright) == Reach::kBeyond)
+      return photometry(cam, st, u, v, T(bright ? 1.0 : 0.0));
   }
   using std::atan2;
   return photometry(cam, st, u, v, edgeSpread(kind, s, T(atan2(gy, gx)), kappaPx, psf));

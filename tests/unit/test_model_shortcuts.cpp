@@ -54,7 +54,8 @@ TEST_P(Shortcuts, MatchTheFullPrediction) {
     for (size_t k = 0; k < jf.size(); ++k) jf[k].v[k] = 1;
     const Jet full = m->predict(cam, FrameContext{}, jf.data(), static_cast<const Jet* const*>(nullptr), px);
     if (full.a > 12.0 + 1e-9 && full.a < 180.0 - 1e-9) ++ramp;
-    ASSERT_NEAR(fast, full.a, 1e-11 * (1 + std::abs(full.a))) << "pixel " << px.u << "," << px.v << " kind " << int(px.kind);
+    ASSERT_NEAR(fast, full.a, 1e-11 * (1 + std::abs(full.a)))
+        << "pixel " << px.u << "," << px.v << " kind " << int(px.kind);
     ASSERT_NEAR(withDerivatives, full.a, 1e-11 * (1 + std::abs(full.a))) << "pixel " << px.u << "," << px.v;
     for (size_t k = 0; k < frame.size(); ++k)
       ASSERT_NEAR(dFrame[k], full.v[k], 1e-7 * (1 + std::abs(full.v[k])))
