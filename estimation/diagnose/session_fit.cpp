@@ -452,6 +452,17 @@ std::vector<double> predictFrame(const ForwardModel& model, const ModelCamera& c
 }
 
 namespace {
+// The fit's parameter count, chi2/dof, rms and BIC from its chi2, logVarSum,
+// residualCount, the free parameters and the residuals' sum of squares (DN^2).
+void setStatistics(SessionFit& fit, int freeCount, double sumSq) {
+  fit.parameterCount = freeCount;
+  const double dof = std::max<double>(1.0, static_cast<double>(fit.residualCount - freeCount));
+  fit.chi2Dof = fit.chi2 / dof;
+  fit.rmsDn = fit.residualCount > 0 ? std::sqrt(sumSq / fit.residualCount) : 0;
+  fit.bic = fit.chi2 + fit.logVarSum +
+            freeCount * std::log(std::max<double>(2.0, static_cast<double>(fit.residualCount)));
+}
+
 // A frame's chi2 for the predictions `pred` (the pixels' sigmas as assigned).
 double chi2Of(const FitFrame& frame, const std::vector<double>& pred) {
   double chi2 = 0;
@@ -767,12 +778,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     fit.residualCount += static_cast<int64_t>(frames[f].pixels.size());
     if (t.schur.size() > 0) schur += t.schur;
   }
-  fit.parameterCount = freeCount;
-  const double dof = std::max<double>(1.0, static_cast<double>(fit.residualCount - freeCount));
-  fit.chi2Dof = fit.chi2 / dof;
-  fit.rmsDn = fit.residualCount > 0 ? std::sqrt(sumSq / fit.residualCount) : 0;
-  fit.bic = fit.chi2 + fit.logVarSum +
-            freeCount * std::log(std::max<double>(2.0, static_cast<double>(fit.residualCount)));
+  setStatistics(fit, freeCount, sumSq);
   const double scale = std::sqrt(std::max(1.0, fit.chi2Dof));
   for (auto& fs : fit.sigmas.frames)
     for (double& s : fs) s *= scale;
@@ -817,12 +823,7 @@ SessionFit restrictFit(const ForwardModel& model, const std::vector<FitFrame>& f
     out.residualCount += static_cast<int64_t>(pixels.size());
     freeCount += model.frameParamCount() - static_cast<int>(fixedFrameParams(model, frames[f]).size());
   }
-  out.parameterCount = freeCount;
-  const double dof = std::max<double>(1.0, static_cast<double>(out.residualCount - freeCount));
-  out.chi2Dof = out.chi2 / dof;
-  out.rmsDn = out.residualCount > 0 ? std::sqrt(sumSq / out.residualCount) : 0;
-  out.bic = out.chi2 + out.logVarSum +
-            freeCount * std::log(std::max<double>(2.0, static_cast<double>(out.residualCount)));
+  setStatistics(out, freeCount, sumSq);
   return out;
 }
 
