@@ -170,10 +170,7 @@ bool ForwardModel::beyondPsf(const ModelCamera& cam, const FrameState<double>& s
   if (bound != Reach::kUndecided) return bound == Reach::kBeyond;
   const double phi = std::atan2(gy, gx);
   if (px.kind == PixelKind::kDisk) {
-    const double sn = std::sin(phi - psf.thetaRad);
-    const double varT = psf.rPx * psf.rPx * 0.25 + psf.lPx * psf.lPx * sn * sn / 3.0 +
-                        (psf.pixelAperture ? 1.0 / 12.0 : 0.0) + psf.gaussVarPx2;
-    s -= kappaPx * varT * 0.5;
+    s -= kappaPx * tangentVariance(psf, std::sin(phi - psf.thetaRad)) * 0.5;
   }
   double support = std::max(psf.rPx, 0.0) + psf.lPx * std::abs(std::cos(phi - psf.thetaRad));
   if (psf.pixelAperture) support += 0.5 * (std::abs(std::cos(phi)) + std::abs(std::sin(phi)));
@@ -198,8 +195,7 @@ ForwardModel::Reach ForwardModel::reachBound(const PsfState<double>& psf, PixelK
   }
   double sLo = s, sHi = s;  // the shifted s over every angle
   if (kind == PixelKind::kDisk) {
-    const double varLo = psf.rPx * psf.rPx * 0.25 + (psf.pixelAperture ? 1.0 / 12.0 : 0.0) + psf.gaussVarPx2;
-    const double varHi = varLo + psf.lPx * psf.lPx / 3.0;
+    const double varLo = tangentVariance(psf, 0.0), varHi = tangentVariance(psf, 1.0);
     const double a = s - kappaPx * varLo * 0.5, b = s - kappaPx * varHi * 0.5;
     sLo = std::min(a, b), sHi = std::max(a, b);
   }

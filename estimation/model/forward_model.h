@@ -253,6 +253,13 @@ class ForwardModel {
   // The edge spread of an edge pixel at (s, phi, kappa) under the local PSF.
   template <typename T>
   static T edgeSpread(PixelKind kind, const T& s, const T& phi, const T& kappaPx, const PsfState<T>& psf);
+  // The PSF's variance along an edge (px^2), sn = sin(phi - theta): its
+  // curvature shift on the disk is -kappa times half of it.
+  template <typename T>
+  static T tangentVariance(const PsfState<T>& psf, const T& sn) {
+    return psf.rPx * psf.rPx * 0.25 + psf.lPx * psf.lPx * sn * sn / 3.0 + T(psf.pixelAperture ? 1.0 / 12.0 : 0.0) +
+           psf.gaussVarPx2;
+  }
   // The `linear` and `gain` hooks on the edge spread e.
   template <typename T>
   T photometry(const ModelCamera& cam, const FrameState<T>& st, int u, int v, const T& e) const;
@@ -539,10 +546,7 @@ T ForwardModel::edgeSpread(PixelKind kind, const T& s, const T& phi, const T& ka
   T shifted = s;
   if (kind == PixelKind::kDisk) {
     // First order in the curvature: s shifts by -kappa sigma_t^2 / 2.
-    const T sn = sin(phi - psf.thetaRad);
-    const T varT = psf.rPx * psf.rPx * 0.25 + psf.lPx * psf.lPx * sn * sn / 3.0 +
-                   T(psf.pixelAperture ? 1.0 / 12.0 : 0.0) + psf.gaussVarPx2;
-    shifted = s - kappaPx * varT * 0.5;
+    shifted = s - kappaPx * tangentVariance(psf, T(sin(phi - psf.thetaRad))) * 0.5;
   }
   const T a = psf.lPx * abs(cos(phi - psf.thetaRad));
   return detail::esf(shifted, psf, detail::valueOf(phi), a);
