@@ -237,6 +237,7 @@ SessionFit fitFrom(const ForwardModel& model, const ForwardModel& startModel, co
     if (best.converged || rest.maxIterations <= 0) return best;
     const int before = best.iterations;
     rest.initialTrustRegionRadius = best.trustRegionRadius;  // on from where the screen stopped
+    rest.warm = &best.grams;
     SessionFit f = fitSession(model, p.cam, p.frames, best.params, rest);
     f.iterations += before;
     return f;
@@ -419,6 +420,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       // Going on: from the trust region where the last refit ended.
       FitOptions on = fo;
       on.initialTrustRegionRadius = tr.fit.trustRegionRadius;
+      on.warm = &tr.fit.grams;  // where the last refit stopped (unless its sigmas were others)
       tr.fit = from ? fitSession(tr.model, p.cam, subset.frames, *from, on)
                     : fitFrom(tr.model, model, base0.params, subset, o, typicalDepth);
       tr.iterations += tr.fit.iterations;

@@ -77,11 +77,24 @@ struct FrameResidual {
 // takes from them.
 //
 // `gram` (optional): receives G and the parameters at every Jacobian
-// evaluation, so that the uncertainties after the fit need no Jacobian of their own.
-struct FrameGram {
-  std::vector<double> at;  // the parameter blocks, concatenated
-  Eigen::MatrixXd g;       // [J | r]^T [J | r], J = d residual / d parameters (every block)
-};
+// evaluation, so that the uncertainties after the fit need no Jacobian of
+// their own; `warm` (optional): a previous fit's G for this frame, used instead
+// of an evaluation where it was taken at the same point (FitOptions::warm).
+// FNV-1a over the pixels' positions, kinds, values and sigmas: two fits see the same pixels when it agrees.
+uint64_t pixelsKey(const FitFrame& frame) {
+  uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](const void* p, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  };
+  for (const auto& px : frame.pixels) {
+    const int32_t where[3] = {px.u, px.v, static_cast<int32_t>(px.kind)};
+    mix(where, sizeof where);
+    mix(&px.value, sizeof px.value);
+    mix(&px.sigma, sizeof px.sigma);
+  }
+  return h;
+}
 
 std::vector<double> concatenated(double const* const* params, const std::vector<int32_t>& sizes) {
   std::vector<double> at;
@@ -92,8 +105,10 @@ std::vector<double> concatenated(double const* const* params, const std::vector<
 class FrameCost final : public ceres::CostFunction {
  public:
   FrameCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, int threads, bool compress,
-            FrameGram* gram = nullptr)
-      : model_(model), cam_(cam), frame_(frame), threads_(std::max(1, threads)), gram_(gram) {
+            FrameGram* gram = nullptr, const FrameGram* warm = nullptr)
+      : model_(model), cam_(cam), frame_(frame), threads_(std::max(1, threads)), gram_(gram), warm_(warm) {
+    if (gram_ || warm_) key_ = pixelsKey(frame);
+    if (warm_ && (warm_->model != &model || warm_->pixelsKey != key_ || warm_->at.empty())) warm_ = nullptr;
     auto* generic = new ceres::DynamicAutoDiffCostFunction<FrameResidual, model::kJetStride>(
         new FrameResidual{&model, &cam, &frame, model.sessionBlockCount()});
     generic->AddParameterBlock(model.frameParamCount());
@@ -148,6 +163,12 @@ class FrameCost final : public ceres::CostFunction {
 
   // G = [J | r]^T [J | r] at `params` (every block); false if the model cannot be evaluated there.
   bool gramAt(double const* const* params, Eigen::MatrixXd& g) const {
+    if (warm_ && warm_->at == concatenated(params, parameter_block_sizes())) {
+      g = warm_->g;
+      if (gram_) gram_->at = warm_->at, gram_->g = warm_->g, gram_->model = warm_->model, gram_->pixelsKey = key_;
+      warm_ = nullptr;  // once: the fit goes on from there
+      return true;
+    }
     const size_t n = frame_.pixels.size();
     const int P = params_;
     std::vector<double> r(n);
@@ -171,7 +192,8 @@ class FrameCost final : public ceres::CostFunction {
     g.selfadjointView<Eigen::Lower>().rankUpdate(a.transpose());
     for (int i = 0; i <= P; ++i)
       for (int j = i + 1; j <= P; ++j) g(i, j) = g(j, i);
-    if (gram_) gram_->at = concatenated(params, parameter_block_sizes()), gram_->g = g;
+    if (gram_) gram_->at = concatenated(params, parameter_block_sizes()), gram_->g = g, gram_->model = &model_,
+               gram_->pixelsKey = key_, ++gram_->evaluated;
     return true;
   }
 
@@ -265,6 +287,8 @@ class FrameCost final : public ceres::CostFunction {
   int params_ = 0;
   bool compressed_ = false;
   FrameGram* gram_;
+  mutable const FrameGram* warm_;
+  uint64_t key_ = 0;
   std::unique_ptr<ceres::CostFunction> generic_;
   // The last two residual-only evaluations (one thread evaluates a residual block at a time).
   struct Cached {
@@ -276,8 +300,8 @@ class FrameCost final : public ceres::CostFunction {
 
 // The cost of a frame: compressed for the solver, per pixel for the residuals and uncertainties.
 FrameCost* makeCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, int threads = 1,
-                    bool compress = false, FrameGram* gram = nullptr) {
-  return new FrameCost(model, cam, frame, threads, compress, gram);
+                    bool compress = false, FrameGram* gram = nullptr, const FrameGram* warm = nullptr) {
+  return new FrameCost(model, cam, frame, threads, compress, gram, warm);
 }
 
 // Bounds and fixed parameters of a frame block.
@@ -656,6 +680,9 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
   fit.params = start;
   const int nb = model.sessionBlockCount();
   std::vector<FrameGram> grams(frames.size());  // at each frame's last Jacobian
+  auto warmOf = [&](size_t f) {
+    return options.warm && f < options.warm->size() ? &(*options.warm)[f] : nullptr;
+  };
   bool ok = true;
   ceres::Problem::Options po;
   po.enable_fast_removal = false;
@@ -664,7 +691,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     for (size_t f = 0; f < frames.size(); ++f) {
       std::vector<double*> blocks{fit.params.frames[f].data()};
       for (auto& s : fit.params.session) blocks.push_back(s.data());
-      problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads, true, &grams[f]), nullptr, blocks);
+      problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads, true, &grams[f], warmOf(f)), nullptr, blocks);
       constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
     }
     for (size_t i = 0; i < model.effects().size(); ++i) {
@@ -696,7 +723,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
       std::vector<std::vector<double>> session = fit.params.session;  // held: a copy each
       std::vector<double*> blocks{fit.params.frames[f].data()};
       for (auto& b : session) blocks.push_back(b.data());
-      problem.AddResidualBlock(makeCost(model, cam, frames[f], 1, true, &grams[f]), nullptr, blocks);
+      problem.AddResidualBlock(makeCost(model, cam, frames[f], 1, true, &grams[f], warmOf(f)), nullptr, blocks);
       for (auto& b : session) problem.SetParameterBlockConstant(b.data());
       constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
       const double dof = static_cast<double>(frames[f].pixels.size()) - model.frameParamCount();
@@ -742,7 +769,7 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     if (!grams[f].at.empty() && grams[f].at == concatenated(blocks.data(), sizes)) {
       g = grams[f].g, evaluated = true;
     } else {
-      std::unique_ptr<FrameCost> cost(makeCost(model, cam, frames[f]));
+      std::unique_ptr<FrameCost> cost(makeCost(model, cam, frames[f], 1, false, &grams[f]));
       evaluated = cost->gramAt(blocks.data(), g);
     }
     std::vector<double>& res = fit.residualsDn[f];
@@ -788,8 +815,10 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     for (auto& block : fit.sigmas.session)
       for (double& s : block) s = std::sqrt(std::max(0.0, cov(k, k))) * scale, ++k;
   }
+  for (const auto& g : grams) fit.frameJacobians += g.evaluated;
+  fit.grams = std::move(grams);
   BM_LOG(Fit, Debug) << "session fit (" << fit.residualCount << " px, " << freeCount << " params, "
-                     << fit.iterations << " iterations): chi2/dof " << fit.chi2Dof << ", " << fit.message;
+                     << fit.iterations << " iterations, " << fit.frameJacobians << " frame Jacobians): chi2/dof " << fit.chi2Dof << ", " << fit.message;
   return fit;
 }
 
@@ -833,7 +862,9 @@ SessionFit fitSessionFramesFirst(const ForwardModel& model, const ModelCamera& c
   FitOptions held = options;
   held.holdSession = true;
   const SessionFit first = fitSession(model, cam, frames, start, held);
-  SessionFit fit = fitSession(model, cam, frames, first.params, options);
+  FitOptions joint = options;
+  joint.warm = &first.grams;  // the joint fit's first Jacobians are the held fit's last
+  SessionFit fit = fitSession(model, cam, frames, first.params, joint);
   fit.iterations += first.iterations;
   return fit;
 }

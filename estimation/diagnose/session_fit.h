@@ -10,8 +10,11 @@
 // complement eliminates (DENSE_SCHUR), without them one small problem a frame.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "estimation/model/forward_model.h"
 #include "estimation/model/noise_model.h"
@@ -31,6 +34,18 @@ struct ModelParams {
   std::vector<std::vector<double>> session;
 };
 
+// A frame's Gram matrix G = [J | r]^T [J | r] (r its weighted residuals, J
+// their derivatives with respect to every parameter block), taken at the
+// parameters `at` (the blocks concatenated) of `model`, over the pixels that
+// `pixelsKey` fingerprints (positions, values and sigmas).
+struct FrameGram {
+  std::vector<double> at;
+  Eigen::MatrixXd g;
+  const model::ForwardModel* model = nullptr;
+  uint64_t pixelsKey = 0;
+  int evaluated = 0;  // Jacobians the fit it belongs to evaluated for the frame (not taken from a warm one)
+};
+
 struct FitOptions {
   int maxIterations = 40;
   int threads = 2;
@@ -43,6 +58,11 @@ struct FitOptions {
   // The LM trust region's starting radius (0: Ceres's default): a fit that goes
   // on from another starts from where that one ended (SessionFit::trustRegionRadius).
   double initialTrustRegionRadius = 0;
+  // The Gram matrices a fit that this one goes on from ended with
+  // (SessionFit::grams, the same frames in the same order): a frame's Jacobian
+  // asked for where that fit took its last one, with the same model and the
+  // same pixels and sigmas, is taken from there instead of evaluated again.
+  const std::vector<FrameGram>* warm = nullptr;
 };
 
 
@@ -50,6 +70,7 @@ struct SessionFit {
   bool converged = false;
   std::string message;
   int iterations = 0;  // LM iterations (independent frames: the most any frame took)
+  int64_t frameJacobians = 0;  // frames' Jacobians evaluated (those taken from FitOptions::warm not counted)
   double trustRegionRadius = 0;  // at the end of a joint fit (0 for independent frames)
   ModelParams params;
   ModelParams sigmas;  // 1-sigma, from the Gauss-Newton curvature (scaled up by chi2/dof when > 1)
@@ -62,6 +83,7 @@ struct SessionFit {
   double bic = 0;  // -2 ln L + k ln N = chi2 + logVarSum + k ln N (Gaussian likelihood with the measured noise)
   std::vector<std::vector<double>> residualsDn;  // per frame, per pixel: observed - predicted
   std::vector<std::vector<double>> predictedDn;
+  std::vector<FrameGram> grams;  // per frame, at its last Jacobian (for FitOptions::warm)
 };
 
 // `fit` (of `model` over `frames`) restricted to the frames `picked`: their

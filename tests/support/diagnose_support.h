@@ -12,6 +12,10 @@
 #include <gtest/gtest.h>
 
 #include "estimation/diagnose/diagnose.h"
+#include "estimation/diagnose/session_fit.h"
+#include "estimation/model/effect.h"
+#include "estimation/model/noise_model.h"
+#include "estimation/model/pixel_selection.h"
 #include "hw_sim/renderer.h"
 #include "hw_sim/sensor.h"
 
@@ -82,6 +86,45 @@ inline estimation::diagnose::InputSession renderSession(const HiddenEffects& fx,
     s.frames.push_back(std::move(f));
   }
   return s;
+}
+
+// A session fit's inputs for `model` from a session rendered from `shots`:
+// each frame's pixels selected at its true pose and PSF (the start), the
+// session blocks at their effects' start values, the sigmas from the plateaus'
+// noise at the start.
+struct FitSetup {
+  estimation::model::ModelCamera cam;
+  std::vector<estimation::diagnose::FitFrame> frames;
+  estimation::diagnose::ModelParams start;
+};
+
+inline FitSetup fitSetup(const estimation::diagnose::InputSession& s, const std::vector<SimShot>& shots,
+                         const estimation::model::ForwardModel& model) {
+  namespace em = estimation::model;
+  FitSetup out;
+  auto& cam = out.cam;
+  cam.width = s.width, cam.height = s.height, cam.fx = s.camera.fx, cam.fy = s.camera.fy;
+  cam.cx = s.camera.cx, cam.cy = s.camera.cy, cam.markerSizeM = 0.1, cam.markerId = 93;
+  std::vector<em::PlateauNoise> plateaus;
+  for (size_t i = 0; i < shots.size() && i < s.frames.size(); ++i) {
+    const auto& sh = shots[i];
+    const std::array<double, 6> pose{sh.rvec[0], sh.rvec[1], sh.rvec[2], sh.tvec[0], sh.tvec[1], sh.tvec[2]};
+    auto px = em::selectPixels(s.frames[i].image, cam, pose, sh.r + sh.l);
+    EXPECT_GT(px.pixels.size(), 500u);
+    plateaus.push_back(px.ink), plateaus.push_back(px.paper);
+    out.start.frames.push_back({pose[0], pose[1], pose[2], pose[3], pose[4], pose[5], sh.r, sh.l, sh.theta,
+                                px.ink.meanDn, px.paper.meanDn});
+    estimation::diagnose::FitFrame f;
+    f.index = static_cast<int64_t>(i);
+    f.pixels = std::move(px.pixels);
+    out.frames.push_back(std::move(f));
+  }
+  for (size_t i = 0; i < model.effects().size(); ++i)
+    if (model.sessionBlock(i) >= 0) out.start.session.push_back(em::startValues(*model.effects()[i]));
+  auto noise = em::measureNoise(plateaus);
+  EXPECT_TRUE(noise.hasValue());
+  if (noise) estimation::diagnose::assignSigmas(model, cam, *noise, out.start, out.frames);
+  return out;
 }
 
 }  // namespace blurmatch::testing

@@ -7,9 +7,6 @@
 #include <gtest/gtest.h>
 
 #include "estimation/diagnose/session_fit.h"
-#include "estimation/model/effect.h"
-#include "estimation/model/noise_model.h"
-#include "estimation/model/pixel_selection.h"
 #include "tests/support/diagnose_support.h"
 
 namespace blurmatch::estimation::diagnose {
@@ -21,34 +18,14 @@ TEST(RestrictFit, EqualsAFitOfTheSubsetWithoutSteps) {
   const auto shots = testing::defaultShots(0);
   const auto s = testing::renderSession(fx, shots, 5);
   ASSERT_EQ(s.frames.size(), shots.size());
-  model::ModelCamera cam;
-  cam.width = s.width, cam.height = s.height, cam.fx = s.camera.fx, cam.fy = s.camera.fy;
-  cam.cx = s.camera.cx, cam.cy = s.camera.cy, cam.markerSizeM = 0.1, cam.markerId = 93;
   auto m = model::ForwardModel::create({"response_curve"});
   ASSERT_TRUE(m.hasValue());
   ASSERT_EQ(m->sessionBlockCount(), 1);
-  std::vector<FitFrame> frames;
-  std::vector<model::PlateauNoise> plateaus;
-  ModelParams start;
-  for (size_t i = 0; i < shots.size(); ++i) {
-    const auto& sh = shots[i];
-    const std::array<double, 6> pose{sh.rvec[0], sh.rvec[1], sh.rvec[2], sh.tvec[0], sh.tvec[1], sh.tvec[2]};
-    auto px = model::selectPixels(s.frames[i].image, cam, pose, sh.r + sh.l);
-    ASSERT_GT(px.pixels.size(), 500u);
-    plateaus.push_back(px.ink), plateaus.push_back(px.paper);
-    start.frames.push_back({pose[0], pose[1], pose[2], pose[3], pose[4], pose[5], sh.r, sh.l, sh.theta,
-                            px.ink.meanDn, px.paper.meanDn});
-    FitFrame f;
-    f.index = static_cast<int64_t>(i);
-    f.pixels = std::move(px.pixels);
-    frames.push_back(std::move(f));
-  }
-  auto response = model::EffectRegistry::instance().make("response_curve");
-  ASSERT_TRUE(response.hasValue());
-  start.session.push_back(model::startValues(**response));
-  auto noise = model::measureNoise(plateaus);
-  ASSERT_TRUE(noise.hasValue());
-  assignSigmas(*m, cam, *noise, start, frames);
+  auto setup = testing::fitSetup(s, shots, *m);
+  const auto& cam = setup.cam;
+  const auto& frames = setup.frames;
+  const ModelParams& start = setup.start;
+  ASSERT_EQ(frames.size(), shots.size());
   FitOptions options;
   options.maxIterations = 3;
   const SessionFit fit = fitSession(*m, cam, frames, start, options);
