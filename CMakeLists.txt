@@ -26,6 +26,23 @@ option(BLURMATCH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSani
 option(BLURMATCH_BUILD_TESTS "Build the tests" ON)
 option(BLURMATCH_BUILD_BENCH "Build the benchmarks" ON)
 option(BLURMATCH_PCH "Precompile the heavy third-party headers (CLI11, GoogleTest)" ON)
+option(BLURMATCH_NATIVE "Build for this machine's processor (-march=native): faster fits, a binary that may not run on another machine" ON)
+
+# No code here reads errno after a math function or traps on floating-point
+# exceptions; without both guarantees GCC keeps a branch around each square root
+# and will not vectorise the ESF's corner loops (estimation/edge_model.h).
+# Neither changes a result (no reassociation).
+add_compile_options(-fno-math-errno -fno-trapping-math)
+# The rig builds blurmatch where it runs (scripts/bootstrap.sh): its vector
+# units (AVX2 and wider on x86-64) then take the Jets' lanes and the ESF's
+# corners several at a time. docs/benchmarks.md has what it gives.
+if(BLURMATCH_NATIVE)
+  include(CheckCXXCompilerFlag)
+  check_cxx_compiler_flag(-march=native BLURMATCH_HAS_MARCH_NATIVE)
+  if(BLURMATCH_HAS_MARCH_NATIVE)
+    add_compile_options(-march=native)
+  endif()
+endif()
 
 if(BLURMATCH_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -133,55 +133,94 @@ struct EdgeSpreadGradient {
 };
 
 namespace detail {
-// unitDiskAntiderivative for k and k - 1 (k = 1..3) at once, sharing the
-// square root and the arcsine (the fits' hot path).
-inline void unitDiskAntiderivativePair(int k, double u, double& fk, double& fkm1) {
-  const double w = std::sqrt(1.0 - u * u);
-  const double as = std::asin(u);
-  const double ip = 1.0 / std::numbers::pi;
-  const double u2 = u * u;
-  const double g0 = 0.5 + (u * w + as) * ip;
-  const double g1 = u * 0.5 + (u * as + w * (2.0 + u2) / 3.0) * ip;
-  if (k == 1) {
-    fk = g1;
-    fkm1 = g0;
-    return;
-  }
-  const double g2 = u2 * 0.25 + 1.0 / 16.0 + (as * (4.0 * u2 + 1.0) / 8.0 + u * w * (13.0 + 2.0 * u2) / 24.0) * ip;
-  if (k == 2) {
-    fk = g2;
-    fkm1 = g1;
-    return;
-  }
-  const double w2 = w * w, w3 = w2 * w;
-  fk = u2 * u / 12.0 + u / 16.0 +
-       ((4.0 * u2 * u + 3.0 * u) / 24.0 * as + w * (4.0 * u2 + 17.0) / 72.0 - 5.0 / 24.0 * w3 + w3 * w2 / 60.0) * ip;
-  fkm1 = g2;
-}
-}  // namespace detail
-
-// F_k and F_(k-1) of diskAntiderivative (k = 1..3) and dF_k/dr, in one go.
-inline void diskAntiderivativePair(int k, double x, double r, double& fk, double& fkm1, double& dfkdr) {
-  const double u = r > 1e-9 ? x / r : 0.0;
-  if (x > -r && x < r && r >= 1e-9 && u > -1.0 + 1e-12) {
-    double gk, gkm1;
-    detail::unitDiskAntiderivativePair(k, u, gk, gkm1);
-    double scale = 1.0;  // r^(k-1)
-    for (int i = 1; i < k; ++i) scale *= r;
-    fk = scale * r * gk;
-    fkm1 = scale * gkm1;
-  } else {
-    fk = diskAntiderivative(k, x, r);
-    fkm1 = diskAntiderivative(k - 1, x, r);
-  }
-  if (r > 1e-6) {
-    dfkdr = (k * fk - x * fkm1) / r;
-  } else {
-    dfkdr = x > 0 ? (k == 2 ? r / 4 : (k == 3 ? r * x / 4 : 0.0)) : 0.0;
-  }
+// asin(x) for |x| <= 1 without branches (fdlibm's two rational
+// approximations, on x^2 for |x| <= 1/2 and on (1 - |x|) / 2 beyond, both
+// evaluated and one kept), so that a loop over it vectorises; within 2 ulp of
+// std::asin (tests/unit/test_estimation_edge_model.cpp).
+inline double asinBranchFree(double x) {
+  constexpr double pS0 = 1.66666666666666657415e-01, pS1 = -3.25565818622400915405e-01,
+                   pS2 = 2.01212532134862925881e-01, pS3 = -4.00555345006794114027e-02,
+                   pS4 = 7.91534994289814532176e-04, pS5 = 3.47933107596021167570e-05;
+  constexpr double qS1 = -2.40339491173441421878e+00, qS2 = 2.02094576023350569471e+00,
+                   qS3 = -6.88283971605453293030e-01, qS4 = 7.70381505559019352791e-02;
+  const double ax = std::fabs(x);
+  const bool big = ax > 0.5;
+  const double z = big ? 0.5 * (1.0 - ax) : ax * ax;
+  const double p = z * (pS0 + z * (pS1 + z * (pS2 + z * (pS3 + z * (pS4 + z * pS5)))));
+  const double q = 1.0 + z * (qS1 + z * (qS2 + z * (qS3 + z * qS4)));
+  const double ratio = p / q;
+  const double root = std::sqrt(z);
+  const double y = big ? std::numbers::pi / 2 - 2.0 * (root + root * ratio) : ax + ax * ratio;
+  return std::copysign(y, x);
 }
 
-inline EdgeSpreadGradient exactEdgeSpreadGradient(double s, double r, double a, double b, double c) {
+// The signed sums over the box corners of exactEdgeSpreadGradient for K
+// boxes (K = 1..3): sum sign F_K(x), and with kGradient sum sign F_(K-1)(x),
+// sum sign dF_K/dr and sum sign signA F_(K-1)(x), F_k = diskAntiderivative(k, ., r).
+// The 2^K corners sit in lanes padded to 8 with zero signs; every lane takes
+// the same branch-free path (inside the disk's reach: the unit disk's closed
+// forms; beyond it: 0 or the outside polynomials), so the loop vectorises.
+template <int K, bool kGradient>
+inline void diskCornerSums(const double (&x)[8], const double (&sign)[8], const double (&signA)[8], double r,
+                           double (&sums)[4]) {
+  static_assert(K >= 1 && K <= 3);
+  constexpr double ip = 1.0 / std::numbers::pi;
+  const bool rPositive = r >= 1e-9, rLarge = r > 1e-6;
+  const double inv = rPositive ? 1.0 / r : 0.0;
+  double rk1 = 1.0;  // r^(K-1)
+  for (int i = 1; i < K; ++i) rk1 *= r;
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  for (int i = 0; i < 8; ++i) {
+    const double xi = x[i];
+    const double u0 = xi * inv;
+    // As diskAntiderivative: 0 up to 1e-12 beyond the lower rim, the unit
+    // disk's forms inside, the outside polynomials from the upper rim on (for
+    // r ~ 0, from x > 0).
+    const bool inside = (xi > -r) & (xi < r) & rPositive & (u0 > -1.0 + 1e-12);
+    const bool above = (rPositive & (xi >= r)) | (!rPositive & (xi > 0.0) & (xi > -r));
+    const double u = inside ? u0 : 0.0;
+    const double u2 = u * u;
+    const double w = std::sqrt(1.0 - u2);
+    const double as = asinBranchFree(u);
+    const double g0 = 0.5 + (u * w + as) * ip;
+    const double g1 = u * 0.5 + (u * as + w * (2.0 + u2) / 3.0) * ip;
+    double gk, gkm1, pk, pkm1;  // the unit disk's F_K, F_(K-1); the outside polynomials
+    if constexpr (K == 1) {
+      gk = g1, gkm1 = g0;
+      pk = xi, pkm1 = 1.0;
+    } else {
+      const double g2 =
+          u2 * 0.25 + 1.0 / 16.0 + (as * (4.0 * u2 + 1.0) / 8.0 + u * w * (13.0 + 2.0 * u2) / 24.0) * ip;
+      if constexpr (K == 2) {
+        gk = g2, gkm1 = g1;
+        pk = xi * xi * 0.5 + r * r / 8.0, pkm1 = xi;
+      } else {
+        const double w2 = w * w, w3 = w2 * w;
+        gk = u2 * u / 12.0 + u / 16.0 +
+             ((4.0 * u2 * u + 3.0 * u) / 24.0 * as + w * (4.0 * u2 + 17.0) / 72.0 - 5.0 / 24.0 * w3 + w3 * w2 / 60.0) *
+                 ip;
+        gkm1 = g2;
+        pk = xi * xi * xi / 6.0 + r * r * xi / 8.0, pkm1 = xi * xi * 0.5 + r * r / 8.0;
+      }
+    }
+    const double fk = inside ? rk1 * r * gk : (above ? pk : 0.0);
+    s0 += sign[i] * fk;
+    if constexpr (kGradient) {
+      const double fkm1 = inside ? rk1 * gkm1 : (above ? pkm1 : 0.0);
+      // dF_k/dr = (k F_k - x F_(k-1)) / r (F_k(x; r) = r^k f_k(x / r)); its limit for r -> 0.
+      const double small = xi > 0 ? (K == 2 ? r / 4 : (K == 3 ? r * xi / 4 : 0.0)) : 0.0;
+      const double dfdr = rLarge ? (K * fk - xi * fkm1) * inv : small;
+      s1 += sign[i] * fkm1;
+      s2 += sign[i] * dfdr;
+      s3 += sign[i] * signA[i] * fkm1;
+    }
+  }
+  sums[0] = s0, sums[1] = s1, sums[2] = s2, sums[3] = s3;
+}
+
+// exactEdgeSpreadGradient's work; without kGradient the value alone.
+template <bool kGradient>
+inline EdgeSpreadGradient exactEdgeSpreadCorners(double s, double r, double a, double b, double c) {
   EdgeSpreadGradient g;
   const double support = r + a + (b + c);
   if (s >= support) {
@@ -189,7 +228,7 @@ inline EdgeSpreadGradient exactEdgeSpreadGradient(double s, double r, double a, 
     return g;
   }
   if (s <= -support) return g;
-  std::array<double, 3> w{};
+  double w[3] = {0, 0, 0};
   int n = 0, aIndex = -1;
   if (a > kMinBoxHalfWidthPx) {
     aIndex = n;
@@ -197,32 +236,54 @@ inline EdgeSpreadGradient exactEdgeSpreadGradient(double s, double r, double a, 
   }
   if (b > kMinBoxHalfWidthPx) w[n++] = b;
   if (c > kMinBoxHalfWidthPx) w[n++] = c;
-  double sum = 0, sumS = 0, sumR = 0, sumA = 0;
-  for (int mask = 0; mask < (1 << n); ++mask) {
-    double x = s, sign = 1, signA = 1;
-    for (int i = 0; i < n; ++i) {
-      if (mask & (1 << i)) {
-        x -= w[i];
-        sign = -sign;
-        if (i == aIndex) signA = -1;
-      } else {
-        x += w[i];
-      }
+  if (n == 0) {
+    // No box: the disk's CDF itself.
+    g.value = diskAntiderivative(0, s, r);
+    if (kGradient && s > -r && s < r && r >= 1e-9) {
+      // dG/ds = the semicircle density, dG/dr = -s/r times it.
+      const double u = s / r, density = 2.0 / (std::numbers::pi * r) * std::sqrt(std::max(0.0, 1.0 - u * u));
+      g.dS = density;
+      g.dR = -u * density;
     }
-    double fk, fkm1, dfdr;
-    diskAntiderivativePair(n, x, r, fk, fkm1, dfdr);
-    sum += sign * fk;
-    sumS += sign * fkm1;
-    sumR += sign * dfdr;
-    sumA += sign * signA * fkm1;
+    return g;
+  }
+  // Corner `mask` of the boxes: s plus w_i where bit i is clear, minus where set.
+  double x[8], sign[8], signA[8];
+  for (int mask = 0; mask < 8; ++mask) {
+    double xi = s, sg = 1, sa = 1;
+    for (int i = 0; i < n; ++i) {
+      const bool minus = (mask >> i) & 1;
+      xi += minus ? -w[i] : w[i];
+      if (minus) sg = -sg;
+      if (minus && i == aIndex) sa = -1;
+    }
+    x[mask] = xi, sign[mask] = mask < (1 << n) ? sg : 0.0, signA[mask] = sa;
+  }
+  double sums[4];
+  switch (n) {
+    case 1: diskCornerSums<1, kGradient>(x, sign, signA, r, sums); break;
+    case 2: diskCornerSums<2, kGradient>(x, sign, signA, r, sums); break;
+    default: diskCornerSums<3, kGradient>(x, sign, signA, r, sums); break;
   }
   double denom = 1;
   for (int i = 0; i < n; ++i) denom *= 2 * w[i];
-  g.value = sum / denom;
-  g.dS = sumS / denom;
-  g.dR = sumR / denom;
-  if (aIndex >= 0) g.dA = sumA / denom - g.value / a;
+  g.value = sums[0] / denom;
+  if (kGradient) {
+    g.dS = sums[1] / denom;
+    g.dR = sums[2] / denom;
+    if (aIndex >= 0) g.dA = sums[3] / denom - g.value / a;
+  }
   return g;
+}
+}  // namespace detail
+
+inline EdgeSpreadGradient exactEdgeSpreadGradient(double s, double r, double a, double b, double c) {
+  return detail::exactEdgeSpreadCorners<true>(s, r, a, b, c);
+}
+
+// The value of exactEdgeSpreadGradient alone (the residuals' ESF).
+inline double exactEdgeSpreadValue(double s, double r, double a, double b, double c) {
+  return detail::exactEdgeSpreadCorners<false>(s, r, a, b, c).value;
 }
 
 // The seed's Eq. 7 normalised: 0 for t < -1, g(t) for |t| <= 1, 1 for t > 1,

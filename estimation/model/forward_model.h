@@ -462,6 +462,16 @@ T esf(const T& s, const PsfState<T>& p, double phi, const T& a) {
   const bool rPositive = valueOf(p.rPx) > 0.0;
   const double r = rPositive ? valueOf(p.rPx) : 0.0;
   const double sv = valueOf(s), av = valueOf(a), var = valueOf(p.gaussVarPx2);
+  if constexpr (std::is_same_v<T, double>) {
+    // The value alone (a residual).
+    if (!(var > 1e-8)) return exactEdgeSpreadValue(sv, r, av, b, c);
+    const double k = std::sqrt(2.0 * var);
+    double sum = 0;
+    for (size_t i = 0; i < kGhX.size(); ++i)
+      sum += kGhW[i] * (exactEdgeSpreadValue(sv + k * kGhX[i], r, av, b, c) +
+                        exactEdgeSpreadValue(sv - k * kGhX[i], r, av, b, c));
+    return sum * (1.0 / std::sqrt(M_PI));
+  }
   double d[4] = {0, 0, 0, 0};  // dE/ds, dE/dr, dE/da, dE/dvar
   double value;
   if (!(var > 1e-8)) {

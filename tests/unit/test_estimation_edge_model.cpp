@@ -6,7 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <string>
 
+#include <ceres/jet.h>
 #include <gtest/gtest.h>
 
 namespace blurmatch::estimation {
@@ -109,6 +111,97 @@ TEST(EdgeModel, AnalyticGradientMatchesFiniteDifferences) {
         if (a > 0)
           EXPECT_NEAR(g.dA, (exactEdgeSpread(s, r, a + h, b, c) - exactEdgeSpread(s, r, a - h, b, c)) / (2 * h), 1e-5);
       }
+}
+
+// The branch-free arcsine of the vectorised corner sums against std::asin,
+// densely over [-1, 1] and at the ends of its two ranges.
+TEST(EdgeModel, BranchFreeArcsineWithinTwoUlp) {
+  double worst = 0;
+  auto check = [&](double x) {
+    const double ref = std::asin(x), got = detail::asinBranchFree(x);
+    const double ulp = std::abs(std::nextafter(ref, 2.0 * ref + 1.0) - ref);
+    worst = std::max(worst, std::abs(got - ref) / std::max(ulp, std::numeric_limits<double>::denorm_min()));
+  };
+  for (int i = -400000; i <= 400000; ++i) check(i / 400000.0);
+  for (double x : {0.0, 1e-300, 1e-8, 0.5, std::nextafter(0.5, 1.0), std::nextafter(0.5, 0.0), 0.975,
+                   std::nextafter(1.0, 0.0), 1.0})
+    check(x), check(-x);
+  std::printf("branch-free asin: worst %.2f ulp\n", worst);
+  EXPECT_LE(worst, 2.0);
+}
+
+// The closed-form gradient (vectorised corner sums) against the templated ESF
+// differentiated by Jets (on the disk's rim, against the sums corner by corner), over random PSFs and edge directions: boxes of every
+// width down to the smallest kept, none, one or all three active, corners on
+// the disk's rim, and the value-only variant.
+TEST(EdgeModel, ClosedFormGradientMatchesJets) {
+  using J = ceres::Jet<double, 3>;
+  std::mt19937 rng(20261216);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  int compared = 0;
+  for (int trial = 0; trial < 20000; ++trial) {
+    const double r = trial % 17 == 0 ? 0.0 : 5.0 * u01(rng);
+    const double a = trial % 5 == 0 ? 0.0 : (trial % 11 == 0 ? 2e-3 * u01(rng) : 4.0 * u01(rng));
+    const bool box = trial % 13 != 0;  // without the pixel box: no box at all when a = 0
+    const double phi = trial % 7 == 0 ? 1e-3 * u01(rng) : M_PI * u01(rng);
+    const double b = box ? 0.5 * std::abs(std::cos(phi)) : 0.0, c = box ? 0.5 * std::abs(std::sin(phi)) : 0.0;
+    const double support = r + a + b + c;
+    double s = (2.0 * u01(rng) - 1.0) * 1.1 * support;
+    const bool rim = trial % 3 == 0;
+    if (rim) {
+      // A corner on the disk's rim (to roundoff): s = +-r - (+-a +-b +-c).
+      const int m = static_cast<int>(16 * u01(rng));
+      s = ((m & 8) ? -r : r) - ((m & 1) ? a : -a) - ((m & 2) ? b : -b) - ((m & 4) ? c : -c);
+    }
+    const EdgeSpreadGradient g = exactEdgeSpreadGradient(s, r, a, b, c);
+    EXPECT_NEAR(exactEdgeSpreadValue(s, r, a, b, c), g.value, 1e-15);
+    const std::string where = "s " + std::to_string(s) + " r " + std::to_string(r) + " a " + std::to_string(a) +
+                              " b " + std::to_string(b) + " c " + std::to_string(c);
+    EXPECT_NEAR(g.value, exactEdgeSpread(s, r, a, b, c), 1e-9) << where;
+    double dS, dR, dA;
+    double tol;
+    if (!rim) {
+      // The Jets (a below kMinBoxHalfWidthPx is dropped by both).
+      const J e = exactEdgeSpread(J(s, 0), r > 0 ? J(r, 1) : J(0.0), J(a, 2), b, c);
+      dS = e.v[0], dR = e.v[1], dA = e.v[2], tol = 1e-9;
+    } else {
+      // On a rim the Jets differentiate sqrt(1 - u^2) where its slope is
+      // infinite and lose their digits: the corner sums one corner at a time
+      // from diskAntiderivative (dF_k/ds = F_(k-1), dF_k/dr = (k F_k - x F_(k-1)) / r).
+      const double w[3] = {a, b, c};
+      int n = 0;
+      double active[3];
+      int aIndex = -1;
+      for (int i = 0; i < 3; ++i)
+        if (w[i] > kMinBoxHalfWidthPx) {
+          if (i == 0) aIndex = n;
+          active[n++] = w[i];
+        }
+      if (n == 0 || r < 1e-6) continue;  // the disk's CDF alone or a point disk: kinks on the rim
+      double f = 0, fS = 0, fR = 0, fA = 0, denom = 1;
+      for (int mask = 0; mask < (1 << n); ++mask) {
+        double x = s, sign = 1, signA = 1;
+        for (int i = 0; i < n; ++i) {
+          const bool minus = (mask >> i) & 1;
+          x += minus ? -active[i] : active[i];
+          if (minus) sign = -sign;
+          if (minus && i == aIndex) signA = -1;
+        }
+        const double fk = diskAntiderivative(n, x, r), fkm1 = diskAntiderivative(n - 1, x, r);
+        f += sign * fk, fS += sign * fkm1, fR += sign * (n * fk - x * fkm1) / r, fA += sign * signA * fkm1;
+      }
+      for (int i = 0; i < n; ++i) denom *= 2 * active[i];
+      EXPECT_NEAR(g.value, f / denom, 1e-9) << where;
+      dS = fS / denom, dR = fR / denom, dA = aIndex >= 0 ? fA / denom - (f / denom) / a : 0.0;
+      tol = 1e-9;
+    }
+    EXPECT_NEAR(g.dS, dS, tol * (1 + std::abs(dS))) << where;
+    if (r > 1e-6) EXPECT_NEAR(g.dR, dR, tol * (1 + std::abs(dR))) << where;
+    // dA = sum / denom - E / a loses digits as 1 / a.
+    if (a > kMinBoxHalfWidthPx) EXPECT_NEAR(g.dA, dA, 1e3 * tol * (1 + std::abs(dA))) << where;
+    ++compared;
+  }
+  EXPECT_GT(compared, 19000);
 }
 
 // The tabulated ESF of the corner fits against the closed form, over PSFs and
