@@ -41,6 +41,19 @@ if(BLURMATCH_NATIVE)
   check_cxx_compiler_flag(-march=native BLURMATCH_HAS_MARCH_NATIVE)
   if(BLURMATCH_HAS_MARCH_NATIVE)
     add_compile_options(-march=native)
+    # GCC 12's AVX-512 intrinsics, through Eigen's packets, warn of an
+    # uninitialised "__Y" inside avx512fintrin.h in every file that uses Eigen
+    # (a false positive of the intrinsics' header, gone in GCC 13).
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+      include(CheckCXXSourceCompiles)
+      set(CMAKE_REQUIRED_FLAGS -march=native)
+      check_cxx_source_compiles("#ifndef __AVX512F__\n#error no AVX-512\n#endif\nint main() { return 0; }"
+                                BLURMATCH_NATIVE_AVX512)
+      unset(CMAKE_REQUIRED_FLAGS)
+      if(BLURMATCH_NATIVE_AVX512)
+        add_compile_options(-Wno-maybe-uninitialized)
+      endif()
+    endif()
   endif()
 endif()
 

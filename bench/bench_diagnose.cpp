@@ -8,8 +8,6 @@
 // frame's fitted pixels at the true pose and PSF, per pixel (items/s): the
 // prediction in double (a residual) and with its derivatives (a Jacobian row,
 // ForwardModel::predictWithDerivatives), the costs every fit multiplies.
-#include <sys/resource.h>
-
 #include <cstdlib>
 #include <numbers>
 
@@ -56,19 +54,12 @@ const estimation::diagnose::InputSession& session() {
   return s;
 }
 
-// CPU seconds of the whole process (every thread), user and system.
-double processCpuSeconds() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
-}
-
 void BM_DiagnoseWhole(benchmark::State& state) {
   const auto& s = session();
   for (auto _ : state) {
-    const double cpu0 = processCpuSeconds();
+    const double cpu0 = estimation::diagnose::processCpuSeconds();
     auto r = estimation::diagnose::diagnoseSession(s, {});
-    state.counters["cpu_s"] = processCpuSeconds() - cpu0;  // over every thread: cpu_s / time is the cores kept busy
+    state.counters["cpu_s"] = estimation::diagnose::processCpuSeconds() - cpu0;  // over every thread: cpu_s / time is the cores kept busy
     if (!r) state.SkipWithError(r.status().toString().c_str());
     else {
       state.counters["estimate_s"] = r->estimateSeconds;

@@ -9,6 +9,8 @@
 #include <sstream>
 #include <thread>
 
+#include <sys/resource.h>
+
 #include "config/log.h"
 #include "estimation/estimator.h"
 #include "estimation/model/pixel_selection.h"
@@ -289,6 +291,13 @@ std::vector<std::pair<std::string, std::vector<std::tuple<std::string, double, d
 
 }  // namespace
 
+double processCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const DiagnoseOptions& options) {
   DiagnoseResult result;
   result.motionFromExposure = options.motionFromExposure;
@@ -304,9 +313,17 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   using Clock = std::chrono::steady_clock;
   auto seconds = [](Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); };
   auto t0 = Clock::now();
+  double cpu0 = processCpuSeconds();
+  // A stage's wall and CPU time (the CPU over the wall: the cores it kept busy).
+  auto stage = [&](const char* name, double wall) {
+    const double cpu = processCpuSeconds();
+    BM_LOG(Diagnose, Debug) << name << ": " << wall << " s, CPU " << cpu - cpu0 << " s";
+    cpu0 = cpu;
+  };
   std::vector<FrameDiagnosis> diag;
   BM_ASSIGN_OR_RETURN(Prepared p, prepare(session, options, diag));
   result.estimateSeconds = seconds(t0);
+  stage("estimates", result.estimateSeconds);
   t0 = Clock::now();
   result.fullScale = p.cam.fullScale;
   BM_ASSIGN_OR_RETURN(result.noise, model::measureNoise(p.plateaus));
@@ -364,6 +381,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   }
 
   result.fitSeconds = seconds(t0);
+  stage("model fit", result.fitSeconds);
   t0 = Clock::now();
   // Candidates: every registered effect not in the model, each refit jointly
   // with the frames of `subset` (all, or options.candidateFrames spread over the
@@ -533,6 +551,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   }
 
   result.candidatesSeconds = seconds(t0);
+  stage("candidates", result.candidatesSeconds);
   // The verdict.
   double dof = std::max(1.0, static_cast<double>(fit.residualCount - fit.parameterCount));
   const CandidateResult* named = nullptr;

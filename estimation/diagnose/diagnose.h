@@ -133,6 +133,10 @@ struct DiagnoseResult {
   double estimateSeconds = 0, fitSeconds = 0, candidatesSeconds = 0;  // wall time of the stages
 };
 
+// CPU seconds the process has used so far (every thread, user and system): a
+// stage's CPU time over its wall time is the cores it kept busy.
+double processCpuSeconds();
+
 // Runs the diagnosis. InvalidArgument for an unknown or duplicate effect, for
 // --motion exposure without timestamps and exposures, or when no frame is usable
 // (the message lists the frames' statuses).

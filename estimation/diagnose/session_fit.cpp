@@ -165,7 +165,10 @@ class FrameCost final : public ceres::CostFunction {
   bool gramAt(double const* const* params, Eigen::MatrixXd& g) const {
     if (warm_ && warm_->at == concatenated(params, parameter_block_sizes())) {
       g = warm_->g;
-      if (gram_) gram_->at = warm_->at, gram_->g = warm_->g, gram_->model = warm_->model, gram_->pixelsKey = key_;
+      if (gram_) {
+        gram_->at = warm_->at, gram_->g = warm_->g, gram_->model = warm_->model, gram_->pixelsKey = key_;
+        gram_->predicted.clear();  // the statistics' predictions come from their own pass then
+      }
       warm_ = nullptr;  // once: the fit goes on from there
       return true;
     }
@@ -178,7 +181,8 @@ class FrameCost final : public ceres::CostFunction {
       blocks[b].resize(n * parameter_block_sizes()[b]);
       blockJac.push_back(blocks[b].data());
     }
-    if (!evaluatePixels(params, r.data(), blockJac.data())) return false;
+    std::vector<double> predicted;
+    if (!evaluatePixels(params, r.data(), blockJac.data(), gram_ ? &predicted : nullptr)) return false;
     Eigen::MatrixXd a(static_cast<Eigen::Index>(n), P + 1);
     int col = 0;
     for (size_t b = 0; b < blocks.size(); ++b) {
@@ -192,19 +196,26 @@ class FrameCost final : public ceres::CostFunction {
     g.selfadjointView<Eigen::Lower>().rankUpdate(a.transpose());
     for (int i = 0; i <= P; ++i)
       for (int j = i + 1; j <= P; ++j) g(i, j) = g(j, i);
-    if (gram_) gram_->at = concatenated(params, parameter_block_sizes()), gram_->g = g, gram_->model = &model_,
-               gram_->pixelsKey = key_, ++gram_->evaluated;
+    if (gram_) {
+      gram_->at = concatenated(params, parameter_block_sizes()), gram_->g = g, gram_->model = &model_;
+      gram_->pixelsKey = key_, gram_->predicted = std::move(predicted), ++gram_->evaluated;
+    }
     return true;
   }
 
  private:
   // Every pixel's residual and Jacobian row (all requested blocks).
-  bool evaluatePixels(double const* const* params, double* residuals, double** jacobians) const {
+  // `predicted` (optional): each pixel's prediction (DN), where the model's
+  // linearization serves (left empty where the generic Jets do).
+  bool evaluatePixels(double const* const* params, double* residuals, double** jacobians,
+                      std::vector<double>* predicted = nullptr) const {
     const size_t n = frame_.pixels.size();
     const int nb = model_.sessionBlockCount();
     ForwardModel::Linearization lin;
+    if (predicted) predicted->clear();
     if (!model_.linearize(cam_, frame_.context, params[0], params + 1, lin))
       return generic_->Evaluate(params, residuals, jacobians);
+    if (predicted) predicted->resize(n);
     const int nf = model_.frameParamCount();
     forChunks(n, [&](size_t first, size_t last) {
       std::vector<double> dFrame(nf);
@@ -215,8 +226,9 @@ class FrameCost final : public ceres::CostFunction {
       for (size_t i = first; i < last; ++i) {
         const auto& px = frame_.pixels[i];
         const double inv = 1.0 / px.sigma;
-        residuals[i] =
-            (px.value - model_.predictWithDerivatives(cam_, lin, px, dFrame.data(), dSessionPtr.data())) * inv;
+        const double pred = model_.predictWithDerivatives(cam_, lin, px, dFrame.data(), dSessionPtr.data());
+        residuals[i] = (px.value - pred) * inv;
+        if (predicted) (*predicted)[i] = pred;
         if (jacobians[0])
           for (int k = 0; k < nf; ++k) jacobians[0][i * nf + k] = -dFrame[k] * inv;
         for (int b = 0; b < nb; ++b)
@@ -774,7 +786,12 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     }
     std::vector<double>& res = fit.residualsDn[f];
     std::vector<double>& pred = fit.predictedDn[f];
-    pred = predictFrame(model, cam, frames[f], fit.params, f);
+    // The predictions of that Jacobian's pass where it was at the fit, else their own pass.
+    if (evaluated && grams[f].predicted.size() == n && grams[f].at == concatenated(blocks.data(), sizes))
+      pred = std::move(grams[f].predicted);
+    else
+      pred = predictFrame(model, cam, frames[f], fit.params, f);
+    grams[f].predicted.clear();
     res.resize(n);
     for (size_t i = 0; i < n; ++i) res[i] = pixels[i].value - pred[i];
     for (size_t i = 0; i < n; ++i) {

@@ -44,6 +44,7 @@ struct FrameGram {
   const model::ForwardModel* model = nullptr;
   uint64_t pixelsKey = 0;
   int evaluated = 0;  // Jacobians the fit it belongs to evaluated for the frame (not taken from a warm one)
+  std::vector<double> predicted;  // each pixel's prediction (DN) at `at`, until the fit's statistics take it
 };
 
 struct FitOptions {

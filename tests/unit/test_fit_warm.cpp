@@ -1,7 +1,11 @@
 // FitOptions::warm: a fit that goes on from another takes its first Jacobians
 // from that fit's last Gram matrices. The result is the one that evaluating
 // them again gives, with one Jacobian a frame fewer; where the sigmas (or the
-// model) are others, the Gram matrices are evaluated again.
+// model) are others, the Gram matrices are evaluated again. And a fit's
+// predictions, taken from its last Jacobian's pass, are the model's at the
+// fitted parameters.
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "estimation/diagnose/session_fit.h"
@@ -85,6 +89,37 @@ TEST(WarmFit, GoesOnFromTheLastJacobians) {
     const SessionFit b = fitSession(*m, setup.cam, frames, moved, on);
     expectSameFit(b, a);
     EXPECT_EQ(b.frameJacobians, a.frameJacobians - (n - 1));  // every frame but the first
+  }
+}
+
+// The fit's predictions and residuals, taken from its last Jacobian's pass,
+// are the model's predictions at the fitted parameters.
+TEST(WarmFit, StatisticsAreThoseOfTheFittedParameters) {
+  testing::HiddenEffects fx;
+  fx.vignetting = std::array<double, 2>{-0.2, 0.05};
+  const auto shots = testing::defaultShots(2);
+  const auto s = testing::renderSession(fx, shots, 12);
+  auto m = model::ForwardModel::create({"vignetting"});
+  ASSERT_TRUE(m.hasValue());
+  auto setup = testing::fitSetup(s, shots, *m);
+  for (bool hold : {false, true}) {
+    FitOptions options;
+    options.maxIterations = 3;
+    options.holdSession = hold;
+    const SessionFit fit = fitSession(*m, setup.cam, setup.frames, setup.start, options);
+    ASSERT_EQ(fit.predictedDn.size(), setup.frames.size());
+    double chi2 = 0;
+    for (size_t f = 0; f < setup.frames.size(); ++f) {
+      const auto pred = predictFrame(*m, setup.cam, setup.frames[f], fit.params, f);
+      ASSERT_EQ(fit.predictedDn[f].size(), pred.size());
+      for (size_t i = 0; i < pred.size(); ++i) {
+        const auto& px = setup.frames[f].pixels[i];
+        EXPECT_NEAR(fit.predictedDn[f][i], pred[i], 1e-9 * 255) << "frame " << f << " pixel " << i;
+        EXPECT_EQ(fit.residualsDn[f][i], px.value - fit.predictedDn[f][i]);
+        chi2 += std::pow((px.value - pred[i]) / px.sigma, 2);
+      }
+    }
+    EXPECT_NEAR(fit.chi2, chi2, 1e-9 * chi2);
   }
 }
 
