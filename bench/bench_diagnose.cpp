@@ -1,6 +1,8 @@
 // The speed of `blurmatch diagnose`: a 100-frame 640x480 hw_sim session (hidden
 // response curve), the whole diagnosis (estimates, base fit, every candidate)
-// and the model fit alone. Rendering the session is set-up, not timed.
+// and the model fit alone. Rendering the session is set-up, not timed. Counters:
+// each stage's wall time, and cpu_s, the CPU time of every thread (over the
+// wall time: the cores kept busy).
 //
 //   bench_diagnose --benchmark_min_time=1x   (one iteration each; frames via BM_DIAG_FRAMES, default 100)
 //
