@@ -26,7 +26,9 @@ option(BLURMATCH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSani
 option(BLURMATCH_BUILD_TESTS "Build the tests" ON)
 option(BLURMATCH_BUILD_BENCH "Build the benchmarks" ON)
 option(BLURMATCH_PCH "Precompile the heavy third-party headers (CLI11, GoogleTest)" ON)
-option(BLURMATCH_NATIVE "Build for this machine's processor (-march=native): faster fits, a binary that may not run on another machine" ON)
+option(BLURMATCH_NATIVE
+       "Build for this machine's processor (-march=native): faster fits, a binary that may not run on another machine"
+       ON)
 
 # No code here reads errno after a math function or traps on floating-point
 # exceptions; without both guarantees GCC keeps a branch around each square root

@@ -296,6 +296,13 @@ T paperEdgeSpread(const T& s, const T& d) {
   return detail::unitDiskAntiderivative(0, t);
 }
 
+// paperEdgeSpread in double without branches, for loops over many samples (a
+// grid search's): the same to a few ulp (the arcsine of asinBranchFree).
+inline double paperEdgeSpreadValue(double s, double d) {
+  const double t = std::fmin(1.0, std::fmax(-1.0, s / d));
+  return 0.5 + (t * std::sqrt(1.0 - t * t) + detail::asinBranchFree(t)) * (1.0 / std::numbers::pi);
+}
+
 // The seed's Eq. 12: the polar radius, in direction thetaJ, of the ellipse of
 // semi-axes r + l (along theta) and r.
 template <typename T>

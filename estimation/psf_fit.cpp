@@ -192,7 +192,7 @@ PaperEdgeFit fitPaperEdge(const EdgeProfile& profile) {
     for (double d = 0.6; d <= dMaxGrid * 1.0001; d *= 1.35) {
       double sgg = 0, sg = 0, s1 = 0, sv = 0, sgv = 0;
       for (size_t i = 0; i < n; ++i) {
-        const double g = paperEdgeSpread(profile.s[i] - off, d);
+        const double g = paperEdgeSpreadValue(profile.s[i] - off, d);
         sgg += g * g;
         sg += g;
         s1 += 1;

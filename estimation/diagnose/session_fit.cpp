@@ -56,6 +56,29 @@ struct FrameResidual {
   }
 };
 
+// FNV-1a over the pixels' positions, kinds, values and sigmas: two fits see
+// the same pixels when it agrees.
+uint64_t pixelsKey(const FitFrame& frame) {
+  uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](const void* p, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  };
+  for (const auto& px : frame.pixels) {
+    const int32_t where[3] = {px.u, px.v, static_cast<int32_t>(px.kind)};
+    mix(where, sizeof where);
+    mix(&px.value, sizeof px.value);
+    mix(&px.sigma, sizeof px.sigma);
+  }
+  return h;
+}
+
+std::vector<double> concatenated(double const* const* params, const std::vector<int32_t>& sizes) {
+  std::vector<double> at;
+  for (size_t b = 0; b < sizes.size(); ++b) at.insert(at.end(), params[b], params[b] + sizes[b]);
+  return at;
+}
+
 // The frame's residuals and Jacobian: values in double; derivatives from the
 // model's linearization (Jets over the pose for the geometry only), or, where
 // the model needs them (a fitted distortion, taps), Jets over every parameter.
@@ -80,28 +103,6 @@ struct FrameResidual {
 // evaluation, so that the uncertainties after the fit need no Jacobian of
 // their own; `warm` (optional): a previous fit's G for this frame, used instead
 // of an evaluation where it was taken at the same point (FitOptions::warm).
-// FNV-1a over the pixels' positions, kinds, values and sigmas: two fits see the same pixels when it agrees.
-uint64_t pixelsKey(const FitFrame& frame) {
-  uint64_t h = 1469598103934665603ull;
-  auto mix = [&h](const void* p, size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
-  };
-  for (const auto& px : frame.pixels) {
-    const int32_t where[3] = {px.u, px.v, static_cast<int32_t>(px.kind)};
-    mix(where, sizeof where);
-    mix(&px.value, sizeof px.value);
-    mix(&px.sigma, sizeof px.sigma);
-  }
-  return h;
-}
-
-std::vector<double> concatenated(double const* const* params, const std::vector<int32_t>& sizes) {
-  std::vector<double> at;
-  for (size_t b = 0; b < sizes.size(); ++b) at.insert(at.end(), params[b], params[b] + sizes[b]);
-  return at;
-}
-
 class FrameCost final : public ceres::CostFunction {
  public:
   FrameCost(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, int threads, bool compress,
@@ -703,7 +704,8 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     for (size_t f = 0; f < frames.size(); ++f) {
       std::vector<double*> blocks{fit.params.frames[f].data()};
       for (auto& s : fit.params.session) blocks.push_back(s.data());
-      problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads, true, &grams[f], warmOf(f)), nullptr, blocks);
+      problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads, true, &grams[f], warmOf(f)), nullptr,
+                               blocks);
       constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
     }
     for (size_t i = 0; i < model.effects().size(); ++i) {
@@ -835,7 +837,8 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
   for (const auto& g : grams) fit.frameJacobians += g.evaluated;
   fit.grams = std::move(grams);
   BM_LOG(Fit, Debug) << "session fit (" << fit.residualCount << " px, " << freeCount << " params, "
-                     << fit.iterations << " iterations, " << fit.frameJacobians << " frame Jacobians): chi2/dof " << fit.chi2Dof << ", " << fit.message;
+                     << fit.iterations << " iterations, " << fit.frameJacobians
+                     << " frame Jacobians): chi2/dof " << fit.chi2Dof << ", " << fit.message;
   return fit;
 }
 

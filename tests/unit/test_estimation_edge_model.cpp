@@ -90,6 +90,13 @@ TEST(EdgeModel, PaperPolarRadiusOnTheAxes) {
   EXPECT_EQ(paperEdgeSpread(-2.5, 2.0), 0.0);
 }
 
+// The grid search's branch-free Eq. 7 against the templated one, across and beyond the edge.
+TEST(EdgeModel, BranchFreePaperSpreadMatches) {
+  for (double d : {0.6, 1.0, 2.7, 9.0})
+    for (double s = -1.5 * d; s <= 1.5 * d; s += d / 97.0)
+      EXPECT_NEAR(paperEdgeSpreadValue(s, d), paperEdgeSpread(s, d), 1e-14) << "s " << s << " d " << d;
+}
+
 }  // namespace
 }  // namespace blurmatch::estimation
 
@@ -131,9 +138,9 @@ TEST(EdgeModel, BranchFreeArcsineWithinTwoUlp) {
 }
 
 // The closed-form gradient (vectorised corner sums) against the templated ESF
-// differentiated by Jets (on the disk's rim, against the sums corner by corner), over random PSFs and edge directions: boxes of every
-// width down to the smallest kept, none, one or all three active, corners on
-// the disk's rim, and the value-only variant.
+// differentiated by Jets (on the disk's rim, against the sums corner by
+// corner), over random PSFs and edge directions: boxes of every width down to
+// the smallest kept, none, one or all three active, and the value-only variant.
 TEST(EdgeModel, ClosedFormGradientMatchesJets) {
   using J = ceres::Jet<double, 3>;
   std::mt19937 rng(20261216);
@@ -154,7 +161,9 @@ TEST(EdgeModel, ClosedFormGradientMatchesJets) {
       s = ((m & 8) ? -r : r) - ((m & 1) ? a : -a) - ((m & 2) ? b : -b) - ((m & 4) ? c : -c);
     }
     const EdgeSpreadGradient g = exactEdgeSpreadGradient(s, r, a, b, c);
-    EXPECT_NEAR(exactEdgeSpreadValue(s, r, a, b, c), g.value, 1e-15);
+    // The two variants compile apart (fused multiply-adds where each has them), and the
+    // corners' sum cancels by up to 1 / (8 a b c) for narrow boxes: as close as the Jets below.
+    EXPECT_NEAR(exactEdgeSpreadValue(s, r, a, b, c), g.value, 1e-9);
     const std::string where = "s " + std::to_string(s) + " r " + std::to_string(r) + " a " + std::to_string(a) +
                               " b " + std::to_string(b) + " c " + std::to_string(c);
     EXPECT_NEAR(g.value, exactEdgeSpread(s, r, a, b, c), 1e-9) << where;
