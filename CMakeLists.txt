@@ -37,8 +37,10 @@ option(BLURMATCH_NATIVE
 add_compile_options(-fno-math-errno -fno-trapping-math)
 # The rig builds blurmatch where it runs (scripts/bootstrap.sh): its vector
 # units (AVX2 and wider on x86-64) then take the Jets' lanes and the ESF's
-# corners several at a time. docs/benchmarks.md has what it gives.
-if(BLURMATCH_NATIVE)
+# corners several at a time. docs/benchmarks.md has what it gives. Not in the
+# sanitizer build: there Eigen takes glibc's malloc as aligned (below), which
+# holds for SSE2's 16 bytes, not for AVX-512's 64.
+if(BLURMATCH_NATIVE AND NOT BLURMATCH_SANITIZE)
   include(CheckCXXCompilerFlag)
   check_cxx_compiler_flag(-march=native BLURMATCH_HAS_MARCH_NATIVE)
   if(BLURMATCH_HAS_MARCH_NATIVE)
@@ -65,7 +67,8 @@ if(BLURMATCH_SANITIZE)
   # Eigen turns its aligned malloc into a hand-made one under ASan (__SANITIZE_ADDRESS__),
   # while Debian's libceres was built without: template instantiations of both kinds
   # then meet at link time and one frees what the other allocated. glibc's malloc is
-  # aligned enough for Eigen here, so keep the plain allocator in our code too.
+  # aligned enough for Eigen here (16 bytes, SSE2: no -march=native in this build),
+  # so keep the plain allocator in our code too.
   add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
