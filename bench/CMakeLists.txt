@@ -28,5 +28,5 @@ target_link_libraries(bench_render PRIVATE blurmatch::render benchmark::benchmar
 set_target_properties(bench_render PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 add_executable(bench_diagnose bench_diagnose.cpp)
-target_link_libraries(bench_diagnose PRIVATE blurmatch::estimation blurmatch::hw_sim benchmark::benchmark)
+target_link_libraries(bench_diagnose PRIVATE blurmatch::estimation blurmatch::hw_sim benchmark::benchmark opencv_imgcodecs)
 set_target_properties(bench_diagnose PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -5,15 +5,19 @@
 // wall time: the cores kept busy).
 //
 //   bench_diagnose --benchmark_min_time=1x   (one iteration each; frames via BM_DIAG_FRAMES, default 100)
+//   BM_DIAG_CACHE=DIR bench_diagnose ...     (the rendered frames kept in DIR as PNG, read from there
+//                                             next time: the render takes about a minute)
 //
 // BM_PixelResidual / BM_PixelJacobian: one thread, the base model on the first
 // frame's fitted pixels at the true pose and PSF, per pixel (items/s): the
 // prediction in double (a residual) and with its derivatives (a Jacobian row,
 // ForwardModel::predictWithDerivatives), the costs every fit multiplies.
 #include <cstdlib>
+#include <filesystem>
 #include <numbers>
 
 #include <benchmark/benchmark.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "estimation/diagnose/diagnose.h"
 #include "estimation/estimator.h"
@@ -36,7 +40,14 @@ const estimation::diagnose::InputSession& session() {
     estimation::diagnose::InputSession in;
     in.camera = {cam.fx, cam.fy, cam.cx, cam.cy, {}};
     in.width = 640, in.height = 480, in.bitDepth = 8, in.markerSizeM = 0.1, in.markerId = 93;
+    const char* cache = std::getenv("BM_DIAG_CACHE");
+    if (cache) std::filesystem::create_directories(cache);
     for (int i = 0; i < frames; ++i) {
+      const std::string cached = cache ? std::string(cache) + "/frame_" + std::to_string(i) + ".png" : "";
+      if (cache && std::filesystem::exists(cached)) {
+        in.frames.push_back({i, cv::imread(cached, cv::IMREAD_UNCHANGED), 8000, 0});
+        continue;
+      }
       const double a = 0.37 * i;
       hwsim::OpticalFrame of;
       of.rvec = {std::numbers::pi + 0.25 * std::cos(a), 0.25 * std::sin(1.3 * a), 0.5 * std::sin(0.7 * a)};
@@ -50,6 +61,7 @@ const estimation::diagnose::InputSession& session() {
       se.responseGamma = 2.2;
       const cv::Mat e = hwsim::meanElectrons(*optical, 6000 / look.paperAlbedo, se);
       in.frames.push_back({i, hwsim::readOut(e, hwsim::SensorModel{}, se, 1000 + i), 8000, 0});
+      if (cache) cv::imwrite(cached, in.frames.back().image);
     }
     return in;
   }();
