@@ -4,6 +4,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <memory>
 #include <limits>
@@ -56,19 +57,19 @@ struct FrameResidual {
   }
 };
 
-// FNV-1a over the pixels' positions, kinds, values and sigmas: two fits see
-// the same pixels when it agrees.
+// FNV-1a's step over 64-bit words of the pixels' positions, kinds, values and
+// sigmas (a word that differs changes it): two fits see the same pixels when it agrees.
 uint64_t pixelsKey(const FitFrame& frame) {
   uint64_t h = 1469598103934665603ull;
-  auto mix = [&h](const void* p, size_t n) {
-    const auto* b = static_cast<const unsigned char*>(p);
-    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
-  };
+  auto mix = [&h](uint64_t w) { h = (h ^ w) * 1099511628211ull; };
   for (const auto& px : frame.pixels) {
-    const int32_t where[3] = {px.u, px.v, static_cast<int32_t>(px.kind)};
-    mix(where, sizeof where);
-    mix(&px.value, sizeof px.value);
-    mix(&px.sigma, sizeof px.sigma);
+    mix((static_cast<uint64_t>(static_cast<uint32_t>(px.u)) << 32) | static_cast<uint32_t>(px.v));
+    mix(static_cast<uint64_t>(static_cast<uint8_t>(px.kind)));
+    uint64_t w;
+    std::memcpy(&w, &px.value, sizeof w);
+    mix(w);
+    std::memcpy(&w, &px.sigma, sizeof w);
+    mix(w);
   }
   return h;
 }
@@ -140,17 +141,21 @@ class FrameCost final : public ceres::CostFunction {
       const double* session[32];
       for (int b = 0; b < nb; ++b) session[b] = params[1 + b];
       const auto state = model_.prepare(cam_, frame_.context, params[0], session);
-      std::vector<double> full(compressed_ ? n : 0);
-      double* r = compressed_ ? full.data() : residuals;
+      // Compressed: the sum of squares by blocks, added in block order (the same whatever the threads).
+      std::vector<double> blockSums(compressed_ ? blockCount(n) : 0, 0.0);
       forChunks(n, [&](size_t first, size_t last) {
+        double sum = 0;
         for (size_t i = first; i < last; ++i) {
           const auto& px = frame_.pixels[i];
-          r[i] = (px.value - model_.predict(cam_, state, px)) / px.sigma;
+          const double r = (px.value - model_.predict(cam_, state, px)) / px.sigma;
+          if (compressed_) sum += r * r;
+          else residuals[i] = r;
         }
+        if (compressed_) blockSums[first / kBlock] = sum;
       });
       if (compressed_) {
         double sum = 0;
-        for (double x : full) sum += x * x;
+        for (double x : blockSums) sum += x;
         std::fill(residuals, residuals + out, 0.0);
         residuals[0] = std::sqrt(sum);
       }
@@ -173,6 +178,15 @@ class FrameCost final : public ceres::CostFunction {
       warm_ = nullptr;  // once: the fit goes on from there
       return true;
     }
+    std::vector<double> predicted;
+    if (gramFromLinearization(params, g, gram_ ? &predicted : nullptr)) {
+      if (gram_) {
+        gram_->at = concatenated(params, parameter_block_sizes()), gram_->g = g, gram_->model = &model_;
+        gram_->pixelsKey = key_, gram_->predicted = std::move(predicted), ++gram_->evaluated;
+      }
+      return true;
+    }
+    // The generic Jets: every pixel's row, then G.
     const size_t n = frame_.pixels.size();
     const int P = params_;
     std::vector<double> r(n);
@@ -182,7 +196,6 @@ class FrameCost final : public ceres::CostFunction {
       blocks[b].resize(n * parameter_block_sizes()[b]);
       blockJac.push_back(blocks[b].data());
     }
-    std::vector<double> predicted;
     if (!evaluatePixels(params, r.data(), blockJac.data(), gram_ ? &predicted : nullptr)) return false;
     Eigen::MatrixXd a(static_cast<Eigen::Index>(n), P + 1);
     int col = 0;
@@ -273,14 +286,59 @@ class FrameCost final : public ceres::CostFunction {
     return true;
   }
 
-  // f(first, last) over [0, n) in blocks of 512 taken in turn by threads_
-  // threads (edge pixels cost several times a plateau's, and halves of a frame
-  // hold different shares of them).
+  // G = [J | r]^T [J | r] from the model's linearization, without the n rows
+  // at once: each block of forChunks fills its rows (P + 1 wide) and takes
+  // their Gram matrix, and those are added in block order (the same whatever
+  // the threads). `predicted` (optional): each pixel's prediction (DN). False
+  // where the model needs the generic Jets.
+  bool gramFromLinearization(double const* const* params, Eigen::MatrixXd& g, std::vector<double>* predicted) const {
+    const size_t n = frame_.pixels.size();
+    const int nb = model_.sessionBlockCount();
+    ForwardModel::Linearization lin;
+    if (!model_.linearize(cam_, frame_.context, params[0], params + 1, lin)) return false;
+    if (predicted) predicted->resize(n);
+    const int nf = model_.frameParamCount(), P = params_;
+    std::vector<Eigen::MatrixXd> partial(blockCount(n));
+    forChunks(n, [&](size_t first, size_t last) {
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> a(static_cast<Eigen::Index>(last - first),
+                                                                               P + 1);
+      std::vector<double> dFrame(nf);
+      std::vector<std::vector<double>> dSession(nb);
+      std::vector<double*> dSessionPtr(nb);
+      for (int b = 0; b < nb; ++b) dSession[b].resize(model_.sessionBlockSize(b)), dSessionPtr[b] = dSession[b].data();
+      for (size_t i = first; i < last; ++i) {
+        const auto& px = frame_.pixels[i];
+        const double inv = 1.0 / px.sigma;
+        const double pred = model_.predictWithDerivatives(cam_, lin, px, dFrame.data(), dSessionPtr.data());
+        double* row = a.row(static_cast<Eigen::Index>(i - first)).data();
+        int col = 0;
+        for (int k = 0; k < nf; ++k) row[col++] = -dFrame[k] * inv;
+        for (int b = 0; b < nb; ++b)
+          for (double d : dSession[b]) row[col++] = -d * inv;
+        row[P] = (px.value - pred) * inv;
+        if (predicted) (*predicted)[i] = pred;
+      }
+      Eigen::MatrixXd& gb = partial[first / kBlock];
+      gb = Eigen::MatrixXd::Zero(P + 1, P + 1);
+      gb.selfadjointView<Eigen::Lower>().rankUpdate(a.transpose());
+    });
+    g = Eigen::MatrixXd::Zero(P + 1, P + 1);
+    for (const auto& gb : partial) g.triangularView<Eigen::Lower>() += gb;
+    for (int i = 0; i <= P; ++i)
+      for (int j = i + 1; j <= P; ++j) g(i, j) = g(j, i);
+    return true;
+  }
+
+  // f(first, last) over [0, n) in blocks of kBlock (first a multiple of it),
+  // taken in turn by threads_ threads (edge pixels cost several times a
+  // plateau's, and halves of a frame hold different shares of them); in order
+  // on the calling thread for a small frame or one thread.
+  static constexpr size_t kBlock = 512;
+  static size_t blockCount(size_t n) { return (n + kBlock - 1) / kBlock; }
   template <typename F>
   void forChunks(size_t n, F&& f) const {
-    constexpr size_t kBlock = 512;
     if (n < 4096 || threads_ < 2) {
-      f(0, n);
+      for (size_t first = 0; first < n; first += kBlock) f(first, std::min(n, first + kBlock));
       return;
     }
     std::atomic<size_t> next{0};

@@ -340,14 +340,18 @@ void ForwardModel::undistortPixel(const ModelCamera& cam, const T* dist, bool un
   // (A^-1 times the distortion's), not from differentiating every iteration.
   double k[5];
   for (int i = 0; i < 5; ++i) k[i] = detail::valueOf(dist[i]);
+  // (At most 12 iterations, fewer once one moves the point by less than 1e-12:
+  // the Newton step then leaves an error of the order of its square.)
   double x0 = xd, y0 = yd;
   for (int it = 0; it < 12; ++it) {
     const double r2 = x0 * x0 + y0 * y0;
     const double radial = 1.0 + k[0] * r2 + k[1] * r2 * r2 + k[4] * r2 * r2 * r2;
     const double dx = 2.0 * k[2] * x0 * y0 + k[3] * (r2 + 2.0 * x0 * x0);
     const double dy = k[2] * (r2 + 2.0 * y0 * y0) + 2.0 * k[3] * x0 * y0;
-    x0 = (xd - dx) / radial;
-    y0 = (yd - dy) / radial;
+    const double x1 = (xd - dx) / radial, y1 = (yd - dy) / radial;
+    const bool settled = std::abs(x1 - x0) + std::abs(y1 - y0) < 1e-12;
+    x0 = x1, y0 = y1;
+    if (settled) break;
   }
   double A0[4];
   detail::distortionJacobian(k, x0, y0, A0);
