@@ -110,7 +110,7 @@ class DemoVerb : public Verb {
         rc != kExitOk)
       return rc;
 
-    step("Diagnosing the image-formation model against the frames (about a minute)");
+    step("Diagnosing the image-formation model against the frames");
     if (int rc = runStep({"diagnose", session.string(), "--report", (out_ / "diagnosis").string(), "--json",
                           (out_ / "diagnosis.json").string()});
         rc != kExitOk)
