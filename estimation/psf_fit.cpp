@@ -5,6 +5,8 @@
 #include <limits>
 #include <memory>
 #include <numbers>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Dense>
 #include <ceres/ceres.h>
@@ -115,7 +117,7 @@ double paperEdgeNormalEquations(const EdgeProfile& p, const double e[4], Eigen::
     else if (t >= 1.0) g = 1.0;
     else {
       const double w = std::sqrt(1.0 - t * t);
-      g = 0.5 + (t * w + std::asin(t)) / kPi;
+      g = 0.5 + (t * w + detail::asinBranchFree(t)) / kPi;  // within 2 ulp of std::asin, without libm's call
       dg = 2.0 * w / kPi;
     }
     const double r = e[2] + contrast * g - p.value[i];
@@ -181,23 +183,36 @@ PaperEdgeFit fitPaperEdge(const EdgeProfile& profile) {
   out.pixels = static_cast<int>(n);
   if (n < 8) return out;
   // Grid start: for each (offset, d) the levels follow by linear least squares.
+  // The samples sorted by s: Eq. 7 is 0 below off - d and 1 above off + d, so
+  // only those between are evaluated, the rest come from sums over the sorted values.
   double best = std::numeric_limits<double>::infinity();
   double e[4] = {1, 0, 0, 0};
-  const double sMax = *std::max_element(profile.s.begin(), profile.s.end());
-  const double sMin = *std::min_element(profile.s.begin(), profile.s.end());
+  std::vector<std::pair<double, double>> sorted(n);  // (s, value)
+  for (size_t i = 0; i < n; ++i) sorted[i] = {profile.s[i], profile.value[i]};
+  std::sort(sorted.begin(), sorted.end());
+  const double sMin = sorted.front().first, sMax = sorted.back().first;
   const double dMaxGrid = std::max(1.0, 0.9 * std::min(sMax, -sMin));
-  double svv = 0;
-  for (size_t i = 0; i < n; ++i) svv += profile.value[i] * profile.value[i];
+  double svv = 0, sv = 0;
+  std::vector<double> valueAbove(n + 1, 0.0);  // sum of the values from index i on
+  for (size_t i = n; i-- > 0;) valueAbove[i] = valueAbove[i + 1] + sorted[i].second;
+  for (const auto& [si, vi] : sorted) svv += vi * vi, sv += vi;
+  const double s1 = static_cast<double>(n);
+  auto firstAtLeast = [&](double x) {
+    return static_cast<size_t>(
+        std::lower_bound(sorted.begin(), sorted.end(), x, [](const auto& a, double b) { return a.first < b; }) -
+        sorted.begin());
+  };
   for (double off = -2.0; off <= 2.0; off += 0.5) {
     for (double d = 0.6; d <= dMaxGrid * 1.0001; d *= 1.35) {
-      double sgg = 0, sg = 0, s1 = 0, sv = 0, sgv = 0;
-      for (size_t i = 0; i < n; ++i) {
-        const double g = paperEdgeSpreadValue(profile.s[i] - off, d);
+      const size_t first = firstAtLeast(off - d), last = std::max(first, firstAtLeast(std::nextafter(off + d, 1e300)));
+      // Above off + d: g = 1.
+      const double above = static_cast<double>(n - last);
+      double sgg = above, sg = above, sgv = valueAbove[last];
+      for (size_t i = first; i < last; ++i) {
+        const double g = paperEdgeSpreadValue(sorted[i].first - off, d);
         sgg += g * g;
         sg += g;
-        s1 += 1;
-        sv += profile.value[i];
-        sgv += g * profile.value[i];
+        sgv += g * sorted[i].second;
       }
       // v = lo + (hi - lo) g = lo + c g
       const double det = s1 * sgg - sg * sg;
