@@ -9,6 +9,7 @@
 
 #include "apps/verb.h"
 #include "config/log.h"
+#include "config/memory.h"
 
 namespace blurmatch::app {
 namespace {
@@ -95,6 +96,7 @@ int runCommandLine(const std::vector<std::string>& args) {
 }  // namespace blurmatch::app
 
 int main(int argc, char** argv) {
+  blurmatch::keepFreedMemoryForReuse();  // frame buffers reused, not faulted in at every frame
   std::vector<std::string> args(argv + 1, argv + argc);
   return blurmatch::app::runCommandLine(args);
 }

@@ -19,6 +19,7 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "config/memory.h"
 #include "estimation/diagnose/diagnose.h"
 #include "estimation/estimator.h"
 #include "estimation/model/forward_model.h"
@@ -193,4 +194,12 @@ void BM_EstimateFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_EstimateFrame)->Unit(benchmark::kMillisecond);
 
-BENCHMARK_MAIN();
+// The process as blurmatch runs it (config/memory.h), then Google Benchmark's main.
+int main(int argc, char** argv) {
+  blurmatch::keepFreedMemoryForReuse();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

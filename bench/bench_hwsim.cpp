@@ -2,6 +2,7 @@
 //   build-<you>/bin/bench_hwsim --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
+#include "config/memory.h"
 #include "hw_sim/renderer.h"
 #include "hw_sim/sensor.h"
 
@@ -47,4 +48,12 @@ BENCHMARK(BM_Frame640x480_r3_l3_WithNoise)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// The process as blurmatch runs it (config/memory.h), then Google Benchmark's main.
+int main(int argc, char** argv) {
+  blurmatch::keepFreedMemoryForReuse();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -15,12 +15,14 @@
 #include <opencv2/core/utility.hpp>
 
 #include "bench/estimation_bench_support.h"
+#include "config/memory.h"
 #include "estimation/estimator.h"
 #include "session/session.h"
 
 using namespace blurmatch;
 
 int main(int argc, char** argv) {
+  keepFreedMemoryForReuse();  // as blurmatch runs (config/memory.h): the same for ArUco and for us
   std::string dir, family = "exact";
   int every = 9;
   for (int i = 1; i + 1 < argc; ++i) {

@@ -165,6 +165,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
         continue;
       }
     }
+    BM_LOG(Estimation, Debug) << "PSF fit at a blur support of " << supportPx << " px (round " << iteration + 1 << ")";
     fit = opt.family == PsfFamily::kPaper ? fitPaperPsf(profiles, paperFits) : fitExactPsf(profiles, paperFits);
     if (!fit.ok) {
       out.status = "fit_failed";

@@ -11,6 +11,7 @@
 #include <Eigen/Dense>
 #include <ceres/ceres.h>
 
+#include "config/log.h"
 #include "estimation/edge_model.h"
 
 namespace blurmatch::estimation {
@@ -68,6 +69,13 @@ class ExactProfileCost : public ceres::CostFunction {
     const double contrast = edge[2] - edge[1];
     const double r = std::abs(psf[0]), rSign = psf[0] >= 0 ? 1.0 : -1.0;
     const size_t n = profile_.s.size();
+    if (!jacobians || (!jacobians[0] && !jacobians[1])) {
+      // The residuals alone (the solver's trial steps): the ESF's value without its derivatives.
+      for (size_t i = 0; i < n; ++i)
+        residuals[i] = edge[1] + contrast * exactEdgeSpreadValue(profile_.s[i] - edge[0], r, a, b_, c_) -
+                       profile_.value[i];
+      return true;
+    }
     for (size_t i = 0; i < n; ++i) {
       const EdgeSpreadGradient g = exactEdgeSpreadGradient(profile_.s[i] - edge[0], r, a, b_, c_);
       residuals[i] = edge[1] + contrast * g.value - profile_.value[i];
@@ -123,12 +131,16 @@ double paperEdgeNormalEquations(const EdgeProfile& p, const double e[4], Eigen::
     const double r = e[2] + contrast * g - p.value[i];
     sse += r * r;
     if (jtj) {
-      const Eigen::Vector4d j(-contrast * dg * t * invD, -contrast * dg * invD, 1.0 - g, g);
-      jtj->selfadjointView<Eigen::Upper>().rankUpdate(j);
-      *jtr += j * r;
+      const double j[4] = {-contrast * dg * t * invD, -contrast * dg * invD, 1.0 - g, g};
+      for (int a = 0; a < 4; ++a) {
+        for (int b = a; b < 4; ++b) (*jtj)(a, b) += j[a] * j[b];  // the upper triangle
+        (*jtr)(a) += j[a] * r;
+      }
     }
   }
-  if (jtj) *jtj = jtj->selfadjointView<Eigen::Upper>();
+  if (jtj)
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < a; ++b) (*jtj)(a, b) = (*jtj)(b, a);
   return sse;
 }
 
@@ -376,6 +388,10 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   options.linear_solver_type = ceres::DENSE_SCHUR;
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
+  BM_LOG(Estimation, Debug) << "joint edge fit (" << used.size() << " profiles): " << summary.iterations.size()
+                            << " iterations, " << summary.num_residual_evaluations << " residual and "
+                            << summary.num_jacobian_evaluations << " Jacobian evaluations, cost "
+                            << summary.initial_cost << " -> " << summary.final_cost;
   if (!std::isfinite(summary.final_cost) || !std::isfinite(psf[0]) || !std::isfinite(psf[1]) || !std::isfinite(psf[2])) {
     out.message = "the joint edge fit returned non-finite values";
     return out;
