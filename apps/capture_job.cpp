@@ -118,8 +118,9 @@ int runCaptureJob(std::string_view verb, CaptureJob& job, std::ostream& out) {
   Status s = job.writer->updateInfo(info);
   Status c = job.writer->close();
   out << job.writer->dir().string() << ": " << report->lines << " frames (" << report->ok << " ok, "
-      << report->incomplete << " incomplete, " << report->missing << " missing, " << report->dropped
-      << " dropped) in " << report->elapsedS << " s";
+      << report->incomplete << " incomplete, " << report->missing << " missing, " << report->dropped << " dropped";
+  if (report->otherStatus > 0) out << ", " << report->otherStatus << " with another status (timeout, ...: frames.jsonl)";
+  out << ") in " << report->elapsedS << " s";
   if (job.trigger) out << "; " << report->triggersFired << " triggers, " << report->triggersMatched << " matched";
   out << "\n";
   if (!report->writeError.isOk()) return reportError(verb, report->writeError);

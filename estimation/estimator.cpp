@@ -155,16 +155,29 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
       out.message = m.str();
       return out;
     }
-    paperFits.clear();
-    for (const auto& p : profiles) paperFits.push_back(fitPaperEdge(p));
-    // The bands too short for the blur: widen them before the (costly) joint fit.
+    // The bands too short for the blur: widen them before the (costly) joint
+    // fit. Judged first on about 16 of the profiles (their paper fits, a third
+    // of this stage, are then redone on the wider bands); a narrow band that
+    // passes here is still caught after the joint fit (below).
+    paperFits.assign(profiles.size(), PaperEdgeFit{});
+    std::vector<char> fitted(profiles.size(), 0);
+    auto fitPaper = [&](size_t j) {
+      if (!fitted[j]) paperFits[j] = fitPaperEdge(profiles[j]), fitted[j] = 1;
+    };
     if (opt.family == PsfFamily::kExact && iteration < 4) {
-      const double quick = momentSupportPx(profiles, paperFits);
+      const size_t stride = std::max<size_t>(1, profiles.size() / 16);
+      for (size_t j = 0; j < profiles.size(); j += stride) fitPaper(j);
+      double quick = momentSupportPx(profiles, paperFits);
+      if (!std::isfinite(quick)) {  // too few of them fitted: judged on all
+        for (size_t j = 0; j < profiles.size(); ++j) fitPaper(j);
+        quick = momentSupportPx(profiles, paperFits);
+      }
       if (std::isfinite(quick) && quick > supportPx + 0.25) {
         supportPx = quick + 0.5;
         continue;
       }
     }
+    for (size_t j = 0; j < profiles.size(); ++j) fitPaper(j);
     BM_LOG(Estimation, Debug) << "PSF fit at a blur support of " << supportPx << " px (round " << iteration + 1 << ")";
     fit = opt.family == PsfFamily::kPaper ? fitPaperPsf(profiles, paperFits) : fitExactPsf(profiles, paperFits);
     if (!fit.ok) {

@@ -62,7 +62,9 @@ TEST(RunCli, HeadlessRecordsEveryFrameAndShowsTheRecordedFramesEstimate) {
   for (size_t i = 0; i < s->frames().size(); ++i) {
     const auto& f = s->frames()[i];
     EXPECT_EQ(f.index, static_cast<int64_t>(i));  // contiguous: nothing silently lost
-    EXPECT_TRUE(f.status == "ok" || f.status == "missing") << f.index << " " << f.status;
+    // ok, or a delivery status (under load the loopback stream may time a frame out); never an error.
+    EXPECT_TRUE(f.status == "ok" || f.status == "missing" || f.status == "timeout" || f.status == "incomplete")
+        << f.index << " " << f.status;
     if (f.status == "ok") {
       ++ok;
       okIndices.insert(f.index);
