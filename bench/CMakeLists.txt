@@ -1,8 +1,11 @@
 # Benchmarks (Google Benchmark): results go to docs/benchmarks.md with the command and machine.
 find_package(benchmark REQUIRED)
+# Their main(): freed memory kept as in blurmatch, then Google Benchmark's.
+add_library(blurmatch_benchmark_main STATIC benchmark_main.cpp)
+target_link_libraries(blurmatch_benchmark_main PUBLIC blurmatch::config benchmark::benchmark)
 
 add_executable(bench_hwsim bench_hwsim.cpp)
-target_link_libraries(bench_hwsim PRIVATE blurmatch::hw_sim benchmark::benchmark)
+target_link_libraries(bench_hwsim PRIVATE blurmatch::hw_sim blurmatch_benchmark_main)
 set_target_properties(bench_hwsim PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 # The estimation benchmarks (docs/benchmarks-estimation.md): plain programs that
@@ -24,9 +27,9 @@ foreach(t bench_fig6 bench_fig5 bench_estimation_timing)
 endforeach()
 
 add_executable(bench_render bench_render.cpp)
-target_link_libraries(bench_render PRIVATE blurmatch::render benchmark::benchmark)
+target_link_libraries(bench_render PRIVATE blurmatch::render blurmatch_benchmark_main)
 set_target_properties(bench_render PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 add_executable(bench_diagnose bench_diagnose.cpp)
-target_link_libraries(bench_diagnose PRIVATE blurmatch::estimation blurmatch::hw_sim benchmark::benchmark opencv_imgcodecs)
+target_link_libraries(bench_diagnose PRIVATE blurmatch::estimation blurmatch::hw_sim blurmatch_benchmark_main opencv_imgcodecs)
 set_target_properties(bench_diagnose PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

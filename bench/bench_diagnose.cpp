@@ -19,7 +19,6 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include "config/memory.h"
 #include "estimation/diagnose/diagnose.h"
 #include "estimation/estimator.h"
 #include "estimation/model/forward_model.h"
@@ -194,12 +193,4 @@ void BM_EstimateFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_EstimateFrame)->Unit(benchmark::kMillisecond);
 
-// The process as blurmatch runs it (config/memory.h), then Google Benchmark's main.
-int main(int argc, char** argv) {
-  blurmatch::keepFreedMemoryForReuse();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+// main(): bench/benchmark_main.cpp.

@@ -2,7 +2,6 @@
 //   build-<you>/bin/bench_hwsim --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
-#include "config/memory.h"
 #include "hw_sim/renderer.h"
 #include "hw_sim/sensor.h"
 
@@ -48,12 +47,4 @@ BENCHMARK(BM_Frame640x480_r3_l3_WithNoise)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-// The process as blurmatch runs it (config/memory.h), then Google Benchmark's main.
-int main(int argc, char** argv) {
-  blurmatch::keepFreedMemoryForReuse();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+// main(): bench/benchmark_main.cpp.

@@ -7,7 +7,6 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/core/utility.hpp>
 
-#include "config/memory.h"
 #include "render/blur_kernel.h"
 #include "render/compositor.h"
 #include "render/cpu_compositor.h"
@@ -65,12 +64,4 @@ BENCHMARK(BM_CompositeFrame300)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace blurmatch::render
 
-// The process as blurmatch runs it (config/memory.h), then Google Benchmark's main.
-int main(int argc, char** argv) {
-  blurmatch::keepFreedMemoryForReuse();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+// main(): bench/benchmark_main.cpp.
