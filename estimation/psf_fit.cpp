@@ -100,6 +100,40 @@ class ExactProfileCost : public ceres::CostFunction {
   double cosPhi_, sinPhi_, b_, c_;
 };
 
+// One profile's share of the joint fit's normal equations at (psf, edge): the
+// PSF block's J'J (pp), the cross term (pe), the edge block's (ee), the
+// gradients J'r (gp, ge) and the cost (half the sum of squares).
+struct ProfileNormal {
+  Eigen::Matrix3d pp, pe, ee;
+  Eigen::Vector3d gp, ge;
+  double cost = 0;
+};
+
+// Half the sum of squares of one profile's residuals; with `normal`, its normal equations too.
+double profileCost(const ExactProfileCost& cost, size_t n, const double* psf, const double* edge,
+                   ProfileNormal* normal, std::vector<double>& res, std::vector<double>& jp, std::vector<double>& je) {
+  res.resize(n);
+  const double* params[2] = {psf, edge};
+  if (normal) {
+    jp.resize(3 * n), je.resize(3 * n);
+    double* jac[2] = {jp.data(), je.data()};
+    cost.Evaluate(params, res.data(), jac);
+  } else {
+    cost.Evaluate(params, res.data(), nullptr);
+  }
+  double ss = 0;
+  for (double r : res) ss += r * r;
+  if (normal) {
+    const Eigen::Index rows = static_cast<Eigen::Index>(n);
+    Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> Jp(jp.data(), rows, 3), Je(je.data(), rows, 3);
+    Eigen::Map<const Eigen::VectorXd> r(res.data(), rows);
+    normal->pp = Jp.transpose() * Jp, normal->pe = Jp.transpose() * Je, normal->ee = Je.transpose() * Je;
+    normal->gp = Jp.transpose() * r, normal->ge = Je.transpose() * r;
+    normal->cost = 0.5 * ss;
+  }
+  return 0.5 * ss;
+}
+
 // Eq. 11 residual for one edge: (d_j - h(theta_j)) / sqrt(E_edge,j).
 // p[0] = r_px, p[1] = l_px, p[2] = theta_rad.
 struct PaperPsfResidual {
@@ -378,30 +412,81 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   const double rStart = ms.r, lStart = ms.l, thetaStart = ms.theta;
   double psf[3] = {rStart, lStart * std::cos(thetaStart), lStart * std::sin(thetaStart)};
   std::vector<std::array<double, 3>> edge(profiles.size());
-  ceres::Problem::Options po;
-  ceres::Problem problem(po);
+  std::vector<std::unique_ptr<ExactProfileCost>> costs;
   for (size_t j : used) {
     edge[j] = {start[j].offsetPx, start[j].iMin, start[j].iMax};
-    problem.AddResidualBlock(new ExactProfileCost(profiles[j]), nullptr, psf, edge[j].data());
+    costs.push_back(std::make_unique<ExactProfileCost>(profiles[j]));
   }
-  ceres::Solver::Options options = lmOptions(60);
-  options.linear_solver_type = ceres::DENSE_SCHUR;
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
-  BM_LOG(Estimation, Debug) << "joint edge fit (" << used.size() << " profiles): " << summary.iterations.size()
-                            << " iterations, " << summary.num_residual_evaluations << " residual and "
-                            << summary.num_jacobian_evaluations << " Jacobian evaluations, cost "
-                            << summary.initial_cost << " -> " << summary.final_cost;
-  if (!std::isfinite(summary.final_cost) || !std::isfinite(psf[0]) || !std::isfinite(psf[1]) || !std::isfinite(psf[2])) {
+  // Levenberg-Marquardt over the PSF and every profile's edge (3 + 3 per
+  // profile), each step from the Schur complement on the PSF block (the edges
+  // eliminated profile by profile): Ceres's DENSE_SCHUR LM did the same with
+  // its general machinery, a third of this fit's time. Damping on the diagonal
+  // of J'J; the tolerances are the ones it had (function 1e-10, 60 iterations).
+  const size_t m = used.size();
+  std::vector<ProfileNormal> normal(m);
+  std::vector<double> res, jp, je;
+  auto totalCost = [&](const double* p, const std::vector<std::array<double, 3>>& e, bool withNormal) {
+    double c = 0;
+    for (size_t k = 0; k < m; ++k)
+      c += profileCost(*costs[k], profiles[used[k]].s.size(), p, e[used[k]].data(), withNormal ? &normal[k] : nullptr,
+                       res, jp, je);
+    return c;
+  };
+  const double initialCost = totalCost(psf, edge, true);
+  double cost = initialCost;
+  double lambda = 1e-4;
+  int iterations = 0, evaluations = 1;
+  std::vector<Eigen::Matrix3d> eeInv(m);
+  std::vector<std::array<double, 3>> trialEdge = edge;
+  for (; iterations < 60 && std::isfinite(cost); ++iterations) {
+    Eigen::Matrix3d pp = Eigen::Matrix3d::Zero();
+    for (const auto& nk : normal) pp += nk.pp;
+    Eigen::Matrix3d schur = pp;
+    for (int a = 0; a < 3; ++a) schur(a, a) += lambda * std::clamp(pp(a, a), 1e-6, 1e32);
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    for (size_t k = 0; k < m; ++k) {
+      Eigen::Matrix3d ee = normal[k].ee;
+      for (int a = 0; a < 3; ++a) ee(a, a) += lambda * std::clamp(normal[k].ee(a, a), 1e-6, 1e32);
+      eeInv[k] = ee.inverse();
+      schur -= normal[k].pe * eeInv[k] * normal[k].pe.transpose();
+      b += normal[k].gp - normal[k].pe * eeInv[k] * normal[k].ge;
+    }
+    const Eigen::Vector3d dp = -schur.ldlt().solve(b);
+    if (!dp.allFinite()) break;
+    double trialPsf[3] = {psf[0] + dp(0), psf[1] + dp(1), psf[2] + dp(2)};
+    double stepNorm2 = dp.squaredNorm();
+    for (size_t k = 0; k < m; ++k) {
+      const Eigen::Vector3d de = -eeInv[k] * (normal[k].ge + normal[k].pe.transpose() * dp);
+      for (int a = 0; a < 3; ++a) trialEdge[used[k]][a] = edge[used[k]][a] + de(a);
+      stepNorm2 += de.squaredNorm();
+    }
+    const double trialCost = totalCost(trialPsf, trialEdge, false);
+    ++evaluations;
+    if (std::isfinite(trialCost) && trialCost < cost) {
+      const double drop = cost - trialCost;
+      std::copy(trialPsf, trialPsf + 3, psf);
+      edge = trialEdge;
+      cost = totalCost(psf, edge, true);
+      ++evaluations;
+      lambda = std::max(lambda / 3.0, 1e-12);
+      if (drop <= 1e-10 * cost || stepNorm2 < 1e-20) {
+        ++iterations;
+        break;
+      }
+    } else {
+      lambda *= 4.0;
+      if (lambda > 1e8) break;
+    }
+  }
+  BM_LOG(Estimation, Debug) << "joint edge fit (" << m << " profiles): " << iterations << " iterations, " << evaluations
+                            << " evaluations, cost " << initialCost << " -> " << cost;
+  if (!std::isfinite(cost) || !std::isfinite(psf[0]) || !std::isfinite(psf[1]) || !std::isfinite(psf[2])) {
     out.message = "the joint edge fit returned non-finite values";
-    return out;
-  }
-  if (summary.termination_type == ceres::FAILURE) {
-    out.message = "the joint edge fit failed: " + summary.message;
     return out;
   }
   const double l = std::hypot(psf[1], psf[2]);
   out.ok = true;
+  const bool rFlipped = psf[0] < 0;
   psf[0] = std::abs(psf[0]);  // the same model (see ExactProfileCost)
   out.psf.rPx = psf[0];
   out.psf.lPx = l;
@@ -410,26 +495,18 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   size_t pixels = 0;
   for (size_t j : used) pixels += profiles[j].s.size();
   const double dof = std::max(1.0, static_cast<double>(pixels) - 3.0 - 3.0 * used.size());
-  const double sigma2 = 2.0 * summary.final_cost / dof;
-  out.rmsLevels = std::sqrt(2.0 * summary.final_cost / std::max<size_t>(1, pixels));
+  const double sigma2 = 2.0 * cost / dof;
+  out.rmsLevels = std::sqrt(2.0 * cost / std::max<size_t>(1, pixels));
   {
     // The PSF block's marginal covariance: the inverse of the Schur complement of
     // the normal equations, S = sum_k (Jp'Jp - Jp'Je (Je'Je)^-1 Je'Jp) over the
     // profiles k (Jp: d residual / d psf, Je: d residual / d edge_k). This equals
     // ceres::Covariance's PSF block without building the dense 195 x 195 problem.
+    // From the normal equations at the fit's last point (at -r when it ended
+    // there: r's row and column change sign).
     Eigen::Matrix3d schur = Eigen::Matrix3d::Zero();
-    for (size_t j : used) {
-      ExactProfileCost cost(profiles[j]);
-      const size_t n = profiles[j].s.size();
-      std::vector<double> res(n), jp(3 * n), je(3 * n);
-      const double* params[2] = {psf, edge[j].data()};
-      double* jac[2] = {jp.data(), je.data()};
-      cost.Evaluate(params, res.data(), jac);
-      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> Jp(jp.data(), static_cast<Eigen::Index>(n), 3);
-      Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> Je(je.data(), static_cast<Eigen::Index>(n), 3);
-      const Eigen::Matrix3d pp = Jp.transpose() * Jp, pe = Jp.transpose() * Je, ee = Je.transpose() * Je;
-      schur += pp - pe * ee.ldlt().solve(pe.transpose());
-    }
+    for (const auto& nk : normal) schur += nk.pp - nk.pe * nk.ee.ldlt().solve(nk.pe.transpose());
+    if (rFlipped) schur.row(0) *= -1.0, schur.col(0) *= -1.0;
     Eigen::JacobiSVD<Eigen::Matrix3d> svd(schur);
     const auto sv = svd.singularValues();
     if (l > 1e-6 && sv(2) > 1e-12 * sv(0) && std::isfinite(sv(0))) {
