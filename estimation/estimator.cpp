@@ -160,9 +160,12 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     // of this stage, are then redone on the wider bands); a narrow band that
     // passes here is still caught after the joint fit (below).
     paperFits.assign(profiles.size(), PaperEdgeFit{});
+    // The exact family only starts from the paper fits (its joint fit goes to
+    // 1e-10): their widths to 1e-6 of the sum of squares are enough.
+    const double paperTolerance = opt.family == PsfFamily::kExact ? 1e-6 : 1e-10;
     std::vector<char> fitted(profiles.size(), 0);
     auto fitPaper = [&](size_t j) {
-      if (!fitted[j]) paperFits[j] = fitPaperEdge(profiles[j]), fitted[j] = 1;
+      if (!fitted[j]) paperFits[j] = fitPaperEdge(profiles[j], paperTolerance), fitted[j] = 1;
     };
     if (opt.family == PsfFamily::kExact && iteration < 4) {
       const size_t stride = std::max<size_t>(1, profiles.size() / 16);

@@ -181,7 +181,7 @@ double paperEdgeNormalEquations(const EdgeProfile& p, const double e[4], Eigen::
 // Levenberg-Marquardt on Eq. 7 for one profile (4 parameters, d >= 0.05): the same
 // minimiser as Ceres' LM, without its per-problem overhead (a tenth of the time
 // for these 30-100 residual problems). Returns the final sum of squares; e is updated.
-double levenbergMarquardtPaperEdge(const EdgeProfile& p, double e[4], int maxIterations) {
+double levenbergMarquardtPaperEdge(const EdgeProfile& p, double e[4], int maxIterations, double relativeTolerance) {
   Eigen::Matrix4d jtj;
   Eigen::Vector4d jtr;
   double sse = paperEdgeNormalEquations(p, e, &jtj, &jtr);
@@ -199,7 +199,7 @@ double levenbergMarquardtPaperEdge(const EdgeProfile& p, double e[4], int maxIte
       std::copy(trial, trial + 4, e);
       sse = paperEdgeNormalEquations(p, e, &jtj, &jtr);
       lambda = std::max(lambda * 0.3, 1e-9);
-      if (decrease <= 1e-10 * sse || step.norm() < 1e-10) break;
+      if (decrease <= relativeTolerance * sse || step.norm() < 1e-10) break;
     } else {
       lambda *= 10;
       if (lambda > 1e8) break;
@@ -223,7 +223,7 @@ double exactSupportPx(const PsfEstimate& psf, double phiRad) {
   return psf.rPx + psf.lPx * std::abs(std::cos(phiRad - psf.thetaRad));
 }
 
-PaperEdgeFit fitPaperEdge(const EdgeProfile& profile) {
+PaperEdgeFit fitPaperEdge(const EdgeProfile& profile, double relativeTolerance) {
   PaperEdgeFit out;
   const size_t n = profile.s.size();
   out.pixels = static_cast<int>(n);
@@ -277,7 +277,7 @@ PaperEdgeFit fitPaperEdge(const EdgeProfile& profile) {
     }
   }
   if (!(e[3] > e[2])) return out;  // no dark-to-bright edge
-  const double sse = levenbergMarquardtPaperEdge(profile, e, 40);
+  const double sse = levenbergMarquardtPaperEdge(profile, e, 40, relativeTolerance);
   if (!std::isfinite(sse) || !(e[3] > e[2]) || !std::isfinite(e[0])) return out;
   out.ok = true;
   out.dPx = e[0];

@@ -60,9 +60,11 @@ struct PsfFitResult {
   double rmsLevels = 0;           // residual RMS over all pixels
 };
 
-// Fits Eq. 7 to one profile (grid start, then LM). Not ok when the profile has
-// too few pixels or no contrast.
-PaperEdgeFit fitPaperEdge(const EdgeProfile& profile);
+// Fits Eq. 7 to one profile (grid start, then LM, which stops once a step
+// lowers the sum of squares by at most `relativeTolerance` of it). Not ok when
+// the profile has too few pixels or no contrast. The paper family's widths are
+// its result (1e-10); the exact family only starts from them.
+PaperEdgeFit fitPaperEdge(const EdgeProfile& profile, double relativeTolerance = 1e-10);
 
 // The seed's Eq. 11-12 over the per-profile widths, weights 1 / E_edge.
 PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& fits);
