@@ -101,12 +101,11 @@ class ExactProfileCost : public ceres::CostFunction {
 };
 
 // One profile's share of the joint fit's normal equations at (psf, edge): the
-// PSF block's J'J (pp), the cross term (pe), the edge block's (ee), the
-// gradients J'r (gp, ge) and the cost (half the sum of squares).
+// PSF block's J'J (pp), the cross term (pe), the edge block's (ee) and the
+// gradients J'r (gp, ge).
 struct ProfileNormal {
   Eigen::Matrix3d pp, pe, ee;
   Eigen::Vector3d gp, ge;
-  double cost = 0;
 };
 
 // Half the sum of squares of one profile's residuals; with `normal`, its normal equations too.
@@ -129,7 +128,6 @@ double profileCost(const ExactProfileCost& cost, size_t n, const double* psf, co
     Eigen::Map<const Eigen::VectorXd> r(res.data(), rows);
     normal->pp = Jp.transpose() * Jp, normal->pe = Jp.transpose() * Je, normal->ee = Je.transpose() * Je;
     normal->gp = Jp.transpose() * r, normal->ge = Je.transpose() * r;
-    normal->cost = 0.5 * ss;
   }
   return 0.5 * ss;
 }
@@ -419,9 +417,9 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   }
   // Levenberg-Marquardt over the PSF and every profile's edge (3 + 3 per
   // profile), each step from the Schur complement on the PSF block (the edges
-  // eliminated profile by profile): Ceres's DENSE_SCHUR LM did the same with
-  // its general machinery, a third of this fit's time. Damping on the diagonal
-  // of J'J; the tolerances are the ones it had (function 1e-10, 60 iterations).
+  // eliminated profile by profile). Ceres's DENSE_SCHUR LM did the same, and
+  // with its general machinery stage B took a fifth longer. Damping on the
+  // diagonal of J'J; the tolerances are the ones it had (function 1e-10, 60 iterations).
   const size_t m = used.size();
   std::vector<ProfileNormal> normal(m);
   std::vector<double> res, jp, je;

@@ -3,10 +3,11 @@
 // Minimiser: Levenberg-Marquardt throughout. The problems are small, dense least
 // squares with a good start, where LM converges in a few iterations and needs no
 // line search. The per-profile paper fits (4 parameters) use a hand-written LM
-// with analytic derivatives (Ceres' per-problem overhead dominated them); the
-// exact family's joint problem (3 PSF parameters + 3 per profile) uses Ceres' LM
-// with the analytic Jacobian of edge_model.h and DENSE_SCHUR, which eliminates
-// the per-profile blocks cheaply; Eq. 11 uses Ceres' LM with Jets.
+// with analytic derivatives (Ceres' per-problem overhead dominated them); so
+// does the exact family's joint problem (3 PSF parameters + 3 per profile),
+// with the analytic Jacobian of edge_model.h, each step eliminating the
+// per-profile blocks (a 3x3 Schur complement on the PSF); Eq. 11 uses Ceres'
+// LM with Jets.
 // The seed used a quasi-Newton method on the same sums of squares: LM minimises
 // the same objective, so `paper` stays the seed's estimator.
 #pragma once
@@ -71,7 +72,7 @@ PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::ve
 
 // The exact family: all profiles jointly for (r, l, theta), per profile offset
 // and levels, started from the per-profile paper fits. Not ok when fewer than 6
-// profiles fitted, or the solver failed or returned non-finite values.
+// profiles fitted, or the fit returned non-finite values.
 PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start);
 
 // A quick estimate of the exact PSF's largest support r + l + 0.71 px (pixel)
