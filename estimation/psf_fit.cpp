@@ -108,28 +108,19 @@ struct ProfileNormal {
   Eigen::Vector3d gp, ge;
 };
 
-// Half the sum of squares of one profile's residuals; with `normal`, its normal equations too.
+// Half the sum of squares of one profile's residuals, and its normal equations.
 double profileCost(const ExactProfileCost& cost, size_t n, const double* psf, const double* edge,
-                   ProfileNormal* normal, std::vector<double>& res, std::vector<double>& jp, std::vector<double>& je) {
-  res.resize(n);
+                   ProfileNormal& normal, std::vector<double>& res, std::vector<double>& jp, std::vector<double>& je) {
+  res.resize(n), jp.resize(3 * n), je.resize(3 * n);
   const double* params[2] = {psf, edge};
-  if (normal) {
-    jp.resize(3 * n), je.resize(3 * n);
-    double* jac[2] = {jp.data(), je.data()};
-    cost.Evaluate(params, res.data(), jac);
-  } else {
-    cost.Evaluate(params, res.data(), nullptr);
-  }
-  double ss = 0;
-  for (double r : res) ss += r * r;
-  if (normal) {
-    const Eigen::Index rows = static_cast<Eigen::Index>(n);
-    Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> Jp(jp.data(), rows, 3), Je(je.data(), rows, 3);
-    Eigen::Map<const Eigen::VectorXd> r(res.data(), rows);
-    normal->pp = Jp.transpose() * Jp, normal->pe = Jp.transpose() * Je, normal->ee = Je.transpose() * Je;
-    normal->gp = Jp.transpose() * r, normal->ge = Je.transpose() * r;
-  }
-  return 0.5 * ss;
+  double* jac[2] = {jp.data(), je.data()};
+  cost.Evaluate(params, res.data(), jac);
+  const Eigen::Index rows = static_cast<Eigen::Index>(n);
+  Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> Jp(jp.data(), rows, 3), Je(je.data(), rows, 3);
+  Eigen::Map<const Eigen::VectorXd> r(res.data(), rows);
+  normal.pp = Jp.transpose() * Jp, normal.pe = Jp.transpose() * Je, normal.ee = Je.transpose() * Je;
+  normal.gp = Jp.transpose() * r, normal.ge = Je.transpose() * r;
+  return 0.5 * r.squaredNorm();
 }
 
 // Eq. 11 residual for one edge: (d_j - h(theta_j)) / sqrt(E_edge,j).
@@ -421,16 +412,15 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   // with its general machinery stage B took a fifth longer. Damping on the
   // diagonal of J'J; the tolerances are the ones it had (function 1e-10, 60 iterations).
   const size_t m = used.size();
-  std::vector<ProfileNormal> normal(m);
+  std::vector<ProfileNormal> normal(m), trialNormal(m);
   std::vector<double> res, jp, je;
-  auto totalCost = [&](const double* p, const std::vector<std::array<double, 3>>& e, bool withNormal) {
+  auto totalCost = [&](const double* p, const std::vector<std::array<double, 3>>& e, std::vector<ProfileNormal>& out) {
     double c = 0;
     for (size_t k = 0; k < m; ++k)
-      c += profileCost(*costs[k], profiles[used[k]].s.size(), p, e[used[k]].data(), withNormal ? &normal[k] : nullptr,
-                       res, jp, je);
+      c += profileCost(*costs[k], profiles[used[k]].s.size(), p, e[used[k]].data(), out[k], res, jp, je);
     return c;
   };
-  const double initialCost = totalCost(psf, edge, true);
+  const double initialCost = totalCost(psf, edge, normal);
   double cost = initialCost;
   double lambda = 1e-4;
   int iterations = 0, evaluations = 1;
@@ -458,14 +448,16 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
       for (int a = 0; a < 3; ++a) trialEdge[used[k]][a] = edge[used[k]][a] + de(a);
       stepNorm2 += de.squaredNorm();
     }
-    const double trialCost = totalCost(trialPsf, trialEdge, false);
+    // The trial point with its normal equations: a step from a start this
+    // close is nearly always taken, and then they are the next step's.
+    const double trialCost = totalCost(trialPsf, trialEdge, trialNormal);
     ++evaluations;
     if (std::isfinite(trialCost) && trialCost < cost) {
       const double drop = cost - trialCost;
       std::copy(trialPsf, trialPsf + 3, psf);
       edge = trialEdge;
-      cost = totalCost(psf, edge, true);
-      ++evaluations;
+      cost = trialCost;
+      normal.swap(trialNormal);
       lambda = std::max(lambda / 3.0, 1e-12);
       if (drop <= 1e-10 * cost || stepNorm2 < 1e-20) {
         ++iterations;
