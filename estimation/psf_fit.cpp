@@ -41,87 +41,66 @@ ceres::Solver::Options lmOptions(int maxIterations) {
   return o;
 }
 
-// Residuals of the exact family for one profile, with the analytic Jacobian of
+// The exact family's model of one profile, with the analytic Jacobian of
 // edge_model.h (about 5x faster than Jets here, and checked against them in
 // tests/unit/test_estimation_edge_model.cpp).
 // psf[0] = +-r_px (the model uses |psf[0]|: r >= 0 without a bound, whose
 // projected line searches cost a third more evaluations), psf[1] = l cos(theta),
 // psf[2] = l sin(theta) (px);
 // edge[0] = edge offset along the normal (px), edge[1] = dark level, edge[2] = bright level.
-class ExactProfileCost : public ceres::CostFunction {
+class ExactProfileCost {
  public:
   explicit ExactProfileCost(const EdgeProfile& p)
       : profile_(p),
         cosPhi_(std::cos(p.normalRad)),
         sinPhi_(std::sin(p.normalRad)),
         b_(0.5 * std::abs(cosPhi_)),
-        c_(0.5 * std::abs(sinPhi_)) {
-    set_num_residuals(static_cast<int>(p.s.size()));
-    mutable_parameter_block_sizes()->push_back(3);
-    mutable_parameter_block_sizes()->push_back(3);
-  }
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    const double* psf = parameters[0];
-    const double* edge = parameters[1];
+        c_(0.5 * std::abs(sinPhi_)) {}
+
+  // The profile's share of the joint fit's normal equations at (psf, edge):
+  // the PSF block's J'J (pp), the cross term (pe), the edge block's (ee) and
+  // the gradients J'r (gp, ge), summed sample by sample (no Jacobian stored).
+  struct Normal {
+    Eigen::Matrix3d pp, pe, ee;
+    Eigen::Vector3d gp, ge;
+  };
+  // Half the sum of squares at (psf, edge), and `out` there.
+  double normalEquations(const double* psf, const double* edge, Normal& out) const {
     const double proj = psf[1] * cosPhi_ + psf[2] * sinPhi_;
     const double a = std::abs(proj);
     const double sgn = proj >= 0 ? 1.0 : -1.0;
     const double contrast = edge[2] - edge[1];
     const double r = std::abs(psf[0]), rSign = psf[0] >= 0 ? 1.0 : -1.0;
-    const size_t n = profile_.s.size();
-    if (!jacobians || (!jacobians[0] && !jacobians[1])) {
-      // The residuals alone (the solver's trial steps): the ESF's value without its derivatives.
-      for (size_t i = 0; i < n; ++i)
-        residuals[i] = edge[1] + contrast * exactEdgeSpreadValue(profile_.s[i] - edge[0], r, a, b_, c_) -
-                       profile_.value[i];
-      return true;
-    }
-    for (size_t i = 0; i < n; ++i) {
+    double pp[3][3] = {}, pe[3][3] = {}, ee[3][3] = {}, gp[3] = {}, ge[3] = {}, ss = 0;
+    for (size_t i = 0; i < profile_.s.size(); ++i) {
       const EdgeSpreadGradient g = exactEdgeSpreadGradient(profile_.s[i] - edge[0], r, a, b_, c_);
-      residuals[i] = edge[1] + contrast * g.value - profile_.value[i];
-      if (jacobians && jacobians[0]) {
-        double* j = jacobians[0] + 3 * i;
-        j[0] = contrast * g.dR * rSign;
-        j[1] = contrast * g.dA * sgn * cosPhi_;
-        j[2] = contrast * g.dA * sgn * sinPhi_;
+      const double res = edge[1] + contrast * g.value - profile_.value[i];
+      const double da = contrast * g.dA * sgn;
+      const double jp[3] = {contrast * g.dR * rSign, da * cosPhi_, da * sinPhi_};
+      const double je[3] = {-contrast * g.dS, 1.0 - g.value, g.value};
+      for (int k = 0; k < 3; ++k) {
+        for (int q = k; q < 3; ++q) pp[k][q] += jp[k] * jp[q], ee[k][q] += je[k] * je[q];
+        for (int q = 0; q < 3; ++q) pe[k][q] += jp[k] * je[q];
+        gp[k] += jp[k] * res, ge[k] += je[k] * res;
       }
-      if (jacobians && jacobians[1]) {
-        double* j = jacobians[1] + 3 * i;
-        j[0] = -contrast * g.dS;
-        j[1] = 1.0 - g.value;
-        j[2] = g.value;
-      }
+      ss += res * res;
     }
-    return true;
+    for (int k = 0; k < 3; ++k) {
+      for (int q = 0; q < 3; ++q) {
+        out.pp(k, q) = q >= k ? pp[k][q] : pp[q][k];
+        out.ee(k, q) = q >= k ? ee[k][q] : ee[q][k];
+        out.pe(k, q) = pe[k][q];
+      }
+      out.gp(k) = gp[k], out.ge(k) = ge[k];
+    }
+    return 0.5 * ss;
   }
 
  private:
   const EdgeProfile& profile_;
   double cosPhi_, sinPhi_, b_, c_;
 };
-
-// One profile's share of the joint fit's normal equations at (psf, edge): the
-// PSF block's J'J (pp), the cross term (pe), the edge block's (ee) and the
-// gradients J'r (gp, ge).
-struct ProfileNormal {
-  Eigen::Matrix3d pp, pe, ee;
-  Eigen::Vector3d gp, ge;
-};
-
-// Half the sum of squares of one profile's residuals, and its normal equations.
-double profileCost(const ExactProfileCost& cost, size_t n, const double* psf, const double* edge,
-                   ProfileNormal& normal, std::vector<double>& res, std::vector<double>& jp, std::vector<double>& je) {
-  res.resize(n), jp.resize(3 * n), je.resize(3 * n);
-  const double* params[2] = {psf, edge};
-  double* jac[2] = {jp.data(), je.data()};
-  cost.Evaluate(params, res.data(), jac);
-  const Eigen::Index rows = static_cast<Eigen::Index>(n);
-  Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> Jp(jp.data(), rows, 3), Je(je.data(), rows, 3);
-  Eigen::Map<const Eigen::VectorXd> r(res.data(), rows);
-  normal.pp = Jp.transpose() * Jp, normal.pe = Jp.transpose() * Je, normal.ee = Je.transpose() * Je;
-  normal.gp = Jp.transpose() * r, normal.ge = Je.transpose() * r;
-  return 0.5 * r.squaredNorm();
-}
+using ProfileNormal = ExactProfileCost::Normal;
 
 // Eq. 11 residual for one edge: (d_j - h(theta_j)) / sqrt(E_edge,j).
 // p[0] = r_px, p[1] = l_px, p[2] = theta_rad.
@@ -401,10 +380,11 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   const double rStart = ms.r, lStart = ms.l, thetaStart = ms.theta;
   double psf[3] = {rStart, lStart * std::cos(thetaStart), lStart * std::sin(thetaStart)};
   std::vector<std::array<double, 3>> edge(profiles.size());
-  std::vector<std::unique_ptr<ExactProfileCost>> costs;
+  std::vector<ExactProfileCost> costs;
+  costs.reserve(used.size());
   for (size_t j : used) {
     edge[j] = {start[j].offsetPx, start[j].iMin, start[j].iMax};
-    costs.push_back(std::make_unique<ExactProfileCost>(profiles[j]));
+    costs.emplace_back(profiles[j]);
   }
   // Levenberg-Marquardt over the PSF and every profile's edge (3 + 3 per
   // profile), each step from the Schur complement on the PSF block (the edges
@@ -413,11 +393,9 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   // diagonal of J'J; the tolerances are the ones it had (function 1e-10, 60 iterations).
   const size_t m = used.size();
   std::vector<ProfileNormal> normal(m), trialNormal(m);
-  std::vector<double> res, jp, je;
   auto totalCost = [&](const double* p, const std::vector<std::array<double, 3>>& e, std::vector<ProfileNormal>& out) {
     double c = 0;
-    for (size_t k = 0; k < m; ++k)
-      c += profileCost(*costs[k], profiles[used[k]].s.size(), p, e[used[k]].data(), out[k], res, jp, je);
+    for (size_t k = 0; k < m; ++k) c += costs[k].normalEquations(p, e[used[k]].data(), out[k]);
     return c;
   };
   const double initialCost = totalCost(psf, edge, normal);
