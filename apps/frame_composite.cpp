@@ -117,7 +117,8 @@ Expected<std::string> useModelFile(const std::string& path, bool response, bool 
     }
     if (vignetting && params.contains("vignetting")) {
       const auto& v = params.at("vignetting");
-      render::VignettingField field{v.at("k1").get<double>(), v.value("k2", 0.0), setup.camera.cx, setup.camera.cy};
+      render::VignettingField field{v.at("k1").get<double>(), v.value("k2", 0.0), v.value("cx", setup.camera.cx),
+                                    v.value("cy", setup.camera.cy)};
       setup.options.vignetting = field;
       used += std::string(used.empty() ? "" : ", ") + "vignetting k1 " + formatNumber(field.k1) + " k2 " +
               formatNumber(field.k2);

@@ -9,7 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "apps/camera_model_use.h"
 #include "apps/verb.h"
+#include "config/effect_vocabulary.h"
 #include "config/files.h"
 #include "estimation/diagnose/diagnose.h"
 #include "estimation/diagnose/report.h"
@@ -49,6 +51,9 @@ class DiagnoseVerb : public Verb {
         ->check(CLI::IsMember({"frame", "exposure"}));
     cmd.add_option("--json", jsonOut_, "Write the diagnosis as JSON to this file ('-' for stdout)");
     cmd.add_option("--report", reportDir_, "Write the HTML report to DIR/index.html");
+    cmd.add_option("--save-model", modelOut_,
+                   "Write what the fit learned about the camera to FILE (YAML, docs/camera-model.md): "
+                   "`estimate --model FILE` then corrects for it");
     cmd.add_flag("--no-candidates", noCandidates_, "Fit the model only; try no candidate effect");
     cmd.add_option("--candidate-frames", candidateFrames_,
                    "Refit and compare the candidates on N frames spread over the session (0: all)")
@@ -63,7 +68,9 @@ class DiagnoseVerb : public Verb {
         "session, each screened with 4 iterations, the best two on to 10, the best one then to\n"
         "convergence.\n"
         "Exit 0 whatever the verdict; 1 if nothing could be fitted; 2 bad input.\n"
-        "Example: blurmatch diagnose S --report S-diagnosis --json S-diagnosis.json");
+        "Example: blurmatch diagnose S --report S-diagnosis --json S-diagnosis.json\n"
+        "         blurmatch diagnose S --effects +response_curve --save-model camera.yaml\n"
+        "         blurmatch estimate S --model camera.yaml");
   }
 
   int run() override {
@@ -124,9 +131,20 @@ class DiagnoseVerb : public Verb {
       if (Status s = estimation::diagnose::writeHtmlReport(*result, reportDir_, sessionDir_); !s.isOk())
         return reportError(name(), s);
     }
+    if (!modelOut_.empty()) {
+      const session::CameraModelFile model = cameraModelFromDiagnosis(*result, info, sessionDir_);
+      if (Status s = session::writeCameraModel(modelOut_, model); !s.isOk()) return reportError(name(), s);
+    }
     std::ostream& out = jsonOut_ == "-" ? std::cerr : std::cout;
     out << "model:";
     for (const auto& m : result->model) out << " " << m;
+    // The fitted values of the effects the model was given (beyond the base model).
+    for (const auto& [effect, rows] : result->params) {
+      const auto* spec = vocab::Vocabulary::instance().find(effect);
+      if (!spec || spec->base) continue;
+      out << "\n  " << effect << ":";
+      for (const auto& [param, value, sigma] : rows) out << " " << param << " " << value << " +- " << sigma;
+    }
     out << "\nchi2/dof " << result->fit.chi2Dof << ", rms " << result->fit.rmsDn << " DN over " << result->fit.residualCount
         << " pixels (noise sigma " << result->noiseSigmaMidDn << " DN at mid-grey)\n";
     const size_t fitted = result->fit.residualsDn.size();
@@ -143,6 +161,21 @@ class DiagnoseVerb : public Verb {
     out << "verdict: missing effect "
         << (result->verdict.missingEffect ? *result->verdict.missingEffect : std::string("none"))
         << (result->verdict.unexplained ? "; residuals unexplained" : "") << "\n";
+    if (result->ladder.size() > 1) {
+      out << "ladder:";
+      for (const auto& s : result->ladder) out << " " << s.label << " " << s.chi2Dof;
+      out << "\n";
+    }
+    if (result->verdict.missingEffect) {
+      // The next step: the model with the named effect added.
+      std::string list;
+      for (const auto& e : *added) list += "+" + e + ",";
+      list += "+" + *result->verdict.missingEffect;
+      out << "next: blurmatch diagnose " << sessionDir_ << " --effects " << list << " --save-model camera.yaml\n";
+    } else if (!modelOut_.empty()) {
+      out << "camera model written to " << modelOut_ << "; next: blurmatch estimate " << sessionDir_ << " --model "
+          << modelOut_ << "\n";
+    }
     return kExitOk;
   }
 
@@ -152,6 +185,7 @@ class DiagnoseVerb : public Verb {
   std::string motion_ = "frame";
   std::string jsonOut_;
   std::string reportDir_;
+  std::string modelOut_;
   bool noCandidates_ = false;
   int candidateFrames_ = 12;
 };

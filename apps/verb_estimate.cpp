@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core/utility.hpp>
 
+#include "apps/camera_model_use.h"
 #include "apps/verb.h"
 #include "config/files.h"
 #include "estimation/estimator.h"
@@ -95,12 +96,17 @@ class EstimateVerb : public Verb {
         ->check(CLI::IsMember({"exact", "paper"}));
     cmd.add_option("--json", jsonOut_, "Write the estimates as JSON to this file ('-' for stdout)");
     cmd.add_option("--csv", csvOut_, "Write one CSV line per frame to this file");
+    cmd.add_option("--model", modelPath_,
+                   "A camera model (`diagnose --save-model`): linearise the response, divide out the vignetting, "
+                   "add the extra Gaussian to the PSF and use its distortion for the pose");
     cmd.add_option("--directions", directions_, "Profiles across the circular edge (default 64)")->check(CLI::Range(8, 4096));
     cmd.description(
         "Runs processes A-C on every frame whose capture status is ok: marker detection, edge\n"
         "profiles and the PSF fit, blur-free corners and (with intrinsics) the pose. Frames that\n"
         "cannot be estimated get a status and a message; the command still exits 0. If the\n"
-        "session has truth.jsonl, a short accuracy summary is printed.");
+        "session has truth.jsonl, a short accuracy summary is printed.\n"
+        "Example: blurmatch estimate S --json S-estimate.json --csv S-estimate.csv\n"
+        "         blurmatch estimate S --model camera.yaml --json S-estimate.json");
   }
 
   int run() override {
@@ -123,12 +129,21 @@ class EstimateVerb : public Verb {
       camera = estimation::CameraModel{in.fx, in.fy, in.cx, in.cy, in.distortion};
     }
 
+    if (!modelPath_.empty()) {
+      auto model = session::readCameraModel(modelPath_);
+      if (!model) return reportError(name(), model.status());
+      auto used = applyCameraModel(*model, info, opt, camera ? &*camera : nullptr);
+      if (!used) return reportError(name(), used.status().withContext(modelPath_));
+      std::cerr << "blurmatch estimate: camera model " << modelPath_ << ": "
+                << (used->empty() ? std::string("nothing beyond the base model") : *used) << "\n";
+    }
+
     ordered_json out;
     out["psf_family"] = family_;
     out["frames"] = ordered_json::array();
     std::vector<std::string> csv = {"index,status,marker_id,r_px,l_px,theta_rad,sd_r_px,sd_l_px,sd_theta_rad,"
                                     "rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,time_us"};
-    std::vector<double> errR, errL, errTheta, times;
+    std::vector<double> errR, errL, errTheta, errDistance, times;
     int ok = 0;
     const auto& frames = reader->frames();
     const bool tty = stderrIsTty();
@@ -154,6 +169,10 @@ class EstimateVerb : public Verb {
         if (const auto* t = reader->truthFor(rec.index)) {
           errR.push_back(std::abs(e.psf.rPx - t->rPx));
           errL.push_back(std::abs(e.psf.lPx - t->lPx));
+          const double trueDistance = std::hypot(t->tvec[0], t->tvec[1], t->tvec[2]);
+          if (e.pose && trueDistance > 0)
+            errDistance.push_back(
+                std::abs(std::hypot(e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]) - trueDistance) / trueDistance);
           if (t->lPx >= 1.0) {
             double d = std::fmod(std::abs(e.psf.thetaRad - t->thetaRad), std::numbers::pi);
             errTheta.push_back(std::min(d, std::numbers::pi - d));
@@ -194,6 +213,8 @@ class EstimateVerb : public Verb {
       report << "against truth.jsonl (" << errR.size() << " frames): median |error| r " << median(errR) << " px, l "
              << median(errL) << " px";
       if (!errTheta.empty()) report << ", theta " << median(errTheta) << " rad (" << errTheta.size() << " frames with l >= 1)";
+      if (!errDistance.empty())
+        report << ", distance worst " << 100.0 * *std::max_element(errDistance.begin(), errDistance.end()) << " %";
       report << "\n";
     }
     return kExitOk;
@@ -204,6 +225,7 @@ class EstimateVerb : public Verb {
   std::string family_ = "exact";
   std::string jsonOut_;
   std::string csvOut_;
+  std::string modelPath_;
   int directions_ = 64;
 };
 

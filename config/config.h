@@ -134,10 +134,11 @@ std::string_view motionModelName(MotionModel m);  // "frame"
 // Bits per pixel of a pixel format: 8, 10, 12 or 16.
 int pixelFormatBitDepth(PixelFormat f);
 
-// The effect names model.effects accepts: the candidates of shared/specs/effects.md.
-const std::vector<std::string>& knownEffectNames();
+// The effect names model.effects accepts: the vocabulary's modelled effects
+// beyond the base model (config/effect_vocabulary.h, plugins' included).
+std::vector<std::string> knownEffectNames();
 // The base model's names (always on, so not listed in model.effects).
-const std::vector<std::string>& baseEffectNames();
+std::vector<std::string> baseEffectNames();
 
 // ---------------------------------------------------------------------------
 // Defaults, loading and writing.

@@ -1,5 +1,7 @@
 #include "config/config_names.h"
 
+#include "config/effect_vocabulary.h"
+
 namespace blurmatch {
 namespace config_detail {
 namespace {
@@ -51,16 +53,14 @@ int pixelFormatBitDepth(PixelFormat f) {
   return 8;
 }
 
-const std::vector<std::string>& knownEffectNames() {
-  static const std::vector<std::string> kNames = {"response_curve", "vignetting",      "defocus_gradient",
-                                                  "gaussian_blur",  "lens_distortion", "exposure_offset"};
-  return kNames;
+std::vector<std::string> knownEffectNames() {
+  std::vector<std::string> out;
+  for (const auto& e : vocab::Vocabulary::instance().effects())
+    if (!e.base) out.push_back(e.name);
+  return out;
 }
 
-const std::vector<std::string>& baseEffectNames() {
-  static const std::vector<std::string> kNames = {"defocus", "motion", "pixel_aperture"};
-  return kNames;
-}
+std::vector<std::string> baseEffectNames() { return vocab::Vocabulary::instance().baseNames(); }
 
 int ConfigOrigin::lineOf(const std::string& keyPath) const {
   auto it = lines.find(keyPath);

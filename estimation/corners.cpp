@@ -192,10 +192,12 @@ bool intersectLines(const SideLine& a, const double pa[2], const SideLine& b, co
 
 }  // namespace
 
-CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstimate& psf, PsfFamily family) {
+CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstimate& psf, PsfFamily family,
+                     double gaussianSigmaPx) {
   CornerFit out;
   try {
-    const double supportMax = psf.rPx + psf.lPx + 0.71;
+    const double gaussReach = gaussianSigmaPx > 0 ? 3.0 * gaussianSigmaPx : 0.0;
+    const double supportMax = psf.rPx + psf.lPx + 0.71 + gaussReach;
     const double flat = 3.0;
     std::array<SideLine, 4> lines;
     for (int side = 0; side < 4; ++side) {
@@ -208,7 +210,7 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       const cv::Point2d centre = applyHomography(det.markerToImage, 0, 0);
       if ((mid - centre).dot(n) < 0) n = -n;
       const double phi = std::atan2(n.y, n.x);
-      const double support = psf.rPx + psf.lPx * std::abs(std::cos(phi - psf.thetaRad)) + 0.71;
+      const double support = psf.rPx + psf.lPx * std::abs(std::cos(phi - psf.thetaRad)) + 0.71 + gaussReach;
       const double scale = pixelsPerUnit(det.markerToImage, 0, 0);
       BandSpec spec;
       spec.originPx = mid;
@@ -237,7 +239,7 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       // The line's normal stays within a few mrad of phi in the fit: the pixel
       // box's projection, and so the ESF, is that of phi.
       std::optional<EsfTable> esf;
-      if (family == PsfFamily::kExact) esf.emplace(psf.rPx, aSide, bSide, cSide);
+      if (family == PsfFamily::kExact) esf.emplace(psf.rPx, aSide, bSide, cSide, 1.0 / 64.0, gaussianSigmaPx);
       SideProblem problem;
       problem.mid = mid;
       problem.esf = esf ? &*esf : nullptr;

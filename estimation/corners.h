@@ -33,7 +33,9 @@ struct CornerFit {
 
 // Fits the four sides. Not ok (with a message) when a side has too few clean
 // pixels (blur too large for the marker's clearances) or its fit fails.
-CornerFit fitCorners(const cv::Mat& image, const Detection& detection, const PsfEstimate& psf, PsfFamily family);
+// gaussianSigmaPx: a camera model's extra Gaussian (exact family only).
+CornerFit fitCorners(const cv::Mat& image, const Detection& detection, const PsfEstimate& psf, PsfFamily family,
+                     double gaussianSigmaPx = 0.0);
 
 struct Pose {
   cv::Vec3d rvec, tvec;  // marker in the camera frame (OpenCV), metres

@@ -18,6 +18,7 @@
 #include <array>
 #include <cmath>
 #include <numbers>
+#include <vector>
 
 namespace blurmatch::estimation {
 
@@ -284,6 +285,38 @@ inline EdgeSpreadGradient exactEdgeSpreadGradient(double s, double r, double a, 
 // The value of exactEdgeSpreadGradient alone (the residuals' ESF).
 inline double exactEdgeSpreadValue(double s, double r, double a, double b, double c) {
   return detail::exactEdgeSpreadCorners<false>(s, r, a, b, c).value;
+}
+
+// An extra Gaussian of known sigma (effects.md's gaussian_blur, from a camera
+// model) convolved with the exact family's PSF, by Gauss-Hermite quadrature:
+// E_sigma(s) = sum_k w_k E(s - d_k), d_k = sigma sqrt(2) x_k. The exact ESF is
+// smooth but for kinks in its higher derivatives: 32 nodes keep the
+// quadrature's error below 1e-4 of the contrast for sigma up to 1.5 px on an
+// edge blurred by r + a >= 1 px (tests/unit/test_estimation_edge_model.cpp
+// checks it against a fine sum). A sharper edge under a wide Gaussian is
+// worse (3e-3 at sigma 1 px for r = 0.2 px, no motion), and so is sigma = 3 px
+// (4e-4 with r = 1.5 px). TODO(quadrature over the edge's own spread when it
+// is narrower than the Gaussian).
+struct GaussianNodes {
+  double sigmaPx = 0;
+  std::vector<double> offsetPx, weight;  // nodes with weight below 1e-12 dropped
+  // Beyond this distance the Gaussian's part of the support is negligible.
+  double reachPx() const { return 4.5 * sigmaPx; }
+};
+// The nodes for `sigmaPx` (none for sigma <= 0: the plain exact ESF).
+GaussianNodes gaussianNodes(double sigmaPx, int count = 32);
+
+// exactEdgeSpreadGradient, blurred by `gauss` when it has nodes.
+inline EdgeSpreadGradient blurredEdgeSpreadGradient(double s, double r, double a, double b, double c,
+                                                    const GaussianNodes* gauss) {
+  if (!gauss || gauss->offsetPx.empty()) return exactEdgeSpreadGradient(s, r, a, b, c);
+  EdgeSpreadGradient out;
+  for (size_t k = 0; k < gauss->offsetPx.size(); ++k) {
+    const EdgeSpreadGradient g = exactEdgeSpreadGradient(s - gauss->offsetPx[k], r, a, b, c);
+    const double w = gauss->weight[k];
+    out.value += w * g.value, out.dS += w * g.dS, out.dR += w * g.dR, out.dA += w * g.dA;
+  }
+  return out;
 }
 
 // The seed's Eq. 7 normalised: 0 for t < -1, g(t) for |t| <= 1, 1 for t > 1,

@@ -3,12 +3,37 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Dense>
+
 #include "estimation/edge_model.h"
 
 namespace blurmatch::estimation {
 
-EsfTable::EsfTable(double r, double a, double b, double c, double stepPx) {
-  hi_ = r + a + (b + c);
+GaussianNodes gaussianNodes(double sigmaPx, int count) {
+  GaussianNodes out;
+  out.sigmaPx = sigmaPx > 0 ? sigmaPx : 0;
+  if (!(sigmaPx > 0) || count < 1) return out;
+  // Golub-Welsch: the nodes of the physicists' Hermite polynomials are the
+  // eigenvalues of the Jacobi matrix with off-diagonal sqrt(k / 2); the weights
+  // (normalised to 1) are the squared first components of its eigenvectors.
+  Eigen::MatrixXd jac = Eigen::MatrixXd::Zero(count, count);
+  for (int k = 1; k < count; ++k) jac(k, k - 1) = jac(k - 1, k) = std::sqrt(0.5 * k);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(jac);
+  for (int k = 0; k < count; ++k) {
+    const double w = eig.eigenvectors()(0, k) * eig.eigenvectors()(0, k);
+    if (w < 1e-12) continue;
+    out.offsetPx.push_back(sigmaPx * std::sqrt(2.0) * eig.eigenvalues()(k));
+    out.weight.push_back(w);
+  }
+  double sum = 0;
+  for (double w : out.weight) sum += w;
+  for (double& w : out.weight) w /= sum;
+  return out;
+}
+
+EsfTable::EsfTable(double r, double a, double b, double c, double stepPx, double gaussianSigmaPx) {
+  const GaussianNodes gauss = gaussianNodes(gaussianSigmaPx);
+  hi_ = r + a + (b + c) + gauss.reachPx();
   lo_ = -hi_;
   const size_t n = std::max<size_t>(2, static_cast<size_t>(std::ceil((hi_ - lo_) / stepPx)) + 1);
   step_ = n > 1 ? (hi_ - lo_) / static_cast<double>(n - 1) : 1.0;
@@ -20,7 +45,7 @@ EsfTable::EsfTable(double r, double a, double b, double c, double stepPx) {
   value_.resize(n);
   slope_.resize(n);
   for (size_t i = 0; i < n; ++i) {
-    const EdgeSpreadGradient g = exactEdgeSpreadGradient(lo_ + step_ * static_cast<double>(i), r, a, b, c);
+    const EdgeSpreadGradient g = blurredEdgeSpreadGradient(lo_ + step_ * static_cast<double>(i), r, a, b, c, &gauss);
     value_[i] = g.value;
     slope_[i] = g.dS;
   }

@@ -14,8 +14,9 @@ namespace blurmatch::estimation {
 
 class EsfTable {
  public:
-  // The ESF of edge_model.h's exactEdgeSpreadGradient(s, r, a, b, c).
-  EsfTable(double r, double a, double b, double c, double stepPx = 1.0 / 64.0);
+  // The ESF of edge_model.h's exactEdgeSpreadGradient(s, r, a, b, c), blurred
+  // by a Gaussian of gaussianSigmaPx where it is > 0.
+  EsfTable(double r, double a, double b, double c, double stepPx = 1.0 / 64.0, double gaussianSigmaPx = 0.0);
 
   // E (0 dark .. 1 bright) and dE/ds at signed distance s (px).
   void eval(double s, double& value, double& slope) const {

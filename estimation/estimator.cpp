@@ -89,22 +89,38 @@ double normalizeAngle(double a) {
   return a;
 }
 
-// The frame in the camera's linear signal, 16 bits: 65535 (y / fs)^gamma.
-cv::Mat linearised(const cv::Mat& image, double saturationLevel, double gamma) {
+// The frame in the camera's linear signal, 16 bits: 65535 (y / fs)^gamma, and
+// with a vignetting field divided by its gain (scaled by the field's smallest
+// gain over the frame, so that nothing clips).
+cv::Mat linearised(const cv::Mat& image, double saturationLevel, double gamma,
+                   const std::optional<EstimatorOptions::Vignetting>& vignetting) {
   const bool eight = image.depth() == CV_8U;
   const double fs = saturationLevel > 0 ? saturationLevel : (eight ? 255.0 : 65535.0);
-  std::vector<uint16_t> lut(eight ? 256 : 65536);
-  for (size_t v = 0; v < lut.size(); ++v)
-    lut[v] = static_cast<uint16_t>(std::lround(65535.0 * std::pow(std::min(1.0, v / fs), gamma)));
+  std::vector<float> lut(eight ? 256 : 65536);
+  for (size_t v = 0; v < lut.size(); ++v) lut[v] = static_cast<float>(65535.0 * std::pow(std::min(1.0, v / fs), gamma));
+  const double half2 = 0.25 * (double(image.cols) * image.cols + double(image.rows) * image.rows);
+  auto gainAt = [&](double u, double v) {
+    const double rho2 = ((u - vignetting->cx) * (u - vignetting->cx) + (v - vignetting->cy) * (v - vignetting->cy)) / half2;
+    return 1.0 + vignetting->k1 * rho2 + vignetting->k2 * rho2 * rho2;
+  };
+  double gMin = 1.0;
+  if (vignetting) {
+    gMin = 1e300;
+    for (int y = 0; y < image.rows; y += std::max(1, image.rows / 64))
+      for (int x = 0; x < image.cols; x += std::max(1, image.cols / 64)) gMin = std::min(gMin, gainAt(x, y));
+    for (double u : {0.0, image.cols - 1.0})
+      for (double v : {0.0, image.rows - 1.0}) gMin = std::min(gMin, gainAt(u, v));
+    gMin = std::clamp(gMin, 0.05, 1.0);
+  }
   cv::Mat out(image.size(), CV_16UC1);
+  std::vector<float> scale(static_cast<size_t>(image.cols), 1.0f);
   for (int y = 0; y < image.rows; ++y) {
+    if (vignetting)
+      for (int x = 0; x < image.cols; ++x) scale[x] = static_cast<float>(gMin / std::max(0.05, gainAt(x, y)));
     uint16_t* o = out.ptr<uint16_t>(y);
-    if (eight) {
-      const uint8_t* p = image.ptr<uint8_t>(y);
-      for (int x = 0; x < image.cols; ++x) o[x] = lut[p[x]];
-    } else {
-      const uint16_t* p = image.ptr<uint16_t>(y);
-      for (int x = 0; x < image.cols; ++x) o[x] = lut[p[x]];
+    for (int x = 0; x < image.cols; ++x) {
+      const float lin = eight ? lut[image.ptr<uint8_t>(y)[x]] : lut[image.ptr<uint16_t>(y)[x]];
+      o[x] = static_cast<uint16_t>(std::min(65535.0f, lin * scale[x] + 0.5f));
     }
   }
   return out;
@@ -140,7 +156,9 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   // which is what is measured: start at a guess, widen while the fits ask for more.
   const auto dirs = diskDirections(det.markerToImage, opt.directions);
   const Obstacles obstacles = diskObstacles(det.markerToImage, det.markerId);
-  double supportPx = 3.0;
+  // A known extra Gaussian widens the blur's reach (3 sigma: 0.3 % of it beyond).
+  const double gaussReachPx = opt.gaussianSigmaPx > 0 ? 3.0 * opt.gaussianSigmaPx : 0.0;
+  double supportPx = 3.0 + gaussReachPx;
   std::vector<EdgeProfile> profiles;
   std::vector<PaperEdgeFit> paperFits;
   PsfFitResult fit;
@@ -182,14 +200,15 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     }
     for (size_t j = 0; j < profiles.size(); ++j) fitPaper(j);
     BM_LOG(Estimation, Debug) << "PSF fit at a blur support of " << supportPx << " px (round " << iteration + 1 << ")";
-    fit = opt.family == PsfFamily::kPaper ? fitPaperPsf(profiles, paperFits) : fitExactPsf(profiles, paperFits);
+    fit = opt.family == PsfFamily::kPaper ? fitPaperPsf(profiles, paperFits)
+                                          : fitExactPsf(profiles, paperFits, opt.gaussianSigmaPx);
     if (!fit.ok) {
       out.status = "fit_failed";
       out.message = fit.message;
       return out;
     }
     // The support the bands must cover: the exact PSF's r + l (+ pixel).
-    const double needed = fit.psf.rPx + fit.psf.lPx + kPixelSupportPx;
+    const double needed = fit.psf.rPx + fit.psf.lPx + kPixelSupportPx + (opt.family == PsfFamily::kExact ? gaussReachPx : 0.0);
     if (needed <= supportPx + 0.25) break;
     supportPx = needed + 0.5;
   }
@@ -209,7 +228,8 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   }
 
   // (C) Corners and pose.
-  const CornerFit corners = fitCorners(image, det, out.psf, opt.family);
+  const CornerFit corners =
+      fitCorners(image, det, out.psf, opt.family, opt.family == PsfFamily::kExact ? opt.gaussianSigmaPx : 0.0);
   if (!corners.ok) {
     out.status = "too_blurred";
     out.message = corners.message;
@@ -240,17 +260,19 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
   const double start = threadCpuUs();
   FrameEstimate out;
   try {
-    if (options.responseGamma && *options.responseGamma != 1.0 && !image.empty() &&
-        (image.type() == CV_8UC1 || image.type() == CV_16UC1)) {
-      if (!(*options.responseGamma > 0)) {
+    const bool gamma = options.responseGamma && *options.responseGamma != 1.0;
+    if ((gamma || options.vignetting) && !image.empty() && (image.type() == CV_8UC1 || image.type() == CV_16UC1)) {
+      if (options.responseGamma && !(*options.responseGamma > 0)) {
         out.status = "unreadable";
         out.message = "responseGamma must be > 0";
       } else {
         EstimatorOptions linearOptions = options;
         linearOptions.responseGamma.reset();
+        linearOptions.vignetting.reset();
         linearOptions.saturationLevel = 65535.0;
-        out = estimateImpl(linearised(image, options.saturationLevel, *options.responseGamma), camera, markerSizeM,
-                           linearOptions);
+        out = estimateImpl(linearised(image, options.saturationLevel, options.responseGamma.value_or(1.0),
+                                      options.vignetting),
+                           camera, markerSizeM, linearOptions);
       }
     } else {
       out = estimateImpl(image, camera, markerSizeM, options);

@@ -34,6 +34,18 @@ struct EstimatorOptions {
   // blurred edges are the symmetric ones the edge model describes; without it a
   // gamma skews every edge towards the dark side and biases widths and corners.
   std::optional<double> responseGamma;
+  // The camera's vignetting where it is known (effects.md's vignetting, from a
+  // camera model): the linear signal is divided by the gain
+  // 1 + k1 rho^2 + k2 rho^4 (rho from (cx, cy) over half the image diagonal)
+  // before the fits, so that the levels around the marker are flat again.
+  struct Vignetting {
+    double k1 = 0, k2 = 0, cx = 0, cy = 0;
+  };
+  std::optional<Vignetting> vignetting;
+  // The camera's extra Gaussian blur where it is known (effects.md's
+  // gaussian_blur, px): the exact family's PSF is then disk * segment * pixel *
+  // this Gaussian, so r and l are the defocus and the motion alone.
+  double gaussianSigmaPx = 0;
 };
 
 struct EdgeEstimate {

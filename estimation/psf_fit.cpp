@@ -50,8 +50,9 @@ ceres::Solver::Options lmOptions(int maxIterations) {
 // edge[0] = edge offset along the normal (px), edge[1] = dark level, edge[2] = bright level.
 class ExactProfileCost {
  public:
-  explicit ExactProfileCost(const EdgeProfile& p)
+  ExactProfileCost(const EdgeProfile& p, const GaussianNodes* gauss)
       : profile_(p),
+        gauss_(gauss),
         cosPhi_(std::cos(p.normalRad)),
         sinPhi_(std::sin(p.normalRad)),
         b_(0.5 * std::abs(cosPhi_)),
@@ -73,7 +74,7 @@ class ExactProfileCost {
     const double r = std::abs(psf[0]), rSign = psf[0] >= 0 ? 1.0 : -1.0;
     double pp[3][3] = {}, pe[3][3] = {}, ee[3][3] = {}, gp[3] = {}, ge[3] = {}, ss = 0;
     for (size_t i = 0; i < profile_.s.size(); ++i) {
-      const EdgeSpreadGradient g = exactEdgeSpreadGradient(profile_.s[i] - edge[0], r, a, b_, c_);
+      const EdgeSpreadGradient g = blurredEdgeSpreadGradient(profile_.s[i] - edge[0], r, a, b_, c_, gauss_);
       const double res = edge[1] + contrast * g.value - profile_.value[i];
       const double da = contrast * g.dA * sgn;
       const double jp[3] = {contrast * g.dR * rSign, da * cosPhi_, da * sinPhi_};
@@ -98,6 +99,7 @@ class ExactProfileCost {
 
  private:
   const EdgeProfile& profile_;
+  const GaussianNodes* gauss_;  // null or empty: no extra Gaussian
   double cosPhi_, sinPhi_, b_, c_;
 };
 using ProfileNormal = ExactProfileCost::Normal;
@@ -367,8 +369,10 @@ double momentSupportPx(const std::vector<EdgeProfile>& profiles, const std::vect
   return ms.r + ms.l + 0.71;
 }
 
-PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start) {
+PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start,
+                         double gaussianSigmaPx) {
   PsfFitResult out;
+  const GaussianNodes gauss = gaussianNodes(gaussianSigmaPx);
   std::vector<size_t> used;
   for (size_t j = 0; j < start.size(); ++j)
     if (start[j].ok) used.push_back(j);
@@ -384,7 +388,7 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   costs.reserve(used.size());
   for (size_t j : used) {
     edge[j] = {start[j].offsetPx, start[j].iMin, start[j].iMax};
-    costs.emplace_back(profiles[j]);
+    costs.emplace_back(profiles[j], &gauss);
   }
   // Levenberg-Marquardt over the PSF and every profile's edge (3 + 3 per
   // profile), each step from the Schur complement on the PSF block (the edges
@@ -500,8 +504,10 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
     const double a = std::abs(psf[1] * std::cos(p.normalRad) + psf[2] * std::sin(p.normalRad));
     const double b = 0.5 * std::abs(std::cos(p.normalRad)), c = 0.5 * std::abs(std::sin(p.normalRad));
     for (size_t i = 0; i < p.s.size(); ++i) {
-      const double r = e.inkLevel + (e.paperLevel - e.inkLevel) * exactEdgeSpread(p.s[i] - e.offsetPx, psf[0], a, b, c) -
-                       p.value[i];
+      const double r =
+          e.inkLevel +
+          (e.paperLevel - e.inkLevel) * blurredEdgeSpreadGradient(p.s[i] - e.offsetPx, psf[0], a, b, c, &gauss).value -
+          p.value[i];
       ss += r * r;
     }
     e.rms = std::sqrt(ss / std::max<size_t>(1, p.s.size()));

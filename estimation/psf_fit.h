@@ -72,8 +72,11 @@ PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::ve
 
 // The exact family: all profiles jointly for (r, l, theta), per profile offset
 // and levels, started from the per-profile paper fits. Not ok when fewer than 6
-// profiles fitted, or the fit returned non-finite values.
-PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start);
+// profiles fitted, or the fit returned non-finite values. With
+// gaussianSigmaPx > 0 (a camera model's gaussian_blur) the PSF is
+// disk * segment * pixel * that Gaussian, so r and l are defocus and motion alone.
+PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start,
+                         double gaussianSigmaPx = 0.0);
 
 // A quick estimate of the exact PSF's largest support r + l + 0.71 px (pixel)
 // from the per-profile paper widths' second moments (the start of fitExactPsf),

@@ -1,5 +1,6 @@
 // The physical effects hw_sim renders beyond defocus and linear motion: the
-// vocabulary of shared/specs/effects.md plus hw_sim's own `sensor_crosstalk`
+// vocabulary's (config/effect_vocabulary.h, docs/effects.md: names, parameters,
+// bounds and JSON form come from there) plus hw_sim's own `sensor_crosstalk`
 // (asymmetric charge leak to the right neighbour, which the vocabulary lacks).
 // In scene files and truth.jsonl: "effects": {"name": {params}}.
 #pragma once
@@ -38,8 +39,9 @@ struct EffectSet {
   EffectSet mergedWith(const EffectSet& over) const;
 };
 
-// The names hw_sim renders, in order of image formation.
-const std::vector<std::string>& knownEffectNames();
+// The names hw_sim renders: the vocabulary's beyond the base model
+// (config/effect_vocabulary.h), then its own sensor_crosstalk.
+std::vector<std::string> knownEffectNames();
 
 // Parses obj (an "effects" mapping at `path`). Errors name the effect and key:
 // "effects.gaussian_blur.sigma_px: must be >= 0 (got -1)",

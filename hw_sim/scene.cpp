@@ -1,5 +1,6 @@
 #include "hw_sim/scene.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -167,6 +168,23 @@ Status validateFrame(const Scene& scene, const FrameSpec& f) {
   if (f.effects.defocusGradient && f.rPx > 0.0 && f.effects.defocusFocusM &&
       std::abs(1.0 / *f.effects.defocusFocusM - 1.0 / zc) < 1e-9)
     return bad("effects.defocus_gradient.focus_m: equals the marker centre's depth while r_px > 0");
+  if (auto v = resolvedVignetting(scene, f.effects)) {
+    // The gain must stay positive over the frame itself: out to its corner
+    // farthest from the centre (which may lie outside the frame).
+    const double w = scene.camera.width, h = scene.camera.height;
+    const double half = 0.5 * std::hypot(w, h);
+    double rhoMax = 0;
+    for (double u : {-0.5, w - 0.5})
+      for (double vv : {-0.5, h - 0.5}) rhoMax = std::max(rhoMax, std::hypot(u - v->cx, vv - v->cy) / half);
+    for (int i = 0; i <= 400; ++i) {
+      const double rho = rhoMax * i / 400.0, r2 = rho * rho;
+      const double gain = 1.0 + v->k1 * r2 + v->k2 * r2 * r2;
+      if (gain <= 0.05)
+        return bad("effects.vignetting: gain 1 + k1 rho^2 + k2 rho^4 falls to " + std::to_string(gain) +
+                   " at rho = " + std::to_string(rho) + " (must stay > 0.05 over the frame, out to rho = " +
+                   std::to_string(rhoMax) + ")");
+    }
+  }
   const PinholeCamera cam = renderCamera(scene, f);
   const double q = marker::kQuietHalfSide;
   constexpr int kSamples = 64;

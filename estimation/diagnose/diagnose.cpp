@@ -183,7 +183,8 @@ SessionFit fitFrom(const ForwardModel& model, const ForwardModel& startModel, co
   for (size_t i = 0; i < model.effects().size(); ++i) {
     const int b = model.sessionBlock(i);
     if (b < 0 || startModel.effectIndex(model.effects()[i]->name()) >= 0) continue;
-    const auto alternatives = model.effects()[i]->starts(typicalDepthM);
+    const auto alternatives =
+        model.effects()[i]->starts(model::StartContext{typicalDepthM, p.cam.cx, p.cam.cy, p.cam.width, p.cam.height});
     for (size_t k = 0; k < alternatives.size(); ++k) {
       if (k == 0) {
         starts[0].session[b] = alternatives[0];

@@ -2,6 +2,8 @@
 
 #include "estimation/diagnose/report.h"
 
+#include "config/effect_vocabulary.h"
+
 namespace blurmatch::estimation::diagnose {
 namespace {
 
@@ -21,10 +23,12 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
   j["rms_dn"] = r.fit.rmsDn;
   J params = J::object();
   for (const auto& [effect, rows] : r.params) {
+    std::vector<double> values, sigmas;
+    for (const auto& [name, value, sigma] : rows) values.push_back(value), sigmas.push_back(sigma);
     J p = J::object();
-    for (const auto& [name, value, sigma] : rows) {
-      p[name] = num(value);
-      p[name + "_sigma"] = num(sigma);
+    if (const vocab::EffectSpec* spec = vocab::Vocabulary::instance().find(effect)) {
+      p = vocab::paramsToJson(*spec, values);
+      p.update(vocab::paramsToJson(*spec, sigmas, "_sigma"));
     }
     params[effect] = p;
   }
@@ -32,9 +36,9 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
   J cands = J::array();
   for (const auto& c : r.candidates) {
     J p = J::object();
-    for (size_t k = 0; k < c.paramNames.size(); ++k) {
-      p[c.paramNames[k]] = num(c.values[k]);
-      p[c.paramNames[k] + "_sigma"] = num(c.sigmas[k]);
+    if (const vocab::EffectSpec* spec = vocab::Vocabulary::instance().find(c.effect)) {
+      p = vocab::paramsToJson(*spec, c.values);
+      p.update(vocab::paramsToJson(*spec, c.sigmas, "_sigma"));
     }
     cands.push_back({{"effect", c.effect}, {"delta_bic", num(c.deltaBic)}, {"chi2_dof_after", num(c.chi2DofAfter)},
                      {"params", p}, {"excess_removed", num(c.excessRemoved)}, {"converged", c.converged},

@@ -1,10 +1,12 @@
-// The image-formation model as named effects (shared/specs/effects.md): the
-// plugin interface every effect implements, built in or a user's own.
+// The image-formation model as named effects (docs/effects.md): the plugin
+// interface every effect implements, built in or a user's own.
 //
-// An effect is one class in one file. It declares its name, its parameters
-// (names, units, bounds, neutral values) and whether they are per frame or per
-// session, and contributes to the prediction through hooks, each called at its
-// place in the order of image formation:
+// An effect is one class in one file. Its description (name, parameters with
+// units, bounds and neutral values, scope, JSON form) lives once, in the
+// vocabulary (config/effect_vocabulary.h): a built-in effect takes it from
+// there by name; a plugin's effect returns its own from spec(), and the
+// registry adds it to the vocabulary. The class contributes to the prediction
+// through hooks, each called at its place in the order of image formation:
 //
 //   distortion  (lens)      adds to OpenCV's (k1, k2, p1, p2, k3) of the session's intrinsics
 //   psf         (optics)    sets or changes the local PSF: r, l, theta, pixel box, extra Gaussian variance
@@ -15,24 +17,27 @@
 //
 // The hooks are templates in the effect class (one body for double and for the
 // Ceres Jets the fit differentiates with): derive from EffectBase<YourClass> and
-// define only the hooks you need, as `template <typename T> void psfT(...) const`
-// (EffectBase finds which ones the class declares: the per-pixel hooks of the
-// others are not called at all).
+// define only the hooks you need, as `template <typename T> void psfT(...) const`.
+// EffectBase finds which ones the class declares (hooks()): the per-pixel hooks
+// of the others are not called at all, and nothing about them is declared by
+// hand (a distortion hook is what makes the model undistort).
 //
 // Checklist: adding an effect (built in or your own)
-//   1. Write one file with one class deriving from EffectBase<Class>: name(),
-//      params() (each ParamSpec with unit, bounds, neutral value and a step for
-//      finite differences), scope(), and the hooks it contributes (templates).
-//      At its neutral parameters the effect must change nothing.
-//   2. Add one registration line after the class: BLURMATCH_REGISTER_EFFECT(Class)
+//   1. Built in: describe it in the vocabulary (config/effect_vocabulary.cpp)
+//      and in docs/effects.md (a unit test holds the two together). Your own:
+//      return its description from spec() (vocab::EffectSpec).
+//   2. Write one file with one class deriving from EffectBase<Class>: name()
+//      and the hooks it contributes (templates); starts() where one start is
+//      not enough. At its neutral parameters the effect must change nothing.
+//   3. Add one registration line after the class: BLURMATCH_REGISTER_EFFECT(Class)
 //      (inside an anonymous namespace of your own namespace).
-//   3. Built in: add the file to EFFECT_SOURCES in estimation/CMakeLists.txt.
+//   4. Built in: add the file to EFFECT_SOURCES in estimation/CMakeLists.txt.
 //      A user's own: compile the file into your program (not into a static
 //      library nobody references) and link blurmatch::estimation_effects.
-//   4. Run the generic test (tests/unit/test_model_effects.cpp): it finds the
+//   5. Run the generic test (tests/unit/test_model_effects.cpp): it finds the
 //      new effect in the registry and checks derivatives against finite
 //      differences, the neutral parameters and the JSON round trip.
-//   5. `blurmatch diagnose SESSION --effects +yourname` fits it; a built-in
+//   6. `blurmatch diagnose SESSION --effects +yourname` fits it; a built-in
 //      session-scope effect is also tried as a candidate automatically.
 #pragma once
 
@@ -40,6 +45,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -47,6 +53,7 @@
 #include <ceres/jet.h>
 #include <nlohmann/json.hpp>
 
+#include "config/effect_vocabulary.h"
 #include "config/status.h"
 
 namespace blurmatch::estimation::model {
@@ -55,11 +62,9 @@ namespace blurmatch::estimation::model {
 inline constexpr int kJetStride = 16;
 using Jet = ceres::Jet<double, kJetStride>;
 
-enum class Scope {
-  kFrame,    // one value per frame (the PSF, the levels)
-  kSession,  // one value for the whole session (response, vignetting, ...)
-};
+using vocab::Scope;
 
+// A parameter as the fit uses it (from the vocabulary's vocab::Param).
 struct ParamSpec {
   std::string name;  // as in effects.md: "r_px", "gamma", "k1"
   std::string unit;  // "px", "rad", "DN", "us", "m", "" (dimensionless)
@@ -67,6 +72,13 @@ struct ParamSpec {
   double neutral = 0;  // the value at which the effect changes nothing
   double step = 1e-4;  // a good finite-difference step (for the generic test)
   double initial = std::nan("");  // start of a fit; NaN: the neutral value
+};
+
+// What an effect's starting points may depend on.
+struct StartContext {
+  double typicalDepthM = 1;  // the marker's typical depth over the session
+  double cx = 0, cy = 0;     // the principal point, px
+  int width = 0, height = 0;
 };
 
 // Where the pixel's light comes from (inputs of the psf hook).
@@ -109,24 +121,28 @@ class Effect {
  public:
   virtual ~Effect() = default;
   virtual std::string name() const = 0;
-  virtual std::string description() const = 0;
-  virtual std::vector<ParamSpec> params() const = 0;
-  virtual Scope scope() const { return Scope::kSession; }
+  // The effect's description: a built-in effect's from the vocabulary (by
+  // name); a plugin overrides it with its own.
+  virtual vocab::EffectSpec spec() const;
+  // From spec(), kept after the first call.
+  const vocab::EffectSpec& vocabulary() const;
+  const std::vector<ParamSpec>& params() const;
+  std::string description() const { return vocabulary().does; }
+  Scope scope() const { return vocabulary().scope; }
   // True for the effects of the base model (always on).
-  virtual bool base() const { return false; }
+  bool base() const { return vocabulary().base; }
   // True when the effect only makes sense with --motion exposure.
   virtual bool needsExposureMotion() const { return false; }
   // True when the effect has a `distortion` hook (the model then undistorts every pixel).
-  virtual bool distorts() const { return false; }
-  // Starting points for a fit (each a full parameter vector), given the marker's
-  // typical depth; the first is the default. Beyond two, the two with the lowest
-  // chi2 at the start are screened by a short fit, and the best is fitted.
-  // Default: the initial/neutral values.
-  virtual std::vector<std::vector<double>> starts(double typicalDepthM) const;
+  bool distorts() const { return (hooks() & kDistortionHook) != 0; }
+  // Starting points for a fit (each a full parameter vector); the first is the
+  // default. Beyond two, the two with the lowest chi2 at the start are screened
+  // by a short fit, and the best is fitted. Default: the initial/neutral values.
+  virtual std::vector<std::vector<double>> starts(const StartContext& context) const;
 
-  // The per-pixel hooks the effect defines (EffectBase: the templates it
-  // declares itself): the forward model calls only those.
-  enum Hook : unsigned { kPsfHook = 1, kLinearHook = 2, kGainHook = 4, kResponseHook = 8 };
+  // The hooks the effect defines (EffectBase: the templates it declares
+  // itself): the forward model calls only those.
+  enum Hook : unsigned { kPsfHook = 1, kLinearHook = 2, kGainHook = 4, kResponseHook = 8, kDistortionHook = 16 };
   virtual unsigned hooks() const = 0;
 
   // The hooks, for double and for Jet (implemented by EffectBase from the templates).
@@ -144,6 +160,11 @@ class Effect {
   virtual bool taps(const Jet* p, std::vector<Tap<Jet>>& out) const = 0;
   virtual void response(const double* p, double fullScale, double& value) const = 0;
   virtual void response(const Jet* p, double fullScale, Jet& value) const = 0;
+
+ private:
+  mutable std::once_flag once_;
+  mutable vocab::EffectSpec spec_;
+  mutable std::vector<ParamSpec> params_;
 };
 
 // Implements Effect's virtual hooks from the Derived class's templates; the
@@ -185,6 +206,9 @@ class EffectBase : public Effect {
     // A hook the Derived class declares has Derived's member type, a default EffectBase's.
     using B = EffectBase;
     unsigned h = 0;
+    if (!std::is_same_v<decltype(&Derived::template distortionT<double>),
+                        decltype(&B::template distortionT<double>)>)
+      h |= kDistortionHook;
     if (!std::is_same_v<decltype(&Derived::template psfT<double>), decltype(&B::template psfT<double>)>) h |= kPsfHook;
     if (!std::is_same_v<decltype(&Derived::template linearT<double>), decltype(&B::template linearT<double>)>)
       h |= kLinearHook;
@@ -216,11 +240,12 @@ class EffectRegistry {
 };
 
 // The names of the base model (effects.md), in order.
-const std::vector<std::string>& baseEffectNames();
+std::vector<std::string> baseEffectNames();
 
-// {"param": value, ...} for an effect's parameter values; and back (missing
-// keys: InvalidArgument naming the effect and key; unknown keys too).
-nlohmann::json paramsToJson(const Effect& effect, const std::vector<double>& values);
+// An effect's parameter values in their JSON form (vocab::paramsToJson:
+// {"k1": v, "coeffs": [...]}); and back (missing keys: InvalidArgument naming
+// the effect and key; unknown keys too).
+nlohmann::ordered_json paramsToJson(const Effect& effect, const std::vector<double>& values);
 Expected<std::vector<double>> paramsFromJson(const Effect& effect, const nlohmann::json& j);
 
 // Neutral (or initial) values of an effect's parameters.

@@ -2,9 +2,36 @@
 
 #include <sstream>
 
+#include "config/log.h"
+
 namespace blurmatch::estimation::model {
 
-std::vector<std::vector<double>> Effect::starts(double) const { return {startValues(*this)}; }
+std::vector<std::vector<double>> Effect::starts(const StartContext&) const { return {startValues(*this)}; }
+
+vocab::EffectSpec Effect::spec() const {
+  if (const vocab::EffectSpec* s = vocab::Vocabulary::instance().find(name())) return *s;
+  vocab::EffectSpec none;
+  none.name = name();
+  none.does = "(not in the vocabulary: a plugin must describe it in spec())";
+  return none;
+}
+
+const vocab::EffectSpec& Effect::vocabulary() const {
+  std::call_once(once_, [this] {
+    spec_ = spec();
+    for (const auto& p : spec_.params) {
+      ParamSpec q{p.name, p.unit, p.lower, p.upper, p.neutral, p.step};
+      if (p.start) q.initial = *p.start;
+      params_.push_back(q);
+    }
+  });
+  return spec_;
+}
+
+const std::vector<ParamSpec>& Effect::params() const {
+  vocabulary();
+  return params_;
+}
 
 EffectRegistry& EffectRegistry::instance() {
   static EffectRegistry registry;
@@ -12,6 +39,19 @@ EffectRegistry& EffectRegistry::instance() {
 }
 
 bool EffectRegistry::add(const std::string& name, EffectFactory factory) {
+  auto& vocabulary = vocab::Vocabulary::instance();
+  if (!vocabulary.find(name)) {
+    // A plugin's effect: its description joins the vocabulary.
+    const vocab::EffectSpec spec = factory()->spec();
+    if (spec.name != name) {
+      BM_LOG(Diagnose, Error) << "effect \"" << name << "\" is not in the vocabulary and describes no spec() of its own";
+      return false;
+    }
+    if (Status s = vocabulary.add(spec); !s.isOk()) {
+      BM_LOG(Diagnose, Error) << "effect \"" << name << "\" not registered: " << s.message();
+      return false;
+    }
+  }
   return factories_.emplace(name, std::move(factory)).second;
 }
 
@@ -31,33 +71,14 @@ std::vector<std::string> EffectRegistry::names() const {
   return out;
 }
 
-const std::vector<std::string>& baseEffectNames() {
-  static const std::vector<std::string> names = {"defocus", "motion", "pixel_aperture", "photometry"};
-  return names;
-}
+std::vector<std::string> baseEffectNames() { return vocab::Vocabulary::instance().baseNames(); }
 
-nlohmann::json paramsToJson(const Effect& effect, const std::vector<double>& values) {
-  nlohmann::json j = nlohmann::json::object();
-  const auto specs = effect.params();
-  for (size_t i = 0; i < specs.size() && i < values.size(); ++i) j[specs[i].name] = values[i];
-  return j;
+nlohmann::ordered_json paramsToJson(const Effect& effect, const std::vector<double>& values) {
+  return vocab::paramsToJson(effect.vocabulary(), values);
 }
 
 Expected<std::vector<double>> paramsFromJson(const Effect& effect, const nlohmann::json& j) {
-  if (!j.is_object()) return invalidArgument(effect.name() + ": expected an object of parameters");
-  const auto specs = effect.params();
-  std::vector<double> out;
-  for (const auto& s : specs) {
-    if (!j.contains(s.name) || !j[s.name].is_number())
-      return invalidArgument(effect.name() + "." + s.name + ": missing or not a number");
-    out.push_back(j[s.name].get<double>());
-  }
-  for (const auto& [key, value] : j.items()) {
-    bool known = false;
-    for (const auto& s : specs) known = known || s.name == key || s.name + "_sigma" == key;
-    if (!known) return invalidArgument(effect.name() + "." + key + ": unknown parameter");
-  }
-  return out;
+  return vocab::paramsFromJson(effect.vocabulary(), j, effect.name());
 }
 
 std::vector<double> startValues(const Effect& effect) {

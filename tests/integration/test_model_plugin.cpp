@@ -11,7 +11,6 @@ namespace blurmatch::tutorial {
 namespace {
 
 using estimation::model::EffectBase;
-using estimation::model::ParamSpec;
 using estimation::model::Tap;
 
 // A fraction of each pixel's charge moves to its right-hand neighbour:
@@ -19,11 +18,19 @@ using estimation::model::Tap;
 class SensorCrosstalk : public EffectBase<SensorCrosstalk> {
  public:
   std::string name() const override { return "sensor_crosstalk"; }
-  std::string description() const override { return "charge leak to the right neighbour, fraction f"; }
-  std::vector<ParamSpec> params() const override {
-    ParamSpec f{"fraction", "", 0.0, 0.5, 0.0, 1e-5};
-    f.initial = 0.05;
-    return {f};
+  // Its description: a session-wide fraction between 0 and 0.5, neutral at 0,
+  // fitted from 0.05 (the registry adds it to the vocabulary).
+  blurmatch::vocab::EffectSpec spec() const override {
+    blurmatch::vocab::EffectSpec e;
+    e.name = name();
+    e.cause = "charge leaking to the right-hand neighbour pixel";
+    e.does = "charge leak to the right neighbour, fraction f";
+    e.scope = blurmatch::vocab::Scope::kSession;
+    blurmatch::vocab::Param f;
+    f.name = f.json = "fraction";
+    f.lower = 0.0, f.upper = 0.5, f.neutral = 0.0, f.step = 1e-5, f.start = 0.05;
+    e.params = {f};
+    return e;
   }
   // p[0] = fraction (0..0.5)
   template <typename T>

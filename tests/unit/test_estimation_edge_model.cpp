@@ -3,10 +3,12 @@
 #include "estimation/edge_model.h"
 #include "estimation/esf_table.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
 #include <string>
+#include <tuple>
 
 #include <ceres/jet.h>
 #include <gtest/gtest.h>
@@ -238,6 +240,47 @@ TEST(EdgeModel, TabulatedEsfMatchesTheClosedForm) {
   std::printf("tabulated ESF: worst |error| %.2e of the contrast, slope %.2e per px\n", worstValue, worstSlope);
   EXPECT_LT(worstValue, 1e-6);
   EXPECT_LT(worstSlope, 1e-3);
+}
+
+// A camera model's extra Gaussian: the quadrature's ESF against a fine
+// Riemann sum of the exact ESF times the Gaussian (step 0.002 sigma over
+// +-8 sigma), and its derivatives against finite differences. An edge blurred
+// by r + a >= 1 px is within 1e-4 of the contrast; a sharp one (r = 0.2 px, no
+// motion, along the pixel grid) under a Gaussian of 1 px or more is not (the
+// quadrature's known limit, edge_model.h): measured 3e-3 at 1 px, 8e-3 at 1.5 px.
+TEST(EdgeModel, GaussianBlurredSpreadMatchesAFineConvolution) {
+  double worst = 0, worstSlope = 0, worstSharp = 0;
+  for (double sigma : {0.3, 1.0, 1.5}) {
+    const GaussianNodes nodes = gaussianNodes(sigma);
+    ASSERT_FALSE(nodes.offsetPx.empty());
+    for (const auto& [r, a, phi] : {std::tuple{1.5, 1.0, 0.3}, std::tuple{0.2, 0.0, 0.0}, std::tuple{4.0, 3.0, 1.1}}) {
+      const double b = 0.5 * std::abs(std::cos(phi)), c = 0.5 * std::abs(std::sin(phi));
+      for (double s = -(r + a + 1 + 4 * sigma); s <= r + a + 1 + 4 * sigma; s += 0.37) {
+        const double h = 0.002 * sigma;
+        double sum = 0, norm = 0;
+        for (double x = -8 * sigma; x <= 8 * sigma; x += h) {
+          const double w = std::exp(-0.5 * x * x / (sigma * sigma));
+          sum += w * exactEdgeSpreadValue(s - x, r, a, b, c);
+          norm += w;
+        }
+        const EdgeSpreadGradient g = blurredEdgeSpreadGradient(s, r, a, b, c, &nodes);
+        double& w = r + a >= 1.0 ? worst : worstSharp;
+        w = std::max(w, std::abs(g.value - sum / norm));
+        const double e = 1e-5;
+        const double dS = (blurredEdgeSpreadGradient(s + e, r, a, b, c, &nodes).value -
+                           blurredEdgeSpreadGradient(s - e, r, a, b, c, &nodes).value) / (2 * e);
+        const double dR = (blurredEdgeSpreadGradient(s, r + e, a, b, c, &nodes).value -
+                           blurredEdgeSpreadGradient(s, r - e, a, b, c, &nodes).value) / (2 * e);
+        worstSlope = std::max({worstSlope, std::abs(dS - g.dS), std::abs(dR - g.dR)});
+      }
+    }
+  }
+  std::printf("Gaussian-blurred ESF: worst |error| %.2e of the contrast (sharp edge %.2e), derivatives %.2e\n", worst,
+              worstSharp, worstSlope);
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_LT(worstSharp, 1e-2);
+  EXPECT_LT(worstSlope, 1e-4);
+  EXPECT_TRUE(gaussianNodes(0.0).offsetPx.empty());
 }
 
 }  // namespace

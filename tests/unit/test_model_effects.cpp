@@ -1,6 +1,7 @@
 // The one generic test over every registered effect (built in or plugin):
 // parameters round-trip through JSON, neutral parameters change nothing, and
 // the Jet derivatives of the prediction agree with finite differences.
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -85,7 +86,7 @@ TEST_P(EveryEffect, ParametersRoundTrip) {
   auto e = EffectRegistry::instance().make(GetParam());
   ASSERT_TRUE(e.hasValue());
   std::vector<double> values;
-  for (size_t k = 0; k < (*e)->params().size(); ++k) values.push_back(0.125 * (k + 1));
+  for (const auto& s : (*e)->params()) values.push_back(std::clamp(0.125 * (values.size() + 1), s.lower, s.upper));
   const auto back = paramsFromJson(**e, paramsToJson(**e, values));
   ASSERT_TRUE(back.hasValue()) << back.status().toString();
   EXPECT_EQ(*back, values);

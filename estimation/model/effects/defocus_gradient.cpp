@@ -10,18 +10,12 @@ namespace {
 class DefocusGradient : public EffectBase<DefocusGradient> {
  public:
   std::string name() const override { return "defocus_gradient"; }
-  std::string description() const override { return "r varies with depth, focus at focus_m (thin lens)"; }
   // Neutral: focus at infinity is not neutral in general, but a focus far from
   // the marker gives r(w) ~ r_px z_c / w, close to uniform; the exactly neutral
   // value is 0 (read as "off": the effect passes r through).
-  std::vector<ParamSpec> params() const override {
-    ParamSpec s{"focus_m", "m", 0.0, 100.0, 0.0, 1e-6};
-    s.initial = 0.3;
-    return {s};
-  }
   // Focus nearer and farther than the marker give gradients of opposite sign: try both.
-  std::vector<std::vector<double>> starts(double typicalDepthM) const override {
-    return {{0.5 * typicalDepthM}, {2.0 * typicalDepthM}};
+  std::vector<std::vector<double>> starts(const StartContext& c) const override {
+    return {{0.5 * c.typicalDepthM}, {2.0 * c.typicalDepthM}};
   }
   // p[0] = focus_m (w_f); 0 means off.
   template <typename T>

@@ -10,8 +10,6 @@ namespace {
 class ExposureOffset : public EffectBase<ExposureOffset> {
  public:
   std::string name() const override { return "exposure_offset"; }
-  std::string description() const override { return "effective exposure = reported + offset_us"; }
-  std::vector<ParamSpec> params() const override { return {{"offset_us", "us", -1e5, 1e5, 0.0, 1e-2}}; }
   bool needsExposureMotion() const override { return true; }
   // p[0] = offset_us; adds speed * offset / 2 to l (after `motion`).
   template <typename T>

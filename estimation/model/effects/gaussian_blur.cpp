@@ -10,12 +10,6 @@ namespace {
 class GaussianBlur : public EffectBase<GaussianBlur> {
  public:
   std::string name() const override { return "gaussian_blur"; }
-  std::string description() const override { return "extra Gaussian PSF of sigma_px"; }
-  std::vector<ParamSpec> params() const override {
-    ParamSpec s{"sigma_px", "px", 0.0, 10.0, 0.0, 1e-4};
-    s.initial = 0.3;
-    return {s};
-  }
   // p[0] = sigma_px (>= 0)
   template <typename T>
   void psfT(const T* p, const PsfContext<T>&, PsfState<T>& s) const {

@@ -10,12 +10,6 @@ namespace {
 class LensDistortion : public EffectBase<LensDistortion> {
  public:
   std::string name() const override { return "lens_distortion"; }
-  std::string description() const override { return "extra OpenCV distortion (k1, k2, p1, p2, k3)"; }
-  std::vector<ParamSpec> params() const override {
-    return {{"k1", "", -2.0, 2.0, 0.0, 1e-6}, {"k2", "", -5.0, 5.0, 0.0, 1e-6}, {"p1", "", -0.1, 0.1, 0.0, 1e-7},
-            {"p2", "", -0.1, 0.1, 0.0, 1e-7}, {"k3", "", -10.0, 10.0, 0.0, 1e-6}};
-  }
-  bool distorts() const override { return true; }
   // p[0..4] = k1, k2, p1, p2, k3 (added to the session's)
   template <typename T>
   void distortionT(const T* p, T* coeffs) const {

@@ -10,12 +10,6 @@ namespace {
 class Motion : public EffectBase<Motion> {
  public:
   std::string name() const override { return "motion"; }
-  std::string description() const override { return "uniform linear motion -l..+l at theta (seed Eq. 3)"; }
-  std::vector<ParamSpec> params() const override {
-    return {{"l_px", "px", 0.0, 40.0, 0.0, 1e-4}, {"theta_rad", "rad", -10.0, 10.0, 0.0, 1e-5}};
-  }
-  Scope scope() const override { return Scope::kFrame; }
-  bool base() const override { return true; }
   // p[0] = l_px (>= 0), p[1] = theta_rad (image axes); unused under motionFromExposure.
   template <typename T>
   void psfT(const T* p, const PsfContext<T>& c, PsfState<T>& s) const {

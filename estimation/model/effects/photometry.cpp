@@ -10,12 +10,6 @@ namespace {
 class Photometry : public EffectBase<Photometry> {
  public:
   std::string name() const override { return "photometry"; }
-  std::string description() const override { return "ink and paper levels per frame; Poisson-Gaussian noise per session"; }
-  std::vector<ParamSpec> params() const override {
-    return {{"ink_dn", "DN", -1e5, 1e6, 0.0, 1e-3}, {"paper_dn", "DN", -1e5, 1e6, 1.0, 1e-3}};
-  }
-  Scope scope() const override { return Scope::kFrame; }
-  bool base() const override { return true; }
   // p[0] = ink_dn, p[1] = paper_dn; value = ink + (paper - ink) * E.
   template <typename T>
   bool linearT(const T* p, const T& e, T& value) const {

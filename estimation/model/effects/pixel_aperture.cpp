@@ -10,9 +10,6 @@ namespace {
 class PixelAperture : public EffectBase<PixelAperture> {
  public:
   std::string name() const override { return "pixel_aperture"; }
-  std::string description() const override { return "integration over the 1 x 1 px pixel area"; }
-  std::vector<ParamSpec> params() const override { return {}; }
-  bool base() const override { return true; }
   template <typename T>
   void psfT(const T*, const PsfContext<T>&, PsfState<T>& s) const {
     s.pixelAperture = true;

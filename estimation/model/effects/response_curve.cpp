@@ -10,12 +10,10 @@ namespace {
 class ResponseCurve : public EffectBase<ResponseCurve> {
  public:
   std::string name() const override { return "response_curve"; }
-  std::string description() const override { return "output = fs (x / fs)^(1/gamma)"; }
-  std::vector<ParamSpec> params() const override { return {{"gamma", "", 0.2, 5.0, 1.0, 1e-5}}; }
   // A grid in ratios of sqrt(2) around linear (the fit takes the levels through
   // each, and fits from the two with the lowest chi2): gamma and the levels
   // are strongly coupled, and a fit from 1 alone crawls to a camera's 2.2.
-  std::vector<std::vector<double>> starts(double) const override {
+  std::vector<std::vector<double>> starts(const StartContext&) const override {
     return {{1.0}, {0.5}, {0.7}, {1.4}, {2.0}, {2.8}, {4.0}};
   }
   // p[0] = gamma (> 0). Signals at or below 0 stay 0 (a tiny floor keeps pow differentiable).

@@ -1,0 +1,81 @@
+#include "apps/camera_model_use.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "config/config_text.h"
+#include "config/effect_vocabulary.h"
+
+namespace blurmatch::app {
+
+session::CameraModelFile cameraModelFromDiagnosis(const estimation::diagnose::DiagnoseResult& result,
+                                                  const session::SessionInfo& info, const std::string& sessionDir) {
+  session::CameraModelFile m;
+  m.session = sessionDir;
+  m.width = info.camera.width, m.height = info.camera.height, m.bitDepth = info.camera.bitDepth;
+  if (info.camera.intrinsics) {
+    const auto& k = *info.camera.intrinsics;
+    m.fx = k.fx, m.fy = k.fy, m.cx = k.cx, m.cy = k.cy;
+    m.distortion = k.distortion;
+  }
+  m.model = result.model;
+  const auto& vocabulary = vocab::Vocabulary::instance();
+  for (const auto& [effect, rows] : result.params) {
+    const vocab::EffectSpec* spec = vocabulary.find(effect);
+    if (!spec || spec->base || spec->scope != vocab::Scope::kSession || spec->plugin) continue;
+    session::CameraModelFile::Effect e{effect, {}, {}};
+    for (const auto& [name, value, sigma] : rows) e.values.push_back(value), e.sigmas.push_back(sigma);
+    if (spec->stage == vocab::Stage::kGeometry && e.values.size() == 5) {
+      // A fitted distortion adds to the calibration's: folded into the intrinsics.
+      for (size_t i = 0; i < 5; ++i) m.distortion[i] += e.values[i], m.distortionSigma[i] = e.sigmas[i];
+      continue;
+    }
+    m.effects.push_back(std::move(e));
+  }
+  m.readDn = result.noise.readDn, m.shotDn2PerDn = result.noise.shotDn2PerDn;
+  if (result.noiseLinear) m.noiseLinear = std::array<double, 2>{result.noiseLinear->readDn, result.noiseLinear->shotDn2PerDn};
+  m.chi2Dof = result.fit.chi2Dof;
+  m.frames = static_cast<int>(result.fit.residualsDn.size());
+  m.pixels = result.fit.residualCount;
+  return m;
+}
+
+Expected<std::string> applyCameraModel(const session::CameraModelFile& model, const session::SessionInfo& info,
+                                       estimation::EstimatorOptions& options, estimation::CameraModel* camera) {
+  if (model.width != info.camera.width || model.height != info.camera.height)
+    return invalidArgument("the camera model is of a " + std::to_string(model.width) + "x" +
+                           std::to_string(model.height) + " camera, the session's is " +
+                           std::to_string(info.camera.width) + "x" + std::to_string(info.camera.height));
+  std::ostringstream used;
+  auto sep = [&] { return used.tellp() > 0 ? ", " : ""; };
+  if (auto gamma = model.value("response_curve", "gamma")) {
+    options.responseGamma = *gamma;
+    used << sep() << "response_curve gamma " << formatNumber(*gamma);
+  }
+  if (model.values("vignetting")) {
+    estimation::EstimatorOptions::Vignetting v;
+    v.k1 = model.value("vignetting", "k1").value_or(0.0);
+    v.k2 = model.value("vignetting", "k2").value_or(0.0);
+    v.cx = model.value("vignetting", "cx").value_or(model.cx);
+    v.cy = model.value("vignetting", "cy").value_or(model.cy);
+    options.vignetting = v;
+    used << sep() << "vignetting k1 " << formatNumber(v.k1) << " k2 " << formatNumber(v.k2) << " centre ("
+         << formatNumber(v.cx) << ", " << formatNumber(v.cy) << ")";
+  }
+  if (auto sigma = model.value("gaussian_blur", "sigma_px")) {
+    options.gaussianSigmaPx = std::max(0.0, *sigma);
+    used << sep() << "gaussian_blur sigma " << formatNumber(*sigma) << " px";
+  }
+  if (camera && model.hasDistortion()) {
+    camera->distortion = model.distortion;
+    used << sep() << "distortion [";
+    for (size_t i = 0; i < 5; ++i) used << (i ? ", " : "") << formatNumber(model.distortion[i]);
+    used << "]";
+  }
+  for (const auto& e : model.effects)
+    if (e.name != "response_curve" && e.name != "vignetting" && e.name != "gaussian_blur")
+      used << sep() << e.name << " (not used by the estimate)";
+  return used.str();
+}
+
+}  // namespace blurmatch::app

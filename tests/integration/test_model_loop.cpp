@@ -1,0 +1,172 @@
+// The model loop end to end, as a user runs it: a hw_sim session with one
+// hidden effect (8 frames, 640x480, fixed seed), `diagnose --effects +X
+// --save-model M`, then `estimate --model M`: r, l and the distance back to the
+// clean camera's accuracy, against hw_sim's truth (a brute-force renderer that
+// shares no code with the estimator). The same estimate without the model is
+// measured too, to show what the effect costs.
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/test_support.h"
+
+namespace blurmatch {
+namespace {
+
+using test::runBlurmatch;
+using test::TempDir;
+
+std::string scene(const std::string& effects) {
+  return R"(name: model_loop
+seed: 4242
+camera: {width: 640, height: 480, fx: 800.0, fy: 800.0, cx: 319.5, cy: 239.5, distortion: [0, 0, 0, 0, 0], bit_depth: 8}
+marker: {size_m: 0.10, id: 7, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}
+illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
+noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
+effects: )" + effects + R"(
+frames:
+  - {r_px: 1.0, l_px: 0.0, theta_rad: 0.0, rvec: [3.1416, 0, 0.1], tvec: [-0.07, -0.05, 0.65], exposure_us: 8000}
+  - {r_px: 2.0, l_px: 1.0, theta_rad: 0.6, rvec: [3.0, 0.2, 0.3], tvec: [0.07, -0.05, 0.65], exposure_us: 8000}
+  - {r_px: 1.5, l_px: 2.0, theta_rad: 1.2, rvec: [3.1, -0.2, 0.0], tvec: [0.07, 0.05, 0.66], exposure_us: 8000}
+  - {r_px: 2.5, l_px: 0.5, theta_rad: 2.0, rvec: [3.0, 0.1, 0.6], tvec: [-0.07, 0.05, 0.64], exposure_us: 8000}
+  - {r_px: 0.5, l_px: 1.5, theta_rad: 0.3, rvec: [3.1416, 0, 0.0], tvec: [0.0, 0.0, 0.60], exposure_us: 8000}
+  - {r_px: 3.0, l_px: 2.5, theta_rad: 2.6, rvec: [2.9, 0.2, 1.0], tvec: [0.04, 0.02, 0.70], exposure_us: 8000}
+  - {r_px: 1.2, l_px: 3.0, theta_rad: 0.9, rvec: [3.0, -0.3, -0.4], tvec: [-0.04, -0.02, 0.62], exposure_us: 8000}
+  - {r_px: 2.2, l_px: 1.2, theta_rad: 1.7, rvec: [3.05, 0.15, 0.2], tvec: [0.02, -0.04, 0.68], exposure_us: 8000}
+)";
+}
+
+struct Accuracy {
+  double medianR = 0, medianL = 0, worstDistance = 0;  // px, px, fraction
+  int frames = 0;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? NAN : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// The estimate JSON against truth.jsonl.
+Accuracy accuracy(const std::filesystem::path& estimate, const std::filesystem::path& session) {
+  const auto e = nlohmann::json::parse(test::readText(estimate));
+  std::vector<nlohmann::json> truth;
+  std::istringstream lines(test::readText(session / "truth.jsonl"));
+  for (std::string line; std::getline(lines, line);)
+    if (!line.empty()) truth.push_back(nlohmann::json::parse(line));
+  Accuracy a;
+  std::vector<double> er, el;
+  for (const auto& f : e["frames"]) {
+    EXPECT_EQ(f["status"], "ok") << f.dump();
+    if (f["status"] != "ok") continue;
+    const auto& t = truth.at(f["index"].get<size_t>());
+    er.push_back(std::abs(f["psf"]["r_px"].get<double>() - t["r_px"].get<double>()));
+    el.push_back(std::abs(f["psf"]["l_px"].get<double>() - t["l_px"].get<double>()));
+    const auto tv = t["tvec"].get<std::vector<double>>(), ev = f["pose"]["tvec"].get<std::vector<double>>();
+    const double dt = std::hypot(tv[0], tv[1], tv[2]), de = std::hypot(ev[0], ev[1], ev[2]);
+    a.worstDistance = std::max(a.worstDistance, std::abs(de - dt) / dt);
+    ++a.frames;
+  }
+  a.medianR = median(er), a.medianL = median(el);
+  return a;
+}
+
+struct Case {
+  std::string name, effects, added;
+};
+
+class ModelLoop : public ::testing::TestWithParam<Case> {};
+
+TEST_P(ModelLoop, EstimateWithTheSavedModelIsBackToTheCleanCamerasAccuracy) {
+  const Case& c = GetParam();
+  TempDir dir("blurmatch-model-loop");
+  test::writeText(dir / "scene.yaml", scene(c.effects));
+  const auto s = (dir / "s").string(), m = (dir / "camera.yaml").string();
+  auto r = runBlurmatch({"simulate", "--scene", (dir / "scene.yaml").string(), "--out", s});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  r = runBlurmatch({"estimate", s, "--json", (dir / "plain.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const Accuracy plain = accuracy(dir / "plain.json", s);
+
+  r = runBlurmatch({"diagnose", s, "--effects", "+" + c.added, "--no-candidates", "--save-model", m});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  std::cout << r.out;
+  EXPECT_NE(r.out.find("  " + c.added + ":"), std::string::npos) << "the fitted values are printed";
+  EXPECT_NE(r.out.find("ladder: base"), std::string::npos);
+  EXPECT_NE(r.out.find("blurmatch estimate " + s + " --model " + m), std::string::npos) << "the next command";
+  const std::string model = test::readText(m);
+  EXPECT_NE(model.find("format: blurmatch.camera_model/1"), std::string::npos);
+  EXPECT_NE(model.find("  " + c.added + ": {"), std::string::npos) << model;
+
+  r = runBlurmatch({"estimate", s, "--model", m, "--json", (dir / "model.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("camera model " + m + ": " + c.added), std::string::npos) << r.err;
+  const Accuracy with = accuracy(dir / "model.json", s);
+  std::cout << c.name << ": without the model median |r err| " << plain.medianR << " px, |l err| " << plain.medianL
+            << " px, worst distance " << 100 * plain.worstDistance << " %; with it " << with.medianR << ", "
+            << with.medianL << ", " << 100 * with.worstDistance << " %\n";
+  EXPECT_EQ(with.frames, 8);
+  EXPECT_LE(with.medianR, 0.03);
+  EXPECT_LE(with.medianL, 0.05);
+  EXPECT_LE(with.worstDistance, 0.0002);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    HiddenEffects, ModelLoop,
+    ::testing::Values(Case{"gamma18", "{response_curve: {gamma: 1.8}}", "response_curve"},
+                      Case{"gamma24", "{response_curve: {gamma: 2.4}}", "response_curve"},
+                      Case{"vignetting", "{vignetting: {k1: -0.4, k2: 0.0, cx: 460, cy: 330}}", "vignetting"},
+                      Case{"gaussian", "{gaussian_blur: {sigma_px: 1.0}}", "gaussian_blur"}),
+    [](const ::testing::TestParamInfo<Case>& i) { return i.param.name; });
+
+// The off-centre vignetting is named by the diagnosis, and its centre found.
+TEST(ModelLoopVignetting, OffCentreFallOffIsNamedAndItsCentreFitted) {
+  TempDir dir("blurmatch-model-loop-vig");
+  test::writeText(dir / "scene.yaml", scene("{vignetting: {k1: -0.4, k2: 0.0, cx: 460, cy: 330}}"));
+  const auto s = (dir / "s").string();
+  auto r = runBlurmatch({"simulate", "--scene", (dir / "scene.yaml").string(), "--out", s});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  r = runBlurmatch({"diagnose", s, "--json", (dir / "d.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("verdict: missing effect vignetting"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("next: blurmatch diagnose " + s + " --effects +vignetting"), std::string::npos) << r.out;
+  r = runBlurmatch({"diagnose", s, "--effects", "+vignetting", "--no-candidates", "--json", (dir / "v.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(test::readText(dir / "v.json"));
+  EXPECT_LE(j["chi2_dof"].get<double>(), 1.05);
+  const auto& v = j["params"]["vignetting"];
+  EXPECT_NEAR(v["cx"].get<double>(), 460, 10);
+  EXPECT_NEAR(v["cy"].get<double>(), 330, 10);
+  EXPECT_NEAR(v["k1"].get<double>(), -0.4, 0.03);
+  EXPECT_TRUE(v.contains("cx_sigma"));
+}
+
+TEST(ModelLoopErrors, ABadModelFileIsRefusedNamingTheKey) {
+  TempDir dir("blurmatch-model-loop-bad");
+  test::writeText(dir / "scene.yaml", scene("{}"));
+  const auto s = (dir / "s").string();
+  ASSERT_EQ(runBlurmatch({"simulate", "--scene", (dir / "scene.yaml").string(), "--out", s}).exitCode, 0);
+  const std::string head = "format: blurmatch.camera_model/1\ncamera: {width: 640, height: 480, fx: 800, fy: 800, cx: 319.5, cy: 239.5}\n";
+  struct Bad {
+    std::string text, expect;
+  };
+  for (const Bad& b : {Bad{head + "effects:\n  response_curve: {gamma: 9}\n", "effects.response_curve.gamma"},
+                       Bad{head + "effects:\n  no_such: {x: 1}\n", "effects.no_such: not an effect"},
+                       Bad{head + "effects:\n  vignetting: {k1: -0.2, k7: 1}\n", "vignetting.k7: unknown parameter"},
+                       Bad{"format: blurmatch.camera_model/9\n", "this build reads blurmatch.camera_model/1"},
+                       Bad{"format: blurmatch.camera_model/1\ncamera: {width: 320, height: 240, fx: 1, fy: 1, cx: 0, cy: 0}\n",
+                           "640x480"}}) {
+    test::writeText(dir / "m.yaml", b.text);
+    const auto r = runBlurmatch({"estimate", s, "--model", (dir / "m.yaml").string()});
+    EXPECT_EQ(r.exitCode, 2) << b.text;
+    EXPECT_NE(r.err.find(b.expect), std::string::npos) << r.err;
+  }
+}
+
+}  // namespace
+}  // namespace blurmatch
