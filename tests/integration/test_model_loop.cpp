@@ -79,6 +79,7 @@ Accuracy accuracy(const std::filesystem::path& estimate, const std::filesystem::
 struct Case {
   std::string name, effects, added;
 };
+void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
 
 class ModelLoop : public ::testing::TestWithParam<Case> {};
 
