@@ -1,10 +1,13 @@
 #include "acquisition/calibration.h"
 
-#include <fstream>
-#include <sstream>
+#include <cmath>
 #include <vector>
 
 #include <yaml-cpp/yaml.h>
+
+#include "config/files.h"
+#include "config/limits.h"
+#include "config/strict_parse.h"
 
 namespace blurmatch::acquisition {
 namespace {
@@ -22,15 +25,17 @@ bool numbers(const YAML::Node& n, std::vector<double>& out) {
 
 Expected<session::Intrinsics> loadIntrinsics(const std::filesystem::path& path, int expectWidth, int expectHeight) {
   const std::string name = path.string();
-  std::ifstream in(path);
-  if (!in) return notFound(name + ": calibration file not found");
-  std::stringstream text;
-  text << in.rdbuf();
-  std::string s = text.str();
-  // OpenCV writes a "%YAML:1.0" directive that yaml-cpp does not take.
-  if (s.rfind("%YAML:", 0) == 0) s = s.substr(s.find('\n') + 1);
+  auto text = readFile(path, limits::kYamlBytes);
+  if (!text) {
+    if (text.status().code() == StatusCode::kNotFound) return notFound(name + ": calibration file not found");
+    return text.status();
+  }
+  std::string s = std::move(*text);
+  // OpenCV writes a "%YAML:1.0" directive that yaml-cpp does not take; the line
+  // is kept empty so that line numbers stay those of the file.
+  if (s.rfind("%YAML:", 0) == 0) s = s.substr(s.find('\n') == std::string::npos ? s.size() : s.find('\n'));
+  BM_ASSIGN_OR_RETURN(YAML::Node root, loadYamlStrict(s, name));
   try {
-    YAML::Node root = YAML::Load(s);
     if (!root.IsMap()) return invalidArgument(name + ": not a calibration file (not a YAML map)");
     std::vector<double> k, d;
     const char* kKey = root["camera_matrix"] ? "camera_matrix" : root["K"] ? "K" : root["k"] ? "k" : nullptr;
@@ -43,6 +48,10 @@ Expected<session::Intrinsics> loadIntrinsics(const std::filesystem::path& path, 
     if (!numbers(root[kKey], k) || k.size() != 9)
       return invalidArgument(name + ": " + kKey + " is not a 3x3 matrix (" + std::to_string(k.size()) + " values)");
     if (dKey && !numbers(root[dKey], d)) return invalidArgument(name + ": " + dKey + " is not a list of numbers");
+    for (const auto* values : {&k, &d})
+      for (double v : *values)
+        if (!std::isfinite(v))
+          return invalidArgument(name + ": " + (values == &k ? kKey : dKey) + " holds a value that is not a finite number");
     if (root["distortion_model"]) {
       std::string model = root["distortion_model"].as<std::string>();
       if (model != "plumb_bob" && model != "radtan")

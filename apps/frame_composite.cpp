@@ -6,6 +6,8 @@
 
 #include "apps/verb.h"
 #include "config/files.h"
+#include "config/limits.h"
+#include "config/strict_parse.h"
 #include "render/frame_levels.h"
 
 namespace blurmatch::app {
@@ -23,10 +25,10 @@ FrameFacts factsFromEstimate(const estimation::FrameEstimate& e, double sizeM, r
 }
 
 Expected<std::map<int64_t, FrameFacts>> readEstimateFile(const std::string& path, double sizeM, std::string& family) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kReportJsonBytes));
+  BM_ASSIGN_OR_RETURN(const nlohmann::json j, parseJsonStrict(text, path));
   std::map<int64_t, FrameFacts> out;
   try {
-    const auto j = nlohmann::json::parse(text);
     if (j.contains("psf_family")) family = j.at("psf_family").get<std::string>();
     if (family != "exact" && family != "paper")
       return invalidArgument(path + ": psf_family \"" + family + "\" is not exact or paper");
@@ -101,10 +103,10 @@ Expected<FrameCompositor> makeLiveCompositor(const session::SessionInfo& info, c
 }
 
 Expected<std::string> useModelFile(const std::string& path, bool response, bool vignetting, FrameCompositor& setup) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kReportJsonBytes));
+  BM_ASSIGN_OR_RETURN(const nlohmann::json j, parseJsonStrict(text, path));
   std::string used;
   try {
-    const auto j = nlohmann::json::parse(text);
     if (!j.contains("params") || !j.contains("model"))
       return invalidArgument(path + ": not `blurmatch diagnose --json` output (no \"model\" and \"params\")");
     const auto& params = j.at("params");

@@ -7,6 +7,8 @@
 #include <sstream>
 #include <unistd.h>
 
+#include <opencv2/core.hpp>
+
 #include "apps/verb.h"
 #include "config/log.h"
 #include "config/memory.h"
@@ -36,6 +38,10 @@ std::vector<std::unique_ptr<Verb>> makeAllVerbs() {
 int reportError(std::string_view verb, const Status& status) {
   std::cerr << "blurmatch " << verb << ": error: " << status.message() << "\n";
   return status.exitCode();
+}
+
+void printWarnings(std::string_view verb, const std::vector<std::string>& warnings) {
+  for (const std::string& w : warnings) std::cerr << "blurmatch " << verb << ": warning: " << w << "\n";
 }
 
 bool stderrIsTty() { return ::isatty(STDERR_FILENO) == 1; }
@@ -90,7 +96,18 @@ int runCommandLine(const std::vector<std::string>& args) {
     return kExitUsage;
   }
   if (!chosen) return kExitUsage;
-  return chosen->run();
+  // The last guard: each reader turns library exceptions into a Status naming its
+  // input; whatever still escapes a verb ends here with a message, never in abort().
+  const std::string verb = chosen->name();
+  try {
+    return chosen->run();
+  } catch (const std::bad_alloc&) {
+    return reportError(verb, internalError("out of memory"));
+  } catch (const cv::Exception& e) {
+    return reportError(verb, internalError("OpenCV: " + e.msg));
+  } catch (const std::exception& e) {
+    return reportError(verb, internalError(std::string("internal error: ") + e.what()));
+  }
 }
 
 }  // namespace blurmatch::app

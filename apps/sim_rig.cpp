@@ -10,6 +10,7 @@
 
 #include "apps/verb.h"
 #include "config/files.h"
+#include "config/limits.h"
 #include "hw_sim/camera/frame_source.h"
 
 namespace blurmatch::app {
@@ -17,7 +18,7 @@ namespace fs = std::filesystem;
 
 Expected<hwsim::Scene> loadSceneOrDefault(const std::string& path) {
   if (path.empty()) return hwsim::parseScene(std::string(hwsim::defaultSceneYaml()), "default scene");
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kYamlBytes));
   return hwsim::parseScene(text, path);
 }
 

@@ -51,6 +51,11 @@ int reportError(std::string_view verb, const Status& status);
 // a user's command line would.
 int runCommandLine(const std::vector<std::string>& args);
 
+// Prints each warning as "blurmatch <verb>: warning: <text>" to stderr (a
+// session reader's warnings(): a cut last line, a bad frames.jsonl line, a
+// session marked incomplete).
+void printWarnings(std::string_view verb, const std::vector<std::string>& warnings);
+
 // True when stderr is a terminal (progress lines are only drawn there).
 bool stderrIsTty();
 

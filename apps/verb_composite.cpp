@@ -66,6 +66,7 @@ class CompositeVerb : public Verb {
   int run() override {
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
+    printWarnings(name(), reader->warnings());
     const session::SessionInfo& info = reader->info();
 
     auto setup = makeFrameCompositor(info, sessionDir_, object_, render::PsfKind::kExact);

@@ -78,6 +78,7 @@ class DiagnoseVerb : public Verb {
     if (!added) return reportError(name(), added.status());
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
+    printWarnings(name(), reader->warnings());
     const session::SessionInfo& info = reader->info();
     if (!info.camera.intrinsics)
       return reportError(name(), invalidArgument(sessionDir_ + "/session.json: camera.intrinsics: needed for the pose"));

@@ -112,6 +112,7 @@ class EstimateVerb : public Verb {
   int run() override {
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
+    printWarnings(name(), reader->warnings());
     cv::setNumThreads(1);  // time_us is stages A-C on one thread
     const session::SessionInfo& info = reader->info();
     estimation::EstimatorOptions opt;
@@ -154,6 +155,8 @@ class EstimateVerb : public Verb {
       if (rec.status != "ok") {
         e.status = "not_captured";
         e.message = "capture status \"" + rec.status + "\": not estimated";
+        if (rec.status == session::kBadMetadataStatus && rec.extra.contains("message") && rec.extra["message"].is_string())
+          e.message = rec.extra["message"].get<std::string>() + ": not estimated";
       } else {
         auto image = reader->loadImage(rec);
         if (!image) {

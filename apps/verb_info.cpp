@@ -55,12 +55,29 @@ std::string describeMarker(const SessionInfo& info) {
   return size + ", " + id;
 }
 
-ordered_json summaryJson(const session::SessionReader& reader, const SessionSummary& s) {
+// A frame whose line or image did not pass: what `info` found by decoding every frame.
+struct FrameProblem {
+  int64_t index = 0;
+  std::string message;
+};
+
+// Counts the warnings that are problems of frames.jsonl lines (not merely notes).
+bool isLineProblem(const std::string& warning) { return warning.find("; the frame on this line is not used") != std::string::npos; }
+
+struct Findings {
+  std::vector<FrameProblem> frames;
+  int badLines = 0;
+  bool valid() const { return frames.empty() && badLines == 0; }
+};
+
+ordered_json summaryJson(const session::SessionReader& reader, const SessionSummary& s, const Findings& found) {
   const SessionInfo& info = reader.info();
   const auto& cam = info.camera;
   ordered_json j;
   j["session"] = reader.dir().string();
-  j["valid"] = true;
+  j["valid"] = found.valid();
+  j["complete"] = !reader.incomplete().has_value();
+  j["incomplete_reason"] = reader.incomplete() ? ordered_json(*reader.incomplete()) : ordered_json();
   j["format"] = info.format;
   j["source"] = info.source;
   ordered_json camera;
@@ -116,10 +133,13 @@ ordered_json summaryJson(const session::SessionReader& reader, const SessionSumm
   }
   j["truth"] = {{"present", reader.hasTruth()}, {"lines", s.truthLines}};
   j["warnings"] = reader.warnings();
+  ordered_json problems = ordered_json::array();
+  for (const FrameProblem& p : found.frames) problems.push_back({{"index", p.index}, {"message", p.message}});
+  j["frame_problems"] = problems;
   return j;
 }
 
-void printText(std::ostream& out, const session::SessionReader& reader, const SessionSummary& s) {
+void printText(std::ostream& out, const session::SessionReader& reader, const SessionSummary& s, const Findings& found) {
   const SessionInfo& info = reader.info();
   const auto& cam = info.camera;
   auto row = [&out](const char* label, const std::string& text) {
@@ -127,7 +147,14 @@ void printText(std::ostream& out, const session::SessionReader& reader, const Se
     std::snprintf(head, sizeof(head), "  %-11s", label);
     out << head << text << "\n";
   };
-  out << reader.dir().string() << ": valid " << info.format << " session\n";
+  if (found.valid() && !reader.incomplete())
+    out << reader.dir().string() << ": valid " << info.format << " session\n";
+  else
+    out << reader.dir().string() << ": " << (reader.incomplete() ? "INCOMPLETE " : "") << info.format << " session"
+        << (found.valid() ? "" : " with problems: " + std::to_string(found.frames.size()) + " frame(s) unreadable, " +
+                                     std::to_string(found.badLines) + " bad line(s) in frames.jsonl")
+        << "\n";
+  if (reader.incomplete()) row("incomplete", *reader.incomplete());
   row("source", info.source.empty() ? "(not given)" : info.source);
   row("camera", std::to_string(cam.width) + " x " + std::to_string(cam.height) + ", " + cam.pixelFormat + ", " +
                     std::to_string(cam.bitDepth) + "-bit");
@@ -174,6 +201,10 @@ void printText(std::ostream& out, const session::SessionReader& reader, const Se
     row("warnings", std::to_string(reader.warnings().size()));
     for (const auto& w : reader.warnings()) out << "    - " << w << "\n";
   }
+  if (!found.frames.empty()) {
+    row("unreadable", std::to_string(found.frames.size()) + " frame(s)");
+    for (const FrameProblem& p : found.frames) out << "    - frame " << p.index << ": " << p.message << "\n";
+  }
 }
 
 class InfoVerb : public Verb {
@@ -187,19 +218,35 @@ class InfoVerb : public Verb {
         "shared/specs/session-format.md), checks every line and every frame's image (size,\n"
         "bit depth, grayscale), and prints the camera, the marker, the frames by status, the\n"
         "exposures and the time span. A problem is reported with the file and line at fault.\n"
-        "Exit code 0: valid; 2: not a valid session; 1: the folder could not be read.");
+        "Every frame is decoded completely (a cut or corrupt PNG is found, not only a bad header).\n"
+        "Exit code 0: valid and complete; 2: not a valid session, a frame unreadable or a line of\n"
+        "frames.jsonl bad (each listed), or a session whose writer did not finish (marked\n"
+        "incomplete in session.json); 1: the folder could not be read.");
     cmd.add_option("SESSION", dir_, "The session folder")->required();
     cmd.add_flag("--json", json_, "Print the summary as JSON");
   }
   int run() override {
-    auto reader = session::SessionReader::open(dir_, {.checkImages = true});
+    auto reader = session::SessionReader::open(dir_);
     if (!reader) return reportError(name(), reader.status());
+    // Every frame decoded completely: a cut or corrupt PNG, a size or bit depth
+    // other than session.json's, values above bit_depth, a path out of the session.
+    Findings found;
+    const bool tty = stderrIsTty();
+    const auto& frames = reader->frames();
+    for (size_t i = 0; i < frames.size(); ++i) {
+      if (tty && i % 64 == 0) std::cerr << "\rchecking frame " << i + 1 << " of " << frames.size() << std::flush;
+      if (!frames[i].file) continue;
+      auto image = reader->loadImage(frames[i]);
+      if (!image) found.frames.push_back({frames[i].index, image.status().message()});
+    }
+    if (tty && !frames.empty()) std::cerr << "\r\033[K" << std::flush;
+    for (const auto& w : reader->warnings()) found.badLines += isLineProblem(w) ? 1 : 0;
     SessionSummary s = session::summarize(*reader);
     if (json_)
-      std::cout << summaryJson(*reader, s).dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
+      std::cout << summaryJson(*reader, s, found).dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
     else
-      printText(std::cout, *reader, s);
-    return kExitOk;
+      printText(std::cout, *reader, s, found);
+    return found.valid() && !reader->incomplete() ? kExitOk : kExitUsage;
   }
 
  private:

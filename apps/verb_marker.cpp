@@ -31,7 +31,7 @@ class MarkerVerb : public Verb {
         "A PNG is 8-bit gray at --dpi (written in its pHYs chunk), round(1.5 S / 25.4 * dpi) px wide.\n"
         "Example: blurmatch marker --id 93 --size-mm 100 --out marker93.svg");
     cmd.add_option("--id", id_, "Marker ID, 0..255")->required();
-    cmd.add_option("--size-mm", sizeMm_, "Side S of the black square in millimetres")->capture_default_str();
+    cmd.add_option("--size-mm", sizeMm_, "Side S of the black square in millimetres, 1..10000")->capture_default_str();
     cmd.add_option("--dpi", dpi_, "PNG resolution in dots per inch, 50..4800")->capture_default_str();
     cmd.add_option("--out", out_, "Output file: NAME.png or NAME.svg")->required();
     cmd.add_flag("--no-caption", noCaption_, "SVG: leave out the caption below the marker");
@@ -41,8 +41,10 @@ class MarkerVerb : public Verb {
     // Check the options here so that the messages name the flags.
     if (id_ < 0 || id_ > marker::kMaxId)
       return reportError(name(), invalidArgument("--id " + std::to_string(id_) + " is out of range [0, 255]"));
-    if (!(sizeMm_ > 0) || !std::isfinite(sizeMm_))
-      return reportError(name(), invalidArgument("--size-mm " + number(sizeMm_) + " must be a positive length in mm"));
+    // A printed marker: from 1 mm to 10 m (beyond, no printer and no camera of a lab rig).
+    if (!(sizeMm_ >= 1.0 && sizeMm_ <= 10000.0))
+      return reportError(name(), invalidArgument("--size-mm " + number(sizeMm_) +
+                                                 " is out of range [1, 10000] (a printed marker's side in mm)"));
     std::string ext = out_.extension().string();
     for (auto& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     if (ext != ".png" && ext != ".svg")

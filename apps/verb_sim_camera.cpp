@@ -8,6 +8,7 @@
 #include "apps/stop_signal.h"
 #include "apps/verb.h"
 #include "config/files.h"
+#include "config/limits.h"
 #include "hw_sim/camera/sim_camera.h"
 #include "hw_sim/scene.h"
 
@@ -51,7 +52,7 @@ class SimCameraVerb : public Verb {
       if (scene_.empty()) {
         text = std::string(hwsim::defaultSceneYaml());
       } else {
-        auto t = readFile(scene_);
+        auto t = readFile(scene_, limits::kYamlBytes);
         if (!t) return reportError(name(), t.status());
         text = *t;
       }

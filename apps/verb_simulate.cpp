@@ -7,6 +7,7 @@
 
 #include "apps/verb.h"
 #include "config/files.h"
+#include "config/limits.h"
 #include "hw_sim/scene.h"
 #include "hw_sim/simulate.h"
 
@@ -39,7 +40,7 @@ class SimulateVerb : public Verb {
     if (!replay_.empty()) {
       scene = hwsim::sceneFromSession(replay_);
     } else if (!scene_.empty()) {
-      auto text = readFile(scene_);
+      auto text = readFile(scene_, limits::kYamlBytes);
       if (!text) return reportError(name(), text.status());
       scene = hwsim::parseScene(*text, scene_);
     } else {

@@ -7,6 +7,7 @@
 #include "config/config_names.h"
 #include "config/config_reader.h"
 #include "config/files.h"
+#include "config/limits.h"
 #include "config/log.h"
 
 // The embedded defaults (config/defaults/*.yaml, see config/CMakeLists.txt).
@@ -148,7 +149,7 @@ Expected<ModelConfig> loadModelConfigFromString(std::string_view text, std::stri
 }
 
 Expected<CameraConfig> loadCameraConfig(const std::filesystem::path& path) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kYamlBytes));
   BM_ASSIGN_OR_RETURN(CameraConfig c, loadCameraConfigFromString(text, path.string()));
   resolveCalibration(c, c.origin, "calibration", path);
   BM_LOG(Config, Info) << "loaded camera configuration " << path.string();
@@ -156,7 +157,7 @@ Expected<CameraConfig> loadCameraConfig(const std::filesystem::path& path) {
 }
 
 Expected<RigConfig> loadRigConfig(const std::filesystem::path& path) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kYamlBytes));
   BM_ASSIGN_OR_RETURN(RigConfig c, loadRigConfigFromString(text, path.string()));
   resolveCalibration(c.camera, c.origin, "camera.calibration", path);
   BM_LOG(Config, Info) << "loaded rig configuration " << path.string();
@@ -164,7 +165,7 @@ Expected<RigConfig> loadRigConfig(const std::filesystem::path& path) {
 }
 
 Expected<ModelConfig> loadModelConfig(const std::filesystem::path& path) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kYamlBytes));
   BM_ASSIGN_OR_RETURN(ModelConfig c, loadModelConfigFromString(text, path.string()));
   BM_LOG(Config, Info) << "loaded model configuration " << path.string();
   return c;

@@ -1,5 +1,7 @@
 #include "config/config_reader.h"
 
+#include "config/strict_parse.h"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -226,13 +228,7 @@ void MapReader::finish() {
 }
 
 Expected<YAML::Node> parseYamlText(std::string_view text, std::string_view name) {
-  try {
-    return YAML::Load(std::string(text));
-  } catch (const YAML::Exception& e) {
-    std::string where(name);
-    if (e.mark.line >= 0) where += " line " + std::to_string(e.mark.line + 1);
-    return invalidArgument(where + ": YAML syntax error: " + e.msg);
-  }
+  return loadYamlStrict(text, std::string(name));
 }
 
 }  // namespace blurmatch::config_detail

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <png.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -11,6 +12,8 @@
 #include <memory>
 #include <random>
 #include <vector>
+
+#include "config/limits.h"
 
 namespace blurmatch {
 namespace fs = std::filesystem;
@@ -116,13 +119,63 @@ Status writeFileAtomic(const fs::path& path, std::string_view contents, Durabili
   return commitTemporary(fd, tmp, path, durability);
 }
 
-Expected<std::string> readFile(const fs::path& path) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+namespace {
+
+// Opens `path` for reading without blocking (a FIFO would block a plain open) and
+// refuses anything but a regular file. Returns the descriptor and the file's size.
+Expected<std::pair<int, int64_t>> openRegular(const fs::path& path) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
   if (fd < 0) {
     if (errno == ENOENT) return notFound(path.string() + ": no such file");
+    if (errno == ENXIO) return invalidArgument(path.string() + ": not a regular file (a FIFO or socket)");
     return ioError(path.string() + ": cannot open for reading: " + errnoText());
   }
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    Status s = ioError(path.string() + ": cannot stat: " + errnoText());
+    ::close(fd);
+    return s;
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    const char* kind = S_ISDIR(st.st_mode)    ? "a folder"
+                       : S_ISFIFO(st.st_mode) ? "a FIFO"
+                       : S_ISCHR(st.st_mode)  ? "a character device"
+                       : S_ISBLK(st.st_mode)  ? "a block device"
+                       : S_ISSOCK(st.st_mode) ? "a socket"
+                                              : "not a plain file";
+    return invalidArgument(path.string() + ": not a regular file (" + kind + ")");
+  }
+  // Regular files never block; reads go on normally.
+  ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+  return std::make_pair(fd, static_cast<int64_t>(st.st_size));
+}
+
+std::string describeBytes(uint64_t bytes) {
+  char text[48];
+  if (bytes >= (uint64_t(1) << 20))
+    std::snprintf(text, sizeof(text), "%.1f MiB", double(bytes) / double(uint64_t(1) << 20));
+  else
+    std::snprintf(text, sizeof(text), "%llu bytes", static_cast<unsigned long long>(bytes));
+  return text;
+}
+
+}  // namespace
+
+Expected<std::string> readFile(const fs::path& path, size_t maxBytes) {
+  BM_ASSIGN_OR_RETURN(auto opened, openRegular(path));
+  const int fd = opened.first;
+  auto tooLarge = [&](uint64_t size) {
+    return invalidArgument(path.string() + ": " + (size > maxBytes ? "is " + describeBytes(size) : "grew while read") +
+                           "; the limit for this kind of file is " + describeBytes(maxBytes) +
+                           " (docs/input-limits.md)");
+  };
+  if (static_cast<uint64_t>(opened.second) > maxBytes) {
+    ::close(fd);
+    return tooLarge(static_cast<uint64_t>(opened.second));
+  }
   std::string contents;
+  contents.reserve(static_cast<size_t>(opened.second));
   char buffer[65536];
   while (true) {
     ssize_t n = ::read(fd, buffer, sizeof(buffer));
@@ -133,17 +186,54 @@ Expected<std::string> readFile(const fs::path& path) {
       return s;
     }
     if (n == 0) break;
+    if (contents.size() + static_cast<size_t>(n) > maxBytes) {
+      ::close(fd);
+      return tooLarge(contents.size() + static_cast<size_t>(n));
+    }
     contents.append(buffer, static_cast<size_t>(n));
   }
   ::close(fd);
   return contents;
 }
 
-Expected<PngInfo> readPngInfo(const fs::path& path) {
+Expected<fs::path> resolveInside(const fs::path& root, std::string_view relative, const std::string& what) {
+  if (relative.empty()) return invalidArgument(what + ": empty path");
+  if (relative.find('\0') != std::string_view::npos)
+    return invalidArgument(what + ": the path contains a NUL byte");
+  const fs::path rel{std::string(relative)};
+  if (rel.is_absolute() || relative.front() == '/')
+    return invalidArgument(what + ": \"" + std::string(relative) +
+                           "\" is an absolute path; paths in a session are relative to its folder");
+  for (const auto& part : rel)
+    if (part == "..")
+      return invalidArgument(what + ": \"" + std::string(relative) +
+                             "\" leaves the session folder (\"..\"); paths in a session stay inside it");
+  fs::path full = root / rel;
   std::error_code ec;
-  if (!fs::exists(path, ec)) return notFound(path.string() + ": no such file");
-  std::unique_ptr<FILE, FileCloser> f(std::fopen(path.c_str(), "rb"));
-  if (!f) return ioError(path.string() + ": cannot open: " + errnoText());
+  // Nothing there at all (not even a dangling link): the caller's open says so.
+  if (!fs::exists(fs::symlink_status(full, ec))) return full;
+  const fs::path realRoot = fs::weakly_canonical(root, ec);
+  if (ec) return ioError(root.string() + ": cannot resolve: " + ec.message());
+  const fs::path real = fs::weakly_canonical(full, ec);
+  if (ec) return ioError(full.string() + ": cannot resolve: " + ec.message());
+  auto r = realRoot.begin(), p = real.begin();
+  for (; r != realRoot.end() && !r->empty(); ++r, ++p)
+    if (p == real.end() || *p != *r)
+      return invalidArgument(what + ": \"" + std::string(relative) + "\" is a link to " + real.string() +
+                             ", outside the session folder; paths in a session stay inside it");
+  return full;
+}
+
+Expected<PngInfo> readPngInfo(const fs::path& path) {
+  BM_ASSIGN_OR_RETURN(auto opened, openRegular(path));
+  std::unique_ptr<FILE, FileCloser> f(::fdopen(opened.first, "rb"));
+  if (!f) {
+    ::close(opened.first);
+    return ioError(path.string() + ": cannot open: " + errnoText());
+  }
+  if (static_cast<uint64_t>(opened.second) > limits::kPngBytes)
+    return invalidArgument(path.string() + ": is " + describeBytes(static_cast<uint64_t>(opened.second)) +
+                           "; the limit for a frame's PNG is " + describeBytes(limits::kPngBytes));
   unsigned char header[33];
   size_t n = std::fread(header, 1, sizeof(header), f.get());
   static const unsigned char kSig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
@@ -153,9 +243,16 @@ Expected<PngInfo> readPngInfo(const fs::path& path) {
     return (uint32_t(header[off]) << 24) | (uint32_t(header[off + 1]) << 16) | (uint32_t(header[off + 2]) << 8) |
            uint32_t(header[off + 3]);
   };
+  const uint32_t width = be32(16), height = be32(20);
+  if (width == 0 || height == 0 || width > uint32_t(limits::kMaxImageSide) || height > uint32_t(limits::kMaxImageSide) ||
+      int64_t(width) * int64_t(height) > limits::kMaxImagePixels)
+    return invalidArgument(path.string() + ": the PNG header says " + std::to_string(width) + "x" +
+                           std::to_string(height) + "; frames are 1 to " + std::to_string(limits::kMaxImageSide) +
+                           " pixels a side and at most " + std::to_string(limits::kMaxImagePixels >> 20) +
+                           " Mpx (docs/input-limits.md)");
   PngInfo info;
-  info.width = static_cast<int>(be32(16));
-  info.height = static_cast<int>(be32(20));
+  info.width = static_cast<int>(width);
+  info.height = static_cast<int>(height);
   info.bitDepth = header[24];
   switch (header[25]) {
     case 0: info.channels = 1; break;
@@ -173,8 +270,12 @@ Expected<cv::Mat> readPngGray(const fs::path& path) {
   if (info.channels != 1)
     return invalidArgument(path.string() + ": PNG has " + std::to_string(info.channels) +
                            " channels; frames must be grayscale");
-  std::unique_ptr<FILE, FileCloser> f(std::fopen(path.c_str(), "rb"));
-  if (!f) return ioError(path.string() + ": cannot open: " + errnoText());
+  BM_ASSIGN_OR_RETURN(auto opened, openRegular(path));
+  std::unique_ptr<FILE, FileCloser> f(::fdopen(opened.first, "rb"));
+  if (!f) {
+    ::close(opened.first);
+    return ioError(path.string() + ": cannot open: " + errnoText());
+  }
 
   PngError err;
   png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &err, pngErrorHandler, pngWarningHandler);
@@ -187,7 +288,13 @@ Expected<cv::Mat> readPngGray(const fs::path& path) {
     return invalidArgument(path.string() + ": corrupt PNG: " + err.message);
   }
   png_init_io(png, f.get());
+  png_set_user_limits(png, static_cast<png_uint_32>(limits::kMaxImageSide), static_cast<png_uint_32>(limits::kMaxImageSide));
   png_read_info(png, pinfo);
+  if (png_get_image_width(png, pinfo) != static_cast<png_uint_32>(info.width) ||
+      png_get_image_height(png, pinfo) != static_cast<png_uint_32>(info.height)) {
+    png_destroy_read_struct(&png, &pinfo, nullptr);
+    return invalidArgument(path.string() + ": the PNG changed while it was read");
+  }
   int depth = png_get_bit_depth(png, pinfo);
   if (depth < 8) png_set_expand_gray_1_2_4_to_8(png);
   if (depth == 16) png_set_swap(png);  // to host (little-endian) order

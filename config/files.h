@@ -23,8 +23,19 @@ enum class Durability {
 Status writeFileAtomic(const std::filesystem::path& path, std::string_view contents,
                        Durability durability = Durability::kSync);
 
-// Reads a whole file. NotFound if it is missing, IoError if it cannot be read.
-Expected<std::string> readFile(const std::filesystem::path& path);
+// Reads a whole regular file of at most `maxBytes` (config/limits.h names the
+// limit of each kind of file). NotFound if it is missing; InvalidArgument naming
+// the path if it is not a regular file (a FIFO, a device such as /dev/zero, a
+// folder: never opened in a way that blocks) or is larger than `maxBytes`; IoError
+// if it cannot be read.
+Expected<std::string> readFile(const std::filesystem::path& path, size_t maxBytes);
+
+// Resolves `relative`, a path that a file inside `root` names (a frame's `file`
+// in frames.jsonl), beneath `root`: it must be relative, free of NUL bytes and of
+// `..`, and (symlinks followed) stay inside `root`. InvalidArgument "<what>: ..."
+// otherwise. The file need not exist (the caller's open says NotFound).
+Expected<std::filesystem::path> resolveInside(const std::filesystem::path& root, std::string_view relative,
+                                              const std::string& what);
 
 struct PngInfo {
   int width = 0;
@@ -33,11 +44,15 @@ struct PngInfo {
   int channels = 0;  // 1 gray, 2 gray+alpha, 3 RGB, 4 RGBA
 };
 
-// Reads only the PNG header. InvalidArgument if the file is not a PNG.
+// Reads only the PNG header. InvalidArgument if the file is not a regular file or
+// not a PNG, or if its header's size is 0 or beyond limits::kMaxImageSide /
+// kMaxImagePixels (checked before anything is decoded).
 Expected<PngInfo> readPngInfo(const std::filesystem::path& path);
 
-// Reads a grayscale PNG as CV_8UC1 (bit depth <= 8) or CV_16UC1 (16). Colour
-// images are an error naming the file (sessions hold grayscale frames only).
+// Reads a grayscale PNG as CV_8UC1 (bit depth <= 8) or CV_16UC1 (16), decoding
+// it completely: a cut or corrupt file (bad CRC, short data) is InvalidArgument
+// naming the file. Colour images are an error (sessions hold grayscale frames
+// only), as is a header beyond the limits of readPngInfo.
 Expected<cv::Mat> readPngGray(const std::filesystem::path& path);
 
 struct PngWriteOptions {

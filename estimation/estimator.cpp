@@ -247,6 +247,28 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
       out.psf = {};
       return out;
     }
+    // A pose behind the camera, or from a calibration no lens gives, is not a
+    // measurement: the PSF stands, the pose is withdrawn and the status says why.
+    const double w = image.cols, h = image.rows;
+    std::string implausible;
+    if (!(camera->fx > 0.05 * w && camera->fx < 1000.0 * w && camera->fy > 0.05 * w && camera->fy < 1000.0 * w &&
+          camera->fx < 20.0 * camera->fy && camera->fy < 20.0 * camera->fx))
+      implausible = "the calibration's focal lengths (fx " + std::to_string(camera->fx) + ", fy " +
+                    std::to_string(camera->fy) + " px) are implausible for a " + std::to_string(image.cols) +
+                    " px wide image";
+    else if (!(camera->cx > -0.5 * w && camera->cx < 1.5 * w && camera->cy > -0.5 * h && camera->cy < 1.5 * h))
+      implausible = "the calibration's principal point (" + std::to_string(camera->cx) + ", " +
+                    std::to_string(camera->cy) + ") is far outside the image";
+    else if (!(out.pose->tvec[2] > 0))
+      implausible = "the pose puts the marker behind the camera (tvec z " + std::to_string(out.pose->tvec[2]) +
+                    " m): the calibration or the marker size in session.json is probably wrong";
+    if (!implausible.empty()) {
+      out.status = "implausible_pose";
+      out.message = implausible;
+      out.pose.reset();
+      out.cornersUs = threadCpuUs() - t0;
+      return out;
+    }
   }
   out.cornersUs = threadCpuUs() - t0;
   out.status = "ok";

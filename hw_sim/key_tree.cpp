@@ -1,5 +1,7 @@
 #include "hw_sim/key_tree.h"
 
+#include "config/strict_parse.h"
+
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
@@ -72,8 +74,10 @@ std::string fmt(double v) {
 Expected<KeyTree> KeyTree::fromYaml(std::string_view text, std::string source) {
   KeyTree t;
   t.source_ = std::move(source);
+  BM_ASSIGN_OR_RETURN(YAML::Node node, loadYamlStrict(text, t.source_));
+  if (!node.IsDefined() || node.IsNull())
+    return invalidArgument(t.source_ + ": the file is empty (or holds only comments); expected a mapping of keys to values");
   try {
-    YAML::Node node = YAML::Load(std::string(text));
     convert(node, "", t.root_, t.lines_);
   } catch (const YAML::Exception& e) {
     return invalidArgument(t.source_ + " line " + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
@@ -94,7 +98,7 @@ Status KeyTree::error(const std::string& path, const std::string& message) const
   while (true) {
     auto it = lines_.find(p);
     if (it != lines_.end()) {
-      where += " line " + std::to_string(it->second);
+      if (it->second > 0) where += " line " + std::to_string(it->second);
       break;
     }
     const auto cut = p.find_last_of(".[");

@@ -9,6 +9,8 @@
 
 #include <opencv2/calib3d.hpp>
 
+#include "config/limits.h"
+
 namespace blurmatch::hwsim {
 
 PlanePose PlanePose::fromRvecTvec(const std::array<double, 3>& rvec, const std::array<double, 3>& tvec,
@@ -127,6 +129,16 @@ Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look
 
   // Pixel-centre lattice over the source rectangle plus one pixel around.
   const int lw = x1 - x0 + 3, lh = y1 - y0 + 3;
+  {
+    const int Rb2 = 2 * Rb;
+    const int64_t bytes = int64_t(lw) * lh * int64_t(sizeof(LatticePoint)) +
+                          int64_t(x1 - x0 + 1 + Rb2) * int64_t(y1 - y0 + 1 + Rb2) * 8;
+    if (bytes > limits::kRenderMemoryBytes)
+      return invalidArgument("render: the marker covers " + std::to_string(x1 - x0 + 1) + "x" +
+                             std::to_string(y1 - y0 + 1) + " px with a blur kernel of radius " + std::to_string(Rb) +
+                             " fine samples; that would need " + std::to_string(bytes >> 20) + " MiB, beyond the " +
+                             std::to_string(limits::kRenderMemoryBytes >> 20) + " MiB budget (docs/input-limits.md)");
+  }
   std::vector<LatticePoint> lattice(static_cast<size_t>(lw) * lh);
   for (int j = 0; j < lh; ++j) {
     Vec2 guess{};

@@ -17,6 +17,26 @@ using R = KeyTree::Range;
 
 std::string_view defaultSceneYaml() { return kHwSimDefaultSceneYaml; }
 
+Status parsePhotometryBlock(const KeyTree& t, const json& j, Scene& s);
+
+Status readSimulatorBlock(const json& hw, const std::string& source, Scene& s) {
+  const KeyTree t = KeyTree::fromJson(hw, source);
+  BM_RETURN_IF_ERROR(t.checkObject(hw, "", {"scene", "seed", "marker", "illumination", "noise", "render"}));
+  if (hw.contains("seed")) {
+    if (!hw["seed"].is_number_unsigned()) return t.error("seed", "must be a non-negative integer");
+    s.seed = hw["seed"].get<uint64_t>();
+  }
+  if (hw.contains("marker")) {
+    const json& m = hw["marker"];
+    BM_RETURN_IF_ERROR(t.checkObject(m, "marker", {"ink_albedo", "paper_albedo", "background_albedo"}));
+    BM_ASSIGN_OR_RETURN(s.marker.inkAlbedo, t.number(m, "marker", "ink_albedo", s.marker.inkAlbedo, R{0.0, 1.0}));
+    BM_ASSIGN_OR_RETURN(s.marker.paperAlbedo, t.number(m, "marker", "paper_albedo", s.marker.paperAlbedo, R{0.0, 1.0, true}));
+    BM_ASSIGN_OR_RETURN(s.marker.backgroundAlbedo,
+                        t.number(m, "marker", "background_albedo", s.marker.backgroundAlbedo, R{0.0, 1.0}));
+  }
+  return parsePhotometryBlock(t, hw, s);
+}
+
 namespace {
 
 std::array<double, 3> arr3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
@@ -128,6 +148,8 @@ Status parseFrames(const KeyTree& t, const json& j, const EffectSet& sceneEffect
 }
 
 }  // namespace
+
+Status parsePhotometryBlock(const KeyTree& t, const json& j, Scene& s) { return parsePhotometry(t, j, s); }
 
 PinholeCamera renderCamera(const Scene& scene, const FrameSpec& frame) {
   PinholeCamera c = scene.camera;

@@ -53,6 +53,12 @@ struct Scene {
 // InvalidArgument "<source> line N: <key path>: <what is wrong>".
 Expected<Scene> parseScene(std::string_view yamlText, const std::string& source);
 
+// Reads the photometry a simulated session's session.json keeps under "hw_sim"
+// (illumination, noise, render, marker albedos) onto `scene`, by the scene
+// parser's own rules and ranges: a replay renders only what a scene could.
+// InvalidArgument naming `source` and the key.
+Status readSimulatorBlock(const nlohmann::json& hwSim, const std::string& source, Scene& scene);
+
 // The embedded default scene (config/scenes/default.yaml, compiled in).
 std::string_view defaultSceneYaml();
 

@@ -1,8 +1,10 @@
 #include "hw_sim/simulate.h"
 
+#include <algorithm>
 #include <thread>
 #include <vector>
 
+#include "config/limits.h"
 #include "config/log.h"
 #include "hw_sim/key_tree.h"
 
@@ -33,7 +35,25 @@ Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& f) {
   return img;
 }
 
+int64_t frameMemoryBytes(const Scene& scene) {
+  const int64_t pixels = int64_t(scene.camera.width) * int64_t(scene.camera.height);
+  // optical (double) + electrons (double) + read-out (16-bit) + the PNG encoder's copy (16-bit).
+  return pixels * (8 + 8 + 2 + 2);
+}
+
+Expected<int> jobsWithinMemory(const Scene& scene, int jobs) {
+  const int64_t perFrame = frameMemoryBytes(scene);
+  if (perFrame > limits::kRenderMemoryBytes)
+    return invalidArgument("scene " + scene.name + ": a " + std::to_string(scene.camera.width) + "x" +
+                           std::to_string(scene.camera.height) + " frame would need " +
+                           std::to_string(perFrame >> 20) + " MiB to render; the budget is " +
+                           std::to_string(limits::kRenderMemoryBytes >> 20) +
+                           " MiB (docs/input-limits.md): render a smaller camera");
+  return static_cast<int>(std::clamp<int64_t>(limits::kRenderMemoryBytes / std::max<int64_t>(perFrame, 1), 1, jobs));
+}
+
 Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& f, bool noise) {
+  BM_RETURN_IF_ERROR(jobsWithinMemory(scene, 1).status());
   BM_ASSIGN_OR_RETURN(cv::Mat optical, renderFrameOptical(scene, f));
   SensorEffects se;
   se.vignetting = resolvedVignetting(scene, f.effects);
@@ -106,9 +126,10 @@ session::TruthRecord truthRecordFor(const Scene& s, const FrameSpec& f) {
 Status writeSimulatedSession(const Scene& scene, const fs::path& out, const SimulateOptions& options) {
   session::WriteOptions wo;
   wo.overwrite = options.overwrite;
+  // Refused before anything is written when a frame would not fit the memory budget.
+  BM_ASSIGN_OR_RETURN(const int jobs, jobsWithinMemory(scene, std::max(1, options.jobs)));
   BM_ASSIGN_OR_RETURN(auto writer, session::SessionWriter::create(out, sessionInfoFor(scene), wo));
   const int total = static_cast<int>(scene.frames.size());
-  const int jobs = std::max(1, options.jobs);
   for (int start = 0; start < total; start += jobs) {
     const int n = std::min(jobs, total - start);
     std::vector<Expected<cv::Mat>> images(static_cast<size_t>(n), Expected<cv::Mat>(internalError("not rendered")));
@@ -165,24 +186,7 @@ Expected<Scene> sceneFromSession(const fs::path& path) {
   // The photometry the original simulation used, when it says.
   if (info.extra.contains("hw_sim") && info.extra["hw_sim"].is_object()) {
     const json& hw = info.extra["hw_sim"];
-    auto num = [&](const char* a, const char* b, double fallback) {
-      if (hw.contains(a) && hw[a].is_object() && hw[a].contains(b) && hw[a][b].is_number()) return hw[a][b].get<double>();
-      return fallback;
-    };
-    if (hw.contains("seed") && hw["seed"].is_number_unsigned()) s.seed = hw["seed"].get<uint64_t>();
-    s.marker.inkAlbedo = num("marker", "ink_albedo", s.marker.inkAlbedo);
-    s.marker.paperAlbedo = num("marker", "paper_albedo", s.marker.paperAlbedo);
-    s.marker.backgroundAlbedo = num("marker", "background_albedo", s.marker.backgroundAlbedo);
-    s.sensor.fullWellE = num("noise", "full_well_e", s.sensor.fullWellE);
-    s.sensor.readNoiseE = num("noise", "read_noise_e", s.sensor.readNoiseE);
-    s.sensor.gainEPerDn = num("noise", "gain_e_per_dn", 0.0);
-    s.sensor.blackLevelDn = num("noise", "black_level_dn", 0.0);
-    s.paperElectrons = num("illumination", "paper_electrons", 0.6 * s.sensor.fullWellE);
-    if (hw.contains("illumination") && hw["illumination"].contains("reference_exposure_us"))
-      s.referenceExposureUs = num("illumination", "reference_exposure_us", 10000.0);
-    s.render.samplesPerPx = static_cast<int>(std::clamp(num("render", "samples_per_px", 8), 8.0, 64.0));
-    s.render.edgeSubsamples = static_cast<int>(std::clamp(num("render", "edge_subsamples", 8), 1.0, 32.0));
-    s.render.defocusBinPx = std::clamp(num("render", "defocus_bin_px", 0.05), 0.001, 1.0);
+    BM_RETURN_IF_ERROR(readSimulatorBlock(hw, (dir / "session.json").string() + ": hw_sim", s));
   }
 
   for (const auto& t : reader.truth()) {

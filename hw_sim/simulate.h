@@ -23,6 +23,17 @@ Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& frame)
 // noise seed is derived from scene.seed and frame.index.
 Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& frame, bool noise);
 
+// The memory one frame of `scene` needs outside the marker's own rectangle (the
+// frame-sized buffers of the optical image, the electrons and the read-out), in
+// bytes; the marker's rectangle adds its lattice and accumulator (checked by the
+// renderer). renderFrameImage refuses a frame beyond limits::kRenderMemoryBytes.
+int64_t frameMemoryBytes(const Scene& scene);
+
+// InvalidArgument "... would need N MiB a frame ..." if `jobs` frames rendered at
+// once would exceed limits::kRenderMemoryBytes; else the number of jobs that fit
+// (at most `jobs`, at least 1).
+Expected<int> jobsWithinMemory(const Scene& scene, int jobs);
+
 // session.json for the scene: source "hw_sim:<name>", the camera as recorded
 // (without hidden lens_distortion), the marker's size and id, and an "hw_sim"
 // block (albedos, illumination, noise, render settings, seed) that replay reads.

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "config/files.h"
+#include "config/limits.h"
 #include "marker/marker_spec.h"
 
 namespace blurmatch::render {
@@ -119,7 +120,7 @@ Expected<VirtualObject> parseObj(const std::string& text, const std::string& sou
 }
 
 Expected<VirtualObject> loadObj(const std::filesystem::path& path) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kObjBytes));
   BM_ASSIGN_OR_RETURN(VirtualObject o, parseObj(text, path.string()));
   o.name = path.filename().string();
   return o;

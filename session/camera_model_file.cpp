@@ -9,6 +9,8 @@
 
 #include "config/effect_vocabulary.h"
 #include "config/files.h"
+#include "config/limits.h"
+#include "config/strict_parse.h"
 
 namespace blurmatch::session {
 namespace {
@@ -202,12 +204,7 @@ Status writeCameraModel(const std::string& path, const CameraModelFile& m) {
 
 Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::string& source) {
   Reader r{source};
-  YAML::Node root;
-  try {
-    root = YAML::Load(text);
-  } catch (const YAML::Exception& e) {
-    return invalidArgument(source + " line " + std::to_string(e.mark.line + 1) + ": not YAML: " + e.msg);
-  }
+  BM_ASSIGN_OR_RETURN(YAML::Node root, loadYamlStrict(text, source));
   Expected<nlohmann::json> parsed = nlohmann::json();
   try {
     parsed = toJson(root, r, "", 0);
@@ -301,7 +298,7 @@ Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::s
 }
 
 Expected<CameraModelFile> readCameraModel(const std::string& path) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kYamlBytes));
   if (text.size() > (1u << 20)) return invalidArgument(path + ": larger than 1 MiB: not a camera model file");
   return parseCameraModel(text, path);
 }

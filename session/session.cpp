@@ -8,6 +8,7 @@
 #include <set>
 #include <string>
 
+#include "config/limits.h"
 #include "session/session_json_util.h"
 
 namespace blurmatch::session {
@@ -119,8 +120,13 @@ Expected<SessionInfo> sessionInfoFromJson(const json& j, const std::string& wher
   // camera
   BM_ASSIGN_OR_RETURN(const json* camera, top.requiredObject("camera"));
   FieldReader cam(*camera, where, "camera.");
-  BM_ASSIGN_OR_RETURN(int64_t width, cam.requiredInt("width", 1, 1 << 20, "a positive integer"));
-  BM_ASSIGN_OR_RETURN(int64_t height, cam.requiredInt("height", 1, 1 << 20, "a positive integer"));
+  const std::string side = "an integer from 1 to " + std::to_string(limits::kMaxImageSide);
+  BM_ASSIGN_OR_RETURN(int64_t width, cam.requiredInt("width", 1, limits::kMaxImageSide, side));
+  BM_ASSIGN_OR_RETURN(int64_t height, cam.requiredInt("height", 1, limits::kMaxImageSide, side));
+  if (width * height > limits::kMaxImagePixels)
+    return invalidArgument(where + ": camera: " + std::to_string(width) + "x" + std::to_string(height) + " is " +
+                           std::to_string((width * height) >> 20) + " Mpx; frames are at most " +
+                           std::to_string(limits::kMaxImagePixels >> 20) + " Mpx (docs/input-limits.md)");
   BM_ASSIGN_OR_RETURN(int64_t bitDepth, cam.requiredInt("bit_depth", 1, 16, "an integer from 1 to 16"));
   info.camera.width = static_cast<int>(width);
   info.camera.height = static_cast<int>(height);

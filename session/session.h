@@ -31,6 +31,15 @@ namespace blurmatch::session {
 
 inline constexpr const char* kFormat = "blurmatch.session/1";
 
+// session.json's mark of a session whose writer has not finished: present (with
+// the reason, a string) from the moment the folder is created until the writer's
+// close(); a killed, crashed or failed writer leaves it, and readers say so.
+inline constexpr const char* kIncompleteKey = "incomplete";
+
+// The status the reader gives a frame whose frames.jsonl line holds an index but
+// bad values (its other fields are not used; the reason is in extra["message"]).
+inline constexpr const char* kBadMetadataStatus = "bad_metadata";
+
 // Pinhole intrinsics in pixels (pixel centres at integer coordinates) and
 // OpenCV's distortion (k1, k2, p1, p2, k3).
 struct Intrinsics {
@@ -121,7 +130,13 @@ class SessionReader {
   //                   bit depth is below bit_depth, or which is not grayscale
   //   IoError         a file that exists but cannot be read
   // A last line cut short (no newline, not JSON: a writer killed mid-line) is
-  // dropped and reported in warnings(), not an error.
+  // dropped and reported in warnings(), not an error. Neither is one bad line of
+  // frames.jsonl: a line with a readable index and bad values becomes a frame with
+  // status kBadMetadataStatus, a line that is not a JSON object is skipped, and
+  // each is reported in warnings() (session.json and truth.jsonl stay strict).
+  // Every path is bounded (docs/input-limits.md): files by size, JSON by nesting,
+  // and a frame's file must resolve inside `dir` (no "..", no absolute path, no
+  // link out of the folder) and be a regular file.
   static Expected<SessionReader> open(const std::filesystem::path& dir, const ReadOptions& options = {});
 
   const std::filesystem::path& dir() const { return dir_; }
@@ -130,6 +145,8 @@ class SessionReader {
   // Ground truth by frame index order as in the file; empty if no truth.jsonl.
   const std::vector<TruthRecord>& truth() const { return truth_; }
   bool hasTruth() const { return hasTruth_; }
+  // The reason session.json gives when its writer did not finish (kIncompleteKey), if any.
+  const std::optional<std::string>& incomplete() const { return incomplete_; }
   // Truth for frame `index`, or nullptr.
   const TruthRecord* truthFor(int64_t index) const;
   // Non-fatal findings (a cut last line, unknown status words, truth lines for
@@ -150,6 +167,7 @@ class SessionReader {
   std::vector<int> frameLines_;  // frames_[i] is on line frameLines_[i] of frames.jsonl
   std::vector<TruthRecord> truth_;
   bool hasTruth_ = false;
+  std::optional<std::string> incomplete_;
   std::vector<std::string> warnings_;
 };
 
@@ -162,7 +180,8 @@ struct WriteOptions {
 class SessionWriter {
  public:
   // Creates `dir` (and frames/) and an empty frames.jsonl, then writes
-  // session.json atomically, so the folder is a valid session from then on.
+  // session.json atomically, so the folder is a valid session from then on;
+  // session.json carries kIncompleteKey until close().
   // InvalidArgument if `info` would not read back (e.g. width 0) or if `dir`
   // exists and is not empty; with options.overwrite the old session's files
   // (session.json, frames.jsonl, truth.jsonl, frames/) are removed, others kept.
@@ -193,10 +212,14 @@ class SessionWriter {
   const SessionInfo& info() const { return info_; }
   const std::filesystem::path& dir() const { return dir_; }
   int64_t framesWritten() const { return framesWritten_; }
-  // Flushes, fsyncs and closes frames.jsonl and truth.jsonl; IoError naming the
-  // file on failure. Called by the destructor (which logs a failure). Writes after
-  // close() are an error.
+  // The writer finished: flushes, fsyncs and closes frames.jsonl and
+  // truth.jsonl, then rewrites session.json without kIncompleteKey. IoError naming
+  // the file on failure (the mark then stays). Writes after close() are an error.
   Status close();
+  // The writer stops without finishing (the work failed): closes the files as
+  // close() does and leaves session.json marked incomplete with `reason`. The
+  // destructor of a writer that was not closed does this ("stopped before it finished").
+  Status abandon(const std::string& reason);
 
  private:
   SessionWriter() = default;
@@ -204,6 +227,9 @@ class SessionWriter {
   // syncEachFrame). On failure truncates the file back to `size` (no partial
   // line is left) and returns IoError naming `path`; on success adds to `size`.
   Status appendLine(FILE* f, int64_t& size, const std::string& line, const std::filesystem::path& path);
+  // Writes session.json from info_, with kIncompleteKey = incomplete_ if set.
+  Status writeInfo();
+  Status closeFiles();
   std::filesystem::path dir_;
   SessionInfo info_;
   WriteOptions options_;
@@ -214,6 +240,7 @@ class SessionWriter {
   std::optional<int64_t> lastFrameIndex_;
   std::optional<int64_t> lastTruthIndex_;
   bool closed_ = false;
+  std::optional<std::string> incomplete_;
   int64_t framesWritten_ = 0;
 };
 

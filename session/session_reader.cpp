@@ -3,10 +3,14 @@
 
 #include <algorithm>
 #include <map>
+
+#include <opencv2/core.hpp>
 #include <string>
 #include <system_error>
 
 #include "config/files.h"
+#include "config/limits.h"
+#include "config/strict_parse.h"
 #include "config/log.h"
 #include "session/session_json_util.h"
 
@@ -17,27 +21,25 @@ using nlohmann::json;
 
 namespace {
 
-// nlohmann's what() without its "[json.exception.parse_error.101] " prefix.
-std::string parseErrorText(const std::exception& e) {
-  std::string text = e.what();
-  if (!text.empty() && text.front() == '[') {
-    size_t close = text.find("] ");
-    if (close != std::string::npos) text = text.substr(close + 2);
-  }
-  return text;
-}
-
 struct JsonLine {
   int number = 0;  // 1-based line in the file
   json value;
 };
 
+struct BadLine {
+  int number = 0;
+  Status status;
+};
+
 // Splits a JSON Lines file into parsed objects. Blank lines are skipped. A last
 // line without its newline that does not parse is a writer killed mid-line: it is
-// dropped and a warning is added. Any other line that does not parse is an error
-// "<path> line N: not JSON: ...".
-Expected<std::vector<JsonLine>> readJsonLines(const fs::path& path, std::vector<std::string>& warnings) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path));
+// dropped and a warning is added. Any other line that does not parse (or is not
+// an object, or is longer than limits::kJsonLineBytes) goes to `bad` with its error
+// "<path> line N: ..." when `bad` is given, and is the error of the whole file
+// when it is not.
+Expected<std::vector<JsonLine>> readJsonLines(const fs::path& path, std::vector<std::string>& warnings,
+                                              std::vector<BadLine>* bad) {
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kJsonLinesBytes));
   std::vector<JsonLine> lines;
   size_t pos = 0;
   int number = 0;
@@ -50,22 +52,36 @@ Expected<std::vector<JsonLine>> readJsonLines(const fs::path& path, std::vector<
     ++number;
     if (line.find_first_not_of(" \t\r") == std::string_view::npos) continue;
     std::string where = path.string() + " line " + std::to_string(number);
+    Status problem = Status::ok();
     json value;
-    try {
-      value = json::parse(line);
-    } catch (const json::parse_error& e) {
-      if (!terminated) {
-        warnings.push_back(where + ": cut short (no newline at the end and not JSON), dropped: the writer was "
-                           "probably stopped in the middle of this line");
-        BM_LOG(Session, Info) << warnings.back();
-        break;
+    if (line.size() > limits::kJsonLineBytes) {
+      problem = invalidArgument(where + ": " + std::to_string(line.size()) + " bytes long; a line is at most " +
+                                std::to_string(limits::kJsonLineBytes) + " (docs/input-limits.md)");
+    } else {
+      auto parsed = parseJsonStrict(line, where);
+      if (!parsed) {
+        if (!terminated && line.find('\0') == std::string_view::npos &&
+            parsed.status().message().find(": not JSON: ") != std::string::npos) {
+          warnings.push_back(where + ": cut short (no newline at the end and not JSON), dropped: the writer was "
+                             "probably stopped in the middle of this line");
+          BM_LOG(Session, Info) << warnings.back();
+          break;
+        }
+        // The line was parsed on its own: nlohmann's "line 1" would mislead.
+        std::string message = parsed.status().message();
+        if (size_t at = message.find("at line 1, column "); at != std::string::npos) message.replace(at, 18, "at column ");
+        problem = invalidArgument(message);
+      } else if (!parsed->is_object()) {
+        problem = invalidArgument(where + ": expected a JSON object, got " + briefJson(*parsed));
+      } else {
+        value = std::move(*parsed);
       }
-      // The line was parsed on its own: nlohmann's "line 1" would mislead.
-      std::string text = parseErrorText(e);
-      if (size_t at = text.find("at line 1, column "); at != std::string::npos) text.replace(at, 18, "at column ");
-      return invalidArgument(where + ": not JSON: " + text);
     }
-    if (!value.is_object()) return invalidArgument(where + ": expected a JSON object, got " + briefJson(value));
+    if (!problem) {
+      if (!bad) return problem;
+      bad->push_back({number, problem});
+      continue;
+    }
     lines.push_back({number, std::move(value)});
   }
   return lines;
@@ -73,7 +89,8 @@ Expected<std::vector<JsonLine>> readJsonLines(const fs::path& path, std::vector<
 
 // The status words blurmatch's writers use (the spec lists ok, incomplete,
 // missing, timeout and leaves the list open; the recorder adds the others).
-constexpr const char* kKnownStatus[] = {"ok", "incomplete", "missing", "timeout", "dropped", "size_mismatch", "error"};
+constexpr const char* kKnownStatus[] = {"ok",    "incomplete",    "missing", "timeout",
+                                        "dropped", "size_mismatch", "error",   kBadMetadataStatus};
 
 bool knownStatus(const std::string& s) {
   for (const char* k : kKnownStatus)
@@ -117,24 +134,43 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
   // session.json
   const fs::path infoPath = dir / "session.json";
   if (!fs::exists(infoPath, ec)) return notFound(infoPath.string() + ": missing: not a session folder");
-  BM_ASSIGN_OR_RETURN(std::string infoText, readFile(infoPath));
-  json infoJson;
-  try {
-    infoJson = json::parse(infoText);
-  } catch (const json::parse_error& e) {
-    return invalidArgument(infoPath.string() + ": not JSON: " + parseErrorText(e));
-  }
+  BM_ASSIGN_OR_RETURN(std::string infoText, readFile(infoPath, limits::kSessionJsonBytes));
+  BM_ASSIGN_OR_RETURN(json infoJson, parseJsonStrict(infoText, infoPath.string()));
   BM_ASSIGN_OR_RETURN(reader.info_, sessionInfoFromJson(infoJson, infoPath.string()));
+  if (infoJson.is_object() && infoJson.contains(kIncompleteKey)) {
+    const json& mark = infoJson.at(kIncompleteKey);
+    reader.incomplete_ = mark.is_string() ? mark.get<std::string>() : std::string("marked incomplete");
+    if (reader.incomplete_->empty()) reader.incomplete_ = "marked incomplete";
+    reader.warnings_.push_back(infoPath.string() + ": the session is incomplete: " + *reader.incomplete_ +
+                               " (its writer did not finish; frames may be missing)");
+    BM_LOG(Session, Info) << reader.warnings_.back();
+  }
+  reader.info_.extra.erase(kIncompleteKey);
 
   // frames.jsonl: required, even for a session without frames.
   const fs::path framesPath = dir / "frames.jsonl";
   if (!fs::exists(framesPath, ec))
     return notFound(framesPath.string() + ": missing (a session without frames still has an empty frames.jsonl)");
-  BM_ASSIGN_OR_RETURN(auto frameLines, readJsonLines(framesPath, reader.warnings_));
+  std::vector<BadLine> badLines;
+  BM_ASSIGN_OR_RETURN(auto frameLines, readJsonLines(framesPath, reader.warnings_, &badLines));
+  // One bad line costs its frame, not the session: a line that parses but holds
+  // bad values keeps its index (when that much is readable) and gets the status
+  // bad_metadata; a line that does not parse at all is only reported.
   std::map<std::string, std::pair<int, int>> unknownStatus;  // word -> (count, first line)
   for (const JsonLine& line : frameLines) {
     std::string where = framesPath.string() + " line " + std::to_string(line.number);
-    BM_ASSIGN_OR_RETURN(FrameRecord frame, frameFromJson(line.value, where));
+    auto parsed = frameFromJson(line.value, where);
+    FrameRecord frame;
+    if (parsed) {
+      frame = std::move(*parsed);
+    } else {
+      badLines.push_back({line.number, parsed.status()});
+      const json* index = line.value.contains("index") ? &line.value.at("index") : nullptr;
+      if (!index || !index->is_number_integer() || index->get<int64_t>() < 0) continue;
+      frame.index = index->get<int64_t>();
+      frame.status = kBadMetadataStatus;
+      frame.extra["message"] = parsed.status().message();
+    }
     if (!reader.frames_.empty()) {
       const FrameRecord& prev = reader.frames_.back();
       if (frame.index == prev.index)
@@ -152,6 +188,11 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
     reader.frames_.push_back(std::move(frame));
     reader.frameLines_.push_back(line.number);
   }
+  std::sort(badLines.begin(), badLines.end(), [](const BadLine& x, const BadLine& y) { return x.number < y.number; });
+  for (const BadLine& bad : badLines) {
+    reader.warnings_.push_back(bad.status.message() + "; the frame on this line is not used");
+    BM_LOG(Session, Info) << reader.warnings_.back();
+  }
   for (const auto& [word, entry] : unknownStatus) {
     reader.warnings_.push_back(framesPath.string() + " line " + std::to_string(entry.second) + ": status \"" + word +
                                "\" is not one this build knows (" + knownStatusList() + ")" +
@@ -164,7 +205,7 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
   const fs::path truthPath = dir / "truth.jsonl";
   if (fs::exists(truthPath, ec)) {
     reader.hasTruth_ = true;
-    BM_ASSIGN_OR_RETURN(auto truthLines, readJsonLines(truthPath, reader.warnings_));
+    BM_ASSIGN_OR_RETURN(auto truthLines, readJsonLines(truthPath, reader.warnings_, nullptr));
     int previousLine = 0;
     for (const JsonLine& line : truthLines) {
       std::string where = truthPath.string() + " line " + std::to_string(line.number);
@@ -196,14 +237,10 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
   }
 
   if (options.checkImages) {
-    for (size_t i = 0; i < reader.frames_.size(); ++i) {
-      const FrameRecord& frame = reader.frames_[i];
+    // Every frame decoded completely (CRC, size, bit depth and values against session.json).
+    for (const FrameRecord& frame : reader.frames_) {
       if (!frame.file) continue;
-      std::string listedAt = " (" + framesPath.string() + " line " + std::to_string(reader.frameLines_[i]) + ")";
-      fs::path image = dir / *frame.file;
-      auto png = readPngInfo(image);
-      if (!png) return Status(png.status().code(), png.status().message() + listedAt);
-      BM_RETURN_IF_ERROR(checkPngAgainstInfo(*png, reader.info_.camera, image.string() + listedAt));
+      BM_RETURN_IF_ERROR(reader.loadImage(frame).status());
     }
   }
   BM_LOG(Session, Debug) << dir.string() << ": " << reader.frames_.size() << " frames, "
@@ -226,12 +263,25 @@ Expected<cv::Mat> SessionReader::loadImage(const FrameRecord& frame) const {
   if (it != frames_.end() && it->index == frame.index && it->file == frame.file)
     listedAt = " (" + (dir_ / "frames.jsonl").string() + " line " +
                std::to_string(frameLines_[static_cast<size_t>(it - frames_.begin())]) + ")";
-  fs::path path = dir_ / *frame.file;
+  auto resolved = resolveInside(dir_, *frame.file,
+                                listedAt.empty() ? "frame " + std::to_string(frame.index) : listedAt.substr(2, listedAt.size() - 3));
+  if (!resolved) return resolved.status();
+  const fs::path& path = *resolved;
   auto png = readPngInfo(path);
   if (!png) return Status(png.status().code(), png.status().message() + listedAt);
   BM_RETURN_IF_ERROR(checkPngAgainstInfo(*png, info_.camera, path.string() + listedAt));
   auto image = readPngGray(path);
   if (!image) return Status(image.status().code(), image.status().message() + listedAt);
+  // A 16-bit PNG holds bit_depth significant bits (values unscaled): anything above is not this camera's data.
+  if (image->depth() == CV_16U && info_.camera.bitDepth < 16) {
+    double maxValue = 0;
+    cv::minMaxLoc(*image, nullptr, &maxValue);
+    const double fullScale = double((1 << info_.camera.bitDepth) - 1);
+    if (maxValue > fullScale)
+      return invalidArgument(path.string() + listedAt + ": holds the value " + std::to_string(int(maxValue)) +
+                             ", above the " + std::to_string(int(fullScale)) + " of session.json's bit_depth " +
+                             std::to_string(info_.camera.bitDepth));
+  }
   return image;
 }
 

@@ -80,7 +80,8 @@ Expected<std::unique_ptr<SessionWriter>> SessionWriter::create(const fs::path& d
   writer->info_ = info;
   writer->options_ = options;
   BM_ASSIGN_OR_RETURN(writer->frames_, openForLines(dir / "frames.jsonl"));
-  BM_RETURN_IF_ERROR(writeFileAtomic(dir / "session.json", infoText(info), Durability::kSync));
+  writer->incomplete_ = "being written; if this stays, the writer was stopped before it finished";
+  BM_RETURN_IF_ERROR(writer->writeInfo());
   BM_LOG(Session, Info) << dir.string() << ": session created (" << info.camera.width << "x" << info.camera.height
                         << ", " << info.camera.bitDepth << "-bit)";
   return writer;
@@ -88,10 +89,17 @@ Expected<std::unique_ptr<SessionWriter>> SessionWriter::create(const fs::path& d
 
 SessionWriter::~SessionWriter() {
   if (closed_) return;
-  Status s = close();
+  Status s = abandon("the writer stopped before it finished");
   if (!s) {
     BM_LOG(Session, Error) << s.message();
   }
+}
+
+Status SessionWriter::writeInfo() {
+  SessionInfo marked = info_;
+  marked.extra.erase(kIncompleteKey);
+  if (incomplete_) marked.extra[kIncompleteKey] = *incomplete_;
+  return writeFileAtomic(dir_ / "session.json", infoText(marked), Durability::kSync);
 }
 
 Status SessionWriter::appendLine(FILE* f, int64_t& size, const std::string& line, const fs::path& path) {
@@ -174,18 +182,38 @@ Status SessionWriter::updateInfo(const SessionInfo& info) {
   const CameraInfo& b = info.camera;
   if (framesWritten_ > 0 && (a.width != b.width || a.height != b.height || a.bitDepth != b.bitDepth))
     return invalidArgument("updateInfo: camera size and bit_depth cannot change after frames were written");
-  BM_RETURN_IF_ERROR(writeFileAtomic(dir_ / "session.json", infoText(info), Durability::kSync));
+  const SessionInfo previous = info_;
   info_ = info;
-  return Status::ok();
+  info_.extra.erase(kIncompleteKey);
+  Status s = writeInfo();
+  if (!s) info_ = previous;
+  return s;
+}
+
+Status SessionWriter::closeFiles() {
+  closed_ = true;
+  Status a = closeLines(frames_, dir_ / "frames.jsonl");
+  Status b = closeLines(truth_, dir_ / "truth.jsonl");
+  return a.isOk() ? b : a;
 }
 
 Status SessionWriter::close() {
   if (closed_) return Status::ok();
-  closed_ = true;
-  Status a = closeLines(frames_, dir_ / "frames.jsonl");
-  Status b = closeLines(truth_, dir_ / "truth.jsonl");
+  BM_RETURN_IF_ERROR(closeFiles());
+  incomplete_.reset();
+  BM_RETURN_IF_ERROR(writeInfo());
   BM_LOG(Session, Info) << dir_.string() << ": session closed, " << framesWritten_ << " frames";
-  return a.isOk() ? b : a;
+  return Status::ok();
+}
+
+Status SessionWriter::abandon(const std::string& reason) {
+  if (closed_) return Status::ok();
+  Status files = closeFiles();
+  incomplete_ = reason.empty() ? std::string("the writer stopped before it finished") : reason;
+  Status info = writeInfo();
+  BM_LOG(Session, Info) << dir_.string() << ": session left incomplete (" << *incomplete_ << "), " << framesWritten_
+                        << " frames";
+  return files.isOk() ? info : files;
 }
 
 }  // namespace blurmatch::session

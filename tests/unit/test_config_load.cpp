@@ -177,7 +177,7 @@ TEST(ConfigLoad, BadEnumValuesNameTheKeyAndTheChoices) {
 TEST(ConfigLoad, DuplicateKeysAndSyntaxErrorsAreReported) {
   auto dup = loadModelConfigFromString("edge_directions: 32\nedge_directions: 48\n", "model.yaml");
   ASSERT_FALSE(dup);
-  EXPECT_EQ(dup.status().message(), "model.yaml line 2: duplicate key edge_directions (first at line 1)");
+  EXPECT_EQ(dup.status().message(), "model.yaml line 2: key \"edge_directions\" appears twice in one mapping (first at line 1)");
   auto syntax = loadModelConfigFromString("effects: [a, b\nmotion: frame\n", "model.yaml");
   ASSERT_FALSE(syntax);
   EXPECT_THAT(syntax.status().message(), HasSubstr("model.yaml line"));

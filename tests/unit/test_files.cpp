@@ -158,7 +158,7 @@ TEST(Files, AtomicWriteReplacesAndLeavesNoTemporary) {
   ASSERT_TRUE(writeFileAtomic(tmp / "x.json", "second, longer", Durability::kNoSync));
   EXPECT_EQ(readText(tmp / "x.json"), "second, longer");
   EXPECT_EQ(listFolder(tmp.path()), std::vector<std::string>{"x.json"});
-  auto read = readFile(tmp / "x.json");
+  auto read = readFile(tmp / "x.json", 1 << 20);
   ASSERT_TRUE(read);
   EXPECT_EQ(*read, "second, longer");
 }
@@ -192,7 +192,7 @@ TEST(Files, AtomicWriteThatFailsKeepsTheOldFileAndNoTemporary) {
 
 TEST(Files, ReadFileMissingIsNotFound) {
   TempDir tmp;
-  auto r = readFile(tmp / "nothing.txt");
+  auto r = readFile(tmp / "nothing.txt", 1 << 20);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
   EXPECT_CONTAINS(r.status().message(), (tmp / "nothing.txt").string());

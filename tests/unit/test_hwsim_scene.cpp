@@ -63,7 +63,7 @@ TEST(HwSimScene, BadScenesNameTheKeyAndLine) {
   expectError("camera: {width: 320, height: 240, fx: 400}\nmarker: {size_m: 0.1, id: 300}\n" + frame(""), "marker.id", "line 2");
   expectError(kBase + frame(", effects: {defocus_gradient: {}}"), "defocus_gradient.focus_m");
   expectError(kBase, "exactly one of");
-  expectError("camera: [1, 2\n", "not valid YAML");
+  expectError("camera: [1, 2\n", "YAML syntax error");
 }
 
 TEST(HwSimScene, LinearTrajectoryGivesTheCentresImageMotion) {

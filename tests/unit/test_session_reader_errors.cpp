@@ -51,6 +51,27 @@ class ReaderErrors : public ::testing::Test {
     return reader.status().message();
   }
   std::string path(const std::string& name) const { return (dir() / name).string(); }
+  // One bad frames.jsonl line costs its frame, not the session: the folder opens,
+  // and the warning that names the line is returned ("" and a failure if none does).
+  std::string lineWarning(int line, size_t expectFrames) {
+    auto reader = SessionReader::open(dir());
+    EXPECT_TRUE(reader) << reader.status().toString();
+    if (!reader) return "";
+    EXPECT_EQ(reader->frames().size(), expectFrames);
+    const std::string prefix = path("frames.jsonl") + " line " + std::to_string(line) + ":";
+    for (const auto& w : reader->warnings())
+      if (w.rfind(prefix, 0) == 0) return w;
+    ADD_FAILURE() << "no warning for " << prefix;
+    return "";
+  }
+  // The status the reader gave frame `index`, or "" if it is not listed.
+  std::string statusOf(int64_t index) {
+    auto reader = SessionReader::open(dir());
+    if (!reader) return "";
+    for (const auto& f : reader->frames())
+      if (f.index == index) return f.status;
+    return "";
+  }
   TempDir tmp_;
 };
 
@@ -101,12 +122,12 @@ TEST_F(ReaderErrors, MissingFormat) {
 
 TEST_F(ReaderErrors, WrongTypeNamesTheField) {
   makeSession(0, R"({"format": "blurmatch.session/1", "camera": {"width": "abc", "height": 6, "bit_depth": 8}})");
-  EXPECT_EQ(openError(), path("session.json") + ": camera.width: expected a positive integer, got \"abc\"");
+  EXPECT_EQ(openError(), path("session.json") + ": camera.width: expected an integer from 1 to 32768, got \"abc\"");
 }
 
 TEST_F(ReaderErrors, NegativeHeight) {
   makeSession(0, R"({"format": "blurmatch.session/1", "camera": {"width": 8, "height": -6, "bit_depth": 8}})");
-  EXPECT_EQ(openError(), path("session.json") + ": camera.height: expected a positive integer, got -6");
+  EXPECT_EQ(openError(), path("session.json") + ": camera.height: expected an integer from 1 to 32768, got -6");
 }
 
 TEST_F(ReaderErrors, BitDepthOutOfRange) {
@@ -166,27 +187,33 @@ TEST_F(ReaderErrors, FrameLineNotJson) {
   std::string lines;
   for (int i = 0; i < 20; ++i) lines += i == 16 ? std::string("{\"index\": 16, \"status\": ok}\n") : okLine(i);
   writeText(dir() / "frames.jsonl", lines);
-  EXPECT_CONTAINS(openError(), path("frames.jsonl") + " line 17: not JSON: ");
+  // Not JSON at all: no index to give a status to; the other 19 frames are read.
+  EXPECT_CONTAINS(lineWarning(17, 19u), path("frames.jsonl") + " line 17: not JSON: ");
+  EXPECT_EQ(statusOf(16), "");
+  EXPECT_EQ(statusOf(17), "ok");
 }
 
 TEST_F(ReaderErrors, FrameLineNotAnObject) {
   makeSession(1);
   writeText(dir() / "frames.jsonl", okLine(0) + "[1, 2]\n");
-  EXPECT_CONTAINS(openError(), path("frames.jsonl") + " line 2: expected a JSON object, got [1,2]");
+  EXPECT_CONTAINS(lineWarning(2, 1u), path("frames.jsonl") + " line 2: expected a JSON object, got [1,2]");
 }
 
 TEST_F(ReaderErrors, FrameFieldOfWrongType) {
   makeSession(2);
   writeText(dir() / "frames.jsonl",
             okLine(0) + R"({"index": 1, "file": "frames/000001.png", "exposure_us": "fast", "status": "ok"})" "\n");
-  EXPECT_EQ(openError(), path("frames.jsonl") +
-                             " line 2: exposure_us: expected a non-negative number (microseconds), got \"fast\"");
+  EXPECT_EQ(lineWarning(2, 2u), path("frames.jsonl") +
+                                    " line 2: exposure_us: expected a non-negative number (microseconds), got \"fast\"; "
+                                    "the frame on this line is not used");
+  EXPECT_EQ(statusOf(1), "bad_metadata");
+  EXPECT_EQ(statusOf(0), "ok");
 }
 
 TEST_F(ReaderErrors, FrameWithoutIndex) {
   makeSession(1);
   writeText(dir() / "frames.jsonl", R"({"file": "frames/000000.png", "status": "ok"})" "\n");
-  EXPECT_CONTAINS(openError(), path("frames.jsonl") + " line 1: index: missing");
+  EXPECT_CONTAINS(lineWarning(1, 0u), path("frames.jsonl") + " line 1: index: missing");
 }
 
 TEST_F(ReaderErrors, DuplicateIndex) {
@@ -204,7 +231,8 @@ TEST_F(ReaderErrors, DecreasingIndex) {
 TEST_F(ReaderErrors, OkFrameWithoutFile) {
   makeSession(1);
   writeText(dir() / "frames.jsonl", okLine(0) + R"({"index": 1, "status": "ok"})" "\n");
-  EXPECT_CONTAINS(openError(), path("frames.jsonl") + " line 2: status \"ok\" but no \"file\"");
+  EXPECT_CONTAINS(lineWarning(2, 2u), path("frames.jsonl") + " line 2: status \"ok\" but no \"file\"");
+  EXPECT_EQ(statusOf(1), "bad_metadata");
 }
 
 TEST_F(ReaderErrors, CutLastLineIsDroppedWithAWarning) {
@@ -217,10 +245,10 @@ TEST_F(ReaderErrors, CutLastLineIsDroppedWithAWarning) {
   EXPECT_CONTAINS(reader->warnings()[0], path("frames.jsonl") + " line 3: cut short");
 }
 
-TEST_F(ReaderErrors, CutLineThatIsNotLastIsAnError) {
+TEST_F(ReaderErrors, CutLineThatIsNotLastIsReportedAndSkipped) {
   makeSession(3);
   writeText(dir() / "frames.jsonl", okLine(0) + R"({"index": 1, "file": "fr)" "\n" + okLine(2));
-  EXPECT_CONTAINS(openError(), path("frames.jsonl") + " line 2: not JSON");
+  EXPECT_CONTAINS(lineWarning(2, 2u), path("frames.jsonl") + " line 2: not JSON");
 }
 
 TEST_F(ReaderErrors, CompleteLastLineWithoutNewlineIsKept) {
@@ -293,7 +321,7 @@ TEST_F(ReaderErrors, ColourImage) {
   makeSession(1);
   // A 1x1 RGB PNG would need a colour writer; readPngInfo only looks at the
   // header, so patch the colour type byte of a grayscale file (CRC is not read).
-  auto bytes = readFile(dir() / "frames/000000.png");
+  auto bytes = readFile(dir() / "frames/000000.png", 1 << 24);
   ASSERT_TRUE(bytes);
   std::string data = *bytes;
   data[25] = 2;  // colour type RGB

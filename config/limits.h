@@ -1,0 +1,36 @@
+// The limits on what blurmatch reads: every file, every image, every parsed
+// document is bounded before it is read or expanded, so a hostile or broken input
+// costs a clear error, not the machine's memory or a hang. One place, documented
+// for users in docs/input-limits.md (a test checks the two agree).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace blurmatch::limits {
+
+inline constexpr size_t kMiB = size_t(1) << 20;
+
+// Whole files, by kind (bytes). A file that is larger is refused before it is read.
+inline constexpr size_t kSessionJsonBytes = 4 * kMiB;     // session.json
+inline constexpr size_t kJsonLinesBytes = 256 * kMiB;     // frames.jsonl, truth.jsonl (about a million frames)
+inline constexpr size_t kJsonLineBytes = 64 * 1024;       // one line of frames.jsonl or truth.jsonl
+inline constexpr size_t kYamlBytes = 16 * kMiB;           // config, scene, calibration, camera model files
+inline constexpr size_t kReportJsonBytes = 64 * kMiB;     // a diagnosis JSON read by composite --model
+inline constexpr size_t kObjBytes = 64 * kMiB;            // an OBJ model
+inline constexpr size_t kPngBytes = 512 * kMiB;           // one frame's PNG file
+
+// Parsed documents.
+inline constexpr int kMaxNesting = 64;                    // arrays/objects (JSON), sequences/maps (YAML)
+inline constexpr int64_t kMaxYamlNodes = 1'000'000;       // nodes of a YAML file with its aliases expanded
+
+// Images: a frame (read or rendered) has at most this many pixels and sides of
+// at most kMaxImageSide: 64 Mpx holds every industrial GigE sensor blurmatch
+// targets and keeps a 16-bit frame with its float working copies under 1 GB.
+inline constexpr int kMaxImageSide = 32768;
+inline constexpr int64_t kMaxImagePixels = int64_t(64) << 20;
+
+// The memory a render (hw_sim scene or replay) may plan for (bytes).
+inline constexpr int64_t kRenderMemoryBytes = int64_t(1) << 30;
+
+}  // namespace blurmatch::limits
