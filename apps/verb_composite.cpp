@@ -1,7 +1,7 @@
 // blurmatch composite SESSION --object ... --out DIR: the virtual object drawn
 // into every frame at the estimated pose with the estimated blur (the seed's
-// process D), offline. One PNG per frame (the session frame's name and size)
-// and contact.png.
+// process D), offline. One PNG per frame (DIR/frames/%06d.png by index, the
+// session frame's size) and DIR/contact.png.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -40,7 +40,7 @@ class CompositeVerb : public Verb {
                      ->check(CLI::IsMember({"exact", "paper"}));
     cmd.add_option("--estimate", estimatePath_, "Use this `blurmatch estimate --json` output instead of estimating")
         ->check(CLI::ExistingFile);
-    cmd.add_option("--out", outDir_, "Folder for the composited frames and contact.png")->required();
+    cmd.add_option("--out", outDir_, "Folder for the composited frames (DIR/frames/000000.png, by index) and DIR/contact.png")->required();
     cmd.add_flag("--cpu", cpu_, "Use the CPU reference path even where OpenGL is available");
     cmd.add_option("--noise", noise_, "match (default: add noise like the frame's over the object) or none")
         ->check(CLI::IsMember({"match", "none"}));
@@ -88,7 +88,7 @@ class CompositeVerb : public Verb {
     }
 
     std::error_code ec;
-    fs::create_directories(outDir_, ec);
+    fs::create_directories(fs::path(outDir_) / "frames", ec);
     if (ec) return reportError(name(), ioError(outDir_ + ": cannot create the folder: " + ec.message()));
 
     std::unique_ptr<render::GlCompositor> gl;
@@ -160,7 +160,9 @@ class CompositeVerb : public Verb {
         note(why + ": copied through");
         ++copied;
       }
-      const fs::path target = fs::path(outDir_) / fs::path(*rec.file).filename();
+      // Named by index (frames/%06d.png, as a session names them): two frames
+      // can never share an output, nor a frame contact.png.
+      const fs::path target = fs::path(outDir_) / session::frameFileName(rec.index);
       if (Status s = writePngGray(target, out); !s.isOk()) return reportError(name(), s);
       cv::Mat thumb;
       cv::resize(out, thumb, cv::Size(320, std::max(1, out.rows * 320 / std::max(1, out.cols))), 0, 0, cv::INTER_AREA);

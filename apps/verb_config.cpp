@@ -2,6 +2,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "acquisition/calibration.h"
 #include "apps/verb.h"
 #include "config/config.h"
 
@@ -23,11 +24,36 @@ struct Checked {
   std::string yaml;
 };
 
+// The calibration file a camera section names is read as capture would read it:
+// a file that exists but is no calibration (or is /dev/zero) is invalid here, not
+// at the first capture.
+void checkCalibrationFile(const CameraConfig& camera, const ConfigOrigin& origin, const std::string& key,
+                          const std::string& keyPath, ValidationResult& result) {
+  if (camera.calibration.empty() || !std::filesystem::is_regular_file(camera.calibration)) return;  // said by validate()
+  auto intrinsics = acquisition::loadIntrinsics(camera.calibration, camera.width, camera.height);
+  if (intrinsics) return;
+  ValidationMessage m;
+  m.kind = ValidationState::kInvalid;
+  m.keyPath = keyPath;
+  m.text = intrinsics.status().message();
+  m.source = origin.name;
+  m.line = origin.lineOf(key);
+  result.add(m);
+}
+void checkCalibrationFile(const RigConfig& rig, ValidationResult& result) {
+  checkCalibrationFile(rig.camera, rig.origin, "camera.calibration", "rig.camera.calibration", result);
+}
+void checkCalibrationFile(const CameraConfig& camera, ValidationResult& result) {
+  checkCalibrationFile(camera, camera.origin, "calibration", "camera.calibration", result);
+}
+void checkCalibrationFile(const ModelConfig&, ValidationResult&) {}
+
 template <typename Config>
 Expected<Checked> check(Expected<Config> loaded) {
   if (!loaded) return loaded.status();
   Checked out;
   out.validation = validate(*loaded);
+  checkCalibrationFile(*loaded, out.validation);
   out.yaml = toYaml(*loaded);
   return out;
 }

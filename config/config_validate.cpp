@@ -84,8 +84,10 @@ void checkCamera(CameraConfig& c, Checker ck) {
   if (c.packetSize != 0) ck.inRange("packet_size", c.packetSize, 576, 9000, "(or 0 to let Aravis negotiate)");
   if (!c.calibration.empty()) {
     std::error_code ec;
-    if (!std::filesystem::is_regular_file(c.calibration, ec))
+    if (!std::filesystem::exists(c.calibration, ec))
       ck.invalid("calibration", "file " + c.calibration + " not found");
+    else if (!std::filesystem::is_regular_file(c.calibration, ec))
+      ck.invalid("calibration", c.calibration + " is not a regular file (a calibration is a YAML file)");
   }
   Checker tk = ck.section("trigger");
   if (!isKnownTriggerSource(c.trigger.source))

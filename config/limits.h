@@ -14,7 +14,7 @@ inline constexpr size_t kMiB = size_t(1) << 20;
 // Whole files, by kind (bytes). A file that is larger is refused before it is read.
 inline constexpr size_t kSessionJsonBytes = 4 * kMiB;     // session.json
 inline constexpr size_t kJsonLinesBytes = 256 * kMiB;     // frames.jsonl, truth.jsonl (about a million frames)
-inline constexpr size_t kJsonLineBytes = 64 * 1024;       // one line of frames.jsonl or truth.jsonl
+inline constexpr size_t kJsonLineBytes = 4 * kMiB;         // one line of frames.jsonl or truth.jsonl
 inline constexpr size_t kYamlBytes = 16 * kMiB;           // config, scene, calibration, camera model files
 inline constexpr size_t kReportJsonBytes = 64 * kMiB;     // a diagnosis JSON read by composite --model
 inline constexpr size_t kObjBytes = 64 * kMiB;            // an OBJ model
@@ -23,6 +23,9 @@ inline constexpr size_t kPngBytes = 512 * kMiB;           // one frame's PNG fil
 // Parsed documents.
 inline constexpr int kMaxNesting = 64;                    // arrays/objects (JSON), sequences/maps (YAML)
 inline constexpr int64_t kMaxYamlNodes = 1'000'000;       // nodes of a YAML file with its aliases expanded
+
+// An OBJ drawn by composite: every sample of every pixel meets every triangle.
+inline constexpr int kMaxObjTriangles = 1024;
 
 // Images: a frame (read or rendered) has at most this many pixels and sides of
 // at most kMaxImageSide: 64 Mpx holds every industrial GigE sensor blurmatch

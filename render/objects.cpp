@@ -113,6 +113,10 @@ Expected<VirtualObject> parseObj(const std::string& text, const std::string& sou
       };
       tri(idx[0], idx[1], idx[2]);
       if (idx.size() == 4) tri(idx[0], idx[2], idx[3]);
+      if (o.primitives.size() > static_cast<size_t>(limits::kMaxObjTriangles))
+        return invalidArgument(where + ": more than " + std::to_string(limits::kMaxObjTriangles) +
+                               " triangles; composite draws every triangle at every sample, so an object is kept "
+                               "to that many (docs/input-limits.md): simplify the mesh");
     }
   }
   if (o.primitives.empty()) return invalidArgument(source + ": no face (an OBJ needs `v` and `f` lines)");

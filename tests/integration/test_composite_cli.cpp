@@ -42,7 +42,7 @@ TEST_F(CompositeCli, WritesEveryFrameAndAContactSheet) {
   ASSERT_TRUE(reader.hasValue());
   int changed = 0;
   for (const auto& f : reader->frames()) {
-    const fs::path p = out / fs::path(*f.file).filename();
+    const fs::path p = out / session::frameFileName(f.index);
     auto written = readPngGray(p);
     ASSERT_TRUE(written.hasValue()) << p;
     auto original = reader->loadImage(f);
@@ -87,11 +87,11 @@ TEST_F(CompositeCli, TakesAnEstimateFileAndCopiesFramesItCannotUse) {
   EXPECT_NE(r.out.find("psf paper"), std::string::npos) << r.out;
   auto reader = session::SessionReader::open(session());
   ASSERT_TRUE(reader.hasValue());
-  auto copied = readPngGray(out / "000001.png");
+  auto copied = readPngGray(out / "frames/000001.png");
   auto original = reader->loadImage(reader->frames()[1]);
   ASSERT_TRUE(copied.hasValue() && original.hasValue());
   EXPECT_EQ(cv::norm(*copied, *original, cv::NORM_INF), 0.0);
-  auto drawn = readPngGray(out / "000000.png");
+  auto drawn = readPngGray(out / "frames/000000.png");
   auto first = reader->loadImage(reader->frames()[0]);
   ASSERT_TRUE(drawn.hasValue() && first.hasValue());
   EXPECT_GT(cv::norm(*drawn, *first, cv::NORM_INF), 50.0);
@@ -123,7 +123,7 @@ TEST_F(CompositeCli, DrawsAnObjMesh) {
   const auto r = runBlurmatch({"composite", session().string(), "--object", obj.string(), "--out", out.string(), "--cpu"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_NE(r.out.find("pyramid.obj"), std::string::npos) << r.out;
-  auto drawn = readPngGray(out / "000000.png");
+  auto drawn = readPngGray(out / "frames/000000.png");
   ASSERT_TRUE(drawn.hasValue());
 }
 
@@ -154,7 +154,7 @@ TEST_F(CompositeCli, AModelFileMatchesItsResponseCurveAndVignettingEachSwitchabl
   // The three differ where the object is.
   auto reader = session::SessionReader::open(session());
   ASSERT_TRUE(reader.hasValue());
-  const auto name = fs::path(*reader->frames().front().file).filename();
+  const auto name = session::frameFileName(reader->frames().front().index);
   auto a = readPngGray(plain / name), b = readPngGray(both / name), c = readPngGray(resp / name);
   ASSERT_TRUE(a.hasValue() && b.hasValue() && c.hasValue());
   EXPECT_GT(cv::norm(*a, *b, cv::NORM_L1), 1000.0);

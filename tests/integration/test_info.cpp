@@ -127,10 +127,32 @@ TEST(InfoVerb, EmptySession) {
   {
     auto writer = SessionWriter::create(tmp / "s", info(false));
     ASSERT_TRUE(writer);
+    ASSERT_TRUE((*writer)->close());
   }
   auto r = runBlurmatch({"info", (tmp / "s").string()});
   EXPECT_EQ(r.exitCode, 0) << r.err;
   EXPECT_CONTAINS(r.out, "frames     no frames");
+}
+
+TEST(InfoVerb, AWriterThatDidNotFinishLeavesTheSessionMarkedIncomplete) {
+  TempDir tmp;
+  {
+    auto writer = SessionWriter::create(tmp / "s", info(false));
+    ASSERT_TRUE(writer);
+    cv::Mat image(24, 32, CV_8UC1, cv::Scalar(128));
+    FrameRecord f;
+    ASSERT_TRUE((*writer)->writeFrame(f, &image));
+    // destroyed without close(): the work stopped
+  }
+  auto r = runBlurmatch({"info", (tmp / "s").string()});
+  EXPECT_EQ(r.exitCode, 2) << r.out;
+  EXPECT_CONTAINS(r.out, "INCOMPLETE blurmatch.session/1 session");
+  EXPECT_CONTAINS(r.out, "incomplete the writer stopped before it finished");
+  EXPECT_CONTAINS(r.out, "frames     1 frame: 1 ok");
+  auto j = runBlurmatch({"info", (tmp / "s").string(), "--json"});
+  auto parsed = nlohmann::json::parse(j.out);
+  EXPECT_EQ(parsed["complete"], false);
+  EXPECT_EQ(parsed["valid"], true);
 }
 
 TEST(InfoVerb, CutLastLineIsAWarningNotAnError) {
@@ -165,8 +187,9 @@ TEST(InfoVerb, BadLineNamesFileAndLine) {
   writeText(dir / "frames.jsonl", lines);
   auto r = runBlurmatch({"info", dir.string()});
   EXPECT_EQ(r.exitCode, 2);
-  EXPECT_CONTAINS(r.err, (dir / "frames.jsonl").string() + " line 3: not JSON: ");
-  EXPECT_CONTAINS(r.err, "column 24");
+  EXPECT_CONTAINS(r.out, "with problems: 0 frame(s) unreadable, 1 bad line(s) in frames.jsonl");
+  EXPECT_CONTAINS(r.out, (dir / "frames.jsonl").string() + " line 3: not JSON: ");
+  EXPECT_CONTAINS(r.out, "column 24");
 }
 
 TEST(InfoVerb, WrongTypeInSessionJson) {
@@ -176,7 +199,7 @@ TEST(InfoVerb, WrongTypeInSessionJson) {
             R"({"format": "blurmatch.session/1", "camera": {"width": "abc", "height": 24, "bit_depth": 8}})");
   auto r = runBlurmatch({"info", dir.string(), "--json"});
   EXPECT_EQ(r.exitCode, 2);
-  EXPECT_CONTAINS(r.err, (dir / "session.json").string() + ": camera.width: expected a positive integer, got \"abc\"");
+  EXPECT_CONTAINS(r.err, (dir / "session.json").string() + ": camera.width: expected an integer from 1 to 32768, got \"abc\"");
   EXPECT_EQ(r.out, "");
 }
 
@@ -197,8 +220,11 @@ TEST(InfoVerb, BitDepthAboveThePng) {
   writeText(dir / "session.json", session::toJson(twelve).dump());
   auto r = runBlurmatch({"info", dir.string()});
   EXPECT_EQ(r.exitCode, 2);
-  EXPECT_CONTAINS(r.err, (dir / "frames/000000.png").string());
-  EXPECT_CONTAINS(r.err, "8-bit PNG but session.json says bit_depth 12");
+  // Every frame is checked and listed, not only the first.
+  EXPECT_CONTAINS(r.out, "unreadable 4 frame(s)");
+  EXPECT_CONTAINS(r.out, "frame 0: " + (dir / "frames/000000.png").string());
+  EXPECT_CONTAINS(r.out, "frame 3: " + (dir / "frames/000003.png").string());
+  EXPECT_CONTAINS(r.out, "8-bit PNG but session.json says bit_depth 12");
 }
 
 TEST(InfoVerb, MissingImageNamesFileAndLine) {
@@ -207,18 +233,18 @@ TEST(InfoVerb, MissingImageNamesFileAndLine) {
   fs::remove(dir / "frames/000002.png");
   auto r = runBlurmatch({"info", dir.string()});
   EXPECT_EQ(r.exitCode, 2);
-  EXPECT_CONTAINS(r.err, (dir / "frames/000002.png").string() + ": no such file");
-  EXPECT_CONTAINS(r.err, (dir / "frames.jsonl").string() + " line 3");
+  EXPECT_CONTAINS(r.out, "frame 2: " + (dir / "frames/000002.png").string() + ": no such file");
+  EXPECT_CONTAINS(r.out, (dir / "frames.jsonl").string() + " line 3");
 }
 
-TEST(InfoVerb, UnreadableSessionJsonIsAnIoFailure) {
+TEST(InfoVerb, SessionJsonThatIsAFolderIsRefused) {
   TempDir tmp;
   fs::path dir = writeSession(tmp / "s", true);
   fs::remove(dir / "session.json");
-  fs::create_directory(dir / "session.json");  // read(2) fails: EISDIR
+  fs::create_directory(dir / "session.json");
   auto r = runBlurmatch({"info", dir.string()});
-  EXPECT_EQ(r.exitCode, 1);
-  EXPECT_CONTAINS(r.err, (dir / "session.json").string() + ": read failed");
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_CONTAINS(r.err, (dir / "session.json").string() + ": not a regular file (a folder)");
 }
 
 TEST(InfoVerb, MissingArgumentIsUsageError) {

@@ -88,10 +88,12 @@ struct KillCase {
 }
 
 // Checks what a killed writer left. Returns the number of frames listed.
-size_t checkKilledSession(const fs::path& dir, const KillCase& c) {
+size_t checkKilledSession(const fs::path& dir, const KillCase& c, bool expectIncomplete = true) {
   auto reader = SessionReader::open(dir, {.checkImages = true});
   EXPECT_TRUE(reader) << reader.status().toString();
   if (!reader) return 0;
+  // A writer killed before close() leaves its mark: readers can tell the session is not whole.
+  EXPECT_EQ(reader->incomplete().has_value(), expectIncomplete);
   const auto& frames = reader->frames();
   EXPECT_GE(frames.size(), static_cast<size_t>(c.framesBeforeReady));
   for (size_t k = 0; k < frames.size(); ++k) {
@@ -193,7 +195,7 @@ TEST(SessionKill, CutLastLineWrittenByHand) {
   std::fclose(f);
   KillCase c;
   c.framesBeforeReady = 3;
-  EXPECT_EQ(checkKilledSession(dir, c), 3u);
+  EXPECT_EQ(checkKilledSession(dir, c, /*expectIncomplete=*/false), 3u);  // closed, then a line cut by hand
   auto reader = SessionReader::open(dir);
   ASSERT_TRUE(reader);
   ASSERT_EQ(reader->warnings().size(), 1u);

@@ -1,0 +1,425 @@
+// Hostile and broken input (issue 20): every case gives a clear error (exit 2
+// for bad input) or a per-frame status, reads nothing outside the session, never
+// crashes or hangs, and stays under 1 GB. Each verb runs under a 1 GiB address
+// space limit and a kill timer, so a blow-up or a hang fails the test rather than
+// the machine.
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include "config/files.h"
+#include "tests/support/test_support.h"
+
+namespace blurmatch {
+namespace {
+
+namespace fs = std::filesystem;
+using test::CommandResult;
+using test::readText;
+using test::TempDir;
+using test::writeText;
+
+#define EXPECT_CONTAINS(haystack, needle) \
+  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
+
+constexpr const char* kScene = R"(name: hostile
+seed: 7
+camera: {width: 320, height: 240, fx: 400.0, fy: 400.0, cx: 159.5, cy: 119.5, bit_depth: 8}
+marker: {size_m: 0.10, id: 7}
+frames:
+  - {r_px: 1.0, l_px: 1.0, theta_rad: 0.3, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 8000}
+  - {r_px: 1.5, l_px: 0.5, theta_rad: 1.0, rvec: [3.1416, 0.1, 0], tvec: [0.01, 0, 0.6], exposure_us: 8000}
+)";
+
+// blurmatch under a 1 GiB address space and a 60 s kill timer.
+CommandResult bounded(const std::vector<std::string>& args) {
+  std::vector<std::string> argv{"prlimit", "--as=1073741824", "--", "timeout", "-s", "KILL", "60", BLURMATCH_BINARY};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return test::runProgram(argv);
+}
+
+std::string replaceFirst(std::string text, const std::string& from, const std::string& to) {
+  size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) text.replace(at, from.size(), to);
+  return text;
+}
+
+class HostileInput : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    base_ = new TempDir("blurmatch-hostile");
+    writeText(base_->path() / "scene.yaml", kScene);
+    auto r = test::runBlurmatch({"simulate", "--scene", (base_->path() / "scene.yaml").string(), "--out",
+                                 (base_->path() / "session").string()});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+  }
+  static void TearDownTestSuite() {
+    delete base_;
+    base_ = nullptr;
+  }
+  // A fresh copy of the valid session, and an "outside" folder beside it.
+  fs::path session() {
+    const fs::path dir = tmp_ / "s";
+    if (!fs::exists(dir)) fs::copy(base_->path() / "session", dir, fs::copy_options::recursive);
+    return dir;
+  }
+  fs::path outsideSecret() {
+    const fs::path secret = tmp_ / "outside" / "secret.png";
+    if (!fs::exists(secret)) {
+      fs::create_directories(secret.parent_path());
+      cv::Mat white(240, 320, CV_8UC1, cv::Scalar(255));
+      EXPECT_TRUE(writePngGray(secret, white));
+    }
+    return secret;
+  }
+  void editLine(const fs::path& file, int line, const std::string& from, const std::string& to) {
+    std::string text = readText(file);
+    size_t start = 0;
+    for (int i = 1; i < line; ++i) start = text.find('\n', start) + 1;
+    size_t end = text.find('\n', start);
+    std::string l = text.substr(start, end - start);
+    text.replace(start, end - start, replaceFirst(l, from, to));
+    writeText(file, text);
+  }
+  // The status and message of frame `index` in `blurmatch estimate S --json -`.
+  std::pair<std::string, std::string> estimateStatus(const fs::path& dir, int64_t index, CommandResult* run = nullptr) {
+    auto r = bounded({"estimate", dir.string(), "--json", "-"});
+    if (run) *run = r;
+    EXPECT_EQ(r.exitCode, 0) << r.err;
+    auto j = nlohmann::json::parse(r.out, nullptr, false);
+    if (j.is_discarded()) return {"", ""};
+    for (const auto& f : j["frames"])
+      if (f["index"] == index) return {f.value("status", ""), f.value("message", "")};
+    return {"(absent)", ""};
+  }
+  static TempDir* base_;
+  TempDir tmp_{"blurmatch-hostile-case"};
+};
+TempDir* HostileInput::base_ = nullptr;
+
+// --- 1. Files stay inside the session ---------------------------------------
+
+TEST_F(HostileInput, AFrameFileThatClimbsOutOfTheSessionIsRefusedByEveryVerb) {
+  const fs::path dir = session();
+  outsideSecret();
+  editLine(dir / "frames.jsonl", 1, "frames/000000.png", "../outside/secret.png");
+  auto info = bounded({"info", dir.string()});
+  EXPECT_EQ(info.exitCode, 2);
+  EXPECT_CONTAINS(info.out, "\"../outside/secret.png\" leaves the session folder");
+  auto [status, message] = estimateStatus(dir, 0);
+  EXPECT_EQ(status, "unreadable");
+  EXPECT_CONTAINS(message, "leaves the session folder");
+  EXPECT_EQ(estimateStatus(dir, 1).first, "ok");
+  // composite never copies the outside image into its output.
+  const fs::path out = tmp_ / "composite";
+  auto c = bounded({"composite", dir.string(), "--object", "cube", "--cpu", "--out", out.string()});
+  EXPECT_EQ(c.exitCode, 0) << c.err;
+  EXPECT_CONTAINS(c.err, "leaves the session folder");
+  EXPECT_FALSE(fs::exists(out / "frames/000000.png"));
+  EXPECT_TRUE(fs::exists(out / "frames/000001.png"));
+}
+
+TEST_F(HostileInput, AbsolutePathsNulBytesAndLinksOutAreRefused) {
+  const fs::path secret = outsideSecret();
+  {
+    const fs::path dir = session();
+    editLine(dir / "frames.jsonl", 1, "frames/000000.png", "../../../../../etc/passwd");
+    EXPECT_CONTAINS(bounded({"info", dir.string()}).out, "leaves the session folder");
+    fs::remove_all(dir);
+  }
+  {
+    const fs::path dir = session();
+    editLine(dir / "frames.jsonl", 1, "frames/000000.png", "frames/000000.png\\u0000.txt");
+    auto r = bounded({"info", dir.string()});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_CONTAINS(r.out, "the path contains a NUL byte");
+    fs::remove_all(dir);
+  }
+  {
+    const fs::path dir = session();
+    fs::remove(dir / "frames/000000.png");
+    fs::create_symlink(secret, dir / "frames/000000.png");
+    auto r = bounded({"info", dir.string()});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_CONTAINS(r.out, "is a link to " + fs::canonical(secret).string() + ", outside the session folder");
+    EXPECT_EQ(estimateStatus(dir, 0).first, "unreadable");
+    fs::remove_all(dir);
+  }
+  {
+    // A folder linked out of the session is as far out as a file.
+    const fs::path dir = session();
+    fs::rename(dir / "frames", tmp_ / "outside" / "frames");
+    fs::create_directory_symlink(tmp_ / "outside" / "frames", dir / "frames");
+    EXPECT_CONTAINS(bounded({"info", dir.string()}).out, "outside the session folder");
+  }
+}
+
+TEST_F(HostileInput, CompositeOutputsNeverCollide) {
+  const fs::path dir = session();
+  fs::create_directories(dir / "a");
+  fs::create_directories(dir / "b");
+  fs::rename(dir / "frames/000000.png", dir / "a/x.png");
+  fs::rename(dir / "frames/000001.png", dir / "b/x.png");
+  editLine(dir / "frames.jsonl", 1, "frames/000000.png", "a/x.png");
+  editLine(dir / "frames.jsonl", 2, "frames/000001.png", "b/x.png");
+  const fs::path out = tmp_ / "composite";
+  auto c = bounded({"composite", dir.string(), "--object", "cube", "--cpu", "--blur", "none", "--out", out.string()});
+  ASSERT_EQ(c.exitCode, 0) << c.err;
+  auto first = readPngGray(out / "frames/000000.png"), second = readPngGray(out / "frames/000001.png");
+  ASSERT_TRUE(first && second);
+  EXPECT_GT(cv::norm(*first, *second, cv::NORM_L1), 0.0) << "two frames, two outputs";
+  EXPECT_TRUE(fs::exists(out / "contact.png"));
+}
+
+// --- 2. Bounded by design ---------------------------------------------------
+
+TEST_F(HostileInput, NumbersBeyondADoubleAreAnErrorNamingTheField) {
+  {
+    const fs::path dir = session();
+    std::string info = replaceFirst(readText(dir / "session.json"), "\"fx\": 400.0", "\"fx\": 1e400");
+    writeText(dir / "session.json", info);
+    for (const char* verb : {"info", "estimate", "diagnose", "composite"}) {
+      std::vector<std::string> args{verb, dir.string()};
+      if (std::string(verb) == "composite") args.insert(args.end(), {"--object", "cube", "--out", (tmp_ / "o").string()});
+      auto r = bounded(args);
+      EXPECT_EQ(r.exitCode, 2) << verb << ": " << r.err;
+      EXPECT_CONTAINS(r.err, "session.json: camera.fx: the number 1e400 is outside a double's range");
+    }
+    fs::remove_all(dir);
+  }
+  {
+    const fs::path dir = session();
+    editLine(dir / "truth.jsonl", 1, "\"r_px\":1.0", "\"r_px\":1e400");
+    auto r = bounded({"estimate", dir.string()});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_CONTAINS(r.err, "truth.jsonl line 1: r_px: the number 1e400 is outside a double's range");
+    fs::remove_all(dir);
+  }
+  {
+    // frames.jsonl: one bad line costs its frame, named; the other frame is estimated.
+    const fs::path dir = session();
+    editLine(dir / "frames.jsonl", 1, "\"exposure_us\":8000.0", "\"exposure_us\":1e400");
+    CommandResult run;
+    EXPECT_EQ(estimateStatus(dir, 1, &run).first, "ok");
+    EXPECT_CONTAINS(run.err, "frames.jsonl line 1: exposure_us: the number 1e400 is outside a double's range");
+    EXPECT_EQ(bounded({"info", dir.string()}).exitCode, 2);
+  }
+}
+
+TEST_F(HostileInput, DeepNestingDuplicateKeysAndOversizedHeadersAreRefused) {
+  {
+    const fs::path dir = session();
+    writeText(dir / "session.json", "{\"a\":" + std::string(150000, '[') + std::string(150000, ']') + "}");
+    auto r = bounded({"info", dir.string()});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_CONTAINS(r.err, "session.json: nested deeper than 64 levels");
+    fs::remove_all(dir);
+  }
+  {
+    const fs::path dir = session();
+    writeText(dir / "session.json", replaceFirst(readText(dir / "session.json"), "\"fx\": 400.0,",
+                                                 "\"fx\": 400.0, \"fx\": 900.0,"));
+    auto r = bounded({"estimate", dir.string()});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_CONTAINS(r.err, "session.json: key \"camera.fx\" appears twice in one object");
+    fs::remove_all(dir);
+  }
+  {
+    // A width of 2^31 is named as written, not wrapped to a negative number.
+    const fs::path dir = session();
+    writeText(dir / "session.json", replaceFirst(readText(dir / "session.json"), "\"width\": 320", "\"width\": 2147483648"));
+    auto r = bounded({"info", dir.string()});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_CONTAINS(r.err, "camera.width: expected an integer from 1 to 32768, got 2147483648");
+    fs::remove_all(dir);
+  }
+  {
+    // A small PNG whose header claims 60000x60000 is refused before it is decoded.
+    const fs::path dir = session();
+    std::string png = readText(dir / "frames/000000.png");
+    const unsigned char side[4] = {0x00, 0x00, 0xEA, 0x60};  // 60000, big-endian
+    png.replace(16, 4, reinterpret_cast<const char*>(side), 4);
+    png.replace(20, 4, reinterpret_cast<const char*>(side), 4);
+    writeText(dir / "frames/000000.png", png);
+    auto r = bounded({"info", dir.string()});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_CONTAINS(r.out, "the PNG header says 60000x60000");
+    EXPECT_EQ(estimateStatus(dir, 0).first, "unreadable");
+  }
+}
+
+TEST_F(HostileInput, DevicesAndFifosAreRefusedWithoutBlocking) {
+  for (const char* name : {"session.json", "frames.jsonl", "truth.jsonl"}) {
+    const fs::path dir = session();
+    fs::remove(dir / name);
+    fs::create_symlink("/dev/zero", dir / name);
+    auto r = bounded({"estimate", dir.string()});
+    EXPECT_EQ(r.exitCode, 2) << name << ": " << r.err;
+    EXPECT_CONTAINS(r.err, std::string(name) + ": not a regular file (a character device)");
+    fs::remove(dir / name);
+    ASSERT_EQ(::mkfifo((dir / name).c_str(), 0600), 0);
+    r = bounded({"info", dir.string()});
+    EXPECT_EQ(r.exitCode, 2) << name << ": " << r.err;
+    EXPECT_CONTAINS(r.err, std::string(name) + ": not a regular file (a FIFO)");
+    fs::remove_all(dir);
+  }
+  const fs::path dir = session();
+  fs::remove(dir / "frames/000001.png");
+  ASSERT_EQ(::mkfifo((dir / "frames/000001.png").c_str(), 0600), 0);
+  auto [status, message] = estimateStatus(dir, 1);
+  EXPECT_EQ(status, "unreadable");
+  EXPECT_CONTAINS(message, "not a regular file (a FIFO)");
+}
+
+TEST_F(HostileInput, YamlBombsDocumentsAndEmptyScenesAreRefusedAtOnce) {
+  std::string bomb = "name: bomb\na0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i < 9; ++i) {
+    bomb += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [";
+    for (int k = 0; k < 10; ++k) bomb += (k ? ", *a" : "*a") + std::to_string(i - 1);
+    bomb += "]\n";
+  }
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {bomb + "frames: [*a8]\n", "nodes (aliases: *name); refused before it is expanded"},
+      {std::string(kScene) + "---\nname: second\n", "line 8: a second YAML document"},
+      {"", "the file is empty"},
+      {"# only a comment\n", "the file is empty"},
+      {"name: x\nname: y\n", "line 2: key \"name\" appears twice in one mapping (first at line 1)"},
+      {"frames: " + std::string(100000, '[') + "\n", "nested deeper than 64 levels"},
+      {replaceFirst(kScene, "width: 320, height: 240", "width: 16384, height: 16384"), "MiB to render"},
+      {replaceFirst(kScene, "r_px: 1.0", "r_px: 1e308"), "frames[0].r_px: must be <= 50"},
+  };
+  for (const auto& [yaml, needle] : cases) {
+    writeText(tmp_ / "scene.yaml", yaml);
+    auto r = bounded({"simulate", "--scene", (tmp_ / "scene.yaml").string(), "--out", (tmp_ / "out").string(),
+                      "--overwrite"});
+    EXPECT_EQ(r.exitCode, 2) << needle << ": " << r.err;
+    EXPECT_CONTAINS(r.err, needle);
+    EXPECT_EQ(r.err.find("line 0"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(tmp_ / "out" / "session.json")) << "refused before anything is written: " << needle;
+  }
+  // config check reads scenes' neighbours the same way: a bomb in a rig file.
+  writeText(tmp_ / "rig.yaml", bomb);
+  auto r = bounded({"config", "check", (tmp_ / "rig.yaml").string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_CONTAINS(r.err, "refused before it is expanded");
+}
+
+TEST_F(HostileInput, ConfigCheckReadsTheCalibrationItNames) {
+  writeText(tmp_ / "rig.yaml", "camera:\n  calibration: /etc/passwd\n");
+  auto passwd = bounded({"config", "check", (tmp_ / "rig.yaml").string()});
+  EXPECT_EQ(passwd.exitCode, 2) << passwd.err;
+  EXPECT_CONTAINS(passwd.err, "rig.yaml line 2: rig.camera.calibration: /etc/passwd");
+  writeText(tmp_ / "rig.yaml", "camera:\n  calibration: /dev/zero\n");
+  auto zero = bounded({"config", "check", (tmp_ / "rig.yaml").string()});
+  EXPECT_EQ(zero.exitCode, 2);
+  EXPECT_CONTAINS(zero.err, "/dev/zero is not a regular file");
+}
+
+TEST_F(HostileInput, AnObjBeyondTheTriangleCapIsRefused) {
+  std::string obj;
+  for (int i = 0; i < 3000; ++i) obj += "v " + std::to_string(i) + " 0 0\nv " + std::to_string(i) + " 1 0\nv " +
+                                        std::to_string(i) + " 0 1\n";
+  for (int i = 0; i < 3000; ++i)
+    obj += "f " + std::to_string(3 * i + 1) + " " + std::to_string(3 * i + 2) + " " + std::to_string(3 * i + 3) + "\n";
+  writeText(tmp_ / "big.obj", obj);
+  auto r = bounded({"composite", session().string(), "--object", (tmp_ / "big.obj").string(), "--out",
+                    (tmp_ / "o").string()});
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_CONTAINS(r.err, "more than 1024 triangles");
+}
+
+TEST_F(HostileInput, MarkerSizesOutOfAnyPrinterAreRefused) {
+  for (const char* out : {"m.svg", "m.png"}) {
+    auto r = bounded({"marker", "--id", "7", "--size-mm", "1e308", "--out", (tmp_ / out).string()});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_CONTAINS(r.err, "--size-mm 1e+308 is out of range [1, 10000]");
+  }
+}
+
+// --- 4. Say what happened ---------------------------------------------------
+
+TEST_F(HostileInput, CorruptPngsAndValuesAboveTheBitDepthAreFoundByInfo) {
+  {
+    const fs::path dir = session();
+    const std::string png = readText(dir / "frames/000001.png");
+    writeText(dir / "frames/000001.png", png.substr(0, png.size() / 2));  // the header is intact
+    auto r = bounded({"info", dir.string()});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_CONTAINS(r.out, "frame 1: " + (dir / "frames/000001.png").string() + ": corrupt PNG");
+    EXPECT_EQ(estimateStatus(dir, 1).first, "unreadable");
+    fs::remove_all(dir);
+  }
+  {
+    // 16-bit data with values above the declared 10 bits.
+    const fs::path dir = session();
+    std::string info = readText(dir / "session.json");
+    info = replaceFirst(replaceFirst(info, "\"bit_depth\": 8", "\"bit_depth\": 10"), "\"Mono8\"", "\"Mono10\"");
+    writeText(dir / "session.json", info);
+    for (int i = 0; i < 2; ++i) {
+      cv::Mat v(240, 320, CV_16UC1, cv::Scalar(i == 0 ? 4000 : 1000));
+      ASSERT_TRUE(writePngGray(dir / ("frames/00000" + std::to_string(i) + ".png"), v));
+    }
+    auto r = bounded({"info", dir.string()});
+    EXPECT_EQ(r.exitCode, 2);
+    EXPECT_CONTAINS(r.out, "unreadable 1 frame(s)");
+    EXPECT_CONTAINS(r.out, "holds the value 4000, above the 1023 of session.json's bit_depth 10");
+  }
+}
+
+TEST_F(HostileInput, ACutLastLineIsSaidByEveryVerb) {
+  const fs::path dir = session();
+  std::string lines = readText(dir / "frames.jsonl");
+  writeText(dir / "frames.jsonl", lines.substr(0, lines.size() - 20));
+  auto e = bounded({"estimate", dir.string()});
+  EXPECT_EQ(e.exitCode, 0) << e.err;
+  EXPECT_CONTAINS(e.err, "frames.jsonl line 2: cut short");
+  auto d = bounded({"diagnose", dir.string(), "--no-candidates"});
+  EXPECT_CONTAINS(d.err, "frames.jsonl line 2: cut short");
+}
+
+TEST_F(HostileInput, AnInterruptedSimulateLeavesASessionMarkedIncomplete) {
+  // simulate killed part way (SIGKILL: no handler runs): session.json says so.
+  std::string scene = "name: long\ncamera: {width: 640, height: 480, fx: 800, fy: 800, bit_depth: 8}\n"
+                      "marker: {size_m: 0.1, id: 7}\nframes:\n";
+  for (int i = 0; i < 200; ++i) scene += "  - {r_px: 2.0, l_px: 3.0, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6]}\n";
+  writeText(tmp_ / "long.yaml", scene);
+  auto r = test::runProgram({"timeout", "-s", "KILL", "1.5", BLURMATCH_BINARY, "simulate", "--scene",
+                             (tmp_ / "long.yaml").string(), "--out", (tmp_ / "killed").string(), "--jobs", "1"});
+  ASSERT_EQ(r.exitCode, 137) << "the simulation should still be running when killed: " << r.err;
+  auto info = bounded({"info", (tmp_ / "killed").string()});
+  EXPECT_EQ(info.exitCode, 2);
+  EXPECT_CONTAINS(info.out, "INCOMPLETE blurmatch.session/1 session");
+  auto e = bounded({"estimate", (tmp_ / "killed").string()});
+  EXPECT_CONTAINS(e.err, "the session is incomplete");
+}
+
+TEST_F(HostileInput, AReplayRendersOnlyWhatASceneCould) {
+  const fs::path dir = session();
+  writeText(dir / "session.json", replaceFirst(readText(dir / "session.json"), "\"full_well_e\": 10000.0",
+                                               "\"full_well_e\": -5.0"));
+  auto r = bounded({"simulate", "--replay", dir.string(), "--out", (tmp_ / "replay").string()});
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_CONTAINS(r.err, "session.json: hw_sim: noise.full_well_e: must be >= 1");
+}
+
+TEST_F(HostileInput, AnImplausibleCalibrationGivesAFrameStatusNotAPose) {
+  const fs::path dir = session();
+  std::string info = readText(dir / "session.json");
+  info = replaceFirst(replaceFirst(info, "\"fx\": 400.0", "\"fx\": 2.0"), "\"fy\": 400.0", "\"fy\": 2.0");
+  writeText(dir / "session.json", info);
+  auto [status, message] = estimateStatus(dir, 0);
+  EXPECT_EQ(status, "implausible_pose");
+  EXPECT_CONTAINS(message, "focal lengths");
+}
+
+}  // namespace
+}  // namespace blurmatch
