@@ -110,13 +110,16 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
 int runCaptureJob(std::string_view verb, CaptureJob& job, std::ostream& out) {
   auto report = acquisition::runCapture(job.camera, job.trigger.get(), *job.writer, job.options);
   if (!report) {
-    (void)job.writer->close();
+    (void)job.writer->abandon("the capture failed: " + report.status().message());
     return reportError(verb, report.status());
   }
   session::SessionInfo info = job.writer->info();
   info.extra["stream_stats"] = report->toJson();
   Status s = job.writer->updateInfo(info);
-  Status c = job.writer->close();
+  // A capture stopped by a camera or disk error keeps the frames it has, and says
+  // in session.json that it did not finish.
+  const Status& stopped = !report->writeError.isOk() ? report->writeError : report->cameraError;
+  Status c = stopped.isOk() ? job.writer->close() : job.writer->abandon("the capture stopped: " + stopped.message());
   out << job.writer->dir().string() << ": " << report->lines << " frames (" << report->ok << " ok, "
       << report->incomplete << " incomplete, " << report->missing << " missing, " << report->dropped << " dropped";
   if (report->otherStatus > 0) out << ", " << report->otherStatus << " with another status (timeout, ...: frames.jsonl)";

@@ -34,7 +34,7 @@ class CamerasVerb : public Verb {
       for (const auto& c : *cameras)
         out.push_back({{"device_id", c.deviceId}, {"vendor", c.vendor}, {"model", c.model}, {"serial", c.serial},
                        {"address", c.address}, {"protocol", c.protocol}});
-      std::cout << out.dump(2) << "\n";
+      std::cout << out.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
       return kExitOk;
     }
     if (cameras->empty()) {

@@ -121,7 +121,7 @@ class DiagnoseVerb : public Verb {
     }
     const auto j = estimation::diagnose::toJson(*result);
     if (!jsonOut_.empty()) {
-      const std::string text = j.dump(1) + "\n";
+      const std::string text = j.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
       if (jsonOut_ == "-") {
         std::cout << text;
       } else if (Status s = writeFileAtomic(jsonOut_, text); !s.isOk()) {

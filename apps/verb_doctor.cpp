@@ -52,7 +52,7 @@ class DoctorVerb : public Verb {
       report["opengl_error"] = gl.status().message();
     }
     if (json_) {
-      std::cout << report.dump(2) << "\n";
+      std::cout << report.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
       return kExitOk;
     }
     std::cout << "blurmatch doctor\n";

@@ -196,7 +196,7 @@ class EstimateVerb : public Verb {
     if (tty && !frames.empty()) std::fprintf(stderr, "\n");
 
     if (!jsonOut_.empty()) {
-      const std::string text = out.dump(1) + "\n";
+      const std::string text = out.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
       if (jsonOut_ == "-") {
         std::cout << text;
       } else if (Status s = writeFileAtomic(jsonOut_, text); !s.isOk()) {

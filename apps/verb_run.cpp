@@ -212,7 +212,7 @@ class RunVerb : public Verb {
         line["psf"] = {{"r_px", done.facts.blur.rPx}, {"l_px", done.facts.blur.lPx},
                        {"theta_rad", done.facts.blur.thetaRad}};
       if (!done.why.empty()) line["message"] = done.why;
-      liveLog << line.dump() << "\n" << std::flush;
+      liveLog << line.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n" << std::flush;
       if (!liveError.isOk()) {
         std::cerr << "blurmatch run: live view stopped: " << liveError.message() << " (the capture goes on)\n";
         window.reset();

@@ -118,6 +118,10 @@ class YamlChecker : public YAML::EventHandler {
   void OnDocumentEnd() override {}
   void OnNull(const YAML::Mark& mark, YAML::anchor_t anchor) override { leaf(mark, anchor, "~"); }
   void OnAlias(const YAML::Mark& mark, YAML::anchor_t anchor) override {
+    // An alias inside the node its anchor names makes a cycle: endless to walk.
+    for (const Level& l : levels_)
+      if (l.anchor && l.anchor == anchor)
+        throw YamlRefusal{mark.line + 1, "an alias (*name) inside the node its anchor (&name) names: a cycle"};
     auto it = anchorSize_.find(anchor);
     int64_t size = it == anchorSize_.end() ? 1 : it->second;
     child(mark, size, nullptr);

@@ -63,6 +63,13 @@ void convert(const YAML::Node& node, const std::string& path, json& out, std::ma
   }
 }
 
+// A value for a message: never throws (invalid UTF-8 is replaced), and short.
+std::string shown(const json& v) {
+  std::string text = v.dump(-1, ' ', false, json::error_handler_t::replace);
+  if (text.size() > 80) text = text.substr(0, 77) + "...";
+  return text;
+}
+
 std::string fmt(double v) {
   std::ostringstream s;
   s << v;
@@ -127,7 +134,7 @@ Expected<std::optional<double>> KeyTree::optionalNumber(const json& obj, const s
   const std::string p = join(path, key);
   if (!obj.contains(key) || obj[key].is_null()) return std::optional<double>{};
   const json& v = obj[key];
-  if (!v.is_number()) return error(p, "must be a number (got " + v.dump() + ")");
+  if (!v.is_number()) return error(p, "must be a number (got " + shown(v) + ")");
   const double d = v.get<double>();
   if (!std::isfinite(d)) return error(p, "must be finite");
   if (r.loOpen ? !(d > r.lo) : !(d >= r.lo)) return error(p, std::string("must be ") + (r.loOpen ? "> " : ">= ") + fmt(r.lo) + " (got " + fmt(d) + ")");
@@ -151,7 +158,7 @@ Expected<int64_t> KeyTree::integer(const json& obj, const std::string& path, con
     return error(p, "missing (an integer is required)");
   }
   const json& v = obj[key];
-  if (!v.is_number_integer()) return error(p, "must be an integer (got " + v.dump() + ")");
+  if (!v.is_number_integer()) return error(p, "must be an integer (got " + shown(v) + ")");
   const int64_t i = v.get<int64_t>();
   if (i < lo || i > hi)
     return error(p, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "] (got " + std::to_string(i) + ")");
@@ -160,7 +167,7 @@ Expected<int64_t> KeyTree::integer(const json& obj, const std::string& path, con
 
 Expected<bool> KeyTree::boolean(const json& obj, const std::string& path, const std::string& key, bool fallback) const {
   if (!obj.contains(key) || obj[key].is_null()) return fallback;
-  if (!obj[key].is_boolean()) return error(join(path, key), "must be true or false (got " + obj[key].dump() + ")");
+  if (!obj[key].is_boolean()) return error(join(path, key), "must be true or false (got " + shown(obj[key]) + ")");
   return obj[key].get<bool>();
 }
 
@@ -170,7 +177,7 @@ Expected<std::string> KeyTree::string(const json& obj, const std::string& path, 
     if (fallback) return *fallback;
     return error(join(path, key), "missing (a string is required)");
   }
-  if (!obj[key].is_string()) return error(join(path, key), "must be a string (got " + obj[key].dump() + ")");
+  if (!obj[key].is_string()) return error(join(path, key), "must be a string (got " + shown(obj[key]) + ")");
   return obj[key].get<std::string>();
 }
 
@@ -182,11 +189,11 @@ Expected<std::vector<double>> KeyTree::vector(const json& obj, const std::string
     return error(p, "missing (a list of " + std::to_string(n) + " numbers is required)");
   }
   const json& v = obj[key];
-  if (!v.is_array() || v.size() != n) return error(p, "must be a list of " + std::to_string(n) + " numbers (got " + v.dump() + ")");
+  if (!v.is_array() || v.size() != n) return error(p, "must be a list of " + std::to_string(n) + " numbers (got " + shown(v) + ")");
   std::vector<double> out;
   for (size_t i = 0; i < n; ++i) {
     if (!v[i].is_number() || !std::isfinite(v[i].get<double>()))
-      return error(p + "[" + std::to_string(i) + "]", "must be a finite number (got " + v[i].dump() + ")");
+      return error(p + "[" + std::to_string(i) + "]", "must be a finite number (got " + shown(v[i]) + ")");
     out.push_back(v[i].get<double>());
   }
   return out;

@@ -20,6 +20,8 @@ PACKAGES=(
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libpng-dev libcairo2-dev
   # tests and benchmarks
   googletest libgtest-dev libgmock-dev libbenchmark-dev libapriltag-dev
+  # fuzzing (scripts/fuzz.sh): clang with libFuzzer
+  clang libclang-rt-14-dev
   chromium
 )
 

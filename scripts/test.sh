@@ -3,10 +3,12 @@
 # release tree (build/) and runs every test (unit, integration, hardware: the
 # hardware tests report "skipped" where there is no rig) under a virtual X
 # display; meanwhile builds the unit tests with AddressSanitizer + UBSan
-# (build-asan/, at the lowest priority), then runs them.
+# (build-asan/, at the lowest priority) and the libFuzzer harnesses (build-fuzz/),
+# then runs the unit tests under the sanitizers and each fuzzer for 10 s.
 #
 #   scripts/test.sh              everything
-#   SKIP_SANITIZERS=1 scripts/test.sh
+#   SKIP_SANITIZERS=1 scripts/test.sh   (no sanitizer build, no fuzzing)
+#   SKIP_FUZZ=1 scripts/test.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
@@ -38,8 +40,10 @@ if [[ -z "${SKIP_SANITIZERS:-}" ]]; then
       -DBLURMATCH_SANITIZE=ON -DBLURMATCH_BUILD_BENCH=OFF >/dev/null
   fi
   targets=$(cmake --build build-asan --target help | sed -n 's/^\(unit_test_[A-Za-z0-9_]*\):.*/\1/p' | tr '\n' ' ')
-  echo "test: building the sanitizer unit tests in the background (build-asan/build.log)"
-  nice -n 19 ninja -C build-asan -j "$(nproc)" $targets >build-asan/build.log 2>&1 &
+  echo "test: building the sanitizer unit tests and the fuzzers in the background (build-asan/build.log, build-fuzz/build.log)"
+  # The fuzz harnesses (clang, build-fuzz/) are built after them, in the same background job.
+  ( nice -n 19 ninja -C build-asan -j "$(nproc)" $targets >build-asan/build.log 2>&1 &&
+    { [[ -n "${SKIP_FUZZ:-}" ]] || nice -n 19 scripts/fuzz.sh --build >build-asan/fuzz-build.log 2>&1; } ) &
   asan_pid=$!
   trap '[[ -n "$asan_pid" ]] && kill "$asan_pid" 2>/dev/null || true' EXIT
 fi
@@ -60,5 +64,11 @@ if [[ -n "$asan_pid" ]]; then
   tail -n 1 build-asan/build.log
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan -L unit --output-on-failure -j 2 --timeout 900
+  if [[ -z "${SKIP_FUZZ:-}" ]]; then
+    # Every reader of outside input under libFuzzer, ASan and UBSan; a crash fails
+    # the run with its input saved in build-fuzz/artifacts/ (docs/input-limits.md).
+    echo "test: fuzzing each reader for ${FUZZ_SECONDS:-10} s (scripts/fuzz.sh)"
+    FUZZ_SECONDS=${FUZZ_SECONDS:-10} scripts/fuzz.sh
+  fi
 fi
 echo "test: all passed in $(( $(date +%s) - start )) s"

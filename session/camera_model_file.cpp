@@ -31,7 +31,7 @@ std::string list(const std::vector<double>& v) {
 }
 
 // A YAML string that stays one plain scalar (quoted, JSON escapes).
-std::string quoted(const std::string& s) { return nlohmann::json(s).dump(); }
+std::string quoted(const std::string& s) { return nlohmann::json(s).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace); }
 
 // A flow mapping of an nlohmann object of numbers or lists of numbers.
 std::string flow(const nlohmann::ordered_json& j) {
@@ -246,7 +246,7 @@ Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::s
     if (!j["model"].is_array()) return invalidArgument(source + ": model: expected a list of effect names");
     for (const auto& n : j["model"]) {
       if (!n.is_string() || !vocab::Vocabulary::instance().find(n.get<std::string>()))
-        return invalidArgument(source + ": model: " + n.dump() + " is not an effect of the vocabulary");
+        return invalidArgument(source + ": model: " + n.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + " is not an effect of the vocabulary");
       m.model.push_back(n.get<std::string>());
     }
   }

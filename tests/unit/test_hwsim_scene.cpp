@@ -64,6 +64,10 @@ TEST(HwSimScene, BadScenesNameTheKeyAndLine) {
   expectError(kBase + frame(", effects: {defocus_gradient: {}}"), "defocus_gradient.focus_m");
   expectError(kBase, "exactly one of");
   expectError("camera: [1, 2\n", "YAML syntax error");
+  // Found by fuzz_scene: a value that is not UTF-8 is shown in the message, not thrown.
+  expectError("camera: {width: 640, height: 480, fx: 800, distortion: [\xff\xff, 0, 0, 0, 0]}\n"
+              "marker: {size_m: 0.1}\n" + frame(""),
+              "camera.distortion[0]", "must be a finite number");
 }
 
 TEST(HwSimScene, LinearTrajectoryGivesTheCentresImageMotion) {
