@@ -32,7 +32,7 @@ class SimCameraVerb : public Verb {
     cmd.add_option("--pattern", pattern_, "Serve a WxH test pattern instead of a scene, e.g. 1024x768");
     cmd.add_option("--address", options_.address, "IPv4 address to serve on")->capture_default_str();
     cmd.add_option("--serial", options_.serial, "Serial number (device ID Blurmatch-SimCam-SERIAL)")->capture_default_str();
-    cmd.add_option("--trigger-poll-hz", options_.triggerPollHz, "Software-trigger poll rate (>= 1000)")->capture_default_str();
+    cmd.add_option("--trigger-poll-hz", options_.triggerPollHz, "How often the engine looks for a trigger, 200..20000 Hz (a trigger waits at most one period; faster polls stall Aravis' engine more often)")->capture_default_str();
     cmd.add_option("--lost-packets", options_.lostPacketRatio, "Ratio of GVSP packets dropped on purpose (0..1)");
     cmd.add_flag("--no-noise", noNoise_, "Render the scene without sensor noise");
     cmd.add_flag("--prerender", prerender_, "Render every frame at the native exposure before serving");
@@ -74,7 +74,7 @@ class SimCameraVerb : public Verb {
     while (!stopRequested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     auto st = (*cam)->stats();
     std::cout << "served " << st.framesServed << " frames, " << st.triggersAccepted << " triggers ("
-              << st.triggersOverrun << " overrun), " << st.renders << " renders" << std::endl;
+              << st.triggersOverrun << " overrun, at most " << st.triggersQueuedMax << " queued), " << st.renders << " renders" << std::endl;
     return kExitOk;
   }
 

@@ -38,6 +38,7 @@ constexpr guint32 kRegEngineTriggerSource = ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOU
 constexpr guint32 kRegTriggerActivation = ARV_FAKE_CAMERA_REGISTER_TRIGGER_ACTIVATION;
 constexpr guint32 kRegEngineTriggerSoftware = ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOFTWARE;
 constexpr guint32 kRegGainCentiDb = ARV_FAKE_CAMERA_REGISTER_GAIN_RAW;
+constexpr guint32 kRegAcquisition = ARV_FAKE_CAMERA_REGISTER_ACQUISITION;  // 1 while acquiring
 constexpr guint32 kRegTriggerSource = 0x400;    // 1 = Line1, 2 = Software
 constexpr guint32 kRegTriggerSoftware = 0x404;  // our TriggerSoftware command
 constexpr guint32 kSourceLine1 = 1, kSourceSoftware = 2;
@@ -80,8 +81,8 @@ Status checkServableAddress(const std::string& address) {
 Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSource> source,
                                                       const SimCameraOptions& options) {
   if (!source) return internalError("SimCamera::start without a frame source");
-  if (options.triggerPollHz < 1000)
-    return invalidArgument("trigger poll " + std::to_string(options.triggerPollHz) + " Hz: at least 1000 Hz");
+  if (options.triggerPollHz < 200 || options.triggerPollHz > 20000)
+    return invalidArgument("trigger poll " + std::to_string(options.triggerPollHz) + " Hz: 200 to 20000 Hz");
   BM_RETURN_IF_ERROR(checkServableAddress(options.address));
   std::unique_ptr<SimCamera> self(new SimCamera());
   self->options_ = options;
@@ -140,6 +141,12 @@ Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSourc
       [](ArvBuffer* b, void* d, guint32 e, guint32 g, ArvPixelFormat f) { SimCamera::fill(b, d, e, g, f); },
       self.get());
 
+  if (options.triggerQueue > 0) {
+    self->queueCapacity_ = static_cast<size_t>(options.triggerQueue);
+  } else {
+    const size_t frameBytes = static_cast<size_t>(src.width()) * src.height() * (src.bitDepth() > 8 ? 2 : 1);
+    self->queueCapacity_ = std::max<size_t>(2, (size_t(64) << 20) / std::max<size_t>(frameBytes, 1));
+  }
   self->running_ = true;
   self->wireThread_ = std::thread([p = self.get()] { p->wireLoop(); });
   BM_LOG(Sim, Info) << "simulated camera " << self->deviceId() << " on " << options.address << " serving "
@@ -165,6 +172,7 @@ SimCameraStats SimCamera::stats() const {
   s.edgesReceived = edges_;
   s.triggersAccepted = accepted_;
   s.triggersOverrun = overrun_;
+  s.triggersQueuedMax = queuedMax_;
   s.framesUntriggered = untriggered_;
   s.renders = cache_ ? cache_->renders() : 0;
   s.serveErrors = serveErrors_;
@@ -185,20 +193,38 @@ int64_t realtimeNs() {
 }  // namespace
 
 // The Line1 input and the TriggerSoftware command, applied to the engine.
-// The engine's trigger register is set only when it is clear, and each time
-// it is set one entry is armed: the engine clears it when it starts a frame,
-// and that frame (fill) takes the oldest entry.
+// Each accepted edge is latched (its time is the start of exposure) into the
+// camera's trigger queue; the queue's oldest is handed to the engine whenever its
+// trigger register is clear, and each hand-over arms one entry that the engine's
+// next frame (fill) takes. A trigger that finds the queue full is an overrun.
 void SimCamera::wireLoop() {
   pollfd p{wireFd_, POLLIN, 0};
-  auto arm = [this](int64_t edgeIndex, int64_t atNs) {
-    if (reg(fakeCamera_, kRegEngineTriggerSoftware) == 1) {
-      ++overrun_;  // the previous trigger has not started its frame: ignored
+  auto latch = [this](int64_t edgeIndex, int64_t atNs) {
+    if (pending_.size() >= queueCapacity_) {
+      ++overrun_;  // every frame of the camera's memory is taken: ignored, as a real camera does
       return;
     }
+    pending_.push_back({edgeIndex, atNs});
+    if (static_cast<int64_t>(pending_.size()) > queuedMax_) queuedMax_ = static_cast<int64_t>(pending_.size());
+  };
+  auto dispatch = [this] {
+    // AcquisitionStop (or trigger mode off) discards what is waiting, as a camera
+    // does: the next acquisition starts with no frame of an old trigger.
+    if (reg(fakeCamera_, kRegTriggerMode) != 1 || reg(fakeCamera_, kRegAcquisition) == 0) {
+      if (!pending_.empty() || reg(fakeCamera_, kRegEngineTriggerSoftware) == 1) {
+        pending_.clear();
+        setReg(fakeCamera_, kRegEngineTriggerSoftware, 0);
+        std::lock_guard<std::mutex> lock(armedMutex_);
+        armed_.clear();
+      }
+      return;
+    }
+    if (pending_.empty() || reg(fakeCamera_, kRegEngineTriggerSoftware) == 1) return;
     {
       std::lock_guard<std::mutex> lock(armedMutex_);
-      armed_.push_back({edgeIndex, atNs});
+      armed_.push_back(pending_.front());
     }
+    pending_.pop_front();
     setReg(fakeCamera_, kRegEngineTriggerSoftware, 1);
     ++accepted_;
   };
@@ -207,21 +233,23 @@ void SimCamera::wireLoop() {
     if (reg(fakeCamera_, kRegTriggerSoftware) == 1) {
       setReg(fakeCamera_, kRegTriggerSoftware, 0);
       if (reg(fakeCamera_, kRegTriggerMode) == 1 && reg(fakeCamera_, kRegTriggerSource) == kSourceSoftware)
-        arm(-1, realtimeNs());
+        latch(-1, realtimeNs());
     }
-    if (n <= 0) continue;
-    unsigned char d[64];
-    ssize_t got;
-    while ((got = ::recv(wireFd_, d, sizeof d, MSG_DONTWAIT)) > 0) {
-      auto edge = decodeWireEdge(d, got);
-      if (!edge || edge->line != 1) continue;
-      ++edges_;
-      bool wantRising = reg(fakeCamera_, kRegTriggerActivation) == 0;
-      if (edge->rising != wantRising) continue;
-      if (reg(fakeCamera_, kRegTriggerMode) != 1 || reg(fakeCamera_, kRegTriggerSource) != kSourceLine1) continue;
-      // Latched at the instant of the edge, as trigger hardware does.
-      arm(edge->index, edge->timestampNs);
+    if (n > 0) {
+      unsigned char d[64];
+      ssize_t got;
+      while ((got = ::recv(wireFd_, d, sizeof d, MSG_DONTWAIT)) > 0) {
+        auto edge = decodeWireEdge(d, got);
+        if (!edge || edge->line != 1) continue;
+        ++edges_;
+        bool wantRising = reg(fakeCamera_, kRegTriggerActivation) == 0;
+        if (edge->rising != wantRising) continue;
+        if (reg(fakeCamera_, kRegTriggerMode) != 1 || reg(fakeCamera_, kRegTriggerSource) != kSourceLine1) continue;
+        // Latched at the instant of the edge, as trigger hardware does.
+        latch(edge->index, edge->timestampNs);
+      }
     }
+    dispatch();
   }
 }
 

@@ -40,10 +40,14 @@ namespace blurmatch::hwsim {
 struct SimCameraOptions {
   std::string address = "127.0.0.2";
   std::string serial = "SIM01";   // device ID "Blurmatch-SimCam-<serial>"
-  double triggerPollHz = 2000;    // the fake engine's software-trigger poll (>= 1000)
+  double triggerPollHz = 500;     // the fake engine's software-trigger poll, 200..20000 (see wireLoop)
   double frameRateHz = 30;        // initial free-run rate
   double lostPacketRatio = 0;     // GVSP packets dropped on purpose (0..1)
   int wirePort = 0;               // 0: kTriggerWirePort
+  // Triggers the camera holds between the edge and the start of its frame, as a
+  // real camera's frame memory does (0: as many frames as 64 MiB holds, at least
+  // 2). A trigger that finds them all taken is an overrun: ignored and counted.
+  int triggerQueue = 0;
   // Exposures to render every frame at before serving (the renderer is slow;
   // an exposure first asked for while streaming stalls the stream once).
   std::vector<double> prerenderExposuresUs;
@@ -53,7 +57,8 @@ struct SimCameraStats {
   int64_t framesServed = 0;
   int64_t edgesReceived = 0;      // wire datagrams on Line1
   int64_t triggersAccepted = 0;   // edges (and TriggerSoftware commands) that armed a frame
-  int64_t triggersOverrun = 0;    // edges ignored: the previous trigger had not yet started its frame
+  int64_t triggersOverrun = 0;    // edges ignored: the camera's trigger queue was full
+  int64_t triggersQueuedMax = 0;  // the most triggers waiting for their frame at once
   int64_t framesUntriggered = 0;  // frames no trigger armed (free run)
   int64_t renders = 0;            // frames rendered into the cache
   int64_t serveErrors = 0;        // frames served black because rendering failed
@@ -93,6 +98,7 @@ class SimCamera {
   std::thread wireThread_;
   std::atomic<bool> running_{false};
   std::atomic<int64_t> served_{0}, edges_{0}, accepted_{0}, overrun_{0}, untriggered_{0}, serveErrors_{0};
+  std::atomic<int64_t> queuedMax_{0};
   // Triggers armed and not yet served, oldest first: one per time the engine's
   // trigger went from clear to set, so that each engine frame takes its own.
   struct Armed {
@@ -101,6 +107,13 @@ class SimCamera {
   };
   mutable std::mutex armedMutex_;
   std::deque<Armed> armed_;
+  // Triggers latched and waiting for the engine (wire thread only): Aravis' fake
+  // engine polls its trigger register and at times sleeps 100 ms between polls
+  // (an unsigned underflow in its wait when it wakes late), so a trigger is held
+  // here and handed to the engine when its register is clear, never dropped
+  // while the queue has room.
+  std::deque<Armed> pending_;
+  size_t queueCapacity_ = 2;
   std::vector<int64_t> servedTriggers_;
 };
 

@@ -22,25 +22,6 @@
 namespace blurmatch {
 namespace test {
 
-bool waitForCamera(const std::string& address, double timeoutS) {
-  // GVCP discovery straight to the address (what Aravis does), every 100 ms.
-  auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeoutS);
-  while (std::chrono::steady_clock::now() < until) {
-    int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
-    sockaddr_in to{};
-    to.sin_family = AF_INET;
-    to.sin_port = htons(3956);
-    inet_pton(AF_INET, address.c_str(), &to.sin_addr);
-    unsigned char cmd[8] = {0x42, 0x11, 0x00, 0x02, 0x00, 0x00, 0x00, 0x01};
-    ::sendto(fd, cmd, sizeof cmd, 0, reinterpret_cast<sockaddr*>(&to), sizeof to);
-    pollfd p{fd, POLLIN, 0};
-    bool ok = ::poll(&p, 1, 100) > 0;
-    ::close(fd);
-    if (ok) return true;
-  }
-  return false;
-}
-
 }  // namespace test
 namespace {
 

@@ -1,0 +1,54 @@
+// Every trigger answered (issue 19): triggered captures of 300 triggers at
+// 1024x768 Mono8 from our simulated camera through Aravis on loopback, at the rig
+// template's 30 Hz and at 100 Hz, five runs in a row on one camera: every trigger
+// matched to its frame, none missing, and no frame of one run's triggers leaking
+// into the next.
+#include <cstdio>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "session/session.h"
+#include "tests/integration/test_capture_support.h"
+
+namespace blurmatch {
+namespace {
+
+void captureEveryTrigger(const std::string& address, const std::string& serial, double rateHz) {
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "1024x768", "--address", address, "--serial", serial});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  test::TempDir dir;
+  const std::string rate = std::to_string(static_cast<int>(rateHz));
+  test::writeText(dir / "rig.yaml", "camera:\n  device_id: Blurmatch-SimCam-" + serial +
+                                        "\n  width: 1024\n  height: 768\n  exposure_us: 2000\n  frame_rate_hz: " + rate +
+                                        "\n  trigger: {mode: on, source: Line1}\n"
+                                        "trigger: {backend: sim, rate_hz: " + rate + ", pulse_width_us: 100}\n");
+  for (int run = 0; run < 5; ++run) {
+    SCOPED_TRACE("run " + std::to_string(run) + " at " + rate + " Hz");
+    const auto out = dir / ("s" + std::to_string(run));
+    auto r = test::runBlurmatch({"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "300", "--out", out.string()});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    std::printf("%.0f Hz, run %d: %s", rateHz, run, r.out.c_str());
+    EXPECT_NE(r.out.find("300 frames (300 ok, 0 incomplete, 0 missing, 0 dropped)"), std::string::npos) << r.out;
+    auto s = session::SessionReader::open(out);
+    ASSERT_TRUE(s) << s.status().toString();
+    ASSERT_EQ(s->frames().size(), 300u);
+    for (size_t i = 0; i < 300; ++i) {
+      const auto& f = s->frames()[i];
+      EXPECT_EQ(f.status, "ok") << "frame " << i;
+      // The i-th trigger of this run, not one left over from the run before.
+      ASSERT_TRUE(f.triggerIndex) << "frame " << i;
+      EXPECT_EQ(*f.triggerIndex, static_cast<int64_t>(i)) << "frame " << i;
+    }
+  }
+}
+
+TEST(TriggerRate, EveryTriggerAt30HzIsAnsweredInFiveRunsInARow) { captureEveryTrigger("127.0.0.51", "RATE30", 30); }
+
+TEST(TriggerRate, EveryTriggerAt100HzIsAnsweredInFiveRunsInARow) { captureEveryTrigger("127.0.0.52", "RATE100", 100); }
+
+}  // namespace
+}  // namespace blurmatch
