@@ -132,6 +132,37 @@ int runCaptureJob(std::string_view verb, CaptureJob& job, std::ostream& out) {
                                                               std::to_string(report->lines) + " frames"));
   if (!s) return reportError(verb, s);
   if (!c) return reportError(verb, c);
+  // Nothing silent: a capture that recorded nothing usable fails, with the likely cause.
+  const std::string source = job.writer->info().source;
+  const bool simTrigger = job.rig && job.rig->trigger.backend == TriggerBackend::kSim;
+  const bool simCamera = source.find("Blurmatch-SimCam-") != std::string::npos;
+  if (job.trigger && report->triggersFired > 0 && report->triggersMatched == 0) {
+    std::string cause = simTrigger && !simCamera
+                            ? "trigger.backend is sim, which fires only blurmatch's simulated camera, and this camera "
+                              "is not one: use backend gpiod (the rig's GPIO line wired to the camera's trigger input)"
+                            : "the camera did not answer the trigger line: is the GPIO line wired to the camera's " +
+                                  job.rig->camera.trigger.source + " input, and does that line fire (blurmatch doctor)?";
+    return reportError(verb, Status(StatusCode::kUnavailable,
+                                    "none of " + std::to_string(report->triggersFired) +
+                                        " triggers was answered by a frame: " + cause));
+  }
+  if (report->ok == 0) {
+    std::string cause =
+        report->lines == 0
+            ? (job.trigger || (job.rig && job.rig->camera.trigger.enabled)
+                   ? "no frame came: the camera waits for a trigger nobody sends (camera.trigger.mode on without a "
+                     "trigger backend?)"
+                   : "no frame came: no packet reached this host (socket buffers: blurmatch doctor; MTU against the "
+                     "packet size; a firewall on UDP; another host holding the camera's control channel)")
+            : "no frame came whole: every frame lost packets (socket buffers and MTU: blurmatch doctor)";
+    return reportError(verb, Status(StatusCode::kUnavailable, "the capture recorded no ok frame: " + cause));
+  }
+  const int64_t lost = report->lines - report->ok;
+  if (lost > 0) {
+    out << "completed with losses: " << lost << " of " << report->lines
+        << " frames not ok (frames.jsonl has each one's status); exit status " << kExitLosses << "\n";
+    return kExitLosses;
+  }
   return kExitOk;
 }
 

@@ -65,7 +65,8 @@ int runCommandLine(const std::vector<std::string>& args) {
   app.require_subcommand(1);
   app.set_version_flag("--version", std::string("blurmatch 0.1.0"));
   app.footer("Run `blurmatch <verb> --help` for a verb's options.\n"
-             "Exit codes: 0 success, 1 the work failed, 2 bad usage or bad input.");
+             "Exit codes: 0 success, 1 the work failed, 2 bad usage or bad input, 3 (capture, run) the\n"
+             "session is complete but lost frames or triggers (its last line says how many).");
 
   auto verbs = makeAllVerbs();
   Verb* chosen = nullptr;

@@ -22,6 +22,9 @@ namespace blurmatch::app {
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailed = 1;
 inline constexpr int kExitUsage = 2;
+// capture and run: the session is complete and valid, but a frame or a trigger
+// was lost (missing, incomplete, dropped, timeout): the last line says how many.
+inline constexpr int kExitLosses = 3;
 
 class Verb {
  public:

@@ -165,6 +165,11 @@ class DemoVerb : public Verb {
     std::cout << "\n" << std::flush;
     int rc = runCommandLine(args);
     std::cout << std::flush;
+    if (rc == kExitLosses) {
+      // A complete, valid session that lost frames: the demo goes on with it, and says so.
+      std::cout << "  (the session is complete but lost frames: see its frames.jsonl)\n";
+      return kExitOk;
+    }
     if (rc != kExitOk)
       std::cerr << "blurmatch demo: error: step `blurmatch " << args.front() << "` failed (exit " << rc
                 << "); the products so far are in " << out_.string() << "\n";

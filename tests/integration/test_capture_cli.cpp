@@ -156,7 +156,8 @@ TEST(CaptureCli, ReconnectResumesWhenTheCameraComesBack) {
                                "--out", (dir / "s").string()});
   chaos.join();
   ASSERT_TRUE(restarted);
-  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(r.exitCode, 3) << "complete, with the triggers of the outage lost: " << r.err;
+  EXPECT_NE(r.out.find("completed with losses: "), std::string::npos) << r.out;
   auto s = session::SessionReader::open(dir / "s", {true});
   ASSERT_TRUE(s.hasValue()) << s.status().message();
   const auto& stats = s->info().extra["stream_stats"];
@@ -224,7 +225,7 @@ TEST(CaptureCli, DroppedPacketsAreAccountedFrameByFrame) {
                   "  frame_rate_hz: 50\n  trigger: {mode: off}\ntrigger: {backend: none}\n");
   auto r = test::runBlurmatch({"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "200", "--out",
                                (dir / "s").string()});
-  ASSERT_EQ(r.exitCode, 0) << r.err;
+  ASSERT_EQ(r.exitCode, 3) << "frames lost packets: completed with losses. " << r.err;
   auto s = session::SessionReader::open(dir / "s", {true});
   ASSERT_TRUE(s.hasValue()) << s.status().message();
   ASSERT_EQ(s->frames().size(), 200u);
@@ -286,6 +287,40 @@ TEST(CaptureCli, DroppedPacketsAreAccountedFrameByFrame) {
   EXPECT_GE(st["timeouts"].get<int64_t>(), timeout) << st.dump();
   EXPECT_GT(st["missing_packets"].get<int64_t>(), 0);
   EXPECT_GT(st["resend_requests"].get<int64_t>(), 0) << "packet resend is enabled (the fake cannot answer it)";
+}
+
+}  // namespace
+}  // namespace blurmatch
+
+namespace blurmatch {
+namespace {
+
+// Nothing silent (issue 19): the rig template's simulated trigger wired to a real
+// camera (here the stock fake, waiting on Line0) records no frame; capture exits 1
+// naming the cause instead of 0 with "0 matched".
+TEST(CaptureCli, ASimulatedTriggerOnARealCameraFailsWithItsCause) {
+  if (!test::programExists("arv-fake-gv-camera-0.8")) GTEST_SKIP() << "arv-fake-gv-camera-0.8 not installed (aravis-tools)";
+  const std::string address = "127.0.0.53";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child fake({"arv-fake-gv-camera-0.8", "-i", address, "-s", "GV53"});
+  ASSERT_TRUE(fake.started());
+  ASSERT_TRUE(test::waitForCamera(address, 5));
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml", "camera:\n  device_id: Aravis-Fake-GV53\n  width: 512\n  height: 512\n"
+                                    "  trigger: {mode: on, source: Line0}\ntrigger: {backend: sim, rate_hz: 30}\n");
+  auto r = test::runBlurmatch({"capture", "--rig", (dir / "rig.yaml").string(), "--duration", "2", "--out",
+                               (dir / "s").string()});
+  EXPECT_EQ(r.exitCode, 1) << r.out << r.err;
+  EXPECT_NE(r.err.find("triggers was answered by a frame: trigger.backend is sim, which fires only blurmatch's "
+                       "simulated camera"),
+            std::string::npos)
+      << r.err;
+  // The session stays, valid, with every trigger's line.
+  auto s = session::SessionReader::open(dir / "s");
+  ASSERT_TRUE(s.hasValue()) << s.status().message();
+  EXPECT_GT(s->frames().size(), 30u);
+  for (const auto& f : s->frames()) EXPECT_EQ(f.status, "missing");
 }
 
 }  // namespace
