@@ -5,6 +5,8 @@
 #include "acquisition/calibration.h"
 #include "apps/verb.h"
 
+#include <nlohmann/json.hpp>
+
 namespace blurmatch::app {
 namespace {
 
@@ -51,7 +53,14 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
   const auto& rig = job.rig;
   std::string deviceId = !args.deviceId.empty() ? args.deviceId : rig ? rig->camera.deviceId : "";
   std::optional<acquisition::CameraRequest> request;
-  if (rig) request = requestFrom(rig->camera);
+  if (rig) {
+    request = requestFrom(rig->camera);
+  } else {
+    // Free run with the camera's own image settings, but never its trigger state:
+    // a camera left in TriggerMode On by an earlier capture would wait forever.
+    request = acquisition::CameraRequest{};
+    request->trigger = acquisition::CameraRequest::Trigger{};  // enabled = false: TriggerMode Off
+  }
 
   BM_ASSIGN_OR_RETURN(job.camera, openConfigured(deviceId, request));
   deviceId = job.camera->identity().deviceId;  // reopen the same camera
@@ -81,6 +90,23 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
                                {"serial", id.serial}, {"address", id.address}, {"triggered", settings.triggered},
                                {"trigger_source", settings.triggerSource}};
   if (settings.exposureUs) info.extra["acquisition"]["exposure_us"] = *settings.exposureUs;
+  // What the camera runs with, read back after configuring it: what a later
+  // reader can trust, whatever the rig file asked for.
+  nlohmann::json readBack = {{"pixel_format", settings.pixelFormat},
+                             {"bit_depth", settings.bitDepth},
+                             {"width", settings.width},
+                             {"height", settings.height},
+                             {"offset_x", settings.offsetX},
+                             {"offset_y", settings.offsetY},
+                             {"trigger_mode", settings.triggered ? "On" : "Off"},
+                             {"trigger_source", settings.triggerSource},
+                             {"trigger_activation", settings.triggerActivation},
+                             {"acquisition_mode", "Continuous"},
+                             {"chunk_exposure", settings.chunkExposure}};
+  readBack["exposure_us"] = settings.exposureUs ? nlohmann::json(*settings.exposureUs) : nlohmann::json();
+  readBack["gain_db"] = settings.gainDb ? nlohmann::json(*settings.gainDb) : nlohmann::json();
+  readBack["frame_rate_hz"] = settings.frameRateHz ? nlohmann::json(*settings.frameRateHz) : nlohmann::json();
+  info.extra["acquisition"]["read_back"] = readBack;
 
   if (rig && settings.triggered && rig->trigger.backend != TriggerBackend::kNone) {
     acquisition::TriggerOptions t;

@@ -50,5 +50,34 @@ TEST(TriggerRate, EveryTriggerAt30HzIsAnsweredInFiveRunsInARow) { captureEveryTr
 
 TEST(TriggerRate, EveryTriggerAt100HzIsAnsweredInFiveRunsInARow) { captureEveryTrigger("127.0.0.52", "RATE100", 100); }
 
+// No inherited camera state: a plain free-run capture right after a triggered one
+// (the camera left in TriggerMode On) records frames, sets TriggerMode Off, and
+// session.json holds what the camera was read back to run with.
+TEST(TriggerRate, AFreeRunCaptureRightAfterATriggeredOneRecords) {
+  const std::string address = "127.0.0.54";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "320x240", "--address", address, "--serial", "FREE54"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml", "camera:\n  device_id: Blurmatch-SimCam-FREE54\n  width: 320\n  height: 240\n"
+                                    "  trigger: {mode: on, source: Line1}\ntrigger: {backend: sim, rate_hz: 30}\n");
+  auto triggered = test::runBlurmatch({"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "20", "--out",
+                                       (dir / "t").string()});
+  ASSERT_EQ(triggered.exitCode, 0) << triggered.err;
+  auto freeRun = test::runProgram({"timeout", "-s", "KILL", "30", BLURMATCH_BINARY, "capture", "--camera",
+                                   "Blurmatch-SimCam-FREE54", "--frames", "20", "--out", (dir / "f").string()});
+  ASSERT_EQ(freeRun.exitCode, 0) << freeRun.out << freeRun.err;
+  EXPECT_NE(freeRun.out.find("20 frames (20 ok"), std::string::npos) << freeRun.out;
+  auto s = session::SessionReader::open(dir / "f");
+  ASSERT_TRUE(s) << s.status().toString();
+  const auto& readBack = s->info().extra["acquisition"]["read_back"];
+  EXPECT_EQ(readBack["trigger_mode"], "Off") << readBack.dump();
+  EXPECT_EQ(readBack["width"], 320);
+  EXPECT_EQ(readBack["pixel_format"], "Mono8");
+  EXPECT_TRUE(readBack["exposure_us"].is_number()) << readBack.dump();
+}
+
 }  // namespace
 }  // namespace blurmatch
