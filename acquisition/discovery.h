@@ -35,6 +35,10 @@ Expected<std::vector<CameraDescriptor>> listCameras(const DiscoveryOptions& opti
 // The Aravis library version this binary runs with, e.g. "0.8.26".
 std::string aravisVersion();
 
+// The receive buffer a GigE Vision stream asks the kernel for (SO_RCVBUF): a
+// frame or two of 1024x768 in flight. The kernel grants at most net.core.rmem_max.
+inline constexpr int kStreamSocketBufferBytes = 8 << 20;
+
 struct GpioChipInfo {
   std::string path;   // /dev/gpiochipN
   std::string name;   // the kernel's chip name

@@ -1,5 +1,13 @@
 // blurmatch doctor: which optional parts of a rig this machine has, found at run time.
+#include <arpa/inet.h>
+#include <ifaddrs.h>
+#include <netinet/in.h>
+
+#include <fstream>
 #include <iostream>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core/version.hpp>
@@ -11,6 +19,74 @@
 namespace blurmatch::app {
 namespace {
 
+std::optional<long long> readProcNumber(const char* path) {
+  std::ifstream in(path);
+  long long v = 0;
+  if (in >> v) return v;
+  return std::nullopt;
+}
+
+// The interface whose IPv4 subnet holds `address`, and its MTU.
+std::optional<std::pair<std::string, int>> interfaceFor(const std::string& address) {
+  in_addr want{};
+  if (inet_pton(AF_INET, address.c_str(), &want) != 1) return std::nullopt;
+  ifaddrs* list = nullptr;
+  if (getifaddrs(&list) != 0) return std::nullopt;
+  std::optional<std::pair<std::string, int>> found;
+  for (ifaddrs* i = list; i && !found; i = i->ifa_next) {
+    if (!i->ifa_addr || !i->ifa_netmask || i->ifa_addr->sa_family != AF_INET) continue;
+    const auto a = reinterpret_cast<sockaddr_in*>(i->ifa_addr)->sin_addr.s_addr;
+    const auto m = reinterpret_cast<sockaddr_in*>(i->ifa_netmask)->sin_addr.s_addr;
+    if ((a & m) != (want.s_addr & m)) continue;
+    std::ifstream mtu("/sys/class/net/" + std::string(i->ifa_name) + "/mtu");
+    int v = 0;
+    if (mtu >> v) found = std::make_pair(std::string(i->ifa_name), v);
+  }
+  freeifaddrs(list);
+  return found;
+}
+
+// What a GigE Vision stream needs of the network stack: receive buffers as large as
+// the stream asks for, and jumbo frames on a camera's interface. Each finding with
+// the command that fixes it.
+std::vector<std::string> networkFindings(const std::vector<acquisition::CameraDescriptor>& cameras,
+                                         nlohmann::json& report) {
+  std::vector<std::string> lines;
+  const long long want = acquisition::kStreamSocketBufferBytes;
+  const auto rmemMax = readProcNumber("/proc/sys/net/core/rmem_max");
+  const auto rmemDefault = readProcNumber("/proc/sys/net/core/rmem_default");
+  report["network"]["rmem_max"] = rmemMax ? nlohmann::json(*rmemMax) : nlohmann::json();
+  report["network"]["rmem_default"] = rmemDefault ? nlohmann::json(*rmemDefault) : nlohmann::json();
+  report["network"]["stream_asks"] = want;
+  if (rmemMax && *rmemMax < want)
+    lines.push_back("net.core.rmem_max is " + std::to_string(*rmemMax) + " bytes, below the " + std::to_string(want) +
+                    " a stream asks for: frames will lose packets at speed. Fix: sudo sysctl -w net.core.rmem_max=" +
+                    std::to_string(2 * want) + " (and in /etc/sysctl.d/60-gige.conf to keep it)");
+  else if (rmemMax)
+    lines.push_back("net.core.rmem_max " + std::to_string(*rmemMax) + " bytes: enough for a stream's " +
+                    std::to_string(want));
+  if (rmemDefault && *rmemDefault < want / 4)
+    lines.push_back("net.core.rmem_default is " + std::to_string(*rmemDefault) +
+                    " bytes: tools that do not ask (arv-viewer) lose packets. Fix: sudo sysctl -w "
+                    "net.core.rmem_default=" + std::to_string(want));
+  report["network"]["interfaces"] = nlohmann::json::array();
+  for (const auto& c : cameras) {
+    auto iface = interfaceFor(c.address);
+    if (!iface) continue;
+    report["network"]["interfaces"].push_back({{"camera", c.deviceId}, {"interface", iface->first}, {"mtu", iface->second}});
+    if (iface->first == "lo") continue;  // loopback: 65536
+    if (iface->second < 9000)
+      lines.push_back(c.deviceId + " is on " + iface->first + " with MTU " + std::to_string(iface->second) +
+                      ": a GigE camera sends up to 9000-byte packets (jumbo frames) when the path takes them. Fix: "
+                      "sudo ip link set " + iface->first + " mtu 9000, then camera.packet_size: 8972 (or leave 0: "
+                      "Aravis negotiates what the path takes)");
+    else
+      lines.push_back(c.deviceId + " on " + iface->first + ", MTU " + std::to_string(iface->second) +
+                      ": jumbo frames possible");
+  }
+  return lines;
+}
+
 class DoctorVerb : public Verb {
  public:
   std::string name() const override { return "doctor"; }
@@ -20,7 +96,9 @@ class DoctorVerb : public Verb {
     cmd.description(
         "Reports the parts a rig needs and whether this machine has them, with the reason when not:\n"
         "GenICam cameras (Aravis), GPIO chips for hardware triggers (libgpiod), an OpenGL 3.3 context\n"
-        "for live compositing (GLFW; offline compositing falls back to the CPU). Exit 0 whatever is\n"
+        "for live compositing (GLFW; offline compositing falls back to the CPU), and the network stack\n"
+        "a GigE stream needs (socket receive buffers against what the stream asks for, the MTU of\n"
+        "each camera's interface), with the command that fixes each. Exit 0 whatever is\n"
         "missing: missing parts are found at run time, not build time.");
     cmd.add_flag("--json", json_, "Print JSON");
   }
@@ -51,6 +129,8 @@ class DoctorVerb : public Verb {
     } else {
       report["opengl_error"] = gl.status().message();
     }
+    const std::vector<std::string> network =
+        networkFindings(cameras ? *cameras : std::vector<acquisition::CameraDescriptor>{}, report);
     if (json_) {
       std::cout << report.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
       return kExitOk;
@@ -80,6 +160,7 @@ class DoctorVerb : public Verb {
     } else {
       std::cout << "  opengl      unavailable: " << gl.status().message() << "\n";
     }
+    for (const auto& line : network) std::cout << "  network     " << line << "\n";
     return kExitOk;
   }
 

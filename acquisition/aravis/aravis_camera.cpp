@@ -27,7 +27,7 @@ using aravis::fromGError;
 using aravis::orEmpty;
 
 constexpr int kBufferCount = 32;
-constexpr int kSocketBufferBytes = 8 << 20;
+constexpr int kSocketBufferBytes = kStreamSocketBufferBytes;
 constexpr int kSilenceBeforeProbeMs = 400;
 
 class AravisCamera final : public CameraBackend {

@@ -1,7 +1,9 @@
 // The command line as a user meets it: help for every verb, exit codes.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <regex>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -51,6 +53,17 @@ TEST(Cli, DoctorReportsWithoutFailing) {
   auto r = runBlurmatch({"doctor", "--json"});
   EXPECT_EQ(r.exitCode, 0) << r.err;
   EXPECT_NE(r.out.find("\"aravis\""), std::string::npos) << r.out;
+  // The socket buffers against what a stream asks for, as this machine has them.
+  auto j = nlohmann::json::parse(r.out);
+  std::ifstream in("/proc/sys/net/core/rmem_max");
+  long long rmemMax = 0;
+  ASSERT_TRUE(in >> rmemMax);
+  EXPECT_EQ(j["network"]["rmem_max"], rmemMax);
+  EXPECT_EQ(j["network"]["stream_asks"], 8 << 20);
+  auto text = runBlurmatch({"doctor"});
+  EXPECT_NE(text.out.find(rmemMax < (8 << 20) ? "below the 8388608 a stream asks for" : "enough for a stream's 8388608"),
+            std::string::npos)
+      << text.out;
 }
 
 TEST(Cli, CamerasListsTheInProcessFake) {
