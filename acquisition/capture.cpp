@@ -157,6 +157,9 @@ class Runner {
   Clock::time_point start_;
   Clock::time_point lastProgress_;
   std::deque<std::pair<Clock::time_point, int64_t>> okHistory_;
+  Clock::time_point lastFrameAt_;
+  bool silenceWarned_ = false;
+  void watchdog();
   LatencyAccumulator toArrival_, toCamera_;
   bool reconnecting_ = false;
 };
@@ -312,12 +315,36 @@ void Runner::progress(bool force) {
   p.elapsedS = std::chrono::duration<double>(now - start_).count();
   p.fps = okHistory_.empty() ? 0.0 : static_cast<double>(okHistory_.size()) / std::min(1.0, std::max(1e-3, p.elapsedS));
   p.reconnecting = reconnecting_;
+  p.missing = report_.missing;
+  p.incomplete = report_.incomplete;
+  p.dropped = report_.dropped;
+  p.silentS = std::chrono::duration<double>(now - lastFrameAt_).count();
   options_.onProgress(p);
+}
+
+void Runner::watchdog() {
+  if (!options_.onWarning || reconnecting_) return;
+  const double periodS = trigger_ && options_.triggerRateHz > 0 ? 1.0 / options_.triggerRateHz
+                         : options_.cameraFrameRateHz > 0     ? 1.0 / options_.cameraFrameRateHz
+                                                              : 1.0;
+  const double limitS = std::max(0.3, 3.0 * periodS);
+  const double silentS = std::chrono::duration<double>(Clock::now() - lastFrameAt_).count();
+  if (silentS < limitS || silenceWarned_) return;
+  silenceWarned_ = true;
+  char head[96];
+  std::snprintf(head, sizeof(head), "no frame for %.1f s (three periods are %.2f s): ", silentS, 3.0 * periodS);
+  std::string cause = trigger_ ? "triggers are fired but no frame answers them: is the trigger line wired to the "
+                                 "camera's trigger input, and is the camera's TriggerSource that line? (a simulated "
+                                 "trigger fires only blurmatch's simulated camera)"
+                               : "the camera sends nothing: is it waiting for a trigger (TriggerMode On), or do its "
+                                 "packets not reach this host (socket buffers and MTU: blurmatch doctor; a firewall; "
+                                 "another host holding the control channel)?";
+  options_.onWarning(head + cause);
 }
 
 Expected<CaptureReport> Runner::run() {
   BM_RETURN_IF_ERROR(startCamera());
-  start_ = lastProgress_ = Clock::now();
+  start_ = lastProgress_ = lastFrameAt_ = Clock::now();
   if (trigger_) {
     Status s = trigger_->start(options_.triggerRateHz, options_.triggerWidthUs);
     if (!s) {
@@ -337,11 +364,14 @@ Expected<CaptureReport> Runner::run() {
     Frame frame;
     bool dropped = false;
     if (queue_.pop(frame, dropped, std::chrono::milliseconds(20))) {
+      lastFrameAt_ = Clock::now();
+      silenceWarned_ = false;
       if (!handleFrame(frame, dropped) || !flushGaps(false)) break;
       progress(false);
       continue;
     }
     if (!flushGaps(false)) break;
+    watchdog();
     // Quiet: triggers with no frame for too long are missing.
     pullTriggers();
     if (!writeMissing(matcher_.expire(realtimeNs()), "missing")) break;

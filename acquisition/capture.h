@@ -29,6 +29,8 @@ struct CaptureProgress {
   int64_t lines = 0;  // frames.jsonl lines written
   int64_t ok = 0;
   int64_t lost = 0;   // lines that are not ok
+  int64_t missing = 0, incomplete = 0, dropped = 0;  // the lost ones by kind (the rest: other statuses)
+  double silentS = 0; // since the last frame arrived (or the start)
   double elapsedS = 0;
   double fps = 0;     // ok frames per second over the last second
   bool reconnecting = false;
@@ -49,6 +51,11 @@ struct CaptureOptions {
   std::function<bool()> stopRequested;
   // Called about 4 times a second from the writer loop (a live line on a TTY).
   std::function<void(const CaptureProgress&)> onProgress;
+  // The watchdog: called from the writer loop when no frame has come for three
+  // periods (the trigger's, else the camera's frame rate, else 1 s; at least
+  // 0.3 s), once for each silence, with what it is and what likely causes it.
+  std::function<void(const std::string&)> onWarning;
+  double cameraFrameRateHz = 0;  // the free-run rate the camera was read back to run at (0: unknown)
   // Called from the writer loop after each frame with an image is on disk (its
   // line written), for a live view. It must return at once (hand the frame to
   // another thread and let that thread skip what it cannot keep up with): the

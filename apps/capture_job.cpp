@@ -47,6 +47,7 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
     BM_ASSIGN_OR_RETURN(RigConfig loaded, loadRigConfig(args.rigPath));
     ValidationResult v = validate(loaded);
     for (const auto& m : v.messages) std::cerr << m.toString() << "\n";
+    for (const auto& m : v.warnings) std::cerr << "warning: " << m.toString() << "\n";
     if (!v.usable()) return v.toStatus();
     job.rig = loaded;
   }
@@ -107,6 +108,7 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
   readBack["gain_db"] = settings.gainDb ? nlohmann::json(*settings.gainDb) : nlohmann::json();
   readBack["frame_rate_hz"] = settings.frameRateHz ? nlohmann::json(*settings.frameRateHz) : nlohmann::json();
   info.extra["acquisition"]["read_back"] = readBack;
+  job.options.cameraFrameRateHz = settings.frameRateHz.value_or(0.0);
 
   if (rig && settings.triggered && rig->trigger.backend != TriggerBackend::kNone) {
     acquisition::TriggerOptions t;

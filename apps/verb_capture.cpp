@@ -52,9 +52,14 @@ class CaptureVerb : public Verb {
     const bool tty = stderrIsTty();
     if (tty)
       job->options.onProgress = [](const acquisition::CaptureProgress& p) {
-        std::fprintf(stderr, "\r%8lld frames  %8lld ok  %6lld lost  %6.1f fps  %6.1f s%s", (long long)p.lines,
-                     (long long)p.ok, (long long)p.lost, p.fps, p.elapsedS, p.reconnecting ? "  reconnecting" : "");
+        std::fprintf(stderr, "\r%8lld frames  %8lld ok  %5lld missing  %5lld incomplete  %5lld other  %6.1f fps  %6.1f s%s",
+                     (long long)p.lines, (long long)p.ok, (long long)p.missing, (long long)p.incomplete,
+                     (long long)(p.lost - p.missing - p.incomplete), p.fps, p.elapsedS,
+                     p.reconnecting ? "  reconnecting" : "");
       };
+    job->options.onWarning = [tty](const std::string& w) {
+      std::fprintf(stderr, "%sblurmatch capture: warning: %s\n", tty ? "\r\033[K" : "", w.c_str());
+    };
     installStopSignals();
     const int rc = runCaptureJob(name(), *job, std::cout);
     if (tty) std::fprintf(stderr, "\n");

@@ -1,7 +1,8 @@
 // blurmatch composite SESSION --object ... --out DIR: the virtual object drawn
 // into every frame at the estimated pose with the estimated blur (the seed's
 // process D), offline. One PNG per frame (DIR/frames/%06d.png by index, the
-// session frame's size) and DIR/contact.png.
+// session frame's size), DIR/contact.png, and DIR/composite.json: what each frame
+// got, marked incomplete until the run finishes.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "apps/frame_composite.h"
@@ -90,6 +92,18 @@ class CompositeVerb : public Verb {
     std::error_code ec;
     fs::create_directories(fs::path(outDir_) / "frames", ec);
     if (ec) return reportError(name(), ioError(outDir_ + ": cannot create the folder: " + ec.message()));
+    // DIR/composite.json: marked incomplete until the last frame and contact.png
+    // are written, then the index of what each frame got. A killed or failed run
+    // leaves the mark, never a folder that looks finished.
+    const fs::path indexPath = fs::path(outDir_) / "composite.json";
+    nlohmann::ordered_json index;
+    index["format"] = "blurmatch.composite/1";
+    index["session"] = sessionDir_;
+    index["incomplete"] = "being written; if this stays, composite was stopped before it finished";
+    if (Status s = writeFileAtomic(indexPath, index.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+        !s.isOk())
+      return reportError(name(), s);
+    nlohmann::ordered_json indexFrames = nlohmann::ordered_json::array();
 
     std::unique_ptr<render::GlCompositor> gl;
     if (!cpu_) {
@@ -126,11 +140,15 @@ class CompositeVerb : public Verb {
       };
       if (!rec.file) {
         note("capture status \"" + rec.status + "\", no image: skipped");
+        indexFrames.push_back({{"index", rec.index}, {"output", nullptr}, {"result", "skipped"},
+                               {"why", "capture status \"" + rec.status + "\", no image"}});
         continue;
       }
       auto image = reader->loadImage(rec);
       if (!image) {
         note(image.status().message() + ": skipped");
+        indexFrames.push_back({{"index", rec.index}, {"output", nullptr}, {"result", "skipped"},
+                               {"why", image.status().message()}});
         continue;
       }
       cv::Mat out = *image;
@@ -164,6 +182,10 @@ class CompositeVerb : public Verb {
       // can never share an output, nor a frame contact.png.
       const fs::path target = fs::path(outDir_) / session::frameFileName(rec.index);
       if (Status s = writePngGray(target, out); !s.isOk()) return reportError(name(), s);
+      indexFrames.push_back({{"index", rec.index},
+                             {"output", session::frameFileName(rec.index)},
+                             {"result", why.empty() ? "composited" : "copied"},
+                             {"why", why.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(why)}});
       cv::Mat thumb;
       cv::resize(out, thumb, cv::Size(320, std::max(1, out.rows * 320 / std::max(1, out.cols))), 0, 0, cv::INTER_AREA);
       thumbs.push_back(thumb);
@@ -179,6 +201,13 @@ class CompositeVerb : public Verb {
     if (tty && !frames.empty()) std::fprintf(stderr, "\n");
     const cv::Mat sheet = render::contactSheet(thumbs, setup->fullScale, 4, 320);
     if (Status s = writePngGray(fs::path(outDir_) / "contact.png", sheet); !s.isOk()) return reportError(name(), s);
+    index.erase("incomplete");
+    index["composited"] = composited;
+    index["copied"] = copied;
+    index["frames"] = indexFrames;
+    if (Status s = writeFileAtomic(indexPath, index.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n");
+        !s.isOk())
+      return reportError(name(), s);
     std::cout << "composited " << composited << " of " << frames.size() << " frames (" << setup->object.name
               << ", blur " << blur_ << (setup->options.blur ? ", psf " + family_ : "") << ", noise " << noise_ << beyond << ", "
               << (gl ? "GL on " + gl->info().renderer : std::string("CPU")) << ")";

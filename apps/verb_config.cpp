@@ -138,6 +138,7 @@ class ConfigVerb : public Verb {
     const ValidationResult& v = checked->validation;
     for (const auto& m : v.messages)
       std::cerr << (m.kind == ValidationState::kInvalid ? "invalid: " : "adjusted: ") << m.toString() << "\n";
+    for (const auto& m : v.warnings) std::cerr << "warning: " << m.toString() << "\n";
     std::cout << checkFile_ << ": " << validationStateName(v.state) << "\n";
     return v.usable() ? kExitOk : kExitUsage;
   }

@@ -187,6 +187,9 @@ struct ValidationMessage {
 struct ValidationResult {
   ValidationState state = ValidationState::kValid;
   std::vector<ValidationMessage> messages;
+  // Valid but probably not what was meant (a simulated trigger with a real
+  // camera): said, changing neither the value nor the state.
+  std::vector<ValidationMessage> warnings;
 
   bool usable() const { return state != ValidationState::kInvalid; }
   // Ok when usable; otherwise InvalidArgument listing the Invalid messages, one per line.

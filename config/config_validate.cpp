@@ -243,6 +243,17 @@ ValidationResult validate(CameraConfig& config) {
 ValidationResult validate(RigConfig& config) {
   ValidationResult r;
   checkRig(config, Checker(r, "rig.", "", config.origin));
+  const std::string& device = config.camera.deviceId;
+  if (config.trigger.backend == TriggerBackend::kSim && config.camera.trigger.enabled && !device.empty() &&
+      device.rfind("Blurmatch-SimCam-", 0) != 0) {
+    ValidationMessage m;
+    m.keyPath = "rig.trigger.backend";
+    m.text = "sim fires only blurmatch's simulated camera (Blurmatch-SimCam-...), and camera.device_id is " + device +
+             ": its triggers would never be answered; use backend gpiod with the line wired to the camera";
+    m.source = config.origin.name;
+    m.line = config.origin.lineOf("trigger.backend");
+    r.warnings.push_back(m);
+  }
   return r;
 }
 

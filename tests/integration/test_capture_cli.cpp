@@ -316,6 +316,9 @@ TEST(CaptureCli, ASimulatedTriggerOnARealCameraFailsWithItsCause) {
                        "simulated camera"),
             std::string::npos)
       << r.err;
+  // Said three times: by the rig file's check, by the watchdog while recording, and at the end.
+  EXPECT_NE(r.err.find("rig.trigger.backend: sim fires only blurmatch's simulated camera"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("blurmatch capture: warning: no frame for "), std::string::npos) << r.err;
   // The session stays, valid, with every trigger's line.
   auto s = session::SessionReader::open(dir / "s");
   ASSERT_TRUE(s.hasValue()) << s.status().message();

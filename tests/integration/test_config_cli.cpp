@@ -85,3 +85,27 @@ TEST(ConfigCli, CheckExitCodes) {
 
 }  // namespace
 }  // namespace blurmatch
+
+namespace blurmatch {
+namespace {
+
+// The rig template's simulated trigger with a real camera's ID: valid, but said.
+TEST(ConfigCli, CheckWarnsOfASimulatedTriggerWithARealCamera) {
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml", "camera:\n  device_id: Basler-acA1300-12345\n  trigger: {mode: on}\n"
+                                    "trigger: {backend: sim}\n");
+  auto r = test::runBlurmatch({"config", "check", (dir / "rig.yaml").string()});
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("warning: " + (dir / "rig.yaml").string() +
+                       " line 4: rig.trigger.backend: sim fires only blurmatch's simulated camera"),
+            std::string::npos)
+      << r.err;
+  test::writeText(dir / "sim.yaml", "camera:\n  device_id: Blurmatch-SimCam-SIM01\n  trigger: {mode: on}\n"
+                                    "trigger: {backend: sim}\n");
+  auto sim = test::runBlurmatch({"config", "check", (dir / "sim.yaml").string(), "--kind", "rig"});
+  EXPECT_EQ(sim.exitCode, 0) << sim.err;
+  EXPECT_EQ(sim.err.find("warning:"), std::string::npos) << sim.err;
+}
+
+}  // namespace
+}  // namespace blurmatch

@@ -126,6 +126,9 @@ TEST_F(HostileInput, AFrameFileThatClimbsOutOfTheSessionIsRefusedByEveryVerb) {
   EXPECT_CONTAINS(c.err, "leaves the session folder");
   EXPECT_FALSE(fs::exists(out / "frames/000000.png"));
   EXPECT_TRUE(fs::exists(out / "frames/000001.png"));
+  auto index = nlohmann::json::parse(readText(out / "composite.json"));
+  EXPECT_EQ(index["frames"][0]["result"], "skipped");
+  EXPECT_NE(index["frames"][0]["why"].get<std::string>().find("leaves the session folder"), std::string::npos);
 }
 
 TEST_F(HostileInput, AbsolutePathsNulBytesAndLinksOutAreRefused) {
@@ -178,6 +181,12 @@ TEST_F(HostileInput, CompositeOutputsNeverCollide) {
   ASSERT_TRUE(first && second);
   EXPECT_GT(cv::norm(*first, *second, cv::NORM_L1), 0.0) << "two frames, two outputs";
   EXPECT_TRUE(fs::exists(out / "contact.png"));
+  // The index says what each frame got, and that the run finished.
+  auto index = nlohmann::json::parse(readText(out / "composite.json"));
+  EXPECT_FALSE(index.contains("incomplete")) << index.dump();
+  ASSERT_EQ(index["frames"].size(), 2u);
+  EXPECT_EQ(index["frames"][0]["output"], "frames/000000.png");
+  EXPECT_EQ(index["frames"][1]["output"], "frames/000001.png");
 }
 
 // --- 2. Bounded by design ---------------------------------------------------
