@@ -10,8 +10,10 @@
 #include <opencv2/core.hpp>
 
 #include "apps/verb.h"
+#include "config/config_text.h"
 #include "config/log.h"
 #include "config/memory.h"
+#include "estimation/third_party_logging.h"
 
 namespace blurmatch::app {
 namespace {
@@ -83,6 +85,18 @@ int runCommandLine(const std::vector<std::string>& args) {
     sub->callback([&chosen, raw] { chosen = raw; });
   }
 
+  // The first word that is not an option must be a verb: name it, with the closest
+  // one ("A subcommand is required" says nothing of what was typed).
+  if (!args.empty() && !args.front().empty() && args.front()[0] != '-') {
+    std::vector<std::string> names;
+    for (const auto& verb : verbs) names.push_back(verb->name());
+    if (std::find(names.begin(), names.end(), args.front()) == names.end()) {
+      std::string message = "unknown verb '" + args.front() + "'";
+      if (auto near = config_detail::closestMatch(args.front(), names)) message += "; did you mean '" + *near + "'?";
+      std::cerr << "blurmatch: error: " << message << " (blurmatch --help lists them)\n";
+      return kExitUsage;
+    }
+  }
   try {
     std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes them last first
     app.parse(reversed);
@@ -115,6 +129,7 @@ int runCommandLine(const std::vector<std::string>& args) {
 
 int main(int argc, char** argv) {
   blurmatch::keepFreedMemoryForReuse();  // frame buffers reused, not faulted in at every frame
+  blurmatch::estimation::routeThirdPartyLogging();  // Ceres' glog lines into BLURMATCH_LOG, none raw on stderr
   std::vector<std::string> args(argv + 1, argv + argc);
   return blurmatch::app::runCommandLine(args);
 }

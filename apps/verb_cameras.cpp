@@ -20,7 +20,8 @@ class CamerasVerb : public Verb {
         "Lists the cameras Aravis finds: GigE Vision cameras answer a discovery broadcast on every\n"
         "network interface (loopback included, so a simulated camera on 127.0.0.2 is listed),\n"
         "USB3 Vision cameras on the USB bus. The DEVICE ID column is what `--camera` and the rig\n"
-        "file's camera.device_id take.");
+        "file's camera.device_id take.\n"
+        "Example: blurmatch cameras");
     cmd.add_flag("--fake", includeFake_, "Also list Aravis' in-process fake camera");
     cmd.add_flag("--json", json_, "Print JSON instead of a table");
   }

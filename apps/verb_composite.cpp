@@ -34,7 +34,7 @@ class CompositeVerb : public Verb {
   std::string summary() const override { return "Draw a virtual object into every frame with the estimated blur"; }
   int order() const override { return 50; }
   void configure(CLI::App& cmd) override {
-    cmd.add_option("session", sessionDir_, "The session folder")->required();
+    cmd.add_option("SESSION", sessionDir_, "The session folder")->required();
     cmd.add_option("--object", object_, "cube, twin, twin:DX,DY, cube:DX,DY (marker units; default 1.6,0) or FILE.obj")
         ->required();
     cmd.add_option("--blur", blur_, "estimated (default) or none")->check(CLI::IsMember({"estimated", "none"}));
@@ -62,7 +62,9 @@ class CompositeVerb : public Verb {
         "Beyond blur: --noise match adds noise like the frame's; with --model (the diagnosis of this\n"
         "session's camera) the object is composited through the fitted response curve and lit by the\n"
         "fitted vignetting, each switchable (--response, --vignetting).\n"
-        "Without an X display (or with --cpu) the CPU path is used. OBJ coordinates are marker units.");
+        "Without an X display (or with --cpu) the CPU path is used. OBJ coordinates are marker units.\n"
+        "Example: blurmatch composite S --object twin --out S-composite\n"
+        "         blurmatch composite S --object cube:1.6,0 --estimate S-estimate.json --out S-cube");
   }
 
   int run() override {

@@ -86,12 +86,12 @@ class ConfigVerb : public Verb {
         "          blurmatch config check my_rig.yaml --kind rig");
     cmd.require_subcommand(1);
     show_ = cmd.add_subcommand("show", "Print the effective configuration (defaults merged with FILE) as YAML");
-    show_->add_option("kind", showKind_, "rig, camera or model (default rig); a lone FILE is a rig file");
-    show_->add_option("file", showFile_, "A YAML file to merge over the defaults");
+    show_->add_option("KIND", showKind_, "rig, camera or model (default rig); a lone FILE is a rig file");
+    show_->add_option("FILE", showFile_, "A YAML file to merge over the defaults");
     show_->footer("Adjustments that validation made are listed on stderr; stdout stays YAML.\n"
                   "Example: blurmatch config show rig my_rig.yaml > effective.yaml");
     check_ = cmd.add_subcommand("check", "Validate a file: exit 0 if valid or adjusted, 2 if invalid");
-    check_->add_option("file", checkFile_, "The YAML file")->required();
+    check_->add_option("FILE", checkFile_, "The YAML file")->required();
     check_->add_option("--kind", checkKind_, "rig, camera or model (default: the file's name, else rig)")
         ->check(CLI::IsMember({"rig", "camera", "model"}));
   }

@@ -50,7 +50,8 @@ class DemoVerb : public Verb {
         "Each step prints the command that does it alone. The simulated camera needs a loopback\n"
         "address it can serve on (127.0.0.2, added as root with `ip addr add 127.0.0.2/8 dev lo`,\n"
         "or 127.0.0.1); without one, step 2 is skipped with the reason. Running the demo again\n"
-        "replaces the folder only if an earlier demo made it.");
+        "replaces the folder only if an earlier demo made it.\n"
+        "Example: blurmatch demo --out demo-out");
     cmd.add_option("--out", out_, "Folder for everything the demo makes")->capture_default_str();
     cmd.add_option("--scene", scene_, "Scene file for the simulated rig (default: the embedded scene, "
                                       "config/scenes/default.yaml)")

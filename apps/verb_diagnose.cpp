@@ -44,7 +44,7 @@ class DiagnoseVerb : public Verb {
   }
   int order() const override { return 45; }
   void configure(CLI::App& cmd) override {
-    cmd.add_option("session", sessionDir_, "The session folder (needs intrinsics and the marker's size)")->required();
+    cmd.add_option("SESSION", sessionDir_, "The session folder (needs intrinsics and the marker's size)")->required();
     cmd.add_option("--effects", effects_, "Effects to add to the base model: +name[,+name] (see docs/diagnose.md)");
     cmd.add_option("--motion", motion_, "frame: motion free per frame (default); exposure: l from the image velocity "
                                         "and the reported exposure")

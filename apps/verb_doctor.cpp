@@ -99,7 +99,8 @@ class DoctorVerb : public Verb {
         "for live compositing (GLFW; offline compositing falls back to the CPU), and the network stack\n"
         "a GigE stream needs (socket receive buffers against what the stream asks for, the MTU of\n"
         "each camera's interface), with the command that fixes each. Exit 0 whatever is\n"
-        "missing: missing parts are found at run time, not build time.");
+        "missing: missing parts are found at run time, not build time.\n"
+        "Example: blurmatch doctor --json");
     cmd.add_flag("--json", json_, "Print JSON");
   }
   int run() override {

@@ -4,7 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <array>
 #include <iostream>
+#include <map>
+#include <optional>
 #include <numbers>
 #include <sstream>
 #include <string>
@@ -31,15 +34,41 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-ordered_json frameJson(int64_t index, const estimation::FrameEstimate& e) {
+// The same rotation written as rvec r (angle |r| about r/|r|) or as the rvec of
+// angle 2 pi - |r| about the opposite axis: near a rotation of pi the solver gives
+// either from one frame to the next. The one nearer the previous frame's is kept.
+cv::Vec3d continuousRvec(const cv::Vec3d& r, const std::optional<cv::Vec3d>& previous) {
+  const double angle = std::hypot(r[0], r[1], r[2]);
+  if (angle < 1e-9) return r;
+  const double k = 1.0 - 2.0 * std::numbers::pi / angle;
+  const cv::Vec3d other(r[0] * k, r[1] * k, r[2] * k);
+  if (!previous) return angle > std::numbers::pi ? other : r;  // the first frame: the angle at most pi
+  auto dist = [&](const cv::Vec3d& a) {
+    return std::hypot(a[0] - (*previous)[0], a[1] - (*previous)[1], a[2] - (*previous)[2]);
+  };
+  return dist(other) < dist(r) ? other : r;
+}
+
+// (w, x, y, z) of the rotation rvec, with w >= 0 (one of the two signs, fixed).
+std::array<double, 4> quaternionOf(const cv::Vec3d& r) {
+  const double angle = std::hypot(r[0], r[1], r[2]);
+  if (angle < 1e-12) return {1, 0, 0, 0};
+  const double s = std::sin(0.5 * angle) / angle;
+  std::array<double, 4> q{std::cos(0.5 * angle), r[0] * s, r[1] * s, r[2] * s};
+  if (q[0] < 0)
+    for (double& v : q) v = -v;
+  return q;
+}
+
+ordered_json frameJson(const session::FrameRecord& rec, const estimation::FrameEstimate& e) {
   ordered_json j;
-  j["index"] = index;
+  j["index"] = rec.index;
+  j["timestamp_ns"] = rec.timestampNs ? ordered_json(*rec.timestampNs) : ordered_json();
+  j["exposure_us"] = rec.exposureUs ? ordered_json(*rec.exposureUs) : ordered_json();
   j["status"] = e.status;
+  j["message"] = e.message;
   if (e.markerId >= 0) j["marker_id"] = e.markerId;
-  if (e.status != "ok") {
-    j["message"] = e.message;
-    return j;
-  }
+  if (e.status != "ok") return j;
   ordered_json psf;
   psf["r_px"] = e.psf.rPx;
   psf["l_px"] = e.psf.lPx;
@@ -52,23 +81,34 @@ ordered_json frameJson(int64_t index, const estimation::FrameEstimate& e) {
   }
   j["psf"] = psf;
   if (e.pose) {
+    const auto q = quaternionOf(e.pose->rvec);
     j["pose"] = {{"rvec", {e.pose->rvec[0], e.pose->rvec[1], e.pose->rvec[2]}},
-                 {"tvec", {e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]}}};
+                 {"tvec", {e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]}},
+                 {"quaternion_wxyz", ordered_json::array({q[0], q[1], q[2], q[3]})}};
   }
   j["corners_px"] = ordered_json::array();
   for (const auto& c : e.corners) j["corners_px"].push_back({c.x, c.y});
   j["edges"] = ordered_json::array();
   for (const auto& edge : e.edges)
     j["edges"].push_back({{"normal_rad", edge.normalRad}, {"width_px", edge.widthPx}, {"rms", edge.rms}});
-  j["time_us"] = e.timeUs;
-  if (!e.message.empty()) j["message"] = e.message;
+  j["compute_us"] = e.timeUs;
   return j;
 }
 
-std::string csvLine(int64_t index, const estimation::FrameEstimate& e) {
+// A CSV field: quoted when it holds a comma, a quote or a line break.
+std::string csvField(const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
+  std::string out = "\"";
+  for (char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c == '\n' || c == '\r' ? ' ' : c);
+  return out + "\"";
+}
+
+std::string csvLine(const session::FrameRecord& rec, const estimation::FrameEstimate& e) {
   std::ostringstream s;
   s.precision(9);
-  s << index << "," << e.status << "," << (e.markerId >= 0 ? std::to_string(e.markerId) : "");
+  s << rec.index << "," << (rec.timestampNs ? std::to_string(*rec.timestampNs) : "") << ",";
+  if (rec.exposureUs) s << *rec.exposureUs;
+  s << "," << e.status << "," << csvField(e.message) << "," << (e.markerId >= 0 ? std::to_string(e.markerId) : "");
   if (e.status == "ok") {
     const auto& p = e.psf;
     s << "," << p.rPx << "," << p.lPx << "," << p.thetaRad;
@@ -76,8 +116,14 @@ std::string csvLine(int64_t index, const estimation::FrameEstimate& e) {
       s << ",";
       if (p.covValid) s << std::sqrt(std::max(0.0, p.cov[i][i]));
     }
-    for (int i = 0; i < 3; ++i) s << "," << (e.pose ? std::to_string(e.pose->rvec[i]) : "");
-    for (int i = 0; i < 3; ++i) s << "," << (e.pose ? std::to_string(e.pose->tvec[i]) : "");
+    for (int i = 0; i < 3; ++i) {
+      s << ",";
+      if (e.pose) s << e.pose->rvec[i];
+    }
+    for (int i = 0; i < 3; ++i) {
+      s << ",";
+      if (e.pose) s << e.pose->tvec[i];
+    }
     s << "," << e.timeUs;
   } else {
     s << ",,,,,,,,,,,,,";
@@ -91,11 +137,11 @@ class EstimateVerb : public Verb {
   std::string summary() const override { return "Estimate the blur (r, l, theta) and the pose in every frame of a session"; }
   int order() const override { return 40; }
   void configure(CLI::App& cmd) override {
-    cmd.add_option("session", sessionDir_, "The session folder")->required();
+    cmd.add_option("SESSION", sessionDir_, "The session folder")->required();
     cmd.add_option("--psf", family_, "PSF family: exact (disk * segment * pixel, default) or paper (the seed's Eq. 7-12)")
         ->check(CLI::IsMember({"exact", "paper"}));
     cmd.add_option("--json", jsonOut_, "Write the estimates as JSON to this file ('-' for stdout)");
-    cmd.add_option("--csv", csvOut_, "Write one CSV line per frame to this file");
+    cmd.add_option("--csv", csvOut_, "Write one CSV line per frame to this file ('-' for stdout)");
     cmd.add_option("--model", modelPath_,
                    "A camera model (`diagnose --save-model`): linearise the response, divide out the vignetting, "
                    "add the extra Gaussian to the PSF and use its distortion for the pose");
@@ -113,7 +159,7 @@ class EstimateVerb : public Verb {
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
     printWarnings(name(), reader->warnings());
-    cv::setNumThreads(1);  // time_us is stages A-C on one thread
+    cv::setNumThreads(1);  // compute_us is stages A-C on one thread
     const session::SessionInfo& info = reader->info();
     estimation::EstimatorOptions opt;
     estimation::parsePsfFamily(family_, opt.family);
@@ -139,11 +185,19 @@ class EstimateVerb : public Verb {
                 << (used->empty() ? std::string("nothing beyond the base model") : *used) << "\n";
     }
 
+    if (jsonOut_ == "-" && csvOut_ == "-")
+      return reportError(name(), invalidArgument("--json - and --csv - both want stdout: give one of them a file"));
     ordered_json out;
+    out["format"] = "blurmatch.estimate/1";
+    out["session"] = sessionDir_;
     out["psf_family"] = family_;
+    // Every field with its unit is in docs/estimation.md ("The estimate file").
+    out["cov_order"] = {"r_px", "l_px", "theta_rad"};
     out["frames"] = ordered_json::array();
-    std::vector<std::string> csv = {"index,status,marker_id,r_px,l_px,theta_rad,sd_r_px,sd_l_px,sd_theta_rad,"
-                                    "rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,time_us"};
+    std::vector<std::string> csv = {"index,timestamp_ns,exposure_us,status,message,marker_id,r_px,l_px,theta_rad,"
+                                    "sd_r_px,sd_l_px,sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us"};
+    std::map<std::string, int> byStatus;
+    std::optional<cv::Vec3d> previousRvec;
     std::vector<double> errR, errL, errTheta, errDistance, times;
     int ok = 0;
     const auto& frames = reader->frames();
@@ -166,6 +220,11 @@ class EstimateVerb : public Verb {
           e = estimation::estimateFrame(*image, camera ? &*camera : nullptr, sizeM, opt);
         }
       }
+      if (e.pose) {
+        e.pose->rvec = continuousRvec(e.pose->rvec, previousRvec);
+        previousRvec = e.pose->rvec;
+      }
+      ++byStatus[e.status];
       if (e.status == "ok") {
         ++ok;
         times.push_back(e.timeUs);
@@ -182,8 +241,8 @@ class EstimateVerb : public Verb {
           }
         }
       }
-      out["frames"].push_back(frameJson(rec.index, e));
-      csv.push_back(csvLine(rec.index, e));
+      out["frames"].push_back(frameJson(rec, e));
+      csv.push_back(csvLine(rec, e));
       if (tty) {
         const auto now = std::chrono::steady_clock::now();
         if (now - lastProgress >= std::chrono::seconds(1) || i + 1 == frames.size()) {
@@ -206,10 +265,16 @@ class EstimateVerb : public Verb {
     if (!csvOut_.empty()) {
       std::string text;
       for (const auto& line : csv) text += line + "\n";
-      if (Status s = writeFileAtomic(csvOut_, text); !s.isOk()) return reportError(name(), s);
+      if (csvOut_ == "-") {
+        std::cout << text;
+      } else if (Status s = writeFileAtomic(csvOut_, text); !s.isOk()) {
+        return reportError(name(), s);
+      }
     }
-    std::ostream& report = jsonOut_ == "-" ? std::cerr : std::cout;
-    report << "estimated " << ok << " of " << frames.size() << " frames (psf " << family_ << ")";
+    std::ostream& report = jsonOut_ == "-" || csvOut_ == "-" ? std::cerr : std::cout;
+    report << "estimated " << ok << " of " << frames.size() << " frames (psf " << family_;
+    for (const auto& [status, count] : byStatus) report << "; " << count << " " << status;
+    report << ")";
     if (!times.empty()) report << ", median " << median(times) / 1000.0 << " ms per frame";
     report << "\n";
     if (!errR.empty()) {

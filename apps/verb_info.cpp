@@ -221,7 +221,8 @@ class InfoVerb : public Verb {
         "Every frame is decoded completely (a cut or corrupt PNG is found, not only a bad header).\n"
         "Exit code 0: valid and complete; 2: not a valid session, a frame unreadable or a line of\n"
         "frames.jsonl bad (each listed), or a session whose writer did not finish (marked\n"
-        "incomplete in session.json); 1: the folder could not be read.");
+        "incomplete in session.json); 1: the folder could not be read.\n"
+        "Example: blurmatch info S --json");
     cmd.add_option("SESSION", dir_, "The session folder")->required();
     cmd.add_flag("--json", json_, "Print the summary as JSON");
   }

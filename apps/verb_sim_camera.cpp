@@ -27,7 +27,8 @@ class SimCameraVerb : public Verb {
         "and cached (exposure changes the motion blur), or a cheap test pattern (--pattern WxH). Line1 is\n"
         "the simulated GPIO wire: the rig's `trigger.backend: sim` fires it. Runs until Ctrl-C / SIGTERM.\n"
         "The address must be an interface address: 127.0.0.1, or an alias added (as root) with\n"
-        "`ip addr add 127.0.0.2/8 dev lo`; one camera per address.");
+        "`ip addr add 127.0.0.2/8 dev lo`; one camera per address.\n"
+        "Example: blurmatch sim-camera --scene config/scenes/default.yaml --address 127.0.0.2 --prerender");
     cmd.add_option("--scene", scene_, "hw_sim scene YAML (default: the embedded default scene)");
     cmd.add_option("--pattern", pattern_, "Serve a WxH test pattern instead of a scene, e.g. 1024x768");
     cmd.add_option("--address", options_.address, "IPv4 address to serve on")->capture_default_str();

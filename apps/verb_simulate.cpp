@@ -25,7 +25,9 @@ class SimulateVerb : public Verb {
         "Renders frames of a printed marker by brute force (hw_sim: distorted pinhole, defocus disk * motion\n"
         "segment, pixel aperture, the effects of effects.md, Poisson-Gaussian noise, quantisation) and writes\n"
         "a session folder with truth.jsonl. Without --scene or --replay the built-in default scene is used.\n"
-        "Scene files: docs/hw_sim.md; examples in config/scenes/.");
+        "Scene files: docs/hw_sim.md; examples in config/scenes/.\n"
+        "Example: blurmatch simulate --scene config/scenes/effects_all.yaml --out S --jobs 2\n"
+        "         blurmatch simulate --replay S --out S-again");
     auto* scene = c.add_option("--scene", scene_, "Scene YAML file")->check(CLI::ExistingFile);
     c.add_option("--replay", replay_, "Re-render the truth.jsonl of this session (folder or truth.jsonl)")
         ->excludes(scene);

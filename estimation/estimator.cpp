@@ -217,7 +217,8 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   if (!out.psf.covValid) out.message = "covariance unavailable (rank-deficient fit)";
   if (out.psf.rPx < 1.0 && out.psf.covValid) {
     std::ostringstream m;
-    m << "r below 1 px: sd(r) = " << std::sqrt(std::max(0.0, out.psf.cov[0][0])) << " px";
+    m << "r is below 1 px, where the edge widths hardly depend on it (they grow with r squared): "
+         "sd(r) = " << std::sqrt(std::max(0.0, out.psf.cov[0][0])) << " px";
     out.message = m.str();
   }
 
