@@ -68,7 +68,7 @@ ordered_json frameJson(const session::FrameRecord& rec, const estimation::FrameE
   j["status"] = e.status;
   j["message"] = e.message;
   if (e.markerId >= 0) j["marker_id"] = e.markerId;
-  if (e.status != "ok") return j;
+  if (e.status != "ok" && e.status != "ambiguous_pose") return j;
   ordered_json psf;
   psf["r_px"] = e.psf.rPx;
   psf["l_px"] = e.psf.lPx;
@@ -84,7 +84,18 @@ ordered_json frameJson(const session::FrameRecord& rec, const estimation::FrameE
     const auto q = quaternionOf(e.pose->rvec);
     j["pose"] = {{"rvec", {e.pose->rvec[0], e.pose->rvec[1], e.pose->rvec[2]}},
                  {"tvec", {e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]}},
-                 {"quaternion_wxyz", ordered_json::array({q[0], q[1], q[2], q[3]})}};
+                 {"quaternion_wxyz", ordered_json::array({q[0], q[1], q[2], q[3]})},
+                 {"reprojection_rms_px", e.pose->reprojectionRmsPx},
+                 {"ambiguity_ratio", e.pose->ambiguityRatio}};
+    if (e.pose->alternative) {
+      const auto& a = *e.pose->alternative;
+      j["pose"]["alternative"] = {{"rvec", {a.rvec[0], a.rvec[1], a.rvec[2]}},
+                                  {"tvec", {a.tvec[0], a.tvec[1], a.tvec[2]}},
+                                  {"reprojection_rms_px", a.reprojectionRmsPx},
+                                  {"rotation_difference_rad", a.rotationDifferenceRad}};
+    } else {
+      j["pose"]["alternative"] = nullptr;
+    }
   }
   j["corners_px"] = ordered_json::array();
   for (const auto& c : e.corners) j["corners_px"].push_back({c.x, c.y});

@@ -347,14 +347,51 @@ std::optional<Pose> solvePose(const CornerFit& corners, const CameraModel& camer
     cv::undistortPoints(image, undistorted, k, dist, cv::noArray(), k);
     std::vector<cv::Point3d> object;
     for (const auto& c : marker::cornersUnit()) object.emplace_back(c.x * markerSizeM, c.y * markerSizeM, 0.0);
-    cv::Mat rvec, tvec;
-    if (!cv::solvePnP(object, undistorted, k, cv::noArray(), rvec, tvec, false, cv::SOLVEPNP_IPPE_SQUARE)) return std::nullopt;
-    cv::solvePnPRefineLM(object, undistorted, k, cv::noArray(), rvec, tvec);
+    std::vector<cv::Mat> rvecs, tvecs;
+    if (cv::solvePnPGeneric(object, undistorted, k, cv::noArray(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE_SQUARE) < 1)
+      return std::nullopt;
+    struct Solution {
+      cv::Mat rvec, tvec;
+      double rmsPx = 0;
+    };
+    std::vector<Solution> solutions;
+    for (size_t i = 0; i < rvecs.size(); ++i) {
+      Solution sol{rvecs[i].clone(), tvecs[i].clone(), 0.0};
+      cv::solvePnPRefineLM(object, undistorted, k, cv::noArray(), sol.rvec, sol.tvec);
+      std::vector<cv::Point2d> back;
+      cv::projectPoints(object, sol.rvec, sol.tvec, k, cv::noArray(), back);
+      double sum = 0;
+      for (size_t c = 0; c < back.size(); ++c) sum += std::pow(cv::norm(back[c] - undistorted[c]), 2);
+      sol.rmsPx = std::sqrt(sum / static_cast<double>(back.size()));
+      bool finite = true;
+      for (int c = 0; c < 3; ++c)
+        finite = finite && std::isfinite(sol.rvec.at<double>(c)) && std::isfinite(sol.tvec.at<double>(c));
+      if (finite) solutions.push_back(sol);
+    }
+    if (solutions.empty()) return std::nullopt;
+    std::sort(solutions.begin(), solutions.end(), [](const Solution& a, const Solution& b) { return a.rmsPx < b.rmsPx; });
+    const cv::Mat rvec = solutions[0].rvec, tvec = solutions[0].tvec;
     Pose pose;
     for (int i = 0; i < 3; ++i) {
       pose.rvec[i] = rvec.at<double>(i);
       pose.tvec[i] = tvec.at<double>(i);
-      if (!std::isfinite(pose.rvec[i]) || !std::isfinite(pose.tvec[i])) return std::nullopt;
+    }
+    pose.reprojectionRmsPx = solutions[0].rmsPx;
+    if (solutions.size() > 1) {
+      Pose::Alternative alt;
+      for (int i = 0; i < 3; ++i) {
+        alt.rvec[i] = solutions[1].rvec.at<double>(i);
+        alt.tvec[i] = solutions[1].tvec.at<double>(i);
+      }
+      alt.reprojectionRmsPx = solutions[1].rmsPx;
+      cv::Matx33d ra, rb;
+      cv::Rodrigues(pose.rvec, ra);
+      cv::Rodrigues(alt.rvec, rb);
+      cv::Vec3d relative;
+      cv::Rodrigues(cv::Mat(ra.t() * rb), relative);
+      alt.rotationDifferenceRad = cv::norm(relative);
+      pose.alternative = alt;
+      pose.ambiguityRatio = alt.reprojectionRmsPx > 0 ? pose.reprojectionRmsPx / alt.reprojectionRmsPx : 1.0;
     }
     if (corners.covValid) {
       // Gauss-Markov: cov(pose) = (J^T C^-1 J)^-1, J the projection's Jacobian (8 x 6).
@@ -373,6 +410,30 @@ std::optional<Pose> solvePose(const CornerFit& corners, const CameraModel& camer
           pose.covValid = true;
         }
       }
+    }
+    // Both IPPE solutions refined into one pose (a frontal marker): one minimum, no alternative.
+    if (pose.alternative) {
+      const double rotationSd =
+          pose.covValid ? std::sqrt(std::max(0.0, (pose.cov(0, 0) + pose.cov(1, 1) + pose.cov(2, 2)) / 3.0)) : 0.0;
+      if (pose.alternative->rotationDifferenceRad <= std::max(1e-4, 3.0 * rotationSd)) {
+        pose.alternative.reset();
+        pose.ambiguityRatio = 0;
+      }
+    }
+    if (pose.alternative && pose.covValid && corners.covValid) {
+      // The corners cannot reject the alternative: its chi-square over the eight
+      // corner coordinates exceeds the chosen pose's by less than 9 (three sigma),
+      // with the corners' mean variance; and it is a different rotation, beyond
+      // three standard deviations of the chosen one (else the covariance covers it).
+      double meanVar = 0;
+      for (int i = 0; i < 8; ++i) meanVar += corners.cov(i, i) / 8.0;
+      const double rotationSd = std::sqrt(std::max(0.0, (pose.cov(0, 0) + pose.cov(1, 1) + pose.cov(2, 2)) / 3.0));
+      const double deltaChi2 = meanVar > 0 ? 8.0 *
+                                                 (std::pow(pose.alternative->reprojectionRmsPx, 2) -
+                                                  std::pow(pose.reprojectionRmsPx, 2)) /
+                                                 meanVar
+                                           : 1e300;
+      pose.ambiguous = deltaChi2 < 9.0 && pose.alternative->rotationDifferenceRad > 3.0 * rotationSd;
     }
     return pose;
   } catch (const cv::Exception&) {

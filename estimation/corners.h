@@ -41,9 +41,27 @@ struct Pose {
   cv::Vec3d rvec, tvec;  // marker in the camera frame (OpenCV), metres
   cv::Matx<double, 6, 6> cov = cv::Matx<double, 6, 6>::zeros();  // (rvec, tvec)
   bool covValid = false;
+  // The planar ambiguity: a square seen in perspective has two poses that fit
+  // its corners (IPPE gives both); the second is tilted the other way.
+  double reprojectionRmsPx = 0;  // of the chosen pose, over the four corners
+  struct Alternative {
+    cv::Vec3d rvec, tvec;
+    double reprojectionRmsPx = 0;
+    double rotationDifferenceRad = 0;  // from the chosen pose
+  };
+  std::optional<Alternative> alternative;
+  // The chosen pose's reprojection error over the alternative's (0..1; 0: no
+  // alternative). Near 1 the corners cannot tell the two apart.
+  double ambiguityRatio = 0;
+  // The corners cannot reject the alternative (its chi-square over the eight
+  // corner coordinates within 9 of the chosen pose's) and it is a different
+  // rotation (beyond three standard deviations of the chosen one's): the corners
+  // do not say which of the two poses the marker has.
+  bool ambiguous = false;
 };
 
-// IPPE square on the undistorted corners, then Levenberg-Marquardt refinement.
+// IPPE square on the undistorted corners (both solutions), each refined by
+// Levenberg-Marquardt; the one with the smaller reprojection error is chosen.
 // Returns nothing if OpenCV fails or returns non-finite values.
 std::optional<Pose> solvePose(const CornerFit& corners, const CameraModel& camera, double markerSizeM);
 

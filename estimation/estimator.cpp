@@ -270,6 +270,17 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
       out.cornersUs = threadCpuUs() - t0;
       return out;
     }
+    if (out.pose->ambiguous) {
+      std::ostringstream m;
+      m << "the pose is ambiguous: a second pose, tilted " << out.pose->alternative->rotationDifferenceRad * 180.0 / CV_PI
+        << " deg the other way, fits the corners within their noise (" << out.pose->alternative->reprojectionRmsPx
+        << " px against " << out.pose->reprojectionRmsPx << " px); both are given (a small or frontal marker: tilt it, or "
+                                                           "bring it closer)";
+      out.status = "ambiguous_pose";
+      out.message = m.str();
+      out.cornersUs = threadCpuUs() - t0;
+      return out;
+    }
   }
   out.cornersUs = threadCpuUs() - t0;
   out.status = "ok";
