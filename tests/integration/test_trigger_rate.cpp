@@ -30,8 +30,8 @@ void captureEveryTrigger(const std::string& address, const std::string& serial, 
     SCOPED_TRACE("run " + std::to_string(run) + " at " + rate + " Hz");
     const auto out = dir / ("s" + std::to_string(run));
     auto r = test::runBlurmatch({"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "300", "--out", out.string()});
-    ASSERT_EQ(r.exitCode, 0) << r.err;
     std::printf("%.0f Hz, run %d: %s", rateHz, run, r.out.c_str());
+    ASSERT_EQ(r.exitCode, 0) << r.err;
     EXPECT_NE(r.out.find("300 frames (300 ok, 0 incomplete, 0 missing, 0 dropped)"), std::string::npos) << r.out;
     auto s = session::SessionReader::open(out);
     ASSERT_TRUE(s) << s.status().toString();
