@@ -21,10 +21,14 @@ if [[ "${1:-}" == "--build" ]]; then
   build_only=1
   shift
 fi
+# The short run (CI) starts from a fixed seed, so that its findings repeat; a long
+# run (HOURS) from a random one. FUZZ_SEED overrides both.
 if [[ $# -ge 1 ]]; then
   seconds=$(awk -v h="$1" -v n=${#HARNESSES[@]} 'BEGIN { printf "%d", h * 3600 / n }')
+  seed=${FUZZ_SEED:-0}
 else
   seconds=${FUZZ_SECONDS:-20}
+  seed=${FUZZ_SEED:-1}
 fi
 if ! command -v clang++ >/dev/null; then
   echo "fuzz: clang++ is missing (scripts/install-deps.sh installs clang)" >&2
@@ -53,7 +57,7 @@ for h in "${HARNESSES[@]}"; do
   mkdir -p "$corpus" "$artifacts"
   [[ -d "fuzz/corpus/$h" ]] && cp -n fuzz/corpus/$h/* "$corpus/" 2>/dev/null || true
   log="$BUILD/fuzz_$h.log"
-  if "$BUILD/fuzz/fuzz_$h" "$corpus" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=1024 \
+  if "$BUILD/fuzz/fuzz_$h" "$corpus" -max_total_time="$seconds" -seed="$seed" -timeout=10 -rss_limit_mb=1024 \
        -max_len=65536 -print_final_stats=1 -artifact_prefix="$artifacts/" >"$log" 2>&1; then
     status=ok
   else
