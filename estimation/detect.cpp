@@ -152,8 +152,8 @@ SlotReading readSlots(const cv::Mat& img, const cv::Matx33d& h) {
   return r;
 }
 
-// True when the region inside `contour` is clearly darker than a ring around it
-// (a marker's body on its quiet zone, not texture or noise).
+// True when the region inside `contour` is ink on a sheet of paper: much darker
+// than a ring around it, and both the ink and the ring even.
 bool darkInside(const cv::Mat& image, const std::vector<cv::Point>& contour) {
   cv::Rect box = cv::boundingRect(contour);
   const int pad = 6;
@@ -166,8 +166,14 @@ bool darkInside(const cv::Mat& image, const std::vector<cv::Point>& contour) {
   cv::dilate(inside, grown, cv::Mat(), cv::Point(-1, -1), pad - 1);
   cv::subtract(grown, inside, ring);
   cv::Mat roi = image(box);
-  const double in = cv::mean(roi, inside)[0], out = cv::mean(roi, ring)[0];
-  return out - in > 0.25 * out;
+  cv::Scalar inMean, inSd, outMean, outSd;
+  cv::meanStdDev(roi, inMean, inSd, inside);
+  cv::meanStdDev(roi, outMean, outSd, ring);
+  const double in = inMean[0], out = outMean[0], contrast = out - in;
+  // Ink on paper: the inside far darker than its surround (printed ink reflects a
+  // fraction of the paper), and the surround one even sheet of paper, not the next
+  // shade of a gradient (a test pattern's bands) nor a cluttered scene.
+  return contrast > 0.5 * out && outSd[0] < 0.2 * contrast && inSd[0] < 0.25 * contrast;
 }
 
 // True when the contour's points away from the image border lie on its simplified

@@ -249,6 +249,15 @@ TEST(EstimateFrames, BadInputGetsAStatus) {
   cv::randu(noise, 0, 255);
   EXPECT_EQ(estimateFrame(noise, nullptr, 0, opt).status, "no_marker");
   EXPECT_EQ(estimateFrame(cv::Mat(10, 10, CV_32FC1, cv::Scalar(0)), nullptr, 0, opt).status, "unreadable");
+  // The test pattern of a camera that sees no marker (Aravis' fake camera: a diagonal
+  // ramp, dark bands with straight sides meeting the border) is no marker, not a cut one.
+  for (int id = 0; id < 255; id += 51) {
+    cv::Mat ramp(512, 512, CV_8UC1);
+    for (int y = 0; y < ramp.rows; ++y)
+      for (int x = 0; x < ramp.cols; ++x) ramp.at<uint8_t>(y, x) = static_cast<uint8_t>((x + y + id) % 255);
+    const FrameEstimate r = estimateFrame(ramp, nullptr, 0, opt);
+    EXPECT_EQ(r.status, "no_marker") << "ramp " << id << ": " << r.message;
+  }
 
   Shot s;
   const cv::Mat img = render(s);
@@ -259,7 +268,8 @@ TEST(EstimateFrames, BadInputGetsAStatus) {
 
   opt.expectedId.reset();
   // TODO(partial): a marker cut by the border is reported as "partial" only when its outline is
-  // clean; cuts through the disk or dots give "no_marker" today, so no assertion here yet.
+  // clean; a crop 8 % into its black body still gives "no_marker" (the in-frame outline is not
+  // taken as straight), so no assertion here yet.
 
   Shot bright = s;
   bright.paperElectrons = 20000;  // past the full well: the paper clips
