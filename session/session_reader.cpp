@@ -137,7 +137,9 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
   BM_ASSIGN_OR_RETURN(std::string infoText, readFile(infoPath, limits::kSessionJsonBytes));
   BM_ASSIGN_OR_RETURN(json infoJson, parseJsonStrict(infoText, infoPath.string()));
   BM_ASSIGN_OR_RETURN(reader.info_, sessionInfoFromJson(infoJson, infoPath.string()));
-  if (infoJson.is_object() && infoJson.contains(kIncompleteKey)) {
+  // null or false: complete (an outside writer may say so explicitly).
+  if (infoJson.is_object() && infoJson.contains(kIncompleteKey) && !infoJson.at(kIncompleteKey).is_null() &&
+      infoJson.at(kIncompleteKey) != false) {
     const json& mark = infoJson.at(kIncompleteKey);
     reader.incomplete_ = mark.is_string() ? mark.get<std::string>() : std::string("marked incomplete");
     if (reader.incomplete_->empty()) reader.incomplete_ = "marked incomplete";
