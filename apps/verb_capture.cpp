@@ -20,7 +20,7 @@ class CaptureVerb : public Verb {
     cmd.description(
         "Opens the camera (rig file's camera.device_id, or --camera, or the first camera found), configures it\n"
         "from the rig file (pixel format, ROI, exposure, gain, trigger, frame rate; what the camera adjusts is\n"
-        "printed), and records a session (shared/specs/session-format.md). With camera.trigger.mode: on and a\n"
+        "printed), and records a session (docs/session-format.md). With camera.trigger.mode: on and a\n"
         "trigger backend (gpiod, sim), each trigger pulse is matched to its frame or recorded as missing.\n"
         "Without --rig: free run with the camera's own settings. Ctrl-C stops with a valid session.\n"
         "Example: blurmatch capture --camera Aravis-Fake-GV01 --frames 200 --out S");

@@ -215,7 +215,7 @@ class InfoVerb : public Verb {
   void configure(CLI::App& cmd) override {
     cmd.description(
         "Reads SESSION (a folder with session.json, frames.jsonl and frames/, see\n"
-        "shared/specs/session-format.md), checks every line and every frame's image (size,\n"
+        "docs/session-format.md), checks every line and every frame's image (size,\n"
         "bit depth, grayscale), and prints the camera, the marker, the frames by status, the\n"
         "exposures and the time span. A problem is reported with the file and line at fault.\n"
         "Every frame is decoded completely (a cut or corrupt PNG is found, not only a bad header).\n"

@@ -1,4 +1,4 @@
-// `blurmatch marker`: prints the marker of shared/specs/marker.md as PNG or SVG.
+// `blurmatch marker`: prints the marker of docs/marker.md as PNG or SVG.
 #include <cmath>
 #include <iostream>
 #include <sstream>
@@ -25,7 +25,7 @@ class MarkerVerb : public Verb {
 
   void configure(CLI::App& cmd) override {
     cmd.description(
-        "Draws the blurmatch marker (shared/specs/marker.md): a black square of side S with a white\n"
+        "Draws the blurmatch marker (docs/marker.md): a black square of side S with a white\n"
         "disk and white ID dots, on a white quiet zone 1.5 S wide. Nothing else is printed on that\n"
         "square; an SVG carries a caption below it. Print at 100 % scale and measure the black square.\n"
         "A PNG is 8-bit gray at --dpi (written in its pHYs chunk), round(1.5 S / 25.4 * dpi) px wide.\n"
