@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <array>
+#include <atomic>
+#include <thread>
 #include <iostream>
 #include <map>
 #include <optional>
@@ -157,6 +159,9 @@ class EstimateVerb : public Verb {
                    "A camera model (`diagnose --save-model`): linearise the response, divide out the vignetting, "
                    "add the extra Gaussian to the PSF and use its distortion for the pose");
     cmd.add_option("--directions", directions_, "Profiles across the circular edge (default 64)")->check(CLI::Range(8, 4096));
+    cmd.add_option("--jobs", jobs_, "Frames estimated at once, each on one thread (default: the cores); the output "
+                                    "order is the session's")
+        ->check(CLI::Range(1, 256));
     cmd.description(
         "Runs processes A-C on every frame whose capture status is ok: marker detection, edge\n"
         "profiles and the PSF fit, blur-free corners and (with intrinsics) the pose. Frames that\n"
@@ -213,24 +218,58 @@ class EstimateVerb : public Verb {
     int ok = 0;
     const auto& frames = reader->frames();
     const bool tty = stderrIsTty();
-    auto lastProgress = std::chrono::steady_clock::now();
+    // Frames are estimated on `jobs` threads (each frame on one: compute_us stays
+    // one thread's time), then written in the session's order.
+    std::vector<estimation::FrameEstimate> estimates(frames.size());
+    std::atomic<size_t> next{0}, done{0};
+    auto work = [&] {
+      for (size_t i; (i = next++) < frames.size();) {
+        const auto& rec = frames[i];
+        estimation::FrameEstimate& e = estimates[i];
+        if (rec.status != "ok") {
+          e.status = "not_captured";
+          e.message = "capture status \"" + rec.status + "\": not estimated";
+          if (rec.status == session::kBadMetadataStatus && rec.extra.contains("message") &&
+              rec.extra["message"].is_string())
+            e.message = rec.extra["message"].get<std::string>() + ": not estimated";
+        } else {
+          auto image = reader->loadImage(rec);
+          if (!image) {
+            e.status = "unreadable";
+            e.message = image.status().message();
+          } else {
+            e = estimation::estimateFrame(*image, camera ? &*camera : nullptr, sizeM, opt);
+          }
+        }
+        ++done;
+      }
+    };
+    const int jobs = std::max(1, std::min<int>(jobs_ > 0 ? jobs_ : static_cast<int>(std::thread::hardware_concurrency()),
+                                               static_cast<int>(std::max<size_t>(frames.size(), 1))));
+    const auto wallStart = std::chrono::steady_clock::now();
+    {
+      std::vector<std::thread> pool;
+      for (int t = 1; t < jobs; ++t) pool.emplace_back(work);
+      std::thread progress;
+      std::atomic<bool> finished{false};
+      if (tty)
+        progress = std::thread([&] {
+          while (!finished) {
+            std::fprintf(stderr, "\rblurmatch estimate: %zu/%zu frames", done.load(), frames.size());
+            std::fflush(stderr);
+            for (int k = 0; k < 10 && !finished; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+          }
+        });
+      work();
+      for (auto& th : pool) th.join();
+      finished = true;
+      if (progress.joinable()) progress.join();
+      if (tty && !frames.empty()) std::fprintf(stderr, "\r\033[K");
+    }
+    const double wallS = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
     for (size_t i = 0; i < frames.size(); ++i) {
       const auto& rec = frames[i];
-      estimation::FrameEstimate e;
-      if (rec.status != "ok") {
-        e.status = "not_captured";
-        e.message = "capture status \"" + rec.status + "\": not estimated";
-        if (rec.status == session::kBadMetadataStatus && rec.extra.contains("message") && rec.extra["message"].is_string())
-          e.message = rec.extra["message"].get<std::string>() + ": not estimated";
-      } else {
-        auto image = reader->loadImage(rec);
-        if (!image) {
-          e.status = "unreadable";
-          e.message = image.status().message();
-        } else {
-          e = estimation::estimateFrame(*image, camera ? &*camera : nullptr, sizeM, opt);
-        }
-      }
+      estimation::FrameEstimate& e = estimates[i];
       if (e.pose) {
         e.pose->rvec = continuousRvec(e.pose->rvec, previousRvec);
         previousRvec = e.pose->rvec;
@@ -254,16 +293,7 @@ class EstimateVerb : public Verb {
       }
       out["frames"].push_back(frameJson(rec, e));
       csv.push_back(csvLine(rec, e));
-      if (tty) {
-        const auto now = std::chrono::steady_clock::now();
-        if (now - lastProgress >= std::chrono::seconds(1) || i + 1 == frames.size()) {
-          std::fprintf(stderr, "\rblurmatch estimate: %zu/%zu frames, %d ok", i + 1, frames.size(), ok);
-          std::fflush(stderr);
-          lastProgress = now;
-        }
-      }
     }
-    if (tty && !frames.empty()) std::fprintf(stderr, "\n");
 
     if (!jsonOut_.empty()) {
       const std::string text = out.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
@@ -287,6 +317,9 @@ class EstimateVerb : public Verb {
     for (const auto& [status, count] : byStatus) report << "; " << count << " " << status;
     report << ")";
     if (!times.empty()) report << ", median " << median(times) / 1000.0 << " ms per frame";
+    if (!frames.empty())
+      report << "; " << frames.size() / std::max(wallS, 1e-9) << " frames/s on " << jobs
+             << (jobs == 1 ? " thread" : " threads");
     report << "\n";
     if (!errR.empty()) {
       report << "against truth.jsonl (" << errR.size() << " frames): median |error| r " << median(errR) << " px, l "
@@ -306,6 +339,7 @@ class EstimateVerb : public Verb {
   std::string csvOut_;
   std::string modelPath_;
   int directions_ = 64;
+  int jobs_ = 0;  // 0: the cores
 };
 
 BLURMATCH_REGISTER_VERB(EstimateVerb)

@@ -117,6 +117,21 @@ TEST_F(EstimateOutput, CsvGoesToStdoutWithMessagesAndNoThirdPartyLogLines) {
   EXPECT_CONTAINS(both.err, "both want stdout");
 }
 
+TEST_F(EstimateOutput, FramesInParallelGiveTheSameFileInTheSameOrder) {
+  auto one = runBlurmatch({"estimate", session().string(), "--json", "-", "--jobs", "1"});
+  auto three = runBlurmatch({"estimate", session().string(), "--json", "-", "--jobs", "3"});
+  ASSERT_EQ(one.exitCode, 0) << one.err;
+  ASSERT_EQ(three.exitCode, 0) << three.err;
+  auto a = nlohmann::json::parse(one.out), b = nlohmann::json::parse(three.out);
+  ASSERT_EQ(a["frames"].size(), b["frames"].size());
+  for (size_t i = 0; i < a["frames"].size(); ++i) {
+    a["frames"][i].erase("compute_us");
+    b["frames"][i].erase("compute_us");
+    EXPECT_EQ(a["frames"][i], b["frames"][i]) << "frame " << i;
+  }
+  EXPECT_CONTAINS(three.err, "on 3 threads");
+}
+
 TEST(CommandLine, AnUnknownVerbIsNamedWithTheClosestOne) {
   auto r = runBlurmatch({"estimat", "S"});
   EXPECT_EQ(r.exitCode, 2);
