@@ -79,5 +79,42 @@ TEST(TriggerRate, AFreeRunCaptureRightAfterATriggeredOneRecords) {
   EXPECT_TRUE(readBack["exposure_us"].is_number()) << readBack.dump();
 }
 
+// The first frame of a free-run capture is as good as the rest: twenty captures in
+// a row from one camera, the stock fake and ours, each first frame ok.
+void firstFrameOkInTwentyCaptures(const std::vector<std::string>& cameraArgv, const std::string& address,
+                                  const std::string& deviceId) {
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child camera(cameraArgv);
+  ASSERT_TRUE(camera.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  test::TempDir dir;
+  int firstOk = 0;
+  for (int run = 0; run < 20; ++run) {
+    const auto out = dir / ("f" + std::to_string(run));
+    auto r = test::runProgram({"timeout", "-s", "KILL", "30", BLURMATCH_BINARY, "capture", "--camera", deviceId,
+                               "--frames", "3", "--out", out.string()});
+    EXPECT_EQ(r.exitCode, 0) << "run " << run << ": " << r.out << r.err;
+    auto s = session::SessionReader::open(out);
+    ASSERT_TRUE(s) << s.status().toString();
+    ASSERT_FALSE(s->frames().empty());
+    if (s->frames().front().status == "ok") ++firstOk;
+    else ADD_FAILURE() << "run " << run << ": first frame " << s->frames().front().status;
+  }
+  std::printf("%s: first frame ok in %d of 20 free-run captures\n", deviceId.c_str(), firstOk);
+}
+
+TEST(TriggerRate, TheFirstFreeRunFrameIsOkInTwentyCapturesOfTheStockFake) {
+  if (!test::programExists("arv-fake-gv-camera-0.8")) GTEST_SKIP() << "arv-fake-gv-camera-0.8 not installed";
+  firstFrameOkInTwentyCaptures({"arv-fake-gv-camera-0.8", "-i", "127.0.0.55", "-s", "GV55"}, "127.0.0.55",
+                               "Aravis-Fake-GV55");
+}
+
+TEST(TriggerRate, TheFirstFreeRunFrameIsOkInTwentyCapturesOfOurs) {
+  firstFrameOkInTwentyCaptures({BLURMATCH_BINARY, "sim-camera", "--pattern", "1024x768", "--address", "127.0.0.56",
+                                "--serial", "FIRST56"},
+                               "127.0.0.56", "Blurmatch-SimCam-FIRST56");
+}
+
 }  // namespace
 }  // namespace blurmatch
