@@ -154,7 +154,7 @@ class DiagnoseVerb : public Verb {
           << " frames spread over the session (the model's chi2/dof there " << result->candidateBaseChi2Dof << ")\n";
     for (const auto& c : result->candidates)
       out << "  candidate " << c.effect << ": delta BIC " << c.deltaBic << ", chi2/dof after " << c.chi2DofAfter
-          << ", removes " << 100 * c.excessRemoved << " % of the excess"
+          << ", " << estimation::diagnose::describeExcessRemoved(c)
           << (c.converged ? ""
               : c.screened ? " (screened: " + std::to_string(c.iterations) + " iterations)"
                            : " (stopped at " + std::to_string(c.iterations) + " iterations)")

@@ -569,8 +569,8 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
     result.verdict.missingEffect = named->effect;
     after = named->chi2DofAfter;
     dof = std::max(1.0, result.candidateBaseDof);
-    why << named->effect << ": delta BIC " << named->deltaBic << ", removes " << 100 * named->excessRemoved
-        << " % of the excess chi2, chi2/dof " << result.candidateBaseChi2Dof << " -> " << after;
+    why << named->effect << ": delta BIC " << named->deltaBic << ", " << describeExcessRemoved(*named) << ", chi2/dof "
+        << result.candidateBaseChi2Dof << " -> " << after;
     if (result.candidateFrames < static_cast<int>(p.frames.size()))
       why << " (on " << result.candidateFrames << " of " << p.frames.size() << " frames)";
     std::string label = "+" + named->effect + " (verdict";
@@ -619,6 +619,23 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   }
   result.frames = std::move(diag);
   return result;
+}
+
+std::string describeExcessRemoved(const CandidateResult& c) {
+  std::ostringstream o;
+  const double percent = 100.0 * c.excessRemoved;
+  if (c.excessRemoved > 1.0) {
+    o << "removes all of the excess chi2 (" << percent << " %: it fits a little noise too)";
+  } else if (c.excessRemoved <= 0.0) {
+    o << "removes none of the excess chi2";
+    if (c.deltaBic < 0)
+      o << " (its gain is in the noise it predicts: the pixels' sigmas change with it, and so does the likelihood)";
+    else
+      o << " (the model's chi2 had no excess over the noise to remove, or the effect does not help)";
+  } else {
+    o << "removes " << percent << " % of the excess chi2";
+  }
+  return o.str();
 }
 
 }  // namespace blurmatch::estimation::diagnose

@@ -142,4 +142,12 @@ double processCpuSeconds();
 // (the message lists the frames' statuses).
 Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const DiagnoseOptions& options);
 
+// How much of the model's excess chi2 (above what the noise explains) a candidate
+// removes, in words that cannot look contradictory: "removes 62.1 % of the excess
+// chi2"; "removes all of the excess chi2 (100.2 %: it fits a little noise too)";
+// and where it removes none yet its delta BIC is negative, that its gain is in the
+// noise it predicts (a response curve changes each pixel's sigma), or that there
+// was no excess to remove.
+std::string describeExcessRemoved(const CandidateResult& c);
+
 }  // namespace blurmatch::estimation::diagnose

@@ -56,3 +56,25 @@ TEST(DiagnoseReport, AOnePointLadderSitsMidPlot) {
 
 }  // namespace
 }  // namespace blurmatch::estimation::diagnose
+
+namespace blurmatch::estimation::diagnose {
+namespace {
+
+// The share of the excess chi2 a candidate removes, in words that cannot look
+// contradictory beside its delta BIC (issue 18, item 4).
+TEST(DiagnoseWording, TheExcessRemovedNeverReadsAsAContradiction) {
+  CandidateResult c;
+  c.excessRemoved = 0.621;
+  c.deltaBic = -300;
+  EXPECT_EQ(describeExcessRemoved(c), "removes 62.1 % of the excess chi2");
+  c.excessRemoved = 1.002;
+  EXPECT_EQ(describeExcessRemoved(c), "removes all of the excess chi2 (100.2 %: it fits a little noise too)");
+  c.excessRemoved = 0;
+  c.deltaBic = -120;
+  EXPECT_NE(describeExcessRemoved(c).find("its gain is in the noise it predicts"), std::string::npos);
+  c.deltaBic = 11;
+  EXPECT_NE(describeExcessRemoved(c).find("had no excess over the noise to remove"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace blurmatch::estimation::diagnose
