@@ -6,9 +6,11 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -16,6 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "config/files.h"
+#include "tests/integration/test_capture_support.h"
 #include "tests/support/test_support.h"
 
 namespace blurmatch {
@@ -409,6 +412,27 @@ TEST_F(HostileInput, AnInterruptedSimulateLeavesASessionMarkedIncomplete) {
   EXPECT_CONTAINS(info.out, "INCOMPLETE blurmatch.session/1 session");
   auto e = bounded({"estimate", (tmp_ / "killed").string()});
   EXPECT_CONTAINS(e.err, "the session is incomplete");
+}
+
+TEST_F(HostileInput, AKilledCompositeLeavesItsIndexMarkedIncomplete) {
+  // The default scene's 12 frames of 640x480, composited on the CPU at 16 samples a
+  // pixel: seconds of work, killed (SIGKILL: no handler runs) after the first frames.
+  auto sim = test::runBlurmatch({"simulate", "--out", (tmp_ / "twelve").string(), "--jobs", "2"});
+  ASSERT_EQ(sim.exitCode, 0) << sim.err;
+  const fs::path out = tmp_ / "composite";
+  test::Child composite({BLURMATCH_BINARY, "composite", (tmp_ / "twelve").string(), "--object", "twin", "--cpu",
+                         "--samples", "16", "--out", out.string()});
+  ASSERT_TRUE(composite.started());
+  // Killed as soon as its first frame is written, long before its twelfth.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!fs::exists(out / "frames/000000.png") && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  composite.kill(SIGKILL);
+  ASSERT_TRUE(fs::exists(out / "frames/000000.png"));
+  ASSERT_FALSE(fs::exists(out / "contact.png")) << "composite finished before it was killed";
+  auto index = nlohmann::json::parse(readText(out / "composite.json"));
+  EXPECT_TRUE(index.contains("incomplete")) << index.dump();
+  EXPECT_FALSE(index.contains("frames")) << "the index of a run that did not finish lists nothing as done";
 }
 
 TEST_F(HostileInput, AReplayRendersOnlyWhatASceneCould) {
