@@ -589,7 +589,8 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   result.verdict.reason = why.str();
 
   // Per frame.
-  const int motion = model.effectIndex("motion");
+  const double* sessionParams[32];
+  for (int b = 0; b < model.sessionBlockCount(); ++b) sessionParams[b] = fit.params.session[b].data();
   for (size_t f = 0; f < p.frames.size(); ++f) {
     FrameDiagnosis& d = diag[p.frameOfInput[f]];
     double c2 = 0, ss = 0;
@@ -607,12 +608,10 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       for (size_t k = 0; k < specs.size(); ++k)
         d.params.push_back({specs[k].name, fit.params.frames[f][model.frameOffset(i) + k]});
     }
-    if (options.motionFromExposure && motion >= 0) {
-      const auto& c = p.frames[f].context;
-      double offset = 0;
-      const int eo = model.effectIndex("exposure_offset");
-      if (eo >= 0) offset = fit.params.session[model.sessionBlock(eo)][0];
-      d.lPredictedPx = c.speedPxPerUs * (c.exposureUs + offset) * 0.5;
+    if (options.motionFromExposure) {
+      // l as the fitted model predicts it from the exposure: whatever effects shape it.
+      const auto state = model.prepare(p.cam, p.frames[f].context, fit.params.frames[f].data(), sessionParams);
+      d.lPredictedPx = model.centrePsf(state).lPx;
     } else {
       d.lMeasuredPx = std::nan("");
     }

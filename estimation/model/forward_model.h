@@ -127,6 +127,9 @@ class ForwardModel {
   };
   template <typename T>
   FrameState<T> prepare(const ModelCamera& cam, const FrameContext& fc, const T* frame, const T* const* session) const;
+  // The PSF the model gives at the marker centre of a prepared frame: what every
+  // effect with a `psf` hook makes of r, l and theta there (diagnose's predicted l).
+  PsfState<double> centrePsf(const FrameState<double>& st) const { return psfAt(st, st.frame[5], st.frame[5]); }
   template <typename T>
   T predict(const ModelCamera& cam, const FrameState<T>& state, const ModelPixel& px) const;
   // The same split at the `response` hooks: the linear signal (DN) of the
