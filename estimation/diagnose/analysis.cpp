@@ -53,12 +53,14 @@ PixelGeometry geometryOf(const model::ModelCamera& cam, const PlaneMap& map, con
   return g;
 }
 
-// The frame's PSF (r, l, theta) from its block, by effect name.
-void framePsf(const ForwardModel& model, const std::vector<double>& block, double& r, double& l, double& theta) {
-  r = l = theta = 0;
-  const int d = model.effectIndex("defocus"), m = model.effectIndex("motion");
-  if (d >= 0 && model.frameOffset(d) >= 0) r = block[model.frameOffset(d)];
-  if (m >= 0 && model.frameOffset(m) >= 0) l = block[model.frameOffset(m)], theta = block[model.frameOffset(m) + 1];
+// The frame's PSF (r, l, theta) at the marker centre, as the fitted model gives it
+// (every effect with a `psf` hook, whatever their names).
+void framePsf(const ForwardModel& model, const model::ModelCamera& cam, const FitFrame& frame,
+              const ModelParams& params, size_t f, double& r, double& l, double& theta) {
+  const double* session[32];
+  for (int b = 0; b < model.sessionBlockCount(); ++b) session[b] = params.session[b].data();
+  const auto psf = model.centrePsf(model.prepare(cam, frame.context, params.frames[f].data(), session));
+  r = psf.rPx, l = psf.lPx, theta = psf.thetaRad;
 }
 
 double zScore(double projection, double norm2) { return norm2 > 0 ? projection / std::sqrt(norm2) : 0.0; }
@@ -102,7 +104,7 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
     const auto& frame = frames[f];
     const auto& block = fit.params.frames[f];
     double r, l, theta;
-    framePsf(model, block, r, l, theta);
+    framePsf(model, cam, frame, fit.params, f, r, l, theta);
     const PlaneMap map = planeMapOf(cam, block.data());
     std::map<std::pair<int, int>, Group> groups;
     std::map<int, std::pair<double, int>> levelBins;

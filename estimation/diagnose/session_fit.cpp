@@ -386,10 +386,8 @@ void constrainFrame(const ForwardModel& model, const FitFrame& frame, ceres::Pro
       if (specs[k].lower > -1e8) problem.SetParameterLowerBound(block, off + static_cast<int>(k), specs[k].lower);
       if (specs[k].upper < 1e8) problem.SetParameterUpperBound(block, off + static_cast<int>(k), specs[k].upper);
     }
-    if (model.effects()[i]->name() == "motion" && frame.context.motionFromExposure) {
-      fixed.push_back(off);
-      fixed.push_back(off + 1);
-    }
+    if (model.effects()[i]->frameParamsFromExposure() && frame.context.motionFromExposure)
+      for (size_t k = 0; k < specs.size(); ++k) fixed.push_back(off + static_cast<int>(k));
   }
   if (!fixed.empty()) problem.SetManifold(block, new ceres::SubsetManifold(model.frameParamCount(), fixed));
 }
@@ -398,8 +396,9 @@ std::vector<int> fixedFrameParams(const ForwardModel& model, const FitFrame& fra
   std::vector<int> fixed;
   if (!frame.context.motionFromExposure) return fixed;
   for (size_t i = 0; i < model.effects().size(); ++i)
-    if (model.effects()[i]->name() == "motion" && model.frameOffset(i) >= 0)
-      fixed = {model.frameOffset(i), model.frameOffset(i) + 1};
+    if (model.effects()[i]->frameParamsFromExposure() && model.frameOffset(i) >= 0)
+      for (size_t k = 0; k < model.effects()[i]->params().size(); ++k)
+        fixed.push_back(model.frameOffset(i) + static_cast<int>(k));
   return fixed;
 }
 

@@ -133,6 +133,9 @@ class Effect {
   bool base() const { return vocabulary().base; }
   // True when the effect only makes sense with --motion exposure.
   virtual bool needsExposureMotion() const { return false; }
+  // True when the effect's per-frame parameters are unused with --motion exposure
+  // (its psf hook then takes them from the exposure): the fit holds them fixed.
+  virtual bool frameParamsFromExposure() const { return false; }
   // True when the effect has a `distortion` hook (the model then undistorts every pixel).
   bool distorts() const { return (hooks() & kDistortionHook) != 0; }
   // Starting points for a fit (each a full parameter vector); the first is the

@@ -10,6 +10,7 @@ namespace {
 class Motion : public EffectBase<Motion> {
  public:
   std::string name() const override { return "motion"; }
+  bool frameParamsFromExposure() const override { return true; }
   // p[0] = l_px (>= 0), p[1] = theta_rad (image axes); unused under motionFromExposure.
   template <typename T>
   void psfT(const T* p, const PsfContext<T>& c, PsfState<T>& s) const {
