@@ -19,6 +19,7 @@
 #include <opencv2/core/utility.hpp>
 
 #include "apps/camera_model_use.h"
+#include "estimation/lens.h"
 #include "apps/verb.h"
 #include "config/files.h"
 #include "estimation/estimator.h"
@@ -200,6 +201,10 @@ class EstimateVerb : public Verb {
       std::cerr << "blurmatch estimate: camera model " << modelPath_ << ": "
                 << (used->empty() ? std::string("nothing beyond the base model") : *used) << "\n";
     }
+
+    // The lens's undistortion table, built once before the frames (so that no
+    // frame's compute_us carries it).
+    if (camera) (void)estimation::lensFor(*camera, info.camera.width, info.camera.height);
 
     if (jsonOut_ == "-" && csvOut_ == "-")
       return reportError(name(), invalidArgument("--json - and --csv - both want stdout: give one of them a file"));

@@ -11,6 +11,7 @@
 
 #include "estimation/edge_model.h"
 #include "estimation/esf_table.h"
+#include "estimation/lens.h"
 #include "estimation/marker_geometry.h"
 #include "marker/marker_spec.h"
 
@@ -75,15 +76,20 @@ struct SideProblem {
     for (size_t k = 0; k < chunks.size(); ++k) {
       const EdgeProfile& ch = *chunks[k];
       const double lo = levels[k][0], contrast = levels[k][1] - levels[k][0];
+      const bool lens = !ch.scale.empty();
       for (size_t i = 0; i < ch.value.size(); ++i) {
         const double dx = ch.position[i].x - mid.x, dy = ch.position[i].y - mid.y;
-        const double sPx = nx * dx + ny * dy - line[1];
+        // Through a lens the line is in undistorted coordinates and the
+        // distance is scaled into sensor pixels (lens.h).
+        const double w = lens ? ch.scale[i] : 1.0;
+        const double sPx = w * (nx * dx + ny * dy - line[1]);
         double e, dS, dD;
         spread(sPx, line[2], e, dS, dD);
         const double r = lo + contrast * e - ch.value[i];
         cost += 0.5 * r * r;
         if (!normal) continue;
-        const Eigen::Vector3d jl(contrast * dS * (-ny * dx + nx * dy), -contrast * dS, contrast * dD);
+        const double dSw = dS * w;
+        const Eigen::Vector3d jl(contrast * dSw * (-ny * dx + nx * dy), -contrast * dSw, contrast * dD);
         const Eigen::Vector2d je(1.0 - e, e);
         normal->ll.noalias() += jl * jl.transpose();
         normal->gl += jl * r;
@@ -193,7 +199,7 @@ bool intersectLines(const SideLine& a, const double pa[2], const SideLine& b, co
 }  // namespace
 
 CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstimate& psf, PsfFamily family,
-                     double gaussianSigmaPx) {
+                     double gaussianSigmaPx, const LensUndistortion* lens) {
   CornerFit out;
   try {
     const double gaussReach = gaussianSigmaPx > 0 ? 3.0 * gaussianSigmaPx : 0.0;
@@ -210,7 +216,11 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       const cv::Point2d centre = applyHomography(det.markerToImage, 0, 0);
       if ((mid - centre).dot(n) < 0) n = -n;
       const double phi = std::atan2(n.y, n.x);
-      const double support = psf.rPx + psf.lPx * std::abs(std::cos(phi - psf.thetaRad)) + 0.71 + gaussReach;
+      // The PSF's projection is the sensor's: through a lens, the normal the
+      // side has in the sensor at its middle.
+      double phiSensor = phi;
+      if (lens) lens->sensorScale(mid, n, &phiSensor);
+      const double support = psf.rPx + psf.lPx * std::abs(std::cos(phiSensor - psf.thetaRad)) + 0.71 + gaussReach;
       const double scale = pixelsPerUnit(det.markerToImage, 0, 0);
       BandSpec spec;
       spec.originPx = mid;
@@ -220,7 +230,7 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       spec.lateralHalfWidthPx = 0.5 * cv::norm(b - a);
       spec.clearancePx = supportMax + 1.0;
       const Obstacles obstacles = sideObstacles(det.markerToImage, det.markerId, side);
-      EdgeProfile band = collectBand(image, spec, obstacles);
+      EdgeProfile band = collectBand(image, spec, obstacles, lens);
       // Split along the side into stretches with their own levels.
       std::array<EdgeProfile, kChunksPerSide> chunks;
       const cv::Point2d t(-n.y, n.x);
@@ -232,10 +242,11 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
         chunks[k].position.push_back(band.position[i]);
         chunks[k].value.push_back(band.value[i]);
         chunks[k].s.push_back(band.s[i]);
+        if (lens) chunks[k].scale.push_back(band.scale[i]);
       }
       double line[3] = {phi, 0.0, std::max(0.5, support - 0.71)};
-      const double aSide = psf.lPx * std::abs(std::cos(phi - psf.thetaRad));
-      const double bSide = 0.5 * std::abs(std::cos(phi)), cSide = 0.5 * std::abs(std::sin(phi));
+      const double aSide = psf.lPx * std::abs(std::cos(phiSensor - psf.thetaRad));
+      const double bSide = 0.5 * std::abs(std::cos(phiSensor)), cSide = 0.5 * std::abs(std::sin(phiSensor));
       // The line's normal stays within a few mrad of phi in the fit: the pixel
       // box's projection, and so the ESF, is that of phi.
       std::optional<EsfTable> esf;

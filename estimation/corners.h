@@ -34,8 +34,12 @@ struct CornerFit {
 // Fits the four sides. Not ok (with a message) when a side has too few clean
 // pixels (blur too large for the marker's clearances) or its fit fails.
 // gaussianSigmaPx: a camera model's extra Gaussian (exact family only).
+// With `lens`, the detection is in undistorted coordinates (its corners and
+// homography), the sides are fitted as straight lines there with distances in
+// sensor pixels, and the corners come out undistorted (lens.h).
+class LensUndistortion;
 CornerFit fitCorners(const cv::Mat& image, const Detection& detection, const PsfEstimate& psf, PsfFamily family,
-                     double gaussianSigmaPx = 0.0);
+                     double gaussianSigmaPx = 0.0, const LensUndistortion* lens = nullptr);
 
 struct Pose {
   cv::Vec3d rvec, tvec;  // marker in the camera frame (OpenCV), metres

@@ -210,6 +210,8 @@ cv::Point2d applyHomography(const cv::Matx33d& h, double x, double y) {
   return {(h(0, 0) * x + h(0, 1) * y + h(0, 2)) / w, (h(1, 0) * x + h(1, 1) * y + h(1, 2)) / w};
 }
 
+cv::Matx33d markerHomography(const std::array<cv::Point2d, 4>& cornersPx) { return homographyFromCorners(cornersPx); }
+
 Detection detectMarker(const cv::Mat& image, const DetectOptions& options) {
   Detection best;
   best.message = "no dark quadrilateral with a light surround found";

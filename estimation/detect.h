@@ -43,4 +43,8 @@ Detection detectMarker(const cv::Mat& image, const DetectOptions& options);
 // Maps marker units (side 1) through a homography.
 cv::Point2d applyHomography(const cv::Matx33d& h, double x, double y);
 
+// The homography (marker units, side 1 -> pixels) through four corners in
+// marker.md's order.
+cv::Matx33d markerHomography(const std::array<cv::Point2d, 4>& cornersPx);
+
 }  // namespace blurmatch::estimation

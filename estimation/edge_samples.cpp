@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "estimation/lens.h"
+
 namespace blurmatch::estimation {
 
 double Obstacles::clearancePx(const cv::Point2d& p) const {
@@ -60,7 +62,70 @@ Obstacles Obstacles::near(double x0, double y0, double x1, double y1, double cle
   return out;
 }
 
-EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstacles& obstacles) {
+namespace {
+
+// The band through a lens: the sensor pixels whose undistorted centres fall in
+// it, each with its distance in sensor pixels.
+EdgeProfile collectBandThroughLens(const cv::Mat& image, const BandSpec& spec, const Obstacles& obstacles,
+                                   const LensUndistortion& lens) {
+  EdgeProfile out;
+  out.originPx = spec.originPx;
+  out.normal = spec.normal;
+  // The band's extent along the normal and the clearance are sensor pixels
+  // (what the blur reaches); in undistorted units they are divided by the
+  // lens's scale at the origin.
+  const double originScale = lens.sensorScale(spec.originPx, spec.normal, &out.normalRad);
+  const double sMin = spec.sMinPx / originScale, sMax = spec.sMaxPx / originScale;
+  const double clearance = spec.clearancePx / originScale;
+  const cv::Point2d n = spec.normal;
+  const cv::Point2d t(-n.y, n.x);
+  const double hw = spec.lateralHalfWidthPx;
+  // The sensor's bounding box of the band: its outline sampled densely enough
+  // that a side bent by the lens stays inside (plus a pixel).
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  double ux0 = 1e300, ux1 = -1e300, uy0 = 1e300, uy1 = -1e300;
+  constexpr int kOutline = 16;
+  for (int i = 0; i <= kOutline; ++i) {
+    const double f = static_cast<double>(i) / kOutline;
+    for (const auto& [s, q] : {std::pair{sMin, -hw + 2 * hw * f}, std::pair{sMax, -hw + 2 * hw * f},
+                               std::pair{sMin + (sMax - sMin) * f, -hw}, std::pair{sMin + (sMax - sMin) * f, hw}}) {
+      const cv::Point2d u = spec.originPx + s * n + q * t;
+      ux0 = std::min(ux0, u.x), ux1 = std::max(ux1, u.x), uy0 = std::min(uy0, u.y), uy1 = std::max(uy1, u.y);
+      const cv::Point2d p = lens.distort(u);
+      x0 = std::min(x0, p.x), x1 = std::max(x1, p.x), y0 = std::min(y0, p.y), y1 = std::max(y1, p.y);
+    }
+  }
+  const int ix0 = std::max(0, static_cast<int>(std::ceil(x0 - 1.0)));
+  const int ix1 = std::min({image.cols - 1, lens.width() - 1, static_cast<int>(std::floor(x1 + 1.0))});
+  const int iy0 = std::max(0, static_cast<int>(std::ceil(y0 - 1.0)));
+  const int iy1 = std::min({image.rows - 1, lens.height() - 1, static_cast<int>(std::floor(y1 + 1.0))});
+  const bool is16 = image.depth() == CV_16U;
+  const Obstacles local = obstacles.near(ux0, uy0, ux1, uy1, clearance);
+  for (int y = iy0; y <= iy1; ++y) {
+    for (int x = ix0; x <= ix1; ++x) {
+      const cv::Point2d u = lens.at(x, y);
+      if (!std::isfinite(u.x)) continue;
+      const cv::Point2d d = u - spec.originPx;
+      const double q = d.dot(t);
+      if (std::abs(q) > hw) continue;
+      const double sU = d.dot(n) - 0.5 * spec.curvature * q * q;
+      if (sU < sMin || sU > sMax) continue;
+      if (!local.isClear(u, clearance)) continue;
+      const double scale = lens.sensorScale(u, n);
+      out.s.push_back(scale * sU);
+      out.scale.push_back(scale);
+      out.value.push_back(is16 ? image.at<uint16_t>(y, x) : image.at<uint8_t>(y, x));
+      out.position.push_back(u);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstacles& obstacles,
+                        const LensUndistortion* lens) {
+  if (lens) return collectBandThroughLens(image, spec, obstacles, *lens);
   EdgeProfile out;
   out.originPx = spec.originPx;
   out.normal = spec.normal;

@@ -43,6 +43,11 @@ struct EdgeProfile {
   std::vector<double> s;
   std::vector<double> value;
   std::vector<cv::Point2d> position;  // pixel centres (for line fits across a side)
+  // Through a lens (collectBand with a LensUndistortion): `position`, the
+  // origin and the normal are undistorted coordinates, `s` is in sensor pixels,
+  // and scale[i] turns pixel i's distance along the undistorted normal into
+  // sensor pixels (empty without a lens: 1). normalRad is the sensor's normal.
+  std::vector<double> scale;
 };
 
 struct BandSpec {
@@ -56,6 +61,11 @@ struct BandSpec {
 
 // Collects the band's pixels from `image` (CV_8UC1 or CV_16UC1). Returns the
 // profile (possibly with no pixels, e.g. outside the image).
-EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstacles& obstacles);
+// With `lens`, the spec and the obstacles are in undistorted coordinates
+// (lens.h) and the band is the set of sensor pixels whose undistorted centres
+// fall in it.
+class LensUndistortion;
+EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstacles& obstacles,
+                        const LensUndistortion* lens = nullptr);
 
 }  // namespace blurmatch::estimation

@@ -11,6 +11,7 @@
 
 #include "config/log.h"
 #include "estimation/detect.h"
+#include "estimation/lens.h"
 #include "estimation/marker_geometry.h"
 #include "marker/marker_spec.h"
 
@@ -61,7 +62,7 @@ std::vector<DiskDirection> diskDirections(const cv::Matx33d& h, int count) {
 
 std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detection& det, const EstimatorOptions& opt,
                                              const std::vector<DiskDirection>& dirs, const Obstacles& obstacles,
-                                             double supportPx) {
+                                             double supportPx, const LensUndistortion* lens) {
   const double diskRadiusPx = marker::kDiskRadius * pixelsPerUnit(det.markerToImage, 0, 0);
   std::vector<EdgeProfile> out;
   for (const auto& d : dirs) {
@@ -73,7 +74,7 @@ std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detecti
     spec.sMaxPx = std::min(supportPx + kFlatPx, 0.8 * diskRadiusPx);
     spec.lateralHalfWidthPx = opt.bandHalfWidthPx;
     spec.clearancePx = supportPx + 1.0;
-    EdgeProfile p = collectBand(image, spec, obstacles);
+    EdgeProfile p = collectBand(image, spec, obstacles, lens);
     if (p.s.empty()) continue;
     const auto [mn, mx] = std::minmax_element(p.s.begin(), p.s.end());
     // Both levels must be seen beyond the blur: otherwise the profile is left out.
@@ -152,10 +153,28 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     return out;
   }
 
+  // Through a lens with distortion (the calibration's, or a camera model's),
+  // (B) and (C) run in undistorted geometry, where the sides are straight and
+  // the circle a conic, with distances in sensor pixels (lens.h); `geo` is the
+  // detection there. Without one, it is the detection itself.
+  const std::shared_ptr<const LensUndistortion> lensTable = camera ? lensFor(*camera, image.cols, image.rows) : nullptr;
+  const LensUndistortion* lens = lensTable.get();
+  Detection geo = det;
+  if (lens) {
+    for (auto& c : geo.cornersPx)
+      if (!lens->undistort(c, c)) {
+        out.status = "fit_failed";
+        out.message = "the calibration's distortion cannot be inverted at the marker's corner (" +
+                      std::to_string(c.x) + ", " + std::to_string(c.y) + "): the model folds there";
+        return out;
+      }
+    geo.markerToImage = markerHomography(geo.cornersPx);
+  }
+
   // (B) Profiles across the circular edge. The band length depends on the blur,
   // which is what is measured: start at a guess, widen while the fits ask for more.
-  const auto dirs = diskDirections(det.markerToImage, opt.directions);
-  const Obstacles obstacles = diskObstacles(det.markerToImage, det.markerId);
+  const auto dirs = diskDirections(geo.markerToImage, opt.directions);
+  const Obstacles obstacles = diskObstacles(geo.markerToImage, geo.markerId);
   // A known extra Gaussian widens the blur's reach (3 sigma: 0.3 % of it beyond).
   const double gaussReachPx = opt.gaussianSigmaPx > 0 ? 3.0 * opt.gaussianSigmaPx : 0.0;
   double supportPx = 3.0 + gaussReachPx;
@@ -163,7 +182,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   std::vector<PaperEdgeFit> paperFits;
   PsfFitResult fit;
   for (int iteration = 0; iteration < 6; ++iteration) {
-    profiles = collectDiskProfiles(image, det, opt, dirs, obstacles, supportPx);
+    profiles = collectDiskProfiles(image, geo, opt, dirs, obstacles, supportPx, lens);
     if (static_cast<int>(profiles.size()) < opt.minDirections) {
       std::ostringstream m;
       m << "only " << profiles.size() << " of " << opt.directions
@@ -230,7 +249,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
 
   // (C) Corners and pose.
   const CornerFit corners =
-      fitCorners(image, det, out.psf, opt.family, opt.family == PsfFamily::kExact ? opt.gaussianSigmaPx : 0.0);
+      fitCorners(image, geo, out.psf, opt.family, opt.family == PsfFamily::kExact ? opt.gaussianSigmaPx : 0.0, lens);
   if (!corners.ok) {
     out.status = "too_blurred";
     out.message = corners.message;
@@ -239,8 +258,12 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     return out;
   }
   out.corners = corners.cornersPx;
+  if (lens)  // the sensor's corners; the pose takes the undistorted ones, with no distortion left
+    for (auto& c : out.corners) c = lens->distort(c);
   if (camera && markerSizeM > 0) {
-    out.pose = solvePose(corners, *camera, markerSizeM);
+    CameraModel poseCamera = *camera;
+    if (lens) poseCamera.distortion = {};
+    out.pose = solvePose(corners, poseCamera, markerSizeM);
     if (!out.pose) {
       out.status = "fit_failed";
       out.message = "the pose could not be solved from the corners";

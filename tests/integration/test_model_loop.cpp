@@ -22,10 +22,10 @@ namespace {
 using test::runBlurmatch;
 using test::TempDir;
 
-std::string scene(const std::string& effects) {
+std::string scene(const std::string& effects, const std::string& distortion = "[0, 0, 0, 0, 0]") {
   return R"(name: model_loop
 seed: 4242
-camera: {width: 640, height: 480, fx: 800.0, fy: 800.0, cx: 319.5, cy: 239.5, distortion: [0, 0, 0, 0, 0], bit_depth: 8}
+camera: {width: 640, height: 480, fx: 800.0, fy: 800.0, cx: 319.5, cy: 239.5, distortion: )" + distortion + R"(, bit_depth: 8}
 marker: {size_m: 0.10, id: 7, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}
 illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
 noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
@@ -145,6 +145,53 @@ TEST(ModelLoopVignetting, OffCentreFallOffIsNamedAndItsCentreFitted) {
   EXPECT_NEAR(v["cy"].get<double>(), 330, 10);
   EXPECT_NEAR(v["k1"].get<double>(), -0.4, 0.03);
   EXPECT_TRUE(v.contains("cx_sigma"));
+}
+
+// A calibrated lens (in session.json's intrinsics), no camera model: the sides
+// and edges are fitted in undistorted geometry, and the pose is as good as an
+// undistorted camera's. The frames put the marker towards the corners, where
+// the lens moves it by several pixels.
+TEST(ModelLoopDistortion, ACalibratedLensCostsNoAccuracy) {
+  TempDir dir("blurmatch-model-loop-cal");
+  test::writeText(dir / "scene.yaml", scene("{}", "[-0.25, 0.05, 0, 0, 0]"));
+  const auto s = (dir / "s").string();
+  auto r = runBlurmatch({"simulate", "--scene", (dir / "scene.yaml").string(), "--out", s});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  r = runBlurmatch({"estimate", s, "--json", (dir / "e.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const Accuracy a = accuracy(dir / "e.json", s);
+  std::cout << "calibrated lens: median |r err| " << a.medianR << " px, |l err| " << a.medianL << " px, worst distance "
+            << 100 * a.worstDistance << " %\n";
+  EXPECT_EQ(a.frames, 8);
+  EXPECT_LE(a.medianR, 0.03);
+  EXPECT_LE(a.medianL, 0.05);
+  EXPECT_LE(a.worstDistance, 0.0002);
+}
+
+// An uncalibrated lens (the session says none): named by adding
+// lens_distortion, saved into the model's intrinsics, and estimated through.
+TEST(ModelLoopDistortion, AnUncalibratedLensIsLearnedAndEstimatedThrough) {
+  TempDir dir("blurmatch-model-loop-unc");
+  test::writeText(dir / "scene.yaml", scene("{lens_distortion: {coeffs: [-0.3, 0.08, 0, 0, 0]}}"));
+  const auto s = (dir / "s").string(), m = (dir / "camera.yaml").string();
+  auto r = runBlurmatch({"simulate", "--scene", (dir / "scene.yaml").string(), "--out", s});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  r = runBlurmatch({"estimate", s, "--json", (dir / "plain.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const Accuracy plain = accuracy(dir / "plain.json", s);
+  r = runBlurmatch({"diagnose", s, "--effects", "+lens_distortion", "--no-candidates", "--save-model", m});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(test::readText(m).find("  distortion: ["), std::string::npos) << "folded into the intrinsics";
+  r = runBlurmatch({"estimate", s, "--model", m, "--json", (dir / "model.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const Accuracy with = accuracy(dir / "model.json", s);
+  std::cout << "uncalibrated lens: without the model worst distance " << 100 * plain.worstDistance << " %; with it "
+            << with.medianR << " px, " << with.medianL << " px, " << 100 * with.worstDistance << " %\n";
+  EXPECT_GT(plain.worstDistance, 0.005) << "the lens matters here";
+  EXPECT_EQ(with.frames, 8);
+  EXPECT_LE(with.medianR, 0.03);
+  EXPECT_LE(with.medianL, 0.05);
+  EXPECT_LE(with.worstDistance, 0.0002);
 }
 
 TEST(ModelLoopErrors, ABadModelFileIsRefusedNamingTheKey) {
