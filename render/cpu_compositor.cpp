@@ -7,6 +7,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "config/lens_distortion.h"
+
 namespace blurmatch::render {
 namespace {
 
@@ -34,25 +36,40 @@ cv::Mat rasteriseLayerCpu(const PreparedObject& object, const RenderCamera& came
     r.a1 = b1 / c.edgeSM.dot(b1);
     r.a2 = b2 / c.edgeTM.dot(b2);
     r.nDotO = r.n.dot(r.o);
-    r.u0 = r.v0 = std::numeric_limits<double>::infinity();
-    r.u1 = r.v1 = -r.u0;
-    for (const cv::Vec3d& q : primitiveCorners(c, object.primitives[k].shape)) {
-      const double u = camera.fx * q[0] / q[2] + camera.cx, v = camera.fy * q[1] / q[2] + camera.cy;
-      r.u0 = std::min(r.u0, u);
-      r.u1 = std::max(r.u1, u);
-      r.v0 = std::min(r.v0, v);
-      r.v1 = std::max(r.v1, v);
-    }
+    // Its box on the sensor (through the lens, if any).
+    const cv::Vec4d& b = object.sensorBounds[k];
+    r.u0 = b[0], r.v0 = b[1], r.u1 = b[2], r.v1 = b[3];
     setups.push_back(r);
   }
   const int sw = box.width * S;
   std::vector<double> depth(static_cast<size_t>(sw) * S), level(static_cast<size_t>(sw) * S);
+  // Through a lens, each sample's ray comes from its undistorted position (the
+  // row's samples solved once, each from its neighbour's answer); NaN where the
+  // lens model folds.
+  const bool distorted = camera.hasDistortion();
+  std::vector<double> rayX, rayY;
+  if (distorted) rayX.resize(static_cast<size_t>(sw) * S), rayY.resize(static_cast<size_t>(sw) * S);
   cv::Mat layer(box.height, box.width, CV_32FC2, cv::Scalar(0, 0));
   const double inv = 1.0 / S;
   const double ink = object.levels.inkLevel, paper = object.levels.paperLevel;
   for (int py = 0; py < box.height; ++py) {
     std::fill(depth.begin(), depth.end(), std::numeric_limits<double>::infinity());
     const double rowV0 = box.y + py - 0.5, rowV1 = rowV0 + 1.0;
+    if (distorted) {
+      for (int j = 0; j < S; ++j) {
+        const double ny = (rowV0 + (j + 0.5) * inv - camera.cy) / camera.fy;
+        lens::Point x{0, 0};
+        bool chained = false;
+        for (int i = 0; i < sw; ++i) {
+          const lens::Point d{(box.x - 0.5 + (i + 0.5) * inv - camera.cx) / camera.fx, ny};
+          if (!chained) x = d;
+          chained = lens::undistort(camera.distortion, d, x);
+          const size_t at = static_cast<size_t>(j) * sw + i;
+          rayX[at] = chained ? x.x : std::numeric_limits<double>::quiet_NaN();
+          rayY[at] = chained ? x.y : 0.0;
+        }
+      }
+    }
     for (size_t k = 0; k < setups.size(); ++k) {
       const RaySetup& r = setups[k];
       if (r.v1 < rowV0 - inv || r.v0 > rowV1 + inv) continue;
@@ -65,12 +82,16 @@ cv::Mat rasteriseLayerCpu(const PreparedObject& object, const RenderCamera& came
         const double v = rowV0 + (j + 0.5) * inv;
         const double ny = (v - camera.cy) / camera.fy;
         for (int i = i0; i <= i1; ++i) {
+          const size_t at = static_cast<size_t>(j) * sw + i;
           const double u = box.x - 0.5 + (i + 0.5) * inv;
-          const cv::Vec3d d((u - camera.cx) / camera.fx, ny, 1.0);
+          cv::Vec3d d((u - camera.cx) / camera.fx, ny, 1.0);
+          if (distorted) {
+            if (!std::isfinite(rayX[at])) continue;
+            d = cv::Vec3d(rayX[at], rayY[at], 1.0);
+          }
           const double nd = r.n.dot(d);
           if (nd == 0.0) continue;
           const double lambda = r.nDotO / nd;
-          const size_t at = static_cast<size_t>(j) * sw + i;
           if (!(lambda > 0.0) || lambda >= depth[at]) continue;
           const cv::Vec3d w = lambda * d - r.o;
           double value = 0;

@@ -48,7 +48,14 @@ void main() {
 // (s, t) come from the sample's own ray meeting the primitive's plane, as on
 // the CPU path, rather than from interpolation (which loses precision on
 // faces seen at a grazing angle).
-constexpr const char* kSceneFs = R"(#version 330 core
+//
+// Through a lens (DISTORTED, prepended after the version line), each primitive
+// is drawn as its box on the sensor, the sample's ray comes from its
+// undistorted position (Newton's method on OpenCV's model, as
+// config/lens_distortion.h), and the depth is the hit's own z, so that the
+// depth test orders what the lens bends.
+constexpr const char* kSceneFsVersion = "#version 330 core\n";
+constexpr const char* kSceneFs = R"(
 flat in vec3 vMaterial;
 flat in vec3 vOrigin;
 flat in vec3 vA1;
@@ -67,12 +74,41 @@ uniform float uDotRadius;
 uniform float uGridCells;
 uniform float uGridHalfWidth;
 out vec2 outLevel;
+#ifdef DISTORTED
+uniform float uK[5];      // k1, k2, p1, p2, k3
+uniform vec2 uDepthRange;  // near, far (m)
+vec2 undistortNormalised(vec2 dist) {
+  vec2 x = dist;
+  for (int it = 0; it < 12; ++it) {
+    float r2 = dot(x, x);
+    float radial = 1.0 + r2 * (uK[0] + r2 * (uK[1] + r2 * uK[4]));
+    float dRadial = uK[0] + r2 * (2.0 * uK[1] + 3.0 * uK[4] * r2);
+    vec2 f = vec2(x.x * radial + 2.0 * uK[2] * x.x * x.y + uK[3] * (r2 + 2.0 * x.x * x.x),
+                  x.y * radial + uK[2] * (r2 + 2.0 * x.y * x.y) + 2.0 * uK[3] * x.x * x.y) - dist;
+    float jxx = radial + 2.0 * x.x * x.x * dRadial + 2.0 * uK[2] * x.y + 6.0 * uK[3] * x.x;
+    float jyy = radial + 2.0 * x.y * x.y * dRadial + 6.0 * uK[2] * x.y + 2.0 * uK[3] * x.x;
+    float jxy = 2.0 * x.x * x.y * dRadial + 2.0 * uK[2] * x.x + 2.0 * uK[3] * x.y;
+    float det = jxx * jyy - jxy * jxy;
+    if (!(det > 1e-6)) discard;  // the model folds: no ray
+    x -= vec2(jyy * f.x - jxy * f.y, -jxy * f.x + jxx * f.y) / det;
+  }
+  return x;
+}
+#endif
 void main() {
   float u = uBox.x - 0.5 + gl_FragCoord.x / uBox.z, v = uBox.y - 0.5 + gl_FragCoord.y / uBox.z;
   vec3 d = vec3((u - uIntrinsics.z) / uIntrinsics.x, (v - uIntrinsics.w) / uIntrinsics.y, 1.0);
+#ifdef DISTORTED
+  d = vec3(undistortNormalised(d.xy), 1.0);
+#endif
   float nd = dot(vNormal, d);
   if (nd == 0.0) discard;
-  vec3 w = (dot(vNormal, vOrigin) / nd) * d - vOrigin;
+  float lambda = dot(vNormal, vOrigin) / nd;
+#ifdef DISTORTED
+  if (!(lambda > 0.0)) discard;
+  gl_FragDepth = clamp((lambda - uDepthRange.x) / (uDepthRange.y - uDepthRange.x), 0.0, 1.0);
+#endif
+  vec3 w = lambda * d - vOrigin;
   float s = dot(w, vA1), t = dot(w, vA2);
   bool inside = vMaterial.z < 0.5 ? (s >= 0.0 && s <= 1.0 && t >= 0.0 && t <= 1.0)
                                   : (s >= 0.0 && t >= 0.0 && s + t <= 1.0);
@@ -211,13 +247,13 @@ struct GlCompositor::Gl {
   explicit Gl(detail::GlfwLibrary g) : glfw(std::move(g)) {}
   detail::GlfwLibrary glfw;  // declared first: released last, after the window
   GLFWwindow* window = nullptr;
-  GLuint scene = 0, downsample = 0, blur = 0, composite = 0;
+  GLuint scene = 0, sceneDistorted = 0, downsample = 0, blur = 0, composite = 0;
   GLuint emptyVao = 0, sceneVao = 0, sceneVbo = 0;
   GLint maxTexture = 0;
   ~Gl() {
     if (window) {
       glfwMakeContextCurrent(window);
-      for (GLuint p : {scene, downsample, blur, composite})
+      for (GLuint p : {scene, sceneDistorted, downsample, blur, composite})
         if (p) glDeleteProgram(p);
       if (sceneVbo) glDeleteBuffers(1, &sceneVbo);
       if (sceneVao) glDeleteVertexArrays(1, &sceneVao);
@@ -250,7 +286,11 @@ Expected<std::unique_ptr<GlCompositor>> GlCompositor::create() {
   c->info_.renderer = str(GL_RENDERER);
   c->info_.version = str(GL_VERSION);
   Gl& g = *c->gl_;
-  BM_ASSIGN_OR_RETURN(g.scene, detail::linkProgram(kSceneVs, kSceneFs, "scene"));
+  const std::string sceneFs = std::string(kSceneFsVersion) + kSceneFs;
+  const std::string sceneFsDistorted = std::string(kSceneFsVersion) + "#define DISTORTED 1\n" + kSceneFs;
+  BM_ASSIGN_OR_RETURN(g.scene, detail::linkProgram(kSceneVs, sceneFs.c_str(), "scene"));
+  BM_ASSIGN_OR_RETURN(g.sceneDistorted,
+                      detail::linkProgram(kSceneVs, sceneFsDistorted.c_str(), "scene through a lens"));
   BM_ASSIGN_OR_RETURN(g.downsample, detail::linkProgram(kFullscreenVs, kDownsampleFs, "downsample"));
   BM_ASSIGN_OR_RETURN(g.blur, detail::linkProgram(kFullscreenVs, kBlurFs, "blur"));
   BM_ASSIGN_OR_RETURN(g.composite, detail::linkProgram(kFullscreenVs, kCompositeFs, "composite"));
@@ -276,9 +316,14 @@ namespace {
 
 // The primitives, each grown a little beyond its (s, t) range so that the
 // fragment shader, not the rasteriser's edge rule, decides the silhouette.
-std::vector<float> sceneVertices(const PreparedObject& object) {
+//
+// Through a lens (`camera` distorted), each primitive is instead the rectangle
+// of its box on the sensor, at a depth inside the clip range (the fragment
+// shader finds the hit and its depth).
+std::vector<float> sceneVertices(const PreparedObject& object, const RenderCamera& camera) {
   constexpr double e = 0.01;
   std::vector<float> v;
+  const bool distorted = camera.hasDistortion();
   for (size_t k = 0; k < object.primitives.size(); ++k) {
     const Primitive& p = object.primitives[k];
     const CameraPrimitive& c = object.camera[k];
@@ -286,14 +331,22 @@ std::vector<float> sceneVertices(const PreparedObject& object) {
     const cv::Vec3d b1 = c.edgeTM.cross(n), b2 = n.cross(c.edgeSM);
     const cv::Vec3d a1 = b1 / c.edgeSM.dot(b1), a2 = b2 / c.edgeTM.dot(b2);
     const cv::Vec3d nUnit = n / cv::norm(n);
-    auto push = [&](double s, double t) {
-      const cv::Vec3d q = c.originM + s * c.edgeSM + t * c.edgeTM;
+    auto pushPoint = [&](const cv::Vec3d& q) {
       const double values[kFloatsPerVertex] = {q[0], q[1], q[2], static_cast<double>(p.material), p.shade,
                                                static_cast<double>(p.shape), c.originM[0], c.originM[1], c.originM[2],
                                                a1[0], a1[1], a1[2], a2[0], a2[1], a2[2], nUnit[0], nUnit[1], nUnit[2]};
       for (double x : values) v.push_back(static_cast<float>(x));
     };
-    if (p.shape == Shape::kParallelogram) {
+    auto push = [&](double s, double t) { pushPoint(c.originM + s * c.edgeSM + t * c.edgeTM); };
+    if (distorted) {
+      const cv::Vec4d& b = object.sensorBounds[k];
+      const double z = 0.5 * (object.nearM + object.farM);
+      auto at = [&](double u, double w) {
+        pushPoint(cv::Vec3d(z * (u - camera.cx) / camera.fx, z * (w - camera.cy) / camera.fy, z));
+      };
+      at(b[0], b[1]), at(b[2], b[1]), at(b[2], b[3]);
+      at(b[0], b[1]), at(b[2], b[3]), at(b[0], b[3]);
+    } else if (p.shape == Shape::kParallelogram) {
       push(-e, -e), push(1 + e, -e), push(1 + e, 1 + e);
       push(-e, -e), push(1 + e, 1 + e), push(-e, 1 + e);
     } else {
@@ -327,16 +380,24 @@ Expected<cv::Mat> GlCompositor::renderLayer(const PreparedObject& object, const 
   glDepthFunc(GL_LESS);
   glDisable(GL_CULL_FACE);
   glDisable(GL_BLEND);
-  const std::vector<float> vertices = sceneVertices(object);
-  glUseProgram(g.scene);
+  const std::vector<float> vertices = sceneVertices(object, camera);
+  const GLuint scene = camera.hasDistortion() ? g.sceneDistorted : g.scene;
+  glUseProgram(scene);
   const auto proj = toColumnMajor(glProjection(camera, box, S, object.nearM, object.farM));
-  glUniformMatrix4fv(glGetUniformLocation(g.scene, "uProjection"), 1, GL_FALSE, proj.data());
-  glUniform4f(glGetUniformLocation(g.scene, "uIntrinsics"), static_cast<float>(camera.fx), static_cast<float>(camera.fy),
+  glUniformMatrix4fv(glGetUniformLocation(scene, "uProjection"), 1, GL_FALSE, proj.data());
+  glUniform4f(glGetUniformLocation(scene, "uIntrinsics"), static_cast<float>(camera.fx), static_cast<float>(camera.fy),
               static_cast<float>(camera.cx), static_cast<float>(camera.cy));
-  glUniform3f(glGetUniformLocation(g.scene, "uBox"), static_cast<float>(box.x), static_cast<float>(box.y),
+  glUniform3f(glGetUniformLocation(scene, "uBox"), static_cast<float>(box.x), static_cast<float>(box.y),
               static_cast<float>(S));
-  glUniform1f(glGetUniformLocation(g.scene, "uInk"), static_cast<float>(object.levels.inkLevel));
-  glUniform1f(glGetUniformLocation(g.scene, "uPaper"), static_cast<float>(object.levels.paperLevel));
+  glUniform1f(glGetUniformLocation(scene, "uInk"), static_cast<float>(object.levels.inkLevel));
+  glUniform1f(glGetUniformLocation(scene, "uPaper"), static_cast<float>(object.levels.paperLevel));
+  if (camera.hasDistortion()) {
+    float k[5];
+    for (int i = 0; i < 5; ++i) k[i] = static_cast<float>(camera.distortion[static_cast<size_t>(i)]);
+    glUniform1fv(glGetUniformLocation(scene, "uK"), 5, k);
+    glUniform2f(glGetUniformLocation(scene, "uDepthRange"), static_cast<float>(object.nearM),
+                static_cast<float>(object.farM));
+  }
   std::vector<float> dots;
   const auto slots = marker::slotsForId(object.twinId);
   for (int k = 0; k < marker::kSlotCount; ++k)
@@ -345,14 +406,14 @@ Expected<cv::Mat> GlCompositor::renderLayer(const PreparedObject& object, const 
       dots.push_back(static_cast<float>(c.x));
       dots.push_back(static_cast<float>(c.y));
     }
-  glUniform2fv(glGetUniformLocation(g.scene, "uDots"), static_cast<GLsizei>(dots.size() / 2), dots.data());
-  glUniform1i(glGetUniformLocation(g.scene, "uDotCount"), static_cast<GLint>(dots.size() / 2));
-  glUniform1f(glGetUniformLocation(g.scene, "uQuietHalf"), static_cast<float>(marker::kQuietHalfSide));
-  glUniform1f(glGetUniformLocation(g.scene, "uBodyHalf"), static_cast<float>(marker::kBodyHalfSide));
-  glUniform1f(glGetUniformLocation(g.scene, "uDiskRadius"), static_cast<float>(marker::kDiskRadius));
-  glUniform1f(glGetUniformLocation(g.scene, "uDotRadius"), static_cast<float>(marker::kDotRadius));
-  glUniform1f(glGetUniformLocation(g.scene, "uGridCells"), static_cast<float>(kGridCells));
-  glUniform1f(glGetUniformLocation(g.scene, "uGridHalfWidth"), static_cast<float>(kGridHalfWidth));
+  glUniform2fv(glGetUniformLocation(scene, "uDots"), static_cast<GLsizei>(dots.size() / 2), dots.data());
+  glUniform1i(glGetUniformLocation(scene, "uDotCount"), static_cast<GLint>(dots.size() / 2));
+  glUniform1f(glGetUniformLocation(scene, "uQuietHalf"), static_cast<float>(marker::kQuietHalfSide));
+  glUniform1f(glGetUniformLocation(scene, "uBodyHalf"), static_cast<float>(marker::kBodyHalfSide));
+  glUniform1f(glGetUniformLocation(scene, "uDiskRadius"), static_cast<float>(marker::kDiskRadius));
+  glUniform1f(glGetUniformLocation(scene, "uDotRadius"), static_cast<float>(marker::kDotRadius));
+  glUniform1f(glGetUniformLocation(scene, "uGridCells"), static_cast<float>(kGridCells));
+  glUniform1f(glGetUniformLocation(scene, "uGridHalfWidth"), static_cast<float>(kGridHalfWidth));
   glBindVertexArray(g.sceneVao);
   glBindBuffer(GL_ARRAY_BUFFER, g.sceneVbo);
   glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(),

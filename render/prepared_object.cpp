@@ -6,6 +6,8 @@
 
 #include <opencv2/calib3d.hpp>
 
+#include "config/lens_distortion.h"
+
 namespace blurmatch::render {
 
 std::vector<cv::Vec3d> primitiveCorners(const CameraPrimitive& p, Shape shape) {
@@ -15,9 +17,6 @@ std::vector<cv::Vec3d> primitiveCorners(const CameraPrimitive& p, Shape shape) {
 
 Expected<PreparedObject> prepareObject(const VirtualObject& object, const RenderCamera& camera, const MarkerPose& pose,
                                        const Photometry& levels, int kernelRadius) {
-  if (camera.hasDistortion())
-    return invalidArgument(
-        "the camera has lens distortion: the compositor draws through a pinhole only (undistort the frames first)");
   if (!(camera.width > 0 && camera.height > 0 && camera.fx > 0 && camera.fy > 0))
     return invalidArgument("camera: width, height, fx and fy must be positive");
   if (!(pose.markerSizeM > 0) || !std::isfinite(pose.markerSizeM))
@@ -36,22 +35,40 @@ Expected<PreparedObject> prepareObject(const VirtualObject& object, const Render
   const double s = pose.markerSizeM;
   double zMin = std::numeric_limits<double>::infinity(), zMax = 0;
   double uMin = zMin, vMin = zMin, uMax = -zMin, vMax = -zMin;
+  const bool distorted = camera.hasDistortion();
   for (const Primitive& p : out.primitives) {
     CameraPrimitive c;
     c.originM = R * (p.origin * s) + pose.tvec;
     c.edgeSM = R * (p.edgeS * s);
     c.edgeTM = R * (p.edgeT * s);
-    for (const cv::Vec3d& q : primitiveCorners(c, p.shape)) {
+    const std::vector<cv::Vec3d> corners = primitiveCorners(c, p.shape);
+    for (const cv::Vec3d& q : corners) {
       if (!(q[2] > 1e-3))
         return invalidArgument("the object " + object.name + " reaches behind the camera or within 1 mm of it");
       zMin = std::min(zMin, q[2]);
       zMax = std::max(zMax, q[2]);
-      const double u = camera.fx * q[0] / q[2] + camera.cx, v = camera.fy * q[1] / q[2] + camera.cy;
-      uMin = std::min(uMin, u);
-      uMax = std::max(uMax, u);
-      vMin = std::min(vMin, v);
-      vMax = std::max(vMax, v);
     }
+    // The outline on the sensor: the corners through the pinhole, or through
+    // the lens every edge sampled (a straight edge bends), with a pixel of margin.
+    cv::Vec4d b(1e300, 1e300, -1e300, -1e300);
+    auto take = [&](const cv::Vec3d& q) {
+      double x = q[0] / q[2], y = q[1] / q[2];
+      if (distorted) {
+        const lens::Point d = lens::distort(camera.distortion, {x, y});
+        x = d.x, y = d.y;
+      }
+      const double u = camera.fx * x + camera.cx, v = camera.fy * y + camera.cy;
+      b[0] = std::min(b[0], u), b[1] = std::min(b[1], v), b[2] = std::max(b[2], u), b[3] = std::max(b[3], v);
+    };
+    constexpr int kEdgeSamples = 32;
+    for (size_t e = 0; e < corners.size(); ++e) {
+      const cv::Vec3d& a = corners[e];
+      const cv::Vec3d& z = corners[(e + 1) % corners.size()];
+      for (int i = 0; i < (distorted ? kEdgeSamples : 1); ++i) take(a + (z - a) * (static_cast<double>(i) / kEdgeSamples));
+    }
+    if (distorted) b += cv::Vec4d(-1, -1, 1, 1);
+    uMin = std::min(uMin, b[0]), vMin = std::min(vMin, b[1]), uMax = std::max(uMax, b[2]), vMax = std::max(vMax, b[3]);
+    out.sensorBounds.push_back(b);
     out.camera.push_back(c);
   }
   if (out.primitives.empty()) return out;  // nothing faces the camera: empty boxes

@@ -29,12 +29,17 @@ struct PreparedObject {
   // outside the image.
   cv::Rect layerBox;
   double nearM = 0, farM = 0;  // depth range for GL, around the object's
+  // Each primitive's bounds on the sensor, pixels (x0, y0, x1, y1): through a
+  // distorting lens, a conservative box around its bent outline (sampled along
+  // every edge, a pixel of margin); without one, its pinhole projection's box.
+  std::vector<cv::Vec4d> sensorBounds;
 };
 
 // Prepares `object` at `pose`. InvalidArgument when the pose or size is not
-// finite / positive, the object reaches within 1 mm of the camera plane or
-// behind it, or the camera has lens distortion (the compositor draws through a
-// pinhole only: a TODO(distortion) remap of the layer would lift this).
+// finite / positive, or the object reaches within 1 mm of the camera plane or
+// behind it. A camera with lens distortion is drawn through it: both paths cast
+// each sample's ray through the undistorted sensor position, and the blur acts
+// on the sensor, after the lens.
 Expected<PreparedObject> prepareObject(const VirtualObject& object, const RenderCamera& camera, const MarkerPose& pose,
                                        const Photometry& levels, int kernelRadius);
 

@@ -89,6 +89,37 @@ TEST_F(RenderGl, LayerAndCompositeMatchTheCpuPathToOneDn) {
   }
 }
 
+// Through a distorting lens each primitive is drawn as its box on the sensor
+// and the shader casts the undistorted ray, with its own depth: the same layer
+// as the CPU path's per-sample rays, cube faces ordered the same way.
+TEST_F(RenderGl, ThroughALensTheLayerMatchesTheCpuPath) {
+  RenderCamera lens = kCam;
+  lens.distortion = {-0.25, 0.05, 0.001, -0.0005, 0.0};
+  for (const char* name : {"twin", "cube:0.3,0.2"}) {
+    SCOPED_TRACE(name);
+    auto object = makeObject(name, 93);
+    ASSERT_TRUE(object.hasValue());
+    auto kernel = buildBlurKernel({PsfKind::kExact, 1.5, 2.0, 0.6});
+    ASSERT_TRUE(kernel.hasValue());
+    auto prepared = prepareObject(*object, lens, kPose, {25, 210}, kernel->rows / 2);
+    ASSERT_TRUE(prepared.hasValue()) << prepared.status().message();
+    auto pinhole = prepareObject(*object, kCam, kPose, {25, 210}, kernel->rows / 2);
+    ASSERT_TRUE(pinhole.hasValue());
+    EXPECT_NE(prepared->objectBox, pinhole->objectBox) << "the lens moves the object";
+    const cv::Mat cpu = blurLayerCpu(rasteriseLayerCpu(*prepared, lens, 4), *kernel);
+    auto gl = gl_->renderLayer(*prepared, lens, 4, *kernel);
+    ASSERT_TRUE(gl.hasValue()) << gl.status().message();
+    ASSERT_EQ(gl->size(), cpu.size());
+    std::vector<cv::Mat> a, b;
+    cv::split(cpu, a);
+    cv::split(*gl, b);
+    const double alphaSum = cv::sum(a[1])[0];
+    EXPECT_GT(alphaSum, 1000.0);
+    EXPECT_NEAR(cv::sum(b[1])[0], alphaSum, 1e-3 * alphaSum);
+    EXPECT_LE(cv::norm(a[0], b[0], cv::NORM_INF), 1.0);
+  }
+}
+
 TEST_F(RenderGl, ReportsTheDriver) {
   EXPECT_FALSE(gl_->info().renderer.empty());
 }
