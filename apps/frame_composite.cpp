@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "apps/camera_model_use.h"
 #include "apps/verb.h"
 #include "config/files.h"
 #include "config/limits.h"
@@ -102,32 +103,25 @@ Expected<FrameCompositor> makeLiveCompositor(const session::SessionInfo& info, c
   return c;
 }
 
-Expected<std::string> useModelFile(const std::string& path, bool response, bool vignetting, FrameCompositor& setup) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kReportJsonBytes));
-  BM_ASSIGN_OR_RETURN(const nlohmann::json j, parseJsonStrict(text, path));
-  std::string used;
-  try {
-    if (!j.contains("params") || !j.contains("model"))
-      return invalidArgument(path + ": not `blurmatch diagnose --json` output (no \"model\" and \"params\")");
-    const auto& params = j.at("params");
-    if (response && params.contains("response_curve")) {
-      const double gamma = params.at("response_curve").at("gamma").get<double>();
-      if (!(gamma > 0)) return invalidArgument(path + ": params.response_curve.gamma must be > 0");
-      setup.options.responseGamma = gamma;
-      setup.estimator.responseGamma = gamma;  // and the estimate on the linearised frame
-      used += "response_curve gamma " + formatNumber(gamma);
-    }
-    if (vignetting && params.contains("vignetting")) {
-      const auto& v = params.at("vignetting");
-      render::VignettingField field{v.at("k1").get<double>(), v.value("k2", 0.0), v.value("cx", setup.camera.cx),
-                                    v.value("cy", setup.camera.cy)};
-      setup.options.vignetting = field;
-      used += std::string(used.empty() ? "" : ", ") + "vignetting k1 " + formatNumber(field.k1) + " k2 " +
-              formatNumber(field.k2);
-    }
-  } catch (const nlohmann::json::exception& e) {
-    return invalidArgument(path + ": not `blurmatch diagnose --json` output: " + e.what());
+Expected<std::string> useModelFile(const std::string& path, const session::SessionInfo& info, bool response,
+                                   bool vignetting, FrameCompositor& setup) {
+  BM_ASSIGN_OR_RETURN(session::CameraModelFile model, session::readModelArgument(path, info));
+  // What the switches turn off is taken out of the model before it is applied,
+  // to the estimate and to the drawing alike.
+  std::erase_if(model.effects, [&](const session::CameraModelFile::Effect& e) {
+    return (!response && e.name == "response_curve") || (!vignetting && e.name == "vignetting");
+  });
+  estimation::CameraModel* camera = setup.hasPose ? &setup.estimationCamera : nullptr;
+  auto applied = applyCameraModel(model, info, setup.estimator, camera);
+  if (!applied) return applied.status().withContext(path);
+  const std::string used = *applied;
+  setup.options.responseGamma = setup.estimator.responseGamma;
+  if (setup.estimator.vignetting) {
+    const auto& v = *setup.estimator.vignetting;
+    setup.options.vignetting = render::VignettingField{v.k1, v.k2, v.cx, v.cy};
   }
+  setup.gaussianSigmaPx = setup.estimator.gaussianSigmaPx;
+  if (setup.hasPose) setup.camera.distortion = setup.estimationCamera.distortion;
   return used;
 }
 
@@ -156,6 +150,7 @@ FrameComposite compositeOneFrame(const FrameCompositor& setup, const cv::Mat& im
   render::VirtualObject obj = setup.object;
   if (obj.name == "twin" && facts.markerId >= 0) obj.twinId = facts.markerId;  // same ID as the real one
   render::CompositeRequest req{setup.camera, *facts.pose, facts.blur, *levels};
+  req.blur.gaussianSigmaPx = setup.gaussianSigmaPx;
   render::CompositeOptions copt = setup.options;
   copt.noiseSeed = static_cast<uint64_t>(index) * 0x9E3779B97F4A7C15ull + 1;
   auto result = render::compositeFrame(image, setup.fullScale, obj, req, copt, setup.gl);

@@ -52,6 +52,7 @@ struct FrameCompositor {
   render::CompositeOptions options;
   render::GlCompositor* gl = nullptr;  // null: the CPU path
   bool hasPose = true;  // false: no intrinsics or marker size (estimate only)
+  double gaussianSigmaPx = 0;  // a camera model's extra Gaussian, drawn with the estimated PSF
 };
 
 // From session.json: InvalidArgument (naming session.json and the field) when
@@ -65,14 +66,17 @@ Expected<FrameCompositor> makeFrameCompositor(const session::SessionInfo& info, 
 Expected<FrameCompositor> makeLiveCompositor(const session::SessionInfo& info, const std::string& sessionDir,
                                              const std::string& objectSpec, render::PsfKind kind);
 
-// What the model knows beyond blur, from `blurmatch diagnose --json` output:
-// params.response_curve.gamma and params.vignetting.{k1,k2} (about the
-// principal point), where the diagnosed model holds them. Sets them in
-// setup.options when `response` / `vignetting` ask for them (the response
-// also in setup.estimator: the frame is estimated linearised); returns what was
-// found and used, e.g. "response_curve gamma 2.2, vignetting k1 -0.3 k2 0".
-// InvalidArgument naming the file when it is not diagnose output.
-Expected<std::string> useModelFile(const std::string& path, bool response, bool vignetting, FrameCompositor& setup);
+// What the camera model knows (`--model FILE`: a camera model file, or the
+// diagnosis JSON; session::readModelArgument reads both), for the estimate and
+// the drawing alike. The estimator gets what applyCameraModel gives it (the
+// response linearised, the vignetting divided out, the extra Gaussian, the
+// lens). The object is drawn through the model's lens and with its extra
+// Gaussian, and composited through the response curve and lit by the
+// vignetting when `response` / `vignetting` ask for them. Returns what was
+// used, e.g. "response_curve gamma 2.2, vignetting k1 -0.3 k2 0 centre (...)".
+// InvalidArgument naming the file (not a model; another camera's size).
+Expected<std::string> useModelFile(const std::string& path, const session::SessionInfo& info, bool response,
+                                   bool vignetting, FrameCompositor& setup);
 
 struct FrameComposite {
   FrameFacts facts;

@@ -46,8 +46,9 @@ class CompositeVerb : public Verb {
     cmd.add_flag("--cpu", cpu_, "Use the CPU reference path even where OpenGL is available");
     cmd.add_option("--noise", noise_, "match (default: add noise like the frame's over the object) or none")
         ->check(CLI::IsMember({"match", "none"}));
-    cmd.add_option("--model", modelPath_, "`blurmatch diagnose --json` output: match the response curve and "
-                                          "vignetting it fitted")
+    cmd.add_option("--model", modelPath_, "Camera model (`diagnose --save-model`, or `diagnose --json` output): "
+                                          "estimate and draw through its lens, response curve, vignetting and extra "
+                                          "blur (docs/camera-model.md)")
         ->check(CLI::ExistingFile);
     cmd.add_option("--response", response_, "match (default, with --model) or none")
         ->check(CLI::IsMember({"match", "none"}));
@@ -59,9 +60,11 @@ class CompositeVerb : public Verb {
         "paper levels and noise measured on its flat plateaus, then the object drawn at the estimated\n"
         "pose with the session's intrinsics, blurred with the estimated PSF of the same family, and\n"
         "composited over the frame. Frames that cannot be composited are copied through with a note.\n"
-        "Beyond blur: --noise match adds noise like the frame's; with --model (the diagnosis of this\n"
-        "session's camera) the object is composited through the fitted response curve and lit by the\n"
-        "fitted vignetting, each switchable (--response, --vignetting).\n"
+        "Beyond blur: --noise match adds noise like the frame's; with --model (this camera's model from\n"
+        "`blurmatch diagnose --save-model`, or its --json output) the frame is estimated and the object\n"
+        "drawn through the model's lens and extra blur, composited through its response curve and lit by\n"
+        "its vignetting (--response, --vignetting switch those two off). A calibrated lens in\n"
+        "session.json is drawn through with or without a model.\n"
         "Without an X display (or with --cpu) the CPU path is used. OBJ coordinates are marker units.\n"
         "Example: blurmatch composite S --object twin --out S-composite\n"
         "         blurmatch composite S --object cube:1.6,0 --estimate S-estimate.json --out S-cube");
@@ -122,12 +125,12 @@ class CompositeVerb : public Verb {
     setup->options.matchNoise = noise_ == "match";
     std::string beyond;
     if (!modelPath_.empty()) {
-      auto used = useModelFile(modelPath_, response_ == "match", vignetting_ == "match", *setup);
+      auto used = useModelFile(modelPath_, info, response_ == "match", vignetting_ == "match", *setup);
       if (!used) return reportError(name(), used.status());
       beyond = used->empty() ? "" : ", " + *used;
       if (used->empty())
         std::cerr << "blurmatch composite: " << modelPath_
-                  << " has no response curve or vignetting (or they are switched off): blur and noise only\n";
+                  << " knows nothing beyond the base model (or it is switched off): blur and noise only\n";
     }
 
     std::vector<cv::Mat> thumbs;

@@ -27,6 +27,7 @@
 #include "apps/verb.h"
 #include "config/files.h"
 #include "render/gl_compositor.h"
+#include "session/camera_model_file.h"
 #include "render/live_window.h"
 
 namespace blurmatch::app {
@@ -77,8 +78,9 @@ class RunVerb : public Verb {
         ->check(CLI::Range(0.1, 1000.0));
     cmd.add_option("--address", address_, "--sim only: loopback address to serve the simulated camera on "
                                           "(default 127.0.0.2, else 127.0.0.1)");
-    cmd.add_option("--model", modelPath_, "`blurmatch diagnose --json` output of this camera: match its response "
-                                          "curve and vignetting")
+    cmd.add_option("--model", modelPath_, "Camera model of this camera (`diagnose --save-model`, or `diagnose --json` "
+                                          "output): estimate and draw through its lens, response, vignetting and blur "
+                                          "(docs/camera-model.md)")
         ->check(CLI::ExistingFile);
     cmd.add_flag("--cpu", cpu_, "Composite on the CPU path even where OpenGL is available");
     cmd.add_flag("--overwrite", overwrite_, "Replace an existing OUT/session");
@@ -89,8 +91,8 @@ class RunVerb : public Verb {
     if (!rig_.empty() && (!address_.empty() || rateSet_->count() > 0))
       return reportError(name(), invalidArgument("--address and --rate are for --sim; the rig file sets them"));
     if (!modelPath_.empty()) {  // a bad file is an error before anything is recorded
-      FrameCompositor probe;
-      if (auto used = useModelFile(modelPath_, true, true, probe); !used) return reportError(name(), used.status());
+      if (auto model = session::readModelArgument(modelPath_, session::SessionInfo{}); !model)
+        return reportError(name(), model.status());
     }
     if (out_.empty()) out_ = defaultOut();
     const fs::path out(out_);
@@ -150,8 +152,8 @@ class RunVerb : public Verb {
     setup->gl = gl.get();
     setup->options.blur = blur_ == "estimated";
     setup->options.matchNoise = true;
-    if (!modelPath_.empty() && setup->hasPose) {
-      auto used = useModelFile(modelPath_, true, true, *setup);
+    if (!modelPath_.empty()) {
+      auto used = useModelFile(modelPath_, job->writer->info(), true, true, *setup);
       if (!used) return reportError(name(), used.status());
       if (!used->empty()) std::cout << "live: matching the model's " << *used << "\n";
     }

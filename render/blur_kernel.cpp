@@ -4,10 +4,12 @@
 #include <cmath>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+
 namespace blurmatch::render {
 
 int blurKernelRadius(const BlurSpec& blur) {
-  const double extent = blur.rPx + blur.lPx;
+  const double extent = blur.rPx + blur.lPx + kGaussianReach * std::max(0.0, blur.gaussianSigmaPx);
   if (extent <= 0.0) return 0;
   return static_cast<int>(std::ceil(extent + 1.0 / std::sqrt(2.0)));
 }
@@ -17,6 +19,9 @@ Expected<cv::Mat> buildBlurKernel(const BlurSpec& blur) {
       blur.lPx < 0)
     return invalidArgument("blur: r_px and l_px must be finite and >= 0, theta finite (got r " +
                            std::to_string(blur.rPx) + ", l " + std::to_string(blur.lPx) + ")");
+  if (!std::isfinite(blur.gaussianSigmaPx) || blur.gaussianSigmaPx < 0 || blur.gaussianSigmaPx > kMaxBlurPx / 4)
+    return invalidArgument("blur: the Gaussian's sigma must be 0.." + std::to_string(kMaxBlurPx / 4) + " px (got " +
+                           std::to_string(blur.gaussianSigmaPx) + ")");
   if (blur.rPx + blur.lPx > kMaxBlurPx)
     return invalidArgument("blur: r + l = " + std::to_string(blur.rPx + blur.lPx) + " px is beyond the " +
                            std::to_string(kMaxBlurPx) + " px the compositor draws");
@@ -72,6 +77,19 @@ Expected<cv::Mat> buildBlurKernel(const BlurSpec& blur) {
         if (u * u + v * v <= 1.0) fine[static_cast<size_t>(j) * n + i] = 1.0;
       }
     }
+  }
+  if (blur.gaussianSigmaPx > 0) {
+    // The extra Gaussian, on the same fine grid (separable, zero beyond the
+    // kernel, which reaches kGaussianReach sigma past the PSF).
+    const double sigmaCells = blur.gaussianSigmaPx * F;
+    const int half = static_cast<int>(std::ceil(kGaussianReach * sigmaCells));
+    cv::Mat g(1, 2 * half + 1, CV_64F);
+    for (int i = -half; i <= half; ++i) g.at<double>(0, i + half) = std::exp(-0.5 * (i * i) / (sigmaCells * sigmaCells));
+    g /= cv::sum(g)[0];
+    cv::Mat f(n, n, CV_64F, fine.data());
+    cv::Mat blurred;
+    cv::sepFilter2D(f, blurred, CV_64F, g, g, cv::Point(-1, -1), 0.0, cv::BORDER_CONSTANT);
+    blurred.copyTo(f);  // back into `fine`
   }
   double total = 0;
   for (double v : fine) total += v;

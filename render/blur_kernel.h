@@ -24,8 +24,12 @@ namespace blurmatch::render {
 
 inline constexpr int kFineCellsPerPx = 16;
 inline constexpr double kMaxBlurPx = 64.0;  // r + l beyond this is refused
+inline constexpr double kGaussianReach = 4.0;  // an extra Gaussian's kernel reaches 4 sigma (6e-5 of it beyond)
 
-// The half-width R of the kernel: ceil(r + l + 1/sqrt(2)), 0 for no blur.
+// With an extra Gaussian (BlurSpec::gaussianSigmaPx), the fine grid is
+// convolved with it (sampled on the same grid) before the cells are summed.
+//
+// The half-width R of the kernel: ceil(r + l + 4 sigma + 1/sqrt(2)), 0 for no blur.
 int blurKernelRadius(const BlurSpec& blur);
 
 // (2R + 1) x (2R + 1) CV_32FC1, summing to 1, row dy + R, column dx + R.

@@ -39,6 +39,9 @@ enum class PsfKind {
 struct BlurSpec {
   PsfKind kind = PsfKind::kExact;
   double rPx = 0, lPx = 0, thetaRad = 0;  // theta from image +x towards +y (y down)
+  // The camera's extra Gaussian blur (effects.md's gaussian_blur, px), when a
+  // camera model knows it: the kernel is then the PSF convolved with it.
+  double gaussianSigmaPx = 0;
 };
 
 // The real marker's levels in the frame (DN), which the twin and the cube take.

@@ -149,6 +149,20 @@ Expected<std::array<double, 5>> five(const nlohmann::json& o, const std::string&
   return out;
 }
 
+// Each parameter's "<key>_sigma" (NaN where absent), in the vocabulary's order.
+std::vector<double> sigmasFromJson(const vocab::EffectSpec& spec, const nlohmann::json& params) {
+  std::vector<double> out(spec.params.size(), std::nan(""));
+  for (size_t k = 0; k < spec.params.size(); ++k) {
+    const auto& p = spec.params[k];
+    const std::string key = p.json + "_sigma";
+    if (!params.is_object() || !params.contains(key)) continue;
+    const auto& s = params.at(key);
+    const auto& x = p.jsonIndex >= 0 ? (s.is_array() && s.size() > size_t(p.jsonIndex) ? s[p.jsonIndex] : nullptr) : s;
+    if (x.is_number()) out[k] = x.get<double>();
+  }
+  return out;
+}
+
 }  // namespace
 
 const std::vector<double>* CameraModelFile::values(const std::string& effect) const {
@@ -261,16 +275,7 @@ Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::s
       if (spec->base || spec->scope != vocab::Scope::kSession)
         return invalidArgument(at + ": a per-frame or base effect has no place in a camera model");
       BM_ASSIGN_OR_RETURN(auto values, vocab::paramsFromJson(*spec, params, at, true, vocab::PrincipalPoint{m.cx, m.cy}));
-      CameraModelFile::Effect e{name, values, std::vector<double>(values.size(), std::nan(""))};
-      for (size_t k = 0; k < spec->params.size(); ++k) {
-        const auto& p = spec->params[k];
-        const std::string key = p.json + "_sigma";
-        if (!params.contains(key)) continue;
-        const auto& s = params.at(key);
-        const auto& x = p.jsonIndex >= 0 ? (s.is_array() && s.size() > size_t(p.jsonIndex) ? s[p.jsonIndex] : nullptr) : s;
-        if (x.is_number()) e.sigmas[k] = x.get<double>();
-      }
-      m.effects.push_back(std::move(e));
+      m.effects.push_back({name, values, sigmasFromJson(*spec, params)});
     }
   }
   if (j.contains("noise")) {
@@ -299,6 +304,52 @@ Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::s
 
 Expected<CameraModelFile> readCameraModel(const std::string& path) {
   BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kYamlBytes));
+  if (text.size() > (1u << 20)) return invalidArgument(path + ": larger than 1 MiB: not a camera model file");
+  return parseCameraModel(text, path);
+}
+
+Expected<CameraModelFile> cameraModelFromDiagnosisJson(const std::string& text, const std::string& source,
+                                                       const SessionInfo& info) {
+  BM_ASSIGN_OR_RETURN(const nlohmann::json j, parseJsonStrict(text, source));
+  if (!j.is_object() || !j.contains("model") || !j.contains("params") || !j.at("params").is_object() ||
+      !j.at("model").is_array())
+    return invalidArgument(source + ": not `blurmatch diagnose --json` output (no \"model\" and \"params\")");
+  CameraModelFile m;
+  m.createdBy = "blurmatch diagnose --json";
+  m.width = info.camera.width, m.height = info.camera.height, m.bitDepth = info.camera.bitDepth;
+  if (info.camera.intrinsics) {
+    const Intrinsics& k = *info.camera.intrinsics;
+    m.fx = k.fx, m.fy = k.fy, m.cx = k.cx, m.cy = k.cy, m.distortion = k.distortion;
+  }
+  const auto& vocabulary = vocab::Vocabulary::instance();
+  for (const auto& n : j.at("model")) {
+    if (!n.is_string() || !vocabulary.find(n.get<std::string>()))
+      return invalidArgument(source + ": model: " + n.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) +
+                             " is not an effect of the vocabulary");
+    m.model.push_back(n.get<std::string>());
+  }
+  for (const auto& [name, params] : j.at("params").items()) {
+    const vocab::EffectSpec* spec = vocabulary.find(name);
+    const std::string at = source + ": params." + name;
+    if (!spec) return invalidArgument(at + ": not an effect (known: " + vocabulary.beyondBaseList() + ")");
+    if (spec->base || spec->scope != vocab::Scope::kSession || spec->plugin) continue;
+    BM_ASSIGN_OR_RETURN(auto values, vocab::paramsFromJson(*spec, params, at, true, vocab::PrincipalPoint{m.cx, m.cy}));
+    const std::vector<double> sigmas = sigmasFromJson(*spec, params);
+    if (spec->stage == vocab::Stage::kGeometry && values.size() == 5) {
+      // A fitted distortion adds to the calibration's, as in a saved model.
+      for (size_t i = 0; i < 5; ++i) m.distortion[i] += values[i], m.distortionSigma[i] = sigmas[i];
+      continue;
+    }
+    m.effects.push_back({name, values, sigmas});
+  }
+  if (j.contains("chi2_dof") && j.at("chi2_dof").is_number()) m.chi2Dof = j.at("chi2_dof").get<double>();
+  return m;
+}
+
+Expected<CameraModelFile> readModelArgument(const std::string& path, const SessionInfo& info) {
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kReportJsonBytes));
+  const size_t first = text.find_first_not_of(" \t\r\n");
+  if (first != std::string::npos && text[first] == '{') return cameraModelFromDiagnosisJson(text, path, info);
   if (text.size() > (1u << 20)) return invalidArgument(path + ": larger than 1 MiB: not a camera model file");
   return parseCameraModel(text, path);
 }

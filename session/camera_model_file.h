@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "config/status.h"
+#include "session/session.h"
 
 namespace blurmatch::session {
 
@@ -66,5 +67,18 @@ Status writeCameraModel(const std::string& path, const CameraModelFile& model);
 Expected<CameraModelFile> readCameraModel(const std::string& path);
 // The same from text (`source` names it in errors).
 Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::string& source);
+
+// What a `blurmatch diagnose --json` file says of the camera, as a camera
+// model: the session's camera (from `info`) with every fitted session effect
+// beyond the base model, a fitted lens_distortion added to the calibration's.
+// The diagnosis carries no noise model (readDn and shotDn2PerDn stay 0).
+// InvalidArgument naming `source` when it is not diagnose output.
+Expected<CameraModelFile> cameraModelFromDiagnosisJson(const std::string& text, const std::string& source,
+                                                       const SessionInfo& info);
+
+// A verb's `--model FILE`: a camera model file (YAML), or the diagnosis JSON
+// that `composite --model` has always taken (a file whose first character is
+// `{`), read by the functions above.
+Expected<CameraModelFile> readModelArgument(const std::string& path, const SessionInfo& info);
 
 }  // namespace blurmatch::session

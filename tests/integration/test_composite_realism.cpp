@@ -71,6 +71,7 @@ struct Beyond {
   std::string sceneEffects;
   std::optional<double> gamma;
   std::optional<render::VignettingField> vignetting;
+  double gaussianSigmaPx = 0;          // an extra Gaussian blur the model knows
   std::array<double, 5> distortion{};  // the camera's calibrated lens (session.json's intrinsics)
   bool alsoGl = false;                 // composite on the GL path too
 };
@@ -93,6 +94,7 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
   opt.expectedId = 7;
   const estimation::CameraModel cam{900, 900, 511.5, 383.5, beyond.distortion};
   opt.responseGamma = beyond.gamma;  // a known response: the estimate on the linearised frame
+  opt.gaussianSigmaPx = beyond.gaussianSigmaPx;
   const estimation::FrameEstimate e = estimation::estimateFrame(*a, &cam, kSizeM, opt);
   EXPECT_EQ(e.status, "ok") << e.message;
   if (e.status != "ok" || !e.pose) return {};
@@ -113,7 +115,9 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
   render::CompositeOptions matched;
   matched.responseGamma = beyond.gamma;
   matched.vignetting = beyond.vignetting;
-  auto c2 = render::compositeFrame(*a, 255, twin, req, matched, nullptr);
+  render::CompositeRequest matchedReq = req;
+  matchedReq.blur.gaussianSigmaPx = beyond.gaussianSigmaPx;
+  auto c2 = render::compositeFrame(*a, 255, twin, matchedReq, matched, nullptr);
   EXPECT_TRUE(c2.hasValue()) << c2.status().message();
   if (!c2) return {};
   std::optional<cv::Mat> cPinhole;
@@ -170,8 +174,8 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
             << " (ink " << levels->inkSigma << ") DN; RMS vs real twin: with blur " << o.rmsBlur << " DN ("
             << o.rmsBlur / o.sigma << " sigma), without " << o.rmsSharp << " DN (" << o.rmsSharp / o.sigma
             << " sigma)";
-  if (beyond.gamma || beyond.vignetting)
-    std::cout << ", with blur, response and vignetting matched " << o.rmsMatched << " DN (" << o.rmsMatched / o.sigma
+  if (beyond.gamma || beyond.vignetting || beyond.gaussianSigmaPx > 0)
+    std::cout << ", with blur and what the model knows matched " << o.rmsMatched << " DN (" << o.rmsMatched / o.sigma
               << " sigma)";
   if (o.rmsBlurGl) std::cout << "; GL path with blur " << *o.rmsBlurGl << " DN (" << *o.rmsBlurGl / o.sigma << " sigma)";
   if (o.pinholeShiftPx > 0) std::cout << "; the lens moves the twin by up to " << o.pinholeShiftPx << " px";
@@ -182,7 +186,7 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
     const cv::Rect box = cv::boundingRect(poly) & cv::Rect(0, 0, 1024, 768);
     cv::Mat row;
     std::vector<cv::Mat> tiles{(*b)(box), c1->image(box), c0->image(box)};
-    if (beyond.gamma || beyond.vignetting) tiles.insert(tiles.begin() + 1, c2->image(box));
+    if (beyond.gamma || beyond.vignetting || beyond.gaussianSigmaPx > 0) tiles.insert(tiles.begin() + 1, c2->image(box));
     cv::hconcat(tiles, row);
     (void)writePngGray(std::string(dir) + "/realism_" + tag + ".png", row);
   }
@@ -217,6 +221,18 @@ TEST(CompositeRealism, ResponseCurveAndVignettingMatchedWhenTheModelKnowsThem) {
   ASSERT_GT(o.sigma, 0.0);
   EXPECT_LE(o.rmsMatched, 1.5 * o.sigma);
   EXPECT_LT(o.rmsMatched, 0.7 * o.rmsBlur);
+}
+
+// An extra Gaussian blur (sigma 1 px) the model knows: the estimate fits r
+// and l without it, and the twin is drawn with the PSF convolved with it.
+TEST(CompositeRealism, ExtraGaussianDrawnWhenTheModelKnowsIt) {
+  Beyond beyond;
+  beyond.sceneEffects = "effects: {gaussian_blur: {sigma_px: 1.0}}\n";
+  beyond.gaussianSigmaPx = 1.0;
+  const Outcome o = runCheck({1.0, 1.5, 0.8}, {3.0, 0.15, 0.1}, {-0.09, 0.0, 0.7}, "gaussian", beyond);
+  ASSERT_GT(o.sigma, 0.0);
+  EXPECT_LE(o.rmsMatched, 1.5 * o.sigma);
+  EXPECT_LT(o.rmsMatched, 0.7 * o.rmsBlur) << "without the Gaussian the twin is too sharp";
 }
 
 // Through a calibrated lens (k1 -0.25, k2 0.05), the twin towards the image's

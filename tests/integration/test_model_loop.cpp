@@ -115,6 +115,12 @@ TEST_P(ModelLoop, EstimateWithTheSavedModelIsBackToTheCleanCamerasAccuracy) {
   EXPECT_LE(with.medianR, 0.03);
   EXPECT_LE(with.medianL, 0.05);
   EXPECT_LE(with.worstDistance, 0.0002);
+
+  // composite takes the same file and says what it matched.
+  r = runBlurmatch({"composite", s, "--model", m, "--object", "twin", "--cpu", "--out", (dir / "c").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("composited 8 of 8 frames"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(", " + c.added + " "), std::string::npos) << r.out;
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -192,6 +198,10 @@ TEST(ModelLoopDistortion, AnUncalibratedLensIsLearnedAndEstimatedThrough) {
   EXPECT_LE(with.medianR, 0.03);
   EXPECT_LE(with.medianL, 0.05);
   EXPECT_LE(with.worstDistance, 0.0002);
+  r = runBlurmatch({"composite", s, "--model", m, "--object", "twin", "--cpu", "--out", (dir / "c").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("composited 8 of 8 frames"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(", distortion ["), std::string::npos) << "drawn through the learned lens: " << r.out;
 }
 
 TEST(ModelLoopErrors, ABadModelFileIsRefusedNamingTheKey) {

@@ -99,10 +99,66 @@ TEST(RenderCpu, CompositeFrameLeavesTheRestOfTheFrameAlone) {
   EXPECT_GT(cv::countNonZero(out->image(inside) != 77), inside.area() / 2);
 }
 
-TEST(RenderCpu, RefusesADistortedCameraAndAnObjectBehindTheCamera) {
-  RenderCamera distorted = kCam;
-  distorted.distortion[0] = -0.1;
-  EXPECT_FALSE(prepareObject(makeTwin(0, 0, 7), distorted, kFrontal, {}, 0).hasValue());
+// Through a lens, the object lands where OpenCV's model puts it: its coverage,
+// carried back into undistorted coordinates by cv::undistortPoints (each
+// pixel's area scaled by the undistortion's Jacobian), has the area and the
+// centre of the twin's square through the pinhole (the frontal pose makes it
+// axis-aligned: centre and side from projectPoints); drawn through a pinhole
+// the coverage is pixels away from where the lens puts it.
+TEST(RenderCpu, ADistortedCameraDrawsThroughTheLens) {
+  RenderCamera lens = kCam;
+  lens.distortion = {-0.25, 0.05, 0.001, 0, 0};
+  MarkerPose pose = kFrontal;
+  pose.tvec = {-0.16, -0.1, 0.6};  // towards the corner, where the lens moves it most
+  const cv::Matx33d K(kCam.fx, 0, kCam.cx, 0, kCam.fy, kCam.cy, 0, 0, 1);
+  const std::vector<double> dist(lens.distortion.begin(), lens.distortion.end());
+  auto undistort = [&](std::vector<cv::Point2d> p) {
+    std::vector<cv::Point2d> u;
+    cv::undistortPoints(p, u, K, dist, cv::noArray(), K, cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-14));
+    return u;
+  };
+  struct Area {
+    double area = 0;
+    cv::Point2d centroid;
+  };
+  auto measure = [&](const RenderCamera& cam, bool backThroughLens) {
+    auto prepared = prepareObject(makeTwin(0, 0, 7), cam, pose, {20, 220}, 0);
+    EXPECT_TRUE(prepared.hasValue()) << prepared.status().message();
+    const cv::Mat layer = rasteriseLayerCpu(*prepared, cam, 4);
+    Area out;
+    for (int y = 0; y < layer.rows; ++y)
+      for (int x = 0; x < layer.cols; ++x) {
+        const double a = layer.at<cv::Vec2f>(y, x)[1];
+        if (x == 0 || y == 0 || x == layer.cols - 1 || y == layer.rows - 1) EXPECT_EQ(a, 0.0) << "inside its box";
+        if (a == 0) continue;
+        const double px = x + prepared->layerBox.x, py = y + prepared->layerBox.y;
+        cv::Point2d c(px, py);
+        double scale = 1;
+        if (backThroughLens) {
+          const auto u = undistort({{px, py}, {px + 0.5, py}, {px - 0.5, py}, {px, py + 0.5}, {px, py - 0.5}});
+          c = u[0];
+          const cv::Point2d ex = u[1] - u[2], ey = u[3] - u[4];
+          scale = std::abs(ex.x * ey.y - ex.y * ey.x);
+        }
+        out.area += a * scale;
+        out.centroid += a * scale * c;
+      }
+    out.centroid /= out.area;
+    return out;
+  };
+  const double h = marker::kQuietHalfSide * pose.markerSizeM;
+  std::vector<cv::Point2d> square;
+  cv::projectPoints(std::vector<cv::Point3d>{{-h, -h, 0}, {h, h, 0}}, pose.rvec, pose.tvec, K, cv::noArray(), square);
+  const cv::Point2d centre = 0.5 * (square[0] + square[1]);
+  const double area = std::abs((square[1].x - square[0].x) * (square[1].y - square[0].y));
+  const Area back = measure(lens, true), pinhole = measure(kCam, false);
+  EXPECT_NEAR(back.area, area, 1e-3 * area);
+  EXPECT_LT(cv::norm(back.centroid - centre), 0.03) << back.centroid << " against " << centre;
+  EXPECT_NEAR(pinhole.area, area, 1e-3 * area);
+  EXPECT_GT(cv::norm(measure(lens, false).centroid - centre), 5.0) << "the lens moves it";
+}
+
+TEST(RenderCpu, RefusesAnObjectBehindTheCamera) {
   MarkerPose behind = kFrontal;
   behind.tvec[2] = -0.5;
   auto p = prepareObject(makeTwin(0, 0, 7), kCam, behind, {}, 0);

@@ -51,6 +51,25 @@ TEST(RenderKernel, ExactDiskHasTheDiskVariance) {
   EXPECT_NEAR(m.yy, 9.0 / 4 + kBin, 0.03);
 }
 
+// A camera model's extra Gaussian: the variances add (disk r^2/4 + sigma^2),
+// the kernel reaches 4 sigma further, and a bad sigma is refused.
+TEST(RenderKernel, AnExtraGaussianAddsItsVariance) {
+  BlurSpec b{PsfKind::kExact, 2.0, 0, 0};
+  b.gaussianSigmaPx = 1.2;
+  auto k = buildBlurKernel(b);
+  ASSERT_TRUE(k.hasValue()) << k.status().message();
+  EXPECT_EQ(k->rows, 2 * static_cast<int>(std::ceil(2.0 + 4 * 1.2 + 1 / std::sqrt(2.0))) + 1);
+  const Moments m = moments(*k);
+  EXPECT_NEAR(m.sum, 1.0, 1e-5);
+  EXPECT_NEAR(m.mx, 0.0, 1e-5);
+  EXPECT_NEAR(m.xx, 4.0 / 4 + 1.44 + kBin, 0.03);
+  EXPECT_NEAR(m.yy, 4.0 / 4 + 1.44 + kBin, 0.03);
+  b.gaussianSigmaPx = -1;
+  EXPECT_FALSE(buildBlurKernel(b).hasValue());
+  b.gaussianSigmaPx = std::nan("");
+  EXPECT_FALSE(buildBlurKernel(b).hasValue());
+}
+
 TEST(RenderKernel, ExactMotionRunsAlongThetaWithYDown) {
   // theta = +60 deg: from +x towards +y (down the image): x and y grow together.
   const double theta = std::numbers::pi / 3, l = 4.0;
