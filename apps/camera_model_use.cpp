@@ -78,4 +78,50 @@ Expected<std::string> applyCameraModel(const session::CameraModelFile& model, co
   return used.str();
 }
 
+Expected<std::string> applyCameraModelToScene(const session::CameraModelFile& model, const std::string& source,
+                                              hwsim::Scene& scene) {
+  if (model.width != scene.camera.width || model.height != scene.camera.height)
+    return invalidArgument(source + ": the camera model is of a " + std::to_string(model.width) + "x" +
+                           std::to_string(model.height) + " camera, the scene's is " +
+                           std::to_string(scene.camera.width) + "x" + std::to_string(scene.camera.height));
+  std::ostringstream used;
+  scene.camera.fx = model.fx, scene.camera.fy = model.fy, scene.camera.cx = model.cx, scene.camera.cy = model.cy;
+  scene.camera.distortion = model.distortion;
+  used << "intrinsics fx " << formatNumber(model.fx) << " fy " << formatNumber(model.fy) << " cx "
+       << formatNumber(model.cx) << " cy " << formatNumber(model.cy);
+  if (model.hasDistortion()) {
+    used << ", distortion [";
+    for (size_t i = 0; i < 5; ++i) used << (i ? ", " : "") << formatNumber(model.distortion[i]);
+    used << "]";
+  }
+  const double levelBefore = scene.paperElectrons / scene.sensor.gain();
+  scene.sensor.bitDepth = model.bitDepth;
+  // The model's effects, in their vocabulary form, read by hw_sim's own parser.
+  nlohmann::json effects = nlohmann::json::object();
+  const auto& vocabulary = vocab::Vocabulary::instance();
+  for (const auto& e : model.effects) {
+    const vocab::EffectSpec* spec = vocabulary.find(e.name);
+    if (!spec) return invalidArgument(source + ": effects." + e.name + ": not an effect");
+    effects[e.name] = vocab::paramsToJson(*spec, e.values);
+    used << ", " << e.name;
+  }
+  const hwsim::KeyTree tree = hwsim::KeyTree::fromJson(effects, source);
+  BM_ASSIGN_OR_RETURN(const hwsim::EffectSet modelEffects, hwsim::parseEffects(tree, tree.root(), "effects"));
+  for (auto& f : scene.frames) f.effects = f.effects.mergedWith(modelEffects);
+  // The noise: Poisson-Gaussian in the linear signal, var = read^2 + shot * level.
+  const double readDn = model.noiseLinear ? (*model.noiseLinear)[0] : model.readDn;
+  const double shot = model.noiseLinear ? (*model.noiseLinear)[1] : model.shotDn2PerDn;
+  if (shot > 0 && std::isfinite(shot) && std::isfinite(readDn)) {
+    const double gain = 1.0 / shot;  // electrons per DN
+    scene.sensor.gainEPerDn = gain;
+    scene.sensor.readNoiseE = std::max(0.0, readDn) * gain;
+    scene.sensor.fullWellE = scene.sensor.fullScale() * gain;
+    used << ", noise gain " << formatNumber(gain) << " e-/DN, read " << formatNumber(scene.sensor.readNoiseE) << " e-";
+  }
+  // The same paper level in DN as the scene gave it (the lab's exposure).
+  scene.paperElectrons = std::max(1.0, levelBefore * scene.sensor.gain());
+  for (const auto& f : scene.frames) BM_RETURN_IF_ERROR(hwsim::validateFrame(scene, f));
+  return used.str();
+}
+
 }  // namespace blurmatch::app

@@ -1,7 +1,8 @@
 // The camera model file (session/camera_model_file.h) between the verbs: made
 // from a diagnosis (`diagnose --save-model`), and applied to the estimator
-// (`estimate --model`, `composite --model`, `run --model`). The one place where
-// the verbs learn what a model's effects mean for them.
+// (`estimate --model`, `composite --model`, `run --model`) and to a simulated
+// scene (`simulate --model`). The one place where the verbs learn what a
+// model's effects mean for them.
 #pragma once
 
 #include <string>
@@ -10,6 +11,7 @@
 #include "estimation/camera_model.h"
 #include "estimation/diagnose/diagnose.h"
 #include "estimation/estimator.h"
+#include "hw_sim/scene.h"
 #include "session/camera_model_file.h"
 #include "session/session.h"
 
@@ -28,5 +30,17 @@ session::CameraModelFile cameraModelFromDiagnosis(const estimation::diagnose::Di
 // InvalidArgument when the model's camera is not the session's (another size).
 Expected<std::string> applyCameraModel(const session::CameraModelFile& model, const session::SessionInfo& info,
                                        estimation::EstimatorOptions& options, estimation::CameraModel* camera);
+
+// A scene as the model's camera would see it (`simulate --model`): the model's
+// intrinsics and whole distortion become the scene's calibration (recorded in
+// session.json), its bit depth the sensor's, each of its effects a scene-wide
+// effect replacing the scene's own of that name (so truth.jsonl carries them),
+// and its noise the sensor's (the linear signal's where the model has a
+// response): gain 1 / shot_dn2_per_dn e-/DN, read noise read_dn times that.
+// The illumination is rescaled so that the paper keeps the DN level the scene
+// gave it. Returns what it changed, one line. InvalidArgument naming `source`
+// when the sizes differ or a frame no longer fits the frame (validateFrame).
+Expected<std::string> applyCameraModelToScene(const session::CameraModelFile& model, const std::string& source,
+                                              hwsim::Scene& scene);
 
 }  // namespace blurmatch::app

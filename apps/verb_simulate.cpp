@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "apps/camera_model_use.h"
 #include "apps/verb.h"
 #include "config/files.h"
 #include "config/limits.h"
@@ -26,8 +27,12 @@ class SimulateVerb : public Verb {
         "segment, pixel aperture, the effects of effects.md, Poisson-Gaussian noise, quantisation) and writes\n"
         "a session folder with truth.jsonl. Without --scene or --replay the built-in default scene is used.\n"
         "Scene files: docs/hw_sim.md; examples in config/scenes/.\n"
+        "With --model (a camera model from `blurmatch diagnose --save-model`) the scene is seen by that\n"
+        "camera: its intrinsics and lens, its response, vignetting, extra blur and other fitted effects,\n"
+        "and its noise (docs/camera-model.md).\n"
         "Example: blurmatch simulate --scene config/scenes/effects_all.yaml --out S --jobs 2\n"
-        "         blurmatch simulate --replay S --out S-again");
+        "         blurmatch simulate --replay S --out S-again\n"
+        "         blurmatch simulate --scene my_scene.yaml --model camera.yaml --out S-as-my-camera");
     auto* scene = c.add_option("--scene", scene_, "Scene YAML file")->check(CLI::ExistingFile);
     c.add_option("--replay", replay_, "Re-render the truth.jsonl of this session (folder or truth.jsonl)")
         ->excludes(scene);
@@ -35,6 +40,8 @@ class SimulateVerb : public Verb {
     c.add_flag("--overwrite", overwrite_, "Replace an existing non-empty folder");
     c.add_option("--jobs", jobs_, "Frames rendered in parallel (each on one core)")->check(CLI::Range(1, 64));
     c.add_flag("--no-noise", noNoise_, "No shot or read noise (the mean signal, quantised)");
+    c.add_option("--model", model_, "Camera model (`diagnose --save-model`): render the scene as that camera sees it")
+        ->check(CLI::ExistingFile);
   }
 
   int run() override {
@@ -49,6 +56,13 @@ class SimulateVerb : public Verb {
       scene = hwsim::parseScene(hwsim::defaultSceneYaml(), "default scene (config/scenes/default.yaml)");
     }
     if (!scene) return reportError(name(), scene.status());
+    if (!model_.empty()) {
+      auto model = session::readCameraModel(model_);
+      if (!model) return reportError(name(), model.status());
+      auto used = applyCameraModelToScene(*model, model_, *scene);
+      if (!used) return reportError(name(), used.status());
+      std::cerr << "blurmatch simulate: camera model " << model_ << ": " << *used << "\n";
+    }
 
     hwsim::SimulateOptions options;
     options.overwrite = overwrite_;
@@ -72,7 +86,7 @@ class SimulateVerb : public Verb {
   }
 
  private:
-  std::string scene_, replay_, out_;
+  std::string scene_, replay_, out_, model_;
   bool overwrite_ = false, noNoise_ = false;
   int jobs_ = 1;
 };

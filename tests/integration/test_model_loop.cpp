@@ -19,6 +19,7 @@
 namespace blurmatch {
 namespace {
 
+namespace fs = std::filesystem;
 using test::runBlurmatch;
 using test::TempDir;
 
@@ -204,6 +205,66 @@ TEST(ModelLoopDistortion, AnUncalibratedLensIsLearnedAndEstimatedThrough) {
   EXPECT_NE(r.out.find(", distortion ["), std::string::npos) << "drawn through the learned lens: " << r.out;
 }
 
+// Two hidden effects (a response curve and an off-centre vignetting): the
+// diagnosis names one per step, the ladder falls, and the model of both
+// brings the estimate back. Then `simulate --model` renders a clean scene as
+// that camera sees it: truth carries the model's effects, and a diagnosis of
+// the new session finds them again.
+TEST(ModelLoopTwoEffects, DiagnosedInTwoStepsThenSimulatedThroughTheModel) {
+  TempDir dir("blurmatch-model-loop-two");
+  test::writeText(dir / "scene.yaml",
+                  scene("{response_curve: {gamma: 2.0}, vignetting: {k1: -0.4, k2: 0.0, cx: 460, cy: 330}}"));
+  const auto s = (dir / "s").string(), m = (dir / "camera.yaml").string();
+  auto r = runBlurmatch({"simulate", "--scene", (dir / "scene.yaml").string(), "--out", s});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+
+  r = runBlurmatch({"diagnose", s});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("verdict: missing effect response_curve"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("next: blurmatch diagnose " + s + " --effects +response_curve "), std::string::npos) << r.out;
+  r = runBlurmatch({"diagnose", s, "--effects", "+response_curve"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("verdict: missing effect vignetting"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("next: blurmatch diagnose " + s + " --effects +response_curve,+vignetting "), std::string::npos)
+      << r.out;
+  r = runBlurmatch({"diagnose", s, "--effects", "+response_curve,+vignetting", "--no-candidates", "--save-model", m,
+                    "--json", (dir / "d.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("ladder: base"), std::string::npos);
+  const auto d = nlohmann::json::parse(test::readText(dir / "d.json"));
+  EXPECT_LE(d["chi2_dof"].get<double>(), 1.05);
+  r = runBlurmatch({"estimate", s, "--model", m, "--json", (dir / "e.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const Accuracy a = accuracy(dir / "e.json", s);
+  std::cout << "two effects, with the model: " << a.medianR << " px, " << a.medianL << " px, "
+            << 100 * a.worstDistance << " %; chi2/dof " << d["chi2_dof"] << "\n";
+  EXPECT_EQ(a.frames, 8);
+  EXPECT_LE(a.medianR, 0.03);
+  EXPECT_LE(a.medianL, 0.05);
+  EXPECT_LE(a.worstDistance, 0.0002);
+
+  // The clean scene through the model's camera.
+  test::writeText(dir / "clean.yaml", scene("{}"));
+  const auto s2 = (dir / "s2").string();
+  r = runBlurmatch({"simulate", "--scene", (dir / "clean.yaml").string(), "--model", m, "--out", s2});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("response_curve, vignetting"), std::string::npos) << r.err;
+  const double gamma = d["params"]["response_curve"]["gamma"].get<double>();
+  std::istringstream truth(test::readText(fs::path(s2) / "truth.jsonl"));
+  std::string line;
+  ASSERT_TRUE(std::getline(truth, line));
+  const auto t0 = nlohmann::json::parse(line);
+  EXPECT_DOUBLE_EQ(t0["effects"]["response_curve"]["gamma"].get<double>(), gamma);
+  EXPECT_DOUBLE_EQ(t0["effects"]["vignetting"]["cx"].get<double>(), d["params"]["vignetting"]["cx"].get<double>());
+  r = runBlurmatch({"diagnose", s2, "--effects", "+response_curve,+vignetting", "--no-candidates", "--json",
+                    (dir / "d2.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto d2 = nlohmann::json::parse(test::readText(dir / "d2.json"));
+  EXPECT_LE(d2["chi2_dof"].get<double>(), 1.05) << "the model's noise, rendered, is the noise the fit expects";
+  EXPECT_NEAR(d2["params"]["response_curve"]["gamma"].get<double>(), gamma,
+              5 * d2["params"]["response_curve"]["gamma_sigma"].get<double>());
+}
+
 TEST(ModelLoopErrors, ABadModelFileIsRefusedNamingTheKey) {
   TempDir dir("blurmatch-model-loop-bad");
   test::writeText(dir / "scene.yaml", scene("{}"));
@@ -224,6 +285,12 @@ TEST(ModelLoopErrors, ABadModelFileIsRefusedNamingTheKey) {
     EXPECT_EQ(r.exitCode, 2) << b.text;
     EXPECT_NE(r.err.find(b.expect), std::string::npos) << r.err;
   }
+  // simulate --model with another camera's model: refused before anything is written.
+  const auto r = runBlurmatch(
+      {"simulate", "--scene", (dir / "scene.yaml").string(), "--model", (dir / "m.yaml").string(), "--out", (dir / "x").string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("320x240 camera, the scene's is 640x480"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "x"));
 }
 
 }  // namespace
