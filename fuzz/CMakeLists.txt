@@ -2,7 +2,7 @@
 # a clang tree with BLURMATCH_FUZZ=ON (scripts/fuzz.sh makes build-fuzz/): the
 # libraries get coverage instrumentation and ASan + UBSan, each harness links
 # libFuzzer's main. Seed corpora are in fuzz/corpus/<harness>/.
-set(BLURMATCH_FUZZ_HARNESSES session png config scene obj calibration camera_model)
+set(BLURMATCH_FUZZ_HARNESSES session png config scene obj calibration camera_model diagnosis)
 foreach(name ${BLURMATCH_FUZZ_HARNESSES})
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR})
