@@ -110,6 +110,29 @@ add_subdirectory(acquisition)
 add_subdirectory(render)
 add_subdirectory(apps)
 
+# cmake --install: the executable, the headers a user's effect plugin includes
+# (estimation/model/plugin.h and what it includes), and the CMake package
+# (find_package(blurmatch) -> blurmatch::plugin; cmake/blurmatchConfig.cmake.in).
+include(CMakePackageConfigHelpers)
+install(TARGETS blurmatch RUNTIME DESTINATION bin)
+install(FILES estimation/model/effect.h estimation/model/plugin.h DESTINATION include/blurmatch/estimation/model)
+install(FILES config/effect_vocabulary.h config/status.h ${PROJECT_BINARY_DIR}/generated/config/version.h
+        DESTINATION include/blurmatch/config)
+# A plugin's Jets must have the layout of blurmatch's: the same vector ISA.
+set(BLURMATCH_PLUGIN_COMPILE_OPTIONS "")
+if(BLURMATCH_NATIVE AND BLURMATCH_HAS_MARCH_NATIVE AND NOT BLURMATCH_SANITIZE)
+  set(BLURMATCH_PLUGIN_COMPILE_OPTIONS "-march=native")
+endif()
+set(BLURMATCH_PLUGIN_COMPILE_DEFINITIONS "")
+if(BLURMATCH_SANITIZE)
+  set(BLURMATCH_PLUGIN_COMPILE_DEFINITIONS "EIGEN_MALLOC_ALREADY_ALIGNED=1")
+endif()
+configure_file(cmake/blurmatchConfig.cmake.in ${PROJECT_BINARY_DIR}/package/blurmatchConfig.cmake @ONLY)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/package/blurmatchConfigVersion.cmake
+                                 VERSION ${PROJECT_VERSION} COMPATIBILITY ExactVersion)
+install(FILES ${PROJECT_BINARY_DIR}/package/blurmatchConfig.cmake ${PROJECT_BINARY_DIR}/package/blurmatchConfigVersion.cmake
+        DESTINATION lib/cmake/blurmatch)
+
 if(BLURMATCH_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

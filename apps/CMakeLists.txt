@@ -20,3 +20,7 @@ set_target_properties(blurmatch PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE
 if(BLURMATCH_PCH)
   target_precompile_headers(blurmatch PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <opencv2/core.hpp>)
 endif()
+
+# A user's effect plugin (estimation/model/plugin.h) is loaded into this
+# executable and resolves blurmatch's symbols from it: export them.
+set_target_properties(blurmatch PROPERTIES ENABLE_EXPORTS ON)

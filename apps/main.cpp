@@ -13,6 +13,7 @@
 #include "config/config_text.h"
 #include "config/log.h"
 #include "config/memory.h"
+#include "estimation/model/plugin.h"
 #include "estimation/third_party_logging.h"
 
 namespace blurmatch::app {
@@ -47,6 +48,17 @@ void printWarnings(std::string_view verb, const std::vector<std::string>& warnin
 }
 
 bool stderrIsTty() { return ::isatty(STDERR_FILENO) == 1; }
+
+void addPluginOption(CLI::App& command, std::vector<std::string>& plugins) {
+  command.add_option("--plugin", plugins,
+                     "A user's own effect, built as a shared library against this blurmatch (FILE.so; repeatable; "
+                     "docs/tutorial-add-an-effect.md)");
+}
+
+Status loadPlugins(const std::vector<std::string>& plugins) {
+  for (const auto& p : plugins) BM_RETURN_IF_ERROR(estimation::model::loadEffectPlugin(p));
+  return Status::ok();
+}
 
 std::string formatNumber(double v) {
   std::ostringstream out;

@@ -65,6 +65,13 @@ bool stderrIsTty();
 // "100", "0.1", "8000": the shortest text that reads back as the same number.
 std::string formatNumber(double v);
 
+// `--plugin FILE.so` (repeatable): a user's own effect built against this
+// blurmatch (estimation/model/plugin.h, docs/tutorial-add-an-effect.md).
+void addPluginOption(CLI::App& command, std::vector<std::string>& plugins);
+// Loads each before the verb reads anything that may name its effect (a
+// camera model, a scene, --effects); the first failure, naming the file.
+Status loadPlugins(const std::vector<std::string>& plugins);
+
 }  // namespace blurmatch::app
 
 #define BLURMATCH_REGISTER_VERB(Class)                                                   \

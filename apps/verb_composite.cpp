@@ -34,6 +34,7 @@ class CompositeVerb : public Verb {
   std::string summary() const override { return "Draw a virtual object into every frame with the estimated blur"; }
   int order() const override { return 50; }
   void configure(CLI::App& cmd) override {
+    addPluginOption(cmd, plugins_);
     cmd.add_option("SESSION", sessionDir_, "The session folder")->required();
     cmd.add_option("--object", object_, "cube, twin, twin:DX,DY, cube:DX,DY (marker units; default 1.6,0) or FILE.obj")
         ->required();
@@ -71,6 +72,7 @@ class CompositeVerb : public Verb {
   }
 
   int run() override {
+    if (Status s = loadPlugins(plugins_); !s.isOk()) return reportError(name(), s);
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
     printWarnings(name(), reader->warnings());
@@ -222,6 +224,7 @@ class CompositeVerb : public Verb {
   }
 
  private:
+  std::vector<std::string> plugins_;
   std::string sessionDir_;
   std::string object_;
   std::string blur_ = "estimated";

@@ -44,6 +44,7 @@ class DiagnoseVerb : public Verb {
   }
   int order() const override { return 45; }
   void configure(CLI::App& cmd) override {
+    addPluginOption(cmd, plugins_);
     cmd.add_option("SESSION", sessionDir_, "The session folder (needs intrinsics and the marker's size)")->required();
     cmd.add_option("--effects", effects_, "Effects to add to the base model: +name[,+name] (see docs/diagnose.md)");
     cmd.add_option("--motion", motion_, "frame: motion free per frame (default); exposure: l from the image velocity "
@@ -74,6 +75,7 @@ class DiagnoseVerb : public Verb {
   }
 
   int run() override {
+    if (Status s = loadPlugins(plugins_); !s.isOk()) return reportError(name(), s);
     auto added = parseEffectList(effects_);
     if (!added) return reportError(name(), added.status());
     auto reader = session::SessionReader::open(sessionDir_);
@@ -181,6 +183,7 @@ class DiagnoseVerb : public Verb {
   }
 
  private:
+  std::vector<std::string> plugins_;
   std::string sessionDir_;
   std::string effects_;
   std::string motion_ = "frame";

@@ -151,6 +151,7 @@ class EstimateVerb : public Verb {
   std::string summary() const override { return "Estimate the blur (r, l, theta) and the pose in every frame of a session"; }
   int order() const override { return 40; }
   void configure(CLI::App& cmd) override {
+    addPluginOption(cmd, plugins_);
     cmd.add_option("SESSION", sessionDir_, "The session folder")->required();
     cmd.add_option("--psf", family_, "PSF family: exact (disk * segment * pixel, default) or paper (the seed's Eq. 7-12)")
         ->check(CLI::IsMember({"exact", "paper"}));
@@ -173,6 +174,7 @@ class EstimateVerb : public Verb {
   }
 
   int run() override {
+    if (Status s = loadPlugins(plugins_); !s.isOk()) return reportError(name(), s);
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
     printWarnings(name(), reader->warnings());
@@ -338,6 +340,7 @@ class EstimateVerb : public Verb {
   }
 
  private:
+  std::vector<std::string> plugins_;
   std::string sessionDir_;
   std::string family_ = "exact";
   std::string jsonOut_;

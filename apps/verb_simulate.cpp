@@ -22,6 +22,7 @@ class SimulateVerb : public Verb {
   int order() const override { return 40; }
 
   void configure(CLI::App& c) override {
+    addPluginOption(c, plugins_);
     c.description(
         "Renders frames of a printed marker by brute force (hw_sim: distorted pinhole, defocus disk * motion\n"
         "segment, pixel aperture, the effects of effects.md, Poisson-Gaussian noise, quantisation) and writes\n"
@@ -45,6 +46,7 @@ class SimulateVerb : public Verb {
   }
 
   int run() override {
+    if (Status s = loadPlugins(plugins_); !s.isOk()) return reportError(name(), s);
     Expected<hwsim::Scene> scene = internalError("no scene");
     if (!replay_.empty()) {
       scene = hwsim::sceneFromSession(replay_);
@@ -86,6 +88,7 @@ class SimulateVerb : public Verb {
   }
 
  private:
+  std::vector<std::string> plugins_;
   std::string scene_, replay_, out_, model_;
   bool overwrite_ = false, noNoise_ = false;
   int jobs_ = 1;

@@ -10,3 +10,6 @@ blurmatch_add_library(config
           ${BLURMATCH_DEFAULT_CAMERA_CPP} ${BLURMATCH_DEFAULT_RIG_CPP} ${BLURMATCH_DEFAULT_MODEL_CPP}
   PUBLIC_DEPS Threads::Threads opencv_core nlohmann_json::nlohmann_json
   PRIVATE_DEPS PNG::PNG yaml-cpp)
+# config/version.h (BLURMATCH_VERSION), generated from project(VERSION).
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/version.h.in ${PROJECT_BINARY_DIR}/generated/config/version.h @ONLY)
+target_include_directories(blurmatch_config PUBLIC ${PROJECT_BINARY_DIR}/generated)

@@ -18,8 +18,8 @@ set(EFFECT_SOURCES
   model/effects/defocus_gradient.cpp model/effects/gaussian_blur.cpp model/effects/lens_distortion.cpp
   model/effects/exposure_offset.cpp)
 blurmatch_add_library(estimation_effects
-  SOURCES model/effect_registry.cpp ${EFFECT_SOURCES}
-  PUBLIC_DEPS blurmatch::config Ceres::ceres Eigen3::Eigen)
+  SOURCES model/effect_registry.cpp model/plugin.cpp ${EFFECT_SOURCES}
+  PUBLIC_DEPS blurmatch::config Ceres::ceres Eigen3::Eigen ${CMAKE_DL_LIBS})
 target_link_libraries(blurmatch_estimation PUBLIC "$<LINK_LIBRARY:WHOLE_ARCHIVE,blurmatch_estimation_effects>")
 
 # The forward model, the session fit and the diagnosis (issue 5).

@@ -18,7 +18,8 @@ target_link_libraries(blurmatch_test_support PUBLIC GTest::gtest blurmatch::conf
 target_compile_definitions(blurmatch_test_support PUBLIC
   BLURMATCH_BINARY="$<TARGET_FILE:blurmatch>"
   BLURMATCH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  BLURMATCH_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+  BLURMATCH_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared"
+  BLURMATCH_BUILD_DIR="${PROJECT_BINARY_DIR}")
 
 function(blurmatch_add_test_folder folder label)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/test_*.cpp)

@@ -1,0 +1,155 @@
+// A user's own effect without rebuilding blurmatch (issue 18, item 7), as a
+// user does it: `cmake --install` puts blurmatch, the effect headers and the
+// CMake package in a prefix; a project outside the source tree builds the
+// tutorial's sensor_crosstalk as a shared library with find_package(blurmatch);
+// the installed blurmatch loads it with --plugin and fits it. A plugin built
+// against another blurmatch, and a library that is no plugin, are refused with
+// a message saying why. docs/tutorial-add-an-effect.md walks through this file.
+#include <filesystem>
+#include <iostream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/test_support.h"
+
+namespace blurmatch {
+namespace {
+
+namespace fs = std::filesystem;
+using test::runProgram;
+using test::TempDir;
+
+// The plugin's one file (the tutorial's).
+constexpr const char* kPluginSource = R"(#include "estimation/model/plugin.h"
+
+using blurmatch::estimation::model::EffectBase;
+using blurmatch::estimation::model::Tap;
+
+// A fraction f of each pixel's charge moves to its right-hand neighbour.
+class SensorCrosstalk : public EffectBase<SensorCrosstalk> {
+ public:
+  std::string name() const override { return "sensor_crosstalk"; }
+  blurmatch::vocab::EffectSpec spec() const override {
+    blurmatch::vocab::EffectSpec e;
+    e.name = name();
+    e.cause = "charge leaking to the right-hand neighbour pixel";
+    e.does = "charge leak to the right neighbour, fraction f";
+    e.scope = blurmatch::vocab::Scope::kSession;
+    blurmatch::vocab::Param f;
+    f.name = f.json = "fraction";
+    f.lower = 0.0, f.upper = 0.5, f.neutral = 0.0, f.step = 1e-5, f.start = 0.05;
+    e.params = {f};
+    return e;
+  }
+  // out(u) = (1 - f) in(u) + f in(u - 1)
+  template <typename T>
+  bool tapsT(const T* p, std::vector<Tap<T>>& out) const {
+    out.push_back({0, 0, T(1.0) - p[0]});
+    out.push_back({-1, 0, p[0]});
+    return true;
+  }
+};
+
+BLURMATCH_PLUGIN_EFFECT(SensorCrosstalk)
+)";
+
+constexpr const char* kPluginCmake = R"(cmake_minimum_required(VERSION 3.25)
+project(my_effect CXX)
+find_package(blurmatch REQUIRED)
+add_library(sensor_crosstalk MODULE sensor_crosstalk.cpp)
+target_link_libraries(sensor_crosstalk PRIVATE blurmatch::plugin)
+set_target_properties(sensor_crosstalk PROPERTIES PREFIX "")  # sensor_crosstalk.so
+)";
+
+// A library that says it was built against another blurmatch.
+constexpr const char* kOtherVersion = R"(extern "C" const char* blurmatch_plugin_built_against() { return "0.0.1/effect-abi-1"; }
+extern "C" bool blurmatch_plugin_register() { return true; }
+)";
+
+std::string scene() {
+  return R"(name: crosstalk
+seed: 4100
+camera: {width: 640, height: 480, fx: 800.0, fy: 800.0, cx: 319.5, cy: 239.5, bit_depth: 8}
+marker: {size_m: 0.10, id: 7}
+illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
+noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
+effects: {sensor_crosstalk: {fraction: 0.3}}
+frames:
+  - {r_px: 1.5, l_px: 1.0, theta_rad: 0.6, rvec: [3.0, 0.2, 0.3], tvec: [0.07, -0.05, 0.65], exposure_us: 8000}
+  - {r_px: 2.0, l_px: 2.0, theta_rad: 1.2, rvec: [3.1, -0.2, 0.0], tvec: [-0.05, 0.04, 0.62], exposure_us: 8000}
+  - {r_px: 2.5, l_px: 0.5, theta_rad: 2.0, rvec: [3.0, 0.1, 0.6], tvec: [0.0, 0.0, 0.66], exposure_us: 8000}
+)";
+}
+
+test::CommandResult must(const std::vector<std::string>& argv) {
+  auto r = runProgram(argv);
+  EXPECT_EQ(r.exitCode, 0) << argv[0] << " " << (argv.size() > 1 ? argv[1] : "") << "\n" << r.out << r.err;
+  return r;
+}
+
+TEST(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
+  TempDir dir("blurmatch-plugin");
+  const fs::path prefix = dir / "prefix", src = dir / "src", build = dir / "build";
+  must({"cmake", "--install", BLURMATCH_BUILD_DIR, "--prefix", prefix.string()});
+  const std::string blurmatch = (prefix / "bin" / "blurmatch").string();
+  ASSERT_TRUE(fs::exists(blurmatch));
+  ASSERT_TRUE(fs::exists(prefix / "lib/cmake/blurmatch/blurmatchConfig.cmake"));
+  ASSERT_TRUE(fs::exists(prefix / "include/blurmatch/estimation/model/plugin.h"));
+
+  fs::create_directories(src);
+  test::writeText(src / "CMakeLists.txt", kPluginCmake);
+  test::writeText(src / "sensor_crosstalk.cpp", kPluginSource);
+  must({"cmake", "-S", src.string(), "-B", build.string(), "-DCMAKE_BUILD_TYPE=Release",
+        "-DCMAKE_PREFIX_PATH=" + prefix.string()});
+  must({"cmake", "--build", build.string()});
+  const std::string plugin = (build / "sensor_crosstalk.so").string();
+  ASSERT_TRUE(fs::exists(plugin));
+
+  test::writeText(dir / "scene.yaml", scene());
+  const std::string s = (dir / "s").string();
+  must({blurmatch, "simulate", "--scene", (dir / "scene.yaml").string(), "--out", s, "--plugin", plugin});
+
+  // Without the plugin the effect is not known.
+  auto r = runProgram({blurmatch, "diagnose", s, "--effects", "+sensor_crosstalk", "--no-candidates"});
+  EXPECT_EQ(r.exitCode, 2) << r.out << r.err;
+  EXPECT_NE(r.err.find("sensor_crosstalk"), std::string::npos) << r.err;
+
+  // With it, it is fitted and the error falls.
+  r = must({blurmatch, "diagnose", s, "--plugin", plugin, "--json", (dir / "before.json").string(), "--no-candidates"});
+  r = must({blurmatch, "diagnose", s, "--plugin", plugin, "--effects", "+sensor_crosstalk", "--no-candidates",
+            "--json", (dir / "after.json").string()});
+  std::cout << r.out;
+  const auto before = nlohmann::json::parse(test::readText(dir / "before.json"));
+  const auto after = nlohmann::json::parse(test::readText(dir / "after.json"));
+  const double f = after["params"]["sensor_crosstalk"]["fraction"].get<double>();
+  std::cout << "plugin sensor_crosstalk: fraction " << f << " (hw_sim rendered 0.3); chi2/dof "
+            << before["chi2_dof"] << " -> " << after["chi2_dof"] << "\n";
+  EXPECT_NEAR(f, 0.3, 0.05);
+  EXPECT_LE(after["chi2_dof"].get<double>(), 1.1);
+  EXPECT_LT(after["chi2_dof"].get<double>(), before["chi2_dof"].get<double>());
+  // The other verbs take it too.
+  must({blurmatch, "estimate", s, "--plugin", plugin, "--json", (dir / "e.json").string()});
+  must({blurmatch, "composite", s, "--plugin", plugin, "--object", "twin", "--cpu", "--out", (dir / "c").string()});
+
+  // Built against another blurmatch: refused, saying which.
+  test::writeText(dir / "other.cpp", kOtherVersion);
+  must({"c++", "-shared", "-fPIC", "-o", (dir / "other.so").string(), (dir / "other.cpp").string()});
+  r = runProgram({blurmatch, "diagnose", s, "--plugin", (dir / "other.so").string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("built against blurmatch 0.0.1/effect-abi-1, this is blurmatch "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("rebuild the plugin"), std::string::npos) << r.err;
+  // A shared library that is no plugin, and a file that is no library.
+  test::writeText(dir / "none.cpp", "extern \"C\" int nothing() { return 0; }\n");
+  must({"c++", "-shared", "-fPIC", "-o", (dir / "none.so").string(), (dir / "none.cpp").string()});
+  r = runProgram({blurmatch, "estimate", s, "--plugin", (dir / "none.so").string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("not a blurmatch plugin"), std::string::npos) << r.err;
+  r = runProgram({blurmatch, "estimate", s, "--plugin", (dir / "scene.yaml").string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("cannot be loaded as a plugin"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace blurmatch
