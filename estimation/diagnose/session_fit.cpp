@@ -631,10 +631,18 @@ void matchOutputLevels(const ForwardModel& model, const ForwardModel& previousMo
                        const ModelCamera& cam, ModelParams& params) {
   if (params.frames.size() != previous.frames.size()) return;
   if (!hasResponse(model, cam, params) && !hasResponse(previousModel, cam, previous)) return;
-  const int i = model.effectIndex("photometry"), j = previousModel.effectIndex("photometry");
-  if (i < 0 || j < 0) return;
-  const int now = model.frameOffset(i), before = previousModel.frameOffset(j);
-  if (now < 0 || before < 0) return;
+  // The effect whose frame parameters are the linear levels (Effect::linearLevels),
+  // in both models.
+  auto levels = [](const ForwardModel& m, std::array<int, 2>& at) {
+    for (size_t e = 0; e < m.effects().size(); ++e)
+      if (auto l = m.effects()[e]->linearLevels(); l && m.frameOffset(e) >= 0) {
+        at = {m.frameOffset(e) + (*l)[0], m.frameOffset(e) + (*l)[1]};
+        return true;
+      }
+    return false;
+  };
+  std::array<int, 2> now{}, before{};
+  if (!levels(model, now) || !levels(previousModel, before)) return;
   const double fs = cam.fullScale;
   const FitFrame none;
   for (size_t f = 0; f < params.frames.size(); ++f) {
@@ -643,11 +651,11 @@ void matchOutputLevels(const ForwardModel& model, const ForwardModel& previousMo
     const auto st = stateOf(model, cam, none, params, f, session);
     const auto prev = stateOf(previousModel, cam, none, previous, f, previousSession);
     for (int k = 0; k < 2; ++k) {
-      const double y = previousModel.respond(cam, prev, previous.frames[f][before + k]);
+      const double y = previousModel.respond(cam, prev, previous.frames[f][before[k]]);
       // Levels at or below the response of zero stay.
       auto response = [&](double x) { return model.respond(cam, st, x); };
       if (!(y > response(0.0))) continue;
-      params.frames[f][now + k] = inverseOf(response, y, fs);
+      params.frames[f][now[k]] = inverseOf(response, y, fs);
     }
   }
 }

@@ -41,11 +41,13 @@
 //      session-scope effect is also tried as a candidate automatically.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -136,6 +138,12 @@ class Effect {
   // True when the effect's per-frame parameters are unused with --motion exposure
   // (its psf hook then takes them from the exposure): the fit holds them fixed.
   virtual bool frameParamsFromExposure() const { return false; }
+  // For an effect with a `linear` hook: the indices of the parameters that are
+  // its output at E = 0 and at E = 1 (the dark and bright linear levels), so
+  // that a fit can carry a frame's output levels across a change of response
+  // (the diagnosis does, adding a response curve). The generic test holds every
+  // declaration to the hook (tests/unit/test_model_effects.cpp).
+  virtual std::optional<std::array<int, 2>> linearLevels() const { return std::nullopt; }
   // True when the effect has a `distortion` hook (the model then undistorts every pixel).
   bool distorts() const { return (hooks() & kDistortionHook) != 0; }
   // Starting points for a fit (each a full parameter vector); the first is the

@@ -101,6 +101,26 @@ TEST_P(EveryEffect, ParametersRoundTrip) {
   EXPECT_FALSE(paramsFromJson(**e, bad).hasValue());
 }
 
+// An effect with a `linear` hook declares which parameters are its output at
+// E = 0 and E = 1 (Effect::linearLevels), and the declaration holds.
+TEST_P(EveryEffect, LinearLevelsAreWhatTheLinearHookGives) {
+  auto e = EffectRegistry::instance().make(GetParam());
+  ASSERT_TRUE(e.hasValue());
+  const auto levels = (*e)->linearLevels();
+  if (!((*e)->hooks() & Effect::kLinearHook)) {
+    EXPECT_FALSE(levels) << GetParam() << " declares linear levels without a linear hook";
+    return;
+  }
+  ASSERT_TRUE(levels) << GetParam() << " has a linear hook: it must say which parameters are its levels";
+  std::vector<double> p;
+  for (const auto& s : (*e)->params()) p.push_back(std::clamp(17.0 + 40.0 * p.size(), s.lower, s.upper));
+  double dark = 0, bright = 0;
+  ASSERT_TRUE((*e)->linear(p.data(), 0.0, dark));
+  ASSERT_TRUE((*e)->linear(p.data(), 1.0, bright));
+  EXPECT_DOUBLE_EQ(dark, p[static_cast<size_t>((*levels)[0])]);
+  EXPECT_DOUBLE_EQ(bright, p[static_cast<size_t>((*levels)[1])]);
+}
+
 TEST_P(EveryEffect, NeutralParametersChangeNothing) {
   auto e = EffectRegistry::instance().make(GetParam());
   ASSERT_TRUE(e.hasValue());

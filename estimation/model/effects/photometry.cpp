@@ -10,6 +10,7 @@ namespace {
 class Photometry : public EffectBase<Photometry> {
  public:
   std::string name() const override { return "photometry"; }
+  std::optional<std::array<int, 2>> linearLevels() const override { return std::array<int, 2>{0, 1}; }
   // p[0] = ink_dn, p[1] = paper_dn; value = ink + (paper - ink) * E.
   template <typename T>
   bool linearT(const T* p, const T& e, T& value) const {
