@@ -22,6 +22,7 @@
 #include "estimation/lens.h"
 #include "apps/verb.h"
 #include "config/files.h"
+#include "config/parallel.h"
 #include "estimation/estimator.h"
 #include "session/session.h"
 
@@ -228,9 +229,9 @@ class EstimateVerb : public Verb {
     // Frames are estimated on `jobs` threads (each frame on one: compute_us stays
     // one thread's time), then written in the session's order.
     std::vector<estimation::FrameEstimate> estimates(frames.size());
-    std::atomic<size_t> next{0}, done{0};
-    auto work = [&] {
-      for (size_t i; (i = next++) < frames.size();) {
+    std::atomic<size_t> done{0};
+    auto work = [&](size_t i) {
+      {
         const auto& rec = frames[i];
         estimation::FrameEstimate& e = estimates[i];
         if (rec.status != "ok") {
@@ -255,8 +256,6 @@ class EstimateVerb : public Verb {
                                                static_cast<int>(std::max<size_t>(frames.size(), 1))));
     const auto wallStart = std::chrono::steady_clock::now();
     {
-      std::vector<std::thread> pool;
-      for (int t = 1; t < jobs; ++t) pool.emplace_back(work);
       std::thread progress;
       std::atomic<bool> finished{false};
       if (tty)
@@ -267,8 +266,7 @@ class EstimateVerb : public Verb {
             for (int k = 0; k < 10 && !finished; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
           }
         });
-      work();
-      for (auto& th : pool) th.join();
+      parallelFor(frames.size(), jobs, work);
       finished = true;
       if (progress.joinable()) progress.join();
       if (tty && !frames.empty()) std::fprintf(stderr, "\r\033[K");

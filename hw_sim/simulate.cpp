@@ -6,6 +6,7 @@
 
 #include "config/limits.h"
 #include "config/log.h"
+#include "config/parallel.h"
 #include "hw_sim/key_tree.h"
 
 namespace blurmatch::hwsim {
@@ -133,16 +134,9 @@ Status writeSimulatedSession(const Scene& scene, const fs::path& out, const Simu
   for (int start = 0; start < total; start += jobs) {
     const int n = std::min(jobs, total - start);
     std::vector<Expected<cv::Mat>> images(static_cast<size_t>(n), Expected<cv::Mat>(internalError("not rendered")));
-    if (n == 1) {
-      images[0] = renderFrameImage(scene, scene.frames[static_cast<size_t>(start)], options.noise);
-    } else {
-      std::vector<std::thread> threads;
-      for (int k = 0; k < n; ++k)
-        threads.emplace_back([&, k] {
-          images[static_cast<size_t>(k)] = renderFrameImage(scene, scene.frames[static_cast<size_t>(start + k)], options.noise);
-        });
-      for (auto& th : threads) th.join();
-    }
+    parallelFor(static_cast<size_t>(n), n, [&](size_t k) {
+      images[k] = renderFrameImage(scene, scene.frames[static_cast<size_t>(start) + k], options.noise);
+    });
     for (int k = 0; k < n; ++k) {
       const FrameSpec& f = scene.frames[static_cast<size_t>(start + k)];
       auto& img = images[static_cast<size_t>(k)];

@@ -10,6 +10,8 @@
 #include <Eigen/Dense>
 #include <ceres/rotation.h>
 
+#include "config/parallel.h"
+
 namespace blurmatch::estimation::diagnose {
 namespace {
 
@@ -208,16 +210,7 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
       all.push_back(std::move(gr));
     }
     };
-  {
-    std::atomic<size_t> next{0};
-    auto work = [&] {
-      for (size_t f; (f = next++) < frames.size();) analyseFrame(f);
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
-  }
+  parallelFor(frames.size(), threads, analyseFrame);
   for (size_t f = 0; f < frames.size(); ++f) {
     Part& part = parts[f];
     asymP += part.asymP, asymN += part.asymN, tailSum += part.tailSum, hP += part.hP, hN += part.hN;

@@ -12,6 +12,7 @@
 #include <sys/resource.h>
 
 #include "config/log.h"
+#include "config/parallel.h"
 #include "estimation/estimator.h"
 #include "estimation/model/pixel_selection.h"
 
@@ -81,35 +82,27 @@ Expected<Prepared> prepare(const InputSession& session, const DiagnoseOptions& o
   };
   const size_t n = session.frames.size();
   std::vector<Estimated> estimated(n);
-  std::atomic<size_t> next{0}, finished{0};
   size_t reported = 0;  // progress: every frame once, in order, from the calling thread
   auto report = [&](size_t upTo) {
     for (; reported < upTo; ++reported)
       if (options.progress) options.progress("estimating frames", static_cast<int>(reported), static_cast<int>(n));
   };
-  auto work = [&](bool reports) {
-    for (size_t i; (i = next++) < n;) {
-      const auto& in = session.frames[i];
-      Estimated& w = estimated[i];
-      w.e = estimateFrame(in.image, &session.camera, session.markerSizeM, eo);
-      if (w.e.status == "ok" && w.e.pose) {
-        model::ModelCamera cam = p.cam;
-        cam.markerId = w.e.markerId;
-        const std::array<double, 6> pose{w.e.pose->rvec[0], w.e.pose->rvec[1], w.e.pose->rvec[2],
-                                         w.e.pose->tvec[0], w.e.pose->tvec[1], w.e.pose->tvec[2]};
-        w.px = model::selectPixels(in.image, cam, pose, w.e.psf.rPx + w.e.psf.lPx);
-      }
-      const size_t done = ++finished;
-      if (reports) report(done);
-    }
-  };
-  {
-    std::vector<std::thread> pool;
-    for (int t = 1; t < options.fit.threads; ++t) pool.emplace_back(work, false);
-    work(true);
-    for (auto& t : pool) t.join();
-    report(n);
-  }
+  parallelFor(
+      n, options.fit.threads,
+      [&](size_t i) {
+        const auto& in = session.frames[i];
+        Estimated& w = estimated[i];
+        w.e = estimateFrame(in.image, &session.camera, session.markerSizeM, eo);
+        if (w.e.status == "ok" && w.e.pose) {
+          model::ModelCamera cam = p.cam;
+          cam.markerId = w.e.markerId;
+          const std::array<double, 6> pose{w.e.pose->rvec[0], w.e.pose->rvec[1], w.e.pose->rvec[2],
+                                           w.e.pose->tvec[0], w.e.pose->tvec[1], w.e.pose->tvec[2]};
+          w.px = model::selectPixels(in.image, cam, pose, w.e.psf.rPx + w.e.psf.lPx);
+        }
+      },
+      report);
+  report(n);
   int markerId = -1;
   std::vector<int64_t> tNs;
   std::ostringstream statuses;

@@ -15,6 +15,7 @@
 #include <ceres/ceres.h>
 
 #include "config/log.h"
+#include "config/parallel.h"
 
 namespace blurmatch::estimation::diagnose {
 namespace {
@@ -22,19 +23,6 @@ namespace {
 using model::ForwardModel;
 using model::ModelCamera;
 using model::kPoseParams;
-
-// f(i) for i in [0, n) on `threads` threads (each index once, in any order).
-template <typename F>
-void parallelFor(size_t n, int threads, F&& f) {
-  std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t i; (i = next++) < n;) f(i);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads && static_cast<size_t>(t) < n; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
-}
 
 // One residual block per frame: every selected pixel of the frame.
 // params[0] = the frame block (pose rvec, tvec, then the frame-scope effects'
@@ -341,14 +329,7 @@ class FrameCost final : public ceres::CostFunction {
       for (size_t first = 0; first < n; first += kBlock) f(first, std::min(n, first + kBlock));
       return;
     }
-    std::atomic<size_t> next{0};
-    auto work = [&] {
-      for (size_t b; (b = next++) * kBlock < n;) f(b * kBlock, std::min(n, (b + 1) * kBlock));
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads_; ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
+    parallelFor(blockCount(n), threads_, [&](size_t b) { f(b * kBlock, std::min(n, (b + 1) * kBlock)); });
   }
 
   const ForwardModel& model_;

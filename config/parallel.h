@@ -1,0 +1,50 @@
+// The one way blurmatch spreads work over threads (issue 18, item 6): each
+// index once, on up to `threads` threads of which the caller is one, returning
+// when all are done. Used by the session fit (frames, and blocks of a frame's
+// pixels), the diagnosis (estimates, residual analysis), `estimate --jobs` and
+// hw_sim's renders.
+//
+//   parallelFor(frames.size(), threads, [&](size_t i) { fit(frames[i]); });
+//   parallelFor(n, threads, work, [&](size_t finished) { progress(finished, n); });
+//
+// Indices are taken in increasing order as threads free up (the work is
+// balanced, not split in fixed shares); f must be safe to call concurrently
+// for different indices. An exception thrown by f ends the program, as from
+// any std::thread: callers turn failures into values inside f.
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <cstddef>
+#include <thread>
+#include <vector>
+
+namespace blurmatch {
+
+// `onCaller(finished)` is called on the calling thread after each index it
+// completes, with the number completed by all threads so far (progress lines
+// are drawn from one thread).
+template <typename F, typename P>
+void parallelFor(size_t n, int threads, F&& f, P&& onCaller) {
+  std::atomic<size_t> next{0}, finished{0};
+  auto work = [&](bool caller) {
+    for (size_t i; (i = next++) < n;) {
+      f(i);
+      const size_t done = ++finished;
+      if (caller) onCaller(done);
+    }
+  };
+  const size_t helpers = static_cast<size_t>(std::max(1, threads)) - 1;
+  std::vector<std::thread> pool;
+  pool.reserve(std::min(helpers, n));
+  for (size_t t = 0; t < helpers && t + 1 < n; ++t) pool.emplace_back(work, false);
+  work(true);
+  for (auto& t : pool) t.join();
+}
+
+template <typename F>
+void parallelFor(size_t n, int threads, F&& f) {
+  parallelFor(n, threads, std::forward<F>(f), [](size_t) {});
+}
+
+}  // namespace blurmatch
