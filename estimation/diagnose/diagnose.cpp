@@ -13,6 +13,7 @@
 
 #include "config/log.h"
 #include "config/parallel.h"
+#include "estimation/diagnose/stages.h"
 #include "estimation/estimator.h"
 #include "estimation/model/pixel_selection.h"
 
@@ -20,14 +21,6 @@ namespace blurmatch::estimation::diagnose {
 namespace {
 
 using model::ForwardModel;
-
-struct Prepared {
-  model::ModelCamera cam;
-  std::vector<FitFrame> frames;
-  ModelParams start;  // base model layout
-  std::vector<size_t> frameOfInput;
-  std::vector<model::PlateauNoise> plateaus;
-};
 
 double medianOf(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -59,107 +52,6 @@ void tieMotion(const model::ModelCamera& cam, std::vector<FitFrame>& frames, con
   }
 }
 
-Expected<Prepared> prepare(const InputSession& session, const DiagnoseOptions& options,
-                           std::vector<FrameDiagnosis>& diag) {
-  Prepared p;
-  p.cam.width = session.width, p.cam.height = session.height;
-  p.cam.fx = session.camera.fx, p.cam.fy = session.camera.fy, p.cam.cx = session.camera.cx,
-  p.cam.cy = session.camera.cy;
-  p.cam.distortion = session.camera.distortion;
-  p.cam.fullScale = std::pow(2.0, session.bitDepth) - 1;
-  p.cam.markerSizeM = session.markerSizeM;
-  if (!(session.markerSizeM > 0) || !(session.camera.fx > 0))
-    return invalidArgument("diagnose needs the camera's intrinsics and the marker's size (session.json)");
-  EstimatorOptions eo;
-  eo.expectedId = session.markerId;
-  eo.saturationLevel = p.cam.fullScale;
-  // The estimates and the pixel selection, frame by frame on options.fit.threads
-  // threads (each frame's dots from its own decoded ID; a frame of another
-  // marker is rejected below); progress from the calling thread.
-  struct Estimated {
-    FrameEstimate e;
-    model::FramePixels px;
-  };
-  const size_t n = session.frames.size();
-  std::vector<Estimated> estimated(n);
-  size_t reported = 0;  // progress: every frame once, in order, from the calling thread
-  auto report = [&](size_t upTo) {
-    for (; reported < upTo; ++reported)
-      if (options.progress) options.progress("estimating frames", static_cast<int>(reported), static_cast<int>(n));
-  };
-  parallelFor(
-      n, options.fit.threads,
-      [&](size_t i) {
-        const auto& in = session.frames[i];
-        Estimated& w = estimated[i];
-        w.e = estimateFrame(in.image, &session.camera, session.markerSizeM, eo);
-        if (w.e.status == "ok" && w.e.pose) {
-          model::ModelCamera cam = p.cam;
-          cam.markerId = w.e.markerId;
-          const std::array<double, 6> pose{w.e.pose->rvec[0], w.e.pose->rvec[1], w.e.pose->rvec[2],
-                                           w.e.pose->tvec[0], w.e.pose->tvec[1], w.e.pose->tvec[2]};
-          w.px = model::selectPixels(in.image, cam, pose, w.e.psf.rPx + w.e.psf.lPx);
-        }
-      },
-      report);
-  report(n);
-  int markerId = -1;
-  std::vector<int64_t> tNs;
-  std::ostringstream statuses;
-  for (size_t i = 0; i < n; ++i) {
-    const auto& in = session.frames[i];
-    FrameDiagnosis d;
-    d.index = in.index;
-    const FrameEstimate& e = estimated[i].e;
-    d.status = e.status;
-    d.message = e.message;
-    if (e.status == "ok" && !e.pose) d.status = "no_pose", d.message = "the estimator returned no pose";
-    if (d.status == "ok" && markerId >= 0 && e.markerId != markerId)
-      d.status = "wrong_id", d.message = "another marker than the session's first";
-    if (d.status != "ok") {
-      statuses << " " << in.index << ":" << d.status;
-      diag.push_back(d);
-      continue;
-    }
-    markerId = e.markerId;
-    p.cam.markerId = markerId;
-    for (const auto& edge : e.edges) d.measuredWidths.push_back({edge.normalRad, edge.widthPx});
-    const std::array<double, 6> pose{e.pose->rvec[0], e.pose->rvec[1], e.pose->rvec[2],
-                                     e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]};
-    model::FramePixels& px = estimated[i].px;
-    if (px.pixels.size() < 200 || px.ink.pairs < 20 || px.paper.pairs < 20) {
-      d.status = "too_few_pixels";
-      d.message = "fewer than 200 model pixels or no flat plateaus (marker too small or too blurred)";
-      statuses << " " << in.index << ":" << d.status;
-      diag.push_back(d);
-      continue;
-    }
-    // Frame block of the base model: pose, r, l, theta, ink, paper.
-    p.start.frames.push_back({pose[0], pose[1], pose[2], pose[3], pose[4], pose[5], e.psf.rPx, e.psf.lPx,
-                              e.psf.thetaRad, px.ink.meanDn, px.paper.meanDn});
-    p.plateaus.push_back(px.ink);
-    p.plateaus.push_back(px.paper);
-    FitFrame ff;
-    ff.index = in.index;
-    ff.context.exposureUs = in.exposureUs;
-    ff.pixels = std::move(px.pixels);
-    p.frames.push_back(std::move(ff));
-    p.frameOfInput.push_back(diag.size());
-    tNs.push_back(in.timestampNs);
-    d.lMeasuredPx = e.psf.lPx;
-    diag.push_back(d);
-  }
-  if (p.frames.empty()) return invalidArgument("no frame could be used (index:status):" + statuses.str());
-  if (options.motionFromExposure) {
-    if (p.frames.size() < 2) return invalidArgument("--motion exposure needs at least two usable frames");
-    for (size_t i = 0; i < p.frames.size(); ++i)
-      if (!(p.frames[i].context.exposureUs > 0) || tNs[i] == 0)
-        return invalidArgument("--motion exposure: frame " + std::to_string(p.frames[i].index) +
-                               " has no exposure_us or timestamp_ns");
-    tieMotion(p.cam, p.frames, tNs, p.start);
-  }
-  return p;
-}
 
 // Starts of a new effect screened by a short fit each (beyond kFittedStarts, by their chi2 at the start).
 constexpr size_t kFittedStarts = 2;
@@ -170,7 +62,7 @@ std::vector<size_t> candidateFrameIndices(size_t count, int limit);
 // Fits `model` from `start` (in `startModel`'s layout); each session effect
 // new to the model is tried from each of its starting points, the best kept.
 SessionFit fitFrom(const ForwardModel& model, const ForwardModel& startModel, const ModelParams& start,
-                   const Prepared& p, const DiagnoseOptions& options, double typicalDepthM) {
+                   const PreparedSession& p, const DiagnoseOptions& options, double typicalDepthM) {
   ModelParams s0 = startParams(model, startModel, start);
   std::vector<ModelParams> starts{s0};
   for (size_t i = 0; i < model.effects().size(); ++i) {
@@ -285,6 +177,111 @@ std::vector<std::pair<std::string, std::vector<std::tuple<std::string, double, d
 
 }  // namespace
 
+Expected<PreparedSession> estimateStage(const InputSession& session, const DiagnoseOptions& options,
+                                        std::vector<FrameDiagnosis>& diag) {
+  PreparedSession p;
+  p.cam.width = session.width, p.cam.height = session.height;
+  p.cam.fx = session.camera.fx, p.cam.fy = session.camera.fy, p.cam.cx = session.camera.cx,
+  p.cam.cy = session.camera.cy;
+  p.cam.distortion = session.camera.distortion;
+  p.cam.fullScale = std::pow(2.0, session.bitDepth) - 1;
+  p.cam.markerSizeM = session.markerSizeM;
+  if (!(session.markerSizeM > 0) || !(session.camera.fx > 0))
+    return invalidArgument("diagnose needs the camera's intrinsics and the marker's size (session.json)");
+  EstimatorOptions eo;
+  eo.expectedId = session.markerId;
+  eo.saturationLevel = p.cam.fullScale;
+  // The estimates and the pixel selection, frame by frame on options.fit.threads
+  // threads (each frame's dots from its own decoded ID; a frame of another
+  // marker is rejected below); progress from the calling thread.
+  struct Estimated {
+    FrameEstimate e;
+    model::FramePixels px;
+  };
+  const size_t n = session.frames.size();
+  std::vector<Estimated> estimated(n);
+  size_t reported = 0;  // progress: every frame once, in order, from the calling thread
+  auto report = [&](size_t upTo) {
+    for (; reported < upTo; ++reported)
+      if (options.progress) options.progress("estimating frames", static_cast<int>(reported), static_cast<int>(n));
+  };
+  parallelFor(
+      n, options.fit.threads,
+      [&](size_t i) {
+        const auto& in = session.frames[i];
+        Estimated& w = estimated[i];
+        w.e = estimateFrame(in.image, &session.camera, session.markerSizeM, eo);
+        if (w.e.status == "ok" && w.e.pose) {
+          model::ModelCamera cam = p.cam;
+          cam.markerId = w.e.markerId;
+          const std::array<double, 6> pose{w.e.pose->rvec[0], w.e.pose->rvec[1], w.e.pose->rvec[2],
+                                           w.e.pose->tvec[0], w.e.pose->tvec[1], w.e.pose->tvec[2]};
+          w.px = model::selectPixels(in.image, cam, pose, w.e.psf.rPx + w.e.psf.lPx);
+        }
+      },
+      report);
+  report(n);
+  int markerId = -1;
+  std::vector<int64_t> tNs;
+  std::ostringstream statuses;
+  for (size_t i = 0; i < n; ++i) {
+    const auto& in = session.frames[i];
+    FrameDiagnosis d;
+    d.index = in.index;
+    const FrameEstimate& e = estimated[i].e;
+    d.status = e.status;
+    d.message = e.message;
+    if (e.status == "ok" && !e.pose) d.status = "no_pose", d.message = "the estimator returned no pose";
+    if (d.status == "ok" && markerId >= 0 && e.markerId != markerId)
+      d.status = "wrong_id", d.message = "another marker than the session's first";
+    if (d.status != "ok") {
+      statuses << " " << in.index << ":" << d.status;
+      diag.push_back(d);
+      continue;
+    }
+    markerId = e.markerId;
+    p.cam.markerId = markerId;
+    for (const auto& edge : e.edges) d.measuredWidths.push_back({edge.normalRad, edge.widthPx});
+    const std::array<double, 6> pose{e.pose->rvec[0], e.pose->rvec[1], e.pose->rvec[2],
+                                     e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]};
+    model::FramePixels& px = estimated[i].px;
+    if (px.pixels.size() < 200 || px.ink.pairs < 20 || px.paper.pairs < 20) {
+      d.status = "too_few_pixels";
+      d.message = "fewer than 200 model pixels or no flat plateaus (marker too small or too blurred)";
+      statuses << " " << in.index << ":" << d.status;
+      diag.push_back(d);
+      continue;
+    }
+    // Frame block of the base model: pose, r, l, theta, ink, paper.
+    p.start.frames.push_back({pose[0], pose[1], pose[2], pose[3], pose[4], pose[5], e.psf.rPx, e.psf.lPx,
+                              e.psf.thetaRad, px.ink.meanDn, px.paper.meanDn});
+    p.plateaus.push_back(px.ink);
+    p.plateaus.push_back(px.paper);
+    FitFrame ff;
+    ff.index = in.index;
+    ff.context.exposureUs = in.exposureUs;
+    ff.pixels = std::move(px.pixels);
+    p.frames.push_back(std::move(ff));
+    p.frameOfInput.push_back(diag.size());
+    tNs.push_back(in.timestampNs);
+    d.lMeasuredPx = e.psf.lPx;
+    diag.push_back(d);
+  }
+  if (p.frames.empty()) return invalidArgument("no frame could be used (index:status):" + statuses.str());
+  if (options.motionFromExposure) {
+    if (p.frames.size() < 2) return invalidArgument("--motion exposure needs at least two usable frames");
+    for (size_t i = 0; i < p.frames.size(); ++i)
+      if (!(p.frames[i].context.exposureUs > 0) || tNs[i] == 0)
+        return invalidArgument("--motion exposure: frame " + std::to_string(p.frames[i].index) +
+                               " has no exposure_us or timestamp_ns");
+    tieMotion(p.cam, p.frames, tNs, p.start);
+  }
+  std::vector<double> depths;
+  for (const auto& b : p.start.frames) depths.push_back(b[5]);
+  p.typicalDepthM = medianOf(depths);
+  return p;
+}
+
 double processCpuSeconds() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
@@ -292,296 +289,261 @@ double processCpuSeconds() {
          1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
-Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const DiagnoseOptions& options) {
-  DiagnoseResult result;
-  result.motionFromExposure = options.motionFromExposure;
-  // Validate the model before the (slow) per-frame estimates.
-  for (const auto& name : options.addedEffects) {
-    BM_ASSIGN_OR_RETURN(auto e, model::EffectRegistry::instance().make(name));
-    if (e->base()) return invalidArgument("effect \"" + name + "\" is in the base model already");
-    if (e->needsExposureMotion() && !options.motionFromExposure)
-      return invalidArgument("effect \"" + name + "\" needs --motion exposure");
-  }
-  BM_ASSIGN_OR_RETURN(ForwardModel base, ForwardModel::create({}));
-  BM_ASSIGN_OR_RETURN(ForwardModel full, ForwardModel::create(options.addedEffects));
-  using Clock = std::chrono::steady_clock;
-  auto seconds = [](Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); };
-  auto t0 = Clock::now();
-  double cpu0 = processCpuSeconds();
-  // A stage's wall and CPU time (the CPU over the wall: the cores it kept busy).
-  auto stage = [&](const char* name, double wall) {
-    const double cpu = processCpuSeconds();
-    BM_LOG(Diagnose, Debug) << name << ": " << wall << " s, CPU " << cpu - cpu0 << " s";
-    cpu0 = cpu;
-  };
-  std::vector<FrameDiagnosis> diag;
-  BM_ASSIGN_OR_RETURN(Prepared p, prepare(session, options, diag));
-  result.estimateSeconds = seconds(t0);
-  stage("estimates", result.estimateSeconds);
-  t0 = Clock::now();
-  result.fullScale = p.cam.fullScale;
-  BM_ASSIGN_OR_RETURN(result.noise, model::measureNoise(p.plateaus));
-  result.noiseSigmaMidDn = result.noise.sigmaDn(0.5 * p.cam.fullScale);
-  std::vector<double> depths;
-  for (const auto& b : p.start.frames) depths.push_back(b[5]);
-  const double typicalDepth = medianOf(depths);
+Expected<model::NoiseModel> noiseStage(const PreparedSession& p) { return model::measureNoise(p.plateaus); }
 
+Expected<ModelFitStage> modelFitStage(PreparedSession& p, const model::NoiseModel& noise,
+                                      const DiagnoseOptions& options) {
+  BM_ASSIGN_OR_RETURN(ForwardModel base, ForwardModel::create({}));
   // The base model: sigmas from the start, one LM step a frame (most of the
   // way from the estimates: a fifth of the cost, against a thousandth for the
   // next), sigmas from there (held fixed from here; from the predictions the
   // step was judged by), fit.
-  if (options.progress) options.progress("fitting the model", 0, 1);
-  assignSigmas(base, p.cam, result.noise, p.start, p.frames, options.fit.threads);
+  assignSigmas(base, p.cam, noise, p.start, p.frames, options.fit.threads);
   ModelParams stepped = p.start;
-  if (options.fit.maxIterations > 0) {
-    stepped = stepFrames(base, p.cam, p.frames, p.start, options.fit.threads, &result.noise);
-  }
-  SessionFit baseFit = fitSession(base, p.cam, p.frames, stepped, options.fit);
-  result.ladder.push_back({"base", base.names(), baseFit.chi2Dof, baseFit.rmsDn});
-
+  if (options.fit.maxIterations > 0) stepped = stepFrames(base, p.cam, p.frames, p.start, options.fit.threads, &noise);
+  SessionFit fit = fitSession(base, p.cam, p.frames, stepped, options.fit);
+  std::vector<LadderStep> ladder{{"base", base.names(), fit.chi2Dof, fit.rmsDn}};
   // The requested model, one added effect at a time (the error ladder).
-  SessionFit fit = baseFit;
-  const ForwardModel* prevModel = &base;
-  std::vector<ForwardModel> steps;
-  steps.reserve(options.addedEffects.size());
+  ForwardModel model = std::move(base);
   for (size_t k = 0; k < options.addedEffects.size(); ++k) {
     std::vector<std::string> names(options.addedEffects.begin(), options.addedEffects.begin() + k + 1);
-    BM_ASSIGN_OR_RETURN(ForwardModel m, ForwardModel::create(names));
-    steps.push_back(std::move(m));
-    fit = fitFrom(steps.back(), *prevModel, fit.params, p, options, typicalDepth);
-    prevModel = &steps.back();
-    result.ladder.push_back({"+" + options.addedEffects[k], steps.back().names(), fit.chi2Dof, fit.rmsDn});
+    BM_ASSIGN_OR_RETURN(ForwardModel next, ForwardModel::create(names));
+    fit = fitFrom(next, model, fit.params, p, options, p.typicalDepthM);
+    model = std::move(next);
+    ladder.push_back({"+" + options.addedEffects[k], model.names(), fit.chi2Dof, fit.rmsDn});
   }
-  const ForwardModel& model = steps.empty() ? base : steps.back();
   // With a non-linear response in the model, the noise is defined in the linear
   // signal (measured on the plateaus through the fitted response), then refit.
+  std::optional<model::NoiseModel> noiseLinear;
   if (hasResponse(model, p.cam, fit.params)) {
-    auto linearNoise = assignSigmasThroughResponse(model, p.cam, p.plateaus, fit.params, p.frames);
-    if (linearNoise) {
-      result.noiseLinear = *linearNoise;
+    auto linear = assignSigmasThroughResponse(model, p.cam, p.plateaus, fit.params, p.frames);
+    if (linear) {
+      noiseLinear = *linear;
       fit = fitSessionFramesFirst(model, p.cam, p.frames, fit.params, options.fit);
-      result.ladder.back().chi2Dof = fit.chi2Dof, result.ladder.back().rmsDn = fit.rmsDn;
+      ladder.back().chi2Dof = fit.chi2Dof, ladder.back().rmsDn = fit.rmsDn;
     } else {
-      BM_LOG(Diagnose, Warn) << "noise through the response: " << linearNoise.status().message();
+      BM_LOG(Diagnose, Warn) << "noise through the response: " << linear.status().message();
     }
   }
-  result.model = model.names();
-  result.fit = fit;
-  result.params = paramTable(model, fit);
-  {
-    const auto ta = Clock::now();
-    result.analysis = analyseResiduals(model, p.cam, p.frames, fit, options.fit.threads);
-    BM_LOG(Diagnose, Debug) << "residual analysis: " << seconds(ta) << " s";
-  }
+  return ModelFitStage{std::move(model), std::move(fit), std::move(ladder), noiseLinear};
+}
 
-  result.fitSeconds = seconds(t0);
-  stage("model fit", result.fitSeconds);
-  t0 = Clock::now();
-  // Candidates: every registered effect not in the model, each refit jointly
-  // with the frames of `subset` (all, or options.candidateFrames spread over the
+CandidatesStage candidatesStage(const PreparedSession& p, const ModelFitStage& modelFit,
+                                const DiagnoseOptions& options) {
+  // Every registered effect not in the model, each refit jointly with the
+  // frames of `subset` (all, or options.candidateFrames spread over the
   // session) and compared with the model on the same frames.
+  CandidatesStage out;
+  const ForwardModel& model = modelFit.model;
+  const SessionFit& fit = modelFit.fit;
   DiagnoseOptions candidateOptions = options;
   candidateOptions.fit.maxIterations = options.candidateIterations;
-  if (options.candidates) {
-    std::set<std::string> inModel(result.model.begin(), result.model.end());
-    Prepared subset;
-    subset.cam = p.cam;
-    const std::vector<size_t> picked = candidateFrameIndices(p.frames.size(), options.candidateFrames);
-    for (size_t f : picked) subset.frames.push_back(p.frames[f]);
-    // The model on the subset, as fitted (its chi2, counts and BIC there).
-    const SessionFit base0 = subset.frames.size() == p.frames.size() ? fit : restrictFit(model, p.frames, fit, picked);
-    result.candidateFrames = static_cast<int>(subset.frames.size());
-    result.candidateBaseChi2Dof = base0.chi2Dof;
-    const double dof0 = static_cast<double>(base0.residualCount - base0.parameterCount);
-    result.candidateBaseDof = dof0;
-    const double excess0 = base0.chi2 - dof0;
-    std::vector<std::unique_ptr<model::Effect>> tried;
-    for (const auto& name : model::EffectRegistry::instance().names()) {
-      if (inModel.count(name) ||
-          std::find(options.skipCandidates.begin(), options.skipCandidates.end(), name) != options.skipCandidates.end())
-        continue;
-      auto probe = model::EffectRegistry::instance().make(name);
-      if (!probe || (*probe)->base() || (*probe)->params().empty()) continue;
-      if ((*probe)->needsExposureMotion() && !options.motionFromExposure) continue;
-      tried.push_back(std::move(*probe));
-    }
-    // Each candidate is screened with a few iterations (a refit can only lower
-    // its chi2, so a screened delta BIC is an upper bound); the best ones, where
-    // a screen stopped them, go on (rounds below).
-    struct Tried {
-      ForwardModel model;
-      std::vector<FitFrame> frames;  // set when the candidate's noise goes through its response
-      SessionFit fit;
-      int iterations = 0;  // over the refits so far
-      bool complete = false;  // every refit of the chain converged
-      bool continued = false;  // in the last round
-    };
-    std::vector<std::unique_ptr<Tried>> fits(tried.size());
-    const double l0 = base0.chi2 + base0.logVarSum;
-    const double lnN = std::log(std::max<double>(2.0, static_cast<double>(base0.residualCount)));
-    auto score = [&](const Tried& t) {
-      const double l1 = std::min(l0, t.fit.chi2 + t.fit.logVarSum);
-      return l1 - l0 + (t.fit.parameterCount - base0.parameterCount) * lnN;
-    };
-    // A refit from the effect's starts (`from` null) or on from `from`; a
-    // candidate that brings a response then has its noise taken through that
-    // response, and is refit with it.
-    auto refit = [&](Tried& tr, const ModelParams* from, const FitOptions& fo) {
-      DiagnoseOptions o = candidateOptions;
-      o.fit = fo;
-      // Going on: from the trust region where the last refit ended.
-      FitOptions on = fo;
-      on.initialTrustRegionRadius = tr.fit.trustRegionRadius;
-      on.warm = &tr.fit.grams;  // where the last refit stopped (unless its sigmas were others)
-      tr.fit = from ? fitSession(tr.model, p.cam, subset.frames, *from, on)
-                    : fitFrom(tr.model, model, base0.params, subset, o, typicalDepth);
-      tr.iterations += tr.fit.iterations;
-      tr.complete = tr.fit.converged;
-      tr.frames.clear();
-      if (!result.noiseLinear && hasResponse(tr.model, p.cam, tr.fit.params)) {
-        tr.frames = subset.frames;
-        if (assignSigmasThroughResponse(tr.model, p.cam, p.plateaus, tr.fit.params, tr.frames)) {
-          on.initialTrustRegionRadius = tr.fit.trustRegionRadius;
-          tr.fit = fitSession(tr.model, p.cam, tr.frames, tr.fit.params, on);
-          tr.iterations += tr.fit.iterations;
-          tr.complete = tr.complete && tr.fit.converged;
-        } else {
-          tr.frames.clear();
-        }
-      }
-    };
-    // Screening rounds: every candidate up to the first screen's iterations,
-    // the best candidateSecondScreenKeep on to the second screen's, the best
-    // one on to candidateIterations (each refit on from where it stopped, with
-    // the model's noise again; a response's noise is then taken at the new response).
-    struct Round {
-      size_t keep;
-      int cap;
-    };
-    const std::vector<Round> rounds = {{tried.size(), options.candidateScreenIterations},
-                                       {static_cast<size_t>(std::max(1, options.candidateSecondScreenKeep)),
-                                        options.candidateSecondScreenIterations},
-                                       {1, options.candidateIterations}};
-    int done = 0;  // iterations given to every candidate still in the running
-    for (size_t k = 0; k < rounds.size(); ++k) {
-      const int cap = std::min(rounds[k].cap, options.candidateIterations);
-      if (cap <= done) continue;
-      FitOptions fo = candidateOptions.fit;
-      fo.maxIterations = cap - done;
-      if (done == 0) {
-        for (size_t t = 0; t < tried.size(); ++t) {
-          const std::string name = tried[t]->name();
-          if (options.progress)
-            options.progress("candidate " + name, static_cast<int>(t), static_cast<int>(tried.size()));
-          std::vector<std::string> names(options.addedEffects);
-          names.push_back(name);
-          auto cm = ForwardModel::create(names);
-          if (!cm) continue;
-          fits[t] = std::make_unique<Tried>(Tried{std::move(*cm), {}, {}, 0, false, false});
-          refit(*fits[t], nullptr, fo);
-        }
-      } else {
-        std::vector<size_t> order;
-        for (size_t t = 0; t < fits.size(); ++t)
-          if (fits[t]) order.push_back(t);
-        std::stable_sort(order.begin(), order.end(),
-                         [&](size_t a, size_t b) { return score(*fits[a]) < score(*fits[b]); });
-        order.resize(std::min(order.size(), rounds[k].keep));
-        // A candidate that could not overtake the leader even if its refit
-        // made the model complete (chi2 down to dof - 5 sqrt(2 dof)) is not refined.
-        auto couldLead = [&](size_t t) {
-          if (t == order.front()) return true;
-          const SessionFit& cf = fits[t]->fit;
-          const double dof = static_cast<double>(cf.residualCount - cf.parameterCount);
-          const double floor = std::max(0.0, dof - 5.0 * std::sqrt(2.0 * dof));
-          const double best = std::min(l0, floor + cf.logVarSum) - l0 + (cf.parameterCount - base0.parameterCount) * lnN;
-          return best < score(*fits[order.front()]);
-        };
-        order.erase(std::remove_if(order.begin(), order.end(), [&](size_t t) { return !couldLead(t); }), order.end());
-        for (size_t t : order) {
-          fits[t]->continued = k + 1 == rounds.size();
-          if (fits[t]->complete) continue;
-          const ModelParams from = fits[t]->fit.params;
-          refit(*fits[t], &from, fo);
-        }
-      }
-      done = cap;
-    }
-    for (size_t t = 0; t < fits.size(); ++t) {
-      if (!fits[t]) continue;
-      const std::string name = tried[t]->name();
-      const ForwardModel& cmodel = fits[t]->model;
-      const SessionFit& cf = fits[t]->fit;
-      const int idx = cmodel.effectIndex(name);
-      const auto specs = tried[t]->params();
-      CandidateResult c;
-      c.effect = name;
-      c.converged = fits[t]->complete;
-      c.screened = !fits[t]->complete && !fits[t]->continued;
-      c.iterations = fits[t]->iterations;
-      // Compared by -2 ln L = chi2 + sum ln sigma^2 (the sigmas differ when the
-      // candidate brings a response). The model is nested in the candidate (at
-      // its neutral values the effect changes nothing): a refit that stopped
-      // above the model (a slow approach to a neutral bound) is replaced by the
-      // neutral point.
-      const bool neutralBetter = cf.chi2 + cf.logVarSum > l0;
-      const double l1 = neutralBetter ? l0 : cf.chi2 + cf.logVarSum;
-      const double chi2 = neutralBetter ? base0.chi2 : cf.chi2;
-      c.deltaBic = score(*fits[t]);
-      c.chi2DofAfter = chi2 / std::max(1.0, static_cast<double>(cf.residualCount - cf.parameterCount));
-      c.excessRemoved = excess0 > 0 ? (l0 - l1) / excess0 : 0.0;
-      for (size_t j = 0; j < specs.size(); ++j) {
-        c.paramNames.push_back(specs[j].name);
-        c.values.push_back(neutralBetter ? specs[j].neutral : cf.params.session[cmodel.sessionBlock(idx)][j]);
-        c.sigmas.push_back(cf.sigmas.session[cmodel.sessionBlock(idx)][j]);
-      }
-      BM_LOG(Diagnose, Info) << "candidate " << name << ": delta BIC " << c.deltaBic << ", chi2/dof "
-                             << c.chi2DofAfter << " (" << c.iterations << " iterations"
-                             << (c.converged ? "" : c.screened ? ", screened" : ", at the iteration cap") << ")";
-      result.candidates.push_back(std::move(c));
-    }
-    std::sort(result.candidates.begin(), result.candidates.end(),
-              [](const CandidateResult& a, const CandidateResult& b) { return a.deltaBic < b.deltaBic; });
+  {
+  const std::vector<std::string> modelNames = model.names();
+  std::set<std::string> inModel(modelNames.begin(), modelNames.end());
+  PreparedSession subset;
+  subset.cam = p.cam;
+  const std::vector<size_t> picked = candidateFrameIndices(p.frames.size(), options.candidateFrames);
+  for (size_t f : picked) subset.frames.push_back(p.frames[f]);
+  // The model on the subset, as fitted (its chi2, counts and BIC there).
+  const SessionFit base0 = subset.frames.size() == p.frames.size() ? fit : restrictFit(model, p.frames, fit, picked);
+  out.frames = static_cast<int>(subset.frames.size());
+  out.baseChi2Dof = base0.chi2Dof;
+  const double dof0 = static_cast<double>(base0.residualCount - base0.parameterCount);
+  out.baseDof = dof0;
+  const double excess0 = base0.chi2 - dof0;
+  std::vector<std::unique_ptr<model::Effect>> tried;
+  for (const auto& name : model::EffectRegistry::instance().names()) {
+    if (inModel.count(name) ||
+        std::find(options.skipCandidates.begin(), options.skipCandidates.end(), name) != options.skipCandidates.end())
+      continue;
+    auto probe = model::EffectRegistry::instance().make(name);
+    if (!probe || (*probe)->base() || (*probe)->params().empty()) continue;
+    if ((*probe)->needsExposureMotion() && !options.motionFromExposure) continue;
+    tried.push_back(std::move(*probe));
   }
+  // Each candidate is screened with a few iterations (a refit can only lower
+  // its chi2, so a screened delta BIC is an upper bound); the best ones, where
+  // a screen stopped them, go on (rounds below).
+  struct Tried {
+    ForwardModel model;
+    std::vector<FitFrame> frames;  // set when the candidate's noise goes through its response
+    SessionFit fit;
+    int iterations = 0;  // over the refits so far
+    bool complete = false;  // every refit of the chain converged
+    bool continued = false;  // in the last round
+  };
+  std::vector<std::unique_ptr<Tried>> fits(tried.size());
+  const double l0 = base0.chi2 + base0.logVarSum;
+  const double lnN = std::log(std::max<double>(2.0, static_cast<double>(base0.residualCount)));
+  auto score = [&](const Tried& t) {
+    const double l1 = std::min(l0, t.fit.chi2 + t.fit.logVarSum);
+    return l1 - l0 + (t.fit.parameterCount - base0.parameterCount) * lnN;
+  };
+  // A refit from the effect's starts (`from` null) or on from `from`; a
+  // candidate that brings a response then has its noise taken through that
+  // response, and is refit with it.
+  auto refit = [&](Tried& tr, const ModelParams* from, const FitOptions& fo) {
+    DiagnoseOptions o = candidateOptions;
+    o.fit = fo;
+    // Going on: from the trust region where the last refit ended.
+    FitOptions on = fo;
+    on.initialTrustRegionRadius = tr.fit.trustRegionRadius;
+    on.warm = &tr.fit.grams;  // where the last refit stopped (unless its sigmas were others)
+    tr.fit = from ? fitSession(tr.model, p.cam, subset.frames, *from, on)
+                  : fitFrom(tr.model, model, base0.params, subset, o, p.typicalDepthM);
+    tr.iterations += tr.fit.iterations;
+    tr.complete = tr.fit.converged;
+    tr.frames.clear();
+    if (!modelFit.noiseLinear && hasResponse(tr.model, p.cam, tr.fit.params)) {
+      tr.frames = subset.frames;
+      if (assignSigmasThroughResponse(tr.model, p.cam, p.plateaus, tr.fit.params, tr.frames)) {
+        on.initialTrustRegionRadius = tr.fit.trustRegionRadius;
+        tr.fit = fitSession(tr.model, p.cam, tr.frames, tr.fit.params, on);
+        tr.iterations += tr.fit.iterations;
+        tr.complete = tr.complete && tr.fit.converged;
+      } else {
+        tr.frames.clear();
+      }
+    }
+  };
+  // Screening rounds: every candidate up to the first screen's iterations,
+  // the best candidateSecondScreenKeep on to the second screen's, the best
+  // one on to candidateIterations (each refit on from where it stopped, with
+  // the model's noise again; a response's noise is then taken at the new response).
+  struct Round {
+    size_t keep;
+    int cap;
+  };
+  const std::vector<Round> rounds = {{tried.size(), options.candidateScreenIterations},
+                                     {static_cast<size_t>(std::max(1, options.candidateSecondScreenKeep)),
+                                      options.candidateSecondScreenIterations},
+                                     {1, options.candidateIterations}};
+  int done = 0;  // iterations given to every candidate still in the running
+  for (size_t k = 0; k < rounds.size(); ++k) {
+    const int cap = std::min(rounds[k].cap, options.candidateIterations);
+    if (cap <= done) continue;
+    FitOptions fo = candidateOptions.fit;
+    fo.maxIterations = cap - done;
+    if (done == 0) {
+      for (size_t t = 0; t < tried.size(); ++t) {
+        const std::string name = tried[t]->name();
+        if (options.progress)
+          options.progress("candidate " + name, static_cast<int>(t), static_cast<int>(tried.size()));
+        std::vector<std::string> names(options.addedEffects);
+        names.push_back(name);
+        auto cm = ForwardModel::create(names);
+        if (!cm) continue;
+        fits[t] = std::make_unique<Tried>(Tried{std::move(*cm), {}, {}, 0, false, false});
+        refit(*fits[t], nullptr, fo);
+      }
+    } else {
+      std::vector<size_t> order;
+      for (size_t t = 0; t < fits.size(); ++t)
+        if (fits[t]) order.push_back(t);
+      std::stable_sort(order.begin(), order.end(),
+                       [&](size_t a, size_t b) { return score(*fits[a]) < score(*fits[b]); });
+      order.resize(std::min(order.size(), rounds[k].keep));
+      // A candidate that could not overtake the leader even if its refit
+      // made the model complete (chi2 down to dof - 5 sqrt(2 dof)) is not refined.
+      auto couldLead = [&](size_t t) {
+        if (t == order.front()) return true;
+        const SessionFit& cf = fits[t]->fit;
+        const double dof = static_cast<double>(cf.residualCount - cf.parameterCount);
+        const double floor = std::max(0.0, dof - 5.0 * std::sqrt(2.0 * dof));
+        const double best = std::min(l0, floor + cf.logVarSum) - l0 + (cf.parameterCount - base0.parameterCount) * lnN;
+        return best < score(*fits[order.front()]);
+      };
+      order.erase(std::remove_if(order.begin(), order.end(), [&](size_t t) { return !couldLead(t); }), order.end());
+      for (size_t t : order) {
+        fits[t]->continued = k + 1 == rounds.size();
+        if (fits[t]->complete) continue;
+        const ModelParams from = fits[t]->fit.params;
+        refit(*fits[t], &from, fo);
+      }
+    }
+    done = cap;
+  }
+  for (size_t t = 0; t < fits.size(); ++t) {
+    if (!fits[t]) continue;
+    const std::string name = tried[t]->name();
+    const ForwardModel& cmodel = fits[t]->model;
+    const SessionFit& cf = fits[t]->fit;
+    const int idx = cmodel.effectIndex(name);
+    const auto specs = tried[t]->params();
+    CandidateResult c;
+    c.effect = name;
+    c.converged = fits[t]->complete;
+    c.screened = !fits[t]->complete && !fits[t]->continued;
+    c.iterations = fits[t]->iterations;
+    // Compared by -2 ln L = chi2 + sum ln sigma^2 (the sigmas differ when the
+    // candidate brings a response). The model is nested in the candidate (at
+    // its neutral values the effect changes nothing): a refit that stopped
+    // above the model (a slow approach to a neutral bound) is replaced by the
+    // neutral point.
+    const bool neutralBetter = cf.chi2 + cf.logVarSum > l0;
+    const double l1 = neutralBetter ? l0 : cf.chi2 + cf.logVarSum;
+    const double chi2 = neutralBetter ? base0.chi2 : cf.chi2;
+    c.deltaBic = score(*fits[t]);
+    c.chi2DofAfter = chi2 / std::max(1.0, static_cast<double>(cf.residualCount - cf.parameterCount));
+    c.excessRemoved = excess0 > 0 ? (l0 - l1) / excess0 : 0.0;
+    for (size_t j = 0; j < specs.size(); ++j) {
+      c.paramNames.push_back(specs[j].name);
+      c.values.push_back(neutralBetter ? specs[j].neutral : cf.params.session[cmodel.sessionBlock(idx)][j]);
+      c.sigmas.push_back(cf.sigmas.session[cmodel.sessionBlock(idx)][j]);
+    }
+    BM_LOG(Diagnose, Info) << "candidate " << name << ": delta BIC " << c.deltaBic << ", chi2/dof "
+                           << c.chi2DofAfter << " (" << c.iterations << " iterations"
+                           << (c.converged ? "" : c.screened ? ", screened" : ", at the iteration cap") << ")";
+    out.candidates.push_back(std::move(c));
+  }
+  }
+  std::sort(out.candidates.begin(), out.candidates.end(),
+            [](const CandidateResult& a, const CandidateResult& b) { return a.deltaBic < b.deltaBic; });
+  return out;
+}
 
-  result.candidatesSeconds = seconds(t0);
-  stage("candidates", result.candidatesSeconds);
-  // The verdict.
+Verdict verdictStage(const SessionFit& fit, const CandidatesStage& c, size_t frameCount,
+                     const std::vector<std::string>& model, std::vector<LadderStep>& ladder) {
+  Verdict verdict;
   double dof = std::max(1.0, static_cast<double>(fit.residualCount - fit.parameterCount));
   const CandidateResult* named = nullptr;
-  for (const auto& c : result.candidates) {
-    if (c.deltaBic <= kVerdictDeltaBic && c.excessRemoved >= kVerdictExcessFraction &&
-        result.candidateBaseChi2Dof - c.chi2DofAfter >= kVerdictMinChi2DofDrop) {
-      named = &c;
+  for (const auto& k : c.candidates) {
+    if (k.deltaBic <= kVerdictDeltaBic && k.excessRemoved >= kVerdictExcessFraction &&
+        c.baseChi2Dof - k.chi2DofAfter >= kVerdictMinChi2DofDrop) {
+      named = &k;
       break;
     }
   }
   double after = fit.chi2Dof;
   std::ostringstream why;
   if (named) {
-    result.verdict.missingEffect = named->effect;
+    verdict.missingEffect = named->effect;
     after = named->chi2DofAfter;
-    dof = std::max(1.0, result.candidateBaseDof);
+    dof = std::max(1.0, c.baseDof);
     why << named->effect << ": delta BIC " << named->deltaBic << ", " << describeExcessRemoved(*named) << ", chi2/dof "
-        << result.candidateBaseChi2Dof << " -> " << after;
-    if (result.candidateFrames < static_cast<int>(p.frames.size()))
-      why << " (on " << result.candidateFrames << " of " << p.frames.size() << " frames)";
+        << c.baseChi2Dof << " -> " << after;
+    const bool subset = c.frames < static_cast<int>(frameCount);
+    if (subset) why << " (on " << c.frames << " of " << frameCount << " frames)";
     std::string label = "+" + named->effect + " (verdict";
-    if (result.candidateFrames < static_cast<int>(p.frames.size()))
-      label += ", " + std::to_string(result.candidateFrames) + " frames";
-    result.ladder.push_back({label + ")", {}, named->chi2DofAfter, 0});
-    result.ladder.back().model = result.model;
-    result.ladder.back().model.push_back(named->effect);
+    if (subset) label += ", " + std::to_string(c.frames) + " frames";
+    ladder.push_back({label + ")", model, named->chi2DofAfter, 0});
+    ladder.back().model.push_back(named->effect);
   } else {
     why << "no candidate passes delta BIC <= " << kVerdictDeltaBic << " with >= " << 100 * kVerdictExcessFraction
         << " % of the excess chi2 removed";
   }
   const double excess = (after - 1.0) * dof;
-  result.verdict.unexplained = after > kUnexplainedChi2Dof && excess > kUnexplainedSigmas * std::sqrt(2 * dof);
-  if (result.verdict.unexplained) why << "; residuals remain unexplained (chi2/dof " << after << ")";
-  result.verdict.reason = why.str();
+  verdict.unexplained = after > kUnexplainedChi2Dof && excess > kUnexplainedSigmas * std::sqrt(2 * dof);
+  if (verdict.unexplained) why << "; residuals remain unexplained (chi2/dof " << after << ")";
+  verdict.reason = why.str();
+  return verdict;
+}
 
-  // Per frame.
+void frameStage(const PreparedSession& p, const ModelFitStage& modelFit, bool motionFromExposure,
+                std::vector<FrameDiagnosis>& diag) {
+  const ForwardModel& model = modelFit.model;
+  const SessionFit& fit = modelFit.fit;
   const double* sessionParams[32];
   for (int b = 0; b < model.sessionBlockCount(); ++b) sessionParams[b] = fit.params.session[b].data();
   for (size_t f = 0; f < p.frames.size(); ++f) {
@@ -601,7 +563,7 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       for (size_t k = 0; k < specs.size(); ++k)
         d.params.push_back({specs[k].name, fit.params.frames[f][model.frameOffset(i) + k]});
     }
-    if (options.motionFromExposure) {
+    if (motionFromExposure) {
       // l as the fitted model predicts it from the exposure: whatever effects shape it.
       const auto state = model.prepare(p.cam, p.frames[f].context, fit.params.frames[f].data(), sessionParams);
       d.lPredictedPx = model.centrePsf(state).lPx;
@@ -609,6 +571,66 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
       d.lMeasuredPx = std::nan("");
     }
   }
+}
+
+Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const DiagnoseOptions& options) {
+  DiagnoseResult result;
+  result.motionFromExposure = options.motionFromExposure;
+  // The model is checked before the (slow) per-frame estimates.
+  for (const auto& name : options.addedEffects) {
+    BM_ASSIGN_OR_RETURN(auto e, model::EffectRegistry::instance().make(name));
+    if (e->base()) return invalidArgument("effect \"" + name + "\" is in the base model already");
+    if (e->needsExposureMotion() && !options.motionFromExposure)
+      return invalidArgument("effect \"" + name + "\" needs --motion exposure");
+  }
+  BM_RETURN_IF_ERROR(ForwardModel::create(options.addedEffects).status());
+  using Clock = std::chrono::steady_clock;
+  auto seconds = [](Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); };
+  auto t0 = Clock::now();
+  double cpu0 = processCpuSeconds();
+  // A stage's wall and CPU time (the CPU over the wall: the cores it kept busy).
+  auto stage = [&](const char* name, double wall) {
+    const double cpu = processCpuSeconds();
+    BM_LOG(Diagnose, Debug) << name << ": " << wall << " s, CPU " << cpu - cpu0 << " s";
+    cpu0 = cpu;
+  };
+
+  std::vector<FrameDiagnosis> diag;
+  BM_ASSIGN_OR_RETURN(PreparedSession p, estimateStage(session, options, diag));
+  result.estimateSeconds = seconds(t0);
+  stage("estimates", result.estimateSeconds);
+  t0 = Clock::now();
+  result.fullScale = p.cam.fullScale;
+  BM_ASSIGN_OR_RETURN(result.noise, noiseStage(p));
+  result.noiseSigmaMidDn = result.noise.sigmaDn(0.5 * p.cam.fullScale);
+
+  if (options.progress) options.progress("fitting the model", 0, 1);
+  BM_ASSIGN_OR_RETURN(ModelFitStage modelFit, modelFitStage(p, result.noise, options));
+  result.noiseLinear = modelFit.noiseLinear;
+  result.model = modelFit.model.names();
+  result.fit = modelFit.fit;
+  result.params = paramTable(modelFit.model, modelFit.fit);
+  result.ladder = modelFit.ladder;
+  {
+    const auto ta = Clock::now();
+    result.analysis = analyseResiduals(modelFit.model, p.cam, p.frames, modelFit.fit, options.fit.threads);
+    BM_LOG(Diagnose, Debug) << "residual analysis: " << seconds(ta) << " s";
+  }
+  result.fitSeconds = seconds(t0);
+  stage("model fit", result.fitSeconds);
+
+  t0 = Clock::now();
+  CandidatesStage candidates;
+  if (options.candidates) candidates = candidatesStage(p, modelFit, options);
+  result.candidates = candidates.candidates;
+  result.candidateFrames = candidates.frames;
+  result.candidateBaseChi2Dof = candidates.baseChi2Dof;
+  result.candidateBaseDof = candidates.baseDof;
+  result.candidatesSeconds = seconds(t0);
+  stage("candidates", result.candidatesSeconds);
+
+  result.verdict = verdictStage(modelFit.fit, candidates, p.frames.size(), result.model, result.ladder);
+  frameStage(p, modelFit, options.motionFromExposure, diag);
   result.frames = std::move(diag);
   return result;
 }

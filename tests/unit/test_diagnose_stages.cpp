@@ -1,0 +1,89 @@
+// The diagnosis' verdict stage alone (estimation/diagnose/stages.h), on
+// candidates made up to sit on each side of the rules of diagnose.h: the stage
+// needs no images, no fit and no session.
+#include <gtest/gtest.h>
+
+#include "estimation/diagnose/stages.h"
+
+namespace blurmatch::estimation::diagnose {
+namespace {
+
+SessionFit fitWith(double chi2Dof, int64_t residuals = 100000) {
+  SessionFit f;
+  f.residualCount = residuals;
+  f.parameterCount = 100;
+  f.chi2Dof = chi2Dof;
+  f.chi2 = chi2Dof * static_cast<double>(residuals - 100);
+  return f;
+}
+
+CandidateResult candidate(const std::string& name, double deltaBic, double removed, double after) {
+  CandidateResult c;
+  c.effect = name;
+  c.deltaBic = deltaBic;
+  c.excessRemoved = removed;
+  c.chi2DofAfter = after;
+  return c;
+}
+
+CandidatesStage stageOf(std::vector<CandidateResult> c, double baseChi2Dof, int frames = 8) {
+  CandidatesStage s;
+  s.candidates = std::move(c);
+  s.frames = frames;
+  s.baseChi2Dof = baseChi2Dof;
+  s.baseDof = 99900;
+  return s;
+}
+
+TEST(VerdictStage, NamesTheBestCandidateThatPassesEveryRuleAndAddsItsRung) {
+  std::vector<LadderStep> ladder{{"base", {"defocus"}, 2.0, 3.0}};
+  const auto c = stageOf({candidate("vignetting", -5000, 0.95, 1.01), candidate("gaussian_blur", -400, 0.2, 1.8)}, 2.0);
+  const Verdict v = verdictStage(fitWith(2.0), c, 8, {"defocus"}, ladder);
+  ASSERT_TRUE(v.missingEffect);
+  EXPECT_EQ(*v.missingEffect, "vignetting");
+  EXPECT_FALSE(v.unexplained);
+  ASSERT_EQ(ladder.size(), 2u);
+  EXPECT_EQ(ladder[1].label, "+vignetting (verdict)");
+  EXPECT_EQ(ladder[1].model, (std::vector<std::string>{"defocus", "vignetting"}));
+  EXPECT_DOUBLE_EQ(ladder[1].chi2Dof, 1.01);
+}
+
+TEST(VerdictStage, ACandidateThatRemovesTooLittleIsNotNamedAndTheRestIsUnexplained) {
+  std::vector<LadderStep> ladder;
+  // Strong evidence (delta BIC) but under half the excess removed.
+  const auto c = stageOf({candidate("gaussian_blur", -900, 0.3, 1.7)}, 2.0);
+  const Verdict v = verdictStage(fitWith(2.0), c, 8, {"defocus"}, ladder);
+  EXPECT_FALSE(v.missingEffect);
+  EXPECT_TRUE(v.unexplained);
+  EXPECT_NE(v.reason.find("no candidate passes"), std::string::npos) << v.reason;
+  EXPECT_NE(v.reason.find("unexplained"), std::string::npos) << v.reason;
+  EXPECT_TRUE(ladder.empty());
+}
+
+TEST(VerdictStage, WeakEvidenceOrATinyDropIsNotNamed) {
+  std::vector<LadderStep> ladder;
+  for (const auto& k : {candidate("a", -5, 0.9, 1.0), candidate("b", -50, 0.9, 1.035)}) {
+    const Verdict v = verdictStage(fitWith(1.04), stageOf({k}, 1.04), 8, {}, ladder);
+    EXPECT_FALSE(v.missingEffect) << k.effect;
+  }
+}
+
+TEST(VerdictStage, AModelAtTheNoiseFloorIsNeitherMissingNorUnexplained) {
+  std::vector<LadderStep> ladder;
+  const Verdict v = verdictStage(fitWith(1.01), stageOf({}, 1.01), 8, {}, ladder);
+  EXPECT_FALSE(v.missingEffect);
+  EXPECT_FALSE(v.unexplained);
+}
+
+TEST(VerdictStage, OnASubsetOfFramesTheReasonAndTheRungSaySo) {
+  std::vector<LadderStep> ladder;
+  const auto c = stageOf({candidate("response_curve", -1e5, 0.99, 1.0)}, 20.0, 12);
+  const Verdict v = verdictStage(fitWith(20.0), c, 100, {}, ladder);
+  ASSERT_TRUE(v.missingEffect);
+  EXPECT_NE(v.reason.find("(on 12 of 100 frames)"), std::string::npos) << v.reason;
+  ASSERT_EQ(ladder.size(), 1u);
+  EXPECT_EQ(ladder[0].label, "+response_curve (verdict, 12 frames)");
+}
+
+}  // namespace
+}  // namespace blurmatch::estimation::diagnose
