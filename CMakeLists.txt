@@ -108,6 +108,7 @@ if(EXISTS ${PROJECT_SOURCE_DIR}/hw_sim/camera/CMakeLists.txt)
 endif()
 add_subdirectory(acquisition)
 add_subdirectory(render)
+add_subdirectory(report)
 add_subdirectory(apps)
 
 # cmake --install: the executable, the headers a user's effect plugin includes

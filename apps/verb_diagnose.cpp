@@ -14,7 +14,7 @@
 #include "config/effect_vocabulary.h"
 #include "config/files.h"
 #include "estimation/diagnose/diagnose.h"
-#include "estimation/diagnose/report.h"
+#include "report/diagnosis_report.h"
 #include "estimation/model/effect.h"
 #include "session/session.h"
 

@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "estimation/diagnose/report.h"
+#include "report/diagnosis_report.h"
 
 namespace blurmatch::estimation::diagnose {
 namespace {

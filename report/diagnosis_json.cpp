@@ -1,6 +1,6 @@
 #include <cmath>
 
-#include "estimation/diagnose/report.h"
+#include "report/diagnosis_report.h"
 
 #include "config/effect_vocabulary.h"
 

@@ -1,4 +1,7 @@
-// The diagnosis as the JSON contract of issue 5 and as one self-contained HTML page.
+// The presentation of a diagnosis (issue 18, item 6): the JSON contract of
+// issue 5 and one self-contained HTML page, made from the DiagnoseResult that
+// estimation/diagnose computes. A library of its own (report/): the estimation
+// library computes and never formats.
 #pragma once
 
 #include <filesystem>

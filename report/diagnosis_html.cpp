@@ -3,7 +3,7 @@
 #include <sstream>
 
 #include "config/files.h"
-#include "estimation/diagnose/report.h"
+#include "report/diagnosis_report.h"
 
 namespace blurmatch::estimation::diagnose {
 namespace {
