@@ -103,6 +103,15 @@ ordered_json frameJson(const session::FrameRecord& rec, const estimation::FrameE
   }
   j["corners_px"] = ordered_json::array();
   for (const auto& c : e.corners) j["corners_px"].push_back({c.x, c.y});
+  auto mtf = [](const estimation::Mtf50& m) {
+    return ordered_json{{"normal_rad", m.normalRad},
+                        {"cy_per_px", std::isfinite(m.cyclesPerPx) ? ordered_json(m.cyclesPerPx) : ordered_json()},
+                        {"sd", std::isfinite(m.sd) ? ordered_json(m.sd) : ordered_json()}};
+  };
+  j["mtf50"] = {{"sides", ordered_json::array()},
+                {"along_motion", mtf(e.mtf50AlongMotion)},
+                {"across_motion", mtf(e.mtf50AcrossMotion)}};
+  for (const auto& m : e.sideMtf50) j["mtf50"]["sides"].push_back(mtf(m));
   j["edges"] = ordered_json::array();
   for (const auto& edge : e.edges)
     j["edges"].push_back({{"normal_rad", edge.normalRad}, {"width_px", edge.widthPx}, {"rms", edge.rms}});
@@ -140,8 +149,12 @@ std::string csvLine(const session::FrameRecord& rec, const estimation::FrameEsti
       if (e.pose) s << e.pose->tvec[i];
     }
     s << "," << e.timeUs;
+    for (const auto& m : e.sideMtf50) {
+      s << ",";
+      if (std::isfinite(m.cyclesPerPx)) s << m.cyclesPerPx;
+    }
   } else {
-    s << ",,,,,,,,,,,,,";
+    s << ",,,,,,,,,,,,,,,,,";
   }
   return s.str();
 }
@@ -219,7 +232,8 @@ class EstimateVerb : public Verb {
     out["cov_order"] = {"r_px", "l_px", "theta_rad"};
     out["frames"] = ordered_json::array();
     std::vector<std::string> csv = {"index,timestamp_ns,exposure_us,status,message,marker_id,r_px,l_px,theta_rad,"
-                                    "sd_r_px,sd_l_px,sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us"};
+                                    "sd_r_px,sd_l_px,sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us,"
+                                    "mtf50_side0,mtf50_side1,mtf50_side2,mtf50_side3"};
     std::map<std::string, int> byStatus;
     std::optional<cv::Vec3d> previousRvec;
     std::vector<double> errR, errL, errTheta, errDistance, times;

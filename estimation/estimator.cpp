@@ -260,6 +260,15 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   out.corners = corners.cornersPx;
   if (lens)  // the sensor's corners; the pose takes the undistorted ones, with no distortion left
     for (auto& c : out.corners) c = lens->distort(c);
+  {
+    const double sigma = opt.family == PsfFamily::kExact ? opt.gaussianSigmaPx : 0.0;
+    for (int i = 0; i < 4; ++i) {
+      const cv::Point2d d = out.corners[(i + 1) % 4] - out.corners[i];
+      out.sideMtf50[i] = psfMtf50(opt.family, out.psf, sigma, normalizeAngle(std::atan2(d.y, d.x) + 0.5 * std::numbers::pi));
+    }
+    out.mtf50AlongMotion = psfMtf50(opt.family, out.psf, sigma, out.psf.thetaRad);
+    out.mtf50AcrossMotion = psfMtf50(opt.family, out.psf, sigma, out.psf.thetaRad + 0.5 * std::numbers::pi);
+  }
   if (camera && markerSizeM > 0) {
     CameraModel poseCamera = *camera;
     if (lens) poseCamera.distortion = {};

@@ -16,6 +16,7 @@
 
 #include "estimation/camera_model.h"
 #include "estimation/corners.h"
+#include "estimation/mtf.h"
 #include "estimation/psf_fit.h"
 
 namespace blurmatch::estimation {
@@ -64,6 +65,13 @@ struct FrameEstimate {
   std::optional<Pose> pose;             // only with intrinsics and a marker size
   std::array<cv::Point2d, 4> corners{};  // blur-free corners (marker.md order), px
   std::vector<EdgeEstimate> edges;
+  // MTF50 of the fitted PSF (estimation/mtf.h, with the pixel aperture and a
+  // camera model's extra Gaussian): along each side's normal in the sensor
+  // (side i from corner i to i + 1, marker.md's order), as a slanted-edge tool
+  // measuring that side would; and along the motion (theta) and across it, the
+  // PSF's extremes. Set for ok frames (and those whose pose alone failed).
+  std::array<Mtf50, 4> sideMtf50{};
+  Mtf50 mtf50AlongMotion, mtf50AcrossMotion;
   double timeUs = 0;  // stages A-C, this thread's CPU time (CLOCK_THREAD_CPUTIME_ID), microseconds
   // The same split by stage (thread CPU time, microseconds): (A) detection,
   // (B) edge profiles and the PSF fit, (C) corners and pose. A stage that did

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "estimation/mtf.h"
 #include "session/session.h"
 #include "tests/support/test_support.h"
 
@@ -66,6 +67,38 @@ TEST_F(EstimateOutput, EachFrameSaysWhenWithWhatExposureAndHowLongItTook) {
   EXPECT_CONTAINS(r.err, "estimated ");
 }
 
+// MTF50 per side and along and across the motion, with an uncertainty, and
+// near what the true PSF's MTF50 is (estimation/mtf.h on truth.jsonl's r, l, theta).
+TEST_F(EstimateOutput, EachOkFrameHasItsMtf50PerSideAndAlongAndAcrossTheMotion) {
+  auto r = runBlurmatch({"estimate", session().string(), "--json", "-"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  auto reader = session::SessionReader::open(session());
+  ASSERT_TRUE(reader);
+  int checked = 0;
+  for (const auto& f : j["frames"]) {
+    if (f["status"] != "ok") continue;
+    const auto& m = f["mtf50"];
+    ASSERT_EQ(m["sides"].size(), 4u);
+    const auto* t = reader->truthFor(f["index"].get<int64_t>());
+    ASSERT_NE(t, nullptr);
+    estimation::PsfEstimate truth;
+    truth.rPx = t->rPx, truth.lPx = t->lPx, truth.thetaRad = t->thetaRad;
+    for (const auto& side : m["sides"]) {
+      const double v = side["cy_per_px"].get<double>(), sd = side["sd"].get<double>();
+      EXPECT_GT(v, 0.0);
+      EXPECT_LE(v, 0.6034);
+      EXPECT_GE(sd, 0.0);
+      const double expected =
+          estimation::psfMtf50(estimation::PsfFamily::kExact, truth, 0, side["normal_rad"].get<double>()).cyclesPerPx;
+      EXPECT_NEAR(v, expected, 4 * sd + 0.01 * expected) << f.dump();
+    }
+    EXPECT_LE(m["along_motion"]["cy_per_px"].get<double>(), m["across_motion"]["cy_per_px"].get<double>() + 1e-9);
+    ++checked;
+  }
+  EXPECT_GT(checked, 5);
+}
+
 TEST_F(EstimateOutput, TheRotationIsContinuousAndGivenAsAQuaternion) {
   auto r = runBlurmatch({"estimate", session().string(), "--json", "-"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -105,7 +138,8 @@ TEST_F(EstimateOutput, CsvGoesToStdoutWithMessagesAndNoThirdPartyLogLines) {
   std::string header;
   std::getline(lines, header);
   EXPECT_EQ(header, "index,timestamp_ns,exposure_us,status,message,marker_id,r_px,l_px,theta_rad,sd_r_px,sd_l_px,"
-                    "sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us");
+                    "sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us,mtf50_side0,mtf50_side1,mtf50_side2,"
+                    "mtf50_side3");
   int rows = 0;
   for (std::string line; std::getline(lines, line);) ++rows;
   EXPECT_EQ(rows, 12);
