@@ -2,7 +2,7 @@
 find_package(benchmark REQUIRED)
 # Their main(): freed memory kept as in blurmatch, then Google Benchmark's.
 add_library(blurmatch_benchmark_main STATIC benchmark_main.cpp)
-target_link_libraries(blurmatch_benchmark_main PUBLIC blurmatch::config benchmark::benchmark)
+target_link_libraries(blurmatch_benchmark_main PUBLIC blurmatch::config blurmatch::estimation benchmark::benchmark)
 
 add_executable(bench_hwsim bench_hwsim.cpp)
 target_link_libraries(bench_hwsim PRIVATE blurmatch::hw_sim blurmatch_benchmark_main)

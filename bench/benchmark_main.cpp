@@ -3,8 +3,10 @@
 #include <benchmark/benchmark.h>
 
 #include "config/memory.h"
+#include "estimation/third_party_logging.h"
 
 int main(int argc, char** argv) {
+  blurmatch::estimation::routeThirdPartyLogging();  // Ceres' glog lines through BLURMATCH_LOG
   blurmatch::keepFreedMemoryForReuse();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;

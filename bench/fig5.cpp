@@ -31,6 +31,7 @@ extern "C" {
 #include "hw_sim/renderer.h"
 #include "hw_sim/sensor.h"
 #include "marker/marker_spec.h"
+#include "estimation/third_party_logging.h"
 
 using namespace blurmatch;
 
@@ -189,6 +190,7 @@ struct Acc {
 }  // namespace
 
 int main() {
+  blurmatch::estimation::routeThirdPartyLogging();  // Ceres' glog lines through BLURMATCH_LOG
   cv::setNumThreads(1);
   const auto cam = camera();
   const std::array<cv::Point3d, 4> obj = {cv::Point3d(-kSizeM / 2, kSizeM / 2, 0), {kSizeM / 2, kSizeM / 2, 0},

@@ -16,6 +16,7 @@
 #include "bench/estimation_bench_support.h"
 #include "estimation/estimator.h"
 #include "session/session.h"
+#include "estimation/third_party_logging.h"
 
 using namespace blurmatch;
 
@@ -37,6 +38,7 @@ std::string fmt(double v, int digits = 3) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  blurmatch::estimation::routeThirdPartyLogging();  // Ceres' glog lines through BLURMATCH_LOG
   std::string dir = "build-bench/fig6_session";
   int jobs = 2;
   for (int i = 1; i + 1 < argc; ++i) {

@@ -18,10 +18,12 @@
 #include "config/memory.h"
 #include "estimation/estimator.h"
 #include "session/session.h"
+#include "estimation/third_party_logging.h"
 
 using namespace blurmatch;
 
 int main(int argc, char** argv) {
+  blurmatch::estimation::routeThirdPartyLogging();  // Ceres' glog lines through BLURMATCH_LOG
   keepFreedMemoryForReuse();  // as blurmatch runs (config/memory.h): the same for ArUco and for us
   std::string dir, family = "exact";
   int every = 9;
