@@ -55,12 +55,14 @@ class Child {
   }
   ~Child() { kill(SIGKILL); }
   bool started() const { return pid_ > 0; }
-  void kill(int sig) {
-    if (pid_ <= 0) return;
+  // Sends `sig` and waits; returns the wait status (-1 when there was no child).
+  int kill(int sig) {
+    if (pid_ <= 0) return -1;
     ::kill(pid_, sig);
     int status = 0;
     ::waitpid(pid_, &status, 0);
     pid_ = -1;
+    return status;
   }
 
  private:
