@@ -203,6 +203,42 @@ TEST(CaptureCli, AFullDiskStopsTheCaptureWithAValidSession) {
   std::printf("full disk: stopped after %zu lines: %s\n", s->frames().size(), r.err.c_str());
 }
 
+// SIGTERM and Ctrl-C while recording: the capture stops, and the session is
+// closed properly (not marked incomplete), every line naming a readable frame.
+TEST(CaptureCli, SigtermOrCtrlCStopsTheCaptureWithAClosedSession) {
+  const std::string address = "127.0.0.35";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "320x240", "--address", address, "--serial", "SIMD35",
+                   "--prerender-exposure", "2000"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  for (int sig : {SIGTERM, SIGINT}) {
+    test::TempDir dir;
+    const auto out = dir / "s";
+    test::Child capture({BLURMATCH_BINARY, "capture", "--camera", "Blurmatch-SimCam-SIMD35", "--frames", "100000",
+                         "--out", out.string()});
+    ASSERT_TRUE(capture.started());
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    auto lines = [&] {
+      std::error_code ec;
+      return std::filesystem::exists(out / "frames.jsonl") ? std::filesystem::file_size(out / "frames.jsonl", ec) : std::uintmax_t{0};
+    };
+    while (lines() < 2000 && std::chrono::steady_clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    const int status = capture.kill(sig);
+    ASSERT_TRUE(WIFEXITED(status)) << "signal " << sig << " killed it instead of stopping it";
+    auto s = session::SessionReader::open(out, {true});
+    ASSERT_TRUE(s.hasValue()) << s.status().message();
+    EXPECT_TRUE(s->warnings().empty()) << "signal " << sig << ": " << s->warnings().front();
+    ASSERT_GT(s->frames().size(), 5u);
+    for (const auto& f : s->frames())
+      if (f.status == "ok") EXPECT_TRUE(s->loadImage(f).hasValue()) << "frame " << f.index;
+    auto info = test::runBlurmatch({"info", out.string()});
+    EXPECT_EQ(info.out.find("INCOMPLETE"), std::string::npos) << info.out;
+  }
+}
+
 // The fake engine cannot resend, so with 1 % of its packets dropped the figure
 // is the accounting: every frame it sent is a line (ok, or incomplete with its
 // buffer status), the indices contiguous, no frame id skipped without a
