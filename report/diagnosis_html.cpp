@@ -180,15 +180,39 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
   }
   o << "</table>";
   const auto& sc = r.analysis.scores;
-  o << "<h2>Structure in the residuals</h2><table><tr><th>score</th><th>value</th><th>suggests</th></tr>"
-    << "<tr><td>profile asymmetry</td><td>" << fmt(sc.profileAsymmetry) << "</td><td>response_curve</td></tr>"
-    << "<tr><td>tail excess</td><td>" << fmt(sc.tailExcess) << "</td><td>gaussian_blur</td></tr>"
-    << "<tr><td>width vs position</td><td>" << fmt(sc.widthVsPosition) << "</td><td>defocus_gradient</td></tr>"
-    << "<tr><td>side curvature</td><td>" << fmt(sc.sideCurvature) << "</td><td>lens_distortion</td></tr>"
-    << "<tr><td>level variation</td><td>" << fmt(sc.levelVariation) << "</td><td>vignetting</td></tr>"
-    << "<tr><td>horizontal asymmetry</td><td>" << fmt(sc.horizontalAsymmetry)
-    << "</td><td>charge moving sideways (outside the vocabulary)</td></tr></table>"
-    << "<p><small>z-like scores: about 0..3 for a complete model</small></p>";
+  // Each score beside what the candidates say of the effect it suggests, so
+  // that a high score the fits reject reads as what it is: structure the
+  // suggested effect does not explain (another cause, or an effect the model
+  // lacks), not a contradiction.
+  auto reading = [&](double score, const std::string& effect) -> std::string {
+    if (!(score > 3.0)) return "no structure beyond a complete model's";
+    if (r.verdict.missingEffect && *r.verdict.missingEffect == effect) return "agrees with the verdict";
+    if (std::find(r.model.begin(), r.model.end(), effect) != r.model.end())
+      return effect + " is in the model already: what is left is another cause";
+    for (const auto& c : r.candidates)
+      if (c.effect == effect)
+        return "structure is there, but " + effect + " does not explain it (delta BIC " + fmt(c.deltaBic) + ", " +
+               fmt(100 * c.excessRemoved, 3) + " % of the excess): another cause, or an effect the vocabulary lacks";
+    return effect.empty() ? "structure outside the vocabulary (a plugin effect may explain it)"
+                          : effect + " was not tried as a candidate";
+  };
+  struct Row {
+    const char* name;
+    double value;
+    std::string effect, suggests;
+  };
+  const Row rows[] = {{"profile asymmetry", sc.profileAsymmetry, "response_curve", "response_curve"},
+                      {"tail excess", sc.tailExcess, "gaussian_blur", "gaussian_blur"},
+                      {"width vs position", sc.widthVsPosition, "defocus_gradient", "defocus_gradient"},
+                      {"side curvature", sc.sideCurvature, "lens_distortion", "lens_distortion"},
+                      {"level variation", sc.levelVariation, "vignetting", "vignetting"},
+                      {"horizontal asymmetry", sc.horizontalAsymmetry, "", "charge moving sideways (outside the vocabulary)"}};
+  o << "<h2>Structure in the residuals</h2><table><tr><th>score</th><th>value</th><th>suggests</th><th>reading</th></tr>";
+  for (const Row& row : rows)
+    o << "<tr><td>" << row.name << "</td><td>" << fmt(row.value) << "</td><td>" << esc(row.suggests)
+      << "</td><td style='text-align:left'>" << esc(reading(row.value, row.effect)) << "</td></tr>";
+  o << "</table><p><small>z-like scores: about 0..3 for a complete model; a score says where the residuals have "
+       "structure, the candidates' refits say which effect removes it</small></p>";
 
   o << "<h2>Residual images (worst frames first; z = residual / sigma, blue &lt; 0 &lt; red, clipped at 4)</h2>";
   for (size_t k = 0; k < r.analysis.images.size() && k < 4; ++k)

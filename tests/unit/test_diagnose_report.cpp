@@ -62,6 +62,27 @@ namespace {
 
 // The share of the excess chi2 a candidate removes, in words that cannot look
 // contradictory beside its delta BIC (issue 18, item 4).
+// A high structure score whose effect the candidates reject is explained where
+// it appears, not left to read as a contradiction.
+TEST(DiagnoseReport, AHighScoreTheCandidatesRejectIsExplained) {
+  DiagnoseResult r;
+  r.model = {"defocus", "motion", "pixel_aperture", "photometry"};
+  r.analysis.scores.sideCurvature = 9.0;    // suggests lens_distortion ...
+  r.analysis.scores.levelVariation = 12.0;  // suggests vignetting, which is named
+  r.analysis.scores.tailExcess = 1.0;       // nothing there
+  CandidateResult lens;
+  lens.effect = "lens_distortion", lens.deltaBic = 40.0, lens.excessRemoved = 0.01;
+  CandidateResult vig;
+  vig.effect = "vignetting", vig.deltaBic = -5000, vig.excessRemoved = 0.97;
+  r.candidates = {vig, lens};
+  r.verdict.missingEffect = "vignetting";
+  const std::string table = section(htmlReport(r, "t"), "Structure in the residuals");
+  ASSERT_FALSE(table.empty());
+  EXPECT_NE(table.find("lens_distortion does not explain it (delta BIC 40"), std::string::npos) << table;
+  EXPECT_NE(table.find("agrees with the verdict"), std::string::npos) << table;
+  EXPECT_NE(table.find("no structure beyond a complete model"), std::string::npos) << table;
+}
+
 TEST(DiagnoseWording, TheExcessRemovedNeverReadsAsAContradiction) {
   CandidateResult c;
   c.excessRemoved = 0.621;
