@@ -84,6 +84,7 @@ Expected<FrameCompositor> makeFrameCompositor(const session::SessionInfo& info, 
   c.kind = kind;
   c.estimator.family = kind == render::PsfKind::kPaper ? estimation::PsfFamily::kPaper : estimation::PsfFamily::kExact;
   c.estimator.saturationLevel = c.fullScale;
+  c.estimator.intervals = false;  // the drawing needs the estimate, not its intervals
   if (info.marker->id) c.estimator.expectedId = info.marker->id;
   return c;
 }

@@ -83,6 +83,16 @@ ordered_json frameJson(const session::FrameRecord& rec, const estimation::FrameE
   } else {
     psf["cov"] = nullptr;
   }
+  if (e.psf.interval95.valid) {
+    const auto& iv = e.psf.interval95;
+    psf["interval95"] = {{"r_px", {iv.r[0], iv.r[1]}},
+                         {"l_px", {iv.l[0], iv.l[1]}},
+                         {"theta_rad", iv.theta ? ordered_json({(*iv.theta)[0], (*iv.theta)[1]}) : ordered_json()},
+                         {"method", {{"r_px", iv.rProfiled ? "profile" : "covariance"},
+                                     {"l_px", iv.lProfiled ? "profile" : "covariance"}}}};
+  } else {
+    psf["interval95"] = nullptr;
+  }
   j["psf"] = psf;
   if (e.pose) {
     const auto q = quaternionOf(e.pose->rvec);
@@ -91,6 +101,19 @@ ordered_json frameJson(const session::FrameRecord& rec, const estimation::FrameE
                  {"quaternion_wxyz", ordered_json::array({q[0], q[1], q[2], q[3]})},
                  {"reprojection_rms_px", e.pose->reprojectionRmsPx},
                  {"ambiguity_ratio", e.pose->ambiguityRatio}};
+    if (e.pose->covValid) {
+      // 95 %: each component +- 1.96 sd (the corners' covariance through the projection).
+      ordered_json rv = ordered_json::array(), tv = ordered_json::array();
+      for (int i = 0; i < 3; ++i) {
+        const double sr = 1.96 * std::sqrt(std::max(0.0, e.pose->cov(i, i)));
+        const double st = 1.96 * std::sqrt(std::max(0.0, e.pose->cov(i + 3, i + 3)));
+        rv.push_back({e.pose->rvec[i] - sr, e.pose->rvec[i] + sr});
+        tv.push_back({e.pose->tvec[i] - st, e.pose->tvec[i] + st});
+      }
+      j["pose"]["interval95"] = {{"rvec", rv}, {"tvec", tv}};
+    } else {
+      j["pose"]["interval95"] = nullptr;
+    }
     if (e.pose->alternative) {
       const auto& a = *e.pose->alternative;
       j["pose"]["alternative"] = {{"rvec", {a.rvec[0], a.rvec[1], a.rvec[2]}},

@@ -58,6 +58,12 @@ int main(int argc, char** argv) {
   // By true r and by true l: signed and absolute errors per family.
   std::map<std::string, std::map<double, Errors>> byR, byL;
   std::map<std::string, std::vector<double>> times;
+  // The exact family's 95 % intervals: how often they hold the truth, by true r and by true l.
+  struct Coverage {
+    int frames = 0, r = 0, l = 0, thetaFrames = 0, theta = 0, thetaUndetermined = 0, profiledL = 0;
+  };
+  std::map<double, Coverage> coverR, coverL;
+  Coverage coverAll;
   for (const auto& frame : reader->frames()) {
     const auto* truth = reader->truthFor(frame.index);
     auto image = reader->loadImage(frame);
@@ -69,6 +75,26 @@ int main(int argc, char** argv) {
       opt.expectedId = 93;
       const auto e = estimation::estimateFrame(*image, nullptr, 0, opt);
       times[name].push_back(e.timeUs);
+      if (family == estimation::PsfFamily::kExact && e.status == "ok" && e.psf.interval95.valid) {
+        const auto& iv = e.psf.interval95;
+        for (Coverage* c : {&coverAll, &coverR[truth->rPx], &coverL[truth->lPx]}) {
+          ++c->frames;
+          c->r += truth->rPx >= iv.r[0] && truth->rPx <= iv.r[1];
+          c->l += truth->lPx >= iv.l[0] && truth->lPx <= iv.l[1];
+          c->profiledL += iv.lProfiled;
+          if (!iv.theta) {
+            ++c->thetaUndetermined;
+          } else {
+            ++c->thetaFrames;
+            // theta is defined modulo pi: the truth's nearest copy.
+            const double mid = 0.5 * ((*iv.theta)[0] + (*iv.theta)[1]);
+            double t = truth->thetaRad;
+            while (t - mid > M_PI / 2) t -= M_PI;
+            while (t - mid < -M_PI / 2) t += M_PI;
+            c->theta += t >= (*iv.theta)[0] && t <= (*iv.theta)[1];
+          }
+        }
+      }
       Errors* sets[3] = {&all[name], &byR[name][truth->rPx], &byL[name][truth->lPx]};
       for (Errors* s : sets) {
         if (e.status != "ok") {
@@ -119,6 +145,22 @@ int main(int argc, char** argv) {
   };
   table("r", byR);
   table("l", byL);
+  auto pct = [](int k, int n) { return n > 0 ? fmt(100.0 * k / n, 1) + " %" : std::string("-"); };
+  auto coverageTable = [&](const char* title, std::map<double, Coverage>& by) {
+    std::cout << "Coverage of the exact family's 95 % intervals by true " << title
+              << " (the truth inside; goal 90 to 98 %; theta where determined):\n\n| " << title
+              << " | frames | r | l | theta | theta undetermined | l profiled |\n|---|---|---|---|---|---|---|\n";
+    for (auto& [v, c] : by)
+      std::cout << "| " << fmt(v, 1) << " | " << c.frames << " | " << pct(c.r, c.frames) << " | " << pct(c.l, c.frames)
+                << " | " << pct(c.theta, c.thetaFrames) << " | " << pct(c.thetaUndetermined, c.frames) << " | "
+                << pct(c.profiledL, c.frames) << " |\n";
+    std::cout << "\n";
+  };
+  coverageTable("r", coverR);
+  coverageTable("l", coverL);
+  std::cout << "Coverage over all " << coverAll.frames << " frames: r " << pct(coverAll.r, coverAll.frames) << ", l "
+            << pct(coverAll.l, coverAll.frames) << ", theta " << pct(coverAll.theta, coverAll.thetaFrames)
+            << " (undetermined in " << coverAll.thetaUndetermined << ")\n\n";
   std::cout << "Estimate time (thread CPU, median over frames): paper " << fmt(bench::median(times["paper"]) / 1000, 1)
             << " ms, exact " << fmt(bench::median(times["exact"]) / 1000, 1) << " ms\n";
   return 0;

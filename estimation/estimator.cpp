@@ -220,7 +220,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     for (size_t j = 0; j < profiles.size(); ++j) fitPaper(j);
     BM_LOG(Estimation, Debug) << "PSF fit at a blur support of " << supportPx << " px (round " << iteration + 1 << ")";
     fit = opt.family == PsfFamily::kPaper ? fitPaperPsf(profiles, paperFits)
-                                          : fitExactPsf(profiles, paperFits, opt.gaussianSigmaPx);
+                                          : fitExactPsf(profiles, paperFits, opt.gaussianSigmaPx, opt.intervals);
     if (!fit.ok) {
       out.status = "fit_failed";
       out.message = fit.message;

@@ -47,6 +47,10 @@ struct EstimatorOptions {
   // gaussian_blur, px): the exact family's PSF is then disk * segment * pixel *
   // this Gaussian, so r and l are the defocus and the motion alone.
   double gaussianSigmaPx = 0;
+  // The exact family's 95 % intervals (PsfEstimate::interval95): the profile
+  // likelihood near a bound costs about 3 ms a frame; a caller that only
+  // starts from the estimates (diagnose, composite) turns them off.
+  bool intervals = true;
 };
 
 struct EdgeEstimate {

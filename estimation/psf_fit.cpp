@@ -369,8 +369,157 @@ double momentSupportPx(const std::vector<EdgeProfile>& profiles, const std::vect
   return ms.r + ms.l + 0.71;
 }
 
+namespace {
+
+// The joint cost minimised with the PSF restricted to psf = map(q), q the `k`
+// free parameters (Jacobian T = d psf / d q, 3 x k), every profile's edge
+// refit: Gauss-Newton on the same normal equations (J_q = J_psf T), damped.
+// `q` and `edge` start where given and end at the minimum found.
+template <typename Map>
+double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vector<size_t>& used,
+                      std::vector<std::array<double, 3>>& edge, Eigen::VectorXd& q, const Map& map) {
+  const size_t m = used.size();
+  const int k = static_cast<int>(q.size());
+  std::vector<ExactProfileCost::Normal> normal(m), trialNormal(m);
+  double psf[3];
+  Eigen::Matrix<double, 3, Eigen::Dynamic> t(3, k);
+  auto total = [&](const Eigen::VectorXd& at, const std::vector<std::array<double, 3>>& e,
+                   std::vector<ExactProfileCost::Normal>& out, Eigen::Matrix<double, 3, Eigen::Dynamic>& jac) {
+    map(at, psf, jac);
+    double c = 0;
+    for (size_t j = 0; j < m; ++j) c += costs[j].normalEquations(psf, e[used[j]].data(), out[j]);
+    return c;
+  };
+  double cost = total(q, edge, normal, t);
+  double lambda = 1e-4;
+  std::vector<Eigen::Matrix3d> eeInv(m);
+  std::vector<std::array<double, 3>> trialEdge = edge;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> trialT(3, k);
+  for (int it = 0; it < 30 && std::isfinite(cost); ++it) {
+    Eigen::MatrixXd schur = Eigen::MatrixXd::Zero(k, k);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(k);
+    std::vector<Eigen::MatrixXd> qe(m);
+    for (size_t j = 0; j < m; ++j) {
+      schur += t.transpose() * normal[j].pp * t;
+      qe[j] = t.transpose() * normal[j].pe;
+      b += t.transpose() * normal[j].gp;
+    }
+    for (int a = 0; a < k; ++a) schur(a, a) += lambda * std::clamp(schur(a, a), 1e-6, 1e32);
+    for (size_t j = 0; j < m; ++j) {
+      Eigen::Matrix3d ee = normal[j].ee;
+      for (int a = 0; a < 3; ++a) ee(a, a) += lambda * std::clamp(normal[j].ee(a, a), 1e-6, 1e32);
+      eeInv[j] = ee.inverse();
+      schur -= qe[j] * eeInv[j] * qe[j].transpose();
+      b -= qe[j] * eeInv[j] * normal[j].ge;
+    }
+    const Eigen::VectorXd dq = -schur.ldlt().solve(b);
+    if (!dq.allFinite()) break;
+    const Eigen::VectorXd trialQ = q + dq;
+    for (size_t j = 0; j < m; ++j) {
+      const Eigen::Vector3d de = -eeInv[j] * (normal[j].ge + qe[j].transpose() * dq);
+      for (int a = 0; a < 3; ++a) trialEdge[used[j]][a] = edge[used[j]][a] + de(a);
+    }
+    const double trialCost = total(trialQ, trialEdge, trialNormal, trialT);
+    if (std::isfinite(trialCost) && trialCost < cost) {
+      const double drop = cost - trialCost;
+      q = trialQ;
+      edge = trialEdge;
+      cost = trialCost;
+      normal.swap(trialNormal);
+      t = trialT;
+      lambda = std::max(lambda / 3.0, 1e-12);
+      if (drop <= 1e-9 * cost) break;
+    } else {
+      lambda *= 4.0;
+      if (lambda > 1e8) break;
+    }
+  }
+  return cost;
+}
+
+// Chi-square rises of 3.84 (1 degree of freedom, 95 %) bound the profile intervals.
+constexpr double kChi2_95 = 3.84;
+constexpr double kZ95 = 1.96;
+
+PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const std::vector<size_t>& used,
+                             const std::vector<std::array<double, 3>>& edgeAtFit, const double* psfAtFit,
+                             double costAtFit, double sigma2, const PsfEstimate& est) {
+  PsfInterval95 out;
+  if (!(sigma2 > 0) || !std::isfinite(costAtFit)) return out;
+  const double sdR = est.covValid ? std::sqrt(std::max(0.0, est.cov[0][0])) : 0.0;
+  const double sdL = est.covValid ? std::sqrt(std::max(0.0, est.cov[1][1])) : 0.0;
+  const double sdT = est.covValid ? std::sqrt(std::max(0.0, est.cov[2][2])) : 0.0;
+  const double r0 = std::abs(psfAtFit[0]), theta0 = std::atan2(psfAtFit[2], psfAtFit[1]);
+  // The chi-square rise at a held value of l (which 1) or r (which 0).
+  auto rise = [&](int which, double v) {
+    std::vector<std::array<double, 3>> edge = edgeAtFit;
+    double c = 0;
+    if (which == 1 && v == 0.0) {
+      Eigen::VectorXd q(1);
+      q << r0;
+      c = restrictedCost(costs, used, edge, q, [](const Eigen::VectorXd& x, double* p, auto& t) {
+        p[0] = x(0), p[1] = 0, p[2] = 0;
+        t.setZero();
+        t(0, 0) = 1;
+      });
+    } else if (which == 1) {
+      Eigen::VectorXd q(2);
+      q << r0, theta0;
+      c = restrictedCost(costs, used, edge, q, [v](const Eigen::VectorXd& x, double* p, auto& t) {
+        p[0] = x(0), p[1] = v * std::cos(x(1)), p[2] = v * std::sin(x(1));
+        t.setZero();
+        t(0, 0) = 1, t(1, 1) = -v * std::sin(x(1)), t(2, 1) = v * std::cos(x(1));
+      });
+    } else {
+      Eigen::VectorXd q(2);
+      q << psfAtFit[1], psfAtFit[2];
+      c = restrictedCost(costs, used, edge, q, [v](const Eigen::VectorXd& x, double* p, auto& t) {
+        p[0] = v, p[1] = x(0), p[2] = x(1);
+        t.setZero();
+        t(1, 0) = 1, t(2, 1) = 1;
+      });
+    }
+    return std::max(0.0, 2.0 * (c - costAtFit) / sigma2);
+  };
+  // [lo, hi] of {v >= 0: rise(v) <= 3.84} around the estimate x (rise(x) = 0),
+  // by stepping out from x and bisecting (six halvings: a sixty-fourth of the step).
+  auto profile = [&](int which, double x, double sd) {
+    std::array<double, 2> iv{0, 0};
+    const double step0 = std::max(0.05, sd > 0 ? 1.5 * sd : 0.1);
+    if (rise(which, 0.0) <= kChi2_95) {
+      iv[0] = 0;
+    } else {
+      double a = 0, b = x;  // rise(a) > 3.84 >= rise(b)
+      for (int k = 0; k < 6; ++k) {
+        const double mid = 0.5 * (a + b);
+        (rise(which, mid) > kChi2_95 ? a : b) = mid;
+      }
+      iv[0] = b;
+    }
+    double below = x, above = x + step0, step = step0;
+    for (int k = 0; k < 8 && rise(which, above) <= kChi2_95; ++k) below = above, step *= 2, above += step;
+    for (int k = 0; k < 6; ++k) {
+      const double mid = 0.5 * (below + above);
+      (rise(which, mid) > kChi2_95 ? above : below) = mid;
+    }
+    iv[1] = above;
+    return iv;
+  };
+  // Near a bound (within 4 sd, or under a pixel) the profile; else the covariance.
+  const bool rNear = !est.covValid || est.rPx < std::max(1.0, 4.0 * sdR);
+  const bool lNear = !est.covValid || est.lPx < std::max(1.0, 4.0 * sdL);
+  out.rProfiled = rNear, out.lProfiled = lNear;
+  out.r = rNear ? profile(0, est.rPx, sdR) : std::array<double, 2>{est.rPx - kZ95 * sdR, est.rPx + kZ95 * sdR};
+  out.l = lNear ? profile(1, est.lPx, sdL) : std::array<double, 2>{est.lPx - kZ95 * sdL, est.lPx + kZ95 * sdL};
+  if (out.l[0] > 0 && est.covValid) out.theta = std::array<double, 2>{est.thetaRad - kZ95 * sdT, est.thetaRad + kZ95 * sdT};
+  out.valid = true;
+  return out;
+}
+
+}  // namespace
+
 PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start,
-                         double gaussianSigmaPx) {
+                         double gaussianSigmaPx, bool intervals) {
   PsfFitResult out;
   const GaussianNodes gauss = gaussianNodes(gaussianSigmaPx);
   std::vector<size_t> used;
@@ -492,6 +641,7 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
       out.psf.covValid = true;
     }
   }
+  if (intervals) out.psf.interval95 = exactIntervals(costs, used, edge, psf, cost, sigma2, out.psf);
   for (size_t j : used) {
     const EdgeProfile& p = profiles[j];
     EdgeReport e;

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,12 +27,27 @@ enum class PsfFamily { kExact, kPaper };
 const char* psfFamilyName(PsfFamily family);
 bool parsePsfFamily(const std::string& name, PsfFamily& out);
 
+// 95 % intervals of the PSF (issue 21, item 2). Away from the bounds, the
+// covariance's (estimate +- 1.96 sd); where r or l is near 0, where the cost
+// grows with its square and the covariance says too little, the profile
+// likelihood: the values whose refit (every other parameter and every
+// profile's edge fitted again) raises chi2 by at most 3.84; one-sided [0, u]
+// when 0 itself is inside. theta is undetermined (nullopt) when l's interval
+// reaches 0.
+struct PsfInterval95 {
+  bool valid = false;
+  std::array<double, 2> r{}, l{};
+  std::optional<std::array<double, 2>> theta;
+  bool rProfiled = false, lProfiled = false;  // from the profile likelihood (else the covariance)
+};
+
 struct PsfEstimate {
   double rPx = 0, lPx = 0, thetaRad = 0;  // theta in [0, pi), image axes (x right, y down)
   // Covariance of (r, l, theta), scaled by the fit's residual variance. Not valid
   // when the problem is rank deficient (e.g. l = 0 exactly: theta undefined).
   std::array<std::array<double, 3>, 3> cov{};
   bool covValid = false;
+  PsfInterval95 interval95;  // exact family only
 };
 
 // The seed's per-profile fit of Eq. 7-10: width d, edge offset, levels.
@@ -76,7 +92,7 @@ PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::ve
 // gaussianSigmaPx > 0 (a camera model's gaussian_blur) the PSF is
 // disk * segment * pixel * that Gaussian, so r and l are defocus and motion alone.
 PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start,
-                         double gaussianSigmaPx = 0.0);
+                         double gaussianSigmaPx = 0.0, bool intervals = true);
 
 // A quick estimate of the exact PSF's largest support r + l + 0.71 px (pixel)
 // from the per-profile paper widths' second moments (the start of fitExactPsf),

@@ -191,6 +191,7 @@ Expected<PreparedSession> estimateStage(const InputSession& session, const Diagn
   EstimatorOptions eo;
   eo.expectedId = session.markerId;
   eo.saturationLevel = p.cam.fullScale;
+  eo.intervals = false;  // the fit starts from the estimates; their intervals are not needed
   // The estimates and the pixel selection, frame by frame on options.fit.threads
   // threads (each frame's dots from its own decoded ID; a frame of another
   // marker is rejected below); progress from the calling thread.

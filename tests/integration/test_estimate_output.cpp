@@ -99,6 +99,34 @@ TEST_F(EstimateOutput, EachOkFrameHasItsMtf50PerSideAndAlongAndAcrossTheMotion) 
   EXPECT_GT(checked, 5);
 }
 
+TEST_F(EstimateOutput, EachOkFrameHasItsIntervals) {
+  auto r = runBlurmatch({"estimate", session().string(), "--json", "-"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  int checked = 0;
+  for (const auto& f : j["frames"]) {
+    if (f["status"] != "ok") continue;
+    const auto& iv = f["psf"]["interval95"];
+    ASSERT_TRUE(iv.is_object()) << f.dump();
+    for (const char* k : {"r_px", "l_px"}) {
+      ASSERT_EQ(iv[k].size(), 2u);
+      EXPECT_LE(iv[k][0].get<double>(), f["psf"][k].get<double>() + 1e-9) << k;
+      EXPECT_GE(iv[k][1].get<double>(), f["psf"][k].get<double>() - 1e-9) << k;
+      EXPECT_GE(iv[k][0].get<double>(), 0.0) << k;
+    }
+    EXPECT_TRUE(iv["theta_rad"].is_null() == (iv["l_px"][0].get<double>() == 0.0)) << iv.dump();
+    EXPECT_TRUE(iv["method"]["l_px"] == "profile" || iv["method"]["l_px"] == "covariance");
+    ASSERT_TRUE(f["pose"]["interval95"].is_object());
+    for (int i = 0; i < 3; ++i) {
+      const auto& t = f["pose"]["interval95"]["tvec"][i];
+      EXPECT_LT(t[0].get<double>(), f["pose"]["tvec"][i].get<double>());
+      EXPECT_GT(t[1].get<double>(), f["pose"]["tvec"][i].get<double>());
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 5);
+}
+
 TEST_F(EstimateOutput, TheRotationIsContinuousAndGivenAsAQuaternion) {
   auto r = runBlurmatch({"estimate", session().string(), "--json", "-"});
   ASSERT_EQ(r.exitCode, 0) << r.err;

@@ -240,6 +240,53 @@ TEST(EstimateFrames, CornersAreBlurFreeAtLargeDefocus) {
   EXPECT_LT(rms, 0.05);
 }
 
+// The 95 % intervals (issue 21, item 2): at l = 0 the profile likelihood
+// reaches 0 and theta is undetermined; far from the bound the covariance's
+// +- 1.96 sd; over noise seeds they hold the truth about 95 % of the time.
+TEST(EstimateFrames, IntervalsReachZeroForNoMotionAndHoldTheTruth) {
+  Shot still;
+  still.r = 2.0, still.l = 0.0;
+  const FrameEstimate a = estimateFrame(render(still), nullptr, 0, EstimatorOptions{});
+  ASSERT_EQ(a.status, "ok") << a.message;
+  const auto& ia = a.psf.interval95;
+  ASSERT_TRUE(ia.valid);
+  EXPECT_TRUE(ia.lProfiled);
+  EXPECT_EQ(ia.l[0], 0.0) << "no motion is inside";
+  EXPECT_GT(ia.l[1], a.psf.lPx);
+  EXPECT_FALSE(ia.theta) << "theta is undetermined when l may be 0";
+  EXPECT_LE(ia.r[0], 2.0);
+  EXPECT_GE(ia.r[1], 2.0);
+
+  Shot moving;
+  moving.r = 2.0, moving.l = 3.0, moving.theta = 0.8;
+  const FrameEstimate b = estimateFrame(render(moving), nullptr, 0, EstimatorOptions{});
+  ASSERT_EQ(b.status, "ok") << b.message;
+  const auto& ib = b.psf.interval95;
+  ASSERT_TRUE(ib.valid);
+  EXPECT_FALSE(ib.lProfiled);
+  EXPECT_GT(ib.l[0], 2.0);
+  EXPECT_NEAR(ib.l[1] - ib.l[0], 2 * 1.96 * std::sqrt(b.psf.cov[1][1]), 1e-9);
+  ASSERT_TRUE(ib.theta);
+  EXPECT_LT((*ib.theta)[0], (*ib.theta)[1]);
+
+  EstimatorOptions off;
+  off.intervals = false;
+  EXPECT_FALSE(estimateFrame(render(moving), nullptr, 0, off).psf.interval95.valid);
+
+  // Small motion, near the bound: the truth inside in most of 20 noise draws.
+  int inside = 0, frames = 0;
+  for (uint64_t seed = 100; seed < 120; ++seed) {
+    Shot s;
+    s.r = 1.5, s.l = 0.5, s.theta = 0.3, s.seed = seed;
+    const FrameEstimate e = estimateFrame(render(s), nullptr, 0, EstimatorOptions{});
+    if (e.status != "ok" || !e.psf.interval95.valid) continue;
+    ++frames;
+    inside += e.psf.interval95.l[0] <= 0.5 && 0.5 <= e.psf.interval95.l[1];
+  }
+  EXPECT_EQ(frames, 20);
+  EXPECT_GE(inside, 16) << inside << " of " << frames;
+}
+
 TEST(EstimateFrames, BadInputGetsAStatus) {
   EstimatorOptions opt;
   EXPECT_EQ(estimateFrame(cv::Mat(), nullptr, 0, opt).status, "unreadable");
