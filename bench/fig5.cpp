@@ -192,6 +192,9 @@ struct Acc {
 int main() {
   blurmatch::estimation::routeThirdPartyLogging();  // Ceres' glog lines through BLURMATCH_LOG
   cv::setNumThreads(1);
+  struct {
+    int frames = 0, r = 0, l = 0, rvec = 0, tvec = 0, poseComponents = 0;
+  } cover;
   const auto cam = camera();
   const std::array<cv::Point3d, 4> obj = {cv::Point3d(-kSizeM / 2, kSizeM / 2, 0), {kSizeM / 2, kSizeM / 2, 0},
                                           {kSizeM / 2, -kSizeM / 2, 0}, {-kSizeM / 2, -kSizeM / 2, 0}};
@@ -301,6 +304,21 @@ int main() {
       const estimation::CameraModel cm{cam.fx, cam.fy, cam.cx, cam.cy, {}};
       const auto e = estimation::estimateFrame(img, &cm, kSizeM, opt);
       auto& ours = res[r]["ours"];
+      if (e.status == "ok" && e.psf.interval95.valid) {
+        const auto& iv = e.psf.interval95;
+        ++cover.frames;
+        cover.r += r >= iv.r[0] && r <= iv.r[1];
+        cover.l += iv.l[0] <= 0.0;  // the truth: no motion
+      }
+      if (e.status == "ok" && e.pose && e.pose->covValid) {
+        // rvec as the estimate writes it may be the other form of the same rotation: the truth's nearest.
+        for (int i = 0; i < 3; ++i) {
+          const double st = 1.96 * std::sqrt(e.pose->cov(i + 3, i + 3)), sr = 1.96 * std::sqrt(e.pose->cov(i, i));
+          cover.tvec += std::abs(e.pose->tvec[i] - f.tvec[i]) <= st;
+          cover.rvec += std::abs(e.pose->rvec[i] - f.rvec[i]) <= sr;
+          cover.poseComponents += 1;
+        }
+      }
       if (e.status == "ok" && e.pose) {
         ours.add(e.corners, truth);
         ours.distErrPct.push_back(100 * (cv::norm(e.pose->tvec) - kDistanceM) / kDistanceM);
@@ -336,6 +354,13 @@ int main() {
   apriltag_detector_destroy(td);
   tag36h11_destroy(tf);
 
+  std::cout << "### Coverage of our 95 % intervals over the " << cover.frames
+            << " frames (3 poses x 7 r; goal 90 to 98 %)\n\n"
+            << "r " << fmt(100.0 * cover.r / std::max(1, cover.frames), 1) << " %, l (truth 0) "
+            << fmt(100.0 * cover.l / std::max(1, cover.frames), 1) << " %, rvec components "
+            << fmt(100.0 * cover.rvec / std::max(1, cover.poseComponents), 1) << " %, tvec components "
+            << fmt(100.0 * cover.tvec / std::max(1, cover.poseComponents), 1) << " % (of " << cover.poseComponents
+            << ")\n\n";
   std::cout << "### Fig. 5: distance error (%) to the marker at 0.9 m (mean of 3 poses; goal |err| <= 0.1 %)\n\n"
                "| r (px) | ours (exact) | threshold mid-level | threshold 100 (ARToolKit default) |\n|---|---|---|---|\n";
   auto meanOf = [](const std::vector<double>& v) {

@@ -4,46 +4,20 @@
 // docs/tutorial-add-an-effect.md walks through this file and quotes its output.
 #include <iostream>
 
-#include "estimation/model/effect.h"
 #include "tests/support/diagnose_support.h"
+
+// The user's effect itself, the file a plugin is built from; compiled into this
+// test, where its registration function is called directly instead of by
+// --plugin's loader (test_plugin_out_of_tree.cpp builds it as a plugin).
+#include "examples/sensor_crosstalk_plugin/sensor_crosstalk.cpp"
 
 namespace blurmatch::tutorial {
 namespace {
 
-using estimation::model::EffectBase;
-using estimation::model::Tap;
-
-// A fraction of each pixel's charge moves to its right-hand neighbour:
-// out(u) = (1 - f) in(u) + f in(u - 1), in the linear signal after vignetting.
-class SensorCrosstalk : public EffectBase<SensorCrosstalk> {
- public:
-  std::string name() const override { return "sensor_crosstalk"; }
-  // Its description: a session-wide fraction between 0 and 0.5, neutral at 0,
-  // fitted from 0.05 (the registry adds it to the vocabulary).
-  blurmatch::vocab::EffectSpec spec() const override {
-    blurmatch::vocab::EffectSpec e;
-    e.name = name();
-    e.cause = "charge leaking to the right-hand neighbour pixel";
-    e.does = "charge leak to the right neighbour, fraction f";
-    e.scope = blurmatch::vocab::Scope::kSession;
-    blurmatch::vocab::Param f;
-    f.name = f.json = "fraction";
-    f.lower = 0.0, f.upper = 0.5, f.neutral = 0.0, f.step = 1e-5, f.start = 0.05;
-    e.params = {f};
-    return e;
-  }
-  // p[0] = fraction (0..0.5)
-  template <typename T>
-  bool tapsT(const T* p, std::vector<Tap<T>>& out) const {
-    out.push_back({0, 0, T(1.0) - p[0]});
-    out.push_back({-1, 0, p[0]});
-    return true;
-  }
-};
-
-BLURMATCH_REGISTER_EFFECT(SensorCrosstalk)
+const bool kRegistered = blurmatch_plugin_register();
 
 TEST(Plugin, CrosstalkIsUnexplainedUntilTheUsersEffectIsAdded) {
+  ASSERT_TRUE(kRegistered);
   testing::HiddenEffects fx;
   fx.crosstalk = 0.3;
   const auto session = testing::renderSession(fx, testing::defaultShots(1), 4100);

@@ -2,7 +2,8 @@
 // user does it: `cmake --install` puts blurmatch, the effect headers and the
 // CMake package in a prefix; a project outside the source tree builds the
 // tutorial's sensor_crosstalk as a shared library with find_package(blurmatch);
-// the installed blurmatch loads it with --plugin and fits it. A plugin built
+// the installed blurmatch loads it with --plugin and fits it. The plugin is
+// examples/sensor_crosstalk_plugin/, copied out of the tree. A plugin built
 // against another blurmatch, and a library that is no plugin, are refused with
 // a message saying why. docs/tutorial-add-an-effect.md walks through this file.
 #include <filesystem>
@@ -20,48 +21,6 @@ namespace {
 namespace fs = std::filesystem;
 using test::runProgram;
 using test::TempDir;
-
-// The plugin's one file (the tutorial's).
-constexpr const char* kPluginSource = R"(#include "estimation/model/plugin.h"
-
-using blurmatch::estimation::model::EffectBase;
-using blurmatch::estimation::model::Tap;
-
-// A fraction f of each pixel's charge moves to its right-hand neighbour.
-class SensorCrosstalk : public EffectBase<SensorCrosstalk> {
- public:
-  std::string name() const override { return "sensor_crosstalk"; }
-  blurmatch::vocab::EffectSpec spec() const override {
-    blurmatch::vocab::EffectSpec e;
-    e.name = name();
-    e.cause = "charge leaking to the right-hand neighbour pixel";
-    e.does = "charge leak to the right neighbour, fraction f";
-    e.scope = blurmatch::vocab::Scope::kSession;
-    blurmatch::vocab::Param f;
-    f.name = f.json = "fraction";
-    f.lower = 0.0, f.upper = 0.5, f.neutral = 0.0, f.step = 1e-5, f.start = 0.05;
-    e.params = {f};
-    return e;
-  }
-  // out(u) = (1 - f) in(u) + f in(u - 1)
-  template <typename T>
-  bool tapsT(const T* p, std::vector<Tap<T>>& out) const {
-    out.push_back({0, 0, T(1.0) - p[0]});
-    out.push_back({-1, 0, p[0]});
-    return true;
-  }
-};
-
-BLURMATCH_PLUGIN_EFFECT(SensorCrosstalk)
-)";
-
-constexpr const char* kPluginCmake = R"(cmake_minimum_required(VERSION 3.25)
-project(my_effect CXX)
-find_package(blurmatch REQUIRED)
-add_library(sensor_crosstalk MODULE sensor_crosstalk.cpp)
-target_link_libraries(sensor_crosstalk PRIVATE blurmatch::plugin)
-set_target_properties(sensor_crosstalk PROPERTIES PREFIX "")  # sensor_crosstalk.so
-)";
 
 // A library that says it was built against another blurmatch.
 constexpr const char* kOtherVersion = R"(extern "C" const char* blurmatch_plugin_built_against() { return "0.0.1/effect-abi-1"; }
@@ -98,9 +57,8 @@ TEST(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   ASSERT_TRUE(fs::exists(prefix / "lib/cmake/blurmatch/blurmatchConfig.cmake"));
   ASSERT_TRUE(fs::exists(prefix / "include/blurmatch/estimation/model/plugin.h"));
 
-  fs::create_directories(src);
-  test::writeText(src / "CMakeLists.txt", kPluginCmake);
-  test::writeText(src / "sensor_crosstalk.cpp", kPluginSource);
+  // The example as a user takes it: the folder copied out of the tree.
+  fs::copy(test::sourceDir() / "examples" / "sensor_crosstalk_plugin", src, fs::copy_options::recursive);
   must({"cmake", "-S", src.string(), "-B", build.string(), "-DCMAKE_BUILD_TYPE=Release",
         "-DCMAKE_PREFIX_PATH=" + prefix.string()});
   must({"cmake", "--build", build.string()});
