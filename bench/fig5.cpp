@@ -311,11 +311,18 @@ int main() {
         cover.l += iv.l[0] <= 0.0;  // the truth: no motion
       }
       if (e.status == "ok" && e.pose && e.pose->covValid) {
-        // rvec as the estimate writes it may be the other form of the same rotation: the truth's nearest.
+        // rvec as the estimate writes it may be the other form of the same rotation
+        // (angle - 2 pi about the same axis): the truth in the form nearest the estimate.
+        cv::Vec3d truthR(f.rvec[0], f.rvec[1], f.rvec[2]);
+        const double angle = cv::norm(truthR);
+        if (angle > 0) {
+          const cv::Vec3d other = truthR * ((angle - 2 * CV_PI) / angle);
+          if (cv::norm(other - e.pose->rvec) < cv::norm(truthR - e.pose->rvec)) truthR = other;
+        }
         for (int i = 0; i < 3; ++i) {
           const double st = 1.96 * std::sqrt(e.pose->cov(i + 3, i + 3)), sr = 1.96 * std::sqrt(e.pose->cov(i, i));
           cover.tvec += std::abs(e.pose->tvec[i] - f.tvec[i]) <= st;
-          cover.rvec += std::abs(e.pose->rvec[i] - f.rvec[i]) <= sr;
+          cover.rvec += std::abs(e.pose->rvec[i] - truthR[i]) <= sr;
           cover.poseComponents += 1;
         }
       }
