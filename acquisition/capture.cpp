@@ -161,6 +161,7 @@ class Runner {
   bool silenceWarned_ = false;
   void watchdog();
   LatencyAccumulator toArrival_, toCamera_;
+  std::vector<std::pair<int64_t, int64_t>> clockPairs_;  // (camera, host) of every ok frame
   bool reconnecting_ = false;
 };
 
@@ -274,6 +275,8 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
   r.status = dropped ? "dropped" : bufferStatusWord(m.bufferStatus);
   r.extra["frame_id"] = m.frameId;
   r.extra["system_timestamp_ns"] = m.systemTimestampNs;
+  if (!dropped && m.bufferStatus == BufferStatus::kOk && m.cameraTimestampNs > 0 && m.systemTimestampNs > 0)
+    clockPairs_.emplace_back(m.cameraTimestampNs, m.systemTimestampNs);
   if (m.exposureUs) r.extra["exposure_source"] = m.exposureFromChunk ? "chunk" : "feature";
   if (trigger_) {
     pullTriggers();
@@ -453,12 +456,44 @@ Expected<CaptureReport> Runner::run() {
   report_.triggersFired = trigger_ ? trigger_->edgesFired() : 0;
   report_.triggerToArrival = toArrival_.stats();
   report_.triggerToCameraTimestamp = toCamera_.stats();
+  report_.clock = fitClockMapping(clockPairs_);
   report_.elapsedS = elapsed();
   progress(true);
   return report_;
 }
 
 }  // namespace
+
+ClockMapping fitClockMapping(const std::vector<std::pair<int64_t, int64_t>>& pairs) {
+  ClockMapping m;
+  if (pairs.size() < 2) return m;
+  // Centred sums in double (nanoseconds since the first frame: exact to well
+  // under a nanosecond over days).
+  const int64_t c0 = pairs.front().first, h0 = pairs.front().second;
+  double sx = 0, sy = 0;
+  for (const auto& [c, h] : pairs) sx += static_cast<double>(c - c0), sy += static_cast<double>(h - h0);
+  const double n = static_cast<double>(pairs.size()), mx = sx / n, my = sy / n;
+  double sxx = 0, sxy = 0;
+  for (const auto& [c, h] : pairs) {
+    const double x = static_cast<double>(c - c0) - mx, y = static_cast<double>(h - h0) - my;
+    sxx += x * x, sxy += x * y;
+  }
+  if (!(sxx > 0)) return m;
+  m.rate = sxy / sxx;
+  m.camera0Ns = c0;
+  m.host0Ns = h0;
+  m.offsetNs = my - m.rate * mx;
+  double ss = 0, worst = 0;
+  for (const auto& [c, h] : pairs) {
+    const double predicted = m.offsetNs + m.rate * static_cast<double>(c - c0);
+    const double r = static_cast<double>(h - h0) - predicted;
+    ss += r * r, worst = std::max(worst, std::abs(r));
+  }
+  m.frames = static_cast<int64_t>(pairs.size());
+  m.residualRmsUs = std::sqrt(ss / n) / 1e3;
+  m.residualMaxUs = worst / 1e3;
+  return m;
+}
 
 nlohmann::json CaptureReport::toJson() const {
   nlohmann::json j;
@@ -477,6 +512,16 @@ nlohmann::json CaptureReport::toJson() const {
   j["triggers"] = {{"fired", triggersFired}, {"matched", triggersMatched}, {"untriggered_frames", untriggeredFrames}};
   j["latency"] = {{"trigger_to_arrival", latencyJson(triggerToArrival)},
                   {"trigger_to_camera_timestamp", latencyJson(triggerToCameraTimestamp)}};
+  if (clock.frames > 0)
+    j["clock_mapping"] = {{"frames", clock.frames},
+                          {"camera0_ns", clock.camera0Ns},
+                          {"host_at_camera0_ns", clock.hostAtCamera0Ns()},
+                          {"host_ns_per_camera_ns", clock.rate},
+                          {"drift_ppm", clock.driftPpm()},
+                          {"residual_rms_us", clock.residualRmsUs},
+                          {"residual_max_us", clock.residualMaxUs}};
+  else
+    j["clock_mapping"] = nullptr;
   j["discarded_after_stop"] = discardedAfterStop;
   j["reconnects"] = reconnects;
   j["elapsed_s"] = elapsedS;

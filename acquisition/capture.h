@@ -10,6 +10,7 @@
 // "missing", a frame that came incomplete a line with its buffer status.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -72,6 +73,24 @@ struct LatencyStats {
   double meanUs = 0, stddevUs = 0, minUs = 0, maxUs = 0;
 };
 
+// The camera's clock against the host's over a session (issue 19, item 6):
+// host = offset + rate (camera - camera0), fitted by least squares over every
+// frame with both timestamps. The host's time is the frame's arrival, so the
+// residual is the transfer's jitter plus any clock wander; drift_ppm is the
+// camera clock's rate error against the host's.
+struct ClockMapping {
+  int64_t frames = 0;
+  int64_t camera0Ns = 0;     // the first frame's camera timestamp (the fit's origin)
+  int64_t host0Ns = 0;       // the first frame's host timestamp
+  double offsetNs = 0;       // host time at camera0, from host0 (ns; the fitted line, not the first frame)
+  int64_t hostAtCamera0Ns() const { return host0Ns + static_cast<int64_t>(std::llround(offsetNs)); }
+  double rate = 1;           // host ns per camera ns
+  double residualRmsUs = 0, residualMaxUs = 0;
+  double driftPpm() const { return (rate - 1.0) * 1e6; }
+};
+// Fits the mapping; frames < 2 (or every camera timestamp equal) leaves frames = 0.
+ClockMapping fitClockMapping(const std::vector<std::pair<int64_t, int64_t>>& cameraHostNs);
+
 struct CaptureReport {
   int64_t lines = 0, ok = 0, incomplete = 0, missing = 0, dropped = 0, otherStatus = 0;
   int64_t triggersFired = 0, triggersMatched = 0;
@@ -84,6 +103,7 @@ struct CaptureReport {
   // (start of exposure) where the camera's clock is the host's (fake cameras,
   // PTP-synchronised ones), else count 0.
   LatencyStats triggerToArrival, triggerToCameraTimestamp;
+  ClockMapping clock;  // the camera's clock mapped to the host's
   bool stoppedByUser = false;
   Status cameraError;  // the camera was lost (and not reopened)
   Status writeError;   // the disk refused a frame (full disk): the capture stopped there

@@ -190,6 +190,16 @@ void printText(std::ostream& out, const session::SessionReader& reader, const Se
     row("time span", s.frameCount ? "no timestamps" : "-");
   }
 
+  // The camera's clock against the host's, as the capture fitted it (stream_stats.clock_mapping).
+  if (info.extra.contains("stream_stats") && info.extra["stream_stats"].is_object() &&
+      info.extra["stream_stats"].contains("clock_mapping") && info.extra["stream_stats"]["clock_mapping"].is_object()) {
+    const auto& c = info.extra["stream_stats"]["clock_mapping"];
+    auto get = [&](const char* k) { return c.contains(k) && c[k].is_number() ? c[k].get<double>() : std::nan(""); };
+    row("clock", "camera drift " + num(get("drift_ppm"), 2) + " ppm against the host's, arrival residual " +
+                            num(get("residual_rms_us"), 1) + " us rms (max " + num(get("residual_max_us"), 1) +
+                            " us) over " + num(get("frames"), 0) + " frames");
+  }
+
   if (reader.hasTruth())
     row("truth", std::to_string(s.truthLines) + (s.truthLines == 1 ? " line" : " lines") + " (simulated session)");
   else

@@ -42,6 +42,13 @@ TEST(CaptureCli, RecordsTheStockFakeCamera) {
   EXPECT_FALSE(s->info().camera.intrinsics);
   ASSERT_TRUE(s->info().extra.contains("stream_stats"));
   EXPECT_GE(s->info().extra["stream_stats"]["completed"].get<int64_t>(), 50);
+  // The camera's clock mapped to the host's: the fake camera stamps with the
+  // host's clock, so the drift is ~0 and the residual the loopback's jitter.
+  const auto& clock = s->info().extra["stream_stats"]["clock_mapping"];
+  ASSERT_TRUE(clock.is_object()) << s->info().extra["stream_stats"].dump();
+  EXPECT_GE(clock["frames"].get<int64_t>(), 40);
+  EXPECT_LT(std::abs(clock["drift_ppm"].get<double>()), 1000.0);
+  EXPECT_LT(clock["residual_rms_us"].get<double>(), 20000.0);
   ASSERT_EQ(s->frames().size(), 50u);
   for (size_t i = 0; i < 50; ++i) {
     const auto& f = s->frames()[i];
