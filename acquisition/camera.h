@@ -101,6 +101,10 @@ struct CameraSettings {
   std::string triggerSource;
   std::string triggerActivation;
   bool chunkExposure = false;  // frames carry ChunkExposureTime
+  // IEEE 1588 (PTP) where the camera has it (GevIEEE1588 / PtpEnable, and the
+  // port's state, e.g. "Slave"): its timestamps are then the grandmaster's time.
+  std::optional<bool> ptpEnabled;
+  std::string ptpStatus;
 };
 
 struct ConfigureResult {

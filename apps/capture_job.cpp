@@ -107,6 +107,9 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
   readBack["exposure_us"] = settings.exposureUs ? nlohmann::json(*settings.exposureUs) : nlohmann::json();
   readBack["gain_db"] = settings.gainDb ? nlohmann::json(*settings.gainDb) : nlohmann::json();
   readBack["frame_rate_hz"] = settings.frameRateHz ? nlohmann::json(*settings.frameRateHz) : nlohmann::json();
+  // PTP where the camera has it; null where it has no such feature.
+  readBack["ptp"] = settings.ptpEnabled ? nlohmann::json{{"enabled", *settings.ptpEnabled}, {"status", settings.ptpStatus}}
+                                        : nlohmann::json();
   info.extra["acquisition"]["read_back"] = readBack;
   job.options.cameraFrameRateHz = settings.frameRateHz.value_or(0.0);
 

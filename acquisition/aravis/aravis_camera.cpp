@@ -153,6 +153,9 @@ Expected<CameraSettings> AravisCamera::settings() {
   s.triggerSource = f.getEnum("TriggerSource").value_or("");
   s.triggerActivation = f.getEnum("TriggerActivation").value_or("");
   s.chunkExposure = chunkParser_ != nullptr;
+  s.ptpEnabled = f.getBool("PtpEnable");
+  if (!s.ptpEnabled) s.ptpEnabled = f.getBool("GevIEEE1588");
+  s.ptpStatus = f.getEnum("PtpStatus").value_or(f.getEnum("GevIEEE1588Status").value_or(""));
   if (s.width <= 0 || s.height <= 0) return deviceError("camera " + identity_.deviceId + " reports no Width/Height");
   return s;
 }

@@ -137,4 +137,15 @@ std::optional<std::string> FeatureSetter::getEnum(const char* feature) {
   return v ? std::string(v) : std::string();
 }
 
+std::optional<bool> FeatureSetter::getBool(const char* feature) {
+  if (!has(feature)) return std::nullopt;
+  GError* error = nullptr;
+  const gboolean v = arv_device_get_boolean_feature_value(device_, feature, &error);
+  if (error) {
+    g_error_free(error);
+    return std::nullopt;
+  }
+  return v != FALSE;
+}
+
 }  // namespace blurmatch::acquisition::aravis

@@ -33,6 +33,7 @@ class FeatureSetter {
   std::optional<long long> getInteger(const char* feature);
   std::optional<double> getFloat(const char* feature);
   std::optional<std::string> getEnum(const char* feature);
+  std::optional<bool> getBool(const char* feature);
 
   std::vector<std::string>& adjustments() { return adjustments_; }
 
