@@ -23,6 +23,7 @@ inline constexpr size_t kPngBytes = 512 * kMiB;           // one frame's PNG fil
 // Parsed documents.
 inline constexpr int kMaxNesting = 64;                    // arrays/objects (JSON), sequences/maps (YAML)
 inline constexpr int64_t kMaxYamlNodes = 1'000'000;       // nodes of a YAML file with its aliases expanded
+inline constexpr int64_t kMaxYamlAliasNodes = 100'000;    // of those, the nodes that aliases (*name) bring in
 
 // An OBJ drawn by composite: every sample of every pixel meets every triangle.
 inline constexpr int kMaxObjTriangles = 1024;

@@ -124,6 +124,13 @@ class YamlChecker : public YAML::EventHandler {
         throw YamlRefusal{mark.line + 1, "an alias (*name) inside the node its anchor (&name) names: a cycle"};
     auto it = anchorSize_.find(anchor);
     int64_t size = it == anchorSize_.end() ? 1 : it->second;
+    // What aliases bring in has its own, smaller budget: no configuration needs
+    // many, and a million nodes of them take seconds to build (fuzz_scene found it).
+    aliasNodes_ = std::min<int64_t>(aliasNodes_ + size, limits::kMaxYamlAliasNodes + 1);
+    if (aliasNodes_ > limits::kMaxYamlAliasNodes)
+      throw YamlRefusal{mark.line + 1, "its aliases (*name) expand to more than " +
+                                           std::to_string(limits::kMaxYamlAliasNodes) +
+                                           " nodes; refused before they are expanded"};
     child(mark, size, nullptr);
   }
   void OnScalar(const YAML::Mark& mark, const std::string&, YAML::anchor_t anchor, const std::string& value) override {
@@ -194,7 +201,8 @@ class YamlChecker : public YAML::EventHandler {
 
   std::vector<Level> levels_;
   std::map<YAML::anchor_t, int64_t> anchorSize_;
-  int64_t total_ = 0;  // nodes so far, aliases expanded
+  int64_t total_ = 0;       // nodes so far, aliases expanded
+  int64_t aliasNodes_ = 0;  // of those, the nodes aliases brought in
   int documents_ = 0;
 };
 

@@ -300,7 +300,7 @@ TEST_F(HostileInput, YamlBombsDocumentsAndEmptyScenesAreRefusedAtOnce) {
     bomb += "]\n";
   }
   const std::vector<std::pair<std::string, std::string>> cases = {
-      {bomb + "frames: [*a8]\n", "nodes (aliases: *name); refused before it is expanded"},
+      {bomb + "frames: [*a8]\n", "its aliases (*name) expand to more than 100000 nodes; refused before they are expanded"},
       {std::string(kScene) + "---\nname: second\n", "line 8: a second YAML document"},
       {"", "the file is empty"},
       {"# only a comment\n", "the file is empty"},
@@ -322,7 +322,7 @@ TEST_F(HostileInput, YamlBombsDocumentsAndEmptyScenesAreRefusedAtOnce) {
   writeText(tmp_ / "rig.yaml", bomb);
   auto r = bounded({"config", "check", (tmp_ / "rig.yaml").string()});
   EXPECT_EQ(r.exitCode, 2);
-  EXPECT_CONTAINS(r.err, "refused before it is expanded");
+  EXPECT_CONTAINS(r.err, "refused before they are expanded");
 }
 
 TEST_F(HostileInput, ConfigCheckReadsTheCalibrationItNames) {

@@ -91,8 +91,25 @@ TEST(StrictYaml, AliasesAreCountedExpandedBeforeAnythingIsExpanded) {
   const auto start = std::chrono::steady_clock::now();
   Status s = checkYamlText(bomb, "bomb.yaml");
   EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
-  EXPECT_CONTAINS(s.message(), "bomb.yaml line 6: expands to more than 1000000 nodes");
+  EXPECT_CONTAINS(s.message(), "bomb.yaml line 5: its aliases (*name) expand to more than 100000 nodes");
   EXPECT_FALSE(loadYamlStrict(bomb, "bomb.yaml"));
+  // Without aliases, the whole file's budget: a million nodes.
+  std::string big = "list: [";
+  for (int i = 0; i < 1'000'001; ++i) big += i ? ",x" : "x";
+  big += "]\n";
+  EXPECT_CONTAINS(checkYamlText(big, "big.yaml").message(), "big.yaml line 1: expands to more than 1000000 nodes");
+}
+
+// Found by fuzz_scene (a long run): six levels of ten aliases, a million nodes
+// within the file's budget, took over 10 s to build under the sanitizers. The
+// aliases' own budget refuses it at once.
+TEST(StrictYaml, AMillionNodesOfAliasesAreRefusedAtOnce) {
+  const std::string corpus = test::readText(test::sourceDir() / "fuzz/corpus/scene/regression_alias_million");
+  ASSERT_FALSE(corpus.empty());
+  const auto start = std::chrono::steady_clock::now();
+  const Status s = checkYamlText(corpus, "scene.yaml");
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(1));
+  EXPECT_CONTAINS(s.message(), "aliases (*name) expand to more than 100000 nodes");
 }
 
 // Found by fuzz_scene: a node that holds an alias of itself is a cycle yaml-cpp
@@ -194,6 +211,8 @@ TEST(InputLimitsDoc, StatesTheLimitsTheCodeHolds) {
   EXPECT_CONTAINS(doc, std::to_string(limits::kMaxNesting) + " levels");
   EXPECT_CONTAINS(doc, "1,000,000 nodes");
   EXPECT_EQ(limits::kMaxYamlNodes, 1'000'000);
+  EXPECT_CONTAINS(doc, "more than 100,000 nodes");
+  EXPECT_EQ(limits::kMaxYamlAliasNodes, 100'000);
   EXPECT_CONTAINS(doc, std::to_string(limits::kRenderMemoryBytes >> 30) + " GiB planned a frame");
 }
 
