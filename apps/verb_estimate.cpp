@@ -196,7 +196,7 @@ class EstimateVerb : public Verb {
     cmd.add_option("--csv", csvOut_, "Write one CSV line per frame to this file ('-' for stdout)");
     cmd.add_option("--model", modelPath_,
                    "A camera model (`diagnose --save-model`): linearise the response, divide out the vignetting, "
-                   "add the extra Gaussian to the PSF and use its distortion for the pose");
+                   "add the extra Gaussian to the PSF and fit edges, sides and pose through its lens");
     cmd.add_option("--directions", directions_, "Profiles across the circular edge (default 64)")->check(CLI::Range(8, 4096));
     cmd.add_option("--jobs", jobs_, "Frames estimated at once, each on one thread (default: the cores); the output "
                                     "order is the session's")
@@ -205,7 +205,9 @@ class EstimateVerb : public Verb {
         "Runs processes A-C on every frame whose capture status is ok: marker detection, edge\n"
         "profiles and the PSF fit, blur-free corners and (with intrinsics) the pose. Frames that\n"
         "cannot be estimated get a status and a message; the command still exits 0. If the\n"
-        "session has truth.jsonl, a short accuracy summary is printed.\n"
+        "session has truth.jsonl, a short accuracy summary is printed. Through a distorting lens (the\n"
+        "calibration's or the model's) edges and sides are fitted in undistorted geometry. Per frame:\n"
+        "r, l, theta with covariance and 95 % intervals, MTF50, corners, pose (docs/estimation.md).\n"
         "Example: blurmatch estimate S --json S-estimate.json --csv S-estimate.csv\n"
         "         blurmatch estimate S --model camera.yaml --json S-estimate.json");
   }
