@@ -7,6 +7,8 @@
 
 #include <opencv2/core.hpp>
 
+#include "config/lens_distortion.h"
+
 namespace blurmatch::render {
 
 // Pinhole intrinsics in pixels, pixel centres at integer coordinates
@@ -17,11 +19,7 @@ struct RenderCamera {
   double fx = 0, fy = 0, cx = 0, cy = 0;
   std::array<double, 5> distortion{};  // all zeros: none
 
-  bool hasDistortion() const {
-    for (double d : distortion)
-      if (d != 0.0) return true;
-    return false;
-  }
+  bool hasDistortion() const { return lens::any(distortion); }
 };
 
 // The marker in the camera frame (OpenCV conventions: x right, y down, z forward).

@@ -9,6 +9,7 @@
 
 #include "config/effect_vocabulary.h"
 #include "config/files.h"
+#include "config/lens_distortion.h"
 #include "config/limits.h"
 #include "config/strict_parse.h"
 
@@ -180,11 +181,7 @@ std::optional<double> CameraModelFile::value(const std::string& effect, const st
   return (*v)[static_cast<size_t>(k)];
 }
 
-bool CameraModelFile::hasDistortion() const {
-  for (double d : distortion)
-    if (d != 0.0) return true;
-  return false;
-}
+bool CameraModelFile::hasDistortion() const { return lens::any(distortion); }
 
 Status writeCameraModel(const std::string& path, const CameraModelFile& m) {
   std::ostringstream o;

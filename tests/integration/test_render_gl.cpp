@@ -45,6 +45,18 @@ class RenderGl : public ::testing::Test {
 std::unique_ptr<GlCompositor> RenderGl::gl_;
 std::string RenderGl::skipReason_;
 
+// The GL layer against the CPU one: something drawn, the same coverage, and
+// the premultiplied level within 1 DN.
+void expectSameLayer(const cv::Mat& cpu, const cv::Mat& gl) {
+  std::vector<cv::Mat> a, b;
+  cv::split(cpu, a);
+  cv::split(gl, b);
+  const double alphaSum = cv::sum(a[1])[0];
+  EXPECT_GT(alphaSum, 1000.0);
+  EXPECT_NEAR(cv::sum(b[1])[0], alphaSum, 1e-3 * alphaSum);  // same coverage
+  EXPECT_LE(cv::norm(a[0], b[0], cv::NORM_INF), 1.0);       // premultiplied level, DN
+}
+
 struct Case {
   const char* object;
   PsfKind kind;
@@ -66,13 +78,7 @@ TEST_F(RenderGl, LayerAndCompositeMatchTheCpuPathToOneDn) {
     auto gl = gl_->renderLayer(*prepared, kCam, 4, *kernel);
     ASSERT_TRUE(gl.hasValue()) << gl.status().message();
     ASSERT_EQ(gl->size(), cpu.size());
-    std::vector<cv::Mat> a, b;
-    cv::split(cpu, a);
-    cv::split(*gl, b);
-    const double alphaSum = cv::sum(a[1])[0];
-    EXPECT_GT(alphaSum, 1000.0);
-    EXPECT_NEAR(cv::sum(b[1])[0], alphaSum, 1e-3 * alphaSum);  // same coverage
-    EXPECT_LE(cv::norm(a[0], b[0], cv::NORM_INF), 1.0);       // premultiplied level, DN
+    expectSameLayer(cpu, *gl);
 
     // The whole composite, quantised.
     cv::Mat frame(kCam.height, kCam.width, CV_8UC1);
@@ -110,13 +116,7 @@ TEST_F(RenderGl, ThroughALensTheLayerMatchesTheCpuPath) {
     auto gl = gl_->renderLayer(*prepared, lens, 4, *kernel);
     ASSERT_TRUE(gl.hasValue()) << gl.status().message();
     ASSERT_EQ(gl->size(), cpu.size());
-    std::vector<cv::Mat> a, b;
-    cv::split(cpu, a);
-    cv::split(*gl, b);
-    const double alphaSum = cv::sum(a[1])[0];
-    EXPECT_GT(alphaSum, 1000.0);
-    EXPECT_NEAR(cv::sum(b[1])[0], alphaSum, 1e-3 * alphaSum);
-    EXPECT_LE(cv::norm(a[0], b[0], cv::NORM_INF), 1.0);
+    expectSameLayer(cpu, *gl);
   }
 }
 
