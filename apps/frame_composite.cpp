@@ -126,8 +126,10 @@ Expected<std::string> useModelFile(const std::string& path, const session::Sessi
   return used;
 }
 
-FrameComposite compositeOneFrame(const FrameCompositor& setup, const cv::Mat& image, int64_t index,
-                                 const FrameFacts* given) {
+namespace {
+
+FrameComposite compositeOneFrameOrThrow(const FrameCompositor& setup, const cv::Mat& image, int64_t index,
+                                        const FrameFacts* given) {
   FrameComposite out;
   out.image = image;
   out.facts = given ? *given
@@ -165,6 +167,23 @@ FrameComposite compositeOneFrame(const FrameCompositor& setup, const cv::Mat& im
   }
   out.image = result->image;
   return out;
+}
+
+}  // namespace
+
+// An exception while drawing (OpenCV, the GL driver's allocations) is this
+// frame's failure: it is copied through with the reason, and the session goes on.
+FrameComposite compositeOneFrame(const FrameCompositor& setup, const cv::Mat& image, int64_t index,
+                                 const FrameFacts* given) {
+  try {
+    return compositeOneFrameOrThrow(setup, image, index, given);
+  } catch (...) {
+    FrameComposite out;
+    out.image = image;
+    if (given) out.facts = *given;
+    out.why = statusFromCurrentException("drawing the object").message();
+    return out;
+  }
 }
 
 }  // namespace blurmatch::app

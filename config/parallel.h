@@ -9,13 +9,18 @@
 //
 // Indices are taken in increasing order as threads free up (the work is
 // balanced, not split in fixed shares); f must be safe to call concurrently
-// for different indices. An exception thrown by f ends the program, as from
-// any std::thread: callers turn failures into values inside f.
+// for different indices. An exception thrown by f (std::bad_alloc, an OpenCV
+// error) never ends the program: no index is started after it, the threads are
+// joined, and the first one is rethrown on the caller, where the verb turns it
+// into a Status (callers that want a value per index catch inside f, as
+// statusFromExceptions in config/status.h does).
 #pragma once
 
 #include <algorithm>
 #include <atomic>
 #include <cstddef>
+#include <exception>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -27,11 +32,20 @@ namespace blurmatch {
 template <typename F, typename P>
 void parallelFor(size_t n, int threads, F&& f, P&& onCaller) {
   std::atomic<size_t> next{0}, finished{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr first;
+  std::mutex firstMutex;
   auto work = [&](bool caller) {
-    for (size_t i; (i = next++) < n;) {
-      f(i);
-      const size_t done = ++finished;
-      if (caller) onCaller(done);
+    try {
+      for (size_t i; !failed && (i = next++) < n;) {
+        f(i);
+        const size_t done = ++finished;
+        if (caller) onCaller(done);
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(firstMutex);
+      if (!first) first = std::current_exception();
+      failed = true;
     }
   };
   const size_t helpers = static_cast<size_t>(std::max(1, threads)) - 1;
@@ -40,6 +54,7 @@ void parallelFor(size_t n, int threads, F&& f, P&& onCaller) {
   for (size_t t = 0; t < helpers && t + 1 < n; ++t) pool.emplace_back(work, false);
   work(true);
   for (auto& t : pool) t.join();
+  if (first) std::rethrow_exception(first);
 }
 
 template <typename F>

@@ -1,5 +1,8 @@
 #include "config/status.h"
 
+#include <exception>
+#include <new>
+
 namespace blurmatch {
 
 std::string_view statusCodeName(StatusCode code) {
@@ -20,6 +23,19 @@ std::string_view statusCodeName(StatusCode code) {
 Status Status::withContext(std::string_view context) const {
   if (isOk()) return *this;
   return Status(code_, std::string(context) + ": " + message_);
+}
+
+Status statusFromCurrentException(std::string_view context) {
+  const std::string prefix = context.empty() ? std::string() : std::string(context) + ": ";
+  try {
+    throw;
+  } catch (const std::bad_alloc&) {
+    return internalError(prefix + "out of memory");
+  } catch (const std::exception& e) {
+    return internalError(prefix + "internal error: " + e.what());
+  } catch (...) {
+    return internalError(prefix + "internal error: an exception of unknown type");
+  }
 }
 
 std::string Status::toString() const {

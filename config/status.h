@@ -63,6 +63,24 @@ inline Status unavailable(std::string msg) { return {StatusCode::kUnavailable, s
 inline Status deviceError(std::string msg) { return {StatusCode::kDeviceError, std::move(msg)}; }
 inline Status internalError(std::string msg) { return {StatusCode::kInternal, std::move(msg)}; }
 
+// The exception in flight (call it only inside `catch (...)`) as a Status whose
+// message starts with `context`: std::bad_alloc is "out of memory", a vendor
+// exception (OpenCV, nlohmann, yaml-cpp: all std::exception) its what(). The
+// last line of defence where work that is not ours runs: per frame, so that one
+// frame's failure is that frame's status and the session goes on.
+Status statusFromCurrentException(std::string_view context);
+
+// f() (returning Status or Expected<T>), with any exception it throws turned into
+// statusFromCurrentException(context).
+template <typename F>
+auto statusFromExceptions(std::string_view context, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (...) {
+    return statusFromCurrentException(context);
+  }
+}
+
 // A value or the Status that says why there is none (std::expected is C++23).
 template <typename T>
 class [[nodiscard]] Expected {

@@ -135,7 +135,9 @@ Status writeSimulatedSession(const Scene& scene, const fs::path& out, const Simu
     const int n = std::min(jobs, total - start);
     std::vector<Expected<cv::Mat>> images(static_cast<size_t>(n), Expected<cv::Mat>(internalError("not rendered")));
     parallelFor(static_cast<size_t>(n), n, [&](size_t k) {
-      images[k] = renderFrameImage(scene, scene.frames[static_cast<size_t>(start) + k], options.noise);
+      const FrameSpec& f = scene.frames[static_cast<size_t>(start) + k];
+      images[k] = statusFromExceptions("frame " + std::to_string(f.index),
+                                       [&] { return renderFrameImage(scene, f, options.noise); });
     });
     for (int k = 0; k < n; ++k) {
       const FrameSpec& f = scene.frames[static_cast<size_t>(start + k)];

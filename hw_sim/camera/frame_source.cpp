@@ -21,7 +21,9 @@ Expected<cv::Mat> SceneFrameSource::render(int index, double exposureUs) {
   FrameSpec frame = scene_.frames[static_cast<size_t>(index)];
   frame.lPx *= exposureUs / frame.exposureUs;
   frame.exposureUs = exposureUs;
-  return renderFrameImage(scene_, frame, noise_);
+  // Runs on the camera engine's thread: an exception there would end the process.
+  return statusFromExceptions("rendering frame " + std::to_string(frame.index),
+                              [&] { return renderFrameImage(scene_, frame, noise_); });
 }
 
 std::string PatternFrameSource::describe() const {

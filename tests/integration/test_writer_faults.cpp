@@ -112,7 +112,7 @@ TEST_F(WriterFaults, EstimateOnAFullDiskWritesNoPartialFile) {
   EXPECT_NE(r.err.find("est-full"), std::string::npos) << r.err;
   for (const auto& f : {json, csv})
     if (fs::exists(f)) EXPECT_LE(fs::file_size(f), 4000u);  // only what fitted whole
-  if (fs::exists(json)) EXPECT_NO_THROW((void)nlohmann::json::parse(test::readText(json)));
+  if (fs::exists(json)) EXPECT_NO_THROW({ const auto parsed = nlohmann::json::parse(test::readText(json)); (void)parsed; });
   expectNoTemporaries(dir_->path());
 }
 
@@ -158,7 +158,7 @@ TEST_F(WriterFaults, DiagnoseOnAFullDiskWritesNoPartialReportJsonOrModel) {
   auto r = withFullDisk(20000, {"diagnose", session().string(), "--no-candidates", "--json", json.string(),
                                 "--save-model", model.string(), "--report", report.string()});
   EXPECT_EQ(r.exitCode, 1) << r.err;
-  if (fs::exists(json)) EXPECT_NO_THROW((void)nlohmann::json::parse(test::readText(json)));
+  if (fs::exists(json)) EXPECT_NO_THROW({ const auto parsed = nlohmann::json::parse(test::readText(json)); (void)parsed; });
   if (fs::exists(model)) EXPECT_TRUE(session::readCameraModel(model.string()).hasValue());
   if (fs::exists(report / "index.html")) EXPECT_NE(test::readText(report / "index.html").find("</html>"), std::string::npos);
   EXPECT_FALSE(fs::exists(report / "index.html")) << "the report is larger than the limit: it cannot be whole";
@@ -171,7 +171,7 @@ TEST_F(WriterFaults, DiagnoseStoppedBySigtermLeavesNothingOrWholeFiles) {
     const fs::path model = tmp("diag-signal-" + std::to_string(sig) + ".yaml");
     (void)interrupted({"diagnose", session().string(), "--json", json.string(), "--save-model", model.string()}, sig,
                       [] { return true; }, std::chrono::milliseconds(300));
-    if (fs::exists(json)) EXPECT_NO_THROW((void)nlohmann::json::parse(test::readText(json)));
+    if (fs::exists(json)) EXPECT_NO_THROW({ const auto parsed = nlohmann::json::parse(test::readText(json)); (void)parsed; });
     if (fs::exists(model)) EXPECT_TRUE(session::readCameraModel(model.string()).hasValue());
   }
   expectNoTemporaries(dir_->path());

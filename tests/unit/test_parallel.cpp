@@ -2,6 +2,10 @@
 // thread count; the caller's callback on the caller's thread, with a count
 // that only grows and ends at n.
 #include <atomic>
+#include <chrono>
+#include <new>
+#include <stdexcept>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -39,6 +43,26 @@ TEST(ParallelFor, TheCallersCallbackRunsOnTheCallerWithAGrowingCount) {
       });
   EXPECT_TRUE(growing);
   EXPECT_GT(otherThreads.load(), 0) << "the work was shared";
+}
+
+// An exception on a helper thread would end the process (std::terminate); it is
+// carried to the caller instead, after every thread has stopped.
+TEST(ParallelFor, AnExceptionOnAnyThreadReachesTheCallerAndStopsTheWork) {
+  std::atomic<int> ran{0};
+  const auto caller = std::this_thread::get_id();
+  bool threwOnHelper = false;
+  try {
+    parallelFor(1000, 4, [&](size_t i) {
+      ++ran;
+      if (i >= 20 && std::this_thread::get_id() != caller) throw std::runtime_error("helper failed at " + std::to_string(i));
+      std::this_thread::sleep_for(std::chrono::microseconds(20));
+    });
+  } catch (const std::runtime_error& e) {
+    threwOnHelper = std::string(e.what()).find("helper failed") == 0;
+  }
+  EXPECT_TRUE(threwOnHelper);
+  EXPECT_LT(ran.load(), 1000) << "no index is started after the failure (but those in flight)";
+  EXPECT_THROW(parallelFor(3, 1, [](size_t i) { if (i == 1) throw std::bad_alloc(); }), std::bad_alloc);
 }
 
 }  // namespace

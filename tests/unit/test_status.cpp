@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <new>
+#include <stdexcept>
+
 #include "config/log.h"
 
 namespace blurmatch {
@@ -50,6 +53,20 @@ TEST(Logging, LevelsPerCategoryFromASpec) {
   EXPECT_FALSE(logEnabled(LogCategory::kApp, LogLevel::kError));
   configureLogging("warn");
   EXPECT_TRUE(logEnabled(LogCategory::kApp, LogLevel::kWarn));
+}
+
+TEST(Status, ExceptionsBecomeAStatusNamingTheirContext) {
+  Status oom = statusFromExceptions("frame 7", []() -> Status { throw std::bad_alloc(); });
+  EXPECT_EQ(oom.code(), StatusCode::kInternal);
+  EXPECT_EQ(oom.message(), "frame 7: out of memory");
+  Expected<int> vendor = statusFromExceptions("reading x.png", []() -> Expected<int> { throw std::out_of_range("1e400"); });
+  ASSERT_FALSE(vendor);
+  EXPECT_EQ(vendor.status().message(), "reading x.png: internal error: 1e400");
+  Expected<int> fine = statusFromExceptions("unused", []() -> Expected<int> { return 3; });
+  ASSERT_TRUE(fine);
+  EXPECT_EQ(*fine, 3);
+  Status odd = statusFromExceptions("", []() -> Status { throw 42; });
+  EXPECT_EQ(odd.message(), "internal error: an exception of unknown type");
 }
 
 }  // namespace
