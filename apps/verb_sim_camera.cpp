@@ -22,7 +22,8 @@ class SimCameraVerb : public Verb {
   int order() const override { return 25; }
   void configure(CLI::App& cmd) override {
     cmd.description(
-        "Serves a GigE Vision camera through Aravis' fake camera with blurmatch's GenICam XML (ExposureTime,\n"
+        "Serves a GigE Vision camera (GVCP and GVSP written in hw_sim, with packet resend and chunk data:\n"
+        "ChunkExposureTime, ChunkTimestamp, ChunkFrameID, ChunkGain) with blurmatch's GenICam XML (ExposureTime,\n"
         "Gain, TriggerSource Line1/Software, ...). Its frames are a hw_sim scene rendered once per exposure\n"
         "and cached (exposure changes the motion blur), or a cheap test pattern (--pattern WxH). Line1 is\n"
         "the simulated GPIO wire: the rig's `trigger.backend: sim` fires it. Runs until Ctrl-C / SIGTERM.\n"
@@ -33,8 +34,16 @@ class SimCameraVerb : public Verb {
     cmd.add_option("--pattern", pattern_, "Serve a WxH test pattern instead of a scene, e.g. 1024x768");
     cmd.add_option("--address", options_.address, "IPv4 address to serve on")->capture_default_str();
     cmd.add_option("--serial", options_.serial, "Serial number (device ID Blurmatch-SimCam-SERIAL)")->capture_default_str();
-    cmd.add_option("--trigger-poll-hz", options_.triggerPollHz, "How often the engine looks for a trigger, 200..20000 Hz (a trigger waits at most one period; faster polls stall Aravis' engine more often)")->capture_default_str();
-    cmd.add_option("--lost-packets", options_.lostPacketRatio, "Ratio of GVSP packets dropped on purpose (0..1)");
+    cmd.add_option("--lost-packets", options_.lostPacketRatio,
+                   "Ratio of GVSP packets dropped on purpose (0..1), resent packets too; the host's resend requests "
+                   "recover them")->check(CLI::Range(0.0, 1.0));
+    cmd.add_option("--loss-seed", options_.lossSeed, "Which packets are dropped (the same from run to run)")
+        ->capture_default_str();
+    cmd.add_flag("--no-resend", noResend_, "Behave as a camera without packet resend (requests are not answered)");
+    cmd.add_flag("--sequencer", options_.sequencer,
+                 "Each frame at its scene frame's exposure_us, as a sequencer camera runs: only the chunk says it");
+    cmd.add_flag("--chunk-lag", chunkLag_,
+                 "Firmware fault: every frame's chunks carry the values of the frame before (capture reports it)");
     cmd.add_flag("--no-noise", noNoise_, "Render the scene without sensor noise");
     cmd.add_flag("--prerender", prerender_, "Render every frame at the native exposure before serving");
     cmd.add_option("--prerender-exposure", options_.prerenderExposuresUs,
@@ -63,6 +72,8 @@ class SimCameraVerb : public Verb {
       if (!s) return reportError(name(), s.status());
       source = std::move(*s);
     }
+    options_.answerResend = !noResend_;
+    options_.chunkLagFrames = chunkLag_ ? 1 : 0;
     double native = source->nativeExposureUs();
     auto cam = hwsim::SimCamera::start(std::move(source), options_);
     if (!cam) return reportError(name(), cam.status());
@@ -75,14 +86,17 @@ class SimCameraVerb : public Verb {
     while (!stopRequested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     auto st = (*cam)->stats();
     std::cout << "served " << st.framesServed << " frames, " << st.triggersAccepted << " triggers ("
-              << st.triggersOverrun << " overrun, at most " << st.triggersQueuedMax << " queued), " << st.renders << " renders" << std::endl;
+              << st.triggersOverrun << " overrun, at most " << st.triggersQueuedMax << " queued), " << st.renders
+              << " renders; " << st.network.packetsSent << " packets sent, " << st.network.packetsDropped
+              << " dropped on purpose, " << st.network.packetsResent << " resent on " << st.network.resendRequests
+              << " requests" << std::endl;
     return kExitOk;
   }
 
  private:
   std::string scene_, pattern_;
   hwsim::SimCameraOptions options_;
-  bool noNoise_ = false, prerender_ = false;
+  bool noNoise_ = false, prerender_ = false, noResend_ = false, chunkLag_ = false;
 };
 
 BLURMATCH_REGISTER_VERB(SimCameraVerb)

@@ -30,6 +30,11 @@ class FrameSource {
   virtual int bitDepth() const = 0;    // 8 or 16 (the image type: CV_8UC1 / CV_16UC1)
   virtual int frameCount() const = 0;  // served in a loop
   virtual double nativeExposureUs() const = 0;  // the exposure the camera starts with
+  // Frame `index`'s own exposure (a sequencer camera runs each frame at its own).
+  virtual double frameExposureUs(int index) const {
+    (void)index;
+    return nativeExposureUs();
+  }
   virtual std::string describe() const = 0;
   // The full-sensor image of frame `index` (0..frameCount-1) exposed for
   // `exposureUs`. InvalidArgument if the exposure cannot be rendered.
@@ -49,6 +54,7 @@ class SceneFrameSource final : public FrameSource {
   int bitDepth() const override { return scene_.sensor.bitDepth > 8 ? 16 : 8; }
   int frameCount() const override { return static_cast<int>(scene_.frames.size()); }
   double nativeExposureUs() const override { return scene_.frames.front().exposureUs; }
+  double frameExposureUs(int index) const override { return scene_.frames.at(static_cast<size_t>(index)).exposureUs; }
   std::string describe() const override { return "hw_sim scene \"" + scene_.name + "\""; }
   Expected<cv::Mat> render(int index, double exposureUs) override;
 

@@ -19,6 +19,7 @@
 #include <opencv2/core.hpp>
 
 #include "config/log.h"
+#include "hw_sim/camera/gv_device.h"
 #include "hw_sim/camera/trigger_wire.h"
 
 extern const std::string_view kSimCameraXml;  // sim_camera.xml, embedded
@@ -81,8 +82,6 @@ Status checkServableAddress(const std::string& address) {
 Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSource> source,
                                                       const SimCameraOptions& options) {
   if (!source) return internalError("SimCamera::start without a frame source");
-  if (options.triggerPollHz < 200 || options.triggerPollHz > 20000)
-    return invalidArgument("trigger poll " + std::to_string(options.triggerPollHz) + " Hz: 200 to 20000 Hz");
   BM_RETURN_IF_ERROR(checkServableAddress(options.address));
   std::unique_ptr<SimCamera> self(new SimCamera());
   self->options_ = options;
@@ -109,16 +108,17 @@ Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSourc
   self->xmlPath_ = path;
   if (!written) return ioError(std::string("cannot write the GenICam XML to ") + path);
 
-  ArvGvFakeCamera* gv = arv_gv_fake_camera_new_full(options.address.c_str(), options.serial.c_str(), path);
-  if (!gv || !arv_gv_fake_camera_is_running(gv)) {
-    if (gv) g_object_unref(gv);
-    return unavailable("Aravis cannot serve a camera on " + options.address +
-                       " (is another camera there? one camera per address)");
-  }
-  self->gvCamera_ = gv;
-  ArvFakeCamera* fake = arv_gv_fake_camera_get_fake_camera(gv);
+  GvDeviceOptions dev;
+  dev.address = options.address;
+  dev.serial = options.serial;
+  dev.genicamXmlPath = path;
+  dev.lostPacketRatio = options.lostPacketRatio;
+  dev.lossSeed = options.lossSeed;
+  dev.answerResend = options.answerResend;
+  dev.chunkLagFrames = options.chunkLagFrames;
+  BM_ASSIGN_OR_RETURN(self->device_, GvDevice::create(dev));
+  ArvFakeCamera* fake = static_cast<ArvFakeCamera*>(self->device_->fakeCamera());
   self->fakeCamera_ = fake;
-  if (options.lostPacketRatio > 0) g_object_set(gv, "gvsp-lost-ratio", options.lostPacketRatio, nullptr);  // the property of Aravis 0.8
 
   setString(fake, kManufacturerOffset, "Blurmatch", 32);
   setString(fake, kModelOffset, "SimCam", 32);
@@ -135,7 +135,6 @@ Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSourc
   setReg(fake, kRegEngineTriggerSource, 1);  // the engine fires on its software trigger; we drive it
   setReg(fake, kRegTriggerSource, kSourceLine1);
   setReg(fake, kRegTriggerActivation, 0);
-  arv_fake_camera_set_trigger_frequency(fake, options.triggerPollHz);
   arv_fake_camera_set_fill_pattern(
       fake,
       [](ArvBuffer* b, void* d, guint32 e, guint32 g, ArvPixelFormat f) { SimCamera::fill(b, d, e, g, f); },
@@ -147,6 +146,9 @@ Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSourc
     const size_t frameBytes = static_cast<size_t>(src.width()) * src.height() * (src.bitDepth() > 8 ? 2 : 1);
     self->queueCapacity_ = std::max<size_t>(2, (size_t(64) << 20) / std::max<size_t>(frameBytes, 1));
   }
+  // The chunks of a frame: what fill() used (it runs just before, on the same thread).
+  self->device_->setChunkSource([p = self.get()] { return p->lastChunk_; });
+  BM_RETURN_IF_ERROR(self->device_->start());
   self->running_ = true;
   self->wireThread_ = std::thread([p = self.get()] { p->wireLoop(); });
   BM_LOG(Sim, Info) << "simulated camera " << self->deviceId() << " on " << options.address << " serving "
@@ -158,10 +160,7 @@ Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSourc
 SimCamera::~SimCamera() {
   running_ = false;
   if (wireThread_.joinable()) wireThread_.join();
-  if (gvCamera_) {
-    // Finalizing stops and joins the engine's thread, the fill callback's caller.
-    g_object_unref(static_cast<ArvGvFakeCamera*>(gvCamera_));
-  }
+  device_.reset();  // stops and joins the stream thread, the fill callback's caller
   if (wireFd_ >= 0) ::close(wireFd_);
   if (!xmlPath_.empty()) std::remove(xmlPath_.c_str());
 }
@@ -176,6 +175,7 @@ SimCameraStats SimCamera::stats() const {
   s.framesUntriggered = untriggered_;
   s.renders = cache_ ? cache_->renders() : 0;
   s.serveErrors = serveErrors_;
+  if (device_) s.network = device_->stats();
   return s;
 }
 
@@ -226,6 +226,7 @@ void SimCamera::wireLoop() {
     }
     pending_.pop_front();
     setReg(fakeCamera_, kRegEngineTriggerSoftware, 1);
+    device_->wake();
     ++accepted_;
   };
   while (running_) {
@@ -260,6 +261,7 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
   auto* buffer = static_cast<ArvBuffer*>(bufferPtr);
   auto* self = static_cast<SimCamera*>(selfPtr);
   if (!self) return;
+  GvChunkValues chunk;
   {
     // The trigger this frame answers: its timestamp is the start of exposure.
     std::lock_guard<std::mutex> lock(self->armedMutex_);
@@ -273,6 +275,7 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
       arv_buffer_set_timestamp(buffer, static_cast<guint64>(a.atNs));
     }
   }
+  chunk.timestampNs = arv_buffer_get_timestamp(buffer);
   const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
   const int x0 = arv_buffer_get_image_x(buffer), y0 = arv_buffer_get_image_y(buffer);
   const int bytes = pixelFormat == ARV_PIXEL_FORMAT_MONO_16 ? 2 : 1;
@@ -282,7 +285,15 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
   cv::Mat out(h, w, bytes == 2 ? CV_16UC1 : CV_8UC1, data);
   const int64_t k = self->served_++;
   FrameSource& src = self->cache_->source();
-  auto img = self->cache_->get(static_cast<int>(k % src.frameCount()), std::max<uint32_t>(exposureUs, 1));
+  const int index = static_cast<int>(k % src.frameCount());
+  // A sequencer camera: each frame at its own exposure (the scene's), which
+  // only the frame's chunk tells; else the ExposureTime in force.
+  double exposure = std::max<uint32_t>(exposureUs, 1);
+  if (self->options_.sequencer) exposure = src.frameExposureUs(index);
+  chunk.exposureUs = exposure;
+  chunk.gainDb = gainCentiDb / 100.0;
+  self->lastChunk_ = chunk;
+  auto img = self->cache_->get(index, exposure);
   if (!img) {
     ++self->serveErrors_;
     BM_LOG(Sim, Error) << "frame " << k << ": " << img.status().message() << "; served black";

@@ -1,14 +1,16 @@
 // The simulated GigE Vision camera: a FrameSource (hw_sim's renderer, or a test
-// pattern) served on loopback through Aravis' fake GV camera with our own
-// GenICam XML (sim_camera.xml: SFNC ExposureTime, Gain, TriggerMode,
+// pattern) served on loopback by our GigE Vision device (gv_device.h: GVCP,
+// GVSP with packet resend and chunk data, over Aravis' fake camera's register
+// model) with our own GenICam XML (sim_camera.xml: SFNC ExposureTime, Gain, TriggerMode,
 // TriggerSource {Line1, Software}, TriggerActivation, AcquisitionFrameRate,
 // Width/Height/Offset, PixelFormat Mono8/Mono16), so that capture runs the
 // production path: Aravis discovery, GVCP control, GVSP stream.
 //
 // Line1 is wired to the simulated GPIO output (acquisition's "sim" trigger):
 // each edge is a UDP datagram to <address>:kTriggerWirePort (trigger_wire.h).
-// A matching edge while TriggerMode=On and TriggerSource=Line1 sets the fake
-// engine's software trigger, which it polls at triggerPollHz.
+// A matching edge while TriggerMode=On and TriggerSource=Line1 is latched into
+// the camera's trigger queue and handed to the device's stream thread, which
+// makes its frame at once.
 //
 // Like a camera whose trigger input is latched by hardware, the frame's
 // timestamp is its start of exposure: the instant of the edge that caused it
@@ -34,15 +36,19 @@
 
 #include "config/status.h"
 #include "hw_sim/camera/frame_source.h"
+#include "hw_sim/camera/gv_device.h"
 
 namespace blurmatch::hwsim {
 
 struct SimCameraOptions {
   std::string address = "127.0.0.2";
   std::string serial = "SIM01";   // device ID "Blurmatch-SimCam-<serial>"
-  double triggerPollHz = 500;     // the fake engine's software-trigger poll, 200..20000 (see wireLoop)
   double frameRateHz = 30;        // initial free-run rate
-  double lostPacketRatio = 0;     // GVSP packets dropped on purpose (0..1)
+  double lostPacketRatio = 0;     // GVSP packets dropped on purpose (0..1), first sends and resends alike
+  uint32_t lossSeed = 1;          // which packets: the same from run to run
+  bool answerResend = true;       // false: a camera without packet resend
+  int chunkLagFrames = 0;         // 1: the firmware fault of chunks that carry the frame before's values
+  bool sequencer = false;         // each frame at its scene frame's exposure (known only from its chunk)
   int wirePort = 0;               // 0: kTriggerWirePort
   // Triggers the camera holds between the edge and the start of its frame, as a
   // real camera's frame memory does (0: as many frames as 64 MiB holds, at least
@@ -62,6 +68,7 @@ struct SimCameraStats {
   int64_t framesUntriggered = 0;  // frames no trigger armed (free run)
   int64_t renders = 0;            // frames rendered into the cache
   int64_t serveErrors = 0;        // frames served black because rendering failed
+  GvDeviceStats network;          // GVSP and GVCP: packets sent, dropped, resent
 };
 
 class SimCamera {
@@ -91,8 +98,9 @@ class SimCamera {
 
   SimCameraOptions options_;
   std::unique_ptr<FrameCache> cache_;
-  void* gvCamera_ = nullptr;    // ArvGvFakeCamera*
-  void* fakeCamera_ = nullptr;  // ArvFakeCamera* (owned by gvCamera_)
+  std::unique_ptr<GvDevice> device_;  // GVCP and GVSP (gv_device.h)
+  void* fakeCamera_ = nullptr;        // ArvFakeCamera* (owned by device_)
+  GvChunkValues lastChunk_;           // the last frame's, for its chunks (the stream thread's)
   std::string xmlPath_;
   int wireFd_ = -1;
   std::thread wireThread_;

@@ -17,6 +17,7 @@
     <pFeature>AcquisitionControl</pFeature>
     <pFeature>AnalogControl</pFeature>
     <pFeature>TransportLayerControl</pFeature>
+    <pFeature>ChunkDataControl</pFeature>
   </Category>
   <Category Name="DeviceControl" NameSpace="Standard">
     <pFeature>DeviceVendorName</pFeature>
@@ -351,7 +352,8 @@
     <pVariable Name="WIDTH">Width</pVariable>
     <pVariable Name="HEIGHT">Height</pVariable>
     <pVariable Name="PIXELFORMAT">PixelFormat</pVariable>
-    <Formula>WIDTH * HEIGHT * ((PIXELFORMAT&gt;&gt;16)&amp;0xFF) / 8</Formula>
+    <pVariable Name="CHUNKS">ChunkModeActiveRegister</pVariable>
+    <Formula>WIDTH * HEIGHT * ((PIXELFORMAT&gt;&gt;16)&amp;0xFF) / 8 + 64 * CHUNKS</Formula>
   </IntSwissKnife>
   <Integer Name="TLParamsLocked">
     <Visibility>Invisible</Visibility>
@@ -359,6 +361,101 @@
     <Min>0</Min>
     <Max>1</Max>
   </Integer>
+  <!-- Chunk data (SFNC ChunkDataControl): after the image, each enabled chunk's
+       data, then its id and length (big-endian); at most 60 bytes in all. -->
+  <Category Name="ChunkDataControl" NameSpace="Standard">
+    <pFeature>ChunkModeActive</pFeature>
+    <pFeature>ChunkSelector</pFeature>
+    <pFeature>ChunkEnable</pFeature>
+    <pFeature>ChunkExposureTime</pFeature>
+    <pFeature>ChunkTimestamp</pFeature>
+    <pFeature>ChunkFrameID</pFeature>
+    <pFeature>ChunkGain</pFeature>
+  </Category>
+  <Boolean Name="ChunkModeActive" NameSpace="Standard">
+    <Description>Frames carry chunk data.</Description>
+    <pValue>ChunkModeActiveRegister</pValue>
+  </Boolean>
+  <IntReg Name="ChunkModeActiveRegister" NameSpace="Custom">
+    <Address>0x8000</Address>
+    <Length>4</Length>
+    <AccessMode>RW</AccessMode>
+    <pPort>Device</pPort>
+    <Sign>Unsigned</Sign>
+    <Endianess>BigEndian</Endianess>
+  </IntReg>
+  <Enumeration Name="ChunkSelector" NameSpace="Standard">
+    <EnumEntry Name="ExposureTime" NameSpace="Standard"><Value>0</Value></EnumEntry>
+    <EnumEntry Name="Timestamp" NameSpace="Standard"><Value>1</Value></EnumEntry>
+    <EnumEntry Name="FrameID" NameSpace="Standard"><Value>2</Value></EnumEntry>
+    <EnumEntry Name="Gain" NameSpace="Standard"><Value>3</Value></EnumEntry>
+    <pValue>ChunkSelectorRegister</pValue>
+  </Enumeration>
+  <IntReg Name="ChunkSelectorRegister" NameSpace="Custom">
+    <Address>0x8004</Address>
+    <Length>4</Length>
+    <AccessMode>RW</AccessMode>
+    <pPort>Device</pPort>
+    <Sign>Unsigned</Sign>
+    <Endianess>BigEndian</Endianess>
+  </IntReg>
+  <Boolean Name="ChunkEnable" NameSpace="Standard">
+    <Description>The selected chunk is sent.</Description>
+    <pValue>ChunkEnableRegister</pValue>
+  </Boolean>
+  <IntReg Name="ChunkEnableRegister" NameSpace="Custom">
+    <Address>0x8010</Address>
+    <pIndex Offset="4">ChunkSelectorRegister</pIndex>
+    <Length>4</Length>
+    <AccessMode>RW</AccessMode>
+    <pPort>Device</pPort>
+    <Sign>Unsigned</Sign>
+    <Endianess>BigEndian</Endianess>
+  </IntReg>
+  <FloatReg Name="ChunkExposureTime" NameSpace="Standard">
+    <Description>The frame's exposure time, microseconds.</Description>
+    <Address>0</Address>
+    <Length>8</Length>
+    <AccessMode>RO</AccessMode>
+    <pPort>ChunkPortExposureTime</pPort>
+    <Cachable>NoCache</Cachable>
+    <Unit>us</Unit>
+    <Endianess>BigEndian</Endianess>
+  </FloatReg>
+  <Port Name="ChunkPortExposureTime" NameSpace="Custom"><ChunkID>1001</ChunkID></Port>
+  <IntReg Name="ChunkTimestamp" NameSpace="Standard">
+    <Description>The frame's start of exposure, device ticks (1 ns).</Description>
+    <Address>0</Address>
+    <Length>8</Length>
+    <AccessMode>RO</AccessMode>
+    <pPort>ChunkPortTimestamp</pPort>
+    <Cachable>NoCache</Cachable>
+    <Sign>Unsigned</Sign>
+    <Endianess>BigEndian</Endianess>
+  </IntReg>
+  <Port Name="ChunkPortTimestamp" NameSpace="Custom"><ChunkID>1002</ChunkID></Port>
+  <IntReg Name="ChunkFrameID" NameSpace="Standard">
+    <Description>The frame's counter since the camera started (1 first).</Description>
+    <Address>0</Address>
+    <Length>8</Length>
+    <AccessMode>RO</AccessMode>
+    <pPort>ChunkPortFrameID</pPort>
+    <Cachable>NoCache</Cachable>
+    <Sign>Unsigned</Sign>
+    <Endianess>BigEndian</Endianess>
+  </IntReg>
+  <Port Name="ChunkPortFrameID" NameSpace="Custom"><ChunkID>1003</ChunkID></Port>
+  <FloatReg Name="ChunkGain" NameSpace="Standard">
+    <Description>The frame's gain, dB.</Description>
+    <Address>0</Address>
+    <Length>4</Length>
+    <AccessMode>RO</AccessMode>
+    <pPort>ChunkPortGain</pPort>
+    <Cachable>NoCache</Cachable>
+    <Unit>dB</Unit>
+    <Endianess>BigEndian</Endianess>
+  </FloatReg>
+  <Port Name="ChunkPortGain" NameSpace="Custom"><ChunkID>1004</ChunkID></Port>
   <Port Name="Device" NameSpace="Standard">
   </Port>
 </RegisterDescription>
