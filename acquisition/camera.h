@@ -48,7 +48,16 @@ struct FrameMeta {
   int64_t systemTimestampNs = 0;    // host CLOCK_REALTIME when the frame began to arrive
   std::optional<double> exposureUs; // chunk ExposureTime, else the feature value in force
   bool exposureFromChunk = false;
+  std::optional<double> exposureReadBackUs;  // the ExposureTime feature in force (read back)
   std::optional<double> gainDb;
+  // GenICam chunk data, where the camera sends it (ChunkModeActive): the
+  // camera's own record of this frame, each value where its chunk came.
+  struct Chunk {
+    std::optional<double> exposureUs, gainDb;
+    std::optional<int64_t> timestampNs;
+    std::optional<int64_t> frameId;
+  };
+  std::optional<Chunk> chunk;
   BufferStatus bufferStatus = BufferStatus::kOk;
 };
 
@@ -101,6 +110,7 @@ struct CameraSettings {
   std::string triggerSource;
   std::string triggerActivation;
   bool chunkExposure = false;  // frames carry ChunkExposureTime
+  std::vector<std::string> chunks;  // the chunks enabled: "ExposureTime", "Timestamp", "FrameID", "Gain"
   // IEEE 1588 (PTP) where the camera has it (GevIEEE1588 / PtpEnable, and the
   // port's state, e.g. "Slave"): its timestamps are then the grandmaster's time.
   std::optional<bool> ptpEnabled;

@@ -162,6 +162,7 @@ class Runner {
   void watchdog();
   LatencyAccumulator toArrival_, toCamera_;
   std::vector<std::pair<int64_t, int64_t>> clockPairs_;  // (camera, host) of every ok frame
+  int64_t previousCameraTimestampNs_ = 0;               // of the last complete frame
   bool reconnecting_ = false;
 };
 
@@ -277,7 +278,36 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
   r.extra["system_timestamp_ns"] = m.systemTimestampNs;
   if (!dropped && m.bufferStatus == BufferStatus::kOk && m.cameraTimestampNs > 0 && m.systemTimestampNs > 0)
     clockPairs_.emplace_back(m.cameraTimestampNs, m.systemTimestampNs);
-  if (m.exposureUs) r.extra["exposure_source"] = m.exposureFromChunk ? "chunk" : "feature";
+  // The camera's chunks, and whether they belong to this frame: a chunk whose
+  // timestamp is the frame before's lags by one (a known firmware fault), and
+  // its exposure would be fitted as an exposure offset; the read-back value is
+  // used instead, and the session says so.
+  bool chunkLags = false;
+  if (m.chunk) {
+    nlohmann::ordered_json c = nlohmann::ordered_json::object();
+    if (m.chunk->exposureUs) c["exposure_us"] = *m.chunk->exposureUs;
+    if (m.chunk->timestampNs) c["timestamp_ns"] = *m.chunk->timestampNs;
+    if (m.chunk->frameId) c["frame_id"] = *m.chunk->frameId;
+    if (m.chunk->gainDb) c["gain_db"] = *m.chunk->gainDb;
+    r.extra["chunk"] = c;
+    if (m.chunk->timestampNs && m.cameraTimestampNs > 0) {
+      ++report_.chunks.frames;
+      if (*m.chunk->timestampNs == m.cameraTimestampNs) {
+        ++report_.chunks.aligned;
+      } else if (previousCameraTimestampNs_ > 0 && *m.chunk->timestampNs == previousCameraTimestampNs_) {
+        ++report_.chunks.laggingByOne;
+        chunkLags = true;
+        r.extra["chunk_lags_frame"] = true;
+      } else {
+        ++report_.chunks.other;
+      }
+    }
+  }
+  if (m.bufferStatus == BufferStatus::kOk && m.cameraTimestampNs > 0) previousCameraTimestampNs_ = m.cameraTimestampNs;
+  if (chunkLags || !m.exposureFromChunk) r.exposureUs = m.exposureReadBackUs ? m.exposureReadBackUs : m.exposureUs;
+  if (r.exposureUs) r.extra["exposure_source"] = m.exposureFromChunk && !chunkLags ? "chunk" : "read_back";
+  if (r.timestampNs && *r.timestampNs > 0)
+    r.extra["timestamp_source"] = m.chunk && m.chunk->timestampNs && !chunkLags ? "chunk" : "stream";
   if (trigger_) {
     pullTriggers();
     // Matched on the start of exposure (the camera's timestamp), not on arrival.
@@ -510,6 +540,10 @@ nlohmann::json CaptureReport::toJson() const {
   j["lines"] = {{"total", lines}, {"ok", ok}, {"incomplete", incomplete}, {"missing", missing},
                 {"dropped", dropped}, {"other", otherStatus}};
   j["triggers"] = {{"fired", triggersFired}, {"matched", triggersMatched}, {"untriggered_frames", untriggeredFrames}};
+  j["chunks"] = {{"frames", chunks.frames},
+                 {"aligned", chunks.aligned},
+                 {"lagging_by_one", chunks.laggingByOne},
+                 {"other", chunks.other}};
   j["latency"] = {{"trigger_to_arrival", latencyJson(triggerToArrival)},
                   {"trigger_to_camera_timestamp", latencyJson(triggerToCameraTimestamp)}};
   if (clock.frames > 0)

@@ -104,6 +104,12 @@ struct CaptureReport {
   // PTP-synchronised ones), else count 0.
   LatencyStats triggerToArrival, triggerToCameraTimestamp;
   ClockMapping clock;  // the camera's clock mapped to the host's
+  // Chunk data against its frame: ChunkTimestamp equal to the frame's own
+  // timestamp (aligned), to the frame before's (lagging by one: a firmware
+  // fault; such a frame's chunk values are not used), or neither.
+  struct ChunkCheck {
+    int64_t frames = 0, aligned = 0, laggingByOne = 0, other = 0;
+  } chunks;
   bool stoppedByUser = false;
   Status cameraError;  // the camera was lost (and not reopened)
   Status writeError;   // the disk refused a frame (full disk): the capture stopped there

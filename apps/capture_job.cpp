@@ -157,6 +157,14 @@ int runCaptureJob(std::string_view verb, CaptureJob& job, std::ostream& out) {
   out << ") in " << report->elapsedS << " s";
   if (job.trigger) out << "; " << report->triggersFired << " triggers, " << report->triggersMatched << " matched";
   out << "\n";
+  if (report->stream.resentPackets > 0 || report->stream.missingPackets > 0)
+    out << "packets: " << report->stream.resentPackets << " resent on request, " << report->stream.missingPackets
+        << " missing after resends\n";
+  if (report->chunks.laggingByOne > 0)
+    out << "warning: the camera's chunk data lags its frame by one in " << report->chunks.laggingByOne << " of "
+        << report->chunks.frames
+        << " frames (ChunkTimestamp is the frame before's: a firmware fault); their exposure_us is the read-back "
+           "ExposureTime, not the chunk's (frames.jsonl: chunk_lags_frame)\n";
   if (!report->writeError.isOk()) return reportError(verb, report->writeError);
   if (!report->cameraError.isOk())
     return reportError(verb, report->cameraError.withContext("capture stopped; the session holds " +

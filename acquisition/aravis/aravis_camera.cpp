@@ -8,6 +8,7 @@
 // silent and probes it with a short GVCP read (gvcp_probe.h).
 #include <arv.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstring>
@@ -66,6 +67,7 @@ class AravisCamera final : public CameraBackend {
   ArvDevice* device_ = nullptr;
   ArvStream* stream_ = nullptr;
   ArvChunkParser* chunkParser_ = nullptr;
+  std::vector<std::string> chunksEnabled_;
   bool isGv_ = false;
   CameraIdentity identity_;
   CameraSettings settings_;
@@ -152,7 +154,8 @@ Expected<CameraSettings> AravisCamera::settings() {
   s.triggered = f.getEnum("TriggerMode").value_or("Off") == "On";
   s.triggerSource = f.getEnum("TriggerSource").value_or("");
   s.triggerActivation = f.getEnum("TriggerActivation").value_or("");
-  s.chunkExposure = chunkParser_ != nullptr;
+  s.chunks = chunksEnabled_;
+  s.chunkExposure = std::find(s.chunks.begin(), s.chunks.end(), "ExposureTime") != s.chunks.end();
   s.ptpEnabled = f.getBool("PtpEnable");
   if (!s.ptpEnabled) s.ptpEnabled = f.getBool("GevIEEE1588");
   s.ptpStatus = f.getEnum("PtpStatus").value_or(f.getEnum("GevIEEE1588Status").value_or(""));
@@ -231,13 +234,20 @@ Expected<ConfigureResult> AravisCamera::configure(const CameraRequest& r) {
     arv_gv_device_set_packet_size(ARV_GV_DEVICE(device_), *r.packetSize, &error);
     if (error) return fromGError(error, "cannot set the packet size to " + std::to_string(*r.packetSize));
   }
-  // Exposure metadata per frame: chunk ExposureTime where the camera has it.
+  // Metadata per frame from the camera itself: each of the chunks it offers
+  // (SFNC ChunkSelector entries), enabled one by one.
   if (!chunkParser_ && f.has("ChunkModeActive") && f.has("ChunkSelector")) {
-    Status a = f.setBool("ChunkModeActive", true);
-    Status b = a ? f.setEnum("ChunkSelector", "ExposureTime") : a;
-    Status c = b ? f.setBool("ChunkEnable", true) : b;
-    if (c) chunkParser_ = arv_camera_create_chunk_parser(camera_);
-    else BM_LOG(Acquisition, Info) << "no chunk ExposureTime: " << c.message();
+    chunksEnabled_.clear();
+    for (const char* chunk : {"ExposureTime", "Timestamp", "FrameID", "Gain"}) {
+      Status sel = f.setEnum("ChunkSelector", chunk);
+      Status on = sel ? f.setBool("ChunkEnable", true) : sel;
+      if (on) chunksEnabled_.push_back(chunk);
+      else BM_LOG(Acquisition, Info) << "no chunk " << chunk << ": " << on.message();
+    }
+    Status active = chunksEnabled_.empty() ? Status::ok() : f.setBool("ChunkModeActive", true);
+    if (!chunksEnabled_.empty() && active) chunkParser_ = arv_camera_create_chunk_parser(camera_);
+    else if (!active) BM_LOG(Acquisition, Info) << "no chunk data: " << active.message();
+    if (!chunkParser_) chunksEnabled_.clear();
   }
   ConfigureResult result;
   BM_ASSIGN_OR_RETURN(result.settings, settings());
@@ -328,6 +338,7 @@ Frame AravisCamera::toFrame(ArvBuffer* buffer) {
   f.meta.systemTimestampNs = static_cast<int64_t>(arv_buffer_get_system_timestamp(buffer));
   if (f.meta.systemTimestampNs == 0) f.meta.systemTimestampNs = realtimeNs();
   f.meta.exposureUs = exposureInForceUs_;
+  f.meta.exposureReadBackUs = exposureInForceUs_;
   f.meta.gainDb = gainInForceDb_;
   switch (arv_buffer_get_status(buffer)) {
     case ARV_BUFFER_STATUS_SUCCESS: f.meta.bufferStatus = BufferStatus::kOk; break;
@@ -339,13 +350,37 @@ Frame AravisCamera::toFrame(ArvBuffer* buffer) {
   }
   if (f.meta.bufferStatus != BufferStatus::kOk) return f;
   if (chunkParser_ && arv_buffer_has_chunks(buffer)) {
-    GError* error = nullptr;
-    double e = arv_chunk_parser_get_float_value(chunkParser_, buffer, "ChunkExposureTime", &error);
-    if (error) g_error_free(error);
-    else {
-      f.meta.exposureUs = e;
+    FrameMeta::Chunk chunk;
+    auto floatOf = [&](const char* name) -> std::optional<double> {
+      GError* error = nullptr;
+      const double v = arv_chunk_parser_get_float_value(chunkParser_, buffer, name, &error);
+      if (error) {
+        g_error_free(error);
+        return std::nullopt;
+      }
+      return v;
+    };
+    auto intOf = [&](const char* name) -> std::optional<int64_t> {
+      GError* error = nullptr;
+      const gint64 v = arv_chunk_parser_get_integer_value(chunkParser_, buffer, name, &error);
+      if (error) {
+        g_error_free(error);
+        return std::nullopt;
+      }
+      return static_cast<int64_t>(v);
+    };
+    auto enabled = [this](const char* name) {
+      return std::find(chunksEnabled_.begin(), chunksEnabled_.end(), name) != chunksEnabled_.end();
+    };
+    if (enabled("ExposureTime")) chunk.exposureUs = floatOf("ChunkExposureTime");
+    if (enabled("Gain")) chunk.gainDb = floatOf("ChunkGain");
+    if (enabled("Timestamp")) chunk.timestampNs = intOf("ChunkTimestamp");
+    if (enabled("FrameID")) chunk.frameId = intOf("ChunkFrameID");
+    if (chunk.exposureUs) {
+      f.meta.exposureUs = chunk.exposureUs;
       f.meta.exposureFromChunk = true;
     }
+    f.meta.chunk = chunk;
   }
   size_t size = 0;
   const void* data = arv_buffer_get_image_data(buffer, &size);

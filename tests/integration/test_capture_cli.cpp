@@ -259,7 +259,7 @@ TEST(CaptureCli, DroppedPacketsAreAccountedFrameByFrame) {
   std::string skip = test::prepareLoopbackAddress(address);
   if (!skip.empty()) GTEST_SKIP() << skip;
   test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "320x240", "--address", address, "--serial", "SIML43",
-                   "--lost-packets", "0.01", "--prerender-exposure", "2000"});
+                   "--lost-packets", "0.01", "--no-resend", "--prerender-exposure", "2000"});
   ASSERT_TRUE(sim.started());
   ASSERT_TRUE(test::waitForCamera(address, 10));
   test::TempDir dir;
@@ -272,8 +272,9 @@ TEST(CaptureCli, DroppedPacketsAreAccountedFrameByFrame) {
   auto s = session::SessionReader::open(dir / "s", {true});
   ASSERT_TRUE(s.hasValue()) << s.status().message();
   ASSERT_EQ(s->frames().size(), 200u);
-  // A frame that lost packets ends as `incomplete` or, when Aravis gave up
-  // waiting for the resent packets (the fake cannot resend), as `timeout`.
+  // A camera without packet resend (test_camera_stream.cpp has the one with):
+  // a frame that lost packets ends as `incomplete` or, when Aravis gave up
+  // waiting for the packets, as `timeout`.
   int64_t ok = 0, incomplete = 0, timeout = 0, missing = 0;
   // Each frame id once; together a contiguous run (GigE Vision block ids are
   // 16 bits and skip 0 when they wrap: unwrapped here).
@@ -329,7 +330,7 @@ TEST(CaptureCli, DroppedPacketsAreAccountedFrameByFrame) {
   EXPECT_GE(st["completed"].get<int64_t>(), ok) << st.dump();
   EXPECT_GE(st["timeouts"].get<int64_t>(), timeout) << st.dump();
   EXPECT_GT(st["missing_packets"].get<int64_t>(), 0);
-  EXPECT_GT(st["resend_requests"].get<int64_t>(), 0) << "packet resend is enabled (the fake cannot answer it)";
+  EXPECT_EQ(st["resent_packets"].get<int64_t>(), 0) << "this camera does not resend";
 }
 
 }  // namespace

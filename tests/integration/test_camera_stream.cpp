@@ -1,0 +1,140 @@
+// The stream paths a real rig lives on, through Aravis on loopback against
+// hw_sim's own GigE Vision device (issue 19, items 4 and 5): packets lost on
+// the link and recovered by resend requests; GenICam chunk data (ExposureTime,
+// Timestamp, FrameID, Gain) recorded per frame with its source; the firmware
+// fault of chunks that lag their frame by one, reported and not used.
+#include <cmath>
+#include <set>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "session/session.h"
+#include "tests/integration/test_capture_support.h"
+
+namespace blurmatch {
+namespace {
+
+std::string freeRunRig(const std::string& serial, int width, int height, double rateHz) {
+  return "camera:\n  device_id: Blurmatch-SimCam-" + serial + "\n  width: " + std::to_string(width) +
+         "\n  height: " + std::to_string(height) + "\n  exposure_us: 2000\n  frame_rate_hz: " +
+         std::to_string(rateHz) + "\n  trigger: {mode: off}\ntrigger: {backend: none}\n";
+}
+
+// 1 % of the packets of 500 frames of 1024x768 Mono8 (577 packets a frame, so
+// nearly every frame loses some) dropped, resends too: the host asks again for
+// what is missing and the camera answers from its frame memory.
+TEST(CameraStream, ResendRecoversOnePercentPacketLoss) {
+  const std::string address = "127.0.0.61";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "1024x768", "--address", address, "--serial", "SIML61",
+                   "--lost-packets", "0.01", "--prerender-exposure", "2000"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml", freeRunRig("SIML61", 1024, 768, 50));
+  auto r = test::runBlurmatch(
+      {"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "500", "--out", (dir / "s").string()});
+  ASSERT_TRUE(r.exitCode == 0 || r.exitCode == 3) << r.err;
+  auto s = session::SessionReader::open(dir / "s", {true});
+  ASSERT_TRUE(s.hasValue()) << s.status().message();
+  ASSERT_EQ(s->frames().size(), 500u);
+  int ok = 0;
+  for (const auto& f : s->frames()) ok += f.status == "ok";
+  const auto& st = s->info().extra["stream_stats"];
+  std::printf("1 %% of packets dropped, resend on: %d of 500 frames ok; %lld packets resent, %lld requested, %lld "
+              "missing after resends\n",
+              ok, (long long)st["resent_packets"].get<int64_t>(), (long long)st["resend_requests"].get<int64_t>(),
+              (long long)st["missing_packets"].get<int64_t>());
+  EXPECT_GE(ok, 495) << "at least 99 % of the frames whole";
+  // About 1 % of 500 x 577 packets were dropped, and as many resent.
+  EXPECT_GT(st["resent_packets"].get<int64_t>(), 1500) << st.dump();
+  EXPECT_LT(st["resent_packets"].get<int64_t>(), 5000) << st.dump();
+  EXPECT_NE(r.out.find("resent on request"), std::string::npos) << r.out;
+  EXPECT_EQ(r.exitCode == 0, ok == 500) << "exit status 3 exactly when a frame was lost: " << r.out;
+}
+
+// A sequencer camera: each frame at its own exposure, which only the frame's
+// chunk tells. The default scene's 12 frames have exposures from 4 to 16 ms.
+TEST(CameraStream, ChunkDataGivesEachFramesOwnExposureTimestampAndId) {
+  const std::string address = "127.0.0.62";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--address", address, "--serial", "SIML62", "--sequencer"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 20));
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml", freeRunRig("SIML62", 640, 480, 10));
+  auto r = test::runBlurmatch(
+      {"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "24", "--out", (dir / "s").string()});
+  ASSERT_TRUE(r.exitCode == 0 || r.exitCode == 3) << r.err;
+  auto s = session::SessionReader::open(dir / "s", {true});
+  ASSERT_TRUE(s.hasValue()) << s.status().message();
+  const auto& readBack = s->info().extra["acquisition"]["read_back"];
+  EXPECT_EQ(readBack["chunk_exposure"], true) << readBack.dump();
+  // The default scene's exposures, in its frame order (config/scenes/default.yaml).
+  const double sceneExposure[12] = {8000, 8000, 8000, 8000, 4000, 8000, 8000, 8000, 12000, 8000, 16000, 8000};
+  int checked = 0;
+  std::set<double> seen;
+  for (const auto& f : s->frames()) {
+    if (f.status != "ok") continue;
+    ASSERT_TRUE(f.extra.contains("chunk")) << "line " << f.index;
+    const auto& c = f.extra["chunk"];
+    ASSERT_TRUE(c.contains("exposure_us") && c.contains("timestamp_ns") && c.contains("frame_id") &&
+                c.contains("gain_db"))
+        << c.dump();
+    EXPECT_EQ(f.extra["exposure_source"], "chunk");
+    EXPECT_EQ(f.extra["timestamp_source"], "chunk");
+    ASSERT_TRUE(f.exposureUs && f.timestampNs);
+    EXPECT_EQ(*f.exposureUs, c["exposure_us"].get<double>());
+    EXPECT_EQ(*f.timestampNs, c["timestamp_ns"].get<int64_t>()) << "the chunk's timestamp is the frame's own";
+    // The camera's frame counter names the scene frame it served (from 1).
+    const int64_t counter = c["frame_id"].get<int64_t>();
+    ASSERT_GE(counter, 1);
+    EXPECT_EQ(c["exposure_us"].get<double>(), sceneExposure[(counter - 1) % 12]) << "frame counter " << counter;
+    EXPECT_EQ(c["gain_db"].get<double>(), 0.0);
+    EXPECT_FALSE(f.extra.contains("chunk_lags_frame"));
+    seen.insert(*f.exposureUs);
+    ++checked;
+  }
+  EXPECT_GE(checked, 22);
+  EXPECT_GE(seen.size(), 3u) << "the exposures vary frame by frame";
+  EXPECT_EQ(s->info().extra["stream_stats"]["chunks"]["lagging_by_one"].get<int64_t>(), 0);
+}
+
+// The firmware fault: every frame's chunks are the frame before's. Detected
+// from ChunkTimestamp, reported, and the read-back exposure used instead, so
+// that a one-frame lag is never fitted as an exposure offset.
+TEST(CameraStream, ChunksThatLagTheirFrameByOneAreReportedAndNotUsed) {
+  const std::string address = "127.0.0.63";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "320x240", "--address", address, "--serial", "SIML63",
+                   "--chunk-lag", "--prerender-exposure", "2000"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml", freeRunRig("SIML63", 320, 240, 30));
+  auto r = test::runBlurmatch(
+      {"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "30", "--out", (dir / "s").string()});
+  ASSERT_TRUE(r.exitCode == 0 || r.exitCode == 3) << r.err;
+  EXPECT_NE(r.out.find("chunk data lags its frame by one"), std::string::npos) << r.out;
+  auto s = session::SessionReader::open(dir / "s", {true});
+  ASSERT_TRUE(s.hasValue()) << s.status().message();
+  int lagging = 0;
+  for (const auto& f : s->frames()) {
+    if (f.status != "ok" || !f.extra.contains("chunk_lags_frame")) continue;
+    ++lagging;
+    EXPECT_EQ(f.extra["exposure_source"], "read_back");
+    EXPECT_EQ(f.extra["timestamp_source"], "stream");
+    EXPECT_NE(f.extra["chunk"]["timestamp_ns"].get<int64_t>(), *f.timestampNs);
+  }
+  EXPECT_GE(lagging, 25);
+  const auto& chunks = s->info().extra["stream_stats"]["chunks"];
+  EXPECT_EQ(chunks["lagging_by_one"].get<int64_t>(), lagging) << chunks.dump();
+  EXPECT_EQ(chunks["aligned"].get<int64_t>(), 1) << "only the first frame, which has no frame before: " << chunks.dump();
+}
+
+}  // namespace
+}  // namespace blurmatch
