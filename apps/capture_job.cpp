@@ -103,7 +103,8 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
                              {"trigger_source", settings.triggerSource},
                              {"trigger_activation", settings.triggerActivation},
                              {"acquisition_mode", "Continuous"},
-                             {"chunk_exposure", settings.chunkExposure}};
+                             {"chunk_exposure", settings.chunkExposure},
+                             {"chunks", settings.chunks}};
   readBack["exposure_us"] = settings.exposureUs ? nlohmann::json(*settings.exposureUs) : nlohmann::json();
   readBack["gain_db"] = settings.gainDb ? nlohmann::json(*settings.gainDb) : nlohmann::json();
   readBack["frame_rate_hz"] = settings.frameRateHz ? nlohmann::json(*settings.frameRateHz) : nlohmann::json();

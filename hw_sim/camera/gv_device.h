@@ -22,7 +22,7 @@
 //
 // Threads: one for GVCP (which also sends the resent packets), one for the
 // stream (free-run timing, or the engine's trigger, then fill and send).
-// Wire formats: docs/hw_sim.md, "The simulated camera on the wire".
+// docs/acquisition.md, "The simulated camera", says what it does and was measured.
 #pragma once
 
 #include <atomic>
