@@ -40,6 +40,9 @@ struct TriggerOptions {
   // is the wire's (hw_sim/camera/trigger_wire.h) unless set.
   std::string simAddress = "127.0.0.2";
   int simPort = 0;
+  // More simulated cameras on the same wire (a multi-camera rig): each edge
+  // goes to every one, as one GPIO line fans out to several trigger inputs.
+  std::vector<std::string> simMoreAddresses;
 };
 
 class TriggerBackend {

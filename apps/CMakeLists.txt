@@ -3,7 +3,7 @@
 # registrations are never dropped by the linker.
 file(GLOB BLURMATCH_VERB_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/verb_*.cpp)
 # Shared by several verbs.
-set(BLURMATCH_APP_SOURCES camera_model_use.cpp capture_job.cpp sim_rig.cpp frame_composite.cpp live_view.cpp stop_signal.cpp)
+set(BLURMATCH_APP_SOURCES camera_model_use.cpp capture_job.cpp rig_capture.cpp sim_rig.cpp frame_composite.cpp live_view.cpp stop_signal.cpp)
 add_executable(blurmatch main.cpp ${BLURMATCH_APP_SOURCES} ${BLURMATCH_VERB_SOURCES})
 target_compile_options(blurmatch PRIVATE -Wall -Wextra)
 target_link_libraries(blurmatch PRIVATE

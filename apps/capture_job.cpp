@@ -41,21 +41,32 @@ Expected<std::unique_ptr<acquisition::CameraBackend>> openConfigured(
 
 }  // namespace
 
+Expected<RigConfig> loadRigForCapture(const std::string& path) {
+  BM_ASSIGN_OR_RETURN(RigConfig loaded, loadRigConfig(path));
+  ValidationResult v = validate(loaded);
+  for (const auto& m : v.messages) std::cerr << m.toString() << "\n";
+  for (const auto& m : v.warnings) std::cerr << "warning: " << m.toString() << "\n";
+  if (!v.usable()) return v.toStatus();
+  return loaded;
+}
+
 Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
   CaptureJob job;
-  if (!args.rigPath.empty()) {
-    BM_ASSIGN_OR_RETURN(RigConfig loaded, loadRigConfig(args.rigPath));
-    ValidationResult v = validate(loaded);
-    for (const auto& m : v.messages) std::cerr << m.toString() << "\n";
-    for (const auto& m : v.warnings) std::cerr << "warning: " << m.toString() << "\n";
-    if (!v.usable()) return v.toStatus();
-    job.rig = loaded;
+  if (args.preloadedRig) {
+    job.rig = args.preloadedRig;
+  } else if (!args.rigPath.empty()) {
+    BM_ASSIGN_OR_RETURN(job.rig, loadRigForCapture(args.rigPath));
   }
   const auto& rig = job.rig;
-  std::string deviceId = !args.deviceId.empty() ? args.deviceId : rig ? rig->camera.deviceId : "";
+  if (rig && args.cameraIndex >= static_cast<int>(rig->cameras.size()))
+    return internalError("camera " + std::to_string(args.cameraIndex) + " of a rig of " +
+                         std::to_string(rig->cameras.size()));
+  const CameraConfig* cameraConfig =
+      !rig ? nullptr : args.cameraIndex >= 0 ? &rig->cameras[static_cast<size_t>(args.cameraIndex)] : &rig->camera;
+  std::string deviceId = !args.deviceId.empty() ? args.deviceId : rig ? cameraConfig->deviceId : "";
   std::optional<acquisition::CameraRequest> request;
   if (rig) {
-    request = requestFrom(rig->camera);
+    request = requestFrom(*cameraConfig);
   } else {
     // Free run with the camera's own image settings, but never its trigger state:
     // a camera left in TriggerMode On by an earlier capture would wait forever.
@@ -76,9 +87,9 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
   info.camera.height = settings.height;
   info.camera.pixelFormat = settings.pixelFormat;
   info.camera.bitDepth = settings.bitDepth;
-  if (rig && !rig->camera.calibration.empty()) {
+  if (rig && !cameraConfig->calibration.empty()) {
     BM_ASSIGN_OR_RETURN(info.camera.intrinsics,
-                        acquisition::loadIntrinsics(rig->camera.calibration, settings.width, settings.height));
+                        acquisition::loadIntrinsics(cameraConfig->calibration, settings.width, settings.height));
   }
   if (rig) {
     session::MarkerInfo marker;
@@ -121,7 +132,9 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
     t.line = rig->trigger.line;
     t.strobeLine = rig->trigger.strobeLine;
     t.simAddress = id.address.empty() ? "127.0.0.2" : id.address;
-    BM_ASSIGN_OR_RETURN(job.trigger, acquisition::createTrigger(t));
+    if (args.makeTrigger) {
+      BM_ASSIGN_OR_RETURN(job.trigger, acquisition::createTrigger(t));
+    }
     job.options.triggerRateHz = rig->trigger.rateHz;
     job.options.triggerWidthUs = rig->trigger.pulseWidthUs;
     info.extra["acquisition"]["trigger"] = {{"backend", t.backend}, {"rate_hz", job.options.triggerRateHz},

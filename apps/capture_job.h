@@ -28,6 +28,11 @@ struct CaptureRequestArgs {
   double durationS = 0;  // stop after this long (0: no limit)
   bool reconnect = false;
   bool overwrite = false;
+  // A multi-camera rig (rig_capture.h): the rig already read, the camera of its
+  // `cameras:` list to capture, and no trigger made here (the rig's is shared).
+  std::optional<RigConfig> preloadedRig;
+  int cameraIndex = -1;
+  bool makeTrigger = true;
 };
 
 struct CaptureJob {
@@ -37,6 +42,9 @@ struct CaptureJob {
   std::unique_ptr<session::SessionWriter> writer;
   acquisition::CaptureOptions options;  // limits, trigger rate, reopen; the caller adds stop and callbacks
 };
+
+// Reads and validates a rig file; its messages and warnings go to stderr.
+Expected<RigConfig> loadRigForCapture(const std::string& path);
 
 // Everything up to the first frame. What the camera adjusted and the rig
 // file's warnings go to stderr. Errors name the file, the field or the camera.

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "apps/capture_job.h"
+#include "apps/rig_capture.h"
 #include "apps/stop_signal.h"
 #include "apps/verb.h"
 
@@ -45,6 +46,21 @@ class CaptureVerb : public Verb {
     args.durationS = durationS_;
     args.reconnect = reconnect_;
     args.overwrite = overwrite_;
+    if (!rig_.empty()) {
+      auto rig = loadRigForCapture(rig_);
+      if (!rig) return reportError(name(), rig.status());
+      if (!rig->cameras.empty()) {
+        if (!camera_.empty())
+          return reportError(name(), invalidArgument("--camera names one camera; " + rig_ + " lists " +
+                                                     std::to_string(rig->cameras.size()) + " (cameras:)"));
+        installStopSignals();
+        RigCaptureHooks hooks;
+        hooks.stopRequested = [] { return stopRequested(); };
+        hooks.onWarning = [](const std::string& w) { std::fprintf(stderr, "blurmatch capture: warning: %s\n", w.c_str()); };
+        return runRigCapture(name(), args, *rig, hooks, std::cout);
+      }
+      args.preloadedRig = std::move(*rig);
+    }
     auto job = prepareCapture(args);
     if (!job) return reportError(name(), job.status());
 

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/verb.h"
+#include "session/rig_index.h"
 #include "session/session.h"
 #include "session/session_summary.h"
 
@@ -232,12 +233,26 @@ class InfoVerb : public Verb {
         "Exit code 0: valid and complete; 2: not a valid session, a frame unreadable or a line of\n"
         "frames.jsonl bad (each listed), or a session whose writer did not finish (marked\n"
         "incomplete in session.json); 1: the folder could not be read.\n"
+        "A rig folder (rig.json, written by `capture` with a multi-camera rig) is checked camera by camera,\n"
+        "then trigger by trigger: answered by an ok frame in every camera, or why not, and the spread of\n"
+        "the cameras' start of exposure.\n"
         "Example: blurmatch info S --json");
-    cmd.add_option("SESSION", dir_, "The session folder")->required();
+    cmd.add_option("SESSION", dir_, "The session folder (or a rig folder)")->required();
     cmd.add_flag("--json", json_, "Print the summary as JSON");
   }
   int run() override {
-    auto reader = session::SessionReader::open(dir_);
+    if (session::isRigIndex(dir_)) return runRig(session::rigFolder(dir_));
+    ordered_json summary;
+    const int rc = checkSession(dir_, summary, std::cout);
+    if (json_ && !summary.is_null())
+      std::cout << summary.dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
+    return rc;
+  }
+
+ private:
+  // One session: its summary as JSON into `summary`, or printed on `out` (text).
+  int checkSession(const std::filesystem::path& dir, ordered_json& summary, std::ostream& out) {
+    auto reader = session::SessionReader::open(dir);
     if (!reader) return reportError(name(), reader.status());
     // Every frame decoded completely: a cut or corrupt PNG, a size or bit depth
     // other than session.json's, values above bit_depth, a path out of the session.
@@ -253,11 +268,56 @@ class InfoVerb : public Verb {
     if (tty && !frames.empty()) std::cerr << "\r\033[K" << std::flush;
     for (const auto& w : reader->warnings()) found.badLines += isLineProblem(w) ? 1 : 0;
     SessionSummary s = session::summarize(*reader);
-    if (json_)
-      std::cout << summaryJson(*reader, s, found).dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
-    else
-      printText(std::cout, *reader, s, found);
+    if (json_) summary = summaryJson(*reader, s, found);
+    else printText(out, *reader, s, found);
     return found.valid() && !reader->incomplete() ? kExitOk : kExitUsage;
+  }
+
+  // A multi-camera rig (rig.json): every camera's session, then every trigger
+  // against every camera and the spread of their start of exposure.
+  int runRig(const std::filesystem::path& rigDir) {
+    auto index = session::readRigIndex(rigDir);
+    if (!index) return reportError(name(), index.status());
+    int rc = kExitOk;
+    ordered_json cameras = ordered_json::array();
+    for (const auto& c : index->cameras) {
+      if (!json_) std::cout << "camera " << c.name << " (" << c.deviceId << "): " << (rigDir / c.session).string() << "\n";
+      ordered_json summary;
+      if (checkSession(rigDir / c.session, summary, std::cout) != kExitOk) rc = kExitUsage;
+      cameras.push_back({{"name", c.name}, {"device_id", c.deviceId}, {"session", c.session}, {"summary", summary}});
+      if (!json_) std::cout << "\n";
+    }
+    if (index->incomplete) rc = kExitUsage;
+    auto check = session::checkRigIndex(rigDir, *index);
+    if (!check) return reportError(name(), check.status());
+    if (json_) {
+      ordered_json j;
+      j["rig"] = rigDir.string();
+      j["incomplete"] = index->incomplete ? ordered_json(*index->incomplete) : ordered_json();
+      j["triggers"] = check->triggers;
+      j["matched_in_every_camera"] = check->matchedInAll;
+      j["ok_per_camera"] = check->okPerCamera;
+      j["missing_per_camera"] = check->missingPerCamera;
+      j["problems"] = check->problems;
+      j["exposure_start_spread"] = {{"triggers", check->spreadFrames},
+                                    {"median_us", check->spreadMedianUs},
+                                    {"max_us", check->spreadMaxUs}};
+      j["cameras"] = cameras;
+      std::cout << j.dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
+      return rc;
+    }
+    std::cout << "rig " << rigDir.string() << ": " << index->cameras.size() << " cameras on one trigger"
+              << (index->incomplete ? " (INCOMPLETE: " + *index->incomplete + ")" : std::string()) << "\n"
+              << "  triggers   " << check->triggers << ", answered by an ok frame in every camera: "
+              << check->matchedInAll << "\n";
+    for (size_t c = 0; c < index->cameras.size(); ++c)
+      std::cout << "  " << index->cameras[c].name << ": " << check->okPerCamera[c] << " ok, "
+                << check->missingPerCamera[c] << " without an ok frame\n";
+    for (const auto& p : check->problems) std::cout << "    - " << p << "\n";
+    if (check->spreadFrames > 0)
+      std::cout << "  start of exposure across cameras (their own clocks): median spread " << check->spreadMedianUs
+                << " us, max " << check->spreadMaxUs << " us over " << check->spreadFrames << " triggers\n";
+    return rc;
   }
 
  private:

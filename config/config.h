@@ -100,6 +100,10 @@ struct OutputConfig {
 
 struct RigConfig {
   CameraConfig camera;  // its own origin is empty: lines are in the rig's origin ("camera.width")
+  // A rig of several cameras fired by the one trigger: `cameras:`, a list of
+  // camera blocks, each read over `camera:` (which then holds what they share).
+  // Empty: the rig's one camera is `camera`. Lines: "cameras[0].device_id".
+  std::vector<CameraConfig> cameras;
   RigTriggerConfig trigger;
   MarkerConfig marker;
   OutputConfig output;

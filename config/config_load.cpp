@@ -44,6 +44,15 @@ void readRig(MapReader& r, RigConfig& c) {
   MapReader cam = r.section("camera");
   readCamera(cam, c.camera);
   cam.finish();
+  // Each camera of a multi-camera rig over the shared `camera:` block.
+  std::vector<MapReader> list = r.sectionList("cameras");
+  c.cameras.clear();
+  for (MapReader& one : list) {
+    CameraConfig each = c.camera;
+    readCamera(one, each);
+    one.finish();
+    c.cameras.push_back(std::move(each));
+  }
   MapReader t = r.section("trigger");
   t.readEnum<TriggerBackend>("backend", c.trigger.backend, config_detail::triggerBackendNames());
   t.readString("chip", c.trigger.chip);
@@ -160,6 +169,11 @@ Expected<RigConfig> loadRigConfig(const std::filesystem::path& path) {
   BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kYamlBytes));
   BM_ASSIGN_OR_RETURN(RigConfig c, loadRigConfigFromString(text, path.string()));
   resolveCalibration(c.camera, c.origin, "camera.calibration", path);
+  for (size_t i = 0; i < c.cameras.size(); ++i) {
+    const std::string key = "cameras[" + std::to_string(i) + "].calibration";
+    if (c.origin.lineOf(key) > 0) resolveCalibration(c.cameras[i], c.origin, key, path);
+    else if (c.origin.lineOf("camera.calibration") > 0) c.cameras[i].calibration = c.camera.calibration;
+  }
   BM_LOG(Config, Info) << "loaded rig configuration " << path.string();
   return c;
 }

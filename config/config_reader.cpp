@@ -218,6 +218,19 @@ MapReader MapReader::section(std::string_view key) {
   return MapReader(e->value, path(key) + ".", log_);
 }
 
+std::vector<MapReader> MapReader::sectionList(std::string_view key) {
+  std::vector<MapReader> out;
+  const Entry* e = find(key);
+  if (!e || e->value.IsNull()) return out;
+  if (!e->value.IsSequence()) {
+    typeError(*e, "a list of mappings (- device_id: ...)");
+    return out;
+  }
+  for (size_t i = 0; i < e->value.size(); ++i)
+    out.emplace_back(e->value[i], path(key) + "[" + std::to_string(i) + "].", log_);
+  return out;
+}
+
 void MapReader::finish() {
   for (const auto& e : entries_) {
     if (e.used) continue;

@@ -71,6 +71,9 @@ class MapReader {
 
   // The reader of the nested mapping at `key` (an empty one if the key is absent).
   MapReader section(std::string_view key);
+  // A reader for each mapping of the sequence at `key` (none if the key is
+  // absent or null), with key paths "key[i].".
+  std::vector<MapReader> sectionList(std::string_view key);
 
   // Reports the keys of this mapping that were never asked for.
   void finish();

@@ -106,36 +106,63 @@ void checkCamera(CameraConfig& c, Checker ck) {
   }
 }
 
-void checkRig(RigConfig& c, Checker rig) {
-  RigTriggerConfig& t = c.trigger;
-  Checker tk = rig.section("trigger");
-  Checker cam = rig.section("camera");
+// One camera of the rig against the rig's trigger (`cam`: the camera's block,
+// camera. or cameras[i].).
+void checkRigCamera(const RigTriggerConfig& t, CameraConfig& camera, Checker cam, bool rateOk) {
   const bool triggered = t.backend != TriggerBackend::kNone;
   const std::string backend(triggerBackendName(t.backend));
-
   // The rig's trigger drives the camera: negotiate the camera's trigger settings first,
   // so that the camera's own checks see the triggered mode.
-  if (triggered && !c.camera.trigger.enabled) {
+  if (triggered && !camera.trigger.enabled) {
     cam.section("trigger").adjusted("mode", "off, but rig.trigger.backend " + backend +
                                                 " triggers the camera, using on");
-    c.camera.trigger.enabled = true;
+    camera.trigger.enabled = true;
   }
   // Without a trigger output the rig's default (triggered camera) would wait forever; a
   // mode written in the file is kept (an external trigger may drive the camera).
   Checker camTrigger = cam.section("trigger");
-  if (!triggered && c.camera.trigger.enabled && !camTrigger.fromFile("mode")) {
+  if (!triggered && camera.trigger.enabled && !camTrigger.fromFile("mode")) {
     camTrigger.adjusted("mode", "on by default, but rig.trigger.backend is none, using off (free run); "
                                 "write mode: on for an external trigger");
-    c.camera.trigger.enabled = false;
+    camera.trigger.enabled = false;
   }
-  const bool rateOk = tk.inRange("rate_hz", t.rateHz, 0.1, 1000.0);
-  if (triggered && rateOk && c.camera.frameRateHz != t.rateHz) {
-    cam.adjusted("frame_rate_hz", formatNumber(c.camera.frameRateHz) + " Hz, but the trigger fires at " +
+  if (triggered && rateOk && camera.frameRateHz != t.rateHz) {
+    cam.adjusted("frame_rate_hz", formatNumber(camera.frameRateHz) + " Hz, but the trigger fires at " +
                                       formatNumber(t.rateHz) + " Hz (rig.trigger.rate_hz), using " +
                                       formatNumber(t.rateHz) + " Hz");
-    c.camera.frameRateHz = t.rateHz;
+    camera.frameRateHz = t.rateHz;
   }
-  checkCamera(c.camera, cam);
+  checkCamera(camera, cam);
+  if (triggered && rateOk && camera.exposureUs >= 1 && camera.exposureUs <= 10'000'000) {
+    const double periodUs = 1e6 / t.rateHz;
+    if (camera.exposureUs >= periodUs)
+      cam.invalid("exposure_us", formatNumber(camera.exposureUs) + " us does not fit in the trigger period at " +
+                                     formatNumber(t.rateHz) + " Hz (" + formatRounded(periodUs) +
+                                     " us); shorten it or lower rig.trigger.rate_hz");
+  }
+}
+
+void checkRig(RigConfig& c, Checker rig) {
+  RigTriggerConfig& t = c.trigger;
+  Checker tk = rig.section("trigger");
+  const bool rateOk = tk.inRange("rate_hz", t.rateHz, 0.1, 1000.0);
+  if (c.cameras.empty()) {
+    checkRigCamera(t, c.camera, rig.section("camera"), rateOk);
+  } else {
+    // Each camera of the list (the shared `camera:` block is only their defaults).
+    std::vector<std::string> ids;
+    for (size_t i = 0; i < c.cameras.size(); ++i) {
+      const std::string key = "cameras[" + std::to_string(i) + "]";
+      Checker cam = rig.section(key);
+      checkRigCamera(t, c.cameras[i], cam, rateOk);
+      const std::string& id = c.cameras[i].deviceId;
+      if (id.empty())
+        cam.invalid("device_id", "is empty; each camera of a multi-camera rig is named by its device ID");
+      else if (std::find(ids.begin(), ids.end(), id) != ids.end())
+        cam.invalid("device_id", id + " is listed twice; each camera once");
+      ids.push_back(id);
+    }
+  }
 
   if (t.backend == TriggerBackend::kGpiod && t.chip.empty())
     tk.invalid("chip", "is empty; the gpiod backend needs a chip such as /dev/gpiochip0");
@@ -155,14 +182,6 @@ void checkRig(RigConfig& c, Checker rig) {
       tk.invalid("strobe_line", std::to_string(*t.strobeLine) +
                                     " is the trigger's output line (rig.trigger.line); the strobe needs its own");
   }
-  if (triggered && rateOk && c.camera.exposureUs >= 1 && c.camera.exposureUs <= 10'000'000) {
-    const double periodUs = 1e6 / t.rateHz;
-    if (c.camera.exposureUs >= periodUs)
-      cam.invalid("exposure_us", formatNumber(c.camera.exposureUs) + " us does not fit in the trigger period at " +
-                                     formatNumber(t.rateHz) + " Hz (" + formatRounded(periodUs) +
-                                     " us); shorten it or lower rig.trigger.rate_hz");
-  }
-
   Checker mk = rig.section("marker");
   mk.inRange("size_m", c.marker.sizeM, 0.001, 10.0);
   mk.inRange("id", c.marker.id, 0, 255);
@@ -243,16 +262,22 @@ ValidationResult validate(CameraConfig& config) {
 ValidationResult validate(RigConfig& config) {
   ValidationResult r;
   checkRig(config, Checker(r, "rig.", "", config.origin));
-  const std::string& device = config.camera.deviceId;
-  if (config.trigger.backend == TriggerBackend::kSim && config.camera.trigger.enabled && !device.empty() &&
-      device.rfind("Blurmatch-SimCam-", 0) != 0) {
-    ValidationMessage m;
-    m.keyPath = "rig.trigger.backend";
-    m.text = "sim fires only blurmatch's simulated camera (Blurmatch-SimCam-...), and camera.device_id is " + device +
-             ": its triggers would never be answered; use backend gpiod with the line wired to the camera";
-    m.source = config.origin.name;
-    m.line = config.origin.lineOf("trigger.backend");
-    r.warnings.push_back(m);
+  std::vector<std::pair<std::string, const CameraConfig*>> cameras;
+  if (config.cameras.empty()) cameras.emplace_back("camera", &config.camera);
+  for (size_t i = 0; i < config.cameras.size(); ++i)
+    cameras.emplace_back("cameras[" + std::to_string(i) + "]", &config.cameras[i]);
+  for (const auto& [key, camera] : cameras) {
+    const std::string& device = camera->deviceId;
+    if (config.trigger.backend == TriggerBackend::kSim && camera->trigger.enabled && !device.empty() &&
+        device.rfind("Blurmatch-SimCam-", 0) != 0) {
+      ValidationMessage m;
+      m.keyPath = "rig.trigger.backend";
+      m.text = "sim fires only blurmatch's simulated camera (Blurmatch-SimCam-...), and " + key + ".device_id is " +
+               device + ": its triggers would never be answered; use backend gpiod with the line wired to the camera";
+      m.source = config.origin.name;
+      m.line = config.origin.lineOf("trigger.backend");
+      r.warnings.push_back(m);
+    }
   }
   return r;
 }

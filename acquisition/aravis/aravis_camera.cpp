@@ -18,6 +18,7 @@
 #include "acquisition/aravis/feature_setter.h"
 #include "acquisition/aravis/gvcp_probe.h"
 #include "acquisition/camera.h"
+#include "acquisition/discovery.h"
 #include "config/log.h"
 
 namespace blurmatch::acquisition {

@@ -9,6 +9,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <vector>
 
 #include "acquisition/pulse_trigger.h"
 #include "hw_sim/camera/trigger_wire.h"
@@ -20,13 +21,21 @@ class SimTrigger final : public PulseTrigger {
  public:
   static Expected<std::unique_ptr<TriggerBackend>> create(const TriggerOptions& o) {
     auto t = std::unique_ptr<SimTrigger>(new SimTrigger());
-    t->to_.sin_family = AF_INET;
-    t->to_.sin_port = htons(static_cast<uint16_t>(o.simPort > 0 ? o.simPort : hwsim::kTriggerWirePort));
-    if (inet_pton(AF_INET, o.simAddress.c_str(), &t->to_.sin_addr) != 1)
-      return invalidArgument("sim trigger: \"" + o.simAddress + "\" is not an IPv4 address");
+    const uint16_t port = static_cast<uint16_t>(o.simPort > 0 ? o.simPort : hwsim::kTriggerWirePort);
+    std::vector<std::string> addresses{o.simAddress};
+    addresses.insert(addresses.end(), o.simMoreAddresses.begin(), o.simMoreAddresses.end());
+    t->label_ = "sim trigger ->";
+    for (const auto& a : addresses) {
+      sockaddr_in to{};
+      to.sin_family = AF_INET;
+      to.sin_port = htons(port);
+      if (inet_pton(AF_INET, a.c_str(), &to.sin_addr) != 1)
+        return invalidArgument("sim trigger: \"" + a + "\" is not an IPv4 address");
+      t->to_.push_back(to);
+      t->label_ += " " + a + ":" + std::to_string(port);
+    }
     t->fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
     if (t->fd_ < 0) return ioError(std::string("sim trigger: cannot make a UDP socket: ") + std::strerror(errno));
-    t->label_ = "sim trigger -> " + o.simAddress + ":" + std::to_string(ntohs(t->to_.sin_port));
     return std::unique_ptr<TriggerBackend>(std::move(t));
   }
   ~SimTrigger() override {
@@ -41,15 +50,16 @@ class SimTrigger final : public PulseTrigger {
     hwsim::encodeWireEdge({high, 1, edgeIndex, timestampNs}, d);
     // A datagram to a port nobody listens on is not an error on an unconnected
     // socket: like a wire to an unplugged camera.
-    if (::sendto(fd_, d, sizeof d, 0, reinterpret_cast<sockaddr*>(&to_), sizeof to_) < 0 && errno != ECONNREFUSED)
-      return ioError(std::string("cannot send the edge: ") + std::strerror(errno));
+    for (const sockaddr_in& to : to_)
+      if (::sendto(fd_, d, sizeof d, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to) < 0 && errno != ECONNREFUSED)
+        return ioError(std::string("cannot send the edge: ") + std::strerror(errno));
     return Status::ok();
   }
 
  private:
   SimTrigger() = default;
   int fd_ = -1;
-  sockaddr_in to_{};
+  std::vector<sockaddr_in> to_;  // every camera on the wire
   std::string label_;
 };
 

@@ -1,0 +1,105 @@
+#include "acquisition/trigger_fanout.h"
+
+#include <deque>
+#include <mutex>
+#include <string>
+
+namespace blurmatch::acquisition {
+namespace {
+
+struct Shared {
+  std::mutex mutex;
+  std::unique_ptr<TriggerBackend> trigger;
+  int views = 0, startedViews = 0, stoppedViews = 0;
+  bool running = false;
+  Status startStatus;
+  struct View {
+    std::deque<TriggerEdge> edges;
+    std::deque<StrobePulse> strobes;
+    int64_t given = 0;
+    bool stopped = false;
+  };
+  std::vector<View> each;
+
+  // Moves what the output fired into every listening view (under the lock).
+  void distribute() {
+    if (!running) return;
+    auto edges = trigger->takeEdges();
+    auto strobes = trigger->takeStrobes();
+    for (View& v : each) {
+      if (v.stopped) continue;
+      v.edges.insert(v.edges.end(), edges.begin(), edges.end());
+      v.strobes.insert(v.strobes.end(), strobes.begin(), strobes.end());
+      v.given += static_cast<int64_t>(edges.size());
+    }
+  }
+};
+
+class TriggerView final : public TriggerBackend {
+ public:
+  TriggerView(std::shared_ptr<Shared> shared, int index) : shared_(std::move(shared)), index_(index) {}
+  ~TriggerView() override { stop(); }
+  std::string name() const override {
+    return shared_->trigger->name() + " (shared by " + std::to_string(shared_->views) + " cameras)";
+  }
+  Status start(double rateHz, double widthUs) override {
+    std::lock_guard<std::mutex> lock(shared_->mutex);
+    if (started_) return internalError("a shared trigger's view started twice");
+    started_ = true;
+    if (++shared_->startedViews < shared_->views) return Status::ok();
+    shared_->startStatus = shared_->trigger->start(rateHz, widthUs);
+    shared_->running = shared_->startStatus.isOk();
+    return shared_->startStatus;
+  }
+  void stop() override {
+    std::lock_guard<std::mutex> lock(shared_->mutex);
+    auto& mine = shared_->each[static_cast<size_t>(index_)];
+    if (!started_ || mine.stopped) return;
+    shared_->distribute();
+    mine.stopped = true;
+    if (++shared_->stoppedViews == shared_->views && shared_->running) {
+      shared_->trigger->stop();
+      shared_->distribute();  // nothing more for the stopped views; kept for symmetry
+      shared_->running = false;
+    }
+  }
+  std::vector<TriggerEdge> takeEdges() override {
+    std::lock_guard<std::mutex> lock(shared_->mutex);
+    shared_->distribute();
+    auto& q = shared_->each[static_cast<size_t>(index_)].edges;
+    std::vector<TriggerEdge> out(q.begin(), q.end());
+    q.clear();
+    return out;
+  }
+  std::vector<StrobePulse> takeStrobes() override {
+    std::lock_guard<std::mutex> lock(shared_->mutex);
+    shared_->distribute();
+    auto& q = shared_->each[static_cast<size_t>(index_)].strobes;
+    std::vector<StrobePulse> out(q.begin(), q.end());
+    q.clear();
+    return out;
+  }
+  int64_t edgesFired() const override {
+    std::lock_guard<std::mutex> lock(shared_->mutex);
+    return shared_->each[static_cast<size_t>(index_)].given;
+  }
+
+ private:
+  std::shared_ptr<Shared> shared_;
+  int index_;
+  bool started_ = false;
+};
+
+}  // namespace
+
+std::vector<std::unique_ptr<TriggerBackend>> shareTrigger(std::unique_ptr<TriggerBackend> trigger, int views) {
+  auto shared = std::make_shared<Shared>();
+  shared->trigger = std::move(trigger);
+  shared->views = std::max(1, views);
+  shared->each.resize(static_cast<size_t>(shared->views));
+  std::vector<std::unique_ptr<TriggerBackend>> out;
+  for (int i = 0; i < shared->views; ++i) out.push_back(std::make_unique<TriggerView>(shared, i));
+  return out;
+}
+
+}  // namespace blurmatch::acquisition

@@ -1,0 +1,18 @@
+// One trigger output shared by the cameras of a multi-camera rig (issue 19,
+// item 7): each camera's capture gets a view of it, a TriggerBackend of its own
+// that sees every edge fired. The shared output starts pulsing when the last
+// view is started (every camera is then listening, so none misses the first
+// edges) and stops when the last view is stopped; a stopped view takes no
+// further edges. Each view's edgesFired() counts the edges it was given.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "acquisition/trigger.h"
+
+namespace blurmatch::acquisition {
+
+std::vector<std::unique_ptr<TriggerBackend>> shareTrigger(std::unique_ptr<TriggerBackend> trigger, int views);
+
+}  // namespace blurmatch::acquisition

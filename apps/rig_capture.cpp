@@ -1,0 +1,143 @@
+#include "apps/rig_capture.h"
+
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include "acquisition/trigger_fanout.h"
+#include "apps/verb.h"
+#include "session/rig_index.h"
+
+namespace blurmatch::app {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+Status prepareRigFolder(const fs::path& dir, bool overwrite) {
+  std::error_code ec;
+  if (fs::exists(dir, ec)) {
+    const bool empty = fs::is_directory(dir, ec) && fs::is_empty(dir, ec);
+    if (!empty && !overwrite) return invalidArgument(dir.string() + ": exists (give --overwrite to replace it)");
+    if (!empty && !session::isRigIndex(dir))
+      return invalidArgument(dir.string() + ": exists and is not a rig folder (no rig.json): not replaced");
+    fs::remove_all(dir, ec);
+    if (ec) return ioError(dir.string() + ": cannot remove: " + ec.message());
+  }
+  fs::create_directories(dir, ec);
+  if (ec) return ioError(dir.string() + ": cannot create: " + ec.message());
+  return Status::ok();
+}
+
+}  // namespace
+
+int runRigCapture(std::string_view verb, const CaptureRequestArgs& args, const RigConfig& rig,
+                  const RigCaptureHooks& hooks, std::ostream& out) {
+  const fs::path rigDir = args.outDir;
+  if (Status s = prepareRigFolder(rigDir, args.overwrite); !s) return reportError(verb, s);
+  const size_t n = rig.cameras.size();
+  session::RigIndex index;
+  index.incomplete = "the capture is running (or was killed)";
+  std::vector<CaptureJob> jobs;
+  auto abandonAll = [&](const std::string& why) {
+    for (auto& j : jobs)
+      if (j.writer) (void)j.writer->abandon(why);
+  };
+  for (size_t i = 0; i < n; ++i) {
+    CaptureRequestArgs one = args;
+    one.preloadedRig = rig;
+    one.cameraIndex = static_cast<int>(i);
+    one.makeTrigger = false;
+    one.deviceId.clear();
+    session::RigCamera cam;
+    cam.deviceId = rig.cameras[i].deviceId;
+    cam.name = session::rigCameraFolderName(cam.deviceId);
+    cam.session = cam.name;
+    one.outDir = (rigDir / cam.session).string();
+    auto job = prepareCapture(one);
+    if (!job) {
+      abandonAll("camera " + cam.deviceId + " of the rig could not be opened");
+      return reportError(verb, job.status().withContext("rig camera " + std::to_string(i) + " (" + cam.deviceId + ")"));
+    }
+    jobs.push_back(std::move(*job));
+    index.cameras.push_back(cam);
+  }
+  // One trigger for all: the edges go to every camera.
+  const bool triggered = rig.trigger.backend != TriggerBackend::kNone && jobs.front().options.triggerRateHz > 0;
+  if (triggered) {
+    acquisition::TriggerOptions t;
+    t.backend = std::string(triggerBackendName(rig.trigger.backend));
+    t.chip = rig.trigger.chip;
+    t.line = rig.trigger.line;
+    t.strobeLine = rig.trigger.strobeLine;
+    for (size_t i = 0; i < n; ++i) {
+      const std::string address = jobs[i].camera->identity().address;
+      if (i == 0) t.simAddress = address.empty() ? "127.0.0.2" : address;
+      else if (!address.empty()) t.simMoreAddresses.push_back(address);
+    }
+    auto trigger = acquisition::createTrigger(t);
+    if (!trigger) {
+      abandonAll("the rig's trigger could not be made");
+      return reportError(verb, trigger.status());
+    }
+    auto views = acquisition::shareTrigger(std::move(*trigger), static_cast<int>(n));
+    for (size_t i = 0; i < n; ++i) jobs[i].trigger = std::move(views[i]);
+    index.trigger = {{"backend", t.backend},
+                     {"rate_hz", rig.trigger.rateHz},
+                     {"pulse_width_us", rig.trigger.pulseWidthUs}};
+  } else {
+    index.trigger = {{"backend", "none"}};
+  }
+  if (Status s = session::writeRigIndex(rigDir, index); !s) {
+    abandonAll(s.message());
+    return reportError(verb, s);
+  }
+
+  // Every camera's capture at once, each on its own thread; their summaries are
+  // printed afterwards, camera by camera.
+  std::vector<std::ostringstream> summaries(n);
+  std::vector<int> codes(n, 0);
+  std::vector<std::thread> threads;
+  for (size_t i = 0; i < n; ++i) {
+    jobs[i].options.stopRequested = hooks.stopRequested;
+    const std::string name = index.cameras[i].name;
+    if (hooks.onWarning) jobs[i].options.onWarning = [name, w = hooks.onWarning](const std::string& m) { w(name + ": " + m); };
+    threads.emplace_back([&, i] { codes[i] = runCaptureJob(verb, jobs[i], summaries[i]); });
+  }
+  for (auto& t : threads) t.join();
+  // The worst camera's: a failure (1), bad input (2), losses (3), then success.
+  int worst = 0;
+  auto rank = [](int code) { return code == 1 ? 3 : code == kExitUsage ? 2 : code == kExitLosses ? 1 : 0; };
+  for (size_t i = 0; i < n; ++i) {
+    out << summaries[i].str();
+    if (rank(codes[i]) > rank(worst)) worst = codes[i];
+  }
+
+  auto tied = session::tieFramesByTrigger(rigDir, index.cameras);
+  if (!tied) return reportError(verb, tied.status().withContext("tying the cameras' frames"));
+  index.triggers = std::move(*tied);
+  if (worst == 1 || worst == kExitUsage) index.incomplete = "a camera's capture failed (its session says why)";
+  else index.incomplete.reset();
+  if (Status s = session::writeRigIndex(rigDir, index); !s) return reportError(verb, s);
+  auto check = session::checkRigIndex(rigDir, index);
+  if (!check) return reportError(verb, check.status());
+  out << (rigDir / session::kRigIndexFile).string() << ": " << n << " cameras, " << check->triggers << " triggers, "
+      << check->matchedInAll << " answered by an ok frame in every camera";
+  if (check->spreadFrames > 0)
+    out << "; start of exposure across cameras: median spread " << check->spreadMedianUs << " us, max "
+        << check->spreadMaxUs << " us";
+  out << "\n";
+  for (const auto& p : check->problems) out << "  " << p << "\n";
+  if (worst == 0 && (!triggered || check->matchedInAll < check->triggers)) {
+    if (triggered) {
+      out << "completed with losses: " << check->triggers - check->matchedInAll << " of " << check->triggers
+          << " triggers not answered in every camera; exit status " << kExitLosses << "\n";
+      worst = kExitLosses;
+    }
+  }
+  return worst;
+}
+
+}  // namespace blurmatch::app

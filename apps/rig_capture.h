@@ -1,0 +1,27 @@
+// `blurmatch capture` on a rig of several cameras (`cameras:` in the rig file,
+// issue 19 item 7): every camera opened and configured, one trigger shared by
+// all (the simulated wire goes to every simulated camera, as one GPIO line fans
+// out), a session per camera under --out and rig.json beside them tying their
+// frames by trigger index (session/rig_index.h).
+#pragma once
+
+#include <functional>
+#include <ostream>
+#include <string>
+#include <string_view>
+
+#include "apps/capture_job.h"
+
+namespace blurmatch::app {
+
+struct RigCaptureHooks {
+  std::function<bool()> stopRequested;
+  std::function<void(const std::string&)> onWarning;
+};
+
+// Returns the exit code: 0 every trigger answered by an ok frame in every
+// camera, 3 completed with losses, 1 a camera or the disk failed, 2 bad input.
+int runRigCapture(std::string_view verb, const CaptureRequestArgs& args, const RigConfig& rig,
+                  const RigCaptureHooks& hooks, std::ostream& out);
+
+}  // namespace blurmatch::app
