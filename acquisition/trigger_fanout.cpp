@@ -55,13 +55,15 @@ class TriggerView final : public TriggerBackend {
     std::lock_guard<std::mutex> lock(shared_->mutex);
     auto& mine = shared_->each[static_cast<size_t>(index_)];
     if (!started_ || mine.stopped) return;
-    shared_->distribute();
-    mine.stopped = true;
-    if (++shared_->stoppedViews == shared_->views && shared_->running) {
+    // The first camera to stop ends the pulses for all, so that every camera
+    // sees the same edges: the last ones fired go to every view still open.
+    if (shared_->running) {
       shared_->trigger->stop();
-      shared_->distribute();  // nothing more for the stopped views; kept for symmetry
+      shared_->distribute();
       shared_->running = false;
     }
+    mine.stopped = true;
+    ++shared_->stoppedViews;
   }
   std::vector<TriggerEdge> takeEdges() override {
     std::lock_guard<std::mutex> lock(shared_->mutex);

@@ -2,8 +2,9 @@
 // item 7): each camera's capture gets a view of it, a TriggerBackend of its own
 // that sees every edge fired. The shared output starts pulsing when the last
 // view is started (every camera is then listening, so none misses the first
-// edges) and stops when the last view is stopped; a stopped view takes no
-// further edges. Each view's edgesFired() counts the edges it was given.
+// edges) and stops when the first view is stopped (a camera that reached its
+// frame count or duration), so that every camera is given the same edges.
+// Each view's edgesFired() counts the edges it was given.
 #pragma once
 
 #include <memory>

@@ -150,5 +150,33 @@ TEST(ConfigValidate, ModelEffects) {
   EXPECT_THAT(all, HasSubstr("(did you mean gaussian_blur?)"));
 }
 
+// A multi-camera rig: each entry of cameras: over the shared camera: block,
+// each checked against the trigger with its own key path and line.
+TEST(ConfigValidate, EachCameraOfARigIsReadOverTheSharedBlockAndCheckedOnItsOwn) {
+  RigConfig rig = loadRig(
+      "camera:\n  width: 640\n  exposure_us: 3000\ntrigger: {backend: sim, rate_hz: 30}\ncameras:\n"
+      "  - {device_id: Blurmatch-SimCam-A}\n  - {device_id: Blurmatch-SimCam-B, exposure_us: 50000}\n"
+      "  - {device_id: Blurmatch-SimCam-A}\n");
+  ASSERT_EQ(rig.cameras.size(), 3u);
+  EXPECT_EQ(rig.cameras[0].width, 640);
+  EXPECT_EQ(rig.cameras[1].width, 640) << "the shared block's value";
+  EXPECT_EQ(rig.cameras[1].exposureUs, 50000);
+  ValidationResult r = validate(rig);
+  EXPECT_EQ(r.state, ValidationState::kInvalid);
+  const std::string all = r.toStatus().message();
+  EXPECT_THAT(all, HasSubstr("rig.yaml line 7: rig.cameras[1].exposure_us: 50000 us does not fit in the trigger period"));
+  EXPECT_THAT(all, HasSubstr("rig.cameras[2].device_id: Blurmatch-SimCam-A is listed twice"));
+  EXPECT_TRUE(rig.cameras[0].trigger.enabled) << "the rig's trigger turns each camera's trigger on";
+}
+
+TEST(ConfigValidate, AnUnknownKeyInACameraOfTheListNamesItsEntryAndLine) {
+  auto rig = loadRigConfigFromString("cameras:\n  - device_id: X\n    widht: 640\n", "rig.yaml");
+  ASSERT_FALSE(rig);
+  EXPECT_THAT(rig.status().message(), HasSubstr("rig.yaml line 3: unknown key cameras[0].widht (did you mean width?)"));
+  auto notList = loadRigConfigFromString("cameras: {device_id: X}\n", "rig.yaml");
+  ASSERT_FALSE(notList);
+  EXPECT_THAT(notList.status().message(), HasSubstr("a list of mappings"));
+}
+
 }  // namespace
 }  // namespace blurmatch

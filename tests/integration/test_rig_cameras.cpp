@@ -1,0 +1,112 @@
+// Several cameras on one trigger (issue 19, item 7), through Aravis on
+// loopback: three simulated cameras fired by the one simulated trigger line,
+// captured at once into a session each and rig.json, which ties their frames
+// by trigger index and which `info` validates trigger by trigger.
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "session/rig_index.h"
+#include "session/session.h"
+#include "tests/integration/test_capture_support.h"
+
+namespace blurmatch {
+namespace {
+
+struct ThreeCameras {
+  std::vector<std::unique_ptr<test::Child>> cameras;
+  std::string skip;
+  ThreeCameras(const std::vector<std::string>& addresses, const std::vector<std::string>& serials) {
+    for (const auto& a : addresses) {
+      skip = test::prepareLoopbackAddress(a);
+      if (!skip.empty()) return;
+    }
+    for (size_t i = 0; i < addresses.size(); ++i)
+      cameras.push_back(std::make_unique<test::Child>(
+          std::vector<std::string>{BLURMATCH_BINARY, "sim-camera", "--pattern", "1024x768", "--address", addresses[i],
+                                   "--serial", serials[i], "--prerender-exposure", "3000"}));
+    for (size_t i = 0; i < addresses.size(); ++i)
+      if (!test::waitForCamera(addresses[i], 10)) skip = "camera " + serials[i] + " did not come up";
+  }
+};
+
+std::string rigYaml(const std::vector<std::string>& serials, double rateHz, const std::string& thirdTrigger = "") {
+  std::string y = "camera:\n  width: 1024\n  height: 768\n  exposure_us: 3000\n"
+                  "trigger: {backend: sim, rate_hz: " + std::to_string(rateHz) + "}\ncameras:\n";
+  for (size_t i = 0; i < serials.size(); ++i) {
+    y += "  - device_id: Blurmatch-SimCam-" + serials[i] + "\n";
+    if (i == 2 && !thirdTrigger.empty()) y += "    trigger: {source: " + thirdTrigger + "}\n";
+  }
+  return y;
+}
+
+TEST(RigCameras, ThreeCamerasOnOneTriggerAnswerEveryTriggerAt30Hz) {
+  const std::vector<std::string> serials{"RIG81", "RIG82", "RIG83"};
+  ThreeCameras cams({"127.0.0.81", "127.0.0.82", "127.0.0.83"}, serials);
+  if (!cams.skip.empty()) GTEST_SKIP() << cams.skip;
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml", rigYaml(serials, 30));
+  auto r = test::runBlurmatch(
+      {"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "300", "--out", (dir / "rig").string()});
+  std::printf("%s", r.out.c_str());
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  auto index = session::readRigIndex(dir / "rig");
+  ASSERT_TRUE(index) << index.status().message();
+  ASSERT_EQ(index->cameras.size(), 3u);
+  EXPECT_FALSE(index->incomplete);
+  ASSERT_EQ(index->triggers.size(), 300u);
+  for (size_t k = 0; k < index->triggers.size(); ++k) {
+    const auto& t = index->triggers[k];
+    EXPECT_EQ(t.index, static_cast<int64_t>(k));
+    for (size_t c = 0; c < 3; ++c) EXPECT_TRUE(t.frames[c]) << "trigger " << k << ", camera " << c;
+  }
+  // Each camera's own session: 300 ok frames, one per trigger, in order.
+  for (const auto& c : index->cameras) {
+    auto s = session::SessionReader::open(dir / "rig" / c.session, {true});
+    ASSERT_TRUE(s) << s.status().message();
+    ASSERT_EQ(s->frames().size(), 300u) << c.name;
+    for (size_t i = 0; i < 300; ++i) {
+      EXPECT_EQ(s->frames()[i].status, "ok") << c.name << " line " << i;
+      EXPECT_EQ(s->frames()[i].triggerIndex, static_cast<int64_t>(i)) << c.name << " line " << i;
+    }
+  }
+  auto info = test::runBlurmatch({"info", (dir / "rig").string(), "--json"});
+  ASSERT_EQ(info.exitCode, 0) << info.err;
+  const auto j = nlohmann::json::parse(info.out);
+  EXPECT_EQ(j["triggers"], 300);
+  EXPECT_EQ(j["matched_in_every_camera"], 300);
+  EXPECT_EQ(j["exposure_start_spread"]["triggers"], 300);
+  // The simulated cameras latch the one wire's edge on the host's clock.
+  EXPECT_LT(j["exposure_start_spread"]["max_us"].get<double>(), 1.0);
+}
+
+// A camera of the rig whose trigger input is not the line the trigger fires:
+// the capture says which camera and why, the others keep their frames, and
+// `info` names the triggers that camera did not answer.
+TEST(RigCameras, ACameraThatDoesNotAnswerIsNamedWithItsCause) {
+  const std::vector<std::string> serials{"RIG84", "RIG85", "RIG86"};
+  ThreeCameras cams({"127.0.0.84", "127.0.0.85", "127.0.0.86"}, serials);
+  if (!cams.skip.empty()) GTEST_SKIP() << cams.skip;
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml", rigYaml(serials, 30, "Software"));
+  auto r = test::runBlurmatch(
+      {"capture", "--rig", (dir / "rig.yaml").string(), "--duration", "1.5", "--out", (dir / "rig").string()});
+  EXPECT_EQ(r.exitCode, 1) << r.out << r.err;
+  EXPECT_NE(r.err.find("triggers was answered by a frame"), std::string::npos) << r.err;
+  auto info = test::runBlurmatch({"info", (dir / "rig").string(), "--json"});
+  ASSERT_FALSE(info.out.empty()) << info.err;
+  const auto j = nlohmann::json::parse(info.out);
+  ASSERT_GT(j["triggers"].get<int64_t>(), 20);
+  EXPECT_EQ(j["matched_in_every_camera"], 0);
+  EXPECT_EQ(j["ok_per_camera"][0], j["triggers"]);
+  EXPECT_EQ(j["ok_per_camera"][1], j["triggers"]);
+  EXPECT_EQ(j["ok_per_camera"][2], 0);
+  ASSERT_FALSE(j["problems"].empty());
+  EXPECT_NE(j["problems"][0].get<std::string>().find("Blurmatch-SimCam-RIG86: no frame"), std::string::npos)
+      << j["problems"][0];
+}
+
+}  // namespace
+}  // namespace blurmatch
