@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core/version.hpp>
 
+#include "acquisition/camera.h"
 #include "acquisition/discovery.h"
 #include "apps/verb.h"
 #include "render/gl_probe.h"
@@ -109,9 +110,32 @@ class DoctorVerb : public Verb {
                           {"libgpiod", acquisition::gpiodVersion()},
                           {"opencv", CV_VERSION}};
     auto cameras = acquisition::listCameras();
+    // Each camera's clock: IEEE 1588 (PTP) where it has GevIEEE1588 / PtpEnable,
+    // so that a lab knows whether its timestamps are the grandmaster's time.
+    std::vector<std::string> clockOf;
     if (cameras) {
       report["cameras"] = nlohmann::json::array();
-      for (const auto& c : *cameras) report["cameras"].push_back(c.deviceId + " (" + c.address + ")");
+      report["camera_clocks"] = nlohmann::json::array();
+      for (const auto& c : *cameras) {
+        report["cameras"].push_back(c.deviceId + " (" + c.address + ")");
+        std::string clock;
+        nlohmann::json ptp;
+        auto cam = acquisition::openCamera("aravis", c.deviceId);
+        auto settings = cam ? (*cam)->settings() : Expected<acquisition::CameraSettings>(cam.status());
+        if (!settings) {
+          clock = "clock not read (" + settings.status().message() + ")";
+        } else if (!settings->ptpEnabled) {
+          clock = "no IEEE 1588 (PTP): timestamps on the camera's own clock (capture maps it to the host's)";
+        } else {
+          ptp = {{"enabled", *settings->ptpEnabled}, {"status", settings->ptpStatus}};
+          clock = *settings->ptpEnabled
+                      ? "PTP on" + (settings->ptpStatus.empty() ? std::string() : ", " + settings->ptpStatus)
+                      : "PTP off: the camera has IEEE 1588; turn it on (GevIEEE1588 / PtpEnable) for timestamps "
+                        "on the grandmaster's time";
+        }
+        clockOf.push_back(clock);
+        report["camera_clocks"].push_back({{"camera", c.deviceId}, {"ptp", ptp}, {"reading", clock}});
+      }
     } else {
       report["cameras_error"] = cameras.status().message();
     }
@@ -144,7 +168,9 @@ class DoctorVerb : public Verb {
     } else if (cameras->empty()) {
       std::cout << "  cameras     none found (a simulated one: `arv-fake-gv-camera-0.8 -i 127.0.0.1`)\n";
     } else {
-      for (const auto& c : *cameras) std::cout << "  camera      " << c.deviceId << " at " << c.address << "\n";
+      for (size_t i = 0; i < cameras->size(); ++i)
+        std::cout << "  camera      " << (*cameras)[i].deviceId << " at " << (*cameras)[i].address << "; "
+                  << clockOf[i] << "\n";
     }
     if (!chips) {
       std::cout << "  gpio        error: " << chips.status().message() << "\n";

@@ -21,6 +21,7 @@
 #include "apps/camera_model_use.h"
 #include "estimation/lens.h"
 #include "apps/verb.h"
+#include "session/rig_index.h"
 #include "config/files.h"
 #include "config/parallel.h"
 #include "estimation/estimator.h"
@@ -189,7 +190,7 @@ class EstimateVerb : public Verb {
   int order() const override { return 40; }
   void configure(CLI::App& cmd) override {
     addPluginOption(cmd, plugins_);
-    cmd.add_option("SESSION", sessionDir_, "The session folder")->required();
+    cmd.add_option("SESSION", sessionDir_, "The session folder (or a rig folder: one result per camera)")->required();
     cmd.add_option("--psf", family_, "PSF family: exact (disk * segment * pixel, default) or paper (the seed's Eq. 7-12)")
         ->check(CLI::IsMember({"exact", "paper"}));
     cmd.add_option("--json", jsonOut_, "Write the estimates as JSON to this file ('-' for stdout)");
@@ -214,6 +215,40 @@ class EstimateVerb : public Verb {
 
   int run() override {
     if (Status s = loadPlugins(plugins_); !s.isOk()) return reportError(name(), s);
+    if (session::isRigIndex(sessionDir_)) return runRig();
+    return runOne();
+  }
+
+ private:
+  // A rig folder (rig.json): one result per camera, in files named after the
+  // camera (--json est.json gives est.<camera>.json).
+  int runRig() {
+    const std::filesystem::path rigDir = session::rigFolder(sessionDir_);
+    auto index = session::readRigIndex(rigDir);
+    if (!index) return reportError(name(), index.status());
+    if (jsonOut_ == "-" || csvOut_ == "-")
+      return reportError(name(), invalidArgument("a rig folder gives one result per camera: name files for --json and "
+                                                 "--csv (each camera's goes to FILE.<camera>.json / .csv)"));
+    auto perCamera = [](const std::string& file, const std::string& camera) {
+      if (file.empty()) return file;
+      std::filesystem::path p(file);
+      return (p.parent_path() / (p.stem().string() + "." + camera + p.extension().string())).string();
+    };
+    const std::string json = jsonOut_, csv = csvOut_;
+    int worst = kExitOk;
+    for (const auto& c : index->cameras) {
+      std::cout << "camera " << c.name << ": ";
+      std::cout.flush();
+      sessionDir_ = (rigDir / c.session).string();
+      jsonOut_ = perCamera(json, c.name);
+      csvOut_ = perCamera(csv, c.name);
+      const int rc = runOne();
+      if (rc != kExitOk && worst == kExitOk) worst = rc;
+    }
+    return worst;
+  }
+
+  int runOne() {
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
     printWarnings(name(), reader->warnings());
@@ -376,7 +411,6 @@ class EstimateVerb : public Verb {
     return kExitOk;
   }
 
- private:
   std::vector<std::string> plugins_;
   std::string sessionDir_;
   std::string family_ = "exact";

@@ -43,6 +43,8 @@ constexpr guint32 kRegAcquisition = ARV_FAKE_CAMERA_REGISTER_ACQUISITION;  // 1 
 constexpr guint32 kRegTriggerSource = 0x400;    // 1 = Line1, 2 = Software
 constexpr guint32 kRegTriggerSoftware = 0x404;  // our TriggerSoftware command
 constexpr guint32 kSourceLine1 = 1, kSourceSoftware = 2;
+constexpr guint32 kRegPtpEnable = 0x8100, kRegPtpStatus = 0x8104;  // GevIEEE1588, GevIEEE1588Status
+constexpr guint32 kPtpDisabled = 0, kPtpMaster = 2;
 // GigE Vision bootstrap strings (arvgvcpprivate.h, not installed).
 constexpr guint32 kManufacturerOffset = 0x48, kModelOffset = 0x68, kSerialOffset = 0xd8;
 
@@ -231,6 +233,8 @@ void SimCamera::wireLoop() {
   };
   while (running_) {
     int n = ::poll(&p, 1, 1);
+    // PTP: alone on its link, an enabled clock is the master.
+    setReg(fakeCamera_, kRegPtpStatus, reg(fakeCamera_, kRegPtpEnable) != 0 ? kPtpMaster : kPtpDisabled);
     if (reg(fakeCamera_, kRegTriggerSoftware) == 1) {
       setReg(fakeCamera_, kRegTriggerSoftware, 0);
       if (reg(fakeCamera_, kRegTriggerMode) == 1 && reg(fakeCamera_, kRegTriggerSource) == kSourceSoftware)

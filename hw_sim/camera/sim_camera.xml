@@ -347,6 +347,8 @@
   </IntReg>
   <Category Name="TransportLayerControl" NameSpace="Standard">
     <pFeature>PayloadSize</pFeature>
+    <pFeature>GevIEEE1588</pFeature>
+    <pFeature>GevIEEE1588Status</pFeature>
   </Category>
   <IntSwissKnife Name="PayloadSize" NameSpace="Standard">
     <pVariable Name="WIDTH">Width</pVariable>
@@ -355,6 +357,36 @@
     <pVariable Name="CHUNKS">ChunkModeActiveRegister</pVariable>
     <Formula>WIDTH * HEIGHT * ((PIXELFORMAT&gt;&gt;16)&amp;0xFF) / 8 + 64 * CHUNKS</Formula>
   </IntSwissKnife>
+  <!-- IEEE 1588 (PTP): alone on its link the camera's clock is the master
+       (its time is the host's); the status follows the enable. -->
+  <Boolean Name="GevIEEE1588" NameSpace="Standard">
+    <Description>IEEE 1588 (PTP) clock synchronisation.</Description>
+    <pValue>GevIEEE1588Register</pValue>
+  </Boolean>
+  <IntReg Name="GevIEEE1588Register" NameSpace="Custom">
+    <Address>0x8100</Address>
+    <Length>4</Length>
+    <AccessMode>RW</AccessMode>
+    <pPort>Device</pPort>
+    <Sign>Unsigned</Sign>
+    <Endianess>BigEndian</Endianess>
+  </IntReg>
+  <Enumeration Name="GevIEEE1588Status" NameSpace="Standard">
+    <EnumEntry Name="Disabled" NameSpace="Standard"><Value>0</Value></EnumEntry>
+    <EnumEntry Name="Listening" NameSpace="Standard"><Value>1</Value></EnumEntry>
+    <EnumEntry Name="Master" NameSpace="Standard"><Value>2</Value></EnumEntry>
+    <EnumEntry Name="Slave" NameSpace="Standard"><Value>3</Value></EnumEntry>
+    <pValue>GevIEEE1588StatusRegister</pValue>
+  </Enumeration>
+  <IntReg Name="GevIEEE1588StatusRegister" NameSpace="Custom">
+    <Address>0x8104</Address>
+    <Length>4</Length>
+    <AccessMode>RO</AccessMode>
+    <pPort>Device</pPort>
+    <Cachable>NoCache</Cachable>
+    <Sign>Unsigned</Sign>
+    <Endianess>BigEndian</Endianess>
+  </IntReg>
   <Integer Name="TLParamsLocked">
     <Visibility>Invisible</Visibility>
     <Value>0</Value>

@@ -8,6 +8,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "session/session.h"
 #include "tests/integration/test_capture_support.h"
@@ -134,6 +135,46 @@ TEST(CameraStream, ChunksThatLagTheirFrameByOneAreReportedAndNotUsed) {
   const auto& chunks = s->info().extra["stream_stats"]["chunks"];
   EXPECT_EQ(chunks["lagging_by_one"].get<int64_t>(), lagging) << chunks.dump();
   EXPECT_EQ(chunks["aligned"].get<int64_t>(), 1) << "only the first frame, which has no frame before: " << chunks.dump();
+}
+
+// PTP where the camera has GevIEEE1588: `doctor` shows its state, and a
+// capture records it in session.json (acquisition.read_back.ptp).
+TEST(CameraStream, DoctorAndCaptureShowThePtpStateOfACameraThatHasIt) {
+  if (!test::programExists("arv-tool-0.8")) GTEST_SKIP() << "arv-tool-0.8 not installed (aravis-tools)";
+  const std::string address = "127.0.0.64";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "320x240", "--address", address, "--serial", "SIML64"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  auto clockOf = [](const nlohmann::json& doctor) {
+    for (const auto& c : doctor["camera_clocks"])
+      if (c["camera"] == "Blurmatch-SimCam-SIML64") return c;
+    return nlohmann::json();
+  };
+  auto before = test::runBlurmatch({"doctor", "--json"});
+  ASSERT_EQ(before.exitCode, 0) << before.err;
+  const auto off = clockOf(nlohmann::json::parse(before.out));
+  ASSERT_TRUE(off.is_object()) << before.out;
+  EXPECT_EQ(off["ptp"]["enabled"], false);
+  EXPECT_EQ(off["ptp"]["status"], "Disabled");
+  EXPECT_NE(off["reading"].get<std::string>().find("turn it on"), std::string::npos);
+  // Turned on from outside, as a lab's own tool would.
+  auto on = test::runProgram({"arv-tool-0.8", "-a", address, "control", "GevIEEE1588=true"});
+  ASSERT_EQ(on.exitCode, 0) << on.err;
+  auto after = test::runBlurmatch({"doctor", "--json"});
+  const auto master = clockOf(nlohmann::json::parse(after.out));
+  EXPECT_EQ(master["ptp"]["enabled"], true);
+  EXPECT_EQ(master["ptp"]["status"], "Master") << "alone on its link, its clock is the master";
+  test::TempDir dir;
+  auto r = test::runBlurmatch({"capture", "--camera", "Blurmatch-SimCam-SIML64", "--frames", "5", "--out",
+                               (dir / "s").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  auto s = session::SessionReader::open(dir / "s");
+  ASSERT_TRUE(s) << s.status().message();
+  const auto& ptp = s->info().extra["acquisition"]["read_back"]["ptp"];
+  EXPECT_EQ(ptp["enabled"], true) << ptp.dump();
+  EXPECT_EQ(ptp["status"], "Master") << ptp.dump();
 }
 
 }  // namespace

@@ -80,6 +80,15 @@ TEST(RigCameras, ThreeCamerasOnOneTriggerAnswerEveryTriggerAt30Hz) {
   EXPECT_EQ(j["exposure_start_spread"]["triggers"], 300);
   // The simulated cameras latch the one wire's edge on the host's clock.
   EXPECT_LT(j["exposure_start_spread"]["max_us"].get<double>(), 1.0);
+  // `estimate` on the rig folder: one result per camera (the pattern has no
+  // marker: every frame says so).
+  auto est = test::runBlurmatch({"estimate", (dir / "rig").string(), "--json", (dir / "est.json").string()});
+  ASSERT_EQ(est.exitCode, 0) << est.err;
+  for (const auto& c : index->cameras) {
+    const auto e = nlohmann::json::parse(test::readText(dir / ("est." + c.name + ".json")));
+    ASSERT_EQ(e["frames"].size(), 300u) << c.name;
+    EXPECT_EQ(e["frames"][0]["status"], "no_marker");
+  }
 }
 
 // A camera of the rig whose trigger input is not the line the trigger fires:
