@@ -11,6 +11,7 @@
 
 #include "apps/camera_model_use.h"
 #include "apps/verb.h"
+#include "session/rig_index.h"
 #include "config/effect_vocabulary.h"
 #include "config/files.h"
 #include "estimation/diagnose/diagnose.h"
@@ -45,7 +46,9 @@ class DiagnoseVerb : public Verb {
   int order() const override { return 45; }
   void configure(CLI::App& cmd) override {
     addPluginOption(cmd, plugins_);
-    cmd.add_option("SESSION", sessionDir_, "The session folder (needs intrinsics and the marker's size)")->required();
+    cmd.add_option("SESSION", sessionDir_,
+                   "The session folder (needs intrinsics and the marker's size), or a rig folder: each camera's")
+        ->required();
     cmd.add_option("--effects", effects_, "Effects to add to the base model: +name[,+name] (see docs/diagnose.md)");
     cmd.add_option("--motion", motion_, "frame: motion free per frame (default); exposure: l from the image velocity "
                                         "and the reported exposure")
@@ -76,6 +79,37 @@ class DiagnoseVerb : public Verb {
 
   int run() override {
     if (Status s = loadPlugins(plugins_); !s.isOk()) return reportError(name(), s);
+    if (session::isRigIndex(sessionDir_)) return runRig();
+    return runOne();
+  }
+
+ private:
+  // A rig folder (rig.json): each camera diagnosed on its own (its own lens,
+  // response, noise), its outputs named after it: --json d.json gives
+  // d.<camera>.json, --report DIR gives DIR/<camera>/, --save-model m.yaml
+  // gives m.<camera>.yaml.
+  int runRig() {
+    const std::filesystem::path rigDir = session::rigFolder(sessionDir_);
+    auto index = session::readRigIndex(rigDir);
+    if (!index) return reportError(name(), index.status());
+    if (jsonOut_ == "-")
+      return reportError(name(), invalidArgument("a rig folder gives one diagnosis per camera: name a file for --json "
+                                                 "(each camera's goes to FILE.<camera>.json)"));
+    const std::string json = jsonOut_, report = reportDir_, model = modelOut_;
+    int worst = kExitOk;
+    for (const auto& c : index->cameras) {
+      std::cout << "camera " << c.name << ":\n";
+      sessionDir_ = (rigDir / c.session).string();
+      jsonOut_ = session::rigOutputPath(json, c.name);
+      reportDir_ = report.empty() ? report : (std::filesystem::path(report) / c.name).string();
+      modelOut_ = session::rigOutputPath(model, c.name);
+      const int rc = runOne();
+      if (rc != kExitOk && worst == kExitOk) worst = rc;
+    }
+    return worst;
+  }
+
+  int runOne() {
     auto added = parseEffectList(effects_);
     if (!added) return reportError(name(), added.status());
     auto reader = session::SessionReader::open(sessionDir_);
@@ -182,7 +216,6 @@ class DiagnoseVerb : public Verb {
     return kExitOk;
   }
 
- private:
   std::vector<std::string> plugins_;
   std::string sessionDir_;
   std::string effects_;

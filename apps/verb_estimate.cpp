@@ -229,19 +229,14 @@ class EstimateVerb : public Verb {
     if (jsonOut_ == "-" || csvOut_ == "-")
       return reportError(name(), invalidArgument("a rig folder gives one result per camera: name files for --json and "
                                                  "--csv (each camera's goes to FILE.<camera>.json / .csv)"));
-    auto perCamera = [](const std::string& file, const std::string& camera) {
-      if (file.empty()) return file;
-      std::filesystem::path p(file);
-      return (p.parent_path() / (p.stem().string() + "." + camera + p.extension().string())).string();
-    };
     const std::string json = jsonOut_, csv = csvOut_;
     int worst = kExitOk;
     for (const auto& c : index->cameras) {
       std::cout << "camera " << c.name << ": ";
       std::cout.flush();
       sessionDir_ = (rigDir / c.session).string();
-      jsonOut_ = perCamera(json, c.name);
-      csvOut_ = perCamera(csv, c.name);
+      jsonOut_ = session::rigOutputPath(json, c.name);
+      csvOut_ = session::rigOutputPath(csv, c.name);
       const int rc = runOne();
       if (rc != kExitOk && worst == kExitOk) worst = rc;
     }

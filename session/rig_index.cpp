@@ -22,6 +22,13 @@ std::string rigCameraFolderName(const std::string& deviceId) {
   return out;
 }
 
+std::string rigOutputPath(const std::string& path, const std::string& camera) {
+  if (path.empty()) return path;
+  const fs::path p(path);
+  if (!p.has_extension()) return (p / camera).string();
+  return (p.parent_path() / (p.stem().string() + "." + camera + p.extension().string())).string();
+}
+
 bool isRigIndex(const fs::path& path) {
   std::error_code ec;
   if (path.filename() == kRigIndexFile) return fs::is_regular_file(path, ec);

@@ -49,6 +49,11 @@ struct RigIndex {
 // '.', '-' and '_' replaced by '_').
 std::string rigCameraFolderName(const std::string& deviceId);
 
+// One camera's output of a verb run on a rig folder: FILE.<camera>.EXT for a
+// file ("est.json" -> "est.<camera>.json"), DIR/<camera> for a folder (a
+// path without an extension); "" stays "".
+std::string rigOutputPath(const std::string& path, const std::string& camera);
+
 // True when `path` is a rig folder (holds rig.json) or rig.json itself.
 bool isRigIndex(const std::filesystem::path& path);
 // The rig folder of `path` (the folder, or rig.json's folder).

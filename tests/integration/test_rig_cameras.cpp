@@ -2,6 +2,7 @@
 // loopback: three simulated cameras fired by the one simulated trigger line,
 // captured at once into a session each and rig.json, which ties their frames
 // by trigger index and which `info` validates trigger by trigger.
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -115,6 +116,38 @@ TEST(RigCameras, ACameraThatDoesNotAnswerIsNamedWithItsCause) {
   ASSERT_FALSE(j["problems"].empty());
   EXPECT_NE(j["problems"][0].get<std::string>().find("Blurmatch-SimCam-RIG86: no frame"), std::string::npos)
       << j["problems"][0];
+}
+
+// A rig folder from two simulated sessions: `diagnose` and `estimate` give one
+// result per camera, named after it; a rig.json whose session leads outside
+// the folder is refused.
+TEST(RigCameras, DiagnoseAndEstimateGiveOneResultPerCameraOfARigFolder) {
+  test::TempDir dir;
+  const auto rig = dir / "rig";
+  for (const char* cam : {"left", "right"}) {
+    auto r = test::runBlurmatch({"simulate", "--out", (rig / cam).string()});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+  }
+  session::RigIndex index;
+  index.cameras = {{"left", "Sim-left", "left"}, {"right", "Sim-right", "right"}};
+  ASSERT_TRUE(session::writeRigIndex(rig, index).isOk());
+  auto d = test::runBlurmatch({"diagnose", rig.string(), "--json", (dir / "d.json").string(), "--no-candidates"});
+  ASSERT_EQ(d.exitCode, 0) << d.err;
+  EXPECT_NE(d.out.find("camera left:"), std::string::npos) << d.out;
+  for (const char* cam : {"left", "right"}) {
+    const auto j = nlohmann::json::parse(test::readText(dir / (std::string("d.") + cam + ".json")));
+    EXPECT_TRUE(j.contains("chi2_dof")) << cam;
+  }
+  auto e = test::runBlurmatch({"estimate", rig.string(), "--csv", (dir / "e.csv").string()});
+  ASSERT_EQ(e.exitCode, 0) << e.err;
+  EXPECT_TRUE(std::filesystem::exists(dir / "e.left.csv"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "e.right.csv"));
+  // Hostile: a session named outside the rig folder.
+  test::writeText(rig / "rig.json", R"({"format": "blurmatch.rig/1", "cameras": [{"name": "x", "device_id": "x",
+      "session": "../outside"}], "triggers": []})");
+  auto bad = test::runBlurmatch({"info", rig.string()});
+  EXPECT_EQ(bad.exitCode, 2) << bad.out << bad.err;
+  EXPECT_NE(bad.err.find("cameras[0].session"), std::string::npos) << bad.err;
 }
 
 }  // namespace
