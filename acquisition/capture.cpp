@@ -127,7 +127,31 @@ class Runner {
   bool writeMissing(const std::vector<TriggerEdge>& edges, const char* status);
   bool handleFrame(Frame& frame, bool dropped);
   void pullTriggers() {
-    if (trigger_) matcher_.add(trigger_->takeEdges());
+    if (!trigger_) return;
+    matcher_.add(trigger_->takeEdges());
+    for (const StrobePulse& p : trigger_->takeStrobes()) {
+      strobes_.push_back(p);
+      ++report_.strobes.received;
+    }
+  }
+  // The strobe pulse (the camera's ExposureActive) of the frame that answered
+  // the trigger fired at `triggerNs`: the one starting nearest after it, within
+  // half a period (1 ms before it is allowed, for clock jitter). Older pulses
+  // are dropped.
+  std::optional<StrobePulse> takeStrobeFor(int64_t triggerNs) {
+    const double periodNs = options_.triggerRateHz > 0 ? 1e9 / options_.triggerRateHz : 1e9;
+    while (!strobes_.empty() && strobes_.front().startNs < triggerNs - static_cast<int64_t>(periodNs))
+      strobes_.pop_front();
+    auto best = strobes_.end();
+    for (auto it = strobes_.begin(); it != strobes_.end(); ++it) {
+      const int64_t d = it->startNs - triggerNs;
+      if (d < -1'000'000 || d > periodNs / 2) continue;
+      if (best == strobes_.end() || std::llabs(d) < std::llabs(best->startNs - triggerNs)) best = it;
+    }
+    if (best == strobes_.end()) return std::nullopt;
+    StrobePulse p = *best;
+    strobes_.erase(best);
+    return p;
   }
   // Free run: the frames the camera numbered but that have not arrived. A
   // frame that lost packets can arrive after later ones (Aravis holds it for
@@ -163,6 +187,7 @@ class Runner {
   LatencyAccumulator toArrival_, toCamera_;
   std::vector<std::pair<int64_t, int64_t>> clockPairs_;  // (camera, host) of every ok frame
   int64_t previousCameraTimestampNs_ = 0;               // of the last complete frame
+  std::deque<StrobePulse> strobes_;                       // strobe pulses not yet given to a frame
   bool reconnecting_ = false;
 };
 
@@ -318,6 +343,13 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
       r.triggerIndex = match.trigger->index;
       r.extra["trigger_timestamp_ns"] = match.trigger->timestampNs;
       r.extra["matched_by"] = match.byCameraClock ? "camera_timestamp" : "arrival";
+      // The exposure as the camera's strobe line measured it.
+      if (auto strobe = takeStrobeFor(match.trigger->timestampNs)) {
+        ++report_.strobes.matched;
+        r.extra["strobe"] = {{"start_ns", strobe->startNs},
+                             {"end_ns", strobe->startNs + strobe->lengthNs},
+                             {"exposure_us", strobe->lengthNs / 1e3}};
+      }
       toArrival_.add((m.systemTimestampNs - match.trigger->timestampNs) / 1e3);
       if (match.byCameraClock && matcher_.clockModel() == TriggerMatcher::ClockModel::kHost)
         toCamera_.add((m.cameraTimestampNs - match.trigger->timestampNs) / 1e3);
@@ -540,6 +572,7 @@ nlohmann::json CaptureReport::toJson() const {
   j["lines"] = {{"total", lines}, {"ok", ok}, {"incomplete", incomplete}, {"missing", missing},
                 {"dropped", dropped}, {"other", otherStatus}};
   j["triggers"] = {{"fired", triggersFired}, {"matched", triggersMatched}, {"untriggered_frames", untriggeredFrames}};
+  j["strobes"] = {{"received", strobes.received}, {"matched", strobes.matched}};
   j["chunks"] = {{"frames", chunks.frames},
                  {"aligned", chunks.aligned},
                  {"lagging_by_one", chunks.laggingByOne},

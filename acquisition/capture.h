@@ -110,6 +110,11 @@ struct CaptureReport {
   struct ChunkCheck {
     int64_t frames = 0, aligned = 0, laggingByOne = 0, other = 0;
   } chunks;
+  // Strobe pulses (the camera's ExposureActive, where rig.trigger.strobe_line
+  // reads it): received, and given to the frame they measured.
+  struct StrobeCount {
+    int64_t received = 0, matched = 0;
+  } strobes;
   bool stoppedByUser = false;
   Status cameraError;  // the camera was lost (and not reopened)
   Status writeError;   // the disk refused a frame (full disk): the capture stopped there

@@ -7,8 +7,13 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <poll.h>
+
+#include <atomic>
 #include <cerrno>
 #include <cstring>
+#include <map>
+#include <thread>
 #include <vector>
 
 #include "acquisition/pulse_trigger.h"
@@ -19,6 +24,28 @@ namespace {
 
 class SimTrigger final : public PulseTrigger {
  public:
+  // The strobe line: rising and falling edges of each camera frame's
+  // ExposureActive, paired into pulses by the frame they belong to.
+  void readStrobes() {
+    pollfd p{fd_, POLLIN, 0};
+    std::map<int64_t, int64_t> risen;  // frame -> start of exposure
+    while (reading_) {
+      if (::poll(&p, 1, 50) <= 0) continue;
+      unsigned char d[64];
+      ssize_t got;
+      while ((got = ::recv(fd_, d, sizeof d, MSG_DONTWAIT)) > 0) {
+        auto e = hwsim::decodeWireEdge(d, got);
+        if (!e || e->line != hwsim::kStrobeWireLine) continue;
+        if (e->rising) {
+          risen[e->index] = e->timestampNs;
+          if (risen.size() > 1024) risen.erase(risen.begin());
+        } else if (auto it = risen.find(e->index); it != risen.end()) {
+          addStrobe({it->second, e->timestampNs - it->second});
+          risen.erase(it);
+        }
+      }
+    }
+  }
   static Expected<std::unique_ptr<TriggerBackend>> create(const TriggerOptions& o) {
     auto t = std::unique_ptr<SimTrigger>(new SimTrigger());
     const uint16_t port = static_cast<uint16_t>(o.simPort > 0 ? o.simPort : hwsim::kTriggerWirePort);
@@ -36,10 +63,23 @@ class SimTrigger final : public PulseTrigger {
     }
     t->fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
     if (t->fd_ < 0) return ioError(std::string("sim trigger: cannot make a UDP socket: ") + std::strerror(errno));
+    if (o.strobeLine) {
+      // The simulated cameras send their strobe (ExposureActive) back to this
+      // socket: bound now, so that it has its port before the first edge.
+      sockaddr_in any{};
+      any.sin_family = AF_INET;
+      if (::bind(t->fd_, reinterpret_cast<sockaddr*>(&any), sizeof any) != 0)
+        return ioError(std::string("sim trigger: cannot bind the strobe input: ") + std::strerror(errno));
+      t->reading_ = true;
+      t->reader_ = std::thread([p = t.get()] { p->readStrobes(); });
+      t->label_ += " (strobe in)";
+    }
     return std::unique_ptr<TriggerBackend>(std::move(t));
   }
   ~SimTrigger() override {
     stopPulses();
+    reading_ = false;
+    if (reader_.joinable()) reader_.join();
     if (fd_ >= 0) ::close(fd_);
   }
   std::string name() const override { return label_; }
@@ -60,6 +100,8 @@ class SimTrigger final : public PulseTrigger {
   SimTrigger() = default;
   int fd_ = -1;
   std::vector<sockaddr_in> to_;  // every camera on the wire
+  std::atomic<bool> reading_{false};
+  std::thread reader_;
   std::string label_;
 };
 

@@ -243,9 +243,17 @@ void SimCamera::wireLoop() {
     if (n > 0) {
       unsigned char d[64];
       ssize_t got;
-      while ((got = ::recv(wireFd_, d, sizeof d, MSG_DONTWAIT)) > 0) {
+      sockaddr_in from{};
+      socklen_t fromLen = sizeof from;
+      while ((got = ::recvfrom(wireFd_, d, sizeof d, MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &fromLen)) > 0) {
         auto edge = decodeWireEdge(d, got);
         if (!edge || edge->line != 1) continue;
+        {
+          // The strobe output is wired back to the trigger's side.
+          std::lock_guard<std::mutex> lock(armedMutex_);
+          strobeTo_ = from;
+          haveStrobeTo_ = true;
+        }
         ++edges_;
         bool wantRising = reg(fakeCamera_, kRegTriggerActivation) == 0;
         if (edge->rising != wantRising) continue;
@@ -279,6 +287,13 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
       arv_buffer_set_timestamp(buffer, static_cast<guint64>(a.atNs));
     }
   }
+  sockaddr_in strobeTo{};
+  bool strobe = false;
+  {
+    std::lock_guard<std::mutex> lock(self->armedMutex_);
+    strobe = self->haveStrobeTo_;
+    strobeTo = self->strobeTo_;
+  }
   chunk.timestampNs = arv_buffer_get_timestamp(buffer);
   const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
   const int x0 = arv_buffer_get_image_x(buffer), y0 = arv_buffer_get_image_y(buffer);
@@ -297,6 +312,16 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
   chunk.exposureUs = exposure;
   chunk.gainDb = gainCentiDb / 100.0;
   self->lastChunk_ = chunk;
+  if (strobe) {
+    // ExposureActive: high from the start of exposure for the exposure time.
+    const int64_t startNs = static_cast<int64_t>(chunk.timestampNs);
+    const int64_t endNs = startNs + std::llround(exposure * 1000.0);
+    unsigned char d[kTriggerWireDatagramSize];
+    for (const auto& [rising, at] : {std::pair<bool, int64_t>{true, startNs}, {false, endNs}}) {
+      encodeWireEdge({rising, kStrobeWireLine, k, at}, d);
+      ::sendto(self->wireFd_, d, sizeof d, 0, reinterpret_cast<const sockaddr*>(&strobeTo), sizeof strobeTo);
+    }
+  }
   auto img = self->cache_->get(index, exposure);
   if (!img) {
     ++self->serveErrors_;

@@ -25,6 +25,8 @@
 // One camera per address (both would bind port 3956).
 #pragma once
 
+#include <netinet/in.h>
+
 #include <atomic>
 #include <cstdint>
 #include <deque>
@@ -122,6 +124,9 @@ class SimCamera {
   // while the queue has room.
   std::deque<Armed> pending_;
   size_t queueCapacity_ = 2;
+  // Where the strobe output goes: the sender of the trigger edges (under armedMutex_).
+  sockaddr_in strobeTo_{};
+  bool haveStrobeTo_ = false;
   std::vector<int64_t> servedTriggers_;
 };
 

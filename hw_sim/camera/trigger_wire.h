@@ -20,6 +20,10 @@ namespace blurmatch::hwsim {
 
 // The UDP port the simulated camera listens on for edges (on its own address).
 inline constexpr int kTriggerWirePort = 39561;
+// The camera's strobe output (ExposureActive) on the same wire format, line 2,
+// sent back to whoever sent the trigger edges: rising at the start of
+// exposure, falling at its end, each with its instant.
+inline constexpr uint16_t kStrobeWireLine = 2;
 inline constexpr int kTriggerWireDatagramSize = 24;
 
 struct WireEdge {

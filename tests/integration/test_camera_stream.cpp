@@ -177,5 +177,38 @@ TEST(CameraStream, DoctorAndCaptureShowThePtpStateOfACameraThatHasIt) {
   EXPECT_EQ(ptp["status"], "Master") << ptp.dump();
 }
 
+// The strobe line (the camera's ExposureActive read back on an input): each
+// triggered frame gets the exposure as measured on the wire, start and end.
+TEST(CameraStream, AStrobeLineGivesEachFrameItsMeasuredExposure) {
+  const std::string address = "127.0.0.65";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", "640x480", "--address", address, "--serial", "SIML65",
+                   "--prerender-exposure", "3000"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 10));
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml",
+                  "camera: {device_id: Blurmatch-SimCam-SIML65, width: 640, height: 480, exposure_us: 3000}\n"
+                  "trigger: {backend: sim, rate_hz: 30, strobe_line: 5}\n");
+  auto r = test::runBlurmatch(
+      {"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "60", "--out", (dir / "s").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  auto s = session::SessionReader::open(dir / "s");
+  ASSERT_TRUE(s) << s.status().message();
+  int measured = 0;
+  for (const auto& f : s->frames()) {
+    ASSERT_EQ(f.status, "ok");
+    ASSERT_TRUE(f.extra.contains("strobe")) << "frame " << f.index;
+    const auto& st = f.extra["strobe"];
+    EXPECT_EQ(st["start_ns"].get<int64_t>(), *f.timestampNs) << "the exposure starts at the frame's timestamp";
+    EXPECT_NEAR(st["exposure_us"].get<double>(), 3000.0, 0.01);
+    EXPECT_EQ(st["end_ns"].get<int64_t>() - st["start_ns"].get<int64_t>(), 3'000'000);
+    ++measured;
+  }
+  EXPECT_EQ(measured, 60);
+  EXPECT_EQ(s->info().extra["stream_stats"]["strobes"]["matched"].get<int64_t>(), 60);
+}
+
 }  // namespace
 }  // namespace blurmatch

@@ -78,7 +78,9 @@ TEST(TriggerRate, AFreeRunCaptureRightAfterATriggeredOneRecords) {
   EXPECT_EQ(readBack["pixel_format"], "Mono8");
   EXPECT_TRUE(readBack["exposure_us"].is_number()) << readBack.dump();
   ASSERT_TRUE(readBack.contains("ptp"));
-  EXPECT_TRUE(readBack["ptp"].is_null()) << "the simulated camera has no IEEE 1588: " << readBack.dump();
+  // The simulated camera has IEEE 1588, off unless turned on (test_camera_stream.cpp turns it on).
+  EXPECT_EQ(readBack["ptp"]["enabled"], false) << readBack.dump();
+  EXPECT_EQ(readBack["ptp"]["status"], "Disabled") << readBack.dump();
 }
 
 // The first frame of a free-run capture is as good as the rest: twenty captures in
