@@ -40,6 +40,15 @@ std::string toYaml(const RigConfig& c) {
   std::ostringstream out;
   out << "camera:\n";
   writeCamera(out, c.camera, "  ");
+  if (!c.cameras.empty()) {
+    // Each camera of a multi-camera rig in full (what it runs with).
+    out << "cameras:\n";
+    for (const CameraConfig& each : c.cameras) {
+      std::ostringstream one;
+      writeCamera(one, each, "    ");
+      out << "  - " << one.str().substr(4);
+    }
+  }
   out << "trigger:\n";
   out << "  backend: " << triggerBackendName(c.trigger.backend) << "\n";
   out << "  chip: " << quoteYaml(c.trigger.chip) << "\n";

@@ -251,5 +251,22 @@ TEST(ConfigYaml, RoundTripGivesTheSameConfig) {
   EXPECT_EQ(*cameraBack, camera);
 }
 
+TEST(ConfigLoad, AMultiCameraRigWritesAndReadsBackEveryCamera) {
+  auto rig = loadRigConfigFromString(
+      "camera: {width: 640}\ncameras:\n  - {device_id: A, exposure_us: 2500}\n  - {device_id: B}\n", "rig.yaml");
+  ASSERT_TRUE(rig) << rig.status().message();
+  auto again = loadRigConfigFromString(toYaml(*rig), "written");
+  ASSERT_TRUE(again) << again.status().message() << "\n" << toYaml(*rig);
+  ASSERT_EQ(again->cameras.size(), 2u);
+  EXPECT_EQ(again->cameras[0].deviceId, "A");
+  EXPECT_EQ(again->cameras[0].exposureUs, 2500);
+  EXPECT_EQ(again->cameras[1].width, 640);
+  for (size_t i = 0; i < 2; ++i) {
+    CameraConfig a = again->cameras[i], b = rig->cameras[i];
+    a.origin = b.origin = ConfigOrigin{};
+    EXPECT_EQ(a, b) << "camera " << i;
+  }
+}
+
 }  // namespace
 }  // namespace blurmatch
