@@ -33,6 +33,20 @@ Status prepareRigFolder(const fs::path& dir, bool overwrite) {
 
 }  // namespace
 
+int forEachRigCamera(std::string_view verb, const std::string& path,
+                     const std::function<int(const session::RigCamera&, const std::string& sessionDir)>& run) {
+  const fs::path rigDir = session::rigFolder(path);
+  auto index = session::readRigIndex(rigDir);
+  if (!index) return reportError(verb, index.status());
+  int worst = kExitOk;
+  for (const auto& c : index->cameras) {
+    std::cout << "camera " << c.name << ":" << std::endl;
+    const int rc = run(c, (rigDir / c.session).string());
+    if (rc != kExitOk && worst == kExitOk) worst = rc;
+  }
+  return worst;
+}
+
 int runRigCapture(std::string_view verb, const CaptureRequestArgs& args, const RigConfig& rig,
                   const RigCaptureHooks& hooks, std::ostream& out) {
   const fs::path rigDir = args.outDir;

@@ -11,6 +11,7 @@
 #include <string_view>
 
 #include "apps/capture_job.h"
+#include "session/rig_index.h"
 
 namespace blurmatch::app {
 
@@ -18,6 +19,13 @@ struct RigCaptureHooks {
   std::function<bool()> stopRequested;
   std::function<void(const std::string&)> onWarning;
 };
+
+// A verb run on a rig folder (`estimate RIG`, `diagnose RIG`): `run` once per
+// camera with its session folder, after a "camera NAME:" line; the first
+// failing camera's exit code is returned (the others still run). A rig.json
+// that cannot be read is reported as the verb's error.
+int forEachRigCamera(std::string_view verb, const std::string& path,
+                     const std::function<int(const session::RigCamera&, const std::string& sessionDir)>& run);
 
 // Returns the exit code: 0 every trigger answered by an ok frame in every
 // camera, 3 completed with losses, 1 a camera or the disk failed, 2 bad input.

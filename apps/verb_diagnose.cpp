@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/camera_model_use.h"
+#include "apps/rig_capture.h"
 #include "apps/verb.h"
 #include "session/rig_index.h"
 #include "config/effect_vocabulary.h"
@@ -89,24 +90,17 @@ class DiagnoseVerb : public Verb {
   // d.<camera>.json, --report DIR gives DIR/<camera>/, --save-model m.yaml
   // gives m.<camera>.yaml.
   int runRig() {
-    const std::filesystem::path rigDir = session::rigFolder(sessionDir_);
-    auto index = session::readRigIndex(rigDir);
-    if (!index) return reportError(name(), index.status());
     if (jsonOut_ == "-")
       return reportError(name(), invalidArgument("a rig folder gives one diagnosis per camera: name a file for --json "
                                                  "(each camera's goes to FILE.<camera>.json)"));
     const std::string json = jsonOut_, report = reportDir_, model = modelOut_;
-    int worst = kExitOk;
-    for (const auto& c : index->cameras) {
-      std::cout << "camera " << c.name << ":\n";
-      sessionDir_ = (rigDir / c.session).string();
+    return forEachRigCamera(name(), sessionDir_, [&](const session::RigCamera& c, const std::string& dir) {
+      sessionDir_ = dir;
       jsonOut_ = session::rigOutputPath(json, c.name);
       reportDir_ = report.empty() ? report : (std::filesystem::path(report) / c.name).string();
       modelOut_ = session::rigOutputPath(model, c.name);
-      const int rc = runOne();
-      if (rc != kExitOk && worst == kExitOk) worst = rc;
-    }
-    return worst;
+      return runOne();
+    });
   }
 
   int runOne() {

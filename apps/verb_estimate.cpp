@@ -20,6 +20,7 @@
 
 #include "apps/camera_model_use.h"
 #include "estimation/lens.h"
+#include "apps/rig_capture.h"
 #include "apps/verb.h"
 #include "session/rig_index.h"
 #include "config/files.h"
@@ -223,24 +224,16 @@ class EstimateVerb : public Verb {
   // A rig folder (rig.json): one result per camera, in files named after the
   // camera (--json est.json gives est.<camera>.json).
   int runRig() {
-    const std::filesystem::path rigDir = session::rigFolder(sessionDir_);
-    auto index = session::readRigIndex(rigDir);
-    if (!index) return reportError(name(), index.status());
     if (jsonOut_ == "-" || csvOut_ == "-")
       return reportError(name(), invalidArgument("a rig folder gives one result per camera: name files for --json and "
                                                  "--csv (each camera's goes to FILE.<camera>.json / .csv)"));
     const std::string json = jsonOut_, csv = csvOut_;
-    int worst = kExitOk;
-    for (const auto& c : index->cameras) {
-      std::cout << "camera " << c.name << ": ";
-      std::cout.flush();
-      sessionDir_ = (rigDir / c.session).string();
+    return forEachRigCamera(name(), sessionDir_, [&](const session::RigCamera& c, const std::string& dir) {
+      sessionDir_ = dir;
       jsonOut_ = session::rigOutputPath(json, c.name);
       csvOut_ = session::rigOutputPath(csv, c.name);
-      const int rc = runOne();
-      if (rc != kExitOk && worst == kExitOk) worst = rc;
-    }
-    return worst;
+      return runOne();
+    });
   }
 
   int runOne() {
