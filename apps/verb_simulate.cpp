@@ -80,6 +80,15 @@ class SimulateVerb : public Verb {
         last = now;
       }
     };
+    // A large frame takes seconds: its own progress, once a second.
+    auto lastWithin = std::chrono::steady_clock::now();
+    options.progressWithinFrame = [&](int frame, int total, double fraction) {
+      const auto now = std::chrono::steady_clock::now();
+      if (tty && now - lastWithin > std::chrono::seconds(1)) {
+        std::fprintf(stderr, "\rsimulate: frame %d/%d: %3.0f %%  ", frame, total, 100.0 * fraction);
+        lastWithin = now;
+      }
+    };
     const Status s = hwsim::writeSimulatedSession(*scene, out_, options);
     if (!s.isOk()) return reportError(name(), s);
     std::cout << "wrote " << scene->frames.size() << " frames of " << scene->camera.width << "x"

@@ -56,7 +56,7 @@ struct LatticePoint {
 }  // namespace
 
 Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look, const OpticalFrame& frame,
-                                const RenderSettings& settings) {
+                                const RenderSettings& settings, const std::function<void(double fraction)>& progress) {
   const int S = settings.samplesPerPx, E = settings.edgeSubsamples;
   if (S < 1 || E < 1) return invalidArgument("render: samples per pixel and edge subsamples must be >= 1");
   if (cam.width <= 0 || cam.height <= 0 || !(cam.fx > 0) || !(cam.fy > 0))
@@ -168,7 +168,10 @@ Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look
   const double invS = 1.0 / S, invSE = 1.0 / (S * E);
   const double inv2 = 1.0 / (E * E);
 
+  // Progress for a large frame (seconds of work): about every 2 % of its rows.
+  const int progressRows = std::max(1, (y1 - y0 + 1) / 50);
   for (int qy = y0; qy <= y1; ++qy) {
+    if (progress && (qy - y0) % progressRows == 0) progress(static_cast<double>(qy - y0) / (y1 - y0 + 1));
     for (int qx = x0; qx <= x1; ++qx) {
       const LatticePoint& c = at(qx, qy);
       if (!c.valid) continue;

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <optional>
 
 #include <opencv2/core/mat.hpp>
@@ -70,8 +71,11 @@ double defocusRadiusAtDepth(double rCentrePx, double focusM, double centreDepthM
 // the camera's size (the background albedo where the marker's light does not
 // reach). InvalidArgument if the marker's quiet zone is not entirely in front
 // of the camera, if a PSF parameter is invalid, or defocus_gradient is given
-// with the marker centre at the focus distance while r_px > 0.
+// with the marker centre at the focus distance while r_px > 0. `progress`, if
+// given, is called on the calling thread with the fraction of the marker's rows
+// done (0 first, then about every 2 %), for a frame that takes seconds.
 Expected<cv::Mat> renderOptical(const PinholeCamera& camera, const MarkerLook& look, const OpticalFrame& frame,
-                                const RenderSettings& settings = {});
+                                const RenderSettings& settings = {},
+                                const std::function<void(double fraction)>& progress = {});
 
 }  // namespace blurmatch::hwsim

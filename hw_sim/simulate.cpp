@@ -25,13 +25,14 @@ uint64_t splitmix64(uint64_t x) {
 
 }  // namespace
 
-Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& f) {
+Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& f,
+                                     const std::function<void(double fraction)>& progress) {
   OpticalFrame of;
   of.rvec = f.rvec;
   of.tvec = f.tvec;
   of.psf = {f.rPx, f.lPx, f.thetaRad, f.effects.gaussianSigmaPx.value_or(0.0)};
   if (f.effects.defocusGradient) of.defocusFocusM = f.effects.defocusFocusM;
-  auto img = renderOptical(renderCamera(scene, f), scene.marker, of, scene.render);
+  auto img = renderOptical(renderCamera(scene, f), scene.marker, of, scene.render, progress);
   if (!img) return img.status().withContext(f.where);
   return img;
 }
@@ -53,9 +54,10 @@ Expected<int> jobsWithinMemory(const Scene& scene, int jobs) {
   return static_cast<int>(std::clamp<int64_t>(limits::kRenderMemoryBytes / std::max<int64_t>(perFrame, 1), 1, jobs));
 }
 
-Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& f, bool noise) {
+Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& f, bool noise,
+                                   const std::function<void(double fraction)>& progress) {
   BM_RETURN_IF_ERROR(jobsWithinMemory(scene, 1).status());
-  BM_ASSIGN_OR_RETURN(cv::Mat optical, renderFrameOptical(scene, f));
+  BM_ASSIGN_OR_RETURN(cv::Mat optical, renderFrameOptical(scene, f, progress));
   SensorEffects se;
   se.vignetting = resolvedVignetting(scene, f.effects);
   se.crosstalkFraction = f.effects.crosstalkFraction;
@@ -136,8 +138,11 @@ Status writeSimulatedSession(const Scene& scene, const fs::path& out, const Simu
     std::vector<Expected<cv::Mat>> images(static_cast<size_t>(n), Expected<cv::Mat>(internalError("not rendered")));
     parallelFor(static_cast<size_t>(n), n, [&](size_t k) {
       const FrameSpec& f = scene.frames[static_cast<size_t>(start) + k];
+      std::function<void(double)> within;
+      if (n == 1 && options.progressWithinFrame)
+        within = [&, frame = start + 1](double fraction) { options.progressWithinFrame(frame, total, fraction); };
       images[k] = statusFromExceptions("frame " + std::to_string(f.index),
-                                       [&] { return renderFrameImage(scene, f, options.noise); });
+                                       [&] { return renderFrameImage(scene, f, options.noise, within); });
     });
     for (int k = 0; k < n; ++k) {
       const FrameSpec& f = scene.frames[static_cast<size_t>(start + k)];

@@ -16,12 +16,14 @@
 namespace blurmatch::hwsim {
 
 // The optical image of a frame (CV_64FC1 albedo after PSF and pixel aperture).
-Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& frame);
+Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& frame,
+                                     const std::function<void(double fraction)>& progress = {});
 
 // The frame as the camera records it: CV_8UC1 (bit depth 8) or CV_16UC1.
 // `noise` false renders the mean signal (still quantised). Deterministic: the
 // noise seed is derived from scene.seed and frame.index.
-Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& frame, bool noise);
+Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& frame, bool noise,
+                                   const std::function<void(double fraction)>& progress = {});
 
 // The memory one frame of `scene` needs outside the marker's own rectangle (the
 // frame-sized buffers of the optical image, the electrons and the read-out), in
@@ -46,6 +48,9 @@ struct SimulateOptions {
   int jobs = 1;       // frames rendered in parallel (each render is single-threaded)
   bool noise = true;  // false: no shot or read noise
   std::function<void(int done, int total)> progress;  // called after each frame written
+  // Within a frame rendered alone (jobs 1): the fraction of it done, on the
+  // caller's thread, for a large frame that takes seconds.
+  std::function<void(int frame, int total, double fraction)> progressWithinFrame;
 };
 
 // Renders every frame and writes the session. The scene must come from

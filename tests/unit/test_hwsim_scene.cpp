@@ -4,6 +4,9 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "hw_sim/scene.h"
 #include "hw_sim/simulate.h"
@@ -130,6 +133,29 @@ frames:
   EXPECT_EQ(img->type(), CV_16UC1);
   EXPECT_EQ(img->at<uint16_t>(80, 100 + 41), 3000);                           // paper in the quiet zone
   EXPECT_EQ(img->at<uint16_t>(0, 0), static_cast<uint16_t>(std::lround(3000 * 0.3 / 0.85)));  // background
+}
+
+// A large frame reports its progress while it renders (simulate shows it), and
+// the image is the same as without.
+TEST(HwSimScene, ARenderReportsItsProgressWithinTheFrame) {
+  auto s = parseScene(R"(camera: {width: 320, height: 240, fx: 400}
+marker: {size_m: 0.1}
+noise: {enabled: false}
+frames:
+  - {r_px: 1.0, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.5]}
+)", "progress.yaml");
+  ASSERT_TRUE(s.hasValue()) << s.status().toString();
+  std::vector<double> seen;
+  auto img = renderFrameImage(*s, s->frames[0], false, [&](double f) { seen.push_back(f); });
+  ASSERT_TRUE(img.hasValue()) << img.status().toString();
+  ASSERT_GE(seen.size(), 40u) << "about every 2 % of the rows";
+  EXPECT_EQ(seen.front(), 0.0);
+  EXPECT_LT(seen.back(), 1.0);
+  EXPECT_GT(seen.back(), 0.9);
+  for (size_t i = 1; i < seen.size(); ++i) EXPECT_GT(seen[i], seen[i - 1]);
+  auto plain = renderFrameImage(*s, s->frames[0], false);
+  ASSERT_TRUE(plain.hasValue());
+  EXPECT_EQ(cv::norm(*img, *plain, cv::NORM_INF), 0.0);
 }
 
 }  // namespace
