@@ -75,7 +75,7 @@ class SimulateVerb : public Verb {
     options.progress = [&](int done, int total) {
       const auto now = std::chrono::steady_clock::now();
       if (tty && (now - last > std::chrono::seconds(1) || done == total)) {
-        std::fprintf(stderr, "\rsimulate: %d/%d frames", done, total);
+        std::fprintf(stderr, "\r\033[Ksimulate: %d/%d frames", done, total);
         if (done == total) std::fprintf(stderr, "\n");
         last = now;
       }
