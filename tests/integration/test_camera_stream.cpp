@@ -210,5 +210,69 @@ TEST(CameraStream, AStrobeLineGivesEachFrameItsMeasuredExposure) {
   EXPECT_EQ(s->info().extra["stream_stats"]["strobes"]["matched"].get<int64_t>(), 60);
 }
 
+// The camera's own per-frame exposure, end to end: a sequencer camera serving
+// a marker sliding at 0.5 m/s, each frame at its own exposure (3 to 13 ms) and
+// with a hidden exposure offset of 4 ms (the sensor integrates longer than it
+// says); captured on the trigger at the scene's 25 Hz with chunk data, then
+// `diagnose --motion exposure` on the session: it uses the chunk exposures and
+// still names the offset.
+TEST(CameraStream, DiagnoseUsesTheChunkExposuresOfACapturedSessionAndNamesAHiddenOffset) {
+  const std::string address = "127.0.0.66";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::TempDir dir;
+  test::writeText(dir / "scene.yaml", R"(name: chunk_motion
+seed: 77
+camera: {width: 320, height: 240, fx: 400.0, fy: 400.0, cx: 159.5, cy: 119.5, distortion: [0, 0, 0, 0, 0], bit_depth: 8}
+marker: {size_m: 0.10, id: 21, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}
+illumination: {paper_electrons: 3500, reference_exposure_us: 8000}
+noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
+timing: {frame_period_us: 40000}
+effects: {exposure_offset: {offset_us: 4000}}
+trajectory:
+  kind: linear
+  frame_count: 6
+  exposure_us: [3000, 5000, 7000, 9000, 11000, 13000]
+  tvec0: [-0.05, 0.01, 0.5]
+  velocity_mps: [0.5, -0.1, 0.0]
+  rvec0: [3.0, 0.25, 0.2]
+  angular_velocity_radps: [0.0, 0.0, 0.0]
+  defocus_r_px: 1.2
+)");
+  test::writeText(dir / "calibration.yaml",
+                  "image_width: 320\nimage_height: 240\n"
+                  "camera_matrix: {rows: 3, cols: 3, data: [400, 0, 159.5, 0, 400, 119.5, 0, 0, 1]}\n"
+                  "distortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}\n");
+  test::Child sim({BLURMATCH_BINARY, "sim-camera", "--scene", (dir / "scene.yaml").string(), "--address", address,
+                   "--serial", "SIML66", "--sequencer", "--prerender"});
+  ASSERT_TRUE(sim.started());
+  ASSERT_TRUE(test::waitForCamera(address, 30));
+  test::writeText(dir / "rig.yaml",
+                  "camera:\n  device_id: Blurmatch-SimCam-SIML66\n  width: 320\n  height: 240\n  exposure_us: 3000\n"
+                  "  calibration: " + (dir / "calibration.yaml").string() + "\n"
+                  "trigger: {backend: sim, rate_hz: 25}\nmarker: {size_m: 0.10, id: 21}\n");
+  auto r = test::runBlurmatch(
+      {"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "6", "--out", (dir / "s").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  auto s = session::SessionReader::open(dir / "s");
+  ASSERT_TRUE(s) << s.status().message();
+  const double sceneExposure[6] = {3000, 5000, 7000, 9000, 11000, 13000};
+  for (size_t i = 0; i < 6; ++i) {
+    const auto& f = s->frames()[i];
+    ASSERT_EQ(f.status, "ok");
+    EXPECT_EQ(f.extra["exposure_source"], "chunk");
+    EXPECT_EQ(*f.exposureUs, sceneExposure[i]) << "frame " << i << ": the camera's own exposure, not the rig's 3000";
+  }
+  auto d = test::runBlurmatch({"diagnose", (dir / "s").string(), "--motion", "exposure", "--json", "-"});
+  ASSERT_EQ(d.exitCode, 0) << d.err;
+  const auto j = nlohmann::json::parse(d.out);
+  EXPECT_EQ(j["verdict"]["missing_effect"], "exposure_offset") << j["verdict"]["reason"];
+  ASSERT_FALSE(j["candidates"].empty());
+  EXPECT_EQ(j["candidates"][0]["effect"], "exposure_offset");
+  EXPECT_NEAR(j["candidates"][0]["params"]["offset_us"].get<double>(), 4000.0, 400.0);
+  std::printf("captured through the camera: exposure offset %.0f us found (hidden: 4000 us)\n",
+              j["candidates"][0]["params"]["offset_us"].get<double>());
+}
+
 }  // namespace
 }  // namespace blurmatch
