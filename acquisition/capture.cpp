@@ -307,7 +307,7 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
   // timestamp is the frame before's lags by one (a known firmware fault), and
   // its exposure would be fitted as an exposure offset; the read-back value is
   // used instead, and the session says so.
-  bool chunkLags = false;
+  bool chunkLags = false, chunkAligned = false;
   if (m.chunk) {
     nlohmann::ordered_json c = nlohmann::ordered_json::object();
     if (m.chunk->exposureUs) c["exposure_us"] = *m.chunk->exposureUs;
@@ -319,6 +319,7 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
       ++report_.chunks.frames;
       if (*m.chunk->timestampNs == m.cameraTimestampNs) {
         ++report_.chunks.aligned;
+        chunkAligned = true;
       } else if (previousCameraTimestampNs_ > 0 && *m.chunk->timestampNs == previousCameraTimestampNs_) {
         ++report_.chunks.laggingByOne;
         chunkLags = true;
@@ -332,7 +333,7 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
   if (chunkLags || !m.exposureFromChunk) r.exposureUs = m.exposureReadBackUs ? m.exposureReadBackUs : m.exposureUs;
   if (r.exposureUs) r.extra["exposure_source"] = m.exposureFromChunk && !chunkLags ? "chunk" : "read_back";
   if (r.timestampNs && *r.timestampNs > 0)
-    r.extra["timestamp_source"] = m.chunk && m.chunk->timestampNs && !chunkLags ? "chunk" : "stream";
+    r.extra["timestamp_source"] = chunkAligned ? "chunk" : "stream";
   if (trigger_) {
     pullTriggers();
     // Matched on the start of exposure (the camera's timestamp), not on arrival.
