@@ -24,7 +24,11 @@ class CaptureVerb : public Verb {
         "printed), and records a session (docs/session-format.md). With camera.trigger.mode: on and a\n"
         "trigger backend (gpiod, sim), each trigger pulse is matched to its frame or recorded as missing.\n"
         "Without --rig: free run with the camera's own settings. Ctrl-C stops with a valid session.\n"
-        "Example: blurmatch capture --camera Aravis-Fake-GV01 --frames 200 --out S");
+        "A rig file that lists several cameras (cameras:) fires them all from its one trigger and writes a\n"
+        "session per camera under --out, with rig.json tying their frames by trigger (`blurmatch info OUT`).\n"
+        "Exit 0: every frame ok; 3: completed with losses; 1: the capture failed (the cause is named).\n"
+        "Example: blurmatch capture --camera Aravis-Fake-GV01 --frames 200 --out S\n"
+        "         blurmatch capture --rig rig.yaml --frames 3000 --out session-01");
     cmd.add_option("--rig", rig_, "Rig YAML (`blurmatch config show rig`)");
     auto* frames = cmd.add_option("--frames", frames_, "Stop after N frame lines (whatever their status)");
     auto* duration = cmd.add_option("--duration", durationS_, "Stop after S seconds");
