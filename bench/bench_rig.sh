@@ -77,7 +77,7 @@ for R in $RATES; do
   /usr/bin/time -f "%U %S" -o "$WORK/time" "$BM" capture --rig "$WORK/rig.yaml" --frames "$FRAMES" --out "$S" \
     >"$WORK/capture.out" 2>"$WORK/capture.err" || true
   c1=$(camcpu)
-  cpu=$(awk '{print $1 + $2}' "$WORK/time")
+  cpu=$(tail -n 1 "$WORK/time" | awk '{print $1 + $2}')  # time says "Command exited ..." first on a non-zero exit
   cams=$(echo "$c0 $c1" | awk '{printf "%.1f", $2 - $1}')
   if [ "$CAMERAS" -eq 1 ]; then sessions="$S"; else sessions=$(find "$S" -mindepth 1 -maxdepth 1 -type d | sort); fi
   lines="" oks="" lossless=yes rate=""
