@@ -20,6 +20,11 @@
 // frame is ignored (overrun), as a busy camera ignores it. The camera keeps the
 // truth of what it did (which edge each frame answered) for tests.
 //
+// Its strobe output (ExposureActive) is wired back to whoever sends the trigger
+// edges: a rising and a falling edge per frame on the wire's line 2, at the
+// start and end of its exposure. Its chunks are what fill() used: the exposure
+// (each scene frame's own with `sequencer`), the gain and the timestamp.
+//
 // Aravis binds the camera to an address of a network interface: 127.0.0.1, or
 // an alias such as 127.0.0.2 added with `ip addr add 127.0.0.2/8 dev lo` (root).
 // One camera per address (both would bind port 3956).
