@@ -125,11 +125,14 @@ Expected<std::vector<RigTrigger>> tieFramesByTrigger(const fs::path& rigDir, con
 Expected<RigCheck> checkRigIndex(const fs::path& rigDir, const RigIndex& index) {
   const size_t n = index.cameras.size();
   std::vector<SessionReader> readers;
+  std::vector<std::map<int64_t, const FrameRecord*>> byIndex(n);  // each camera's frames by index
   for (const auto& c : index.cameras) {
     BM_ASSIGN_OR_RETURN(fs::path dir, resolveInside(rigDir, c.session, "camera " + c.name));
     BM_ASSIGN_OR_RETURN(auto reader, SessionReader::open(dir));
     readers.push_back(std::move(reader));
   }
+  for (size_t c = 0; c < n; ++c)
+    for (const auto& f : readers[c].frames()) byIndex[c][f.index] = &f;
   RigCheck out;
   out.okPerCamera.assign(n, 0);
   out.missingPerCamera.assign(n, 0);
@@ -143,8 +146,8 @@ Expected<RigCheck> checkRigIndex(const fs::path& rigDir, const RigIndex& index) 
     for (size_t c = 0; c < n; ++c) {
       const FrameRecord* frame = nullptr;
       if (t.frames[c]) {
-        for (const auto& f : readers[c].frames())
-          if (f.index == *t.frames[c]) frame = &f;
+        auto it = byIndex[c].find(*t.frames[c]);
+        if (it != byIndex[c].end()) frame = it->second;
       }
       if (!frame || frame->status != "ok" || frame->triggerIndex != t.index) {
         all = false;

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "config/log.h"
+#include "hw_sim/camera/fake_registers.h"
 
 namespace blurmatch::hwsim {
 namespace {
@@ -70,14 +71,6 @@ void put64(std::vector<uint8_t>& v, uint64_t x) {
 uint16_t get16(const uint8_t* p) { return static_cast<uint16_t>(p[0] << 8 | p[1]); }
 uint32_t get32(const uint8_t* p) { return uint32_t(get16(p)) << 16 | get16(p + 2); }
 
-guint32 readReg(void* fake, guint32 address) {
-  guint32 v = 0;
-  arv_fake_camera_read_register(static_cast<ArvFakeCamera*>(fake), address, &v);
-  return v;
-}
-void writeReg(void* fake, guint32 address, guint32 value) {
-  arv_fake_camera_write_register(static_cast<ArvFakeCamera*>(fake), address, value);
-}
 
 bool sameSender(const sockaddr_in& a, const sockaddr_in& b) {
   return a.sin_addr.s_addr == b.sin_addr.s_addr && a.sin_port == b.sin_port;
@@ -228,9 +221,9 @@ Expected<std::unique_ptr<GvDevice>> GvDevice::create(const GvDeviceOptions& opti
   GInetAddress* inet = g_inet_address_new_from_string(options.address.c_str());
   arv_fake_camera_set_inet_address(fake, inet);
   g_object_unref(inet);
-  writeReg(fake, kRegCapability,
+  fake_registers::write(fake, kRegCapability,
          kCapabilityWriteMem | (options.answerResend ? kCapabilityPacketResend : 0u));
-  writeReg(fake, kRegCcp, 0);
+  fake_registers::write(fake, kRegCcp, 0);
   return self;
 }
 
@@ -283,12 +276,12 @@ void GvDevice::controlLoop() {
   while (running_) {
     // The controller's heartbeat: control lapses when it has been silent too long.
     if (d.hasController) {
-      const auto timeout = std::chrono::milliseconds(std::max<guint32>(readReg(fake_, kRegHeartbeatMs), 500));
+      const auto timeout = std::chrono::milliseconds(std::max<guint32>(fake_registers::read(fake_, kRegHeartbeatMs), 500));
       if (Clock::now() - d.controllerSeen > timeout) {
         BM_LOG(Sim, Info) << "camera " << options_.serial << ": control lapsed (no heartbeat for " << timeout.count()
                           << " ms)";
         d.hasController = false;
-        writeReg(fake_, kRegCcp, 0);
+        fake_registers::write(fake_, kRegCcp, 0);
       }
     }
     if (::poll(fds.data(), fds.size(), 20) <= 0) continue;
@@ -323,7 +316,7 @@ void GvDevice::controlLoop() {
           break;
         }
         case kReadRegCmd: {
-          for (size_t k = 0; k + 4 <= bodyLen; k += 4) put32(data, readReg(fake_, get32(body + k)));
+          for (size_t k = 0; k + 4 <= bodyLen; k += 4) put32(data, fake_registers::read(fake_, get32(body + k)));
           reply(0, kReadRegCmd + 1, data);
           break;
         }
@@ -334,7 +327,7 @@ void GvDevice::controlLoop() {
             break;
           }
           uint32_t written = 0;
-          for (size_t k = 0; k + 8 <= bodyLen; k += 8, ++written) writeReg(fake_, get32(body + k), get32(body + k + 4));
+          for (size_t k = 0; k + 8 <= bodyLen; k += 8, ++written) fake_registers::write(fake_, get32(body + k), get32(body + k + 4));
           put32(data, written);
           reply(0, kWriteRegCmd + 1, data);
           break;
@@ -411,7 +404,7 @@ void GvDevice::controlLoop() {
       }
       // Control channel privilege: the first host to write CCP takes control; it
       // ends when that host clears CCP (or its heartbeat lapses, above).
-      const guint32 ccp = readReg(fake_, kRegCcp);
+      const guint32 ccp = fake_registers::read(fake_, kRegCcp);
       if (!d.hasController && ccp != 0) {
         d.hasController = true;
         d.controller = from;
@@ -440,8 +433,8 @@ void GvDevice::streamLoop() {
     d.woken = false;
   };
   while (running_) {
-    const guint32 port = readReg(fake_, kRegStreamPort) & 0xffff;
-    const bool on = readReg(fake_, kEngineAcquisition) != 0 && readReg(fake_, kRegCcp) != 0 && port != 0;
+    const guint32 port = fake_registers::read(fake_, kRegStreamPort) & 0xffff;
+    const bool on = fake_registers::read(fake_, kEngineAcquisition) != 0 && fake_registers::read(fake_, kRegCcp) != 0 && port != 0;
     if (!on) {
       acquiring = false;
       waitFor(std::chrono::milliseconds(5));
@@ -452,19 +445,19 @@ void GvDevice::streamLoop() {
       acquiring = true;
       nextFreeRun = now;
     }
-    if (readReg(fake_, kEngineTriggerMode) == 1) {
+    if (fake_registers::read(fake_, kEngineTriggerMode) == 1) {
       // The engine's trigger (set by the camera's trigger input): one frame each.
-      if (readReg(fake_, kEngineTriggerSoftware) != 1) {
+      if (fake_registers::read(fake_, kEngineTriggerSoftware) != 1) {
         waitFor(std::chrono::milliseconds(2));
         continue;
       }
-      writeReg(fake_, kEngineTriggerSoftware, 0);
+      fake_registers::write(fake_, kEngineTriggerSoftware, 0);
     } else {
       if (now < nextFreeRun) {
         waitFor(std::min<Clock::duration>(nextFreeRun - now, std::chrono::milliseconds(5)));
         continue;
       }
-      const auto period = std::chrono::microseconds(std::max<guint32>(readReg(fake_, kEngineFramePeriodUs), 100));
+      const auto period = std::chrono::microseconds(std::max<guint32>(fake_registers::read(fake_, kEngineFramePeriodUs), 100));
       nextFreeRun += period;
       if (nextFreeRun < now) nextFreeRun = now + period;  // late: keep the period, never a burst
     }
@@ -496,7 +489,7 @@ void GvDevice::streamLoop() {
 
     ++frameCounter;
     f.blockId = static_cast<uint16_t>((frameCounter - 1) % 65535 + 1);  // 16-bit ids skip 0
-    if (readReg(fake_, kRegChunkMode) != 0) {
+    if (fake_registers::read(fake_, kRegChunkMode) != 0) {
       // Each chunk: its data, then its id and length (big-endian), as GenICam's
       // chunk layout is walked back from the end of the payload.
       GvChunkValues now = chunkSource_ ? chunkSource_() : GvChunkValues{};
@@ -507,7 +500,7 @@ void GvDevice::streamLoop() {
       havePrevious = true;
       f.payloadType = kPayloadImageWithChunks;
       for (int s = 0; s < 4; ++s) {
-        if (readReg(fake_, kRegChunkEnable0 + 4 * static_cast<guint32>(s)) == 0) continue;
+        if (fake_registers::read(fake_, kRegChunkEnable0 + 4 * static_cast<guint32>(s)) == 0) continue;
         const size_t before = f.payload.size();
         if (s == 0) {
           uint64_t bits;
@@ -528,7 +521,7 @@ void GvDevice::streamLoop() {
         put32(f.payload, length);
       }
     }
-    f.dataPerPacket = std::max<uint32_t>((readReg(fake_, kRegPacketSize) & 0xffff), kIpUdpGvspOverhead + 64) -
+    f.dataPerPacket = std::max<uint32_t>((fake_registers::read(fake_, kRegPacketSize) & 0xffff), kIpUdpGvspOverhead + 64) -
                       kIpUdpGvspOverhead;
     f.dest.sin_family = AF_INET;
     f.dest.sin_port = htons(static_cast<uint16_t>(port));

@@ -19,6 +19,7 @@
 #include <opencv2/core.hpp>
 
 #include "config/log.h"
+#include "hw_sim/camera/fake_registers.h"
 #include "hw_sim/camera/gv_device.h"
 #include "hw_sim/camera/trigger_wire.h"
 
@@ -50,12 +51,6 @@ constexpr guint32 kManufacturerOffset = 0x48, kModelOffset = 0x68, kSerialOffset
 
 ArvFakeCamera* fakeOf(void* p) { return static_cast<ArvFakeCamera*>(p); }
 
-guint32 reg(void* fake, guint32 address) {
-  guint32 v = 0;
-  arv_fake_camera_read_register(fakeOf(fake), address, &v);
-  return v;
-}
-void setReg(void* fake, guint32 address, guint32 value) { arv_fake_camera_write_register(fakeOf(fake), address, value); }
 void setString(void* fake, guint32 address, const std::string& s, size_t size) {
   std::string padded = s.substr(0, size - 1);
   padded.resize(size, '\0');
@@ -125,18 +120,18 @@ Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSourc
   setString(fake, kManufacturerOffset, "Blurmatch", 32);
   setString(fake, kModelOffset, "SimCam", 32);
   setString(fake, kSerialOffset, options.serial, 16);
-  setReg(fake, kRegSensorWidth, static_cast<guint32>(src.width()));
-  setReg(fake, kRegSensorHeight, static_cast<guint32>(src.height()));
-  setReg(fake, kRegWidth, static_cast<guint32>(src.width()));
-  setReg(fake, kRegHeight, static_cast<guint32>(src.height()));
-  setReg(fake, ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT, src.bitDepth() > 8 ? ARV_PIXEL_FORMAT_MONO_16 : ARV_PIXEL_FORMAT_MONO_8);
-  setReg(fake, kRegExposureUs, static_cast<guint32>(std::lround(src.nativeExposureUs())));
-  setReg(fake, kRegGainCentiDb, 0);
-  setReg(fake, kRegFramePeriodUs, static_cast<guint32>(std::lround(1e6 / std::max(0.1, options.frameRateHz))));
-  setReg(fake, kRegTriggerMode, 0);
-  setReg(fake, kRegEngineTriggerSource, 1);  // the engine fires on its software trigger; we drive it
-  setReg(fake, kRegTriggerSource, kSourceLine1);
-  setReg(fake, kRegTriggerActivation, 0);
+  fake_registers::write(fake, kRegSensorWidth, static_cast<guint32>(src.width()));
+  fake_registers::write(fake, kRegSensorHeight, static_cast<guint32>(src.height()));
+  fake_registers::write(fake, kRegWidth, static_cast<guint32>(src.width()));
+  fake_registers::write(fake, kRegHeight, static_cast<guint32>(src.height()));
+  fake_registers::write(fake, ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT, src.bitDepth() > 8 ? ARV_PIXEL_FORMAT_MONO_16 : ARV_PIXEL_FORMAT_MONO_8);
+  fake_registers::write(fake, kRegExposureUs, static_cast<guint32>(std::lround(src.nativeExposureUs())));
+  fake_registers::write(fake, kRegGainCentiDb, 0);
+  fake_registers::write(fake, kRegFramePeriodUs, static_cast<guint32>(std::lround(1e6 / std::max(0.1, options.frameRateHz))));
+  fake_registers::write(fake, kRegTriggerMode, 0);
+  fake_registers::write(fake, kRegEngineTriggerSource, 1);  // the engine fires on its software trigger; we drive it
+  fake_registers::write(fake, kRegTriggerSource, kSourceLine1);
+  fake_registers::write(fake, kRegTriggerActivation, 0);
   arv_fake_camera_set_fill_pattern(
       fake,
       [](ArvBuffer* b, void* d, guint32 e, guint32 g, ArvPixelFormat f) { SimCamera::fill(b, d, e, g, f); },
@@ -212,32 +207,32 @@ void SimCamera::wireLoop() {
   auto dispatch = [this] {
     // AcquisitionStop (or trigger mode off) discards what is waiting, as a camera
     // does: the next acquisition starts with no frame of an old trigger.
-    if (reg(fakeCamera_, kRegTriggerMode) != 1 || reg(fakeCamera_, kRegAcquisition) == 0) {
-      if (!pending_.empty() || reg(fakeCamera_, kRegEngineTriggerSoftware) == 1) {
+    if (fake_registers::read(fakeCamera_, kRegTriggerMode) != 1 || fake_registers::read(fakeCamera_, kRegAcquisition) == 0) {
+      if (!pending_.empty() || fake_registers::read(fakeCamera_, kRegEngineTriggerSoftware) == 1) {
         pending_.clear();
-        setReg(fakeCamera_, kRegEngineTriggerSoftware, 0);
+        fake_registers::write(fakeCamera_, kRegEngineTriggerSoftware, 0);
         std::lock_guard<std::mutex> lock(armedMutex_);
         armed_.clear();
       }
       return;
     }
-    if (pending_.empty() || reg(fakeCamera_, kRegEngineTriggerSoftware) == 1) return;
+    if (pending_.empty() || fake_registers::read(fakeCamera_, kRegEngineTriggerSoftware) == 1) return;
     {
       std::lock_guard<std::mutex> lock(armedMutex_);
       armed_.push_back(pending_.front());
     }
     pending_.pop_front();
-    setReg(fakeCamera_, kRegEngineTriggerSoftware, 1);
+    fake_registers::write(fakeCamera_, kRegEngineTriggerSoftware, 1);
     device_->wake();
     ++accepted_;
   };
   while (running_) {
     int n = ::poll(&p, 1, 1);
     // PTP: alone on its link, an enabled clock is the master.
-    setReg(fakeCamera_, kRegPtpStatus, reg(fakeCamera_, kRegPtpEnable) != 0 ? kPtpMaster : kPtpDisabled);
-    if (reg(fakeCamera_, kRegTriggerSoftware) == 1) {
-      setReg(fakeCamera_, kRegTriggerSoftware, 0);
-      if (reg(fakeCamera_, kRegTriggerMode) == 1 && reg(fakeCamera_, kRegTriggerSource) == kSourceSoftware)
+    fake_registers::write(fakeCamera_, kRegPtpStatus, fake_registers::read(fakeCamera_, kRegPtpEnable) != 0 ? kPtpMaster : kPtpDisabled);
+    if (fake_registers::read(fakeCamera_, kRegTriggerSoftware) == 1) {
+      fake_registers::write(fakeCamera_, kRegTriggerSoftware, 0);
+      if (fake_registers::read(fakeCamera_, kRegTriggerMode) == 1 && fake_registers::read(fakeCamera_, kRegTriggerSource) == kSourceSoftware)
         latch(-1, realtimeNs());
     }
     if (n > 0) {
@@ -255,9 +250,9 @@ void SimCamera::wireLoop() {
           haveStrobeTo_ = true;
         }
         ++edges_;
-        bool wantRising = reg(fakeCamera_, kRegTriggerActivation) == 0;
+        bool wantRising = fake_registers::read(fakeCamera_, kRegTriggerActivation) == 0;
         if (edge->rising != wantRising) continue;
-        if (reg(fakeCamera_, kRegTriggerMode) != 1 || reg(fakeCamera_, kRegTriggerSource) != kSourceLine1) continue;
+        if (fake_registers::read(fakeCamera_, kRegTriggerMode) != 1 || fake_registers::read(fakeCamera_, kRegTriggerSource) != kSourceLine1) continue;
         // Latched at the instant of the edge, as trigger hardware does.
         latch(edge->index, edge->timestampNs);
       }
@@ -274,10 +269,15 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
   auto* self = static_cast<SimCamera*>(selfPtr);
   if (!self) return;
   GvChunkValues chunk;
+  sockaddr_in strobeTo{};
+  bool strobe = false;
   {
     // The trigger this frame answers: its timestamp is the start of exposure.
+    // And where the strobe output goes.
     std::lock_guard<std::mutex> lock(self->armedMutex_);
-    if (reg(self->fakeCamera_, kRegTriggerMode) != 1) self->armed_.clear();
+    strobe = self->haveStrobeTo_;
+    strobeTo = self->strobeTo_;
+    if (fake_registers::read(self->fakeCamera_, kRegTriggerMode) != 1) self->armed_.clear();
     if (self->armed_.empty()) {
       ++self->untriggered_;
     } else {
@@ -286,13 +286,6 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
       self->servedTriggers_.push_back(a.edgeIndex);
       arv_buffer_set_timestamp(buffer, static_cast<guint64>(a.atNs));
     }
-  }
-  sockaddr_in strobeTo{};
-  bool strobe = false;
-  {
-    std::lock_guard<std::mutex> lock(self->armedMutex_);
-    strobe = self->haveStrobeTo_;
-    strobeTo = self->strobeTo_;
   }
   chunk.timestampNs = arv_buffer_get_timestamp(buffer);
   const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "session/session.h"
+#include "tests/integration/motion_scene.h"
 #include "tests/integration/test_capture_support.h"
 
 namespace blurmatch {
@@ -221,24 +222,8 @@ TEST(CameraStream, DiagnoseUsesTheChunkExposuresOfACapturedSessionAndNamesAHidde
   std::string skip = test::prepareLoopbackAddress(address);
   if (!skip.empty()) GTEST_SKIP() << skip;
   test::TempDir dir;
-  test::writeText(dir / "scene.yaml", R"(name: chunk_motion
-seed: 77
-camera: {width: 320, height: 240, fx: 400.0, fy: 400.0, cx: 159.5, cy: 119.5, distortion: [0, 0, 0, 0, 0], bit_depth: 8}
-marker: {size_m: 0.10, id: 21, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}
-illumination: {paper_electrons: 3500, reference_exposure_us: 8000}
-noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
-timing: {frame_period_us: 40000}
-effects: {exposure_offset: {offset_us: 4000}}
-trajectory:
-  kind: linear
-  frame_count: 6
-  exposure_us: [3000, 5000, 7000, 9000, 11000, 13000]
-  tvec0: [-0.05, 0.01, 0.5]
-  velocity_mps: [0.5, -0.1, 0.0]
-  rvec0: [3.0, 0.25, 0.2]
-  angular_velocity_radps: [0.0, 0.0, 0.0]
-  defocus_r_px: 1.2
-)");
+  test::writeText(dir / "scene.yaml",
+                  test::slidingMarkerScene("chunk_motion", "{exposure_offset: {offset_us: 4000}}"));
   test::writeText(dir / "calibration.yaml",
                   "image_width: 320\nimage_height: 240\n"
                   "camera_matrix: {rows: 3, cols: 3, data: [400, 0, 159.5, 0, 400, 119.5, 0, 0, 1]}\n"
