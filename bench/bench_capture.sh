@@ -63,7 +63,7 @@ EOF
   cam1=$(awk '{print $14 + $15}' /proc/$SIM_PID/stat)
   j="$S/session.json"
   if [ ! -f "$j" ]; then echo "| $R | capture failed: $(tail -1 "$WORK/capture.err") |"; continue; fi
-  jq -r --arg r "$R" --arg cpu "$(awk '{print $1 + $2}' "$WORK/time")" \
+  jq -r --arg r "$R" --arg cpu "$(tail -n 1 "$WORK/time" | awk '{print $1 + $2}')" \
     --arg cam "$(echo "$cam0 $cam1 $(getconf CLK_TCK)" | awk '{printf "%.1f", ($2 - $1) / $3}')" \
     '.stream_stats as $s | $s.lines as $l
      | "| \($r) | \(($l.total / $s.elapsed_s) * 10 | round / 10) | \($l.total) | \($l.ok) | \($l.incomplete) | \($l.missing) | \($l.dropped) | \(if $l.ok == $l.total then "yes" else "no" end) | \($cpu) | \($cam) |"' "$j"
