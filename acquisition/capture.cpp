@@ -139,6 +139,25 @@ class Runner {
   // half a period (1 ms before it is allowed, for clock jitter). Older pulses
   // are dropped.
   std::optional<StrobePulse> takeStrobeFor(int64_t triggerNs) {
+    std::optional<StrobePulse> p = findStrobe(triggerNs);
+    // The strobe falls at the end of exposure, before the frame's readout, so
+    // it is in the reader's queue by the time the frame arrives; but the
+    // thread that reads the line may not have run yet on a loaded machine.
+    // While the line is delivering (the frame before had its pulse), the
+    // frame waits for it, kStrobeWait at most.
+    if (!p && strobeLineDelivering_) {
+      const auto until = std::chrono::steady_clock::now() + kStrobeWait;
+      while (!p && std::chrono::steady_clock::now() < until) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        pullTriggers();
+        p = findStrobe(triggerNs);
+      }
+    }
+    strobeLineDelivering_ = p.has_value();
+    return p;
+  }
+  static constexpr std::chrono::milliseconds kStrobeWait{50};
+  std::optional<StrobePulse> findStrobe(int64_t triggerNs) {
     const double periodNs = options_.triggerRateHz > 0 ? 1e9 / options_.triggerRateHz : 1e9;
     while (!strobes_.empty() && strobes_.front().startNs < triggerNs - static_cast<int64_t>(periodNs))
       strobes_.pop_front();
@@ -188,6 +207,7 @@ class Runner {
   std::vector<std::pair<int64_t, int64_t>> clockPairs_;  // (camera, host) of every ok frame
   int64_t previousCameraTimestampNs_ = 0;               // of the last complete frame
   std::deque<StrobePulse> strobes_;                       // strobe pulses not yet given to a frame
+  bool strobeLineDelivering_ = false;                    // the last triggered frame had its strobe pulse
   bool reconnecting_ = false;
 };
 

@@ -53,10 +53,12 @@ void PulseTrigger::loop(double rateHz, double widthUs) {
   const int64_t periodNs = static_cast<int64_t>(std::llround(1e9 / rateHz));
   const int64_t widthNs = static_cast<int64_t>(std::llround(widthUs * 1e3));
   int64_t next = nowNs(CLOCK_MONOTONIC) + 1000000;  // first edge in 1 ms
+  const bool onSchedule = edgesAtTheirDeadlines();
+  const int64_t realtimeMinusMonotonic = nowNs(CLOCK_REALTIME) - nowNs(CLOCK_MONOTONIC);
   for (int64_t k = 0; running_; ++k) {
     sleepUntil(next);
     if (!running_) break;
-    int64_t t = nowNs(CLOCK_REALTIME);
+    int64_t t = onSchedule ? next + realtimeMinusMonotonic : nowNs(CLOCK_REALTIME);
     // Recorded before the line moves, so that a reader never sees a frame of
     // this edge before the edge itself.
     {
@@ -70,7 +72,7 @@ void PulseTrigger::loop(double rateHz, double widthUs) {
       break;
     }
     sleepUntil(next + widthNs);
-    s = setLevel(false, k, nowNs(CLOCK_REALTIME));
+    s = setLevel(false, k, onSchedule ? next + widthNs + realtimeMinusMonotonic : nowNs(CLOCK_REALTIME));
     if (!s) {
       BM_LOG(Trigger, Error) << name() << ": " << s.message() << "; pulses stopped";
       break;

@@ -25,6 +25,11 @@ class PulseTrigger : public TriggerBackend {
   // Drives the line; `edgeIndex` counts rising edges, `timestampNs` is the
   // CLOCK_REALTIME of the edge. An error stops the pulses (logged once).
   virtual Status setLevel(bool high, int64_t edgeIndex, int64_t timestampNs) = 0;
+  // True for a line whose edges happen at their deadlines whatever the pulse
+  // thread's lateness (the simulated wire, an ideal pulse generator: the
+  // datagram may leave late, the edge it carries is on the schedule). False
+  // for a real line, whose edge is when the line was driven.
+  virtual bool edgesAtTheirDeadlines() const { return false; }
   // Called from the pulse thread after stop was asked, to leave the line low.
   virtual void finish() {}
   void addStrobe(StrobePulse p);

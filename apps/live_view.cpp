@@ -37,6 +37,78 @@ int64_t FrameMailbox::skipped() const {
   return skipped_;
 }
 
+RigMailbox::RigMailbox(size_t cameras) : cameras_(cameras), newest_(cameras, -1) {}
+
+void RigMailbox::put(size_t camera, int64_t key, int64_t index, const cv::Mat& image) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++offered_;
+    if (camera >= cameras_) return;
+    newest_[camera] = std::max(newest_[camera], key);
+    auto [it, fresh] = pending_.try_emplace(key);
+    if (fresh) {
+      it->second.frames.resize(cameras_);
+      it->second.first = std::chrono::steady_clock::now();
+    }
+    if (it->second.frames[camera]) ++skipped_;  // a second frame of one trigger: the newer is kept
+    it->second.frames[camera] = FrameMailbox::Item{index, image};
+    while (pending_.size() > kMaxHeld) {
+      for (const auto& f : pending_.begin()->second.frames) skipped_ += f ? 1 : 0;
+      pending_.erase(pending_.begin());
+    }
+  }
+  ready_.notify_one();
+}
+
+bool RigMailbox::ready(const Pending& p, int64_t key, std::chrono::steady_clock::time_point now,
+                       std::chrono::milliseconds patience) const {
+  if (closed_ || now - p.first >= patience) return true;
+  for (size_t c = 0; c < cameras_; ++c)
+    if (!p.frames[c] && newest_[c] <= key) return false;
+  return true;
+}
+
+std::optional<RigMailbox::Set> RigMailbox::take(std::chrono::milliseconds wait, std::chrono::milliseconds patience) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  const auto until = std::chrono::steady_clock::now() + wait;
+  while (true) {
+    const auto now = std::chrono::steady_clock::now();
+    // The newest ready trigger; those before it are skipped.
+    for (auto it = pending_.rbegin(); it != pending_.rend(); ++it) {
+      if (!ready(it->second, it->first, now, patience)) continue;
+      Set out{it->first, std::move(it->second.frames)};
+      const auto end = std::next(it).base();  // the element `it` points at, as a forward iterator
+      for (auto old = pending_.begin(); old != end; ++old)
+        for (const auto& f : old->second.frames) skipped_ += f ? 1 : 0;
+      pending_.erase(pending_.begin(), std::next(end));
+      return out;
+    }
+    if (now >= until) return std::nullopt;
+    // Woken by a frame, or in time for the oldest held trigger's patience.
+    auto next = until;
+    if (!pending_.empty()) next = std::min(next, pending_.begin()->second.first + patience);
+    ready_.wait_until(lock, next);
+  }
+}
+
+void RigMailbox::close() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = true;
+  }
+  ready_.notify_one();
+}
+
+int64_t RigMailbox::offered() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return offered_;
+}
+
+int64_t RigMailbox::skipped() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return skipped_;
+}
+
 namespace {
 
 const cv::Scalar kGreen(80, 220, 80), kAmber(40, 180, 255), kRed(60, 60, 240), kWhite(240, 240, 240);

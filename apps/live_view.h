@@ -8,9 +8,11 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdint>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -35,6 +37,45 @@ class FrameMailbox {
   mutable std::mutex mutex_;
   std::condition_variable ready_;
   std::optional<Item> slot_;
+  int64_t offered_ = 0, skipped_ = 0;
+};
+
+// The live view of a rig of several cameras: frames gathered by trigger, so
+// that what is shown side by side is one instant seen by every camera. A
+// trigger is ready to show when every camera has its frame, or when each
+// camera without one has already answered a later trigger (its frame will not
+// come), or when it has waited `patience` (a camera that stopped). The newest
+// ready trigger is shown; older ones are skipped (they are in the sessions).
+class RigMailbox {
+ public:
+  explicit RigMailbox(size_t cameras);
+  // `key`: the frame's trigger index (its line index when untriggered).
+  void put(size_t camera, int64_t key, int64_t index, const cv::Mat& image);
+  struct Set {
+    int64_t key = 0;
+    std::vector<std::optional<FrameMailbox::Item>> frames;  // by camera; empty: no frame for this trigger
+  };
+  // The newest ready trigger, waiting up to `wait` for one; nullopt when none.
+  std::optional<Set> take(std::chrono::milliseconds wait, std::chrono::milliseconds patience);
+  // No more frames: every trigger still held is ready.
+  void close();
+  int64_t offered() const;
+  int64_t skipped() const;
+
+ private:
+  struct Pending {
+    std::vector<std::optional<FrameMailbox::Item>> frames;
+    std::chrono::steady_clock::time_point first;
+  };
+  bool ready(const Pending& p, int64_t key, std::chrono::steady_clock::time_point now,
+             std::chrono::milliseconds patience) const;
+  static constexpr size_t kMaxHeld = 64;  // triggers held at most (the oldest skipped beyond)
+  mutable std::mutex mutex_;
+  std::condition_variable ready_;
+  size_t cameras_;
+  std::map<int64_t, Pending> pending_;
+  std::vector<int64_t> newest_;  // per camera, the newest key it answered (-1: none)
+  bool closed_ = false;
   int64_t offered_ = 0, skipped_ = 0;
 };
 

@@ -2,6 +2,7 @@
 
 #include <filesystem>
 #include <iostream>
+#include <mutex>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -75,6 +76,13 @@ int runRigCapture(std::string_view verb, const CaptureRequestArgs& args, const R
       abandonAll("camera " + cam.deviceId + " of the rig could not be opened");
       return reportError(verb, job.status().withContext("rig camera " + std::to_string(i) + " (" + cam.deviceId + ")"));
     }
+    if (hooks.onPrepared) {
+      if (Status s = hooks.onPrepared(i, cam, *job); !s) {
+        jobs.push_back(std::move(*job));
+        abandonAll("the live view of camera " + cam.deviceId + " could not be set up");
+        return reportError(verb, s.withContext("rig camera " + std::to_string(i) + " (" + cam.deviceId + ")"));
+      }
+    }
     jobs.push_back(std::move(*job));
     index.cameras.push_back(cam);
   }
@@ -114,13 +122,22 @@ int runRigCapture(std::string_view verb, const CaptureRequestArgs& args, const R
   std::vector<std::ostringstream> summaries(n);
   std::vector<int> codes(n, 0);
   std::vector<std::thread> threads;
+  std::mutex progressMutex;
+  std::vector<acquisition::CaptureProgress> progress(n);
   for (size_t i = 0; i < n; ++i) {
     jobs[i].options.stopRequested = hooks.stopRequested;
+    if (hooks.onProgress)
+      jobs[i].options.onProgress = [&, i](const acquisition::CaptureProgress& p) {
+        std::lock_guard<std::mutex> lock(progressMutex);
+        progress[i] = p;
+        hooks.onProgress(progress);
+      };
     const std::string name = index.cameras[i].name;
     if (hooks.onWarning) jobs[i].options.onWarning = [name, w = hooks.onWarning](const std::string& m) { w(name + ": " + m); };
     threads.emplace_back([&, i] { codes[i] = runCaptureJob(verb, jobs[i], summaries[i]); });
   }
   for (auto& t : threads) t.join();
+  if (hooks.onCapturesEnded) hooks.onCapturesEnded();
   // The worst camera's: a failure (1), bad input (2), losses (3), then success.
   int worst = 0;
   auto rank = [](int code) { return code == 1 ? 3 : code == kExitUsage ? 2 : code == kExitLosses ? 1 : 0; };

@@ -9,6 +9,7 @@
 #include <ostream>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "apps/capture_job.h"
 #include "session/rig_index.h"
@@ -18,6 +19,18 @@ namespace blurmatch::app {
 struct RigCaptureHooks {
   std::function<bool()> stopRequested;
   std::function<void(const std::string&)> onWarning;
+  // Called for each camera once its capture is prepared, before any frame (in
+  // the rig's order, on the caller's thread): `run` sets up the camera's live
+  // view here (job.options.onFrameWritten). An error stops the rig capture
+  // before anything is recorded.
+  std::function<Status(size_t camera, const session::RigCamera&, CaptureJob&)> onPrepared;
+  // Every camera's progress (in the rig's order), each time one of them
+  // reports (about 4 times a second each), from that camera's thread, under a
+  // lock: it must return at once.
+  std::function<void(const std::vector<acquisition::CaptureProgress>&)> onProgress;
+  // Called once every camera's capture has ended, before the summaries are
+  // printed (to end a live progress line).
+  std::function<void()> onCapturesEnded;
 };
 
 // A verb run on a rig folder (`estimate RIG`, `diagnose RIG`): `run` once per

@@ -1,8 +1,11 @@
 // blurmatch capture: a camera (triggered or free run) into a session folder.
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <iostream>
+#include <string>
+#include <vector>
 
 #include "apps/capture_job.h"
 #include "apps/rig_capture.h"
@@ -60,7 +63,29 @@ class CaptureVerb : public Verb {
         installStopSignals();
         RigCaptureHooks hooks;
         hooks.stopRequested = [] { return stopRequested(); };
-        hooks.onWarning = [](const std::string& w) { std::fprintf(stderr, "blurmatch capture: warning: %s\n", w.c_str()); };
+        const bool tty = stderrIsTty();
+        hooks.onWarning = [tty](const std::string& w) {
+          std::fprintf(stderr, "%sblurmatch capture: warning: %s\n", tty ? "\r\033[K" : "", w.c_str());
+        };
+        // One live line for the rig: each camera's counts, in the rig's order.
+        if (tty)
+          hooks.onProgress = [](const std::vector<acquisition::CaptureProgress>& all) {
+            std::string line = "\r";
+            double elapsed = 0;
+            for (size_t i = 0; i < all.size(); ++i) {
+              const auto& p = all[i];
+              char part[160];
+              std::snprintf(part, sizeof part, "%scamera %zu: %lld ok %lld missing %lld incomplete%s",
+                            i ? "  |  " : "", i + 1, (long long)p.ok, (long long)p.missing, (long long)p.incomplete,
+                            p.reconnecting ? " reconnecting" : "");
+              line += part;
+              elapsed = std::max(elapsed, p.elapsedS);
+            }
+            char tail[32];
+            std::snprintf(tail, sizeof tail, "  %6.1f s\033[K", elapsed);
+            std::fputs((line + tail).c_str(), stderr);
+          };
+        if (tty) hooks.onCapturesEnded = [] { std::fprintf(stderr, "\n"); };
         return runRigCapture(name(), args, *rig, hooks, std::cout);
       }
       args.preloadedRig = std::move(*rig);

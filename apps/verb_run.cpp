@@ -5,23 +5,28 @@
 // (--headless) into PNGs. The live loop takes frames from a one-frame mailbox:
 // what it cannot keep up with is skipped for display, never lost from the session.
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <mutex>
 #include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "apps/capture_job.h"
 #include "apps/frame_composite.h"
 #include "apps/live_view.h"
+#include "apps/rig_capture.h"
 #include "apps/sim_rig.h"
 #include "apps/stop_signal.h"
 #include "apps/verb.h"
@@ -43,6 +48,49 @@ std::string defaultOut() {
   return buf;
 }
 
+// One live.jsonl line: a displayed frame.
+nlohmann::json liveLine(const FrameComposite& done, int64_t index, double loopMs) {
+  nlohmann::json line = {{"index", index}, {"status", done.facts.status},
+                         {"composited", done.why.empty()}, {"time_us", done.facts.timeUs},
+                         {"loop_ms", loopMs}};
+  if (done.facts.status == "ok")
+    line["psf"] = {{"r_px", done.facts.blur.rPx}, {"l_px", done.facts.blur.lPx},
+                   {"theta_rad", done.facts.blur.thetaRad}};
+  if (!done.why.empty()) line["message"] = done.why;
+  return line;
+}
+
+void writeLiveLine(std::ofstream& log, const nlohmann::json& line) {
+  log << line.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n" << std::flush;
+}
+
+// A rig's tiles side by side, each scaled to the tallest one's height.
+cv::Mat sideBySide(const std::vector<cv::Mat>& tiles) {
+  int h = 0;
+  for (const auto& t : tiles) h = std::max(h, t.rows);
+  std::vector<cv::Mat> row;
+  for (const auto& t : tiles) {
+    if (t.rows == h) {
+      row.push_back(t);
+      continue;
+    }
+    cv::Mat scaled;
+    cv::resize(t, scaled, cv::Size(std::max(1, t.cols * h / std::max(1, t.rows)), h), 0, 0, cv::INTER_AREA);
+    row.push_back(scaled);
+  }
+  cv::Mat out;
+  cv::hconcat(row, out);
+  return out;
+}
+
+// The camera's name along the tile's foot.
+void labelTile(cv::Mat& tile, const std::string& label) {
+  const double scale = std::clamp(tile.cols / 1400.0, 0.4, 1.2);
+  const cv::Point at(10, tile.rows - 12);
+  cv::putText(tile, label, at + cv::Point(1, 1), cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 2, cv::LINE_AA);
+  cv::putText(tile, label, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(240, 240, 240), 1, cv::LINE_AA);
+}
+
 class RunVerb : public Verb {
  public:
   std::string name() const override { return "run"; }
@@ -59,6 +107,9 @@ class RunVerb : public Verb {
         "  --headless no window: each displayed frame is written to OUT/live/NNNNNN.png\n"
         "Either way OUT/live.jsonl has a line per displayed frame (index, status, PSF, timings).\n"
         "Without intrinsics in the rig file the live view shows the PSF only (no pose, no object).\n"
+        "A rig of several cameras (`cameras:` in the rig file) is captured as `blurmatch capture` does\n"
+        "(OUT/session/rig.json and a session per camera) and shown side by side, trigger by trigger:\n"
+        "each picture is one trigger as every camera saw it (live.jsonl has a line per camera).\n"
         "Runs until --frames/--duration, Ctrl-C, or the window is closed.\n"
         "Example: blurmatch run --sim default --frames 60 --headless --out live-demo");
     auto* rig = cmd.add_option("--rig", rig_, "Rig YAML (`blurmatch config show rig`)")->check(CLI::ExistingFile);
@@ -108,6 +159,21 @@ class RunVerb : public Verb {
       viewH = scene->camera.height;
     }
 
+    std::optional<RigConfig> rigConfig;
+    if (!rig_.empty()) {
+      auto r = loadRigForCapture(rig_);
+      if (!r) return reportError(name(), r.status());
+      rigConfig = std::move(*r);
+    }
+    const size_t rigCameras = rigConfig ? rigConfig->cameras.size() : 0;
+    if (rigCameras > 0 && !modelPath_.empty())
+      return reportError(name(), invalidArgument("--model is one camera's model, and " + rig_ + " lists " +
+                                                 std::to_string(rigCameras) + " cameras (cameras:): run without it"));
+    if (rigCameras > 0) {  // side by side, each at most 640 wide in the window
+      viewW = static_cast<int>(std::min<size_t>(rigCameras * 640, 1920));
+      viewH = 480;
+    }
+
     // The window first: without a display, say so before anything is recorded.
     std::unique_ptr<render::LiveWindow> window;
     if (!headless_) {
@@ -117,6 +183,7 @@ class RunVerb : public Verb {
                                                           "without a display)"));
       window = std::move(*w);
     }
+    if (rigCameras > 0) return runRig(*rigConfig, out, std::move(window));
 
     std::string rigFile = rig_;
     if (scene) {
@@ -129,6 +196,7 @@ class RunVerb : public Verb {
 
     CaptureRequestArgs args;
     args.rigPath = rigFile;
+    if (rigConfig) args.preloadedRig = std::move(rigConfig);
     args.outDir = (out / "session").string();
     args.frames = frames_;
     args.durationS = durationS_;
@@ -207,14 +275,7 @@ class RunVerb : public Verb {
         liveError = writePngBgr(out / "live" / file, picture, {1, 0.0, Durability::kNoSync});
       }
       counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      nlohmann::json line = {{"index", item->index}, {"status", done.facts.status},
-                             {"composited", done.why.empty()}, {"time_us", done.facts.timeUs},
-                             {"loop_ms", counters.loopMs}};
-      if (done.facts.status == "ok")
-        line["psf"] = {{"r_px", done.facts.blur.rPx}, {"l_px", done.facts.blur.lPx},
-                       {"theta_rad", done.facts.blur.thetaRad}};
-      if (!done.why.empty()) line["message"] = done.why;
-      liveLog << line.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n" << std::flush;
+      writeLiveLine(liveLog, liveLine(done, item->index, counters.loopMs));
       if (!liveError.isOk()) {
         std::cerr << "blurmatch run: live view stopped: " << liveError.message() << " (the capture goes on)\n";
         window.reset();
@@ -233,6 +294,137 @@ class RunVerb : public Verb {
   }
 
  private:
+  // `run --rig` on a rig of several cameras: runRigCapture records them (as
+  // `capture` does) while the live loop shows them side by side by trigger.
+  int runRig(const RigConfig& rig, const fs::path& out, std::unique_ptr<render::LiveWindow> window) {
+    const size_t n = rig.cameras.size();
+    CaptureRequestArgs args;
+    args.rigPath = rig_;
+    args.outDir = (out / "session").string();
+    args.frames = frames_;
+    args.durationS = durationS_;
+    args.overwrite = overwrite_;
+
+    std::unique_ptr<render::GlCompositor> gl;
+    if (!cpu_) {
+      auto g = render::GlCompositor::create();
+      if (g)
+        gl = std::move(*g);
+      else
+        std::cerr << "blurmatch run: no OpenGL (" << g.status().message() << "): compositing on the CPU path\n";
+    }
+    std::error_code ec;
+    const fs::path made = headless_ ? out / "live" : out;
+    fs::create_directories(made, ec);
+    if (ec) return reportError(name(), ioError(made.string() + ": cannot create: " + ec.message()));
+    std::ofstream liveLog(out / "live.jsonl", std::ios::trunc);
+    if (!liveLog) return reportError(name(), ioError((out / "live.jsonl").string() + ": cannot write"));
+
+    const render::PsfKind kind = family_ == "paper" ? render::PsfKind::kPaper : render::PsfKind::kExact;
+    RigMailbox mailbox(n);
+    // Written by the capture thread before its camera's first frame, read by
+    // the live loop after it (the mailbox's lock orders the two).
+    std::vector<std::optional<FrameCompositor>> setups(n);
+    std::vector<std::string> names(n);
+    std::atomic<bool> windowClosed{false}, captureDone{false};
+    RigCaptureHooks hooks;
+    hooks.stopRequested = [&] { return stopRequested() || windowClosed.load(); };
+    hooks.onWarning = [this](const std::string& w) { std::cerr << "blurmatch " << name() << ": warning: " << w << "\n"; };
+    hooks.onPrepared = [&](size_t i, const session::RigCamera& cam, CaptureJob& job) -> Status {
+      BM_ASSIGN_OR_RETURN(FrameCompositor setup,
+                          makeLiveCompositor(job.writer->info(), job.writer->dir().string(), object_, kind));
+      if (!setup.hasPose)
+        std::cerr << "blurmatch run: camera " << cam.name
+                  << " has no calibration or marker size: its view shows the PSF only\n";
+      setup.gl = setup.hasPose ? gl.get() : nullptr;
+      setup.options.blur = blur_ == "estimated";
+      setup.options.matchNoise = true;
+      setups[i] = std::move(setup);
+      names[i] = cam.name;
+      job.options.onFrameWritten = [&mailbox, i](const session::FrameRecord& r, const cv::Mat& image) {
+        mailbox.put(i, r.triggerIndex.value_or(r.index), r.index, image);
+      };
+      return Status::ok();
+    };
+    installStopSignals();
+    std::cout << "live: " << n << " cameras side by side, "
+              << (window ? "window (Esc or q stops)" : "headless, frames in " + (out / "live").string())
+              << "; sessions in " << args.outDir << "\n"
+              << std::flush;
+    int captureRc = kExitOk;
+    std::thread capture([&] {
+      captureRc = runRigCapture(name(), args, rig, hooks, std::cout);
+      mailbox.close();
+      captureDone = true;
+    });
+
+    LiveCounters counters;
+    int64_t composited = 0;
+    std::vector<cv::Size> lastSize(n, cv::Size(640, 480));
+    Status liveError;
+    while (true) {
+      if (window && window->closeRequested()) windowClosed = true;
+      const bool finished = captureDone.load();  // read before take: no frame comes after it
+      auto set = mailbox.take(std::chrono::milliseconds(20), std::chrono::milliseconds(1000));
+      if (!set) {
+        if (finished) break;
+        continue;
+      }
+      const auto t0 = std::chrono::steady_clock::now();
+      counters.skipped = mailbox.skipped();
+      counters.captured = mailbox.offered();
+      std::vector<cv::Mat> tiles;
+      std::vector<nlohmann::json> lines;
+      for (size_t c = 0; c < n; ++c) {
+        const auto& item = set->frames[c];
+        if (!item || !setups[c]) {
+          cv::Mat blank(lastSize[c], CV_8UC3, cv::Scalar(20, 20, 20));
+          labelTile(blank, "camera " + names[c] + ": no frame for trigger " + std::to_string(set->key));
+          tiles.push_back(blank);
+          lines.push_back({{"trigger", set->key}, {"camera", names[c]}, {"index", nullptr},
+                           {"message", "no frame for this trigger (yet): frames.jsonl has its status"}});
+          continue;
+        }
+        FrameComposite done = compositeOneFrame(*setups[c], item->image, item->index, nullptr);
+        if (done.why.empty()) ++composited;
+        cv::Mat tile = drawLiveOverlay(done, setups[c]->fullScale, item->index, family_, counters);
+        labelTile(tile, "camera " + names[c] + "  trigger " + std::to_string(set->key));
+        lastSize[c] = tile.size();
+        tiles.push_back(tile);
+        nlohmann::json line = liveLine(done, item->index, 0);
+        line["trigger"] = set->key;
+        line["camera"] = names[c];
+        lines.push_back(std::move(line));
+      }
+      ++counters.shown;
+      const cv::Mat picture = sideBySide(tiles);
+      if (window) {
+        liveError = window->show(picture);
+      } else {
+        char file[32];
+        std::snprintf(file, sizeof file, "%06lld.png", static_cast<long long>(set->key));
+        liveError = writePngBgr(out / "live" / file, picture, {1, 0.0, Durability::kNoSync});
+      }
+      counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      for (auto& line : lines) {
+        if (line.contains("loop_ms")) line["loop_ms"] = counters.loopMs;
+        writeLiveLine(liveLog, line);
+      }
+      if (!liveError.isOk()) {
+        std::cerr << "blurmatch run: live view stopped: " << liveError.message() << " (the capture goes on)\n";
+        window.reset();
+        while (!captureDone.load()) (void)mailbox.take(std::chrono::milliseconds(50), std::chrono::milliseconds(0));
+        break;
+      }
+    }
+    capture.join();
+    std::cout << "live: shown " << counters.shown << " triggers side by side of " << mailbox.offered()
+              << " recorded frames (" << mailbox.skipped() << " skipped for display, all in the sessions), "
+              << composited << " frames with the object" << (gl ? " (GL on " + gl->info().renderer + ")" : " (CPU)")
+              << "; " << (out / "live.jsonl").string() << "\n";
+    return captureRc;
+  }
+
   std::string rig_, sim_, out_, address_, modelPath_;
   int64_t frames_ = 0;
   double durationS_ = 0;

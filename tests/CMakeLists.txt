@@ -62,3 +62,7 @@ endfunction()
 blurmatch_add_test_folder(unit unit)
 blurmatch_add_test_folder(integration integration)
 blurmatch_add_test_folder(hardware hardware)
+
+# The live view's mailboxes are the executable's code (apps/, not a library):
+# compiled into their test.
+target_sources(unit_test_live_view PRIVATE ${PROJECT_SOURCE_DIR}/apps/live_view.cpp)

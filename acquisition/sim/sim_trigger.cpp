@@ -85,6 +85,12 @@ class SimTrigger final : public PulseTrigger {
   std::string name() const override { return label_; }
 
  protected:
+  // The simulated wire is an ideal pulse generator: each edge at its deadline.
+  // A simulated camera serving a scene shows the scene's frame k on edge k, so
+  // its world moves on the schedule; stamping the pulse thread's wake-up
+  // instead would put the thread's lateness on a loaded machine into every
+  // frame's timestamp, and into the speeds fitted from them.
+  bool edgesAtTheirDeadlines() const override { return true; }
   Status setLevel(bool high, int64_t edgeIndex, int64_t timestampNs) override {
     unsigned char d[hwsim::kTriggerWireDatagramSize];
     hwsim::encodeWireEdge({high, 1, edgeIndex, timestampNs}, d);

@@ -3,14 +3,18 @@
 // captured at once into a session each and rig.json, which ties their frames
 // by trigger index and which `info` validates trigger by trigger.
 #include <filesystem>
+#include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "config/files.h"
 #include "session/rig_index.h"
 #include "session/session.h"
+#include "tests/integration/motion_scene.h"
 #include "tests/integration/test_capture_support.h"
 
 namespace blurmatch {
@@ -148,6 +152,65 @@ TEST(RigCameras, DiagnoseAndEstimateGiveOneResultPerCameraOfARigFolder) {
   auto bad = test::runBlurmatch({"info", rig.string()});
   EXPECT_EQ(bad.exitCode, 2) << bad.out << bad.err;
   EXPECT_NE(bad.err.find("cameras[0].session"), std::string::npos) << bad.err;
+}
+
+// `run` on a rig of two cameras (issue 19, item 7): both recorded as `capture`
+// records a rig, and shown side by side, trigger by trigger: each live picture
+// is the two cameras' frames of one trigger, each composited at its own pose.
+TEST(RigCameras, RunShowsTheCamerasSideBySideTriggerByTrigger) {
+  const std::vector<std::string> addresses{"127.0.0.87", "127.0.0.88"}, serials{"RIG87", "RIG88"};
+  for (const auto& a : addresses)
+    if (std::string skip = test::prepareLoopbackAddress(a); !skip.empty()) GTEST_SKIP() << skip;
+  test::TempDir dir;
+  test::writeText(dir / "scene.yaml", test::slidingMarkerScene("rig_run", "{}"));
+  test::writeText(dir / "calibration.yaml",
+                  "image_width: 320\nimage_height: 240\n"
+                  "camera_matrix: {rows: 3, cols: 3, data: [400, 0, 159.5, 0, 400, 119.5, 0, 0, 1]}\n"
+                  "distortion_coefficients: {rows: 1, cols: 5, data: [0, 0, 0, 0, 0]}\n");
+  std::vector<std::unique_ptr<test::Child>> cams;
+  for (size_t i = 0; i < 2; ++i)
+    cams.push_back(std::make_unique<test::Child>(std::vector<std::string>{
+        BLURMATCH_BINARY, "sim-camera", "--scene", (dir / "scene.yaml").string(), "--address", addresses[i],
+        "--serial", serials[i], "--prerender"}));
+  for (const auto& a : addresses) ASSERT_TRUE(test::waitForCamera(a, 30)) << a;
+  test::writeText(dir / "rig.yaml",
+                  "camera:\n  width: 320\n  height: 240\n  exposure_us: 3000\n"
+                  "  calibration: " + (dir / "calibration.yaml").string() + "\n"
+                  "trigger: {backend: sim, rate_hz: 10}\nmarker: {size_m: 0.10, id: 21}\n"
+                  "cameras:\n  - device_id: Blurmatch-SimCam-RIG87\n  - device_id: Blurmatch-SimCam-RIG88\n");
+  auto r = test::runBlurmatch({"run", "--rig", (dir / "rig.yaml").string(), "--frames", "12", "--headless", "--out",
+                               (dir / "live").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("2 cameras side by side"), std::string::npos) << r.out;
+  auto index = session::readRigIndex(dir / "live" / "session");
+  ASSERT_TRUE(index) << index.status().message();
+  ASSERT_EQ(index->cameras.size(), 2u);
+  EXPECT_EQ(index->triggers.size(), 12u);
+  // live.jsonl: per shown trigger, a line for each camera, naming it.
+  std::ifstream log(dir / "live" / "live.jsonl");
+  std::map<int64_t, std::vector<std::string>> byTrigger;
+  int composited = 0;
+  for (std::string line; std::getline(log, line);) {
+    const auto j = nlohmann::json::parse(line);
+    byTrigger[j["trigger"].get<int64_t>()].push_back(j["camera"].get<std::string>());
+    if (j.value("composited", false)) ++composited;
+  }
+  ASSERT_FALSE(byTrigger.empty());
+  for (const auto& [trigger, names] : byTrigger) {
+    ASSERT_EQ(names.size(), 2u) << "trigger " << trigger;
+    EXPECT_EQ(names[0], index->cameras[0].name);
+    EXPECT_EQ(names[1], index->cameras[1].name);
+  }
+  EXPECT_GT(composited, 0) << "the marker scene's frames get the object";
+  // Each picture is the two 320x240 views side by side.
+  const int64_t shown = byTrigger.rbegin()->first;
+  char file[32];
+  std::snprintf(file, sizeof file, "%06lld.png", static_cast<long long>(shown));
+  auto picture = readPngInfo(dir / "live" / "live" / file);
+  ASSERT_TRUE(picture) << picture.status().message();
+  EXPECT_EQ(picture->width, 640);
+  EXPECT_EQ(picture->height, 240);
+  EXPECT_EQ(picture->channels, 3);
 }
 
 }  // namespace
