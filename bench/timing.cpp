@@ -85,13 +85,25 @@ int main(int argc, char** argv) {
     std::snprintf(s, sizeof s, "%.2f", bench::median(v) / 1000);
     return std::string(s);
   };
+  // The mean too: the profile-likelihood intervals (r or l near 0) cost a
+  // quarter of the frames several times the median frame.
+  auto mean = [](const std::vector<double>& v) {
+    double sum = 0;
+    for (double x : v) sum += x;
+    char s[32];
+    std::snprintf(s, sizeof s, "%.2f", v.empty() ? 0.0 : sum / static_cast<double>(v.size()) / 1000);
+    return std::string(s);
+  };
+  auto row = [&](const char* name, const std::vector<double>& v) {
+    return std::string("| ") + name + " | " + ms(v) + " | " + mean(v) + " |\n";
+  };
   std::cout << "### Time per 1024x768 frame, one thread (`" << family << "`, " << frames
-            << " frames of the Fig. 6 session, best of 5 per frame, median over frames, thread CPU time)\n\n"
-            << "| stage | ms |\n|---|---|\n"
-            << "| (A) detection | " << ms(tA) << " |\n| (B) edge profiles + PSF fit | " << ms(tB)
-            << " |\n| (C) corners + pose | " << ms(tC) << " |\n| total A-C | " << ms(tTotal)
-            << " |\n| cv::aruco::detectMarkers (DICT_4X4_50, defaults) | " << ms(tAruco) << " |\n\n"
+            << " frames of the Fig. 6 session, best of 5 per frame, thread CPU time)\n\n"
+            << "| stage | median ms | mean ms |\n|---|---|---|\n"
+            << row("(A) detection", tA) << row("(B) edge profiles + PSF fit", tB) << row("(C) corners + pose", tC)
+            << row("total A-C", tTotal) << row("cv::aruco::detectMarkers (DICT_4X4_50, defaults)", tAruco) << "\n"
             << "Frames not ok: " << notOk << " of " << frames << ". Ratio total / ArUco: "
-            << bench::median(tTotal) / bench::median(tAruco) << "\n";
+            << bench::median(tTotal) / bench::median(tAruco) << " (medians), " << std::stod(mean(tTotal)) / std::stod(mean(tAruco))
+            << " (means)\n";
   return 0;
 }

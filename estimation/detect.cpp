@@ -152,19 +152,28 @@ SlotReading readSlots(const cv::Mat& img, const cv::Matx33d& h) {
   return r;
 }
 
-// True when the region inside `contour` is ink on a sheet of paper: much darker
-// than a ring around it, and both the ink and the ring even.
-bool darkInside(const cv::Mat& image, const std::vector<cv::Point>& contour) {
+// True when the region inside `contour` is ink on a sheet of paper: its dark
+// pixels (`binary`, the threshold's) much darker than a ring around its convex
+// hull, and both the ink and the ring even. The
+// ring is outside the hull: a marker cut through its body leaves a contour
+// around the band of ink the adaptive threshold marks (its inner side follows
+// the ink's inside, the circle and the dots), and what the hull encloses
+// beyond the band is the marker's own.
+bool darkInside(const cv::Mat& image, const cv::Mat& binary, const std::vector<cv::Point>& contour) {
   cv::Rect box = cv::boundingRect(contour);
   const int pad = 6;
   box = cv::Rect(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad) & cv::Rect(0, 0, image.cols, image.rows);
-  cv::Mat inside = cv::Mat::zeros(box.size(), CV_8UC1);
-  std::vector<std::vector<cv::Point>> shifted(1);
+  cv::Mat inside = cv::Mat::zeros(box.size(), CV_8UC1), hullMask = cv::Mat::zeros(box.size(), CV_8UC1);
+  std::vector<std::vector<cv::Point>> shifted(1), hull(1);
   for (const auto& p : contour) shifted[0].push_back(p - box.tl());
+  cv::convexHull(shifted[0], hull[0]);
   cv::drawContours(inside, shifted, 0, cv::Scalar(255), cv::FILLED);
+  // Only what the threshold found dark: the holes (the circle, the dots) are not ink.
+  cv::bitwise_and(inside, binary(box), inside);
+  cv::drawContours(hullMask, hull, 0, cv::Scalar(255), cv::FILLED);
   cv::Mat grown, ring;
-  cv::dilate(inside, grown, cv::Mat(), cv::Point(-1, -1), pad - 1);
-  cv::subtract(grown, inside, ring);
+  cv::dilate(hullMask, grown, cv::Mat(), cv::Point(-1, -1), pad - 1);
+  cv::subtract(grown, hullMask, ring);
   cv::Mat roi = image(box);
   cv::Scalar inMean, inSd, outMean, outSd;
   cv::meanStdDev(roi, inMean, inSd, inside);
@@ -176,20 +185,84 @@ bool darkInside(const cv::Mat& image, const std::vector<cv::Point>& contour) {
   return contrast > 0.5 * out && outSd[0] < 0.2 * contrast && inSd[0] < 0.25 * contrast;
 }
 
-// True when the contour's points away from the image border lie on its simplified
-// polygon (straight sides, as a cut marker's), not on a ragged outline.
+// True when the outline's convex hull is a polygon whose sides away from the
+// image border are straight edges of the contour: sampled every 2 px, at least
+// 85 % of each such side's length has a contour point within 2.5 px (a cut
+// marker's sides; a ragged blob's hull spans its hollows with chords that no
+// contour point lies on). Points inside the hull (the inner side of a cut
+// marker's band of ink) do not count against it.
 bool straightOutline(const std::vector<cv::Point>& contour, const cv::Size& size) {
   std::vector<cv::Point> hull, poly;
   cv::convexHull(contour, hull);
   cv::approxPolyDP(hull, poly, 0.02 * cv::arcLength(hull, true), true);
-  if (poly.size() < 3 || poly.size() > 7) return false;
-  int inner = 0, onPoly = 0;
-  for (const auto& p : contour) {
-    if (p.x <= 1 || p.y <= 1 || p.x >= size.width - 2 || p.y >= size.height - 2) continue;
-    ++inner;
-    if (std::abs(cv::pointPolygonTest(poly, cv::Point2f(static_cast<float>(p.x), static_cast<float>(p.y)), true)) < 2.5) ++onPoly;
+  if (poly.size() < 3 || poly.size() > 8) return false;
+  auto onBorder = [&](const cv::Point2d& p) {
+    return p.x <= 2 || p.y <= 2 || p.x >= size.width - 3 || p.y >= size.height - 3;
+  };
+  struct Side {
+    cv::Point2d a, u;
+    double length;
+    std::vector<bool> hit;
+  };
+  std::vector<Side> sides;
+  double inner = 0;
+  for (size_t i = 0; i < poly.size(); ++i) {
+    const cv::Point2d a = poly[i], b = poly[(i + 1) % poly.size()];
+    const double length = cv::norm(b - a);
+    // A side along the border (both ends within 10 px of one edge of the image:
+    // the threshold's window reaches past the cut) is the cut, not the marker's.
+    const double w = size.width - 1, h = size.height - 1, m = 10;
+    const bool alongBorder = (a.x <= m && b.x <= m) || (a.y <= m && b.y <= m) || (a.x >= w - m && b.x >= w - m) ||
+                             (a.y >= h - m && b.y >= h - m);
+    if (length < 1 || alongBorder) continue;
+    sides.push_back({a, (b - a) / length, length, std::vector<bool>(static_cast<size_t>(length / 2) + 1, false)});
+    inner += length;
   }
-  return inner > 20 && onPoly > 0.9 * inner;
+  if (sides.empty() || inner < 40) return false;
+  // Each side's line refit to the contour points near it (the simplified
+  // polygon's vertices are hull points, off the true corners by the blur).
+  for (auto& sd : sides) {
+    cv::Point2d mean(0, 0);
+    std::vector<cv::Point2d> near;
+    for (const auto& p : contour) {
+      const cv::Point2d q(p.x, p.y), d = q - sd.a;
+      const double t = d.x * sd.u.x + d.y * sd.u.y;
+      if (onBorder(q) || t < 0.1 * sd.length || t > 0.9 * sd.length || std::abs(d.x * sd.u.y - d.y * sd.u.x) >= 6.0)
+        continue;
+      near.push_back(q);
+      mean += q;
+    }
+    if (near.size() < 10) continue;
+    mean /= static_cast<double>(near.size());
+    double sxx = 0, sxy = 0, syy = 0;
+    for (const auto& q : near) {
+      const cv::Point2d d = q - mean;
+      sxx += d.x * d.x, sxy += d.x * d.y, syy += d.y * d.y;
+    }
+    const double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
+    const cv::Point2d u(std::cos(angle), std::sin(angle));
+    const cv::Point2d a = mean + u * ((sd.a - mean).x * u.x + (sd.a - mean).y * u.y);
+    sd.a = a, sd.u = u.x * sd.u.x + u.y * sd.u.y >= 0 ? u : -u;
+  }
+  for (const auto& p : contour) {
+    const cv::Point2d q(p.x, p.y);
+    if (onBorder(q)) continue;
+    for (auto& sd : sides) {
+      const cv::Point2d d = q - sd.a;
+      const double t = d.x * sd.u.x + d.y * sd.u.y;
+      if (t < 0 || t >= sd.length || std::abs(d.x * sd.u.y - d.y * sd.u.x) >= 2.5) continue;
+      sd.hit[static_cast<size_t>(t / 2)] = true;
+    }
+  }
+  for (const auto& sd : sides) {
+    // The bins at a side's ends touch the corners (rounded by the blur): not counted.
+    const size_t n = sd.hit.size();
+    if (n < 6) continue;
+    size_t covered = 0;
+    for (size_t k = 1; k + 1 < n; ++k) covered += sd.hit[k] ? 1 : 0;
+    if (covered < 0.85 * static_cast<double>(n - 2)) return false;
+  }
+  return true;
 }
 
 // Rank of outcomes when several candidates fail: the most informative wins.
@@ -257,7 +330,7 @@ Detection detectMarker(const cv::Mat& image, const DetectOptions& options) {
         if (p.x <= 1 || p.y <= 1 || p.x >= small.cols - 2 || p.y >= small.rows - 2) touchesBorder = true;
       const cv::RotatedRect box = cv::minAreaRect(hull);
       const double hullSide = full * std::max(box.size.width, box.size.height);
-      if (touchesBorder && hullSide >= 0.5 * options.minSidePx && straightOutline(contour, small.size()) && darkInside(small, contour)) {
+      if (touchesBorder && hullSide >= 0.5 * options.minSidePx && straightOutline(contour, small.size()) && darkInside(small, binary, contour)) {
         d.status = "partial";
         d.message = "the marker is cut by the image border";
         if (statusRank(d.status) > statusRank(best.status)) best = d;

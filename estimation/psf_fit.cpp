@@ -1,6 +1,7 @@
 #include "estimation/psf_fit.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -371,20 +372,26 @@ double momentSupportPx(const std::vector<EdgeProfile>& profiles, const std::vect
 
 namespace {
 
-// The joint cost minimised with the PSF restricted to psf = map(q), q the `k`
-// free parameters (Jacobian T = d psf / d q, 3 x k), every profile's edge
+// The joint cost minimised with the PSF restricted to psf = map(q), q the K
+// free parameters (Jacobian T = d psf / d q, 3 x K), every profile's edge
 // refit: Gauss-Newton on the same normal equations (J_q = J_psf T), damped.
-// `q` and `edge` start where given and end at the minimum found.
-template <typename Map>
+// `q` and `edge` start where given and end at the minimum found; it stops once
+// a step lowers the cost by at most `tolerance`. Fixed sizes throughout, and
+// the per-profile blocks allocated once: nothing is allocated per iteration.
+template <int K, typename Map>
 double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vector<size_t>& used,
-                      std::vector<std::array<double, 3>>& edge, Eigen::VectorXd& q, const Map& map) {
+                      std::vector<std::array<double, 3>>& edge, Eigen::Matrix<double, K, 1>& q, const Map& map,
+                      double tolerance) {
+  using VecK = Eigen::Matrix<double, K, 1>;
+  using MatK = Eigen::Matrix<double, K, K>;
+  using Jac = Eigen::Matrix<double, 3, K>;
+  using QE = Eigen::Matrix<double, K, 3>;
   const size_t m = used.size();
-  const int k = static_cast<int>(q.size());
   std::vector<ExactProfileCost::Normal> normal(m), trialNormal(m);
   double psf[3];
-  Eigen::Matrix<double, 3, Eigen::Dynamic> t(3, k);
-  auto total = [&](const Eigen::VectorXd& at, const std::vector<std::array<double, 3>>& e,
-                   std::vector<ExactProfileCost::Normal>& out, Eigen::Matrix<double, 3, Eigen::Dynamic>& jac) {
+  Jac t, trialT;
+  auto total = [&](const VecK& at, const std::vector<std::array<double, 3>>& e,
+                   std::vector<ExactProfileCost::Normal>& out, Jac& jac) {
     map(at, psf, jac);
     double c = 0;
     for (size_t j = 0; j < m; ++j) c += costs[j].normalEquations(psf, e[used[j]].data(), out[j]);
@@ -393,28 +400,27 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
   double cost = total(q, edge, normal, t);
   double lambda = 1e-4;
   std::vector<Eigen::Matrix3d> eeInv(m);
+  std::vector<QE> qe(m);
   std::vector<std::array<double, 3>> trialEdge = edge;
-  Eigen::Matrix<double, 3, Eigen::Dynamic> trialT(3, k);
   for (int it = 0; it < 30 && std::isfinite(cost); ++it) {
-    Eigen::MatrixXd schur = Eigen::MatrixXd::Zero(k, k);
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(k);
-    std::vector<Eigen::MatrixXd> qe(m);
+    MatK schur = MatK::Zero();
+    VecK b = VecK::Zero();
     for (size_t j = 0; j < m; ++j) {
-      schur += t.transpose() * normal[j].pp * t;
-      qe[j] = t.transpose() * normal[j].pe;
-      b += t.transpose() * normal[j].gp;
+      schur.noalias() += t.transpose() * normal[j].pp * t;
+      qe[j].noalias() = t.transpose() * normal[j].pe;
+      b.noalias() += t.transpose() * normal[j].gp;
     }
-    for (int a = 0; a < k; ++a) schur(a, a) += lambda * std::clamp(schur(a, a), 1e-6, 1e32);
+    for (int a = 0; a < K; ++a) schur(a, a) += lambda * std::clamp(schur(a, a), 1e-6, 1e32);
     for (size_t j = 0; j < m; ++j) {
       Eigen::Matrix3d ee = normal[j].ee;
       for (int a = 0; a < 3; ++a) ee(a, a) += lambda * std::clamp(normal[j].ee(a, a), 1e-6, 1e32);
       eeInv[j] = ee.inverse();
-      schur -= qe[j] * eeInv[j] * qe[j].transpose();
-      b -= qe[j] * eeInv[j] * normal[j].ge;
+      schur.noalias() -= qe[j] * eeInv[j] * qe[j].transpose();
+      b.noalias() -= qe[j] * eeInv[j] * normal[j].ge;
     }
-    const Eigen::VectorXd dq = -schur.ldlt().solve(b);
+    const VecK dq = -schur.ldlt().solve(b);
     if (!dq.allFinite()) break;
-    const Eigen::VectorXd trialQ = q + dq;
+    const VecK trialQ = q + dq;
     for (size_t j = 0; j < m; ++j) {
       const Eigen::Vector3d de = -eeInv[j] * (normal[j].ge + qe[j].transpose() * dq);
       for (int a = 0; a < 3; ++a) trialEdge[used[j]][a] = edge[used[j]][a] + de(a);
@@ -423,12 +429,12 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
     if (std::isfinite(trialCost) && trialCost < cost) {
       const double drop = cost - trialCost;
       q = trialQ;
-      edge = trialEdge;
+      for (size_t j : used) edge[j] = trialEdge[j];
       cost = trialCost;
       normal.swap(trialNormal);
       t = trialT;
       lambda = std::max(lambda / 3.0, 1e-12);
-      if (drop <= 1e-9 * cost) break;
+      if (drop <= tolerance) break;
     } else {
       lambda *= 4.0;
       if (lambda > 1e8) break;
@@ -450,62 +456,101 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
   const double sdL = est.covValid ? std::sqrt(std::max(0.0, est.cov[1][1])) : 0.0;
   const double sdT = est.covValid ? std::sqrt(std::max(0.0, est.cov[2][2])) : 0.0;
   const double r0 = std::abs(psfAtFit[0]), theta0 = std::atan2(psfAtFit[2], psfAtFit[1]);
+  // Each restricted fit stops when a step gains less than a thousandth of a
+  // unit of chi-square: the rises are compared with 3.84.
+  const double tolerance = 1e-3 * sigma2 / 2.0;
+  // Each restricted fit starts where the last one of its parameter ended (the
+  // search's held values are close to each other), or at the fit.
+  struct Warm {
+    std::vector<std::array<double, 3>> edge;
+    Eigen::Vector2d q;
+    bool set = false;
+  };
+  std::array<Warm, 2> warm;
   // The chi-square rise at a held value of l (which 1) or r (which 0).
   auto rise = [&](int which, double v) {
-    std::vector<std::array<double, 3>> edge = edgeAtFit;
     double c = 0;
     if (which == 1 && v == 0.0) {
-      Eigen::VectorXd q(1);
+      std::vector<std::array<double, 3>> edge = edgeAtFit;
+      Eigen::Matrix<double, 1, 1> q;
       q << r0;
-      c = restrictedCost(costs, used, edge, q, [](const Eigen::VectorXd& x, double* p, auto& t) {
+      c = restrictedCost<1>(costs, used, edge, q, [](const Eigen::Matrix<double, 1, 1>& x, double* p, auto& t) {
         p[0] = x(0), p[1] = 0, p[2] = 0;
         t.setZero();
         t(0, 0) = 1;
-      });
-    } else if (which == 1) {
-      Eigen::VectorXd q(2);
-      q << r0, theta0;
-      c = restrictedCost(costs, used, edge, q, [v](const Eigen::VectorXd& x, double* p, auto& t) {
+      }, tolerance);
+      return std::max(0.0, 2.0 * (c - costAtFit) / sigma2);
+    }
+    Warm& w = warm[which];
+    if (!w.set) {
+      w.edge = edgeAtFit;
+      w.q = which == 1 ? Eigen::Vector2d(r0, theta0) : Eigen::Vector2d(psfAtFit[1], psfAtFit[2]);
+      w.set = true;
+    }
+    std::vector<std::array<double, 3>> edge = w.edge;
+    Eigen::Vector2d q = w.q;
+    if (which == 1) {
+      c = restrictedCost<2>(costs, used, edge, q, [v](const Eigen::Vector2d& x, double* p, auto& t) {
         p[0] = x(0), p[1] = v * std::cos(x(1)), p[2] = v * std::sin(x(1));
         t.setZero();
         t(0, 0) = 1, t(1, 1) = -v * std::sin(x(1)), t(2, 1) = v * std::cos(x(1));
-      });
+      }, tolerance);
     } else {
-      Eigen::VectorXd q(2);
-      q << psfAtFit[1], psfAtFit[2];
-      c = restrictedCost(costs, used, edge, q, [v](const Eigen::VectorXd& x, double* p, auto& t) {
+      c = restrictedCost<2>(costs, used, edge, q, [v](const Eigen::Vector2d& x, double* p, auto& t) {
         p[0] = v, p[1] = x(0), p[2] = x(1);
         t.setZero();
         t(1, 0) = 1, t(2, 1) = 1;
-      });
+      }, tolerance);
     }
+    if (std::isfinite(c)) w.edge.swap(edge), w.q = q;
     return std::max(0.0, 2.0 * (c - costAtFit) / sigma2);
   };
-  // [lo, hi] of {v >= 0: rise(v) <= 3.84} around the estimate x (rise(x) = 0),
-  // by stepping out from x and bisecting (six halvings: a sixty-fourth of the step).
+  // h(v) = sqrt(rise(v)) - 1.96 is nearly linear in v away from the estimate
+  // (the chi-square nearly quadratic): its zero, the interval's end, by
+  // regula falsi with the Illinois rule from a bracket (h(in) < 0 < h(out)),
+  // to |h| < 0.01 (a rise within 0.04 of 3.84) or 0.001 px.
+  auto h = [&](int which, double v) { return std::sqrt(rise(which, v)) - kZ95; };
+  auto zero = [&](int which, double in, double hIn, double outV, double hOut) {
+    int side = 0;
+    double v = outV;
+    for (int k = 0; k < 10 && std::abs(outV - in) > 1e-3; ++k) {
+      v = outV - hOut * (outV - in) / (hOut - hIn);
+      const double hv = h(which, v);
+      if (std::abs(hv) < 0.01) return v;
+      if (hv > 0) {
+        outV = v, hOut = hv;
+        if (side == 1) hIn *= 0.5;
+        side = 1;
+      } else {
+        in = v, hIn = hv;
+        if (side == -1) hOut *= 0.5;
+        side = -1;
+      }
+    }
+    return v;
+  };
+  // [lo, hi] of {v >= 0: rise(v) <= 3.84} around the estimate x (rise(x) = 0).
   auto profile = [&](int which, double x, double sd) {
     std::array<double, 2> iv{0, 0};
-    const double step0 = std::max(0.05, sd > 0 ? 1.5 * sd : 0.1);
-    if (rise(which, 0.0) <= kChi2_95) {
-      iv[0] = 0;
-    } else {
-      double a = 0, b = x;  // rise(a) > 3.84 >= rise(b)
-      for (int k = 0; k < 6; ++k) {
-        const double mid = 0.5 * (a + b);
-        (rise(which, mid) > kChi2_95 ? a : b) = mid;
-      }
-      iv[0] = b;
+    const double h0 = h(which, 0.0);
+    iv[0] = h0 <= 0 ? 0.0 : zero(which, x, -kZ95, 0.0, h0);
+    warm[which].set = false;  // the upper end's fits start from the fit again
+    // Outwards from x: the first step to the covariance's bound, then by the
+    // line through (x, -1.96) and the last point, at most four times as far.
+    double in = x, hIn = -kZ95;
+    double step = std::max(0.05, sd > 0 ? kZ95 * sd : 0.1);
+    double outV = x + step, hOut = h(which, outV);
+    for (int k = 0; k < 8 && hOut <= 0; ++k) {
+      in = outV, hIn = hOut;
+      const double slope = (hOut + kZ95) / (outV - x);
+      const double reach = slope > 0 ? (outV - x) * (kZ95 / (hOut + kZ95)) * 1.05 : 4.0 * (outV - x);
+      outV = x + std::min(reach, 4.0 * (outV - x));
+      hOut = h(which, outV);
     }
-    double below = x, above = x + step0, step = step0;
-    for (int k = 0; k < 8 && rise(which, above) <= kChi2_95; ++k) below = above, step *= 2, above += step;
-    for (int k = 0; k < 6; ++k) {
-      const double mid = 0.5 * (below + above);
-      (rise(which, mid) > kChi2_95 ? above : below) = mid;
-    }
-    iv[1] = above;
+    iv[1] = hOut <= 0 ? outV : zero(which, in, hIn, outV, hOut);
     return iv;
   };
-  // Near a bound (within 4 sd, or under a pixel) the profile; else the covariance.
+// Near a bound (within 4 sd, or under a pixel) the profile; else the covariance.
   const bool rNear = !est.covValid || est.rPx < std::max(1.0, 4.0 * sdR);
   const bool lNear = !est.covValid || est.lPx < std::max(1.0, 4.0 * sdL);
   out.rProfiled = rNear, out.lProfiled = lNear;

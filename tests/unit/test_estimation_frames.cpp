@@ -314,9 +314,7 @@ TEST(EstimateFrames, BadInputGetsAStatus) {
   EXPECT_EQ(e.markerId, 93);
 
   opt.expectedId.reset();
-  // TODO(partial): a marker cut by the border is reported as "partial" only when its outline is
-  // clean; a crop 8 % into its black body still gives "no_marker" (the in-frame outline is not
-  // taken as straight), so no assertion here yet.
+  // A marker cut by the border: EstimateFrames.AMarkerCutByTheBorderThroughItsBodyIsPartial.
 
   Shot bright = s;
   bright.paperElectrons = 20000;  // past the full well: the paper clips
@@ -325,6 +323,32 @@ TEST(EstimateFrames, BadInputGetsAStatus) {
   Shot small = s;
   small.tvec = {0.0, 0.0, 4.0};
   EXPECT_EQ(estimateFrame(render(small), nullptr, 0, opt).status, "too_small");
+}
+
+// A marker cut by the image border through its body (ink, ID dots, the
+// circle) is `partial`, whichever side the border cuts and however deep.
+TEST(EstimateFrames, AMarkerCutByTheBorderThroughItsBodyIsPartial) {
+  Shot s;
+  const cv::Mat img = render(s);
+  const auto corners = truthCorners(s);
+  double minX = 1e9, maxX = -1e9, minY = 1e9, maxY = -1e9;
+  for (const auto& c : corners) minX = std::min(minX, c.x), maxX = std::max(maxX, c.x), minY = std::min(minY, c.y), maxY = std::max(maxY, c.y);
+  for (double f : {0.08, 0.2, 0.35, 0.5}) {
+    const int cutLeft = static_cast<int>(minX + f * (maxX - minX));
+    const FrameEstimate left = estimateFrame(img(cv::Rect(cutLeft, 0, img.cols - cutLeft, img.rows)).clone(), nullptr, 0, EstimatorOptions{});
+    EXPECT_EQ(left.status, "partial") << "cut " << f << " into the marker from the left: " << left.message;
+    const int cutBottom = static_cast<int>(maxY - f * (maxY - minY));
+    const FrameEstimate bottom = estimateFrame(img(cv::Rect(0, 0, img.cols, cutBottom)).clone(), nullptr, 0, EstimatorOptions{});
+    EXPECT_EQ(bottom.status, "partial") << "cut " << f << " into the marker from below: " << bottom.message;
+    const int cutRight = static_cast<int>(maxX - f * (maxX - minX));
+    const FrameEstimate right = estimateFrame(img(cv::Rect(0, 0, cutRight, img.rows)).clone(), nullptr, 0, EstimatorOptions{});
+    EXPECT_EQ(right.status, "partial") << "cut " << f << " into the marker from the right: " << right.message;
+    const int cutTop = static_cast<int>(minY + f * (maxY - minY));
+    const FrameEstimate top = estimateFrame(img(cv::Rect(0, cutTop, img.cols, img.rows - cutTop)).clone(), nullptr, 0, EstimatorOptions{});
+    EXPECT_EQ(top.status, "partial") << "cut " << f << " into the marker from above: " << top.message;
+  }
+  // Whole, it is found as before.
+  EXPECT_EQ(estimateFrame(img, nullptr, 0, EstimatorOptions{}).status, "ok");
 }
 
 }  // namespace
