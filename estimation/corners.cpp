@@ -131,7 +131,7 @@ SideFit solveSide(const SideProblem& p, double* line, std::vector<std::array<dou
   SideFit out;
   const int mm = p.m();
   double lambda = 1e-4;
-  SideProblem::Normal n;
+  SideProblem::Normal n, trialNormal;
   double cost = p.evaluate(line, levels, &n);
   Eigen::MatrixXd schur;
   Eigen::VectorXd g;
@@ -150,12 +150,16 @@ SideFit solveSide(const SideProblem& p, double* line, std::vector<std::array<dou
       trialLevels[k][0] += de(0);
       trialLevels[k][1] += de(1);
     }
-    const double trialCost = p.evaluate(trial, trialLevels, nullptr);
+    // The trial's normal equations with its cost: a step is nearly always
+    // taken, and they are then the next step's (one pass over the pixels an
+    // iteration instead of two; the iterates are the same).
+    const double trialCost = p.evaluate(trial, trialLevels, &trialNormal);
     if (std::isfinite(trialCost) && trialCost < cost) {
       const double drop = cost - trialCost;
       std::copy(trial, trial + 3, line);
       levels = trialLevels;
-      cost = p.evaluate(line, levels, &n);
+      cost = trialCost;
+      std::swap(n, trialNormal);
       lambda = std::max(lambda / 3.0, 1e-12);
       // 1e-8 in psi is 1e-6 px along a side; the cost change as Ceres' tolerance.
       if (drop <= 1e-9 * cost || (std::abs(dl(0)) < 1e-8 && std::abs(dl(1)) < 1e-6)) break;
