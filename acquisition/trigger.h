@@ -43,6 +43,9 @@ struct TriggerOptions {
   // More simulated cameras on the same wire (a multi-camera rig): each edge
   // goes to every one, as one GPIO line fans out to several trigger inputs.
   std::vector<std::string> simMoreAddresses;
+  // sim with a strobe line: the one camera address whose strobe datagrams are
+  // read (every simulated camera sends its own back); empty: any.
+  std::string simStrobeFrom;
 };
 
 class TriggerBackend {

@@ -11,6 +11,7 @@ struct Shared {
   std::mutex mutex;
   std::unique_ptr<TriggerBackend> trigger;
   int views = 0, startedViews = 0, stoppedViews = 0;
+  int strobeView = -1;  // the view given the strobe pulses; -1: every one
   bool running = false;
   Status startStatus;
   struct View {
@@ -26,10 +27,12 @@ struct Shared {
     if (!running) return;
     auto edges = trigger->takeEdges();
     auto strobes = trigger->takeStrobes();
-    for (View& v : each) {
+    for (size_t i = 0; i < each.size(); ++i) {
+      View& v = each[i];
       if (v.stopped) continue;
       v.edges.insert(v.edges.end(), edges.begin(), edges.end());
-      v.strobes.insert(v.strobes.end(), strobes.begin(), strobes.end());
+      if (strobeView < 0 || static_cast<int>(i) == strobeView)
+        v.strobes.insert(v.strobes.end(), strobes.begin(), strobes.end());
       v.given += static_cast<int64_t>(edges.size());
     }
   }
@@ -94,8 +97,10 @@ class TriggerView final : public TriggerBackend {
 
 }  // namespace
 
-std::vector<std::unique_ptr<TriggerBackend>> shareTrigger(std::unique_ptr<TriggerBackend> trigger, int views) {
+std::vector<std::unique_ptr<TriggerBackend>> shareTrigger(std::unique_ptr<TriggerBackend> trigger, int views,
+                                                          int strobeView) {
   auto shared = std::make_shared<Shared>();
+  shared->strobeView = strobeView;
   shared->trigger = std::move(trigger);
   shared->views = std::max(1, views);
   shared->each.resize(static_cast<size_t>(shared->views));

@@ -14,6 +14,9 @@
 
 namespace blurmatch::acquisition {
 
-std::vector<std::unique_ptr<TriggerBackend>> shareTrigger(std::unique_ptr<TriggerBackend> trigger, int views);
+// `strobeView`: the one view given the strobe pulses (the camera whose
+// ExposureActive the strobe line reads); -1: every view.
+std::vector<std::unique_ptr<TriggerBackend>> shareTrigger(std::unique_ptr<TriggerBackend> trigger, int views,
+                                                          int strobeView = -1);
 
 }  // namespace blurmatch::acquisition

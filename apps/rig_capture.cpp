@@ -94,21 +94,33 @@ int runRigCapture(std::string_view verb, const CaptureRequestArgs& args, const R
     t.chip = rig.trigger.chip;
     t.line = rig.trigger.line;
     t.strobeLine = rig.trigger.strobeLine;
+    // The strobe line is one camera's (rig.trigger.strobe_camera, checked by the rig's validation).
+    int strobeView = -1;
     for (size_t i = 0; i < n; ++i) {
       const std::string address = jobs[i].camera->identity().address;
       if (i == 0) t.simAddress = address.empty() ? "127.0.0.2" : address;
       else if (!address.empty()) t.simMoreAddresses.push_back(address);
+      if (t.strobeLine && rig.cameras[i].deviceId == rig.trigger.strobeCamera) {
+        strobeView = static_cast<int>(i);
+        t.simStrobeFrom = address;
+      }
+    }
+    if (t.strobeLine && strobeView < 0) {
+      abandonAll("no camera of the rig is wired to the strobe line");
+      return reportError(verb, invalidArgument("rig.trigger.strobe_camera: \"" + rig.trigger.strobeCamera +
+                                               "\" is not a camera of the rig"));
     }
     auto trigger = acquisition::createTrigger(t);
     if (!trigger) {
       abandonAll("the rig's trigger could not be made");
       return reportError(verb, trigger.status());
     }
-    auto views = acquisition::shareTrigger(std::move(*trigger), static_cast<int>(n));
+    auto views = acquisition::shareTrigger(std::move(*trigger), static_cast<int>(n), strobeView);
     for (size_t i = 0; i < n; ++i) jobs[i].trigger = std::move(views[i]);
     index.trigger = {{"backend", t.backend},
                      {"rate_hz", rig.trigger.rateHz},
                      {"pulse_width_us", rig.trigger.pulseWidthUs}};
+    if (t.strobeLine) index.trigger["strobe_camera"] = rig.trigger.strobeCamera;
   } else {
     index.trigger = {{"backend", "none"}};
   }

@@ -83,6 +83,10 @@ struct RigTriggerConfig {
   double rateHz = 0;
   double pulseWidthUs = 0;
   std::optional<int> strobeLine;  // input line where the camera's strobe is read back
+  // On a rig of several cameras, the device ID of the one whose strobe output
+  // is wired to strobeLine (its pulses are that camera's alone); empty: the
+  // rig's one camera.
+  std::string strobeCamera;
   friend bool operator==(const RigTriggerConfig&, const RigTriggerConfig&) = default;
 };
 

@@ -60,6 +60,7 @@ void readRig(MapReader& r, RigConfig& c) {
   t.readDouble("rate_hz", c.trigger.rateHz);
   t.readDouble("pulse_width_us", c.trigger.pulseWidthUs);
   t.readOptionalInt("strobe_line", c.trigger.strobeLine);
+  t.readString("strobe_camera", c.trigger.strobeCamera);
   t.finish();
   MapReader m = r.section("marker");
   m.readDouble("size_m", c.marker.sizeM);

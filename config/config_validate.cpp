@@ -182,6 +182,24 @@ void checkRig(RigConfig& c, Checker rig) {
       tk.invalid("strobe_line", std::to_string(*t.strobeLine) +
                                     " is the trigger's output line (rig.trigger.line); the strobe needs its own");
   }
+  // One strobe line is one camera's ExposureActive: on a rig of several, which
+  // one must be said, or its pulses would be given to every camera's frames.
+  std::vector<std::string> listed;
+  for (const auto& cam : c.cameras) listed.push_back(cam.deviceId);
+  std::string names;
+  for (const auto& id : listed) names += (names.empty() ? "" : ", ") + id;
+  if (!t.strobeCamera.empty() && !t.strobeLine) {
+    tk.invalid("strobe_camera", t.strobeCamera + " is named but strobe_line is not set");
+  } else if (t.strobeLine && c.cameras.size() > 1 && t.strobeCamera.empty()) {
+    tk.invalid("strobe_camera", "is empty; the strobe line reads one camera's exposure-active output: name the "
+                                "camera wired to it (one of " + names + ")");
+  } else if (!t.strobeCamera.empty() && !c.cameras.empty() &&
+             std::find(listed.begin(), listed.end(), t.strobeCamera) == listed.end()) {
+    tk.invalid("strobe_camera", t.strobeCamera + " is not a camera of the rig (cameras: " + names + ")");
+  } else if (!t.strobeCamera.empty() && c.cameras.empty() && !c.camera.deviceId.empty() &&
+             t.strobeCamera != c.camera.deviceId) {
+    tk.invalid("strobe_camera", t.strobeCamera + " is not the rig's camera (" + c.camera.deviceId + ")");
+  }
   Checker mk = rig.section("marker");
   mk.inRange("size_m", c.marker.sizeM, 0.001, 10.0);
   mk.inRange("id", c.marker.id, 0, 255);

@@ -56,6 +56,7 @@ std::string toYaml(const RigConfig& c) {
   out << "  rate_hz: " << formatNumber(c.trigger.rateHz) << "\n";
   out << "  pulse_width_us: " << formatNumber(c.trigger.pulseWidthUs) << "\n";
   out << "  strobe_line: " << (c.trigger.strobeLine ? std::to_string(*c.trigger.strobeLine) : "~") << "\n";
+  out << "  strobe_camera: " << quoteYaml(c.trigger.strobeCamera) << "\n";
   out << "marker:\n";
   out << "  size_m: " << formatNumber(c.marker.sizeM) << "\n";
   out << "  id: " << c.marker.id << "\n";

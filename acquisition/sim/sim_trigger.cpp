@@ -33,9 +33,14 @@ class SimTrigger final : public PulseTrigger {
       if (::poll(&p, 1, 50) <= 0) continue;
       unsigned char d[64];
       ssize_t got;
-      while ((got = ::recv(fd_, d, sizeof d, MSG_DONTWAIT)) > 0) {
+      sockaddr_in from{};
+      socklen_t fromLen = sizeof from;
+      while ((got = ::recvfrom(fd_, d, sizeof d, MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &fromLen)) > 0) {
+        fromLen = sizeof from;
         auto e = hwsim::decodeWireEdge(d, got);
         if (!e || e->line != hwsim::kStrobeWireLine) continue;
+        // The line is wired to one camera's output: another camera's is not on it.
+        if (strobeFromSet_ && from.sin_addr.s_addr != strobeFrom_.s_addr) continue;
         if (e->rising) {
           risen[e->index] = e->timestampNs;
           if (risen.size() > 1024) risen.erase(risen.begin());
@@ -70,6 +75,11 @@ class SimTrigger final : public PulseTrigger {
       any.sin_family = AF_INET;
       if (::bind(t->fd_, reinterpret_cast<sockaddr*>(&any), sizeof any) != 0)
         return ioError(std::string("sim trigger: cannot bind the strobe input: ") + std::strerror(errno));
+      if (!o.simStrobeFrom.empty()) {
+        if (inet_pton(AF_INET, o.simStrobeFrom.c_str(), &t->strobeFrom_) != 1)
+          return invalidArgument("sim trigger: strobe camera \"" + o.simStrobeFrom + "\" is not an IPv4 address");
+        t->strobeFromSet_ = true;
+      }
       t->reading_ = true;
       t->reader_ = std::thread([p = t.get()] { p->readStrobes(); });
       t->label_ += " (strobe in)";
@@ -106,6 +116,8 @@ class SimTrigger final : public PulseTrigger {
   SimTrigger() = default;
   int fd_ = -1;
   std::vector<sockaddr_in> to_;  // every camera on the wire
+  in_addr strobeFrom_{};         // the camera wired to the strobe line
+  bool strobeFromSet_ = false;
   std::atomic<bool> reading_{false};
   std::thread reader_;
   std::string label_;

@@ -17,6 +17,9 @@ trigger:
   pulse_width_us: 100
   # Optional input line offset where the camera's exposure-active (strobe) output is read back; ~ for none.
   strobe_line: ~
+  # On a rig of several cameras (cameras:), the device ID of the one whose strobe output is wired
+  # to strobe_line: its pulses are given to that camera's frames only. "" for a rig of one camera.
+  strobe_camera: ""
 marker:
   # The printed side of the black body in metres (`blurmatch marker --size-mm`), and its ID 0..255.
   size_m: 0.1

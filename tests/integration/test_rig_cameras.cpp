@@ -213,5 +213,57 @@ TEST(RigCameras, RunShowsTheCamerasSideBySideTriggerByTrigger) {
   EXPECT_EQ(picture->channels, 3);
 }
 
+// A strobe line on a rig of several cameras is one camera's: its measured
+// exposures go to that camera's frames, and none to the others' (each
+// simulated camera drives its own strobe output; the line reads only the one
+// wired to it, rig.trigger.strobe_camera).
+TEST(RigCameras, TheStrobeLineMeasuresTheCameraWiredToItAndNoOther) {
+  const std::vector<std::string> addresses{"127.0.0.89", "127.0.0.90"}, serials{"RIG89", "RIG90"};
+  for (const auto& a : addresses)
+    if (std::string skip = test::prepareLoopbackAddress(a); !skip.empty()) GTEST_SKIP() << skip;
+  std::vector<std::unique_ptr<test::Child>> cams;
+  const char* exposure[2] = {"3000", "6000"};
+  for (size_t i = 0; i < 2; ++i)
+    cams.push_back(std::make_unique<test::Child>(std::vector<std::string>{
+        BLURMATCH_BINARY, "sim-camera", "--pattern", "320x240", "--address", addresses[i], "--serial", serials[i],
+        "--prerender-exposure", exposure[i]}));
+  for (const auto& a : addresses) ASSERT_TRUE(test::waitForCamera(a, 10)) << a;
+  test::TempDir dir;
+  const std::string cameras = "cameras:\n  - {device_id: Blurmatch-SimCam-RIG89, exposure_us: 3000}\n"
+                              "  - {device_id: Blurmatch-SimCam-RIG90, exposure_us: 6000}\n";
+  const std::string common = "camera: {width: 320, height: 240}\n";
+  // Not saying which camera is wired to the line is refused before anything is recorded.
+  test::writeText(dir / "unnamed.yaml", common + cameras + "trigger: {backend: sim, rate_hz: 20, strobe_line: 5}\n");
+  auto unnamed = test::runBlurmatch({"capture", "--rig", (dir / "unnamed.yaml").string(), "--frames", "5", "--out",
+                                     (dir / "none").string()});
+  EXPECT_EQ(unnamed.exitCode, 2) << unnamed.err;
+  EXPECT_NE(unnamed.err.find("rig.trigger.strobe_camera: is empty"), std::string::npos) << unnamed.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "none"));
+
+  test::writeText(dir / "rig.yaml", common + cameras +
+                                        "trigger: {backend: sim, rate_hz: 20, strobe_line: 5, "
+                                        "strobe_camera: Blurmatch-SimCam-RIG90}\n");
+  auto r = test::runBlurmatch(
+      {"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "30", "--out", (dir / "rig").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  auto index = session::readRigIndex(dir / "rig");
+  ASSERT_TRUE(index) << index.status().message();
+  EXPECT_EQ(index->trigger["strobe_camera"], "Blurmatch-SimCam-RIG90");
+  for (const auto& c : index->cameras) {
+    auto s = session::SessionReader::open(dir / "rig" / c.session);
+    ASSERT_TRUE(s) << s.status().message();
+    const bool wired = c.deviceId == "Blurmatch-SimCam-RIG90";
+    int measured = 0;
+    for (const auto& f : s->frames()) {
+      ASSERT_EQ(f.status, "ok") << c.name;
+      if (!f.extra.contains("strobe")) continue;
+      ++measured;
+      EXPECT_NEAR(f.extra["strobe"]["exposure_us"].get<double>(), 6000.0, 0.01) << c.name << " frame " << f.index;
+    }
+    EXPECT_EQ(measured, wired ? 30 : 0) << c.name;
+    EXPECT_EQ(s->info().extra["stream_stats"]["strobes"]["matched"].get<int64_t>(), wired ? 30 : 0) << c.name;
+  }
+}
+
 }  // namespace
 }  // namespace blurmatch

@@ -110,6 +110,30 @@ TEST(ConfigValidate, GpioLinesAndSources) {
   EXPECT_THAT(all, HasSubstr("rig.yaml line 9: rig.trigger.strobe_line: 4 is the trigger's output line"));
 }
 
+// One strobe line is one camera's output: a rig of several must say whose.
+TEST(ConfigValidate, AStrobeLineOnARigOfSeveralCamerasNamesItsCamera) {
+  auto check = [](const std::string& yaml) {
+    RigConfig rig = loadRig(yaml);
+    return validate(rig);
+  };
+  const std::string two = "cameras:\n  - device_id: CamA\n  - device_id: CamB\n";
+  ValidationResult unnamed = check(two + "trigger:\n  strobe_line: 5\n");
+  EXPECT_EQ(unnamed.state, ValidationState::kInvalid);
+  EXPECT_THAT(unnamed.toStatus().message(),
+              HasSubstr("rig.trigger.strobe_camera: is empty; the strobe line reads one camera's exposure-active "
+                        "output: name the camera wired to it (one of CamA, CamB)"));
+  EXPECT_THAT(check(two + "trigger:\n  strobe_line: 5\n  strobe_camera: CamC\n").toStatus().message(),
+              HasSubstr("rig.trigger.strobe_camera: CamC is not a camera of the rig (cameras: CamA, CamB)"));
+  EXPECT_THAT(check(two + "trigger:\n  strobe_camera: CamB\n").toStatus().message(),
+              HasSubstr("rig.trigger.strobe_camera: CamB is named but strobe_line is not set"));
+  ValidationResult named = check(two + "trigger:\n  strobe_line: 5\n  strobe_camera: CamB\n");
+  EXPECT_NE(named.state, ValidationState::kInvalid) << named.toStatus().message();
+  // A rig of one camera needs no name; a wrong one is refused.
+  EXPECT_NE(check("camera:\n  device_id: CamA\ntrigger:\n  strobe_line: 5\n").state, ValidationState::kInvalid);
+  EXPECT_THAT(check("camera:\n  device_id: CamA\ntrigger:\n  strobe_line: 5\n  strobe_camera: CamB\n").toStatus().message(),
+              HasSubstr("rig.trigger.strobe_camera: CamB is not the rig's camera (CamA)"));
+}
+
 TEST(ConfigValidate, PacketSizeZeroMeansNegotiated) {
   CameraConfig cam = defaultCameraConfig();
   cam.packetSize = 0;

@@ -25,7 +25,12 @@ class HandTrigger final : public TriggerBackend {
     fired->clear();
     return out;
   }
-  std::vector<StrobePulse> takeStrobes() override { return {}; }
+  std::vector<StrobePulse> takeStrobes() override {
+    auto out = strobes;
+    strobes.clear();
+    return out;
+  }
+  std::vector<StrobePulse> strobes;
   int64_t edgesFired() const override { return total; }
   int64_t total = 0;
 };
@@ -56,6 +61,30 @@ TEST(TriggerFanout, StartsWhenEveryCameraListensAndGivesEveryoneTheSameEdges) {
   views[1]->stop();
   views[2]->stop();
   EXPECT_EQ(stops, 1) << "stopped once";
+}
+
+// The strobe line is one camera's: its pulses go to that camera's view alone.
+TEST(TriggerFanout, TheStrobePulsesGoToTheViewOfTheCameraWiredToTheLine) {
+  int starts = 0, stops = 0;
+  std::vector<TriggerEdge> fired;
+  auto hand = std::make_unique<HandTrigger>(&starts, &stops, &fired);
+  HandTrigger* line = hand.get();
+  auto views = shareTrigger(std::move(hand), 3, 1);
+  for (auto& v : views) ASSERT_TRUE(v->start(30, 100).isOk());
+  line->strobes = {{100, 3000}, {200, 3000}};
+  EXPECT_TRUE(views[0]->takeStrobes().empty());
+  EXPECT_EQ(views[1]->takeStrobes().size(), 2u);
+  EXPECT_TRUE(views[2]->takeStrobes().empty());
+  // Without a strobe view, every view gets them.
+  auto hand2 = std::make_unique<HandTrigger>(&starts, &stops, &fired);
+  HandTrigger* line2 = hand2.get();
+  auto all = shareTrigger(std::move(hand2), 2);
+  for (auto& v : all) ASSERT_TRUE(v->start(30, 100).isOk());
+  line2->strobes = {{300, 3000}};
+  EXPECT_EQ(all[0]->takeStrobes().size(), 1u);
+  EXPECT_EQ(all[1]->takeStrobes().size(), 1u);
+  for (auto& v : views) v->stop();
+  for (auto& v : all) v->stop();
 }
 
 }  // namespace
