@@ -64,6 +64,14 @@ void writeLiveLine(std::ofstream& log, const nlohmann::json& line) {
   log << line.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n" << std::flush;
 }
 
+// The picture in the window, or (headless) as OUT/live/NNNNNN.png.
+Status present(render::LiveWindow* window, const fs::path& out, int64_t number, const cv::Mat& picture) {
+  if (window) return window->show(picture);
+  char file[32];
+  std::snprintf(file, sizeof file, "%06lld.png", static_cast<long long>(number));
+  return writePngBgr(out / "live" / file, picture, {1, 0.0, Durability::kNoSync});
+}
+
 // A rig's tiles side by side, each scaled to the tallest one's height.
 cv::Mat sideBySide(const std::vector<cv::Mat>& tiles) {
   int h = 0;
@@ -267,13 +275,7 @@ class RunVerb : public Verb {
       counters.skipped = mailbox.skipped();
       counters.captured = mailbox.offered();
       cv::Mat picture = drawLiveOverlay(done, setup->fullScale, item->index, family_, counters);
-      if (window) {
-        liveError = window->show(picture);
-      } else {
-        char file[32];
-        std::snprintf(file, sizeof file, "%06lld.png", static_cast<long long>(item->index));
-        liveError = writePngBgr(out / "live" / file, picture, {1, 0.0, Durability::kNoSync});
-      }
+      liveError = present(window.get(), out, item->index, picture);
       counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       writeLiveLine(liveLog, liveLine(done, item->index, counters.loopMs));
       if (!liveError.isOk()) {
@@ -398,13 +400,7 @@ class RunVerb : public Verb {
       }
       ++counters.shown;
       const cv::Mat picture = sideBySide(tiles);
-      if (window) {
-        liveError = window->show(picture);
-      } else {
-        char file[32];
-        std::snprintf(file, sizeof file, "%06lld.png", static_cast<long long>(set->key));
-        liveError = writePngBgr(out / "live" / file, picture, {1, 0.0, Durability::kNoSync});
-      }
+      liveError = present(window.get(), out, set->key, picture);
       counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       for (auto& line : lines) {
         if (line.contains("loop_ms")) line["loop_ms"] = counters.loopMs;
