@@ -201,8 +201,19 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     // 1e-10): their widths to 1e-6 of the sum of squares are enough.
     const double paperTolerance = opt.family == PsfFamily::kExact ? 1e-6 : 1e-10;
     std::vector<char> fitted(profiles.size(), 0);
+    // The exact family's starts from the nearest fitted profile before (the
+    // directions go round the circle in order), the grid where that fails.
     auto fitPaper = [&](size_t j) {
-      if (!fitted[j]) paperFits[j] = fitPaperEdge(profiles[j], paperTolerance), fitted[j] = 1;
+      if (fitted[j]) return;
+      const PaperEdgeFit* near = nullptr;
+      if (opt.family == PsfFamily::kExact)
+        for (size_t k = j; k-- > 0 && j - k <= 4;)
+          if (fitted[k] && paperFits[k].ok) {
+            near = &paperFits[k];
+            break;
+          }
+      paperFits[j] = near ? fitPaperEdgeFrom(profiles[j], *near, paperTolerance) : fitPaperEdge(profiles[j], paperTolerance);
+      fitted[j] = 1;
     };
     if (opt.family == PsfFamily::kExact && iteration < 4) {
       const size_t stride = std::max<size_t>(1, profiles.size() / 16);

@@ -259,6 +259,26 @@ PaperEdgeFit fitPaperEdge(const EdgeProfile& profile, double relativeTolerance) 
   return out;
 }
 
+PaperEdgeFit fitPaperEdgeFrom(const EdgeProfile& profile, const PaperEdgeFit& neighbour, double relativeTolerance) {
+  const size_t n = profile.s.size();
+  if (!neighbour.ok || n < 8 || neighbour.pixels < 8) return fitPaperEdge(profile, relativeTolerance);
+  double e[4] = {neighbour.dPx, neighbour.offsetPx, neighbour.iMin, neighbour.iMax};
+  const double sse = levenbergMarquardtPaperEdge(profile, e, 40, relativeTolerance);
+  const double perPixel = sse / static_cast<double>(n), neighbourPerPixel = neighbour.sse / neighbour.pixels;
+  if (!std::isfinite(sse) || !(e[3] > e[2]) || !std::isfinite(e[0]) || e[0] <= 0.0501 ||
+      perPixel > 2.0 * neighbourPerPixel + 1e-12)
+    return fitPaperEdge(profile, relativeTolerance);
+  PaperEdgeFit out;
+  out.ok = true;
+  out.pixels = static_cast<int>(n);
+  out.dPx = e[0];
+  out.offsetPx = e[1];
+  out.iMin = e[2];
+  out.iMax = e[3];
+  out.sse = sse;
+  return out;
+}
+
 PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& fits) {
   PsfFitResult out;
   std::vector<size_t> used;

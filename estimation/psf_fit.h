@@ -82,6 +82,11 @@ struct PsfFitResult {
 // the profile has too few pixels or no contrast. The paper family's widths are
 // its result (1e-10); the exact family only starts from them.
 PaperEdgeFit fitPaperEdge(const EdgeProfile& profile, double relativeTolerance = 1e-10);
+// The same fit started from a neighbouring profile's (the next direction around
+// the circle: its width, offset and levels differ little) instead of the grid;
+// the grid's fit where that start does not lead to as good a fit (not ok, the
+// width at its floor, or a residual above twice the neighbour's per pixel).
+PaperEdgeFit fitPaperEdgeFrom(const EdgeProfile& profile, const PaperEdgeFit& neighbour, double relativeTolerance);
 
 // The seed's Eq. 11-12 over the per-profile widths, weights 1 / E_edge.
 PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& fits);
