@@ -44,10 +44,17 @@ EsfTable::EsfTable(double r, double a, double b, double c, double stepPx, double
   invStep_ = 1.0 / step_;
   value_.resize(n);
   slope_.resize(n);
-  for (size_t i = 0; i < n; ++i) {
+  // The PSF is point-symmetric (disk, segment, pixel box and Gaussian all
+  // are), so E(-s) = 1 - E(s) and E'(-s) = E'(s): the nodes are symmetric
+  // about 0 (lo = -hi), and the lower half is the upper half mirrored.
+  for (size_t i = n / 2; i < n; ++i) {
     const EdgeSpreadGradient g = blurredEdgeSpreadGradient(lo_ + step_ * static_cast<double>(i), r, a, b, c, &gauss);
     value_[i] = g.value;
     slope_[i] = g.dS;
+  }
+  for (size_t i = 0; i < n / 2; ++i) {
+    value_[i] = 1.0 - value_[n - 1 - i];
+    slope_[i] = slope_[n - 1 - i];
   }
 }
 
