@@ -65,6 +65,38 @@ bool intersect(const cv::Vec4f& a, const cv::Vec4f& b, cv::Point2d& out) {
 
 // Refines the quadrilateral `quad` (positive orientation) by a line fit to the
 // contour points near the middle of each side.
+// A line through `pts` minimising the Huber loss of the points' distances
+// (C = 1.345 px, as cv::fitLine's DIST_HUBER): iteratively reweighted total
+// least squares from the plain fit, to 1e-6 px. The estimator cv::fitLine
+// gives, without its restarts from random subsets (a tenth of stage A's time
+// went to them). Returns (vx, vy, x0, y0) as cv::fitLine does.
+cv::Vec4f huberLine(const std::vector<cv::Point2f>& pts) {
+  constexpr double kHuberC = 1.345;
+  const size_t n = pts.size();
+  std::vector<double> w(n, 1.0);
+  double cx = 0, cy = 0, vx = 1, vy = 0;
+  for (int it = 0; it < 20; ++it) {
+    double sw = 0, mx = 0, my = 0;
+    for (size_t i = 0; i < n; ++i) sw += w[i], mx += w[i] * pts[i].x, my += w[i] * pts[i].y;
+    mx /= sw, my /= sw;
+    double sxx = 0, sxy = 0, syy = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const double dx = pts[i].x - mx, dy = pts[i].y - my;
+      sxx += w[i] * dx * dx, sxy += w[i] * dx * dy, syy += w[i] * dy * dy;
+    }
+    const double angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
+    const double nvx = std::cos(angle), nvy = std::sin(angle);
+    const bool settled = it > 0 && std::hypot(mx - cx, my - cy) < 1e-6 && std::abs(nvx * vy - nvy * vx) < 1e-8;
+    cx = mx, cy = my, vx = nvx, vy = nvy;
+    if (settled) break;
+    for (size_t i = 0; i < n; ++i) {
+      const double d = std::abs((pts[i].x - cx) * vy - (pts[i].y - cy) * vx);
+      w[i] = d <= kHuberC ? 1.0 : kHuberC / d;
+    }
+  }
+  return cv::Vec4f(static_cast<float>(vx), static_cast<float>(vy), static_cast<float>(cx), static_cast<float>(cy));
+}
+
 // `scale` maps the contour's pixels to the frame's: x -> scale x + (scale - 1) / 2
 // (the contour may come from a downscaled copy).
 std::array<cv::Point2d, 4> refineByLines(const std::vector<cv::Point>& contour, const std::array<cv::Point2d, 4>& quad,
@@ -88,7 +120,7 @@ std::array<cv::Point2d, 4> refineByLines(const std::vector<cv::Point>& contour, 
     if (pts.size() < 4) {
       lines[i] = cv::Vec4f(static_cast<float>(u.x), static_cast<float>(u.y), static_cast<float>(a.x), static_cast<float>(a.y));
     } else {
-      cv::fitLine(pts, lines[i], cv::DIST_HUBER, 0, 0.01, 0.01);
+      lines[i] = huberLine(pts);
     }
   }
   std::array<cv::Point2d, 4> out = quad;
