@@ -68,28 +68,24 @@ class TriggerView final : public TriggerBackend {
     mine.stopped = true;
     ++shared_->stoppedViews;
   }
-  std::vector<TriggerEdge> takeEdges() override {
-    std::lock_guard<std::mutex> lock(shared_->mutex);
-    shared_->distribute();
-    auto& q = shared_->each[static_cast<size_t>(index_)].edges;
-    std::vector<TriggerEdge> out(q.begin(), q.end());
-    q.clear();
-    return out;
-  }
-  std::vector<StrobePulse> takeStrobes() override {
-    std::lock_guard<std::mutex> lock(shared_->mutex);
-    shared_->distribute();
-    auto& q = shared_->each[static_cast<size_t>(index_)].strobes;
-    std::vector<StrobePulse> out(q.begin(), q.end());
-    q.clear();
-    return out;
-  }
+  std::vector<TriggerEdge> takeEdges() override { return take(&Shared::View::edges); }
+  std::vector<StrobePulse> takeStrobes() override { return take(&Shared::View::strobes); }
   int64_t edgesFired() const override {
     std::lock_guard<std::mutex> lock(shared_->mutex);
     return shared_->each[static_cast<size_t>(index_)].given;
   }
 
  private:
+  // What the output fired since the last call, moved out of this view's queue `queue`.
+  template <typename T>
+  std::vector<T> take(std::deque<T> Shared::View::*queue) {
+    std::lock_guard<std::mutex> lock(shared_->mutex);
+    shared_->distribute();
+    auto& q = shared_->each[static_cast<size_t>(index_)].*queue;
+    std::vector<T> out(q.begin(), q.end());
+    q.clear();
+    return out;
+  }
   std::shared_ptr<Shared> shared_;
   int index_;
   bool started_ = false;

@@ -194,6 +194,21 @@ double exactSupportPx(const PsfEstimate& psf, double phiRad) {
   return psf.rPx + psf.lPx * std::abs(std::cos(phiRad - psf.thetaRad));
 }
 
+namespace {
+// A converged paper-edge fit of `pixels` samples: e = (d, offset, i_min, i_max).
+PaperEdgeFit paperEdgeFitAt(const double e[4], double sse, size_t pixels) {
+  PaperEdgeFit out;
+  out.ok = true;
+  out.pixels = static_cast<int>(pixels);
+  out.dPx = e[0];
+  out.offsetPx = e[1];
+  out.iMin = e[2];
+  out.iMax = e[3];
+  out.sse = sse;
+  return out;
+}
+}  // namespace
+
 PaperEdgeFit fitPaperEdge(const EdgeProfile& profile, double relativeTolerance) {
   PaperEdgeFit out;
   const size_t n = profile.s.size();
@@ -250,13 +265,7 @@ PaperEdgeFit fitPaperEdge(const EdgeProfile& profile, double relativeTolerance) 
   if (!(e[3] > e[2])) return out;  // no dark-to-bright edge
   const double sse = levenbergMarquardtPaperEdge(profile, e, 40, relativeTolerance);
   if (!std::isfinite(sse) || !(e[3] > e[2]) || !std::isfinite(e[0])) return out;
-  out.ok = true;
-  out.dPx = e[0];
-  out.offsetPx = e[1];
-  out.iMin = e[2];
-  out.iMax = e[3];
-  out.sse = sse;
-  return out;
+  return paperEdgeFitAt(e, sse, n);
 }
 
 PaperEdgeFit fitPaperEdgeFrom(const EdgeProfile& profile, const PaperEdgeFit& neighbour, double relativeTolerance) {
@@ -268,15 +277,7 @@ PaperEdgeFit fitPaperEdgeFrom(const EdgeProfile& profile, const PaperEdgeFit& ne
   if (!std::isfinite(sse) || !(e[3] > e[2]) || !std::isfinite(e[0]) || e[0] <= 0.0501 ||
       perPixel > 2.0 * neighbourPerPixel + 1e-12)
     return fitPaperEdge(profile, relativeTolerance);
-  PaperEdgeFit out;
-  out.ok = true;
-  out.pixels = static_cast<int>(n);
-  out.dPx = e[0];
-  out.offsetPx = e[1];
-  out.iMin = e[2];
-  out.iMax = e[3];
-  out.sse = sse;
-  return out;
+  return paperEdgeFitAt(e, sse, n);
 }
 
 PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& fits) {
