@@ -6,6 +6,7 @@
 
 #include "apps/camera_model_use.h"
 #include "apps/verb.h"
+#include "config/failpoint.h"
 #include "config/files.h"
 #include "config/limits.h"
 #include "config/strict_parse.h"
@@ -130,6 +131,7 @@ namespace {
 
 FrameComposite compositeOneFrameOrThrow(const FrameCompositor& setup, const cv::Mat& image, int64_t index,
                                         const FrameFacts* given) {
+  failpoint("composite.frame");
   FrameComposite out;
   out.image = image;
   out.facts = given ? *given

@@ -146,7 +146,7 @@ class DiagnoseVerb : public Verb {
       const bool usage = result.status().code() == StatusCode::kInvalidArgument &&
                          result.status().message().rfind("no frame could be used", 0) != 0;
       if (usage) return reportError(name(), result.status());
-      std::cerr << "blurmatch diagnose: error: " << result.status().message() << "\n";
+      std::cerr << "blurmatch diagnose: error: " << sessionDir_ << ": " << result.status().message() << "\n";
       return kExitFailed;
     }
     const auto j = estimation::diagnose::toJson(*result);

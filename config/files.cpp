@@ -85,7 +85,11 @@ struct PngMemoryWriter {
 
 void pngWriteToVector(png_structp png, png_bytep data, png_size_t length) {
   auto* w = static_cast<PngMemoryWriter*>(png_get_io_ptr(png));
-  w->bytes.insert(w->bytes.end(), data, data + length);
+  try {
+    w->bytes.insert(w->bytes.end(), data, data + length);
+  } catch (const std::bad_alloc&) {
+    png_error(png, "out of memory");  // no C++ exception through libpng's C frames: its longjmp instead
+  }
 }
 void pngFlushNothing(png_structp) {}
 
@@ -299,8 +303,13 @@ Expected<cv::Mat> readPngGray(const fs::path& path) {
   if (depth < 8) png_set_expand_gray_1_2_4_to_8(png);
   if (depth == 16) png_set_swap(png);  // to host (little-endian) order
   png_read_update_info(png, pinfo);
-  image.create(info.height, info.width, depth == 16 ? CV_16UC1 : CV_8UC1);
-  rows.resize(static_cast<size_t>(info.height));
+  try {
+    image.create(info.height, info.width, depth == 16 ? CV_16UC1 : CV_8UC1);
+    rows.resize(static_cast<size_t>(info.height));
+  } catch (...) {
+    png_destroy_read_struct(&png, &pinfo, nullptr);
+    throw;  // the caller names the frame (SessionReader::loadImage)
+  }
   for (int y = 0; y < info.height; ++y) rows[static_cast<size_t>(y)] = image.ptr<png_byte>(y);
   png_read_image(png, rows.data());
   png_read_end(png, nullptr);
@@ -337,7 +346,12 @@ Status writePng(const fs::path& path, const cv::Mat& image, const PngWriteOption
   png_write_info(png, pinfo);
   if (depth == 16) png_set_swap(png);
   if (colour) png_set_bgr(png);
-  rows.resize(static_cast<size_t>(image.rows));
+  try {
+    rows.resize(static_cast<size_t>(image.rows));
+  } catch (...) {
+    png_destroy_write_struct(&png, &pinfo);
+    throw;
+  }
   for (int y = 0; y < image.rows; ++y) rows[static_cast<size_t>(y)] = const_cast<png_bytep>(image.ptr<png_byte>(y));
   png_write_image(png, rows.data());
   png_write_end(png, pinfo);

@@ -9,6 +9,8 @@
 #include <numbers>
 #include <sstream>
 
+#include "config/failpoint.h"
+#include "config/status.h"
 #include "config/log.h"
 #include "estimation/detect.h"
 #include "estimation/lens.h"
@@ -337,6 +339,7 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
   const double start = threadCpuUs();
   FrameEstimate out;
   try {
+    failpoint("estimate.frame");
     const bool gamma = options.responseGamma && *options.responseGamma != 1.0;
     if ((gamma || options.vignetting) && !image.empty() && (image.type() == CV_8UC1 || image.type() == CV_16UC1)) {
       if (options.responseGamma && !(*options.responseGamma > 0)) {
@@ -354,10 +357,10 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
     } else {
       out = estimateImpl(image, camera, markerSizeM, options);
     }
-  } catch (const std::exception& e) {
+  } catch (...) {  // this frame's status ("out of memory", a library's what()); the session goes on
     out = FrameEstimate{};
     out.status = "fit_failed";
-    out.message = std::string("internal error: ") + e.what();
+    out.message = statusFromCurrentException("").message();
     BM_LOG(Estimation, Error) << out.message;
   }
   out.timeUs = threadCpuUs() - start;

@@ -4,6 +4,7 @@
 #include <thread>
 #include <vector>
 
+#include "config/failpoint.h"
 #include "config/limits.h"
 #include "config/log.h"
 #include "config/parallel.h"
@@ -133,6 +134,13 @@ Status writeSimulatedSession(const Scene& scene, const fs::path& out, const Simu
   BM_ASSIGN_OR_RETURN(const int jobs, jobsWithinMemory(scene, std::max(1, options.jobs)));
   BM_ASSIGN_OR_RETURN(auto writer, session::SessionWriter::create(out, sessionInfoFor(scene), wo));
   const int total = static_cast<int>(scene.frames.size());
+  // A failure leaves session.json marked incomplete with its reason (info shows it).
+  int written = 0;
+  auto failed = [&](const Status& s) {
+    (void)writer->abandon("simulate failed after " + std::to_string(written) + " of " + std::to_string(total) +
+                          " frames: " + s.message());
+    return s;
+  };
   for (int start = 0; start < total; start += jobs) {
     const int n = std::min(jobs, total - start);
     std::vector<Expected<cv::Mat>> images(static_cast<size_t>(n), Expected<cv::Mat>(internalError("not rendered")));
@@ -142,14 +150,18 @@ Status writeSimulatedSession(const Scene& scene, const fs::path& out, const Simu
       if (n == 1 && options.progressWithinFrame)
         within = [&, frame = start + 1](double fraction) { options.progressWithinFrame(frame, total, fraction); };
       images[k] = statusFromExceptions("frame " + std::to_string(f.index),
-                                       [&] { return renderFrameImage(scene, f, options.noise, within); });
+                                       [&] {
+                                         failpoint("simulate.render_frame");
+                                         return renderFrameImage(scene, f, options.noise, within);
+                                       });
     });
     for (int k = 0; k < n; ++k) {
       const FrameSpec& f = scene.frames[static_cast<size_t>(start + k)];
       auto& img = images[static_cast<size_t>(k)];
-      if (!img) return img.status();
-      BM_RETURN_IF_ERROR(writer->writeFrame(frameRecordFor(f), &img.value()));
-      BM_RETURN_IF_ERROR(writer->writeTruth(truthRecordFor(scene, f)));
+      if (!img) return failed(img.status());
+      if (Status s = writer->writeFrame(frameRecordFor(f), &img.value()); !s) return failed(s);
+      if (Status s = writer->writeTruth(truthRecordFor(scene, f)); !s) return failed(s);
+      ++written;
       BM_LOG(Sim, Debug) << "frame " << f.index << " written (r " << f.rPx << " px, l " << f.lPx << " px)";
       if (options.progress) options.progress(start + k + 1, total);
     }

@@ -157,10 +157,12 @@ class SessionReader {
   // Loads a frame's image (CV_8UC1 or CV_16UC1) and checks it against
   // session.json: size equal, bit_depth not above the PNG's, grayscale. NotFound
   // naming the file (and its frames.jsonl line) if it is missing; InvalidArgument
-  // if the check fails or the frame has no file (status missing).
+  // if the check fails or the frame has no file (status missing). An exception
+  // while decoding (out of memory) is an internal error naming the frame.
   Expected<cv::Mat> loadImage(const FrameRecord& frame) const;
 
  private:
+  Expected<cv::Mat> loadImageUnguarded(const FrameRecord& frame) const;
   std::filesystem::path dir_;
   SessionInfo info_;
   std::vector<FrameRecord> frames_;
@@ -199,7 +201,9 @@ class SessionWriter {
   // frame's, the image differs from session.json's size, is 8-bit where bit_depth
   // is above 8, or is not CV_8UC1/CV_16UC1, or the record would not read back.
   // IoError naming the file if a write fails (disk full): frames.jsonl is then cut
-  // back to its last complete line and the frame's image removed.
+  // back to its last complete line and the frame's image removed. An exception
+  // while writing (out of memory) is an internal error naming the frame, nothing
+  // of it listed.
   Status writeFrame(FrameRecord record, const cv::Mat* image);
   // Appends one line to truth.jsonl (created on first use) and flushes it.
   // InvalidArgument if the index is not above the previous truth line's or a
@@ -223,6 +227,7 @@ class SessionWriter {
 
  private:
   SessionWriter() = default;
+  Status writeFrameUnguarded(FrameRecord record, const cv::Mat* image);
   // Writes `line` and a newline with one fwrite, flushes (and fsyncs if
   // syncEachFrame). On failure truncates the file back to `size` (no partial
   // line is left) and returns IoError naming `path`; on success adds to `size`.

@@ -8,6 +8,7 @@
 #include <string>
 #include <system_error>
 
+#include "config/failpoint.h"
 #include "config/files.h"
 #include "config/limits.h"
 #include "config/strict_parse.h"
@@ -256,7 +257,18 @@ const TruthRecord* SessionReader::truthFor(int64_t index) const {
   return it != truth_.end() && it->index == index ? &*it : nullptr;
 }
 
+// An exception while decoding (an allocation that fails) is this frame's
+// status, naming it: the verb goes on with the next frame.
 Expected<cv::Mat> SessionReader::loadImage(const FrameRecord& frame) const {
+  const std::string context = (dir_ / "frames.jsonl").string() + ": frame " + std::to_string(frame.index) +
+                              (frame.file ? " (" + *frame.file + ")" : std::string());
+  return statusFromExceptions(context, [&]() -> Expected<cv::Mat> {
+    failpoint("session.load_image");
+    return loadImageUnguarded(frame);
+  });
+}
+
+Expected<cv::Mat> SessionReader::loadImageUnguarded(const FrameRecord& frame) const {
   if (!frame.file)
     return invalidArgument("frame " + std::to_string(frame.index) + " has no image (status \"" + frame.status + "\")");
   std::string listedAt;

@@ -14,6 +14,7 @@
 #include <cstring>
 #include <system_error>
 
+#include "config/failpoint.h"
 #include "config/files.h"
 #include "config/log.h"
 #include "session/session_json_util.h"
@@ -120,7 +121,17 @@ Status SessionWriter::appendLine(FILE* f, int64_t& size, const std::string& line
   return ioError(path.string() + ": write failed: " + (err ? std::strerror(err) : "short write") + undo);
 }
 
+// An exception while writing (the PNG's memory) is this frame's write error,
+// as a full disk is: the session keeps what was written before it.
 Status SessionWriter::writeFrame(FrameRecord record, const cv::Mat* image) {
+  const int64_t index = record.index;
+  return statusFromExceptions((dir_ / "frames").string() + ": writing frame " + std::to_string(index), [&] {
+    failpoint("session.write_frame");
+    return writeFrameUnguarded(std::move(record), image);
+  });
+}
+
+Status SessionWriter::writeFrameUnguarded(FrameRecord record, const cv::Mat* image) {
   const fs::path framesPath = dir_ / "frames.jsonl";
   if (closed_ || !frames_) return internalError(framesPath.string() + ": writeFrame after close()");
   if (lastFrameIndex_ && record.index <= *lastFrameIndex_)

@@ -11,6 +11,7 @@
 
 #include <sys/resource.h>
 
+#include "config/failpoint.h"
 #include "config/log.h"
 #include "config/parallel.h"
 #include "estimation/diagnose/stages.h"
@@ -217,7 +218,14 @@ Expected<PreparedSession> estimateStage(const InputSession& session, const Diagn
           cam.markerId = w.e.markerId;
           const std::array<double, 6> pose{w.e.pose->rvec[0], w.e.pose->rvec[1], w.e.pose->rvec[2],
                                            w.e.pose->tvec[0], w.e.pose->tvec[1], w.e.pose->tvec[2]};
-          w.px = model::selectPixels(in.image, cam, pose, w.e.psf.rPx + w.e.psf.lPx);
+          try {  // a failure here is this frame's, as the estimate's own is
+            failpoint("diagnose.select_pixels");
+            w.px = model::selectPixels(in.image, cam, pose, w.e.psf.rPx + w.e.psf.lPx);
+          } catch (...) {
+            w.px = {};
+            w.e.status = "fit_failed";
+            w.e.message = statusFromCurrentException("selecting its pixels").message();
+          }
         }
       },
       report);
@@ -574,6 +582,21 @@ void frameStage(const PreparedSession& p, const ModelFitStage& modelFit, bool mo
   }
 }
 
+namespace {
+
+// A stage's work, with any exception it throws (out of memory in a fit, a
+// library's error) turned into a Status naming the stage: whole-session work
+// has no frame to blame, so the verb fails with that message.
+template <typename F>
+auto inStage(const char* name, F&& f) -> decltype(f()) {
+  return statusFromExceptions(std::string("diagnose stage '") + name + "'", [&] {
+    failpoint(std::string("diagnose.") + name);
+    return f();
+  });
+}
+
+}  // namespace
+
 Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const DiagnoseOptions& options) {
   DiagnoseResult result;
   result.motionFromExposure = options.motionFromExposure;
@@ -597,16 +620,16 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   };
 
   std::vector<FrameDiagnosis> diag;
-  BM_ASSIGN_OR_RETURN(PreparedSession p, estimateStage(session, options, diag));
+  BM_ASSIGN_OR_RETURN(PreparedSession p, inStage("estimates", [&] { return estimateStage(session, options, diag); }));
   result.estimateSeconds = seconds(t0);
   stage("estimates", result.estimateSeconds);
   t0 = Clock::now();
   result.fullScale = p.cam.fullScale;
-  BM_ASSIGN_OR_RETURN(result.noise, noiseStage(p));
+  BM_ASSIGN_OR_RETURN(result.noise, inStage("noise", [&] { return noiseStage(p); }));
   result.noiseSigmaMidDn = result.noise.sigmaDn(0.5 * p.cam.fullScale);
 
   if (options.progress) options.progress("fitting the model", 0, 1);
-  BM_ASSIGN_OR_RETURN(ModelFitStage modelFit, modelFitStage(p, result.noise, options));
+  BM_ASSIGN_OR_RETURN(ModelFitStage modelFit, inStage("model_fit", [&] { return modelFitStage(p, result.noise, options); }));
   result.noiseLinear = modelFit.noiseLinear;
   result.model = modelFit.model.names();
   result.fit = modelFit.fit;
@@ -614,7 +637,10 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   result.ladder = modelFit.ladder;
   {
     const auto ta = Clock::now();
-    result.analysis = analyseResiduals(modelFit.model, p.cam, p.frames, modelFit.fit, options.fit.threads);
+    BM_RETURN_IF_ERROR(inStage("residual_analysis", [&] {
+      result.analysis = analyseResiduals(modelFit.model, p.cam, p.frames, modelFit.fit, options.fit.threads);
+      return Status::ok();
+    }));
     BM_LOG(Diagnose, Debug) << "residual analysis: " << seconds(ta) << " s";
   }
   result.fitSeconds = seconds(t0);
@@ -622,7 +648,11 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
 
   t0 = Clock::now();
   CandidatesStage candidates;
-  if (options.candidates) candidates = candidatesStage(p, modelFit, options);
+  if (options.candidates) {
+    BM_ASSIGN_OR_RETURN(candidates, inStage("candidates", [&]() -> Expected<CandidatesStage> {
+                          return candidatesStage(p, modelFit, options);
+                        }));
+  }
   result.candidates = candidates.candidates;
   result.candidateFrames = candidates.frames;
   result.candidateBaseChi2Dof = candidates.baseChi2Dof;
@@ -630,8 +660,11 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   result.candidatesSeconds = seconds(t0);
   stage("candidates", result.candidatesSeconds);
 
-  result.verdict = verdictStage(modelFit.fit, candidates, p.frames.size(), result.model, result.ladder);
-  frameStage(p, modelFit, options.motionFromExposure, diag);
+  BM_RETURN_IF_ERROR(inStage("verdict", [&] {
+    result.verdict = verdictStage(modelFit.fit, candidates, p.frames.size(), result.model, result.ladder);
+    frameStage(p, modelFit, options.motionFromExposure, diag);
+    return Status::ok();
+  }));
   result.frames = std::move(diag);
   return result;
 }
