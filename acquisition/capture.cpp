@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "acquisition/trigger_matcher.h"
+#include "config/failpoint.h"
 #include "config/log.h"
 
 namespace blurmatch::acquisition {
@@ -209,6 +210,7 @@ class Runner {
   std::deque<StrobePulse> strobes_;                       // strobe pulses not yet given to a frame
   bool strobeLineDelivering_ = false;                    // the last triggered frame had its strobe pulse
   bool reconnecting_ = false;
+  bool callbackFailed_ = false;  // onFrameWritten threw once (reported once)
 };
 
 Status Runner::startCamera() {
@@ -231,7 +233,24 @@ bool Runner::writeLine(session::FrameRecord record, const cv::Mat* image) {
     return false;
   }
   ++report_.lines;
-  if (image && options_.onFrameWritten) options_.onFrameWritten(record, *image);
+  if (image && options_.onFrameWritten) {
+    // The frame is recorded; what the caller does with it (the live view's copy)
+    // is not the capture's: its failure is reported once and the capture goes on.
+    try {
+      failpoint("capture.frame_callback");
+      options_.onFrameWritten(record, *image);
+    } catch (...) {
+      if (!callbackFailed_) {
+        callbackFailed_ = true;
+        const std::string m = statusFromCurrentException("frame " + std::to_string(record.index) +
+                                                         " was recorded, but the live view did not get it")
+                                  .message() +
+                              " (the capture goes on; later failures are not reported)";
+        if (options_.onWarning) options_.onWarning(m);
+        else BM_LOG(Acquisition, Warn) << m;
+      }
+    }
+  }
   if (record.status == "ok") {
     ++report_.ok;
     okHistory_.emplace_back(Clock::now(), report_.ok);

@@ -153,7 +153,10 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
 }
 
 int runCaptureJob(std::string_view verb, CaptureJob& job, std::ostream& out) {
-  auto report = acquisition::runCapture(job.camera, job.trigger.get(), *job.writer, job.options);
+  // On the capture's own thread in `run`: nothing may escape it (std::terminate).
+  auto report = statusFromExceptions("capture into " + job.writer->dir().string(), [&] {
+    return acquisition::runCapture(job.camera, job.trigger.get(), *job.writer, job.options);
+  });
   if (!report) {
     (void)job.writer->abandon("the capture failed: " + report.status().message());
     return reportError(verb, report.status());

@@ -30,6 +30,7 @@
 #include "apps/sim_rig.h"
 #include "apps/stop_signal.h"
 #include "apps/verb.h"
+#include "config/failpoint.h"
 #include "config/files.h"
 #include "render/gl_compositor.h"
 #include "session/camera_model_file.h"
@@ -246,6 +247,7 @@ class RunVerb : public Verb {
       mailbox.put(r.index, image);
     };
     job->options.stopRequested = [&] { return stopRequested() || windowClosed.load(); };
+    job->options.onWarning = [this](const std::string& w) { std::cerr << "blurmatch " << name() << ": warning: " << w << "\n"; };
     installStopSignals();
 
     std::cout << "live: " << (window ? "window (Esc or q stops)" : "headless, frames in " + (out / "live").string())
@@ -268,16 +270,23 @@ class RunVerb : public Verb {
         if (finished) break;
         continue;
       }
-      const auto t0 = std::chrono::steady_clock::now();
-      FrameComposite done = compositeOneFrame(*setup, item->image, item->index, nullptr);
-      if (done.why.empty()) ++composited;
-      ++counters.shown;
-      counters.skipped = mailbox.skipped();
-      counters.captured = mailbox.offered();
-      cv::Mat picture = drawLiveOverlay(done, setup->fullScale, item->index, family_, counters);
-      liveError = present(window.get(), out, item->index, picture);
-      counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      writeLiveLine(liveLog, liveLine(done, item->index, counters.loopMs));
+      // The live view's failure (an allocation, the GL driver) is its own: it
+      // stops, and the capture goes on, as when the window cannot be drawn.
+      try {
+        failpoint("run.live_frame");
+        const auto t0 = std::chrono::steady_clock::now();
+        FrameComposite done = compositeOneFrame(*setup, item->image, item->index, nullptr);
+        if (done.why.empty()) ++composited;
+        ++counters.shown;
+        counters.skipped = mailbox.skipped();
+        counters.captured = mailbox.offered();
+        cv::Mat picture = drawLiveOverlay(done, setup->fullScale, item->index, family_, counters);
+        liveError = present(window.get(), out, item->index, picture);
+        counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        writeLiveLine(liveLog, liveLine(done, item->index, counters.loopMs));
+      } catch (...) {
+        liveError = statusFromCurrentException("frame " + std::to_string(item->index));
+      }
       if (!liveError.isOk()) {
         std::cerr << "blurmatch run: live view stopped: " << liveError.message() << " (the capture goes on)\n";
         window.reset();
@@ -372,39 +381,44 @@ class RunVerb : public Verb {
         if (finished) break;
         continue;
       }
-      const auto t0 = std::chrono::steady_clock::now();
-      counters.skipped = mailbox.skipped();
-      counters.captured = mailbox.offered();
-      std::vector<cv::Mat> tiles;
-      std::vector<nlohmann::json> lines;
-      for (size_t c = 0; c < n; ++c) {
-        const auto& item = set->frames[c];
-        if (!item || !setups[c]) {
-          cv::Mat blank(lastSize[c], CV_8UC3, cv::Scalar(20, 20, 20));
-          labelTile(blank, "camera " + names[c] + ": no frame for trigger " + std::to_string(set->key));
-          tiles.push_back(blank);
-          lines.push_back({{"trigger", set->key}, {"camera", names[c]}, {"index", nullptr},
-                           {"message", "no frame for this trigger (yet): frames.jsonl has its status"}});
-          continue;
+      try {  // as above: a failure of the live view stops it, not the capture
+        failpoint("run.live_frame");
+        const auto t0 = std::chrono::steady_clock::now();
+        counters.skipped = mailbox.skipped();
+        counters.captured = mailbox.offered();
+        std::vector<cv::Mat> tiles;
+        std::vector<nlohmann::json> lines;
+        for (size_t c = 0; c < n; ++c) {
+          const auto& item = set->frames[c];
+          if (!item || !setups[c]) {
+            cv::Mat blank(lastSize[c], CV_8UC3, cv::Scalar(20, 20, 20));
+            labelTile(blank, "camera " + names[c] + ": no frame for trigger " + std::to_string(set->key));
+            tiles.push_back(blank);
+            lines.push_back({{"trigger", set->key}, {"camera", names[c]}, {"index", nullptr},
+                             {"message", "no frame for this trigger (yet): frames.jsonl has its status"}});
+            continue;
+          }
+          FrameComposite done = compositeOneFrame(*setups[c], item->image, item->index, nullptr);
+          if (done.why.empty()) ++composited;
+          cv::Mat tile = drawLiveOverlay(done, setups[c]->fullScale, item->index, family_, counters);
+          labelTile(tile, "camera " + names[c] + "  trigger " + std::to_string(set->key));
+          lastSize[c] = tile.size();
+          tiles.push_back(tile);
+          nlohmann::json line = liveLine(done, item->index, 0);
+          line["trigger"] = set->key;
+          line["camera"] = names[c];
+          lines.push_back(std::move(line));
         }
-        FrameComposite done = compositeOneFrame(*setups[c], item->image, item->index, nullptr);
-        if (done.why.empty()) ++composited;
-        cv::Mat tile = drawLiveOverlay(done, setups[c]->fullScale, item->index, family_, counters);
-        labelTile(tile, "camera " + names[c] + "  trigger " + std::to_string(set->key));
-        lastSize[c] = tile.size();
-        tiles.push_back(tile);
-        nlohmann::json line = liveLine(done, item->index, 0);
-        line["trigger"] = set->key;
-        line["camera"] = names[c];
-        lines.push_back(std::move(line));
-      }
-      ++counters.shown;
-      const cv::Mat picture = sideBySide(tiles);
-      liveError = present(window.get(), out, set->key, picture);
-      counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      for (auto& line : lines) {
-        if (line.contains("loop_ms")) line["loop_ms"] = counters.loopMs;
-        writeLiveLine(liveLog, line);
+        ++counters.shown;
+        const cv::Mat picture = sideBySide(tiles);
+        liveError = present(window.get(), out, set->key, picture);
+        counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        for (auto& line : lines) {
+          if (line.contains("loop_ms")) line["loop_ms"] = counters.loopMs;
+          writeLiveLine(liveLog, line);
+        }
+      } catch (...) {
+        liveError = statusFromCurrentException("trigger " + std::to_string(set->key));
       }
       if (!liveError.isOk()) {
         std::cerr << "blurmatch run: live view stopped: " << liveError.message() << " (the capture goes on)\n";

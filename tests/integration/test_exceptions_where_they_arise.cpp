@@ -182,5 +182,28 @@ TEST(ExceptionsWhereTheyAriseInCapture, AFrameThatCannotBeWrittenStopsTheCapture
   }
 }
 
+// `run`: the live view's failure stops the live view, never the capture (whose
+// thread an escaping exception would end in std::terminate); the frames the
+// live view could not take are still recorded.
+TEST(ExceptionsWhereTheyAriseInRun, AFailureOfTheLiveViewStopsItAndTheCaptureRecordsEveryFrame) {
+  const std::string address = "127.0.0.37";
+  std::string skip = test::prepareLoopbackAddress(address);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  for (const std::string point : {"run.live_frame@2", "capture.frame_callback@3"}) {
+    TempDir dir;
+    auto r = withFailpoint(point, {"run", "--sim", "default", "--address", address, "--rate", "10", "--frames", "12",
+                                   "--headless", "--out", (dir / "live").string()});
+    EXPECT_EQ(r.exitCode, 0) << point << ": " << r.out << r.err;
+    EXPECT_NE(r.err.find("out of memory"), std::string::npos) << point << ": " << r.err;
+    EXPECT_NE(r.err.find("the capture goes on"), std::string::npos) << point << ": " << r.err;
+    auto s = session::SessionReader::open(dir / "live" / "session");
+    ASSERT_TRUE(s.hasValue()) << s.status().message();
+    EXPECT_EQ(s->frames().size(), 12u) << point;
+    int ok = 0;
+    for (const auto& f : s->frames()) ok += f.status == "ok";
+    EXPECT_GE(ok, 8) << point;  // under load the loopback stream may lose one or two, never the failure's doing
+  }
+}
+
 }  // namespace
 }  // namespace blurmatch
