@@ -51,6 +51,14 @@ fi
 total=0
 failed=0
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+# The harnesses write each input as the file its reader opens (fuzz/fuzz_support.h):
+# in memory (/dev/shm) where there is one, not through the disk for every execution.
+# A folder of this run's own, removed at the end (each harness process makes its own in it).
+scratch_base=/tmp
+[[ -d /dev/shm && -w /dev/shm ]] && scratch_base=/dev/shm
+TMPDIR=$(mktemp -d "$scratch_base/blurmatch-fuzz.XXXXXX")
+export TMPDIR
+trap 'rm -rf "$TMPDIR"' EXIT
 for h in "${HARNESSES[@]}"; do
   corpus="$BUILD/corpus/$h"
   artifacts="$BUILD/artifacts/$h"
