@@ -1,7 +1,15 @@
 #include "config/memory.h"
 
+// <cstddef> first: it brings <features.h>, which defines __GLIBC__. Without a
+// libc header before the test, __GLIBC__ was defined only when the unity build
+// put another file ahead of this one, and mallopt silently went missing when
+// the grouping changed (ArUco's detection in the timing bench 2.8 -> 18.8 ms).
+#include <cstddef>
+
 #if defined(__GLIBC__)
 #include <malloc.h>
+#else
+#warning "keepFreedMemoryForReuse is a no-op without glibc"
 #endif
 
 namespace blurmatch {
