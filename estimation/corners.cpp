@@ -1,5 +1,7 @@
 #include "estimation/corners.h"
 
+#include "config/log.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -137,10 +139,15 @@ SideFit solveSide(const SideProblem& p, double* line, std::vector<std::array<dou
   Eigen::VectorXd g;
   std::vector<Eigen::Matrix2d> eeInv;
   // The line starts within about a pixel; 25 iterations as the Ceres version had.
+  int evaluations = 1;
   for (int iter = 0; iter < 25; ++iter) {
     p.reduce(n, lambda, schur, g, eeInv);
     const Eigen::VectorXd dl = -schur.ldlt().solve(g);
     if (!dl.allFinite()) break;
+    // Converged: the step would move the line by under 1e-4 px (1e-6 rad is
+    // 1e-4 px at 100 px from the middle), a hundredth of its standard deviation
+    // on a clean edge; the trial is not evaluated.
+    if (std::abs(dl(0)) < 1e-6 && std::abs(dl(1)) < 1e-4 && (mm < 3 || std::abs(dl(2)) < 1e-4)) break;
     double trial[3] = {line[0], line[1], line[2]};
     for (int i = 0; i < mm; ++i) trial[i] += dl(i);
     if (mm == 3) trial[2] = std::max(0.05, trial[2]);
@@ -154,6 +161,7 @@ SideFit solveSide(const SideProblem& p, double* line, std::vector<std::array<dou
     // taken, and they are then the next step's (one pass over the pixels an
     // iteration instead of two; the iterates are the same).
     const double trialCost = p.evaluate(trial, trialLevels, &trialNormal);
+    ++evaluations;
     if (std::isfinite(trialCost) && trialCost < cost) {
       const double drop = cost - trialCost;
       std::copy(trial, trial + 3, line);
@@ -168,6 +176,7 @@ SideFit solveSide(const SideProblem& p, double* line, std::vector<std::array<dou
       if (lambda > 1e8) break;
     }
   }
+  BM_LOG(Estimation, Trace) << "side fit: " << evaluations << " evaluations";
   if (!std::isfinite(cost) || !std::isfinite(line[0]) || !std::isfinite(line[1])) return out;
   p.reduce(n, 0.0, out.schur, g, eeInv);
   out.cost = cost;
@@ -210,6 +219,11 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
     const double supportMax = psf.rPx + psf.lPx + 0.71 + gaussReach;
     const double flat = 3.0;
     std::array<SideLine, 4> lines;
+    // The detection's outline sits off the true edge by about the same amount
+    // on every side (its threshold against the blur): each side starts at the
+    // mean offset the sides before it were fitted at (a GN step less a side).
+    double offsetSum = 0;
+    int offsetCount = 0;
     for (int side = 0; side < 4; ++side) {
       const cv::Point2d a = det.cornersPx[side], b = det.cornersPx[(side + 1) % 4];
       const cv::Point2d mid = 0.5 * (a + b);
@@ -248,7 +262,7 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
         chunks[k].s.push_back(band.s[i]);
         if (lens) chunks[k].scale.push_back(band.scale[i]);
       }
-      double line[3] = {phi, 0.0, std::max(0.5, support - 0.71)};
+      double line[3] = {phi, offsetCount > 0 ? offsetSum / offsetCount : 0.0, std::max(0.5, support - 0.71)};
       const double aSide = psf.lPx * std::abs(std::cos(phiSensor - psf.thetaRad));
       const double bSide = 0.5 * std::abs(std::cos(phiSensor)), cSide = 0.5 * std::abs(std::sin(phiSensor));
       // The line's normal stays within a few mrad of phi in the fit: the pixel
@@ -286,6 +300,8 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       SideLine& sl = lines[side];
       sl.psi = line[0];
       sl.rho = line[1];
+      offsetSum += line[1];
+      ++offsetCount;
       sl.mid = mid;
       sl.rms = std::sqrt(2.0 * fit.cost / std::max<size_t>(1, pixels));
       out.sideRms[side] = sl.rms;
