@@ -419,6 +419,7 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
     return c;
   };
   double cost = total(q, edge, normal, t);
+  int evaluations = 1;
   double lambda = 1e-4;
   std::vector<Eigen::Matrix3d> eeInv(m);
   std::vector<QE> qe(m);
@@ -447,6 +448,7 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       for (int a = 0; a < 3; ++a) trialEdge[used[j]][a] = edge[used[j]][a] + de(a);
     }
     const double trialCost = total(trialQ, trialEdge, trialNormal, trialT);
+    ++evaluations;
     if (std::isfinite(trialCost) && trialCost < cost) {
       const double drop = cost - trialCost;
       q = trialQ;
@@ -461,6 +463,7 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       if (lambda > 1e8) break;
     }
   }
+  BM_LOG(Estimation, Trace) << "restricted fit (" << K << " free): " << evaluations << " evaluations";
   return cost;
 }
 
