@@ -1,7 +1,5 @@
 #include "estimation/corners.h"
 
-#include "config/log.h"
-
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -11,6 +9,7 @@
 #include <Eigen/Dense>
 #include <opencv2/calib3d.hpp>
 
+#include "config/log.h"
 #include "estimation/edge_model.h"
 #include "estimation/esf_table.h"
 #include "estimation/lens.h"
