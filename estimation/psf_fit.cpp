@@ -399,10 +399,12 @@ namespace {
 // `q` and `edge` start where given and end at the minimum found; it stops once
 // a step lowers the cost by at most `tolerance`. Fixed sizes throughout, and
 // the per-profile blocks allocated once: nothing is allocated per iteration.
+// `floor`: q(0) is bounded below at it (a step past it stops there); a step
+// that the bound leaves with nothing to do ends the fit. NaN: no bound.
 template <int K, typename Map>
 double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vector<size_t>& used,
                       std::vector<std::array<double, 3>>& edge, Eigen::Matrix<double, K, 1>& q, const Map& map,
-                      double tolerance) {
+                      double tolerance, double floor = std::numeric_limits<double>::quiet_NaN()) {
   using VecK = Eigen::Matrix<double, K, 1>;
   using MatK = Eigen::Matrix<double, K, K>;
   using Jac = Eigen::Matrix<double, 3, K>;
@@ -440,8 +442,12 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       schur.noalias() -= qe[j] * eeInv[j] * qe[j].transpose();
       b.noalias() -= qe[j] * eeInv[j] * normal[j].ge;
     }
-    const VecK dq = -schur.ldlt().solve(b);
+    VecK dq = -schur.ldlt().solve(b);
     if (!dq.allFinite()) break;
+    if (q(0) + dq(0) < floor) {  // false without a bound
+      if (q(0) <= floor) break;        // at the bound, and the step points past it: the minimum is there
+      dq *= (floor - q(0)) / dq(0);    // shortened to reach the bound (the edges' step with it)
+    }
     const VecK trialQ = q + dq;
     for (size_t j = 0; j < m; ++j) {
       const Eigen::Vector3d de = -eeInv[j] * (normal[j].ge + qe[j].transpose() * dq);
@@ -463,7 +469,8 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       if (lambda > 1e8) break;
     }
   }
-  BM_LOG(Estimation, Trace) << "restricted fit (" << K << " free): " << evaluations << " evaluations";
+  BM_LOG(Estimation, Trace) << "restricted fit (" << K << " free" << (std::isnan(floor) ? "" : ", t floored") << "): "
+                            << evaluations << " evaluations";
   return cost;
 }
 
@@ -508,7 +515,8 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
     Warm& w = warm[which];
     if (!w.set) {
       w.edge = edgeAtFit;
-      w.q = which == 1 ? Eigen::Vector2d(r0, theta0) : Eigen::Vector2d(psfAtFit[1], psfAtFit[2]);
+      const double l0 = std::hypot(psfAtFit[1], psfAtFit[2]);
+      w.q = which == 1 ? Eigen::Vector2d(r0, theta0) : Eigen::Vector2d(std::max(1e-4, l0 * l0), theta0);
       w.set = true;
     }
     std::vector<std::array<double, 3>> edge = w.edge;
@@ -520,11 +528,21 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
         t(0, 0) = 1, t(1, 1) = -v * std::sin(x(1)), t(2, 1) = v * std::cos(x(1));
       }, tolerance);
     } else {
+      // r held, the motion free as (t, theta) with l = sqrt(t). In
+      // (l cos theta, l sin theta) the residuals are quadratic in l near l = 0
+      // (the widths grow with l squared): Gauss-Newton's J'J vanishes there, its
+      // steps are refused and the fit crawled, up to 30 evaluations. In t they
+      // are linear. t stays above 1e-4 (l = 0.01 px, a width change of 1e-5 px):
+      // at l = 0 the ESF drops the motion's box and with it the gradient in t.
+      static constexpr double kTFloor = 1e-4;
       c = restrictedCost<2>(costs, used, edge, q, [v](const Eigen::Vector2d& x, double* p, auto& t) {
-        p[0] = v, p[1] = x(0), p[2] = x(1);
+        const double l = std::sqrt(std::max(kTFloor, x(0)));
+        const double ct = std::cos(x(1)), st = std::sin(x(1));
+        p[0] = v, p[1] = l * ct, p[2] = l * st;
         t.setZero();
-        t(1, 0) = 1, t(2, 1) = 1;
-      }, tolerance);
+        t(1, 0) = 0.5 * ct / l, t(2, 0) = 0.5 * st / l;
+        t(1, 1) = -l * st, t(2, 1) = l * ct;
+      }, tolerance, kTFloor);
     }
     if (std::isfinite(c)) w.edge.swap(edge), w.q = q;
     return std::max(0.0, 2.0 * (c - costAtFit) / sigma2);
