@@ -644,9 +644,24 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   int iterations = 0, evaluations = 1;
   std::vector<Eigen::Matrix3d> eeInv(m);
   std::vector<std::array<double, 3>> trialEdge = edge;
+  // The steps are taken in q = (+-r, t, theta), l = sqrt(t), t >= 1e-4 (l =
+  // 0.01 px): in (l cos theta, l sin theta) the residuals are quadratic in l
+  // near l = 0 (the widths grow with l squared), Gauss-Newton's J'J vanishes
+  // there and the fit of a frame without motion crawled for 30 to 60
+  // iterations. In t they are linear. T = d psf / d q.
+  constexpr double kTFloor = 1e-4;
+  Eigen::Vector3d q(psf[0], std::max(kTFloor, lStart * lStart), thetaStart);
+  auto psfOf = [&](const Eigen::Vector3d& at, double* p, Eigen::Matrix3d& t) {
+    const double l = std::sqrt(std::max(kTFloor, at(1))), ct = std::cos(at(2)), st = std::sin(at(2));
+    p[0] = at(0), p[1] = l * ct, p[2] = l * st;
+    t << 1, 0, 0, 0, 0.5 * ct / l, -l * st, 0, 0.5 * st / l, l * ct;
+  };
+  Eigen::Matrix3d tq;
+  psfOf(q, psf, tq);
   for (; iterations < 60 && std::isfinite(cost); ++iterations) {
     Eigen::Matrix3d pp = Eigen::Matrix3d::Zero();
     for (const auto& nk : normal) pp += nk.pp;
+    pp = tq.transpose() * pp * tq;
     Eigen::Matrix3d schur = pp;
     for (int a = 0; a < 3; ++a) schur(a, a) += lambda * std::clamp(pp(a, a), 1e-6, 1e32);
     Eigen::Vector3d b = Eigen::Vector3d::Zero();
@@ -654,15 +669,30 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
       Eigen::Matrix3d ee = normal[k].ee;
       for (int a = 0; a < 3; ++a) ee(a, a) += lambda * std::clamp(normal[k].ee(a, a), 1e-6, 1e32);
       eeInv[k] = ee.inverse();
-      schur -= normal[k].pe * eeInv[k] * normal[k].pe.transpose();
-      b += normal[k].gp - normal[k].pe * eeInv[k] * normal[k].ge;
+      const Eigen::Matrix3d qe = tq.transpose() * normal[k].pe;
+      schur -= qe * eeInv[k] * qe.transpose();
+      b += tq.transpose() * normal[k].gp - qe * eeInv[k] * normal[k].ge;
     }
-    const Eigen::Vector3d dp = -schur.ldlt().solve(b);
-    if (!dp.allFinite()) break;
-    double trialPsf[3] = {psf[0] + dp(0), psf[1] + dp(1), psf[2] + dp(2)};
+    Eigen::Vector3d dq = -schur.ldlt().solve(b);
+    if (!dq.allFinite()) break;
+    if (q(1) + dq(1) < kTFloor) {
+      // At the bound and pushed past it: l stays at its floor, and theta, which
+      // the cost hardly knows there, where it is.
+      // The step is then r's alone: the system solved with t and theta held.
+      if (q(1) <= kTFloor) dq = Eigen::Vector3d(-b(0) / schur(0, 0), 0, 0);
+      else dq *= (kTFloor - q(1)) / dq(1);
+    }
+    // theta at most 0.3 rad a step: where l is small the curvature in theta is
+    // near zero and the undamped step went tens of radians to be refused.
+    if (std::abs(dq(2)) > 0.3) dq *= 0.3 / std::abs(dq(2));
+    const Eigen::Vector3d trialQ = q + dq;
+    double trialPsf[3];
+    Eigen::Matrix3d trialT;
+    psfOf(trialQ, trialPsf, trialT);
+    const Eigen::Vector3d dp(trialPsf[0] - psf[0], trialPsf[1] - psf[1], trialPsf[2] - psf[2]);
     double stepNorm2 = dp.squaredNorm();
     for (size_t k = 0; k < m; ++k) {
-      const Eigen::Vector3d de = -eeInv[k] * (normal[k].ge + normal[k].pe.transpose() * dp);
+      const Eigen::Vector3d de = -eeInv[k] * (normal[k].ge + normal[k].pe.transpose() * tq * dq);
       for (int a = 0; a < 3; ++a) trialEdge[used[k]][a] = edge[used[k]][a] + de(a);
       stepNorm2 += de.squaredNorm();
     }
@@ -673,6 +703,8 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
     if (std::isfinite(trialCost) && trialCost < cost) {
       const double drop = cost - trialCost;
       std::copy(trialPsf, trialPsf + 3, psf);
+      q = trialQ;
+      tq = trialT;
       edge = trialEdge;
       cost = trialCost;
       normal.swap(trialNormal);
