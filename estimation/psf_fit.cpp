@@ -422,7 +422,7 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
   };
   double cost = total(q, edge, normal, t);
   int evaluations = 1;
-  double lambda = 1e-4;
+  double lambda = 1e-4, nu = 2.0;
   std::vector<Eigen::Matrix3d> eeInv(m);
   std::vector<QE> qe(m);
   std::vector<std::array<double, 3>> trialEdge = edge;
@@ -434,6 +434,8 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       qe[j].noalias() = t.transpose() * normal[j].pe;
       b.noalias() += t.transpose() * normal[j].gp;
     }
+    const MatK ppq = schur;  // undamped, for the model's predicted decrease
+    const VecK gq = b;
     for (int a = 0; a < K; ++a) schur(a, a) += lambda * std::clamp(schur(a, a), 1e-6, 1e32);
     for (size_t j = 0; j < m; ++j) {
       Eigen::Matrix3d ee = normal[j].ee;
@@ -449,9 +451,12 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       dq *= (floor - q(0)) / dq(0);    // shortened to reach the bound (the edges' step with it)
     }
     const VecK trialQ = q + dq;
+    double predicted = -(gq.dot(dq) + 0.5 * dq.dot(ppq * dq));  // as in fitExactPsf
     for (size_t j = 0; j < m; ++j) {
-      const Eigen::Vector3d de = -eeInv[j] * (normal[j].ge + qe[j].transpose() * dq);
+      const Eigen::Vector3d qeDq = qe[j].transpose() * dq;
+      const Eigen::Vector3d de = -eeInv[j] * (normal[j].ge + qeDq);
       for (int a = 0; a < 3; ++a) trialEdge[used[j]][a] = edge[used[j]][a] + de(a);
+      predicted -= normal[j].ge.dot(de) + qeDq.dot(de) + 0.5 * de.dot(normal[j].ee * de);
     }
     const double trialCost = total(trialQ, trialEdge, trialNormal, trialT);
     ++evaluations;
@@ -462,10 +467,13 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       cost = trialCost;
       normal.swap(trialNormal);
       t = trialT;
-      lambda = std::max(lambda / 3.0, 1e-12);
+      const double rho = predicted > 0 ? drop / predicted : 1.0;  // Nielsen's update, as in fitExactPsf
+      lambda = std::clamp(lambda * std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)), 1e-12, 1e8);
+      nu = 2.0;
       if (drop <= tolerance) break;
     } else {
-      lambda *= 4.0;
+      lambda *= nu;
+      nu *= 2.0;
       if (lambda > 1e8) break;
     }
   }
@@ -658,19 +666,21 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   };
   Eigen::Matrix3d tq;
   psfOf(q, psf, tq);
+  double nu = 2.0;  // the damping's growth on a refused step (Nielsen)
   for (; iterations < 60 && std::isfinite(cost); ++iterations) {
     Eigen::Matrix3d pp = Eigen::Matrix3d::Zero();
     for (const auto& nk : normal) pp += nk.pp;
     pp = tq.transpose() * pp * tq;
     Eigen::Matrix3d schur = pp;
     for (int a = 0; a < 3; ++a) schur(a, a) += lambda * std::clamp(pp(a, a), 1e-6, 1e32);
-    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero(), gq = Eigen::Vector3d::Zero();
     for (size_t k = 0; k < m; ++k) {
       Eigen::Matrix3d ee = normal[k].ee;
       for (int a = 0; a < 3; ++a) ee(a, a) += lambda * std::clamp(normal[k].ee(a, a), 1e-6, 1e32);
       eeInv[k] = ee.inverse();
       const Eigen::Matrix3d qe = tq.transpose() * normal[k].pe;
       schur -= qe * eeInv[k] * qe.transpose();
+      gq += tq.transpose() * normal[k].gp;
       b += tq.transpose() * normal[k].gp - qe * eeInv[k] * normal[k].ge;
     }
     Eigen::Vector3d dq = -schur.ldlt().solve(b);
@@ -691,10 +701,15 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
     psfOf(trialQ, trialPsf, trialT);
     const Eigen::Vector3d dp(trialPsf[0] - psf[0], trialPsf[1] - psf[1], trialPsf[2] - psf[2]);
     double stepNorm2 = dp.squaredNorm();
+    // The Gauss-Newton model's decrease for the whole step h = (dq, de):
+    // -(g'h + h'J'Jh / 2), J'J's blocks as they are (the step may be cut short above).
+    double predicted = -(gq.dot(dq) + 0.5 * dq.dot(pp * dq));
     for (size_t k = 0; k < m; ++k) {
-      const Eigen::Vector3d de = -eeInv[k] * (normal[k].ge + normal[k].pe.transpose() * tq * dq);
+      const Eigen::Vector3d qeDq = normal[k].pe.transpose() * tq * dq;
+      const Eigen::Vector3d de = -eeInv[k] * (normal[k].ge + qeDq);
       for (int a = 0; a < 3; ++a) trialEdge[used[k]][a] = edge[used[k]][a] + de(a);
       stepNorm2 += de.squaredNorm();
+      predicted -= normal[k].ge.dot(de) + qeDq.dot(de) + 0.5 * de.dot(normal[k].ee * de);
     }
     // The trial point with its normal equations: a step from a start this
     // close is nearly always taken, and then they are the next step's.
@@ -708,13 +723,19 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
       edge = trialEdge;
       cost = trialCost;
       normal.swap(trialNormal);
-      lambda = std::max(lambda / 3.0, 1e-12);
+      // Nielsen's update: the damping follows how well the model predicted the
+      // drop (rho near 1: less; rho small: more), instead of a fixed third,
+      // which made the fits hunt theta where l is small.
+      const double rho = predicted > 0 ? drop / predicted : 1.0;
+      lambda = std::clamp(lambda * std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)), 1e-12, 1e8);
+      nu = 2.0;
       if (drop <= 1e-10 * cost || stepNorm2 < 1e-20) {
         ++iterations;
         break;
       }
     } else {
-      lambda *= 4.0;
+      lambda *= nu;
+      nu *= 2.0;
       if (lambda > 1e8) break;
     }
   }
