@@ -393,6 +393,43 @@ double momentSupportPx(const std::vector<EdgeProfile>& profiles, const std::vect
 
 namespace {
 
+// Levenberg-Marquardt's damping by Nielsen's rule, for the joint fit and the
+// restricted fits: after a taken step it follows how well the Gauss-Newton
+// model predicted the drop (rho near 1: less damping; rho small: more),
+// after a refused one it grows by a doubling factor. A fixed third down and
+// four times up made the fits hunt theta where l is small.
+struct NielsenDamping {
+  double lambda = 1e-4, nu = 2.0;
+  void taken(double drop, double predicted) {
+    const double rho = predicted > 0 ? drop / predicted : 1.0;
+    lambda = std::clamp(lambda * std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)), 1e-12, 1e8);
+    nu = 2.0;
+  }
+  // False once the damping is past any use.
+  bool refused() {
+    lambda *= nu;
+    nu *= 2.0;
+    return lambda <= 1e8;
+  }
+};
+
+// The motion stepped as (t, theta), l = sqrt(t), t >= kTFloor (l = 0.01 px, a
+// width change of 1e-5 px). In (l cos theta, l sin theta) the residuals are
+// quadratic in l near l = 0 (the widths grow with l squared): Gauss-Newton's
+// J'J vanishes there, its steps are refused and the fits crawled (30 to 60
+// iterations on a frame without motion). In t they are linear. At l = 0 the
+// ESF drops the motion's box, and with it the gradient in t: hence the floor.
+// Writes (l cos theta, l sin theta) to m and d m / d (t, theta) to the 2 x 2
+// block of `jac` at (row, col).
+constexpr double kTFloor = 1e-4;
+template <typename Jac>
+void motionFromT(double t, double theta, double* m, Jac& jac, int row, int col) {
+  const double l = std::sqrt(std::max(kTFloor, t)), ct = std::cos(theta), st = std::sin(theta);
+  m[0] = l * ct, m[1] = l * st;
+  jac(row, col) = 0.5 * ct / l, jac(row + 1, col) = 0.5 * st / l;
+  jac(row, col + 1) = -l * st, jac(row + 1, col + 1) = l * ct;
+}
+
 // The joint cost minimised with the PSF restricted to psf = map(q), q the K
 // free parameters (Jacobian T = d psf / d q, 3 x K), every profile's edge
 // refit: Gauss-Newton on the same normal equations (J_q = J_psf T), damped.
@@ -422,7 +459,7 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
   };
   double cost = total(q, edge, normal, t);
   int evaluations = 1;
-  double lambda = 1e-4, nu = 2.0;
+  NielsenDamping damping;
   std::vector<Eigen::Matrix3d> eeInv(m);
   std::vector<QE> qe(m);
   std::vector<std::array<double, 3>> trialEdge = edge;
@@ -436,6 +473,7 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
     }
     const MatK ppq = schur;  // undamped, for the model's predicted decrease
     const VecK gq = b;
+    const double lambda = damping.lambda;
     for (int a = 0; a < K; ++a) schur(a, a) += lambda * std::clamp(schur(a, a), 1e-6, 1e32);
     for (size_t j = 0; j < m; ++j) {
       Eigen::Matrix3d ee = normal[j].ee;
@@ -467,14 +505,10 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       cost = trialCost;
       normal.swap(trialNormal);
       t = trialT;
-      const double rho = predicted > 0 ? drop / predicted : 1.0;  // Nielsen's update, as in fitExactPsf
-      lambda = std::clamp(lambda * std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)), 1e-12, 1e8);
-      nu = 2.0;
+      damping.taken(drop, predicted);
       if (drop <= tolerance) break;
-    } else {
-      lambda *= nu;
-      nu *= 2.0;
-      if (lambda > 1e8) break;
+    } else if (!damping.refused()) {
+      break;
     }
   }
   BM_LOG(Estimation, Trace) << "restricted fit (" << K << " free" << (std::isnan(floor) ? "" : ", t floored") << "): "
@@ -524,7 +558,7 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
     if (!w.set) {
       w.edge = edgeAtFit;
       const double l0 = std::hypot(psfAtFit[1], psfAtFit[2]);
-      w.q = which == 1 ? Eigen::Vector2d(r0, theta0) : Eigen::Vector2d(std::max(1e-4, l0 * l0), theta0);
+      w.q = which == 1 ? Eigen::Vector2d(r0, theta0) : Eigen::Vector2d(std::max(kTFloor, l0 * l0), theta0);
       w.set = true;
     }
     std::vector<std::array<double, 3>> edge = w.edge;
@@ -536,20 +570,11 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
         t(0, 0) = 1, t(1, 1) = -v * std::sin(x(1)), t(2, 1) = v * std::cos(x(1));
       }, tolerance);
     } else {
-      // r held, the motion free as (t, theta) with l = sqrt(t). In
-      // (l cos theta, l sin theta) the residuals are quadratic in l near l = 0
-      // (the widths grow with l squared): Gauss-Newton's J'J vanishes there, its
-      // steps are refused and the fit crawled, up to 30 evaluations. In t they
-      // are linear. t stays above 1e-4 (l = 0.01 px, a width change of 1e-5 px):
-      // at l = 0 the ESF drops the motion's box and with it the gradient in t.
-      static constexpr double kTFloor = 1e-4;
+      // r held, the motion free as (t, theta) (motionFromT).
       c = restrictedCost<2>(costs, used, edge, q, [v](const Eigen::Vector2d& x, double* p, auto& t) {
-        const double l = std::sqrt(std::max(kTFloor, x(0)));
-        const double ct = std::cos(x(1)), st = std::sin(x(1));
-        p[0] = v, p[1] = l * ct, p[2] = l * st;
         t.setZero();
-        t(1, 0) = 0.5 * ct / l, t(2, 0) = 0.5 * st / l;
-        t(1, 1) = -l * st, t(2, 1) = l * ct;
+        p[0] = v;
+        motionFromT(x(0), x(1), p + 1, t, 1, 0);
       }, tolerance, kTFloor);
     }
     if (std::isfinite(c)) w.edge.swap(edge), w.q = q;
@@ -648,26 +673,21 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   };
   const double initialCost = totalCost(psf, edge, normal);
   double cost = initialCost;
-  double lambda = 1e-4;
   int iterations = 0, evaluations = 1;
   std::vector<Eigen::Matrix3d> eeInv(m);
   std::vector<std::array<double, 3>> trialEdge = edge;
-  // The steps are taken in q = (+-r, t, theta), l = sqrt(t), t >= 1e-4 (l =
-  // 0.01 px): in (l cos theta, l sin theta) the residuals are quadratic in l
-  // near l = 0 (the widths grow with l squared), Gauss-Newton's J'J vanishes
-  // there and the fit of a frame without motion crawled for 30 to 60
-  // iterations. In t they are linear. T = d psf / d q.
-  constexpr double kTFloor = 1e-4;
+  // The steps are taken in q = (+-r, t, theta) (motionFromT); T = d psf / d q.
   Eigen::Vector3d q(psf[0], std::max(kTFloor, lStart * lStart), thetaStart);
   auto psfOf = [&](const Eigen::Vector3d& at, double* p, Eigen::Matrix3d& t) {
-    const double l = std::sqrt(std::max(kTFloor, at(1))), ct = std::cos(at(2)), st = std::sin(at(2));
-    p[0] = at(0), p[1] = l * ct, p[2] = l * st;
-    t << 1, 0, 0, 0, 0.5 * ct / l, -l * st, 0, 0.5 * st / l, l * ct;
+    t << 1, 0, 0, 0, 0, 0, 0, 0, 0;
+    p[0] = at(0);
+    motionFromT(at(1), at(2), p + 1, t, 1, 1);
   };
   Eigen::Matrix3d tq;
   psfOf(q, psf, tq);
-  double nu = 2.0;  // the damping's growth on a refused step (Nielsen)
+  NielsenDamping damping;
   for (; iterations < 60 && std::isfinite(cost); ++iterations) {
+    const double lambda = damping.lambda;
     Eigen::Matrix3d pp = Eigen::Matrix3d::Zero();
     for (const auto& nk : normal) pp += nk.pp;
     pp = tq.transpose() * pp * tq;
@@ -723,20 +743,13 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
       edge = trialEdge;
       cost = trialCost;
       normal.swap(trialNormal);
-      // Nielsen's update: the damping follows how well the model predicted the
-      // drop (rho near 1: less; rho small: more), instead of a fixed third,
-      // which made the fits hunt theta where l is small.
-      const double rho = predicted > 0 ? drop / predicted : 1.0;
-      lambda = std::clamp(lambda * std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)), 1e-12, 1e8);
-      nu = 2.0;
+      damping.taken(drop, predicted);
       if (drop <= 1e-10 * cost || stepNorm2 < 1e-20) {
         ++iterations;
         break;
       }
-    } else {
-      lambda *= nu;
-      nu *= 2.0;
-      if (lambda > 1e8) break;
+    } else if (!damping.refused()) {
+      break;
     }
   }
   BM_LOG(Estimation, Debug) << "joint edge fit (" << m << " profiles): " << iterations << " iterations, " << evaluations
