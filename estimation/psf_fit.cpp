@@ -430,35 +430,68 @@ void motionFromT(double t, double theta, double* m, Jac& jac, int row, int col) 
   jac(row, col + 1) = -l * st, jac(row + 1, col + 1) = l * ct;
 }
 
+// A point of the joint cost with its normal equations there: where a fit
+// ended, for the next one to start from without evaluating its start.
+struct FitPoint {
+  std::vector<std::array<double, 3>> edge;  // by profile (as fitExactPsf's `edge`)
+  std::vector<ProfileNormal> normal;        // by used profile, at (psf, edge)
+  std::array<double, 3> psf{};
+  double cost = std::numeric_limits<double>::quiet_NaN();
+};
+
 // The joint cost minimised with the PSF restricted to psf = map(q), q the K
 // free parameters (Jacobian T = d psf / d q, 3 x K), every profile's edge
 // refit: Gauss-Newton on the same normal equations (J_q = J_psf T), damped.
-// `q` and `edge` start where given and end at the minimum found; it stops once
-// a step lowers the cost by at most `tolerance`. Fixed sizes throughout, and
-// the per-profile blocks allocated once: nothing is allocated per iteration.
+// `q` starts where given, with the edges of `at`, and ends at the minimum
+// found, with `at` the point there. Where `at` holds its normal equations
+// (a fit that ended nearby, at another held value), the first step is taken
+// from them, moved to map(q) by the quadratic model, instead of from an
+// evaluation at the start: the held values of the intervals' searches are
+// close to each other, and that step lands where one evaluation more would.
+// It stops when a step's predicted gain is at most `tolerance`, without
+// evaluating that step, or when a step gains at most that. Fixed sizes
+// throughout, and the per-profile blocks allocated once.
 // `floor`: q(0) is bounded below at it (a step past it stops there); a step
 // that the bound leaves with nothing to do ends the fit. NaN: no bound.
 template <int K, typename Map>
-double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vector<size_t>& used,
-                      std::vector<std::array<double, 3>>& edge, Eigen::Matrix<double, K, 1>& q, const Map& map,
-                      double tolerance, double floor = std::numeric_limits<double>::quiet_NaN()) {
+double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vector<size_t>& used, FitPoint& at,
+                      Eigen::Matrix<double, K, 1>& q, const Map& map, double tolerance,
+                      double floor = std::numeric_limits<double>::quiet_NaN()) {
   using VecK = Eigen::Matrix<double, K, 1>;
   using MatK = Eigen::Matrix<double, K, K>;
   using Jac = Eigen::Matrix<double, 3, K>;
   using QE = Eigen::Matrix<double, K, 3>;
   const size_t m = used.size();
   std::vector<ExactProfileCost::Normal> normal(m), trialNormal(m);
-  double psf[3];
+  std::array<double, 3> psf, trialPsf;
   Jac t, trialT;
-  auto total = [&](const VecK& at, const std::vector<std::array<double, 3>>& e,
-                   std::vector<ExactProfileCost::Normal>& out, Jac& jac) {
-    map(at, psf, jac);
+  auto total = [&](const VecK& x, const std::vector<std::array<double, 3>>& e, std::vector<ExactProfileCost::Normal>& out,
+                   std::array<double, 3>& p, Jac& jac) {
+    map(x, p.data(), jac);
     double c = 0;
-    for (size_t j = 0; j < m; ++j) c += costs[j].normalEquations(psf, e[used[j]].data(), out[j]);
+    for (size_t j = 0; j < m; ++j) c += costs[j].normalEquations(p.data(), e[used[j]].data(), out[j]);
     return c;
   };
-  double cost = total(q, edge, normal, t);
-  int evaluations = 1;
+  std::vector<std::array<double, 3>> edge = std::move(at.edge);
+  double cost = 0;
+  int evaluations = 0;
+  // From the model: the start's normal equations moved by the change of the
+  // PSF, shift = map(q) - at.psf (its gradients g + H shift; J'J as it is).
+  bool fromModel = at.normal.size() == m && std::isfinite(at.cost);
+  double modelAtStart = at.cost;  // the model's cost at map(q)
+  if (fromModel) {
+    map(q, psf.data(), t);
+    const Eigen::Vector3d shift(psf[0] - at.psf[0], psf[1] - at.psf[1], psf[2] - at.psf[2]);
+    normal = at.normal;
+    for (auto& n : normal) {
+      modelAtStart += n.gp.dot(shift) + 0.5 * shift.dot(n.pp * shift);
+      n.gp.noalias() += n.pp * shift;
+      n.ge.noalias() += n.pe.transpose() * shift;
+    }
+  } else {
+    cost = total(q, edge, normal, psf, t);
+    evaluations = 1;
+  }
   NielsenDamping damping;
   std::vector<Eigen::Matrix3d> eeInv(m);
   std::vector<QE> qe(m);
@@ -483,10 +516,17 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       b.noalias() -= qe[j] * eeInv[j] * normal[j].ge;
     }
     VecK dq = -schur.ldlt().solve(b);
-    if (!dq.allFinite()) break;
-    if (q(0) + dq(0) < floor) {  // false without a bound
-      if (q(0) <= floor) break;        // at the bound, and the step points past it: the minimum is there
-      dq *= (floor - q(0)) / dq(0);    // shortened to reach the bound (the edges' step with it)
+    bool stop = !dq.allFinite();
+    if (!stop && q(0) + dq(0) < floor) {  // false without a bound
+      if (q(0) <= floor) stop = true;      // at the bound, and the step points past it: the minimum is there
+      else dq *= (floor - q(0)) / dq(0);   // shortened to reach the bound (the edges' step with it)
+    }
+    if (stop) {
+      if (!fromModel) break;
+      fromModel = false;  // evaluated at the start instead
+      cost = total(q, edge, normal, psf, t);
+      ++evaluations;
+      continue;
     }
     const VecK trialQ = q + dq;
     double predicted = -(gq.dot(dq) + 0.5 * dq.dot(ppq * dq));  // as in fitExactPsf
@@ -496,14 +536,37 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       for (int a = 0; a < 3; ++a) trialEdge[used[j]][a] = edge[used[j]][a] + de(a);
       predicted -= normal[j].ge.dot(de) + qeDq.dot(de) + 0.5 * de.dot(normal[j].ee * de);
     }
-    const double trialCost = total(trialQ, trialEdge, trialNormal, trialT);
+    // Converged: the step would gain at most the tolerance (with the damping
+    // small, the Gauss-Newton model's own prediction).
+    if (!fromModel && predicted <= tolerance && lambda <= 1e-2) break;
+    const double trialCost = total(trialQ, trialEdge, trialNormal, trialPsf, trialT);
     ++evaluations;
+    if (fromModel) {
+      // The model's step is the start (there is no cost at q to compare it
+      // with); where it failed, the start itself.
+      // Where the model missed the cost there by more than half the change
+      // it predicted (a held value far from the start's), the start too, and
+      // the lower of the two.
+      fromModel = false;
+      const double modelTrial = modelAtStart - predicted;
+      const bool trusted = std::isfinite(trialCost) &&
+                           trialCost <= modelTrial + 0.5 * std::abs(modelTrial - at.cost) + 10.0 * tolerance;
+      if (!trusted) {
+        cost = total(q, edge, normal, psf, t);
+        ++evaluations;
+      }
+      if (std::isfinite(trialCost) && !(cost <= trialCost && !trusted)) {
+        q = trialQ, edge.swap(trialEdge), normal.swap(trialNormal), psf = trialPsf, t = trialT, cost = trialCost;
+      }
+      continue;
+    }
     if (std::isfinite(trialCost) && trialCost < cost) {
       const double drop = cost - trialCost;
       q = trialQ;
       for (size_t j : used) edge[j] = trialEdge[j];
       cost = trialCost;
       normal.swap(trialNormal);
+      psf = trialPsf;
       t = trialT;
       damping.taken(drop, predicted);
       if (drop <= tolerance) break;
@@ -513,6 +576,10 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
   }
   BM_LOG(Estimation, Trace) << "restricted fit (" << K << " free" << (std::isnan(floor) ? "" : ", t floored") << "): "
                             << evaluations << " evaluations";
+  at.edge = std::move(edge);
+  at.normal.swap(normal);
+  at.psf = psf;
+  at.cost = cost;
   return cost;
 }
 
@@ -521,33 +588,36 @@ constexpr double kChi2_95 = 3.84;
 constexpr double kZ95 = 1.96;
 
 PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const std::vector<size_t>& used,
-                             const std::vector<std::array<double, 3>>& edgeAtFit, const double* psfAtFit,
-                             double costAtFit, double sigma2, const PsfEstimate& est) {
+                             const FitPoint& fitPoint, double sigma2, const PsfEstimate& est) {
   PsfInterval95 out;
+  const double costAtFit = fitPoint.cost;
   if (!(sigma2 > 0) || !std::isfinite(costAtFit)) return out;
   const double sdR = est.covValid ? std::sqrt(std::max(0.0, est.cov[0][0])) : 0.0;
   const double sdL = est.covValid ? std::sqrt(std::max(0.0, est.cov[1][1])) : 0.0;
   const double sdT = est.covValid ? std::sqrt(std::max(0.0, est.cov[2][2])) : 0.0;
+  const double* psfAtFit = fitPoint.psf.data();
   const double r0 = std::abs(psfAtFit[0]), theta0 = std::atan2(psfAtFit[2], psfAtFit[1]);
   // Each restricted fit stops when a step gains less than a thousandth of a
   // unit of chi-square: the rises are compared with 3.84.
   const double tolerance = 1e-3 * sigma2 / 2.0;
-  // Each restricted fit starts where the last one of its parameter ended (the
-  // search's held values are close to each other), or at the fit.
+  // Each restricted fit starts at the fit or where the last one of its
+  // parameter ended, whichever was held nearer (the searches' held values are
+  // close to each other), from the normal equations there (restrictedCost).
   struct Warm {
-    std::vector<std::array<double, 3>> edge;
+    FitPoint at;
     Eigen::Vector2d q;
-    bool set = false;
+    double held = std::numeric_limits<double>::quiet_NaN();
   };
   std::array<Warm, 2> warm;
+  const double l0 = std::hypot(psfAtFit[1], psfAtFit[2]);
   // The chi-square rise at a held value of l (which 1) or r (which 0).
   auto rise = [&](int which, double v) {
     double c = 0;
     if (which == 1 && v == 0.0) {
-      std::vector<std::array<double, 3>> edge = edgeAtFit;
+      FitPoint at = fitPoint;
       Eigen::Matrix<double, 1, 1> q;
       q << r0;
-      c = restrictedCost<1>(costs, used, edge, q, [](const Eigen::Matrix<double, 1, 1>& x, double* p, auto& t) {
+      c = restrictedCost<1>(costs, used, at, q, [](const Eigen::Matrix<double, 1, 1>& x, double* p, auto& t) {
         p[0] = x(0), p[1] = 0, p[2] = 0;
         t.setZero();
         t(0, 0) = 1;
@@ -555,29 +625,31 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
       return std::max(0.0, 2.0 * (c - costAtFit) / sigma2);
     }
     Warm& w = warm[which];
-    if (!w.set) {
-      w.edge = edgeAtFit;
-      const double l0 = std::hypot(psfAtFit[1], psfAtFit[2]);
+    const double atFit = which == 1 ? l0 : r0;
+    if (!(std::abs(v - w.held) < std::abs(v - atFit))) {  // NaN: no fit of this parameter yet
+      w.at = fitPoint;
       w.q = which == 1 ? Eigen::Vector2d(r0, theta0) : Eigen::Vector2d(std::max(kTFloor, l0 * l0), theta0);
-      w.set = true;
+      w.held = atFit;
     }
-    std::vector<std::array<double, 3>> edge = w.edge;
+    FitPoint at = w.at;
     Eigen::Vector2d q = w.q;
     if (which == 1) {
-      c = restrictedCost<2>(costs, used, edge, q, [v](const Eigen::Vector2d& x, double* p, auto& t) {
+      c = restrictedCost<2>(costs, used, at, q, [v](const Eigen::Vector2d& x, double* p, auto& t) {
         p[0] = x(0), p[1] = v * std::cos(x(1)), p[2] = v * std::sin(x(1));
         t.setZero();
         t(0, 0) = 1, t(1, 1) = -v * std::sin(x(1)), t(2, 1) = v * std::cos(x(1));
       }, tolerance);
     } else {
       // r held, the motion free as (t, theta) (motionFromT).
-      c = restrictedCost<2>(costs, used, edge, q, [v](const Eigen::Vector2d& x, double* p, auto& t) {
+      c = restrictedCost<2>(costs, used, at, q, [v](const Eigen::Vector2d& x, double* p, auto& t) {
         t.setZero();
         p[0] = v;
         motionFromT(x(0), x(1), p + 1, t, 1, 0);
       }, tolerance, kTFloor);
     }
-    if (std::isfinite(c)) w.edge.swap(edge), w.q = q;
+    if (std::isfinite(c)) w.at = std::move(at), w.q = q, w.held = v;
+    BM_LOG(Estimation, Trace) << "interval of " << (which ? "l" : "r") << ": held at " << v << ", chi-square rise "
+                              << 2.0 * (c - costAtFit) / sigma2;
     return std::max(0.0, 2.0 * (c - costAtFit) / sigma2);
   };
   // h(v) = sqrt(rise(v)) - 1.96 is nearly linear in v away from the estimate
@@ -609,11 +681,11 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
     std::array<double, 2> iv{0, 0};
     const double h0 = h(which, 0.0);
     iv[0] = h0 <= 0 ? 0.0 : zero(which, x, -kZ95, 0.0, h0);
-    warm[which].set = false;  // the upper end's fits start from the fit again
     // Outwards from x: the first step to the covariance's bound, then by the
     // line through (x, -1.96) and the last point, at most four times as far.
     double in = x, hIn = -kZ95;
-    double step = std::max(0.05, sd > 0 ? kZ95 * sd : 0.1);
+    // (at most a pixel: near a bound the covariance's sd says little)
+    double step = std::clamp(sd > 0 ? kZ95 * sd : 0.1, 0.05, 1.0);
     double outV = x + step, hOut = h(which, outV);
     for (int k = 0; k < 8 && hOut <= 0; ++k) {
       in = outV, hIn = hOut;
@@ -731,6 +803,10 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
       stepNorm2 += de.squaredNorm();
       predicted -= normal[k].ge.dot(de) + qeDq.dot(de) + 0.5 * de.dot(normal[k].ee * de);
     }
+    // Converged: the step would gain at most what the test below asks of a
+    // taken one (with the damping small, the Gauss-Newton model's own
+    // prediction), so it is not evaluated.
+    if (predicted <= 1e-10 * cost && lambda <= 1e-2) break;
     // The trial point with its normal equations: a step from a start this
     // close is nearly always taken, and then they are the next step's.
     const double trialCost = totalCost(trialPsf, trialEdge, trialNormal);
@@ -794,7 +870,14 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
       out.psf.covValid = true;
     }
   }
-  if (intervals) out.psf.interval95 = exactIntervals(costs, used, edge, psf, cost, sigma2, out.psf);
+  if (intervals) {
+    // The fit's point with its normal equations, at +r where it ended at -r
+    // (r's row and column of J'J, and its gradient, change sign).
+    FitPoint at{edge, normal, {psf[0], psf[1], psf[2]}, cost};
+    if (rFlipped)
+      for (auto& n : at.normal) n.pp.row(0) *= -1.0, n.pp.col(0) *= -1.0, n.pe.row(0) *= -1.0, n.gp(0) *= -1.0;
+    out.psf.interval95 = exactIntervals(costs, used, at, sigma2, out.psf);
+  }
   for (size_t j : used) {
     const EdgeProfile& p = profiles[j];
     EdgeReport e;
