@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -368,6 +370,83 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
   return out;
 }
 
+namespace {
+
+// Levenberg-Marquardt on the reprojection error of the marker's corners
+// (object points in the marker plane, image points undistorted, pinhole k),
+// from an IPPE solution: the rotation updated on the left, R <- exp([w]x) R,
+// with the analytic Jacobian of x = R X + t projected (d x / d w = -[R X]x).
+// What cv::solvePnPRefineLM does, without its per-call matrices (it took a
+// tenth of the estimator's time for two solutions of four points). Returns
+// the RMS reprojection error (px); `rvec`, `tvec` updated.
+double refinePoseLM(const std::vector<cv::Point3d>& object, const std::vector<cv::Point2d>& image, const cv::Matx33d& k,
+                    cv::Vec3d& rvec, cv::Vec3d& tvec) {
+  const size_t n = object.size();
+  cv::Matx33d rot;
+  cv::Rodrigues(rvec, rot);
+  cv::Vec3d t = tvec;
+  const double fx = k(0, 0), fy = k(1, 1), cx = k(0, 2), cy = k(1, 2);
+  // Half the sum of squares at (rot, t), and with `jtj` the normal equations.
+  auto evaluate = [&](const cv::Matx33d& r, const cv::Vec3d& tr, cv::Matx66d* jtj, cv::Vec6d* jtr) {
+    double cost = 0;
+    if (jtj) *jtj = cv::Matx66d::zeros(), *jtr = cv::Vec6d::all(0);
+    for (size_t i = 0; i < n; ++i) {
+      const cv::Vec3d rx = r * cv::Vec3d(object[i].x, object[i].y, object[i].z);
+      const cv::Vec3d xc = rx + tr;
+      if (!(xc[2] > 0)) return std::numeric_limits<double>::infinity();
+      const double iz = 1.0 / xc[2];
+      const double res[2] = {fx * xc[0] * iz + cx - image[i].x, fy * xc[1] * iz + cy - image[i].y};
+      cost += 0.5 * (res[0] * res[0] + res[1] * res[1]);
+      if (!jtj) continue;
+      // d (u, v) / d xc, then by w (through -[rx]x) and t.
+      const double du[3] = {fx * iz, 0.0, -fx * xc[0] * iz * iz};
+      const double dv[3] = {0.0, fy * iz, -fy * xc[1] * iz * iz};
+      for (const auto& [d, rr] : {std::pair{du, res[0]}, std::pair{dv, res[1]}}) {
+        const cv::Vec3d g(d[0], d[1], d[2]);
+        const cv::Vec3d gw = rx.cross(g);  // g . (-[rx]x w) = (rx x g) . w
+        const double j[6] = {gw[0], gw[1], gw[2], g[0], g[1], g[2]};
+        for (int a = 0; a < 6; ++a) {
+          for (int b = 0; b < 6; ++b) (*jtj)(a, b) += j[a] * j[b];
+          (*jtr)[a] += j[a] * rr;
+        }
+      }
+    }
+    return cost;
+  };
+  cv::Matx66d jtj;
+  cv::Vec6d jtr;
+  double cost = evaluate(rot, t, &jtj, &jtr);
+  double lambda = 1e-3;
+  for (int it = 0; it < 50 && std::isfinite(cost); ++it) {
+    cv::Matx66d a = jtj;
+    for (int d = 0; d < 6; ++d) a(d, d) += lambda * std::max(jtj(d, d), 1e-12);
+    cv::Vec6d step;
+    if (!cv::solve(a, -jtr, step, cv::DECOMP_CHOLESKY)) break;
+    cv::Matx33d dr;
+    cv::Rodrigues(cv::Vec3d(step[0], step[1], step[2]), dr);
+    const cv::Matx33d trialRot = dr * rot;
+    const cv::Vec3d trialT = t + cv::Vec3d(step[3], step[4], step[5]);
+    cv::Matx66d trialJtj;
+    cv::Vec6d trialJtr;
+    const double trialCost = evaluate(trialRot, trialT, &trialJtj, &trialJtr);
+    if (trialCost < cost) {
+      const double drop = cost - trialCost;
+      rot = trialRot, t = trialT, cost = trialCost, jtj = trialJtj, jtr = trialJtr;
+      lambda = std::max(1e-12, lambda / 10.0);
+      // Converged: the step moved the corners by a tiny fraction of a pixel.
+      if (drop <= 1e-16 + 1e-12 * cost || cv::norm(step) < 1e-12) break;
+    } else {
+      lambda *= 10.0;
+      if (lambda > 1e8) break;
+    }
+  }
+  cv::Rodrigues(rot, rvec);
+  tvec = t;
+  return std::sqrt(2.0 * cost / static_cast<double>(std::max<size_t>(1, n)));
+}
+
+}  // namespace
+
 std::optional<Pose> solvePose(const CornerFit& corners, const CameraModel& camera, double markerSizeM) {
   try {
     const cv::Matx33d k(camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
@@ -381,38 +460,26 @@ std::optional<Pose> solvePose(const CornerFit& corners, const CameraModel& camer
     if (cv::solvePnPGeneric(object, undistorted, k, cv::noArray(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE_SQUARE) < 1)
       return std::nullopt;
     struct Solution {
-      cv::Mat rvec, tvec;
+      cv::Vec3d rvec, tvec;
       double rmsPx = 0;
     };
     std::vector<Solution> solutions;
     for (size_t i = 0; i < rvecs.size(); ++i) {
-      Solution sol{rvecs[i].clone(), tvecs[i].clone(), 0.0};
-      cv::solvePnPRefineLM(object, undistorted, k, cv::noArray(), sol.rvec, sol.tvec);
-      std::vector<cv::Point2d> back;
-      cv::projectPoints(object, sol.rvec, sol.tvec, k, cv::noArray(), back);
-      double sum = 0;
-      for (size_t c = 0; c < back.size(); ++c) sum += std::pow(cv::norm(back[c] - undistorted[c]), 2);
-      sol.rmsPx = std::sqrt(sum / static_cast<double>(back.size()));
-      bool finite = true;
-      for (int c = 0; c < 3; ++c)
-        finite = finite && std::isfinite(sol.rvec.at<double>(c)) && std::isfinite(sol.tvec.at<double>(c));
+      Solution sol{cv::Vec3d(rvecs[i]), cv::Vec3d(tvecs[i]), 0.0};
+      sol.rmsPx = refinePoseLM(object, undistorted, k, sol.rvec, sol.tvec);
+      bool finite = std::isfinite(sol.rmsPx);
+      for (int c = 0; c < 3; ++c) finite = finite && std::isfinite(sol.rvec[c]) && std::isfinite(sol.tvec[c]);
       if (finite) solutions.push_back(sol);
     }
     if (solutions.empty()) return std::nullopt;
     std::sort(solutions.begin(), solutions.end(), [](const Solution& a, const Solution& b) { return a.rmsPx < b.rmsPx; });
-    const cv::Mat rvec = solutions[0].rvec, tvec = solutions[0].tvec;
+    const cv::Vec3d rvec = solutions[0].rvec, tvec = solutions[0].tvec;
     Pose pose;
-    for (int i = 0; i < 3; ++i) {
-      pose.rvec[i] = rvec.at<double>(i);
-      pose.tvec[i] = tvec.at<double>(i);
-    }
+    pose.rvec = rvec, pose.tvec = tvec;
     pose.reprojectionRmsPx = solutions[0].rmsPx;
     if (solutions.size() > 1) {
       Pose::Alternative alt;
-      for (int i = 0; i < 3; ++i) {
-        alt.rvec[i] = solutions[1].rvec.at<double>(i);
-        alt.tvec[i] = solutions[1].tvec.at<double>(i);
-      }
+      alt.rvec = solutions[1].rvec, alt.tvec = solutions[1].tvec;
       alt.reprojectionRmsPx = solutions[1].rmsPx;
       cv::Matx33d ra, rb;
       cv::Rodrigues(pose.rvec, ra);
