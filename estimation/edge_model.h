@@ -287,6 +287,35 @@ inline double exactEdgeSpreadValue(double s, double r, double a, double b, doubl
   return detail::exactEdgeSpreadCorners<false>(s, r, a, b, c).value;
 }
 
+// The exact family's motion box on a curved edge. A curved edge (the disk's,
+// curvature k) moved along its tangent: the motion's tangential part x
+// (|x| <= a_t = l |sin(phi - theta)|) moves the edge along its normal by
+// k x^2 / 2 as well, a spread the straight edge's box of half-width
+// a = l |cos(phi - theta)| does not have. With the box widened to
+// a' = sqrt(a^2 + k^2 a_t^4 / 15) the normal displacement's variance is the
+// true one, a^2 / 3 + k^2 a_t^4 / 45 (its mean, k a_t^2 / 6, is taken up by
+// the profile's own offset). On the Fig. 6 grid the straight box made r
+// 0.02 px too large at l = 4.5 px (a 35 px disk), and r's interval held the
+// truth in 69 % of those frames.
+struct CurvedEdgeMotionBox {
+  double halfWidth = 0;   // a'
+  double dMx = 0, dMy = 0;  // d a' / d (l cos theta, l sin theta)
+};
+// (mx, my) = (l cos theta, l sin theta); phi the edge's normal; k2over15 = k^2 / 15.
+inline CurvedEdgeMotionBox curvedEdgeMotionBox(double mx, double my, double cosPhi, double sinPhi, double k2over15) {
+  const double along = mx * cosPhi + my * sinPhi, across = -mx * sinPhi + my * cosPhi;
+  const double across2 = across * across, bend = k2over15 * across2 * across2;
+  CurvedEdgeMotionBox out;
+  out.halfWidth = std::sqrt(along * along + bend);
+  if (out.halfWidth > 0) {
+    // d a'^2 = 2 along d along + 4 k^2/15 across^3 d across
+    const double u = along / out.halfWidth, w = 2.0 * k2over15 * across2 * across / out.halfWidth;
+    out.dMx = u * cosPhi - w * sinPhi;
+    out.dMy = u * sinPhi + w * cosPhi;
+  }
+  return out;
+}
+
 // An extra Gaussian of known sigma (effects.md's gaussian_blur, from a camera
 // model) convolved with the exact family's PSF, by Gauss-Hermite quadrature:
 // E_sigma(s) = sum_k w_k E(s - d_k), d_k = sigma sqrt(2) x_k. The exact ESF is

@@ -75,6 +75,7 @@ EdgeProfile collectBandThroughLens(const cv::Mat& image, const BandSpec& spec, c
   // (what the blur reaches); in undistorted units they are divided by the
   // lens's scale at the origin.
   const double originScale = lens.sensorScale(spec.originPx, spec.normal, &out.normalRad);
+  out.curvature = spec.curvature / originScale;
   const double sMin = spec.sMinPx / originScale, sMax = spec.sMaxPx / originScale;
   const double clearance = spec.clearancePx / originScale;
   const cv::Point2d n = spec.normal;
@@ -130,6 +131,7 @@ EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstac
   out.originPx = spec.originPx;
   out.normal = spec.normal;
   out.normalRad = std::atan2(spec.normal.y, spec.normal.x);
+  out.curvature = spec.curvature;
   const cv::Point2d n = spec.normal;
   const cv::Point2d t(-n.y, n.x);
   const double hw = spec.lateralHalfWidthPx;

@@ -48,6 +48,9 @@ struct EdgeProfile {
   // and scale[i] turns pixel i's distance along the undistorted normal into
   // sensor pixels (empty without a lens: 1). normalRad is the sensor's normal.
   std::vector<double> scale;
+  // The edge's curvature (1 / radius, px^-1, in sensor pixels) that s was
+  // corrected for; 0 for a straight edge.
+  double curvature = 0;
 };
 
 struct BandSpec {

@@ -49,6 +49,7 @@ ceres::Solver::Options lmOptions(int maxIterations) {
 // projected line searches cost a third more evaluations), psf[1] = l cos(theta),
 // psf[2] = l sin(theta) (px);
 // edge[0] = edge offset along the normal (px), edge[1] = dark level, edge[2] = bright level.
+// The motion's box widened for the disk's curvature: curvedEdgeMotionBox (edge_model.h).
 class ExactProfileCost {
  public:
   ExactProfileCost(const EdgeProfile& p, const GaussianNodes* gauss)
@@ -57,7 +58,8 @@ class ExactProfileCost {
         cosPhi_(std::cos(p.normalRad)),
         sinPhi_(std::sin(p.normalRad)),
         b_(0.5 * std::abs(cosPhi_)),
-        c_(0.5 * std::abs(sinPhi_)) {}
+        c_(0.5 * std::abs(sinPhi_)),
+        k2over15_(p.curvature * p.curvature / 15.0) {}
 
   // The profile's share of the joint fit's normal equations at (psf, edge):
   // the PSF block's J'J (pp), the cross term (pe), the edge block's (ee) and
@@ -68,17 +70,16 @@ class ExactProfileCost {
   };
   // Half the sum of squares at (psf, edge), and `out` there.
   double normalEquations(const double* psf, const double* edge, Normal& out) const {
-    const double proj = psf[1] * cosPhi_ + psf[2] * sinPhi_;
-    const double a = std::abs(proj);
-    const double sgn = proj >= 0 ? 1.0 : -1.0;
+    const CurvedEdgeMotionBox box = curvedEdgeMotionBox(psf[1], psf[2], cosPhi_, sinPhi_, k2over15_);
+    const double a = box.halfWidth;
     const double contrast = edge[2] - edge[1];
     const double r = std::abs(psf[0]), rSign = psf[0] >= 0 ? 1.0 : -1.0;
     double pp[3][3] = {}, pe[3][3] = {}, ee[3][3] = {}, gp[3] = {}, ge[3] = {}, ss = 0;
     for (size_t i = 0; i < profile_.s.size(); ++i) {
       const EdgeSpreadGradient g = blurredEdgeSpreadGradient(profile_.s[i] - edge[0], r, a, b_, c_, gauss_);
       const double res = edge[1] + contrast * g.value - profile_.value[i];
-      const double da = contrast * g.dA * sgn;
-      const double jp[3] = {contrast * g.dR * rSign, da * cosPhi_, da * sinPhi_};
+      const double da = contrast * g.dA;
+      const double jp[3] = {contrast * g.dR * rSign, da * box.dMx, da * box.dMy};
       const double je[3] = {-contrast * g.dS, 1.0 - g.value, g.value};
       for (int k = 0; k < 3; ++k) {
         for (int q = k; q < 3; ++q) pp[k][q] += jp[k] * jp[q], ee[k][q] += je[k] * je[q];
@@ -101,7 +102,7 @@ class ExactProfileCost {
  private:
   const EdgeProfile& profile_;
   const GaussianNodes* gauss_;  // null or empty: no extra Gaussian
-  double cosPhi_, sinPhi_, b_, c_;
+  double cosPhi_, sinPhi_, b_, c_, k2over15_;
 };
 using ProfileNormal = ExactProfileCost::Normal;
 
@@ -887,7 +888,8 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
     e.inkLevel = edge[j][1];
     e.paperLevel = edge[j][2];
     double ss = 0;
-    const double a = std::abs(psf[1] * std::cos(p.normalRad) + psf[2] * std::sin(p.normalRad));
+    const double a =
+        curvedEdgeMotionBox(psf[1], psf[2], std::cos(p.normalRad), std::sin(p.normalRad), p.curvature * p.curvature / 15.0).halfWidth;
     const double b = 0.5 * std::abs(std::cos(p.normalRad)), c = 0.5 * std::abs(std::sin(p.normalRad));
     for (size_t i = 0; i < p.s.size(); ++i) {
       const double r =

@@ -218,6 +218,39 @@ TEST(EdgeModel, ClosedFormGradientMatchesJets) {
 // The tabulated ESF of the corner fits against the closed form, over PSFs and
 // edge directions like the ones the fits meet (axis-aligned sides included,
 // where one pixel box is nearly zero wide).
+// The widened box has the variance of the curved edge's normal displacement
+// (x along the motion, uniform: x cos + k (x sin)^2 / 2), and its derivatives
+// are those of finite differences.
+TEST(EdgeModel, CurvedEdgeMotionBoxHasTheDisplacementsVariance) {
+  const double k = 1.0 / 35.0;
+  for (double l : {0.5, 2.0, 4.5})
+    for (double theta : {0.0, 0.3, 1.2, 1.5707963, 2.6})
+      for (double phi : {0.1, 1.0, 2.2, -2.9}) {
+        const double mx = l * std::cos(theta), my = l * std::sin(theta);
+        const double cp = std::cos(phi), sp = std::sin(phi);
+        const auto box = curvedEdgeMotionBox(mx, my, cp, sp, k * k / 15.0);
+        // The displacement's variance by a fine midpoint sum over the segment.
+        const int n = 200000;
+        double m1 = 0, m2 = 0;
+        for (int i = 0; i < n; ++i) {
+          const double tau = -1.0 + (i + 0.5) * 2.0 / n;
+          const double along = tau * l * std::cos(theta - phi), across = tau * l * std::sin(theta - phi);
+          const double d = along + 0.5 * k * across * across;
+          m1 += d / n, m2 += d * d / n;
+        }
+        EXPECT_NEAR(box.halfWidth * box.halfWidth / 3.0, m2 - m1 * m1, 1e-9) << "l " << l << " theta " << theta;
+        const double h = 1e-6;
+        const double fx = (curvedEdgeMotionBox(mx + h, my, cp, sp, k * k / 15.0).halfWidth -
+                           curvedEdgeMotionBox(mx - h, my, cp, sp, k * k / 15.0).halfWidth) / (2 * h);
+        const double fy = (curvedEdgeMotionBox(mx, my + h, cp, sp, k * k / 15.0).halfWidth -
+                           curvedEdgeMotionBox(mx, my - h, cp, sp, k * k / 15.0).halfWidth) / (2 * h);
+        EXPECT_NEAR(box.dMx, fx, 1e-6);
+        EXPECT_NEAR(box.dMy, fy, 1e-6);
+      }
+  // A straight edge: the box of the motion's normal part.
+  EXPECT_DOUBLE_EQ(curvedEdgeMotionBox(2.0, 0.0, std::cos(0.5), std::sin(0.5), 0.0).halfWidth, 2.0 * std::cos(0.5));
+}
+
 TEST(EdgeModel, TabulatedEsfMatchesTheClosedForm) {
   std::mt19937 rng(20261213);
   std::uniform_real_distribution<double> ur(0.0, 5.0), ua(0.0, 4.5), uphi(0.0, M_PI);

@@ -135,6 +135,33 @@ TEST(EstimateFrames, ExactFamilyRecoversThePsfOnAGrid) {
   EXPECT_LT(median(errTheta), 0.03);
 }
 
+// The disk's edge is curved: motion along its tangent also moves it along its
+// normal (by k x^2 / 2), which a straight edge's motion box leaves out and r
+// took up. Small r, long motion: the case where it showed (Fig. 6, r 0.02 px
+// too large at l = 4.5 px, its interval holding the truth in 69 % of frames).
+TEST(EstimateFrames, MotionAlongTheCurvedEdgeDoesNotWidenTheDefocus) {
+  double sum = 0;
+  int n = 0, inside = 0;
+  uint64_t seed = 40;
+  for (double theta : {0.0, 0.4, 0.8, 1.2, 1.6, 2.0, 2.4, 2.8}) {
+    Shot s;
+    s.r = 0.5;
+    s.l = 4.5;
+    s.theta = theta;
+    s.seed = seed++;
+    const FrameEstimate e = estimateFrame(render(s), nullptr, 0, EstimatorOptions{});
+    ASSERT_EQ(e.status, "ok") << e.message << " theta=" << theta;
+    sum += e.psf.rPx - s.r;
+    ++n;
+    inside += e.psf.interval95.r[0] <= s.r && s.r <= e.psf.interval95.r[1];
+  }
+  const double bias = sum / n;
+  std::cout << "mean r error at r = 0.5, l = 4.5 px: " << bias << " px; r's interval holds it in " << inside << " of " << n
+            << "\n";
+  EXPECT_LT(std::abs(bias), 0.008);
+  EXPECT_GE(inside, 6);
+}
+
 TEST(EstimateFrames, PaperFamilyUnderEstimatesMotion) {
   Shot s;
   s.r = 2;
