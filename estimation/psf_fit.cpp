@@ -450,13 +450,15 @@ struct FitPoint {
 // evaluation at the start: the held values of the intervals' searches are
 // close to each other, and that step lands where one evaluation more would.
 // It stops when a step's predicted gain is at most `tolerance`, without
-// evaluating that step, or when a step gains at most that. Fixed sizes
+// evaluating that step, or when a step gains at most that; with `baseCost`,
+// the tolerance is also at least 0.2 % of the cost's rise above it (a rise
+// far above the intervals' 3.84 is needed to a few digits, not to 1e-3). Fixed sizes
 // throughout, and the per-profile blocks allocated once.
 // `floor`: q(0) is bounded below at it (a step past it stops there); a step
 // that the bound leaves with nothing to do ends the fit. NaN: no bound.
 template <int K, typename Map>
 double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vector<size_t>& used, FitPoint& at,
-                      Eigen::Matrix<double, K, 1>& q, const Map& map, double tolerance,
+                      Eigen::Matrix<double, K, 1>& q, const Map& map, double tolerance, double baseCost,
                       double floor = std::numeric_limits<double>::quiet_NaN()) {
   using VecK = Eigen::Matrix<double, K, 1>;
   using MatK = Eigen::Matrix<double, K, K>;
@@ -539,7 +541,8 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
     }
     // Converged: the step would gain at most the tolerance (with the damping
     // small, the Gauss-Newton model's own prediction).
-    if (!fromModel && predicted <= tolerance && lambda <= 1e-2) break;
+    const double tol = std::isnan(baseCost) ? tolerance : std::max(tolerance, 2e-3 * (cost - baseCost));
+    if (!fromModel && predicted <= tol && lambda <= 1e-2) break;
     const double trialCost = total(trialQ, trialEdge, trialNormal, trialPsf, trialT);
     ++evaluations;
     if (fromModel) {
@@ -570,7 +573,7 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
       psf = trialPsf;
       t = trialT;
       damping.taken(drop, predicted);
-      if (drop <= tolerance) break;
+      if (drop <= tol) break;
     } else if (!damping.refused()) {
       break;
     }
@@ -622,7 +625,7 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
         p[0] = x(0), p[1] = 0, p[2] = 0;
         t.setZero();
         t(0, 0) = 1;
-      }, tolerance);
+      }, tolerance, costAtFit);
       return std::max(0.0, 2.0 * (c - costAtFit) / sigma2);
     }
     Warm& w = warm[which];
@@ -639,14 +642,14 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
         p[0] = x(0), p[1] = v * std::cos(x(1)), p[2] = v * std::sin(x(1));
         t.setZero();
         t(0, 0) = 1, t(1, 1) = -v * std::sin(x(1)), t(2, 1) = v * std::cos(x(1));
-      }, tolerance);
+      }, tolerance, costAtFit);
     } else {
       // r held, the motion free as (t, theta) (motionFromT).
       c = restrictedCost<2>(costs, used, at, q, [v](const Eigen::Vector2d& x, double* p, auto& t) {
         t.setZero();
         p[0] = v;
         motionFromT(x(0), x(1), p + 1, t, 1, 0);
-      }, tolerance, kTFloor);
+      }, tolerance, costAtFit, kTFloor);
     }
     if (std::isfinite(c)) w.at = std::move(at), w.q = q, w.held = v;
     BM_LOG(Estimation, Trace) << "interval of " << (which ? "l" : "r") << ": held at " << v << ", chi-square rise "
@@ -685,8 +688,8 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
     // Outwards from x: the first step to the covariance's bound, then by the
     // line through (x, -1.96) and the last point, at most four times as far.
     double in = x, hIn = -kZ95;
-    // (at most a pixel: near a bound the covariance's sd says little)
-    double step = std::clamp(sd > 0 ? kZ95 * sd : 0.1, 0.05, 1.0);
+    // (at most half a pixel: near a bound the covariance's sd says little)
+    double step = std::clamp(sd > 0 ? kZ95 * sd : 0.1, 0.05, 0.5);
     double outV = x + step, hOut = h(which, outV);
     for (int k = 0; k < 8 && hOut <= 0; ++k) {
       in = outV, hIn = hOut;
