@@ -219,25 +219,50 @@ inline void diskCornerSums(const double (&x)[8], const double (&sign)[8], const 
   sums[0] = s0, sums[1] = s1, sums[2] = s2, sums[3] = s3;
 }
 
-// exactEdgeSpreadGradient's work; without kGradient the value alone.
+// The box corners of the exact ESF for half-widths (a, b, c): the part of
+// exactEdgeSpreadCorners that does not depend on s and r, for a profile's
+// samples to share. Boxes under kMinBoxHalfWidthPx are dropped; corner `mask`
+// sits at s plus w_i where bit i of it is clear, minus where set.
+struct EsfBoxes {
+  int n = 0, aIndex = -1;
+  double a = 0;
+  double support = 0;  // a + b + c: beyond r + it the ESF is 0 or 1
+  double denom = 1;    // prod 2 w_i
+  double offset[8] = {}, sign[8] = {}, signA[8] = {};
+  EsfBoxes(double aIn, double b, double c) : a(aIn), support(aIn + (b + c)) {
+    double w[3] = {0, 0, 0};
+    if (a > kMinBoxHalfWidthPx) {
+      aIndex = n;
+      w[n++] = a;
+    }
+    if (b > kMinBoxHalfWidthPx) w[n++] = b;
+    if (c > kMinBoxHalfWidthPx) w[n++] = c;
+    for (int mask = 0; mask < 8; ++mask) {
+      double x = 0, sg = 1, sa = 1;
+      for (int i = 0; i < n; ++i) {
+        const bool minus = (mask >> i) & 1;
+        x += minus ? -w[i] : w[i];
+        if (minus) sg = -sg;
+        if (minus && i == aIndex) sa = -1;
+      }
+      offset[mask] = x, sign[mask] = mask < (1 << n) ? sg : 0.0, signA[mask] = sa;
+    }
+    for (int i = 0; i < n; ++i) denom *= 2 * w[i];
+  }
+};
+
+// The exact ESF (and with kGradient its derivatives) at s for a disk of
+// radius r and the boxes.
 template <bool kGradient>
-inline EdgeSpreadGradient exactEdgeSpreadCorners(double s, double r, double a, double b, double c) {
+inline EdgeSpreadGradient exactEdgeSpreadBoxes(double s, double r, const EsfBoxes& boxes) {
   EdgeSpreadGradient g;
-  const double support = r + a + (b + c);
+  const double support = r + boxes.support;
   if (s >= support) {
     g.value = 1;
     return g;
   }
   if (s <= -support) return g;
-  double w[3] = {0, 0, 0};
-  int n = 0, aIndex = -1;
-  if (a > kMinBoxHalfWidthPx) {
-    aIndex = n;
-    w[n++] = a;
-  }
-  if (b > kMinBoxHalfWidthPx) w[n++] = b;
-  if (c > kMinBoxHalfWidthPx) w[n++] = c;
-  if (n == 0) {
+  if (boxes.n == 0) {
     // No box: the disk's CDF itself.
     g.value = diskAntiderivative(0, s, r);
     if (kGradient && s > -r && s < r && r >= 1e-9) {
@@ -248,35 +273,32 @@ inline EdgeSpreadGradient exactEdgeSpreadCorners(double s, double r, double a, d
     }
     return g;
   }
-  // Corner `mask` of the boxes: s plus w_i where bit i is clear, minus where set.
-  double x[8], sign[8], signA[8];
-  for (int mask = 0; mask < 8; ++mask) {
-    double xi = s, sg = 1, sa = 1;
-    for (int i = 0; i < n; ++i) {
-      const bool minus = (mask >> i) & 1;
-      xi += minus ? -w[i] : w[i];
-      if (minus) sg = -sg;
-      if (minus && i == aIndex) sa = -1;
-    }
-    x[mask] = xi, sign[mask] = mask < (1 << n) ? sg : 0.0, signA[mask] = sa;
-  }
+  double x[8];
+  for (int k = 0; k < 8; ++k) x[k] = s + boxes.offset[k];
   double sums[4];
-  switch (n) {
-    case 1: diskCornerSums<1, kGradient>(x, sign, signA, r, sums); break;
-    case 2: diskCornerSums<2, kGradient>(x, sign, signA, r, sums); break;
-    default: diskCornerSums<3, kGradient>(x, sign, signA, r, sums); break;
+  switch (boxes.n) {
+    case 1: diskCornerSums<1, kGradient>(x, boxes.sign, boxes.signA, r, sums); break;
+    case 2: diskCornerSums<2, kGradient>(x, boxes.sign, boxes.signA, r, sums); break;
+    default: diskCornerSums<3, kGradient>(x, boxes.sign, boxes.signA, r, sums); break;
   }
-  double denom = 1;
-  for (int i = 0; i < n; ++i) denom *= 2 * w[i];
-  g.value = sums[0] / denom;
+  g.value = sums[0] / boxes.denom;
   if (kGradient) {
-    g.dS = sums[1] / denom;
-    g.dR = sums[2] / denom;
-    if (aIndex >= 0) g.dA = sums[3] / denom - g.value / a;
+    g.dS = sums[1] / boxes.denom;
+    g.dR = sums[2] / boxes.denom;
+    if (boxes.aIndex >= 0) g.dA = sums[3] / boxes.denom - g.value / boxes.a;
   }
   return g;
 }
+
+// exactEdgeSpreadGradient's work; without kGradient the value alone.
+template <bool kGradient>
+inline EdgeSpreadGradient exactEdgeSpreadCorners(double s, double r, double a, double b, double c) {
+  return exactEdgeSpreadBoxes<kGradient>(s, r, EsfBoxes(a, b, c));
+}
 }  // namespace detail
+
+using detail::EsfBoxes;
+using detail::exactEdgeSpreadBoxes;
 
 inline EdgeSpreadGradient exactEdgeSpreadGradient(double s, double r, double a, double b, double c) {
   return detail::exactEdgeSpreadCorners<true>(s, r, a, b, c);

@@ -6,6 +6,7 @@
 #include <limits>
 #include <memory>
 #include <numbers>
+#include <numeric>
 #include <utility>
 #include <vector>
 
@@ -53,13 +54,30 @@ ceres::Solver::Options lmOptions(int maxIterations) {
 class ExactProfileCost {
  public:
   ExactProfileCost(const EdgeProfile& p, const GaussianNodes* gauss)
-      : profile_(p),
-        gauss_(gauss),
+      : gauss_(gauss && !gauss->offsetPx.empty() ? gauss : nullptr),
         cosPhi_(std::cos(p.normalRad)),
         sinPhi_(std::sin(p.normalRad)),
         b_(0.5 * std::abs(cosPhi_)),
         c_(0.5 * std::abs(sinPhi_)),
-        k2over15_(p.curvature * p.curvature / 15.0) {}
+        k2over15_(p.curvature * p.curvature / 15.0) {
+    // The samples in order of s, with the sums of their values from each end
+    // (about the end's first value, so that no digits cancel): where the ESF
+    // is 0 or 1 a sample adds only to its level's terms, and those come from
+    // the sums.
+    const size_t n = p.s.size();
+    std::vector<size_t> order(n);
+    std::iota(order.begin(), order.end(), size_t{0});
+    std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return p.s[x] < p.s[y]; });
+    s_.resize(n), v_.resize(n);
+    for (size_t k = 0; k < n; ++k) s_[k] = p.s[order[k]], v_[k] = p.value[order[k]];
+    darkRef_ = n ? v_.front() : 0.0, brightRef_ = n ? v_.back() : 0.0;
+    dark1_.assign(n + 1, 0.0), dark2_.assign(n + 1, 0.0), bright1_.assign(n + 1, 0.0), bright2_.assign(n + 1, 0.0);
+    for (size_t k = 0; k < n; ++k) {
+      const double d = v_[k] - darkRef_, b = v_[n - 1 - k] - brightRef_;
+      dark1_[k + 1] = dark1_[k] + d, dark2_[k + 1] = dark2_[k] + d * d;
+      bright1_[n - 1 - k] = bright1_[n - k] + b, bright2_[n - 1 - k] = bright2_[n - k] + b * b;
+    }
+  }
 
   // The profile's share of the joint fit's normal equations at (psf, edge):
   // the PSF block's J'J (pp), the cross term (pe), the edge block's (ee) and
@@ -75,9 +93,20 @@ class ExactProfileCost {
     const double contrast = edge[2] - edge[1];
     const double r = std::abs(psf[0]), rSign = psf[0] >= 0 ? 1.0 : -1.0;
     double pp[3][3] = {}, pe[3][3] = {}, ee[3][3] = {}, gp[3] = {}, ge[3] = {}, ss = 0;
-    for (size_t i = 0; i < profile_.s.size(); ++i) {
-      const EdgeSpreadGradient g = blurredEdgeSpreadGradient(profile_.s[i] - edge[0], r, a, b_, c_, gauss_);
-      const double res = edge[1] + contrast * g.value - profile_.value[i];
+    const EsfBoxes boxes(a, b_, c_);
+    // The samples within the ESF's support of the edge (all of them under an
+    // extra Gaussian); those before it are dark, those after it bright.
+    const size_t n = s_.size();
+    size_t lo = 0, hi = n;
+    if (!gauss_) {
+      const double support = r + boxes.support;
+      lo = static_cast<size_t>(std::lower_bound(s_.begin(), s_.end(), edge[0] - support) - s_.begin());
+      hi = static_cast<size_t>(std::lower_bound(s_.begin() + lo, s_.end(), edge[0] + support) - s_.begin());
+    }
+    for (size_t i = lo; i < hi; ++i) {
+      const EdgeSpreadGradient g = gauss_ ? blurredEdgeSpreadGradient(s_[i] - edge[0], r, a, b_, c_, gauss_)
+                                          : exactEdgeSpreadBoxes<true>(s_[i] - edge[0], r, boxes);
+      const double res = edge[1] + contrast * g.value - v_[i];
       const double da = contrast * g.dA;
       const double jp[3] = {contrast * g.dR * rSign, da * box.dMx, da * box.dMy};
       const double je[3] = {-contrast * g.dS, 1.0 - g.value, g.value};
@@ -88,6 +117,12 @@ class ExactProfileCost {
       }
       ss += res * res;
     }
+    // A dark sample's residual is edge[1] - v (Jacobian (0, 1, 0) in the
+    // edge, 0 in the PSF), a bright one's edge[2] - v.
+    const double nd = static_cast<double>(lo), nb = static_cast<double>(n - hi);
+    const double dd = edge[1] - darkRef_, db = edge[2] - brightRef_;
+    ee[1][1] += nd, ge[1] += nd * dd - dark1_[lo], ss += nd * dd * dd - 2.0 * dd * dark1_[lo] + dark2_[lo];
+    ee[2][2] += nb, ge[2] += nb * db - bright1_[hi], ss += nb * db * db - 2.0 * db * bright1_[hi] + bright2_[hi];
     for (int k = 0; k < 3; ++k) {
       for (int q = 0; q < 3; ++q) {
         out.pp(k, q) = q >= k ? pp[k][q] : pp[q][k];
@@ -100,9 +135,13 @@ class ExactProfileCost {
   }
 
  private:
-  const EdgeProfile& profile_;
-  const GaussianNodes* gauss_;  // null or empty: no extra Gaussian
+  const GaussianNodes* gauss_;  // null: no extra Gaussian
   double cosPhi_, sinPhi_, b_, c_, k2over15_;
+  std::vector<double> s_, v_;  // the samples by s
+  double darkRef_ = 0, brightRef_ = 0;
+  // Sums over the first k samples of (v - darkRef) and its square, and over
+  // the samples from k on of (v - brightRef) and its square.
+  std::vector<double> dark1_, dark2_, bright1_, bright2_;
 };
 using ProfileNormal = ExactProfileCost::Normal;
 
@@ -468,7 +507,8 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
   std::vector<ExactProfileCost::Normal> normal(m), trialNormal(m);
   std::array<double, 3> psf, trialPsf;
   Jac t, trialT;
-  auto total = [&](const VecK& x, const std::vector<std::array<double, 3>>& e, std::vector<ExactProfileCost::Normal>& out,
+  auto total = [&](const VecK& x, const std::vector<std::array<double, 3>>& e,
+                   std::vector<ExactProfileCost::Normal>& out,
                    std::array<double, 3>& p, Jac& jac) {
     map(x, p.data(), jac);
     double c = 0;
@@ -707,7 +747,8 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
   out.rProfiled = rNear, out.lProfiled = lNear;
   out.r = rNear ? profile(0, est.rPx, sdR) : std::array<double, 2>{est.rPx - kZ95 * sdR, est.rPx + kZ95 * sdR};
   out.l = lNear ? profile(1, est.lPx, sdL) : std::array<double, 2>{est.lPx - kZ95 * sdL, est.lPx + kZ95 * sdL};
-  if (out.l[0] > 0 && est.covValid) out.theta = std::array<double, 2>{est.thetaRad - kZ95 * sdT, est.thetaRad + kZ95 * sdT};
+  if (out.l[0] > 0 && est.covValid)
+    out.theta = std::array<double, 2>{est.thetaRad - kZ95 * sdT, est.thetaRad + kZ95 * sdT};
   out.valid = true;
   return out;
 }
@@ -891,9 +932,10 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
     e.inkLevel = edge[j][1];
     e.paperLevel = edge[j][2];
     double ss = 0;
-    const double a =
-        curvedEdgeMotionBox(psf[1], psf[2], std::cos(p.normalRad), std::sin(p.normalRad), p.curvature * p.curvature / 15.0).halfWidth;
-    const double b = 0.5 * std::abs(std::cos(p.normalRad)), c = 0.5 * std::abs(std::sin(p.normalRad));
+    const double k2over15 = p.curvature * p.curvature / 15.0;
+    const double cp = std::cos(p.normalRad), sp = std::sin(p.normalRad);
+    const double a = curvedEdgeMotionBox(psf[1], psf[2], cp, sp, k2over15).halfWidth;
+    const double b = 0.5 * std::abs(cp), c = 0.5 * std::abs(sp);
     for (size_t i = 0; i < p.s.size(); ++i) {
       const double r =
           e.inkLevel +
