@@ -204,11 +204,15 @@ double levenbergMarquardtPaperEdge(const EdgeProfile& p, double e[4], int maxIte
     double trial[4];
     for (int k = 0; k < 4; ++k) trial[k] = e[k] + step(k);
     trial[0] = std::max(trial[0], 0.05);
-    const double trialSse = paperEdgeNormalEquations(p, trial, nullptr, nullptr);
+    // The trial with its normal equations: most steps are taken, and then
+    // they are the next step's.
+    Eigen::Matrix4d trialJtj;
+    Eigen::Vector4d trialJtr;
+    const double trialSse = paperEdgeNormalEquations(p, trial, &trialJtj, &trialJtr);
     if (std::isfinite(trialSse) && trialSse <= sse) {
       const double decrease = sse - trialSse;
       std::copy(trial, trial + 4, e);
-      sse = paperEdgeNormalEquations(p, e, &jtj, &jtr);
+      sse = trialSse, jtj = trialJtj, jtr = trialJtr;
       lambda = std::max(lambda * 0.3, 1e-9);
       if (decrease <= relativeTolerance * sse || step.norm() < 1e-10) break;
     } else {
