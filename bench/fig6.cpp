@@ -84,7 +84,7 @@ int main(int argc, char** argv) {
           c->profiledL += iv.lProfiled;
           if (!iv.theta) {
             ++c->thetaUndetermined;
-          } else {
+          } else if (truth->lPx > 0) {  // without motion the truth has no direction
             ++c->thetaFrames;
             // theta is defined modulo pi: the truth's nearest copy.
             const double mid = 0.5 * ((*iv.theta)[0] + (*iv.theta)[1]);
@@ -146,18 +146,44 @@ int main(int argc, char** argv) {
   table("r", byR);
   table("l", byL);
   auto pct = [](int k, int n) { return n > 0 ? fmt(100.0 * k / n, 1) + " %" : std::string("-"); };
+  // A cell of n frames is a binomial sample even for exact 95 % intervals: a
+  // count whose tail (at or below it, or at or above it) has a probability
+  // under 1 % for them is marked, low (v) or high (^); the rest are what
+  // exact intervals give. Also counted: how many cells exact intervals would
+  // put outside 90 to 98 % by chance.
+  auto tail = [](int k, int n, bool lower) {
+    double sum = 0;
+    for (int i = lower ? 0 : k; i <= (lower ? k : n); ++i)
+      sum += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) + i * std::log(0.95) +
+                      (n - i) * std::log(0.05));
+    return sum;
+  };
+  int cells = 0, cellsOutside = 0;
+  double expectedOutside = 0;
+  auto mark = [&](int k, int n) {
+    if (n <= 0) return pct(k, n);
+    ++cells;
+    cellsOutside += k < 0.9 * n || k > 0.98 * n;
+    const int below = static_cast<int>(std::ceil(0.9 * n)) - 1, above = static_cast<int>(std::floor(0.98 * n)) + 1;
+    expectedOutside += tail(below, n, true) + (above <= n ? tail(above, n, false) : 0.0);
+    const std::string flag = tail(k, n, true) < 0.01 ? " v" : (tail(k, n, false) < 0.01 ? " ^" : "");
+    return pct(k, n) + flag;
+  };
   auto coverageTable = [&](const char* title, std::map<double, Coverage>& by) {
     std::cout << "Coverage of the exact family's 95 % intervals by true " << title
-              << " (the truth inside; goal 90 to 98 %; theta where determined):\n\n| " << title
-              << " | frames | r | l | theta | theta undetermined | l profiled |\n|---|---|---|---|---|---|---|\n";
+              << " (the truth inside; goal 90 to 98 %; theta where determined and the truth moves; v / ^: a count that exact 95 % intervals "
+                 "give with a probability under 1 %, low / high):\n\n| "
+              << title << " | frames | r | l | theta | theta undetermined | l profiled |\n|---|---|---|---|---|---|---|\n";
     for (auto& [v, c] : by)
-      std::cout << "| " << fmt(v, 1) << " | " << c.frames << " | " << pct(c.r, c.frames) << " | " << pct(c.l, c.frames)
-                << " | " << pct(c.theta, c.thetaFrames) << " | " << pct(c.thetaUndetermined, c.frames) << " | "
+      std::cout << "| " << fmt(v, 1) << " | " << c.frames << " | " << mark(c.r, c.frames) << " | " << mark(c.l, c.frames)
+                << " | " << mark(c.theta, c.thetaFrames) << " | " << pct(c.thetaUndetermined, c.frames) << " | "
                 << pct(c.profiledL, c.frames) << " |\n";
     std::cout << "\n";
   };
   coverageTable("r", coverR);
   coverageTable("l", coverL);
+  std::cout << "Cells outside 90 to 98 %: " << cellsOutside << " of " << cells << "; exact 95 % intervals would put "
+            << fmt(expectedOutside, 1) << " there by chance (72 or 80 frames a cell)\n\n";
   std::cout << "Coverage over all " << coverAll.frames << " frames: r " << pct(coverAll.r, coverAll.frames) << ", l "
             << pct(coverAll.l, coverAll.frames) << ", theta " << pct(coverAll.theta, coverAll.thetaFrames)
             << " (undetermined in " << coverAll.thetaUndetermined << ")\n\n";
