@@ -313,27 +313,36 @@ inline double exactEdgeSpreadValue(double s, double r, double a, double b, doubl
 // curvature k) moved along its tangent: the motion's tangential part x
 // (|x| <= a_t = l |sin(phi - theta)|) moves the edge along its normal by
 // k x^2 / 2 as well, a spread the straight edge's box of half-width
-// a = l |cos(phi - theta)| does not have. With the box widened to
-// a' = sqrt(a^2 + k^2 a_t^4 / 15) the normal displacement's variance is the
-// true one, a^2 / 3 + k^2 a_t^4 / 45 (its mean, k a_t^2 / 6, is taken up by
-// the profile's own offset). On the Fig. 6 grid the straight box made r
-// 0.02 px too large at l = 4.5 px (a 35 px disk), and r's interval held the
-// truth in 69 % of those frames.
+// a = l |cos(phi - theta)| does not have; with the defocus disk's own
+// tangential part u (variance r^2 / 4), by k (x + u)^2 / 2, whose cross term
+// k x u spreads it too. With the box widened to
+//   a' = sqrt(a^2 + k^2 a_t^4 / 15 + k^2 r^2 a_t^2 / 4)
+// the normal displacement's variance is the true one less the disk's own
+// curvature term: a^2 / 3 + k^2 a_t^4 / 45 + k^2 r^2 a_t^2 / 12 (the three
+// parts are uncorrelated; the mean, k a_t^2 / 6, is taken up by the profile's
+// own offset). On the Fig. 6 grid the straight box made r 0.02 px too large
+// at l = 4.5 px (a 35 px disk), and r's interval held the truth in 69 % of
+// those frames.
 struct CurvedEdgeMotionBox {
   double halfWidth = 0;   // a'
   double dMx = 0, dMy = 0;  // d a' / d (l cos theta, l sin theta)
+  double dR = 0;            // d a' / d rSigned
 };
-// (mx, my) = (l cos theta, l sin theta); phi the edge's normal; k2over15 = k^2 / 15.
-inline CurvedEdgeMotionBox curvedEdgeMotionBox(double mx, double my, double cosPhi, double sinPhi, double k2over15) {
+// (mx, my) = (l cos theta, l sin theta); phi the edge's normal; k2 = k^2;
+// rSigned = +-r (the fits' r, whose sign the model ignores).
+inline CurvedEdgeMotionBox curvedEdgeMotionBox(double mx, double my, double cosPhi, double sinPhi, double k2,
+                                               double rSigned) {
   const double along = mx * cosPhi + my * sinPhi, across = -mx * sinPhi + my * cosPhi;
-  const double across2 = across * across, bend = k2over15 * across2 * across2;
+  const double across2 = across * across, r2 = rSigned * rSigned;
   CurvedEdgeMotionBox out;
-  out.halfWidth = std::sqrt(along * along + bend);
+  out.halfWidth = std::sqrt(along * along + k2 * across2 * (across2 / 15.0 + r2 / 4.0));
   if (out.halfWidth > 0) {
-    // d a'^2 = 2 along d along + 4 k^2/15 across^3 d across
-    const double u = along / out.halfWidth, w = 2.0 * k2over15 * across2 * across / out.halfWidth;
+    // d a'^2 = 2 along d along + k^2 (4 across^3 / 15 + r^2 across / 2) d across + k^2 across^2 r / 2 d r
+    const double inv = 1.0 / out.halfWidth;
+    const double u = along * inv, w = k2 * across * (2.0 * across2 / 15.0 + r2 / 4.0) * inv;
     out.dMx = u * cosPhi - w * sinPhi;
     out.dMy = u * sinPhi + w * cosPhi;
+    out.dR = k2 * across2 * rSigned / 4.0 * inv;
   }
   return out;
 }

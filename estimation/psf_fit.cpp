@@ -59,7 +59,7 @@ class ExactProfileCost {
         sinPhi_(std::sin(p.normalRad)),
         b_(0.5 * std::abs(cosPhi_)),
         c_(0.5 * std::abs(sinPhi_)),
-        k2over15_(p.curvature * p.curvature / 15.0) {
+        k2_(p.curvature * p.curvature) {
     // The samples in order of s, with the sums of their values from each end
     // (about the end's first value, so that no digits cancel): where the ESF
     // is 0 or 1 a sample adds only to its level's terms, and those come from
@@ -88,7 +88,7 @@ class ExactProfileCost {
   };
   // Half the sum of squares at (psf, edge), and `out` there.
   double normalEquations(const double* psf, const double* edge, Normal& out) const {
-    const CurvedEdgeMotionBox box = curvedEdgeMotionBox(psf[1], psf[2], cosPhi_, sinPhi_, k2over15_);
+    const CurvedEdgeMotionBox box = curvedEdgeMotionBox(psf[1], psf[2], cosPhi_, sinPhi_, k2_, psf[0]);
     const double a = box.halfWidth;
     const double contrast = edge[2] - edge[1];
     const double r = std::abs(psf[0]), rSign = psf[0] >= 0 ? 1.0 : -1.0;
@@ -108,7 +108,7 @@ class ExactProfileCost {
                                           : exactEdgeSpreadBoxes<true>(s_[i] - edge[0], r, boxes);
       const double res = edge[1] + contrast * g.value - v_[i];
       const double da = contrast * g.dA;
-      const double jp[3] = {contrast * g.dR * rSign, da * box.dMx, da * box.dMy};
+      const double jp[3] = {contrast * g.dR * rSign + da * box.dR, da * box.dMx, da * box.dMy};
       const double je[3] = {-contrast * g.dS, 1.0 - g.value, g.value};
       for (int k = 0; k < 3; ++k) {
         for (int q = k; q < 3; ++q) pp[k][q] += jp[k] * jp[q], ee[k][q] += je[k] * je[q];
@@ -136,7 +136,7 @@ class ExactProfileCost {
 
  private:
   const GaussianNodes* gauss_;  // null: no extra Gaussian
-  double cosPhi_, sinPhi_, b_, c_, k2over15_;
+  double cosPhi_, sinPhi_, b_, c_, k2_;  // k2_: the edge's curvature squared
   std::vector<double> s_, v_;  // the samples by s
   double darkRef_ = 0, brightRef_ = 0;
   // Sums over the first k samples of (v - darkRef) and its square, and over
@@ -936,9 +936,9 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
     e.inkLevel = edge[j][1];
     e.paperLevel = edge[j][2];
     double ss = 0;
-    const double k2over15 = p.curvature * p.curvature / 15.0;
+    const double k2 = p.curvature * p.curvature;
     const double cp = std::cos(p.normalRad), sp = std::sin(p.normalRad);
-    const double a = curvedEdgeMotionBox(psf[1], psf[2], cp, sp, k2over15).halfWidth;
+    const double a = curvedEdgeMotionBox(psf[1], psf[2], cp, sp, k2, psf[0]).halfWidth;
     const double b = 0.5 * std::abs(cp), c = 0.5 * std::abs(sp);
     for (size_t i = 0; i < p.s.size(); ++i) {
       const double r =

@@ -219,36 +219,47 @@ TEST(EdgeModel, ClosedFormGradientMatchesJets) {
 // edge directions like the ones the fits meet (axis-aligned sides included,
 // where one pixel box is nearly zero wide).
 // The widened box has the variance of the curved edge's normal displacement
-// (x along the motion, uniform: x cos + k (x sin)^2 / 2), and its derivatives
-// are those of finite differences.
+// (x along the motion, uniform, and u the disk's tangential part:
+// x cos + k ((x sin)^2 / 2 + u x sin), the disk's own k u^2 / 2 aside), and
+// its derivatives are those of finite differences.
 TEST(EdgeModel, CurvedEdgeMotionBoxHasTheDisplacementsVariance) {
   const double k = 1.0 / 35.0;
-  for (double l : {0.5, 2.0, 4.5})
-    for (double theta : {0.0, 0.3, 1.2, 1.5707963, 2.6})
-      for (double phi : {0.1, 1.0, 2.2, -2.9}) {
-        const double mx = l * std::cos(theta), my = l * std::sin(theta);
-        const double cp = std::cos(phi), sp = std::sin(phi);
-        const auto box = curvedEdgeMotionBox(mx, my, cp, sp, k * k / 15.0);
-        // The displacement's variance by a fine midpoint sum over the segment.
-        const int n = 200000;
-        double m1 = 0, m2 = 0;
-        for (int i = 0; i < n; ++i) {
-          const double tau = -1.0 + (i + 0.5) * 2.0 / n;
-          const double along = tau * l * std::cos(theta - phi), across = tau * l * std::sin(theta - phi);
-          const double d = along + 0.5 * k * across * across;
-          m1 += d / n, m2 += d * d / n;
+  for (double r : {0.0, 1.0, 4.5}) {
+    // E[u^2] over the disk's tangential marginal (density ~ sqrt(r^2 - u^2)), by a midpoint sum.
+    double mass = 0, second = 0;
+    for (int i = 0; i < 20000 && r > 0; ++i) {
+      const double u = -r + (i + 0.5) * 2.0 * r / 20000, w = std::sqrt(r * r - u * u);
+      mass += w, second += w * u * u;
+    }
+    const double u2 = r > 0 ? second / mass : 0.0;
+    for (double l : {0.5, 2.0, 4.5})
+      for (double theta : {0.0, 0.3, 1.2, 1.5707963, 2.6})
+        for (double phi : {0.1, 1.0, 2.2, -2.9}) {
+          const double mx = l * std::cos(theta), my = l * std::sin(theta);
+          const double cp = std::cos(phi), sp = std::sin(phi);
+          const auto box = curvedEdgeMotionBox(mx, my, cp, sp, k * k, r);
+          // Var = Var_x(x cos + k (x sin)^2 / 2) + E_x[(k x sin)^2] E[u^2], by a fine midpoint sum.
+          const int n = 200000;
+          double m1 = 0, m2 = 0, cross = 0;
+          for (int i = 0; i < n; ++i) {
+            const double tau = -1.0 + (i + 0.5) * 2.0 / n;
+            const double along = tau * l * std::cos(theta - phi), across = tau * l * std::sin(theta - phi);
+            const double d = along + 0.5 * k * across * across;
+            m1 += d / n, m2 += d * d / n, cross += k * k * across * across * u2 / n;
+          }
+          EXPECT_NEAR(box.halfWidth * box.halfWidth / 3.0, m2 - m1 * m1 + cross, 1e-7)
+              << "r " << r << " l " << l << " theta " << theta << " phi " << phi;
+          const double h = 1e-6;
+          auto width = [&](double x, double y, double rr) {
+            return curvedEdgeMotionBox(x, y, cp, sp, k * k, rr).halfWidth;
+          };
+          EXPECT_NEAR(box.dMx, (width(mx + h, my, r) - width(mx - h, my, r)) / (2 * h), 1e-6);
+          EXPECT_NEAR(box.dMy, (width(mx, my + h, r) - width(mx, my - h, r)) / (2 * h), 1e-6);
+          EXPECT_NEAR(box.dR, (width(mx, my, r + h) - width(mx, my, r - h)) / (2 * h), 1e-6);
         }
-        EXPECT_NEAR(box.halfWidth * box.halfWidth / 3.0, m2 - m1 * m1, 1e-9) << "l " << l << " theta " << theta;
-        const double h = 1e-6;
-        const double fx = (curvedEdgeMotionBox(mx + h, my, cp, sp, k * k / 15.0).halfWidth -
-                           curvedEdgeMotionBox(mx - h, my, cp, sp, k * k / 15.0).halfWidth) / (2 * h);
-        const double fy = (curvedEdgeMotionBox(mx, my + h, cp, sp, k * k / 15.0).halfWidth -
-                           curvedEdgeMotionBox(mx, my - h, cp, sp, k * k / 15.0).halfWidth) / (2 * h);
-        EXPECT_NEAR(box.dMx, fx, 1e-6);
-        EXPECT_NEAR(box.dMy, fy, 1e-6);
-      }
+  }
   // A straight edge: the box of the motion's normal part.
-  EXPECT_DOUBLE_EQ(curvedEdgeMotionBox(2.0, 0.0, std::cos(0.5), std::sin(0.5), 0.0).halfWidth, 2.0 * std::cos(0.5));
+  EXPECT_DOUBLE_EQ(curvedEdgeMotionBox(2.0, 0.0, std::cos(0.5), std::sin(0.5), 0.0, 1.0).halfWidth, 2.0 * std::cos(0.5));
 }
 
 TEST(EdgeModel, TabulatedEsfMatchesTheClosedForm) {
