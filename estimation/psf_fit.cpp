@@ -495,8 +495,8 @@ struct FitPoint {
 // It stops when a step's predicted gain is at most `tolerance`, without
 // evaluating that step, or when a step gains at most that; with `baseCost`,
 // the tolerance is also at least 0.2 % of the cost's rise above it (a rise
-// far above the intervals' 3.84 is needed to a few digits, not to 1e-3). Fixed sizes
-// throughout, and the per-profile blocks allocated once.
+// far above the intervals' 3.84 is needed to a few digits, not to 1e-3).
+// Fixed sizes throughout, and the per-profile blocks allocated once.
 // `floor`: q(0) is bounded below at it (a step past it stops there); a step
 // that the bound leaves with nothing to do ends the fit. NaN: no bound.
 template <int K, typename Map>
@@ -590,11 +590,11 @@ double restrictedCost(const std::vector<ExactProfileCost>& costs, const std::vec
     const double trialCost = total(trialQ, trialEdge, trialNormal, trialPsf, trialT);
     ++evaluations;
     if (fromModel) {
-      // The model's step is the start (there is no cost at q to compare it
-      // with); where it failed, the start itself.
-      // Where the model missed the cost there by more than half the change
-      // it predicted (a held value far from the start's), the start too, and
-      // the lower of the two.
+      // The model's step is the start: there is no cost at q to compare it
+      // with. Where the model missed the cost there by more than half the
+      // change it predicted (a held value far from the start's), or the cost
+      // is not finite, the start is evaluated too and the lower of the two
+      // kept.
       fromModel = false;
       const double modelTrial = modelAtStart - predicted;
       const bool trusted = std::isfinite(trialCost) &&
