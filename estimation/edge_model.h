@@ -290,9 +290,16 @@ inline EdgeSpreadGradient exactEdgeSpreadBoxes(double s, double r, const EsfBoxe
   return g;
 }
 
-// exactEdgeSpreadGradient's work; without kGradient the value alone.
+// exactEdgeSpreadGradient's work; without kGradient the value alone. Beyond
+// the support it returns before working out the boxes.
 template <bool kGradient>
 inline EdgeSpreadGradient exactEdgeSpreadCorners(double s, double r, double a, double b, double c) {
+  const double support = r + a + (b + c);
+  if (s >= support || s <= -support) {  // as exactEdgeSpreadBoxes: 1 from +support on (s = 0 when it is 0)
+    EdgeSpreadGradient g;
+    g.value = s >= support ? 1.0 : 0.0;
+    return g;
+  }
   return exactEdgeSpreadBoxes<kGradient>(s, r, EsfBoxes(a, b, c));
 }
 }  // namespace detail
@@ -366,17 +373,25 @@ struct GaussianNodes {
 // The nodes for `sigmaPx` (none for sigma <= 0: the plain exact ESF).
 GaussianNodes gaussianNodes(double sigmaPx, int count = 32);
 
-// exactEdgeSpreadGradient, blurred by `gauss` when it has nodes.
-inline EdgeSpreadGradient blurredEdgeSpreadGradient(double s, double r, double a, double b, double c,
-                                                    const GaussianNodes* gauss) {
-  if (!gauss || gauss->offsetPx.empty()) return exactEdgeSpreadGradient(s, r, a, b, c);
+// exactEdgeSpreadBoxes<true>, blurred by `gauss` when it has nodes (the
+// boxes shared by the nodes).
+inline EdgeSpreadGradient blurredEdgeSpreadBoxes(double s, double r, const EsfBoxes& boxes,
+                                                 const GaussianNodes* gauss) {
+  if (!gauss || gauss->offsetPx.empty()) return exactEdgeSpreadBoxes<true>(s, r, boxes);
   EdgeSpreadGradient out;
   for (size_t k = 0; k < gauss->offsetPx.size(); ++k) {
-    const EdgeSpreadGradient g = exactEdgeSpreadGradient(s - gauss->offsetPx[k], r, a, b, c);
+    const EdgeSpreadGradient g = exactEdgeSpreadBoxes<true>(s - gauss->offsetPx[k], r, boxes);
     const double w = gauss->weight[k];
     out.value += w * g.value, out.dS += w * g.dS, out.dR += w * g.dR, out.dA += w * g.dA;
   }
   return out;
+}
+
+// exactEdgeSpreadGradient, blurred by `gauss` when it has nodes.
+inline EdgeSpreadGradient blurredEdgeSpreadGradient(double s, double r, double a, double b, double c,
+                                                    const GaussianNodes* gauss) {
+  if (!gauss || gauss->offsetPx.empty()) return exactEdgeSpreadGradient(s, r, a, b, c);
+  return blurredEdgeSpreadBoxes(s, r, EsfBoxes(a, b, c), gauss);
 }
 
 // The seed's Eq. 7 normalised: 0 for t < -1, g(t) for |t| <= 1, 1 for t > 1,

@@ -104,8 +104,7 @@ class ExactProfileCost {
       hi = static_cast<size_t>(std::lower_bound(s_.begin() + lo, s_.end(), edge[0] + support) - s_.begin());
     }
     for (size_t i = lo; i < hi; ++i) {
-      const EdgeSpreadGradient g = gauss_ ? blurredEdgeSpreadGradient(s_[i] - edge[0], r, a, b_, c_, gauss_)
-                                          : exactEdgeSpreadBoxes<true>(s_[i] - edge[0], r, boxes);
+      const EdgeSpreadGradient g = blurredEdgeSpreadBoxes(s_[i] - edge[0], r, boxes, gauss_);
       const double res = edge[1] + contrast * g.value - v_[i];
       const double da = contrast * g.dA;
       const double jp[3] = {contrast * g.dR * rSign + da * box.dR, da * box.dMx, da * box.dMy};
