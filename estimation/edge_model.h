@@ -170,7 +170,10 @@ inline void diskCornerSums(const double (&x)[8], const double (&sign)[8], const 
   const double inv = rPositive ? 1.0 / r : 0.0;
   double rk1 = 1.0;  // r^(K-1)
   for (int i = 1; i < K; ++i) rk1 *= r;
-  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  // The lanes' terms first (a loop without a reduction, which GCC then
+  // vectorises: an in-order sum of doubles it will not), then their sums in
+  // lane order, as one loop had added them.
+  double t0[8], t1[8], t2[8], t3[8];
   for (int i = 0; i < 8; ++i) {
     const double xi = x[i];
     const double u0 = xi * inv;
@@ -205,16 +208,21 @@ inline void diskCornerSums(const double (&x)[8], const double (&sign)[8], const 
       }
     }
     const double fk = inside ? rk1 * r * gk : (above ? pk : 0.0);
-    s0 += sign[i] * fk;
+    t0[i] = sign[i] * fk;
     if constexpr (kGradient) {
       const double fkm1 = inside ? rk1 * gkm1 : (above ? pkm1 : 0.0);
       // dF_k/dr = (k F_k - x F_(k-1)) / r (F_k(x; r) = r^k f_k(x / r)); its limit for r -> 0.
       const double small = xi > 0 ? (K == 2 ? r / 4 : (K == 3 ? r * xi / 4 : 0.0)) : 0.0;
       const double dfdr = rLarge ? (K * fk - xi * fkm1) * inv : small;
-      s1 += sign[i] * fkm1;
-      s2 += sign[i] * dfdr;
-      s3 += sign[i] * signA[i] * fkm1;
+      t1[i] = sign[i] * fkm1;
+      t2[i] = sign[i] * dfdr;
+      t3[i] = sign[i] * signA[i] * fkm1;
     }
+  }
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  for (int i = 0; i < 8; ++i) {
+    s0 += t0[i];
+    if constexpr (kGradient) s1 += t1[i], s2 += t2[i], s3 += t3[i];
   }
   sums[0] = s0, sums[1] = s1, sums[2] = s2, sums[3] = s3;
 }
