@@ -70,60 +70,103 @@ struct SideProblem {
   double evaluate(const double* line, const std::vector<std::array<double, 2>>& levels, Normal* normal) const {
     return esf ? evaluateFamily<false>(line, levels, normal) : evaluateFamily<true>(line, levels, normal);
   }
-  // evaluate's work, the sums in scalars (upper triangles); with kPaper the
-  // Jacobian's third column (d) is there, else it is 0 and left out.
+  // evaluate's work (upper triangles); with kPaper the Jacobian's third
+  // column (d) is there, else it is 0 and left out. Passes over each stretch:
+  // the pixels' offsets from `mid`, the ESF at every pixel (a table lookup or
+  // the paper's closed form), then the sums, kLanes pixels at a time into as
+  // many partial sums (each in pixel order, added up at the end): a loop GCC
+  // vectorises, where one running sum of doubles it would not (C took a
+  // sixth less time).
+  static constexpr int kLanes = 8;
+  // The sums' terms: the cost, the line block (upper triangle) and its
+  // gradient, and each stretch's line-levels block, levels block and gradient.
+  enum Term { kCost, kLl00, kLl01, kLl02, kLl11, kLl12, kLl22, kGl0, kGl1, kGl2,
+              kLe00, kLe01, kLe10, kLe11, kLe20, kLe21, kEe00, kEe01, kEe11, kGe0, kGe1, kTerms };
   template <bool kPaper>
   double evaluateFamily(const double* line, const std::vector<std::array<double, 2>>& levels, Normal* normal) const {
     const double nx = std::cos(line[0]), ny = std::sin(line[0]);
-    double cost = 0;
     if (normal) {
       *normal = Normal{};
       normal->le.resize(chunks.size());
       normal->ee.resize(chunks.size());
       normal->ge.resize(chunks.size());
     }
-    double ll00 = 0, ll01 = 0, ll02 = 0, ll11 = 0, ll12 = 0, ll22 = 0, gl0 = 0, gl1 = 0, gl2 = 0;
+    // The line's terms over every stretch (kCost..kGl2); the stretch's own from kLe00 on.
+    alignas(64) double acc[kTerms][kLanes] = {};
     for (size_t k = 0; k < chunks.size(); ++k) {
       const EdgeProfile& ch = *chunks[k];
       const double lo = levels[k][0], contrast = levels[k][1] - levels[k][0];
       const bool lens = !ch.scale.empty();
-      double le00 = 0, le01 = 0, le10 = 0, le11 = 0, le20 = 0, le21 = 0, ee00 = 0, ee01 = 0, ee11 = 0, ge0 = 0, ge1 = 0;
-      for (size_t i = 0; i < ch.value.size(); ++i) {
-        const double dx = ch.position[i].x - mid.x, dy = ch.position[i].y - mid.y;
-        // Through a lens the line is in undistorted coordinates and the
-        // distance is scaled into sensor pixels (lens.h).
-        const double w = lens ? ch.scale[i] : 1.0;
-        const double sPx = w * (nx * dx + ny * dy - line[1]);
-        double e, dS, dD;
-        spread(sPx, line[2], e, dS, dD);
+      const size_t n = ch.value.size();
+      scratch_.resize(5 * n);
+      double* const dxs = scratch_.data();
+      double* const dys = dxs + n;
+      double* const es = dys + n;
+      double* const dSws = es + n;  // contrast dE/ds w
+      double* const dDs = dSws + n;  // contrast dE/dd (paper)
+      for (int t = kLe00; t < kTerms; ++t)
+        for (int j = 0; j < kLanes; ++j) acc[t][j] = 0.0;
+      for (size_t i = 0; i < n; ++i) dxs[i] = ch.position[i].x - mid.x, dys[i] = ch.position[i].y - mid.y;
+      // Through a lens the line is in undistorted coordinates and the
+      // distance is scaled into sensor pixels (lens.h).
+      const double* const ws = lens ? ch.scale.data() : nullptr;
+      auto spreadAt = [&](size_t i, double w) {
+        const double sPx = w * (nx * dxs[i] + ny * dys[i] - line[1]);
+        double e, dS, dD = 0;
+        if constexpr (kPaper) spread(sPx, line[2], e, dS, dD);
+        else esf->eval(sPx, e, dS);
+        es[i] = e, dSws[i] = contrast * dS * w, dDs[i] = contrast * dD;
+      };
+      if (ws)
+        for (size_t i = 0; i < n; ++i) spreadAt(i, ws[i]);
+      else
+        for (size_t i = 0; i < n; ++i) spreadAt(i, 1.0);
+      auto add = [&](size_t i, int j) {
+        const double e = es[i];
         const double r = lo + contrast * e - ch.value[i];
-        cost += 0.5 * r * r;
-        if (!normal) continue;
-        const double dSw = contrast * dS * w;
-        const double j0 = dSw * (-ny * dx + nx * dy), j1 = -dSw, j2 = kPaper ? contrast * dD : 0.0;
+        acc[kCost][j] += 0.5 * r * r;
+        const double dSw = dSws[i];
+        const double j0 = dSw * (-ny * dxs[i] + nx * dys[i]), j1 = -dSw;
         const double e0 = 1.0 - e, e1 = e;
-        ll00 += j0 * j0, ll01 += j0 * j1, ll11 += j1 * j1;
-        gl0 += j0 * r, gl1 += j1 * r;
-        le00 += j0 * e0, le01 += j0 * e1, le10 += j1 * e0, le11 += j1 * e1;
+        acc[kLl00][j] += j0 * j0, acc[kLl01][j] += j0 * j1, acc[kLl11][j] += j1 * j1;
+        acc[kGl0][j] += j0 * r, acc[kGl1][j] += j1 * r;
+        acc[kLe00][j] += j0 * e0, acc[kLe01][j] += j0 * e1, acc[kLe10][j] += j1 * e0, acc[kLe11][j] += j1 * e1;
+        acc[kEe00][j] += e0 * e0, acc[kEe01][j] += e0 * e1, acc[kEe11][j] += e1 * e1;
+        acc[kGe0][j] += e0 * r, acc[kGe1][j] += e1 * r;
         if constexpr (kPaper) {
-          ll02 += j0 * j2, ll12 += j1 * j2, ll22 += j2 * j2;
-          gl2 += j2 * r;
-          le20 += j2 * e0, le21 += j2 * e1;
+          const double j2 = dDs[i];
+          acc[kLl02][j] += j0 * j2, acc[kLl12][j] += j1 * j2, acc[kLl22][j] += j2 * j2;
+          acc[kGl2][j] += j2 * r;
+          acc[kLe20][j] += j2 * e0, acc[kLe21][j] += j2 * e1;
         }
-        ee00 += e0 * e0, ee01 += e0 * e1, ee11 += e1 * e1;
-        ge0 += e0 * r, ge1 += e1 * r;
-      }
+      };
+      size_t i0 = 0;
+      for (; i0 + kLanes <= n; i0 += kLanes)
+        for (int j = 0; j < kLanes; ++j) add(i0 + j, j);
+      for (int j = 0; i0 + j < n; ++j) add(i0 + j, j);
       if (!normal) continue;
-      normal->le[k] << le00, le01, le10, le11, le20, le21;
-      normal->ee[k] << ee00, ee01, ee01, ee11;
-      normal->ge[k] << ge0, ge1;
+      double sum[kTerms];
+      for (int t = kLe00; t < kTerms; ++t) {
+        sum[t] = 0;
+        for (int j = 0; j < kLanes; ++j) sum[t] += acc[t][j];
+      }
+      normal->le[k] << sum[kLe00], sum[kLe01], sum[kLe10], sum[kLe11], sum[kLe20], sum[kLe21];
+      normal->ee[k] << sum[kEe00], sum[kEe01], sum[kEe01], sum[kEe11];
+      normal->ge[k] << sum[kGe0], sum[kGe1];
+    }
+    double sum[kGl2 + 1];
+    for (int t = kCost; t <= kGl2; ++t) {
+      sum[t] = 0;
+      for (int j = 0; j < kLanes; ++j) sum[t] += acc[t][j];
     }
     if (normal) {
-      normal->ll << ll00, ll01, ll02, ll01, ll11, ll12, ll02, ll12, ll22;
-      normal->gl << gl0, gl1, gl2;
+      normal->ll << sum[kLl00], sum[kLl01], sum[kLl02], sum[kLl01], sum[kLl11], sum[kLl12], sum[kLl02], sum[kLl12],
+          sum[kLl22];
+      normal->gl << sum[kGl0], sum[kGl1], sum[kGl2];
     }
-    return cost;
+    return sum[kCost];
   }
+  mutable std::vector<double> scratch_;  // evaluateFamily's per-pixel values
 
   // The line block of the Schur complement of the (damped) normal equations,
   // and the reduced gradient.

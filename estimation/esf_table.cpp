@@ -42,6 +42,7 @@ EsfTable::EsfTable(double r, double a, double b, double c, double stepPx, double
     step_ = 1.0;
   }
   invStep_ = 1.0 / step_;
+  lastNode_ = static_cast<double>(n - 1), lastInterval_ = n - 2;
   value_.resize(n);
   slope_.resize(n);
   // The PSF is point-symmetric (disk, segment, pixel box and Gaussian all

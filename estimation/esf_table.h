@@ -9,6 +9,7 @@
 // same (tests/unit/test_estimation_edge_model.cpp).
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <vector>
 
@@ -30,33 +31,29 @@ class EsfTable {
     return support / 128.0 > 1.0 / 64.0 ? support / 128.0 : 1.0 / 64.0;
   }
 
-  // E (0 dark .. 1 bright) and dE/ds at signed distance s (px).
+  // E (0 dark .. 1 bright) and dE/ds at signed distance s (px). Without
+  // branches (the node index clamped, the ends selected), so that a loop over
+  // pixels vectorises; a NaN s reads node 0 and gives NaN.
   void eval(double s, double& value, double& slope) const {
-    if (s <= lo_) {
-      value = 0.0;
-      slope = 0.0;
-      return;
-    }
-    if (s >= hi_) {
-      value = 1.0;
-      slope = 0.0;
-      return;
-    }
-    const double x = (s - lo_) * invStep_;
-    std::size_t i = static_cast<std::size_t>(x);
-    if (i + 1 >= value_.size()) i = value_.size() - 2;
+    const double x = std::fmin(std::fmax((s - lo_) * invStep_, 0.0), lastNode_);
+    const std::size_t k = static_cast<std::size_t>(x), i = k < lastInterval_ ? k : lastInterval_;
     const double t = x - static_cast<double>(i);
     const double t2 = t * t, t3 = t2 * t;
     const double v0 = value_[i], v1 = value_[i + 1];
     const double m0 = slope_[i] * step_, m1 = slope_[i + 1] * step_;
-    value = (2 * t3 - 3 * t2 + 1) * v0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * v1 + (t3 - t2) * m1;
-    slope = ((6 * t2 - 6 * t) * v0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * v1 + (3 * t2 - 2 * t) * m1) *
-            invStep_;
+    const double v = (2 * t3 - 3 * t2 + 1) * v0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * v1 + (t3 - t2) * m1;
+    const double d = ((6 * t2 - 6 * t) * v0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * v1 + (3 * t2 - 2 * t) * m1) *
+                     invStep_;
+    const bool below = s <= lo_, above = s >= hi_;
+    value = below ? 0.0 : (above ? 1.0 : v);
+    slope = below || above ? 0.0 : d;
   }
   double supportPx() const { return hi_; }
 
  private:
   double lo_ = 0, hi_ = 0, step_ = 0, invStep_ = 0;
+  double lastNode_ = 1;           // (the number of nodes less 1), x's largest value
+  std::size_t lastInterval_ = 0;  // the last interval's first node: x = lastNode_ reads it at t = 1
   std::vector<double> value_, slope_;
 };
 
