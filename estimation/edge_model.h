@@ -415,7 +415,7 @@ T paperEdgeSpread(const T& s, const T& d) {
 // paperEdgeSpread in double without branches, for loops over many samples (a
 // grid search's): the same to a few ulp (the arcsine of asinBranchFree).
 inline double paperEdgeSpreadValue(double s, double d) {
-  const double t = std::fmin(1.0, std::fmax(-1.0, s / d));
+  const double q = s / d, t = q < -1.0 ? -1.0 : (q > 1.0 ? 1.0 : q);  // (fmin/fmax would not vectorise)
   return 0.5 + (t * std::sqrt(1.0 - t * t) + detail::asinBranchFree(t)) * (1.0 / std::numbers::pi);
 }
 

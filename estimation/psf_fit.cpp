@@ -190,25 +190,55 @@ double paperEdgeNormalEquations(const EdgeProfile& p, const double e[4], Eigen::
     lo = static_cast<size_t>(std::lower_bound(p.s.begin(), p.s.end(), e[1] - e[0]) - p.s.begin());
     hi = static_cast<size_t>(std::lower_bound(p.s.begin() + lo, p.s.end(), e[1] + e[0]) - p.s.begin());
   }
-  for (size_t i = lo; i < hi; ++i) {
-    const double t = (p.s[i] - e[1]) * invD;
-    double g, dg = 0;
-    if (t <= -1.0) g = 0.0;
-    else if (t >= 1.0) g = 1.0;
-    else {
-      const double w = std::sqrt(1.0 - t * t);
-      g = 0.5 + (t * w + detail::asinBranchFree(t)) / kPi;  // within 2 ulp of std::asin, without libm's call
-      dg = 2.0 * w / kPi;
+  // In blocks of kBlock pixels: Eq. 7 and g' at each (without branches: a
+  // loop that vectorises), then the sums kLanes pixels at a time into as
+  // many partial sums (each in pixel order), which vectorises too where one
+  // running sum of doubles does not.
+  constexpr int kLanes = 8;
+  constexpr size_t kBlock = 64;
+  // sse, then J'J's upper triangle (00 01 02 03 11 12 13 22 23 33), then J'r
+  enum { kSse, kJ00, kJ01, kJ02, kJ03, kJ11, kJ12, kJ13, kJ22, kJ23, kJ33, kR0, kR1, kR2, kR3, kTerms };
+  alignas(64) double acc[kTerms][kLanes] = {};
+  alignas(64) double gs[kBlock], dgs[kBlock], ts[kBlock];
+  const double offset = e[1], dark = e[2];
+  for (size_t base = lo; base < hi; base += kBlock) {
+    const size_t count = std::min(kBlock, hi - base);
+    const double* const sv = p.s.data() + base;
+    const double* const v = p.value.data() + base;
+    for (size_t k = 0; k < count; ++k) {
+      const double t = (sv[k] - offset) * invD;
+      const double tc = t < -1.0 ? -1.0 : (t > 1.0 ? 1.0 : t);
+      const double w = std::sqrt(1.0 - tc * tc);
+      const double g = 0.5 + (tc * w + detail::asinBranchFree(tc)) / kPi;  // within 2 ulp of std::asin
+      gs[k] = t <= -1.0 ? 0.0 : (t >= 1.0 ? 1.0 : g);
+      dgs[k] = t <= -1.0 || t >= 1.0 ? 0.0 : 2.0 * w / kPi;
+      ts[k] = t;
     }
-    const double r = e[2] + contrast * g - p.value[i];
-    sse += r * r;
-    if (jtj) {
-      const double j[4] = {-contrast * dg * t * invD, -contrast * dg * invD, 1.0 - g, g};
-      for (int a = 0; a < 4; ++a) {
-        for (int b = a; b < 4; ++b) (*jtj)(a, b) += j[a] * j[b];  // the upper triangle
-        (*jtr)(a) += j[a] * r;
-      }
-    }
+    auto add = [&](size_t k, int l) {
+      const double g = gs[k], dg = dgs[k];
+      const double r = dark + contrast * g - v[k];
+      acc[kSse][l] += r * r;
+      const double j0 = -contrast * dg * ts[k] * invD, j1 = -contrast * dg * invD, j2 = 1.0 - g, j3 = g;
+      acc[kJ00][l] += j0 * j0, acc[kJ01][l] += j0 * j1, acc[kJ02][l] += j0 * j2, acc[kJ03][l] += j0 * j3;
+      acc[kJ11][l] += j1 * j1, acc[kJ12][l] += j1 * j2, acc[kJ13][l] += j1 * j3;
+      acc[kJ22][l] += j2 * j2, acc[kJ23][l] += j2 * j3, acc[kJ33][l] += j3 * j3;
+      acc[kR0][l] += j0 * r, acc[kR1][l] += j1 * r, acc[kR2][l] += j2 * r, acc[kR3][l] += j3 * r;
+    };
+    size_t k0 = 0;
+    for (; k0 + kLanes <= count; k0 += kLanes)
+      for (int l = 0; l < kLanes; ++l) add(k0 + l, l);
+    for (int l = 0; k0 + l < count; ++l) add(k0 + l, l);
+  }
+  double sum[kTerms];
+  for (int t = 0; t < kTerms; ++t) {
+    sum[t] = 0;
+    for (int l = 0; l < kLanes; ++l) sum[t] += acc[t][l];
+  }
+  sse += sum[kSse];
+  if (jtj) {
+    *jtj << sum[kJ00], sum[kJ01], sum[kJ02], sum[kJ03], 0, sum[kJ11], sum[kJ12], sum[kJ13], 0, 0, sum[kJ22],
+        sum[kJ23], 0, 0, 0, sum[kJ33];
+    *jtr << sum[kR0], sum[kR1], sum[kR2], sum[kR3];
   }
   if (flat) {
     // Below: r = i_min - v, J = (0, 0, 1, 0); above: r = i_max - v, J = (0, 0, 0, 1).
