@@ -121,7 +121,7 @@ struct SideProblem {
         for (size_t i = 0; i < n; ++i) spreadAt(i, ws[i]);
       else
         for (size_t i = 0; i < n; ++i) spreadAt(i, 1.0);
-      auto add = [&](size_t i, int j) {
+      auto add = [&](size_t i, int j) __attribute__((always_inline)) {
         const double e = es[i];
         const double r = lo + contrast * e - ch.value[i];
         acc[kCost][j] += 0.5 * r * r;

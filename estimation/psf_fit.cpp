@@ -122,19 +122,62 @@ class ExactProfileCost {
       lo = static_cast<size_t>(std::lower_bound(s_.begin(), s_.end(), edge[0] - support) - s_.begin());
       hi = static_cast<size_t>(std::lower_bound(s_.begin() + lo, s_.end(), edge[0] + support) - s_.begin());
     }
-    for (size_t i = lo; i < hi; ++i) {
-      const EdgeSpreadGradient g = blurredEdgeSpreadBoxes(s_[i] - edge[0], r, boxes, gauss_);
-      const double res = edge[1] + contrast * g.value - v_[i];
-      const double da = contrast * g.dA;
-      const double jp[3] = {contrast * g.dR * rSign + da * box.dR, da * box.dMx, da * box.dMy};
-      const double je[3] = {-contrast * g.dS, 1.0 - g.value, g.value};
-      for (int k = 0; k < 3; ++k) {
-        for (int q = k; q < 3; ++q) pp[k][q] += jp[k] * jp[q], ee[k][q] += je[k] * je[q];
-        for (int q = 0; q < 3; ++q) pe[k][q] += jp[k] * je[q];
-        gp[k] += jp[k] * res, ge[k] += je[k] * res;
+    // In blocks of kBlock samples: the ESF and its gradient at each, then
+    // the sums kLanes samples at a time into as many partial sums (each in
+    // sample order, added up at the end), a loop that vectorises where one
+    // running sum of doubles does not.
+    constexpr size_t kBlock = 64;
+    constexpr int kLanes = 8;
+    // ss, pp's upper triangle, pe, ee's upper triangle, gp, ge
+    enum { kSs, kPp00, kPp01, kPp02, kPp11, kPp12, kPp22, kPe00, kPe01, kPe02, kPe10, kPe11, kPe12, kPe20, kPe21,
+           kPe22, kEe00, kEe01, kEe02, kEe11, kEe12, kEe22, kGp0, kGp1, kGp2, kGe0, kGe1, kGe2, kTerms };
+    alignas(64) double acc[kTerms][kLanes] = {};
+    alignas(64) double gv[kBlock], gS[kBlock], gR[kBlock], gA[kBlock];
+    const double offset = edge[0], dark = edge[1];
+    const double rTerm = contrast * rSign, aR = box.dR, aX = box.dMx, aY = box.dMy;
+    for (size_t base = lo; base < hi; base += kBlock) {
+      const size_t count = std::min(kBlock, hi - base);
+      const double* const sv = s_.data() + base;
+      const double* const v = v_.data() + base;
+      for (size_t k = 0; k < count; ++k) {
+        const EdgeSpreadGradient g = blurredEdgeSpreadBoxes(sv[k] - offset, r, boxes, gauss_);
+        gv[k] = g.value, gS[k] = g.dS, gR[k] = g.dR, gA[k] = g.dA;
       }
-      ss += res * res;
+      auto add = [&](size_t k, int l) __attribute__((always_inline)) {
+        const double value = gv[k];
+        const double res = dark + contrast * value - v[k];
+        const double da = contrast * gA[k];
+        const double jp0 = rTerm * gR[k] + da * aR, jp1 = da * aX, jp2 = da * aY;
+        const double je0 = -contrast * gS[k], je1 = 1.0 - value, je2 = value;
+        acc[kSs][l] += res * res;
+        acc[kPp00][l] += jp0 * jp0, acc[kPp01][l] += jp0 * jp1, acc[kPp02][l] += jp0 * jp2;
+        acc[kPp11][l] += jp1 * jp1, acc[kPp12][l] += jp1 * jp2, acc[kPp22][l] += jp2 * jp2;
+        acc[kPe00][l] += jp0 * je0, acc[kPe01][l] += jp0 * je1, acc[kPe02][l] += jp0 * je2;
+        acc[kPe10][l] += jp1 * je0, acc[kPe11][l] += jp1 * je1, acc[kPe12][l] += jp1 * je2;
+        acc[kPe20][l] += jp2 * je0, acc[kPe21][l] += jp2 * je1, acc[kPe22][l] += jp2 * je2;
+        acc[kEe00][l] += je0 * je0, acc[kEe01][l] += je0 * je1, acc[kEe02][l] += je0 * je2;
+        acc[kEe11][l] += je1 * je1, acc[kEe12][l] += je1 * je2, acc[kEe22][l] += je2 * je2;
+        acc[kGp0][l] += jp0 * res, acc[kGp1][l] += jp1 * res, acc[kGp2][l] += jp2 * res;
+        acc[kGe0][l] += je0 * res, acc[kGe1][l] += je1 * res, acc[kGe2][l] += je2 * res;
+      };
+      size_t k0 = 0;
+      for (; k0 + kLanes <= count; k0 += kLanes)
+        for (int l = 0; l < kLanes; ++l) add(k0 + l, l);
+      for (int l = 0; k0 + l < count; ++l) add(k0 + l, l);
     }
+    double sum[kTerms];
+    for (int t = 0; t < kTerms; ++t) {
+      sum[t] = 0;
+      for (int l = 0; l < kLanes; ++l) sum[t] += acc[t][l];
+    }
+    ss = sum[kSs];
+    pp[0][0] = sum[kPp00], pp[0][1] = sum[kPp01], pp[0][2] = sum[kPp02];
+    pp[1][1] = sum[kPp11], pp[1][2] = sum[kPp12], pp[2][2] = sum[kPp22];
+    for (int k = 0; k < 3; ++k)
+      for (int q = 0; q < 3; ++q) pe[k][q] = sum[kPe00 + 3 * k + q];
+    ee[0][0] = sum[kEe00], ee[0][1] = sum[kEe01], ee[0][2] = sum[kEe02];
+    ee[1][1] = sum[kEe11], ee[1][2] = sum[kEe12], ee[2][2] = sum[kEe22];
+    for (int k = 0; k < 3; ++k) gp[k] = sum[kGp0 + k], ge[k] = sum[kGe0 + k];
     // A dark sample's residual is edge[1] - v (Jacobian (0, 1, 0) in the
     // edge, 0 in the PSF), a bright one's edge[2] - v.
     const double nd = static_cast<double>(lo), nb = static_cast<double>(n - hi);
@@ -214,7 +257,7 @@ double paperEdgeNormalEquations(const EdgeProfile& p, const double e[4], Eigen::
       dgs[k] = t <= -1.0 || t >= 1.0 ? 0.0 : 2.0 * w / kPi;
       ts[k] = t;
     }
-    auto add = [&](size_t k, int l) {
+    auto add = [&](size_t k, int l) __attribute__((always_inline)) {
       const double g = gs[k], dg = dgs[k];
       const double r = dark + contrast * g - v[k];
       acc[kSse][l] += r * r;
