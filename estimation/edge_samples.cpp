@@ -45,6 +45,13 @@ bool Obstacles::isClear(const cv::Point2d& p, double clearance) const {
 
 Obstacles Obstacles::near(double x0, double y0, double x1, double y1, double clearance) const {
   Obstacles out;
+  nearInto(x0, y0, x1, y1, clearance, out);
+  return out;
+}
+
+void Obstacles::nearInto(double x0, double y0, double x1, double y1, double clearance, Obstacles& out) const {
+  out.circles.clear();
+  out.segments.clear();
   for (const auto& c : circles) {
     // The box's nearest and farthest points from the centre.
     const double nx = std::clamp(c.centre.x, x0, x1) - c.centre.x, ny = std::clamp(c.centre.y, y0, y1) - c.centre.y;
@@ -61,7 +68,6 @@ Obstacles Obstacles::near(double x0, double y0, double x1, double y1, double cle
     const double sy0 = std::min(s.a.y, s.b.y) - clearance, sy1 = std::max(s.a.y, s.b.y) + clearance;
     if (sx1 >= x0 && sx0 <= x1 && sy1 >= y0 && sy0 <= y1) out.segments.push_back(s);
   }
-  return out;
 }
 
 namespace {
@@ -157,6 +163,7 @@ EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstac
   const int iy1 = std::min(image.rows - 1, static_cast<int>(std::floor(y1)));
   const bool is16 = image.depth() == CV_16U;
   const Obstacles local = obstacles.near(x0, y0, x1, y1, spec.clearancePx);
+  Obstacles row;  // local's near one row's span
   const size_t reserve = static_cast<size_t>(std::max(0.0, (spec.sMaxPx - spec.sMinPx) * (2 * hw + 1)));
   out.s.reserve(reserve);
   out.value.reserve(reserve);
@@ -181,6 +188,11 @@ EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstac
     narrow(lo, hi, dy * n.y - spec.originPx.x * n.x, n.x, pMin, pMax);
     if (!(lo <= hi)) continue;
     const int xa = std::max(ix0, static_cast<int>(std::ceil(lo))), xb = std::min(ix1, static_cast<int>(std::floor(hi)));
+    // A side's band crosses many obstacles' boxes, each of its rows few:
+    // those of the row's span (the same answers there, near's promise).
+    const bool perRow = local.circles.size() + local.segments.size() > 2;
+    if (perRow) local.nearInto(xa, y, xb, y, spec.clearancePx, row);
+    const Obstacles& here = perRow ? row : local;
     for (int x = xa; x <= xb; ++x) {
       const cv::Point2d d(x - spec.originPx.x, y - spec.originPx.y);
       const double q = d.dot(t);
@@ -188,7 +200,7 @@ EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstac
       const double s = d.dot(n) - 0.5 * spec.curvature * q * q;
       if (s < spec.sMinPx || s > spec.sMaxPx) continue;
       const cv::Point2d p(x, y);
-      if (!local.isClear(p, spec.clearancePx)) continue;
+      if (!here.isClear(p, spec.clearancePx)) continue;
       out.s.push_back(s);
       out.value.push_back(is16 ? image.at<uint16_t>(y, x) : image.at<uint8_t>(y, x));
       if (spec.positions) out.position.push_back(p);

@@ -31,6 +31,9 @@ struct Obstacles {
   // Only the obstacles that come within `clearance` of some point of the box
   // [x0, x1] x [y0, y1]: for points in the box, isClear answers the same.
   Obstacles near(double x0, double y0, double x1, double y1, double clearance) const;
+  // near's answer written to `out` (its vectors' storage reused: no
+  // allocation once they have grown).
+  void nearInto(double x0, double y0, double x1, double y1, double clearance, Obstacles& out) const;
 };
 
 // One profile: an edge point, the unit normal towards the bright side, and the

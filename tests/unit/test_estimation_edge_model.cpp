@@ -407,7 +407,8 @@ TEST(EdgeModel, AnOutlyingPaperFitIsRefittedFromTheGrid) {
 // collectBand visits only the pixels of each row that can be in the band:
 // the pixels it returns are those of every pixel of the image tested by the
 // band's definition (|q| <= hw, s = d . n - k q^2 / 2 within [sMin, sMax],
-// clear of the obstacles), in the same order.
+// clear of the obstacles), in the same order. With five obstacles, most bands
+// test the obstacles row by row (Obstacles::nearInto).
 TEST(EdgeModel, BandPixelsAreThoseOfTheBandsDefinition) {
   cv::Mat image(120, 160, CV_8UC1);
   for (int y = 0; y < image.rows; ++y)
@@ -415,6 +416,10 @@ TEST(EdgeModel, BandPixelsAreThoseOfTheBandsDefinition) {
   Obstacles obstacles;
   obstacles.circles.push_back({cv::Point2d(70, 55), 6.0, 0.5});
   obstacles.segments.push_back({cv::Point2d(20, 100), cv::Point2d(150, 90)});
+  // More than two near a band: each row tests only those near its own span.
+  obstacles.circles.push_back({cv::Point2d(40, 30), 4.0, 0.0});
+  obstacles.circles.push_back({cv::Point2d(118, 62), 8.0, 0.3});
+  obstacles.segments.push_back({cv::Point2d(100, 10), cv::Point2d(108, 112)});
   std::mt19937 rng(20261223);
   std::uniform_real_distribution<double> angle(0.0, 2 * M_PI), pos(30.0, 130.0), len(2.0, 40.0), u(0.0, 1.0);
   int nonEmpty = 0;
