@@ -837,14 +837,24 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
   // and w = v for r. Its zero, the interval's end, by Brent's method from a
   // bracket (h(in) < 0 < h(out)): inverse quadratic interpolation through the
   // last three points, the secant, bisection where they would not shrink the
-  // bracket fast enough; to |h| < 0.01 (a rise within 0.04 of 3.84) or a
-  // bracket of 0.001 px. Regula falsi with the Illinois rule in v took a probe
+  // bracket fast enough; to |h| < 0.01 (a rise within 0.04 of 3.84), a
+  // bracket of 0.001 px, or a probe whose secant puts the zero within 0.0005
+  // px of it (isEnd; the outward probes stop there too). Regula falsi with the Illinois rule in v took a probe
   // more on most ends, and up to six more where l is near 0.
   auto valueOf = [](int which, double w) { return which == 1 ? std::sqrt(std::max(0.0, w)) : w; };
   auto searchOf = [](int which, double v) { return which == 1 ? v * v : v; };
   auto h = [&](int which, double w) { return std::sqrt(rise(which, valueOf(which, w))) - kZ95; };
+  constexpr double kTolPx = 1e-3, kTolH = 0.01;
+  // A probe at w is the end when |h| < kTolH, or when the zero, along the
+  // secant through it (slope dh/dw), is within kTolPx / 2 of it: where the
+  // sd is small, |h| = 0.03 is a ten-thousandth of a pixel.
+  auto isEnd = [&](int which, double w, double hw, double slope) {
+    if (std::abs(hw) < kTolH) return true;
+    if (!(slope > 0)) return false;
+    const double errW = std::abs(hw) / slope;
+    return (which == 1 ? errW / (2.0 * std::max(0.01, valueOf(which, w))) : errW) < 0.5 * kTolPx;
+  };
   auto zero = [&](int which, double in, double hIn, double outW, double hOut) {
-    constexpr double kTolPx = 1e-3, kTolH = 0.01;
     double a = in, fa = hIn, b = outW, fb = hOut, c = a, fc = fa, d = b - a, e = d;
     for (int k = 0; k < 12; ++k) {
       if (std::abs(fc) < std::abs(fb)) {  // b the best so far, c across the zero from it
@@ -854,7 +864,7 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
       // 0.5e-3 px in v; in w = v^2, 2 v times that
       const double tol = 0.5 * kTolPx * (which == 1 ? 2.0 * std::max(0.01, valueOf(which, b)) : 1.0);
       const double half = 0.5 * (c - b);
-      if (std::abs(half) <= tol || std::abs(fb) < kTolH) return valueOf(which, b);
+      if (std::abs(half) <= tol || isEnd(which, b, fb, std::abs((fc - fb) / (c - b)))) return valueOf(which, b);
       if (std::abs(e) >= tol && std::abs(fa) > std::abs(fb)) {
         double p, q;
         const double sr = fb / fa;
@@ -901,7 +911,10 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
     auto outwards = [&](double dir) {
       double in = xw, hIn = -kZ95;
       double outW = searchOf(which, std::max(0.0, x + dir * step)), hOut = h(which, outW);
-      for (int k = 0; k < 8 && hOut <= 0 && !(dir < 0 && outW <= 0.0); ++k) {
+      // (a probe within the zero finder's tolerance of the zero is the end)
+      for (int k = 0; k < 8 && hOut <= 0 && !isEnd(which, outW, hOut, (hOut - hIn) / std::abs(outW - in)) &&
+                      !(dir < 0 && outW <= 0.0);
+           ++k) {
         in = outW, hIn = hOut;
         const double dist = std::abs(outW - xw);
         const double reach = dist * (kZ95 / (hOut + kZ95)) * 1.05;  // hOut > -1.96: rise > 0
@@ -909,7 +922,8 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
         if (dir < 0) outW = std::max(0.0, outW);
         hOut = h(which, outW);
       }
-      return hOut <= 0 ? valueOf(which, outW) : zero(which, in, hIn, outW, hOut);
+      if (hOut <= 0 || isEnd(which, outW, hOut, (hOut - hIn) / std::abs(outW - in))) return valueOf(which, outW);
+      return zero(which, in, hIn, outW, hOut);
     };
     if (sd > 0 && x > 10.0 * sd) {
       iv[0] = outwards(-1.0);
