@@ -11,6 +11,22 @@
 #include "marker/marker_spec.h"
 
 namespace blurmatch::estimation {
+
+void convexHullOfContour(const std::vector<cv::Point>& contour, std::vector<cv::Point>& hull) {
+  const size_t n = contour.size();
+  if (n < 3) {
+    cv::convexHull(contour, hull);
+    return;
+  }
+  std::vector<cv::Point> corners;
+  corners.reserve(n);
+  for (size_t i = 0; i < n; ++i) {
+    const cv::Point before = contour[(i + n - 1) % n], at = contour[i], after = contour[(i + 1) % n];
+    if (at - before != after - at) corners.push_back(at);
+  }
+  cv::convexHull(corners.size() >= 3 ? corners : contour, hull);
+}
+
 namespace {
 
 constexpr int kThresholdOffset = 5;  // grey levels below the local mean that make a pixel dark
@@ -200,7 +216,7 @@ bool darkInside(const cv::Mat& image, const cv::Mat& binary, const std::vector<c
   cv::Mat inside = cv::Mat::zeros(box.size(), CV_8UC1), hullMask = cv::Mat::zeros(box.size(), CV_8UC1);
   std::vector<std::vector<cv::Point>> shifted(1), hull(1);
   for (const auto& p : contour) shifted[0].push_back(p - box.tl());
-  cv::convexHull(shifted[0], hull[0]);
+  convexHullOfContour(shifted[0], hull[0]);
   cv::drawContours(inside, shifted, 0, cv::Scalar(255), cv::FILLED);
   // Only what the threshold found dark: the holes (the circle, the dots) are not ink.
   cv::bitwise_and(inside, binary(box), inside);
@@ -227,7 +243,7 @@ bool darkInside(const cv::Mat& image, const cv::Mat& binary, const std::vector<c
 // marker's band of ink) do not count against it.
 bool straightOutline(const std::vector<cv::Point>& contour, const cv::Size& size) {
   std::vector<cv::Point> hull, poly;
-  cv::convexHull(contour, hull);
+  convexHullOfContour(contour, hull);
   cv::approxPolyDP(hull, poly, 0.02 * cv::arcLength(hull, true), true);
   if (poly.size() < 3 || poly.size() > 8) return false;
   auto onBorder = [&](const cv::Point2d& p) {
@@ -415,7 +431,7 @@ Detection detectMarker(const cv::Mat& image, const DetectOptions& options) {
       const double area = std::abs(cv::contourArea(contour));
       if (area < 150.0 / (scale * scale)) continue;
       std::vector<cv::Point> hull;
-      cv::convexHull(contour, hull);
+      convexHullOfContour(contour, hull);
       const double perimeter = cv::arcLength(hull, true);
       Detection d;
       bool touchesBorder = false;

@@ -57,7 +57,12 @@ cv::Matx33d markerHomography(const std::array<cv::Point2d, 4>& cornersPx);
 //   cv::adaptiveThreshold(src, dst, 255, ADAPTIVE_THRESH_MEAN_C, THRESH_BINARY_INV,
 //   block, offset), whose comparison goes through a table one pixel at a time
 //   (two fifths of its time here).
+// - the convex hull of a closed chain of pixels (findContours' CHAIN_APPROX_NONE
+//   outline): cv::convexHull(contour, hull), point for point, from the chain's
+//   corners alone (a point between two equal steps lies on a straight run and
+//   is never a hull vertex), a fraction of the points to sort.
 cv::Mat halfResolution(const cv::Mat& src);
 cv::Mat darkerThanSurround(const cv::Mat& src, int block, int offset);
+void convexHullOfContour(const std::vector<cv::Point>& contour, std::vector<cv::Point>& hull);
 
 }  // namespace blurmatch::estimation

@@ -1,5 +1,6 @@
 // Stage A's own image operations against the OpenCV calls they stand for,
-// pixel for pixel, on random images with clipped regions and odd sizes.
+// pixel for pixel, on random images with clipped regions and odd sizes, and
+// the convex hull against OpenCV's on random outlines.
 #include "estimation/detect.h"
 
 #include <random>
@@ -47,6 +48,42 @@ TEST(Detect, DarkerThanSurroundIsOpenCvsAdaptiveThreshold) {
       }
     }
   }
+}
+
+// Every outline findContours traces in random blobs (disks, squares turned
+// by any angle, single pixels, one-pixel lines that the chain runs along and
+// back): the hull from the chain's corners is cv::convexHull's, point for
+// point and in its order.
+TEST(Detect, ConvexHullOfContourIsOpenCvsConvexHull) {
+  std::mt19937 rng(20261221u);
+  std::uniform_int_distribution<int> u(0, 79);
+  std::uniform_real_distribution<float> angle(0.0f, 90.0f);
+  int contours = 0, reduced = 0;
+  for (int trial = 0; trial < 500; ++trial) {
+    cv::Mat bin = cv::Mat::zeros(80, 80, CV_8UC1);
+    for (int k = 0; k < 4; ++k) cv::circle(bin, {u(rng), u(rng)}, 1 + u(rng) % 15, 255, cv::FILLED);
+    cv::Point2f box[4];
+    cv::RotatedRect({float(u(rng)), float(u(rng))}, {10.0f + u(rng) / 2, 8.0f + u(rng) / 3}, angle(rng)).points(box);
+    std::vector<cv::Point> quad;
+    for (const auto& p : box) quad.emplace_back(cvRound(p.x), cvRound(p.y));
+    cv::fillConvexPoly(bin, quad, 255);
+    cv::line(bin, {u(rng), u(rng)}, {u(rng), u(rng)}, 255, 1);
+    for (int k = 0; k < 30; ++k) bin.at<uint8_t>(u(rng), u(rng)) ^= 255;
+    std::vector<std::vector<cv::Point>> found;
+    cv::findContours(bin, found, cv::RETR_LIST, cv::CHAIN_APPROX_NONE);
+    for (const auto& c : found) {
+      std::vector<cv::Point> ref, ours;
+      cv::convexHull(c, ref);
+      convexHullOfContour(c, ours);
+      ASSERT_EQ(ours, ref) << "trial " << trial << ", a contour of " << c.size() << " points";
+      ++contours;
+      std::vector<cv::Point> simple;
+      cv::approxPolyDP(c, simple, 0.0, true);
+      reduced += simple.size() < c.size() ? 1 : 0;
+    }
+  }
+  EXPECT_GT(contours, 5000);
+  EXPECT_GT(reduced, 1000);  // outlines with straight runs, where the corners are fewer
 }
 
 }  // namespace
