@@ -23,18 +23,24 @@ namespace {
 
 constexpr int kChunksPerSide = 8;
 
+// One stretch of a side's band: its pixels' offsets from the side's middle
+// (px), their values and, through a lens, their scales (lens.h; else empty).
+struct Stretch {
+  std::vector<double> dx, dy, value, scale;
+  double sMin = 1e300, sMax = -1e300;  // the pixels' signed distances' range
+};
+
 // One side's fit: the line (psi, the normal's angle towards the bright side;
-// rho, its offset from `mid` along that normal, px; for the paper family also d,
-// the disk ESF's radius) shared by the stretches of the side, and each
-// stretch's own dark and bright levels. The pixel's signed distance is
-// s = n(psi) . (x - mid) - rho. The exact family holds the PSF (its ESF
+// rho, its offset from the side's middle `mid` along that normal, px; for the
+// paper family also d, the disk ESF's radius) shared by the stretches of the
+// side, and each stretch's own dark and bright levels. The pixel's signed
+// distance is s = n(psi) . (x - mid) - rho. The exact family holds the PSF (its ESF
 // tabulated); the paper family fits d. Levenberg-Marquardt written out with the
 // levels eliminated (the normal equations' Schur complement on the line):
 // m + 2K unknowns in a block-arrow pattern, for which Ceres' general machinery
 // cost more than the model itself.
 struct SideProblem {
-  std::vector<const EdgeProfile*> chunks;
-  cv::Point2d mid;
+  std::vector<const Stretch*> chunks;  // their offsets from mid
   const EsfTable* esf = nullptr;  // exact family; null: paper family
   int m() const { return esf ? 2 : 3; }
 
@@ -71,9 +77,9 @@ struct SideProblem {
     return esf ? evaluateFamily<false>(line, levels, normal) : evaluateFamily<true>(line, levels, normal);
   }
   // evaluate's work (upper triangles); with kPaper the Jacobian's third
-  // column (d) is there, else it is 0 and left out. Passes over each stretch:
-  // the pixels' offsets from `mid`, the ESF at every pixel (a table lookup or
-  // the paper's closed form), then the sums, kLanes pixels at a time into as
+  // column (d) is there, else it is 0 and left out. Two passes over each
+  // stretch: the ESF at every pixel (a table lookup or the paper's closed
+  // form), then the sums, kLanes pixels at a time into as
   // many partial sums (each in pixel order, added up at the end): a loop GCC
   // vectorises, where one running sum of doubles it would not (C took a
   // sixth less time).
@@ -94,19 +100,18 @@ struct SideProblem {
     // The line's terms over every stretch (kCost..kGl2); the stretch's own from kLe00 on.
     alignas(64) double acc[kTerms][kLanes] = {};
     for (size_t k = 0; k < chunks.size(); ++k) {
-      const EdgeProfile& ch = *chunks[k];
+      const Stretch& ch = *chunks[k];
       const double lo = levels[k][0], contrast = levels[k][1] - levels[k][0];
       const bool lens = !ch.scale.empty();
       const size_t n = ch.value.size();
-      scratch_.resize(5 * n);
-      double* const dxs = scratch_.data();
-      double* const dys = dxs + n;
-      double* const es = dys + n;
+      scratch_.resize(3 * n);
+      const double* const dxs = ch.dx.data();
+      const double* const dys = ch.dy.data();
+      double* const es = scratch_.data();
       double* const dSws = es + n;  // contrast dE/ds w
       double* const dDs = dSws + n;  // contrast dE/dd (paper)
       for (int t = kLe00; t < kTerms; ++t)
         for (int j = 0; j < kLanes; ++j) acc[t][j] = 0.0;
-      for (size_t i = 0; i < n; ++i) dxs[i] = ch.position[i].x - mid.x, dys[i] = ch.position[i].y - mid.y;
       // Through a lens the line is in undistorted coordinates and the
       // distance is scaled into sensor pixels (lens.h).
       const double* const ws = lens ? ch.scale.data() : nullptr;
@@ -208,7 +213,7 @@ SideFit solveSide(const SideProblem& p, double* line, std::vector<std::array<dou
   // than a thousandth of a unit of chi-square (sigma^2 from the cost): the line
   // then sits within a few hundredths of its standard deviation of the minimum.
   size_t pixels = 0;
-  for (const EdgeProfile* ch : p.chunks) pixels += ch->value.size();
+  for (const Stretch* ch : p.chunks) pixels += ch->value.size();
   const double dof = std::max(1.0, static_cast<double>(pixels) - mm - 2.0 * static_cast<double>(p.chunks.size()));
   int evaluations = 1;
   for (int iter = 0; iter < 25; ++iter) {
@@ -323,7 +328,7 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       const Obstacles obstacles = sideObstacles(det.markerToImage, det.markerId, side);
       EdgeProfile band = collectBand(image, spec, obstacles, lens);
       // Split along the side into stretches with their own levels.
-      std::array<EdgeProfile, kChunksPerSide> chunks;
+      std::array<Stretch, kChunksPerSide> chunks;
       const cv::Point2d t(-n.y, n.x);
       const double half = spec.lateralHalfWidthPx;
       std::vector<int> chunkOf(band.value.size());
@@ -334,17 +339,18 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
         ++count[chunkOf[i]];
       }
       for (int k = 0; k < kChunksPerSide; ++k) {
-        chunks[k].position.reserve(count[k]);
+        chunks[k].dx.reserve(count[k]);
+        chunks[k].dy.reserve(count[k]);
         chunks[k].value.reserve(count[k]);
-        chunks[k].s.reserve(count[k]);
         if (lens) chunks[k].scale.reserve(count[k]);
       }
       for (size_t i = 0; i < band.value.size(); ++i) {
-        const int k = chunkOf[i];
-        chunks[k].position.push_back(band.position[i]);
-        chunks[k].value.push_back(band.value[i]);
-        chunks[k].s.push_back(band.s[i]);
-        if (lens) chunks[k].scale.push_back(band.scale[i]);
+        Stretch& ch = chunks[chunkOf[i]];
+        ch.dx.push_back(band.position[i].x - mid.x);
+        ch.dy.push_back(band.position[i].y - mid.y);
+        ch.value.push_back(band.value[i]);
+        ch.sMin = std::min(ch.sMin, band.s[i]), ch.sMax = std::max(ch.sMax, band.s[i]);
+        if (lens) ch.scale.push_back(band.scale[i]);
       }
       double line[3] = {phi, offsetCount > 0 ? offsetSum / offsetCount : 0.0, std::max(0.5, support - 0.71)};
       const double aSide = psf.lPx * std::abs(std::cos(phiSensor - psf.thetaRad));
@@ -355,19 +361,13 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       if (family == PsfFamily::kExact)
         esf.emplace(psf.rPx, aSide, bSide, cSide, EsfTable::stepFor(psf.rPx, aSide, bSide, cSide), gaussianSigmaPx);
       SideProblem problem;
-      problem.mid = mid;
       problem.esf = esf ? &*esf : nullptr;
       std::vector<std::array<double, 2>> levels;
       size_t pixels = 0;
       for (int k = 0; k < kChunksPerSide; ++k) {
-        const EdgeProfile& ch = chunks[k];
+        const Stretch& ch = chunks[k];
         if (ch.value.size() < 12) continue;
-        double sMin = 1e300, sMax = -1e300;
-        for (double sv : ch.s) {
-          sMin = std::min(sMin, sv);
-          sMax = std::max(sMax, sv);
-        }
-        if (sMin > -support || sMax < support) continue;  // the edge is not crossed cleanly
+        if (ch.sMin > -support || ch.sMax < support) continue;  // the edge is not crossed cleanly
         problem.chunks.push_back(&ch);
         levels.push_back({det.inkLevel, det.paperLevel});
         pixels += ch.value.size();
