@@ -50,20 +50,32 @@ ceres::Solver::Options lmOptions(int maxIterations) {
 // ExactProfileCost and the paper fits both take them).
 struct FlatLevelSums {
   double darkRef = 0, brightRef = 0;
-  // Over the first k values of (v - darkRef) and its square; over the values
-  // from k on of (v - brightRef) and its square.
-  std::vector<double> dark1, dark2, bright1, bright2;
+  // Over the first k values of (v - darkRef) and its square (dark1[k],
+  // dark2[k]); over the values from k on of (v - brightRef) and its square
+  // (bright1[k], bright2[k]). The four share one allocation.
+  const double *dark1 = nullptr, *dark2 = nullptr, *bright1 = nullptr, *bright2 = nullptr;
   FlatLevelSums() = default;
-  explicit FlatLevelSums(const std::vector<double>& v) {
-    const size_t n = v.size();
-    darkRef = n ? v.front() : 0.0, brightRef = n ? v.back() : 0.0;
-    dark1.assign(n + 1, 0.0), dark2.assign(n + 1, 0.0), bright1.assign(n + 1, 0.0), bright2.assign(n + 1, 0.0);
+  explicit FlatLevelSums(const double* v, size_t n) : store_(4 * (n + 1)) {
+    darkRef = n ? v[0] : 0.0, brightRef = n ? v[n - 1] : 0.0;
+    double* const d1 = store_.data();
+    double* const d2 = d1 + (n + 1);
+    double* const b1 = d2 + (n + 1);
+    double* const b2 = b1 + (n + 1);
+    d1[0] = d2[0] = b1[n] = b2[n] = 0.0;
     for (size_t k = 0; k < n; ++k) {
       const double d = v[k] - darkRef, b = v[n - 1 - k] - brightRef;
-      dark1[k + 1] = dark1[k] + d, dark2[k + 1] = dark2[k] + d * d;
-      bright1[n - 1 - k] = bright1[n - k] + b, bright2[n - 1 - k] = bright2[n - k] + b * b;
+      d1[k + 1] = d1[k] + d, d2[k + 1] = d2[k] + d * d;
+      b1[n - 1 - k] = b1[n - k] + b, b2[n - 1 - k] = b2[n - k] + b * b;
     }
+    dark1 = d1, dark2 = d2, bright1 = b1, bright2 = b2;
   }
+  FlatLevelSums(const FlatLevelSums&) = delete;
+  FlatLevelSums& operator=(const FlatLevelSums&) = delete;
+  FlatLevelSums(FlatLevelSums&&) = default;  // (the pointers follow the vector's storage)
+  FlatLevelSums& operator=(FlatLevelSums&&) = default;
+
+ private:
+  std::vector<double> store_;
 };
 
 // The exact family's model of one profile, with the analytic Jacobian of
@@ -86,16 +98,33 @@ class ExactProfileCost {
     // The samples in order of s, with the sums of their values from each end
     // (about the end's first value, so that no digits cancel): where the ESF
     // is 0 or 1 a sample adds only to its level's terms, and those come from
-    // the sums.
-    const size_t n = p.s.size();
-    std::vector<size_t> order(n);
-    std::iota(order.begin(), order.end(), size_t{0});
-    if (!std::is_sorted(p.s.begin(), p.s.end()))  // (the estimator's profiles are: sortBySignedDistance)
+    // the sums. The estimator's profiles are in order already
+    // (sortBySignedDistance), and are read where they are: the profile must
+    // outlive the cost.
+    n_ = p.s.size();
+    s_ = p.s.data(), v_ = p.value.data();
+    if (!std::is_sorted(p.s.begin(), p.s.end())) {
+      std::vector<size_t> order(n_);
+      std::iota(order.begin(), order.end(), size_t{0});
       std::sort(order.begin(), order.end(), [&](size_t x, size_t y) { return p.s[x] < p.s[y]; });
-    s_.resize(n), v_.resize(n);
-    for (size_t k = 0; k < n; ++k) s_[k] = p.s[order[k]], v_[k] = p.value[order[k]];
-    flat_ = FlatLevelSums(v_);
+      sorted_.resize(2 * n_);
+      for (size_t k = 0; k < n_; ++k) sorted_[k] = p.s[order[k]], sorted_[n_ + k] = p.value[order[k]];
+      s_ = sorted_.data(), v_ = sorted_.data() + n_;
+    }
+    flat_ = FlatLevelSums(v_, n_);
   }
+  ExactProfileCost(ExactProfileCost&& o) noexcept { *this = std::move(o); }
+  ExactProfileCost& operator=(ExactProfileCost&& o) noexcept {
+    gauss_ = o.gauss_, cosPhi_ = o.cosPhi_, sinPhi_ = o.sinPhi_, b_ = o.b_, c_ = o.c_, k2_ = o.k2_;
+    const bool own = !o.sorted_.empty();
+    n_ = o.n_, s_ = o.s_, v_ = o.v_;
+    sorted_ = std::move(o.sorted_);  // (its storage, and so s_ and v_ into it, moves along)
+    if (own) s_ = sorted_.data(), v_ = sorted_.data() + n_;
+    flat_ = std::move(o.flat_);
+    return *this;
+  }
+  ExactProfileCost(const ExactProfileCost&) = delete;
+  ExactProfileCost& operator=(const ExactProfileCost&) = delete;
 
   // The profile's share of the joint fit's normal equations at (psf, edge):
   // the PSF block's J'J (pp), the cross term (pe), the edge block's (ee) and
@@ -115,12 +144,12 @@ class ExactProfileCost {
     const EsfBoxes boxes(a, b_, c_);
     // The samples within the ESF's support of the edge (all of them under an
     // extra Gaussian); those before it are dark, those after it bright.
-    const size_t n = s_.size();
+    const size_t n = n_;
     size_t lo = 0, hi = n;
     if (!gauss_) {
       const double support = r + boxes.support;
-      lo = static_cast<size_t>(std::lower_bound(s_.begin(), s_.end(), edge[0] - support) - s_.begin());
-      hi = static_cast<size_t>(std::lower_bound(s_.begin() + lo, s_.end(), edge[0] + support) - s_.begin());
+      lo = static_cast<size_t>(std::lower_bound(s_, s_ + n, edge[0] - support) - s_);
+      hi = static_cast<size_t>(std::lower_bound(s_ + lo, s_ + n, edge[0] + support) - s_);
     }
     // In blocks of kBlock samples: the ESF and its gradient at each, then
     // the sums kLanes samples at a time into as many partial sums (each in
@@ -137,8 +166,8 @@ class ExactProfileCost {
     const double rTerm = contrast * rSign, aR = box.dR, aX = box.dMx, aY = box.dMy;
     for (size_t base = lo; base < hi; base += kBlock) {
       const size_t count = std::min(kBlock, hi - base);
-      const double* const sv = s_.data() + base;
-      const double* const v = v_.data() + base;
+      const double* const sv = s_ + base;
+      const double* const v = v_ + base;
       for (size_t k = 0; k < count; ++k) {
         const EdgeSpreadGradient g = blurredEdgeSpreadBoxes(sv[k] - offset, r, boxes, gauss_);
         gv[k] = g.value, gS[k] = g.dS, gR[k] = g.dR, gA[k] = g.dA;
@@ -200,8 +229,10 @@ class ExactProfileCost {
  private:
   const GaussianNodes* gauss_;  // null: no extra Gaussian
   double cosPhi_, sinPhi_, b_, c_, k2_;  // k2_: the edge's curvature squared
-  std::vector<double> s_, v_;  // the samples by s
-  FlatLevelSums flat_;  // over v_
+  size_t n_ = 0;
+  const double *s_ = nullptr, *v_ = nullptr;  // the samples by s: the profile's, or sorted_'s
+  std::vector<double> sorted_;                // a profile out of order, sorted (s, then the values)
+  FlatLevelSums flat_;                        // over v_
 };
 using ProfileNormal = ExactProfileCost::Normal;
 
@@ -307,7 +338,7 @@ double levenbergMarquardtPaperEdge(const EdgeProfile& p, double e[4], int maxIte
   Eigen::Matrix4d jtj;
   Eigen::Vector4d jtr;
   std::optional<FlatLevelSums> flatSums;
-  if (std::is_sorted(p.s.begin(), p.s.end())) flatSums.emplace(p.value);
+  if (std::is_sorted(p.s.begin(), p.s.end())) flatSums.emplace(p.value.data(), p.value.size());
   const FlatLevelSums* flat = flatSums ? &*flatSums : nullptr;
   double sse = paperEdgeNormalEquations(p, e, &jtj, &jtr, flat);
   double lambda = 1e-4;
