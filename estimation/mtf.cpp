@@ -32,11 +32,29 @@ double mtf50Of(PsfFamily family, double r, double l, double theta, double sigma,
     }
   }
   if (hi == 0) return std::numeric_limits<double>::quiet_NaN();
-  for (int k = 0; k < 40; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (psfMtf(family, r, l, theta, sigma, phi, mid) > 0.5 ? lo : hi) = mid;
+  // Regula falsi with the Illinois rule on [lo, hi] (MTF - 0.5 falls through
+  // 0 there, smoothly): to 1e-13 cycles/px in a few evaluations, where
+  // bisection took 40.
+  double fLo = psfMtf(family, r, l, theta, sigma, phi, lo) - 0.5, fHi = psfMtf(family, r, l, theta, sigma, phi, hi) - 0.5;
+  int side = 0;
+  double x = 0.5 * (lo + hi);
+  for (int k = 0; k < 60 && hi - lo > 1e-13; ++k) {
+    x = fLo != fHi ? (lo * fHi - hi * fLo) / (fHi - fLo) : 0.5 * (lo + hi);
+    if (!(x > lo && x < hi)) x = 0.5 * (lo + hi);
+    const double fx = psfMtf(family, r, l, theta, sigma, phi, x) - 0.5;
+    if (fx == 0) return x;
+    if (fx > 0) {
+      lo = x, fLo = fx;
+      if (side == 1) fHi *= 0.5;
+      side = 1;
+    } else {
+      hi = x, fHi = fx;
+      if (side == -1) fLo *= 0.5;
+      side = -1;
+    }
+    if (std::abs(fx) < 1e-14) break;
   }
-  return 0.5 * (lo + hi);
+  return x;
 }
 
 }  // namespace
