@@ -14,6 +14,7 @@
 #include "config/log.h"
 #include "estimation/edge_model.h"
 #include "estimation/esf_table.h"
+#include "estimation/lane_sums.h"
 #include "estimation/lens.h"
 #include "estimation/marker_geometry.h"
 #include "marker/marker_spec.h"
@@ -79,11 +80,8 @@ struct SideProblem {
   // evaluate's work (upper triangles); with kPaper the Jacobian's third
   // column (d) is there, else it is 0 and left out. Two passes over each
   // stretch: the ESF at every pixel (a table lookup or the paper's closed
-  // form), then the sums, kLanes pixels at a time into as
-  // many partial sums (each in pixel order, added up at the end): a loop GCC
-  // vectorises, where one running sum of doubles it would not (C took a
-  // sixth less time).
-  static constexpr int kLanes = 8;
+  // form), then the sums in partial sums (lane_sums.h; C took a sixth
+  // less time than with one running sum per term).
   // The sums' terms: the cost, the line block (upper triangle) and its
   // gradient, and each stretch's line-levels block, levels block and gradient.
   enum Term { kCost, kLl00, kLl01, kLl02, kLl11, kLl12, kLl22, kGl0, kGl1, kGl2,
@@ -98,7 +96,7 @@ struct SideProblem {
       normal->ge.resize(chunks.size());
     }
     // The line's terms over every stretch (kCost..kGl2); the stretch's own from kLe00 on.
-    alignas(64) double acc[kTerms][kLanes] = {};
+    alignas(64) double acc[kTerms][kSumLanes] = {};
     for (size_t k = 0; k < chunks.size(); ++k) {
       const Stretch& ch = *chunks[k];
       const double lo = levels[k][0], contrast = levels[k][1] - levels[k][0];
@@ -111,7 +109,7 @@ struct SideProblem {
       double* const dSws = es + n;  // contrast dE/ds w
       double* const dDs = dSws + n;  // contrast dE/dd (paper)
       for (int t = kLe00; t < kTerms; ++t)
-        for (int j = 0; j < kLanes; ++j) acc[t][j] = 0.0;
+        for (int j = 0; j < kSumLanes; ++j) acc[t][j] = 0.0;
       // Through a lens the line is in undistorted coordinates and the
       // distance is scaled into sensor pixels (lens.h).
       const double* const ws = lens ? ch.scale.data() : nullptr;
@@ -145,25 +143,16 @@ struct SideProblem {
           acc[kLe20][j] += j2 * e0, acc[kLe21][j] += j2 * e1;
         }
       };
-      size_t i0 = 0;
-      for (; i0 + kLanes <= n; i0 += kLanes)
-        for (int j = 0; j < kLanes; ++j) add(i0 + j, j);
-      for (int j = 0; i0 + j < n; ++j) add(i0 + j, j);
+      forEachInLanes(n, add);
       if (!normal) continue;
       double sum[kTerms];
-      for (int t = kLe00; t < kTerms; ++t) {
-        sum[t] = 0;
-        for (int j = 0; j < kLanes; ++j) sum[t] += acc[t][j];
-      }
+      addUpLanes(acc, sum, kLe00, kTerms);
       normal->le[k] << sum[kLe00], sum[kLe01], sum[kLe10], sum[kLe11], sum[kLe20], sum[kLe21];
       normal->ee[k] << sum[kEe00], sum[kEe01], sum[kEe01], sum[kEe11];
       normal->ge[k] << sum[kGe0], sum[kGe1];
     }
-    double sum[kGl2 + 1];
-    for (int t = kCost; t <= kGl2; ++t) {
-      sum[t] = 0;
-      for (int j = 0; j < kLanes; ++j) sum[t] += acc[t][j];
-    }
+    double sum[kTerms];
+    addUpLanes(acc, sum, kCost, kGl2 + 1);
     if (normal) {
       normal->ll << sum[kLl00], sum[kLl01], sum[kLl02], sum[kLl01], sum[kLl11], sum[kLl12], sum[kLl02], sum[kLl12],
           sum[kLl22];

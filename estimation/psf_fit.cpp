@@ -16,6 +16,7 @@
 
 #include "config/log.h"
 #include "estimation/edge_model.h"
+#include "estimation/lane_sums.h"
 
 namespace blurmatch::estimation {
 namespace {
@@ -152,15 +153,12 @@ class ExactProfileCost {
       hi = static_cast<size_t>(std::lower_bound(s_ + lo, s_ + n, edge[0] + support) - s_);
     }
     // In blocks of kBlock samples: the ESF and its gradient at each, then
-    // the sums kLanes samples at a time into as many partial sums (each in
-    // sample order, added up at the end), a loop that vectorises where one
-    // running sum of doubles does not.
+    // the sums in partial sums (lane_sums.h).
     constexpr size_t kBlock = 64;
-    constexpr int kLanes = 8;
     // ss, pp's upper triangle, pe, ee's upper triangle, gp, ge
     enum { kSs, kPp00, kPp01, kPp02, kPp11, kPp12, kPp22, kPe00, kPe01, kPe02, kPe10, kPe11, kPe12, kPe20, kPe21,
            kPe22, kEe00, kEe01, kEe02, kEe11, kEe12, kEe22, kGp0, kGp1, kGp2, kGe0, kGe1, kGe2, kTerms };
-    alignas(64) double acc[kTerms][kLanes] = {};
+    alignas(64) double acc[kTerms][kSumLanes] = {};
     alignas(64) double gv[kBlock], gS[kBlock], gR[kBlock], gA[kBlock];
     const double offset = edge[0], dark = edge[1];
     const double rTerm = contrast * rSign, aR = box.dR, aX = box.dMx, aY = box.dMy;
@@ -189,16 +187,10 @@ class ExactProfileCost {
         acc[kGp0][l] += jp0 * res, acc[kGp1][l] += jp1 * res, acc[kGp2][l] += jp2 * res;
         acc[kGe0][l] += je0 * res, acc[kGe1][l] += je1 * res, acc[kGe2][l] += je2 * res;
       };
-      size_t k0 = 0;
-      for (; k0 + kLanes <= count; k0 += kLanes)
-        for (int l = 0; l < kLanes; ++l) add(k0 + l, l);
-      for (int l = 0; k0 + l < count; ++l) add(k0 + l, l);
+      forEachInLanes(count, add);
     }
     double sum[kTerms];
-    for (int t = 0; t < kTerms; ++t) {
-      sum[t] = 0;
-      for (int l = 0; l < kLanes; ++l) sum[t] += acc[t][l];
-    }
+    addUpLanes(acc, sum);
     ss = sum[kSs];
     pp[0][0] = sum[kPp00], pp[0][1] = sum[kPp01], pp[0][2] = sum[kPp02];
     pp[1][1] = sum[kPp11], pp[1][2] = sum[kPp12], pp[2][2] = sum[kPp22];
@@ -265,14 +257,11 @@ double paperEdgeNormalEquations(const EdgeProfile& p, const double e[4], Eigen::
     hi = static_cast<size_t>(std::lower_bound(p.s.begin() + lo, p.s.end(), e[1] + e[0]) - p.s.begin());
   }
   // In blocks of kBlock pixels: Eq. 7 and g' at each (without branches: a
-  // loop that vectorises), then the sums kLanes pixels at a time into as
-  // many partial sums (each in pixel order), which vectorises too where one
-  // running sum of doubles does not.
-  constexpr int kLanes = 8;
+  // loop that vectorises), then the sums in partial sums (lane_sums.h).
   constexpr size_t kBlock = 64;
   // sse, then J'J's upper triangle (00 01 02 03 11 12 13 22 23 33), then J'r
   enum { kSse, kJ00, kJ01, kJ02, kJ03, kJ11, kJ12, kJ13, kJ22, kJ23, kJ33, kR0, kR1, kR2, kR3, kTerms };
-  alignas(64) double acc[kTerms][kLanes] = {};
+  alignas(64) double acc[kTerms][kSumLanes] = {};
   alignas(64) double gs[kBlock], dgs[kBlock], ts[kBlock];
   const double offset = e[1], dark = e[2];
   for (size_t base = lo; base < hi; base += kBlock) {
@@ -298,16 +287,10 @@ double paperEdgeNormalEquations(const EdgeProfile& p, const double e[4], Eigen::
       acc[kJ22][l] += j2 * j2, acc[kJ23][l] += j2 * j3, acc[kJ33][l] += j3 * j3;
       acc[kR0][l] += j0 * r, acc[kR1][l] += j1 * r, acc[kR2][l] += j2 * r, acc[kR3][l] += j3 * r;
     };
-    size_t k0 = 0;
-    for (; k0 + kLanes <= count; k0 += kLanes)
-      for (int l = 0; l < kLanes; ++l) add(k0 + l, l);
-    for (int l = 0; k0 + l < count; ++l) add(k0 + l, l);
+    forEachInLanes(count, add);
   }
   double sum[kTerms];
-  for (int t = 0; t < kTerms; ++t) {
-    sum[t] = 0;
-    for (int l = 0; l < kLanes; ++l) sum[t] += acc[t][l];
-  }
+  addUpLanes(acc, sum);
   sse += sum[kSse];
   if (jtj) {
     *jtj << sum[kJ00], sum[kJ01], sum[kJ02], sum[kJ03], 0, sum[kJ11], sum[kJ12], sum[kJ13], 0, 0, sum[kJ22],
