@@ -32,8 +32,9 @@ class EsfTable {
   }
 
   // E (0 dark .. 1 bright) and dE/ds at signed distance s (px). Without
-  // branches (the node index clamped, the ends selected), so that a loop over
-  // pixels vectorises; a NaN s reads node 0 and gives NaN.
+  // branches (the node index clamped, the ends selected): no branch to
+  // mispredict where pixels cross the support's ends. A NaN s reads node 0
+  // and gives NaN.
   void eval(double s, double& value, double& slope) const {
     const double x = std::fmin(std::fmax((s - lo_) * invStep_, 0.0), lastNode_);
     const std::size_t k = static_cast<std::size_t>(x), i = k < lastInterval_ ? k : lastInterval_;
@@ -44,9 +45,9 @@ class EsfTable {
     const double v = (2 * t3 - 3 * t2 + 1) * v0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * v1 + (t3 - t2) * m1;
     const double d = ((6 * t2 - 6 * t) * v0 + (3 * t2 - 4 * t + 1) * m0 + (-6 * t2 + 6 * t) * v1 + (3 * t2 - 2 * t) * m1) *
                      invStep_;
-    const bool below = s <= lo_, above = s >= hi_;
-    value = below ? 0.0 : (above ? 1.0 : v);
-    slope = below || above ? 0.0 : d;
+    const bool below = s <= lo_, above = s >= hi_, nan = s != s;
+    value = nan ? s : (below ? 0.0 : (above ? 1.0 : v));
+    slope = nan ? s : (below || above ? 0.0 : d);
   }
   double supportPx() const { return hi_; }
 

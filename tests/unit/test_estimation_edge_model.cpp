@@ -289,6 +289,21 @@ TEST(EdgeModel, TabulatedEsfMatchesTheClosedForm) {
   std::printf("tabulated ESF: worst |error| %.2e of the contrast, slope %.2e per px\n", worstValue, worstSlope);
   EXPECT_LT(worstValue, 1e-6);
   EXPECT_LT(worstSlope, 1e-3);
+  // Beyond the support exactly 0 and 1, flat; at the last node the last
+  // interval's end; NaN in, NaN out (the lookup has no branches to catch it).
+  const EsfTable table(1.2, 0.7, 0.4, 0.3);
+  double v = -1, d = -1;
+  table.eval(-50.0, v, d);
+  EXPECT_EQ(v, 0.0);
+  EXPECT_EQ(d, 0.0);
+  table.eval(50.0, v, d);
+  EXPECT_EQ(v, 1.0);
+  EXPECT_EQ(d, 0.0);
+  table.eval(std::nextafter(table.supportPx(), 0.0), v, d);
+  EXPECT_NEAR(v, 1.0, 1e-9);
+  table.eval(std::nan(""), v, d);
+  EXPECT_TRUE(std::isnan(v));
+  EXPECT_TRUE(std::isnan(d));
 }
 
 // A camera model's extra Gaussian: the quadrature's ESF against a fine
