@@ -114,16 +114,10 @@ class ExactProfileCost {
     }
     flat_ = FlatLevelSums(v_, n_);
   }
-  ExactProfileCost(ExactProfileCost&& o) noexcept { *this = std::move(o); }
-  ExactProfileCost& operator=(ExactProfileCost&& o) noexcept {
-    gauss_ = o.gauss_, cosPhi_ = o.cosPhi_, sinPhi_ = o.sinPhi_, b_ = o.b_, c_ = o.c_, k2_ = o.k2_;
-    const bool own = !o.sorted_.empty();
-    n_ = o.n_, s_ = o.s_, v_ = o.v_;
-    sorted_ = std::move(o.sorted_);  // (its storage, and so s_ and v_ into it, moves along)
-    if (own) s_ = sorted_.data(), v_ = sorted_.data() + n_;
-    flat_ = std::move(o.flat_);
-    return *this;
-  }
+  // Moved, sorted_'s storage moves along and s_, v_ still point into it (as
+  // FlatLevelSums' pointers do); a copy would point into the original's.
+  ExactProfileCost(ExactProfileCost&&) noexcept = default;
+  ExactProfileCost& operator=(ExactProfileCost&&) noexcept = default;
   ExactProfileCost(const ExactProfileCost&) = delete;
   ExactProfileCost& operator=(const ExactProfileCost&) = delete;
 
