@@ -17,6 +17,7 @@
 #include "estimation/lane_sums.h"
 #include "estimation/lens.h"
 #include "estimation/marker_geometry.h"
+#include "estimation/planar_pose.h"
 #include "marker/marker_spec.h"
 
 namespace blurmatch::estimation {
@@ -451,18 +452,17 @@ namespace {
 // with the analytic Jacobian of x = R X + t projected (d x / d w = -[R X]x).
 // What cv::solvePnPRefineLM does, without its per-call matrices (it took a
 // tenth of the estimator's time for two solutions of four points). Returns
-// the RMS reprojection error (px); `rvec`, `tvec` updated.
-double refinePoseLM(const std::vector<cv::Point3d>& object, const std::vector<cv::Point2d>& image, const cv::Matx33d& k,
-                    cv::Vec3d& rvec, cv::Vec3d& tvec) {
-  const size_t n = object.size();
-  cv::Matx33d rot;
-  cv::Rodrigues(rvec, rot);
-  cv::Vec3d t = tvec;
+// the RMS reprojection error (px); `rot`, `t` updated.
+double refinePoseLM(const std::array<cv::Point3d, 4>& object, const std::array<cv::Point2d, 4>& image,
+                    const cv::Matx33d& k, cv::Matx33d& rot, cv::Vec3d& t) {
+  constexpr size_t n = 4;
   const double fx = k(0, 0), fy = k(1, 1), cx = k(0, 2), cy = k(1, 2);
-  // Half the sum of squares at (rot, t), and with `jtj` the normal equations.
-  auto evaluate = [&](const cv::Matx33d& r, const cv::Vec3d& tr, cv::Matx66d* jtj, cv::Vec6d* jtr) {
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  // Half the sum of squares at (r, tr), with the normal equations.
+  auto evaluate = [&](const cv::Matx33d& r, const cv::Vec3d& tr, Mat6& jtj, Vec6& jtr) {
     double cost = 0;
-    if (jtj) *jtj = cv::Matx66d::zeros(), *jtr = cv::Vec6d::all(0);
+    jtj.setZero(), jtr.setZero();
     for (size_t i = 0; i < n; ++i) {
       const cv::Vec3d rx = r * cv::Vec3d(object[i].x, object[i].y, object[i].z);
       const cv::Vec3d xc = rx + tr;
@@ -470,97 +470,117 @@ double refinePoseLM(const std::vector<cv::Point3d>& object, const std::vector<cv
       const double iz = 1.0 / xc[2];
       const double res[2] = {fx * xc[0] * iz + cx - image[i].x, fy * xc[1] * iz + cy - image[i].y};
       cost += 0.5 * (res[0] * res[0] + res[1] * res[1]);
-      if (!jtj) continue;
       // d (u, v) / d xc, then by w (through -[rx]x) and t.
       const double du[3] = {fx * iz, 0.0, -fx * xc[0] * iz * iz};
       const double dv[3] = {0.0, fy * iz, -fy * xc[1] * iz * iz};
       for (const auto& [d, rr] : {std::pair{du, res[0]}, std::pair{dv, res[1]}}) {
         const cv::Vec3d g(d[0], d[1], d[2]);
         const cv::Vec3d gw = rx.cross(g);  // g . (-[rx]x w) = (rx x g) . w
-        const double j[6] = {gw[0], gw[1], gw[2], g[0], g[1], g[2]};
-        for (int a = 0; a < 6; ++a) {
-          for (int b = 0; b < 6; ++b) (*jtj)(a, b) += j[a] * j[b];
-          (*jtr)[a] += j[a] * rr;
-        }
+        Vec6 j;
+        j << gw[0], gw[1], gw[2], g[0], g[1], g[2];
+        jtj.selfadjointView<Eigen::Upper>().rankUpdate(j);
+        jtr += j * rr;
       }
     }
     return cost;
   };
-  cv::Matx66d jtj;
-  cv::Vec6d jtr;
-  double cost = evaluate(rot, t, &jtj, &jtr);
+  Mat6 jtj, trialJtj;
+  Vec6 jtr, trialJtr;
+  double cost = evaluate(rot, t, jtj, jtr);
   double lambda = 1e-3;
   for (int it = 0; it < 50 && std::isfinite(cost); ++it) {
-    cv::Matx66d a = jtj;
+    Mat6 a = jtj.selfadjointView<Eigen::Upper>();
     for (int d = 0; d < 6; ++d) a(d, d) += lambda * std::max(jtj(d, d), 1e-12);
-    cv::Vec6d step;
-    if (!cv::solve(a, -jtr, step, cv::DECOMP_CHOLESKY)) break;
-    cv::Matx33d dr;
-    cv::Rodrigues(cv::Vec3d(step[0], step[1], step[2]), dr);
-    const cv::Matx33d trialRot = dr * rot;
-    const cv::Vec3d trialT = t + cv::Vec3d(step[3], step[4], step[5]);
-    cv::Matx66d trialJtj;
-    cv::Vec6d trialJtr;
-    const double trialCost = evaluate(trialRot, trialT, &trialJtj, &trialJtr);
+    const Eigen::LLT<Mat6> llt(a);
+    if (llt.info() != Eigen::Success) break;
+    const Vec6 step = -llt.solve(jtr);
+    const cv::Matx33d trialRot = rotationFromVector(cv::Vec3d(step(0), step(1), step(2))) * rot;
+    const cv::Vec3d trialT = t + cv::Vec3d(step(3), step(4), step(5));
+    const double trialCost = evaluate(trialRot, trialT, trialJtj, trialJtr);
     if (trialCost < cost) {
       const double drop = cost - trialCost;
       rot = trialRot, t = trialT, cost = trialCost, jtj = trialJtj, jtr = trialJtr;
       lambda = std::max(1e-12, lambda / 10.0);
       // Converged: the step moved the corners by a tiny fraction of a pixel.
-      if (drop <= 1e-16 + 1e-12 * cost || cv::norm(step) < 1e-12) break;
+      if (drop <= 1e-16 + 1e-12 * cost || step.norm() < 1e-12) break;
     } else {
       lambda *= 10.0;
       if (lambda > 1e8) break;
     }
   }
-  cv::Rodrigues(rot, rvec);
-  tvec = t;
-  return std::sqrt(2.0 * cost / static_cast<double>(std::max<size_t>(1, n)));
+  return std::sqrt(2.0 * cost / static_cast<double>(n));
 }
+
+// The pseudo-inverse of a symmetric matrix from its eigen decomposition, as
+// cv::invert's DECOMP_SVD gives it (for a symmetric matrix the singular values
+// are the eigenvalues' magnitudes): false where the largest is under machine
+// epsilon or the smallest is 0 (cv::invert's 0), eigenvalues under N eps times
+// the largest dropped.
+// (GCC 12 warns of an uninitialised AVX-512 register inside Eigen's 8 x 8
+// eigensolver, a false positive of its own intrinsics header.)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+template <int N>
+bool symmetricPseudoInverse(const Eigen::Matrix<double, N, N>& m, Eigen::Matrix<double, N, N>& out) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> eig(m);
+  if (eig.info() != Eigen::Success) return false;
+  const auto& values = eig.eigenvalues();
+  const double largest = values.cwiseAbs().maxCoeff(), smallest = values.cwiseAbs().minCoeff();
+  if (!(largest >= std::numeric_limits<double>::epsilon()) || !(smallest > 0)) return false;
+  Eigen::Matrix<double, N, 1> inv;
+  for (int i = 0; i < N; ++i)
+    inv(i) = std::abs(values(i)) > N * std::numeric_limits<double>::epsilon() * largest ? 1.0 / values(i) : 0.0;
+  out = eig.eigenvectors() * inv.asDiagonal() * eig.eigenvectors().transpose();
+  return out.allFinite();
+}
+#pragma GCC diagnostic pop
 
 }  // namespace
 
 std::optional<Pose> solvePose(const CornerFit& corners, const CameraModel& camera, double markerSizeM) {
   try {
     const cv::Matx33d k(camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
-    const cv::Mat dist(1, 5, CV_64F, const_cast<double*>(camera.distortion.data()));
-    std::vector<cv::Point2d> image(corners.cornersPx.begin(), corners.cornersPx.end());
-    std::vector<cv::Point2d> undistorted = image;  // (no distortion: the corners as they are)
-    if (std::any_of(camera.distortion.begin(), camera.distortion.end(), [](double c) { return c != 0.0; }))
-      cv::undistortPoints(image, undistorted, k, dist, cv::noArray(), k);
-    std::vector<cv::Point3d> object;
-    for (const auto& c : marker::cornersUnit()) object.emplace_back(c.x * markerSizeM, c.y * markerSizeM, 0.0);
-    std::vector<cv::Mat> rvecs, tvecs;
-    if (cv::solvePnPGeneric(object, undistorted, k, cv::noArray(), rvecs, tvecs, false, cv::SOLVEPNP_IPPE_SQUARE) < 1)
-      return std::nullopt;
+    std::array<cv::Point2d, 4> undistorted = corners.cornersPx;  // (no distortion: the corners as they are)
+    if (std::any_of(camera.distortion.begin(), camera.distortion.end(), [](double c) { return c != 0.0; })) {
+      const cv::Mat dist(1, 5, CV_64F, const_cast<double*>(camera.distortion.data()));
+      std::vector<cv::Point2d> image(corners.cornersPx.begin(), corners.cornersPx.end()), out;
+      cv::undistortPoints(image, out, k, dist, cv::noArray(), k);
+      std::copy(out.begin(), out.end(), undistorted.begin());
+    }
+    std::array<cv::Point3d, 4> object;
+    std::array<cv::Point2d, 4> model, normalized;
+    const auto unit = marker::cornersUnit();
+    for (int i = 0; i < 4; ++i) {
+      object[i] = cv::Point3d(unit[i].x * markerSizeM, unit[i].y * markerSizeM, 0.0);
+      model[i] = cv::Point2d(object[i].x, object[i].y);
+      normalized[i] = cv::Point2d((undistorted[i].x - camera.cx) / camera.fx, (undistorted[i].y - camera.cy) / camera.fy);
+    }
     struct Solution {
-      cv::Vec3d rvec, tvec;
+      cv::Matx33d rot;
+      cv::Vec3d tvec;
       double rmsPx = 0;
     };
     std::vector<Solution> solutions;
-    for (size_t i = 0; i < rvecs.size(); ++i) {
-      Solution sol{cv::Vec3d(rvecs[i]), cv::Vec3d(tvecs[i]), 0.0};
-      sol.rmsPx = refinePoseLM(object, undistorted, k, sol.rvec, sol.tvec);
+    for (const PlanarPose& start : planarPoses(model, normalized)) {
+      Solution sol{start.rotation, start.translation, 0.0};
+      sol.rmsPx = refinePoseLM(object, undistorted, k, sol.rot, sol.tvec);
       bool finite = std::isfinite(sol.rmsPx);
-      for (int c = 0; c < 3; ++c) finite = finite && std::isfinite(sol.rvec[c]) && std::isfinite(sol.tvec[c]);
+      for (int c = 0; c < 3; ++c) finite = finite && std::isfinite(sol.tvec[c]);
+      for (double v : sol.rot.val) finite = finite && std::isfinite(v);
       if (finite) solutions.push_back(sol);
     }
     if (solutions.empty()) return std::nullopt;
     std::sort(solutions.begin(), solutions.end(), [](const Solution& a, const Solution& b) { return a.rmsPx < b.rmsPx; });
-    const cv::Vec3d rvec = solutions[0].rvec, tvec = solutions[0].tvec;
+    const cv::Vec3d rvec = vectorFromRotation(solutions[0].rot), tvec = solutions[0].tvec;
     Pose pose;
     pose.rvec = rvec, pose.tvec = tvec;
     pose.reprojectionRmsPx = solutions[0].rmsPx;
     if (solutions.size() > 1) {
       Pose::Alternative alt;
-      alt.rvec = solutions[1].rvec, alt.tvec = solutions[1].tvec;
+      alt.rvec = vectorFromRotation(solutions[1].rot), alt.tvec = solutions[1].tvec;
       alt.reprojectionRmsPx = solutions[1].rmsPx;
-      cv::Matx33d ra, rb;
-      cv::Rodrigues(pose.rvec, ra);
-      cv::Rodrigues(alt.rvec, rb);
-      cv::Vec3d relative;
-      cv::Rodrigues(cv::Mat(ra.t() * rb), relative);
-      alt.rotationDifferenceRad = cv::norm(relative);
+      alt.rotationDifferenceRad = rotationAngleBetween(solutions[0].rot, solutions[1].rot);
       pose.alternative = alt;
       pose.ambiguityRatio = alt.reprojectionRmsPx > 0 ? pose.reprojectionRmsPx / alt.reprojectionRmsPx : 1.0;
     }
@@ -568,18 +588,20 @@ std::optional<Pose> solvePose(const CornerFit& corners, const CameraModel& camer
       // Gauss-Markov: cov(pose) = (J^T C^-1 J)^-1, J the projection's Jacobian (8 x 6).
       std::vector<cv::Point2d> projected;
       cv::Mat jacobian;
-      cv::projectPoints(object, rvec, tvec, k, cv::noArray(), projected, jacobian);
-      cv::Mat j = jacobian.colRange(0, 6).clone();  // d(u, v) / d(rvec, tvec)
-      cv::Mat c(corners.cov);
-      cv::Mat cInv;
-      if (cv::invert(c, cInv, cv::DECOMP_SVD) > 0) {
-        cv::Mat info = j.t() * cInv * j;
-        cv::Mat poseCov;
-        if (cv::invert(info, poseCov, cv::DECOMP_SVD) > 0) {
-          for (int a = 0; a < 6; ++a)
-            for (int b = 0; b < 6; ++b) pose.cov(a, b) = poseCov.at<double>(a, b);
-          pose.covValid = true;
-        }
+      cv::projectPoints(std::vector<cv::Point3d>(object.begin(), object.end()), rvec, tvec, k, cv::noArray(), projected,
+                        jacobian);
+      Eigen::Matrix<double, 8, 6> j;  // d(u, v) / d(rvec, tvec)
+      Eigen::Matrix<double, 8, 8> c, cInv;
+      for (int a = 0; a < 8; ++a) {
+        for (int b = 0; b < 6; ++b) j(a, b) = jacobian.at<double>(a, b);
+        for (int b = 0; b < 8; ++b) c(a, b) = corners.cov(a, b);
+      }
+      Eigen::Matrix<double, 6, 6> poseCov;
+      if (symmetricPseudoInverse<8>(c, cInv) &&
+          symmetricPseudoInverse<6>(Eigen::Matrix<double, 6, 6>(j.transpose() * cInv * j), poseCov)) {
+        for (int a = 0; a < 6; ++a)
+          for (int b = 0; b < 6; ++b) pose.cov(a, b) = poseCov(a, b);
+        pose.covValid = true;
       }
     }
     // Both IPPE solutions refined into one pose (a frontal marker): one minimum, no alternative.
