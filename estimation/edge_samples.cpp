@@ -163,16 +163,24 @@ EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstac
   const int iy1 = std::min(image.rows - 1, static_cast<int>(std::floor(y1)));
   const bool is16 = image.depth() == CV_16U;
   const Obstacles local = obstacles.near(x0, y0, x1, y1, spec.clearancePx);
-  Obstacles row;  // local's near one row's span
+  Obstacles row;  // local's near one line's span
   const size_t reserve = static_cast<size_t>(std::max(0.0, (spec.sMaxPx - spec.sMinPx) * (2 * hw + 1)));
   out.s.reserve(reserve);
   out.value.reserve(reserve);
   if (spec.positions) out.position.reserve(reserve);
-  // Each row only where it crosses that rectangle (|q| <= hw, d . n in
-  // [pMin, pMax]): a span of x, half a pixel wider on each side (the tests
-  // below decide, and a pixel they pass is never outside it).
+  // Lines of pixels (rows or columns) across the band's shorter dimension.
+  // A band longer along its normal than across (the disk's profiles): lines
+  // across the normal's larger component (rows where it is n.y, columns where
+  // n.x), taken in the normal's direction, so that the pixels come nearly in
+  // order of s (each line a pixel further along the normal than the last) and
+  // sortBySignedDistance has little to do. A band wider than long (the
+  // sides): lines along the normal's larger component, each crossing the
+  // band, with few obstacles near it. Each line only where it crosses that
+  // rectangle (|q| <= hw, d . n in [pMin, pMax]): a span, half a pixel wider
+  // on each side (the tests below decide, and a pixel they pass is never
+  // outside it).
   auto narrow = [](double& lo, double& hi, double a, double b, double c0, double c1) {
-    // a + b x within [c0, c1] (px along the row)
+    // a + b k within [c0, c1] (k px along the line)
     if (std::abs(b) < 1e-12) {
       if (a < c0 || a > c1) lo = 1, hi = 0;
       return;
@@ -181,19 +189,31 @@ EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstac
     if (from > to) std::swap(from, to);
     lo = std::max(lo, from - 0.5), hi = std::min(hi, to + 0.5);
   };
-  for (int y = iy0; y <= iy1; ++y) {
-    const double dy = y - spec.originPx.y;
-    double lo = ix0, hi = ix1;
-    narrow(lo, hi, dy * t.y - spec.originPx.x * t.x, t.x, -hw, hw);
-    narrow(lo, hi, dy * n.y - spec.originPx.x * n.x, n.x, pMin, pMax);
+  const bool byColumns = (std::abs(n.x) > std::abs(n.y)) == (spec.sMaxPx - spec.sMinPx >= 2.0 * hw);
+  // (major: the lines' coordinate; minor: along each line)
+  const int major0 = byColumns ? ix0 : iy0, major1 = byColumns ? ix1 : iy1;
+  const int minor0 = byColumns ? iy0 : ix0, minor1 = byColumns ? iy1 : ix1;
+  const double oMajor = byColumns ? spec.originPx.x : spec.originPx.y, oMinor = byColumns ? spec.originPx.y : spec.originPx.x;
+  const double tMajor = byColumns ? t.x : t.y, tMinor = byColumns ? t.y : t.x;
+  const double nMajor = byColumns ? n.x : n.y, nMinor = byColumns ? n.y : n.x;
+  // A side's band crosses many obstacles' boxes, each of its lines few:
+  // those of the line's span (the same answers there, near's promise).
+  const bool perLine = local.circles.size() + local.segments.size() > 2;
+  for (int i = 0; i <= major1 - major0; ++i) {
+    const int c = nMajor >= 0 ? major0 + i : major1 - i;
+    const double dMajor = c - oMajor;
+    double lo = minor0, hi = minor1;
+    narrow(lo, hi, dMajor * tMajor - oMinor * tMinor, tMinor, -hw, hw);
+    narrow(lo, hi, dMajor * nMajor - oMinor * nMinor, nMinor, pMin, pMax);
     if (!(lo <= hi)) continue;
-    const int xa = std::max(ix0, static_cast<int>(std::ceil(lo))), xb = std::min(ix1, static_cast<int>(std::floor(hi)));
-    // A side's band crosses many obstacles' boxes, each of its rows few:
-    // those of the row's span (the same answers there, near's promise).
-    const bool perRow = local.circles.size() + local.segments.size() > 2;
-    if (perRow) local.nearInto(xa, y, xb, y, spec.clearancePx, row);
-    const Obstacles& here = perRow ? row : local;
-    for (int x = xa; x <= xb; ++x) {
+    const int ka = std::max(minor0, static_cast<int>(std::ceil(lo))), kb = std::min(minor1, static_cast<int>(std::floor(hi)));
+    if (perLine) {
+      if (byColumns) local.nearInto(c, ka, c, kb, spec.clearancePx, row);
+      else local.nearInto(ka, c, kb, c, spec.clearancePx, row);
+    }
+    const Obstacles& here = perLine ? row : local;
+    for (int k = ka; k <= kb; ++k) {
+      const int x = byColumns ? c : k, y = byColumns ? k : c;
       const cv::Point2d d(x - spec.originPx.x, y - spec.originPx.y);
       const double q = d.dot(t);
       if (std::abs(q) > hw) continue;
@@ -210,8 +230,31 @@ EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstac
 }
 
 void sortBySignedDistance(EdgeProfile& p) {
-  if (std::is_sorted(p.s.begin(), p.s.end())) return;
   const size_t n = p.s.size();
+  const bool withPosition = p.position.size() == n, withScale = p.scale.size() == n;
+  // collectBand's pixels come nearly in order: an insertion sort in place,
+  // each pixel moved back past the few before it with a larger s (stable, as
+  // the sort by (s, index) below). Where that takes more than 4 moves a pixel
+  // (the bands through a lens come by rows), the rest is left to the sort.
+  size_t moves = 0;
+  size_t i = 1;
+  for (; i < n && moves <= 4 * n; ++i) {
+    if (!(p.s[i] < p.s[i - 1])) continue;
+    const double s = p.s[i], value = p.value[i];
+    const cv::Point2d position = withPosition ? p.position[i] : cv::Point2d();
+    const double scale = withScale ? p.scale[i] : 0.0;
+    size_t j = i;
+    for (; j > 0 && s < p.s[j - 1]; --j) {
+      p.s[j] = p.s[j - 1], p.value[j] = p.value[j - 1];
+      if (withPosition) p.position[j] = p.position[j - 1];
+      if (withScale) p.scale[j] = p.scale[j - 1];
+    }
+    moves += i - j;
+    p.s[j] = s, p.value[j] = value;
+    if (withPosition) p.position[j] = position;
+    if (withScale) p.scale[j] = scale;
+  }
+  if (i >= n) return;
   // (s, index) pairs side by side: the sort compares neighbours in memory
   std::vector<std::pair<double, uint32_t>> order(n);
   for (size_t k = 0; k < n; ++k) order[k] = {p.s[k], static_cast<uint32_t>(k)};

@@ -67,7 +67,11 @@ struct BandSpec {
 };
 
 // Collects the band's pixels from `image` (CV_8UC1 or CV_16UC1). Returns the
-// profile (possibly with no pixels, e.g. outside the image).
+// profile (possibly with no pixels, e.g. outside the image). The pixels come
+// by lines (rows or columns), each line's in increasing x or y, the lines in
+// the normal's direction. A band longer along its normal than across: lines
+// across the normal's larger component (rows where |n.y| >= |n.x|), so that
+// the pixels come nearly in order of s. A band wider than long: lines along it.
 // With `lens`, the spec and the obstacles are in undistorted coordinates
 // (lens.h) and the band is the set of sensor pixels whose undistorted centres
 // fall in it.
@@ -76,7 +80,7 @@ EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstac
                         const LensUndistortion* lens = nullptr);
 
 // Puts the profile's pixels in order of s (each with its value, position and
-// scale): the fits then find the pixels within the blur's reach by bisection
+// scale; stable): the fits then find the pixels within the blur's reach by bisection
 // and take the others, where the ESF is 0 or 1, from running sums.
 void sortBySignedDistance(EdgeProfile& p);
 

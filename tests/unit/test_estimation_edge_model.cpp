@@ -419,11 +419,13 @@ TEST(EdgeModel, AnOutlyingPaperFitIsRefittedFromTheGrid) {
   EXPECT_EQ(refitOutlyingPaperEdges(profiles, fits, all, 1e-10), 0);
 }
 
-// collectBand visits only the pixels of each row that can be in the band:
+// collectBand visits only the pixels of each line that can be in the band:
 // the pixels it returns are those of every pixel of the image tested by the
 // band's definition (|q| <= hw, s = d . n - k q^2 / 2 within [sMin, sMax],
-// clear of the obstacles), in the same order. With five obstacles, most bands
-// test the obstacles row by row (Obstacles::nearInto).
+// clear of the obstacles), in its order (rows or columns across the band's
+// shorter dimension, in the normal's direction). With five obstacles, most bands
+// test the obstacles line by line (Obstacles::nearInto). Their s is then
+// nearly sorted, and sortBySignedDistance sorts it.
 TEST(EdgeModel, BandPixelsAreThoseOfTheBandsDefinition) {
   cv::Mat image(120, 160, CV_8UC1);
   for (int y = 0; y < image.rows; ++y)
@@ -451,8 +453,13 @@ TEST(EdgeModel, BandPixelsAreThoseOfTheBandsDefinition) {
     const EdgeProfile band = collectBand(image, spec, obstacles);
     std::vector<cv::Point2d> expected;
     const cv::Point2d n = spec.normal, t(-n.y, n.x);
-    for (int y = 0; y < image.rows; ++y)
-      for (int x = 0; x < image.cols; ++x) {
+    const bool byColumns = (std::abs(n.x) > std::abs(n.y)) == (spec.sMaxPx - spec.sMinPx >= 2.0 * spec.lateralHalfWidthPx);
+    const int lines = byColumns ? image.cols : image.rows, along = byColumns ? image.rows : image.cols;
+    const bool backwards = (byColumns ? n.x : n.y) < 0;
+    for (int line = 0; line < lines; ++line)
+      for (int k = 0; k < along; ++k) {
+        const int c = backwards ? lines - 1 - line : line;
+        const int x = byColumns ? c : k, y = byColumns ? k : c;
         const cv::Point2d d(x - spec.originPx.x, y - spec.originPx.y);
         const double q = d.dot(t), sv = d.dot(n) - 0.5 * spec.curvature * q * q;
         if (std::abs(q) <= spec.lateralHalfWidthPx && sv >= spec.sMinPx && sv <= spec.sMaxPx &&
@@ -462,6 +469,18 @@ TEST(EdgeModel, BandPixelsAreThoseOfTheBandsDefinition) {
     ASSERT_EQ(band.position.size(), expected.size()) << trial;
     for (size_t k = 0; k < expected.size(); ++k) ASSERT_EQ(band.position[k], expected[k]) << trial;
     nonEmpty += expected.empty() ? 0 : 1;
+    // Sorted, each pixel with its own value and position, in a stable order.
+    EdgeProfile sorted = band;
+    sortBySignedDistance(sorted);
+    ASSERT_TRUE(std::is_sorted(sorted.s.begin(), sorted.s.end())) << trial;
+    std::vector<size_t> order(band.s.size());
+    for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return band.s[a] < band.s[b]; });
+    for (size_t k = 0; k < order.size(); ++k) {
+      ASSERT_EQ(sorted.s[k], band.s[order[k]]) << trial;
+      ASSERT_EQ(sorted.value[k], band.value[order[k]]) << trial;
+      ASSERT_EQ(sorted.position[k], band.position[order[k]]) << trial;
+    }
   }
   EXPECT_GT(nonEmpty, 250);
 }
