@@ -36,7 +36,10 @@ class EsfTable {
   // mispredict where pixels cross the support's ends. A NaN s reads node 0
   // and gives NaN.
   void eval(double s, double& value, double& slope) const {
-    const double x = std::fmin(std::fmax((s - lo_) * invStep_, 0.0), lastNode_);
+    // (comparisons, not std::fmin/fmax: GCC calls libm's for those, a
+    // third of the side fits' time; a NaN s gives x = 0)
+    const double u = (s - lo_) * invStep_, above0 = u > 0.0 ? u : 0.0;
+    const double x = above0 < lastNode_ ? above0 : lastNode_;
     const std::size_t k = static_cast<std::size_t>(x), i = k < lastInterval_ ? k : lastInterval_;
     const double t = x - static_cast<double>(i);
     const double t2 = t * t, t3 = t2 * t;
