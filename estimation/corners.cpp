@@ -316,31 +316,30 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       spec.lateralHalfWidthPx = 0.5 * cv::norm(b - a);
       spec.clearancePx = supportMax + 1.0;
       const Obstacles obstacles = sideObstacles(det.markerToImage, det.markerId, side);
-      EdgeProfile band = collectBand(image, spec, obstacles, lens);
       // Split along the side into stretches with their own levels.
       std::array<Stretch, kChunksPerSide> chunks;
       const cv::Point2d t(-n.y, n.x);
       const double half = spec.lateralHalfWidthPx;
-      std::vector<int> chunkOf(band.value.size());
-      std::array<size_t, kChunksPerSide> count{};
-      for (size_t i = 0; i < band.value.size(); ++i) {
-        const double q = (band.position[i] - mid).dot(t);
-        chunkOf[i] = std::clamp(static_cast<int>((q + half) / (2 * half) * kChunksPerSide), 0, kChunksPerSide - 1);
-        ++count[chunkOf[i]];
-      }
-      for (int k = 0; k < kChunksPerSide; ++k) {
-        chunks[k].dx.reserve(count[k]);
-        chunks[k].dy.reserve(count[k]);
-        chunks[k].value.reserve(count[k]);
-        if (lens) chunks[k].scale.reserve(count[k]);
-      }
-      for (size_t i = 0; i < band.value.size(); ++i) {
-        Stretch& ch = chunks[chunkOf[i]];
-        ch.dx.push_back(band.position[i].x - mid.x);
-        ch.dy.push_back(band.position[i].y - mid.y);
-        ch.value.push_back(band.value[i]);
-        ch.sMin = std::min(ch.sMin, band.s[i]), ch.sMax = std::max(ch.sMax, band.s[i]);
-        if (lens) ch.scale.push_back(band.scale[i]);
+      auto keep = [&](const cv::Point2d& pos, double s, double value, const double* pixelScale) {
+        const double q = (pos - mid).dot(t);
+        Stretch& ch = chunks[std::clamp(static_cast<int>((q + half) / (2 * half) * kChunksPerSide), 0, kChunksPerSide - 1)];
+        ch.dx.push_back(pos.x - mid.x);
+        ch.dy.push_back(pos.y - mid.y);
+        ch.value.push_back(value);
+        ch.sMin = std::min(ch.sMin, s), ch.sMax = std::max(ch.sMax, s);
+        if (pixelScale) ch.scale.push_back(*pixelScale);
+      };
+      if (lens) {
+        const EdgeProfile band = collectBand(image, spec, obstacles, lens);
+        for (size_t i = 0; i < band.value.size(); ++i) keep(band.position[i], band.s[i], band.value[i], &band.scale[i]);
+      } else {
+        // Straight into the stretches (no band profile in between).
+        const size_t each = bandAreaPx(spec) / kChunksPerSide + 16;
+        for (Stretch& ch : chunks) ch.dx.reserve(each), ch.dy.reserve(each), ch.value.reserve(each);
+        const bool is16 = image.depth() == CV_16U;
+        forEachBandPixel(image.size(), spec, obstacles, [&](int x, int y, double s) {
+          keep(cv::Point2d(x, y), s, is16 ? image.at<uint16_t>(y, x) : image.at<uint8_t>(y, x), nullptr);
+        });
       }
       double line[3] = {phi, offsetCount > 0 ? offsetSum / offsetCount : 0.0, std::max(0.5, support - 0.71)};
       const double aSide = psf.lPx * std::abs(std::cos(phiSensor - psf.thetaRad));

@@ -10,37 +10,37 @@
 
 namespace blurmatch::estimation {
 
+namespace {
+
+double distanceToSegment(const cv::Point2d& p, const Obstacles::Segment& s) {
+  const cv::Point2d ab = s.b - s.a, ap = p - s.a;
+  const double len2 = ab.dot(ab);
+  const double t = len2 > 0 ? std::clamp(ap.dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return std::hypot(p.x - (s.a.x + t * ab.x), p.y - (s.a.y + t * ab.y));
+}
+
+// The distance between two segments: 0 where they cross, else the least of
+// their ends' distances from the other.
+double segmentDistance(const Obstacles::Segment& u, const Obstacles::Segment& v) {
+  auto side = [](const cv::Point2d& a, const cv::Point2d& b, const cv::Point2d& p) {
+    return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
+  };
+  const double d1 = side(u.a, u.b, v.a), d2 = side(u.a, u.b, v.b), d3 = side(v.a, v.b, u.a), d4 = side(v.a, v.b, u.b);
+  if (((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0))) return 0.0;
+  return std::min({distanceToSegment(v.a, u), distanceToSegment(v.b, u), distanceToSegment(u.a, v),
+                   distanceToSegment(u.b, v)});
+}
+
+}  // namespace
+
 double Obstacles::clearancePx(const cv::Point2d& p) const {
   double best = std::numeric_limits<double>::infinity();
   for (const auto& c : circles) {
     const double d = std::abs(std::hypot(p.x - c.centre.x, p.y - c.centre.y) - c.radiusPx) - c.slackPx;
     best = std::min(best, d);
   }
-  for (const auto& s : segments) {
-    const cv::Point2d ab = s.b - s.a, ap = p - s.a;
-    const double len2 = ab.dot(ab);
-    const double t = len2 > 0 ? std::clamp(ap.dot(ab) / len2, 0.0, 1.0) : 0.0;
-    const cv::Point2d q = s.a + t * ab;
-    best = std::min(best, std::hypot(p.x - q.x, p.y - q.y));
-  }
+  for (const auto& s : segments) best = std::min(best, distanceToSegment(p, s));
   return best;
-}
-
-bool Obstacles::isClear(const cv::Point2d& p, double clearance) const {
-  for (const auto& c : circles) {
-    // |d - R| - slack >= clearance  <=>  d >= R + slack + clearance or d <= R - slack - clearance.
-    const double dx = p.x - c.centre.x, dy = p.y - c.centre.y, d2 = dx * dx + dy * dy;
-    const double outer = c.radiusPx + c.slackPx + clearance, inner = c.radiusPx - c.slackPx - clearance;
-    if (d2 < outer * outer && (inner < 0 || d2 > inner * inner)) return false;
-  }
-  for (const auto& s : segments) {
-    const cv::Point2d ab = s.b - s.a, ap = p - s.a;
-    const double len2 = ab.dot(ab);
-    const double t = len2 > 0 ? std::clamp(ap.dot(ab) / len2, 0.0, 1.0) : 0.0;
-    const double dx = p.x - (s.a.x + t * ab.x), dy = p.y - (s.a.y + t * ab.y);
-    if (dx * dx + dy * dy < clearance * clearance) return false;
-  }
-  return true;
 }
 
 Obstacles Obstacles::near(double x0, double y0, double x1, double y1, double clearance) const {
@@ -62,11 +62,21 @@ void Obstacles::nearInto(double x0, double y0, double x1, double y1, double clea
     const bool allInside = dMax <= c.radiusPx - c.slackPx - clearance;
     if (!allOutside && !allInside) out.circles.push_back(c);
   }
+  // (the box's centre and half diagonal)
+  const cv::Point2d centre(0.5 * (x0 + x1), 0.5 * (y0 + y1));
+  const double halfDiagonal = 0.5 * std::hypot(x1 - x0, y1 - y0);
+  const bool isLine = x0 == x1 || y0 == y1;  // (a band's line of pixels)
   for (const auto& s : segments) {
     // The segment's bounding box grown by the clearance, against the box.
     const double sx0 = std::min(s.a.x, s.b.x) - clearance, sx1 = std::max(s.a.x, s.b.x) + clearance;
     const double sy0 = std::min(s.a.y, s.b.y) - clearance, sy1 = std::max(s.a.y, s.b.y) + clearance;
-    if (sx1 >= x0 && sx0 <= x1 && sy1 >= y0 && sy0 <= y1) out.segments.push_back(s);
+    if (!(sx1 >= x0 && sx0 <= x1 && sy1 >= y0 && sy0 <= y1)) continue;
+    // A slanted segment's box covers much that is far from it. A line's
+    // distance from the segment is exact; every point of any other box is at
+    // least the centre's distance less the half diagonal from it.
+    const double d = isLine ? segmentDistance({cv::Point2d(x0, y0), cv::Point2d(x1, y1)}, s)
+                            : distanceToSegment(centre, s) - halfDiagonal;
+    if (d < clearance + 1e-9) out.segments.push_back(s);  // (a margin for the roundings)
   }
 }
 
@@ -140,92 +150,16 @@ EdgeProfile collectBand(const cv::Mat& image, const BandSpec& spec, const Obstac
   out.normal = spec.normal;
   out.normalRad = std::atan2(spec.normal.y, spec.normal.x);
   out.curvature = spec.curvature;
-  const cv::Point2d n = spec.normal;
-  const cv::Point2d t(-n.y, n.x);
-  const double hw = spec.lateralHalfWidthPx;
-  // The curvature moves the band's pixels along the normal by k q^2 / 2, at
-  // most k hw^2 / 2: the band lies within the rectangle of d . n in [pMin, pMax].
-  const double bend = 0.5 * spec.curvature * hw * hw;
-  const double pMin = spec.sMinPx + std::min(0.0, bend), pMax = spec.sMaxPx + std::max(0.0, bend);
-  // Bounding box of that rectangle's four corners.
-  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
-  for (double s : {pMin, pMax})
-    for (double q : {-hw, hw}) {
-      const cv::Point2d p = spec.originPx + s * n + q * t;
-      x0 = std::min(x0, p.x);
-      x1 = std::max(x1, p.x);
-      y0 = std::min(y0, p.y);
-      y1 = std::max(y1, p.y);
-    }
-  const int ix0 = std::max(0, static_cast<int>(std::ceil(x0)));
-  const int ix1 = std::min(image.cols - 1, static_cast<int>(std::floor(x1)));
-  const int iy0 = std::max(0, static_cast<int>(std::ceil(y0)));
-  const int iy1 = std::min(image.rows - 1, static_cast<int>(std::floor(y1)));
-  const bool is16 = image.depth() == CV_16U;
-  const Obstacles local = obstacles.near(x0, y0, x1, y1, spec.clearancePx);
-  Obstacles row;  // local's near one line's span
-  const size_t reserve = static_cast<size_t>(std::max(0.0, (spec.sMaxPx - spec.sMinPx) * (2 * hw + 1)));
+  const size_t reserve = bandAreaPx(spec);
   out.s.reserve(reserve);
   out.value.reserve(reserve);
   if (spec.positions) out.position.reserve(reserve);
-  // Lines of pixels (rows or columns) across the band's shorter dimension.
-  // A band longer along its normal than across (the disk's profiles): lines
-  // across the normal's larger component (rows where it is n.y, columns where
-  // n.x), taken in the normal's direction, so that the pixels come nearly in
-  // order of s (each line a pixel further along the normal than the last) and
-  // sortBySignedDistance has little to do. A band wider than long (the
-  // sides): lines along the normal's larger component, each crossing the
-  // band, with few obstacles near it. Each line only where it crosses that
-  // rectangle (|q| <= hw, d . n in [pMin, pMax]): a span, half a pixel wider
-  // on each side (the tests below decide, and a pixel they pass is never
-  // outside it).
-  auto narrow = [](double& lo, double& hi, double a, double b, double c0, double c1) {
-    // a + b k within [c0, c1] (k px along the line)
-    if (std::abs(b) < 1e-12) {
-      if (a < c0 || a > c1) lo = 1, hi = 0;
-      return;
-    }
-    double from = (c0 - a) / b, to = (c1 - a) / b;
-    if (from > to) std::swap(from, to);
-    lo = std::max(lo, from - 0.5), hi = std::min(hi, to + 0.5);
-  };
-  const bool byColumns = (std::abs(n.x) > std::abs(n.y)) == (spec.sMaxPx - spec.sMinPx >= 2.0 * hw);
-  // (major: the lines' coordinate; minor: along each line)
-  const int major0 = byColumns ? ix0 : iy0, major1 = byColumns ? ix1 : iy1;
-  const int minor0 = byColumns ? iy0 : ix0, minor1 = byColumns ? iy1 : ix1;
-  const double oMajor = byColumns ? spec.originPx.x : spec.originPx.y, oMinor = byColumns ? spec.originPx.y : spec.originPx.x;
-  const double tMajor = byColumns ? t.x : t.y, tMinor = byColumns ? t.y : t.x;
-  const double nMajor = byColumns ? n.x : n.y, nMinor = byColumns ? n.y : n.x;
-  // A side's band crosses many obstacles' boxes, each of its lines few:
-  // those of the line's span (the same answers there, near's promise).
-  const bool perLine = local.circles.size() + local.segments.size() > 2;
-  for (int i = 0; i <= major1 - major0; ++i) {
-    const int c = nMajor >= 0 ? major0 + i : major1 - i;
-    const double dMajor = c - oMajor;
-    double lo = minor0, hi = minor1;
-    narrow(lo, hi, dMajor * tMajor - oMinor * tMinor, tMinor, -hw, hw);
-    narrow(lo, hi, dMajor * nMajor - oMinor * nMinor, nMinor, pMin, pMax);
-    if (!(lo <= hi)) continue;
-    const int ka = std::max(minor0, static_cast<int>(std::ceil(lo))), kb = std::min(minor1, static_cast<int>(std::floor(hi)));
-    if (perLine) {
-      if (byColumns) local.nearInto(c, ka, c, kb, spec.clearancePx, row);
-      else local.nearInto(ka, c, kb, c, spec.clearancePx, row);
-    }
-    const Obstacles& here = perLine ? row : local;
-    for (int k = ka; k <= kb; ++k) {
-      const int x = byColumns ? c : k, y = byColumns ? k : c;
-      const cv::Point2d d(x - spec.originPx.x, y - spec.originPx.y);
-      const double q = d.dot(t);
-      if (std::abs(q) > hw) continue;
-      const double s = d.dot(n) - 0.5 * spec.curvature * q * q;
-      if (s < spec.sMinPx || s > spec.sMaxPx) continue;
-      const cv::Point2d p(x, y);
-      if (!here.isClear(p, spec.clearancePx)) continue;
-      out.s.push_back(s);
-      out.value.push_back(is16 ? image.at<uint16_t>(y, x) : image.at<uint8_t>(y, x));
-      if (spec.positions) out.position.push_back(p);
-    }
-  }
+  const bool is16 = image.depth() == CV_16U;
+  forEachBandPixel(image.size(), spec, obstacles, [&](int x, int y, double s) {
+    out.s.push_back(s);
+    out.value.push_back(is16 ? image.at<uint16_t>(y, x) : image.at<uint8_t>(y, x));
+    if (spec.positions) out.position.emplace_back(x, y);
+  });
   return out;
 }
 
