@@ -19,16 +19,22 @@ double distanceToSegment(const cv::Point2d& p, const Obstacles::Segment& s) {
   return std::hypot(p.x - (s.a.x + t * ab.x), p.y - (s.a.y + t * ab.y));
 }
 
-// The distance between two segments: 0 where they cross, else the least of
-// their ends' distances from the other.
-double segmentDistance(const Obstacles::Segment& u, const Obstacles::Segment& v) {
+// The squared distance between two segments: 0 where they cross, else the
+// least of their ends' from the other.
+double segmentDistance2(const Obstacles::Segment& u, const Obstacles::Segment& v) {
   auto side = [](const cv::Point2d& a, const cv::Point2d& b, const cv::Point2d& p) {
     return (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x);
   };
   const double d1 = side(u.a, u.b, v.a), d2 = side(u.a, u.b, v.b), d3 = side(v.a, v.b, u.a), d4 = side(v.a, v.b, u.b);
   if (((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0))) return 0.0;
-  return std::min({distanceToSegment(v.a, u), distanceToSegment(v.b, u), distanceToSegment(u.a, v),
-                   distanceToSegment(u.b, v)});
+  auto to = [](const cv::Point2d& p, const Obstacles::Segment& s) {
+    const cv::Point2d ab = s.b - s.a, ap = p - s.a;
+    const double len2 = ab.dot(ab);
+    const double t = len2 > 0 ? std::clamp(ap.dot(ab) / len2, 0.0, 1.0) : 0.0;
+    const double dx = p.x - (s.a.x + t * ab.x), dy = p.y - (s.a.y + t * ab.y);
+    return dx * dx + dy * dy;
+  };
+  return std::min({to(v.a, u), to(v.b, u), to(u.a, v), to(u.b, v)});
 }
 
 }  // namespace
@@ -74,9 +80,10 @@ void Obstacles::nearInto(double x0, double y0, double x1, double y1, double clea
     // A slanted segment's box covers much that is far from it. A line's
     // distance from the segment is exact; every point of any other box is at
     // least the centre's distance less the half diagonal from it.
-    const double d = isLine ? segmentDistance({cv::Point2d(x0, y0), cv::Point2d(x1, y1)}, s)
-                            : distanceToSegment(centre, s) - halfDiagonal;
-    if (d < clearance + 1e-9) out.segments.push_back(s);  // (a margin for the roundings)
+    const double reach = clearance + 1e-9;  // (a margin for the roundings)
+    const bool near = isLine ? segmentDistance2({cv::Point2d(x0, y0), cv::Point2d(x1, y1)}, s) < reach * reach
+                             : distanceToSegment(centre, s) - halfDiagonal < reach;
+    if (near) out.segments.push_back(s);
   }
 }
 

@@ -178,9 +178,12 @@ void forEachBandPixel(const cv::Size& size, const BandSpec& spec, const Obstacle
   const double oMajor = byColumns ? spec.originPx.x : spec.originPx.y, oMinor = byColumns ? spec.originPx.y : spec.originPx.x;
   const double tMajor = byColumns ? t.x : t.y, tMinor = byColumns ? t.y : t.x;
   const double nMajor = byColumns ? n.x : n.y, nMinor = byColumns ? n.y : n.x;
-  // A side's band crosses many obstacles' boxes, each of its lines few:
-  // those of the line's span (the same answers there, near's promise).
-  const bool perLine = local.circles.size() + local.segments.size() > 2;
+  // A band near several obstacles, or one whose lines are long (a side's,
+  // where most lines are clear of the neighbouring sides it meets at its
+  // ends), tests each line's pixels only against the obstacles near that
+  // line (the same answers there, near's promise).
+  const size_t nearby = local.circles.size() + local.segments.size();
+  const bool perLine = nearby > 2 || (nearby > 0 && std::min(spec.sMaxPx - spec.sMinPx, 2.0 * hw) >= 8.0);
   for (int i = 0; i <= major1 - major0; ++i) {
     const int c = nMajor >= 0 ? major0 + i : major1 - i;
     const double dMajor = c - oMajor;
