@@ -320,7 +320,7 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       std::array<Stretch, kChunksPerSide> chunks;
       const cv::Point2d t(-n.y, n.x);
       const double half = spec.lateralHalfWidthPx;
-      auto keep = [&](const cv::Point2d& pos, double s, double value, const double* pixelScale) {
+      auto keep = [&](const cv::Point2d& pos, double s, double value, const double* pixelScale) __attribute__((always_inline)) {
         const double q = (pos - mid).dot(t);
         Stretch& ch = chunks[std::clamp(static_cast<int>((q + half) / (2 * half) * kChunksPerSide), 0, kChunksPerSide - 1)];
         ch.dx.push_back(pos.x - mid.x);

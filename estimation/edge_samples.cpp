@@ -63,9 +63,11 @@ void Obstacles::nearInto(double x0, double y0, double x1, double y1, double clea
     const double nx = std::clamp(c.centre.x, x0, x1) - c.centre.x, ny = std::clamp(c.centre.y, y0, y1) - c.centre.y;
     const double fx = std::max(std::abs(x0 - c.centre.x), std::abs(x1 - c.centre.x));
     const double fy = std::max(std::abs(y0 - c.centre.y), std::abs(y1 - c.centre.y));
-    const double dMin = std::sqrt(nx * nx + ny * ny), dMax = std::sqrt(fx * fx + fy * fy);
-    const bool allOutside = dMin >= c.radiusPx + c.slackPx + clearance;
-    const bool allInside = dMax <= c.radiusPx - c.slackPx - clearance;
+    // (squared: dMin >= outer, dMax <= inner without square roots)
+    const double dMin2 = nx * nx + ny * ny, dMax2 = fx * fx + fy * fy;
+    const double outer = c.radiusPx + c.slackPx + clearance, inner = c.radiusPx - c.slackPx - clearance;
+    const bool allOutside = dMin2 >= outer * outer;
+    const bool allInside = inner >= 0 && dMax2 <= inner * inner;
     if (!allOutside && !allInside) out.circles.push_back(c);
   }
   // (the box's centre and half diagonal)

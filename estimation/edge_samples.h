@@ -148,8 +148,10 @@ void forEachBandPixel(const cv::Size& size, const BandSpec& spec, const Obstacle
   const int ix1 = std::min(size.width - 1, static_cast<int>(std::floor(x1)));
   const int iy0 = std::max(0, static_cast<int>(std::ceil(y0)));
   const int iy1 = std::min(size.height - 1, static_cast<int>(std::floor(y1)));
-  const Obstacles local = obstacles.near(x0, y0, x1, y1, spec.clearancePx);
-  Obstacles row;  // local's near one line's span
+  // The obstacles near the band, and near one line's span: scratch kept by
+  // the thread (no allocation a band once they have grown).
+  thread_local Obstacles local, row;
+  obstacles.nearInto(x0, y0, x1, y1, spec.clearancePx, local);
   // Lines of pixels (rows or columns) across the band's shorter dimension.
   // A band longer along its normal than across (the disk's profiles): lines
   // across the normal's larger component (rows where it is n.y, columns where
