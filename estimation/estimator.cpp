@@ -68,17 +68,36 @@ std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detecti
                                              double supportPx, const LensUndistortion* lens) {
   const double diskRadiusPx = marker::kDiskRadius * pixelsPerUnit(det.markerToImage, 0, 0);
   std::vector<EdgeProfile> out;
+  const double sMin = -(supportPx + kFlatPx), sMax = std::min(supportPx + kFlatPx, 0.8 * diskRadiusPx);
+  const double clearancePx = supportPx + 1.0;
+  // The obstacles near any of the bands (without a lens: the box of their
+  // origins, grown by a band's reach), so that each band looks through a few
+  // instead of every dot and side: for points in the box the answers are the
+  // same (Obstacles::nearInto).
+  Obstacles nearBands;
+  const Obstacles* forBands = &obstacles;
+  if (!lens && !dirs.empty()) {
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+    for (const auto& d : dirs) {
+      x0 = std::min(x0, d.origin.x), x1 = std::max(x1, d.origin.x);
+      y0 = std::min(y0, d.origin.y), y1 = std::max(y1, d.origin.y);
+    }
+    // (a band's pixels lie within |s| + |q| + its bend of the origin)
+    const double reach = std::max(-sMin, sMax) + opt.bandHalfWidthPx + 1.0;
+    obstacles.nearInto(x0 - reach, y0 - reach, x1 + reach, y1 + reach, clearancePx, nearBands);
+    forBands = &nearBands;
+  }
   for (const auto& d : dirs) {
     BandSpec spec;
     spec.originPx = d.origin;
     spec.normal = d.normal;
     spec.curvature = d.curvature;
-    spec.sMinPx = -(supportPx + kFlatPx);
-    spec.sMaxPx = std::min(supportPx + kFlatPx, 0.8 * diskRadiusPx);
+    spec.sMinPx = sMin;
+    spec.sMaxPx = sMax;
     spec.lateralHalfWidthPx = opt.bandHalfWidthPx;
-    spec.clearancePx = supportPx + 1.0;
+    spec.clearancePx = clearancePx;
     spec.positions = false;  // the fits of (B) take s and the values alone
-    EdgeProfile p = collectBand(image, spec, obstacles, lens);
+    EdgeProfile p = collectBand(image, spec, *forBands, lens);
     if (p.s.empty()) continue;
     const auto [mn, mx] = std::minmax_element(p.s.begin(), p.s.end());
     // Both levels must be seen beyond the blur: otherwise the profile is left out.
