@@ -155,19 +155,67 @@ inline double asinBranchFree(double x) {
   return std::copysign(y, x);
 }
 
+// One box corner's terms of exactEdgeSpreadGradient for K boxes (K = 1..3)
+// at x: F_K(x), and with kGradient F_(K-1)(x) and dF_K/dr, F_k =
+// diskAntiderivative(k, ., r). `inv` = 1 / r (0 for r < 1e-9), rk1 =
+// r^(K-1). Branch-free (inside the disk's reach: the unit disk's closed
+// forms; beyond it: 0 or the outside polynomials), so that loops over
+// corners or over samples vectorise; both of diskCornerSums' loops compute
+// it in this one expression, and so give the same bits.
+template <int K, bool kGradient>
+inline void diskCornerTerms(double xi, double r, double inv, double rk1, double& fk, double& fkm1, double& dfdr) {
+  constexpr double ip = 1.0 / std::numbers::pi;
+  const bool rPositive = r >= 1e-9, rLarge = r > 1e-6;
+  const double u0 = xi * inv;
+  // As diskAntiderivative: 0 up to 1e-12 beyond the lower rim, the unit
+  // disk's forms inside, the outside polynomials from the upper rim on (for
+  // r ~ 0, from x > 0).
+  const bool inside = (xi > -r) & (xi < r) & rPositive & (u0 > -1.0 + 1e-12);
+  const bool above = (rPositive & (xi >= r)) | (!rPositive & (xi > 0.0) & (xi > -r));
+  const double u = inside ? u0 : 0.0;
+  const double u2 = u * u;
+  const double w = std::sqrt(1.0 - u2);
+  const double as = asinBranchFree(u);
+  const double g0 = 0.5 + (u * w + as) * ip;
+  const double g1 = u * 0.5 + (u * as + w * (2.0 + u2) / 3.0) * ip;
+  double gk, gkm1, pk, pkm1;  // the unit disk's F_K, F_(K-1); the outside polynomials
+  if constexpr (K == 1) {
+    gk = g1, gkm1 = g0;
+    pk = xi, pkm1 = 1.0;
+  } else {
+    const double g2 =
+        u2 * 0.25 + 1.0 / 16.0 + (as * (4.0 * u2 + 1.0) / 8.0 + u * w * (13.0 + 2.0 * u2) / 24.0) * ip;
+    if constexpr (K == 2) {
+      gk = g2, gkm1 = g1;
+      pk = xi * xi * 0.5 + r * r / 8.0, pkm1 = xi;
+    } else {
+      const double w2 = w * w, w3 = w2 * w;
+      gk = u2 * u / 12.0 + u / 16.0 +
+           ((4.0 * u2 * u + 3.0 * u) / 24.0 * as + w * (4.0 * u2 + 17.0) / 72.0 - 5.0 / 24.0 * w3 + w3 * w2 / 60.0) *
+               ip;
+      gkm1 = g2;
+      pk = xi * xi * xi / 6.0 + r * r * xi / 8.0, pkm1 = xi * xi * 0.5 + r * r / 8.0;
+    }
+  }
+  fk = inside ? rk1 * r * gk : (above ? pk : 0.0);
+  if constexpr (kGradient) {
+    fkm1 = inside ? rk1 * gkm1 : (above ? pkm1 : 0.0);
+    // dF_k/dr = (k F_k - x F_(k-1)) / r (F_k(x; r) = r^k f_k(x / r)); its limit for r -> 0.
+    const double small = xi > 0 ? (K == 2 ? r / 4 : (K == 3 ? r * xi / 4 : 0.0)) : 0.0;
+    dfdr = rLarge ? (K * fk - xi * fkm1) * inv : small;
+  }
+}
+
 // The signed sums over the box corners of exactEdgeSpreadGradient for K
 // boxes (K = 1..3): sum sign F_K(x), and with kGradient sum sign F_(K-1)(x),
 // sum sign dF_K/dr and sum sign signA F_(K-1)(x), F_k = diskAntiderivative(k, ., r).
 // The 2^K corners sit in lanes padded to 8 with zero signs; every lane takes
-// the same branch-free path (inside the disk's reach: the unit disk's closed
-// forms; beyond it: 0 or the outside polynomials), so the loop vectorises.
+// the same branch-free path (diskCornerTerms), so the loop vectorises.
 template <int K, bool kGradient>
 inline void diskCornerSums(const double (&x)[8], const double (&sign)[8], const double (&signA)[8], double r,
                            double (&sums)[4]) {
   static_assert(K >= 1 && K <= 3);
-  constexpr double ip = 1.0 / std::numbers::pi;
-  const bool rPositive = r >= 1e-9, rLarge = r > 1e-6;
-  const double inv = rPositive ? 1.0 / r : 0.0;
+  const double inv = r >= 1e-9 ? 1.0 / r : 0.0;
   double rk1 = 1.0;  // r^(K-1)
   for (int i = 1; i < K; ++i) rk1 *= r;
   // The lanes' terms first (a loop without a reduction, which GCC then
@@ -175,45 +223,10 @@ inline void diskCornerSums(const double (&x)[8], const double (&sign)[8], const 
   // lane order, as one loop had added them.
   double t0[8], t1[8], t2[8], t3[8];
   for (int i = 0; i < 8; ++i) {
-    const double xi = x[i];
-    const double u0 = xi * inv;
-    // As diskAntiderivative: 0 up to 1e-12 beyond the lower rim, the unit
-    // disk's forms inside, the outside polynomials from the upper rim on (for
-    // r ~ 0, from x > 0).
-    const bool inside = (xi > -r) & (xi < r) & rPositive & (u0 > -1.0 + 1e-12);
-    const bool above = (rPositive & (xi >= r)) | (!rPositive & (xi > 0.0) & (xi > -r));
-    const double u = inside ? u0 : 0.0;
-    const double u2 = u * u;
-    const double w = std::sqrt(1.0 - u2);
-    const double as = asinBranchFree(u);
-    const double g0 = 0.5 + (u * w + as) * ip;
-    const double g1 = u * 0.5 + (u * as + w * (2.0 + u2) / 3.0) * ip;
-    double gk, gkm1, pk, pkm1;  // the unit disk's F_K, F_(K-1); the outside polynomials
-    if constexpr (K == 1) {
-      gk = g1, gkm1 = g0;
-      pk = xi, pkm1 = 1.0;
-    } else {
-      const double g2 =
-          u2 * 0.25 + 1.0 / 16.0 + (as * (4.0 * u2 + 1.0) / 8.0 + u * w * (13.0 + 2.0 * u2) / 24.0) * ip;
-      if constexpr (K == 2) {
-        gk = g2, gkm1 = g1;
-        pk = xi * xi * 0.5 + r * r / 8.0, pkm1 = xi;
-      } else {
-        const double w2 = w * w, w3 = w2 * w;
-        gk = u2 * u / 12.0 + u / 16.0 +
-             ((4.0 * u2 * u + 3.0 * u) / 24.0 * as + w * (4.0 * u2 + 17.0) / 72.0 - 5.0 / 24.0 * w3 + w3 * w2 / 60.0) *
-                 ip;
-        gkm1 = g2;
-        pk = xi * xi * xi / 6.0 + r * r * xi / 8.0, pkm1 = xi * xi * 0.5 + r * r / 8.0;
-      }
-    }
-    const double fk = inside ? rk1 * r * gk : (above ? pk : 0.0);
+    double fk, fkm1 = 0, dfdr = 0;
+    diskCornerTerms<K, kGradient>(x[i], r, inv, rk1, fk, fkm1, dfdr);
     t0[i] = sign[i] * fk;
     if constexpr (kGradient) {
-      const double fkm1 = inside ? rk1 * gkm1 : (above ? pkm1 : 0.0);
-      // dF_k/dr = (k F_k - x F_(k-1)) / r (F_k(x; r) = r^k f_k(x / r)); its limit for r -> 0.
-      const double small = xi > 0 ? (K == 2 ? r / 4 : (K == 3 ? r * xi / 4 : 0.0)) : 0.0;
-      const double dfdr = rLarge ? (K * fk - xi * fkm1) * inv : small;
       t1[i] = sign[i] * fkm1;
       t2[i] = sign[i] * dfdr;
       t3[i] = sign[i] * signA[i] * fkm1;
@@ -298,6 +311,51 @@ inline EdgeSpreadGradient exactEdgeSpreadBoxes(double s, double r, const EsfBoxe
   return g;
 }
 
+// exactEdgeSpreadBoxes<true> at `count` samples, x_k = s[k] - shift (count at
+// most kEsfBlock; boxes.n >= 1): the same numbers, written to value, dS, dR,
+// dA. The corners one after another, each over all the samples: the samples
+// sit in the vector lanes, and each sample's sums take the corners in
+// diskCornerSums' order (its padding corners add zeros, which change no sum),
+// so no sum runs across the lanes.
+inline constexpr size_t kEsfBlock = 64;
+template <int K>
+inline void exactEdgeSpreadBlockK(const double* s, size_t count, double shift, double r, const EsfBoxes& boxes,
+                                  double* value, double* dS, double* dR, double* dA) {
+  const double inv = r >= 1e-9 ? 1.0 / r : 0.0;
+  double rk1 = 1.0;  // r^(K-1)
+  for (int i = 1; i < K; ++i) rk1 *= r;
+  alignas(64) double s0[kEsfBlock], s1[kEsfBlock], s2[kEsfBlock], s3[kEsfBlock];
+  for (size_t k = 0; k < count; ++k) s0[k] = 0, s1[k] = 0, s2[k] = 0, s3[k] = 0;
+  for (int c = 0; c < (1 << K); ++c) {
+    const double off = boxes.offset[c], sign = boxes.sign[c], signA = sign * boxes.signA[c];
+    for (size_t k = 0; k < count; ++k) {
+      double fk, fkm1, dfdr;
+      diskCornerTerms<K, true>((s[k] - shift) + off, r, inv, rk1, fk, fkm1, dfdr);
+      s0[k] += sign * fk, s1[k] += sign * fkm1, s2[k] += sign * dfdr, s3[k] += signA * fkm1;
+    }
+  }
+  // exactEdgeSpreadBoxes' ends: 1 from +support on, 0 up to -support.
+  const double support = r + boxes.support;
+  const bool withA = boxes.aIndex >= 0;
+  for (size_t k = 0; k < count; ++k) {
+    const double x = s[k] - shift;
+    const bool beyond = x >= support, before = x <= -support, within = !beyond && !before;
+    const double v = s0[k] / boxes.denom;
+    value[k] = beyond ? 1.0 : (before ? 0.0 : v);
+    dS[k] = within ? s1[k] / boxes.denom : 0.0;
+    dR[k] = within ? s2[k] / boxes.denom : 0.0;
+    dA[k] = within && withA ? s3[k] / boxes.denom - v / boxes.a : 0.0;
+  }
+}
+inline void exactEdgeSpreadBlock(const double* s, size_t count, double shift, double r, const EsfBoxes& boxes,
+                                 double* value, double* dS, double* dR, double* dA) {
+  switch (boxes.n) {
+    case 1: exactEdgeSpreadBlockK<1>(s, count, shift, r, boxes, value, dS, dR, dA); break;
+    case 2: exactEdgeSpreadBlockK<2>(s, count, shift, r, boxes, value, dS, dR, dA); break;
+    default: exactEdgeSpreadBlockK<3>(s, count, shift, r, boxes, value, dS, dR, dA); break;
+  }
+}
+
 // exactEdgeSpreadGradient's work; without kGradient the value alone. Beyond
 // the support it returns before working out the boxes.
 template <bool kGradient>
@@ -314,6 +372,8 @@ inline EdgeSpreadGradient exactEdgeSpreadCorners(double s, double r, double a, d
 
 using detail::EsfBoxes;
 using detail::exactEdgeSpreadBoxes;
+using detail::exactEdgeSpreadBlock;
+using detail::kEsfBlock;
 
 inline EdgeSpreadGradient exactEdgeSpreadGradient(double s, double r, double a, double b, double c) {
   return detail::exactEdgeSpreadCorners<true>(s, r, a, b, c);

@@ -148,7 +148,7 @@ class ExactProfileCost {
     }
     // In blocks of kBlock samples: the ESF and its gradient at each, then
     // the sums in partial sums (lane_sums.h).
-    constexpr size_t kBlock = 64;
+    constexpr size_t kBlock = kEsfBlock;
     // ss, pp's upper triangle, pe, ee's upper triangle, gp, ge
     enum { kSs, kPp00, kPp01, kPp02, kPp11, kPp12, kPp22, kPe00, kPe01, kPe02, kPe10, kPe11, kPe12, kPe20, kPe21,
            kPe22, kEe00, kEe01, kEe02, kEe11, kEe12, kEe22, kGp0, kGp1, kGp2, kGe0, kGe1, kGe2, kTerms };
@@ -160,9 +160,13 @@ class ExactProfileCost {
       const size_t count = std::min(kBlock, hi - base);
       const double* const sv = s_ + base;
       const double* const v = v_ + base;
-      for (size_t k = 0; k < count; ++k) {
-        const EdgeSpreadGradient g = blurredEdgeSpreadBoxes(sv[k] - offset, r, boxes, gauss_);
-        gv[k] = g.value, gS[k] = g.dS, gR[k] = g.dR, gA[k] = g.dA;
+      if (!gauss_ && boxes.n > 0) {
+        exactEdgeSpreadBlock(sv, count, offset, r, boxes, gv, gS, gR, gA);  // (the same numbers, sample by sample)
+      } else {
+        for (size_t k = 0; k < count; ++k) {
+          const EdgeSpreadGradient g = blurredEdgeSpreadBoxes(sv[k] - offset, r, boxes, gauss_);
+          gv[k] = g.value, gS[k] = g.dS, gR[k] = g.dR, gA[k] = g.dA;
+        }
       }
       auto add = [&](size_t k, int l) __attribute__((always_inline)) {
         const double value = gv[k];

@@ -224,6 +224,48 @@ TEST(EdgeModel, ClosedFormGradientMatchesJets) {
 // (x along the motion, uniform, and u the disk's tangential part:
 // x cos + k ((x sin)^2 / 2 + u x sin), the disk's own k u^2 / 2 aside), and
 // its derivatives are those of finite differences.
+// The joint fit's ESF over a block of samples (the corners one after
+// another, the samples in the vector lanes) gives the numbers of the ESF
+// sample by sample: for one, two and three boxes, r from 0 to 6 px, samples
+// inside and beyond the support, at its ends, and NaN. The same expression,
+// each sample's sums in the same order; where the compiler fuses a multiply
+// and an add in one loop and not in the other, the last bits of the corners'
+// terms may differ (in the estimator the Fig. 6 session's estimates came out
+// identical).
+TEST(EdgeModel, BlockOfSamplesIsTheSpreadSampleBySample) {
+  std::mt19937 rng(20261224);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int compared = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const double r = trial % 10 == 0 ? 0.0 : (trial % 10 == 1 ? 1e-7 : 6.0 * u(rng));
+    const double a = trial % 3 == 0 ? 0.0 : 4.0 * u(rng);
+    const double phi = trial % 7 == 0 ? 0.0 : 2 * M_PI * u(rng);
+    const detail::EsfBoxes boxes(a, 0.5 * std::abs(std::cos(phi)), 0.5 * std::abs(std::sin(phi)));
+    if (boxes.n == 0) continue;
+    const double support = r + boxes.support, shift = 4.0 * u(rng) - 2.0;
+    const size_t count = 1 + static_cast<size_t>(u(rng) * (kEsfBlock - 1));
+    std::vector<double> s(count);
+    for (size_t k = 0; k < count; ++k) s[k] = shift + (2.6 * u(rng) - 1.3) * support;
+    s[0] = shift + support, s[count - 1] = shift - support;  // (the ends themselves)
+    if (trial % 11 == 0) s[count / 2] = std::nan("");
+    double value[kEsfBlock], dS[kEsfBlock], dR[kEsfBlock], dA[kEsfBlock];
+    exactEdgeSpreadBlock(s.data(), count, shift, r, boxes, value, dS, dR, dA);
+    for (size_t k = 0; k < count; ++k) {
+      const EdgeSpreadGradient g = exactEdgeSpreadBoxes<true>(s[k] - shift, r, boxes);
+      auto same = [](double x, double y) {
+        // (the corners' terms reach (r + a + b + c)^3 / 6 and cancel to E: a few of their ulps)
+        return (std::isnan(x) && std::isnan(y)) || std::abs(x - y) <= 1e-12 * std::max(1.0, std::abs(y));
+      };
+      ASSERT_TRUE(same(value[k], g.value)) << trial << " " << k << ": " << value[k] << " " << g.value;
+      ASSERT_TRUE(same(dS[k], g.dS)) << trial << " " << k;
+      ASSERT_TRUE(same(dR[k], g.dR)) << trial << " " << k;
+      ASSERT_TRUE(same(dA[k], g.dA)) << trial << " " << k;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 5000);
+}
+
 TEST(EdgeModel, CurvedEdgeMotionBoxHasTheDisplacementsVariance) {
   const double k = 1.0 / 35.0;
   for (double r : {0.0, 1.0, 4.5}) {
