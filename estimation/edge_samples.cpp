@@ -12,12 +12,15 @@ namespace blurmatch::estimation {
 
 namespace {
 
-double distanceToSegment(const cv::Point2d& p, const Obstacles::Segment& s) {
+// The squared distance from p to the segment's nearest point.
+double distanceToSegment2(const cv::Point2d& p, const Obstacles::Segment& s) {
   const cv::Point2d ab = s.b - s.a, ap = p - s.a;
   const double len2 = ab.dot(ab);
   const double t = len2 > 0 ? std::clamp(ap.dot(ab) / len2, 0.0, 1.0) : 0.0;
-  return std::hypot(p.x - (s.a.x + t * ab.x), p.y - (s.a.y + t * ab.y));
+  const double dx = p.x - (s.a.x + t * ab.x), dy = p.y - (s.a.y + t * ab.y);
+  return dx * dx + dy * dy;
 }
+double distanceToSegment(const cv::Point2d& p, const Obstacles::Segment& s) { return std::sqrt(distanceToSegment2(p, s)); }
 
 // The squared distance between two segments: 0 where they cross, else the
 // least of their ends' from the other.
@@ -27,14 +30,8 @@ double segmentDistance2(const Obstacles::Segment& u, const Obstacles::Segment& v
   };
   const double d1 = side(u.a, u.b, v.a), d2 = side(u.a, u.b, v.b), d3 = side(v.a, v.b, u.a), d4 = side(v.a, v.b, u.b);
   if (((d1 > 0 && d2 < 0) || (d1 < 0 && d2 > 0)) && ((d3 > 0 && d4 < 0) || (d3 < 0 && d4 > 0))) return 0.0;
-  auto to = [](const cv::Point2d& p, const Obstacles::Segment& s) {
-    const cv::Point2d ab = s.b - s.a, ap = p - s.a;
-    const double len2 = ab.dot(ab);
-    const double t = len2 > 0 ? std::clamp(ap.dot(ab) / len2, 0.0, 1.0) : 0.0;
-    const double dx = p.x - (s.a.x + t * ab.x), dy = p.y - (s.a.y + t * ab.y);
-    return dx * dx + dy * dy;
-  };
-  return std::min({to(v.a, u), to(v.b, u), to(u.a, v), to(u.b, v)});
+  return std::min({distanceToSegment2(v.a, u), distanceToSegment2(v.b, u), distanceToSegment2(u.a, v),
+                   distanceToSegment2(u.b, v)});
 }
 
 }  // namespace
