@@ -5,12 +5,17 @@
 #include <iostream>
 #include <mutex>
 #include <sstream>
+#include <fcntl.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include <opencv2/core.hpp>
 
 #include "apps/verb.h"
 #include "config/config_text.h"
+#include "config/files.h"
+#include "config/output_guard.h"
 #include "config/log.h"
 #include "config/memory.h"
 #include "estimation/model/plugin.h"
@@ -58,6 +63,20 @@ void addPluginOption(CLI::App& command, std::vector<std::string>& plugins) {
 Status loadPlugins(const std::vector<std::string>& plugins) {
   for (const auto& p : plugins) BM_RETURN_IF_ERROR(estimation::model::loadEffectPlugin(p));
   return Status::ok();
+}
+
+Status claimOutputFile(const std::string& path, const std::string& option) {
+  if (path.empty()) return Status::ok();
+  return output_guard::claimFile(path, option).status();
+}
+
+Status claimOutputFolder(const std::string& path, const std::string& option) {
+  return output_guard::claimFolder(path, option).status();
+}
+
+Status writeOutput(const std::string& path, std::string_view text) {
+  if (path == "-") return writeStdout(text);
+  return writeFileAtomic(path, text);
 }
 
 std::string formatNumber(double v) {
@@ -127,7 +146,17 @@ int runCommandLine(const std::vector<std::string>& args) {
   // input; whatever still escapes a verb ends here with a message, never in abort().
   const std::string verb = chosen->name();
   try {
-    return chosen->run();
+    output_guard::Run run;  // every output of the verb checked against its inputs
+    int rc = chosen->run();
+    // Whatever went to standard output must have got there (a closed stdout, `> /dev/full`).
+    std::cout.flush();
+    if (std::fflush(stdout) != 0 || std::ferror(stdout) || !std::cout) {
+      std::clearerr(stdout);
+      std::cout.clear();
+      const int reported = reportError(verb, ioError("standard output: write failed (closed, or the disk is full)"));
+      return rc == kExitOk ? reported : rc;
+    }
+    return rc;
   } catch (const std::bad_alloc&) {
     return reportError(verb, internalError("out of memory"));
   } catch (const cv::Exception& e) {
@@ -142,6 +171,18 @@ int runCommandLine(const std::vector<std::string>& args) {
 int main(int argc, char** argv) {
   blurmatch::keepFreedMemoryForReuse();  // frame buffers reused, not faulted in at every frame
   blurmatch::estimation::routeThirdPartyLogging();  // Ceres' glog lines into BLURMATCH_LOG, none raw on stderr
+  // A standard stream closed by the caller (`>&-`) gets a descriptor that refuses
+  // writes: otherwise the next file opened would take its number, and what is
+  // meant for stdout would land in that file. Writes then fail and are reported.
+  for (int fd = 0; fd <= 2; ++fd)
+    if (::fcntl(fd, F_GETFD) == -1 && errno == EBADF) {
+      const int null = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+      if (null >= 0 && null != fd) {
+        ::dup2(null, fd);
+        ::close(null);
+      }
+    }
+  blurmatch::installTemporaryCleanup();  // a signal leaves no half-written temporary behind
   std::vector<std::string> args(argv + 1, argv + argc);
   return blurmatch::app::runCommandLine(args);
 }

@@ -9,6 +9,7 @@
 
 #include "acquisition/trigger_fanout.h"
 #include "apps/verb.h"
+#include "config/output_guard.h"
 #include "session/rig_index.h"
 
 namespace blurmatch::app {
@@ -17,15 +18,17 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// With --overwrite, each camera's session writer replaces only its own session's
+// files and rig.json is replaced atomically; nothing else in the folder is
+// removed (a file the rig never wrote may be someone's data).
 Status prepareRigFolder(const fs::path& dir, bool overwrite) {
+  BM_RETURN_IF_ERROR(output_guard::checkWrite(dir / session::kRigIndexFile));
   std::error_code ec;
   if (fs::exists(dir, ec)) {
     const bool empty = fs::is_directory(dir, ec) && fs::is_empty(dir, ec);
     if (!empty && !overwrite) return invalidArgument(dir.string() + ": exists (give --overwrite to replace it)");
     if (!empty && !session::isRigIndex(dir))
       return invalidArgument(dir.string() + ": exists and is not a rig folder (no rig.json): not replaced");
-    fs::remove_all(dir, ec);
-    if (ec) return ioError(dir.string() + ": cannot remove: " + ec.message());
   }
   fs::create_directories(dir, ec);
   if (ec) return ioError(dir.string() + ": cannot create: " + ec.message());
@@ -69,6 +72,9 @@ int runRigCapture(std::string_view verb, const CaptureRequestArgs& args, const R
     session::RigCamera cam;
     cam.deviceId = rig.cameras[i].deviceId;
     cam.name = session::rigCameraFolderName(cam.deviceId);
+    // Two device IDs that make the same folder name ("a/b", "a_b") get their own folders.
+    for (int k = 2; std::any_of(index.cameras.begin(), index.cameras.end(), [&](const auto& c) { return c.name == cam.name; }); ++k)
+      cam.name = session::rigCameraFolderName(cam.deviceId).substr(0, 60) + "-" + std::to_string(k);
     cam.session = cam.name;
     one.outDir = (rigDir / cam.session).string();
     auto job = prepareCapture(one);

@@ -3,6 +3,8 @@
 #include <atomic>
 #include <csignal>
 
+#include "config/files.h"
+
 namespace blurmatch::app {
 namespace {
 
@@ -11,7 +13,8 @@ std::atomic<bool> gSecondSigintKills{true};
 
 void onStopSignal(int sig) {
   gStopRequested = true;
-  if (sig == SIGINT && gSecondSigintKills) std::signal(SIGINT, SIG_DFL);
+  // A second Ctrl-C ends the process, removing the temporaries of writes in progress.
+  if (sig == SIGINT && gSecondSigintKills) installTemporaryCleanup(SIGINT);
 }
 
 }  // namespace

@@ -49,6 +49,16 @@ std::vector<std::unique_ptr<Verb>> makeAllVerbs();
 // Prints "blurmatch <verb>: error: <message>" to stderr and returns the status's exit code.
 int reportError(std::string_view verb, const Status& status);
 
+// The outputs a verb was asked for, claimed before its work begins
+// (config/output_guard.h: never on or inside an input of the run, never two on
+// one path, never a device or a link; "-" for a file is standard output).
+// An empty path is no output and always fine. `option` names it ("--json").
+Status claimOutputFile(const std::string& path, const std::string& option);
+Status claimOutputFolder(const std::string& path, const std::string& option);
+// Writes an output file atomically, or `text` to standard output for "-",
+// checked to the last byte (a closed stdout or a full disk is an error).
+Status writeOutput(const std::string& path, std::string_view text);
+
 // Runs `blurmatch ARGS...` in this process (ARGS without the program name) and
 // returns its exit code: verbs that chain other verbs (demo) call the same code
 // a user's command line would.

@@ -11,6 +11,7 @@
 #include "apps/rig_capture.h"
 #include "apps/stop_signal.h"
 #include "apps/verb.h"
+#include "config/output_guard.h"
 
 namespace blurmatch::app {
 namespace {
@@ -45,6 +46,8 @@ class CaptureVerb : public Verb {
   int run() override {
     if (frames_ <= 0 && durationS_ <= 0)
       return reportError(name(), invalidArgument("give --frames N or --duration S"));
+    output_guard::addInput(rig_);
+    if (Status s = claimOutputFolder(out_, "--out"); !s) return reportError(name(), s);
     CaptureRequestArgs args;
     args.rigPath = rig_;
     args.deviceId = camera_;

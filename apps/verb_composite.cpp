@@ -18,6 +18,7 @@
 
 #include "apps/frame_composite.h"
 #include "apps/verb.h"
+#include "config/output_guard.h"
 #include "config/files.h"
 #include "render/compositor.h"
 #include "render/gl_compositor.h"
@@ -75,6 +76,8 @@ class CompositeVerb : public Verb {
     if (Status s = loadPlugins(plugins_); !s.isOk()) return reportError(name(), s);
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
+    for (const std::string& in : {estimatePath_, modelPath_, object_}) output_guard::addInput(in);
+    if (Status s = claimOutputFolder(outDir_, "--out"); !s) return reportError(name(), s);
     printWarnings(name(), reader->warnings());
     const session::SessionInfo& info = reader->info();
 

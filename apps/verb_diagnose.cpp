@@ -108,6 +108,10 @@ class DiagnoseVerb : public Verb {
     if (!added) return reportError(name(), added.status());
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
+    for (const auto& [path, option] : {std::pair{jsonOut_, "--json"}, std::pair{modelOut_, "--save-model"}})
+      if (Status s = claimOutputFile(path, option); !s) return reportError(name(), s);
+    if (!reportDir_.empty())
+      if (Status s = claimOutputFolder(reportDir_, "--report"); !s) return reportError(name(), s);
     printWarnings(name(), reader->warnings());
     const session::SessionInfo& info = reader->info();
     if (!info.camera.intrinsics)
@@ -152,11 +156,7 @@ class DiagnoseVerb : public Verb {
     const auto j = estimation::diagnose::toJson(*result);
     if (!jsonOut_.empty()) {
       const std::string text = j.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
-      if (jsonOut_ == "-") {
-        std::cout << text;
-      } else if (Status s = writeFileAtomic(jsonOut_, text); !s.isOk()) {
-        return reportError(name(), s);
-      }
+      if (Status s = writeOutput(jsonOut_, text); !s.isOk()) return reportError(name(), s);
     }
     if (!reportDir_.empty()) {
       if (Status s = estimation::diagnose::writeHtmlReport(*result, reportDir_, sessionDir_); !s.isOk())

@@ -22,6 +22,7 @@
 #include "estimation/lens.h"
 #include "apps/rig_capture.h"
 #include "apps/verb.h"
+#include "config/output_guard.h"
 #include "session/rig_index.h"
 #include "config/files.h"
 #include "config/parallel.h"
@@ -239,6 +240,9 @@ class EstimateVerb : public Verb {
   int runOne() {
     auto reader = session::SessionReader::open(sessionDir_);
     if (!reader) return reportError(name(), reader.status());
+    output_guard::addInput(modelPath_);
+    for (const auto& [path, option] : {std::pair{jsonOut_, "--json"}, std::pair{csvOut_, "--csv"}})
+      if (Status s = claimOutputFile(path, option); !s) return reportError(name(), s);
     printWarnings(name(), reader->warnings());
     cv::setNumThreads(1);  // compute_us is stages A-C on one thread
     const session::SessionInfo& info = reader->info();
@@ -270,8 +274,6 @@ class EstimateVerb : public Verb {
     // frame's compute_us carries it).
     if (camera) (void)estimation::lensFor(*camera, info.camera.width, info.camera.height);
 
-    if (jsonOut_ == "-" && csvOut_ == "-")
-      return reportError(name(), invalidArgument("--json - and --csv - both want stdout: give one of them a file"));
     ordered_json out;
     out["format"] = "blurmatch.estimate/1";
     out["session"] = sessionDir_;
@@ -364,20 +366,12 @@ class EstimateVerb : public Verb {
 
     if (!jsonOut_.empty()) {
       const std::string text = out.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
-      if (jsonOut_ == "-") {
-        std::cout << text;
-      } else if (Status s = writeFileAtomic(jsonOut_, text); !s.isOk()) {
-        return reportError(name(), s);
-      }
+      if (Status s = writeOutput(jsonOut_, text); !s.isOk()) return reportError(name(), s);
     }
     if (!csvOut_.empty()) {
       std::string text;
       for (const auto& line : csv) text += line + "\n";
-      if (csvOut_ == "-") {
-        std::cout << text;
-      } else if (Status s = writeFileAtomic(csvOut_, text); !s.isOk()) {
-        return reportError(name(), s);
-      }
+      if (Status s = writeOutput(csvOut_, text); !s.isOk()) return reportError(name(), s);
     }
     std::ostream& report = jsonOut_ == "-" || csvOut_ == "-" ? std::cerr : std::cout;
     report << "estimated " << ok << " of " << frames.size() << " frames (psf " << family_;

@@ -59,6 +59,7 @@ class MarkerVerb : public Verb {
                                                    std::to_string(marker::kMaxImageSidePx) +
                                                    " px limit; lower --dpi or write an SVG"));
     }
+    if (Status s = claimOutputFile(out_.string(), "--out"); !s) return reportError(name(), s);
     marker::PrintOptions options;
     options.id = id_;
     options.sizeMm = sizeMm_;

@@ -30,6 +30,7 @@
 #include "apps/sim_rig.h"
 #include "apps/stop_signal.h"
 #include "apps/verb.h"
+#include "config/output_guard.h"
 #include "config/failpoint.h"
 #include "config/files.h"
 #include "render/gl_compositor.h"
@@ -155,6 +156,8 @@ class RunVerb : public Verb {
         return reportError(name(), model.status());
     }
     if (out_.empty()) out_ = defaultOut();
+    for (const std::string& in : {rig_, modelPath_, sim_ == "default" ? std::string() : sim_}) output_guard::addInput(in);
+    if (Status s = claimOutputFolder(out_, "--out"); !s) return reportError(name(), s);
     const fs::path out(out_);
 
     std::optional<SimRig> simRig;
@@ -238,6 +241,7 @@ class RunVerb : public Verb {
     std::error_code ec;
     if (headless_) fs::create_directories(out / "live", ec);
     if (ec) return reportError(name(), ioError((out / "live").string() + ": cannot create: " + ec.message()));
+    if (Status s = checkWritable(out / "live.jsonl"); !s) return reportError(name(), s);
     std::ofstream liveLog(out / "live.jsonl", std::ios::trunc);
     if (!liveLog) return reportError(name(), ioError((out / "live.jsonl").string() + ": cannot write"));
 
@@ -328,6 +332,7 @@ class RunVerb : public Verb {
     const fs::path made = headless_ ? out / "live" : out;
     fs::create_directories(made, ec);
     if (ec) return reportError(name(), ioError(made.string() + ": cannot create: " + ec.message()));
+    if (Status s = checkWritable(out / "live.jsonl"); !s) return reportError(name(), s);
     std::ofstream liveLog(out / "live.jsonl", std::ios::trunc);
     if (!liveLog) return reportError(name(), ioError((out / "live.jsonl").string() + ": cannot write"));
 

@@ -7,6 +7,7 @@
 
 #include "apps/camera_model_use.h"
 #include "apps/verb.h"
+#include "config/output_guard.h"
 #include "config/files.h"
 #include "config/limits.h"
 #include "hw_sim/scene.h"
@@ -65,6 +66,13 @@ class SimulateVerb : public Verb {
       if (!used) return reportError(name(), used.status());
       std::cerr << "blurmatch simulate: camera model " << model_ << ": " << *used << "\n";
     }
+
+    if (!replay_.empty()) {
+      const std::filesystem::path r(replay_);
+      output_guard::addInput(r.filename() == "truth.jsonl" ? (r.has_parent_path() ? r.parent_path() : ".") : r);
+    }
+    for (const std::string& in : {scene_, model_}) output_guard::addInput(in);
+    if (Status s = claimOutputFolder(out_, "--out"); !s) return reportError(name(), s);
 
     hwsim::SimulateOptions options;
     options.overwrite = overwrite_;

@@ -5,15 +5,19 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <csetjmp>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <iostream>
 #include <memory>
 #include <random>
 #include <vector>
 
 #include "config/limits.h"
+#include "config/output_guard.h"
 
 namespace blurmatch {
 namespace fs = std::filesystem;
@@ -111,9 +115,118 @@ struct FileCloser {
 
 }  // namespace
 
+namespace {
+
+// The temporaries being written, for the signal handler that removes them: a
+// fixed table (no allocation in the handler), each slot free (0), being filled
+// (2) or holding a path (1).
+constexpr int kTemporarySlots = 64;
+struct TemporarySlot {
+  std::atomic<int> state{0};
+  char path[4096];
+};
+TemporarySlot gTemporaries[kTemporarySlots];
+
+class TemporaryRegistration {
+ public:
+  explicit TemporaryRegistration(const fs::path& tmp) {
+    const std::string& p = tmp.native();
+    if (p.size() >= sizeof(TemporarySlot::path)) return;
+    for (int i = 0; i < kTemporarySlots; ++i) {
+      int expected = 0;
+      if (gTemporaries[i].state.compare_exchange_strong(expected, 2)) {
+        std::memcpy(gTemporaries[i].path, p.c_str(), p.size() + 1);
+        gTemporaries[i].state.store(1);
+        slot_ = i;
+        return;
+      }
+    }
+  }
+  ~TemporaryRegistration() {
+    if (slot_ >= 0) gTemporaries[slot_].state.store(0);
+  }
+  TemporaryRegistration(const TemporaryRegistration&) = delete;
+  TemporaryRegistration& operator=(const TemporaryRegistration&) = delete;
+
+ private:
+  int slot_ = -1;
+};
+
+extern "C" void removeTemporariesAndDie(int sig) {
+  for (TemporarySlot& t : gTemporaries)
+    if (t.state.load() == 1) ::unlink(t.path);
+  // SA_RESETHAND put the default action back: the signal ends the process as it would have.
+  ::raise(sig);
+}
+
+// Only a regular file is replaced: never a device (as root, renaming over
+// /dev/null would replace the system's), a FIFO, a folder or a symbolic link.
+Status checkReplaceable(const fs::path& path) {
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) != 0) return Status::ok();  // nothing there yet
+  if (S_ISREG(st.st_mode)) return Status::ok();
+  const char* kind = S_ISDIR(st.st_mode)    ? "a folder"
+                     : S_ISLNK(st.st_mode)  ? "a symbolic link (not followed: name the file itself)"
+                     : S_ISFIFO(st.st_mode) ? "a FIFO"
+                     : S_ISCHR(st.st_mode)  ? "a character device"
+                     : S_ISBLK(st.st_mode)  ? "a block device"
+                     : S_ISSOCK(st.st_mode) ? "a socket"
+                                            : "not a plain file";
+  return invalidArgument(path.string() + ": exists and is " + kind + "; only a regular file is replaced" +
+                         (path.string().rfind("/dev/", 0) == 0 || path.string().rfind("/proc/", 0) == 0
+                              ? " (give - for standard output)"
+                              : ""));
+}
+
+}  // namespace
+
+namespace {
+
+bool isCharacterDevice(const fs::path& path) {
+  struct stat st {};
+  return ::lstat(path.c_str(), &st) == 0 && S_ISCHR(st.st_mode);
+}
+
+// A character device (/dev/null, a terminal) is written in place, never
+// replaced: what `> /dev/null` does, checked to the last byte (/dev/full fails).
+Status writeToDevice(const fs::path& path, std::string_view contents) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC | O_NOFOLLOW | O_NOCTTY);
+  if (fd < 0) return ioError(path.string() + ": cannot open the device: " + errnoText());
+  Status s = writeAll(fd, contents.data(), contents.size(), path);
+  if (::close(fd) != 0 && s.isOk()) s = ioError(path.string() + ": close failed: " + errnoText());
+  return s;
+}
+
+}  // namespace
+
+Status checkWritable(const fs::path& path) {
+  BM_RETURN_IF_ERROR(output_guard::checkWrite(path));
+  return checkReplaceable(path);
+}
+
+void installTemporaryCleanup(int onlySignal) {
+  struct sigaction sa {};
+  sa.sa_handler = removeTemporariesAndDie;
+  sa.sa_flags = SA_RESETHAND | SA_NODEFER;
+  sigemptyset(&sa.sa_mask);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGXFSZ})
+    if (onlySignal == 0 || sig == onlySignal) ::sigaction(sig, &sa, nullptr);
+}
+
+Status writeStdout(std::string_view contents) {
+  std::cout.flush();
+  std::fflush(stdout);
+  if (!std::cout) return ioError("standard output: an earlier write failed (closed, or the disk is full)");
+  return writeAll(STDOUT_FILENO, contents.data(), contents.size(), "standard output");
+}
+
 Status writeFileAtomic(const fs::path& path, std::string_view contents, Durability durability) {
+  BM_RETURN_IF_ERROR(output_guard::checkWrite(path));
+  if (isCharacterDevice(path)) return writeToDevice(path, contents);
+  BM_RETURN_IF_ERROR(checkReplaceable(path));
   fs::path tmp = temporaryBeside(path);
-  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  TemporaryRegistration registration(tmp);
+  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0644);
   if (fd < 0) return ioError(path.string() + ": cannot create: " + errnoText());
   if (Status s = writeAll(fd, contents.data(), contents.size(), path); !s) {
     ::close(fd);
@@ -167,6 +280,7 @@ std::string describeBytes(uint64_t bytes) {
 }  // namespace
 
 Expected<std::string> readFile(const fs::path& path, size_t maxBytes) {
+  output_guard::addInput(path);
   BM_ASSIGN_OR_RETURN(auto opened, openRegular(path));
   const int fd = opened.first;
   auto tooLarge = [&](uint64_t size) {

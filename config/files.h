@@ -20,8 +20,29 @@ enum class Durability {
 // Writes `contents` to `path` by writing a temporary file beside it and renaming
 // it over `path`: a reader sees the old file or the new one, never a part.
 // Returns an I/O error naming the path on failure (the temporary is removed).
+// Only a regular file is replaced: an existing folder, block device, FIFO,
+// socket or symbolic link at `path` is InvalidArgument, nothing written; a
+// character device (/dev/null, /dev/full) is written in place, to the last byte; and with the output guard
+// on (config/output_guard.h) a path on or inside an input of the run is refused.
 Status writeFileAtomic(const std::filesystem::path& path, std::string_view contents,
                        Durability durability = Durability::kSync);
+
+// What writeFileAtomic checks before it writes, for a file written another way
+// (a log appended line by line): the output guard's rule, and that `path` is
+// absent or a regular file (not a folder, device, FIFO or symbolic link).
+Status checkWritable(const std::filesystem::path& path);
+
+// Writes `contents` to standard output and checks that every byte went out:
+// a closed stdout or a full disk (`> /dev/full`) is an IoError, never a silent
+// loss. Flushes std::cout first, so text printed before stays in order.
+Status writeStdout(std::string_view contents);
+
+// Removes the temporaries of writes in progress when SIGINT, SIGTERM, SIGHUP,
+// SIGQUIT or SIGXFSZ (a file beyond the size limit) ends the process (then
+// ends it as the signal would have). The
+// command line installs it; a verb that turns a signal into a stop request
+// (capture, run) finishes its writes instead. `onlySignal`: that one alone.
+void installTemporaryCleanup(int onlySignal = 0);
 
 // Reads a whole regular file of at most `maxBytes` (config/limits.h names the
 // limit of each kind of file). NotFound if it is missing; InvalidArgument naming

@@ -6,6 +6,7 @@
 #include <map>
 
 #include "config/files.h"
+#include "config/output_guard.h"
 #include "config/limits.h"
 #include "config/strict_parse.h"
 #include "session/session.h"
@@ -18,7 +19,8 @@ std::string rigCameraFolderName(const std::string& deviceId) {
   std::string out = deviceId.empty() ? "camera" : deviceId;
   for (char& c : out)
     if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_')) c = '_';
-  if (out == "." || out == "..") out = "camera";
+  if (out.size() > 64) out.resize(64);
+  if (out.front() == '.') out.front() = '_';  // never hidden, never "." or ".."
   return out;
 }
 
@@ -79,6 +81,11 @@ Expected<RigIndex> readRigIndex(const fs::path& rigDir) {
     for (const char* key : {"name", "device_id", "session"})
       if (!c.contains(key) || !c[key].is_string()) return bad(at + "." + key + ": expected a string");
     RigCamera cam{c["name"].get<std::string>(), c["device_id"].get<std::string>(), c["session"].get<std::string>()};
+    // The name becomes part of output file names (est.<name>.json): a safe file name, or refused.
+    BM_RETURN_IF_ERROR(output_guard::checkFileName(cam.name, where + " " + at + ".name"));
+    for (size_t k = 0; k < index.cameras.size(); ++k)
+      if (index.cameras[k].name == cam.name)
+        return bad(at + ".name: the same as cameras[" + std::to_string(k) + "].name; each camera's outputs need a name of their own");
     BM_ASSIGN_OR_RETURN(auto inside, resolveInside(rigDir, cam.session, where + " " + at + ".session"));
     (void)inside;
     index.cameras.push_back(std::move(cam));

@@ -10,6 +10,7 @@
 
 #include "config/failpoint.h"
 #include "config/files.h"
+#include "config/output_guard.h"
 #include "config/limits.h"
 #include "config/strict_parse.h"
 #include "config/log.h"
@@ -131,6 +132,7 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
 
   SessionReader reader;
   reader.dir_ = dir;
+  output_guard::addInput(dir);  // no output of this run goes into it
 
   // session.json
   const fs::path infoPath = dir / "session.json";

@@ -13,10 +13,12 @@
 #include <cerrno>
 #include <cstring>
 #include <system_error>
+#include <vector>
 
 #include "config/failpoint.h"
 #include "config/files.h"
 #include "config/log.h"
+#include "config/output_guard.h"
 #include "session/session_json_util.h"
 
 namespace blurmatch::session {
@@ -54,11 +56,62 @@ Status closeLines(FILE*& f, const fs::path& path) {
   return result;
 }
 
+// True for a name the writer gives a frame (frameFileName: six or more digits, .png),
+// or one of its temporaries (the name, ".tmp", the writer's pid and a number).
+bool isFrameFileName(const std::string& name) {
+  size_t digits = 0;
+  while (digits < name.size() && name[digits] >= '0' && name[digits] <= '9') ++digits;
+  if (digits < 6) return false;
+  const std::string rest = name.substr(digits);
+  return rest == ".png" || rest.rfind(".png.tmp", 0) == 0;
+}
+
+// --overwrite: removes what a session writer writes (session.json, frames.jsonl,
+// truth.jsonl, the frames it names frames/NNNNNN.png) and nothing else. A
+// frames/ holding anything else (a file the writer never makes, a folder, a
+// link) is refused before anything is removed: it may be someone's data.
+Status removeOldSession(const fs::path& dir) {
+  std::error_code ec;
+  const fs::path frames = dir / "frames";
+  std::vector<fs::path> frameFiles;
+  if (fs::is_symlink(frames, ec))
+    return invalidArgument(frames.string() + ": is a symbolic link; not followed, nothing removed (remove it yourself)");
+  if (fs::exists(frames, ec)) {
+    if (!fs::is_directory(frames, ec)) return invalidArgument(frames.string() + ": is not a folder; nothing removed");
+    for (fs::directory_iterator it(frames, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::string name = it->path().filename().string();
+      if (!it->is_regular_file(ec) || it->is_symlink(ec) || !isFrameFileName(name))
+        return invalidArgument(it->path().string() +
+                               ": was not written by a session writer; --overwrite removes only a session's own "
+                               "files, so nothing was removed (move it, or choose another folder)");
+      frameFiles.push_back(it->path());
+    }
+    if (ec) return ioError(frames.string() + ": cannot list: " + ec.message());
+  }
+  for (const char* name : {"session.json", "frames.jsonl", "truth.jsonl"}) {
+    const fs::path p = dir / name;
+    if (fs::is_symlink(p, ec) || (fs::exists(p, ec) && !fs::is_regular_file(p, ec)))
+      return invalidArgument(p.string() + ": is not a regular file; nothing removed");
+  }
+  for (const char* name : {"session.json", "frames.jsonl", "truth.jsonl"}) {
+    BM_RETURN_IF_ERROR(output_guard::checkWrite(dir / name));
+    fs::remove(dir / name, ec);
+    if (ec) return ioError((dir / name).string() + ": cannot remove: " + ec.message());
+  }
+  for (const fs::path& f : frameFiles) {
+    fs::remove(f, ec);
+    if (ec) return ioError(f.string() + ": cannot remove: " + ec.message());
+  }
+  return Status::ok();
+}
+
 }  // namespace
 
 Expected<std::unique_ptr<SessionWriter>> SessionWriter::create(const fs::path& dir, const SessionInfo& info,
                                                                const WriteOptions& options) {
   BM_RETURN_IF_ERROR(validateInfo(info));
+  if (dir.empty()) return invalidArgument("the session folder: an empty path (name a folder)");
+  BM_RETURN_IF_ERROR(output_guard::checkWrite(dir / "frames" / "x"));
   std::error_code ec;
   if (fs::exists(dir, ec)) {
     if (!fs::is_directory(dir, ec)) return invalidArgument(dir.string() + ": exists and is not a folder");
@@ -67,12 +120,11 @@ Expected<std::unique_ptr<SessionWriter>> SessionWriter::create(const fs::path& d
     if (!empty) {
       if (!options.overwrite)
         return invalidArgument(dir.string() + ": exists and is not empty; choose a new folder (or overwrite)");
-      // Only what a session consists of is removed; other files stay.
-      for (const char* name : {"session.json", "frames.jsonl", "truth.jsonl"}) fs::remove(dir / name, ec);
-      fs::remove_all(dir / "frames", ec);
-      if (ec) return ioError((dir / "frames").string() + ": cannot remove: " + ec.message());
+      BM_RETURN_IF_ERROR(removeOldSession(dir));
     }
   }
+  if (fs::is_symlink(dir / "frames", ec))
+    return invalidArgument((dir / "frames").string() + ": is a symbolic link; a session's frames/ is a folder of its own");
   fs::create_directories(dir / "frames", ec);
   if (ec) return ioError((dir / "frames").string() + ": cannot create: " + ec.message());
 

@@ -2,6 +2,9 @@
 #include "config/files.h"
 
 #include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <csignal>
@@ -11,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
+#include "config/output_guard.h"
 #include "tests/support/test_support.h"
 
 namespace blurmatch {
@@ -188,6 +192,96 @@ TEST(Files, AtomicWriteThatFailsKeepsTheOldFileAndNoTemporary) {
   EXPECT_CONTAINS(s.message(), (tmp / "x.json").string() + ": write failed");
   EXPECT_EQ(readText(tmp / "x.json"), "old");
   EXPECT_EQ(listFolder(tmp.path()), std::vector<std::string>{"x.json"});
+}
+
+TEST(Files, ASignalDuringAnAtomicWriteLeavesNoTemporary) {
+  TempDir tmp;
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    // The child writes past its file size limit, whose signal (SIGXFSZ) ends it
+    // in the middle of the write, as SIGTERM would.
+    installTemporaryCleanup();
+    rlimit limit{};
+    ::getrlimit(RLIMIT_FSIZE, &limit);
+    limit.rlim_cur = 4096;
+    ::setrlimit(RLIMIT_FSIZE, &limit);
+    (void)writeFileAtomic(tmp / "x.json", std::string(1 << 20, 'n'));
+    ::_exit(0);  // not reached: the signal ends the child
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the child was not ended by the signal";
+  EXPECT_EQ(WTERMSIG(status), SIGXFSZ);
+  EXPECT_TRUE(listFolder(tmp.path()).empty());
+}
+
+TEST(Files, AtomicWriteReplacesOnlyARegularFile) {
+  TempDir tmp;
+  writeText(tmp / "target", "keep");
+  fs::create_symlink(tmp / "target", tmp / "link");
+  Status s = writeFileAtomic(tmp / "link", "new");
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_CONTAINS(s.message(), "a symbolic link");
+  EXPECT_TRUE(fs::is_symlink(tmp / "link"));
+  EXPECT_EQ(readText(tmp / "target"), "keep");
+  fs::create_directories(tmp / "dir");
+  EXPECT_CONTAINS(writeFileAtomic(tmp / "dir", "x").message(), "a folder");
+  ASSERT_EQ(::mkfifo((tmp / "fifo").c_str(), 0644), 0);
+  EXPECT_CONTAINS(writeFileAtomic(tmp / "fifo", "x").message(), "a FIFO");
+  EXPECT_EQ(listFolder(tmp.path()), (std::vector<std::string>{"dir", "fifo", "link", "target"}));
+  // A character device is written in place, checked to the last byte.
+  EXPECT_TRUE(writeFileAtomic("/dev/null", "x"));
+  if (fs::exists("/dev/full")) EXPECT_CONTAINS(writeFileAtomic("/dev/full", "x").message(), "write failed");
+}
+
+TEST(OutputGuard, OutputsStayOffTheRunsInputs) {
+  TempDir tmp;
+  fs::create_directories(tmp / "session/frames");
+  writeText(tmp / "session/session.json", "{}");
+  writeText(tmp / "model.yaml", "x: 1\n");
+  // Off: the library writes where it is told.
+  EXPECT_TRUE(output_guard::checkWrite(tmp / "session/session.json"));
+  output_guard::Run run;
+  output_guard::addInput(tmp / "session");
+  output_guard::addInput(tmp / "model.yaml");
+  EXPECT_CONTAINS(output_guard::claimFile((tmp / "session/x.json").string(), "--json").status().message(),
+                  "an input of this run");
+  EXPECT_CONTAINS(output_guard::claimFile((tmp / "model.yaml").string(), "--json").status().message(),
+                  "outputs never replace their inputs");
+  EXPECT_CONTAINS(output_guard::claimFolder((tmp / "session").string(), "--out").status().message(),
+                  "an input of this run");
+  EXPECT_CONTAINS(output_guard::claimFolder((tmp / "session/sub/..").string(), "--out").status().message(),
+                  "an input of this run");
+  EXPECT_CONTAINS(output_guard::claimFile("", "--json").status().message(), "an empty path");
+  EXPECT_CONTAINS(output_guard::claimFile("/dev/stdout", "--json").status().message(), "give - for standard output");
+  // A write goes through the same rule, however the path is spelled.
+  EXPECT_FALSE(output_guard::checkWrite(tmp / "session/frames/../session.json"));
+  EXPECT_FALSE(writeFileAtomic(tmp / "session/session.json", "[]"));
+  EXPECT_EQ(readText(tmp / "session/session.json"), "{}");
+  fs::create_symlink(tmp / "session", tmp / "alias");
+  EXPECT_FALSE(output_guard::checkWrite(tmp / "alias/frames/000000.png"));
+  // Outputs apart from the inputs and from each other are fine; the same path twice is not.
+  EXPECT_TRUE(output_guard::claimFile((tmp / "est.json").string(), "--json"));
+  EXPECT_CONTAINS(output_guard::claimFile((tmp / "./est.json").string(), "--csv").status().message(),
+                  "is also the path of --json");
+  EXPECT_TRUE(output_guard::claimFolder((tmp / "out").string(), "--out"));
+  EXPECT_FALSE(output_guard::claimFile((tmp / "out/x.json").string(), "--json"));
+  EXPECT_TRUE(output_guard::claimFile("-", "--json"));
+  EXPECT_CONTAINS(output_guard::claimFile("-", "--csv").status().message(), "both want standard output");
+  // A run may read back what it wrote.
+  fs::create_directories(tmp / "out/session");
+  output_guard::addInput(tmp / "out/session");
+  EXPECT_TRUE(output_guard::checkWrite(tmp / "out/session/session.json"));
+}
+
+TEST(OutputGuard, NamesFromFilesAreSafeFileNamesOrRefused) {
+  for (const char* good : {"cam0", "Basler-acA1300.22", "a_b"})
+    EXPECT_TRUE(output_guard::checkFileName(good, "name")) << good;
+  for (const std::string bad : {std::string(), std::string(".."), std::string("."), std::string(".hidden"),
+                                std::string("a/b"), std::string("/abs"), std::string("a b"), std::string("\x1b[31m"),
+                                std::string(65, 'a')})
+    EXPECT_FALSE(output_guard::checkFileName(bad, "name")) << bad;
 }
 
 TEST(Files, ReadFileMissingIsNotFound) {
