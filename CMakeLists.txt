@@ -9,6 +9,7 @@ project(blurmatch VERSION 0.1.0 LANGUAGES C CXX)
 #   session     the session folder of shared/specs/session-format.md: reader, writer
 #   estimation  detection, edge fits, PSF, pose, diagnosis   (never acquisition or render)
 #   hw_sim      the simulated rig: brute-force renderer, scenes (never estimation)
+#   wire        the simulated GPIO wire's format (header only; acquisition/sim and hw_sim/camera)
 #   acquisition cameras (Aravis) and triggers (libgpiod)  the only code with arv.h / gpiod.h
 #   render      GLFW/OpenGL compositing                    the only code with GL
 #   apps        the `blurmatch` command line, thin verbs
@@ -102,6 +103,7 @@ add_subdirectory(marker)
 add_subdirectory(session)
 add_subdirectory(estimation)
 add_subdirectory(hw_sim)
+add_subdirectory(wire)
 if(EXISTS ${PROJECT_SOURCE_DIR}/hw_sim/camera/CMakeLists.txt)
   # The simulated GigE Vision camera: hw_sim's renderer served through Aravis.
   add_subdirectory(hw_sim/camera)

@@ -5,7 +5,7 @@
 //
 // Backends: "gpiod" (libgpiod v1, acquisition/gpio/, the only code with gpiod.h)
 // and "sim" (acquisition/sim/: the simulated GPIO line, a UDP "wire" on loopback
-// to the simulated camera's Line1, see hw_sim/camera/trigger_wire.h).
+// to the simulated camera's Line1, see wire/trigger_wire.h).
 #pragma once
 
 #include <cstdint>
@@ -37,7 +37,7 @@ struct TriggerOptions {
   int line = 0;
   std::optional<int> strobeLine;
   // sim: where the simulated camera listens for edges ("127.0.0.2"); the port
-  // is the wire's (hw_sim/camera/trigger_wire.h) unless set.
+  // is the wire's (wire/trigger_wire.h) unless set.
   std::string simAddress = "127.0.0.2";
   int simPort = 0;
   // More simulated cameras on the same wire (a multi-camera rig): each edge

@@ -1,8 +1,16 @@
 # blurmatch_add_library(NAME SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
 # One static library per top-level folder, named blurmatch_<NAME>, aliased blurmatch::<NAME>.
 # Includes are rooted at the repository: #include "config/status.h".
+# blurmatch_add_library(NAME HEADERS ... [PUBLIC_DEPS ...]): a header library (INTERFACE).
 function(blurmatch_add_library name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;HEADERS;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  if(NOT ARG_SOURCES)
+    add_library(blurmatch_${name} INTERFACE ${ARG_HEADERS})
+    add_library(blurmatch::${name} ALIAS blurmatch_${name})
+    target_include_directories(blurmatch_${name} INTERFACE ${PROJECT_SOURCE_DIR})
+    target_link_libraries(blurmatch_${name} INTERFACE ${ARG_PUBLIC_DEPS})
+    return()
+  endif()
   add_library(blurmatch_${name} STATIC ${ARG_SOURCES})
   add_library(blurmatch::${name} ALIAS blurmatch_${name})
   target_include_directories(blurmatch_${name} PUBLIC ${PROJECT_SOURCE_DIR})

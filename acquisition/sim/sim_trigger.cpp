@@ -1,6 +1,6 @@
 // The "sim" trigger backend: the simulated GPIO output line. Each edge is one
 // UDP datagram on loopback to the simulated camera's Line1 (the wire format of
-// hw_sim/camera/trigger_wire.h), so that the trigger path up to the camera is
+// wire/trigger_wire.h), so that the trigger path up to the camera is
 // the production one but for the kernel's GPIO.
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "acquisition/pulse_trigger.h"
-#include "hw_sim/camera/trigger_wire.h"
+#include "wire/trigger_wire.h"
 
 namespace blurmatch::acquisition {
 namespace {
@@ -37,8 +37,8 @@ class SimTrigger final : public PulseTrigger {
       socklen_t fromLen = sizeof from;
       while ((got = ::recvfrom(fd_, d, sizeof d, MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &fromLen)) > 0) {
         fromLen = sizeof from;
-        auto e = hwsim::decodeWireEdge(d, got);
-        if (!e || e->line != hwsim::kStrobeWireLine) continue;
+        auto e = wire::decodeWireEdge(d, got);
+        if (!e || e->line != wire::kStrobeWireLine) continue;
         // The line is wired to one camera's output: another camera's is not on it.
         if (strobeFromSet_ && from.sin_addr.s_addr != strobeFrom_.s_addr) continue;
         if (e->rising) {
@@ -53,7 +53,7 @@ class SimTrigger final : public PulseTrigger {
   }
   static Expected<std::unique_ptr<TriggerBackend>> create(const TriggerOptions& o) {
     auto t = std::unique_ptr<SimTrigger>(new SimTrigger());
-    const uint16_t port = static_cast<uint16_t>(o.simPort > 0 ? o.simPort : hwsim::kTriggerWirePort);
+    const uint16_t port = static_cast<uint16_t>(o.simPort > 0 ? o.simPort : wire::kTriggerWirePort);
     std::vector<std::string> addresses{o.simAddress};
     addresses.insert(addresses.end(), o.simMoreAddresses.begin(), o.simMoreAddresses.end());
     t->label_ = "sim trigger ->";
@@ -102,8 +102,8 @@ class SimTrigger final : public PulseTrigger {
   // frame's timestamp, and into the speeds fitted from them.
   bool edgesAtTheirDeadlines() const override { return true; }
   Status setLevel(bool high, int64_t edgeIndex, int64_t timestampNs) override {
-    unsigned char d[hwsim::kTriggerWireDatagramSize];
-    hwsim::encodeWireEdge({high, 1, edgeIndex, timestampNs}, d);
+    unsigned char d[wire::kTriggerWireDatagramSize];
+    wire::encodeWireEdge({high, 1, edgeIndex, timestampNs}, d);
     // A datagram to a port nobody listens on is not an error on an unconnected
     // socket: like a wire to an unplugged camera.
     for (const sockaddr_in& to : to_)

@@ -21,7 +21,7 @@
 #include "config/log.h"
 #include "hw_sim/camera/fake_registers.h"
 #include "hw_sim/camera/gv_device.h"
-#include "hw_sim/camera/trigger_wire.h"
+#include "wire/trigger_wire.h"
 
 extern const std::string_view kSimCameraXml;  // sim_camera.xml, embedded
 
@@ -82,7 +82,7 @@ Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSourc
   BM_RETURN_IF_ERROR(checkServableAddress(options.address));
   std::unique_ptr<SimCamera> self(new SimCamera());
   self->options_ = options;
-  if (self->options_.wirePort <= 0) self->options_.wirePort = kTriggerWirePort;
+  if (self->options_.wirePort <= 0) self->options_.wirePort = wire::kTriggerWirePort;
   self->cache_ = std::make_unique<FrameCache>(std::move(source));
   FrameSource& src = self->cache_->source();
   BM_RETURN_IF_ERROR(self->cache_->prerender(options.prerenderExposuresUs));
@@ -241,7 +241,7 @@ void SimCamera::wireLoop() {
       sockaddr_in from{};
       socklen_t fromLen = sizeof from;
       while ((got = ::recvfrom(wireFd_, d, sizeof d, MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &fromLen)) > 0) {
-        auto edge = decodeWireEdge(d, got);
+        auto edge = wire::decodeWireEdge(d, got);
         if (!edge || edge->line != 1) continue;
         {
           // The strobe output is wired back to the trigger's side.
@@ -309,9 +309,9 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
     // ExposureActive: high from the start of exposure for the exposure time.
     const int64_t startNs = static_cast<int64_t>(chunk.timestampNs);
     const int64_t endNs = startNs + std::llround(exposure * 1000.0);
-    unsigned char d[kTriggerWireDatagramSize];
+    unsigned char d[wire::kTriggerWireDatagramSize];
     for (const auto& [rising, at] : {std::pair<bool, int64_t>{true, startNs}, {false, endNs}}) {
-      encodeWireEdge({rising, kStrobeWireLine, k, at}, d);
+      wire::encodeWireEdge({rising, wire::kStrobeWireLine, k, at}, d);
       ::sendto(self->wireFd_, d, sizeof d, 0, reinterpret_cast<const sockaddr*>(&strobeTo), sizeof strobeTo);
     }
   }

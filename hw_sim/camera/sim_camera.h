@@ -7,7 +7,7 @@
 // production path: Aravis discovery, GVCP control, GVSP stream.
 //
 // Line1 is wired to the simulated GPIO output (acquisition's "sim" trigger):
-// each edge is a UDP datagram to <address>:kTriggerWirePort (trigger_wire.h).
+// each edge is a UDP datagram to <address>:kTriggerWirePort (wire/trigger_wire.h).
 // A matching edge while TriggerMode=On and TriggerSource=Line1 is latched into
 // the camera's trigger queue and handed to the device's stream thread, which
 // makes its frame at once.

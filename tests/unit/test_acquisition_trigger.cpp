@@ -13,7 +13,7 @@
 #include "acquisition/discovery.h"
 #include "acquisition/trigger.h"
 #include "acquisition/trigger_matcher.h"
-#include "hw_sim/camera/trigger_wire.h"
+#include "wire/trigger_wire.h"
 
 namespace blurmatch::acquisition {
 namespace {
@@ -125,17 +125,17 @@ TEST(TriggerMatcher, WithoutACameraTimestampFallsBackToArrival) {
 }
 
 TEST(TriggerWire, EncodesAndDecodes) {
-  unsigned char d[hwsim::kTriggerWireDatagramSize];
-  hwsim::encodeWireEdge({false, 1, 123456789012LL, 1700000000123456789LL}, d);
-  auto e = hwsim::decodeWireEdge(d, sizeof d);
+  unsigned char d[wire::kTriggerWireDatagramSize];
+  wire::encodeWireEdge({false, 1, 123456789012LL, 1700000000123456789LL}, d);
+  auto e = wire::decodeWireEdge(d, sizeof d);
   ASSERT_TRUE(e);
   EXPECT_FALSE(e->rising);
   EXPECT_EQ(e->line, 1);
   EXPECT_EQ(e->index, 123456789012LL);
   EXPECT_EQ(e->timestampNs, 1700000000123456789LL);
   d[0] = 'X';
-  EXPECT_FALSE(hwsim::decodeWireEdge(d, sizeof d));
-  EXPECT_FALSE(hwsim::decodeWireEdge(d, 10));
+  EXPECT_FALSE(wire::decodeWireEdge(d, sizeof d));
+  EXPECT_FALSE(wire::decodeWireEdge(d, 10));
 }
 
 TEST(GpiodTrigger, WithoutAChipTheErrorNamesIt) {
@@ -187,12 +187,12 @@ TEST(SimTrigger, SendsOneDatagramPerEdgeWithTheEdgesItReports) {
   auto t = createTrigger(o);
   ASSERT_TRUE(t.hasValue()) << t.status().message();
   ASSERT_TRUE((*t)->start(200, 500).isOk());
-  std::vector<hwsim::WireEdge> got;
+  std::vector<wire::WireEdge> got;
   pollfd p{fd, POLLIN, 0};
   while (got.size() < 10 && ::poll(&p, 1, 2000) > 0) {
     unsigned char d[64];
     ssize_t n = ::recv(fd, d, sizeof d, 0);
-    if (auto e = hwsim::decodeWireEdge(d, n)) got.push_back(*e);
+    if (auto e = wire::decodeWireEdge(d, n)) got.push_back(*e);
   }
   (*t)->stop();
   ::close(fd);

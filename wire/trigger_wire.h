@@ -1,7 +1,14 @@
 // The simulated GPIO wire between the simulated trigger (acquisition's "sim"
 // trigger backend, the output line) and the simulated camera's Line1 input:
-// one UDP datagram on loopback per edge. Header-only, no dependencies, so that
-// both sides share one definition of the format.
+// one UDP datagram on loopback per edge. A header library of its own
+// (blurmatch::wire, no dependencies), which both sides link: acquisition/sim
+// (the trigger, and the strobe input) and hw_sim/camera (the camera).
+//
+// Order: each side sends its edges in the order they happen, and loopback
+// keeps a sender's datagrams in order. The camera's strobe (line 2) for a
+// frame goes out before the frame's first GVSP packet, exposures in the order
+// they started; so the strobe reader, reading in order, knows that every
+// pulse that started before the last one it read has been delivered.
 //
 // Datagram (24 bytes, little endian):
 //   0  char[4]  magic "BMTW"
@@ -16,7 +23,7 @@
 #include <cstring>
 #include <optional>
 
-namespace blurmatch::hwsim {
+namespace blurmatch::wire {
 
 // The UDP port the simulated camera listens on for edges (on its own address).
 inline constexpr int kTriggerWirePort = 39561;
@@ -57,4 +64,4 @@ inline std::optional<WireEdge> decodeWireEdge(const unsigned char* data, long si
   return e;
 }
 
-}  // namespace blurmatch::hwsim
+}  // namespace blurmatch::wire
