@@ -3,7 +3,7 @@
 # sim/ is the simulated trigger line (a UDP wire to hw_sim/camera, in wire/'s format).
 blurmatch_add_library(acquisition
   SOURCES
-    camera.cpp trigger.cpp trigger_fanout.cpp pulse_trigger.cpp trigger_matcher.cpp capture.cpp calibration.cpp
+    camera.cpp trigger.cpp trigger_fanout.cpp pulse_trigger.cpp trigger_matcher.cpp strobe_matcher.cpp capture.cpp calibration.cpp
     aravis/discovery.cpp aravis/aravis_camera.cpp aravis/feature_setter.cpp aravis/gvcp_probe.cpp
     gpio/gpio_probe.cpp gpio/gpiod_trigger.cpp
     sim/sim_trigger.cpp

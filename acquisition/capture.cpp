@@ -8,7 +8,9 @@
 #include <deque>
 #include <mutex>
 #include <thread>
+#include <vector>
 
+#include "acquisition/strobe_matcher.h"
 #include "acquisition/trigger_matcher.h"
 #include "config/failpoint.h"
 #include "config/log.h"
@@ -116,63 +118,57 @@ class Runner {
   Runner(std::unique_ptr<CameraBackend>& camera, TriggerBackend* trigger, session::SessionWriter& writer,
          const CaptureOptions& options)
       : camera_(camera), trigger_(trigger), writer_(writer), options_(options), queue_(options.queueCapacity),
-        matcher_(matcherOptions(options)) {}
+        matcher_(matcherOptions(options)),
+        pending_(matcherOptions(options).periodNs, options.strobePendingMax),
+        readsStrobes_(trigger && trigger->readsStrobes()) {}
 
   Expected<CaptureReport> run();
 
  private:
   Status startCamera();
   bool limitReached() const { return options_.maxFrames > 0 && report_.lines >= options_.maxFrames; }
+  // The lines written and those waiting for their strobe pulse make the frame
+  // count: no more frames are taken from the queue.
+  bool linesInHand() const {
+    return options_.maxFrames > 0 && report_.lines + static_cast<int64_t>(pending_.size()) >= options_.maxFrames;
+  }
   // Writes one line (and its image); false once the capture must stop.
   bool writeLine(session::FrameRecord record, const cv::Mat* image);
   bool writeMissing(const std::vector<TriggerEdge>& edges, const char* status);
   bool handleFrame(Frame& frame, bool dropped);
-  void pullTriggers() {
-    if (!trigger_) return;
+
+  // Every line goes through the pending queue, in order: a triggered frame
+  // waits there while its strobe pulse is undecided (acquisition/strobe_matcher.h:
+  // decided by the pulses' timestamps and the order the reader delivers
+  // them, never by how long anyone waited), the lines after it behind it.
+  struct PendingLine {
+    session::FrameRecord record;
+    cv::Mat image;
+    bool hasImage = false;
+    bool isFrame = false;  // a frame (not a missing trigger or gap)
+  };
+  using Pending = PendingStrobeLines<PendingLine>;
+  // Queues a line; `strobeTriggerNs`: it waits for the pulse of that trigger's frame.
+  bool emit(PendingLine line, std::optional<int64_t> strobeTriggerNs) {
+    std::vector<Pending::Ready> ready;
+    pending_.push(std::move(line), readsStrobes_ ? strobeTriggerNs : std::nullopt, ready);
+    return writeReady(ready);
+  }
+  bool writeReady(std::vector<Pending::Ready>& ready);
+  // Takes the trigger's new edges and strobe pulses (and writes the lines the
+  // pulses decide); false once the capture must stop.
+  bool pullTriggers() {
+    if (!trigger_) return true;
     matcher_.add(trigger_->takeEdges());
-    for (const StrobePulse& p : trigger_->takeStrobes()) {
-      strobes_.push_back(p);
-      ++report_.strobes.received;
-    }
+    StrobeBatch batch = trigger_->takeStrobeBatch();
+    report_.strobes.received += static_cast<int64_t>(batch.pulses.size());
+    std::vector<Pending::Ready> ready;
+    pending_.add(batch, ready);
+    return writeReady(ready);
   }
-  // The strobe pulse (the camera's ExposureActive) of the frame that answered
-  // the trigger fired at `triggerNs`: the one starting nearest after it, within
-  // half a period (1 ms before it is allowed, for clock jitter). Older pulses
-  // are dropped.
-  std::optional<StrobePulse> takeStrobeFor(int64_t triggerNs) {
-    std::optional<StrobePulse> p = findStrobe(triggerNs);
-    // The strobe falls at the end of exposure, before the frame's readout, so
-    // it is in the reader's queue by the time the frame arrives; but the
-    // thread that reads the line may not have run yet on a loaded machine.
-    // While the line is delivering (the frame before had its pulse), the
-    // frame waits for it, kStrobeWait at most.
-    if (!p && strobeLineDelivering_) {
-      const auto until = std::chrono::steady_clock::now() + kStrobeWait;
-      while (!p && std::chrono::steady_clock::now() < until) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(1));
-        pullTriggers();
-        p = findStrobe(triggerNs);
-      }
-    }
-    strobeLineDelivering_ = p.has_value();
-    return p;
-  }
-  static constexpr std::chrono::milliseconds kStrobeWait{50};
-  std::optional<StrobePulse> findStrobe(int64_t triggerNs) {
-    const double periodNs = options_.triggerRateHz > 0 ? 1e9 / options_.triggerRateHz : 1e9;
-    while (!strobes_.empty() && strobes_.front().startNs < triggerNs - static_cast<int64_t>(periodNs))
-      strobes_.pop_front();
-    auto best = strobes_.end();
-    for (auto it = strobes_.begin(); it != strobes_.end(); ++it) {
-      const int64_t d = it->startNs - triggerNs;
-      if (d < -1'000'000 || d > periodNs / 2) continue;
-      if (best == strobes_.end() || std::llabs(d) < std::llabs(best->startNs - triggerNs)) best = it;
-    }
-    if (best == strobes_.end()) return std::nullopt;
-    StrobePulse p = *best;
-    strobes_.erase(best);
-    return p;
-  }
+  // The end: the strobe reader catches up with its line, then every line
+  // still waiting is written, with the pulses that came.
+  bool finishPending(bool canWrite);
   // Free run: the frames the camera numbered but that have not arrived. A
   // frame that lost packets can arrive after later ones (Aravis holds it for
   // the resends), so a skipped id waits kGapWait before it becomes a
@@ -207,8 +203,9 @@ class Runner {
   LatencyAccumulator toArrival_, toCamera_;
   std::vector<std::pair<int64_t, int64_t>> clockPairs_;  // (camera, host) of every ok frame
   int64_t previousCameraTimestampNs_ = 0;               // of the last complete frame
-  std::deque<StrobePulse> strobes_;                       // strobe pulses not yet given to a frame
-  bool strobeLineDelivering_ = false;                    // the last triggered frame had its strobe pulse
+  Pending pending_;                                      // lines waiting for a strobe pulse, and those behind them
+  bool readsStrobes_ = false;                            // the trigger reads a strobe line
+  bool strobeForcedWarned_ = false;
   bool reconnecting_ = false;
   bool callbackFailed_ = false;  // onFrameWritten threw once (reported once)
 };
@@ -272,9 +269,63 @@ bool Runner::writeMissing(const std::vector<TriggerEdge>& edges, const char* sta
     r.status = status;
     r.triggerIndex = e.index;
     r.extra["trigger_timestamp_ns"] = e.timestampNs;
-    if (!writeLine(r, nullptr)) return false;
+    if (!emit({std::move(r), {}, false, false}, std::nullopt)) return false;
   }
   return true;
+}
+
+bool Runner::writeReady(std::vector<Pending::Ready>& ready) {
+  for (size_t i = 0; i < ready.size(); ++i) {
+    Pending::Ready& r = ready[i];
+    if (r.pulse) {
+      ++report_.strobes.matched;
+      r.line.record.extra["strobe"] = {{"start_ns", r.pulse->startNs},
+                                       {"end_ns", r.pulse->startNs + r.pulse->lengthNs},
+                                       {"exposure_us", r.pulse->lengthNs / 1e3}};
+    }
+    if (r.forced) {
+      // Written before the evidence came: the strobe line fell far behind.
+      ++report_.strobes.undecided;
+      r.line.record.extra["strobe_undecided"] = true;
+      if (!strobeForcedWarned_) {
+        strobeForcedWarned_ = true;
+        const std::string m = "the strobe line said nothing about frame " + std::to_string(report_.lines) + " while " +
+                              std::to_string(options_.strobePendingMax) +
+                              " more lines waited: frames are written without waiting for their pulse until it "
+                              "catches up (is the line wired to the camera's ExposureActive output?)";
+        if (options_.onWarning) options_.onWarning(m);
+        else BM_LOG(Acquisition, Warn) << m;
+      }
+    }
+    const int64_t before = report_.lines;
+    if (!writeLine(r.line.record, r.line.hasImage ? &r.line.image : nullptr)) {
+      for (size_t j = report_.lines > before ? i + 1 : i; j < ready.size(); ++j)
+        if (ready[j].line.isFrame) ++report_.discardedAfterStop;
+      return false;
+    }
+  }
+  return true;
+}
+
+bool Runner::finishPending(bool canWrite) {
+  if (pending_.size() == 0) return canWrite;
+  // The reader may not have run since the last frames' pulses reached the
+  // host: it reads what its line holds before they are written.
+  if (readsStrobes_ && !trigger_->settleStrobes(2000)) {
+    BM_LOG(Acquisition, Warn) << "the strobe reader did not catch up with its line within 2 s; the last frames are "
+                                 "written with the pulses it had delivered";
+  }
+  std::vector<Pending::Ready> ready;
+  if (trigger_) {
+    StrobeBatch batch = trigger_->takeStrobeBatch();
+    report_.strobes.received += static_cast<int64_t>(batch.pulses.size());
+    pending_.add(batch, ready);
+  }
+  pending_.finish(ready);
+  if (canWrite) return writeReady(ready);
+  for (const auto& r : ready)
+    if (r.line.isFrame) ++report_.discardedAfterStop;
+  return false;
 }
 
 // GigE Vision block ids are 16 bits, wrap and skip 0; extended (64-bit) ids do not wrap.
@@ -326,7 +377,7 @@ bool Runner::flushGaps(bool all) {
     gap.status = "missing";
     gap.extra["frame_id"] = pendingGaps_.front().first;
     pendingGaps_.pop_front();
-    if (!writeLine(gap, nullptr)) return false;
+    if (!emit({std::move(gap), {}, false, false}, std::nullopt)) return false;
   }
   return true;
 }
@@ -373,8 +424,9 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
   if (r.exposureUs) r.extra["exposure_source"] = m.exposureFromChunk && !chunkLags ? "chunk" : "read_back";
   if (r.timestampNs && *r.timestampNs > 0)
     r.extra["timestamp_source"] = chunkAligned ? "chunk" : "stream";
+  std::optional<int64_t> strobeTriggerNs;
   if (trigger_) {
-    pullTriggers();
+    if (!pullTriggers()) return false;
     // Matched on the start of exposure (the camera's timestamp), not on arrival.
     auto match = matcher_.match(m.cameraTimestampNs, m.systemTimestampNs);
     if (!writeMissing(match.missing, "missing")) return false;
@@ -383,13 +435,8 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
       r.triggerIndex = match.trigger->index;
       r.extra["trigger_timestamp_ns"] = match.trigger->timestampNs;
       r.extra["matched_by"] = match.byCameraClock ? "camera_timestamp" : "arrival";
-      // The exposure as the camera's strobe line measured it.
-      if (auto strobe = takeStrobeFor(match.trigger->timestampNs)) {
-        ++report_.strobes.matched;
-        r.extra["strobe"] = {{"start_ns", strobe->startNs},
-                             {"end_ns", strobe->startNs + strobe->lengthNs},
-                             {"exposure_us", strobe->lengthNs / 1e3}};
-      }
+      // The exposure as the camera's strobe line measured it, once decided.
+      strobeTriggerNs = match.trigger->timestampNs;
       toArrival_.add((m.systemTimestampNs - match.trigger->timestampNs) / 1e3);
       if (match.byCameraClock && matcher_.clockModel() == TriggerMatcher::ClockModel::kHost)
         toCamera_.add((m.cameraTimestampNs - match.trigger->timestampNs) / 1e3);
@@ -404,8 +451,10 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
       r.extra["frame_id_reported"] = m.frameId;
     }
   }
-  bool ok = r.status == "ok" && !frame.image.empty();
-  return writeLine(r, ok ? &frame.image : nullptr);
+  const bool ok = r.status == "ok" && !frame.image.empty();
+  PendingLine line{std::move(r), {}, ok, true};
+  if (ok) line.image = std::move(frame.image);
+  return emit(std::move(line), strobeTriggerNs);
 }
 
 void Runner::progress(bool force) {
@@ -466,9 +515,17 @@ Expected<CaptureReport> Runner::run() {
       break;
     }
     if (options_.durationS > 0 && elapsed() >= options_.durationS) break;
+    // Every line still to write is in hand (some may wait for their strobe
+    // pulse): the capture's end, where they are written (finishPending).
+    if (linesInHand()) break;
     Frame frame;
     bool dropped = false;
-    if (queue_.pop(frame, dropped, std::chrono::milliseconds(20))) {
+    // Taken before looking at the queue: when it is found empty, every frame
+    // the stream handed over before this instant has been handled, however
+    // late this thread runs; a trigger older than that by missingAfterNs is
+    // missing for the stream's delay, not this thread's.
+    const int64_t quietSinceNs = realtimeNs();
+    if (queue_.pop(frame, dropped, std::chrono::milliseconds(pending_.size() ? 2 : 20))) {
       lastFrameAt_ = Clock::now();
       silenceWarned_ = false;
       if (!handleFrame(frame, dropped) || !flushGaps(false)) break;
@@ -478,8 +535,8 @@ Expected<CaptureReport> Runner::run() {
     if (!flushGaps(false)) break;
     watchdog();
     // Quiet: triggers with no frame for too long are missing.
-    pullTriggers();
-    if (!writeMissing(matcher_.expire(realtimeNs()), "missing")) break;
+    if (!pullTriggers()) break;
+    if (!writeMissing(matcher_.expire(quietSinceNs), "missing")) break;
     std::optional<Status> lost;
     {
       std::lock_guard<std::mutex> lock(errorMutex_);
@@ -527,20 +584,23 @@ Expected<CaptureReport> Runner::run() {
   // wait for them until every trigger is resolved, each trigger waiting at
   // most its own missingAfterNs, before the rest are declared missing.
   if (trigger_) trigger_->stop();
-  pullTriggers();
   bool canWrite = report_.writeError.isOk() && !limitReached();
+  if (canWrite) canWrite = pullTriggers();
   const auto drainUntil = Clock::now() + std::chrono::nanoseconds(matcherOptions(options_).missingAfterNs);
   if (camera_ && !reconnecting_ && report_.cameraError.isOk()) {
-    while (canWrite && trigger_ && matcher_.pending() > 0 && Clock::now() < drainUntil) {
+    while (canWrite && trigger_ && matcher_.pending() > 0 && !linesInHand() && Clock::now() < drainUntil) {
       Frame frame;
       bool dropped = false;
+      const int64_t quietSinceNs = realtimeNs();  // as in the loop above
       if (queue_.pop(frame, dropped, std::chrono::milliseconds(10))) {
         canWrite = handleFrame(frame, dropped);
-      } else {
+        continue;
+      }
+      {
         std::lock_guard<std::mutex> lock(errorMutex_);
         if (cameraLost_) break;  // nothing more will come
       }
-      if (canWrite) canWrite = writeMissing(matcher_.expire(realtimeNs()), "missing");
+      canWrite = pullTriggers() && writeMissing(matcher_.expire(quietSinceNs), "missing");
     }
     camera_->stop();
   }
@@ -548,11 +608,12 @@ Expected<CaptureReport> Runner::run() {
   Frame frame;
   bool dropped = false;
   while (queue_.pop(frame, dropped, std::chrono::milliseconds(0))) {
-    if (canWrite) canWrite = handleFrame(frame, dropped);
+    if (canWrite && !linesInHand()) canWrite = handleFrame(frame, dropped);
     else ++report_.discardedAfterStop;
   }
-  pullTriggers();
-  if (canWrite) canWrite = writeMissing(matcher_.takeAll(), "missing");
+  if (canWrite) canWrite = pullTriggers();
+  if (canWrite && !linesInHand()) canWrite = writeMissing(matcher_.takeAll(), "missing");
+  canWrite = finishPending(canWrite);
   if (canWrite) canWrite = flushGaps(true);
   report_.stream = camera_ ? add(previousStats_, camera_->stats()) : previousStats_;
   report_.triggersFired = trigger_ ? trigger_->edgesFired() : 0;
@@ -612,7 +673,7 @@ nlohmann::json CaptureReport::toJson() const {
   j["lines"] = {{"total", lines}, {"ok", ok}, {"incomplete", incomplete}, {"missing", missing},
                 {"dropped", dropped}, {"other", otherStatus}};
   j["triggers"] = {{"fired", triggersFired}, {"matched", triggersMatched}, {"untriggered_frames", untriggeredFrames}};
-  j["strobes"] = {{"received", strobes.received}, {"matched", strobes.matched}};
+  j["strobes"] = {{"received", strobes.received}, {"matched", strobes.matched}, {"undecided", strobes.undecided}};
   j["chunks"] = {{"frames", chunks.frames},
                  {"aligned", chunks.aligned},
                  {"lagging_by_one", chunks.laggingByOne},

@@ -8,6 +8,11 @@
 // Every line has the next index: a frame the queue had no room for is a line
 // with status "dropped", a trigger that found no frame a line with status
 // "missing", a frame that came incomplete a line with its buffer status.
+// With a strobe line, a frame waits in the writer (the lines after it behind
+// it, in order) until its pulse, or the evidence that none will come, is in:
+// pairing depends on timestamps and order alone, not on how long a thread
+// waited (acquisition/strobe_matcher.h); at the end every frame waiting is
+// written with the pulses that came.
 #pragma once
 
 #include <cmath>
@@ -48,6 +53,10 @@ struct CaptureOptions {
   // still in flight (acquisition/trigger_matcher.h has the matching rule).
   int64_t maxTriggerLatencyNs = 1000000000;
   size_t queueCapacity = 128;  // frames waiting for the disk
+  // With a strobe line: lines held while the front frame's pulse is
+  // undecided (acquisition/strobe_matcher.h). Past it the oldest is written
+  // with what the line delivered, marked "strobe_undecided".
+  size_t strobePendingMax = 64;
   // Polled by the writer loop; true stops the capture cleanly (Ctrl-C).
   std::function<bool()> stopRequested;
   // Called about 4 times a second from the writer loop (a live line on a TTY).
@@ -114,6 +123,7 @@ struct CaptureReport {
   // reads it): received, and given to the frame they measured.
   struct StrobeCount {
     int64_t received = 0, matched = 0;
+    int64_t undecided = 0;  // frames written before their pulse was decided (strobePendingMax lines waited)
   } strobes;
   bool stoppedByUser = false;
   Status cameraError;  // the camera was lost (and not reopened)

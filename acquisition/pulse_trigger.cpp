@@ -2,6 +2,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -100,9 +101,40 @@ std::vector<StrobePulse> PulseTrigger::takeStrobes() {
   return out;
 }
 
+StrobeBatch PulseTrigger::takeStrobeBatch() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  StrobeBatch b;
+  b.pulses.swap(strobes_);
+  b.completeThroughNs = strobeWatermarkNs_;
+  return b;
+}
+
 void PulseTrigger::addStrobe(StrobePulse p) {
   std::lock_guard<std::mutex> lock(mutex_);
   strobes_.push_back(p);
+  strobeWatermarkNs_ = std::max(strobeWatermarkNs_, p.startNs);
+}
+
+void PulseTrigger::strobeRose(int64_t startNs) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  strobeWatermarkNs_ = std::max(strobeWatermarkNs_, startNs - 1);
+}
+
+void PulseTrigger::strobeInputDrained() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++strobePasses_;
+  }
+  strobePassed_.notify_all();
+}
+
+bool PulseTrigger::settleStrobes(int limitMs) {
+  if (!readsStrobes_) return true;
+  std::unique_lock<std::mutex> lock(mutex_);
+  // The pass under way when called may have read its input before the call:
+  // the one after it began after the call.
+  const int64_t until = strobePasses_ + 2;
+  return strobePassed_.wait_for(lock, std::chrono::milliseconds(limitMs), [&] { return strobePasses_ >= until; });
 }
 
 }  // namespace blurmatch::acquisition

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -19,6 +20,9 @@ class PulseTrigger : public TriggerBackend {
   void stop() override;
   std::vector<TriggerEdge> takeEdges() override;
   std::vector<StrobePulse> takeStrobes() override;
+  StrobeBatch takeStrobeBatch() override;
+  bool readsStrobes() const override { return readsStrobes_; }
+  bool settleStrobes(int limitMs) override;
   int64_t edgesFired() const override { return fired_.load(); }
 
  protected:
@@ -32,7 +36,15 @@ class PulseTrigger : public TriggerBackend {
   virtual bool edgesAtTheirDeadlines() const { return false; }
   // Called from the pulse thread after stop was asked, to leave the line low.
   virtual void finish() {}
+  // The strobe reader (a thread of the backend's, reading the line's edges in
+  // order): a pulse, complete; a rising edge (every pulse before it is in);
+  // and the end of each pass over its input that found nothing more to read
+  // (settleStrobes waits for one that began after it was called).
   void addStrobe(StrobePulse p);
+  void strobeRose(int64_t startNs);
+  void strobeInputDrained();
+  // Set before the reader starts: the backend reads a strobe line.
+  void setReadsStrobes() { readsStrobes_ = true; }
   // Subclasses with a destructor of their own must call this first in it.
   void stopPulses();
 
@@ -44,6 +56,10 @@ class PulseTrigger : public TriggerBackend {
   std::mutex mutex_;
   std::vector<TriggerEdge> edges_;
   std::vector<StrobePulse> strobes_;
+  int64_t strobeWatermarkNs_ = 0;  // every pulse starting at or before it has been added
+  bool readsStrobes_ = false;
+  int64_t strobePasses_ = 0;       // passes of the reader that ended with its input empty
+  std::condition_variable strobePassed_;
 };
 
 }  // namespace blurmatch::acquisition

@@ -29,6 +29,16 @@ struct StrobePulse {
   int64_t lengthNs = 0;
 };
 
+// What the strobe reader delivered since the last call: the pulses, in the
+// order they started, and how far the line is known to be complete.
+struct StrobeBatch {
+  std::vector<StrobePulse> pulses;
+  // Every pulse that started at or before this host time has been delivered
+  // (in this batch or an earlier one); 0: nothing known. The reader reads the
+  // line's edges in order, so it is at least the start of the last pulse.
+  int64_t completeThroughNs = 0;
+};
+
 struct TriggerOptions {
   std::string backend = "sim";  // "gpiod" | "sim"
   // gpiod: the chip (a path such as /dev/gpiochip0, or a chip name or label)
@@ -62,6 +72,22 @@ class TriggerBackend {
   virtual std::vector<TriggerEdge> takeEdges() = 0;
   // Strobe pulses read back since the last call; empty without a strobe line.
   virtual std::vector<StrobePulse> takeStrobes() = 0;
+  // The same with the reader's watermark (a frame waits for its pulse until
+  // the watermark says it will not come: acquisition/strobe_matcher.h). The
+  // default: takeStrobes(), the watermark the last pulse's start.
+  virtual StrobeBatch takeStrobeBatch();
+  // True where a strobe line is read: its pulses come, in order, and frames
+  // wait for theirs. False (the default) where none is read.
+  virtual bool readsStrobes() const { return false; }
+  // Returns once the strobe reader has read every edge the line had delivered
+  // to this host when it was called (a full pass over its input that began
+  // after the call), or after `limitMs` (a reader that stopped); false then.
+  // The end of a capture: the last frames' pulses are in before they are
+  // written. The default (no reader) returns true at once.
+  virtual bool settleStrobes(int limitMs) {
+    (void)limitMs;
+    return true;
+  }
   // Total edges fired since start.
   virtual int64_t edgesFired() const = 0;
 };

@@ -1,5 +1,6 @@
 #include "acquisition/trigger_fanout.h"
 
+#include <algorithm>
 #include <deque>
 #include <mutex>
 #include <string>
@@ -17,22 +18,29 @@ struct Shared {
   struct View {
     std::deque<TriggerEdge> edges;
     std::deque<StrobePulse> strobes;
+    int64_t strobeWatermarkNs = 0;
     int64_t given = 0;
     bool stopped = false;
   };
   std::vector<View> each;
 
+  bool getsStrobes(size_t i) const { return strobeView < 0 || static_cast<int>(i) == strobeView; }
   // Moves what the output fired into every listening view (under the lock).
+  // Strobe pulses go on to a view after it stopped: they measure exposures of
+  // edges fired before, whose frames that view's capture is still writing.
+  // Edges only while the output runs (one fired after its stop is nobody's).
   void distribute() {
-    if (!running) return;
-    auto edges = trigger->takeEdges();
-    auto strobes = trigger->takeStrobes();
+    std::vector<TriggerEdge> edges;
+    if (running) edges = trigger->takeEdges();
+    auto strobes = trigger->takeStrobeBatch();
     for (size_t i = 0; i < each.size(); ++i) {
       View& v = each[i];
+      if (getsStrobes(i)) {
+        v.strobes.insert(v.strobes.end(), strobes.pulses.begin(), strobes.pulses.end());
+        v.strobeWatermarkNs = std::max(v.strobeWatermarkNs, strobes.completeThroughNs);
+      }
       if (v.stopped) continue;
       v.edges.insert(v.edges.end(), edges.begin(), edges.end());
-      if (strobeView < 0 || static_cast<int>(i) == strobeView)
-        v.strobes.insert(v.strobes.end(), strobes.begin(), strobes.end());
       v.given += static_cast<int64_t>(edges.size());
     }
   }
@@ -70,6 +78,21 @@ class TriggerView final : public TriggerBackend {
   }
   std::vector<TriggerEdge> takeEdges() override { return take(&Shared::View::edges); }
   std::vector<StrobePulse> takeStrobes() override { return take(&Shared::View::strobes); }
+  StrobeBatch takeStrobeBatch() override {
+    std::lock_guard<std::mutex> lock(shared_->mutex);
+    shared_->distribute();
+    auto& v = shared_->each[static_cast<size_t>(index_)];
+    StrobeBatch b;
+    b.pulses.assign(v.strobes.begin(), v.strobes.end());
+    v.strobes.clear();
+    b.completeThroughNs = v.strobeWatermarkNs;
+    return b;
+  }
+  bool readsStrobes() const override {
+    return shared_->getsStrobes(static_cast<size_t>(index_)) && shared_->trigger->readsStrobes();
+  }
+  // The shared output's reader, without the lock: other views take meanwhile.
+  bool settleStrobes(int limitMs) override { return !readsStrobes() || shared_->trigger->settleStrobes(limitMs); }
   int64_t edgesFired() const override {
     std::lock_guard<std::mutex> lock(shared_->mutex);
     return shared_->each[static_cast<size_t>(index_)].given;

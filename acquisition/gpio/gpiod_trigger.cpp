@@ -54,6 +54,7 @@ class GpiodTrigger final : public PulseTrigger {
         return deviceError("strobe line " + std::to_string(*o.strobeLine) + " of " + o.chip +
                            " cannot be read: " + std::strerror(e));
       }
+      t->setReadsStrobes();
       t->reading_ = true;
       t->reader_ = std::thread([p = t.get()] { p->readStrobes(); });
     }
@@ -81,25 +82,43 @@ class GpiodTrigger final : public PulseTrigger {
   GpiodTrigger() = default;
   // Strobe edges carry the kernel's timestamp (CLOCK_MONOTONIC on kernels >= 5.7);
   // they are moved to CLOCK_REALTIME with the offset between the clocks now.
+  // The kernel queues a line's edge events in order, so a rising edge read
+  // says that every pulse before it is in (the watermark a frame waits on);
+  // the queue is read until empty, then the pass is reported (settleStrobes).
   void readStrobes() {
     int64_t riseNs = -1;
+    bool more = false;  // the last wait found events: look again at once
+    gpiod_line_event events[16];
     while (reading_) {
-      timespec timeout{0, 100000000};
+      timespec timeout{0, more ? 0 : 10000000};
       int r = gpiod_line_event_wait(in_, &timeout);
       if (r < 0) {
         BM_LOG(Trigger, Error) << label_ << ": strobe line wait failed: " << std::strerror(errno);
         return;
       }
-      if (r == 0) continue;
-      gpiod_line_event ev{};
-      if (gpiod_line_event_read(in_, &ev) != 0) continue;
-      int64_t offset = clockNs(CLOCK_REALTIME) - clockNs(CLOCK_MONOTONIC);
-      int64_t t = static_cast<int64_t>(ev.ts.tv_sec) * 1000000000LL + ev.ts.tv_nsec + offset;
-      if (ev.event_type == GPIOD_LINE_EVENT_RISING_EDGE) {
-        riseNs = t;
-      } else if (riseNs >= 0) {
-        addStrobe({riseNs, t - riseNs});
-        riseNs = -1;
+      more = r > 0;
+      if (!more) {
+        strobeInputDrained();
+        continue;
+      }
+      const int n = gpiod_line_event_read_multiple(in_, events, 16);
+      if (n <= 0) continue;
+      const int64_t offset = clockNs(CLOCK_REALTIME) - clockNs(CLOCK_MONOTONIC);
+      for (int i = 0; i < n; ++i) {
+        const gpiod_line_event& ev = events[i];
+        const int64_t t = static_cast<int64_t>(ev.ts.tv_sec) * 1000000000LL + ev.ts.tv_nsec + offset;
+        if (ev.event_type == GPIOD_LINE_EVENT_RISING_EDGE) {
+          // Two rising edges in a row: the kernel's queue overflowed and the
+          // falling edge between them was lost; that pulse is not measured.
+          if (riseNs >= 0) {
+            BM_LOG(Trigger, Debug) << label_ << ": a strobe pulse lost its falling edge";
+          }
+          riseNs = t;
+          strobeRose(t);
+        } else if (riseNs >= 0) {
+          addStrobe({riseNs, t - riseNs});
+          riseNs = -1;
+        }
       }
     }
   }

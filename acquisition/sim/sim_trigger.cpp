@@ -25,30 +25,36 @@ namespace {
 class SimTrigger final : public PulseTrigger {
  public:
   // The strobe line: rising and falling edges of each camera frame's
-  // ExposureActive, paired into pulses by the frame they belong to.
+  // ExposureActive, paired into pulses by the frame they belong to. The wire
+  // keeps them in order (wire/trigger_wire.h), so a rising edge read says that
+  // every pulse before it is in; each pass that empties the socket is
+  // reported (settleStrobes).
   void readStrobes() {
     pollfd p{fd_, POLLIN, 0};
     std::map<int64_t, int64_t> risen;  // frame -> start of exposure
     while (reading_) {
-      if (::poll(&p, 1, 50) <= 0) continue;
-      unsigned char d[64];
-      ssize_t got;
-      sockaddr_in from{};
-      socklen_t fromLen = sizeof from;
-      while ((got = ::recvfrom(fd_, d, sizeof d, MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &fromLen)) > 0) {
-        fromLen = sizeof from;
-        auto e = wire::decodeWireEdge(d, got);
-        if (!e || e->line != wire::kStrobeWireLine) continue;
-        // The line is wired to one camera's output: another camera's is not on it.
-        if (strobeFromSet_ && from.sin_addr.s_addr != strobeFrom_.s_addr) continue;
-        if (e->rising) {
-          risen[e->index] = e->timestampNs;
-          if (risen.size() > 1024) risen.erase(risen.begin());
-        } else if (auto it = risen.find(e->index); it != risen.end()) {
-          addStrobe({it->second, e->timestampNs - it->second});
-          risen.erase(it);
+      if (::poll(&p, 1, 10) > 0) {
+        unsigned char d[64];
+        ssize_t got;
+        sockaddr_in from{};
+        socklen_t fromLen = sizeof from;
+        while ((got = ::recvfrom(fd_, d, sizeof d, MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &fromLen)) > 0) {
+          fromLen = sizeof from;
+          auto e = wire::decodeWireEdge(d, got);
+          if (!e || e->line != wire::kStrobeWireLine) continue;
+          // The line is wired to one camera's output: another camera's is not on it.
+          if (strobeFromSet_ && from.sin_addr.s_addr != strobeFrom_.s_addr) continue;
+          if (e->rising) {
+            risen[e->index] = e->timestampNs;
+            if (risen.size() > 1024) risen.erase(risen.begin());
+            strobeRose(e->timestampNs);
+          } else if (auto it = risen.find(e->index); it != risen.end()) {
+            addStrobe({it->second, e->timestampNs - it->second});
+            risen.erase(it);
+          }
         }
       }
+      strobeInputDrained();
     }
   }
   static Expected<std::unique_ptr<TriggerBackend>> create(const TriggerOptions& o) {
@@ -80,6 +86,7 @@ class SimTrigger final : public PulseTrigger {
           return invalidArgument("sim trigger: strobe camera \"" + o.simStrobeFrom + "\" is not an IPv4 address");
         t->strobeFromSet_ = true;
       }
+      t->setReadsStrobes();
       t->reading_ = true;
       t->reader_ = std::thread([p = t.get()] { p->readStrobes(); });
       t->label_ += " (strobe in)";
