@@ -205,6 +205,19 @@ class Runner {
   int64_t previousCameraTimestampNs_ = 0;               // of the last complete frame
   Pending pending_;                                      // lines waiting for a strobe pulse, and those behind them
   bool readsStrobes_ = false;                            // the trigger reads a strobe line
+  // The arrival of the newest frame that answered a trigger (or the start):
+  // while the stream delivers such frames, a trigger still without one is
+  // resolved by their order (the camera answers in order: a later trigger's
+  // frame makes it missing), not by time. Only once the stream has been
+  // silent for missingAfterNs are triggers that old declared missing by time.
+  int64_t streamAliveNs_ = 0;
+  // The triggers no frame answered for missingAfterNs, where the stream has
+  // been silent that long, judged at `quietSinceNs` (an instant at which the
+  // writer found its queue empty: every frame handed over before it is handled).
+  std::vector<TriggerEdge> expireSilent(int64_t quietSinceNs) {
+    if (quietSinceNs - streamAliveNs_ < matcherOptions(options_).missingAfterNs) return {};
+    return matcher_.expire(quietSinceNs);
+  }
   bool strobeForcedWarned_ = false;
   bool reconnecting_ = false;
   bool callbackFailed_ = false;  // onFrameWritten threw once (reported once)
@@ -432,6 +445,7 @@ bool Runner::handleFrame(Frame& frame, bool dropped) {
     if (!writeMissing(match.missing, "missing")) return false;
     if (match.trigger) {
       ++report_.triggersMatched;
+      streamAliveNs_ = std::max(streamAliveNs_, m.systemTimestampNs);
       r.triggerIndex = match.trigger->index;
       r.extra["trigger_timestamp_ns"] = match.trigger->timestampNs;
       r.extra["matched_by"] = match.byCameraClock ? "camera_timestamp" : "arrival";
@@ -500,6 +514,7 @@ Expected<CaptureReport> Runner::run() {
   BM_RETURN_IF_ERROR(startCamera());
   start_ = lastProgress_ = lastFrameAt_ = Clock::now();
   if (trigger_) {
+    streamAliveNs_ = realtimeNs();
     Status s = trigger_->start(options_.triggerRateHz, options_.triggerWidthUs);
     if (!s) {
       camera_->stop();
@@ -536,7 +551,7 @@ Expected<CaptureReport> Runner::run() {
     watchdog();
     // Quiet: triggers with no frame for too long are missing.
     if (!pullTriggers()) break;
-    if (!writeMissing(matcher_.expire(quietSinceNs), "missing")) break;
+    if (!writeMissing(expireSilent(quietSinceNs), "missing")) break;
     std::optional<Status> lost;
     {
       std::lock_guard<std::mutex> lock(errorMutex_);
@@ -567,6 +582,7 @@ Expected<CaptureReport> Runner::run() {
         Status s = startCamera();
         if (s) {
           matcher_.resetClock();  // the camera may have restarted its clock
+          streamAliveNs_ = std::max(streamAliveNs_, realtimeNs());
           reconnecting_ = false;
           ++report_.reconnects;
           BM_LOG(Acquisition, Warn) << "camera " << camera_->identity().deviceId << " is back; capture resumed";
@@ -586,9 +602,18 @@ Expected<CaptureReport> Runner::run() {
   if (trigger_) trigger_->stop();
   bool canWrite = report_.writeError.isOk() && !limitReached();
   if (canWrite) canWrite = pullTriggers();
-  const auto drainUntil = Clock::now() + std::chrono::nanoseconds(matcherOptions(options_).missingAfterNs);
+  // Each trigger waits missingAfterNs at least, and longer while the stream
+  // still delivers frames of earlier triggers (a camera working off its
+  // backlog), 10 times that at most.
+  const int64_t missingAfterNs = matcherOptions(options_).missingAfterNs;
+  const auto drainStart = Clock::now();
+  auto draining = [&] {
+    const auto waited = Clock::now() - drainStart;
+    if (waited >= std::chrono::nanoseconds(10 * missingAfterNs)) return false;
+    return waited < std::chrono::nanoseconds(missingAfterNs) || realtimeNs() - streamAliveNs_ < missingAfterNs;
+  };
   if (camera_ && !reconnecting_ && report_.cameraError.isOk()) {
-    while (canWrite && trigger_ && matcher_.pending() > 0 && !linesInHand() && Clock::now() < drainUntil) {
+    while (canWrite && trigger_ && matcher_.pending() > 0 && !linesInHand() && draining()) {
       Frame frame;
       bool dropped = false;
       const int64_t quietSinceNs = realtimeNs();  // as in the loop above
@@ -600,7 +625,7 @@ Expected<CaptureReport> Runner::run() {
         std::lock_guard<std::mutex> lock(errorMutex_);
         if (cameraLost_) break;  // nothing more will come
       }
-      canWrite = pullTriggers() && writeMissing(matcher_.expire(quietSinceNs), "missing");
+      canWrite = pullTriggers() && writeMissing(expireSilent(quietSinceNs), "missing");
     }
     camera_->stop();
   }

@@ -49,8 +49,11 @@ struct CaptureOptions {
   double triggerRateHz = 30;
   double triggerWidthUs = 100;
   // A trigger with no frame after this long (and at least 10 trigger periods)
-  // is missing; at the end, the capture waits this long at most for the frames
-  // still in flight (acquisition/trigger_matcher.h has the matching rule).
+  // is missing, where the stream has delivered no frame of any trigger for as
+  // long (while it does, a later trigger's frame decides); at the end, the
+  // capture waits this long for the frames still in flight, and longer while
+  // they still come (10 times at most). acquisition/trigger_matcher.h has the
+  // matching rule.
   int64_t maxTriggerLatencyNs = 1000000000;
   size_t queueCapacity = 128;  // frames waiting for the disk
   // With a strobe line: lines held while the front frame's pulse is

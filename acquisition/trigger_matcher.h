@@ -22,8 +22,11 @@
 //
 // Missing: a trigger is declared missing only when a frame of a LATER trigger
 // has been matched (frames arrive in the order they were exposed), or when it
-// has had no frame for missingAfterNs (expire), or at the end (takeAll, after
-// the caller drained the frames in flight). A frame that no pending trigger
+// has had no frame for missingAfterNs (expire: the capture asks only once the
+// stream has been silent that long, judged at an instant its queue was found
+// empty, so that neither a late writer nor a camera working off a backlog
+// loses a frame's trigger), or at the end (takeAll, after the caller drained
+// the frames in flight). A frame that no pending trigger
 // explains is not matched and declares nothing missing.
 #pragma once
 
