@@ -5,6 +5,7 @@
 // them and no sleep in the test.
 #include <filesystem>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -316,6 +317,96 @@ TEST(StrobePairing, ACaptureWritesAFrameWithoutTheStrobeThatNeverCameOnceALaterO
     }
     ASSERT_TRUE(f.extra.contains("strobe")) << "frame " << k;
     EXPECT_EQ(f.extra["strobe"]["start_ns"].get<int64_t>(), pulseOf(k).startNs) << k;
+  }
+}
+
+// --- Triggers of frames that come late, while the stream still delivers ----
+
+// Frames handed over one by one when the test says (from the writer's loop):
+// a camera working off a backlog, each frame 3 s after its trigger.
+class BacklogCamera final : public CameraBackend {
+ public:
+  const CameraIdentity& identity() const override { return id_; }
+  Expected<ConfigureResult> configure(const CameraRequest&) override { return unsupported("backlog camera"); }
+  Expected<CameraSettings> settings() override { return unsupported("backlog camera"); }
+  Status start(FrameSink frames, ErrorSink) override {
+    sink_ = std::move(frames);
+    return Status::ok();
+  }
+  void stop() override {}
+  StreamStats stats() const override { return {}; }
+  Status softwareTrigger() override { return Status::ok(); }
+  void handOver(int64_t triggerNs) {
+    Frame f;
+    f.meta.frameId = ++id;
+    f.meta.cameraTimestampNs = triggerNs + 20000;
+    f.meta.systemTimestampNs = realtimeNs();
+    f.image = cv::Mat(8, 8, CV_8UC1, cv::Scalar(1));
+    sink_(std::move(f));
+  }
+  uint64_t id = 0;
+
+ private:
+  FrameSink sink_;
+  CameraIdentity id_{"Backlog-Camera-1", "Backlog", "Camera", "1", ""};
+};
+
+class FiredTrigger final : public TriggerBackend {
+ public:
+  explicit FiredTrigger(std::vector<TriggerEdge> edges) : edges_(std::move(edges)) {}
+  std::string name() const override { return "fired"; }
+  Status start(double, double) override { return Status::ok(); }
+  void stop() override {}
+  std::vector<TriggerEdge> takeEdges() override { return std::exchange(edges_, {}); }
+  std::vector<StrobePulse> takeStrobes() override { return {}; }
+  int64_t edgesFired() const override { return kFrames; }
+
+ private:
+  std::vector<TriggerEdge> edges_;
+};
+
+TEST(StrobePairing, AFrameArrivingLongAfterItsTriggerKeepsItWhileTheStreamStillDelivers) {
+  // Ten triggers fired 3 s ago; their frames come now, one every other round
+  // of the writer's loop, which in between finds its queue empty: the old
+  // rule (no frame 1 s after the edge: missing) declared them all missing and
+  // wrote the frames as untriggered.
+  const int64_t t0 = realtimeNs() - 3000 * kMs;
+  std::vector<TriggerEdge> edges;
+  for (int k = 0; k < kFrames; ++k) edges.push_back({k, t0 + k * kPeriod});
+  FiredTrigger trigger(edges);
+  test::TempDir dir;
+  session::SessionInfo info;
+  info.source = "backlog";
+  info.camera.width = 8;
+  info.camera.height = 8;
+  info.camera.pixelFormat = "Mono8";
+  info.camera.bitDepth = 8;
+  auto writer = session::SessionWriter::create(dir / "s", info);
+  ASSERT_TRUE(writer.hasValue()) << writer.status().message();
+  auto owned = std::make_unique<BacklogCamera>();
+  BacklogCamera* camera = owned.get();
+  std::unique_ptr<CameraBackend> backend = std::move(owned);
+  CaptureOptions o;
+  o.triggerRateHz = 30;
+  int round = 0;
+  o.stopRequested = [&] {
+    ++round;
+    const int k = round / 2;
+    if (round % 2 == 1 && k < kFrames) camera->handOver(t0 + k * kPeriod);
+    return round > 2 * kFrames + 4;
+  };
+  auto report = runCapture(backend, &trigger, **writer, o);
+  ASSERT_TRUE(report.hasValue()) << report.status().message();
+  ASSERT_TRUE((*writer)->close().isOk());
+  auto s = session::SessionReader::open(dir / "s");
+  ASSERT_TRUE(s.hasValue()) << s.status().message();
+  ASSERT_EQ(s->frames().size(), static_cast<size_t>(kFrames));
+  for (int k = 0; k < kFrames; ++k) {
+    const auto& f = s->frames()[static_cast<size_t>(k)];
+    EXPECT_EQ(f.status, "ok") << k;
+    ASSERT_TRUE(f.triggerIndex) << "frame " << k << " lost its trigger";
+    EXPECT_EQ(*f.triggerIndex, k);
+    EXPECT_FALSE(f.extra.contains("untriggered")) << k;
   }
 }
 
