@@ -9,10 +9,42 @@
 #   scripts/test.sh              everything
 #   SKIP_SANITIZERS=1 scripts/test.sh   (no sanitizer build, no fuzzing)
 #   SKIP_FUZZ=1 scripts/test.sh
+#   scripts/test.sh --load K     the same with K busy processes competing for the CPUs
+#                                throughout (a loaded machine: no result may depend on
+#                                how soon a thread runs)
+#   scripts/test.sh --load K -- CTEST_ARGS...   only ctest of the release tree, with
+#                                those arguments, under the load (e.g. -R 'RigCameras|Trigger';
+#                                SKIP_BUILD=1: the tree is built already, no bootstrap)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$(date +%s)
-scripts/bootstrap.sh
+
+load=0
+ctest_only=()
+only=""
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --load) load="${2:?--load needs a count}"; shift 2 ;;
+    --load=*) load="${1#--load=}"; shift ;;
+    --) shift; only=1; ctest_only=("$@"); break ;;
+    *) echo "test: unknown argument $1 (--load K [-- CTEST_ARGS...])" >&2; exit 2 ;;
+  esac
+done
+[[ "$load" =~ ^[0-9]+$ ]] || { echo "test: --load takes a count, not \"$load\"" >&2; exit 2; }
+
+# Cleanup on every exit (normal, error, Ctrl-C, SIGTERM): the busy loops and the
+# background sanitizer build, each by its own process id.
+load_pids=()
+asan_pid=""
+cleanup() {
+  for p in "${load_pids[@]}"; do kill "$p" 2>/dev/null || true; done
+  if [[ -n "$asan_pid" ]]; then kill "$asan_pid" 2>/dev/null || true; fi
+}
+trap cleanup EXIT
+trap 'exit 130' INT
+trap 'exit 143' TERM
+
+[[ -n "${SKIP_BUILD:-}" && -n "$only" ]] || scripts/bootstrap.sh
 
 # GigE Vision on loopback needs larger socket buffers (shared/guide/environment.md, trap 1).
 if [[ -w /proc/sys/net/core/rmem_max ]]; then
@@ -26,11 +58,24 @@ if [[ $(id -u) -eq 0 ]] && command -v ip >/dev/null; then
   done
 fi
 
+if (( load > 0 )); then
+  for ((i = 0; i < load; ++i)); do
+    sh -c 'while :; do :; done' &
+    load_pids+=($!)
+  done
+  echo "test: $load busy processes competing for the CPUs (${load_pids[*]})"
+fi
+
+if [[ -n "$only" ]]; then
+  xvfb-run -a -s "-screen 0 1280x1024x24 -noreset" ctest --test-dir build --output-on-failure "${ctest_only[@]}"
+  echo "test: done in $(( $(date +%s) - start )) s"
+  exit 0
+fi
+
 # The sanitizer build (build-asan/, only the unit test executables and what
 # they link) runs at the lowest priority beside the release tests, which wait
 # on cameras, triggers and timers much of the time: it takes only the CPU they
 # leave, so the tests see no extra load.
-asan_pid=""
 if [[ -z "${SKIP_SANITIZERS:-}" ]]; then
   if [[ ! -f build-asan/build.ninja ]]; then
     # -O1 -g1: quick to build, quick enough to run, line numbers in the
@@ -45,7 +90,6 @@ if [[ -z "${SKIP_SANITIZERS:-}" ]]; then
   ( nice -n 19 ninja -C build-asan -j "$(nproc)" $targets >build-asan/build.log 2>&1 &&
     { [[ -n "${SKIP_FUZZ:-}" ]] || nice -n 19 scripts/fuzz.sh --build >build-asan/fuzz-build.log 2>&1; } ) &
   asan_pid=$!
-  trap '[[ -n "$asan_pid" ]] && kill "$asan_pid" 2>/dev/null || true' EXIT
 fi
 
 echo "test: release suite (unit, integration, hardware) under Xvfb"
