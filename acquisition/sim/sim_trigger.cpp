@@ -1,6 +1,6 @@
 // The "sim" trigger backend: the simulated GPIO output line. Each edge is one
 // UDP datagram on loopback to the simulated camera's Line1 (the wire format of
-// hw_sim/camera/trigger_wire.h), so that the trigger path up to the camera is
+// wire/trigger_wire.h), so that the trigger path up to the camera is
 // the production one but for the kernel's GPIO.
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "acquisition/pulse_trigger.h"
-#include "hw_sim/camera/trigger_wire.h"
+#include "wire/trigger_wire.h"
 
 namespace blurmatch::acquisition {
 namespace {
@@ -25,35 +25,41 @@ namespace {
 class SimTrigger final : public PulseTrigger {
  public:
   // The strobe line: rising and falling edges of each camera frame's
-  // ExposureActive, paired into pulses by the frame they belong to.
+  // ExposureActive, paired into pulses by the frame they belong to. The wire
+  // keeps them in order (wire/trigger_wire.h), so a rising edge read says that
+  // every pulse before it is in; each pass that empties the socket is
+  // reported (settleStrobes).
   void readStrobes() {
     pollfd p{fd_, POLLIN, 0};
     std::map<int64_t, int64_t> risen;  // frame -> start of exposure
     while (reading_) {
-      if (::poll(&p, 1, 50) <= 0) continue;
-      unsigned char d[64];
-      ssize_t got;
-      sockaddr_in from{};
-      socklen_t fromLen = sizeof from;
-      while ((got = ::recvfrom(fd_, d, sizeof d, MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &fromLen)) > 0) {
-        fromLen = sizeof from;
-        auto e = hwsim::decodeWireEdge(d, got);
-        if (!e || e->line != hwsim::kStrobeWireLine) continue;
-        // The line is wired to one camera's output: another camera's is not on it.
-        if (strobeFromSet_ && from.sin_addr.s_addr != strobeFrom_.s_addr) continue;
-        if (e->rising) {
-          risen[e->index] = e->timestampNs;
-          if (risen.size() > 1024) risen.erase(risen.begin());
-        } else if (auto it = risen.find(e->index); it != risen.end()) {
-          addStrobe({it->second, e->timestampNs - it->second});
-          risen.erase(it);
+      if (::poll(&p, 1, 10) > 0) {
+        unsigned char d[64];
+        ssize_t got;
+        sockaddr_in from{};
+        socklen_t fromLen = sizeof from;
+        while ((got = ::recvfrom(fd_, d, sizeof d, MSG_DONTWAIT, reinterpret_cast<sockaddr*>(&from), &fromLen)) > 0) {
+          fromLen = sizeof from;
+          auto e = wire::decodeWireEdge(d, got);
+          if (!e || e->line != wire::kStrobeWireLine) continue;
+          // The line is wired to one camera's output: another camera's is not on it.
+          if (strobeFromSet_ && from.sin_addr.s_addr != strobeFrom_.s_addr) continue;
+          if (e->rising) {
+            risen[e->index] = e->timestampNs;
+            if (risen.size() > 1024) risen.erase(risen.begin());
+            strobeRose(e->timestampNs);
+          } else if (auto it = risen.find(e->index); it != risen.end()) {
+            addStrobe({it->second, e->timestampNs - it->second});
+            risen.erase(it);
+          }
         }
       }
+      strobeInputDrained();
     }
   }
   static Expected<std::unique_ptr<TriggerBackend>> create(const TriggerOptions& o) {
     auto t = std::unique_ptr<SimTrigger>(new SimTrigger());
-    const uint16_t port = static_cast<uint16_t>(o.simPort > 0 ? o.simPort : hwsim::kTriggerWirePort);
+    const uint16_t port = static_cast<uint16_t>(o.simPort > 0 ? o.simPort : wire::kTriggerWirePort);
     std::vector<std::string> addresses{o.simAddress};
     addresses.insert(addresses.end(), o.simMoreAddresses.begin(), o.simMoreAddresses.end());
     t->label_ = "sim trigger ->";
@@ -80,6 +86,7 @@ class SimTrigger final : public PulseTrigger {
           return invalidArgument("sim trigger: strobe camera \"" + o.simStrobeFrom + "\" is not an IPv4 address");
         t->strobeFromSet_ = true;
       }
+      t->setReadsStrobes();
       t->reading_ = true;
       t->reader_ = std::thread([p = t.get()] { p->readStrobes(); });
       t->label_ += " (strobe in)";
@@ -102,8 +109,8 @@ class SimTrigger final : public PulseTrigger {
   // frame's timestamp, and into the speeds fitted from them.
   bool edgesAtTheirDeadlines() const override { return true; }
   Status setLevel(bool high, int64_t edgeIndex, int64_t timestampNs) override {
-    unsigned char d[hwsim::kTriggerWireDatagramSize];
-    hwsim::encodeWireEdge({high, 1, edgeIndex, timestampNs}, d);
+    unsigned char d[wire::kTriggerWireDatagramSize];
+    wire::encodeWireEdge({high, 1, edgeIndex, timestampNs}, d);
     // A datagram to a port nobody listens on is not an error on an unconnected
     // socket: like a wire to an unplugged camera.
     for (const sockaddr_in& to : to_)
