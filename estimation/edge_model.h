@@ -15,6 +15,7 @@
 // Family `paper`: the seed's Eq. 7 with g (Eq. 9): a disk ESF of radius d, no pixel.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <numbers>
@@ -419,6 +420,76 @@ inline CurvedEdgeMotionBox curvedEdgeMotionBox(double mx, double my, double cosP
     out.dMy = u * sinPhi + w * cosPhi;
     out.dR = k2 * across2 * rSigned / 4.0 * inv;
   }
+  return out;
+}
+
+// An extra Gaussian of sigma convolved with the exact family's ESF E0 (disk r
+// * boxes), for the session fit's forward model (estimation/model), which
+// fits sigma: E0 is 0 below -w and 1 above w (w = r + the boxes' support), so
+//   E(s) = Phi((s - w) / sigma) + integral over [-w, w] of E0(x) g(s - x) dx,
+// g the Gaussian's density, and the integral, over the part of [-w, w] within
+// 6 sigma of s, by 6-point Gauss-Legendre on panels of at most 2 sigma. The
+// integrand is smooth but for kinks in E0's higher derivatives: within 3e-5
+// of the contrast on blurred edges and 1e-4 on a nearly sharp one (r 0.1 px,
+// no motion) under any sigma (tests/unit/test_estimation_edge_model.cpp).
+// A Gauss-Hermite rule over the Gaussian (10 points, as the forward model had)
+// misses an edge sharper than its node spacing: 1 to 4 % of the contrast at
+// sigma 0.9 to 1.34 px on a nearly sharp edge, which fitted sigma 3 % low and
+// r too large.
+// Derivatives: d/dr and d/da of the integral alone (the ends' terms cancel,
+// E0(w) = 1 and E0(-w) = 0); dE/ds = integral of E0' g; dE/dvar = E'' / 2
+// (the heat equation), from E0' and g'.
+struct BlurredEdgeSpread {
+  double value = 0, dS = 0, dR = 0, dA = 0;
+  double dVar = 0;  // dE / d(sigma^2)
+};
+namespace detail {
+inline constexpr std::array<double, 3> kGl6X = {0.2386191860831969086, 0.6612093864662645136, 0.9324695142031520278};
+inline constexpr std::array<double, 3> kGl6W = {0.4679139345726910473, 0.3607615730481386076, 0.1713244923791703450};
+inline double normalCdf(double z) { return 0.5 * std::erfc(-z * (1.0 / std::numbers::sqrt2)); }
+}  // namespace detail
+
+template <bool kGradient>
+inline BlurredEdgeSpread gaussianBlurredEdgeSpread(double s, double r, const EsfBoxes& boxes, double sigma) {
+  BlurredEdgeSpread out;
+  const double w = r + boxes.support;
+  const double invSigma = 1.0 / sigma, invVar = invSigma * invSigma;
+  const double norm = invSigma / std::sqrt(2.0 * std::numbers::pi);
+  auto density = [&](double u) { return norm * std::exp(-0.5 * u * u * invVar); };
+  out.value = detail::normalCdf((s - w) * invSigma);
+  if (!(w > 1e-12)) {  // no spread: a step edge, Phi alone
+    if (kGradient) {
+      out.dS = density(s);
+      out.dVar = -0.5 * s * invVar * out.dS;
+    }
+    return out;
+  }
+  const double lo = std::max(-w, s - 6.0 * sigma), hi = std::min(w, s + 6.0 * sigma);
+  if (!(hi > lo)) return out;
+  const int panels = std::max(1, static_cast<int>(std::ceil((hi - lo) * 0.5 * invSigma - 1e-9)));
+  const double half = 0.5 * (hi - lo) / panels;
+  double value = 0, dS = 0, dR = 0, dA = 0, d2 = 0;
+  for (int p = 0; p < panels; ++p) {
+    const double mid = lo + (2 * p + 1) * half;
+    for (size_t i = 0; i < detail::kGl6X.size(); ++i) {
+      for (const double sign : {-1.0, 1.0}) {
+        const double x = mid + sign * detail::kGl6X[i] * half;
+        const double u = s - x, cw = detail::kGl6W[i] * half * density(u);
+        if (kGradient) {
+          const EdgeSpreadGradient g = exactEdgeSpreadBoxes<true>(x, r, boxes);
+          value += cw * g.value;
+          dS += cw * g.dS;
+          dR += cw * g.dR;
+          dA += cw * g.dA;
+          d2 -= cw * g.dS * u * invVar;  // E0'(x) g'(s - x)
+        } else {
+          value += cw * exactEdgeSpreadBoxes<false>(x, r, boxes).value;
+        }
+      }
+    }
+  }
+  out.value += value;
+  if (kGradient) out.dS = dS, out.dR = dR, out.dA = dA, out.dVar = 0.5 * d2;
   return out;
 }
 

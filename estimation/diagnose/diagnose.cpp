@@ -54,6 +54,9 @@ void tieMotion(const model::ModelCamera& cam, std::vector<FitFrame>& frames, con
 }
 
 
+// A delta BIC below this is very strong evidence (Kass and Raftery's scale).
+constexpr double kVeryStrongDeltaBic = -10.0;
+
 // Starts of a new effect screened by a short fit each (beyond kFittedStarts, by their chi2 at the start).
 constexpr size_t kFittedStarts = 2;
 constexpr int kStartScreenIterations = 2;
@@ -452,7 +455,16 @@ CandidatesStage candidatesStage(const PreparedSession& p, const ModelFitStage& m
         if (fits[t]) order.push_back(t);
       std::stable_sort(order.begin(), order.end(),
                        [&](size_t a, size_t b) { return score(*fits[a]) < score(*fits[b]); });
-      order.resize(std::min(order.size(), rounds[k].keep));
+      // The last round takes every candidate whose screened delta BIC already
+      // says "very strong" (below -10), not the leader alone: a verdict comes
+      // from converged fits, never from one whose screen stopped it in the
+      // wrong basin while another led.
+      size_t keep = rounds[k].keep;
+      if (k + 1 == rounds.size())
+        keep = std::max<size_t>(keep, static_cast<size_t>(std::count_if(
+                                          order.begin(), order.end(),
+                                          [&](size_t t) { return score(*fits[t]) < kVeryStrongDeltaBic; })));
+      order.resize(std::min(order.size(), keep));
       // A candidate that could not overtake the leader even if its refit
       // made the model complete (chi2 down to dof - 5 sqrt(2 dof)) is not refined.
       auto couldLead = [&](size_t t) {

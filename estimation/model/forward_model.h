@@ -472,12 +472,7 @@ T esf(const T& s, const PsfState<T>& p, double phi, const T& a) {
   if constexpr (std::is_same_v<T, double>) {
     // The value alone (a residual).
     if (!(var > 1e-8)) return exactEdgeSpreadValue(sv, r, av, b, c);
-    const double k = std::sqrt(2.0 * var);
-    double sum = 0;
-    for (size_t i = 0; i < kGhX.size(); ++i)
-      sum += kGhW[i] * (exactEdgeSpreadValue(sv + k * kGhX[i], r, av, b, c) +
-                        exactEdgeSpreadValue(sv - k * kGhX[i], r, av, b, c));
-    return sum * (1.0 / std::sqrt(M_PI));
+    return gaussianBlurredEdgeSpread<false>(sv, r, EsfBoxes(av, b, c), std::sqrt(var)).value;
   }
   double d[4] = {0, 0, 0, 0};  // dE/ds, dE/dr, dE/da, dE/dvar
   double value;
@@ -485,22 +480,9 @@ T esf(const T& s, const PsfState<T>& p, double phi, const T& a) {
     const EdgeSpreadGradient g = exactEdgeSpreadGradient(sv, r, av, b, c);
     value = g.value, d[0] = g.dS, d[1] = g.dR, d[2] = g.dA;
   } else {
-    // 10-point Gauss-Hermite quadrature over s; dE/dvar = dE/dk / k, k = sqrt(2 var).
-    const double k = std::sqrt(2.0 * var);
-    double sum = 0, dk = 0;
-    for (size_t i = 0; i < kGhX.size(); ++i) {
-      const EdgeSpreadGradient gp = exactEdgeSpreadGradient(sv + k * kGhX[i], r, av, b, c);
-      const EdgeSpreadGradient gm = exactEdgeSpreadGradient(sv - k * kGhX[i], r, av, b, c);
-      sum += kGhW[i] * (gp.value + gm.value);
-      d[0] += kGhW[i] * (gp.dS + gm.dS);
-      d[1] += kGhW[i] * (gp.dR + gm.dR);
-      d[2] += kGhW[i] * (gp.dA + gm.dA);
-      dk += kGhW[i] * kGhX[i] * (gp.dS - gm.dS);
-    }
-    const double norm = 1.0 / std::sqrt(M_PI);
-    value = sum * norm;
-    for (double& x : d) x *= norm;
-    d[3] = dk * norm / k;
+    // Over the edge's own spread (edge_model.h): exact however sharp the edge is against the Gaussian.
+    const BlurredEdgeSpread g = gaussianBlurredEdgeSpread<true>(sv, r, EsfBoxes(av, b, c), std::sqrt(var));
+    value = g.value, d[0] = g.dS, d[1] = g.dR, d[2] = g.dA, d[3] = g.dVar;
   }
   const T* const in[4] = {&s, rPositive ? &p.rPx : nullptr, &a, &p.gaussVarPx2};
   return lift(value, d, in);

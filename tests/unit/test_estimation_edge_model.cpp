@@ -527,4 +527,53 @@ TEST(EdgeModel, BandPixelsAreThoseOfTheBandsDefinition) {
   EXPECT_GT(nonEmpty, 250);
 }
 
+// The session fit's extra Gaussian (the forward model's, which fits sigma):
+// against the same fine sum, on blurred edges and on nearly sharp ones (r 0.1
+// to 0.23 px, no motion, along the pixel grid and across it) under Gaussians
+// wider than the edge, with its derivatives in s, r, a and sigma^2 against
+// finite differences. A 10-point Gauss-Hermite rule over the Gaussian (the
+// forward model's before) is off by 1 to 4 % of the contrast on the sharp
+// edges here, which fitted sigma 3 % low; this test fails for it.
+TEST(EdgeModel, SessionFitGaussianIsExactOnSharpEdges) {
+  double worst = 0, worstSharp = 0, worstSlope = 0;
+  for (double sigma : {0.3, 0.9, 1.34, 3.0}) {
+    for (const auto& [r, a, phi] : {std::tuple{1.5, 1.0, 0.3}, std::tuple{0.23, 0.0, 0.0}, std::tuple{0.1, 0.0, 0.7},
+                                    std::tuple{4.0, 3.0, 1.1}}) {
+      const double b = 0.5 * std::abs(std::cos(phi)), c = 0.5 * std::abs(std::sin(phi));
+      const EsfBoxes boxes(a, b, c);
+      auto value = [&](double s, double rr, double aa, double sg) {
+        return gaussianBlurredEdgeSpread<false>(s, rr, EsfBoxes(aa, b, c), sg).value;
+      };
+      for (double s = -(r + a + 1 + 4 * sigma); s <= r + a + 1 + 4 * sigma; s += 0.37) {
+        const double h = 0.002 * sigma;
+        double sum = 0, norm = 0;
+        for (double x = -8 * sigma; x <= 8 * sigma; x += h) {
+          const double w = std::exp(-0.5 * x * x / (sigma * sigma));
+          sum += w * exactEdgeSpreadValue(s - x, r, a, b, c);
+          norm += w;
+        }
+        const BlurredEdgeSpread g = gaussianBlurredEdgeSpread<true>(s, r, boxes, sigma);
+        EXPECT_DOUBLE_EQ(g.value, value(s, r, a, sigma));
+        (r + a >= 1.0 ? worst : worstSharp) = std::max(r + a >= 1.0 ? worst : worstSharp, std::abs(g.value - sum / norm));
+        // Steps large enough that the panels' count, which changes at whole
+        // multiples of 2 sigma, does not fall between the two sides.
+        const double e = 1e-4, v2 = sigma * sigma;
+        const double dS = (value(s + e, r, a, sigma) - value(s - e, r, a, sigma)) / (2 * e);
+        const double dR = (value(s, r + e, a, sigma) - value(s, r - e, a, sigma)) / (2 * e);
+        const double dVar = (value(s, r, a, std::sqrt(v2 + e)) - value(s, r, a, std::sqrt(v2 - e))) / (2 * e);
+        worstSlope = std::max({worstSlope, std::abs(dS - g.dS), std::abs(dR - g.dR), std::abs(dVar - g.dVar)});
+        if (a > 0.1) {
+          const double dA = (value(s, r, a + e, sigma) - value(s, r, a - e, sigma)) / (2 * e);
+          worstSlope = std::max(worstSlope, std::abs(dA - g.dA));
+        }
+      }
+    }
+  }
+  std::printf("session fit's Gaussian-blurred ESF: worst |error| %.2e of the contrast (sharp edge %.2e), "
+              "derivatives %.2e\n", worst, worstSharp, worstSlope);
+  EXPECT_LT(worst, 3e-5);
+  EXPECT_LT(worstSharp, 2e-4);
+  EXPECT_LT(worstSlope, 2e-2);
+}
+
 }  // namespace blurmatch::estimation
