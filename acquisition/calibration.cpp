@@ -1,6 +1,7 @@
 #include "acquisition/calibration.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <vector>
 
 #include <yaml-cpp/yaml.h>
@@ -8,6 +9,7 @@
 #include "config/files.h"
 #include "config/limits.h"
 #include "config/strict_parse.h"
+#include "config/validators.h"
 
 namespace blurmatch::acquisition {
 namespace {
@@ -66,16 +68,49 @@ Expected<session::Intrinsics> loadIntrinsics(const std::filesystem::path& path, 
         return unsupported(name + ": " + std::to_string(d.size()) +
                            " distortion coefficients (rational/thin-prism model); session.json holds k1 k2 p1 p2 k3");
     }
+    // The image size, where the file gives it: read as a number, judged by the
+    // shared validator (an integer within the session limits), the key named.
     int w = 0, h = 0;
-    for (const char* key : {"image_width", "width"})
-      if (root[key]) w = root[key].as<int>();
-    for (const char* key : {"image_height", "height"})
-      if (root[key]) h = root[key].as<int>();
+    const char* wKey = root["image_width"] ? "image_width" : root["width"] ? "width" : nullptr;
+    const char* hKey = root["image_height"] ? "image_height" : root["height"] ? "height" : nullptr;
+    if (wKey || hKey) {
+      if (!wKey || !hKey)
+        return invalidArgument(name + ": " + (wKey ? wKey : hKey) + " is given without " +
+                               (wKey ? "image_height" : "image_width") + "; give both or neither");
+      double wd = 0, hd = 0;
+      for (auto [key, out] : {std::pair<const char*, double*>{wKey, &wd}, {hKey, &hd}}) {
+        const YAML::Node n = root[key];
+        char* end = nullptr;
+        if (n.IsScalar()) *out = std::strtod(n.Scalar().c_str(), &end);
+        if (!n.IsScalar() || n.Scalar().empty() || end == nullptr || *end != '\0')
+          return invalidArgument(name + ": " + key + ": expected a number of pixels, got " +
+                                 (n.IsScalar() ? "\"" + n.Scalar() + "\"" : std::string("a list or mapping")));
+      }
+      if (auto bad = validators::imageSize(wd, hd))
+        return invalidArgument(name + ": " + (bad->field == "width" ? wKey : hKey) + ": " + bad->text);
+      w = static_cast<int>(wd), h = static_cast<int>(hd);
+    }
     if (expectWidth > 0 && expectHeight > 0 && w > 0 && h > 0 && (w != expectWidth || h != expectHeight))
       return invalidArgument(name + ": calibrated for " + std::to_string(w) + "x" + std::to_string(h) +
                              " images, but the camera delivers " + std::to_string(expectWidth) + "x" +
                              std::to_string(expectHeight));
-    if (k[0] <= 0 || k[4] <= 0) return invalidArgument(name + ": " + kKey + " has a focal length <= 0");
+    validators::Intrinsics check;
+    check.fx = k[0], check.skew = k[1], check.cx = k[2], check.k10 = k[3], check.fy = k[4], check.cy = k[5];
+    check.lastRow = {k[6], k[7], k[8]};
+    for (size_t i = 0; i < d.size() && i < 5; ++i) check.distortion[i] = d[i];
+    const bool sized = w > 0 && h > 0;
+    if (auto bad = validators::intrinsics(check, sized ? w : expectWidth, sized ? h : expectHeight)) {
+      // Named as the file names it: K's entries, or the distortion's key.
+      std::string field = bad->field;
+      if (field == "fx") field = std::string(kKey) + "[0][0] (fx)";
+      else if (field == "fy") field = std::string(kKey) + "[1][1] (fy)";
+      else if (field == "cx") field = std::string(kKey) + "[0][2] (cx)";
+      else if (field == "cy") field = std::string(kKey) + "[1][2] (cy)";
+      else if (field == "skew") field = std::string(kKey) + "[0][1] (skew)";
+      else if (field.rfind("K[", 0) == 0) field = std::string(kKey) + field.substr(1);
+      else if (field.rfind("distortion", 0) == 0 && dKey) field = std::string(dKey) + field.substr(10);
+      return invalidArgument(name + ": " + field + ": " + bad->text);
+    }
     session::Intrinsics out;
     out.fx = k[0];
     out.fy = k[4];

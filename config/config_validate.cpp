@@ -2,10 +2,13 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <type_traits>
 
 #include "config/config.h"
 #include "config/config_text.h"
+#include "config/limits.h"
 #include "config/log.h"
+#include "config/validators.h"
 
 namespace blurmatch {
 namespace {
@@ -33,6 +36,7 @@ class Checker {
   // True when lo <= value <= hi; otherwise an Invalid message naming the range.
   template <typename T>
   bool inRange(std::string_view key, T value, T lo, T hi, std::string_view note = {}) {
+    static_assert(std::is_arithmetic_v<T>);
     if (value >= lo && value <= hi) return true;
     std::string text = fmt(value);
     text.append(" is out of range [").append(fmt(lo)).append(", ").append(fmt(hi)).append("]");
@@ -58,13 +62,22 @@ class Checker {
     result_.add(std::move(m));
   }
 
+ public:
+  // A shared validator's finding (config/validators.h), Invalid at its field.
+  bool shared(const validators::Check& bad) {
+    if (!bad) return true;
+    invalid(bad->field, bad->text);
+    return false;
+  }
+
+ private:
   ValidationResult& result_;
   std::string qualified_;
   std::string inFile_;
   const ConfigOrigin& origin_;
 };
 
-constexpr int kMaxImageSidePx = 65535;
+constexpr int kMaxImageSidePx = limits::kMaxImageSide;  // what every session is read with
 constexpr int kMaxGpioLine = 1023;
 
 bool isKnownTriggerSource(const std::string& s) {
@@ -74,8 +87,7 @@ bool isKnownTriggerSource(const std::string& s) {
 
 // The camera's own keys. A free-running camera (trigger off) must fit its exposure in a frame.
 void checkCamera(CameraConfig& c, Checker ck) {
-  ck.inRange("width", c.width, 1, kMaxImageSidePx);
-  ck.inRange("height", c.height, 1, kMaxImageSidePx);
+  ck.shared(validators::imageSize(c.width, c.height));
   ck.inRange("offset_x", c.offsetX, 0, kMaxImageSidePx);
   ck.inRange("offset_y", c.offsetY, 0, kMaxImageSidePx);
   const bool exposureOk = ck.inRange("exposure_us", c.exposureUs, 1.0, 10'000'000.0);
@@ -201,7 +213,7 @@ void checkRig(RigConfig& c, Checker rig) {
     tk.invalid("strobe_camera", t.strobeCamera + " is not the rig's camera (" + c.camera.deviceId + ")");
   }
   Checker mk = rig.section("marker");
-  mk.inRange("size_m", c.marker.sizeM, 0.001, 10.0);
+  mk.shared(validators::markerSize(c.marker.sizeM));
   mk.inRange("id", c.marker.id, 0, 255);
 
   Checker ok = rig.section("output");

@@ -5,6 +5,7 @@
 #include <limits>
 #include <numbers>
 
+#include "config/validators.h"
 #include "hw_sim/key_tree.h"
 #include "hw_sim/trajectory.h"
 
@@ -41,25 +42,42 @@ namespace {
 
 std::array<double, 3> arr3(const std::vector<double>& v) { return {v[0], v[1], v[2]}; }
 
+// A shared validator's finding (config/validators.h) as the scene's error at `block`.
+Status refuse(const KeyTree& t, const validators::Check& bad, const std::string& block) {
+  return bad ? t.error(block + "." + bad->field, bad->text) : Status::ok();
+}
+
+constexpr double kAnyNumber = std::numeric_limits<double>::max();  // finite; the validators judge the value
+
+// A scene's name, in session.json's `source`: far below session.json's 4 MiB.
+constexpr size_t kMaxSceneNameBytes = 1024;
+
 Status parseCamera(const KeyTree& t, const json& j, Scene& s) {
   const std::string p = "camera";
   if (!j.contains(p)) return t.error(p, "missing");
   const json& c = j[p];
   BM_RETURN_IF_ERROR(t.checkObject(c, p, {"width", "height", "fx", "fy", "cx", "cy", "distortion", "bit_depth"}));
-  BM_ASSIGN_OR_RETURN(int64_t w, t.integer(c, p, "width", std::nullopt, 16, 16384));
-  BM_ASSIGN_OR_RETURN(int64_t h, t.integer(c, p, "height", std::nullopt, 16, 16384));
+  constexpr int64_t kAnyInt = std::numeric_limits<int32_t>::max();
+  BM_ASSIGN_OR_RETURN(int64_t w, t.integer(c, p, "width", std::nullopt, -kAnyInt, kAnyInt));
+  BM_ASSIGN_OR_RETURN(int64_t h, t.integer(c, p, "height", std::nullopt, -kAnyInt, kAnyInt));
+  BM_RETURN_IF_ERROR(refuse(t, validators::imageSize(double(w), double(h)), p));
+  // What the brute-force renderer draws, within the sizes any session may have.
+  if (w < 16 || h < 16) return t.error(p + (w < 16 ? ".width" : ".height"), "hw_sim renders frames of 16 px a side or more");
   s.camera.width = static_cast<int>(w);
   s.camera.height = static_cast<int>(h);
-  BM_ASSIGN_OR_RETURN(s.camera.fx, t.number(c, p, "fx", std::nullopt, R{1.0, 1e6}));
-  BM_ASSIGN_OR_RETURN(s.camera.fy, t.number(c, p, "fy", s.camera.fx, R{1.0, 1e6}));
-  BM_ASSIGN_OR_RETURN(s.camera.cx, t.number(c, p, "cx", (w - 1) / 2.0, R{-1e5, 1e5}));
-  BM_ASSIGN_OR_RETURN(s.camera.cy, t.number(c, p, "cy", (h - 1) / 2.0, R{-1e5, 1e5}));
+  BM_ASSIGN_OR_RETURN(s.camera.fx, t.number(c, p, "fx", std::nullopt, R{-kAnyNumber, kAnyNumber}));
+  BM_ASSIGN_OR_RETURN(s.camera.fy, t.number(c, p, "fy", s.camera.fx, R{-kAnyNumber, kAnyNumber}));
+  BM_ASSIGN_OR_RETURN(s.camera.cx, t.number(c, p, "cx", (w - 1) / 2.0, R{-kAnyNumber, kAnyNumber}));
+  BM_ASSIGN_OR_RETURN(s.camera.cy, t.number(c, p, "cy", (h - 1) / 2.0, R{-kAnyNumber, kAnyNumber}));
   BM_ASSIGN_OR_RETURN(auto d, t.vector(c, p, "distortion", 5, std::vector<double>(5, 0.0)));
-  for (size_t i = 0; i < 5; ++i) {
-    if (std::abs(d[i]) > 10.0) return t.error(p + ".distortion[" + std::to_string(i) + "]", "must be within [-10, 10]");
-    s.camera.distortion[i] = d[i];
-  }
-  BM_ASSIGN_OR_RETURN(int64_t bits, t.integer(c, p, "bit_depth", 8, 8, 16));
+  for (size_t i = 0; i < 5; ++i) s.camera.distortion[i] = d[i];
+  validators::Intrinsics k;
+  k.fx = s.camera.fx, k.fy = s.camera.fy, k.cx = s.camera.cx, k.cy = s.camera.cy;
+  for (size_t i = 0; i < 5; ++i) k.distortion[i] = s.camera.distortion[i];
+  BM_RETURN_IF_ERROR(refuse(t, validators::intrinsics(k, s.camera.width, s.camera.height), p));
+  BM_ASSIGN_OR_RETURN(int64_t bits, t.integer(c, p, "bit_depth", 8, -kAnyInt, kAnyInt));
+  BM_RETURN_IF_ERROR(refuse(t, validators::bitDepth(double(bits)), p));
+  if (bits < 8) return t.error(p + ".bit_depth", "hw_sim renders 8 to 16 bits (got " + std::to_string(bits) + ")");
   s.sensor.bitDepth = static_cast<int>(bits);
   return Status::ok();
 }
@@ -69,7 +87,8 @@ Status parseMarker(const KeyTree& t, const json& j, Scene& s) {
   if (!j.contains(p)) return t.error(p, "missing");
   const json& m = j[p];
   BM_RETURN_IF_ERROR(t.checkObject(m, p, {"size_m", "id", "ink_albedo", "paper_albedo", "background_albedo"}));
-  BM_ASSIGN_OR_RETURN(s.marker.sizeM, t.number(m, p, "size_m", std::nullopt, R{0.0, 100.0, true}));
+  BM_ASSIGN_OR_RETURN(s.marker.sizeM, t.number(m, p, "size_m", std::nullopt, R{-kAnyNumber, kAnyNumber}));
+  BM_RETURN_IF_ERROR(refuse(t, validators::markerSize(s.marker.sizeM), p));
   BM_ASSIGN_OR_RETURN(int64_t id, t.integer(m, p, "id", 0, 0, marker::kMaxId));
   s.marker.id = static_cast<int>(id);
   BM_ASSIGN_OR_RETURN(s.marker.inkAlbedo, t.number(m, p, "ink_albedo", 0.05, R{0.0, 1.0}));
@@ -181,6 +200,16 @@ Status validateFrame(const Scene& scene, const FrameSpec& f) {
   if (f.effects.exposureOffsetUs && !(f.exposureUs + *f.effects.exposureOffsetUs > 0.0))
     return bad("exposure_us + exposure_offset.offset_us must be > 0 (got " +
                std::to_string(f.exposureUs + *f.effects.exposureOffsetUs) + " us)");
+  for (size_t i = 0; i < 3; ++i) {
+    // A rotation vector is an angle (radians) about an axis: beyond a few turns it
+    // is a typing error, and beyond ~1e15 its cosine and sine are noise.
+    if (!std::isfinite(f.rvec[i]) || std::abs(f.rvec[i]) > 100.0)
+      return bad("rvec[" + std::to_string(i) + "]: " + validators::formatValue(f.rvec[i]) +
+                 " is outside [-100, 100] (radians: an angle about an axis)");
+    if (!std::isfinite(f.tvec[i]) || std::abs(f.tvec[i]) > 1e4)
+      return bad("tvec[" + std::to_string(i) + "]: " + validators::formatValue(f.tvec[i]) +
+                 " is outside [-10000, 10000] (metres)");
+  }
   const PlanePose pose = PlanePose::fromRvecTvec(f.rvec, f.tvec, scene.marker.sizeM);
   const double n0 = pose.R[2], n1 = pose.R[5], n2 = pose.R[8];
   const double zc = pose.toCamera(0, 0)[2];
@@ -191,21 +220,9 @@ Status validateFrame(const Scene& scene, const FrameSpec& f) {
       std::abs(1.0 / *f.effects.defocusFocusM - 1.0 / zc) < 1e-9)
     return bad("effects.defocus_gradient.focus_m: equals the marker centre's depth while r_px > 0");
   if (auto v = resolvedVignetting(scene, f.effects)) {
-    // The gain must stay positive over the frame itself: out to its corner
-    // farthest from the centre (which may lie outside the frame).
-    const double w = scene.camera.width, h = scene.camera.height;
-    const double half = 0.5 * std::hypot(w, h);
-    double rhoMax = 0;
-    for (double u : {-0.5, w - 0.5})
-      for (double vv : {-0.5, h - 0.5}) rhoMax = std::max(rhoMax, std::hypot(u - v->cx, vv - v->cy) / half);
-    for (int i = 0; i <= 400; ++i) {
-      const double rho = rhoMax * i / 400.0, r2 = rho * rho;
-      const double gain = 1.0 + v->k1 * r2 + v->k2 * r2 * r2;
-      if (gain <= 0.05)
-        return bad("effects.vignetting: gain 1 + k1 rho^2 + k2 rho^4 falls to " + std::to_string(gain) +
-                   " at rho = " + std::to_string(rho) + " (must stay > 0.05 over the frame, out to rho = " +
-                   std::to_string(rhoMax) + ")");
-    }
+    // The gain must stay positive over the frame itself (config/validators.h).
+    if (auto gain = validators::gainField(v->k1, v->k2, v->cx, v->cy, scene.camera.width, scene.camera.height))
+      return bad(gain->toString("effects.vignetting."));
   }
   const PinholeCamera cam = renderCamera(scene, f);
   const double q = marker::kQuietHalfSide;
@@ -233,6 +250,11 @@ Expected<Scene> parseScene(std::string_view text, const std::string& source) {
                                            "timing", "effects", "frames", "trajectory"}));
   Scene s;
   BM_ASSIGN_OR_RETURN(s.name, t.string(j, "", "name", std::string("scene")));
+  // The name goes into session.json's `source` (and the hw_sim block): bounded so
+  // that the session stays far within session.json's own limit (docs/input-limits.md).
+  if (s.name.size() > kMaxSceneNameBytes)
+    return t.error("name", std::to_string(s.name.size()) + " bytes long; a scene's name is at most " +
+                               std::to_string(kMaxSceneNameBytes) + " bytes");
   BM_ASSIGN_OR_RETURN(int64_t seed, t.integer(j, "", "seed", static_cast<int64_t>(kDefaultSeed), 0,
                                               std::numeric_limits<int64_t>::max()));
   s.seed = static_cast<uint64_t>(seed);

@@ -1,6 +1,7 @@
 #include "session/camera_model_file.h"
 
 #include <cmath>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -12,6 +13,7 @@
 #include "config/lens_distortion.h"
 #include "config/limits.h"
 #include "config/strict_parse.h"
+#include "config/validators.h"
 
 namespace blurmatch::session {
 namespace {
@@ -164,6 +166,24 @@ std::vector<double> sigmasFromJson(const vocab::EffectSpec& spec, const nlohmann
   return out;
 }
 
+// The shared validators (config/validators.h) on what a model holds: `at` names the
+// file and block ("camera.yaml: camera." or "camera.yaml: effects.vignetting.").
+Status refuse(const validators::Check& bad, const std::string& at) {
+  return bad ? invalidArgument(bad->toString(at)) : Status::ok();
+}
+
+// A session effect's values against the frame: a gain field (vignetting) must stay positive over it.
+Status checkEffectValues(const vocab::EffectSpec& spec, const std::vector<double>& values, int width, int height,
+                         const std::string& at) {
+  if (spec.name != "vignetting") return Status::ok();
+  const int k1 = spec.paramIndex("k1"), k2 = spec.paramIndex("k2"), cx = spec.paramIndex("cx"),
+            cy = spec.paramIndex("cy");
+  if (k1 < 0 || k2 < 0 || cx < 0 || cy < 0 || values.size() < 4) return Status::ok();
+  return refuse(validators::gainField(values[size_t(k1)], values[size_t(k2)], values[size_t(cx)], values[size_t(cy)],
+                                    width, height),
+                at + ".");
+}
+
 }  // namespace
 
 const std::vector<double>* CameraModelFile::values(const std::string& effect) const {
@@ -240,18 +260,26 @@ Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::s
   const auto& c = j.at("camera");
   BM_RETURN_IF_ERROR(
       checkKeys(c, cw, {"width", "height", "bit_depth", "fx", "fy", "cx", "cy", "distortion", "distortion_sigma"}));
-  BM_ASSIGN_OR_RETURN(double w, number(c, cw, "width", std::nullopt, 1, 65536));
-  BM_ASSIGN_OR_RETURN(double h, number(c, cw, "height", std::nullopt, 1, 65536));
-  BM_ASSIGN_OR_RETURN(double bits, number(c, cw, "bit_depth", 8.0, 1, 16));
+  constexpr double kAny = std::numeric_limits<double>::max();  // finite; the shared validators judge the value
+  BM_ASSIGN_OR_RETURN(double w, number(c, cw, "width", std::nullopt, -kAny, kAny));
+  BM_ASSIGN_OR_RETURN(double h, number(c, cw, "height", std::nullopt, -kAny, kAny));
+  BM_ASSIGN_OR_RETURN(double bits, number(c, cw, "bit_depth", 8.0, -kAny, kAny));
+  BM_RETURN_IF_ERROR(refuse(validators::imageSize(w, h), cw + "."));
+  BM_RETURN_IF_ERROR(refuse(validators::bitDepth(bits), cw + "."));
   m.width = static_cast<int>(w), m.height = static_cast<int>(h), m.bitDepth = static_cast<int>(bits);
-  BM_ASSIGN_OR_RETURN(m.fx, number(c, cw, "fx", std::nullopt, 1e-3, 1e7));
-  BM_ASSIGN_OR_RETURN(m.fy, number(c, cw, "fy", std::nullopt, 1e-3, 1e7));
-  BM_ASSIGN_OR_RETURN(m.cx, number(c, cw, "cx", std::nullopt, -1e6, 1e6));
-  BM_ASSIGN_OR_RETURN(m.cy, number(c, cw, "cy", std::nullopt, -1e6, 1e6));
+  BM_ASSIGN_OR_RETURN(m.fx, number(c, cw, "fx", std::nullopt, -kAny, kAny));
+  BM_ASSIGN_OR_RETURN(m.fy, number(c, cw, "fy", std::nullopt, -kAny, kAny));
+  BM_ASSIGN_OR_RETURN(m.cx, number(c, cw, "cx", std::nullopt, -kAny, kAny));
+  BM_ASSIGN_OR_RETURN(m.cy, number(c, cw, "cy", std::nullopt, -kAny, kAny));
   BM_ASSIGN_OR_RETURN(m.distortion, five(c, cw, "distortion"));
   for (size_t i = 0; i < 5; ++i)
     if (!std::isfinite(m.distortion[i]))
       return invalidArgument(cw + ".distortion[" + std::to_string(i) + "]: must be a number");
+  {
+    validators::Intrinsics k;
+    k.fx = m.fx, k.fy = m.fy, k.cx = m.cx, k.cy = m.cy, k.distortion = m.distortion;
+    BM_RETURN_IF_ERROR(refuse(validators::intrinsics(k, m.width, m.height), cw + "."));
+  }
   BM_ASSIGN_OR_RETURN(m.distortionSigma, five(c, cw, "distortion_sigma"));
   if (j.contains("model")) {
     if (!j["model"].is_array()) return invalidArgument(source + ": model: expected a list of effect names");
@@ -272,6 +300,7 @@ Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::s
       if (spec->base || spec->scope != vocab::Scope::kSession)
         return invalidArgument(at + ": a per-frame or base effect has no place in a camera model");
       BM_ASSIGN_OR_RETURN(auto values, vocab::paramsFromJson(*spec, params, at, true, vocab::PrincipalPoint{m.cx, m.cy}));
+      BM_RETURN_IF_ERROR(checkEffectValues(*spec, values, m.width, m.height, at));
       m.effects.push_back({name, values, sigmasFromJson(*spec, params)});
     }
   }
@@ -280,12 +309,16 @@ Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::s
     BM_RETURN_IF_ERROR(checkKeys(n, source + ": noise", {"read_dn", "shot_dn2_per_dn"}));
     BM_ASSIGN_OR_RETURN(m.readDn, number(n, source + ": noise", "read_dn", 0.0, 0, 1e6));
     BM_ASSIGN_OR_RETURN(m.shotDn2PerDn, number(n, source + ": noise", "shot_dn2_per_dn", 0.0, -1e6, 1e6));
+    BM_RETURN_IF_ERROR(refuse(validators::noiseModel(m.readDn, m.shotDn2PerDn, double((1 << m.bitDepth) - 1)),
+                              source + ": noise."));
   }
   if (j.contains("noise_linear")) {
     const auto& n = j.at("noise_linear");
     BM_RETURN_IF_ERROR(checkKeys(n, source + ": noise_linear", {"read_dn", "shot_dn2_per_dn"}));
     BM_ASSIGN_OR_RETURN(double rd, number(n, source + ": noise_linear", "read_dn", 0.0, 0, 1e6));
     BM_ASSIGN_OR_RETURN(double sh, number(n, source + ": noise_linear", "shot_dn2_per_dn", 0.0, -1e6, 1e6));
+    BM_RETURN_IF_ERROR(
+        refuse(validators::noiseModel(rd, sh, double((1 << m.bitDepth) - 1)), source + ": noise_linear."));
     m.noiseLinear = std::array<double, 2>{rd, sh};
   }
   if (j.contains("fit")) {
@@ -331,10 +364,12 @@ Expected<CameraModelFile> cameraModelFromDiagnosisJson(const std::string& text, 
     if (!spec) return invalidArgument(at + ": not an effect (known: " + vocabulary.beyondBaseList() + ")");
     if (spec->base || spec->scope != vocab::Scope::kSession || spec->plugin) continue;
     BM_ASSIGN_OR_RETURN(auto values, vocab::paramsFromJson(*spec, params, at, true, vocab::PrincipalPoint{m.cx, m.cy}));
+    BM_RETURN_IF_ERROR(checkEffectValues(*spec, values, m.width, m.height, at));
     const std::vector<double> sigmas = sigmasFromJson(*spec, params);
     if (spec->stage == vocab::Stage::kGeometry && values.size() == 5) {
       // A fitted distortion adds to the calibration's, as in a saved model.
       for (size_t i = 0; i < 5; ++i) m.distortion[i] += values[i], m.distortionSigma[i] = sigmas[i];
+      BM_RETURN_IF_ERROR(refuse(validators::distortion(m.distortion), at + ": the calibration's plus the fitted "));
       continue;
     }
     m.effects.push_back({name, values, sigmas});

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "config/limits.h"
+#include "config/validators.h"
 #include "session/session_json_util.h"
 
 namespace blurmatch::session {
@@ -165,7 +166,13 @@ Expected<SessionInfo> sessionInfoFromJson(const json& j, const std::string& wher
     BM_ASSIGN_OR_RETURN(in.cx, cam.requiredNumber("cx", -kInf, kInf, "a number"));
     BM_ASSIGN_OR_RETURN(in.cy, cam.requiredNumber("cy", -kInf, kInf, "a number"));
     if (distortion) in.distortion = *distortion;
-    info.camera.intrinsics = in;
+    validators::Intrinsics k;
+    k.fx = in.fx, k.fy = in.fy, k.cx = in.cx, k.cy = in.cy, k.distortion = in.distortion;
+    if (auto bad = validators::intrinsics(k, info.camera.width, info.camera.height))
+      info.refused.push_back(bad->toString(where + ": camera.") +
+                             "; the intrinsics are not used: the PSF is estimated, the pose is not");
+    else
+      info.camera.intrinsics = in;
   } else if (distortion) {
     for (double v : *distortion) {
       if (v != 0.0)
@@ -182,6 +189,12 @@ Expected<SessionInfo> sessionInfoFromJson(const json& j, const std::string& wher
     FieldReader mk(*marker, where, "marker.");
     MarkerInfo m;
     BM_ASSIGN_OR_RETURN(m.sizeM, mk.optionalNumber("size_m", 0.0, kInf, "a positive number (metres)", true));
+    if (m.sizeM)
+      if (auto bad = validators::markerSize(*m.sizeM)) {
+        info.refused.push_back(bad->toString(where + ": marker.") +
+                               "; the marker's size is not used: the PSF is estimated, the pose is not");
+        m.sizeM.reset();
+      }
     BM_ASSIGN_OR_RETURN(auto id, mk.optionalInt("id", 0, 255, "an integer from 0 to 255"));
     if (id) m.id = static_cast<int>(*id);
     m.extra = mk.rest();
