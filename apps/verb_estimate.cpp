@@ -305,7 +305,7 @@ class EstimateVerb : public Verb {
         } else {
           auto image = reader->loadImage(rec);
           if (!image) {
-            e.status = "unreadable";
+            e.status = session::statusForLoadError(image.status());
             e.message = image.status().message();
           } else {
             e = estimation::estimateFrame(*image, camera ? &*camera : nullptr, sizeM, opt);

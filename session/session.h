@@ -40,6 +40,14 @@ inline constexpr const char* kIncompleteKey = "incomplete";
 // bad values (its other fields are not used; the reason is in extra["message"]).
 inline constexpr const char* kBadMetadataStatus = "bad_metadata";
 
+// The status a verb gives a frame whose PNG holds values above 2^bit_depth - 1
+// (SessionReader::loadImage says so with kBeyondBitDepthText in its message):
+// data beyond the declared depth is not this camera's, and no fit of it means anything.
+inline constexpr const char* kBeyondBitDepthStatus = "beyond_bit_depth";
+inline constexpr const char* kBeyondBitDepthText = ", beyond bit_depth ";
+// The status for a frame whose image did not load: kBeyondBitDepthStatus or "unreadable".
+std::string statusForLoadError(const Status& loadError);
+
 // Pinhole intrinsics in pixels (pixel centres at integer coordinates) and
 // OpenCV's distortion (k1, k2, p1, p2, k3).
 struct Intrinsics {
@@ -68,6 +76,11 @@ struct SessionInfo {
   CameraInfo camera;
   std::optional<MarkerInfo> marker;
   nlohmann::json extra = nlohmann::json::object();  // e.g. "stream_stats", "rig"
+  // Values session.json gives that no camera or marker can have (config/validators.h:
+  // intrinsics, a marker's size), each naming the file and field; the reader
+  // leaves them out (the PSF is estimated, the pose is not) and says so in
+  // warnings(); `info` counts the session as not valid. Not written back.
+  std::vector<std::string> refused;
 };
 
 struct FrameRecord {
@@ -159,10 +172,14 @@ class SessionReader {
   // naming the file (and its frames.jsonl line) if it is missing; InvalidArgument
   // if the check fails or the frame has no file (status missing). An exception
   // while decoding (out of memory) is an internal error naming the frame.
-  Expected<cv::Mat> loadImage(const FrameRecord& frame) const;
+  // A PNG holding values above 2^bit_depth - 1 (data beyond the declared depth,
+  // in an 8-bit PNG as in a 16-bit one) is InvalidArgument too: "<file>: holds
+  // values up to 162, beyond bit_depth 4 (max 15)"; `beyondDepthMax`, when given,
+  // is then set to the largest value (and reset otherwise).
+  Expected<cv::Mat> loadImage(const FrameRecord& frame, std::optional<int64_t>* beyondDepthMax = nullptr) const;
 
  private:
-  Expected<cv::Mat> loadImageUnguarded(const FrameRecord& frame) const;
+  Expected<cv::Mat> loadImageUnguarded(const FrameRecord& frame, std::optional<int64_t>* beyondDepthMax) const;
   std::filesystem::path dir_;
   SessionInfo info_;
   std::vector<FrameRecord> frames_;

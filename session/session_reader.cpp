@@ -149,6 +149,10 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
     BM_LOG(Session, Info) << reader.warnings_.back();
   }
   reader.info_.extra.erase(kIncompleteKey);
+  for (const std::string& refused : reader.info_.refused) {
+    reader.warnings_.push_back(refused);
+    BM_LOG(Session, Info) << refused;
+  }
 
   // frames.jsonl: required, even for a session without frames.
   const fs::path framesPath = dir / "frames.jsonl";
@@ -259,16 +263,22 @@ const TruthRecord* SessionReader::truthFor(int64_t index) const {
 
 // An exception while decoding (an allocation that fails) is this frame's
 // status, naming it: the verb goes on with the next frame.
-Expected<cv::Mat> SessionReader::loadImage(const FrameRecord& frame) const {
+std::string statusForLoadError(const Status& loadError) {
+  return loadError.message().find(kBeyondBitDepthText) != std::string::npos ? kBeyondBitDepthStatus : "unreadable";
+}
+
+Expected<cv::Mat> SessionReader::loadImage(const FrameRecord& frame, std::optional<int64_t>* beyondDepthMax) const {
+  if (beyondDepthMax) beyondDepthMax->reset();
   const std::string context = (dir_ / "frames.jsonl").string() + ": frame " + std::to_string(frame.index) +
                               (frame.file ? " (" + *frame.file + ")" : std::string());
   return statusFromExceptions(context, [&]() -> Expected<cv::Mat> {
     failpoint("session.load_image");
-    return loadImageUnguarded(frame);
+    return loadImageUnguarded(frame, beyondDepthMax);
   });
 }
 
-Expected<cv::Mat> SessionReader::loadImageUnguarded(const FrameRecord& frame) const {
+Expected<cv::Mat> SessionReader::loadImageUnguarded(const FrameRecord& frame,
+                                                    std::optional<int64_t>* beyondDepthMax) const {
   if (!frame.file)
     return invalidArgument("frame " + std::to_string(frame.index) + " has no image (status \"" + frame.status + "\")");
   std::string listedAt;
@@ -286,15 +296,19 @@ Expected<cv::Mat> SessionReader::loadImageUnguarded(const FrameRecord& frame) co
   BM_RETURN_IF_ERROR(checkPngAgainstInfo(*png, info_.camera, path.string() + listedAt));
   auto image = readPngGray(path);
   if (!image) return Status(image.status().code(), image.status().message() + listedAt);
-  // A 16-bit PNG holds bit_depth significant bits (values unscaled): anything above is not this camera's data.
-  if (image->depth() == CV_16U && info_.camera.bitDepth < 16) {
+  // A PNG holds bit_depth significant bits (values unscaled), in 8 bits as in 16:
+  // anything above is not this camera's data.
+  if (info_.camera.bitDepth < (image->depth() == CV_16U ? 16 : 8)) {
     double maxValue = 0;
     cv::minMaxLoc(*image, nullptr, &maxValue);
-    const double fullScale = double((1 << info_.camera.bitDepth) - 1);
-    if (maxValue > fullScale)
-      return invalidArgument(path.string() + listedAt + ": holds the value " + std::to_string(int(maxValue)) +
-                             ", above the " + std::to_string(int(fullScale)) + " of session.json's bit_depth " +
-                             std::to_string(info_.camera.bitDepth));
+    const int64_t fullScale = (int64_t{1} << info_.camera.bitDepth) - 1;
+    if (maxValue > double(fullScale)) {
+      if (beyondDepthMax) *beyondDepthMax = static_cast<int64_t>(maxValue);
+      return invalidArgument(path.string() + listedAt + ": holds values up to " +
+                             std::to_string(static_cast<int64_t>(maxValue)) + kBeyondBitDepthText +
+                             std::to_string(info_.camera.bitDepth) + " (max " + std::to_string(fullScale) +
+                             ") of session.json");
+    }
   }
   return image;
 }
