@@ -12,6 +12,7 @@
 #include "apps/camera_model_use.h"
 #include "apps/rig_capture.h"
 #include "apps/verb.h"
+#include "config/validators.h"
 #include "session/rig_index.h"
 #include "config/effect_vocabulary.h"
 #include "config/files.h"
@@ -103,6 +104,30 @@ class DiagnoseVerb : public Verb {
     });
   }
 
+  // --motion exposure ties the motion to the exposure and to the time between
+  // frames: the ok frames must give an exposure and timestamps that move forward.
+  Status checkExposuresAndTimestamps(const std::vector<session::FrameRecord>& frames) const {
+    const std::string where = sessionDir_ + "/frames.jsonl: --motion exposure: ";
+    int64_t ok = 0, withExposure = 0, positive = 0;
+    std::vector<std::pair<int64_t, int64_t>> series;
+    for (const auto& rec : frames) {
+      if (rec.status != "ok") continue;
+      ++ok;
+      if (rec.exposureUs) ++withExposure, positive += *rec.exposureUs > 0 ? 1 : 0;
+      if (rec.timestampNs) series.emplace_back(rec.index, *rec.timestampNs);
+    }
+    if (ok == 0) return Status::ok();  // the diagnosis says there is no frame
+    if (withExposure == 0) return invalidArgument(where + "no frame gives exposure_us");
+    if (positive == 0)
+      return invalidArgument(where + "exposure_us is 0 in every frame that gives it (" + std::to_string(withExposure) +
+                             " of " + std::to_string(ok) + "): the exposure is unknown");
+    if (series.empty()) return invalidArgument(where + "no frame gives timestamp_ns");
+    const validators::TimestampFindings t = validators::timestampSeries(series);
+    if (!t.monotonic() || t.spanAbsurd)
+      return invalidArgument(where + t.describe() + "; the time between frames is needed");
+    return Status::ok();
+  }
+
   int runOne() {
     auto added = parseEffectList(effects_);
     if (!added) return reportError(name(), added.status());
@@ -129,6 +154,8 @@ class DiagnoseVerb : public Verb {
       }
       in.frames.push_back({rec.index, *image, rec.exposureUs.value_or(0.0), rec.timestampNs.value_or(0)});
     }
+    if (motion_ == "exposure")
+      if (Status s = checkExposuresAndTimestamps(reader->frames()); !s.isOk()) return reportError(name(), s);
     estimation::diagnose::DiagnoseOptions opt;
     opt.addedEffects = *added;
     opt.motionFromExposure = motion_ == "exposure";

@@ -1,4 +1,5 @@
 // blurmatch info SESSION: validates a session folder and prints its summary.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
@@ -8,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/verb.h"
+#include "config/validators.h"
 #include "session/rig_index.h"
 #include "session/session.h"
 #include "session/session_summary.h"
@@ -68,8 +70,41 @@ bool isLineProblem(const std::string& warning) { return warning.find("; the fram
 struct Findings {
   std::vector<FrameProblem> frames;
   int badLines = 0;
-  bool valid() const { return frames.empty() && badLines == 0; }
+  int refused = 0;  // values of session.json no camera or marker can have (SessionInfo::refused)
+  // Frames whose PNG holds values above 2^bit_depth - 1, and the largest such value.
+  std::vector<int64_t> beyondDepth;
+  int64_t beyondDepthMax = 0;
+  bool valid() const { return frames.empty() && badLines == 0 && refused == 0; }
 };
+
+// "0..11", "0..3, 7, 9..10": frame indices (increasing) as runs.
+std::string indexRuns(const std::vector<int64_t>& indices) {
+  std::string out;
+  for (size_t i = 0; i < indices.size();) {
+    size_t j = i;
+    while (j + 1 < indices.size() && indices[j + 1] == indices[j] + 1) ++j;
+    out += (out.empty() ? "" : ", ") + std::to_string(indices[i]) + (j > i ? ".." + std::to_string(indices[j]) : "");
+    i = j + 1;
+  }
+  return out;
+}
+
+// "frames 0..11 hold values up to 162, beyond bit_depth 4 (max 15)"; empty when none does.
+std::string describeBeyondDepth(const Findings& found, int bitDepth) {
+  if (found.beyondDepth.empty()) return "";
+  const bool one = found.beyondDepth.size() == 1;
+  return std::string(one ? "frame " : "frames ") + indexRuns(found.beyondDepth) + (one ? " holds" : " hold") +
+         " values up to " + std::to_string(found.beyondDepthMax) + ", beyond bit_depth " + std::to_string(bitDepth) +
+         " (max " + std::to_string((int64_t{1} << bitDepth) - 1) + ")";
+}
+
+// The warnings `info` gives: the reader's, then what the summary finds (timestamps out of order).
+std::vector<std::string> infoWarnings(const session::SessionReader& reader, const SessionSummary& s) {
+  std::vector<std::string> out = reader.warnings();
+  if (!s.timestampProblem.empty())
+    out.push_back((reader.dir() / "frames.jsonl").string() + ": " + s.timestampProblem);
+  return out;
+}
 
 ordered_json summaryJson(const session::SessionReader& reader, const SessionSummary& s, const Findings& found) {
   const SessionInfo& info = reader.info();
@@ -125,15 +160,24 @@ ordered_json summaryJson(const session::SessionReader& reader, const SessionSumm
     ordered_json time;
     time["first_ns"] = *s.firstTimestampNs;
     time["last_ns"] = *s.lastTimestampNs;
-    time["span_s"] = static_cast<double>(*s.lastTimestampNs - *s.firstTimestampNs) * 1e-9;
+    time["span_s"] = s.timestampProblem.empty() ? ordered_json(s.spanS) : ordered_json();
     time["mean_fps"] = s.meanFps ? ordered_json(*s.meanFps) : ordered_json();
     time["frames"] = s.timestampCount;
+    time["problem"] = s.timestampProblem.empty() ? ordered_json() : ordered_json(s.timestampProblem);
     j["time"] = time;
   } else {
     j["time"] = nullptr;
   }
   j["truth"] = {{"present", reader.hasTruth()}, {"lines", s.truthLines}};
-  j["warnings"] = reader.warnings();
+  j["warnings"] = infoWarnings(reader, s);
+  j["refused"] = info.refused;
+  if (!found.beyondDepth.empty())
+    j["beyond_bit_depth"] = {{"frames", found.beyondDepth},
+                             {"max_value", found.beyondDepthMax},
+                             {"bit_depth", cam.bitDepth},
+                             {"summary", describeBeyondDepth(found, cam.bitDepth)}};
+  else
+    j["beyond_bit_depth"] = nullptr;
   ordered_json problems = ordered_json::array();
   for (const FrameProblem& p : found.frames) problems.push_back({{"index", p.index}, {"message", p.message}});
   j["frame_problems"] = problems;
@@ -143,17 +187,22 @@ ordered_json summaryJson(const session::SessionReader& reader, const SessionSumm
 void printText(std::ostream& out, const session::SessionReader& reader, const SessionSummary& s, const Findings& found) {
   const SessionInfo& info = reader.info();
   const auto& cam = info.camera;
+  // Every text from the files (source, pixel format, paths, warnings) is escaped for the terminal.
   auto row = [&out](const char* label, const std::string& text) {
     char head[16];
     std::snprintf(head, sizeof(head), "  %-11s", label);
-    out << head << text << "\n";
+    out << head << forTerminal(text) << "\n";
   };
+  const std::string dir = forTerminal(reader.dir().string());
   if (found.valid() && !reader.incomplete())
-    out << reader.dir().string() << ": valid " << info.format << " session\n";
+    out << dir << ": valid " << info.format << " session\n";
   else
-    out << reader.dir().string() << ": " << (reader.incomplete() ? "INCOMPLETE " : "") << info.format << " session"
+    out << dir << ": " << (reader.incomplete() ? "INCOMPLETE " : "") << info.format << " session"
         << (found.valid() ? "" : " with problems: " + std::to_string(found.frames.size()) + " frame(s) unreadable, " +
-                                     std::to_string(found.badLines) + " bad line(s) in frames.jsonl")
+                                     std::to_string(found.badLines) + " bad line(s) in frames.jsonl" +
+                                     (found.refused ? ", " + std::to_string(found.refused) +
+                                                          " value(s) of session.json refused"
+                                                    : std::string()))
         << "\n";
   if (reader.incomplete()) row("incomplete", *reader.incomplete());
   row("source", info.source.empty() ? "(not given)" : info.source);
@@ -182,9 +231,10 @@ void printText(std::ostream& out, const session::SessionReader& reader, const Se
   }
 
   if (s.firstTimestampNs) {
-    double spanS = static_cast<double>(*s.lastTimestampNs - *s.firstTimestampNs) * 1e-9;
-    std::string text = num(spanS, 3) + " s, timestamps " + std::to_string(*s.firstTimestampNs) + " to " +
-                       std::to_string(*s.lastTimestampNs) + " ns";
+    const std::string range =
+        "timestamps " + std::to_string(*s.firstTimestampNs) + " to " + std::to_string(*s.lastTimestampNs) + " ns";
+    std::string text = s.timestampProblem.empty() ? num(s.spanS, 3) + " s, " + range
+                                                  : "none measured (" + s.timestampProblem + "), " + range;
     if (s.meanFps) text += ", mean " + num(*s.meanFps, 2) + " fps";
     row("time span", text);
   } else {
@@ -206,16 +256,18 @@ void printText(std::ostream& out, const session::SessionReader& reader, const Se
   else
     row("truth", "none");
 
-  if (reader.warnings().empty()) {
+  const std::vector<std::string> warnings = infoWarnings(reader, s);
+  if (warnings.empty()) {
     row("warnings", "none");
   } else {
-    row("warnings", std::to_string(reader.warnings().size()));
-    for (const auto& w : reader.warnings()) out << "    - " << w << "\n";
+    row("warnings", std::to_string(warnings.size()));
+    for (const auto& w : warnings) out << "    - " << forTerminal(w) << "\n";
   }
   if (!found.frames.empty()) {
     row("unreadable", std::to_string(found.frames.size()) + " frame(s)");
-    for (const FrameProblem& p : found.frames) out << "    - frame " << p.index << ": " << p.message << "\n";
+    for (const FrameProblem& p : found.frames) out << "    - frame " << p.index << ": " << forTerminal(p.message) << "\n";
   }
+  if (!found.beyondDepth.empty()) row("bit depth", describeBeyondDepth(found, cam.bitDepth));
 }
 
 class InfoVerb : public Verb {
@@ -245,7 +297,7 @@ class InfoVerb : public Verb {
     ordered_json summary;
     const int rc = checkSession(dir_, summary, std::cout);
     if (json_ && !summary.is_null())
-      std::cout << summary.dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
+      std::cout << summary.dump(2, ' ', /*ensure_ascii=*/true, ordered_json::error_handler_t::replace) << "\n";
     return rc;
   }
 
@@ -262,9 +314,15 @@ class InfoVerb : public Verb {
     for (size_t i = 0; i < frames.size(); ++i) {
       if (tty && i % 64 == 0) std::cerr << "\rchecking frame " << i + 1 << " of " << frames.size() << std::flush;
       if (!frames[i].file) continue;
-      auto image = reader->loadImage(frames[i]);
+      std::optional<int64_t> beyond;
+      auto image = reader->loadImage(frames[i], &beyond);
       if (!image) found.frames.push_back({frames[i].index, image.status().message()});
+      if (beyond) {
+        found.beyondDepth.push_back(frames[i].index);
+        found.beyondDepthMax = std::max(found.beyondDepthMax, *beyond);
+      }
     }
+    found.refused = static_cast<int>(reader->info().refused.size());
     if (tty && !frames.empty()) std::cerr << "\r\033[K" << std::flush;
     for (const auto& w : reader->warnings()) found.badLines += isLineProblem(w) ? 1 : 0;
     SessionSummary s = session::summarize(*reader);
@@ -281,7 +339,9 @@ class InfoVerb : public Verb {
     int rc = kExitOk;
     ordered_json cameras = ordered_json::array();
     for (const auto& c : index->cameras) {
-      if (!json_) std::cout << "camera " << c.name << " (" << c.deviceId << "): " << (rigDir / c.session).string() << "\n";
+      if (!json_)
+        std::cout << "camera " << forTerminal(c.name) << " (" << forTerminal(c.deviceId)
+                  << "): " << forTerminal((rigDir / c.session).string()) << "\n";
       ordered_json summary;
       if (checkSession(rigDir / c.session, summary, std::cout) != kExitOk) rc = kExitUsage;
       cameras.push_back({{"name", c.name}, {"device_id", c.deviceId}, {"session", c.session}, {"summary", summary}});
@@ -303,17 +363,17 @@ class InfoVerb : public Verb {
                                     {"median_us", check->spreadMedianUs},
                                     {"max_us", check->spreadMaxUs}};
       j["cameras"] = cameras;
-      std::cout << j.dump(2, ' ', false, ordered_json::error_handler_t::replace) << "\n";
+      std::cout << j.dump(2, ' ', /*ensure_ascii=*/true, ordered_json::error_handler_t::replace) << "\n";
       return rc;
     }
-    std::cout << "rig " << rigDir.string() << ": " << index->cameras.size() << " cameras on one trigger"
-              << (index->incomplete ? " (INCOMPLETE: " + *index->incomplete + ")" : std::string()) << "\n"
+    std::cout << "rig " << forTerminal(rigDir.string()) << ": " << index->cameras.size() << " cameras on one trigger"
+              << (index->incomplete ? " (INCOMPLETE: " + forTerminal(*index->incomplete) + ")" : std::string()) << "\n"
               << "  triggers   " << check->triggers << ", answered by an ok frame in every camera: "
               << check->matchedInAll << "\n";
     for (size_t c = 0; c < index->cameras.size(); ++c)
-      std::cout << "  " << index->cameras[c].name << ": " << check->okPerCamera[c] << " ok, "
+      std::cout << "  " << forTerminal(index->cameras[c].name) << ": " << check->okPerCamera[c] << " ok, "
                 << check->missingPerCamera[c] << " without an ok frame\n";
-    for (const auto& p : check->problems) std::cout << "    - " << p << "\n";
+    for (const auto& p : check->problems) std::cout << "    - " << forTerminal(p) << "\n";
     if (check->spreadFrames > 0)
       std::cout << "  start of exposure across cameras (their own clocks): median spread " << check->spreadMedianUs
                 << " us, max " << check->spreadMaxUs << " us over " << check->spreadFrames << " triggers\n";

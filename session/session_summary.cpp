@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <map>
 
+#include "config/validators.h"
+
 namespace blurmatch::session {
 
 namespace {
@@ -21,7 +23,9 @@ SessionSummary summarize(const SessionReader& reader) {
   s.frameCount = static_cast<int64_t>(frames.size());
   std::map<std::string, int64_t> counts;
   std::vector<double> exposures;
+  std::vector<std::pair<int64_t, int64_t>> timestamps;
   for (const FrameRecord& f : frames) {
+    if (f.timestampNs) timestamps.emplace_back(f.index, *f.timestampNs);
     ++counts[f.status];
     if (f.exposureUs) exposures.push_back(*f.exposureUs);
     if (f.timestampNs) {
@@ -48,10 +52,11 @@ SessionSummary summarize(const SessionReader& reader) {
     r.median = median(exposures);
     s.exposureUs = r;
   }
-  if (s.timestampCount >= 2 && *s.lastTimestampNs > *s.firstTimestampNs) {
-    double spanS = static_cast<double>(*s.lastTimestampNs - *s.firstTimestampNs) * 1e-9;
-    s.meanFps = static_cast<double>(s.timestampCount - 1) / spanS;
-  }
+  const validators::TimestampFindings series = validators::timestampSeries(timestamps);
+  s.spanS = series.spanS;
+  s.timestampProblem = series.describe();
+  if (s.timestampCount >= 2 && series.monotonic() && !series.spanAbsurd && s.spanS > 0)
+    s.meanFps = static_cast<double>(s.timestampCount - 1) / s.spanS;
   s.truthLines = static_cast<int64_t>(reader.truth().size());
   return s;
 }

@@ -27,7 +27,11 @@ struct SessionSummary {
   // Timestamps of the frames that have one: first, last, and the mean rate.
   std::optional<int64_t> firstTimestampNs, lastTimestampNs;
   int64_t timestampCount = 0;
-  std::optional<double> meanFps;  // (count - 1) / span; absent with < 2 timestamps or no span
+  std::optional<double> meanFps;  // (count - 1) / span; absent with < 2 timestamps, no span, or timestamps not in order
+  double spanS = 0;               // last - first, computed without overflow
+  // What is wrong with the series (running backwards, repeating, an absurd span;
+  // config/validators.h), empty when nothing is.
+  std::string timestampProblem;
   int64_t truthLines = 0;
 };
 
