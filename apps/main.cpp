@@ -5,6 +5,7 @@
 #include <iostream>
 #include <mutex>
 #include <sstream>
+#include <system_error>
 #include <unistd.h>
 
 #include <opencv2/core.hpp>
@@ -13,6 +14,7 @@
 #include "config/config_text.h"
 #include "config/log.h"
 #include "config/memory.h"
+#include "config/validators.h"
 #include "estimation/model/plugin.h"
 #include "estimation/third_party_logging.h"
 
@@ -38,13 +40,28 @@ std::vector<std::unique_ptr<Verb>> makeAllVerbs() {
   return verbs;
 }
 
+// A message may quote a file's content (a path, a name, a value): every line of it
+// is escaped for the terminal (config/validators.h), the lines kept apart.
+std::string forTerminal(const std::string& message) {
+  std::string out;
+  size_t from = 0;
+  while (true) {
+    const size_t end = message.find('\n', from);
+    out += validators::escapeForTerminal(std::string_view(message).substr(from, end == std::string::npos ? end : end - from));
+    if (end == std::string::npos) break;
+    out += '\n';
+    from = end + 1;
+  }
+  return out;
+}
+
 int reportError(std::string_view verb, const Status& status) {
-  std::cerr << "blurmatch " << verb << ": error: " << status.message() << "\n";
+  std::cerr << "blurmatch " << verb << ": error: " << forTerminal(status.message()) << "\n";
   return status.exitCode();
 }
 
 void printWarnings(std::string_view verb, const std::vector<std::string>& warnings) {
-  for (const std::string& w : warnings) std::cerr << "blurmatch " << verb << ": warning: " << w << "\n";
+  for (const std::string& w : warnings) std::cerr << "blurmatch " << verb << ": warning: " << forTerminal(w) << "\n";
 }
 
 bool stderrIsTty() { return ::isatty(STDERR_FILENO) == 1; }
@@ -132,6 +149,13 @@ int runCommandLine(const std::vector<std::string>& args) {
     return reportError(verb, internalError("out of memory"));
   } catch (const cv::Exception& e) {
     return reportError(verb, internalError("OpenCV: " + e.msg));
+  } catch (const std::system_error& e) {
+    if (e.code() == std::errc::resource_unavailable_try_again)
+      return reportError(verb, Status(StatusCode::kIoError,
+                                      std::string("the system refused to create a thread (") + e.what() +
+                                          "): its limit on threads (ulimit -u) or memory is reached; "
+                                          "try again with fewer running, or --jobs 1 where the verb has it"));
+    return reportError(verb, internalError(std::string("internal error: ") + e.what()));
   } catch (const std::exception& e) {
     return reportError(verb, internalError(std::string("internal error: ") + e.what()));
   }

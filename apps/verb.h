@@ -46,6 +46,11 @@ using VerbFactory = std::unique_ptr<Verb> (*)();
 bool registerVerb(VerbFactory factory);
 std::vector<std::unique_ptr<Verb>> makeAllVerbs();
 
+// Text that may quote a file's content, safe for a terminal: each line escaped by
+// validators::escapeForTerminal (control characters and escape sequences shown as
+// \xNN), the lines kept apart. reportError and printWarnings print through it.
+std::string forTerminal(const std::string& message);
+
 // Prints "blurmatch <verb>: error: <message>" to stderr and returns the status's exit code.
 int reportError(std::string_view verb, const Status& status);
 

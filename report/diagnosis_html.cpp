@@ -3,18 +3,24 @@
 #include <sstream>
 
 #include "config/files.h"
+#include "config/validators.h"
 #include "report/diagnosis_report.h"
 
 namespace blurmatch::estimation::diagnose {
 namespace {
 
-std::string esc(const std::string& s) {
+// Text for HTML: markup characters as entities, and control characters and
+// escape sequences (a file's content: a path, a message) shown as \xNN, as on
+// the terminal (config/validators.h), never passed through.
+std::string esc(const std::string& text) {
+  const std::string s = validators::escapeForTerminal(text);
   std::string o;
   for (char c : s) {
     if (c == '<') o += "&lt;";
     else if (c == '>') o += "&gt;";
     else if (c == '&') o += "&amp;";
     else if (c == '"') o += "&quot;";
+    else if (c == '\'') o += "&#39;";
     else o += c;
   }
   return o;
@@ -209,7 +215,7 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
                       {"horizontal asymmetry", sc.horizontalAsymmetry, "", "charge moving sideways (outside the vocabulary)"}};
   o << "<h2>Structure in the residuals</h2><table><tr><th>score</th><th>value</th><th>suggests</th><th>reading</th></tr>";
   for (const Row& row : rows)
-    o << "<tr><td>" << row.name << "</td><td>" << fmt(row.value) << "</td><td>" << esc(row.suggests)
+    o << "<tr><td>" << esc(row.name) << "</td><td>" << fmt(row.value) << "</td><td>" << esc(row.suggests)
       << "</td><td style='text-align:left'>" << esc(reading(row.value, row.effect)) << "</td></tr>";
   o << "</table><p><small>z-like scores: about 0..3 for a complete model; a score says where the residuals have "
        "structure, the candidates' refits say which effect removes it</small></p>";
