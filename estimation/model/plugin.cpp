@@ -3,12 +3,35 @@
 #include <dlfcn.h>
 #include <sys/stat.h>
 
+#include <algorithm>
+#include <cstring>
+#include <optional>
 #include <mutex>
 #include <set>
+
+#include "config/files.h"
 
 namespace blurmatch::estimation::model {
 
 std::string pluginTag() { return BLURMATCH_VERSION "/effect-abi-" BLURMATCH_PLUGIN_ABI; }
+
+namespace {
+
+constexpr size_t kMaxPluginBytes = size_t(1) << 30;
+
+// The tag a plugin carries as data (BLURMATCH_PLUGIN_EFFECT), read from its
+// file: nothing of the plugin runs. nullopt when it has none.
+std::optional<std::string> tagInFile(const std::string& bytes) {
+  static const std::string prefix = BLURMATCH_PLUGIN_TAG_PREFIX;
+  const size_t at = bytes.find(prefix);
+  if (at == std::string::npos) return std::nullopt;
+  const size_t from = at + prefix.size();
+  size_t end = bytes.find('\0', from);
+  if (end == std::string::npos || end - from > 256) end = std::min(bytes.size(), from + 256);
+  return bytes.substr(from, end - from);
+}
+
+}  // namespace
 
 Status loadEffectPlugin(const std::string& path) {
   static std::mutex mutex;
@@ -21,6 +44,24 @@ Status loadEffectPlugin(const std::string& path) {
   const std::string key = real ? real : path;
   std::free(real);
   if (loaded.count(key)) return Status::ok();
+  // The version first, from the file: dlopen() would run the plugin's
+  // constructors, built against another blurmatch's classes.
+  {
+    auto bytes = readFile(key, kMaxPluginBytes);
+    if (!bytes) return bytes.status();
+    if (bytes->compare(0, 4, "\x7f" "ELF") != 0)
+      return invalidArgument(path + ": cannot be loaded as a plugin: not a shared library (no ELF header; a plugin "
+                                    "is built with find_package(blurmatch): docs/tutorial-add-an-effect.md)");
+    const auto tag = tagInFile(*bytes);
+    if (!tag)
+      return invalidArgument(path + ": not a blurmatch plugin (no BLURMATCH_PLUGIN_EFFECT tag in it: "
+                                    "estimation/model/plugin.h), or one built against a blurmatch older than " +
+                             pluginTag() + ": rebuild it against this blurmatch");
+    if (*tag != pluginTag())
+      return invalidArgument(path + ": built against blurmatch " + *tag + ", this is blurmatch " + pluginTag() +
+                             ": rebuild the plugin against this blurmatch (cmake --install, then its own build); "
+                             "none of its code was run");
+  }
   // RTLD_NOW: every symbol it needs from blurmatch is resolved here, so that a
   // plugin built against another blurmatch fails now, with dlopen's reason,
   // rather than in the middle of a fit. The executable exports its symbols.

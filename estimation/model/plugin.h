@@ -12,8 +12,11 @@
 //
 // which exports the version the plugin was built against and a function that
 // registers the effect. The loader checks the version before it runs anything
-// of the plugin's: a plugin built against another blurmatch is refused with a
-// message saying which (the effect interface is C++ and has no stable ABI).
+// of the plugin's: the version is also written into the library as data (the
+// tag, BLURMATCH_PLUGIN_TAG_PREFIX followed by the version), which the loader
+// reads from the file before dlopen() runs the plugin's constructors; a plugin
+// built against another blurmatch is refused with a message saying which (the
+// effect interface is C++ and has no stable ABI), and none of its code runs.
 #pragma once
 
 #include <memory>
@@ -27,7 +30,12 @@
 // built plugin would not survive (with the version it makes the plugin's tag).
 #define BLURMATCH_PLUGIN_ABI "1"
 
+// What precedes the version in the plugin's tag (data in the library, read from the file).
+#define BLURMATCH_PLUGIN_TAG_PREFIX "blurmatch-plugin-built-against:"
+
 #define BLURMATCH_PLUGIN_EFFECT(Class)                                                                    \
+  extern "C" __attribute__((visibility("default"), used)) const char blurmatch_plugin_tag[] =            \
+      BLURMATCH_PLUGIN_TAG_PREFIX BLURMATCH_VERSION "/effect-abi-" BLURMATCH_PLUGIN_ABI;                 \
   extern "C" __attribute__((visibility("default"))) const char* blurmatch_plugin_built_against() {       \
     return BLURMATCH_VERSION "/effect-abi-" BLURMATCH_PLUGIN_ABI;                                        \
   }                                                                                                      \
@@ -44,9 +52,11 @@ namespace blurmatch::estimation::model {
 std::string pluginTag();
 
 // Loads a plugin and registers its effect (once per path). InvalidArgument
-// naming the file: not loadable (dlopen's reason), not a blurmatch plugin,
-// built against another blurmatch, or its effect refused by the registry (a
-// name taken, a bad spec()); NotFound when the file is missing.
+// naming the file: not a shared library, no tag (not a blurmatch plugin, or one
+// built before the tag) or built against another blurmatch (both found in the
+// file, before any of the plugin's code runs), not loadable (dlopen's reason),
+// or its effect refused by the registry (a name taken, a bad spec()); NotFound
+// when the file is missing.
 Status loadEffectPlugin(const std::string& path);
 
 }  // namespace blurmatch::estimation::model

@@ -22,9 +22,14 @@ namespace fs = std::filesystem;
 using test::runProgram;
 using test::TempDir;
 
-// A library that says it was built against another blurmatch.
-constexpr const char* kOtherVersion = R"(extern "C" const char* blurmatch_plugin_built_against() { return "0.0.1/effect-abi-1"; }
+// A library that says it was built against another blurmatch (its tag, as
+// BLURMATCH_PLUGIN_EFFECT writes it), with a constructor that must never run.
+constexpr const char* kOtherVersion = R"(#include <cstdio>
+extern "C" __attribute__((visibility("default"), used)) const char blurmatch_plugin_tag[] =
+    "blurmatch-plugin-built-against:0.0.1/effect-abi-1";
+extern "C" const char* blurmatch_plugin_built_against() { return "0.0.1/effect-abi-1"; }
 extern "C" bool blurmatch_plugin_register() { return true; }
+__attribute__((constructor)) static void ran() { std::fputs("THE PLUGIN'S CONSTRUCTOR RAN\n", stderr); }
 )";
 
 std::string scene() {
@@ -98,6 +103,7 @@ TEST(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   EXPECT_EQ(r.exitCode, 2);
   EXPECT_NE(r.err.find("built against blurmatch 0.0.1/effect-abi-1, this is blurmatch "), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("rebuild the plugin"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("CONSTRUCTOR RAN"), std::string::npos) << "the version is checked before its code runs: " << r.err;
   // A shared library that is no plugin, and a file that is no library.
   test::writeText(dir / "none.cpp", "extern \"C\" int nothing() { return 0; }\n");
   must({"c++", "-shared", "-fPIC", "-o", (dir / "none.so").string(), (dir / "none.cpp").string()});
