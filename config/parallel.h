@@ -21,6 +21,7 @@
 #include <cstddef>
 #include <exception>
 #include <mutex>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -51,7 +52,15 @@ void parallelFor(size_t n, int threads, F&& f, P&& onCaller) {
   const size_t helpers = static_cast<size_t>(std::max(1, threads)) - 1;
   std::vector<std::thread> pool;
   pool.reserve(std::min(helpers, n));
-  for (size_t t = 0; t < helpers && t + 1 < n; ++t) pool.emplace_back(work, false);
+  for (size_t t = 0; t < helpers && t + 1 < n; ++t) {
+    // A thread the system will not create (its limit on threads or memory) is
+    // one helper fewer: the caller and the helpers made do the work.
+    try {
+      pool.emplace_back(work, false);
+    } catch (const std::system_error&) {
+      break;
+    }
+  }
   work(true);
   for (auto& t : pool) t.join();
   if (first) std::rethrow_exception(first);
