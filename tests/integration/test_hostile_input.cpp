@@ -11,6 +11,8 @@
 #include <fstream>
 #include <string>
 #include <thread>
+#include <tuple>
+#include <limits>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -383,7 +385,7 @@ TEST_F(HostileInput, CorruptPngsAndValuesAboveTheBitDepthAreFoundByInfo) {
     auto r = bounded({"info", dir.string()});
     EXPECT_EQ(r.exitCode, 2);
     EXPECT_CONTAINS(r.out, "unreadable 1 frame(s)");
-    EXPECT_CONTAINS(r.out, "holds the value 4000, above the 1023 of session.json's bit_depth 10");
+    EXPECT_CONTAINS(r.out, "holds values up to 4000, beyond bit_depth 10 (max 1023)");
   }
 }
 
@@ -452,6 +454,138 @@ TEST_F(HostileInput, AnImplausibleCalibrationGivesAFrameStatusNotAPose) {
   auto [status, message] = estimateStatus(dir, 0);
   EXPECT_EQ(status, "implausible_pose");
   EXPECT_CONTAINS(message, "focal lengths");
+}
+
+// --- 5. The same validation everywhere; text from files is data -------------
+
+// Every frames.jsonl line through `change` (a JSON object each).
+template <typename F>
+void editFrames(const fs::path& dir, F change) {
+  std::string out;
+  std::string text = readText(dir / "frames.jsonl");
+  size_t start = 0;
+  for (int64_t i = 0; start < text.size(); ++i) {
+    const size_t end = text.find('\n', start);
+    auto j = nlohmann::json::parse(text.substr(start, end - start));
+    change(i, j);
+    out += j.dump() + "\n";
+    start = end == std::string::npos ? text.size() : end + 1;
+  }
+  writeText(dir / "frames.jsonl", out);
+}
+
+TEST_F(HostileInput, DataBeyondTheDeclaredBitDepthIsNamedByInfoAndEstimate) {
+  for (int bits : {4, 1}) {
+    const fs::path dir = session();
+    writeText(dir / "session.json",
+              replaceFirst(readText(dir / "session.json"), "\"bit_depth\": 8", "\"bit_depth\": " + std::to_string(bits)));
+    auto r = bounded({"info", dir.string()});
+    EXPECT_EQ(r.exitCode, 2) << r.out;
+    const std::string depth = "beyond bit_depth " + std::to_string(bits) + " (max " + std::to_string((1 << bits) - 1) + ")";
+    EXPECT_CONTAINS(r.out, "frames 0..1 hold values up to ");  // the summary
+    EXPECT_CONTAINS(r.out, depth);
+    EXPECT_CONTAINS(r.out, "frame 1: " + (dir / "frames/000001.png").string() + ": holds values up to ");
+    auto [status, message] = estimateStatus(dir, 0);
+    EXPECT_EQ(status, "beyond_bit_depth") << message;
+    EXPECT_CONTAINS(message, depth);
+    fs::remove_all(dir);
+  }
+}
+
+TEST_F(HostileInput, TimestampsThatRunBackwardsOrSpanTheWholeClockAreSaid) {
+  {
+    const fs::path dir = session();
+    editFrames(dir, [](int64_t i, nlohmann::json& j) { j["timestamp_ns"] = int64_t(2'000'000'000) - i * 1'000'000'000; });
+    auto r = bounded({"info", dir.string()});
+    EXPECT_EQ(r.exitCode, 0) << r.out << r.err;  // a warning: the frames are all there
+    EXPECT_CONTAINS(r.out, "timestamp_ns runs backwards 1 time (first at frame 1)");
+    EXPECT_EQ(r.out.find("warnings   none"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("-1 s"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("fps"), std::string::npos) << r.out;
+    fs::remove_all(dir);
+  }
+  {
+    const fs::path dir = session();
+    editFrames(dir, [](int64_t i, nlohmann::json& j) {
+      j["timestamp_ns"] = i == 0 ? std::numeric_limits<int64_t>::min() : std::numeric_limits<int64_t>::max();
+    });
+    auto r = bounded({"info", dir.string()});
+    EXPECT_CONTAINS(r.out, "more than ten years");
+    EXPECT_EQ(r.out.find("fps"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("warnings   none"), std::string::npos) << r.out;
+    auto j = bounded({"info", dir.string(), "--json"});
+    auto summary = nlohmann::json::parse(j.out, nullptr, false);
+    ASSERT_FALSE(summary.is_discarded()) << j.out;
+    EXPECT_TRUE(summary["time"]["mean_fps"].is_null());
+    EXPECT_TRUE(summary["time"]["span_s"].is_null());
+    fs::remove_all(dir);
+  }
+}
+
+TEST_F(HostileInput, DiagnoseMotionExposureSaysWhatIsWrongWithTheTimesAndExposures) {
+  {
+    const fs::path dir = session();
+    editFrames(dir, [](int64_t, nlohmann::json& j) { j["timestamp_ns"] = 1'700'000'000'000'000'000; });
+    auto r = bounded({"diagnose", dir.string(), "--motion", "exposure", "--no-candidates"});
+    EXPECT_EQ(r.exitCode, 2) << r.err;
+    EXPECT_CONTAINS(r.err, "timestamp_ns is the same in all 2 frames");
+    fs::remove_all(dir);
+  }
+  {
+    const fs::path dir = session();
+    editFrames(dir, [](int64_t, nlohmann::json& j) { j["exposure_us"] = 0.0; });
+    auto r = bounded({"diagnose", dir.string(), "--motion", "exposure", "--no-candidates"});
+    EXPECT_EQ(r.exitCode, 2) << r.err;
+    EXPECT_CONTAINS(r.err, "exposure_us is 0 in every frame that gives it (2 of 2)");
+    EXPECT_EQ(r.err.find("no exposure_us or timestamp_ns"), std::string::npos) << r.err;
+    fs::remove_all(dir);
+  }
+}
+
+TEST_F(HostileInput, AbsurdIntrinsicsOrMarkerSizeAreNamedAndThePsfIsStillEstimated) {
+  for (const auto& [from, to, field] :
+       {std::tuple<std::string, std::string, std::string>{"\"fx\": 400.0", "\"fx\": 1e-300", "camera.fx"},
+        {"\"fx\": 400.0", "\"fx\": 1e308", "camera.fx"},
+        {"\"cx\": 159.5", "\"cx\": -5000", "camera.cx"},
+        {"\"size_m\": 0.1", "\"size_m\": 1e308", "marker.size_m"}}) {
+    const fs::path dir = session();
+    writeText(dir / "session.json", replaceFirst(readText(dir / "session.json"), from, to));
+    CommandResult run;
+    auto [status, message] = estimateStatus(dir, 0, &run);
+    EXPECT_NE(status, "fit_failed") << to << ": " << message;
+    EXPECT_CONTAINS(run.err, field);
+    EXPECT_CONTAINS(run.err, "the PSF is estimated, the pose is not");
+    auto j = nlohmann::json::parse(run.out, nullptr, false);
+    ASSERT_FALSE(j.is_discarded());
+    EXPECT_TRUE(j["frames"][0]["r_px"].is_number()) << to << ": " << j["frames"][0].dump();
+    auto info = bounded({"info", dir.string()});
+    EXPECT_EQ(info.exitCode, 2) << to;
+    EXPECT_CONTAINS(info.out, field);
+    fs::remove_all(dir);
+  }
+}
+
+TEST_F(HostileInput, TerminalEscapesInFilesArePrintedAsText) {
+  const fs::path dir = session();
+  std::string info = readText(dir / "session.json");
+  const size_t at = info.find("\"source\": \"");
+  ASSERT_NE(at, std::string::npos);
+  info.insert(at + 11, "\\u001b]0;owned\\u0007\\u001b[2J");
+  writeText(dir / "session.json", info);
+  editFrames(dir, [](int64_t i, nlohmann::json& j) {
+    if (i == 1) j["file"] = "frames/\x1b[31mred\xc2\x9b.png";
+  });
+  auto r = bounded({"info", dir.string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_EQ(r.out.find('\x1b'), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("\xc2\x9b"), std::string::npos) << r.out;
+  EXPECT_CONTAINS(r.out, "\\x1b]0;owned\\x07\\x1b[2J");
+  EXPECT_CONTAINS(r.out, "frames/\\x1b[31mred\\u009b.png");
+  auto j = bounded({"info", dir.string(), "--json"});
+  EXPECT_EQ(j.out.find('\x1b'), std::string::npos);
+  auto e = bounded({"estimate", dir.string()});
+  EXPECT_EQ(e.err.find('\x1b'), std::string::npos) << e.err;
+  EXPECT_EQ(e.out.find('\x1b'), std::string::npos) << e.out;
 }
 
 }  // namespace

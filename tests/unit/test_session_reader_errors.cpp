@@ -368,5 +368,40 @@ TEST_F(ReaderErrors, TruthCutLastLineIsDropped) {
   EXPECT_CONTAINS(reader->warnings()[0], path("truth.jsonl") + " line 2: cut short");
 }
 
+TEST_F(ReaderErrors, ValuesBeyondTheBitDepthOfAnEightBitPngAreNamed) {
+  // bit_depth 4 in session.json, 8-bit PNGs holding 100: data beyond the declared depth.
+  std::string info = kInfo;
+  info.replace(info.find("\"bit_depth\": 8"), 14, "\"bit_depth\": 4");
+  makeSession(2, info);
+  auto reader = SessionReader::open(dir());
+  ASSERT_TRUE(reader) << reader.status().toString();
+  std::optional<int64_t> beyond;
+  auto image = reader->loadImage(reader->frames()[0], &beyond);
+  ASSERT_FALSE(image);
+  EXPECT_CONTAINS(image.status().message(), path("frames/000000.png") + " (" + path("frames.jsonl") +
+                                                " line 1): holds values up to 100, beyond bit_depth 4 (max 15)");
+  ASSERT_TRUE(beyond);
+  EXPECT_EQ(*beyond, 100);
+  EXPECT_EQ(statusForLoadError(image.status()), kBeyondBitDepthStatus);
+  EXPECT_EQ(statusForLoadError(notFound("x.png: no such file")), "unreadable");
+  // Within the depth: loaded, and nothing said.
+  makeSession(1, kInfo);
+  auto again = SessionReader::open(dir());
+  ASSERT_TRUE(again);
+  EXPECT_TRUE(again->loadImage(again->frames()[0], &beyond));
+  EXPECT_FALSE(beyond);
+}
+
+TEST_F(ReaderErrors, AbsurdIntrinsicsAreLeftOutWithAWarningNamingTheField) {
+  std::string info = kInfo;
+  info.replace(info.find("\"fx\": 10.0"), 10, "\"fx\": 1e308");
+  makeSession(1, info);
+  auto reader = SessionReader::open(dir());
+  ASSERT_TRUE(reader) << reader.status().toString();
+  EXPECT_FALSE(reader->info().camera.intrinsics);
+  ASSERT_FALSE(reader->warnings().empty());
+  EXPECT_CONTAINS(reader->warnings()[0], path("session.json") + ": camera.fx: 1e+308 is outside");
+}
+
 }  // namespace
 }  // namespace blurmatch::session
