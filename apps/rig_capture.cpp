@@ -41,7 +41,7 @@ int forEachRigCamera(std::string_view verb, const std::string& path,
   if (!index) return reportError(verb, index.status());
   int worst = kExitOk;
   for (const auto& c : index->cameras) {
-    std::cout << "camera " << c.name << ":" << std::endl;
+    std::cout << "camera " << forTerminal(c.name) << ":" << std::endl;
     const int rc = run(c, (rigDir / c.session).string());
     if (rc != kExitOk && worst == kExitOk) worst = rc;
   }

@@ -149,7 +149,7 @@ class DiagnoseVerb : public Verb {
       if (rec.status != "ok") continue;
       auto image = reader->loadImage(rec);
       if (!image) {
-        std::cerr << "blurmatch diagnose: warning: frame " << rec.index << ": " << image.status().message() << "\n";
+        std::cerr << "blurmatch diagnose: warning: frame " << rec.index << ": " << forTerminal(image.status().message()) << "\n";
         continue;
       }
       in.frames.push_back({rec.index, *image, rec.exposureUs.value_or(0.0), rec.timestampNs.value_or(0)});
@@ -173,7 +173,7 @@ class DiagnoseVerb : public Verb {
       const bool usage = result.status().code() == StatusCode::kInvalidArgument &&
                          result.status().message().rfind("no frame could be used", 0) != 0;
       if (usage) return reportError(name(), result.status());
-      std::cerr << "blurmatch diagnose: error: " << sessionDir_ << ": " << result.status().message() << "\n";
+      std::cerr << "blurmatch diagnose: error: " << forTerminal(sessionDir_) << ": " << forTerminal(result.status().message()) << "\n";
       return kExitFailed;
     }
     const auto j = estimation::diagnose::toJson(*result);

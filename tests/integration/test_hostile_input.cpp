@@ -308,7 +308,8 @@ TEST_F(HostileInput, YamlBombsDocumentsAndEmptyScenesAreRefusedAtOnce) {
       {"# only a comment\n", "the file is empty"},
       {"name: x\nname: y\n", "line 2: key \"name\" appears twice in one mapping (first at line 1)"},
       {"frames: " + std::string(100000, '[') + "\n", "nested deeper than 64 levels"},
-      {replaceFirst(kScene, "width: 320, height: 240", "width: 16384, height: 16384"), "MiB to render"},
+      {replaceFirst(kScene, "width: 320, height: 240", "width: 8192, height: 8192"), "MiB to render"},
+      {replaceFirst(kScene, "width: 320, height: 240", "width: 16384, height: 16384"), "a frame is at most 64 Mpx"},
       {replaceFirst(kScene, "r_px: 1.0", "r_px: 1e308"), "frames[0].r_px: must be <= 50"},
   };
   for (const auto& [yaml, needle] : cases) {

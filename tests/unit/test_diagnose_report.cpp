@@ -97,5 +97,24 @@ TEST(DiagnoseWording, TheExcessRemovedNeverReadsAsAContradiction) {
   EXPECT_NE(describeExcessRemoved(c).find("had no excess over the noise to remove"), std::string::npos);
 }
 
+// Text from files (a frame's message quotes its path; the title is the session
+// folder) reaches the page with its markup and its control characters escaped:
+// an escape sequence is shown as text, not passed to whoever cats the file.
+TEST(DiagnoseReport, TextFromFilesIsEscapedInThePage) {
+  DiagnoseResult r;
+  FrameDiagnosis f;
+  f.index = 3;
+  f.status = "fit_failed";
+  f.message = "frames/\x1b[2J<b>x</b>\xc2\x9b.png: no such file";
+  r.frames.push_back(f);
+  const std::string page = htmlReport(r, "/data/\x1b]0;title\x07s");
+  EXPECT_EQ(page.find('\x1b'), std::string::npos);
+  EXPECT_EQ(page.find('\x07'), std::string::npos);
+  EXPECT_EQ(page.find("\xc2\x9b"), std::string::npos);
+  EXPECT_EQ(page.find("<b>x</b>"), std::string::npos);
+  EXPECT_NE(page.find("frames/\\x1b[2J&lt;b&gt;x&lt;/b&gt;\\u009b.png"), std::string::npos) << section(page, "Frames");
+  EXPECT_NE(page.find("/data/\\x1b]0;title\\x07s"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace blurmatch::estimation::diagnose
