@@ -156,7 +156,9 @@ Status parseFrames(const KeyTree& t, const json& j, const EffectSet& sceneEffect
     if (fr.effects.defocusGradient && !fr.effects.defocusFocusM)
       return t.error(p + ".effects.defocus_gradient.focus_m", "missing (needed without a lens)");
     fr.timestampNs = ts;
-    BM_ASSIGN_OR_RETURN(int64_t dt, t.integer(f, p, "dt_ns", static_cast<int64_t>(std::llround(periodUs * 1000.0)), 0,
+    // At least 1 ns: the session's timestamps move forward (a repeat is what
+    // config/validators.h's timestamp series calls a fault).
+    BM_ASSIGN_OR_RETURN(int64_t dt, t.integer(f, p, "dt_ns", static_cast<int64_t>(std::llround(periodUs * 1000.0)), 1,
                                               int64_t{1} << 50));
     ts += dt;
     Status v = validateFrame(s, fr);

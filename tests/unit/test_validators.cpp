@@ -217,6 +217,8 @@ TEST(ValidatorsInReaders, ASceneRefusesWhatNoCameraHas) {
   const std::string rvec = refused("rvec: [3.1416, 0, 0]", "rvec: [1e300, 0, 0]");
   EXPECT_CONTAINS(rvec, "rvec[0]: 1e+300 is outside [-100, 100]");
   EXPECT_EQ(rvec.find("nan"), std::string::npos) << rvec;
+  // Timestamps that repeat: a frame 0 ns after the one before.
+  EXPECT_CONTAINS(refused("exposure_us: 8000}", "exposure_us: 8000, dt_ns: 0}"), "frames[0].dt_ns: must be in [1, ");
   // A name that would make session.json larger than its readers take.
   const std::string name = refused("name: v", "name: " + std::string(4'000'000, 'n'));
   EXPECT_CONTAINS(name, "a scene's name is at most 1024 bytes");
