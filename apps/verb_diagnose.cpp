@@ -124,7 +124,7 @@ class DiagnoseVerb : public Verb {
     if (series.empty()) return invalidArgument(where + "no frame gives timestamp_ns");
     const validators::TimestampFindings t = validators::timestampSeries(series);
     if (!t.monotonic() || t.spanAbsurd)
-      return invalidArgument(where + t.describe() + "; the time between frames is needed");
+      return invalidArgument(where + t.describe() + (t.allEqual ? "" : "; the time between frames is needed"));
     return Status::ok();
   }
 

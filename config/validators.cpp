@@ -14,7 +14,14 @@ namespace {
 
 Problem problem(std::string field, std::string text) { return Problem{std::move(field), std::move(text)}; }
 
-std::string range(double lo, double hi) { return "[" + formatValue(lo) + ", " + formatValue(hi) + "]"; }
+std::string range(double lo, double hi) {
+  std::string out = "[";
+  out += formatValue(lo);
+  out += ", ";
+  out += formatValue(hi);
+  out += "]";
+  return out;
+}
 
 // Not finite: a message of its own (a range would say "nan is outside [...]").
 Check finite(const std::string& field, double v) {

@@ -558,7 +558,7 @@ TEST_F(HostileInput, AbsurdIntrinsicsOrMarkerSizeAreNamedAndThePsfIsStillEstimat
     EXPECT_CONTAINS(run.err, "the PSF is estimated, the pose is not");
     auto j = nlohmann::json::parse(run.out, nullptr, false);
     ASSERT_FALSE(j.is_discarded());
-    EXPECT_TRUE(j["frames"][0]["r_px"].is_number()) << to << ": " << j["frames"][0].dump();
+    EXPECT_TRUE(j["frames"][0]["psf"]["r_px"].is_number()) << to << ": " << j["frames"][0].dump();
     auto info = bounded({"info", dir.string()});
     EXPECT_EQ(info.exitCode, 2) << to;
     EXPECT_CONTAINS(info.out, field);
