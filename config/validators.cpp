@@ -33,7 +33,7 @@ Check side(const char* field, double v) {
   if (!std::isfinite(v) || v != std::floor(v))
     return problem(field, formatValue(v) + " is not an integer (pixels)");
   if (v < 1 || v > limits::kMaxImageSide)
-    return problem(field, formatValue(v) + " is outside " + range(1, limits::kMaxImageSide) +
+    return problem(field, formatValue(v) + " is out of range " + range(1, limits::kMaxImageSide) +
                               " (docs/input-limits.md)");
   return std::nullopt;
 }
@@ -79,7 +79,7 @@ Check distortion(const std::array<double, 5>& d) {
     const std::string field = "distortion[" + std::to_string(i) + "]";
     if (auto p = finite(field, d[i])) return p;
     if (std::abs(d[i]) > kMaxDistortion)
-      return problem(field, formatValue(d[i]) + " is outside " + range(-kMaxDistortion, kMaxDistortion));
+      return problem(field, formatValue(d[i]) + " is out of range " + range(-kMaxDistortion, kMaxDistortion));
   }
   return std::nullopt;
 }
@@ -99,12 +99,12 @@ Check intrinsics(const Intrinsics& k, int width, int height) {
                                       " times the image's longer side, " + formatValue(longer) + " px)"
                                 : " (pixels)";
   for (auto [field, v] : {std::pair<const char*, double>{"fx", k.fx}, {"fy", k.fy}})
-    if (!(v >= lo && v <= hi)) return problem(field, formatValue(v) + " is outside " + range(lo, hi) + why);
+    if (!(v >= lo && v <= hi)) return problem(field, formatValue(v) + " is out of range " + range(lo, hi) + why);
   for (auto [field, v, size] : {std::tuple<const char*, double, int>{"cx", k.cx, width}, {"cy", k.cy, height}}) {
     if (!sized) break;
     const double a = -0.5 - size, b = size - 0.5 + size;
     if (!(v >= a && v <= b))
-      return problem(field, formatValue(v) + " is outside " + range(a, b) +
+      return problem(field, formatValue(v) + " is out of range " + range(a, b) +
                                 " (the principal point lies at most one image " +
                                 (field[1] == 'x' ? "width" : "height") + " outside the " + std::to_string(width) +
                                 "x" + std::to_string(height) + " image)");
@@ -164,7 +164,7 @@ Check noiseModel(double readDn, double shotDn2PerDn, double fullScaleDn) {
 
 Check markerSize(double sizeM) {
   if (!(sizeM >= kMinMarkerM && sizeM <= kMaxMarkerM))
-    return problem("size_m", formatValue(sizeM) + " is outside " + range(kMinMarkerM, kMaxMarkerM) +
+    return problem("size_m", formatValue(sizeM) + " is out of range " + range(kMinMarkerM, kMaxMarkerM) +
                                  " (metres: 1 mm to 10 m, what `blurmatch marker` prints)");
   return std::nullopt;
 }

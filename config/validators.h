@@ -20,7 +20,7 @@ namespace blurmatch::validators {
 
 struct Problem {
   std::string field;  // relative to the caller's block: "fx", "distortion[2]", "k1"
-  std::string text;   // "1e-300 is outside [3.2, 640000] (0.01 to 1000 times the image's longer side, 320 px)"
+  std::string text;   // "1e-300 is out of range [3.2, 640000] (0.01 to 1000 times the image's longer side, 320 px)"
   // "<prefix><field>: <text>", prefix such as "camera.yaml line 4: camera."
   std::string toString(std::string_view prefix = {}) const;
 };

@@ -207,10 +207,10 @@ Status validateFrame(const Scene& scene, const FrameSpec& f) {
     // is a typing error, and beyond ~1e15 its cosine and sine are noise.
     if (!std::isfinite(f.rvec[i]) || std::abs(f.rvec[i]) > 100.0)
       return bad("rvec[" + std::to_string(i) + "]: " + validators::formatValue(f.rvec[i]) +
-                 " is outside [-100, 100] (radians: an angle about an axis)");
+                 " is out of range [-100, 100] (radians: an angle about an axis)");
     if (!std::isfinite(f.tvec[i]) || std::abs(f.tvec[i]) > 1e4)
       return bad("tvec[" + std::to_string(i) + "]: " + validators::formatValue(f.tvec[i]) +
-                 " is outside [-10000, 10000] (metres)");
+                 " is out of range [-10000, 10000] (metres)");
   }
   const PlanePose pose = PlanePose::fromRvecTvec(f.rvec, f.tvec, scene.marker.sizeM);
   const double n0 = pose.R[2], n1 = pose.R[5], n2 = pose.R[8];

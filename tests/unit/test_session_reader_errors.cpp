@@ -400,7 +400,7 @@ TEST_F(ReaderErrors, AbsurdIntrinsicsAreLeftOutWithAWarningNamingTheField) {
   ASSERT_TRUE(reader) << reader.status().toString();
   EXPECT_FALSE(reader->info().camera.intrinsics);
   ASSERT_FALSE(reader->warnings().empty());
-  EXPECT_CONTAINS(reader->warnings()[0], path("session.json") + ": camera.fx: 1e+308 is outside");
+  EXPECT_CONTAINS(reader->warnings()[0], path("session.json") + ": camera.fx: 1e+308 is out of range");
 }
 
 }  // namespace

@@ -65,7 +65,7 @@ TEST(Validators, AnImageSizeIsAnIntegerWithinTheSessionLimits) {
   EXPECT_CONTAINS(fractional->text, "640.7 is not an integer");
   const Check big = validators::imageSize(65535, 65535);
   ASSERT_TRUE(big);
-  EXPECT_CONTAINS(big->text, "outside [1, 32768]");
+  EXPECT_CONTAINS(big->text, "out of range [1, 32768]");
   EXPECT_FALSE(validators::imageSize(32768, 2048));  // 64 Mpx exactly
   EXPECT_CONTAINS(text(validators::imageSize(32768, 4096)), "a frame is at most 64 Mpx");
   EXPECT_TRUE(validators::imageSize(0, 480));
@@ -110,7 +110,7 @@ TEST(Validators, ANoiseModelHasNoNegativeVariance) {
 
 TEST(Validators, AMarkerIsOneMillimetreToTenMetres) {
   EXPECT_FALSE(validators::markerSize(0.1));
-  EXPECT_CONTAINS(text(validators::markerSize(1e308)), "size_m: 1e+308 is outside [0.001, 10]");
+  EXPECT_CONTAINS(text(validators::markerSize(1e308)), "size_m: 1e+308 is out of range [0.001, 10]");
   EXPECT_TRUE(validators::markerSize(0.0));
 }
 
@@ -172,8 +172,8 @@ TEST(ValidatorsInReaders, ACameraModelRefusesWhatNoCameraHas) {
   };
   EXPECT_CONTAINS(refused("width: 640", "width: 640.7"), "m.yaml: camera.width: 640.7 is not an integer");
   EXPECT_CONTAINS(refused("bit_depth: 8", "bit_depth: 8.9"), "m.yaml: camera.bit_depth: 8.9 is not an integer");
-  EXPECT_CONTAINS(refused("fx: 800", "fx: 1e-300"), "m.yaml: camera.fx: 1e-300 is outside");
-  EXPECT_CONTAINS(refused("cx: 319.5", "cx: -5000"), "m.yaml: camera.cx: -5000 is outside");
+  EXPECT_CONTAINS(refused("fx: 800", "fx: 1e-300"), "m.yaml: camera.fx: 1e-300 is out of range");
+  EXPECT_CONTAINS(refused("cx: 319.5", "cx: -5000"), "m.yaml: camera.cx: -5000 is out of range");
   EXPECT_CONTAINS(refused("{k1: -0.3, k2: 0, cx: 319.5, cy: 239.5}", "{k1: -1, k2: 0, cx: 0, cy: 0}"),
                   "m.yaml: effects.vignetting.k1: the gain");
   EXPECT_CONTAINS(refused("{k1: -0.3, k2: 0, cx: 319.5, cy: 239.5}", "{k1: -1, k2: -1, cx: 319.5, cy: 239.5}"),
@@ -215,7 +215,7 @@ TEST(ValidatorsInReaders, ASceneRefusesWhatNoCameraHas) {
   EXPECT_CONTAINS(refused("size_m: 0.10", "size_m: 1e308"), "marker.size_m");
   // rvec 1e300: named as such, not "behind the camera (centre depth -nan m)".
   const std::string rvec = refused("rvec: [3.1416, 0, 0]", "rvec: [1e300, 0, 0]");
-  EXPECT_CONTAINS(rvec, "rvec[0]: 1e+300 is outside [-100, 100]");
+  EXPECT_CONTAINS(rvec, "rvec[0]: 1e+300 is out of range [-100, 100]");
   EXPECT_EQ(rvec.find("nan"), std::string::npos) << rvec;
   // Timestamps that repeat: a frame 0 ns after the one before.
   EXPECT_CONTAINS(refused("exposure_us: 8000}", "exposure_us: 8000, dt_ns: 0}"), "frames[0].dt_ns: must be in [1, ");
@@ -229,10 +229,10 @@ TEST(ValidatorsInReaders, ARigCameraIsWithinTheSessionLimits) {
   ASSERT_TRUE(rig) << rig.status().message();
   const ValidationResult r = validate(*rig);
   EXPECT_FALSE(r.usable());
-  EXPECT_CONTAINS(r.toStatus().message(), "rig.camera.width: 65535 is outside [1, 32768]");
+  EXPECT_CONTAINS(r.toStatus().message(), "rig.camera.width: 65535 is out of range [1, 32768]");
   auto marker = loadRigConfigFromString("marker: {size_m: 1e308}\n", "rig.yaml");
   ASSERT_TRUE(marker);
-  EXPECT_CONTAINS(validate(*marker).toStatus().message(), "rig.marker.size_m: 1e+308 is outside [0.001, 10]");
+  EXPECT_CONTAINS(validate(*marker).toStatus().message(), "rig.marker.size_m: 1e+308 is out of range [0.001, 10]");
 }
 
 TEST(ValidatorsInReaders, ACalibrationRefusesWhatNoLensHas) {
@@ -252,13 +252,13 @@ distortion_coefficients: {rows: 1, cols: 5, data: [-0.1, 0.01, 0, 0, 0]}
     EXPECT_FALSE(k) << from << " -> " << to;
     return k ? std::string() : k.status().message();
   };
-  EXPECT_CONTAINS(refused("-0.1, 0.01", "1e300, 0.01"), "distortion_coefficients[0]: 1e+300 is outside [-100, 100]");
+  EXPECT_CONTAINS(refused("-0.1, 0.01", "1e300, 0.01"), "distortion_coefficients[0]: 1e+300 is out of range [-100, 100]");
   EXPECT_CONTAINS(refused("800, 0, 319.5", "800, 7, 319.5"), "camera_matrix[0][1] (skew): 7");
   EXPECT_CONTAINS(refused("0, 0, 1]", "0, 0, 7]"), "camera_matrix[2][2]: 7 must be 1");
-  EXPECT_CONTAINS(refused("[800, 0", "[1e-300, 0"), "camera_matrix[0][0] (fx): 1e-300 is outside");
+  EXPECT_CONTAINS(refused("[800, 0", "[1e-300, 0"), "camera_matrix[0][0] (fx): 1e-300 is out of range");
   // image_width 1e10: the key and its range, not "bad conversion".
   const std::string width = refused("image_width: 640", "image_width: 1e10");
-  EXPECT_CONTAINS(width, "image_width: 10000000000 is outside [1, 32768]");
+  EXPECT_CONTAINS(width, "image_width: 10000000000 is out of range [1, 32768]");
   EXPECT_EQ(width.find("bad conversion"), std::string::npos) << width;
   EXPECT_CONTAINS(refused("image_width: 640", "image_width: 640.5"), "image_width: 640.5 is not an integer");
 }
@@ -286,7 +286,7 @@ TEST(ValidatorsInReaders, ASessionLeavesOutAbsurdIntrinsicsAndMarkerSizesNamingT
   ASSERT_TRUE(marker);
   EXPECT_FALSE(marker->marker->sizeM);
   ASSERT_EQ(marker->refused.size(), 1u);
-  EXPECT_CONTAINS(marker->refused[0], "s.json: marker.size_m: 1e+308 is outside [0.001, 10]");
+  EXPECT_CONTAINS(marker->refused[0], "s.json: marker.size_m: 1e+308 is out of range [0.001, 10]");
 }
 
 }  // namespace
