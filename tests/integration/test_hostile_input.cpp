@@ -485,7 +485,8 @@ TEST_F(HostileInput, DataBeyondTheDeclaredBitDepthIsNamedByInfoAndEstimate) {
     const std::string depth = "beyond bit_depth " + std::to_string(bits) + " (max " + std::to_string((1 << bits) - 1) + ")";
     EXPECT_CONTAINS(r.out, "frames 0..1 hold values up to ");  // the summary
     EXPECT_CONTAINS(r.out, depth);
-    EXPECT_CONTAINS(r.out, "frame 1: " + (dir / "frames/000001.png").string() + ": holds values up to ");
+    EXPECT_CONTAINS(r.out, "frame 1: " + (dir / "frames/000001.png").string() + " (" + (dir / "frames.jsonl").string() +
+                               " line 2): holds values up to ");
     auto [status, message] = estimateStatus(dir, 0);
     EXPECT_EQ(status, "beyond_bit_depth") << message;
     EXPECT_CONTAINS(message, depth);
