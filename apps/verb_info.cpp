@@ -198,7 +198,11 @@ void printText(std::ostream& out, const session::SessionReader& reader, const Se
     out << dir << ": valid " << info.format << " session\n";
   else
     out << dir << ": " << (reader.incomplete() ? "INCOMPLETE " : "") << info.format << " session"
-        << (found.valid() ? "" : " with problems: " + std::to_string(found.frames.size()) + " frame(s) unreadable, " +
+        << (found.valid() ? "" : " with problems: " + std::to_string(found.frames.size()) + " frame(s) unreadable" +
+                                     (found.beyondDepth.empty() ? std::string()
+                                                                : " (" + std::to_string(found.beyondDepth.size()) +
+                                                                      " beyond bit_depth)") +
+                                     ", " +
                                      std::to_string(found.badLines) + " bad line(s) in frames.jsonl" +
                                      (found.refused ? ", " + std::to_string(found.refused) +
                                                           " value(s) of session.json refused"
