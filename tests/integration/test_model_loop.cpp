@@ -278,7 +278,7 @@ TEST(ModelLoopErrors, ABadModelFileIsRefusedNamingTheKey) {
                        Bad{head + "effects:\n  no_such: {x: 1}\n", "effects.no_such: not an effect"},
                        Bad{head + "effects:\n  vignetting: {k1: -0.2, k7: 1}\n", "vignetting.k7: unknown parameter"},
                        Bad{"format: blurmatch.camera_model/9\n", "this build reads blurmatch.camera_model/1"},
-                       Bad{"format: blurmatch.camera_model/1\ncamera: {width: 320, height: 240, fx: 1, fy: 1, cx: 0, cy: 0}\n",
+                       Bad{"format: blurmatch.camera_model/1\ncamera: {width: 320, height: 240, fx: 400, fy: 400, cx: 159.5, cy: 119.5}\n",
                            "640x480"}}) {
     test::writeText(dir / "m.yaml", b.text);
     const auto r = runBlurmatch({"estimate", s, "--model", (dir / "m.yaml").string()});
