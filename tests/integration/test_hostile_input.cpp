@@ -588,6 +588,15 @@ TEST_F(HostileInput, TerminalEscapesInFilesArePrintedAsText) {
   auto e = bounded({"estimate", dir.string()});
   EXPECT_EQ(e.err.find('\x1b'), std::string::npos) << e.err;
   EXPECT_EQ(e.out.find('\x1b'), std::string::npos) << e.out;
+  // A rig whose camera names and device IDs hold escape sequences.
+  const fs::path rig = tmp_ / "rig";
+  fs::create_directories(rig);
+  fs::copy(base_->path() / "session", rig / "cam", fs::copy_options::recursive);
+  writeText(rig / "rig.json", R"({"format": "blurmatch.rig/1", "cameras": [{"name": "\u001b[31mcam\u001b[0m",
+    "device_id": "dev\u001b[2J", "session": "cam"}], "triggers": []})");
+  auto g = bounded({"info", rig.string()});
+  EXPECT_EQ(g.out.find('\x1b'), std::string::npos) << g.out;
+  EXPECT_CONTAINS(g.out, "camera \\x1b[31mcam\\x1b[0m (dev\\x1b[2J)");
 }
 
 }  // namespace
