@@ -11,6 +11,7 @@
 
 #include "acquisition/calibration.h"
 #include "config/config.h"
+#include "config/effect_vocabulary.h"
 #include "config/validators.h"
 #include "hw_sim/scene.h"
 #include "session/camera_model_file.h"
@@ -287,6 +288,22 @@ TEST(ValidatorsInReaders, ASessionLeavesOutAbsurdIntrinsicsAndMarkerSizesNamingT
   EXPECT_FALSE(marker->marker->sizeM);
   ASSERT_EQ(marker->refused.size(), 1u);
   EXPECT_CONTAINS(marker->refused[0], "s.json: marker.size_m: 1e+308 is out of range [0.001, 10]");
+}
+
+// docs/hw_sim.md gives the range the code takes (it said 0.1..10 while the
+// vocabulary refuses below 0.2).
+TEST(ValidatorsInDocs, TheHwSimPageGivesTheResponseCurvesRangeAsTheCodeTakesIt) {
+  const std::string page = test::readText(test::sourceDir() / "docs" / "hw_sim.md");
+  const std::string key = "| `response_curve` | `gamma` ";
+  const size_t at = page.find(key);
+  ASSERT_NE(at, std::string::npos);
+  const std::string range = page.substr(at + key.size(), page.find(' ', at + key.size()) - at - key.size());
+  const vocab::EffectSpec* spec = vocab::Vocabulary::instance().find("response_curve");
+  ASSERT_TRUE(spec);
+  const int k = spec->paramIndex("gamma");
+  ASSERT_GE(k, 0);
+  const auto& p = spec->params[size_t(k)];
+  EXPECT_EQ(range, validators::formatValue(p.lower) + ".." + validators::formatValue(p.upper));
 }
 
 }  // namespace
