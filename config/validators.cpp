@@ -69,8 +69,9 @@ Check imageSize(double width, double height) {
 }
 
 Check bitDepth(double bits) {
-  if (!std::isfinite(bits) || bits != std::floor(bits) || bits < 1 || bits > 16)
+  if (!std::isfinite(bits) || bits != std::floor(bits))
     return problem("bit_depth", formatValue(bits) + " is not an integer from 1 to 16");
+  if (bits < 1 || bits > 16) return problem("bit_depth", formatValue(bits) + " is out of range " + range(1, 16));
   return std::nullopt;
 }
 

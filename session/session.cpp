@@ -122,13 +122,14 @@ Expected<SessionInfo> sessionInfoFromJson(const json& j, const std::string& wher
   BM_ASSIGN_OR_RETURN(const json* camera, top.requiredObject("camera"));
   FieldReader cam(*camera, where, "camera.");
   const std::string side = "an integer from 1 to " + std::to_string(limits::kMaxImageSide);
-  BM_ASSIGN_OR_RETURN(int64_t width, cam.requiredInt("width", 1, limits::kMaxImageSide, side));
-  BM_ASSIGN_OR_RETURN(int64_t height, cam.requiredInt("height", 1, limits::kMaxImageSide, side));
-  if (width * height > limits::kMaxImagePixels)
-    return invalidArgument(where + ": camera: " + std::to_string(width) + "x" + std::to_string(height) + " is " +
-                           std::to_string((width * height) >> 20) + " Mpx; frames are at most " +
-                           std::to_string(limits::kMaxImagePixels >> 20) + " Mpx (docs/input-limits.md)");
-  BM_ASSIGN_OR_RETURN(int64_t bitDepth, cam.requiredInt("bit_depth", 1, 16, "an integer from 1 to 16"));
+  // JSON integers here; their range by the shared validators (config/validators.h).
+  constexpr int64_t kAnyInt = std::numeric_limits<int64_t>::max();
+  BM_ASSIGN_OR_RETURN(int64_t width, cam.requiredInt("width", -kAnyInt, kAnyInt, side));
+  BM_ASSIGN_OR_RETURN(int64_t height, cam.requiredInt("height", -kAnyInt, kAnyInt, side));
+  if (auto bad = validators::imageSize(double(width), double(height)))
+    return invalidArgument(bad->toString(where + ": camera."));
+  BM_ASSIGN_OR_RETURN(int64_t bitDepth, cam.requiredInt("bit_depth", -kAnyInt, kAnyInt, "an integer from 1 to 16"));
+  if (auto bad = validators::bitDepth(double(bitDepth))) return invalidArgument(bad->toString(where + ": camera."));
   info.camera.width = static_cast<int>(width);
   info.camera.height = static_cast<int>(height);
   info.camera.bitDepth = static_cast<int>(bitDepth);

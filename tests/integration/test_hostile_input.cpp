@@ -253,7 +253,7 @@ TEST_F(HostileInput, DeepNestingDuplicateKeysAndOversizedHeadersAreRefused) {
     writeText(dir / "session.json", replaceFirst(readText(dir / "session.json"), "\"width\": 320", "\"width\": 2147483648"));
     auto r = bounded({"info", dir.string()});
     EXPECT_EQ(r.exitCode, 2);
-    EXPECT_CONTAINS(r.err, "camera.width: expected an integer from 1 to 32768, got 2147483648");
+    EXPECT_CONTAINS(r.err, "camera.width: 2147483648 is out of range [1, 32768]");
     fs::remove_all(dir);
   }
   {

@@ -127,12 +127,12 @@ TEST_F(ReaderErrors, WrongTypeNamesTheField) {
 
 TEST_F(ReaderErrors, NegativeHeight) {
   makeSession(0, R"({"format": "blurmatch.session/1", "camera": {"width": 8, "height": -6, "bit_depth": 8}})");
-  EXPECT_EQ(openError(), path("session.json") + ": camera.height: expected an integer from 1 to 32768, got -6");
+  EXPECT_EQ(openError(), path("session.json") + ": camera.height: -6 is out of range [1, 32768] (docs/input-limits.md)");
 }
 
 TEST_F(ReaderErrors, BitDepthOutOfRange) {
   makeSession(0, R"({"format": "blurmatch.session/1", "camera": {"width": 8, "height": 6, "bit_depth": 24}})");
-  EXPECT_CONTAINS(openError(), path("session.json") + ": camera.bit_depth: expected an integer from 1 to 16, got 24");
+  EXPECT_CONTAINS(openError(), path("session.json") + ": camera.bit_depth: 24 is out of range [1, 16]");
 }
 
 TEST_F(ReaderErrors, MissingCamera) {

@@ -77,7 +77,7 @@ TEST(SessionWriter, RejectsInvalidInfo) {
   info.camera.width = 0;
   auto writer = SessionWriter::create(tmp / "s", info);
   ASSERT_FALSE(writer);
-  EXPECT_CONTAINS(writer.status().message(), "camera.width: expected an integer from 1 to 32768, got 0");
+  EXPECT_CONTAINS(writer.status().message(), "camera.width: 0 is out of range [1, 32768]");
   EXPECT_FALSE(fs::exists(tmp / "s"));
 }
 
