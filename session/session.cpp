@@ -9,6 +9,7 @@
 #include <string>
 
 #include "config/limits.h"
+#include "config/validators.h"
 #include "session/session_json_util.h"
 
 namespace blurmatch::session {
@@ -121,13 +122,14 @@ Expected<SessionInfo> sessionInfoFromJson(const json& j, const std::string& wher
   BM_ASSIGN_OR_RETURN(const json* camera, top.requiredObject("camera"));
   FieldReader cam(*camera, where, "camera.");
   const std::string side = "an integer from 1 to " + std::to_string(limits::kMaxImageSide);
-  BM_ASSIGN_OR_RETURN(int64_t width, cam.requiredInt("width", 1, limits::kMaxImageSide, side));
-  BM_ASSIGN_OR_RETURN(int64_t height, cam.requiredInt("height", 1, limits::kMaxImageSide, side));
-  if (width * height > limits::kMaxImagePixels)
-    return invalidArgument(where + ": camera: " + std::to_string(width) + "x" + std::to_string(height) + " is " +
-                           std::to_string((width * height) >> 20) + " Mpx; frames are at most " +
-                           std::to_string(limits::kMaxImagePixels >> 20) + " Mpx (docs/input-limits.md)");
-  BM_ASSIGN_OR_RETURN(int64_t bitDepth, cam.requiredInt("bit_depth", 1, 16, "an integer from 1 to 16"));
+  // JSON integers here; their range by the shared validators (config/validators.h).
+  constexpr int64_t kAnyInt = std::numeric_limits<int64_t>::max();
+  BM_ASSIGN_OR_RETURN(int64_t width, cam.requiredInt("width", -kAnyInt, kAnyInt, side));
+  BM_ASSIGN_OR_RETURN(int64_t height, cam.requiredInt("height", -kAnyInt, kAnyInt, side));
+  if (auto bad = validators::imageSize(double(width), double(height)))
+    return invalidArgument(bad->toString(where + ": camera."));
+  BM_ASSIGN_OR_RETURN(int64_t bitDepth, cam.requiredInt("bit_depth", -kAnyInt, kAnyInt, "an integer from 1 to 16"));
+  if (auto bad = validators::bitDepth(double(bitDepth))) return invalidArgument(bad->toString(where + ": camera."));
   info.camera.width = static_cast<int>(width);
   info.camera.height = static_cast<int>(height);
   info.camera.bitDepth = static_cast<int>(bitDepth);
@@ -165,7 +167,13 @@ Expected<SessionInfo> sessionInfoFromJson(const json& j, const std::string& wher
     BM_ASSIGN_OR_RETURN(in.cx, cam.requiredNumber("cx", -kInf, kInf, "a number"));
     BM_ASSIGN_OR_RETURN(in.cy, cam.requiredNumber("cy", -kInf, kInf, "a number"));
     if (distortion) in.distortion = *distortion;
-    info.camera.intrinsics = in;
+    validators::Intrinsics k;
+    k.fx = in.fx, k.fy = in.fy, k.cx = in.cx, k.cy = in.cy, k.distortion = in.distortion;
+    if (auto bad = validators::intrinsics(k, info.camera.width, info.camera.height))
+      info.refused.push_back(bad->toString(where + ": camera.") +
+                             "; the intrinsics are not used: the PSF is estimated, the pose is not");
+    else
+      info.camera.intrinsics = in;
   } else if (distortion) {
     for (double v : *distortion) {
       if (v != 0.0)
@@ -182,6 +190,12 @@ Expected<SessionInfo> sessionInfoFromJson(const json& j, const std::string& wher
     FieldReader mk(*marker, where, "marker.");
     MarkerInfo m;
     BM_ASSIGN_OR_RETURN(m.sizeM, mk.optionalNumber("size_m", 0.0, kInf, "a positive number (metres)", true));
+    if (m.sizeM)
+      if (auto bad = validators::markerSize(*m.sizeM)) {
+        info.refused.push_back(bad->toString(where + ": marker.") +
+                               "; the marker's size is not used: the PSF is estimated, the pose is not");
+        m.sizeM.reset();
+      }
     BM_ASSIGN_OR_RETURN(auto id, mk.optionalInt("id", 0, 255, "an integer from 0 to 255"));
     if (id) m.id = static_cast<int>(*id);
     m.extra = mk.rest();
