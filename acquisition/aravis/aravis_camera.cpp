@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
 #include <thread>
@@ -31,6 +32,17 @@ using aravis::orEmpty;
 constexpr int kBufferCount = 32;
 constexpr int kSocketBufferBytes = kStreamSocketBufferBytes;
 constexpr int kSilenceBeforeProbeMs = 400;
+constexpr int kFrameRetentionUs = 500000;
+
+// net.core.rmem_max, the kernel's cap on a socket's receive buffer (0: unknown).
+long long socketBufferCap() {
+  FILE* f = std::fopen("/proc/sys/net/core/rmem_max", "re");
+  if (!f) return 0;
+  long long v = 0;
+  if (std::fscanf(f, "%lld", &v) != 1) v = 0;
+  std::fclose(f);
+  return v;
+}
 
 class AravisCamera final : public CameraBackend {
  public:
@@ -63,6 +75,23 @@ class AravisCamera final : public CameraBackend {
   static void onControlLost(ArvDevice*, gpointer self) {
     static_cast<AravisCamera*>(self)->reportLost(deviceError("camera control lost (Aravis heartbeat)"));
   }
+  // Runs in Aravis' stream thread. At its start the thread asks for a higher
+  // priority (as root, or with CAP_SYS_NICE): the receiver of a loaded host
+  // then loses the CPU to busy processes less often, and misses fewer packets.
+  static void onStreamThread(void* self, ArvStreamCallbackType type, ArvBuffer*) {
+    if (type != ARV_STREAM_CALLBACK_TYPE_INIT) return;
+    auto* camera = static_cast<AravisCamera*>(self);
+    camera->streamThreadRaised_ = arv_make_thread_high_priority(-10) != FALSE;
+  }
+  void warnIfSocketBufferCapped() {
+    const long long cap = socketBufferCap();
+    if (cap > 0 && cap < kSocketBufferBytes)
+      BM_LOG(Acquisition, Warn) << identity_.deviceId << ": the stream's socket buffer is capped at " << cap
+                                << " bytes by net.core.rmem_max (" << kSocketBufferBytes
+                                << " asked): packets may be lost on a loaded host; sysctl -w net.core.rmem_max="
+                                << kSocketBufferBytes << " (blurmatch doctor)";
+  }
+  std::atomic<bool> streamThreadRaised_{false};
 
   ArvCamera* camera_ = nullptr;
   ArvDevice* device_ = nullptr;
@@ -267,11 +296,19 @@ Status AravisCamera::start(FrameSink frames, ErrorSink onError) {
     // Loopback delivers nothing through the packet socket (environment.md trap 1).
     arv_gv_device_set_stream_options(ARV_GV_DEVICE(device_), ARV_GV_STREAM_OPTION_PACKET_SOCKET_DISABLED);
   }
-  stream_ = arv_camera_create_stream(camera_, nullptr, nullptr, &error);
+  stream_ = arv_camera_create_stream(camera_, &AravisCamera::onStreamThread, this, &error);
   if (!stream_) return fromGError(error, "cannot create the stream of " + identity_.deviceId);
   if (isGv_) {
+    // A loaded host: the receiver may be starved for tens of ms, and then a
+    // frame misses many packets at once. Every missing packet is asked for
+    // again (Aravis' default asks for at most a quarter of a frame's packets,
+    // then gives the frame up), and a frame waits up to 500 ms for its resends
+    // (100 ms by default). What the kernel grants of the socket buffer is
+    // capped by net.core.rmem_max: below what we ask, a warning once.
     g_object_set(stream_, "socket-buffer", ARV_GV_STREAM_SOCKET_BUFFER_FIXED, "socket-buffer-size", kSocketBufferBytes,
-                 "packet-resend", ARV_GV_STREAM_PACKET_RESEND_ALWAYS, nullptr);
+                 "packet-resend", ARV_GV_STREAM_PACKET_RESEND_ALWAYS, "packet-request-ratio", 1.0, "frame-retention",
+                 static_cast<guint>(kFrameRetentionUs), nullptr);
+    warnIfSocketBufferCapped();
   }
   guint payload = arv_camera_get_payload(camera_, &error);
   if (error) return fromGError(error, "cannot read PayloadSize");
