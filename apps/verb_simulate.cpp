@@ -41,6 +41,7 @@ class SimulateVerb : public Verb {
     c.add_flag("--overwrite", overwrite_, "Replace an existing non-empty folder");
     c.add_option("--jobs", jobs_, "Frames rendered in parallel (each on one core)")->check(CLI::Range(1, 64));
     c.add_flag("--no-noise", noNoise_, "No shot or read noise (the mean signal, quantised)");
+    c.add_flag("--force", force_, "Render a scene beyond the cost bounds (about 60 s of CPU a frame, 1200 s a scene)");
     c.add_option("--model", model_, "Camera model (`diagnose --save-model`): render the scene as that camera sees it")
         ->check(CLI::ExistingFile);
   }
@@ -70,6 +71,7 @@ class SimulateVerb : public Verb {
     options.overwrite = overwrite_;
     options.jobs = jobs_;
     options.noise = !noNoise_;
+    options.force = force_;
     const bool tty = stderrIsTty();
     auto last = std::chrono::steady_clock::now();
     options.progress = [&](int done, int total) {
@@ -99,7 +101,7 @@ class SimulateVerb : public Verb {
  private:
   std::vector<std::string> plugins_;
   std::string scene_, replay_, out_, model_;
-  bool overwrite_ = false, noNoise_ = false;
+  bool overwrite_ = false, noNoise_ = false, force_ = false;
   int jobs_ = 1;
 };
 

@@ -4,12 +4,14 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <numbers>
 #include <string>
 #include <vector>
 
 #include <opencv2/calib3d.hpp>
 
 #include "config/limits.h"
+#include "marker/marker_spec.h"
 
 namespace blurmatch::hwsim {
 
@@ -55,24 +57,39 @@ struct LatticePoint {
 
 }  // namespace
 
-Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look, const OpticalFrame& frame,
-                                const RenderSettings& settings, const std::function<void(double fraction)>& progress) {
+namespace {
+
+// What a frame's render covers, before any of it is done: the projected quiet
+// zone, the depths, the defocus range and the kernel's reach. Shared by the
+// renderer and its cost estimate, so the two never disagree on the geometry.
+struct RenderPlan {
+  double minU = 0, maxU = 0, minV = 0, maxV = 0;
+  double minDepth = 0, maxDepth = 0, zc = 0;
+  double longestSidePx = 0;  // the longest side of the projected quiet zone
+  bool gradient = false;
+  double rMin = 0, rMax = 0;  // defocus radii the kernels span (rMax with a bin's margin)
+  int Rb = 0;                 // kernel radius, pixels, at rMax
+  int x0 = 0, x1 = -1, y0 = 0, y1 = -1;
+};
+
+Expected<RenderPlan> planRender(const PinholeCamera& cam, const MarkerLook& look, const OpticalFrame& frame,
+                                const RenderSettings& settings) {
   const int S = settings.samplesPerPx, E = settings.edgeSubsamples;
   if (S < 1 || E < 1) return invalidArgument("render: samples per pixel and edge subsamples must be >= 1");
   if (cam.width <= 0 || cam.height <= 0 || !(cam.fx > 0) || !(cam.fy > 0))
     return invalidArgument("render: camera size and focal lengths must be positive");
   if (!(look.sizeM > 0)) return invalidArgument("render: marker size must be positive");
   const PlanePose pose = PlanePose::fromRvecTvec(frame.rvec, frame.tvec, look.sizeM);
-  const MarkerPainter painter(look);
-  const double bg = look.backgroundAlbedo;
-
+  RenderPlan p;
   // The projected quiet zone, densely sampled along its border (straight sides
   // bend under distortion), gives the source rectangle.
   const double q = marker::kQuietHalfSide;
   double minU = std::numeric_limits<double>::infinity(), maxU = -minU, minV = minU, maxV = -minU;
   double minDepth = minU, maxDepth = -minU;
   constexpr int kBorderSamples = 128;
-  for (int side = 0; side < 4; ++side)
+  for (int side = 0; side < 4; ++side) {
+    double sideLength = 0;
+    Vec2 prev{};
     for (int i = 0; i <= kBorderSamples; ++i) {
       const double s = -q + 2.0 * q * i / kBorderSamples;
       const double x = side == 0 ? s : side == 1 ? q : side == 2 ? -s : -q;
@@ -82,28 +99,60 @@ Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look
       if (!cam.project(pc, px))
         return invalidArgument("render: the marker's quiet zone is not entirely in front of the camera (depth " +
                                std::to_string(pc[2]) + " m)");
+      if (i > 0) sideLength += std::hypot(px.x - prev.x, px.y - prev.y);
+      prev = px;
       minU = std::min(minU, px.x), maxU = std::max(maxU, px.x);
       minV = std::min(minV, px.y), maxV = std::max(maxV, px.y);
       minDepth = std::min(minDepth, pc[2]), maxDepth = std::max(maxDepth, pc[2]);
     }
+    p.longestSidePx = std::max(p.longestSidePx, sideLength);
+  }
+  p.minU = minU, p.maxU = maxU, p.minV = minV, p.maxV = maxV;
+  p.minDepth = minDepth, p.maxDepth = maxDepth;
   const double zc = pose.toCamera(0, 0)[2];
+  p.zc = zc;
 
   // Defocus radius range and the kernel bins.
-  const bool gradient = frame.defocusFocusM.has_value() && frame.psf.rPx > 0.0;
+  p.gradient = frame.defocusFocusM.has_value() && frame.psf.rPx > 0.0;
   double rMax = frame.psf.rPx;
-  if (gradient) {
+  p.rMin = frame.psf.rPx;
+  if (p.gradient) {
     const double wf = *frame.defocusFocusM;
     if (!(wf > 0)) return invalidArgument("render: defocus_gradient focus_m must be > 0");
     if (std::abs(1.0 / wf - 1.0 / zc) < 1e-9)
       return invalidArgument("render: defocus_gradient with the marker centre at the focus distance needs r_px = 0");
-    rMax = std::max(defocusRadiusAtDepth(frame.psf.rPx, wf, zc, minDepth),
-                    defocusRadiusAtDepth(frame.psf.rPx, wf, zc, maxDepth));
+    const double rNear = defocusRadiusAtDepth(frame.psf.rPx, wf, zc, minDepth);
+    const double rFar = defocusRadiusAtDepth(frame.psf.rPx, wf, zc, maxDepth);
+    rMax = std::max(rNear, rFar);
     rMax = std::max(rMax, frame.psf.rPx) + settings.defocusBinPx;
+    p.rMin = (wf >= minDepth && wf <= maxDepth) ? 0.0 : std::min({rNear, rFar, frame.psf.rPx});
   }
+  p.rMax = rMax;
   PsfShape bound = frame.psf;
   bound.rPx = rMax;
-  const int Rb = apertureRadiusFor(bound, S);
+  p.Rb = apertureRadiusFor(bound, S);
+  p.x0 = std::max(static_cast<int>(std::floor(minU)) - 1, -p.Rb);
+  p.x1 = std::min(static_cast<int>(std::ceil(maxU)) + 1, cam.width - 1 + p.Rb);
+  p.y0 = std::max(static_cast<int>(std::floor(minV)) - 1, -p.Rb);
+  p.y1 = std::min(static_cast<int>(std::ceil(maxV)) + 1, cam.height - 1 + p.Rb);
+  return p;
+}
 
+}  // namespace
+
+Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look, const OpticalFrame& frame,
+                                const RenderSettings& settings, const std::function<void(double fraction)>& progress) {
+  BM_ASSIGN_OR_RETURN(const RenderPlan plan, planRender(cam, look, frame, settings));
+  const int S = settings.samplesPerPx, E = settings.edgeSubsamples;
+  const PlanePose pose = PlanePose::fromRvecTvec(frame.rvec, frame.tvec, look.sizeM);
+  const MarkerPainter painter(look);
+  const double bg = look.backgroundAlbedo;
+  const double zc = plan.zc;
+  const bool gradient = plan.gradient;
+  const int Rb = plan.Rb;
+
+  // The kernels come first and may take a while (a wide blur at many samples per pixel).
+  if (progress) progress(0.0);
   std::map<int, ApertureKernel> kernels;
   auto kernelFor = [&](int bin) -> Expected<const ApertureKernel*> {
     auto it = kernels.find(bin);
@@ -121,10 +170,7 @@ Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look
   }
 
   cv::Mat out(cam.height, cam.width, CV_64FC1, cv::Scalar(bg));
-  const int x0 = std::max(static_cast<int>(std::floor(minU)) - 1, -Rb);
-  const int x1 = std::min(static_cast<int>(std::ceil(maxU)) + 1, cam.width - 1 + Rb);
-  const int y0 = std::max(static_cast<int>(std::floor(minV)) - 1, -Rb);
-  const int y1 = std::min(static_cast<int>(std::ceil(maxV)) + 1, cam.height - 1 + Rb);
+  const int x0 = plan.x0, x1 = plan.x1, y0 = plan.y0, y1 = plan.y1;
   if (x0 > x1 || y0 > y1) return out;
 
   // Pixel-centre lattice over the source rectangle plus one pixel around.
@@ -252,6 +298,82 @@ Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look
 
   addAccumulator(acc, ax0, ay0, aw, ah, out);
   return out;
+}
+
+namespace {
+
+// The reference machine's rates (one core of a 2-core AMD EPYC VM, the release
+// build), per elementary step of each part of the renderer; measured on the
+// scenes of tests/unit/test_hwsim_cost.cpp and a few heavier ones.
+constexpr double kSecPerLatticePoint = 60e-9;    // one pixel centre undistorted and intersected
+constexpr double kSecPerUniformTap = 0.45e-9;     // scatterUniform: one kernel weight
+constexpr double kSecPerCell = 40e-9;             // one fine cell undistorted, intersected, painted
+constexpr double kSecPerSubsample = 8e-9;         // one of a boundary cell's E x E samples
+constexpr double kSecPerFineTap = 0.65e-9;        // scatterFineCells: one fine cell times one kernel weight
+constexpr double kSecPerPsfCell = 3e-9;           // buildFinePsf: one disk position times one cell
+constexpr double kSecPerKernelStep = 1.5e-9;      // the Gaussian's and the aperture's box sums
+
+// CPU seconds to build one kernel of radius r (the disk swept, the Gaussian,
+// the pixel aperture's box sums).
+double kernelSeconds(double rPx, const PsfShape& shape, int S) {
+  const double rC = rPx * S, lC = shape.lPx * S, sigmaC = shape.gaussianSigmaPx * S;
+  const double gaussHalf = sigmaC > 0.0 ? std::ceil(4.0 * sigmaC) : 0.0;
+  const double half = std::ceil(rC + lC) + 1 + gaussHalf;
+  const double n = 2 * half + 1;
+  double psf = 0;
+  if (rC > 0) {
+    const double positions = lC > 0.0 ? std::max(2.0, std::ceil(4.0 * lC)) : 1.0;
+    psf = positions * (2 * rC + 2) * (2 * rC + 2) * kSecPerPsfCell;
+  } else if (lC > 0) {
+    psf = (2 * lC + 3) * (2 * lC + 3) * kSecPerPsfCell;
+  }
+  const double gauss = gaussHalf > 0 ? 2.0 * n * n * (2 * gaussHalf + 1) * kSecPerKernelStep : 0.0;
+  const double R = std::ceil((half + 2 * S - 2) / S);
+  const double m = 2 * S * R + S;
+  const double aperture = (m * n * S + m * m * S + (2 * R + 1) * (2 * R + 1) * S * S) * kSecPerKernelStep;
+  return psf + gauss + aperture;
+}
+
+}  // namespace
+
+Expected<RenderCost> estimateRenderCost(const PinholeCamera& cam, const MarkerLook& look, const OpticalFrame& frame,
+                                        const RenderSettings& settings) {
+  BM_ASSIGN_OR_RETURN(const RenderPlan plan, planRender(cam, look, frame, settings));
+  const int S = settings.samplesPerPx, E = settings.edgeSubsamples;
+  RenderCost c;
+  c.kernelRadiusPx = plan.Rb;
+  if (plan.gradient)
+    c.kernels = 1 + static_cast<int64_t>(std::ceil((plan.rMax - plan.rMin) / settings.defocusBinPx));
+  const double k0 = kernelSeconds(plan.rMin, frame.psf, S), k1 = kernelSeconds(plan.rMax, frame.psf, S);
+  c.kernelSeconds = plan.gradient ? 0.5 * (k0 + k1) * static_cast<double>(c.kernels) : k1;
+  if (plan.x0 > plan.x1 || plan.y0 > plan.y1) {
+    c.seconds = c.kernelSeconds;
+    return c;
+  }
+  const double w = plan.x1 - plan.x0 + 1, h = plan.y1 - plan.y0 + 1;
+  c.sourcePixels = static_cast<int64_t>(w * h);
+  // The colour boundaries' length in marker units (the body's square, the
+  // disk, the dots, the quiet zone's border when the background differs), in
+  // pixels at the marker's largest scale; a pixel within about two pixels of one
+  // is split into cells (the renderer's conservative distance test).
+  double boundary = 4.0 + 2.0 * std::numbers::pi * marker::kDiskRadius;
+  const auto slots = marker::slotsForId(look.id);
+  for (int k = 0; k < marker::kSlotCount; ++k)
+    if (slots[static_cast<size_t>(k)]) boundary += 2.0 * std::numbers::pi * marker::kDotRadius;
+  if (look.backgroundAlbedo != look.paperAlbedo) boundary += 8.0 * marker::kQuietHalfSide;
+  const double pxPerUnit = plan.longestSidePx / (2.0 * marker::kQuietHalfSide);
+  const double edge = std::min(w * h, boundary * pxPerUnit * 4.0 + 64.0);
+  c.edgePixels = static_cast<int64_t>(edge);
+  const double taps = (2.0 * plan.Rb + 1) * (2.0 * plan.Rb + 1);
+  const double lattice = (w + 3) * (h + 3) * kSecPerLatticePoint;
+  const double uniform = (w * h - edge) * taps * kSecPerUniformTap;
+  // Of an edge pixel's S x S cells, about S lie near the boundary and get E x E samples.
+  const double cells = edge * (double(S) * S * kSecPerCell + double(S) * E * E * kSecPerSubsample);
+  const double scatter = edge * taps * double(S) * S * kSecPerFineTap;
+  c.samplingSeconds = lattice + cells;
+  c.scatterSeconds = uniform + scatter;
+  c.seconds = c.kernelSeconds + c.samplingSeconds + c.scatterSeconds;
+  return c;
 }
 
 }  // namespace blurmatch::hwsim

@@ -78,4 +78,28 @@ Expected<cv::Mat> renderOptical(const PinholeCamera& camera, const MarkerLook& l
                                 const RenderSettings& settings = {},
                                 const std::function<void(double fraction)>& progress = {});
 
+// What a frame's render costs, estimated before it is done from the renderer's
+// own cost model: the kernels it builds (the disk swept along the motion over
+// (2 r S)^2 fine cells at 4 l S positions, the Gaussian over (8 sigma S)^2 cells
+// times 8 sigma S, the pixel aperture's box sums), the cells and samples of the
+// pixels a boundary may cross (S^2 cells, E^2 samples in a boundary's cells) and
+// the scatter of every source pixel through the kernel ((2 R + 1)^2 weights, S^2
+// times that for a pixel split into cells). In CPU seconds of one core of the
+// reference machine (docs/hw_sim.md, "Bounded rendering"); within a factor of
+// about two of the measured time.
+struct RenderCost {
+  double seconds = 0;          // the whole frame
+  double kernelSeconds = 0;    // building the PSF-with-aperture kernels
+  double samplingSeconds = 0;  // the lattice, the cells and their samples
+  double scatterSeconds = 0;   // every source pixel through its kernel
+  int64_t sourcePixels = 0;    // pixels of the projected quiet zone plus the kernel's reach
+  int64_t edgePixels = 0;      // of those, about how many a boundary may cross
+  int kernelRadiusPx = 0;      // R
+  int64_t kernels = 1;         // distinct kernels (radius bins under defocus_gradient)
+};
+
+// InvalidArgument where renderOptical would refuse the frame's geometry.
+Expected<RenderCost> estimateRenderCost(const PinholeCamera& camera, const MarkerLook& look, const OpticalFrame& frame,
+                                        const RenderSettings& settings = {});
+
 }  // namespace blurmatch::hwsim

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <string>
 
 #include <opencv2/core/mat.hpp>
 
@@ -39,10 +40,30 @@ struct SensorEffects {
 // vignetting applied per pixel centre, then cross-talk.
 cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const SensorEffects& effects);
 
+// What readOut met beyond the ordinary, pixels counted.
+struct ReadOutNotes {
+  int64_t nonFinite = 0;  // NaN or infinite mean electrons (an overflow upstream): read out saturated
+  int64_t farBeyondFullWell = 0;  // mean so far above the full well that the pixel is saturated without a draw
+};
+
+// Means above this go through a normal approximation of the Poisson draw
+// (std::poisson_distribution<long long> needs its mean well inside a long long).
+inline constexpr double kPoissonExactMaxMean = 1e12;
+
 // Reads the electrons out: Poisson shot noise (if model.noise), clip at the
 // full well, Gaussian read noise, to DN (/ gain, + black level), the response
 // curve, rounding and clamping to [0, fs]. CV_8UC1 for bitDepth 8, else
 // CV_16UC1 holding the unscaled values. `seed` fixes the noise.
-cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const SensorEffects& effects, uint64_t seed);
+// Saturation never depends on a draw that cannot be made: a mean more than 40
+// standard deviations above the full well is the full well (the chance of a
+// draw below it is under 1e-300), a NaN or infinite mean is saturated too (and
+// counted in `notes`, with a warning once per process), a mean beyond
+// kPoissonExactMaxMean is drawn from the normal approximation.
+cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const SensorEffects& effects, uint64_t seed,
+                ReadOutNotes* notes = nullptr);
+
+// Logs `message` as a warning (category Sim) the first time `key` is given in
+// this process, never again: a cause named once per session, not per frame.
+void warnOnce(const std::string& key, const std::string& message);
 
 }  // namespace blurmatch::hwsim

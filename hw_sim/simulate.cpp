@@ -1,6 +1,9 @@
 #include "hw_sim/simulate.h"
 
 #include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
 #include <thread>
 #include <vector>
 
@@ -55,6 +58,100 @@ Expected<int> jobsWithinMemory(const Scene& scene, int jobs) {
   return static_cast<int>(std::clamp<int64_t>(limits::kRenderMemoryBytes / std::max<int64_t>(perFrame, 1), 1, jobs));
 }
 
+Expected<RenderCost> estimateFrameCost(const Scene& scene, const FrameSpec& f) {
+  OpticalFrame of;
+  of.rvec = f.rvec;
+  of.tvec = f.tvec;
+  of.psf = {f.rPx, f.lPx, f.thetaRad, f.effects.gaussianSigmaPx.value_or(0.0)};
+  if (f.effects.defocusGradient) of.defocusFocusM = f.effects.defocusFocusM;
+  auto c = estimateRenderCost(renderCamera(scene, f), scene.marker, of, scene.render);
+  if (!c) return c.status().withContext(f.where);
+  return c;
+}
+
+namespace {
+
+std::string aboutSeconds(double s) {
+  std::ostringstream o;
+  if (s >= 1e6)
+    o << "about " << std::setprecision(2) << s << " s";
+  else if (s >= 10)
+    o << "about " << static_cast<int64_t>(std::llround(s)) << " s";
+  else
+    o << "about " << std::setprecision(2) << s << " s";
+  return o.str();
+}
+
+// What drives a frame's cost, in the scene's own keys.
+std::string costDrivers(const Scene& scene, const FrameSpec& f, const RenderCost& c) {
+  std::ostringstream o;
+  const int S = scene.render.samplesPerPx;
+  const double sigma = f.effects.gaussianSigmaPx.value_or(0.0);
+  auto blur = [&] {
+    std::ostringstream b;
+    b << "r_px " << f.rPx << ", l_px " << f.lPx;
+    if (sigma > 0) b << ", gaussian_blur.sigma_px " << sigma;
+    if (c.kernels > 1) b << ", " << c.kernels << " defocus_gradient bins of render.defocus_bin_px " << scene.render.defocusBinPx;
+    return b.str();
+  };
+  if (c.kernelSeconds >= c.scatterSeconds && c.kernelSeconds >= c.samplingSeconds) {
+    o << "building the blur kernel (" << blur() << ") on render.samples_per_px " << S << " x " << S
+      << " cells a pixel takes " << aboutSeconds(c.kernelSeconds);
+  } else if (c.scatterSeconds >= c.samplingSeconds) {
+    o << "scattering " << c.sourcePixels << " pixels (camera " << scene.camera.width << "x" << scene.camera.height
+      << ", marker size and distance) through a kernel of radius " << c.kernelRadiusPx << " px (" << blur()
+      << "), " << c.edgePixels << " of them in render.samples_per_px " << S << " x " << S << " cells, takes "
+      << aboutSeconds(c.scatterSeconds);
+  } else {
+    o << "sampling about " << c.edgePixels << " pixels near an edge at render.samples_per_px " << S << " x " << S
+      << " cells and render.edge_subsamples " << scene.render.edgeSubsamples << " x " << scene.render.edgeSubsamples
+      << " samples a boundary cell takes " << aboutSeconds(c.samplingSeconds);
+  }
+  return o.str();
+}
+
+}  // namespace
+
+Expected<SceneCost> estimateSceneCost(const Scene& scene) {
+  SceneCost total;
+  for (size_t i = 0; i < scene.frames.size(); ++i) {
+    BM_ASSIGN_OR_RETURN(RenderCost c, estimateFrameCost(scene, scene.frames[i]));
+    total.seconds += c.seconds;
+    if (i == 0 || c.seconds > total.worstFrameSeconds) {
+      total.worstFrameSeconds = c.seconds;
+      total.worstFrame = i;
+      total.worst = c;
+    }
+  }
+  return total;
+}
+
+Status checkSceneCost(const Scene& scene, bool force) {
+  BM_ASSIGN_OR_RETURN(const SceneCost cost, estimateSceneCost(scene));
+  BM_LOG(Sim, Info) << "scene " << scene.name << ": about " << cost.seconds << " s of CPU to render ("
+                    << scene.frames.size() << " frames; the costliest, "
+                    << scene.frames[cost.worstFrame].where << ", about " << cost.worstFrameSeconds << " s: kernels "
+                    << cost.worst.kernelSeconds << " s, sampling " << cost.worst.samplingSeconds << " s, scatter "
+                    << cost.worst.scatterSeconds << " s; " << cost.worst.sourcePixels << " source px, about "
+                    << cost.worst.edgePixels << " near an edge, kernel radius " << cost.worst.kernelRadiusPx << " px)";
+  if (force) return Status::ok();
+  const FrameSpec& worst = scene.frames[cost.worstFrame];
+  if (cost.worstFrameSeconds > kMaxFrameRenderSeconds)
+    return invalidArgument("scene " + scene.name + ": " + worst.where + " would take " +
+                           aboutSeconds(cost.worstFrameSeconds) + " of CPU to render, beyond the bound of " +
+                           std::to_string(static_cast<int>(kMaxFrameRenderSeconds)) + " s a frame: " +
+                           costDrivers(scene, worst, cost.worst) +
+                           ". Lower those (docs/hw_sim.md, \"Bounded rendering\"), or give --force to render it anyway");
+  if (cost.seconds > kMaxSceneRenderSeconds)
+    return invalidArgument("scene " + scene.name + ": its " + std::to_string(scene.frames.size()) + " frames would take " +
+                           aboutSeconds(cost.seconds) + " of CPU to render (the costliest, " + worst.where + ", " +
+                           aboutSeconds(cost.worstFrameSeconds) + "), beyond the bound of " +
+                           std::to_string(static_cast<int>(kMaxSceneRenderSeconds)) +
+                           " s a scene: fewer frames (trajectory.frame_count, frames) or cheaper ones (" +
+                           costDrivers(scene, worst, cost.worst) + "), or give --force to render it anyway");
+  return Status::ok();
+}
+
 Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& f, bool noise,
                                    const std::function<void(double fraction)>& progress) {
   BM_RETURN_IF_ERROR(jobsWithinMemory(scene, 1).status());
@@ -65,7 +162,22 @@ Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& f, bool 
   se.responseGamma = f.effects.responseGamma;
   const double effUs = f.exposureUs + f.effects.exposureOffsetUs.value_or(0.0);
   const double refUs = scene.referenceExposureUs.value_or(f.exposureUs);
-  const double perAlbedo = scene.paperElectrons / scene.marker.paperAlbedo * (effUs / refUs);
+  double perAlbedo = scene.paperElectrons / scene.marker.paperAlbedo * (effUs / refUs);
+  // An exposure ratio beyond any sensor (a reference exposure of 1e-10 us): the
+  // paper's mean far beyond what a Poisson draw or a double takes. The frame is
+  // saturated wherever there is light, said once; the signal is held finite.
+  const double paperMean = perAlbedo * scene.marker.paperAlbedo;
+  if (!std::isfinite(perAlbedo) || paperMean > kPoissonExactMaxMean) {
+    std::ostringstream why;
+    why << "hw_sim: " << f.where << ": the paper's mean signal would be " << paperMean << " e- ("
+        << scene.paperElectrons << " e- x (exposure_us " << f.exposureUs;
+    if (f.effects.exposureOffsetUs) why << " + exposure_offset " << *f.effects.exposureOffsetUs;
+    why << ") / illumination.reference_exposure_us " << refUs << "), beyond the full well of " << scene.sensor.fullWellE
+        << " e- by far" << (std::isfinite(perAlbedo) ? "" : " and beyond a double")
+        << ": every lit pixel is read out saturated (warned once)";
+    warnOnce("simulate.overexposed", why.str());
+    perAlbedo = std::isfinite(perAlbedo) ? std::min(perAlbedo, 1e100) : 1e100;
+  }
   const cv::Mat e = meanElectrons(optical, perAlbedo, se);
   SensorModel model = scene.sensor;
   model.noise = model.noise && noise;
@@ -130,8 +242,10 @@ session::TruthRecord truthRecordFor(const Scene& s, const FrameSpec& f) {
 Status writeSimulatedSession(const Scene& scene, const fs::path& out, const SimulateOptions& options) {
   session::WriteOptions wo;
   wo.overwrite = options.overwrite;
-  // Refused before anything is written when a frame would not fit the memory budget.
+  // Refused before anything is written when a frame would not fit the memory budget,
+  // or the scene's rendering would take beyond its bound (unless forced).
   BM_ASSIGN_OR_RETURN(const int jobs, jobsWithinMemory(scene, std::max(1, options.jobs)));
+  BM_RETURN_IF_ERROR(checkSceneCost(scene, options.force));
   BM_ASSIGN_OR_RETURN(auto writer, session::SessionWriter::create(out, sessionInfoFor(scene), wo));
   const int total = static_cast<int>(scene.frames.size());
   // A failure leaves session.json marked incomplete with its reason (info shows it).

@@ -36,6 +36,30 @@ int64_t frameMemoryBytes(const Scene& scene);
 // (at most `jobs`, at least 1).
 Expected<int> jobsWithinMemory(const Scene& scene, int jobs);
 
+// Bounded rendering (docs/hw_sim.md): a scene whose costliest frame would take
+// more than kMaxFrameRenderSeconds of CPU, or all of whose frames would take more
+// than kMaxSceneRenderSeconds, by the renderer's cost estimate
+// (estimateRenderCost), is refused before anything is written, unless forced.
+inline constexpr double kMaxFrameRenderSeconds = 60;
+inline constexpr double kMaxSceneRenderSeconds = 1200;
+
+// One frame's cost estimate (InvalidArgument naming frame.where where its
+// geometry cannot be rendered).
+Expected<RenderCost> estimateFrameCost(const Scene& scene, const FrameSpec& frame);
+
+struct SceneCost {
+  double seconds = 0;            // all frames, CPU seconds of one core
+  double worstFrameSeconds = 0;  // the costliest frame
+  size_t worstFrame = 0;         // its position in scene.frames
+  RenderCost worst;
+};
+Expected<SceneCost> estimateSceneCost(const Scene& scene);
+
+// InvalidArgument naming the frame, the estimate ("about 280 s of CPU"), the
+// bound and the scene keys that drive it, when the scene is beyond either bound
+// and `force` is false.
+Status checkSceneCost(const Scene& scene, bool force);
+
 // session.json for the scene: source "hw_sim:<name>", the camera as recorded
 // (without hidden lens_distortion), the marker's size and id, and an "hw_sim"
 // block (albedos, illumination, noise, render settings, seed) that replay reads.
@@ -47,6 +71,7 @@ struct SimulateOptions {
   bool overwrite = false;
   int jobs = 1;       // frames rendered in parallel (each render is single-threaded)
   bool noise = true;  // false: no shot or read noise
+  bool force = false;  // render a scene beyond the cost bounds (checkSceneCost)
   std::function<void(int done, int total)> progress;  // called after each frame written
   // Within a frame rendered alone (jobs 1): the fraction of it done, on the
   // caller's thread, for a large frame that takes seconds.
