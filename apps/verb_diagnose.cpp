@@ -120,15 +120,20 @@ class DiagnoseVerb : public Verb {
     in.width = info.camera.width, in.height = info.camera.height, in.bitDepth = info.camera.bitDepth;
     in.markerSizeM = *info.marker->sizeM;
     in.markerId = info.marker->id;
+    // Each image is loaded when its frame is estimated, and let go after (the
+    // memory follows the fit, not the session's length).
+    std::vector<const session::FrameRecord*> records;
     for (const auto& rec : reader->frames()) {
       if (rec.status != "ok") continue;
-      auto image = reader->loadImage(rec);
-      if (!image) {
-        std::cerr << "blurmatch diagnose: warning: frame " << rec.index << ": " << image.status().message() << "\n";
-        continue;
-      }
-      in.frames.push_back({rec.index, *image, rec.exposureUs.value_or(0.0), rec.timestampNs.value_or(0)});
+      records.push_back(&rec);
+      in.frames.push_back({rec.index, cv::Mat(), rec.exposureUs.value_or(0.0), rec.timestampNs.value_or(0)});
     }
+    in.loadImage = [&](size_t i) -> Expected<cv::Mat> {
+      auto image = reader->loadImage(*records[i]);
+      if (!image) std::cerr << "blurmatch diagnose: warning: frame " + std::to_string(records[i]->index) + ": " +
+                                   image.status().message() + "\n";
+      return image;
+    };
     estimation::diagnose::DiagnoseOptions opt;
     opt.addedEffects = *added;
     opt.motionFromExposure = motion_ == "exposure";

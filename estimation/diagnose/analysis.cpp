@@ -83,7 +83,6 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
   std::vector<Group> all;
   std::vector<std::pair<double, double>> widthDepth;  // (depth - centre, width proxy), weights via n
   std::vector<double> widthW;
-  std::vector<std::pair<double, size_t>> frameChi2;
   // Each frame on its own (on `threads` threads), then merged in frame order.
   struct Part {
     double asymP = 0, asymN = 0, tailSum = 0, hP = 0, hN = 0;
@@ -95,9 +94,18 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
     double chi2PerPixel = 0;
     ResidualImage img;
   };
-  std::vector<Part> parts(frames.size());
-  auto analyseFrame = [&](size_t f) {  // the totals' names, bound to the frame's part
-    Part& part = parts[f];
+  // Frames go through in batches, and after each only the worst profiles and
+  // residual images are kept (kKeptProfiles, kKeptResidualImages): the memory
+  // follows the batch, not the session's length. The worst of the whole session
+  // are always among the worst kept so far, so the result is the same as
+  // keeping everything and taking its head (ties broken by frame and place).
+  constexpr size_t kBatch = 64;
+  std::vector<Part> parts(std::min(kBatch, frames.size()));
+  size_t batchStart = 0;
+  auto analyseFrame = [&](size_t k) {  // the totals' names, bound to the frame's part
+    const size_t f = batchStart + k;
+    Part& part = parts[k];
+    part = Part{};
     double &asymP = part.asymP, &asymN = part.asymN, &tailSum = part.tailSum, &hP = part.hP, &hN = part.hN;
     int64_t& tailN = part.tailN;
     auto &curvatureT = part.curvatureT, &levelT = part.levelT, &widthW = part.widthW;
@@ -210,18 +218,41 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
       all.push_back(std::move(gr));
     }
     };
-  parallelFor(frames.size(), threads, analyseFrame);
-  for (size_t f = 0; f < frames.size(); ++f) {
-    Part& part = parts[f];
-    asymP += part.asymP, asymN += part.asymN, tailSum += part.tailSum, hP += part.hP, hN += part.hN;
-    tailN += part.tailN;
-    curvatureT.insert(curvatureT.end(), part.curvatureT.begin(), part.curvatureT.end());
-    levelT.insert(levelT.end(), part.levelT.begin(), part.levelT.end());
-    widthDepth.insert(widthDepth.end(), part.widthDepth.begin(), part.widthDepth.end());
-    widthW.insert(widthW.end(), part.widthW.begin(), part.widthW.end());
-    for (auto& g : part.all) all.push_back(std::move(g));
-    frameChi2.push_back({part.chi2PerPixel, f});
-    out.images.push_back(std::move(part.img));
+  // Worst first: chi2 per pixel, then the earlier frame, then the place on the marker.
+  auto worseGroup = [](const Group& a, const Group& b) {
+    if (a.p.chi2PerPixel != b.p.chi2PerPixel) return a.p.chi2PerPixel > b.p.chi2PerPixel;
+    if (a.p.frame != b.p.frame) return a.p.frame < b.p.frame;
+    if (a.p.edge != b.p.edge) return a.p.edge < b.p.edge;
+    return a.p.sector < b.p.sector;
+  };
+  std::vector<std::pair<double, ResidualImage>> kept;  // (chi2 per pixel, image)
+  auto worseImage = [](const std::pair<double, ResidualImage>& a, const std::pair<double, ResidualImage>& b) {
+    if (a.first != b.first) return a.first > b.first;
+    return a.second.frame < b.second.frame;
+  };
+  for (batchStart = 0; batchStart < frames.size(); batchStart += kBatch) {
+    const size_t n = std::min(kBatch, frames.size() - batchStart);
+    parallelFor(n, threads, analyseFrame);
+    for (size_t k = 0; k < n; ++k) {
+      Part& part = parts[k];
+      asymP += part.asymP, asymN += part.asymN, tailSum += part.tailSum, hP += part.hP, hN += part.hN;
+      tailN += part.tailN;
+      curvatureT.insert(curvatureT.end(), part.curvatureT.begin(), part.curvatureT.end());
+      levelT.insert(levelT.end(), part.levelT.begin(), part.levelT.end());
+      widthDepth.insert(widthDepth.end(), part.widthDepth.begin(), part.widthDepth.end());
+      widthW.insert(widthW.end(), part.widthW.begin(), part.widthW.end());
+      for (auto& g : part.all) all.push_back(std::move(g));
+      kept.emplace_back(part.chi2PerPixel, std::move(part.img));
+      part = Part{};
+    }
+    if (all.size() > kKeptProfiles) {
+      std::nth_element(all.begin(), all.begin() + kKeptProfiles, all.end(), worseGroup);
+      all.resize(kKeptProfiles);
+    }
+    if (kept.size() > kKeptResidualImages) {
+      std::nth_element(kept.begin(), kept.begin() + kKeptResidualImages, kept.end(), worseImage);
+      kept.resize(kKeptResidualImages);
+    }
   }
   // Width against depth: the slope's z-score (weighted least squares).
   if (widthDepth.size() >= 3) {
@@ -249,12 +280,10 @@ ResidualAnalysis analyseResiduals(const ForwardModel& model, const model::ModelC
   out.scores.sideCurvature = rmsOf(curvatureT);
   out.scores.levelVariation = rmsOf(levelT);
   out.scores.horizontalAsymmetry = std::abs(zScore(hP, hN));
-  std::sort(all.begin(), all.end(), [](const Group& a, const Group& b) { return a.p.chi2PerPixel > b.p.chi2PerPixel; });
+  std::sort(all.begin(), all.end(), worseGroup);
   for (auto& g : all) out.profiles.push_back(std::move(g.p));
-  std::sort(frameChi2.begin(), frameChi2.end(), std::greater<>());
-  std::vector<ResidualImage> sorted;
-  for (const auto& [c, f] : frameChi2) sorted.push_back(std::move(out.images[f]));
-  out.images = std::move(sorted);
+  std::sort(kept.begin(), kept.end(), worseImage);
+  for (auto& [c, img] : kept) out.images.push_back(std::move(img));
   return out;
 }
 

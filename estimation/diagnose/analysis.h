@@ -46,9 +46,14 @@ struct StructureScores {
   double horizontalAsymmetry = 0;  // left/right asymmetry of the profiles (charge moving sideways)
 };
 
+// What a diagnosis keeps of its residuals, whatever the session's length (the
+// report shows the worst few): the memory per frame is the fit's own.
+inline constexpr size_t kKeptProfiles = 64;
+inline constexpr size_t kKeptResidualImages = 8;
+
 struct ResidualAnalysis {
-  std::vector<EdgeProfileResidual> profiles;  // worst (chi2 per pixel) first
-  std::vector<ResidualImage> images;          // one per frame, worst frame first
+  std::vector<EdgeProfileResidual> profiles;  // the worst kKeptProfiles (chi2 per pixel), worst first
+  std::vector<ResidualImage> images;          // the worst kKeptResidualImages frames, worst first
   StructureScores scores;
 };
 

@@ -212,7 +212,18 @@ Expected<PreparedSession> estimateStage(const InputSession& session, const Diagn
       [&](size_t i) {
         const auto& in = session.frames[i];
         Estimated& w = estimated[i];
-        w.e = estimateFrame(in.image, &session.camera, session.markerSizeM, eo);
+        cv::Mat loaded;  // this frame's alone, let go at the end of this call
+        if (in.image.empty() && session.loadImage) {
+          auto image = session.loadImage(i);
+          if (!image) {
+            w.e.status = "unreadable";
+            w.e.message = image.status().message();
+            return;
+          }
+          loaded = std::move(*image);
+        }
+        const cv::Mat& image = in.image.empty() ? loaded : in.image;
+        w.e = estimateFrame(image, &session.camera, session.markerSizeM, eo);
         if (w.e.status == "ok" && w.e.pose) {
           model::ModelCamera cam = p.cam;
           cam.markerId = w.e.markerId;
@@ -220,7 +231,7 @@ Expected<PreparedSession> estimateStage(const InputSession& session, const Diagn
                                            w.e.pose->tvec[0], w.e.pose->tvec[1], w.e.pose->tvec[2]};
           try {  // a failure here is this frame's, as the estimate's own is
             failpoint("diagnose.select_pixels");
-            w.px = model::selectPixels(in.image, cam, pose, w.e.psf.rPx + w.e.psf.lPx);
+            w.px = model::selectPixels(image, cam, pose, w.e.psf.rPx + w.e.psf.lPx);
           } catch (...) {
             w.px = {};
             w.e.status = "fit_failed";
@@ -270,6 +281,7 @@ Expected<PreparedSession> estimateStage(const InputSession& session, const Diagn
     ff.index = in.index;
     ff.context.exposureUs = in.exposureUs;
     ff.pixels = std::move(px.pixels);
+    ff.pixels.shrink_to_fit();  // the selection's growth room, up to as much again, for every frame of the session
     p.frames.push_back(std::move(ff));
     p.frameOfInput.push_back(diag.size());
     tNs.push_back(in.timestampNs);
@@ -632,7 +644,19 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   BM_ASSIGN_OR_RETURN(ModelFitStage modelFit, inStage("model_fit", [&] { return modelFitStage(p, result.noise, options); }));
   result.noiseLinear = modelFit.noiseLinear;
   result.model = modelFit.model.names();
-  result.fit = modelFit.fit;
+  // The result's copy of the fit without its per-pixel vectors (a frame's
+  // worth each; the analysis keeps what is shown of them).
+  {
+    SessionFit& f = modelFit.fit;
+    auto residuals = std::move(f.residualsDn);
+    auto predicted = std::move(f.predictedDn);
+    auto grams = std::move(f.grams);
+    result.fit = f;
+    f.residualsDn = std::move(residuals), f.predictedDn = std::move(predicted), f.grams = std::move(grams);
+    result.fit.residualsDn.assign(f.residualsDn.size(), {});
+    result.fit.predictedDn.assign(f.predictedDn.size(), {});
+    result.fit.grams.clear();
+  }
   result.params = paramTable(modelFit.model, modelFit.fit);
   result.ladder = modelFit.ladder;
   {

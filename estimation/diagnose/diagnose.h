@@ -52,6 +52,11 @@ struct InputSession {
   double markerSizeM = 0;
   std::optional<int> markerId;
   std::vector<InputFrame> frames;
+  // Where frames[i].image is empty: its image, loaded when the frame is
+  // estimated and let go once its pixels are selected, so that a long session
+  // is never in memory whole. Called from the estimating threads. An error
+  // makes the frame "unreadable" with its message.
+  std::function<Expected<cv::Mat>(size_t i)> loadImage;
 };
 
 struct DiagnoseOptions {
@@ -118,7 +123,8 @@ struct DiagnoseResult {
   model::NoiseModel noise;                       // measured on the plateaus, output signal
   std::optional<model::NoiseModel> noiseLinear;  // in the linear signal, when the model has a response
   double noiseSigmaMidDn = 0;
-  SessionFit fit;  // of the model
+  SessionFit fit;  // of the model; its per-pixel vectors (residualsDn, predictedDn) hold one empty entry
+                   // per fitted frame, the grams none: what the report shows of them is in `analysis`
   std::vector<std::pair<std::string, std::vector<std::tuple<std::string, double, double>>>> params;  // effect -> (param, value, sigma)
   std::vector<CandidateResult> candidates;  // best (lowest delta BIC) first
   int candidateFrames = 0;                  // frames the candidates were compared on
