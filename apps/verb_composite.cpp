@@ -56,6 +56,7 @@ class CompositeVerb : public Verb {
     cmd.add_option("--vignetting", vignetting_, "match (default, with --model) or none")
         ->check(CLI::IsMember({"match", "none"}));
     cmd.add_option("--samples", samples_, "Samples per pixel along each axis (default 4)")->check(CLI::Range(1, 16));
+    cmd.add_flag("--force", force_, "Draw frames beyond the CPU path's cost bound (about 20 s of CPU a frame)");
     cmd.description(
         "For every frame: the estimate (run here, or read from --estimate), the real marker's ink and\n"
         "paper levels and noise measured on its flat plateaus, then the object drawn at the estimated\n"
@@ -124,6 +125,7 @@ class CompositeVerb : public Verb {
     setup->gl = gl.get();
     setup->options.blur = blur_ == "estimated";
     setup->options.samplesPerPx = samples_;
+    setup->options.force = force_;
     setup->options.matchNoise = noise_ == "match";
     std::string beyond;
     if (!modelPath_.empty()) {
@@ -193,9 +195,8 @@ class CompositeVerb : public Verb {
                              {"output", session::frameFileName(rec.index)},
                              {"result", why.empty() ? "composited" : "copied"},
                              {"why", why.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(why)}});
-      cv::Mat thumb;
-      cv::resize(out, thumb, cv::Size(320, std::max(1, out.rows * 320 / std::max(1, out.cols))), 0, 0, cv::INTER_AREA);
-      thumbs.push_back(thumb);
+      // contact.png: at most 64 frames spread over the session, each within 320 x 320.
+      if (render::onContactSheet(i, frames.size())) thumbs.push_back(render::contactThumbnail(out, setup->fullScale, 320));
       if (tty) {
         const auto now = std::chrono::steady_clock::now();
         if (now - lastProgress >= std::chrono::seconds(1) || i + 1 == frames.size()) {
@@ -235,6 +236,7 @@ class CompositeVerb : public Verb {
   bool cpu_ = false;
   std::string noise_ = "match";
   int samples_ = 4;
+  bool force_ = false;
   std::string modelPath_;
   std::string response_ = "match";
   std::string vignetting_ = "match";

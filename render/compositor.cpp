@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -75,6 +76,18 @@ Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale,
   }
   BM_ASSIGN_OR_RETURN(PreparedObject prepared,
                       prepareObject(object, request.camera, request.pose, levels, kernel.rows / 2));
+  if (!gl && !options.force) {
+    const CpuRasterCost cost = estimateRasteriseCpu(prepared, options.samplesPerPx);
+    if (cost.seconds > kMaxCpuCompositeSeconds) {
+      std::ostringstream o;
+      o << "drawing the object on the CPU would take about " << std::llround(cost.seconds) << " s of CPU ("
+        << cost.primitives << " primitives x " << options.samplesPerPx << "x" << options.samplesPerPx
+        << " samples a pixel x " << std::llround(cost.coveredPixels / std::max(1, cost.primitives))
+        << " px each, on average), beyond the bound of " << kMaxCpuCompositeSeconds
+        << " s a frame: fewer triangles or --samples, or --force";
+      return invalidArgument(o.str());
+    }
+  }
   cv::Mat work;
   frame.convertTo(work, CV_32F);
   // Only the pixels the object may touch go to the linear signal and back.
@@ -110,21 +123,55 @@ Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale,
   return result;
 }
 
+cv::Size contactThumbnailSize(cv::Size image, int box) {
+  box = std::max(1, box);
+  const double w = std::max(1, image.width), h = std::max(1, image.height);
+  const double scale = std::min(box / w, box / h);
+  return {std::clamp(static_cast<int>(std::lround(w * scale)), 1, box),
+          std::clamp(static_cast<int>(std::lround(h * scale)), 1, box)};
+}
+
+cv::Mat contactThumbnail(const cv::Mat& image, double fullScale, int box) {
+  if (image.empty()) return cv::Mat(1, 1, CV_8UC1, cv::Scalar(32));
+  // Shrunk first (area average in the frame's own depth), then to 8 bits: the
+  // frame is never converted whole.
+  cv::Mat small;
+  cv::resize(image, small, contactThumbnailSize(image.size(), box), 0, 0, cv::INTER_AREA);
+  cv::Mat eight;
+  small.convertTo(eight, CV_8U, small.depth() == CV_8U ? 1.0 : 255.0 / fullScale);
+  return eight;
+}
+
+bool onContactSheet(size_t i, size_t n, size_t maxFrames) {
+  if (i >= n) return false;
+  if (n <= maxFrames) return true;
+  // Frame i is the first of its share of the session: maxFrames shares, spread evenly.
+  return i == 0 || (i * maxFrames) / n != ((i - 1) * maxFrames) / n;
+}
+
 cv::Mat contactSheet(const std::vector<cv::Mat>& images, double fullScale, int columns, int thumbWidth) {
   if (images.empty()) return cv::Mat(16, 16, CV_8UC1, cv::Scalar(32));
-  const int cols = std::max(1, std::min(columns, static_cast<int>(images.size())));
-  const int rows = (static_cast<int>(images.size()) + cols - 1) / cols;
-  const double aspect = static_cast<double>(images[0].rows) / std::max(1, images[0].cols);
-  const int thumbH = std::max(1, static_cast<int>(std::lround(thumbWidth * aspect)));
+  const size_t count = std::min(images.size(), kContactSheetMaxFrames);
+  const int cols = std::max(1, std::min(columns, static_cast<int>(count)));
+  const int rows = (static_cast<int>(count) + cols - 1) / cols;
+  // Each thumbnail within thumbWidth x thumbWidth, its aspect kept: a sheet of
+  // bounded size whatever the frames' shape (4 x 32768 gives 1 x 320 thumbnails).
+  const cv::Size cell = contactThumbnailSize(images[0].size(), thumbWidth);
   const int gap = 4;
-  cv::Mat sheet(rows * (thumbH + gap) + gap, cols * (thumbWidth + gap) + gap, CV_8UC1, cv::Scalar(32));
-  for (size_t i = 0; i < images.size(); ++i) {
-    cv::Mat eight;
-    images[i].convertTo(eight, CV_8U, images[i].depth() == CV_8U ? 1.0 : 255.0 / fullScale);
-    cv::Mat thumb;
-    cv::resize(eight, thumb, cv::Size(thumbWidth, thumbH), 0, 0, cv::INTER_AREA);
+  cv::Mat sheet(rows * (cell.height + gap) + gap, cols * (cell.width + gap) + gap, CV_8UC1, cv::Scalar(32));
+  for (size_t i = 0; i < count; ++i) {
+    const cv::Mat& image = images[i];
+    const bool ready = image.type() == CV_8UC1 && image.cols <= cell.width && image.rows <= cell.height &&
+                       (image.cols == cell.width || image.rows == cell.height);
+    cv::Mat thumb = ready ? image : contactThumbnail(image, fullScale, thumbWidth);
+    if (thumb.cols > cell.width || thumb.rows > cell.height) {
+      cv::Mat fitted;
+      cv::resize(thumb, fitted, contactThumbnailSize(thumb.size(), std::min(cell.width, cell.height)), 0, 0,
+                 cv::INTER_AREA);
+      thumb = fitted;
+    }
     const int r = static_cast<int>(i) / cols, c = static_cast<int>(i) % cols;
-    thumb.copyTo(sheet(cv::Rect(gap + c * (thumbWidth + gap), gap + r * (thumbH + gap), thumbWidth, thumbH)));
+    thumb.copyTo(sheet(cv::Rect(gap + c * (cell.width + gap), gap + r * (cell.height + gap), thumb.cols, thumb.rows)));
   }
   return sheet;
 }

@@ -48,6 +48,9 @@ struct CompositeOptions {
   // blur as in effects.md's order of image formation.
   std::optional<double> responseGamma;
   std::optional<VignettingField> vignetting;
+  // The CPU path refuses a frame whose rasterising would cost more than
+  // kMaxCpuCompositeSeconds (render/cpu_compositor.h) unless forced.
+  bool force = false;
 };
 
 struct CompositeResult {
@@ -58,13 +61,31 @@ struct CompositeResult {
 
 // `frame` is CV_8UC1 or CV_16UC1; fullScale the largest value (255, 4095, ...).
 // Errors: prepareObject's (pose, distortion), buildBlurKernel's, and with `gl`
-// the GL path's (texture limits, GL errors); the frame is then not changed.
+// the GL path's (texture limits, GL errors); without it, InvalidArgument when
+// the CPU path would cost beyond its bound (the estimate, the primitives, samples
+// and covered pixels named; options.force lifts it); the frame is then not changed.
 Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale, const VirtualObject& object,
                                          const CompositeRequest& request, const CompositeOptions& options,
                                          GlCompositor* gl);
 
-// Thumbnails of `images` (8-bit, or 16-bit scaled by fullScale) in a grid of
-// up to `columns` columns, each `thumbWidth` wide, on a dark background: CV_8UC1.
+// The contact sheet is bounded whatever the session: at most
+// kContactSheetMaxFrames thumbnails (spread evenly over a longer session), each
+// within a thumbWidth x thumbWidth box with its aspect kept (at least 1 px a
+// side), so contact.png is at most 4 x 16 thumbnails of 320 x 320 px (1.3 x
+// 5.2 Mpx) for frames of any size or shape.
+inline constexpr size_t kContactSheetMaxFrames = 64;
+
+// The thumbnail's size for an image: within box x box, the aspect kept.
+cv::Size contactThumbnailSize(cv::Size image, int box);
+// An image's thumbnail for the sheet (CV_8UC1; 16-bit scaled by fullScale).
+cv::Mat contactThumbnail(const cv::Mat& image, double fullScale, int box = 320);
+// Whether frame i of n is one of the at most `maxFrames` the sheet shows.
+bool onContactSheet(size_t i, size_t n, size_t maxFrames = kContactSheetMaxFrames);
+
+// Thumbnails of `images` (8-bit, or 16-bit scaled by fullScale; thumbnails from
+// contactThumbnail are used as they are) in a grid of up to `columns` columns,
+// each within `thumbWidth` x `thumbWidth`, on a dark background: CV_8UC1. The
+// first kContactSheetMaxFrames images at most.
 cv::Mat contactSheet(const std::vector<cv::Mat>& images, double fullScale, int columns = 4, int thumbWidth = 320);
 
 }  // namespace blurmatch::render

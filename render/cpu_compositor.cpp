@@ -119,6 +119,28 @@ cv::Mat rasteriseLayerCpu(const PreparedObject& object, const RenderCamera& came
   return layer;
 }
 
+CpuRasterCost estimateRasteriseCpu(const PreparedObject& object, int samplesPerPx) {
+  // Measured: about 20 ns a ray-primitive test, its shading included (one core
+  // of a 2-core AMD EPYC VM, release build; 1 to 16 frame-filling triangles at 4
+  // and 16 samples took 19 to 32 ns a test).
+  constexpr double kSecondsPerSample = 20e-9;
+  CpuRasterCost c;
+  const cv::Rect box = object.layerBox;
+  if (box.empty()) return c;
+  const double S = std::max(1, samplesPerPx);
+  for (const cv::Vec4d& b : object.sensorBounds) {
+    // The rows and the sample columns the rasteriser visits for it (a sample of margin each way).
+    const double u0 = std::max<double>(box.x, b[0] - 1), u1 = std::min<double>(box.x + box.width, b[2] + 1);
+    const double v0 = std::max<double>(box.y, b[1] - 1), v1 = std::min<double>(box.y + box.height, b[3] + 1);
+    ++c.primitives;
+    if (!(u1 > u0) || !(v1 > v0)) continue;
+    c.coveredPixels += (u1 - u0) * (v1 - v0);
+  }
+  c.samples = c.coveredPixels * S * S;
+  c.seconds = c.samples * kSecondsPerSample;
+  return c;
+}
+
 cv::Mat blurLayerCpu(const cv::Mat& layer, const cv::Mat& kernel) {
   if (layer.empty() || (kernel.rows == 1 && kernel.cols == 1 && kernel.at<float>(0, 0) == 1.0f)) return layer.clone();
   cv::Mat flipped, out;

@@ -18,6 +18,20 @@ namespace blurmatch::render {
 // empty layer box gives an empty Mat.
 cv::Mat rasteriseLayerCpu(const PreparedObject& object, const RenderCamera& camera, int samplesPerPx);
 
+// What rasteriseLayerCpu costs: every primitive meets every sample of every
+// pixel of its sensor box within the layer (primitives x S^2 x covered pixels).
+struct CpuRasterCost {
+  int primitives = 0;
+  double coveredPixels = 0;  // the primitives' boxes within the layer, summed
+  double samples = 0;        // coveredPixels x S^2: the ray-primitive tests
+  double seconds = 0;        // CPU seconds, about (one core of the reference machine)
+};
+CpuRasterCost estimateRasteriseCpu(const PreparedObject& object, int samplesPerPx);
+
+// The CPU path's bound a frame (docs/input-limits.md; composite --force lifts
+// it): 16 frame-filling triangles at 16 x 16 samples on 640 x 480 take about 24 s.
+inline constexpr double kMaxCpuCompositeSeconds = 20;
+
 // The layer convolved with `kernel` (CV_32FC1, odd square, centred), zero
 // outside the layer: out(p) = sum_d K(d) layer(p - d). Same size and type.
 cv::Mat blurLayerCpu(const cv::Mat& layer, const cv::Mat& kernel);
