@@ -111,11 +111,20 @@ Expected<std::string> applyCameraModelToScene(const session::CameraModelFile& mo
   // The noise: Poisson-Gaussian in the linear signal, var = read^2 + shot * level.
   const double readDn = model.noiseLinear ? (*model.noiseLinear)[0] : model.readDn;
   const double shot = model.noiseLinear ? (*model.noiseLinear)[1] : model.shotDn2PerDn;
-  if (shot > 0 && std::isfinite(shot) && std::isfinite(readDn)) {
+  // Refused with the field named: a negative coefficient, or one so small that
+  // its gain (1 / shot e-/DN) and full well (fs / shot e-) leave hw_sim's ranges.
+  const std::string shotKey = source + ": " + (model.noiseLinear ? "noise_linear" : "noise") + ".shot_dn2_per_dn " +
+                              formatNumber(shot);
+  if (!std::isfinite(shot) || shot < 0)
+    return invalidArgument(shotKey + ": a shot-noise coefficient must be >= 0 (0: the scene's noise)");
+  if (shot > 0 && std::isfinite(readDn)) {
     const double gain = 1.0 / shot;  // electrons per DN
     scene.sensor.gainEPerDn = gain;
     scene.sensor.readNoiseE = std::max(0.0, readDn) * gain;
     scene.sensor.fullWellE = scene.sensor.fullScale() * gain;
+    BM_RETURN_IF_ERROR(hwsim::validateSensorNoise(
+        scene.sensor, shotKey + " (at least " + formatNumber(std::max(scene.sensor.fullScale() / 1e7, 1e-6)) +
+                          " for a " + std::to_string(scene.sensor.bitDepth) + "-bit camera)"));
     used << ", noise gain " << formatNumber(gain) << " e-/DN, read " << formatNumber(scene.sensor.readNoiseE) << " e-";
   }
   // The same paper level in DN as the scene gave it (the lab's exposure).

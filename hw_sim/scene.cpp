@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <sstream>
 
 #include "hw_sim/key_tree.h"
 #include "hw_sim/trajectory.h"
@@ -150,6 +151,24 @@ Status parseFrames(const KeyTree& t, const json& j, const EffectSet& sceneEffect
 }  // namespace
 
 Status parsePhotometryBlock(const KeyTree& t, const json& j, Scene& s) { return parsePhotometry(t, j, s); }
+
+Status validateSensorNoise(const SensorModel& sensor, const std::string& where) {
+  auto fmt = [](double v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+  };
+  if (!(sensor.fullWellE >= 1.0 && sensor.fullWellE <= 1e7))
+    return invalidArgument(where + ": gives a full well of " + fmt(sensor.fullWellE) +
+                           " e-, outside hw_sim's 1..1e7 e- (noise.full_well_e)");
+  if (!(sensor.readNoiseE >= 0.0 && sensor.readNoiseE <= 1e4))
+    return invalidArgument(where + ": gives a read noise of " + fmt(sensor.readNoiseE) +
+                           " e-, outside hw_sim's 0..1e4 e- (noise.read_noise_e)");
+  if (sensor.gainEPerDn != 0.0 && !(sensor.gainEPerDn > 0.0 && sensor.gainEPerDn <= 1e6))
+    return invalidArgument(where + ": gives a gain of " + fmt(sensor.gainEPerDn) +
+                           " e-/DN, outside hw_sim's (0, 1e6] (noise.gain_e_per_dn)");
+  return Status::ok();
+}
 
 PinholeCamera renderCamera(const Scene& scene, const FrameSpec& frame) {
   PinholeCamera c = scene.camera;

@@ -59,6 +59,12 @@ Expected<Scene> parseScene(std::string_view yamlText, const std::string& source)
 // InvalidArgument naming `source` and the key.
 Status readSimulatorBlock(const nlohmann::json& hwSim, const std::string& source, Scene& scene);
 
+// The noise a scene may render with, by the scene parser's own ranges: full
+// well 1..1e7 e-, read noise 0..1e4 e- rms, gain in (0, 1e6] e-/DN (a noise model
+// read from elsewhere, e.g. simulate --model's camera model, goes through it).
+// InvalidArgument "<where>: ..." naming the field.
+Status validateSensorNoise(const SensorModel& sensor, const std::string& where);
+
 // The embedded default scene (config/scenes/default.yaml, compiled in).
 std::string_view defaultSceneYaml();
 

@@ -73,5 +73,81 @@ frames:
   }
 }
 
+
+// A scene of minutes of CPU a frame (64 samples a pixel, r = l = 15 px) is
+// refused before anything is written, with the estimate and the keys that drive it.
+TEST(Simulate, CostlySceneIsRefusedBeforeAnythingIsWritten) {
+  test::TempDir dir;
+  test::writeText(dir / "heavy.yaml", R"(name: heavy
+camera: {width: 640, height: 480, fx: 800.0}
+marker: {size_m: 0.10, id: 7}
+render: {samples_per_px: 64}
+frames:
+  - {r_px: 15, l_px: 15, theta_rad: 0.3, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6]}
+)");
+  auto r = runBlurmatch({"simulate", "--scene", (dir / "heavy.yaml").string(), "--out", (dir / "out").string()});
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_NE(r.err.find("frames[0] would take about"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("s of CPU"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("render.samples_per_px 64"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--force"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+  auto help = runBlurmatch({"simulate", "--help"});
+  EXPECT_NE(help.out.find("--force"), std::string::npos) << help.out;
+}
+
+size_t occurrences(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// A reference exposure of 1e-10 us (a paper mean of 6e17 e-) used to hang in the
+// Poisson draw; overexposure beyond a double gave black. Both give saturated
+// frames and one warning naming the cause.
+TEST(Simulate, AbsurdOverexposureGivesSaturatedFramesAndOneWarning) {
+  for (const std::string illumination : {"{reference_exposure_us: 1e-10}",
+                                         "{paper_electrons: 1e8, reference_exposure_us: 1e-300}"}) {
+    test::TempDir dir;
+    test::writeText(dir / "bright.yaml", "name: bright\ncamera: {width: 96, height: 80, fx: 120.0}\n"
+                                         "marker: {size_m: 0.10, id: 7}\nillumination: " + illumination + "\n"
+                                         "frames:\n"
+                                         "  - {r_px: 1, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 10000}\n"
+                                         "  - {r_px: 2, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 20000}\n");
+    const auto out = dir / "out";
+    auto r = runBlurmatch({"simulate", "--scene", (dir / "bright.yaml").string(), "--out", out.string()});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(occurrences(r.err, "beyond the full well"), 1u) << r.err;
+    EXPECT_NE(r.err.find("illumination.reference_exposure_us"), std::string::npos) << r.err;
+    auto session = session::SessionReader::open(out);
+    ASSERT_TRUE(session.hasValue());
+    for (const auto& rec : session->frames()) {
+      auto img = session->loadImage(rec);
+      ASSERT_TRUE(img.hasValue());
+      double lo, hi;
+      cv::minMaxLoc(*img, &lo, &hi);
+      EXPECT_GE(lo, 254) << illumination << " frame " << rec.index << ": not saturated";
+    }
+  }
+}
+
+// simulate --model: a negative or absurdly small shot-noise coefficient is
+// refused naming the field (1e-300 used to hang: a gain of 1e300 e-/DN).
+TEST(Simulate, CameraModelShotNoiseMustBeUsable) {
+  test::TempDir dir;
+  for (const std::string shot : {"-0.5", "1e-300"}) {
+    test::writeText(dir / "camera.yaml",
+                    "format: blurmatch.camera_model/1\n"
+                    "camera: {width: 640, height: 480, bit_depth: 8, fx: 800, fy: 800, cx: 319.5, cy: 239.5, "
+                    "distortion: [0, 0, 0, 0, 0]}\n"
+                    "model: [defocus, motion, pixel_aperture, photometry]\neffects: {}\n"
+                    "noise: {read_dn: 0.9, shot_dn2_per_dn: " + shot + "}\n");
+    auto r = runBlurmatch({"simulate", "--model", (dir / "camera.yaml").string(), "--out", (dir / "out").string()});
+    EXPECT_EQ(r.exitCode, 2) << shot << ": " << r.err;
+    EXPECT_NE(r.err.find("noise.shot_dn2_per_dn " + shot), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "out"));
+  }
+}
+
 }  // namespace
 }  // namespace blurmatch
