@@ -28,6 +28,7 @@
 #include "apps/live_view.h"
 #include "apps/rig_capture.h"
 #include "apps/sim_rig.h"
+#include "hw_sim/simulate.h"
 #include "apps/stop_signal.h"
 #include "apps/verb.h"
 #include "config/failpoint.h"
@@ -144,6 +145,7 @@ class RunVerb : public Verb {
         ->check(CLI::ExistingFile);
     cmd.add_flag("--cpu", cpu_, "Composite on the CPU path even where OpenGL is available");
     cmd.add_flag("--overwrite", overwrite_, "Replace an existing OUT/session");
+    cmd.add_flag("--force", force_, "--sim: serve a scene whose frames are beyond the rendering cost bound (60 s of CPU a frame)");
   }
 
   int run() override {
@@ -163,6 +165,7 @@ class RunVerb : public Verb {
     if (!sim_.empty()) {
       auto s = loadSceneOrDefault(sim_ == "default" ? "" : sim_);
       if (!s) return reportError(name(), s.status());
+      if (Status c = hwsim::checkFrameCosts(*s, force_); !c.isOk()) return reportError(name(), c);
       scene = std::move(*s);
       viewW = scene->camera.width;
       viewH = scene->camera.height;
@@ -438,7 +441,7 @@ class RunVerb : public Verb {
   std::string rig_, sim_, out_, address_, modelPath_;
   int64_t frames_ = 0;
   double durationS_ = 0;
-  bool headless_ = false, cpu_ = false, overwrite_ = false;
+  bool headless_ = false, cpu_ = false, overwrite_ = false, force_ = false;
   std::string object_ = "twin";
   std::string family_ = "exact";
   std::string blur_ = "estimated";

@@ -11,6 +11,7 @@
 #include "config/limits.h"
 #include "hw_sim/camera/sim_camera.h"
 #include "hw_sim/scene.h"
+#include "hw_sim/simulate.h"
 
 namespace blurmatch::app {
 namespace {
@@ -45,6 +46,7 @@ class SimCameraVerb : public Verb {
     cmd.add_flag("--chunk-lag", chunkLag_,
                  "Firmware fault: every frame's chunks carry the values of the frame before (capture reports it)");
     cmd.add_flag("--no-noise", noNoise_, "Render the scene without sensor noise");
+    cmd.add_flag("--force", force_, "Serve a scene whose frames are beyond the rendering cost bound (60 s of CPU a frame)");
     cmd.add_flag("--prerender", prerender_, "Render every frame at the native exposure before serving");
     cmd.add_option("--prerender-exposure", options_.prerenderExposuresUs,
                    "Also render every frame at these exposures (us) before serving");
@@ -68,6 +70,7 @@ class SimCameraVerb : public Verb {
       }
       auto scene = hwsim::parseScene(text, where);
       if (!scene) return reportError(name(), scene.status());
+      if (Status c = hwsim::checkFrameCosts(*scene, force_); !c.isOk()) return reportError(name(), c);
       auto s = hwsim::SceneFrameSource::create(std::move(*scene), !noNoise_);
       if (!s) return reportError(name(), s.status());
       source = std::move(*s);
@@ -96,7 +99,7 @@ class SimCameraVerb : public Verb {
  private:
   std::string scene_, pattern_;
   hwsim::SimCameraOptions options_;
-  bool noNoise_ = false, prerender_ = false, noResend_ = false, chunkLag_ = false;
+  bool noNoise_ = false, prerender_ = false, noResend_ = false, chunkLag_ = false, force_ = false;
 };
 
 BLURMATCH_REGISTER_VERB(SimCameraVerb)

@@ -126,7 +126,9 @@ Expected<SceneCost> estimateSceneCost(const Scene& scene) {
   return total;
 }
 
-Status checkSceneCost(const Scene& scene, bool force) {
+Status checkFrameCosts(const Scene& scene, bool force) { return checkSceneCost(scene, force, false); }
+
+Status checkSceneCost(const Scene& scene, bool force, bool wholeScene) {
   BM_ASSIGN_OR_RETURN(const SceneCost cost, estimateSceneCost(scene));
   BM_LOG(Sim, Info) << "scene " << scene.name << ": about " << cost.seconds << " s of CPU to render ("
                     << scene.frames.size() << " frames; the costliest, "
@@ -142,7 +144,7 @@ Status checkSceneCost(const Scene& scene, bool force) {
                            std::to_string(static_cast<int>(kMaxFrameRenderSeconds)) + " s a frame: " +
                            costDrivers(scene, worst, cost.worst) +
                            ". Lower those (docs/hw_sim.md, \"Bounded rendering\"), or give --force to render it anyway");
-  if (cost.seconds > kMaxSceneRenderSeconds)
+  if (wholeScene && cost.seconds > kMaxSceneRenderSeconds)
     return invalidArgument("scene " + scene.name + ": its " + std::to_string(scene.frames.size()) + " frames would take " +
                            aboutSeconds(cost.seconds) + " of CPU to render (the costliest, " + worst.where + ", " +
                            aboutSeconds(cost.worstFrameSeconds) + "), beyond the bound of " +

@@ -58,7 +58,11 @@ Expected<SceneCost> estimateSceneCost(const Scene& scene);
 // InvalidArgument naming the frame, the estimate ("about 280 s of CPU"), the
 // bound and the scene keys that drive it, when the scene is beyond either bound
 // and `force` is false.
-Status checkSceneCost(const Scene& scene, bool force);
+Status checkSceneCost(const Scene& scene, bool force, bool wholeScene = true);
+// The bound a frame alone: for a simulated camera (sim-camera, run --sim), which
+// renders the scene's frames as they are asked for, at the scene's exposures
+// (a longer exposure lengthens the motion, and the cost with it).
+Status checkFrameCosts(const Scene& scene, bool force);
 
 // session.json for the scene: source "hw_sim:<name>", the camera as recorded
 // (without hidden lens_distortion), the marker's size and id, and an "hw_sim"

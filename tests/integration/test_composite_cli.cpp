@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
 #include "config/files.h"
@@ -164,6 +165,72 @@ TEST_F(CompositeCli, AModelFileMatchesItsResponseCurveAndVignettingEachSwitchabl
   const auto bad = with({"--model", (dir_->path() / "bad.json").string()}, dir_->path() / "m-bad");
   EXPECT_EQ(bad.exitCode, 2);
   EXPECT_NE(bad.err.find("bad.json: not `blurmatch diagnose --json` output"), std::string::npos) << bad.err;
+}
+
+
+// 1,024 frame-filling triangles at 16 x 16 samples: minutes a frame on the CPU
+// path. Each frame is refused before it is drawn, copied through with the
+// estimate as its reason; --force is the way past it.
+TEST_F(CompositeCli, CpuPathRefusesAFrameBeyondItsCostBound) {
+  const fs::path obj = dir_->path() / "filling.obj";
+  std::string text;
+  for (int k = 0; k < 1024; ++k) {
+    const std::string z = std::to_string(0.0005 * k);
+    text += "v -4 -4 " + z + "\nv 12 -4 " + z + "\nv -4 12 " + z + "\n";
+  }
+  for (int k = 0; k < 1024; ++k)
+    text += "f " + std::to_string(3 * k + 1) + " " + std::to_string(3 * k + 2) + " " + std::to_string(3 * k + 3) + "\n";
+  test::writeText(obj, text);
+  const fs::path out = dir_->path() / "filling";
+  const auto r = runBlurmatch({"composite", session().string(), "--object", obj.string(), "--out", out.string(),
+                               "--cpu", "--samples", "16"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("s of CPU"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--force"), std::string::npos) << r.err;
+  auto index = test::readText(out / "composite.json");
+  const auto j = nlohmann::json::parse(index);
+  EXPECT_EQ(j["composited"], 0);
+  EXPECT_GT(j["copied"].get<int>(), 0);
+  EXPECT_TRUE(fs::exists(out / "contact.png"));
+  auto help = runBlurmatch({"composite", "--help"});
+  EXPECT_NE(help.out.find("--force"), std::string::npos);
+}
+
+// A valid 4 x 32768 frame: contact.png is a small sheet (its thumbnail 1 x 320),
+// not a 320 x 2.6 million one that PNG cannot hold.
+TEST_F(CompositeCli, ContactSheetOfAnExtremeAspectIsWritten) {
+  session::SessionInfo info;
+  info.source = "test:tall";
+  info.camera.width = 4;
+  info.camera.height = 32768;
+  info.camera.bitDepth = 8;
+  info.camera.pixelFormat = "Mono8";
+  session::Intrinsics in;
+  in.fx = in.fy = 100, in.cx = 1.5, in.cy = 16383.5;
+  info.camera.intrinsics = in;
+  session::MarkerInfo m;
+  m.sizeM = 0.1;
+  info.marker = m;
+  const fs::path sess = dir_->path() / "tall";
+  {
+    auto writer = session::SessionWriter::create(sess, info);
+    ASSERT_TRUE(writer) << writer.status().toString();
+    cv::Mat image(32768, 4, CV_8UC1, cv::Scalar(128));
+    session::FrameRecord f;
+    f.index = 0;
+    f.timestampNs = 1700000000000000000LL;
+    f.exposureUs = 8000;
+    f.status = "ok";
+    ASSERT_TRUE((*writer)->writeFrame(f, &image));
+    ASSERT_TRUE((*writer)->close());
+  }
+  const fs::path out = dir_->path() / "tall-out";
+  const auto r = runBlurmatch({"composite", sess.string(), "--object", "twin", "--out", out.string(), "--cpu"});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  auto sheet = readPngGray(out / "contact.png");
+  ASSERT_TRUE(sheet.hasValue()) << sheet.status().message();
+  EXPECT_LE(sheet->rows, 320 + 8);
+  EXPECT_LE(sheet->cols, 16);
 }
 
 }  // namespace

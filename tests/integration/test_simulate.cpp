@@ -94,6 +94,14 @@ frames:
   EXPECT_FALSE(fs::exists(dir / "out"));
   auto help = runBlurmatch({"simulate", "--help"});
   EXPECT_NE(help.out.find("--force"), std::string::npos) << help.out;
+  // The simulated cameras render the same frames: refused the same way (they used to serve for minutes a frame).
+  auto cam = runBlurmatch({"sim-camera", "--scene", (dir / "heavy.yaml").string(), "--address", "127.0.0.1"});
+  EXPECT_EQ(cam.exitCode, 2) << cam.err;
+  EXPECT_NE(cam.err.find("render.samples_per_px 64"), std::string::npos) << cam.err;
+  auto run = runBlurmatch({"run", "--sim", (dir / "heavy.yaml").string(), "--headless", "--out", (dir / "run").string()});
+  EXPECT_EQ(run.exitCode, 2) << run.err;
+  EXPECT_NE(run.err.find("--force"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir / "run" / "session"));
 }
 
 size_t occurrences(const std::string& text, const std::string& what) {
