@@ -214,10 +214,10 @@ Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look
   const double invS = 1.0 / S, invSE = 1.0 / (S * E);
   const double inv2 = 1.0 / (E * E);
 
-  // Progress for a large frame (seconds of work): about every 2 % of its rows.
+  // Progress for a large frame (seconds of work): about every 2 % of its rows (0 was said before the kernels).
   const int progressRows = std::max(1, (y1 - y0 + 1) / 50);
   for (int qy = y0; qy <= y1; ++qy) {
-    if (progress && (qy - y0) % progressRows == 0) progress(static_cast<double>(qy - y0) / (y1 - y0 + 1));
+    if (progress && qy > y0 && (qy - y0) % progressRows == 0) progress(static_cast<double>(qy - y0) / (y1 - y0 + 1));
     for (int qx = x0; qx <= x1; ++qx) {
       const LatticePoint& c = at(qx, qy);
       if (!c.valid) continue;
