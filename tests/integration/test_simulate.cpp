@@ -110,8 +110,9 @@ size_t occurrences(const std::string& text, const std::string& what) {
   return n;
 }
 
-// A reference exposure of 1e-10 us (a paper mean of 6e17 e-) used to hang in the
-// Poisson draw; overexposure beyond a double gave black. Both give saturated
+// A reference exposure of 1e-10 us at 1 s (a paper mean of 6e19 e-, beyond
+// LLONG_MAX) used to hang in the Poisson draw; overexposure beyond a double gave
+// a black frame. Both give saturated
 // frames and one warning naming the cause.
 TEST(Simulate, AbsurdOverexposureGivesSaturatedFramesAndOneWarning) {
   for (const std::string illumination : {"{reference_exposure_us: 1e-10}",
@@ -120,8 +121,8 @@ TEST(Simulate, AbsurdOverexposureGivesSaturatedFramesAndOneWarning) {
     test::writeText(dir / "bright.yaml", "name: bright\ncamera: {width: 96, height: 80, fx: 120.0}\n"
                                          "marker: {size_m: 0.10, id: 7}\nillumination: " + illumination + "\n"
                                          "frames:\n"
-                                         "  - {r_px: 1, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 10000}\n"
-                                         "  - {r_px: 2, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 20000}\n");
+                                         "  - {r_px: 1, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 1000000}\n"
+                                         "  - {r_px: 2, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 2000000}\n");
     const auto out = dir / "out";
     auto r = runBlurmatch({"simulate", "--scene", (dir / "bright.yaml").string(), "--out", out.string()});
     ASSERT_EQ(r.exitCode, 0) << r.err;

@@ -139,11 +139,11 @@ TEST(HwSimBounds, NonFiniteSignalSaturatesAndIsCounted) {
 std::string exposureScene(const std::string& illumination, const std::string& noise = "") {
   return "name: bright\ncamera: {width: 96, height: 80, fx: 120.0}\nmarker: {size_m: 0.10, id: 7}\n"
          "illumination: " + illumination + "\n" + noise +
-         "frames:\n  - {r_px: 1, l_px: 0, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 10000}\n";
+         "frames:\n  - {r_px: 1, l_px: 0, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 1000000}\n";
 }
 
 TEST(HwSimBounds, TinyReferenceExposureGivesASaturatedFrame) {
-  // Used to hang in the Poisson draw (a mean of 7e17 e- a pixel).
+  // Used to hang in the Poisson draw: a paper mean of 6e19 e-, beyond LLONG_MAX.
   const Scene scene = parse(exposureScene("{reference_exposure_us: 1e-10}"));
   auto img = renderFrameImage(scene, scene.frames[0], true);
   ASSERT_TRUE(img.hasValue()) << img.status().message();
@@ -153,7 +153,7 @@ TEST(HwSimBounds, TinyReferenceExposureGivesASaturatedFrame) {
 }
 
 TEST(HwSimBounds, OverexposureBeyondADoubleIsSaturatedNotBlack) {
-  // paper_electrons 1e8 x 1e4 us / 1e-300 us is beyond a double.
+  // paper_electrons 1e8 x 1e6 us / 1e-300 us is beyond a double (used to read out black with noise).
   const Scene scene = parse(exposureScene("{paper_electrons: 1e8, reference_exposure_us: 1e-300}",
                                           "noise: {full_well_e: 1e7}\n"));
   for (bool noise : {true, false}) {
