@@ -172,7 +172,8 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
     << "<th>parameters</th><th>refit</th></tr>";
   for (const auto& c : r.candidates) {
     o << "<tr><td style='text-align:left'>" << esc(c.effect) << "</td><td>" << fmt(c.deltaBic, 6) << "</td><td>"
-      << fmt(c.chi2DofAfter) << "</td><td>" << fmt(100 * c.excessRemoved, 3) << " %</td><td style='text-align:left'>";
+      << fmt(c.chi2DofAfter) << "</td><td>" << esc(excessRemovedCell(c, r.candidateBaseChi2Dof, r.candidateBaseDof))
+      << "</td><td style='text-align:left'>";
     for (size_t k = 0; k < c.paramNames.size(); ++k)
       o << esc(c.paramNames[k]) << " = " << fmt(c.values[k], 5) << " &plusmn; " << fmt(c.sigmas[k], 2) << " ";
     o << "</td><td>" << c.iterations << " iterations"
@@ -191,10 +192,16 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
       return effect + " is in the model already: what is left is another cause";
     for (const auto& c : r.candidates)
       if (c.effect == effect)
-        return "structure is there, but " + effect + " does not explain it (delta BIC " + fmt(c.deltaBic) + ", " +
-               fmt(100 * c.excessRemoved, 3) + " % of the excess): another cause, or an effect the vocabulary lacks";
-    return effect.empty() ? "structure outside the vocabulary (a plugin effect may explain it)"
-                          : effect + " was not tried as a candidate";
+        return "structure is there, but " + effect + " does not explain it (delta BIC " + fmt(c.deltaBic) +
+               ", excess removed: " + excessRemovedCell(c, r.candidateBaseChi2Dof, r.candidateBaseDof) +
+               "): another cause" + (r.verdict.unexplained ? ", or an effect the vocabulary lacks" : "");
+    if (!effect.empty()) return effect + " was not tried as a candidate";
+    // No effect of the vocabulary makes this structure: only residuals the
+    // verdict leaves unexplained are outside it.
+    if (r.verdict.unexplained) return "structure outside the vocabulary (a plugin effect may explain it)";
+    if (r.verdict.missingEffect)
+      return "left by the missing " + *r.verdict.missingEffect + ": look again with it in the model";
+    return "within what the noise explains overall (the verdict's bound): nothing is missing";
   };
   struct Row {
     const char* name;
@@ -206,7 +213,7 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
                       {"width vs position", sc.widthVsPosition, "defocus_gradient", "defocus_gradient"},
                       {"side curvature", sc.sideCurvature, "lens_distortion", "lens_distortion"},
                       {"level variation", sc.levelVariation, "vignetting", "vignetting"},
-                      {"horizontal asymmetry", sc.horizontalAsymmetry, "", "charge moving sideways (outside the vocabulary)"}};
+                      {"horizontal asymmetry", sc.horizontalAsymmetry, "", "charge moving sideways (a plugin effect)"}};
   o << "<h2>Structure in the residuals</h2><table><tr><th>score</th><th>value</th><th>suggests</th><th>reading</th></tr>";
   for (const Row& row : rows)
     o << "<tr><td>" << row.name << "</td><td>" << fmt(row.value) << "</td><td>" << esc(row.suggests)

@@ -48,7 +48,10 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
   j["candidate_frames"] = r.candidateFrames;
   j["verdict"] = {{"missing_effect", r.verdict.missingEffect ? J(*r.verdict.missingEffect) : J()},
                   {"unexplained", r.verdict.unexplained},
-                  {"reason", r.verdict.reason}};
+                  {"reason", r.verdict.reason},
+                  {"chi2_dof", num(r.verdict.chi2Dof)},
+                  {"dof", num(r.verdict.dof)},
+                  {"bound_chi2_dof", num(r.verdict.boundChi2Dof)}};
   J frames = J::array();
   for (const auto& f : r.frames) {
     J fj{{"index", f.index}, {"status", f.status}};
@@ -84,8 +87,7 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
   j["worst_edges"] = worst;
   j["thresholds"] = {{"delta_bic", kVerdictDeltaBic}, {"excess_fraction", kVerdictExcessFraction},
                      {"min_chi2_dof_drop", kVerdictMinChi2DofDrop}, {"complete_chi2_dof", kCompleteChi2Dof},
-                     {"unexplained_chi2_dof", kUnexplainedChi2Dof},
-                     {"unexplained_sigmas", kUnexplainedSigmas}};
+                     {"noise_bound_sigmas", kNoiseBoundSigmas}, {"model_floor_chi2_dof", kModelFloorChi2Dof}};
   return j;
 }
 

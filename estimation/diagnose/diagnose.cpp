@@ -512,8 +512,40 @@ CandidatesStage candidatesStage(const PreparedSession& p, const ModelFitStage& m
   return out;
 }
 
+double noiseBoundChi2Dof(double dof) {
+  return 1.0 + kModelFloorChi2Dof + kNoiseBoundSigmas * std::sqrt(2.0 / std::max(1.0, dof));
+}
+
+namespace {
+
+// "1.0321 for 71015 degrees of freedom (1 + 0.01 + 3 sqrt(2 / dof))"
+std::string boundText(double bound, double dof) {
+  std::ostringstream o;
+  o << bound << " for " << static_cast<long long>(std::llround(dof)) << " degrees of freedom (1 + "
+    << kModelFloorChi2Dof << " model floor + " << kNoiseBoundSigmas << " sqrt(2 / dof))";
+  return o.str();
+}
+
+// The structure scores, highest first: "horizontal_asymmetry 7.2, tail_excess 2.1, ...".
+std::string scoresText(const StructureScores& s) {
+  std::vector<std::pair<double, const char*>> v = {{s.profileAsymmetry, "profile_asymmetry"},
+                                                   {s.tailExcess, "tail_excess"},
+                                                   {s.widthVsPosition, "width_vs_position"},
+                                                   {s.sideCurvature, "side_curvature"},
+                                                   {s.levelVariation, "level_variation"},
+                                                   {s.horizontalAsymmetry, "horizontal_asymmetry"}};
+  std::stable_sort(v.begin(), v.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::ostringstream o;
+  o.precision(3);
+  for (size_t i = 0; i < v.size(); ++i) o << (i ? ", " : "") << v[i].second << " " << v[i].first;
+  return o.str();
+}
+
+}  // namespace
+
 Verdict verdictStage(const SessionFit& fit, const CandidatesStage& c, size_t frameCount,
-                     const std::vector<std::string>& model, std::vector<LadderStep>& ladder) {
+                     const std::vector<std::string>& model, std::vector<LadderStep>& ladder,
+                     const StructureScores* scores) {
   Verdict verdict;
   double dof = std::max(1.0, static_cast<double>(fit.residualCount - fit.parameterCount));
   const CandidateResult* named = nullptr;
@@ -530,21 +562,31 @@ Verdict verdictStage(const SessionFit& fit, const CandidatesStage& c, size_t fra
     verdict.missingEffect = named->effect;
     after = named->chi2DofAfter;
     dof = std::max(1.0, c.baseDof);
-    why << named->effect << ": delta BIC " << named->deltaBic << ", " << describeExcessRemoved(*named) << ", chi2/dof "
-        << c.baseChi2Dof << " -> " << after;
+    why << named->effect << ": delta BIC " << named->deltaBic << ", "
+        << describeExcessRemoved(*named, c.baseChi2Dof, c.baseDof) << ", chi2/dof " << c.baseChi2Dof << " -> " << after;
     const bool subset = c.frames < static_cast<int>(frameCount);
     if (subset) why << " (on " << c.frames << " of " << frameCount << " frames)";
     std::string label = "+" + named->effect + " (verdict";
     if (subset) label += ", " + std::to_string(c.frames) + " frames";
     ladder.push_back({label + ")", model, named->chi2DofAfter, 0});
     ladder.back().model.push_back(named->effect);
-  } else {
+  } else if (!c.candidates.empty()) {
     why << "no candidate passes delta BIC <= " << kVerdictDeltaBic << " with >= " << 100 * kVerdictExcessFraction
         << " % of the excess chi2 removed";
+  } else {
+    why << "no candidate was tried";
   }
-  const double excess = (after - 1.0) * dof;
-  verdict.unexplained = after > kUnexplainedChi2Dof && excess > kUnexplainedSigmas * std::sqrt(2 * dof);
-  if (verdict.unexplained) why << "; residuals remain unexplained (chi2/dof " << after << ")";
+  const double bound = noiseBoundChi2Dof(dof);
+  verdict.chi2Dof = after, verdict.dof = dof, verdict.boundChi2Dof = bound;
+  verdict.unexplained = after > bound;
+  if (verdict.unexplained) {
+    why << "; residuals remain unexplained: chi2/dof " << after << (named ? " with it" : "")
+        << " is above what the noise explains, " << boundText(bound, dof);
+    if (scores) why << "; structure scores (about 0..3 for a complete model): " << scoresText(*scores);
+  } else {
+    why << "; " << (named ? "with it nothing else is missing" : "nothing is missing") << ": chi2/dof " << after
+        << " is within what the noise explains, " << boundText(bound, dof);
+  }
   verdict.reason = why.str();
   return verdict;
 }
@@ -661,7 +703,8 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   stage("candidates", result.candidatesSeconds);
 
   BM_RETURN_IF_ERROR(inStage("verdict", [&] {
-    result.verdict = verdictStage(modelFit.fit, candidates, p.frames.size(), result.model, result.ladder);
+    result.verdict =
+        verdictStage(modelFit.fit, candidates, p.frames.size(), result.model, result.ladder, &result.analysis.scores);
     frameStage(p, modelFit, options.motionFromExposure, diag);
     return Status::ok();
   }));
@@ -669,21 +712,72 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
   return result;
 }
 
-std::string describeExcessRemoved(const CandidateResult& c) {
+namespace {
+
+// The cases of describeExcessRemoved; `noExcess` when the model on the
+// candidates' frames is within what the noise explains.
+enum class Removed { kNoExcess, kNone, kPart, kAll, kBeyond };
+
+Removed removedCase(const CandidateResult& c, bool noExcess) {
+  if (!(c.excessRemoved > 0.0005)) return noExcess ? Removed::kNoExcess : Removed::kNone;
+  if (c.excessRemoved < 1.0) return Removed::kPart;
+  return c.excessRemoved <= 1.05 ? Removed::kAll : Removed::kBeyond;
+}
+
+std::string describe(const CandidateResult& c, bool noExcess, double baseChi2Dof, double baseDof) {
   std::ostringstream o;
   const double percent = 100.0 * c.excessRemoved;
-  if (c.excessRemoved > 1.0) {
-    o << "removes all of the excess chi2 (" << percent << " %: it fits a little noise too)";
-  } else if (c.excessRemoved <= 0.0) {
-    o << "removes none of the excess chi2";
-    if (c.deltaBic < 0)
-      o << " (its gain is in the noise it predicts: the pixels' sigmas change with it, and so does the likelihood)";
-    else
-      o << " (the model's chi2 had no excess over the noise to remove, or the effect does not help)";
-  } else {
-    o << "removes " << percent << " % of the excess chi2";
+  switch (removedCase(c, noExcess)) {
+    case Removed::kNoExcess:
+      o << "there was no excess chi2 to remove (the model's chi2/dof " << baseChi2Dof
+        << " is within what the noise explains, " << noiseBoundChi2Dof(baseDof) << ")";
+      if (c.deltaBic < 0) o << "; its gain is in the noise it predicts";
+      return o.str();
+    case Removed::kNone:
+      o << "removes none of the excess chi2";
+      if (c.deltaBic < 0)
+        o << " (its gain is in the noise it predicts: the pixels' sigmas change with it, and so does the likelihood)";
+      else
+        o << " (it does not help here)";
+      break;
+    case Removed::kPart:
+      o << "removes " << percent << " % of the excess chi2";
+      break;
+    case Removed::kAll:
+      o << "removes all of the excess chi2 (" << percent << " %: it fits a little noise too)";
+      break;
+    case Removed::kBeyond:
+      o << "removes all of the excess chi2 (its likelihood gains more than the excess: the noise it predicts "
+           "changes too)";
+      break;
   }
+  if (noExcess)  // what it removes is an excess the noise explains
+    o << "; the model's chi2/dof " << baseChi2Dof << " was within what the noise explains, "
+      << noiseBoundChi2Dof(baseDof);
   return o.str();
+}
+
+}  // namespace
+
+std::string describeExcessRemoved(const CandidateResult& c) { return describe(c, false, 0, 0); }
+
+std::string describeExcessRemoved(const CandidateResult& c, double baseChi2Dof, double baseDof) {
+  const bool noExcess = baseDof > 0 && baseChi2Dof <= noiseBoundChi2Dof(baseDof);
+  return describe(c, noExcess, baseChi2Dof, baseDof);
+}
+
+std::string excessRemovedCell(const CandidateResult& c, double baseChi2Dof, double baseDof) {
+  const bool noExcess = baseDof > 0 && baseChi2Dof <= noiseBoundChi2Dof(baseDof);
+  std::ostringstream o;
+  o.precision(3);
+  switch (removedCase(c, noExcess)) {
+    case Removed::kNoExcess: return "no excess";
+    case Removed::kNone: return "none";
+    case Removed::kPart: o << 100.0 * c.excessRemoved << " %"; return o.str();
+    case Removed::kAll: o << "all (" << 100.0 * c.excessRemoved << " %)"; return o.str();
+    case Removed::kBeyond: return "all";
+  }
+  return "";
 }
 
 }  // namespace blurmatch::estimation::diagnose

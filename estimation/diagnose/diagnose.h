@@ -10,9 +10,11 @@
 //                         and  it lowers chi2/dof by >= kVerdictMinChi2DofDrop   (a material change);
 //   the best such candidate (lowest delta BIC) is the missing effect;
 //   "unexplained" when chi2/dof after it (or of the model, if none is named) is
-//   above kUnexplainedChi2Dof (above the model's own approximation error, which
-//   gives 1.00..1.03 on clean simulated data) and its excess is above
-//   kUnexplainedSigmas standard deviations of a chi2 with that dof.
+//   above what the noise explains for that many pixels: noiseBoundChi2Dof(dof)
+//   = 1 + kModelFloorChi2Dof + kNoiseBoundSigmas sqrt(2 / dof), the spread of a
+//   chi2 with dof degrees of freedom (kNoiseBoundSigmas standard deviations: a
+//   false alarm in about 1 of 1000 complete models) above the model's own
+//   approximation error. Nothing is "missing" only within that bound.
 //   kCompleteChi2Dof (1.1) is the bar a completed model must reach.
 #pragma once
 
@@ -35,8 +37,12 @@ inline constexpr double kVerdictDeltaBic = -10.0;
 inline constexpr double kVerdictExcessFraction = 0.5;
 inline constexpr double kVerdictMinChi2DofDrop = 0.02;
 inline constexpr double kCompleteChi2Dof = 1.1;
-inline constexpr double kUnexplainedChi2Dof = 1.05;
-inline constexpr double kUnexplainedSigmas = 5.0;
+inline constexpr double kNoiseBoundSigmas = 3.0;
+inline constexpr double kModelFloorChi2Dof = 0.01;
+
+// The largest chi2/dof the noise explains for a complete model with `dof`
+// degrees of freedom (see above).
+double noiseBoundChi2Dof(double dof);
 
 struct InputFrame {
   int64_t index = 0;
@@ -111,6 +117,9 @@ struct Verdict {
   std::optional<std::string> missingEffect;
   bool unexplained = false;
   std::string reason;
+  double chi2Dof = 0;       // after the named effect, or of the model when none is named
+  double dof = 0;           // its degrees of freedom
+  double boundChi2Dof = 0;  // noiseBoundChi2Dof(dof): above it, "unexplained"
 };
 
 struct DiagnoseResult {
@@ -143,11 +152,16 @@ double processCpuSeconds();
 Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const DiagnoseOptions& options);
 
 // How much of the model's excess chi2 (above what the noise explains) a candidate
-// removes, in words that cannot look contradictory: "removes 62.1 % of the excess
-// chi2"; "removes all of the excess chi2 (100.2 %: it fits a little noise too)";
-// and where it removes none yet its delta BIC is negative, that its gain is in the
-// noise it predicts (a response curve changes each pixel's sigma), or that there
-// was no excess to remove.
+// removes, in words that cannot look contradictory, by cases: "removes 62.1 % of
+// the excess chi2"; "removes all of the excess chi2 (100.2 %: it fits a little
+// noise too)"; beyond 105 % no percentage (its likelihood gain is beyond the
+// excess: the noise it predicts changes too); where it removes none, that its
+// gain is in the noise it predicts (delta BIC < 0) or that it does not help.
+// With the model's chi2/dof and dof on the candidates' frames: "there was no
+// excess to remove" only when the model is within noiseBoundChi2Dof.
 std::string describeExcessRemoved(const CandidateResult& c);
+std::string describeExcessRemoved(const CandidateResult& c, double baseChi2Dof, double baseDof);
+// The same as a table cell: "62.1 %", "all (100.2 %)", "all", "none", "no excess".
+std::string excessRemovedCell(const CandidateResult& c, double baseChi2Dof, double baseDof);
 
 }  // namespace blurmatch::estimation::diagnose

@@ -94,7 +94,56 @@ TEST(DiagnoseWording, TheExcessRemovedNeverReadsAsAContradiction) {
   c.deltaBic = -120;
   EXPECT_NE(describeExcessRemoved(c).find("its gain is in the noise it predicts"), std::string::npos);
   c.deltaBic = 11;
-  EXPECT_NE(describeExcessRemoved(c).find("had no excess over the noise to remove"), std::string::npos);
+  EXPECT_EQ(describeExcessRemoved(c), "removes none of the excess chi2 (it does not help here)");
+}
+
+// The trial's two contradictions: "removes none of the excess (the model's chi2
+// had no excess ...)" beside a model at chi2/dof 24, and "removes 1238 %".
+TEST(DiagnoseWording, NoExcessOnlyWithinTheNoiseBoundAndNoPercentageBeyondAll) {
+  CandidateResult c;
+  c.excessRemoved = 0, c.deltaBic = 11;
+  const std::string at24 = describeExcessRemoved(c, 24.2, 70000);
+  EXPECT_EQ(at24, "removes none of the excess chi2 (it does not help here)");
+  EXPECT_EQ(at24.find("no excess"), std::string::npos);
+  EXPECT_EQ(excessRemovedCell(c, 24.2, 70000), "none");
+  // A model within what the noise explains for its pixels has nothing to remove.
+  const std::string within = describeExcessRemoved(c, 1.005, 70000);
+  EXPECT_NE(within.find("there was no excess chi2 to remove (the model's chi2/dof 1.005 is within what the noise "
+                        "explains, 1.0"),
+            std::string::npos)
+      << within;
+  EXPECT_EQ(excessRemovedCell(c, 1.005, 70000), "no excess");
+  c.excessRemoved = 12.38, c.deltaBic = -3000;
+  const std::string beyond = describeExcessRemoved(c, 1.2, 70000);
+  EXPECT_EQ(beyond.find("1238"), std::string::npos) << beyond;
+  EXPECT_EQ(beyond.rfind("removes all of the excess chi2", 0), 0u) << beyond;
+  EXPECT_EQ(excessRemovedCell(c, 1.2, 70000), "all");
+  c.excessRemoved = 1.002;
+  EXPECT_EQ(excessRemovedCell(c, 1.2, 70000), "all (100 %)");
+  c.excessRemoved = 0.621;
+  EXPECT_EQ(excessRemovedCell(c, 1.2, 70000), "62.1 %");
+}
+
+// A high horizontal asymmetry beside a verdict that names a vocabulary effect
+// and leaves nothing unexplained is not "outside the vocabulary"; it is where
+// the residuals stay unexplained.
+TEST(DiagnoseReport, TheStructureTableSaysOutsideTheVocabularyOnlyForUnexplainedResiduals) {
+  DiagnoseResult r;
+  r.analysis.scores.horizontalAsymmetry = 8.0;
+  CandidateResult vig;
+  vig.effect = "vignetting", vig.deltaBic = -5000, vig.excessRemoved = 0.97;
+  r.candidates = {vig};
+  r.verdict.missingEffect = "vignetting";
+  std::string table = section(htmlReport(r, "t"), "Structure in the residuals");
+  ASSERT_FALSE(table.empty());
+  EXPECT_EQ(table.find("outside the vocabulary"), std::string::npos) << table;
+  EXPECT_NE(table.find("left by the missing vignetting"), std::string::npos) << table;
+  r.verdict.missingEffect.reset();
+  table = section(htmlReport(r, "t"), "Structure in the residuals");
+  EXPECT_EQ(table.find("outside the vocabulary"), std::string::npos) << table;
+  r.verdict.unexplained = true;
+  table = section(htmlReport(r, "t"), "Structure in the residuals");
+  EXPECT_NE(table.find("structure outside the vocabulary"), std::string::npos) << table;
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 // The diagnosis' verdict stage alone (estimation/diagnose/stages.h), on
 // candidates made up to sit on each side of the rules of diagnose.h: the stage
 // needs no images, no fit and no session.
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "estimation/diagnose/stages.h"
@@ -73,6 +75,36 @@ TEST(VerdictStage, AModelAtTheNoiseFloorIsNeitherMissingNorUnexplained) {
   const Verdict v = verdictStage(fitWith(1.01), stageOf({}, 1.01), 8, {}, ladder);
   EXPECT_FALSE(v.missingEffect);
   EXPECT_FALSE(v.unexplained);
+}
+
+// "None" means none: the bound is the spread of a chi2 with that many degrees
+// of freedom above the model's floor, and the reason states it. The trial's
+// case: chi2/dof 1.044 was "none" under a flat 1.05.
+TEST(VerdictStage, NothingIsMissingOnlyWithinWhatTheNoiseExplainsForThatManyPixels) {
+  EXPECT_DOUBLE_EQ(noiseBoundChi2Dof(20000), 1.0 + kModelFloorChi2Dof + kNoiseBoundSigmas * std::sqrt(2.0 / 20000));
+  EXPECT_GT(noiseBoundChi2Dof(2000), noiseBoundChi2Dof(200000));
+  std::vector<LadderStep> ladder;
+  const auto weak = candidate("gaussian_blur", -40, 0.2, 1.035);
+  Verdict v = verdictStage(fitWith(1.044, 100000), stageOf({weak}, 1.044), 8, {}, ladder);
+  EXPECT_FALSE(v.missingEffect);
+  EXPECT_TRUE(v.unexplained) << v.reason;
+  EXPECT_NEAR(v.boundChi2Dof, noiseBoundChi2Dof(99900), 1e-12);
+  EXPECT_NE(v.reason.find("residuals remain unexplained: chi2/dof 1.044 is above what the noise explains, "),
+            std::string::npos)
+      << v.reason;
+  EXPECT_NE(v.reason.find("for 99900 degrees of freedom (1 + 0.01 model floor + 3 sqrt(2 / dof))"), std::string::npos)
+      << v.reason;
+  StructureScores scores;
+  scores.horizontalAsymmetry = 6.5;
+  v = verdictStage(fitWith(1.044, 100000), stageOf({weak}, 1.044), 8, {}, ladder, &scores);
+  EXPECT_NE(v.reason.find("structure scores (about 0..3 for a complete model): horizontal_asymmetry 6.5"),
+            std::string::npos)
+      << v.reason;
+  // The same chi2/dof over a few thousand pixels is within the noise's spread.
+  v = verdictStage(fitWith(1.044, 3000), stageOf({weak}, 1.044), 8, {}, ladder);
+  EXPECT_FALSE(v.unexplained) << v.reason;
+  EXPECT_NE(v.reason.find("nothing is missing: chi2/dof 1.044 is within what the noise explains"), std::string::npos)
+      << v.reason;
 }
 
 TEST(VerdictStage, OnASubsetOfFramesTheReasonAndTheRungSaySo) {
