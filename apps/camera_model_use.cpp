@@ -13,6 +13,7 @@ session::CameraModelFile cameraModelFromDiagnosis(const estimation::diagnose::Di
   session::CameraModelFile m;
   m.session = sessionDir;
   m.width = info.camera.width, m.height = info.camera.height, m.bitDepth = info.camera.bitDepth;
+  m.record = session::cameraRecordOf(info);
   if (info.camera.intrinsics) {
     const auto& k = *info.camera.intrinsics;
     m.fx = k.fx, m.fy = k.fy, m.cx = k.cx, m.cy = k.cy;
@@ -38,6 +39,84 @@ session::CameraModelFile cameraModelFromDiagnosis(const estimation::diagnose::Di
   m.frames = static_cast<int>(result.fit.residualsDn.size());
   m.pixels = result.fit.residualCount;
   return m;
+}
+
+CameraMatch matchCameraModel(const session::CameraModelFile& model, const session::SessionInfo& info) {
+  CameraMatch out;
+  const auto& cam = info.camera;
+  if (model.width != cam.width || model.height != cam.height)
+    out.refusals.push_back("the camera model is of a " + std::to_string(model.width) + "x" +
+                           std::to_string(model.height) + " camera, the session's is " + std::to_string(cam.width) +
+                           "x" + std::to_string(cam.height));
+  if (model.bitDepth != cam.bitDepth)
+    out.refusals.push_back("the camera model is of a " + std::to_string(model.bitDepth) + "-bit camera, the session's is " +
+                           std::to_string(cam.bitDepth) + "-bit (its response curve is relative to another full scale)");
+  if (model.record && model.record->pixelFormat != cam.pixelFormat)
+    out.refusals.push_back("the camera model is of a " + model.record->pixelFormat + " camera, the session's is " +
+                           cam.pixelFormat);
+  if (model.record) {
+    const auto here = session::cameraRecordOf(info);
+    if (!model.record->serial.empty() && !here.serial.empty() && model.record->serial != here.serial)
+      out.warnings.push_back("the camera model is of the camera with serial " + model.record->serial +
+                             ", the session's has serial " + here.serial);
+    else if ((model.record->serial.empty() || here.serial.empty()) && !model.record->deviceId.empty() &&
+             !here.deviceId.empty() && model.record->deviceId != here.deviceId)
+      out.warnings.push_back("the camera model is of device " + model.record->deviceId + ", the session's is " +
+                             here.deviceId);
+  } else if (model.createdBy == "blurmatch diagnose --json") {
+    out.notes.push_back("a diagnosis JSON records no camera: its effects are taken as this session's camera's");
+    return out;  // its size, bit depth and intrinsics are the session's own
+  } else {
+    out.notes.push_back("it records no camera beyond its size, bit depth and intrinsics (written before models "
+                        "recorded their camera): its pixel format and serial are not checked");
+  }
+  if (!cam.intrinsics) {
+    out.notes.push_back("the session has no calibration: the model's intrinsics are not compared");
+    return out;
+  }
+  const auto& k = *cam.intrinsics;
+  std::ostringstream differ;
+  auto focal = [&](const char* name, double m, double s) {
+    if (std::abs(m - s) > kModelFocalTolerance * std::abs(s))
+      differ << (differ.tellp() > 0 ? ", " : "") << name << " " << formatNumber(m) << " against the session's "
+             << formatNumber(s);
+  };
+  auto centre = [&](const char* name, double m, double s) {
+    if (std::abs(m - s) > kModelCentreTolerancePx)
+      differ << (differ.tellp() > 0 ? ", " : "") << name << " " << formatNumber(m) << " against the session's "
+             << formatNumber(s);
+  };
+  focal("fx", model.fx, k.fx), focal("fy", model.fy, k.fy), centre("cx", model.cx, k.cx), centre("cy", model.cy, k.cy);
+  if (differ.tellp() > 0)
+    out.warnings.push_back("the camera model's intrinsics are another camera's (" + differ.str() + "; tolerance " +
+                           formatNumber(100 * kModelFocalTolerance) + " % in focal length, " +
+                           formatNumber(kModelCentreTolerancePx) + " px in the principal point)");
+  return out;
+}
+
+Expected<session::CameraModelFile> loadCameraModel(const std::string& path, const session::SessionInfo& info,
+                                                   const std::string& verb, bool acceptForeign, std::ostream& messages) {
+  BM_ASSIGN_OR_RETURN(session::CameraModelFile model, session::readModelArgument(path, info));
+  const CameraMatch match = matchCameraModel(model, info);
+  // A size of another camera is never taken: every per-pixel field would be
+  // somewhere else. Bit depth and pixel format are refused unless accepted.
+  const bool sizeDiffers = model.width != info.camera.width || model.height != info.camera.height;
+  if (!match.refusals.empty() && (sizeDiffers || !acceptForeign)) {
+    std::string why;
+    for (const auto& r : match.refusals) why += (why.empty() ? "" : "; ") + r;
+    return invalidArgument(path + ": " + why +
+                           (sizeDiffers ? "" : " (--foreign-model uses it anyway)"));
+  }
+  for (const auto& r : match.refusals)
+    messages << "blurmatch " << verb << ": warning: camera model " << path << ": " << r
+             << " (used anyway: --foreign-model)\n";
+  for (const auto& w : match.warnings)
+    messages << "blurmatch " << verb << ": warning: camera model " << path << ": " << w
+             << (acceptForeign ? " (used anyway: --foreign-model)" : "; the session's own camera is used for the geometry, "
+                                                                      "the model for the rest: is it this camera's?")
+             << "\n";
+  for (const auto& n : match.notes) messages << "blurmatch " << verb << ": note: camera model " << path << ": " << n << "\n";
+  return model;
 }
 
 Expected<std::string> applyCameraModel(const session::CameraModelFile& model, const session::SessionInfo& info,
@@ -85,6 +164,18 @@ Expected<std::string> applyCameraModelToScene(const session::CameraModelFile& mo
                            std::to_string(model.height) + " camera, the scene's is " +
                            std::to_string(scene.camera.width) + "x" + std::to_string(scene.camera.height));
   std::ostringstream used;
+  // The scene is rendered as the model's camera: what of the scene's own camera
+  // that replaces is said (beyond the tolerances of matchCameraModel).
+  std::ostringstream replaced;
+  auto replacing = [&](const std::string& what) { replaced << (replaced.tellp() > 0 ? ", " : "") << what; };
+  if (scene.sensor.bitDepth != model.bitDepth) replacing(std::to_string(scene.sensor.bitDepth) + "-bit");
+  if (std::abs(scene.camera.fx - model.fx) > kModelFocalTolerance * model.fx ||
+      std::abs(scene.camera.fy - model.fy) > kModelFocalTolerance * model.fy)
+    replacing("fx " + formatNumber(scene.camera.fx) + " fy " + formatNumber(scene.camera.fy));
+  if (std::abs(scene.camera.cx - model.cx) > kModelCentreTolerancePx ||
+      std::abs(scene.camera.cy - model.cy) > kModelCentreTolerancePx)
+    replacing("cx " + formatNumber(scene.camera.cx) + " cy " + formatNumber(scene.camera.cy));
+  if (replaced.tellp() > 0) used << "the scene's camera (" << replaced.str() << ") replaced by the model's: ";
   scene.camera.fx = model.fx, scene.camera.fy = model.fy, scene.camera.cx = model.cx, scene.camera.cy = model.cy;
   scene.camera.distortion = model.distortion;
   used << "intrinsics fx " << formatNumber(model.fx) << " fy " << formatNumber(model.fy) << " cx "

@@ -5,7 +5,9 @@
 // model's effects mean for them.
 #pragma once
 
+#include <ostream>
 #include <string>
+#include <vector>
 
 #include "config/status.h"
 #include "estimation/camera_model.h"
@@ -22,6 +24,32 @@ namespace blurmatch::app {
 // effect with its sigma, the noise and the fit's statistics.
 session::CameraModelFile cameraModelFromDiagnosis(const estimation::diagnose::DiagnoseResult& result,
                                                   const session::SessionInfo& info, const std::string& sessionDir);
+
+// How far a model's intrinsics may be from the session's before it is called
+// another camera's: 0.5 % of the focal length (a calibration's own spread is
+// about 0.1 %), 1.5 px in the principal point.
+inline constexpr double kModelFocalTolerance = 0.005;
+inline constexpr double kModelCentreTolerancePx = 1.5;
+
+// A camera model against the camera of a session. Refusals: another size, bit
+// depth or pixel format. Warnings: intrinsics beyond the tolerances above,
+// another serial (or device id, where either has no serial). Notes: what could
+// not be checked (an old file without the record, a diagnosis JSON, a session
+// without calibration).
+struct CameraMatch {
+  std::vector<std::string> refusals, warnings, notes;
+};
+CameraMatch matchCameraModel(const session::CameraModelFile& model, const session::SessionInfo& info);
+
+// The one loader of a verb's `--model FILE` (estimate, composite, run): a
+// camera model file or a diagnosis JSON (session::readModelArgument), checked
+// against the session's camera (matchCameraModel). A refusal is an
+// InvalidArgument naming the file and what differs, unless `acceptForeign`
+// (`--foreign-model`) takes a model of another bit depth or pixel format (never
+// of another size); warnings and notes go to `messages` as
+// "blurmatch VERB: warning: camera model FILE: ...".
+Expected<session::CameraModelFile> loadCameraModel(const std::string& path, const session::SessionInfo& info,
+                                                   const std::string& verb, bool acceptForeign, std::ostream& messages);
 
 // Applies `model` to a session's estimate: the response is linearised, the
 // vignetting divided out, the extra Gaussian added to the PSF, the model's

@@ -105,9 +105,9 @@ Expected<FrameCompositor> makeLiveCompositor(const session::SessionInfo& info, c
   return c;
 }
 
-Expected<std::string> useModelFile(const std::string& path, const session::SessionInfo& info, bool response,
-                                   bool vignetting, FrameCompositor& setup) {
-  BM_ASSIGN_OR_RETURN(session::CameraModelFile model, session::readModelArgument(path, info));
+Expected<std::string> useCameraModel(session::CameraModelFile model, const std::string& path,
+                                     const session::SessionInfo& info, bool response, bool vignetting,
+                                     FrameCompositor& setup) {
   // What the switches turn off is taken out of the model before it is applied,
   // to the estimate and to the drawing alike.
   std::erase_if(model.effects, [&](const session::CameraModelFile::Effect& e) {

@@ -18,6 +18,7 @@
 #include "render/compositor.h"
 #include "render/gl_compositor.h"
 #include "render/objects.h"
+#include "session/camera_model_file.h"
 #include "session/session.h"
 
 namespace blurmatch::app {
@@ -66,17 +67,18 @@ Expected<FrameCompositor> makeFrameCompositor(const session::SessionInfo& info, 
 Expected<FrameCompositor> makeLiveCompositor(const session::SessionInfo& info, const std::string& sessionDir,
                                              const std::string& objectSpec, render::PsfKind kind);
 
-// What the camera model knows (`--model FILE`: a camera model file, or the
-// diagnosis JSON; session::readModelArgument reads both), for the estimate and
+// What the camera model knows (`--model FILE`, read and checked against the
+// session's camera by loadCameraModel, apps/camera_model_use.h), for the estimate and
 // the drawing alike. The estimator gets what applyCameraModel gives it (the
 // response linearised, the vignetting divided out, the extra Gaussian, the
 // lens). The object is drawn through the model's lens and with its extra
 // Gaussian, and composited through the response curve and lit by the
 // vignetting when `response` / `vignetting` ask for them. Returns what was
 // used, e.g. "response_curve gamma 2.2, vignetting k1 -0.3 k2 0 centre (...)".
-// InvalidArgument naming the file (not a model; another camera's size).
-Expected<std::string> useModelFile(const std::string& path, const session::SessionInfo& info, bool response,
-                                   bool vignetting, FrameCompositor& setup);
+// InvalidArgument naming `path` (another camera's size).
+Expected<std::string> useCameraModel(session::CameraModelFile model, const std::string& path,
+                                     const session::SessionInfo& info, bool response, bool vignetting,
+                                     FrameCompositor& setup);
 
 struct FrameComposite {
   FrameFacts facts;

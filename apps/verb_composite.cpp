@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "apps/camera_model_use.h"
 #include "apps/frame_composite.h"
 #include "apps/verb.h"
 #include "config/files.h"
@@ -51,6 +52,8 @@ class CompositeVerb : public Verb {
                                           "estimate and draw through its lens, response curve, vignetting and extra "
                                           "blur (docs/camera-model.md)")
         ->check(CLI::ExistingFile);
+    cmd.add_flag("--foreign-model", foreignModel_, "Use a --model of another bit depth or pixel format than the "
+                                                   "session's camera (never of another size)");
     cmd.add_option("--response", response_, "match (default, with --model) or none")
         ->check(CLI::IsMember({"match", "none"}));
     cmd.add_option("--vignetting", vignetting_, "match (default, with --model) or none")
@@ -127,7 +130,9 @@ class CompositeVerb : public Verb {
     setup->options.matchNoise = noise_ == "match";
     std::string beyond;
     if (!modelPath_.empty()) {
-      auto used = useModelFile(modelPath_, info, response_ == "match", vignetting_ == "match", *setup);
+      auto model = loadCameraModel(modelPath_, info, name(), foreignModel_, std::cerr);
+      if (!model) return reportError(name(), model.status());
+      auto used = useCameraModel(std::move(*model), modelPath_, info, response_ == "match", vignetting_ == "match", *setup);
       if (!used) return reportError(name(), used.status());
       beyond = used->empty() ? "" : ", " + *used;
       if (used->empty())
@@ -236,6 +241,7 @@ class CompositeVerb : public Verb {
   std::string noise_ = "match";
   int samples_ = 4;
   std::string modelPath_;
+  bool foreignModel_ = false;
   std::string response_ = "match";
   std::string vignetting_ = "match";
 };

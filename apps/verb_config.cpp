@@ -1,10 +1,14 @@
 // `blurmatch config show|check`: the effective configuration, and validating a file.
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 
 #include "acquisition/calibration.h"
 #include "apps/verb.h"
 #include "config/config.h"
+#include "config/files.h"
+#include "config/limits.h"
+#include "session/camera_model_file.h"
 
 namespace blurmatch::app {
 namespace {
@@ -70,6 +74,46 @@ Expected<Checked> loadAndCheck(Kind kind, const std::string& file) {
   return internalError("unknown configuration kind");
 }
 
+// A camera model file (`diagnose --save-model`, docs/camera-model.md) is told
+// by its content, whatever its name (the loop's own is camera.yaml): a top-level
+// `format: blurmatch.camera_model/...`.
+bool isCameraModelFile(const std::string& path) {
+  auto text = readFile(path, limits::kYamlBytes);
+  if (!text) return false;
+  std::istringstream lines(*text);
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind("format:", 0) == 0) return line.find("blurmatch.camera_model/") != std::string::npos;
+  return false;
+}
+
+// `config check` of a camera model: read as every --model reads it.
+int checkCameraModel(const std::string& path) {
+  auto m = session::readCameraModel(path);
+  if (!m) {
+    std::cerr << "invalid: " << m.status().message() << "\n";
+    std::cout << path << ": invalid\n";
+    return kExitUsage;
+  }
+  std::cout << path << ": valid (camera model of a " << m->width << "x" << m->height << " " << m->bitDepth << "-bit";
+  if (m->record) {
+    std::cout << " " << m->record->pixelFormat << " camera";
+    if (!m->record->serial.empty()) std::cout << ", serial " << m->record->serial;
+    else if (!m->record->deviceId.empty()) std::cout << ", device " << m->record->deviceId;
+    else if (!m->record->source.empty()) std::cout << ", " << m->record->source;
+  } else {
+    std::cout << " camera";
+  }
+  std::cout << "; effects:";
+  if (m->effects.empty()) std::cout << " none beyond the base model";
+  for (const auto& e : m->effects) std::cout << " " << e.name;
+  if (m->hasDistortion()) std::cout << ", distortion";
+  std::cout << ")\n";
+  if (!m->record)
+    std::cerr << "note: " << path << " records no camera beyond its size, bit depth and intrinsics (written before "
+              << "models recorded their camera): the verbs cannot check its pixel format or serial\n";
+  return kExitOk;
+}
+
 class ConfigVerb : public Verb {
  public:
   std::string name() const override { return "config"; }
@@ -82,8 +126,11 @@ class ConfigVerb : public Verb {
         "section, the trigger line and rate, the marker, the output folder), camera and model.\n"
         "A file overrides the defaults key by key; unknown keys are errors. Validation may adjust\n"
         "values (saying what and why) or find them invalid (naming the key and its range).\n"
+        "`config check` also checks a camera model file (`diagnose --save-model`), told by its\n"
+        "format: line, as every --model reads it.\n"
         "Examples: blurmatch config show camera\n"
-        "          blurmatch config check my_rig.yaml --kind rig");
+        "          blurmatch config check my_rig.yaml --kind rig\n"
+        "          blurmatch config check camera.yaml        # a camera model");
     cmd.require_subcommand(1);
     show_ = cmd.add_subcommand("show", "Print the effective configuration (defaults merged with FILE) as YAML");
     show_->add_option("KIND", showKind_, "rig, camera or model (default rig); a lone FILE is a rig file");
@@ -92,8 +139,10 @@ class ConfigVerb : public Verb {
                   "Example: blurmatch config show rig my_rig.yaml > effective.yaml");
     check_ = cmd.add_subcommand("check", "Validate a file: exit 0 if valid or adjusted, 2 if invalid");
     check_->add_option("FILE", checkFile_, "The YAML file")->required();
-    check_->add_option("--kind", checkKind_, "rig, camera or model (default: the file's name, else rig)")
-        ->check(CLI::IsMember({"rig", "camera", "model"}));
+    check_->add_option("--kind", checkKind_,
+                       "rig, camera, model or camera_model (default: a camera model file by its format: line, "
+                       "else the file's name, else rig)")
+        ->check(CLI::IsMember({"rig", "camera", "model", "camera_model"}));
   }
 
   int run() override {
@@ -127,6 +176,8 @@ class ConfigVerb : public Verb {
   }
 
   int runCheck() {
+    if (checkKind_ == "camera_model" || (checkKind_.empty() && isCameraModelFile(checkFile_)))
+      return checkCameraModel(checkFile_);
     Kind kind = Kind::kRig;
     if (!checkKind_.empty()) {
       kind = *kindFromName(checkKind_);

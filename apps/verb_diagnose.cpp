@@ -184,17 +184,33 @@ class DiagnoseVerb : public Verb {
           << " frames spread over the session (the model's chi2/dof there " << result->candidateBaseChi2Dof << ")\n";
     for (const auto& c : result->candidates)
       out << "  candidate " << c.effect << ": delta BIC " << c.deltaBic << ", chi2/dof after " << c.chi2DofAfter
-          << ", " << estimation::diagnose::describeExcessRemoved(c)
+          << ", "
+          << estimation::diagnose::describeExcessRemoved(c, result->candidateBaseChi2Dof, result->candidateBaseDof,
+                                                         estimation::diagnose::noiseSamplesOf(*result))
           << (c.converged ? ""
               : c.screened ? " (screened: " + std::to_string(c.iterations) + " iterations)"
                            : " (stopped at " + std::to_string(c.iterations) + " iterations)")
           << "\n";
     out << "verdict: missing effect "
         << (result->verdict.missingEffect ? *result->verdict.missingEffect : std::string("none"))
-        << (result->verdict.unexplained ? "; residuals unexplained" : "") << "\n";
+        << (result->verdict.unexplained ? "; residuals unexplained" : "") << " (chi2/dof " << result->verdict.chi2Dof
+        << (result->verdict.unexplained ? " above" : " within") << " the noise's bound "
+        << result->verdict.boundChi2Dof << ")\n";
     if (result->ladder.size() > 1) {
       out << "ladder:";
       for (const auto& s : result->ladder) out << " " << s.label << " " << s.chi2Dof;
+      out << "\n";
+    }
+    // What --save-model wrote, always, and whether the model it holds is complete.
+    const std::string modelName = modelOut_.empty() ? std::string("camera.yaml") : modelOut_;
+    if (!modelOut_.empty()) {
+      out << "camera model written to " << modelOut_ << " (";
+      for (size_t i = 0; i < result->model.size(); ++i) out << (i ? " " : "") << result->model[i];
+      out << "; chi2/dof " << result->fit.chi2Dof << ")";
+      if (result->verdict.missingEffect)
+        out << "; it is incomplete: " << *result->verdict.missingEffect << " is missing";
+      else if (result->verdict.unexplained)
+        out << "; it is incomplete: residuals remain unexplained";
       out << "\n";
     }
     if (result->verdict.missingEffect) {
@@ -202,10 +218,9 @@ class DiagnoseVerb : public Verb {
       std::string list;
       for (const auto& e : *added) list += "+" + e + ",";
       list += "+" + *result->verdict.missingEffect;
-      out << "next: blurmatch diagnose " << sessionDir_ << " --effects " << list << " --save-model camera.yaml\n";
+      out << "next: blurmatch diagnose " << sessionDir_ << " --effects " << list << " --save-model " << modelName << "\n";
     } else if (!modelOut_.empty()) {
-      out << "camera model written to " << modelOut_ << "; next: blurmatch estimate " << sessionDir_ << " --model "
-          << modelOut_ << "\n";
+      out << "next: blurmatch estimate " << sessionDir_ << " --model " << modelOut_ << "\n";
     }
     return kExitOk;
   }

@@ -198,7 +198,10 @@ class EstimateVerb : public Verb {
     cmd.add_option("--csv", csvOut_, "Write one CSV line per frame to this file ('-' for stdout)");
     cmd.add_option("--model", modelPath_,
                    "A camera model (`diagnose --save-model`): linearise the response, divide out the vignetting, "
-                   "add the extra Gaussian to the PSF and fit edges, sides and pose through its lens");
+                   "add the extra Gaussian to the PSF and fit edges, sides and pose through its lens (a "
+                   "`diagnose --json` file is taken too)");
+    cmd.add_flag("--foreign-model", foreignModel_, "Use a --model of another bit depth or pixel format than the "
+                                                   "session's camera (never of another size)");
     cmd.add_option("--directions", directions_, "Profiles across the circular edge (default 64)")->check(CLI::Range(8, 4096));
     cmd.add_option("--jobs", jobs_, "Frames estimated at once, each on one thread (default: the cores); the output "
                                     "order is the session's")
@@ -258,7 +261,7 @@ class EstimateVerb : public Verb {
     }
 
     if (!modelPath_.empty()) {
-      auto model = session::readCameraModel(modelPath_);
+      auto model = loadCameraModel(modelPath_, info, name(), foreignModel_, std::cerr);
       if (!model) return reportError(name(), model.status());
       auto used = applyCameraModel(*model, info, opt, camera ? &*camera : nullptr);
       if (!used) return reportError(name(), used.status().withContext(modelPath_));
@@ -405,6 +408,7 @@ class EstimateVerb : public Verb {
   std::string jsonOut_;
   std::string csvOut_;
   std::string modelPath_;
+  bool foreignModel_ = false;
   int directions_ = 64;
   int jobs_ = 0;  // 0: the cores
 };

@@ -23,6 +23,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "apps/camera_model_use.h"
 #include "apps/capture_job.h"
 #include "apps/frame_composite.h"
 #include "apps/live_view.h"
@@ -142,6 +143,8 @@ class RunVerb : public Verb {
                                           "output): estimate and draw through its lens, response, vignetting and blur "
                                           "(docs/camera-model.md)")
         ->check(CLI::ExistingFile);
+    cmd.add_flag("--foreign-model", foreignModel_, "Use a --model of another bit depth or pixel format than the "
+                                                   "camera's (never of another size)");
     cmd.add_flag("--cpu", cpu_, "Composite on the CPU path even where OpenGL is available");
     cmd.add_flag("--overwrite", overwrite_, "Replace an existing OUT/session");
   }
@@ -230,7 +233,9 @@ class RunVerb : public Verb {
     setup->options.blur = blur_ == "estimated";
     setup->options.matchNoise = true;
     if (!modelPath_.empty()) {
-      auto used = useModelFile(modelPath_, job->writer->info(), true, true, *setup);
+      auto model = loadCameraModel(modelPath_, job->writer->info(), name(), foreignModel_, std::cerr);
+      if (!model) return reportError(name(), model.status());
+      auto used = useCameraModel(std::move(*model), modelPath_, job->writer->info(), true, true, *setup);
       if (!used) return reportError(name(), used.status());
       if (!used->empty()) std::cout << "live: matching the model's " << *used << "\n";
     }
@@ -436,6 +441,7 @@ class RunVerb : public Verb {
   }
 
   std::string rig_, sim_, out_, address_, modelPath_;
+  bool foreignModel_ = false;
   int64_t frames_ = 0;
   double durationS_ = 0;
   bool headless_ = false, cpu_ = false, overwrite_ = false;

@@ -150,6 +150,14 @@ cv::Mat linearised(const cv::Mat& image, double saturationLevel, double gamma,
   return out;
 }
 
+DetectOptions detectOptionsFor(const cv::Mat& image, const EstimatorOptions& opt) {
+  DetectOptions dopt;
+  dopt.expectedId = opt.expectedId;
+  dopt.minSidePx = opt.minSidePx;
+  dopt.saturationLevel = opt.saturationLevel > 0 ? opt.saturationLevel : (image.depth() == CV_16U ? 65535.0 : 255.0);
+  return dopt;
+}
+
 FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
                            const EstimatorOptions& opt) {
   FrameEstimate out;
@@ -159,11 +167,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     out.message = "directions must be 8..4096";
     return out;
   }
-  DetectOptions dopt;
-  dopt.expectedId = opt.expectedId;
-  dopt.minSidePx = opt.minSidePx;
-  dopt.saturationLevel = opt.saturationLevel > 0 ? opt.saturationLevel : (image.depth() == CV_16U ? 65535.0 : 255.0);
-  const Detection det = detectMarker(image, dopt);
+  const Detection det = detectMarker(image, detectOptionsFor(image, opt));
   {
     const double t = threadCpuUs();
     out.detectUs = t - t0;
@@ -388,6 +392,13 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
       if (options.responseGamma && !(*options.responseGamma > 0)) {
         out.status = "unreadable";
         out.message = "responseGamma must be > 0";
+      } else if (const Detection raw = detectMarker(image, detectOptionsFor(image, options)); raw.status != "ok") {
+        // The frame's status is the raw frame's, as without a model: a clipped
+        // paper stays `saturated` (linearised and divided by the vignetting it
+        // would sit below full scale), and so does every other reason.
+        out.status = raw.status;
+        out.message = raw.message;
+        out.markerId = raw.status == "wrong_id" ? raw.markerId : -1;
       } else {
         EstimatorOptions linearOptions = options;
         linearOptions.responseGamma.reset();

@@ -172,7 +172,7 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
     << "<th>parameters</th><th>refit</th></tr>";
   for (const auto& c : r.candidates) {
     o << "<tr><td style='text-align:left'>" << esc(c.effect) << "</td><td>" << fmt(c.deltaBic, 6) << "</td><td>"
-      << fmt(c.chi2DofAfter) << "</td><td>" << esc(excessRemovedCell(c, r.candidateBaseChi2Dof, r.candidateBaseDof))
+      << fmt(c.chi2DofAfter) << "</td><td>" << esc(excessRemovedCell(c, r.candidateBaseChi2Dof, r.candidateBaseDof, noiseSamplesOf(r)))
       << "</td><td style='text-align:left'>";
     for (size_t k = 0; k < c.paramNames.size(); ++k)
       o << esc(c.paramNames[k]) << " = " << fmt(c.values[k], 5) << " &plusmn; " << fmt(c.sigmas[k], 2) << " ";
@@ -193,7 +193,7 @@ std::string htmlReport(const DiagnoseResult& r, const std::string& title) {
     for (const auto& c : r.candidates)
       if (c.effect == effect)
         return "structure is there, but " + effect + " does not explain it (delta BIC " + fmt(c.deltaBic) +
-               ", excess removed: " + excessRemovedCell(c, r.candidateBaseChi2Dof, r.candidateBaseDof) +
+               ", excess removed: " + excessRemovedCell(c, r.candidateBaseChi2Dof, r.candidateBaseDof, noiseSamplesOf(r)) +
                "): another cause" + (r.verdict.unexplained ? ", or an effect the vocabulary lacks" : "");
     if (!effect.empty()) return effect + " was not tried as a candidate";
     // No effect of the vocabulary makes this structure: only residuals the

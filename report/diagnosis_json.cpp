@@ -15,10 +15,11 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
   using J = nlohmann::ordered_json;
   J j;
   j["model"] = r.model;
-  j["noise"] = {{"read_dn", r.noise.readDn}, {"shot_dn2_per_dn", r.noise.shotDn2PerDn}};
+  j["noise"] = {{"read_dn", r.noise.readDn}, {"shot_dn2_per_dn", r.noise.shotDn2PerDn}, {"samples", r.noise.samples}};
   j["noise_sigma_dn"] = r.noiseSigmaMidDn;
   if (r.noiseLinear)
-    j["noise_linear"] = {{"read_dn", r.noiseLinear->readDn}, {"shot_dn2_per_dn", r.noiseLinear->shotDn2PerDn}};
+    j["noise_linear"] = {{"read_dn", r.noiseLinear->readDn}, {"shot_dn2_per_dn", r.noiseLinear->shotDn2PerDn},
+                         {"samples", r.noiseLinear->samples}};
   j["chi2_dof"] = r.fit.chi2Dof;
   j["rms_dn"] = r.fit.rmsDn;
   J params = J::object();
@@ -51,6 +52,7 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
                   {"reason", r.verdict.reason},
                   {"chi2_dof", num(r.verdict.chi2Dof)},
                   {"dof", num(r.verdict.dof)},
+                  {"noise_samples", r.verdict.noiseSamples},
                   {"bound_chi2_dof", num(r.verdict.boundChi2Dof)}};
   J frames = J::array();
   for (const auto& f : r.frames) {

@@ -164,7 +164,43 @@ std::vector<double> sigmasFromJson(const vocab::EffectSpec& spec, const nlohmann
   return out;
 }
 
+// camera.pixel_format, source, device_id, serial: the record of the camera the
+// model came from. A file without pixel_format predates the record (null).
+Expected<std::optional<CameraModelFile::CameraRecord>> cameraRecordFromJson(const nlohmann::json& c,
+                                                                             const std::string& where) {
+  if (!c.contains("pixel_format")) return std::optional<CameraModelFile::CameraRecord>();
+  CameraModelFile::CameraRecord rec;
+  for (const auto& [key, field] : {std::pair<const char*, std::string*>{"pixel_format", &rec.pixelFormat},
+                                   {"source", &rec.source}, {"device_id", &rec.deviceId}, {"serial", &rec.serial}}) {
+    if (!c.contains(key) || c.at(key).is_null()) continue;
+    // A serial of digits reads as a number: taken back as the text it was.
+    const auto& v = c.at(key);
+    if (v.is_string()) {
+      *field = v.get<std::string>();
+    } else if (v.is_number()) {
+      *field = num(v.get<double>());
+    } else {
+      return invalidArgument(where + "." + key + ": must be a string");
+    }
+    if (field->size() > 256) return invalidArgument(where + "." + key + ": longer than 256 characters");
+  }
+  if (rec.pixelFormat.empty()) return invalidArgument(where + ".pixel_format: must not be empty");
+  return std::optional<CameraModelFile::CameraRecord>(rec);
+}
+
 }  // namespace
+
+CameraModelFile::CameraRecord cameraRecordOf(const SessionInfo& info) {
+  CameraModelFile::CameraRecord rec;
+  rec.pixelFormat = info.camera.pixelFormat;
+  rec.source = info.source;
+  if (info.extra.is_object() && info.extra.contains("acquisition") && info.extra.at("acquisition").is_object()) {
+    const auto& a = info.extra.at("acquisition");
+    if (a.contains("device_id") && a.at("device_id").is_string()) rec.deviceId = a.at("device_id").get<std::string>();
+    if (a.contains("serial") && a.at("serial").is_string()) rec.serial = a.at("serial").get<std::string>();
+  }
+  return rec;
+}
 
 const std::vector<double>* CameraModelFile::values(const std::string& effect) const {
   for (const auto& e : effects)
@@ -191,6 +227,12 @@ Status writeCameraModel(const std::string& path, const CameraModelFile& m) {
   o << "session: " << quoted(m.session) << "\n";
   o << "camera:\n";
   o << "  width: " << m.width << "\n  height: " << m.height << "\n  bit_depth: " << m.bitDepth << "\n";
+  if (m.record) {  // the camera it came from
+    o << "  pixel_format: " << quoted(m.record->pixelFormat) << "\n";
+    if (!m.record->source.empty()) o << "  source: " << quoted(m.record->source) << "\n";
+    if (!m.record->deviceId.empty()) o << "  device_id: " << quoted(m.record->deviceId) << "\n";
+    if (!m.record->serial.empty()) o << "  serial: " << quoted(m.record->serial) << "\n";
+  }
   o << "  fx: " << num(m.fx) << "\n  fy: " << num(m.fy) << "\n  cx: " << num(m.cx) << "\n  cy: " << num(m.cy) << "\n";
   o << "  distortion: " << list({m.distortion.begin(), m.distortion.end()}) << "  # k1, k2, p1, p2, k3\n";
   o << "  distortion_sigma: " << list({m.distortionSigma.begin(), m.distortionSigma.end()}) << "\n";
@@ -239,7 +281,9 @@ Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::s
   if (!j.contains("camera")) return invalidArgument(cw + ": missing");
   const auto& c = j.at("camera");
   BM_RETURN_IF_ERROR(
-      checkKeys(c, cw, {"width", "height", "bit_depth", "fx", "fy", "cx", "cy", "distortion", "distortion_sigma"}));
+      checkKeys(c, cw, {"width", "height", "bit_depth", "fx", "fy", "cx", "cy", "distortion", "distortion_sigma",
+                        "pixel_format", "source", "device_id", "serial"}));
+  BM_ASSIGN_OR_RETURN(m.record, cameraRecordFromJson(c, cw));
   BM_ASSIGN_OR_RETURN(double w, number(c, cw, "width", std::nullopt, 1, 65536));
   BM_ASSIGN_OR_RETURN(double h, number(c, cw, "height", std::nullopt, 1, 65536));
   BM_ASSIGN_OR_RETURN(double bits, number(c, cw, "bit_depth", 8.0, 1, 16));
@@ -314,6 +358,9 @@ Expected<CameraModelFile> cameraModelFromDiagnosisJson(const std::string& text, 
   CameraModelFile m;
   m.createdBy = "blurmatch diagnose --json";
   m.width = info.camera.width, m.height = info.camera.height, m.bitDepth = info.camera.bitDepth;
+  // A diagnosis carries no record of its camera: it is taken as the session's
+  // (record left empty, so that the verbs say so).
+
   if (info.camera.intrinsics) {
     const Intrinsics& k = *info.camera.intrinsics;
     m.fx = k.fx, m.fy = k.fy, m.cx = k.cx, m.cy = k.cy, m.distortion = k.distortion;

@@ -7,6 +7,8 @@
 //   created_by: blurmatch diagnose
 //   session: /data/session-01          # the session it was fitted on
 //   camera: {width: 640, height: 480, bit_depth: 8,
+//            pixel_format: Mono8, source: "aravis:...",   # the camera it came from
+//            device_id: ..., serial: ...,                 # where the session has them
 //            fx: 500, fy: 500, cx: 319.5, cy: 239.5,
 //            distortion: [k1, k2, p1, p2, k3],        # the calibration's + the fitted lens_distortion
 //            distortion_sigma: [...]}                 # of the fitted part (0: calibrated, not fitted)
@@ -39,6 +41,14 @@ struct CameraModelFile {
   std::string session;  // the session folder it was fitted on
   int width = 0, height = 0, bitDepth = 8;
   double fx = 0, fy = 0, cx = 0, cy = 0;
+  // The record of the camera it came from (with the size, bit depth and
+  // intrinsics above): absent in files written before models recorded it.
+  struct CameraRecord {
+    std::string pixelFormat;  // "Mono8", ...
+    std::string source;       // the session's source: "aravis:<device id>", "hw_sim:<scene>"
+    std::string deviceId, serial;  // empty where the session has none
+  };
+  std::optional<CameraRecord> record;
   std::array<double, 5> distortion{};       // OpenCV (k1, k2, p1, p2, k3), everything known
   std::array<double, 5> distortionSigma{};  // of the fitted part
   std::vector<std::string> model;           // the fitted model's effects, base included
@@ -59,6 +69,10 @@ struct CameraModelFile {
   std::optional<double> value(const std::string& effect, const std::string& param) const;
   bool hasDistortion() const;
 };
+
+// The record of the camera a session was taken with (pixel format, source,
+// device id and serial from session.json's acquisition block where it has one).
+CameraModelFile::CameraRecord cameraRecordOf(const SessionInfo& info);
 
 // Writes the file atomically. IoError naming the path.
 Status writeCameraModel(const std::string& path, const CameraModelFile& model);

@@ -512,17 +512,23 @@ CandidatesStage candidatesStage(const PreparedSession& p, const ModelFitStage& m
   return out;
 }
 
-double noiseBoundChi2Dof(double dof) {
-  return 1.0 + kModelFloorChi2Dof + kNoiseBoundSigmas * std::sqrt(2.0 / std::max(1.0, dof));
+double noiseBoundChi2Dof(double dof, int noiseSamples) {
+  const double spread2 = 2.0 / std::max(1.0, dof) + (noiseSamples > 0 ? 2.0 / noiseSamples : 0.0);
+  return 1.0 + kModelFloorChi2Dof + kNoiseBoundSigmas * std::sqrt(spread2);
 }
+
+int noiseSamplesOf(const DiagnoseResult& r) { return r.noiseLinear ? r.noiseLinear->samples : r.noise.samples; }
 
 namespace {
 
-// "1.0321 for 71015 degrees of freedom (1 + 0.01 + 3 sqrt(2 / dof))"
-std::string boundText(double bound, double dof) {
+// "1.0321 for 71015 degrees of freedom and a noise measured on 120000 plateau
+// pairs (1 + 0.01 model floor + 3 sqrt(2 / dof + 2 / pairs))"
+std::string boundText(double bound, double dof, int noiseSamples) {
   std::ostringstream o;
-  o << bound << " for " << static_cast<long long>(std::llround(dof)) << " degrees of freedom (1 + "
-    << kModelFloorChi2Dof << " model floor + " << kNoiseBoundSigmas << " sqrt(2 / dof))";
+  o << bound << " for " << static_cast<long long>(std::llround(dof)) << " degrees of freedom";
+  if (noiseSamples > 0) o << " and a noise measured on " << noiseSamples << " plateau pairs";
+  o << " (1 + " << kModelFloorChi2Dof << " model floor + " << kNoiseBoundSigmas << " sqrt(2 / dof"
+    << (noiseSamples > 0 ? " + 2 / pairs" : "") << "))";
   return o.str();
 }
 
@@ -545,7 +551,7 @@ std::string scoresText(const StructureScores& s) {
 
 Verdict verdictStage(const SessionFit& fit, const CandidatesStage& c, size_t frameCount,
                      const std::vector<std::string>& model, std::vector<LadderStep>& ladder,
-                     const StructureScores* scores) {
+                     const StructureScores* scores, int noiseSamples) {
   Verdict verdict;
   double dof = std::max(1.0, static_cast<double>(fit.residualCount - fit.parameterCount));
   const CandidateResult* named = nullptr;
@@ -563,7 +569,8 @@ Verdict verdictStage(const SessionFit& fit, const CandidatesStage& c, size_t fra
     after = named->chi2DofAfter;
     dof = std::max(1.0, c.baseDof);
     why << named->effect << ": delta BIC " << named->deltaBic << ", "
-        << describeExcessRemoved(*named, c.baseChi2Dof, c.baseDof) << ", chi2/dof " << c.baseChi2Dof << " -> " << after;
+        << describeExcessRemoved(*named, c.baseChi2Dof, c.baseDof, noiseSamples) << ", chi2/dof " << c.baseChi2Dof
+        << " -> " << after;
     const bool subset = c.frames < static_cast<int>(frameCount);
     if (subset) why << " (on " << c.frames << " of " << frameCount << " frames)";
     std::string label = "+" + named->effect + " (verdict";
@@ -576,16 +583,16 @@ Verdict verdictStage(const SessionFit& fit, const CandidatesStage& c, size_t fra
   } else {
     why << "no candidate was tried";
   }
-  const double bound = noiseBoundChi2Dof(dof);
-  verdict.chi2Dof = after, verdict.dof = dof, verdict.boundChi2Dof = bound;
+  const double bound = noiseBoundChi2Dof(dof, noiseSamples);
+  verdict.chi2Dof = after, verdict.dof = dof, verdict.noiseSamples = noiseSamples, verdict.boundChi2Dof = bound;
   verdict.unexplained = after > bound;
   if (verdict.unexplained) {
     why << "; residuals remain unexplained: chi2/dof " << after << (named ? " with it" : "")
-        << " is above what the noise explains, " << boundText(bound, dof);
+        << " is above what the noise explains, " << boundText(bound, dof, noiseSamples);
     if (scores) why << "; structure scores (about 0..3 for a complete model): " << scoresText(*scores);
   } else {
     why << "; " << (named ? "with it nothing else is missing" : "nothing is missing") << ": chi2/dof " << after
-        << " is within what the noise explains, " << boundText(bound, dof);
+        << " is within what the noise explains, " << boundText(bound, dof, noiseSamples);
   }
   verdict.reason = why.str();
   return verdict;
@@ -704,7 +711,8 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
 
   BM_RETURN_IF_ERROR(inStage("verdict", [&] {
     result.verdict =
-        verdictStage(modelFit.fit, candidates, p.frames.size(), result.model, result.ladder, &result.analysis.scores);
+        verdictStage(modelFit.fit, candidates, p.frames.size(), result.model, result.ladder, &result.analysis.scores,
+                     noiseSamplesOf(result));
     frameStage(p, modelFit, options.motionFromExposure, diag);
     return Status::ok();
   }));
@@ -724,14 +732,14 @@ Removed removedCase(const CandidateResult& c, bool noExcess) {
   return c.excessRemoved <= 1.05 ? Removed::kAll : Removed::kBeyond;
 }
 
-std::string describe(const CandidateResult& c, bool noExcess, double baseChi2Dof, double baseDof) {
+std::string describe(const CandidateResult& c, bool noExcess, double baseChi2Dof, double bound) {
   std::ostringstream o;
   const double percent = 100.0 * c.excessRemoved;
   switch (removedCase(c, noExcess)) {
     case Removed::kNoExcess:
       o << "there was no excess chi2 to remove (the model's chi2/dof " << baseChi2Dof
-        << " is within what the noise explains, " << noiseBoundChi2Dof(baseDof) << ")";
-      if (c.deltaBic < 0) o << "; its gain is in the noise it predicts";
+        << " is within what the noise explains, " << bound << ")";
+      if (c.deltaBic < 0) o << "; what it gains is within the noise";
       return o.str();
     case Removed::kNone:
       o << "removes none of the excess chi2";
@@ -752,8 +760,7 @@ std::string describe(const CandidateResult& c, bool noExcess, double baseChi2Dof
       break;
   }
   if (noExcess)  // what it removes is an excess the noise explains
-    o << "; the model's chi2/dof " << baseChi2Dof << " was within what the noise explains, "
-      << noiseBoundChi2Dof(baseDof);
+    o << "; the model's chi2/dof " << baseChi2Dof << " was within what the noise explains, " << bound;
   return o.str();
 }
 
@@ -761,13 +768,13 @@ std::string describe(const CandidateResult& c, bool noExcess, double baseChi2Dof
 
 std::string describeExcessRemoved(const CandidateResult& c) { return describe(c, false, 0, 0); }
 
-std::string describeExcessRemoved(const CandidateResult& c, double baseChi2Dof, double baseDof) {
-  const bool noExcess = baseDof > 0 && baseChi2Dof <= noiseBoundChi2Dof(baseDof);
-  return describe(c, noExcess, baseChi2Dof, baseDof);
+std::string describeExcessRemoved(const CandidateResult& c, double baseChi2Dof, double baseDof, int noiseSamples) {
+  const double bound = noiseBoundChi2Dof(baseDof, noiseSamples);
+  return describe(c, baseDof > 0 && baseChi2Dof <= bound, baseChi2Dof, bound);
 }
 
-std::string excessRemovedCell(const CandidateResult& c, double baseChi2Dof, double baseDof) {
-  const bool noExcess = baseDof > 0 && baseChi2Dof <= noiseBoundChi2Dof(baseDof);
+std::string excessRemovedCell(const CandidateResult& c, double baseChi2Dof, double baseDof, int noiseSamples) {
+  const bool noExcess = baseDof > 0 && baseChi2Dof <= noiseBoundChi2Dof(baseDof, noiseSamples);
   std::ostringstream o;
   o.precision(3);
   switch (removedCase(c, noExcess)) {

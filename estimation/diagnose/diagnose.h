@@ -10,9 +10,10 @@
 //                         and  it lowers chi2/dof by >= kVerdictMinChi2DofDrop   (a material change);
 //   the best such candidate (lowest delta BIC) is the missing effect;
 //   "unexplained" when chi2/dof after it (or of the model, if none is named) is
-//   above what the noise explains for that many pixels: noiseBoundChi2Dof(dof)
-//   = 1 + kModelFloorChi2Dof + kNoiseBoundSigmas sqrt(2 / dof), the spread of a
-//   chi2 with dof degrees of freedom (kNoiseBoundSigmas standard deviations: a
+//   above what the noise explains for that many pixels: noiseBoundChi2Dof(dof, n)
+//   = 1 + kModelFloorChi2Dof + kNoiseBoundSigmas sqrt(2 / dof + 2 / n), the
+//   spread of a chi2 with dof degrees of freedom and of the noise's variance
+//   measured from n plateau pairs (kNoiseBoundSigmas standard deviations: a
 //   false alarm in about 1 of 1000 complete models) above the model's own
 //   approximation error. Nothing is "missing" only within that bound.
 //   kCompleteChi2Dof (1.1) is the bar a completed model must reach.
@@ -41,8 +42,9 @@ inline constexpr double kNoiseBoundSigmas = 3.0;
 inline constexpr double kModelFloorChi2Dof = 0.01;
 
 // The largest chi2/dof the noise explains for a complete model with `dof`
-// degrees of freedom (see above).
-double noiseBoundChi2Dof(double dof);
+// degrees of freedom, its sigmas from a noise line measured on `noiseSamples`
+// plateau pairs (0: taken as exact), see above.
+double noiseBoundChi2Dof(double dof, int noiseSamples = 0);
 
 struct InputFrame {
   int64_t index = 0;
@@ -119,7 +121,8 @@ struct Verdict {
   std::string reason;
   double chi2Dof = 0;       // after the named effect, or of the model when none is named
   double dof = 0;           // its degrees of freedom
-  double boundChi2Dof = 0;  // noiseBoundChi2Dof(dof): above it, "unexplained"
+  int noiseSamples = 0;     // the plateau pairs the noise was measured on
+  double boundChi2Dof = 0;  // noiseBoundChi2Dof(dof, noiseSamples): above it, "unexplained"
 };
 
 struct DiagnoseResult {
@@ -160,8 +163,10 @@ Expected<DiagnoseResult> diagnoseSession(const InputSession& session, const Diag
 // With the model's chi2/dof and dof on the candidates' frames: "there was no
 // excess to remove" only when the model is within noiseBoundChi2Dof.
 std::string describeExcessRemoved(const CandidateResult& c);
-std::string describeExcessRemoved(const CandidateResult& c, double baseChi2Dof, double baseDof);
+std::string describeExcessRemoved(const CandidateResult& c, double baseChi2Dof, double baseDof, int noiseSamples = 0);
 // The same as a table cell: "62.1 %", "all (100.2 %)", "all", "none", "no excess".
-std::string excessRemovedCell(const CandidateResult& c, double baseChi2Dof, double baseDof);
+std::string excessRemovedCell(const CandidateResult& c, double baseChi2Dof, double baseDof, int noiseSamples = 0);
+// The plateau pairs behind the sigmas of `r`'s fit (the linear noise's when it has one).
+int noiseSamplesOf(const DiagnoseResult& r);
 
 }  // namespace blurmatch::estimation::diagnose

@@ -63,10 +63,11 @@ CandidatesStage candidatesStage(const PreparedSession& prepared, const ModelFitS
 
 // The verdict rules of diagnose.h over the candidates; a named effect also
 // gets its rung on the ladder ("+name (verdict)"). The reason states the noise
-// bound, and, where the residuals stay unexplained, the structure `scores`.
+// bound (with the noise measured on `noiseSamples` plateau pairs), and, where
+// the residuals stay unexplained, the structure `scores`.
 Verdict verdictStage(const SessionFit& fit, const CandidatesStage& candidates, size_t frameCount,
                      const std::vector<std::string>& model, std::vector<LadderStep>& ladder,
-                     const StructureScores* scores = nullptr);
+                     const StructureScores* scores = nullptr, int noiseSamples = 0);
 
 // Each frame's chi2/dof, rms and fitted frame parameters (and, with --motion
 // exposure, the l the fitted model predicts), into `diag`.

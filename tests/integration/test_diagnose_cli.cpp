@@ -4,6 +4,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <regex>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -130,6 +132,59 @@ TEST_F(DiagnoseCli, NothingIsLeftUnexplainedAfterTheResponseCurve) {
   EXPECT_LE(j["candidates"][0]["chi2_dof_after"].get<double>(), 1.05);
   // The model of this run has no response: its own noise stays in the output signal.
   EXPECT_FALSE(j.contains("noise_linear"));
+}
+
+// "None" means none (the trial's case: a leak of 0.08 gave chi2/dof 1.044 and
+// the verdict "none" under a flat bound of 1.05). config/scenes/crosstalk_weak.yaml
+// hides hw_sim's sensor_crosstalk at 0.08 in six frames: chi2 detects it, no
+// candidate names it, and the verdict says "unexplained" with the bound and the
+// structure scores; the same frames without it are "none" within the bound.
+TEST(DiagnoseWeakEffect, ALeakNoCandidateNamesIsUnexplainedNotNone) {
+  TempDir dir("blurmatch-diagnose-weak");
+  const std::string weak = test::readText(test::sourceDir() / "config" / "scenes" / "crosstalk_weak.yaml");
+  ASSERT_NE(weak.find("sensor_crosstalk: {fraction: 0.08}"), std::string::npos);
+  test::writeText(dir / "clean.yaml", std::regex_replace(weak, std::regex("fraction: 0\\.08"), "fraction: 0.0"));
+  for (const char* name : {"weak", "clean"}) {
+    const std::string scene = std::string(name) == "weak"
+                                  ? (test::sourceDir() / "config" / "scenes" / "crosstalk_weak.yaml").string()
+                                  : (dir / "clean.yaml").string();
+    auto r = runBlurmatch({"simulate", "--scene", scene, "--out", (dir / name).string()});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    r = runBlurmatch({"diagnose", (dir / name).string(), "--json", (dir / (std::string(name) + ".json")).string()});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    std::cout << name << ":\n" << r.out;
+    const auto j = nlohmann::json::parse(test::readText(dir / (std::string(name) + ".json")));
+    const auto& v = j["verdict"];
+    EXPECT_TRUE(v["missing_effect"].is_null()) << v.dump();
+    const double chi2 = v["chi2_dof"].get<double>(), bound = v["bound_chi2_dof"].get<double>();
+    if (std::string(name) == "weak") {
+      EXPECT_TRUE(v["unexplained"].get<bool>()) << v.dump();
+      EXPECT_GT(chi2, bound);
+      EXPECT_LT(chi2, 1.05) << "a weak effect: the old flat bound of 1.05 called it none";
+      EXPECT_NE(v["reason"].get<std::string>().find("above what the noise explains"), std::string::npos);
+      EXPECT_NE(v["reason"].get<std::string>().find("structure scores"), std::string::npos);
+      EXPECT_NE(r.out.find("verdict: missing effect none; residuals unexplained (chi2/dof "), std::string::npos);
+    } else {
+      EXPECT_FALSE(v["unexplained"].get<bool>()) << v.dump();
+      EXPECT_LE(chi2, bound);
+      EXPECT_NE(v["reason"].get<std::string>().find("nothing is missing"), std::string::npos);
+    }
+  }
+}
+
+// --save-model after a step whose verdict still names a missing effect writes
+// the model and says so, and the next command keeps the user's file name.
+TEST_F(DiagnoseCli, SaveModelSaysWhatItWroteAndNextKeepsTheFileName) {
+  const auto m = (*dir_ / "my-camera.yaml").string();
+  const auto r = runBlurmatch({"diagnose", (*dir_ / "s").string(), "--save-model", m});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(m));
+  EXPECT_NE(r.out.find("camera model written to " + m + " (defocus motion pixel_aperture photometry; chi2/dof "),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("it is incomplete: response_curve is missing"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--effects +response_curve --save-model " + m + "\n"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("--save-model camera.yaml"), std::string::npos) << r.out;
 }
 
 }  // namespace
