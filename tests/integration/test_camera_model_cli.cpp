@@ -74,6 +74,15 @@ TEST_F(CameraModelCli, OtherIntrinsicsAreWarnedOfNamingWhatDiffers) {
       << r.err;
   EXPECT_NE(r.err.find("fx 820 against the session's 800"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("cx 322 against the session's 319.5"), std::string::npos) << r.err;
+  // simulate --model renders the scene as the model's camera: it says what of
+  // the scene's camera that replaces.
+  const auto sim = runBlurmatch({"simulate", "--scene", (*dir_ / "scene.yaml").string(), "--model", m, "--out",
+                                 (*dir_ / "as820").string()});
+  ASSERT_EQ(sim.exitCode, 0) << sim.err;
+  EXPECT_NE(sim.err.find("the scene's camera (fx 800 fy 800, cx 319.5 cy 239.5) replaced by the model's: intrinsics "
+                         "fx 820 fy 820 cx 322 cy 239.5"),
+            std::string::npos)
+      << sim.err;
   // Within the tolerance: no word.
   const auto near = write("near.yaml", model("{width: 640, height: 480, bit_depth: 8, pixel_format: Mono8, fx: 801, "
                                              "fy: 801, cx: 320, cy: 239}"));
