@@ -139,6 +139,14 @@ TEST_F(CameraModelCli, AnotherSerialIsWarnedOf) {
   r = runBlurmatch({"estimate", copy.string(), "--model", same});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  // --save-model records the session's device id and serial.
+  const auto saved = (*dir_ / "serial-saved.yaml").string();
+  r = runBlurmatch({"diagnose", copy.string(), "--no-candidates", "--save-model", saved});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const std::string text = test::readText(saved);
+  EXPECT_NE(text.find("  device_id: \"Acme-Cam-S100\"\n  serial: \"S100\"\n"), std::string::npos) << text;
+  r = runBlurmatch({"config", "check", saved});
+  EXPECT_NE(r.out.find("Mono8 camera, serial S100;"), std::string::npos) << r.out;
 }
 
 // A file written before models recorded their camera still loads, with a note.
