@@ -163,8 +163,7 @@ class DiagnoseVerb : public Verb {
       auto image = reader->loadImage(*records[i]);
       if (!image)
         std::cerr << "blurmatch diagnose: warning: frame " + std::to_string(records[i]->index) + ": " +
-                         forTerminal(image.status().message()) + "
-";
+                         forTerminal(image.status().message()) + "\n";
       return image;
     };
     estimation::diagnose::DiagnoseOptions opt;
