@@ -22,6 +22,12 @@ inline constexpr size_t kPngBytes = 512 * kMiB;           // one frame's PNG fil
 
 // Parsed documents.
 inline constexpr int kMaxNesting = 64;                    // arrays/objects (JSON), sequences/maps (YAML)
+// The memory a parsed JSON document may take (nlohmann's DOM, counted as it is
+// built): this many bytes for each byte of the file, and kJsonMemoryFloorBytes
+// more. The files blurmatch writes take 4 to 12 (a compact truth line the most);
+// `[{},{},...]` would take 27 and `["","",...]` 21: refused.
+inline constexpr int64_t kJsonMemoryPerByte = 16;
+inline constexpr int64_t kJsonMemoryFloorBytes = int64_t(1) << 20;
 inline constexpr int64_t kMaxYamlNodes = 1'000'000;       // nodes of a YAML file with its aliases expanded
 inline constexpr int64_t kMaxYamlAliasNodes = 100'000;    // of those, the nodes that aliases (*name) bring in
 

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <map>
-#include <set>
 #include <sstream>
 #include <vector>
 
@@ -27,77 +26,188 @@ std::string withoutPrefix(const std::exception& e) {
   return text;
 }
 
-// Thrown from the parser callback to stop it; caught below.
-struct JsonRefusal {
-  std::string message;
-};
+// Builds the DOM from nlohmann's SAX events, in time linear in the text:
+// nlohmann's own callback parser scans a container's every element each time a
+// child object ends (quadratic in `[{}, {}, ...]`), and its DOM parser checks
+// nothing. Refuses a key given twice (found in the object being built: no set
+// of keys beside it), nesting deeper than limits::kMaxNesting, a number beyond a
+// double, and a DOM larger than its budget (the memory it takes, counted as it
+// is built: see JsonBudget).
+class StrictDom final : public nlohmann::json_sax<json> {
+ public:
+  explicit StrictDom(JsonBudget* budget) : budget_(budget) {}
 
-struct JsonWalk {
-  struct Level {
-    bool object = false;
-    std::set<std::string> keys;
-    std::string key;  // the object's current key
+  json root;
+  bool refused = false;
+  std::string message;  // why it was refused, without `where`
+
+  bool null() override { return place(json(nullptr)); }
+  bool boolean(bool v) override { return place(json(v)); }
+  bool number_integer(number_integer_t v) override { return place(json(v)); }
+  bool number_unsigned(number_unsigned_t v) override { return place(json(v)); }
+  bool number_float(number_float_t v, const string_t&) override { return place(json(v)); }
+  bool string(string_t& v) override {
+    if (!charge(kStringBytes + keyBytes(v.size()))) return false;
+    return place(json(std::move(v)));
+  }
+  bool binary(binary_t&) override { return refuse("binary values are not JSON"); }
+  bool start_object(std::size_t) override { return open(json::object(), kObjectBytes); }
+  bool start_array(std::size_t) override { return open(json::array(), kArrayBytes); }
+  bool end_object() override { return close(); }
+  bool end_array() override {
+    // What the vector's doubling left over is given back: the DOM keeps what it holds.
+    auto& array = stack_.back().container->get_ref<json::array_t&>();
+    if (array.capacity() > array.size()) array.shrink_to_fit();
+    return close();
+  }
+  bool key(string_t& k) override {
+    Open& top = stack_.back();
+    auto& object = top.container->get_ref<json::object_t&>();
+    auto it = object.find(k);
+    if (it != object.end()) {
+      top.key = &it->first;
+      return refuse("key \"" + keyPath() + "\" appears twice in one object");
+    }
+    if (!charge(kMemberBytes + keyBytes(k.size()))) return false;
+    it = object.emplace(std::move(k), nullptr).first;
+    top.key = &it->first;
+    slot_ = &it->second;
+    return true;
+  }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception& e) override {
+    if (e.id == 406) {
+      // A number beyond a double's range ("number overflow parsing '1e400'").
+      std::string text = withoutPrefix(e);
+      std::string number;
+      if (size_t q = text.find('\''); q != std::string::npos) {
+        size_t q2 = text.find('\'', q + 1);
+        if (q2 != std::string::npos) number = text.substr(q + 1, q2 - q - 1);
+      }
+      std::string field = keyPath();
+      message = (field.empty() ? "" : field + ": ") + "the number " + (number.empty() ? text : number) +
+                " is outside a double's range";
+    } else {
+      message = "not JSON: " + withoutPrefix(e);
+    }
+    refused = true;
+    return false;
+  }
+
+  // Bytes of memory nlohmann's DOM takes (64-bit glibc: each allocation rounded
+  // up to 16 bytes with 8 of its own): a value's 16 bytes where it is held, an
+  // array's vector (24), an object's std::map (48) and a string's std::string
+  // (32) on the heap, a member's map node (its links and its key: 80, with its
+  // value's 16 96), and a string's or a key's characters beyond the 15 that fit
+  // inside it.
+  static constexpr int64_t kValueBytes = 16;
+  static constexpr int64_t kArrayBytes = 32;
+  static constexpr int64_t kObjectBytes = 64;
+  static constexpr int64_t kStringBytes = 48;
+  static constexpr int64_t kMemberBytes = 80;
+  static int64_t keyBytes(size_t size) { return size <= 15 ? 0 : int64_t((size + 1 + 8 + 15) / 16 * 16); }
+
+ private:
+  struct Open {
+    json* container = nullptr;
+    const std::string* key = nullptr;  // an object's current key
   };
-  std::vector<Level> levels;
 
+  bool refuse(std::string why) {
+    refused = true;
+    message = std::move(why);
+    return false;
+  }
+  bool charge(int64_t bytes) {
+    if (!budget_) return true;
+    if (budget_->take(bytes)) return true;
+    return refuse(budget_->refusal());
+  }
+  // Puts a value where the parser is: the root, the open array's end or the open
+  // object's member. Returns where it went.
+  json* put(json&& value) {
+    if (stack_.empty()) {
+      root = std::move(value);
+      return &root;
+    }
+    json& top = *stack_.back().container;
+    if (top.is_array()) {
+      auto& array = top.get_ref<json::array_t&>();
+      array.push_back(std::move(value));
+      return &array.back();
+    }
+    *slot_ = std::move(value);
+    return slot_;
+  }
+  bool place(json&& value) {
+    if (!charge(kValueBytes)) return false;
+    put(std::move(value));
+    return true;
+  }
+  bool open(json&& empty, int64_t bytes) {
+    if (static_cast<int>(stack_.size()) >= limits::kMaxNesting)
+      return refuse("nested deeper than " + std::to_string(limits::kMaxNesting) + " levels");
+    if (!charge(kValueBytes + bytes)) return false;
+    json* where = put(std::move(empty));
+    stack_.push_back({where, nullptr});
+    return true;
+  }
+  bool close() {
+    stack_.pop_back();
+    return true;
+  }
   std::string keyPath() const {
     std::string path;
-    for (const Level& l : levels)
-      if (l.object && !l.key.empty()) path += (path.empty() ? "" : ".") + l.key;
+    for (const Open& o : stack_)
+      if (o.key && !o.key->empty()) path += (path.empty() ? "" : ".") + *o.key;
     return path;
   }
+
+  JsonBudget* budget_;
+  std::vector<Open> stack_;
+  json* slot_ = nullptr;  // the member the open object's next value fills
 };
 
 }  // namespace
 
-Expected<json> parseJsonStrict(std::string_view text, const std::string& where) {
-  JsonWalk walk;
-  auto callback = [&walk](int /*depth*/, json::parse_event_t event, json& parsed) -> bool {
-    switch (event) {
-      case json::parse_event_t::object_start:
-      case json::parse_event_t::array_start:
-        if (static_cast<int>(walk.levels.size()) >= limits::kMaxNesting)
-          throw JsonRefusal{"nested deeper than " + std::to_string(limits::kMaxNesting) + " levels"};
-        walk.levels.push_back({event == json::parse_event_t::object_start, {}, {}});
-        break;
-      case json::parse_event_t::object_end:
-      case json::parse_event_t::array_end:
-        if (!walk.levels.empty()) walk.levels.pop_back();
-        break;
-      case json::parse_event_t::key: {
-        if (walk.levels.empty()) break;
-        JsonWalk::Level& level = walk.levels.back();
-        std::string key = parsed.get<std::string>();
-        level.key = key;
-        if (!level.keys.insert(key).second)
-          throw JsonRefusal{"key \"" + walk.keyPath() + "\" appears twice in one object"};
-        break;
-      }
-      case json::parse_event_t::value:
-        break;
-    }
-    return true;
-  };
+JsonBudget JsonBudget::forText(size_t textBytes) {
+  return JsonBudget(static_cast<int64_t>(textBytes) * limits::kJsonMemoryPerByte + limits::kJsonMemoryFloorBytes);
+}
+
+bool JsonBudget::take(int64_t bytes) {
+  if (bytes > left_) {
+    left_ = -1;
+    return false;
+  }
+  left_ -= bytes;
+  return true;
+}
+
+std::string JsonBudget::refusal() const {
+  return "its JSON values would take more than " + std::to_string(total_ >> 20) +
+         " MiB of memory (at most " + std::to_string(limits::kJsonMemoryPerByte) +
+         " bytes a byte of the file, and " + std::to_string(limits::kJsonMemoryFloorBytes >> 20) +
+         " MiB more: docs/input-limits.md); refused before they are all read";
+}
+
+Expected<json> parseJsonStrict(std::string_view text, const std::string& where, JsonBudget* budget) {
+  if (text.substr(0, 2) == "\xFE\xFF" || text.substr(0, 2) == "\xFF\xFE")
+    return invalidArgument(where + ": UTF-16 text; blurmatch reads JSON as UTF-8 (convert it: iconv -f UTF-16 -t UTF-8)");
+  JsonBudget own = JsonBudget::forText(text.size());
+  StrictDom dom(budget ? budget : &own);
   try {
-    return json::parse(text.begin(), text.end(), callback);
-  } catch (const JsonRefusal& r) {
-    return invalidArgument(where + ": " + r.message);
-  } catch (const json::out_of_range& e) {
-    // 406: a number beyond a double's range ("number overflow parsing '1e400'").
-    std::string message = withoutPrefix(e);
-    std::string number;
-    if (size_t q = message.find('\''); q != std::string::npos) {
-      size_t q2 = message.find('\'', q + 1);
-      if (q2 != std::string::npos) number = message.substr(q + 1, q2 - q - 1);
-    }
-    std::string field = walk.keyPath();
-    return invalidArgument(where + ": " + (field.empty() ? "" : field + ": ") + "the number " +
-                           (number.empty() ? message : number) + " is outside a double's range");
+    const bool ok = json::sax_parse(text.data(), text.data() + text.size(), &dom);
+    if (!ok || dom.refused)
+      return invalidArgument(where + ": " + (dom.message.empty() ? "not JSON" : dom.message));
   } catch (const json::exception& e) {
     return invalidArgument(where + ": not JSON: " + withoutPrefix(e));
   } catch (const std::bad_alloc&) {
     return invalidArgument(where + ": too large to parse in memory");
   }
+  return std::move(dom.root);
+}
+
+Expected<json> parseJsonStrict(std::string_view text, const std::string& where) {
+  return parseJsonStrict(text, where, nullptr);
 }
 
 namespace {
@@ -212,8 +322,22 @@ std::string lineText(const std::string& where, int line) {
 
 }  // namespace
 
-Status checkYamlText(std::string_view text, const std::string& where) {
-  std::istringstream in{std::string(text)};
+namespace {
+
+// yaml-cpp reads UTF-16 and UTF-32 (by their byte order mark, or by the zero
+// bytes of ASCII in them), but takes only LF and CR LF for line breaks: a file
+// of CR line ends becomes one line, its breaks part of the values. Text that is
+// not UTF-8 is refused, and YAML's every line break (LF, CR LF, CR) made LF.
+Status refuseWideText(std::string_view text, const std::string& where) {
+  const bool wide = text.substr(0, 2) == "\xFE\xFF" || text.substr(0, 2) == "\xFF\xFE" ||
+                    (text.size() >= 2 && (text[0] == '\0' || text[1] == '\0'));
+  if (wide)
+    return invalidArgument(where + ": UTF-16 or UTF-32 text; blurmatch reads UTF-8 (convert it: iconv -f UTF-16 -t UTF-8)");
+  return Status::ok();
+}
+
+Status checkLfYaml(const std::string& text, const std::string& where) {
+  std::istringstream in{text};
   YamlChecker checker;
   try {
     YAML::Parser parser(in);
@@ -229,12 +353,39 @@ Status checkYamlText(std::string_view text, const std::string& where) {
   return Status::ok();
 }
 
+}  // namespace
+
+std::string withLfLineEnds(std::string_view text) {
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  std::string out;
+  out.reserve(text.size());
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c != '\r') {
+      out.push_back(c);
+    } else {
+      out.push_back('\n');
+      if (i + 1 < text.size() && text[i + 1] == '\n') ++i;
+    }
+  }
+  return out;
+}
+
+Status checkYamlText(std::string_view text, const std::string& where) {
+  BM_RETURN_IF_ERROR(refuseWideText(text, where));
+  return checkLfYaml(withLfLineEnds(text), where);
+}
+
 Expected<YAML::Node> loadYamlStrict(std::string_view text, const std::string& where) {
-  BM_RETURN_IF_ERROR(checkYamlText(text, where));
+  BM_RETURN_IF_ERROR(refuseWideText(text, where));
+  const std::string lf = withLfLineEnds(text);
+  BM_RETURN_IF_ERROR(checkLfYaml(lf, where));
   try {
-    return YAML::Load(std::string(text));
+    return YAML::Load(lf);
   } catch (const YAML::Exception& e) {
     return invalidArgument(lineText(where, e.mark.line >= 0 ? e.mark.line + 1 : 0) + ": YAML syntax error: " + e.msg);
+  } catch (const std::bad_alloc&) {
+    return invalidArgument(where + ": too large to parse in memory");
   }
 }
 

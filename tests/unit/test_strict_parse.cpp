@@ -67,6 +67,119 @@ TEST(StrictJson, SyntaxErrorsSayWhere) {
   EXPECT_CONTAINS(j.status().message(), "column");
 }
 
+// `[{}, {}, ...]` of 4 MiB: nlohmann's callback parser scanned the open array's
+// every element each time an object ended (1.4 million objects: 10^12 steps, a
+// run that did not end in minutes). Parsed here in one pass: with room enough
+// it is read whole, and by default its DOM (27 bytes a byte) is over the budget.
+std::string repeated(const std::string& unit, size_t bytes) {
+  std::string text = "[";
+  while (text.size() + unit.size() + 1 < bytes) text += unit + ",";
+  text.back() = ']';
+  return text;
+}
+
+TEST(StrictJson, MillionsOfEmptyObjectsAreParsedInOnePass) {
+  const std::string text = repeated("{}", 4 * limits::kMiB);
+  const size_t count = (text.size() + 1) / 3;
+  ASSERT_GT(count, 1'390'000u);
+  JsonBudget room(int64_t(1) << 40);
+  auto j = parseJsonStrict(text, "session.json", &room);
+  ASSERT_TRUE(j) << j.status().toString();
+  ASSERT_TRUE(j->is_array());
+  EXPECT_EQ(j->size(), count);
+  EXPECT_TRUE(j->back().is_object() && j->back().empty());
+  // What the DOM took: 16 bytes for each value where it is held, 64 for each map.
+  EXPECT_EQ((int64_t(1) << 40) - room.left(), int64_t(count) * 80 + 48);
+
+  auto refused = parseJsonStrict(text, "session.json");
+  ASSERT_FALSE(refused);
+  EXPECT_CONTAINS(refused.status().message(), "session.json: its JSON values would take more than 64 MiB of memory");
+  EXPECT_CONTAINS(refused.status().message(), "docs/input-limits.md");
+}
+
+// The budget is the memory nlohmann's DOM takes: what blurmatch writes, and any
+// file of numbers or of empty arrays, is under it; a file of empty objects or
+// strings (tens of times its text) is not.
+TEST(StrictJson, TheMemoryBudgetHoldsWhatWritersWriteAndNotWhatIsTensOfTimesTheText) {
+  const size_t size = 4 * limits::kMiB;
+  EXPECT_TRUE(parseJsonStrict(repeated("0", size), "zeros.json"));
+  EXPECT_TRUE(parseJsonStrict(repeated("[]", size), "arrays.json"));
+  EXPECT_TRUE(parseJsonStrict(repeated(R"({"index": 12, "r_px": 1.5, "tvec": [0, 0, 1], "effects": {}})", size),
+                              "truth.json"));
+  EXPECT_FALSE(parseJsonStrict(repeated("{}", size), "objects.json"));
+  EXPECT_FALSE(parseJsonStrict(repeated("\"\"", size), "strings.json"));
+  // Small files are never refused for it (1 MiB of room beyond the rule).
+  EXPECT_TRUE(parseJsonStrict(repeated("{}", 16 * 1024), "small.json"));
+  // One budget shared by several texts: the second finds what the first left.
+  JsonBudget shared = JsonBudget::forText(10);
+  EXPECT_TRUE(parseJsonStrict(repeated("{}", 16000), "a.jsonl line 1", &shared));
+  EXPECT_TRUE(parseJsonStrict(repeated("{}", 16000), "a.jsonl line 2", &shared));
+  EXPECT_FALSE(parseJsonStrict(repeated("{}", 16000), "a.jsonl line 3", &shared));
+}
+
+TEST(StrictJson, DuplicateKeysInManyObjectsAreStillFound) {
+  std::string text = repeated(R"({"a": 1, "b": 2})", 1 * limits::kMiB);
+  text.insert(text.size() - 1, R"(, {"x": {"y": 1, "y": 2}})");
+  auto j = parseJsonStrict(text, "d.json");
+  ASSERT_FALSE(j);
+  EXPECT_EQ(j.status().message(), "d.json: key \"x.y\" appears twice in one object");
+}
+
+TEST(StrictJson, EveryLineEndAndAByteOrderMarkAreRead) {
+  for (const std::string& text : {std::string("{\"a\": 1,\n\"b\": [2]}\n"), std::string("{\"a\": 1,\r\n\"b\": [2]}\r\n"),
+                                  std::string("{\"a\": 1,\r\"b\": [2]}\r"), std::string("\xEF\xBB\xBF{\"a\": 1, \"b\": [2]}")}) {
+    auto j = parseJsonStrict(text, "s.json");
+    ASSERT_TRUE(j) << j.status().toString();
+    EXPECT_EQ(*j, nlohmann::json::parse(R"({"a": 1, "b": [2]})"));
+  }
+  auto wide = parseJsonStrict(std::string("\xFF\xFE{\0}\0", 6), "w.json");
+  ASSERT_FALSE(wide);
+  EXPECT_CONTAINS(wide.status().message(), "w.json: UTF-16 text");
+}
+
+TEST(StrictYaml, EveryLineEndIsALineBreak) {
+  // yaml-cpp alone takes a CR for part of a value: "- a\r- b" was one item, "a\r- b".
+  const std::string lf = "a: 1\nb:\n  - x\n  - y\nc: {d: 2}\n";
+  auto expected = loadYamlStrict(lf, "lf.yaml");
+  ASSERT_TRUE(expected) << expected.status().toString();
+  auto same = [](const YAML::Node& x, const YAML::Node& y) {
+    YAML::Emitter ex, ey;
+    ex << x;
+    ey << y;
+    return std::string(ex.c_str()) == std::string(ey.c_str());
+  };
+  for (const std::string& ending : {"\r\n", "\r"}) {
+    std::string text = lf;
+    for (size_t at = text.find('\n'); at != std::string::npos; at = text.find('\n', at + ending.size()))
+      text.replace(at, 1, ending);
+    auto node = loadYamlStrict(text, "cr.yaml");
+    ASSERT_TRUE(node) << node.status().toString();
+    EXPECT_TRUE(same(*node, *expected));
+    EXPECT_EQ((*node)["b"].size(), 2u);
+  }
+  auto seq = loadYamlStrict("- a\r- b\r", "s.yaml");
+  ASSERT_TRUE(seq);
+  ASSERT_EQ(seq->size(), 2u);
+  EXPECT_EQ((*seq)[1].as<std::string>(), "b");
+  // Lines are counted by every convention: the duplicate is on line 3.
+  auto dup = loadYamlStrict("a: 1\rb: 2\ra: 3\r", "d.yaml");
+  ASSERT_FALSE(dup);
+  EXPECT_EQ(dup.status().message(), "d.yaml line 3: key \"a\" appears twice in one mapping (first at line 1)");
+  auto bom = loadYamlStrict("\xEF\xBB\xBF" "a: 1\r\nb: 2\r\n", "bom.yaml");
+  ASSERT_TRUE(bom) << bom.status().toString();
+  EXPECT_EQ((*bom)["a"].as<int>(), 1);
+  auto wide = loadYamlStrict(std::string("\xFF\xFE" "a\0:\0 \0" "1\0", 10), "w.yaml");
+  ASSERT_FALSE(wide);
+  EXPECT_CONTAINS(wide.status().message(), "w.yaml: UTF-16 or UTF-32 text");
+}
+
+TEST(LineEnds, EveryConventionBecomesLf) {
+  EXPECT_EQ(withLfLineEnds("a\r\nb\rc\n\r\n\rd"), "a\nb\nc\n\n\nd");
+  EXPECT_EQ(withLfLineEnds("\xEF\xBB\xBFv 1 2 3\r"), "v 1 2 3\n");
+  EXPECT_EQ(withLfLineEnds("x\xEF\xBB\xBF"), "x\xEF\xBB\xBF");  // only at the start
+  EXPECT_EQ(withLfLineEnds(""), "");
+}
+
 TEST(StrictYaml, DuplicateKeysSecondDocumentsAndNestingAreRefusedWithTheirLine) {
   Status dup = checkYamlText("a: 1\nb:\n  c: 2\n  c: 3\n", "f.yaml");
   EXPECT_EQ(dup.message(), "f.yaml line 4: key \"c\" appears twice in one mapping (first at line 3)");
