@@ -62,9 +62,6 @@ struct FrameProblem {
   std::string message;
 };
 
-// Counts the warnings that are problems of frames.jsonl lines (not merely notes).
-bool isLineProblem(const std::string& warning) { return warning.find("; the frame on this line is not used") != std::string::npos; }
-
 struct Findings {
   std::vector<FrameProblem> frames;
   int badLines = 0;
@@ -266,7 +263,7 @@ class InfoVerb : public Verb {
       if (!image) found.frames.push_back({frames[i].index, image.status().message()});
     }
     if (tty && !frames.empty()) std::cerr << "\r\033[K" << std::flush;
-    for (const auto& w : reader->warnings()) found.badLines += isLineProblem(w) ? 1 : 0;
+    found.badLines = static_cast<int>(reader->badLineCount());
     SessionSummary s = session::summarize(*reader);
     if (json_) summary = summaryJson(*reader, s, found);
     else printText(out, *reader, s, found);

@@ -153,6 +153,9 @@ class SessionReader {
   // frames not listed), each naming its file and line. Logged at info only: the
   // caller decides whether to show them (`blurmatch info` prints them).
   const std::vector<std::string>& warnings() const { return warnings_; }
+  // The lines of frames.jsonl whose frame is not used (not JSON, or bad values):
+  // each has a warning, up to the first 1000; one more warning counts the rest.
+  int64_t badLineCount() const { return badLines_; }
 
   // Loads a frame's image (CV_8UC1 or CV_16UC1) and checks it against
   // session.json: size equal, bit_depth not above the PNG's, grayscale. NotFound
@@ -171,6 +174,7 @@ class SessionReader {
   bool hasTruth_ = false;
   std::optional<std::string> incomplete_;
   std::vector<std::string> warnings_;
+  int64_t badLines_ = 0;
 };
 
 struct WriteOptions {

@@ -2,6 +2,7 @@
 #include "session/session.h"
 
 #include <algorithm>
+#include <functional>
 #include <map>
 
 #include <opencv2/core.hpp>
@@ -22,36 +23,68 @@ using nlohmann::json;
 
 namespace {
 
-struct JsonLine {
-  int number = 0;  // 1-based line in the file
-  json value;
+// The lines of frames.jsonl that cost their frame: the first kListedBadLines
+// are kept with their message (each becomes a warning), the others only counted,
+// so that a file of a hundred million bad lines costs no more than its text.
+constexpr size_t kListedBadLines = 1000;
+// The unknown status words named one by one in the warnings (the others counted).
+constexpr size_t kListedStatusWords = 20;
+
+struct BadLines {
+  std::vector<Status> listed;  // in line order
+  int64_t count = 0;
+  void add(Status status) {
+    if (listed.size() < kListedBadLines) listed.push_back(std::move(status));
+    ++count;
+  }
 };
 
-struct BadLine {
-  int number = 0;
-  Status status;
-};
+// The end of the line that starts at `pos`: the first LF, CR LF or CR (every
+// line-ending convention: a JSON value holds a CR only as whitespace, never
+// inside a string), or the text's end. Sets `next` to where the next line starts.
+size_t lineEnd(std::string_view text, size_t pos, size_t& next) {
+  for (size_t i = pos; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      next = i + 1;
+      return i;
+    }
+    if (c == '\r') {
+      next = i + 1 < text.size() && text[i + 1] == '\n' ? i + 2 : i + 1;
+      return i;
+    }
+  }
+  next = text.size();
+  return text.size();
+}
 
-// Splits a JSON Lines file into parsed objects. Blank lines are skipped. A last
-// line without its newline that does not parse is a writer killed mid-line: it is
+// Reads a JSON Lines file line by line, each object handed to `onLine` (line
+// number, value) as it is parsed and then dropped, so the file's text is the only
+// thing held whole. Lines end in LF, CR LF or CR (a file may use any; a UTF-8
+// byte order mark at its start is skipped); blank lines are skipped. A last line
+// without its line end that does not parse is a writer killed mid-line: it is
 // dropped and a warning is added. Any other line that does not parse (or is not
-// an object, or is longer than limits::kJsonLineBytes) goes to `bad` with its error
-// "<path> line N: ..." when `bad` is given, and is the error of the whole file
-// when it is not.
-Expected<std::vector<JsonLine>> readJsonLines(const fs::path& path, std::vector<std::string>& warnings,
-                                              std::vector<BadLine>* bad) {
-  BM_ASSIGN_OR_RETURN(std::string text, readFile(path, limits::kJsonLinesBytes));
-  std::vector<JsonLine> lines;
+// an object, or is longer than limits::kJsonLineBytes) goes to `bad` with its
+// error "<path> line N: ..." when `bad` is given, and is the error of the whole
+// file when it is not. The values of all lines together are bounded by one
+// JsonBudget for the file (their records keep unknown fields): a line that would
+// go past it is a bad line.
+Status readJsonLines(const fs::path& path, std::vector<std::string>& warnings, BadLines* bad,
+                     const std::function<Status(int, json&)>& onLine) {
+  BM_ASSIGN_OR_RETURN(std::string content, readFile(path, limits::kJsonLinesBytes));
+  std::string_view text(content);
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  JsonBudget budget = JsonBudget::forText(text.size());
   size_t pos = 0;
   int number = 0;
   while (pos < text.size()) {
-    size_t end = text.find('\n', pos);
-    bool terminated = end != std::string::npos;
-    if (!terminated) end = text.size();
-    std::string_view line(text.data() + pos, end - pos);
-    pos = terminated ? end + 1 : end;
+    size_t next = 0;
+    const size_t end = lineEnd(text, pos, next);
+    const bool terminated = end < text.size();
+    std::string_view line = text.substr(pos, end - pos);
+    pos = next;
     ++number;
-    if (line.find_first_not_of(" \t\r") == std::string_view::npos) continue;
+    if (line.find_first_not_of(" \t") == std::string_view::npos) continue;
     std::string where = path.string() + " line " + std::to_string(number);
     Status problem = Status::ok();
     json value;
@@ -59,11 +92,14 @@ Expected<std::vector<JsonLine>> readJsonLines(const fs::path& path, std::vector<
       problem = invalidArgument(where + ": " + std::to_string(line.size()) + " bytes long; a line is at most " +
                                 std::to_string(limits::kJsonLineBytes) + " (docs/input-limits.md)");
     } else {
-      auto parsed = parseJsonStrict(line, where);
+      // The line takes from the file's budget only when it is used.
+      JsonBudget lineBudget = budget;
+      auto parsed = parseJsonStrict(line, where, &lineBudget);
+      if (parsed) budget = lineBudget;
       if (!parsed) {
         if (!terminated && line.find('\0') == std::string_view::npos &&
             parsed.status().message().find(": not JSON: ") != std::string::npos) {
-          warnings.push_back(where + ": cut short (no newline at the end and not JSON), dropped: the writer was "
+          warnings.push_back(where + ": cut short (no line end and not JSON), dropped: the writer was "
                              "probably stopped in the middle of this line");
           BM_LOG(Session, Info) << warnings.back();
           break;
@@ -80,12 +116,12 @@ Expected<std::vector<JsonLine>> readJsonLines(const fs::path& path, std::vector<
     }
     if (!problem) {
       if (!bad) return problem;
-      bad->push_back({number, problem});
+      bad->add(problem);
       continue;
     }
-    lines.push_back({number, std::move(value)});
+    BM_RETURN_IF_ERROR(onLine(number, value));
   }
-  return lines;
+  return Status::ok();
 }
 
 // The status words blurmatch's writers use (the spec lists ok, incomplete,
@@ -154,22 +190,22 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
   const fs::path framesPath = dir / "frames.jsonl";
   if (!fs::exists(framesPath, ec))
     return notFound(framesPath.string() + ": missing (a session without frames still has an empty frames.jsonl)");
-  std::vector<BadLine> badLines;
-  BM_ASSIGN_OR_RETURN(auto frameLines, readJsonLines(framesPath, reader.warnings_, &badLines));
+  BadLines badLines;
   // One bad line costs its frame, not the session: a line that parses but holds
   // bad values keeps its index (when that much is readable) and gets the status
   // bad_metadata; a line that does not parse at all is only reported.
-  std::map<std::string, std::pair<int, int>> unknownStatus;  // word -> (count, first line)
-  for (const JsonLine& line : frameLines) {
-    std::string where = framesPath.string() + " line " + std::to_string(line.number);
-    auto parsed = frameFromJson(line.value, where);
+  std::map<std::string, std::pair<int, int>> unknownStatus;  // word -> (count, first line), the first few words
+  int64_t otherStatusFrames = 0;                              // frames with a word beyond those
+  BM_RETURN_IF_ERROR(readJsonLines(framesPath, reader.warnings_, &badLines, [&](int number, json& value) -> Status {
+    std::string where = framesPath.string() + " line " + std::to_string(number);
+    auto parsed = frameFromJson(value, where);
     FrameRecord frame;
     if (parsed) {
       frame = std::move(*parsed);
     } else {
-      badLines.push_back({line.number, parsed.status()});
-      const json* index = line.value.contains("index") ? &line.value.at("index") : nullptr;
-      if (!index || !index->is_number_integer() || index->get<int64_t>() < 0) continue;
+      badLines.add(parsed.status());
+      const json* index = value.contains("index") ? &value.at("index") : nullptr;
+      if (!index || !index->is_number_integer() || index->get<int64_t>() < 0) return Status::ok();
       frame.index = index->get<int64_t>();
       frame.status = kBadMetadataStatus;
       frame.extra["message"] = parsed.status().message();
@@ -185,15 +221,27 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
                                "): indices must increase");
     }
     if (!knownStatus(frame.status)) {
-      auto& entry = unknownStatus[frame.status];
-      if (entry.first++ == 0) entry.second = line.number;
+      auto it = unknownStatus.find(frame.status);
+      if (it == unknownStatus.end() && unknownStatus.size() >= kListedStatusWords) {
+        ++otherStatusFrames;
+      } else {
+        auto& entry = unknownStatus[frame.status];
+        if (entry.first++ == 0) entry.second = number;
+      }
     }
     reader.frames_.push_back(std::move(frame));
-    reader.frameLines_.push_back(line.number);
+    reader.frameLines_.push_back(number);
+    return Status::ok();
+  }));
+  for (const Status& bad : badLines.listed) {
+    reader.warnings_.push_back(bad.message() + "; the frame on this line is not used");
+    BM_LOG(Session, Info) << reader.warnings_.back();
   }
-  std::sort(badLines.begin(), badLines.end(), [](const BadLine& x, const BadLine& y) { return x.number < y.number; });
-  for (const BadLine& bad : badLines) {
-    reader.warnings_.push_back(bad.status.message() + "; the frame on this line is not used");
+  reader.badLines_ = badLines.count;
+  if (badLines.count > static_cast<int64_t>(badLines.listed.size())) {
+    reader.warnings_.push_back(framesPath.string() + ": " + std::to_string(badLines.count - badLines.listed.size()) +
+                               " more lines whose frames are not used (the first " +
+                               std::to_string(badLines.listed.size()) + " are listed)");
     BM_LOG(Session, Info) << reader.warnings_.back();
   }
   for (const auto& [word, entry] : unknownStatus) {
@@ -203,16 +251,21 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
                                "; such frames are not used");
     BM_LOG(Session, Info) << reader.warnings_.back();
   }
+  if (otherStatusFrames > 0) {
+    reader.warnings_.push_back(framesPath.string() + ": " + std::to_string(otherStatusFrames) +
+                               " more frames with status words this build does not know (the first " +
+                               std::to_string(kListedStatusWords) + " words are listed); such frames are not used");
+    BM_LOG(Session, Info) << reader.warnings_.back();
+  }
 
   // truth.jsonl: optional.
   const fs::path truthPath = dir / "truth.jsonl";
   if (fs::exists(truthPath, ec)) {
     reader.hasTruth_ = true;
-    BM_ASSIGN_OR_RETURN(auto truthLines, readJsonLines(truthPath, reader.warnings_, nullptr));
     int previousLine = 0;
-    for (const JsonLine& line : truthLines) {
-      std::string where = truthPath.string() + " line " + std::to_string(line.number);
-      BM_ASSIGN_OR_RETURN(TruthRecord truth, truthFromJson(line.value, where));
+    BM_RETURN_IF_ERROR(readJsonLines(truthPath, reader.warnings_, nullptr, [&](int number, json& value) -> Status {
+      std::string where = truthPath.string() + " line " + std::to_string(number);
+      BM_ASSIGN_OR_RETURN(TruthRecord truth, truthFromJson(value, where));
       if (!reader.truth_.empty()) {
         int64_t prev = reader.truth_.back().index;
         if (truth.index == prev)
@@ -223,9 +276,10 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
                                  std::to_string(prev) + " (line " + std::to_string(previousLine) +
                                  "): indices must increase");
       }
-      previousLine = line.number;
+      previousLine = number;
       reader.truth_.push_back(std::move(truth));
-    }
+      return Status::ok();
+    }));
     int64_t orphans = 0;
     for (const TruthRecord& t : reader.truth_) {
       auto it = std::lower_bound(reader.frames_.begin(), reader.frames_.end(), t.index,

@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include "config/files.h"
+#include "config/limits.h"
 #include "session/session.h"
 #include "tests/support/test_support.h"
 
@@ -366,6 +367,89 @@ TEST_F(ReaderErrors, TruthCutLastLineIsDropped) {
   EXPECT_EQ(reader->truth().size(), 1u);
   ASSERT_EQ(reader->warnings().size(), 1u);
   EXPECT_CONTAINS(reader->warnings()[0], path("truth.jsonl") + " line 2: cut short");
+}
+
+// Every line-ending convention: LF, CR LF and CR alone (a file from an old Mac
+// tool), and a UTF-8 byte order mark at the start. CR-only frames.jsonl used to be
+// one "cut" line: all 12 frames dropped with a warning, and `info` said valid.
+std::string withEnding(std::string lines, const std::string& ending) {
+  for (size_t at = lines.find('\n'); at != std::string::npos; at = lines.find('\n', at + ending.size()))
+    lines.replace(at, 1, ending);
+  return lines;
+}
+
+std::string truthLine(int index) {
+  return "{\"index\": " + std::to_string(index) +
+         ", \"r_px\": 1, \"l_px\": 0, \"theta_rad\": 0, \"rvec\": [0,0,0], \"tvec\": [0,0,1]}\n";
+}
+
+TEST_F(ReaderErrors, EveryLineEndingConventionIsReadWhole) {
+  makeSession(12);
+  std::string frames, truth;
+  for (int i = 0; i < 12; ++i) frames += okLine(i), truth += truthLine(i);
+  for (const std::string ending : {"\n", "\r\n", "\r"}) {
+    for (const std::string bom : {"", "\xEF\xBB\xBF"}) {
+      SCOPED_TRACE("line end " + std::to_string(ending.size()) + (bom.empty() ? "" : ", with a BOM"));
+      writeText(dir() / "frames.jsonl", bom + withEnding(frames, ending));
+      writeText(dir() / "truth.jsonl", bom + withEnding(truth, ending));
+      auto reader = SessionReader::open(dir(), {.checkImages = true});
+      ASSERT_TRUE(reader) << reader.status().toString();
+      EXPECT_EQ(reader->frames().size(), 12u);
+      EXPECT_EQ(reader->truth().size(), 12u);
+      EXPECT_TRUE(reader->warnings().empty()) << reader->warnings()[0];
+      EXPECT_EQ(reader->badLineCount(), 0);
+    }
+  }
+  // Mixed in one file, and a CR-only file's lines are counted as lines.
+  writeText(dir() / "frames.jsonl", okLine(0) + withEnding(okLine(1), "\r") + withEnding(okLine(2), "\r\n") +
+                                        withEnding("{\"index\": 3, \"status\": \"ok\"}\n", "\r"));
+  EXPECT_CONTAINS(lineWarning(4, 4u), path("frames.jsonl") + " line 4: status \"ok\" but no \"file\"");
+}
+
+TEST_F(ReaderErrors, ACrOnlyTruthFileIsStrictLineByLine) {
+  makeSession(3);
+  writeText(dir() / "truth.jsonl", withEnding(truthLine(0) + truthLine(1) + "{\"index\": 2}\n", "\r"));
+  EXPECT_CONTAINS(openError(), path("truth.jsonl") + " line 3: r_px: missing");
+}
+
+// A 4 MiB line of 1.4 million `{}` (the quadratic case of the old parser): a bad
+// line, named, at once; the frames around it are read.
+TEST_F(ReaderErrors, ALineOfMillionsOfEmptyObjectsCostsOnlyItsFrame) {
+  makeSession(3);
+  std::string objects;
+  while (objects.size() + 3 < limits::kJsonLineBytes - 100) objects += "{},";
+  objects.pop_back();
+  writeText(dir() / "frames.jsonl",
+            okLine(0) + R"({"index": 1, "file": "frames/000001.png", "extra": [)" + objects + "]}\n" + okLine(2));
+  const std::string warning = lineWarning(2, 2u);
+  EXPECT_CONTAINS(warning, "its JSON values would take more than");
+  EXPECT_CONTAINS(warning, "the frame on this line is not used");
+}
+
+// Bad lines cost their text, not a message each: a file of 200,000 of them keeps
+// the first 1000 messages and counts the rest.
+TEST_F(ReaderErrors, ManyBadLinesAreCountedNotAllListed) {
+  makeSession(1);
+  std::string lines = okLine(0);
+  for (int i = 0; i < 200'000; ++i) lines += "x\n";
+  writeText(dir() / "frames.jsonl", lines);
+  auto reader = SessionReader::open(dir());
+  ASSERT_TRUE(reader) << reader.status().toString();
+  EXPECT_EQ(reader->frames().size(), 1u);
+  EXPECT_EQ(reader->badLineCount(), 200'000);
+  ASSERT_EQ(reader->warnings().size(), 1001u);
+  EXPECT_CONTAINS(reader->warnings()[0], path("frames.jsonl") + " line 2: not JSON");
+  EXPECT_EQ(reader->warnings().back(),
+            path("frames.jsonl") + ": 199000 more lines whose frames are not used (the first 1000 are listed)");
+  // And unknown status words: the first 20 named, the others counted.
+  lines.clear();
+  for (int i = 0; i < 5000; ++i) lines += "{\"index\": " + std::to_string(i) + ", \"status\": \"w" + std::to_string(i) + "\"}\n";
+  writeText(dir() / "frames.jsonl", lines);
+  reader = SessionReader::open(dir());
+  ASSERT_TRUE(reader) << reader.status().toString();
+  EXPECT_EQ(reader->frames().size(), 5000u);
+  ASSERT_EQ(reader->warnings().size(), 21u);
+  EXPECT_CONTAINS(reader->warnings().back(), ": 4980 more frames with status words this build does not know");
 }
 
 }  // namespace
