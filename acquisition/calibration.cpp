@@ -30,7 +30,7 @@ Expected<session::Intrinsics> loadIntrinsics(const std::filesystem::path& path, 
     if (text.status().code() == StatusCode::kNotFound) return notFound(name + ": calibration file not found");
     return text.status();
   }
-  std::string s = std::move(*text);
+  std::string s = withLfLineEnds(*text);  // CR or CR LF line ends, a UTF-8 byte order mark: as LF
   // OpenCV writes a "%YAML:1.0" directive that yaml-cpp does not take; the line
   // is kept empty so that line numbers stay those of the file.
   if (s.rfind("%YAML:", 0) == 0) s = s.substr(s.find('\n') == std::string::npos ? s.size() : s.find('\n'));

@@ -209,9 +209,13 @@ Expected<Scene> sceneFromSession(const fs::path& path) {
     f.where = where;
     f.rPx = t.rPx, f.lPx = t.lPx, f.thetaRad = t.thetaRad;
     f.rvec = t.rvec, f.tvec = t.tvec;
+    // frames.jsonl's indices increase (the reader checks it): its line for this
+    // frame by binary search, not by a walk over every frame for every truth line.
     const session::FrameRecord* rec = nullptr;
-    for (const auto& fr : reader.frames())
-      if (fr.index == t.index) rec = &fr;
+    const auto& frames = reader.frames();
+    auto it = std::lower_bound(frames.begin(), frames.end(), t.index,
+                               [](const session::FrameRecord& fr, int64_t i) { return fr.index < i; });
+    if (it != frames.end() && it->index == t.index) rec = &*it;
     if (rec && rec->exposureUs)
       f.exposureUs = *rec->exposureUs;
     else if (t.exposureUs)

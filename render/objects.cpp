@@ -7,6 +7,7 @@
 
 #include "config/files.h"
 #include "config/limits.h"
+#include "config/strict_parse.h"
 #include "marker/marker_spec.h"
 
 namespace blurmatch::render {
@@ -75,12 +76,12 @@ Expected<VirtualObject> parseObj(const std::string& text, const std::string& sou
   VirtualObject o;
   o.name = source;
   std::vector<cv::Vec3d> vertices;
-  std::istringstream in(text);
+  // Lines end in LF, CR LF or CR, and a UTF-8 byte order mark is no part of the first line.
+  std::istringstream in(withLfLineEnds(text));
   std::string line;
   int lineNo = 0;
   while (std::getline(in, line)) {
     ++lineNo;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream ls(line);
     std::string tag;
     if (!(ls >> tag) || tag[0] == '#') continue;
@@ -88,7 +89,8 @@ Expected<VirtualObject> parseObj(const std::string& text, const std::string& sou
     if (tag == "v") {
       double x, y, z;
       if (!(ls >> x >> y >> z) || !std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
-        return invalidArgument(where + ": expected `v x y z` with three finite numbers, got \"" + line + "\"");
+        return invalidArgument(where + ": expected `v x y z` with three finite numbers, got \"" +
+                               (line.size() > 80 ? line.substr(0, 77) + "..." : line) + "\"");
       vertices.emplace_back(x, y, z);
     } else if (tag == "f") {
       std::vector<int> idx;
@@ -96,7 +98,7 @@ Expected<VirtualObject> parseObj(const std::string& text, const std::string& sou
       while (ls >> token) {
         int i = 0;
         if (!parseIndex(token, static_cast<int>(vertices.size()), i))
-          return invalidArgument(where + ": face index \"" + token + "\" is not a vertex defined above (1.." +
+          return invalidArgument(where + ": face index \"" + (token.size() > 40 ? token.substr(0, 37) + "..." : token) + "\" is not a vertex defined above (1.." +
                                  std::to_string(vertices.size()) + ", or negative from the end)");
         idx.push_back(i);
       }
