@@ -28,6 +28,10 @@ inline constexpr int kMaxNesting = 64;                    // arrays/objects (JSO
 // `[{},{},...]` would take 27 and `["","",...]` 21: refused.
 inline constexpr int64_t kJsonMemoryPerByte = 16;
 inline constexpr int64_t kJsonMemoryFloorBytes = int64_t(1) << 20;
+// What the frames of frames.jsonl keep beyond their known fields (unknown keys, a
+// bad line's message), counted the same way: this many bytes a byte of the file,
+// and kJsonMemoryFloorBytes more. A line that would go past it costs its frame.
+inline constexpr int64_t kJsonLinesKeptPerByte = 4;
 inline constexpr int64_t kMaxYamlNodes = 1'000'000;       // nodes of a YAML file with its aliases expanded
 inline constexpr int64_t kMaxYamlAliasNodes = 100'000;    // of those, the nodes that aliases (*name) bring in
 

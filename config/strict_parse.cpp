@@ -169,15 +169,33 @@ class StrictDom final : public nlohmann::json_sax<json> {
 
 }  // namespace
 
+int64_t jsonMemoryBytes(const json& value) {
+  int64_t bytes = StrictDom::kValueBytes;
+  switch (value.type()) {
+    case json::value_t::string:
+      bytes += StrictDom::kStringBytes + StrictDom::keyBytes(value.get_ref<const std::string&>().size());
+      break;
+    case json::value_t::array:
+      bytes += StrictDom::kArrayBytes;
+      for (const json& element : value) bytes += jsonMemoryBytes(element);
+      break;
+    case json::value_t::object:
+      bytes += StrictDom::kObjectBytes;
+      for (auto it = value.begin(); it != value.end(); ++it)
+        bytes += StrictDom::kMemberBytes + StrictDom::keyBytes(it.key().size()) + jsonMemoryBytes(it.value());
+      break;
+    default:
+      break;
+  }
+  return bytes;
+}
+
 JsonBudget JsonBudget::forText(size_t textBytes) {
   return JsonBudget(static_cast<int64_t>(textBytes) * limits::kJsonMemoryPerByte + limits::kJsonMemoryFloorBytes);
 }
 
 bool JsonBudget::take(int64_t bytes) {
-  if (bytes > left_) {
-    left_ = -1;
-    return false;
-  }
+  if (bytes > left_) return false;
   left_ -= bytes;
   return true;
 }

@@ -34,7 +34,7 @@ class JsonBudget {
  public:
   static JsonBudget forText(size_t textBytes);
   explicit JsonBudget(int64_t bytes) : left_(bytes), total_(bytes) {}
-  // False (and nothing left) when `bytes` is more than is left.
+  // Takes `bytes`, or returns false (taking nothing) when fewer are left.
   bool take(int64_t bytes);
   int64_t left() const { return left_; }
   // "its JSON values would take more than N MiB of memory (...)".
@@ -44,6 +44,10 @@ class JsonBudget {
   int64_t left_;
   int64_t total_;
 };
+
+// The memory a value takes, as JsonBudget counts it (for what a reader keeps of a
+// parsed document).
+int64_t jsonMemoryBytes(const nlohmann::json& value);
 
 // Parses one JSON value, in time and memory linear in the text (a UTF-8 byte
 // order mark at its start is skipped). Errors read "<where>: <what>", naming the

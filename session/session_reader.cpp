@@ -196,20 +196,39 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
   // bad_metadata; a line that does not parse at all is only reported.
   std::map<std::string, std::pair<int, int>> unknownStatus;  // word -> (count, first line), the first few words
   int64_t otherStatusFrames = 0;                              // frames with a word beyond those
+  // What the frames keep beyond their known fields is bounded by the file's size.
+  std::error_code sizeError;
+  const auto framesBytes = fs::file_size(framesPath, sizeError);
+  JsonBudget kept(static_cast<int64_t>(sizeError ? 0 : framesBytes) * limits::kJsonLinesKeptPerByte +
+                  limits::kJsonMemoryFloorBytes);
   BM_RETURN_IF_ERROR(readJsonLines(framesPath, reader.warnings_, &badLines, [&](int number, json& value) -> Status {
     std::string where = framesPath.string() + " line " + std::to_string(number);
     auto parsed = frameFromJson(value, where);
     FrameRecord frame;
+    bool bad = false;
     if (parsed) {
       frame = std::move(*parsed);
     } else {
-      badLines.add(parsed.status());
+      bad = true;
       const json* index = value.contains("index") ? &value.at("index") : nullptr;
-      if (!index || !index->is_number_integer() || index->get<int64_t>() < 0) return Status::ok();
+      if (!index || !index->is_number_integer() || index->get<int64_t>() < 0) {
+        badLines.add(parsed.status());
+        return Status::ok();
+      }
       frame.index = index->get<int64_t>();
       frame.status = kBadMetadataStatus;
       frame.extra["message"] = parsed.status().message();
     }
+    if (!kept.take(jsonMemoryBytes(frame.extra))) {
+      badLines.add(invalidArgument(where + ": its unknown fields would take more than " +
+                                   std::to_string((framesBytes * limits::kJsonLinesKeptPerByte +
+                                                   limits::kJsonMemoryFloorBytes) >> 20) +
+                                   " MiB of memory with those of the lines before it (at most " +
+                                   std::to_string(limits::kJsonLinesKeptPerByte) +
+                                   " bytes a byte of frames.jsonl, and 1 MiB more: docs/input-limits.md)"));
+      return Status::ok();
+    }
+    if (bad) badLines.add(parsed.status());
     if (!reader.frames_.empty()) {
       const FrameRecord& prev = reader.frames_.back();
       if (frame.index == prev.index)

@@ -452,5 +452,26 @@ TEST_F(ReaderErrors, ManyBadLinesAreCountedNotAllListed) {
   EXPECT_CONTAINS(reader->warnings().back(), ": 4980 more frames with status words this build does not know");
 }
 
+// What frames keep beyond their known fields is bounded by the file's size (4
+// bytes of memory a byte, and 1 MiB): a line past it costs its frame, and the
+// lines after it that keep little are still read.
+TEST_F(ReaderErrors, TheUnknownFieldsFramesKeepAreBoundedByTheFilesSize) {
+  makeSession(3);
+  std::string arrays;
+  while (arrays.size() < 200'000) arrays += "[],";
+  arrays.pop_back();
+  // 66,667 empty arrays kept: 3.2 MB of memory for 200 kB of text.
+  writeText(dir() / "frames.jsonl", okLine(0) + R"({"index": 1, "file": "frames/000001.png", "status": "ok", "kept": [)" + arrays +
+                                        "]}\n" + okLine(2));
+  const std::string warning = lineWarning(2, 2u);
+  EXPECT_CONTAINS(warning, "its unknown fields would take more than 1 MiB of memory with those of the lines before it");
+  // Within the bound they are kept, and written back as they were.
+  writeText(dir() / "frames.jsonl", okLine(0) + R"({"index": 1, "file": "frames/000001.png", "status": "ok", "kept": [[], {"a": "b"}]})" "\n");
+  auto reader = SessionReader::open(dir());
+  ASSERT_TRUE(reader) << reader.status().toString();
+  ASSERT_EQ(reader->frames().size(), 2u);
+  EXPECT_EQ(reader->frames()[1].extra["kept"], nlohmann::json::parse(R"([[], {"a": "b"}])"));
+}
+
 }  // namespace
 }  // namespace blurmatch::session

@@ -91,6 +91,13 @@ TEST(StrictJson, MillionsOfEmptyObjectsAreParsedInOnePass) {
   // What the DOM took: 16 bytes for each value where it is held, 64 for each map.
   EXPECT_EQ((int64_t(1) << 40) - room.left(), int64_t(count) * 80 + 48);
 
+  // jsonMemoryBytes counts a parsed value as the budget did.
+  EXPECT_EQ(jsonMemoryBytes(*j), (int64_t(1) << 40) - room.left());
+  auto mixed = parseJsonStrict(R"({"a": [1, "a string longer than fifteen", {"b": null}], "a key longer than 15 bytes": {}})", "m.json", &room);
+  const int64_t before = room.left();
+  ASSERT_TRUE(parseJsonStrict(mixed->dump(), "m.json", &room));
+  EXPECT_EQ(jsonMemoryBytes(*mixed), before - room.left());
+
   auto refused = parseJsonStrict(text, "session.json");
   ASSERT_FALSE(refused);
   EXPECT_CONTAINS(refused.status().message(), "session.json: its JSON values would take more than 64 MiB of memory");
