@@ -55,9 +55,14 @@ class StrictDom final : public nlohmann::json_sax<json> {
   bool start_array(std::size_t) override { return open(json::array(), kArrayBytes); }
   bool end_object() override { return close(); }
   bool end_array() override {
-    // What the vector's doubling left over is given back: the DOM keeps what it holds.
+    // What the vector's doubling left over is given back (the DOM keeps what it
+    // holds), where the budget has room for the copy that takes.
     auto& array = stack_.back().container->get_ref<json::array_t&>();
-    if (array.capacity() > array.size()) array.shrink_to_fit();
+    const int64_t capacity = static_cast<int64_t>(array.capacity()), size = static_cast<int64_t>(array.size());
+    if (capacity > size && (!budget_ || budget_->take(size * kValueBytes))) {
+      array.shrink_to_fit();
+      if (budget_) budget_->give(capacity * kValueBytes);
+    }
     return close();
   }
   bool key(string_t& k) override {
@@ -94,7 +99,8 @@ class StrictDom final : public nlohmann::json_sax<json> {
   }
 
   // Bytes of memory nlohmann's DOM takes (64-bit glibc: each allocation rounded
-  // up to 16 bytes with 8 of its own): a value's 16 bytes where it is held, an
+  // up to 16 bytes with 8 of its own): a value's 16 bytes where it is held (an
+  // array's vector holds them for its capacity while it grows), an
   // array's vector (24), an object's std::map (48) and a string's std::string
   // (32) on the heap, a member's map node (its links and its key: 80, with its
   // value's 16 96), and a string's or a key's characters beyond the 15 that fit
@@ -124,30 +130,41 @@ class StrictDom final : public nlohmann::json_sax<json> {
   }
   // Puts a value where the parser is: the root, the open array's end or the open
   // object's member. Returns where it went.
+  // Puts a value where the parser is: the root, the open array's end or the open
+  // object's member. Returns where it went, or nullptr when the budget has no room
+  // for its place: the root's or a member's 16 bytes, or in an array, the vector's
+  // growth (libstdc++ doubles it: the new buffer is counted while the old one is
+  // still held, so the count is the peak, and the old one is given back after).
   json* put(json&& value) {
     if (stack_.empty()) {
+      if (!charge(kValueBytes)) return nullptr;
       root = std::move(value);
       return &root;
     }
     json& top = *stack_.back().container;
     if (top.is_array()) {
       auto& array = top.get_ref<json::array_t&>();
+      const int64_t capacity = static_cast<int64_t>(array.capacity());
+      if (array.size() == array.capacity()) {
+        const int64_t grown = std::max<int64_t>(1, 2 * capacity);
+        if (!charge(grown * kValueBytes)) return nullptr;
+        array.reserve(static_cast<size_t>(grown));
+        if (budget_) budget_->give(capacity * kValueBytes);
+      }
       array.push_back(std::move(value));
       return &array.back();
     }
+    if (!charge(kValueBytes)) return nullptr;
     *slot_ = std::move(value);
     return slot_;
   }
-  bool place(json&& value) {
-    if (!charge(kValueBytes)) return false;
-    put(std::move(value));
-    return true;
-  }
+  bool place(json&& value) { return put(std::move(value)) != nullptr; }
   bool open(json&& empty, int64_t bytes) {
     if (static_cast<int>(stack_.size()) >= limits::kMaxNesting)
       return refuse("nested deeper than " + std::to_string(limits::kMaxNesting) + " levels");
-    if (!charge(kValueBytes + bytes)) return false;
+    if (!charge(bytes)) return false;
     json* where = put(std::move(empty));
+    if (!where) return false;
     stack_.push_back({where, nullptr});
     return true;
   }
@@ -193,6 +210,8 @@ int64_t jsonMemoryBytes(const json& value) {
 JsonBudget JsonBudget::forText(size_t textBytes) {
   return JsonBudget(static_cast<int64_t>(textBytes) * limits::kJsonMemoryPerByte + limits::kJsonMemoryFloorBytes);
 }
+
+void JsonBudget::give(int64_t bytes) { left_ = std::min(total_, left_ + bytes); }
 
 bool JsonBudget::take(int64_t bytes) {
   if (bytes > left_) return false;

@@ -25,9 +25,10 @@ class Node;
 
 namespace blurmatch {
 
-// The memory a parsed JSON document may take, counted as it is built (nlohmann's
-// DOM costs 16 bytes for a number and 80 for an empty object: tens of times the
-// text's `{},`): limits::kJsonMemoryPerByte bytes for each byte of text, and
+// The memory a parsed JSON document may take at its peak, counted as it is built
+// (nlohmann's DOM costs 16 bytes for a number and 80 for an empty object: tens of
+// times the text's `{},`; a growing array's vector its old buffer and its new one):
+// limits::kJsonMemoryPerByte bytes for each byte of text, and
 // limits::kJsonMemoryFloorBytes more. One budget may be shared by several texts
 // (the lines of one JSON Lines file, whose records keep what they parsed).
 class JsonBudget {
@@ -36,6 +37,8 @@ class JsonBudget {
   explicit JsonBudget(int64_t bytes) : left_(bytes), total_(bytes) {}
   // Takes `bytes`, or returns false (taking nothing) when fewer are left.
   bool take(int64_t bytes);
+  // Gives back what was taken and is freed (a vector's old buffer).
+  void give(int64_t bytes);
   int64_t left() const { return left_; }
   // "its JSON values would take more than N MiB of memory (...)".
   std::string refusal() const;

@@ -458,13 +458,13 @@ TEST_F(ReaderErrors, ManyBadLinesAreCountedNotAllListed) {
 TEST_F(ReaderErrors, TheUnknownFieldsFramesKeepAreBoundedByTheFilesSize) {
   makeSession(3);
   std::string arrays;
-  while (arrays.size() < 200'000) arrays += "[],";
+  for (int i = 0; i < 200'000; ++i) arrays += "0,";
   arrays.pop_back();
-  // 66,667 empty arrays kept: 3.2 MB of memory for 200 kB of text.
+  // 200,000 numbers kept: 3.2 MB of memory for 400 kB of text.
   writeText(dir() / "frames.jsonl", okLine(0) + R"({"index": 1, "file": "frames/000001.png", "status": "ok", "kept": [)" + arrays +
                                         "]}\n" + okLine(2));
   const std::string warning = lineWarning(2, 2u);
-  EXPECT_CONTAINS(warning, "its unknown fields would take more than 1 MiB of memory with those of the lines before it");
+  EXPECT_CONTAINS(warning, "its unknown fields would take more than 2 MiB of memory with those of the lines before it");
   // Within the bound they are kept, and written back as they were.
   writeText(dir() / "frames.jsonl", okLine(0) + R"({"index": 1, "file": "frames/000001.png", "status": "ok", "kept": [[], {"a": "b"}]})" "\n");
   auto reader = SessionReader::open(dir());

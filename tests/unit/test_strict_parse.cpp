@@ -104,13 +104,14 @@ TEST(StrictJson, MillionsOfEmptyObjectsAreParsedInOnePass) {
   EXPECT_CONTAINS(refused.status().message(), "docs/input-limits.md");
 }
 
-// The budget is the memory nlohmann's DOM takes: what blurmatch writes, and any
-// file of numbers or of empty arrays, is under it; a file of empty objects or
+// The budget is the memory nlohmann's DOM takes at its peak: what blurmatch
+// writes is under it, and so is a file of numbers (16 bytes each, and while their
+// array grows its old buffer with its new); a file of empty arrays, objects or
 // strings (tens of times its text) is not.
 TEST(StrictJson, TheMemoryBudgetHoldsWhatWritersWriteAndNotWhatIsTensOfTimesTheText) {
   const size_t size = 4 * limits::kMiB;
   EXPECT_TRUE(parseJsonStrict(repeated("0", size), "zeros.json"));
-  EXPECT_TRUE(parseJsonStrict(repeated("[]", size), "arrays.json"));
+  EXPECT_FALSE(parseJsonStrict(repeated("[]", size), "arrays.json"));
   EXPECT_TRUE(parseJsonStrict(repeated(R"({"index": 12, "r_px": 1.5, "tvec": [0, 0, 1], "effects": {}})", size),
                               "truth.json"));
   EXPECT_FALSE(parseJsonStrict(repeated("{}", size), "objects.json"));
@@ -334,6 +335,12 @@ TEST(InputLimitsDoc, StatesTheLimitsTheCodeHolds) {
   EXPECT_CONTAINS(doc, "more than 100,000 nodes");
   EXPECT_EQ(limits::kMaxYamlAliasNodes, 100'000);
   EXPECT_CONTAINS(doc, std::to_string(limits::kRenderMemoryBytes >> 30) + " GiB planned a frame");
+  EXPECT_CONTAINS(doc, "| a JSON document's memory | " + std::to_string(limits::kJsonMemoryPerByte) +
+                           " bytes for each byte of its file, and " +
+                           std::to_string(limits::kJsonMemoryFloorBytes >> 20) + " MiB more");
+  EXPECT_CONTAINS(doc, "beyond their known fields | " + std::to_string(limits::kJsonLinesKeptPerByte) +
+                           " bytes for each byte of the file, and " +
+                           std::to_string(limits::kJsonMemoryFloorBytes >> 20) + " MiB more");
 }
 
 }  // namespace
