@@ -454,5 +454,86 @@ TEST_F(HostileInput, AnImplausibleCalibrationGivesAFrameStatusNotAPose) {
   EXPECT_CONTAINS(message, "focal lengths");
 }
 
+// --- Second round: linear parsers, every line end -----------------------------
+
+std::string allLineEnds(std::string text, const std::string& ending) {
+  for (size_t at = text.find('\n'); at != std::string::npos; at = text.find('\n', at + ending.size()))
+    text.replace(at, 1, ending);
+  return text;
+}
+
+// `[{},{},...]` of about `bytes`: 1.4 million objects in 4 MiB.
+std::string emptyObjects(size_t bytes) {
+  std::string text = "[";
+  while (text.size() + 4 < bytes) text += "{},";
+  text.back() = ']';
+  return text;
+}
+
+TEST_F(HostileInput, CrOnlyAndCrLfSessionsAreReadWholeByInfo) {
+  // CR-only frames.jsonl was one "cut" line: every frame dropped, and info said valid.
+  for (const std::string ending : {"\r", "\r\n"}) {
+    const fs::path dir = tmp_ / ("s" + std::to_string(ending.size()));
+    fs::copy(session(), dir, fs::copy_options::recursive);
+    for (const char* name : {"frames.jsonl", "truth.jsonl"})
+      writeText(dir / name, "\xEF\xBB\xBF" + allLineEnds(readText(dir / name), ending));
+    auto r = bounded({"info", dir.string(), "--json"});
+    EXPECT_EQ(r.exitCode, 0) << r.out << r.err;
+    auto j = nlohmann::json::parse(r.out, nullptr, false);
+    ASSERT_FALSE(j.is_discarded()) << r.out;
+    EXPECT_EQ(j["valid"], true);
+    EXPECT_EQ(j["frames"]["total"], 2);
+    EXPECT_EQ(j["warnings"], nlohmann::json::array());
+  }
+}
+
+TEST_F(HostileInput, MillionsOfEmptyObjectsAreReadOrRefusedAtOnce) {
+  // 1.4 million `{}` in 4 MiB: the old parser took minutes (quadratic); each is
+  // refused here, for the memory its DOM would take, within the 60 s timer.
+  const fs::path dir = session();
+  const std::string objects = emptyObjects(4 * 1024 * 1024 - 4096);
+  std::string info = readText(dir / "session.json");
+  const std::string original = info;
+  info.insert(info.rfind('}'), ", \"x\": " + objects);
+  writeText(dir / "session.json", info);
+  auto r = bounded({"info", dir.string()});
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_CONTAINS(r.err, (dir / "session.json").string() + ": its JSON values would take more than");
+
+  // A frames.jsonl line of them costs that frame: info lists the line and says invalid.
+  writeText(dir / "session.json", original);
+  std::string frames = readText(dir / "frames.jsonl");
+  const std::string firstLine = frames.substr(0, frames.find('\n'));
+  frames.replace(0, firstLine.size(), firstLine.substr(0, firstLine.size() - 1) + ", \"x\": " + objects + "}");
+  writeText(dir / "frames.jsonl", frames);
+  r = bounded({"info", dir.string()});
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_CONTAINS(r.out, (dir / "frames.jsonl").string() + " line 1: its JSON values would take more than");
+
+  // And composite --estimate with a file of them.
+  writeText(tmp_ / "estimate.json", "{\"psf_family\": \"exact\", \"frames\": " + objects + "}");
+  r = bounded({"composite", session().string(), "--object", "twin", "--estimate", (tmp_ / "estimate.json").string(), "--out",
+               (tmp_ / "o").string(), "--cpu"});
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_CONTAINS(r.err, (tmp_ / "estimate.json").string() + ": its JSON values would take more than");
+}
+
+TEST_F(HostileInput, AReplayOfHundredsOfThousandsOfLinesReachesItsChecksAtOnce) {
+  // 300,000 truth and frame lines: the replay's matching was quadratic, before any
+  // check. The last truth line has no exposure anywhere: refused by name, at once.
+  const fs::path dir = session();
+  std::string frames, truth;
+  for (int i = 0; i < 300'000; ++i) {
+    const std::string n = std::to_string(i);
+    if (i + 1 < 300'000) frames += "{\"index\":" + n + ",\"status\":\"missing\",\"exposure_us\":8000}\n";
+    truth += "{\"index\":" + n + ",\"r_px\":1,\"l_px\":0.5,\"theta_rad\":0,\"rvec\":[3.1416,0,0],\"tvec\":[0,0,0.6]}\n";
+  }
+  writeText(dir / "frames.jsonl", frames);
+  writeText(dir / "truth.jsonl", truth);
+  auto r = bounded({"simulate", "--replay", dir.string(), "--out", (tmp_ / "replay").string()});
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_CONTAINS(r.err, "truth.jsonl frame 299999: no exposure_us in frames.jsonl or truth.jsonl");
+}
+
 }  // namespace
 }  // namespace blurmatch
