@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fuzzes every reader of outside input with libFuzzer under ASan + UBSan (issue 20).
 #
-#   scripts/fuzz.sh             each harness for 20 s (what CI runs: about 2.5 minutes in all)
+#   scripts/fuzz.sh             each harness for 20 s (what CI runs: about 3.5 minutes in all)
 #   scripts/fuzz.sh HOURS       a longer run: HOURS in all, shared equally by the harnesses
 #   FUZZ_SECONDS=60 scripts/fuzz.sh   each harness for 60 s
 #   scripts/fuzz.sh --build     only build the harnesses (scripts/test.sh does it in the background)
@@ -15,7 +15,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${FUZZ_BUILD_DIR:-build-fuzz}
-HARNESSES=(session png config scene obj calibration camera_model diagnosis)
+HARNESSES=(session png config scene obj calibration camera_model diagnosis rig_index json_structure)
 build_only=""
 if [[ "${1:-}" == "--build" ]]; then
   build_only=1
