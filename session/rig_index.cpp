@@ -74,6 +74,7 @@ Expected<RigIndex> readRigIndex(const fs::path& rigDir) {
   if (j.contains("trigger") && j["trigger"].is_object()) index.trigger = j["trigger"];
   if (!j.contains("cameras") || !j["cameras"].is_array() || j["cameras"].empty())
     return bad("cameras: expected a list of at least one camera");
+  std::map<std::string, size_t> names;  // each camera's name, to its index
   for (size_t i = 0; i < j["cameras"].size(); ++i) {
     const auto& c = j["cameras"][i];
     const std::string at = "cameras[" + std::to_string(i) + "]";
@@ -83,9 +84,9 @@ Expected<RigIndex> readRigIndex(const fs::path& rigDir) {
     RigCamera cam{c["name"].get<std::string>(), c["device_id"].get<std::string>(), c["session"].get<std::string>()};
     // The name becomes part of output file names (est.<name>.json): a safe file name, or refused.
     BM_RETURN_IF_ERROR(output_guard::checkFileName(cam.name, where + " " + at + ".name"));
-    for (size_t k = 0; k < index.cameras.size(); ++k)
-      if (index.cameras[k].name == cam.name)
-        return bad(at + ".name: the same as cameras[" + std::to_string(k) + "].name; each camera's outputs need a name of their own");
+    if (auto [it, fresh] = names.emplace(cam.name, i); !fresh)
+      return bad(at + ".name: the same as cameras[" + std::to_string(it->second) +
+                 "].name; each camera's outputs need a name of their own");
     BM_ASSIGN_OR_RETURN(auto inside, resolveInside(rigDir, cam.session, where + " " + at + ".session"));
     (void)inside;
     index.cameras.push_back(std::move(cam));
