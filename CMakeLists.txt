@@ -5,8 +5,8 @@ project(blurmatch VERSION 0.1.0 LANGUAGES C CXX)
 # One library per folder, explicit link dependencies (see docs/architecture.md):
 #
 #   config      Status/Expected, logging, YAML config, PNG and atomic file I/O (lowest layer)
-#   marker      the marker of shared/specs/marker.md: geometry, ID code, printer
-#   session     the session folder of shared/specs/session-format.md: reader, writer
+#   marker      the marker of docs/marker.md: geometry, ID code, printer
+#   session     the session folder of docs/session-format.md: reader, writer
 #   estimation  detection, edge fits, PSF, pose, diagnosis   (never acquisition or render)
 #   hw_sim      the simulated rig: brute-force renderer, scenes (never estimation)
 #   wire        the simulated GPIO wire's format (header only; acquisition/sim and hw_sim/camera)

@@ -85,7 +85,7 @@ struct LatencyStats {
   double meanUs = 0, stddevUs = 0, minUs = 0, maxUs = 0;
 };
 
-// The camera's clock against the host's over a session (issue 19, item 6):
+// The camera's clock against the host's over a session:
 // host = offset + rate (camera - camera0), fitted by least squares over every
 // frame with both timestamps. The host's time is the frame's arrival, so the
 // residual is the transfer's jitter plus any clock wander; drift_ppm is the

@@ -1,4 +1,4 @@
-// One trigger output shared by the cameras of a multi-camera rig (issue 19,
+// One trigger output shared by the cameras of a multi-camera rig
 // item 7): each camera's capture gets a view of it, a TriggerBackend of its own
 // that sees every edge fired. The shared output starts pulsing when the last
 // view is started (every camera is then listening, so none misses the first

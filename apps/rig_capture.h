@@ -1,5 +1,5 @@
-// `blurmatch capture` on a rig of several cameras (`cameras:` in the rig file,
-// issue 19 item 7): every camera opened and configured, one trigger shared by
+// `blurmatch capture` on a rig of several cameras (`cameras:` in the rig file):
+// every camera opened and configured, one trigger shared by
 // all (the simulated wire goes to every simulated camera, as one GPIO line fans
 // out), a session per camera under --out and rig.json beside them tying their
 // frames by trigger index (session/rig_index.h).

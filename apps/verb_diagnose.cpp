@@ -1,6 +1,6 @@
 // blurmatch diagnose SESSION: the image-formation model against the session's
 // pixels: where it fails, which physical effect is missing, the error ladder;
-// JSON (the contract of issue 5) and a self-contained HTML report.
+// JSON (the contract in docs/diagnose.md) and a self-contained HTML report.
 #include <cstdio>
 #include <iostream>
 #include <sstream>

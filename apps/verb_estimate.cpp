@@ -1,5 +1,5 @@
 // blurmatch estimate SESSION: the PSF (r, l, theta) and the blur-free pose of
-// every frame, as JSON (the contract of issue 4) and/or CSV.
+// every frame, as JSON (the contract in docs/estimation.md) and/or CSV.
 #include <algorithm>
 #include <chrono>
 #include <cmath>

@@ -1,4 +1,4 @@
-// The compositor's CPU path (issue 7, item 7): the blur pass for a 300 x 300 px
+// The compositor's CPU path: the blur pass for a 300 x 300 px
 // object with r + l = 8 px, and the whole frame's composite around it.
 //
 //   bench_render --benchmark_min_time=1

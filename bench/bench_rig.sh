@@ -1,5 +1,5 @@
 #!/bin/sh
-# The highest rate one or several cameras hold with nothing lost (issue 19):
+# The highest rate one or several cameras hold with nothing lost:
 # 1024x768 Mono8 simulated cameras on loopback (each its own `blurmatch
 # sim-camera`), captured through the production path (Aravis, GVSP, the
 # session writer; a rig of several cameras writes a session each), free run

@@ -125,7 +125,7 @@ struct ModelConfig {
   PsfFamily psfFamily = PsfFamily::kExact;
   int edgeDirections = 0;
   double profileHalfLengthPx = 0;
-  std::vector<std::string> effects;  // names from shared/specs/effects.md beyond the base model
+  std::vector<std::string> effects;  // names from docs/effects.md beyond the base model
   MotionModel motion = MotionModel::kFrame;
   ConfigOrigin origin;
   friend bool operator==(const ModelConfig&, const ModelConfig&) = default;

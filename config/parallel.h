@@ -1,4 +1,4 @@
-// The one way blurmatch spreads work over threads (issue 18, item 6): each
+// The one way blurmatch spreads work over threads: each
 // index once, on up to `threads` threads of which the caller is one, returning
 // when all are done. Used by the session fit (frames, and blocks of a frame's
 // pixels), the diagnosis (estimates, residual analysis), `estimate --jobs` and

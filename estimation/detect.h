@@ -1,4 +1,4 @@
-// Process (A): finds the marker of shared/specs/marker.md in a grayscale frame.
+// Process (A): finds the marker of docs/marker.md in a grayscale frame.
 //
 // Adaptive (local mean) binarisation, which follows uneven light and puts a
 // blurred edge near its midpoint (on a half-resolution copy in frames of 600 px

@@ -1,4 +1,4 @@
-// The lens's distortion inside the estimator (issue 18): edges and sides are
+// The lens's distortion inside the estimator: edges and sides are
 // fitted in undistorted geometry, where the marker's sides are straight and its
 // circle a conic, while the blur stays what the sensor sees.
 //

@@ -1,4 +1,4 @@
-// The MTF of the fitted PSF (issue 21, item 4), for users of slanted-edge
+// The MTF of the fitted PSF, for users of slanted-edge
 // tools (MTF Mapper's edge_mtf_values, ISO 12233): what an edge with normal
 // phi would measure, in cycles per pixel.
 //

@@ -28,7 +28,7 @@ enum class PsfFamily { kExact, kPaper };
 const char* psfFamilyName(PsfFamily family);
 bool parsePsfFamily(const std::string& name, PsfFamily& out);
 
-// 95 % intervals of the PSF (issue 21, item 2). Away from the bounds, the
+// 95 % intervals of the PSF. Away from the bounds, the
 // covariance's (estimate +- 1.96 sd); where r or l is near 0, where the cost
 // grows with its square and the covariance says too little, the profile
 // likelihood: the values whose refit (every other parameter and every

@@ -1,6 +1,6 @@
 // The sensor after the optics: vignetting, charge cross-talk (hw_sim's extra
 // effect), Poisson-Gaussian noise in electrons, the camera's response curve and
-// quantisation, in the order of shared/specs/effects.md.
+// quantisation, in the order of docs/effects.md.
 #pragma once
 
 #include <cstdint>

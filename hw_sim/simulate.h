@@ -1,4 +1,4 @@
-// From a scene to images and to a session folder (shared/specs/session-format.md)
+// From a scene to images and to a session folder (docs/session-format.md)
 // with truth.jsonl; and back: a scene from an existing session's truth, to
 // re-render it (replay).
 #pragma once

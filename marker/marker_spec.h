@@ -1,4 +1,4 @@
-// The blurmatch marker, version 1, exactly as shared/specs/marker.md defines it.
+// The blurmatch marker, version 1, exactly as docs/marker.md defines it.
 //
 // All lengths in units of the marker side s (the side of the black body).
 // Marker coordinates: origin at the body's centre, x right, y towards the top

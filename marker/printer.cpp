@@ -138,7 +138,7 @@ Expected<std::string> renderMarkerSvg(const PrintOptions& o) {
       << "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"" << mm(side) << "mm\" height=\""
       << mm(height) << "mm\" viewBox=\"0 0 " << mm(side) << " " << mm(height) << "\">\n"
       << "  <title>" << caption << "</title>\n"
-      << "  <!-- The blurmatch marker, version 1 (shared/specs/marker.md), units mm. Print at 100 %:\n"
+      << "  <!-- The blurmatch marker, version 1 (docs/marker.md), units mm. Print at 100 %:\n"
       << "       the black square must measure " << mm(s) << " mm. -->\n"
       << "  <rect id=\"quiet-zone\" x=\"0\" y=\"0\" width=\"" << mm(side) << "\" height=\"" << mm(side)
       << "\" fill=\"" << white << "\"/>\n"

@@ -1,4 +1,4 @@
-// The marker printer: the marker of shared/specs/marker.md as printed ("As printed"):
+// The marker printer: the marker of docs/marker.md as printed ("As printed"):
 // the white quiet zone (exactly 1.5 s wide), the black body, the white disk and the
 // white ID dots, nothing else on the marker's square.
 //

@@ -1,5 +1,5 @@
-// The presentation of a diagnosis (issue 18, item 6): the JSON contract of
-// issue 5 and one self-contained HTML page, made from the DiagnoseResult that
+// The presentation of a diagnosis: the JSON contract of
+// docs/diagnose.md and one self-contained HTML page, made from the DiagnoseResult that
 // estimation/diagnose computes. A library of its own (report/): the estimation
 // library computes and never formats.
 #pragma once

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzzes every reader of outside input with libFuzzer under ASan + UBSan (issue 20).
+# Fuzzes every reader of outside input with libFuzzer under ASan + UBSan.
 #
 #   scripts/fuzz.sh             each harness for 20 s (what CI runs: about 3.5 minutes in all)
 #   scripts/fuzz.sh HOURS       a longer run: HOURS in all, shared equally by the harnesses

@@ -46,7 +46,7 @@ trap 'exit 143' TERM
 
 [[ -n "${SKIP_BUILD:-}" && -n "$only" ]] || scripts/bootstrap.sh
 
-# GigE Vision on loopback needs larger socket buffers (shared/guide/environment.md, trap 1).
+# GigE Vision on loopback needs larger socket buffers (an 8 MiB stream buffer; docs/acquisition.md).
 if [[ -w /proc/sys/net/core/rmem_max ]]; then
   sysctl -qw net.core.rmem_max=67108864 net.core.rmem_default=16777216 || true
 fi

@@ -1,4 +1,4 @@
-// The rig index: the folder a multi-camera capture writes (issue 19, item 7).
+// The rig index: the folder a multi-camera capture writes.
 // One session folder per camera, and rig.json beside them tying their frames
 // by trigger index:
 //

@@ -1,5 +1,5 @@
 // JSON conversion of the session records, exactly the keys of
-// shared/specs/session-format.md. Unknown keys are kept in `extra` and written back.
+// docs/session-format.md. Unknown keys are kept in `extra` and written back.
 #include "session/session.h"
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// The session folder of shared/specs/session-format.md (version 1): what one
+// The session folder of docs/session-format.md (version 1): what one
 // capture run records and what every offline command reads.
 //
 //   <session>/session.json   the whole session (camera, marker, source)

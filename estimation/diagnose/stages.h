@@ -1,4 +1,4 @@
-// The diagnosis as named stages (issue 18, item 6), in the order
+// The diagnosis as named stages, in the order
 // diagnoseSession runs them. Each takes what the stages before it made and is
 // usable, and testable, alone:
 //

@@ -1,4 +1,4 @@
-// The network side of hw_sim's GigE Vision camera (issue 19, items 4 and 5):
+// The network side of hw_sim's GigE Vision camera:
 // GVCP control and GVSP streaming written here, over Aravis' ArvFakeCamera as
 // the register and memory model (bootstrap registers, our GenICam XML, the
 // image filler). Aravis 0.8.26's own ArvGvFakeCamera cannot answer a packet

@@ -1,5 +1,5 @@
 // The stream paths a real rig lives on, through Aravis on loopback against
-// hw_sim's own GigE Vision device (issue 19, items 4 and 5): packets lost on
+// hw_sim's own GigE Vision device: packets lost on
 // the link and recovered by resend requests; GenICam chunk data (ExposureTime,
 // Timestamp, FrameID, Gain) recorded per frame with its source; the firmware
 // fault of chunks that lag their frame by one, reported and not used.

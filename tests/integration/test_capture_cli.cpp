@@ -339,7 +339,7 @@ TEST(CaptureCli, DroppedPacketsAreAccountedFrameByFrame) {
 namespace blurmatch {
 namespace {
 
-// Nothing silent (issue 19): the rig template's simulated trigger wired to a real
+// Nothing silent: the rig template's simulated trigger wired to a real
 // camera (here the stock fake, waiting on Line0) records no frame; capture exits 1
 // naming the cause instead of 0 with "0 matched".
 TEST(CaptureCli, ASimulatedTriggerOnARealCameraFailsWithItsCause) {

@@ -1,4 +1,4 @@
-// The realism check (issue 7, item 6): hw_sim renders the marker (frame A, with
+// The realism check: hw_sim renders the marker (frame A, with
 // noise) and, as the "real twin", the same marker moved by the twin's offset in
 // its own plane (frame B, without noise): physically the same as a second
 // printed marker there. blurmatch estimates frame A, composites the virtual

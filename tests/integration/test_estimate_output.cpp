@@ -1,4 +1,4 @@
-// What `estimate` writes, read as a user would (issue 21, items 3, 5 and 6): each
+// What `estimate` writes, read as a user would: each
 // frame's timestamp and exposure, status and message, named covariance order,
 // compute time, a rotation continuous across frames and as a quaternion; CSV and
 // JSON on stdout; no third-party log line on the terminal; and a command line that

@@ -1,5 +1,5 @@
 // No exception leaves a verb, and each is turned into a Status where it arises
-// (issue 20, item 3): a frame's failure (out of memory while decoding, fitting,
+//: a frame's failure (out of memory while decoding, fitting,
 // drawing or writing it) is that frame's status and the session goes on; a
 // failure of whole-session work (a diagnose stage) ends the verb with exit 1 and
 // a message naming the session and the stage. The failures are injected with

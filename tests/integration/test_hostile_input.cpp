@@ -1,4 +1,4 @@
-// Hostile and broken input (issue 20): every case gives a clear error (exit 2
+// Hostile and broken input: every case gives a clear error (exit 2
 // for bad input) or a per-frame status, reads nothing outside the session, never
 // crashes or hangs, and stays under 1 GB. Each verb runs under a 1 GiB address
 // space limit and a kill timer, so a blow-up or a hang fails the test rather than

@@ -1,4 +1,4 @@
-// A user's own effect without rebuilding blurmatch (issue 18, item 7), as a
+// A user's own effect without rebuilding blurmatch, as a
 // user does it: `cmake --install` puts blurmatch, the effect headers and the
 // CMake package in a prefix; a project outside the source tree builds the
 // tutorial's sensor_crosstalk as a shared library with find_package(blurmatch);

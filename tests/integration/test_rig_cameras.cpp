@@ -1,4 +1,4 @@
-// Several cameras on one trigger (issue 19, item 7), through Aravis on
+// Several cameras on one trigger, through Aravis on
 // loopback: three simulated cameras fired by the one simulated trigger line,
 // captured at once into a session each and rig.json, which ties their frames
 // by trigger index and which `info` validates trigger by trigger.
@@ -154,7 +154,7 @@ TEST(RigCameras, DiagnoseAndEstimateGiveOneResultPerCameraOfARigFolder) {
   EXPECT_NE(bad.err.find("cameras[0].session"), std::string::npos) << bad.err;
 }
 
-// `run` on a rig of two cameras (issue 19, item 7): both recorded as `capture`
+// `run` on a rig of two cameras: both recorded as `capture`
 // records a rig, and shown side by side, trigger by trigger: each live picture
 // is the two cameras' frames of one trigger, each composited at its own pose.
 TEST(RigCameras, RunShowsTheCamerasSideBySideTriggerByTrigger) {

@@ -1,4 +1,4 @@
-// Every trigger answered (issue 19): triggered captures of 300 triggers at
+// Every trigger answered: triggered captures of 300 triggers at
 // 1024x768 Mono8 from our simulated camera through Aravis on loopback, at the rig
 // template's 30 Hz and at 100 Hz, five runs in a row on one camera: every trigger
 // matched to its frame, none missing, and no frame of one run's triggers leaking

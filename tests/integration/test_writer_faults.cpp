@@ -1,4 +1,4 @@
-// Faults while writing (issue 20, item 6), for the verbs that write and have
+// Faults while writing, for the verbs that write and have
 // no test of their own here yet: simulate, estimate, composite and diagnose
 // (capture and run: test_capture_cli.cpp, test_session_kill.cpp). A full disk
 // (RLIMIT_FSIZE, as prlimit sets it: a write past the limit fails with EFBIG,

@@ -61,7 +61,7 @@ namespace blurmatch::estimation::diagnose {
 namespace {
 
 // The share of the excess chi2 a candidate removes, in words that cannot look
-// contradictory beside its delta BIC (issue 18, item 4).
+// contradictory beside its delta BIC.
 // A high structure score whose effect the candidates reject is explained where
 // it appears, not left to read as a contradiction.
 TEST(DiagnoseReport, AHighScoreTheCandidatesRejectIsExplained) {

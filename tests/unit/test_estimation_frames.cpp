@@ -267,7 +267,7 @@ TEST(EstimateFrames, CornersAreBlurFreeAtLargeDefocus) {
   EXPECT_LT(rms, 0.05);
 }
 
-// The 95 % intervals (issue 21, item 2): at l = 0 the profile likelihood
+// The 95 % intervals: at l = 0 the profile likelihood
 // reaches 0 and theta is undetermined; far from the bound the covariance's
 // +- 1.96 sd; over noise seeds they hold the truth about 95 % of the time.
 TEST(EstimateFrames, IntervalsReachZeroForNoMotionAndHoldTheTruth) {

@@ -1,4 +1,4 @@
-// The estimator through a distorting lens (issue 18): the undistortion table
+// The estimator through a distorting lens: the undistortion table
 // and its Jacobian, and a calibrated lens on a hw_sim frame (hw_sim bends the
 // rays with its own copy of OpenCV's model and blurs on the sensor), where the
 // sides must be fitted in undistorted geometry for the pose to be right.

@@ -1,4 +1,4 @@
-// The planar pose ambiguity (issue 21, item 3): IPPE's two solutions, the
+// The planar pose ambiguity: IPPE's two solutions, the
 // chosen one's and the other's reprojection errors, and `ambiguous` set only
 // when the other fits within the corners' noise and is a different rotation.
 #include <cmath>

@@ -1,4 +1,4 @@
-// Effect `defocus` (shared/specs/effects.md): the uniform disk (pillbox) PSF of radius r_px, per frame.
+// Effect `defocus` (docs/effects.md): the uniform disk (pillbox) PSF of radius r_px, per frame.
 // Checklist for adding an effect: estimation/model/effect.h.
 #include <cmath>
 

@@ -1,4 +1,4 @@
-// Effect `defocus_gradient` (shared/specs/effects.md): the defocus radius varies with depth over a tilted marker (thin lens), r(w) = r_px |1/w_f - 1/w| / |1/w_f - 1/z_c|.
+// Effect `defocus_gradient` (docs/effects.md): the defocus radius varies with depth over a tilted marker (thin lens), r(w) = r_px |1/w_f - 1/w| / |1/w_f - 1/z_c|.
 // Checklist for adding an effect: estimation/model/effect.h.
 #include <cmath>
 

@@ -1,4 +1,4 @@
-// Effect `exposure_offset` (shared/specs/effects.md): the effective exposure is the reported one plus offset_us: l = speed * (exposure + offset) / 2 (only with --motion exposure).
+// Effect `exposure_offset` (docs/effects.md): the effective exposure is the reported one plus offset_us: l = speed * (exposure + offset) / 2 (only with --motion exposure).
 // Checklist for adding an effect: estimation/model/effect.h.
 #include <cmath>
 

@@ -1,4 +1,4 @@
-// Effect `gaussian_blur` (shared/specs/effects.md): an extra Gaussian of sigma_px convolved with the optical PSF (aberrations, diffraction, cross-talk).
+// Effect `gaussian_blur` (docs/effects.md): an extra Gaussian of sigma_px convolved with the optical PSF (aberrations, diffraction, cross-talk).
 // Checklist for adding an effect: estimation/model/effect.h.
 #include <cmath>
 

@@ -1,4 +1,4 @@
-// Effect `lens_distortion` (shared/specs/effects.md): radial and tangential distortion not in the session's intrinsics: OpenCV's (k1, k2, p1, p2, k3), added to the intrinsics' coefficients.
+// Effect `lens_distortion` (docs/effects.md): radial and tangential distortion not in the session's intrinsics: OpenCV's (k1, k2, p1, p2, k3), added to the intrinsics' coefficients.
 // Checklist for adding an effect: estimation/model/effect.h.
 #include <cmath>
 

@@ -1,4 +1,4 @@
-// Effect `motion` (shared/specs/effects.md): uniform linear motion from -l to +l at theta, per frame; with --motion exposure, l = speed * exposure / 2 and theta the velocity's direction.
+// Effect `motion` (docs/effects.md): uniform linear motion from -l to +l at theta, per frame; with --motion exposure, l = speed * exposure / 2 and theta the velocity's direction.
 // Checklist for adding an effect: estimation/model/effect.h.
 #include <cmath>
 

@@ -1,4 +1,4 @@
-// Effect `photometry` (shared/specs/effects.md): the ink's and the paper's linear levels per frame (DN); the noise is measured, not fitted (estimation/model/noise_model.h).
+// Effect `photometry` (docs/effects.md): the ink's and the paper's linear levels per frame (DN); the noise is measured, not fitted (estimation/model/noise_model.h).
 // Checklist for adding an effect: estimation/model/effect.h.
 #include <cmath>
 

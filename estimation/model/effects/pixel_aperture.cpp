@@ -1,4 +1,4 @@
-// Effect `pixel_aperture` (shared/specs/effects.md): the sensor integrates over the pixel's 1 x 1 px area (fill factor 1); no parameters.
+// Effect `pixel_aperture` (docs/effects.md): the sensor integrates over the pixel's 1 x 1 px area (fill factor 1); no parameters.
 // Checklist for adding an effect: estimation/model/effect.h.
 #include <cmath>
 

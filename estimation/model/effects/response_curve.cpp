@@ -1,4 +1,4 @@
-// Effect `response_curve` (shared/specs/effects.md): the camera's non-linear response, output = fs (x / fs)^(1 / gamma).
+// Effect `response_curve` (docs/effects.md): the camera's non-linear response, output = fs (x / fs)^(1 / gamma).
 // Checklist for adding an effect: estimation/model/effect.h.
 #include <cmath>
 
