@@ -135,6 +135,12 @@ Expected<SessionInfo> sessionInfoFromJson(const json& j, const std::string& wher
   info.camera.bitDepth = static_cast<int>(bitDepth);
   BM_ASSIGN_OR_RETURN(auto pixelFormat, cam.optionalString("pixel_format", /*allowEmpty=*/false));
   info.camera.pixelFormat = pixelFormat.value_or(bitDepth <= 8 ? "Mono8" : "Mono16");
+  // A colour session (a Bayer mosaic or RGB8, docs/session-format.md "Colour cameras") read as grey
+  // would give every estimate with confidence and wrong: refused until colour is read as colour.
+  for (const char* colour : {"Bayer", "RGB", "BGR", "YUV", "YCbCr"})
+    if (info.camera.pixelFormat.rfind(colour, 0) == 0)
+      return unsupported(where + ": camera.pixel_format \"" + info.camera.pixelFormat +
+                         "\" is a colour format; this build reads monochrome sessions only (Mono8 to Mono16)");
 
   static const char* kIntrinsicKeys[] = {"fx", "fy", "cx", "cy"};
   std::string present, absent;
