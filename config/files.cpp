@@ -209,8 +209,14 @@ void installTemporaryCleanup(int onlySignal) {
   sa.sa_handler = removeTemporariesAndDie;
   sa.sa_flags = SA_RESETHAND | SA_NODEFER;
   sigemptyset(&sa.sa_mask);
-  for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGXFSZ})
-    if (onlySignal == 0 || sig == onlySignal) ::sigaction(sig, &sa, nullptr);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP, SIGQUIT, SIGXFSZ}) {
+    if (onlySignal != 0 && sig != onlySignal) continue;
+    // A signal the caller ignores stays ignored (nohup's SIGHUP; SIGXFSZ ignored, so that a
+    // write past the file size limit fails with EFBIG and is reported as a full disk is).
+    struct sigaction old {};
+    if (::sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+    ::sigaction(sig, &sa, nullptr);
+  }
 }
 
 Status writeStdout(std::string_view contents) {

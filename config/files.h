@@ -41,7 +41,8 @@ Status writeStdout(std::string_view contents);
 // SIGQUIT or SIGXFSZ (a file beyond the size limit) ends the process (then
 // ends it as the signal would have). The
 // command line installs it; a verb that turns a signal into a stop request
-// (capture, run) finishes its writes instead. `onlySignal`: that one alone.
+// (capture, run) finishes its writes instead. `onlySignal`: that one alone. A
+// signal the process was started with ignored stays ignored.
 void installTemporaryCleanup(int onlySignal = 0);
 
 // Reads a whole regular file of at most `maxBytes` (config/limits.h names the

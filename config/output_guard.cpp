@@ -156,7 +156,7 @@ Expected<fs::path> claimFile(const std::string& path, const std::string& what) {
   if (path == "-") {
     std::lock_guard<std::mutex> lock(s.mutex);
     if (s.stdoutClaimed)
-      return invalidArgument(what + " - and " + s.stdoutWhat + " - both want standard output: give one of them a file");
+      return invalidArgument(what + " - and " + s.stdoutWhat + " - both want stdout: give one of them a file");
     s.stdoutClaimed = true;
     s.stdoutWhat = what;
     return fs::path("-");

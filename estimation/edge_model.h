@@ -439,6 +439,9 @@ inline CurvedEdgeMotionBox curvedEdgeMotionBox(double mx, double my, double cosP
 // Derivatives: d/dr and d/da of the integral alone (the ends' terms cancel,
 // E0(w) = 1 and E0(-w) = 0); dE/ds = integral of E0' g; dE/dvar = E'' / 2
 // (the heat equation), from E0' and g'.
+// Beyond this many sigmas from the exact ESF's spread the blurred ESF is 0 or 1
+// (to 1e-9) and the quadrature below takes no nodes: the forward model's reach.
+inline constexpr double kGaussianReachSigmas = 6.0;
 struct BlurredEdgeSpread {
   double value = 0, dS = 0, dR = 0, dA = 0;
   double dVar = 0;  // dE / d(sigma^2)
@@ -464,7 +467,7 @@ inline BlurredEdgeSpread gaussianBlurredEdgeSpread(double s, double r, const Esf
     }
     return out;
   }
-  const double lo = std::max(-w, s - 6.0 * sigma), hi = std::min(w, s + 6.0 * sigma);
+  const double lo = std::max(-w, s - kGaussianReachSigmas * sigma), hi = std::min(w, s + kGaussianReachSigmas * sigma);
   if (!(hi > lo)) return out;
   const int panels = std::max(1, static_cast<int>(std::ceil((hi - lo) * 0.5 * invSigma - 1e-9)));
   const double half = 0.5 * (hi - lo) / panels;

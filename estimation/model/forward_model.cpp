@@ -174,7 +174,7 @@ bool ForwardModel::beyondPsf(const ModelCamera& cam, const FrameState<double>& s
   }
   double support = std::max(psf.rPx, 0.0) + psf.lPx * std::abs(std::cos(phi - psf.thetaRad));
   if (psf.pixelAperture) support += 0.5 * (std::abs(std::cos(phi)) + std::abs(std::sin(phi)));
-  if (psf.gaussVarPx2 > 1e-8) support += std::sqrt(2.0 * psf.gaussVarPx2) * detail::kGhX.back();
+  if (psf.gaussVarPx2 > 1e-8) support += kGaussianReachSigmas * std::sqrt(psf.gaussVarPx2);
   if (!(std::abs(s) > support + kBeyondMarginPx)) return false;
   bright = s > 0;
   return true;
@@ -190,7 +190,7 @@ ForwardModel::Reach ForwardModel::reachBound(const PsfState<double>& psf, PixelK
   double reachLo = r + std::min(psf.lPx, 0.0), reachHi = r + std::max(psf.lPx, 0.0);
   if (psf.pixelAperture) reachLo += 0.5, reachHi += 0.5 * std::sqrt(2.0);
   if (psf.gaussVarPx2 > 1e-8) {
-    const double g = std::sqrt(2.0 * psf.gaussVarPx2) * detail::kGhX.back();
+    const double g = kGaussianReachSigmas * std::sqrt(psf.gaussVarPx2);
     reachLo += g, reachHi += g;
   }
   double sLo = s, sHi = s;  // the shifted s over every angle

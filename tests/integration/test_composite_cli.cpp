@@ -206,7 +206,7 @@ TEST_F(CompositeCli, ContactSheetOfAnExtremeAspectIsWritten) {
   info.camera.bitDepth = 8;
   info.camera.pixelFormat = "Mono8";
   session::Intrinsics in;
-  in.fx = in.fy = 100, in.cx = 1.5, in.cy = 16383.5;
+  in.fx = in.fy = 1000, in.cx = 1.5, in.cy = 16383.5;  // fx at least 0.005 of the longer side (validators)
   info.camera.intrinsics = in;
   session::MarkerInfo m;
   m.sizeM = 0.1;

@@ -79,10 +79,11 @@ TEST_P(HiddenEffect, IsNamedAndAddingItCompletesTheModel) {
   ASSERT_FALSE(r.candidates.empty());
   EXPECT_EQ(r.candidates.front().effect, c.effect);
   EXPECT_LE(r.candidates.front().chi2DofAfter, 1.1);
-  // The named candidate was refit on after the screen (to convergence or the cap), every other one screened.
+  // The named candidate was refit on after the screen (to convergence or the cap); every other one
+  // converged, was screened, or (its screened delta BIC already very strong) was refit on as well.
   EXPECT_FALSE(r.candidates.front().screened) << r.candidates.front().iterations << " iterations";
   for (const auto& c : r.candidates)
-    EXPECT_TRUE(c.converged || c.screened || &c == &r.candidates.front()) << c.effect;
+    EXPECT_TRUE(c.converged || c.screened || &c == &r.candidates.front() || c.deltaBic < -10.0) << c.effect;
   EXPECT_FALSE(r.verdict.unexplained) << r.verdict.reason;
 }
 

@@ -592,11 +592,19 @@ TEST_F(HostileInput, TerminalEscapesInFilesArePrintedAsText) {
   const fs::path rig = tmp_ / "rig";
   fs::create_directories(rig);
   fs::copy(base_->path() / "session", rig / "cam", fs::copy_options::recursive);
-  writeText(rig / "rig.json", R"({"format": "blurmatch.rig/1", "cameras": [{"name": "\u001b[31mcam\u001b[0m",
+  writeText(rig / "rig.json", R"({"format": "blurmatch.rig/1", "cameras": [{"name": "cam",
     "device_id": "dev\u001b[2J", "session": "cam"}], "triggers": []})");
   auto g = bounded({"info", rig.string()});
   EXPECT_EQ(g.out.find('\x1b'), std::string::npos) << g.out;
-  EXPECT_CONTAINS(g.out, "camera \\x1b[31mcam\\x1b[0m (dev\\x1b[2J)");
+  EXPECT_CONTAINS(g.out, "camera cam (dev\\x1b[2J)");
+  // A camera name becomes part of file names (est.<name>.json): one with escapes is refused, and said as text.
+  writeText(rig / "rig.json", R"({"format": "blurmatch.rig/1", "cameras": [{"name": "\u001b[31mcam\u001b[0m",
+    "device_id": "dev", "session": "cam"}], "triggers": []})");
+  auto n = bounded({"info", rig.string()});
+  EXPECT_EQ(n.exitCode, 2) << n.out << n.err;
+  EXPECT_EQ(n.out.find('\x1b'), std::string::npos) << n.out;
+  EXPECT_EQ(n.err.find('\x1b'), std::string::npos) << n.err;
+  EXPECT_CONTAINS(n.out + n.err, "cameras[0].name");
 }
 
 // --- Second round: linear parsers, every line end -----------------------------

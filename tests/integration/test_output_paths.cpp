@@ -184,7 +184,7 @@ TEST_F(OutputPaths, TwoOutputsOfOneRunNeverShareAPath) {
   EXPECT_TRUE(changed.empty()) << list(changed);
   r = shell(bin() + " estimate s --json - --csv -", &changed);
   EXPECT_EQ(r.exitCode, 2) << r.err;
-  EXPECT_CONTAINS(r.err, "both want standard output");
+  EXPECT_CONTAINS(r.err, "both want stdout");
   r = shell(bin() + " diagnose s --report rep --json rep/index.html", &changed);
   EXPECT_EQ(r.exitCode, 2) << r.err;
   EXPECT_TRUE(changed.empty()) << list(changed);

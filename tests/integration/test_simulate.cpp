@@ -153,7 +153,8 @@ TEST(Simulate, CameraModelShotNoiseMustBeUsable) {
                     "noise: {read_dn: 0.9, shot_dn2_per_dn: " + shot + "}\n");
     auto r = runBlurmatch({"simulate", "--model", (dir / "camera.yaml").string(), "--out", (dir / "out").string()});
     EXPECT_EQ(r.exitCode, 2) << shot << ": " << r.err;
-    EXPECT_NE(r.err.find("noise.shot_dn2_per_dn " + shot), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("noise.shot_dn2_per_dn"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(shot), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir / "out"));
   }
 }

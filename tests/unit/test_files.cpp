@@ -268,7 +268,7 @@ TEST(OutputGuard, OutputsStayOffTheRunsInputs) {
   EXPECT_TRUE(output_guard::claimFolder((tmp / "out").string(), "--out"));
   EXPECT_FALSE(output_guard::claimFile((tmp / "out/x.json").string(), "--json"));
   EXPECT_TRUE(output_guard::claimFile("-", "--json"));
-  EXPECT_CONTAINS(output_guard::claimFile("-", "--csv").status().message(), "both want standard output");
+  EXPECT_CONTAINS(output_guard::claimFile("-", "--csv").status().message(), "both want stdout");
   // A run may read back what it wrote.
   fs::create_directories(tmp / "out/session");
   output_guard::addInput(tmp / "out/session");
