@@ -348,6 +348,19 @@ TEST(EdgeModel, TabulatedEsfMatchesTheClosedForm) {
   EXPECT_TRUE(std::isnan(d));
 }
 
+// The exact ESF convolved with a Gaussian by a fine Riemann sum (step 0.002
+// sigma over +-8 sigma): the reference for the quadratures below.
+double fineGaussianConvolution(double s, double r, double a, double b, double c, double sigma) {
+  const double h = 0.002 * sigma;
+  double sum = 0, norm = 0;
+  for (double x = -8 * sigma; x <= 8 * sigma; x += h) {
+    const double w = std::exp(-0.5 * x * x / (sigma * sigma));
+    sum += w * exactEdgeSpreadValue(s - x, r, a, b, c);
+    norm += w;
+  }
+  return sum / norm;
+}
+
 // A camera model's extra Gaussian: the quadrature's ESF against a fine
 // Riemann sum of the exact ESF times the Gaussian (step 0.002 sigma over
 // +-8 sigma), and its derivatives against finite differences. An edge blurred
@@ -362,16 +375,10 @@ TEST(EdgeModel, GaussianBlurredSpreadMatchesAFineConvolution) {
     for (const auto& [r, a, phi] : {std::tuple{1.5, 1.0, 0.3}, std::tuple{0.2, 0.0, 0.0}, std::tuple{4.0, 3.0, 1.1}}) {
       const double b = 0.5 * std::abs(std::cos(phi)), c = 0.5 * std::abs(std::sin(phi));
       for (double s = -(r + a + 1 + 4 * sigma); s <= r + a + 1 + 4 * sigma; s += 0.37) {
-        const double h = 0.002 * sigma;
-        double sum = 0, norm = 0;
-        for (double x = -8 * sigma; x <= 8 * sigma; x += h) {
-          const double w = std::exp(-0.5 * x * x / (sigma * sigma));
-          sum += w * exactEdgeSpreadValue(s - x, r, a, b, c);
-          norm += w;
-        }
+        const double fine = fineGaussianConvolution(s, r, a, b, c, sigma);
         const EdgeSpreadGradient g = blurredEdgeSpreadGradient(s, r, a, b, c, &nodes);
         double& w = r + a >= 1.0 ? worst : worstSharp;
-        w = std::max(w, std::abs(g.value - sum / norm));
+        w = std::max(w, std::abs(g.value - fine));
         const double e = 1e-5;
         const double dS = (blurredEdgeSpreadGradient(s + e, r, a, b, c, &nodes).value -
                            blurredEdgeSpreadGradient(s - e, r, a, b, c, &nodes).value) / (2 * e);
@@ -545,16 +552,10 @@ TEST(EdgeModel, SessionFitGaussianIsExactOnSharpEdges) {
         return gaussianBlurredEdgeSpread<false>(s, rr, EsfBoxes(aa, b, c), sg).value;
       };
       for (double s = -(r + a + 1 + 4 * sigma); s <= r + a + 1 + 4 * sigma; s += 0.37) {
-        const double h = 0.002 * sigma;
-        double sum = 0, norm = 0;
-        for (double x = -8 * sigma; x <= 8 * sigma; x += h) {
-          const double w = std::exp(-0.5 * x * x / (sigma * sigma));
-          sum += w * exactEdgeSpreadValue(s - x, r, a, b, c);
-          norm += w;
-        }
+        const double fine = fineGaussianConvolution(s, r, a, b, c, sigma);
         const BlurredEdgeSpread g = gaussianBlurredEdgeSpread<true>(s, r, boxes, sigma);
         EXPECT_DOUBLE_EQ(g.value, value(s, r, a, sigma));
-        (r + a >= 1.0 ? worst : worstSharp) = std::max(r + a >= 1.0 ? worst : worstSharp, std::abs(g.value - sum / norm));
+        (r + a >= 1.0 ? worst : worstSharp) = std::max(r + a >= 1.0 ? worst : worstSharp, std::abs(g.value - fine));
         // Steps large enough that the panels' count, which changes at whole
         // multiples of 2 sigma, does not fall between the two sides.
         const double e = 1e-4, v2 = sigma * sigma;
