@@ -1,4 +1,4 @@
-# Marker detection, edge profiles, PSF fit, corners and pose (issue 4).
+# Marker detection, edge profiles, PSF fit, corners and pose.
 # Depends on OpenCV and Ceres; never on acquisition/, render/, hw_sim/ or session/.
 blurmatch_add_library(estimation
   SOURCES detect.cpp edge_samples.cpp lens.cpp marker_geometry.cpp mtf.cpp psf_fit.cpp corners.cpp estimator.cpp esf_table.cpp planar_pose.cpp
@@ -8,7 +8,7 @@ blurmatch_add_library(estimation
 # OpenCV 4.6's headers mix enum types, which C++20 warns about.
 target_compile_options(blurmatch_estimation PRIVATE -Wno-deprecated-enum-enum-conversion)
 
-# The image-formation model as named effects (issue 5). Every effect registers
+# The image-formation model as named effects. Every effect registers
 # itself from its own file, so the library is linked whole (no unreferenced
 # member dropped): adding a built-in effect is one file here plus its one
 # registration line.
@@ -22,7 +22,7 @@ blurmatch_add_library(estimation_effects
   PUBLIC_DEPS blurmatch::config Ceres::ceres Eigen3::Eigen ${CMAKE_DL_LIBS})
 target_link_libraries(blurmatch_estimation PUBLIC "$<LINK_LIBRARY:WHOLE_ARCHIVE,blurmatch_estimation_effects>")
 
-# The forward model, the session fit and the diagnosis (issue 5).
+# The forward model, the session fit and the diagnosis.
 target_sources(blurmatch_estimation PRIVATE
   model/forward_model.cpp model/pixel_selection.cpp model/noise_model.cpp
   diagnose/session_fit.cpp diagnose/analysis.cpp diagnose/diagnose.cpp)

@@ -1,4 +1,4 @@
-# libFuzzer harnesses for every reader of outside input (issue 20). Built only in
+# libFuzzer harnesses for every reader of outside input. Built only in
 # a clang tree with BLURMATCH_FUZZ=ON (scripts/fuzz.sh makes build-fuzz/): the
 # libraries get coverage instrumentation and ASan + UBSan, each harness links
 # libFuzzer's main. Seed corpora are in fuzz/corpus/<harness>/.

@@ -8,7 +8,7 @@ psf_family: exact
 edge_directions: 64
 # Half length of each edge profile along the edge normal, pixels [2, 200].
 profile_half_length_px: 12
-# Effects beyond the base model, by name (shared/specs/effects.md):
+# Effects beyond the base model, by name (docs/effects.md):
 # response_curve, vignetting, defocus_gradient, gaussian_blur, lens_distortion, exposure_offset.
 effects: []
 # How motion blur is parameterised: frame (l_px and theta_rad fitted in each frame on their own)

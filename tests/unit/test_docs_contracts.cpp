@@ -1,5 +1,6 @@
 // docs/marker.md and docs/session-format.md are the project's copies of the
-// contracts in ../shared/specs (which a clone does not carry): every line of the
+// contracts shared with outside tools; where the workplace's copy of those contracts
+// lies beside the checkout (a clone alone does not carry it), every line of the
 // shared text stands in the project's copy, so the copy cannot drift.
 #include <fstream>
 #include <sstream>
