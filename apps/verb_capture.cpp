@@ -40,7 +40,7 @@ class CaptureVerb : public Verb {
     cmd.add_option("--out", out_, "Session folder to create")->required();
     cmd.add_option("--camera", camera_, "Device ID (overrides the rig file's camera.device_id)");
     cmd.add_flag("--reconnect", reconnect_, "Reopen a lost camera and go on (triggers meanwhile are missing)");
-    cmd.add_flag("--overwrite", overwrite_, "Replace an existing session folder");
+    cmd.add_flag("--overwrite", overwrite_, "Replace the session in an existing folder (only its own files; docs/outputs.md)");
   }
 
   int run() override {

@@ -148,7 +148,7 @@ class RunVerb : public Verb {
     cmd.add_flag("--foreign-model", foreignModel_, "Use a --model of another bit depth or pixel format than the "
                                                    "camera's (never of another size)");
     cmd.add_flag("--cpu", cpu_, "Composite on the CPU path even where OpenGL is available");
-    cmd.add_flag("--overwrite", overwrite_, "Replace an existing OUT/session");
+    cmd.add_flag("--overwrite", overwrite_, "Replace an existing OUT/session (only its own files; docs/outputs.md)");
     cmd.add_flag("--force", force_, "--sim: serve a scene whose frames are beyond the rendering cost bound (60 s of CPU a frame)");
   }
 

@@ -39,7 +39,7 @@ class SimulateVerb : public Verb {
     c.add_option("--replay", replay_, "Re-render the truth.jsonl of this session (folder or truth.jsonl)")
         ->excludes(scene);
     c.add_option("--out", out_, "Session folder to write")->required();
-    c.add_flag("--overwrite", overwrite_, "Replace an existing non-empty folder");
+    c.add_flag("--overwrite", overwrite_, "Replace the session in an existing folder (only its own files: session.json, frames.jsonl, truth.jsonl, frames/NNNNNN.png; docs/outputs.md)");
     c.add_option("--jobs", jobs_, "Frames rendered in parallel (each on one core)")->check(CLI::Range(1, 64));
     c.add_flag("--no-noise", noNoise_, "No shot or read noise (the mean signal, quantised)");
     c.add_flag("--force", force_, "Render a scene beyond the cost bounds (about 60 s of CPU a frame, 1200 s a scene)");
