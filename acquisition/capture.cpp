@@ -171,8 +171,11 @@ class Runner {
   bool finishPending(bool canWrite);
   // Free run: the frames the camera numbered but that have not arrived. A
   // frame that lost packets can arrive after later ones (Aravis holds it for
-  // the resends), so a skipped id waits kGapWait before it becomes a
-  // `missing` line, and a late frame fills its gap instead.
+  // the resends), so a skipped id stays awaited until the stream has delivered
+  // a frame kLateFrameWindow ids ahead of it (Aravis discards a frame that far
+  // behind the newest: it cannot come any more), a new camera numbers afresh,
+  // or the capture ends; only then is it a `missing` line. A late frame fills
+  // its gap instead. Order decides, never how long a thread waited.
   // Returns the frame's id: the reported one, or for a failed buffer whose
   // reported id is stale (a reused buffer whose leader packet was lost keeps
   // the id and timestamp of its previous frame; a fresh one has 0) the oldest
@@ -193,7 +196,7 @@ class Runner {
   std::optional<Status> cameraLost_;
   StreamStats previousStats_;
   std::optional<uint64_t> lastFrameId_;  // the highest frame id seen (wrap-aware)
-  std::deque<std::pair<uint64_t, Clock::time_point>> pendingGaps_;
+  std::deque<uint64_t> pendingGaps_;  // awaited frame ids, oldest first
   Clock::time_point start_;
   Clock::time_point lastProgress_;
   std::deque<std::pair<Clock::time_point, int64_t>> okHistory_;
@@ -352,11 +355,14 @@ int64_t frameIdAhead(uint64_t last, uint64_t id) {
 
 uint64_t nextFrameId(uint64_t id) { return id == 65535 ? 1 : id + 1; }
 
-constexpr auto kGapWait = std::chrono::seconds(2);
+// Aravis' ARV_GV_STREAM_DISCARD_LATE_FRAME_THRESHOLD: a frame this many ids
+// behind the newest is dropped by the stream, so an id this far behind is not
+// awaited any more.
+constexpr int64_t kLateFrameWindow = 100;
 
 uint64_t Runner::noteFreeRunFrameId(uint64_t id, bool complete) {
   for (auto it = pendingGaps_.begin(); it != pendingGaps_.end(); ++it) {
-    if (it->first == id && id != 0) {  // a late frame: it fills its own gap
+    if (*it == id && id != 0) {  // a late frame: it fills its own gap
       pendingGaps_.erase(it);
       return id;
     }
@@ -365,7 +371,7 @@ uint64_t Runner::noteFreeRunFrameId(uint64_t id, bool complete) {
   if (id == 0 || ahead <= 0) {
     // Not ahead of the newest frame and not awaited: a repeated or stale id.
     if (!complete && !pendingGaps_.empty()) {
-      const uint64_t filled = pendingGaps_.front().first;
+      const uint64_t filled = pendingGaps_.front();
       pendingGaps_.pop_front();
       return filled;
     }
@@ -375,20 +381,18 @@ uint64_t Runner::noteFreeRunFrameId(uint64_t id, bool complete) {
     }
     return id;
   }
-  if (lastFrameId_ && ahead < 1000) {
-    const auto now = Clock::now();
-    for (uint64_t g = nextFrameId(*lastFrameId_); g != id; g = nextFrameId(g)) pendingGaps_.emplace_back(g, now);
-  }
+  if (lastFrameId_ && ahead < 1000)
+    for (uint64_t g = nextFrameId(*lastFrameId_); g != id; g = nextFrameId(g)) pendingGaps_.push_back(g);
   lastFrameId_ = id;
   return id;
 }
 
 bool Runner::flushGaps(bool all) {
-  const auto now = Clock::now();
-  while (!pendingGaps_.empty() && (all || now - pendingGaps_.front().second >= kGapWait)) {
+  while (!pendingGaps_.empty() &&
+         (all || !lastFrameId_ || frameIdAhead(pendingGaps_.front(), *lastFrameId_) >= kLateFrameWindow)) {
     session::FrameRecord gap;
     gap.status = "missing";
-    gap.extra["frame_id"] = pendingGaps_.front().first;
+    gap.extra["frame_id"] = pendingGaps_.front();
     pendingGaps_.pop_front();
     if (!emit({std::move(gap), {}, false, false}, std::nullopt)) return false;
   }

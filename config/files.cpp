@@ -165,13 +165,8 @@ Status checkReplaceable(const fs::path& path) {
   struct stat st {};
   if (::lstat(path.c_str(), &st) != 0) return Status::ok();  // nothing there yet
   if (S_ISREG(st.st_mode)) return Status::ok();
-  const char* kind = S_ISDIR(st.st_mode)    ? "a folder"
-                     : S_ISLNK(st.st_mode)  ? "a symbolic link (not followed: name the file itself)"
-                     : S_ISFIFO(st.st_mode) ? "a FIFO"
-                     : S_ISCHR(st.st_mode)  ? "a character device"
-                     : S_ISBLK(st.st_mode)  ? "a block device"
-                     : S_ISSOCK(st.st_mode) ? "a socket"
-                                            : "not a plain file";
+  const std::string kind = S_ISLNK(st.st_mode) ? "a symbolic link (not followed: name the file itself)"
+                                               : output_guard::fileKind(st.st_mode);
   return invalidArgument(path.string() + ": exists and is " + kind + "; only a regular file is replaced" +
                          (path.string().rfind("/dev/", 0) == 0 || path.string().rfind("/proc/", 0) == 0
                               ? " (give - for standard output)"
@@ -261,13 +256,7 @@ Expected<std::pair<int, int64_t>> openRegular(const fs::path& path) {
   }
   if (!S_ISREG(st.st_mode)) {
     ::close(fd);
-    const char* kind = S_ISDIR(st.st_mode)    ? "a folder"
-                       : S_ISFIFO(st.st_mode) ? "a FIFO"
-                       : S_ISCHR(st.st_mode)  ? "a character device"
-                       : S_ISBLK(st.st_mode)  ? "a block device"
-                       : S_ISSOCK(st.st_mode) ? "a socket"
-                                              : "not a plain file";
-    return invalidArgument(path.string() + ": not a regular file (" + kind + ")");
+    return invalidArgument(path.string() + ": not a regular file (" + output_guard::fileKind(st.st_mode) + ")");
   }
   // Regular files never block; reads go on normally.
   ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);

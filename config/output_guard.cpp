@@ -57,7 +57,9 @@ bool within(const fs::path& p, const fs::path& root) {
   return true;
 }
 
-const char* kindOf(mode_t mode) {
+}  // namespace
+
+const char* fileKind(unsigned mode) {
   return S_ISDIR(mode)    ? "a folder"
          : S_ISLNK(mode)  ? "a symbolic link"
          : S_ISFIFO(mode) ? "a FIFO"
@@ -66,6 +68,8 @@ const char* kindOf(mode_t mode) {
          : S_ISSOCK(mode) ? "a socket"
                           : "not a plain file";
 }
+
+namespace {
 
 bool namesAStream(const fs::path& lexical) {
   const std::string s = lexical.string();
@@ -167,7 +171,7 @@ Expected<fs::path> claimFile(const std::string& path, const std::string& what) {
   struct stat st {};
   // A regular file is replaced; a character device (/dev/null) is written in place.
   if (::lstat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISCHR(st.st_mode))
-    return refused(what, path, std::string("exists and is ") + kindOf(st.st_mode) + "; only a regular file is replaced");
+    return refused(what, path, std::string("exists and is ") + fileKind(st.st_mode) + "; only a regular file is replaced");
   if (path.back() == '/' || lexical.filename() == "." || lexical.filename() == "..")
     return refused(what, path, "names a folder, not a file");
   const fs::path r = resolve(path);
@@ -191,7 +195,7 @@ Expected<fs::path> claimFolder(const std::string& path, const std::string& what)
       std::error_code ec;
       if (!fs::is_directory(path, ec)) return refused(what, path, "is a symbolic link to something that is not a folder");
     } else if (!S_ISDIR(st.st_mode)) {
-      return refused(what, path, std::string("exists and is ") + kindOf(st.st_mode) + ", not a folder");
+      return refused(what, path, std::string("exists and is ") + fileKind(st.st_mode) + ", not a folder");
     }
   }
   const fs::path lexical = lexicalAbsolute(path);

@@ -26,6 +26,11 @@
 
 namespace blurmatch::output_guard {
 
+// What a file system entry is, from lstat's st_mode, as messages name it: "a
+// folder", "a symbolic link", "a FIFO", "a character device", "a block
+// device", "a socket", "not a plain file".
+const char* fileKind(unsigned mode);
+
 // A run of a verb, for its lifetime: the guard on, with no inputs or outputs
 // yet; at its end, the state before it comes back (a verb that runs other verbs
 // in process, as `demo` does, gives each its own run).
