@@ -65,6 +65,11 @@ class DiagnoseVerb : public Verb {
                    "Refit and compare the candidates on N frames spread over the session (0: all)")
         ->default_val(12)
         ->check(CLI::NonNegativeNumber);
+    cmd.add_option("--max-frames", maxFrames_,
+                   "Fit at most N of the session's ok frames, spread evenly over it (0: all). The fit's memory "
+                   "and time grow with its frames (about 0.4 MB and 0.1 s of CPU a frame)")
+        ->default_val(1000)
+        ->check(CLI::NonNegativeNumber);
     cmd.description(
         "Fits the model (defocus, motion, pixel_aperture, photometry, plus --effects) to the pixels\n"
         "around the marker in every usable frame, with the noise measured on the marker's plateaus\n"
@@ -151,9 +156,16 @@ class DiagnoseVerb : public Verb {
     in.markerId = info.marker->id;
     // Each image is loaded when its frame is estimated, and let go after (the
     // memory follows the fit, not the session's length).
-    std::vector<const session::FrameRecord*> records;
-    for (const auto& rec : reader->frames()) {
-      if (rec.status != "ok") continue;
+    // At most --max-frames of the ok frames, spread evenly over the session:
+    // a long session's fit stays within bounded memory and time, and its
+    // session-scope parameters are as well determined from a thousand frames.
+    std::vector<const session::FrameRecord*> okRecords, records;
+    for (const auto& rec : reader->frames())
+      if (rec.status == "ok") okRecords.push_back(&rec);
+    const size_t okCount = okRecords.size();
+    const size_t keep = maxFrames_ > 0 ? std::min(okCount, static_cast<size_t>(maxFrames_)) : okCount;
+    for (size_t k = 0; k < keep; ++k) {
+      const session::FrameRecord& rec = *okRecords[keep == okCount ? k : k * okCount / keep];
       records.push_back(&rec);
       in.frames.push_back({rec.index, cv::Mat(), rec.exposureUs.value_or(0.0), rec.timestampNs.value_or(0)});
     }
@@ -186,7 +198,10 @@ class DiagnoseVerb : public Verb {
       std::cerr << "blurmatch diagnose: error: " << forTerminal(sessionDir_) << ": " << forTerminal(result.status().message()) << "\n";
       return kExitFailed;
     }
-    const auto j = estimation::diagnose::toJson(*result);
+    auto j = estimation::diagnose::toJson(*result);
+    // How the fitted frames were chosen (--max-frames): of how many ok frames.
+    j["session_ok_frames"] = okCount;
+    j["max_frames"] = maxFrames_;
     if (!jsonOut_.empty()) {
       const std::string text = j.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
       if (Status s = writeOutput(jsonOut_, text); !s.isOk()) return reportError(name(), s);
@@ -209,6 +224,9 @@ class DiagnoseVerb : public Verb {
       out << "\n  " << effect << ":";
       for (const auto& [param, value, sigma] : rows) out << " " << param << " " << value << " +- " << sigma;
     }
+    if (keep < okCount)
+      out << "\nfitted " << keep << " of the session's " << okCount
+          << " ok frames, spread evenly over it (--max-frames " << maxFrames_ << "; 0 fits all)";
     out << "\nchi2/dof " << result->fit.chi2Dof << ", rms " << result->fit.rmsDn << " DN over " << result->fit.residualCount
         << " pixels (noise sigma " << result->noiseSigmaMidDn << " DN at mid-grey)\n";
     const size_t fitted = result->fit.residualsDn.size();
@@ -267,6 +285,7 @@ class DiagnoseVerb : public Verb {
   std::string modelOut_;
   bool noCandidates_ = false;
   int candidateFrames_ = 12;
+  int maxFrames_ = 1000;
 };
 
 BLURMATCH_REGISTER_VERB(DiagnoseVerb)

@@ -115,6 +115,26 @@ TEST_F(DiagnoseCli, BadUsageExitsTwo) {
   EXPECT_EQ(r.exitCode, 2);
 }
 
+// A long session is fitted on at most --max-frames of its ok frames, spread
+// evenly over it (bounded memory and time), and the output says so.
+TEST_F(DiagnoseCli, MaxFramesFitsAnEvenSubsetAndSaysSo) {
+  const auto json = (*dir_ / "subset.json").string();
+  const auto r = runBlurmatch({"diagnose", (*dir_ / "s").string(), "--max-frames", "2", "--no-candidates", "--json", json});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("fitted 2 of the session's 3 ok frames"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(test::readText(json));
+  EXPECT_EQ(j["session_ok_frames"], 3);
+  EXPECT_EQ(j["max_frames"], 2);
+  ASSERT_EQ(j["frames"].size(), 2u);
+  EXPECT_EQ(j["frames"][0]["index"], 0);  // k * 3 / 2 for k = 0, 1
+  EXPECT_EQ(j["frames"][1]["index"], 1);
+  // Within the bound, every ok frame is fitted and nothing is said.
+  const auto all = runBlurmatch({"diagnose", (*dir_ / "s").string(), "--no-candidates"});
+  ASSERT_EQ(all.exitCode, 0) << all.err;
+  EXPECT_EQ(all.out.find("fitted "), std::string::npos) << all.out;
+  EXPECT_EQ(runBlurmatch({"diagnose", (*dir_ / "s").string(), "--max-frames", "-1"}).exitCode, 2);
+}
+
 // hw_sim adds the noise in electrons, before the response: measured in the
 // output signal alone (a line through the ink and paper plateaus) the edge
 // band's variances were off, and chi2/dof after +response_curve stayed at 1.056,
