@@ -10,6 +10,7 @@
 #include "config/output_guard.h"
 #include "config/files.h"
 #include "config/limits.h"
+#include "hw_sim/effects/plugin.h"
 #include "hw_sim/scene.h"
 #include "hw_sim/simulate.h"
 
@@ -49,6 +50,12 @@ class SimulateVerb : public Verb {
 
   int run() override {
     if (Status s = loadPlugins(plugins_); !s.isOk()) return reportError(name(), s);
+    // A plugin's simulator side, when it has one (BLURMATCH_PLUGIN_SIM_EFFECT).
+    for (const auto& p : plugins_) {
+      auto sim = hwsim::loadSimEffectPlugin(p);
+      if (!sim) return reportError(name(), sim.status());
+      if (!*sim) std::cerr << "blurmatch simulate: " << p << " has no simulator side (BLURMATCH_PLUGIN_SIM_EFFECT): its effect cannot be rendered\n";
+    }
     Expected<hwsim::Scene> scene = internalError("no scene");
     if (!replay_.empty()) {
       scene = hwsim::sceneFromSession(replay_);

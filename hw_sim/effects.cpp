@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <sstream>
 
@@ -13,32 +14,6 @@ using nlohmann::json;
 
 namespace {
 
-// hw_sim's own effect, outside the vocabulary (docs/effects.md: what the
-// model cannot explain, and the tutorial's plugin).
-const vocab::EffectSpec& crosstalkSpec() {
-  static const vocab::EffectSpec spec = [] {
-    vocab::EffectSpec e;
-    e.name = "sensor_crosstalk";
-    e.cause = "charge leaking to the right-hand neighbour pixel";
-    e.does = "a fraction of each pixel's signal moves one pixel to the right";
-    e.stage = vocab::Stage::kSensor;
-    vocab::Param f;
-    f.name = f.json = "fraction";
-    f.lower = 0.0, f.upper = 0.5;
-    e.params = {f};
-    return e;
-  }();
-  return spec;
-}
-
-// The description hw_sim renders `name` by: the vocabulary's (beyond the base
-// model), or its own sensor_crosstalk; null otherwise.
-const vocab::EffectSpec* renderedSpec(const std::string& name) {
-  if (name == crosstalkSpec().name) return &crosstalkSpec();
-  const vocab::EffectSpec* e = vocab::Vocabulary::instance().find(name);
-  return e && !e->base && !e->plugin ? e : nullptr;
-}
-
 std::string effectNumber(double v) {
   std::ostringstream s;
   s << v;
@@ -47,11 +22,10 @@ std::string effectNumber(double v) {
 
 // One effect's parameters at `p` by its description: NaN for an optional one
 // left out (a principal point, the lens's focus).
-Expected<std::vector<double>> parseParams(const KeyTree& t, const json& q, const std::string& p,
-                                          const vocab::EffectSpec& spec) {
+Expected<SimParams> parseParams(const KeyTree& t, const json& q, const std::string& p, const vocab::EffectSpec& spec) {
   using R = KeyTree::Range;
   BM_RETURN_IF_ERROR(t.checkObject(q, p, spec.jsonKeys()));
-  std::vector<double> out(spec.params.size(), std::nan(""));
+  SimParams out(spec.params.size(), std::nan(""));
   std::map<std::string, std::vector<double>> lists;
   for (size_t k = 0; k < spec.params.size(); ++k) {
     const vocab::Param& a = spec.params[k];
@@ -80,90 +54,140 @@ Expected<std::vector<double>> parseParams(const KeyTree& t, const json& q, const
   return out;
 }
 
-std::optional<double> given(double v) { return std::isnan(v) ? std::nullopt : std::optional<double>(v); }
+// The effect's values in their JSON form, optional ones left out omitted.
+json valuesToJson(const vocab::EffectSpec& spec, const SimParams& values) {
+  json j = json::object();
+  for (size_t i = 0; i < spec.params.size() && i < values.size(); ++i) {
+    const vocab::Param& a = spec.params[i];
+    if (a.jsonIndex < 0) {
+      if (!std::isnan(values[i])) j[a.json] = values[i];
+      continue;
+    }
+    json& list = j[a.json];
+    if (!list.is_array()) list = json::array();
+    while (static_cast<int>(list.size()) <= a.jsonIndex) list.push_back(nullptr);
+    list[static_cast<size_t>(a.jsonIndex)] = values[i];
+  }
+  return j;
+}
 
 }  // namespace
 
-std::vector<std::string> knownEffectNames() {
-  std::vector<std::string> names;
-  for (const auto& e : vocab::Vocabulary::instance().effects())
-    if (renderedSpec(e.name)) names.push_back(e.name);
-  names.push_back(crosstalkSpec().name);
-  return names;
+std::vector<std::string> knownEffectNames() { return SimEffectRegistry::instance().names(); }
+
+const SimParams* EffectSet::find(const std::string& name) const {
+  for (const auto& e : effects_)
+    if (e.effect->name() == name) return &e.params;
+  return nullptr;
+}
+
+void EffectSet::set(const SimEffect* effect, SimParams params) {
+  for (auto& e : effects_)
+    if (e.effect == effect) {
+      e.params = std::move(params);
+      return;
+    }
+  const auto& reg = SimEffectRegistry::instance();
+  auto at = std::find_if(effects_.begin(), effects_.end(),
+                         [&](const ActiveEffect& e) { return reg.order(e.effect) > reg.order(effect); });
+  effects_.insert(at, ActiveEffect{effect, std::move(params)});
 }
 
 json EffectSet::toJson() const {
   json j = json::object();
-  if (defocusGradient) {
-    j["defocus_gradient"] = json::object();
-    if (defocusFocusM) j["defocus_gradient"]["focus_m"] = *defocusFocusM;
-  }
-  if (gaussianSigmaPx) j["gaussian_blur"] = {{"sigma_px", *gaussianSigmaPx}};
-  if (lensDistortion) j["lens_distortion"] = {{"coeffs", *lensDistortion}};
-  if (vignetting) {
-    json v = {{"k1", vignetting->k1}, {"k2", vignetting->k2}};
-    if (vignetting->cx) v["cx"] = *vignetting->cx;
-    if (vignetting->cy) v["cy"] = *vignetting->cy;
-    j["vignetting"] = v;
-  }
-  if (crosstalkFraction) j["sensor_crosstalk"] = {{"fraction", *crosstalkFraction}};
-  if (exposureOffsetUs) j["exposure_offset"] = {{"offset_us", *exposureOffsetUs}};
-  if (responseGamma) j["response_curve"] = {{"gamma", *responseGamma}};
+  for (const auto& e : effects_) j[e.effect->name()] = valuesToJson(*e.effect->spec(), e.params);
   return j;
 }
 
 EffectSet EffectSet::mergedWith(const EffectSet& o) const {
   EffectSet m = *this;
-  if (o.responseGamma) m.responseGamma = o.responseGamma;
-  if (o.vignetting) m.vignetting = o.vignetting;
-  if (o.defocusGradient) {
-    m.defocusGradient = true;
-    m.defocusFocusM = o.defocusFocusM ? o.defocusFocusM : defocusFocusM;
+  for (const auto& e : o.effects_) {
+    SimParams v = e.params;
+    if (const SimParams* mine = find(e.effect->name())) {
+      const auto& params = e.effect->spec()->params;
+      for (size_t k = 0; k < v.size() && k < params.size(); ++k)
+        if (std::isnan(v[k]) && params[k].byDefault == vocab::Default::kFromLens) v[k] = (*mine)[k];
+    }
+    m.set(e.effect, std::move(v));
   }
-  if (o.gaussianSigmaPx) m.gaussianSigmaPx = o.gaussianSigmaPx;
-  if (o.lensDistortion) m.lensDistortion = o.lensDistortion;
-  if (o.exposureOffsetUs) m.exposureOffsetUs = o.exposureOffsetUs;
-  if (o.crosstalkFraction) m.crosstalkFraction = o.crosstalkFraction;
   return m;
+}
+
+EffectSet EffectSet::withDefaults(const std::function<double(vocab::Default)>& value) const {
+  EffectSet r = *this;
+  for (auto& e : r.effects_) {
+    const auto& params = e.effect->spec()->params;
+    for (size_t k = 0; k < e.params.size() && k < params.size(); ++k)
+      if (std::isnan(e.params[k])) e.params[k] = value(params[k].byDefault);
+  }
+  return r;
+}
+
+EffectSet EffectSet::withPrincipalPoint(double cx, double cy) const {
+  return withDefaults([&](vocab::Default d) {
+    return d == vocab::Default::kPrincipalPointX ? cx : d == vocab::Default::kPrincipalPointY ? cy : std::nan("");
+  });
+}
+
+EffectSet EffectSet::withLensFocus(double focusM) const {
+  return withDefaults([&](vocab::Default d) { return d == vocab::Default::kFromLens ? focusM : std::nan(""); });
+}
+
+std::optional<std::string> EffectSet::missingFromLens() const {
+  for (const auto& e : effects_) {
+    const auto& params = e.effect->spec()->params;
+    for (size_t k = 0; k < e.params.size() && k < params.size(); ++k)
+      if (std::isnan(e.params[k]) && params[k].byDefault == vocab::Default::kFromLens)
+        return "effects." + e.effect->name() + "." + params[k].json;
+  }
+  return std::nullopt;
+}
+
+void EffectSet::applyLens(std::array<double, 5>& distortion) const {
+  for (const auto& e : effects_) e.effect->lens(e.params, distortion);
+}
+
+SimPsf EffectSet::psf() const {
+  SimPsf p;
+  for (const auto& e : effects_) e.effect->psf(e.params, p);
+  return p;
+}
+
+double EffectSet::effectiveExposureUs(double reportedUs) const {
+  double us = reportedUs;
+  for (const auto& e : effects_) us = e.effect->exposureUs(e.params, us);
+  return us;
+}
+
+std::optional<std::string> EffectSet::checkFrame(const SimFrameFacts& facts) const {
+  for (const auto& e : effects_)
+    if (auto m = e.effect->checkFrame(e.params, facts)) return m;
+  return std::nullopt;
 }
 
 Expected<EffectSet> parseEffects(const KeyTree& t, const json& obj, const std::string& path) {
   EffectSet e;
   if (obj.is_null()) return e;
   if (!obj.is_object()) return t.error(path, "must be a mapping of effect names to their parameters");
+  const auto& registry = SimEffectRegistry::instance();
   for (const auto& [name, params] : obj.items()) {
     const std::string p = KeyTree::join(path, name);
     const json& q = params.is_null() ? json::object() : params;
-    const vocab::EffectSpec* base = vocab::Vocabulary::instance().find(name);
-    if (base && base->base)
+    const vocab::EffectSpec* described = vocab::Vocabulary::instance().find(name);
+    if (described && described->base)
       return t.error(p, "is part of the base model, not an effect (give r_px, l_px, theta_rad per frame)");
-    const vocab::EffectSpec* spec = renderedSpec(name);
-    if (!spec) {
+    const SimEffect* effect = registry.find(name);
+    if (!effect) {
       std::string list;
       for (const auto& n : knownEffectNames()) list += (list.empty() ? "" : ", ") + n;
+      if (described)
+        return t.error(p, "is in the vocabulary but hw_sim has no simulator side for it (a plugin's effect needs "
+                          "BLURMATCH_PLUGIN_SIM_EFFECT to be rendered; hw_sim renders: " + list + ")");
       return t.error(p, "unknown effect (known: " + list + ")");
     }
-    BM_ASSIGN_OR_RETURN(const std::vector<double> v, parseParams(t, q, p, *spec));
-    // Each rendered effect's parameters, in the order of its description.
-    if (name == "response_curve") {
-      e.responseGamma = v[0];
-    } else if (name == "vignetting") {
-      e.vignetting = VignettingSpec{v[0], v[1], given(v[2]), given(v[3])};
-    } else if (name == "defocus_gradient") {
-      e.defocusGradient = true;
-      e.defocusFocusM = given(v[0]);
-      if (e.defocusFocusM && !(*e.defocusFocusM > 0.0)) return t.error(p + ".focus_m", "must be > 0 (got 0)");
-    } else if (name == "gaussian_blur") {
-      e.gaussianSigmaPx = v[0];
-    } else if (name == "lens_distortion") {
-      e.lensDistortion = std::array<double, 5>{v[0], v[1], v[2], v[3], v[4]};
-    } else if (name == "exposure_offset") {
-      e.exposureOffsetUs = v[0];
-    } else if (name == "sensor_crosstalk") {
-      e.crosstalkFraction = v[0];
-    } else {
-      return t.error(p, "is in the vocabulary but hw_sim cannot render it yet");
-    }
+    BM_ASSIGN_OR_RETURN(SimParams v, parseParams(t, q, p, *effect->spec()));
+    if (auto bad = effect->checkParams(v)) return t.error(p + "." + bad->param, bad->message);
+    e.set(effect, std::move(v));
   }
   return e;
 }

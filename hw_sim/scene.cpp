@@ -154,8 +154,7 @@ Status parseFrames(const KeyTree& t, const json& j, const EffectSet& sceneEffect
     BM_ASSIGN_OR_RETURN(fr.exposureUs, t.number(f, p, "exposure_us", 10000.0, R{0.0, 1e8, true}));
     BM_ASSIGN_OR_RETURN(EffectSet own, parseEffects(t, f.contains("effects") ? f["effects"] : json(), p + ".effects"));
     fr.effects = sceneEffects.mergedWith(own);
-    if (fr.effects.defocusGradient && !fr.effects.defocusFocusM)
-      return t.error(p + ".effects.defocus_gradient.focus_m", "missing (needed without a lens)");
+    if (auto missing = fr.effects.missingFromLens()) return t.error(p + "." + *missing, "missing (needed without a lens)");
     fr.timestampNs = ts;
     // At least 1 ns: the session's timestamps move forward (a repeat is what
     // config/validators.h's timestamp series calls a fault).
@@ -193,34 +192,21 @@ Status validateSensorNoise(const SensorModel& sensor, const std::string& where) 
 
 PinholeCamera renderCamera(const Scene& scene, const FrameSpec& frame) {
   PinholeCamera c = scene.camera;
-  if (frame.effects.lensDistortion)
-    for (size_t i = 0; i < 5; ++i) c.distortion[i] += (*frame.effects.lensDistortion)[i];
+  frame.effects.applyLens(c.distortion);
   return c;
 }
 
-std::optional<VignettingParams> resolvedVignetting(const Scene& scene, const EffectSet& e) {
-  if (!e.vignetting) return std::nullopt;
-  return VignettingParams{e.vignetting->k1, e.vignetting->k2, e.vignetting->cx.value_or(scene.camera.cx),
-                          e.vignetting->cy.value_or(scene.camera.cy)};
+EffectSet renderEffects(const Scene& scene, const FrameSpec& frame) {
+  return frame.effects.withPrincipalPoint(scene.camera.cx, scene.camera.cy);
 }
 
-json truthEffects(const Scene& scene, const FrameSpec& frame) {
-  EffectSet e = frame.effects;
-  if (auto v = resolvedVignetting(scene, e)) {
-    e.vignetting->cx = v->cx;
-    e.vignetting->cy = v->cy;
-  }
-  return e.toJson();
-}
+json truthEffects(const Scene& scene, const FrameSpec& frame) { return renderEffects(scene, frame).toJson(); }
 
 Status validateFrame(const Scene& scene, const FrameSpec& f) {
   auto bad = [&](const std::string& m) { return invalidArgument(m); };
   if (!(f.rPx >= 0.0)) return bad("r_px must be >= 0 (got " + std::to_string(f.rPx) + ")");
   if (!(f.lPx >= 0.0)) return bad("l_px must be >= 0 (got " + std::to_string(f.lPx) + ")");
   if (!(f.exposureUs > 0.0)) return bad("exposure_us must be > 0");
-  if (f.effects.exposureOffsetUs && !(f.exposureUs + *f.effects.exposureOffsetUs > 0.0))
-    return bad("exposure_us + exposure_offset.offset_us must be > 0 (got " +
-               std::to_string(f.exposureUs + *f.effects.exposureOffsetUs) + " us)");
   for (size_t i = 0; i < 3; ++i) {
     // A rotation vector is an angle (radians) about an axis: beyond a few turns it
     // is a typing error, and beyond ~1e15 its cosine and sine are noise.
@@ -237,14 +223,9 @@ Status validateFrame(const Scene& scene, const FrameSpec& f) {
   if (!(zc > 0.0)) return bad("tvec: the marker is behind the camera (centre depth " + std::to_string(zc) + " m)");
   if (!(n0 * f.tvec[0] + n1 * f.tvec[1] + n2 * f.tvec[2] < 0.0))
     return bad("rvec: the marker's printed side faces away from the camera");
-  if (f.effects.defocusGradient && f.rPx > 0.0 && f.effects.defocusFocusM &&
-      std::abs(1.0 / *f.effects.defocusFocusM - 1.0 / zc) < 1e-9)
-    return bad("effects.defocus_gradient.focus_m: equals the marker centre's depth while r_px > 0");
-  if (auto v = resolvedVignetting(scene, f.effects)) {
-    // The gain must stay positive over the frame itself (config/validators.h).
-    if (auto gain = validators::gainField(v->k1, v->k2, v->cx, v->cy, scene.camera.width, scene.camera.height))
-      return bad(gain->toString("effects.vignetting."));
-  }
+  // Each effect's own checks against this frame (hw_sim/effects/).
+  const SimFrameFacts facts{f.exposureUs, f.rPx, zc, scene.camera.width, scene.camera.height};
+  if (auto m = renderEffects(scene, f).checkFrame(facts)) return bad(*m);
   const PinholeCamera cam = renderCamera(scene, f);
   const double q = marker::kQuietHalfSide;
   constexpr int kSamples = 64;

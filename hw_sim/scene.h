@@ -77,11 +77,12 @@ Status validateFrame(const Scene& scene, const FrameSpec& frame);
 // frame's lens_distortion coefficients (element-wise).
 PinholeCamera renderCamera(const Scene& scene, const FrameSpec& frame);
 
-// The vignetting of `effects` with its centre resolved to the principal point.
-std::optional<VignettingParams> resolvedVignetting(const Scene& scene, const EffectSet& effects);
+// The frame's effects with their optional parameters resolved for rendering
+// (a centre left out: the scene camera's principal point).
+EffectSet renderEffects(const Scene& scene, const FrameSpec& frame);
 
-// Truth's "effects" for a frame: every effect with its parameters, the
-// vignetting centre resolved.
+// Truth's "effects" for a frame: every effect with its parameters, as
+// rendered (renderEffects).
 nlohmann::json truthEffects(const Scene& scene, const FrameSpec& frame);
 
 }  // namespace blurmatch::hwsim

@@ -10,7 +10,35 @@
 
 namespace blurmatch::hwsim {
 
+namespace {
+
+// The effects of `all` whose hook `has` says they act, in order.
+template <typename Has>
+std::vector<const ActiveEffect*> acting(const EffectSet& all, Has has) {
+  std::vector<const ActiveEffect*> out;
+  for (const auto& e : all.effects())
+    if (has(e)) out.push_back(&e);
+  return out;
+}
+
+void setByHand(EffectSet& set, const std::string& name, SimParams values) {
+  if (const SimEffect* e = SimEffectRegistry::instance().find(name)) set.set(e, std::move(values));
+}
+
+}  // namespace
+
+EffectSet SensorEffects::all() const {
+  EffectSet a = effects;
+  if (vignetting) setByHand(a, "vignetting", {vignetting->k1, vignetting->k2, vignetting->cx, vignetting->cy});
+  if (crosstalkFraction) setByHand(a, "sensor_crosstalk", {*crosstalkFraction});
+  if (responseGamma) setByHand(a, "response_curve", {*responseGamma});
+  return a;
+}
+
 cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const SensorEffects& effects) {
+  const EffectSet all = effects.all();
+  const auto gains = acting(all, [](const ActiveEffect& e) { return e.effect->hasGain(); });
+  const auto charges = acting(all, [](const ActiveEffect& e) { return e.effect->hasCharge(e.params); });
   cv::Mat e(albedo.size(), CV_64FC1);
   const int w = albedo.cols, h = albedo.rows;
   const double halfDiag = 0.5 * std::hypot(static_cast<double>(w), static_cast<double>(h));
@@ -19,30 +47,13 @@ cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const Se
     double* o = e.ptr<double>(y);
     for (int x = 0; x < w; ++x) {
       double g = 1.0;
-      if (effects.vignetting) {
-        const auto& v = *effects.vignetting;
-        const double rho2 = (std::pow(x - v.cx, 2) + std::pow(y - v.cy, 2)) / (halfDiag * halfDiag);
-        g = 1.0 + v.k1 * rho2 + v.k2 * rho2 * rho2;
-      }
+      for (const ActiveEffect* f : gains) g *= f->effect->gain(f->params, x, y, halfDiag);
       const double v = a[x] * electronsPerAlbedo * g;
       o[x] = std::isnan(v) ? v : std::max(0.0, v);  // NaN (an overflow: 0 x inf) stays, and saturates at read-out
     }
   }
-  if (effects.crosstalkFraction && *effects.crosstalkFraction > 0.0) {
-    const double f = *effects.crosstalkFraction;
-    for (int y = 0; y < h; ++y) {
-      double* o = e.ptr<double>(y);
-      // The charge a pixel keeps, plus what its left neighbour leaks; the last
-      // column's leak leaves the sensor, the first column gets its own level's
-      // leak from the (unseen) column beyond, as if the scene continued.
-      double prevLeak = o[0] * f;
-      for (int x = 0; x < w; ++x) {
-        const double leak = o[x] * f;
-        o[x] = o[x] - leak + prevLeak;
-        prevLeak = leak;
-      }
-    }
-  }
+  for (const ActiveEffect* f : charges)
+    for (int y = 0; y < h; ++y) f->effect->chargeRow(f->params, e.ptr<double>(y), w);
   return e;
 }
 
@@ -64,7 +75,8 @@ cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const Sensor
   cv::Mat out(electrons.size(), eight ? CV_8UC1 : CV_16UC1);
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> read(0.0, 1.0);
-  const double invGamma = effects.responseGamma ? 1.0 / *effects.responseGamma : 1.0;
+  const EffectSet all = effects.all();
+  const auto responses = acting(all, [](const ActiveEffect& e) { return e.effect->hasResponse(); });
   for (int y = 0; y < electrons.rows; ++y) {
     const double* e = electrons.ptr<double>(y);
     for (int x = 0; x < electrons.cols; ++x) {
@@ -93,7 +105,7 @@ cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const Sensor
       }
       double dn = n / gain + model.blackLevelDn;
       if (std::isnan(dn)) dn = fs;
-      if (effects.responseGamma) dn = fs * std::pow(std::clamp(dn, 0.0, fs) / fs, invGamma);
+      for (const ActiveEffect* f : responses) dn = f->effect->response(f->params, dn, fs);
       const double qv = std::clamp(std::round(dn), 0.0, fs);
       if (eight)
         out.ptr<uint8_t>(y)[x] = static_cast<uint8_t>(qv);

@@ -1,6 +1,7 @@
-// The sensor after the optics: vignetting, charge cross-talk (hw_sim's extra
-// effect), Poisson-Gaussian noise in electrons, the camera's response curve and
-// quantisation, in the order of docs/effects.md.
+// The sensor after the optics: the effects' gain fields (vignetting) and
+// charge transfer (sensor_crosstalk), Poisson-Gaussian noise in electrons, the
+// effects' response (response_curve) and quantisation, in the order of
+// docs/effects.md. The effects' formulas are their own (hw_sim/effects/).
 #pragma once
 
 #include <cstdint>
@@ -9,11 +10,14 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "hw_sim/effects.h"
+
 namespace blurmatch::hwsim {
 
+// Vignetting's values set by hand (SensorEffects below).
 struct VignettingParams {
   double k1 = 0, k2 = 0;
-  double cx = 0, cy = 0;  // pixels (resolved: the principal point when the scene omits them)
+  double cx = 0, cy = 0;  // pixels
 };
 
 struct SensorModel {
@@ -28,10 +32,21 @@ struct SensorModel {
   double gain() const { return gainEPerDn > 0 ? gainEPerDn : fullWellE / fullScale(); }
 };
 
+// The effects the sensor stage applies: their gain(), chargeRow() and
+// response() hooks (hw_sim/effects/sim_effect.h), in order.
 struct SensorEffects {
-  std::optional<VignettingParams> vignetting;  // gain 1 + k1 rho^2 + k2 rho^4
-  std::optional<double> crosstalkFraction;     // sensor_crosstalk: this fraction of each pixel's charge moves right
-  std::optional<double> responseGamma;         // response_curve: fs (x / fs)^(1 / gamma)
+  EffectSet effects;  // a frame's effects, optional parameters resolved (a centre: the principal point)
+
+  // TODO(hand-set sensor effects): tests and benches that render without a
+  // scene set these three by hand; they act as the registered vignetting,
+  // sensor_crosstalk and response_curve with these values (all() adds them).
+  // They go once those callers build an EffectSet.
+  std::optional<VignettingParams> vignetting;
+  std::optional<double> crosstalkFraction;
+  std::optional<double> responseGamma;
+
+  // `effects` with the hand-set ones added.
+  EffectSet all() const;
 };
 
 // Electrons per unit albedo: electrons = albedo * electronsPerAlbedo before vignetting.

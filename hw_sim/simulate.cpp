@@ -34,8 +34,9 @@ Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& f,
   OpticalFrame of;
   of.rvec = f.rvec;
   of.tvec = f.tvec;
-  of.psf = {f.rPx, f.lPx, f.thetaRad, f.effects.gaussianSigmaPx.value_or(0.0)};
-  if (f.effects.defocusGradient) of.defocusFocusM = f.effects.defocusFocusM;
+  const SimPsf psf = f.effects.psf();
+  of.psf = {f.rPx, f.lPx, f.thetaRad, psf.gaussianSigmaPx};
+  of.defocusFocusM = psf.defocusFocusM;
   auto img = renderOptical(renderCamera(scene, f), scene.marker, of, scene.render, progress);
   if (!img) return img.status().withContext(f.where);
   return img;
@@ -62,8 +63,9 @@ Expected<RenderCost> estimateFrameCost(const Scene& scene, const FrameSpec& f) {
   OpticalFrame of;
   of.rvec = f.rvec;
   of.tvec = f.tvec;
-  of.psf = {f.rPx, f.lPx, f.thetaRad, f.effects.gaussianSigmaPx.value_or(0.0)};
-  if (f.effects.defocusGradient) of.defocusFocusM = f.effects.defocusFocusM;
+  const SimPsf psf = f.effects.psf();
+  of.psf = {f.rPx, f.lPx, f.thetaRad, psf.gaussianSigmaPx};
+  of.defocusFocusM = psf.defocusFocusM;
   auto c = estimateRenderCost(renderCamera(scene, f), scene.marker, of, scene.render);
   if (!c) return c.status().withContext(f.where);
   return c;
@@ -86,7 +88,7 @@ std::string aboutSeconds(double s) {
 std::string costDrivers(const Scene& scene, const FrameSpec& f, const RenderCost& c) {
   std::ostringstream o;
   const int S = scene.render.samplesPerPx;
-  const double sigma = f.effects.gaussianSigmaPx.value_or(0.0);
+  const double sigma = f.effects.psf().gaussianSigmaPx;
   auto blur = [&] {
     std::ostringstream b;
     b << "r_px " << f.rPx << ", l_px " << f.lPx;
@@ -159,10 +161,8 @@ Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& f, bool 
   BM_RETURN_IF_ERROR(jobsWithinMemory(scene, 1).status());
   BM_ASSIGN_OR_RETURN(cv::Mat optical, renderFrameOptical(scene, f, progress));
   SensorEffects se;
-  se.vignetting = resolvedVignetting(scene, f.effects);
-  se.crosstalkFraction = f.effects.crosstalkFraction;
-  se.responseGamma = f.effects.responseGamma;
-  const double effUs = f.exposureUs + f.effects.exposureOffsetUs.value_or(0.0);
+  se.effects = renderEffects(scene, f);
+  const double effUs = f.effects.effectiveExposureUs(f.exposureUs);
   const double refUs = scene.referenceExposureUs.value_or(f.exposureUs);
   double perAlbedo = scene.paperElectrons / scene.marker.paperAlbedo * (effUs / refUs);
   // An exposure ratio beyond any sensor (a reference exposure of 1e-10 us): the
@@ -173,7 +173,7 @@ Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& f, bool 
     std::ostringstream why;
     why << "hw_sim: " << f.where << ": the paper's mean signal would be " << paperMean << " e- ("
         << scene.paperElectrons << " e- x (exposure_us " << f.exposureUs;
-    if (f.effects.exposureOffsetUs) why << " + exposure_offset " << *f.effects.exposureOffsetUs;
+    if (effUs != f.exposureUs) why << ", effective " << effUs;
     why << ") / illumination.reference_exposure_us " << refUs << "), beyond the full well of " << scene.sensor.fullWellE
         << " e- by far" << (std::isfinite(perAlbedo) ? "" : " and beyond a double")
         << ": every lit pixel is read out saturated (warned once)";
@@ -341,8 +341,7 @@ Expected<Scene> sceneFromSession(const fs::path& path) {
     if (rec && rec->timestampNs) f.timestampNs = *rec->timestampNs;
     const KeyTree tree = KeyTree::fromJson(t.effects, (dir / "truth.jsonl").string() + " frame " + std::to_string(t.index));
     BM_ASSIGN_OR_RETURN(f.effects, parseEffects(tree, tree.root(), "effects"));
-    if (f.effects.defocusGradient && !f.effects.defocusFocusM)
-      return tree.error("effects.defocus_gradient.focus_m", "missing");
+    if (auto missing = f.effects.missingFromLens()) return tree.error(*missing, "missing");
     Status v = validateFrame(s, f);
     if (!v.isOk()) return invalidArgument(where + ": " + v.message());
     s.frames.push_back(f);

@@ -116,12 +116,12 @@ Status expandTrajectory(const KeyTree& t, const json& tr, const EffectSet& scene
     f.index = static_cast<int64_t>(scene.frames.size());
     f.where = "trajectory frame " + std::to_string(i);
     f.effects = sceneEffects;
-    if (f.effects.defocusGradient && !f.effects.defocusFocusM) {
-      if (!lens) return t.error("effects.defocus_gradient.focus_m", "missing (needed without a trajectory lens)");
-      f.effects.defocusFocusM = lens->focusDistanceM;
+    if (auto missing = f.effects.missingFromLens()) {
+      if (!lens) return t.error(*missing, "missing (needed without a trajectory lens)");
+      f.effects = f.effects.withLensFocus(lens->focusDistanceM);
     }
     f.exposureUs = exposures[static_cast<size_t>(i)];
-    const double effUs = f.exposureUs + f.effects.exposureOffsetUs.value_or(0.0);
+    const double effUs = f.effects.effectiveExposureUs(f.exposureUs);
     if (!(effUs > 0.0))
       return t.error(p + ".exposure_us", f.where + ": exposure + exposure_offset must be > 0");
     const double startS = static_cast<double>(i) * periodUs * 1e-6;
