@@ -52,8 +52,8 @@ cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const Se
       o[x] = std::isnan(v) ? v : std::max(0.0, v);  // NaN (an overflow: 0 x inf) stays, and saturates at read-out
     }
   }
-  for (const ActiveEffect* f : charges)
-    for (int y = 0; y < h; ++y) f->effect->chargeRow(f->params, e.ptr<double>(y), w);
+  if (w > 0 && h > 0)
+    for (const ActiveEffect* f : charges) f->effect->charge(f->params, e.ptr<double>(0), w, h, e.step1());
   return e;
 }
 

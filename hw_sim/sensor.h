@@ -32,7 +32,7 @@ struct SensorModel {
   double gain() const { return gainEPerDn > 0 ? gainEPerDn : fullWellE / fullScale(); }
 };
 
-// The effects the sensor stage applies: their gain(), chargeRow() and
+// The effects the sensor stage applies: their gain(), charge() and
 // response() hooks (hw_sim/effects/sim_effect.h), in order.
 struct SensorEffects {
   EffectSet effects;  // a frame's effects, optional parameters resolved (a centre: the principal point)

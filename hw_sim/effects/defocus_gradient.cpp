@@ -22,8 +22,9 @@ class DefocusGradientSim : public SimEffect {
       return "effects.defocus_gradient.focus_m: equals the marker centre's depth while r_px > 0";
     return std::nullopt;
   }
+  // focus_m 0 (its neutral value, which a scene cannot give): off.
   void psf(const SimParams& p, SimPsf& psf) const override {
-    if (!std::isnan(p[0])) psf.defocusFocusM = p[0];
+    if (p[0] > 0.0) psf.defocusFocusM = p[0];
   }
 };
 

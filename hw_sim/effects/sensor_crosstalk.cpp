@@ -23,16 +23,19 @@ class SensorCrosstalkSim : public SimEffect {
   const vocab::EffectSpec* spec() const override { return &spec_; }
   // params: fraction.
   bool hasCharge(const SimParams& p) const override { return p[0] > 0.0; }
-  void chargeRow(const SimParams& p, double* o, int w) const override {
+  void charge(const SimParams& p, double* pixels, int w, int h, size_t stride) const override {
     const double f = p[0];
-    // The charge a pixel keeps, plus what its left neighbour leaks; the last
-    // column's leak leaves the sensor, the first column gets its own level's
-    // leak from the (unseen) column beyond, as if the scene continued.
-    double prevLeak = o[0] * f;
-    for (int x = 0; x < w; ++x) {
-      const double leak = o[x] * f;
-      o[x] = o[x] - leak + prevLeak;
-      prevLeak = leak;
+    for (int y = 0; y < h; ++y) {
+      double* o = pixels + static_cast<size_t>(y) * stride;
+      // The charge a pixel keeps, plus what its left neighbour leaks; the last
+      // column's leak leaves the sensor, the first column gets its own level's
+      // leak from the (unseen) column beyond, as if the scene continued.
+      double prevLeak = o[0] * f;
+      for (int x = 0; x < w; ++x) {
+        const double leak = o[x] * f;
+        o[x] = o[x] - leak + prevLeak;
+        prevLeak = leak;
+      }
     }
   }
 

@@ -13,7 +13,7 @@
 //                   base model (an extra Gaussian, a depth-dependent defocus)
 //   3. exposureUs() sensor: the effective exposure from the reported one
 //   4. gain()       sensor: a gain field on the mean electrons, at pixel centres
-//   5. chargeRow()  sensor: charge moved between neighbours, one image row at a time
+//   5. charge()     sensor: charge moved between neighbouring pixels
 //   6. response()   camera: the response curve on the read-out DN, before rounding
 //
 // A hook an effect does not override changes nothing; has*() say which of the
@@ -28,6 +28,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <memory>
 #include <optional>
 #include <string>
@@ -83,9 +84,10 @@ class SimEffect {
   // 4. Gain at pixel centre (x, y); halfDiagPx: half the image diagonal.
   virtual bool hasGain() const { return false; }
   virtual double gain(const SimParams&, double /*x*/, double /*y*/, double /*halfDiagPx*/) const { return 1.0; }
-  // 5. Charge transfer within one row of mean electrons (width values).
+  // 5. Charge moved between pixels of the mean electrons: `pixels` is row-major,
+  // width x height, row y at pixels + y * rowStride (in doubles).
   virtual bool hasCharge(const SimParams&) const { return false; }
-  virtual void chargeRow(const SimParams&, double* /*row*/, int /*width*/) const {}
+  virtual void charge(const SimParams&, double* /*pixels*/, int /*width*/, int /*height*/, size_t /*rowStride*/) const {}
   // 6. Response: read-out DN (before rounding) to output DN; fs = full scale.
   virtual bool hasResponse() const { return false; }
   virtual double response(const SimParams&, double dn, double /*fs*/) const { return dn; }
