@@ -6,13 +6,22 @@
 // examples/sensor_crosstalk_plugin/, copied out of the tree. A plugin built
 // against another blurmatch, and a library that is no plugin, are refused with
 // a message saying why. docs/tutorial-add-an-effect.md walks through this file.
+//
+// The toy effect (tests/integration/plugin_toy/, one file: a model side and a
+// simulator side) is an effect no file of blurmatch names: the installed
+// blurmatch renders it with `simulate --plugin`, `diagnose --plugin` names it as
+// the missing effect and fits it back.
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <memory>
 #include <string>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
+#include "session/session.h"
 #include "tests/support/test_support.h"
 
 namespace blurmatch {
@@ -53,14 +62,38 @@ test::CommandResult must(const std::vector<std::string>& argv) {
   return r;
 }
 
-TEST(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
+// blurmatch installed once for the suite, as a user installs it.
+class PluginOutOfTree : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    installDir_ = std::make_unique<TempDir>("blurmatch-plugin-prefix");
+    must({"cmake", "--install", BLURMATCH_BUILD_DIR, "--prefix", prefix().string()});
+  }
+  static void TearDownTestSuite() { installDir_.reset(); }
+  static fs::path prefix() { return installDir_->path() / "prefix"; }
+  static std::unique_ptr<TempDir> installDir_;
+};
+std::unique_ptr<TempDir> PluginOutOfTree::installDir_;
+
+// A plugin folder copied out of the tree and built against the installed package.
+std::string buildPlugin(const fs::path& folder, const fs::path& dir, const fs::path& prefix, const std::string& so) {
+  const fs::path src = dir / "src", build = dir / "build";
+  fs::create_directories(dir);
+  fs::copy(folder, src, fs::copy_options::recursive);
+  must({"cmake", "-S", src.string(), "-B", build.string(), "-DCMAKE_BUILD_TYPE=Release",
+        "-DCMAKE_PREFIX_PATH=" + prefix.string()});
+  must({"cmake", "--build", build.string()});
+  return (build / so).string();
+}
+
+TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   TempDir dir("blurmatch-plugin");
-  const fs::path prefix = dir / "prefix", src = dir / "src", build = dir / "build";
-  must({"cmake", "--install", BLURMATCH_BUILD_DIR, "--prefix", prefix.string()});
+  const fs::path prefix = PluginOutOfTree::prefix(), src = dir / "src", build = dir / "build";
   const std::string blurmatch = (prefix / "bin" / "blurmatch").string();
   ASSERT_TRUE(fs::exists(blurmatch));
   ASSERT_TRUE(fs::exists(prefix / "lib/cmake/blurmatch/blurmatchConfig.cmake"));
   ASSERT_TRUE(fs::exists(prefix / "include/blurmatch/estimation/model/plugin.h"));
+  ASSERT_TRUE(fs::exists(prefix / "include/blurmatch/hw_sim/effects/sim_effect.h"));
 
   // The example as a user takes it: the folder copied out of the tree.
   fs::copy(test::sourceDir() / "examples" / "sensor_crosstalk_plugin", src, fs::copy_options::recursive);
@@ -72,7 +105,9 @@ TEST(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
 
   test::writeText(dir / "scene.yaml", scene());
   const std::string s = (dir / "s").string();
-  must({blurmatch, "simulate", "--scene", (dir / "scene.yaml").string(), "--out", s, "--plugin", plugin});
+  // hw_sim renders its own sensor_crosstalk; the example has no simulator side, which simulate says.
+  auto sim = must({blurmatch, "simulate", "--scene", (dir / "scene.yaml").string(), "--out", s, "--plugin", plugin});
+  EXPECT_NE(sim.err.find("has no simulator side"), std::string::npos) << sim.err;
 
   // Without the plugin the effect is not known.
   auto r = runProgram({blurmatch, "diagnose", s, "--effects", "+sensor_crosstalk", "--no-candidates"});
@@ -113,6 +148,77 @@ TEST(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   r = runProgram({blurmatch, "estimate", s, "--plugin", (dir / "scene.yaml").string()});
   EXPECT_EQ(r.exitCode, 2);
   EXPECT_NE(r.err.find("cannot be loaded as a plugin"), std::string::npos) << r.err;
+}
+
+// The toy's scene: the crosstalk scene's frames with charge leaking down instead.
+std::string toyScene(double fraction) {
+  std::string s = scene();
+  const std::string from = "effects: {sensor_crosstalk: {fraction: 0.3}}";
+  s.replace(s.find(from), from.size(), "effects: {vertical_crosstalk: {fraction: " + std::to_string(fraction) + "}}");
+  return s;
+}
+
+TEST_F(PluginOutOfTree, ToyEffectWithBothSidesIsRenderedNamedAndFitted) {
+  TempDir dir("blurmatch-toy");
+  const std::string blurmatch = (prefix() / "bin" / "blurmatch").string();
+  const std::string plugin = buildPlugin(test::sourceDir() / "tests" / "integration" / "plugin_toy", dir.path(),
+                                         prefix(), "vertical_crosstalk.so");
+  ASSERT_TRUE(fs::exists(plugin));
+  test::writeText(dir / "toy.yaml", toyScene(0.3));
+  test::writeText(dir / "neutral.yaml", toyScene(0.0));
+
+  // Without the plugin hw_sim does not know the effect, and says so naming it.
+  auto r = runProgram({blurmatch, "simulate", "--scene", (dir / "toy.yaml").string(), "--out", (dir / "no").string()});
+  EXPECT_EQ(r.exitCode, 2) << r.out << r.err;
+  EXPECT_NE(r.err.find("effects.vertical_crosstalk: unknown effect"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "no"));
+
+  // simulate --plugin renders it: truth.jsonl records it, and the frames differ
+  // from the same scene at the effect's neutral value only by the leak.
+  const std::string s = (dir / "s").string(), n = (dir / "n").string();
+  must({blurmatch, "simulate", "--scene", (dir / "toy.yaml").string(), "--out", s, "--plugin", plugin});
+  must({blurmatch, "simulate", "--scene", (dir / "neutral.yaml").string(), "--out", n, "--plugin", plugin,
+        "--no-noise"});
+  std::ifstream truth(dir / "s" / "truth.jsonl");
+  std::string line;
+  ASSERT_TRUE(std::getline(truth, line));
+  const auto t0 = nlohmann::json::parse(line);
+  EXPECT_DOUBLE_EQ(t0["effects"]["vertical_crosstalk"]["fraction"].get<double>(), 0.3) << line;
+  must({blurmatch, "simulate", "--scene", (dir / "toy.yaml").string(), "--out", (dir / "m").string(), "--plugin",
+        plugin, "--no-noise"});
+  auto firstFrame = [](const fs::path& session) {
+    auto reader = session::SessionReader::open(session);
+    EXPECT_TRUE(reader.hasValue()) << session;
+    if (!reader || reader->frames().empty()) return cv::Mat();
+    auto img = reader->loadImage(reader->frames().front());
+    return img ? *img : cv::Mat();
+  };
+  const cv::Mat leak = firstFrame(dir / "m"), none = firstFrame(dir / "n");
+  ASSERT_FALSE(leak.empty());
+  ASSERT_FALSE(none.empty());
+  // The leak changes the pixels near the marker's edges (the model side,
+  // with its own formula, then fits the fraction back below).
+  cv::Mat diff;
+  cv::absdiff(leak, none, diff);
+  EXPECT_GT(cv::countNonZero(diff), 500);
+
+  // diagnose --plugin names it as the missing effect; its fit brings the
+  // fraction back and chi2/dof within the noise's bound.
+  r = must({blurmatch, "diagnose", s, "--plugin", plugin, "--json", (dir / "named.json").string()});
+  std::cout << r.out;
+  const auto named = nlohmann::json::parse(test::readText(dir / "named.json"));
+  ASSERT_TRUE(named["verdict"]["missing_effect"].is_string()) << named["verdict"].dump();
+  EXPECT_EQ(named["verdict"]["missing_effect"].get<std::string>(), "vertical_crosstalk") << named["verdict"].dump();
+  ASSERT_TRUE(named["candidates"].is_array() && !named["candidates"].empty()) << named.dump();
+  const auto& best = named["candidates"][0];
+  ASSERT_EQ(best["effect"], "vertical_crosstalk") << best.dump();
+  const double f = best["params"]["fraction"].get<double>();
+  std::cout << "toy vertical_crosstalk: named " << named["verdict"]["missing_effect"] << "; chi2/dof "
+            << named["chi2_dof"] << " -> " << best["chi2_dof_after"] << ", fraction " << f
+            << " (hw_sim rendered 0.3)\n";
+  EXPECT_NEAR(f, 0.3, 0.05);
+  EXPECT_LE(best["chi2_dof_after"].get<double>(), 1.1);
+  EXPECT_LT(best["chi2_dof_after"].get<double>(), named["chi2_dof"].get<double>());
 }
 
 }  // namespace
