@@ -33,6 +33,8 @@ class SimulateVerb : public Verb {
         "With --model (a camera model from `blurmatch diagnose --save-model`) the scene is seen by that\n"
         "camera: its intrinsics and lens, its response, vignetting, extra blur and other fitted effects,\n"
         "and its noise (docs/camera-model.md).\n"
+        "With --plugin FILE.so a plugin's effect with a simulator side (BLURMATCH_PLUGIN_SIM_EFFECT) is\n"
+        "rendered like a built-in one (docs/hw_sim.md, \"Effects: one file each\").\n"
         "Example: blurmatch simulate --scene config/scenes/effects_all.yaml --out S --jobs 2\n"
         "         blurmatch simulate --replay S --out S-again\n"
         "         blurmatch simulate --scene my_scene.yaml --model camera.yaml --out S-as-my-camera");

@@ -194,6 +194,13 @@ TEST_F(PluginOutOfTree, ToyEffectWithBothSidesIsRenderedNamedAndFitted) {
     return img ? *img : cv::Mat();
   };
   const cv::Mat leak = firstFrame(dir / "m"), none = firstFrame(dir / "n");
+  // truth.jsonl carries the plugin's effect generically: a replay with the
+  // plugin re-renders the frame bit for bit.
+  must({blurmatch, "simulate", "--replay", (dir / "m").string(), "--out", (dir / "again").string(), "--plugin",
+        plugin, "--no-noise"});
+  const cv::Mat again = firstFrame(dir / "again");
+  ASSERT_FALSE(again.empty());
+  EXPECT_EQ(cv::countNonZero(again != leak), 0) << "the replay differs";
   ASSERT_FALSE(leak.empty());
   ASSERT_FALSE(none.empty());
   // The leak changes the pixels near the marker's edges (the model side,
