@@ -10,6 +10,7 @@
 #include "config/output_guard.h"
 #include "config/files.h"
 #include "config/limits.h"
+#include "hw_sim/effects/plugin.h"
 #include "hw_sim/scene.h"
 #include "hw_sim/simulate.h"
 
@@ -32,6 +33,8 @@ class SimulateVerb : public Verb {
         "With --model (a camera model from `blurmatch diagnose --save-model`) the scene is seen by that\n"
         "camera: its intrinsics and lens, its response, vignetting, extra blur and other fitted effects,\n"
         "and its noise (docs/camera-model.md).\n"
+        "With --plugin FILE.so a plugin's effect with a simulator side (BLURMATCH_PLUGIN_SIM_EFFECT) is\n"
+        "rendered like a built-in one (docs/hw_sim.md, \"Effects: one file each\").\n"
         "Example: blurmatch simulate --scene config/scenes/effects_all.yaml --out S --jobs 2\n"
         "         blurmatch simulate --replay S --out S-again\n"
         "         blurmatch simulate --scene my_scene.yaml --model camera.yaml --out S-as-my-camera");
@@ -49,6 +52,12 @@ class SimulateVerb : public Verb {
 
   int run() override {
     if (Status s = loadPlugins(plugins_); !s.isOk()) return reportError(name(), s);
+    // A plugin's simulator side, when it has one (BLURMATCH_PLUGIN_SIM_EFFECT).
+    for (const auto& p : plugins_) {
+      auto sim = hwsim::loadSimEffectPlugin(p);
+      if (!sim) return reportError(name(), sim.status());
+      if (!*sim) std::cerr << "blurmatch simulate: " << p << " has no simulator side (BLURMATCH_PLUGIN_SIM_EFFECT): its effect cannot be rendered\n";
+    }
     Expected<hwsim::Scene> scene = internalError("no scene");
     if (!replay_.empty()) {
       scene = hwsim::sceneFromSession(replay_);
