@@ -7,8 +7,9 @@
 // form. Everything that names effects reads this one table: configuration
 // validation (config/), hw_sim's scene parser and truth.jsonl (hw_sim/), the
 // model's effect registry (estimation/model/: an effect class takes its
-// parameters from here), the diagnosis JSON, the camera model file and the docs
-// (tests/unit/test_effect_vocabulary.cpp checks docs/effects.md against it).
+// parameters from here, model::ParamSpec is Param), the diagnosis JSON, the
+// camera model file, `diagnose --help` (describeAll()) and the docs
+// (tests/unit/test_effect_vocabulary.cpp holds docs/effects.md to it, field by field).
 //
 // A user's plugin effect adds its own description at load time (add()); the
 // built-in names never change meaning.
@@ -45,6 +46,9 @@ enum class Default {
   kFromLens,        // hw_sim: the scene's lens (defocus_gradient's focus distance)
 };
 
+// One parameter of an effect: the one description the vocabulary, the
+// configuration, hw_sim, the docs and the model's fit all read (the model
+// names it estimation::model::ParamSpec).
 struct Param {
   std::string name;     // as the model and the fit name it: "k1", "gamma", "cx"
   std::string unit;     // "px", "rad", "DN", "us", "m", "" (dimensionless)
@@ -56,13 +60,17 @@ struct Param {
   double fallback = 0;  // Default::kValue
   std::string json;     // the JSON key: the name itself, or a shared list's ("coeffs")
   int jsonIndex = -1;   // the place in that list; -1: a number of its own
-  std::string meaning;  // one line for the docs and --help
+  std::string meaning;  // one line: docs/effects.md's parameter table and `diagnose --help`
+
+  // Where a fit starts: `start`, else the neutral value.
+  double startValue() const { return start.value_or(neutral); }
 };
 
 struct EffectSpec {
   std::string name;
+  // One line each, as docs/effects.md's tables have them and `diagnose --help` prints them:
   std::string cause;  // the physical cause
-  std::string does;   // what it does to the image
+  std::string does;   // what it does to the image (for the base model: what it is)
   Scope scope = Scope::kSession;
   Stage stage = Stage::kOptics;
   bool base = false;      // part of the base model (always on)
@@ -115,6 +123,12 @@ struct PrincipalPoint {
 };
 Expected<std::vector<double>> paramsFromJson(const EffectSpec& spec, const nlohmann::json& j, const std::string& where,
                                              bool defaults = false, std::optional<PrincipalPoint> principal = {});
+
+// A plain-text description for --help: the name, scope, stage, cause and what
+// it does, then a line per parameter (JSON key, bounds and unit, neutral
+// value, default, meaning). describeAll(): every effect's, in the table's order.
+std::string describe(const EffectSpec& spec);
+std::string describeAll();
 
 const char* scopeName(Scope s);
 const char* stageName(Stage s);

@@ -24,7 +24,9 @@
 //
 // Checklist: adding an effect (built in or your own)
 //   1. Built in: describe it in the vocabulary (config/effect_vocabulary.cpp)
-//      and in docs/effects.md (a unit test holds the two together). Your own:
+//      and in docs/effects.md: a row in the table of effects (its cause and
+//      what it does, word for word) and one per parameter in "Every parameter"
+//      (a unit test holds the page to the table field by field). Your own:
 //      return its description from spec() (vocab::EffectSpec).
 //   2. Write one file with one class deriving from EffectBase<Class>: name()
 //      and the hooks it contributes (templates); starts() where one start is
@@ -66,15 +68,9 @@ using Jet = ceres::Jet<double, kJetStride>;
 
 using vocab::Scope;
 
-// A parameter as the fit uses it (from the vocabulary's vocab::Param).
-struct ParamSpec {
-  std::string name;  // as in effects.md: "r_px", "gamma", "k1"
-  std::string unit;  // "px", "rad", "DN", "us", "m", "" (dimensionless)
-  double lower = -1e9, upper = 1e9;
-  double neutral = 0;  // the value at which the effect changes nothing
-  double step = 1e-4;  // a good finite-difference step (for the generic test)
-  double initial = std::nan("");  // start of a fit; NaN: the neutral value
-};
+// A parameter as the fit uses it: the vocabulary's own description (name,
+// unit, bounds, neutral value, finite-difference step, start).
+using ParamSpec = vocab::Param;
 
 // What an effect's starting points may depend on.
 struct StartContext {
@@ -128,6 +124,7 @@ class Effect {
   virtual vocab::EffectSpec spec() const;
   // From spec(), kept after the first call.
   const vocab::EffectSpec& vocabulary() const;
+  // The parameters, in order: vocabulary().params.
   const std::vector<ParamSpec>& params() const;
   std::string description() const { return vocabulary().does; }
   Scope scope() const { return vocabulary().scope; }
@@ -175,7 +172,6 @@ class Effect {
  private:
   mutable std::once_flag once_;
   mutable vocab::EffectSpec spec_;
-  mutable std::vector<ParamSpec> params_;
 };
 
 // Implements Effect's virtual hooks from the Derived class's templates; the
@@ -259,7 +255,7 @@ std::vector<std::string> baseEffectNames();
 nlohmann::ordered_json paramsToJson(const Effect& effect, const std::vector<double>& values);
 Expected<std::vector<double>> paramsFromJson(const Effect& effect, const nlohmann::json& j);
 
-// Neutral (or initial) values of an effect's parameters.
+// Where a fit of the effect starts: each parameter's startValue().
 std::vector<double> startValues(const Effect& effect);
 
 }  // namespace blurmatch::estimation::model

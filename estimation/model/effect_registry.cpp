@@ -17,21 +17,11 @@ vocab::EffectSpec Effect::spec() const {
 }
 
 const vocab::EffectSpec& Effect::vocabulary() const {
-  std::call_once(once_, [this] {
-    spec_ = spec();
-    for (const auto& p : spec_.params) {
-      ParamSpec q{p.name, p.unit, p.lower, p.upper, p.neutral, p.step};
-      if (p.start) q.initial = *p.start;
-      params_.push_back(q);
-    }
-  });
+  std::call_once(once_, [this] { spec_ = spec(); });
   return spec_;
 }
 
-const std::vector<ParamSpec>& Effect::params() const {
-  vocabulary();
-  return params_;
-}
+const std::vector<ParamSpec>& Effect::params() const { return vocabulary().params; }
 
 EffectRegistry& EffectRegistry::instance() {
   static EffectRegistry registry;
@@ -83,7 +73,7 @@ Expected<std::vector<double>> paramsFromJson(const Effect& effect, const nlohman
 
 std::vector<double> startValues(const Effect& effect) {
   std::vector<double> out;
-  for (const auto& s : effect.params()) out.push_back(std::isnan(s.initial) ? s.neutral : s.initial);
+  for (const auto& s : effect.params()) out.push_back(s.startValue());
   return out;
 }
 
