@@ -76,7 +76,9 @@ class DiagnoseVerb : public Verb {
         "Exit 0 whatever the verdict; 1 if nothing could be fitted; 2 bad input.\n"
         "Example: blurmatch diagnose S --report S-diagnosis --json S-diagnosis.json\n"
         "         blurmatch diagnose S --effects +response_curve --save-model camera.yaml\n"
-        "         blurmatch estimate S --model camera.yaml");
+        "         blurmatch estimate S --model camera.yaml\n\n"
+        "The effects (docs/effects.md), the base model's first; --effects adds one beyond it:\n" +
+        vocab::describeAll());
   }
 
   int run() override {

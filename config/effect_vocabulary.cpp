@@ -46,52 +46,63 @@ std::vector<EffectSpec> builtIn() {
     v.push_back(std::move(e));
     return v.back();
   };
-  // The base model (always on).
-  add("defocus", "the lens focused at another distance", "a uniform disk (pillbox) PSF of radius r, seed Eq. 2",
-      Scope::kFrame, Stage::kOptics, true, {num("r_px", "px", 0.0, 30.0, 0.0, 1e-4, "defocus radius")});
-  add("motion", "the marker moving during the exposure",
-      "a segment from -l to +l at angle theta (image axes, from +x towards +y), seed Eq. 3", Scope::kFrame,
-      Stage::kOptics, true,
-      {num("l_px", "px", 0.0, 40.0, 0.0, 1e-4, "motion half-length"),
-       num("theta_rad", "rad", -10.0, 10.0, 0.0, 1e-5, "motion direction")});
-  add("pixel_aperture", "the sensor integrates light over the pixel's area", "a 1 x 1 px box (fill factor 1)",
-      Scope::kSession, Stage::kSensor, true, {});
-  add("photometry", "the ink's and the paper's levels, and the sensor's noise",
-      "levels per frame; Poisson-Gaussian noise (shot + read) per session", Scope::kFrame, Stage::kSensor, true,
-      {num("ink_dn", "DN", -1e5, 1e6, 0.0, 1e-3, "the ink's level (linear signal)"),
-       num("paper_dn", "DN", -1e5, 1e6, 1.0, 1e-3, "the paper's level (linear signal)")});
+  // The base model (always on). `cause` and `does` are docs/effects.md's cells
+  // (the contract's text, there word for word), held to them by a unit test.
+  add("defocus", "the lens focused at another distance than the marker's",
+      "uniform disk (pillbox) PSF of radius r, seed Eq. 2", Scope::kFrame, Stage::kOptics, true,
+      {num("r_px", "px", 0.0, 30.0, 0.0, 1e-4, "the disk's radius r")});
+  add("motion", "the marker (or the camera) moving during the exposure",
+      "uniform linear motion during the exposure: a segment from -l to +l at angle theta, seed Eq. 3 "
+      "(read u(x'-l) for the printed u(y'-l))",
+      Scope::kFrame, Stage::kOptics, true,
+      {num("l_px", "px", 0.0, 40.0, 0.0, 1e-4, "the segment's half-length l"),
+       num("theta_rad", "rad", -10.0, 10.0, 0.0, 1e-5, "the segment's angle theta, image axes, from +x towards +y")});
+  add("pixel_aperture", "each pixel collects the light over its whole light-sensitive area",
+      "the sensor integrates light over the pixel's area (a 1 x 1 px box)", Scope::kSession, Stage::kSensor, true,
+      {});
+  add("photometry", "the print's reflectance under the scene's light, and the sensor's shot and read noise",
+      "the ink's and the paper's levels in the frame, and the sensor noise (Poisson-Gaussian: shot noise + read "
+      "noise)",
+      Scope::kFrame, Stage::kSensor, true,
+      {num("ink_dn", "DN", -1e5, 1e6, 0.0, 1e-3, "the ink's level in the frame (linear signal)"),
+       num("paper_dn", "DN", -1e5, 1e6, 1.0, 1e-3, "the paper's level in the frame (linear signal)")});
   // Beyond the base model, in the order of image formation.
-  add("lens_distortion", "radial and tangential distortion not in the session's intrinsics",
-      "straight edges bend; added to the intrinsics' OpenCV coefficients", Scope::kSession, Stage::kGeometry, false,
-      {listed(num("k1", "", -2.0, 2.0, 0.0, 1e-6, "radial, r^2"), "coeffs", 0),
+  add("lens_distortion", "radial and tangential distortion not in the session's intrinsics", "straight edges bend",
+      Scope::kSession, Stage::kGeometry, false,
+      {listed(num("k1", "", -2.0, 2.0, 0.0, 1e-6, "radial, r^2 (added to the intrinsics' k1)"), "coeffs", 0),
        listed(num("k2", "", -5.0, 5.0, 0.0, 1e-6, "radial, r^4"), "coeffs", 1),
        listed(num("p1", "", -0.1, 0.1, 0.0, 1e-7, "tangential"), "coeffs", 2),
        listed(num("p2", "", -0.1, 0.1, 0.0, 1e-7, "tangential"), "coeffs", 3),
        listed(num("k3", "", -10.0, 10.0, 0.0, 1e-6, "radial, r^6"), "coeffs", 4)});
   add("defocus_gradient", "depth varies over a tilted marker, and the defocus radius with it (thin lens, seed Eq. 1)",
-      "r(w) = r_px |1/w_f - 1/w| / |1/w_f - 1/z_c| over the marker (w: the point's depth, z_c: the centre's)",
+      "r varies across the marker: r(w) = r_px * abs(1/w_f - 1/w) / abs(1/w_f - 1/z_c), w = the point's depth "
+      "(camera-frame z), z_c = the marker centre's depth; r_px stays per frame",
       Scope::kSession, Stage::kOptics, false,
-      {withStart(withDefault(num("focus_m", "m", 0.0, 1000.0, 0.0, 1e-6, "focus distance w_f (0: off)"),
+      {withStart(withDefault(num("focus_m", "m", 0.0, 1000.0, 0.0, 1e-6, "the focus distance w_f (0: off)"),
                              Default::kFromLens),
                  0.3)});
   add("gaussian_blur", "lens aberrations, diffraction, sensor cross-talk, demosaicing",
       "an extra Gaussian convolved with the optical PSF; profiles get soft tails", Scope::kSession, Stage::kOptics,
       false, {withStart(num("sigma_px", "px", 0.0, 10.0, 0.0, 1e-4, "the Gaussian's standard deviation"), 0.3)});
   add("vignetting", "light fall-off towards the image corners",
-      "gain 1 + k1 rho^2 + k2 rho^4, rho = distance from (cx, cy) over half the image diagonal", Scope::kSession,
+      "a smooth multiplicative field over the image; levels vary around the marker", Scope::kSession,
       Stage::kSensor, false,
-      {num("k1", "", -1.0, 1.0, 0.0, 1e-5, "rho^2 term"),
-       withDefault(num("k2", "", -1.0, 1.0, 0.0, 1e-5, "rho^4 term"), Default::kValue, 0.0),
-       withDefault(num("cx", "px", -1e5, 1e5, 0.0, 1e-2, "centre x (default: the principal point)"),
+      {num("k1", "", -1.0, 1.0, 0.0, 1e-5,
+           "gain 1 + k1 rho^2 + k2 rho^4, rho = distance from (cx, cy) over half the image diagonal: the rho^2 term"),
+       withDefault(num("k2", "", -1.0, 1.0, 0.0, 1e-5, "the gain's rho^4 term"), Default::kValue, 0.0),
+       withDefault(num("cx", "px", -1e5, 1e5, 0.0, 1e-2, "the field's centre, x (fitted: the centre is not assumed)"),
                    Default::kPrincipalPointX),
-       withDefault(num("cy", "px", -1e5, 1e5, 0.0, 1e-2, "centre y (default: the principal point)"),
-                   Default::kPrincipalPointY)});
-  add("exposure_offset", "the effective exposure differs from the reported one by a constant (shutter, readout)",
-      "motion length not proportional to the reported exposure (needs --motion exposure)", Scope::kSession,
-      Stage::kSensor, false, {num("offset_us", "us", -1e5, 1e5, 0.0, 1e-2, "effective minus reported exposure")});
+       withDefault(num("cy", "px", -1e5, 1e5, 0.0, 1e-2, "the field's centre, y"), Default::kPrincipalPointY)});
+  add("exposure_offset",
+      "the effective exposure is longer (or shorter) than the reported one by a constant (shutter or readout "
+      "overhead)",
+      "the light is integrated from timestamp_ns for reported + offset_us, so motion length is not proportional to "
+      "the reported exposure",
+      Scope::kSession, Stage::kSensor, false,
+      {num("offset_us", "us", -1e5, 1e5, 0.0, 1e-2, "effective minus reported exposure (fitted with --motion exposure)")});
   add("response_curve", "the camera's non-linear response (gamma)",
-      "output = fs (x / fs)^(1/gamma), fs = 2^bit_depth - 1; edge profiles become asymmetric", Scope::kSession,
-      Stage::kCamera, false, {num("gamma", "", 0.2, 5.0, 1.0, 1e-5, "the response's exponent (1: linear)")});
+      "output = f(linear signal); edge profiles become asymmetric", Scope::kSession, Stage::kCamera, false,
+      {num("gamma", "", 0.2, 5.0, 1.0, 1e-5, "output = fs (x / fs)^(1/gamma), fs = 2^bit_depth - 1 (1: linear)")});
   return v;
 }
 
@@ -263,6 +274,34 @@ Expected<std::vector<double>> paramsFromJson(const EffectSpec& spec, const nlohm
     }
     out.push_back(x);
   }
+  return out;
+}
+
+std::string describe(const EffectSpec& spec) {
+  std::ostringstream o;
+  o << spec.name << " (" << scopeName(spec.scope) << ", " << stageName(spec.stage) << "; "
+    << (spec.base ? "base model" : spec.plugin ? "a plugin's" : "beyond the base model") << "): " << spec.cause
+    << ".\n    " << spec.does << ".\n";
+  for (const auto& p : spec.params) {
+    o << "    " << p.json;
+    if (p.jsonIndex >= 0) o << "[" << p.jsonIndex << "] (" << p.name << ")";
+    o << ": " << fmt(p.lower) << ".." << fmt(p.upper) << (p.unit.empty() ? "" : " " + p.unit) << ", neutral "
+      << fmt(p.neutral);
+    switch (p.byDefault) {
+      case Default::kRequired: break;
+      case Default::kValue: o << ", default " << fmt(p.fallback); break;
+      case Default::kPrincipalPointX: o << ", default the principal point's x"; break;
+      case Default::kPrincipalPointY: o << ", default the principal point's y"; break;
+      case Default::kFromLens: o << ", default (a scene) the lens's focus distance"; break;
+    }
+    o << ": " << p.meaning << "\n";
+  }
+  return o.str();
+}
+
+std::string describeAll() {
+  std::string out;
+  for (const auto& e : Vocabulary::instance().effects()) out += describe(e);
   return out;
 }
 
