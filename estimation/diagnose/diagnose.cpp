@@ -352,31 +352,57 @@ Expected<ModelFitStage> modelFitStage(PreparedSession& p, const model::NoiseMode
   return ModelFitStage{std::move(model), std::move(fit), std::move(ladder), noiseLinear};
 }
 
-CandidatesStage candidatesStage(const PreparedSession& p, const ModelFitStage& modelFit,
-                                const DiagnoseOptions& options) {
-  // Every registered effect not in the model, each refit jointly with the
-  // frames of `subset` (all, or options.candidateFrames spread over the
-  // session) and compared with the model on the same frames.
-  CandidatesStage out;
-  const ForwardModel& model = modelFit.model;
-  const SessionFit& fit = modelFit.fit;
-  DiagnoseOptions candidateOptions = options;
-  candidateOptions.fit.maxIterations = options.candidateIterations;
-  {
-  const std::vector<std::string> modelNames = model.names();
-  std::set<std::string> inModel(modelNames.begin(), modelNames.end());
-  PreparedSession subset;
-  subset.cam = p.cam;
+namespace {
+
+// The model on the frames the candidates are compared on (all, or
+// options.candidateFrames spread over the session), and what a candidate's
+// delta BIC is measured against there.
+struct CandidateBaseline {
+  PreparedSession subset;  // the camera and the picked frames
+  SessionFit fit;          // the model's fit restricted to them (its chi2, counts and BIC there)
+  double dof = 0;          // its degrees of freedom
+  double excess = 0;       // its chi2 beyond them
+  double l0 = 0;           // its -2 ln L = chi2 + sum ln sigma^2
+  double lnN = 0;          // BIC's penalty per parameter: ln of the residual count
+
+  // A candidate's delta BIC from its -2 ln L (at most the model's: the model is
+  // nested in every candidate) and its parameter count.
+  double deltaBic(double minus2LnL, int parameterCount) const {
+    return std::min(l0, minus2LnL) - l0 + (parameterCount - fit.parameterCount) * lnN;
+  }
+  double deltaBic(const SessionFit& f) const { return deltaBic(f.chi2 + f.logVarSum, f.parameterCount); }
+  // The best delta BIC a refit of `f` could still reach: chi2 down to
+  // dof - 5 sqrt(2 dof), as if the candidate made the model complete.
+  double bestReachableDeltaBic(const SessionFit& f) const {
+    const double d = static_cast<double>(f.residualCount - f.parameterCount);
+    const double floor = std::max(0.0, d - 5.0 * std::sqrt(2.0 * d));
+    return deltaBic(floor + f.logVarSum, f.parameterCount);
+  }
+};
+
+CandidateBaseline candidateBaseline(const PreparedSession& p, const ModelFitStage& modelFit,
+                                    const DiagnoseOptions& options) {
+  CandidateBaseline b;
+  b.subset.cam = p.cam;
   const std::vector<size_t> picked = candidateFrameIndices(p.frames.size(), options.candidateFrames);
-  for (size_t f : picked) subset.frames.push_back(p.frames[f]);
-  // The model on the subset, as fitted (its chi2, counts and BIC there).
-  const SessionFit base0 = subset.frames.size() == p.frames.size() ? fit : restrictFit(model, p.frames, fit, picked);
-  out.frames = static_cast<int>(subset.frames.size());
-  out.baseChi2Dof = base0.chi2Dof;
-  const double dof0 = static_cast<double>(base0.residualCount - base0.parameterCount);
-  out.baseDof = dof0;
-  const double excess0 = base0.chi2 - dof0;
-  std::vector<std::unique_ptr<model::Effect>> tried;
+  for (size_t f : picked) b.subset.frames.push_back(p.frames[f]);
+  b.fit = b.subset.frames.size() == p.frames.size() ? modelFit.fit
+                                                    : restrictFit(modelFit.model, p.frames, modelFit.fit, picked);
+  b.dof = static_cast<double>(b.fit.residualCount - b.fit.parameterCount);
+  b.excess = b.fit.chi2 - b.dof;
+  b.l0 = b.fit.chi2 + b.fit.logVarSum;
+  b.lnN = std::log(std::max<double>(2.0, static_cast<double>(b.fit.residualCount)));
+  return b;
+}
+
+// The candidates: every registered effect not in the model and not skipped,
+// beyond the base model, with parameters to fit, and (where it needs it) with
+// --motion exposure given. In the registry's order (by name).
+std::vector<std::unique_ptr<model::Effect>> candidateEffects(const ForwardModel& model,
+                                                             const DiagnoseOptions& options) {
+  const std::vector<std::string> modelNames = model.names();
+  const std::set<std::string> inModel(modelNames.begin(), modelNames.end());
+  std::vector<std::unique_ptr<model::Effect>> out;
   for (const auto& name : model::EffectRegistry::instance().names()) {
     if (inModel.count(name) ||
         std::find(options.skipCandidates.begin(), options.skipCandidates.end(), name) != options.skipCandidates.end())
@@ -384,153 +410,185 @@ CandidatesStage candidatesStage(const PreparedSession& p, const ModelFitStage& m
     auto probe = model::EffectRegistry::instance().make(name);
     if (!probe || (*probe)->base() || (*probe)->params().empty()) continue;
     if ((*probe)->needsExposureMotion() && !options.motionFromExposure) continue;
-    tried.push_back(std::move(*probe));
+    out.push_back(std::move(*probe));
   }
-  // Each candidate is screened with a few iterations (a refit can only lower
-  // its chi2, so a screened delta BIC is an upper bound); the best ones, where
-  // a screen stopped them, go on (rounds below).
-  struct Tried {
-    ForwardModel model;
-    std::vector<FitFrame> frames;  // set when the candidate's noise goes through its response
-    SessionFit fit;
-    int iterations = 0;  // over the refits so far
-    bool complete = false;  // every refit of the chain converged
-    bool continued = false;  // in the last round
-  };
-  std::vector<std::unique_ptr<Tried>> fits(tried.size());
-  const double l0 = base0.chi2 + base0.logVarSum;
-  const double lnN = std::log(std::max<double>(2.0, static_cast<double>(base0.residualCount)));
-  auto score = [&](const Tried& t) {
-    const double l1 = std::min(l0, t.fit.chi2 + t.fit.logVarSum);
-    return l1 - l0 + (t.fit.parameterCount - base0.parameterCount) * lnN;
-  };
-  // A refit from the effect's starts (`from` null) or on from `from`; a
-  // candidate that brings a response then has its noise taken through that
-  // response, and is refit with it.
-  auto refit = [&](Tried& tr, const ModelParams* from, const FitOptions& fo) {
+  return out;
+}
+
+// One candidate's refits so far.
+struct Tried {
+  ForwardModel model;
+  std::vector<FitFrame> frames;  // set when the candidate's noise goes through its response
+  SessionFit fit;
+  int iterations = 0;      // over the refits so far
+  bool complete = false;   // every refit of the chain converged
+  bool continued = false;  // in the last round
+};
+
+// Refits a candidate on the baseline's frames: from the effect's starts (`from`
+// null) or on from `from`, from the trust region where its last refit ended. A
+// candidate that brings a response then has its noise taken through that
+// response, and is refit with it.
+struct CandidateRefit {
+  const PreparedSession& p;
+  const ModelFitStage& modelFit;
+  const CandidateBaseline& base;
+  const DiagnoseOptions& candidateOptions;
+
+  void operator()(Tried& tr, const ModelParams* from, const FitOptions& fo) const {
     DiagnoseOptions o = candidateOptions;
     o.fit = fo;
-    // Going on: from the trust region where the last refit ended.
     FitOptions on = fo;
     on.initialTrustRegionRadius = tr.fit.trustRegionRadius;
     on.warm = &tr.fit.grams;  // where the last refit stopped (unless its sigmas were others)
-    tr.fit = from ? fitSession(tr.model, p.cam, subset.frames, *from, on)
-                  : fitFrom(tr.model, model, base0.params, subset, o, p.typicalDepthM);
+    tr.fit = from ? fitSession(tr.model, p.cam, base.subset.frames, *from, on)
+                  : fitFrom(tr.model, modelFit.model, base.fit.params, base.subset, o, p.typicalDepthM);
     tr.iterations += tr.fit.iterations;
     tr.complete = tr.fit.converged;
     tr.frames.clear();
-    if (!modelFit.noiseLinear && hasResponse(tr.model, p.cam, tr.fit.params)) {
-      tr.frames = subset.frames;
-      if (assignSigmasThroughResponse(tr.model, p.cam, p.plateaus, tr.fit.params, tr.frames)) {
-        on.initialTrustRegionRadius = tr.fit.trustRegionRadius;
-        tr.fit = fitSession(tr.model, p.cam, tr.frames, tr.fit.params, on);
-        tr.iterations += tr.fit.iterations;
-        tr.complete = tr.complete && tr.fit.converged;
-      } else {
-        tr.frames.clear();
-      }
+    if (modelFit.noiseLinear || !hasResponse(tr.model, p.cam, tr.fit.params)) return;
+    tr.frames = base.subset.frames;
+    if (!assignSigmasThroughResponse(tr.model, p.cam, p.plateaus, tr.fit.params, tr.frames)) {
+      tr.frames.clear();
+      return;
     }
+    on.initialTrustRegionRadius = tr.fit.trustRegionRadius;
+    tr.fit = fitSession(tr.model, p.cam, tr.frames, tr.fit.params, on);
+    tr.iterations += tr.fit.iterations;
+    tr.complete = tr.complete && tr.fit.converged;
+  }
+};
+
+// The screening rounds: every candidate up to the first screen's iterations,
+// the best candidateSecondScreenKeep on to the second screen's, the best one
+// on to candidateIterations.
+struct Round {
+  size_t keep;
+  int cap;  // the iterations a candidate has had at the end of the round
+};
+std::vector<Round> screeningRounds(size_t candidates, const DiagnoseOptions& options) {
+  return {{candidates, options.candidateScreenIterations},
+          {static_cast<size_t>(std::max(1, options.candidateSecondScreenKeep)),
+           options.candidateSecondScreenIterations},
+          {1, options.candidateIterations}};
+}
+
+// The first round: each candidate added to the model and refit from its starts.
+void screenEveryCandidate(const std::vector<std::unique_ptr<model::Effect>>& tried, const CandidateRefit& refit,
+                          const FitOptions& fo, const DiagnoseOptions& options,
+                          std::vector<std::unique_ptr<Tried>>& fits) {
+  for (size_t t = 0; t < tried.size(); ++t) {
+    const std::string name = tried[t]->name();
+    if (options.progress) options.progress("candidate " + name, static_cast<int>(t), static_cast<int>(tried.size()));
+    std::vector<std::string> names(options.addedEffects);
+    names.push_back(name);
+    auto cm = ForwardModel::create(names);
+    if (!cm) continue;
+    fits[t] = std::make_unique<Tried>(Tried{std::move(*cm), {}, {}, 0, false, false});
+    refit(*fits[t], nullptr, fo);
+  }
+}
+
+// A later round: the `keep` best candidates by delta BIC so far, refit on from
+// where they stopped. The last round takes every candidate whose screened
+// delta BIC already says "very strong" (below -10), not the leader alone: a
+// verdict comes from converged fits, never from one whose screen stopped it
+// in the wrong basin while another led. A candidate that could not overtake
+// the leader even if its refit made the model complete is not refined.
+void refineLeaders(size_t keep, bool lastRound, const CandidateBaseline& base, const CandidateRefit& refit,
+                   const FitOptions& fo, std::vector<std::unique_ptr<Tried>>& fits) {
+  auto score = [&](size_t t) { return base.deltaBic(fits[t]->fit); };
+  std::vector<size_t> order;
+  for (size_t t = 0; t < fits.size(); ++t)
+    if (fits[t]) order.push_back(t);
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return score(a) < score(b); });
+  if (lastRound)
+    keep = std::max<size_t>(keep, static_cast<size_t>(std::count_if(order.begin(), order.end(), [&](size_t t) {
+                              return score(t) < kVeryStrongDeltaBic;
+                            })));
+  order.resize(std::min(order.size(), keep));
+  if (order.empty()) return;
+  const size_t leader = order.front();
+  auto couldLead = [&](size_t t) {
+    return t == leader || base.bestReachableDeltaBic(fits[t]->fit) < score(leader);
   };
-  // Screening rounds: every candidate up to the first screen's iterations,
-  // the best candidateSecondScreenKeep on to the second screen's, the best
-  // one on to candidateIterations (each refit on from where it stopped, with
-  // the model's noise again; a response's noise is then taken at the new response).
-  struct Round {
-    size_t keep;
-    int cap;
-  };
-  const std::vector<Round> rounds = {{tried.size(), options.candidateScreenIterations},
-                                     {static_cast<size_t>(std::max(1, options.candidateSecondScreenKeep)),
-                                      options.candidateSecondScreenIterations},
-                                     {1, options.candidateIterations}};
+  order.erase(std::remove_if(order.begin(), order.end(), [&](size_t t) { return !couldLead(t); }), order.end());
+  for (size_t t : order) {
+    fits[t]->continued = lastRound;
+    if (fits[t]->complete) continue;
+    const ModelParams from = fits[t]->fit.params;
+    refit(*fits[t], &from, fo);
+  }
+}
+
+// What the diagnosis reports of a candidate's refits. Compared by
+// -2 ln L = chi2 + sum ln sigma^2 (the sigmas differ when the candidate brings
+// a response). The model is nested in the candidate (at its neutral values the
+// effect changes nothing): a refit that stopped above the model (a slow
+// approach to a neutral bound) is replaced by the neutral point.
+CandidateResult candidateResult(const model::Effect& effect, const Tried& tried, const CandidateBaseline& base) {
+  const std::string name = effect.name();
+  const ForwardModel& cmodel = tried.model;
+  const SessionFit& cf = tried.fit;
+  const int block = cmodel.sessionBlock(cmodel.effectIndex(name));
+  const auto specs = effect.params();
+  CandidateResult c;
+  c.effect = name;
+  c.converged = tried.complete;
+  c.screened = !tried.complete && !tried.continued;
+  c.iterations = tried.iterations;
+  const bool neutralBetter = cf.chi2 + cf.logVarSum > base.l0;
+  const double l1 = neutralBetter ? base.l0 : cf.chi2 + cf.logVarSum;
+  const double chi2 = neutralBetter ? base.fit.chi2 : cf.chi2;
+  c.deltaBic = base.deltaBic(cf);
+  c.chi2DofAfter = chi2 / std::max(1.0, static_cast<double>(cf.residualCount - cf.parameterCount));
+  c.excessRemoved = base.excess > 0 ? (base.l0 - l1) / base.excess : 0.0;
+  for (size_t j = 0; j < specs.size(); ++j) {
+    c.paramNames.push_back(specs[j].name);
+    c.values.push_back(neutralBetter ? specs[j].neutral : cf.params.session[block][j]);
+    c.sigmas.push_back(cf.sigmas.session[block][j]);
+  }
+  BM_LOG(Diagnose, Info) << "candidate " << name << ": delta BIC " << c.deltaBic << ", chi2/dof " << c.chi2DofAfter
+                         << " (" << c.iterations << " iterations"
+                         << (c.converged ? "" : c.screened ? ", screened" : ", at the iteration cap") << ")";
+  return c;
+}
+
+}  // namespace
+
+CandidatesStage candidatesStage(const PreparedSession& p, const ModelFitStage& modelFit,
+                                const DiagnoseOptions& options) {
+  // Every candidate effect refit jointly with the frames of the baseline and
+  // compared with the model on the same frames. Each is screened with a few
+  // iterations (a refit can only lower its chi2, so a screened delta BIC is an
+  // upper bound); the best ones, where a screen stopped them, go on (rounds),
+  // each refit on from where it stopped, with the model's noise again (a
+  // response's noise is then taken at the new response).
+  DiagnoseOptions candidateOptions = options;
+  candidateOptions.fit.maxIterations = options.candidateIterations;
+  const CandidateBaseline base = candidateBaseline(p, modelFit, options);
+  const std::vector<std::unique_ptr<model::Effect>> tried = candidateEffects(modelFit.model, options);
+  const CandidateRefit refit{p, modelFit, base, candidateOptions};
+  std::vector<std::unique_ptr<Tried>> fits(tried.size());
+  const std::vector<Round> rounds = screeningRounds(tried.size(), options);
   int done = 0;  // iterations given to every candidate still in the running
   for (size_t k = 0; k < rounds.size(); ++k) {
     const int cap = std::min(rounds[k].cap, options.candidateIterations);
     if (cap <= done) continue;
     FitOptions fo = candidateOptions.fit;
     fo.maxIterations = cap - done;
-    if (done == 0) {
-      for (size_t t = 0; t < tried.size(); ++t) {
-        const std::string name = tried[t]->name();
-        if (options.progress)
-          options.progress("candidate " + name, static_cast<int>(t), static_cast<int>(tried.size()));
-        std::vector<std::string> names(options.addedEffects);
-        names.push_back(name);
-        auto cm = ForwardModel::create(names);
-        if (!cm) continue;
-        fits[t] = std::make_unique<Tried>(Tried{std::move(*cm), {}, {}, 0, false, false});
-        refit(*fits[t], nullptr, fo);
-      }
-    } else {
-      std::vector<size_t> order;
-      for (size_t t = 0; t < fits.size(); ++t)
-        if (fits[t]) order.push_back(t);
-      std::stable_sort(order.begin(), order.end(),
-                       [&](size_t a, size_t b) { return score(*fits[a]) < score(*fits[b]); });
-      // The last round takes every candidate whose screened delta BIC already
-      // says "very strong" (below -10), not the leader alone: a verdict comes
-      // from converged fits, never from one whose screen stopped it in the
-      // wrong basin while another led.
-      size_t keep = rounds[k].keep;
-      if (k + 1 == rounds.size())
-        keep = std::max<size_t>(keep, static_cast<size_t>(std::count_if(
-                                          order.begin(), order.end(),
-                                          [&](size_t t) { return score(*fits[t]) < kVeryStrongDeltaBic; })));
-      order.resize(std::min(order.size(), keep));
-      // A candidate that could not overtake the leader even if its refit
-      // made the model complete (chi2 down to dof - 5 sqrt(2 dof)) is not refined.
-      auto couldLead = [&](size_t t) {
-        if (t == order.front()) return true;
-        const SessionFit& cf = fits[t]->fit;
-        const double dof = static_cast<double>(cf.residualCount - cf.parameterCount);
-        const double floor = std::max(0.0, dof - 5.0 * std::sqrt(2.0 * dof));
-        const double best = std::min(l0, floor + cf.logVarSum) - l0 + (cf.parameterCount - base0.parameterCount) * lnN;
-        return best < score(*fits[order.front()]);
-      };
-      order.erase(std::remove_if(order.begin(), order.end(), [&](size_t t) { return !couldLead(t); }), order.end());
-      for (size_t t : order) {
-        fits[t]->continued = k + 1 == rounds.size();
-        if (fits[t]->complete) continue;
-        const ModelParams from = fits[t]->fit.params;
-        refit(*fits[t], &from, fo);
-      }
-    }
+    if (done == 0)
+      screenEveryCandidate(tried, refit, fo, options, fits);
+    else
+      refineLeaders(rounds[k].keep, k + 1 == rounds.size(), base, refit, fo, fits);
     done = cap;
   }
-  for (size_t t = 0; t < fits.size(); ++t) {
-    if (!fits[t]) continue;
-    const std::string name = tried[t]->name();
-    const ForwardModel& cmodel = fits[t]->model;
-    const SessionFit& cf = fits[t]->fit;
-    const int idx = cmodel.effectIndex(name);
-    const auto specs = tried[t]->params();
-    CandidateResult c;
-    c.effect = name;
-    c.converged = fits[t]->complete;
-    c.screened = !fits[t]->complete && !fits[t]->continued;
-    c.iterations = fits[t]->iterations;
-    // Compared by -2 ln L = chi2 + sum ln sigma^2 (the sigmas differ when the
-    // candidate brings a response). The model is nested in the candidate (at
-    // its neutral values the effect changes nothing): a refit that stopped
-    // above the model (a slow approach to a neutral bound) is replaced by the
-    // neutral point.
-    const bool neutralBetter = cf.chi2 + cf.logVarSum > l0;
-    const double l1 = neutralBetter ? l0 : cf.chi2 + cf.logVarSum;
-    const double chi2 = neutralBetter ? base0.chi2 : cf.chi2;
-    c.deltaBic = score(*fits[t]);
-    c.chi2DofAfter = chi2 / std::max(1.0, static_cast<double>(cf.residualCount - cf.parameterCount));
-    c.excessRemoved = excess0 > 0 ? (l0 - l1) / excess0 : 0.0;
-    for (size_t j = 0; j < specs.size(); ++j) {
-      c.paramNames.push_back(specs[j].name);
-      c.values.push_back(neutralBetter ? specs[j].neutral : cf.params.session[cmodel.sessionBlock(idx)][j]);
-      c.sigmas.push_back(cf.sigmas.session[cmodel.sessionBlock(idx)][j]);
-    }
-    BM_LOG(Diagnose, Info) << "candidate " << name << ": delta BIC " << c.deltaBic << ", chi2/dof "
-                           << c.chi2DofAfter << " (" << c.iterations << " iterations"
-                           << (c.converged ? "" : c.screened ? ", screened" : ", at the iteration cap") << ")";
-    out.candidates.push_back(std::move(c));
-  }
-  }
+  CandidatesStage out;
+  out.frames = static_cast<int>(base.subset.frames.size());
+  out.baseChi2Dof = base.fit.chi2Dof;
+  out.baseDof = base.dof;
+  for (size_t t = 0; t < fits.size(); ++t)
+    if (fits[t]) out.candidates.push_back(candidateResult(*tried[t], *fits[t], base));
   std::sort(out.candidates.begin(), out.candidates.end(),
             [](const CandidateResult& a, const CandidateResult& b) { return a.deltaBic < b.deltaBic; });
   return out;
