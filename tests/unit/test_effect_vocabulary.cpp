@@ -39,13 +39,18 @@ TEST(EffectVocabulary, TheModelsRegistryTakesItsParametersFromIt) {
     ASSERT_TRUE(contains(registered, e.name)) << e.name << " has no model";
     auto m = estimation::model::EffectRegistry::instance().make(e.name);
     ASSERT_TRUE(m.hasValue());
-    const auto& params = (*m)->params();
+    // One parameter type: the model's parameters are the vocabulary's own.
+    const std::vector<estimation::model::ParamSpec>& params = (*m)->params();
     ASSERT_EQ(params.size(), e.params.size()) << e.name;
+    const auto starts = estimation::model::startValues(**m);
     for (size_t k = 0; k < params.size(); ++k) {
       EXPECT_EQ(params[k].name, e.params[k].name);
+      EXPECT_EQ(params[k].unit, e.params[k].unit);
       EXPECT_EQ(params[k].lower, e.params[k].lower);
       EXPECT_EQ(params[k].upper, e.params[k].upper);
       EXPECT_EQ(params[k].neutral, e.params[k].neutral);
+      EXPECT_EQ(params[k].step, e.params[k].step);
+      EXPECT_EQ(starts[k], e.params[k].start ? *e.params[k].start : e.params[k].neutral) << e.name << "." << params[k].name;
     }
     EXPECT_EQ((*m)->base(), e.base);
     EXPECT_EQ((*m)->scope(), e.scope);
