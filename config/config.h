@@ -6,7 +6,7 @@
 // errors that name the file, the line and the key path:
 //
 //   rig.yaml line 7: unknown key trigger.lien (did you mean line?)
-//   camera.yaml line 3: pixel_format: "Mono9" is not one of Mono8, Mono10, Mono12, Mono16
+//   camera.yaml line 3: pixel_format: "Mono9" is not one of Mono8, Mono10, Mono12, Mono16, BayerRG8, ...
 //
 // Validation then negotiates, as libcamera does: Valid, Adjusted (the config was
 // changed in place, and each message says what and why) or Invalid (each message
@@ -43,7 +43,19 @@ struct ConfigOrigin {
 // ---------------------------------------------------------------------------
 // The camera document (camera.yaml, or the `camera:` section of a rig).
 
-enum class PixelFormat { kMono8, kMono10, kMono12, kMono16 };
+// The GenICam PFNC names a camera may be asked for: mono, the unpacked Bayer
+// mosaics (the pattern names the colours of the top-left 2 x 2 block, row by
+// row: BayerRG is R G / G B) and RGB8 (docs/session-format.md, "Colour cameras").
+enum class PixelFormat {
+  kMono8, kMono10, kMono12, kMono16,
+  kBayerRG8, kBayerGR8, kBayerGB8, kBayerBG8,
+  kBayerRG10, kBayerGR10, kBayerGB10, kBayerBG10,
+  kBayerRG12, kBayerGR12, kBayerGB12, kBayerBG12,
+  kBayerRG16, kBayerGR16, kBayerGB16, kBayerBG16,
+  kRGB8,
+};
+// The colour filter pattern of a Bayer format; kNone for mono and RGB8.
+enum class BayerPattern { kNone, kRG, kGR, kGB, kBG };
 enum class TriggerActivation { kRisingEdge, kFallingEdge };
 
 struct CameraTriggerConfig {
@@ -139,8 +151,16 @@ std::string_view triggerActivationName(TriggerActivation a);  // "RisingEdge"
 std::string_view triggerBackendName(TriggerBackend b);  // "gpiod"
 std::string_view psfFamilyName(PsfFamily f);  // "exact"
 std::string_view motionModelName(MotionModel m);  // "frame"
-// Bits per pixel of a pixel format: 8, 10, 12 or 16.
+// Significant bits per sample of a pixel format: 8, 10, 12 or 16 (RGB8: 8 per channel).
 int pixelFormatBitDepth(PixelFormat f);
+// The format of a PFNC name ("BayerGB12"); nullopt for a name not listed above.
+std::optional<PixelFormat> pixelFormatFromName(std::string_view name);
+BayerPattern pixelFormatBayerPattern(PixelFormat f);
+std::string_view bayerPatternName(BayerPattern p);  // "RG", "GR", "GB", "BG"; "" for kNone
+// Bayer or RGB8.
+bool pixelFormatIsColour(PixelFormat f);
+// Samples per pixel as stored: 3 for RGB8, else 1 (a mosaic is one channel).
+int pixelFormatChannels(PixelFormat f);
 
 // The effect names model.effects accepts: the vocabulary's modelled effects
 // beyond the base model (config/effect_vocabulary.h, plugins' included).
