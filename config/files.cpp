@@ -389,11 +389,23 @@ Expected<PngInfo> readPngInfo(const fs::path& path) {
   return info;
 }
 
-Expected<cv::Mat> readPngGray(const fs::path& path) {
+namespace {
+Expected<cv::Mat> readPngDecoded(const fs::path& path, bool colour);
+}  // namespace
+
+Expected<cv::Mat> readPngGray(const fs::path& path) { return readPngDecoded(path, false); }
+Expected<cv::Mat> readPngBgr(const fs::path& path) { return readPngDecoded(path, true); }
+
+namespace {
+// Grey (CV_8UC1 / CV_16UC1) or 8-bit RGB read as BGR (CV_8UC3).
+Expected<cv::Mat> readPngDecoded(const fs::path& path, bool colour) {
   BM_ASSIGN_OR_RETURN(PngInfo info, readPngInfo(path));
-  if (info.channels != 1)
+  if (!colour && info.channels != 1)
     return invalidArgument(path.string() + ": PNG has " + std::to_string(info.channels) +
                            " channels; frames must be grayscale");
+  if (colour && (info.channels != 3 || info.bitDepth != 8))
+    return invalidArgument(path.string() + ": PNG has " + std::to_string(info.channels) + " channels of " +
+                           std::to_string(info.bitDepth) + " bits; an RGB8 frame is 3 channels of 8 bits");
   BM_ASSIGN_OR_RETURN(auto opened, openRegular(path));
   std::unique_ptr<FILE, FileCloser> f(::fdopen(opened.first, "rb"));
   if (!f) {
@@ -420,11 +432,18 @@ Expected<cv::Mat> readPngGray(const fs::path& path) {
     return invalidArgument(path.string() + ": the PNG changed while it was read");
   }
   int depth = png_get_bit_depth(png, pinfo);
+  const int colourType = png_get_color_type(png, pinfo);
+  if (colour ? colourType != PNG_COLOR_TYPE_RGB || depth != 8 : colourType != PNG_COLOR_TYPE_GRAY) {
+    png_destroy_read_struct(&png, &pinfo, nullptr);
+    return invalidArgument(path.string() + (colour ? ": not an 8-bit RGB PNG (a palette or other colour type)"
+                                                   : ": the PNG changed while it was read"));
+  }
   if (depth < 8) png_set_expand_gray_1_2_4_to_8(png);
   if (depth == 16) png_set_swap(png);  // to host (little-endian) order
+  if (colour) png_set_bgr(png);
   png_read_update_info(png, pinfo);
   try {
-    image.create(info.height, info.width, depth == 16 ? CV_16UC1 : CV_8UC1);
+    image.create(info.height, info.width, colour ? CV_8UC3 : depth == 16 ? CV_16UC1 : CV_8UC1);
     rows.resize(static_cast<size_t>(info.height));
   } catch (...) {
     png_destroy_read_struct(&png, &pinfo, nullptr);
@@ -436,6 +455,7 @@ Expected<cv::Mat> readPngGray(const fs::path& path) {
   png_destroy_read_struct(&png, &pinfo, nullptr);
   return image;
 }
+}  // namespace
 
 namespace {
 

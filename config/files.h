@@ -76,6 +76,9 @@ Expected<PngInfo> readPngInfo(const std::filesystem::path& path);
 // naming the file. Colour images are an error (sessions hold grayscale frames
 // only), as is a header beyond the limits of readPngInfo.
 Expected<cv::Mat> readPngGray(const std::filesystem::path& path);
+// The same for an 8-bit RGB PNG (an RGB8 camera's frame), as CV_8UC3 in OpenCV's
+// BGR order; any other kind of PNG is InvalidArgument naming the file.
+Expected<cv::Mat> readPngBgr(const std::filesystem::path& path);
 
 struct PngWriteOptions {
   int compressionLevel = 1;  // zlib 0..9; 1 is fast and still about halves a frame

@@ -112,11 +112,19 @@ Expected<RigIndex> readRigIndex(const fs::path& rigDir) {
   return index;
 }
 
+// The rig's frames by trigger are their lines alone (no image is estimated):
+// a colour camera's session is read as any other.
+static ReadOptions metadataOnly() {
+  ReadOptions options;
+  options.colour = true;
+  return options;
+}
+
 Expected<std::vector<RigTrigger>> tieFramesByTrigger(const fs::path& rigDir, const std::vector<RigCamera>& cameras) {
   std::map<int64_t, RigTrigger> byTrigger;
   for (size_t c = 0; c < cameras.size(); ++c) {
     BM_ASSIGN_OR_RETURN(fs::path dir, resolveInside(rigDir, cameras[c].session, "camera " + cameras[c].name));
-    BM_ASSIGN_OR_RETURN(auto reader, SessionReader::open(dir));
+    BM_ASSIGN_OR_RETURN(auto reader, SessionReader::open(dir, metadataOnly()));
     for (const auto& f : reader.frames()) {
       if (!f.triggerIndex) continue;
       RigTrigger& t = byTrigger[*f.triggerIndex];
@@ -136,7 +144,7 @@ Expected<RigCheck> checkRigIndex(const fs::path& rigDir, const RigIndex& index) 
   std::vector<std::map<int64_t, const FrameRecord*>> byIndex(n);  // each camera's frames by index
   for (const auto& c : index.cameras) {
     BM_ASSIGN_OR_RETURN(fs::path dir, resolveInside(rigDir, c.session, "camera " + c.name));
-    BM_ASSIGN_OR_RETURN(auto reader, SessionReader::open(dir));
+    BM_ASSIGN_OR_RETURN(auto reader, SessionReader::open(dir, metadataOnly()));
     readers.push_back(std::move(reader));
   }
   for (size_t c = 0; c < n; ++c)

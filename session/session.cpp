@@ -8,6 +8,7 @@
 #include <set>
 #include <string>
 
+#include "config/config.h"
 #include "config/limits.h"
 #include "config/validators.h"
 #include "session/session_json_util.h"
@@ -99,6 +100,16 @@ json toJson(const SessionInfo& info) { return json(toOrderedJson(info)); }
 json toJson(const FrameRecord& frame) { return json(toOrderedJson(frame)); }
 json toJson(const TruthRecord& truth) { return json(toOrderedJson(truth)); }
 
+bool isColour(const CameraInfo& camera) {
+  const auto f = pixelFormatFromName(camera.pixelFormat);
+  return f && pixelFormatIsColour(*f);
+}
+
+Status refuseColourForEstimation(const SessionInfo& info, const std::string& where) {
+  if (!isColour(info.camera)) return Status::ok();
+  return unsupported(where + ": camera.pixel_format \"" + info.camera.pixelFormat + "\": " + kColourRefusal);
+}
+
 std::string frameFileName(int64_t index) {
   char name[48];
   std::snprintf(name, sizeof(name), "frames/%06lld.png", static_cast<long long>(index));
@@ -135,12 +146,21 @@ Expected<SessionInfo> sessionInfoFromJson(const json& j, const std::string& wher
   info.camera.bitDepth = static_cast<int>(bitDepth);
   BM_ASSIGN_OR_RETURN(auto pixelFormat, cam.optionalString("pixel_format", /*allowEmpty=*/false));
   info.camera.pixelFormat = pixelFormat.value_or(bitDepth <= 8 ? "Mono8" : "Mono16");
-  // A colour session (a Bayer mosaic or RGB8, docs/session-format.md "Colour cameras") read as grey
-  // would give every estimate with confidence and wrong: refused until colour is read as colour.
-  for (const char* colour : {"Bayer", "RGB", "BGR", "YUV", "YCbCr"})
-    if (info.camera.pixelFormat.rfind(colour, 0) == 0)
-      return unsupported(where + ": camera.pixel_format \"" + info.camera.pixelFormat +
-                         "\" is a colour format; this build reads monochrome sessions only (Mono8 to Mono16)");
+  // Colour (docs/session-format.md "Colour cameras"): a Bayer mosaic or RGB8, by
+  // its PFNC name; any other colour name is not one this build can read at all.
+  // Whether a colour session is read is the reader's choice (ReadOptions::colour).
+  if (auto known = pixelFormatFromName(info.camera.pixelFormat); known && pixelFormatIsColour(*known)) {
+    if (bitDepth > pixelFormatBitDepth(*known))
+      return invalidArgument(where + ": camera.bit_depth " + std::to_string(bitDepth) + " is more than " +
+                             info.camera.pixelFormat + " holds (" + std::to_string(pixelFormatBitDepth(*known)) +
+                             " bits)");
+  } else {
+    for (const char* colour : {"Bayer", "RGB", "BGR", "YUV", "YCbCr"})
+      if (info.camera.pixelFormat.rfind(colour, 0) == 0)
+        return unsupported(where + ": camera.pixel_format \"" + info.camera.pixelFormat +
+                           "\" is a colour format this build does not read (it reads Mono8 to Mono16, the "
+                           "Bayer RG/GR/GB/BG 8, 10, 12 and 16 bit mosaics and RGB8)");
+  }
 
   static const char* kIntrinsicKeys[] = {"fx", "fy", "cx", "cy"};
   std::string present, absent;

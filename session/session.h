@@ -125,7 +125,22 @@ struct ReadOptions {
   // Also open every frame's PNG header and check size and bit depth (slower;
   // `blurmatch info` does it). Without it images are checked when loaded.
   bool checkImages = false;
+  // Read a colour session (a Bayer mosaic or RGB8: docs/session-format.md,
+  // "Colour cameras"). Off by default: the estimating verbs open sessions with
+  // the defaults, and a colour session is then Unsupported (kColourRefusal), so
+  // that no mosaic is ever estimated as if it were grey. `info` sets it.
+  bool colour = false;
 };
+
+// What a reader without ReadOptions::colour says of a colour session.
+inline constexpr const char* kColourRefusal =
+    "colour sessions: capture and info only in this build; estimation on the mosaic is not yet implemented";
+// True for a Bayer or RGB8 camera.pixel_format.
+bool isColour(const CameraInfo& camera);
+// Unsupported "<where>: camera.pixel_format \"BayerRG8\": <kColourRefusal>" for a
+// colour session, Ok otherwise: for a verb that estimates frames it did not read
+// through SessionReader (`run` captures them).
+Status refuseColourForEstimation(const SessionInfo& info, const std::string& where);
 
 class SessionReader {
  public:
@@ -170,8 +185,9 @@ class SessionReader {
   // each has a warning, up to the first 1000; one more warning counts the rest.
   int64_t badLineCount() const { return badLines_; }
 
-  // Loads a frame's image (CV_8UC1 or CV_16UC1) and checks it against
-  // session.json: size equal, bit_depth not above the PNG's, grayscale. NotFound
+  // Loads a frame's image (CV_8UC1 or CV_16UC1; an RGB8 session's CV_8UC3, in
+  // OpenCV's BGR order) and checks it against session.json: size equal,
+  // bit_depth not above the PNG's, grayscale (three channels for RGB8). NotFound
   // naming the file (and its frames.jsonl line) if it is missing; InvalidArgument
   // if the check fails or the frame has no file (status missing). An exception
   // while decoding (out of memory) is an internal error naming the frame.
@@ -220,7 +236,8 @@ class SessionWriter {
   // written as it is (a missing frame: no file). Sets record.file if unset.
   // InvalidArgument (nothing written) if the index is not above the previous
   // frame's, the image differs from session.json's size, is 8-bit where bit_depth
-  // is above 8, or is not CV_8UC1/CV_16UC1, or the record would not read back.
+  // is above 8, or is not CV_8UC1/CV_16UC1 (CV_8UC3 BGR, and only it, for an
+  // RGB8 session), or the record would not read back.
   // IoError naming the file if a write fails (disk full): frames.jsonl is then cut
   // back to its last complete line and the frame's image removed. An exception
   // while writing (out of memory) is an internal error naming the frame, nothing

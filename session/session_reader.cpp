@@ -146,9 +146,15 @@ std::string describeSize(int w, int h) { return std::to_string(w) + "x" + std::t
 
 // Checks a PNG header against session.json. `where` names the file (and line).
 Status checkPngAgainstInfo(const PngInfo& png, const CameraInfo& cam, const std::string& where) {
-  if (png.channels != 1)
+  // A Bayer mosaic is one channel, as a mono frame; RGB8 is three.
+  const bool rgb = cam.pixelFormat == "RGB8";
+  if (rgb && (png.channels != 3 || png.bitDepth != 8))
+    return invalidArgument(where + ": PNG has " + std::to_string(png.channels) + " channels of " +
+                           std::to_string(png.bitDepth) + " bits; an RGB8 session's frames are 8-bit RGB");
+  if (!rgb && png.channels != 1)
     return invalidArgument(where + ": PNG has " + std::to_string(png.channels) +
-                           " channels; session frames must be grayscale");
+                           " channels; session frames must be grayscale" +
+                           (isColour(cam) ? " (a Bayer frame is the raw mosaic, one channel)" : ""));
   if (png.width != cam.width || png.height != cam.height)
     return invalidArgument(where + ": image is " + describeSize(png.width, png.height) + " but session.json says " +
                            describeSize(cam.width, cam.height));
@@ -176,6 +182,7 @@ Expected<SessionReader> SessionReader::open(const fs::path& dir, const ReadOptio
   BM_ASSIGN_OR_RETURN(std::string infoText, readFile(infoPath, limits::kSessionJsonBytes));
   BM_ASSIGN_OR_RETURN(json infoJson, parseJsonStrict(infoText, infoPath.string()));
   BM_ASSIGN_OR_RETURN(reader.info_, sessionInfoFromJson(infoJson, infoPath.string()));
+  if (!options.colour) BM_RETURN_IF_ERROR(refuseColourForEstimation(reader.info_, infoPath.string()));
   // null or false: complete (an outside writer may say so explicitly).
   if (infoJson.is_object() && infoJson.contains(kIncompleteKey) && !infoJson.at(kIncompleteKey).is_null() &&
       infoJson.at(kIncompleteKey) != false) {
@@ -369,13 +376,13 @@ Expected<cv::Mat> SessionReader::loadImageUnguarded(const FrameRecord& frame,
   auto png = readPngInfo(path);
   if (!png) return Status(png.status().code(), png.status().message() + listedAt);
   BM_RETURN_IF_ERROR(checkPngAgainstInfo(*png, info_.camera, path.string() + listedAt));
-  auto image = readPngGray(path);
+  auto image = info_.camera.pixelFormat == "RGB8" ? readPngBgr(path) : readPngGray(path);
   if (!image) return Status(image.status().code(), image.status().message() + listedAt);
   // A PNG holds bit_depth significant bits (values unscaled), in 8 bits as in 16:
   // anything above is not this camera's data.
   if (info_.camera.bitDepth < (image->depth() == CV_16U ? 16 : 8)) {
     double maxValue = 0;
-    cv::minMaxLoc(*image, nullptr, &maxValue);
+    cv::minMaxLoc(image->reshape(1), nullptr, &maxValue);
     const int64_t fullScale = (int64_t{1} << info_.camera.bitDepth) - 1;
     if (maxValue > double(fullScale)) {
       if (beyondDepthMax) *beyondDepthMax = static_cast<int64_t>(maxValue);

@@ -191,7 +191,13 @@ Status SessionWriter::writeFrameUnguarded(FrameRecord record, const cv::Mat* ima
                            std::to_string(*lastFrameIndex_) + ": indices must increase");
   const CameraInfo& cam = info_.camera;
   if (image) {
-    if (image->type() != CV_8UC1 && image->type() != CV_16UC1)
+    // RGB8 is stored in three channels (the image in OpenCV's BGR order), every
+    // other format in one: a Bayer frame is the raw mosaic, never demosaiced.
+    const bool rgb = cam.pixelFormat == "RGB8";
+    if (rgb && image->type() != CV_8UC3)
+      return invalidArgument("frame " + std::to_string(record.index) +
+                             ": an RGB8 session's image must be 8-bit, three channels (BGR)");
+    if (!rgb && image->type() != CV_8UC1 && image->type() != CV_16UC1)
       return invalidArgument("frame " + std::to_string(record.index) +
                              ": image must be 8-bit or 16-bit single-channel");
     if (image->cols != cam.width || image->rows != cam.height)
@@ -211,7 +217,8 @@ Status SessionWriter::writeFrameUnguarded(FrameRecord record, const cv::Mat* ima
     PngWriteOptions png;
     png.compressionLevel = options_.pngCompression;
     png.durability = options_.syncEachFrame ? Durability::kSync : Durability::kNoSync;
-    BM_RETURN_IF_ERROR(writePngGray(imagePath, *image, png));
+    BM_RETURN_IF_ERROR(image->channels() == 3 ? writePngBgr(imagePath, *image, png)
+                                              : writePngGray(imagePath, *image, png));
   }
   Status s = appendLine(frames_, framesSize_, dumpLine(toOrderedJson(record)), framesPath);
   if (!s) {
