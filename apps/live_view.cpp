@@ -7,6 +7,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "render/live_window.h"
+
 namespace blurmatch::app {
 
 void FrameMailbox::put(int64_t index, const cv::Mat& image) {
@@ -151,11 +153,17 @@ std::vector<cv::Point> psfOutline(const render::BlurSpec& b, bool paper, cv::Poi
 }  // namespace
 
 cv::Mat drawLiveOverlay(const FrameComposite& composite, double fullScale, int64_t index, const std::string& family,
-                        const LiveCounters& counters) {
-  cv::Mat grey;
-  composite.image.convertTo(grey, CV_8U, 255.0 / std::max(1.0, fullScale));
+                        const LiveCounters& counters, const std::string& pixelFormat) {
   cv::Mat bgr;
-  cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+  if (auto shown = render::displayBgr(composite.image, pixelFormat, fullScale)) {
+    bgr = std::move(*shown);
+  } else {
+    // An image that is not of its format (a grey composite of a colour frame): shown grey.
+    cv::Mat grey;
+    composite.image.convertTo(grey, CV_8U, 255.0 / std::max(1.0, fullScale));
+    if (grey.channels() == 1) cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+    else bgr = grey;
+  }
   const FrameFacts& f = composite.facts;
   const bool ok = f.status == "ok";
   const double scale = std::clamp(bgr.cols / 1400.0, 0.4, 1.2);

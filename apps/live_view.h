@@ -86,10 +86,11 @@ struct LiveCounters {
   double loopMs = 0;     // the last frame's estimate + composite + draw
 };
 
-// An 8-bit BGR picture of `composite` (grey frames of any bit depth, scaled by
-// fullScale) with the overlay. `family` is "exact" (the PSF's support: a disk
-// swept along the motion segment) or "paper" (the seed's ellipse).
+// An 8-bit BGR picture of `composite` (frames of any bit depth, scaled by
+// fullScale; of a colour `pixelFormat`, a Bayer mosaic demosaiced for display
+// only: render::displayBgr) with the overlay. `family` is "exact" (the PSF's
+// support: a disk swept along the motion segment) or "paper" (the seed's ellipse).
 cv::Mat drawLiveOverlay(const FrameComposite& composite, double fullScale, int64_t index, const std::string& family,
-                        const LiveCounters& counters);
+                        const LiveCounters& counters, const std::string& pixelFormat = "Mono8");
 
 }  // namespace blurmatch::app

@@ -8,8 +8,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include <opencv2/imgproc.hpp>
+
 #include "apps/verb.h"
+#include "config/config.h"
+#include "config/files.h"
 #include "config/validators.h"
+#include "render/live_window.h"
 #include "session/rig_index.h"
 #include "session/session.h"
 #include "session/session_summary.h"
@@ -48,6 +53,23 @@ std::string describeIntrinsics(const session::CameraInfo& cam) {
   s += "distortion";
   for (size_t i = 0; i < 5; ++i) s += std::string(i ? ", " : " ") + kNames[i] + " " + num(in.distortion[i], 6);
   return s;
+}
+
+// "Bayer RG mosaic (stored raw)", "RGB (three channels)", "" for mono.
+std::string describeColour(const session::CameraInfo& cam) {
+  const auto f = pixelFormatFromName(cam.pixelFormat);
+  if (!f || !pixelFormatIsColour(*f)) return "";
+  if (*f == PixelFormat::kRGB8) return "colour: RGB, three channels";
+  return "colour: Bayer " + std::string(bayerPatternName(pixelFormatBayerPattern(*f))) +
+         " mosaic, stored raw (one channel)";
+}
+
+// camera.white_balance as the camera reported it ([R, B] relative to G), if given as two numbers.
+std::optional<std::array<double, 2>> whiteBalanceOf(const session::CameraInfo& cam) {
+  if (!cam.extra.contains("white_balance")) return std::nullopt;
+  const auto& w = cam.extra["white_balance"];
+  if (!w.is_array() || w.size() != 2 || !w[0].is_number() || !w[1].is_number()) return std::nullopt;
+  return std::array<double, 2>{w[0].get<double>(), w[1].get<double>()};
 }
 
 std::string describeMarker(const SessionInfo& info) {
@@ -118,6 +140,16 @@ ordered_json summaryJson(const session::SessionReader& reader, const SessionSumm
   camera["height"] = cam.height;
   camera["pixel_format"] = cam.pixelFormat;
   camera["bit_depth"] = cam.bitDepth;
+  {
+    const auto f = pixelFormatFromName(cam.pixelFormat);
+    const bool colour = f && pixelFormatIsColour(*f);
+    camera["colour"] = colour;
+    camera["bayer_pattern"] = colour && *f != PixelFormat::kRGB8
+                                  ? ordered_json(std::string(bayerPatternName(pixelFormatBayerPattern(*f))))
+                                  : ordered_json();
+    const auto wb = whiteBalanceOf(cam);
+    camera["white_balance"] = wb ? ordered_json(*wb) : ordered_json();
+  }
   if (cam.intrinsics) {
     camera["intrinsics"] = {{"fx", cam.intrinsics->fx},
                             {"fy", cam.intrinsics->fy},
@@ -209,6 +241,12 @@ void printText(std::ostream& out, const session::SessionReader& reader, const Se
   row("source", info.source.empty() ? "(not given)" : info.source);
   row("camera", std::to_string(cam.width) + " x " + std::to_string(cam.height) + ", " + cam.pixelFormat + ", " +
                     std::to_string(cam.bitDepth) + "-bit");
+  if (const std::string colour = describeColour(cam); !colour.empty()) {
+    row("colour", colour.substr(8) + "; estimation verbs refuse colour sessions in this build");
+    const auto wb = whiteBalanceOf(cam);
+    row("white bal.", wb ? "R " + num((*wb)[0]) + ", B " + num((*wb)[1]) + " (relative to G, as the camera reported)"
+                         : "not reported by the camera");
+  }
   row("intrinsics", describeIntrinsics(cam));
   row("marker", describeMarker(info));
 
@@ -280,7 +318,7 @@ class InfoVerb : public Verb {
     cmd.description(
         "Reads SESSION (a folder with session.json, frames.jsonl and frames/, see\n"
         "docs/session-format.md), checks every line and every frame's image (size,\n"
-        "bit depth, grayscale), and prints the camera, the marker, the frames by status, the\n"
+        "bit depth, channels; a colour session too), and prints the camera, the marker, the frames by status, the\n"
         "exposures and the time span. A problem is reported with the file and line at fault.\n"
         "Every frame is decoded completely (a cut or corrupt PNG is found, not only a bad header).\n"
         "Exit code 0: valid and complete; 2: not a valid session, a frame unreadable or a line of\n"
@@ -292,9 +330,16 @@ class InfoVerb : public Verb {
         "Example: blurmatch info S --json");
     cmd.add_option("SESSION", dir_, "The session folder (or a rig folder)")->required();
     cmd.add_flag("--json", json_, "Print the summary as JSON");
+    cmd.add_option("--contact-sheet", sheet_,
+                   "Also write a PNG of up to 12 ok frames spread over the session, side by side, as people see "
+                   "them (a Bayer mosaic demosaiced for display only; the session is not changed)");
   }
   int run() override {
-    if (session::isRigIndex(dir_)) return runRig(session::rigFolder(dir_));
+    if (Status s = claimOutputFile(sheet_, "--contact-sheet"); !s) return reportError(name(), s);
+    if (session::isRigIndex(dir_)) {
+      if (!sheet_.empty()) return reportError(name(), invalidArgument("--contact-sheet takes a session, not a rig folder"));
+      return runRig(session::rigFolder(dir_));
+    }
     ordered_json summary;
     const int rc = checkSession(dir_, summary, std::cout);
     if (json_ && !summary.is_null())
@@ -305,7 +350,9 @@ class InfoVerb : public Verb {
  private:
   // One session: its summary as JSON into `summary`, or printed on `out` (text).
   int checkSession(const std::filesystem::path& dir, ordered_json& summary, std::ostream& out) {
-    auto reader = session::SessionReader::open(dir);
+    session::ReadOptions options;
+    options.colour = true;  // info reads colour sessions (the estimating verbs refuse them)
+    auto reader = session::SessionReader::open(dir, options);
     if (!reader) return reportError(name(), reader.status());
     // Every frame decoded completely: a cut or corrupt PNG, a size or bit depth
     // other than session.json's, values above bit_depth, a path out of the session.
@@ -329,7 +376,45 @@ class InfoVerb : public Verb {
     SessionSummary s = session::summarize(*reader);
     if (json_) summary = summaryJson(*reader, s, found);
     else printText(out, *reader, s, found);
+    if (!sheet_.empty()) {
+      auto written = writeContactSheet(*reader, found, sheet_);
+      if (!written) return reportError(name(), written.status());
+      if (!json_) out << "  contact    " << *written << " frame(s) in " << forTerminal(sheet_) << "\n";
+    }
     return found.valid() && !reader->incomplete() ? kExitOk : kExitUsage;
+  }
+
+  // Up to kSheetFrames ok frames spread over the session, each at most
+  // kThumbWidth wide, four to a row, with its index; returns how many.
+  Expected<int> writeContactSheet(const session::SessionReader& reader, const Findings& found, const std::string& path) {
+    constexpr int kSheetFrames = 12, kColumns = 4, kThumbWidth = 320;
+    std::vector<const session::FrameRecord*> ok;
+    for (const auto& f : reader.frames()) {
+      const bool bad = std::any_of(found.frames.begin(), found.frames.end(),
+                                   [&](const FrameProblem& p) { return p.index == f.index; });
+      if (f.file && f.status == "ok" && !bad) ok.push_back(&f);
+    }
+    if (ok.empty()) return invalidArgument(reader.dir().string() + ": no ok frame to put on a contact sheet");
+    const auto& cam = reader.info().camera;
+    const int n = std::min<int>(kSheetFrames, static_cast<int>(ok.size()));
+    const double shrink = std::min(1.0, double(kThumbWidth) / cam.width);
+    const int tw = std::max(1, static_cast<int>(std::lround(cam.width * shrink)));
+    const int th = std::max(1, static_cast<int>(std::lround(cam.height * shrink)));
+    const int columns = std::min(n, kColumns), rows = (n + kColumns - 1) / kColumns;
+    cv::Mat sheet(rows * th, columns * tw, CV_8UC3, cv::Scalar(0, 0, 0));
+    const double fullScale = double((int64_t{1} << cam.bitDepth) - 1);
+    for (int i = 0; i < n; ++i) {
+      const auto& frame = *ok[static_cast<size_t>(n == 1 ? 0 : int64_t(i) * (int64_t(ok.size()) - 1) / (n - 1))];
+      BM_ASSIGN_OR_RETURN(cv::Mat image, reader.loadImage(frame));
+      BM_ASSIGN_OR_RETURN(cv::Mat bgr, render::displayBgr(image, cam.pixelFormat, fullScale));
+      cv::Mat thumb;
+      cv::resize(bgr, thumb, cv::Size(tw, th), 0, 0, cv::INTER_AREA);
+      cv::putText(thumb, std::to_string(frame.index), cv::Point(4, std::min(th - 4, 18)), cv::FONT_HERSHEY_SIMPLEX,
+                  0.5, cv::Scalar(0, 220, 255), 1, cv::LINE_AA);
+      thumb.copyTo(sheet(cv::Rect((i % kColumns) * tw, (i / kColumns) * th, tw, th)));
+    }
+    BM_RETURN_IF_ERROR(writePngBgr(path, sheet));
+    return n;
   }
 
   // A multi-camera rig (rig.json): every camera's session, then every trigger
@@ -384,6 +469,7 @@ class InfoVerb : public Verb {
  private:
   std::string dir_;
   bool json_ = false;
+  std::string sheet_;
 };
 
 BLURMATCH_REGISTER_VERB(InfoVerb)

@@ -4,11 +4,51 @@
 #include <GLFW/glfw3.h>
 
 #include <algorithm>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "config/config.h"
 
 #include "render/gl_shader.h"
 #include "render/glfw_library.h"
 
 namespace blurmatch::render {
+
+Expected<cv::Mat> displayBgr(const cv::Mat& frame, std::string_view pixelFormat, double fullScale) {
+  const auto format = pixelFormatFromName(pixelFormat);
+  const bool rgb = format == PixelFormat::kRGB8;
+  const BayerPattern pattern = format ? pixelFormatBayerPattern(*format) : BayerPattern::kNone;
+  if (frame.empty()) return invalidArgument("an empty frame has no picture");
+  if (rgb != (frame.channels() == 3) || (frame.channels() != 1 && frame.channels() != 3))
+    return invalidArgument("a " + std::to_string(frame.channels()) + "-channel image is not a " +
+                           std::string(pixelFormat) + " frame");
+  const double scale = 255.0 / std::max(1.0, fullScale);
+  cv::Mat bgr;
+  if (pattern == BayerPattern::kNone) {
+    cv::Mat eight;
+    frame.convertTo(eight, CV_8U, scale);
+    if (eight.channels() == 1) cv::cvtColor(eight, bgr, cv::COLOR_GRAY2BGR);
+    else bgr = eight;
+    return bgr;
+  }
+  // OpenCV names a Bayer pattern by the second row's first two samples, PFNC
+  // by the first row's: PFNC RG (R at (0, 0)) is OpenCV's BG.
+  int code = cv::COLOR_BayerBG2BGR;
+  switch (pattern) {
+    case BayerPattern::kRG: code = cv::COLOR_BayerBG2BGR; break;
+    case BayerPattern::kGR: code = cv::COLOR_BayerGB2BGR; break;
+    case BayerPattern::kGB: code = cv::COLOR_BayerGR2BGR; break;
+    case BayerPattern::kBG: code = cv::COLOR_BayerRG2BGR; break;
+    case BayerPattern::kNone: break;
+  }
+  if (frame.cols < 2 || frame.rows < 2) return invalidArgument("a Bayer mosaic of less than 2 x 2 pixels");
+  cv::Mat demosaiced;
+  cv::demosaicing(frame, demosaiced, code);
+  demosaiced.convertTo(bgr, CV_8U, scale);
+  return bgr;
+}
+
 namespace {
 
 // One triangle over the viewport; the image's row 0 at the top.

@@ -10,12 +10,22 @@
 
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include <opencv2/core.hpp>
 
 #include "config/status.h"
 
 namespace blurmatch::render {
+
+// A frame as people see it: an 8-bit BGR picture of `frame` (as a session
+// stores it: grey, a Bayer mosaic, or RGB8 in OpenCV's BGR order) of the
+// camera format `pixelFormat` (its PFNC name), values scaled by 255 / fullScale.
+// A Bayer mosaic is demosaiced here, for display only (OpenCV's bilinear
+// cv::demosaicing; the frame itself is never changed); grey and any unknown
+// name are shown grey. InvalidArgument for an image that does not fit the
+// format (RGB8 not three channels, a mosaic not one).
+Expected<cv::Mat> displayBgr(const cv::Mat& frame, std::string_view pixelFormat, double fullScale);
 
 class LiveWindow {
  public:
