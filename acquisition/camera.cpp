@@ -1,5 +1,7 @@
 #include "acquisition/camera.h"
 
+#include "config/config.h"
+
 namespace blurmatch::acquisition {
 
 // Defined in acquisition/aravis/aravis_camera.cpp.
@@ -22,6 +24,11 @@ int monoBitDepth(const std::string& f) {
   if (f == "Mono12") return 12;
   if (f == "Mono16") return 16;
   return 0;
+}
+
+int recordedBitDepth(const std::string& f) {
+  const auto known = pixelFormatFromName(f);
+  return known ? pixelFormatBitDepth(*known) : 0;
 }
 
 Expected<std::unique_ptr<CameraBackend>> openCamera(const std::string& backend, const std::string& deviceId) {

@@ -11,6 +11,7 @@
 // hand the frame to another thread (acquisition/capture.h does).
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -63,7 +64,10 @@ struct FrameMeta {
 
 struct Frame {
   FrameMeta meta;
-  cv::Mat image;  // CV_8UC1 or CV_16UC1, owned; empty when the buffer is not complete
+  // Owned; empty when the buffer is not complete. CV_8UC1 or CV_16UC1 for mono
+  // and Bayer (a Bayer frame is the raw mosaic as the camera sent it, values
+  // unscaled), CV_8UC3 for RGB8 (the camera's bytes in OpenCV's BGR order).
+  cv::Mat image;
 };
 
 // Transport counters, cumulative since start(). Names follow Aravis' stream infos.
@@ -82,7 +86,7 @@ struct StreamStats {
 
 // What to set. Absent fields keep the camera's current value.
 struct CameraRequest {
-  std::optional<std::string> pixelFormat;  // "Mono8", "Mono10", "Mono12", "Mono16"
+  std::optional<std::string> pixelFormat;  // "Mono8" .. "Mono16", "BayerRG8" .. "BayerBG16", "RGB8"
   std::optional<int> width, height, offsetX, offsetY;
   std::optional<double> exposureUs;
   std::optional<double> gainDb;
@@ -101,7 +105,12 @@ struct CameraRequest {
 // What the camera runs with after configure(), read back from it.
 struct CameraSettings {
   std::string pixelFormat;  // SFNC name
-  int bitDepth = 8;
+  int bitDepth = 8;         // 0: a format blurmatch does not record (recordedBitDepth)
+  // Colour cameras: the white balance the camera applies, R and B relative to G
+  // (BalanceRatio under BalanceRatioSelector Red and Blue), where it has it, and
+  // BalanceWhiteAuto ("Off", "Continuous", ...; empty where it has none).
+  std::optional<std::array<double, 2>> whiteBalance;
+  std::string balanceWhiteAuto;
   int width = 0, height = 0, offsetX = 0, offsetY = 0;
   std::optional<double> exposureUs;
   std::optional<double> gainDb;
@@ -165,5 +174,8 @@ Expected<std::unique_ptr<CameraBackend>> openCamera(const std::string& backend, 
 
 // Bits per pixel of an SFNC mono format name; 0 if it is not a mono format.
 int monoBitDepth(const std::string& pixelFormat);
+// Significant bits per sample of a format blurmatch records (mono, the unpacked
+// Bayer mosaics, RGB8: config.h PixelFormat); 0 for any other (packed, YUV, ...).
+int recordedBitDepth(const std::string& pixelFormat);
 
 }  // namespace blurmatch::acquisition

@@ -79,7 +79,8 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
   BM_ASSIGN_OR_RETURN(auto settings, job.camera->settings());
   if (settings.bitDepth == 0)
     return unsupported("camera pixel format " + settings.pixelFormat +
-                       " is not mono (Mono8/10/12/16); set camera.pixel_format");
+                       " is not one blurmatch records (Mono8 to Mono16, BayerRG/GR/GB/BG 8, 10, 12 or 16, RGB8); "
+                       "set camera.pixel_format");
 
   session::SessionInfo info;
   info.source = "aravis:" + deviceId;
@@ -87,6 +88,8 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
   info.camera.height = settings.height;
   info.camera.pixelFormat = settings.pixelFormat;
   info.camera.bitDepth = settings.bitDepth;
+  // The white balance the camera applied (R and B relative to G), where it says.
+  if (settings.whiteBalance) info.camera.extra["white_balance"] = *settings.whiteBalance;
   if (rig && !cameraConfig->calibration.empty()) {
     BM_ASSIGN_OR_RETURN(info.camera.intrinsics,
                         acquisition::loadIntrinsics(cameraConfig->calibration, settings.width, settings.height));
@@ -119,6 +122,10 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
   readBack["exposure_us"] = settings.exposureUs ? nlohmann::json(*settings.exposureUs) : nlohmann::json();
   readBack["gain_db"] = settings.gainDb ? nlohmann::json(*settings.gainDb) : nlohmann::json();
   readBack["frame_rate_hz"] = settings.frameRateHz ? nlohmann::json(*settings.frameRateHz) : nlohmann::json();
+  // Colour: the balance ratios and BalanceWhiteAuto; null where the camera has no such feature.
+  readBack["white_balance"] = settings.whiteBalance ? nlohmann::json(*settings.whiteBalance) : nlohmann::json();
+  readBack["balance_white_auto"] =
+      settings.balanceWhiteAuto.empty() ? nlohmann::json() : nlohmann::json(settings.balanceWhiteAuto);
   // PTP where the camera has it; null where it has no such feature.
   readBack["ptp"] = settings.ptpEnabled ? nlohmann::json{{"enabled", *settings.ptpEnabled}, {"status", settings.ptpStatus}}
                                         : nlohmann::json();

@@ -53,7 +53,7 @@ fi
 # One simulated GigE camera per loopback address (trap 2); Aravis serves a camera only on
 # an address an interface holds, so give lo the ones the tests use (all of 127/8 is loopback).
 if [[ $(id -u) -eq 0 ]] && command -v ip >/dev/null; then
-  for a in 127.0.0.2 127.0.0.21 127.0.0.22 127.0.0.23 127.0.0.31 127.0.0.32 127.0.0.41 127.0.0.42 127.0.0.43; do
+  for a in 127.0.0.2 127.0.0.21 127.0.0.22 127.0.0.23 127.0.0.31 127.0.0.32 127.0.0.41 127.0.0.42 127.0.0.43 127.0.0.151 127.0.0.152; do
     ip addr show dev lo | grep -q "inet $a/" || ip addr add "$a/8" dev lo 2>/dev/null || true
   done
 fi

@@ -62,6 +62,14 @@ endfunction()
 blurmatch_add_test_folder(unit unit)
 blurmatch_add_test_folder(integration integration)
 blurmatch_add_test_folder(hardware hardware)
+# Its reference is libaravis itself (the buffers as the camera delivered them).
+# An independent PNG decoder (OpenCV's) checks what ours writes.
+if(TARGET unit_test_colour_formats)
+  target_link_libraries(unit_test_colour_formats PRIVATE opencv_imgcodecs)
+endif()
+if(TARGET integration_test_colour_capture)
+  target_link_libraries(integration_test_colour_capture PRIVATE PkgConfig::ARAVIS)
+endif()
 
 # The live view's mailboxes are the executable's code (apps/, not a library):
 # compiled into their test.

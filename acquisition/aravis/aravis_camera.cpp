@@ -15,6 +15,7 @@
 #include <cstring>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 #include "acquisition/aravis/feature_setter.h"
 #include "acquisition/aravis/gvcp_probe.h"
@@ -42,6 +43,36 @@ long long socketBufferCap() {
   if (std::fscanf(f, "%lld", &v) != 1) v = 0;
   std::fclose(f);
   return v;
+}
+
+// The OpenCV type of a buffer of the formats blurmatch records (Mono, the
+// unpacked Bayer mosaics: one sample a pixel, 8 or 16 bits; RGB8: three
+// bytes), -1 for any other.
+int imageTypeOf(ArvPixelFormat pf) {
+  switch (pf) {
+    case ARV_PIXEL_FORMAT_MONO_8:
+    case ARV_PIXEL_FORMAT_BAYER_RG_8:
+    case ARV_PIXEL_FORMAT_BAYER_GR_8:
+    case ARV_PIXEL_FORMAT_BAYER_GB_8:
+    case ARV_PIXEL_FORMAT_BAYER_BG_8: return CV_8UC1;
+    case ARV_PIXEL_FORMAT_MONO_10:
+    case ARV_PIXEL_FORMAT_MONO_12:
+    case ARV_PIXEL_FORMAT_MONO_16:
+    case ARV_PIXEL_FORMAT_BAYER_RG_10:
+    case ARV_PIXEL_FORMAT_BAYER_GR_10:
+    case ARV_PIXEL_FORMAT_BAYER_GB_10:
+    case ARV_PIXEL_FORMAT_BAYER_BG_10:
+    case ARV_PIXEL_FORMAT_BAYER_RG_12:
+    case ARV_PIXEL_FORMAT_BAYER_GR_12:
+    case ARV_PIXEL_FORMAT_BAYER_GB_12:
+    case ARV_PIXEL_FORMAT_BAYER_BG_12:
+    case ARV_PIXEL_FORMAT_BAYER_RG_16:
+    case ARV_PIXEL_FORMAT_BAYER_GR_16:
+    case ARV_PIXEL_FORMAT_BAYER_GB_16:
+    case ARV_PIXEL_FORMAT_BAYER_BG_16: return CV_16UC1;
+    case ARV_PIXEL_FORMAT_RGB_8_PACKED: return CV_8UC3;
+    default: return -1;
+  }
 }
 
 class AravisCamera final : public CameraBackend {
@@ -165,7 +196,17 @@ Expected<CameraSettings> AravisCamera::settings() {
   FeatureSetter f(device_);
   CameraSettings s;
   s.pixelFormat = f.getEnum("PixelFormat").value_or("");
-  s.bitDepth = monoBitDepth(s.pixelFormat);
+  s.bitDepth = recordedBitDepth(s.pixelFormat);
+  // White balance where the camera has it (SFNC BalanceRatioSelector / BalanceRatio).
+  if (f.has("BalanceRatioSelector") && f.has("BalanceRatio")) {
+    std::optional<double> red, blue;
+    const auto selected = f.getEnum("BalanceRatioSelector");
+    if (f.setEnum("BalanceRatioSelector", "Red")) red = f.getFloat("BalanceRatio");
+    if (f.setEnum("BalanceRatioSelector", "Blue")) blue = f.getFloat("BalanceRatio");
+    if (selected) (void)f.setEnum("BalanceRatioSelector", *selected);
+    if (red && blue) s.whiteBalance = std::array<double, 2>{*red, *blue};
+  }
+  s.balanceWhiteAuto = f.getEnum("BalanceWhiteAuto").value_or("");
   s.width = static_cast<int>(f.getInteger("Width").value_or(0));
   s.height = static_cast<int>(f.getInteger("Height").value_or(0));
   s.offsetX = static_cast<int>(f.getInteger("OffsetX").value_or(0));
@@ -197,7 +238,9 @@ Expected<ConfigureResult> AravisCamera::configure(const CameraRequest& r) {
   if (running_) return internalError("configure() while acquiring");
   FeatureSetter f(device_);
   if (r.pixelFormat) {
-    if (monoBitDepth(*r.pixelFormat) == 0) return invalidArgument("pixel format " + *r.pixelFormat + " is not a mono format");
+    if (recordedBitDepth(*r.pixelFormat) == 0)
+      return invalidArgument("pixel format " + *r.pixelFormat +
+                             " is not one blurmatch records (Mono8 to Mono16, Bayer RG/GR/GB/BG 8/10/12/16, RGB8)");
     BM_RETURN_IF_ERROR(f.setEnum("PixelFormat", *r.pixelFormat));
   }
   // Offsets first to 0 so that any width/height fits, then the ROI.
@@ -423,18 +466,20 @@ Frame AravisCamera::toFrame(ArvBuffer* buffer) {
   size_t size = 0;
   const void* data = arv_buffer_get_image_data(buffer, &size);
   int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
-  ArvPixelFormat pf = arv_buffer_get_image_pixel_format(buffer);
-  int bytesPerPixel = (pf == ARV_PIXEL_FORMAT_MONO_8) ? 1
-                      : (pf == ARV_PIXEL_FORMAT_MONO_10 || pf == ARV_PIXEL_FORMAT_MONO_12 ||
-                         pf == ARV_PIXEL_FORMAT_MONO_16)
-                          ? 2
-                          : 0;
+  const int type = imageTypeOf(arv_buffer_get_image_pixel_format(buffer));
+  const size_t bytesPerPixel = type < 0 ? 0 : CV_ELEM_SIZE(type);
   if (!data || w <= 0 || h <= 0 || bytesPerPixel == 0 || size < static_cast<size_t>(w) * h * bytesPerPixel) {
     f.meta.bufferStatus = bytesPerPixel == 0 ? BufferStatus::kError : BufferStatus::kSizeMismatch;
     return f;
   }
-  cv::Mat view(h, w, bytesPerPixel == 1 ? CV_8UC1 : CV_16UC1, const_cast<void*>(data));
+  // The samples as the camera sent them (a Bayer frame stays the raw mosaic);
+  // RGB8's bytes R, G, B go to OpenCV's B, G, R order, so that the PNG written
+  // from the Mat holds them as sent.
+  cv::Mat view(h, w, type, const_cast<void*>(data));
   f.image = view.clone();
+  if (type == CV_8UC3)
+    for (int y = 0; y < h; ++y)
+      for (auto* p = f.image.ptr<uint8_t>(y), *end = p + 3 * w; p != end; p += 3) std::swap(p[0], p[2]);
   return f;
 }
 

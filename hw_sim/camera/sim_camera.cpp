@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstring>
 #include <string_view>
+#include <vector>
 #include <time.h>
 
 #include <opencv2/core.hpp>
@@ -45,6 +46,7 @@ constexpr guint32 kRegTriggerSource = 0x400;    // 1 = Line1, 2 = Software
 constexpr guint32 kRegTriggerSoftware = 0x404;  // our TriggerSoftware command
 constexpr guint32 kSourceLine1 = 1, kSourceSoftware = 2;
 constexpr guint32 kRegPtpEnable = 0x8100, kRegPtpStatus = 0x8104;  // GevIEEE1588, GevIEEE1588Status
+constexpr guint32 kRegBalanceRatio0 = 0x8210;  // BalanceRatio of selector s at 0x8210 + 4 s (float)
 constexpr guint32 kPtpDisabled = 0, kPtpMaster = 2;
 // GigE Vision bootstrap strings (arvgvcpprivate.h, not installed).
 constexpr guint32 kManufacturerOffset = 0x48, kModelOffset = 0x68, kSerialOffset = 0xd8;
@@ -127,6 +129,11 @@ Expected<std::unique_ptr<SimCamera>> SimCamera::start(std::unique_ptr<FrameSourc
   fake_registers::write(fake, ARV_FAKE_CAMERA_REGISTER_PIXEL_FORMAT, src.bitDepth() > 8 ? ARV_PIXEL_FORMAT_MONO_16 : ARV_PIXEL_FORMAT_MONO_8);
   fake_registers::write(fake, kRegExposureUs, static_cast<guint32>(std::lround(src.nativeExposureUs())));
   fake_registers::write(fake, kRegGainCentiDb, 0);
+  // BalanceRatio Red, Green, Blue (IEEE floats): neutral.
+  const float neutral = 1.0f;
+  guint32 neutralBits = 0;
+  std::memcpy(&neutralBits, &neutral, sizeof neutralBits);
+  for (guint32 c = 0; c < 3; ++c) fake_registers::write(fake, kRegBalanceRatio0 + 4 * c, neutralBits);
   fake_registers::write(fake, kRegFramePeriodUs, static_cast<guint32>(std::lround(1e6 / std::max(0.1, options.frameRateHz))));
   fake_registers::write(fake, kRegTriggerMode, 0);
   fake_registers::write(fake, kRegEngineTriggerSource, 1);  // the engine fires on its software trigger; we drive it
@@ -290,11 +297,20 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
   chunk.timestampNs = arv_buffer_get_timestamp(buffer);
   const int w = arv_buffer_get_image_width(buffer), h = arv_buffer_get_image_height(buffer);
   const int x0 = arv_buffer_get_image_x(buffer), y0 = arv_buffer_get_image_y(buffer);
-  const int bytes = pixelFormat == ARV_PIXEL_FORMAT_MONO_16 ? 2 : 1;
+  // Mono and the Bayer mosaics are one sample a pixel: a neutral scene's mosaic
+  // is the grey render itself, whatever the pattern. RGB8: three equal bytes.
+  const int bytes = ARV_PIXEL_FORMAT_BIT_PER_PIXEL(pixelFormat) == 16 ? 2 : 1;
+  const bool rgb = pixelFormat == ARV_PIXEL_FORMAT_RGB_8_PACKED;
   size_t ignored = 0;
   auto* data = static_cast<unsigned char*>(const_cast<void*>(arv_buffer_get_data(buffer, &ignored)));
   if (!data || w <= 0 || h <= 0) return;
-  cv::Mat out(h, w, bytes == 2 ? CV_16UC1 : CV_8UC1, data);
+  cv::Mat packed(h, w, CV_8UC3, data);
+  cv::Mat grey = rgb ? cv::Mat(h, w, CV_8UC1) : cv::Mat();
+  cv::Mat out = rgb ? grey : cv::Mat(h, w, bytes == 2 ? CV_16UC1 : CV_8UC1, data);
+  // Once `out` is drawn: RGB8's three channels from it.
+  auto finish = [&] {
+    if (rgb) cv::merge(std::vector<cv::Mat>{grey, grey, grey}, packed);
+  };
   const int64_t k = self->served_++;
   FrameSource& src = self->cache_->source();
   const int index = static_cast<int>(k % src.frameCount());
@@ -320,6 +336,7 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
     ++self->serveErrors_;
     BM_LOG(Sim, Error) << "frame " << k << ": " << img.status().message() << "; served black";
     out.setTo(0);
+    finish();
     return;
   }
   cv::Mat full = *img;
@@ -330,6 +347,7 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
   out.setTo(0);
   cv::Rect roi = cv::Rect(x0, y0, w, h) & cv::Rect(0, 0, full.cols, full.rows);
   if (roi.area() > 0) full(roi).copyTo(out(cv::Rect(roi.x - x0, roi.y - y0, roi.width, roi.height)));
+  finish();
 }
 
 }  // namespace blurmatch::hwsim

@@ -155,6 +155,16 @@
   <Enumeration Name="PixelFormat" NameSpace="Standard">
     <EnumEntry Name="Mono8" NameSpace="Standard"><Value>17301505</Value></EnumEntry>
     <EnumEntry Name="Mono16" NameSpace="Standard"><Value>17825799</Value></EnumEntry>
+    <!-- Colour, from the grey render (a neutral scene: every channel the same). -->
+    <EnumEntry Name="BayerGR8" NameSpace="Standard"><Value>17301512</Value></EnumEntry>
+    <EnumEntry Name="BayerRG8" NameSpace="Standard"><Value>17301513</Value></EnumEntry>
+    <EnumEntry Name="BayerGB8" NameSpace="Standard"><Value>17301514</Value></EnumEntry>
+    <EnumEntry Name="BayerBG8" NameSpace="Standard"><Value>17301515</Value></EnumEntry>
+    <EnumEntry Name="BayerGR16" NameSpace="Standard"><Value>17825838</Value></EnumEntry>
+    <EnumEntry Name="BayerRG16" NameSpace="Standard"><Value>17825839</Value></EnumEntry>
+    <EnumEntry Name="BayerGB16" NameSpace="Standard"><Value>17825840</Value></EnumEntry>
+    <EnumEntry Name="BayerBG16" NameSpace="Standard"><Value>17825841</Value></EnumEntry>
+    <EnumEntry Name="RGB8" NameSpace="Standard"><Value>35127316</Value></EnumEntry>
     <pValue>PixelFormatRegister</pValue>
   </Enumeration>
   <IntReg Name="PixelFormatRegister" NameSpace="Custom">
@@ -317,7 +327,33 @@
   <Category Name="AnalogControl" NameSpace="Standard">
     <pFeature>GainSelector</pFeature>
     <pFeature>Gain</pFeature>
+    <pFeature>BalanceRatioSelector</pFeature>
+    <pFeature>BalanceRatio</pFeature>
   </Category>
+  <!-- White balance (SFNC): the gain of each colour channel relative to green,
+       read only; 1 for all three (the render is neutral). -->
+  <Enumeration Name="BalanceRatioSelector" NameSpace="Standard">
+    <EnumEntry Name="Red" NameSpace="Standard"><Value>0</Value></EnumEntry>
+    <EnumEntry Name="Green" NameSpace="Standard"><Value>1</Value></EnumEntry>
+    <EnumEntry Name="Blue" NameSpace="Standard"><Value>2</Value></EnumEntry>
+    <pValue>BalanceRatioSelectorRegister</pValue>
+  </Enumeration>
+  <IntReg Name="BalanceRatioSelectorRegister" NameSpace="Custom">
+    <Address>0x8200</Address>
+    <Length>4</Length>
+    <AccessMode>RW</AccessMode>
+    <pPort>Device</pPort>
+    <Sign>Unsigned</Sign>
+    <Endianess>BigEndian</Endianess>
+  </IntReg>
+  <FloatReg Name="BalanceRatio" NameSpace="Standard">
+    <Address>0x8210</Address>
+    <pIndex Offset="4">BalanceRatioSelectorRegister</pIndex>
+    <Length>4</Length>
+    <AccessMode>RO</AccessMode>
+    <pPort>Device</pPort>
+    <Endianess>BigEndian</Endianess>
+  </FloatReg>
   <Enumeration Name="GainSelector" NameSpace="Standard">
     <EnumEntry Name="All" NameSpace="Standard"><Value>0</Value></EnumEntry>
     <pValue>GainSelectorInteger</pValue>
