@@ -86,5 +86,27 @@ TEST(RigMailbox, ClosedEveryHeldTriggerIsReady) {
   EXPECT_TRUE(set->frames[2]);
 }
 
+// The live overlay of a colour frame: a Bayer mosaic shown demosaiced (a red
+// scene is red on screen), a mono frame grey as before.
+TEST(LiveOverlay, ABayerFrameIsShownInColourAMonoFrameGrey) {
+  cv::Mat mosaic(120, 160, CV_8UC1);
+  for (int y = 0; y < mosaic.rows; ++y)
+    for (int x = 0; x < mosaic.cols; ++x)  // BayerRG: R at (even x, even y), B at (odd, odd)
+      mosaic.at<uint8_t>(y, x) = (x % 2 == 0 && y % 2 == 0) ? 220 : 20;
+  FrameComposite composite;
+  composite.image = mosaic;
+  composite.facts.status = "no_marker";
+  composite.why = "no marker";
+  const cv::Mat colour = drawLiveOverlay(composite, 255.0, 3, "exact", LiveCounters{}, "BayerRG8");
+  ASSERT_EQ(colour.type(), CV_8UC3);
+  const cv::Vec3b c = colour.at<cv::Vec3b>(100, 140);  // below the text
+  EXPECT_NEAR(c[2], 220, 3);
+  EXPECT_NEAR(c[1], 20, 3);
+  EXPECT_NEAR(c[0], 20, 3);
+  const cv::Mat grey = drawLiveOverlay(composite, 255.0, 3, "exact", LiveCounters{});
+  EXPECT_EQ(grey.at<cv::Vec3b>(100, 140), cv::Vec3b(220, 220, 220));  // an R site's sample, as grey
+  EXPECT_EQ(grey.at<cv::Vec3b>(101, 141), cv::Vec3b(20, 20, 20));     // a B site's
+}
+
 }  // namespace
 }  // namespace blurmatch::app
