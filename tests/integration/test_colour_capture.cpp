@@ -6,6 +6,8 @@
 #include <arv.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <string>
@@ -25,6 +27,13 @@ namespace {
 constexpr const char* kFakeAddress = "127.0.0.151";
 constexpr const char* kSimAddress = "127.0.0.152";
 constexpr int kWidth = 64, kHeight = 48;
+
+// Frames a stock-camera capture compares: 3, or BLURMATCH_COLOUR_FRAMES (the
+// 200 of docs/acquisition.md's measurement).
+int stockFrames() {
+  const char* v = std::getenv("BLURMATCH_COLOUR_FRAMES");
+  return v && std::atoi(v) > 0 ? std::atoi(v) : 3;
+}
 
 struct Grab {
   uint64_t frameId = 0;
@@ -66,7 +75,7 @@ std::vector<Grab> grabWithAravis(const std::string& address, const std::string& 
     return out;
   }
   const guint payload = arv_camera_get_payload(camera, nullptr);
-  for (int i = 0; i < 8; ++i) arv_stream_push_buffer(stream, arv_buffer_new(payload, nullptr));
+  for (int i = 0; i < 32; ++i) arv_stream_push_buffer(stream, arv_buffer_new(payload, nullptr));
   arv_camera_start_acquisition(camera, nullptr);
   for (int tries = 0; static_cast<int>(out.size()) < count && tries < 4 * count; ++tries) {
     ArvBuffer* buffer = arv_stream_timeout_pop_buffer(stream, 2000000);
@@ -113,6 +122,7 @@ TEST_P(ColourCapture, StockFakeCameraFramesAreStoredAsAravisDeliversThem) {
   const std::string skip = test::prepareLoopbackAddress(kFakeAddress);
   if (!skip.empty()) GTEST_SKIP() << skip;
   const std::string format = GetParam();
+  const int frames = stockFrames();
   // The fake camera's frames are a function of the frame's id (and format,
   // size, exposure, gain): a fresh camera counts its ids from the same start,
   // so the reference buffers and the captured frames are the same frames.
@@ -121,9 +131,9 @@ TEST_P(ColourCapture, StockFakeCameraFramesAreStoredAsAravisDeliversThem) {
     test::Child fake({"arv-fake-gv-camera-0.8", "-i", kFakeAddress, "-s", "GV151"});
     ASSERT_TRUE(fake.started());
     ASSERT_TRUE(test::waitForCamera(kFakeAddress, 5));
-    reference = grabWithAravis(kFakeAddress, format, 5);
+    reference = grabWithAravis(kFakeAddress, format, frames + 2);
   }
-  ASSERT_GE(reference.size(), 4u);
+  ASSERT_GE(static_cast<int>(reference.size()), frames + 1);
   // Frames differ from one another: matching them by id is not trivial.
   EXPECT_NE(reference[0].bytes, reference[1].bytes);
 
@@ -132,8 +142,8 @@ TEST_P(ColourCapture, StockFakeCameraFramesAreStoredAsAravisDeliversThem) {
   ASSERT_TRUE(test::waitForCamera(kFakeAddress, 5));
   test::TempDir dir;
   test::writeText(dir / "rig.yaml", rigFor("Aravis-Fake-GV151", format, "trigger: {backend: none}\n"));
-  auto r = test::runBlurmatch({"capture", "--rig", (dir / "rig.yaml").string(), "--frames", "3", "--out",
-                               (dir / "s").string()});
+  auto r = test::runBlurmatch({"capture", "--rig", (dir / "rig.yaml").string(), "--frames", std::to_string(frames),
+                               "--out", (dir / "s").string()});
   ASSERT_EQ(r.exitCode, 0) << r.err << r.out;
 
   session::ReadOptions options;
@@ -160,7 +170,8 @@ TEST_P(ColourCapture, StockFakeCameraFramesAreStoredAsAravisDeliversThem) {
     EXPECT_EQ(storedBytes(*image), it->second->bytes) << format << " frame " << f.index;
     ++compared;
   }
-  EXPECT_EQ(compared, 3) << "frames of the capture with an Aravis buffer of the same id";
+  EXPECT_EQ(compared, frames) << "frames of the capture with an Aravis buffer of the same id";
+  std::printf("%s: %d frames stored as Aravis delivered them, byte for byte\n", format.c_str(), compared);
 
   // The estimating verbs refuse the session; info reads it.
   auto est = test::runBlurmatch({"estimate", (dir / "s").string(), "--json", "-"});
