@@ -208,6 +208,13 @@ Expected<SessionInfo> sessionInfoFromJson(const json& j, const std::string& wher
     }
   }
   cam.markUsed("distortion");
+  // camera.white_balance (colour cameras): [R, B], the gains relative to G the camera reported.
+  if (cam.has("white_balance")) {
+    const json& w = cam.raw("white_balance");
+    const auto gain = [](const json& v) { return v.is_number() && std::isfinite(v.get<double>()) && v.get<double>() > 0; };
+    if (!w.is_array() || w.size() != 2 || !gain(w[0]) || !gain(w[1]))
+      return cam.error("white_balance", "expected [R, B], two positive numbers (the gains relative to G)", &w);
+  }
   info.camera.extra = cam.rest();
 
   // marker (optional)

@@ -146,6 +146,13 @@ TEST(ColourSessions, BitDepthBeyondTheFormatAndUnknownColourNamesAreRefused) {
   auto bad = session::sessionInfoFromJson(session::toJson(info), "session.json");
   ASSERT_FALSE(bad.hasValue());
   EXPECT_THAT(bad.status().message(), HasSubstr("camera.bit_depth 12 is more than BayerRG8 holds (8 bits)"));
+  auto wb = colourInfo("BayerRG8", 8);
+  wb.camera.extra["white_balance"] = {1.9, -1.0};
+  auto badWb = session::sessionInfoFromJson(session::toJson(wb), "session.json");
+  ASSERT_FALSE(badWb.hasValue());
+  EXPECT_THAT(badWb.status().message(),
+              HasSubstr("session.json: camera.white_balance: expected [R, B], two positive numbers (the gains "
+                        "relative to G), got [1.9,-1.0]"));
   auto yuv = session::sessionInfoFromJson(session::toJson(colourInfo("YUV422_8", 8)), "session.json");
   ASSERT_FALSE(yuv.hasValue());
   EXPECT_EQ(yuv.status().code(), StatusCode::kUnsupported);
