@@ -82,6 +82,13 @@ Expected<CaptureJob> prepareCapture(const CaptureRequestArgs& args) {
                        " is not one blurmatch records (Mono8 to Mono16, BayerRG/GR/GB/BG 8, 10, 12 or 16, RGB8); "
                        "set camera.pixel_format");
 
+  if (args.refuseColour) {
+    const auto format = pixelFormatFromName(settings.pixelFormat);
+    if (format && pixelFormatIsColour(*format))
+      return unsupported("camera " + deviceId + " runs " + settings.pixelFormat + ": " + session::kColourRefusal +
+                         " (record it with `blurmatch capture`)");
+  }
+
   session::SessionInfo info;
   info.source = "aravis:" + deviceId;
   info.camera.width = settings.width;

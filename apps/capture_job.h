@@ -33,6 +33,10 @@ struct CaptureRequestArgs {
   std::optional<RigConfig> preloadedRig;
   int cameraIndex = -1;
   bool makeTrigger = true;
+  // The frames are estimated as they come (`run`): a colour camera (Bayer,
+  // RGB8) is refused with session::kColourRefusal once its format is read
+  // back, before anything is written: no mosaic is estimated as if it were grey.
+  bool refuseColour = false;
 };
 
 struct CaptureJob {
