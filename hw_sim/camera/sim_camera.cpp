@@ -47,6 +47,22 @@ constexpr guint32 kRegTriggerSoftware = 0x404;  // our TriggerSoftware command
 constexpr guint32 kSourceLine1 = 1, kSourceSoftware = 2;
 constexpr guint32 kRegPtpEnable = 0x8100, kRegPtpStatus = 0x8104;  // GevIEEE1588, GevIEEE1588Status
 constexpr guint32 kRegBalanceRatio0 = 0x8210;  // BalanceRatio of selector s at 0x8210 + 4 s (float)
+
+// The significant bits of a format the camera serves: 10 or 12 for those Bayer
+// forms (in 16-bit samples), else the sample's size.
+int significantBits(uint32_t pixelFormat) {
+  switch (pixelFormat) {
+    case ARV_PIXEL_FORMAT_BAYER_GR_10:
+    case ARV_PIXEL_FORMAT_BAYER_RG_10:
+    case ARV_PIXEL_FORMAT_BAYER_GB_10:
+    case ARV_PIXEL_FORMAT_BAYER_BG_10: return 10;
+    case ARV_PIXEL_FORMAT_BAYER_GR_12:
+    case ARV_PIXEL_FORMAT_BAYER_RG_12:
+    case ARV_PIXEL_FORMAT_BAYER_GB_12:
+    case ARV_PIXEL_FORMAT_BAYER_BG_12: return 12;
+    default: return ARV_PIXEL_FORMAT_BIT_PER_PIXEL(pixelFormat) == 16 ? 16 : 8;
+  }
+}
 constexpr guint32 kPtpDisabled = 0, kPtpMaster = 2;
 // GigE Vision bootstrap strings (arvgvcpprivate.h, not installed).
 constexpr guint32 kManufacturerOffset = 0x48, kModelOffset = 0x68, kSerialOffset = 0xd8;
@@ -340,6 +356,13 @@ void SimCamera::fill(void* bufferPtr, void* selfPtr, uint32_t exposureUs, uint32
     return;
   }
   cv::Mat full = *img;
+  // Bayer 10 and 12 hold that many bits unscaled in 16: an 8-bit source moved
+  // to the top of them, a 16-bit source clamped to their range.
+  const int significant = significantBits(pixelFormat);
+  if (bytes == 2 && significant < 16) {
+    if (full.depth() == CV_8U) full.convertTo(full, CV_16U, double(1 << (significant - 8)));
+    else full = cv::min(full, double((1 << significant) - 1));
+  }
   // Mono16 of an 8-bit source spans the range; Mono8 of a 16-bit source keeps the top bits.
   if (full.depth() == CV_8U && bytes == 2) full.convertTo(full, CV_16U, 257.0);
   else if (full.depth() == CV_16U && bytes == 1) full.convertTo(full, CV_8U, 1.0 / 257.0);

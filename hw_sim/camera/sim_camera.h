@@ -3,7 +3,8 @@
 // GVSP with packet resend and chunk data, over Aravis' fake camera's register
 // model) with our own GenICam XML (sim_camera.xml: SFNC ExposureTime, Gain, TriggerMode,
 // TriggerSource {Line1, Software}, TriggerActivation, AcquisitionFrameRate,
-// Width/Height/Offset, PixelFormat Mono8/Mono16), so that capture runs the
+// Width/Height/Offset, PixelFormat Mono8/Mono16, Bayer 8/10/12/16 in the four
+// patterns and RGB8 from the grey render, BalanceRatio), so that capture runs the
 // production path: Aravis discovery, GVCP control, GVSP stream.
 //
 // Line1 is wired to the simulated GPIO output (acquisition's "sim" trigger):

@@ -160,6 +160,14 @@
     <EnumEntry Name="BayerRG8" NameSpace="Standard"><Value>17301513</Value></EnumEntry>
     <EnumEntry Name="BayerGB8" NameSpace="Standard"><Value>17301514</Value></EnumEntry>
     <EnumEntry Name="BayerBG8" NameSpace="Standard"><Value>17301515</Value></EnumEntry>
+    <EnumEntry Name="BayerGR10" NameSpace="Standard"><Value>17825804</Value></EnumEntry>
+    <EnumEntry Name="BayerRG10" NameSpace="Standard"><Value>17825805</Value></EnumEntry>
+    <EnumEntry Name="BayerGB10" NameSpace="Standard"><Value>17825806</Value></EnumEntry>
+    <EnumEntry Name="BayerBG10" NameSpace="Standard"><Value>17825807</Value></EnumEntry>
+    <EnumEntry Name="BayerGR12" NameSpace="Standard"><Value>17825808</Value></EnumEntry>
+    <EnumEntry Name="BayerRG12" NameSpace="Standard"><Value>17825809</Value></EnumEntry>
+    <EnumEntry Name="BayerGB12" NameSpace="Standard"><Value>17825810</Value></EnumEntry>
+    <EnumEntry Name="BayerBG12" NameSpace="Standard"><Value>17825811</Value></EnumEntry>
     <EnumEntry Name="BayerGR16" NameSpace="Standard"><Value>17825838</Value></EnumEntry>
     <EnumEntry Name="BayerRG16" NameSpace="Standard"><Value>17825839</Value></EnumEntry>
     <EnumEntry Name="BayerGB16" NameSpace="Standard"><Value>17825840</Value></EnumEntry>

@@ -189,15 +189,19 @@ INSTANTIATE_TEST_SUITE_P(Formats, ColourCapture,
                          ::testing::Values("BayerRG8", "BayerGR8", "BayerGB8", "BayerBG8", "RGB8"));
 
 // Our simulated camera in colour: the mosaic of its neutral render is the grey
-// render itself, RGB8's three channels are equal to it; over GigE Vision with
-// chunks (each frame's exposure) and packets lost and resent.
+// render itself (10 and 12 bits: in their top bits), RGB8's three channels are
+// equal to it; over GigE Vision with chunks (each frame's exposure) and packets
+// lost and resent.
 class SimColourCapture : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(SimColourCapture, MosaicIsTheGreyRenderWithChunksAndResend) {
   const std::string skip = test::prepareLoopbackAddress(kSimAddress);
   if (!skip.empty()) GTEST_SKIP() << skip;
   const std::string format = GetParam();
-  const bool sixteen = format.find("16") != std::string::npos;
+  const int bits = format.find("16") != std::string::npos   ? 16
+                   : format.find("12") != std::string::npos ? 12
+                   : format.find("10") != std::string::npos ? 10
+                                                            : 8;
   test::Child sim({BLURMATCH_BINARY, "sim-camera", "--pattern", std::to_string(kWidth) + "x" + std::to_string(kHeight),
                    "--address", kSimAddress, "--serial", "SIMC152", "--lost-packets", "0.1",
                    "--prerender-exposure", "2000"});
@@ -217,6 +221,7 @@ TEST_P(SimColourCapture, MosaicIsTheGreyRenderWithChunksAndResend) {
   auto s = session::SessionReader::open(dir / "s", options);
   ASSERT_TRUE(s.hasValue()) << s.status().message();
   EXPECT_EQ(s->info().camera.pixelFormat, format);
+  EXPECT_EQ(s->info().camera.bitDepth, bits);
   ASSERT_TRUE(s->info().camera.extra.contains("white_balance")) << s->info().camera.extra.dump();
   EXPECT_EQ(s->info().camera.extra["white_balance"], nlohmann::json::array({1.0, 1.0}));
   const auto& stats = s->info().extra["stream_stats"];
@@ -229,7 +234,9 @@ TEST_P(SimColourCapture, MosaicIsTheGreyRenderWithChunksAndResend) {
     auto g = source.render(i, 2000);
     ASSERT_TRUE(g.hasValue()) << g.status().message();
     cv::Mat m = *g;
-    if (sixteen) m.convertTo(m, CV_16U, 257.0);
+    // 16 bits span the range; 10 and 12 hold the 8-bit render in their top bits, unscaled.
+    if (bits == 16) m.convertTo(m, CV_16U, 257.0);
+    else if (bits > 8) m.convertTo(m, CV_16U, double(1 << (bits - 8)));
     greys.push_back(m);
   }
   ASSERT_EQ(s->frames().size(), 6u);
@@ -256,8 +263,8 @@ TEST_P(SimColourCapture, MosaicIsTheGreyRenderWithChunksAndResend) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Formats, SimColourCapture,
-                         ::testing::Values("BayerRG8", "BayerGR8", "BayerGB8", "BayerBG8", "BayerRG16", "BayerGR16",
-                                           "BayerGB16", "BayerBG16", "RGB8"));
+                         ::testing::Values("BayerRG8", "BayerGR8", "BayerGB8", "BayerBG8", "BayerRG10", "BayerGB12",
+                                           "BayerRG16", "BayerGR16", "BayerGB16", "BayerBG16", "RGB8"));
 
 }  // namespace
 }  // namespace blurmatch
