@@ -25,8 +25,9 @@ class CaptureVerb : public Verb {
     cmd.description(
         "Opens the camera (rig file's camera.device_id, or --camera, or the first camera found), configures it\n"
         "from the rig file (pixel format, ROI, exposure, gain, trigger, frame rate; what the camera adjusts is\n"
-        "printed), and records a session (docs/session-format.md). With camera.trigger.mode: on and a\n"
-        "trigger backend (gpiod, sim), each trigger pulse is matched to its frame or recorded as missing.\n"
+        "printed), and records a session (docs/session-format.md): Mono8 to Mono16, the Bayer mosaics\n"
+        "(RG/GR/GB/BG, 8 to 16 bit; recorded raw, never demosaiced) and RGB8. With camera.trigger.mode: on\n"
+        "and a trigger backend (gpiod, sim), each trigger pulse is matched to its frame or recorded as missing.\n"
         "Without --rig: free run with the camera's own settings. Ctrl-C stops with a valid session.\n"
         "A rig file that lists several cameras (cameras:) fires them all from its one trigger and writes a\n"
         "session per camera under --out, with rig.json tying their frames by trigger (`blurmatch info OUT`).\n"

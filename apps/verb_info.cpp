@@ -318,7 +318,7 @@ class InfoVerb : public Verb {
     cmd.description(
         "Reads SESSION (a folder with session.json, frames.jsonl and frames/, see\n"
         "docs/session-format.md), checks every line and every frame's image (size,\n"
-        "bit depth, channels; a colour session too), and prints the camera, the marker, the frames by status, the\n"
+        "bit depth, channels; colour sessions too), and prints the camera, the marker, the frames by status, the\n"
         "exposures and the time span. A problem is reported with the file and line at fault.\n"
         "Every frame is decoded completely (a cut or corrupt PNG is found, not only a bad header).\n"
         "Exit code 0: valid and complete; 2: not a valid session, a frame unreadable or a line of\n"
@@ -331,8 +331,7 @@ class InfoVerb : public Verb {
     cmd.add_option("SESSION", dir_, "The session folder (or a rig folder)")->required();
     cmd.add_flag("--json", json_, "Print the summary as JSON");
     cmd.add_option("--contact-sheet", sheet_,
-                   "Also write a PNG of up to 12 ok frames spread over the session, side by side, as people see "
-                   "them (a Bayer mosaic demosaiced for display only; the session is not changed)");
+                   "Also write FILE.png: up to 12 ok frames, demosaiced for display only");
   }
   int run() override {
     if (Status s = claimOutputFile(sheet_, "--contact-sheet"); !s) return reportError(name(), s);

@@ -4,7 +4,8 @@
 # Which camera: a GenICam device id as Aravis lists it ("Vendor-Model-Serial"),
 # or empty for the first camera found (the simulated camera when no real one is there).
 device_id: ""
-# Mono8 | Mono10 | Mono12 | Mono16
+# Mono8 | Mono10 | Mono12 | Mono16, or colour (recorded raw; estimation refuses it in this build):
+# BayerRG8 | BayerGR8 | BayerGB8 | BayerBG8 (and 10, 12, 16: BayerRG12, ...) | RGB8
 pixel_format: Mono8
 # Region of interest on the sensor, pixels.
 width: 1024
