@@ -111,6 +111,7 @@ endif()
 add_subdirectory(acquisition)
 add_subdirectory(render)
 add_subdirectory(report)
+add_subdirectory(batch)
 add_subdirectory(apps)
 
 # cmake --install: the executable, the headers a user's effect plugin includes

@@ -8,7 +8,7 @@ add_executable(blurmatch main.cpp ${BLURMATCH_APP_SOURCES} ${BLURMATCH_VERB_SOUR
 target_compile_options(blurmatch PRIVATE -Wall -Wextra)
 target_link_libraries(blurmatch PRIVATE
   blurmatch::config blurmatch::marker blurmatch::session blurmatch::estimation
-  blurmatch::hw_sim blurmatch::acquisition blurmatch::render blurmatch::report CLI11::CLI11)
+  blurmatch::hw_sim blurmatch::acquisition blurmatch::render blurmatch::report blurmatch::batch CLI11::CLI11)
 if(TARGET blurmatch::sim_camera)
   target_link_libraries(blurmatch PRIVATE blurmatch::sim_camera)
 endif()

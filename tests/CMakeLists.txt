@@ -7,7 +7,7 @@ include(GoogleTest)
 
 set(BLURMATCH_ALL_LIBS
   blurmatch::config blurmatch::marker blurmatch::session blurmatch::estimation
-  blurmatch::hw_sim blurmatch::acquisition blurmatch::render blurmatch::report)
+  blurmatch::hw_sim blurmatch::acquisition blurmatch::render blurmatch::report blurmatch::batch)
 if(TARGET blurmatch::sim_camera)
   list(APPEND BLURMATCH_ALL_LIBS blurmatch::sim_camera)
 endif()

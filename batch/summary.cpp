@@ -1,0 +1,271 @@
+#include "batch/summary.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "batch/item.h"
+#include "config/files.h"
+#include "config/limits.h"
+#include "config/strict_parse.h"
+
+namespace blurmatch::batch {
+namespace fs = std::filesystem;
+using nlohmann::json;
+using nlohmann::ordered_json;
+
+namespace {
+
+double medianOf(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// The interquartile range (linear interpolation between order statistics).
+double iqrOf(std::vector<double> v) {
+  if (v.size() < 2) return v.empty() ? NAN : 0.0;
+  std::sort(v.begin(), v.end());
+  const auto q = [&](double p) {
+    const double x = p * double(v.size() - 1);
+    const size_t lo = size_t(std::floor(x));
+    const size_t hi = std::min(lo + 1, v.size() - 1);
+    return v[lo] + (x - double(lo)) * (v[hi] - v[lo]);
+  };
+  return q(0.75) - q(0.25);
+}
+
+Expected<json> readJson(const fs::path& p) {
+  BM_ASSIGN_OR_RETURN(std::string text, readFile(p, limits::kReportJsonBytes));
+  return parseJsonStrict(text, p.string());
+}
+
+double num(const json& j, const char* key) {
+  if (!j.is_object() || !j.contains(key) || !j[key].is_number()) return NAN;
+  return j[key].get<double>();
+}
+
+void readEstimate(const json& est, SummaryRow& row) {
+  std::vector<double> r, l, mtf;
+  for (const auto& f : est.value("frames", json::array())) {
+    if (f.value("status", "") != "ok" || !f.contains("psf")) continue;
+    r.push_back(num(f["psf"], "r_px"));
+    l.push_back(num(f["psf"], "l_px"));
+    if (f.contains("mtf50") && f["mtf50"].is_object()) {
+      std::vector<double> sides;
+      for (const auto& s : f["mtf50"].value("sides", json::array())) {
+        const double v = num(s, "cy_per_px");
+        if (std::isfinite(v)) sides.push_back(v);
+      }
+      if (!sides.empty()) mtf.push_back(medianOf(sides));
+    }
+  }
+  row.framesEstimated = int64_t(r.size());
+  row.rMedianPx = medianOf(r);
+  row.rIqrPx = iqrOf(r);
+  row.lMedianPx = medianOf(l);
+  row.lIqrPx = iqrOf(l);
+  row.mtf50Median = medianOf(mtf);
+}
+
+void readDiagnosis(const json& d, SummaryRow& row) {
+  row.chi2Dof = num(d, "chi2_dof");
+  if (d.contains("verdict") && d["verdict"].is_object()) {
+    const json& v = d["verdict"];
+    if (v.contains("missing_effect") && v["missing_effect"].is_string()) row.named = v["missing_effect"].get<std::string>();
+    row.unexplained = v.value("unexplained", false);
+  }
+  const auto addParams = [&row](const std::string& effect, const json& params) {
+    if (!params.is_object()) return;
+    for (auto it = params.begin(); it != params.end(); ++it) {
+      if (it.key().size() > 6 && it.key().compare(it.key().size() - 6, 6, "_sigma") == 0) continue;
+      if (it.value().is_number()) row.fitted[effect + "." + it.key()] = it.value().get<double>();
+    }
+  };
+  if (d.contains("params") && d["params"].is_object())
+    for (auto it = d["params"].begin(); it != d["params"].end(); ++it) addParams(it.key(), it.value());
+  // The effect named as missing, at the values its refit found.
+  if (!row.named.empty())
+    for (const auto& c : d.value("candidates", json::array()))
+      if (c.value("effect", "") == row.named) {
+        addParams(row.named, c.value("params", json()));
+        break;
+      }
+}
+
+SummaryRow rowFor(const fs::path& dir) {
+  SummaryRow row;
+  row.id = dir.filename().string();
+  auto rec = readItemRecord(dir);
+  if (!rec) {
+    row.status = "failed";
+    row.failure = "record";
+    row.message = rec.status().message();
+    return row;
+  }
+  auto rj = readJson(dir / kItemFile);
+  const json def = rj && rj->contains("item") ? (*rj)["item"] : json::object();
+  const json facts = rj && rj->contains("session_facts") ? (*rj)["session_facts"] : json::object();
+  row.kind = def.value("kind", "");
+  row.rig = def.value("rig", "");
+  row.camera = def.value("camera", "");
+  row.source = def.value("source", "");
+  row.status = rec->status;
+  row.failure = rec->failure;
+  row.failedStep = rec->failedStep;
+  row.message = rec->message;
+  row.seconds = rec->seconds;
+  row.sessionStartNs = facts.value("start_ns", int64_t(0));
+  row.frames = facts.value("frames", int64_t(0));
+  row.framesNotOk = facts.value("frames_not_ok", int64_t(0));
+  if (auto est = readJson(dir / "estimate.json")) readEstimate(*est, row);
+  if (auto d = readJson(dir / "diagnosis.json")) readDiagnosis(*d, row);
+  if (auto t = readJson(dir / "truth.json")) {
+    row.rErrorMedianPx = num(*t, "r_abs_error_median_px");
+    row.lErrorMedianPx = num(*t, "l_abs_error_median_px");
+    row.rCoverage = num(*t, "r_coverage95");
+    row.lCoverage = num(*t, "l_coverage95");
+  }
+  return row;
+}
+
+ordered_json numJ(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(); }
+
+std::string csvField(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+std::string csvNum(double v) {
+  if (!std::isfinite(v)) return "";
+  std::ostringstream o;
+  o << std::setprecision(10) << v;
+  return o.str();
+}
+
+}  // namespace
+
+Expected<Summary> buildSummary(const fs::path& batchDir) {
+  const fs::path items = batchDir / kItemsDir;
+  std::error_code ec;
+  if (!fs::is_directory(items, ec)) return notFound(items.string() + ": no items folder (is this a batch's --out?)");
+  std::vector<fs::path> dirs;
+  for (auto it = fs::directory_iterator(items, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.empty() || name[0] == '.' || !it->is_directory()) continue;  // temporaries, earlier attempts
+    dirs.push_back(it->path());
+  }
+  std::sort(dirs.begin(), dirs.end());
+  Summary s;
+  for (const auto& d : dirs) {
+    s.rows.push_back(rowFor(d));
+    (s.rows.back().status == "ok" ? s.ok : s.failed) += 1;
+  }
+  return s;
+}
+
+ordered_json toJson(const Summary& s) {
+  ordered_json rows = ordered_json::array();
+  for (const auto& r : s.rows) {
+    rows.push_back({{"id", r.id},
+                    {"kind", r.kind},
+                    {"rig", r.rig},
+                    {"camera", r.camera},
+                    {"source", r.source},
+                    {"status", r.status},
+                    {"failure", r.failure},
+                    {"failed_step", r.failedStep},
+                    {"message", r.message},
+                    {"session_start_ns", r.sessionStartNs},
+                    {"frames", r.frames},
+                    {"frames_not_ok", r.framesNotOk},
+                    {"frames_estimated", r.framesEstimated},
+                    {"r_median_px", numJ(r.rMedianPx)},
+                    {"r_iqr_px", numJ(r.rIqrPx)},
+                    {"l_median_px", numJ(r.lMedianPx)},
+                    {"l_iqr_px", numJ(r.lIqrPx)},
+                    {"mtf50_median_cy_per_px", numJ(r.mtf50Median)},
+                    {"chi2_dof", numJ(r.chi2Dof)},
+                    {"named_effect", r.named.empty() ? ordered_json() : ordered_json(r.named)},
+                    {"unexplained", r.unexplained},
+                    {"fitted", r.fitted},
+                    {"r_abs_error_median_px", numJ(r.rErrorMedianPx)},
+                    {"l_abs_error_median_px", numJ(r.lErrorMedianPx)},
+                    {"r_coverage95", numJ(r.rCoverage)},
+                    {"l_coverage95", numJ(r.lCoverage)},
+                    {"seconds", numJ(r.seconds)}});
+  }
+  return {{"format", kSummaryFormat}, {"items", s.rows.size()}, {"ok", s.ok}, {"failed", s.failed}, {"rows", rows}};
+}
+
+std::string toCsv(const Summary& s) {
+  std::ostringstream o;
+  o << "id,kind,rig,camera,status,failure,failed_step,message,session_start_ns,frames,frames_not_ok,"
+       "frames_estimated,r_median_px,r_iqr_px,l_median_px,l_iqr_px,mtf50_median_cy_per_px,chi2_dof,named_effect,"
+       "unexplained,fitted,r_abs_error_median_px,l_abs_error_median_px,r_coverage95,l_coverage95,seconds\n";
+  for (const auto& r : s.rows) {
+    std::string fitted;
+    for (auto it = r.fitted.begin(); it != r.fitted.end(); ++it)
+      fitted += (fitted.empty() ? "" : ";") + it.key() + "=" + csvNum(it.value().get<double>());
+    o << csvField(r.id) << ',' << r.kind << ',' << csvField(r.rig) << ',' << csvField(r.camera) << ',' << r.status
+      << ',' << r.failure << ',' << r.failedStep << ',' << csvField(r.message) << ',' << r.sessionStartNs << ','
+      << r.frames << ',' << r.framesNotOk << ',' << r.framesEstimated << ',' << csvNum(r.rMedianPx) << ','
+      << csvNum(r.rIqrPx) << ',' << csvNum(r.lMedianPx) << ',' << csvNum(r.lIqrPx) << ',' << csvNum(r.mtf50Median)
+      << ',' << csvNum(r.chi2Dof) << ',' << r.named << ',' << (r.unexplained ? "true" : "false") << ','
+      << csvField(fitted) << ',' << csvNum(r.rErrorMedianPx) << ',' << csvNum(r.lErrorMedianPx) << ','
+      << csvNum(r.rCoverage) << ',' << csvNum(r.lCoverage) << ',' << csvNum(r.seconds) << '\n';
+  }
+  return o.str();
+}
+
+Status writeSummary(const fs::path& batchDir, const Summary& s) {
+  BM_RETURN_IF_ERROR(writeFileAtomic(batchDir / "summary.json", toJson(s).dump(1) + "\n"));
+  BM_RETURN_IF_ERROR(writeFileAtomic(batchDir / "summary.csv", toCsv(s)));
+  std::error_code ec;
+  fs::create_directories(batchDir / "report", ec);
+  if (ec) return ioError((batchDir / "report").string() + ": cannot create: " + ec.message());
+  return writeFileAtomic(batchDir / "report" / "index.html", toHtml(s, batchDir.filename().string()));
+}
+
+Trend fitTrend(const std::vector<double>& days, const std::vector<double>& values) {
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  int n = 0;
+  for (size_t i = 0; i < days.size() && i < values.size(); ++i) {
+    if (!std::isfinite(values[i]) || !std::isfinite(days[i])) continue;
+    sx += days[i], sy += values[i], sxx += days[i] * days[i], sxy += days[i] * values[i];
+    ++n;
+  }
+  Trend t;
+  t.points = n;
+  const double den = n * sxx - sx * sx;
+  if (n >= 3 && den > 1e-12) t.perDay = (n * sxy - sx * sy) / den;
+  return t;
+}
+
+std::vector<size_t> changePoints(const std::vector<double>& days, const std::vector<double>& values, double minStep) {
+  std::vector<size_t> idx;
+  for (size_t i = 0; i < values.size() && i < days.size(); ++i)
+    if (std::isfinite(values[i]) && std::isfinite(days[i])) idx.push_back(i);
+  std::vector<size_t> out;
+  if (idx.size() < 4) return out;
+  // Successive differences, the trend's own step taken out (a drift is not a change).
+  const Trend t = fitTrend(days, values);
+  const double slope = std::isfinite(t.perDay) ? t.perDay : 0.0;
+  std::vector<double> d;
+  for (size_t k = 1; k < idx.size(); ++k)
+    d.push_back(values[idx[k]] - values[idx[k - 1]] - slope * (days[idx[k]] - days[idx[k - 1]]));
+  const double med = medianOf(d);
+  std::vector<double> dev;
+  for (double x : d) dev.push_back(std::abs(x - med));
+  const double sd = 1.4826 * medianOf(dev);
+  const double bound = std::max(4.0 * sd, minStep);
+  for (size_t k = 0; k < d.size(); ++k)
+    if (std::abs(d[k] - med) > bound) out.push_back(idx[k + 1]);
+  return out;
+}
+
+}  // namespace blurmatch::batch
