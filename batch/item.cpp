@@ -53,7 +53,11 @@ std::string lastErrorLine(const std::string& log) {
     last = line;
     if (line.find("error") != std::string::npos) lastError = line;
   }
-  return lastError.empty() ? last : lastError;
+  std::string out = lastError.empty() ? last : lastError;
+  // "blurmatch estimate: error: X" -> "X": the step is named beside it.
+  if (const size_t at = out.find(": error: "); at != std::string::npos && out.rfind("blurmatch ", 0) == 0)
+    out = out.substr(at + 9);
+  return out;
 }
 
 std::string readAll(const fs::path& p) {

@@ -252,19 +252,24 @@ std::vector<size_t> changePoints(const std::vector<double>& days, const std::vec
     if (std::isfinite(values[i]) && std::isfinite(days[i])) idx.push_back(i);
   std::vector<size_t> out;
   if (idx.size() < 4) return out;
-  // Successive differences, the trend's own step taken out (a drift is not a change).
-  const Trend t = fitTrend(days, values);
-  const double slope = std::isfinite(t.perDay) ? t.perDay : 0.0;
+  // Successive differences less the drift's own step: the drift is the median
+  // of the successive slopes (robust to the one step a change makes; the least
+  // squares line is not).
+  std::vector<double> slopes;
+  for (size_t k = 1; k < idx.size(); ++k) {
+    const double dt = days[idx[k]] - days[idx[k - 1]];
+    if (dt > 1e-9) slopes.push_back((values[idx[k]] - values[idx[k - 1]]) / dt);
+  }
+  const double slope = slopes.empty() ? 0.0 : medianOf(slopes);
   std::vector<double> d;
   for (size_t k = 1; k < idx.size(); ++k)
     d.push_back(values[idx[k]] - values[idx[k - 1]] - slope * (days[idx[k]] - days[idx[k - 1]]));
-  const double med = medianOf(d);
   std::vector<double> dev;
-  for (double x : d) dev.push_back(std::abs(x - med));
+  for (double x : d) dev.push_back(std::abs(x));
   const double sd = 1.4826 * medianOf(dev);
   const double bound = std::max(4.0 * sd, minStep);
   for (size_t k = 0; k < d.size(); ++k)
-    if (std::abs(d[k] - med) > bound) out.push_back(idx[k + 1]);
+    if (std::abs(d[k]) > bound) out.push_back(idx[k + 1]);
   return out;
 }
 

@@ -59,7 +59,7 @@ struct Trend {
 Trend fitTrend(const std::vector<double>& days, const std::vector<double>& values);
 // Indices i >= 1 where values[i] steps from the ones before: more than
 // max(4 robust sd of the successive differences, minStep) from values[i-1]
-// after the trend is taken out. NaN values are skipped.
+// after the drift (the median of the successive slopes) is taken out. NaN values are skipped.
 std::vector<size_t> changePoints(const std::vector<double>& days, const std::vector<double>& values, double minStep);
 
 }  // namespace blurmatch::batch

@@ -1,0 +1,171 @@
+// The batch manifest: items from scene grids and session globs, and every
+// problem reported with the manifest's line.
+#include "batch/manifest.h"
+
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/test_support.h"
+
+namespace blurmatch::batch {
+namespace {
+
+using test::TempDir;
+
+#define EXPECT_CONTAINS(haystack, needle) \
+  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
+
+const char* kScene =
+    "name: small\n"
+    "seed: 1\n"
+    "camera: {width: 320, height: 240}\n"
+    "noise: {enabled: true, read_noise_e: 5.0}\n"
+    "frames:\n"
+    "  - {r_px: 1.0, l_px: 0.5}\n"
+    "  - {r_px: 2.0, l_px: 1.5}\n";
+
+ManifestContext contextIn(const std::filesystem::path& dir) {
+  ManifestContext c;
+  c.name = (dir / "m.yaml").string();
+  c.baseDir = dir;
+  c.defaultSceneYaml = kScene;
+  return c;
+}
+
+TEST(BatchManifest, GridMakesOneItemPerCombinationWithTheKeysSet) {
+  TempDir dir;
+  auto plan = parseManifest(
+      "steps: [estimate, truth]\n"
+      "scenes:\n"
+      "  - scene: default\n"
+      "    name: sweep\n"
+      "    set: {noise.read_noise_e: 3.0}\n"
+      "    grid: {\"frames[*].r_px\": [0.5, 1.5, 2.5], seed: [7, 8]}\n",
+      contextIn(dir.path()));
+  ASSERT_TRUE(plan) << plan.status().message();
+  ASSERT_EQ(plan->items.size(), 6u);
+  EXPECT_EQ(plan->items[0].id, "sweep-000");
+  EXPECT_EQ(plan->items[5].id, "sweep-005");
+  // The last key varies fastest: item 1 is r 0.5 with seed 8; item 2 is r 1.5 with seed 7.
+  EXPECT_CONTAINS(plan->items[1].sceneYaml, "seed: 8");
+  EXPECT_CONTAINS(plan->items[2].sceneYaml, "seed: 7");
+  EXPECT_CONTAINS(plan->items[2].sceneYaml, "r_px: 1.5");
+  EXPECT_EQ(plan->items[2].sceneYaml.find("r_px: 1.0"), std::string::npos) << plan->items[2].sceneYaml;
+  EXPECT_EQ(plan->items[2].sceneYaml.find("r_px: 2.0"), std::string::npos) << plan->items[2].sceneYaml;
+  EXPECT_CONTAINS(plan->items[2].sceneYaml, "read_noise_e: 3.0");
+  EXPECT_CONTAINS(plan->items[2].source, "m.yaml line 3");
+  EXPECT_CONTAINS(plan->items[2].source, "frames[*].r_px=1.5");
+  const std::vector<std::string> steps = {"simulate", "estimate", "truth"};
+  EXPECT_EQ(plan->items[0].steps, steps);
+  EXPECT_EQ(plan->items[0].rig, "sim");
+  EXPECT_EQ(plan->items[0].camera, "sweep");
+}
+
+TEST(BatchManifest, SetSceneKeyMakesMappingsAndChecksIndices) {
+  auto a = setSceneKey(kScene, "effects.response_curve.gamma", "2.2");
+  ASSERT_TRUE(a) << a.status().message();
+  EXPECT_CONTAINS(*a, "gamma: 2.2");
+  auto b = setSceneKey(kScene, "frames[1].l_px", "4");
+  ASSERT_TRUE(b) << b.status().message();
+  EXPECT_CONTAINS(*b, "l_px: 4");
+  EXPECT_CONTAINS(*b, "l_px: 0.5");
+  auto c = setSceneKey(kScene, "frames[5].l_px", "4");
+  ASSERT_FALSE(c);
+  EXPECT_CONTAINS(c.status().message(), "index 5 beyond the list's 2 entries");
+  auto d = setSceneKey(kScene, "seed.x", "4");
+  ASSERT_FALSE(d);
+  EXPECT_CONTAINS(d.status().message(), "not a mapping");
+  auto e = setSceneKey(kScene, "frames[x].l_px", "4");
+  ASSERT_FALSE(e);
+  EXPECT_CONTAINS(e.status().message(), "an index is a number or *");
+}
+
+TEST(BatchManifest, ErrorsNameTheLineOfEachProblem) {
+  TempDir dir;
+  auto plan = parseManifest(
+      "steps: [estimate]\n"          // 1
+      "estmate: {psf: exact}\n"      // 2: unknown key
+      "scenes:\n"                    // 3
+      "  - scene: default\n"         // 4
+      "    steps: [estimate, fly]\n"  // 5 (reported at the entry's line)
+      "  - scene: default\n"         // 6
+      "    grid: {seed: 3}\n",       // 7: not a list
+      contextIn(dir.path()));
+  ASSERT_FALSE(plan);
+  const std::string m = plan.status().message();
+  EXPECT_CONTAINS(m, "m.yaml line 2: unknown key estmate (did you mean estimate?)");
+  EXPECT_CONTAINS(m, "line 4: scenes[0]: unknown step 'fly'");
+  EXPECT_CONTAINS(m, "line 7: scenes[1].grid.seed: expected a non-empty list of values");
+  EXPECT_EQ(plan.status().exitCode(), 2);
+}
+
+TEST(BatchManifest, TypeErrorsAndDuplicateKeysAreRefusedWithTheirLine) {
+  TempDir dir;
+  auto a = parseManifest("steps: [estimate]\nestimate: {directions: many}\nscenes: [{scene: default}]\n",
+                         contextIn(dir.path()));
+  ASSERT_FALSE(a);
+  EXPECT_CONTAINS(a.status().message(), "line 2");
+  EXPECT_CONTAINS(a.status().message(), "estimate.directions");
+  auto b = parseManifest("steps: [estimate]\nsteps: [diagnose]\nscenes: [{scene: default}]\n", contextIn(dir.path()));
+  ASSERT_FALSE(b);
+  EXPECT_CONTAINS(b.status().message(), "line 2");
+  auto c = parseManifest("scenes:\n  - scene: default\n  - scene: default\n", contextIn(dir.path()));
+  ASSERT_FALSE(c);
+  EXPECT_CONTAINS(c.status().message(), "line 3: item id 'default-000' is also");
+  auto d = parseManifest("steps: [truth]\nscenes: [{scene: default}]\n", contextIn(dir.path()));
+  ASSERT_FALSE(d);
+  EXPECT_CONTAINS(d.status().message(), "step 'truth' needs step 'estimate'");
+  auto e = parseManifest("steps: [estimate, truth]\nsessions: [{path: x}]\n", contextIn(dir.path()));
+  ASSERT_FALSE(e);
+  EXPECT_CONTAINS(e.status().message(), "step 'truth' needs a simulated scene");
+}
+
+TEST(BatchManifest, SessionGlobsExpandAndANonSessionIsNamed) {
+  TempDir dir;
+  for (const char* s : {"data/rig2/2026-12-01", "data/rig2/2026-12-02"}) {
+    test::writeText(dir / s / "session.json", "{\"format\": \"blurmatch.session/1\", \"source\": \"aravis:Cam-7\"}");
+    test::writeText(dir / s / "frames.jsonl", "");
+  }
+  test::writeText(dir / "model.yaml", "x: 1\n");
+  auto plan = parseManifest("models: {rig2: model.yaml}\nsessions:\n  - path: data/rig2/2026-*\n", contextIn(dir.path()));
+  ASSERT_TRUE(plan) << plan.status().message();
+  ASSERT_EQ(plan->items.size(), 2u);
+  EXPECT_EQ(plan->items[0].rig, "rig2");
+  EXPECT_EQ(plan->items[0].camera, "Cam-7");
+  EXPECT_EQ(plan->items[0].id.rfind("2026-12-01-", 0), 0u) << plan->items[0].id;
+  EXPECT_NE(plan->items[0].id, plan->items[1].id);
+  EXPECT_EQ(plan->items[0].model, (dir.path() / "model.yaml").string());
+  EXPECT_EQ(plan->items[0].steps, std::vector<std::string>{"estimate"});
+
+  auto none = parseManifest("sessions:\n  - path: data/rig9/*\n", contextIn(dir.path()));
+  ASSERT_FALSE(none);
+  EXPECT_CONTAINS(none.status().message(), "line 2: sessions[0]: 'data/rig9/*' matches no session or rig folder");
+  std::filesystem::create_directories(dir / "empty");
+  auto notSession = parseManifest("sessions:\n  - path: empty\n", contextIn(dir.path()));
+  ASSERT_FALSE(notSession);
+  EXPECT_CONTAINS(notSession.status().message(), "holds neither session.json nor rig.json");
+  auto noModel = parseManifest("models: {rig2: nothere.yaml}\nsessions:\n  - path: data/rig2/*\n", contextIn(dir.path()));
+  ASSERT_FALSE(noModel);
+  EXPECT_CONTAINS(noModel.status().message(), "line 1: models.rig2: no such file");
+}
+
+TEST(BatchManifest, OptionsBecomeTheVerbsArguments) {
+  TempDir dir;
+  auto plan = parseManifest(
+      "steps: [estimate, diagnose, composite]\n"
+      "estimate: {psf: paper, directions: 32}\n"
+      "diagnose: {effects: +response_curve, candidates: off, report: on}\n"
+      "composite: {object: cube}\n"
+      "scenes: [{scene: default}]\n",
+      contextIn(dir.path()));
+  ASSERT_TRUE(plan) << plan.status().message();
+  const auto& a = plan->items[0].args;
+  EXPECT_EQ(a["estimate"], nlohmann::json({"--psf", "paper", "--directions", "32", "--jobs", "1"}));
+  EXPECT_EQ(a["diagnose"], nlohmann::json({"--effects", "+response_curve", "--no-candidates", "--report", "diagnosis"}));
+  EXPECT_EQ(a["composite"], nlohmann::json({"--object", "cube", "--cpu"}));
+}
+
+}  // namespace
+}  // namespace blurmatch::batch
