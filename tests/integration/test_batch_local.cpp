@@ -1,0 +1,186 @@
+// `blurmatch batch` on the local engine: 20 simulated items and three sessions,
+// one of them corrupt; the rerun that does nothing; a changed input that redoes
+// its item alone; `batch report` rebuilding the summary from the items.
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/test_support.h"
+
+namespace blurmatch {
+namespace {
+
+using test::runBlurmatch;
+using test::TempDir;
+namespace fs = std::filesystem;
+
+// One small frame: the items are many, each quick.
+const char* kTinyScene = R"(name: tiny
+seed: 4242
+camera: {width: 320, height: 240, fx: 500.0, fy: 500.0, cx: 159.5, cy: 119.5, distortion: [0, 0, 0, 0, 0], bit_depth: 8}
+marker: {size_m: 0.10, id: 93, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}
+illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
+noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
+timing: {start_ns: 1765000000000000000, frame_period_us: 33333}
+frames:
+  - {r_px: 1.5, l_px: 1.0, theta_rad: 0.6, rvec: [3.39, 0.15, 0.1], tvec: [0.004, -0.002, 0.50], exposure_us: 8000}
+)";
+
+nlohmann::json readJson(const fs::path& p) { return nlohmann::json::parse(test::readText(p)); }
+
+std::map<std::string, int64_t> finishTimes(const fs::path& out) {
+  std::map<std::string, int64_t> t;
+  for (const auto& e : fs::directory_iterator(out / "items")) {
+    if (e.path().filename().string()[0] == '.') continue;
+    t[e.path().filename().string()] = readJson(e.path() / "item.json")["finished_ns"].get<int64_t>();
+  }
+  return t;
+}
+
+// The rows without what differs between two runs of the same items (timings).
+nlohmann::json withoutTimings(nlohmann::json summary) {
+  for (auto& r : summary["rows"]) r.erase("seconds");
+  return summary;
+}
+
+TEST(BatchLocal, TwentyItemsACorruptSessionAndARerunThatDoesNothing) {
+  TempDir dir("blurmatch-batch");
+  test::writeText(dir / "tiny.yaml", kTinyScene);
+  for (const char* s : {"good1", "good2", "broken"}) {
+    const auto r = runBlurmatch({"simulate", "--scene", (dir / "tiny.yaml").string(), "--out",
+                                 (dir / "data" / "rigA" / s).string()});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+  }
+  test::writeText(dir / "data" / "rigA" / "broken" / "session.json", "{\"format\": \"blurmatch.session/1\", \"camera\": ");
+  test::writeText(dir / "m.yaml",
+                  "steps: [estimate]\n"
+                  "sessions:\n"
+                  "  - path: data/rigA/*\n"
+                  "scenes:\n"
+                  "  - scene: tiny.yaml\n"
+                  "    steps: [estimate, truth]\n"
+                  "    grid: {\"frames[*].r_px\": [0.5, 1.0, 1.5, 2.0, 3.0], seed: [1, 2, 3, 4]}\n");
+  const fs::path out = dir / "out";
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", out.string(), "--jobs", "2"});
+  const double firstSecs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.exitCode, 1) << r.out << r.err;  // one item failed
+  EXPECT_NE(r.err.find("23 items: 0 done already, 23 to run"), std::string::npos) << r.err;
+  const auto summary = readJson(out / "summary.json");
+  EXPECT_EQ(summary["items"], 23);
+  EXPECT_EQ(summary["ok"], 22);
+  EXPECT_EQ(summary["failed"], 1);
+  int scenes = 0;
+  for (const auto& row : summary["rows"]) {
+    const std::string id = row["id"];
+    if (id.rfind("broken-", 0) == 0) {
+      // The corrupt session fails alone, on its input, with the file named.
+      EXPECT_EQ(row["status"], "failed");
+      EXPECT_EQ(row["failure"], "input");
+      EXPECT_EQ(row["failed_step"], "estimate");
+      EXPECT_NE(row["message"].get<std::string>().find("session.json"), std::string::npos) << row["message"];
+      EXPECT_TRUE(fs::exists(out / "items" / id / "log.txt"));
+      continue;
+    }
+    EXPECT_EQ(row["status"], "ok") << row.dump();
+    EXPECT_EQ(row["frames_estimated"], 1) << row.dump();
+    if (row["kind"] == "scene") {
+      ++scenes;
+      // Each simulated item's estimate against the simulator's truth.
+      EXPECT_LT(row["r_abs_error_median_px"].get<double>(), 0.15) << row.dump();
+      EXPECT_LT(row["l_abs_error_median_px"].get<double>(), 0.2) << row.dump();
+    } else {
+      EXPECT_EQ(row["rig"], "rigA");
+      EXPECT_NEAR(row["r_median_px"].get<double>(), 1.5, 0.15) << row.dump();
+      EXPECT_EQ(row["session_start_ns"], 1765000000000000000LL);
+    }
+  }
+  EXPECT_EQ(scenes, 20);
+  // The grid's r reaches the estimate: item 0 is r 0.5, item 16 is r 3.0.
+  for (const auto& row : summary["rows"]) {
+    if (row["id"] == "tiny-000") EXPECT_NEAR(row["r_median_px"].get<double>(), 0.5, 0.15);
+    if (row["id"] == "tiny-016") EXPECT_NEAR(row["r_median_px"].get<double>(), 3.0, 0.15);
+  }
+  // No temporary folder is left.
+  for (const auto& e : fs::directory_iterator(out / "items"))
+    EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
+  const std::string csv = test::readText(out / "summary.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 24);
+
+  // The rerun does no work: every record stays as it was.
+  const auto before = finishTimes(out);
+  const auto t1 = std::chrono::steady_clock::now();
+  r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", out.string(), "--jobs", "2"});
+  const double rerunSecs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  EXPECT_EQ(r.exitCode, 1) << r.err;
+  EXPECT_NE(r.err.find("22 done already, 1 failed on their input before"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("0 to run"), std::string::npos) << r.err;
+  EXPECT_EQ(finishTimes(out), before);
+  EXPECT_LT(rerunSecs, firstSecs / 4) << "first " << firstSecs << " s, rerun " << rerunSecs << " s";
+  EXPECT_EQ(withoutTimings(readJson(out / "summary.json")), withoutTimings(summary));
+
+  // A changed input redoes its item alone.
+  std::string frames = test::readText(dir / "data" / "rigA" / "good2" / "frames.jsonl");
+  frames.replace(frames.find("\"index\""), 7, "\"gain_db\": 0.0, \"index\"");
+  test::writeText(dir / "data" / "rigA" / "good2" / "frames.jsonl", frames);
+  r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", out.string(), "--jobs", "2"});
+  EXPECT_NE(r.err.find("21 done already, 1 failed on their input before (--retry-failed runs them), 1 to run"),
+            std::string::npos)
+      << r.err;
+  const auto after = finishTimes(out);
+  int changed = 0;
+  for (const auto& [id, t] : after) {
+    if (t != before.at(id)) {
+      ++changed;
+      EXPECT_EQ(id.rfind("good2-", 0), 0u) << id;
+    }
+  }
+  EXPECT_EQ(changed, 1);
+
+  // The summary, rebuilt from the items alone.
+  fs::remove(out / "summary.json");
+  fs::remove(out / "report" / "index.html");
+  r = runBlurmatch({"batch", "report", out.string()});
+  EXPECT_EQ(r.exitCode, 1) << r.err;  // it lists the failed item
+  EXPECT_NE(r.out.find("23 items: 22 ok, 1 failed"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(out / "report" / "index.html"));
+  auto rebuilt = withoutTimings(readJson(out / "summary.json"));
+  auto expected = withoutTimings(summary);
+  EXPECT_EQ(rebuilt["rows"].size(), expected["rows"].size());
+
+  r = runBlurmatch({"batch", "status", out.string()});
+  EXPECT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.out.find("23 items: done 22 failed_on_input 1"), std::string::npos) << r.out;
+}
+
+TEST(BatchLocal, OutputRulesAndBadManifests) {
+  TempDir dir("blurmatch-batch");
+  test::writeText(dir / "tiny.yaml", kTinyScene);
+  auto r = runBlurmatch({"simulate", "--scene", (dir / "tiny.yaml").string(), "--out", (dir / "s").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  test::writeText(dir / "m.yaml", "sessions: [{path: s}]\n");
+  // Never inside an input.
+  r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "s" / "out").string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("--out"), std::string::npos) << r.err;
+  // Never over a folder that holds something else.
+  test::writeText(dir / "other" / "notes.txt", "mine");
+  r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "other").string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("not a batch's"), std::string::npos) << r.err;
+  EXPECT_EQ(test::readText(dir / "other" / "notes.txt"), "mine");
+  // A manifest's scene that hw_sim refuses, named with the manifest's line.
+  test::writeText(dir / "bad.yaml", "scenes:\n  - scene: tiny.yaml\n    set: {camera.width: -3}\n");
+  r = runBlurmatch({"batch", (dir / "bad.yaml").string(), "--out", (dir / "o2").string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("bad.yaml line 2"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("camera.width"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "o2"));
+}
+
+}  // namespace
+}  // namespace blurmatch
