@@ -23,6 +23,8 @@ PACKAGES=(
   # fuzzing (scripts/fuzz.sh): clang with libFuzzer
   clang libclang-rt-14-dev
   chromium
+  # blurmatch batch --engine slurm and its tests: a one-node cluster (scripts/slurm-local.sh)
+  slurm-wlm munge
 )
 
 missing=()

@@ -1,0 +1,175 @@
+// `blurmatch batch --engine slurm` on a one-node cluster started here
+// (scripts/slurm-local.sh): the same summary as the local engine field for
+// field, a corrupt session failing alone and never resubmitted, an array task
+// killed mid-run (scancel) resubmitted with nothing lost or duplicated, and a
+// rerun that submits nothing. Skipped, with the reason, where the cluster cannot
+// start (not root, no packages); where CI or BLURMATCH_REQUIRE_SLURM is set, that
+// is a failure instead.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/support/test_support.h"
+
+namespace blurmatch {
+namespace {
+
+using test::runBlurmatch;
+using test::runProgram;
+using test::TempDir;
+namespace fs = std::filesystem;
+
+const char* kTinyScene = R"(name: tiny
+seed: 4242
+camera: {width: 320, height: 240, fx: 500.0, fy: 500.0, cx: 159.5, cy: 119.5, distortion: [0, 0, 0, 0, 0], bit_depth: 8}
+marker: {size_m: 0.10, id: 93, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}
+illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
+noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
+timing: {start_ns: 1765000000000000000, frame_period_us: 33333}
+frames:
+  - {r_px: 1.5, l_px: 1.0, theta_rad: 0.6, rvec: [3.39, 0.15, 0.1], tvec: [0.004, -0.002, 0.50], exposure_us: 8000}
+)";
+
+nlohmann::json readJson(const fs::path& p) { return nlohmann::json::parse(test::readText(p)); }
+
+nlohmann::json withoutTimings(nlohmann::json summary) {
+  for (auto& r : summary["rows"]) r.erase("seconds");
+  return summary;
+}
+
+bool slurmRequired() { return std::getenv("CI") != nullptr || std::getenv("BLURMATCH_REQUIRE_SLURM") != nullptr; }
+
+class BatchSlurm : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const std::string script = (test::sourceDir() / "scripts" / "slurm-local.sh").string();
+    if (::geteuid() != 0) {
+      skipReason_ = "not root: scripts/slurm-local.sh starts munged, slurmctld and slurmd as root";
+      return;
+    }
+    startedHere_ = runProgram({"bash", script, "status"}).out.find("slurmctld: running") == std::string::npos;
+    const auto r = runProgram({"bash", script, "start"});
+    if (r.exitCode == 77) {
+      skipReason_ = "scripts/slurm-local.sh cannot start a cluster here: " + r.err;
+      return;
+    }
+    startError_ = r.exitCode == 0 ? "" : "scripts/slurm-local.sh start failed (" + std::to_string(r.exitCode) + "): " + r.out + r.err;
+  }
+  static void TearDownTestSuite() {
+    if (startedHere_ && skipReason_.empty())
+      (void)runProgram({"bash", (test::sourceDir() / "scripts" / "slurm-local.sh").string(), "stop"});
+  }
+  void SetUp() override {
+    if (!skipReason_.empty()) {
+      if (slurmRequired()) FAIL() << skipReason_ << " (CI / BLURMATCH_REQUIRE_SLURM is set: it must run)";
+      GTEST_SKIP() << skipReason_;
+    }
+    ASSERT_TRUE(startError_.empty()) << startError_;
+  }
+  static std::string skipReason_, startError_;
+  static bool startedHere_;
+};
+std::string BatchSlurm::skipReason_, BatchSlurm::startError_;
+bool BatchSlurm::startedHere_ = false;
+
+TEST_F(BatchSlurm, SameSummaryAsTheLocalEngineAndACorruptSessionFailsAlone) {
+  TempDir dir("blurmatch-batch-slurm");
+  test::writeText(dir / "tiny.yaml", kTinyScene);
+  for (const char* s : {"good", "broken"}) {
+    const auto r = runBlurmatch({"simulate", "--scene", (dir / "tiny.yaml").string(), "--out",
+                                 (dir / "data" / "rigB" / s).string()});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+  }
+  test::writeText(dir / "data" / "rigB" / "broken" / "session.json", "{\"format\": \"blurmatch.session/1\", \"camera\": ");
+  test::writeText(dir / "m.yaml",
+                  "steps: [estimate]\n"
+                  "sessions: [{path: data/rigB/*}]\n"
+                  "scenes:\n"
+                  "  - scene: tiny.yaml\n"
+                  "    steps: [estimate, truth]\n"
+                  "    grid: {\"frames[*].r_px\": [0.5, 1.0, 1.5, 2.0, 2.5, 3.0], seed: [1, 2, 3]}\n");
+  auto local = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "local").string(), "--jobs", "2"});
+  EXPECT_EQ(local.exitCode, 1) << local.err;
+  auto slurm = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "slurm").string(), "--engine", "slurm",
+                             "--slurm-args", "--partition=batch --time=10"});
+  EXPECT_EQ(slurm.exitCode, 1) << slurm.out << slurm.err;
+  EXPECT_NE(slurm.err.find("20 items (array 0-19)"), std::string::npos) << slurm.err;
+  const auto a = withoutTimings(readJson(dir / "local" / "summary.json"));
+  const auto b = withoutTimings(readJson(dir / "slurm" / "summary.json"));
+  EXPECT_EQ(b["items"], 20);
+  EXPECT_EQ(b["ok"], 19);
+  ASSERT_EQ(a["rows"].size(), b["rows"].size());
+  for (size_t i = 0; i < a["rows"].size(); ++i) EXPECT_EQ(a["rows"][i], b["rows"][i]) << "row " << i;
+  // Every record says Slurm ran it.
+  for (const auto& e : fs::directory_iterator(dir / "slurm" / "items")) {
+    ASSERT_NE(e.path().filename().string()[0], '.') << e.path();
+    EXPECT_EQ(readJson(e.path() / "item.json")["attempt"].get<std::string>().rfind("slurm:", 0), 0u);
+  }
+  // The corrupt session failed on its own input: one round, nothing resubmitted.
+  const auto jobs = readJson(dir / "slurm" / "slurm" / "jobs.json");
+  EXPECT_EQ(jobs.size(), 1u) << jobs.dump();
+
+  // A rerun submits nothing.
+  slurm = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "slurm").string(), "--engine", "slurm"});
+  EXPECT_NE(slurm.err.find("19 done already, 1 failed on their input before"), std::string::npos) << slurm.err;
+  EXPECT_EQ(slurm.err.find("Slurm job"), std::string::npos) << slurm.err;
+  EXPECT_EQ(readJson(dir / "slurm" / "slurm" / "jobs.json").size(), 1u);
+}
+
+TEST_F(BatchSlurm, AKilledArrayTaskIsResubmittedAndNothingIsLostOrDuplicated) {
+  TempDir dir("blurmatch-batch-slurm");
+  test::writeText(dir / "tiny.yaml", kTinyScene);
+  test::writeText(dir / "m.yaml",
+                  "steps: [estimate, truth]\n"
+                  "scenes:\n"
+                  "  - scene: tiny.yaml\n"
+                  "    grid: {seed: [11, 12, 13, 14]}\n");
+  test::CommandResult result;
+  std::thread batch([&] {
+    result = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "out").string(), "--engine", "slurm",
+                           "--retries", "2"});
+  });
+  // Task 2 of the array, once it runs: scancel it mid-run.
+  std::string task;
+  for (int i = 0; i < 600 && task.empty(); ++i) {
+    const auto q = runProgram({"squeue", "-h", "-r", "-n", "blurmatch-batch", "-o", "%i %T"});
+    size_t at = q.out.find("_2 RUNNING");
+    if (at != std::string::npos) {
+      const size_t start = q.out.rfind('\n', at);
+      task = q.out.substr(start == std::string::npos ? 0 : start + 1, at + 2 - (start == std::string::npos ? 0 : start + 1));
+    } else {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+  ASSERT_FALSE(task.empty()) << "array task 2 never ran";
+  const auto cancel = runProgram({"scancel", task});
+  EXPECT_EQ(cancel.exitCode, 0) << cancel.err;
+  batch.join();
+  EXPECT_EQ(result.exitCode, 0) << result.out << result.err;
+  EXPECT_NE(result.err.find("resubmission 1"), std::string::npos) << result.err;
+  const auto jobs = readJson(dir / "out" / "slurm" / "jobs.json");
+  ASSERT_EQ(jobs.size(), 2u) << jobs.dump();
+  EXPECT_EQ(jobs[1]["items"], nlohmann::json::array({2}));
+  const auto summary = readJson(dir / "out" / "summary.json");
+  EXPECT_EQ(summary["ok"], 4);
+  // Each item once, whole; the killed attempt's temporary folder gone.
+  int folders = 0;
+  for (const auto& e : fs::directory_iterator(dir / "out" / "items")) {
+    EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
+    ++folders;
+  }
+  EXPECT_EQ(folders, 4);
+  const auto rec = readJson(dir / "out" / "items" / "tiny-002" / "item.json");
+  EXPECT_EQ(rec["attempt"], "slurm:" + jobs[1]["job"].get<std::string>() + "_2");
+  EXPECT_EQ(rec["status"], "ok");
+}
+
+}  // namespace
+}  // namespace blurmatch
