@@ -170,7 +170,7 @@ std::string toHtml(const Summary& s, const std::string& title) {
     std::vector<Series> series = {{"r", "median defocus radius r", "px", {}, 0.05},
                                   {"l", "median motion half-length l", "px", {}, 0.05},
                                   {"r_iqr", "spread of r (IQR)", "px", {}, 0.05},
-                                  {"mtf50", "median MTF50", "cy/px", {}, 0.01},
+                                  {"mtf50", "median MTF50", "cy/px", {}, 0.03},
                                   {"chi2", "chi2/dof of the model", "", {}, 0.1},
                                   {"lost", "frames not ok", "", {}, 0.5}};
     std::set<std::string> fittedKeys;

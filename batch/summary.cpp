@@ -251,25 +251,49 @@ std::vector<size_t> changePoints(const std::vector<double>& days, const std::vec
   for (size_t i = 0; i < values.size() && i < days.size(); ++i)
     if (std::isfinite(values[i]) && std::isfinite(days[i])) idx.push_back(i);
   std::vector<size_t> out;
-  if (idx.size() < 4) return out;
-  // Successive differences less the drift's own step: the drift is the median
-  // of the successive slopes (robust to the one step a change makes; the least
-  // squares line is not).
+  const size_t n = idx.size();
+  if (n < 4) return out;
+  // The drift is the median of the successive slopes (robust to the step a
+  // change makes, where a least-squares line is not): taken out first.
   std::vector<double> slopes;
-  for (size_t k = 1; k < idx.size(); ++k) {
+  for (size_t k = 1; k < n; ++k) {
     const double dt = days[idx[k]] - days[idx[k - 1]];
     if (dt > 1e-9) slopes.push_back((values[idx[k]] - values[idx[k - 1]]) / dt);
   }
   const double slope = slopes.empty() ? 0.0 : medianOf(slopes);
-  std::vector<double> d;
-  for (size_t k = 1; k < idx.size(); ++k)
-    d.push_back(values[idx[k]] - values[idx[k - 1]] - slope * (days[idx[k]] - days[idx[k - 1]]));
+  std::vector<double> res(n);
+  for (size_t k = 0; k < n; ++k) res[k] = values[idx[k]] - slope * (days[idx[k]] - days[idx[0]]);
+  // A session's noise from the successive differences (MAD, / sqrt 2 for a difference of two).
   std::vector<double> dev;
-  for (double x : d) dev.push_back(std::abs(x));
-  const double sd = 1.4826 * medianOf(dev);
-  const double bound = std::max(4.0 * sd, minStep);
-  for (size_t k = 0; k < d.size(); ++k)
-    if (std::abs(d[k]) > bound) out.push_back(idx[k + 1]);
+  for (size_t k = 1; k < n; ++k) dev.push_back(std::abs(res[k] - res[k - 1]));
+  const double sd = 1.4826 * medianOf(dev) / std::sqrt(2.0);
+  // The step at k: the mean of the sessions from k on against the mean of those
+  // before, up to kWindow of each (a mean peaks at the step; a median is flat
+  // for half a window either side of it).
+  constexpr size_t kWindow = 5;
+  std::vector<double> step(n, 0.0);
+  double largest = 0;
+  for (size_t k = 1; k < n; ++k) {
+    std::vector<double> before(res.begin() + long(k > kWindow ? k - kWindow : 0), res.begin() + long(k));
+    std::vector<double> after(res.begin() + long(k), res.begin() + long(std::min(n, k + kWindow)));
+    const auto mean = [](const std::vector<double>& v) {
+      double t = 0;
+      for (double x : v) t += x;
+      return t / double(v.size());
+    };
+    step[k] = std::abs(mean(after) - mean(before));
+    largest = std::max(largest, step[k]);
+  }
+  // A change: a step beyond the noise and minStep, at least a quarter of the
+  // largest, and the largest within the window around it (one mark a step).
+  const double bound = std::max({4.0 * sd, minStep, 0.25 * largest});
+  for (size_t k = 1; k < n; ++k) {
+    if (step[k] <= bound) continue;
+    bool peak = true;
+    for (size_t j = (k > kWindow ? k - kWindow + 1 : 1); j < std::min(n, k + kWindow) && peak; ++j)
+      if (j != k && (step[j] > step[k] || (step[j] == step[k] && j < k))) peak = false;
+    if (peak) out.push_back(idx[k]);
+  }
   return out;
 }
 

@@ -57,9 +57,11 @@ struct Trend {
   int points = 0;
 };
 Trend fitTrend(const std::vector<double>& days, const std::vector<double>& values);
-// Indices i >= 1 where values[i] steps from the ones before: more than
-// max(4 robust sd of the successive differences, minStep) from values[i-1]
-// after the drift (the median of the successive slopes) is taken out. NaN values are skipped.
+// Indices i >= 1 where the series steps: after the drift (the median of the
+// successive slopes) is taken out, the mean of up to 5 values from i on
+// differs from that of up to 5 before by more than 4 sd of a value's noise,
+// more than minStep and more than a quarter of the series' largest step, and
+// more than at any index within 4 of i (one mark a step). NaN values are skipped.
 std::vector<size_t> changePoints(const std::vector<double>& days, const std::vector<double>& values, double minStep);
 
 }  // namespace blurmatch::batch
