@@ -151,9 +151,12 @@ status() {
   sinfo 2>/dev/null || true
 }
 
+# One start or stop at a time (tests in parallel processes each start the cluster).
+lock() { exec 9>/run/blurmatch-slurm-local.lock && flock 9; }
+
 case "${1:-}" in
-  start) start ;;
-  stop) stop ;;
+  start) [[ $(id -u) -eq 0 ]] && lock; start ;;
+  stop) [[ $(id -u) -eq 0 ]] && lock; stop ;;
   status) status ;;
   *) echo "usage: scripts/slurm-local.sh start|stop|status" >&2; exit 2 ;;
 esac

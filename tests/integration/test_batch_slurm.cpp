@@ -54,7 +54,6 @@ class BatchSlurm : public ::testing::Test {
       skipReason_ = "not root: scripts/slurm-local.sh starts munged, slurmctld and slurmd as root";
       return;
     }
-    startedHere_ = runProgram({"bash", script, "status"}).out.find("slurmctld: running") == std::string::npos;
     const auto r = runProgram({"bash", script, "start"});
     if (r.exitCode == 77) {
       skipReason_ = "scripts/slurm-local.sh cannot start a cluster here: " + r.err;
@@ -62,10 +61,9 @@ class BatchSlurm : public ::testing::Test {
     }
     startError_ = r.exitCode == 0 ? "" : "scripts/slurm-local.sh start failed (" + std::to_string(r.exitCode) + "): " + r.out + r.err;
   }
-  static void TearDownTestSuite() {
-    if (startedHere_ && skipReason_.empty())
-      (void)runProgram({"bash", (test::sourceDir() / "scripts" / "slurm-local.sh").string(), "stop"});
-  }
+  // The cluster is left running: the suite's tests may run in parallel processes
+  // (ctest -j), each starting it (the script serialises starts and returns when
+  // it is up); `scripts/slurm-local.sh stop` ends it.
   void SetUp() override {
     if (!skipReason_.empty()) {
       if (slurmRequired()) FAIL() << skipReason_ << " (CI / BLURMATCH_REQUIRE_SLURM is set: it must run)";
@@ -74,10 +72,8 @@ class BatchSlurm : public ::testing::Test {
     ASSERT_TRUE(startError_.empty()) << startError_;
   }
   static std::string skipReason_, startError_;
-  static bool startedHere_;
 };
 std::string BatchSlurm::skipReason_, BatchSlurm::startError_;
-bool BatchSlurm::startedHere_ = false;
 
 TEST_F(BatchSlurm, SameSummaryAsTheLocalEngineAndACorruptSessionFailsAlone) {
   TempDir dir("blurmatch-batch-slurm");
@@ -136,19 +132,34 @@ TEST_F(BatchSlurm, AKilledArrayTaskIsResubmittedAndNothingIsLostOrDuplicated) {
     result = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "out").string(), "--engine", "slurm",
                            "--retries", "2"});
   });
-  // Task 2 of the array, once it runs: scancel it mid-run.
-  std::string task;
-  for (int i = 0; i < 600 && task.empty(); ++i) {
-    const auto q = runProgram({"squeue", "-h", "-r", "-n", "blurmatch-batch", "-o", "%i %T"});
-    size_t at = q.out.find("_2 RUNNING");
-    if (at != std::string::npos) {
-      const size_t start = q.out.rfind('\n', at);
-      task = q.out.substr(start == std::string::npos ? 0 : start + 1, at + 2 - (start == std::string::npos ? 0 : start + 1));
-    } else {
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  struct Joiner {
+    std::thread& t;
+    ~Joiner() {
+      if (t.joinable()) t.join();
     }
+  } joiner{batch};
+  // The batch's own job (another test's array may share the queue), then its
+  // task 2 once it runs: scancel it mid-run.
+  const fs::path jobsFile = dir / "out" / "slurm" / "jobs.json";
+  std::string job;
+  for (int i = 0; i < 1200 && job.empty(); ++i) {
+    if (fs::exists(jobsFile)) {
+      try {
+        job = readJson(jobsFile)[0]["job"].get<std::string>();
+      } catch (const std::exception&) {
+      }
+    }
+    if (job.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  ASSERT_FALSE(task.empty()) << "array task 2 never ran";
+  ASSERT_FALSE(job.empty()) << "the batch never submitted its array";
+  const std::string task = job + "_2";
+  bool running = false;
+  for (int i = 0; i < 1200 && !running; ++i) {
+    const auto q = runProgram({"squeue", "-h", "-r", "-j", job, "-o", "%i %T"});
+    running = q.out.find(task + " RUNNING") != std::string::npos;
+    if (!running) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(running) << "array task " << task << " never ran";
   const auto cancel = runProgram({"scancel", task});
   EXPECT_EQ(cancel.exitCode, 0) << cancel.err;
   batch.join();
