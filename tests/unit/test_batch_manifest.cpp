@@ -151,6 +151,27 @@ TEST(BatchManifest, SessionGlobsExpandAndANonSessionIsNamed) {
   EXPECT_CONTAINS(noModel.status().message(), "line 1: models.rig2: no such file");
 }
 
+TEST(BatchManifest, ARigFolderGivesOneItemPerCamera) {
+  TempDir dir;
+  for (const char* cam : {"camA", "camB"}) {
+    test::writeText(dir / "rig" / cam / "session.json", "{}");
+    test::writeText(dir / "rig" / cam / "frames.jsonl", "");
+  }
+  test::writeText(dir / "rig" / "rig.json",
+                  "{\"format\": \"blurmatch.rig/1\", \"cameras\": [{\"name\": \"camA\", \"device_id\": \"A\", "
+                  "\"session\": \"camA\"}, {\"name\": \"camB\", \"device_id\": \"B\", \"session\": \"camB\"}], "
+                  "\"trigger\": {}, \"triggers\": []}");
+  auto plan = parseManifest("sessions: [{path: rig, steps: [estimate, diagnose]}]\n", contextIn(dir.path()));
+  ASSERT_TRUE(plan) << plan.status().message();
+  ASSERT_EQ(plan->items.size(), 2u);
+  EXPECT_EQ(plan->items[0].rig, "rig");
+  EXPECT_EQ(plan->items[0].camera, "camA");
+  EXPECT_EQ(plan->items[1].camera, "camB");
+  EXPECT_EQ(plan->items[1].session, (dir.path() / "rig" / "camB").string());
+  EXPECT_EQ(plan->items[0].id.rfind("rig.camA-", 0), 0u) << plan->items[0].id;
+  EXPECT_EQ(plan->items[0].steps, (std::vector<std::string>{"estimate", "diagnose"}));
+}
+
 TEST(BatchManifest, OptionsBecomeTheVerbsArguments) {
   TempDir dir;
   auto plan = parseManifest(
