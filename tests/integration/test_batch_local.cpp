@@ -157,6 +157,44 @@ TEST(BatchLocal, TwentyItemsACorruptSessionAndARerunThatDoesNothing) {
   EXPECT_NE(r.out.find("23 items: done 22 failed_on_input 1"), std::string::npos) << r.out;
 }
 
+// A rig folder gives an item per camera; every step with its options, its
+// outputs in the item's folder.
+TEST(BatchLocal, EveryStepOnARigFolder) {
+  TempDir dir("blurmatch-batch");
+  test::writeText(dir / "tiny.yaml", kTinyScene);
+  for (const char* cam : {"camA", "camB"}) {
+    const auto r = runBlurmatch({"simulate", "--scene", (dir / "tiny.yaml").string(), "--out", (dir / "rigX" / cam).string()});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+  }
+  test::writeText(dir / "rigX" / "rig.json",
+                  "{\"format\": \"blurmatch.rig/1\", \"cameras\": [{\"name\": \"camA\", \"device_id\": \"A\", \"session\": "
+                  "\"camA\"}, {\"name\": \"camB\", \"device_id\": \"B\", \"session\": \"camB\"}], \"trigger\": {\"backend\": "
+                  "\"sim\", \"rate_hz\": 30}, \"triggers\": [{\"index\": 0, \"frames\": [0, 0]}]}");
+  test::writeText(dir / "m.yaml",
+                  "steps: [estimate, diagnose, composite]\n"
+                  "diagnose: {candidates: off, report: on}\n"
+                  "composite: {object: cube}\n"
+                  "sessions: [{path: rigX}]\n");
+  const auto r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "out").string(), "--jobs", "2"});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  const auto summary = readJson(dir / "out" / "summary.json");
+  ASSERT_EQ(summary["rows"].size(), 2u);
+  for (const auto& row : summary["rows"]) {
+    EXPECT_EQ(row["rig"], "rigX");
+    EXPECT_TRUE(row["chi2_dof"].is_number()) << row.dump();
+    EXPECT_TRUE(row["fitted"].contains("defocus.r_px")) << row.dump();
+    const fs::path item = dir / "out" / "items" / row["id"].get<std::string>();
+    EXPECT_TRUE(fs::exists(item / "diagnosis" / "index.html")) << item;
+    EXPECT_TRUE(fs::exists(item / "composite" / "frames" / "000000.png")) << item;
+    const std::string log = test::readText(item / "log.txt");
+    EXPECT_NE(log.find("== composite"), std::string::npos) << log;
+    EXPECT_NE(log.find("--out composite --estimate estimate.json --object cube --cpu"), std::string::npos) << log;
+    EXPECT_NE(log.find("--no-candidates --report diagnosis"), std::string::npos) << log;
+  }
+  EXPECT_EQ(summary["rows"][0]["camera"], "camA");
+  EXPECT_EQ(summary["rows"][1]["camera"], "camB");
+}
+
 TEST(BatchLocal, OutputRulesAndBadManifests) {
   TempDir dir("blurmatch-batch");
   test::writeText(dir / "tiny.yaml", kTinyScene);
