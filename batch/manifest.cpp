@@ -243,46 +243,42 @@ std::string truncated(std::string s, size_t n) {
   return s;
 }
 
-}  // namespace
+// Reads a manifest's top level, then its models, sessions and scenes, each
+// entry into its items; every problem into the log with its line.
+class ManifestParser {
+ public:
+  ManifestParser(const ManifestContext& context, const YAML::Node& root, ParseLog& log)
+      : context(context), root_(root), log(log), top_(root, "", log) {
+    plan.manifest = context.name;
+  }
 
-std::string sanitizeId(std::string_view text) {
-  std::string out;
-  for (char c : text) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_') ? c : '_';
-  while (!out.empty() && out.front() == '.') out.front() = '_';
-  return out.empty() ? std::string("item") : out;
-}
+  Expected<Plan> parse() {
+    if (root_.IsDefined() && !root_.IsNull() && !root_.IsMap()) return log.toStatus();
+    top_.readStringList("steps", steps);
+    readStepOptions(top_, options);
+    (void)top_.section("models");  // read below, rig by rig
+    readModels();
+    std::vector<MapReader> sessionEntries = top_.sectionList("sessions");
+    const YAML::Node sessionNodes = root_.IsMap() ? root_["sessions"] : YAML::Node();
+    for (size_t e = 0; e < sessionEntries.size(); ++e) readSessionEntry(sessionEntries[e], sessionNodes[e], e);
+    std::vector<MapReader> sceneEntries = top_.sectionList("scenes");
+    const YAML::Node sceneNodes = root_.IsMap() ? root_["scenes"] : YAML::Node();
+    for (size_t e = 0; e < sceneEntries.size(); ++e) readSceneEntry(sceneEntries[e], sceneNodes[e], e);
+    top_.finish();
+    BM_RETURN_IF_ERROR(log.toStatus());
+    if (plan.items.empty()) return invalidArgument(context.name + ": no items (list sessions: or scenes:)");
+    return plan;
+  }
 
-Expected<std::string> setSceneKey(std::string_view sceneYaml, std::string_view path, std::string_view valueYaml) {
-  BM_ASSIGN_OR_RETURN(YAML::Node root, loadYamlStrict(sceneYaml, "scene"));
-  BM_ASSIGN_OR_RETURN(YAML::Node value, loadYamlStrict(valueYaml, "value"));
-  BM_RETURN_IF_ERROR(setKey(root, path, value));
-  return emitYaml(root);
-}
-
-Expected<Plan> parseManifest(std::string_view text, const ManifestContext& context) {
-  BM_ASSIGN_OR_RETURN(YAML::Node root, loadYamlStrict(text, context.name));
-  ConfigOrigin origin;
-  origin.name = context.name;
-  ParseLog log(origin);
-  MapReader top(root, "", log);
-  if (root.IsDefined() && !root.IsNull() && !root.IsMap()) return log.toStatus();
-
-  std::vector<std::string> steps = {"estimate"};
-  top.readStringList("steps", steps);
-  StepOptions options;
-  readStepOptions(top, options);
-
-  const auto resolve = [&](const std::string& p) {
+ private:
+  std::filesystem::path resolve(const std::string& p) const {
     std::filesystem::path path(p);
     return path.is_absolute() ? path : context.baseDir / path;
-  };
+  }
 
   // models: {rig: file}
-  std::map<std::string, std::string> models;
-  {
-    YAML::Node m = root.IsMap() ? root["models"] : YAML::Node();
-    MapReader unusedCheck = top.section("models");  // marks the key known
-    (void)unusedCheck;
+  void readModels() {
+    const YAML::Node m = root_.IsMap() ? root_["models"] : YAML::Node();
     if (m.IsDefined() && !m.IsNull()) {
       if (!m.IsMap()) {
         log.error(lineOfNode(m), "models: expected a mapping of rig: model file");
@@ -303,10 +299,7 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
     }
   }
 
-  Plan plan;
-  plan.manifest = context.name;
-  std::map<std::string, std::string> idSource;  // id -> where it came from
-  const auto addItem = [&](Item item, int line) {
+  void addItem(Item item, int line) {
     if (plan.items.size() >= kMaxItems) {
       log.error(line, "more than " + std::to_string(kMaxItems) + " items: split the manifest");
       return;
@@ -319,15 +312,12 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
     if (auto m = models.find(item.rig); m != models.end() && item.model.empty()) item.model = m->second;
     idSource[item.id] = item.source;
     plan.items.push_back(std::move(item));
-  };
+  }
 
-  // sessions
-  std::vector<MapReader> sessionEntries = top.sectionList("sessions");
-  YAML::Node sessionNodes = root.IsMap() ? root["sessions"] : YAML::Node();
-  for (size_t e = 0; e < sessionEntries.size(); ++e) {
-    MapReader& r = sessionEntries[e];
+  // sessions[e]: a folder, a rig folder or a glob, into an item per session.
+  void readSessionEntry(MapReader& r, const YAML::Node& node, size_t e) {
     const std::string where = "sessions[" + std::to_string(e) + "]";
-    const int line = lineOfNode(sessionNodes[e]);
+    const int line = lineOfNode(node);
     std::string path, rig, model;
     std::vector<std::string> entrySteps = steps;
     r.readString("path", path);
@@ -337,9 +327,9 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
     r.finish();
     if (path.empty()) {
       log.error(line, where + ": no path (a session folder, a rig folder or a glob of them)");
-      continue;
+      return;
     }
-    if (!checkSteps(entrySteps, false, line, where, log)) continue;
+    if (!checkSteps(entrySteps, false, line, where, log)) return;
     std::string modelPath;
     if (!model.empty()) {
       const auto file = resolve(model);
@@ -406,13 +396,9 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
     if (!any && log.ok()) log.error(line, where + ": '" + path + "' matches no session or rig folder");
   }
 
-  // scenes
-  std::vector<MapReader> sceneEntries = top.sectionList("scenes");
-  YAML::Node sceneNodes = root.IsMap() ? root["scenes"] : YAML::Node();
-  for (size_t e = 0; e < sceneEntries.size(); ++e) {
-    MapReader& r = sceneEntries[e];
+  // scenes[e]: a scene with its set: keys, into an item per grid point.
+  void readSceneEntry(MapReader& r, const YAML::Node& node, size_t e) {
     const std::string where = "scenes[" + std::to_string(e) + "]";
-    const YAML::Node node = sceneNodes[e];
     const int line = lineOfNode(node);
     std::string scene = "default", name, rig = "sim", camera, model;
     std::vector<std::string> entrySteps = steps;
@@ -425,7 +411,7 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
     (void)r.section("set");   // read below, key by key
     (void)r.section("grid");
     r.finish();
-    if (!checkSteps(entrySteps, true, line, where, log)) continue;
+    if (!checkSteps(entrySteps, true, line, where, log)) return;
     std::string baseYaml;
     if (scene == "default") {
       baseYaml = context.defaultSceneYaml;
@@ -435,19 +421,19 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
       auto t = readFile(file, limits::kYamlBytes);
       if (!t) {
         log.error(line, where + ".scene: " + t.status().message());
-        continue;
+        return;
       }
       baseYaml = *t;
       if (name.empty()) name = file.stem().string();
     }
     if (sanitizeId(name) != name) {
       log.error(line, where + ".name: '" + name + "' may hold only letters, digits, '.', '-' and '_'");
-      continue;
+      return;
     }
     auto base = loadYamlStrict(baseYaml, scene == "default" ? std::string("the default scene") : resolve(scene).string());
     if (!base) {
       log.error(line, where + ".scene: " + base.status().message());
-      continue;
+      return;
     }
     std::string modelPath;
     if (!model.empty()) {
@@ -462,7 +448,7 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
     if (set.IsDefined() && !set.IsNull()) {
       if (!set.IsMap()) {
         log.error(lineOfNode(set), where + ".set: expected a mapping of scene key: value");
-        continue;
+        return;
       }
       for (auto it = set.begin(); it != set.end(); ++it)
         if (Status s = setKey(baseNode, it->first.Scalar(), it->second); !s) {
@@ -476,7 +462,7 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
     if (grid.IsDefined() && !grid.IsNull()) {
       if (!grid.IsMap()) {
         log.error(lineOfNode(grid), where + ".grid: expected a mapping of scene key: [values]");
-        continue;
+        return;
       }
       for (auto it = grid.begin(); it != grid.end(); ++it) {
         const int kline = lineOfNode(it->first);
@@ -491,7 +477,7 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
         axisLines.push_back(kline);
       }
     }
-    if (bad) continue;
+    if (bad) return;
     size_t points = 1;
     for (const auto& [key, values] : axes) {
       points *= values.size();
@@ -499,7 +485,7 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
     }
     if (points > kMaxItems) {
       log.error(line, where + ".grid: more than " + std::to_string(kMaxItems) + " points");
-      continue;
+      return;
     }
     char digits[16];
     for (size_t p = 0; p < points; ++p) {
@@ -533,10 +519,40 @@ Expected<Plan> parseManifest(std::string_view text, const ManifestContext& conte
       addItem(std::move(item), line);
     }
   }
-  top.finish();
-  BM_RETURN_IF_ERROR(log.toStatus());
-  if (plan.items.empty()) return invalidArgument(context.name + ": no items (list sessions: or scenes:)");
-  return plan;
+
+  const ManifestContext& context;
+  const YAML::Node root_;
+  ParseLog& log;
+  MapReader top_;
+  std::vector<std::string> steps = {"estimate"};
+  StepOptions options;
+  std::map<std::string, std::string> models;     // rig -> model file
+  Plan plan;
+  std::map<std::string, std::string> idSource;  // id -> where it came from
+};
+
+}  // namespace
+
+std::string sanitizeId(std::string_view text) {
+  std::string out;
+  for (char c : text) out += (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-' || c == '_') ? c : '_';
+  while (!out.empty() && out.front() == '.') out.front() = '_';
+  return out.empty() ? std::string("item") : out;
+}
+
+Expected<std::string> setSceneKey(std::string_view sceneYaml, std::string_view path, std::string_view valueYaml) {
+  BM_ASSIGN_OR_RETURN(YAML::Node root, loadYamlStrict(sceneYaml, "scene"));
+  BM_ASSIGN_OR_RETURN(YAML::Node value, loadYamlStrict(valueYaml, "value"));
+  BM_RETURN_IF_ERROR(setKey(root, path, value));
+  return emitYaml(root);
+}
+
+Expected<Plan> parseManifest(std::string_view text, const ManifestContext& context) {
+  BM_ASSIGN_OR_RETURN(YAML::Node root, loadYamlStrict(text, context.name));
+  ConfigOrigin origin;
+  origin.name = context.name;
+  ParseLog log(origin);
+  return ManifestParser(context, root, log).parse();
 }
 
 }  // namespace blurmatch::batch
