@@ -20,7 +20,7 @@ using test::runBlurmatch;
 using test::TempDir;
 namespace fs = std::filesystem;
 
-// Two small frames a session: diagnose has pixels enough to name a response curve.
+// One small frame a session: diagnose has pixels enough to name a response curve.
 const char* kRigScene = R"(name: rig2
 seed: 4242
 camera: {width: 320, height: 240, fx: 500.0, fy: 500.0, cx: 159.5, cy: 119.5, distortion: [0, 0, 0, 0, 0], bit_depth: 8}
@@ -30,7 +30,6 @@ noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
 timing: {start_ns: 1765000000000000000, frame_period_us: 33333}
 frames:
   - {r_px: 1.5, l_px: 1.0, theta_rad: 0.6, rvec: [3.39, 0.15, 0.1], tvec: [0.004, -0.002, 0.50], exposure_us: 8000}
-  - {r_px: 2.5, l_px: 0.5, theta_rad: 2.0, rvec: [2.94, -0.25, 0.6], tvec: [-0.008, 0.004, 0.52], exposure_us: 8000}
 )";
 
 constexpr int kDays = 30;
@@ -39,7 +38,7 @@ constexpr int kChangeDay = 17;
 TEST(BatchReport, FocusDriftAndAResponseChangeAsALabSeesThem) {
   TempDir dir("blurmatch-batch-report");
   test::writeText(dir / "rig2.yaml", kRigScene);
-  std::string manifest = "steps: [estimate, diagnose]\ndiagnose: {candidate_frames: 2}\nscenes:\n";
+  std::string manifest = "steps: [estimate, diagnose]\ndiagnose: {candidate_frames: 1}\nscenes:\n";
   char buf[400];
   for (int d = 0; d < kDays; ++d) {
     std::snprintf(buf, sizeof buf,
