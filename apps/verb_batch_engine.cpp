@@ -265,13 +265,30 @@ Status runSlurmEngine(const batch::Plan& plan, const std::vector<size_t>& todo, 
 
     BatchProgress progress(o.progress, round.size());
     std::map<size_t, std::string> states;
+    const auto submitted = Clock::now();
+    auto lastStates = Clock::time_point{};
+    auto lastAnswer = Clock::now();
     while (true) {
       const long left = tasksInQueue(job);
-      // Keep what scontrol says while the tasks are known to it (MinJobAge).
-      for (const auto& [task, state] : arrayTaskStates(job)) states[task] = state;
+      const auto now = Clock::now();
+      // What scontrol says of each task, kept while the tasks are known to it
+      // (MinJobAge after they end): every 15 s, and once more at the end.
+      if (left == 0 || now - lastStates > std::chrono::seconds(15)) {
+        for (const auto& [task, state] : arrayTaskStates(job)) states[task] = state;
+        lastStates = now;
+      }
       if (left == 0) break;
+      if (left > 0) {
+        lastAnswer = now;
+      } else if (now - lastAnswer > std::chrono::minutes(5)) {
+        return unavailable("squeue has not answered for 5 minutes while job " + job +
+                           " ran: is slurmctld up? `blurmatch batch status " + o.batchDir.string() +
+                           "` follows the job, `blurmatch batch report` merges it");
+      }
       progress.draw(round.size() - size_t(std::max(0L, left)), 0, size_t(std::max(0L, left)));
-      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+      // Polled often at first (short arrays, tests), then every 5 s (squeue is a call to slurmctld).
+      std::this_thread::sleep_for(now - submitted < std::chrono::seconds(30) ? std::chrono::milliseconds(500)
+                                                                              : std::chrono::seconds(5));
     }
     progress.end();
     std::vector<size_t> again;
