@@ -1,7 +1,9 @@
 // `blurmatch batch`: a manifest's items (sessions, simulated scenes) through
 // their steps, on a local pool of worker processes or a Slurm job array, each
 // item into DIR/items/<id>/, and the merged summary and trend report.
+#include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -121,6 +123,14 @@ class BatchVerb : public Verb {
                                                  "(no plan.json): name an empty or new folder"));
     fs::create_directories(dir / batch::kItemsDir, ec);
     if (ec) return reportError(name(), ioError(dir.string() + ": cannot create: " + ec.message()));
+    // One batch at a time in DIR: a second would run the same items at once.
+    lockFd_ = ::open((dir / ".batch.lock").c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+    if (lockFd_ < 0 || ::flock(lockFd_, LOCK_EX | LOCK_NB) != 0)
+      return reportError(name(), invalidArgument("--out " + out_ + ": another `blurmatch batch` is running on it"));
+    if (const std::string job = pendingSlurmJob(dir); !job.empty())
+      return reportError(name(), invalidArgument("--out " + out_ + ": Slurm job " + job + " of this batch is still "
+                                                 "queued or running: wait for it (`blurmatch batch status " + out_ +
+                                                 "`) or scancel it"));
     if (Status s = batch::writePlan(dir, *plan); !s) return reportError(name(), s);
 
     // What is left to do.
@@ -248,6 +258,7 @@ class BatchVerb : public Verb {
   std::string out_, engine_ = "local", slurmArgs_;
   int jobs_ = 0, slurmParallel_ = 0, retries_ = 2;
   int item_ = -1;
+  int lockFd_ = -1;  // DIR/.batch.lock, held for the run (released when the process ends)
   bool noWait_ = false, retryFailed_ = false;
 };
 

@@ -316,6 +316,19 @@ Status runSlurmEngine(const batch::Plan& plan, const std::vector<size_t>& todo, 
   return Status::ok();
 }
 
+std::string pendingSlurmJob(const fs::path& dir) {
+  const fs::path p = dir / "slurm" / "jobs.json";
+  auto t = readFile(p, limits::kReportJsonBytes);
+  if (!t) return "";
+  auto j = parseJsonStrict(*t, p.string());
+  if (!j || !j->is_array()) return "";
+  for (const auto& rec : *j) {
+    const std::string job = rec.value("job", "");
+    if (!job.empty() && tasksInQueue(job) > 0) return job;
+  }
+  return "";
+}
+
 void printSlurmStatus(const fs::path& dir, std::ostream& out) {
   const fs::path p = dir / "slurm" / "jobs.json";
   auto t = readFile(p, limits::kReportJsonBytes);

@@ -36,6 +36,10 @@ Status runLocalEngine(const batch::Plan& plan, const std::vector<size_t>& todo, 
 // recorded a failure of its own. Unavailable when sbatch is not found.
 Status runSlurmEngine(const batch::Plan& plan, const std::vector<size_t>& todo, const EngineOptions& options);
 
+// A Slurm job of DIR (DIR/slurm/jobs.json) with tasks still queued or running,
+// or "" (none, or no Slurm here): a second run must not submit its items again.
+std::string pendingSlurmJob(const std::filesystem::path& batchDir);
+
 // The Slurm jobs of DIR (DIR/slurm/jobs.json) still in the queue, for `batch status`.
 void printSlurmStatus(const std::filesystem::path& batchDir, std::ostream& out);
 
