@@ -20,6 +20,7 @@ using R = KeyTree::Range;
 std::string_view defaultSceneYaml() { return kHwSimDefaultSceneYaml; }
 
 Status parsePhotometryBlock(const KeyTree& t, const json& j, Scene& s);
+Status parseMarkerAlbedos(const KeyTree& t, const json& m, const std::string& p, Scene& s);
 
 Status readSimulatorBlock(const json& hw, const std::string& source, Scene& s) {
   const KeyTree t = KeyTree::fromJson(hw, source);
@@ -31,10 +32,7 @@ Status readSimulatorBlock(const json& hw, const std::string& source, Scene& s) {
   if (hw.contains("marker")) {
     const json& m = hw["marker"];
     BM_RETURN_IF_ERROR(t.checkObject(m, "marker", {"ink_albedo", "paper_albedo", "background_albedo"}));
-    BM_ASSIGN_OR_RETURN(s.marker.inkAlbedo, t.number(m, "marker", "ink_albedo", s.marker.inkAlbedo, R{0.0, 1.0}));
-    BM_ASSIGN_OR_RETURN(s.marker.paperAlbedo, t.number(m, "marker", "paper_albedo", s.marker.paperAlbedo, R{0.0, 1.0, true}));
-    BM_ASSIGN_OR_RETURN(s.marker.backgroundAlbedo,
-                        t.number(m, "marker", "background_albedo", s.marker.backgroundAlbedo, R{0.0, 1.0}));
+    BM_RETURN_IF_ERROR(parseMarkerAlbedos(t, m, "marker", s));
   }
   return parsePhotometryBlock(t, hw, s);
 }
@@ -50,6 +48,50 @@ Status refuse(const KeyTree& t, const validators::Check& bad, const std::string&
 
 constexpr double kAnyNumber = std::numeric_limits<double>::max();  // finite; the validators judge the value
 
+}  // namespace
+
+// A marker albedo at obj[key]: one number (equal in R, G, B) or a list [R, G, B]
+// (a colour camera only), each in [0, 1] (open at 0 for the paper). The green
+// value goes to `green`.
+Status parseAlbedo(const KeyTree& t, const json& obj, const std::string& p, const std::string& key, double fallback,
+                   bool open0, bool colour, Rgb& rgb, double& green) {
+  const std::string at = KeyTree::join(p, key);
+  if (obj.contains(key) && obj[key].is_array()) {
+    BM_ASSIGN_OR_RETURN(auto v, t.vector(obj, p, key, 3, std::nullopt));
+    for (size_t c = 0; c < 3; ++c)
+      if (!((open0 ? v[c] > 0.0 : v[c] >= 0.0) && v[c] <= 1.0))
+        return t.error(at, "[R, G, B]: " + validators::formatValue(v[c]) + " (" + "RGB"[c] + ") is outside " +
+                               (open0 ? "(0, 1]" : "[0, 1]"));
+    if (!colour && !(v[0] == v[1] && v[1] == v[2]))
+      return t.error(at, "a colour ([R, G, B] not all equal) needs a colour camera (camera.pixel_format Bayer.. or RGB8)");
+    rgb = {v[0], v[1], v[2]};
+  } else {
+    BM_ASSIGN_OR_RETURN(double a, t.number(obj, p, key, fallback, R{0.0, 1.0, open0}));
+    rgb = {a, a, a};
+  }
+  green = rgb[1];
+  return Status::ok();
+}
+
+Status parseMarkerAlbedos(const KeyTree& t, const json& m, const std::string& p, Scene& s) {
+  BM_RETURN_IF_ERROR(parseAlbedo(t, m, p, "ink_albedo", s.marker.inkAlbedo, false, s.colour(), s.inkRgb, s.marker.inkAlbedo));
+  BM_RETURN_IF_ERROR(
+      parseAlbedo(t, m, p, "paper_albedo", s.marker.paperAlbedo, true, s.colour(), s.paperRgb, s.marker.paperAlbedo));
+  return parseAlbedo(t, m, p, "background_albedo", s.marker.backgroundAlbedo, false, s.colour(), s.backgroundRgb,
+                     s.marker.backgroundAlbedo);
+}
+
+MarkerLook channelLook(const Scene& scene, int c) {
+  MarkerLook look = scene.marker;
+  if (!scene.colour()) return look;
+  look.inkAlbedo = scene.inkRgb[static_cast<size_t>(c)];
+  look.paperAlbedo = scene.paperRgb[static_cast<size_t>(c)];
+  look.backgroundAlbedo = scene.backgroundRgb[static_cast<size_t>(c)];
+  return look;
+}
+
+namespace {
+
 // A scene's name, in session.json's `source`: far below session.json's 4 MiB.
 constexpr size_t kMaxSceneNameBytes = 1024;
 
@@ -57,7 +99,8 @@ Status parseCamera(const KeyTree& t, const json& j, Scene& s) {
   const std::string p = "camera";
   if (!j.contains(p)) return t.error(p, "missing");
   const json& c = j[p];
-  BM_RETURN_IF_ERROR(t.checkObject(c, p, {"width", "height", "fx", "fy", "cx", "cy", "distortion", "bit_depth"}));
+  BM_RETURN_IF_ERROR(t.checkObject(c, p, {"width", "height", "fx", "fy", "cx", "cy", "distortion", "bit_depth",
+                                                "pixel_format"}));
   constexpr int64_t kAnyInt = std::numeric_limits<int32_t>::max();
   BM_ASSIGN_OR_RETURN(int64_t w, t.integer(c, p, "width", std::nullopt, -kAnyInt, kAnyInt));
   BM_ASSIGN_OR_RETURN(int64_t h, t.integer(c, p, "height", std::nullopt, -kAnyInt, kAnyInt));
@@ -76,8 +119,26 @@ Status parseCamera(const KeyTree& t, const json& j, Scene& s) {
   k.fx = s.camera.fx, k.fy = s.camera.fy, k.cx = s.camera.cx, k.cy = s.camera.cy;
   for (size_t i = 0; i < 5; ++i) k.distortion[i] = s.camera.distortion[i];
   BM_RETURN_IF_ERROR(refuse(t, validators::intrinsics(k, s.camera.width, s.camera.height), p));
-  BM_ASSIGN_OR_RETURN(int64_t bits, t.integer(c, p, "bit_depth", 8, -kAnyInt, kAnyInt));
+  // camera.pixel_format: a colour camera's PFNC name (its bit depth with it), or Mono<bit_depth>.
+  std::optional<std::string> formatName;
+  if (c.contains("pixel_format")) {
+    BM_ASSIGN_OR_RETURN(formatName, t.string(c, p, "pixel_format", std::nullopt));
+  }
+  std::optional<PixelFormat> format;
+  if (formatName) {
+    format = pixelFormatFromName(*formatName);
+    if (!format)
+      return t.error(p + ".pixel_format", "\"" + *formatName +
+                                              "\" is not one hw_sim renders (Mono8, Mono10, Mono12, Mono16, BayerRG8, "
+                                              "BayerGR8, BayerGB8, BayerBG8 and their 10-, 12- and 16-bit forms, RGB8)");
+  }
+  const int64_t formatBits = format ? pixelFormatBitDepth(*format) : 8;
+  BM_ASSIGN_OR_RETURN(int64_t bits, t.integer(c, p, "bit_depth", formatBits, -kAnyInt, kAnyInt));
   BM_RETURN_IF_ERROR(refuse(t, validators::bitDepth(double(bits)), p));
+  if (format && bits != formatBits)
+    return t.error(p + ".bit_depth", std::to_string(bits) + " does not match pixel_format " + *formatName + " (" +
+                                         std::to_string(formatBits) + " bits)");
+  if (format && pixelFormatIsColour(*format)) s.colourFormat = format;
   if (bits < 8) return t.error(p + ".bit_depth", "hw_sim renders 8 to 16 bits (got " + std::to_string(bits) + ")");
   s.sensor.bitDepth = static_cast<int>(bits);
   return Status::ok();
@@ -92,16 +153,13 @@ Status parseMarker(const KeyTree& t, const json& j, Scene& s) {
   BM_RETURN_IF_ERROR(refuse(t, validators::markerSize(s.marker.sizeM), p));
   BM_ASSIGN_OR_RETURN(int64_t id, t.integer(m, p, "id", 0, 0, marker::kMaxId));
   s.marker.id = static_cast<int>(id);
-  BM_ASSIGN_OR_RETURN(s.marker.inkAlbedo, t.number(m, p, "ink_albedo", 0.05, R{0.0, 1.0}));
-  BM_ASSIGN_OR_RETURN(s.marker.paperAlbedo, t.number(m, p, "paper_albedo", 0.85, R{0.0, 1.0, true}));
-  BM_ASSIGN_OR_RETURN(s.marker.backgroundAlbedo, t.number(m, p, "background_albedo", 0.3, R{0.0, 1.0}));
-  return Status::ok();
+  return parseMarkerAlbedos(t, m, p, s);
 }
 
 Status parsePhotometry(const KeyTree& t, const json& j, Scene& s) {
   const json empty = json::object();
   const json& il = j.contains("illumination") ? j["illumination"] : empty;
-  BM_RETURN_IF_ERROR(t.checkObject(il, "illumination", {"paper_electrons", "reference_exposure_us"}));
+  BM_RETURN_IF_ERROR(t.checkObject(il, "illumination", {"paper_electrons", "reference_exposure_us", "colour"}));
   const json& nz = j.contains("noise") ? j["noise"] : empty;
   BM_RETURN_IF_ERROR(t.checkObject(nz, "noise", {"enabled", "full_well_e", "read_noise_e", "gain_e_per_dn", "black_level_dn"}));
   BM_ASSIGN_OR_RETURN(s.sensor.noise, t.boolean(nz, "noise", "enabled", true));
@@ -113,6 +171,16 @@ Status parsePhotometry(const KeyTree& t, const json& j, Scene& s) {
   BM_ASSIGN_OR_RETURN(s.paperElectrons,
                       t.number(il, "illumination", "paper_electrons", 0.6 * s.sensor.fullWellE, R{0.0, 1e8, true}));
   BM_ASSIGN_OR_RETURN(s.referenceExposureUs, t.optionalNumber(il, "illumination", "reference_exposure_us", R{0.0, 1e9, true}));
+  // The light's colour [R, G, B]: each channel's signal relative to what the
+  // paper_electrons give the green one (only the ratios to G matter).
+  BM_ASSIGN_OR_RETURN(auto light, t.vector(il, "illumination", "colour", 3, std::vector<double>{1, 1, 1}));
+  for (size_t c = 0; c < 3; ++c)
+    if (!(light[c] > 0.0 && light[c] <= 1e3))
+      return t.error("illumination.colour", "[R, G, B]: " + validators::formatValue(light[c]) + " (" + "RGB"[c] +
+                                                ") is outside (0, 1000]");
+  if (!s.colour() && !(light[0] == light[1] && light[1] == light[2]))
+    return t.error("illumination.colour", "a coloured light needs a colour camera (camera.pixel_format Bayer.. or RGB8)");
+  s.lightRgb = {light[0] / light[1], 1.0, light[2] / light[1]};
 
   const json& rd = j.contains("render") ? j["render"] : empty;
   BM_RETURN_IF_ERROR(t.checkObject(rd, "render", {"samples_per_px", "edge_subsamples", "defocus_bin_px"}));
@@ -139,7 +207,8 @@ Status parseFrames(const KeyTree& t, const json& j, const EffectSet& sceneEffect
   for (size_t i = 0; i < list.size(); ++i) {
     const std::string p = "frames[" + std::to_string(i) + "]";
     const json& f = list[i];
-    BM_RETURN_IF_ERROR(t.checkObject(f, p, {"r_px", "l_px", "theta_rad", "rvec", "tvec", "exposure_us", "effects", "dt_ns"}));
+    BM_RETURN_IF_ERROR(t.checkObject(f, p, {"r_px", "l_px", "theta_rad", "rvec", "tvec", "exposure_us", "effects", "dt_ns",
+                                             "defocus_sign"}));
     FrameSpec fr;
     fr.index = static_cast<int64_t>(i);
     fr.where = p;
@@ -147,6 +216,9 @@ Status parseFrames(const KeyTree& t, const json& j, const EffectSet& sceneEffect
     BM_ASSIGN_OR_RETURN(fr.lPx, t.number(f, p, "l_px", 0.0, R{0.0, 50.0}));
     BM_ASSIGN_OR_RETURN(double theta, t.number(f, p, "theta_rad", 0.0, R{-100.0, 100.0}));
     fr.thetaRad = wrapTheta(theta);
+    BM_ASSIGN_OR_RETURN(int64_t sign, t.integer(f, p, "defocus_sign", 1, -1, 1));
+    if (sign == 0) return t.error(p + ".defocus_sign", "must be +1 (beyond the plane of best focus) or -1 (in front)");
+    fr.defocusSign = static_cast<int>(sign);
     BM_ASSIGN_OR_RETURN(auto rv, t.vector(f, p, "rvec", 3, std::vector<double>{0, 0, 0}));
     BM_ASSIGN_OR_RETURN(auto tv, t.vector(f, p, "tvec", 3, std::nullopt));
     fr.rvec = arr3(rv);
@@ -196,6 +268,15 @@ PinholeCamera renderCamera(const Scene& scene, const FrameSpec& frame) {
   return c;
 }
 
+PinholeCamera magnified(const PinholeCamera& camera, double lateral) {
+  // p0 + (1 + m) (p - p0) about the principal point: the focal lengths scaled
+  // (the distortion acts on normalized coordinates, before them).
+  PinholeCamera c = camera;
+  c.fx *= 1.0 + lateral;
+  c.fy *= 1.0 + lateral;
+  return c;
+}
+
 EffectSet renderEffects(const Scene& scene, const FrameSpec& frame) {
   return frame.effects.withPrincipalPoint(scene.camera.cx, scene.camera.cy);
 }
@@ -225,10 +306,33 @@ Status validateFrame(const Scene& scene, const FrameSpec& f) {
     return bad("rvec: the marker's printed side faces away from the camera");
   // Each effect's own checks against this frame (hw_sim/effects/).
   const SimFrameFacts facts{f.exposureUs, f.rPx, zc, scene.camera.width, scene.camera.height};
-  if (auto m = renderEffects(scene, f).checkFrame(facts)) return bad(*m);
-  const PinholeCamera cam = renderCamera(scene, f);
+  const EffectSet effects = renderEffects(scene, f);
+  if (auto m = effects.checkFrame(facts)) return bad(*m);
+  // Colour (docs/hw_sim.md, "Colour cameras"): each channel's defocus and magnification.
+  std::vector<double> magnifications{0.0};
+  for (const auto& e : effects.effects())
+    if (isColourEffect(e.effect) && !scene.colour())
+      return bad("effects." + e.effect->name() +
+                 ": a colour effect needs a colour camera (camera.pixel_format Bayer.. or RGB8)");
+  if (scene.colour()) {
+    for (Channel c : {Channel::kR, Channel::kB}) {
+      const ChannelOptics o = channelOptics(effects, c);
+      const double rc = std::abs(f.defocusSign * f.rPx + o.axialPx);
+      const std::string name = c == Channel::kR ? "R" : "B";
+      if (rc > 50.0)
+        return bad("effects.chromatic_aberration.axial_px: " + name + "'s defocus radius |" +
+                   std::to_string(f.defocusSign) + " * r_px + d| = " + validators::formatValue(rc) +
+                   " px is too large to render (at most 50)");
+      if (o.axialPx != 0.0 && effects.psf().defocusFocusM)
+        return bad("effects.chromatic_aberration.axial_px: axial chromatic aberration with defocus_gradient is not "
+                   "rendered in this build (give one of them)");
+      magnifications.push_back(o.lateral);
+    }
+  }
   const double q = marker::kQuietHalfSide;
   constexpr int kSamples = 64;
+  for (double m : magnifications) {
+  const PinholeCamera cam = magnified(renderCamera(scene, f), m);
   for (int side = 0; side < 4; ++side)
     for (int i = 0; i <= kSamples; ++i) {
       const double s = -q + 2.0 * q * i / kSamples;
@@ -240,8 +344,10 @@ Status validateFrame(const Scene& scene, const FrameSpec& f) {
         return bad("tvec: part of the marker's quiet zone is behind the camera (depth " + std::to_string(pc[2]) + " m)");
       if (px.x < -0.5 || px.y < -0.5 || px.x > cam.width - 0.5 || px.y > cam.height - 0.5)
         return bad("the marker's quiet zone leaves the " + std::to_string(cam.width) + "x" + std::to_string(cam.height) +
-                   " frame (its border reaches pixel (" + std::to_string(px.x) + ", " + std::to_string(px.y) + "))");
+                   " frame (its border reaches pixel (" + std::to_string(px.x) + ", " + std::to_string(px.y) + ")" +
+                   (m != 0.0 ? " in a colour channel magnified by chromatic_aberration's lateral" : "") + ")");
     }
+  }
   return Status::ok();
 }
 

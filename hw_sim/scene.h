@@ -17,6 +17,7 @@
 
 #include "config/status.h"
 #include "hw_sim/camera_model.h"
+#include "hw_sim/colour.h"
 #include "hw_sim/effects.h"
 #include "hw_sim/marker_painter.h"
 #include "hw_sim/renderer.h"
@@ -34,6 +35,9 @@ struct FrameSpec {
   double exposureUs = 10000;              // reported exposure
   int64_t timestampNs = kDefaultStartNs;  // start of exposure
   EffectSet effects;                      // scene-wide merged with the frame's own
+  // +1: the marker beyond the green channel's plane of best focus, -1 in front
+  // of it (docs/effects.md: the sign axial chromatic aberration goes by).
+  int defocusSign = 1;
   std::string where;                      // "frames[3]" / "trajectory frame 3", for messages
 };
 
@@ -41,7 +45,15 @@ struct Scene {
   std::string name = "scene";
   uint64_t seed = kDefaultSeed;
   PinholeCamera camera;  // as session.json records it (no hidden lens_distortion)
-  MarkerLook marker;
+  MarkerLook marker;     // the albedos are the green channel's (a monochrome camera's)
+  // A colour camera (docs/hw_sim.md, "Colour cameras"): its PFNC format, Bayer
+  // (the four patterns, 8 to 16 bit) or RGB8; none: monochrome, Mono<bit_depth>.
+  std::optional<PixelFormat> colourFormat;
+  // The marker's albedos per channel R, G, B (G equals marker's), and the
+  // light's colour relative to green (the paper's electrons are the green's).
+  Rgb inkRgb{0.05, 0.05, 0.05}, paperRgb{0.85, 0.85, 0.85}, backgroundRgb{0.3, 0.3, 0.3};
+  Rgb lightRgb{1, 1, 1};
+  bool colour() const { return colourFormat.has_value(); }
   double paperElectrons = 6000;              // the paper's mean electrons at the reference exposure
   std::optional<double> referenceExposureUs; // absent: each frame's reported exposure
   SensorModel sensor;
@@ -77,9 +89,16 @@ Status validateFrame(const Scene& scene, const FrameSpec& frame);
 // frame's lens_distortion coefficients (element-wise).
 PinholeCamera renderCamera(const Scene& scene, const FrameSpec& frame);
 
+// `camera` with its image magnified by 1 + lateral about the principal point
+// (a colour channel under chromatic_aberration's lateral).
+PinholeCamera magnified(const PinholeCamera& camera, double lateral);
+
 // The frame's effects with their optional parameters resolved for rendering
 // (a centre left out: the scene camera's principal point).
 EffectSet renderEffects(const Scene& scene, const FrameSpec& frame);
+
+// The marker as channel c (0 R, 1 G, 2 B) sees it: the channel's albedos.
+MarkerLook channelLook(const Scene& scene, int c);
 
 // Truth's "effects" for a frame: every effect with its parameters, as
 // rendered (renderEffects).

@@ -35,7 +35,14 @@ EffectSet SensorEffects::all() const {
   return a;
 }
 
-cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const SensorEffects& effects) {
+void applyCharge(cv::Mat& e, const SensorEffects& effects) {
+  const EffectSet all = effects.all();
+  const auto charges = acting(all, [](const ActiveEffect& a) { return a.effect->hasCharge(a.params); });
+  if (e.cols > 0 && e.rows > 0)
+    for (const ActiveEffect* f : charges) f->effect->charge(f->params, e.ptr<double>(0), e.cols, e.rows, e.step1());
+}
+
+cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const SensorEffects& effects, bool charge) {
   const EffectSet all = effects.all();
   const auto gains = acting(all, [](const ActiveEffect& e) { return e.effect->hasGain(); });
   const auto charges = acting(all, [](const ActiveEffect& e) { return e.effect->hasCharge(e.params); });
@@ -52,7 +59,7 @@ cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const Se
       o[x] = std::isnan(v) ? v : std::max(0.0, v);  // NaN (an overflow: 0 x inf) stays, and saturates at read-out
     }
   }
-  if (w > 0 && h > 0)
+  if (charge && w > 0 && h > 0)
     for (const ActiveEffect* f : charges) f->effect->charge(f->params, e.ptr<double>(0), w, h, e.step1());
   return e;
 }
@@ -68,7 +75,7 @@ void warnOnce(const std::string& key, const std::string& message) {
 }
 
 cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const SensorEffects& effects, uint64_t seed,
-                ReadOutNotes* notes) {
+                ReadOutNotes* notes, const cv::Mat* dnGain) {
   ReadOutNotes seen;
   const double fs = model.fullScale(), gain = model.gain();
   const bool eight = model.bitDepth <= 8;
@@ -79,6 +86,7 @@ cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const Sensor
   const auto responses = acting(all, [](const ActiveEffect& e) { return e.effect->hasResponse(); });
   for (int y = 0; y < electrons.rows; ++y) {
     const double* e = electrons.ptr<double>(y);
+    const double* g = dnGain ? dnGain->ptr<double>(y) : nullptr;
     for (int x = 0; x < electrons.cols; ++x) {
       double n = e[x];
       const double fw = model.fullWellE;
@@ -103,7 +111,7 @@ cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const Sensor
       } else {
         n = std::min(n, fw);
       }
-      double dn = n / gain + model.blackLevelDn;
+      double dn = (g ? n * g[x] : n) / gain + model.blackLevelDn;
       if (std::isnan(dn)) dn = fs;
       for (const ActiveEffect* f : responses) dn = f->effect->response(f->params, dn, fs);
       const double qv = std::clamp(std::round(dn), 0.0, fs);

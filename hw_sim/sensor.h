@@ -53,7 +53,12 @@ struct SensorEffects {
 //
 // Returns the mean signal in electrons (CV_64FC1) for an optical albedo image:
 // vignetting applied per pixel centre, then cross-talk.
-cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const SensorEffects& effects);
+// `charge` false leaves the charge transfer out (applyCharge, for a colour
+// mosaic whose charge moves between pixels of different channels).
+cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const SensorEffects& effects,
+                      bool charge = true);
+// The effects' charge transfer (sensor_crosstalk) on an image of mean electrons, in place.
+void applyCharge(cv::Mat& electrons, const SensorEffects& effects);
 
 // What readOut met beyond the ordinary, pixels counted.
 struct ReadOutNotes {
@@ -74,8 +79,11 @@ inline constexpr double kPoissonExactMaxMean = 1e12;
 // draw below it is under 1e-300), a NaN or infinite mean is saturated too (and
 // counted in `notes`, with a warning once per process), a mean beyond
 // kPoissonExactMaxMean is drawn from the normal approximation.
+// `dnGain` (CV_64FC1 of the same size), if given: each pixel's signal after the
+// noise, before the black level and the response, is multiplied by its value
+// (white_balance in a colour frame: the gain of the pixel's channel).
 cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const SensorEffects& effects, uint64_t seed,
-                ReadOutNotes* notes = nullptr);
+                ReadOutNotes* notes = nullptr, const cv::Mat* dnGain = nullptr);
 
 // Logs `message` as a warning (category Sim) the first time `key` is given in
 // this process, never again: a cause named once per session, not per frame.

@@ -1,11 +1,14 @@
 #include "hw_sim/simulate.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <iomanip>
 #include <sstream>
 #include <thread>
 #include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "config/failpoint.h"
 #include "config/limits.h"
@@ -29,15 +32,55 @@ uint64_t splitmix64(uint64_t x) {
 
 }  // namespace
 
+namespace {
+
+// What one channel of a frame is rendered with (a monochrome frame: the green
+// channel's, which is the base model's): its optics from the colour effects,
+// its camera magnified by lateral chromatic aberration (the motion with it),
+// its defocus |s r_px + d_c| and the marker's albedos in that channel.
+struct ChannelRender {
+  ChannelOptics optics;
+  OpticalFrame frame;
+  PinholeCamera camera;
+  MarkerLook look;
+};
+
+ChannelRender channelRender(const Scene& scene, const FrameSpec& f, int c) {
+  ChannelRender r;
+  if (scene.colour()) r.optics = channelOptics(renderEffects(scene, f), static_cast<Channel>(c));
+  const SimPsf psf = f.effects.psf();
+  r.frame.rvec = f.rvec;
+  r.frame.tvec = f.tvec;
+  const double rPx = r.optics.axialPx == 0.0 ? f.rPx : std::abs(f.defocusSign * f.rPx + r.optics.axialPx);
+  const double lPx = r.optics.lateral == 0.0 ? f.lPx : f.lPx * (1.0 + r.optics.lateral);
+  r.frame.psf = {rPx, lPx, f.thetaRad, psf.gaussianSigmaPx};
+  r.frame.defocusFocusM = psf.defocusFocusM;
+  r.camera = magnified(renderCamera(scene, f), r.optics.lateral);
+  r.look = channelLook(scene, c);
+  return r;
+}
+
+// Two channels whose optical images are the same (a neutral scene's R, G, B).
+bool sameOptics(const ChannelRender& a, const ChannelRender& b) {
+  return a.frame.psf.rPx == b.frame.psf.rPx && a.frame.psf.lPx == b.frame.psf.lPx && a.camera.fx == b.camera.fx &&
+         a.camera.fy == b.camera.fy && a.look.inkAlbedo == b.look.inkAlbedo &&
+         a.look.paperAlbedo == b.look.paperAlbedo && a.look.backgroundAlbedo == b.look.backgroundAlbedo;
+}
+
+// The channels a frame renders (0 R, 1 G, 2 B; a monochrome frame: G only).
+std::vector<int> channelsOf(const Scene& scene) { return scene.colour() ? std::vector<int>{0, 1, 2} : std::vector<int>{1}; }
+
+}  // namespace
+
 Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& f,
                                      const std::function<void(double fraction)>& progress) {
-  OpticalFrame of;
-  of.rvec = f.rvec;
-  of.tvec = f.tvec;
-  const SimPsf psf = f.effects.psf();
-  of.psf = {f.rPx, f.lPx, f.thetaRad, psf.gaussianSigmaPx};
-  of.defocusFocusM = psf.defocusFocusM;
-  auto img = renderOptical(renderCamera(scene, f), scene.marker, of, scene.render, progress);
+  return renderChannelOptical(scene, f, 1, progress);
+}
+
+Expected<cv::Mat> renderChannelOptical(const Scene& scene, const FrameSpec& f, int channel,
+                                       const std::function<void(double fraction)>& progress) {
+  const ChannelRender r = channelRender(scene, f, channel);
+  auto img = renderOptical(r.camera, r.look, r.frame, scene.render, progress);
   if (!img) return img.status().withContext(f.where);
   return img;
 }
@@ -45,7 +88,10 @@ Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& f,
 int64_t frameMemoryBytes(const Scene& scene) {
   const int64_t pixels = int64_t(scene.camera.width) * int64_t(scene.camera.height);
   // optical (double) + electrons (double) + read-out (16-bit) + the PNG encoder's copy (16-bit).
-  return pixels * (8 + 8 + 2 + 2);
+  if (!scene.colour()) return pixels * (8 + 8 + 2 + 2);
+  // In colour: three channels' optical and electrons images, the mosaic's
+  // electrons and gains, and the read-out (three channels for RGB8) with its copy.
+  return pixels * (3 * 8 + 3 * 8 + 8 + 8 + 2 * 6);
 }
 
 Expected<int> jobsWithinMemory(const Scene& scene, int jobs) {
@@ -60,15 +106,28 @@ Expected<int> jobsWithinMemory(const Scene& scene, int jobs) {
 }
 
 Expected<RenderCost> estimateFrameCost(const Scene& scene, const FrameSpec& f) {
-  OpticalFrame of;
-  of.rvec = f.rvec;
-  of.tvec = f.tvec;
-  const SimPsf psf = f.effects.psf();
-  of.psf = {f.rPx, f.lPx, f.thetaRad, psf.gaussianSigmaPx};
-  of.defocusFocusM = psf.defocusFocusM;
-  auto c = estimateRenderCost(renderCamera(scene, f), scene.marker, of, scene.render);
-  if (!c) return c.status().withContext(f.where);
-  return c;
+  // Every channel rendered on its own (a colour frame's channels with the same
+  // optics once): their costs add.
+  std::vector<ChannelRender> done;
+  RenderCost total;
+  for (int c : channelsOf(scene)) {
+    ChannelRender r = channelRender(scene, f, c);
+    if (std::any_of(done.begin(), done.end(), [&](const ChannelRender& d) { return sameOptics(d, r); })) continue;
+    auto cost = estimateRenderCost(r.camera, r.look, r.frame, scene.render);
+    if (!cost) return cost.status().withContext(f.where);
+    if (done.empty()) {
+      total = *cost;
+    } else {
+      total.seconds += cost->seconds;
+      total.kernelSeconds += cost->kernelSeconds;
+      total.samplingSeconds += cost->samplingSeconds;
+      total.scatterSeconds += cost->scatterSeconds;
+      total.kernelRadiusPx = std::max(total.kernelRadiusPx, cost->kernelRadiusPx);
+      total.kernels += cost->kernels;
+    }
+    done.push_back(std::move(r));
+  }
+  return total;
 }
 
 namespace {
@@ -156,12 +215,96 @@ Status checkSceneCost(const Scene& scene, bool force, bool wholeScene) {
   return Status::ok();
 }
 
+namespace {
+
+double paperElectronsPerAlbedo(const Scene& scene, const FrameSpec& f);
+
+// A colour frame (docs/hw_sim.md, "Colour cameras"): R, G and B rendered each
+// through its own optics, to mean electrons with the sensor's gain fields; a
+// Bayer frame then samples each pixel's own channel (the charge transfer on the
+// mosaic, between neighbouring pixels), and reads the mosaic out as one image:
+// the noise of each pixel's own signal, white balance's gain of its channel,
+// the response, quantisation. RGB8: each channel read out on its own (G with
+// the frame's seed, R and B with their own), stored B, G, R (OpenCV's order).
+Expected<cv::Mat> renderColourFrame(const Scene& scene, const FrameSpec& f, bool noise,
+                                    const std::function<void(double fraction)>& progress, uint64_t seed) {
+  SensorEffects se;
+  se.effects = renderEffects(scene, f);
+  // The brightest channel's paper (under the light's colour) gets the scene's
+  // paper_electrons; a neutral scene's every channel is the monochrome frame's.
+  double brightest = 0;
+  for (size_t c = 0; c < 3; ++c) brightest = std::max(brightest, scene.paperRgb[c] * scene.lightRgb[c]);
+  const double perAlbedo = paperElectronsPerAlbedo(scene, f) * scene.marker.paperAlbedo / brightest;
+  std::array<ChannelRender, 3> renders;
+  std::array<cv::Mat, 3> optical, electrons;
+  std::array<double, 3> gains{};
+  int rendered = 0;
+  for (int c = 0; c < 3; ++c) {
+    renders[c] = channelRender(scene, f, c);
+    gains[c] = renders[c].optics.gain;
+    for (int k = 0; k < c; ++k)
+      if (sameOptics(renders[k], renders[c])) optical[c] = optical[k];
+    if (optical[c].empty()) {
+      std::function<void(double)> within;
+      if (progress) within = [&, base = rendered](double fr) { progress((base + fr) / 3.0); };
+      BM_ASSIGN_OR_RETURN(optical[c], renderChannelOptical(scene, f, c, within));
+      ++rendered;
+    }
+    electrons[c] = meanElectrons(optical[c], perAlbedo * scene.lightRgb[c], se, /*charge=*/false);
+  }
+  SensorModel model = scene.sensor;
+  model.noise = model.noise && noise;
+  const int w = scene.camera.width, h = scene.camera.height;
+  if (*scene.colourFormat == PixelFormat::kRGB8) {
+    std::vector<cv::Mat> bgr(3);
+    for (int c = 0; c < 3; ++c) {
+      applyCharge(electrons[c], se);
+      const cv::Mat gain(h, w, CV_64FC1, cv::Scalar(gains[c]));
+      const uint64_t channelSeed = c == 1 ? seed : splitmix64(seed ^ splitmix64(0x52474238ULL + c));
+      bgr[static_cast<size_t>(2 - c)] = readOut(electrons[c], model, se, channelSeed, nullptr,
+                                                gains[c] != 1.0 ? &gain : nullptr);
+    }
+    cv::Mat out;
+    cv::merge(bgr, out);
+    return out;
+  }
+  const BayerPattern pattern = pixelFormatBayerPattern(*scene.colourFormat);
+  cv::Mat mosaic(h, w, CV_64FC1), gain(h, w, CV_64FC1);
+  for (int y = 0; y < h; ++y) {
+    double* m = mosaic.ptr<double>(y);
+    double* g = gain.ptr<double>(y);
+    for (int x = 0; x < w; ++x) {
+      const int c = bayerChannelAt(pattern, x, y);
+      m[x] = electrons[static_cast<size_t>(c)].ptr<double>(y)[x];
+      g[x] = gains[static_cast<size_t>(c)];
+    }
+  }
+  applyCharge(mosaic, se);
+  const bool balanced = gains[0] != 1.0 || gains[2] != 1.0;
+  return readOut(mosaic, model, se, seed, nullptr, balanced ? &gain : nullptr);
+}
+
+}  // namespace
+
 Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& f, bool noise,
                                    const std::function<void(double fraction)>& progress) {
   BM_RETURN_IF_ERROR(jobsWithinMemory(scene, 1).status());
+  const uint64_t seed = splitmix64(scene.seed ^ splitmix64(static_cast<uint64_t>(f.index)));
+  if (scene.colour()) return renderColourFrame(scene, f, noise, progress, seed);
   BM_ASSIGN_OR_RETURN(cv::Mat optical, renderFrameOptical(scene, f, progress));
   SensorEffects se;
   se.effects = renderEffects(scene, f);
+  const cv::Mat e = meanElectrons(optical, paperElectronsPerAlbedo(scene, f), se);
+  SensorModel model = scene.sensor;
+  model.noise = model.noise && noise;
+  return readOut(e, model, se, seed);
+}
+
+namespace {
+
+// The mean electrons per unit albedo (the green channel's: the paper at its
+// paper_electrons), the effective exposure over the reference.
+double paperElectronsPerAlbedo(const Scene& scene, const FrameSpec& f) {
   const double effUs = f.effects.effectiveExposureUs(f.exposureUs);
   const double refUs = scene.referenceExposureUs.value_or(f.exposureUs);
   double perAlbedo = scene.paperElectrons / scene.marker.paperAlbedo * (effUs / refUs);
@@ -180,11 +323,10 @@ Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& f, bool 
     warnOnce("simulate.overexposed", why.str());
     perAlbedo = std::isfinite(perAlbedo) ? std::min(perAlbedo, 1e100) : 1e100;
   }
-  const cv::Mat e = meanElectrons(optical, perAlbedo, se);
-  SensorModel model = scene.sensor;
-  model.noise = model.noise && noise;
-  return readOut(e, model, se, splitmix64(scene.seed ^ splitmix64(static_cast<uint64_t>(f.index))));
+  return perAlbedo;
 }
+
+}  // namespace
 
 session::SessionInfo sessionInfoFor(const Scene& s) {
   session::SessionInfo info;
@@ -192,7 +334,8 @@ session::SessionInfo sessionInfoFor(const Scene& s) {
   info.camera.width = s.camera.width;
   info.camera.height = s.camera.height;
   info.camera.bitDepth = s.sensor.bitDepth;
-  info.camera.pixelFormat = "Mono" + std::to_string(s.sensor.bitDepth);
+  info.camera.pixelFormat =
+      s.colour() ? std::string(pixelFormatName(*s.colourFormat)) : "Mono" + std::to_string(s.sensor.bitDepth);
   info.camera.intrinsics = session::Intrinsics{s.camera.fx, s.camera.fy, s.camera.cx, s.camera.cy, s.camera.distortion};
   session::MarkerInfo m;
   m.sizeM = s.marker.sizeM;
@@ -213,6 +356,11 @@ session::SessionInfo sessionInfoFor(const Scene& s) {
                          {"edge_subsamples", s.render.edgeSubsamples},
                          {"defocus_bin_px", s.render.defocusBinPx}}}};
   if (s.referenceExposureUs) hw["illumination"]["reference_exposure_us"] = *s.referenceExposureUs;
+  if (s.colour()) {
+    // Per channel [R, G, B] (the scene parser reads them back the same way).
+    hw["marker"] = {{"ink_albedo", s.inkRgb}, {"paper_albedo", s.paperRgb}, {"background_albedo", s.backgroundRgb}};
+    hw["illumination"]["colour"] = s.lightRgb;
+  }
   info.extra["hw_sim"] = hw;
   return info;
 }
@@ -238,6 +386,8 @@ session::TruthRecord truthRecordFor(const Scene& s, const FrameSpec& f) {
   t.tvec = f.tvec;
   t.effects = truthEffects(s, f);
   t.exposureUs = f.exposureUs;
+  // A colour session's focus side (docs/session-format.md, "Colour cameras").
+  if (s.colour()) t.extra["defocus_sign"] = f.defocusSign;
   return t;
 }
 

@@ -19,7 +19,15 @@ namespace blurmatch::hwsim {
 Expected<cv::Mat> renderFrameOptical(const Scene& scene, const FrameSpec& frame,
                                      const std::function<void(double fraction)>& progress = {});
 
-// The frame as the camera records it: CV_8UC1 (bit depth 8) or CV_16UC1.
+// The optical image of one colour channel (0 R, 1 G, 2 B) of a frame, through
+// the channel's optics (chromatic_aberration) and albedos; channel 1 of a
+// monochrome scene is renderFrameOptical.
+Expected<cv::Mat> renderChannelOptical(const Scene& scene, const FrameSpec& frame, int channel,
+                                       const std::function<void(double fraction)>& progress = {});
+
+// The frame as the camera records it: CV_8UC1 (bit depth 8) or CV_16UC1; a
+// colour scene's Bayer frame is the raw mosaic (one channel, each pixel its
+// own channel's value), an RGB8 frame CV_8UC3 in OpenCV's B, G, R order.
 // `noise` false renders the mean signal (still quantised). Deterministic: the
 // noise seed is derived from scene.seed and frame.index.
 Expected<cv::Mat> renderFrameImage(const Scene& scene, const FrameSpec& frame, bool noise,

@@ -42,7 +42,7 @@ Status expandTrajectory(const KeyTree& t, const json& tr, const EffectSet& scene
   const std::string p = "trajectory";
   if (!tr.is_object()) return t.error(p, "must be a mapping");
   BM_ASSIGN_OR_RETURN(std::string kind, t.string(tr, p, "kind", std::nullopt));
-  const std::vector<std::string> common = {"kind", "frame_count", "exposure_us", "defocus_r_px", "lens"};
+  const std::vector<std::string> common = {"kind", "frame_count", "exposure_us", "defocus_r_px", "defocus_sign", "lens"};
   std::vector<std::string> keys = common;
   if (kind == "linear") {
     for (const char* k : {"tvec0", "velocity_mps", "rvec0", "angular_velocity_radps"}) keys.emplace_back(k);
@@ -86,6 +86,12 @@ Status expandTrajectory(const KeyTree& t, const json& tr, const EffectSet& scene
     lens = L;
   }
   if (fixedR && lens) return t.error(p, "give defocus_r_px or lens, not both");
+  // The focus side: from the lens (the marker centre beyond its focus distance
+  // or in front of it), else given with defocus_r_px (+1 beyond, -1 in front).
+  BM_ASSIGN_OR_RETURN(int64_t fixedSign, t.integer(tr, p, "defocus_sign", 1, -1, 1));
+  if (fixedSign == 0) return t.error(p + ".defocus_sign", "must be +1 (beyond the plane of best focus) or -1 (in front)");
+  if (lens && tr.contains("defocus_sign"))
+    return t.error(p + ".defocus_sign", "comes from the lens (the marker's depth against focus_distance_m)");
 
   std::function<Pose(double)> poseAt;
   if (kind == "linear") {
@@ -143,6 +149,7 @@ Status expandTrajectory(const KeyTree& t, const json& tr, const EffectSet& scene
     if (theta >= std::numbers::pi) theta -= std::numbers::pi;
     f.thetaRad = theta;
     f.rPx = lens ? lens->radiusPx(mid.tvec[2]) : fixedR.value_or(0.0);
+    f.defocusSign = lens ? (mid.tvec[2] >= lens->focusDistanceM ? 1 : -1) : static_cast<int>(fixedSign);
     if (f.lPx > 50.0 || f.rPx > 50.0)
       return t.error(p, f.where + ": blur too large to render (r = " + std::to_string(f.rPx) +
                             " px, l = " + std::to_string(f.lPx) + " px; at most 50 each)");

@@ -13,6 +13,7 @@
 #include <opencv2/core.hpp>
 
 #include "config/effect_vocabulary.h"
+#include "hw_sim/colour.h"
 #include "hw_sim/effects.h"
 #include "hw_sim/scene.h"
 #include "hw_sim/simulate.h"
@@ -28,6 +29,15 @@ noise: {enabled: false}
 frames:
   - {r_px: 1.0, l_px: 0.5, theta_rad: 0.3, rvec: [2.8, 0.3, 0.2], tvec: [0.004, 0.003, 0.6]}
 )";
+
+// A colour effect (chromatic_aberration, white_balance) needs a colour camera:
+// the same scene with a Bayer sensor.
+std::string sceneFor(const SimEffect* effect) {
+  if (!isColourEffect(effect)) return kScene;
+  std::string s = kScene;
+  s.replace(s.find("fx: 200}"), 8, "fx: 200, pixel_format: BayerRG8}");
+  return s;
+}
 
 // Values within an effect's bounds, away from its neutral ones.
 SimParams someValues(const vocab::EffectSpec& spec) {
@@ -67,13 +77,13 @@ TEST(HwSimEffects, EveryEffectBeyondTheBaseModelHasASimulatorSide) {
 // the parser, and at its neutral values a frame renders byte for byte as
 // without it.
 TEST(HwSimEffects, RoundTripAndNeutralValuesForEveryEffect) {
-  auto scene = parseScene(kScene, "t.yaml");
-  ASSERT_TRUE(scene.hasValue()) << scene.status().toString();
-  auto plain = renderFrameImage(*scene, scene->frames[0], false);
-  ASSERT_TRUE(plain.hasValue()) << plain.status().toString();
   for (const auto& name : knownEffectNames()) {
     const SimEffect* effect = SimEffectRegistry::instance().find(name);
     ASSERT_NE(effect, nullptr) << name;
+    auto scene = parseScene(sceneFor(effect), "t.yaml");
+    ASSERT_TRUE(scene.hasValue()) << scene.status().toString();
+    auto plain = renderFrameImage(*scene, scene->frames[0], false);
+    ASSERT_TRUE(plain.hasValue()) << plain.status().toString();
     const vocab::EffectSpec& spec = *effect->spec();
     EffectSet set;
     set.set(effect, someValues(spec));
@@ -95,16 +105,18 @@ TEST(HwSimEffects, RoundTripAndNeutralValuesForEveryEffect) {
 }
 
 TEST(HwSimEffects, AnEffectAwayFromNeutralChangesTheFrame) {
-  auto scene = parseScene(kScene, "t.yaml");
-  ASSERT_TRUE(scene.hasValue());
-  auto plain = renderFrameImage(*scene, scene->frames[0], false);
-  ASSERT_TRUE(plain.hasValue());
   auto given = parse(nlohmann::json::parse(R"({"gaussian_blur": {"sigma_px": 1.0}, "vignetting": {"k1": -0.3},
       "response_curve": {"gamma": 2.0}, "sensor_crosstalk": {"fraction": 0.2}, "exposure_offset": {"offset_us": 3000},
-      "lens_distortion": {"coeffs": [0.2, 0, 0, 0, 0]}, "defocus_gradient": {"focus_m": 0.3}})"));
+      "lens_distortion": {"coeffs": [0.2, 0, 0, 0, 0]}, "defocus_gradient": {"focus_m": 0.3},
+      "chromatic_aberration": {"axial_px": [0.5, -0.3], "lateral": [0.002, -0.001]},
+      "white_balance": {"gains": [1.4, 0.7]}})"));
   ASSERT_TRUE(given.hasValue()) << given.status().toString();
   ASSERT_EQ(given->effects().size(), knownEffectNames().size());
   for (const auto& e : given->effects()) {
+    auto scene = parseScene(sceneFor(e.effect), "t.yaml");
+    ASSERT_TRUE(scene.hasValue());
+    auto plain = renderFrameImage(*scene, scene->frames[0], false);
+    ASSERT_TRUE(plain.hasValue());
     FrameSpec f = scene->frames[0];
     f.effects.set(e.effect, e.params);
     ASSERT_TRUE(validateFrame(*scene, f).isOk()) << e.effect->name();
