@@ -111,7 +111,11 @@ class SimulateVerb : public Verb {
     const Status s = hwsim::writeSimulatedSession(*scene, out_, options);
     if (!s.isOk()) return reportError(name(), s);
     std::cout << "wrote " << scene->frames.size() << " frames of " << scene->camera.width << "x"
-              << scene->camera.height << " (" << scene->sensor.bitDepth << "-bit) to " << out_ << "\n";
+              << scene->camera.height << " ("
+              << (scene->colour() ? std::string(pixelFormatName(*scene->colourFormat)) +
+                                        (*scene->colourFormat == PixelFormat::kRGB8 ? "" : " mosaic")
+                                  : std::to_string(scene->sensor.bitDepth) + "-bit")
+              << ") to " << out_ << "\n";
     return kExitOk;
   }
 
