@@ -222,6 +222,36 @@ TEST(HwSimColour, WhiteBalanceMultipliesRAndB) {
   EXPECT_EQ(checked[2], a.total() / 4);
 }
 
+TEST(HwSimColour, WhiteBalanceMultipliesTheNoiseToo) {
+  // On the paper's R sites, noise on: the spread grows by the gain (variance by
+  // its square, 2.25), as a gain applied after the noise does; a gain on the
+  // light before the noise would give 1.5 (shot noise: variance = mean).
+  const Scene plain = parsed(sceneYaml(", pixel_format: BayerRG16", "", "", "", true));
+  const Scene balanced =
+      parsed(sceneYaml(", pixel_format: BayerRG16", "", "", "white_balance: {gains: [1.5, 1.0]}", true));
+  const cv::Mat mean = render(parsed(sceneYaml(", pixel_format: BayerRG16")));
+  const cv::Mat a = render(plain, true), b = render(balanced, true);
+  ASSERT_FALSE(mean.empty());
+  double maxLevel = 0;
+  cv::minMaxLoc(mean, nullptr, &maxLevel);
+  std::vector<double> va, vb;
+  for (int y = 0; y < mean.rows; y += 2)
+    for (int x = 0; x < mean.cols; x += 2)  // R sites of BayerRG
+      if (mean.at<uint16_t>(y, x) == maxLevel) {
+        va.push_back(a.at<uint16_t>(y, x));
+        vb.push_back(b.at<uint16_t>(y, x));
+      }
+  ASSERT_GT(va.size(), 150u);
+  auto variance = [](const std::vector<double>& v) {
+    double m = 0, q = 0;
+    for (double x : v) m += x;
+    m /= static_cast<double>(v.size());
+    for (double x : v) q += (x - m) * (x - m);
+    return q / static_cast<double>(v.size() - 1);
+  };
+  EXPECT_NEAR(variance(vb) / variance(va), 2.25, 0.05);
+}
+
 TEST(HwSimColour, TruthHasTheFocusSideAndTheLensGivesIt) {
   const Scene s = parsed(sceneYaml(", pixel_format: BayerRG8", "", ", defocus_sign: -1"));
   ASSERT_FALSE(s.frames.empty());
