@@ -252,6 +252,22 @@ TEST(HwSimColour, WhiteBalanceMultipliesTheNoiseToo) {
   EXPECT_NEAR(variance(vb) / variance(va), 2.25, 0.05);
 }
 
+TEST(HwSimColour, EachChannelRenderedOnItsOwnIsCostedOnItsOwn) {
+  // A neutral colour frame renders its optics once (the channels are equal):
+  // the monochrome frame's cost; with chromatic aberration three renders.
+  const Scene mono = parsed(sceneYaml(""));
+  const Scene neutral = parsed(sceneYaml(", pixel_format: BayerRG8"));
+  const Scene aberrated = parsed(sceneYaml(", pixel_format: BayerRG8", "", "",
+                                           "chromatic_aberration: {axial_px: [0.5, -0.3], lateral: [0, 0]}"));
+  auto m = estimateFrameCost(mono, mono.frames[0]);
+  auto n = estimateFrameCost(neutral, neutral.frames[0]);
+  auto a = estimateFrameCost(aberrated, aberrated.frames[0]);
+  ASSERT_TRUE(m && n && a);
+  EXPECT_DOUBLE_EQ(n->seconds, m->seconds);
+  EXPECT_GT(a->seconds, 2.5 * m->seconds);
+  EXPECT_LT(a->seconds, 3.5 * m->seconds);
+}
+
 TEST(HwSimColour, TruthHasTheFocusSideAndTheLensGivesIt) {
   const Scene s = parsed(sceneYaml(", pixel_format: BayerRG8", "", ", defocus_sign: -1"));
   ASSERT_FALSE(s.frames.empty());
