@@ -2,8 +2,12 @@
 //   build-<you>/bin/bench_hwsim --benchmark_min_time=1
 #include <benchmark/benchmark.h>
 
+#include <string>
+
 #include "hw_sim/renderer.h"
+#include "hw_sim/scene.h"
 #include "hw_sim/sensor.h"
+#include "hw_sim/simulate.h"
 
 namespace {
 
@@ -39,6 +43,34 @@ void BM_Render640x480_r3_l3(benchmark::State& s) { renderOnce(s, 3.0, 3.0, 0.7, 
 void BM_Render640x480_r1_l5(benchmark::State& s) { renderOnce(s, 1.0, 5.0, 2.0, false); }
 void BM_Frame640x480_r3_l3_WithNoise(benchmark::State& s) { renderOnce(s, 3.0, 3.0, 0.7, true); }
 
+// A whole frame of config/scenes/colour.yaml's camera (1024x768, f = 1250 px,
+// body 208 px; its frame 3: r = 2, l = 1.5), monochrome and BayerRG8 with
+// chromatic aberration (three channels rendered) and white balance.
+void frameOnce(benchmark::State& state, bool colour) {
+  const std::string text =
+      std::string("camera: {width: 1024, height: 768, fx: 1250") + (colour ? ", pixel_format: BayerRG8" : "") +
+      "}\nmarker: {size_m: 0.10, id: 7}\n" +
+      (colour ? "illumination: {paper_electrons: 6000, colour: [1.15, 1.0, 0.7]}\neffects: {chromatic_aberration: "
+                "{axial_px: [0.6, -0.4], lateral: [0.0004, -0.0003]}, white_balance: {gains: [0.87, 1.43]}}\n"
+              : "illumination: {paper_electrons: 6000}\n") +
+      "frames:\n  - {r_px: 2.0, l_px: 1.5, theta_rad: 0.3927, rvec: [3.0, -0.25, 0.1], tvec: [0.06, -0.03, 0.60]}\n";
+  auto scene = parseScene(text, "bench");
+  if (!scene) {
+    state.SkipWithError(scene.status().message().c_str());
+    return;
+  }
+  for (auto _ : state) {
+    auto img = renderFrameImage(*scene, scene->frames[0], true);
+    if (!img) state.SkipWithError(img.status().message().c_str());
+    benchmark::DoNotOptimize(img->data);
+  }
+}
+
+void BM_Frame1024x768_Mono8(benchmark::State& s) { frameOnce(s, false); }
+void BM_Frame1024x768_BayerRG8_Aberrated(benchmark::State& s) { frameOnce(s, true); }
+
+BENCHMARK(BM_Frame1024x768_Mono8)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Frame1024x768_BayerRG8_Aberrated)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Render640x480_Sharp)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Render640x480_r0_5)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Render640x480_r3_l3)->Unit(benchmark::kMillisecond);
