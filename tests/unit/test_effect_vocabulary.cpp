@@ -223,10 +223,11 @@ TEST(EffectVocabulary, TheDocsParameterTableIsTheVocabularys) {
   EXPECT_EQ(row, t->rows.size()) << "the table has rows beyond the vocabulary's parameters";
 }
 
-// The contract's two colour effects are documented, and said to be absent: no
-// part of this build claims them (the vocabulary, the model's registry, hw_sim
-// and the configuration all refuse the names), so diagnose never offers them.
-TEST(EffectVocabulary, TheColourEffectsAreDocumentedButNotClaimed) {
+// The contract's two colour effects are documented; hw_sim renders them (it
+// describes them itself) but the model side claims neither: not in the
+// vocabulary, the model's registry or the configuration, so diagnose never
+// offers them and the docs say so.
+TEST(EffectVocabulary, TheColourEffectsAreRenderedButNotClaimedByTheModel) {
   const std::string doc = test::readText(test::sourceDir() / "docs" / "effects.md");
   const auto tables = test::markdownTables(doc);
   std::vector<std::string> colour;
@@ -234,11 +235,12 @@ TEST(EffectVocabulary, TheColourEffectsAreDocumentedButNotClaimed) {
     if (t.section == "Colour cameras (version 1 adds these two)")
       for (const auto& row : t.rows) colour.push_back(test::withoutBackticks(t.cell(row, "name")));
   EXPECT_EQ(colour, (std::vector<std::string>{"chromatic_aberration", "white_balance"}));
-  EXPECT_NE(test::oneLine(doc).find("This build has neither effect yet"), std::string::npos);
+  EXPECT_NE(test::oneLine(doc).find("In this build `simulate` renders both effects"), std::string::npos);
+  EXPECT_NE(test::oneLine(doc).find("Neither is in the vocabulary's table yet"), std::string::npos);
   for (const auto& name : colour) {
     EXPECT_EQ(Vocabulary::instance().find(name), nullptr) << name;
     EXPECT_FALSE(estimation::model::EffectRegistry::instance().make(name).hasValue()) << name;
-    EXPECT_FALSE(contains(hwsim::knownEffectNames(), name)) << name;
+    EXPECT_TRUE(contains(hwsim::knownEffectNames(), name)) << name;
     EXPECT_FALSE(contains(knownEffectNames(), name)) << name;
   }
 }
