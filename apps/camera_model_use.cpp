@@ -5,6 +5,8 @@
 
 #include "config/config_text.h"
 #include "config/effect_vocabulary.h"
+#include "estimation/model/applied_model.h"
+#include "estimation/model/effect.h"
 
 namespace blurmatch::app {
 
@@ -23,7 +25,7 @@ session::CameraModelFile cameraModelFromDiagnosis(const estimation::diagnose::Di
   const auto& vocabulary = vocab::Vocabulary::instance();
   for (const auto& [effect, rows] : result.params) {
     const vocab::EffectSpec* spec = vocabulary.find(effect);
-    if (!spec || spec->base || spec->scope != vocab::Scope::kSession || spec->plugin) continue;
+    if (!spec || spec->base || spec->scope != vocab::Scope::kSession) continue;
     session::CameraModelFile::Effect e{effect, {}, {}};
     for (const auto& [name, value, sigma] : rows) e.values.push_back(value), e.sigmas.push_back(sigma);
     if (spec->stage == vocab::Stage::kGeometry && e.values.size() == 5) {
@@ -120,40 +122,46 @@ Expected<session::CameraModelFile> loadCameraModel(const std::string& path, cons
 }
 
 Expected<std::string> applyCameraModel(const session::CameraModelFile& model, const session::SessionInfo& info,
-                                       estimation::EstimatorOptions& options, estimation::CameraModel* camera) {
+                                       estimation::EstimatorOptions& options, estimation::CameraModel* camera,
+                                       unsigned leaveOut) {
   if (model.width != info.camera.width || model.height != info.camera.height)
     return invalidArgument("the camera model is of a " + std::to_string(model.width) + "x" +
                            std::to_string(model.height) + " camera, the session's is " +
                            std::to_string(info.camera.width) + "x" + std::to_string(info.camera.height));
+  namespace em = estimation::model;
+  std::vector<em::ModelEffect> effects;
+  std::vector<std::string> switchedOff;
+  for (const auto& e : model.effects) {
+    if (leaveOut) {
+      auto made = em::EffectRegistry::instance().make(e.name);
+      if (made && ((*made)->hooks() & leaveOut)) {
+        switchedOff.push_back(e.name);
+        continue;
+      }
+    }
+    effects.push_back({e.name, e.values});
+  }
+  em::ApplyContext context;
+  context.width = info.camera.width, context.height = info.camera.height;
+  context.cx = info.camera.intrinsics ? info.camera.intrinsics->cx : model.cx;
+  context.cy = info.camera.intrinsics ? info.camera.intrinsics->cy : model.cy;
+  context.fullScale = static_cast<double>((1 << info.camera.bitDepth) - 1);
+  BM_ASSIGN_OR_RETURN(std::shared_ptr<const em::AppliedCameraModel> applied,
+                      em::AppliedCameraModel::create(effects, context, ""));
   std::ostringstream used;
+  used << applied->describe();
   auto sep = [&] { return used.tellp() > 0 ? ", " : ""; };
-  if (auto gamma = model.value("response_curve", "gamma")) {
-    options.responseGamma = *gamma;
-    used << sep() << "response_curve gamma " << formatNumber(*gamma);
-  }
-  if (model.values("vignetting")) {
-    estimation::EstimatorOptions::Vignetting v;
-    v.k1 = model.value("vignetting", "k1").value_or(0.0);
-    v.k2 = model.value("vignetting", "k2").value_or(0.0);
-    v.cx = model.value("vignetting", "cx").value_or(model.cx);
-    v.cy = model.value("vignetting", "cy").value_or(model.cy);
-    options.vignetting = v;
-    used << sep() << "vignetting k1 " << formatNumber(v.k1) << " k2 " << formatNumber(v.k2) << " centre ("
-         << formatNumber(v.cx) << ", " << formatNumber(v.cy) << ")";
-  }
-  if (auto sigma = model.value("gaussian_blur", "sigma_px")) {
-    options.gaussianSigmaPx = std::max(0.0, *sigma);
-    used << sep() << "gaussian_blur sigma " << formatNumber(*sigma) << " px";
-  }
-  if (camera && model.hasDistortion()) {
-    camera->distortion = model.distortion;
+  if (camera && (model.hasDistortion() || applied->distorts())) {
+    camera->distortion = applied->distortion(model.distortion);
     used << sep() << "distortion [";
-    for (size_t i = 0; i < 5; ++i) used << (i ? ", " : "") << formatNumber(model.distortion[i]);
+    for (size_t i = 0; i < 5; ++i) used << (i ? ", " : "") << formatNumber(camera->distortion[i]);
     used << "]";
   }
-  for (const auto& e : model.effects)
-    if (e.name != "response_curve" && e.name != "vignetting" && e.name != "gaussian_blur")
-      used << sep() << e.name << " (not used by the estimate)";
+  for (const auto& n : switchedOff) used << sep() << n << " (switched off)";
+  std::string notApplied;
+  for (const auto& n : applied->notApplied()) notApplied += (notApplied.empty() ? "" : "; ") + n;
+  if (!notApplied.empty()) used << "; not applied: " << notApplied;
+  options.cameraModel = std::move(applied);
   return used.str();
 }
 

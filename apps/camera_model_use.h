@@ -51,13 +51,20 @@ CameraMatch matchCameraModel(const session::CameraModelFile& model, const sessio
 Expected<session::CameraModelFile> loadCameraModel(const std::string& path, const session::SessionInfo& info,
                                                    const std::string& verb, bool acceptForeign, std::ostream& messages);
 
-// Applies `model` to a session's estimate: the response is linearised, the
-// vignetting divided out, the extra Gaussian added to the PSF, the model's
-// distortion used for the geometry (`camera`'s, when the model has one). Returns
-// a line saying what it used ("response_curve gamma 2.2, vignetting ...").
-// InvalidArgument when the model's camera is not the session's (another size).
+// The camera model applied through its effects (estimation/model/applied_model.h),
+// for a session's camera (its size, its principal point where calibrated, else
+// the model's, its full scale 2^bits - 1): `options.cameraModel` is set (the
+// response linearised, the gain field divided out, the psf hooks' extra
+// Gaussian and r's variation with depth), and the model's distortion (with
+// what distortion hooks add) used for the geometry (`camera`'s, when the model
+// has one). Effects with a hook in `leaveOut` (Effect::Hook bits: a verb's
+// switch) are left out, and said so. Returns a line saying what it used
+// ("response_curve gamma 2.2, vignetting k1 ..."), then "; not applied: ..."
+// for what no verb applies (a plugin's taps). InvalidArgument when the model's
+// camera is not the session's (another size), or AppliedCameraModel::create's.
 Expected<std::string> applyCameraModel(const session::CameraModelFile& model, const session::SessionInfo& info,
-                                       estimation::EstimatorOptions& options, estimation::CameraModel* camera);
+                                       estimation::EstimatorOptions& options, estimation::CameraModel* camera,
+                                       unsigned leaveOut = 0);
 
 // A scene as the model's camera would see it (`simulate --model`): the model's
 // intrinsics and whole distortion become the scene's calibration (recorded in

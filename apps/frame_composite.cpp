@@ -1,5 +1,6 @@
 #include "apps/frame_composite.h"
 
+#include <cmath>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -10,6 +11,7 @@
 #include "config/files.h"
 #include "config/limits.h"
 #include "config/strict_parse.h"
+#include "estimation/model/effect.h"
 #include "render/frame_levels.h"
 
 namespace blurmatch::app {
@@ -105,26 +107,31 @@ Expected<FrameCompositor> makeLiveCompositor(const session::SessionInfo& info, c
   return c;
 }
 
-Expected<std::string> useCameraModel(session::CameraModelFile model, const std::string& path,
-                                     const session::SessionInfo& info, bool response, bool vignetting,
-                                     FrameCompositor& setup) {
-  // What the switches turn off is taken out of the model before it is applied,
-  // to the estimate and to the drawing alike.
-  std::erase_if(model.effects, [&](const session::CameraModelFile::Effect& e) {
-    return (!response && e.name == "response_curve") || (!vignetting && e.name == "vignetting");
-  });
-  estimation::CameraModel* camera = setup.hasPose ? &setup.estimationCamera : nullptr;
-  auto applied = applyCameraModel(model, info, setup.estimator, camera);
-  if (!applied) return applied.status().withContext(path);
-  const std::string used = *applied;
-  setup.options.responseGamma = setup.estimator.responseGamma;
-  if (setup.estimator.vignetting) {
-    const auto& v = *setup.estimator.vignetting;
-    setup.options.vignetting = render::VignettingField{v.k1, v.k2, v.cx, v.cy};
+render::PixelTransfer pixelTransferOf(const std::shared_ptr<const estimation::model::AppliedCameraModel>& model) {
+  render::PixelTransfer t;
+  if (!model) return t;
+  if (model->hasResponse()) {
+    t.toLinear = [model](double dn) { return model->linearOf(dn); };
+    t.toOutput = [model](double linear) { return model->outputOf(linear); };
   }
-  setup.gaussianSigmaPx = setup.estimator.gaussianSigmaPx;
+  if (model->hasGain()) t.gain = [model](double u, double v) { return model->gainAt(u, v); };
+  return t;
+}
+
+Expected<std::string> useCameraModel(session::CameraModelFile model, const std::string& path,
+                                     const session::SessionInfo& info, bool response, bool gain,
+                                     FrameCompositor& setup) {
+  // What the switches turn off is left out of the model before it is applied,
+  // to the estimate and to the drawing alike.
+  namespace em = estimation::model;
+  const unsigned leaveOut = (response ? 0u : unsigned(em::Effect::kResponseHook)) | (gain ? 0u : unsigned(em::Effect::kGainHook));
+  estimation::CameraModel* camera = setup.hasPose ? &setup.estimationCamera : nullptr;
+  auto applied = applyCameraModel(model, info, setup.estimator, camera, leaveOut);
+  if (!applied) return applied.status().withContext(path);
+  setup.cameraModel = setup.estimator.cameraModel;
+  setup.options.transfer = pixelTransferOf(setup.cameraModel);
   if (setup.hasPose) setup.camera.distortion = setup.estimationCamera.distortion;
-  return used;
+  return *applied;
 }
 
 namespace {
@@ -155,7 +162,14 @@ FrameComposite compositeOneFrameOrThrow(const FrameCompositor& setup, const cv::
   render::VirtualObject obj = setup.object;
   if (obj.name == "twin" && facts.markerId >= 0) obj.twinId = facts.markerId;  // same ID as the real one
   render::CompositeRequest req{setup.camera, *facts.pose, facts.blur, *levels};
-  req.blur.gaussianSigmaPx = setup.gaussianSigmaPx;
+  if (setup.cameraModel) {
+    req.blur.gaussianSigmaPx = std::sqrt(setup.cameraModel->extraGaussVarPx2());
+    if (setup.cameraModel->rVariesWithDepth()) {
+      std::string names;
+      for (const auto& n : setup.cameraModel->depthEffects()) names += (names.empty() ? "" : ", ") + n;
+      out.note = names + ": the object is drawn with r at the marker centre (r's change across the object is not drawn)";
+    }
+  }
   render::CompositeOptions copt = setup.options;
   copt.noiseSeed = static_cast<uint64_t>(index) * 0x9E3779B97F4A7C15ull + 1;
   auto result = render::compositeFrame(image, setup.fullScale, obj, req, copt, setup.gl);

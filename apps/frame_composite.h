@@ -7,6 +7,7 @@
 #include <array>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -53,7 +54,9 @@ struct FrameCompositor {
   render::CompositeOptions options;
   render::GlCompositor* gl = nullptr;  // null: the CPU path
   bool hasPose = true;  // false: no intrinsics or marker size (estimate only)
-  double gaussianSigmaPx = 0;  // a camera model's extra Gaussian, drawn with the estimated PSF
+  // The camera model applied (estimator.cameraModel), for the drawing too: its
+  // extra Gaussian drawn with the estimated PSF, its pixel transfer in options.
+  std::shared_ptr<const estimation::model::AppliedCameraModel> cameraModel;
 };
 
 // From session.json: InvalidArgument (naming session.json and the field) when
@@ -70,21 +73,28 @@ Expected<FrameCompositor> makeLiveCompositor(const session::SessionInfo& info, c
 // What the camera model knows (`--model FILE`, read and checked against the
 // session's camera by loadCameraModel, apps/camera_model_use.h), for the estimate and
 // the drawing alike. The estimator gets what applyCameraModel gives it (the
-// response linearised, the vignetting divided out, the extra Gaussian, the
-// lens). The object is drawn through the model's lens and with its extra
-// Gaussian, and composited through the response curve and lit by the
-// vignetting when `response` / `vignetting` ask for them. Returns what was
-// used, e.g. "response_curve gamma 2.2, vignetting k1 -0.3 k2 0 centre (...)".
+// model applied through its effects: response, gain field, psf hooks, lens).
+// The object is drawn through the model's lens and with its extra Gaussian,
+// and composited through the model's response and lit by its gain field:
+// `response` / `gain` false leave out the effects with a response / gain hook
+// (composite's --response none, --vignetting none). Where the model's r
+// varies with depth, the estimate applies it and the object is drawn with r at
+// the marker centre (each frame's note says so). Returns what was used, e.g.
+// "response_curve gamma 2.2, vignetting k1 -0.3 k2 0 cx 320 cy 240".
 // InvalidArgument naming `path` (another camera's size).
 Expected<std::string> useCameraModel(session::CameraModelFile model, const std::string& path,
-                                     const session::SessionInfo& info, bool response, bool vignetting,
+                                     const session::SessionInfo& info, bool response, bool gain,
                                      FrameCompositor& setup);
+
+// The renderer's pixel transfer from an applied camera model (render/ knows no effect).
+render::PixelTransfer pixelTransferOf(const std::shared_ptr<const estimation::model::AppliedCameraModel>& model);
 
 struct FrameComposite {
   FrameFacts facts;
   cv::Mat image;    // the composited frame, or the frame itself when `why` is set
   std::string why;  // empty: composited; else why the frame was copied through
   std::string glFailure;  // the GL path failed and the CPU path drew this frame
+  std::string note;       // composited, with what of the camera model it could not draw
 };
 
 // `given`: the frame's estimate from a file; null: estimated here.

@@ -55,9 +55,11 @@ class CompositeVerb : public Verb {
         ->check(CLI::ExistingFile);
     cmd.add_flag("--foreign-model", foreignModel_, "Use a --model of another bit depth or pixel format than the "
                                                    "session's camera (never of another size)");
-    cmd.add_option("--response", response_, "match (default, with --model) or none")
+    cmd.add_option("--response", response_, "match (default, with --model) or none: the model's response (its "
+                                            "effects with a response hook) left out, for the estimate and the drawing")
         ->check(CLI::IsMember({"match", "none"}));
-    cmd.add_option("--vignetting", vignetting_, "match (default, with --model) or none")
+    cmd.add_option("--vignetting", vignetting_, "match (default, with --model) or none: the model's gain field "
+                                                "(vignetting, any effect with a gain hook) left out")
         ->check(CLI::IsMember({"match", "none"}));
     cmd.add_option("--samples", samples_, "Samples per pixel along each axis (default 4)")->check(CLI::Range(1, 16));
     cmd.add_flag("--force", force_, "Draw frames beyond the CPU path's cost bound (about 20 s of CPU a frame)");
@@ -69,7 +71,8 @@ class CompositeVerb : public Verb {
         "Beyond blur: --noise match adds noise like the frame's; with --model (this camera's model from\n"
         "`blurmatch diagnose --save-model`, or its --json output) the frame is estimated and the object\n"
         "drawn through the model's lens and extra blur, composited through its response curve and lit by\n"
-        "its vignetting (--response, --vignetting switch those two off). A calibrated lens in\n"
+        "its gain field (vignetting), each from the model's effects (a plugin's too, with --plugin);\n"
+        "--response, --vignetting switch those two off. A calibrated lens in\n"
         "session.json is drawn through with or without a model.\n"
         "Without an X display (or with --cpu) the CPU path is used. OBJ coordinates are marker units.\n"
         "Example: blurmatch composite S --object twin --out S-composite\n"
@@ -169,7 +172,7 @@ class CompositeVerb : public Verb {
         continue;
       }
       cv::Mat out = *image;
-      std::string why;
+      std::string why, frameNote;
       if (rec.status != "ok") {
         why = "capture status \"" + rec.status + "\"";
       } else {
@@ -187,6 +190,7 @@ class CompositeVerb : public Verb {
         }
         FrameComposite done = compositeOneFrame(*setup, *image, rec.index, facts);
         if (!done.glFailure.empty()) note("GL path failed (" + done.glFailure + "): this frame on the CPU path");
+        if (!done.note.empty() && done.why.empty()) note(done.note), frameNote = done.note;
         why = done.why;
         out = done.image;
         if (why.empty()) ++composited;
@@ -203,6 +207,7 @@ class CompositeVerb : public Verb {
                              {"output", session::frameFileName(rec.index)},
                              {"result", why.empty() ? "composited" : "copied"},
                              {"why", why.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(why)}});
+      if (!frameNote.empty()) indexFrames.back()["note"] = frameNote;
       // contact.png: at most 64 frames spread over the session, each within 320 x 320.
       if (render::onContactSheet(i, frames.size())) thumbs.push_back(render::contactThumbnail(out, setup->fullScale, 320));
       if (tty) {

@@ -61,6 +61,7 @@ nlohmann::json liveLine(const FrameComposite& done, int64_t index, double loopMs
     line["psf"] = {{"r_px", done.facts.blur.rPx}, {"l_px", done.facts.blur.lPx},
                    {"theta_rad", done.facts.blur.thetaRad}};
   if (!done.why.empty()) line["message"] = done.why;
+  if (!done.note.empty() && done.why.empty()) line["note"] = done.note;
   return line;
 }
 

@@ -65,7 +65,8 @@ std::vector<DiskDirection> diskDirections(const cv::Matx33d& h, int count) {
 
 std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detection& det, const EstimatorOptions& opt,
                                              const std::vector<DiskDirection>& dirs, const Obstacles& obstacles,
-                                             double supportPx, const LensUndistortion* lens) {
+                                             double supportPx, const LensUndistortion* lens,
+                                             std::vector<size_t>* keptDirections = nullptr) {
   const double diskRadiusPx = marker::kDiskRadius * pixelsPerUnit(det.markerToImage, 0, 0);
   std::vector<EdgeProfile> out;
   const double sMin = -(supportPx + kFlatPx), sMax = std::min(supportPx + kFlatPx, 0.8 * diskRadiusPx);
@@ -87,7 +88,9 @@ std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detecti
     obstacles.nearInto(x0 - reach, y0 - reach, x1 + reach, y1 + reach, clearancePx, nearBands);
     forBands = &nearBands;
   }
-  for (const auto& d : dirs) {
+  if (keptDirections) keptDirections->clear();
+  for (size_t k = 0; k < dirs.size(); ++k) {
+    const DiskDirection& d = dirs[k];
     BandSpec spec;
     spec.originPx = d.origin;
     spec.normal = d.normal;
@@ -103,6 +106,7 @@ std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detecti
     // Both levels must be seen beyond the blur: otherwise the profile is left out.
     if (*mn > -(supportPx + 0.5) || *mx < supportPx + 0.5) continue;
     out.push_back(std::move(p));
+    if (keptDirections) keptDirections->push_back(k);
   }
   return out;
 }
@@ -113,22 +117,24 @@ double normalizeAngle(double a) {
   return a;
 }
 
-// The frame in the camera's linear signal, 16 bits: 65535 (y / fs)^gamma, and
-// with a vignetting field divided by its gain (scaled by the field's smallest
-// gain over the frame, so that nothing clips).
-cv::Mat linearised(const cv::Mat& image, double saturationLevel, double gamma,
-                   const std::optional<EstimatorOptions::Vignetting>& vignetting) {
+// The frame in the camera's linear signal, 16 bits: 65535 linear(y) / fs (the
+// inverse of the model's response), divided by the model's gain field (scaled
+// by the field's smallest gain over the frame, so that nothing clips).
+cv::Mat linearised(const cv::Mat& image, double saturationLevel, const model::AppliedCameraModel& cameraModel) {
   const bool eight = image.depth() == CV_8U;
   const double fs = saturationLevel > 0 ? saturationLevel : (eight ? 255.0 : 65535.0);
   std::vector<float> lut(eight ? 256 : 65536);
-  for (size_t v = 0; v < lut.size(); ++v) lut[v] = static_cast<float>(65535.0 * std::pow(std::min(1.0, v / fs), gamma));
-  const double half2 = 0.25 * (double(image.cols) * image.cols + double(image.rows) * image.rows);
-  auto gainAt = [&](double u, double v) {
-    const double rho2 = ((u - vignetting->cx) * (u - vignetting->cx) + (v - vignetting->cy) * (v - vignetting->cy)) / half2;
-    return 1.0 + vignetting->k1 * rho2 + vignetting->k2 * rho2 * rho2;
-  };
+  const bool sameScale = fs == cameraModel.fullScale();
+  const std::vector<double>& table = cameraModel.linearTable();
+  for (size_t v = 0; v < lut.size(); ++v) {
+    const double y = std::min(static_cast<double>(v), fs);
+    const double lin = sameScale && v < table.size() ? table[v] : cameraModel.linearOf(y * cameraModel.fullScale() / fs);
+    lut[v] = static_cast<float>(65535.0 * std::min(1.0, lin / cameraModel.fullScale()));
+  }
+  const bool gain = cameraModel.hasGain();
+  auto gainAt = [&](double u, double v) { return cameraModel.gainAt(u, v); };
   double gMin = 1.0;
-  if (vignetting) {
+  if (gain) {
     gMin = 1e300;
     for (int y = 0; y < image.rows; y += std::max(1, image.rows / 64))
       for (int x = 0; x < image.cols; x += std::max(1, image.cols / 64)) gMin = std::min(gMin, gainAt(x, y));
@@ -139,13 +145,79 @@ cv::Mat linearised(const cv::Mat& image, double saturationLevel, double gamma,
   cv::Mat out(image.size(), CV_16UC1);
   std::vector<float> scale(static_cast<size_t>(image.cols), 1.0f);
   for (int y = 0; y < image.rows; ++y) {
-    if (vignetting)
+    if (gain)
       for (int x = 0; x < image.cols; ++x) scale[x] = static_cast<float>(gMin / std::max(0.05, gainAt(x, y)));
     uint16_t* o = out.ptr<uint16_t>(y);
     for (int x = 0; x < image.cols; ++x) {
       const float lin = eight ? lut[image.ptr<uint8_t>(y)[x]] : lut[image.ptr<uint16_t>(y)[x]];
       o[x] = static_cast<uint16_t>(std::min(65535.0f, lin * scale[x] + 0.5f));
     }
+  }
+  return out;
+}
+
+// The camera-frame depth of marker points (marker units, as the homography's)
+// from the homography and the intrinsics: H ~ K [S r1, S r2, t] (S the marker's
+// side in metres), so K^-1 H = mu [S r1, S r2, t], and a point's depth is the
+// third row of K^-1 H (H's own) at (x, y, 1) over mu. The relative depths are
+// the homography's alone (no planar ambiguity); the intrinsics and the size
+// give the scale. Invalid (depth 0) when the homography is degenerate.
+struct MarkerDepth {
+  cv::Matx33d h;
+  double mu = 0;
+  bool valid() const { return mu != 0 && std::isfinite(mu) && at(0, 0) > 0; }
+  double at(double x, double y) const { return (h(2, 0) * x + h(2, 1) * y + h(2, 2)) / mu; }
+};
+MarkerDepth markerDepth(const cv::Matx33d& h, const CameraModel& camera, double markerSizeM) {
+  MarkerDepth d;
+  d.h = h;
+  if (!(camera.fx > 0 && camera.fy > 0 && markerSizeM > 0)) return d;
+  auto col = [&](int c) {
+    const double x = (h(0, c) - camera.cx * h(2, c)) / camera.fx, y = (h(1, c) - camera.cy * h(2, c)) / camera.fy;
+    return std::sqrt(x * x + y * y + h(2, c) * h(2, c));
+  };
+  d.mu = 0.5 * (col(0) + col(1)) / markerSizeM;
+  if (h(2, 2) < 0) d.mu = -d.mu;  // in front of the camera
+  return d;
+}
+
+// Where a camera model's r varies with depth, the scale of r at each profile's
+// edge point against the marker centre; a note (empty when applied) saying why
+// it could not be. (The sides are fitted with the centre's r: their ESF is
+// symmetric, and a side's line does not move with its width; a scale per side,
+// at its middle, put the distance further off: 0.021 % against 0.008 % worst
+// on the gradient test's session.)
+struct DepthScales {
+  std::vector<double> profile;  // by direction
+  std::string note;
+  bool applied() const { return note.empty(); }
+};
+
+DepthScales depthScalesFor(const model::AppliedCameraModel* cameraModel, PsfFamily family, const CameraModel* camera,
+                           double markerSizeM, const cv::Matx33d& markerToImage, size_t directions) {
+  DepthScales out;
+  out.profile.assign(directions, 1.0);
+  if (!cameraModel || !cameraModel->rVariesWithDepth()) return out;
+  std::string names;
+  for (const auto& n : cameraModel->depthEffects()) names += (names.empty() ? "" : ", ") + n;
+  if (family != PsfFamily::kExact) {
+    out.note = names + " not applied: the paper family has one width per profile, not a PSF (--psf exact applies it)";
+    return out;
+  }
+  if (!camera || !(markerSizeM > 0)) {
+    out.note = names + " not applied: the depth across the marker needs the calibration and the marker's size";
+    return out;
+  }
+  const MarkerDepth depth = markerDepth(markerToImage, *camera, markerSizeM);
+  const double zc = depth.valid() ? depth.at(0, 0) : 0.0;
+  if (!(zc > 0)) {
+    out.note = names + " not applied: the marker's depth could not be found from its outline";
+    return out;
+  }
+  for (size_t k = 0; k < directions; ++k) {
+    const double a = 2 * std::numbers::pi * (k + 0.5) / static_cast<double>(directions);
+    const double z = depth.at(marker::kDiskRadius * std::cos(a), marker::kDiskRadius * std::sin(a));
+    out.profile[k] = z > 0 ? cameraModel->rScaleAt(z, zc) : 1.0;
   }
   return out;
 }
@@ -158,8 +230,14 @@ DetectOptions detectOptionsFor(const cv::Mat& image, const EstimatorOptions& opt
   return dopt;
 }
 
+// depthHomography: where r varies with depth (a camera model's focus plane),
+// the marker's homography the depths come from; null: the detection's. The
+// detection's outline sits inside the blurred marker by a fraction of the blur,
+// which puts the marker too far by about that fraction of its side, and the
+// scale of r, near the focus, changes fast with the distance: the frame is
+// then estimated again with the depths from the blur-free corners.
 FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
-                           const EstimatorOptions& opt) {
+                           const EstimatorOptions& opt, const cv::Matx33d* depthHomography = nullptr) {
   FrameEstimate out;
   double t0 = threadCpuUs();
   if (opt.directions < 8 || opt.directions > 4096) {
@@ -202,14 +280,33 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   // which is what is measured: start at a guess, widen while the fits ask for more.
   const auto dirs = diskDirections(geo.markerToImage, opt.directions);
   const Obstacles obstacles = diskObstacles(geo.markerToImage, geo.markerId);
-  // A known extra Gaussian widens the blur's reach (3 sigma: 0.3 % of it beyond).
-  const double gaussReachPx = opt.gaussianSigmaPx > 0 ? 3.0 * opt.gaussianSigmaPx : 0.0;
+  // A camera model's extra Gaussian (its psf hooks' variance) widens the
+  // blur's reach (3 sigma: 0.3 % of it beyond).
+  const model::AppliedCameraModel* cameraModel = opt.cameraModel.get();
+  const double gaussianSigmaPx = cameraModel ? std::sqrt(cameraModel->extraGaussVarPx2()) : 0.0;
+  const double gaussReachPx = gaussianSigmaPx > 0 ? 3.0 * gaussianSigmaPx : 0.0;
+  // r across the marker, where the model's r varies with depth.
+  const DepthScales depthScales = depthScalesFor(cameraModel, opt.family, camera, markerSizeM,
+                                                 depthHomography ? *depthHomography : geo.markerToImage, dirs.size());
+  const bool scaled = cameraModel && cameraModel->rVariesWithDepth() && depthScales.applied();
+  double largestScale = 1.0;
+  if (scaled) {
+    double smallest = 1.0;
+    for (double v : depthScales.profile) largestScale = std::max(largestScale, v), smallest = std::min(smallest, v);
+    BM_LOG(Estimation, Debug) << "the camera model's r across the disk: " << smallest << " to " << largestScale
+                              << " times the centre's";
+  }
   double supportPx = 3.0 + gaussReachPx;
   std::vector<EdgeProfile> profiles;
   std::vector<PaperEdgeFit> paperFits;
+  std::vector<size_t> keptDirections;
+  std::vector<double> profileScales;
   PsfFitResult fit;
   for (int iteration = 0; iteration < kMaxBandRounds; ++iteration) {
-    profiles = collectDiskProfiles(image, geo, opt, dirs, obstacles, supportPx, lens);
+    profiles = collectDiskProfiles(image, geo, opt, dirs, obstacles, supportPx, lens, &keptDirections);
+    profileScales.clear();
+    if (scaled)
+      for (size_t k : keptDirections) profileScales.push_back(depthScales.profile[k]);
     if (static_cast<int>(profiles.size()) < opt.minDirections) {
       std::ostringstream m;
       m << "only " << profiles.size() << " of " << opt.directions
@@ -274,14 +371,14 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     BM_LOG(Estimation, Debug) << "PSF fit at a blur support of " << supportPx << " px (round " << iteration + 1 << ")";
     // The support the bands must cover: the exact PSF's r + l (+ pixel).
     auto neededPx = [&](const PsfEstimate& p) {
-      return p.rPx + p.lPx + kPixelSupportPx + (opt.family == PsfFamily::kExact ? gaussReachPx : 0.0);
+      return p.rPx * largestScale + p.lPx + kPixelSupportPx + (opt.family == PsfFamily::kExact ? gaussReachPx : 0.0);
     };
     // The intervals only for the fit that is kept: the last round's, or one
     // whose bands were long enough.
     const bool lastRound = iteration == kMaxBandRounds - 1;
     auto kept = [&](const PsfEstimate& p) { return lastRound || neededPx(p) <= supportPx + 0.25; };
     fit = opt.family == PsfFamily::kPaper ? fitPaperPsf(profiles, paperFits)
-                                          : fitExactPsf(profiles, paperFits, opt.gaussianSigmaPx, opt.intervals, kept);
+                                          : fitExactPsf(profiles, paperFits, gaussianSigmaPx, opt.intervals, kept, profileScales);
     if (!fit.ok) {
       out.status = "fit_failed";
       out.message = fit.message;
@@ -300,6 +397,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
          "sd(r) = " << std::sqrt(std::max(0.0, out.psf.cov[0][0])) << " px";
     out.message = m.str();
   }
+  if (!depthScales.note.empty()) out.message += (out.message.empty() ? "" : "; ") + depthScales.note;
 
   {
     const double t = threadCpuUs();
@@ -309,7 +407,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
 
   // (C) Corners and pose.
   const CornerFit corners =
-      fitCorners(image, geo, out.psf, opt.family, opt.family == PsfFamily::kExact ? opt.gaussianSigmaPx : 0.0, lens);
+      fitCorners(image, geo, out.psf, opt.family, opt.family == PsfFamily::kExact ? gaussianSigmaPx : 0.0, lens);
   if (!corners.ok) {
     out.status = "too_blurred";
     out.message = corners.message;
@@ -317,11 +415,23 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     out.psf = {};
     return out;
   }
+  if (scaled && !depthHomography) {
+    // Once more with the depths of the blur-free corners, where they put the
+    // marker elsewhere (by more than 0.05 %).
+    const cv::Matx33d blurFree = markerHomography(corners.cornersPx);
+    const MarkerDepth before = markerDepth(geo.markerToImage, *camera, markerSizeM);
+    const MarkerDepth after = markerDepth(blurFree, *camera, markerSizeM);
+    if (after.valid() && std::abs(after.at(0, 0) - before.at(0, 0)) > 5e-4 * before.at(0, 0)) {
+      BM_LOG(Estimation, Debug) << "the marker's depth from its blur-free corners: " << after.at(0, 0) << " m (from the "
+                                << "detection " << before.at(0, 0) << " m): the frame again";
+      return estimateImpl(image, camera, markerSizeM, opt, &blurFree);
+    }
+  }
   out.corners = corners.cornersPx;
   if (lens)  // the sensor's corners; the pose takes the undistorted ones, with no distortion left
     for (auto& c : out.corners) c = lens->distort(c);
   {
-    const double sigma = opt.family == PsfFamily::kExact ? opt.gaussianSigmaPx : 0.0;
+    const double sigma = opt.family == PsfFamily::kExact ? gaussianSigmaPx : 0.0;
     for (int i = 0; i < 4; ++i) {
       const cv::Point2d d = out.corners[(i + 1) % 4] - out.corners[i];
       out.sideMtf50[i] = psfMtf50(opt.family, out.psf, sigma, normalizeAngle(std::atan2(d.y, d.x) + 0.5 * std::numbers::pi));
@@ -387,26 +497,20 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
   FrameEstimate out;
   try {
     failpoint("estimate.frame");
-    const bool gamma = options.responseGamma && *options.responseGamma != 1.0;
-    if ((gamma || options.vignetting) && !image.empty() && (image.type() == CV_8UC1 || image.type() == CV_16UC1)) {
-      if (options.responseGamma && !(*options.responseGamma > 0)) {
-        out.status = "unreadable";
-        out.message = "responseGamma must be > 0";
-      } else if (const Detection raw = detectMarker(image, detectOptionsFor(image, options)); raw.status != "ok") {
+    const model::AppliedCameraModel* cameraModel = options.cameraModel.get();
+    if (cameraModel && cameraModel->transfersPixels() && !image.empty() &&
+        (image.type() == CV_8UC1 || image.type() == CV_16UC1)) {
+      if (const Detection raw = detectMarker(image, detectOptionsFor(image, options)); raw.status != "ok") {
         // The frame's status is the raw frame's, as without a model: a clipped
-        // paper stays `saturated` (linearised and divided by the vignetting it
+        // paper stays `saturated` (linearised and divided by the gain it
         // would sit below full scale), and so does every other reason.
         out.status = raw.status;
         out.message = raw.message;
         out.markerId = raw.status == "wrong_id" ? raw.markerId : -1;
       } else {
         EstimatorOptions linearOptions = options;
-        linearOptions.responseGamma.reset();
-        linearOptions.vignetting.reset();
         linearOptions.saturationLevel = 65535.0;
-        out = estimateImpl(linearised(image, options.saturationLevel, options.responseGamma.value_or(1.0),
-                                      options.vignetting),
-                           camera, markerSizeM, linearOptions);
+        out = estimateImpl(linearised(image, options.saturationLevel, *cameraModel), camera, markerSizeM, linearOptions);
       }
     } else {
       out = estimateImpl(image, camera, markerSizeM, options);

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -17,6 +18,7 @@
 #include "estimation/camera_model.h"
 #include "estimation/corners.h"
 #include "estimation/mtf.h"
+#include "estimation/model/applied_model.h"
 #include "estimation/psf_fit.h"
 
 namespace blurmatch::estimation {
@@ -29,24 +31,19 @@ struct EstimatorOptions {
   double minSidePx = 40.0;        // shorter marker sides: "too_small"
   int minDirections = 12;         // fewer clean profiles: "too_blurred"
   double bandHalfWidthPx = 1.0;   // lateral half-width of each profile's pixel band
-  // The camera's response curve where it is known (effects.md's response_curve:
-  // output = fs (x / fs)^(1 / gamma), e.g. from `blurmatch diagnose`). The
-  // frame is then linearised first (a lookup table into 16 bits), so that the
-  // blurred edges are the symmetric ones the edge model describes; without it a
-  // gamma skews every edge towards the dark side and biases widths and corners.
-  std::optional<double> responseGamma;
-  // The camera's vignetting where it is known (effects.md's vignetting, from a
-  // camera model): the linear signal is divided by the gain
-  // 1 + k1 rho^2 + k2 rho^4 (rho from (cx, cy) over half the image diagonal)
-  // before the fits, so that the levels around the marker are flat again.
-  struct Vignetting {
-    double k1 = 0, k2 = 0, cx = 0, cy = 0;
-  };
-  std::optional<Vignetting> vignetting;
-  // The camera's extra Gaussian blur where it is known (effects.md's
-  // gaussian_blur, px): the exact family's PSF is then disk * segment * pixel *
-  // this Gaussian, so r and l are the defocus and the motion alone.
-  double gaussianSigmaPx = 0;
+  // The camera model where one is known (`--model FILE`, from `blurmatch
+  // diagnose --save-model`), applied through its effects (model/applied_model.h):
+  // the frame is first taken to the camera's linear signal (the inverse of its
+  // response, into 16 bits) and divided by its gain field, so that the blurred
+  // edges are the symmetric ones of the edge model and the levels around the
+  // marker are flat; the exact family's PSF gets the Gaussian variance its psf
+  // hooks add (r and l are then the defocus and the motion alone), and where a
+  // psf hook scales r with the depth (a focus plane), each profile's r is
+  // r_centre times that scale at the depth of its edge point (from the
+  // detection's homography and, for the absolute depth, the intrinsics and the
+  // marker size); r is reported at the marker centre. What the estimate cannot
+  // apply is said in the frame's message. Null: the camera as it comes.
+  std::shared_ptr<const model::AppliedCameraModel> cameraModel;
   // The exact family's 95 % intervals (PsfEstimate::interval95): the profile
   // likelihood near a bound costs about 3 ms a frame; a caller that only
   // starts from the estimates (diagnose, composite) turns them off.

@@ -89,8 +89,11 @@ struct FlatLevelSums {
 // The motion's box widened for the disk's curvature: curvedEdgeMotionBox (edge_model.h).
 class ExactProfileCost {
  public:
-  ExactProfileCost(const EdgeProfile& p, const GaussianNodes* gauss)
+  // rScale: the profile's r is rScale times the fitted one (a camera model's
+  // focus plane: r varies with the depth along the marker); 1: the same r.
+  ExactProfileCost(const EdgeProfile& p, const GaussianNodes* gauss, double rScale = 1.0)
       : gauss_(gauss && !gauss->offsetPx.empty() ? gauss : nullptr),
+        rScale_(rScale),
         cosPhi_(std::cos(p.normalRad)),
         sinPhi_(std::sin(p.normalRad)),
         b_(0.5 * std::abs(cosPhi_)),
@@ -129,8 +132,22 @@ class ExactProfileCost {
     Eigen::Vector3d gp, ge;
     double cost = 0;  // the profile's half sum of squares there
   };
-  // Half the sum of squares at (psf, edge), and `out` there.
+  // Half the sum of squares at (psf, edge), and `out` there. With an r scale
+  // s, at (s psf[0], psf[1], psf[2]), and the derivatives by psf[0] times s.
   double normalEquations(const double* psf, const double* edge, Normal& out) const {
+    if (rScale_ == 1.0) return normalEquationsAt(psf, edge, out);
+    const double scaled[3] = {rScale_ * psf[0], psf[1], psf[2]};
+    const double c = normalEquationsAt(scaled, edge, out);
+    out.pp.row(0) *= rScale_;
+    out.pp.col(0) *= rScale_;
+    out.pe.row(0) *= rScale_;
+    out.gp(0) *= rScale_;
+    return c;
+  }
+  double rScale() const { return rScale_; }
+
+ private:
+  double normalEquationsAt(const double* psf, const double* edge, Normal& out) const {
     const CurvedEdgeMotionBox box = curvedEdgeMotionBox(psf[1], psf[2], cosPhi_, sinPhi_, k2_, psf[0]);
     const double a = box.halfWidth;
     const double contrast = edge[2] - edge[1];
@@ -216,8 +233,8 @@ class ExactProfileCost {
     return out.cost;
   }
 
- private:
   const GaussianNodes* gauss_;  // null: no extra Gaussian
+  double rScale_ = 1.0;
   double cosPhi_, sinPhi_, b_, c_, k2_;  // k2_: the edge's curvature squared
   size_t n_ = 0;
   const double *s_ = nullptr, *v_ = nullptr;  // the samples by s: the profile's, or sorted_'s
@@ -961,7 +978,8 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
 }  // namespace
 
 PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start,
-                         double gaussianSigmaPx, bool intervals, const std::function<bool(const PsfEstimate&)>& keep) {
+                         double gaussianSigmaPx, bool intervals, const std::function<bool(const PsfEstimate&)>& keep,
+                         const std::vector<double>& rScale) {
   PsfFitResult out;
   const GaussianNodes gauss = gaussianNodes(gaussianSigmaPx);
   std::vector<size_t> used;
@@ -979,7 +997,7 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
   costs.reserve(used.size());
   for (size_t j : used) {
     edge[j] = {start[j].offsetPx, start[j].iMin, start[j].iMax};
-    costs.emplace_back(profiles[j], &gauss);
+    costs.emplace_back(profiles[j], &gauss, j < rScale.size() ? rScale[j] : 1.0);
   }
   // Levenberg-Marquardt over the PSF and every profile's edge (3 + 3 per
   // profile), each step from the Schur complement on the PSF block (the edges
@@ -1145,7 +1163,9 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
     const EdgeProfile& p = profiles[used[k]];
     EdgeReport e;
     e.normalRad = p.normalRad;
-    e.widthPx = exactSupportPx(out.psf, p.normalRad);
+    PsfEstimate here = out.psf;
+    here.rPx *= costs[k].rScale();
+    e.widthPx = exactSupportPx(here, p.normalRad);
     e.offsetPx = edge[used[k]][0];
     e.inkLevel = edge[used[k]][1];
     e.paperLevel = edge[used[k]][2];

@@ -109,9 +109,14 @@ PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::ve
 // With `intervals`, the 95 % intervals too (psf.interval95), where `keep`
 // (when given) says the fit is kept: a fit to be redone on wider bands needs
 // none, and they cost about as much as the fit.
+// With `rScale` (one per profile, or empty), profile j's defocus radius is
+// rScale[j] times the fitted r (a camera model whose r varies across the
+// marker with the depth: a focus plane); r, its covariance and its interval
+// are then the radius where the scale is 1 (the marker centre).
 PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start,
                          double gaussianSigmaPx = 0.0, bool intervals = true,
-                         const std::function<bool(const PsfEstimate&)>& keep = {});
+                         const std::function<bool(const PsfEstimate&)>& keep = {},
+                         const std::vector<double>& rScale = {});
 
 // A quick estimate of the exact PSF's largest support r + l + 0.71 px (pixel)
 // from the per-profile paper widths' second moments (the start of fitExactPsf),

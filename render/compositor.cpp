@@ -13,29 +13,22 @@
 
 namespace blurmatch::render {
 
-double VignettingField::gain(double u, double v, int width, int height) const {
-  const double half2 = 0.25 * (double(width) * width + double(height) * height);
-  const double rho2 = ((u - cx) * (u - cx) + (v - cy) * (v - cy)) / half2;
-  return 1.0 + k1 * rho2 + k2 * rho2 * rho2;
-}
-
 namespace {
 
 // The camera's output -> linear signal (and back) over `roi` of a CV_32FC1 image.
-void applyGamma(cv::Mat roi, double fullScale, double exponent) {
+void applyTransfer(cv::Mat roi, const std::function<double(double)>& map) {
   for (int y = 0; y < roi.rows; ++y) {
     float* p = roi.ptr<float>(y);
-    for (int x = 0; x < roi.cols; ++x)
-      p[x] = static_cast<float>(fullScale * std::pow(std::max(0.0, static_cast<double>(p[x])) / fullScale, exponent));
+    for (int x = 0; x < roi.cols; ++x) p[x] = static_cast<float>(map(std::max(0.0, static_cast<double>(p[x]))));
   }
 }
 
 // Multiplies (or divides) `roi`, whose top-left pixel is `origin` in the frame, by the gain.
-void applyVignetting(cv::Mat roi, cv::Point origin, const VignettingField& v, int width, int height, bool divide) {
+void applyGain(cv::Mat roi, cv::Point origin, const std::function<double(double, double)>& gain, bool divide) {
   for (int y = 0; y < roi.rows; ++y) {
     float* p = roi.ptr<float>(y);
     for (int x = 0; x < roi.cols; ++x) {
-      const double g = std::max(1e-3, v.gain(origin.x + x, origin.y + y, width, height));
+      const double g = std::max(1e-3, gain(origin.x + x, origin.y + y));
       p[x] = static_cast<float>(divide ? p[x] / g : p[x] * g);
     }
   }
@@ -58,19 +51,18 @@ Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale,
   }
   // The object's levels in the signal it is composited in (see CompositeOptions).
   Photometry levels = request.levels.levels;
-  auto toLinear = [&](double dn) {
-    return options.responseGamma ? fullScale * std::pow(std::max(0.0, dn) / fullScale, *options.responseGamma) : dn;
-  };
+  const PixelTransfer& transfer = options.transfer;
+  auto toLinear = [&](double dn) { return transfer.hasResponse() ? transfer.toLinear(std::max(0.0, dn)) : dn; };
   levels.inkLevel = toLinear(levels.inkLevel);
   levels.paperLevel = toLinear(levels.paperLevel);
-  if (options.vignetting) {
+  if (transfer.hasGain()) {
     std::vector<cv::Point3d> centre{{0, 0, 0}};
     std::vector<cv::Point2d> at;
     const cv::Matx33d k(request.camera.fx, 0, request.camera.cx, 0, request.camera.fy, request.camera.cy, 0, 0, 1);
     const cv::Mat dist(1, 5, CV_64F, const_cast<double*>(request.camera.distortion.data()));
     cv::projectPoints(centre, request.pose.rvec, request.pose.tvec, k, dist, at);
-    const double g = options.vignetting->gain(at[0].x, at[0].y, frame.cols, frame.rows);
-    if (!(g > 1e-3)) return invalidArgument("compositeFrame: the vignetting gain at the marker is not positive");
+    const double g = transfer.gain(at[0].x, at[0].y);
+    if (!(g > 1e-3)) return invalidArgument("compositeFrame: the camera model's gain at the marker is not positive");
     levels.inkLevel /= g;
     levels.paperLevel /= g;
   }
@@ -92,10 +84,10 @@ Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale,
   frame.convertTo(work, CV_32F);
   // Only the pixels the object may touch go to the linear signal and back.
   const cv::Rect roi = prepared.layerBox & cv::Rect(0, 0, frame.cols, frame.rows);
-  const bool linearise = (options.responseGamma || options.vignetting) && !roi.empty();
+  const bool linearise = transfer.any() && !roi.empty();
   if (linearise) {
-    if (options.responseGamma) applyGamma(work(roi), fullScale, *options.responseGamma);
-    if (options.vignetting) applyVignetting(work(roi), roi.tl(), *options.vignetting, frame.cols, frame.rows, true);
+    if (transfer.hasResponse()) applyTransfer(work(roi), transfer.toLinear);
+    if (transfer.hasGain()) applyGain(work(roi), roi.tl(), transfer.gain, true);
   }
   CompositeResult result;
   result.layerBox = prepared.layerBox;
@@ -108,8 +100,8 @@ Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale,
     if (!layer.empty()) compositeLayerCpu(layer, prepared.layerBox, work);
   }
   if (linearise) {
-    if (options.vignetting) applyVignetting(work(roi), roi.tl(), *options.vignetting, frame.cols, frame.rows, false);
-    if (options.responseGamma) applyGamma(work(roi), fullScale, 1.0 / *options.responseGamma);
+    if (transfer.hasGain()) applyGain(work(roi), roi.tl(), transfer.gain, false);
+    if (transfer.hasResponse()) applyTransfer(work(roi), transfer.toOutput);
   }
   if (options.matchNoise && !layer.empty()) {
     // The plateaus' sigmas, interpolated by where the layer's level lies between

@@ -26,14 +26,6 @@ struct CompositeRequest {
   MarkerLevels levels;  // the real marker's, measured in the same frame
 };
 
-// The light fall-off of effects.md's `vignetting`: gain 1 + k1 rho^2 + k2 rho^4,
-// rho = distance from (cx, cy) over half the image diagonal.
-struct VignettingField {
-  double k1 = 0, k2 = 0;
-  double cx = 0, cy = 0;  // pixels (the principal point)
-  double gain(double u, double v, int width, int height) const;
-};
-
 struct CompositeOptions {
   bool blur = true;        // false: the object drawn sharp (pixel aperture only)
   int samplesPerPx = 4;    // S x S samples per pixel
@@ -41,13 +33,11 @@ struct CompositeOptions {
   uint64_t noiseSeed = 0;
   // Beyond blur (Klein and Murray), when the model knows them (`blurmatch
   // diagnose` fits them): the object is composited in the camera's linear
-  // signal, through the inverse of the response curve (effects.md's
-  // `response_curve`: output = fs (x / fs)^(1 / gamma)), and lit with the
-  // vignetting field, relative to the marker's centre (the twin's levels are
+  // signal (transfer.toLinear, then back through transfer.toOutput), and lit
+  // with the gain field relative to the marker's centre (the twin's levels are
   // the real marker's, which already hold the gain there), applied after the
   // blur as in effects.md's order of image formation.
-  std::optional<double> responseGamma;
-  std::optional<VignettingField> vignetting;
+  PixelTransfer transfer;
   // The CPU path refuses a frame whose rasterising would cost more than
   // kMaxCpuCompositeSeconds (render/cpu_compositor.h) unless forced.
   bool force = false;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 
 #include <opencv2/core.hpp>
 
@@ -37,9 +38,23 @@ enum class PsfKind {
 struct BlurSpec {
   PsfKind kind = PsfKind::kExact;
   double rPx = 0, lPx = 0, thetaRad = 0;  // theta from image +x towards +y (y down)
-  // The camera's extra Gaussian blur (effects.md's gaussian_blur, px), when a
-  // camera model knows it: the kernel is then the PSF convolved with it.
+  // An extra Gaussian the camera adds beyond the defocus and the motion (px),
+  // when a camera model knows it: the kernel is then the PSF convolved with it.
   double gaussianSigmaPx = 0;
+};
+
+// The camera's pixel transfer beyond the blur, when a camera model knows it
+// (the caller builds it from the model: render/ knows no effect): the map from
+// the camera's linear signal to its output DN and back, and a gain field over
+// the sensor that multiplies the linear signal. An empty function: none (the
+// identity, a gain of 1).
+struct PixelTransfer {
+  std::function<double(double)> toLinear;      // output DN -> linear signal (DN of the same full scale)
+  std::function<double(double)> toOutput;      // linear signal -> output DN
+  std::function<double(double, double)> gain;  // at pixel (u, v)
+  bool hasResponse() const { return toLinear && toOutput; }
+  bool hasGain() const { return static_cast<bool>(gain); }
+  bool any() const { return hasResponse() || hasGain(); }
 };
 
 // The real marker's levels in the frame (DN), which the twin and the cube take.

@@ -17,6 +17,7 @@
 
 #include "config/files.h"
 #include "estimation/estimator.h"
+#include "estimation/model/applied_model.h"
 #include "hw_sim/scene.h"
 #include "hw_sim/simulate.h"
 #include "render/compositor.h"
@@ -69,9 +70,8 @@ struct Outcome {
 // scenes that have it.
 struct Beyond {
   std::string sceneEffects;
-  std::optional<double> gamma;
-  std::optional<render::VignettingField> vignetting;
-  double gaussianSigmaPx = 0;          // an extra Gaussian blur the model knows
+  // The model's effects beyond blur (name, values), applied through the effects.
+  std::vector<estimation::model::ModelEffect> model;
   std::array<double, 5> distortion{};  // the camera's calibrated lens (session.json's intrinsics)
   bool alsoGl = false;                 // composite on the GL path too
 };
@@ -93,8 +93,14 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
   estimation::EstimatorOptions opt;
   opt.expectedId = 7;
   const estimation::CameraModel cam{900, 900, 511.5, 383.5, beyond.distortion};
-  opt.responseGamma = beyond.gamma;  // a known response: the estimate on the linearised frame
-  opt.gaussianSigmaPx = beyond.gaussianSigmaPx;
+  std::shared_ptr<const estimation::model::AppliedCameraModel> applied;
+  if (!beyond.model.empty()) {
+    auto m = estimation::model::AppliedCameraModel::create(beyond.model, {1024, 768, 511.5, 383.5, 255}, "test");
+    EXPECT_TRUE(m.hasValue()) << m.status().message();
+    if (!m) return {};
+    applied = *m;
+  }
+  opt.cameraModel = applied;  // a known response: the estimate on the linearised frame
   const estimation::FrameEstimate e = estimation::estimateFrame(*a, &cam, kSizeM, opt);
   EXPECT_EQ(e.status, "ok") << e.message;
   if (e.status != "ok" || !e.pose) return {};
@@ -113,10 +119,14 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
   EXPECT_TRUE(c1.hasValue() && c0.hasValue());
   if (!c1 || !c0) return {};
   render::CompositeOptions matched;
-  matched.responseGamma = beyond.gamma;
-  matched.vignetting = beyond.vignetting;
+  // The model's pixel transfer for the renderer (as apps/frame_composite's pixelTransferOf).
+  if (applied && applied->hasResponse()) {
+    matched.transfer.toLinear = [applied](double dn) { return applied->linearOf(dn); };
+    matched.transfer.toOutput = [applied](double linear) { return applied->outputOf(linear); };
+  }
+  if (applied && applied->hasGain()) matched.transfer.gain = [applied](double u, double v) { return applied->gainAt(u, v); };
   render::CompositeRequest matchedReq = req;
-  matchedReq.blur.gaussianSigmaPx = beyond.gaussianSigmaPx;
+  matchedReq.blur.gaussianSigmaPx = applied ? std::sqrt(applied->extraGaussVarPx2()) : 0.0;
   auto c2 = render::compositeFrame(*a, 255, twin, matchedReq, matched, nullptr);
   EXPECT_TRUE(c2.hasValue()) << c2.status().message();
   if (!c2) return {};
@@ -174,7 +184,7 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
             << " (ink " << levels->inkSigma << ") DN; RMS vs real twin: with blur " << o.rmsBlur << " DN ("
             << o.rmsBlur / o.sigma << " sigma), without " << o.rmsSharp << " DN (" << o.rmsSharp / o.sigma
             << " sigma)";
-  if (beyond.gamma || beyond.vignetting || beyond.gaussianSigmaPx > 0)
+  if (!beyond.model.empty())
     std::cout << ", with blur and what the model knows matched " << o.rmsMatched << " DN (" << o.rmsMatched / o.sigma
               << " sigma)";
   if (o.rmsBlurGl) std::cout << "; GL path with blur " << *o.rmsBlurGl << " DN (" << *o.rmsBlurGl / o.sigma << " sigma)";
@@ -186,7 +196,7 @@ Outcome runCheck(const Psf& psf, const cv::Vec3d& rvec, const cv::Vec3d& tvecA, 
     const cv::Rect box = cv::boundingRect(poly) & cv::Rect(0, 0, 1024, 768);
     cv::Mat row;
     std::vector<cv::Mat> tiles{(*b)(box), c1->image(box), c0->image(box)};
-    if (beyond.gamma || beyond.vignetting || beyond.gaussianSigmaPx > 0) tiles.insert(tiles.begin() + 1, c2->image(box));
+    if (!beyond.model.empty()) tiles.insert(tiles.begin() + 1, c2->image(box));
     cv::hconcat(tiles, row);
     (void)writePngGray(std::string(dir) + "/realism_" + tag + ".png", row);
   }
@@ -214,8 +224,7 @@ TEST(CompositeRealism, DefocusOnly) {
 TEST(CompositeRealism, ResponseCurveAndVignettingMatchedWhenTheModelKnowsThem) {
   Beyond beyond;
   beyond.sceneEffects = "effects: {response_curve: {gamma: 2.2}, vignetting: {k1: -0.3, k2: 0.05}}\n";
-  beyond.gamma = 2.2;
-  beyond.vignetting = render::VignettingField{-0.3, 0.05, 511.5, 383.5};
+  beyond.model = {{"response_curve", {2.2}}, {"vignetting", {-0.3, 0.05, 511.5, 383.5}}};
   // The twin well off the marker towards the image corner, where the fall-off differs.
   const Outcome o = runCheck({2.0, 2.0, 0.3}, {3.0, 0.15, 0.1}, {-0.16, -0.12, 0.7}, "beyond", beyond);
   ASSERT_GT(o.sigma, 0.0);
@@ -228,7 +237,7 @@ TEST(CompositeRealism, ResponseCurveAndVignettingMatchedWhenTheModelKnowsThem) {
 TEST(CompositeRealism, ExtraGaussianDrawnWhenTheModelKnowsIt) {
   Beyond beyond;
   beyond.sceneEffects = "effects: {gaussian_blur: {sigma_px: 1.0}}\n";
-  beyond.gaussianSigmaPx = 1.0;
+  beyond.model = {{"gaussian_blur", {1.0}}};
   const Outcome o = runCheck({1.0, 1.5, 0.8}, {3.0, 0.15, 0.1}, {-0.09, 0.0, 0.7}, "gaussian", beyond);
   ASSERT_GT(o.sigma, 0.0);
   EXPECT_LE(o.rmsMatched, 1.5 * o.sigma);

@@ -192,7 +192,9 @@ TEST(EstimateFrames, AKnownResponseCurveIsLinearisedFirst) {
   const CameraModel cam = estCamera(s);
   const FrameEstimate raw = estimateFrame(img, &cam, kSizeM, EstimatorOptions{});
   EstimatorOptions told;
-  told.responseGamma = 2.2;
+  auto applied = model::AppliedCameraModel::create({{"response_curve", {2.2}}}, {img.cols, img.rows, cam.cx, cam.cy, 255}, "");
+  ASSERT_TRUE(applied.hasValue()) << applied.status().message();
+  told.cameraModel = *applied;
   const FrameEstimate lin = estimateFrame(img, &cam, kSizeM, told);
   ASSERT_EQ(raw.status, "ok") << raw.message;
   ASSERT_EQ(lin.status, "ok") << lin.message;
