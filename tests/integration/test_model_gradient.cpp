@@ -116,6 +116,20 @@ TEST(ModelGradient, WhereItCannotBeAppliedEachFrameSaysSo) {
   ASSERT_EQ(e["frames"].size(), 2u);
   for (const auto& f : e["frames"])
     EXPECT_NE(f["message"].get<std::string>().find("defocus_gradient not applied"), std::string::npos) << f.dump();
+  // composite estimates with the gradient and draws the twin with the centre's
+  // r: each composited frame says so (stderr and composite.json).
+  r = runBlurmatch({"composite", s, "--model", (dir / "camera.yaml").string(), "--object", "twin", "--cpu", "--out",
+                    (dir / "c").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_NE(r.err.find("defocus_gradient: the object is drawn with r at the marker centre"), std::string::npos) << r.err;
+  const auto index = nlohmann::json::parse(test::readText(dir / "c" / "composite.json"));
+  int noted = 0;
+  for (const auto& f : index["frames"])
+    if (f.value("result", "") == "composited") {
+      ++noted;
+      EXPECT_NE(f.value("note", "").find("defocus_gradient"), std::string::npos) << f.dump();
+    }
+  EXPECT_EQ(noted, 2);
 }
 
 }  // namespace

@@ -81,8 +81,9 @@ TEST(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
 
   // With it, it is fitted and the error falls.
   r = must({blurmatch, "diagnose", s, "--plugin", plugin, "--json", (dir / "before.json").string(), "--no-candidates"});
+  const std::string m = (dir / "camera.yaml").string();
   r = must({blurmatch, "diagnose", s, "--plugin", plugin, "--effects", "+sensor_crosstalk", "--no-candidates",
-            "--json", (dir / "after.json").string()});
+            "--json", (dir / "after.json").string(), "--save-model", m});
   std::cout << r.out;
   const auto before = nlohmann::json::parse(test::readText(dir / "before.json"));
   const auto after = nlohmann::json::parse(test::readText(dir / "after.json"));
@@ -95,6 +96,15 @@ TEST(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   // The other verbs take it too.
   must({blurmatch, "estimate", s, "--plugin", plugin, "--json", (dir / "e.json").string()});
   must({blurmatch, "composite", s, "--plugin", plugin, "--object", "twin", "--cpu", "--out", (dir / "c").string()});
+  // The camera model keeps the plugin's effect, and the verbs apply it through
+  // its hooks like a built-in one: its taps are the one hook no verb applies,
+  // and that is said, not dropped.
+  EXPECT_NE(test::readText(m).find("sensor_crosstalk"), std::string::npos) << test::readText(m);
+  r = must({blurmatch, "estimate", s, "--plugin", plugin, "--model", m, "--json", (dir / "em.json").string()});
+  EXPECT_NE(r.err.find("not applied: sensor_crosstalk: its taps"), std::string::npos) << r.err;
+  r = runProgram({blurmatch, "estimate", s, "--model", m, "--json", (dir / "em2.json").string()});
+  EXPECT_EQ(r.exitCode, 2) << "without the plugin its effect is unknown: " << r.err;
+  EXPECT_NE(r.err.find("sensor_crosstalk"), std::string::npos) << r.err;
 
   // Built against another blurmatch: refused, saying which.
   test::writeText(dir / "other.cpp", kOtherVersion);
