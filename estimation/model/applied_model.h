@@ -46,9 +46,9 @@ class AppliedCameraModel {
  public:
   // InvalidArgument naming the effect (`source` first, e.g. the file): an
   // effect the registry does not know (a plugin not loaded: --plugin), a wrong
-  // number of values, a response that is not increasing over [0, fullScale],
-  // a gain that is not positive at the frame's corners and centre; a context
-  // without a size or full scale.
+  // number of values or one not finite, a response that is not increasing over
+  // [0, fullScale]; a context without a size or full scale. (A gain field's
+  // range is the vocabulary's check, when the model file is read.)
   static Expected<std::shared_ptr<const AppliedCameraModel>> create(const std::vector<ModelEffect>& effects,
                                                                     const ApplyContext& context,
                                                                     const std::string& source);
