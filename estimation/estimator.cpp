@@ -144,9 +144,14 @@ cv::Mat linearised(const cv::Mat& image, double saturationLevel, const model::Ap
   }
   cv::Mat out(image.size(), CV_16UC1);
   std::vector<float> scale(static_cast<size_t>(image.cols), 1.0f);
+  // The model's field, computed once for the camera (a frame of another size: here).
+  const bool fieldFits = gain && cameraModel.context().width == image.cols && cameraModel.context().height == image.rows;
+  const double* field = fieldFits ? cameraModel.gainField().data() : nullptr;
   for (int y = 0; y < image.rows; ++y) {
     if (gain)
-      for (int x = 0; x < image.cols; ++x) scale[x] = static_cast<float>(gMin / std::max(0.05, gainAt(x, y)));
+      for (int x = 0; x < image.cols; ++x)
+        scale[x] = static_cast<float>(gMin / std::max(0.05, field ? field[static_cast<size_t>(y) * image.cols + x]
+                                                                  : gainAt(x, y)));
     uint16_t* o = out.ptr<uint16_t>(y);
     for (int x = 0; x < image.cols; ++x) {
       const float lin = eight ? lut[image.ptr<uint8_t>(y)[x]] : lut[image.ptr<uint16_t>(y)[x]];

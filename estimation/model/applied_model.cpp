@@ -151,6 +151,16 @@ double AppliedCameraModel::gainAt(double u, double v) const {
   return value;
 }
 
+const std::vector<double>& AppliedCameraModel::gainField() const {
+  std::call_once(gainOnce_, [this] {
+    const int w = context_.width, h = context_.height;
+    gainField_.resize(static_cast<size_t>(w) * static_cast<size_t>(h));
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) gainField_[static_cast<size_t>(y) * w + x] = gainAt(x, y);
+  });
+  return gainField_;
+}
+
 double AppliedCameraModel::rScaleAt(double depthM, double centreDepthM) const {
   PsfContext<double> c;
   c.depthM = depthM, c.centreDepthM = centreDepthM;

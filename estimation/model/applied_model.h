@@ -20,6 +20,7 @@
 
 #include <array>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -72,6 +73,9 @@ class AppliedCameraModel {
   const std::vector<double>& linearTable() const { return linearTable_; }
   // The product of the gain hooks at pixel (u, v); 1 without.
   double gainAt(double u, double v) const;
+  // gainAt at every pixel of the context's size, row by row (width x height),
+  // computed once on first use (thread-safe): the field every frame is divided by.
+  const std::vector<double>& gainField() const;
 
   // --- the PSF
   // The Gaussian variance the psf hooks add (px^2), at the marker centre.
@@ -104,6 +108,8 @@ class AppliedCameraModel {
   std::vector<Held> effects_;
   std::vector<const Held*> responses_, gains_, psfs_, distortions_;
   std::vector<double> linearTable_;
+  mutable std::once_flag gainOnce_;
+  mutable std::vector<double> gainField_;
   double extraGaussVarPx2_ = 0;
   bool rVaries_ = false;
   std::vector<std::string> depthEffects_, notApplied_;

@@ -133,6 +133,7 @@ TEST(AppliedModel, GainFieldIsTheProductOfTheHooks) {
       (*vEffect)->gain(vig.data(), c, g1);
       (*lEffect)->gain(&lamp, c, g2);
       EXPECT_DOUBLE_EQ(m->gainAt(u, v), g1 * g2) << u << ", " << v;
+      EXPECT_EQ(m->gainField().at(static_cast<size_t>(v) * 640 + static_cast<size_t>(u)), m->gainAt(u, v));
       EXPECT_NE(g1, 1.0);
     }
 }
