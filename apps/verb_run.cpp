@@ -214,6 +214,7 @@ class RunVerb : public Verb {
     }
 
     CaptureRequestArgs args;
+    args.refuseColour = true;  // the live view estimates the frame: mono only in this build
     args.rigPath = rigFile;
     if (rigConfig) args.preloadedRig = std::move(rigConfig);
     args.outDir = (out / "session").string();
@@ -323,6 +324,7 @@ class RunVerb : public Verb {
   int runRig(const RigConfig& rig, const fs::path& out, std::unique_ptr<render::LiveWindow> window) {
     const size_t n = rig.cameras.size();
     CaptureRequestArgs args;
+    args.refuseColour = true;  // the live view estimates the frame: mono only in this build
     args.rigPath = rig_;
     args.outDir = (out / "session").string();
     args.frames = frames_;

@@ -188,6 +188,24 @@ TEST_P(ColourCapture, StockFakeCameraFramesAreStoredAsAravisDeliversThem) {
 INSTANTIATE_TEST_SUITE_P(Formats, ColourCapture,
                          ::testing::Values("BayerRG8", "BayerGR8", "BayerGB8", "BayerBG8", "RGB8"));
 
+// `run` estimates every frame as it comes: a colour camera is refused once its
+// format is read back, before a session is written (no mosaic estimated as grey).
+TEST(ColourRun, RunRefusesAColourCameraBeforeWritingAnything) {
+  if (!test::programExists("arv-fake-gv-camera-0.8")) GTEST_SKIP() << "arv-fake-gv-camera-0.8 not installed";
+  const std::string skip = test::prepareLoopbackAddress(kFakeAddress);
+  if (!skip.empty()) GTEST_SKIP() << skip;
+  test::Child fake({"arv-fake-gv-camera-0.8", "-i", kFakeAddress, "-s", "GV151"});
+  ASSERT_TRUE(fake.started());
+  ASSERT_TRUE(test::waitForCamera(kFakeAddress, 5));
+  test::TempDir dir;
+  test::writeText(dir / "rig.yaml", rigFor("Aravis-Fake-GV151", "BayerRG8", "trigger: {backend: none}\n"));
+  auto r = test::runBlurmatch({"run", "--rig", (dir / "rig.yaml").string(), "--headless", "--frames", "3", "--out",
+                               (dir / "out").string()});
+  EXPECT_NE(r.exitCode, 0) << r.out;
+  EXPECT_NE(r.err.find(session::kColourRefusal), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out" / "session" / "frames.jsonl"));
+}
+
 // Our simulated camera in colour: the mosaic of its neutral render is the grey
 // render itself (10 and 12 bits: in their top bits), RGB8's three channels are
 // equal to it; over GigE Vision with chunks (each frame's exposure) and packets
