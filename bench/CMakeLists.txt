@@ -33,3 +33,10 @@ set_target_properties(bench_render PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_B
 add_executable(bench_diagnose bench_diagnose.cpp)
 target_link_libraries(bench_diagnose PRIVATE blurmatch::estimation blurmatch::hw_sim blurmatch_benchmark_main opencv_imgcodecs)
 set_target_properties(bench_diagnose PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+# The diagnose loop's power over random cameras (docs/diagnose.md, "Power, measured"):
+# it drives the blurmatch binary, so it is built after it.
+add_executable(bench_sweep bench_sweep.cpp)
+target_link_libraries(bench_sweep PRIVATE blurmatch_estimation_bench_support)
+set_target_properties(bench_sweep PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+add_dependencies(bench_sweep blurmatch)
