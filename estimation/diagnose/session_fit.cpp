@@ -709,6 +709,15 @@ Expected<model::NoiseModel> assignSigmasThroughResponse(const ForwardModel& mode
   };
   // x = f^-1(y) by bisection (responses are increasing).
   auto inverse = [&](double y) { return inverseOf(f, y, fs); };
+  // The rounding to whole DN comes after the response (effects.md's order): its
+  // 1/12 DN^2 is taken off a plateau's variance before the rest goes back through
+  // f, and added to every pixel's after. Taken back through f with the rest, it
+  // became linear noise: under a response that compresses the dark level (gamma
+  // below 1, f' about 0.4 at the ink) it was the larger part of the ink's variance,
+  // the linear line's intercept came out several times the read noise, and every
+  // pixel's sigma between the plateaus too large (gamma 0.72: chi2/dof 0.90 for a
+  // complete model, the fitted parameters' sigmas too wide).
+  constexpr double kQuantisationDn2 = 1.0 / 12.0;
   std::vector<model::PlateauNoise> linear;
   for (const auto& pl : plateaus) {
     if (pl.pairs <= 0) continue;
@@ -717,7 +726,9 @@ Expected<model::NoiseModel> assignSigmasThroughResponse(const ForwardModel& mode
     const double d = slope(q.meanDn);
     if (!(d > 0)) return invalidArgument("the fitted response is not increasing at the plateau level " +
                                          std::to_string(pl.meanDn) + " DN");
-    q.varianceDn2 = pl.varianceDn2 / (d * d);
+    // A plateau whose noise is below a DN reads partly as one level: what is left
+    // after the rounding's share is floored, not negative.
+    q.varianceDn2 = std::max(0.05 * pl.varianceDn2, pl.varianceDn2 - kQuantisationDn2) / (d * d);
     linear.push_back(q);
   }
   BM_ASSIGN_OR_RETURN(model::NoiseModel noise, model::measureNoise(linear));
@@ -727,7 +738,7 @@ Expected<model::NoiseModel> assignSigmasThroughResponse(const ForwardModel& mode
       const double x = model.predictLinear(cam, st, px);
       const double d = slope(std::max(x, 0.0));
       const double var = d * d * std::max(0.0, noise.readDn * noise.readDn + noise.shotDn2PerDn * std::max(0.0, x));
-      px.sigma = std::sqrt(std::max(1.0 / 12.0, var));
+      px.sigma = std::sqrt(var + kQuantisationDn2);
     }
   }
   return noise;
