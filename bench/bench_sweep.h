@@ -81,8 +81,10 @@ inline std::string fmt(double v, int digits = 3) {
 }
 
 // Whether the marker's quiet zone (0.15 m square) at pose (rvec, tvec) projects
-// at least `margin` px inside the frame (a pinhole; Rodrigues' formula).
-inline bool quietZoneInside(const std::array<double, 3>& rvec, const std::array<double, 3>& t, double margin) {
+// at least `margin` px inside the frame (Rodrigues' formula; a pinhole with
+// radial distortion k1, k2).
+inline bool quietZoneInside(const std::array<double, 3>& rvec, const std::array<double, 3>& t, double margin,
+                            double k1 = 0, double k2 = 0) {
   const double th = std::sqrt(rvec[0] * rvec[0] + rvec[1] * rvec[1] + rvec[2] * rvec[2]);
   const double k[3] = {rvec[0] / th, rvec[1] / th, rvec[2] / th}, c = std::cos(th), s = std::sin(th);
   for (double a : {-0.075, 0.075})
@@ -93,7 +95,9 @@ inline bool quietZoneInside(const std::array<double, 3>& rvec, const std::array<
       double q[3];
       for (int i = 0; i < 3; ++i) q[i] = p[i] * c + kxp[i] * s + k[i] * kp * (1 - c) + t[i];
       if (q[2] <= 0) return false;
-      const double u = kFx * q[0] / q[2] + kCx, v = kFx * q[1] / q[2] + kCy;
+      // Through a hidden lens (radial k1, k2): its corners move out or in.
+      const double x = q[0] / q[2], y = q[1] / q[2], r2 = x * x + y * y, g = 1 + k1 * r2 + k2 * r2 * r2;
+      const double u = kFx * g * x + kCx, v = kFx * g * y + kCy;
       if (u < margin || v < margin || u > kWidth - 1 - margin || v > kHeight - 1 - margin) return false;
     }
   return true;
@@ -166,6 +170,9 @@ inline SessionSpec drawSession(uint32_t seed, int index) {
   nlohmann::json effects = nlohmann::json::object();
   for (const auto& h : s.effects) effects[h.kind] = h.params;
   y << "effects: " << effects.dump() << "\nframes:\n";
+  double lensK1 = 0, lensK2 = 0;
+  for (const auto& h : s.effects)
+    if (h.kind == "lens_distortion") lensK1 = h.params["coeffs"][0].get<double>(), lensK2 = h.params["coeffs"][1].get<double>();
   for (int f = 0; f < s.frames; ++f) {
     const double r = uni(0.3, 3.0), l = uni(0, 1) < 0.3 ? 0.0 : uni(0.2, 3.0), th = uni(0, std::numbers::pi);
     // The marker's centre anywhere its quiet zone (half side 0.75 x 0.10 m) stays
@@ -175,7 +182,7 @@ inline SessionSpec drawSession(uint32_t seed, int index) {
     for (int attempt = 0; attempt < 1000; ++attempt) {
       z = uni(0.55, 0.8), u = uni(0, kWidth), v = uni(0, kHeight);
       rx = std::numbers::pi - uni(0, 0.3), ry = uni(-0.3, 0.3), rz = uni(-0.6, 0.6);
-      if (quietZoneInside({rx, ry, rz}, {(u - kCx) * z / kFx, (v - kCy) * z / kFx, z}, 8.0)) break;
+      if (quietZoneInside({rx, ry, rz}, {(u - kCx) * z / kFx, (v - kCy) * z / kFx, z}, 8.0, lensK1, lensK2)) break;
     }
     y << "  - {r_px: " << fmt(r, 4) << ", l_px: " << fmt(l, 4) << ", theta_rad: " << fmt(th, 4) << ", rvec: ["
       << fmt(rx, 4) << ", " << fmt(ry, 4) << ", " << fmt(rz, 4) << "], tvec: [" << fmt((u - kCx) * z / kFx, 5) << ", "
@@ -497,10 +504,10 @@ inline std::string tables(const std::vector<SessionResult>& all) {
   }
   // Per effect.
   o << "\n### Per effect\n\n| effect | sessions | named | smallest named | largest missed | sessions with a false "
-       "effect | median r err | median l err | median worst dist % |\n"
-       "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+       "effect | median r err | median l err | median worst dist % | r / l 95 % coverage |\n"
+       "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (const auto& kind : kinds()) {
-    int n = 0, named = 0, withFalse = 0;
+    int n = 0, named = 0, withFalse = 0, rh = 0, rn = 0, lh = 0, ln = 0;
     const HiddenEffect *smallest = nullptr, *largestMissed = nullptr;
     std::vector<double> r, l, d;
     for (const auto& s : all) {
@@ -517,13 +524,15 @@ inline std::string tables(const std::vector<SessionResult>& all) {
         }
         withFalse += s.falseNamed.empty() ? 0 : 1;
         if (std::isfinite(s.medR)) r.push_back(s.medR), l.push_back(s.medL), d.push_back(s.worstDistPct);
+        rh += s.coverRHits, rn += s.coverRN, lh += s.coverLHits, ln += s.coverLN;
       }
     }
     if (!n) continue;
     o << "| " << kind << (nameable(kind) ? "" : " (left unexplained)") << " | " << n << " | " << named << " ("
       << fmt(100.0 * named / n, 0) << " %) | " << (smallest ? smallest->label : "-") << " | "
       << (largestMissed ? largestMissed->label : "-") << " | " << withFalse << " | " << num(median(r), 3) << " | "
-      << num(median(l), 3) << " | " << num(median(d), 4) << " |\n";
+      << num(median(l), 3) << " | " << num(median(d), 4) << " | " << num(rn ? 100.0 * rh / rn : NAN, 1) << " / "
+      << num(ln ? 100.0 * lh / ln : NAN, 1) << " % |\n";
   }
   // False effects.
   std::map<std::string, int> falses;

@@ -1,0 +1,76 @@
+// A few sessions of bench/bench_sweep (docs/diagnose.md, "Power, measured") run
+// through the same code as the bench: hw_sim renders a camera with hidden effects
+// drawn from the bench's seed, the loop goes as its verdicts direct, and the
+// estimate with the saved model is compared with hw_sim's truth.
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "bench/bench_sweep.h"
+#include "tests/support/test_support.h"
+
+namespace blurmatch {
+namespace {
+
+namespace sweep = bench::sweep;
+
+sweep::Runner runner() {
+  return [](const std::vector<std::string>& args) {
+    const test::CommandResult r = test::runBlurmatch(args);
+    return sweep::RunResult{r.exitCode, r.out, r.err};
+  };
+}
+
+TEST(BenchSweep, SessionsAreDrawnFromTheSeedAlone) {
+  const auto a = sweep::drawSession(3434, 5), b = sweep::drawSession(3434, 5), c = sweep::drawSession(3434, 6);
+  EXPECT_EQ(a.yaml, b.yaml);
+  EXPECT_NE(a.yaml, c.yaml);
+  for (int i = 0; i < 60; ++i) {
+    const auto s = sweep::drawSession(3434, i);
+    ASSERT_GE(s.effects.size(), 1u);
+    ASSERT_LE(s.effects.size(), 2u);
+    if (s.effects.size() == 2) EXPECT_NE(s.effects[0].kind, s.effects[1].kind);
+    EXPECT_GE(s.frames, 8);
+    EXPECT_LE(s.frames, 12);
+  }
+}
+
+// The bench's sessions 10 and 23 (9 frames each): a response curve of gamma 2.17,
+// a vignetting of k1 -0.335 centred at (252, 137); each named in the first step,
+// nothing false, the model within the noise's bound, the estimate back to the
+// clean camera's accuracy, the fitted parameters near the hidden ones.
+TEST(BenchSweep, TheLoopNamesTheHiddenEffectsAndTheEstimateComesBack) {
+  test::TempDir tmp("blurmatch-sweep");
+  std::vector<sweep::SessionResult> all;
+  for (int index : {10, 23}) {
+    const auto spec = sweep::drawSession(3434, index);
+    const auto r = sweep::runSession(spec, tmp / ("s" + std::to_string(index)), runner(), 2);
+    ASSERT_TRUE(r.error.empty()) << r.error;
+    std::string hidden;
+    for (const auto& h : spec.effects) hidden += h.kind + " " + h.label + "; ";
+    SCOPED_TRACE("session " + std::to_string(index) + ": " + hidden);
+    EXPECT_TRUE(r.missed.empty()) << "missed " << sweep::joinNames(r.missed);
+    EXPECT_TRUE(r.falseNamed.empty()) << "falsely named " << sweep::joinNames(r.falseNamed);
+    ASSERT_FALSE(r.steps.empty());
+    EXPECT_FALSE(r.steps.back().missing) << "the last step names nothing more";
+    EXPECT_FALSE(r.unexplainedAfter) << r.chi2DofAfter << " against " << r.boundAfter;
+    EXPECT_LE(r.chi2DofAfter, r.boundAfter);
+    EXPECT_GE(r.okFrames, spec.frames - 2);
+    EXPECT_LE(r.medR, 0.05);
+    EXPECT_LE(r.medL, 0.08);
+    // Every fitted session parameter against its hidden value, within 4 of its sigmas.
+    ASSERT_FALSE(r.z.empty());
+    for (const auto& z : r.z) {
+      EXPECT_GT(z.sigma, 0) << z.param;
+      EXPECT_LT(std::abs(z.z), 4.0) << z.param << " " << z.fitted << " +- " << z.sigma << " (true " << z.truth << ")";
+    }
+    all.push_back(r);
+  }
+  const std::string t = sweep::tables(all);
+  EXPECT_NE(t.find("### Per effect"), std::string::npos) << t;
+  EXPECT_NE(t.find("False effects named: none."), std::string::npos) << t;
+}
+
+}  // namespace
+}  // namespace blurmatch
