@@ -3,11 +3,13 @@
 // from a fixed seed, each run through diagnose as its verdicts direct (at most 3
 // steps), then estimate --model against truth.jsonl. Prints markdown tables.
 //   build/bin/bench_sweep [--sessions N | --quick] [--only i,j,...] [--seed S]
-//                         [--jobs J] [--work DIR] [--json FILE] [--blurmatch PATH]
+//                         [--jobs J] [--work DIR] [--json FILE] [--blurmatch PATH] [--reuse]
 // --quick: the first 6 sessions. --jobs: sessions at once (default 2; diagnose's
 // fits run on 2 threads each). DIR (default build-bench/sweep) keeps each session's
 // render (reused when its scene is unchanged) and the loop's outputs. --json: one
 // record a session (every step's verdict, the z-scores, the estimate's errors).
+// --reuse: tabulate what an earlier run left in DIR, running nothing (a session
+// it did not finish is listed as "not run").
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -72,6 +74,7 @@ std::vector<int> parseList(const std::string& text) {
 
 int main(int argc, char** argv) {
   int sessions = 60, jobs = 2;
+  bool reuse = false;
   uint32_t seed = 3434;
   std::string work = "build-bench/sweep", jsonOut, only;
   std::string binary = (fs::path(argv[0]).parent_path() / "blurmatch").string();
@@ -86,10 +89,11 @@ int main(int argc, char** argv) {
     else if (a == "--work" && hasValue) work = argv[++i];
     else if (a == "--json" && hasValue) jsonOut = argv[++i];
     else if (a == "--blurmatch" && hasValue) binary = argv[++i];
+    else if (a == "--reuse") reuse = true;
     else {
       std::cerr << "bench_sweep: unknown or incomplete option " << a
                 << "\nusage: bench_sweep [--sessions N | --quick] [--only i,j] [--seed S] [--jobs J] [--work DIR] "
-                   "[--json FILE] [--blurmatch PATH]\n";
+                   "[--json FILE] [--blurmatch PATH] [--reuse]\n";
       return 2;
     }
   }
@@ -111,10 +115,11 @@ int main(int argc, char** argv) {
       int call = 0;
       const auto t0 = std::chrono::steady_clock::now();
       Runner run = [&](const std::vector<std::string>& args) {
+        if (reuse) return RunResult{0, "", ""};  // the outputs are on disk already
         fs::create_directories(dir / "logs");
         return spawn(binary, args, dir / "logs" / (std::to_string(call++) + "-" + args.at(0)));
       };
-      results[k] = runSession(spec, dir, run, 1);
+      results[k] = runSession(spec, dir, run, 1, reuse);
       results[k].wallS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       const auto& r = results[k];
       std::lock_guard<std::mutex> lock(printMutex);
@@ -131,8 +136,19 @@ int main(int argc, char** argv) {
   for (int t = 0; t < jobs; ++t) threads.emplace_back(worker);
   for (auto& t : threads) t.join();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  // With --reuse, the sessions an earlier run did not finish are left out of the tables.
+  int notRun = 0;
+  if (reuse) {
+    std::vector<SessionResult> done;
+    for (auto& r : results)
+      if (r.error.rfind("not run", 0) == 0) ++notRun;
+      else done.push_back(std::move(r));
+    results = std::move(done);
+  }
   std::cout << "## bench_sweep: " << results.size() << " sessions, seed " << seed << ", " << jobs
-            << " at once, " << fmt(wall, 0) << " s wall\n\n"
+            << " at once, " << fmt(wall, 0) << " s wall"
+            << (reuse ? " (--reuse: read from " + work + ", " + std::to_string(notRun) + " not run)" : std::string())
+            << "\n\n"
             << tables(results);
   if (!jsonOut.empty()) {
     nlohmann::json j = nlohmann::json::array();

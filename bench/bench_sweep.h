@@ -327,12 +327,18 @@ inline std::vector<ZScore> zScores(const nlohmann::json& diagnosis, const Sessio
 
 // Renders the session (unless `dir` already holds this very scene) and runs the
 // loop. `run` runs the binary; `estimateJobs` frames estimated at once.
+// `reuse`: the outputs a previous run left in `dir` are read again and nothing is
+// run (a session without them is an error: "not run").
 inline SessionResult runSession(const SessionSpec& spec, const fs::path& dir, const Runner& run,
-                                int estimateJobs = 1) {
+                                int estimateJobs = 1, bool reuse = false) {
   SessionResult res;
   res.spec = spec;
   const fs::path scene = dir / "scene.yaml", sdir = dir / "session", loop = dir / "loop";
   const bool cached = fs::exists(sdir / "session.json") && fs::exists(scene) && readFile(scene) == spec.yaml;
+  if (reuse && (!cached || !fs::exists(loop / "estimate-plain.json"))) {
+    res.error = "not run (no complete outputs in " + dir.string() + ")";
+    return res;
+  }
   if (!cached) {
     fs::remove_all(dir);
     fs::create_directories(dir);
@@ -343,8 +349,10 @@ inline SessionResult runSession(const SessionSpec& spec, const fs::path& dir, co
       return res;
     }
   }
-  fs::remove_all(loop);
-  fs::create_directories(loop);
+  if (!reuse) {
+    fs::remove_all(loop);
+    fs::create_directories(loop);
+  }
   std::vector<nlohmann::json> truth;
   {
     std::istringstream lines(readFile(sdir / "truth.jsonl"));
