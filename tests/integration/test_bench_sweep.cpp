@@ -36,14 +36,14 @@ TEST(BenchSweep, SessionsAreDrawnFromTheSeedAlone) {
   }
 }
 
-// The bench's sessions 10 and 23 (9 frames each): a response curve of gamma 2.17,
-// a vignetting of k1 -0.335 centred at (252, 137); each named in the first step,
-// nothing false, the model within the noise's bound, the estimate back to the
-// clean camera's accuracy, the fitted parameters near the hidden ones.
+// The bench's sessions 23 and 58 (9 and 10 frames): a vignetting of k1 -0.335
+// centred at (252, 137), a response curve of gamma 1.27; each named in the first
+// step, nothing false, the model within the noise's bound, the estimate back to
+// the clean camera's accuracy, the fitted parameters near the hidden ones.
 TEST(BenchSweep, TheLoopNamesTheHiddenEffectsAndTheEstimateComesBack) {
   test::TempDir tmp("blurmatch-sweep");
   std::vector<sweep::SessionResult> all;
-  for (int index : {10, 23}) {
+  for (int index : {23, 58}) {
     const auto spec = sweep::drawSession(3434, index);
     const auto r = sweep::runSession(spec, tmp / ("s" + std::to_string(index)), runner(), 2);
     ASSERT_TRUE(r.error.empty()) << r.error;
@@ -70,6 +70,22 @@ TEST(BenchSweep, TheLoopNamesTheHiddenEffectsAndTheEstimateComesBack) {
   const std::string t = sweep::tables(all);
   EXPECT_NE(t.find("### Per effect"), std::string::npos) << t;
   EXPECT_NE(t.find("False effects named: none."), std::string::npos) << t;
+}
+
+// The bench's session 21 (9 frames): hw_sim's sensor_crosstalk at 0.128, outside
+// the vocabulary: no effect is named, and the loop ends "unexplained".
+TEST(BenchSweep, AnEffectOutsideTheVocabularyIsLeftUnexplainedNotNamed) {
+  test::TempDir tmp("blurmatch-sweep-x");
+  const auto spec = sweep::drawSession(3434, 21);
+  ASSERT_EQ(spec.effects.size(), 1u);
+  ASSERT_EQ(spec.effects[0].kind, "sensor_crosstalk");
+  const auto r = sweep::runSession(spec, tmp / "s21", runner(), 2);
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  EXPECT_TRUE(r.named.empty()) << sweep::joinNames(r.named);
+  EXPECT_TRUE(r.falseNamed.empty()) << sweep::joinNames(r.falseNamed);
+  EXPECT_TRUE(r.unexplainedAfter) << r.chi2DofAfter << " against " << r.boundAfter;
+  EXPECT_GT(r.chi2DofAfter, r.boundAfter);
+  EXPECT_TRUE(sweep::namedAll(r));
 }
 
 }  // namespace
