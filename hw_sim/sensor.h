@@ -1,6 +1,7 @@
-// The sensor after the optics: vignetting, charge cross-talk (hw_sim's extra
-// effect), Poisson-Gaussian noise in electrons, the camera's response curve and
-// quantisation, in the order of docs/effects.md.
+// The sensor after the optics: the effects' gain fields (vignetting) and
+// charge transfer (sensor_crosstalk), Poisson-Gaussian noise in electrons, the
+// effects' response (response_curve) and quantisation, in the order of
+// docs/effects.md. The effects' formulas are their own (hw_sim/effects/).
 #pragma once
 
 #include <cstdint>
@@ -9,11 +10,14 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "hw_sim/effects.h"
+
 namespace blurmatch::hwsim {
 
+// Vignetting's values set by hand (SensorEffects below).
 struct VignettingParams {
   double k1 = 0, k2 = 0;
-  double cx = 0, cy = 0;  // pixels (resolved: the principal point when the scene omits them)
+  double cx = 0, cy = 0;  // pixels
 };
 
 struct SensorModel {
@@ -28,17 +32,33 @@ struct SensorModel {
   double gain() const { return gainEPerDn > 0 ? gainEPerDn : fullWellE / fullScale(); }
 };
 
+// The effects the sensor stage applies: their gain(), charge() and
+// response() hooks (hw_sim/effects/sim_effect.h), in order.
 struct SensorEffects {
-  std::optional<VignettingParams> vignetting;  // gain 1 + k1 rho^2 + k2 rho^4
-  std::optional<double> crosstalkFraction;     // sensor_crosstalk: this fraction of each pixel's charge moves right
-  std::optional<double> responseGamma;         // response_curve: fs (x / fs)^(1 / gamma)
+  EffectSet effects;  // a frame's effects, optional parameters resolved (a centre: the principal point)
+
+  // TODO(hand-set sensor effects): tests and benches that render without a
+  // scene set these three by hand; they act as the registered vignetting,
+  // sensor_crosstalk and response_curve with these values (all() adds them).
+  // They go once those callers build an EffectSet.
+  std::optional<VignettingParams> vignetting;
+  std::optional<double> crosstalkFraction;
+  std::optional<double> responseGamma;
+
+  // `effects` with the hand-set ones added.
+  EffectSet all() const;
 };
 
 // Electrons per unit albedo: electrons = albedo * electronsPerAlbedo before vignetting.
 //
 // Returns the mean signal in electrons (CV_64FC1) for an optical albedo image:
 // vignetting applied per pixel centre, then cross-talk.
-cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const SensorEffects& effects);
+// `charge` false leaves the charge transfer out (applyCharge, for a colour
+// mosaic whose charge moves between pixels of different channels).
+cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const SensorEffects& effects,
+                      bool charge = true);
+// The effects' charge transfer (sensor_crosstalk) on an image of mean electrons, in place.
+void applyCharge(cv::Mat& electrons, const SensorEffects& effects);
 
 // What readOut met beyond the ordinary, pixels counted.
 struct ReadOutNotes {
@@ -59,8 +79,11 @@ inline constexpr double kPoissonExactMaxMean = 1e12;
 // draw below it is under 1e-300), a NaN or infinite mean is saturated too (and
 // counted in `notes`, with a warning once per process), a mean beyond
 // kPoissonExactMaxMean is drawn from the normal approximation.
+// `dnGain` (CV_64FC1 of the same size), if given: each pixel's signal after the
+// noise, before the black level and the response, is multiplied by its value
+// (white_balance in a colour frame: the gain of the pixel's channel).
 cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const SensorEffects& effects, uint64_t seed,
-                ReadOutNotes* notes = nullptr);
+                ReadOutNotes* notes = nullptr, const cv::Mat* dnGain = nullptr);
 
 // Logs `message` as a warning (category Sim) the first time `key` is given in
 // this process, never again: a cause named once per session, not per frame.
