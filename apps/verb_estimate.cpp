@@ -146,6 +146,20 @@ ordered_json frameJson(const session::FrameRecord& rec, const estimation::FrameE
 }
 
 // A CSV field: quoted when it holds a comma, a quote or a line break.
+// The estimate file's layout: one space an indentation level, invalid UTF-8 replaced.
+std::string dumpJson(const ordered_json& j) { return j.dump(1, ' ', false, nlohmann::json::error_handler_t::replace); }
+
+// `text` with `prefix` before each of its lines.
+std::string indented(const std::string& text, const std::string& prefix) {
+  std::string out = prefix;
+  out.reserve(text.size() + text.size() / 8);
+  for (char c : text) {
+    out += c;
+    if (c == '\n') out += prefix;
+  }
+  return out;
+}
+
 std::string csvField(const std::string& text) {
   if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
   std::string out = "\"";
@@ -284,7 +298,11 @@ class EstimateVerb : public Verb {
     out["psf_family"] = family_;
     // Every field with its unit is in docs/estimation.md ("The estimate file").
     out["cov_order"] = {"r_px", "l_px", "theta_rad"};
-    out["frames"] = ordered_json::array();
+    // Each frame's JSON is kept as its text, made as soon as the frame is
+    // counted, and its edge profiles let go: a nlohmann tree of every frame
+    // held to the end cost about 35 kB a frame (770 MB for 20,000 frames).
+    std::vector<std::string> frameTexts;
+    const bool wantJson = !jsonOut_.empty();
     std::vector<std::string> csv = {"index,timestamp_ns,exposure_us,status,message,marker_id,r_px,l_px,theta_rad,"
                                     "sd_r_px,sd_l_px,sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us,"
                                     "mtf50_side0,mtf50_side1,mtf50_side2,mtf50_side3"};
@@ -364,12 +382,22 @@ class EstimateVerb : public Verb {
           }
         }
       }
-      out["frames"].push_back(frameJson(rec, e));
+      if (wantJson) frameTexts.push_back(indented(dumpJson(frameJson(rec, e)), "  "));
       csv.push_back(csvLine(rec, e));
+      std::vector<estimation::EdgeEstimate>().swap(e.edges);
     }
 
-    if (!jsonOut_.empty()) {
-      const std::string text = out.dump(1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+    if (wantJson) {
+      // The document as out.dump(1) would write it with "frames" last.
+      std::string text = dumpJson(out);
+      text.erase(text.size() - 2);  // the closing "\n}"
+      text += ",\n \"frames\": [";
+      for (size_t i = 0; i < frameTexts.size(); ++i) {
+        text += i ? ",\n" : "\n";
+        text += frameTexts[i];
+        std::string().swap(frameTexts[i]);
+      }
+      text += frameTexts.empty() ? "]\n}\n" : "\n ]\n}\n";
       if (Status s = writeOutput(jsonOut_, text); !s.isOk()) return reportError(name(), s);
     }
     if (!csvOut_.empty()) {

@@ -38,8 +38,12 @@ ensure_packages() {
   fi
 }
 
+munge_works() { munge -n </dev/null 2>/dev/null | unmunge >/dev/null 2>&1; }
+
 start_munge() {
-  if pid_alive /run/munge/munged.pid; then return 0; fi
+  # A live pid file is not enough (a pid can be reused): munged must answer.
+  if pid_alive /run/munge/munged.pid && munge_works; then return 0; fi
+  [[ -c /dev/null ]] || fail "/dev/null is not the null device on this machine (ls -l /dev/null): munged cannot start"
   # A fresh machine has no /run/munge; munged runs as the munge user.
   mkdir -p /run/munge /var/log/munge /var/lib/munge /etc/munge
   chown munge:munge /run/munge /var/log/munge /var/lib/munge /etc/munge
@@ -52,7 +56,7 @@ start_munge() {
     chmod 0400 /etc/munge/munge.key
   fi
   su -s /bin/sh munge -c /usr/sbin/munged || fail "munged did not start (/var/log/munge/munged.log)"
-  for _ in $(seq 50); do munge -n </dev/null 2>/dev/null | unmunge >/dev/null 2>&1 && return 0; sleep 0.1; done
+  for _ in $(seq 50); do munge_works && return 0; sleep 0.1; done
   fail "munge -n | unmunge does not succeed (/var/log/munge/munged.log)"
 }
 
@@ -100,8 +104,10 @@ CONF
 }
 
 wait_idle() {
-  local state=""
-  for _ in $(seq 150); do
+  # 30 s of wall time whatever each sinfo takes (one that cannot reach
+  # slurmctld waits out its own timeout).
+  local state="" deadline=$((SECONDS + 30))
+  while ((SECONDS < deadline)); do
     state=$(sinfo -h -n "$HOST" -o %T 2>/dev/null | head -1 || true)
     case "$state" in
       idle|mixed|allocated) say "node $HOST $state (partition batch)"; return 0 ;;
