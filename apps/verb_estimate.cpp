@@ -391,6 +391,9 @@ class EstimateVerb : public Verb {
       // The document as out.dump(1) would write it with "frames" last.
       std::string text = dumpJson(out);
       text.erase(text.size() - 2);  // the closing "\n}"
+      size_t total = text.size() + 32;
+      for (const auto& f : frameTexts) total += f.size() + 2;
+      text.reserve(total);  // one buffer: no doubling while the frames are appended
       text += ",\n \"frames\": [";
       for (size_t i = 0; i < frameTexts.size(); ++i) {
         text += i ? ",\n" : "\n";
