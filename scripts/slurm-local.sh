@@ -55,7 +55,9 @@ start_munge() {
     chown munge:munge /etc/munge/munge.key
     chmod 0400 /etc/munge/munge.key
   fi
-  su -s /bin/sh munge -c /usr/sbin/munged || fail "munged did not start (/var/log/munge/munged.log)"
+  # The daemons must not inherit the script's lock (fd 9): a daemon holding it
+  # would block every later start and stop.
+  su -s /bin/sh munge -c /usr/sbin/munged 9>&- || fail "munged did not start (/var/log/munge/munged.log)"
   for _ in $(seq 50); do munge_works && return 0; sleep 0.1; done
   fail "munge -n | unmunge does not succeed (/var/log/munge/munged.log)"
 }
@@ -124,10 +126,10 @@ start() {
   start_munge
   write_conf
   if ! pid_alive /run/slurmctld.pid; then
-    slurmctld || fail "slurmctld did not start (/var/log/slurm/slurmctld.log)"
+    slurmctld 9>&- || fail "slurmctld did not start (/var/log/slurm/slurmctld.log)"
   fi
   if ! pid_alive /run/slurmd.pid; then
-    slurmd || fail "slurmd did not start (/var/log/slurm/slurmd.log)"
+    slurmd 9>&- || fail "slurmd did not start (/var/log/slurm/slurmd.log)"
   fi
   wait_idle
 }

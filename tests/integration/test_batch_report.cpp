@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/integration/batch_support.h"
 #include "tests/support/test_support.h"
 
 namespace blurmatch {
@@ -20,17 +21,7 @@ using test::runBlurmatch;
 using test::TempDir;
 namespace fs = std::filesystem;
 
-// One small frame a session: diagnose has pixels enough to name a response curve.
-const char* kRigScene = R"(name: rig2
-seed: 4242
-camera: {width: 320, height: 240, fx: 500.0, fy: 500.0, cx: 159.5, cy: 119.5, distortion: [0, 0, 0, 0, 0], bit_depth: 8}
-marker: {size_m: 0.10, id: 93, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}
-illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
-noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
-timing: {start_ns: 1765000000000000000, frame_period_us: 33333}
-frames:
-  - {r_px: 1.5, l_px: 1.0, theta_rad: 0.6, rvec: [3.39, 0.15, 0.1], tvec: [0.004, -0.002, 0.50], exposure_us: 8000}
-)";
+const std::string kRigScene = test::tinyBatchScene("rig2");
 
 constexpr int kDays = 30;
 constexpr int kChangeDay = 17;
