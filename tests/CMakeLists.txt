@@ -52,6 +52,11 @@ function(blurmatch_add_test_folder folder label)
         # Rate tests hold 100 frames a second of 1024x768 through both cores:
         # they run alone, not beside another test's camera and encoder.
         gtest_discover_tests(${target} PROPERTIES LABELS ${label} RUN_SERIAL TRUE DISCOVERY_TIMEOUT 60)
+      elseif(name STREQUAL "test_colour_capture")
+        # Its tests share two loopback addresses (one stock fake camera, one of
+        # ours): one at a time among themselves, beside the other files' tests.
+        gtest_discover_tests(${target} PROPERTIES LABELS ${label} RESOURCE_LOCK colour_capture_cameras
+                             DISCOVERY_TIMEOUT 60)
       else()
         gtest_discover_tests(${target} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
       endif()
