@@ -23,9 +23,6 @@ namespace {
 namespace fs = std::filesystem;
 using test::runBlurmatch;
 
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
-
 class EstimateOutput : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {

@@ -32,9 +32,6 @@ using test::readText;
 using test::TempDir;
 using test::writeText;
 
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
-
 constexpr const char* kScene = R"(name: hostile
 seed: 7
 camera: {width: 320, height: 240, fx: 400.0, fy: 400.0, cx: 159.5, cy: 119.5, bit_depth: 8}

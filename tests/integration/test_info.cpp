@@ -22,9 +22,6 @@ using test::runBlurmatch;
 using test::TempDir;
 using test::writeText;
 
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
-
 SessionInfo info(bool calibrated, int bitDepth = 8) {
   SessionInfo i;
   i.source = "hw_sim:info-test";

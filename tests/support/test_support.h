@@ -5,6 +5,10 @@
 #include <string>
 #include <vector>
 
+// A message contains a phrase (the text is printed when it does not).
+#define EXPECT_CONTAINS(haystack, needle) \
+  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
+
 namespace blurmatch::test {
 
 // A fresh empty folder under the system's temp dir, removed when the object dies

@@ -14,9 +14,6 @@ namespace {
 
 using test::TempDir;
 
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
-
 const char* kScene =
     "name: small\n"
     "seed: 1\n"

@@ -19,9 +19,6 @@ namespace fs = std::filesystem;
 using test::TempDir;
 using test::writeText;
 
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
-
 std::string withEnding(std::string lines, const std::string& ending) {
   for (size_t at = lines.find('\n'); at != std::string::npos; at = lines.find('\n', at + ending.size()))
     lines.replace(at, 1, ending);

@@ -76,9 +76,6 @@ class ReaderErrors : public ::testing::Test {
   TempDir tmp_;
 };
 
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
-
 TEST_F(ReaderErrors, ValidSessionOpens) {
   makeSession(3);
   auto reader = SessionReader::open(dir(), {.checkImages = true});

@@ -19,9 +19,6 @@ using test::readText;
 using test::TempDir;
 using test::writeText;
 
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
-
 SessionInfo smallInfo() {
   SessionInfo info;
   info.source = "test";

@@ -23,9 +23,6 @@ namespace {
 
 using validators::Check;
 
-#define EXPECT_CONTAINS(haystack, needle) \
-  EXPECT_NE(std::string(haystack).find(needle), std::string::npos) << "in: " << (haystack)
-
 std::string text(const Check& c) { return c ? c->toString() : std::string("(accepted)"); }
 
 std::string replaced(std::string s, const std::string& from, const std::string& to) {
