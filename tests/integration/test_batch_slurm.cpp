@@ -110,12 +110,19 @@ TEST_F(BatchSlurm, SameSummaryAsTheLocalEngineAndACorruptSessionFailsAlone) {
 
 TEST_F(BatchSlurm, AKilledArrayTaskIsResubmittedAndNothingIsLostOrDuplicated) {
   TempDir dir("blurmatch-batch-slurm");
-  test::writeText(dir / "tiny.yaml", kTinyScene);
+  // Item 2 renders three frames at 64 samples a pixel (seconds of work), the
+  // others at 8 to 10 (a tenth of a second): the cancel below must reach the
+  // task while it runs, on a loaded machine too (a CI run once saw the task of
+  // a one-frame item finish between squeue showing it RUNNING and scancel).
+  const std::string frame =
+      "  - {r_px: 1.5, l_px: 1.0, theta_rad: 0.6, rvec: [3.39, 0.15, 0.1], tvec: [0.004, -0.002, 0.50], exposure_us: "
+      "8000}\n";
+  test::writeText(dir / "tiny.yaml", kTinyScene + frame + frame);
   test::writeText(dir / "m.yaml",
                   "steps: [estimate, truth]\n"
                   "scenes:\n"
                   "  - scene: tiny.yaml\n"
-                  "    grid: {seed: [11, 12, 13, 14]}\n");
+                  "    grid: {render.samples_per_px: [8, 9, 64, 10]}\n");
   test::CommandResult result;
   std::thread batch([&] {
     result = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "out").string(), "--engine", "slurm",
