@@ -60,7 +60,7 @@ Expected<session::CameraModelFile> loadCameraModel(const std::string& path, cons
 // has one). Effects with a hook in `leaveOut` (Effect::Hook bits: a verb's
 // switch) are left out, and said so. Returns a line saying what it used
 // ("response_curve gamma 2.2, vignetting k1 ..."), then "; not applied: ..."
-// for what no verb applies (a plugin's taps). InvalidArgument when the model's
+// for what no verb applies (a linear hook). InvalidArgument when the model's
 // camera is not the session's (another size), or AppliedCameraModel::create's.
 Expected<std::string> applyCameraModel(const session::CameraModelFile& model, const session::SessionInfo& info,
                                        estimation::EstimatorOptions& options, estimation::CameraModel* camera,

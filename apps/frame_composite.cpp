@@ -115,6 +115,12 @@ render::PixelTransfer pixelTransferOf(const std::shared_ptr<const estimation::mo
     t.toOutput = [model](double linear) { return model->outputOf(linear); };
   }
   if (model->hasGain()) t.gain = [model](double u, double v) { return model->gainAt(u, v); };
+  if (model->mixesPixels()) {
+    t.mix = [model](cv::Mat& m) { model->mixTaps(m.ptr<double>(0), m.cols, m.rows, m.step1()); };
+    t.unmix = [model](cv::Mat& m) { model->unmixTaps(m.ptr<double>(0), m.cols, m.rows, m.step1()); };
+    t.mixReachPx = model->tapReachPx();
+    t.mixSum = model->tapSum();
+  }
   return t;
 }
 

@@ -50,8 +50,8 @@ class CompositeVerb : public Verb {
     cmd.add_option("--noise", noise_, "match (default: add noise like the frame's over the object) or none")
         ->check(CLI::IsMember({"match", "none"}));
     cmd.add_option("--model", modelPath_, "Camera model (`diagnose --save-model`, or `diagnose --json` output): "
-                                          "estimate and draw through its lens, response curve, vignetting and extra "
-                                          "blur (docs/camera-model.md)")
+                                          "estimate and draw through its lens, response curve, vignetting, neighbour "
+                                          "mix (taps) and extra blur (docs/camera-model.md)")
         ->check(CLI::ExistingFile);
     cmd.add_flag("--foreign-model", foreignModel_, "Use a --model of another bit depth or pixel format than the "
                                                    "session's camera (never of another size)");
@@ -70,8 +70,8 @@ class CompositeVerb : public Verb {
         "composited over the frame. Frames that cannot be composited are copied through with a note.\n"
         "Beyond blur: --noise match adds noise like the frame's; with --model (this camera's model from\n"
         "`blurmatch diagnose --save-model`, or its --json output) the frame is estimated and the object\n"
-        "drawn through the model's lens and extra blur, composited through its response curve and lit by\n"
-        "its gain field (vignetting), each from the model's effects (a plugin's too, with --plugin);\n"
+        "drawn through the model's lens and extra blur, composited through its response curve, lit by\n"
+        "its gain field (vignetting) and mixed by its taps (charge cross-talk), each from the model's effects (a plugin's too, with --plugin);\n"
         "--response, --vignetting switch those two off. A calibrated lens in\n"
         "session.json is drawn through with or without a model.\n"
         "Without an X display (or with --cpu) the CPU path is used. OBJ coordinates are marker units.\n"

@@ -213,7 +213,7 @@ class EstimateVerb : public Verb {
     cmd.add_option("--csv", csvOut_, "Write one CSV line per frame to this file ('-' for stdout)");
     cmd.add_option("--model", modelPath_,
                    "A camera model (`diagnose --save-model`), applied through its effects: linearise the "
-                   "response, divide out the gain field (vignetting), add the extra Gaussian to the PSF, vary r "
+                   "response, undo the neighbour mix (taps: charge cross-talk), divide out the gain field (vignetting), add the extra Gaussian to the PSF, vary r "
                    "with depth across the marker (defocus_gradient) and fit edges, sides and pose through its "
                    "lens; what it cannot apply is said (a `diagnose --json` file is taken too)");
     cmd.add_flag("--foreign-model", foreignModel_, "Use a --model of another bit depth or pixel format than the "

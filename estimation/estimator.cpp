@@ -118,8 +118,9 @@ double normalizeAngle(double a) {
 }
 
 // The frame in the camera's linear signal, 16 bits: 65535 linear(y) / fs (the
-// inverse of the model's response), divided by the model's gain field (scaled
-// by the field's smallest gain over the frame, so that nothing clips).
+// inverse of the model's response), its neighbour mix undone (the model's taps
+// hooks), divided by the model's gain field (scaled by the field's smallest
+// gain over the frame, so that nothing clips).
 cv::Mat linearised(const cv::Mat& image, double saturationLevel, const model::AppliedCameraModel& cameraModel) {
   const bool eight = image.depth() == CV_8U;
   const double fs = saturationLevel > 0 ? saturationLevel : (eight ? 255.0 : 65535.0);
@@ -147,12 +148,29 @@ cv::Mat linearised(const cv::Mat& image, double saturationLevel, const model::Ap
   // The model's field, computed once for the camera (a frame of another size: here).
   const bool fieldFits = gain && cameraModel.context().width == image.cols && cameraModel.context().height == image.rows;
   const double* field = fieldFits ? cameraModel.gainField().data() : nullptr;
+  // The model's neighbour mix (its taps hooks) acts between the gain and the
+  // response: undone on the whole linear frame, in double, before the gain.
+  cv::Mat unmixed;
+  if (cameraModel.mixesPixels()) {
+    unmixed.create(image.size(), CV_64FC1);
+    for (int y = 0; y < image.rows; ++y) {
+      double* u = unmixed.ptr<double>(y);
+      for (int x = 0; x < image.cols; ++x) u[x] = eight ? lut[image.ptr<uint8_t>(y)[x]] : lut[image.ptr<uint16_t>(y)[x]];
+    }
+    cameraModel.unmixTaps(unmixed.ptr<double>(0), unmixed.cols, unmixed.rows, unmixed.step1());
+  }
   for (int y = 0; y < image.rows; ++y) {
     if (gain)
       for (int x = 0; x < image.cols; ++x)
         scale[x] = static_cast<float>(gMin / std::max(0.05, field ? field[static_cast<size_t>(y) * image.cols + x]
                                                                   : gainAt(x, y)));
     uint16_t* o = out.ptr<uint16_t>(y);
+    if (!unmixed.empty()) {
+      const double* u = unmixed.ptr<double>(y);
+      for (int x = 0; x < image.cols; ++x)
+        o[x] = static_cast<uint16_t>(std::clamp(u[x] * scale[x] + 0.5, 0.0, 65535.0));
+      continue;
+    }
     for (int x = 0; x < image.cols; ++x) {
       const float lin = eight ? lut[image.ptr<uint8_t>(y)[x]] : lut[image.ptr<uint16_t>(y)[x]];
       o[x] = static_cast<uint16_t>(std::min(65535.0f, lin * scale[x] + 0.5f));

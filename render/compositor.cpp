@@ -23,6 +23,14 @@ void applyTransfer(cv::Mat roi, const std::function<double(double)>& map) {
   }
 }
 
+// The camera model's neighbour mix (or its inverse) over `roi` of a CV_32FC1 image, in double.
+void applyMix(cv::Mat roi, const std::function<void(cv::Mat&)>& mix) {
+  cv::Mat d;
+  roi.convertTo(d, CV_64F);
+  mix(d);
+  d.convertTo(roi, CV_32F);
+}
+
 // Multiplies (or divides) `roi`, whose top-left pixel is `origin` in the frame, by the gain.
 void applyGain(cv::Mat roi, cv::Point origin, const std::function<double(double, double)>& gain, bool divide) {
   for (int y = 0; y < roi.rows; ++y) {
@@ -66,6 +74,12 @@ Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale,
     levels.inkLevel /= g;
     levels.paperLevel /= g;
   }
+  if (transfer.hasMix()) {
+    // A plateau's level is the mix's sum times the light's.
+    if (!(transfer.mixSum > 0)) return invalidArgument("compositeFrame: the camera model's neighbour mix is not positive");
+    levels.inkLevel /= transfer.mixSum;
+    levels.paperLevel /= transfer.mixSum;
+  }
   BM_ASSIGN_OR_RETURN(PreparedObject prepared,
                       prepareObject(object, request.camera, request.pose, levels, kernel.rows / 2));
   if (!gl && !options.force) {
@@ -82,11 +96,19 @@ Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale,
   }
   cv::Mat work;
   frame.convertTo(work, CV_32F);
-  // Only the pixels the object may touch go to the linear signal and back.
-  const cv::Rect roi = prepared.layerBox & cv::Rect(0, 0, frame.cols, frame.rows);
+  // Only the pixels the object may touch go to the linear signal and back;
+  // with a neighbour mix, those it reaches from them too, and a margin over
+  // which the inverse mix forgets the box's border (its error falls by the
+  // mix's contraction a pixel: kMixMarginReaches reaches).
+  constexpr int kMixMarginReaches = 16;
+  const int margin = transfer.hasMix() ? (1 + kMixMarginReaches) * std::max(1, transfer.mixReachPx) : 0;
+  const cv::Rect roi = (prepared.layerBox + cv::Size(2 * margin, 2 * margin) - cv::Point(margin, margin)) &
+                       cv::Rect(0, 0, frame.cols, frame.rows);
   const bool linearise = transfer.any() && !roi.empty();
   if (linearise) {
+    // The inverse of image formation: response, then the mix, then the gain.
     if (transfer.hasResponse()) applyTransfer(work(roi), transfer.toLinear);
+    if (transfer.hasMix()) applyMix(work(roi), transfer.unmix);
     if (transfer.hasGain()) applyGain(work(roi), roi.tl(), transfer.gain, true);
   }
   CompositeResult result;
@@ -101,6 +123,7 @@ Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale,
   }
   if (linearise) {
     if (transfer.hasGain()) applyGain(work(roi), roi.tl(), transfer.gain, false);
+    if (transfer.hasMix()) applyMix(work(roi), transfer.mix);
     if (transfer.hasResponse()) applyTransfer(work(roi), transfer.toOutput);
   }
   if (options.matchNoise && !layer.empty()) {

@@ -45,16 +45,23 @@ struct BlurSpec {
 
 // The camera's pixel transfer beyond the blur, when a camera model knows it
 // (the caller builds it from the model: render/ knows no effect): the map from
-// the camera's linear signal to its output DN and back, and a gain field over
-// the sensor that multiplies the linear signal. An empty function: none (the
-// identity, a gain of 1).
+// the camera's linear signal to its output DN and back, a gain field over
+// the sensor that multiplies the linear signal, and a mix of neighbouring
+// pixels' linear signal after the gain (charge cross-talk). An empty function:
+// none (the identity, a gain of 1, no mix).
 struct PixelTransfer {
   std::function<double(double)> toLinear;      // output DN -> linear signal (DN of the same full scale)
   std::function<double(double)> toOutput;      // linear signal -> output DN
   std::function<double(double, double)> gain;  // at pixel (u, v)
+  // In place over a CV_64FC1 image (a neighbour beyond it being its nearest
+  // pixel inside): the mix, and its inverse.
+  std::function<void(cv::Mat&)> mix, unmix;
+  int mixReachPx = 0;   // how far the mix reaches
+  double mixSum = 1;    // what the mix does to a uniform signal
   bool hasResponse() const { return toLinear && toOutput; }
   bool hasGain() const { return static_cast<bool>(gain); }
-  bool any() const { return hasResponse() || hasGain(); }
+  bool hasMix() const { return mix && unmix; }
+  bool any() const { return hasResponse() || hasGain() || hasMix(); }
 };
 
 // The real marker's levels in the frame (DN), which the twin and the cube take.

@@ -23,6 +23,59 @@ PsfState<double> probeState() {
 
 bool same(double a, double b) { return std::abs(a - b) <= 1e-12 * std::max(1.0, std::abs(a) + std::abs(b)); }
 
+// A neighbour mix: the taps summed per offset, the pixel's own first.
+struct Mix {
+  std::vector<AppliedCameraModel::PixelTap> taps;
+  double own = 0, others = 0, sum = 0;
+  int reach = 0;
+  bool finite = true;
+};
+
+void addTaps(const std::vector<Tap<double>>& taps, Mix& mix) {
+  if (mix.taps.empty()) mix.taps.push_back({0, 0, 0.0});
+  for (const auto& t : taps) {
+    auto it = std::find_if(mix.taps.begin(), mix.taps.end(),
+                           [&](const AppliedCameraModel::PixelTap& m) { return m.du == t.du && m.dv == t.dv; });
+    if (it == mix.taps.end()) it = mix.taps.insert(mix.taps.end(), AppliedCameraModel::PixelTap{t.du, t.dv, 0.0});
+    it->weight += t.weight;
+    mix.reach = std::max({mix.reach, std::abs(t.du), std::abs(t.dv)});
+    mix.finite = mix.finite && std::isfinite(t.weight);
+  }
+  mix.own = mix.taps[0].weight;
+  mix.others = 0, mix.sum = 0;
+  for (size_t i = 0; i < mix.taps.size(); ++i) {
+    mix.sum += mix.taps[i].weight;
+    if (i) mix.others += std::abs(mix.taps[i].weight);
+  }
+}
+
+// Why a mix cannot be undone (empty: it can). Strict diagonal dominance, the
+// pixel's own weight positive: the mix is then invertible on any image (with
+// the border rule of mixTaps), and each Gauss-Seidel sweep of unmixTaps
+// shrinks the error by others / own at least.
+std::string whyNotInvertible(const Mix& mix) {
+  if (!mix.finite) return "a weight is not a finite number";
+  if (mix.reach > AppliedCameraModel::kMaxTapReachPx)
+    return "a tap reaches " + std::to_string(mix.reach) + " px, beyond the " +
+           std::to_string(AppliedCameraModel::kMaxTapReachPx) + " px the verbs undo";
+  if (!(mix.own > mix.others))
+    return "the pixel's own weight " + formatNumber(mix.own) + " does not exceed its neighbours' total " +
+           formatNumber(mix.others) +
+           " (a mix is undone only when it is strictly diagonally dominant: docs/camera-model.md, \"The neighbour mix\")";
+  return "";
+}
+
+// "effects.NAME.PARAM V" for a one-parameter effect, else "effects.NAME (P1 V1, P2 V2)".
+std::string effectWithValues(const Effect& fx, const std::vector<double>& values) {
+  const auto& params = fx.params();
+  if (params.size() == 1 && values.size() == 1)
+    return "effects." + fx.name() + "." + params[0].name + " " + formatNumber(values[0]);
+  std::string s = "effects." + fx.name() + " (";
+  for (size_t i = 0; i < values.size() && i < params.size(); ++i)
+    s += (i ? ", " : "") + params[i].name + " " + formatNumber(values[i]);
+  return s + ")";
+}
+
 }  // namespace
 
 AppliedCameraModel::~AppliedCameraModel() = default;
@@ -49,6 +102,8 @@ Expected<std::shared_ptr<const AppliedCameraModel>> AppliedCameraModel::create(c
         return invalidArgument(at + "effects." + e.name + "." + (*made)->params()[i].name + ": not a finite number");
     m->effects_.push_back({std::move(*made), e.values});
   }
+  Mix mix;  // the taps of every effect, summed as the forward model mixes them
+  std::string mixNames;
   for (const Held& h : m->effects_) {
     const Effect& fx = *h.effect;
     const double* p = h.values.data();
@@ -59,8 +114,15 @@ Expected<std::shared_ptr<const AppliedCameraModel>> AppliedCameraModel::create(c
     if (hooks & Effect::kLinearHook)
       m->notApplied_.push_back(fx.name() + ": its linear hook (the levels of the edge) is fitted per frame, not applied");
     std::vector<Tap<double>> taps;
-    if (fx.taps(p, taps) && !taps.empty())
-      m->notApplied_.push_back(fx.name() + ": its taps (a mix of neighbouring pixels' signal) are not applied");
+    if (fx.taps(p, taps) && !taps.empty()) {
+      // Each effect's own mix must be invertible, and so must all of them summed.
+      Mix own;
+      addTaps(taps, own);
+      if (const std::string why = whyNotInvertible(own); !why.empty())
+        return invalidArgument(at + effectWithValues(fx, h.values) + ": its taps cannot be undone: " + why);
+      addTaps(taps, mix);
+      mixNames += (mixNames.empty() ? "" : " + ") + effectWithValues(fx, h.values);
+    }
     if (hooks & Effect::kPsfHook) {
       // What the hook does to a PSF: add Gaussian variance (applied), scale r
       // with the depth (applied where the verb knows the depth), or anything
@@ -94,6 +156,15 @@ Expected<std::shared_ptr<const AppliedCameraModel>> AppliedCameraModel::create(c
     }
   }
   m->rVaries_ = !m->psfs_.empty();
+  if (!mix.taps.empty()) {
+    if (const std::string why = whyNotInvertible(mix); !why.empty())
+      return invalidArgument(at + "the taps of " + mixNames + " together cannot be undone: " + why);
+    for (const auto& t : mix.taps)
+      if (t.weight != 0 || (t.du == 0 && t.dv == 0)) m->taps_.push_back(t);
+    m->tapReach_ = mix.reach;
+    m->tapSum_ = mix.sum;
+    m->tapContraction_ = mix.others / mix.own;
+  }
   const double fs = context.fullScale;
   if (m->hasResponse()) {
     // Increasing over the range, or it has no inverse.
@@ -174,6 +245,91 @@ std::array<double, 5> AppliedCameraModel::distortion(const std::array<double, 5>
   std::array<double, 5> out = base;
   for (const Held* h : distortions_) h->effect->distortion(h->values.data(), out.data());
   return out;
+}
+
+namespace {
+
+// For each tap, the clamped column of every x and row of every y (the border
+// rule: a neighbour beyond the image is its nearest pixel inside).
+struct TapIndex {
+  std::vector<std::vector<int>> cols, rows;
+  TapIndex(const std::vector<AppliedCameraModel::PixelTap>& taps, int width, int height) {
+    for (const auto& t : taps) {
+      std::vector<int> c(static_cast<size_t>(width)), r(static_cast<size_t>(height));
+      for (int x = 0; x < width; ++x) c[static_cast<size_t>(x)] = std::clamp(x + t.du, 0, width - 1);
+      for (int y = 0; y < height; ++y) r[static_cast<size_t>(y)] = std::clamp(y + t.dv, 0, height - 1);
+      cols.push_back(std::move(c)), rows.push_back(std::move(r));
+    }
+  }
+};
+
+}  // namespace
+
+void AppliedCameraModel::mixTaps(double* pixels, int width, int height, size_t stride) const {
+  if (taps_.empty() || width <= 0 || height <= 0) return;
+  const size_t w = static_cast<size_t>(width);
+  std::vector<double> in(w * static_cast<size_t>(height));
+  for (int y = 0; y < height; ++y) std::copy_n(pixels + static_cast<size_t>(y) * stride, w, in.begin() + y * w);
+  const TapIndex index(taps_, width, height);
+  for (int y = 0; y < height; ++y) {
+    double* out = pixels + static_cast<size_t>(y) * stride;
+    for (int x = 0; x < width; ++x) {
+      double v = 0;
+      for (size_t t = 0; t < taps_.size(); ++t)
+        v += taps_[t].weight * in[static_cast<size_t>(index.rows[t][static_cast<size_t>(y)]) * w +
+                                  static_cast<size_t>(index.cols[t][static_cast<size_t>(x)])];
+      out[x] = v;
+    }
+  }
+}
+
+int AppliedCameraModel::unmixTaps(double* pixels, int width, int height, size_t stride) const {
+  if (taps_.empty() || width <= 0 || height <= 0) return 0;
+  const size_t w = static_cast<size_t>(width), n = w * static_cast<size_t>(height);
+  // The mixed signal, kept; the unmixed one is solved for in place, from the
+  // mixed one over the mix's sum (exact on a uniform signal).
+  std::vector<double> mixed(n);
+  double largest = 0;
+  for (int y = 0; y < height; ++y) {
+    double* row = pixels + static_cast<size_t>(y) * stride;
+    for (int x = 0; x < width; ++x) {
+      mixed[static_cast<size_t>(y) * w + static_cast<size_t>(x)] = row[x];
+      if (std::isfinite(row[x])) largest = std::max(largest, std::abs(row[x]));
+      row[x] /= tapSum_;
+    }
+  }
+  const TapIndex index(taps_, width, height);
+  const double own = taps_[0].weight;
+  const double tolerance = 1e-10 * std::max(largest, 1e-300);
+  // Each sweep shrinks the error by tapContraction() at least: enough sweeps
+  // for 1e-12 of it whatever the mix, fewer when a sweep changes nothing.
+  const int most = tapContraction_ > 0
+                       ? static_cast<int>(std::min(1e5, std::ceil(std::log(1e-12) / std::log(tapContraction_)) + 2))
+                       : 1;
+  auto update = [&](int x, int y, double& change) {
+    double v = mixed[static_cast<size_t>(y) * w + static_cast<size_t>(x)];
+    for (size_t t = 1; t < taps_.size(); ++t)
+      v -= taps_[t].weight * pixels[static_cast<size_t>(index.rows[t][static_cast<size_t>(y)]) * stride +
+                                    static_cast<size_t>(index.cols[t][static_cast<size_t>(x)])];
+    v /= own;
+    double& p = pixels[static_cast<size_t>(y) * stride + static_cast<size_t>(x)];
+    change = std::max(change, std::abs(v - p));
+    p = v;
+  };
+  int sweep = 0;
+  while (sweep < most) {
+    double change = 0;
+    // Forward then backward: a mix from one side is undone in one sweep.
+    if (sweep++ % 2 == 0) {
+      for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x) update(x, y, change);
+    } else {
+      for (int y = height - 1; y >= 0; --y)
+        for (int x = width - 1; x >= 0; --x) update(x, y, change);
+    }
+    if (!(change > tolerance)) break;
+  }
+  return sweep;
 }
 
 std::string AppliedCameraModel::describe() const {

@@ -10,12 +10,18 @@
 // The toy effect (tests/integration/plugin_toy/, one file: a model side and a
 // simulator side) is an effect no file of blurmatch names: the installed
 // blurmatch renders it with `simulate --plugin`, `diagnose --plugin` names it as
-// the missing effect and fits it back.
+// the missing effect and fits it back, `--save-model` keeps it, and `estimate
+// --plugin --model` and `composite --plugin --model` apply its taps: the
+// estimate comes back to the clean camera's accuracy, against hw_sim's truth.
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -62,6 +68,66 @@ test::CommandResult must(const std::vector<std::string>& argv) {
   return r;
 }
 
+// The model loop's scene (tests/integration/test_model_loop.cpp): 8 frames, r
+// 0.5 to 3 px, l 0 to 3 px, with `effects` hidden in it.
+std::string loopScene(const std::string& effects) {
+  return R"(name: taps_loop
+seed: 4242
+camera: {width: 640, height: 480, fx: 800.0, fy: 800.0, cx: 319.5, cy: 239.5, bit_depth: 8}
+marker: {size_m: 0.10, id: 7, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}
+illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
+noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
+effects: )" + effects + R"(
+frames:
+  - {r_px: 1.0, l_px: 0.0, theta_rad: 0.0, rvec: [3.1416, 0, 0.1], tvec: [-0.07, -0.05, 0.65], exposure_us: 8000}
+  - {r_px: 2.0, l_px: 1.0, theta_rad: 0.6, rvec: [3.0, 0.2, 0.3], tvec: [0.07, -0.05, 0.65], exposure_us: 8000}
+  - {r_px: 1.5, l_px: 2.0, theta_rad: 1.2, rvec: [3.1, -0.2, 0.0], tvec: [0.07, 0.05, 0.66], exposure_us: 8000}
+  - {r_px: 2.5, l_px: 0.5, theta_rad: 2.0, rvec: [3.0, 0.1, 0.6], tvec: [-0.07, 0.05, 0.64], exposure_us: 8000}
+  - {r_px: 0.5, l_px: 1.5, theta_rad: 0.3, rvec: [3.1416, 0, 0.0], tvec: [0.0, 0.0, 0.60], exposure_us: 8000}
+  - {r_px: 3.0, l_px: 2.5, theta_rad: 2.6, rvec: [2.9, 0.2, 1.0], tvec: [0.04, 0.02, 0.70], exposure_us: 8000}
+  - {r_px: 1.2, l_px: 3.0, theta_rad: 0.9, rvec: [3.0, -0.3, -0.4], tvec: [-0.04, -0.02, 0.62], exposure_us: 8000}
+  - {r_px: 2.2, l_px: 1.2, theta_rad: 1.7, rvec: [3.05, 0.15, 0.2], tvec: [0.02, -0.04, 0.68], exposure_us: 8000}
+)";
+}
+
+struct Accuracy {
+  double medianR = NAN, medianL = NAN;  // px
+  int frames = 0;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? NAN : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// An estimate JSON against the session's truth.jsonl: median |r error|, |l error|.
+Accuracy accuracy(const fs::path& estimate, const fs::path& session) {
+  const auto e = nlohmann::json::parse(test::readText(estimate));
+  std::vector<nlohmann::json> truth;
+  std::istringstream lines(test::readText(session / "truth.jsonl"));
+  for (std::string line; std::getline(lines, line);)
+    if (!line.empty()) truth.push_back(nlohmann::json::parse(line));
+  Accuracy a;
+  std::vector<double> er, el;
+  for (const auto& f : e["frames"]) {
+    EXPECT_EQ(f["status"], "ok") << f.dump();
+    if (f["status"] != "ok") continue;
+    const auto& t = truth.at(f["index"].get<size_t>());
+    er.push_back(std::abs(f["psf"]["r_px"].get<double>() - t["r_px"].get<double>()));
+    el.push_back(std::abs(f["psf"]["l_px"].get<double>() - t["l_px"].get<double>()));
+    ++a.frames;
+  }
+  a.medianR = median(er), a.medianL = median(el);
+  return a;
+}
+
+// The bounds of expectBackToTheCleanCamera (measured: see it).
+constexpr double kBackToCleanFactor = 1.3, kBackToCleanSlackPx = 0.0, kWithoutModelFactor = 2.0;
+
+std::ostream& operator<<(std::ostream& o, const Accuracy& a) {
+  return o << "median |r err| " << a.medianR << " px, |l err| " << a.medianL << " px (" << a.frames << " frames)";
+}
+
 // blurmatch installed once for the suite, as a user installs it.
 class PluginOutOfTree : public ::testing::Test {
  protected:
@@ -84,6 +150,39 @@ std::string buildPlugin(const fs::path& folder, const fs::path& dir, const fs::p
         "-DCMAKE_PREFIX_PATH=" + prefix.string()});
   must({"cmake", "--build", build.string()});
   return (build / so).string();
+}
+
+// The loop scene with `effects` hidden in it and without: `estimate --plugin P
+// --model M` on the first comes back to the accuracy of a plain estimate of
+// the second (the clean camera), and a plain estimate of the first is clearly
+// worse. `label` names the case in the output.
+void expectBackToTheCleanCamera(const std::string& blurmatch, const std::string& plugin, const fs::path& dir,
+                                const std::string& effects, const std::string& model, const std::string& label) {
+  test::writeText(dir / (label + "-hidden.yaml"), loopScene(effects));
+  test::writeText(dir / (label + "-clean.yaml"), loopScene("{}"));
+  const fs::path hidden = dir / (label + "-hidden"), clean = dir / (label + "-clean");
+  must({blurmatch, "simulate", "--scene", (dir / (label + "-hidden.yaml")).string(), "--out", hidden.string(),
+        "--plugin", plugin});
+  must({blurmatch, "simulate", "--scene", (dir / (label + "-clean.yaml")).string(), "--out", clean.string()});
+  must({blurmatch, "estimate", clean.string(), "--json", (dir / (label + "-clean.json")).string()});
+  must({blurmatch, "estimate", hidden.string(), "--plugin", plugin, "--json", (dir / (label + "-plain.json")).string()});
+  auto r = must({blurmatch, "estimate", hidden.string(), "--plugin", plugin, "--model", model, "--json",
+                 (dir / (label + "-model.json")).string()});
+  EXPECT_EQ(r.err.find("not applied"), std::string::npos) << r.err;
+  const Accuracy cleanAcc = accuracy(dir / (label + "-clean.json"), clean);
+  const Accuracy plain = accuracy(dir / (label + "-plain.json"), hidden);
+  const Accuracy with = accuracy(dir / (label + "-model.json"), hidden);
+  std::cout << label << ": clean camera " << cleanAcc << "; " << effects << " without the model " << plain
+            << "; with it " << with << "\n";
+  ASSERT_EQ(cleanAcc.frames, 8);
+  ASSERT_EQ(plain.frames, 8);
+  ASSERT_EQ(with.frames, 8);
+  // Back to the clean camera's accuracy (docs/tutorial-add-an-effect.md, section 6, gives the measurement
+  // behind the bounds) ...
+  EXPECT_LE(with.medianR, kBackToCleanFactor * cleanAcc.medianR + kBackToCleanSlackPx) << label;
+  EXPECT_LE(with.medianL, kBackToCleanFactor * cleanAcc.medianL + kBackToCleanSlackPx) << label;
+  // ... where without the model the hidden mix costs clearly more.
+  EXPECT_GE(std::max(plain.medianR, plain.medianL), kWithoutModelFactor * std::max(with.medianR, with.medianL)) << label;
 }
 
 TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
@@ -132,11 +231,13 @@ TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   must({blurmatch, "estimate", s, "--plugin", plugin, "--json", (dir / "e.json").string()});
   must({blurmatch, "composite", s, "--plugin", plugin, "--object", "twin", "--cpu", "--out", (dir / "c").string()});
   // The camera model keeps the plugin's effect, and the verbs apply it through
-  // its hooks like a built-in one: its taps are the one hook no verb applies,
-  // and that is said, not dropped.
+  // its hooks like a built-in one: its taps are undone by the estimate, and
+  // the estimate comes back to the clean camera's accuracy.
   EXPECT_NE(test::readText(m).find("sensor_crosstalk"), std::string::npos) << test::readText(m);
   r = must({blurmatch, "estimate", s, "--plugin", plugin, "--model", m, "--json", (dir / "em.json").string()});
-  EXPECT_NE(r.err.find("not applied: sensor_crosstalk: its taps"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("camera model " + m + ": sensor_crosstalk fraction "), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("not applied"), std::string::npos) << r.err;
+  expectBackToTheCleanCamera(blurmatch, plugin, dir.path(), "{sensor_crosstalk: {fraction: 0.3}}", m, "sensor_crosstalk");
   r = runProgram({blurmatch, "estimate", s, "--model", m, "--json", (dir / "em2.json").string()});
   EXPECT_EQ(r.exitCode, 2) << "without the plugin its effect is unknown: " << r.err;
   EXPECT_NE(r.err.find("sensor_crosstalk"), std::string::npos) << r.err;
@@ -236,6 +337,28 @@ TEST_F(PluginOutOfTree, ToyEffectWithBothSidesIsRenderedNamedAndFitted) {
   EXPECT_NEAR(f, 0.3, 0.05);
   EXPECT_LE(best["chi2_dof_after"].get<double>(), 1.1);
   EXPECT_LT(best["chi2_dof_after"].get<double>(), named["chi2_dof"].get<double>());
+
+  // The verdict's next step, as a user takes it: the effect added, the model
+  // saved. estimate and composite then apply its taps like a built-in effect's.
+  const std::string m = (dir / "camera.yaml").string();
+  EXPECT_NE(r.out.find("next: blurmatch diagnose " + s + " --effects +vertical_crosstalk --save-model"),
+            std::string::npos)
+      << r.out;
+  r = must({blurmatch, "diagnose", s, "--plugin", plugin, "--effects", "+vertical_crosstalk", "--no-candidates",
+            "--save-model", m});
+  std::cout << r.out;
+  EXPECT_NE(test::readText(m).find("vertical_crosstalk: {fraction: "), std::string::npos) << test::readText(m);
+  r = runProgram({blurmatch, "estimate", s, "--model", m, "--json", (dir / "nop.json").string()});
+  EXPECT_EQ(r.exitCode, 2) << "without the plugin its effect is unknown: " << r.err;
+  EXPECT_NE(r.err.find("vertical_crosstalk"), std::string::npos) << r.err;
+  expectBackToTheCleanCamera(blurmatch, plugin, dir.path(), "{vertical_crosstalk: {fraction: 0.3}}", m,
+                             "vertical_crosstalk");
+  r = must({blurmatch, "composite", s, "--plugin", plugin, "--model", m, "--object", "twin", "--cpu", "--out",
+            (dir / "c").string()});
+  std::cout << r.out << r.err;
+  EXPECT_NE(r.out.find("composited 3 of 3 frames"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(", vertical_crosstalk fraction "), std::string::npos) << r.out;
+  EXPECT_EQ((r.out + r.err).find("not applied"), std::string::npos) << r.out << r.err;
 }
 
 }  // namespace

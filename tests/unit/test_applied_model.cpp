@@ -1,12 +1,15 @@
 // The camera model applied through its effects (estimation/model/applied_model.h):
 // the response's inverse and forward maps, the gain field, the psf hooks'
-// extra Gaussian and r's scale with depth, the distortion hooks, and what is
-// not applied; a plugin's effect (unknown to the vocabulary) applied like a
+// extra Gaussian and r's scale with depth, the distortion hooks, the taps'
+// neighbour mix and its inverse, and what is not applied; a plugin's effect (unknown to the vocabulary) applied like a
 // built-in one.
 #include "estimation/model/applied_model.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <memory>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -48,7 +51,7 @@ class TestLamp : public EffectBase<TestLamp> {
   }
 };
 
-// A charge leak: taps only, which no verb applies.
+// A charge leak to the right: taps only.
 class TestLeak : public EffectBase<TestLeak> {
  public:
   std::string name() const override { return "test_leak"; }
@@ -57,6 +60,19 @@ class TestLeak : public EffectBase<TestLeak> {
   bool tapsT(const T* p, std::vector<Tap<T>>& out) const {
     out.push_back({0, 0, T(1.0) - p[0]});
     out.push_back({-1, 0, p[0]});
+    return true;
+  }
+};
+
+// Charge spread to the four neighbours (a mix from both sides), fraction a each.
+class TestSpread : public EffectBase<TestSpread> {
+ public:
+  std::string name() const override { return "test_spread"; }
+  vocab::EffectSpec spec() const override { return pluginSpec(name(), "each", 0.0, 0.25); }
+  template <typename T>
+  bool tapsT(const T* p, std::vector<Tap<T>>& out) const {
+    out.push_back({0, 0, T(1.0) - 4.0 * p[0]});
+    for (auto [du, dv] : {std::pair{1, 0}, std::pair{-1, 0}, std::pair{0, 1}, std::pair{0, -1}}) out.push_back({du, dv, p[0]});
     return true;
   }
 };
@@ -76,6 +92,7 @@ const bool kRegistered = [] {
   auto& r = EffectRegistry::instance();
   r.add("test_lamp", [] { return std::unique_ptr<Effect>(std::make_unique<TestLamp>()); });
   r.add("test_leak", [] { return std::unique_ptr<Effect>(std::make_unique<TestLeak>()); });
+  r.add("test_spread", [] { return std::unique_ptr<Effect>(std::make_unique<TestSpread>()); });
   r.add("test_falling", [] { return std::unique_ptr<Effect>(std::make_unique<TestFalling>()); });
   return true;
 }();
@@ -150,12 +167,103 @@ TEST(AppliedModel, APluginEffectIsAppliedLikeABuiltInOne) {
   EXPECT_NEAR(m->gainAt(640, 0), 1.125, 1e-12);
 }
 
-TEST(AppliedModel, WhatNoVerbAppliesIsSaid) {
+// A frame of noise-like values (the mix acts on any signal), w x h, row by row.
+std::vector<double> randomImage(int w, int h, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 255.0);
+  std::vector<double> v(static_cast<size_t>(w) * static_cast<size_t>(h));
+  for (double& x : v) x = u(rng);
+  return v;
+}
+
+// The mix written out by hand for a test: weight(du, dv) * in at the clamped neighbour.
+std::vector<double> mixedByHand(const std::vector<double>& in, int w, int h,
+                                const std::vector<std::array<double, 3>>& taps) {
+  std::vector<double> out(in.size(), 0.0);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (const auto& [du, dv, weight] : taps)
+        out[static_cast<size_t>(y) * w + x] +=
+            weight * in[static_cast<size_t>(std::clamp(y + int(dv), 0, h - 1)) * w + std::clamp(x + int(du), 0, w - 1)];
+  return out;
+}
+
+double largestDifference(const std::vector<double>& a, const std::vector<double>& b) {
+  double d = 0;
+  for (size_t i = 0; i < a.size(); ++i) d = std::max(d, std::abs(a[i] - b[i]));
+  return d;
+}
+
+TEST(AppliedModel, TapsAreMixedAndUndoneInTheLinearSignal) {
   const auto m = make({{"test_leak", {0.08}}, {"response_curve", {2.0}}});
   ASSERT_TRUE(m);
-  ASSERT_EQ(m->notApplied().size(), 1u);
-  EXPECT_NE(m->notApplied()[0].find("test_leak"), std::string::npos);
-  EXPECT_NE(m->notApplied()[0].find("taps"), std::string::npos);
+  EXPECT_TRUE(m->notApplied().empty()) << m->notApplied()[0];
+  EXPECT_TRUE(m->mixesPixels());
+  EXPECT_TRUE(m->transfersPixels());
+  ASSERT_EQ(m->taps().size(), 2u);
+  EXPECT_EQ(m->taps()[0].du, 0);
+  EXPECT_DOUBLE_EQ(m->taps()[0].weight, 0.92);
+  EXPECT_EQ(m->taps()[1].du, -1);
+  EXPECT_DOUBLE_EQ(m->taps()[1].weight, 0.08);
+  EXPECT_EQ(m->tapReachPx(), 1);
+  EXPECT_NEAR(m->tapSum(), 1.0, 1e-15);
+  EXPECT_NEAR(m->tapContraction(), 0.08 / 0.92, 1e-15);
+  const int w = 37, h = 23;
+  const std::vector<double> light = randomImage(w, h, 35);
+  // The forward mix is the hook's taps, with a neighbour beyond the image its nearest pixel inside.
+  std::vector<double> mixed = light;
+  m->mixTaps(mixed.data(), w, h, w);
+  EXPECT_LT(largestDifference(mixed, mixedByHand(light, w, h, {{0, 0, 0.92}, {-1, 0, 0.08}})), 1e-12);
+  // Undone in one forward sweep (the mix comes from the left), the second confirms it.
+  std::vector<double> back = mixed;
+  EXPECT_EQ(m->unmixTaps(back.data(), w, h, w), 2);
+  EXPECT_LT(largestDifference(back, light), 1e-9);
+  // A stride wider than the image: the padding is left alone.
+  std::vector<double> padded(static_cast<size_t>(w + 3) * h, -1.0);
+  for (int y = 0; y < h; ++y) std::copy_n(mixed.begin() + y * w, w, padded.begin() + y * (w + 3));
+  m->unmixTaps(padded.data(), w, h, w + 3);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) ASSERT_NEAR(padded[static_cast<size_t>(y) * (w + 3) + x], light[y * w + x], 1e-9);
+    for (int x = w; x < w + 3; ++x) ASSERT_EQ(padded[static_cast<size_t>(y) * (w + 3) + x], -1.0);
+  }
+}
+
+TEST(AppliedModel, AMixFromEverySideIsUndoneToo) {
+  // Four neighbours at 0.1 each: the pixel keeps 0.6 against 0.4, which no
+  // sweep order undoes at once.
+  const auto m = make({{"test_spread", {0.1}}});
+  ASSERT_TRUE(m);
+  EXPECT_NEAR(m->tapContraction(), 0.4 / 0.6, 1e-12);
+  EXPECT_NEAR(m->tapSum(), 1.0, 1e-12);
+  const int w = 41, h = 29;
+  const std::vector<double> light = randomImage(w, h, 36);
+  std::vector<double> mixed = light;
+  m->mixTaps(mixed.data(), w, h, w);
+  EXPECT_LT(largestDifference(mixed, mixedByHand(light, w, h,
+                                                 {{0, 0, 0.6}, {1, 0, 0.1}, {-1, 0, 0.1}, {0, 1, 0.1}, {0, -1, 0.1}})),
+            1e-12);
+  std::vector<double> back = mixed;
+  const int sweeps = m->unmixTaps(back.data(), w, h, w);
+  EXPECT_GT(sweeps, 2);
+  EXPECT_LT(sweeps, 80);
+  EXPECT_LT(largestDifference(back, light), 1e-7);
+}
+
+TEST(AppliedModel, TapsThatCannotBeUndoneAreRefused) {
+  // Half the charge leaving: the mix (0.5, 0.5) has no inverse (a pattern
+  // alternating along u is mixed to its mean).
+  auto half = AppliedCameraModel::create({{"test_leak", {0.5}}}, {640, 480, 319.5, 239.5, 255}, "m.yaml");
+  ASSERT_FALSE(half.hasValue());
+  EXPECT_NE(half.status().message().find("m.yaml: effects.test_leak.fraction 0.5: its taps cannot be undone"),
+            std::string::npos)
+      << half.status().message();
+  EXPECT_NE(half.status().message().find("diagonally dominant"), std::string::npos) << half.status().message();
+  auto spread = AppliedCameraModel::create({{"test_spread", {0.2}}}, {640, 480, 319.5, 239.5, 255}, "m.yaml");
+  ASSERT_FALSE(spread.hasValue());
+  EXPECT_NE(spread.status().message().find("effects.test_spread.each 0.2"), std::string::npos)
+      << spread.status().message();
+  // Just inside: accepted.
+  EXPECT_TRUE(AppliedCameraModel::create({{"test_leak", {0.49}}}, {640, 480, 319.5, 239.5, 255}, "m.yaml").hasValue());
 }
 
 TEST(AppliedModel, RefusesWhatItCannotApply) {
