@@ -121,8 +121,13 @@ Accuracy accuracy(const fs::path& estimate, const fs::path& session) {
   return a;
 }
 
-// The bounds of expectBackToTheCleanCamera (measured: see it).
-constexpr double kBackToCleanFactor = 1.3, kBackToCleanSlackPx = 0.0, kWithoutModelFactor = 2.0;
+// The bounds of expectBackToTheCleanCamera. Measured (docs/tutorial-add-an-effect.md,
+// section 6), the median errors with the model are 0.47 (r) and 0.68 (l) of the clean
+// camera's for vertical_crosstalk, 1.26 and 1.08 for sensor_crosstalk: undoing a leak of 0.3
+// amplifies white noise's sigma by up to 1 / sqrt(1 - 2 f) = 1.58, which the blur and the
+// profiles' averaging along the edge mostly remove; an 8-frame median moves by tens of
+// percent with the noise. Without the model the errors are 8.6 and 15.6 times those with it.
+constexpr double kBackToCleanFactor = 1.5, kWithoutModelFactor = 3.0;
 
 std::ostream& operator<<(std::ostream& o, const Accuracy& a) {
   return o << "median |r err| " << a.medianR << " px, |l err| " << a.medianL << " px (" << a.frames << " frames)";
@@ -152,37 +157,46 @@ std::string buildPlugin(const fs::path& folder, const fs::path& dir, const fs::p
   return (build / so).string();
 }
 
-// The loop scene with `effects` hidden in it and without: `estimate --plugin P
-// --model M` on the first comes back to the accuracy of a plain estimate of
-// the second (the clean camera), and a plain estimate of the first is clearly
-// worse. `label` names the case in the output.
-void expectBackToTheCleanCamera(const std::string& blurmatch, const std::string& plugin, const fs::path& dir,
-                                const std::string& effects, const std::string& model, const std::string& label) {
-  test::writeText(dir / (label + "-hidden.yaml"), loopScene(effects));
-  test::writeText(dir / (label + "-clean.yaml"), loopScene("{}"));
-  const fs::path hidden = dir / (label + "-hidden"), clean = dir / (label + "-clean");
-  must({blurmatch, "simulate", "--scene", (dir / (label + "-hidden.yaml")).string(), "--out", hidden.string(),
+// The model loop with a plugin's effect: the loop scene with `name` hidden in
+// it (fraction 0.3) and without. `diagnose --plugin P --effects +name
+// --save-model M` on the first; then `estimate --plugin P --model M` on it
+// comes back to the accuracy of a plain estimate of the second (the clean
+// camera), where a plain estimate of the first is clearly worse. Returns the
+// session and M.
+std::pair<std::string, std::string> expectBackToTheCleanCamera(const std::string& blurmatch, const std::string& plugin,
+                                                               const fs::path& dir, const std::string& name) {
+  const std::string effects = "{" + name + ": {fraction: 0.3}}";
+  test::writeText(dir / (name + "-hidden.yaml"), loopScene(effects));
+  test::writeText(dir / (name + "-clean.yaml"), loopScene("{}"));
+  const fs::path hidden = dir / (name + "-hidden"), clean = dir / (name + "-clean");
+  const std::string model = (dir / (name + "-camera.yaml")).string();
+  must({blurmatch, "simulate", "--scene", (dir / (name + "-hidden.yaml")).string(), "--out", hidden.string(),
         "--plugin", plugin});
-  must({blurmatch, "simulate", "--scene", (dir / (label + "-clean.yaml")).string(), "--out", clean.string()});
-  must({blurmatch, "estimate", clean.string(), "--json", (dir / (label + "-clean.json")).string()});
-  must({blurmatch, "estimate", hidden.string(), "--plugin", plugin, "--json", (dir / (label + "-plain.json")).string()});
-  auto r = must({blurmatch, "estimate", hidden.string(), "--plugin", plugin, "--model", model, "--json",
-                 (dir / (label + "-model.json")).string()});
+  must({blurmatch, "simulate", "--scene", (dir / (name + "-clean.yaml")).string(), "--out", clean.string()});
+  auto r = must({blurmatch, "diagnose", hidden.string(), "--plugin", plugin, "--effects", "+" + name,
+                 "--no-candidates", "--save-model", model});
+  std::cout << r.out;
+  EXPECT_NE(test::readText(model).find("  " + name + ": {fraction: "), std::string::npos) << test::readText(model);
+  must({blurmatch, "estimate", clean.string(), "--json", (dir / (name + "-clean.json")).string()});
+  must({blurmatch, "estimate", hidden.string(), "--json", (dir / (name + "-plain.json")).string()});
+  r = must({blurmatch, "estimate", hidden.string(), "--plugin", plugin, "--model", model, "--json",
+            (dir / (name + "-model.json")).string()});
+  EXPECT_NE(r.err.find("camera model " + model + ": " + name + " fraction "), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("not applied"), std::string::npos) << r.err;
-  const Accuracy cleanAcc = accuracy(dir / (label + "-clean.json"), clean);
-  const Accuracy plain = accuracy(dir / (label + "-plain.json"), hidden);
-  const Accuracy with = accuracy(dir / (label + "-model.json"), hidden);
-  std::cout << label << ": clean camera " << cleanAcc << "; " << effects << " without the model " << plain
+  const Accuracy cleanAcc = accuracy(dir / (name + "-clean.json"), clean);
+  const Accuracy plain = accuracy(dir / (name + "-plain.json"), hidden);
+  const Accuracy with = accuracy(dir / (name + "-model.json"), hidden);
+  std::cout << name << ": clean camera " << cleanAcc << "; " << effects << " without the model " << plain
             << "; with it " << with << "\n";
-  ASSERT_EQ(cleanAcc.frames, 8);
-  ASSERT_EQ(plain.frames, 8);
-  ASSERT_EQ(with.frames, 8);
-  // Back to the clean camera's accuracy (docs/tutorial-add-an-effect.md, section 6, gives the measurement
-  // behind the bounds) ...
-  EXPECT_LE(with.medianR, kBackToCleanFactor * cleanAcc.medianR + kBackToCleanSlackPx) << label;
-  EXPECT_LE(with.medianL, kBackToCleanFactor * cleanAcc.medianL + kBackToCleanSlackPx) << label;
+  EXPECT_EQ(cleanAcc.frames, 8);
+  EXPECT_EQ(plain.frames, 8);
+  EXPECT_EQ(with.frames, 8);
+  // Back to the clean camera's accuracy ...
+  EXPECT_LE(with.medianR, kBackToCleanFactor * cleanAcc.medianR) << name;
+  EXPECT_LE(with.medianL, kBackToCleanFactor * cleanAcc.medianL) << name;
   // ... where without the model the hidden mix costs clearly more.
-  EXPECT_GE(std::max(plain.medianR, plain.medianL), kWithoutModelFactor * std::max(with.medianR, with.medianL)) << label;
+  EXPECT_GE(std::max(plain.medianR, plain.medianL), kWithoutModelFactor * std::max(with.medianR, with.medianL)) << name;
+  return {hidden.string(), model};
 }
 
 TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
@@ -237,7 +251,7 @@ TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   r = must({blurmatch, "estimate", s, "--plugin", plugin, "--model", m, "--json", (dir / "em.json").string()});
   EXPECT_NE(r.err.find("camera model " + m + ": sensor_crosstalk fraction "), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("not applied"), std::string::npos) << r.err;
-  expectBackToTheCleanCamera(blurmatch, plugin, dir.path(), "{sensor_crosstalk: {fraction: 0.3}}", m, "sensor_crosstalk");
+  expectBackToTheCleanCamera(blurmatch, plugin, dir.path(), "sensor_crosstalk");
   r = runProgram({blurmatch, "estimate", s, "--model", m, "--json", (dir / "em2.json").string()});
   EXPECT_EQ(r.exitCode, 2) << "without the plugin its effect is unknown: " << r.err;
   EXPECT_NE(r.err.find("sensor_crosstalk"), std::string::npos) << r.err;
@@ -338,27 +352,30 @@ TEST_F(PluginOutOfTree, ToyEffectWithBothSidesIsRenderedNamedAndFitted) {
   EXPECT_LE(best["chi2_dof_after"].get<double>(), 1.1);
   EXPECT_LT(best["chi2_dof_after"].get<double>(), named["chi2_dof"].get<double>());
 
-  // The verdict's next step, as a user takes it: the effect added, the model
-  // saved. estimate and composite then apply its taps like a built-in effect's.
-  const std::string m = (dir / "camera.yaml").string();
+  // The verdict's next step, as a user takes it (on the loop's 8 frames of the
+  // same camera): the effect added, the model saved. estimate and composite
+  // then apply its taps like a built-in effect's.
   EXPECT_NE(r.out.find("next: blurmatch diagnose " + s + " --effects +vertical_crosstalk --save-model"),
             std::string::npos)
       << r.out;
-  r = must({blurmatch, "diagnose", s, "--plugin", plugin, "--effects", "+vertical_crosstalk", "--no-candidates",
-            "--save-model", m});
-  std::cout << r.out;
-  EXPECT_NE(test::readText(m).find("vertical_crosstalk: {fraction: "), std::string::npos) << test::readText(m);
-  r = runProgram({blurmatch, "estimate", s, "--model", m, "--json", (dir / "nop.json").string()});
+  const auto [hidden, m] = expectBackToTheCleanCamera(blurmatch, plugin, dir.path(), "vertical_crosstalk");
+  r = runProgram({blurmatch, "estimate", hidden, "--model", m, "--json", (dir / "nop.json").string()});
   EXPECT_EQ(r.exitCode, 2) << "without the plugin its effect is unknown: " << r.err;
   EXPECT_NE(r.err.find("vertical_crosstalk"), std::string::npos) << r.err;
-  expectBackToTheCleanCamera(blurmatch, plugin, dir.path(), "{vertical_crosstalk: {fraction: 0.3}}", m,
-                             "vertical_crosstalk");
-  r = must({blurmatch, "composite", s, "--plugin", plugin, "--model", m, "--object", "twin", "--cpu", "--out",
+  r = must({blurmatch, "composite", hidden, "--plugin", plugin, "--model", m, "--object", "twin", "--cpu", "--out",
             (dir / "c").string()});
   std::cout << r.out << r.err;
-  EXPECT_NE(r.out.find("composited 3 of 3 frames"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("composited 8 of 8 frames"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find(", vertical_crosstalk fraction "), std::string::npos) << r.out;
   EXPECT_EQ((r.out + r.err).find("not applied"), std::string::npos) << r.out << r.err;
+  // A leak the verbs cannot undo is refused, naming the effect and its parameter.
+  std::string half = test::readText(m);
+  const size_t at = half.find("vertical_crosstalk: {fraction: ") + std::string("vertical_crosstalk: {fraction: ").size();
+  half.replace(at, half.find(',', at) - at, "0.5");
+  test::writeText(dir / "half.yaml", half);
+  r = runProgram({blurmatch, "estimate", hidden, "--plugin", plugin, "--model", (dir / "half.yaml").string()});
+  EXPECT_EQ(r.exitCode, 2) << r.out << r.err;
+  EXPECT_NE(r.err.find("effects.vertical_crosstalk.fraction 0.5: its taps cannot be undone"), std::string::npos) << r.err;
 }
 
 }  // namespace

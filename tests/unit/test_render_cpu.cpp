@@ -99,6 +99,64 @@ TEST(RenderCpu, CompositeFrameLeavesTheRestOfTheFrameAlone) {
   EXPECT_GT(cv::countNonZero(out->image(inside) != 77), inside.area() / 2);
 }
 
+// A camera model's neighbour mix (here a leak of 0.3 of each pixel's signal
+// to the pixel below, written out for the test: render/ knows no effect) is
+// undone on the frame around the object and applied again after drawing: the
+// frame a camera with that leak would give of the composited scene.
+TEST(RenderCpu, ANeighbourMixIsUndoneAndAppliedAroundTheObject) {
+  constexpr double f = 0.3;
+  auto leak = [](cv::Mat& m) {  // CV_64FC1, in place; the top row as if the scene continued above
+    for (int y = m.rows - 1; y >= 1; --y)
+      for (int x = 0; x < m.cols; ++x) m.at<double>(y, x) = (1 - f) * m.at<double>(y, x) + f * m.at<double>(y - 1, x);
+  };
+  auto unleak = [](cv::Mat& m) {
+    for (int y = 1; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x) m.at<double>(y, x) = (m.at<double>(y, x) - f * m.at<double>(y - 1, x)) / (1 - f);
+  };
+  // A textured scene, and the frame the leaking camera makes of it (16 bits).
+  std::mt19937 rng(35);
+  std::uniform_real_distribution<double> u(10000, 50000);
+  cv::Mat light(480, 640, CV_64FC1);
+  for (int y = 0; y < light.rows; ++y)
+    for (int x = 0; x < light.cols; ++x) light.at<double>(y, x) = std::round(u(rng));
+  cv::Mat mixed = light.clone(), frame, lightFrame;
+  leak(mixed);
+  mixed.convertTo(frame, CV_16U);
+  light.convertTo(lightFrame, CV_16U);
+  MarkerLevels levels;
+  levels.levels = {2000, 60000};
+  const CompositeRequest req{kCam, kFrontal, {PsfKind::kExact, 1.5, 2.0, 0.3}, levels};
+  CompositeOptions withMix;
+  withMix.transfer.mix = leak;
+  withMix.transfer.unmix = unleak;
+  withMix.transfer.mixReachPx = 1;
+  auto out = compositeFrame(frame, 65535, makeTwin(1.6, 0, 7), req, withMix, nullptr);
+  ASSERT_TRUE(out.hasValue()) << out.status().message();
+  // The reference: the object composited into the scene's light, then leaked.
+  auto inLight = compositeFrame(lightFrame, 65535, makeTwin(1.6, 0, 7), req, {}, nullptr);
+  ASSERT_TRUE(inLight.hasValue()) << inLight.status().message();
+  cv::Mat reference, refFrame;
+  inLight->image.convertTo(reference, CV_64F);
+  leak(reference);
+  reference.convertTo(refFrame, CV_16U);
+  cv::Mat diff;
+  cv::absdiff(out->image, refFrame, diff);
+  double worst = 0;
+  cv::minMaxLoc(diff, nullptr, &worst);
+  EXPECT_LE(worst, 2.0) << "the leaked composite against the composite leaked (the frame's rounding, undone)";
+  // Without the mix the object's edges lack the leak: far off the reference.
+  auto plain = compositeFrame(frame, 65535, makeTwin(1.6, 0, 7), req, {}, nullptr);
+  ASSERT_TRUE(plain.hasValue());
+  cv::absdiff(plain->image, refFrame, diff);
+  cv::minMaxLoc(diff, nullptr, &worst);
+  EXPECT_GT(worst, 5000.0);
+  // Far from the object the frame is left alone.
+  const cv::Rect touched = (out->layerBox + cv::Size(40, 40) - cv::Point(20, 20)) & cv::Rect(0, 0, 640, 480);
+  cv::Mat outside = out->image.clone(), original = frame.clone();
+  outside(touched).setTo(0), original(touched).setTo(0);
+  EXPECT_EQ(cv::countNonZero(outside != original), 0);
+}
+
 // Through a lens, the object lands where OpenCV's model puts it: its coverage,
 // carried back into undistorted coordinates by cv::undistortPoints (each
 // pixel's area scaled by the undistortion's Jacobian), has the area and the
