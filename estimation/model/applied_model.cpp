@@ -161,9 +161,13 @@ Expected<std::shared_ptr<const AppliedCameraModel>> AppliedCameraModel::create(c
       return invalidArgument(at + "the taps of " + mixNames + " together cannot be undone: " + why);
     for (const auto& t : mix.taps)
       if (t.weight != 0 || (t.du == 0 && t.dv == 0)) m->taps_.push_back(t);
-    m->tapReach_ = mix.reach;
-    m->tapSum_ = mix.sum;
-    m->tapContraction_ = mix.others / mix.own;
+    if (m->taps_.size() == 1 && m->taps_[0].weight == 1.0) {
+      m->taps_.clear();  // the identity (the effects at their neutral values): nothing to mix
+    } else {
+      m->tapReach_ = mix.reach;
+      m->tapSum_ = mix.sum;
+      m->tapContraction_ = mix.others / mix.own;
+    }
   }
   const double fs = context.fullScale;
   if (m->hasResponse()) {

@@ -266,6 +266,14 @@ TEST(AppliedModel, TapsThatCannotBeUndoneAreRefused) {
   EXPECT_TRUE(AppliedCameraModel::create({{"test_leak", {0.49}}}, {640, 480, 319.5, 239.5, 255}, "m.yaml").hasValue());
 }
 
+TEST(AppliedModel, TapsAtTheirNeutralValueMixNothing) {
+  const auto m = make({{"test_leak", {0.0}}});
+  ASSERT_TRUE(m);
+  EXPECT_FALSE(m->mixesPixels());
+  EXPECT_FALSE(m->transfersPixels());
+  EXPECT_EQ(m->tapReachPx(), 0);
+}
+
 TEST(AppliedModel, RefusesWhatItCannotApply) {
   auto unknown = AppliedCameraModel::create({{"no_such_effect", {1.0}}}, {640, 480, 319.5, 239.5, 255}, "m.yaml");
   ASSERT_FALSE(unknown.hasValue());
