@@ -58,7 +58,7 @@ const estimation::diagnose::InputSession& session() {
       auto optical = hwsim::renderOptical(cam, look, of);
       if (!optical) continue;
       hwsim::SensorEffects se;
-      se.responseGamma = 2.2;
+      if (!se.effects.set("response_curve", {2.2}).isOk()) std::abort();
       const cv::Mat e = hwsim::meanElectrons(*optical, 6000 / look.paperAlbedo, se);
       in.frames.push_back({i, hwsim::readOut(e, hwsim::SensorModel{}, se, 1000 + i), 8000, 0});
       if (cache) cv::imwrite(cached, in.frames.back().image);

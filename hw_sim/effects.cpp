@@ -93,6 +93,17 @@ void EffectSet::set(const SimEffect* effect, SimParams params) {
   effects_.insert(at, ActiveEffect{effect, std::move(params)});
 }
 
+Status EffectSet::set(const std::string& name, SimParams params) {
+  const SimEffect* effect = SimEffectRegistry::instance().find(name);
+  if (effect == nullptr) return invalidArgument("no simulator effect is named '" + name + "'");
+  if (const vocab::EffectSpec* spec = effect->spec(); spec != nullptr && spec->params.size() != params.size())
+    return invalidArgument("effect " + name + ": " + std::to_string(params.size()) + " values, it has " +
+                           std::to_string(spec->params.size()) + " parameters");
+  if (const auto bad = effect->checkParams(params)) return invalidArgument("effects." + name + "." + bad->param + ": " + bad->message);
+  set(effect, std::move(params));
+  return Status::ok();
+}
+
 json EffectSet::toJson() const {
   json j = json::object();
   for (const auto& e : effects_) j[e.effect->name()] = valuesToJson(*e.effect->spec(), e.params);

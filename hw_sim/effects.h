@@ -29,6 +29,10 @@ class EffectSet {
   const SimParams* find(const std::string& name) const;
   // Adds (or replaces) an effect's values.
   void set(const SimEffect* effect, SimParams params);
+  // The same for the registered effect `name` (its values in the order of its
+  // parameters); InvalidArgument naming it when no effect has that name, the
+  // count of values is not its parameters' or checkParams refuses them.
+  Status set(const std::string& name, SimParams params);
 
   // {"name": {params}}; {} when empty. Optional parameters left out are left
   // out (resolve them first with withPrincipalPoint() for truth).

@@ -21,29 +21,17 @@ std::vector<const ActiveEffect*> acting(const EffectSet& all, Has has) {
   return out;
 }
 
-void setByHand(EffectSet& set, const std::string& name, SimParams values) {
-  if (const SimEffect* e = SimEffectRegistry::instance().find(name)) set.set(e, std::move(values));
-}
-
 }  // namespace
 
-EffectSet SensorEffects::all() const {
-  EffectSet a = effects;
-  if (vignetting) setByHand(a, "vignetting", {vignetting->k1, vignetting->k2, vignetting->cx, vignetting->cy});
-  if (crosstalkFraction) setByHand(a, "sensor_crosstalk", {*crosstalkFraction});
-  if (responseGamma) setByHand(a, "response_curve", {*responseGamma});
-  return a;
-}
-
 void applyCharge(cv::Mat& e, const SensorEffects& effects) {
-  const EffectSet all = effects.all();
+  const EffectSet& all = effects.effects;
   const auto charges = acting(all, [](const ActiveEffect& a) { return a.effect->hasCharge(a.params); });
   if (e.cols > 0 && e.rows > 0)
     for (const ActiveEffect* f : charges) f->effect->charge(f->params, e.ptr<double>(0), e.cols, e.rows, e.step1());
 }
 
 cv::Mat meanElectrons(const cv::Mat& albedo, double electronsPerAlbedo, const SensorEffects& effects, bool charge) {
-  const EffectSet all = effects.all();
+  const EffectSet& all = effects.effects;
   const auto gains = acting(all, [](const ActiveEffect& e) { return e.effect->hasGain(); });
   const auto charges = acting(all, [](const ActiveEffect& e) { return e.effect->hasCharge(e.params); });
   cv::Mat e(albedo.size(), CV_64FC1);
@@ -82,7 +70,7 @@ cv::Mat readOut(const cv::Mat& electrons, const SensorModel& model, const Sensor
   cv::Mat out(electrons.size(), eight ? CV_8UC1 : CV_16UC1);
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> read(0.0, 1.0);
-  const EffectSet all = effects.all();
+  const EffectSet& all = effects.effects;
   const auto responses = acting(all, [](const ActiveEffect& e) { return e.effect->hasResponse(); });
   for (int y = 0; y < electrons.rows; ++y) {
     const double* e = electrons.ptr<double>(y);

@@ -14,12 +14,6 @@
 
 namespace blurmatch::hwsim {
 
-// Vignetting's values set by hand (SensorEffects below).
-struct VignettingParams {
-  double k1 = 0, k2 = 0;
-  double cx = 0, cy = 0;  // pixels
-};
-
 struct SensorModel {
   int bitDepth = 8;          // significant bits, 8..16; fs = 2^bitDepth - 1
   double fullWellE = 10000;  // photo-electrons clip here
@@ -36,17 +30,6 @@ struct SensorModel {
 // response() hooks (hw_sim/effects/sim_effect.h), in order.
 struct SensorEffects {
   EffectSet effects;  // a frame's effects, optional parameters resolved (a centre: the principal point)
-
-  // TODO(hand-set sensor effects): tests and benches that render without a
-  // scene set these three by hand; they act as the registered vignetting,
-  // sensor_crosstalk and response_curve with these values (all() adds them).
-  // They go once those callers build an EffectSet.
-  std::optional<VignettingParams> vignetting;
-  std::optional<double> crosstalkFraction;
-  std::optional<double> responseGamma;
-
-  // `effects` with the hand-set ones added.
-  EffectSet all() const;
 };
 
 // Electrons per unit albedo: electrons = albedo * electronsPerAlbedo before vignetting.

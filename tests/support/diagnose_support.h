@@ -73,9 +73,10 @@ inline estimation::diagnose::InputSession renderSession(const HiddenEffects& fx,
     EXPECT_TRUE(optical.hasValue()) << optical.status().toString();
     if (!optical) continue;
     hwsim::SensorEffects se;
-    if (fx.vignetting) se.vignetting = hwsim::VignettingParams{(*fx.vignetting)[0], (*fx.vignetting)[1], cam.cx, cam.cy};
-    se.crosstalkFraction = fx.crosstalk;
-    se.responseGamma = fx.gamma;
+    if (fx.vignetting)
+      EXPECT_TRUE(se.effects.set("vignetting", {(*fx.vignetting)[0], (*fx.vignetting)[1], cam.cx, cam.cy}).isOk());
+    if (fx.crosstalk) EXPECT_TRUE(se.effects.set("sensor_crosstalk", {*fx.crosstalk}).isOk());
+    if (fx.gamma) EXPECT_TRUE(se.effects.set("response_curve", {*fx.gamma}).isOk());
     hwsim::SensorModel sensor;
     const cv::Mat e = hwsim::meanElectrons(*optical, 6000 / look.paperAlbedo, se);
     estimation::diagnose::InputFrame f;

@@ -187,7 +187,7 @@ TEST(EstimateFrames, AKnownResponseCurveIsLinearisedFirst) {
   s.l = 2;
   s.theta = 0.6;
   hwsim::SensorEffects effects;
-  effects.responseGamma = 2.2;
+  ASSERT_TRUE(effects.effects.set("response_curve", {2.2}).isOk());
   const cv::Mat img = render(s, effects);
   const CameraModel cam = estCamera(s);
   const FrameEstimate raw = estimateFrame(img, &cam, kSizeM, EstimatorOptions{});

@@ -147,6 +147,21 @@ TEST(HwSimEffects, RegistryRefusesATakenNameAndAnUndescribedEffect) {
   EXPECT_EQ(knownEffectNames().size(), before);
 }
 
+// Tests and benches that render without a scene set an effect by its name.
+TEST(HwSimEffects, AnEffectSetByNameIsTheRegisteredOneOrAClearError) {
+  EffectSet set;
+  ASSERT_TRUE(set.set("response_curve", {2.2}).isOk());
+  ASSERT_NE(set.find("response_curve"), nullptr);
+  EXPECT_EQ(*set.find("response_curve"), SimParams{2.2});
+  const Status unknown = set.set("no_such_effect", {1.0});
+  EXPECT_FALSE(unknown.isOk());
+  EXPECT_NE(unknown.message().find("no simulator effect is named 'no_such_effect'"), std::string::npos) << unknown.message();
+  const Status count = set.set("vignetting", {-0.2});
+  EXPECT_FALSE(count.isOk());
+  EXPECT_NE(count.message().find("1 values, it has 4 parameters"), std::string::npos) << count.message();
+  EXPECT_EQ(set.effects().size(), 1u) << "a refused set adds nothing";
+}
+
 TEST(HwSimEffects, ParseErrorsNameTheEffectAndKey) {
   auto unknown = parse(nlohmann::json::parse(R"({"blur_of_doom": {}})"));
   ASSERT_FALSE(unknown.hasValue());

@@ -58,7 +58,7 @@ TEST(HwSimNoise, ResponseCurveAndFullWell) {
   model.fullWellE = 4095;
   model.gainEPerDn = 1.0;
   SensorEffects fx;
-  fx.responseGamma = 2.2;
+  ASSERT_TRUE(fx.effects.set("response_curve", {2.2}).isOk());
   cv::Mat e(1, 3, CV_64FC1);
   e.at<double>(0) = 1000, e.at<double>(1) = 4095, e.at<double>(2) = 9000;
   const cv::Mat out = readOut(e, model, fx, 1);
@@ -70,7 +70,7 @@ TEST(HwSimNoise, ResponseCurveAndFullWell) {
 
 TEST(HwSimNoise, CrosstalkMovesChargeToTheRight) {
   SensorEffects fx;
-  fx.crosstalkFraction = 0.1;
+  ASSERT_TRUE(fx.effects.set("sensor_crosstalk", {0.1}).isOk());
   cv::Mat a(1, 4, CV_64FC1);
   a.at<double>(0) = 0, a.at<double>(1) = 0, a.at<double>(2) = 1, a.at<double>(3) = 1;
   const cv::Mat e = meanElectrons(a, 100.0, fx);
