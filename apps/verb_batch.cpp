@@ -2,6 +2,7 @@
 // their steps, on a local pool of worker processes or a Slurm job array, each
 // item into DIR/items/<id>/, and the merged summary and trend report.
 #include <fcntl.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/wait.h>
@@ -9,6 +10,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <deque>
 #include <filesystem>
 #include <iostream>
@@ -24,12 +26,21 @@
 #include "config/files.h"
 #include "config/limits.h"
 #include "config/output_guard.h"
+#include "hw_sim/effects/plugin.h"
 #include "hw_sim/scene.h"
 
 namespace blurmatch::app {
 namespace {
 
 namespace fs = std::filesystem;
+
+// The cores this process may run on (its affinity: taskset, a cgroup's cpuset), else the machine's.
+int coresHere() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (::sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0) return CPU_COUNT(&set);
+  return int(std::max(1u, std::thread::hardware_concurrency()));
+}
 
 class BatchVerb : public Verb {
  public:
@@ -72,6 +83,14 @@ class BatchVerb : public Verb {
     c.add_flag("--retry-failed", retryFailed_, "Run again the items that failed on their own input too");
     c.add_option("--item", item_, "Run this one item of DIR/plan.json (index from 0) and write its record")
         ->check(CLI::NonNegativeNumber);
+    c.add_option("--threads", threads_,
+                 "Threads each item's simulate, estimate and diagnose run on (their --jobs), where the manifest "
+                 "gives none. Default: local engine max(1, cores / --jobs); a Slurm task its allotted CPUs "
+                 "(SLURM_CPUS_PER_TASK, else 1). The outputs are the same whatever the threads")
+        ->check(CLI::Range(1, 256));
+    c.add_option("--plugin", plugins_,
+                 "A user's own effect (FILE.so; repeatable) loaded by every verb of every item, after the "
+                 "manifest's plugins: (its file is part of each item's inputs hash)");
   }
 
   int run() override {
@@ -93,7 +112,16 @@ class BatchVerb : public Verb {
     ctx.name = path;
     ctx.baseDir = fs::absolute(path).parent_path();
     ctx.defaultSceneYaml = std::string(hwsim::defaultSceneYaml());
+    ctx.plugins = plugins_;
     BM_ASSIGN_OR_RETURN(batch::Plan plan, batch::parseManifest(text, ctx));
+    // The scene items' plugins, loaded here too: a scene may name a plugin's effect.
+    std::set<std::string> plugins;
+    for (const auto& item : plan.items)
+      if (item.kind == "scene") plugins.insert(item.plugins.begin(), item.plugins.end());
+    for (const auto& p : plugins) {
+      BM_RETURN_IF_ERROR(loadPlugins({p}));
+      BM_RETURN_IF_ERROR(hwsim::loadSimEffectPlugin(p).status());
+    }
     // Every scene the grid makes must be one hw_sim renders: said now, not item by item.
     std::string problems;
     int bad = 0;
@@ -114,6 +142,7 @@ class BatchVerb : public Verb {
     for (const auto& item : plan->items) {
       if (!item.session.empty()) output_guard::addInput(item.session);
       if (!item.model.empty()) output_guard::addInput(item.model);
+      for (const auto& p : item.plugins) output_guard::addInput(p);
     }
     if (Status s = claimOutputFolder(out_, "--out"); !s) return reportError(name(), s);
     const fs::path dir = fs::absolute(out_).lexically_normal();
@@ -151,7 +180,8 @@ class BatchVerb : public Verb {
     EngineOptions eo;
     eo.batchDir = dir;
     eo.exe = fs::read_symlink("/proc/self/exe", ec);
-    eo.jobs = jobs_ > 0 ? jobs_ : int(std::max(1u, std::thread::hardware_concurrency()));
+    eo.jobs = jobs_ > 0 ? jobs_ : coresHere();
+    eo.threads = threads_ > 0 ? threads_ : batch::threadsPerItem(coresHere(), eo.jobs);
     eo.slurmArgs = slurmArgs_;
     eo.slurmParallel = slurmParallel_;
     eo.retries = retries_;
@@ -247,6 +277,7 @@ class BatchVerb : public Verb {
     const char* job = std::getenv("SLURM_ARRAY_JOB_ID");
     const char* task = std::getenv("SLURM_ARRAY_TASK_ID");
     o.attempt = job && task ? std::string("slurm:") + job + "_" + task : "local:" + std::to_string(::getpid());
+    o.threads = threads_ > 0 ? threads_ : job && task ? slurmCpusPerTask() : coresHere();
     auto rec = batch::runItem(dir, item, o);
     if (!rec) return reportError(name(), rec.status());
     // The record says how the item went; the exit code only whether one was written.
@@ -254,9 +285,19 @@ class BatchVerb : public Verb {
     return kExitOk;
   }
 
-  std::vector<std::string> args_;
+  // A Slurm task's threads: the CPUs Slurm allotted it (SLURM_CPUS_PER_TASK, set
+  // when the job asks --cpus-per-task), else 1 (a task is given one CPU by default).
+  static int slurmCpusPerTask() {
+    const char* c = std::getenv("SLURM_CPUS_PER_TASK");
+    if (!c || !*c) return 1;
+    char* end = nullptr;
+    const long n = std::strtol(c, &end, 10);
+    return end && *end == '\0' && n >= 1 && n <= 256 ? int(n) : 1;
+  }
+
+  std::vector<std::string> args_, plugins_;
   std::string out_, engine_ = "local", slurmArgs_;
-  int jobs_ = 0, slurmParallel_ = 0, retries_ = 2;
+  int jobs_ = 0, slurmParallel_ = 0, retries_ = 2, threads_ = 0;
   int item_ = -1;
   int lockFd_ = -1;  // DIR/.batch.lock, held for the run (released when the process ends)
   bool noWait_ = false, retryFailed_ = false;

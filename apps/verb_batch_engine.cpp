@@ -185,7 +185,8 @@ Status runLocalEngine(const batch::Plan& plan, const std::vector<size_t>& todo, 
       const fs::path log = items / ("." + plan.items[k].id + ".worker.log");
       std::error_code ec;
       fs::remove(log, ec);
-      auto child = batch::spawnChild({o.exe.string(), "batch", "--item", std::to_string(k), "--out", o.batchDir.string()},
+      auto child = batch::spawnChild({o.exe.string(), "batch", "--item", std::to_string(k), "--out",
+                                      o.batchDir.string(), "--threads", std::to_string(std::max(1, o.threads))},
                                      log);
       if (!child) {
         if (running.empty()) return child.status();

@@ -17,6 +17,7 @@ struct EngineOptions {
   std::filesystem::path batchDir;  // absolute
   std::filesystem::path exe;       // this blurmatch
   int jobs = 1;                    // local: worker processes
+  int threads = 1;                 // local: each item's verbs' threads (--threads of `batch --item`)
   std::string slurmArgs;           // slurm: passed to sbatch, split at spaces
   int slurmParallel = 0;           // slurm: %K (0: none)
   int retries = 2;                 // slurm: resubmissions of tasks the node ended

@@ -60,6 +60,10 @@ class DiagnoseVerb : public Verb {
     cmd.add_option("--save-model", modelOut_,
                    "Write what the fit learned about the camera to FILE (YAML, docs/camera-model.md): "
                    "`estimate --model FILE` then corrects for it");
+    cmd.add_option("--jobs", jobs_,
+                   "Threads the estimates, the fits and the residual analysis run on (default 2); the diagnosis is "
+                   "the same whatever the threads")
+        ->check(CLI::Range(1, 256));
     cmd.add_flag("--no-candidates", noCandidates_, "Fit the model only; try no candidate effect");
     cmd.add_option("--candidate-frames", candidateFrames_,
                    "Refit and compare the candidates on N frames spread over the session (0: all)")
@@ -185,6 +189,7 @@ class DiagnoseVerb : public Verb {
     opt.motionFromExposure = motion_ == "exposure";
     opt.candidates = !noCandidates_;
     opt.candidateFrames = candidateFrames_;
+    opt.fit.threads = jobs_;
     // Progress on stderr for a person watching (a line rewritten in place).
     const bool tty = stderrIsTty();
     if (tty)
@@ -287,6 +292,7 @@ class DiagnoseVerb : public Verb {
   std::string modelOut_;
   bool noCandidates_ = false;
   int candidateFrames_ = 12;
+  int jobs_ = 2;  // FitOptions::threads
   int maxFrames_ = 1000;
 };
 

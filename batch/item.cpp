@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
+#include <mutex>
 #include <fstream>
 #include <sstream>
 
@@ -204,9 +206,16 @@ std::string versionString() { return std::string("blurmatch ") + BLURMATCH_VERSI
 
 fs::path itemDir(const fs::path& batchDir, const std::string& id) { return batchDir / kItemsDir / id; }
 
+bool stepTakesThreads(const std::string& step) {
+  return step == "simulate" || step == "estimate" || step == "diagnose";
+}
+
+int threadsPerItem(int cores, int workers) { return std::max(1, std::max(1, cores) / std::max(1, workers)); }
+
 json toJson(const Item& item) {
   json j{{"id", item.id}, {"kind", item.kind}, {"source", item.source}, {"rig", item.rig}, {"camera", item.camera},
-         {"model", item.model}, {"steps", item.steps}, {"args", item.args}};
+         {"model", item.model}, {"steps", item.steps}, {"args", item.args}, {"jobs", item.jobs},
+         {"plugins", item.plugins}};
   if (item.kind == "session") j["session"] = item.session;
   else j["scene_yaml"] = item.sceneYaml;
   return j;
@@ -240,6 +249,15 @@ Expected<Plan> planFromJson(const json& j, const std::string& where) {
     BM_RETURN_IF_ERROR(field(e, "scene_yaml", it.sceneYaml, w, true));
     if (!e.contains("args") || !e["args"].is_object()) return invalidArgument(w + ": missing field 'args'");
     it.args = e["args"];
+    BM_RETURN_IF_ERROR(field(e, "plugins", it.plugins, w, true));
+    if (e.contains("jobs")) {
+      if (!e["jobs"].is_object()) return invalidArgument(w + ": field 'jobs' is not an object");
+      for (const auto& [step, n] : e["jobs"].items())
+        if (!n.is_number_integer() || n.get<int64_t>() < 1 || n.get<int64_t>() > 256 || !stepTakesThreads(step))
+          return invalidArgument(w + ": jobs." + step + ": a step that takes threads (simulate, estimate, diagnose) "
+                                 "and a count from 1 to 256");
+      it.jobs = e["jobs"];
+    }
     if (it.kind != "session" && it.kind != "scene") return invalidArgument(w + ": kind is session or scene");
     if (it.id.empty() || it.id.find('/') != std::string::npos || it.id[0] == '.')
       return invalidArgument(w + ": bad id '" + it.id + "'");
@@ -258,6 +276,39 @@ Expected<Plan> readPlan(const fs::path& dir) {
   BM_ASSIGN_OR_RETURN(json j, parseJsonStrict(text, p.string()));
   return planFromJson(j, p.string());
 }
+
+namespace {
+
+// A plugin file's SHA-256, read once a process for each (path, size, mtime):
+// an item's hash is taken several times a run, and a plugin is megabytes.
+Expected<std::string> fileDigest(const fs::path& path) {
+  static std::mutex mutex;
+  static std::map<std::string, std::pair<std::string, std::string>> cache;  // path -> (size:mtime, digest)
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return notFound(path.string() + ": no such file (a --plugin of the item)");
+  const auto size = fs::file_size(path, ec);
+  const auto mtime = fs::last_write_time(path, ec).time_since_epoch().count();
+  const std::string stamp = std::to_string(size) + ":" + std::to_string(mtime);
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (auto it = cache.find(path.string()); it != cache.end() && it->second.first == stamp) return it->second.second;
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return ioError(path.string() + ": cannot be read (a --plugin of the item)");
+  Sha256 h;
+  std::vector<char> buf(1 << 16);
+  while (in) {
+    in.read(buf.data(), std::streamsize(buf.size()));
+    if (in.gcount() > 0) h.update(std::string_view(buf.data(), size_t(in.gcount())));
+  }
+  if (in.bad()) return ioError(path.string() + ": read failed (a --plugin of the item)");
+  std::string digest = h.hexDigest();
+  std::lock_guard<std::mutex> lock(mutex);
+  cache[path.string()] = {stamp, digest};
+  return digest;
+}
+
+}  // namespace
 
 Expected<std::string> inputsHash(const Item& item) {
   Sha256 h;
@@ -281,6 +332,11 @@ Expected<std::string> inputsHash(const Item& item) {
   if (!item.model.empty()) {
     BM_ASSIGN_OR_RETURN(std::string m, readFile(item.model, limits::kYamlBytes));
     part("model", m);
+  }
+  // Each plugin by its path (the order they load in) and its file's bytes.
+  for (const auto& p : item.plugins) {
+    BM_ASSIGN_OR_RETURN(std::string digest, fileDigest(p));
+    part("plugin", p + "\n" + digest);
   }
   return h.hexDigest();
 }
@@ -461,6 +517,11 @@ Expected<ItemRecord> runItem(const fs::path& batchDir, const Item& item, const R
   for (const std::string& step : item.steps) {
     const auto stepStart = std::chrono::steady_clock::now();
     std::vector<std::string> argv = {options.exe.string(), step};
+    int threads = 0;
+    if (stepTakesThreads(step)) {
+      threads = std::max(1, options.threads);
+      if (item.jobs.contains(step) && item.jobs[step].is_number_integer()) threads = item.jobs[step].get<int>();
+    }
     if (step == "simulate") {
       BM_RETURN_IF_ERROR(writeFileAtomic(tmp / "scene.yaml", item.sceneYaml));
       argv.insert(argv.end(), {"--scene", "scene.yaml", "--out", "session"});
@@ -483,6 +544,8 @@ Expected<ItemRecord> runItem(const fs::path& batchDir, const Item& item, const R
         return fail(step, s.exitCode() == 2 ? "input" : "work", s.exitCode(), s.message());
       }
     } else {
+      if (threads > 0) argv.insert(argv.end(), {"--jobs", std::to_string(threads)});
+      for (const auto& p : item.plugins) argv.insert(argv.end(), {"--plugin", p});
       const auto extra = stepArgs(step);
       argv.insert(argv.end(), extra.begin(), extra.end());
       std::string line = "==";
@@ -493,7 +556,9 @@ Expected<ItemRecord> runItem(const fs::path& batchDir, const Item& item, const R
       code = waitChild(*child);
     }
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - stepStart).count();
-    rec.steps.push_back({{"step", step}, {"exit_code", code}, {"seconds", secs}});
+    json stepRec{{"step", step}, {"exit_code", code}, {"seconds", secs}};
+    if (threads > 0) stepRec["jobs"] = threads;
+    rec.steps.push_back(stepRec);
     if (code != 0) {
       std::string message = lastErrorLine(readAll(logPath));
       if (code > 128) message = "killed by signal " + std::to_string(code - 128) + (message.empty() ? "" : ": " + message);

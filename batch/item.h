@@ -52,6 +52,15 @@ struct Item {
   // Per step, the options passed to its verb after its inputs and outputs
   // ({"estimate": ["--psf", "exact"], ...}).
   nlohmann::json args = nlohmann::json::object();
+  // Per step, the threads the manifest gives its verb (`estimate: {jobs: 2}`):
+  // {"estimate": 2}. A step not named takes the engine's count
+  // (RunItemOptions::threads). Not part of the inputs hash: the outputs are the
+  // same whatever the threads.
+  nlohmann::json jobs = nlohmann::json::object();
+  // Plugins (FILE.so, absolute) passed to every verb of the item as --plugin
+  // (simulate, estimate, diagnose, composite), in order; each file's bytes are
+  // part of the inputs hash.
+  std::vector<std::string> plugins;
 };
 
 struct Plan {
@@ -68,7 +77,8 @@ Expected<Plan> readPlan(const std::filesystem::path& dir);
 
 // The content hash of everything an item's outputs depend on: the item's
 // definition (kind, steps, options, scene text), session.json and frames.jsonl
-// of its session, its camera model file, and blurmatch's version. Hex SHA-256.
+// of its session, its camera model file, its plugins' files, and blurmatch's
+// version (not the threads its verbs run on). Hex SHA-256.
 // Fails (NotFound, InvalidArgument naming the file) where an input cannot be read.
 Expected<std::string> inputsHash(const Item& item);
 
@@ -124,7 +134,18 @@ std::filesystem::path itemDir(const std::filesystem::path& batchDir, const std::
 struct RunItemOptions {
   std::filesystem::path exe;
   std::string attempt;  // "local:<pid>", "slurm:<job>_<task>"
+  // Threads each multi-threaded step (simulate, estimate, diagnose: their
+  // --jobs) runs on, where the item's `jobs` does not name the step: the local
+  // engine gives max(1, cores / workers), a Slurm task its allotted CPUs.
+  int threads = 1;
 };
+
+// The steps whose verb takes --jobs (threads): simulate, estimate, diagnose.
+bool stepTakesThreads(const std::string& step);
+
+// The threads a worker's item gets: `cores` shared by `workers` items at once,
+// max(1, cores / workers).
+int threadsPerItem(int cores, int workers);
 Expected<ItemRecord> runItem(const std::filesystem::path& batchDir, const Item& item, const RunItemOptions& options);
 
 // Records a failure for an item whose own process could not write one (killed,

@@ -120,13 +120,26 @@ std::string describeValue(const YAML::Node& v) {
 // The options of each step, from the manifest's top level.
 struct StepOptions {
   nlohmann::json args = nlohmann::json::object();
+  nlohmann::json jobs = nlohmann::json::object();  // step -> threads, where the manifest names them
 };
 
-void readStepOptions(MapReader& top, StepOptions& o) {
+// `STEP: {jobs: N}`: the threads the step's verb runs on in every item (else the engine's count).
+void setJobs(const YAML::Node& root, ParseLog& log, StepOptions& o, const char* step, int jobs) {
+  if (jobs == 0) return;
+  if (jobs < 1 || jobs > 256) {
+    const YAML::Node n = root.IsMap() && root[step].IsMap() ? root[step]["jobs"] : YAML::Node();
+    log.error(lineOfNode(n), std::string(step) + ".jobs: threads from 1 to 256 (leave it out: the engine gives each "
+                             "item max(1, cores / workers), a Slurm task its CPUs)");
+    return;
+  }
+  o.jobs[step] = jobs;
+}
+
+void readStepOptions(MapReader& top, StepOptions& o, const YAML::Node& root, ParseLog& log) {
   {
     MapReader r = top.section("estimate");
     std::string psf;
-    int directions = 0, jobs = 1;
+    int directions = 0, jobs = 0;
     r.readString("psf", psf);
     r.readInt("directions", directions);
     r.readInt("jobs", jobs);
@@ -134,13 +147,14 @@ void readStepOptions(MapReader& top, StepOptions& o) {
     auto& a = o.args["estimate"] = nlohmann::json::array();
     if (!psf.empty()) a.insert(a.end(), {"--psf", psf});
     if (directions > 0) a.insert(a.end(), {"--directions", std::to_string(directions)});
-    a.insert(a.end(), {"--jobs", std::to_string(std::max(1, jobs))});
+    setJobs(root, log, o, "estimate", jobs);
   }
   {
     MapReader r = top.section("diagnose");
     std::string effects, motion;
     bool candidates = true, report = false;
-    int candidateFrames = -1;
+    int candidateFrames = -1, jobs = 0;
+    r.readInt("jobs", jobs);
     r.readString("effects", effects, true);
     r.readString("motion", motion);
     r.readOnOff("candidates", candidates);
@@ -153,6 +167,7 @@ void readStepOptions(MapReader& top, StepOptions& o) {
     if (!candidates) a.push_back("--no-candidates");
     if (candidateFrames >= 0) a.insert(a.end(), {"--candidate-frames", std::to_string(candidateFrames)});
     if (report) a.insert(a.end(), {"--report", "diagnosis"});
+    setJobs(root, log, o, "diagnose", jobs);
   }
   {
     MapReader r = top.section("composite");
@@ -167,12 +182,13 @@ void readStepOptions(MapReader& top, StepOptions& o) {
   {
     MapReader r = top.section("simulate");
     bool noise = true;
-    int jobs = 1;
+    int jobs = 0;
     r.readOnOff("noise", noise);
     r.readInt("jobs", jobs);
     r.finish();
-    auto& a = o.args["simulate"] = nlohmann::json::array({"--jobs", std::to_string(std::max(1, jobs))});
+    auto& a = o.args["simulate"] = nlohmann::json::array();
     if (!noise) a.push_back("--no-noise");
+    setJobs(root, log, o, "simulate", jobs);
   }
 }
 
@@ -211,6 +227,13 @@ nlohmann::json argsFor(const StepOptions& o, const std::vector<std::string>& ste
   nlohmann::json a = nlohmann::json::object();
   for (const auto& s : steps)
     if (o.args.contains(s)) a[s] = o.args[s];
+  return a;
+}
+
+nlohmann::json jobsFor(const StepOptions& o, const std::vector<std::string>& steps) {
+  nlohmann::json a = nlohmann::json::object();
+  for (const auto& s : steps)
+    if (o.jobs.contains(s)) a[s] = o.jobs[s];
   return a;
 }
 
@@ -255,7 +278,10 @@ class ManifestParser {
   Expected<Plan> parse() {
     if (root_.IsDefined() && !root_.IsNull() && !root_.IsMap()) return log.toStatus();
     top_.readStringList("steps", steps);
-    readStepOptions(top_, options);
+    readStepOptions(top_, options, root_, log);
+    std::vector<std::string> topPlugins;
+    top_.readStringList("plugins", topPlugins);
+    plugins = resolvePlugins(topPlugins, root_.IsMap() ? root_["plugins"] : YAML::Node(), "plugins");
     (void)top_.section("models");  // read below, rig by rig
     readModels();
     std::vector<MapReader> sessionEntries = top_.sectionList("sessions");
@@ -274,6 +300,27 @@ class ManifestParser {
   std::filesystem::path resolve(const std::string& p) const {
     std::filesystem::path path(p);
     return path.is_absolute() ? path : context.baseDir / path;
+  }
+
+  // plugins: [FILE.so, ...]: absolute, each a file (else an error at its line);
+  // then the plugins given on the command line, for every item.
+  std::vector<std::string> resolvePlugins(const std::vector<std::string>& given, const YAML::Node& node,
+                                          const std::string& where) {
+    std::vector<std::string> out;
+    for (size_t i = 0; i < given.size(); ++i) {
+      const auto file = resolve(given[i]);
+      std::error_code ec;
+      if (!std::filesystem::is_regular_file(file, ec))
+        log.error(lineOfNode(node.IsSequence() && i < node.size() ? node[i] : node),
+                  where + "[" + std::to_string(i) + "]: no such file " + file.string() + " (a plugin, FILE.so)");
+      out.push_back(std::filesystem::absolute(file).lexically_normal().string());
+    }
+    for (const auto& p : context.plugins) {
+      std::error_code ec;
+      if (!std::filesystem::is_regular_file(p, ec)) log.error(0, "--plugin " + p + ": no such file (a plugin, FILE.so)");
+      out.push_back(std::filesystem::absolute(p).lexically_normal().string());
+    }
+    return out;
   }
 
   // models: {rig: file}
@@ -320,11 +367,15 @@ class ManifestParser {
     const int line = lineOfNode(node);
     std::string path, rig, model;
     std::vector<std::string> entrySteps = steps;
+    std::vector<std::string> entryPluginNames;
     r.readString("path", path);
     r.readString("rig", rig);
     r.readString("model", model);
     r.readStringList("steps", entrySteps);
+    r.readStringList("plugins", entryPluginNames);
     r.finish();
+    const std::vector<std::string> entryPlugins =
+        node["plugins"].IsDefined() ? resolvePlugins(entryPluginNames, node["plugins"], where + ".plugins") : plugins;
     if (path.empty()) {
       log.error(line, where + ": no path (a session folder, a rig folder or a glob of them)");
       return;
@@ -364,6 +415,8 @@ class ManifestParser {
           item.model = modelPath;
           item.steps = ordered(entrySteps, false);
           item.args = argsFor(options, item.steps);
+          item.jobs = jobsFor(options, item.steps);
+          item.plugins = entryPlugins;
           addItem(std::move(item), line);
           any = true;
         }
@@ -390,6 +443,8 @@ class ManifestParser {
       item.model = modelPath;
       item.steps = ordered(entrySteps, false);
       item.args = argsFor(options, item.steps);
+      item.jobs = jobsFor(options, item.steps);
+      item.plugins = entryPlugins;
       addItem(std::move(item), line);
       any = true;
     }
@@ -402,6 +457,8 @@ class ManifestParser {
     const int line = lineOfNode(node);
     std::string scene = "default", name, rig = "sim", camera, model;
     std::vector<std::string> entrySteps = steps;
+    std::vector<std::string> entryPluginNames;
+    r.readStringList("plugins", entryPluginNames);
     r.readString("scene", scene);
     r.readString("name", name);
     r.readString("rig", rig);
@@ -411,6 +468,8 @@ class ManifestParser {
     (void)r.section("set");   // read below, key by key
     (void)r.section("grid");
     r.finish();
+    const std::vector<std::string> entryPlugins =
+        node["plugins"].IsDefined() ? resolvePlugins(entryPluginNames, node["plugins"], where + ".plugins") : plugins;
     if (!checkSteps(entrySteps, true, line, where, log)) return;
     std::string baseYaml;
     if (scene == "default") {
@@ -516,6 +575,8 @@ class ManifestParser {
       item.source = context.name + " line " + std::to_string(line) + (label.empty() ? "" : " (" + label + ")");
       item.steps = ordered(entrySteps, true);
       item.args = argsFor(options, item.steps);
+      item.jobs = jobsFor(options, item.steps);
+      item.plugins = entryPlugins;
       addItem(std::move(item), line);
     }
   }
@@ -526,6 +587,7 @@ class ManifestParser {
   MapReader top_;
   std::vector<std::string> steps = {"estimate"};
   StepOptions options;
+  std::vector<std::string> plugins;              // the top level's and the command line's
   std::map<std::string, std::string> models;     // rig -> model file
   Plan plan;
   std::map<std::string, std::string> idSource;  // id -> where it came from

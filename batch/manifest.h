@@ -5,6 +5,7 @@
 //   diagnose: {effects: "+response_curve", motion: frame, candidates: on, candidate_frames: 12, report: off}
 //   composite: {object: twin, samples: 4}
 //   simulate: {noise: on, jobs: 1}
+//   plugins: [effects/my_effect.so]       # every verb of every item loads these (--plugin)
 //   models: {rig2: models/rig2.yaml}     # a camera model per rig
 //   sessions:
 //     - path: /data/rig2/2026-12-*       # session folders, rig folders (their cameras), globs of either
@@ -34,6 +35,7 @@ struct ManifestContext {
   std::string name;                 // the manifest's path, as named in errors
   std::filesystem::path baseDir;    // where relative paths start
   std::string defaultSceneYaml;     // the built-in scene, `scene: default`
+  std::vector<std::string> plugins; // `blurmatch batch --plugin`: every item's, after the manifest's
 };
 
 // Parses and resolves a manifest: globs expanded, rig folders expanded to their
