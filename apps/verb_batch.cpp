@@ -67,7 +67,9 @@ class BatchVerb : public Verb {
         "         blurmatch batch sweep.yaml --out sweep --engine slurm --slurm-args \"--partition=short --time=10\"");
     c.add_option("ARGS", args_, "MANIFEST, or report DIR, or status DIR")->expected(0, 2);
     c.add_option("--out", out_, "The batch's folder (made if absent; a folder of an earlier run of the batch is reused)");
-    c.add_option("--jobs", jobs_, "Local engine: items run at once, each in its own process (default: the cores)")
+    c.add_option("--jobs", jobs_,
+                 "Local engine: items run at once, each in its own process (default: the cores); each item's "
+                 "simulate, estimate and diagnose then run on max(1, cores / N) threads")
         ->check(CLI::Range(1, 256));
     c.add_option("--engine", engine_, "local (default): worker processes here; slurm: one job array")
         ->check(CLI::IsMember({"local", "slurm"}));

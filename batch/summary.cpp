@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
+#include <optional>
 #include <sstream>
 
 #include "batch/item.h"
+#include "batch/sha256.h"
 #include "config/files.h"
 #include "config/limits.h"
 #include "config/strict_parse.h"
@@ -95,17 +97,16 @@ void readDiagnosis(const json& d, SummaryRow& row) {
       }
 }
 
-SummaryRow rowFor(const fs::path& dir) {
+SummaryRow rowFor(const fs::path& dir, const Expected<json>& rj) {
   SummaryRow row;
   row.id = dir.filename().string();
-  auto rec = readItemRecord(dir);
+  auto rec = rj ? itemRecordFromJson(*rj, (dir / kItemFile).string()) : Expected<ItemRecord>(rj.status());
   if (!rec) {
     row.status = "failed";
     row.failure = "record";
     row.message = rec.status().message();
     return row;
   }
-  auto rj = readJson(dir / kItemFile);
   const json def = rj && rj->contains("item") ? (*rj)["item"] : json::object();
   const json facts = rj && rj->contains("session_facts") ? (*rj)["session_facts"] : json::object();
   row.kind = def.value("kind", "");
@@ -147,6 +148,83 @@ std::string csvNum(double v) {
   return o.str();
 }
 
+// What a row is read from: the item's record (its bytes: every attempt writes
+// a new one) and the size and modification time of each output it reads.
+std::string rowStamp(const fs::path& dir, const std::string& recordText) {
+  std::string stamp = sha256Hex(recordText);
+  for (const char* f : {"estimate.json", "diagnosis.json", "truth.json"}) {
+    std::error_code ec;
+    const auto size = fs::file_size(dir / f, ec);
+    if (ec) {
+      stamp += ";-";
+      continue;
+    }
+    const auto mtime = fs::last_write_time(dir / f, ec).time_since_epoch().count();
+    stamp += ";" + std::to_string(size) + ":" + std::to_string(mtime);
+  }
+  return stamp;
+}
+
+double numOrNan(const json& j, const char* key) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : NAN;
+}
+
+// A row as rowToJson wrote it; nothing where it is not one.
+std::optional<SummaryRow> rowFromJson(const json& j) {
+  if (!j.is_object()) return std::nullopt;
+  try {
+    SummaryRow r;
+    r.id = j.at("id").get<std::string>();
+    r.kind = j.at("kind").get<std::string>();
+    r.rig = j.at("rig").get<std::string>();
+    r.camera = j.at("camera").get<std::string>();
+    r.source = j.at("source").get<std::string>();
+    r.status = j.at("status").get<std::string>();
+    r.failure = j.at("failure").get<std::string>();
+    r.failedStep = j.at("failed_step").get<std::string>();
+    r.message = j.at("message").get<std::string>();
+    r.sessionStartNs = j.at("session_start_ns").get<int64_t>();
+    r.frames = j.at("frames").get<int64_t>();
+    r.framesNotOk = j.at("frames_not_ok").get<int64_t>();
+    r.framesEstimated = j.at("frames_estimated").get<int64_t>();
+    r.rMedianPx = numOrNan(j, "r_median_px");
+    r.rIqrPx = numOrNan(j, "r_iqr_px");
+    r.lMedianPx = numOrNan(j, "l_median_px");
+    r.lIqrPx = numOrNan(j, "l_iqr_px");
+    r.mtf50Median = numOrNan(j, "mtf50_median_cy_per_px");
+    r.chi2Dof = numOrNan(j, "chi2_dof");
+    r.named = j.at("named_effect").is_string() ? j["named_effect"].get<std::string>() : std::string();
+    r.unexplained = j.at("unexplained").get<bool>();
+    // The fitted values in the order they were written (the cache keeps them as an array of pairs).
+    if (!j.at("fitted").is_array()) return std::nullopt;
+    for (const auto& kv : j["fitted"]) r.fitted[kv.at(0).get<std::string>()] = kv.at(1).get<double>();
+    r.rErrorMedianPx = numOrNan(j, "r_abs_error_median_px");
+    r.lErrorMedianPx = numOrNan(j, "l_abs_error_median_px");
+    r.rCoverage = numOrNan(j, "r_coverage95");
+    r.lCoverage = numOrNan(j, "l_coverage95");
+    r.seconds = numOrNan(j, "seconds");
+    return r;
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
+}  // namespace
+
+ordered_json rowToJson(const SummaryRow& r);
+
+namespace {
+
+// A row for the cache: as in summary.json, the fitted values as [name, value]
+// pairs (the cache's objects are sorted by key; the summary keeps their order).
+json cacheRow(const SummaryRow& r) {
+  json j = json(rowToJson(r));
+  json fitted = json::array();
+  for (auto it = r.fitted.begin(); it != r.fitted.end(); ++it) fitted.push_back({it.key(), it.value()});
+  j["fitted"] = fitted;
+  return j;
+}
+
 }  // namespace
 
 Expected<Summary> buildSummary(const fs::path& batchDir) {
@@ -160,18 +238,41 @@ Expected<Summary> buildSummary(const fs::path& batchDir) {
     dirs.push_back(it->path());
   }
   std::sort(dirs.begin(), dirs.end());
+  // The rows of the last summary, each with the stamp of what it was read from.
+  const fs::path cachePath = batchDir / kSummaryRowsFile;
+  json cached = json::object();
+  if (auto c = readJson(cachePath); c && c->is_object() && c->value("format", "") == kSummaryRowsFormat &&
+                                    c->value("version", "") == versionString() && c->contains("rows") &&
+                                    (*c)["rows"].is_object())
+    cached = std::move((*c)["rows"]);
+  json fresh = json::object();
   Summary s;
   for (const auto& d : dirs) {
-    s.rows.push_back(rowFor(d));
+    const std::string id = d.filename().string();
+    auto text = readFile(d / kItemFile, limits::kReportJsonBytes);
+    const std::string stamp = text ? rowStamp(d, *text) : std::string();
+    std::optional<SummaryRow> row;
+    if (!stamp.empty() && cached.contains(id) && cached[id].is_object() && cached[id].value("stamp", "") == stamp &&
+        cached[id].contains("row"))
+      row = rowFromJson(cached[id]["row"]);
+    if (!row) {
+      const Expected<json> rj = text ? parseJsonStrict(*text, (d / kItemFile).string()) : Expected<json>(text.status());
+      row = rowFor(d, rj);
+      row->id = id;
+    }
+    if (!stamp.empty()) fresh[id] = {{"stamp", stamp}, {"row", cacheRow(*row)}};
+    s.rows.push_back(std::move(*row));
     (s.rows.back().status == "ok" ? s.ok : s.failed) += 1;
   }
+  // Only a cache: a rebuild without it reads every item's outputs again.
+  if (fresh != cached)
+    (void)writeFileAtomic(cachePath, json{{"format", kSummaryRowsFormat}, {"version", versionString()}, {"rows", fresh}}
+                                         .dump() + "\n");
   return s;
 }
 
-ordered_json toJson(const Summary& s) {
-  ordered_json rows = ordered_json::array();
-  for (const auto& r : s.rows) {
-    rows.push_back({{"id", r.id},
+ordered_json rowToJson(const SummaryRow& r) {
+    return ordered_json{{"id", r.id},
                     {"kind", r.kind},
                     {"rig", r.rig},
                     {"camera", r.camera},
@@ -197,8 +298,12 @@ ordered_json toJson(const Summary& s) {
                     {"l_abs_error_median_px", numJ(r.lErrorMedianPx)},
                     {"r_coverage95", numJ(r.rCoverage)},
                     {"l_coverage95", numJ(r.lCoverage)},
-                    {"seconds", numJ(r.seconds)}});
-  }
+                    {"seconds", numJ(r.seconds)}};
+}
+
+ordered_json toJson(const Summary& s) {
+  ordered_json rows = ordered_json::array();
+  for (const auto& r : s.rows) rows.push_back(rowToJson(r));
   return {{"format", kSummaryFormat}, {"items", s.rows.size()}, {"ok", s.ok}, {"failed", s.failed}, {"rows", rows}};
 }
 

@@ -16,6 +16,11 @@
 namespace blurmatch::batch {
 
 inline constexpr const char* kSummaryFormat = "blurmatch.batch-summary/1";
+// DIR/.summary-rows.json: each row of the last summary with the stamp of what it
+// was read from (the item's record, its outputs' sizes and times), so that a
+// rerun reads each item's record, not all its outputs. A cache only.
+inline constexpr const char* kSummaryRowsFile = ".summary-rows.json";
+inline constexpr const char* kSummaryRowsFormat = "blurmatch.batch-summary-rows/1";
 
 // One item's row. Numbers are NaN where the item has none (its step did not
 // run, or failed); `fitted` holds the diagnosis' fitted effect parameters
@@ -39,8 +44,11 @@ struct Summary {
 };
 
 // Reads every DIR/items/<id>/item.json (temporaries and earlier attempts aside)
-// with the outputs beside it. An unreadable record is a row with status "failed"
-// and the reason. NotFound when DIR has no items folder.
+// with the outputs beside it (estimate.json, diagnosis.json, truth.json), or
+// the row DIR/.summary-rows.json kept for it while the record and those
+// outputs' sizes and times are the same; writes that cache back. An unreadable
+// record is a row with status "failed" and the reason. NotFound when DIR has
+// no items folder.
 Expected<Summary> buildSummary(const std::filesystem::path& batchDir);
 
 nlohmann::ordered_json toJson(const Summary& s);

@@ -32,7 +32,8 @@ BM="$BUILD/bin/blurmatch"
 [ -x "$BM" ] || { echo "no $BM (build the blurmatch target)" >&2; exit 2; }
 [ $((N % 10)) -eq 0 ] && [ $((SUBSET % 10)) -eq 0 ] || { echo "N and SUBSET are multiples of 10" >&2; exit 2; }
 WORK=$(mktemp -d /tmp/bench-batch-XXXXXX)
-trap 'rm -rf "$WORK"' EXIT
+# BENCH_KEEP=1 keeps the batches' folders (said at the end), to look into them.
+if [ -n "${BENCH_KEEP:-}" ]; then trap 'echo "kept $WORK"' EXIT; else trap 'rm -rf "$WORK"' EXIT; fi
 
 # A manifest of K items: r_px of every frame at 10 values, by seeds 1 .. K/10.
 manifest() {

@@ -1,6 +1,8 @@
 // `blurmatch batch` on the local engine: 20 simulated items and three sessions,
 // one of them corrupt; the rerun that does nothing; a changed input that redoes
 // its item alone; `batch report` rebuilding the summary from the items.
+#include <sched.h>
+
 #include <chrono>
 #include <filesystem>
 #include <map>
@@ -16,6 +18,7 @@ namespace blurmatch {
 namespace {
 
 using test::runBlurmatch;
+using test::runProgram;
 using test::TempDir;
 namespace fs = std::filesystem;
 
@@ -181,6 +184,99 @@ TEST(BatchLocal, EveryStepOnARigFolder) {
   }
   EXPECT_EQ(summary["rows"][0]["camera"], "camA");
   EXPECT_EQ(summary["rows"][1]["camera"], "camB");
+}
+
+// The cores this process may run on, as the engine counts them.
+int coresHere() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  return ::sched_getaffinity(0, sizeof set, &set) == 0 && CPU_COUNT(&set) > 0 ? CPU_COUNT(&set) : 1;
+}
+
+// Each step's threads as item.json records them: {"simulate": 2, ...}.
+std::map<std::string, int> stepThreads(const fs::path& item) {
+  std::map<std::string, int> t;
+  const auto rec = readJson(item / "item.json");
+  for (const auto& s : rec["steps"])
+    if (s.contains("jobs")) t[s["step"].get<std::string>()] = s["jobs"].get<int>();
+  return t;
+}
+
+// estimate.json without each frame's compute time (the one field that depends on the run).
+nlohmann::json withoutComputeTimes(nlohmann::json est) {
+  for (auto& f : est["frames"]) f.erase("compute_us");
+  return est;
+}
+
+// Each item's multi-threaded steps run on max(1, cores / workers) threads
+// (--threads, a step's jobs: and a Slurm task's CPUs instead where given), and
+// the outputs are the same whatever the threads.
+TEST(BatchLocal, ThreadsPerItemFollowTheWorkersAndChangeNoOutput) {
+  TempDir dir("blurmatch-batch");
+  test::writeText(dir / "tiny.yaml", kTinyScene);
+  const std::string manifest =
+      "steps: [estimate, truth, diagnose]\n"
+      "scenes:\n"
+      "  - scene: tiny.yaml\n"
+      "    grid: {seed: [1, 2]}\n";
+  test::writeText(dir / "m.yaml", manifest);
+  auto r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "two").string(), "--jobs", "2"});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  const int share = std::max(1, coresHere() / 2);
+  for (const char* id : {"tiny-000", "tiny-001"}) {
+    const auto t = stepThreads(dir / "two" / "items" / id);
+    EXPECT_EQ(t, (std::map<std::string, int>{{"simulate", share}, {"estimate", share}, {"diagnose", share}})) << id;
+    const std::string log = test::readText(dir / "two" / "items" / id / "log.txt");
+    EXPECT_NE(log.find("== diagnose session --json diagnosis.json --jobs " + std::to_string(share)), std::string::npos)
+        << log;
+  }
+  // Three threads an item instead: the same outputs, byte for byte but for estimate's compute times.
+  r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "three").string(), "--jobs", "1", "--threads",
+                    "3"});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  for (const char* id : {"tiny-000", "tiny-001"}) {
+    const fs::path a = dir / "two" / "items" / id, b = dir / "three" / "items" / id;
+    EXPECT_EQ(stepThreads(b), (std::map<std::string, int>{{"simulate", 3}, {"estimate", 3}, {"diagnose", 3}})) << id;
+    EXPECT_EQ(readJson(a / "item.json")["inputs_hash"], readJson(b / "item.json")["inputs_hash"]) << id;
+    EXPECT_EQ(test::readText(a / "diagnosis.json"), test::readText(b / "diagnosis.json")) << id;
+    EXPECT_EQ(test::readText(a / "truth.json"), test::readText(b / "truth.json")) << id;
+    EXPECT_EQ(withoutComputeTimes(readJson(a / "estimate.json")), withoutComputeTimes(readJson(b / "estimate.json")))
+        << id;
+    EXPECT_EQ(test::readText(a / "session" / "frames" / "000000.png"),
+              test::readText(b / "session" / "frames" / "000000.png"))
+        << id;
+  }
+  EXPECT_EQ(withoutTimings(readJson(dir / "two" / "summary.json")), withoutTimings(readJson(dir / "three" / "summary.json")));
+  // Other threads are no other inputs: the first batch's rerun with them does nothing.
+  r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", (dir / "two").string(), "--threads", "3"});
+  EXPECT_NE(r.err.find("2 items: 2 done already, 0 to run"), std::string::npos) << r.err;
+
+  // A step's jobs: in the manifest is that step's count, the others the engine's.
+  test::writeText(dir / "m1.yaml", "diagnose: {jobs: 1}\n" + manifest);
+  r = runBlurmatch({"batch", (dir / "m1.yaml").string(), "--out", (dir / "one").string(), "--jobs", "1", "--threads", "2"});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_EQ(stepThreads(dir / "one" / "items" / "tiny-000"),
+            (std::map<std::string, int>{{"simulate", 2}, {"estimate", 2}, {"diagnose", 1}}));
+  test::writeText(dir / "bad.yaml", "estimate: {jobs: -2}\n" + manifest);
+  r = runBlurmatch({"batch", (dir / "bad.yaml").string(), "--out", (dir / "bad").string()});
+  EXPECT_EQ(r.exitCode, 2);
+  EXPECT_NE(r.err.find("bad.yaml line 1: estimate.jobs: threads from 1 to 256"), std::string::npos) << r.err;
+
+  // An array task (as Slurm starts it) runs on the CPUs Slurm gave it, else on one.
+  const std::string exe = BLURMATCH_BINARY;
+  r = runProgram({"env", "SLURM_ARRAY_JOB_ID=77", "SLURM_ARRAY_TASK_ID=1", "SLURM_CPUS_PER_TASK=3", exe, "batch",
+                  "--item", "1", "--out", (dir / "two").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_EQ(readJson(dir / "two" / "items" / "tiny-001" / "item.json")["attempt"], "slurm:77_1");
+  EXPECT_EQ(stepThreads(dir / "two" / "items" / "tiny-001"),
+            (std::map<std::string, int>{{"simulate", 3}, {"estimate", 3}, {"diagnose", 3}}));
+  r = runProgram({"env", "-u", "SLURM_CPUS_PER_TASK", "SLURM_ARRAY_JOB_ID=77", "SLURM_ARRAY_TASK_ID=1", exe, "batch",
+                  "--item", "1", "--out", (dir / "two").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  EXPECT_EQ(stepThreads(dir / "two" / "items" / "tiny-001"),
+            (std::map<std::string, int>{{"simulate", 1}, {"estimate", 1}, {"diagnose", 1}}));
+  EXPECT_EQ(test::readText(dir / "two" / "items" / "tiny-001" / "diagnosis.json"),
+            test::readText(dir / "three" / "items" / "tiny-001" / "diagnosis.json"));
 }
 
 TEST(BatchLocal, OutputRulesAndBadManifests) {

@@ -92,10 +92,14 @@ TEST_F(BatchSlurm, SameSummaryAsTheLocalEngineAndACorruptSessionFailsAlone) {
   EXPECT_EQ(b["ok"], 19);
   ASSERT_EQ(a["rows"].size(), b["rows"].size());
   for (size_t i = 0; i < a["rows"].size(); ++i) EXPECT_EQ(a["rows"][i], b["rows"][i]) << "row " << i;
-  // Every record says Slurm ran it.
+  // Every record says Slurm ran it, its steps on the one CPU a task gets
+  // without --cpus-per-task (SLURM_CPUS_PER_TASK unset).
   for (const auto& e : fs::directory_iterator(dir / "slurm" / "items")) {
     ASSERT_NE(e.path().filename().string()[0], '.') << e.path();
-    EXPECT_EQ(readJson(e.path() / "item.json")["attempt"].get<std::string>().rfind("slurm:", 0), 0u);
+    const auto rec = readJson(e.path() / "item.json");
+    EXPECT_EQ(rec["attempt"].get<std::string>().rfind("slurm:", 0), 0u);
+    for (const auto& step : rec["steps"])
+      if (step["step"] == "estimate") EXPECT_EQ(step["jobs"], 1) << e.path() << ": " << step.dump();
   }
   // The corrupt session failed on its own input: one round, nothing resubmitted.
   const auto jobs = readJson(dir / "slurm" / "slurm" / "jobs.json");
