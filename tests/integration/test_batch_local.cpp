@@ -279,6 +279,40 @@ TEST(BatchLocal, ThreadsPerItemFollowTheWorkersAndChangeNoOutput) {
             test::readText(dir / "three" / "items" / "tiny-001" / "diagnosis.json"));
 }
 
+// The summary keeps each row with a stamp of what it was read from
+// (DIR/.summary-rows.json): a rerun reads the records, not the outputs, and an
+// output changed since, or a cache that is not one, is read afresh.
+TEST(BatchLocal, TheSummaryRowCacheFollowsTheOutputs) {
+  TempDir dir("blurmatch-batch");
+  test::writeText(dir / "tiny.yaml", kTinyScene);
+  test::writeText(dir / "m.yaml", "steps: [estimate, truth]\nscenes:\n  - scene: tiny.yaml\n    grid: {seed: [1, 2]}\n");
+  const fs::path out = dir / "out";
+  auto r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", out.string(), "--jobs", "2"});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  ASSERT_TRUE(fs::exists(out / ".summary-rows.json"));
+  const auto first = readJson(out / "summary.json");
+  const std::string firstText = test::readText(out / "summary.json");
+  r = runBlurmatch({"batch", (dir / "m.yaml").string(), "--out", out.string()});
+  EXPECT_EQ(test::readText(out / "summary.json"), firstText);
+  // truth.json changed by hand (another size): its row is read again.
+  auto truth = readJson(out / "items" / "tiny-001" / "truth.json");
+  truth["r_abs_error_median_px"] = 9.5;
+  test::writeText(out / "items" / "tiny-001" / "truth.json", truth.dump(1) + "\n");
+  r = runBlurmatch({"batch", "report", out.string()});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  auto rows = readJson(out / "summary.json")["rows"];
+  EXPECT_EQ(rows[1]["r_abs_error_median_px"], 9.5) << rows[1].dump();
+  EXPECT_EQ(rows[0], first["rows"][0]);
+  // A cache that is not one is no row at all: the summary is rebuilt from the items.
+  test::writeText(out / ".summary-rows.json", "{\"format\": \"blurmatch.batch-summary-rows/1\", \"rows\": [1, 2]}");
+  fs::remove(out / "summary.json");
+  r = runBlurmatch({"batch", "report", out.string()});
+  ASSERT_EQ(r.exitCode, 0) << r.out << r.err;
+  rows = readJson(out / "summary.json")["rows"];
+  EXPECT_EQ(rows[1]["r_abs_error_median_px"], 9.5);
+  EXPECT_EQ(rows[0], first["rows"][0]);
+}
+
 TEST(BatchLocal, OutputRulesAndBadManifests) {
   TempDir dir("blurmatch-batch");
   test::writeText(dir / "tiny.yaml", kTinyScene);
