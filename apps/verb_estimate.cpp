@@ -26,6 +26,7 @@
 #include "session/rig_index.h"
 #include "config/files.h"
 #include "config/parallel.h"
+#include "estimation/colour/bayer_estimate.h"
 #include "estimation/estimator.h"
 #include "session/session.h"
 
@@ -145,6 +146,40 @@ ordered_json frameJson(const session::FrameRecord& rec, const estimation::FrameE
   return j;
 }
 
+// A Bayer frame's colour fields (docs/outputs.md, "Colour cameras"): R's and
+// B's defocus, the lateral magnification, the focus side.
+ordered_json colourJson(const estimation::colour::ColourEstimate& c) {
+  auto num = [](double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(); };
+  auto channel = [&](const estimation::colour::ChannelEstimate& e) {
+    ordered_json j;
+    j["status"] = e.status;
+    if (!e.message.empty() && e.status != "ok") j["message"] = e.message;
+    if (e.status != "ok") {
+      j["r_px"] = nullptr;
+      j["r_interval95"] = nullptr;
+      j["lateral"] = nullptr;
+      j["lateral_interval95"] = nullptr;
+      return j;
+    }
+    j["r_px"] = e.rPx;
+    j["r_interval95"] = e.rIntervalValid ? ordered_json({e.rInterval95[0], e.rInterval95[1]}) : ordered_json();
+    j["lateral"] = num(e.lateral);
+    j["lateral_interval95"] = std::isfinite(e.lateral) && std::isfinite(e.lateralSd)
+                                  ? ordered_json({e.lateral - 1.96 * e.lateralSd, e.lateral + 1.96 * e.lateralSd})
+                                  : ordered_json();
+    j["corners_px"] = ordered_json::array();
+    for (const auto& p : e.corners) j["corners_px"].push_back({p.x, p.y});
+    return j;
+  };
+  ordered_json j;
+  j["R"] = channel(c.red);
+  j["B"] = channel(c.blue);
+  j["focus_side"] = c.focusSide;
+  j["defocus_sign"] = c.defocusSign != 0 ? ordered_json(c.defocusSign) : ordered_json();
+  j["focus_note"] = c.focusReason;
+  return j;
+}
+
 // A CSV field: quoted when it holds a comma, a quote or a line break.
 // The estimate file's layout: one space an indentation level, invalid UTF-8 replaced.
 std::string dumpJson(const ordered_json& j) { return j.dump(1, ' ', false, nlohmann::json::error_handler_t::replace); }
@@ -167,7 +202,8 @@ std::string csvField(const std::string& text) {
   return out + "\"";
 }
 
-std::string csvLine(const session::FrameRecord& rec, const estimation::FrameEstimate& e) {
+std::string csvLine(const session::FrameRecord& rec, const estimation::FrameEstimate& e,
+                    const std::optional<estimation::colour::ColourEstimate>* colour = nullptr) {
   std::ostringstream s;
   s.precision(9);
   s << rec.index << "," << (rec.timestampNs ? std::to_string(*rec.timestampNs) : "") << ",";
@@ -196,6 +232,19 @@ std::string csvLine(const session::FrameRecord& rec, const estimation::FrameEsti
   } else {
     s << ",,,,,,,,,,,,,,,,,";
   }
+  if (colour) {  // a Bayer session's columns: r_R_px,r_B_px,lateral_R,lateral_B,focus_side
+    const auto& c = *colour;
+    auto channel = [&](const estimation::colour::ChannelEstimate& ch, bool lateral) {
+      s << ",";
+      if (ch.status == "ok" && (lateral ? std::isfinite(ch.lateral) : true)) s << (lateral ? ch.lateral : ch.rPx);
+    };
+    if (e.status == "ok" && c) {
+      channel(c->red, false), channel(c->blue, false), channel(c->red, true), channel(c->blue, true);
+      s << "," << c->focusSide;
+    } else {
+      s << ",,,,,";
+    }
+  }
   return s.str();
 }
 
@@ -218,6 +267,12 @@ class EstimateVerb : public Verb {
                    "lens; what it cannot apply is said (a `diagnose --json` file is taken too)");
     cmd.add_flag("--foreign-model", foreignModel_, "Use a --model of another bit depth or pixel format than the "
                                                    "session's camera (never of another size)");
+    cmd.add_option("--axial-ca", axialCa_,
+                   "Colour (Bayer) sessions: the lens's axial chromatic aberration d_R,d_B in px (docs/effects.md "
+                   "chromatic_aberration axial_px), from which each frame's focus side is told; without it the "
+                   "focus side is unknown")
+        ->expected(2)
+        ->delimiter(',');
     cmd.add_option("--directions", directions_, "Profiles across the circular edge (default 64)")->check(CLI::Range(8, 4096));
     cmd.add_option("--jobs", jobs_, "Frames estimated at once, each on one thread (default: the cores); the output "
                                     "order is the session's")
@@ -229,6 +284,10 @@ class EstimateVerb : public Verb {
         "session has truth.jsonl, a short accuracy summary is printed. Through a distorting lens (the\n"
         "calibration's or the model's) edges and sides are fitted in undistorted geometry. Per frame:\n"
         "r, l, theta with covariance and 95 % intervals, MTF50, corners, pose (docs/estimation.md).\n"
+        "A Bayer session (BayerRG8 ... BayerBG16) is estimated on its raw mosaic, each channel from its own\n"
+        "pixels: r, l, theta, corners and pose from green; R's and B's defocus radius, their lateral\n"
+        "magnification against green and, with --axial-ca, the focus side (docs/estimation.md, \"Colour\n"
+        "cameras\"). RGB8 sessions are not estimated in this build.\n"
         "Example: blurmatch estimate S --json S-estimate.json --csv S-estimate.csv\n"
         "         blurmatch estimate S --model camera.yaml --json S-estimate.json");
   }
@@ -256,8 +315,26 @@ class EstimateVerb : public Verb {
   }
 
   int runOne() {
-    auto reader = session::SessionReader::open(sessionDir_);
+    session::ReadOptions readOptions;
+    readOptions.colour = true;  // a Bayer mosaic is estimated on its own sites (estimation/colour/)
+    auto reader = session::SessionReader::open(sessionDir_, readOptions);
     if (!reader) return reportError(name(), reader.status());
+    std::optional<estimation::colour::ColourOptions> colourOptions;
+    if (session::isColour(reader->info().camera)) {
+      const auto format = pixelFormatFromName(reader->info().camera.pixelFormat);
+      const BayerPattern pattern = format ? pixelFormatBayerPattern(*format) : BayerPattern::kNone;
+      if (pattern == BayerPattern::kNone)
+        return reportError(name(), unsupported(sessionDir_ + "/session.json: camera.pixel_format \"" +
+                                               reader->info().camera.pixelFormat +
+                                               "\": estimate reads Bayer mosaics (BayerRG8 ... BayerBG16) on their "
+                                               "raw sites; RGB8 sessions are not estimated in this build"));
+      colourOptions.emplace();
+      colourOptions->pattern = pattern;
+      if (!axialCa_.empty()) colourOptions->axialPx = std::array<double, 2>{axialCa_[0], axialCa_[1]};
+    } else if (!axialCa_.empty()) {
+      return reportError(name(), invalidArgument("--axial-ca is for a colour (Bayer) session; " + sessionDir_ +
+                                                 " is monochrome (" + reader->info().camera.pixelFormat + ")"));
+    }
     output_guard::addInput(modelPath_);
     for (const auto& [path, option] : {std::pair{jsonOut_, "--json"}, std::pair{csvOut_, "--csv"}})
       if (Status s = claimOutputFile(path, option); !s) return reportError(name(), s);
@@ -298,6 +375,13 @@ class EstimateVerb : public Verb {
     out["psf_family"] = family_;
     // Every field with its unit is in docs/estimation.md ("The estimate file").
     out["cov_order"] = {"r_px", "l_px", "theta_rad"};
+    if (colourOptions) {
+      out["colour"] = {{"pixel_format", info.camera.pixelFormat},
+                       {"psf_channel", "G"},
+                       {"axial_ca_px", colourOptions->axialPx ? ordered_json({(*colourOptions->axialPx)[0],
+                                                                             (*colourOptions->axialPx)[1]})
+                                                              : ordered_json()}};
+    }
     // Each frame's JSON is kept as its text, made as soon as the frame is
     // counted, and its edge profiles let go: a nlohmann tree of every frame
     // held to the end cost about 35 kB a frame (770 MB for 20,000 frames).
@@ -306,15 +390,18 @@ class EstimateVerb : public Verb {
     std::vector<std::string> csv = {"index,timestamp_ns,exposure_us,status,message,marker_id,r_px,l_px,theta_rad,"
                                     "sd_r_px,sd_l_px,sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us,"
                                     "mtf50_side0,mtf50_side1,mtf50_side2,mtf50_side3"};
+    if (colourOptions) csv[0] += ",r_R_px,r_B_px,lateral_R,lateral_B,focus_side";
     std::map<std::string, int> byStatus;
     std::optional<cv::Vec3d> previousRvec;
     std::vector<double> errR, errL, errTheta, errDistance, times;
+    int focusRight = 0, focusWrong = 0, focusUnknown = 0;  // a colour session's focus side against truth
     int ok = 0;
     const auto& frames = reader->frames();
     const bool tty = stderrIsTty();
     // Frames are estimated on `jobs` threads (each frame on one: compute_us stays
     // one thread's time), then written in the session's order.
     std::vector<estimation::FrameEstimate> estimates(frames.size());
+    std::vector<std::optional<estimation::colour::ColourEstimate>> colours(colourOptions ? frames.size() : 0);
     std::atomic<size_t> done{0};
     auto work = [&](size_t i) {
       {
@@ -331,6 +418,11 @@ class EstimateVerb : public Verb {
           if (!image) {
             e.status = session::statusForLoadError(image.status());
             e.message = image.status().message();
+          } else if (colourOptions) {
+            auto c = estimation::colour::estimateBayerFrame(*image, camera ? &*camera : nullptr, sizeM, opt,
+                                                            *colourOptions);
+            e = std::move(c.green);
+            colours[i] = std::move(c.colour);
           } else {
             e = estimation::estimateFrame(*image, camera ? &*camera : nullptr, sizeM, opt);
           }
@@ -382,8 +474,24 @@ class EstimateVerb : public Verb {
           }
         }
       }
-      if (wantJson) frameTexts.push_back(indented(dumpJson(frameJson(rec, e)), "  "));
-      csv.push_back(csvLine(rec, e));
+      if (colourOptions && e.status == "ok" && colours[i]) {
+        if (const auto* t = reader->truthFor(rec.index); t && t->extra.contains("defocus_sign") &&
+                                                           t->extra["defocus_sign"].is_number_integer()) {
+          const int sign = t->extra["defocus_sign"].get<int>();
+          if (colours[i]->defocusSign == 0) ++focusUnknown;
+          else if (colours[i]->defocusSign == sign) ++focusRight;
+          else ++focusWrong;
+        }
+      }
+      if (wantJson) {
+        ordered_json fj = frameJson(rec, e);
+        if (colourOptions && (e.status == "ok" || e.status == "ambiguous_pose")) {
+          if (colours[i]) fj["colour"] = colourJson(*colours[i]);
+          else fj["colour"] = nullptr;
+        }
+        frameTexts.push_back(indented(dumpJson(fj), "  "));
+      }
+      csv.push_back(csvLine(rec, e, colourOptions ? &colours[i] : nullptr));
       std::vector<estimation::EdgeEstimate>().swap(e.edges);
     }
 
@@ -423,6 +531,8 @@ class EstimateVerb : public Verb {
       if (!errTheta.empty()) report << ", theta " << median(errTheta) << " rad (" << errTheta.size() << " frames with l >= 1)";
       if (!errDistance.empty())
         report << ", distance worst " << 100.0 * *std::max_element(errDistance.begin(), errDistance.end()) << " %";
+      if (focusRight + focusWrong + focusUnknown > 0)
+        report << "; focus side " << focusRight << " right, " << focusWrong << " wrong, " << focusUnknown << " unknown";
       report << "\n";
     }
     return kExitOk;
@@ -435,6 +545,7 @@ class EstimateVerb : public Verb {
   std::string csvOut_;
   std::string modelPath_;
   bool foreignModel_ = false;
+  std::vector<double> axialCa_;
   int directions_ = 64;
   int jobs_ = 0;  // 0: the cores
 };

@@ -2,7 +2,7 @@
 # Depends on OpenCV and Ceres; never on acquisition/, render/, hw_sim/ or session/.
 blurmatch_add_library(estimation
   SOURCES detect.cpp edge_samples.cpp lens.cpp marker_geometry.cpp mtf.cpp psf_fit.cpp corners.cpp estimator.cpp esf_table.cpp planar_pose.cpp
-          third_party_logging.cpp
+          third_party_logging.cpp colour/bayer_estimate.cpp
   PUBLIC_DEPS blurmatch::config blurmatch::marker opencv_core opencv_imgproc opencv_calib3d
   PRIVATE_DEPS Ceres::ceres Eigen3::Eigen)
 # OpenCV 4.6's headers mix enum types, which C++20 warns about.

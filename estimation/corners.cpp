@@ -280,7 +280,7 @@ bool intersectLines(const SideLine& a, const double pa[2], const SideLine& b, co
 }  // namespace
 
 CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstimate& psf, PsfFamily family,
-                     double gaussianSigmaPx, const LensUndistortion* lens) {
+                     double gaussianSigmaPx, const LensUndistortion* lens, const SampleLattice& lattice) {
   CornerFit out;
   try {
     const double gaussReach = gaussianSigmaPx > 0 ? 3.0 * gaussianSigmaPx : 0.0;
@@ -315,6 +315,7 @@ CornerFit fitCorners(const cv::Mat& image, const Detection& det, const PsfEstima
       spec.sMaxPx = std::min(support + flat, (marker::kQuietHalfSide - marker::kBodyHalfSide) * scale - supportMax - 1.0);
       spec.lateralHalfWidthPx = 0.5 * cv::norm(b - a);
       spec.clearancePx = supportMax + 1.0;
+      spec.lattice = lattice;
       const Obstacles obstacles = sideObstacles(det.markerToImage, det.markerId, side);
       // Split along the side into stretches with their own levels.
       std::array<Stretch, kChunksPerSide> chunks;

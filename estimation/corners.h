@@ -37,9 +37,11 @@ struct CornerFit {
 // With `lens`, the detection is in undistorted coordinates (its corners and
 // homography), the sides are fitted as straight lines there with distances in
 // sensor pixels, and the corners come out undistorted (lens.h).
+// `lattice`: the sites the sides take (a colour mosaic's one channel; edge_samples.h).
 class LensUndistortion;
 CornerFit fitCorners(const cv::Mat& image, const Detection& detection, const PsfEstimate& psf, PsfFamily family,
-                     double gaussianSigmaPx = 0.0, const LensUndistortion* lens = nullptr);
+                     double gaussianSigmaPx = 0.0, const LensUndistortion* lens = nullptr,
+                     const SampleLattice& lattice = {});
 
 struct Pose {
   cv::Vec3d rvec, tvec;  // marker in the camera frame (OpenCV), metres

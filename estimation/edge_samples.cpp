@@ -126,8 +126,10 @@ EdgeProfile collectBandThroughLens(const cv::Mat& image, const BandSpec& spec, c
   const int iy1 = std::min({image.rows - 1, lens.height() - 1, static_cast<int>(std::floor(y1 + 1.0))});
   const bool is16 = image.depth() == CV_16U;
   const Obstacles local = obstacles.near(ux0, uy0, ux1, uy1, clearance);
+  const bool allSites = spec.lattice.all();
   for (int y = iy0; y <= iy1; ++y) {
     for (int x = ix0; x <= ix1; ++x) {
+      if (!allSites && !spec.lattice.at(x, y)) continue;
       const cv::Point2d u = lens.at(x, y);
       if (!std::isfinite(u.x)) continue;
       const cv::Point2d d = u - spec.originPx;

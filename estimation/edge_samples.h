@@ -5,6 +5,7 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <utility>
 #include <vector>
@@ -84,6 +85,16 @@ struct EdgeProfile {
   double curvature = 0;
 };
 
+// The pixels a band may take: all (a monochrome sensor), or the sites of one
+// channel of a colour filter array, which repeats every 2 x 2 pixels (a Bayer
+// channel: green a quincunx, red and blue every other row and column). Pixel
+// (x, y) is taken where keep[(y & 1) * 2 + (x & 1)].
+struct SampleLattice {
+  std::array<bool, 4> keep{true, true, true, true};
+  bool all() const { return keep[0] && keep[1] && keep[2] && keep[3]; }
+  bool at(int x, int y) const { return keep[static_cast<size_t>(((y & 1) << 1) | (x & 1))]; }
+};
+
 struct BandSpec {
   cv::Point2d originPx;
   cv::Point2d normal;         // unit, towards the bright side
@@ -92,6 +103,7 @@ struct BandSpec {
   double lateralHalfWidthPx = 1.0;
   double clearancePx = 3.0;   // keep pixels at least this far from every obstacle
   bool positions = true;      // keep each pixel's centre (the side fits need them, the disk's profiles not)
+  SampleLattice lattice;      // the sites taken (default: every pixel)
 };
 
 // Collects the band's pixels from `image` (CV_8UC1 or CV_16UC1). Returns the
@@ -186,6 +198,7 @@ void forEachBandPixel(const cv::Size& size, const BandSpec& spec, const Obstacle
   // line (the same answers there, near's promise).
   const size_t nearby = local.circles.size() + local.segments.size();
   const bool perLine = nearby > 2 || (nearby > 0 && std::min(spec.sMaxPx - spec.sMinPx, 2.0 * hw) >= 8.0);
+  const bool allSites = spec.lattice.all();
   for (int i = 0; i <= major1 - major0; ++i) {
     const int c = nMajor >= 0 ? major0 + i : major1 - i;
     const double dMajor = c - oMajor;
@@ -201,6 +214,7 @@ void forEachBandPixel(const cv::Size& size, const BandSpec& spec, const Obstacle
     const Obstacles& here = perLine ? row : local;
     for (int k = ka; k <= kb; ++k) {
       const int x = byColumns ? c : k, y = byColumns ? k : c;
+      if (!allSites && !spec.lattice.at(x, y)) continue;
       const cv::Point2d d(x - spec.originPx.x, y - spec.originPx.y);
       const double q = d.dot(t);
       if (std::abs(q) > hw) continue;

@@ -100,6 +100,7 @@ std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detecti
     spec.lateralHalfWidthPx = opt.bandHalfWidthPx;
     spec.clearancePx = clearancePx;
     spec.positions = false;  // the fits of (B) take s and the values alone
+    spec.lattice = opt.lattice;
     EdgeProfile p = collectBand(image, spec, *forBands, lens);
     if (p.s.empty()) continue;
     const auto [mn, mx] = std::minmax_element(p.s.begin(), p.s.end());
@@ -250,7 +251,9 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     out.message = "directions must be 8..4096";
     return out;
   }
-  const Detection det = detectMarker(image, detectOptionsFor(image, opt));
+  const bool ownDetection = !opt.detectionImage.empty() && opt.detectionImage.size() == image.size();
+  const Detection det = detectMarker(ownDetection ? opt.detectionImage : image,
+                                     detectOptionsFor(ownDetection ? opt.detectionImage : image, opt));
   {
     const double t = threadCpuUs();
     out.detectUs = t - t0;
@@ -412,7 +415,8 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
 
   // (C) Corners and pose.
   const CornerFit corners =
-      fitCorners(image, geo, out.psf, opt.family, opt.family == PsfFamily::kExact ? gaussianSigmaPx : 0.0, lens);
+      fitCorners(image, geo, out.psf, opt.family, opt.family == PsfFamily::kExact ? gaussianSigmaPx : 0.0, lens,
+                 opt.lattice);
   if (!corners.ok) {
     out.status = "too_blurred";
     out.message = corners.message;
@@ -505,7 +509,9 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
     const model::AppliedCameraModel* cameraModel = options.cameraModel.get();
     if (cameraModel && cameraModel->transfersPixels() && !image.empty() &&
         (image.type() == CV_8UC1 || image.type() == CV_16UC1)) {
-      if (const Detection raw = detectMarker(image, detectOptionsFor(image, options)); raw.status != "ok") {
+      const cv::Mat& forDetection =
+          !options.detectionImage.empty() && options.detectionImage.size() == image.size() ? options.detectionImage : image;
+      if (const Detection raw = detectMarker(forDetection, detectOptionsFor(forDetection, options)); raw.status != "ok") {
         // The frame's status is the raw frame's, as without a model: a clipped
         // paper stays `saturated` (linearised and divided by the gain it
         // would sit below full scale), and so does every other reason.
@@ -515,6 +521,8 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
       } else {
         EstimatorOptions linearOptions = options;
         linearOptions.saturationLevel = 65535.0;
+        if (!linearOptions.detectionImage.empty())
+          linearOptions.detectionImage = linearised(linearOptions.detectionImage, options.saturationLevel, *cameraModel);
         out = estimateImpl(linearised(image, options.saturationLevel, *cameraModel), camera, markerSizeM, linearOptions);
       }
     } else {

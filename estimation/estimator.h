@@ -48,6 +48,13 @@ struct EstimatorOptions {
   // likelihood near a bound costs about 3 ms a frame; a caller that only
   // starts from the estimates (diagnose, composite) turns them off.
   bool intervals = true;
+  // A colour camera's raw mosaic (estimation/colour/bayer_estimate.h): (B)
+  // and (C) take only the pixels of `lattice` (one channel's sites, each at
+  // its own position, against the edge model of its own pixel), and (A)
+  // detects the marker in `detectionImage` where it is given (an image of the
+  // mosaic's size interpolated for detection alone; its type as the frame's).
+  SampleLattice lattice;
+  cv::Mat detectionImage;
 };
 
 struct EdgeEstimate {

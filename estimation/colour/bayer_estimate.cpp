@@ -1,0 +1,210 @@
+#include "estimation/colour/bayer_estimate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <sstream>
+
+#include "config/status.h"
+
+namespace blurmatch::estimation::colour {
+
+int bayerChannelAt(BayerPattern pattern, int x, int y) {
+  // Each pattern's 2 x 2 block, row by row (0 R, 1 G, 2 B).
+  static constexpr int kRG[2][2] = {{0, 1}, {1, 2}}, kGR[2][2] = {{1, 0}, {2, 1}};
+  static constexpr int kGB[2][2] = {{1, 2}, {0, 1}}, kBG[2][2] = {{2, 1}, {1, 0}};
+  const int r = y & 1, c = x & 1;
+  switch (pattern) {
+    case BayerPattern::kRG: return kRG[r][c];
+    case BayerPattern::kGR: return kGR[r][c];
+    case BayerPattern::kGB: return kGB[r][c];
+    case BayerPattern::kBG: return kBG[r][c];
+    case BayerPattern::kNone: break;
+  }
+  return -1;
+}
+
+SampleLattice channelLattice(BayerPattern pattern, int channel) {
+  SampleLattice l;
+  for (int y = 0; y < 2; ++y)
+    for (int x = 0; x < 2; ++x) l.keep[static_cast<size_t>(y * 2 + x)] = bayerChannelAt(pattern, x, y) == channel;
+  return l;
+}
+
+namespace {
+
+template <typename T>
+cv::Mat greenOf(const cv::Mat& mosaic, BayerPattern pattern) {
+  cv::Mat out(mosaic.size(), mosaic.type());
+  const int w = mosaic.cols, h = mosaic.rows;
+  auto mirror = [](int v, int n) { return v < 0 ? -v : v >= n ? 2 * n - 2 - v : v; };
+  for (int y = 0; y < h; ++y) {
+    const T* row = mosaic.ptr<T>(y);
+    const T* up = mosaic.ptr<T>(mirror(y - 1, h));
+    const T* down = mosaic.ptr<T>(mirror(y + 1, h));
+    T* o = out.ptr<T>(y);
+    for (int x = 0; x < w; ++x) {
+      if (bayerChannelAt(pattern, x, y) == 1 || w < 2 || h < 2) {
+        o[x] = row[x];
+        continue;
+      }
+      const double sum = static_cast<double>(up[x]) + down[x] + row[mirror(x - 1, w)] + row[mirror(x + 1, w)];
+      o[x] = static_cast<T>(0.25 * sum + 0.5);
+    }
+  }
+  return out;
+}
+
+double sdOfInterval(const ChannelEstimate& c) {
+  return c.rIntervalValid ? std::max(1e-3, (c.rInterval95[1] - c.rInterval95[0]) / (2 * 1.96)) : NAN;
+}
+
+ChannelEstimate channelFrom(const FrameEstimate& e, const FrameEstimate& green, const cv::Point2d& p0) {
+  ChannelEstimate c;
+  c.status = e.status;
+  c.message = e.message;
+  // The PSF and the corners stand where only the pose failed.
+  const bool fitted = e.status == "ok" || e.status == "ambiguous_pose" || e.status == "implausible_pose";
+  if (!fitted) {
+    c.lateral = c.lateralSd = NAN;
+    return c;
+  }
+  c.status = "ok";
+  c.rPx = e.psf.rPx;
+  c.lPx = e.psf.lPx;
+  c.thetaRad = e.psf.thetaRad;
+  if (e.psf.interval95.valid) {
+    c.rInterval95 = e.psf.interval95.r;
+    c.rIntervalValid = true;
+  } else if (e.psf.covValid) {
+    const double sd = std::sqrt(std::max(0.0, e.psf.cov[0][0]));
+    c.rInterval95 = {std::max(0.0, c.rPx - 1.96 * sd), c.rPx + 1.96 * sd};
+    c.rIntervalValid = true;
+  }
+  c.corners = e.corners;
+  // m from the corners: c_c - p0 = (1 + m)(c_G - p0), least squares over the
+  // eight coordinates; its sd from their residuals (7 degrees of freedom).
+  double num = 0, den = 0;
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2d lever = green.corners[i] - p0, shift = e.corners[i] - green.corners[i];
+    num += shift.dot(lever);
+    den += lever.dot(lever);
+  }
+  if (!(den > 0)) {
+    c.lateral = c.lateralSd = NAN;
+    return c;
+  }
+  c.lateral = num / den;
+  double sse = 0;
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2d lever = green.corners[i] - p0, shift = e.corners[i] - green.corners[i];
+    const cv::Point2d res = shift - c.lateral * lever;
+    sse += res.dot(res);
+  }
+  c.lateralSd = std::sqrt(sse / 7.0 / den);
+  return c;
+}
+
+// The focus side: each side's predicted radii |s r + d_c| against the
+// measured r_R and r_B (each with its sd, and green's r's), a side decided
+// where the other's chi-square is worse by at least 9 (three standard
+// deviations apart).
+void focusSide(const FrameEstimate& green, const ColourOptions& options, ColourEstimate& out) {
+  if (!options.axialPx) {
+    out.focusReason = "the lens's axial chromatic aberration is not known (estimate --axial-ca D_R,D_B)";
+    return;
+  }
+  if (out.red.status != "ok" || out.blue.status != "ok") {
+    out.focusReason = "the red or the blue channel could not be fitted";
+    return;
+  }
+  double sdG = NAN;
+  if (green.psf.interval95.valid) sdG = (green.psf.interval95.r[1] - green.psf.interval95.r[0]) / (2 * 1.96);
+  else if (green.psf.covValid) sdG = std::sqrt(std::max(0.0, green.psf.cov[0][0]));
+  const double sdR = sdOfInterval(out.red), sdB = sdOfInterval(out.blue);
+  if (!std::isfinite(sdG) || !std::isfinite(sdR) || !std::isfinite(sdB)) {
+    out.focusReason = "a channel's r has no interval";
+    return;
+  }
+  const double r = green.psf.rPx;
+  const double d[2] = {(*options.axialPx)[0], (*options.axialPx)[1]};
+  const double measured[2] = {out.red.rPx, out.blue.rPx};
+  const double sd[2] = {sdR, sdB};
+  auto chi2 = [&](int s) {
+    double total = 0;
+    for (int c = 0; c < 2; ++c) {
+      const double predicted = std::abs(s * r + d[c]);
+      const double var = sd[c] * sd[c] + sdG * sdG;
+      total += (measured[c] - predicted) * (measured[c] - predicted) / var;
+    }
+    return total;
+  };
+  out.focusChi2Beyond = chi2(+1);
+  out.focusChi2InFront = chi2(-1);
+  std::ostringstream m;
+  m.precision(3);
+  m << "chi2 beyond " << out.focusChi2Beyond << ", in front " << out.focusChi2InFront << " (r_R " << measured[0]
+    << " +- " << sdR << ", r_B " << measured[1] << " +- " << sdB << " px)";
+  constexpr double kApart = 9.0;
+  if (out.focusChi2InFront - out.focusChi2Beyond >= kApart) {
+    out.defocusSign = 1;
+    out.focusSide = "beyond";
+  } else if (out.focusChi2Beyond - out.focusChi2InFront >= kApart) {
+    out.defocusSign = -1;
+    out.focusSide = "in_front";
+  } else {
+    out.focusReason = "the two sides fit r_R and r_B alike: " + m.str();
+    return;
+  }
+  out.focusReason = m.str();
+}
+
+}  // namespace
+
+cv::Mat greenForDetection(const cv::Mat& mosaic, BayerPattern pattern) {
+  if (pattern == BayerPattern::kNone || mosaic.empty()) return mosaic.clone();
+  return mosaic.depth() == CV_16U ? greenOf<uint16_t>(mosaic, pattern) : greenOf<uint8_t>(mosaic, pattern);
+}
+
+ColourFrameEstimate estimateBayerFrame(const cv::Mat& mosaic, const CameraModel* camera, double markerSizeM,
+                                       const EstimatorOptions& base, const ColourOptions& options) {
+  ColourFrameEstimate out;
+  if (mosaic.empty() || (mosaic.type() != CV_8UC1 && mosaic.type() != CV_16UC1) ||
+      options.pattern == BayerPattern::kNone) {
+    out.green.status = "unreadable";
+    out.green.message = "a Bayer frame is one channel of 8 or 16 bits, with its pattern";
+    return out;
+  }
+  try {
+    EstimatorOptions opt = base;
+    opt.detectionImage = greenForDetection(mosaic, options.pattern);
+    opt.lattice = channelLattice(options.pattern, 1);
+    opt.bandHalfWidthPx = options.greenBandHalfWidthPx;
+    out.green = estimateFrame(mosaic, camera, markerSizeM, opt);
+    const bool fitted =
+        out.green.status == "ok" || out.green.status == "ambiguous_pose" || out.green.status == "implausible_pose";
+    if (!fitted) return out;
+    const cv::Point2d p0 = camera && camera->fx > 0 ? cv::Point2d(camera->cx, camera->cy)
+                                                    : cv::Point2d(0.5 * (mosaic.cols - 1), 0.5 * (mosaic.rows - 1));
+    ColourEstimate colour;
+    double extraUs = 0;
+    for (int c : {0, 2}) {
+      EstimatorOptions copt = opt;
+      copt.lattice = channelLattice(options.pattern, c);
+      copt.bandHalfWidthPx = options.redBlueBandHalfWidthPx;
+      const FrameEstimate e = estimateFrame(mosaic, camera, markerSizeM, copt);
+      extraUs += e.timeUs;
+      (c == 0 ? colour.red : colour.blue) = channelFrom(e, out.green, p0);
+    }
+    focusSide(out.green, options, colour);
+    out.green.timeUs += extraUs;
+    out.colour = colour;
+  } catch (...) {
+    out = ColourFrameEstimate{};
+    out.green.status = "fit_failed";
+    out.green.message = statusFromCurrentException("").message();
+  }
+  return out;
+}
+
+}  // namespace blurmatch::estimation::colour
