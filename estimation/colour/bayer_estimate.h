@@ -45,10 +45,10 @@ struct ColourOptions {
   // it the focus side is unknown.
   std::optional<std::array<double, 2>> axialPx;
   // The lateral band half-widths of the profiles across the circle: the green
-  // channel's (a quincunx: half the pixels) and R's and B's (a quarter), wider
-  // than a mono band so that each profile holds about as many samples.
-  double greenBandHalfWidthPx = 1.5;
-  double redBlueBandHalfWidthPx = 2.5;
+  // channel's (a quincunx: half the pixels; 2.5 px holds as many samples a
+  // profile as a mono band of 1 px) and R's and B's (a quarter of them).
+  double greenBandHalfWidthPx = 2.5;
+  double redBlueBandHalfWidthPx = 3.5;
 };
 
 // R or B against G.

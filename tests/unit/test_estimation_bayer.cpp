@@ -5,10 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <numbers>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -99,8 +99,6 @@ Result run(const std::string& format, int w, int h, const std::vector<Shot>& sho
         ColourOptions c;
         c.pattern = pixelFormatBayerPattern(*pixelFormatFromName(format));
         c.axialPx = {{kDR, kDB}};
-        if (const char* g = std::getenv("BAYER_G_HW")) c.greenBandHalfWidthPx = std::atof(g);
-        if (const char* g = std::getenv("BAYER_RB_HW")) c.redBlueBandHalfWidthPx = std::atof(g);
         out.colour.push_back(estimateBayerFrame(*img, &cam, kSizeM, opt, c));
         Truth t;
         t.r = f.rPx, t.l = f.lPx, t.theta = f.thetaRad, t.sign = f.defocusSign;
@@ -127,7 +125,11 @@ double distanceOf(const FrameEstimate& e) {
 // Prints the frame table; returns the worst figures.
 struct Figures {
   double medErrR = 0, medErrL = 0, monoErrR = 0, monoErrL = 0;
-  double worstRR = 0, worstRB = 0, worstMR = 0, worstMB = 0, worstDist = 0, monoWorstDist = 0;
+  // R's and B's r where the channel's true radius is at least 0.5 px; below
+  // it (the edge widths grow with r squared: r is hardly told from 0) each
+  // is checked against its interval: how far truth lies outside it.
+  double worstRR = 0, worstRB = 0, worstOutsideSmall = 0, worstSmall = 0;
+  double worstMR = 0, worstMB = 0, worstDist = 0, monoWorstDist = 0;
   int focusWrong = 0, focusUnknownWhereTold = 0, focusTold = 0;
 };
 
@@ -146,8 +148,16 @@ Figures check(const Result& res, const char* what) {
     el.push_back(std::abs(c.green.psf.lPx - t.l));
     mr.push_back(std::abs(m.psf.rPx - t.r));
     ml.push_back(std::abs(m.psf.lPx - t.l));
-    f.worstRR = std::max(f.worstRR, std::abs(col.red.rPx - t.rR));
-    f.worstRB = std::max(f.worstRB, std::abs(col.blue.rPx - t.rB));
+    for (const auto& [ch, truth, worst] : {std::tuple{&col.red, t.rR, &f.worstRR}, std::tuple{&col.blue, t.rB, &f.worstRB}}) {
+      EXPECT_EQ(ch->status, "ok") << what << " frame " << i << ": " << ch->message;
+      if (truth >= 0.5) {
+        *worst = std::max(*worst, std::abs(ch->rPx - truth));
+      } else {
+        f.worstSmall = std::max(f.worstSmall, std::abs(ch->rPx - truth));
+        const double outside = std::max({0.0, ch->rInterval95[0] - truth, truth - ch->rInterval95[1]});
+        f.worstOutsideSmall = std::max(f.worstOutsideSmall, ch->rIntervalValid ? outside : 1e9);
+      }
+    }
     f.worstMR = std::max(f.worstMR, std::abs(col.red.lateral - kMR));
     f.worstMB = std::max(f.worstMB, std::abs(col.blue.lateral - kMB));
     f.worstDist = std::max(f.worstDist, std::abs(distanceOf(c.green) - t.distance) / t.distance);
@@ -167,13 +177,19 @@ Figures check(const Result& res, const char* what) {
   if (!er.empty()) {
     f.medErrR = median(er), f.medErrL = median(el), f.monoErrR = median(mr), f.monoErrL = median(ml);
   }
-  std::printf("%s: median |r err| %.4f (mono %.4f), |l err| %.4f (mono %.4f); worst rR %.4f rB %.4f, mR %.2e mB %.2e, "
+  std::printf("%s: median |r err| %.4f (mono %.4f), |l err| %.4f (mono %.4f); worst rR %.4f rB %.4f (radii >= 0.5 px; "
+              "below: worst error %.4f, truth outside the interval by %.4f), mR %.2e mB %.2e, "
               "distance %.4f%% (mono %.4f%%); focus wrong %d, unknown where told %d of %d\n",
-              what, f.medErrR, f.monoErrR, f.medErrL, f.monoErrL, f.worstRR, f.worstRB, f.worstMR, f.worstMB,
+              what, f.medErrR, f.monoErrR, f.medErrL, f.monoErrL, f.worstRR, f.worstRB, f.worstSmall,
+              f.worstOutsideSmall, f.worstMR, f.worstMB,
               100 * f.worstDist, 100 * f.monoWorstDist, f.focusWrong, f.focusUnknownWhereTold, f.focusTold);
   return f;
 }
 
+// The 1024 x 768 BayerRG8 camera of the seed's experiments, twelve frames on
+// both sides of the green plane of best focus, with and without motion, the
+// marker off the centre (the lateral magnification's lever), against the same
+// frames through a monochrome camera.
 TEST(EstimateBayer, BayerRG8At1024x768AgainstTheMonochromeTwin) {
   const std::vector<Shot> shots = {
       {1.0, 0.0, 0.0, 1, "[3.1416, 0, 0.2]", "[0.05, 0.02, 0.60]"},
@@ -184,19 +200,81 @@ TEST(EstimateBayer, BayerRG8At1024x768AgainstTheMonochromeTwin) {
       {1.5, 0.8, 0.7, -1, "[3.2, 0.15, -0.3]", "[-0.08, 0.05, 0.58]"},
       {3.0, 0.0, 0.0, 1, "[3.1416, 0.1, 1.0]", "[0.02, -0.07, 0.63]"},
       {0.7, 1.0, 2.0, -1, "[3.05, -0.1, 0.4]", "[0.09, -0.05, 0.61]"},
+      {2.5, 2.0, 0.1, -1, "[3.1416, -0.15, -0.6]", "[-0.10, -0.06, 0.65]"},
+      {1.2, 0.5, 2.8, 1, "[2.95, 0.2, 0.2]", "[0.0, 0.07, 0.59]"},
+      {0.8, 2.0, 1.6, 1, "[3.25, 0.0, 0.8]", "[-0.07, 0.0, 0.62]"},
+      {1.8, 1.0, 0.9, -1, "[3.1416, 0.25, -1.0]", "[0.08, 0.04, 0.60]"},
   };
   const Result res = run("BayerRG8", 1024, 768, shots, 20261224);
   ASSERT_EQ(res.colour.size(), shots.size());
-  const Figures f = check(res, "RG8 1024");
+  ASSERT_EQ(res.mono.size(), shots.size());
+  const Figures f = check(res, "BayerRG8 1024x768");
   EXPECT_LE(f.medErrR, 1.5 * f.monoErrR);
   EXPECT_LE(f.medErrL, 1.5 * f.monoErrL);
   EXPECT_LE(f.worstRR, 0.05);
   EXPECT_LE(f.worstRB, 0.05);
+  EXPECT_LE(f.worstOutsideSmall, 0.0);
   EXPECT_LE(f.worstMR, 1e-4);
   EXPECT_LE(f.worstMB, 1e-4);
   EXPECT_LE(f.worstDist, 2e-4);
   EXPECT_EQ(f.focusWrong, 0);
   EXPECT_EQ(f.focusUnknownWhereTold, 0);
+}
+
+// Each of the four patterns on a smaller camera: the same two frames (one on
+// each side of the focus), every channel from its own sites.
+TEST(EstimateBayer, EveryPatternFromItsOwnSites) {
+  const std::vector<Shot> shots = {
+      {1.5, 1.0, 0.6, 1, "[3.1416, 0.15, 0.3]", "[0.03, 0.02, 0.60]"},
+      {2.0, 0.0, 0.0, -1, "[3.0, -0.1, -0.4]", "[-0.03, -0.02, 0.62]"},
+  };
+  unsigned seed = 41;
+  for (const char* format : {"BayerRG8", "BayerGR8", "BayerGB8", "BayerBG8"}) {
+    const Result res = run(format, 560, 480, shots, seed++);
+    ASSERT_EQ(res.colour.size(), shots.size()) << format;
+    const Figures f = check(res, format);
+    EXPECT_LE(f.worstRR, 0.05) << format;
+    EXPECT_LE(f.worstRB, 0.05) << format;
+    EXPECT_LE(f.worstMR, 1e-4) << format;
+    EXPECT_LE(f.worstMB, 1e-4) << format;
+    EXPECT_LE(f.worstDist, 2e-4) << format;
+    EXPECT_EQ(f.focusWrong, 0) << format;
+    EXPECT_EQ(f.focusUnknownWhereTold, 0) << format;
+    for (size_t i = 0; i < shots.size(); ++i) {
+      EXPECT_LT(std::abs(res.colour[i].green.psf.rPx - shots[i].r), 0.05) << format << " frame " << i;
+      // l near 0 is biased up by its bound, in colour as in mono: on the still
+      // frame (r 2 px, l 0) green's l came out 0.224, 0.193, 0.098, 0.368 px
+      // (RG, GR, GB, BG) and the monochrome twin's 0.011, 0.370, 0.267, 0.291;
+      // BG's interval there, [0.242, 0.463], misses 0.
+      const auto& psf = res.colour[i].green.psf;
+      EXPECT_LT(std::abs(psf.lPx - shots[i].l), shots[i].l > 0 ? 0.1 : 0.4) << format << " frame " << i;
+    }
+  }
+}
+
+// The sites of each pattern's channels, and the green image detection sees.
+TEST(EstimateBayer, LatticesAndTheGreenForDetection) {
+  for (auto p : {BayerPattern::kRG, BayerPattern::kGR, BayerPattern::kGB, BayerPattern::kBG}) {
+    int count[3] = {0, 0, 0};
+    for (int c = 0; c < 3; ++c)
+      for (int y = 0; y < 2; ++y)
+        for (int x = 0; x < 2; ++x) count[c] += channelLattice(p, c).at(x + 6, y + 10) ? 1 : 0;
+    EXPECT_EQ(count[0], 1);
+    EXPECT_EQ(count[1], 2);
+    EXPECT_EQ(count[2], 1);
+    EXPECT_FALSE(channelLattice(p, 1).all());
+  }
+  EXPECT_EQ(bayerChannelAt(BayerPattern::kRG, 0, 0), 0);
+  EXPECT_EQ(bayerChannelAt(BayerPattern::kGR, 1, 0), 0);
+  EXPECT_EQ(bayerChannelAt(BayerPattern::kGB, 0, 1), 0);
+  EXPECT_EQ(bayerChannelAt(BayerPattern::kBG, 1, 1), 0);
+  // G sites kept; an R or B site the mean of its four G neighbours.
+  cv::Mat m(4, 4, CV_8UC1);
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 4; ++x) m.at<uint8_t>(y, x) = static_cast<uint8_t>(10 * y + x);
+  const cv::Mat g = greenForDetection(m, BayerPattern::kRG);
+  EXPECT_EQ(g.at<uint8_t>(0, 1), m.at<uint8_t>(0, 1));
+  EXPECT_EQ(g.at<uint8_t>(1, 1), (m.at<uint8_t>(0, 1) + m.at<uint8_t>(2, 1) + m.at<uint8_t>(1, 0) + m.at<uint8_t>(1, 2) + 2) / 4);
 }
 
 }  // namespace
