@@ -326,8 +326,8 @@ class EstimateVerb : public Verb {
       if (pattern == BayerPattern::kNone)
         return reportError(name(), unsupported(sessionDir_ + "/session.json: camera.pixel_format \"" +
                                                reader->info().camera.pixelFormat +
-                                               "\": estimate reads Bayer mosaics (BayerRG8 ... BayerBG16) on their "
-                                               "raw sites; RGB8 sessions are not estimated in this build"));
+                                               "\": colour sessions: estimate reads Bayer mosaics (BayerRG8 ... "
+                                               "BayerBG16) on their raw sites; RGB8 is not estimated in this build"));
       colourOptions.emplace();
       colourOptions->pattern = pattern;
       if (!axialCa_.empty()) colourOptions->axialPx = std::array<double, 2>{axialCa_[0], axialCa_[1]};

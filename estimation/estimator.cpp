@@ -252,8 +252,9 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     return out;
   }
   const bool ownDetection = !opt.detectionImage.empty() && opt.detectionImage.size() == image.size();
-  const Detection det = detectMarker(ownDetection ? opt.detectionImage : image,
-                                     detectOptionsFor(ownDetection ? opt.detectionImage : image, opt));
+  const Detection det = opt.detection ? *opt.detection
+                                      : detectMarker(ownDetection ? opt.detectionImage : image,
+                                                     detectOptionsFor(ownDetection ? opt.detectionImage : image, opt));
   {
     const double t = threadCpuUs();
     out.detectUs = t - t0;
@@ -511,7 +512,9 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
         (image.type() == CV_8UC1 || image.type() == CV_16UC1)) {
       const cv::Mat& forDetection =
           !options.detectionImage.empty() && options.detectionImage.size() == image.size() ? options.detectionImage : image;
-      if (const Detection raw = detectMarker(forDetection, detectOptionsFor(forDetection, options)); raw.status != "ok") {
+      if (const Detection raw = options.detection ? *options.detection
+                                                  : detectMarker(forDetection, detectOptionsFor(forDetection, options));
+          raw.status != "ok") {
         // The frame's status is the raw frame's, as without a model: a clipped
         // paper stays `saturated` (linearised and divided by the gain it
         // would sit below full scale), and so does every other reason.

@@ -55,6 +55,9 @@ struct EstimatorOptions {
   // mosaic's size interpolated for detection alone; its type as the frame's).
   SampleLattice lattice;
   cv::Mat detectionImage;
+  // The frame's detection where it is already made (the channels of one
+  // mosaic share it): (A) is then not run again. Null: (A) runs.
+  std::shared_ptr<const Detection> detection;
 };
 
 struct EdgeEstimate {

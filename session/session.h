@@ -134,7 +134,8 @@ struct ReadOptions {
 
 // What a reader without ReadOptions::colour says of a colour session.
 inline constexpr const char* kColourRefusal =
-    "colour sessions: capture and info only in this build; estimation on the mosaic is not yet implemented";
+    "colour sessions: `estimate` reads a Bayer mosaic (each channel from its own sites); this verb is monochrome "
+    "only in this build";
 // True for a Bayer or RGB8 camera.pixel_format.
 bool isColour(const CameraInfo& camera);
 // Unsupported "<where>: camera.pixel_format \"BayerRG8\": <kColourRefusal>" for a

@@ -3,9 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <sstream>
+#include <ctime>
 
 #include "config/status.h"
+#include "estimation/detect.h"
 
 namespace blurmatch::estimation::colour {
 
@@ -33,23 +36,32 @@ SampleLattice channelLattice(BayerPattern pattern, int channel) {
 
 namespace {
 
+// This thread's CPU time, microseconds (as the estimator's compute time).
+double bayerThreadCpuUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e6 + ts.tv_nsec * 1e-3;
+}
+
 template <typename T>
 cv::Mat greenOf(const cv::Mat& mosaic, BayerPattern pattern) {
-  cv::Mat out(mosaic.size(), mosaic.type());
+  cv::Mat out = mosaic.clone();
   const int w = mosaic.cols, h = mosaic.rows;
+  if (w < 2 || h < 2) return out;
+  // G where x + y is odd (RG, BG) or even (GR, GB).
+  const int gParity = bayerChannelAt(pattern, 0, 0) == 1 ? 0 : 1;
   auto mirror = [](int v, int n) { return v < 0 ? -v : v >= n ? 2 * n - 2 - v : v; };
   for (int y = 0; y < h; ++y) {
     const T* row = mosaic.ptr<T>(y);
     const T* up = mosaic.ptr<T>(mirror(y - 1, h));
     const T* down = mosaic.ptr<T>(mirror(y + 1, h));
     T* o = out.ptr<T>(y);
-    for (int x = 0; x < w; ++x) {
-      if (bayerChannelAt(pattern, x, y) == 1 || w < 2 || h < 2) {
-        o[x] = row[x];
-        continue;
-      }
-      const double sum = static_cast<double>(up[x]) + down[x] + row[mirror(x - 1, w)] + row[mirror(x + 1, w)];
-      o[x] = static_cast<T>(0.25 * sum + 0.5);
+    // The R and B sites of this row: x with x + y of the other parity.
+    const int first = ((y + gParity) & 1) ^ 1;
+    for (int x = first; x < w; x += 2) {
+      const int left = x > 0 ? x - 1 : 1, right = x + 1 < w ? x + 1 : x - 1;
+      const unsigned sum = static_cast<unsigned>(up[x]) + down[x] + row[left] + row[right];
+      o[x] = static_cast<T>((sum + 2) / 4);
     }
   }
   return out;
@@ -168,6 +180,7 @@ cv::Mat greenForDetection(const cv::Mat& mosaic, BayerPattern pattern) {
 
 ColourFrameEstimate estimateBayerFrame(const cv::Mat& mosaic, const CameraModel* camera, double markerSizeM,
                                        const EstimatorOptions& base, const ColourOptions& options) {
+  const double start = bayerThreadCpuUs();
   ColourFrameEstimate out;
   if (mosaic.empty() || (mosaic.type() != CV_8UC1 && mosaic.type() != CV_16UC1) ||
       options.pattern == BayerPattern::kNone) {
@@ -178,26 +191,34 @@ ColourFrameEstimate estimateBayerFrame(const cv::Mat& mosaic, const CameraModel*
   try {
     EstimatorOptions opt = base;
     opt.detectionImage = greenForDetection(mosaic, options.pattern);
+    // (A) once for the three channels, on the green image.
+    DetectOptions dopt;
+    dopt.expectedId = base.expectedId;
+    dopt.minSidePx = base.minSidePx;
+    dopt.saturationLevel = base.saturationLevel > 0 ? base.saturationLevel : (mosaic.depth() == CV_16U ? 65535.0 : 255.0);
+    opt.detection = std::make_shared<const Detection>(detectMarker(opt.detectionImage, dopt));
     opt.lattice = channelLattice(options.pattern, 1);
     opt.bandHalfWidthPx = options.greenBandHalfWidthPx;
     out.green = estimateFrame(mosaic, camera, markerSizeM, opt);
     const bool fitted =
         out.green.status == "ok" || out.green.status == "ambiguous_pose" || out.green.status == "implausible_pose";
-    if (!fitted) return out;
+    if (!fitted) {
+      out.green.timeUs = bayerThreadCpuUs() - start;
+      return out;
+    }
     const cv::Point2d p0 = camera && camera->fx > 0 ? cv::Point2d(camera->cx, camera->cy)
                                                     : cv::Point2d(0.5 * (mosaic.cols - 1), 0.5 * (mosaic.rows - 1));
     ColourEstimate colour;
-    double extraUs = 0;
     for (int c : {0, 2}) {
       EstimatorOptions copt = opt;
       copt.lattice = channelLattice(options.pattern, c);
       copt.bandHalfWidthPx = options.redBlueBandHalfWidthPx;
       const FrameEstimate e = estimateFrame(mosaic, camera, markerSizeM, copt);
-      extraUs += e.timeUs;
       (c == 0 ? colour.red : colour.blue) = channelFrom(e, out.green, p0);
     }
     focusSide(out.green, options, colour);
-    out.green.timeUs += extraUs;
+    // The frame's compute time: the green image, the three channels' fits.
+    out.green.timeUs = bayerThreadCpuUs() - start;
     out.colour = colour;
   } catch (...) {
     out = ColourFrameEstimate{};

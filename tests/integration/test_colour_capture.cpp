@@ -173,10 +173,18 @@ TEST_P(ColourCapture, StockFakeCameraFramesAreStoredAsAravisDeliversThem) {
   EXPECT_EQ(compared, frames) << "frames of the capture with an Aravis buffer of the same id";
   std::printf("%s: %d frames stored as Aravis delivered them, byte for byte\n", format.c_str(), compared);
 
-  // The estimating verbs refuse the session; info reads it.
+  // estimate reads a Bayer session (the fake camera's frames hold no marker:
+  // each frame gets its status) and refuses RGB8; diagnose refuses both; info reads it.
   auto est = test::runBlurmatch({"estimate", (dir / "s").string(), "--json", "-"});
-  EXPECT_NE(est.exitCode, 0);
-  EXPECT_NE(est.err.find(session::kColourRefusal), std::string::npos) << est.err;
+  if (format == "RGB8") {
+    EXPECT_NE(est.exitCode, 0);
+    EXPECT_NE(est.err.find("colour sessions"), std::string::npos) << est.err;
+  } else {
+    EXPECT_EQ(est.exitCode, 0) << est.err;
+  }
+  auto diag = test::runBlurmatch({"diagnose", (dir / "s").string()});
+  EXPECT_NE(diag.exitCode, 0);
+  EXPECT_NE(diag.err.find(session::kColourRefusal), std::string::npos) << diag.err;
   auto info = test::runBlurmatch({"info", (dir / "s").string(), "--contact-sheet", (dir / "sheet.png").string()});
   EXPECT_EQ(info.exitCode, 0) << info.err << info.out;
   EXPECT_NE(info.out.find(format), std::string::npos) << info.out;
