@@ -153,7 +153,7 @@ ordered_json colourJson(const estimation::colour::ColourEstimate& c) {
   auto channel = [&](const estimation::colour::ChannelEstimate& e) {
     ordered_json j;
     j["status"] = e.status;
-    if (!e.message.empty() && e.status != "ok") j["message"] = e.message;
+    if (!e.message.empty()) j["message"] = e.message;
     if (e.status != "ok") {
       j["r_px"] = nullptr;
       j["r_interval95"] = nullptr;

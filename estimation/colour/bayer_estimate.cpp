@@ -94,26 +94,65 @@ ChannelEstimate channelFrom(const FrameEstimate& e, const FrameEstimate& green, 
     c.rIntervalValid = true;
   }
   c.corners = e.corners;
+  // A side along the pixel grid with a sharp edge is seen by the channel's
+  // sites (every other row and column) at one phase: where the edge's whole
+  // transition, r + l |cos| + half a pixel each side, fits between two sites
+  // (2 px apart across it), its position across the grid is not told. It is
+  // told where the sites' phase against the side goes through half a period
+  // (1 px across the grid) along it, or the blur spans a period. Such a
+  // side's coordinate across it (x for a side near vertical) is left out at
+  // both its corners.
+  std::array<std::array<bool, 2>, 4> use{};
+  for (auto& u : use) u = {true, true};
+  std::string leftOut;
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2d d = green.corners[(i + 1) % 4] - green.corners[i];
+    if (!(cv::norm(d) > 0)) continue;
+    const double drift = std::min(std::abs(d.x), std::abs(d.y));  // across the grid, along the side
+    const double normal = std::atan2(d.x, -d.y);
+    const double support = e.psf.rPx + e.psf.lPx * std::abs(std::cos(normal - e.psf.thetaRad)) + 0.5;
+    if (drift < 1.0 && support < 2.0) {
+      const int axis = std::abs(d.y) > std::abs(d.x) ? 0 : 1;  // the coordinate across the side
+      use[static_cast<size_t>(i)][static_cast<size_t>(axis)] = false;
+      use[static_cast<size_t>((i + 1) % 4)][static_cast<size_t>(axis)] = false;
+      leftOut += (leftOut.empty() ? "" : ", ") + std::to_string(i);
+    }
+  }
   // m from the corners: c_c - p0 = (1 + m)(c_G - p0), least squares over the
-  // eight coordinates; its sd from their residuals (7 degrees of freedom).
+  // coordinates used; its sd from their residuals.
   double num = 0, den = 0;
+  int used = 0;
   for (int i = 0; i < 4; ++i) {
     const cv::Point2d lever = green.corners[i] - p0, shift = e.corners[i] - green.corners[i];
-    num += shift.dot(lever);
-    den += lever.dot(lever);
+    const double lv[2] = {lever.x, lever.y}, sh[2] = {shift.x, shift.y};
+    for (int a = 0; a < 2; ++a)
+      if (use[static_cast<size_t>(i)][static_cast<size_t>(a)]) num += sh[a] * lv[a], den += lv[a] * lv[a], ++used;
   }
-  if (!(den > 0)) {
+  if (!leftOut.empty()) {
+    std::ostringstream m;
+    m << "side" << (leftOut.size() > 1 ? "s " : " ") << leftOut
+      << " run along the pixel grid with a sharp edge in this channel: its sites see them at one phase, so the "
+         "lateral magnification leaves out their coordinate across them ("
+      << used << " of 8 corner coordinates used)";
+    c.message += (c.message.empty() ? "" : "; ") + m.str();
+  }
+  if (used < 3 || !(den > 0)) {
     c.lateral = c.lateralSd = NAN;
+    c.message += std::string(c.message.empty() ? "" : "; ") + "the lateral magnification is not measured";
     return c;
   }
   c.lateral = num / den;
   double sse = 0;
   for (int i = 0; i < 4; ++i) {
     const cv::Point2d lever = green.corners[i] - p0, shift = e.corners[i] - green.corners[i];
-    const cv::Point2d res = shift - c.lateral * lever;
-    sse += res.dot(res);
+    const double lv[2] = {lever.x, lever.y}, sh[2] = {shift.x, shift.y};
+    for (int a = 0; a < 2; ++a)
+      if (use[static_cast<size_t>(i)][static_cast<size_t>(a)]) {
+        const double res = sh[a] - c.lateral * lv[a];
+        sse += res * res;
+      }
   }
-  c.lateralSd = std::sqrt(sse / 7.0 / den);
+  c.lateralSd = std::sqrt(sse / (used - 1) / den);
   return c;
 }
 

@@ -61,7 +61,8 @@ struct ChannelEstimate {
   // Lateral chromatic aberration: the channel's image is p0 + (1 + m)(p - p0)
   // of green's (p0 the principal point, else the image centre), from the four
   // blur-free corners of each channel; m's standard deviation from their
-  // residuals (NaN with no corners).
+  // residuals. NaN (with the reason in `message`) where the corners are not
+  // told: a side along the pixel grid whose edge is sharp in this channel.
   double lateral = 0, lateralSd = 0;
   std::array<cv::Point2d, 4> corners{};
   double lPx = 0, thetaRad = 0;  // the channel's own motion fit (diagnostic: the reported motion is green's)

@@ -72,13 +72,22 @@ TEST(EstimateColour, ShippedColourSceneOnItsRawMosaic) {
       EXPECT_LE(c[key]["r_interval95"][0].get<double>(), got) << "frame " << i << " " << key;
       EXPECT_GE(c[key]["r_interval95"][1].get<double>(), got) << "frame " << i << " " << key;
     }
-    // m: within 1e-4 but on frame 0, whose marker sits at the principal point
-    // with its sides along the pixel grid (the lever is the marker's own half
-    // diagonal, about 100 px, and R's sharp edge, r 0.6 px, is sampled every
-    // 2 px at one phase): R's m came out 2.96e-4 against 4e-4 there.
-    const double mTolerance = i == 0 ? 1.5e-4 : 1e-4;
-    EXPECT_NEAR(c["R"]["lateral"].get<double>(), 0.0004, mTolerance) << "frame " << i;
-    EXPECT_NEAR(c["B"]["lateral"].get<double>(), -0.0003, mTolerance) << "frame " << i;
+    // m within 1e-4, but on frame 0, whose marker sits at the principal point
+    // with its sides along the pixel grid and sharp in R and B (r 0.6 and
+    // 0.4 px): their sites, 2 px apart, see each side at one phase, and m is
+    // not measured (null, with the reason). (Measured before that rule: R's m
+    // 2.96e-4 against 4e-4 here, and in a BayerGB12 render of the scene B's
+    // 3.57e-3 against -3e-4.)
+    if (i == 0) {
+      for (const char* key : {"R", "B"}) {
+        EXPECT_TRUE(c[key]["lateral"].is_null()) << c.dump();
+        EXPECT_NE(c[key]["message"].get<std::string>().find("along the pixel grid"), std::string::npos) << c.dump();
+      }
+    } else {
+      ASSERT_TRUE(c["R"]["lateral"].is_number() && c["B"]["lateral"].is_number()) << "frame " << i << ": " << c.dump();
+      EXPECT_NEAR(c["R"]["lateral"].get<double>(), 0.0004, 1e-4) << "frame " << i;
+      EXPECT_NEAR(c["B"]["lateral"].get<double>(), -0.0003, 1e-4) << "frame " << i;
+    }
     // The focus side where the data tell it (r >= 0.5 px, |d_R - d_B| = 1 px);
     // frame 0 is in focus (r 0): both sides give R and B the same radii.
     if (r >= 0.5) {

@@ -131,6 +131,7 @@ struct Figures {
   double worstRR = 0, worstRB = 0, worstOutsideSmall = 0, worstSmall = 0;
   double worstMR = 0, worstMB = 0, worstDist = 0, monoWorstDist = 0;
   int focusWrong = 0, focusUnknownWhereTold = 0, focusTold = 0;
+  int lateralUnmeasured = 0;  // channels whose m was not measured (a side along the grid, a sharp edge)
 };
 
 Figures check(const Result& res, const char* what) {
@@ -158,8 +159,11 @@ Figures check(const Result& res, const char* what) {
         f.worstOutsideSmall = std::max(f.worstOutsideSmall, ch->rIntervalValid ? outside : 1e9);
       }
     }
-    f.worstMR = std::max(f.worstMR, std::abs(col.red.lateral - kMR));
-    f.worstMB = std::max(f.worstMB, std::abs(col.blue.lateral - kMB));
+    // (an unmeasured m, NaN, is counted, never compared)
+    for (const auto* ch : {&col.red, &col.blue})
+      if (!std::isfinite(ch->lateral)) ++f.lateralUnmeasured;
+    if (std::isfinite(col.red.lateral)) f.worstMR = std::max(f.worstMR, std::abs(col.red.lateral - kMR));
+    if (std::isfinite(col.blue.lateral)) f.worstMB = std::max(f.worstMB, std::abs(col.blue.lateral - kMB));
     f.worstDist = std::max(f.worstDist, std::abs(distanceOf(c.green) - t.distance) / t.distance);
     f.monoWorstDist = std::max(f.monoWorstDist, std::abs(distanceOf(m) - t.distance) / t.distance);
     const bool told = std::abs(kDR - kDB) >= 0.5 && t.r >= 0.5;
@@ -179,10 +183,11 @@ Figures check(const Result& res, const char* what) {
   }
   std::printf("%s: median |r err| %.4f (mono %.4f), |l err| %.4f (mono %.4f); worst rR %.4f rB %.4f (radii >= 0.5 px; "
               "below: worst error %.4f, truth outside the interval by %.4f), mR %.2e mB %.2e, "
-              "distance %.4f%% (mono %.4f%%); focus wrong %d, unknown where told %d of %d\n",
+              "distance %.4f%% (mono %.4f%%); focus wrong %d, unknown where told %d of %d; m unmeasured %d\n",
               what, f.medErrR, f.monoErrR, f.medErrL, f.monoErrL, f.worstRR, f.worstRB, f.worstSmall,
               f.worstOutsideSmall, f.worstMR, f.worstMB,
-              100 * f.worstDist, 100 * f.monoWorstDist, f.focusWrong, f.focusUnknownWhereTold, f.focusTold);
+              100 * f.worstDist, 100 * f.monoWorstDist, f.focusWrong, f.focusUnknownWhereTold, f.focusTold,
+              f.lateralUnmeasured);
   return f;
 }
 
@@ -216,6 +221,7 @@ TEST(EstimateBayer, BayerRG8At1024x768AgainstTheMonochromeTwin) {
   EXPECT_LE(f.worstOutsideSmall, 0.0);
   EXPECT_LE(f.worstMR, 1e-4);
   EXPECT_LE(f.worstMB, 1e-4);
+  EXPECT_EQ(f.lateralUnmeasured, 0);
   EXPECT_LE(f.worstDist, 2e-4);
   EXPECT_EQ(f.focusWrong, 0);
   EXPECT_EQ(f.focusUnknownWhereTold, 0);
@@ -237,6 +243,7 @@ TEST(EstimateBayer, EveryPatternFromItsOwnSites) {
     EXPECT_LE(f.worstRB, 0.05) << format;
     EXPECT_LE(f.worstMR, 1e-4) << format;
     EXPECT_LE(f.worstMB, 1e-4) << format;
+    EXPECT_EQ(f.lateralUnmeasured, 0) << format;
     EXPECT_LE(f.worstDist, 2e-4) << format;
     EXPECT_EQ(f.focusWrong, 0) << format;
     EXPECT_EQ(f.focusUnknownWhereTold, 0) << format;
