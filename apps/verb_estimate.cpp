@@ -27,6 +27,7 @@
 #include "config/files.h"
 #include "config/parallel.h"
 #include "estimation/estimator.h"
+#include "estimation/model/model_uncertainty.h"
 #include "session/session.h"
 
 namespace blurmatch::app {
@@ -95,6 +96,18 @@ ordered_json frameJson(const session::FrameRecord& rec, const estimation::FrameE
                                      {"l_px", iv.lProfiled ? "profile" : "covariance"}}}};
   } else {
     psf["interval95"] = nullptr;
+  }
+  if (e.psf.modelCarried) {
+    // The camera model's share of the covariance (and of the intervals): its
+    // sd in each, and what one sigma of each of its parameters moves.
+    const auto& c = e.psf.covModel;
+    psf["sd_model"] = {{"r_px", std::sqrt(std::max(0.0, c[0][0]))},
+                       {"l_px", std::sqrt(std::max(0.0, c[1][1]))},
+                       {"theta_rad", std::sqrt(std::max(0.0, c[2][2]))}};
+    psf["model_shifts"] = ordered_json::array();
+    for (const auto& m : e.psf.modelEffects)
+      psf["model_shifts"].push_back(
+          {{"parameter", m.name}, {"sigma", m.sigma}, {"r_px", m.shift[0]}, {"l_px", m.shift[1]}, {"theta_rad", m.shift[2]}});
   }
   j["psf"] = psf;
   if (e.pose) {
@@ -286,6 +299,30 @@ class EstimateVerb : public Verb {
       if (!used) return reportError(name(), used.status().withContext(modelPath_));
       std::cerr << "blurmatch estimate: camera model " << modelPath_ << ": "
                 << (used->empty() ? std::string("nothing beyond the base model") : *used) << "\n";
+      // The model's own uncertainty (its parameters' sigmas), carried into r, l and theta.
+      if (opt.cameraModel) {
+        namespace em = estimation::model;
+        std::vector<em::ModelEffect> effects;
+        std::vector<std::vector<double>> sigmas;
+        for (const auto& fx : model->effects) effects.push_back({fx.name, fx.values}), sigmas.push_back(fx.sigmas);
+        auto uncertainty =
+            std::make_shared<em::ModelUncertainty>(em::modelUncertainty(effects, sigmas, opt.cameraModel->context()));
+        if (!uncertainty->empty()) {
+          std::ostringstream carried;
+          for (const auto& sh : uncertainty->shifts)
+            carried << (carried.tellp() > 0 ? ", " : "") << sh.name << " +- " << sh.sigma;
+          std::cerr << "blurmatch estimate: camera model " << modelPath_
+                    << ": its uncertainty is carried into r, l and theta (" << carried.str() << ")"
+                    << (family_ == "exact" ? "" : "; not by the paper family") << "\n";
+        }
+        bool distortionSigma = false;
+        for (double v : model->distortionSigma) distortionSigma = distortionSigma || v > 0;
+        if (distortionSigma)
+          uncertainty->notes.push_back("its distortion's sigmas are not carried (the lens is taken as exact)");
+        for (const auto& n : uncertainty->notes)
+          std::cerr << "blurmatch estimate: note: camera model " << modelPath_ << ": " << n << "\n";
+        if (!uncertainty->empty()) opt.modelUncertainty = std::move(uncertainty);
+      }
     }
 
     // The lens's undistortion table, built once before the frames (so that no

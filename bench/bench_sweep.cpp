@@ -3,13 +3,16 @@
 // from a fixed seed, each run through diagnose as its verdicts direct (at most 3
 // steps), then estimate --model against truth.jsonl. Prints markdown tables.
 //   build/bin/bench_sweep [--sessions N | --quick] [--only i,j,...] [--seed S]
-//                         [--jobs J] [--work DIR] [--json FILE] [--blurmatch PATH] [--reuse]
+//                         [--jobs J] [--work DIR] [--json FILE] [--blurmatch PATH] [--reuse | --reestimate]
 // --quick: the first 6 sessions. --jobs: sessions at once (default 2; diagnose's
 // fits run on 2 threads each). DIR (default build-bench/sweep) keeps each session's
 // render (reused when its scene is unchanged) and the loop's outputs. --json: one
 // record a session (every step's verdict, the z-scores, the estimate's errors).
 // --reuse: tabulate what an earlier run left in DIR, running nothing (a session
-// it did not finish is listed as "not run").
+// it did not finish is listed as "not run"). --reestimate: the same, but
+// `estimate --model` is run again on each session with the model its loop
+// ended on (after a change of the estimate alone; the renders, the diagnose
+// steps and the estimate without a model are read as they are).
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -74,7 +77,7 @@ std::vector<int> parseList(const std::string& text) {
 
 int main(int argc, char** argv) {
   int sessions = 60, jobs = 2;
-  bool reuse = false;
+  bool reuse = false, reestimate = false;
   uint32_t seed = 3434;
   std::string work = "build-bench/sweep", jsonOut, only;
   std::string binary = (fs::path(argv[0]).parent_path() / "blurmatch").string();
@@ -90,10 +93,11 @@ int main(int argc, char** argv) {
     else if (a == "--json" && hasValue) jsonOut = argv[++i];
     else if (a == "--blurmatch" && hasValue) binary = argv[++i];
     else if (a == "--reuse") reuse = true;
+    else if (a == "--reestimate") reuse = reestimate = true;
     else {
       std::cerr << "bench_sweep: unknown or incomplete option " << a
                 << "\nusage: bench_sweep [--sessions N | --quick] [--only i,j] [--seed S] [--jobs J] [--work DIR] "
-                   "[--json FILE] [--blurmatch PATH] [--reuse]\n";
+                   "[--json FILE] [--blurmatch PATH] [--reuse | --reestimate]\n";
       return 2;
     }
   }
@@ -115,7 +119,9 @@ int main(int argc, char** argv) {
       int call = 0;
       const auto t0 = std::chrono::steady_clock::now();
       Runner run = [&](const std::vector<std::string>& args) {
-        if (reuse) return RunResult{0, "", ""};  // the outputs are on disk already
+        // The outputs are on disk already (--reestimate: all but the estimate with the model).
+        const bool withModel = std::find(args.begin(), args.end(), "--model") != args.end();
+        if (reuse && !(reestimate && args.at(0) == "estimate" && withModel)) return RunResult{0, "", ""};
         fs::create_directories(dir / "logs");
         return spawn(binary, args, dir / "logs" / (std::to_string(call++) + "-" + args.at(0)));
       };
@@ -147,7 +153,9 @@ int main(int argc, char** argv) {
   }
   std::cout << "## bench_sweep: " << results.size() << " sessions, seed " << seed << ", " << jobs
             << " at once, " << fmt(wall, 0) << " s wall"
-            << (reuse ? " (--reuse: read from " + work + ", " + std::to_string(notRun) + " not run)" : std::string())
+            << (reuse ? std::string(reestimate ? " (--reestimate" : " (--reuse") + ": read from " + work + ", " +
+                            std::to_string(notRun) + " not run)"
+                      : std::string())
             << "\n\n"
             << tables(results);
   if (!jsonOut.empty()) {

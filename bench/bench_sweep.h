@@ -205,6 +205,13 @@ struct ZScore {
   double fitted = 0, sigma = 0, truth = 0, z = 0;
 };
 
+// One ok frame's truth against its 95 % intervals (-1: no interval).
+struct FrameHit {
+  double trueR = 0, trueL = 0;
+  int rHit = -1, lHit = -1;
+  double sdModelR = NAN;  // the camera model's share of r's sd (psf.sd_model), where the estimate gives it
+};
+
 struct SessionResult {
   SessionSpec spec;
   std::vector<Step> steps;
@@ -217,6 +224,7 @@ struct SessionResult {
   double medR = NAN, medL = NAN, worstDistPct = NAN;
   double plainMedR = NAN, plainMedL = NAN, plainWorstDistPct = NAN;  // without a model
   int coverRHits = 0, coverLHits = 0, coverRN = 0, coverLN = 0;
+  std::vector<FrameHit> frames, plainFrames;  // with the model, and without
   std::vector<ZScore> z;
   std::string error;  // a step that failed to run, with its stderr
   double wallS = 0;
@@ -239,6 +247,7 @@ struct Accuracy {
   int ok = 0, partial = 0, other = 0;
   double medR = NAN, medL = NAN, worstDistPct = NAN;
   int rHits = 0, lHits = 0, rN = 0, lN = 0;
+  std::vector<FrameHit> frames;
 };
 
 // An estimate JSON against truth.jsonl.
@@ -264,14 +273,18 @@ inline Accuracy accuracy(const nlohmann::json& est, const std::vector<nlohmann::
     const double dt = std::hypot(tv[0], tv[1], tv[2]), de = std::hypot(ev[0], ev[1], ev[2]);
     worst = std::max(worst, 100 * std::abs(de - dt) / dt);
     ++a.ok;
+    FrameHit fh;
+    fh.trueR = tr, fh.trueL = tl;
     if (psf.contains("interval95") && psf["interval95"].is_object()) {
       const auto& iv = psf["interval95"];
       auto hit = [](const nlohmann::json& range, double v) {
         return range.is_array() && range.size() == 2 && range[0].get<double>() <= v && v <= range[1].get<double>();
       };
-      if (iv.contains("r_px") && iv["r_px"].is_array()) ++a.rN, a.rHits += hit(iv["r_px"], tr);
-      if (iv.contains("l_px") && iv["l_px"].is_array()) ++a.lN, a.lHits += hit(iv["l_px"], tl);
+      if (iv.contains("r_px") && iv["r_px"].is_array()) ++a.rN, a.rHits += fh.rHit = hit(iv["r_px"], tr);
+      if (iv.contains("l_px") && iv["l_px"].is_array()) ++a.lN, a.lHits += fh.lHit = hit(iv["l_px"], tl);
     }
+    if (psf.contains("sd_model") && psf["sd_model"].is_object()) fh.sdModelR = psf["sd_model"].value("r_px", NAN);
+    a.frames.push_back(fh);
   }
   if (a.ok) a.medR = median(er), a.medL = median(el), a.worstDistPct = worst;
   return a;
@@ -416,10 +429,12 @@ inline SessionResult runSession(const SessionSpec& spec, const fs::path& dir, co
   res.okFrames = a.ok, res.partialFrames = a.partial, res.otherFrames = a.other;
   res.medR = a.medR, res.medL = a.medL, res.worstDistPct = a.worstDistPct;
   res.coverRHits = a.rHits, res.coverLHits = a.lHits, res.coverRN = a.rN, res.coverLN = a.lN;
+  res.frames = a.frames;
   r = run({"estimate", sdir.string(), "--json", e0.string(), "--jobs", jobs});
   if (r.exitCode == 0 && fs::exists(e0)) {
     const Accuracy p = accuracy(nlohmann::json::parse(readFile(e0)), truth);
     res.plainMedR = p.medR, res.plainMedL = p.medL, res.plainWorstDistPct = p.worstDistPct;
+    res.plainFrames = p.frames;
   }
   return res;
 }
@@ -489,6 +504,58 @@ inline double sdOf(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += (x - m) * (x - m);
   return std::sqrt(s / static_cast<double>(v.size() - 1));
+}
+
+// The 95 % intervals' coverage of r and l in cells of true r (the sweep draws r
+// 0.3 to 3 px), with the loop's model: over the sessions with each effect, over
+// the sessions whose loop named exactly their effects (no crosstalk: the model
+// is then the true one), and, for comparison, the same sessions without a model.
+inline std::string coverageByCell(const std::vector<SessionResult>& all) {
+  constexpr int kCells = 6;
+  constexpr double kR0 = 0.3, kWidth = 0.45;
+  auto cellOf = [&](double r) { return std::clamp(static_cast<int>((r - kR0) / kWidth), 0, kCells - 1); };
+  struct Count {
+    int rh = 0, rn = 0, lh = 0, ln = 0;
+  };
+  auto add = [&](std::array<Count, kCells + 1>& c, const std::vector<FrameHit>& frames) {
+    for (const auto& f : frames) {
+      for (int k : {cellOf(f.trueR), kCells}) {
+        if (f.rHit >= 0) ++c[k].rn, c[k].rh += f.rHit;
+        if (f.lHit >= 0) ++c[k].ln, c[k].lh += f.lHit;
+      }
+    }
+  };
+  auto cell = [](int h, int n) { return n ? fmt(100.0 * h / n, 0) + " % (" + std::to_string(n) + ")" : std::string("-"); };
+  std::ostringstream o;
+  o << "### 95 % coverage of r / l by cell of true r (frames in brackets)\n\n| sessions | estimate |";
+  for (int k = 0; k < kCells; ++k) o << " r " << fmt(kR0 + k * kWidth, 2) << "-" << fmt(kR0 + (k + 1) * kWidth, 2) << " |";
+  o << " all |\n| --- | --- |";
+  for (int k = 0; k <= kCells; ++k) o << " --- |";
+  o << "\n";
+  auto row = [&](const std::string& label, const std::function<bool(const SessionResult&)>& take, bool plain) {
+    std::array<Count, kCells + 1> c{};
+    for (const auto& s : all)
+      if (take(s)) add(c, plain ? s.plainFrames : s.frames);
+    if (!c[kCells].rn && !c[kCells].ln) return;
+    o << "| " << label << " | " << (plain ? "without model" : "with the model") << " |";
+    for (int k = 0; k <= kCells; ++k) o << " " << cell(c[k].rh, c[k].rn) << " / " << cell(c[k].lh, c[k].ln) << " |";
+    o << "\n";
+  };
+  for (const auto& kind : kinds()) {
+    auto has = [&](const SessionResult& s) {
+      for (const auto& h : s.spec.effects)
+        if (h.kind == kind) return true;
+      return false;
+    };
+    row(kind, has, false);
+    row(kind + ", named exactly", [&](const SessionResult& s) { return has(s) && namedAll(s) && !hasCrosstalk(s); },
+        false);
+  }
+  auto exact = [](const SessionResult& s) { return namedAll(s) && !hasCrosstalk(s); };
+  row("every session", [](const SessionResult&) { return true; }, false);
+  row("named exactly, no crosstalk", exact, false);
+  row("named exactly, no crosstalk", exact, true);
+  return o.str();
 }
 
 // The markdown the docs need: one line a session, then per effect, per
@@ -570,6 +637,7 @@ inline std::string tables(const std::vector<SessionResult>& all) {
     o << "| " << p << " | " << v.size() << " | " << num(m, 2) << " | " << num(sd, 2) << " | " << num(median(v), 2)
       << " | " << num(worst, 1) << " | " << (v.size() < 2 ? "too few" : okZ ? "yes" : "**no**") << " |\n";
   }
+  o << "\n" << coverageByCell(all);
   // Coverage and the bar.
   int rh = 0, rn = 0, lh = 0, ln = 0, sessions = 0, namedOk = 0, chi2Ok = 0, accOk = 0, counted = 0;
   for (const auto& s : all) {

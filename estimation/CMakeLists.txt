@@ -24,6 +24,6 @@ target_link_libraries(blurmatch_estimation PUBLIC "$<LINK_LIBRARY:WHOLE_ARCHIVE,
 
 # The forward model, the session fit and the diagnosis.
 target_sources(blurmatch_estimation PRIVATE
-  model/forward_model.cpp model/pixel_selection.cpp model/noise_model.cpp model/applied_model.cpp
+  model/forward_model.cpp model/pixel_selection.cpp model/noise_model.cpp model/applied_model.cpp model/model_uncertainty.cpp
   diagnose/session_fit.cpp diagnose/analysis.cpp diagnose/diagnose.cpp)
 target_link_libraries(blurmatch_estimation PUBLIC Ceres::ceres)

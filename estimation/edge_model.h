@@ -497,15 +497,18 @@ inline BlurredEdgeSpread gaussianBlurredEdgeSpread(double s, double r, const Esf
 }
 
 // An extra Gaussian of known sigma (effects.md's gaussian_blur, from a camera
-// model) convolved with the exact family's PSF, by Gauss-Hermite quadrature:
-// E_sigma(s) = sum_k w_k E(s - d_k), d_k = sigma sqrt(2) x_k. The exact ESF is
-// smooth but for kinks in its higher derivatives: 32 nodes keep the
-// quadrature's error below 1e-4 of the contrast for sigma up to 1.5 px on an
-// edge blurred by r + a >= 1 px (tests/unit/test_estimation_edge_model.cpp
-// checks it against a fine sum). A sharper edge under a wide Gaussian is
-// worse (3e-3 at sigma 1 px for r = 0.2 px, no motion), and so is sigma = 3 px
-// (4e-4 with r = 1.5 px). TODO(quadrature over the edge's own spread when it
-// is narrower than the Gaussian).
+// model) convolved with the exact family's PSF. Where the edge's own spread w
+// (r + the boxes' support) is at most kGaussHermiteSpreadSigmas sigma, by the
+// session fit's quadrature over the spread (gaussianBlurredEdgeSpread above:
+// Phi beyond it, Gauss-Legendre on panels of at most 2 sigma within it, 6 to
+// 30 nodes); a wider edge by Gauss-Hermite quadrature over the Gaussian:
+// E_sigma(s) = sum_k w_k E(s - d_k), d_k = sigma sqrt(2) x_k, 32 nodes, within
+// 1e-4 of the contrast for an edge blurred by r + a >= 1 px. Gauss-Hermite
+// alone missed a sharp edge under a wide Gaussian (3e-3 of the contrast at
+// sigma 1 px for r = 0.2 px, no motion; 8e-3 at 1.5 px): on frames of r 0.1 to
+// 0.8 px under a Gaussian of 0.9 px, with the true sigma, r's intervals held
+// the truth in 6 of 8 frames and l's excluded 0 where there was no motion
+// (tests/unit/test_estimation_edge_model.cpp checks both against a fine sum).
 struct GaussianNodes {
   double sigmaPx = 0;
   std::vector<double> offsetPx, weight;  // nodes with weight below 1e-12 dropped
@@ -515,12 +518,21 @@ struct GaussianNodes {
 // The nodes for `sigmaPx` (none for sigma <= 0: the plain exact ESF).
 GaussianNodes gaussianNodes(double sigmaPx, int count = 32);
 
+// Up to this spread (in sigmas) the blurred ESF is integrated over the
+// edge's spread (at most 30 nodes), beyond it over the Gaussian (32).
+inline constexpr double kGaussHermiteSpreadSigmas = 5.0;
+
 // exactEdgeSpreadBoxes<true>, blurred by `gauss` when it has nodes (the
 // boxes shared by the nodes).
 inline EdgeSpreadGradient blurredEdgeSpreadBoxes(double s, double r, const EsfBoxes& boxes,
                                                  const GaussianNodes* gauss) {
   if (!gauss || gauss->offsetPx.empty()) return exactEdgeSpreadBoxes<true>(s, r, boxes);
   EdgeSpreadGradient out;
+  if (r + boxes.support <= kGaussHermiteSpreadSigmas * gauss->sigmaPx) {
+    const BlurredEdgeSpread g = gaussianBlurredEdgeSpread<true>(s, r, boxes, gauss->sigmaPx);
+    out.value = g.value, out.dS = g.dS, out.dR = g.dR, out.dA = g.dA;
+    return out;
+  }
   for (size_t k = 0; k < gauss->offsetPx.size(); ++k) {
     const EdgeSpreadGradient g = exactEdgeSpreadBoxes<true>(s - gauss->offsetPx[k], r, boxes);
     const double w = gauss->weight[k];

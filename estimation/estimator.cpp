@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <exception>
+#include <functional>
 #include <vector>
 #include <numbers>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include "estimation/detect.h"
 #include "estimation/lens.h"
 #include "estimation/marker_geometry.h"
+#include "estimation/model/effect.h"
 #include "marker/marker_spec.h"
 
 namespace blurmatch::estimation {
@@ -66,7 +68,7 @@ std::vector<DiskDirection> diskDirections(const cv::Matx33d& h, int count) {
 std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detection& det, const EstimatorOptions& opt,
                                              const std::vector<DiskDirection>& dirs, const Obstacles& obstacles,
                                              double supportPx, const LensUndistortion* lens,
-                                             std::vector<size_t>* keptDirections = nullptr) {
+                                             std::vector<size_t>* keptDirections = nullptr, bool positions = false) {
   const double diskRadiusPx = marker::kDiskRadius * pixelsPerUnit(det.markerToImage, 0, 0);
   std::vector<EdgeProfile> out;
   const double sMin = -(supportPx + kFlatPx), sMax = std::min(supportPx + kFlatPx, 0.8 * diskRadiusPx);
@@ -99,7 +101,7 @@ std::vector<EdgeProfile> collectDiskProfiles(const cv::Mat& image, const Detecti
     spec.sMaxPx = sMax;
     spec.lateralHalfWidthPx = opt.bandHalfWidthPx;
     spec.clearancePx = clearancePx;
-    spec.positions = false;  // the fits of (B) take s and the values alone
+    spec.positions = positions;  // the fits of (B) take s and the values alone (a model's uncertainty: the pixels too)
     EdgeProfile p = collectBand(image, spec, *forBands, lens);
     if (p.s.empty()) continue;
     const auto [mn, mx] = std::minmax_element(p.s.begin(), p.s.end());
@@ -241,8 +243,60 @@ DetectOptions detectOptionsFor(const cv::Mat& image, const EstimatorOptions& opt
 // which puts the marker too far by about that fraction of its side, and the
 // scale of r, near the focus, changes fast with the distance: the frame is
 // then estimated again with the depths from the blur-free corners.
+// The frame as the camera gave it, where `image` is its linearised copy (a
+// camera model that transfers the pixels): the model's uncertainty moves each
+// sample's value through it.
+struct RawFrame {
+  const cv::Mat* image = nullptr;
+  double fullScale = 255;
+};
+
+// Each sample's change of value when the frame is linearised and divided by
+// the gain field of `shifted` instead of `base` (linearised(), above: the
+// field's smallest gain, a scale of the whole frame the levels absorb, held):
+// value * (lin'(y) / lin(y)) (g(u, v) / g'(u, v)) - value, y the raw value at
+// the sample's pixel. The samples' positions are the undistorted ones through
+// a lens (put back through it here).
+std::vector<std::vector<double>> valueShifts(const std::vector<EdgeProfile>& profiles, const RawFrame& raw,
+                                             const model::AppliedCameraModel& base,
+                                             const model::AppliedCameraModel& shifted, bool gainShifts,
+                                             const LensUndistortion* lens) {
+  std::vector<std::vector<double>> out(profiles.size());
+  const cv::Mat& im = *raw.image;
+  const bool eight = im.depth() == CV_8U;
+  const double fsM = base.fullScale();
+  const bool sameScale = raw.fullScale == fsM;
+  const std::vector<double>& t0 = base.linearTable();
+  const std::vector<double>& t1 = shifted.linearTable();
+  const bool fieldFits = base.hasGain() && base.context().width == im.cols && base.context().height == im.rows;
+  const double* field = fieldFits ? base.gainField().data() : nullptr;
+  for (size_t j = 0; j < profiles.size(); ++j) {
+    const EdgeProfile& p = profiles[j];
+    if (p.position.size() != p.value.size()) return {};
+    std::vector<double>& d = out[j];
+    d.resize(p.value.size());
+    for (size_t i = 0; i < p.value.size(); ++i) {
+      const cv::Point2d at = lens ? lens->distort(p.position[i]) : p.position[i];
+      const int x = std::clamp(static_cast<int>(std::lround(at.x)), 0, im.cols - 1);
+      const int y = std::clamp(static_cast<int>(std::lround(at.y)), 0, im.rows - 1);
+      const double v = std::min(eight ? double(im.ptr<uint8_t>(y)[x]) : double(im.ptr<uint16_t>(y)[x]), raw.fullScale);
+      const size_t k = static_cast<size_t>(v);
+      const double lin0 = sameScale && k < t0.size() ? t0[k] : base.linearOf(v * fsM / raw.fullScale);
+      const double lin1 = sameScale && k < t1.size() ? t1[k] : shifted.linearOf(v * fsM / raw.fullScale);
+      double ratio = lin0 > 0 ? std::min(fsM, lin1) / std::min(fsM, lin0) : 1.0;
+      if (gainShifts) {
+        const double g0 = field ? field[static_cast<size_t>(y) * im.cols + x] : base.gainAt(x, y);
+        ratio *= std::max(0.05, g0) / std::max(0.05, shifted.gainAt(x, y));
+      }
+      d[i] = p.value[i] * (ratio - 1.0);
+    }
+  }
+  return out;
+}
+
 FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
-                           const EstimatorOptions& opt, const cv::Matx33d* depthHomography = nullptr) {
+                           const EstimatorOptions& opt, const RawFrame& raw = {},
+                           const cv::Matx33d* depthHomography = nullptr) {
   FrameEstimate out;
   double t0 = threadCpuUs();
   if (opt.directions < 8 || opt.directions > 4096) {
@@ -301,6 +355,16 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     BM_LOG(Estimation, Debug) << "the camera model's r across the disk: " << smallest << " to " << largestScale
                               << " times the centre's";
   }
+  // The model's own uncertainty (exact family): its parameters, each moved by
+  // its sigma, as what they change in the joint fit (ModelPerturbation).
+  const model::ModelUncertainty* uncertainty =
+      cameraModel && opt.family == PsfFamily::kExact && opt.modelUncertainty && !opt.modelUncertainty->empty()
+          ? opt.modelUncertainty.get()
+          : nullptr;
+  bool shiftsValues = false;
+  if (uncertainty && raw.image)
+    for (const auto& sh : uncertainty->shifts)
+      if (sh.hooks & (model::Effect::kResponseHook | model::Effect::kGainHook)) shiftsValues = true;
   double supportPx = 3.0 + gaussReachPx;
   std::vector<EdgeProfile> profiles;
   std::vector<PaperEdgeFit> paperFits;
@@ -308,7 +372,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   std::vector<double> profileScales;
   PsfFitResult fit;
   for (int iteration = 0; iteration < kMaxBandRounds; ++iteration) {
-    profiles = collectDiskProfiles(image, geo, opt, dirs, obstacles, supportPx, lens, &keptDirections);
+    profiles = collectDiskProfiles(image, geo, opt, dirs, obstacles, supportPx, lens, &keptDirections, shiftsValues);
     profileScales.clear();
     if (scaled)
       for (size_t k : keptDirections) profileScales.push_back(depthScales.profile[k]);
@@ -382,8 +446,35 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     // whose bands were long enough.
     const bool lastRound = iteration == kMaxBandRounds - 1;
     auto kept = [&](const PsfEstimate& p) { return lastRound || neededPx(p) <= supportPx + 0.25; };
-    fit = opt.family == PsfFamily::kPaper ? fitPaperPsf(profiles, paperFits)
-                                          : fitExactPsf(profiles, paperFits, gaussianSigmaPx, opt.intervals, kept, profileScales);
+    // For the fit that is kept: what each of the model's parameters, moved by
+    // its sigma, changes (its extra Gaussian, r's scale across the marker, the
+    // samples' values).
+    auto perturbations = [&]() {
+      std::vector<ModelPerturbation> out;
+      for (const auto& sh : uncertainty->shifts) {
+        ModelPerturbation p;
+        p.name = sh.name, p.sigma = sh.sigma;
+        const model::AppliedCameraModel& moved = *sh.shifted;
+        if (sh.hooks & model::Effect::kPsfHook) {
+          p.gaussianSigmaPx = std::sqrt(moved.extraGaussVarPx2());
+          if (scaled) {
+            const DepthScales d2 = depthScalesFor(&moved, opt.family, camera, markerSizeM,
+                                                  depthHomography ? *depthHomography : geo.markerToImage, dirs.size());
+            if (d2.applied())
+              for (size_t k : keptDirections) p.rScale.push_back(d2.profile[k]);
+          }
+        }
+        if (shiftsValues && (sh.hooks & (model::Effect::kResponseHook | model::Effect::kGainHook)))
+          p.valueShift = valueShifts(profiles, raw, *cameraModel, moved, (sh.hooks & model::Effect::kGainHook) != 0, lens);
+        out.push_back(std::move(p));
+      }
+      return out;
+    };
+    fit = opt.family == PsfFamily::kPaper
+              ? fitPaperPsf(profiles, paperFits)
+              : fitExactPsf(profiles, paperFits, gaussianSigmaPx, opt.intervals, kept, profileScales,
+                            uncertainty ? std::function<std::vector<ModelPerturbation>()>(perturbations)
+                                        : std::function<std::vector<ModelPerturbation>()>());
     if (!fit.ok) {
       out.status = "fit_failed";
       out.message = fit.message;
@@ -429,7 +520,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     if (after.valid() && std::abs(after.at(0, 0) - before.at(0, 0)) > 5e-4 * before.at(0, 0)) {
       BM_LOG(Estimation, Debug) << "the marker's depth from its blur-free corners: " << after.at(0, 0) << " m (from the "
                                 << "detection " << before.at(0, 0) << " m): the frame again";
-      return estimateImpl(image, camera, markerSizeM, opt, &blurFree);
+      return estimateImpl(image, camera, markerSizeM, opt, raw, &blurFree);
     }
   }
   out.corners = corners.cornersPx;
@@ -515,7 +606,10 @@ FrameEstimate estimateFrame(const cv::Mat& image, const CameraModel* camera, dou
       } else {
         EstimatorOptions linearOptions = options;
         linearOptions.saturationLevel = 65535.0;
-        out = estimateImpl(linearised(image, options.saturationLevel, *cameraModel), camera, markerSizeM, linearOptions);
+        const RawFrame rawFrame{&image, options.saturationLevel > 0 ? options.saturationLevel
+                                                                    : (image.depth() == CV_8U ? 255.0 : 65535.0)};
+        out = estimateImpl(linearised(image, options.saturationLevel, *cameraModel), camera, markerSizeM, linearOptions,
+                           rawFrame);
       }
     } else {
       out = estimateImpl(image, camera, markerSizeM, options);

@@ -19,6 +19,7 @@
 #include "estimation/corners.h"
 #include "estimation/mtf.h"
 #include "estimation/model/applied_model.h"
+#include "estimation/model/model_uncertainty.h"
 #include "estimation/psf_fit.h"
 
 namespace blurmatch::estimation {
@@ -44,6 +45,11 @@ struct EstimatorOptions {
   // marker size); r is reported at the marker centre. What the estimate cannot
   // apply is said in the frame's message. Null: the camera as it comes.
   std::shared_ptr<const model::AppliedCameraModel> cameraModel;
+  // The camera model's own uncertainty (model/model_uncertainty.h: each of its
+  // parameters with a sigma, as the model moved by it), carried into the exact
+  // family's r, l and theta: PsfEstimate::covModel, added to cov, and the
+  // intervals widened by it. Null or empty: the model taken as exact.
+  std::shared_ptr<const model::ModelUncertainty> modelUncertainty;
   // The exact family's 95 % intervals (PsfEstimate::interval95): the profile
   // likelihood near a bound costs about 3 ms a frame; a caller that only
   // starts from the estimates (diagnose, composite) turns them off.

@@ -154,12 +154,13 @@ class ExactProfileCost {
     const double r = std::abs(psf[0]), rSign = psf[0] >= 0 ? 1.0 : -1.0;
     double pp[3][3] = {}, pe[3][3] = {}, ee[3][3] = {}, gp[3] = {}, ge[3] = {}, ss = 0;
     const EsfBoxes boxes(a, b_, c_);
-    // The samples within the ESF's support of the edge (all of them under an
-    // extra Gaussian); those before it are dark, those after it bright.
+    // The samples within the ESF's support of the edge (under an extra
+    // Gaussian, within its reach beyond it: 6 sigma, where the blurred ESF is
+    // 0 or 1 to 1e-9); those before it are dark, those after it bright.
     const size_t n = n_;
     size_t lo = 0, hi = n;
-    if (!gauss_) {
-      const double support = r + boxes.support;
+    {
+      const double support = r + boxes.support + (gauss_ ? kGaussianReachSigmas * gauss_->sigmaPx : 0.0);
       lo = static_cast<size_t>(std::lower_bound(s_, s_ + n, edge[0] - support) - s_);
       hi = static_cast<size_t>(std::lower_bound(s_ + lo, s_ + n, edge[0] + support) - s_);
     }
@@ -975,11 +976,119 @@ PsfInterval95 exactIntervals(const std::vector<ExactProfileCost>& costs, const s
   return out;
 }
 
+// The camera model's uncertainty at the fit (psf_fit.h, ModelPerturbation):
+// for each parameter moved by its sigma, the change of the joint cost's
+// gradient at the fit's point (the same profiles and edges, the shifted
+// model's extra Gaussian, r scales or values), and from it the shift of the
+// minimum, -H^-1 dg (H the Gauss-Newton normal equations there, the edges
+// eliminated profile by profile as in the covariance), mapped to (r, l, theta).
+// psf.cov gets the sum of their outer products (the sigmas independent: the
+// model file keeps no covariance). `at`: the fit's point at +r.
+void carryModelUncertainty(const std::vector<EdgeProfile>& profiles, const std::vector<size_t>& used,
+                           const std::vector<ExactProfileCost>& costs, double gaussianSigmaPx, const FitPoint& at,
+                           const std::vector<ModelPerturbation>& model, PsfEstimate& est) {
+  const size_t m = used.size();
+  if (at.normal.size() != m) return;
+  const double* p = at.psf.data();
+  const double l = std::hypot(p[1], p[2]);
+  if (!(l > 1e-6)) return;
+  // The PSF block's Schur complement and each profile's edge block, once.
+  std::vector<Eigen::LDLT<Eigen::Matrix3d>> ee(m);
+  Eigen::Matrix3d schur = Eigen::Matrix3d::Zero();
+  for (size_t k = 0; k < m; ++k) {
+    ee[k].compute(at.normal[k].ee);
+    schur += at.normal[k].pp - at.normal[k].pe * ee[k].solve(at.normal[k].pe.transpose());
+  }
+  const Eigen::LDLT<Eigen::Matrix3d> schurLdlt(schur);
+  if (schurLdlt.info() != Eigen::Success) return;
+  // (r, mx, my) -> (r, l, theta)
+  Eigen::Matrix3d jac;
+  jac << 1, 0, 0, 0, p[1] / l, p[2] / l, 0, -p[2] / (l * l), p[1] / (l * l);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  est.modelEffects.clear();
+  for (const ModelPerturbation& pert : model) {
+    const bool newGauss = std::isfinite(pert.gaussianSigmaPx) && pert.gaussianSigmaPx != gaussianSigmaPx;
+    const bool newScale = !pert.rScale.empty();
+    const bool newValues = !pert.valueShift.empty();
+    if (!newGauss && !newScale && !newValues) {
+      est.modelEffects.push_back({pert.name, pert.sigma, {0, 0, 0}});
+      continue;
+    }
+    const GaussianNodes gauss = gaussianNodes(newGauss ? pert.gaussianSigmaPx : gaussianSigmaPx);
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    ExactProfileCost::Normal n;
+    for (size_t k = 0; k < m; ++k) {
+      const size_t j = used[k];
+      const double scale = newScale && j < pert.rScale.size() ? pert.rScale[j] : costs[k].rScale();
+      const bool shifted = newValues && j < pert.valueShift.size() && pert.valueShift[j].size() == profiles[j].value.size();
+      double c = 0;
+      if (shifted) {
+        EdgeProfile moved;
+        moved.normalRad = profiles[j].normalRad;
+        moved.curvature = profiles[j].curvature;
+        moved.s = profiles[j].s;
+        moved.value = profiles[j].value;
+        for (size_t i = 0; i < moved.value.size(); ++i) moved.value[i] += pert.valueShift[j][i];
+        const ExactProfileCost cost(moved, &gauss, scale);
+        c = cost.normalEquations(p, at.edge[j].data(), n);
+      } else {
+        const ExactProfileCost cost(profiles[j], &gauss, scale);
+        c = cost.normalEquations(p, at.edge[j].data(), n);
+      }
+      if (!std::isfinite(c)) return;
+      const Eigen::Vector3d dgp = n.gp - at.normal[k].gp, dge = n.ge - at.normal[k].ge;
+      b += dgp - at.normal[k].pe * ee[k].solve(dge);
+    }
+    const Eigen::Vector3d dPsf = -schurLdlt.solve(b);
+    const Eigen::Vector3d d = jac * dPsf;
+    if (!d.allFinite()) return;
+    cov += d * d.transpose();
+    est.modelEffects.push_back({pert.name, pert.sigma, {d(0), d(1), d(2)}});
+  }
+  for (int a = 0; a < 3; ++a)
+    for (int c = 0; c < 3; ++c) est.covModel[a][c] = cov(a, c), est.cov[a][c] += cov(a, c);
+  est.modelCarried = true;
+}
+
+// The intervals widened by the model's sd (psf_fit.h): each end moved out so
+// that its distance from the estimate is the root of the sum of its squared
+// distance and (1.96 sd_model)^2; for a profiled end, in r^2 (l^2), where the
+// edge widths move linearly with a change of the model (an extra Gaussian
+// trades its variance against r^2 / 4), with sd_model of r^2 = 2 r sd_model.
+void widenForModel(PsfEstimate& est) {
+  PsfInterval95& iv = est.interval95;
+  if (!iv.valid) return;
+  auto widen = [](std::array<double, 2>& range, double x, double sdModel, bool squared) {
+    if (!(sdModel > 0) || !std::isfinite(sdModel)) return;
+    if (!squared) {
+      const double dm = 1.96 * sdModel;
+      range[0] = std::max(0.0, x - std::hypot(x - range[0], dm));
+      range[1] = x + std::hypot(range[1] - x, dm);
+      return;
+    }
+    const double w = x * x, dw = 1.96 * 2.0 * x * sdModel;
+    const double lo = w - std::hypot(w - range[0] * range[0], dw), hi = w + std::hypot(range[1] * range[1] - w, dw);
+    range[0] = lo > 0 ? std::sqrt(lo) : 0.0;
+    range[1] = std::sqrt(hi);
+  };
+  widen(iv.r, est.rPx, std::sqrt(std::max(0.0, est.covModel[0][0])), iv.rProfiled);
+  widen(iv.l, est.lPx, std::sqrt(std::max(0.0, est.covModel[1][1])), iv.lProfiled);
+  if (iv.theta) {
+    if (iv.l[0] <= 0) {
+      iv.theta.reset();  // l's interval now reaches 0: theta undetermined
+    } else {
+      const double sd = std::sqrt(std::max(0.0, est.cov[2][2]));
+      iv.theta = std::array<double, 2>{est.thetaRad - 1.96 * sd, est.thetaRad + 1.96 * sd};
+    }
+  }
+}
+
 }  // namespace
 
 PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start,
                          double gaussianSigmaPx, bool intervals, const std::function<bool(const PsfEstimate&)>& keep,
-                         const std::vector<double>& rScale) {
+                         const std::vector<double>& rScale,
+                         const std::function<std::vector<ModelPerturbation>()>& model) {
   PsfFitResult out;
   const GaussianNodes gauss = gaussianNodes(gaussianSigmaPx);
   std::vector<size_t> used;
@@ -1149,13 +1258,21 @@ PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::ve
       out.psf.covValid = true;
     }
   }
-  if (intervals && (!keep || keep(out.psf))) {
+  const bool kept = !keep || keep(out.psf);
+  const bool carryModel = model && kept && out.psf.covValid;
+  if ((intervals && kept) || carryModel) {
     // The fit's point with its normal equations, at +r where it ended at -r
     // (r's row and column of J'J, and its gradient, change sign).
     FitPoint at{edge, normal, {psf[0], psf[1], psf[2]}, cost};
     if (rFlipped)
       for (auto& n : at.normal) n.pp.row(0) *= -1.0, n.pp.col(0) *= -1.0, n.pe.row(0) *= -1.0, n.gp(0) *= -1.0;
-    out.psf.interval95 = exactIntervals(costs, used, at, sigma2, out.psf);
+    // The intervals from the fit's own covariance and likelihood, then widened
+    // by the model's share (added to the covariance after them).
+    if (intervals && kept) out.psf.interval95 = exactIntervals(costs, used, at, sigma2, out.psf);
+    if (carryModel) {
+      carryModelUncertainty(profiles, used, costs, gaussianSigmaPx, at, model(), out.psf);
+      if (out.psf.modelCarried) widenForModel(out.psf);
+    }
   }
   // Each profile's residual RMS from its share of the cost at the fit's last
   // point (the normal equations there hold it).

@@ -16,6 +16,7 @@
 #include <optional>
 #include <string>
 #include <functional>
+#include <limits>
 #include <vector>
 
 #include "estimation/edge_samples.h"
@@ -42,13 +43,41 @@ struct PsfInterval95 {
   bool rProfiled = false, lProfiled = false;  // from the profile likelihood (else the covariance)
 };
 
+// How far one sigma of a camera model's parameter moves (r, l, theta): the
+// shift of the fit's minimum (the implicit function theorem on its normal
+// equations) when the parameter is moved by its sigma.
+struct ModelParameterEffect {
+  std::string name;  // "gaussian_blur.sigma_px"
+  double sigma = 0;
+  std::array<double, 3> shift{};  // d(r, l, theta) for one sigma (px, px, rad)
+};
+
 struct PsfEstimate {
   double rPx = 0, lPx = 0, thetaRad = 0;  // theta in [0, pi), image axes (x right, y down)
   // Covariance of (r, l, theta), scaled by the fit's residual variance. Not valid
   // when the problem is rank deficient (e.g. l = 0 exactly: theta undefined).
+  // With a camera model whose parameters have sigmas, it includes covModel.
   std::array<std::array<double, 3>, 3> cov{};
   bool covValid = false;
   PsfInterval95 interval95;  // exact family only
+  // The camera model's share of cov: sum over its parameters of shift shift'
+  // (their sigmas taken as independent); modelCarried when it was computed.
+  std::array<std::array<double, 3>, 3> covModel{};
+  bool modelCarried = false;
+  std::vector<ModelParameterEffect> modelEffects;
+};
+
+// A camera model's parameter moved by its sigma (model/model_uncertainty.h),
+// as what that changes in the exact family's joint fit: the extra Gaussian's
+// sigma, each profile's r scale, each profile's values (the frame linearised
+// and divided by the shifted model's gain field: the change of every sample,
+// in the profile's order). An empty or NaN field: unchanged.
+struct ModelPerturbation {
+  std::string name;
+  double sigma = 0;
+  double gaussianSigmaPx = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> rScale;                   // by profile (as fitExactPsf's rScale)
+  std::vector<std::vector<double>> valueShift;  // by profile, by sample
 };
 
 // The seed's per-profile fit of Eq. 7-10: width d, edge offset, levels.
@@ -113,10 +142,18 @@ PsfFitResult fitPaperPsf(const std::vector<EdgeProfile>& profiles, const std::ve
 // rScale[j] times the fitted r (a camera model whose r varies across the
 // marker with the depth: a focus plane); r, its covariance and its interval
 // are then the radius where the scale is 1 (the marker centre).
+// With `model` (a camera model's parameters, each moved by its sigma; called
+// only for the fit that is kept, whose profiles they are of), the fit also
+// carries their uncertainty: psf.covModel (added to
+// psf.cov), psf.modelEffects, and the intervals widened by it (each end
+// moved out by 1.96 times the model's sd, added in quadrature to its distance
+// from the estimate; for a profiled end in r^2 or l^2, in which the edge widths
+// move linearly).
 PsfFitResult fitExactPsf(const std::vector<EdgeProfile>& profiles, const std::vector<PaperEdgeFit>& start,
                          double gaussianSigmaPx = 0.0, bool intervals = true,
                          const std::function<bool(const PsfEstimate&)>& keep = {},
-                         const std::vector<double>& rScale = {});
+                         const std::vector<double>& rScale = {},
+                         const std::function<std::vector<ModelPerturbation>()>& model = {});
 
 // A quick estimate of the exact PSF's largest support r + l + 0.71 px (pixel)
 // from the per-profile paper widths' second moments (the start of fitExactPsf),

@@ -2,13 +2,15 @@
 // code shared with the model) with effects the loop's own tests did not pick:
 //  - an extra Gaussian of 0.9 px on nearly sharp frames (r 0.1 to 0.8 px),
 //    where a quadrature over the Gaussian alone fitted sigma 3 % low and r's
-//    intervals held the truth in no frame;
+//    intervals held the truth in no frame; with the model's own uncertainty
+//    carried into r (r and the Gaussian trade off there), they hold it;
 //  - the default scene with a response curve and a vignetting centred far from
 //    the principal point, whose second step went unnamed from a start at the
 //    principal point.
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -68,15 +70,59 @@ TEST(LoopOnUnchosenCameras, AnExtraGaussianOnSharpFramesIsFittedWithoutBias) {
     for (size_t at = 0, nl; (nl = t.find('\n', at)) != std::string::npos; at = nl + 1) truth.push_back(t.substr(at, nl - at));
   }
   ASSERT_EQ(est["frames"].size(), truth.size());
+  EXPECT_CONTAINS(e.err, "its uncertainty is carried into r, l and theta (gaussian_blur.sigma_px +- ");
   std::vector<double> errR;
+  int rHeld = 0;
+  std::string misses;
   for (size_t i = 0; i < truth.size(); ++i) {
     const auto t = nlohmann::json::parse(truth[i]);
     const auto& f = est["frames"][i];
     ASSERT_EQ(f.value("status", ""), "ok") << f.dump();
-    errR.push_back(std::abs(f["psf"]["r_px"].get<double>() - t["r_px"].get<double>()));
+    const double tr = t["r_px"].get<double>();
+    errR.push_back(std::abs(f["psf"]["r_px"].get<double>() - tr));
+    // r's 95 % interval, with the model's share (sd_model, and the shift one
+    // sigma of sigma_px gives r: r and the Gaussian trade off).
+    const auto& iv = f["psf"]["interval95"]["r_px"];
+    ASSERT_TRUE(iv.is_array()) << f.dump();
+    const bool held = iv[0].get<double>() <= tr && tr <= iv[1].get<double>();
+    rHeld += held ? 1 : 0;
+    if (!held) misses += " frame " + std::to_string(i) + " r " + std::to_string(tr) + " not in " + iv.dump() + ";";
+    ASSERT_TRUE(f["psf"].contains("sd_model")) << f.dump();
+    EXPECT_GT(f["psf"]["sd_model"]["r_px"].get<double>(), 0.0) << f.dump();
+    ASSERT_EQ(f["psf"]["model_shifts"].size(), 1u) << f.dump();
+    EXPECT_EQ(f["psf"]["model_shifts"][0]["parameter"], "gaussian_blur.sigma_px");
+    // More Gaussian, less disk.
+    EXPECT_LT(f["psf"]["model_shifts"][0]["r_px"].get<double>(), 0.0) << f.dump();
   }
   std::sort(errR.begin(), errR.end());
   EXPECT_LT(errR[errR.size() / 2], 0.06) << "median |r error| with the model";
+  // The model's 0.2 % uncertainty in sigma moves r by a few hundredths of a
+  // pixel where r is small: r's intervals hold the truth in 7 of 8 frames at
+  // least (they held it in none before the Gaussian's ESF was fixed and its
+  // uncertainty carried).
+  EXPECT_GE(rHeld, 7) << misses;
+
+  // A model file without the sigmas (written before they were kept): the old
+  // intervals, no share of the model, and a note saying so.
+  std::string text = readText(tmp / "m.yaml");
+  text = std::regex_replace(text, std::regex(", sigma_px_sigma: [^,}]+"), "");
+  ASSERT_EQ(text.find("sigma_px_sigma"), std::string::npos) << text;
+  writeText(tmp / "m-old.yaml", text);
+  auto old = test::runBlurmatch({"estimate", (tmp / "s").string(), "--model", (tmp / "m-old.yaml").string(), "--json",
+                                 (tmp / "e-old.json").string()});
+  ASSERT_EQ(old.exitCode, 0) << old.err;
+  EXPECT_CONTAINS(old.err, "no sigma for gaussian_blur.sigma_px");
+  const auto estOld = nlohmann::json::parse(readText(tmp / "e-old.json"));
+  ASSERT_EQ(estOld["frames"].size(), est["frames"].size());
+  for (size_t i = 0; i < est["frames"].size(); ++i) {
+    const auto& a = estOld["frames"][i]["psf"];
+    const auto& b = est["frames"][i]["psf"];
+    EXPECT_FALSE(a.contains("sd_model")) << a.dump();
+    EXPECT_EQ(a["r_px"].get<double>(), b["r_px"].get<double>()) << "the estimate itself does not change";
+    // The model's share only widens the interval.
+    EXPECT_LE(b["interval95"]["r_px"][0].get<double>(), a["interval95"]["r_px"][0].get<double>());
+    EXPECT_GE(b["interval95"]["r_px"][1].get<double>(), a["interval95"]["r_px"][1].get<double>());
+  }
 }
 
 TEST(LoopOnUnchosenCameras, AnOffCentreVignettingBehindAResponseCurveIsNamedInTheSecondStep) {

@@ -364,9 +364,10 @@ double fineGaussianConvolution(double s, double r, double a, double b, double c,
 // A camera model's extra Gaussian: the quadrature's ESF against a fine
 // Riemann sum of the exact ESF times the Gaussian (step 0.002 sigma over
 // +-8 sigma), and its derivatives against finite differences. An edge blurred
-// by r + a >= 1 px is within 1e-4 of the contrast; a sharp one (r = 0.2 px, no
-// motion, along the pixel grid) under a Gaussian of 1 px or more is not (the
-// quadrature's known limit, edge_model.h): measured 3e-3 at 1 px, 8e-3 at 1.5 px.
+// by r + a >= 1 px is within 1e-4 of the contrast, and so is a sharp one (r =
+// 0.2 px, no motion, along the pixel grid) under a Gaussian of 1 px or more,
+// now integrated over the edge's spread (edge_model.h): by Gauss-Hermite over
+// the Gaussian alone it was 3e-3 at 1 px, 8e-3 at 1.5 px.
 TEST(EdgeModel, GaussianBlurredSpreadMatchesAFineConvolution) {
   double worst = 0, worstSlope = 0, worstSharp = 0;
   for (double sigma : {0.3, 1.0, 1.5}) {
@@ -391,7 +392,7 @@ TEST(EdgeModel, GaussianBlurredSpreadMatchesAFineConvolution) {
   std::printf("Gaussian-blurred ESF: worst |error| %.2e of the contrast (sharp edge %.2e), derivatives %.2e\n", worst,
               worstSharp, worstSlope);
   EXPECT_LT(worst, 1e-4);
-  EXPECT_LT(worstSharp, 1e-2);
+  EXPECT_LT(worstSharp, 2e-4);
   EXPECT_LT(worstSlope, 1e-4);
   EXPECT_TRUE(gaussianNodes(0.0).offsetPx.empty());
 }
