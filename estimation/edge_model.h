@@ -500,8 +500,8 @@ inline BlurredEdgeSpread gaussianBlurredEdgeSpread(double s, double r, const Esf
 // model) convolved with the exact family's PSF. Where the edge's own spread w
 // (r + the boxes' support) is at most kGaussHermiteSpreadSigmas sigma, by the
 // session fit's quadrature over the spread (gaussianBlurredEdgeSpread above:
-// Phi beyond it, Gauss-Legendre on panels of at most 2 sigma within it, 6 to
-// 30 nodes); a wider edge by Gauss-Hermite quadrature over the Gaussian:
+// Phi beyond it, Gauss-Legendre on panels of at most 2 sigma within it, 6 or
+// 12 nodes); a wider edge by Gauss-Hermite quadrature over the Gaussian:
 // E_sigma(s) = sum_k w_k E(s - d_k), d_k = sigma sqrt(2) x_k, 32 nodes, within
 // 1e-4 of the contrast for an edge blurred by r + a >= 1 px. Gauss-Hermite
 // alone missed a sharp edge under a wide Gaussian (3e-3 of the contrast at
@@ -519,8 +519,11 @@ struct GaussianNodes {
 GaussianNodes gaussianNodes(double sigmaPx, int count = 32);
 
 // Up to this spread (in sigmas) the blurred ESF is integrated over the
-// edge's spread (at most 30 nodes), beyond it over the Gaussian (32).
-inline constexpr double kGaussHermiteSpreadSigmas = 5.0;
+// edge's spread (at most 2 panels, 12 nodes, each with its exp: cheaper than
+// 32 Gauss-Hermite nodes), beyond it over the Gaussian (32 nodes, accurate
+// there: the edge is then at least 4 of their spacings wide). Over the spread
+// up to 5 sigma (30 nodes) made estimate --model with a Gaussian 35 % slower.
+inline constexpr double kGaussHermiteSpreadSigmas = 2.0;
 
 // exactEdgeSpreadBoxes<true>, blurred by `gauss` when it has nodes (the
 // boxes shared by the nodes).
