@@ -180,7 +180,8 @@ TEST(BatchManifest, OptionsBecomeTheVerbsArguments) {
       contextIn(dir.path()));
   ASSERT_TRUE(plan) << plan.status().message();
   const auto& a = plan->items[0].args;
-  EXPECT_EQ(a["estimate"], nlohmann::json({"--psf", "paper", "--directions", "32", "--jobs", "1"}));
+  // No --jobs: the engine gives each step its threads (max(1, cores / workers)).
+  EXPECT_EQ(a["estimate"], nlohmann::json({"--psf", "paper", "--directions", "32"}));
   EXPECT_EQ(a["diagnose"], nlohmann::json({"--effects", "+response_curve", "--no-candidates", "--report", "diagnosis"}));
   EXPECT_EQ(a["composite"], nlohmann::json({"--object", "cube", "--cpu"}));
 }
