@@ -398,6 +398,8 @@ class ManifestParser {
 
   // scenes[e]: a scene with its set: keys, into an item per grid point.
   void readSceneEntry(MapReader& r, const YAML::Node& node, size_t e) {
+    // An entry that is no mapping is in the log already (MapReader): its set: and grid: are not looked up.
+    if (node.IsDefined() && !node.IsNull() && !node.IsMap()) return;
     const std::string where = "scenes[" + std::to_string(e) + "]";
     const int line = lineOfNode(node);
     std::string scene = "default", name, rig = "sim", camera, model;

@@ -15,7 +15,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${FUZZ_BUILD_DIR:-build-fuzz}
-HARNESSES=(session png config scene obj calibration camera_model diagnosis rig_index json_structure)
+HARNESSES=(session png config scene obj calibration camera_model diagnosis rig_index json_structure batch_manifest)
 build_only=""
 if [[ "${1:-}" == "--build" ]]; then
   build_only=1

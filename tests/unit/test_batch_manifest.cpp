@@ -119,6 +119,21 @@ TEST(BatchManifest, TypeErrorsAndDuplicateKeysAreRefusedWithTheirLine) {
   EXPECT_CONTAINS(e.status().message(), "step 'truth' needs a simulated scene");
 }
 
+// Found by fuzz_batch_manifest: a scene entry that is a scalar or a list (not a
+// mapping) threw yaml-cpp's BadSubscript out of the reader ("internal error").
+TEST(BatchManifest, ASceneEntryThatIsNoMappingIsNamedWithItsLine) {
+  TempDir dir;
+  for (const char* entry : {"model.yaml", "[scene, default]"}) {
+    SCOPED_TRACE(entry);
+    auto plan = parseManifest(std::string("steps: [estimate]\nscenes:\n  - scene: default\n  - ") + entry + "\n",
+                              contextIn(dir.path()));
+    ASSERT_FALSE(plan);
+    EXPECT_EQ(plan.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_CONTAINS(plan.status().message(), "line 4");
+    EXPECT_CONTAINS(plan.status().message(), "scenes[1]: expected a mapping");
+  }
+}
+
 TEST(BatchManifest, SessionGlobsExpandAndANonSessionIsNamed) {
   TempDir dir;
   for (const char* s : {"data/rig2/2026-12-01", "data/rig2/2026-12-02"}) {

@@ -1,0 +1,1 @@
+﻿sessions: [{path: "day-?"}]scenes:  - {scene: tiny.yaml, set: {"frames[9].r_px": 1}}

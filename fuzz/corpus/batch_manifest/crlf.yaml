@@ -1,0 +1,4 @@
+steps: [estimate]
+sessions:
+  - path: s1
+scenes: [{scene: default, name: d}]
