@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <array>
 #include <atomic>
+#include <system_error>
 #include <thread>
 #include <iostream>
 #include <map>
@@ -344,14 +345,20 @@ class EstimateVerb : public Verb {
     {
       std::thread progress;
       std::atomic<bool> finished{false};
-      if (tty)
-        progress = std::thread([&] {
-          while (!finished) {
-            std::fprintf(stderr, "\rblurmatch estimate: %zu/%zu frames", done.load(), frames.size());
-            std::fflush(stderr);
-            for (int k = 0; k < 10 && !finished; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-          }
-        });
+      // The progress line is a convenience: where the system will not create its
+      // thread (its limit on threads), the frames are estimated without it.
+      if (tty) {
+        try {
+          progress = std::thread([&] {
+            while (!finished) {
+              std::fprintf(stderr, "\rblurmatch estimate: %zu/%zu frames", done.load(), frames.size());
+              std::fflush(stderr);
+              for (int k = 0; k < 10 && !finished; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+            }
+          });
+        } catch (const std::system_error&) {
+        }
+      }
       parallelFor(frames.size(), jobs, work);
       finished = true;
       if (progress.joinable()) progress.join();
