@@ -23,6 +23,10 @@ using config_detail::MapReader;
 using config_detail::ParseLog;
 
 constexpr size_t kMaxItems = 1000000;
+// What plan.json may hold: `batch` writes every item into it and reads it back
+// (readPlan) within this. The items are counted as they are made, so that a grid
+// beyond it is refused at once, not after it has cost the memory of its items.
+constexpr size_t kMaxPlanBytes = limits::kReportJsonBytes;
 
 int lineOfNode(const YAML::Node& n) { return n.IsDefined() && n.Mark().line >= 0 ? n.Mark().line + 1 : 0; }
 
@@ -299,9 +303,12 @@ class ManifestParser {
     }
   }
 
+  // Adds an item unless the plan is full (the error logged once, and no more items).
   void addItem(Item item, int line) {
+    if (full_) return;
     if (plan.items.size() >= kMaxItems) {
       log.error(line, "more than " + std::to_string(kMaxItems) + " items: split the manifest");
+      full_ = true;
       return;
     }
     if (auto it = idSource.find(item.id); it != idSource.end()) {
@@ -310,6 +317,16 @@ class ManifestParser {
       return;
     }
     if (auto m = models.find(item.rig); m != models.end() && item.model.empty()) item.model = m->second;
+    // Its text in plan.json: as dumped, each line indented two more (the plan's items list).
+    const std::string text = toJson(item).dump(1);
+    planBytes_ += text.size() + 2 * static_cast<size_t>(std::count(text.begin(), text.end(), '\n')) + 4;
+    if (planBytes_ > kMaxPlanBytes) {
+      log.error(line, "the items make a plan.json over " + std::to_string(kMaxPlanBytes >> 20) +
+                          " MiB, more than `blurmatch batch` reads back (" + std::to_string(plan.items.size()) +
+                          " items fit): split the manifest");
+      full_ = true;
+      return;
+    }
     idSource[item.id] = item.source;
     plan.items.push_back(std::move(item));
   }
@@ -340,6 +357,7 @@ class ManifestParser {
     const auto matches = globPaths(resolve(path).string());
     bool any = false;
     for (const auto& match : matches) {
+      if (full_) return;
       std::error_code ec;
       if (!std::filesystem::exists(match, ec)) continue;
       const std::filesystem::path abs = std::filesystem::absolute(match).lexically_normal();
@@ -490,7 +508,7 @@ class ManifestParser {
       return;
     }
     char digits[16];
-    for (size_t p = 0; p < points; ++p) {
+    for (size_t p = 0; p < points && !full_; ++p) {
       YAML::Node point = YAML::Clone(baseNode);
       std::string label;
       size_t rest = p;
@@ -518,7 +536,16 @@ class ManifestParser {
       item.source = context.name + " line " + std::to_string(line) + (label.empty() ? "" : " (" + label + ")");
       item.steps = ordered(entrySteps, true);
       item.args = argsFor(options, item.steps);
+      const size_t before = planBytes_;
       addItem(std::move(item), line);
+      // The grid's points differ only in their values: from the first one's size, a
+      // grid far beyond the plan's limit is refused now, not after its last point that fits.
+      if (p == 0 && !full_ && points > 1 && (planBytes_ - before) * points / 10 * 9 > kMaxPlanBytes - before) {
+        log.error(line, where + ".grid: its " + std::to_string(points) + " points make a plan.json of about " +
+                            std::to_string((planBytes_ - before) * points >> 20) + " MiB, over the " +
+                            std::to_string(kMaxPlanBytes >> 20) + " MiB that `blurmatch batch` reads back: split the manifest");
+        full_ = true;
+      }
     }
   }
 
@@ -531,6 +558,8 @@ class ManifestParser {
   std::map<std::string, std::string> models;     // rig -> model file
   Plan plan;
   std::map<std::string, std::string> idSource;  // id -> where it came from
+  size_t planBytes_ = 0;                         // the items' text in plan.json so far
+  bool full_ = false;                            // no more items: the plan is at its limit (logged)
 };
 
 }  // namespace

@@ -134,6 +134,30 @@ TEST(BatchManifest, ASceneEntryThatIsNoMappingIsNamedWithItsLine) {
   }
 }
 
+// A kilobyte of manifest made a million grid points, each a scene's text kept in
+// memory (gigabytes, minutes) for a plan.json that `batch` could not read back:
+// the items are counted against the plan's limit as they are made, and a grid far
+// beyond it is refused from its first point's size.
+TEST(BatchManifest, AGridBeyondWhatThePlanHoldsIsRefusedWithItsLine) {
+  TempDir dir;
+  std::string values;
+  for (int i = 0; i < 100; ++i) values += (i ? ", " : "") + std::to_string(i + 1);
+  auto plan = parseManifest("steps: [estimate]\nscenes:\n  - scene: default\n    grid: {seed: [" + values +
+                                "], \"frames[*].r_px\": [" + values + "], \"noise.read_noise_e\": [" + values + "]}\n",
+                            contextIn(dir.path()));
+  ASSERT_FALSE(plan);
+  EXPECT_EQ(plan.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_CONTAINS(plan.status().message(), "line 3: scenes[0].grid: its 1000000 points make a plan.json of about");
+  EXPECT_CONTAINS(plan.status().message(), "over the 64 MiB");
+  // Beside it, one of 2,000 points (about a MiB) is made in full.
+  auto fits = parseManifest("scenes:\n  - scene: default\n    grid: {seed: [" + values +
+                                "], \"frames[*].r_px\": [0.5, 1, 1.5, 2, 2.5, 3, 3.5, 4, 4.5, 5, 5.5, 6, 6.5, 7, "
+                                "7.5, 8, 8.5, 9, 9.5, 10]}\n",
+                            contextIn(dir.path()));
+  ASSERT_TRUE(fits) << fits.status().message();
+  EXPECT_EQ(fits->items.size(), 2000u);
+}
+
 TEST(BatchManifest, SessionGlobsExpandAndANonSessionIsNamed) {
   TempDir dir;
   for (const char* s : {"data/rig2/2026-12-01", "data/rig2/2026-12-02"}) {
