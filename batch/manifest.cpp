@@ -240,6 +240,15 @@ std::string sessionCamera(const std::filesystem::path& session) {
   return s;
 }
 
+bool isUtf8(const std::string& text) {
+  try {
+    (void)nlohmann::json(text).dump();
+    return true;
+  } catch (const nlohmann::json::type_error&) {
+    return false;
+  }
+}
+
 std::string shortHash(const std::string& text) { return sha256Hex(text).substr(0, 8); }
 
 std::string truncated(std::string s, size_t n) {
@@ -317,6 +326,17 @@ class ManifestParser {
       return;
     }
     if (auto m = models.find(item.rig); m != models.end() && item.model.empty()) item.model = m->second;
+    // plan.json is JSON, UTF-8 text: bytes that are not (in the manifest, or a folder's
+    // name that a glob matched) are refused here, not where the plan is written.
+    for (const auto& [field, text] : {std::pair<const char*, const std::string*>{"id", &item.id},
+                                      {"session", &item.session}, {"scene", &item.sceneYaml}, {"source", &item.source},
+                                      {"rig", &item.rig}, {"camera", &item.camera}, {"model", &item.model}}) {
+      if (!isUtf8(*text)) {
+        log.error(line, std::string("the item's ") + field + " is not UTF-8 text, which plan.json cannot hold: " +
+                            nlohmann::json(truncated(*text, 60)).dump(-1, ' ', true, nlohmann::json::error_handler_t::replace));
+        return;
+      }
+    }
     // Its text in plan.json: as dumped, each line indented two more (the plan's items list).
     const std::string text = toJson(item).dump(1);
     planBytes_ += text.size() + 2 * static_cast<size_t>(std::count(text.begin(), text.end(), '\n')) + 4;

@@ -158,6 +158,20 @@ TEST(BatchManifest, AGridBeyondWhatThePlanHoldsIsRefusedWithItsLine) {
   EXPECT_EQ(fits->items.size(), 2000u);
 }
 
+// Found by fuzz_batch_manifest: bytes that are not UTF-8 in an item (here its
+// camera, and a grid label) threw nlohmann's type_error where the item became
+// JSON (plan.json), out of the reader.
+TEST(BatchManifest, TextThatIsNotUtf8IsRefusedWithItsLine) {
+  TempDir dir;
+  auto camera = parseManifest("scenes:\n  - scene: default\n  - {scene: default, name: b, camera: \"cam\xff\"}\n",
+                              contextIn(dir.path()));
+  ASSERT_FALSE(camera);
+  EXPECT_CONTAINS(camera.status().message(), "line 3: the item's camera is not UTF-8 text");
+  auto label = parseManifest("scenes:\n  - {scene: default, set: {\"frames[0].r_\xa4\xc6\": 1}}\n", contextIn(dir.path()));
+  ASSERT_FALSE(label);
+  EXPECT_CONTAINS(label.status().message(), "is not UTF-8 text");
+}
+
 TEST(BatchManifest, SessionGlobsExpandAndANonSessionIsNamed) {
   TempDir dir;
   for (const char* s : {"data/rig2/2026-12-01", "data/rig2/2026-12-02"}) {
