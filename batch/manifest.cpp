@@ -312,7 +312,8 @@ class ManifestParser {
     }
   }
 
-  // Adds an item unless the plan is full (the error logged once, and no more items).
+  // Adds an item. After a problem with an item (logged) no more are made: a grid of a
+  // million points would log it a million times, and the plan is refused anyway.
   void addItem(Item item, int line) {
     if (full_) return;
     if (plan.items.size() >= kMaxItems) {
@@ -323,6 +324,7 @@ class ManifestParser {
     if (auto it = idSource.find(item.id); it != idSource.end()) {
       if (item.kind == "session") return;  // the same session matched twice (two overlapping globs)
       log.error(line, "item id '" + item.id + "' is also " + it->second + ": give the scene entries different names");
+      full_ = true;
       return;
     }
     if (auto m = models.find(item.rig); m != models.end() && item.model.empty()) item.model = m->second;
@@ -334,11 +336,20 @@ class ManifestParser {
       if (!isUtf8(*text)) {
         log.error(line, std::string("the item's ") + field + " is not UTF-8 text, which plan.json cannot hold: " +
                             nlohmann::json(truncated(*text, 60)).dump(-1, ' ', true, nlohmann::json::error_handler_t::replace));
+        full_ = true;
         return;
       }
     }
     // Its text in plan.json: as dumped, each line indented two more (the plan's items list).
-    const std::string text = toJson(item).dump(1);
+    std::string text;
+    try {
+      text = toJson(item).dump(1);
+    } catch (const nlohmann::json::type_error&) {  // what is left: the steps' options (psf:, effects:, object: ...)
+      log.error(line, "the item's options (estimate:, diagnose:, composite:, simulate:) are not UTF-8 text, "
+                      "which plan.json cannot hold");
+      full_ = true;
+      return;
+    }
     planBytes_ += text.size() + 2 * static_cast<size_t>(std::count(text.begin(), text.end(), '\n')) + 4;
     if (planBytes_ > kMaxPlanBytes) {
       log.error(line, "the items make a plan.json over " + std::to_string(kMaxPlanBytes >> 20) +
@@ -579,7 +590,7 @@ class ManifestParser {
   Plan plan;
   std::map<std::string, std::string> idSource;  // id -> where it came from
   size_t planBytes_ = 0;                         // the items' text in plan.json so far
-  bool full_ = false;                            // no more items: the plan is at its limit (logged)
+  bool full_ = false;                            // no more items: the plan is at its limit, or an item was refused (logged)
 };
 
 }  // namespace

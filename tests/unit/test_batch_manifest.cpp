@@ -170,6 +170,9 @@ TEST(BatchManifest, TextThatIsNotUtf8IsRefusedWithItsLine) {
   auto label = parseManifest("scenes:\n  - {scene: default, set: {\"frames[0].r_\xa4\xc6\": 1}}\n", contextIn(dir.path()));
   ASSERT_FALSE(label);
   EXPECT_CONTAINS(label.status().message(), "is not UTF-8 text");
+  auto options = parseManifest("estimate: {psf: \"\xdb\"}\nscenes: [{scene: default}]\n", contextIn(dir.path()));
+  ASSERT_FALSE(options);
+  EXPECT_CONTAINS(options.status().message(), "line 2: the item's options");
 }
 
 TEST(BatchManifest, SessionGlobsExpandAndANonSessionIsNamed) {
