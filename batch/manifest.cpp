@@ -23,6 +23,10 @@ using config_detail::MapReader;
 using config_detail::ParseLog;
 
 constexpr size_t kMaxItems = 1000000;
+// What plan.json may hold: `batch` writes every item into it and reads it back
+// (readPlan) within this. The items are counted as they are made, so that a grid
+// beyond it is refused at once, not after it has cost the memory of its items.
+constexpr size_t kMaxPlanBytes = limits::kReportJsonBytes;
 
 int lineOfNode(const YAML::Node& n) { return n.IsDefined() && n.Mark().line >= 0 ? n.Mark().line + 1 : 0; }
 
@@ -259,6 +263,15 @@ std::string sessionCamera(const std::filesystem::path& session) {
   return s;
 }
 
+bool isUtf8(const std::string& text) {
+  try {
+    (void)nlohmann::json(text).dump();
+    return true;
+  } catch (const nlohmann::json::type_error&) {
+    return false;
+  }
+}
+
 std::string shortHash(const std::string& text) { return sha256Hex(text).substr(0, 8); }
 
 std::string truncated(std::string s, size_t n) {
@@ -346,17 +359,52 @@ class ManifestParser {
     }
   }
 
+  // Adds an item. After a problem with an item (logged) no more are made: a grid of a
+  // million points would log it a million times, and the plan is refused anyway.
   void addItem(Item item, int line) {
+    if (full_) return;
     if (plan.items.size() >= kMaxItems) {
       log.error(line, "more than " + std::to_string(kMaxItems) + " items: split the manifest");
+      full_ = true;
       return;
     }
     if (auto it = idSource.find(item.id); it != idSource.end()) {
       if (item.kind == "session") return;  // the same session matched twice (two overlapping globs)
       log.error(line, "item id '" + item.id + "' is also " + it->second + ": give the scene entries different names");
+      full_ = true;
       return;
     }
     if (auto m = models.find(item.rig); m != models.end() && item.model.empty()) item.model = m->second;
+    // plan.json is JSON, UTF-8 text: bytes that are not (in the manifest, or a folder's
+    // name that a glob matched) are refused here, not where the plan is written.
+    for (const auto& [field, text] : {std::pair<const char*, const std::string*>{"id", &item.id},
+                                      {"session", &item.session}, {"scene", &item.sceneYaml}, {"source", &item.source},
+                                      {"rig", &item.rig}, {"camera", &item.camera}, {"model", &item.model}}) {
+      if (!isUtf8(*text)) {
+        log.error(line, std::string("the item's ") + field + " is not UTF-8 text, which plan.json cannot hold: " +
+                            nlohmann::json(truncated(*text, 60)).dump(-1, ' ', true, nlohmann::json::error_handler_t::replace));
+        full_ = true;
+        return;
+      }
+    }
+    // Its text in plan.json: as dumped, each line indented two more (the plan's items list).
+    std::string text;
+    try {
+      text = toJson(item).dump(1);
+    } catch (const nlohmann::json::type_error&) {  // what is left: the steps' options (psf:, effects:, object: ...)
+      log.error(line, "the item's options (estimate:, diagnose:, composite:, simulate:) are not UTF-8 text, "
+                      "which plan.json cannot hold");
+      full_ = true;
+      return;
+    }
+    planBytes_ += text.size() + 2 * static_cast<size_t>(std::count(text.begin(), text.end(), '\n')) + 4;
+    if (planBytes_ > kMaxPlanBytes) {
+      log.error(line, "the items make a plan.json over " + std::to_string(kMaxPlanBytes >> 20) +
+                          " MiB, more than `blurmatch batch` reads back (" + std::to_string(plan.items.size()) +
+                          " items fit): split the manifest");
+      full_ = true;
+      return;
+    }
     idSource[item.id] = item.source;
     plan.items.push_back(std::move(item));
   }
@@ -391,6 +439,7 @@ class ManifestParser {
     const auto matches = globPaths(resolve(path).string());
     bool any = false;
     for (const auto& match : matches) {
+      if (full_) return;
       std::error_code ec;
       if (!std::filesystem::exists(match, ec)) continue;
       const std::filesystem::path abs = std::filesystem::absolute(match).lexically_normal();
@@ -453,6 +502,8 @@ class ManifestParser {
 
   // scenes[e]: a scene with its set: keys, into an item per grid point.
   void readSceneEntry(MapReader& r, const YAML::Node& node, size_t e) {
+    // An entry that is no mapping is in the log already (MapReader): its set: and grid: are not looked up.
+    if (node.IsDefined() && !node.IsNull() && !node.IsMap()) return;
     const std::string where = "scenes[" + std::to_string(e) + "]";
     const int line = lineOfNode(node);
     std::string scene = "default", name, rig = "sim", camera, model;
@@ -547,7 +598,7 @@ class ManifestParser {
       return;
     }
     char digits[16];
-    for (size_t p = 0; p < points; ++p) {
+    for (size_t p = 0; p < points && !full_; ++p) {
       YAML::Node point = YAML::Clone(baseNode);
       std::string label;
       size_t rest = p;
@@ -577,7 +628,16 @@ class ManifestParser {
       item.args = argsFor(options, item.steps);
       item.jobs = jobsFor(options, item.steps);
       item.plugins = entryPlugins;
+      const size_t before = planBytes_;
       addItem(std::move(item), line);
+      // The grid's points differ only in their values: from the first one's size, a
+      // grid far beyond the plan's limit is refused now, not after its last point that fits.
+      if (p == 0 && !full_ && points > 1 && (planBytes_ - before) * points / 10 * 9 > kMaxPlanBytes - before) {
+        log.error(line, where + ".grid: its " + std::to_string(points) + " points make a plan.json of about " +
+                            std::to_string((planBytes_ - before) * points >> 20) + " MiB, over the " +
+                            std::to_string(kMaxPlanBytes >> 20) + " MiB that `blurmatch batch` reads back: split the manifest");
+        full_ = true;
+      }
     }
   }
 
@@ -591,6 +651,8 @@ class ManifestParser {
   std::map<std::string, std::string> models;     // rig -> model file
   Plan plan;
   std::map<std::string, std::string> idSource;  // id -> where it came from
+  size_t planBytes_ = 0;                         // the items' text in plan.json so far
+  bool full_ = false;                            // no more items: the plan is at its limit, or an item was refused (logged)
 };
 
 }  // namespace
