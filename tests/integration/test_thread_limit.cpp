@@ -306,8 +306,8 @@ class ThreadLimit : public ::testing::Test {
   // sim-camera cannot serve without its threads (GVCP and GVSP at once): with
   // 1, 2, ... tasks it stops at once, exit 1 with the clear message, until it has
   // the tasks it needs and serves (it is still serving when Ctrl-C comes).
-  void expectAClearRefusalUntilItServesUnder(TaskLimit& limit) {
-    const std::string address = "127.0.0.171";
+  // Each test serves on its own address (ctest -j runs them side by side).
+  void expectAClearRefusalUntilItServesUnder(TaskLimit& limit, const std::string& address) {
     if (const std::string why = test::prepareLoopbackAddress(address); !why.empty())
       GTEST_SKIP() << "cannot serve a camera on " << address << ": " << why;
     int refused = 0;
@@ -352,13 +352,13 @@ TEST_F(ThreadLimit, EstimateAndDiagnoseMakeDoWithFewerThreadsUnderUlimitU) {
 TEST_F(ThreadLimit, SimCameraStopsWithTheClearMessageWithoutItsThreadsInAPidsCgroup) {
   CgroupLimit limit;
   if (const std::string why = limit.unavailable(); !why.empty()) GTEST_SKIP() << why;
-  expectAClearRefusalUntilItServesUnder(limit);
+  expectAClearRefusalUntilItServesUnder(limit, "127.0.0.171");
 }
 
 TEST_F(ThreadLimit, SimCameraStopsWithTheClearMessageWithoutItsThreadsUnderUlimitU) {
   NprocLimit limit;
   if (const std::string why = limit.unavailable(); !why.empty()) GTEST_SKIP() << why;
-  expectAClearRefusalUntilItServesUnder(limit);
+  expectAClearRefusalUntilItServesUnder(limit, "127.0.0.172");
 }
 
 }  // namespace
