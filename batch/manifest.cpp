@@ -423,7 +423,8 @@ class ManifestParser {
     r.readStringList("plugins", entryPluginNames);
     r.finish();
     const std::vector<std::string> entryPlugins =
-        node["plugins"].IsDefined() ? resolvePlugins(entryPluginNames, node["plugins"], where + ".plugins") : plugins;
+        node.IsMap() && node["plugins"].IsDefined() ? resolvePlugins(entryPluginNames, node["plugins"], where + ".plugins")
+                                                   : plugins;
     if (path.empty()) {
       log.error(line, where + ": no path (a session folder, a rig folder or a glob of them)");
       return;
@@ -520,7 +521,8 @@ class ManifestParser {
     (void)r.section("grid");
     r.finish();
     const std::vector<std::string> entryPlugins =
-        node["plugins"].IsDefined() ? resolvePlugins(entryPluginNames, node["plugins"], where + ".plugins") : plugins;
+        node.IsMap() && node["plugins"].IsDefined() ? resolvePlugins(entryPluginNames, node["plugins"], where + ".plugins")
+                                                   : plugins;
     if (!checkSteps(entrySteps, true, line, where, log)) return;
     std::string baseYaml;
     if (scene == "default") {

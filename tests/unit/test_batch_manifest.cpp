@@ -134,6 +134,21 @@ TEST(BatchManifest, ASceneEntryThatIsNoMappingIsNamedWithItsLine) {
   }
 }
 
+// Found by fuzz_batch_manifest after the entries gained `plugins:`: a session
+// entry that is no mapping threw BadSubscript where its plugins were looked up.
+TEST(BatchManifest, ASessionEntryThatIsNoMappingIsNamedWithItsLine) {
+  TempDir dir;
+  for (const char* entry : {"path:\"rig", "[s1, s2]"}) {
+    SCOPED_TRACE(entry);
+    auto plan = parseManifest(std::string("steps: [estimate]\nplugins: []\nsessions:\n  - ") + entry + "\n",
+                              contextIn(dir.path()));
+    ASSERT_FALSE(plan);
+    EXPECT_EQ(plan.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_CONTAINS(plan.status().message(), "line 4");
+    EXPECT_CONTAINS(plan.status().message(), "sessions[0]: expected a mapping");
+  }
+}
+
 // A kilobyte of manifest made a million grid points, each a scene's text kept in
 // memory (gigabytes, minutes) for a plan.json that `batch` could not read back:
 // the items are counted against the plan's limit as they are made, and a grid far
