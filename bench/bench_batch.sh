@@ -13,6 +13,11 @@
 #   ROUNDS  speed-up rounds (default 1): each runs SUBSET items with --jobs 1,
 #           then with --jobs J, back to back, so that both see the same load
 #
+# BASE_THREADS=T gives the --jobs 1 runs T threads an item (--threads T; default
+# the engine's own choice, all the cores): BASE_THREADS=1 measures the pool
+# against one single-threaded worker, the default against one worker that
+# threads its verbs itself. SKIP_FULL=1 leaves out the full run.
+#
 # Then the full N items with --jobs J, and its rerun (nothing to do). Each run's
 # wall time, items per minute and the load average before and after it are
 # printed: a shared machine's other work slows the runs, and not all alike.
@@ -56,7 +61,10 @@ TICK=$(getconf CLK_TCK)
 # run LABEL MANIFEST OUT JOBS: one batch, timed, with the load around it.
 run() {
   l0=$(load); c0=$(cpu); t0=$(now)
-  "$BM" batch "$2" --out "$3" --jobs "$4" >"$WORK/last.out" 2>&1 || { cat "$WORK/last.out" >&2; exit 1; }
+  extra=""
+  [ "$4" = 1 ] && [ -n "${BASE_THREADS:-}" ] && extra="--threads $BASE_THREADS"
+  # shellcheck disable=SC2086
+  "$BM" batch "$2" --out "$3" --jobs "$4" $extra >"$WORK/last.out" 2>&1 || { cat "$WORK/last.out" >&2; exit 1; }
   t1=$(now); c1=$(cpu); l1=$(load)
   awk -v label="$1" -v a="$t0" -v b="$t1" -v ca="$c0" -v cb="$c1" -v tick="$TICK" -v l0="$l0" -v l1="$l1" \
       -v items="$(grep -o '^[0-9]* items' "$WORK/last.out" | cut -d' ' -f1)" 'BEGIN {
@@ -72,7 +80,7 @@ echo "default scene, 12 frames of 640x480; speed-up on $SUBSET items, $ROUNDS ro
 one_total=0; par_total=0
 r=1
 while [ "$r" -le "$ROUNDS" ]; do
-  run "round $r: $SUBSET items --jobs 1" "$WORK/subset.yaml" "$WORK/one-$r" 1
+  run "round $r: $SUBSET items --jobs 1${BASE_THREADS:+ --threads $BASE_THREADS}" "$WORK/subset.yaml" "$WORK/one-$r" 1
   one=$(cat "$WORK/last.secs")
   run "round $r: $SUBSET items --jobs $J" "$WORK/subset.yaml" "$WORK/par-$r" "$J"
   par=$(cat "$WORK/last.secs")
@@ -88,6 +96,7 @@ while [ "$r" -le "$ROUNDS" ]; do
   r=$((r + 1))
 done
 echo "speed-up over all rounds: $(echo "$one_total / $par_total" | bc -l | cut -c1-4)x"
+[ -n "${SKIP_FULL:-}" ] && exit 0
 run "full: $N items --jobs $J" "$WORK/full.yaml" "$WORK/full" "$J"
 run "rerun: $N items --jobs $J" "$WORK/full.yaml" "$WORK/full" "$J"
 grep -E "items:.*done already" "$WORK/last.out" || true
