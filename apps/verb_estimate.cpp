@@ -23,6 +23,7 @@
 #include "estimation/lens.h"
 #include "apps/rig_capture.h"
 #include "apps/verb.h"
+#include "config/atomic_append.h"
 #include "config/output_guard.h"
 #include "session/rig_index.h"
 #include "config/files.h"
@@ -420,15 +421,37 @@ class EstimateVerb : public Verb {
                                                                              (*colourOptions->axialPx)[1]})
                                                               : ordered_json()}};
     }
-    // Each frame's JSON is kept as its text, made as soon as the frame is
-    // counted, and its edge profiles let go: a nlohmann tree of every frame
-    // held to the end cost about 35 kB a frame (770 MB for 20,000 frames).
-    std::vector<std::string> frameTexts;
+    // The JSON and the CSV are written as the frames are estimated, a block of
+    // frames at a time, each into a temporary renamed over its path once the
+    // last frame is in (config/atomic_append.h): memory stays bounded whatever
+    // the session's length (a nlohmann tree of every frame held to the end cost
+    // about 35 kB a frame, their texts 9.5 kB), and a killed run leaves the
+    // old file or none, never a part. The JSON is the document out.dump(1) would
+    // write with "frames" last.
     const bool wantJson = !jsonOut_.empty();
-    std::vector<std::string> csv = {"index,timestamp_ns,exposure_us,status,message,marker_id,r_px,l_px,theta_rad,"
-                                    "sd_r_px,sd_l_px,sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us,"
-                                    "mtf50_side0,mtf50_side1,mtf50_side2,mtf50_side3"};
-    if (colourOptions) csv[0] += ",r_R_px,r_B_px,lateral_R,lateral_B,focus_side";
+    std::unique_ptr<AtomicAppendFile> jsonFile, csvFile;  // (claimOutputFile refused both on stdout)
+    size_t jsonFrames = 0;
+    if (wantJson) {
+      auto f = AtomicAppendFile::open(jsonOut_);
+      if (!f) return reportError(name(), f.status());
+      jsonFile = std::move(*f);
+      std::string head = dumpJson(out);
+      head.erase(head.size() - 2);  // the closing "\n}"
+      head += ",\n \"frames\": [";
+      if (Status s = jsonFile->append(head); !s.isOk()) return reportError(name(), s);
+    }
+    std::string csvHeader = "index,timestamp_ns,exposure_us,status,message,marker_id,r_px,l_px,theta_rad,"
+                            "sd_r_px,sd_l_px,sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us,"
+                            "mtf50_side0,mtf50_side1,mtf50_side2,mtf50_side3";
+    if (colourOptions) csvHeader += ",r_R_px,r_B_px,lateral_R,lateral_B,focus_side";
+    csvHeader += "\n";
+    auto appendCsv = [&](const std::string& text) { return csvFile ? csvFile->append(text) : Status::ok(); };
+    if (!csvOut_.empty()) {
+      auto f = AtomicAppendFile::open(csvOut_);
+      if (!f) return reportError(name(), f.status());
+      csvFile = std::move(*f);
+    }
+    if (Status s = appendCsv(csvHeader); !s.isOk()) return reportError(name(), s);
     std::map<std::string, int> byStatus;
     std::optional<cv::Vec3d> previousRvec;
     std::vector<double> errR, errL, errTheta, errDistance, times;
@@ -436,67 +459,47 @@ class EstimateVerb : public Verb {
     int ok = 0;
     const auto& frames = reader->frames();
     const bool tty = stderrIsTty();
-    // Frames are estimated on `jobs` threads (each frame on one: compute_us stays
-    // one thread's time), then written in the session's order.
-    std::vector<estimation::FrameEstimate> estimates(frames.size());
-    std::vector<std::optional<estimation::colour::ColourEstimate>> colours(colourOptions ? frames.size() : 0);
-    std::atomic<size_t> done{0};
-    auto work = [&](size_t i) {
-      {
-        const auto& rec = frames[i];
-        estimation::FrameEstimate& e = estimates[i];
-        if (rec.status != "ok") {
-          e.status = "not_captured";
-          e.message = "capture status \"" + rec.status + "\": not estimated";
-          if (rec.status == session::kBadMetadataStatus && rec.extra.contains("message") &&
-              rec.extra["message"].is_string())
-            e.message = rec.extra["message"].get<std::string>() + ": not estimated";
-        } else {
-          auto image = reader->loadImage(rec);
-          if (!image) {
-            e.status = session::statusForLoadError(image.status());
-            e.message = image.status().message();
-          } else if (colourOptions) {
-            auto c = estimation::colour::estimateBayerFrame(*image, camera ? &*camera : nullptr, sizeM, opt,
-                                                            *colourOptions);
-            e = std::move(c.green);
-            colours[i] = std::move(c.colour);
-          } else {
-            e = estimation::estimateFrame(*image, camera ? &*camera : nullptr, sizeM, opt);
-          }
-        }
-        ++done;
-      }
-    };
     const int jobs = std::max(1, std::min<int>(jobs_ > 0 ? jobs_ : static_cast<int>(std::thread::hardware_concurrency()),
                                                static_cast<int>(std::max<size_t>(frames.size(), 1))));
-    const auto wallStart = std::chrono::steady_clock::now();
-    {
-      std::thread progress;
-      std::atomic<bool> finished{false};
-      // The progress line is a convenience: where the system will not create its
-      // thread (its limit on threads), the frames are estimated without it.
-      if (tty) {
-        try {
-          progress = std::thread([&] {
-            while (!finished) {
-              std::fprintf(stderr, "\rblurmatch estimate: %zu/%zu frames", done.load(), frames.size());
-              std::fflush(stderr);
-              for (int k = 0; k < 10 && !finished; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-            }
-          });
-        } catch (const std::system_error&) {
+    // Frames are estimated a block at a time on `jobs` threads (each frame on
+    // one: compute_us stays one thread's time), then written in the session's
+    // order and let go. A block of 64 frames a thread keeps the threads' wait
+    // for a block's slowest frame under 2 % of the time.
+    const size_t block = std::max<size_t>(256, 64 * static_cast<size_t>(jobs));
+    std::vector<estimation::FrameEstimate> estimates;
+    std::vector<std::optional<estimation::colour::ColourEstimate>> colours;
+    size_t blockStart = 0;
+    std::atomic<size_t> done{0};
+    auto work = [&](size_t k) {
+      const size_t i = blockStart + k;
+      const auto& rec = frames[i];
+      estimation::FrameEstimate& e = estimates[k];
+      if (rec.status != "ok") {
+        e.status = "not_captured";
+        e.message = "capture status \"" + rec.status + "\": not estimated";
+        if (rec.status == session::kBadMetadataStatus && rec.extra.contains("message") &&
+            rec.extra["message"].is_string())
+          e.message = rec.extra["message"].get<std::string>() + ": not estimated";
+      } else {
+        auto image = reader->loadImage(rec);
+        if (!image) {
+          e.status = session::statusForLoadError(image.status());
+          e.message = image.status().message();
+        } else if (colourOptions) {
+          auto c = estimation::colour::estimateBayerFrame(*image, camera ? &*camera : nullptr, sizeM, opt,
+                                                          *colourOptions);
+          e = std::move(c.green);
+          colours[k] = std::move(c.colour);
+        } else {
+          e = estimation::estimateFrame(*image, camera ? &*camera : nullptr, sizeM, opt);
         }
       }
-      parallelFor(frames.size(), jobs, work);
-      finished = true;
-      if (progress.joinable()) progress.join();
-      if (tty && !frames.empty()) std::fprintf(stderr, "\r\033[K");
-    }
-    const double wallS = std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
-    for (size_t i = 0; i < frames.size(); ++i) {
+      ++done;
+    };
+    // One frame's line in the tables, its JSON and its CSV row, in order.
+    auto record = [&](size_t i, estimation::FrameEstimate& e,
+                      const std::optional<estimation::colour::ColourEstimate>& colour) -> Status {
       const auto& rec = frames[i];
-      estimation::FrameEstimate& e = estimates[i];
       if (e.pose) {
         e.pose->rvec = continuousRvec(e.pose->rvec, previousRvec);
         previousRvec = e.pose->rvec;
@@ -518,47 +521,67 @@ class EstimateVerb : public Verb {
           }
         }
       }
-      if (colourOptions && e.status == "ok" && colours[i]) {
+      if (colourOptions && e.status == "ok" && colour) {
         if (const auto* t = reader->truthFor(rec.index); t && t->extra.contains("defocus_sign") &&
                                                            t->extra["defocus_sign"].is_number_integer()) {
           const int sign = t->extra["defocus_sign"].get<int>();
-          if (colours[i]->defocusSign == 0) ++focusUnknown;
-          else if (colours[i]->defocusSign == sign) ++focusRight;
+          if (colour->defocusSign == 0) ++focusUnknown;
+          else if (colour->defocusSign == sign) ++focusRight;
           else ++focusWrong;
         }
       }
       if (wantJson) {
         ordered_json fj = frameJson(rec, e);
         if (colourOptions && (e.status == "ok" || e.status == "ambiguous_pose")) {
-          if (colours[i]) fj["colour"] = colourJson(*colours[i]);
+          if (colour) fj["colour"] = colourJson(*colour);
           else fj["colour"] = nullptr;
         }
-        frameTexts.push_back(indented(dumpJson(fj), "  "));
+        BM_RETURN_IF_ERROR(jsonFile->append((jsonFrames++ ? ",\n" : "\n") + indented(dumpJson(fj), "  ")));
       }
-      csv.push_back(csvLine(rec, e, colourOptions ? &colours[i] : nullptr));
-      std::vector<estimation::EdgeEstimate>().swap(e.edges);
+      return appendCsv(csvLine(rec, e, colourOptions ? &colour : nullptr) + "\n");
+    };
+    double wallS = 0;  // the estimates' own wall time, without the writes
+    const std::optional<estimation::colour::ColourEstimate> noColour;
+    {
+      std::thread progress;
+      std::atomic<bool> finished{false};
+      // The progress line is a convenience: where the system will not create its
+      // thread (its limit on threads), the frames are estimated without it.
+      if (tty) {
+        try {
+          progress = std::thread([&] {
+            while (!finished) {
+              std::fprintf(stderr, "\rblurmatch estimate: %zu/%zu frames", done.load(), frames.size());
+              std::fflush(stderr);
+              for (int k = 0; k < 10 && !finished; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+            }
+          });
+        } catch (const std::system_error&) {
+        }
+      }
+      Status written = Status::ok();
+      for (blockStart = 0; blockStart < frames.size() && written.isOk(); blockStart += block) {
+        const size_t n = std::min(block, frames.size() - blockStart);
+        estimates.assign(n, estimation::FrameEstimate{});
+        colours.assign(colourOptions ? n : 0, std::nullopt);
+        const auto t0 = std::chrono::steady_clock::now();
+        parallelFor(n, jobs, work);
+        wallS += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        for (size_t k = 0; k < n && written.isOk(); ++k)
+          written = record(blockStart + k, estimates[k], colourOptions ? colours[k] : noColour);
+      }
+      finished = true;
+      if (progress.joinable()) progress.join();
+      if (tty && !frames.empty()) std::fprintf(stderr, "\r\033[K");
+      if (!written.isOk()) return reportError(name(), written);
     }
 
     if (wantJson) {
-      // The document as out.dump(1) would write it with "frames" last.
-      std::string text = dumpJson(out);
-      text.erase(text.size() - 2);  // the closing "\n}"
-      size_t total = text.size() + 32;
-      for (const auto& f : frameTexts) total += f.size() + 2;
-      text.reserve(total);  // one buffer: no doubling while the frames are appended
-      text += ",\n \"frames\": [";
-      for (size_t i = 0; i < frameTexts.size(); ++i) {
-        text += i ? ",\n" : "\n";
-        text += frameTexts[i];
-        std::string().swap(frameTexts[i]);
-      }
-      text += frameTexts.empty() ? "]\n}\n" : "\n ]\n}\n";
-      if (Status s = writeOutput(jsonOut_, text); !s.isOk()) return reportError(name(), s);
+      if (Status s = jsonFile->append(jsonFrames == 0 ? "]\n}\n" : "\n ]\n}\n"); !s.isOk()) return reportError(name(), s);
+      if (Status s = jsonFile->commit(); !s.isOk()) return reportError(name(), s);
     }
-    if (!csvOut_.empty()) {
-      std::string text;
-      for (const auto& line : csv) text += line + "\n";
-      if (Status s = writeOutput(csvOut_, text); !s.isOk()) return reportError(name(), s);
+    if (csvFile) {
+      if (Status s = csvFile->commit(); !s.isOk()) return reportError(name(), s);
     }
     std::ostream& report = jsonOut_ == "-" || csvOut_ == "-" ? std::cerr : std::cout;
     report << "estimated " << ok << " of " << frames.size() << " frames (psf " << family_;

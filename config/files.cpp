@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "config/limits.h"
+#include "config/atomic_append.h"
 #include "config/output_guard.h"
 
 namespace blurmatch {
@@ -127,6 +128,11 @@ struct TemporarySlot {
 };
 TemporarySlot gTemporaries[kTemporarySlots];
 
+}  // namespace
+
+// (Outside the unnamed namespace: AtomicAppendFile::Impl holds one.)
+namespace files_detail {
+
 class TemporaryRegistration {
  public:
   explicit TemporaryRegistration(const fs::path& tmp) {
@@ -151,6 +157,12 @@ class TemporaryRegistration {
  private:
   int slot_ = -1;
 };
+
+}  // namespace files_detail
+
+namespace {
+
+using files_detail::TemporaryRegistration;
 
 extern "C" void removeTemporariesAndDie(int sig) {
   for (TemporarySlot& t : gTemporaries)
@@ -193,6 +205,92 @@ Status writeToDevice(const fs::path& path, std::string_view contents) {
 }
 
 }  // namespace
+
+struct AtomicAppendFile::Impl {
+  enum class Kind { kTemporary, kDevice, kStdout } kind = Kind::kTemporary;
+  fs::path path, tmp;
+  Durability durability = Durability::kSync;
+  int fd = -1;
+  std::unique_ptr<files_detail::TemporaryRegistration> registration;
+  Status failed = Status::ok();
+  bool committed = false;
+
+  // After a failure: the descriptor closed and the temporary gone.
+  void abandon() {
+    if (fd >= 0 && kind != Kind::kStdout) ::close(fd);
+    fd = -1;
+    if (kind == Kind::kTemporary && !tmp.empty()) ::unlink(tmp.c_str());
+    registration.reset();
+  }
+};
+
+AtomicAppendFile::AtomicAppendFile(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+AtomicAppendFile::~AtomicAppendFile() {
+  if (impl_ && !impl_->committed) impl_->abandon();
+}
+
+Expected<std::unique_ptr<AtomicAppendFile>> AtomicAppendFile::open(const fs::path& path, Durability durability) {
+  auto impl = std::make_unique<Impl>();
+  impl->path = path;
+  impl->durability = durability;
+  if (path == "-") {
+    impl->kind = Impl::Kind::kStdout;
+    impl->fd = STDOUT_FILENO;
+    std::cout.flush();
+    std::fflush(stdout);
+    if (!std::cout) return ioError("standard output: an earlier write failed (closed, or the disk is full)");
+  } else {
+    BM_RETURN_IF_ERROR(output_guard::checkWrite(path));
+    if (isCharacterDevice(path)) {
+      impl->kind = Impl::Kind::kDevice;
+      impl->fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC | O_NOFOLLOW | O_NOCTTY);
+      if (impl->fd < 0) return ioError(path.string() + ": cannot open the device: " + errnoText());
+    } else {
+      BM_RETURN_IF_ERROR(checkReplaceable(path));
+      impl->tmp = temporaryBeside(path);
+      impl->registration = std::make_unique<files_detail::TemporaryRegistration>(impl->tmp);
+      impl->fd = ::open(impl->tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC | O_NOFOLLOW, 0644);
+      if (impl->fd < 0) return ioError(path.string() + ": cannot create: " + errnoText());
+    }
+  }
+  return std::unique_ptr<AtomicAppendFile>(new AtomicAppendFile(std::move(impl)));
+}
+
+Status AtomicAppendFile::append(std::string_view text) {
+  Impl& m = *impl_;
+  if (!m.failed.isOk()) return m.failed;
+  if (m.committed) return internalError(m.path.string() + ": appended to after it was committed");
+  const fs::path& name = m.kind == Impl::Kind::kStdout ? fs::path("standard output") : m.path;
+  if (Status s = writeAll(m.fd, text.data(), text.size(), name); !s.isOk()) {
+    m.failed = s;
+    m.abandon();
+    return s;
+  }
+  return Status::ok();
+}
+
+Status AtomicAppendFile::commit() {
+  Impl& m = *impl_;
+  if (!m.failed.isOk()) return m.failed;
+  if (m.committed) return Status::ok();
+  m.committed = true;
+  Status s = Status::ok();
+  switch (m.kind) {
+    case Impl::Kind::kStdout:
+      break;
+    case Impl::Kind::kDevice:
+      if (::close(m.fd) != 0) s = ioError(m.path.string() + ": close failed: " + errnoText());
+      break;
+    case Impl::Kind::kTemporary:
+      s = commitTemporary(m.fd, m.tmp, m.path, m.durability);  // removes the temporary if it fails
+      break;
+  }
+  m.fd = -1;
+  m.registration.reset();
+  if (!s.isOk()) m.failed = s;
+  return s;
+}
 
 Status checkWritable(const fs::path& path) {
   BM_RETURN_IF_ERROR(output_guard::checkWrite(path));

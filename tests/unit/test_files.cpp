@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 
+#include "config/atomic_append.h"
 #include "config/output_guard.h"
 #include "tests/support/test_support.h"
 
@@ -230,6 +231,101 @@ TEST(Files, AtomicWriteReplacesOnlyARegularFile) {
   // A character device is written in place, checked to the last byte.
   EXPECT_TRUE(writeFileAtomic("/dev/null", "x"));
   if (fs::exists("/dev/full")) EXPECT_CONTAINS(writeFileAtomic("/dev/full", "x").message(), "write failed");
+}
+
+TEST(Files, AnAppendedFileAppearsWholeAtCommitAndNotBefore) {
+  TempDir tmp;
+  ASSERT_TRUE(writeFileAtomic(tmp / "x.json", "old"));
+  auto f = AtomicAppendFile::open(tmp / "x.json");
+  ASSERT_TRUE(f) << f.status().message();
+  ASSERT_TRUE((*f)->append("{\"frames\": ["));
+  for (int i = 0; i < 1000; ++i) ASSERT_TRUE((*f)->append(std::to_string(i) + (i + 1 < 1000 ? "," : "")));
+  ASSERT_TRUE((*f)->append("]}"));
+  // Until the commit a reader sees the old file, and the pieces are in a temporary beside it.
+  EXPECT_EQ(readText(tmp / "x.json"), "old");
+  EXPECT_EQ(listFolder(tmp.path()).size(), 2u);
+  ASSERT_TRUE((*f)->commit());
+  const std::string text = readText(tmp / "x.json");
+  EXPECT_EQ(text.substr(0, 14), "{\"frames\": [0,");
+  EXPECT_EQ(text.substr(text.size() - 6), ",999]}");
+  EXPECT_EQ(listFolder(tmp.path()), std::vector<std::string>{"x.json"});
+}
+
+TEST(Files, AnAppendedFileNotCommittedLeavesTheOldOneAndNoTemporary) {
+  TempDir tmp;
+  ASSERT_TRUE(writeFileAtomic(tmp / "x.json", "old"));
+  {
+    auto f = AtomicAppendFile::open(tmp / "x.json", Durability::kNoSync);
+    ASSERT_TRUE(f);
+    ASSERT_TRUE((*f)->append("half of a"));
+  }  // dropped: an error return before the end
+  EXPECT_EQ(readText(tmp / "x.json"), "old");
+  EXPECT_EQ(listFolder(tmp.path()), std::vector<std::string>{"x.json"});
+  // A write that fails part way (the file size limit, as a full disk) fails every later call.
+  auto oldHandler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit old{};
+  ::getrlimit(RLIMIT_FSIZE, &old);
+  rlimit limit = old;
+  limit.rlim_cur = 100;
+  auto f = AtomicAppendFile::open(tmp / "x.json");
+  ASSERT_TRUE(f);
+  ::setrlimit(RLIMIT_FSIZE, &limit);
+  Status s = (*f)->append(std::string(1000, 'n'));
+  ::setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, oldHandler);
+  EXPECT_EQ(s.code(), StatusCode::kIoError);
+  EXPECT_CONTAINS(s.message(), (tmp / "x.json").string() + ": write failed");
+  EXPECT_EQ((*f)->commit().code(), StatusCode::kIoError);
+  EXPECT_EQ(readText(tmp / "x.json"), "old");
+  EXPECT_EQ(listFolder(tmp.path()), std::vector<std::string>{"x.json"});
+}
+
+TEST(Files, AnAppendedFileChecksItsPathAsAnAtomicWriteDoes) {
+  TempDir tmp;
+  fs::create_directories(tmp / "dir");
+  auto d = AtomicAppendFile::open(tmp / "dir");
+  ASSERT_FALSE(d);
+  EXPECT_CONTAINS(d.status().message(), "a folder");
+  writeText(tmp / "target", "keep");
+  fs::create_symlink(tmp / "target", tmp / "link");
+  EXPECT_CONTAINS(AtomicAppendFile::open(tmp / "link").status().message(), "a symbolic link");
+  EXPECT_EQ(readText(tmp / "target"), "keep");
+  auto missing = AtomicAppendFile::open(tmp / "no/such/x.json");
+  ASSERT_FALSE(missing);
+  EXPECT_EQ(missing.status().code(), StatusCode::kIoError);
+  // A character device is written in place, checked to the last byte.
+  auto null = AtomicAppendFile::open("/dev/null");
+  ASSERT_TRUE(null);
+  EXPECT_TRUE((*null)->append("x"));
+  EXPECT_TRUE((*null)->commit());
+  if (fs::exists("/dev/full")) {
+    auto full = AtomicAppendFile::open("/dev/full");
+    ASSERT_TRUE(full);
+    EXPECT_CONTAINS((*full)->append("x").message(), "write failed");
+  }
+  EXPECT_EQ(listFolder(tmp.path()), (std::vector<std::string>{"dir", "link", "target"}));
+}
+
+TEST(Files, ASignalDuringAnAppendedWriteLeavesNoTemporary) {
+  TempDir tmp;
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    installTemporaryCleanup();
+    rlimit limit{};
+    ::getrlimit(RLIMIT_FSIZE, &limit);
+    limit.rlim_cur = 4096;
+    ::setrlimit(RLIMIT_FSIZE, &limit);
+    auto f = AtomicAppendFile::open(tmp / "x.json");
+    if (!f) ::_exit(3);
+    for (int i = 0; i < 1000; ++i) (void)(*f)->append(std::string(100, 'n'));
+    ::_exit(0);  // not reached: the signal ends the child
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the child was not ended by the signal";
+  EXPECT_EQ(WTERMSIG(status), SIGXFSZ);
+  EXPECT_TRUE(listFolder(tmp.path()).empty());
 }
 
 TEST(OutputGuard, OutputsStayOffTheRunsInputs) {
