@@ -1,9 +1,11 @@
 #include "apps/rig_capture.h"
 
+#include <atomic>
 #include <filesystem>
 #include <iostream>
 #include <mutex>
 #include <sstream>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -142,8 +144,14 @@ int runRigCapture(std::string_view verb, const CaptureRequestArgs& args, const R
   std::vector<std::thread> threads;
   std::mutex progressMutex;
   std::vector<acquisition::CaptureProgress> progress(n);
+  // Where the system refuses a camera's thread (its limit on threads), the
+  // cameras already capturing are stopped as by a stop request, so that their
+  // sessions end whole, and the rig is not captured.
+  std::atomic<bool> threadRefused{false};
   for (size_t i = 0; i < n; ++i) {
-    jobs[i].options.stopRequested = hooks.stopRequested;
+    jobs[i].options.stopRequested = [&threadRefused, user = hooks.stopRequested] {
+      return threadRefused.load() || (user && user());
+    };
     if (hooks.onProgress)
       jobs[i].options.onProgress = [&, i](const acquisition::CaptureProgress& p) {
         std::lock_guard<std::mutex> lock(progressMutex);
@@ -152,7 +160,22 @@ int runRigCapture(std::string_view verb, const CaptureRequestArgs& args, const R
       };
     const std::string name = index.cameras[i].name;
     if (hooks.onWarning) jobs[i].options.onWarning = [name, w = hooks.onWarning](const std::string& m) { w(name + ": " + m); };
-    threads.emplace_back([&, i] { codes[i] = runCaptureJob(verb, jobs[i], summaries[i]); });
+    try {
+      threads.emplace_back([&, i] { codes[i] = runCaptureJob(verb, jobs[i], summaries[i]); });
+    } catch (const std::system_error& e) {
+      threadRefused = true;
+      for (auto& t : threads) t.join();
+      if (hooks.onCapturesEnded) hooks.onCapturesEnded();
+      const std::string why = "the system refused to create a thread for camera " + index.cameras[i].name +
+                              " (" + e.what() + "): its limit on threads (ulimit -u, a container's pids.max) " +
+                              "is reached; the cameras already started were stopped";
+      for (size_t k = i; k < n; ++k)
+        if (jobs[k].writer) (void)jobs[k].writer->abandon(why);
+      for (size_t k = 0; k < i; ++k) out << summaries[k].str();
+      index.incomplete = why;
+      if (Status st = session::writeRigIndex(rigDir, index); !st) out << st.message() << "\n";
+      return reportError(verb, ioError(why));
+    }
   }
   for (auto& t : threads) t.join();
   if (hooks.onCapturesEnded) hooks.onCapturesEnded();
