@@ -1,6 +1,7 @@
 #include "apps/frame_composite.h"
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -25,6 +26,18 @@ FrameFacts factsFromEstimate(const estimation::FrameEstimate& e, double sizeM, r
   if (e.pose) f.pose = render::MarkerPose{e.pose->rvec, e.pose->tvec, sizeM};
   f.corners = e.corners;
   f.timeUs = e.timeUs;
+  return f;
+}
+
+FrameFacts factsFromColourEstimate(const estimation::colour::ColourFrameEstimate& e, double sizeM,
+                                   render::PsfKind kind) {
+  FrameFacts f = factsFromEstimate(e.green, sizeM, kind);
+  if (e.colour) {
+    auto channel = [](const estimation::colour::ChannelEstimate& c) {
+      return ChannelFacts{c.status, c.rPx, c.status == "ok" ? c.lateral : std::numeric_limits<double>::quiet_NaN()};
+    };
+    f.colour = std::array<ChannelFacts, 2>{channel(e.colour->red), channel(e.colour->blue)};
+  }
   return f;
 }
 
@@ -60,6 +73,22 @@ Expected<std::map<int64_t, FrameFacts>> readEstimateFile(const std::string& path
           if (c[k].size() != 2) return invalidArgument(where + ".corners_px: a corner is [x, y]");
           f.corners[k] = {c[k][0], c[k][1]};
         }
+        // A Bayer session's R and B (verb_estimate's colourJson).
+        if (fj.contains("colour") && fj.at("colour").is_object()) {
+          const auto& cj = fj.at("colour");
+          std::array<ChannelFacts, 2> rb;
+          for (size_t k = 0; k < 2; ++k) {
+            const auto& ch = cj.at(k == 0 ? "R" : "B");
+            rb[k].status = ch.at("status").get<std::string>();
+            if (rb[k].status != "ok") continue;
+            rb[k].rPx = ch.at("r_px").get<double>();
+            rb[k].lateral = ch.at("lateral").is_null() ? std::numeric_limits<double>::quiet_NaN()
+                                                        : ch.at("lateral").get<double>();
+            if (!std::isfinite(rb[k].rPx) || rb[k].rPx < 0)
+              return invalidArgument(where + ".colour." + (k == 0 ? "R" : "B") + ".r_px is not a radius");
+          }
+          f.colour = rb;
+        }
       }
       out[fj.at("index").get<int64_t>()] = f;
     }
@@ -83,6 +112,15 @@ Expected<FrameCompositor> makeFrameCompositor(const session::SessionInfo& info, 
   c.estimationCamera = estimation::CameraModel{in.fx, in.fy, in.cx, in.cy, in.distortion};
   c.sizeM = *info.marker->sizeM;
   c.fullScale = static_cast<double>((1 << info.camera.bitDepth) - 1);
+  if (session::isColour(info.camera)) {
+    const auto format = pixelFormatFromName(info.camera.pixelFormat);
+    c.pattern = format ? pixelFormatBayerPattern(*format) : BayerPattern::kNone;
+    if (c.pattern == BayerPattern::kNone)
+      return unsupported(sessionDir + "/session.json: camera.pixel_format \"" + info.camera.pixelFormat +
+                         "\": a virtual object is drawn into Bayer mosaics (BayerRG8 ... BayerBG16); RGB8 is not "
+                         "composited in this build");
+    c.colourOptions.pattern = c.pattern;
+  }
   BM_ASSIGN_OR_RETURN(c.object, render::makeObject(objectSpec, info.marker->id.value_or(0)));
   c.kind = kind;
   c.estimator.family = kind == render::PsfKind::kPaper ? estimation::PsfFamily::kPaper : estimation::PsfFamily::kExact;
@@ -142,9 +180,85 @@ Expected<std::string> useCameraModel(session::CameraModelFile model, const std::
 
 namespace {
 
+// A Bayer frame: each channel's levels on its own sites, its PSF (R's and
+// B's r from their fits, the motion green's), its lateral magnification.
+void compositeBayer(const FrameCompositor& setup, const cv::Mat& image, int64_t index, FrameComposite& out) {
+  const FrameFacts& facts = out.facts;
+  std::string notes;
+  auto note = [&](const std::string& n) { notes += (notes.empty() ? "" : "; ") + n; };
+  render::BayerRequest req;
+  req.camera = setup.camera;
+  req.pose = *facts.pose;
+  req.pattern = setup.pattern;
+  static const char* kNames[3] = {"R", "G", "B"};
+  for (int c = 0; c < 3; ++c) {
+    render::ChannelRequest& ch = req.channels[static_cast<size_t>(c)];
+    ch.blur = facts.blur;
+    if (c != 1 && setup.perChannelPsf) {
+      const ChannelFacts& rb = (*facts.colour)[c == 0 ? 0 : 1];
+      if (rb.status == "ok") {
+        ch.blur.rPx = rb.rPx;
+        if (std::isfinite(rb.lateral)) ch.lateral = rb.lateral;
+        else note(std::string(kNames[c]) + "'s lateral magnification is not told by this frame: drawn as green's");
+      } else {
+        note(std::string(kNames[c]) + "'s fit is " + rb.status + ": drawn with green's PSF");
+      }
+    }
+    if (setup.cameraModel) ch.blur.gaussianSigmaPx = std::sqrt(setup.cameraModel->extraGaussVarPx2());
+    auto levels = render::measureMarkerLevels(image, facts.corners, ch.blur.rPx + ch.blur.lPx,
+                                              render::bayerSites(setup.pattern, c));
+    if (!levels) {
+      out.why = std::string(kNames[c]) + ": " + levels.status().message();
+      return;
+    }
+    ch.levels = *levels;
+  }
+  render::VirtualObject obj = setup.object;
+  if (obj.name == "twin" && facts.markerId >= 0) obj.twinId = facts.markerId;
+  render::CompositeOptions copt = setup.options;
+  copt.noiseSeed = static_cast<uint64_t>(index) * 0x9E3779B97F4A7C15ull + 1;
+  auto result = render::compositeBayerFrame(image, setup.fullScale, obj, req, copt, setup.gl);
+  if (!result && setup.gl) {
+    out.glFailure = result.status().message();
+    result = render::compositeBayerFrame(image, setup.fullScale, obj, req, copt, nullptr);
+  }
+  if (!result) {
+    out.why = result.status().message();
+    return;
+  }
+  out.image = result->image;
+  if (!notes.empty()) out.note = out.note.empty() ? notes : out.note + "; " + notes;
+}
+
 FrameComposite compositeOneFrameOrThrow(const FrameCompositor& setup, const cv::Mat& image, int64_t index,
                                         const FrameFacts* given) {
   failpoint("composite.frame");
+  if (setup.pattern != BayerPattern::kNone) {
+    FrameComposite out;
+    out.image = image;
+    out.facts = given ? *given
+                      : factsFromColourEstimate(
+                            estimation::colour::estimateBayerFrame(image, &setup.estimationCamera, setup.sizeM,
+                                                                   setup.estimator, setup.colourOptions),
+                            setup.sizeM, setup.kind);
+    const FrameFacts& facts = out.facts;
+    if (facts.status != "ok") {
+      out.why = "estimate " + facts.status + (facts.message.empty() ? "" : " (" + facts.message + ")");
+      return out;
+    }
+    if (!facts.pose) {
+      out.why = "the estimate has no pose";
+      return out;
+    }
+    if (!facts.colour) {
+      out.why = "the estimate has no colour fields (R and B) for this Bayer frame";
+      return out;
+    }
+    if (setup.cameraModel && setup.cameraModel->rVariesWithDepth())
+      out.note = "the object is drawn with r at the marker centre (r's change across the object is not drawn)";
+    compositeBayer(setup, image, index, out);
+    return out;
+  }
   FrameComposite out;
   out.image = image;
   out.facts = given ? *given

@@ -15,6 +15,7 @@
 
 #include "config/status.h"
 #include "estimation/camera_model.h"
+#include "estimation/colour/bayer_estimate.h"
 #include "estimation/estimator.h"
 #include "render/compositor.h"
 #include "render/gl_compositor.h"
@@ -23,6 +24,13 @@
 #include "session/session.h"
 
 namespace blurmatch::app {
+
+// A colour frame's R or B channel (docs/outputs.md, "Colour cameras").
+struct ChannelFacts {
+  std::string status = "unreadable";  // the channel's own fit
+  double rPx = 0;
+  double lateral = 0;  // NaN where the corners do not tell it
+};
 
 // What the compositor needs of one frame's estimate.
 struct FrameFacts {
@@ -33,9 +41,14 @@ struct FrameFacts {
   std::optional<render::MarkerPose> pose;
   std::array<cv::Point2d, 4> corners{};
   double timeUs = 0;  // the estimate's stages A-C (0 when read from a file)
+  // A Bayer frame's R and B (the fields above: the green channel's); none for
+  // a monochrome frame, or a colour frame whose green fit failed.
+  std::optional<std::array<ChannelFacts, 2>> colour;
 };
 
 FrameFacts factsFromEstimate(const estimation::FrameEstimate& e, double sizeM, render::PsfKind kind);
+FrameFacts factsFromColourEstimate(const estimation::colour::ColourFrameEstimate& e, double sizeM,
+                                   render::PsfKind kind);
 
 // `blurmatch estimate --json` output: {"psf_family", "frames": [{index, status,
 // psf, pose, corners_px}]}, by frame index. `family` is set from the file's
@@ -54,6 +67,13 @@ struct FrameCompositor {
   render::CompositeOptions options;
   render::GlCompositor* gl = nullptr;  // null: the CPU path
   bool hasPose = true;  // false: no intrinsics or marker size (estimate only)
+  // A colour camera's Bayer pattern (kNone: monochrome): each frame estimated
+  // on its mosaic (estimation/colour) and the object drawn into the mosaic,
+  // each channel with its own PSF and magnification, unless perChannelPsf is
+  // false (every channel drawn with green's PSF, no lateral shift: for comparison).
+  BayerPattern pattern = BayerPattern::kNone;
+  estimation::colour::ColourOptions colourOptions;
+  bool perChannelPsf = true;
   // The camera model applied (estimator.cameraModel), for the drawing too: its
   // extra Gaussian drawn with the estimated PSF, its pixel transfer in options.
   std::shared_ptr<const estimation::model::AppliedCameraModel> cameraModel;
@@ -61,7 +81,8 @@ struct FrameCompositor {
 
 // From session.json: InvalidArgument (naming session.json and the field) when
 // the camera has no intrinsics or the marker no size; makeObject's errors for
-// `objectSpec` (cube, twin[:DX,DY], FILE.obj).
+// `objectSpec` (cube, twin[:DX,DY], FILE.obj). A Bayer session gets its
+// pattern; an RGB8 session is Unsupported.
 Expected<FrameCompositor> makeFrameCompositor(const session::SessionInfo& info, const std::string& sessionDir,
                                               const std::string& objectSpec, render::PsfKind kind);
 // The same for a live view, which also runs without a pose: a session without

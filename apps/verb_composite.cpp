@@ -23,6 +23,7 @@
 #include "config/files.h"
 #include "render/compositor.h"
 #include "render/gl_compositor.h"
+#include "render/live_window.h"
 #include "session/session.h"
 
 namespace blurmatch::app {
@@ -62,6 +63,10 @@ class CompositeVerb : public Verb {
                                                 "(vignetting, any effect with a gain hook) left out")
         ->check(CLI::IsMember({"match", "none"}));
     cmd.add_option("--samples", samples_, "Samples per pixel along each axis (default 4)")->check(CLI::Range(1, 16));
+    cmd.add_option("--colour-psf", colourPsf_, "A Bayer session: channel (default: each channel with its own PSF "
+                                               "and lateral magnification from the estimate) or green (every channel "
+                                               "with green's, no lateral shift: for comparison)")
+        ->check(CLI::IsMember({"channel", "green"}));
     cmd.add_flag("--force", force_, "Draw frames beyond the CPU path's cost bound (about 20 s of CPU a frame)");
     cmd.description(
         "For every frame: the estimate (run here, or read from --estimate), the real marker's ink and\n"
@@ -74,14 +79,21 @@ class CompositeVerb : public Verb {
         "its gain field (vignetting) and mixed by its taps (charge cross-talk), each from the model's effects (a plugin's too, with --plugin);\n"
         "--response, --vignetting switch those two off. A calibrated lens in\n"
         "session.json is drawn through with or without a model.\n"
-        "Without an X display (or with --cpu) the CPU path is used. OBJ coordinates are marker units.\n"
+        "Without an X display (or with --cpu) the CPU path is used. OBJ coordinates are marker units;\n"
+        "an OBJ's mtllib (Kd, map_Kd PNG) colours it.\n"
+        "A Bayer session (BayerRG8 ... BayerBG16) is estimated on its mosaic and the object drawn into the\n"
+        "mosaic in the camera's own domain: each channel with its own PSF and lateral magnification, lit to\n"
+        "the marker's levels of that channel, at its own sites, with its own noise; the frames are the raw\n"
+        "mosaic (as the session's), DIR/preview/%06d.png and contact.png demosaiced for people.\n"
         "Example: blurmatch composite S --object twin --out S-composite\n"
         "         blurmatch composite S --object cube:1.6,0 --estimate S-estimate.json --out S-cube");
   }
 
   int run() override {
     if (Status s = loadPlugins(plugins_); !s.isOk()) return reportError(name(), s);
-    auto reader = session::SessionReader::open(sessionDir_);
+    session::ReadOptions readOptions;
+    readOptions.colour = true;  // a Bayer mosaic is composited on its own sites
+    auto reader = session::SessionReader::open(sessionDir_, readOptions);
     if (!reader) return reportError(name(), reader.status());
     for (const std::string& in : {estimatePath_, modelPath_, object_}) output_guard::addInput(in);
     if (Status s = claimOutputFolder(outDir_, "--out"); !s) return reportError(name(), s);
@@ -136,6 +148,12 @@ class CompositeVerb : public Verb {
     setup->options.samplesPerPx = samples_;
     setup->options.force = force_;
     setup->options.matchNoise = noise_ == "match";
+    setup->perChannelPsf = colourPsf_ == "channel";
+    const bool colour = setup->pattern != BayerPattern::kNone;
+    if (colour) {
+      fs::create_directories(fs::path(outDir_) / "preview", ec);
+      if (ec) return reportError(name(), ioError(outDir_ + "/preview: cannot create the folder: " + ec.message()));
+    }
     std::string beyond;
     if (!modelPath_.empty()) {
       auto model = loadCameraModel(modelPath_, info, name(), foreignModel_, std::cerr);
@@ -208,8 +226,18 @@ class CompositeVerb : public Verb {
                              {"result", why.empty() ? "composited" : "copied"},
                              {"why", why.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(why)}});
       if (!frameNote.empty()) indexFrames.back()["note"] = frameNote;
-      // contact.png: at most 64 frames spread over the session, each within 320 x 320.
-      if (render::onContactSheet(i, frames.size())) thumbs.push_back(render::contactThumbnail(out, setup->fullScale, 320));
+      if (colour) {
+        // For people: the mosaic demosaiced as every display of a frame is (render::displayBgr).
+        auto bgr = render::displayBgr(out, info.camera.pixelFormat, setup->fullScale);
+        if (!bgr) return reportError(name(), bgr.status());
+        const std::string preview = "preview/" + fs::path(session::frameFileName(rec.index)).filename().string();
+        if (Status s = writePngBgr(fs::path(outDir_) / preview, *bgr); !s.isOk()) return reportError(name(), s);
+        indexFrames.back()["preview"] = preview;
+        if (render::onContactSheet(i, frames.size())) thumbs.push_back(render::contactThumbnail(*bgr, 255, 320));
+      } else if (render::onContactSheet(i, frames.size())) {
+        // contact.png: at most 64 frames spread over the session, each within 320 x 320.
+        thumbs.push_back(render::contactThumbnail(out, setup->fullScale, 320));
+      }
       if (tty) {
         const auto now = std::chrono::steady_clock::now();
         if (now - lastProgress >= std::chrono::seconds(1) || i + 1 == frames.size()) {
@@ -221,7 +249,10 @@ class CompositeVerb : public Verb {
     }
     if (tty && !frames.empty()) std::fprintf(stderr, "\n");
     const cv::Mat sheet = render::contactSheet(thumbs, setup->fullScale, 4, 320);
-    if (Status s = writePngGray(fs::path(outDir_) / "contact.png", sheet); !s.isOk()) return reportError(name(), s);
+    if (Status s = sheet.channels() == 3 ? writePngBgr(fs::path(outDir_) / "contact.png", sheet)
+                                         : writePngGray(fs::path(outDir_) / "contact.png", sheet);
+        !s.isOk())
+      return reportError(name(), s);
     index.erase("incomplete");
     index["composited"] = composited;
     index["copied"] = copied;
@@ -230,7 +261,9 @@ class CompositeVerb : public Verb {
         !s.isOk())
       return reportError(name(), s);
     std::cout << "composited " << composited << " of " << frames.size() << " frames (" << setup->object.name
-              << ", blur " << blur_ << (setup->options.blur ? ", psf " + family_ : "") << ", noise " << noise_ << beyond << ", "
+              << ", blur " << blur_ << (setup->options.blur ? ", psf " + family_ : "")
+              << (colour ? ", Bayer " + std::string(bayerPatternName(setup->pattern)) + " colour psf " + colourPsf_ : "")
+              << ", noise " << noise_ << beyond << ", "
               << (gl ? "GL on " + gl->info().renderer : std::string("CPU")) << ")";
     if (copied > 0) std::cout << ", " << copied << " copied through";
     std::cout << " -> " << outDir_ << "\n";
@@ -254,6 +287,7 @@ class CompositeVerb : public Verb {
   bool foreignModel_ = false;
   std::string response_ = "match";
   std::string vignetting_ = "match";
+  std::string colourPsf_ = "channel";
 };
 
 BLURMATCH_REGISTER_VERB(CompositeVerb)

@@ -6,11 +6,13 @@
 //   auto out = compositeFrame(frame, object, req, {}, gl.get());  // gl may be null
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 
 #include <opencv2/core.hpp>
 
+#include "config/config.h"
 #include "config/status.h"
 #include "render/frame_levels.h"
 #include "render/gl_compositor.h"
@@ -58,6 +60,36 @@ Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale,
                                          const CompositeRequest& request, const CompositeOptions& options,
                                          GlCompositor* gl);
 
+// A colour camera's frame: its raw Bayer mosaic (docs/session-format.md,
+// "Colour cameras"). Each channel is drawn as the lens forms it: its own PSF
+// (R's and B's defocus, the motion green's), its own magnification about the
+// principal point (lateral chromatic aberration: channel c's image point is
+// p0 + (1 + m_c)(p - p0) of the pinhole's), the object's albedo of that
+// channel, lit to the real marker's levels of that channel.
+struct ChannelRequest {
+  BlurSpec blur;
+  double lateral = 0;   // m_c (green: 0)
+  MarkerLevels levels;  // the real marker's, measured on this channel's sites
+};
+struct BayerRequest {
+  RenderCamera camera;  // the green channel's (the estimate's pose is green's)
+  MarkerPose pose;
+  BayerPattern pattern = BayerPattern::kRG;
+  std::array<ChannelRequest, 3> channels;  // R, G, B
+};
+
+// The object drawn into a Bayer mosaic (CV_8UC1 or CV_16UC1) in the camera's
+// own domain: each channel's layer rendered and blurred as above, composited in
+// the linear signal (options.transfer, as compositeFrame) at that channel's
+// sites only, each site's noise from its channel's plateaus (options.matchNoise),
+// the mosaic rounded and clamped. options.blur false: every channel sharp.
+// `gl`: each channel's layer from the GL path (renderLayer), the sites
+// composited here; a textured object is drawn on the CPU path. Errors as
+// compositeFrame's.
+Expected<CompositeResult> compositeBayerFrame(const cv::Mat& mosaic, double fullScale, const VirtualObject& object,
+                                              const BayerRequest& request, const CompositeOptions& options,
+                                              GlCompositor* gl);
+
 // The contact sheet is bounded whatever the session: at most
 // kContactSheetMaxFrames thumbnails (spread evenly over a longer session), each
 // within a thumbWidth x thumbWidth box with its aspect kept (at least 1 px a
@@ -74,8 +106,10 @@ bool onContactSheet(size_t i, size_t n, size_t maxFrames = kContactSheetMaxFrame
 
 // Thumbnails of `images` (8-bit, or 16-bit scaled by fullScale; thumbnails from
 // contactThumbnail are used as they are) in a grid of up to `columns` columns,
-// each within `thumbWidth` x `thumbWidth`, on a dark background: CV_8UC1. The
-// first kContactSheetMaxFrames images at most.
+// each within `thumbWidth` x `thumbWidth`, on a dark background: CV_8UC1, or
+// CV_8UC3 (BGR) when any image has three channels (a colour session's
+// demosaiced pictures; grey ones shown grey). The first kContactSheetMaxFrames
+// images at most.
 cv::Mat contactSheet(const std::vector<cv::Mat>& images, double fullScale, int columns = 4, int thumbWidth = 320);
 
 }  // namespace blurmatch::render

@@ -95,7 +95,8 @@ cv::Mat rasteriseLayerCpu(const PreparedObject& object, const RenderCamera& came
           if (!(lambda > 0.0) || lambda >= depth[at]) continue;
           const cv::Vec3d w = lambda * d - r.o;
           double value = 0;
-          if (!shadeSample(prim, object.twinId, ink, paper, w.dot(r.a1), w.dot(r.a2), value)) continue;
+          if (!shadeSample(prim, object.twinId, ink, paper, w.dot(r.a1), w.dot(r.a2), value, &object.textures,
+                           object.channel)) continue;
           depth[at] = lambda;
           level[at] = value;
         }

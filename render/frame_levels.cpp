@@ -34,8 +34,25 @@ void clippedStats(std::vector<double> v, double& mean, double& sd) {
 
 }  // namespace
 
-Expected<MarkerLevels> measureMarkerLevels(const cv::Mat& frame, const std::array<cv::Point2d, 4>& cornersPx,
-                                           double blurRadiusPx) {
+SiteMask bayerSites(BayerPattern pattern, int channel) {
+  // The channels of the top-left 2 x 2 block, row by row.
+  std::array<int, 4> block{0, 1, 1, 2};
+  switch (pattern) {
+    case BayerPattern::kRG: block = {0, 1, 1, 2}; break;
+    case BayerPattern::kGR: block = {1, 0, 2, 1}; break;
+    case BayerPattern::kGB: block = {1, 2, 0, 1}; break;
+    case BayerPattern::kBG: block = {2, 1, 1, 0}; break;
+    case BayerPattern::kNone: return {true, true, true, true};
+  }
+  SiteMask m{};
+  for (size_t i = 0; i < 4; ++i) m[i] = block[i] == channel;
+  return m;
+}
+
+namespace {
+
+Expected<MarkerLevels> measureLevelsOn(const cv::Mat& frame, const std::array<cv::Point2d, 4>& cornersPx,
+                                       double blurRadiusPx, const SiteMask* sites) {
   if (frame.empty() || (frame.type() != CV_8UC1 && frame.type() != CV_16UC1 && frame.type() != CV_32FC1))
     return invalidArgument("measureMarkerLevels: expected a CV_8UC1, CV_16UC1 or CV_32FC1 frame");
   const auto unit = marker::cornersUnit();
@@ -79,13 +96,31 @@ Expected<MarkerLevels> measureMarkerLevels(const cv::Mat& frame, const std::arra
   for (int y = iy0; y <= iy1; ++y) {
     const double* row = f.ptr<double>(y);
     Plateau prev = Plateau::kNone;
-    for (int x = ix0; x <= ix1 + 1 && x < frame.cols; ++x) {
+    if (!sites) {
+      for (int x = ix0; x <= ix1 + 1 && x < frame.cols; ++x) {
+        const cv::Vec3d p = toMarker * cv::Vec3d(x, y, 1);
+        const Plateau here = classify(p[0] / p[2], p[1] / p[2]);
+        if (here == Plateau::kInk) ink.push_back(row[x]);
+        if (here == Plateau::kPaper) paper.push_back(row[x]);
+        if (x > ix0 && here != Plateau::kNone && here == prev)
+          (here == Plateau::kInk ? inkDiff : paperDiff).push_back(row[x] - row[x - 1]);
+        prev = here;
+      }
+      continue;
+    }
+    // One channel's sites: every other pixel of the row (or none).
+    int x = ix0;
+    while (x <= ix1 + 1 && x < frame.cols && !onSite(*sites, x, y)) ++x;
+    if (x > ix0 + 1) continue;  // no site of this channel in the row
+    const bool both = onSite(*sites, x + 1, y);  // a mask of every pixel
+    for (int first = x; x <= ix1 + 1 && x < frame.cols; x += both ? 1 : 2) {
       const cv::Vec3d p = toMarker * cv::Vec3d(x, y, 1);
       const Plateau here = classify(p[0] / p[2], p[1] / p[2]);
       if (here == Plateau::kInk) ink.push_back(row[x]);
       if (here == Plateau::kPaper) paper.push_back(row[x]);
-      if (x > ix0 && here != Plateau::kNone && here == prev)
-        (here == Plateau::kInk ? inkDiff : paperDiff).push_back(row[x] - row[x - 1]);
+      const int step = both ? 1 : 2;
+      if (x > first && here != Plateau::kNone && here == prev)
+        (here == Plateau::kInk ? inkDiff : paperDiff).push_back(row[x] - row[x - step]);
       prev = here;
     }
   }
@@ -106,8 +141,22 @@ Expected<MarkerLevels> measureMarkerLevels(const cv::Mat& frame, const std::arra
   return out;
 }
 
-void addMatchedNoise(const cv::Mat& layer, const cv::Rect& layerBox, const MarkerLevels& levels, uint64_t seed,
-                     cv::Mat& frame) {
+}  // namespace
+
+Expected<MarkerLevels> measureMarkerLevels(const cv::Mat& frame, const std::array<cv::Point2d, 4>& cornersPx,
+                                           double blurRadiusPx) {
+  return measureLevelsOn(frame, cornersPx, blurRadiusPx, nullptr);
+}
+
+Expected<MarkerLevels> measureMarkerLevels(const cv::Mat& frame, const std::array<cv::Point2d, 4>& cornersPx,
+                                           double blurRadiusPx, const SiteMask& sites) {
+  return measureLevelsOn(frame, cornersPx, blurRadiusPx, &sites);
+}
+
+namespace {
+
+void addNoiseOn(const cv::Mat& layer, const cv::Rect& layerBox, const MarkerLevels& levels, uint64_t seed,
+                cv::Mat& frame, const SiteMask* sites) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> normal(0.0, 1.0);
   const double ink = levels.levels.inkLevel, paper = levels.levels.paperLevel;
@@ -118,6 +167,7 @@ void addMatchedNoise(const cv::Mat& layer, const cv::Rect& layerBox, const Marke
     const cv::Vec2f* src = layer.ptr<cv::Vec2f>(y - layerBox.y);
     float* dst = frame.ptr<float>(y);
     for (int x = visible.x; x < visible.x + visible.width; ++x) {
+      if (sites && !onSite(*sites, x, y)) continue;
       const cv::Vec2f s = src[x - layerBox.x];
       if (s[1] <= 1e-6f) continue;
       const double level = s[0] / s[1];
@@ -126,6 +176,18 @@ void addMatchedNoise(const cv::Mat& layer, const cv::Rect& layerBox, const Marke
       dst[x] += static_cast<float>(s[1] * std::sqrt(var) * normal(rng));
     }
   }
+}
+
+}  // namespace
+
+void addMatchedNoise(const cv::Mat& layer, const cv::Rect& layerBox, const MarkerLevels& levels, uint64_t seed,
+                     cv::Mat& frame) {
+  addNoiseOn(layer, layerBox, levels, seed, frame, nullptr);
+}
+
+void addMatchedNoise(const cv::Mat& layer, const cv::Rect& layerBox, const MarkerLevels& levels, uint64_t seed,
+                     cv::Mat& frame, const SiteMask& sites) {
+  addNoiseOn(layer, layerBox, levels, seed, frame, &sites);
 }
 
 }  // namespace blurmatch::render

@@ -363,6 +363,8 @@ Expected<cv::Mat> GlCompositor::renderLayer(const PreparedObject& object, const 
                                             const cv::Mat& kernel) {
   const cv::Rect box = object.layerBox;
   if (box.empty()) return cv::Mat();
+  if (hasTexturedPrimitive(object))
+    return unavailable("the GL path draws no textured primitive (map_Kd): the CPU path draws them");
   Gl& g = *gl_;
   glfwMakeContextCurrent(g.window);
   const int S = std::max(1, samplesPerPx);

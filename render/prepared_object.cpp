@@ -15,8 +15,14 @@ std::vector<cv::Vec3d> primitiveCorners(const CameraPrimitive& p, Shape shape) {
   return {p.originM, p.originM + p.edgeSM, p.originM + p.edgeSM + p.edgeTM, p.originM + p.edgeTM};
 }
 
+bool hasTexturedPrimitive(const PreparedObject& object) {
+  for (const Primitive& p : object.primitives)
+    if (p.texture >= 0) return true;
+  return false;
+}
+
 Expected<PreparedObject> prepareObject(const VirtualObject& object, const RenderCamera& camera, const MarkerPose& pose,
-                                       const Photometry& levels, int kernelRadius) {
+                                       const Photometry& levels, int kernelRadius, int channel) {
   if (!(camera.width > 0 && camera.height > 0 && camera.fx > 0 && camera.fy > 0))
     return invalidArgument("camera: width, height, fx and fy must be positive");
   if (!(pose.markerSizeM > 0) || !std::isfinite(pose.markerSizeM))
@@ -27,9 +33,11 @@ Expected<PreparedObject> prepareObject(const VirtualObject& object, const Render
   cv::Rodrigues(pose.rvec, R);
   PreparedObject out;
   VirtualObject shaded = object;
-  prepareForView(shaded, R, pose.tvec, pose.markerSizeM);
+  prepareForView(shaded, R, pose.tvec, pose.markerSizeM, channel);
   out.primitives = shaded.primitives;
   out.twinId = object.twinId;
+  out.textures = object.textures;
+  out.channel = channel;
   out.levels = levels;
   out.kernelRadius = kernelRadius;
   const double s = pose.markerSizeM;

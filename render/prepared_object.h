@@ -21,6 +21,8 @@ struct PreparedObject {
   std::vector<Primitive> primitives;   // shaded, back faces of a closed object removed
   std::vector<CameraPrimitive> camera;  // the same, in the camera frame
   int twinId = 0;
+  std::vector<Texture> textures;  // the object's (Primitive::texture)
+  int channel = kGrey;            // the channel drawn (objects.h kGrey: a monochrome camera)
   Photometry levels;
   int kernelRadius = 0;
   cv::Rect objectBox;  // pixels the object's projection touches (unclipped)
@@ -39,9 +41,12 @@ struct PreparedObject {
 // finite / positive, or the object reaches within 1 mm of the camera plane or
 // behind it. A camera with lens distortion is drawn through it: both paths cast
 // each sample's ray through the undistorted sensor position, and the blur acts
-// on the sensor, after the lens.
+// on the sensor, after the lens. `channel`: the colour channel drawn (0 R, 1
+// G, 2 B: the albedo and textures of that channel), kGrey for a monochrome camera.
 Expected<PreparedObject> prepareObject(const VirtualObject& object, const RenderCamera& camera, const MarkerPose& pose,
-                                       const Photometry& levels, int kernelRadius);
+                                       const Photometry& levels, int kernelRadius, int channel = kGrey);
+// Whether any primitive left to draw is textured (the GL path draws none).
+bool hasTexturedPrimitive(const PreparedObject& object);
 
 // The corners of a primitive, (s, t) in {0, 1}^2 or the triangle's three.
 std::vector<cv::Vec3d> primitiveCorners(const CameraPrimitive& p, Shape shape);
