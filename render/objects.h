@@ -76,7 +76,7 @@ VirtualObject makeTwin(double dx, double dy, int id);
 // (z from 0 to 1), its base centred at (dx, dy).
 VirtualObject makeCube(double dx, double dy);
 
-// An OBJ's materials are bounded as its triangles are (docs/input-limits.md):
+// An OBJ's materials are bounded as its triangles are (docs/render.md):
 // at most this many materials an MTL file, textures an object, and pixels a texture.
 inline constexpr int kMaxObjMaterials = 256;
 inline constexpr int kMaxObjTextures = 16;
