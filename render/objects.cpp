@@ -186,9 +186,21 @@ Expected<VirtualObject> parseObj(const std::string& text, const std::string& sou
                                (line.size() > 80 ? line.substr(0, 77) + "..." : line) + "\"");
       vertices.emplace_back(x, y, z);
     } else if (tag == "vt") {
-      double u, v;
-      if (!(ls >> u >> v) || !std::isfinite(u) || !std::isfinite(v) || std::abs(u) > 1e6 || std::abs(v) > 1e6)
-        return invalidArgument(where + ": expected `vt u v` with two finite numbers (at most 1e6), got \"" +
+      // vt u [v [w]]: v is 0 when left out, w is not used.
+      double u = 0, v = 0;
+      std::string second;
+      bool ok = static_cast<bool>(ls >> u);
+      if (ok && (ls >> second)) {
+        try {
+          size_t used = 0;
+          v = std::stod(second, &used);
+          ok = used == second.size();
+        } catch (...) {
+          ok = false;
+        }
+      }
+      if (!ok || !std::isfinite(u) || !std::isfinite(v) || std::abs(u) > 1e6 || std::abs(v) > 1e6)
+        return invalidArgument(where + ": expected `vt u [v]` with finite numbers (at most 1e6), got \"" +
                                shown(line, 80) + "\"");
       uvs.emplace_back(u, v);
     } else if (tag == "mtllib") {
@@ -222,8 +234,9 @@ Expected<VirtualObject> parseObj(const std::string& text, const std::string& sou
         if (!parseIndex(token, static_cast<int>(vertices.size()), i))
           return invalidArgument(where + ": face index \"" + (token.size() > 40 ? token.substr(0, 37) + "..." : token) + "\" is not a vertex defined above (1.." +
                                  std::to_string(vertices.size()) + ", or negative from the end)");
+        // The texture coordinate matters (and is checked) only under a textured material.
         bool absent = false;
-        if (!parseIndexPart(token, 1, static_cast<int>(uvs.size()), ti, absent))
+        if (material.texture >= 0 && !parseIndexPart(token, 1, static_cast<int>(uvs.size()), ti, absent))
           return invalidArgument(where + ": texture coordinate index in \"" + shown(token, 40) +
                                  "\" is not a vt defined above (1.." + std::to_string(uvs.size()) +
                                  ", or negative from the end)");

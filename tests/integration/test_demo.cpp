@@ -36,6 +36,10 @@ TEST(Demo, RunsTheWholeSimulatedRigAndLeavesEveryProduct) {
   EXPECT_TRUE(diagnosis.contains("verdict"));
   EXPECT_TRUE(fs::exists(out / "diagnosis" / "index.html"));
   EXPECT_TRUE(fs::exists(out / "composite" / "contact.png"));
+  // The colour camera beside it: its session estimated, the coloured cube composited into every frame.
+  const auto colour = nlohmann::json::parse(test::readText(out / "colour" / "composite" / "composite.json"));
+  EXPECT_EQ(colour.at("composited"), 3) << colour.dump();
+  EXPECT_TRUE(fs::exists(out / "colour" / "composite" / "preview" / "000000.png"));
   if (captured) EXPECT_TRUE(fs::exists(out / "live" / "live.jsonl"));
   // The estimator against the simulator's truth, as the demo prints it.
   EXPECT_NE(r.out.find("against truth.jsonl"), std::string::npos) << r.out;

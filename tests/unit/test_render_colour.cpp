@@ -58,8 +58,8 @@ TEST(RenderColour, HostileMaterialInputNamesTheFileAndLine) {
       {"mtllib m.mtl\nf 1 2 3\n", "newmtl a\nnewmtl a\n", "m.mtl line 2: material \"a\" defined twice"},
       {"mtllib m.mtl\nf 1 2 3\n", "newmtl a\nKd nan 0 0\n", "m.mtl line 2"},
       {"mtllib m.mtl\nf 1 2 3\n", "newmtl a\nKd 0 0 0 7\n", "m.mtl line 2"},
-      {std::string(kQuad) + "f 1/9 2/1 3/1\n", "", "o.obj line 9: texture coordinate index in \"1/9\""},
-      {std::string(kQuad) + "vt 1 nan\n", "", "o.obj line 9: expected `vt u v`"},
+
+      {std::string(kQuad) + "vt 1 nan\n", "", "o.obj line 9: expected `vt u [v]`"},
       {"mtllib other.mtl\n", "", "o.obj line 1: no other.mtl"},
   };
   for (const Case& c : cases) {
@@ -78,6 +78,13 @@ TEST(RenderColour, HostileMaterialInputNamesTheFileAndLine) {
   ASSERT_FALSE(o.hasValue());
   EXPECT_NE(o.status().message().find("o.obj line 11: the material has a texture"), std::string::npos)
       << o.status().message();
+  // Its texture coordinates must be defined; under a material without a texture
+  // they are ignored, as before materials existed.
+  o = parseObj(std::string("mtllib x.mtl\n") + kQuad + "usemtl t\nf 1/9 2/1 3/1\n", "o.obj", lib);
+  ASSERT_FALSE(o.hasValue());
+  EXPECT_NE(o.status().message().find("o.obj line 11: texture coordinate index in \"1/9\""), std::string::npos)
+      << o.status().message();
+  EXPECT_TRUE(parseObj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/7/7 2/7/7 3/7/7\n", "o.obj", lib).hasValue());
   // More materials than the bound.
   std::string many;
   for (int i = 0; i <= kMaxObjMaterials; ++i) many += "newmtl m" + std::to_string(i) + "\n";
