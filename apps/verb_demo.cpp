@@ -274,7 +274,9 @@ class DemoVerb : public Verb {
                           "--jobs", std::to_string(jobs_)});
         rc != kExitOk)
       return rc;
-    if (int rc = runStep({"estimate", (dir / "session").string(), "--json", (dir / "estimate.json").string()});
+    // The simulated lens's axial chromatic aberration is known: the focus side too.
+    if (int rc = runStep({"estimate", (dir / "session").string(), "--axial-ca", "0.6,-0.4", "--json",
+                          (dir / "estimate.json").string()});
         rc != kExitOk)
       return rc;
     return runStep({"composite", (dir / "session").string(), "--object", (dir / "object" / "grid_cube.obj").string(),

@@ -82,7 +82,6 @@ Expected<CompositeResult> compositeFrame(const cv::Mat& frame, double fullScale,
   }
   BM_ASSIGN_OR_RETURN(PreparedObject prepared,
                       prepareObject(object, request.camera, request.pose, levels, kernel.rows / 2));
-  if (gl && hasTexturedPrimitive(prepared)) gl = nullptr;  // the GL path draws no texture
   if (!gl && !options.force) {
     const CpuRasterCost cost = estimateRasteriseCpu(prepared, options.samplesPerPx);
     if (cost.seconds > kMaxCpuCompositeSeconds) {
@@ -193,7 +192,6 @@ Expected<CompositeResult> compositeBayerFrame(const cv::Mat& mosaic, double full
   };
   std::array<Channel, 3> ch;
   cv::Rect roi;
-  bool textured = false;
   double seconds = 0;
   CpuRasterCost cost;
   for (int c = 0; c < 3; ++c) {
@@ -221,14 +219,12 @@ Expected<CompositeResult> compositeBayerFrame(const cv::Mat& mosaic, double full
     }
     k.sites = bayerSites(request.pattern, c);
     BM_ASSIGN_OR_RETURN(k.prepared, prepareObject(object, k.camera, request.pose, k.levels, k.kernel.rows / 2, c));
-    textured = textured || hasTexturedPrimitive(k.prepared);
     roi |= k.prepared.layerBox;
     const CpuRasterCost one = estimateRasteriseCpu(k.prepared, options.samplesPerPx);
     seconds += one.seconds;
     cost.primitives += one.primitives;
     cost.coveredPixels += one.coveredPixels;
   }
-  if (gl && textured) gl = nullptr;  // the GL path draws no texture
   if (!gl && !options.force && seconds > kMaxCpuCompositeSeconds) {
     std::ostringstream o;
     o << "drawing the object's three channels on the CPU would take about " << std::llround(seconds) << " s of CPU ("

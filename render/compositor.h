@@ -84,8 +84,8 @@ struct BayerRequest {
 // sites only, each site's noise from its channel's plateaus (options.matchNoise),
 // the mosaic rounded and clamped. options.blur false: every channel sharp.
 // `gl`: each channel's layer from the GL path (renderLayer), the sites
-// composited here; a textured object is drawn on the CPU path. Errors as
-// compositeFrame's.
+// composited here. Errors as compositeFrame's (the GL path's Unavailable for
+// textures of different sizes: the caller draws on the CPU path).
 Expected<CompositeResult> compositeBayerFrame(const cv::Mat& mosaic, double fullScale, const VirtualObject& object,
                                               const BayerRequest& request, const CompositeOptions& options,
                                               GlCompositor* gl);

@@ -16,11 +16,12 @@
 namespace blurmatch::render {
 namespace {
 
-constexpr int kFloatsPerVertex = 18;
+constexpr int kFloatsPerVertex = 25;
 
 // Vertex: camera-frame position (metres), then constant over the primitive:
 // (material, shade, shape) and its plane (origin o, the dual edges a1 and a2 with
-// s = (p - o) . a1, t = (p - o) . a2, and the normal n).
+// s = (p - o) . a1, t = (p - o) . a2, and the normal n), and its texture:
+// uv(s, t) = uvOrigin + s uvS + t uvT, the texture's layer (-1: none).
 constexpr const char* kSceneVs = R"(#version 330 core
 layout(location = 0) in vec3 aPosCam;
 layout(location = 1) in vec3 aMaterial;
@@ -28,13 +29,19 @@ layout(location = 2) in vec3 aOrigin;
 layout(location = 3) in vec3 aA1;
 layout(location = 4) in vec3 aA2;
 layout(location = 5) in vec3 aNormal;
+layout(location = 6) in vec4 aUvA;  // uvOrigin, uvS
+layout(location = 7) in vec3 aUvB;  // uvT, layer
 uniform mat4 uProjection;
 flat out vec3 vMaterial;
 flat out vec3 vOrigin;
 flat out vec3 vA1;
 flat out vec3 vA2;
 flat out vec3 vNormal;
+flat out vec4 vUvA;
+flat out vec3 vUvB;
 void main() {
+  vUvA = aUvA;
+  vUvB = aUvB;
   vMaterial = aMaterial;
   vOrigin = aOrigin;
   vA1 = aA1;
@@ -61,6 +68,9 @@ flat in vec3 vOrigin;
 flat in vec3 vA1;
 flat in vec3 vA2;
 flat in vec3 vNormal;
+flat in vec4 vUvA;
+flat in vec3 vUvB;
+uniform sampler2DArray uTextures;  // the drawn channel of each texture (one size), R32F
 uniform vec4 uIntrinsics;  // fx, fy, cx, cy
 uniform vec3 uBox;         // box x, box y, samples per pixel
 uniform float uInk;
@@ -95,6 +105,21 @@ vec2 undistortNormalised(vec2 dist) {
   return x;
 }
 #endif
+// objects.cpp's sampleTexture: bilinear, repeating, row 0 at v = 1.
+float texel(vec2 uv, float layer) {
+  ivec3 size = textureSize(uTextures, 0);
+  float fu = uv.x - floor(uv.x), fv = (1.0 - uv.y) - floor(1.0 - uv.y);
+  float x = fu * float(size.x) - 0.5, y = fv * float(size.y) - 0.5;
+  float x0 = floor(x), y0 = floor(y);
+  float ax = x - x0, ay = y - y0;
+  int xa = int(x0), ya = int(y0);
+  int xa0 = ((xa % size.x) + size.x) % size.x, xb0 = (((xa + 1) % size.x) + size.x) % size.x;
+  int ya0 = ((ya % size.y) + size.y) % size.y, yb0 = (((ya + 1) % size.y) + size.y) % size.y;
+  int l = int(layer + 0.5);
+  float a = texelFetch(uTextures, ivec3(xa0, ya0, l), 0).x, b = texelFetch(uTextures, ivec3(xb0, ya0, l), 0).x;
+  float c = texelFetch(uTextures, ivec3(xa0, yb0, l), 0).x, d = texelFetch(uTextures, ivec3(xb0, yb0, l), 0).x;
+  return (1.0 - ay) * ((1.0 - ax) * a + ax * b) + ay * ((1.0 - ax) * c + ax * d);
+}
 void main() {
   float u = uBox.x - 0.5 + gl_FragCoord.x / uBox.z, v = uBox.y - 0.5 + gl_FragCoord.y / uBox.z;
   vec3 d = vec3((u - uIntrinsics.z) / uIntrinsics.x, (v - uIntrinsics.w) / uIntrinsics.y, 1.0);
@@ -115,7 +140,8 @@ void main() {
   if (!inside) discard;
   float level;
   if (vMaterial.x < 0.5) {
-    level = uInk + (uPaper - uInk) * vMaterial.y;
+    level = vUvB.z < 0.0 ? uInk + (uPaper - uInk) * vMaterial.y
+                         : uInk + (uPaper - uInk) * vMaterial.y * texel(vUvA.xy + s * vUvA.zw + t * vUvB.xy, vUvB.z);
   } else if (vMaterial.x < 1.5) {
     vec2 p = vec2(-uQuietHalf) + 2.0 * uQuietHalf * vec2(s, t);
     bool white = abs(p.x) > uBodyHalf || abs(p.y) > uBodyHalf || dot(p, p) <= uDiskRadius * uDiskRadius;
@@ -249,6 +275,7 @@ struct GlCompositor::Gl {
   GLFWwindow* window = nullptr;
   GLuint scene = 0, sceneDistorted = 0, downsample = 0, blur = 0, composite = 0;
   GLuint emptyVao = 0, sceneVao = 0, sceneVbo = 0;
+  GLint maxLayers = 0;
   GLint maxTexture = 0;
   ~Gl() {
     if (window) {
@@ -304,7 +331,12 @@ Expected<std::unique_ptr<GlCompositor>> GlCompositor::create() {
     glVertexAttribPointer(a, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(static_cast<size_t>(a) * 3 * sizeof(float)));
     glEnableVertexAttribArray(a);
   }
+  glVertexAttribPointer(6, 4, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(18 * sizeof(float)));
+  glEnableVertexAttribArray(6);
+  glVertexAttribPointer(7, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(22 * sizeof(float)));
+  glEnableVertexAttribArray(7);
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &g.maxTexture);
+  glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &g.maxLayers);
   BM_RETURN_IF_ERROR(glErrors("setup"));
   BM_LOG(Render, Info) << "GL compositor on " << c->info_.renderer << " (" << c->info_.version << ")";
   return c;
@@ -334,7 +366,9 @@ std::vector<float> sceneVertices(const PreparedObject& object, const RenderCamer
     auto pushPoint = [&](const cv::Vec3d& q) {
       const double values[kFloatsPerVertex] = {q[0], q[1], q[2], static_cast<double>(p.material), p.shade,
                                                static_cast<double>(p.shape), c.originM[0], c.originM[1], c.originM[2],
-                                               a1[0], a1[1], a1[2], a2[0], a2[1], a2[2], nUnit[0], nUnit[1], nUnit[2]};
+                                               a1[0], a1[1], a1[2], a2[0], a2[1], a2[2], nUnit[0], nUnit[1], nUnit[2],
+                                               p.uvOrigin[0], p.uvOrigin[1], p.uvS[0], p.uvS[1], p.uvT[0], p.uvT[1],
+                                               static_cast<double>(p.texture)};
       for (double x : values) v.push_back(static_cast<float>(x));
     };
     auto push = [&](double s, double t) { pushPoint(c.originM + s * c.edgeSM + t * c.edgeTM); };
@@ -363,10 +397,34 @@ Expected<cv::Mat> GlCompositor::renderLayer(const PreparedObject& object, const 
                                             const cv::Mat& kernel) {
   const cv::Rect box = object.layerBox;
   if (box.empty()) return cv::Mat();
-  if (hasTexturedPrimitive(object))
-    return unavailable("the GL path draws no textured primitive (map_Kd): the CPU path draws them");
   Gl& g = *gl_;
   glfwMakeContextCurrent(g.window);
+  // The textures' drawn channel as the layers of one array texture: they must
+  // share a size (else the CPU path draws the object).
+  const bool textured = hasTexturedPrimitive(object);
+  std::vector<float> texels;
+  cv::Size texSize(1, 1);
+  if (textured) {
+    texSize = object.textures.front().size();
+    for (const Texture& t : object.textures) {
+      if (t.size() != texSize || t.type() != CV_32FC3)
+        return unavailable("the GL path draws textures of one size only (" + std::to_string(texSize.width) + "x" +
+                           std::to_string(texSize.height) + " and " + std::to_string(t.cols) + "x" +
+                           std::to_string(t.rows) + "): the CPU path draws them");
+      for (int y = 0; y < t.rows; ++y)
+        for (int x = 0; x < t.cols; ++x) {
+          const cv::Vec3f& v = t.at<cv::Vec3f>(y, x);
+          texels.push_back(object.channel < 0 ? static_cast<float>(0.2126 * v[0] + 0.7152 * v[1] + 0.0722 * v[2])
+                                              : v[object.channel]);
+        }
+    }
+    if (texSize.width > g.maxTexture || texSize.height > g.maxTexture ||
+        static_cast<int>(object.textures.size()) > g.maxLayers)
+      return unavailable("the object's textures exceed the GL texture limits: the CPU path draws them");
+  } else {
+    texels.push_back(1.0f);
+  }
+  const int layers = textured ? static_cast<int>(object.textures.size()) : 1;
   const int S = std::max(1, samplesPerPx);
   if (box.width * S > g.maxTexture || box.height * S > g.maxTexture)
     return invalidArgument("GL: the object's layer (" + std::to_string(box.width) + "x" + std::to_string(box.height) +
@@ -416,12 +474,25 @@ Expected<cv::Mat> GlCompositor::renderLayer(const PreparedObject& object, const 
   glUniform1f(glGetUniformLocation(scene, "uDotRadius"), static_cast<float>(marker::kDotRadius));
   glUniform1f(glGetUniformLocation(scene, "uGridCells"), static_cast<float>(kGridCells));
   glUniform1f(glGetUniformLocation(scene, "uGridHalfWidth"), static_cast<float>(kGridHalfWidth));
+  GLuint textureArray = 0;
+  glGenTextures(1, &textureArray);
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, textureArray);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  glTexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_R32F, texSize.width, texSize.height, layers, 0, GL_RED, GL_FLOAT,
+               texels.data());
+  glUniform1i(glGetUniformLocation(scene, "uTextures"), 2);
   glBindVertexArray(g.sceneVao);
   glBindBuffer(GL_ARRAY_BUFFER, g.sceneVbo);
   glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(float)), vertices.data(),
                GL_STREAM_DRAW);
   glDrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(vertices.size() / kFloatsPerVertex));
   glDisable(GL_DEPTH_TEST);
+  glFinish();
+  glDeleteTextures(1, &textureArray);
+  glActiveTexture(GL_TEXTURE0);
   BM_RETURN_IF_ERROR(glErrors("the scene pass"));
 
   // 2. Average the samples per pixel.

@@ -35,7 +35,8 @@ class GlCompositor {
   // The layer (CV_32FC2 premultiplied level, alpha over object.layerBox) as
   // rasteriseLayerCpu makes it, blurred with `kernel` when it is not empty.
   // InvalidArgument when the layer at S samples exceeds the GL texture size
-  // limit; Internal on a GL error.
+  // limit; Unavailable for an object's textures of different sizes (they are
+  // one array texture here) or beyond the GL limits; Internal on a GL error.
   Expected<cv::Mat> renderLayer(const PreparedObject& object, const RenderCamera& camera, int samplesPerPx,
                                 const cv::Mat& kernel);
 

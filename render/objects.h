@@ -127,7 +127,7 @@ Expected<VirtualObject> makeObject(const std::string& spec, int markerId);
 // The level of a sample of `p` at (s, t), in DN, and whether (s, t) is on it.
 // The C++ twin of the GLSL in gl_compositor.cpp: change both together.
 // `textures` and `channel`: a textured primitive's texture, in the channel
-// drawn (the GL path draws no textured primitive).
+// drawn (the GL path's twin: its texel()).
 bool shadeSample(const Primitive& p, int twinId, double inkLevel, double paperLevel, double s, double t, double& level,
                  const std::vector<Texture>* textures = nullptr, int channel = kGrey);
 

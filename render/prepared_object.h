@@ -45,7 +45,7 @@ struct PreparedObject {
 // G, 2 B: the albedo and textures of that channel), kGrey for a monochrome camera.
 Expected<PreparedObject> prepareObject(const VirtualObject& object, const RenderCamera& camera, const MarkerPose& pose,
                                        const Photometry& levels, int kernelRadius, int channel = kGrey);
-// Whether any primitive left to draw is textured (the GL path draws none).
+// Whether any primitive left to draw is textured.
 bool hasTexturedPrimitive(const PreparedObject& object);
 
 // The corners of a primitive, (s, t) in {0, 1}^2 or the triangle's three.

@@ -207,6 +207,44 @@ TEST(CompositeColour, TwinInABayerMosaicMatchesTheRealTwinPerChannel) {
   }
 }
 
+// The textured grid cube on both paths, into a Bayer mosaic and a monochrome
+// frame: the GL path (its texture lookup the GLSL twin of sampleTexture)
+// agrees with the CPU path to 1 DN.
+TEST(CompositeColour, TexturedCubeAgreesOnBothPaths) {
+  if (!render::probeOpenGl()) GTEST_SKIP() << "no OpenGL 3.3 core here (run under xvfb-run -a)";
+  auto cube = render::loadObj(test::sourceDir() / "examples" / "objects" / "grid_cube.obj");
+  ASSERT_TRUE(cube.hasValue()) << cube.status().message();
+  auto gl = render::GlCompositor::create();
+  ASSERT_TRUE(gl.hasValue()) << gl.status().message();
+  render::BayerRequest req;
+  req.camera = render::RenderCamera{640, 480, 800, 800, 319.5, 239.5, {}};
+  req.pose = {{3.0, -0.2, 0.1}, {-0.07, 0.02, 0.58}, kSizeM};
+  req.pattern = BayerPattern::kRG;
+  const double m[3] = {0.002, 0, -0.002}, r[3] = {2.2, 1.0, 0.4};
+  for (int c = 0; c < 3; ++c) {
+    auto& ch = req.channels[static_cast<size_t>(c)];
+    ch.blur = {render::PsfKind::kExact, r[c], 1.5, 0.4};
+    ch.lateral = m[c];
+    ch.levels.levels = {8.0 + c, 130.0 + 20 * c};
+  }
+  const cv::Mat mosaic(480, 640, CV_8UC1, cv::Scalar(60));
+  const render::CompositeOptions options;
+  auto cpu = render::compositeBayerFrame(mosaic, 255, *cube, req, options, nullptr);
+  auto onGl = render::compositeBayerFrame(mosaic, 255, *cube, req, options, gl->get());
+  ASSERT_TRUE(cpu.hasValue()) << cpu.status().message();
+  ASSERT_TRUE(onGl.hasValue()) << onGl.status().message();
+  EXPECT_TRUE(onGl->usedGl);
+  EXPECT_GT(cv::norm(cpu->image, mosaic, cv::NORM_INF), 50);  // the cube is there
+  EXPECT_LE(cv::norm(cpu->image, onGl->image, cv::NORM_INF), 1.0);
+  // Monochrome: the albedo's luminance times the texture's.
+  render::CompositeRequest mono{req.camera, req.pose, req.channels[1].blur, req.channels[1].levels};
+  auto cpuMono = render::compositeFrame(mosaic, 255, *cube, mono, options, nullptr);
+  auto glMono = render::compositeFrame(mosaic, 255, *cube, mono, options, gl->get());
+  ASSERT_TRUE(cpuMono.hasValue() && glMono.hasValue());
+  EXPECT_TRUE(glMono->usedGl);
+  EXPECT_LE(cv::norm(cpuMono->image, glMono->image, cv::NORM_INF), 1.0);
+}
+
 // `blurmatch composite` on a Bayer session as a user runs it: a small colour
 // scene simulated, the shipped grid cube (OBJ, MTL, texture) composited: every
 // frame composited into the raw mosaic (the session's size and type), a
