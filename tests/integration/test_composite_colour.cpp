@@ -190,6 +190,33 @@ TEST(CompositeColour, TwinInABayerMosaicMatchesTheRealTwinPerChannel) {
   EXPECT_GE(o.rmsGreenPsf[2], 2.0 * o.rms[2]);
   EXPECT_NEAR(o.rmsGreenPsf[1], o.rms[1], 1e-9);  // green is drawn the same both ways
 
+  // With the frame's noise matched: each channel's sites get noise between
+  // that channel's ink and paper sigmas (the difference from the noise-free
+  // composite, over the zone's sites of the channel).
+  render::CompositeOptions noisy;
+  noisy.matchNoise = true;
+  noisy.noiseSeed = 3;
+  auto cn = render::compositeBayerFrame(*a, 255, twin, req, noisy, nullptr);
+  ASSERT_TRUE(cn.hasValue()) << cn.status().message();
+  for (int c = 0; c < 3; ++c) {
+    const render::SiteMask sites = render::bayerSites(BayerPattern::kRG, c);
+    double sum = 0;
+    int n = 0;
+    for (int y = 0; y < 768; ++y)
+      for (int x = 0; x < 1024; ++x) {
+        if (!zone.at<uint8_t>(y, x) || !render::onSite(sites, x, y)) continue;
+        const double d = double(cn->image.at<uint8_t>(y, x)) - double(c1->image.at<uint8_t>(y, x));
+        sum += d * d;
+        ++n;
+      }
+    const double added = std::sqrt(sum / std::max(1, n));
+    const auto& lv = req.channels[static_cast<size_t>(c)].levels;
+    std::cout << "[colour realism] " << names[c] << ": noise added " << added << " DN (ink sigma " << lv.inkSigma
+              << ", paper sigma " << lv.paperSigma << ")\n";
+    EXPECT_GE(added, 0.8 * std::min(lv.inkSigma, lv.paperSigma)) << names[c];
+    EXPECT_LE(added, 1.2 * std::max(lv.inkSigma, lv.paperSigma)) << names[c];
+  }
+
   if (const char* dir = std::getenv("BLURMATCH_REALISM_OUT")) {
     // Demosaiced as every display of a frame is: the real twin | own PSF | green's PSF.
     const cv::Rect box = cv::boundingRect(poly) & cv::Rect(0, 0, 1024, 768);
