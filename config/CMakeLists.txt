@@ -6,7 +6,7 @@ blurmatch_embed_text(BLURMATCH_DEFAULT_MODEL_CPP blurmatchDefaultModelYaml ${CMA
 
 blurmatch_add_library(config
   SOURCES status.cpp failpoint.cpp log.cpp files.cpp output_guard.cpp memory.cpp strict_parse.cpp
-          config_text.cpp config_reader.cpp config_names.cpp config_load.cpp config_write.cpp config_validate.cpp validators.cpp effect_vocabulary.cpp
+          config_text.cpp config_reader.cpp config_names.cpp config_load.cpp config_write.cpp config_validate.cpp validators.cpp effect_vocabulary.cpp effect_gain.cpp
           ${BLURMATCH_DEFAULT_CAMERA_CPP} ${BLURMATCH_DEFAULT_RIG_CPP} ${BLURMATCH_DEFAULT_MODEL_CPP}
   PUBLIC_DEPS Threads::Threads opencv_core nlohmann_json::nlohmann_json
   PRIVATE_DEPS PNG::PNG yaml-cpp)

@@ -123,31 +123,58 @@ Check intrinsics(const Intrinsics& k, int width, int height) {
   return distortion(k.distortion);
 }
 
-Check gainField(double k1, double k2, double cx, double cy, int width, int height) {
-  for (auto [field, v] : {std::pair<const char*, double>{"k1", k1}, {"k2", k2}, {"cx", cx}, {"cy", cy}})
-    if (auto p = finite(field, v)) return p;
+Check gainField(const GainAt& gain, double cx, double cy, const std::vector<std::pair<std::string, double>>& values,
+                int width, int height) {
+  const std::string field = values.empty() ? std::string("gain") : values.front().first;
+  for (const auto& [name, v] : values)
+    if (auto p = finite(name, v)) return p;
+  if (auto p = finite("cx", cx)) return p;
+  if (auto p = finite("cy", cy)) return p;
   const double w = width, h = height;
   const double half = 0.5 * std::hypot(w, h);
-  if (!(half > 0)) return problem("k1", "the image has no size to check the gain over");
-  // rho^2 over the frame [-0.5, w - 0.5] x [-0.5, h - 0.5]: from its point nearest
-  // the centre (the centre itself when inside) to its farthest corner.
-  const double nx = std::clamp(cx, -0.5, w - 0.5) - cx, ny = std::clamp(cy, -0.5, h - 0.5) - cy;
-  const double sMin = (nx * nx + ny * ny) / (half * half);
-  double sMax = 0;
+  if (!(half > 0)) return problem(field, "the image has no size to check the gain over");
+  // The segment from the frame's point nearest the centre to its farthest corner.
+  const double nx = std::clamp(cx, -0.5, w - 0.5), ny = std::clamp(cy, -0.5, h - 0.5);
+  double fx = -0.5, fy = -0.5;
   for (double u : {-0.5, w - 0.5})
-    for (double v : {-0.5, h - 0.5}) sMax = std::max(sMax, ((u - cx) * (u - cx) + (v - cy) * (v - cy)) / (half * half));
-  auto gain = [&](double s) { return 1.0 + k1 * s + k2 * s * s; };
-  double worstS = sMin, worst = gain(sMin);
-  std::vector<double> at{sMax};
-  if (k2 != 0.0) at.push_back(-k1 / (2.0 * k2));  // the polynomial's extremum in rho^2
-  for (double s : at)
-    if (s >= sMin && s <= sMax && gain(s) < worst) worst = gain(s), worstS = s;
-  if (!(worst >= kMinGain))
-    return problem("k1", "the gain 1 + k1 rho^2 + k2 rho^4 (k1 " + formatValue(k1) + ", k2 " + formatValue(k2) +
-                             ", centre (" + formatValue(cx) + ", " + formatValue(cy) + ")) falls to " +
-                             formatValue(worst) + " at rho = " + formatValue(std::sqrt(worstS)) +
-                             " inside the " + std::to_string(width) + "x" + std::to_string(height) +
-                             " frame; it must stay >= " + formatValue(kMinGain) + " over the whole frame");
+    for (double v : {-0.5, h - 0.5})
+      if (std::hypot(u - cx, v - cy) > std::hypot(fx - cx, fy - cy)) fx = u, fy = v;
+  auto at = [&](double t) { return gain(nx + t * (fx - nx), ny + t * (fy - ny)); };
+  double worstT = 0, worst = at(0.0);
+  auto keep = [&](double t, double g) {
+    if (!std::isnan(worst) && (std::isnan(g) || g < worst)) worst = g, worstT = t;  // a NaN is kept: refused below
+  };
+  keep(1.0, at(1.0));
+  // Between the ends: the least of a scan, refined by golden section in its bracket.
+  constexpr int kSteps = 64;
+  int best = 0;
+  double bestG = at(0.0);
+  for (int i = 1; i <= kSteps; ++i)
+    if (const double g = at(double(i) / kSteps); g < bestG) bestG = g, best = i;
+  keep(double(best) / kSteps, bestG);
+  if (best > 0 && best < kSteps) {
+    const double r = 0.5 * (std::sqrt(5.0) - 1.0);
+    double lo = double(best - 1) / kSteps, hi = double(best + 1) / kSteps;
+    double a = hi - r * (hi - lo), b = lo + r * (hi - lo), ga = at(a), gb = at(b);
+    for (int k = 0; k < 100 && hi - lo > 1e-15; ++k) {
+      if (ga < gb) {
+        hi = b, b = a, gb = ga, a = hi - r * (hi - lo), ga = at(a);
+      } else {
+        lo = a, a = b, ga = gb, b = lo + r * (hi - lo), gb = at(b);
+      }
+    }
+    const double t = 0.5 * (lo + hi);
+    keep(t, at(t));
+  }
+  if (!(worst >= kMinGain)) {
+    std::string params;
+    for (const auto& [name, v] : values) params += (params.empty() ? "" : ", ") + name + " " + formatValue(v);
+    const double rho = std::hypot(nx + worstT * (fx - nx) - cx, ny + worstT * (fy - ny) - cy) / half;
+    return problem(field, "the gain (" + params + ") falls to " + formatValue(worst) + " at rho = " +
+                              formatValue(rho) + " inside the " + std::to_string(width) + "x" +
+                              std::to_string(height) + " frame; it must stay >= " + formatValue(kMinGain) +
+                              " over the whole frame");
+  }
   return std::nullopt;
 }
 

@@ -11,9 +11,11 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace blurmatch::validators {
@@ -57,13 +59,21 @@ Check intrinsics(const Intrinsics& k, int width, int height);
 // The distortion coefficients alone (a scene's, a fitted lens_distortion's).
 Check distortion(const std::array<double, 5>& d);
 
-// --- A gain field over the frame (vignetting): 1 + k1 rho^2 + k2 rho^4, rho the
-// distance from (cx, cy) over half the image diagonal, must stay at least
-// kMinGain over the whole frame: checked at its nearest and farthest points from
-// the centre (a corner, or the centre itself) and at the polynomial's extremum
-// between them. Field "k1".
+// --- A gain field over the frame, radial about (cx, cy) (rho the distance from it
+// over half the image diagonal), as its effect computes it: `gain(x, y)` is the
+// effect's own formula, this the one rule on it. It must stay at least kMinGain
+// over the whole frame [-0.5, w - 0.5] x [-0.5, h - 0.5]. Along the segment from
+// the frame's point nearest the centre (the centre itself when inside) to its
+// farthest corner, rho grows over the frame's whole range, so the field's least
+// value over the frame is its least there: checked at both ends and where a
+// scan of the segment, refined by golden section, finds it between them (exact
+// for a profile with one turn in rho, vignetting's). `values` are the effect's
+// parameters (each must be finite; the message names them); the problem's field
+// is the first of them ("k1").
 inline constexpr double kMinGain = 0.05;
-Check gainField(double k1, double k2, double cx, double cy, int width, int height);
+using GainAt = std::function<double(double x, double y)>;
+Check gainField(const GainAt& gain, double cx, double cy, const std::vector<std::pair<std::string, double>>& values,
+                int width, int height);
 
 // --- A noise model (variance read_dn^2 + shot_dn2_per_dn * signal): finite,
 // read_dn >= 0, and the variance not negative anywhere over 0 .. fullScaleDn.

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include "config/effect_gain.h"
 #include "config/effect_vocabulary.h"
 #include "config/files.h"
 #include "config/lens_distortion.h"
@@ -172,15 +173,24 @@ Status refuse(const validators::Check& bad, const std::string& at) {
   return bad ? invalidArgument(bad->toString(at)) : Status::ok();
 }
 
-// A session effect's values against the frame: a gain field (vignetting) must stay positive over it.
-Status checkEffectValues(const vocab::EffectSpec& spec, const std::vector<double>& values, int width, int height,
+// A session effect's values against the frame: a gain field radial about a
+// centre of the effect's own (the parameters that default to the principal
+// point) must stay positive over it, as the effect computes it (its gain hook,
+// config/effect_gain.h).
+Status checkEffectValues(const vocab::EffectSpec& spec, const std::vector<double>& values, const CameraModelFile& m,
                          const std::string& at) {
-  if (spec.name != "vignetting") return Status::ok();
-  const int k1 = spec.paramIndex("k1"), k2 = spec.paramIndex("k2"), cx = spec.paramIndex("cx"),
-            cy = spec.paramIndex("cy");
-  if (k1 < 0 || k2 < 0 || cx < 0 || cy < 0 || values.size() < 4) return Status::ok();
-  return refuse(validators::gainField(values[size_t(k1)], values[size_t(k2)], values[size_t(cx)], values[size_t(cy)],
-                                    width, height),
+  const vocab::EffectGain gain = vocab::effectGain(spec.name);
+  int cx = -1, cy = -1;
+  for (size_t k = 0; k < spec.params.size(); ++k) {
+    if (spec.params[k].byDefault == vocab::Default::kPrincipalPointX) cx = int(k);
+    if (spec.params[k].byDefault == vocab::Default::kPrincipalPointY) cy = int(k);
+  }
+  if (!gain || cx < 0 || cy < 0 || values.size() != spec.params.size()) return Status::ok();
+  std::vector<std::pair<std::string, double>> named;
+  for (size_t k = 0; k < values.size(); ++k) named.emplace_back(spec.params[k].name, values[k]);
+  const vocab::GainFrame frame{m.width, m.height, m.cx, m.cy};
+  return refuse(validators::gainField([&](double x, double y) { return gain(values, frame, x, y); },
+                                      values[size_t(cx)], values[size_t(cy)], named, m.width, m.height),
                 at + ".");
 }
 
@@ -344,7 +354,7 @@ Expected<CameraModelFile> parseCameraModel(const std::string& text, const std::s
       if (spec->base || spec->scope != vocab::Scope::kSession)
         return invalidArgument(at + ": a per-frame or base effect has no place in a camera model");
       BM_ASSIGN_OR_RETURN(auto values, vocab::paramsFromJson(*spec, params, at, true, vocab::PrincipalPoint{m.cx, m.cy}));
-      BM_RETURN_IF_ERROR(checkEffectValues(*spec, values, m.width, m.height, at));
+      BM_RETURN_IF_ERROR(checkEffectValues(*spec, values, m, at));
       m.effects.push_back({name, values, sigmasFromJson(*spec, params)});
     }
   }
@@ -411,7 +421,7 @@ Expected<CameraModelFile> cameraModelFromDiagnosisJson(const std::string& text, 
     if (!spec) return invalidArgument(at + ": not an effect (known: " + vocabulary.beyondBaseList() + ")");
     if (spec->base || spec->scope != vocab::Scope::kSession || spec->plugin) continue;
     BM_ASSIGN_OR_RETURN(auto values, vocab::paramsFromJson(*spec, params, at, true, vocab::PrincipalPoint{m.cx, m.cy}));
-    BM_RETURN_IF_ERROR(checkEffectValues(*spec, values, m.width, m.height, at));
+    BM_RETURN_IF_ERROR(checkEffectValues(*spec, values, m, at));
     const std::vector<double> sigmas = sigmasFromJson(*spec, params);
     if (spec->stage == vocab::Stage::kGeometry && values.size() == 5) {
       // A fitted distortion adds to the calibration's, as in a saved model.

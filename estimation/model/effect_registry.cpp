@@ -2,6 +2,7 @@
 
 #include <sstream>
 
+#include "config/effect_gain.h"
 #include "config/log.h"
 
 namespace blurmatch::estimation::model {
@@ -42,7 +43,20 @@ bool EffectRegistry::add(const std::string& name, EffectFactory factory) {
       return false;
     }
   }
-  return factories_.emplace(name, std::move(factory)).second;
+  std::shared_ptr<const Effect> effect = factory();
+  if (!factories_.emplace(name, std::move(factory)).second) return false;
+  // Its gain hook, for the readers that judge a gain field without naming the
+  // effect (config/effect_gain.h).
+  if (effect->hooks() & Effect::kGainHook)
+    vocab::setEffectGain(name, [effect](const std::vector<double>& values, const vocab::GainFrame& frame, double x,
+                                        double y) {
+      PixelContext c;
+      c.u = x, c.v = y, c.width = frame.width, c.height = frame.height, c.cx = frame.cx, c.cy = frame.cy;
+      double value = 1.0;
+      effect->gain(values.data(), c, value);
+      return value;
+    });
+  return true;
 }
 
 Expected<std::unique_ptr<Effect>> EffectRegistry::make(const std::string& name) const {

@@ -15,8 +15,10 @@ class VignettingSim : public SimEffect {
   // params: k1, k2, cx, cy (the centre resolved to the principal point before rendering).
   std::optional<std::string> checkFrame(const SimParams& p, const SimFrameFacts& f) const override {
     // The gain must stay positive over the frame itself (config/validators.h).
-    if (auto gain = validators::gainField(p[0], p[1], p[2], p[3], f.width, f.height))
-      return gain->toString("effects.vignetting.");
+    const double halfDiag = 0.5 * std::hypot(static_cast<double>(f.width), static_cast<double>(f.height));
+    if (auto bad = validators::gainField([&](double x, double y) { return gain(p, x, y, halfDiag); }, p[2], p[3],
+                                         {{"k1", p[0]}, {"k2", p[1]}, {"cx", p[2]}, {"cy", p[3]}}, f.width, f.height))
+      return bad->toString("effects.vignetting.");
     return std::nullopt;
   }
   bool hasGain() const override { return true; }

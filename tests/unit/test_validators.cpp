@@ -11,6 +11,7 @@
 
 #include "acquisition/calibration.h"
 #include "config/config.h"
+#include "config/effect_gain.h"
 #include "config/effect_vocabulary.h"
 #include "config/validators.h"
 #include "hw_sim/scene.h"
@@ -34,25 +35,48 @@ std::string replaced(std::string s, const std::string& from, const std::string& 
 
 // --- the validators --------------------------------------------------------
 
+// The validator on a vignetting-shaped field (the test's own formula:
+// 1 + k1 rho^2 + k2 rho^4, rho the distance from (cx, cy) over half the diagonal).
+Check vignettingGain(double k1, double k2, double cx, double cy, int width, int height) {
+  const double half2 = 0.25 * (double(width) * width + double(height) * height);
+  auto gain = [=](double x, double y) {
+    const double s = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / half2;
+    return 1.0 + k1 * s + k2 * s * s;
+  };
+  return validators::gainField(gain, cx, cy, {{"k1", k1}, {"k2", k2}, {"cx", cx}, {"cy", cy}}, width, height);
+}
+
 TEST(Validators, AGainFieldMustStayPositiveOverTheWholeFrame) {
   // k1 -1 centred at a corner: the far corner is at rho 2, gain 1 - 4.
-  const Check corner = validators::gainField(-1.0, 0.0, 0.0, 0.0, 640, 480);
+  const Check corner = vignettingGain(-1.0, 0.0, 0.0, 0.0, 640, 480);
   ASSERT_TRUE(corner);
   EXPECT_EQ(corner->field, "k1");
   EXPECT_CONTAINS(corner->text, "falls to -2.99");
   // k1 = k2 = -1 at the centre: 1 - 1 - 1 at the corners.
-  EXPECT_TRUE(validators::gainField(-1.0, -1.0, 319.5, 239.5, 640, 480)) << "k1 = k2 = -1";
+  EXPECT_TRUE(vignettingGain(-1.0, -1.0, 319.5, 239.5, 640, 480)) << "k1 = k2 = -1";
   // The corners fine (gain 0.1), the polynomial's minimum between them is not (0.04 at rho^2 0.8).
-  const Check extremum = validators::gainField(-2.4, 1.5, 319.5, 239.5, 640, 480);
+  const Check extremum = vignettingGain(-2.4, 1.5, 319.5, 239.5, 640, 480);
   ASSERT_TRUE(extremum);
   EXPECT_CONTAINS(extremum->text, "falls to 0.04");
   // What a real lens does passes, off centre too.
-  EXPECT_FALSE(validators::gainField(-0.4, 0.0, 460, 330, 640, 480)) << text(validators::gainField(-0.4, 0, 460, 330, 640, 480));
-  EXPECT_FALSE(validators::gainField(-0.3, 0.05, 319.5, 239.5, 640, 480));
+  EXPECT_FALSE(vignettingGain(-0.4, 0.0, 460, 330, 640, 480)) << text(vignettingGain(-0.4, 0, 460, 330, 640, 480));
+  EXPECT_FALSE(vignettingGain(-0.3, 0.05, 319.5, 239.5, 640, 480));
   // A centre far outside the frame: only the frame's own rho range counts.
-  EXPECT_FALSE(validators::gainField(-0.001, 0.0, 5000, 5000, 640, 480));
-  EXPECT_TRUE(validators::gainField(-0.01, 0.0, 5000, 5000, 640, 480));
-  EXPECT_TRUE(validators::gainField(std::nan(""), 0.0, 0, 0, 640, 480));
+  EXPECT_FALSE(vignettingGain(-0.001, 0.0, 5000, 5000, 640, 480));
+  EXPECT_TRUE(vignettingGain(-0.01, 0.0, 5000, 5000, 640, 480));
+  EXPECT_TRUE(vignettingGain(std::nan(""), 0.0, 0, 0, 640, 480));
+}
+
+TEST(Validators, AModelsGainFieldIsJudgedByTheEffectsOwnGain) {
+  // The camera model's reader asks the effect (its gain hook), not its name.
+  const vocab::EffectGain gain = vocab::effectGain("vignetting");
+  ASSERT_TRUE(gain);
+  const vocab::GainFrame frame{640, 480, 319.5, 239.5};
+  EXPECT_DOUBLE_EQ(gain({-0.3, 0.0, 319.5, 239.5}, frame, 319.5, 239.5), 1.0);
+  // At a corner, rho^2 = 1 - tiny: 1 - 0.3 rho^2 + 0.1 rho^4 (of the effect's own formula).
+  const double s = (319.5 * 319.5 + 239.5 * 239.5) / (0.25 * (640.0 * 640 + 480.0 * 480));
+  EXPECT_NEAR(gain({-0.3, 0.1, 319.5, 239.5}, frame, 639.0, 479.0), 1.0 - 0.3 * s + 0.1 * s * s, 1e-12);
+  EXPECT_FALSE(vocab::effectGain("gaussian_blur")) << "an effect without a gain hook has none";
 }
 
 TEST(Validators, AnImageSizeIsAnIntegerWithinTheSessionLimits) {
