@@ -5,16 +5,12 @@
 
 #include <array>
 
+#include "config/bayer.h"
 #include "config/config.h"
 #include "hw_sim/effects.h"
 #include "hw_sim/effects/colour_effect.h"
 
 namespace blurmatch::hwsim {
-
-// The channel (0 R, 1 G, 2 B) a Bayer pattern puts at pixel (x, y): the
-// pattern names the top-left 2 x 2 block row by row (BayerRG: R G / G B).
-// kNone: G (a monochrome sensor sees the green channel's image).
-int bayerChannelAt(BayerPattern pattern, int x, int y);
 
 // Channel c's optics from every colour effect of `effects` (effects/colour_effect.h).
 ChannelOptics channelOptics(const EffectSet& effects, Channel c);

@@ -10,6 +10,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "config/bayer.h"
 #include "config/failpoint.h"
 #include "config/limits.h"
 #include "config/log.h"
@@ -274,7 +275,8 @@ Expected<cv::Mat> renderColourFrame(const Scene& scene, const FrameSpec& f, bool
     double* m = mosaic.ptr<double>(y);
     double* g = gain.ptr<double>(y);
     for (int x = 0; x < w; ++x) {
-      const int c = bayerChannelAt(pattern, x, y);
+      // The mosaic's channel (config/bayer.h); kNone: G (a monochrome sensor sees the green channel's image).
+      const int c = pattern == BayerPattern::kNone ? 1 : bayerChannelAt(pattern, x, y);
       m[x] = electrons[static_cast<size_t>(c)].ptr<double>(y)[x];
       g[x] = gains[static_cast<size_t>(c)];
     }

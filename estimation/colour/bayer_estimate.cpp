@@ -12,21 +12,6 @@
 
 namespace blurmatch::estimation::colour {
 
-int bayerChannelAt(BayerPattern pattern, int x, int y) {
-  // Each pattern's 2 x 2 block, row by row (0 R, 1 G, 2 B).
-  static constexpr int kRG[2][2] = {{0, 1}, {1, 2}}, kGR[2][2] = {{1, 0}, {2, 1}};
-  static constexpr int kGB[2][2] = {{1, 2}, {0, 1}}, kBG[2][2] = {{2, 1}, {1, 0}};
-  const int r = y & 1, c = x & 1;
-  switch (pattern) {
-    case BayerPattern::kRG: return kRG[r][c];
-    case BayerPattern::kGR: return kGR[r][c];
-    case BayerPattern::kGB: return kGB[r][c];
-    case BayerPattern::kBG: return kBG[r][c];
-    case BayerPattern::kNone: break;
-  }
-  return -1;
-}
-
 SampleLattice channelLattice(BayerPattern pattern, int channel) {
   SampleLattice l;
   for (int y = 0; y < 2; ++y)

@@ -19,16 +19,13 @@
 
 #include <opencv2/core.hpp>
 
+#include "config/bayer.h"
 #include "config/config.h"
 #include "estimation/camera_model.h"
 #include "estimation/edge_samples.h"
 #include "estimation/estimator.h"
 
 namespace blurmatch::estimation::colour {
-
-// The channel (0 R, 1 G, 2 B) of pixel (x, y) under `pattern` (the pattern
-// names the top-left 2 x 2 block row by row: BayerRG is R G / G B); -1 for kNone.
-int bayerChannelAt(BayerPattern pattern, int x, int y);
 
 // The sites of `channel` (0 R, 1 G, 2 B) in the mosaic.
 SampleLattice channelLattice(BayerPattern pattern, int channel);
