@@ -154,30 +154,14 @@ class RunVerb : public Verb {
   }
 
   int run() override {
-    if (rig_.empty() && sim_.empty()) return reportError(name(), invalidArgument("give --rig RIG.yaml or --sim SCENE"));
-    if (!rig_.empty() && (!address_.empty() || rateSet_->count() > 0))
-      return reportError(name(), invalidArgument("--address and --rate are for --sim; the rig file sets them"));
-    if (!modelPath_.empty()) {  // a bad file is an error before anything is recorded
-      if (auto model = session::readModelArgument(modelPath_, session::SessionInfo{}); !model)
-        return reportError(name(), model.status());
-    }
+    if (Status s = checkArguments(); !s) return reportError(name(), s);
     if (out_.empty()) out_ = defaultOut();
     for (const std::string& in : {rig_, modelPath_, sim_ == "default" ? std::string() : sim_}) output_guard::addInput(in);
     if (Status s = claimOutputFolder(out_, "--out"); !s) return reportError(name(), s);
     const fs::path out(out_);
 
-    std::optional<SimRig> simRig;
-    int viewW = 1024, viewH = 768;
     std::optional<hwsim::Scene> scene;
-    if (!sim_.empty()) {
-      auto s = loadSceneOrDefault(sim_ == "default" ? "" : sim_);
-      if (!s) return reportError(name(), s.status());
-      if (Status c = hwsim::checkFrameCosts(*s, force_); !c.isOk()) return reportError(name(), c);
-      scene = std::move(*s);
-      viewW = scene->camera.width;
-      viewH = scene->camera.height;
-    }
-
+    if (Status s = loadSimScene(scene); !s) return reportError(name(), s);
     std::optional<RigConfig> rigConfig;
     if (!rig_.empty()) {
       auto r = loadRigForCapture(rig_);
@@ -188,22 +172,13 @@ class RunVerb : public Verb {
     if (rigCameras > 0 && !modelPath_.empty())
       return reportError(name(), invalidArgument("--model is one camera's model, and " + rig_ + " lists " +
                                                  std::to_string(rigCameras) + " cameras (cameras:): run without it"));
-    if (rigCameras > 0) {  // side by side, each at most 640 wide in the window
-      viewW = static_cast<int>(std::min<size_t>(rigCameras * 640, 1920));
-      viewH = 480;
-    }
 
     // The window first: without a display, say so before anything is recorded.
-    std::unique_ptr<render::LiveWindow> window;
-    if (!headless_) {
-      auto w = render::LiveWindow::open("blurmatch run", viewW, viewH);
-      if (!w)
-        return reportError(name(), w.status().withContext("no live window (use --headless --out DIR on a machine "
-                                                          "without a display)"));
-      window = std::move(*w);
-    }
-    if (rigCameras > 0) return runRig(*rigConfig, out, std::move(window));
+    auto window = openWindow(scene ? &*scene : nullptr, rigCameras);
+    if (!window) return reportError(name(), window.status());
+    if (rigCameras > 0) return runRig(*rigConfig, out, std::move(*window));
 
+    std::optional<SimRig> simRig;  // serves the simulated camera until the capture ends
     std::string rigFile = rig_;
     if (scene) {
       auto started = address_.empty() ? startSimRig(*scene, out / "rig", rateHz_, "RUN", std::cout)
@@ -224,58 +199,114 @@ class RunVerb : public Verb {
     auto job = prepareCapture(args);
     if (!job) return reportError(name(), job.status());
 
-    const render::PsfKind kind = family_ == "paper" ? render::PsfKind::kPaper : render::PsfKind::kExact;
-    auto setup = makeLiveCompositor(job->writer->info(), args.outDir, object_, kind);
-    if (!setup) return reportError(name(), setup.status());
-    if (!setup->hasPose)
-      std::cerr << "blurmatch run: the rig has no calibration or marker size: the live view shows the PSF only\n";
     std::unique_ptr<render::GlCompositor> gl;
-    if (!cpu_ && setup->hasPose) {
+    auto setup = liveCompositor(*job, args.outDir, gl);
+    if (!setup) return reportError(name(), setup.status());
+    std::ofstream liveLog;
+    if (Status s = openLiveOutputs(out, liveLog); !s) return reportError(name(), s);
+    return captureAndShow(*job, *setup, gl.get(), std::move(*window), out, liveLog, args.outDir);
+  }
+
+ private:
+  // What the arguments alone can refuse; a bad --model file is an error before
+  // anything is recorded.
+  Status checkArguments() const {
+    if (rig_.empty() && sim_.empty()) return invalidArgument("give --rig RIG.yaml or --sim SCENE");
+    if (!rig_.empty() && (!address_.empty() || rateSet_->count() > 0))
+      return invalidArgument("--address and --rate are for --sim; the rig file sets them");
+    if (!modelPath_.empty())
+      if (auto model = session::readModelArgument(modelPath_, session::SessionInfo{}); !model) return model.status();
+    return Status::ok();
+  }
+
+  // --sim: the scene (within the rendering cost bound, unless --force).
+  Status loadSimScene(std::optional<hwsim::Scene>& scene) const {
+    if (sim_.empty()) return Status::ok();
+    auto s = loadSceneOrDefault(sim_ == "default" ? "" : sim_);
+    if (!s) return s.status();
+    if (Status c = hwsim::checkFrameCosts(*s, force_); !c.isOk()) return c;
+    scene = std::move(*s);
+    return Status::ok();
+  }
+
+  // The live window (none with --headless), of the scene's size, or the rig's
+  // cameras side by side (each at most 640 wide).
+  Expected<std::unique_ptr<render::LiveWindow>> openWindow(const hwsim::Scene* scene, size_t rigCameras) const {
+    int viewW = 1024, viewH = 768;
+    if (scene) viewW = scene->camera.width, viewH = scene->camera.height;
+    if (rigCameras > 0) {
+      viewW = static_cast<int>(std::min<size_t>(rigCameras * 640, 1920));
+      viewH = 480;
+    }
+    if (headless_) return std::unique_ptr<render::LiveWindow>();
+    auto w = render::LiveWindow::open("blurmatch run", viewW, viewH);
+    if (!w)
+      return w.status().withContext("no live window (use --headless --out DIR on a machine without a display)");
+    return std::move(*w);
+  }
+
+  // The live view's compositor of the session being recorded: GL where there
+  // is a pose to draw at (and not --cpu), the camera model applied.
+  Expected<FrameCompositor> liveCompositor(CaptureJob& job, const std::string& sessionDir,
+                                           std::unique_ptr<render::GlCompositor>& gl) const {
+    const render::PsfKind kind = family_ == "paper" ? render::PsfKind::kPaper : render::PsfKind::kExact;
+    BM_ASSIGN_OR_RETURN(FrameCompositor setup, makeLiveCompositor(job.writer->info(), sessionDir, object_, kind));
+    if (!setup.hasPose)
+      std::cerr << "blurmatch run: the rig has no calibration or marker size: the live view shows the PSF only\n";
+    if (!cpu_ && setup.hasPose) {
       auto g = render::GlCompositor::create();
       if (g)
         gl = std::move(*g);
       else
         std::cerr << "blurmatch run: no OpenGL (" << g.status().message() << "): compositing on the CPU path\n";
     }
-    setup->gl = gl.get();
-    setup->options.blur = blur_ == "estimated";
-    setup->options.matchNoise = true;
+    setup.gl = gl.get();
+    setup.options.blur = blur_ == "estimated";
+    setup.options.matchNoise = true;
     if (!modelPath_.empty()) {
-      auto model = loadCameraModel(modelPath_, job->writer->info(), name(), foreignModel_, std::cerr);
-      if (!model) return reportError(name(), model.status());
-      auto used = useCameraModel(std::move(*model), modelPath_, job->writer->info(), true, true, *setup);
-      if (!used) return reportError(name(), used.status());
-      if (!used->empty()) std::cout << "live: matching the model's " << *used << "\n";
+      BM_ASSIGN_OR_RETURN(auto model, loadCameraModel(modelPath_, job.writer->info(), name(), foreignModel_, std::cerr));
+      BM_ASSIGN_OR_RETURN(auto used, useCameraModel(std::move(model), modelPath_, job.writer->info(), true, true, setup));
+      if (!used.empty()) std::cout << "live: matching the model's " << used << "\n";
     }
+    return setup;
+  }
 
+  // OUT/live/ (--headless) and OUT/live.jsonl.
+  Status openLiveOutputs(const fs::path& out, std::ofstream& liveLog) const {
     std::error_code ec;
     if (headless_) fs::create_directories(out / "live", ec);
-    if (ec) return reportError(name(), ioError((out / "live").string() + ": cannot create: " + ec.message()));
-    if (Status s = checkWritable(out / "live.jsonl"); !s) return reportError(name(), s);
-    std::ofstream liveLog(out / "live.jsonl", std::ios::trunc);
-    if (!liveLog) return reportError(name(), ioError((out / "live.jsonl").string() + ": cannot write"));
+    if (ec) return ioError((out / "live").string() + ": cannot create: " + ec.message());
+    BM_RETURN_IF_ERROR(checkWritable(out / "live.jsonl"));
+    liveLog.open(out / "live.jsonl", std::ios::trunc);
+    if (!liveLog) return ioError((out / "live.jsonl").string() + ": cannot write");
+    return Status::ok();
+  }
 
+  // The capture on its own thread while the newest recorded frame is shown;
+  // the capture's exit code.
+  int captureAndShow(CaptureJob& job, FrameCompositor& setup, const render::GlCompositor* gl,
+                     std::unique_ptr<render::LiveWindow> window, const fs::path& out, std::ofstream& liveLog,
+                     const std::string& sessionDir) {
     FrameMailbox mailbox;
     std::atomic<bool> windowClosed{false}, captureDone{false};
-    job->options.onFrameWritten = [&mailbox](const session::FrameRecord& r, const cv::Mat& image) {
+    job.options.onFrameWritten = [&mailbox](const session::FrameRecord& r, const cv::Mat& image) {
       mailbox.put(r.index, image);
     };
-    job->options.stopRequested = [&] { return stopRequested() || windowClosed.load(); };
-    job->options.onWarning = [this](const std::string& w) { std::cerr << "blurmatch " << name() << ": warning: " << w << "\n"; };
+    job.options.stopRequested = [&] { return stopRequested() || windowClosed.load(); };
+    job.options.onWarning = [this](const std::string& w) { std::cerr << "blurmatch " << name() << ": warning: " << w << "\n"; };
     installStopSignals();
 
     std::cout << "live: " << (window ? "window (Esc or q stops)" : "headless, frames in " + (out / "live").string())
-              << "; session in " << args.outDir << "\n"
+              << "; session in " << sessionDir << "\n"
               << std::flush;
     int captureRc = kExitOk;
     std::thread capture([&] {
-      captureRc = runCaptureJob(name(), *job, std::cout);
+      captureRc = runCaptureJob(name(), job, std::cout);
       captureDone = true;
     });
 
     LiveCounters counters;
     int64_t composited = 0;
-    Status liveError;
     while (true) {
       if (window && window->closeRequested()) windowClosed = true;
       const bool finished = captureDone.load();  // read before take: no frame comes after it
@@ -284,23 +315,7 @@ class RunVerb : public Verb {
         if (finished) break;
         continue;
       }
-      // The live view's failure (an allocation, the GL driver) is its own: it
-      // stops, and the capture goes on, as when the window cannot be drawn.
-      try {
-        failpoint("run.live_frame");
-        const auto t0 = std::chrono::steady_clock::now();
-        FrameComposite done = compositeOneFrame(*setup, item->image, item->index, nullptr);
-        if (done.why.empty()) ++composited;
-        ++counters.shown;
-        counters.skipped = mailbox.skipped();
-        counters.captured = mailbox.offered();
-        cv::Mat picture = drawLiveOverlay(done, setup->fullScale, item->index, family_, counters);
-        liveError = present(window.get(), out, item->index, picture);
-        counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-        writeLiveLine(liveLog, liveLine(done, item->index, counters.loopMs));
-      } catch (...) {
-        liveError = statusFromCurrentException("frame " + std::to_string(item->index));
-      }
+      const Status liveError = showFrame(setup, window.get(), out, *item, mailbox, liveLog, counters, composited);
       if (!liveError.isOk()) {
         std::cerr << "blurmatch run: live view stopped: " << liveError.message() << " (the capture goes on)\n";
         window.reset();
@@ -313,12 +328,37 @@ class RunVerb : public Verb {
     counters.skipped = mailbox.skipped();
     std::cout << "live: shown " << counters.shown << " of " << mailbox.offered() << " recorded frames ("
               << counters.skipped << " skipped for display, all in the session), " << composited
-              << " with the object" << (gl ? " (GL on " + gl->info().renderer + ")" : setup->hasPose ? " (CPU)" : "")
+              << " with the object" << (gl ? " (GL on " + gl->info().renderer + ")" : setup.hasPose ? " (CPU)" : "")
               << "; " << (out / "live.jsonl").string() << "\n";
     return captureRc;
   }
 
- private:
+  // One recorded frame estimated, composited, drawn and logged. The live
+  // view's failure (an allocation, the GL driver) is its own: it stops, and
+  // the capture goes on, as when the window cannot be drawn.
+  Status showFrame(FrameCompositor& setup, render::LiveWindow* window, const fs::path& out,
+                   const FrameMailbox::Item& item,
+                   const FrameMailbox& mailbox, std::ofstream& liveLog, LiveCounters& counters,
+                   int64_t& composited) const {
+    Status liveError;
+    try {
+      failpoint("run.live_frame");
+      const auto t0 = std::chrono::steady_clock::now();
+      FrameComposite done = compositeOneFrame(setup, item.image, item.index, nullptr);
+      if (done.why.empty()) ++composited;
+      ++counters.shown;
+      counters.skipped = mailbox.skipped();
+      counters.captured = mailbox.offered();
+      cv::Mat picture = drawLiveOverlay(done, setup.fullScale, item.index, family_, counters);
+      liveError = present(window, out, item.index, picture);
+      counters.loopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      writeLiveLine(liveLog, liveLine(done, item.index, counters.loopMs));
+    } catch (...) {
+      liveError = statusFromCurrentException("frame " + std::to_string(item.index));
+    }
+    return liveError;
+  }
+
   // `run --rig` on a rig of several cameras: runRigCapture records them (as
   // `capture` does) while the live loop shows them side by side by trigger.
   int runRig(const RigConfig& rig, const fs::path& out, std::unique_ptr<render::LiveWindow> window) {

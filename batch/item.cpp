@@ -457,13 +457,15 @@ Status recordFailure(const fs::path& batchDir, const Item& item, const std::stri
   return putInPlace(tmp, itemDir(batchDir, item.id));
 }
 
-Expected<ItemRecord> runItem(const fs::path& batchDir, const Item& item, const RunItemOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
+namespace {
+
+// The item's attempt folder, items/.tmp.ID.PID, fresh: earlier attempts of the
+// item that never finished (killed) leave theirs, removed here.
+Expected<fs::path> freshAttemptFolder(const fs::path& batchDir, const Item& item) {
   const fs::path items = batchDir / kItemsDir;
   std::error_code ec;
   fs::create_directories(items, ec);
   if (ec) return ioError(items.string() + ": cannot create: " + ec.message());
-  // Earlier attempts of this item that never finished (killed) leave their temporary folder.
   const std::string prefix = ".tmp." + item.id + ".";
   for (auto it = fs::directory_iterator(items, ec); !ec && it != fs::directory_iterator(); it.increment(ec))
     if (it->path().filename().string().rfind(prefix, 0) == 0) {
@@ -473,6 +475,52 @@ Expected<ItemRecord> runItem(const fs::path& batchDir, const Item& item, const R
   const fs::path tmp = items / (prefix + std::to_string(::getpid()));
   fs::create_directories(tmp, ec);
   if (ec) return ioError(tmp.string() + ": cannot create: " + ec.message());
+  return tmp;
+}
+
+// The threads a step is given (--jobs): the item's own for the step, else
+// options.threads; 0 for a step that takes none.
+int stepThreads(const Item& item, const std::string& step, const RunItemOptions& options) {
+  if (!stepTakesThreads(step)) return 0;
+  int threads = std::max(1, options.threads);
+  if (item.jobs.contains(step) && item.jobs[step].is_number_integer()) threads = item.jobs[step].get<int>();
+  return threads;
+}
+
+// A verb step's command line, run in the attempt folder `tmp`: the verb on
+// the item's session (`simulate` writes the scene and makes the session
+// "session"), its outputs, the model, --jobs, the plugins and the item's own
+// arguments of the step.
+Expected<std::vector<std::string>> stepCommand(const Item& item, const std::string& step, const RunItemOptions& options,
+                                               const fs::path& tmp, int threads, std::string& sessionArg) {
+  std::vector<std::string> argv = {options.exe.string(), step};
+  const bool hasEstimate = std::find(item.steps.begin(), item.steps.end(), "estimate") != item.steps.end();
+  if (step == "simulate") {
+    BM_RETURN_IF_ERROR(writeFileAtomic(tmp / "scene.yaml", item.sceneYaml));
+    argv.insert(argv.end(), {"--scene", "scene.yaml", "--out", "session"});
+    sessionArg = "session";
+  } else if (step == "estimate") {
+    argv.insert(argv.end(), {sessionArg, "--json", "estimate.json"});
+    if (!item.model.empty()) argv.insert(argv.end(), {"--model", item.model});
+  } else if (step == "diagnose") {
+    argv.insert(argv.end(), {sessionArg, "--json", "diagnosis.json"});
+  } else if (step == "composite") {
+    argv.insert(argv.end(), {sessionArg, "--out", "composite"});
+    if (hasEstimate) argv.insert(argv.end(), {"--estimate", "estimate.json"});
+    if (!item.model.empty()) argv.insert(argv.end(), {"--model", item.model});
+  }
+  if (threads > 0) argv.insert(argv.end(), {"--jobs", std::to_string(threads)});
+  for (const auto& p : item.plugins) argv.insert(argv.end(), {"--plugin", p});
+  if (item.args.contains(step))
+    for (const auto& v : item.args[step]) argv.push_back(v.get<std::string>());
+  return argv;
+}
+
+}  // namespace
+
+Expected<ItemRecord> runItem(const fs::path& batchDir, const Item& item, const RunItemOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  BM_ASSIGN_OR_RETURN(const fs::path tmp, freshAttemptFolder(batchDir, item));
   const fs::path logPath = tmp / kItemLog;
 
   ItemRecord rec;
@@ -482,6 +530,7 @@ Expected<ItemRecord> runItem(const fs::path& batchDir, const Item& item, const R
   rec.host = hostName();
   rec.item = toJson(item);
   std::string sessionArg = item.session;
+  // The record, written into the attempt folder, which then takes the item's place.
   const auto finish = [&]() -> Expected<ItemRecord> {
     rec.sessionFacts = sessionFacts(sessionArg.empty() ? fs::path() : fs::path(sessionArg).is_absolute()
                                                                           ? fs::path(sessionArg)
@@ -507,35 +556,9 @@ Expected<ItemRecord> runItem(const fs::path& batchDir, const Item& item, const R
   if (!hash) return fail("inputs", "input", hash.status().exitCode(), hash.status().message());
   rec.inputsHash = *hash;
 
-  const bool hasEstimate = std::find(item.steps.begin(), item.steps.end(), "estimate") != item.steps.end();
-  const auto stepArgs = [&](const std::string& step) {
-    std::vector<std::string> a;
-    if (item.args.contains(step))
-      for (const auto& v : item.args[step]) a.push_back(v.get<std::string>());
-    return a;
-  };
   for (const std::string& step : item.steps) {
     const auto stepStart = std::chrono::steady_clock::now();
-    std::vector<std::string> argv = {options.exe.string(), step};
-    int threads = 0;
-    if (stepTakesThreads(step)) {
-      threads = std::max(1, options.threads);
-      if (item.jobs.contains(step) && item.jobs[step].is_number_integer()) threads = item.jobs[step].get<int>();
-    }
-    if (step == "simulate") {
-      BM_RETURN_IF_ERROR(writeFileAtomic(tmp / "scene.yaml", item.sceneYaml));
-      argv.insert(argv.end(), {"--scene", "scene.yaml", "--out", "session"});
-      sessionArg = "session";
-    } else if (step == "estimate") {
-      argv.insert(argv.end(), {sessionArg, "--json", "estimate.json"});
-      if (!item.model.empty()) argv.insert(argv.end(), {"--model", item.model});
-    } else if (step == "diagnose") {
-      argv.insert(argv.end(), {sessionArg, "--json", "diagnosis.json"});
-    } else if (step == "composite") {
-      argv.insert(argv.end(), {sessionArg, "--out", "composite"});
-      if (hasEstimate) argv.insert(argv.end(), {"--estimate", "estimate.json"});
-      if (!item.model.empty()) argv.insert(argv.end(), {"--model", item.model});
-    }
+    const int threads = stepThreads(item, step, options);
     int code = 0;
     if (step == "truth") {
       (void)appendText(logPath, "== truth: the estimate against session/truth.jsonl\n");
@@ -544,10 +567,7 @@ Expected<ItemRecord> runItem(const fs::path& batchDir, const Item& item, const R
         return fail(step, s.exitCode() == 2 ? "input" : "work", s.exitCode(), s.message());
       }
     } else {
-      if (threads > 0) argv.insert(argv.end(), {"--jobs", std::to_string(threads)});
-      for (const auto& p : item.plugins) argv.insert(argv.end(), {"--plugin", p});
-      const auto extra = stepArgs(step);
-      argv.insert(argv.end(), extra.begin(), extra.end());
+      BM_ASSIGN_OR_RETURN(const std::vector<std::string> argv, stepCommand(item, step, options, tmp, threads, sessionArg));
       std::string line = "==";
       for (size_t k = 1; k < argv.size(); ++k) line += " " + argv[k];
       BM_RETURN_IF_ERROR(appendText(logPath, line + "\n"));

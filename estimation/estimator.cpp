@@ -8,6 +8,7 @@
 #include <functional>
 #include <vector>
 #include <numbers>
+#include <optional>
 #include <sstream>
 
 #include "config/failpoint.h"
@@ -313,199 +314,260 @@ std::vector<std::vector<double>> valueShifts(const std::vector<EdgeProfile>& pro
   return out;
 }
 
-FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
-                           const EstimatorOptions& opt, const RawFrame& raw = {},
-                           const cv::Matx33d* depthHomography = nullptr) {
-  FrameEstimate out;
-  double t0 = threadCpuUs();
-  if (opt.directions < 8 || opt.directions > 4096) {
-    out.status = "unreadable";
-    out.message = "directions must be 8..4096";
-    return out;
-  }
+// (A) The marker's detection (the options' own, or found in the detection
+// image or the frame); out.detectUs.
+Detection detectFrameMarker(const cv::Mat& image, const EstimatorOptions& opt, FrameEstimate& out, double& t0) {
   const bool ownDetection = !opt.detectionImage.empty() && opt.detectionImage.size() == image.size();
   const Detection det = opt.detection ? *opt.detection
                                       : detectMarker(ownDetection ? opt.detectionImage : image,
                                                      detectOptionsFor(ownDetection ? opt.detectionImage : image, opt));
-  {
-    const double t = threadCpuUs();
-    out.detectUs = t - t0;
-    t0 = t;
-  }
+  const double t = threadCpuUs();
+  out.detectUs = t - t0;
+  t0 = t;
   out.markerId = det.status == "ok" || det.status == "wrong_id" ? det.markerId : -1;
-  if (det.status != "ok") {
-    out.status = det.status;
-    out.message = det.message;
-    return out;
-  }
+  return det;
+}
 
-  // Through a lens with distortion (the calibration's, or a camera model's),
-  // (B) and (C) run in undistorted geometry, where the sides are straight and
-  // the circle a conic, with distances in sensor pixels (lens.h); `geo` is the
-  // detection there. Without one, it is the detection itself.
-  const std::shared_ptr<const LensUndistortion> lensTable = camera ? lensFor(*camera, image.cols, image.rows) : nullptr;
-  const LensUndistortion* lens = lensTable.get();
-  Detection geo = det;
-  if (lens) {
-    for (auto& c : geo.cornersPx)
-      if (!lens->undistort(c, c)) {
-        out.status = "fit_failed";
-        out.message = "the calibration's distortion cannot be inverted at the marker's corner (" +
-                      std::to_string(c.x) + ", " + std::to_string(c.y) + "): the model folds there";
-        return out;
-      }
-    geo.markerToImage = markerHomography(geo.cornersPx);
-  }
-
-  // (B) Profiles across the circular edge. The band length depends on the blur,
-  // which is what is measured: start at a guess, widen while the fits ask for more.
-  const auto dirs = diskDirections(geo.markerToImage, opt.directions);
-  const Obstacles obstacles = diskObstacles(geo.markerToImage, geo.markerId);
-  // A camera model's extra Gaussian (its psf hooks' variance) widens the
-  // blur's reach (3 sigma: 0.3 % of it beyond).
-  const model::AppliedCameraModel* cameraModel = opt.cameraModel.get();
-  const double gaussianSigmaPx = cameraModel ? std::sqrt(cameraModel->extraGaussVarPx2()) : 0.0;
-  const double gaussReachPx = gaussianSigmaPx > 0 ? 3.0 * gaussianSigmaPx : 0.0;
-  // r across the marker, where the model's r varies with depth.
-  const DepthScales depthScales = depthScalesFor(cameraModel, opt.family, camera, markerSizeM,
-                                                 depthHomography ? *depthHomography : geo.markerToImage, dirs.size());
-  const bool scaled = cameraModel && cameraModel->rVariesWithDepth() && depthScales.applied();
-  double largestScale = 1.0;
-  if (scaled) {
-    double smallest = 1.0;
-    for (double v : depthScales.profile) largestScale = std::max(largestScale, v), smallest = std::min(smallest, v);
-    BM_LOG(Estimation, Debug) << "the camera model's r across the disk: " << smallest << " to " << largestScale
-                              << " times the centre's";
-  }
-  // The model's own uncertainty (exact family): its parameters, each moved by
-  // its sigma, as what they change in the joint fit (ModelPerturbation).
-  const model::ModelUncertainty* uncertainty =
-      cameraModel && opt.family == PsfFamily::kExact && opt.modelUncertainty && !opt.modelUncertainty->empty()
-          ? opt.modelUncertainty.get()
-          : nullptr;
-  bool shiftsValues = false;
-  if (uncertainty && raw.image)
-    for (const auto& sh : uncertainty->shifts)
-      if (sh.hooks & (model::Effect::kResponseHook | model::Effect::kGainHook)) shiftsValues = true;
-  double supportPx = 3.0 + gaussReachPx;
-  std::vector<EdgeProfile> profiles;
-  std::vector<PaperEdgeFit> paperFits;
-  std::vector<size_t> keptDirections;
-  std::vector<double> profileScales;
-  PsfFitResult fit;
-  for (int iteration = 0; iteration < kMaxBandRounds; ++iteration) {
-    profiles = collectDiskProfiles(image, geo, opt, dirs, obstacles, supportPx, lens, &keptDirections, shiftsValues);
-    profileScales.clear();
-    if (scaled)
-      for (size_t k : keptDirections) profileScales.push_back(depthScales.profile[k]);
-    if (static_cast<int>(profiles.size()) < opt.minDirections) {
-      std::ostringstream m;
-      m << "only " << profiles.size() << " of " << opt.directions
-        << " profiles across the circular edge are clear of the ID dots and sides at a blur support of " << supportPx
-        << " px (need " << opt.minDirections << ")";
-      out.status = "too_blurred";
-      out.message = m.str();
-      return out;
+// Through a lens with distortion (the calibration's, or a camera model's),
+// (B) and (C) run in undistorted geometry, where the sides are straight and
+// the circle a conic, with distances in sensor pixels (lens.h): the detection
+// there. False (out's status set) where the lens cannot be inverted at a corner.
+bool undistortDetection(const LensUndistortion& lens, Detection& geo, FrameEstimate& out) {
+  for (auto& c : geo.cornersPx)
+    if (!lens.undistort(c, c)) {
+      out.status = "fit_failed";
+      out.message = "the calibration's distortion cannot be inverted at the marker's corner (" +
+                    std::to_string(c.x) + ", " + std::to_string(c.y) + "): the model folds there";
+      return false;
     }
-    // The bands too short for the blur: widen them before the (costly) joint
-    // fit. Judged first on about 16 of the profiles (their paper fits, a third
-    // of this stage, are then redone on the wider bands); a narrow band that
-    // passes here is still caught after the joint fit (below).
-    paperFits.assign(profiles.size(), PaperEdgeFit{});
-    // The exact family only starts from the paper fits (its joint fit refines
-    // every edge): their widths to 1e-4 of the sum of squares are enough (to
-    // 1e-6, a twentieth of stage B more, and the joint fit took as many steps).
-    const double paperTolerance = opt.family == PsfFamily::kExact ? 1e-4 : 1e-10;
-    std::vector<char> fitted(profiles.size(), 0);
-    // The fits started from a neighbour and not yet compared with the others:
-    // those far worse than the median get the grid's start too (recheck).
-    std::vector<size_t> started;
-    // The exact family's starts from the nearest fitted profile before (the
-    // directions go round the circle in order), the grid where that fails.
-    auto fitPaper = [&](size_t j) {
-      if (fitted[j]) return;
+  geo.markerToImage = markerHomography(geo.cornersPx);
+  return true;
+}
+
+// (B) The PSF from profiles across the circular edge: what it works from. The
+// band length depends on the blur, which is what is measured: fit() starts at
+// a guess and widens while the fits ask for more.
+class DiskStage {
+ public:
+  DiskStage(const cv::Mat& image, const Detection& geo, const CameraModel* camera, double markerSizeM,
+            const EstimatorOptions& opt, const RawFrame& raw, const cv::Matx33d* depthHomography,
+            const LensUndistortion* lens)
+      : image_(image), geo_(geo), camera_(camera), markerSizeM_(markerSizeM), opt_(opt), raw_(raw),
+        depthHomography_(depthHomography), lens_(lens), dirs_(diskDirections(geo.markerToImage, opt.directions)),
+        obstacles_(diskObstacles(geo.markerToImage, geo.markerId)) {
+    // A camera model's extra Gaussian (its psf hooks' variance) widens the
+    // blur's reach (3 sigma: 0.3 % of it beyond).
+    cameraModel_ = opt.cameraModel.get();
+    gaussianSigmaPx_ = cameraModel_ ? std::sqrt(cameraModel_->extraGaussVarPx2()) : 0.0;
+    gaussReachPx_ = gaussianSigmaPx_ > 0 ? 3.0 * gaussianSigmaPx_ : 0.0;
+    // r across the marker, where the model's r varies with depth.
+    depthScales_ = depthScalesFor(cameraModel_, opt.family, camera, markerSizeM, depthMarkerToImage(), dirs_.size());
+    scaled_ = cameraModel_ && cameraModel_->rVariesWithDepth() && depthScales_.applied();
+    if (scaled_) {
+      double smallest = 1.0;
+      for (double v : depthScales_.profile) largestScale_ = std::max(largestScale_, v), smallest = std::min(smallest, v);
+      BM_LOG(Estimation, Debug) << "the camera model's r across the disk: " << smallest << " to " << largestScale_
+                                << " times the centre's";
+    }
+    // The model's own uncertainty (exact family): its parameters, each moved by
+    // its sigma, as what they change in the joint fit (ModelPerturbation).
+    uncertainty_ = cameraModel_ && opt.family == PsfFamily::kExact && opt.modelUncertainty &&
+                           !opt.modelUncertainty->empty()
+                       ? opt.modelUncertainty.get()
+                       : nullptr;
+    if (uncertainty_ && raw.image)
+      for (const auto& sh : uncertainty_->shifts)
+        if (sh.hooks & (model::Effect::kResponseHook | model::Effect::kGainHook)) shiftsValues_ = true;
+  }
+
+  double gaussianSigmaPx() const { return gaussianSigmaPx_; }
+  bool scaled() const { return scaled_; }
+  const DepthScales& depthScales() const { return depthScales_; }
+
+  // The rounds of widening bands: the fit kept, or false (out's status and
+  // message set) when too few profiles are clear or the fit fails.
+  bool fit(PsfFitResult& fit, FrameEstimate& out) const {
+    double supportPx = 3.0 + gaussReachPx_;
+    for (int iteration = 0; iteration < kMaxBandRounds; ++iteration) {
+      Round round;
+      round.profiles = collectDiskProfiles(image_, geo_, opt_, dirs_, obstacles_, supportPx, lens_,
+                                           &round.keptDirections, shiftsValues_);
+      if (scaled_)
+        for (size_t k : round.keptDirections) round.profileScales.push_back(depthScales_.profile[k]);
+      if (static_cast<int>(round.profiles.size()) < opt_.minDirections) {
+        std::ostringstream m;
+        m << "only " << round.profiles.size() << " of " << opt_.directions
+          << " profiles across the circular edge are clear of the ID dots and sides at a blur support of "
+          << supportPx << " px (need " << opt_.minDirections << ")";
+        out.status = "too_blurred";
+        out.message = m.str();
+        return false;
+      }
+      PaperFits paper(round.profiles, opt_.family);
+      if (opt_.family == PsfFamily::kExact && iteration < 4)
+        if (const std::optional<double> wider = widerFromPaperFits(paper, supportPx)) {
+          supportPx = *wider;
+          continue;
+        }
+      paper.fitAll();
+      BM_LOG(Estimation, Debug) << "PSF fit at a blur support of " << supportPx << " px (round " << iteration + 1
+                                << ")";
+      // The intervals only for the fit that is kept: the last round's, or one
+      // whose bands were long enough.
+      const bool lastRound = iteration == kMaxBandRounds - 1;
+      auto kept = [&](const PsfEstimate& p) { return lastRound || neededPx(p) <= supportPx + 0.25; };
+      fit = jointFit(round, paper.fits(), kept);
+      if (!fit.ok) {
+        out.status = "fit_failed";
+        out.message = fit.message;
+        return false;
+      }
+      if (kept(fit.psf)) break;
+      supportPx = neededPx(fit.psf) + 0.5;
+    }
+    return true;
+  }
+
+ private:
+  // One round's profiles, the directions they were taken in and r's scale at each.
+  struct Round {
+    std::vector<EdgeProfile> profiles;
+    std::vector<size_t> keptDirections;
+    std::vector<double> profileScales;
+  };
+
+  // The paper fits (each edge alone) the joint fit starts from, fitted on
+  // demand. The exact family starts each from the nearest fitted profile before
+  // it (the directions go round the circle in order), the grid where that
+  // fails; and only starts from them (its joint fit refines every edge): their
+  // widths to 1e-4 of the sum of squares are enough (to 1e-6, a twentieth of
+  // stage B more, and the joint fit took as many steps).
+  class PaperFits {
+   public:
+    PaperFits(std::vector<EdgeProfile>& profiles, PsfFamily family)
+        : profiles_(profiles), family_(family), fits_(profiles.size(), PaperEdgeFit{}),
+          fitted_(profiles.size(), 0), tolerance_(family == PsfFamily::kExact ? 1e-4 : 1e-10) {}
+    void fit(size_t j) {
+      if (fitted_[j]) return;
       const PaperEdgeFit* near = nullptr;
-      if (opt.family == PsfFamily::kExact)
+      if (family_ == PsfFamily::kExact)
         for (size_t k = j; k-- > 0 && j - k <= 4;)
-          if (fitted[k] && paperFits[k].ok) {
-            near = &paperFits[k];
+          if (fitted_[k] && fits_[k].ok) {
+            near = &fits_[k];
             break;
           }
       // In order of s: the fits take the pixels beyond the blur from sums (only
       // the profiles fitted are sorted: the first round fits a quarter of them).
-      sortBySignedDistance(profiles[j]);
-      paperFits[j] = near ? fitPaperEdgeFrom(profiles[j], *near, paperTolerance) : fitPaperEdge(profiles[j], paperTolerance);
-      fitted[j] = 1;
-      if (near) started.push_back(j);
-    };
-    auto recheck = [&] {
-      refitOutlyingPaperEdges(profiles, paperFits, started, paperTolerance);
-      started.clear();
-    };
-    if (opt.family == PsfFamily::kExact && iteration < 4) {
-      const size_t stride = std::max<size_t>(1, profiles.size() / 16);
-      for (size_t j = 0; j < profiles.size(); j += stride) fitPaper(j);
+      sortBySignedDistance(profiles_[j]);
+      fits_[j] = near ? fitPaperEdgeFrom(profiles_[j], *near, tolerance_) : fitPaperEdge(profiles_[j], tolerance_);
+      fitted_[j] = 1;
+      if (near) started_.push_back(j);
+    }
+    // The fits started from a neighbour and not yet compared with the others:
+    // those far worse than the median get the grid's start too.
+    void recheck() {
+      refitOutlyingPaperEdges(profiles_, fits_, started_, tolerance_);
+      started_.clear();
+    }
+    void fitAll() {
+      for (size_t j = 0; j < profiles_.size(); ++j) fit(j);
       recheck();
-      double quick = momentSupportPx(profiles, paperFits);
-      if (!std::isfinite(quick)) {  // too few of them fitted: judged on all
-        for (size_t j = 0; j < profiles.size(); ++j) fitPaper(j);
-        recheck();
-        quick = momentSupportPx(profiles, paperFits);
-      }
-      if (std::isfinite(quick) && quick > supportPx + 0.25) {
-        supportPx = quick + 0.5;
-        continue;
-      }
     }
-    for (size_t j = 0; j < profiles.size(); ++j) fitPaper(j);
-    recheck();
-    BM_LOG(Estimation, Debug) << "PSF fit at a blur support of " << supportPx << " px (round " << iteration + 1 << ")";
-    // The support the bands must cover: the exact PSF's r + l (+ pixel).
-    auto neededPx = [&](const PsfEstimate& p) {
-      return p.rPx * largestScale + p.lPx + kPixelSupportPx + (opt.family == PsfFamily::kExact ? gaussReachPx : 0.0);
-    };
-    // The intervals only for the fit that is kept: the last round's, or one
-    // whose bands were long enough.
-    const bool lastRound = iteration == kMaxBandRounds - 1;
-    auto kept = [&](const PsfEstimate& p) { return lastRound || neededPx(p) <= supportPx + 0.25; };
-    // For the fit that is kept: what each of the model's parameters, moved by
-    // its sigma, changes (its extra Gaussian, r's scale across the marker, the
-    // samples' values).
-    auto perturbations = [&]() {
-      std::vector<ModelPerturbation> out;
-      for (const auto& sh : uncertainty->shifts) {
-        ModelPerturbation p;
-        p.name = sh.name, p.sigma = sh.sigma;
-        const model::AppliedCameraModel& moved = *sh.shifted;
-        if (sh.hooks & model::Effect::kPsfHook) {
-          p.gaussianSigmaPx = std::sqrt(moved.extraGaussVarPx2());
-          if (scaled) {
-            const DepthScales d2 = depthScalesFor(&moved, opt.family, camera, markerSizeM,
-                                                  depthHomography ? *depthHomography : geo.markerToImage, dirs.size());
-            if (d2.applied())
-              for (size_t k : keptDirections) p.rScale.push_back(d2.profile[k]);
-          }
-        }
-        if (shiftsValues && (sh.hooks & (model::Effect::kResponseHook | model::Effect::kGainHook)))
-          p.valueShift = valueShifts(profiles, raw, *cameraModel, moved, (sh.hooks & model::Effect::kGainHook) != 0, lens);
-        out.push_back(std::move(p));
-      }
-      return out;
-    };
-    fit = opt.family == PsfFamily::kPaper
-              ? fitPaperPsf(profiles, paperFits)
-              : fitExactPsf(profiles, paperFits, gaussianSigmaPx, opt.intervals, kept, profileScales,
-                            uncertainty ? std::function<std::vector<ModelPerturbation>()>(perturbations)
-                                        : std::function<std::vector<ModelPerturbation>()>());
-    if (!fit.ok) {
-      out.status = "fit_failed";
-      out.message = fit.message;
-      return out;
+    size_t size() const { return profiles_.size(); }
+    const std::vector<EdgeProfile>& profiles() const { return profiles_; }
+    const std::vector<PaperEdgeFit>& fits() const { return fits_; }
+
+   private:
+    std::vector<EdgeProfile>& profiles_;
+    PsfFamily family_;
+    std::vector<PaperEdgeFit> fits_;
+    std::vector<char> fitted_;
+    std::vector<size_t> started_;
+    double tolerance_;
+  };
+
+  const cv::Matx33d& depthMarkerToImage() const { return depthHomography_ ? *depthHomography_ : geo_.markerToImage; }
+
+  // The bands too short for the blur: widened before the (costly) joint fit.
+  // Judged first on about 16 of the profiles (their paper fits, a third of this
+  // stage, are then redone on the wider bands); a narrow band that passes here
+  // is still caught after the joint fit. The wider support, or nullopt.
+  static std::optional<double> widerFromPaperFits(PaperFits& paper, double supportPx) {
+    const size_t stride = std::max<size_t>(1, paper.size() / 16);
+    for (size_t j = 0; j < paper.size(); j += stride) paper.fit(j);
+    paper.recheck();
+    double quick = momentSupportPx(paper.profiles(), paper.fits());
+    if (!std::isfinite(quick)) {  // too few of them fitted: judged on all
+      paper.fitAll();
+      quick = momentSupportPx(paper.profiles(), paper.fits());
     }
-    if (kept(fit.psf)) break;
-    const double needed = neededPx(fit.psf);
-    supportPx = needed + 0.5;
+    if (std::isfinite(quick) && quick > supportPx + 0.25) return quick + 0.5;
+    return std::nullopt;
   }
+
+  // The support the bands must cover: the exact PSF's r + l (+ pixel).
+  double neededPx(const PsfEstimate& p) const {
+    return p.rPx * largestScale_ + p.lPx + kPixelSupportPx + (opt_.family == PsfFamily::kExact ? gaussReachPx_ : 0.0);
+  }
+
+  // For the fit that is kept: what each of the model's parameters, moved by
+  // its sigma, changes (its extra Gaussian, r's scale across the marker, the
+  // samples' values).
+  std::vector<ModelPerturbation> perturbations(const Round& round) const {
+    std::vector<ModelPerturbation> out;
+    for (const auto& sh : uncertainty_->shifts) {
+      ModelPerturbation p;
+      p.name = sh.name, p.sigma = sh.sigma;
+      const model::AppliedCameraModel& moved = *sh.shifted;
+      if (sh.hooks & model::Effect::kPsfHook) {
+        p.gaussianSigmaPx = std::sqrt(moved.extraGaussVarPx2());
+        if (scaled_) {
+          const DepthScales d2 =
+              depthScalesFor(&moved, opt_.family, camera_, markerSizeM_, depthMarkerToImage(), dirs_.size());
+          if (d2.applied())
+            for (size_t k : round.keptDirections) p.rScale.push_back(d2.profile[k]);
+        }
+      }
+      if (shiftsValues_ && (sh.hooks & (model::Effect::kResponseHook | model::Effect::kGainHook)))
+        p.valueShift =
+            valueShifts(round.profiles, raw_, *cameraModel_, moved, (sh.hooks & model::Effect::kGainHook) != 0, lens_);
+      out.push_back(std::move(p));
+    }
+    return out;
+  }
+
+  // The fit of the family over every profile, from the paper fits.
+  PsfFitResult jointFit(const Round& round, const std::vector<PaperEdgeFit>& paperFits,
+                        const std::function<bool(const PsfEstimate&)>& kept) const {
+    if (opt_.family == PsfFamily::kPaper) return fitPaperPsf(round.profiles, paperFits);
+    return fitExactPsf(round.profiles, paperFits, gaussianSigmaPx_, opt_.intervals, kept, round.profileScales,
+                       uncertainty_ ? std::function<std::vector<ModelPerturbation>()>(
+                                          [this, &round] { return perturbations(round); })
+                                    : std::function<std::vector<ModelPerturbation>()>());
+  }
+
+  const cv::Mat& image_;
+  const Detection& geo_;
+  const CameraModel* camera_;
+  double markerSizeM_;
+  const EstimatorOptions& opt_;
+  const RawFrame& raw_;
+  const cv::Matx33d* depthHomography_;
+  const LensUndistortion* lens_;
+  const std::vector<DiskDirection> dirs_;
+  const Obstacles obstacles_;
+  const model::AppliedCameraModel* cameraModel_ = nullptr;
+  double gaussianSigmaPx_ = 0, gaussReachPx_ = 0;
+  DepthScales depthScales_;
+  bool scaled_ = false;
+  double largestScale_ = 1.0;
+  const model::ModelUncertainty* uncertainty_ = nullptr;
+  bool shiftsValues_ = false;
+};
+
+// The PSF kept and the edges' widths into the estimate, with what its message
+// must say of them (a rank-deficient fit, an r below 1 px, depth scales not applied).
+void recordPsf(const PsfFitResult& fit, const DepthScales& depthScales, FrameEstimate& out) {
   out.psf = fit.psf;
   for (const auto& e : fit.edges) out.edges.push_back({normalizeAngle(e.normalRad + std::numbers::pi), e.widthPx, e.rms});
   if (!out.psf.covValid) out.message = "covariance unavailable (rank-deficient fit)";
@@ -516,7 +578,100 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     out.message = m.str();
   }
   if (!depthScales.note.empty()) out.message += (out.message.empty() ? "" : "; ") + depthScales.note;
+}
 
+// MTF50 across each side of the marker and along and across the motion.
+void recordMtf50(PsfFamily family, double gaussianSigmaPx, FrameEstimate& out) {
+  const double sigma = family == PsfFamily::kExact ? gaussianSigmaPx : 0.0;
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2d d = out.corners[(i + 1) % 4] - out.corners[i];
+    out.sideMtf50[i] = psfMtf50(family, out.psf, sigma, normalizeAngle(std::atan2(d.y, d.x) + 0.5 * std::numbers::pi));
+  }
+  out.mtf50AlongMotion = psfMtf50(family, out.psf, sigma, out.psf.thetaRad);
+  out.mtf50AcrossMotion = psfMtf50(family, out.psf, sigma, out.psf.thetaRad + 0.5 * std::numbers::pi);
+}
+
+// Why a solved pose is not a measurement (behind the camera, or from a
+// calibration no lens gives), or empty when it is one.
+std::string implausiblePose(const CameraModel& camera, const cv::Mat& image, const Pose& pose) {
+  const double w = image.cols, h = image.rows;
+  if (!(camera.fx > 0.05 * w && camera.fx < 1000.0 * w && camera.fy > 0.05 * w && camera.fy < 1000.0 * w &&
+        camera.fx < 20.0 * camera.fy && camera.fy < 20.0 * camera.fx))
+    return "the calibration's focal lengths (fx " + std::to_string(camera.fx) + ", fy " + std::to_string(camera.fy) +
+           " px) are implausible for a " + std::to_string(image.cols) + " px wide image";
+  if (!(camera.cx > -0.5 * w && camera.cx < 1.5 * w && camera.cy > -0.5 * h && camera.cy < 1.5 * h))
+    return "the calibration's principal point (" + std::to_string(camera.cx) + ", " + std::to_string(camera.cy) +
+           ") is far outside the image";
+  if (!(pose.tvec[2] > 0))
+    return "the pose puts the marker behind the camera (tvec z " + std::to_string(pose.tvec[2]) +
+           " m): the calibration or the marker size in session.json is probably wrong";
+  return {};
+}
+
+// (C) The pose from the blur-free corners (lens: they are undistorted, the pose
+// camera has no distortion left). False (out's status and message set, the
+// estimate's pose withdrawn or its PSF cleared as the case requires) where it is
+// not a measurement; ambiguous: both poses given.
+bool solveFramePose(const CornerFit& corners, const CameraModel& camera, double markerSizeM,
+                    const LensUndistortion* lens, const cv::Mat& image, FrameEstimate& out) {
+  CameraModel poseCamera = camera;
+  if (lens) poseCamera.distortion = {};
+  out.pose = solvePose(corners, poseCamera, markerSizeM);
+  if (!out.pose) {
+    out.status = "fit_failed";
+    out.message = "the pose could not be solved from the corners";
+    out.edges.clear();
+    out.psf = {};
+    return false;
+  }
+  // A pose behind the camera, or from a calibration no lens gives, is not a
+  // measurement: the PSF stands, the pose is withdrawn and the status says why.
+  if (const std::string implausible = implausiblePose(camera, image, *out.pose); !implausible.empty()) {
+    out.status = "implausible_pose";
+    out.message = implausible;
+    out.pose.reset();
+    return false;
+  }
+  if (out.pose->ambiguous) {
+    std::ostringstream m;
+    m << "the pose is ambiguous: a second pose, tilted " << out.pose->alternative->rotationDifferenceRad * 180.0 / CV_PI
+      << " deg the other way, fits the corners within their noise (" << out.pose->alternative->reprojectionRmsPx
+      << " px against " << out.pose->reprojectionRmsPx << " px); both are given (a small or frontal marker: tilt it, or "
+                                                         "bring it closer)";
+    out.status = "ambiguous_pose";
+    out.message = m.str();
+    return false;
+  }
+  return true;
+}
+
+FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, double markerSizeM,
+                           const EstimatorOptions& opt, const RawFrame& raw = {},
+                           const cv::Matx33d* depthHomography = nullptr) {
+  FrameEstimate out;
+  double t0 = threadCpuUs();
+  if (opt.directions < 8 || opt.directions > 4096) {
+    out.status = "unreadable";
+    out.message = "directions must be 8..4096";
+    return out;
+  }
+  // (A) The marker.
+  const Detection det = detectFrameMarker(image, opt, out, t0);
+  if (det.status != "ok") {
+    out.status = det.status;
+    out.message = det.message;
+    return out;
+  }
+  const std::shared_ptr<const LensUndistortion> lensTable = camera ? lensFor(*camera, image.cols, image.rows) : nullptr;
+  const LensUndistortion* lens = lensTable.get();
+  Detection geo = det;
+  if (lens && !undistortDetection(*lens, geo, out)) return out;
+
+  // (B) The PSF from profiles across the circular edge.
+  const DiskStage disk(image, geo, camera, markerSizeM, opt, raw, depthHomography, lens);
+  PsfFitResult fit;
+  if (!disk.fit(fit, out)) return out;
+  recordPsf(fit, disk.depthScales(), out);
   {
     const double t = threadCpuUs();
     out.psfUs = t - t0;
@@ -524,6 +679,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   }
 
   // (C) Corners and pose.
+  const double gaussianSigmaPx = disk.gaussianSigmaPx();
   const CornerFit corners =
       fitCorners(image, geo, out.psf, opt.family, opt.family == PsfFamily::kExact ? gaussianSigmaPx : 0.0, lens,
                  opt.lattice);
@@ -534,7 +690,7 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
     out.psf = {};
     return out;
   }
-  if (scaled && !depthHomography) {
+  if (disk.scaled() && !depthHomography) {
     // Once more with the depths of the blur-free corners, where they put the
     // marker elsewhere (by more than 0.05 %).
     const cv::Matx33d blurFree = markerHomography(corners.cornersPx);
@@ -549,59 +705,10 @@ FrameEstimate estimateImpl(const cv::Mat& image, const CameraModel* camera, doub
   out.corners = corners.cornersPx;
   if (lens)  // the sensor's corners; the pose takes the undistorted ones, with no distortion left
     for (auto& c : out.corners) c = lens->distort(c);
-  {
-    const double sigma = opt.family == PsfFamily::kExact ? gaussianSigmaPx : 0.0;
-    for (int i = 0; i < 4; ++i) {
-      const cv::Point2d d = out.corners[(i + 1) % 4] - out.corners[i];
-      out.sideMtf50[i] = psfMtf50(opt.family, out.psf, sigma, normalizeAngle(std::atan2(d.y, d.x) + 0.5 * std::numbers::pi));
-    }
-    out.mtf50AlongMotion = psfMtf50(opt.family, out.psf, sigma, out.psf.thetaRad);
-    out.mtf50AcrossMotion = psfMtf50(opt.family, out.psf, sigma, out.psf.thetaRad + 0.5 * std::numbers::pi);
-  }
-  if (camera && markerSizeM > 0) {
-    CameraModel poseCamera = *camera;
-    if (lens) poseCamera.distortion = {};
-    out.pose = solvePose(corners, poseCamera, markerSizeM);
-    if (!out.pose) {
-      out.status = "fit_failed";
-      out.message = "the pose could not be solved from the corners";
-      out.edges.clear();
-      out.psf = {};
-      return out;
-    }
-    // A pose behind the camera, or from a calibration no lens gives, is not a
-    // measurement: the PSF stands, the pose is withdrawn and the status says why.
-    const double w = image.cols, h = image.rows;
-    std::string implausible;
-    if (!(camera->fx > 0.05 * w && camera->fx < 1000.0 * w && camera->fy > 0.05 * w && camera->fy < 1000.0 * w &&
-          camera->fx < 20.0 * camera->fy && camera->fy < 20.0 * camera->fx))
-      implausible = "the calibration's focal lengths (fx " + std::to_string(camera->fx) + ", fy " +
-                    std::to_string(camera->fy) + " px) are implausible for a " + std::to_string(image.cols) +
-                    " px wide image";
-    else if (!(camera->cx > -0.5 * w && camera->cx < 1.5 * w && camera->cy > -0.5 * h && camera->cy < 1.5 * h))
-      implausible = "the calibration's principal point (" + std::to_string(camera->cx) + ", " +
-                    std::to_string(camera->cy) + ") is far outside the image";
-    else if (!(out.pose->tvec[2] > 0))
-      implausible = "the pose puts the marker behind the camera (tvec z " + std::to_string(out.pose->tvec[2]) +
-                    " m): the calibration or the marker size in session.json is probably wrong";
-    if (!implausible.empty()) {
-      out.status = "implausible_pose";
-      out.message = implausible;
-      out.pose.reset();
-      out.cornersUs = threadCpuUs() - t0;
-      return out;
-    }
-    if (out.pose->ambiguous) {
-      std::ostringstream m;
-      m << "the pose is ambiguous: a second pose, tilted " << out.pose->alternative->rotationDifferenceRad * 180.0 / CV_PI
-        << " deg the other way, fits the corners within their noise (" << out.pose->alternative->reprojectionRmsPx
-        << " px against " << out.pose->reprojectionRmsPx << " px); both are given (a small or frontal marker: tilt it, or "
-                                                           "bring it closer)";
-      out.status = "ambiguous_pose";
-      out.message = m.str();
-      out.cornersUs = threadCpuUs() - t0;
-      return out;
-    }
+  recordMtf50(opt.family, gaussianSigmaPx, out);
+  if (camera && markerSizeM > 0 && !solveFramePose(corners, *camera, markerSizeM, lens, image, out)) {
+    if (out.status != "fit_failed") out.cornersUs = threadCpuUs() - t0;
+    return out;
   }
   out.cornersUs = threadCpuUs() - t0;
   out.status = "ok";

@@ -140,6 +140,166 @@ Expected<RenderPlan> planRender(const PinholeCamera& cam, const MarkerLook& look
 
 }  // namespace
 
+namespace {
+
+// A frame's aperture kernels by defocus bin (bin 0 alone without a gradient),
+// each built when first asked for.
+class KernelBins {
+ public:
+  KernelBins(const OpticalFrame& frame, const RenderSettings& settings, bool gradient)
+      : frame_(frame), settings_(settings), gradient_(gradient) {}
+  Expected<const ApertureKernel*> at(int bin) {
+    auto it = kernels_.find(bin);
+    if (it != kernels_.end()) return &it->second;
+    PsfShape s = frame_.psf;
+    if (gradient_) s.rPx = std::max(0.0, frame_.psf.rPx + bin * settings_.defocusBinPx);
+    BM_ASSIGN_OR_RETURN(FinePsf psf, buildFinePsf(s, settings_.samplesPerPx));
+    auto [ins, ok] = kernels_.emplace(bin, makeApertureKernel(psf));
+    (void)ok;
+    return &ins->second;
+  }
+
+ private:
+  const OpticalFrame& frame_;
+  const RenderSettings& settings_;
+  bool gradient_;
+  std::map<int, ApertureKernel> kernels_;
+};
+
+// The lattice (lw x lh points) and the accumulator of the plan's source
+// rectangle must fit the render memory budget (docs/input-limits.md).
+Status checkRenderMemory(const RenderPlan& plan, int lw, int lh) {
+  const int x0 = plan.x0, x1 = plan.x1, y0 = plan.y0, y1 = plan.y1, Rb = plan.Rb;
+  const int Rb2 = 2 * Rb;
+  const int64_t bytes = int64_t(lw) * lh * int64_t(sizeof(LatticePoint)) +
+                        int64_t(x1 - x0 + 1 + Rb2) * int64_t(y1 - y0 + 1 + Rb2) * 8;
+  if (bytes > limits::kRenderMemoryBytes)
+    return invalidArgument("render: the marker covers " + std::to_string(x1 - x0 + 1) + "x" +
+                           std::to_string(y1 - y0 + 1) + " px with a blur kernel of radius " + std::to_string(Rb) +
+                           " fine samples; that would need " + std::to_string(bytes >> 20) + " MiB, beyond the " +
+                           std::to_string(limits::kRenderMemoryBytes >> 20) + " MiB budget (docs/input-limits.md)");
+  return Status::ok();
+}
+
+// The pixel centres over the source rectangle x0..x1, y0..y1 plus one pixel
+// around, each undistorted (from its left neighbour's as the guess) and
+// intersected with the marker's plane.
+class PixelLattice {
+ public:
+  PixelLattice(const PinholeCamera& cam, const PlanePose& pose, int x0, int x1, int y0, int y1)
+      : x0_(x0), y0_(y0), lw_(x1 - x0 + 3), lh_(y1 - y0 + 3), points_(static_cast<size_t>(lw_) * lh_) {
+    for (int j = 0; j < lh_; ++j) {
+      Vec2 guess{};
+      bool haveGuess = false;
+      for (int i = 0; i < lw_; ++i) {
+        LatticePoint& p = points_[static_cast<size_t>(j * lw_ + i)];
+        Vec2 n;
+        cam.pixelToNormalized({static_cast<double>(x0 - 1 + i), static_cast<double>(y0 - 1 + j)}, n,
+                              haveGuess ? &guess : nullptr);
+        guess = n;
+        haveGuess = true;
+        p.nx = n.x, p.ny = n.y;
+        p.valid = pose.intersect(n.x, n.y, p.x, p.y, p.z);
+      }
+    }
+  }
+  const LatticePoint& at(int px, int py) const {
+    return points_[static_cast<size_t>((py - y0_ + 1) * lw_ + (px - x0_ + 1))];
+  }
+  // Marker units per pixel at pixel (qx, qy): the lengths of the two columns
+  // of the pixel-to-marker Jacobian added (central differences; one-sided at
+  // invalid neighbours), at least twice the pixel's half-diagonal.
+  double markerScale(int qx, int qy) const {
+    const LatticePoint& c = at(qx, qy);
+    auto diff = [&](const LatticePoint& a, const LatticePoint& b, double span, double& dx, double& dy) {
+      dx = (b.x - a.x) / span, dy = (b.y - a.y) / span;
+    };
+    double jux, juy, jvx, jvy;
+    const LatticePoint &l = at(qx - 1, qy), &r = at(qx + 1, qy), &u = at(qx, qy - 1), &d = at(qx, qy + 1);
+    if (l.valid && r.valid) diff(l, r, 2.0, jux, juy);
+    else if (r.valid) diff(c, r, 1.0, jux, juy);
+    else if (l.valid) diff(l, c, 1.0, jux, juy);
+    else jux = juy = 1e9;
+    if (u.valid && d.valid) diff(u, d, 2.0, jvx, jvy);
+    else if (d.valid) diff(c, d, 1.0, jvx, jvy);
+    else if (u.valid) diff(u, c, 1.0, jvx, jvy);
+    else jvx = jvy = 1e9;
+    return std::hypot(jux, juy) + std::hypot(jvx, jvy);
+  }
+
+ private:
+  int x0_, y0_, lw_, lh_;
+  std::vector<LatticePoint> points_;
+};
+
+// A pixel a boundary may cross, painted in S x S cells (less the background):
+// a cell far from every boundary from its centre, one a boundary may cross
+// from E x E samples through the affine undistortion inside the cell.
+class BoundaryCells {
+ public:
+  BoundaryCells(const PinholeCamera& cam, const PlanePose& pose, const MarkerPainter& painter, double bg, int S,
+                int E)
+      : cam_(cam), pose_(pose), painter_(painter), bg_(bg), S_(S), E_(E), distorted_(cam.hasDistortion()),
+        invS_(1.0 / S), invSE_(1.0 / (S * E)), inv2_(1.0 / (E * E)) {}
+
+  // Pixel (qx, qy), its centre c, `scale` marker units per pixel: S x S values into `fine`.
+  void paint(const LatticePoint& c, int qx, int qy, double scale, float* fine) const {
+    const double cellScale = scale * invS_;
+    for (int ay = 0; ay < S_; ++ay) {
+      for (int ax = 0; ax < S_; ++ax) {
+        const double u = qx - 0.5 + (ax + 0.5) * invS_, v = qy - 0.5 + (ay + 0.5) * invS_;
+        Vec2 n;
+        const Vec2 g{c.nx, c.ny};
+        cam_.pixelToNormalized({u, v}, n, &g);
+        double mx, my, mz;
+        double value;
+        if (!pose_.intersect(n.x, n.y, mx, my, mz)) {
+          value = bg_;
+        } else if (painter_.edgeDistance(mx, my) > cellScale) {
+          value = painter_.albedo(mx, my);
+        } else {
+          value = subsampled(n);
+        }
+        fine[static_cast<size_t>(ay * S_ + ax)] = static_cast<float>(value - bg_);
+      }
+    }
+  }
+
+ private:
+  // The cell around normalized point n, E x E samples: affine undistortion
+  // inside the cell, d(normalized)/d(pixel).
+  double subsampled(const Vec2& n) const {
+    double a00 = 1.0 / cam_.fx, a01 = 0.0, a10 = 0.0, a11 = 1.0 / cam_.fy;
+    if (distorted_) {
+      const auto J = cam_.distortJacobian(n);
+      const double det = J[0] * J[3] - J[1] * J[2];
+      a00 = J[3] / det / cam_.fx, a01 = -J[1] / det / cam_.fy;
+      a10 = -J[2] / det / cam_.fx, a11 = J[0] / det / cam_.fy;
+    }
+    double sum = 0.0;
+    for (int sy = 0; sy < E_; ++sy) {
+      const double dv = (sy + 0.5) * invSE_ - 0.5 * invS_;
+      for (int sx = 0; sx < E_; ++sx) {
+        const double du = (sx + 0.5) * invSE_ - 0.5 * invS_;
+        const double nx = n.x + a00 * du + a01 * dv, ny = n.y + a10 * du + a11 * dv;
+        double sxm, sym, szm;
+        sum += pose_.intersect(nx, ny, sxm, sym, szm) ? painter_.albedo(sxm, sym) : bg_;
+      }
+    }
+    return sum * inv2_;
+  }
+
+  const PinholeCamera& cam_;
+  const PlanePose& pose_;
+  const MarkerPainter& painter_;
+  double bg_;
+  int S_, E_;
+  bool distorted_;
+  double invS_, invSE_, inv2_;
+};
+
+}  // namespace
+
 Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look, const OpticalFrame& frame,
                                 const RenderSettings& settings, const std::function<void(double fraction)>& progress) {
   BM_ASSIGN_OR_RETURN(const RenderPlan plan, planRender(cam, look, frame, settings));
@@ -147,151 +307,52 @@ Expected<cv::Mat> renderOptical(const PinholeCamera& cam, const MarkerLook& look
   const PlanePose pose = PlanePose::fromRvecTvec(frame.rvec, frame.tvec, look.sizeM);
   const MarkerPainter painter(look);
   const double bg = look.backgroundAlbedo;
-  const double zc = plan.zc;
-  const bool gradient = plan.gradient;
   const int Rb = plan.Rb;
 
   // The kernels come first and may take a while (a wide blur at many samples per pixel).
   if (progress) progress(0.0);
-  std::map<int, ApertureKernel> kernels;
-  auto kernelFor = [&](int bin) -> Expected<const ApertureKernel*> {
-    auto it = kernels.find(bin);
-    if (it != kernels.end()) return &it->second;
-    PsfShape s = frame.psf;
-    if (gradient) s.rPx = std::max(0.0, frame.psf.rPx + bin * settings.defocusBinPx);
-    BM_ASSIGN_OR_RETURN(FinePsf psf, buildFinePsf(s, S));
-    auto [ins, ok] = kernels.emplace(bin, makeApertureKernel(psf));
-    (void)ok;
-    return &ins->second;
-  };
-  if (!gradient) {
-    auto k = kernelFor(0);
+  KernelBins kernels(frame, settings, plan.gradient);
+  if (!plan.gradient) {
+    auto k = kernels.at(0);
     if (!k) return k.status();
   }
 
   cv::Mat out(cam.height, cam.width, CV_64FC1, cv::Scalar(bg));
   const int x0 = plan.x0, x1 = plan.x1, y0 = plan.y0, y1 = plan.y1;
   if (x0 > x1 || y0 > y1) return out;
-
-  // Pixel-centre lattice over the source rectangle plus one pixel around.
-  const int lw = x1 - x0 + 3, lh = y1 - y0 + 3;
-  {
-    const int Rb2 = 2 * Rb;
-    const int64_t bytes = int64_t(lw) * lh * int64_t(sizeof(LatticePoint)) +
-                          int64_t(x1 - x0 + 1 + Rb2) * int64_t(y1 - y0 + 1 + Rb2) * 8;
-    if (bytes > limits::kRenderMemoryBytes)
-      return invalidArgument("render: the marker covers " + std::to_string(x1 - x0 + 1) + "x" +
-                             std::to_string(y1 - y0 + 1) + " px with a blur kernel of radius " + std::to_string(Rb) +
-                             " fine samples; that would need " + std::to_string(bytes >> 20) + " MiB, beyond the " +
-                             std::to_string(limits::kRenderMemoryBytes >> 20) + " MiB budget (docs/input-limits.md)");
-  }
-  std::vector<LatticePoint> lattice(static_cast<size_t>(lw) * lh);
-  for (int j = 0; j < lh; ++j) {
-    Vec2 guess{};
-    bool haveGuess = false;
-    for (int i = 0; i < lw; ++i) {
-      LatticePoint& p = lattice[static_cast<size_t>(j * lw + i)];
-      Vec2 n;
-      cam.pixelToNormalized({static_cast<double>(x0 - 1 + i), static_cast<double>(y0 - 1 + j)}, n,
-                            haveGuess ? &guess : nullptr);
-      guess = n;
-      haveGuess = true;
-      p.nx = n.x, p.ny = n.y;
-      p.valid = pose.intersect(n.x, n.y, p.x, p.y, p.z);
-    }
-  }
-  auto at = [&](int px, int py) -> const LatticePoint& {
-    return lattice[static_cast<size_t>((py - y0 + 1) * lw + (px - x0 + 1))];
-  };
+  BM_RETURN_IF_ERROR(checkRenderMemory(plan, x1 - x0 + 3, y1 - y0 + 3));
+  const PixelLattice lattice(cam, pose, x0, x1, y0, y1);
 
   // Accumulator over the source rectangle grown by the kernel radius.
   const int ax0 = x0 - Rb, ay0 = y0 - Rb;
   const int aw = x1 - x0 + 1 + 2 * Rb, ah = y1 - y0 + 1 + 2 * Rb;
   std::vector<double> acc(static_cast<size_t>(aw) * ah, 0.0);
-
-  const bool distorted = cam.hasDistortion();
+  const BoundaryCells boundary(cam, pose, painter, bg, S, E);
   std::vector<float> fine(static_cast<size_t>(S) * S);
-  const double invS = 1.0 / S, invSE = 1.0 / (S * E);
-  const double inv2 = 1.0 / (E * E);
 
   // Progress for a large frame (seconds of work): about every 2 % of its rows (0 was said before the kernels).
   const int progressRows = std::max(1, (y1 - y0 + 1) / 50);
   for (int qy = y0; qy <= y1; ++qy) {
     if (progress && qy > y0 && (qy - y0) % progressRows == 0) progress(static_cast<double>(qy - y0) / (y1 - y0 + 1));
     for (int qx = x0; qx <= x1; ++qx) {
-      const LatticePoint& c = at(qx, qy);
+      const LatticePoint& c = lattice.at(qx, qy);
       if (!c.valid) continue;
-      // Marker units per pixel (central differences; one-sided at invalid neighbours).
-      auto diff = [&](const LatticePoint& a, const LatticePoint& b, double span, double& dx, double& dy) {
-        dx = (b.x - a.x) / span, dy = (b.y - a.y) / span;
-      };
-      double jux, juy, jvx, jvy;
-      {
-        const LatticePoint &l = at(qx - 1, qy), &r = at(qx + 1, qy), &u = at(qx, qy - 1), &d = at(qx, qy + 1);
-        if (l.valid && r.valid) diff(l, r, 2.0, jux, juy);
-        else if (r.valid) diff(c, r, 1.0, jux, juy);
-        else if (l.valid) diff(l, c, 1.0, jux, juy);
-        else jux = juy = 1e9;
-        if (u.valid && d.valid) diff(u, d, 2.0, jvx, jvy);
-        else if (d.valid) diff(c, d, 1.0, jvx, jvy);
-        else if (u.valid) diff(u, c, 1.0, jvx, jvy);
-        else jvx = jvy = 1e9;
-      }
-      const double scale = std::hypot(jux, juy) + std::hypot(jvx, jvy);  // >= twice the half-diagonal
-
+      const double scale = lattice.markerScale(qx, qy);  // >= twice the half-diagonal
       int bin = 0;
-      if (gradient) {
-        const double r = defocusRadiusAtDepth(frame.psf.rPx, *frame.defocusFocusM, zc, c.z);
+      if (plan.gradient) {
+        const double r = defocusRadiusAtDepth(frame.psf.rPx, *frame.defocusFocusM, plan.zc, c.z);
         bin = static_cast<int>(std::lround((r - frame.psf.rPx) / settings.defocusBinPx));
       }
-      BM_ASSIGN_OR_RETURN(const ApertureKernel* k, kernelFor(bin));
-
-      const double dist = painter.edgeDistance(c.x, c.y);
-      if (dist > scale) {
+      BM_ASSIGN_OR_RETURN(const ApertureKernel* k, kernels.at(bin));
+      // A pixel no boundary crosses: one value, spread by the kernel.
+      if (painter.edgeDistance(c.x, c.y) > scale) {
         const double v = painter.albedo(c.x, c.y) - bg;
         if (v == 0.0) continue;
         (*k).scatterUniform(v, qx, qy, acc.data(), ax0, ay0, aw);
         continue;
       }
-
       // A boundary may cross this pixel: S x S cells, E x E samples where needed.
-      const double cellScale = scale * invS;
-      for (int ay = 0; ay < S; ++ay) {
-        for (int ax = 0; ax < S; ++ax) {
-          const double u = qx - 0.5 + (ax + 0.5) * invS, v = qy - 0.5 + (ay + 0.5) * invS;
-          Vec2 n;
-          const Vec2 g{c.nx, c.ny};
-          cam.pixelToNormalized({u, v}, n, &g);
-          double mx, my, mz;
-          double value;
-          if (!pose.intersect(n.x, n.y, mx, my, mz)) {
-            value = bg;
-          } else if (painter.edgeDistance(mx, my) > cellScale) {
-            value = painter.albedo(mx, my);
-          } else {
-            // Affine undistortion inside the cell: d(normalized)/d(pixel).
-            double a00 = 1.0 / cam.fx, a01 = 0.0, a10 = 0.0, a11 = 1.0 / cam.fy;
-            if (distorted) {
-              const auto J = cam.distortJacobian(n);
-              const double det = J[0] * J[3] - J[1] * J[2];
-              a00 = J[3] / det / cam.fx, a01 = -J[1] / det / cam.fy;
-              a10 = -J[2] / det / cam.fx, a11 = J[0] / det / cam.fy;
-            }
-            double sum = 0.0;
-            for (int sy = 0; sy < E; ++sy) {
-              const double dv = (sy + 0.5) * invSE - 0.5 * invS;
-              for (int sx = 0; sx < E; ++sx) {
-                const double du = (sx + 0.5) * invSE - 0.5 * invS;
-                const double nx = n.x + a00 * du + a01 * dv, ny = n.y + a10 * du + a11 * dv;
-                double sxm, sym, szm;
-                sum += pose.intersect(nx, ny, sxm, sym, szm) ? painter.albedo(sxm, sym) : bg;
-              }
-            }
-            value = sum * inv2;
-          }
-          fine[static_cast<size_t>(ay * S + ax)] = static_cast<float>(value - bg);
-        }
-      }
+      boundary.paint(c, qx, qy, scale, fine.data());
       (*k).scatterFineCells(fine.data(), qx, qy, acc.data(), ax0, ay0, aw);
     }
   }
