@@ -15,6 +15,8 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/integration/batch_support.h"
+#include "tests/support/plugin_support.h"
+#include "tests/support/scenes.h"
 #include "tests/support/test_support.h"
 
 namespace blurmatch {
@@ -25,42 +27,24 @@ using test::readJson;
 using test::runProgram;
 using test::TempDir;
 
-test::CommandResult must(const std::vector<std::string>& argv) {
-  auto r = runProgram(argv);
-  EXPECT_EQ(r.exitCode, 0) << argv[0] << " " << (argv.size() > 1 ? argv[1] : "") << "\n" << r.out << r.err;
-  return r;
-}
-
 // Three frames of 640x480 with the toy effect at fraction 0.3 (the scene of
 // test_plugin_out_of_tree.cpp's toy test).
-constexpr const char* kToyScene = R"(name: toy
-seed: 4100
-camera: {width: 640, height: 480, fx: 800.0, fy: 800.0, cx: 319.5, cy: 239.5, bit_depth: 8}
-marker: {size_m: 0.10, id: 7}
-illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
-noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
-effects: {vertical_crosstalk: {fraction: 0.3}}
-frames:
-  - {r_px: 1.5, l_px: 1.0, theta_rad: 0.6, rvec: [3.0, 0.2, 0.3], tvec: [0.07, -0.05, 0.65], exposure_us: 8000}
-  - {r_px: 2.0, l_px: 2.0, theta_rad: 1.2, rvec: [3.1, -0.2, 0.0], tvec: [-0.05, 0.04, 0.62], exposure_us: 8000}
-  - {r_px: 2.5, l_px: 0.5, theta_rad: 2.0, rvec: [3.0, 0.1, 0.6], tvec: [0.0, 0.0, 0.66], exposure_us: 8000}
-)";
+std::string toyScene() { return test::crosstalkScene("toy", "{vertical_crosstalk: {fraction: 0.3}}"); }
 
 TEST(BatchPlugin, AnItemRunsWithTheUsersPluginAndItsFileIsAnInput) {
   TempDir dir("blurmatch-batch-plugin");
   // blurmatch installed as a user installs it, and the toy built against it.
   const fs::path prefix = dir / "prefix";
-  must({"cmake", "--install", BLURMATCH_BUILD_DIR, "--prefix", prefix.string()});
+  test::installBlurmatch(prefix);
   const std::string blurmatch = (prefix / "bin" / "blurmatch").string();
-  fs::copy(test::sourceDir() / "tests" / "integration" / "plugin_toy", dir / "toy-src", fs::copy_options::recursive);
-  must({"cmake", "-S", (dir / "toy-src").string(), "-B", (dir / "toy-build").string(), "-DCMAKE_BUILD_TYPE=Release",
-        "-DCMAKE_PREFIX_PATH=" + prefix.string()});
-  must({"cmake", "--build", (dir / "toy-build").string()});
+  const std::string toy =
+      test::buildPlugin(test::sourceDir() / "tests" / "integration" / "plugin_toy", dir / "toy", prefix,
+                        "vertical_crosstalk.so");
   fs::create_directories(dir / "plugins");
-  fs::copy_file(dir / "toy-build" / "vertical_crosstalk.so", dir / "plugins" / "toy.so");
+  fs::copy_file(toy, dir / "plugins" / "toy.so");
   ASSERT_TRUE(fs::exists(dir / "plugins" / "toy.so"));
 
-  test::writeText(dir / "toy.yaml", kToyScene);
+  test::writeText(dir / "toy.yaml", toyScene());
   const std::string manifest =
       "steps: [estimate, diagnose]\n"
       "scenes:\n"
@@ -74,7 +58,7 @@ TEST(BatchPlugin, AnItemRunsWithTheUsersPluginAndItsFileIsAnInput) {
 
   test::writeText(dir / "m.yaml", "plugins: [plugins/toy.so]\n" + manifest);
   const fs::path out = dir / "out";
-  r = must({blurmatch, "batch", (dir / "m.yaml").string(), "--out", out.string(), "--jobs", "1"});
+  r = test::mustRun({blurmatch, "batch", (dir / "m.yaml").string(), "--out", out.string(), "--jobs", "1"});
   const fs::path item = out / "items" / "toy-000";
   const auto rec = readJson(item / "item.json");
   ASSERT_EQ(rec["status"], "ok") << rec.dump(1) << test::readText(item / "log.txt");
@@ -107,9 +91,9 @@ TEST(BatchPlugin, AnItemRunsWithTheUsersPluginAndItsFileIsAnInput) {
 
   // The rerun does nothing; the same plugin given on the command line instead
   // is the same input, so nothing either.
-  r = must({blurmatch, "batch", (dir / "m.yaml").string(), "--out", out.string()});
+  r = test::mustRun({blurmatch, "batch", (dir / "m.yaml").string(), "--out", out.string()});
   EXPECT_NE(r.err.find("1 items: 1 done already, 0 to run"), std::string::npos) << r.err;
-  r = must({blurmatch, "batch", (dir / "none.yaml").string(), "--out", out.string(), "--plugin",
+  r = test::mustRun({blurmatch, "batch", (dir / "none.yaml").string(), "--out", out.string(), "--plugin",
             (dir / "plugins" / "toy.so").string()});
   EXPECT_NE(r.err.find("1 items: 1 done already, 0 to run"), std::string::npos) << r.err;
   const int64_t finished = readJson(item / "item.json")["finished_ns"].get<int64_t>();
@@ -120,7 +104,7 @@ TEST(BatchPlugin, AnItemRunsWithTheUsersPluginAndItsFileIsAnInput) {
     std::ofstream so(dir / "plugins" / "toy.so", std::ios::binary | std::ios::app);
     so << "another build";
   }
-  r = must({blurmatch, "batch", (dir / "m.yaml").string(), "--out", out.string(), "--jobs", "1"});
+  r = test::mustRun({blurmatch, "batch", (dir / "m.yaml").string(), "--out", out.string(), "--jobs", "1"});
   EXPECT_NE(r.err.find("1 items: 0 done already, 1 to run"), std::string::npos) << r.err;
   const auto again = readJson(item / "item.json");
   EXPECT_EQ(again["status"], "ok") << again.dump(1);

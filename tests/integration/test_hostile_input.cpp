@@ -21,6 +21,7 @@
 
 #include "config/files.h"
 #include "tests/integration/test_capture_support.h"
+#include "tests/support/scenes.h"
 #include "tests/support/test_support.h"
 
 namespace blurmatch {
@@ -32,14 +33,7 @@ using test::readText;
 using test::TempDir;
 using test::writeText;
 
-constexpr const char* kScene = R"(name: hostile
-seed: 7
-camera: {width: 320, height: 240, fx: 400.0, fy: 400.0, cx: 159.5, cy: 119.5, bit_depth: 8}
-marker: {size_m: 0.10, id: 7}
-frames:
-  - {r_px: 1.0, l_px: 1.0, theta_rad: 0.3, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 8000}
-  - {r_px: 1.5, l_px: 0.5, theta_rad: 1.0, rvec: [3.1416, 0.1, 0], tvec: [0.01, 0, 0.6], exposure_us: 8000}
-)";
+const std::string kScene = test::smallScene("hostile", 7, 2);
 
 // blurmatch under a 1 GiB address space and a 60 s kill timer.
 CommandResult bounded(const std::vector<std::string>& args) {
@@ -59,10 +53,7 @@ class HostileInput : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     base_ = new TempDir("blurmatch-hostile");
-    writeText(base_->path() / "scene.yaml", kScene);
-    auto r = test::runBlurmatch({"simulate", "--scene", (base_->path() / "scene.yaml").string(), "--out",
-                                 (base_->path() / "session").string()});
-    ASSERT_EQ(r.exitCode, 0) << r.err;
+    test::simulateSession(base_->path() / "scene.yaml", kScene, base_->path() / "session");
   }
   static void TearDownTestSuite() {
     delete base_;

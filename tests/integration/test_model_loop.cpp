@@ -14,6 +14,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "tests/support/accuracy.h"
+#include "tests/support/scenes.h"
 #include "tests/support/test_support.h"
 
 namespace blurmatch {
@@ -23,58 +25,16 @@ namespace fs = std::filesystem;
 using test::runBlurmatch;
 using test::TempDir;
 
+// The model loop's scene (tests/support/scenes.h) with `effects` hidden in it.
 std::string scene(const std::string& effects, const std::string& distortion = "[0, 0, 0, 0, 0]") {
-  return R"(name: model_loop
-seed: 4242
-camera: {width: 640, height: 480, fx: 800.0, fy: 800.0, cx: 319.5, cy: 239.5, distortion: )" + distortion + R"(, bit_depth: 8}
-marker: {size_m: 0.10, id: 7, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}
-illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
-noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
-effects: )" + effects + R"(
-frames:
-  - {r_px: 1.0, l_px: 0.0, theta_rad: 0.0, rvec: [3.1416, 0, 0.1], tvec: [-0.07, -0.05, 0.65], exposure_us: 8000}
-  - {r_px: 2.0, l_px: 1.0, theta_rad: 0.6, rvec: [3.0, 0.2, 0.3], tvec: [0.07, -0.05, 0.65], exposure_us: 8000}
-  - {r_px: 1.5, l_px: 2.0, theta_rad: 1.2, rvec: [3.1, -0.2, 0.0], tvec: [0.07, 0.05, 0.66], exposure_us: 8000}
-  - {r_px: 2.5, l_px: 0.5, theta_rad: 2.0, rvec: [3.0, 0.1, 0.6], tvec: [-0.07, 0.05, 0.64], exposure_us: 8000}
-  - {r_px: 0.5, l_px: 1.5, theta_rad: 0.3, rvec: [3.1416, 0, 0.0], tvec: [0.0, 0.0, 0.60], exposure_us: 8000}
-  - {r_px: 3.0, l_px: 2.5, theta_rad: 2.6, rvec: [2.9, 0.2, 1.0], tvec: [0.04, 0.02, 0.70], exposure_us: 8000}
-  - {r_px: 1.2, l_px: 3.0, theta_rad: 0.9, rvec: [3.0, -0.3, -0.4], tvec: [-0.04, -0.02, 0.62], exposure_us: 8000}
-  - {r_px: 2.2, l_px: 1.2, theta_rad: 1.7, rvec: [3.05, 0.15, 0.2], tvec: [0.02, -0.04, 0.68], exposure_us: 8000}
-)";
+  return test::modelLoopScene("model_loop", effects, distortion);
 }
 
-struct Accuracy {
-  double medianR = 0, medianL = 0, worstDistance = 0;  // px, px, fraction
-  int frames = 0;
-};
+using test::Accuracy;
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? NAN : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
-
-// The estimate JSON against truth.jsonl.
+// The estimate JSON against truth.jsonl (tests/support/accuracy.h).
 Accuracy accuracy(const std::filesystem::path& estimate, const std::filesystem::path& session) {
-  const auto e = nlohmann::json::parse(test::readText(estimate));
-  std::vector<nlohmann::json> truth;
-  std::istringstream lines(test::readText(session / "truth.jsonl"));
-  for (std::string line; std::getline(lines, line);)
-    if (!line.empty()) truth.push_back(nlohmann::json::parse(line));
-  Accuracy a;
-  std::vector<double> er, el;
-  for (const auto& f : e["frames"]) {
-    EXPECT_EQ(f["status"], "ok") << f.dump();
-    if (f["status"] != "ok") continue;
-    const auto& t = truth.at(f["index"].get<size_t>());
-    er.push_back(std::abs(f["psf"]["r_px"].get<double>() - t["r_px"].get<double>()));
-    el.push_back(std::abs(f["psf"]["l_px"].get<double>() - t["l_px"].get<double>()));
-    const auto tv = t["tvec"].get<std::vector<double>>(), ev = f["pose"]["tvec"].get<std::vector<double>>();
-    const double dt = std::hypot(tv[0], tv[1], tv[2]), de = std::hypot(ev[0], ev[1], ev[2]);
-    a.worstDistance = std::max(a.worstDistance, std::abs(de - dt) / dt);
-    ++a.frames;
-  }
-  a.medianR = median(er), a.medianL = median(el);
-  return a;
+  return test::truthAccuracy(estimate, session, /*withDistance=*/true);
 }
 
 struct Case {

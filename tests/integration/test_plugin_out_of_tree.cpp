@@ -28,12 +28,16 @@
 #include <opencv2/core.hpp>
 
 #include "session/session.h"
+#include "tests/support/accuracy.h"
+#include "tests/support/plugin_support.h"
+#include "tests/support/scenes.h"
 #include "tests/support/test_support.h"
 
 namespace blurmatch {
 namespace {
 
 namespace fs = std::filesystem;
+using test::buildPlugin;
 using test::runProgram;
 using test::TempDir;
 
@@ -47,78 +51,18 @@ extern "C" bool blurmatch_plugin_register() { return true; }
 __attribute__((constructor)) static void ran() { std::fputs("THE PLUGIN'S CONSTRUCTOR RAN\n", stderr); }
 )";
 
-std::string scene() {
-  return R"(name: crosstalk
-seed: 4100
-camera: {width: 640, height: 480, fx: 800.0, fy: 800.0, cx: 319.5, cy: 239.5, bit_depth: 8}
-marker: {size_m: 0.10, id: 7}
-illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
-noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
-effects: {sensor_crosstalk: {fraction: 0.3}}
-frames:
-  - {r_px: 1.5, l_px: 1.0, theta_rad: 0.6, rvec: [3.0, 0.2, 0.3], tvec: [0.07, -0.05, 0.65], exposure_us: 8000}
-  - {r_px: 2.0, l_px: 2.0, theta_rad: 1.2, rvec: [3.1, -0.2, 0.0], tvec: [-0.05, 0.04, 0.62], exposure_us: 8000}
-  - {r_px: 2.5, l_px: 0.5, theta_rad: 2.0, rvec: [3.0, 0.1, 0.6], tvec: [0.0, 0.0, 0.66], exposure_us: 8000}
-)";
-}
+// The crosstalk scene: three frames with the example's effect in them.
+std::string scene() { return test::crosstalkScene("crosstalk", "{sensor_crosstalk: {fraction: 0.3}}"); }
 
-test::CommandResult must(const std::vector<std::string>& argv) {
-  auto r = runProgram(argv);
-  EXPECT_EQ(r.exitCode, 0) << argv[0] << " " << (argv.size() > 1 ? argv[1] : "") << "\n" << r.out << r.err;
-  return r;
-}
+// The model loop's scene (tests/support/scenes.h) with `effects` hidden in it.
+std::string loopScene(const std::string& effects) { return test::modelLoopScene("taps_loop", effects); }
 
-// The model loop's scene (tests/integration/test_model_loop.cpp): 8 frames, r
-// 0.5 to 3 px, l 0 to 3 px, with `effects` hidden in it.
-std::string loopScene(const std::string& effects) {
-  return R"(name: taps_loop
-seed: 4242
-camera: {width: 640, height: 480, fx: 800.0, fy: 800.0, cx: 319.5, cy: 239.5, bit_depth: 8}
-marker: {size_m: 0.10, id: 7, ink_albedo: 0.05, paper_albedo: 0.85, background_albedo: 0.30}
-illumination: {paper_electrons: 6000, reference_exposure_us: 8000}
-noise: {enabled: true, full_well_e: 10000, read_noise_e: 5.0}
-effects: )" + effects + R"(
-frames:
-  - {r_px: 1.0, l_px: 0.0, theta_rad: 0.0, rvec: [3.1416, 0, 0.1], tvec: [-0.07, -0.05, 0.65], exposure_us: 8000}
-  - {r_px: 2.0, l_px: 1.0, theta_rad: 0.6, rvec: [3.0, 0.2, 0.3], tvec: [0.07, -0.05, 0.65], exposure_us: 8000}
-  - {r_px: 1.5, l_px: 2.0, theta_rad: 1.2, rvec: [3.1, -0.2, 0.0], tvec: [0.07, 0.05, 0.66], exposure_us: 8000}
-  - {r_px: 2.5, l_px: 0.5, theta_rad: 2.0, rvec: [3.0, 0.1, 0.6], tvec: [-0.07, 0.05, 0.64], exposure_us: 8000}
-  - {r_px: 0.5, l_px: 1.5, theta_rad: 0.3, rvec: [3.1416, 0, 0.0], tvec: [0.0, 0.0, 0.60], exposure_us: 8000}
-  - {r_px: 3.0, l_px: 2.5, theta_rad: 2.6, rvec: [2.9, 0.2, 1.0], tvec: [0.04, 0.02, 0.70], exposure_us: 8000}
-  - {r_px: 1.2, l_px: 3.0, theta_rad: 0.9, rvec: [3.0, -0.3, -0.4], tvec: [-0.04, -0.02, 0.62], exposure_us: 8000}
-  - {r_px: 2.2, l_px: 1.2, theta_rad: 1.7, rvec: [3.05, 0.15, 0.2], tvec: [0.02, -0.04, 0.68], exposure_us: 8000}
-)";
-}
+using test::Accuracy;
 
-struct Accuracy {
-  double medianR = NAN, medianL = NAN;  // px
-  int frames = 0;
-};
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? NAN : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
-
-// An estimate JSON against the session's truth.jsonl: median |r error|, |l error|.
+// An estimate JSON against the session's truth.jsonl: median |r error|, |l error|
+// (tests/support/accuracy.h).
 Accuracy accuracy(const fs::path& estimate, const fs::path& session) {
-  const auto e = nlohmann::json::parse(test::readText(estimate));
-  std::vector<nlohmann::json> truth;
-  std::istringstream lines(test::readText(session / "truth.jsonl"));
-  for (std::string line; std::getline(lines, line);)
-    if (!line.empty()) truth.push_back(nlohmann::json::parse(line));
-  Accuracy a;
-  std::vector<double> er, el;
-  for (const auto& f : e["frames"]) {
-    EXPECT_EQ(f["status"], "ok") << f.dump();
-    if (f["status"] != "ok") continue;
-    const auto& t = truth.at(f["index"].get<size_t>());
-    er.push_back(std::abs(f["psf"]["r_px"].get<double>() - t["r_px"].get<double>()));
-    el.push_back(std::abs(f["psf"]["l_px"].get<double>() - t["l_px"].get<double>()));
-    ++a.frames;
-  }
-  a.medianR = median(er), a.medianL = median(el);
-  return a;
+  return test::truthAccuracy(estimate, session, /*withDistance=*/false);
 }
 
 // The bounds of expectBackToTheCleanCamera. Measured (docs/tutorial-add-an-effect.md,
@@ -138,24 +82,13 @@ class PluginOutOfTree : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     installDir_ = std::make_unique<TempDir>("blurmatch-plugin-prefix");
-    must({"cmake", "--install", BLURMATCH_BUILD_DIR, "--prefix", prefix().string()});
+    test::installBlurmatch(prefix());
   }
   static void TearDownTestSuite() { installDir_.reset(); }
   static fs::path prefix() { return installDir_->path() / "prefix"; }
   static std::unique_ptr<TempDir> installDir_;
 };
 std::unique_ptr<TempDir> PluginOutOfTree::installDir_;
-
-// A plugin folder copied out of the tree and built against the installed package.
-std::string buildPlugin(const fs::path& folder, const fs::path& dir, const fs::path& prefix, const std::string& so) {
-  const fs::path src = dir / "src", build = dir / "build";
-  fs::create_directories(dir);
-  fs::copy(folder, src, fs::copy_options::recursive);
-  must({"cmake", "-S", src.string(), "-B", build.string(), "-DCMAKE_BUILD_TYPE=Release",
-        "-DCMAKE_PREFIX_PATH=" + prefix.string()});
-  must({"cmake", "--build", build.string()});
-  return (build / so).string();
-}
 
 // The model loop with a plugin's effect: the loop scene with `name` hidden in
 // it (fraction 0.3) and without. `diagnose --plugin P --effects +name
@@ -170,16 +103,16 @@ std::pair<std::string, std::string> expectBackToTheCleanCamera(const std::string
   test::writeText(dir / (name + "-clean.yaml"), loopScene("{}"));
   const fs::path hidden = dir / (name + "-hidden"), clean = dir / (name + "-clean");
   const std::string model = (dir / (name + "-camera.yaml")).string();
-  must({blurmatch, "simulate", "--scene", (dir / (name + "-hidden.yaml")).string(), "--out", hidden.string(),
+  test::mustRun({blurmatch, "simulate", "--scene", (dir / (name + "-hidden.yaml")).string(), "--out", hidden.string(),
         "--plugin", plugin});
-  must({blurmatch, "simulate", "--scene", (dir / (name + "-clean.yaml")).string(), "--out", clean.string()});
-  auto r = must({blurmatch, "diagnose", hidden.string(), "--plugin", plugin, "--effects", "+" + name,
+  test::mustRun({blurmatch, "simulate", "--scene", (dir / (name + "-clean.yaml")).string(), "--out", clean.string()});
+  auto r = test::mustRun({blurmatch, "diagnose", hidden.string(), "--plugin", plugin, "--effects", "+" + name,
                  "--no-candidates", "--save-model", model});
   std::cout << r.out;
   EXPECT_NE(test::readText(model).find("  " + name + ": {fraction: "), std::string::npos) << test::readText(model);
-  must({blurmatch, "estimate", clean.string(), "--json", (dir / (name + "-clean.json")).string()});
-  must({blurmatch, "estimate", hidden.string(), "--json", (dir / (name + "-plain.json")).string()});
-  r = must({blurmatch, "estimate", hidden.string(), "--plugin", plugin, "--model", model, "--json",
+  test::mustRun({blurmatch, "estimate", clean.string(), "--json", (dir / (name + "-clean.json")).string()});
+  test::mustRun({blurmatch, "estimate", hidden.string(), "--json", (dir / (name + "-plain.json")).string()});
+  r = test::mustRun({blurmatch, "estimate", hidden.string(), "--plugin", plugin, "--model", model, "--json",
             (dir / (name + "-model.json")).string()});
   EXPECT_NE(r.err.find("camera model " + model + ": " + name + " fraction "), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("not applied"), std::string::npos) << r.err;
@@ -201,7 +134,7 @@ std::pair<std::string, std::string> expectBackToTheCleanCamera(const std::string
 
 TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   TempDir dir("blurmatch-plugin");
-  const fs::path prefix = PluginOutOfTree::prefix(), src = dir / "src", build = dir / "build";
+  const fs::path prefix = PluginOutOfTree::prefix();
   const std::string blurmatch = (prefix / "bin" / "blurmatch").string();
   ASSERT_TRUE(fs::exists(blurmatch));
   ASSERT_TRUE(fs::exists(prefix / "lib/cmake/blurmatch/blurmatchConfig.cmake"));
@@ -209,17 +142,14 @@ TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   ASSERT_TRUE(fs::exists(prefix / "include/blurmatch/hw_sim/effects/sim_effect.h"));
 
   // The example as a user takes it: the folder copied out of the tree.
-  fs::copy(test::sourceDir() / "examples" / "sensor_crosstalk_plugin", src, fs::copy_options::recursive);
-  must({"cmake", "-S", src.string(), "-B", build.string(), "-DCMAKE_BUILD_TYPE=Release",
-        "-DCMAKE_PREFIX_PATH=" + prefix.string()});
-  must({"cmake", "--build", build.string()});
-  const std::string plugin = (build / "sensor_crosstalk.so").string();
+  const std::string plugin =
+      buildPlugin(test::sourceDir() / "examples" / "sensor_crosstalk_plugin", dir.path(), prefix, "sensor_crosstalk.so");
   ASSERT_TRUE(fs::exists(plugin));
 
   test::writeText(dir / "scene.yaml", scene());
   const std::string s = (dir / "s").string();
   // hw_sim renders its own sensor_crosstalk; the example has no simulator side, which simulate says.
-  auto sim = must({blurmatch, "simulate", "--scene", (dir / "scene.yaml").string(), "--out", s, "--plugin", plugin});
+  auto sim = test::mustRun({blurmatch, "simulate", "--scene", (dir / "scene.yaml").string(), "--out", s, "--plugin", plugin});
   EXPECT_NE(sim.err.find("has no simulator side"), std::string::npos) << sim.err;
 
   // Without the plugin the effect is not known.
@@ -228,9 +158,9 @@ TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   EXPECT_NE(r.err.find("sensor_crosstalk"), std::string::npos) << r.err;
 
   // With it, it is fitted and the error falls.
-  r = must({blurmatch, "diagnose", s, "--plugin", plugin, "--json", (dir / "before.json").string(), "--no-candidates"});
+  r = test::mustRun({blurmatch, "diagnose", s, "--plugin", plugin, "--json", (dir / "before.json").string(), "--no-candidates"});
   const std::string m = (dir / "camera.yaml").string();
-  r = must({blurmatch, "diagnose", s, "--plugin", plugin, "--effects", "+sensor_crosstalk", "--no-candidates",
+  r = test::mustRun({blurmatch, "diagnose", s, "--plugin", plugin, "--effects", "+sensor_crosstalk", "--no-candidates",
             "--json", (dir / "after.json").string(), "--save-model", m});
   std::cout << r.out;
   const auto before = nlohmann::json::parse(test::readText(dir / "before.json"));
@@ -242,13 +172,13 @@ TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   EXPECT_LE(after["chi2_dof"].get<double>(), 1.1);
   EXPECT_LT(after["chi2_dof"].get<double>(), before["chi2_dof"].get<double>());
   // The other verbs take it too.
-  must({blurmatch, "estimate", s, "--plugin", plugin, "--json", (dir / "e.json").string()});
-  must({blurmatch, "composite", s, "--plugin", plugin, "--object", "twin", "--cpu", "--out", (dir / "c").string()});
+  test::mustRun({blurmatch, "estimate", s, "--plugin", plugin, "--json", (dir / "e.json").string()});
+  test::mustRun({blurmatch, "composite", s, "--plugin", plugin, "--object", "twin", "--cpu", "--out", (dir / "c").string()});
   // The camera model keeps the plugin's effect, and the verbs apply it through
   // its hooks like a built-in one: its taps are undone by the estimate, and
   // the estimate comes back to the clean camera's accuracy.
   EXPECT_NE(test::readText(m).find("sensor_crosstalk"), std::string::npos) << test::readText(m);
-  r = must({blurmatch, "estimate", s, "--plugin", plugin, "--model", m, "--json", (dir / "em.json").string()});
+  r = test::mustRun({blurmatch, "estimate", s, "--plugin", plugin, "--model", m, "--json", (dir / "em.json").string()});
   EXPECT_NE(r.err.find("camera model " + m + ": sensor_crosstalk fraction "), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("not applied"), std::string::npos) << r.err;
   expectBackToTheCleanCamera(blurmatch, plugin, dir.path(), "sensor_crosstalk");
@@ -258,7 +188,7 @@ TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
 
   // Built against another blurmatch: refused, saying which.
   test::writeText(dir / "other.cpp", kOtherVersion);
-  must({"c++", "-shared", "-fPIC", "-o", (dir / "other.so").string(), (dir / "other.cpp").string()});
+  test::mustRun({"c++", "-shared", "-fPIC", "-o", (dir / "other.so").string(), (dir / "other.cpp").string()});
   r = runProgram({blurmatch, "diagnose", s, "--plugin", (dir / "other.so").string()});
   EXPECT_EQ(r.exitCode, 2);
   EXPECT_NE(r.err.find("built against blurmatch 0.0.1/effect-abi-1, this is blurmatch "), std::string::npos) << r.err;
@@ -266,7 +196,7 @@ TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
   EXPECT_EQ(r.err.find("CONSTRUCTOR RAN"), std::string::npos) << "the version is checked before its code runs: " << r.err;
   // A shared library that is no plugin, and a file that is no library.
   test::writeText(dir / "none.cpp", "extern \"C\" int nothing() { return 0; }\n");
-  must({"c++", "-shared", "-fPIC", "-o", (dir / "none.so").string(), (dir / "none.cpp").string()});
+  test::mustRun({"c++", "-shared", "-fPIC", "-o", (dir / "none.so").string(), (dir / "none.cpp").string()});
   r = runProgram({blurmatch, "estimate", s, "--plugin", (dir / "none.so").string()});
   EXPECT_EQ(r.exitCode, 2);
   EXPECT_NE(r.err.find("not a blurmatch plugin"), std::string::npos) << r.err;
@@ -277,10 +207,7 @@ TEST_F(PluginOutOfTree, BuiltAgainstTheInstalledPackageAndLoadedWithPlugin) {
 
 // The toy's scene: the crosstalk scene's frames with charge leaking down instead.
 std::string toyScene(double fraction) {
-  std::string s = scene();
-  const std::string from = "effects: {sensor_crosstalk: {fraction: 0.3}}";
-  s.replace(s.find(from), from.size(), "effects: {vertical_crosstalk: {fraction: " + std::to_string(fraction) + "}}");
-  return s;
+  return test::crosstalkScene("crosstalk", "{vertical_crosstalk: {fraction: " + std::to_string(fraction) + "}}");
 }
 
 TEST_F(PluginOutOfTree, ToyEffectWithBothSidesIsRenderedNamedAndFitted) {
@@ -301,15 +228,15 @@ TEST_F(PluginOutOfTree, ToyEffectWithBothSidesIsRenderedNamedAndFitted) {
   // simulate --plugin renders it: truth.jsonl records it, and the frames differ
   // from the same scene at the effect's neutral value only by the leak.
   const std::string s = (dir / "s").string(), n = (dir / "n").string();
-  must({blurmatch, "simulate", "--scene", (dir / "toy.yaml").string(), "--out", s, "--plugin", plugin});
-  must({blurmatch, "simulate", "--scene", (dir / "neutral.yaml").string(), "--out", n, "--plugin", plugin,
+  test::mustRun({blurmatch, "simulate", "--scene", (dir / "toy.yaml").string(), "--out", s, "--plugin", plugin});
+  test::mustRun({blurmatch, "simulate", "--scene", (dir / "neutral.yaml").string(), "--out", n, "--plugin", plugin,
         "--no-noise"});
   std::ifstream truth(dir / "s" / "truth.jsonl");
   std::string line;
   ASSERT_TRUE(std::getline(truth, line));
   const auto t0 = nlohmann::json::parse(line);
   EXPECT_DOUBLE_EQ(t0["effects"]["vertical_crosstalk"]["fraction"].get<double>(), 0.3) << line;
-  must({blurmatch, "simulate", "--scene", (dir / "toy.yaml").string(), "--out", (dir / "m").string(), "--plugin",
+  test::mustRun({blurmatch, "simulate", "--scene", (dir / "toy.yaml").string(), "--out", (dir / "m").string(), "--plugin",
         plugin, "--no-noise"});
   auto firstFrame = [](const fs::path& session) {
     auto reader = session::SessionReader::open(session);
@@ -321,7 +248,7 @@ TEST_F(PluginOutOfTree, ToyEffectWithBothSidesIsRenderedNamedAndFitted) {
   const cv::Mat leak = firstFrame(dir / "m"), none = firstFrame(dir / "n");
   // truth.jsonl carries the plugin's effect generically: a replay with the
   // plugin re-renders the frame bit for bit.
-  must({blurmatch, "simulate", "--replay", (dir / "m").string(), "--out", (dir / "again").string(), "--plugin",
+  test::mustRun({blurmatch, "simulate", "--replay", (dir / "m").string(), "--out", (dir / "again").string(), "--plugin",
         plugin, "--no-noise"});
   const cv::Mat again = firstFrame(dir / "again");
   ASSERT_FALSE(again.empty());
@@ -336,7 +263,7 @@ TEST_F(PluginOutOfTree, ToyEffectWithBothSidesIsRenderedNamedAndFitted) {
 
   // diagnose --plugin names it as the missing effect; its fit brings the
   // fraction back and chi2/dof within the noise's bound.
-  r = must({blurmatch, "diagnose", s, "--plugin", plugin, "--json", (dir / "named.json").string()});
+  r = test::mustRun({blurmatch, "diagnose", s, "--plugin", plugin, "--json", (dir / "named.json").string()});
   std::cout << r.out;
   const auto named = nlohmann::json::parse(test::readText(dir / "named.json"));
   ASSERT_TRUE(named["verdict"]["missing_effect"].is_string()) << named["verdict"].dump();
@@ -362,7 +289,7 @@ TEST_F(PluginOutOfTree, ToyEffectWithBothSidesIsRenderedNamedAndFitted) {
   r = runProgram({blurmatch, "estimate", hidden, "--model", m, "--json", (dir / "nop.json").string()});
   EXPECT_EQ(r.exitCode, 2) << "without the plugin its effect is unknown: " << r.err;
   EXPECT_NE(r.err.find("vertical_crosstalk"), std::string::npos) << r.err;
-  r = must({blurmatch, "composite", hidden, "--plugin", plugin, "--model", m, "--object", "twin", "--cpu", "--out",
+  r = test::mustRun({blurmatch, "composite", hidden, "--plugin", plugin, "--model", m, "--object", "twin", "--cpu", "--out",
             (dir / "c").string()});
   std::cout << r.out << r.err;
   EXPECT_NE(r.out.find("composited 8 of 8 frames"), std::string::npos) << r.out;

@@ -31,6 +31,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/integration/test_capture_support.h"
+#include "tests/support/scenes.h"
 #include "tests/support/test_support.h"
 
 namespace blurmatch {
@@ -44,16 +45,7 @@ using test::writeText;
 
 // Four frames of 320x240 with truth: enough for each of up to four threads to
 // take one, small enough that every run takes well under a second.
-constexpr const char* kScene = R"(name: threads
-seed: 11
-camera: {width: 320, height: 240, fx: 400.0, fy: 400.0, cx: 159.5, cy: 119.5, bit_depth: 8}
-marker: {size_m: 0.10, id: 7}
-frames:
-  - {r_px: 1.0, l_px: 1.0, theta_rad: 0.3, rvec: [3.1416, 0, 0], tvec: [0, 0, 0.6], exposure_us: 8000}
-  - {r_px: 1.5, l_px: 0.5, theta_rad: 1.0, rvec: [3.1416, 0.1, 0], tvec: [0.01, 0, 0.6], exposure_us: 8000}
-  - {r_px: 2.0, l_px: 2.0, theta_rad: 2.0, rvec: [3.1416, 0, 0.1], tvec: [0, 0.01, 0.65], exposure_us: 8000}
-  - {r_px: 0.8, l_px: 1.5, theta_rad: 0.7, rvec: [3.0, 0.1, 0.1], tvec: [-0.01, 0, 0.6], exposure_us: 8000}
-)";
+const std::string kScene = test::smallScene("threads", 11, 4);
 
 using Outer = std::function<std::vector<std::string>(const std::vector<std::string>&)>;
 const Outer direct = [](const std::vector<std::string>& argv) { return argv; };
@@ -242,9 +234,8 @@ class ThreadLimit : public ::testing::Test {
     dir_ = new TempDir("blurmatch-thread-limit");
     // The verb under the limit may be another user: it reads the session and writes beside it.
     fs::permissions(dir_->path(), fs::perms::all);
-    writeText(*dir_ / "scene.yaml", kScene);
-    auto r = test::runBlurmatch({"simulate", "--scene", (*dir_ / "scene.yaml").string(), "--out", session().string()});
-    ASSERT_EQ(r.exitCode, 0) << r.err;
+    test::simulateSession(*dir_ / "scene.yaml", kScene, session());
+    if (HasFatalFailure()) return;
     // The reference, with every thread it asks for.
     auto e = test::runBlurmatch({"estimate", session().string(), "--jobs", "4", "--json", (*dir_ / "ref.json").string()});
     ASSERT_EQ(e.exitCode, 0) << e.err;
