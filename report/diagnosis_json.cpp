@@ -42,7 +42,9 @@ nlohmann::ordered_json toJson(const DiagnoseResult& r) {
       p.update(vocab::paramsToJson(*spec, c.sigmas, "_sigma"));
     }
     cands.push_back({{"effect", c.effect}, {"delta_bic", num(c.deltaBic)}, {"chi2_dof_after", num(c.chi2DofAfter)},
-                     {"params", p}, {"excess_removed", num(c.excessRemoved)}, {"converged", c.converged},
+                     {"params", p}, {"excess_removed", num(c.excessRemoved)},
+                     {"excess_beyond_floor_removed", num(excessBeyondFloorRemoved(c, r.candidateBaseChi2Dof))},
+                     {"converged", c.converged},
                      {"iterations", c.iterations}, {"screened", c.screened}});
   }
   j["candidates"] = cands;

@@ -594,6 +594,13 @@ CandidatesStage candidatesStage(const PreparedSession& p, const ModelFitStage& m
   return out;
 }
 
+double excessBeyondFloorRemoved(const CandidateResult& c, double baseChi2Dof) {
+  // excessRemoved is the gain over chi2 - dof; the same gain over the excess beyond the floor.
+  const double excess = baseChi2Dof - 1.0, beyond = excess - kModelFloorChi2Dof;
+  if (!(c.excessRemoved > 0)) return 0.0;
+  return beyond > 0 ? c.excessRemoved * excess / beyond : 1.0;
+}
+
 double noiseBoundChi2Dof(double dof, int noiseSamples) {
   const double spread2 = 2.0 / std::max(1.0, dof) + (noiseSamples > 0 ? 2.0 / noiseSamples : 0.0);
   return 1.0 + kModelFloorChi2Dof + kNoiseBoundSigmas * std::sqrt(spread2);
@@ -638,8 +645,8 @@ Verdict verdictStage(const SessionFit& fit, const CandidatesStage& c, size_t fra
   double dof = std::max(1.0, static_cast<double>(fit.residualCount - fit.parameterCount));
   const CandidateResult* named = nullptr;
   for (const auto& k : c.candidates) {
-    if (k.deltaBic <= kVerdictDeltaBic && k.excessRemoved >= kVerdictExcessFraction &&
-        c.baseChi2Dof - k.chi2DofAfter >= kVerdictMinChi2DofDrop) {
+    if (k.deltaBic <= kVerdictDeltaBic && c.baseChi2Dof - k.chi2DofAfter >= kVerdictMinChi2DofDrop &&
+        excessBeyondFloorRemoved(k, c.baseChi2Dof) >= kVerdictExcessFraction) {
       named = &k;
       break;
     }
@@ -651,8 +658,10 @@ Verdict verdictStage(const SessionFit& fit, const CandidatesStage& c, size_t fra
     after = named->chi2DofAfter;
     dof = std::max(1.0, c.baseDof);
     why << named->effect << ": delta BIC " << named->deltaBic << ", "
-        << describeExcessRemoved(*named, c.baseChi2Dof, c.baseDof, noiseSamples) << ", chi2/dof " << c.baseChi2Dof
-        << " -> " << after;
+        << describeExcessRemoved(*named, c.baseChi2Dof, c.baseDof, noiseSamples) << " ("
+        << 100.0 * excessBeyondFloorRemoved(*named, c.baseChi2Dof) << " % of the excess beyond the model floor "
+        << kModelFloorChi2Dof << "), chi2/dof " << c.baseChi2Dof << " -> " << after << " (a drop of "
+        << c.baseChi2Dof - after << ", more than the model floor)";
     const bool subset = c.frames < static_cast<int>(frameCount);
     if (subset) why << " (on " << c.frames << " of " << frameCount << " frames)";
     std::string label = "+" + named->effect + " (verdict";
@@ -660,8 +669,9 @@ Verdict verdictStage(const SessionFit& fit, const CandidatesStage& c, size_t fra
     ladder.push_back({label + ")", model, named->chi2DofAfter, 0});
     ladder.back().model.push_back(named->effect);
   } else if (!c.candidates.empty()) {
-    why << "no candidate passes delta BIC <= " << kVerdictDeltaBic << " with >= " << 100 * kVerdictExcessFraction
-        << " % of the excess chi2 removed";
+    why << "no candidate passes delta BIC <= " << kVerdictDeltaBic << " with a drop in chi2/dof >= "
+        << kVerdictMinChi2DofDrop << " and >= " << 100 * kVerdictExcessFraction
+        << " % of the excess chi2 beyond the model floor removed";
   } else {
     why << "no candidate was tried";
   }

@@ -6,8 +6,13 @@
 //
 // Verdict rules (docs/diagnose.md has the why):
 //   a candidate is named when  delta BIC <= kVerdictDeltaBic          (strong evidence)
-//                         and  it removes >= kVerdictExcessFraction of the excess chi2 (chi2 - dof)
-//                         and  it lowers chi2/dof by >= kVerdictMinChi2DofDrop   (a material change);
+//                         and  it lowers chi2/dof by >= kVerdictMinChi2DofDrop, the model's
+//                              own approximation error kModelFloorChi2Dof (a material change:
+//                              more than a candidate that only soaks up the approximation
+//                              error of a complete model could give)
+//                         and  it removes >= kVerdictExcessFraction of the excess chi2 beyond
+//                              that floor, chi2 - (1 + kModelFloorChi2Dof) dof (what a complete
+//                              model leaves is the floor; what is missing is what lies above it);
 //   the best such candidate (lowest delta BIC) is the missing effect;
 //   "unexplained" when chi2/dof after it (or of the model, if none is named) is
 //   above what the noise explains for that many pixels: noiseBoundChi2Dof(dof, n)
@@ -36,10 +41,10 @@ namespace blurmatch::estimation::diagnose {
 
 inline constexpr double kVerdictDeltaBic = -10.0;
 inline constexpr double kVerdictExcessFraction = 0.5;
-inline constexpr double kVerdictMinChi2DofDrop = 0.02;
 inline constexpr double kCompleteChi2Dof = 1.1;
 inline constexpr double kNoiseBoundSigmas = 3.0;
 inline constexpr double kModelFloorChi2Dof = 0.01;
+inline constexpr double kVerdictMinChi2DofDrop = kModelFloorChi2Dof;
 
 // The largest chi2/dof the noise explains for a complete model with `dof`
 // degrees of freedom, its sigmas from a noise line measured on `noiseSamples`
@@ -172,6 +177,11 @@ std::string describeExcessRemoved(const CandidateResult& c);
 std::string describeExcessRemoved(const CandidateResult& c, double baseChi2Dof, double baseDof, int noiseSamples = 0);
 // The same as a table cell: "62.1 %", "all (100.2 %)", "all", "none", "no excess".
 std::string excessRemovedCell(const CandidateResult& c, double baseChi2Dof, double baseDof, int noiseSamples = 0);
+// The share of the excess chi2 beyond the model floor, chi2 - (1 + kModelFloorChi2Dof)
+// dof, that a candidate removes, from its share of chi2 - dof (CandidateResult::excessRemoved)
+// and the model's chi2/dof on the candidates' frames. A model within the floor has
+// no such excess: whatever a candidate removes is then all of it (1), none is 0.
+double excessBeyondFloorRemoved(const CandidateResult& c, double baseChi2Dof);
 // The plateau pairs behind the sigmas of `r`'s fit (the linear noise's when it has one).
 int noiseSamplesOf(const DiagnoseResult& r);
 

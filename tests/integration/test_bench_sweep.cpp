@@ -72,6 +72,36 @@ TEST(BenchSweep, TheLoopNamesTheHiddenEffectsAndTheEstimateComesBack) {
   EXPECT_NE(t.find("False effects named: none."), std::string::npos) << t;
 }
 
+// The bench's session 20 (8 frames): a defocus_gradient alone, the focus at
+// 0.31 m in front of a marker at 0.55 to 0.8 m (strong), which the verdict once
+// left unnamed: its refit is decisive (delta BIC about -1100) but lowered
+// chi2/dof by 0.015 from a model already within the noise's bound, under a flat
+// 0.02. Named in the first step now, and nothing after it; its focus fitted
+// near the hidden one.
+TEST(BenchSweep, ALoneDefocusGradientIsNamed) {
+  test::TempDir tmp("blurmatch-sweep-g");
+  const auto spec = sweep::drawSession(3434, 20);
+  ASSERT_EQ(spec.effects.size(), 1u);
+  ASSERT_EQ(spec.effects[0].kind, "defocus_gradient");
+  const auto r = sweep::runSession(spec, tmp / "s20", runner(), 2);
+  ASSERT_TRUE(r.error.empty()) << r.error;
+  ASSERT_FALSE(r.steps.empty());
+  ASSERT_TRUE(r.steps.front().missing) << "the first step names nothing";
+  EXPECT_EQ(*r.steps.front().missing, "defocus_gradient");
+  EXPECT_EQ(r.named, std::vector<std::string>{"defocus_gradient"});
+  EXPECT_TRUE(r.falseNamed.empty()) << sweep::joinNames(r.falseNamed);
+  EXPECT_TRUE(r.missed.empty()) << sweep::joinNames(r.missed);
+  EXPECT_FALSE(r.steps.back().missing) << "the last step names nothing more";
+  EXPECT_LE(r.chi2DofAfter, r.boundAfter);
+  bool focus = false;
+  for (const auto& z : r.z) {
+    if (z.param != "defocus_gradient.focus_m") continue;
+    focus = true;
+    EXPECT_NEAR(z.fitted, z.truth, 0.02) << z.fitted << " +- " << z.sigma;
+  }
+  EXPECT_TRUE(focus) << "no defocus_gradient.focus_m in the last step's fit";
+}
+
 // The bench's session 21 (9 frames): hw_sim's sensor_crosstalk at 0.128, outside
 // the vocabulary: no effect is named, and the loop ends "unexplained".
 TEST(BenchSweep, AnEffectOutsideTheVocabularyIsLeftUnexplainedNotNamed) {

@@ -70,6 +70,48 @@ TEST(VerdictStage, WeakEvidenceOrATinyDropIsNotNamed) {
   }
 }
 
+// The drop a candidate must make is the model's own approximation error
+// (kModelFloorChi2Dof), and the share of the excess it must remove is of the
+// excess beyond that floor. bench_sweep's session 22 (a defocus_gradient
+// alone): delta BIC -981, chi2/dof 1.0315 -> 1.0201, 36 % of chi2 - dof
+// removed, 53 % of what lies beyond 1 + floor: named. Under the flat 0.02 drop
+// and 50 % of chi2 - dof it was not.
+TEST(VerdictStage, ADecisiveCandidateThatRemovesMostOfTheExcessBeyondTheFloorIsNamed) {
+  std::vector<LadderStep> ladder;
+  const double base = 1.0315, after = 1.0201, removed = (base - after) / (base - 1.0);
+  const auto k = candidate("defocus_gradient", -981, removed, after);
+  EXPECT_NEAR(excessBeyondFloorRemoved(k, base), (base - after) / (base - 1.0 - kModelFloorChi2Dof), 1e-12);
+  const Verdict v = verdictStage(fitWith(base), stageOf({k}, base), 8, {}, ladder);
+  ASSERT_TRUE(v.missingEffect) << v.reason;
+  EXPECT_EQ(*v.missingEffect, "defocus_gradient");
+  EXPECT_FALSE(v.unexplained) << v.reason;
+  EXPECT_NE(v.reason.find("% of the excess beyond the model floor 0.01"), std::string::npos) << v.reason;
+}
+
+// What the rules keep out: a decisive candidate that lowers chi2/dof by less
+// than the model floor (all it could gain from the approximation error of a
+// complete model), and one that removes under half of an excess well above the
+// floor (an effect outside the vocabulary that a candidate only partly mimics:
+// crosstalk beside a Gaussian).
+TEST(VerdictStage, ADropWithinTheFloorOrHalfAnExcessBeyondItIsNotNamed) {
+  std::vector<LadderStep> ladder;
+  // Complete model at 1.02: a candidate absorbing 0.009 of it.
+  auto soak = candidate("gaussian_blur", -1500, 0.009 / 0.02, 1.011);
+  Verdict v = verdictStage(fitWith(1.02), stageOf({soak}, 1.02), 8, {}, ladder);
+  EXPECT_FALSE(v.missingEffect) << v.reason;
+  EXPECT_NE(v.reason.find("drop in chi2/dof >= 0.01"), std::string::npos) << v.reason;
+  // Crosstalk-like: chi2/dof 1.12 -> 1.07, 42 % of chi2 - dof, 45 % beyond the floor.
+  auto part = candidate("gaussian_blur", -8000, 0.05 / 0.12, 1.07);
+  EXPECT_LT(excessBeyondFloorRemoved(part, 1.12), kVerdictExcessFraction);
+  v = verdictStage(fitWith(1.12), stageOf({part}, 1.12), 8, {}, ladder);
+  EXPECT_FALSE(v.missingEffect) << v.reason;
+  EXPECT_TRUE(v.unexplained) << v.reason;
+  // Within the floor there is no excess beyond it: what a candidate removes is all of it, none is none.
+  EXPECT_DOUBLE_EQ(excessBeyondFloorRemoved(candidate("a", -20, 0.3, 1.0), 1.008), 1.0);
+  EXPECT_DOUBLE_EQ(excessBeyondFloorRemoved(candidate("a", -20, 0.0, 1.0), 1.008), 0.0);
+  EXPECT_TRUE(ladder.empty());
+}
+
 TEST(VerdictStage, AModelAtTheNoiseFloorIsNeitherMissingNorUnexplained) {
   std::vector<LadderStep> ladder;
   const Verdict v = verdictStage(fitWith(1.01), stageOf({}, 1.01), 8, {}, ladder);
