@@ -744,134 +744,149 @@ Expected<model::NoiseModel> assignSigmasThroughResponse(const ForwardModel& mode
   return noise;
 }
 
-SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
-                      const ModelParams& start, const FitOptions& options) {
-  SessionFit fit;
-  fit.params = start;
-  const int nb = model.sessionBlockCount();
-  std::vector<FrameGram> grams(frames.size());  // at each frame's last Jacobian
-  auto warmOf = [&](size_t f) {
-    return options.warm && f < options.warm->size() ? &(*options.warm)[f] : nullptr;
-  };
-  bool ok = true;
+namespace {
+
+// Where the last refit stopped for frame f (FitOptions::warm), or none.
+const FrameGram* warmOf(const FitOptions& options, size_t f) {
+  return options.warm && f < options.warm->size() ? &(*options.warm)[f] : nullptr;
+}
+
+ceres::Problem::Options problemOptions() {
   ceres::Problem::Options po;
   po.enable_fast_removal = false;
-  if (nb > 0 && !options.holdSession) {
-    ceres::Problem problem(po);
-    for (size_t f = 0; f < frames.size(); ++f) {
-      std::vector<double*> blocks{fit.params.frames[f].data()};
-      for (auto& s : fit.params.session) blocks.push_back(s.data());
-      problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads, true, &grams[f], warmOf(f)), nullptr,
-                               blocks);
-      constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
-    }
-    for (size_t i = 0; i < model.effects().size(); ++i) {
-      const int b = model.sessionBlock(i);
-      if (b < 0) continue;
-      const auto specs = model.effects()[i]->params();
-      for (size_t k = 0; k < specs.size(); ++k) {
-        problem.SetParameterLowerBound(fit.params.session[b].data(), static_cast<int>(k), specs[k].lower);
-        problem.SetParameterUpperBound(fit.params.session[b].data(), static_cast<int>(k), specs[k].upper);
-      }
-    }
-    double dof = -static_cast<double>(model.frameParamCount()) * static_cast<double>(frames.size());
-    for (const auto& f : frames) dof += static_cast<double>(f.pixels.size());
-    for (const auto& b : fit.params.session) dof -= static_cast<double>(b.size());
-    // The tolerance per frame, as in the frames' own fits.
-    FitOptions joint = options;
-    joint.chi2Tolerance *= static_cast<double>(frames.size());
-    const auto decrement = [&] {
-      return gaussNewtonDecrement(model, frames.data(), grams.data(), frames.size(), true);
-    };
-    ok = solve(problem, joint, true, dof, decrement, fit.message, fit.iterations, fit.trustRegionRadius);
-  } else {
-    // Independent frames: one small problem each, on `threads` threads.
-    std::vector<std::string> messages(frames.size());
-    std::vector<char> oks(frames.size(), 1);
-    std::vector<int> iterations(frames.size(), 0);
-    parallelFor(frames.size(), options.threads, [&](size_t f) {
-      ceres::Problem problem(po);
-      std::vector<std::vector<double>> session = fit.params.session;  // held: a copy each
-      std::vector<double*> blocks{fit.params.frames[f].data()};
-      for (auto& b : session) blocks.push_back(b.data());
-      problem.AddResidualBlock(makeCost(model, cam, frames[f], 1, true, &grams[f], warmOf(f)), nullptr, blocks);
-      for (auto& b : session) problem.SetParameterBlockConstant(b.data());
-      constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
-      const double dof = static_cast<double>(frames[f].pixels.size()) - model.frameParamCount();
-      const auto decrement = [&, f] {
-        return gaussNewtonDecrement(model, &frames[f], &grams[f], 1, false);
-      };
-      double radius = 0;  // per frame: not kept
-      oks[f] = solve(problem, options, false, dof, decrement, messages[f], iterations[f], radius);
-    });
-    for (size_t f = 0; f < frames.size(); ++f)
-      if (!oks[f]) ok = false, fit.message = "frame " + std::to_string(frames[f].index) + ": " + messages[f];
-    if (ok) fit.message = "converged";
-    for (int n : iterations) fit.iterations = std::max(fit.iterations, n);
-  }
-  fit.converged = ok;
+  return po;
+}
 
-  // Residuals, chi2, curvature for the uncertainties (Schur complement on the
-  // session blocks): each frame on its own (on `threads` threads), then summed.
-  int sessionCount = 0;
-  for (const auto& s : fit.params.session) sessionCount += static_cast<int>(s.size());
-  struct FrameTotals {
-    double chi2 = 0, logVarSum = 0, sumSq = 0;
-    int free = 0;
-    Eigen::MatrixXd schur;
-  };
-  std::vector<FrameTotals> totals(frames.size());
-  fit.sigmas = fit.params;
-  fit.residualsDn.resize(frames.size());
-  fit.predictedDn.resize(frames.size());
-  const int pf = model.frameParamCount();
+// The fit's first step when the session parameters are free: every frame and
+// the session blocks in one problem (Schur on the session blocks), the
+// session parameters within their effects' bounds, the tolerance per frame as
+// in the frames' own fits. Sets the fit's message, iterations and trust
+// region; whether it converged.
+bool solveJointly(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
+                  const FitOptions& options, SessionFit& fit, std::vector<FrameGram>& grams) {
+  ceres::Problem problem(problemOptions());
+  for (size_t f = 0; f < frames.size(); ++f) {
+    std::vector<double*> blocks{fit.params.frames[f].data()};
+    for (auto& s : fit.params.session) blocks.push_back(s.data());
+    problem.AddResidualBlock(makeCost(model, cam, frames[f], options.threads, true, &grams[f], warmOf(options, f)),
+                             nullptr, blocks);
+    constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
+  }
+  for (size_t i = 0; i < model.effects().size(); ++i) {
+    const int b = model.sessionBlock(i);
+    if (b < 0) continue;
+    const auto specs = model.effects()[i]->params();
+    for (size_t k = 0; k < specs.size(); ++k) {
+      problem.SetParameterLowerBound(fit.params.session[b].data(), static_cast<int>(k), specs[k].lower);
+      problem.SetParameterUpperBound(fit.params.session[b].data(), static_cast<int>(k), specs[k].upper);
+    }
+  }
+  double dof = -static_cast<double>(model.frameParamCount()) * static_cast<double>(frames.size());
+  for (const auto& f : frames) dof += static_cast<double>(f.pixels.size());
+  for (const auto& b : fit.params.session) dof -= static_cast<double>(b.size());
+  FitOptions joint = options;
+  joint.chi2Tolerance *= static_cast<double>(frames.size());
+  const auto decrement = [&] { return gaussNewtonDecrement(model, frames.data(), grams.data(), frames.size(), true); };
+  return solve(problem, joint, true, dof, decrement, fit.message, fit.iterations, fit.trustRegionRadius);
+}
+
+// The fit's first step when the session parameters are held (or there are
+// none): the frames are independent, one small problem each, on `threads`
+// threads. The fit's message is the first failing frame's (or "converged"),
+// its iterations the most any frame took; whether every frame converged.
+bool solveFramesAlone(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
+                      const FitOptions& options, SessionFit& fit, std::vector<FrameGram>& grams) {
+  std::vector<std::string> messages(frames.size());
+  std::vector<char> oks(frames.size(), 1);
+  std::vector<int> iterations(frames.size(), 0);
   parallelFor(frames.size(), options.threads, [&](size_t f) {
-    FrameTotals& t = totals[f];
-    const auto& pixels = frames[f].pixels;
-    const size_t n = pixels.size();
-    // The residuals at the fit; the Gram matrix of [J | r] from the solver's
-    // last Jacobian when that was at the fit (else evaluated here).
-    std::vector<const double*> blocks{fit.params.frames[f].data()};
-    for (const auto& s : fit.params.session) blocks.push_back(s.data());
-    std::vector<int32_t> sizes{pf};
-    for (const auto& s : fit.params.session) sizes.push_back(static_cast<int32_t>(s.size()));
-    Eigen::MatrixXd g;
-    bool evaluated = false;
-    if (!grams[f].at.empty() && grams[f].at == concatenated(blocks.data(), sizes)) {
-      g = grams[f].g, evaluated = true;
-    } else {
-      std::unique_ptr<FrameCost> cost(makeCost(model, cam, frames[f], 1, false, &grams[f]));
-      evaluated = cost->gramAt(blocks.data(), g);
-    }
-    std::vector<double>& res = fit.residualsDn[f];
-    std::vector<double>& pred = fit.predictedDn[f];
-    // The predictions of that Jacobian's pass where it was at the fit, else their own pass.
-    if (evaluated && grams[f].predicted.size() == n && grams[f].at == concatenated(blocks.data(), sizes))
-      pred = std::move(grams[f].predicted);
-    else
-      pred = predictFrame(model, cam, frames[f], fit.params, f);
-    grams[f].predicted.clear();
-    res.resize(n);
-    for (size_t i = 0; i < n; ++i) res[i] = pixels[i].value - pred[i];
-    for (size_t i = 0; i < n; ++i) {
-      const double z = res[i] / pixels[i].sigma;
-      t.chi2 += z * z;
-      t.logVarSum += 2.0 * std::log(pixels[i].sigma);
-      t.sumSq += res[i] * res[i];
-    }
-    const auto fixed = fixedFrameParams(model, frames[f]);
-    t.free = pf - static_cast<int>(fixed.size());
-    if (!evaluated) return;
-    // J^T J by blocks: the frame's (fixed parameters' rows and columns zeroed), the session's.
-    Eigen::MatrixXd hff = g.topLeftCorner(pf, pf);
-    Eigen::MatrixXd hfs = g.block(0, pf, pf, sessionCount);
-    for (int k : fixed) hff.row(k).setZero(), hff.col(k).setZero(), hfs.row(k).setZero();
-    hff.diagonal().array() += 1e-12 * (1.0 + hff.diagonal().array());
-    const Eigen::MatrixXd hffInv = hff.completeOrthogonalDecomposition().pseudoInverse();
-    for (int k = 0; k < pf; ++k) fit.sigmas.frames[f][k] = std::sqrt(std::max(0.0, hffInv(k, k)));
-    if (sessionCount > 0)
-      t.schur = g.block(pf, pf, sessionCount, sessionCount) - hfs.transpose() * hffInv * hfs;
+    ceres::Problem problem(problemOptions());
+    std::vector<std::vector<double>> session = fit.params.session;  // held: a copy each
+    std::vector<double*> blocks{fit.params.frames[f].data()};
+    for (auto& b : session) blocks.push_back(b.data());
+    problem.AddResidualBlock(makeCost(model, cam, frames[f], 1, true, &grams[f], warmOf(options, f)), nullptr,
+                             blocks);
+    for (auto& b : session) problem.SetParameterBlockConstant(b.data());
+    constrainFrame(model, frames[f], problem, fit.params.frames[f].data());
+    const double dof = static_cast<double>(frames[f].pixels.size()) - model.frameParamCount();
+    const auto decrement = [&, f] { return gaussNewtonDecrement(model, &frames[f], &grams[f], 1, false); };
+    double radius = 0;  // per frame: not kept
+    oks[f] = solve(problem, options, false, dof, decrement, messages[f], iterations[f], radius);
   });
+  bool ok = true;
+  for (size_t f = 0; f < frames.size(); ++f)
+    if (!oks[f]) ok = false, fit.message = "frame " + std::to_string(frames[f].index) + ": " + messages[f];
+  if (ok) fit.message = "converged";
+  for (int n : iterations) fit.iterations = std::max(fit.iterations, n);
+  return ok;
+}
+
+// One frame's share of the fit's statistics and uncertainties.
+struct FrameTotals {
+  double chi2 = 0, logVarSum = 0, sumSq = 0;
+  int free = 0;           // its free frame parameters
+  Eigen::MatrixXd schur;  // its Schur complement on the session blocks (empty: no Gram matrix)
+};
+
+// Frame f at the fit: its residuals and predictions (into the fit's vectors),
+// chi2, sum of ln sigma^2 and of squares, its frame parameters' sigmas
+// (unscaled, into fit.sigmas) and its Schur complement on the session blocks,
+// from the Gram matrix of [J | r] of the solver's last Jacobian when that was
+// at the fit (else evaluated here). Writes only frame f's entries.
+FrameTotals frameTotals(const ForwardModel& model, const ModelCamera& cam, const FitFrame& frame, size_t f,
+                        int sessionCount, FrameGram& gram, SessionFit& fit) {
+  FrameTotals t;
+  const int pf = model.frameParamCount();
+  const auto& pixels = frame.pixels;
+  const size_t n = pixels.size();
+  std::vector<const double*> blocks{fit.params.frames[f].data()};
+  for (const auto& s : fit.params.session) blocks.push_back(s.data());
+  std::vector<int32_t> sizes{pf};
+  for (const auto& s : fit.params.session) sizes.push_back(static_cast<int32_t>(s.size()));
+  Eigen::MatrixXd g;
+  bool evaluated = false;
+  if (!gram.at.empty() && gram.at == concatenated(blocks.data(), sizes)) {
+    g = gram.g, evaluated = true;
+  } else {
+    std::unique_ptr<FrameCost> cost(makeCost(model, cam, frame, 1, false, &gram));
+    evaluated = cost->gramAt(blocks.data(), g);
+  }
+  std::vector<double>& res = fit.residualsDn[f];
+  std::vector<double>& pred = fit.predictedDn[f];
+  // The predictions of that Jacobian's pass where it was at the fit, else their own pass.
+  if (evaluated && gram.predicted.size() == n && gram.at == concatenated(blocks.data(), sizes))
+    pred = std::move(gram.predicted);
+  else
+    pred = predictFrame(model, cam, frame, fit.params, f);
+  gram.predicted.clear();
+  res.resize(n);
+  for (size_t i = 0; i < n; ++i) res[i] = pixels[i].value - pred[i];
+  for (size_t i = 0; i < n; ++i) {
+    const double z = res[i] / pixels[i].sigma;
+    t.chi2 += z * z;
+    t.logVarSum += 2.0 * std::log(pixels[i].sigma);
+    t.sumSq += res[i] * res[i];
+  }
+  const auto fixed = fixedFrameParams(model, frame);
+  t.free = pf - static_cast<int>(fixed.size());
+  if (!evaluated) return t;
+  // J^T J by blocks: the frame's (fixed parameters' rows and columns zeroed), the session's.
+  Eigen::MatrixXd hff = g.topLeftCorner(pf, pf);
+  Eigen::MatrixXd hfs = g.block(0, pf, pf, sessionCount);
+  for (int k : fixed) hff.row(k).setZero(), hff.col(k).setZero(), hfs.row(k).setZero();
+  hff.diagonal().array() += 1e-12 * (1.0 + hff.diagonal().array());
+  const Eigen::MatrixXd hffInv = hff.completeOrthogonalDecomposition().pseudoInverse();
+  for (int k = 0; k < pf; ++k) fit.sigmas.frames[f][k] = std::sqrt(std::max(0.0, hffInv(k, k)));
+  if (sessionCount > 0) t.schur = g.block(pf, pf, sessionCount, sessionCount) - hfs.transpose() * hffInv * hfs;
+  return t;
+}
+
+// The frames' totals summed in frame order into the fit's chi2, logVarSum,
+// residual count and statistics; every sigma scaled by sqrt(chi2/dof) (at
+// least 1), the session parameters' from the summed Schur complement. Returns
+// the free parameters.
+int addUpFrames(const std::vector<FitFrame>& frames, const std::vector<FrameTotals>& totals, int sessionCount,
+                SessionFit& fit) {
   Eigen::MatrixXd schur = Eigen::MatrixXd::Zero(sessionCount, sessionCount);
   double sumSq = 0;
   int freeCount = sessionCount;
@@ -891,6 +906,34 @@ SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const s
     for (auto& block : fit.sigmas.session)
       for (double& s : block) s = std::sqrt(std::max(0.0, cov(k, k))) * scale, ++k;
   }
+  return freeCount;
+}
+
+}  // namespace
+
+// The fit in three steps: solve (jointly, or frame by frame with the session
+// held), each frame's totals at the solution (on `threads` threads), their sum.
+SessionFit fitSession(const ForwardModel& model, const ModelCamera& cam, const std::vector<FitFrame>& frames,
+                      const ModelParams& start, const FitOptions& options) {
+  SessionFit fit;
+  fit.params = start;
+  std::vector<FrameGram> grams(frames.size());  // at each frame's last Jacobian
+  const bool joint = model.sessionBlockCount() > 0 && !options.holdSession;
+  fit.converged = joint ? solveJointly(model, cam, frames, options, fit, grams)
+                        : solveFramesAlone(model, cam, frames, options, fit, grams);
+
+  // Residuals, chi2, curvature for the uncertainties (Schur complement on the
+  // session blocks): each frame on its own (on `threads` threads), then summed.
+  int sessionCount = 0;
+  for (const auto& s : fit.params.session) sessionCount += static_cast<int>(s.size());
+  std::vector<FrameTotals> totals(frames.size());
+  fit.sigmas = fit.params;
+  fit.residualsDn.resize(frames.size());
+  fit.predictedDn.resize(frames.size());
+  parallelFor(frames.size(), options.threads, [&](size_t f) {
+    totals[f] = frameTotals(model, cam, frames[f], f, sessionCount, grams[f], fit);
+  });
+  const int freeCount = addUpFrames(frames, totals, sessionCount, fit);
   for (const auto& g : grams) fit.frameJacobians += g.evaluated;
   fit.grams = std::move(grams);
   BM_LOG(Fit, Debug) << "session fit (" << fit.residualCount << " px, " << freeCount << " params, "
