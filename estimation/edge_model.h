@@ -18,6 +18,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <numbers>
 #include <vector>
 
@@ -542,6 +544,137 @@ inline EdgeSpreadGradient blurredEdgeSpreadBoxes(double s, double r, const EsfBo
     out.value += w * g.value, out.dS += w * g.dS, out.dR += w * g.dR, out.dA += w * g.dA;
   }
   return out;
+}
+
+// The extra Gaussian through a table (the estimator's fits: sigma fixed by
+// the camera model, the pixel boxes b, c fixed by the profile's normal).
+// The PSF is disk(r) * box(a) * [box(b) * box(c) * Gaussian(sigma)]: the
+// bracket's CDF P0 and its antiderivative P1 are smooth (the Gaussian's
+// scale), so they are tabulated once per profile (closed forms in erfc and
+// exp at the nodes, read back by quintic Hermite interpolation from P1, P0,
+// P0', P0''); box(a) acts on P1 as (P1(x + a) - P1(x - a)) / 2a, and the
+// disk by Gauss-Chebyshev quadrature of the second kind over its
+// semicircle law (exact for its sqrt(1 - t^2) weight), nodes x - r t_i:
+//   E(s) = sum_i w_i (P1(s - r t_i + a) - P1(s - r t_i - a)) / 2a,
+//   w_i = 2 / (n + 1) sin^2(i pi / (n + 1)), t_i = cos(i pi / (n + 1)).
+// The integrand is smooth on the disk's scale r / sigma, so a few nodes do:
+// n = 4.5 + 2 r / sigma (chebyshevNodesFor), within 1e-7 of the contrast
+// of a fine Simpson sum of the closed-form ESF against the Gaussian for
+// sigma 0.3 to 1.5 px and r up to 8 sigma (tests/unit/test_estimation_edge_model.cpp).
+// Per sample that is 2n table reads, no asin, sqrt or exp: the 32-node
+// Gauss-Hermite rule took 32 closed-form ESFs (16 asin/sqrt pairs each), the
+// quadrature over the spread 12 and an exp each.
+class GaussianBoxTable {
+ public:
+  GaussianBoxTable() = default;
+  // b, c: the pixel boxes' half-widths (those under kMinBoxHalfWidthPx
+  // dropped, as EsfBoxes does); sigmaPx > 0.
+  GaussianBoxTable(double b, double c, double sigmaPx);
+  bool empty() const { return !(sigma_ > 0); }
+  double sigmaPx() const { return sigma_; }
+  // kLevel 1: P1(x) and P0(x); kLevel 0: P0(x) and P0'(x). Without branches
+  // (the node index clamped, the ends selected: beyond the table P1 is x or 0,
+  // P0 1 or 0, P0' 0).
+  template <int kLevel>
+  void eval(double x, double& value, double& slope) const {
+    read<kLevel>(view(), x, value, slope);
+  }
+  // The table's numbers for loops over samples (gaussianBoxSpreadBlock):
+  // locals, which the outputs cannot alias, so that the loops vectorise.
+  struct View {
+    const double* node;
+    double lo, hi, step, invStep, lastNode;
+    std::int64_t lastInterval;
+  };
+  View view() const {
+    return {node_.data(), lo_, hi_, step_, invStep_, lastNode_, static_cast<std::int64_t>(lastInterval_)};
+  }
+  template <int kLevel>
+  static inline __attribute__((always_inline)) void read(const View& tv, double x, double& value, double& slope) {
+    const double u = (x - tv.lo) * tv.invStep, above0 = u > 0.0 ? u : 0.0;
+    const double y = above0 < tv.lastNode ? above0 : tv.lastNode;
+    const std::int64_t k = static_cast<std::int64_t>(y), i = k < tv.lastInterval ? k : tv.lastInterval;
+    const double t = y - static_cast<double>(i);
+    const double* f = tv.node + 4 * i + (1 - kLevel);  // f[0] value, f[1] slope, f[2] curvature; next node +4
+    const double t2 = t * t, t3 = t2 * t, t4 = t3 * t, t5 = t4 * t;
+    const double h = tv.step, hh = h * h;
+    const double h0 = 1 - 10 * t3 + 15 * t4 - 6 * t5, h1 = t - 6 * t3 + 8 * t4 - 3 * t5,
+                 h2 = 0.5 * (t2 - 3 * t3 + 3 * t4 - t5);
+    const double g0 = 10 * t3 - 15 * t4 + 6 * t5, g1 = -4 * t3 + 7 * t4 - 3 * t5, g2 = 0.5 * (t3 - 2 * t4 + t5);
+    const double d0 = -30 * t2 + 60 * t3 - 30 * t4, d1 = 1 - 18 * t2 + 32 * t3 - 15 * t4,
+                 d2 = 0.5 * (2 * t - 9 * t2 + 12 * t3 - 5 * t4);
+    const double e1 = -12 * t2 + 28 * t3 - 15 * t4, e2 = 0.5 * (3 * t2 - 8 * t3 + 5 * t4);
+    const double v = f[0] * h0 + h * f[1] * h1 + hh * f[2] * h2 + f[4] * g0 + h * f[5] * g1 + hh * f[6] * g2;
+    const double d = ((f[0] - f[4]) * d0 + h * f[1] * d1 + hh * f[2] * d2 + h * f[5] * e1 + hh * f[6] * e2) * tv.invStep;
+    const bool below = x <= tv.lo, above = x >= tv.hi;
+    if constexpr (kLevel == 1) {
+      value = below ? 0.0 : (above ? x : v);
+      slope = below ? 0.0 : (above ? 1.0 : d);
+    } else {
+      value = below ? 0.0 : (above ? 1.0 : v);
+      slope = below || above ? 0.0 : d;
+    }
+  }
+
+ private:
+  double sigma_ = 0, lo_ = 0, hi_ = 0, step_ = 1, invStep_ = 1;
+  double lastNode_ = 1;
+  std::size_t lastInterval_ = 0;
+  std::vector<double> node_;  // by node: P1, P0, P0', P0''
+};
+
+// The Gauss-Chebyshev nodes for a disk of radius r under a Gaussian of sigma
+// (GaussianBoxTable); beyond kMaxChebyshevNodes the fits take the
+// Gauss-Hermite rule over the Gaussian instead (the disk is then some 30
+// sigma wide, where that rule is accurate).
+inline constexpr int kMaxChebyshevNodes = 64;
+inline int chebyshevNodesFor(double r, double sigma) {
+  const double n = 4.5 + 2.0 * r / sigma;
+  return n < kMaxChebyshevNodes + 1 ? static_cast<int>(n) : kMaxChebyshevNodes + 1;
+}
+
+// exactEdgeSpreadBlock under the extra Gaussian of `table` (its pixel boxes
+// the profile's): at the `count` samples x_k = s[k] - shift, for a disk of
+// radius r and the motion's box a (dropped below kMinBoxHalfWidthPx, dA 0),
+// by `nodes` Chebyshev nodes (chebyshevNodesFor). The nodes one after
+// another, each over all the samples (which sit in the vector lanes).
+inline void gaussianBoxSpreadBlock(const double* s, std::size_t count, double shift, double r, double a,
+                                   const GaussianBoxTable& table, int nodes, double* value, double* dS, double* dR,
+                                   double* dA) {
+  const GaussianBoxTable::View tv = table.view();
+  const bool withA = a > kMinBoxHalfWidthPx;
+  const double inv2a = withA ? 0.5 / a : 0.0;
+  const double angle = std::numbers::pi / (nodes + 1);
+  // In chunks of kEsfBlock samples, summed in locals (the loops then vectorise).
+  for (std::size_t base = 0; base < count; base += kEsfBlock) {
+    const std::size_t m = count - base < kEsfBlock ? count - base : kEsfBlock;
+    alignas(64) double x0[kEsfBlock], sv[kEsfBlock], sS[kEsfBlock], sR[kEsfBlock], sA[kEsfBlock];
+    for (std::size_t k = 0; k < m; ++k) x0[k] = s[base + k] - shift, sv[k] = 0, sS[k] = 0, sR[k] = 0, sA[k] = 0;
+    for (int i = 1; i <= nodes; ++i) {
+      const double t = std::cos(i * angle), sn = std::sin(i * angle), w = 2.0 / (nodes + 1) * sn * sn;
+      const double rt = r * t, wt = w * t, wa = w * inv2a;
+      if (withA) {
+        for (std::size_t k = 0; k < m; ++k) {
+          const double x = x0[k] - rt;
+          double p1p, p0p, p1m, p0m;
+          GaussianBoxTable::read<1>(tv, x + a, p1p, p0p);
+          GaussianBoxTable::read<1>(tv, x - a, p1m, p0m);
+          const double qs = (p0p - p0m) * wa;
+          sv[k] += (p1p - p1m) * wa, sS[k] += qs, sR[k] -= t * qs, sA[k] += (p0p + p0m) * wa;
+        }
+      } else {
+        for (std::size_t k = 0; k < m; ++k) {
+          double q, qs;
+          GaussianBoxTable::read<0>(tv, x0[k] - rt, q, qs);
+          sv[k] += w * q, sS[k] += w * qs, sR[k] -= wt * qs;
+        }
+      }
+    }
+    for (std::size_t k = 0; k < m; ++k) {
+      value[base + k] = sv[k], dS[base + k] = sS[k], dR[base + k] = sR[k];
+      dA[base + k] = withA ? sA[k] - sv[k] / a : 0.0;
+    }
+  }
 }
 
 // exactEdgeSpreadGradient, blurred by `gauss` when it has nodes.

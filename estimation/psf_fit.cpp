@@ -99,6 +99,7 @@ class ExactProfileCost {
         b_(0.5 * std::abs(cosPhi_)),
         c_(0.5 * std::abs(sinPhi_)),
         k2_(p.curvature * p.curvature) {
+    if (gauss_) table_ = GaussianBoxTable(b_, c_, gauss_->sigmaPx);
     // The samples in order of s, with the sums of their values from each end
     // (about the end's first value, so that no digits cancel): where the ESF
     // is 0 or 1 a sample adds only to its level's terms, and those come from
@@ -174,12 +175,18 @@ class ExactProfileCost {
     alignas(64) double gv[kBlock], gS[kBlock], gR[kBlock], gA[kBlock];
     const double offset = edge[0], dark = edge[1];
     const double rTerm = contrast * rSign, aR = box.dR, aX = box.dMx, aY = box.dMy;
+    // Under the extra Gaussian: its table and the disk's Chebyshev nodes
+    // (edge_model.h, GaussianBoxTable); a disk too wide for them, the
+    // Gauss-Hermite rule (blurredEdgeSpreadBoxes).
+    const int chebyshevNodes = gauss_ ? chebyshevNodesFor(r, gauss_->sigmaPx) : 0;
     for (size_t base = lo; base < hi; base += kBlock) {
       const size_t count = std::min(kBlock, hi - base);
       const double* const sv = s_ + base;
       const double* const v = v_ + base;
       if (!gauss_ && boxes.n > 0) {
         exactEdgeSpreadBlock(sv, count, offset, r, boxes, gv, gS, gR, gA);  // (the same numbers, sample by sample)
+      } else if (gauss_ && chebyshevNodes <= kMaxChebyshevNodes) {
+        gaussianBoxSpreadBlock(sv, count, offset, r, a, table_, chebyshevNodes, gv, gS, gR, gA);
       } else {
         for (size_t k = 0; k < count; ++k) {
           const EdgeSpreadGradient g = blurredEdgeSpreadBoxes(sv[k] - offset, r, boxes, gauss_);
@@ -235,6 +242,7 @@ class ExactProfileCost {
   }
 
   const GaussianNodes* gauss_;  // null: no extra Gaussian
+  GaussianBoxTable table_;      // with gauss_: the pixel boxes under the Gaussian
   double rScale_ = 1.0;
   double cosPhi_, sinPhi_, b_, c_, k2_;  // k2_: the edge's curvature squared
   size_t n_ = 0;

@@ -582,3 +582,53 @@ TEST(EdgeModel, SessionFitGaussianIsExactOnSharpEdges) {
 }
 
 }  // namespace blurmatch::estimation
+
+namespace blurmatch::estimation {
+namespace {
+
+// The estimator's extra Gaussian through its table (edge_model.h,
+// GaussianBoxTable: the pixel boxes under the Gaussian tabulated, the motion's
+// box by differences of the table's antiderivative, the disk by Gauss-Chebyshev
+// nodes): against the fine sum above, on blurred and nearly sharp edges, under
+// narrow and wide Gaussians, within 1e-6 of the contrast (the rules before it
+// were within 1e-4); its derivatives in s, r and a against finite differences
+// (steps within one count of Chebyshev nodes).
+TEST(EdgeModel, GaussianTableSpreadMatchesAFineConvolution) {
+  double worst = 0, worstSlope = 0;
+  int compared = 0;
+  for (double sigma : {0.3, 0.725, 1.5}) {
+    for (const auto& [r, a, phi] : {std::tuple{1.5, 1.0, 0.3}, std::tuple{0.2, 0.0, 0.0}, std::tuple{0.1, 0.0, 0.7},
+                                    std::tuple{4.0, 3.0, 1.1}, std::tuple{0.6, 0.02, 1.5702}}) {
+      const double b = 0.5 * std::abs(std::cos(phi)), c = 0.5 * std::abs(std::sin(phi));
+      const GaussianBoxTable table(b, c, sigma);
+      ASSERT_FALSE(table.empty());
+      auto at = [&](double s, double rr, double aa) {
+        EdgeSpreadGradient g;
+        gaussianBoxSpreadBlock(&s, 1, 0.0, rr, aa, table, chebyshevNodesFor(rr, sigma), &g.value, &g.dS, &g.dR, &g.dA);
+        return g;
+      };
+      for (double s = -(r + a + 1 + 4 * sigma); s <= r + a + 1 + 4 * sigma; s += 0.37) {
+        const EdgeSpreadGradient g = at(s, r, a);
+        worst = std::max(worst, std::abs(g.value - fineGaussianConvolution(s, r, a, b, c, sigma)));
+        ++compared;
+        const double e = 1e-5;
+        ASSERT_EQ(chebyshevNodesFor(r - e, sigma), chebyshevNodesFor(r + e, sigma));
+        const double dS = (at(s + e, r, a).value - at(s - e, r, a).value) / (2 * e);
+        const double dR = (at(s, r + e, a).value - at(s, r - e, a).value) / (2 * e);
+        worstSlope = std::max({worstSlope, std::abs(dS - g.dS), std::abs(dR - g.dR)});
+        if (a > kMinBoxHalfWidthPx + e) {
+          const double dA = (at(s, r, a + e).value - at(s, r, a - e).value) / (2 * e);
+          worstSlope = std::max(worstSlope, std::abs(dA - g.dA));
+        }
+      }
+    }
+  }
+  std::printf("Gaussian table's ESF: worst |error| %.2e of the contrast at %d points, derivatives %.2e\n", worst,
+              compared, worstSlope);
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_LT(worstSlope, 1e-4);
+  EXPECT_TRUE(GaussianBoxTable(0.5, 0.0, 0.0).empty());
+}
+
+}  // namespace
+}  // namespace blurmatch::estimation
