@@ -577,36 +577,38 @@ class GaussianBoxTable {
   // P0 1 or 0, P0' 0).
   template <int kLevel>
   void eval(double x, double& value, double& slope) const {
-    read<kLevel>(view(), x, value, slope);
+    read<kLevel>(node_.data(), lo_, hi_, step_, invStep_, lastNode_, static_cast<int>(lastInterval_), x, value, slope);
   }
-  // The table's numbers for loops over samples (gaussianBoxSpreadBlock):
-  // locals, which the outputs cannot alias, so that the loops vectorise.
+  // The table's numbers, for loops over samples (gaussianBoxSpreadBlock) to
+  // hold in locals: with the nodes' pointer restrict-qualified there, the
+  // loops vectorise (gathers of the nodes).
   struct View {
     const double* node;
     double lo, hi, step, invStep, lastNode;
-    std::int64_t lastInterval;
+    int lastInterval;
   };
-  View view() const {
-    return {node_.data(), lo_, hi_, step_, invStep_, lastNode_, static_cast<std::int64_t>(lastInterval_)};
-  }
+  View view() const { return {node_.data(), lo_, hi_, step_, invStep_, lastNode_, static_cast<int>(lastInterval_)}; }
   template <int kLevel>
-  static inline __attribute__((always_inline)) void read(const View& tv, double x, double& value, double& slope) {
-    const double u = (x - tv.lo) * tv.invStep, above0 = u > 0.0 ? u : 0.0;
-    const double y = above0 < tv.lastNode ? above0 : tv.lastNode;
-    const std::int64_t k = static_cast<std::int64_t>(y), i = k < tv.lastInterval ? k : tv.lastInterval;
+  static inline __attribute__((always_inline)) void read(const double* __restrict node, double lo, double hi,
+                                                         double step, double invStep, double lastNode,
+                                                         int lastInterval, double x, double& value, double& slope) {
+    const double u = (x - lo) * invStep, above0 = u > 0.0 ? u : 0.0;
+    const double y = above0 < lastNode ? above0 : lastNode;
+    const int k = static_cast<int>(y), i = k < lastInterval ? k : lastInterval;
     const double t = y - static_cast<double>(i);
-    const double* f = tv.node + 4 * i + (1 - kLevel);  // f[0] value, f[1] slope, f[2] curvature; next node +4
+    const int f = 4 * i + (1 - kLevel);  // node[f] value, [f + 1] slope, [f + 2] curvature; the next node's +4
     const double t2 = t * t, t3 = t2 * t, t4 = t3 * t, t5 = t4 * t;
-    const double h = tv.step, hh = h * h;
+    const double h = step, hh = h * h;
     const double h0 = 1 - 10 * t3 + 15 * t4 - 6 * t5, h1 = t - 6 * t3 + 8 * t4 - 3 * t5,
                  h2 = 0.5 * (t2 - 3 * t3 + 3 * t4 - t5);
     const double g0 = 10 * t3 - 15 * t4 + 6 * t5, g1 = -4 * t3 + 7 * t4 - 3 * t5, g2 = 0.5 * (t3 - 2 * t4 + t5);
     const double d0 = -30 * t2 + 60 * t3 - 30 * t4, d1 = 1 - 18 * t2 + 32 * t3 - 15 * t4,
                  d2 = 0.5 * (2 * t - 9 * t2 + 12 * t3 - 5 * t4);
     const double e1 = -12 * t2 + 28 * t3 - 15 * t4, e2 = 0.5 * (3 * t2 - 8 * t3 + 5 * t4);
-    const double v = f[0] * h0 + h * f[1] * h1 + hh * f[2] * h2 + f[4] * g0 + h * f[5] * g1 + hh * f[6] * g2;
-    const double d = ((f[0] - f[4]) * d0 + h * f[1] * d1 + hh * f[2] * d2 + h * f[5] * e1 + hh * f[6] * e2) * tv.invStep;
-    const bool below = x <= tv.lo, above = x >= tv.hi;
+    const double a0 = node[f], a1 = node[f + 1], a2 = node[f + 2], b0 = node[f + 4], b1 = node[f + 5], b2 = node[f + 6];
+    const double v = a0 * h0 + h * a1 * h1 + hh * a2 * h2 + b0 * g0 + h * b1 * g1 + hh * b2 * g2;
+    const double d = ((a0 - b0) * d0 + h * a1 * d1 + hh * a2 * d2 + h * b1 * e1 + hh * b2 * e2) * invStep;
+    const bool below = x <= lo, above = x >= hi;
     if constexpr (kLevel == 1) {
       value = below ? 0.0 : (above ? x : v);
       slope = below ? 0.0 : (above ? 1.0 : d);
@@ -642,6 +644,9 @@ inline void gaussianBoxSpreadBlock(const double* s, std::size_t count, double sh
                                    const GaussianBoxTable& table, int nodes, double* value, double* dS, double* dR,
                                    double* dA) {
   const GaussianBoxTable::View tv = table.view();
+  const double* __restrict node = tv.node;
+  const double lo = tv.lo, hi = tv.hi, step = tv.step, invStep = tv.invStep, lastNode = tv.lastNode;
+  const int lastInterval = tv.lastInterval;
   const bool withA = a > kMinBoxHalfWidthPx;
   const double inv2a = withA ? 0.5 / a : 0.0;
   const double angle = std::numbers::pi / (nodes + 1);
@@ -657,15 +662,15 @@ inline void gaussianBoxSpreadBlock(const double* s, std::size_t count, double sh
         for (std::size_t k = 0; k < m; ++k) {
           const double x = x0[k] - rt;
           double p1p, p0p, p1m, p0m;
-          GaussianBoxTable::read<1>(tv, x + a, p1p, p0p);
-          GaussianBoxTable::read<1>(tv, x - a, p1m, p0m);
+          GaussianBoxTable::read<1>(node, lo, hi, step, invStep, lastNode, lastInterval, x + a, p1p, p0p);
+          GaussianBoxTable::read<1>(node, lo, hi, step, invStep, lastNode, lastInterval, x - a, p1m, p0m);
           const double qs = (p0p - p0m) * wa;
           sv[k] += (p1p - p1m) * wa, sS[k] += qs, sR[k] -= t * qs, sA[k] += (p0p + p0m) * wa;
         }
       } else {
         for (std::size_t k = 0; k < m; ++k) {
           double q, qs;
-          GaussianBoxTable::read<0>(tv, x0[k] - rt, q, qs);
+          GaussianBoxTable::read<0>(node, lo, hi, step, invStep, lastNode, lastInterval, x0[k] - rt, q, qs);
           sv[k] += w * q, sS[k] += w * qs, sR[k] -= wt * qs;
         }
       }
