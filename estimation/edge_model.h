@@ -528,7 +528,8 @@ GaussianNodes gaussianNodes(double sigmaPx, int count = 32);
 inline constexpr double kGaussHermiteSpreadSigmas = 2.0;
 
 // exactEdgeSpreadBoxes<true>, blurred by `gauss` when it has nodes (the
-// boxes shared by the nodes).
+// boxes shared by the nodes). The estimator's fits and the corners' ESF
+// tables take GaussianBoxTable (below) instead, within its nodes' reach.
 inline EdgeSpreadGradient blurredEdgeSpreadBoxes(double s, double r, const EsfBoxes& boxes,
                                                  const GaussianNodes* gauss) {
   if (!gauss || gauss->offsetPx.empty()) return exactEdgeSpreadBoxes<true>(s, r, boxes);
