@@ -129,7 +129,7 @@ double ForwardModel::predictWithDerivativesIn(const ModelCamera& cam, const Line
                                  Geometry<Jet>{Jet(g6.s.a, 0), Jet(g6.phi.a, 1), Jet(g6.kappaPx.a, 2),
                                                Jet(ray.depth.a, 3), Jet(lin.frame[5].a, 4)});
   }
-  value = respond(cam, st, value);
+  value = respondMean(cam, st, value, px.sigma);
   // The chain rule: the pose (and a fitted distortion) through the geometry, the rest lane by lane.
   const auto& v = value.v;
   for (int k = kPoseParams; k < frameCount_; ++k) dFrame[k] = v[kGeometryLanes + k - kPoseParams];

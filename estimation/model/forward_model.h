@@ -17,9 +17,11 @@
 //      Gauss-Hermite quadrature over s; a curved edge (the circle, curvature
 //      kappa in the image) by shifting s by -kappa * sigma_t^2 / 2, sigma_t^2
 //      being the PSF's variance along the edge (first order in kappa; at r = 4 px
-//      on a 30 px circle this leaves < 0.03 px);
+//      on a 30 px circle this leaves < 0.03 px), plus the defocus disk's share
+//      of the first order that the shift leaves out (detail::diskMomentExcess);
 //   4. the `linear` hook (photometry) maps E to DN, `gain` hooks multiply,
-//      `taps` mix neighbouring pixels' linear signals, `response` maps to output.
+//      `taps` mix neighbouring pixels' linear signals, `response` maps to output
+//      as the mean output of the noisy linear signal (respondMean).
 // Corners (two edges within reach of the blur), the ID dots (radius ~ the blur)
 // and the quiet zone's border are left out of the pixel set, not modelled.
 #pragma once
@@ -138,6 +140,23 @@ class ForwardModel {
   T predictLinear(const ModelCamera& cam, const FrameState<T>& state, const ModelPixel& px) const;
   template <typename T>
   T respond(const ModelCamera& cam, const FrameState<T>& state, T linear) const;
+  // The mean output of a pixel whose linear signal is `linear` and whose noise
+  // (output DN, rounding included) is sigmaDn: what predict() returns. The
+  // sensor's noise is added to the linear signal and goes through the response
+  // before the camera rounds, so the mean output is E[f(x + n)], not f(x): to
+  // second order f(x) + f''(x) var(n) / 2 (Jensen), var(n) the pixel's output
+  // variance less the rounding's 1/12 DN^2, over f'(x)^2. Under a concave
+  // response (gamma 2.2) that is -0.02 DN at the ink: about 1 % of a pixel's
+  // sigma, but of one sign over every pixel, and it fitted gamma 4 of its sigmas
+  // low. f' and f'' are central differences of the `response` hooks at a step
+  // of kResponseStep x (in T: the derivatives are those of the value). Without
+  // a response hook, f(x) = x.
+  template <typename T>
+  T respondMean(const ModelCamera& cam, const FrameState<T>& state, T linear, double sigmaDn) const;
+  // The rounding to whole DN's variance (a uniform error of one DN's width).
+  static constexpr double kQuantisationDn2 = 1.0 / 12.0;
+  // respondMean's difference step, relative to the linear signal.
+  static constexpr double kResponseStep = 0.05;
 
   // The prediction with its derivatives for the session fit's Jacobian, without
   // Jets over the pose: the pose reaches a pixel only through its geometry (s,
@@ -488,6 +507,73 @@ T esf(const T& s, const PsfState<T>& p, double phi, const T& a) {
   return lift(value, d, in);
 }
 
+// The circular edge's first order in its curvature kappa beyond the shift.
+// A pixel at distance s inside a circle of radius 1 / kappa sees the PSF's
+// sample (X along the edge, Y along its normal) inside when Y < s - kappa X^2 / 2,
+// so E(s) = E0(s) - kappa / 2 * m2(s) to first order, m2(s) = the integral of
+// x^2 p(x, s) over x. Shifting s by -kappa sigma_t^2 / 2 takes m2(s) as
+// sigma_t^2 f(s), f the line spread: right where E[X^2 | Y = s] does not
+// depend on s (a Gaussian), not for the defocus disk of radius r, whose
+// E[X^2 | Y = y] = (r^2 - y^2) / 3 is 4/3 of its mean r^2 / 4 at the edge and
+// 0 at |y| = r. What the shift leaves out is the disk's
+// h(y) = f_D(y) (r^2 / 12 - y^2 / 3) (f_D its line spread; its integral is 0),
+// spread by the rest of the PSF, taken here as a Gaussian of the rest's
+// variance along the normal `v` (segment, pixel box, Gaussian): -kappa / 2 times
+// diskMomentExcess(s). At r = 2.5 px on a 22 px circle that is 0.3 % of the
+// contrast at the edge (0.4 DN of 136), of one sign at the edge and the other
+// at |s| ~ r: left out, a response curve bent to fit it (gamma 2.5 % low on
+// the circle's pixels alone, noise-free). Not modelled: the same excess of the
+// segment's and the box's own shapes, and the terms of second order in kappa.
+// By 32-point Gauss-Legendre in t (y = r sin t); the value and its
+// derivatives by s, r and v.
+struct MomentExcess {
+  double value = 0, dS = 0, dR = 0, dV = 0;
+};
+inline const std::array<std::array<double, 2>, 32>& gaussLegendre32() {
+  static const std::array<std::array<double, 2>, 32> nodes = [] {
+    std::array<std::array<double, 2>, 32> out{};
+    constexpr int n = 32;
+    for (int i = 0; i < n; ++i) {
+      double x = std::cos(3.14159265358979323846 * (i + 0.75) / (n + 0.5)), dp = 1;
+      for (int it = 0; it < 100; ++it) {
+        double p0 = 1, p1 = x;
+        for (int k = 2; k <= n; ++k) {
+          const double p2 = ((2.0 * k - 1) * x * p1 - (k - 1.0) * p0) / k;
+          p0 = p1, p1 = p2;
+        }
+        dp = n * (x * p1 - p0) / (x * x - 1);
+        const double dx = p1 / dp;
+        x -= dx;
+        if (std::abs(dx) < 1e-15) break;
+      }
+      out[i] = {x, 2.0 / ((1 - x * x) * dp * dp)};
+    }
+    return out;
+  }();
+  return nodes;
+}
+inline MomentExcess diskMomentExcess(double s, double r, double v) {
+  MomentExcess out;
+  if (!(r > 1e-3) || !(v > 1e-6)) return out;
+  const double sd = std::sqrt(v);
+  if (std::abs(s) > r + 8 * sd) return out;
+  constexpr double halfPi = 1.57079632679489661923;
+  const double norm = 1.0 / std::sqrt(2 * 3.14159265358979323846 * v);
+  for (const auto& [x, w] : gaussLegendre32()) {
+    const double t = halfPi * x, st = std::sin(t), ct = std::cos(t);
+    // f_D(y) dy = (2 / pi) cos^2 t dt; the moment's excess r^2 (1/12 - sin^2 t / 3).
+    const double q = w * halfPi * (2 / 3.14159265358979323846) * ct * ct * (1.0 / 12.0 - st * st / 3.0);
+    const double d = s - r * st;
+    const double g = norm * std::exp(-d * d / (2 * v));
+    const double rq = r * r * q;
+    out.value += rq * g;
+    out.dS += rq * g * (-d / v);
+    out.dR += 2 * r * q * g + rq * g * (d / v) * st;
+    out.dV += rq * g * (d * d / (2 * v * v) - 1 / (2 * v));
+  }
+  return out;
+}
+
 }  // namespace detail
 
 template <typename T>
@@ -548,7 +634,24 @@ T ForwardModel::edgeSpread(PixelKind kind, const T& s, const T& phi, const T& ka
     shifted = s - kappaPx * tangentVariance(psf, T(sin(phi - psf.thetaRad))) * 0.5;
   }
   const T a = psf.lPx * abs(cos(phi - psf.thetaRad));
-  return detail::esf(shifted, psf, detail::valueOf(phi), a);
+  const T e = detail::esf(shifted, psf, detail::valueOf(phi), a);
+  if (kind != PixelKind::kDisk) return e;
+  // The defocus disk's share of the first order that the shift leaves out
+  // (detail::diskMomentExcess), zero beyond the PSF's reach as the ESF's own
+  // correction is (beyondPsf predicts those pixels as plateaus).
+  const double phiV = detail::valueOf(phi);
+  const double r = std::max(detail::valueOf(psf.rPx), 0.0);
+  const T v = a * a / 3.0 + T(psf.pixelAperture ? 1.0 / 12.0 : 0.0) + psf.gaussVarPx2;
+  double reach = r + std::abs(detail::valueOf(a));
+  if (psf.pixelAperture) reach += 0.5 * (std::abs(std::cos(phiV)) + std::abs(std::sin(phiV)));
+  if (detail::valueOf(psf.gaussVarPx2) > 1e-8) reach += kGaussianReachSigmas * std::sqrt(detail::valueOf(psf.gaussVarPx2));
+  const double sv = detail::valueOf(shifted);
+  if (!(std::abs(sv) < reach)) return e;
+  const detail::MomentExcess m = detail::diskMomentExcess(sv, r, detail::valueOf(v));
+  if (m.value == 0.0 && m.dS == 0.0) return e;
+  const double d[4] = {m.dS, m.dR, m.dV, 0.0};
+  const T* const in[4] = {&shifted, detail::valueOf(psf.rPx) > 0.0 ? &psf.rPx : nullptr, &v, nullptr};
+  return e - kappaPx * 0.5 * detail::lift(m.value, d, in);
 }
 
 template <typename T>
@@ -611,8 +714,26 @@ T ForwardModel::respond(const ModelCamera& cam, const FrameState<T>& st, T value
 }
 
 template <typename T>
+T ForwardModel::respondMean(const ModelCamera& cam, const FrameState<T>& st, T x, double sigmaDn) const {
+  if (responseHooks_.empty()) return x;
+  const T y = respond(cam, st, x);
+  const double varOut = sigmaDn * sigmaDn - kQuantisationDn2;
+  const double xv = detail::valueOf(x);
+  if (!(varOut > 0.0) || !(xv > 1e-3)) return y;
+  const T h = x * kResponseStep;
+  const T up = respond(cam, st, T(x + h)), down = respond(cam, st, T(x - h));
+  const T d1 = (up - down) / (2.0 * h);
+  const double d1v = detail::valueOf(d1);
+  // The expansion holds while the linear noise is small against the signal
+  // (the pixels far below the ink, off the marker, keep f(x)).
+  if (!(d1v > 0.0) || !(varOut < 0.0625 * xv * xv * d1v * d1v)) return y;
+  const T d2 = (up - 2.0 * y + down) / (h * h);
+  return y + 0.5 * varOut * d2 / (d1 * d1);
+}
+
+template <typename T>
 T ForwardModel::predict(const ModelCamera& cam, const FrameState<T>& st, const ModelPixel& px) const {
-  return respond(cam, st, predictLinear(cam, st, px));
+  return respondMean(cam, st, predictLinear(cam, st, px), px.sigma);
 }
 
 template <typename T>

@@ -48,8 +48,12 @@ inline std::vector<SimShot> defaultShots(int variant) {
   return out;
 }
 
+// `sensor` and `paperElectrons` (the paper's mean electrons): the model-loop
+// tests' noise unless given.
 inline estimation::diagnose::InputSession renderSession(const HiddenEffects& fx, const std::vector<SimShot>& shots,
-                                                        uint64_t seed, int width = 320, int height = 240) {
+                                                        uint64_t seed, int width = 320, int height = 240,
+                                                        const hwsim::SensorModel& sensor = {},
+                                                        double paperElectrons = 6000) {
   hwsim::PinholeCamera cam;
   cam.width = width, cam.height = height;
   cam.fx = cam.fy = 500 * width / 320.0;
@@ -77,8 +81,7 @@ inline estimation::diagnose::InputSession renderSession(const HiddenEffects& fx,
       EXPECT_TRUE(se.effects.set("vignetting", {(*fx.vignetting)[0], (*fx.vignetting)[1], cam.cx, cam.cy}).isOk());
     if (fx.crosstalk) EXPECT_TRUE(se.effects.set("sensor_crosstalk", {*fx.crosstalk}).isOk());
     if (fx.gamma) EXPECT_TRUE(se.effects.set("response_curve", {*fx.gamma}).isOk());
-    hwsim::SensorModel sensor;
-    const cv::Mat e = hwsim::meanElectrons(*optical, 6000 / look.paperAlbedo, se);
+    const cv::Mat e = hwsim::meanElectrons(*optical, paperElectrons / look.paperAlbedo, se);
     estimation::diagnose::InputFrame f;
     f.index = index++;
     f.image = hwsim::readOut(e, sensor, se, seed + 7919 * f.index);
