@@ -552,24 +552,43 @@ inline const std::array<std::array<double, 2>, 32>& gaussLegendre32() {
   }();
   return nodes;
 }
+// The quadrature's nodes in t over [-pi/2, pi/2]: sin t and the weight of
+// h's r^2-free part, w (2 / pi) cos^2 t (1/12 - sin^2 t / 3) (pi / 2).
+struct MomentNodes {
+  std::array<double, 32> sinT{}, weight{};
+};
+inline const MomentNodes& momentNodes() {
+  static const MomentNodes nodes = [] {
+    MomentNodes m;
+    constexpr double halfPi = 1.57079632679489661923;
+    const auto& gl = gaussLegendre32();
+    for (size_t i = 0; i < gl.size(); ++i) {
+      const double t = halfPi * gl[i][0], st = std::sin(t), ct = std::cos(t);
+      m.sinT[i] = st;
+      m.weight[i] = gl[i][1] * halfPi * (2 / 3.14159265358979323846) * ct * ct * (1.0 / 12.0 - st * st / 3.0);
+    }
+    return m;
+  }();
+  return nodes;
+}
 inline MomentExcess diskMomentExcess(double s, double r, double v) {
   MomentExcess out;
   if (!(r > 1e-3) || !(v > 1e-6)) return out;
   const double sd = std::sqrt(v);
   if (std::abs(s) > r + 8 * sd) return out;
-  constexpr double halfPi = 1.57079632679489661923;
-  const double norm = 1.0 / std::sqrt(2 * 3.14159265358979323846 * v);
-  for (const auto& [x, w] : gaussLegendre32()) {
-    const double t = halfPi * x, st = std::sin(t), ct = std::cos(t);
-    // f_D(y) dy = (2 / pi) cos^2 t dt; the moment's excess r^2 (1/12 - sin^2 t / 3).
-    const double q = w * halfPi * (2 / 3.14159265358979323846) * ct * ct * (1.0 / 12.0 - st * st / 3.0);
+  const double norm = 1.0 / std::sqrt(2 * 3.14159265358979323846 * v), inv = 1.0 / v;
+  const MomentNodes& m = momentNodes();
+  for (size_t i = 0; i < m.sinT.size(); ++i) {
+    const double st = m.sinT[i], q = m.weight[i];
     const double d = s - r * st;
-    const double g = norm * std::exp(-d * d / (2 * v));
+    // Nodes beyond 6 of the rest's sigmas add less than 1e-8 of their weight.
+    if (d * d > 36 * v) continue;
+    const double g = norm * std::exp(-0.5 * d * d * inv);
     const double rq = r * r * q;
     out.value += rq * g;
-    out.dS += rq * g * (-d / v);
-    out.dR += 2 * r * q * g + rq * g * (d / v) * st;
-    out.dV += rq * g * (d * d / (2 * v * v) - 1 / (2 * v));
+    out.dS -= rq * g * d * inv;
+    out.dR += 2 * r * q * g + rq * g * d * inv * st;
+    out.dV += rq * g * (0.5 * d * d * inv * inv - 0.5 * inv);
   }
   return out;
 }
