@@ -37,6 +37,45 @@ Status prepareRigFolder(const fs::path& dir, bool overwrite) {
   return Status::ok();
 }
 
+// After every camera's capture: the summaries, the frames tied by trigger in
+// rig.json, and the worst camera's exit status.
+int finishRig(std::string_view verb, const fs::path& rigDir, session::RigIndex& index,
+              const std::vector<std::ostringstream>& summaries, const std::vector<int>& codes, bool triggered,
+              std::ostream& out) {
+  const size_t n = summaries.size();
+  // The worst camera's: a failure (1), bad input (2), losses (3), then success.
+  int worst = 0;
+  auto rank = [](int code) { return code == 1 ? 3 : code == kExitUsage ? 2 : code == kExitLosses ? 1 : 0; };
+  for (size_t i = 0; i < n; ++i) {
+    out << summaries[i].str();
+    if (rank(codes[i]) > rank(worst)) worst = codes[i];
+  }
+
+  auto tied = session::tieFramesByTrigger(rigDir, index.cameras);
+  if (!tied) return reportError(verb, tied.status().withContext("tying the cameras' frames"));
+  index.triggers = std::move(*tied);
+  if (worst == 1 || worst == kExitUsage) index.incomplete = "a camera's capture failed (its session says why)";
+  else index.incomplete.reset();
+  if (Status s = session::writeRigIndex(rigDir, index); !s) return reportError(verb, s);
+  auto check = session::checkRigIndex(rigDir, index);
+  if (!check) return reportError(verb, check.status());
+  out << (rigDir / session::kRigIndexFile).string() << ": " << n << " cameras, " << check->triggers << " triggers, "
+      << check->matchedInAll << " answered by an ok frame in every camera";
+  if (check->spreadFrames > 0)
+    out << "; start of exposure across cameras: median spread " << check->spreadMedianUs << " us, max "
+        << check->spreadMaxUs << " us";
+  out << "\n";
+  for (const auto& p : check->problems) out << "  " << p << "\n";
+  if (worst == 0 && (!triggered || check->matchedInAll < check->triggers)) {
+    if (triggered) {
+      out << "completed with losses: " << check->triggers - check->matchedInAll << " of " << check->triggers
+          << " triggers not answered in every camera; exit status " << kExitLosses << "\n";
+      worst = kExitLosses;
+    }
+  }
+  return worst;
+}
+
 }  // namespace
 
 int forEachRigCamera(std::string_view verb, const std::string& path,
@@ -179,37 +218,7 @@ int runRigCapture(std::string_view verb, const CaptureRequestArgs& args, const R
   }
   for (auto& t : threads) t.join();
   if (hooks.onCapturesEnded) hooks.onCapturesEnded();
-  // The worst camera's: a failure (1), bad input (2), losses (3), then success.
-  int worst = 0;
-  auto rank = [](int code) { return code == 1 ? 3 : code == kExitUsage ? 2 : code == kExitLosses ? 1 : 0; };
-  for (size_t i = 0; i < n; ++i) {
-    out << summaries[i].str();
-    if (rank(codes[i]) > rank(worst)) worst = codes[i];
-  }
-
-  auto tied = session::tieFramesByTrigger(rigDir, index.cameras);
-  if (!tied) return reportError(verb, tied.status().withContext("tying the cameras' frames"));
-  index.triggers = std::move(*tied);
-  if (worst == 1 || worst == kExitUsage) index.incomplete = "a camera's capture failed (its session says why)";
-  else index.incomplete.reset();
-  if (Status s = session::writeRigIndex(rigDir, index); !s) return reportError(verb, s);
-  auto check = session::checkRigIndex(rigDir, index);
-  if (!check) return reportError(verb, check.status());
-  out << (rigDir / session::kRigIndexFile).string() << ": " << n << " cameras, " << check->triggers << " triggers, "
-      << check->matchedInAll << " answered by an ok frame in every camera";
-  if (check->spreadFrames > 0)
-    out << "; start of exposure across cameras: median spread " << check->spreadMedianUs << " us, max "
-        << check->spreadMaxUs << " us";
-  out << "\n";
-  for (const auto& p : check->problems) out << "  " << p << "\n";
-  if (worst == 0 && (!triggered || check->matchedInAll < check->triggers)) {
-    if (triggered) {
-      out << "completed with losses: " << check->triggers - check->matchedInAll << " of " << check->triggers
-          << " triggers not answered in every camera; exit status " << kExitLosses << "\n";
-      worst = kExitLosses;
-    }
-  }
-  return worst;
+  return finishRig(verb, rigDir, index, summaries, codes, triggered, out);
 }
 
 }  // namespace blurmatch::app

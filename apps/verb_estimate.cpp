@@ -71,6 +71,68 @@ std::array<double, 4> quaternionOf(const cv::Vec3d& r) {
   return q;
 }
 
+// What the frames came to, in the session's order: the statuses, the pose's
+// continuous rotation vector, and the errors against truth.jsonl where it is.
+struct Tally {
+  std::map<std::string, int> byStatus;
+  std::optional<cv::Vec3d> previousRvec;
+  std::vector<double> errR, errL, errTheta, errDistance, times;
+  int focusRight = 0, focusWrong = 0, focusUnknown = 0;  // a colour session's focus side against truth
+  int ok = 0;
+
+  // Counts frame `e` (its rvec made continuous with the frame before) against `truth`.
+  void add(estimation::FrameEstimate& e, const std::optional<estimation::colour::ColourEstimate>& colour,
+           const session::TruthRecord* t) {
+    if (e.pose) {
+      e.pose->rvec = continuousRvec(e.pose->rvec, previousRvec);
+      previousRvec = e.pose->rvec;
+    }
+    ++byStatus[e.status];
+    if (e.status != "ok") return;
+    ++ok;
+    times.push_back(e.timeUs);
+    if (!t) return;
+    errR.push_back(std::abs(e.psf.rPx - t->rPx));
+    errL.push_back(std::abs(e.psf.lPx - t->lPx));
+    const double trueDistance = std::hypot(t->tvec[0], t->tvec[1], t->tvec[2]);
+    if (e.pose && trueDistance > 0)
+      errDistance.push_back(std::abs(std::hypot(e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]) - trueDistance) /
+                            trueDistance);
+    if (t->lPx >= 1.0) {
+      double d = std::fmod(std::abs(e.psf.thetaRad - t->thetaRad), std::numbers::pi);
+      errTheta.push_back(std::min(d, std::numbers::pi - d));
+    }
+    if (colour && t->extra.contains("defocus_sign") && t->extra["defocus_sign"].is_number_integer()) {
+      const int sign = t->extra["defocus_sign"].get<int>();
+      if (colour->defocusSign == 0) ++focusUnknown;
+      else if (colour->defocusSign == sign) ++focusRight;
+      else ++focusWrong;
+    }
+  }
+
+  // The summary lines: frames by status, speed, and the errors against truth.
+  void print(std::ostream& report, const std::string& family, size_t frameCount, double wallS, int jobs) const {
+    report << "estimated " << ok << " of " << frameCount << " frames (psf " << family;
+    for (const auto& [status, count] : byStatus) report << "; " << count << " " << status;
+    report << ")";
+    if (!times.empty()) report << ", median " << median(times) / 1000.0 << " ms per frame";
+    if (frameCount > 0)
+      report << "; " << frameCount / std::max(wallS, 1e-9) << " frames/s on " << jobs
+             << (jobs == 1 ? " thread" : " threads");
+    report << "\n";
+    if (!errR.empty()) {
+      report << "against truth.jsonl (" << errR.size() << " frames): median |error| r " << median(errR) << " px, l "
+             << median(errL) << " px";
+      if (!errTheta.empty()) report << ", theta " << median(errTheta) << " rad (" << errTheta.size() << " frames with l >= 1)";
+      if (!errDistance.empty())
+        report << ", distance worst " << 100.0 * *std::max_element(errDistance.begin(), errDistance.end()) << " %";
+      if (focusRight + focusWrong + focusUnknown > 0)
+        report << "; focus side " << focusRight << " right, " << focusWrong << " wrong, " << focusUnknown << " unknown";
+      report << "\n";
+    }
+  }
+};
+
 ordered_json frameJson(const session::FrameRecord& rec, const estimation::FrameEstimate& e) {
   ordered_json j;
   j["index"] = rec.index;
@@ -210,6 +272,49 @@ std::string indented(const std::string& text, const std::string& prefix) {
   return out;
 }
 
+// estimate's --json and --csv, written as the frames come (config/atomic_append.h):
+// each into a temporary renamed over its path once the last frame is in, so
+// that memory stays bounded whatever the session's length (a nlohmann tree of
+// every frame held to the end cost about 35 kB a frame, their texts 9.5 kB)
+// and a killed run leaves the old file or none, never a part. The JSON is the
+// document head.dump(1) would write with "frames" last. (claimOutputFile has
+// refused both on standard output.)
+struct EstimateOutputs {
+  std::unique_ptr<AtomicAppendFile> json, csv;
+  size_t jsonFrames = 0;
+
+  Status open(const std::string& jsonPath, const std::string& csvPath, const ordered_json& head, bool colour) {
+    if (!jsonPath.empty()) {
+      BM_ASSIGN_OR_RETURN(json, AtomicAppendFile::open(jsonPath));
+      std::string text = dumpJson(head);
+      text.erase(text.size() - 2);  // the closing "\n}"
+      BM_RETURN_IF_ERROR(json->append(text + ",\n \"frames\": ["));
+    }
+    if (!csvPath.empty()) {
+      BM_ASSIGN_OR_RETURN(csv, AtomicAppendFile::open(csvPath));
+      std::string header = "index,timestamp_ns,exposure_us,status,message,marker_id,r_px,l_px,theta_rad,"
+                           "sd_r_px,sd_l_px,sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us,"
+                           "mtf50_side0,mtf50_side1,mtf50_side2,mtf50_side3";
+      if (colour) header += ",r_R_px,r_B_px,lateral_R,lateral_B,focus_side";
+      BM_RETURN_IF_ERROR(csv->append(header + "\n"));
+    }
+    return Status::ok();
+  }
+  // One frame's JSON object (dumpJson's text) into "frames".
+  Status appendFrame(const std::string& frame) {
+    return json->append((jsonFrames++ ? ",\n" : "\n") + indented(frame, "  "));
+  }
+  Status appendCsv(const std::string& line) { return csv ? csv->append(line + "\n") : Status::ok(); }
+  Status commit() {
+    if (json) {
+      BM_RETURN_IF_ERROR(json->append(jsonFrames == 0 ? "]\n}\n" : "\n ]\n}\n"));
+      BM_RETURN_IF_ERROR(json->commit());
+    }
+    return csv ? csv->commit() : Status::ok();
+  }
+};
+
+
 std::string csvField(const std::string& text) {
   if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
   std::string out = "\"";
@@ -329,80 +434,96 @@ class EstimateVerb : public Verb {
     });
   }
 
+  // A Bayer session's options for estimation/colour (none for a monochrome
+  // one); RGB8, or --axial-ca on a monochrome session, is refused.
+  Status colourOptionsFor(const session::SessionInfo& info,
+                          std::optional<estimation::colour::ColourOptions>& colourOptions) const {
+    if (!session::isColour(info.camera)) {
+      if (!axialCa_.empty())
+        return invalidArgument("--axial-ca is for a colour (Bayer) session; " + sessionDir_ + " is monochrome (" +
+                               info.camera.pixelFormat + ")");
+      return Status::ok();
+    }
+    const auto format = pixelFormatFromName(info.camera.pixelFormat);
+    const BayerPattern pattern = format ? pixelFormatBayerPattern(*format) : BayerPattern::kNone;
+    if (pattern == BayerPattern::kNone)
+      return unsupported(sessionDir_ + "/session.json: camera.pixel_format \"" + info.camera.pixelFormat +
+                         "\": colour sessions: estimate reads Bayer mosaics (BayerRG8 ... BayerBG16) on their raw "
+                         "sites; RGB8 is not estimated in this build");
+    colourOptions.emplace();
+    colourOptions->pattern = pattern;
+    if (!axialCa_.empty()) colourOptions->axialPx = std::array<double, 2>{axialCa_[0], axialCa_[1]};
+    return Status::ok();
+  }
+
+  // The estimator's options from the command line and session.json.
+  estimation::EstimatorOptions estimatorOptionsFor(const session::SessionInfo& info) const {
+    estimation::EstimatorOptions opt;
+    estimation::parsePsfFamily(family_, opt.family);
+    opt.directions = directions_;
+    opt.saturationLevel = static_cast<double>((1 << info.camera.bitDepth) - 1);
+    if (info.marker) opt.expectedId = info.marker->id;
+    return opt;
+  }
+
+  // --model: the camera model applied through its effects, and its own
+  // uncertainty (its parameters' sigmas) carried into r, l and theta; what is
+  // used and what is not goes to stderr.
+  Status applyModel(const session::SessionInfo& info, estimation::EstimatorOptions& opt,
+                    estimation::CameraModel* camera) const {
+    BM_ASSIGN_OR_RETURN(auto model, loadCameraModel(modelPath_, info, name(), foreignModel_, std::cerr));
+    auto used = applyCameraModel(model, info, opt, camera);
+    if (!used) return used.status().withContext(modelPath_);
+    std::cerr << "blurmatch estimate: camera model " << modelPath_ << ": "
+              << (used->empty() ? std::string("nothing beyond the base model") : *used) << "\n";
+    if (!opt.cameraModel) return Status::ok();
+    namespace em = estimation::model;
+    std::vector<em::ModelEffect> effects;
+    std::vector<std::vector<double>> sigmas;
+    for (const auto& fx : model.effects) effects.push_back({fx.name, fx.values}), sigmas.push_back(fx.sigmas);
+    auto uncertainty =
+        std::make_shared<em::ModelUncertainty>(em::modelUncertainty(effects, sigmas, opt.cameraModel->context()));
+    if (!uncertainty->empty()) {
+      std::ostringstream carried;
+      for (const auto& sh : uncertainty->shifts)
+        carried << (carried.tellp() > 0 ? ", " : "") << sh.name << " +- " << sh.sigma;
+      std::cerr << "blurmatch estimate: camera model " << modelPath_
+                << ": its uncertainty is carried into r, l and theta (" << carried.str() << ")"
+                << (family_ == "exact" ? "" : "; not by the paper family") << "\n";
+    }
+    bool distortionSigma = false;
+    for (double v : model.distortionSigma) distortionSigma = distortionSigma || v > 0;
+    if (distortionSigma)
+      uncertainty->notes.push_back("its distortion's sigmas are not carried (the lens is taken as exact)");
+    for (const auto& n : uncertainty->notes)
+      std::cerr << "blurmatch estimate: note: camera model " << modelPath_ << ": " << n << "\n";
+    if (!uncertainty->empty()) opt.modelUncertainty = std::move(uncertainty);
+    return Status::ok();
+  }
+
   int runOne() {
     session::ReadOptions readOptions;
     readOptions.colour = true;  // a Bayer mosaic is estimated on its own sites (estimation/colour/)
     auto reader = session::SessionReader::open(sessionDir_, readOptions);
     if (!reader) return reportError(name(), reader.status());
     std::optional<estimation::colour::ColourOptions> colourOptions;
-    if (session::isColour(reader->info().camera)) {
-      const auto format = pixelFormatFromName(reader->info().camera.pixelFormat);
-      const BayerPattern pattern = format ? pixelFormatBayerPattern(*format) : BayerPattern::kNone;
-      if (pattern == BayerPattern::kNone)
-        return reportError(name(), unsupported(sessionDir_ + "/session.json: camera.pixel_format \"" +
-                                               reader->info().camera.pixelFormat +
-                                               "\": colour sessions: estimate reads Bayer mosaics (BayerRG8 ... "
-                                               "BayerBG16) on their raw sites; RGB8 is not estimated in this build"));
-      colourOptions.emplace();
-      colourOptions->pattern = pattern;
-      if (!axialCa_.empty()) colourOptions->axialPx = std::array<double, 2>{axialCa_[0], axialCa_[1]};
-    } else if (!axialCa_.empty()) {
-      return reportError(name(), invalidArgument("--axial-ca is for a colour (Bayer) session; " + sessionDir_ +
-                                                 " is monochrome (" + reader->info().camera.pixelFormat + ")"));
-    }
+    if (Status s = colourOptionsFor(reader->info(), colourOptions); !s.isOk()) return reportError(name(), s);
     output_guard::addInput(modelPath_);
     for (const auto& [path, option] : {std::pair{jsonOut_, "--json"}, std::pair{csvOut_, "--csv"}})
       if (Status s = claimOutputFile(path, option); !s) return reportError(name(), s);
     printWarnings(name(), reader->warnings());
     cv::setNumThreads(1);  // compute_us is stages A-C on one thread
     const session::SessionInfo& info = reader->info();
-    estimation::EstimatorOptions opt;
-    estimation::parsePsfFamily(family_, opt.family);
-    opt.directions = directions_;
-    opt.saturationLevel = static_cast<double>((1 << info.camera.bitDepth) - 1);
-    double sizeM = 0;
-    if (info.marker) {
-      opt.expectedId = info.marker->id;
-      sizeM = info.marker->sizeM.value_or(0.0);
-    }
+    estimation::EstimatorOptions opt = estimatorOptionsFor(info);
+    const double sizeM = info.marker ? info.marker->sizeM.value_or(0.0) : 0.0;
     std::optional<estimation::CameraModel> camera;
     if (info.camera.intrinsics) {
       const auto& in = *info.camera.intrinsics;
       camera = estimation::CameraModel{in.fx, in.fy, in.cx, in.cy, in.distortion};
     }
 
-    if (!modelPath_.empty()) {
-      auto model = loadCameraModel(modelPath_, info, name(), foreignModel_, std::cerr);
-      if (!model) return reportError(name(), model.status());
-      auto used = applyCameraModel(*model, info, opt, camera ? &*camera : nullptr);
-      if (!used) return reportError(name(), used.status().withContext(modelPath_));
-      std::cerr << "blurmatch estimate: camera model " << modelPath_ << ": "
-                << (used->empty() ? std::string("nothing beyond the base model") : *used) << "\n";
-      // The model's own uncertainty (its parameters' sigmas), carried into r, l and theta.
-      if (opt.cameraModel) {
-        namespace em = estimation::model;
-        std::vector<em::ModelEffect> effects;
-        std::vector<std::vector<double>> sigmas;
-        for (const auto& fx : model->effects) effects.push_back({fx.name, fx.values}), sigmas.push_back(fx.sigmas);
-        auto uncertainty =
-            std::make_shared<em::ModelUncertainty>(em::modelUncertainty(effects, sigmas, opt.cameraModel->context()));
-        if (!uncertainty->empty()) {
-          std::ostringstream carried;
-          for (const auto& sh : uncertainty->shifts)
-            carried << (carried.tellp() > 0 ? ", " : "") << sh.name << " +- " << sh.sigma;
-          std::cerr << "blurmatch estimate: camera model " << modelPath_
-                    << ": its uncertainty is carried into r, l and theta (" << carried.str() << ")"
-                    << (family_ == "exact" ? "" : "; not by the paper family") << "\n";
-        }
-        bool distortionSigma = false;
-        for (double v : model->distortionSigma) distortionSigma = distortionSigma || v > 0;
-        if (distortionSigma)
-          uncertainty->notes.push_back("its distortion's sigmas are not carried (the lens is taken as exact)");
-        for (const auto& n : uncertainty->notes)
-          std::cerr << "blurmatch estimate: note: camera model " << modelPath_ << ": " << n << "\n";
-        if (!uncertainty->empty()) opt.modelUncertainty = std::move(uncertainty);
-      }
-    }
+    if (!modelPath_.empty())
+      if (Status s = applyModel(info, opt, camera ? &*camera : nullptr); !s.isOk()) return reportError(name(), s);
 
     // The lens's undistortion table, built once before the frames (so that no
     // frame's compute_us carries it).
@@ -428,35 +549,10 @@ class EstimateVerb : public Verb {
     // about 35 kB a frame, their texts 9.5 kB), and a killed run leaves the
     // old file or none, never a part. The JSON is the document out.dump(1) would
     // write with "frames" last.
-    const bool wantJson = !jsonOut_.empty();
-    std::unique_ptr<AtomicAppendFile> jsonFile, csvFile;  // (claimOutputFile refused both on stdout)
-    size_t jsonFrames = 0;
-    if (wantJson) {
-      auto f = AtomicAppendFile::open(jsonOut_);
-      if (!f) return reportError(name(), f.status());
-      jsonFile = std::move(*f);
-      std::string head = dumpJson(out);
-      head.erase(head.size() - 2);  // the closing "\n}"
-      head += ",\n \"frames\": [";
-      if (Status s = jsonFile->append(head); !s.isOk()) return reportError(name(), s);
-    }
-    std::string csvHeader = "index,timestamp_ns,exposure_us,status,message,marker_id,r_px,l_px,theta_rad,"
-                            "sd_r_px,sd_l_px,sd_theta_rad,rvec0,rvec1,rvec2,tvec0,tvec1,tvec2,compute_us,"
-                            "mtf50_side0,mtf50_side1,mtf50_side2,mtf50_side3";
-    if (colourOptions) csvHeader += ",r_R_px,r_B_px,lateral_R,lateral_B,focus_side";
-    csvHeader += "\n";
-    auto appendCsv = [&](const std::string& text) { return csvFile ? csvFile->append(text) : Status::ok(); };
-    if (!csvOut_.empty()) {
-      auto f = AtomicAppendFile::open(csvOut_);
-      if (!f) return reportError(name(), f.status());
-      csvFile = std::move(*f);
-    }
-    if (Status s = appendCsv(csvHeader); !s.isOk()) return reportError(name(), s);
-    std::map<std::string, int> byStatus;
-    std::optional<cv::Vec3d> previousRvec;
-    std::vector<double> errR, errL, errTheta, errDistance, times;
-    int focusRight = 0, focusWrong = 0, focusUnknown = 0;  // a colour session's focus side against truth
-    int ok = 0;
+    EstimateOutputs outputs;
+    if (Status st = outputs.open(jsonOut_, csvOut_, out, colourOptions.has_value()); !st.isOk())
+      return reportError(name(), st);
+    Tally tally;
     const auto& frames = reader->frames();
     const bool tty = stderrIsTty();
     const int jobs = std::max(1, std::min<int>(jobs_ > 0 ? jobs_ : static_cast<int>(std::thread::hardware_concurrency()),
@@ -500,45 +596,16 @@ class EstimateVerb : public Verb {
     auto record = [&](size_t i, estimation::FrameEstimate& e,
                       const std::optional<estimation::colour::ColourEstimate>& colour) -> Status {
       const auto& rec = frames[i];
-      if (e.pose) {
-        e.pose->rvec = continuousRvec(e.pose->rvec, previousRvec);
-        previousRvec = e.pose->rvec;
-      }
-      ++byStatus[e.status];
-      if (e.status == "ok") {
-        ++ok;
-        times.push_back(e.timeUs);
-        if (const auto* t = reader->truthFor(rec.index)) {
-          errR.push_back(std::abs(e.psf.rPx - t->rPx));
-          errL.push_back(std::abs(e.psf.lPx - t->lPx));
-          const double trueDistance = std::hypot(t->tvec[0], t->tvec[1], t->tvec[2]);
-          if (e.pose && trueDistance > 0)
-            errDistance.push_back(
-                std::abs(std::hypot(e.pose->tvec[0], e.pose->tvec[1], e.pose->tvec[2]) - trueDistance) / trueDistance);
-          if (t->lPx >= 1.0) {
-            double d = std::fmod(std::abs(e.psf.thetaRad - t->thetaRad), std::numbers::pi);
-            errTheta.push_back(std::min(d, std::numbers::pi - d));
-          }
-        }
-      }
-      if (colourOptions && e.status == "ok" && colour) {
-        if (const auto* t = reader->truthFor(rec.index); t && t->extra.contains("defocus_sign") &&
-                                                           t->extra["defocus_sign"].is_number_integer()) {
-          const int sign = t->extra["defocus_sign"].get<int>();
-          if (colour->defocusSign == 0) ++focusUnknown;
-          else if (colour->defocusSign == sign) ++focusRight;
-          else ++focusWrong;
-        }
-      }
-      if (wantJson) {
+      tally.add(e, colour, reader->truthFor(rec.index));
+      if (outputs.json) {
         ordered_json fj = frameJson(rec, e);
         if (colourOptions && (e.status == "ok" || e.status == "ambiguous_pose")) {
           if (colour) fj["colour"] = colourJson(*colour);
           else fj["colour"] = nullptr;
         }
-        BM_RETURN_IF_ERROR(jsonFile->append((jsonFrames++ ? ",\n" : "\n") + indented(dumpJson(fj), "  ")));
+        BM_RETURN_IF_ERROR(outputs.appendFrame(dumpJson(fj)));
       }
-      return appendCsv(csvLine(rec, e, colourOptions ? &colour : nullptr) + "\n");
+      return outputs.appendCsv(csvLine(rec, e, colourOptions ? &colour : nullptr));
     };
     double wallS = 0;  // the estimates' own wall time, without the writes
     const std::optional<estimation::colour::ColourEstimate> noColour;
@@ -576,32 +643,8 @@ class EstimateVerb : public Verb {
       if (!written.isOk()) return reportError(name(), written);
     }
 
-    if (wantJson) {
-      if (Status s = jsonFile->append(jsonFrames == 0 ? "]\n}\n" : "\n ]\n}\n"); !s.isOk()) return reportError(name(), s);
-      if (Status s = jsonFile->commit(); !s.isOk()) return reportError(name(), s);
-    }
-    if (csvFile) {
-      if (Status s = csvFile->commit(); !s.isOk()) return reportError(name(), s);
-    }
-    std::ostream& report = jsonOut_ == "-" || csvOut_ == "-" ? std::cerr : std::cout;
-    report << "estimated " << ok << " of " << frames.size() << " frames (psf " << family_;
-    for (const auto& [status, count] : byStatus) report << "; " << count << " " << status;
-    report << ")";
-    if (!times.empty()) report << ", median " << median(times) / 1000.0 << " ms per frame";
-    if (!frames.empty())
-      report << "; " << frames.size() / std::max(wallS, 1e-9) << " frames/s on " << jobs
-             << (jobs == 1 ? " thread" : " threads");
-    report << "\n";
-    if (!errR.empty()) {
-      report << "against truth.jsonl (" << errR.size() << " frames): median |error| r " << median(errR) << " px, l "
-             << median(errL) << " px";
-      if (!errTheta.empty()) report << ", theta " << median(errTheta) << " rad (" << errTheta.size() << " frames with l >= 1)";
-      if (!errDistance.empty())
-        report << ", distance worst " << 100.0 * *std::max_element(errDistance.begin(), errDistance.end()) << " %";
-      if (focusRight + focusWrong + focusUnknown > 0)
-        report << "; focus side " << focusRight << " right, " << focusWrong << " wrong, " << focusUnknown << " unknown";
-      report << "\n";
-    }
+    if (Status st = outputs.commit(); !st.isOk()) return reportError(name(), st);
+    tally.print(jsonOut_ == "-" || csvOut_ == "-" ? std::cerr : std::cout, family_, frames.size(), wallS, jobs);
     return kExitOk;
   }
 
